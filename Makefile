@@ -1,0 +1,34 @@
+# The two set-up commands of the README. Each creates .venv on a fresh machine.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+
+.PHONY: demo test lint bench clean
+
+$(VENV)/.base:
+	$(PYTHON) -m venv $(VENV)
+	touch $@
+
+$(VENV)/.installed: pyproject.toml $(VENV)/.base
+	$(PY) -m pip install -q -e .
+	touch $@
+
+$(VENV)/.installed-dev: pyproject.toml $(VENV)/.base
+	$(PY) -m pip install -q -e ".[dev,control]"
+	touch $@ $(VENV)/.installed
+
+demo: $(VENV)/.installed
+	$(PY) -m dynsim.demo
+
+lint: $(VENV)/.installed-dev
+	$(PY) -m ruff check src tests benchmarks
+
+test: $(VENV)/.installed-dev lint
+	$(PY) -m pytest -q
+
+bench: $(VENV)/.installed-dev
+	$(PY) benchmarks/bench_derive.py
+	$(PY) benchmarks/bench_linearize.py
+
+clean:
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache
