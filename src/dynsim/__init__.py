@@ -1,0 +1,23 @@
+"""dynsim: from the physics of an engineering system to its equations of motion and behaviour.
+
+Describe a system by its energies (:class:`Lagrangian`) or by Newton's equations
+(:class:`Newton`), derive :class:`EquationsOfMotion`, form a :class:`StateSpace`, find its
+equilibria, trim and linearize it into a :class:`LinearModel`.
+"""
+
+from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
+from .describe import Lagrangian, Newton
+from .equations import EquationsOfMotion
+from .errors import EquilibriumError, ModelError, ParameterError
+from .statespace import StateSpace
+from .symbols import coordinates, inputs, parameters, s, t
+
+__all__ = [
+    "t", "s", "coordinates", "parameters", "inputs",
+    "Lagrangian", "Newton", "EquationsOfMotion", "StateSpace",
+    "equilibria", "trim", "linearize",
+    "Equilibria", "OperatingPoint", "LinearModel", "Mode",
+    "ModelError", "ParameterError", "EquilibriumError",
+]
+
+__version__ = "0.1.0"

@@ -1,0 +1,183 @@
+"""The bridge between the user's SymPy expressions and the fast algebra backend.
+
+Heavy differentiation runs in SymEngine on *plain* symbols: every coordinate q(t), its
+velocity q'(t) and acceleration q''(t), every parameter, input and t itself is replaced by
+a backend symbol with a unique private name. Results convert back to the user's own SymPy
+objects only at the user-facing edge (printing, ``.mass_matrix``), through the inverse map,
+so assumptions (positive parameters, real coordinates) survive the round trip.
+
+When an expression holds something SymEngine cannot represent, the whole model falls back
+to SymPy for its algebra: slower, never wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import symengine as se
+import sympy as sp
+from sympy.core.function import AppliedUndef
+
+from .errors import ModelError
+from .symbols import Input, Multiplier, t
+
+
+class SymbolTable:
+    """A bijection between the user's SymPy atoms and plain backend symbols.
+
+    ``x[i]``, ``v[i]``, ``a[i]`` are the backend symbols of q_i, q_i' and q_i''; ``time``
+    is t. Parameters and inputs get symbols the first time they are met.
+    """
+
+    def __init__(self, coordinates: Sequence[sp.Expr], exprs: Iterable = (), backend: str = "auto"):
+        self.coordinates = list(coordinates)
+        self._plain_of: dict[sp.Basic, sp.Symbol] = {}
+        self._user_of: dict[sp.Symbol, sp.Basic] = {}
+        self._counter = 0
+        exprs = [sp.sympify(e) for e in exprs]
+        self.backend = backend
+        if backend == "auto":
+            self.backend = "symengine" if _symengine_can_hold(exprs) else "sympy"
+        self.time = self._register(t, "_t")
+        self.x, self.v, self.a = [], [], []
+        for i, q in enumerate(self.coordinates):
+            self.x.append(self._register(q, f"_x{i}"))
+            self.v.append(self._register(q.diff(t), f"_v{i}"))
+            self.a.append(self._register(q.diff(t, 2), f"_a{i}"))
+
+    # -- registration ---------------------------------------------------------------------
+    def _make(self, name: str):
+        return se.Symbol(name) if self.backend == "symengine" else sp.Symbol(name)
+
+    def _register(self, atom: sp.Basic, name: str | None = None):
+        if atom in self._plain_of:
+            return self._make(self._plain_of[atom].name)
+        if name is None:
+            name = f"_p{self._counter}"
+            self._counter += 1
+        plain = sp.Symbol(name)
+        self._plain_of[atom] = plain
+        self._user_of[plain] = atom
+        return self._make(name)
+
+    def register_symbol(self, sym: sp.Symbol, name: str | None = None):
+        """Give a user symbol (a multiplier, a new state) a backend twin; return the twin."""
+        return self._register(sym, name)
+
+    def backend_of(self, atom: sp.Basic):
+        """The backend symbol standing for a user atom already registered."""
+        return self._make(self._plain_of[atom].name)
+
+    def symbols_of_kind(self, kind: type) -> list[sp.Symbol]:
+        return [u for u in self._plain_of if isinstance(u, kind)]
+
+    @property
+    def parameters(self) -> list[sp.Symbol]:
+        """User symbols met so far that are neither time, coordinates nor inputs."""
+        out = []
+        for atom in self._plain_of:
+            if isinstance(atom, sp.Symbol) and atom != t and not isinstance(atom, Input | Multiplier):
+                out.append(atom)
+        return sorted(out, key=lambda s: s.name)
+
+    @property
+    def inputs(self) -> list[Input]:
+        return sorted(self.symbols_of_kind(Input), key=lambda s: s.name)
+
+    # -- conversion -----------------------------------------------------------------------
+    def to_backend(self, expr, what: str = "an expression"):
+        """Convert a user expression to the backend, naming ``what`` in any error."""
+        expr = sp.sympify(expr)
+        if expr.has(sp.Derivative):
+            expr = expr.doit()
+        repl: dict[sp.Basic, sp.Symbol] = {}
+        for d in expr.atoms(sp.Derivative):
+            base = d.expr
+            order = sum(c for v, c in d.variable_count)
+            if base not in self.coordinates or any(v != t for v, _ in d.variable_count):
+                raise ModelError(
+                    f"{what} contains {d}, a derivative of something that is not a coordinate; "
+                    f"the coordinates are {_names(self.coordinates)}"
+                )
+            if order > 2:
+                raise ModelError(
+                    f"{what} contains {d}, a derivative of order {order}; equations of motion "
+                    "may hold at most accelerations (second derivatives)"
+                )
+            repl[d] = self._plain_of[d]
+        for f in expr.atoms(AppliedUndef):
+            if f in self.coordinates:
+                repl[f] = self._plain_of[f]
+            elif f.has(t):
+                raise ModelError(
+                    f"{what} contains {f}, a function of time that is not among the "
+                    f"coordinates {_names(self.coordinates)}; add it to coordinates=[...] "
+                    "or declare it as an input with ds.inputs(...)"
+                )
+        for s in expr.free_symbols:
+            if s not in self._plain_of:
+                self._register(s)
+            repl.setdefault(s, self._plain_of[s])
+        plain = expr.xreplace(repl)
+        if self.backend == "symengine":
+            return se.sympify(plain)
+        return plain
+
+    def to_sympy(self, expr) -> sp.Expr:
+        """Convert a backend expression back to the user's SymPy objects."""
+        if self.backend == "symengine":
+            expr = sp.sympify(expr)
+        return expr.xreplace(self._user_of)
+
+    def to_plain_sympy(self, expr) -> sp.Expr:
+        """A backend expression as SymPy over the plain private symbols (for sympy.solve)."""
+        return sp.sympify(expr) if self.backend == "symengine" else expr
+
+    def from_plain_sympy(self, expr):
+        """The inverse of :meth:`to_plain_sympy`."""
+        return se.sympify(expr) if self.backend == "symengine" else expr
+
+    def matrix_to_sympy(self, rows) -> sp.Matrix:
+        return sp.Matrix([[self.to_sympy(e) for e in row] for row in rows])
+
+    def state_atom(self, backend_symbol) -> sp.Basic:
+        """The user atom behind a backend symbol."""
+        return self._user_of[sp.Symbol(str(backend_symbol))]
+
+    def sympify(self, value):
+        """A plain number or a backend expression from a user value."""
+        if self.backend == "symengine":
+            return se.sympify(value)
+        return sp.sympify(value)
+
+
+def _symengine_can_hold(exprs: Iterable[sp.Basic]) -> bool:
+    try:
+        for e in exprs:
+            se.sympify(e)
+    except Exception:  # SymEngine raises several kinds for unsupported SymPy classes
+        return False
+    return True
+
+
+def _names(objs) -> str:
+    return ", ".join(display_name(o) for o in objs)
+
+
+def display_name(obj) -> str:
+    """The name a user gave a coordinate (``x`` for ``x(t)``) or a symbol."""
+    if isinstance(obj, AppliedUndef):
+        return obj.func.__name__
+    if isinstance(obj, sp.Derivative) and isinstance(obj.expr, AppliedUndef):
+        order = sum(c for _, c in obj.variable_count)
+        return obj.expr.func.__name__ + ("_dot" if order == 1 else "_ddot")
+    return str(obj)
+
+
+def is_zero(expr) -> bool:
+    """Structural zero test in either backend (no simplification)."""
+    return expr == 0
+
+
+def free_names(expr) -> set[str]:
+    return {str(s) for s in expr.free_symbols}

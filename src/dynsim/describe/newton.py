@@ -1,0 +1,75 @@
+"""A system described by Newton's (or D'Alembert's) equations, one per free body.
+
+Each equation is written from a free-body diagram, e.g. ``Eq(m*x.diff(t, 2), F - k*x)`` or an
+expression meaning ``expr = 0``. The accelerations must enter linearly, so that the equations
+read M(q, q', t) q'' = F(q, q', u, t) with M_ij = d(lhs_i - rhs_i)/dq_j'' and
+F_i = -(lhs_i - rhs_i) at q'' = 0. Equations without accelerations are allowed: their
+coordinates become first-order (a damper sets the velocity) or algebraic states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+from ..algebra import SymbolTable, display_name
+from ..equations import EquationsOfMotion
+from ..errors import ModelError
+from .lagrangian import _check_coordinates
+
+
+class Newton:
+    """Second-order equations of motion written by hand, one per coordinate."""
+
+    def __init__(self, equations: Sequence, coordinates: Sequence):
+        eqs = []
+        for k, e in enumerate(equations):
+            if isinstance(e, sp.Equality):
+                eqs.append(e)
+            elif isinstance(e, bool | sp.logic.boolalg.BooleanAtom):
+                raise ModelError(
+                    f"equation {k + 1} evaluated to {e}: write it as sympy.Eq(lhs, rhs) "
+                    "rather than with ==, which compares the two sides at once"
+                )
+            else:
+                eqs.append(sp.Eq(sp.sympify(e), 0))
+        self.coordinates = _check_coordinates(coordinates)
+        if len(eqs) != len(self.coordinates):
+            raise ModelError(
+                f"{len(eqs)} equation(s) for {len(self.coordinates)} coordinate(s) "
+                f"({', '.join(map(display_name, self.coordinates))}): give one equation per "
+                "coordinate"
+            )
+        self.user_equations = eqs
+        every = sum((e.lhs - e.rhs for e in eqs), sp.S.Zero)
+        for q in self.coordinates:
+            if not every.has(q):
+                raise ModelError(
+                    f"coordinate {display_name(q)} appears in none of the equations"
+                )
+
+    def equations(self) -> EquationsOfMotion:
+        coords = self.coordinates
+        exprs = [e.lhs - e.rhs for e in self.user_equations]
+        table = SymbolTable(coords, exprs)
+        n = len(coords)
+        M, F = [], []
+        for k, ex in enumerate(exprs):
+            r = table.to_backend(ex, f"equation {k + 1}")
+            row = [r.diff(a) for a in table.a]
+            for j, e in enumerate(row):
+                if any(e.has(a) for a in table.a):
+                    raise ModelError(
+                        f"equation {k + 1} is not linear in the acceleration of "
+                        f"{display_name(coords[j])}; equations of motion must be linear in "
+                        "the accelerations"
+                    )
+            M.append(row)
+            F.append(-r.subs({a: 0 for a in table.a}))
+        lhs = [sum((M[i][j] * table.a[j] for j in range(n)), table.sympify(0)) for i in range(n)]
+        return EquationsOfMotion(table, coords, M, F, lhs=lhs, rhs=F, method="Newton",
+                                 user_equations=self.user_equations)
+
+
+__all__ = ["Newton"]

@@ -1,0 +1,401 @@
+"""EquationsOfMotion: the one output contract of every way of describing a system.
+
+Whatever the description (energies, free-body diagrams, a network of parts), the result is
+
+    M(q, q', t) q'' = F(q, q', u, t) + Phi(q, t)^T lambda,      Phi q'' = -gamma(q, q', t),
+
+with M the mass matrix, F the forcing, and, when holonomic constraints phi(q, t) = 0 are
+present, Phi = dphi/dq, gamma the remaining terms of phi'' and lambda the multipliers
+(reaction forces). The backend (SymEngine) expressions are kept; SymPy forms are built on
+first access.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from itertools import combinations
+
+import numpy as np
+import sympy as sp
+
+from .algebra import SymbolTable, display_name
+from .errors import ModelError
+from .report.printing import Printable, equations_latex, equations_text
+from .symbols import t
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Holonomic constraints phi = 0 in backend form (see the module docstring)."""
+
+    phi: list
+    Phi: list
+    gamma: list
+    multipliers: list
+    backend_multipliers: list
+
+
+def random_point(table: SymbolTable, seed: int = 0) -> dict:
+    """Random numeric values for every backend symbol of a table.
+
+    Parameters are drawn in [0.5, 2] (they are positive), coordinates, velocities, inputs and
+    time in [-1, 1] away from 0, where singular configurations (sin q = 0) tend to sit.
+    """
+    rng = np.random.default_rng(seed)
+    values = {}
+    for user, plain in table._plain_of.items():
+        sym = table.backend_of(user)
+        if user in table.parameters:
+            values[sym] = float(rng.uniform(0.5, 2.0))
+        else:
+            values[sym] = float(rng.uniform(0.2, 1.0) * rng.choice([-1.0, 1.0]))
+    return values
+
+
+def evaluate(exprs, values: Mapping) -> np.ndarray | None:
+    """Numeric values of backend expressions at a point, or None if they do not evaluate."""
+    try:
+        out = np.array([complex(e.subs(values)) for e in exprs])
+    except (TypeError, ValueError, RuntimeError, ZeroDivisionError):
+        return None
+    if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
+        return None
+    return out.real
+
+
+def inertial_coordinates(M) -> list[int]:
+    """Indices of coordinates whose acceleration appears in the equations (nonzero column)."""
+    n = len(M[0]) if M else 0
+    return [j for j in range(n) if any(row[j] != 0 for row in M)]
+
+
+def check_inertia(table: SymbolTable, M, coords) -> None:
+    """Reject a kinetic energy that is not positive definite in the velocities that carry it.
+
+    Coordinates with no inertia at all (a massless junction) are allowed: they become
+    first-order or algebraic states. The rest must have a positive definite mass matrix,
+    checked at random numeric points (an exact identity test with probability one).
+    """
+    idx = inertial_coordinates(M)
+    if not idx:
+        return
+    for seed in range(2):
+        values = random_point(table, seed)
+        num = evaluate([M[i][j] for i in idx for j in idx], values)
+        if num is None:
+            return
+        Mi = num.reshape(len(idx), len(idx))
+        w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
+        scale = max(np.max(np.abs(w)), 1e-300)
+        if w[0] <= 1e-10 * scale:
+            null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
+            terms = [
+                f"{c:+.3g}*{display_name(coords[idx[k]])}'"
+                for k, c in enumerate(null)
+                if abs(c) > 1e-8
+            ]
+            if len(terms) == 1:
+                name = display_name(coords[idx[int(np.argmax(np.abs(null)))]])
+                what = f"coordinate {name} lacks inertia of its own"
+            else:
+                what = "the velocity combination " + " ".join(terms) + " carries no inertia"
+            kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"
+            raise ModelError(
+                f"the kinetic energy is not positive definite in the velocities: the mass "
+                f"matrix is {kind}; {what}, so the accelerations are not determined. Check T, "
+                "or remove a coordinate that is fixed by the others"
+            )
+
+
+class EquationsOfMotion(Printable):
+    """Equations of motion in mass-matrix form, with their provenance.
+
+    Attributes: ``coordinates``; ``mass_matrix`` M and ``forcing`` F (SymPy matrices with
+    M q'' = F); ``equations`` (one SymPy Eq per coordinate); ``multipliers`` when constrained.
+    """
+
+    def __init__(
+        self,
+        table: SymbolTable,
+        coordinates: Sequence,
+        M,
+        F,
+        lhs=None,
+        rhs=None,
+        constraints: Constraints | None = None,
+        energies=None,
+        method: str = "Lagrange",
+        user_equations=None,
+    ):
+        self.table = table
+        self.coordinates = list(coordinates)
+        self._M, self._F = M, F
+        self._lhs, self._rhs = lhs, rhs
+        self._constraints = constraints
+        self._energies = energies
+        self.method = method
+        self._user_equations = user_equations
+
+    # -- SymPy forms ----------------------------------------------------------------------
+    @cached_property
+    def mass_matrix(self) -> sp.Matrix:
+        return self.table.matrix_to_sympy(self._M)
+
+    @cached_property
+    def forcing(self) -> sp.Matrix:
+        return sp.Matrix([self.table.to_sympy(e) for e in self._F])
+
+    @property
+    def multipliers(self) -> list:
+        return list(self._constraints.multipliers) if self._constraints else []
+
+    @cached_property
+    def constraint_jacobian(self) -> sp.Matrix:
+        """Phi = dphi/dq, one row per constraint (empty when unconstrained)."""
+        if not self._constraints:
+            return sp.zeros(0, len(self.coordinates))
+        return self.table.matrix_to_sympy(self._constraints.Phi)
+
+    @cached_property
+    def equations(self) -> list[sp.Eq]:
+        if self._user_equations is not None:
+            return list(self._user_equations)
+        out = []
+        for i in range(len(self.coordinates)):
+            rhs = self.table.to_sympy(self._rhs[i])
+            if self._constraints:
+                rhs += sum(
+                    lam * self.constraint_jacobian[k, i]
+                    for k, lam in enumerate(self.multipliers)
+                )
+            out.append(sp.Eq(self.table.to_sympy(self._lhs[i]), rhs))
+        return out
+
+    @property
+    def inputs(self) -> list:
+        return self.table.inputs
+
+    @property
+    def parameters(self) -> list:
+        return self.table.parameters
+
+    # -- derived quantities -------------------------------------------------------------
+    def accelerations(self) -> dict:
+        """q'' for each coordinate, solving M q'' = F (with the constraints, if any).
+
+        This is a symbolic solve: fine for the handful of coordinates one reads, costly for
+        large systems, where the numeric paths (linearize, simulate) never form it.
+        """
+        a, _ = self._solve_symbolic()
+        return {q.diff(t, 2): a[i] for i, q in enumerate(self.coordinates)}
+
+    def constraint_forces(self) -> dict:
+        """Each multiplier lambda_k as an expression in states and inputs.
+
+        lambda solves [[M, -Phi^T], [Phi, 0]] [q''; lambda] = [F; -gamma]; lambda_k times
+        dphi_k/dq_i is the reaction along q_i that Lagrange's equations leave out.
+        """
+        if not self._constraints:
+            raise ModelError("this system has no constraints, so there are no constraint forces")
+        _, lam = self._solve_symbolic()
+        return dict(zip(self.multipliers, lam, strict=True))
+
+    def _solve_symbolic(self):
+        n = len(self.coordinates)
+        M, F = self.mass_matrix, self.forcing
+        missing = [display_name(self.coordinates[j]) for j in range(n) if not any(M[:, j])]
+        if self._constraints:
+            Phi = self.constraint_jacobian
+            gamma = sp.Matrix([self.table.to_sympy(g) for g in self._constraints.gamma])
+            m = Phi.rows
+            A = sp.Matrix(sp.BlockMatrix([[M, -Phi.T], [Phi, sp.zeros(m, m)]]))
+            b = sp.Matrix.vstack(F, -gamma)
+        else:
+            if missing:
+                raise ModelError(
+                    f"coordinate(s) {', '.join(missing)} have no inertia, so they have no "
+                    "acceleration of their own; use .state_space(), which makes them "
+                    "first-order or algebraic states"
+                )
+            A, b = M, F
+        try:
+            sol = A.LUsolve(b)
+        except (ValueError, ZeroDivisionError) as exc:
+            raise ModelError(f"the equations do not determine the accelerations: {exc}") from exc
+        sol = sol.applyfunc(sp.cancel) if A.rows <= 4 else sol
+        return list(sol[:n]), list(sol[n:])
+
+    def energy(self) -> sp.Expr:
+        """Total mechanical energy E = T + V (known when the system was stated by energies)."""
+        if self._energies is None:
+            raise ModelError(
+                f"the energy is not known for equations stated by {self.method}'s method: "
+                "describe the system with ds.Lagrangian(T, V, ...) to have it"
+            )
+        T, V = self._energies
+        return self.table.to_sympy(T) + self.table.to_sympy(V)
+
+    def same_dynamics(self, other: EquationsOfMotion, points: int = 4, rtol: float = 1e-9) -> bool:
+        """True when two sets of equations describe the same motion.
+
+        Equations may differ by scaling and ordering (Newton's per free body, Lagrange's per
+        coordinate), so the state derivatives are compared: both are evaluated at random
+        numeric points of every parameter, state and input and solved numerically. Analytic
+        expressions that agree at random points are identical with probability one.
+        """
+        names = sorted(map(display_name, self.coordinates))
+        if names != sorted(map(display_name, other.coordinates)):
+            return False
+        a = self.state_space()
+        b = other.state_space()
+        if [str(s) for s in a.states] != [str(s) for s in b.states]:
+            if sorted(a.state_names) != sorted(b.state_names):
+                return False
+        for seed in range(points):
+            pa, pb = _shared_point([a.table, b.table], seed)
+            ra, rb = a._numeric_rates(pa), b._numeric_rates(pb)
+            if ra is None or rb is None:
+                continue
+            ra = dict(zip(a.state_names, ra, strict=True))
+            rb = dict(zip(b.state_names, rb, strict=True))
+            for k in ra:
+                if not np.isclose(ra[k], rb[k], rtol=rtol, atol=rtol):
+                    return False
+        return True
+
+    # -- next stage -----------------------------------------------------------------------
+    def state_space(self, outputs=None, states=None):
+        """The first-order form x' = f(x, u, t), y = g(x, u, t); see :class:`StateSpace`.
+
+        Default states are each coordinate and its velocity (positions first); coordinates
+        without inertia become first-order or algebraic; constrained coordinates are
+        eliminated by solving the constraints, so the states are independent.
+        """
+        from .statespace import StateSpace
+
+        eom = self._eliminate_constraints(states) if self._constraints else self
+        return StateSpace._from_equations(eom, outputs=outputs, states=states)
+
+    def _eliminate_constraints(self, states=None) -> EquationsOfMotion:
+        """Solve phi(q, t) = 0 for dependent coordinates q_d = h(q_i, t) and project.
+
+        With J = dq/dq_i (identity over the independent rows, dh/dq_i over the dependent
+        ones), Phi J = 0, so J^T annihilates the reactions:
+        J^T M J q_i'' = J^T (F - M (J' q_i' + h_tt)), written as one substitution
+        q_d = h, q_d' = dh/dt, q_d'' = d^2h/dt^2 followed by J^T (M q'' - F) = 0.
+        """
+        table, c = self.table, self._constraints
+        n, m = len(self.coordinates), len(c.phi)
+        phis = [table.to_sympy(p) for p in c.phi]
+        keep_names = None
+        if states is not None:
+            keep_names = {_base_name(s) for s in states}
+        candidates = [
+            combo
+            for combo in combinations(reversed(range(n)), m)
+            if keep_names is None
+            or not any(display_name(self.coordinates[j]) in keep_names for j in combo)
+        ]
+        solution, tried = None, []
+        for combo in candidates:
+            unknowns = [self.coordinates[j] for j in combo]
+            tried.append(", ".join(display_name(q) for q in unknowns))
+            try:
+                sols = sp.solve(phis, unknowns, dict=True)
+            except (NotImplementedError, ValueError):
+                continue
+            if len(sols) == 1 and all(q in sols[0] for q in unknowns):
+                solution = (combo, sols[0])
+                break
+        if solution is None:
+            raise ModelError(
+                "the constraints could not be solved uniquely for dependent coordinates "
+                f"(tried {'; '.join(tried)}): each dependent coordinate needs one explicit "
+                "solution q_d = h(q_i, t). Choose independent coordinates (an angle instead "
+                "of x and y on a circle), or use .constraint_forces() and .accelerations() "
+                "on the constrained equations"
+            )
+        combo, sol = solution
+        indep = [j for j in range(n) if j not in combo]
+        new_coords = [self.coordinates[j] for j in indep]
+        sub = SymbolTable(new_coords, [], backend=table.backend)
+        # Express every backend symbol of the old table in the new table.
+        mapping = {}
+        for user in table._plain_of:
+            if user in self.coordinates or isinstance(user, sp.Derivative) or user == t:
+                continue
+            mapping[table.backend_of(user)] = sub.register_symbol(user)
+        mapping[table.time] = sub.time
+        for k, j in enumerate(indep):
+            mapping[table.x[j]] = sub.x[k]
+            mapping[table.v[j]] = sub.v[k]
+            mapping[table.a[j]] = sub.a[k]
+        for j in combo:
+            q = self.coordinates[j]
+            h = sub.to_backend(sol[q], f"the solution for {display_name(q)}")
+            hd = sum((h.diff(sub.x[k]) * sub.v[k] for k in range(len(indep))), sub.sympify(0))
+            hd += h.diff(sub.time)
+            hdd = sum(
+                (hd.diff(sub.x[k]) * sub.v[k] + hd.diff(sub.v[k]) * sub.a[k]
+                 for k in range(len(indep))),
+                sub.sympify(0),
+            ) + hd.diff(sub.time)
+            mapping[table.x[j]] = h
+            mapping[table.v[j]] = hd
+            mapping[table.a[j]] = hdd
+        resid = [
+            sum((self._M[i][j] * table.a[j] for j in range(n)), table.sympify(0)) - self._F[i]
+            for i in range(n)
+        ]
+        resid = [r.subs(mapping) for r in resid]
+        J = [[mapping[table.x[i]].diff(sub.x[k]) for k in range(len(indep))] for i in range(n)]
+        reduced = [
+            sum((J[i][k] * resid[i] for i in range(n)), sub.sympify(0)) for k in range(len(indep))
+        ]
+        M = [[r.diff(a) for a in sub.a] for r in reduced]
+        zero = {a: 0 for a in sub.a}
+        F = [-r.subs(zero) for r in reduced]
+        lhs = [sum((M[k][j] * sub.a[j] for j in range(len(indep))), sub.sympify(0))
+               for k in range(len(indep))]
+        energies = None
+        if self._energies is not None:
+            energies = tuple(e.subs(mapping) for e in self._energies)
+        return EquationsOfMotion(sub, new_coords, M, F, lhs=lhs, rhs=F, energies=energies,
+                                 method=self.method)
+
+    # -- presentation ---------------------------------------------------------------------
+    def __str__(self) -> str:
+        return equations_text(self.equations)
+
+    def _repr_latex_(self) -> str:
+        return equations_latex(self.equations)
+
+
+def _base_name(state) -> str:
+    if isinstance(state, str):
+        return state.removesuffix("_dot")
+    if isinstance(state, sp.Derivative):
+        return display_name(state.expr)
+    return display_name(state)
+
+
+def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
+    """One random point, the same user values, expressed in each table's backend symbols."""
+    rng = np.random.default_rng(1000 + seed)
+    user_values: dict = {}
+    out = []
+    for table in tables:
+        params = set(table.parameters)
+        values = {}
+        for user in table._plain_of:
+            key = str(user)
+            if key not in user_values:
+                if user in params:
+                    user_values[key] = float(rng.uniform(0.5, 2.0))
+                else:
+                    user_values[key] = float(rng.uniform(0.2, 1.0) * rng.choice([-1.0, 1.0]))
+            values[table.backend_of(user)] = user_values[key]
+        out.append(values)
+    return out

@@ -1,0 +1,15 @@
+"""Errors in the user's own terms: each names the coordinate, parameter or equation at fault."""
+
+from __future__ import annotations
+
+
+class ModelError(ValueError):
+    """The model as described cannot be derived or analysed; the message says why and what to do."""
+
+
+class ParameterError(ModelError):
+    """Parameter values are missing, or given for names the model does not have."""
+
+
+class EquilibriumError(ModelError):
+    """The requested operating point is not an equilibrium, or none could be found."""

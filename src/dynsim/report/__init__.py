@@ -1,0 +1,1 @@
+"""Presentation: readable text and LaTeX of equations, derivations and models."""

@@ -1,0 +1,464 @@
+"""StateSpace: the canonical symbolic form that every analysis and the simulator consume.
+
+A nonlinear model x' = f(x, u, t), y = g(x, u, t) is stored in the implicit form
+
+    E(x, t) x' = phi(x, u, t),
+
+with E nonsingular. For mechanical equations M q'' = F the states are x = (q, q'), E is
+block-diagonal (I, M) and phi = (q', F): the symbolic inverse of M is never formed, and
+analyses solve numerically with E where they can. Coordinates without inertia enter as
+first-order states (their velocity is set by a damper: c q' = ...) or are eliminated as
+algebraic (a massless lever between springs: 0 = k1 d1 theta - ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from .algebra import SymbolTable, display_name
+from .equations import evaluate, inertial_coordinates, random_point
+from .errors import ModelError, ParameterError
+from .report.printing import Printable, latex, text
+from .symbols import Input, Multiplier, is_coordinate, t
+
+
+class StateSpace(Printable):
+    """A nonlinear state-space model x' = f(x, u, t), y = g(x, u, t).
+
+    ``StateSpace(f, states, inputs=(), outputs=None)`` builds one from first-order equations
+    written by hand: ``f`` lists the states' derivatives, ``states`` are coordinates or
+    symbols. Models derived from equations of motion come from
+    :meth:`EquationsOfMotion.state_space`.
+    """
+
+    def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None):
+        f = [sp.sympify(e) for e in (f if isinstance(f, Sequence | sp.MatrixBase) else [f])]
+        states = list(states)
+        if len(f) != len(states):
+            raise ModelError(
+                f"f has {len(f)} entries but there are {len(states)} states: give one "
+                "derivative per state, in the order of the states"
+            )
+        coords = [s for s in states if is_coordinate(s)]
+        table = SymbolTable(coords, f)
+        xs, rates = [], []
+        for s in states:
+            if is_coordinate(s):
+                i = coords.index(s)
+                xs.append(table.x[i])
+                rates.append(table.v[i])
+            elif isinstance(s, sp.Symbol):
+                xs.append(table.register_symbol(s))
+                rates.append(None)
+            else:
+                raise ModelError(
+                    f"state {s!r} is neither a coordinate (ds.coordinates) nor a symbol"
+                )
+        phi = []
+        for k, fk in enumerate(f):
+            e = table.to_backend(fk, f"f[{k}] (the derivative of {_state_name(states[k])})")
+            for i, q in enumerate(coords):
+                if e.has(table.v[i]) or e.has(table.a[i]):
+                    raise ModelError(
+                        f"f[{k}] contains a derivative of {display_name(q)}: write each "
+                        "state derivative in terms of the states and inputs only"
+                    )
+            phi.append(e)
+        one, zero = table.sympify(1), table.sympify(0)
+        E = [[one if i == j else zero for j in range(len(states))] for i in range(len(states))]
+        ins = list(inputs)
+        for u in ins:
+            if not isinstance(u, sp.Symbol):
+                raise ModelError(f"input {u!r} is not a symbol; make inputs with ds.inputs('u')")
+            table.register_symbol(u)
+        for u in table.inputs:
+            if u not in ins:
+                ins.append(u)
+        self._setup(table, states, xs, rates, E, phi, ins, outputs, {})
+
+    @classmethod
+    def _from_equations(cls, eom, outputs=None, states=None) -> StateSpace:
+        """Form E x' = phi from unconstrained equations M q'' = F (see module docstring)."""
+        table, M, F = eom.table, eom._M, eom._F
+        coords = eom.coordinates
+        n = len(coords)
+        x, v, a = table.x, table.v, table.a
+        inertial = inertial_coordinates(M)
+        G = [
+            sum((M[i][j] * a[j] for j in range(n)), table.sympify(0)) - F[i] for i in range(n)
+        ]
+        others = [j for j in range(n) if j not in inertial]
+        first_order = [j for j in others if any(g.has(v[j]) for g in G)]
+        algebraic = [j for j in others if j not in first_order]
+        w = [v[j] for j in first_order] + [a[j] for j in inertial]
+        w_coord = first_order + inertial
+        Ew = [[g.diff(wk) for wk in w] for g in G]
+        for i, row in enumerate(Ew):
+            for k, e in enumerate(row):
+                if any(e.has(wj) for wj in w):
+                    kind = "acceleration" if k >= len(first_order) else "velocity"
+                    raise ModelError(
+                        f"the equation of {display_name(coords[i])} is not linear in the "
+                        f"{kind} of {display_name(coords[w_coord[k]])} (for example Coulomb "
+                        "friction on a massless part); give the part a mass or a viscous "
+                        "path so the rates are determined"
+                    )
+        rows_w = [i for i in range(n) if any(e != 0 for e in Ew[i])]
+        rows_alg = [i for i in range(n) if i not in rows_w]
+        if len(rows_w) != len(w) or len(rows_alg) != len(algebraic):
+            raise ModelError(
+                "the equations do not determine the motion: "
+                f"{len(rows_w)} equation(s) hold rates for {len(w)} unknown rate(s) "
+                f"({', '.join(_rate_label(coords[j], j in inertial) for j in w_coord) or 'none'})"
+                f" and {len(rows_alg)} hold none for {len(algebraic)} coordinate(s) without "
+                f"inertia or damping ({', '.join(display_name(coords[j]) for j in algebraic) or 'none'})"
+                "; check that every coordinate without mass is tied to the rest by a spring "
+                "or a damper"
+            )
+        solved = _solve_algebraic(table, coords, G, rows_alg, algebraic)
+        if solved:
+            G = [g.subs(solved) for g in G]
+            Ew = [[e.subs(solved) for e in row] for row in Ew]
+        # State order: positions (coordinate order), then velocities of inertial coordinates.
+        pos = [j for j in range(n) if j not in algebraic]
+        state_atoms = [coords[j] for j in pos] + [coords[j].diff(t) for j in inertial]
+        xs = [x[j] for j in pos] + [v[j] for j in inertial]
+        rates = [v[j] for j in pos] + [a[j] for j in inertial]
+        col_of = {str(r): k for k, r in enumerate(rates)}
+        nx = len(xs)
+        zero, one = table.sympify(0), table.sympify(1)
+        E, phi = [], []
+        for j in inertial:  # q_j' = v_j
+            row = [zero] * nx
+            row[pos.index(j)] = one
+            E.append(row)
+            phi.append(v[j])
+        wzero = {wk: 0 for wk in w}
+        for i in rows_w:
+            row = [zero] * nx
+            for k, wk in enumerate(w):
+                row[col_of[str(wk)]] = Ew[i][k]
+            E.append(row)
+            phi.append(-G[i].subs(wzero))
+        if nx == 0:
+            raise ModelError("the model has no states: every coordinate is fixed by the others")
+        _check_nonsingular(table, E, state_atoms)
+        ss = cls.__new__(cls)
+        ss._setup(table, state_atoms, xs, rates, E, phi, table.inputs, outputs, solved,
+                  coordinates=coords)
+        if states is not None:
+            ss = ss._select_states(states)
+        return ss
+
+    def _setup(self, table, state_atoms, xs, rates, E, phi, inputs, outputs, algebraic,
+               coordinates=None):
+        self.table = table
+        self.states = list(state_atoms)
+        self._x = list(xs)
+        self._rates = list(rates)
+        self._E = E
+        self._phi = phi
+        self.inputs = list(inputs)
+        self._u = [table.backend_of(u) for u in self.inputs]
+        self._algebraic = algebraic
+        self._coordinates = list(coordinates) if coordinates is not None else [
+            s for s in state_atoms if is_coordinate(s)
+        ]
+        self._output_spec = outputs
+        self._g = self._outputs_backend(outputs)
+
+    # -- outputs --------------------------------------------------------------------------
+    def _outputs_backend(self, outputs) -> dict:
+        if outputs is None:
+            return {name: x for name, x in zip(self.state_names, self._x, strict=True)}
+        if isinstance(outputs, Mapping):
+            items = list(outputs.items())
+        else:
+            items = []
+            for o in outputs:
+                if isinstance(o, str):
+                    items.append((o, self.states[self._state_index(o, "output")]))
+                else:
+                    items.append((_output_name(o), o))
+        g = {}
+        for name, expr in items:
+            e = self.table.to_backend(expr, f"output {name}")
+            if self._algebraic:
+                e = e.subs(self._algebraic)
+            rate_subs = {}
+            for k, r in enumerate(self._rates):
+                if r is not None and r not in self._x and e.has(r):
+                    rate_subs[r] = self.table.from_plain_sympy(
+                        sp.sympify(self.f[k]).xreplace(self.table._plain_of)
+                    )
+            if rate_subs:
+                e = e.subs(rate_subs)
+            g[str(name)] = e
+        return g
+
+    # -- views ----------------------------------------------------------------------------
+    @property
+    def state_names(self) -> list[str]:
+        return [_state_name(s) for s in self.states]
+
+    @property
+    def parameters(self) -> list[sp.Symbol]:
+        syms = set()
+        for e in [*self._phi, *(x for row in self._E for x in row), *self._g.values()]:
+            syms |= {str(s) for s in e.free_symbols}
+        skip = {str(x) for x in self._x} | {str(u) for u in self._u} | {str(self.table.time)}
+        out = []
+        for name in syms - skip:
+            user = self.table._user_of.get(sp.Symbol(name))
+            if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
+                out.append(user)
+        return sorted(out, key=lambda s: s.name)
+
+    @cached_property
+    def f(self) -> sp.Matrix:
+        """x' = f(x, u, t), solving E x' = phi symbolically (only when asked for)."""
+        E = self.table.matrix_to_sympy(self._E)
+        phi = sp.Matrix([self.table.to_sympy(p) for p in self._phi])
+        if E == sp.eye(E.rows):
+            return phi
+        sol = E.LUsolve(phi)
+        return sol.applyfunc(sp.cancel) if E.rows <= 8 else sol
+
+    @cached_property
+    def outputs(self) -> dict:
+        return {k: self.table.to_sympy(e) for k, e in self._g.items()}
+
+    @property
+    def g(self) -> sp.Matrix:
+        return sp.Matrix(list(self.outputs.values()))
+
+    @property
+    def output_names(self) -> list[str]:
+        return list(self._g)
+
+    @cached_property
+    def implicit(self) -> tuple[sp.Matrix, sp.Matrix]:
+        """(E, phi) with E(x, t) x' = phi(x, u, t)."""
+        return (
+            self.table.matrix_to_sympy(self._E),
+            sp.Matrix([self.table.to_sympy(p) for p in self._phi]),
+        )
+
+    # -- keys -----------------------------------------------------------------------------
+    def _state_index(self, key, what: str = "state") -> int:
+        if isinstance(key, str):
+            names = self.state_names
+            if key in names:
+                return names.index(key)
+        else:
+            key = sp.sympify(key)
+            for k, s in enumerate(self.states):
+                if s == key:
+                    return k
+        raise ModelError(
+            f"{what} key {_state_name(key) if not isinstance(key, str) else key!r} is not a "
+            f"state of this model; its states are {', '.join(self.state_names)}"
+        )
+
+    def _input_index(self, key) -> int:
+        for k, u in enumerate(self.inputs):
+            if key == u or (isinstance(key, str) and key == u.name):
+                return k
+        names = ", ".join(u.name for u in self.inputs) or "none"
+        raise ModelError(f"{key!r} is not an input of this model; its inputs are {names}")
+
+    def resolve_params(self, params: Mapping | None, required: bool = False) -> dict:
+        """Backend symbol -> value for the given parameter values (symbols or names as keys).
+
+        Unknown names are an error; with ``required`` every parameter must have a value.
+        """
+        params = dict(params or {})
+        known = {p.name: p for p in self.parameters}
+        out = {}
+        for key, value in params.items():
+            name = key if isinstance(key, str) else getattr(key, "name", str(key))
+            if name not in known:
+                raise ParameterError(
+                    f"params gives a value for {name!r}, which is not a parameter of this "
+                    f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
+                )
+            out[self.table.backend_of(known[name])] = self.table.sympify(value)
+        if required:
+            missing = sorted(set(known) - {
+                (k if isinstance(k, str) else getattr(k, "name", str(k))) for k in params
+            })
+            if missing:
+                raise ParameterError(
+                    f"numeric values are needed for parameter(s) {', '.join(missing)}: "
+                    "pass params={...} with a value for each"
+                )
+        return out
+
+    def point(self, x0: Mapping | None = None, u0: Mapping | None = None) -> tuple[list, list]:
+        """Full state and input values from partial dicts (missing entries are 0)."""
+        xv = [0] * len(self.states)
+        for key, value in (x0 or {}).items():
+            xv[self._state_index(key)] = value
+        uv = [0] * len(self.inputs)
+        for key, value in (u0 or {}).items():
+            uv[self._input_index(key)] = value
+        return xv, uv
+
+    # -- operations -----------------------------------------------------------------------
+    def _select_states(self, states) -> StateSpace:
+        """A model on a reordered subset of the states; dropped states must not be needed."""
+        keep = [self._state_index(s, "states=") for s in states]
+        if len(set(keep)) != len(keep):
+            raise ModelError("states= lists a state twice")
+        dropped = [k for k in range(len(self.states)) if k not in keep]
+        # Rows of E x' = phi that define kept rates must not involve dropped states.
+        rows = [i for i in range(len(self._E)) if any(self._E[i][k] != 0 for k in keep)]
+        for k in dropped:
+            xk = self._x[k]
+            used = [i for i in rows if self._phi[i].has(xk) or any(e.has(xk) for e in self._E[i])]
+            used_out = [n for n, e in self._g.items() if e.has(xk)]
+            if used or (self._output_spec is not None and used_out):
+                raise ModelError(
+                    f"state {self.state_names[k]} cannot be dropped: the equations of the "
+                    "states kept depend on it; only states that nothing else depends on "
+                    "(such as the angle of a shaft whose speed is the state) can be left out"
+                )
+            if any(self._E[i][k] != 0 for i in rows):
+                raise ModelError(f"state {self.state_names[k]} cannot be dropped")
+        if len(rows) != len(keep):
+            raise ModelError("the selected states do not form a closed set of equations")
+        E = [[self._E[i][k] for k in keep] for i in rows]
+        phi = [self._phi[i] for i in rows]
+        new = StateSpace.__new__(StateSpace)
+        outputs = self._output_spec
+        if outputs is None:
+            outputs = None
+        new._setup(self.table, [self.states[k] for k in keep], [self._x[k] for k in keep],
+                   [self._rates[k] for k in keep], E, phi, self.inputs, outputs,
+                   self._algebraic, coordinates=self._coordinates)
+        return new
+
+    def subs(self, params: Mapping) -> StateSpace:
+        """The same model with parameter values substituted (a new object)."""
+        vals = self.resolve_params(params)
+        new = StateSpace.__new__(StateSpace)
+        new.__dict__.update(self.__dict__)
+        for key in ("f", "outputs", "implicit"):
+            new.__dict__.pop(key, None)
+        new._E = [[e.subs(vals) for e in row] for row in self._E]
+        new._phi = [p.subs(vals) for p in self._phi]
+        new._g = {k: e.subs(vals) for k, e in self._g.items()}
+        return new
+
+    def _numeric_rates(self, values: Mapping) -> np.ndarray | None:
+        """x' at a numeric point (backend symbol -> float), by a numeric solve with E."""
+        n = len(self._x)
+        E = evaluate([e for row in self._E for e in row], values)
+        phi = evaluate(self._phi, values)
+        if E is None or phi is None:
+            return None
+        try:
+            return np.linalg.solve(E.reshape(n, n), phi)
+        except np.linalg.LinAlgError:
+            return None
+
+    def equilibria(self, inputs: Mapping | None = None, params: Mapping | None = None):
+        """All equilibria f(x, u) = 0, symbolically; see :func:`dynsim.analysis.equilibria`."""
+        from .analysis.equilibrium import equilibria
+
+        return equilibria(self, inputs=inputs, params=params)
+
+    def trim(self, fixed: Mapping | None = None, guess: Mapping | None = None,
+             params: Mapping | None = None, tol: float = 1e-9):
+        """One equilibrium, numerically; see :func:`dynsim.analysis.trim`."""
+        from .analysis.equilibrium import trim
+
+        return trim(self, fixed=fixed, guess=guess, params=params, tol=tol)
+
+    def linearize(self, x0: Mapping | None = None, u0: Mapping | None = None,
+                  params: Mapping | None = None, affine: bool = False):
+        """The linear model about (x0, u0); see :func:`dynsim.analysis.linearize`."""
+        from .analysis.linearize import linearize
+
+        return linearize(self, x0=x0, u0=u0, params=params, affine=affine)
+
+    # -- presentation ---------------------------------------------------------------------
+    def __str__(self) -> str:
+        lines = [
+            "states x = (" + ", ".join(self.state_names) + ")",
+            "inputs u = (" + ", ".join(u.name for u in self.inputs) + ")",
+        ]
+        if len(self.states) <= 8:
+            for name, fk in zip(self.state_names, self.f, strict=True):
+                lines.append(f"  d/dt {name} = {text(fk)}")
+        else:
+            E, phi = self.implicit
+            lines.append("E(x) x' = phi(x, u):")
+            lines.append(text(E))
+            lines.append(text(phi))
+        if self._output_spec is not None:
+            for name, e in self.outputs.items():
+                lines.append(f"  y[{name}] = {text(e)}")
+        return "\n".join(lines)
+
+    def _repr_latex_(self) -> str:
+        xs = sp.Matrix([sp.Symbol(n) for n in self.state_names])
+        return r"$\frac{d}{dt}" + sp.latex(xs) + " = " + latex(self.f) + "$"
+
+
+def _state_name(s) -> str:
+    if isinstance(s, sp.Derivative):
+        return display_name(s.expr) + "_dot"
+    return display_name(s)
+
+
+def _rate_label(q, inertial: bool) -> str:
+    return display_name(q) + ("''" if inertial else "'")
+
+
+def _output_name(expr) -> str:
+    expr = sp.sympify(expr)
+    if is_coordinate(expr) or isinstance(expr, sp.Derivative):
+        return _state_name(expr)
+    return text(expr)
+
+
+def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
+    """Solve the equations without rates for the coordinates without inertia or damping."""
+    if not algebraic:
+        return {}
+    eqs = [table.to_plain_sympy(G[i]) for i in rows]
+    unknowns = [table.to_plain_sympy(table.x[j]) for j in algebraic]
+    names = ", ".join(display_name(coords[j]) for j in algebraic)
+    try:
+        sols = sp.solve(eqs, unknowns, dict=True)
+    except NotImplementedError:
+        sols = []
+    if len(sols) != 1 or any(u not in sols[0] for u in unknowns):
+        raise ModelError(
+            f"coordinate(s) {names} have neither inertia nor damping, so their equations "
+            f"must fix them algebraically, but they have {len(sols)} solution(s) there; "
+            "give them a small mass or damping, or eliminate them by hand"
+        )
+    return {table.x[j]: table.from_plain_sympy(sols[0][u])
+            for j, u in zip(algebraic, unknowns, strict=True)}
+
+
+def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
+    n = len(E)
+    for seed in range(2):
+        num = evaluate([e for row in E for e in row], random_point(table, seed))
+        if num is None:
+            return
+        s = np.linalg.svd(num.reshape(n, n), compute_uv=False)
+        if s[-1] > 1e-10 * max(s[0], 1e-300):
+            return
+    raise ModelError(
+        "the equations do not determine the rates of the states "
+        f"({', '.join(_state_name(s) for s in state_atoms)}): the matrix multiplying them is "
+        "singular; check that the coordinates are independent"
+    )
