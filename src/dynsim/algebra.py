@@ -76,7 +76,8 @@ class SymbolTable:
         """User symbols met so far that are neither time, coordinates nor inputs."""
         out = []
         for atom in self._plain_of:
-            if isinstance(atom, sp.Symbol) and atom != t and not isinstance(atom, Input | Multiplier):
+            internal = isinstance(atom, Input | Multiplier)
+            if isinstance(atom, sp.Symbol) and atom != t and not internal:
                 out.append(atom)
         return sorted(out, key=lambda s: s.name)
 

@@ -45,7 +45,7 @@ def random_point(table: SymbolTable, seed: int = 0) -> dict:
     """
     rng = np.random.default_rng(seed)
     values = {}
-    for user, plain in table._plain_of.items():
+    for user in table._plain_of:
         sym = table.backend_of(user)
         if user in table.parameters:
             values[sym] = float(rng.uniform(0.5, 2.0))

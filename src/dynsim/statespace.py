@@ -110,12 +110,14 @@ class StateSpace(Printable):
         rows_w = [i for i in range(n) if any(e != 0 for e in Ew[i])]
         rows_alg = [i for i in range(n) if i not in rows_w]
         if len(rows_w) != len(w) or len(rows_alg) != len(algebraic):
+            rates_named = ", ".join(_rate_label(coords[j], j in inertial) for j in w_coord)
+            fixed_named = ", ".join(display_name(coords[j]) for j in algebraic)
             raise ModelError(
                 "the equations do not determine the motion: "
                 f"{len(rows_w)} equation(s) hold rates for {len(w)} unknown rate(s) "
-                f"({', '.join(_rate_label(coords[j], j in inertial) for j in w_coord) or 'none'})"
-                f" and {len(rows_alg)} hold none for {len(algebraic)} coordinate(s) without "
-                f"inertia or damping ({', '.join(display_name(coords[j]) for j in algebraic) or 'none'})"
+                f"({rates_named or 'none'}) and {len(rows_alg)} hold none for "
+                f"{len(algebraic)} coordinate(s) without inertia or damping "
+                f"({fixed_named or 'none'})"
                 "; check that every coordinate without mass is tied to the rest by a spring "
                 "or a damper"
             )

@@ -38,7 +38,9 @@ class Equilibria(list):
         lines = []
         for k, eq in enumerate(self):
             body = ", ".join(f"{text(s)} = {text(v)}" for s, v in eq.items())
-            fam = f"   (a family: {', '.join(map(text, self.free[k]))} free)" if self.free[k] else ""
+            fam = ""
+            if self.free[k]:
+                fam = f"   (a family: {', '.join(map(text, self.free[k]))} free)"
             lines.append(f"{k + 1}. {body}{fam}")
         if self.reason:
             lines.append(self.reason)

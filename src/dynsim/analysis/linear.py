@@ -198,7 +198,10 @@ def _normal_form(e: sp.Expr) -> sp.Expr:
     num, den = sp.fraction(e)
     den_p = sp.Poly(den, laplace_s)
     lc = den_p.LC()
-    return sp.Poly(num, laplace_s).as_expr() / lc / (den_p.as_expr() / lc).expand()
+    one = {sp.Float(1.0): sp.S.One}
+    num_e = (sp.Poly(num, laplace_s).as_expr() / lc).expand().xreplace(one)
+    den_e = (den_p.as_expr() / lc).expand().xreplace(one)
+    return num_e / den_e
 
 
 def _exact_solve(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:

@@ -26,8 +26,8 @@ import sympy as sp
 from ..algebra import SymbolTable, display_name
 from ..equations import Constraints, EquationsOfMotion, check_inertia
 from ..errors import ModelError
-from ..report.printing import Printable, derivation_latex, derivation_text
-from ..symbols import Multiplier, is_coordinate, t
+from ..report.printing import Printable, derivation_latex, derivation_text, text
+from ..symbols import Multiplier, is_coordinate
 
 
 @dataclass(frozen=True)
@@ -242,13 +242,14 @@ def _constraints(table: SymbolTable, exprs, coords) -> Constraints | None:
     Phi, gamma, phis = [], [], []
     for k, c in enumerate(exprs):
         phi = table.to_backend(c, f"constraint {k + 1}")
-        for i in range(n):
-            if phi.has(v[i]) or phi.has(table.a[i]):
-                raise ModelError(
-                    f"constraint {k + 1} ({c} = 0) depends on the velocity of "
-                    f"{display_name(coords[i])}; only holonomic constraints phi(q, t) = 0 are "
-                    "supported: integrate it to a relation between positions if it is integrable"
-                )
+        moving = [display_name(coords[i]) for i in range(n)
+                  if phi.has(v[i]) or phi.has(table.a[i])]
+        if moving:
+            raise ModelError(
+                f"constraint {k + 1} ({text(c)} = 0) depends on the velocity of "
+                f"{', '.join(moving)}; only holonomic constraints phi(q, t) = 0 are "
+                "supported: integrate it to a relation between positions if it is integrable"
+            )
         row = [phi.diff(x[j]) for j in range(n)]
         if all(e == 0 for e in row):
             raise ModelError(
@@ -267,4 +268,3 @@ def _constraints(table: SymbolTable, exprs, coords) -> Constraints | None:
 
 
 __all__ = ["Lagrangian", "Derivation", "DerivationStep"]
-_ = t  # time is the independent variable of every expression handled here

@@ -1,0 +1,45 @@
+"""Built-in example models from the course (../shared/DOMAIN.md, worked examples 1-3)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import sympy as sp
+
+from .describe import Lagrangian
+from .symbols import coordinates, inputs, parameters, t
+
+
+def pendulum() -> SimpleNamespace:
+    """Damped, torque-driven simple pendulum: m l^2 theta'' + c theta' + m g l sin(theta) = tau.
+
+    A point mass m on a massless rod of length l, angle theta from the downward vertical,
+    viscous damping c at the pivot, applied torque tau.
+    """
+    theta = coordinates("theta")
+    m, l, g, c = parameters("m l g c")
+    tau = inputs("tau")
+    w = theta.diff(t)
+    model = Lagrangian(
+        T=m * l**2 * w**2 / 2, V=-m * g * l * sp.cos(theta), D=c * w**2 / 2, forces={theta: tau}
+    )
+    values = {m: 1.0, l: 0.5, g: 9.81, c: 0.2}
+    return SimpleNamespace(model=model, theta=theta, m=m, l=l, g=g, c=c, tau=tau, values=values)
+
+
+def dc_motor() -> SimpleNamespace:
+    """Armature-controlled DC motor, charge q (current i = q') and shaft angle th (w = th').
+
+    L i' + R i + K_b w = u and J w' + f w = K_m i, from T = L q'^2/2 + J th'^2/2,
+    D = R q'^2/2 + f th'^2/2 and generalized forces u - K_b w on q, K_m i on th.
+    """
+    q, th = coordinates("q theta")
+    L, R, J, f, Km, Kb = parameters("L R J f K_m K_b")
+    u = inputs("u")
+    i, w = q.diff(t), th.diff(t)
+    model = Lagrangian(
+        T=L * i**2 / 2 + J * w**2 / 2,
+        D=R * i**2 / 2 + f * w**2 / 2,
+        forces={q: u - Kb * w, th: Km * i},
+    )
+    return SimpleNamespace(model=model, q=q, theta=th, L=L, R=R, J=J, f=f, K_m=Km, K_b=Kb, u=u)

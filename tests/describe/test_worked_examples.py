@@ -1,0 +1,153 @@
+"""The worked examples of DOMAIN.md, exactly, by Lagrange and by Newton."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+import dynsim as ds
+from dynsim.examples import dc_motor, pendulum
+from tests.helpers import same
+
+t = ds.t
+
+
+def test_mass_spring_damper_lagrange_gives_textbook_equation():
+    x = ds.coordinates("x")
+    M, B, K = ds.parameters("M B K")
+    fa = ds.inputs("f_a")
+    xd = x.diff(t)
+    eom = ds.Lagrangian(M * xd**2 / 2, K * x**2 / 2, B * xd**2 / 2, forces={x: fa}).equations()
+    (eq,) = eom.equations
+    assert same(eq.lhs - eq.rhs, M * x.diff(t, 2) + B * xd + K * x - fa)
+    assert same(eom.mass_matrix, sp.Matrix([[M]]))
+    assert same(eom.forcing, sp.Matrix([fa - B * xd - K * x]))
+
+
+def test_mass_spring_damper_newton_equals_lagrange():
+    x = ds.coordinates("x")
+    M, B, K = ds.parameters("M B K")
+    fa = ds.inputs("f_a")
+    xd = x.diff(t)
+    lag = ds.Lagrangian(M * xd**2 / 2, K * x**2 / 2, B * xd**2 / 2, forces={x: fa}).equations()
+    newton = ds.Newton([sp.Eq(M * x.diff(t, 2), fa - B * xd - K * x)], [x]).equations()
+    assert lag.same_dynamics(newton)
+    assert same(newton.mass_matrix, lag.mass_matrix)
+    assert same(newton.forcing, lag.forcing)
+    # A different spring constant is a different motion.
+    wrong = ds.Newton([M * x.diff(t, 2) + B * xd + 2 * K * x - fa], [x]).equations()
+    assert not lag.same_dynamics(wrong)
+
+
+def test_mass_spring_damper_transfer_function():
+    x = ds.coordinates("x")
+    M, B, K = ds.parameters("M B K")
+    fa = ds.inputs("f_a")
+    xd = x.diff(t)
+    ss = ds.Lagrangian(M * xd**2 / 2, K * x**2 / 2, B * xd**2 / 2, forces={x: fa}).equations()\
+        .state_space(outputs=[x])
+    G = ss.linearize().transfer_function()
+    assert same(G, 1 / (M * ds.s**2 + B * ds.s + K))
+
+
+def test_pendulum_equation_and_linearization_at_hanging():
+    ex = pendulum()
+    th, m, l, g, c, tau = ex.theta, ex.m, ex.l, ex.g, ex.c, ex.tau
+    eom = ex.model.equations()
+    (eq,) = eom.equations
+    assert same(eq.lhs - eq.rhs,
+                m * l**2 * th.diff(t, 2) + c * th.diff(t) + m * g * l * sp.sin(th) - tau)
+    lin = eom.state_space().linearize(x0={th: 0})
+    assert same(lin.A, sp.Matrix([[0, 1], [-g / l, -c / (m * l**2)]]))
+    assert same(lin.B, sp.Matrix([[0], [1 / (m * l**2)]]))
+    assert lin.stability() == "stable"
+
+
+def test_pendulum_is_unstable_inverted():
+    ex = pendulum()
+    lin = ex.model.equations().state_space().linearize(x0={"theta": sp.pi})
+    assert same(lin.A, sp.Matrix([[0, 1], [ex.g / ex.l, -ex.c / (ex.m * ex.l**2)]]))
+    assert lin.stability() == "unstable"
+    assert lin.subs(ex.values).stability() == "unstable"
+
+
+def test_pendulum_derivation_steps_match_hand_derivation():
+    ex = pendulum()
+    th, m, l, g, c, tau = ex.theta, ex.m, ex.l, ex.g, ex.c, ex.tau
+    (step,) = ex.model.derivation()
+    assert same(step.dL_dqdot, m * l**2 * th.diff(t))
+    assert same(step.ddt_dL_dqdot, m * l**2 * th.diff(t, 2))
+    assert same(step.dL_dq, -m * g * l * sp.sin(th))
+    assert same(step.dD_dqdot, c * th.diff(t))
+    assert step.Q == tau
+    text = str(ex.model.derivation())
+    assert "d/dt(dL/dtheta')" in text and "theta''" in text
+
+
+def test_pendulum_newton_equals_lagrange():
+    ex = pendulum()
+    th, m, l, g, c, tau = ex.theta, ex.m, ex.l, ex.g, ex.c, ex.tau
+    # Moment balance about the pivot: J alpha = sum of torques.
+    newton = ds.Newton([sp.Eq(m * l**2 * th.diff(t, 2),
+                              tau - c * th.diff(t) - m * g * l * sp.sin(th))], [th]).equations()
+    assert newton.same_dynamics(ex.model.equations())
+
+
+def test_dc_motor_transfer_function():
+    ex = dc_motor()
+    s = ds.s
+    ss = ex.model.equations().state_space(states=[ex.q.diff(t), ex.theta.diff(t)])
+    assert ss.state_names == ["q_dot", "theta_dot"]
+    G = ss.linearize().transfer_function(input=ex.u, output="theta_dot")
+    expected = ex.K_m / ((ex.L * s + ex.R) * (ex.J * s + ex.f) + ex.K_m * ex.K_b)
+    assert same(G, expected)
+
+
+def test_dc_motor_first_order_newton_in_current_and_speed():
+    # L i' + R i + Kb w = u ; J w' + f w = Km i with i, w as coordinates: first-order states.
+    i, w = ds.coordinates("i w")
+    L, R, J, f, Km, Kb = ds.parameters("L R J f K_m K_b")
+    u = ds.inputs("u")
+    sysN = ds.Newton([sp.Eq(L * i.diff(t) + R * i + Kb * w, u),
+                      sp.Eq(J * w.diff(t) + f * w, Km * i)], [i, w])
+    ss = sysN.equations().state_space()
+    assert ss.state_names == ["i", "w"]
+    assert same(ss.f, sp.Matrix([(u - R * i - Kb * w) / L, (Km * i - f * w) / J]))
+    G = ss.linearize().transfer_function(input=u, output="w")
+    s = ds.s
+    assert same(G, Km / ((L * s + R) * (J * s + f) + Km * Kb))
+
+
+def test_dc_motor_state_space_by_hand_matches():
+    i, w = sp.symbols("i w", real=True)
+    L, R, J, f, Km, Kb = ds.parameters("L R J f K_m K_b")
+    u = ds.inputs("u")
+    ss = ds.StateSpace([(u - R * i - Kb * w) / L, (Km * i - f * w) / J], [i, w], inputs=[u])
+    G = ss.linearize().transfer_function(input=u, output="w")
+    s = ds.s
+    assert same(G, Km / ((L * s + R) * (J * s + f) + Km * Kb))
+    lm = ss.linearize(params={L: 1e-3, R: 1, J: 0.01, f: 0.1, Km: 0.05, Kb: 0.05})
+    assert lm.stability() == "stable"
+
+
+def test_vertical_spring_static_deflection_and_deviation_coordinate():
+    x, z = ds.coordinates("x z")
+    M, K, g = ds.parameters("M K g")
+    # x measured downward from the unstretched spring.
+    ss = ds.Lagrangian(M * x.diff(t) ** 2 / 2, K * x**2 / 2 - M * g * x).equations().state_space()
+    (eq,) = ss.equilibria()
+    assert same(eq[x], M * g / K)
+    # In the deviation coordinate z = x - Mg/K the gravity term disappears.
+    x0 = M * g / K
+    eom = ds.Lagrangian(M * z.diff(t) ** 2 / 2, K * (z + x0) ** 2 / 2 - M * g * (z + x0))\
+        .equations()
+    assert same(eom.forcing, sp.Matrix([-K * z]))
+
+
+def test_coulomb_friction_enters_as_sign_of_velocity():
+    x = ds.coordinates("x")
+    M, K, Fc = ds.parameters("M K F_c")
+    eom = ds.Newton([M * x.diff(t, 2) + K * x + Fc * sp.sign(x.diff(t))], [x]).equations()
+    assert same(eom.forcing, sp.Matrix([-K * x - Fc * sp.sign(x.diff(t))]))
+    lag = ds.Lagrangian(M * x.diff(t) ** 2 / 2, K * x**2 / 2,
+                        forces={x: -Fc * sp.sign(x.diff(t))}).equations()
+    assert lag.same_dynamics(eom)

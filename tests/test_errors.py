@@ -1,0 +1,103 @@
+"""Bad input gets an error in the user's own terms: it names the coordinate or parameter."""
+
+from __future__ import annotations
+
+import pytest
+import sympy as sp
+
+import dynsim as ds
+from dynsim.examples import pendulum
+
+t = ds.t
+
+
+def test_force_keyed_by_a_non_coordinate():
+    x = ds.coordinates("x")
+    m = ds.parameters("m")
+    F = ds.inputs("F")
+    with pytest.raises(ds.ModelError, match=r"forces has a key F.*not one of the coordinates"):
+        ds.Lagrangian(m * x.diff(t) ** 2 / 2, forces={F: 1})
+
+
+def test_kinetic_energy_singular_combination_named():
+    x, y = ds.coordinates("x y")
+    m, k = ds.parameters("m k")
+    T = m * (x.diff(t) + y.diff(t)) ** 2 / 2
+    with pytest.raises(ds.ModelError, match=r"not positive definite.*x'.*y'"):
+        ds.Lagrangian(T, k * (x**2 + y**2) / 2).equations()
+
+
+def test_negative_kinetic_energy_rejected():
+    x = ds.coordinates("x")
+    m, k = ds.parameters("m k")
+    with pytest.raises(ds.ModelError, match="indefinite"):
+        ds.Lagrangian(-m * x.diff(t) ** 2 / 2, k * x**2 / 2).equations()
+
+
+def test_constraint_with_velocity_rejected():
+    x, th = ds.coordinates("x theta")
+    m, r = ds.parameters("m r")
+    T = m * x.diff(t) ** 2 / 2 + m * th.diff(t) ** 2 / 2
+    with pytest.raises(ds.ModelError, match="constraint 1.*velocity of theta, x.*holonomic"):
+        ds.Lagrangian(T, constraints=[x.diff(t) - r * th.diff(t)]).equations()
+
+
+def test_unknown_parameter_name():
+    ss = pendulum().model.equations().state_space()
+    with pytest.raises(ds.ParameterError, match=r"'k', which is not a parameter.*c, g, l, m"):
+        ss.linearize(params={"k": 1})
+
+
+def test_missing_parameters_for_numeric_result():
+    ex = pendulum()
+    ss = ex.model.equations().state_space()
+    with pytest.raises(ds.ParameterError, match="parameter.*c, g"):
+        ss.trim(params={ex.m: 1, ex.l: 1})
+    with pytest.raises(ds.ParameterError, match="modes.*c, g, l, m"):
+        ss.linearize().modes()
+
+
+def test_linearize_away_from_equilibrium_shows_f():
+    ex = pendulum()
+    ss = ex.model.equations().state_space()
+    with pytest.raises(ds.EquilibriumError, match=r"not an equilibrium.*theta_dot = -g\*sin"):
+        ss.linearize(x0={ex.theta: 1})
+
+
+def test_unknown_state_key():
+    ss = pendulum().model.equations().state_space()
+    with pytest.raises(ds.ModelError, match="'phi' is not a state.*theta, theta_dot"):
+        ss.linearize(x0={"phi": 1})
+
+
+def test_function_of_time_not_declared():
+    x = ds.coordinates("x")
+    y = sp.Function("y")(t)
+    m = ds.parameters("m")
+    with pytest.raises(ds.ModelError, match=r"y\(t\), a function of time that is not among"):
+        ds.Lagrangian(m * x.diff(t) ** 2 / 2 + m * y * x, coordinates=[x]).equations()
+
+
+def test_newton_equation_count_and_python_equality():
+    x, y = ds.coordinates("x y")
+    m = ds.parameters("m")
+    with pytest.raises(ds.ModelError, match="1 equation.*2 coordinate"):
+        ds.Newton([m * x.diff(t, 2)], [x, y])
+    with pytest.raises(ds.ModelError, match="sympy.Eq"):
+        ds.Newton([m * x.diff(t, 2) == 0], [x])
+
+
+def test_newton_nonlinear_in_acceleration():
+    x = ds.coordinates("x")
+    m = ds.parameters("m")
+    with pytest.raises(ds.ModelError, match="not linear in the acceleration of x"):
+        ds.Newton([m * x.diff(t, 2) ** 2 + x], [x]).equations()
+
+
+def test_massless_coordinate_with_only_friction_is_explained():
+    x1, x2 = ds.coordinates("x1 x2")
+    m, k, F = ds.parameters("m k F_c")
+    newton = ds.Newton([sp.Eq(F * sp.sign(x1.diff(t)) * x1.diff(t), k * (x2 - x1)),
+                        sp.Eq(m * x2.diff(t, 2), -k * (x2 - x1))], [x1, x2])
+    with pytest.raises(ds.ModelError, match="equation of x1 is not linear in the velocity of x1"):
+        newton.equations().state_space()

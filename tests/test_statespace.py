@@ -1,0 +1,85 @@
+"""StateSpace built by hand: equilibria (none, several, families), trim, state selection."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import dynsim as ds
+from dynsim.examples import pendulum
+from tests.helpers import same
+
+t = ds.t
+
+
+def test_quadratic_equilibria_depend_on_the_input():
+    x = sp.Symbol("x", real=True)
+    u = ds.inputs("u")
+    ss = ds.StateSpace([x**2 + u], [x], inputs=[u])
+    eqs = ss.equilibria()
+    assert sorted((e[x] for e in eqs), key=str) == sorted([-sp.sqrt(-u), sp.sqrt(-u)], key=str)
+    none = ss.equilibria(inputs={u: 1})
+    assert none == [] and "no real solution" in none.reason and "x**2 + 1" in none.reason
+    two = ss.equilibria(inputs={u: -4})
+    assert sorted(e[x] for e in two) == [-2, 2]
+
+
+def test_free_mass_at_rest_is_a_family_of_equilibria():
+    x = ds.coordinates("x")
+    m = ds.parameters("m")
+    F = ds.inputs("F")
+    ss = ds.Lagrangian(m * x.diff(t) ** 2 / 2, forces={x: F}).equations().state_space()
+    (eq,) = ss.equilibria(inputs={F: 0})
+    assert eq[x.diff(t)] == 0 and eq[x] == x
+    assert ss.equilibria(inputs={F: 0}).free == [[x]]
+    assert ss.equilibria(inputs={F: 1}) == []
+
+
+def test_trim_pendulum_held_by_torque():
+    ex = pendulum()
+    ss = ex.model.equations().state_space()
+    vals = {ex.m: 2.0, ex.l: 0.5, ex.g: 9.81, ex.c: 0.1}
+    op = ss.trim(fixed={ex.tau: 1.5}, guess={ex.theta: 0.1}, params=vals)
+    assert op.x0[ex.theta] == pytest.approx(np.arcsin(1.5 / (2.0 * 9.81 * 0.5)), abs=1e-12)
+    # ... or find the torque that holds a given angle.
+    op2 = ss.trim(fixed={"theta": 0.3}, params=vals)
+    assert op2.u0[ex.tau] == pytest.approx(2.0 * 9.81 * 0.5 * np.sin(0.3), rel=1e-12)
+    lin = ss.linearize(op2, params=vals)
+    assert lin.stability() == "stable"
+
+
+def test_trim_says_plainly_when_there_is_no_equilibrium():
+    x = sp.Symbol("x", real=True)
+    u = ds.inputs("u")
+    ss = ds.StateSpace([x**2 + u], [x], inputs=[u])
+    with pytest.raises(ds.EquilibriumError, match="no equilibrium.*u fixed"):
+        ss.trim(fixed={u: 1.0}, guess={x: 0.5})
+
+
+def test_outputs_and_states_by_name():
+    ex = pendulum()
+    ss = ex.model.equations().state_space(
+        outputs={"height": -ex.l * sp.cos(ex.theta), "alpha": ex.theta.diff(t, 2)})
+    assert same(ss.outputs["height"], -ex.l * sp.cos(ex.theta))
+    assert same(ss.outputs["alpha"], ss.f[1])
+    lin = ss.linearize()
+    assert same(lin.C, sp.Matrix([[0, 0], [-ex.g / ex.l, -ex.c / (ex.m * ex.l**2)]]))
+    assert same(lin.D, sp.Matrix([[0], [1 / (ex.m * ex.l**2)]]))
+
+
+def test_state_that_others_depend_on_cannot_be_dropped():
+    ex = pendulum()
+    with pytest.raises(ds.ModelError, match="theta cannot be dropped"):
+        ex.model.equations().state_space(states=["theta_dot"])
+
+
+def test_printing_is_readable():
+    ex = pendulum()
+    eom = ex.model.equations()
+    assert "theta''" in str(eom)
+    assert r"\ddot{\theta}" in eom._repr_latex_()
+    ss = eom.state_space()
+    assert "d/dt theta_dot" in str(ss)
+    assert ss._repr_latex_().startswith("$")
+    assert "A =" in str(ss.linearize())
