@@ -12,6 +12,7 @@ to SymPy for its algebra: slower, never wrong.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Sequence
 
 import symengine as se
@@ -20,6 +21,25 @@ from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
 from .symbols import Input, Multiplier, t
+
+
+_SERIAL = itertools.count()
+
+
+class _Atom(se.Symbol):
+    """A SymEngine symbol that converts back to the user's own SymPy atom.
+
+    SymEngine keeps the Python object of a Symbol subclass inside its expressions, so the
+    conversion of a whole result to SymPy yields q(t), q'(t) and positive parameters
+    directly, with no substitution pass over the (large) SymPy tree.
+    """
+
+    def __init__(self, name: str, user):
+        super().__init__(name, store_pickle=False)
+        self.user = user
+
+    def _sympy_(self):
+        return self.user
 
 
 class SymbolTable:
@@ -33,10 +53,13 @@ class SymbolTable:
         self.coordinates = list(coordinates)
         self._plain_of: dict[sp.Basic, sp.Symbol] = {}
         self._user_of: dict[sp.Symbol, sp.Basic] = {}
+        self._backend_syms: dict[str, object] = {}
+        self._se_plain: dict = {}
+        self._user_by_backend_name: dict[str, sp.Basic] = {}
         self._counter = 0
-        exprs = [sp.sympify(e) for e in exprs]
         self.backend = backend
         if backend == "auto":
+            exprs = [sp.sympify(e) for e in exprs]
             self.backend = "symengine" if _symengine_can_hold(exprs) else "sympy"
         self.time = self._register(t, "_t")
         self.x, self.v, self.a = [], [], []
@@ -46,19 +69,25 @@ class SymbolTable:
             self.a.append(self._register(q.diff(t, 2), f"_a{i}"))
 
     # -- registration ---------------------------------------------------------------------
-    def _make(self, name: str):
-        return se.Symbol(name) if self.backend == "symengine" else sp.Symbol(name)
-
     def _register(self, atom: sp.Basic, name: str | None = None):
         if atom in self._plain_of:
-            return self._make(self._plain_of[atom].name)
+            return self._backend_syms[self._plain_of[atom].name]
         if name is None:
             name = f"_p{self._counter}"
             self._counter += 1
         plain = sp.Symbol(name)
         self._plain_of[atom] = plain
         self._user_of[plain] = atom
-        return self._make(name)
+        if self.backend == "symengine":
+            # Globally unique names: SymPy's cache compares SymEngine symbols by name, so a
+            # name reused by another table could return that table's atoms.
+            sym = _Atom(f"{name}_{next(_SERIAL)}", atom)
+            self._se_plain[se.Symbol(name)] = sym
+        else:
+            sym = plain
+        self._backend_syms[name] = sym
+        self._user_by_backend_name[str(sym)] = atom
+        return sym
 
     def register_symbol(self, sym: sp.Symbol, name: str | None = None):
         """Give a user symbol (a multiplier, a new state) a backend twin; return the twin."""
@@ -66,7 +95,16 @@ class SymbolTable:
 
     def backend_of(self, atom: sp.Basic):
         """The backend symbol standing for a user atom already registered."""
-        return self._make(self._plain_of[atom].name)
+        return self._backend_syms[self._plain_of[atom].name]
+
+    def user_of(self, backend_symbol) -> sp.Basic | None:
+        """The user atom behind a backend symbol (None for a symbol not in the table)."""
+        return self._user_by_backend_name.get(str(backend_symbol))
+
+    @property
+    def atoms(self) -> list:
+        """Every user atom registered (time, coordinates and their rates, symbols)."""
+        return list(self._plain_of)
 
     def symbols_of_kind(self, kind: type) -> list[sp.Symbol]:
         return [u for u in self._plain_of if isinstance(u, kind)]
@@ -89,10 +127,13 @@ class SymbolTable:
     def to_backend(self, expr, what: str = "an expression"):
         """Convert a user expression to the backend, naming ``what`` in any error."""
         expr = sp.sympify(expr)
-        if expr.has(sp.Derivative):
+        derivs = expr.atoms(sp.Derivative)
+        if any(not isinstance(d.expr, AppliedUndef) for d in derivs):
+            # An unevaluated derivative of a compound expression: evaluate it first.
             expr = expr.doit()
+            derivs = expr.atoms(sp.Derivative)
         repl: dict[sp.Basic, sp.Symbol] = {}
-        for d in expr.atoms(sp.Derivative):
+        for d in derivs:
             base = d.expr
             order = sum(c for v, c in d.variable_count)
             if base not in self.coordinates or any(v != t for v, _ in d.variable_count):
@@ -121,29 +162,32 @@ class SymbolTable:
             repl.setdefault(s, self._plain_of[s])
         plain = expr.xreplace(repl)
         if self.backend == "symengine":
-            return se.sympify(plain)
+            return se.sympify(plain).xreplace(self._se_plain)
         return plain
 
     def to_sympy(self, expr) -> sp.Expr:
         """Convert a backend expression back to the user's SymPy objects."""
         if self.backend == "symengine":
-            expr = sp.sympify(expr)
+            return sp.sympify(expr)
         return expr.xreplace(self._user_of)
-
-    def to_plain_sympy(self, expr) -> sp.Expr:
-        """A backend expression as SymPy over the plain private symbols (for sympy.solve)."""
-        return sp.sympify(expr) if self.backend == "symengine" else expr
-
-    def from_plain_sympy(self, expr):
-        """The inverse of :meth:`to_plain_sympy`."""
-        return se.sympify(expr) if self.backend == "symengine" else expr
 
     def matrix_to_sympy(self, rows) -> sp.Matrix:
         return sp.Matrix([[self.to_sympy(e) for e in row] for row in rows])
 
-    def state_atom(self, backend_symbol) -> sp.Basic:
-        """The user atom behind a backend symbol."""
-        return self._user_of[sp.Symbol(str(backend_symbol))]
+    def solve(self, exprs, unknowns) -> list[dict]:
+        """sympy.solve of backend expressions = 0 for backend symbols; solutions in backend.
+
+        The solve runs over plain real symbols, so that q(t) and q'(t) are not confused.
+        """
+        plain_of = {u: sp.Symbol(p.name, real=True) for u, p in self._plain_of.items()}
+        eqs = [self.to_sympy(e).xreplace(plain_of) for e in exprs]
+        syms = [plain_of[self.user_of(u)] for u in unknowns]
+        sols = sp.solve(eqs, syms, dict=True)
+        back = {v: k for k, v in plain_of.items()}
+        return [
+            {u: self.to_backend(sol[s].xreplace(back)) for u, s in zip(unknowns, syms) if s in sol}
+            for sol in sols
+        ]
 
     def sympify(self, value):
         """A plain number or a backend expression from a user value."""

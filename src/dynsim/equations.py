@@ -45,7 +45,7 @@ def random_point(table: SymbolTable, seed: int = 0) -> dict:
     """
     rng = np.random.default_rng(seed)
     values = {}
-    for user in table._plain_of:
+    for user in table.atoms:
         sym = table.backend_of(user)
         if user in table.parameters:
             values[sym] = float(rng.uniform(0.5, 2.0))
@@ -323,7 +323,7 @@ class EquationsOfMotion(Printable):
         sub = SymbolTable(new_coords, [], backend=table.backend)
         # Express every backend symbol of the old table in the new table.
         mapping = {}
-        for user in table._plain_of:
+        for user in table.atoms:
             if user in self.coordinates or isinstance(user, sp.Derivative) or user == t:
                 continue
             mapping[table.backend_of(user)] = sub.register_symbol(user)
@@ -389,7 +389,7 @@ def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
     for table in tables:
         params = set(table.parameters)
         values = {}
-        for user in table._plain_of:
+        for user in table.atoms:
             key = str(user)
             if key not in user_values:
                 if user in params:

@@ -194,9 +194,7 @@ class StateSpace(Printable):
             rate_subs = {}
             for k, r in enumerate(self._rates):
                 if r is not None and r not in self._x and e.has(r):
-                    rate_subs[r] = self.table.from_plain_sympy(
-                        sp.sympify(self.f[k]).xreplace(self.table._plain_of)
-                    )
+                    rate_subs[r] = self.table.to_backend(self.f[k])
             if rate_subs:
                 e = e.subs(rate_subs)
             g[str(name)] = e
@@ -215,7 +213,7 @@ class StateSpace(Printable):
         skip = {str(x) for x in self._x} | {str(u) for u in self._u} | {str(self.table.time)}
         out = []
         for name in syms - skip:
-            user = self.table._user_of.get(sp.Symbol(name))
+            user = self.table.user_of(name)
             if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
                 out.append(user)
         return sorted(out, key=lambda s: s.name)
@@ -433,21 +431,19 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
     """Solve the equations without rates for the coordinates without inertia or damping."""
     if not algebraic:
         return {}
-    eqs = [table.to_plain_sympy(G[i]) for i in rows]
-    unknowns = [table.to_plain_sympy(table.x[j]) for j in algebraic]
     names = ", ".join(display_name(coords[j]) for j in algebraic)
+    unknowns = [table.x[j] for j in algebraic]
     try:
-        sols = sp.solve(eqs, unknowns, dict=True)
+        sols = table.solve([G[i] for i in rows], unknowns)
     except NotImplementedError:
         sols = []
-    if len(sols) != 1 or any(u not in sols[0] for u in unknowns):
+    if len(sols) != 1 or len(sols[0]) != len(unknowns):
         raise ModelError(
             f"coordinate(s) {names} have neither inertia nor damping, so their equations "
             f"must fix them algebraically, but they have {len(sols)} solution(s) there; "
             "give them a small mass or damping, or eliminate them by hand"
         )
-    return {table.x[j]: table.from_plain_sympy(sols[0][u])
-            for j, u in zip(algebraic, unknowns, strict=True)}
+    return sols[0]
 
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
