@@ -5,6 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 import dynsim as ds
+from dynsim import examples
 
 
 def same(a, b) -> bool:
@@ -16,20 +17,37 @@ def same(a, b) -> bool:
 
 
 def n_link_pendulum(n: int):
-    """Planar n-link pendulum of point masses m_i on massless rods l_i, angles from the
-    downward vertical: T = sum m_i |v_i|^2 / 2, V = -sum m_i g y_i (y down positive)."""
-    t = ds.t
-    qs = ds.coordinates([f"q{i}" for i in range(n)])
-    ms = ds.parameters([f"m{i}" for i in range(n)])
-    ls = ds.parameters([f"l{i}" for i in range(n)])
-    g = ds.parameters("g")
-    x = y = vx = vy = sp.S.Zero
-    T = V = sp.S.Zero
+    """(coordinates, masses, lengths, g, T, V) of dynsim.examples.n_link_pendulum(n)."""
+    ex = examples.n_link_pendulum(n)
+    return ex.q, ex.m, ex.l, ex.g, ex.T, ex.V
+
+
+def kane_n_link_pendulum(n: int):
+    """The same pendulum built independently with sympy.physics.mechanics (Kane's method).
+
+    Returns (q, u, m, l, g, mass_matrix, forcing, kane) with M u' = F in Kane's symbols.
+    """
+    import sympy.physics.mechanics as me
+
+    q = me.dynamicsymbols(f"q0:{n}")
+    u = me.dynamicsymbols(f"u0:{n}")
+    m = sp.symbols(f"m0:{n}")
+    l = sp.symbols(f"l0:{n}")
+    g = sp.Symbol("g")
+    N = me.ReferenceFrame("N")
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    P = O
+    bodies, loads = [], []
     for i in range(n):
-        x += ls[i] * sp.sin(qs[i])
-        y += ls[i] * sp.cos(qs[i])
-        vx += ls[i] * sp.cos(qs[i]) * qs[i].diff(t)
-        vy += -ls[i] * sp.sin(qs[i]) * qs[i].diff(t)
-        T += ms[i] * (vx**2 + vy**2) / 2
-        V += -ms[i] * g * y
-    return qs, ms, ls, g, T, V
+        Ai = N.orientnew(f"A{i}", "Axis", [q[i], N.z])
+        Ai.set_ang_vel(N, u[i] * N.z)
+        Pi = P.locatenew(f"P{i}", l[i] * Ai.x)  # N.x points down
+        Pi.v2pt_theory(P, N, Ai)
+        bodies.append(me.Particle(f"Pa{i}", Pi, m[i]))
+        loads.append((Pi, m[i] * g * N.x))
+        P = Pi
+    kane = me.KanesMethod(N, q_ind=q, u_ind=u,
+                          kd_eqs=[qi.diff() - ui for qi, ui in zip(q, u)])
+    kane.kanes_equations(bodies, loads)
+    return q, u, m, l, g, kane.mass_matrix, kane.forcing, kane

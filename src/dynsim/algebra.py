@@ -65,8 +65,9 @@ class SymbolTable:
         self.x, self.v, self.a = [], [], []
         for i, q in enumerate(self.coordinates):
             self.x.append(self._register(q, f"_x{i}"))
-            self.v.append(self._register(q.diff(t), f"_v{i}"))
-            self.a.append(self._register(q.diff(t, 2), f"_a{i}"))
+            # Derivative() directly: q.diff(t) costs far more through its dispatch.
+            self.v.append(self._register(sp.Derivative(q, t), f"_v{i}"))
+            self.a.append(self._register(sp.Derivative(q, (t, 2)), f"_a{i}"))
 
     # -- registration ---------------------------------------------------------------------
     def _register(self, atom: sp.Basic, name: str | None = None):

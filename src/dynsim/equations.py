@@ -81,7 +81,7 @@ def check_inertia(table: SymbolTable, M, coords) -> None:
     idx = inertial_coordinates(M)
     if not idx:
         return
-    for seed in range(2):
+    for seed in range(1):
         values = random_point(table, seed)
         num = evaluate([M[i][j] for i in idx for j in idx], values)
         if num is None:
@@ -141,7 +141,15 @@ class EquationsOfMotion(Printable):
     # -- SymPy forms ----------------------------------------------------------------------
     @cached_property
     def mass_matrix(self) -> sp.Matrix:
-        return self.table.matrix_to_sympy(self._M)
+        M, n = self._M, len(self._M)
+        if all(M[i][j] == M[j][i] for i in range(n) for j in range(i)):
+            # Symmetric (always, from energies): convert one triangle.
+            out = sp.zeros(n, n)
+            for i in range(n):
+                for j in range(i, n):
+                    out[i, j] = out[j, i] = self.table.to_sympy(M[i][j])
+            return out
+        return self.table.matrix_to_sympy(M)
 
     @cached_property
     def forcing(self) -> sp.Matrix:

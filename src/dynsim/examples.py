@@ -43,3 +43,25 @@ def dc_motor() -> SimpleNamespace:
         forces={q: u - Kb * w, th: Km * i},
     )
     return SimpleNamespace(model=model, q=q, theta=th, L=L, R=R, J=J, f=f, K_m=Km, K_b=Kb, u=u)
+
+
+def n_link_pendulum(n: int) -> SimpleNamespace:
+    """Planar n-link pendulum: point masses m_i on massless rods l_i, angles q_i from the
+    downward vertical, T = sum m_i |v_i|^2 / 2 and V = -sum m_i g y_i (y measured down).
+
+    The standard benchmark of multibody derivations (sympy.physics.mechanics' n-pendulum).
+    """
+    q = coordinates([f"q{i}" for i in range(n)])
+    m = parameters([f"m{i}" for i in range(n)])
+    l = parameters([f"l{i}" for i in range(n)])
+    g = parameters("g")
+    y = vx = vy = sp.S.Zero
+    T = V = sp.S.Zero
+    for i in range(n):
+        y += l[i] * sp.cos(q[i])
+        vx += l[i] * sp.cos(q[i]) * q[i].diff(t)
+        vy += -l[i] * sp.sin(q[i]) * q[i].diff(t)
+        T += m[i] * (vx**2 + vy**2) / 2
+        V += -m[i] * g * y
+    model = Lagrangian(T, V, coordinates=q)
+    return SimpleNamespace(model=model, q=list(q), m=list(m), l=list(l), g=g, T=T, V=V)

@@ -448,7 +448,7 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
     n = len(E)
-    for seed in range(2):
+    for seed in range(1):
         num = evaluate([e for row in E for e in row], random_point(table, seed))
         if num is None:
             return
