@@ -14,8 +14,8 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import sympy as sp
 import symengine as se
+import sympy as sp
 import sympy.physics.mechanics as me
 from _common import best_of, fmt, machine
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sympy as sp
 
-import dynsim as ds
 from dynsim import examples
 
 

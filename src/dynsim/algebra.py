@@ -22,7 +22,6 @@ from sympy.core.function import AppliedUndef
 from .errors import ModelError
 from .symbols import Input, Multiplier, t
 
-
 _SERIAL = itertools.count()
 
 
