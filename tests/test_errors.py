@@ -101,3 +101,31 @@ def test_massless_coordinate_with_only_friction_is_explained():
                         sp.Eq(m * x2.diff(t, 2), -k * (x2 - x1))], [x1, x2])
     with pytest.raises(ds.ModelError, match="equation of x1 is not linear in the velocity of x1"):
         newton.equations().state_space()
+
+
+def test_velocity_coupled_coordinate_without_inertia_is_named():
+    x, y = ds.coordinates("x y")
+    m, k = ds.parameters("m k")
+    T = m * x.diff(t) ** 2 / 2 + m * x.diff(t) * y.diff(t)
+    with pytest.raises(ds.ModelError, match="coordinate y lacks inertia of its own"):
+        ds.Lagrangian(T, k * (x**2 + y**2) / 2).equations()
+
+
+def test_coordinate_that_nothing_determines_is_named():
+    x, y = ds.coordinates("x y")
+    m, k, F0 = ds.parameters("m k F_0")
+    # y has no inertia or damping, and its equation (F_0 = 0) does not involve it.
+    eom = ds.Lagrangian(m * x.diff(t) ** 2 / 2, k * x**2 / 2 + F0 * y).equations()
+    with pytest.raises(ds.ModelError, match="coordinate.*y have neither inertia nor damping"):
+        eom.state_space()
+
+
+def test_time_varying_model_needs_an_instant_to_linearize():
+    x = ds.coordinates("x")
+    m, k, w = ds.parameters("m k omega")
+    ss = ds.Lagrangian(m * x.diff(t) ** 2 / 2, k * x**2 / 2,
+                       forces={x: sp.sin(w * t)}).equations().state_space()
+    with pytest.raises(ds.ModelError, match="depends explicitly on time.*t0="):
+        ss.linearize()
+    lin = ss.linearize(t0=0)
+    assert lin.A[1, 0] == -k / m

@@ -96,9 +96,16 @@ def check_inertia(table: SymbolTable, M, coords) -> None:
                 for k, c in enumerate(null)
                 if abs(c) > 1e-8
             ]
-            if len(terms) == 1:
+            no_own = [display_name(coords[j]) for k, j in enumerate(idx)
+                      if abs(Mi[k, k]) <= 1e-12 * scale]
+            if no_own:
+                what = (f"coordinate {', '.join(no_own)} lacks inertia of its own (T has no "
+                        "square of its velocity) yet its velocity is coupled to the others")
+            elif len(terms) == 1:
                 name = display_name(coords[idx[int(np.argmax(np.abs(null)))]])
                 what = f"coordinate {name} lacks inertia of its own"
+            elif w[0] < -1e-10 * scale:
+                what = "motion along " + " ".join(terms) + " has negative kinetic energy"
             else:
                 what = "the velocity combination " + " ".join(terms) + " carries no inertia"
             kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"

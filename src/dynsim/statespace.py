@@ -218,6 +218,24 @@ class StateSpace(Printable):
                 out.append(user)
         return sorted(out, key=lambda s: s.name)
 
+    @property
+    def depends_on_time(self) -> bool:
+        """True when t appears explicitly (a time-varying coefficient or forcing)."""
+        tt = self.table.time
+        return any(e.has(tt) for e in [*self._phi, *(x for row in self._E for x in row)])
+
+    def _time_value(self, t0, what: str):
+        """The instant at which a time-varying model is analysed (0 for autonomous ones)."""
+        if t0 is None:
+            if self.depends_on_time:
+                raise ModelError(
+                    f"{what}: the model depends explicitly on time t (a forcing such as "
+                    "sin(w*t)); pass t0=... to analyse it at that instant, or make the "
+                    "time-varying term an input with ds.inputs(...)"
+                )
+            t0 = 0
+        return self.table.sympify(t0)
+
     @cached_property
     def f(self) -> sp.Matrix:
         """x' = f(x, u, t), solving E x' = phi symbolically (only when asked for)."""
@@ -373,18 +391,18 @@ class StateSpace(Printable):
         return equilibria(self, inputs=inputs, params=params)
 
     def trim(self, fixed: Mapping | None = None, guess: Mapping | None = None,
-             params: Mapping | None = None, tol: float = 1e-9):
+             params: Mapping | None = None, tol: float = 1e-9, t0=None):
         """One equilibrium, numerically; see :func:`dynsim.analysis.trim`."""
         from .analysis.equilibrium import trim
 
-        return trim(self, fixed=fixed, guess=guess, params=params, tol=tol)
+        return trim(self, fixed=fixed, guess=guess, params=params, tol=tol, t0=t0)
 
     def linearize(self, x0: Mapping | None = None, u0: Mapping | None = None,
-                  params: Mapping | None = None, affine: bool = False):
+                  params: Mapping | None = None, affine: bool = False, t0=None):
         """The linear model about (x0, u0); see :func:`dynsim.analysis.linearize`."""
         from .analysis.linearize import linearize
 
-        return linearize(self, x0=x0, u0=u0, params=params, affine=affine)
+        return linearize(self, x0=x0, u0=u0, params=params, affine=affine, t0=t0)
 
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:

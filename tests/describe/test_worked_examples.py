@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
 import sympy as sp
 
 import dynsim as ds
@@ -151,3 +153,37 @@ def test_coulomb_friction_enters_as_sign_of_velocity():
     lag = ds.Lagrangian(M * x.diff(t) ** 2 / 2, K * x**2 / 2,
                         forces={x: -Fc * sp.sign(x.diff(t))}).equations()
     assert lag.same_dynamics(eom)
+
+
+def test_pendulum_energy_balance_along_the_motion():
+    # dE/dt = tau*theta' - c*theta'^2: input power minus dissipated power.
+    ex = pendulum()
+    th, c, tau = ex.theta, ex.c, ex.tau
+    eom = ex.model.equations()
+    E = eom.energy()
+    assert same(E, ex.m * ex.l**2 * th.diff(t) ** 2 / 2 - ex.m * ex.g * ex.l * sp.cos(th))
+    dEdt = E.diff(t).subs(eom.accelerations())
+    assert same(dEdt, tau * th.diff(t) - c * th.diff(t) ** 2)
+
+
+def test_coordinates_are_read_off_the_energies():
+    x, th = ds.coordinates("x theta")
+    m, k = ds.parameters("m k")
+    sysL = ds.Lagrangian(m * x.diff(t) ** 2 / 2 + m * th.diff(t) ** 2 / 2, k * (x - th) ** 2 / 2)
+    assert sysL.coordinates == [th, x]
+
+
+def test_dc_motor_poles_equal_python_control():
+    control = pytest.importorskip("control")
+    ex = dc_motor()
+    ss = ex.model.equations().state_space(states=[ex.q.diff(t), ex.theta.diff(t)])
+    vals = {ex.L: 1e-3, ex.R: 1.0, ex.J: 0.01, ex.f: 0.1, ex.K_m: 0.05, ex.K_b: 0.05}
+    lin = ss.linearize(params=vals)
+    sys = lin.to_control()
+    np.testing.assert_allclose(np.sort_complex(control.poles(sys)),
+                               np.sort_complex(lin.eigenvalues()), rtol=1e-10)
+    G = lin.transfer_function(input="u", output="theta_dot")
+    num, den = sp.fraction(sp.together(G))
+    dc_gain = float(G.subs(ds.s, 0))
+    assert dc_gain == pytest.approx(0.05 / (1.0 * 0.1 + 0.05 * 0.05), rel=1e-12)
+    assert sp.degree(den, ds.s) == 2

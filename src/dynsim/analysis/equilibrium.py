@@ -54,6 +54,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). Only real solutions are kept; periodic
     copies (theta + 2 k pi) are not listed.
     """
+    model._time_value(None, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
     try:
         sols = sp.solve(eqs, list(syms.values()), dict=True)
@@ -119,14 +120,16 @@ class OperatingPoint:
 
 
 def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
-         params: Mapping | None = None, tol: float = 1e-9) -> OperatingPoint:
+         params: Mapping | None = None, tol: float = 1e-9, t0=None) -> OperatingPoint:
     """One equilibrium found numerically: minimise |phi(x, u)|^2 over the unknowns.
 
     ``fixed`` holds states or inputs at given values (keys: state, coordinate, velocity,
     state name or input); every other state and input is solved for, starting from
-    ``guess`` (0 where not given). All parameters need numeric values.
+    ``guess`` (0 where not given). All parameters need numeric values; a time-varying model
+    is trimmed at the instant ``t0``.
     """
     vals = model.resolve_params(params, required=True)
+    time_value = model._time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
     fixed = dict(fixed or {})
     guess = dict(guess or {})
@@ -145,7 +148,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
     table = model.table
     args = list(model._x) + list(model._u)
-    phi = [p.subs(vals).subs({table.time: 0}) for p in model._phi]
+    phi = [p.subs(vals).subs({table.time: time_value}) for p in model._phi]
     jac = [[p.diff(args[k]) for k in free] for p in phi]
     f_num = _lambdify(table, args, phi)
     j_num = _lambdify(table, args, [e for row in jac for e in row])

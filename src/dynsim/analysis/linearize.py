@@ -27,12 +27,13 @@ from .linear import LinearModel
 
 
 def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | None = None,
-              params: Mapping | None = None, affine: bool = False) -> LinearModel:
+              params: Mapping | None = None, affine: bool = False, t0=None) -> LinearModel:
     """The linear model of ``model`` about (x0, u0).
 
     x0 and u0 are partial dicts (missing entries are 0) keyed by state, coordinate, velocity,
     state name or input; an :class:`OperatingPoint` from ``trim`` may be passed as x0.
     Linearizing where f(x0, u0) != 0 is an error that shows f(x0, u0) unless ``affine``.
+    A model with explicit time dependence is linearized at the instant ``t0``.
     """
     if isinstance(x0, OperatingPoint):
         u0 = x0.u0 if u0 is None else u0
@@ -43,8 +44,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     pt = dict(vals)
     pt.update({x: table.sympify(v) for x, v in zip(model._x, xv, strict=True)})
     pt.update({u: table.sympify(v) for u, v in zip(model._u, uv, strict=True)})
-    if table.time not in pt:
-        pt[table.time] = table.sympify(0)
+    pt[table.time] = model._time_value(t0, "linearize")
     X, U = model._x, model._u
     n, m = len(X), len(U)
 
