@@ -8,7 +8,10 @@ equilibria, trim and linearize it into a :class:`LinearModel`.
 from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
 from .describe import Lagrangian, Newton
 from .equations import EquationsOfMotion
+from . import signals
 from .errors import EquilibriumError, ModelError, ParameterError
+from .events import Event
+from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
 from .symbols import coordinates, inputs, parameters, s, t
 
@@ -18,6 +21,7 @@ __all__ = [
     "equilibria", "trim", "linearize",
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
     "ModelError", "ParameterError", "EquilibriumError",
+    "signals", "Event", "Trajectory", "SimulationError",
 ]
 
 __version__ = "0.1.0"

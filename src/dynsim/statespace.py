@@ -404,6 +404,19 @@ class StateSpace(Printable):
 
         return linearize(self, x0=x0, u0=u0, params=params, affine=affine, t0=t0)
 
+    def simulate(self, t_span, x0=None, inputs=None, params=None, **options):
+        """Simulate from x0; see :func:`dynsim.simulate.simulate` for every option."""
+        from .simulate import simulate
+
+        return simulate(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+
+    def simulate_batch(self, t_span, x0=None, inputs=None, params=None, **options):
+        """One simulation per row of array-valued x0/params; see
+        :func:`dynsim.simulate.simulate_batch`."""
+        from .simulate import simulate_batch
+
+        return simulate_batch(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
         lines = [

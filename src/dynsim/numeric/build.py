@@ -1,0 +1,124 @@
+"""Compile generated C once per distinct source and load it with ctypes.
+
+The shared library is cached under ``$DYNSIM_CACHE`` (default ``~/.cache/dynsim``), named
+by the SHA-256 of the source, the compiler and its flags: the same model loads in
+milliseconds in a later process, and a changed model can never load stale code (the
+pitfall of caches keyed by a file name rather than by what was compiled).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+
+from ..errors import ModelError
+
+CFLAGS = ["-O2", "-fno-math-errno", "-std=gnu99", "-shared", "-fPIC"]
+_loaded: dict[str, ctypes.CDLL] = {}
+_lock = threading.Lock()
+
+
+class CompileError(ModelError):
+    """The C compiler failed or is missing; the message says what to install or report."""
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("DYNSIM_CACHE")
+    if root:
+        return Path(root)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "dynsim"
+
+
+def compiler() -> str:
+    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    raise CompileError(
+        "simulation compiles the model to C, and no C compiler was found (looked for $CC, "
+        "cc, gcc, clang): install one, e.g. 'apt-get install gcc' or Xcode's command line tools"
+    )
+
+
+class Run(ctypes.Structure):
+    """Mirror of ``Run`` in csrc/solvers.c (same field order and types)."""
+
+    _fields_ = [
+        ("method", ctypes.c_int), ("rtol", ctypes.c_double), ("atol", ctypes.c_double),
+        ("h0", ctypes.c_double), ("hmax", ctypes.c_double), ("max_steps", ctypes.c_long),
+        ("t_eval", ctypes.POINTER(ctypes.c_double)), ("n_eval", ctypes.c_long),
+        ("x_eval", ctypes.POINTER(ctypes.c_double)),
+        ("breaks", ctypes.POINTER(ctypes.c_double)), ("n_breaks", ctypes.c_long),
+        ("p", ctypes.POINTER(ctypes.c_double)), ("sp", ctypes.POINTER(ctypes.c_double)),
+        ("cb", ctypes.c_void_p),
+        ("ev_dir", ctypes.POINTER(ctypes.c_int)), ("ev_terminal", ctypes.POINTER(ctypes.c_int)),
+        ("record_steps", ctypes.c_int),
+        ("n_eval_done", ctypes.c_long),
+        ("ts", ctypes.POINTER(ctypes.c_double)), ("xs", ctypes.POINTER(ctypes.c_double)),
+        ("n_rec", ctypes.c_long), ("cap_rec", ctypes.c_long),
+        ("ev_t", ctypes.POINTER(ctypes.c_double)), ("ev_k", ctypes.POINTER(ctypes.c_int)),
+        ("ev_xb", ctypes.POINTER(ctypes.c_double)), ("ev_xa", ctypes.POINTER(ctypes.c_double)),
+        ("n_ev", ctypes.c_long), ("cap_ev", ctypes.c_long),
+        ("nsteps", ctypes.c_long), ("nrej", ctypes.c_long), ("nfev", ctypes.c_long),
+        ("njev", ctypes.c_long), ("nlu", ctypes.c_long),
+        ("status", ctypes.c_int), ("t_fail", ctypes.c_double),
+        ("x_fail", ctypes.POINTER(ctypes.c_double)), ("method_used", ctypes.c_int),
+        ("t_switch", ctypes.c_double), ("saw_nonfinite", ctypes.c_int),
+    ]
+
+
+INPUT_CB = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int, ctypes.c_double)
+_dp = ctypes.POINTER(ctypes.c_double)
+
+
+def load(source: str) -> tuple[ctypes.CDLL, bool]:
+    """The compiled library for ``source`` and whether it came from the cache."""
+    cc = compiler()
+    key = hashlib.sha256("\0".join([source, cc, *CFLAGS]).encode()).hexdigest()[:32]
+    with _lock:
+        if key in _loaded:
+            return _loaded[key], True
+        folder = cache_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        lib_path = folder / f"model_{key}.so"
+        cached = lib_path.exists()
+        if not cached:
+            _compile(cc, source, lib_path)
+        lib = ctypes.CDLL(str(lib_path))
+        _declare(lib)
+        _loaded[key] = lib
+        return lib, cached
+
+
+def _compile(cc: str, source: str, lib_path: Path) -> None:
+    with tempfile.TemporaryDirectory(dir=lib_path.parent) as tmp:
+        c_file = Path(tmp) / "model.c"
+        c_file.write_text(source)
+        out = Path(tmp) / "model.so"
+        proc = subprocess.run([cc, *CFLAGS, "-o", str(out), str(c_file), "-lm"],
+                              capture_output=True, text=True)
+        if proc.returncode != 0:
+            kept = lib_path.with_suffix(".failed.c")
+            kept.write_text(source)
+            raise CompileError(
+                f"the C compiler rejected the generated model code (kept at {kept}); this is "
+                f"a dynsim bug, please report it with that file:\n{proc.stderr[-2000:]}"
+            )
+        os.replace(out, lib_path)  # atomic: a concurrent process sees all or nothing
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    lib.dynsim_simulate.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, _dp]
+    lib.dynsim_simulate.restype = ctypes.c_int
+    lib.dynsim_free.argtypes = [ctypes.POINTER(Run)]
+    lib.dynsim_free.restype = None
+    lib.dynsim_signals.argtypes = [ctypes.c_long, _dp, _dp, _dp, _dp, ctypes.c_void_p, _dp, _dp]
+    lib.dynsim_signals.restype = None
+    lib.dynsim_rhs.argtypes = [ctypes.c_double, _dp, _dp, _dp, ctypes.c_void_p, _dp, _dp]
+    lib.dynsim_rhs.restype = ctypes.c_int

@@ -1,0 +1,755 @@
+/* dynsim integrators: the whole integration loop in C, one translation unit per model.
+ *
+ * The generated model code above this text defines NX, NU, NP, NB, NG, NEV, NY, BIDX[], the
+ * method tableaux and the functions model_phi, model_jrhs, model_outputs, model_events,
+ * model_reset and model_inputs. The model is E(x) x' = phi(x, u, t); the rows outside BIDX
+ * are unit rows (x_i' = phi_i) and the block E_BB is solved by LU with partial pivoting.
+ *
+ * Methods (after Hairer, Norsett & Wanner, Solving ODEs I and II, and SciPy's _ivp):
+ *   1  Dormand-Prince 5(4) with 4th-order dense output;
+ *   2  Dormand-Prince 8(5,3) with 7th-order dense output;
+ *   3  Radau IIA order 5 (3 stages) with simplified Newton and analytic Jacobian;
+ *   0  auto: Dormand-Prince 5(4) that hands over to Radau IIA when Hairer's stiffness test
+ *      (h |lambda| > 3.25 on 15 accepted steps) fires.
+ * Events: sign changes of g(t, x, u) located on the dense output by the Illinois method;
+ * switching surfaces (indices < NG) flip the mode that holds a non-smooth branch; user
+ * events (the rest) may reset the state or stop the run. Input breakpoints end a step
+ * exactly and the integrator restarts after them, inputs taken as left limits inside.
+ */
+#include <complex.h>
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define NG_ALL (NG + NEV)
+#define NGA (NG_ALL > 0 ? NG_ALL : 1)
+#define NBA (NB > 0 ? NB : 1)
+
+enum { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2, ST_MAX_STEPS = -3,
+       ST_ZENO = -4, ST_SINGULAR = -5, ST_CALLBACK = -6 };
+
+typedef double (*input_cb)(int k, double t);
+
+typedef struct {
+    /* in */
+    int method; double rtol, atol, h0, hmax; long max_steps;
+    const double *t_eval; long n_eval; double *x_eval;
+    const double *breaks; long n_breaks;
+    const double *p; const double *sp; input_cb cb;
+    const int *ev_dir; const int *ev_terminal;
+    int record_steps;
+    /* out */
+    long n_eval_done;
+    double *ts; double *xs; long n_rec, cap_rec;
+    double *ev_t; int *ev_k; double *ev_xb; double *ev_xa; long n_ev, cap_ev;
+    long nsteps, nrej, nfev, njev, nlu;
+    int status; double t_fail; double *x_fail; int method_used; double t_switch;
+    int saw_nonfinite;
+} Run;
+
+typedef struct {
+    const double *p; const double *sp; input_cb cb;
+    double m[NGA];
+    double seg_end, seg_left; int seg_break;
+    Run *run;
+} Ctx;
+
+typedef struct {
+    double t, h_abs; double x[NX], f[NX];
+    double t_old, h; double x_old[NX], f_old[NX];
+    double K[16][NX]; int dense8_ready; double F8[7][NX];
+    double J[NX * NX]; int current_jac, lu_valid, have_sol, have_old;
+    double LUr[NX * NX]; int pivr[NX]; double complex LUc[NX * NX]; int pivc[NX];
+    double Z[3][NX]; double Q[3][NX]; double h_abs_old, err_old;
+    double y6[NX]; int stiff_count, nonstiff_count;
+    double g_old[NGA], g_new[NGA];
+} Work;
+
+/* ---------------------------------------------------------------- linear algebra -------- */
+static int lu_real(double *A, int *piv, int n) {
+    for (int k = 0; k < n; k++) {
+        int p = k; double big = fabs(A[k * n + k]);
+        for (int i = k + 1; i < n; i++) if (fabs(A[i * n + k]) > big) { big = fabs(A[i * n + k]); p = i; }
+        if (big == 0.0 || !isfinite(big)) return -1;
+        piv[k] = p;
+        if (p != k) for (int j = 0; j < n; j++) { double tmp = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = tmp; }
+        double inv = 1.0 / A[k * n + k];
+        for (int i = k + 1; i < n; i++) {
+            double l = A[i * n + k] * inv; A[i * n + k] = l;
+            if (l != 0.0) for (int j = k + 1; j < n; j++) A[i * n + j] -= l * A[k * n + j];
+        }
+    }
+    return 0;
+}
+static void lu_solve_real(const double *A, const int *piv, int n, double *b) {
+    for (int k = 0; k < n; k++) { int p = piv[k]; if (p != k) { double tmp = b[k]; b[k] = b[p]; b[p] = tmp; } }
+    for (int i = 1; i < n; i++) { double s = b[i]; for (int j = 0; j < i; j++) s -= A[i * n + j] * b[j]; b[i] = s; }
+    for (int i = n - 1; i >= 0; i--) { double s = b[i]; for (int j = i + 1; j < n; j++) s -= A[i * n + j] * b[j]; b[i] = s / A[i * n + i]; }
+}
+static int lu_cplx(double complex *A, int *piv, int n) {
+    for (int k = 0; k < n; k++) {
+        int p = k; double big = cabs(A[k * n + k]);
+        for (int i = k + 1; i < n; i++) if (cabs(A[i * n + k]) > big) { big = cabs(A[i * n + k]); p = i; }
+        if (big == 0.0 || !isfinite(big)) return -1;
+        piv[k] = p;
+        if (p != k) for (int j = 0; j < n; j++) { double complex tmp = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = tmp; }
+        double complex inv = 1.0 / A[k * n + k];
+        for (int i = k + 1; i < n; i++) {
+            double complex l = A[i * n + k] * inv; A[i * n + k] = l;
+            if (l != 0.0) for (int j = k + 1; j < n; j++) A[i * n + j] -= l * A[k * n + j];
+        }
+    }
+    return 0;
+}
+static void lu_solve_cplx(const double complex *A, const int *piv, int n, double complex *b) {
+    for (int k = 0; k < n; k++) { int p = piv[k]; if (p != k) { double complex tmp = b[k]; b[k] = b[p]; b[p] = tmp; } }
+    for (int i = 1; i < n; i++) { double complex s = b[i]; for (int j = 0; j < i; j++) s -= A[i * n + j] * b[j]; b[i] = s; }
+    for (int i = n - 1; i >= 0; i--) { double complex s = b[i]; for (int j = i + 1; j < n; j++) s -= A[i * n + j] * b[j]; b[i] = s / A[i * n + i]; }
+}
+
+/* ---------------------------------------------------------------- model evaluation ------ */
+static void eval_inputs(Ctx *c, double t, double *u) {
+    if (c->seg_break && t >= c->seg_end) t = c->seg_left;  /* left limit at a breakpoint */
+    model_inputs(t, c->sp, u, c->cb);
+}
+
+static int rhs(Ctx *c, double t, const double *x, double *f) {
+    double u[NU + 1], phi[NX], Eb[NBA * NBA];
+    eval_inputs(c, t, u);
+    model_phi(t, x, u, c->p, c->m, phi, Eb);
+    c->run->nfev++;
+    for (int i = 0; i < NX; i++) f[i] = phi[i];
+#if NB > 0
+    {
+        int piv[NBA]; double b[NBA];
+        if (lu_real(Eb, piv, NB) != 0) return ST_SINGULAR;
+        for (int k = 0; k < NB; k++) b[k] = phi[BIDX[k]];
+        lu_solve_real(Eb, piv, NB, b);
+        for (int k = 0; k < NB; k++) f[BIDX[k]] = b[k];
+    }
+#endif
+    for (int i = 0; i < NX; i++) if (!isfinite(f[i])) { c->run->saw_nonfinite = 1; return ST_NONFINITE; }
+    return ST_OK;
+}
+
+/* J = df/dx = E^{-1} (dphi/dx - sum_k dE/dx_k f e_k^T); model_jrhs gives the bracket. */
+static int jacobian(Ctx *c, double t, const double *x, const double *f, double *J) {
+    double u[NU + 1];
+    eval_inputs(c, t, u);
+    model_jrhs(t, x, u, c->p, c->m, f, J);
+    c->run->njev++;
+#if NB > 0
+    {
+        double phi[NX], Eb[NBA * NBA], b[NBA]; int piv[NBA];
+        model_phi(t, x, u, c->p, c->m, phi, Eb);
+        if (lu_real(Eb, piv, NB) != 0) return ST_SINGULAR;
+        for (int j = 0; j < NX; j++) {
+            for (int k = 0; k < NB; k++) b[k] = J[BIDX[k] * NX + j];
+            lu_solve_real(Eb, piv, NB, b);
+            for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = b[k];
+        }
+    }
+#endif
+    for (int i = 0; i < NX * NX; i++) if (!isfinite(J[i])) return ST_NONFINITE;
+    return ST_OK;
+}
+
+static void eval_events(Ctx *c, double t, const double *x, double *g) {
+#if NG_ALL > 0
+    double u[NU + 1];
+    eval_inputs(c, t, u);
+    model_events(t, x, u, c->p, c->m, g);
+#else
+    (void)c; (void)t; (void)x; (void)g;
+#endif
+}
+
+static double rms(const double *v, const double *scale) {
+    double s = 0.0;
+    for (int i = 0; i < NX; i++) { double e = v[i] / scale[i]; s += e * e; }
+    return sqrt(s / (NX > 0 ? NX : 1));
+}
+
+/* ---------------------------------------------------------------- recording -------------- */
+static int grow(void **ptr, long *cap, long need, size_t size) {
+    if (need <= *cap) return 0;
+    long nc = *cap ? *cap : 64;
+    while (nc < need) nc *= 2;
+    void *np_ = realloc(*ptr, (size_t)nc * size);
+    if (!np_) return -1;
+    *ptr = np_; *cap = nc; return 0;
+}
+static void record(Run *r, double t, const double *x) {
+    if (!r->record_steps) return;
+    long cap = r->cap_rec;
+    if (grow((void **)&r->ts, &cap, r->n_rec + 1, sizeof(double))) return;
+    long cap2 = r->cap_rec;
+    if (grow((void **)&r->xs, &cap2, (r->n_rec + 1), sizeof(double) * (NX > 0 ? NX : 1))) return;
+    r->cap_rec = cap < cap2 ? cap : cap2;
+    r->ts[r->n_rec] = t;
+    memcpy(r->xs + r->n_rec * NX, x, sizeof(double) * NX);
+    r->n_rec++;
+}
+static void record_event(Run *r, double t, int k, const double *xb, const double *xa) {
+    long c1 = r->cap_ev, c2 = r->cap_ev, c3 = r->cap_ev, c4 = r->cap_ev;
+    if (grow((void **)&r->ev_t, &c1, r->n_ev + 1, sizeof(double))) return;
+    if (grow((void **)&r->ev_k, &c2, r->n_ev + 1, sizeof(int))) return;
+    if (grow((void **)&r->ev_xb, &c3, r->n_ev + 1, sizeof(double) * (NX > 0 ? NX : 1))) return;
+    if (grow((void **)&r->ev_xa, &c4, r->n_ev + 1, sizeof(double) * (NX > 0 ? NX : 1))) return;
+    r->cap_ev = c1;
+    r->ev_t[r->n_ev] = t; r->ev_k[r->n_ev] = k;
+    memcpy(r->ev_xb + r->n_ev * NX, xb, sizeof(double) * NX);
+    memcpy(r->ev_xa + r->n_ev * NX, xa, sizeof(double) * NX);
+    r->n_ev++;
+}
+
+/* ---------------------------------------------------------------- explicit RK ------------ */
+static int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, double *err_norm) {
+    const int S = which == 1 ? 6 : 12;
+    double yy[NX];
+    for (int i = 0; i < NX; i++) w->K[0][i] = w->f[i];
+    for (int s = 1; s < S; s++) {
+        for (int i = 0; i < NX; i++) {
+            double acc = 0.0;
+            for (int j = 0; j < s; j++) acc += (which == 1 ? RK5_A[s][j] : RK8_A[s][j]) * w->K[j][i];
+            yy[i] = w->x[i] + h * acc;
+        }
+        if (which == 1 && s == 5) memcpy(w->y6, yy, sizeof(yy));
+        int st = rhs(c, w->t + (which == 1 ? RK5_C[s] : RK8_C[s]) * h, yy, w->K[s]);
+        if (st) return st;
+    }
+    for (int i = 0; i < NX; i++) {
+        double acc = 0.0;
+        for (int j = 0; j < S; j++) acc += (which == 1 ? RK5_B[j] : RK8_B[j]) * w->K[j][i];
+        y_new[i] = w->x[i] + h * acc;
+    }
+    int st = rhs(c, w->t + h, y_new, f_new);
+    if (st) return st;
+    for (int i = 0; i < NX; i++) w->K[S][i] = f_new[i];
+    double scale[NX];
+    for (int i = 0; i < NX; i++) scale[i] = c->run->atol + fmax(fabs(w->x[i]), fabs(y_new[i])) * c->run->rtol;
+    if (which == 1) {
+        double e[NX];
+        for (int i = 0; i < NX; i++) {
+            double acc = 0.0;
+            for (int j = 0; j <= S; j++) acc += RK5_E[j] * w->K[j][i];
+            e[i] = h * acc;
+        }
+        *err_norm = rms(e, scale);
+    } else {
+        double e5 = 0.0, e3 = 0.0;
+        for (int i = 0; i < NX; i++) {
+            double a5 = 0.0, a3 = 0.0;
+            for (int j = 0; j <= S; j++) { a5 += RK8_E5[j] * w->K[j][i]; a3 += RK8_E3[j] * w->K[j][i]; }
+            a5 /= scale[i]; a3 /= scale[i];
+            e5 += a5 * a5; e3 += a3 * a3;
+        }
+        if (e5 == 0.0 && e3 == 0.0) *err_norm = 0.0;
+        else *err_norm = fabs(h) * e5 / sqrt((e5 + 0.01 * e3) * (NX > 0 ? NX : 1));
+    }
+    if (!isfinite(*err_norm)) return ST_NONFINITE;
+    return ST_OK;
+}
+
+static int dense8_prepare(Ctx *c, Work *w) {
+    if (w->dense8_ready) return ST_OK;
+    double h = w->h, yy[NX];
+    for (int s = 13; s < 16; s++) {
+        for (int i = 0; i < NX; i++) {
+            double acc = 0.0;
+            for (int j = 0; j < s; j++) acc += RK8_A[s][j] * w->K[j][i];
+            yy[i] = w->x_old[i] + h * acc;
+        }
+        int st = rhs(c, w->t_old + RK8_C[s] * h, yy, w->K[s]);
+        if (st) return st;
+    }
+    for (int i = 0; i < NX; i++) {
+        double dy = w->x[i] - w->x_old[i];
+        w->F8[0][i] = dy;
+        w->F8[1][i] = h * w->K[0][i] - dy;
+        w->F8[2][i] = 2 * dy - h * (w->f[i] + w->K[0][i]);
+        for (int r = 0; r < 4; r++) {
+            double acc = 0.0;
+            for (int j = 0; j < 16; j++) acc += RK8_D[r][j] * w->K[j][i];
+            w->F8[3 + r][i] = h * acc;
+        }
+    }
+    w->dense8_ready = 1;
+    return ST_OK;
+}
+
+/* State at t_old + theta h on the last accepted step. */
+static void dense(Work *w, int method, double theta, double *out) {
+    if (method == 1) {
+        double pw[4] = {theta, theta * theta, theta * theta * theta, theta * theta * theta * theta};
+        for (int i = 0; i < NX; i++) {
+            double acc = 0.0;
+            for (int j = 0; j < 7; j++) {
+                double q = 0.0;
+                for (int r = 0; r < 4; r++) q += RK5_P[j][r] * pw[r];
+                acc += w->K[j][i] * q;
+            }
+            out[i] = w->x_old[i] + w->h * acc;
+        }
+    } else if (method == 2) {
+        for (int i = 0; i < NX; i++) {
+            double y = 0.0;
+            for (int r = 6; r >= 0; r--) {
+                y += w->F8[r][i];
+                if ((6 - r) % 2 == 0) y *= theta; else y *= 1 - theta;
+            }
+            out[i] = y + w->x_old[i];
+        }
+    } else {
+        double pw[3] = {theta, theta * theta, theta * theta * theta};
+        for (int i = 0; i < NX; i++)
+            out[i] = w->x_old[i] + w->Q[0][i] * pw[0] + w->Q[1][i] * pw[1] + w->Q[2][i] * pw[2];
+    }
+}
+
+/* ---------------------------------------------------------------- Radau IIA -------------- */
+static int radau_lu(Work *w, double h) {
+    double complex muc = RAD_MUC_RE + I * RAD_MUC_IM;
+    for (int i = 0; i < NX; i++)
+        for (int j = 0; j < NX; j++) {
+            double e = (i == j) ? 1.0 : 0.0;
+            w->LUr[i * NX + j] = RAD_MUR / h * e - w->J[i * NX + j];
+            w->LUc[i * NX + j] = muc / h * e - w->J[i * NX + j];
+        }
+    if (lu_real(w->LUr, w->pivr, NX) || lu_cplx(w->LUc, w->pivc, NX)) return ST_SINGULAR;
+    w->lu_valid = 1;
+    return ST_OK;
+}
+
+static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double tol, int *n_iter, double *rate_out) {
+    double W[3][NX], F[3][NX], yy[NX], dWn_old = -1.0, rate = -1.0;
+    double complex muc = RAD_MUC_RE + I * RAD_MUC_IM;
+    for (int i = 0; i < NX; i++)
+        for (int r = 0; r < 3; r++) W[r][i] = RAD_TI[r][0] * w->Z[0][i] + RAD_TI[r][1] * w->Z[1][i] + RAD_TI[r][2] * w->Z[2][i];
+    int converged = 0, k;
+    for (k = 0; k < RAD_MAXIT; k++) {
+        int bad = 0;
+        for (int r = 0; r < 3 && !bad; r++) {
+            for (int i = 0; i < NX; i++) yy[i] = w->x[i] + w->Z[r][i];
+            if (rhs(c, w->t + RAD_C[r] * h, yy, F[r])) bad = 1;
+        }
+        if (bad) break;
+        double fr[NX]; double complex fc[NX];
+        for (int i = 0; i < NX; i++) {
+            fr[i] = RAD_TI[0][0] * F[0][i] + RAD_TI[0][1] * F[1][i] + RAD_TI[0][2] * F[2][i] - RAD_MUR / h * W[0][i];
+            fc[i] = (RAD_TI[1][0] + I * RAD_TI[2][0]) * F[0][i] + (RAD_TI[1][1] + I * RAD_TI[2][1]) * F[1][i]
+                  + (RAD_TI[1][2] + I * RAD_TI[2][2]) * F[2][i] - muc / h * (W[1][i] + I * W[2][i]);
+        }
+        lu_solve_real(w->LUr, w->pivr, NX, fr);
+        lu_solve_cplx(w->LUc, w->pivc, NX, fc);
+        double s = 0.0;
+        for (int i = 0; i < NX; i++) {
+            double a = fr[i] / scale[i], b = creal(fc[i]) / scale[i], d = cimag(fc[i]) / scale[i];
+            s += a * a + b * b + d * d;
+        }
+        double dWn = sqrt(s / (3.0 * (NX > 0 ? NX : 1)));
+        if (dWn_old >= 0) rate = dWn / dWn_old;
+        if (rate >= 0 && (rate >= 1 || pow(rate, RAD_MAXIT - k) / (1 - rate) * dWn > tol)) break;
+        for (int i = 0; i < NX; i++) { W[0][i] += fr[i]; W[1][i] += creal(fc[i]); W[2][i] += cimag(fc[i]); }
+        for (int i = 0; i < NX; i++)
+            for (int r = 0; r < 3; r++) w->Z[r][i] = RAD_T[r][0] * W[0][i] + RAD_T[r][1] * W[1][i] + RAD_T[r][2] * W[2][i];
+        if (dWn == 0 || (rate >= 0 && rate / (1 - rate) * dWn < tol)) { converged = 1; break; }
+        dWn_old = dWn;
+    }
+    *n_iter = k + 1; *rate_out = rate;
+    return converged;
+}
+
+static double predict_factor(Work *w, double h_abs, double err) {
+    double mult = 1.0;
+    if (w->have_old && err != 0.0) mult = h_abs / w->h_abs_old * pow(w->err_old / err, 0.25);
+    double f = (mult < 1.0 ? mult : 1.0);
+    return err == 0.0 ? 10.0 : f * pow(err, -0.25);
+}
+
+/* One accepted Radau step from (w->t, w->x) of size at most h_abs toward t_stop. */
+static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
+    Run *r = c->run;
+    double h_abs = w->h_abs, y_new[NX], f_new[NX], scale[NX], err_norm = 0.0;
+    int rejected = 0, n_iter = 0; double rate = -1.0;
+    double tol = fmax(10 * DBL_EPSILON / r->rtol, fmin(0.03, pow(r->rtol, 0.5)));
+    for (;;) {
+        if (h_abs < min_step) return ST_SMALL_STEP;
+        double h = h_abs, t_new = w->t + h;
+        if (t_new > t_stop) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
+        if (w->have_sol) {
+            double yy[NX];
+            for (int s = 0; s < 3; s++) {
+                double theta = (w->t + h * RAD_C[s] - w->t_old) / w->h;
+                dense(w, 3, theta, yy);
+                for (int i = 0; i < NX; i++) w->Z[s][i] = yy[i] - w->x[i];
+            }
+        } else memset(w->Z, 0, sizeof(w->Z));
+        for (int i = 0; i < NX; i++) scale[i] = r->atol + fabs(w->x[i]) * r->rtol;
+        int converged = 0;
+        for (;;) {
+            if (!w->lu_valid) { int st = radau_lu(w, h); r->nlu++; if (st) return st; }
+            converged = radau_newton(c, w, h, scale, tol, &n_iter, &rate);
+            if (converged || w->current_jac) break;
+            int st = jacobian(c, w->t, w->x, w->f, w->J); if (st) return st;
+            w->current_jac = 1; w->lu_valid = 0;
+        }
+        if (!converged) { h_abs *= 0.5; w->lu_valid = 0; r->nrej++; continue; }
+        double ZE[NX], err[NX];
+        for (int i = 0; i < NX; i++) {
+            y_new[i] = w->x[i] + w->Z[2][i];
+            ZE[i] = (RAD_E[0] * w->Z[0][i] + RAD_E[1] * w->Z[1][i] + RAD_E[2] * w->Z[2][i]) / h;
+            err[i] = w->f[i] + ZE[i];
+        }
+        lu_solve_real(w->LUr, w->pivr, NX, err);
+        for (int i = 0; i < NX; i++) scale[i] = r->atol + fmax(fabs(w->x[i]), fabs(y_new[i])) * r->rtol;
+        err_norm = rms(err, scale);
+        double safety = 0.9 * (2 * RAD_MAXIT + 1) / (double)(2 * RAD_MAXIT + n_iter);
+        if (rejected && err_norm > 1) {
+            double yy[NX], ff[NX];
+            for (int i = 0; i < NX; i++) yy[i] = w->x[i] + err[i];
+            if (rhs(c, w->t, yy, ff) == ST_OK) {
+                for (int i = 0; i < NX; i++) err[i] = ff[i] + ZE[i];
+                lu_solve_real(w->LUr, w->pivr, NX, err);
+                err_norm = rms(err, scale);
+            }
+        }
+        if (!isfinite(err_norm) || err_norm > 1) {
+            double fac = isfinite(err_norm) ? predict_factor(w, h_abs, err_norm) : 0.2;
+            h_abs *= fmax(0.2, safety * fac);
+            w->lu_valid = 0; rejected = 1; r->nrej++;
+            continue;
+        }
+        int st = rhs(c, t_new, y_new, f_new);
+        if (st == ST_NONFINITE) { h_abs *= 0.5; w->lu_valid = 0; rejected = 1; r->nrej++; continue; }
+        if (st) return st;
+        int recompute_jac = n_iter > 2 && rate > 1e-3;
+        double factor = fmin(10.0, safety * predict_factor(w, h_abs, err_norm));
+        if (!recompute_jac && factor < 1.2) factor = 1.0; else w->lu_valid = 0;
+        w->h_abs_old = h_abs; w->err_old = err_norm; w->have_old = 1;
+        w->t_old = w->t; w->h = h;
+        memcpy(w->x_old, w->x, sizeof(w->x)); memcpy(w->f_old, w->f, sizeof(w->f));
+        w->t = t_new; memcpy(w->x, y_new, sizeof(y_new)); memcpy(w->f, f_new, sizeof(f_new));
+        for (int i = 0; i < NX; i++)
+            for (int q = 0; q < 3; q++)
+                w->Q[q][i] = w->Z[0][i] * RAD_P[0][q] + w->Z[1][i] * RAD_P[1][q] + w->Z[2][i] * RAD_P[2][q];
+        w->have_sol = 1;
+        if (recompute_jac) {
+            st = jacobian(c, w->t, w->x, w->f, w->J); if (st) return st;
+            w->current_jac = 1; w->lu_valid = 0;
+        } else w->current_jac = 0;
+        w->h_abs = h_abs * factor;
+        return ST_OK;
+    }
+}
+
+/* One accepted explicit step. Sets *stiff when Hairer's test says so (method 1). */
+static int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, int *stiff) {
+    Run *r = c->run;
+    double h_abs = w->h_abs, y_new[NX], f_new[NX], err = 0.0;
+    double expo = which == 1 ? -0.2 : -0.125;
+    int rejected = 0;
+    for (;;) {
+        if (h_abs < min_step) return ST_SMALL_STEP;
+        double h = h_abs, t_new = w->t + h;
+        if (t_new > t_stop) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
+        int st = rk_step(c, w, which, h, y_new, f_new, &err);
+        if (st == ST_NONFINITE) { h_abs *= 0.2; rejected = 1; r->nrej++; continue; }
+        if (st) return st;
+        if (err < 1.0) {
+            double factor = err == 0.0 ? 10.0 : fmin(10.0, 0.9 * pow(err, expo));
+            if (rejected) factor = fmin(1.0, factor);
+            if (which == 1 && stiff) {
+                double num = 0.0, den = 0.0;
+                for (int i = 0; i < NX; i++) {
+                    double a = f_new[i] - w->K[5][i], b = y_new[i] - w->y6[i];
+                    num += a * a; den += b * b;
+                }
+                if (den > 0.0 && h * sqrt(num / den) > 3.25) {
+                    w->nonstiff_count = 0;
+                    if (++w->stiff_count >= 15) *stiff = 1;
+                } else if (++w->nonstiff_count >= 6) w->stiff_count = 0;
+            }
+            w->t_old = w->t; w->h = h;
+            memcpy(w->x_old, w->x, sizeof(w->x)); memcpy(w->f_old, w->f, sizeof(w->f));
+            w->t = t_new; memcpy(w->x, y_new, sizeof(y_new)); memcpy(w->f, f_new, sizeof(f_new));
+            w->dense8_ready = 0;
+            w->h_abs = h_abs * factor;
+            return ST_OK;
+        }
+        h_abs *= fmax(0.2, 0.9 * pow(err, expo));
+        rejected = 1; r->nrej++;
+    }
+}
+
+static double initial_step(Ctx *c, Work *w, int order, double span) {
+    Run *r = c->run;
+    if (r->h0 > 0) return fmin(r->h0, span);
+    double scale[NX], d0 = 0, d1 = 0, d2 = 0, h0, y1[NX], f1[NX];
+    for (int i = 0; i < NX; i++) scale[i] = r->atol + fabs(w->x[i]) * r->rtol;
+    d0 = rms(w->x, scale); d1 = rms(w->f, scale);
+    h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    h0 = fmin(h0, span);
+    for (int i = 0; i < NX; i++) y1[i] = w->x[i] + h0 * w->f[i];
+    if (rhs(c, w->t + h0, y1, f1) != ST_OK) return fmin(1e-6, span);
+    double df[NX];
+    for (int i = 0; i < NX; i++) df[i] = f1[i] - w->f[i];
+    d2 = rms(df, scale) / h0;
+    double h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 1.0 / (order + 1));
+    return fmin(fmin(100 * h0, h1), span);
+}
+
+/* ---------------------------------------------------------------- events ---------------- */
+static int crossed(double a, double b, int dir) {
+    if (dir >= 0 && a < 0 && b >= 0) return 1;
+    if (dir <= 0 && a > 0 && b <= 0) return 1;
+    return 0;
+}
+static double g_at(Ctx *c, Work *w, int method, int k, double theta) {
+    double xx[NX], g[NGA];
+    dense(w, method, theta, xx);
+    eval_events(c, w->t_old + theta * w->h, xx, g);
+    return g[k];
+}
+/* Earliest crossing on the last step: theta in (0, 1], or -1 if none.
+ * g is sampled at quarter steps on the dense output as well as at both ends, so that a
+ * surface crossed twice within one step (a ball thrown up that lands again) is not
+ * missed, and a function that starts at zero (its event just handled) counts only once it
+ * has left zero. */
+static double locate(Ctx *c, Work *w, int method, int *which) {
+    double best = 2.0; *which = -1;
+    static const double TH[5] = {0.0, 0.25, 0.5, 0.75, 1.0};
+    double G[5][NGA];
+    memcpy(G[0], w->g_old, sizeof(G[0])); memcpy(G[4], w->g_new, sizeof(G[4]));
+    for (int j = 1; j < 4; j++) {
+        double xx[NX];
+        dense(w, method, TH[j], xx);
+        eval_events(c, w->t_old + TH[j] * w->h, xx, G[j]);
+    }
+    for (int k = 0; k < NG_ALL; k++) {
+        int dir = k < NG ? 0 : c->run->ev_dir[k - NG];
+        int seg = -1;
+        for (int j = 0; j < 4; j++) if (crossed(G[j][k], G[j + 1][k], dir)) { seg = j; break; }
+        if (seg < 0) continue;
+        double a = TH[seg], b = TH[seg + 1], ga = G[seg][k], gb = G[seg + 1][k];
+        if (a >= best) continue;
+        int side = 0;
+        double ttol = 4 * DBL_EPSILON * fmax(fabs(w->t), 1.0) / fmax(w->h, DBL_MIN);
+        for (int it = 0; it < 200 && (b - a) > ttol; it++) {
+            double m = (a * gb - b * ga) / (gb - ga);
+            if (!(m > a && m < b)) m = 0.5 * (a + b);
+            double gm = g_at(c, w, method, k, m);
+            if ((gm < 0) == (ga < 0) && gm != 0.0) {
+                a = m; ga = gm;
+                if (side == -1) gb *= 0.5;
+                side = -1;
+            } else {
+                b = m; gb = gm;
+                if (side == 1) ga *= 0.5;
+                side = 1;
+            }
+        }
+        if (b < best) { best = b; *which = k; }
+    }
+    return *which >= 0 ? best : -1.0;
+}
+
+static void set_modes(Ctx *c, double t, const double *x, const double *f) {
+#if NG > 0
+    double g[NGA];
+    eval_events(c, t, x, g);
+    for (int k = 0; k < NG; k++) {
+        if (g[k] > 0) c->m[k] = 1.0;
+        else if (g[k] < 0) c->m[k] = -1.0;
+        else {
+            /* On the surface: take the side the motion leaves to. */
+            double xx[NX], gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
+            for (int i = 0; i < NX; i++) xx[i] = x[i] + d * f[i];
+            eval_events(c, t + d, xx, gg);
+            c->m[k] = gg[k] > 0 ? 1.0 : (gg[k] < 0 ? -1.0 : 0.0);
+        }
+    }
+#else
+    (void)c; (void)t; (void)x; (void)f;
+#endif
+}
+
+/* ---------------------------------------------------------------- driver ---------------- */
+static int restart(Ctx *c, Work *w) {
+    int st = rhs(c, w->t, w->x, w->f);
+    if (st) return st;
+    w->have_sol = 0; w->lu_valid = 0; w->current_jac = 0; w->have_old = 0; w->dense8_ready = 0;
+    eval_events(c, w->t, w->x, w->g_old);
+    return ST_OK;
+}
+
+static void fail(Run *r, Work *w, int status) {
+    r->status = status; r->t_fail = w->t;
+    if (r->x_fail) memcpy(r->x_fail, w->x, sizeof(double) * NX);
+}
+
+int dynsim_simulate(Run *r, double t0, double t1, double *x) {
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w) { r->status = ST_SINGULAR; return r->status; }
+    Ctx c; memset(&c, 0, sizeof(c));
+    c.p = r->p; c.sp = r->sp; c.cb = r->cb; c.run = r;
+    int method = r->method == 0 ? 1 : r->method;
+    int automatic = r->method == 0;
+    r->method_used = method; r->t_switch = NAN; r->status = ST_OK;
+    w->t = t0; memcpy(w->x, x, sizeof(double) * NX);
+    long ib = 0, ie = 0;
+    while (ib < r->n_breaks && r->breaks[ib] <= t0) ib++;
+    c.seg_end = (ib < r->n_breaks && r->breaks[ib] < t1) ? r->breaks[ib] : t1;
+    c.seg_break = ib < r->n_breaks && r->breaks[ib] < t1;
+    c.seg_left = nextafter(c.seg_end, -INFINITY);
+    {
+        double u[NU + 1], phi[NX], Eb[NBA * NBA];
+        eval_inputs(&c, t0, u);
+        model_phi(t0, x, u, c.p, c.m, phi, Eb);
+        set_modes(&c, t0, x, phi);
+    }
+    int st = restart(&c, w);
+    if (st) { fail(r, w, st); free(w); return r->status; }
+    while (ie < r->n_eval && r->t_eval[ie] <= t0) {
+        memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX); ie++;
+    }
+    record(r, w->t, w->x);
+    if (method == 3) { st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); free(w); return r->status; } w->current_jac = 1; }
+    w->h_abs = initial_step(&c, w, method == 2 ? 7 : (method == 3 ? 3 : 4), c.seg_end - t0);
+    if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
+    long zeno_run = 0; double last_ev = -INFINITY, last_gap = INFINITY;
+    while (w->t < t1) {
+        if (r->nsteps >= r->max_steps) { fail(r, w, ST_MAX_STEPS); break; }
+        double min_step = 10 * fabs(nextafter(w->t, INFINITY) - w->t);
+        if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
+        int stiff = 0;
+        if (method == 3) st = radau_step(&c, w, c.seg_end, min_step);
+        else st = rk_accept_step(&c, w, method, c.seg_end, min_step, automatic ? &stiff : NULL);
+        if (st) { fail(r, w, st); break; }
+        r->nsteps++;
+        int ev_k = -1; double theta = -1.0;
+        if (NG_ALL > 0) {
+            eval_events(&c, w->t, w->x, w->g_new);
+            if (method == 2) { int s2 = dense8_prepare(&c, w); if (s2) { fail(r, w, s2); break; } }
+            theta = locate(&c, w, method, &ev_k);
+        }
+        double t_end_step = ev_k >= 0 ? w->t_old + theta * w->h : w->t;
+        if (ev_k >= 0 && theta >= 1.0) t_end_step = w->t;
+        /* dense output at requested times up to the end of this (possibly truncated) step */
+        if (ie < r->n_eval && r->t_eval[ie] <= t_end_step) {
+            if (method == 2) { int s2 = dense8_prepare(&c, w); if (s2) { fail(r, w, s2); break; } }
+            while (ie < r->n_eval && r->t_eval[ie] <= t_end_step) {
+                double th = (r->t_eval[ie] - w->t_old) / w->h;
+                if (r->t_eval[ie] == w->t) memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
+                else dense(w, method, th, r->x_eval + ie * NX);
+                ie++;
+            }
+        }
+        r->n_eval_done = ie;
+        if (ev_k >= 0) {
+            double xb[NX], xa[NX];
+            if (theta >= 1.0) memcpy(xb, w->x, sizeof(xb)); else dense(w, method, theta, xb);
+            memcpy(xa, xb, sizeof(xa));
+            double te = t_end_step;
+            if (ev_k < NG) c.m[ev_k] = w->g_new[ev_k] > 0 ? 1.0 : -1.0;
+            else {
+                double u[NU + 1];
+                eval_inputs(&c, te, u);
+                model_reset(ev_k - NG, te, xa, u, c.p, c.m);
+            }
+            record(r, te, xb);
+            record_event(r, te, ev_k, xb, xa);
+            w->t = te; memcpy(w->x, xa, sizeof(xa));
+            if (memcmp(xa, xb, sizeof(xa)) != 0) record(r, te, xa);
+            /* Zeno: events piling up with shrinking gaps */
+            double gap = te - last_ev;
+            if (gap < last_gap * 0.999 || gap <= 100 * min_step) zeno_run++; else zeno_run = 0;
+            last_gap = gap; last_ev = te;
+            if ((zeno_run >= 30 && gap < 1e-6 * (t1 - t0)) || zeno_run >= 1000) {
+                fail(r, w, ST_ZENO); break;
+            }
+            if (ev_k >= NG && r->ev_terminal[ev_k - NG]) { r->status = ST_TERMINAL; r->t_fail = te; break; }
+            if (NG > 0) set_modes(&c, te, w->x, w->f);
+            if (ev_k < NG) c.m[ev_k] = w->g_new[ev_k] > 0 ? 1.0 : -1.0;
+            st = restart(&c, w);
+            if (st) { fail(r, w, st); break; }
+            /* The function that fired is (nearly) zero here: start it from the side the
+             * motion leaves to, so that its next crossing is seen and this one is not
+             * seen twice. */
+            {
+                double d = 1e-6 * fmax(w->h, 1e-12), xx[NX], gg[NGA];
+                for (int i = 0; i < NX; i++) xx[i] = w->x[i] + d * w->f[i];
+                eval_events(&c, w->t + d, xx, gg);
+                w->g_old[ev_k] = gg[ev_k];
+            }
+            continue;
+        }
+        record(r, w->t, w->x);
+        memcpy(w->g_old, w->g_new, sizeof(w->g_old));
+        if (w->t >= c.seg_end && w->t < t1) {
+            /* an input breakpoint: restart with the inputs' right limits */
+            while (ib < r->n_breaks && r->breaks[ib] <= w->t) ib++;
+            c.seg_end = (ib < r->n_breaks && r->breaks[ib] < t1) ? r->breaks[ib] : t1;
+            c.seg_break = ib < r->n_breaks && r->breaks[ib] < t1;
+            c.seg_left = nextafter(c.seg_end, -INFINITY);
+            st = restart(&c, w);
+            if (st) { fail(r, w, st); break; }
+            if (method == 3) { st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; } w->current_jac = 1; }
+        }
+        if (stiff && method == 1) {
+            method = 3; r->method_used = 3; r->t_switch = w->t;
+            w->have_sol = 0; w->lu_valid = 0; w->have_old = 0;
+            st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; }
+            w->current_jac = 1;
+        }
+    }
+    memcpy(x, w->x, sizeof(double) * NX);
+    if (r->status == ST_OK || r->status == ST_TERMINAL) r->t_fail = w->t;
+    free(w);
+    return r->status;
+}
+
+void dynsim_free(Run *r) {
+    free(r->ts); free(r->xs); free(r->ev_t); free(r->ev_k); free(r->ev_xb); free(r->ev_xa);
+    r->ts = r->xs = r->ev_t = r->ev_xb = r->ev_xa = NULL; r->ev_k = NULL;
+    r->n_rec = r->cap_rec = r->n_ev = r->cap_ev = 0;
+}
+
+/* Post-processing: inputs and outputs at recorded points (modes from the surfaces' signs). */
+void dynsim_signals(long n, const double *ts, const double *xs, const double *p, const double *sp,
+                    input_cb cb, double *us, double *ys) {
+    Ctx c; memset(&c, 0, sizeof(c)); c.p = p; c.sp = sp; c.cb = cb;
+    for (long k = 0; k < n; k++) {
+        double u[NU + 1], y[NY + 1];
+#if NG > 0
+        double g[NGA];
+        model_inputs(ts[k], sp, u, cb);
+        model_events(ts[k], xs + k * NX, u, p, c.m, g);
+        for (int j = 0; j < NG; j++) c.m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
+#endif
+        model_inputs(ts[k], sp, u, cb);
+        model_outputs(ts[k], xs + k * NX, u, p, c.m, y);
+        for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
+        for (int j = 0; j < NY; j++) ys[k * NY + j] = y[j];
+    }
+}
+
+/* The right-hand side and Jacobian at one point (for tests, stiffness checks and tools). */
+int dynsim_rhs(double t, const double *x, const double *p, const double *sp, input_cb cb,
+               double *f, double *J) {
+    Run r; memset(&r, 0, sizeof(r));
+    Ctx c; memset(&c, 0, sizeof(c)); c.p = p; c.sp = sp; c.cb = cb; c.run = &r;
+    {
+        double u[NU + 1], phi[NX], Eb[NBA * NBA];
+        model_inputs(t, sp, u, cb);
+        model_phi(t, x, u, p, c.m, phi, Eb);
+        set_modes(&c, t, x, phi);
+    }
+    int st = rhs(&c, t, x, f);
+    if (st) return st;
+    if (J) st = jacobian(&c, t, x, f, J);
+    return st;
+}
+
+int dynsim_nx(void) { return NX; }
