@@ -5,10 +5,10 @@ Describe a system by its energies (:class:`Lagrangian`) or by Newton's equations
 equilibria, trim and linearize it into a :class:`LinearModel`.
 """
 
+from . import signals
 from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
 from .describe import Lagrangian, Newton
 from .equations import EquationsOfMotion
-from . import signals
 from .errors import EquilibriumError, ModelError, ParameterError
 from .events import Event
 from .simulate import SimulationError, Trajectory

@@ -121,7 +121,8 @@ class sine(Signal):
     """u(t) = amplitude sin(2 pi frequency t + phase); frequency in Hz, phase in radians."""
 
     def __init__(self, amplitude: float = 1.0, frequency: float = 1.0, phase: float = 0.0):
-        self.amplitude, self.frequency, self.phase = float(amplitude), float(frequency), float(phase)
+        self.amplitude = float(amplitude)
+        self.frequency, self.phase = float(frequency), float(phase)
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)

@@ -402,14 +402,18 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
 
 
 def _failure_message(run, model) -> str:
-    at = ", ".join(f"{n} = {v:.6g}" for n, v in
-                   zip(model.state_names, np.ctypeslib.as_array(run.x_fail, shape=(len(model.states),))))
+    xf = np.ctypeslib.as_array(run.x_fail, shape=(len(model.states),))
+    at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
     t = run.t_fail
     if run.status == -1:
-        hint = ("the right-hand side gave NaN or Inf on the way (a square root or logarithm "
-                "of a negative number, a division by zero?)" if run.saw_nonfinite else
-                "the model may be stiff (try method='Radau'), have a discontinuity that no "
-                "event marks, or a singular mass matrix there")
+        if run.saw_nonfinite:
+            hint = ("the right-hand side gave NaN or Inf on the way (a square root or "
+                    "logarithm of a negative number, a division by zero?)")
+        elif xf.size and np.max(np.abs(xf)) > 1e10:
+            hint = "the state grows without bound there (a finite-time blow-up?)"
+        else:
+            hint = ("the model may be stiff (try method='Radau'), have a discontinuity that "
+                    "no event marks, or a singular mass matrix there")
         return f"the step size fell below the smallest resolvable at t = {t:.10g} ({at}): {hint}"
     if run.status == -2:
         return (f"the model returned NaN or Inf at t = {t:.10g} ({at}): check the initial "

@@ -193,7 +193,8 @@ def generate(model, events=(), signals=None) -> ModelCode:
     ev_exprs = [table.to_backend(ev.expression, f"event {ev.label}") for ev in events]
     resets = [
         [(model._state_index(k, f"the reset of event {ev.label}"),
-          table.to_backend(v, f"the reset of event {ev.label}")) for k, v in (ev.reset or {}).items()]
+          table.to_backend(v, f"the reset of event {ev.label}"))
+         for k, v in (ev.reset or {}).items()]
         for ev in events
     ]
     parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r])
