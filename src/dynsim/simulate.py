@@ -452,22 +452,23 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     cb, _ = _callback(signals)
     nx = len(model.states)
     out = np.zeros((batch, te.size, max(nx, 1)))
-    status = np.zeros(batch, dtype=int)
+    status = np.zeros(batch, dtype=np.int32)
+    steps = np.zeros(batch, dtype=np.int64)
     m_code = _method_code(model, method, prep, np.ascontiguousarray(X[0]),
                           np.ascontiguousarray(P[0]), sp_arr, cb, t0, t1)
+    run, keep = _run_struct(prep, model, [], signals, np.ascontiguousarray(P[0]), sp_arr, cb,
+                            m_code, rtol, atol, te, max_steps, None, None, t0, t1, record=False)
+    X = np.ascontiguousarray(X, dtype=float)
+    P = np.ascontiguousarray(P, dtype=float)
 
     def work(rows):
-        for b in rows:
-            p = np.ascontiguousarray(P[b])
-            run, keep = _run_struct(prep, model, [], signals, p, sp_arr, cb, m_code, rtol,
-                                    atol, te, max_steps, None, None, t0, t1, record=False)
-            xw = np.ascontiguousarray(X[b]).copy()
-            prep.lib.dynsim_simulate(ctypes.byref(run), t0, t1, _ptr(xw))
-            n = run.n_eval_done
-            out[b, :n] = keep["x_eval"][:n]
-            out[b, n:] = np.nan
-            status[b] = run.status
-            prep.lib.dynsim_free(ctypes.byref(run))
+        if rows.size == 0:
+            return
+        lo = int(rows[0])
+        prep.lib.dynsim_batch(
+            ctypes.byref(run), rows.size, t0, t1, _ptr(X[lo:]), _ptr(P[lo:]), P.shape[1],
+            _ptr(out[lo:]), status[lo:].ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+            steps[lo:].ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
 
     n_workers = workers or min(os.cpu_count() or 1, batch)
     chunks = np.array_split(np.arange(batch), n_workers)
@@ -475,6 +476,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     with ThreadPoolExecutor(n_workers) as pool:
         list(pool.map(work, chunks))
     t_done = time.perf_counter()
+    del keep
     ny, nu = prep.code.ny, prep.code.nu
     ys = np.zeros((batch, te.size, max(ny, 1)))
     us = np.zeros((batch, te.size, max(nu, 1)))
@@ -486,7 +488,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         ys[b], us[b] = yb, ub
     stats = {"compile_time": prep.compile_time, "compile_cached": prep.cached,
              "integration_time": t_done - t_int, "wall_time": time.perf_counter() - t_start,
-             "failed_members": int(np.sum(status < 0))}
+             "failed_members": int(np.sum(status < 0)), "steps": steps}
     return BatchTrajectory(te, out[:, :, :nx], model.state_names, model.states, ys[:, :, :ny],
                            model.output_names, us[:, :, :nu], [u.name for u in model.inputs],
                            status, stats)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..errors import ModelError
 
-CFLAGS = ["-O2", "-fno-math-errno", "-std=gnu99", "-shared", "-fPIC"]
+CFLAGS = ['-O3', '-march=native', '-fno-math-errno', '-std=gnu99', '-shared', '-fPIC']
 _loaded: dict[str, ctypes.CDLL] = {}
 _lock = threading.Lock()
 
@@ -116,6 +116,10 @@ def _compile(cc: str, source: str, lib_path: Path) -> None:
 def _declare(lib: ctypes.CDLL) -> None:
     lib.dynsim_simulate.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, _dp]
     lib.dynsim_simulate.restype = ctypes.c_int
+    lib.dynsim_batch.argtypes = [ctypes.POINTER(Run), ctypes.c_long, ctypes.c_double,
+                                 ctypes.c_double, _dp, _dp, ctypes.c_long, _dp,
+                                 ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_long)]
+    lib.dynsim_batch.restype = None
     lib.dynsim_free.argtypes = [ctypes.POINTER(Run)]
     lib.dynsim_free.restype = None
     lib.dynsim_signals.argtypes = [ctypes.c_long, _dp, _dp, _dp, _dp, ctypes.c_void_p, _dp, _dp]

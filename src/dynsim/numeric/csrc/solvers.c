@@ -114,6 +114,33 @@ static void eval_inputs(Ctx *c, double t, double *u) {
     model_inputs(t, c->sp, u, c->cb);
 }
 
+/* Solve E_BB y = b in place: closed form for blocks of size 1 and 2 (a mass, a double
+ * pendulum), LU with partial pivoting beyond. Returns nonzero when singular. */
+static inline int block_factor(double *Eb, int *piv) {
+#if NB == 1
+    (void)piv; return Eb[0] == 0.0 || !isfinite(Eb[0]);
+#elif NB == 2
+    (void)piv; double det = Eb[0] * Eb[3] - Eb[1] * Eb[2];
+    double sc = fabs(Eb[0] * Eb[3]) + fabs(Eb[1] * Eb[2]);
+    if (!(fabs(det) > 1e-14 * sc)) return 1;
+    double inv = 1.0 / det, a = Eb[0];
+    Eb[0] = Eb[3] * inv; Eb[1] = -Eb[1] * inv; Eb[2] = -Eb[2] * inv; Eb[3] = a * inv;
+    return 0;
+#else
+    return lu_real(Eb, piv, NB);
+#endif
+}
+static inline void block_solve(const double *Eb, const int *piv, double *b) {
+#if NB == 1
+    (void)piv; b[0] /= Eb[0];
+#elif NB == 2
+    (void)piv; double b0 = b[0];
+    b[0] = Eb[0] * b0 + Eb[1] * b[1]; b[1] = Eb[2] * b0 + Eb[3] * b[1];
+#else
+    lu_solve_real(Eb, piv, NB, b);
+#endif
+}
+
 static int rhs(Ctx *c, double t, const double *x, double *f) {
     double u[NU + 1], phi[NX], Eb[NBA * NBA];
     eval_inputs(c, t, u);
@@ -123,9 +150,9 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
 #if NB > 0
     {
         int piv[NBA]; double b[NBA];
-        if (lu_real(Eb, piv, NB) != 0) return ST_SINGULAR;
+        if (block_factor(Eb, piv) != 0) return ST_SINGULAR;
         for (int k = 0; k < NB; k++) b[k] = phi[BIDX[k]];
-        lu_solve_real(Eb, piv, NB, b);
+        block_solve(Eb, piv, b);
         for (int k = 0; k < NB; k++) f[BIDX[k]] = b[k];
     }
 #endif
@@ -143,10 +170,10 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
     {
         double phi[NX], Eb[NBA * NBA], b[NBA]; int piv[NBA];
         model_phi(t, x, u, c->p, c->m, phi, Eb);
-        if (lu_real(Eb, piv, NB) != 0) return ST_SINGULAR;
+        if (block_factor(Eb, piv) != 0) return ST_SINGULAR;
         for (int j = 0; j < NX; j++) {
             for (int k = 0; k < NB; k++) b[k] = J[BIDX[k] * NX + j];
-            lu_solve_real(Eb, piv, NB, b);
+            block_solve(Eb, piv, b);
             for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = b[k];
         }
     }
@@ -205,7 +232,9 @@ static void record_event(Run *r, double t, int k, const double *xb, const double
 }
 
 /* ---------------------------------------------------------------- explicit RK ------------ */
-static int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, double *err_norm) {
+/* always_inline with a literal `which`: the tableau is resolved at compile time. */
+static inline __attribute__((always_inline))
+int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, double *err_norm) {
     const int S = which == 1 ? 6 : 12;
     double yy[NX];
     for (int i = 0; i < NX; i++) w->K[0][i] = w->f[i];
@@ -445,7 +474,8 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
 }
 
 /* One accepted explicit step. Sets *stiff when Hairer's test says so (method 1). */
-static int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, int *stiff) {
+static inline __attribute__((always_inline))
+int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, int *stiff) {
     Run *r = c->run;
     double h_abs = w->h_abs, y_new[NX], f_new[NX], err = 0.0;
     double expo = which == 1 ? -0.2 : -0.125;
@@ -625,7 +655,8 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
         int stiff = 0;
         if (method == 3) st = radau_step(&c, w, c.seg_end, min_step);
-        else st = rk_accept_step(&c, w, method, c.seg_end, min_step, automatic ? &stiff : NULL);
+        else if (method == 1) st = rk_accept_step(&c, w, 1, c.seg_end, min_step, automatic ? &stiff : NULL);
+        else st = rk_accept_step(&c, w, 2, c.seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
         int ev_k = -1; double theta = -1.0;
@@ -708,6 +739,28 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     if (r->status == ST_OK || r->status == ST_TERMINAL) r->t_fail = w->t;
     free(w);
     return r->status;
+}
+
+/* A batch: member b starts from X0[b] with parameters P[b] (NP each) and fills
+ * XE[b] (n_eval x NX) at the template's t_eval; no steps are recorded. */
+void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *X0,
+                  const double *P, long np_stride, double *XE, int *status, long *steps) {
+    for (long b = 0; b < nb; b++) {
+        Run r = *tmpl;
+        double x[NX > 0 ? NX : 1], xf[NX > 0 ? NX : 1];
+        memcpy(x, X0 + b * NX, sizeof(double) * NX);
+        r.p = P + b * np_stride;
+        r.x_eval = XE + b * r.n_eval * NX;
+        r.x_fail = xf; r.record_steps = 0;
+        r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = NULL; r.ev_k = NULL;
+        r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = 0;
+        r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
+        dynsim_simulate(&r, t0, t1, x);
+        for (long k = r.n_eval_done; k < r.n_eval; k++)
+            for (int i = 0; i < NX; i++) r.x_eval[k * NX + i] = NAN;
+        status[b] = r.status; steps[b] = r.nsteps;
+        free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
+    }
 }
 
 void dynsim_free(Run *r) {
