@@ -31,4 +31,6 @@ def machine() -> str:
 def fmt(seconds: float | None) -> str:
     if seconds is None:
         return "-"
+    if seconds < 1e-3:
+        return f"{seconds * 1e3:.3f} ms"
     return f"{seconds * 1e3:.1f} ms" if seconds < 1 else f"{seconds:.2f} s"

@@ -56,6 +56,7 @@ class SymbolTable:
         self._se_plain: dict = {}
         self._user_by_backend_name: dict[str, sp.Basic] = {}
         self._counter = 0
+        self.piecewise = False  # set once an expression with Piecewise is converted
         self.backend = backend
         if backend == "auto":
             exprs = [sp.sympify(e) for e in exprs]
@@ -127,6 +128,10 @@ class SymbolTable:
     def to_backend(self, expr, what: str = "an expression"):
         """Convert a user expression to the backend, naming ``what`` in any error."""
         expr = sp.sympify(expr)
+        if expr.has(sp.Max, sp.Min):
+            # SymEngine leaves d/dx Max(...) unevaluated; as Piecewise it differentiates.
+            expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min),
+                                lambda e: e.rewrite(sp.Piecewise))
         derivs = expr.atoms(sp.Derivative)
         if any(not isinstance(d.expr, AppliedUndef) for d in derivs):
             # An unevaluated derivative of a compound expression: evaluate it first.
@@ -156,11 +161,15 @@ class SymbolTable:
                     f"coordinates {_names(self.coordinates)}; add it to coordinates=[...] "
                     "or declare it as an input with ds.inputs(...)"
                 )
-        for s in expr.free_symbols:
+        # sorted: registration order fixes private names, and through them the generated
+        # code, which must not depend on Python's hash seed (the compile cache is keyed by it)
+        for s in sorted(expr.free_symbols, key=str):
             if s not in self._plain_of:
                 self._register(s)
             repl.setdefault(s, self._plain_of[s])
         plain = expr.xreplace(repl)
+        if plain.has(sp.Piecewise):
+            self.piecewise = True
         if self.backend == "symengine":
             return se.sympify(plain).xreplace(self._se_plain)
         return plain
@@ -189,11 +198,36 @@ class SymbolTable:
             for sol in sols
         ]
 
+    def diff(self, expr, sym):
+        """d expr / d sym; see :func:`diff` (the clean-up runs only for Piecewise models)."""
+        return diff(expr, sym) if self.piecewise else expr.diff(sym)
+
     def sympify(self, value):
         """A plain number or a backend expression from a user value."""
         if self.backend == "symengine":
             return se.sympify(value)
         return sp.sympify(value)
+
+
+def diff(expr, sym):
+    """d expr / d sym in either backend, with SymEngine's derivative artefacts removed.
+
+    SymEngine differentiates Piecewise branch by branch and leaves the result as
+    Piecewise((0, c), (0, True)) rather than 0; collapsing Piecewise nodes whose branches
+    all agree keeps mass matrices and Jacobians free of such dead terms.
+    """
+    if not expr.has(sym):
+        return expr * 0
+    d = expr.diff(sym)
+    if isinstance(d, se.Basic):
+        repl = {}
+        for pw in d.atoms(se.Piecewise):
+            values = pw.args[0::2]
+            if all(v == values[0] for v in values[1:]):
+                repl[pw] = values[0]
+        if repl:
+            d = d.xreplace(repl)
+    return d
 
 
 def _symengine_can_hold(exprs: Iterable[sp.Basic]) -> bool:

@@ -350,13 +350,14 @@ class EquationsOfMotion(Printable):
         for j in combo:
             q = self.coordinates[j]
             h = sub.to_backend(sol[q], f"the solution for {display_name(q)}")
-            hd = sum((h.diff(sub.x[k]) * sub.v[k] for k in range(len(indep))), sub.sympify(0))
-            hd += h.diff(sub.time)
+            hd = sum((sub.diff(h, sub.x[k]) * sub.v[k] for k in range(len(indep))),
+                     sub.sympify(0))
+            hd += sub.diff(h, sub.time)
             hdd = sum(
-                (hd.diff(sub.x[k]) * sub.v[k] + hd.diff(sub.v[k]) * sub.a[k]
+                (sub.diff(hd, sub.x[k]) * sub.v[k] + sub.diff(hd, sub.v[k]) * sub.a[k]
                  for k in range(len(indep))),
                 sub.sympify(0),
-            ) + hd.diff(sub.time)
+            ) + sub.diff(hd, sub.time)
             mapping[table.x[j]] = h
             mapping[table.v[j]] = hd
             mapping[table.a[j]] = hdd
@@ -365,11 +366,12 @@ class EquationsOfMotion(Printable):
             for i in range(n)
         ]
         resid = [r.subs(mapping) for r in resid]
-        J = [[mapping[table.x[i]].diff(sub.x[k]) for k in range(len(indep))] for i in range(n)]
+        J = [[sub.diff(mapping[table.x[i]], sub.x[k]) for k in range(len(indep))]
+             for i in range(n)]
         reduced = [
             sum((J[i][k] * resid[i] for i in range(n)), sub.sympify(0)) for k in range(len(indep))
         ]
-        M = [[r.diff(a) for a in sub.a] for r in reduced]
+        M = [[sub.diff(r, a) for a in sub.a] for r in reduced]
         zero = {a: 0 for a in sub.a}
         F = [-r.subs(zero) for r in reduced]
         lhs = [sum((M[k][j] * sub.a[j] for j in range(len(indep))), sub.sympify(0))

@@ -96,7 +96,7 @@ class StateSpace(Printable):
         algebraic = [j for j in others if j not in first_order]
         w = [v[j] for j in first_order] + [a[j] for j in inertial]
         w_coord = first_order + inertial
-        Ew = [[g.diff(wk) for wk in w] for g in G]
+        Ew = [[table.diff(g, wk) for wk in w] for g in G]
         for i, row in enumerate(Ew):
             for k, e in enumerate(row):
                 if any(e.has(wj) for wj in w):

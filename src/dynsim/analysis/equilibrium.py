@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
-from scipy.optimize import least_squares
 
 from ..errors import EquilibriumError, ModelError
 from ..report.printing import text
@@ -128,6 +127,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     ``guess`` (0 where not given). All parameters need numeric values; a time-varying model
     is trimmed at the instant ``t0``.
     """
+    from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
+
     vals = model.resolve_params(params, required=True)
     time_value = model._time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
@@ -149,7 +150,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     table = model.table
     args = list(model._x) + list(model._u)
     phi = [p.subs(vals).subs({table.time: time_value}) for p in model._phi]
-    jac = [[p.diff(args[k]) for k in free] for p in phi]
+    jac = [[table.diff(p, args[k]) for k in free] for p in phi]
     f_num = _lambdify(table, args, phi)
     j_num = _lambdify(table, args, [e for row in jac for e in row])
 

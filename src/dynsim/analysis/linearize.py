@@ -53,8 +53,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     E0 = [[at(e) for e in row] for row in model._E]
     phi0 = [at(p) for p in model._phi]
-    Jx = [[at(p.diff(x)) for x in X] for p in model._phi]
-    Ju = [[at(p.diff(u)) for u in U] for p in model._phi]
+    Jx = [[at(table.diff(p, x)) for x in X] for p in model._phi]
+    Ju = [[at(table.diff(p, u)) for u in U] for p in model._phi]
     numeric = all(_is_number(e) for row in (*E0, *Jx, *Ju, [*phi0]) for e in row)
 
     if numeric:
@@ -83,7 +83,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     dE = None
     if off:
-        dE = [[[at(e.diff(x)) for e in row] for row in model._E] for x in X]
+        dE = [[[at(table.diff(e, x)) for e in row] for row in model._E] for x in X]
 
     if numeric:
         rhs_x = _array(Jx, n, n)
@@ -105,8 +105,9 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         f0 = xdot0s if off else None
 
     G = list(model._g.values())
-    C = table.matrix_to_sympy([[at(g.diff(x)) for x in X] for g in G]) if G else sp.zeros(0, n)
-    D = table.matrix_to_sympy([[at(g.diff(u)) for u in U] for g in G]) if G and m else \
+    C = (table.matrix_to_sympy([[at(table.diff(g, x)) for x in X] for g in G]) if G
+         else sp.zeros(0, n))
+    D = table.matrix_to_sympy([[at(table.diff(g, u)) for u in U] for g in G]) if G and m else \
         sp.zeros(len(G), m)
     y0 = {name: table.to_sympy(at(g)) for name, g in model._g.items()}
     return LinearModel(

@@ -151,12 +151,12 @@ class Lagrangian:
         L = T - V
         M, F, lhs, steps = [], [], [], []
         for i in range(n):
-            p = L.diff(v[i])
-            Mi = [p.diff(v[j]) for j in range(n)]
-            convective = sum((p.diff(x[j]) * v[j] for j in range(n)), table.sympify(0))
-            convective += p.diff(time)
-            dLdq = L.diff(x[i])
-            dDdv = D.diff(v[i])
+            p = table.diff(L, v[i])
+            Mi = [table.diff(p, v[j]) for j in range(n)]
+            convective = sum((table.diff(p, x[j]) * v[j] for j in range(n)), table.sympify(0))
+            convective += table.diff(p, time)
+            dLdq = table.diff(L, x[i])
+            dDdv = table.diff(D, v[i])
             M.append(Mi)
             F.append(Q[i] + dLdq - dDdv - convective)
             dpdt = sum((Mi[j] * a[j] for j in range(n)), table.sympify(0)) + convective
@@ -250,14 +250,14 @@ def _constraints(table: SymbolTable, exprs, coords) -> Constraints | None:
                 f"{', '.join(moving)}; only holonomic constraints phi(q, t) = 0 are "
                 "supported: integrate it to a relation between positions if it is integrable"
             )
-        row = [phi.diff(x[j]) for j in range(n)]
+        row = [table.diff(phi, x[j]) for j in range(n)]
         if all(e == 0 for e in row):
             raise ModelError(
                 f"constraint {k + 1} ({c} = 0) does not involve any coordinate"
             )
-        phidot = sum((row[j] * v[j] for j in range(n)), table.sympify(0)) + phi.diff(time)
-        g = sum((phidot.diff(x[j]) * v[j] for j in range(n)), table.sympify(0))
-        g += phidot.diff(time)
+        phidot = sum((row[j] * v[j] for j in range(n)), table.sympify(0)) + table.diff(phi, time)
+        g = sum((table.diff(phidot, x[j]) * v[j] for j in range(n)), table.sympify(0))
+        g += table.diff(phidot, time)
         phis.append(phi)
         Phi.append(row)
         gamma.append(g)

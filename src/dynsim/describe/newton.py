@@ -57,7 +57,7 @@ class Newton:
         M, F = [], []
         for k, ex in enumerate(exprs):
             r = table.to_backend(ex, f"equation {k + 1}")
-            row = [r.diff(a) for a in table.a]
+            row = [table.diff(r, a) for a in table.a]
             for j, e in enumerate(row):
                 if any(e.has(a) for a in table.a):
                     raise ModelError(

@@ -21,6 +21,7 @@ import numpy as np
 import symengine as se
 import sympy as sp
 
+from ..algebra import diff
 from ..errors import ModelError
 from ..signals import Signal, _Callable
 from ..symbols import Input, Multiplier, t
@@ -55,7 +56,11 @@ def _c_array(name: str, values) -> str:
 
 
 def tableaux() -> str:
-    """Method coefficients, taken from SciPy's own tables (the reference implementation)."""
+    """Method coefficients, taken from SciPy's own tables (the reference implementation).
+
+    They are written once into csrc/tableaux.h (importing scipy.integrate costs 0.3 s at
+    start-up); tests/numeric check that the header still equals this text.
+    """
     from scipy.integrate._ivp import dop853_coefficients as d8
     from scipy.integrate._ivp import radau
     from scipy.integrate._ivp.rk import RK45
@@ -215,10 +220,10 @@ def generate(model, events=(), signals=None) -> ModelCode:
     R = []
     for i in range(nx):
         for k in range(nx):
-            r = phi[i].diff(X[k])
+            r = diff(phi[i], X[k])
             if i in B:
                 for j in B:
-                    dE = E[i][j].diff(X[k])
+                    dE = diff(E[i][j], X[k])
                     if dE != 0:
                         r -= dE * F[j]
             R.append((f"J[{i * nx + k}]", r))
@@ -234,7 +239,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
         f"#define NX {nx}\n#define NU {nu}\n#define NP {len(parameters)}\n#define NY {ny}",
         f"#define NG {ng}\n#define NEV {nev}\n#define NB {len(B)}",
         f"static const int BIDX[{max(len(B), 1)}] = {{{', '.join(map(str, B)) or '0'}}};",
-        tableaux(),
+        _read("csrc/tableaux.h"),
         "static void model_phi(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *phi, double *Eb) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
@@ -261,8 +266,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
         _reset_code(pr, events, resets),
         _inputs_code(signals or {}, nu),
     ]
-    text = "\n".join(src) + "\n" + resources.files("dynsim.numeric").joinpath(
-        "csrc/solvers.c").read_text()
+    text = "\n".join(src) + "\n" + _read("csrc/solvers.c")
     return ModelCode(text, nx, nu, len(parameters), ny, ng, nev, parameters,
                      surfaces=[str(s) for s in surfaces])
 
@@ -278,6 +282,10 @@ def _parameters(model, extra_exprs) -> list:
                     and not isinstance(user, Input | Multiplier)):
                 found.setdefault(user.name, user)
     return [found[k] for k in sorted(found)]
+
+
+def _read(name: str) -> str:
+    return resources.files("dynsim.numeric").joinpath(name).read_text()
 
 
 def _reset_code(pr: _Printer, events, resets) -> str:
