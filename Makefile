@@ -27,8 +27,10 @@ test: $(VENV)/.installed-dev lint
 	$(PY) -m pytest -q
 
 bench: $(VENV)/.installed-dev
+	$(PY) -m pip install -q -e ".[dev,control,bench]"
 	$(PY) benchmarks/bench_derive.py
 	$(PY) benchmarks/bench_linearize.py
+	$(PY) benchmarks/bench_simulate.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

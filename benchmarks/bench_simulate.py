@@ -30,6 +30,7 @@ import numpy as np
 import sympy as sp
 from _common import ROOT, best_of, fmt, machine
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 import dynsim as ds
 from dynsim.examples import n_link_pendulum
@@ -172,7 +173,7 @@ def main() -> None:
                                          0.1 * sp.Symbol("y0") - sp.Symbol("y1")], "numpy")
     t_r, rr = best_of(lambda: solve_ivp(lambda _, y: fr(*y), (0, 10), [0, 0], method="Radau",
                                         rtol=1e-6, atol=1e-9), repeat=3)
-    exact = -np.linalg.solve(A, Bv)  # the steady state: e^{10 A} is below 1e-4
+    exact = np.linalg.solve(A, (expm(10 * A) - np.eye(2)) @ Bv)  # x(10) in closed form
     print(f"{'path':<46} | {'time':>9} | {'final |err|':>11} | {'vs dynsim':>9}")
     print("-" * 86)
     print(f"{'dynsim auto (picked ' + rm.stats['method'] + ')':<46} | {fmt(t_m):>9} | "

@@ -230,6 +230,18 @@ def diff(expr, sym):
     return d
 
 
+def compact(expr):
+    """expr expanded when that makes it shorter (the Euler-Lagrange terms cancel in part).
+
+    Expansion is cheap in SymEngine and often halves a forcing term; the length check
+    guards against the blow-up of expanding a power of a sum.
+    """
+    if not isinstance(expr, se.Basic):
+        return expr
+    e = se.expand(expr)
+    return e if len(str(e)) < len(str(expr)) else expr
+
+
 def _symengine_can_hold(exprs: Iterable[sp.Basic]) -> bool:
     try:
         for e in exprs:

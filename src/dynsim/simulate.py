@@ -135,6 +135,7 @@ class _Prepared:
         t0 = time.perf_counter()
         self.code = codegen.generate(model, events, signals)
         self.lib, self.cached = build.load(self.code.source)
+        self.parameter_names = [p.name for p in self.code.parameters]
         self.compile_time = time.perf_counter() - t0
 
 
@@ -176,51 +177,56 @@ def _signals(model, inputs) -> dict:
 def _params_vector(model, params, prepared, batch: int | None = None) -> np.ndarray:
     """Parameter values in the compiled order; unknown or missing names are errors."""
     by_name = {}
-    for key, value in dict(params or {}).items():
+    for key, value in (params or {}).items():
         by_name[key if isinstance(key, str) else getattr(key, "name", str(key))] = value
-    known = [p.name for p in prepared.code.parameters]
-    unknown = sorted(set(by_name) - set(known))
-    if unknown:
-        raise ParameterError(
-            f"params gives a value for {unknown[0]!r}, which is not a parameter of this "
-            f"model; its parameters are {', '.join(known) or 'none'}"
-        )
-    missing = [n for n in known if n not in by_name]
-    if missing:
+    known = prepared.parameter_names
+    if len(by_name) != len(known) or any(n not in by_name for n in known):
+        unknown = sorted(set(by_name) - set(known))
+        if unknown:
+            raise ParameterError(
+                f"params gives a value for {unknown[0]!r}, which is not a parameter of this "
+                f"model; its parameters are {', '.join(known) or 'none'}"
+            )
+        missing = [n for n in known if n not in by_name]
         raise ParameterError(
             f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
             "params={...} with a value for each"
         )
-    cols = []
-    for name in known:
-        v = np.asarray(by_name[name], dtype=float)
-        if batch is None and v.ndim != 0:
-            raise ParameterError(f"parameter {name} has several values: use simulate_batch")
-        cols.append(v)
     if batch is None:
-        return np.array([float(c) for c in cols] or [0.0])
-    if not cols:
+        try:
+            return np.array([float(by_name[n]) for n in known] or [0.0])
+        except TypeError:
+            bad = next(n for n in known if np.ndim(by_name[n]) != 0)
+            raise ParameterError(f"parameter {bad} has several values: use simulate_batch") \
+                from None
+    if not known:
         return np.zeros((batch, 1))
-    return np.ascontiguousarray(np.stack([np.broadcast_to(c, (batch,)) for c in cols], axis=1))
+    cols = [np.broadcast_to(np.asarray(by_name[n], dtype=float), (batch,)) for n in known]
+    return np.ascontiguousarray(np.stack(cols, axis=1))
 
 
 def _x0_vector(model, x0, batch: int | None = None) -> np.ndarray:
+    """Initial states in model order; every state needs a value."""
+    index = model._key_index()
     given = {}
     for key, value in dict(x0 or {}).items():
-        given[model._state_index(key, "x0")] = value
+        k = index.get(key)
+        if k is None:
+            k = model._state_index(key, "x0")  # raises with the user's names
+        given[k] = value
     missing = [model.state_names[k] for k in range(len(model.states)) if k not in given]
     if missing:
         raise ModelError(
             f"x0 gives no initial value for state(s) {', '.join(missing)}: every state needs "
             "one (keys may be the coordinate, its velocity or the state name)"
         )
-    cols = [np.asarray(given[k], dtype=float) for k in range(len(model.states))]
     if batch is None:
-        for k, c in enumerate(cols):
-            if c.ndim != 0:
-                raise ModelError(f"x0 of {model.state_names[k]} has several values: use "
-                                 "simulate_batch")
-        return np.array([float(c) for c in cols])
+        try:
+            return np.array([float(given[k]) for k in range(len(model.states))])
+        except TypeError:
+            bad = next(model.state_names[k] for k in given if np.ndim(given[k]) != 0)
+            raise ModelError(f"x0 of {bad} has several values: use simulate_batch") from None
+    cols = [np.asarray(given[k], dtype=float) for k in range(len(model.states))]
     return np.stack([np.broadcast_to(c, (batch,)) for c in cols], axis=1)
 
 
@@ -264,10 +270,6 @@ def _method_code(model, method: str, prepared, x0, p, sp_arr, cb, t0, t1) -> int
 
 def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-
-
-def _iptr(a: np.ndarray):
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
 
 
 def _breaks(signals, t0, t1) -> np.ndarray:
@@ -345,14 +347,14 @@ def _run_struct(prep, model, events, signals, p, sp_arr, cb, m_code, rtol, atol,
     run.h0 = float(first_step or 0.0)
     run.hmax = float(max_step or 0.0)
     run.max_steps = int(max_steps)
-    run.t_eval, run.n_eval, run.x_eval = _ptr(te_arr), n_eval, _ptr(x_eval)
-    run.breaks = _ptr(breaks)
+    run.t_eval, run.n_eval, run.x_eval = te_arr.ctypes.data, n_eval, x_eval.ctypes.data
+    run.breaks = breaks.ctypes.data
     run.n_breaks = int(np.sum(np.isfinite(breaks)))
-    run.p, run.sp = _ptr(p), _ptr(sp_arr)
+    run.p, run.sp = p.ctypes.data, sp_arr.ctypes.data
     run.cb = ctypes.cast(cb, ctypes.c_void_p) if cb is not None else None
-    run.ev_dir, run.ev_terminal = _iptr(ev_dir), _iptr(ev_term)
+    run.ev_dir, run.ev_terminal = ev_dir.ctypes.data, ev_term.ctypes.data
     run.record_steps = int(record)
-    run.x_fail = _ptr(x_fail)
+    run.x_fail = x_fail.ctypes.data
     keep = dict(breaks=breaks, ev_dir=ev_dir, ev_term=ev_term, x_fail=x_fail, x_eval=x_eval,
                 te=te_arr, p=p, sp=sp_arr, cb=cb)
     return run, keep
@@ -402,7 +404,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
 
 
 def _failure_message(run, model) -> str:
-    xf = np.ctypeslib.as_array(run.x_fail, shape=(len(model.states),))
+    xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
+                               shape=(max(len(model.states), 1),))[:len(model.states)]
     at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
     t = run.t_fail
     if run.status == -1:

@@ -282,6 +282,17 @@ class StateSpace(Printable):
             f"state of this model; its states are {', '.join(self.state_names)}"
         )
 
+    def _key_index(self) -> dict:
+        """State keys (state, coordinate, velocity, name) -> index, built once."""
+        idx = self.__dict__.get("_key_index_cache")
+        if idx is None:
+            idx = {}
+            for k, (s, name) in enumerate(zip(self.states, self.state_names, strict=True)):
+                idx[s] = k
+                idx[name] = k
+            self.__dict__["_key_index_cache"] = idx
+        return idx
+
     def _input_index(self, key) -> int:
         for k, u in enumerate(self.inputs):
             if key == u or (isinstance(key, str) and key == u.name):

@@ -52,12 +52,11 @@ class Run(ctypes.Structure):
     _fields_ = [
         ("method", ctypes.c_int), ("rtol", ctypes.c_double), ("atol", ctypes.c_double),
         ("h0", ctypes.c_double), ("hmax", ctypes.c_double), ("max_steps", ctypes.c_long),
-        ("t_eval", ctypes.POINTER(ctypes.c_double)), ("n_eval", ctypes.c_long),
-        ("x_eval", ctypes.POINTER(ctypes.c_double)),
-        ("breaks", ctypes.POINTER(ctypes.c_double)), ("n_breaks", ctypes.c_long),
-        ("p", ctypes.POINTER(ctypes.c_double)), ("sp", ctypes.POINTER(ctypes.c_double)),
-        ("cb", ctypes.c_void_p),
-        ("ev_dir", ctypes.POINTER(ctypes.c_int)), ("ev_terminal", ctypes.POINTER(ctypes.c_int)),
+        # inputs are plain addresses (numpy's .ctypes.data): cheap to set per call
+        ("t_eval", ctypes.c_void_p), ("n_eval", ctypes.c_long), ("x_eval", ctypes.c_void_p),
+        ("breaks", ctypes.c_void_p), ("n_breaks", ctypes.c_long),
+        ("p", ctypes.c_void_p), ("sp", ctypes.c_void_p), ("cb", ctypes.c_void_p),
+        ("ev_dir", ctypes.c_void_p), ("ev_terminal", ctypes.c_void_p),
         ("record_steps", ctypes.c_int),
         ("n_eval_done", ctypes.c_long),
         ("ts", ctypes.POINTER(ctypes.c_double)), ("xs", ctypes.POINTER(ctypes.c_double)),
@@ -68,7 +67,7 @@ class Run(ctypes.Structure):
         ("nsteps", ctypes.c_long), ("nrej", ctypes.c_long), ("nfev", ctypes.c_long),
         ("njev", ctypes.c_long), ("nlu", ctypes.c_long),
         ("status", ctypes.c_int), ("t_fail", ctypes.c_double),
-        ("x_fail", ctypes.POINTER(ctypes.c_double)), ("method_used", ctypes.c_int),
+        ("x_fail", ctypes.c_void_p), ("method_used", ctypes.c_int),
         ("t_switch", ctypes.c_double), ("saw_nonfinite", ctypes.c_int),
     ]
 

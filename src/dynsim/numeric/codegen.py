@@ -21,7 +21,7 @@ import numpy as np
 import symengine as se
 import sympy as sp
 
-from ..algebra import diff
+from ..algebra import compact, diff
 from ..errors import ModelError
 from ..signals import Signal, _Callable
 from ..symbols import Input, Multiplier, t
@@ -205,8 +205,8 @@ def generate(model, events=(), signals=None) -> ModelCode:
     parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r])
     pr = _Printer(model, parameters)
     nx, nu = len(model._x), len(model._u)
-    E = [[pr.c(e) for e in row] for row in model._E]
-    phi = [pr.with_modes(pr.c(p)) for p in model._phi]
+    E = [[compact(pr.c(e)) for e in row] for row in model._E]
+    phi = [compact(pr.with_modes(pr.c(p))) for p in model._phi]
     # unit rows: E row i = e_i and column i zero elsewhere; the rest form the block E_BB
     unit = [
         i for i in range(nx)
@@ -226,7 +226,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
                     dE = diff(E[i][j], X[k])
                     if dE != 0:
                         r -= dE * F[j]
-            R.append((f"J[{i * nx + k}]", r))
+            R.append((f"J[{i * nx + k}]", compact(r)))
     outputs = [pr.c(g) for g in model._g.values()]
     user_events = [pr.c(e) for e in ev_exprs]
     pr.check_symbols(outputs, "an output")
