@@ -273,3 +273,23 @@ def test_simulation_input_errors_name_the_culprit():
     with pytest.raises(ds.ModelError, match="method 'euler'"):
         ss.simulate(1, x0={ex.theta: 1.0, "theta_dot": 0}, inputs={ex.tau: 0},
                     params=ex.values, method="euler")
+
+
+def test_saturation_switches_exactly_where_the_limit_is_left():
+    x = sp.Symbol("x", real=True)
+    k = ds.parameters("k")
+    ss = ds.StateSpace([-sp.Min(sp.Max(k * x, -1), 1)], [x])  # a saturated proportional law
+    te = np.array([0.0, 2.0, 4.5, 5.0, 6.0])
+    res = ss.simulate(6, x0={x: 5.0}, params={k: 2.0}, t_eval=te, rtol=1e-10, atol=1e-12)
+    # x' = -1 while k x > 1 (until x = 0.5 at t = 4.5), then x' = -2 x
+    exact = np.where(te <= 4.5, 5.0 - te, 0.5 * np.exp(-2.0 * (te - 4.5)))
+    np.testing.assert_allclose(res["x"], exact, atol=1e-9)
+    assert res.switches and res.switches[0].t == pytest.approx(4.5, abs=1e-9)
+
+
+def test_parameter_substitution_gives_a_model_that_compiles_afresh():
+    ss, x, tau, K, u = lag()
+    a = ss.simulate(1, x0={x: 0.0}, inputs={u: 1.0}, params={tau: 1.0, K: 1.0})
+    fixed = ss.subs({K: 3.0})
+    b = fixed.simulate(1, x0={x: 0.0}, inputs={u: 1.0}, params={tau: 1.0})
+    assert b["x"][-1] == pytest.approx(3 * a["x"][-1], rel=1e-6)

@@ -130,8 +130,7 @@ class SymbolTable:
         expr = sp.sympify(expr)
         if expr.has(sp.Max, sp.Min):
             # SymEngine leaves d/dx Max(...) unevaluated; as Piecewise it differentiates.
-            expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min),
-                                lambda e: e.rewrite(sp.Piecewise))
+            expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min), _minmax_piecewise)
         derivs = expr.atoms(sp.Derivative)
         if any(not isinstance(d.expr, AppliedUndef) for d in derivs):
             # An unevaluated derivative of a compound expression: evaluate it first.
@@ -207,6 +206,25 @@ class SymbolTable:
         if self.backend == "symengine":
             return se.sympify(value)
         return sp.sympify(value)
+
+
+def _minmax_piecewise(node):
+    """Max/Min as two-branch Piecewise whose conditions hold no Piecewise (SymPy's own
+    rewrite yields ITE conditions for nested Min/Max, which SymEngine cannot hold)."""
+    is_max = isinstance(node, sp.Max)
+
+    def pair(a, b):
+        if isinstance(a, sp.Piecewise):
+            return sp.Piecewise(*[(pair(e, b), c) for e, c in a.args])
+        if isinstance(b, sp.Piecewise):
+            return sp.Piecewise(*[(pair(a, e), c) for e, c in b.args])
+        return sp.Piecewise((a, a >= b if is_max else a <= b), (b, True))
+
+    args = list(node.args)
+    acc = args[0]
+    for b in args[1:]:
+        acc = pair(acc, b)
+    return acc
 
 
 def diff(expr, sym):

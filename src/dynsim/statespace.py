@@ -376,7 +376,7 @@ class StateSpace(Printable):
         vals = self.resolve_params(params)
         new = StateSpace.__new__(StateSpace)
         new.__dict__.update(self.__dict__)
-        for key in ("f", "outputs", "implicit"):
+        for key in ("f", "outputs", "implicit", "_compiled", "_key_index_cache"):
             new.__dict__.pop(key, None)
         new._E = [[e.subs(vals) for e in row] for row in self._E]
         new._phi = [p.subs(vals) for p in self._phi]

@@ -166,7 +166,9 @@ class _Printer:
         if isinstance(e, sp.Piecewise):
             return sp.Piecewise(*[(self._rewrite(v), self._relational(c)) for v, c in e.args])
         if isinstance(e, sp.Max | sp.Min):
-            return self._rewrite(e.rewrite(sp.Piecewise))
+            from ..algebra import _minmax_piecewise
+
+            return self._rewrite(_minmax_piecewise(e))
         args = [self._rewrite(a) for a in e.args]
         if isinstance(e, sp.sign):
             return self._mode(args[0])
