@@ -1,11 +1,13 @@
-"""``make demo``: a damped, torque-driven pendulum from its energies to its stability."""
+"""``make demo``: a damped, torque-driven pendulum from its energies to its simulated motion."""
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 from .examples import pendulum
 from .report.printing import text
+from .signals import step
 
 
 def _section(title: str) -> None:
@@ -46,6 +48,21 @@ def main() -> None:
     lm = ss.linearize(params=ex.values)
     _section("8. Transfer function theta(s)/tau(s) about theta = 0")
     print(sp.pretty(lm.transfer_function(input=ex.tau, output="theta")))
+    _section("9. Simulation: released from 60 degrees, a 0.5 N m torque step at t = 3 s")
+    times = np.linspace(0, 6, 13)
+    res = ss.simulate(6, x0={ex.theta: np.pi / 3, "theta_dot": 0.0},
+                      inputs={ex.tau: step(0.5, at=3.0)}, params=ex.values,
+                      rtol=1e-9, atol=1e-12, t_eval=times)
+    print(f"{'t':>6} {'theta':>10} {'theta_dot':>10} {'tau':>6}")
+    for k, tk in enumerate(res.t):
+        print(f"{tk:6.2f} {res['theta'][k]:10.5f} {res['theta_dot'][k]:10.5f} "
+              f"{res['tau'][k]:6.2f}")
+    held = np.arcsin(0.5 / (ex.values[ex.m] * ex.values[ex.g] * ex.values[ex.l]))
+    st = res.stats
+    print(f"(settles towards theta = asin(tau/(m g l)) = {held:.5f}; {st['method']}, "
+          f"{st['steps']} steps, {st['rhs_evaluations']} right-hand sides, compile "
+          f"{st['compile_time']:.2f} s{' (cached)' if st['compile_cached'] else ''}, "
+          f"integration {st['integration_time'] * 1e3:.2f} ms)")
 
 
 if __name__ == "__main__":
