@@ -293,3 +293,14 @@ def test_parameter_substitution_gives_a_model_that_compiles_afresh():
     fixed = ss.subs({K: 3.0})
     b = fixed.simulate(1, x0={x: 0.0}, inputs={u: 1.0}, params={tau: 1.0})
     assert b["x"][-1] == pytest.approx(3 * a["x"][-1], rel=1e-6)
+
+
+def test_nan_from_the_model_stops_with_a_hint_and_keeps_the_trajectory():
+    x = sp.Symbol("x", real=True)
+    ss = ds.StateSpace([sp.sqrt(1 - ds.t)], [x])  # undefined past t = 1
+    with pytest.raises(ds.SimulationError, match=r"t = (0\.99|1\b).*NaN or Inf") as info:
+        ss.simulate(2, x0={x: 0.0}, rtol=1e-8, atol=1e-10)
+    part = info.value.result
+    early = part.t < 0.9
+    np.testing.assert_allclose(part["x"][early], (2 / 3) * (1 - (1 - part.t[early]) ** 1.5),
+                               atol=1e-7)
