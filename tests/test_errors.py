@@ -129,3 +129,11 @@ def test_time_varying_model_needs_an_instant_to_linearize():
         ss.linearize()
     lin = ss.linearize(t0=0)
     assert lin.A[1, 0] == -k / m
+
+
+def test_input_inside_the_momentum_is_rejected():
+    x = ds.coordinates("x")
+    m = ds.parameters("m")
+    u = ds.inputs("u_dot")  # a base velocity inside T would need its derivative
+    with pytest.raises(ds.ModelError, match="momentum dL/dx' depends on input u_dot"):
+        ds.Lagrangian(m * (x.diff(t) + u) ** 2 / 2).equations()

@@ -8,6 +8,30 @@ equilibria, trim and linearize it into a :class:`LinearModel`.
 from . import signals
 from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
 from .describe import Lagrangian, Newton
+from .describe.network import (
+    Angle,
+    Capacitor,
+    Damper,
+    DCMachine,
+    Displacement,
+    Force,
+    Gear,
+    Inductor,
+    Inertia,
+    Lever,
+    Mass,
+    MutualInductance,
+    Network,
+    Pulley,
+    RackPinion,
+    Resistor,
+    RotationalDamper,
+    Solenoid,
+    Spring,
+    Torque,
+    TorsionalSpring,
+    VoltageSource,
+)
 from .equations import EquationsOfMotion
 from .errors import EquilibriumError, ModelError, ParameterError
 from .events import Event
@@ -22,6 +46,10 @@ __all__ = [
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
     "ModelError", "ParameterError", "EquilibriumError",
     "signals", "Event", "Trajectory", "SimulationError",
+    "Network", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
+    "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
+    "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
+    "Solenoid",
 ]
 
 __version__ = "0.1.0"

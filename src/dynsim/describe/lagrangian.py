@@ -150,8 +150,17 @@ class Lagrangian:
         n = len(coords)
         L = T - V
         M, F, lhs, steps = [], [], [], []
+        inputs = [table.backend_of(u) for u in table.inputs]
         for i in range(n):
             p = table.diff(L, v[i])
+            moving = [u for u in inputs if p.has(u)]
+            if moving:
+                raise ModelError(
+                    f"the momentum dL/d{display_name(coords[i])}' depends on input "
+                    f"{table.user_of(moving[0])}, so d/dt of it needs the input's derivative, "
+                    "which is not known: measure that coordinate from an inertial frame, or "
+                    "make the prescribed motion a coordinate"
+                )
             Mi = [table.diff(p, v[j]) for j in range(n)]
             convective = sum((table.diff(p, x[j]) * v[j] for j in range(n)), table.sympify(0))
             convective += table.diff(p, time)

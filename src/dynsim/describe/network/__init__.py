@@ -1,0 +1,36 @@
+"""Systems assembled from parts: mechanical, rotational, electrical, electromechanical."""
+
+from .assembly import Network
+from .electrical import (
+    Capacitor,
+    DCMachine,
+    Inductor,
+    MutualInductance,
+    Resistor,
+    Solenoid,
+    VoltageSource,
+)
+from .parts import (
+    Angle,
+    Damper,
+    Displacement,
+    Force,
+    Gear,
+    Inertia,
+    Lever,
+    Mass,
+    Part,
+    Pulley,
+    RackPinion,
+    RotationalDamper,
+    Spring,
+    Torque,
+    TorsionalSpring,
+)
+
+__all__ = [
+    "Network", "Part", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
+    "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
+    "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
+    "Solenoid",
+]

@@ -1,0 +1,323 @@
+"""Network: parts between named nodes, assembled into energies for Lagrange's equations.
+
+Assembly, in order:
+1. every node gets its domain (translational, rotational, electrical) from its parts;
+2. ideal transformers (gears, levers, rack and pinion, pulleys) tie node positions
+   together; each group of tied nodes is written in one independent coordinate (its first
+   node, or ground, or a prescribed input), and a loop of ratios must close consistently;
+3. the remaining free nodes are the generalized coordinates (a node measured relative to
+   another adds that node's position); prescribed nodes are inputs, not states;
+4. each part adds T, V, D and virtual work in those coordinates, and Lagrange's method
+   (dynsim.describe.lagrangian) derives the equations: one derivation path for every
+   description. Junctions without inertia become first-order or algebraic states there.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping, Sequence
+from functools import cached_property
+
+import sympy as sp
+
+from ...errors import ModelError
+from ...symbols import t
+from ..lagrangian import Lagrangian
+from .parts import GROUND, Displacement, Part
+
+
+class _Assembler:
+    """What a part sees while contributing: node motion in coordinates, and sinks."""
+
+    def __init__(self, net: Network, pos: dict, vel: dict, coords: list):
+        self.net, self._pos, self._vel, self.coords = net, pos, vel, coords
+        self.T_ = self.V_ = self.D_ = sp.S.Zero
+        self.Q = {q: sp.S.Zero for q in coords}
+        self.outputs: dict[str, sp.Expr] = {}
+        self.supplied = sp.S.Zero
+        self.dissipated = sp.S.Zero
+
+    def x(self, node: str) -> sp.Expr:
+        return sp.S.Zero if node == GROUND else self._pos[node]
+
+    def v(self, node: str) -> sp.Expr:
+        return sp.S.Zero if node == GROUND else self._vel[node]
+
+    def T(self, e):
+        self.T_ += e
+
+    def V(self, e):
+        self.V_ += e
+
+    def D(self, e):
+        self.D_ += e
+
+    def work(self, force, displacement):
+        """Virtual work force * d(displacement): Q_j += force d(displacement)/dq_j."""
+        for q in self.coords:
+            self.Q[q] += force * sp.diff(displacement, q)
+
+    def output(self, part: Part, variable: str, expr):
+        self.outputs[f"{part.name}.{variable}"] = sp.sympify(expr)
+
+    def rename(self, part: Part, old: str, new: str):
+        self.outputs[f"{part.name}.{new}"] = self.outputs.pop(f"{part.name}.{old}")
+
+    def supply(self, power):
+        self.supplied += power
+
+    def dissipation(self, power):
+        self.dissipated += power
+
+    def part(self, name: str, cls: type, by: str) -> Part:
+        for p in self.net.parts:
+            if p.name == name:
+                if not isinstance(p, cls):
+                    raise ModelError(f"{by}: part {name!r} is a {type(p).__name__}, not a "
+                                     f"{cls.__name__}")
+                return p
+        raise ModelError(f"{by}: there is no part named {name!r} in the network")
+
+
+class Network:
+    """A netlist of parts between named nodes; ``"ground"`` is every domain's reference."""
+
+    def __init__(self, name: str = "network"):
+        self.name = name
+        self.parts: list[Part] = []
+        self._relative: dict[str, str] = {}
+
+    # -- description ----------------------------------------------------------------------
+    def add(self, *parts: Part) -> Network:
+        """Add parts (returns the network, so calls chain)."""
+        for p in parts:
+            if not isinstance(p, Part):
+                raise ModelError(f"{self.name}: {p!r} is not a part (ds.Mass, ds.Spring, ...)")
+            if any(q.name == p.name for q in self.parts):
+                raise ModelError(
+                    f"{self.name}: two parts are named {p.name!r}; give one a name= of its own"
+                )
+            self.parts.append(p)
+        self.__dict__.pop("_assembled", None)
+        return self
+
+    def measure(self, node: str, relative_to: str) -> Network:
+        """Measure ``node``'s coordinate relative to node ``relative_to`` (a non-inertial
+        coordinate: its absolute position is the sum of the two)."""
+        self._relative[node] = relative_to
+        self.__dict__.pop("_assembled", None)
+        return self
+
+    # -- assembly -------------------------------------------------------------------------
+    def _domains(self) -> dict[str, str]:
+        domain, seen_by = {}, {}
+        for p in self.parts:
+            for node, dom in p.ports.values():
+                if node == GROUND:
+                    continue
+                if node in domain and domain[node] != dom:
+                    raise ModelError(
+                        f"node {node!r} is {domain[node]} for {seen_by[node]} but {dom} for "
+                        f"{p.name}: a node belongs to one domain; join domains with a "
+                        "transformer (ds.RackPinion, ds.DCMachine, ...)"
+                    )
+                domain.setdefault(node, dom)
+                seen_by.setdefault(node, p.name)
+            for dep, indep, _ in p.links():
+                for n in (dep, indep):
+                    if n != GROUND and n not in domain:
+                        domain[n] = "rotational" if n.endswith(".angle") else "translational"
+                        seen_by[n] = p.name
+        for node, ref in self._relative.items():
+            for n in (node, ref):
+                if n != GROUND and n not in domain:
+                    raise ModelError(
+                        f"measure({node!r}, relative_to={ref!r}): node {n!r} is connected to "
+                        "nothing in the network"
+                    )
+        return domain
+
+    @cached_property
+    def _assembled(self):
+        if not self.parts:
+            raise ModelError(f"{self.name}: the network has no parts")
+        domain = self._domains()
+        order = list(domain)
+        prescribed = {p.ports["node"][0]: p for p in self.parts if isinstance(p, Displacement)}
+        # 2. groups of nodes tied by ideal transformers
+        adj: dict[str, list] = {n: [] for n in [*order, GROUND]}
+        owner = {}
+        for p in self.parts:
+            for dep, indep, m in p.links():
+                adj[indep].append((dep, m, True))
+                if not callable(m):
+                    adj[dep].append((indep, m, False))
+                owner[(dep, indep)] = owner[(indep, dep)] = p.name
+        base: dict[str, tuple] = {}  # node -> (root, map of the root's position)
+        placeholder = sp.Dummy("r")
+        for start in [GROUND, *prescribed, *[n for n in order if n.endswith(".angle")], *order]:
+            if start in base:
+                continue
+            base[start] = (start, placeholder)
+            queue = deque([start])
+            while queue:
+                n = queue.popleft()
+                root, expr = base[n]
+                for other, m, forward in adj[n]:
+                    if callable(m):
+                        new = sp.sympify(m(expr))
+                    else:
+                        new = m * expr if forward else expr / m
+                    if other in base:
+                        if base[other][0] != root or sp.simplify(base[other][1] - new) != 0:
+                            was = base[other][1].subs(placeholder, sp.Symbol(base[other][0]))
+                            raise ModelError(
+                                f"a loop of ideal transformers with inconsistent ratios: node "
+                                f"{other!r} is reached as {was}"
+                                f" and as {new.subs(placeholder, sp.Symbol(root))} (through "
+                                f"{owner.get((n, other), '?')}); the gear or lever ratios "
+                                "around the loop must multiply to 1"
+                            )
+                        continue
+                    if other in prescribed and root != other:
+                        raise ModelError(
+                            f"node {other!r} has prescribed motion ({prescribed[other].name}) "
+                            f"but is also tied to {root!r} by ideal transformers; prescribe "
+                            "one node of the group only"
+                        )
+                    base[other] = (root, new)
+                    queue.append(other)
+        # 3. coordinates: one per group root that is free
+        coords, coord_of = [], {}
+        for n in order:
+            root = base[n][0]
+            if root == n and root not in prescribed:
+                q = sp.Function(_identifier(n), real=True)(t)
+                coords.append(q)
+                coord_of[n] = q
+        if not coords:
+            raise ModelError(
+                f"{self.name}: the network has no states: every node is ground, prescribed or "
+                "tied to one of those"
+            )
+        root_pos, root_vel = {GROUND: sp.S.Zero}, {GROUND: sp.S.Zero}
+        for n, p in prescribed.items():
+            root_pos[n], root_vel[n] = p.u, p.velocity
+        pos, vel = {}, {}
+
+        def resolve(n, stack=()):
+            if n == GROUND:
+                return sp.S.Zero, sp.S.Zero
+            if n in pos:
+                return pos[n], vel[n]
+            if n in stack:
+                raise ModelError(f"relative measurements form a loop through node {n!r}")
+            root, expr = base[n]
+            if root in coord_of:
+                rp, rv = coord_of[root], coord_of[root].diff(t)
+                if root in self._relative:
+                    ap, av = resolve(self._relative[root], (*stack, n))
+                    rp, rv = rp + ap, rv + av
+            else:
+                rp, rv = root_pos[root], root_vel[root]
+            p_ = expr.subs(placeholder, rp) if expr != placeholder else rp
+            v_ = sp.diff(expr, placeholder).subs(placeholder, rp) * rv if expr != placeholder \
+                else rv
+            pos[n], vel[n] = p_, v_
+            return p_, v_
+
+        for n in order:
+            resolve(n)
+        # 4. energies and work
+        a = _Assembler(self, pos, vel, coords)
+        for p in self.parts:
+            p.contribute(a)
+        for n in order:
+            a.outputs.setdefault(n, pos[n])
+            a.outputs.setdefault(f"{n}.v", vel[n])
+        for q, n in zip(coords, [n for n in order if n in coord_of], strict=True):
+            if not (a.T_ + a.V_ + a.D_).has(q):
+                attached = [p.name for p in self.parts if n in p.nodes()]
+                raise ModelError(
+                    f"node {n!r} is connected to nothing that gives it inertia, stiffness or "
+                    f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
+                    "spring or damper there, or tie it to ground"
+                )
+        return coords, coord_of, a
+
+    # -- results --------------------------------------------------------------------------
+    @cached_property
+    def _lagrangian(self) -> Lagrangian:
+        coords, _, a = self._assembled
+        return Lagrangian(a.T_, a.V_, a.D_, forces=a.Q, coordinates=coords)
+
+    def lagrangian(self) -> Lagrangian:
+        """The Lagrangian description the network assembles to (T, V, D, Q)."""
+        self._assembled  # noqa: B018 - assembly errors first, in network terms
+        return self._lagrangian
+
+    def equations(self):
+        """The equations of motion in the independent coordinates."""
+        return self.lagrangian().equations()
+
+    def coordinate(self, node: str) -> sp.Expr:
+        """The generalized coordinate behind a node."""
+        coords, coord_of, a = self._assembled
+        if node in coord_of:
+            return coord_of[node]
+        if node in a.outputs and "." not in node:
+            raise ModelError(
+                f"node {node!r} has no coordinate of its own: it moves as {a.outputs[node]} "
+                "(tied by an ideal transformer, or prescribed); use net.position(node)"
+            )
+        raise ModelError(f"{self.name}: there is no node {node!r}; nodes are "
+                         f"{', '.join(n for n in a.outputs if '.' not in n)}")
+
+    def position(self, node: str) -> sp.Expr:
+        return self._named(node)
+
+    def velocity(self, node: str) -> sp.Expr:
+        return self._named(f"{node}.v")
+
+    @property
+    def outputs(self) -> dict[str, sp.Expr]:
+        """Every named variable: nodes ("x1", "x1.v") and parts ("K1.force", ...)."""
+        return dict(self._assembled[2].outputs)
+
+    def _named(self, name: str) -> sp.Expr:
+        outs = self._assembled[2].outputs
+        if name not in outs:
+            raise ModelError(
+                f"{self.name}: {name!r} is not a node or part variable; available: "
+                f"{', '.join(sorted(outs))}"
+            )
+        return outs[name]
+
+    def state_space(self, outputs: Sequence | Mapping | None = None, states=None):
+        """The state-space model; outputs by name ("K1.force", "x2", "x2.v") or expression."""
+        if outputs is not None and not isinstance(outputs, Mapping):
+            outputs = {(o if isinstance(o, str) else str(o)):
+                       (self._named(o) if isinstance(o, str) else o) for o in outputs}
+        elif isinstance(outputs, Mapping):
+            outputs = {k: (self._named(v) if isinstance(v, str) else v)
+                       for k, v in outputs.items()}
+        return self.equations().state_space(outputs=outputs, states=states)
+
+    def energy(self) -> sp.Expr:
+        """Stored energy T + V (kinetic, potential, magnetic and electric)."""
+        a = self._assembled[2]
+        return a.T_ + a.V_
+
+    def power(self) -> dict[str, sp.Expr]:
+        """Power balance terms: "supplied" by sources and "dissipated" by dampers and
+        resistors, with dE/dt = supplied - dissipated along every motion."""
+        a = self._assembled[2]
+        return {"supplied": a.supplied, "dissipated": a.dissipated}
+
+    def __repr__(self) -> str:
+        return f"<Network {self.name}: {len(self.parts)} parts>"
+
+
+def _identifier(node: str) -> str:
+    out = "".join(c if c.isalnum() or c == "_" else "_" for c in node)
+    return out if out[:1].isalpha() else f"n_{out}"

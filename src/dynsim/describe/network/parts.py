@@ -1,0 +1,324 @@
+"""Parts of a network and the energies, dissipation and work each contributes.
+
+A part names its parameters first, then its nodes; ``name=`` overrides the default name
+(its first parameter's). During assembly each part sees node positions x(node) and
+velocities v(node) already written in the independent coordinates, and adds
+
+    kinetic energy T, potential energy V, Rayleigh dissipation D, virtual work F . dx,
+
+plus named outputs "<part>.<variable>". Electrical nodes are loop (mesh) charges, Lagrange's
+method for circuits (DOMAIN section 4): an element between loops a and b carries the charge
+q_a - q_b and the current q_a' - q_b' (ground: 0); inductors store L i^2/2 as kinetic
+energy, capacitors q^2/(2C) as potential, resistors dissipate R i^2/2, sources do work.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import sympy as sp
+
+from ...errors import ModelError
+from ...symbols import Input
+
+TRANSLATIONAL, ROTATIONAL, ELECTRICAL = "translational", "rotational", "electrical"
+GROUND = "ground"
+
+
+def _value(part: str, what: str, value, allow_input=False) -> sp.Expr:
+    """A parameter value: a number or a symbol, never a node name or a function."""
+    if isinstance(value, str):
+        raise ModelError(
+            f"{part}: {what} is the string {value!r}; parameter values come first and nodes "
+            f"after, e.g. ds.Spring(K, 'x1', 'ground')"
+        )
+    try:
+        e = sp.sympify(value)
+    except (sp.SympifyError, TypeError) as exc:
+        raise ModelError(f"{part}: {what} = {value!r} is not a number or a symbol") from exc
+    if isinstance(e, Input) and not allow_input:
+        raise ModelError(
+            f"{part}: {what} is the input {e}; a part's {what} is a parameter, inputs drive "
+            "sources (ds.Force, ds.Torque, ds.VoltageSource, ds.Displacement)"
+        )
+    if e.is_number and e.is_extended_negative:
+        raise ModelError(f"{part}: {what} = {e} is negative; physical {what}s are positive")
+    return e
+
+
+class Part:
+    """A network element: parameters, ports (name -> node) and a domain per port."""
+
+    kind = "part"
+
+    def __init__(self, name: str | None, first_param, ports: dict[str, tuple[str, str]]):
+        if isinstance(first_param, str):
+            raise ModelError(
+                f"{type(self).__name__}: the first argument is the string {first_param!r}; "
+                "parameter values come first and nodes after, e.g. ds.Spring(K, 'x1', 'ground')"
+            )
+        if name is None:
+            name = str(first_param) if isinstance(first_param, sp.Basic) and \
+                first_param.is_Symbol else type(self).__name__
+        self.name = name
+        self.ports = {}
+        for port, (node, domain) in ports.items():
+            if not isinstance(node, str):
+                raise ModelError(
+                    f"{self.name}: port {port} must be a node name (a string), not {node!r}"
+                )
+            self.ports[port] = (node, domain)
+
+    def nodes(self) -> list[str]:
+        return [node for node, _ in self.ports.values()]
+
+    def links(self) -> list:
+        """Ideal-transformer relations (dependent node, independent node, map)."""
+        return []
+
+    def contribute(self, a) -> None:  # pragma: no cover - every part overrides
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name}: {', '.join(self.nodes())})"
+
+
+class _TwoNode(Part):
+    domain = TRANSLATIONAL
+
+    def __init__(self, value, a: str, b: str = GROUND, name=None, what="value"):
+        super().__init__(name, value, {"a": (a, self.domain), "b": (b, self.domain)})
+        self.value = _value(self.name, what, value)
+        if a == b:
+            raise ModelError(
+                f"{self.name}: both ends are node {a!r}; a {type(self).__name__.lower()} "
+                "must join two different nodes (use 'ground' for the fixed end)"
+            )
+
+    def stretch(self, a):
+        return a.x(self.ports["a"][0]) - a.x(self.ports["b"][0])
+
+    def rate(self, a):
+        return a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
+
+
+# -------------------------------------------------------------------- translational ---
+class Mass(Part):
+    """A point mass M at a node: T = M v^2/2; with ``gravity=g``, V = -M g x (the node's
+    coordinate measured along gravity, downward positive)."""
+
+    domain = TRANSLATIONAL
+
+    def __init__(self, M, node: str, gravity=None, name=None):
+        super().__init__(name, M, {"node": (node, self.domain)})
+        self.M = _value(self.name, "mass", M)
+        self.gravity = None if gravity is None else _value(self.name, "gravity", gravity)
+
+    def contribute(self, a):
+        node = self.ports["node"][0]
+        a.T(self.M * a.v(node) ** 2 / 2)
+        a.output(self, "momentum", self.M * a.v(node))
+        if self.gravity is not None:
+            a.V(-self.M * self.gravity * a.x(node))
+
+
+class Spring(_TwoNode):
+    """A spring between nodes a and b: f = K (x_a - x_b), energy K (x_a - x_b)^2/2; or a
+    nonlinear ``law(stretch) -> force`` (work done as a generalized force)."""
+
+    def __init__(self, K, a: str, b: str = GROUND, law: Callable | None = None, name=None):
+        super().__init__(K, a, b, name, what="stiffness")
+        self.law = law
+
+    def contribute(self, a):
+        d = self.stretch(a)
+        if self.law is None:
+            a.V(self.value * d**2 / 2)
+            force = self.value * d
+            a.output(self, "energy", self.value * d**2 / 2)
+        else:
+            force = sp.sympify(self.law(d))
+            a.work(-force, d)
+        a.output(self, "force", force)
+        a.output(self, "stretch", d)
+
+
+class Damper(_TwoNode):
+    """A viscous damper: f = B (v_a - v_b), dissipation D = B (v_a - v_b)^2/2."""
+
+    def __init__(self, B, a: str, b: str = GROUND, name=None):
+        super().__init__(B, a, b, name, what="damping")
+
+    def contribute(self, a):
+        r = self.rate(a)
+        a.D(self.value * r**2 / 2)
+        a.output(self, "force", self.value * r)
+        a.output(self, "power", self.value * r**2)
+        a.dissipation(self.value * r**2)
+
+
+class Force(Part):
+    """A force F pushing node a (and, if b is given, pulling b back: action and reaction)."""
+
+    domain = TRANSLATIONAL
+
+    def __init__(self, F, a: str, b: str = GROUND, name=None):
+        super().__init__(name, F, {"a": (a, self.domain), "b": (b, self.domain)})
+        self.F = _value(self.name, "force", F, allow_input=True)
+
+    def contribute(self, a):
+        d = a.x(self.ports["a"][0]) - a.x(self.ports["b"][0])
+        r = a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
+        a.work(self.F, d)
+        a.output(self, "power", self.F * r)
+        a.supply(self.F * r)
+
+
+class Displacement(Part):
+    """Prescribed motion: node position = input ``u`` and velocity = input ``velocity``
+    (by default a new input named "<u>_dot"); the node is not a state."""
+
+    domain = TRANSLATIONAL
+
+    def __init__(self, u, node: str, velocity=None, name=None):
+        super().__init__(name, u, {"node": (node, self.domain)})
+        if not isinstance(u, sp.Symbol):
+            raise ModelError(f"{self.name}: the prescribed motion must be an input symbol")
+        self.u = u
+        self.velocity = velocity if velocity is not None else Input(f"{u.name}_dot")
+
+    def contribute(self, a):
+        pass
+
+
+# -------------------------------------------------------------------- rotational ------
+class Inertia(Mass):
+    """A rotor of inertia J at a rotational node: T = J w^2/2."""
+
+    domain = ROTATIONAL
+
+    def __init__(self, J, node: str, name=None):
+        super().__init__(J, node, gravity=None, name=name)
+
+
+class TorsionalSpring(Spring):
+    """tau = K (theta_a - theta_b), energy K dtheta^2/2."""
+
+    domain = ROTATIONAL
+
+    def contribute(self, a):
+        super().contribute(a)
+        a.rename(self, "force", "torque")
+
+
+class RotationalDamper(Damper):
+    """tau = B (w_a - w_b), dissipation B dw^2/2."""
+
+    domain = ROTATIONAL
+
+    def contribute(self, a):
+        super().contribute(a)
+        a.rename(self, "force", "torque")
+
+
+class Torque(Force):
+    """A torque on node a (reacting on b)."""
+
+    domain = ROTATIONAL
+
+
+class Angle(Displacement):
+    """Prescribed rotation: node angle = input u, speed = input "<u>_dot"."""
+
+    domain = ROTATIONAL
+
+
+# -------------------------------------------------------------------- transformers ----
+class Gear(Part):
+    """An ideal gear pair: theta_a = N theta_b (N = teeth of b / teeth of a); torques scale
+    by 1/N, so inertia, damping and stiffness reflect by N^2. ``Gear.from_teeth(na, nb, ...)``
+    and ``Gear.from_radii(ra, rb, ...)`` give N from the wheels."""
+
+    domain = ROTATIONAL
+
+    def __init__(self, N, a: str, b: str, name=None):
+        super().__init__(name, N, {"a": (a, self.domain), "b": (b, self.domain)})
+        self.N = _value(self.name, "ratio", N)
+        if a == b:
+            raise ModelError(f"{self.name}: a gear pair needs two different shafts, not {a!r}")
+
+    @classmethod
+    def from_teeth(cls, teeth_a, teeth_b, a: str, b: str, name=None):
+        return cls(sp.sympify(teeth_b) / sp.sympify(teeth_a), a, b, name=name or "gear")
+
+    @classmethod
+    def from_radii(cls, radius_a, radius_b, a: str, b: str, name=None):
+        return cls(sp.sympify(radius_b) / sp.sympify(radius_a), a, b, name=name or "gear")
+
+    def links(self):
+        return [(self.ports["a"][0], self.ports["b"][0], self.N)]
+
+    def contribute(self, a):
+        pass
+
+
+class RackPinion(Part):
+    """A pinion of radius r on rotational node ``shaft`` driving translational node
+    ``rack``: x = r theta (any rotational-translational transformer of ratio r)."""
+
+    def __init__(self, r, shaft: str, rack: str, name=None):
+        super().__init__(name, r, {"shaft": (shaft, ROTATIONAL), "rack": (rack, TRANSLATIONAL)})
+        self.r = _value(self.name, "radius", r)
+
+    def links(self):
+        return [(self.ports["rack"][0], self.ports["shaft"][0], self.r)]
+
+    def contribute(self, a):
+        pass
+
+
+class Lever(Part):
+    """An ideal massless lever pivoted on ground, node a at arm d1 and node b at arm d2:
+    x_a = d1 theta, x_b = d2 theta for small angles, so x_b = (d2/d1) x_a and
+    f_a d1 = f_b d2. With ``exact=True`` the lever angle is a coordinate
+    ("<name>.angle") and x = d sin(theta)."""
+
+    domain = TRANSLATIONAL
+
+    def __init__(self, d1, d2, a: str, b: str, exact: bool = False, name=None):
+        super().__init__(name, d1, {"a": (a, self.domain), "b": (b, self.domain)})
+        if name is None:
+            self.name = "lever"
+        self.d1 = _value(self.name, "arm d1", d1)
+        self.d2 = _value(self.name, "arm d2", d2)
+        self.exact = exact
+        if a == b:
+            raise ModelError(f"{self.name}: the two ends of a lever must be different nodes")
+
+    def links(self):
+        a, b = self.ports["a"][0], self.ports["b"][0]
+        if not self.exact:
+            return [(b, a, self.d2 / self.d1)]
+        angle = f"{self.name}.angle"
+        return [(a, angle, lambda th: self.d1 * sp.sin(th)),
+                (b, angle, lambda th: self.d2 * sp.sin(th))]
+
+    def contribute(self, a):
+        if self.exact:
+            a.output(self, "angle", a.x(f"{self.name}.angle"))
+
+
+class Pulley(Part):
+    """An ideal pulley fixed to ground with a massless inextensible cable: the two cable
+    ends move opposite, x_a = -x_b (a taut cable; tension-only slack is not modelled)."""
+
+    domain = TRANSLATIONAL
+
+    def __init__(self, a: str, b: str, name=None):
+        super().__init__(name or "pulley", None, {"a": (a, self.domain), "b": (b, self.domain)})
+
+    def links(self):
+        return [(self.ports["a"][0], self.ports["b"][0], sp.Integer(-1))]
+
+    def contribute(self, a):
+        pass

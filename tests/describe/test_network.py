@@ -1,0 +1,262 @@
+"""Networks of parts give exactly the equations derived by hand (Newton, Kirchhoff)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import cumulative_trapezoid
+
+import dynsim as ds
+from tests.helpers import same
+
+t = ds.t
+
+
+def quarter_car():
+    M1, M2, K1, B1 = ds.parameters("M1 M2 K1 B1")
+    fa = ds.inputs("f_a")
+    net = ds.Network("quarter car")
+    net.add(ds.Mass(M1, "x1"), ds.Spring(K1, "x1", "ground"), ds.Damper(B1, "x1", "x2"),
+            ds.Mass(M2, "x2"), ds.Force(fa, "x2"))
+    return net, (M1, M2, K1, B1, fa)
+
+
+def test_quarter_car_equals_free_body_diagrams():
+    net, (M1, M2, K1, B1, fa) = quarter_car()
+    x1, x2 = net.coordinate("x1"), net.coordinate("x2")
+    hand = ds.Newton([
+        sp.Eq(M1 * x1.diff(t, 2), -K1 * x1 - B1 * (x1.diff(t) - x2.diff(t))),
+        sp.Eq(M2 * x2.diff(t, 2), fa - B1 * (x2.diff(t) - x1.diff(t))),
+    ], [x1, x2]).equations()
+    eom = net.equations()
+    assert same(eom.mass_matrix, hand.mass_matrix)
+    assert same(eom.forcing, hand.forcing)
+    ss = net.state_space(outputs=["K1.force", "x2", "B1.power"])
+    assert same(ss.outputs["K1.force"], K1 * x1)
+    assert same(ss.outputs["B1.power"], B1 * (x1.diff(t) - x2.diff(t)) ** 2)
+
+
+def test_vertical_mass_on_spring_under_gravity():
+    M, K, g = ds.parameters("M K g")
+    net = ds.Network().add(ds.Mass(M, "x", gravity=g), ds.Spring(K, "x"))
+    (eq,) = net.state_space().equilibria()
+    assert same(eq[net.coordinate("x")], M * g / K)
+
+
+def test_dc_motor_network_equals_the_two_hand_equations():
+    R, L, Km, Kb, J, f = ds.parameters("R L K_m K_b J f")
+    u = ds.inputs("u")
+    net = ds.Network("servo").add(
+        ds.VoltageSource(u, "a"),
+        ds.DCMachine(R=R, L=L, Km=Km, Kb=Kb, p="a", n="ground", shaft="w"),
+        ds.Inertia(J, "w"), ds.RotationalDamper(f, "w"))
+    q, th = net.coordinate("a"), net.coordinate("w")
+    i, w = q.diff(t), th.diff(t)
+    hand = ds.Newton([sp.Eq(L * i.diff(t) + R * i + Kb * w, u),
+                      sp.Eq(J * w.diff(t) + f * w, Km * i)], [q, th]).equations()
+    assert net.equations().same_dynamics(hand)
+    ss = net.state_space(states=[i, w], outputs=["motor.torque", "motor.emf"])
+    assert same(ss.f, sp.Matrix([(u - R * i - Kb * w) / L, (Km * i - f * w) / J]))
+    G = ss.linearize().transfer_function(input=u, output="motor.torque")
+    s = ds.s
+    assert same(G, Km * (J * s + f) / ((L * s + R) * (J * s + f) + Km * Kb))
+
+
+def test_meshed_gears_give_one_state_with_reflected_inertia():
+    J1, J2, N, B = ds.parameters("J1 J2 N B")
+    tau = ds.inputs("tau")
+    net = ds.Network("gearbox").add(
+        ds.Inertia(J2, "load"), ds.RotationalDamper(B, "load"),
+        ds.Gear(N, "motor", "load"), ds.Inertia(J1, "motor"), ds.Torque(tau, "motor"))
+    th = net.coordinate("load")
+    (eq,) = net.equations().equations
+    assert net.state_space().state_names == ["load", "load_dot"]
+    assert same(eq.lhs - eq.rhs, (J1 * N**2 + J2) * th.diff(t, 2) + B * th.diff(t) - N * tau)
+    assert same(net.position("motor"), N * th)
+
+
+def test_inconsistent_gear_loop_is_rejected():
+    J = ds.parameters("J")
+    net = ds.Network().add(ds.Inertia(J, "a"), ds.Gear(2, "a", "b", name="G1"),
+                           ds.Gear(3, "b", "c", name="G2"), ds.Gear(5, "a", "c", name="G3"))
+    with pytest.raises(ds.ModelError, match="loop of ideal transformers with inconsistent"):
+        net.equations()
+    ok = ds.Network().add(ds.Inertia(J, "a"), ds.Gear(2, "a", "b", name="G1"),
+                          ds.Gear(3, "b", "c", name="G2"), ds.Gear(6, "a", "c", name="G3"))
+    assert ok.state_space().state_names == ["a", "a_dot"]
+
+
+def test_lever_between_a_spring_and_a_mass_by_hand_elimination():
+    m, k, d1, d2 = ds.parameters("m k d1 d2")
+    net = ds.Network("lever").add(ds.Mass(m, "b"), ds.Lever(d1, d2, "a", "b"),
+                                  ds.Spring(k, "a"))
+    xb = net.coordinate("b")
+    # x_a = (d1/d2) x_b, so the spring reflects to the mass end as k (d1/d2)^2
+    (eq,) = net.equations().equations
+    assert same(eq.lhs - eq.rhs, m * xb.diff(t, 2) + k * (d1 / d2) ** 2 * xb)
+
+
+def test_rack_and_pinion_and_pulley_transform_motion():
+    J, m, r, k = ds.parameters("J m r k")
+    F = ds.inputs("F")
+    net = ds.Network().add(ds.Inertia(J, "shaft"), ds.RackPinion(r, "shaft", "rack"),
+                           ds.Pulley("rack", "load"), ds.Mass(m, "load"), ds.Spring(k, "load"),
+                           ds.Force(F, "rack"))
+    th = net.coordinate("shaft")
+    assert same(net.position("load"), -r * th)
+    (eq,) = net.equations().equations
+    assert same(eq.lhs - eq.rhs, (J + m * r**2) * th.diff(t, 2) + k * r**2 * th - r * F)
+
+
+def test_series_rlc_loop_admittance():
+    R, L, C = ds.parameters("R L C")
+    u = ds.inputs("u")
+    net = ds.Network("RLC").add(ds.VoltageSource(u, "loop"), ds.Resistor(R, "loop"),
+                                ds.Inductor(L, "loop"), ds.Capacitor(C, "loop"))
+    ss = net.state_space(outputs=["R.i", "C.v"])
+    G = ss.linearize().transfer_function(input=u, output="R.i")
+    s = ds.s
+    assert same(G, 1 / (R + L * s + 1 / (C * s)))  # Ohm's law with impedances
+    assert same(ss.linearize().transfer_function(input=u, output="C.v"),
+                1 / (C * s) / (R + L * s + 1 / (C * s)))
+
+
+def test_two_mesh_circuit_with_coupled_inductors_equals_kirchhoff():
+    R1, R2, L1, L2, C, Mu = ds.parameters("R1 R2 L1 L2 C M")
+    u = ds.inputs("u")
+    net = ds.Network("two meshes").add(
+        ds.VoltageSource(u, "a"), ds.Resistor(R1, "a"), ds.Inductor(L1, "a"),
+        ds.Capacitor(C, "a", "b"), ds.Inductor(L2, "b"), ds.Resistor(R2, "b"),
+        ds.MutualInductance("L1", "L2", L12=Mu))
+    qa, qb = net.coordinate("a"), net.coordinate("b")
+    ia, ib = qa.diff(t), qb.diff(t)
+    kvl = ds.Newton([  # Kirchhoff's voltage law around each mesh
+        sp.Eq(R1 * ia + L1 * ia.diff(t) + Mu * ib.diff(t) + (qa - qb) / C, u),
+        sp.Eq(R2 * ib + L2 * ib.diff(t) + Mu * ia.diff(t) + (qb - qa) / C, 0),
+    ], [qa, qb]).equations()
+    eom = net.equations()
+    assert same(eom.mass_matrix, kvl.mass_matrix)
+    assert same(eom.forcing, kvl.forcing)
+    assert eom.same_dynamics(kvl)
+    k = ds.parameters("k")
+    coupled = ds.Network().add(ds.VoltageSource(u, "a"), ds.Inductor(L1, "a"),
+                               ds.Resistor(R1, "a"), ds.Inductor(L2, "b"), ds.Resistor(R2, "b"),
+                               ds.MutualInductance("L1", "L2", k=k))
+    assert same(coupled.equations().mass_matrix,
+                sp.Matrix([[L1, k * sp.sqrt(L1 * L2)], [k * sp.sqrt(L1 * L2), L2]]))
+
+
+def test_series_rlc_against_modified_nodal_analysis():
+    # MNA of the same circuit, nodes 1 (source +), 2 (R-L), 3 (L-C): independent of loops
+    Rv, Lv, Cv = 2.0, 0.5, 0.1
+    R, L, C = ds.parameters("R L C")
+    u = ds.inputs("u")
+    net = ds.Network("RLC").add(ds.VoltageSource(u, "loop"), ds.Resistor(R, "loop"),
+                                ds.Inductor(L, "loop"), ds.Capacitor(C, "loop"))
+    te = np.linspace(0, 3, 61)
+    res = net.state_space(outputs=["C.v"]).simulate(
+        3, x0={"loop": 0.0, "loop_dot": 0.0}, inputs={u: 1.0}, params={R: Rv, L: Lv, C: Cv},
+        t_eval=te, rtol=1e-10, atol=1e-12)
+    # MNA unknowns: v3 (capacitor) and the inductor current iL; v1 = 1, v2 = v1 - R iL
+    # C v3' = iL, L iL' = v2 - v3
+    from scipy.integrate import solve_ivp
+
+    def mna(_, y):
+        v3, iL = y
+        return [iL / Cv, ((1.0 - Rv * iL) - v3) / Lv]
+
+    ref = solve_ivp(mna, (0, 3), [0, 0], t_eval=te, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(res["C.v"], ref.y[0], atol=1e-8)
+
+
+def test_solenoid_force_comes_from_the_coenergy():
+    m, k, R, L0, a0 = ds.parameters("m k R L_0 a")
+    u = ds.inputs("u")
+    net = ds.Network("actuator").add(
+        ds.Mass(m, "x"), ds.Spring(k, "x"), ds.VoltageSource(u, "coil"),
+        ds.Resistor(R, "coil"), ds.Solenoid(lambda x: L0 / (1 + x / a0), "x", "coil"))
+    x, q = net.coordinate("x"), net.coordinate("coil")
+    i = q.diff(t)
+    Lx = L0 / (1 + x / a0)
+    hand = ds.Newton([
+        sp.Eq(m * x.diff(t, 2) + k * x, i**2 / 2 * sp.diff(Lx, x)),  # f = i^2/2 dL/dx
+        sp.Eq((Lx * i).diff(t) + R * i, u),                            # d(flux)/dt + R i = u
+    ], [x, q]).equations()
+    assert net.equations().same_dynamics(hand)
+    assert same(net.outputs["solenoid.force"], i**2 / 2 * sp.diff(Lx, x))
+
+
+def test_mass_measured_relative_to_another_mass():
+    M1, M2, K1, K2 = ds.parameters("M1 M2 K1 K2")
+    net = ds.Network().add(ds.Mass(M1, "x1"), ds.Spring(K1, "x1"), ds.Mass(M2, "y"),
+                           ds.Spring(K2, "y", "x1")).measure("y", relative_to="x1")
+    x1, y = net.coordinate("x1"), net.coordinate("y")
+    hand = ds.Lagrangian(M1 * x1.diff(t) ** 2 / 2 + M2 * (x1.diff(t) + y.diff(t)) ** 2 / 2,
+                         K1 * x1**2 / 2 + K2 * y**2 / 2, coordinates=[x1, y]).equations()
+    assert same(net.equations().mass_matrix, hand.mass_matrix)
+    assert same(net.equations().forcing, hand.forcing)
+    assert same(net.position("y"), x1 + y)
+
+
+def test_base_excitation_is_an_input_not_a_state():
+    M, K, B = ds.parameters("M K B")
+    u = ds.inputs("u")
+    net = ds.Network().add(ds.Displacement(u, "base"), ds.Mass(M, "x"), ds.Spring(K, "x", "base"),
+                           ds.Damper(B, "x", "base"))
+    x = net.coordinate("x")
+    ss = net.state_space()
+    assert ss.state_names == ["x", "x_dot"]
+    assert [v.name for v in ss.inputs] == ["u", "u_dot"]
+    (eq,) = net.equations().equations
+    assert same(eq.lhs - eq.rhs, M * x.diff(t, 2) + B * (x.diff(t) - ss.inputs[1])
+                + K * (x - u))
+
+
+@pytest.mark.parametrize("case", ["quarter car", "dc motor"])
+def test_power_balance_holds_along_simulations(case):
+    if case == "quarter car":
+        net, (M1, M2, K1, B1, fa) = quarter_car()
+        params = {M1: 1.0, M2: 0.5, K1: 4.0, B1: 0.3}
+        inputs = {fa: ds.signals.sine(1.0, frequency=0.7)}
+        x0 = {"x1": 0.1, "x1_dot": 0.0, "x2": 0.0, "x2_dot": 0.2}
+        states = None
+    else:
+        R, L, Km, Kb, J, f = ds.parameters("R L K_m K_b J f")
+        u = ds.inputs("u")
+        net = ds.Network().add(ds.VoltageSource(u, "a"),
+                               ds.DCMachine(R=R, L=L, Km=Km, Kb=Kb, p="a", shaft="w"),
+                               ds.Inertia(J, "w"), ds.RotationalDamper(f, "w"))
+        params = {R: 1.0, L: 0.01, Km: 0.05, Kb: 0.05, J: 0.01, f: 0.02}
+        inputs = {u: ds.signals.step(12.0, at=0.1)}
+        states = ["a_dot", "w_dot"]
+        x0 = {"a_dot": 0.0, "w_dot": 0.0}
+    p = net.power()
+    ss = net.state_space(outputs={"E": net.energy(), "Ps": p["supplied"], "Pd": p["dissipated"]},
+                         states=states)
+    te = np.linspace(0, 2, 40001)  # fine enough for the trapezoidal rule to 1e-6
+    res = ss.simulate(2, x0=x0, inputs=inputs, params=params, t_eval=te, rtol=1e-10,
+                      atol=1e-12)
+    work = cumulative_trapezoid(res["Ps"] - res["Pd"], te, initial=0.0)
+    scale = np.max(np.abs(res["E"])) + 1e-12
+    assert np.max(np.abs(res["E"] - res["E"][0] - work)) / scale < 1e-5
+
+
+def test_network_errors_name_the_part_and_node():
+    K, M, J = ds.parameters("K M J")
+    F = ds.inputs("F")
+    with pytest.raises(ds.ModelError, match="K: both ends are node 'x1'"):
+        ds.Spring(K, "x1", "x1")
+    with pytest.raises(ds.ModelError, match="the string 'x1'; parameter values come first"):
+        ds.Spring("x1", K)
+    with pytest.raises(ds.ModelError, match="node 'x' is translational for M but rotational"):
+        ds.Network().add(ds.Mass(M, "x"), ds.Inertia(J, "x")).equations()
+    with pytest.raises(ds.ModelError, match="node 'x2' is connected to nothing.*F"):
+        ds.Network().add(ds.Mass(M, "x1"), ds.Spring(K, "x1"), ds.Force(F, "x2")).equations()
+    with pytest.raises(ds.ModelError, match="no states"):
+        ds.Network().add(ds.TorsionalSpring(K, "ground", "g2"), ds.Gear(2, "ground", "g2"))\
+            .equations()
+    with pytest.raises(ds.ModelError, match="two parts are named 'K'"):
+        ds.Network().add(ds.Spring(K, "x"), ds.Spring(K, "x", "y"))
+    with pytest.raises(ds.ModelError, match="mass is the input F"):
+        ds.Mass(F, "x")
