@@ -260,3 +260,47 @@ def test_network_errors_name_the_part_and_node():
         ds.Network().add(ds.Spring(K, "x"), ds.Spring(K, "x", "y"))
     with pytest.raises(ds.ModelError, match="mass is the input F"):
         ds.Mass(F, "x")
+
+
+def test_rotor_winding_with_angle_dependent_mutual_inductance():
+    L1, L2, M0, J = ds.parameters("L1 L2 M_0 J")
+    u1, u2 = ds.inputs("u1 u2")
+    net = ds.Network("rotating winding").add(
+        ds.VoltageSource(u1, "s"), ds.Inductor(L1, "s", name="Ls"),
+        ds.VoltageSource(u2, "r"), ds.Inductor(L2, "r", name="Lr"),
+        ds.Inertia(J, "rotor"),
+        ds.MutualInductance("Ls", "Lr", L12=lambda th: M0 * sp.cos(th), node="rotor"))
+    th, qs, qr = net.coordinate("rotor"), net.coordinate("s"), net.coordinate("r")
+    i1, i2 = qs.diff(t), qr.diff(t)
+    Mth = M0 * sp.cos(th)
+    hand = ds.Newton([
+        sp.Eq(J * th.diff(t, 2), i1 * i2 * sp.diff(Mth, th)),  # torque = i1 i2 dM/dtheta
+        sp.Eq((L1 * i1 + Mth * i2).diff(t), u1),                # d(flux_s)/dt = u1
+        sp.Eq((L2 * i2 + Mth * i1).diff(t), u2),
+    ], [th, qs, qr]).equations()
+    assert net.equations().same_dynamics(hand)
+
+
+def test_exact_lever_nonlinear_spring_gear_from_teeth_and_massless_junction():
+    m, k, d1, d2, c, J1, J2 = ds.parameters("m k d1 d2 c J1 J2")
+    lever = ds.Network().add(ds.Mass(m, "b"), ds.Lever(d1, d2, "a", "b", exact=True),
+                             ds.Spring(k, "a"))
+    th = lever.coordinate("lever.angle")
+    (eq,) = lever.equations().equations
+    # T = m (d2 cos(th) th')^2 / 2, V = k (d1 sin th)^2 / 2
+    hand = ds.Lagrangian(m * (d2 * sp.cos(th) * th.diff(t)) ** 2 / 2,
+                         k * (d1 * sp.sin(th)) ** 2 / 2).equations()
+    assert same(eq.lhs - eq.rhs, hand.equations[0].lhs - hand.equations[0].rhs)
+    duffing = ds.Network().add(ds.Mass(m, "x"), ds.Spring(k, "x", law=lambda d: k * d**3))
+    x = duffing.coordinate("x")
+    (eq,) = duffing.equations().equations
+    assert same(eq.lhs - eq.rhs, m * x.diff(t, 2) + k * x**3)
+    gears = ds.Network().add(ds.Inertia(J1, "a"), ds.Gear.from_teeth(10, 40, "a", "b"),
+                             ds.Inertia(J2, "b"))
+    assert same(gears.position("b"), gears.coordinate("a") / 4)
+    # mass -- spring -- massless junction -- damper -- ground: a first-order junction state
+    series = ds.Network().add(ds.Mass(m, "x"), ds.Spring(k, "x", "j"), ds.Damper(c, "j"))
+    ss = series.state_space()
+    assert ss.state_names == ["x", "j", "x_dot"]
+    j, xx = series.coordinate("j"), series.coordinate("x")
+    assert same(ss.f, sp.Matrix([xx.diff(t), k * (xx - j) / c, -k * (xx - j) / m]))

@@ -93,21 +93,33 @@ class VoltageSource(Part):
 
 class MutualInductance(Part):
     """Magnetic coupling of two inductors (parts of the network, by name): energy
-    L12 i1 i2 with L12 given, or L12 = k sqrt(L1 L2) from a coupling coefficient k."""
+    L12 i1 i2 with L12 given, or L12 = k sqrt(L1 L2) from a coupling coefficient k.
+    With ``node=`` L12 is a function of that node's position (a rotor angle: windings whose
+    mutual inductance turns with the rotor), and the torque i1 i2 dL12/dtheta follows."""
 
     domain = ELECTRICAL
 
-    def __init__(self, inductor1: str, inductor2: str, L12=None, k=None, name=None):
-        super().__init__(name or f"M_{inductor1}_{inductor2}", None, {})
+    def __init__(self, inductor1: str, inductor2: str, L12=None, k=None, node: str | None = None,
+                 name=None):
+        ports = {} if node is None else {"node": (node, ROTATIONAL)}
+        super().__init__(name or f"M_{inductor1}_{inductor2}", None, ports)
         if (L12 is None) == (k is None):
             raise ModelError(f"{self.name}: give exactly one of L12= or k=")
+        if callable(L12) and node is None:
+            raise ModelError(f"{self.name}: L12 is a function, so give node= (its argument)")
         self.pair = (inductor1, inductor2)
-        self.L12 = None if L12 is None else _value(self.name, "mutual inductance", L12)
+        self.L12 = L12 if L12 is None or callable(L12) else _value(self.name, "mutual "
+                                                                     "inductance", L12)
         self.k = None if k is None else _value(self.name, "coupling coefficient", k)
 
     def contribute(self, a):
         l1, l2 = (a.part(n, Inductor, self.name) for n in self.pair)
-        L12 = self.L12 if self.L12 is not None else self.k * sp.sqrt(l1.value * l2.value)
+        if callable(self.L12):
+            L12 = sp.sympify(self.L12(a.x(self.ports["node"][0])))
+        elif self.L12 is not None:
+            L12 = self.L12
+        else:
+            L12 = self.k * sp.sqrt(l1.value * l2.value)
         a.T(L12 * l1.current(a) * l2.current(a))
         a.output(self, "L12", L12)
 
@@ -176,9 +188,11 @@ class Solenoid(Part):
     def contribute(self, a):
         x = a.x(self.ports["node"][0])
         i = a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
-        L = sp.sympify(self.L(x))
+        X = sp.Dummy("x")
+        LX = sp.sympify(self.L(X))
+        L = LX.subs(X, x)
         a.T(L * i**2 / 2)
         a.output(self, "i", i)
         a.output(self, "inductance", L)
-        a.output(self, "force", i**2 / 2 * sp.diff(L, x) if x.free_symbols else sp.S.Zero)
+        a.output(self, "force", i**2 / 2 * sp.diff(LX, X).subs(X, x))
         a.output(self, "flux", L * i)
