@@ -11,6 +11,7 @@ from .describe import Lagrangian, Newton
 from .describe.network import (
     Angle,
     Capacitor,
+    CurrentSource,
     Damper,
     DCMachine,
     Displacement,
@@ -27,9 +28,11 @@ from .describe.network import (
     Resistor,
     RotationalDamper,
     Solenoid,
+    Speed,
     Spring,
     Torque,
     TorsionalSpring,
+    Velocity,
     VoltageSource,
 )
 from .equations import EquationsOfMotion
@@ -49,7 +52,7 @@ __all__ = [
     "Network", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
-    "Solenoid",
+    "Solenoid", "Velocity", "Speed", "CurrentSource",
 ]
 
 __version__ = "0.1.0"

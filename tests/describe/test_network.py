@@ -304,3 +304,22 @@ def test_exact_lever_nonlinear_spring_gear_from_teeth_and_massless_junction():
     assert ss.state_names == ["x", "j", "x_dot"]
     j, xx = series.coordinate("j"), series.coordinate("x")
     assert same(ss.f, sp.Matrix([xx.diff(t), k * (xx - j) / c, -k * (xx - j) / m]))
+
+
+def test_velocity_and_current_sources_drive_their_node():
+    M, K, B = ds.parameters("M K B")
+    v = ds.inputs("v")
+    net = ds.Network().add(ds.Velocity(v, "end"), ds.Spring(K, "x", "end"), ds.Mass(M, "x"),
+                           ds.Damper(B, "x"))
+    x, e = net.coordinate("x"), net.coordinate("end")
+    ss = net.state_space()
+    assert ss.state_names == ["end", "x", "x_dot"]
+    assert same(ss.f, sp.Matrix([v, x.diff(t), (-K * (x - e) - B * x.diff(t)) / M]))
+    R, C = ds.parameters("R C")
+    i = ds.inputs("i_s")
+    rc = ds.Network().add(ds.CurrentSource(i, "a"), ds.Capacitor(C, "a", "b"),
+                          ds.Resistor(R, "b"))
+    qa, qb = rc.coordinate("a"), rc.coordinate("b")
+    ss = rc.state_space()
+    # the capacitor's voltage drives the resistor loop: R qb' = (qa - qb)/C
+    assert same(ss.f, sp.Matrix([i, (qa - qb) / (R * C)]))

@@ -3,6 +3,7 @@
 from .assembly import Network
 from .electrical import (
     Capacitor,
+    CurrentSource,
     DCMachine,
     Inductor,
     MutualInductance,
@@ -23,14 +24,16 @@ from .parts import (
     Pulley,
     RackPinion,
     RotationalDamper,
+    Speed,
     Spring,
     Torque,
     TorsionalSpring,
+    Velocity,
 )
 
 __all__ = [
     "Network", "Part", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
-    "Solenoid",
+    "Solenoid", "Velocity", "Speed", "CurrentSource",
 ]

@@ -257,8 +257,15 @@ class Network:
         return self._lagrangian
 
     def equations(self):
-        """The equations of motion in the independent coordinates."""
-        return self.lagrangian().equations()
+        """The equations of motion in the independent coordinates.
+
+        A node driven by a velocity or current source keeps its coordinate, but its
+        Lagrange equation (which would hold the source's unknown reaction) is replaced by
+        the kinematic one, q' = input.
+        """
+        eom = self.lagrangian().equations()
+        driven = [p.driven for p in self.parts if hasattr(p, "driven")]
+        return _drive(eom, driven, self._assembled[1]) if driven else eom
 
     def coordinate(self, node: str) -> sp.Expr:
         """The generalized coordinate behind a node."""
@@ -316,6 +323,36 @@ class Network:
 
     def __repr__(self) -> str:
         return f"<Network {self.name}: {len(self.parts)} parts>"
+
+
+def _drive(eom, driven, coord_of):
+    from ...equations import EquationsOfMotion
+
+    table = eom.table
+    M = [list(row) for row in eom._M]
+    F = list(eom._F)
+    lhs, rhs = list(eom._lhs), list(eom._rhs)
+    user = list(eom.equations)
+    for node, signal in driven:
+        if node not in coord_of:
+            raise ModelError(f"node {node!r} is driven by a source but is not free (it is "
+                             "ground, prescribed, or tied to another node by a transformer)")
+        j = eom.coordinates.index(coord_of[node])
+        for i in range(len(M)):
+            if i != j and M[i][j] != 0:
+                raise ModelError(
+                    f"node {node!r} is driven by a source, but the inertia of "
+                    f"{eom.coordinates[i]} couples to its acceleration (a coordinate measured "
+                    "relative to it?), which the source does not fix; measure from ground"
+                )
+        u = table.to_backend(signal)
+        zero = table.sympify(0)
+        M[j] = [zero] * len(M)
+        F[j] = u - table.v[j]
+        lhs[j], rhs[j] = table.v[j], u
+        user[j] = sp.Eq(coord_of[node].diff(t), signal)
+    return EquationsOfMotion(table, eom.coordinates, M, F, lhs=lhs, rhs=rhs,
+                             energies=eom._energies, method="Network", user_equations=user)
 
 
 def _identifier(node: str) -> str:

@@ -91,6 +91,26 @@ class VoltageSource(Part):
         a.supply(self.u * i)
 
 
+class CurrentSource(Part):
+    """A current source fixing the current of loop ``node`` to input i (the loop charge
+    integrates it); the voltage across it is whatever it takes."""
+
+    domain = ELECTRICAL
+
+    def __init__(self, i, node: str, name=None):
+        super().__init__(name, i, {"node": (node, self.domain)})
+        if not isinstance(i, sp.Symbol):
+            raise ModelError(f"{self.name}: the source current must be an input symbol")
+        self.i = i
+
+    @property
+    def driven(self):
+        return self.ports["node"][0], self.i
+
+    def contribute(self, a):
+        pass
+
+
 class MutualInductance(Part):
     """Magnetic coupling of two inductors (parts of the network, by name): energy
     L12 i1 i2 with L12 given, or L12 = k sqrt(L1 L2) from a coupling coefficient k.

@@ -191,6 +191,26 @@ class Displacement(Part):
         pass
 
 
+class Velocity(Part):
+    """Prescribed velocity: node velocity = input ``v``; its position x' = v integrates
+    from x0 (a driven state), the force the source exerts is whatever it takes."""
+
+    domain = TRANSLATIONAL
+
+    def __init__(self, v, node: str, name=None):
+        super().__init__(name, v, {"node": (node, self.domain)})
+        if not isinstance(v, sp.Symbol):
+            raise ModelError(f"{self.name}: the prescribed velocity must be an input symbol")
+        self.v = v
+
+    @property
+    def driven(self):
+        return self.ports["node"][0], self.v
+
+    def contribute(self, a):
+        pass
+
+
 # -------------------------------------------------------------------- rotational ------
 class Inertia(Mass):
     """A rotor of inertia J at a rotational node: T = J w^2/2."""
@@ -229,6 +249,12 @@ class Torque(Force):
 
 class Angle(Displacement):
     """Prescribed rotation: node angle = input u, speed = input "<u>_dot"."""
+
+    domain = ROTATIONAL
+
+
+class Speed(Velocity):
+    """Prescribed angular speed: node speed = input w (the angle integrates)."""
 
     domain = ROTATIONAL
 
