@@ -78,6 +78,21 @@ def test_to_control_poles_equal_eigenvalues():
                                rtol=1e-10, atol=1e-10)
 
 
+def finite_difference_A(ss, vals, x0, h=1e-6):
+    """df/dx by central differences of the nonlinear model's rates (an independent check)."""
+    base = {ss.table.backend_of(p): float(v) for p, v in vals.items()}
+    x0 = np.asarray(x0, dtype=float)
+    cols = []
+    for k in range(x0.size):
+        rates = []
+        for sign in (1, -1):
+            xk = x0.copy()
+            xk[k] += sign * h
+            rates.append(ss._numeric_rates({**base, **dict(zip(ss._x, map(float, xk)))}))
+        cols.append((rates[0] - rates[1]) / (2 * h))
+    return np.column_stack(cols)
+
+
 def test_linearized_A_agrees_with_finite_differences_of_the_nonlinear_model():
     qs, ms, ls, g, T, V = n_link_pendulum(3)
     vals = {**{m: 1.0 + 0.3 * i for i, m in enumerate(ms)},
@@ -85,20 +100,9 @@ def test_linearized_A_agrees_with_finite_differences_of_the_nonlinear_model():
     ss = ds.Lagrangian(T, V).equations().state_space()
     x0 = {qs[0]: sp.pi}
     lin = ss.linearize(x0=x0, params=vals, affine=False)
-    A = np.array(lin.A, dtype=float)
-    table = ss.table
-    base = {table.backend_of(p): float(v) for p, v in vals.items()}
-    xv = np.array([np.pi] + [0.0] * 5)
-    h = 1e-6
-    for k in range(6):
-        pts = []
-        for sign in (1, -1):
-            pt = dict(base)
-            xk = xv.copy()
-            xk[k] += sign * h
-            pt.update({s: float(v) for s, v in zip(ss._x, xk)})
-            pts.append(ss._numeric_rates(pt))
-        np.testing.assert_allclose(A[:, k], (pts[0] - pts[1]) / (2 * h), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(np.array(lin.A, dtype=float),
+                               finite_difference_A(ss, vals, [np.pi] + [0.0] * 5),
+                               rtol=1e-6, atol=1e-6)
 
 
 def test_affine_linearization_away_from_equilibrium():
@@ -116,20 +120,9 @@ def test_affine_term_includes_configuration_dependent_mass_matrix():
     ss = ds.Lagrangian(T, V).equations().state_space()
     x0 = {qs[0]: 0.4, qs[1]: -0.3, qs[0].diff(t): 0.2, qs[1].diff(t): 0.5}
     lin = ss.linearize(x0=x0, params=vals, affine=True)
-    table = ss.table
-    base = {table.backend_of(p): float(v) for p, v in vals.items()}
-    xv = np.array([0.4, -0.3, 0.2, 0.5])
-    A = np.array(lin.A, dtype=float)
-    h = 1e-6
-    for k in range(4):
-        r = []
-        for sign in (1, -1):
-            pt = dict(base)
-            xk = xv.copy()
-            xk[k] += sign * h
-            pt.update({s: float(v) for s, v in zip(ss._x, xk)})
-            r.append(ss._numeric_rates(pt))
-        np.testing.assert_allclose(A[:, k], (r[0] - r[1]) / (2 * h), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(np.array(lin.A, dtype=float),
+                               finite_difference_A(ss, vals, [0.4, -0.3, 0.2, 0.5]),
+                               rtol=1e-6, atol=1e-6)
 
 
 def test_symbolic_five_link_linearization_matches_numeric():

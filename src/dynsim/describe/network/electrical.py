@@ -17,7 +17,16 @@ from collections.abc import Callable
 import sympy as sp
 
 from ...errors import ModelError
-from .parts import ELECTRICAL, GROUND, ROTATIONAL, TRANSLATIONAL, Part, _TwoNode, _value
+from .parts import (
+    ELECTRICAL,
+    GROUND,
+    ROTATIONAL,
+    TRANSLATIONAL,
+    DrivenSource,
+    Part,
+    _TwoNode,
+    _value,
+)
 
 
 class _Electrical(_TwoNode):
@@ -91,24 +100,12 @@ class VoltageSource(Part):
         a.supply(self.u * i)
 
 
-class CurrentSource(Part):
+class CurrentSource(DrivenSource):
     """A current source fixing the current of loop ``node`` to input i (the loop charge
     integrates it); the voltage across it is whatever it takes."""
 
     domain = ELECTRICAL
-
-    def __init__(self, i, node: str, name=None):
-        super().__init__(name, i, {"node": (node, self.domain)})
-        if not isinstance(i, sp.Symbol):
-            raise ModelError(f"{self.name}: the source current must be an input symbol")
-        self.i = i
-
-    @property
-    def driven(self):
-        return self.ports["node"][0], self.i
-
-    def contribute(self, a):
-        pass
+    what = "current"
 
 
 class MutualInductance(Part):

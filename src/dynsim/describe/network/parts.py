@@ -191,24 +191,31 @@ class Displacement(Part):
         pass
 
 
-class Velocity(Part):
-    """Prescribed velocity: node velocity = input ``v``; its position x' = v integrates
-    from x0 (a driven state), the force the source exerts is whatever it takes."""
+class DrivenSource(Part):
+    """A source that fixes the rate of its node to an input: the node's coordinate
+    integrates it (q' = input), and the reaction the source exerts is whatever it takes."""
 
-    domain = TRANSLATIONAL
+    what = "rate"
 
-    def __init__(self, v, node: str, name=None):
-        super().__init__(name, v, {"node": (node, self.domain)})
-        if not isinstance(v, sp.Symbol):
-            raise ModelError(f"{self.name}: the prescribed velocity must be an input symbol")
-        self.v = v
+    def __init__(self, signal, node: str, name=None):
+        super().__init__(name, signal, {"node": (node, self.domain)})
+        if not isinstance(signal, sp.Symbol):
+            raise ModelError(f"{self.name}: the prescribed {self.what} must be an input symbol")
+        self.signal = signal
 
     @property
     def driven(self):
-        return self.ports["node"][0], self.v
+        return self.ports["node"][0], self.signal
 
     def contribute(self, a):
         pass
+
+
+class Velocity(DrivenSource):
+    """Prescribed velocity: node velocity = input v; its position integrates from x0."""
+
+    domain = TRANSLATIONAL
+    what = "velocity"
 
 
 # -------------------------------------------------------------------- rotational ------
