@@ -281,12 +281,3 @@ def display_name(obj) -> str:
         order = sum(c for _, c in obj.variable_count)
         return obj.expr.func.__name__ + ("_dot" if order == 1 else "_ddot")
     return str(obj)
-
-
-def is_zero(expr) -> bool:
-    """Structural zero test in either backend (no simplification)."""
-    return expr == 0
-
-
-def free_names(expr) -> set[str]:
-    return {str(s) for s in expr.free_symbols}

@@ -38,20 +38,8 @@ class Constraints:
 
 
 def random_point(table: SymbolTable, seed: int = 0) -> dict:
-    """Random numeric values for every backend symbol of a table.
-
-    Parameters are drawn in [0.5, 2] (they are positive), coordinates, velocities, inputs and
-    time in [-1, 1] away from 0, where singular configurations (sin q = 0) tend to sit.
-    """
-    rng = np.random.default_rng(seed)
-    values = {}
-    for user in table.atoms:
-        sym = table.backend_of(user)
-        if user in table.parameters:
-            values[sym] = float(rng.uniform(0.5, 2.0))
-        else:
-            values[sym] = float(rng.uniform(0.2, 1.0) * rng.choice([-1.0, 1.0]))
-    return values
+    """Random numeric values for every backend symbol of a table (see :func:`_shared_point`)."""
+    return _shared_point([table], seed)[0]
 
 
 def evaluate(exprs, values: Mapping) -> np.ndarray | None:
@@ -71,49 +59,52 @@ def inertial_coordinates(M) -> list[int]:
     return [j for j in range(n) if any(row[j] != 0 for row in M)]
 
 
-def check_inertia(table: SymbolTable, M, coords) -> None:
+def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     """Reject a kinetic energy that is not positive definite in the velocities that carry it.
 
     Coordinates with no inertia at all (a massless junction) are allowed: they become
-    first-order or algebraic states. The rest must have a positive definite mass matrix,
-    checked at random numeric points (an exact identity test with probability one).
+    first-order or algebraic states. The rest must have a mass matrix that is positive
+    definite somewhere: it is evaluated at random numeric points, and rejected only when it
+    fails at every one (definiteness may hinge on the parameters, e.g. coupled inductors
+    need L12^2 < L1 L2, which random values need not respect).
     """
     idx = inertial_coordinates(M)
     if not idx:
         return
-    for seed in range(1):
-        values = random_point(table, seed)
-        num = evaluate([M[i][j] for i in idx for j in idx], values)
+    first = None
+    for seed in range(points):
+        num = evaluate([M[i][j] for i in idx for j in idx], random_point(table, seed))
         if num is None:
             return
         Mi = num.reshape(len(idx), len(idx))
         w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
         scale = max(np.max(np.abs(w)), 1e-300)
-        if w[0] <= 1e-10 * scale:
-            null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
-            terms = [
-                f"{c:+.3g}*{display_name(coords[idx[k]])}'"
-                for k, c in enumerate(null)
-                if abs(c) > 1e-8
-            ]
-            no_own = [display_name(coords[j]) for k, j in enumerate(idx)
-                      if abs(Mi[k, k]) <= 1e-12 * scale]
-            if no_own:
-                what = (f"coordinate {', '.join(no_own)} lacks inertia of its own (T has no "
-                        "square of its velocity) yet its velocity is coupled to the others")
-            elif len(terms) == 1:
-                name = display_name(coords[idx[int(np.argmax(np.abs(null)))]])
-                what = f"coordinate {name} lacks inertia of its own"
-            elif w[0] < -1e-10 * scale:
-                what = "motion along " + " ".join(terms) + " has negative kinetic energy"
-            else:
-                what = "the velocity combination " + " ".join(terms) + " carries no inertia"
-            kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"
-            raise ModelError(
-                f"the kinetic energy is not positive definite in the velocities: the mass "
-                f"matrix is {kind}; {what}, so the accelerations are not determined. Check T, "
-                "or remove a coordinate that is fixed by the others"
-            )
+        if w[0] > 1e-10 * scale:
+            return
+        if first is None:
+            first = (Mi, w, vecs, scale)
+    Mi, w, vecs, scale = first
+    null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
+    terms = [f"{c:+.3g}*{display_name(coords[idx[k]])}'" for k, c in enumerate(null)
+             if abs(c) > 1e-8]
+    no_own = [display_name(coords[j]) for k, j in enumerate(idx)
+              if abs(Mi[k, k]) <= 1e-12 * scale]
+    if no_own:
+        what = (f"coordinate {', '.join(no_own)} lacks inertia of its own (T has no "
+                "square of its velocity) yet its velocity is coupled to the others")
+    elif len(terms) == 1:
+        name = display_name(coords[idx[int(np.argmax(np.abs(null)))]])
+        what = f"coordinate {name} lacks inertia of its own"
+    elif w[0] < -1e-10 * scale:
+        what = "motion along " + " ".join(terms) + " has negative kinetic energy"
+    else:
+        what = "the velocity combination " + " ".join(terms) + " carries no inertia"
+    kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"
+    raise ModelError(
+        f"the kinetic energy is not positive definite in the velocities: the mass matrix is "
+        f"{kind}; {what}, so the accelerations are not determined. Check T, or remove a "
+        "coordinate that is fixed by the others"
+    )
 
 
 class EquationsOfMotion(Printable):
@@ -399,7 +390,11 @@ def _base_name(state) -> str:
 
 
 def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
-    """One random point, the same user values, expressed in each table's backend symbols."""
+    """One random point, the same user values, expressed in each table's backend symbols.
+
+    Parameters are drawn in [0.5, 2] (they are positive); coordinates, velocities, inputs
+    and time in +-[0.2, 1], away from 0, where singular configurations (sin q = 0) sit.
+    """
     rng = np.random.default_rng(1000 + seed)
     user_values: dict = {}
     out = []

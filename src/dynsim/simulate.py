@@ -23,7 +23,6 @@ from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
 from .numeric import build, codegen
 from .signals import _Callable, as_signal
-from .symbols import Input
 
 METHODS = {"auto": 0, "rk45": 1, "dopri5": 1, "dop853": 2, "radau": 3}
 _STATUS = {-1: "step size underflow", -2: "NaN or Inf from the model", -3: "too many steps",
@@ -497,5 +496,4 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                            status, stats)
 
 
-__all__ = ["simulate", "simulate_batch", "Trajectory", "BatchTrajectory", "SimulationError",
-           "Input"]
+__all__ = ["simulate", "simulate_batch", "Trajectory", "BatchTrajectory", "SimulationError"]

@@ -363,11 +363,8 @@ class StateSpace(Printable):
         E = [[self._E[i][k] for k in keep] for i in rows]
         phi = [self._phi[i] for i in rows]
         new = StateSpace.__new__(StateSpace)
-        outputs = self._output_spec
-        if outputs is None:
-            outputs = None
         new._setup(self.table, [self.states[k] for k in keep], [self._x[k] for k in keep],
-                   [self._rates[k] for k in keep], E, phi, self.inputs, outputs,
+                   [self._rates[k] for k in keep], E, phi, self.inputs, self._output_spec,
                    self._algebraic, coordinates=self._coordinates)
         return new
 
@@ -490,7 +487,7 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
     n = len(E)
-    for seed in range(1):
+    for seed in range(3):  # singular at every random point, not by an unlucky draw
         num = evaluate([e for row in E for e in row], random_point(table, seed))
         if num is None:
             return
