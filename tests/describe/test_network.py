@@ -37,6 +37,16 @@ def test_quarter_car_equals_free_body_diagrams():
     assert same(ss.outputs["B1.power"], B1 * (x1.diff(t) - x2.diff(t)) ** 2)
 
 
+def test_domain_example_1_mass_spring_damper_as_a_network():
+    M, B, K = ds.parameters("M B K")
+    fa = ds.inputs("f_a")
+    net = ds.Network().add(ds.Mass(M, "x"), ds.Damper(B, "x"), ds.Spring(K, "x"),
+                           ds.Force(fa, "x"))
+    x = net.coordinate("x")
+    (eq,) = net.equations().equations
+    assert same(eq.lhs - eq.rhs, M * x.diff(t, 2) + B * x.diff(t) + K * x - fa)
+
+
 def test_vertical_mass_on_spring_under_gravity():
     M, K, g = ds.parameters("M K g")
     net = ds.Network().add(ds.Mass(M, "x", gravity=g), ds.Spring(K, "x"))
@@ -213,14 +223,29 @@ def test_base_excitation_is_an_input_not_a_state():
                 + K * (x - u))
 
 
-@pytest.mark.parametrize("case", ["quarter car", "dc motor"])
+@pytest.mark.parametrize("case", ["quarter car", "dc motor", "hanging mass", "two meshes"])
 def test_power_balance_holds_along_simulations(case):
-    if case == "quarter car":
+    states = None
+    if case == "hanging mass":  # DOMAIN example 4: gravity stores energy too
+        M, K, B, g = ds.parameters("M K B g")
+        net = ds.Network().add(ds.Mass(M, "x", gravity=g), ds.Spring(K, "x"), ds.Damper(B, "x"))
+        params, inputs = {M: 1.0, K: 10.0, B: 0.2, g: 9.81}, {}
+        x0 = {"x": 0.0, "x_dot": 0.0}
+    elif case == "two meshes":
+        R1, R2, L1, L2, C, Mu = ds.parameters("R1 R2 L1 L2 C M")
+        u = ds.inputs("u")
+        net = ds.Network().add(
+            ds.VoltageSource(u, "a"), ds.Resistor(R1, "a"), ds.Inductor(L1, "a"),
+            ds.Capacitor(C, "a", "b"), ds.Inductor(L2, "b"), ds.Resistor(R2, "b"),
+            ds.MutualInductance("L1", "L2", L12=Mu))
+        params = {R1: 1.0, R2: 2.0, L1: 0.1, L2: 0.2, C: 0.05, Mu: 0.05}
+        inputs = {u: ds.signals.sine(5.0, frequency=3.0)}
+        x0 = {"a": 0.0, "b": 0.0, "a_dot": 0.0, "b_dot": 0.0}
+    elif case == "quarter car":
         net, (M1, M2, K1, B1, fa) = quarter_car()
         params = {M1: 1.0, M2: 0.5, K1: 4.0, B1: 0.3}
         inputs = {fa: ds.signals.sine(1.0, frequency=0.7)}
         x0 = {"x1": 0.1, "x1_dot": 0.0, "x2": 0.0, "x2_dot": 0.2}
-        states = None
     else:
         R, L, Km, Kb, J, f = ds.parameters("R L K_m K_b J f")
         u = ds.inputs("u")
