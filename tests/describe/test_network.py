@@ -52,6 +52,9 @@ def test_vertical_mass_on_spring_under_gravity():
     net = ds.Network().add(ds.Mass(M, "x", gravity=g), ds.Spring(K, "x"))
     (eq,) = net.state_space().equilibria()
     assert same(eq[net.coordinate("x")], M * g / K)
+    up = ds.Network().add(ds.Mass(M, "y", gravity=-g), ds.Spring(K, "y"))  # y measured up
+    (eq,) = up.state_space().equilibria()
+    assert same(eq[up.coordinate("y")], -M * g / K)
 
 
 def test_dc_motor_network_equals_the_two_hand_equations():

@@ -25,7 +25,7 @@ TRANSLATIONAL, ROTATIONAL, ELECTRICAL = "translational", "rotational", "electric
 GROUND = "ground"
 
 
-def _value(part: str, what: str, value, allow_input=False) -> sp.Expr:
+def _value(part: str, what: str, value, allow_input=False, signed=False) -> sp.Expr:
     """A parameter value: a number or a symbol, never a node name or a function."""
     if isinstance(value, str):
         raise ModelError(
@@ -41,7 +41,7 @@ def _value(part: str, what: str, value, allow_input=False) -> sp.Expr:
             f"{part}: {what} is the input {e}; a part's {what} is a parameter, inputs drive "
             "sources (ds.Force, ds.Torque, ds.VoltageSource, ds.Displacement)"
         )
-    if e.is_number and e.is_extended_negative:
+    if not signed and e.is_number and e.is_extended_negative:
         raise ModelError(f"{part}: {what} = {e} is negative; physical {what}s are positive")
     return e
 
@@ -104,15 +104,17 @@ class _TwoNode(Part):
 
 # -------------------------------------------------------------------- translational ---
 class Mass(Part):
-    """A point mass M at a node: T = M v^2/2; with ``gravity=g``, V = -M g x (the node's
-    coordinate measured along gravity, downward positive)."""
+    """A point mass M at a node: T = M v^2/2; with ``gravity=g``, V = -M g x, so gravity
+    pulls toward +x (the node's coordinate measured downward); ``gravity=-g`` for a
+    coordinate measured upward."""
 
     domain = TRANSLATIONAL
 
     def __init__(self, M, node: str, gravity=None, name=None):
         super().__init__(name, M, {"node": (node, self.domain)})
         self.M = _value(self.name, "mass", M)
-        self.gravity = None if gravity is None else _value(self.name, "gravity", gravity)
+        self.gravity = None if gravity is None else _value(self.name, "gravity", gravity,
+                                                           signed=True)
 
     def contribute(self, a):
         node = self.ports["node"][0]
