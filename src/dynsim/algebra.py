@@ -13,7 +13,7 @@ to SymPy for its algebra: slower, never wrong.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import symengine as se
 import sympy as sp
@@ -48,7 +48,7 @@ class SymbolTable:
     is t. Parameters and inputs get symbols the first time they are met.
     """
 
-    def __init__(self, coordinates: Sequence[sp.Expr], exprs: Iterable = (), backend: str = "auto"):
+    def __init__(self, coordinates: Sequence[sp.Expr], backend: str = "auto"):
         self.coordinates = list(coordinates)
         self._plain_of: dict[sp.Basic, sp.Symbol] = {}
         self._user_of: dict[sp.Symbol, sp.Basic] = {}
@@ -58,10 +58,9 @@ class SymbolTable:
         self._memo: dict = {}
         self._counter = 0
         self.piecewise = False  # set once an expression with Piecewise is converted
-        self.backend = backend
-        if backend == "auto":
-            exprs = [sp.sympify(e) for e in exprs]
-            self.backend = "symengine" if _symengine_can_hold(exprs) else "sympy"
+        # "auto" is optimistic: SymEngine, until an expression it cannot hold raises
+        # NeedsSymPy and the describer rebuilds on SymPy (see :func:`on_best_backend`)
+        self.backend = "symengine" if backend == "auto" else backend
         self.time = self._register(t, "_t")
         self.x, self.v, self.a = [], [], []
         for i, q in enumerate(self.coordinates):
@@ -171,7 +170,11 @@ class SymbolTable:
         if plain.has(sp.Piecewise):
             self.piecewise = True
         if self.backend == "symengine":
-            return se.sympify(plain).xreplace(self._se_plain)
+            try:
+                converted = se.sympify(plain)
+            except Exception as exc:  # SymEngine raises several kinds for SymPy classes
+                raise NeedsSymPy(what) from exc
+            return converted.xreplace(self._se_plain)
         return plain
 
     def to_sympy(self, expr) -> sp.Expr:
@@ -289,13 +292,17 @@ def compact(expr):
     return e if len(str(e)) < len(str(expr)) else expr
 
 
-def _symengine_can_hold(exprs: Iterable[sp.Basic]) -> bool:
+class NeedsSymPy(Exception):
+    """An expression holds a SymPy class SymEngine cannot represent (internal signal)."""
+
+
+def on_best_backend(build):
+    """``build(backend)`` on SymEngine, or on SymPy when the model needs it: slower, never
+    wrong."""
     try:
-        for e in exprs:
-            se.sympify(e)
-    except Exception:  # SymEngine raises several kinds for unsupported SymPy classes
-        return False
-    return True
+        return build("symengine")
+    except NeedsSymPy:
+        return build("sympy")
 
 
 def _names(objs) -> str:

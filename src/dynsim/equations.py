@@ -326,7 +326,7 @@ class EquationsOfMotion(Printable):
         combo, sol = solution
         indep = [j for j in range(n) if j not in combo]
         new_coords = [self.coordinates[j] for j in indep]
-        sub = SymbolTable(new_coords, [], backend=table.backend)
+        sub = SymbolTable(new_coords, backend=table.backend)
         # Express every backend symbol of the old table in the new table.
         mapping = {}
         for user in table.atoms:

@@ -19,7 +19,7 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from .algebra import SymbolTable, display_name
+from .algebra import SymbolTable, display_name, on_best_backend
 from .equations import evaluate, inertial_coordinates, random_point
 from .errors import ModelError, ParameterError
 from .report.printing import Printable, latex, text
@@ -44,30 +44,7 @@ class StateSpace(Printable):
                 "derivative per state, in the order of the states"
             )
         coords = [s for s in states if is_coordinate(s)]
-        table = SymbolTable(coords, f)
-        xs, rates = [], []
-        for s in states:
-            if is_coordinate(s):
-                i = coords.index(s)
-                xs.append(table.x[i])
-                rates.append(table.v[i])
-            elif isinstance(s, sp.Symbol):
-                xs.append(table.register_symbol(s))
-                rates.append(None)
-            else:
-                raise ModelError(
-                    f"state {s!r} is neither a coordinate (ds.coordinates) nor a symbol"
-                )
-        phi = []
-        for k, fk in enumerate(f):
-            e = table.to_backend(fk, f"f[{k}] (the derivative of {_state_name(states[k])})")
-            for i, q in enumerate(coords):
-                if e.has(table.v[i]) or e.has(table.a[i]):
-                    raise ModelError(
-                        f"f[{k}] contains a derivative of {display_name(q)}: write each "
-                        "state derivative in terms of the states and inputs only"
-                    )
-            phi.append(e)
+        table, xs, rates, phi = on_best_backend(lambda b: _first_order(f, states, coords, b))
         one, zero = table.sympify(1), table.sympify(0)
         E = [[one if i == j else zero for j in range(len(states))] for i in range(len(states))]
         ins = list(inputs)
@@ -447,6 +424,33 @@ class StateSpace(Printable):
     def _repr_latex_(self) -> str:
         xs = sp.Matrix([sp.Symbol(n) for n in self.state_names])
         return r"$\frac{d}{dt}" + sp.latex(xs) + " = " + latex(self.f) + "$"
+
+
+def _first_order(f, states, coords, backend):
+    """The table, state symbols, their rates and phi = f for hand-written x' = f."""
+    table = SymbolTable(coords, backend=backend)
+    xs, rates = [], []
+    for s in states:
+        if is_coordinate(s):
+            i = coords.index(s)
+            xs.append(table.x[i])
+            rates.append(table.v[i])
+        elif isinstance(s, sp.Symbol):
+            xs.append(table.register_symbol(s))
+            rates.append(None)
+        else:
+            raise ModelError(f"state {s!r} is neither a coordinate (ds.coordinates) nor a symbol")
+    phi = []
+    for k, fk in enumerate(f):
+        e = table.to_backend(fk, f"f[{k}] (the derivative of {_state_name(states[k])})")
+        for i, q in enumerate(coords):
+            if e.has(table.v[i]) or e.has(table.a[i]):
+                raise ModelError(
+                    f"f[{k}] contains a derivative of {display_name(q)}: write each state "
+                    "derivative in terms of the states and inputs only"
+                )
+        phi.append(e)
+    return table, xs, rates, phi
 
 
 def _state_name(s) -> str:

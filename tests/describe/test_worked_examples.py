@@ -187,3 +187,15 @@ def test_dc_motor_poles_equal_python_control():
     dc_gain = float(G.subs(ds.s, 0))
     assert dc_gain == pytest.approx(0.05 / (1.0 * 0.1 + 0.05 * 0.05), rel=1e-12)
     assert sp.degree(den, ds.s) == 2
+
+
+def test_sympy_backend_gives_the_same_equations_as_symengine():
+    # The fallback for expressions SymEngine cannot hold: slower, never different.
+    ex = pendulum()
+    eom_se, _ = ex.model._derive("symengine")
+    eom_sp, _ = ex.model._derive("sympy")
+    assert eom_sp.table.backend == "sympy"
+    assert same(eom_se.mass_matrix, eom_sp.mass_matrix)
+    assert same(eom_se.forcing, eom_sp.forcing)
+    lin = eom_sp.state_space().linearize(x0={ex.theta: 0})
+    assert same(lin.A, sp.Matrix([[0, 1], [-ex.g / ex.l, -ex.c / (ex.m * ex.l**2)]]))

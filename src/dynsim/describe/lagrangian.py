@@ -23,7 +23,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from ..algebra import SymbolTable, display_name
+from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion, check_inertia
 from ..errors import ModelError
 from ..report.printing import Printable, derivation_latex, derivation_text, text
@@ -115,9 +115,11 @@ class Lagrangian:
 
     @cached_property
     def _derived(self):
+        return on_best_backend(self._derive)
+
+    def _derive(self, backend: str):
         coords = self.coordinates
-        exprs = [self.T, self.V, self.D, *self.forces.values(), *self.constraints]
-        table = SymbolTable(coords, exprs)
+        table = SymbolTable(coords, backend=backend)
         T = table.to_backend(self.T, "the kinetic energy T")
         V = table.to_backend(self.V, "the potential energy V")
         D = table.to_backend(self.D, "the dissipation function D")

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from ..algebra import SymbolTable, display_name
+from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import EquationsOfMotion
 from ..errors import ModelError
 from .lagrangian import _check_coordinates
@@ -50,9 +50,12 @@ class Newton:
                 )
 
     def equations(self) -> EquationsOfMotion:
+        return on_best_backend(self._derive)
+
+    def _derive(self, backend: str) -> EquationsOfMotion:
         coords = self.coordinates
         exprs = [e.lhs - e.rhs for e in self.user_equations]
-        table = SymbolTable(coords, exprs)
+        table = SymbolTable(coords, backend=backend)
         n = len(coords)
         M, F = [], []
         for k, ex in enumerate(exprs):
