@@ -304,3 +304,19 @@ def test_nan_from_the_model_stops_with_a_hint_and_keeps_the_trajectory():
     early = part.t < 0.9
     np.testing.assert_allclose(part["x"][early], (2 / 3) * (1 - (1 - part.t[early]) ** 1.5),
                                atol=1e-7)
+
+
+def test_auto_hands_over_to_radau_when_the_problem_turns_stiff():
+    x = sp.Symbol("x", real=True)
+    # not stiff at t = 0 (rate 1), stiff later (rate 1 + 1e4 t^2): the explicit method
+    # must notice on the way and hand over
+    ss = ds.StateSpace([-(1 + 10**4 * ds.t**2) * (x - sp.cos(ds.t))], [x])
+    res = ss.simulate(10, x0={x: 2.0}, rtol=1e-8, atol=1e-10, method="auto",
+                      t_eval=np.linspace(0, 10, 11))
+    assert "switched_to_radau_at" in res.stats and res.stats["method"] == "Radau"
+    ref = solve_ivp(lambda s, y: -(1 + 1e4 * s**2) * (y - np.cos(s)), (0, 10), [2.0],
+                    method="Radau", rtol=1e-12, atol=1e-14, t_eval=np.linspace(0, 10, 11))
+    np.testing.assert_allclose(res["x"], ref.y[0], atol=1e-6)
+    assert res.stats["steps"] < 5000
+    with pytest.raises(ds.SimulationError, match="max_steps"):  # what staying explicit costs
+        ss.simulate(10, x0={x: 2.0}, rtol=1e-8, atol=1e-10, method="RK45", max_steps=100_000)
