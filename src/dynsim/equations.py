@@ -272,17 +272,50 @@ class EquationsOfMotion(Printable):
         return True
 
     # -- next stage -----------------------------------------------------------------------
-    def state_space(self, outputs=None, states=None):
+    def state_space(self, outputs=None, states=None, constraints: str = "eliminate",
+                    baumgarte: tuple[float, float] = (0.0, 0.0)):
         """The first-order form x' = f(x, u, t), y = g(x, u, t); see :class:`StateSpace`.
 
         Default states are each coordinate and its velocity (positions first); coordinates
-        without inertia become first-order or algebraic; constrained coordinates are
-        eliminated by solving the constraints, so the states are independent.
+        without inertia become first-order or algebraic. Constrained coordinates are
+        eliminated by solving the constraints, so the states are independent; where that
+        is impossible (a closed chain, a point on a circle in x and y) pass
+        ``constraints="multipliers"``: every coordinate stays a state and the accelerations
+        come from the augmented system with phi'' = -2 alpha phi' - beta^2 phi
+        (Baumgarte's stabilization, ``baumgarte=(alpha, beta)``; (0, 0) keeps phi'' = 0,
+        whose drift stays at the integration tolerance over moderate spans).
         """
         from .statespace import StateSpace
 
-        eom = self._eliminate_constraints(states) if self._constraints else self
-        return StateSpace._from_equations(eom, outputs=outputs, states=states)
+        if not self._constraints:
+            return StateSpace._from_equations(self, outputs=outputs, states=states)
+        if constraints == "multipliers":
+            return StateSpace._from_accelerations(self, self._multiplier_accelerations(baumgarte),
+                                                  outputs=outputs, states=states)
+        if constraints != "eliminate":
+            raise ModelError(f"constraints={constraints!r}: use 'eliminate' or 'multipliers'")
+        return StateSpace._from_equations(self._eliminate_constraints(states), outputs=outputs,
+                                          states=states)
+
+    def _multiplier_accelerations(self, baumgarte) -> list:
+        """q'' from [[M, -Phi^T], [Phi, 0]] [q''; lambda] = [F; -gamma - 2 a phi' - b^2 phi]."""
+        alpha, beta = (sp.sympify(v) for v in baumgarte)
+        c = self._constraints
+        n, m = len(self.coordinates), len(c.phi)
+        M, F = self.mass_matrix, self.forcing
+        Phi = self.constraint_jacobian
+        v = sp.Matrix([q.diff(t) for q in self.coordinates])
+        phi = sp.Matrix([self.table.to_sympy(p) for p in c.phi])
+        phidot = Phi * v + phi.diff(t)
+        gamma = sp.Matrix([self.table.to_sympy(g) for g in c.gamma])
+        A = sp.Matrix(sp.BlockMatrix([[M, -Phi.T], [Phi, sp.zeros(m, m)]]))
+        b = sp.Matrix.vstack(F, -gamma - 2 * alpha * phidot - beta**2 * phi)
+        try:
+            sol = A.LUsolve(b)
+        except (ValueError, ZeroDivisionError) as exc:
+            raise ModelError(f"the constraints do not determine the accelerations: {exc}") \
+                from exc
+        return [sp.cancel(e) if n + m <= 4 else e for e in sol[:n]]
 
     def _eliminate_constraints(self, states=None) -> EquationsOfMotion:
         """Solve phi(q, t) = 0 for dependent coordinates q_d = h(q_i, t) and project.
@@ -320,8 +353,8 @@ class EquationsOfMotion(Printable):
                 "the constraints could not be solved uniquely for dependent coordinates "
                 f"(tried {'; '.join(tried)}): each dependent coordinate needs one explicit "
                 "solution q_d = h(q_i, t). Choose independent coordinates (an angle instead "
-                "of x and y on a circle), or use .constraint_forces() and .accelerations() "
-                "on the constrained equations"
+                "of x and y on a circle), or keep every coordinate with "
+                ".state_space(constraints='multipliers')"
             )
         combo, sol = solution
         indep = [j for j in range(n) if j not in combo]

@@ -133,6 +133,21 @@ class StateSpace(Printable):
             ss = ss._select_states(states)
         return ss
 
+    @classmethod
+    def _from_accelerations(cls, eom, accelerations, outputs=None, states=None) -> StateSpace:
+        """x = (q, q'), x' = (q', a(q, q', u, t)) from explicit accelerations."""
+        table = eom.table
+        n = len(eom.coordinates)
+        one, zero = table.sympify(1), table.sympify(0)
+        acc = [table.to_backend(a, f"the acceleration of {display_name(q)}")
+               for a, q in zip(accelerations, eom.coordinates, strict=True)]
+        E = [[one if i == j else zero for j in range(2 * n)] for i in range(2 * n)]
+        ss = cls.__new__(cls)
+        ss._setup(table, list(eom.coordinates) + [q.diff(t) for q in eom.coordinates],
+                  table.x + table.v, table.v + table.a, E, list(table.v) + acc, table.inputs,
+                  outputs, {}, coordinates=eom.coordinates)
+        return ss._select_states(states) if states is not None else ss
+
     def _setup(self, table, state_atoms, xs, rates, E, phi, inputs, outputs, algebraic,
                coordinates=None):
         self.table = table

@@ -84,3 +84,33 @@ def test_coordinate_without_inertia_damping_or_stiffness_is_rejected():
     m, k = ds.parameters("m k")
     with pytest.raises(ds.ModelError, match="coordinate y appears in none"):
         ds.Lagrangian(m * x.diff(t) ** 2 / 2, k * x**2 / 2, coordinates=[x, y])
+
+
+def test_cartesian_pendulum_simulates_with_multipliers_like_the_angle_model():
+    import numpy as np
+
+    x, y = ds.coordinates("x y")
+    m, g, l = ds.parameters("m g l")
+    eom = ds.Lagrangian(m * (x.diff(t) ** 2 + y.diff(t) ** 2) / 2, m * g * y,
+                        constraints=[x**2 + y**2 - l**2]).equations()
+    (lam,) = eom.multipliers
+    ss = eom.state_space(constraints="multipliers",
+                         outputs={"phi": x**2 + y**2 - l**2,
+                                  "tension": -2 * l * eom.constraint_forces()[lam]})
+    vals = {m: 1.0, g: 9.81, l: 0.7}
+    th0 = 1.0
+    te = np.linspace(0, 3, 31)
+    res = ss.simulate(3, x0={x: 0.7 * np.sin(th0), y: -0.7 * np.cos(th0), "x_dot": 0.0,
+                             "y_dot": 0.0}, params=vals, t_eval=te, rtol=1e-11, atol=1e-12)
+    th = ds.coordinates("theta")
+    ang = ds.Lagrangian(m * l**2 * th.diff(t) ** 2 / 2, -m * g * l * sp.cos(th)).equations()\
+        .state_space(outputs={"x": l * sp.sin(th), "y": -l * sp.cos(th)})
+    ref = ang.simulate(3, x0={th: th0, "theta_dot": 0.0}, params=vals, t_eval=te,
+                       rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(res["x"], ref["x"], atol=1e-7)
+    np.testing.assert_allclose(res["y"], ref["y"], atol=1e-7)
+    assert np.max(np.abs(res["phi"])) < 1e-8  # the rod length holds
+    # rod tension from the multiplier: m (g cos(theta) + l theta'^2)
+    w = ref["theta_dot"]
+    np.testing.assert_allclose(res["tension"], 1.0 * (9.81 * np.cos(ref["theta"]) + 0.7 * w**2),
+                               rtol=1e-6)
