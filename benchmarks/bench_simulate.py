@@ -125,10 +125,14 @@ def main() -> None:
     ex, ss, vals, x0 = double_pendulum()
     opts = dict(x0=x0, params=vals, rtol=1e-8, atol=1e-10, method="RK45")
     ss.simulate(10, **opts)  # compile (or load) once
-    t_wall, res = best_of(lambda: ss.simulate(10, **opts), repeat=30)
-    t_loop = min(ss.simulate(10, **opts).stats["integration_time"] for _ in range(30))
     c_run = hand_c()
-    t_c, (y_c, n_c) = best_of(c_run, repeat=30)
+    # interleaved, best of 50 each: this shared machine drifts by 1.5x over seconds
+    t_wall = t_loop = t_c = float("inf")
+    for _ in range(50):
+        tw, res = best_of(lambda: ss.simulate(10, **opts), repeat=1)
+        t_wall, t_loop = min(t_wall, tw), min(t_loop, res.stats["integration_time"])
+        tc, (y_c, n_c) = best_of(c_run, repeat=1)
+        t_c = min(t_c, tc)
     lam = lambdify_path(ex)
     t_lam, ref = best_of(lam, repeat=3)
     agree = np.max(np.abs(res.states[-1] - y_c))

@@ -173,11 +173,17 @@ def _signals(model, inputs) -> dict:
     return out
 
 
+def _key_name(key) -> str:
+    if isinstance(key, str):
+        return key
+    return key.name if hasattr(key, "name") else str(key)
+
+
 def _params_vector(model, params, prepared, batch: int | None = None) -> np.ndarray:
     """Parameter values in the compiled order; unknown or missing names are errors."""
     by_name = {}
     for key, value in (params or {}).items():
-        by_name[key if isinstance(key, str) else getattr(key, "name", str(key))] = value
+        by_name[_key_name(key)] = value
     known = prepared.parameter_names
     if len(by_name) != len(known) or any(n not in by_name for n in known):
         unknown = sorted(set(by_name) - set(known))
@@ -256,7 +262,8 @@ def _method_code(model, method: str, prepared, x0, p, sp_arr, cb, t0, t1) -> int
     nx = len(x0)
     f = np.zeros(nx)
     J = np.zeros(nx * nx)
-    st = prepared.lib.dynsim_rhs(t0, _ptr(x0), _ptr(p), _ptr(sp_arr), cb, _ptr(f), _ptr(J))
+    st = prepared.lib.dynsim_rhs(t0, _ptr(x0), _ptr(p), _ptr(sp_arr), _cb_ptr(cb), _ptr(f),
+                                 _ptr(J))
     if st != 0 or nx == 0:
         return 0
     lam = np.linalg.eigvals(J.reshape(nx, nx))
@@ -267,8 +274,13 @@ def _method_code(model, method: str, prepared, x0, p, sp_arr, cb, t0, t1) -> int
     return 3 if fast * span > 1e4 and fast > 1e3 * slow else 0
 
 
-def _ptr(a: np.ndarray):
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+def _cb_ptr(cb):
+    return ctypes.cast(cb, ctypes.c_void_p) if cb is not None else None
+
+
+def _ptr(a: np.ndarray) -> int:
+    """The address of a C-contiguous array, as the compiled functions take it."""
+    return a.ctypes.data
 
 
 def _breaks(signals, t0, t1) -> np.ndarray:
@@ -350,7 +362,7 @@ def _run_struct(prep, model, events, signals, p, sp_arr, cb, m_code, rtol, atol,
     run.breaks = breaks.ctypes.data
     run.n_breaks = int(np.sum(np.isfinite(breaks)))
     run.p, run.sp = p.ctypes.data, sp_arr.ctypes.data
-    run.cb = ctypes.cast(cb, ctypes.c_void_p) if cb is not None else None
+    run.cb = _cb_ptr(cb)
     run.ev_dir, run.ev_terminal = ev_dir.ctypes.data, ev_term.ctypes.data
     run.record_steps = int(record)
     run.x_fail = x_fail.ctypes.data
@@ -379,7 +391,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
     if len(t):
         xs_c = np.ascontiguousarray(xs if nx else np.zeros((len(t), 1)))
         prep.lib.dynsim_signals(len(t), _ptr(np.ascontiguousarray(t)), _ptr(xs_c),
-                                _ptr(keep["p"]), _ptr(keep["sp"]), cb, _ptr(us), _ptr(ys))
+                                _ptr(keep["p"]), _ptr(keep["sp"]), _cb_ptr(cb), _ptr(us),
+                                _ptr(ys))
     names = model.state_names
     ev_list, switches = [], []
     for k in range(run.n_ev):
@@ -469,8 +482,8 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         lo = int(rows[0])
         prep.lib.dynsim_batch(
             ctypes.byref(run), rows.size, t0, t1, _ptr(X[lo:]), _ptr(P[lo:]), P.shape[1],
-            _ptr(out[lo:]), status[lo:].ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-            steps[lo:].ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+            _ptr(out[lo:]), status[lo:].ctypes.data,
+            steps[lo:].ctypes.data)
 
     n_workers = workers or min(os.cpu_count() or 1, batch)
     chunks = np.array_split(np.arange(batch), n_workers)
@@ -486,7 +499,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         xs_c = np.ascontiguousarray(out[b])
         yb, ub = np.zeros((te.size, max(ny, 1))), np.zeros((te.size, max(nu, 1)))
         prep.lib.dynsim_signals(te.size, _ptr(te), _ptr(xs_c), _ptr(np.ascontiguousarray(P[b])),
-                                _ptr(sp_arr), cb, _ptr(ub), _ptr(yb))
+                                _ptr(sp_arr), _cb_ptr(cb), _ptr(ub), _ptr(yb))
         ys[b], us[b] = yb, ub
     stats = {"compile_time": prep.compile_time, "compile_cached": prep.cached,
              "integration_time": t_done - t_int, "wall_time": time.perf_counter() - t_start,

@@ -195,7 +195,10 @@ class StateSpace(Printable):
     # -- views ----------------------------------------------------------------------------
     @property
     def state_names(self) -> list[str]:
-        return [_state_name(s) for s in self.states]
+        names = self.__dict__.get("_state_names")
+        if names is None or len(names) != len(self.states):
+            names = self.__dict__["_state_names"] = [_state_name(s) for s in self.states]
+        return list(names)
 
     @property
     def parameters(self) -> list[sp.Symbol]:
@@ -301,7 +304,7 @@ class StateSpace(Printable):
         known = {p.name: p for p in self.parameters}
         out = {}
         for key, value in params.items():
-            name = key if isinstance(key, str) else getattr(key, "name", str(key))
+            name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
             if name not in known:
                 raise ParameterError(
                     f"params gives a value for {name!r}, which is not a parameter of this "
@@ -310,7 +313,8 @@ class StateSpace(Printable):
             out[self.table.backend_of(known[name])] = self.table.sympify(value)
         if required:
             missing = sorted(set(known) - {
-                (k if isinstance(k, str) else getattr(k, "name", str(k))) for k in params
+                (k if isinstance(k, str) else (k.name if hasattr(k, "name") else str(k)))
+                for k in params
             })
             if missing:
                 raise ParameterError(

@@ -74,7 +74,7 @@ class LinearModel(Printable):
         known = {p.name: p for p in self.parameters}
         vals = {}
         for key, v in dict(params).items():
-            name = key if isinstance(key, str) else getattr(key, "name", str(key))
+            name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
             if name not in known:
                 raise ParameterError(
                     f"params gives a value for {name!r}, which is not a parameter of this "

@@ -73,7 +73,6 @@ class Run(ctypes.Structure):
 
 
 INPUT_CB = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int, ctypes.c_double)
-_dp = ctypes.POINTER(ctypes.c_double)
 
 
 def load(source: str) -> tuple[ctypes.CDLL, bool]:
@@ -113,15 +112,16 @@ def _compile(cc: str, source: str, lib_path: Path) -> None:
 
 
 def _declare(lib: ctypes.CDLL) -> None:
-    lib.dynsim_simulate.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, _dp]
+    # arrays are passed as plain addresses (numpy's .ctypes.data): cheaper than pointers
+    vp = ctypes.c_void_p
+    lib.dynsim_simulate.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, vp]
     lib.dynsim_simulate.restype = ctypes.c_int
     lib.dynsim_batch.argtypes = [ctypes.POINTER(Run), ctypes.c_long, ctypes.c_double,
-                                 ctypes.c_double, _dp, _dp, ctypes.c_long, _dp,
-                                 ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_long)]
+                                 ctypes.c_double, vp, vp, ctypes.c_long, vp, vp, vp]
     lib.dynsim_batch.restype = None
     lib.dynsim_free.argtypes = [ctypes.POINTER(Run)]
     lib.dynsim_free.restype = None
-    lib.dynsim_signals.argtypes = [ctypes.c_long, _dp, _dp, _dp, _dp, ctypes.c_void_p, _dp, _dp]
+    lib.dynsim_signals.argtypes = [ctypes.c_long, vp, vp, vp, vp, vp, vp, vp]
     lib.dynsim_signals.restype = None
-    lib.dynsim_rhs.argtypes = [ctypes.c_double, _dp, _dp, _dp, ctypes.c_void_p, _dp, _dp]
+    lib.dynsim_rhs.argtypes = [ctypes.c_double, vp, vp, vp, vp, vp, vp]
     lib.dynsim_rhs.restype = ctypes.c_int
