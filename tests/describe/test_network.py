@@ -351,3 +351,20 @@ def test_velocity_and_current_sources_drive_their_node():
     ss = rc.state_space()
     # the capacitor's voltage drives the resistor loop: R qb' = (qa - qb)/C
     assert same(ss.f, sp.Matrix([i, (qa - qb) / (R * C)]))
+
+
+def test_current_source_reports_its_voltage_and_the_power_balance_closes():
+    R, C, Rs = ds.parameters("R C R_s")
+    i = ds.inputs("i_s")
+    net = ds.Network().add(ds.CurrentSource(i, "a", name="I"), ds.Resistor(Rs, "a"),
+                           ds.Capacitor(C, "a", "b"), ds.Resistor(R, "b"))
+    qa, qb = net.coordinate("a"), net.coordinate("b")
+    # the source's voltage is what its loop needs: Rs i_a + (q_a - q_b)/C
+    assert same(net.outputs["I.v"], Rs * qa.diff(t) + (qa - qb) / C)
+    p = net.power()
+    ss = net.state_space(outputs={"E": net.energy(), "Ps": p["supplied"], "Pd": p["dissipated"]})
+    te = np.linspace(0, 2, 40001)
+    res = ss.simulate(2, x0={"a": 0.0, "b": 0.0}, inputs={i: ds.signals.sine(1.0, 1.5)},
+                      params={R: 2.0, C: 0.3, Rs: 0.5}, t_eval=te, rtol=1e-10, atol=1e-12)
+    work = cumulative_trapezoid(res["Ps"] - res["Pd"], te, initial=0.0)
+    assert np.max(np.abs(res["E"] - res["E"][0] - work)) / np.max(np.abs(res["E"])) < 1e-5

@@ -99,13 +99,16 @@ class Network:
                 )
             self.parts.append(p)
         self.__dict__.pop("_assembled", None)
+        self.__dict__.pop("_lagrangian", None)
+        self.__dict__.pop("_reactions", None)
         return self
 
     def measure(self, node: str, relative_to: str) -> Network:
         """Measure ``node``'s coordinate relative to node ``relative_to`` (a non-inertial
         coordinate: its absolute position is the sum of the two)."""
         self._relative[node] = relative_to
-        self.__dict__.pop("_assembled", None)
+        for cached in ("_assembled", "_lagrangian", "_reactions"):
+            self.__dict__.pop(cached, None)
         return self
 
     # -- assembly -------------------------------------------------------------------------
@@ -289,10 +292,40 @@ class Network:
     @property
     def outputs(self) -> dict[str, sp.Expr]:
         """Every named variable: nodes ("x1", "x1.v") and parts ("K1.force", ...)."""
-        return dict(self._assembled[2].outputs)
+        return {**self._assembled[2].outputs, **self._reactions[0]}
+
+    @cached_property
+    def _reactions(self) -> tuple[dict, sp.Expr]:
+        """What velocity and current sources exert, and the power they supply.
+
+        The source's effort is the generalized force its node's Lagrange equation needs,
+        M_j q'' - F_j; on a node without inertia that is -F_j, known from the state.
+        (On a node with inertia it would need the input's derivative, and is left out.)
+        """
+        driven = [p for p in self.parts if hasattr(p, "driven")]
+        if not driven:
+            return {}, sp.S.Zero
+        eom = self.lagrangian().equations()
+        coord_of = self._assembled[1]
+        outs, power = {}, sp.S.Zero
+        for p in driven:
+            node, signal = p.driven
+            j = eom.coordinates.index(coord_of[node])
+            if any(eom.mass_matrix[j, k] != 0 for k in range(len(eom.coordinates))):
+                continue
+            effort = -eom.forcing[j]
+            label = {"current": "v", "velocity": "force"}.get(p.what, "effort")
+            if p.domain == "rotational":
+                label = "torque"
+            outs[f"{p.name}.{label}"] = effort
+            outs[f"{p.name}.power"] = effort * signal
+            power += effort * signal
+        return outs, power
 
     def _named(self, name: str) -> sp.Expr:
         outs = self._assembled[2].outputs
+        if name not in outs:
+            outs = self.outputs
         if name not in outs:
             raise ModelError(
                 f"{self.name}: {name!r} is not a node or part variable; available: "
@@ -319,7 +352,7 @@ class Network:
         """Power balance terms: "supplied" by sources and "dissipated" by dampers and
         resistors, with dE/dt = supplied - dissipated along every motion."""
         a = self._assembled[2]
-        return {"supplied": a.supplied, "dissipated": a.dissipated}
+        return {"supplied": a.supplied + self._reactions[1], "dissipated": a.dissipated}
 
     def __repr__(self) -> str:
         return f"<Network {self.name}: {len(self.parts)} parts>"
