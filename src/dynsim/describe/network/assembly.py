@@ -144,10 +144,44 @@ class Network:
     def _assembled(self):
         if not self.parts:
             raise ModelError(f"{self.name}: the network has no parts")
-        domain = self._domains()
-        order = list(domain)
+        order = list(self._domains())
         prescribed = {p.ports["node"][0]: p for p in self.parts if isinstance(p, Displacement)}
-        # 2. groups of nodes tied by ideal transformers
+        placeholder = sp.Dummy("r")
+        base = self._tie_groups(order, prescribed, placeholder)
+        coords, coord_of = [], {}
+        for n in order:  # one coordinate per free group root
+            if base[n][0] == n and n not in prescribed:
+                coord_of[n] = sp.Function(_identifier(n), real=True)(t)
+                coords.append(coord_of[n])
+        if not coords:
+            raise ModelError(
+                f"{self.name}: the network has no states: every node is ground, prescribed or "
+                "tied to one of those"
+            )
+        pos, vel = self._motion(order, base, coord_of, prescribed, placeholder)
+        a = _Assembler(self, pos, vel, coords)
+        for p in self.parts:
+            p.contribute(a)
+        for n in order:
+            a.outputs.setdefault(n, pos[n])
+            a.outputs.setdefault(f"{n}.v", vel[n])
+        for q, n in zip(coords, [n for n in order if n in coord_of], strict=True):
+            if not (a.T_ + a.V_ + a.D_).has(q):
+                attached = [p.name for p in self.parts if n in p.nodes()]
+                raise ModelError(
+                    f"node {n!r} is connected to nothing that gives it inertia, stiffness or "
+                    f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
+                    "spring or damper there, or tie it to ground"
+                )
+        return coords, coord_of, a
+
+    def _tie_groups(self, order, prescribed, placeholder) -> dict[str, tuple]:
+        """node -> (root, position as a function of the root's, in ``placeholder``).
+
+        Groups of nodes tied by ideal transformers are walked breadth-first from their root:
+        ground first, then a prescribed node, then a lever angle, else the first node met.
+        Reaching a node twice checks that the ratios around the loop agree.
+        """
         adj: dict[str, list] = {n: [] for n in [*order, GROUND]}
         owner = {}
         for p in self.parts:
@@ -156,8 +190,7 @@ class Network:
                 if not callable(m):
                     adj[dep].append((indep, m, False))
                 owner[(dep, indep)] = owner[(indep, dep)] = p.name
-        base: dict[str, tuple] = {}  # node -> (root, map of the root's position)
-        placeholder = sp.Dummy("r")
+        base: dict[str, tuple] = {}
         for start in [GROUND, *prescribed, *[n for n in order if n.endswith(".angle")], *order]:
             if start in base:
                 continue
@@ -190,19 +223,14 @@ class Network:
                         )
                     base[other] = (root, new)
                     queue.append(other)
-        # 3. coordinates: one per group root that is free
-        coords, coord_of = [], {}
-        for n in order:
-            root = base[n][0]
-            if root == n and root not in prescribed:
-                q = sp.Function(_identifier(n), real=True)(t)
-                coords.append(q)
-                coord_of[n] = q
-        if not coords:
-            raise ModelError(
-                f"{self.name}: the network has no states: every node is ground, prescribed or "
-                "tied to one of those"
-            )
+        return base
+
+    def _motion(self, order, base, coord_of, prescribed, placeholder):
+        """Absolute position and velocity of every node in the coordinates and inputs.
+
+        x_n = h(x_root) with x_root a coordinate (plus the reference node's position when
+        measured relative to one), an input, or 0; v_n = h'(x_root) v_root.
+        """
         root_pos, root_vel = {GROUND: sp.S.Zero}, {GROUND: sp.S.Zero}
         for n, p in prescribed.items():
             root_pos[n], root_vel[n] = p.u, p.velocity
@@ -223,30 +251,16 @@ class Network:
                     rp, rv = rp + ap, rv + av
             else:
                 rp, rv = root_pos[root], root_vel[root]
-            p_ = expr.subs(placeholder, rp) if expr != placeholder else rp
-            v_ = sp.diff(expr, placeholder).subs(placeholder, rp) * rv if expr != placeholder \
-                else rv
-            pos[n], vel[n] = p_, v_
-            return p_, v_
+            if expr == placeholder:
+                pos[n], vel[n] = rp, rv
+            else:
+                pos[n] = expr.subs(placeholder, rp)
+                vel[n] = sp.diff(expr, placeholder).subs(placeholder, rp) * rv
+            return pos[n], vel[n]
 
         for n in order:
             resolve(n)
-        # 4. energies and work
-        a = _Assembler(self, pos, vel, coords)
-        for p in self.parts:
-            p.contribute(a)
-        for n in order:
-            a.outputs.setdefault(n, pos[n])
-            a.outputs.setdefault(f"{n}.v", vel[n])
-        for q, n in zip(coords, [n for n in order if n in coord_of], strict=True):
-            if not (a.T_ + a.V_ + a.D_).has(q):
-                attached = [p.name for p in self.parts if n in p.nodes()]
-                raise ModelError(
-                    f"node {n!r} is connected to nothing that gives it inertia, stiffness or "
-                    f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
-                    "spring or damper there, or tie it to ground"
-                )
-        return coords, coord_of, a
+        return pos, vel
 
     # -- results --------------------------------------------------------------------------
     @cached_property
