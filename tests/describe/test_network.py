@@ -62,8 +62,9 @@ def test_dc_motor_network_equals_the_two_hand_equations():
     u = ds.inputs("u")
     net = ds.Network("servo").add(
         ds.VoltageSource(u, "a"),
-        ds.DCMachine(R=R, L=L, Km=Km, Kb=Kb, p="a", n="ground", shaft="w"),
+        ds.DCMachine(R=R, L=L, Km=Km, Kb=Kb, p="a", n="ground", shaft="w", name="motor"),
         ds.Inertia(J, "w"), ds.RotationalDamper(f, "w"))
+    assert ds.DCMachine(R=R, L=L, Km=Km, Kb=Kb, p="a", shaft="w").name == "R"  # the default
     q, th = net.coordinate("a"), net.coordinate("w")
     i, w = q.diff(t), th.diff(t)
     hand = ds.Newton([sp.Eq(L * i.diff(t) + R * i + Kb * w, u),
@@ -311,7 +312,8 @@ def test_rotor_winding_with_angle_dependent_mutual_inductance():
 
 def test_exact_lever_nonlinear_spring_gear_from_teeth_and_massless_junction():
     m, k, d1, d2, c, J1, J2 = ds.parameters("m k d1 d2 c J1 J2")
-    lever = ds.Network().add(ds.Mass(m, "b"), ds.Lever(d1, d2, "a", "b", exact=True),
+    lever = ds.Network().add(ds.Mass(m, "b"),
+                             ds.Lever(d1, d2, "a", "b", exact=True, name="lever"),
                              ds.Spring(k, "a"))
     th = lever.coordinate("lever.angle")
     (eq,) = lever.equations().equations

@@ -16,7 +16,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import EquilibriumError, ModelError
-from ..report.printing import text
+from ..report.printing import latex, text
 
 
 class Equilibria(list):
@@ -44,6 +44,12 @@ class Equilibria(list):
         if self.reason:
             lines.append(self.reason)
         return "\n".join(lines)
+
+    def _repr_latex_(self) -> str:
+        if not self:
+            return r"$\text{no equilibria: }" + sp.latex(sp.Symbol(self.reason)) + "$"
+        rows = [", ".join(f"{latex(s)} = {latex(v)}" for s, v in eq.items()) for eq in self]
+        return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
 def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = None) -> Equilibria:

@@ -148,7 +148,8 @@ class DCMachine(Part):
 
     def __init__(self, R, L, Km, Kb, p: str, n: str = GROUND, shaft: str = "shaft", J=None,
                  B=None, name=None):
-        super().__init__(name or "motor", None, {"p": (p, ELECTRICAL), "n": (n, ELECTRICAL),
+        # named, as every part, after its first parameter (R) unless name= is given
+        super().__init__(name, R, {"p": (p, ELECTRICAL), "n": (n, ELECTRICAL),
                                                  "shaft": (shaft, ROTATIONAL)})
         self.R = _value(self.name, "armature resistance", R)
         self.L = _value(self.name, "armature inductance", L)

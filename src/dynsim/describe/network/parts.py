@@ -322,8 +322,6 @@ class Lever(Part):
 
     def __init__(self, d1, d2, a: str, b: str, exact: bool = False, name=None):
         super().__init__(name, d1, {"a": (a, self.domain), "b": (b, self.domain)})
-        if name is None:
-            self.name = "lever"
         self.d1 = _value(self.name, "arm d1", d1)
         self.d2 = _value(self.name, "arm d2", d2)
         self.exact = exact
