@@ -83,3 +83,5 @@ def test_printing_is_readable():
     assert "d/dt theta_dot" in str(ss)
     assert ss._repr_latex_().startswith("$")
     assert "A =" in str(ss.linearize())
+    eqs = ss.equilibria(inputs={ex.tau: 0})
+    assert r"\theta = \pi" in eqs._repr_latex_() and "theta = pi" in str(eqs)
