@@ -25,7 +25,8 @@ def test_generated_source_does_not_depend_on_the_hash_seed():
         "from dynsim.examples import n_link_pendulum\n"
         "from dynsim.numeric import codegen\n"
         "ss = n_link_pendulum(2).model.equations().state_space()\n"
-        "print(hashlib.sha256(codegen.generate(ss).source.encode()).hexdigest())\n"
+        "code = codegen.generate(ss)\n"
+        "print(hashlib.sha256((code.source + code.jacobian_source).encode()).hexdigest())\n"
     )
     outs = {
         subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

@@ -75,10 +75,11 @@ class Run(ctypes.Structure):
 INPUT_CB = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int, ctypes.c_double)
 
 
-def load(source: str) -> tuple[ctypes.CDLL, bool]:
-    """The compiled library for ``source`` and whether it came from the cache."""
+def load(source: str, jacobian_source: str) -> tuple[ctypes.CDLL, bool]:
+    """The compiled library of the two translation units and whether it was cached."""
     cc = compiler()
-    key = hashlib.sha256("\0".join([source, cc, *CFLAGS]).encode()).hexdigest()[:32]
+    key = hashlib.sha256("\0".join([source, jacobian_source, cc, *CFLAGS, *_jac_flags(
+        jacobian_source)]).encode()).hexdigest()[:32]
     with _lock:
         if key in _loaded:
             return _loaded[key], True
@@ -87,26 +88,46 @@ def load(source: str) -> tuple[ctypes.CDLL, bool]:
         lib_path = folder / f"model_{key}.so"
         cached = lib_path.exists()
         if not cached:
-            _compile(cc, source, lib_path)
+            _compile(cc, source, jacobian_source, lib_path)
         lib = ctypes.CDLL(str(lib_path))
         _declare(lib)
         _loaded[key] = lib
         return lib, cached
 
 
-def _compile(cc: str, source: str, lib_path: Path) -> None:
+def _jac_flags(jacobian_source: str) -> list[str]:
+    # -O1 costs seconds on the thousands of statements of a large Jacobian; -O0 compiles
+    # them in a fraction of that, for a function evaluated a few times per stiff run
+    return ["-O1"] if len(jacobian_source) < 30_000 else ["-O0"]
+
+
+def _compile(cc: str, source: str, jacobian_source: str, lib_path: Path) -> None:
+    flags = [f for f in CFLAGS if f != "-shared"]
     with tempfile.TemporaryDirectory(dir=lib_path.parent) as tmp:
-        c_file = Path(tmp) / "model.c"
-        c_file.write_text(source)
-        out = Path(tmp) / "model.so"
-        proc = subprocess.run([cc, *CFLAGS, "-o", str(out), str(c_file), "-lm"],
-                              capture_output=True, text=True)
-        if proc.returncode != 0:
+        tmp = Path(tmp)
+        (tmp / "model.c").write_text(source)
+        (tmp / "jacobian.c").write_text(jacobian_source)
+        jac_flags = [f for f in flags if not f.startswith("-O")] + _jac_flags(jacobian_source)
+        procs = [  # two units, two cores
+            subprocess.Popen([cc, *flags, "-c", "-o", str(tmp / "model.o"), str(tmp / "model.c")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
+            subprocess.Popen([cc, *jac_flags, "-c", "-o", str(tmp / "jacobian.o"),
+                              str(tmp / "jacobian.c")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
+        ]
+        errors = [p.communicate()[1] for p in procs]
+        out = tmp / "model.so"
+        if all(p.returncode == 0 for p in procs):
+            link = subprocess.run([cc, "-shared", "-o", str(out), str(tmp / "model.o"),
+                                   str(tmp / "jacobian.o"), "-lm"], capture_output=True, text=True)
+            errors.append(link.stderr)
+        if not out.exists():
             kept = lib_path.with_suffix(".failed.c")
-            kept.write_text(source)
+            kept.write_text(source + "\n/* ---- jacobian unit ---- */\n" + jacobian_source)
             raise CompileError(
                 f"the C compiler rejected the generated model code (kept at {kept}); this is "
-                f"a dynsim bug, please report it with that file:\n{proc.stderr[-2000:]}"
+                "a dynsim bug, please report it with that file:\n"
+                + "\n".join(e for e in errors if e)[-2000:]
             )
         os.replace(out, lib_path)  # atomic: a concurrent process sees all or nothing
 

@@ -34,6 +34,7 @@ class ModelCode:
     """The C source of a model and what the runner needs to feed it."""
 
     source: str
+    jacobian_source: str
     nx: int
     nu: int
     np: int
@@ -92,6 +93,12 @@ static double dynsim_table(double t, const double *ts, const double *vs, int n) 
     return vs[lo] + (vs[hi] - vs[lo]) * (t - ts[lo]) / (ts[hi] - ts[lo]);
 }
 """
+
+
+_JRHS_SIGNATURE = (
+    "__attribute__((visibility(\"hidden\"))) void model_jrhs(double t, const double *x, "
+    "const double *u, const double *p, const double *m, const double *f, double *J)"
+)
 
 
 class _Printer:
@@ -249,11 +256,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
                + [(f"Eb[{a * len(B) + b}]", E[i][j]) for a, i in enumerate(B)
                   for b, j in enumerate(B)]),
         "}",
-        "static void model_jrhs(double t, const double *x, const double *u, const double *p,"
-        " const double *m, const double *f, double *J) {",
-        "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
-        _block(R),
-        "}",
+        _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */",
         "static void model_outputs(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *y) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
@@ -269,7 +272,11 @@ def generate(model, events=(), signals=None) -> ModelCode:
         _inputs_code(signals or {}, nu),
     ]
     text = "\n".join(src) + "\n" + _read("csrc/solvers.c")
-    return ModelCode(text, nx, nu, len(parameters), ny, ng, nev, parameters,
+    # The Jacobian is only needed by Radau, seldom evaluated, and the largest function by
+    # far: in a unit of its own it compiles in parallel, and with less optimization when big.
+    jac = "\n".join([_PRELUDE, _JRHS_SIGNATURE + " {",
+                     "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;", _block(R), "}"])
+    return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
                      surfaces=[str(s) for s in surfaces])
 
 
