@@ -144,3 +144,14 @@ def test_mimo_transfer_matrix_and_output_choice():
     assert same(G[1], ds.s / (M * ds.s**2 + B * ds.s + K))
     with pytest.raises(ds.ModelError, match="'y' is not an output"):
         ss.linearize().transfer_function(output="y")
+
+
+def test_frequency_response_equals_the_closed_form_and_python_control():
+    ss, x, M, B, K, F = oscillator()
+    lin = ss.linearize(params={M: 2.0, B: 0.3, K: 8.0})
+    w = np.logspace(-1, 1, 9)
+    G = lin.frequency_response(w, input=F, output="x")
+    np.testing.assert_allclose(G, 1 / (8.0 - 2.0 * w**2 + 1j * 0.3 * w), rtol=1e-12)
+    control = pytest.importorskip("control")
+    ref = control.frequency_response(lin.to_control(), w)
+    np.testing.assert_allclose(np.abs(G), np.squeeze(ref.magnitude)[0], rtol=1e-10)

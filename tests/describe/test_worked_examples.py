@@ -199,3 +199,18 @@ def test_sympy_backend_gives_the_same_equations_as_symengine():
     assert same(eom_se.forcing, eom_sp.forcing)
     lin = eom_sp.state_space().linearize(x0={ex.theta: 0})
     assert same(lin.A, sp.Matrix([[0, 1], [-ex.g / ex.l, -ex.c / (ex.m * ex.l**2)]]))
+
+
+def test_noether_conserved_quantities_of_a_central_force():
+    r, th = ds.coordinates("r theta")
+    m, k = ds.parameters("m k")
+    sysL = ds.Lagrangian(m * (r.diff(t) ** 2 + r**2 * th.diff(t) ** 2) / 2, -k / r)
+    conserved = sysL.conserved_quantities()
+    assert set(conserved) == {"p_theta", "h"}
+    assert same(conserved["p_theta"], m * r**2 * th.diff(t))  # angular momentum
+    acc = sysL.equations().accelerations()
+    for name, q in conserved.items():
+        assert same(q.diff(t).subs(acc), 0), name  # constant along every motion
+    assert same(conserved["h"], m * (r.diff(t) ** 2 + r**2 * th.diff(t) ** 2) / 2 - k / r)
+    # friction or a drive removes them
+    assert pendulum().model.conserved_quantities() == {}

@@ -142,6 +142,22 @@ class LinearModel(Printable):
         G = G.extract(list(rows), list(cols)).applyfunc(_normal_form)
         return G[0, 0] if G.shape == (1, 1) else G
 
+    def frequency_response(self, omega, input=None, output=None) -> np.ndarray:
+        """G(j omega) at the angular frequencies ``omega`` (rad/s), by a numeric solve of
+        (j omega I - A) X = B per frequency: complex, shape (len(omega),) for one input and
+        output (or a SISO model), else (len(omega), outputs, inputs). Magnitude
+        ``abs(G)``, phase ``np.angle(G)``."""
+        self._require_numeric("frequency_response()")
+        A, B, C, D = (self._numeric(M) for M in (self.A, self.B, self.C, self.D))
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        n = A.shape[0]
+        G = np.array([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w])
+        if input is not None:
+            G = G[:, :, [_index(self.input_names, input, "input")]]
+        if output is not None:
+            G = G[:, [_index(self.output_names, output, "output")], :]
+        return G[:, 0, 0] if G.shape[1:] == (1, 1) else G
+
     def to_control(self):
         """A python-control StateSpace with the same matrices and signal names."""
         self._require_numeric("to_control()")

@@ -27,7 +27,7 @@ from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion, check_inertia
 from ..errors import ModelError
 from ..report.printing import Printable, derivation_latex, derivation_text, text
-from ..symbols import Multiplier, is_coordinate
+from ..symbols import Multiplier, is_coordinate, t
 
 
 @dataclass(frozen=True)
@@ -191,6 +191,11 @@ class Lagrangian:
         """The equations of motion M q'' = F (+ Phi^T lambda), derived once and cached."""
         return self._derived[0]
 
+    def conserved_quantities(self) -> dict[str, sp.Expr]:
+        """Momenta of cyclic coordinates and the energy function h, where they are
+        conserved (Noether); see :func:`conserved_quantities`."""
+        return conserved_quantities(self)
+
     def derivation(self) -> Derivation:
         """Every intermediate step, per coordinate, to check a hand derivation against."""
         eom, steps = self._derived
@@ -210,6 +215,35 @@ class Lagrangian:
                 )
             )
         return Derivation(self.T - self.V, out)
+
+
+def conserved_quantities(lagrangian: Lagrangian) -> dict[str, sp.Expr]:
+    """First integrals by Noether's theorem, for an unconstrained system.
+
+    A cyclic coordinate q_i (L, D and every Q free of q_i, and Q_i = 0) conserves its
+    momentum p_i = dL/dq_i'; a Lagrangian without explicit time and with no dissipation
+    or applied forces conserves the energy function h = sum q' dL/dq' - L (T + V when
+    T is quadratic in the velocities). Goldstein, Classical Mechanics, sec. 2.6-2.7.
+    """
+    L = lagrangian.T - lagrangian.V
+    out = {}
+    forces = lagrangian.forces
+    free_of_forces = all(f == 0 for f in forces.values())
+    for q in lagrangian.coordinates:
+        if lagrangian.constraints:
+            break
+        others = L + lagrangian.D + sum(forces.values(), sp.S.Zero)
+        if not others.subs(q.diff(t), sp.Dummy()).has(q) and forces[q] == 0:
+            out[f"p_{display_name(q)}"] = sp.diff(L, q.diff(t))
+    frozen = {}
+    for q in lagrangian.coordinates:  # derivatives first: they contain q(t)
+        frozen[q.diff(t)] = sp.Dummy()
+        frozen[q] = sp.Dummy()
+    explicit_time = L.xreplace(frozen).has(t)
+    if free_of_forces and lagrangian.D == 0 and not explicit_time and not lagrangian.constraints:
+        h = sum((q.diff(t) * sp.diff(L, q.diff(t)) for q in lagrangian.coordinates), sp.S.Zero)
+        out["h"] = sp.expand(h - L)
+    return out
 
 
 def _as_expression(c) -> sp.Expr:
