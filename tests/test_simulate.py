@@ -320,3 +320,17 @@ def test_auto_hands_over_to_radau_when_the_problem_turns_stiff():
     assert res.stats["steps"] < 5000
     with pytest.raises(ds.SimulationError, match="max_steps"):  # what staying explicit costs
         ss.simulate(10, x0={x: 2.0}, rtol=1e-8, atol=1e-10, method="RK45", max_steps=100_000)
+
+
+def test_pwm_input_switches_the_active_branch_at_each_edge():
+    # an idealised switching stage: the inductor current ramps up with the switch closed
+    # (u > 1/2) and down with it open; the input's edges move the switching surface
+    i_L = sp.Symbol("i_L", real=True)
+    u = ds.inputs("u")
+    ss = ds.StateSpace([sp.Piecewise((1, u > sp.Rational(1, 2)), (-1, True))], [i_L], inputs=[u])
+    te = np.linspace(0, 2, 17)
+    res = ss.simulate(2, x0={i_L: 0.0}, inputs={u: ds.signals.pulse(1.0, period=0.5, duty=0.5)},
+                      t_eval=te, rtol=1e-10, atol=1e-12)
+    phase = np.mod(te, 0.5)
+    exact = np.where(phase < 0.25, phase, 0.5 - phase)  # a triangle wave
+    np.testing.assert_allclose(res["i_L"], exact, atol=1e-9)

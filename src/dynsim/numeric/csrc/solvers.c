@@ -724,6 +724,14 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             c.seg_end = (ib < r->n_breaks && r->breaks[ib] < t1) ? r->breaks[ib] : t1;
             c.seg_break = ib < r->n_breaks && r->breaks[ib] < t1;
             c.seg_left = nextafter(c.seg_end, -INFINITY);
+            /* an input that jumps can carry a switching surface across zero with it: the
+             * modes are read again from the surfaces' signs after the jump */
+            if (NG > 0) {
+                double u[NU + 1], phi[NX], Eb[NBA * NBA];
+                eval_inputs(&c, w->t, u);
+                model_phi(w->t, w->x, u, c.p, c.m, phi, Eb);
+                set_modes(&c, w->t, w->x, phi);
+            }
             st = restart(&c, w);
             if (st) { fail(r, w, st); break; }
             if (method == 3) { st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; } w->current_jac = 1; }
