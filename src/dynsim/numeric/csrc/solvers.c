@@ -585,6 +585,14 @@ static double locate(Ctx *c, Work *w, int method, int *which) {
     return *which >= 0 ? best : -1.0;
 }
 
+/* The mode after a crossing: the side the surface went to, or the other one when it
+ * stopped exactly on zero. */
+static double flipped(double mode, double g_after) {
+    if (g_after > 0) return 1.0;
+    if (g_after < 0) return -1.0;
+    return mode > 0 ? -1.0 : 1.0;
+}
+
 static void set_modes(Ctx *c, double t, const double *x, const double *f) {
 #if NG > 0
     double g[NGA];
@@ -683,7 +691,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if (theta >= 1.0) memcpy(xb, w->x, sizeof(xb)); else dense(w, method, theta, xb);
             memcpy(xa, xb, sizeof(xa));
             double te = t_end_step;
-            if (ev_k < NG) c.m[ev_k] = w->g_new[ev_k] > 0 ? 1.0 : -1.0;
+            if (ev_k < NG) c.m[ev_k] = flipped(c.m[ev_k], w->g_new[ev_k]);
             else {
                 double u[NU + 1];
                 eval_inputs(&c, te, u);
@@ -701,8 +709,11 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 fail(r, w, ST_ZENO); break;
             }
             if (ev_k >= NG && r->ev_terminal[ev_k - NG]) { r->status = ST_TERMINAL; r->t_fail = te; break; }
-            if (NG > 0) set_modes(&c, te, w->x, w->f);
-            if (ev_k < NG) c.m[ev_k] = w->g_new[ev_k] > 0 ? 1.0 : -1.0;
+            if (NG > 0) {
+                double keep = ev_k < NG ? c.m[ev_k] : 0.0;
+                set_modes(&c, te, w->x, w->f);
+                if (ev_k < NG) c.m[ev_k] = keep;  /* the surface just crossed is at zero */
+            }
             st = restart(&c, w);
             if (st) { fail(r, w, st); break; }
             /* The function that fired is (nearly) zero here: start it from the side the
