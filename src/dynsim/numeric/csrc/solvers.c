@@ -162,7 +162,7 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
 
 /* J = df/dx = E^{-1} (dphi/dx - sum_k dE/dx_k f e_k^T); model_jrhs gives the bracket. */
 static int jacobian(Ctx *c, double t, const double *x, const double *f, double *J) {
-    double u[NU + 1];
+    double u[NU + 1] = {0};
     eval_inputs(c, t, u);
     model_jrhs(t, x, u, c->p, c->m, f, J);
     c->run->njev++;
