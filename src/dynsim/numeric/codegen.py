@@ -87,7 +87,8 @@ typedef double (*input_cb_t)(int k, double t);
 __attribute__((unused)) static double Heaviside(double x, double h) {
     return x > 0 ? 1.0 : (x < 0 ? 0.0 : h);
 }
-__attribute__((unused)) static double dynsim_table(double t, const double *ts, const double *vs, int n) {
+__attribute__((unused))
+static double dynsim_table(double t, const double *ts, const double *vs, int n) {
     if (t <= ts[0]) return vs[0];
     if (t >= ts[n - 1]) return vs[n - 1];
     int lo = 0, hi = n - 1;
