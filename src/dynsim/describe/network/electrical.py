@@ -23,6 +23,7 @@ from .parts import (
     ROTATIONAL,
     TRANSLATIONAL,
     DrivenSource,
+    Force,
     Part,
     _TwoNode,
     _value,
@@ -82,22 +83,19 @@ class Capacitor(_Electrical):
         a.output(self, "energy", q**2 / (2 * self.value))
 
 
-class VoltageSource(Part):
+class VoltageSource(Force):
     """An emf u driving loop a (against loop b): work u d(q_a - q_b); power u i."""
 
     domain = ELECTRICAL
+    what = "voltage"
 
     def __init__(self, u, a: str, b: str = GROUND, name=None):
-        super().__init__(name, u, {"a": (a, self.domain), "b": (b, self.domain)})
-        self.u = _value(self.name, "voltage", u, allow_input=True)
+        super().__init__(u, a, b, name=name)
+        self.u = self.F
 
     def contribute(self, a):
-        q = a.x(self.ports["a"][0]) - a.x(self.ports["b"][0])
-        i = a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
-        a.work(self.u, q)
-        a.output(self, "i", i)
-        a.output(self, "power", self.u * i)
-        a.supply(self.u * i)
+        super().contribute(a)
+        a.output(self, "i", self.rate(a))
 
 
 class CurrentSource(DrivenSource):

@@ -160,20 +160,25 @@ class Damper(_TwoNode):
 
 
 class Force(Part):
-    """A force F pushing node a (and, if b is given, pulling b back: action and reaction)."""
+    """A force F pushing node a (and, if b is given, pulling b back: action and reaction):
+    virtual work F d(x_a - x_b), power F (v_a - v_b). Torques and voltage sources are the
+    same effort in their domains."""
 
     domain = TRANSLATIONAL
+    what = "force"
 
     def __init__(self, F, a: str, b: str = GROUND, name=None):
         super().__init__(name, F, {"a": (a, self.domain), "b": (b, self.domain)})
-        self.F = _value(self.name, "force", F, allow_input=True)
+        self.F = _value(self.name, self.what, F, allow_input=True)
+
+    def rate(self, a):
+        return a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
 
     def contribute(self, a):
         d = a.x(self.ports["a"][0]) - a.x(self.ports["b"][0])
-        r = a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
         a.work(self.F, d)
-        a.output(self, "power", self.F * r)
-        a.supply(self.F * r)
+        a.output(self, "power", self.F * self.rate(a))
+        a.supply(self.F * self.rate(a))
 
 
 class Displacement(Part):
@@ -254,6 +259,7 @@ class Torque(Force):
     """A torque on node a (reacting on b)."""
 
     domain = ROTATIONAL
+    what = "torque"
 
 
 class Angle(Displacement):
