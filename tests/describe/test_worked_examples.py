@@ -13,12 +13,18 @@ from tests.helpers import same
 t = ds.t
 
 
-def test_mass_spring_damper_lagrange_gives_textbook_equation():
+def mass_spring_damper():
+    """DOMAIN example 1 by its energies: T = M x'^2/2, V = K x^2/2, D = B x'^2/2, Q = f_a."""
     x = ds.coordinates("x")
     M, B, K = ds.parameters("M B K")
     fa = ds.inputs("f_a")
     xd = x.diff(t)
     eom = ds.Lagrangian(M * xd**2 / 2, K * x**2 / 2, B * xd**2 / 2, forces={x: fa}).equations()
+    return eom, x, xd, M, B, K, fa
+
+
+def test_mass_spring_damper_lagrange_gives_textbook_equation():
+    eom, x, xd, M, B, K, fa = mass_spring_damper()
     (eq,) = eom.equations
     assert same(eq.lhs - eq.rhs, M * x.diff(t, 2) + B * xd + K * x - fa)
     assert same(eom.mass_matrix, sp.Matrix([[M]]))
@@ -26,11 +32,7 @@ def test_mass_spring_damper_lagrange_gives_textbook_equation():
 
 
 def test_mass_spring_damper_newton_equals_lagrange():
-    x = ds.coordinates("x")
-    M, B, K = ds.parameters("M B K")
-    fa = ds.inputs("f_a")
-    xd = x.diff(t)
-    lag = ds.Lagrangian(M * xd**2 / 2, K * x**2 / 2, B * xd**2 / 2, forces={x: fa}).equations()
+    lag, x, xd, M, B, K, fa = mass_spring_damper()
     newton = ds.Newton([sp.Eq(M * x.diff(t, 2), fa - B * xd - K * x)], [x]).equations()
     assert lag.same_dynamics(newton)
     assert same(newton.mass_matrix, lag.mass_matrix)
@@ -41,12 +43,8 @@ def test_mass_spring_damper_newton_equals_lagrange():
 
 
 def test_mass_spring_damper_transfer_function():
-    x = ds.coordinates("x")
-    M, B, K = ds.parameters("M B K")
-    fa = ds.inputs("f_a")
-    xd = x.diff(t)
-    ss = ds.Lagrangian(M * xd**2 / 2, K * x**2 / 2, B * xd**2 / 2, forces={x: fa}).equations()\
-        .state_space(outputs=[x])
+    eom, x, xd, M, B, K, fa = mass_spring_damper()
+    ss = eom.state_space(outputs=[x])
     G = ss.linearize().transfer_function()
     assert same(G, 1 / (M * ds.s**2 + B * ds.s + K))
 
