@@ -85,3 +85,18 @@ def test_printing_is_readable():
     assert "A =" in str(ss.linearize())
     eqs = ss.equilibria(inputs={ex.tau: 0})
     assert r"\theta = \pi" in eqs._repr_latex_() and "theta = pi" in str(eqs)
+
+
+def test_large_mass_matrices_print_in_implicit_form():
+    # the explicit f of a 3-link pendulum needs a symbolic 3x3 solve: the printed form keeps
+    # E(x) x' = phi, and f itself is solved without a costly common denominator
+    from dynsim.examples import n_link_pendulum
+
+    ss = n_link_pendulum(3).model.equations().state_space()
+    assert "E(x) x' = phi" in str(ss)
+    assert ss.f.shape == (6, 1)
+    E, phi = ss.implicit
+    vals = {**{q: 0.1 * (k + 1) for k, q in enumerate(ss.states)}}
+    np_f = (E.subs(vals).inv() * phi.subs(vals)).subs({s: 1 for s in ss.parameters})
+    got = ss.f.subs(vals).subs({s: 1 for s in ss.parameters})
+    assert all(abs(float(a - b)) < 1e-12 for a, b in zip(got, np_f))

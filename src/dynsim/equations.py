@@ -230,7 +230,8 @@ class EquationsOfMotion(Printable):
             sol = A.LUsolve(b)
         except (ValueError, ZeroDivisionError) as exc:
             raise ModelError(f"the equations do not determine the accelerations: {exc}") from exc
-        sol = sol.applyfunc(sp.cancel) if A.rows <= 4 else sol
+        # a common denominator is worth its cost only for the smallest systems
+        sol = sol.applyfunc(sp.cancel) if A.rows <= 2 else sol
         return list(sol[:n]), list(sol[n:])
 
     def energy(self) -> sp.Expr:

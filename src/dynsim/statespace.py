@@ -233,13 +233,27 @@ class StateSpace(Printable):
 
     @cached_property
     def f(self) -> sp.Matrix:
-        """x' = f(x, u, t), solving E x' = phi symbolically (only when asked for)."""
-        E = self.table.matrix_to_sympy(self._E)
-        phi = sp.Matrix([self.table.to_sympy(p) for p in self._phi])
-        if E == sp.eye(E.rows):
-            return phi
-        sol = E.LUsolve(phi)
-        return sol.applyfunc(sp.cancel) if E.rows <= 8 else sol
+        """x' = f(x, u, t), solving E x' = phi symbolically (only when asked for).
+
+        Unit rows of E give their rate directly; only the block of the rest (the mass
+        matrix) is solved, and results are put over a common denominator only for blocks
+        of one or two rows: beyond that, cancellation costs minutes and helps no one.
+        """
+        E, phi = self.implicit
+        block = self._block_rows()
+        f = sp.Matrix(phi)
+        if block:
+            sol = E.extract(block, block).LUsolve(phi.extract(block, [0]))
+            for k, i in enumerate(block):
+                f[i] = sp.cancel(sol[k]) if len(block) <= 2 else sol[k]
+        return f
+
+    def _block_rows(self) -> list[int]:
+        """Rows of E that are not unit rows with an otherwise empty column."""
+        n = len(self._E)
+        return [i for i in range(n)
+                if not (all(self._E[i][j] == (1 if i == j else 0) for j in range(n))
+                        and all(self._E[r][i] == 0 for r in range(n) if r != i))]
 
     @cached_property
     def outputs(self) -> dict:
@@ -427,7 +441,7 @@ class StateSpace(Printable):
             "states x = (" + ", ".join(self.state_names) + ")",
             "inputs u = (" + ", ".join(u.name for u in self.inputs) + ")",
         ]
-        if len(self.states) <= 8:
+        if len(self.states) <= 8 and len(self._block_rows()) <= 2:
             for name, fk in zip(self.state_names, self.f, strict=True):
                 lines.append(f"  d/dt {name} = {text(fk)}")
         else:
@@ -442,6 +456,9 @@ class StateSpace(Printable):
 
     def _repr_latex_(self) -> str:
         xs = sp.Matrix([sp.Symbol(n) for n in self.state_names])
+        if len(self._block_rows()) > 2:
+            E, phi = self.implicit
+            return "$" + latex(E) + r"\frac{d}{dt}" + sp.latex(xs) + " = " + latex(phi) + "$"
         return r"$\frac{d}{dt}" + sp.latex(xs) + " = " + latex(self.f) + "$"
 
 
