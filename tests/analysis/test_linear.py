@@ -155,3 +155,10 @@ def test_frequency_response_equals_the_closed_form_and_python_control():
     control = pytest.importorskip("control")
     ref = control.frequency_response(lin.to_control(), w)
     np.testing.assert_allclose(np.abs(G), np.squeeze(ref.magnitude)[0], rtol=1e-10)
+
+
+def test_symbolic_stability_of_a_large_model_asks_for_numbers():
+    qs, ms, ls, g, T, V = n_link_pendulum(3)
+    lin = ds.Lagrangian(T, V).equations().state_space().linearize()
+    with pytest.raises(ds.ParameterError, match="up to 4 states.*6.*subs"):
+        lin.stability()

@@ -260,7 +260,14 @@ def _symbolic_stability(A: sp.Matrix, params) -> str:
 
     First the eigenvalues' real parts; failing that, the characteristic polynomial: a
     negative coefficient means unstable, and all positive Hurwitz determinants mean stable.
+    Beyond four states the symbolic characteristic polynomial is too costly to be worth it.
     """
+    names = ", ".join(p.name for p in params)
+    if A.rows > 4:
+        raise ParameterError(
+            f"stability with symbolic parameters ({names}) is decided for up to 4 states; "
+            f"this model has {A.rows}: call .subs({{...}}) with numeric values first"
+        )
     try:
         eig = A.eigenvals() if A.rows <= 4 else {}
     except Exception:  # noqa: BLE001 - eigenvals may fail on large symbolic matrices
@@ -284,7 +291,6 @@ def _symbolic_stability(A: sp.Matrix, params) -> str:
             if sp.re(lam).is_zero and n - (A - lam * sp.eye(n)).rank(simplify=True) < mult:
                 return "unstable"
         return "marginal"
-    names = ", ".join(p.name for p in params)
     raise ParameterError(
         f"stability cannot be decided for every value of {names}: the signs of the "
         "eigenvalues' real parts depend on them. Call .subs({...}) with numeric values"
