@@ -106,6 +106,8 @@ class LinearModel(Printable):
         if self.is_numeric:
             w = np.linalg.eigvals(self._numeric(self.A)) if self.A.rows else np.array([])
             return w[np.lexsort((w.imag, w.real))]
+        if self.A.rows > 4:
+            self._require_numeric(f"eigenvalues() of {self.A.rows} states")
         out = []
         for lam, mult in self.A.eigenvals().items():
             out += [lam] * mult
