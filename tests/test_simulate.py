@@ -334,3 +334,12 @@ def test_pwm_input_switches_the_active_branch_at_each_edge():
     phase = np.mod(te, 0.5)
     exact = np.where(phase < 0.25, phase, 0.5 - phase)  # a triangle wave
     np.testing.assert_allclose(res["i_L"], exact, atol=1e-9)
+
+
+def test_simulate_with_arrays_runs_a_batch():
+    ss, x, tau, K, u = lag()
+    res = ss.simulate(1, x0={x: np.array([0.0, 1.0, 2.0])}, inputs={u: 1.0},
+                      params={tau: 0.5, K: 1.0}, t_eval=[0.0, 1.0])
+    assert res["x"].shape == (3, 2)
+    np.testing.assert_allclose(res["x"][:, 1], 1 + (np.array([0, 1, 2]) - 1) * np.exp(-2),
+                               atol=1e-6)

@@ -300,8 +300,15 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     signal per input (number, ds.signals signal or function of t); params: a number for
     every parameter. Without ``t_eval`` every accepted step is returned (with both sides of
     each event); with it, the dense output at those times. A failure raises
-    SimulationError carrying the trajectory computed before it.
+    SimulationError carrying the trajectory computed before it. Arrays among the x0 or
+    params values run a batch instead (see :func:`simulate_batch`).
     """
+    if any(np.ndim(v) > 0 for v in [*dict(x0 or {}).values(), *dict(params or {}).values()]):
+        if events:
+            raise ModelError("events are not supported in a batch: simulate members one by one")
+        return simulate_batch(model, t_span, x0=x0, inputs=inputs, params=params,
+                              t_eval=t_eval, rtol=rtol, atol=atol, method=method,
+                              max_steps=max_steps)
     t_start = time.perf_counter()
     t0, t1 = _span(t_span)
     events = list(events or [])
