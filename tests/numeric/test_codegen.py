@@ -46,3 +46,12 @@ def test_nonsmooth_functions_become_held_modes_with_switching_surfaces():
     assert code.ng == 2  # the surfaces v = 0 (sign and Abs share it) and x = 0 (Max)
     assert "m[0]" in code.source and "m[1]" in code.source
     assert "fabs" not in code.source.split("model_phi")[1].split("model_jrhs")[0]
+
+
+def test_an_unwritable_cache_folder_falls_back_to_a_temporary_one(tmp_path):
+    from dynsim.numeric import build
+
+    blocked = tmp_path / "file-not-folder"
+    blocked.write_text("")  # a file where the cache folder should be: mkdir must fail
+    folder = build._writable(blocked / "dynsim")
+    assert folder.exists() and folder != blocked / "dynsim"

@@ -36,6 +36,22 @@ def cache_dir() -> Path:
     return Path(base) / "dynsim"
 
 
+def _writable(folder: Path) -> Path:
+    """The cache folder, or a private one in the temporary directory when it cannot be
+    written (a read-only home): compiled models are then kept for this machine's session."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test"
+        probe.touch()
+        probe.unlink()
+        return folder
+    except OSError:
+        user = getattr(os, "getuid", lambda: "user")()
+        fallback = Path(tempfile.gettempdir()) / f"dynsim-cache-{user}"
+        fallback.mkdir(parents=True, exist_ok=True)
+        return fallback
+
+
 def compiler() -> str:
     for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cand and shutil.which(cand):
@@ -83,8 +99,7 @@ def load(source: str, jacobian_source: str) -> tuple[ctypes.CDLL, bool]:
     with _lock:
         if key in _loaded:
             return _loaded[key], True
-        folder = cache_dir()
-        folder.mkdir(parents=True, exist_ok=True)
+        folder = _writable(cache_dir())
         lib_path = folder / f"model_{key}.so"
         cached = lib_path.exists()
         if not cached:
