@@ -197,13 +197,8 @@ def _params_vector(model, params, prepared, batch: int | None = None) -> np.ndar
             f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
             "params={...} with a value for each"
         )
-    if batch is None:
-        try:
-            return np.array([float(by_name[n]) for n in known] or [0.0])
-        except TypeError:
-            bad = next(n for n in known if np.ndim(by_name[n]) != 0)
-            raise ParameterError(f"parameter {bad} has several values: use simulate_batch") \
-                from None
+    if batch is None:  # simulate() hands array values to simulate_batch before this
+        return np.array([float(by_name[n]) for n in known] or [0.0])
     if not known:
         return np.zeros((batch, 1))
     cols = [np.broadcast_to(np.asarray(by_name[n], dtype=float), (batch,)) for n in known]
@@ -225,12 +220,8 @@ def _x0_vector(model, x0, batch: int | None = None) -> np.ndarray:
             f"x0 gives no initial value for state(s) {', '.join(missing)}: every state needs "
             "one (keys may be the coordinate, its velocity or the state name)"
         )
-    if batch is None:
-        try:
-            return np.array([float(given[k]) for k in range(len(model.states))])
-        except TypeError:
-            bad = next(model.state_names[k] for k in given if np.ndim(given[k]) != 0)
-            raise ModelError(f"x0 of {bad} has several values: use simulate_batch") from None
+    if batch is None:  # simulate() hands array values to simulate_batch before this
+        return np.array([float(given[k]) for k in range(len(model.states))])
     cols = [np.asarray(given[k], dtype=float) for k in range(len(model.states))]
     return np.stack([np.broadcast_to(c, (batch,)) for c in cols], axis=1)
 
