@@ -33,7 +33,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 import dynsim as ds
-from dynsim.examples import n_link_pendulum
+from dynsim.examples import dc_motor_current_speed, n_link_pendulum
 
 HERE = Path(__file__).resolve().parent
 X0 = [np.pi / 2, np.pi / 2, 0.0, 0.0]
@@ -91,7 +91,7 @@ import time
 t0 = time.perf_counter()
 import numpy as np
 import dynsim as ds
-from dynsim.examples import n_link_pendulum
+from dynsim.examples import dc_motor_current_speed, n_link_pendulum
 ex = n_link_pendulum(2)
 ss = ex.model.equations().state_space()
 vals = {**{m: 1.0 for m in ex.m}, **{l: 1.0 for l in ex.l}, ex.g: 9.81}
@@ -109,15 +109,6 @@ def fresh_process(cache: str) -> tuple[float, bool]:
     wall = time.perf_counter() - t0
     _inner, cached = out.stdout.split()
     return wall, cached == "True"
-
-
-def dc_motor():
-    i, w = sp.symbols("i w", real=True)
-    L, R, J, f, Km, Kb = ds.parameters("L R J f K_m K_b")
-    u = ds.inputs("u")
-    ss = ds.StateSpace([(u - R * i - Kb * w) / L, (Km * i - f * w) / J], [i, w], inputs=[u])
-    vals = {L: 1e-6, R: 1.0, J: 1.0, f: 1.0, Km: 0.1, Kb: 0.1}
-    return ss, i, w, u, vals
 
 
 def main() -> None:
@@ -167,7 +158,8 @@ def main() -> None:
           f"{int(b.stats['steps'].sum())} steps in all, {b.stats['failed_members']} failures")
 
     print("\n4. stiff DC motor (L/R = 1e-6 s, J/f = 1 s), 10 s unit step, rtol 1e-6, atol 1e-9")
-    mot, i, w, u, mv = dc_motor()
+    ex_m = dc_motor_current_speed()
+    mot, i, w, u, mv = ex_m.model, ex_m.i, ex_m.w, ex_m.u, ex_m.values
     mopts = dict(x0={i: 0.0, w: 0.0}, inputs={u: 1.0}, params=mv, rtol=1e-6, atol=1e-9)
     mot.simulate(10, **mopts)
     t_m, rm = best_of(lambda: mot.simulate(10, **mopts), repeat=10)

@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 import dynsim as ds
-from dynsim.examples import pendulum
+from dynsim.examples import dc_motor_current_speed, pendulum
 from tests.helpers import n_link_pendulum
 
 t = ds.t
@@ -149,11 +149,8 @@ def test_square_wave_with_1000_edges_is_hit_exactly():
 
 
 def test_stiff_dc_motor_auto_picks_radau_and_matches_exact_solution():
-    i, w = sp.symbols("i w", real=True)
-    L, R, J, f, Km, Kb = ds.parameters("L R J f K_m K_b")
-    u = ds.inputs("u")
-    ss = ds.StateSpace([(u - R * i - Kb * w) / L, (Km * i - f * w) / J], [i, w], inputs=[u])
-    vals = {L: 1e-6, R: 1.0, J: 1.0, f: 1.0, Km: 0.1, Kb: 0.1}
+    ex = dc_motor_current_speed()  # L/R = 1e-6 s, J/f = 1 s
+    ss, i, w, u, vals = ex.model, ex.i, ex.w, ex.u, ex.values
     te = np.linspace(0, 10, 11)
     res = ss.simulate(10, x0={i: 0, w: 0}, inputs={u: 1.0}, params=vals, t_eval=te,
                       rtol=1e-8, atol=1e-10)

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .describe import Lagrangian
+from .statespace import StateSpace
 from .symbols import coordinates, inputs, parameters, t
 
 
@@ -65,3 +66,17 @@ def n_link_pendulum(n: int) -> SimpleNamespace:
         V += -m[i] * g * y
     model = Lagrangian(T, V, coordinates=q)
     return SimpleNamespace(model=model, q=list(q), m=list(m), l=list(l), g=g, T=T, V=V)
+
+
+def dc_motor_current_speed(stiff: bool = True) -> SimpleNamespace:
+    """The DC motor written by hand in its current i and speed w (DOMAIN example 3):
+    i' = (u - R i - K_b w)/L, w' = (K_m i - f w)/J. ``values`` make it stiff
+    (L/R = 1e-6 s beside J/f = 1 s) or, with ``stiff=False``, a small servomotor."""
+    i, w = sp.symbols("i w", real=True)
+    L, R, J, f, Km, Kb = parameters("L R J f K_m K_b")
+    u = inputs("u")
+    model = StateSpace([(u - R * i - Kb * w) / L, (Km * i - f * w) / J], [i, w], inputs=[u])
+    values = ({L: 1e-6, R: 1.0, J: 1.0, f: 1.0, Km: 0.1, Kb: 0.1} if stiff else
+              {L: 1e-3, R: 1.0, J: 0.01, f: 0.1, Km: 0.05, Kb: 0.05})
+    return SimpleNamespace(model=model, i=i, w=w, u=u, L=L, R=R, J=J, f=f, K_m=Km, K_b=Kb,
+                           values=values)

@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
-from dynsim.examples import dc_motor, pendulum
+from dynsim.examples import dc_motor, dc_motor_current_speed, pendulum
 from tests.helpers import same
 
 t = ds.t
@@ -118,15 +118,12 @@ def test_dc_motor_first_order_newton_in_current_and_speed():
 
 
 def test_dc_motor_state_space_by_hand_matches():
-    i, w = sp.symbols("i w", real=True)
-    L, R, J, f, Km, Kb = ds.parameters("L R J f K_m K_b")
-    u = ds.inputs("u")
-    ss = ds.StateSpace([(u - R * i - Kb * w) / L, (Km * i - f * w) / J], [i, w], inputs=[u])
+    ex = dc_motor_current_speed(stiff=False)
+    ss, u, L, R, J, f, Km, Kb = ex.model, ex.u, ex.L, ex.R, ex.J, ex.f, ex.K_m, ex.K_b
     G = ss.linearize().transfer_function(input=u, output="w")
     s = ds.s
     assert same(G, Km / ((L * s + R) * (J * s + f) + Km * Kb))
-    lm = ss.linearize(params={L: 1e-3, R: 1, J: 0.01, f: 0.1, Km: 0.05, Kb: 0.05})
-    assert lm.stability() == "stable"
+    assert ss.linearize(params=ex.values).stability() == "stable"
 
 
 def test_vertical_spring_static_deflection_and_deviation_coordinate():
