@@ -98,18 +98,20 @@ class Network:
                     f"{self.name}: two parts are named {p.name!r}; give one a name= of its own"
                 )
             self.parts.append(p)
-        self.__dict__.pop("_assembled", None)
-        self.__dict__.pop("_lagrangian", None)
-        self.__dict__.pop("_reactions", None)
+        self._forget()
         return self
 
     def measure(self, node: str, relative_to: str) -> Network:
         """Measure ``node``'s coordinate relative to node ``relative_to`` (a non-inertial
         coordinate: its absolute position is the sum of the two)."""
         self._relative[node] = relative_to
-        for cached in ("_assembled", "_lagrangian", "_reactions"):
-            self.__dict__.pop(cached, None)
+        self._forget()
         return self
+
+    def _forget(self) -> None:
+        """Drop what was assembled, after the description changed."""
+        for cached in ("_assembled", "_lagrangian", "_reactions", "_equations"):
+            self.__dict__.pop(cached, None)
 
     # -- assembly -------------------------------------------------------------------------
     def _domains(self) -> dict[str, str]:
@@ -280,6 +282,10 @@ class Network:
         Lagrange equation (which would hold the source's unknown reaction) is replaced by
         the kinematic one, q' = input.
         """
+        return self._equations
+
+    @cached_property
+    def _equations(self):
         eom = self.lagrangian().equations()
         driven = [p.driven for p in self.parts if hasattr(p, "driven")]
         return _drive(eom, driven, self._assembled[1]) if driven else eom
