@@ -6,7 +6,7 @@ import numpy as np
 import sympy as sp
 
 from .examples import pendulum
-from .report.printing import text
+from .printing import text
 from .signals import step
 
 

@@ -22,7 +22,7 @@ import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
-from .report.printing import Printable, equations_latex, equations_text
+from .printing import Printable, equations_latex, equations_text
 from .symbols import t
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .report.printing import text
+from .printing import text
 
 
 @dataclass(frozen=True)

@@ -19,11 +19,14 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
+from . import analysis as _analysis
+from . import simulate as _simulate
 from .algebra import SymbolTable, display_name, on_best_backend
 from .equations import evaluate, inertial_coordinates, random_point
-from .errors import ModelError, ParameterError
-from .report.printing import Printable, latex, text
-from .symbols import Input, Multiplier, is_coordinate, t
+from .errors import ModelError
+from .model import ImplicitModel, state_name
+from .printing import Printable, latex, text
+from .symbols import is_coordinate, t
 
 
 class StateSpace(Printable):
@@ -197,39 +200,28 @@ class StateSpace(Printable):
     def state_names(self) -> list[str]:
         names = self.__dict__.get("_state_names")
         if names is None or len(names) != len(self.states):
-            names = self.__dict__["_state_names"] = [_state_name(s) for s in self.states]
+            names = self.__dict__["_state_names"] = [state_name(s) for s in self.states]
         return list(names)
+
+    @cached_property
+    def contract(self) -> ImplicitModel:
+        """The published form E(x) x' = phi, y = g that analysis and simulation consume."""
+        return ImplicitModel(
+            table=self.table, states=tuple(self.states), state_names=tuple(self.state_names),
+            x=tuple(self._x), rates=tuple(self._rates), inputs=tuple(self.inputs),
+            u=tuple(self._u), E=tuple(tuple(row) for row in self._E), phi=tuple(self._phi),
+            outputs=self._g,
+        )
 
     @property
     def parameters(self) -> list[sp.Symbol]:
-        syms = set()
-        for e in [*self._phi, *(x for row in self._E for x in row), *self._g.values()]:
-            syms |= {str(s) for s in e.free_symbols}
-        skip = {str(x) for x in self._x} | {str(u) for u in self._u} | {str(self.table.time)}
-        out = []
-        for name in syms - skip:
-            user = self.table.user_of(name)
-            if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
-                out.append(user)
-        return sorted(out, key=lambda s: s.name)
+        """The parameters (user symbols) that appear in the model, by name."""
+        return self.contract.parameters
 
     @property
     def depends_on_time(self) -> bool:
         """True when t appears explicitly (a time-varying coefficient or forcing)."""
-        tt = self.table.time
-        return any(e.has(tt) for e in [*self._phi, *(x for row in self._E for x in row)])
-
-    def _time_value(self, t0, what: str):
-        """The instant at which a time-varying model is analysed (0 for autonomous ones)."""
-        if t0 is None:
-            if self.depends_on_time:
-                raise ModelError(
-                    f"{what}: the model depends explicitly on time t (a forcing such as "
-                    "sin(w*t)); pass t0=... to analyse it at that instant, or make the "
-                    "time-varying term an input with ds.inputs(...)"
-                )
-            t0 = 0
-        return self.table.sympify(t0)
+        return self.contract.depends_on_time
 
     @cached_property
     def f(self) -> sp.Matrix:
@@ -275,77 +267,27 @@ class StateSpace(Printable):
             sp.Matrix([self.table.to_sympy(p) for p in self._phi]),
         )
 
-    # -- keys -----------------------------------------------------------------------------
+    # -- keys (the contract holds the lookups; these name them for the user) -------------
     def _state_index(self, key, what: str = "state") -> int:
-        if isinstance(key, str):
-            names = self.state_names
-            if key in names:
-                return names.index(key)
-        else:
-            key = sp.sympify(key)
-            for k, s in enumerate(self.states):
-                if s == key:
-                    return k
-        raise ModelError(
-            f"{what} key {_state_name(key) if not isinstance(key, str) else key!r} is not a "
-            f"state of this model; its states are {', '.join(self.state_names)}"
-        )
-
-    def _key_index(self) -> dict:
-        """State keys (state, coordinate, velocity, name) -> index, built once."""
-        idx = self.__dict__.get("_key_index_cache")
-        if idx is None:
-            idx = {}
-            for k, (s, name) in enumerate(zip(self.states, self.state_names, strict=True)):
-                idx[s] = k
-                idx[name] = k
-            self.__dict__["_key_index_cache"] = idx
-        return idx
+        return self.contract.state_index(key, what)
 
     def _input_index(self, key) -> int:
-        for k, u in enumerate(self.inputs):
-            if key == u or (isinstance(key, str) and key == u.name):
-                return k
-        names = ", ".join(u.name for u in self.inputs) or "none"
-        raise ModelError(f"{key!r} is not an input of this model; its inputs are {names}")
+        return self.contract.input_index(key)
+
+    def _key_index(self) -> dict:
+        return self.contract._keys
+
+    def _time_value(self, t0, what: str):
+        return self.contract.time_value(t0, what)
 
     def resolve_params(self, params: Mapping | None, required: bool = False) -> dict:
-        """Backend symbol -> value for the given parameter values (symbols or names as keys).
-
-        Unknown names are an error; with ``required`` every parameter must have a value.
-        """
-        params = dict(params or {})
-        known = {p.name: p for p in self.parameters}
-        out = {}
-        for key, value in params.items():
-            name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
-            if name not in known:
-                raise ParameterError(
-                    f"params gives a value for {name!r}, which is not a parameter of this "
-                    f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
-                )
-            out[self.table.backend_of(known[name])] = self.table.sympify(value)
-        if required:
-            missing = sorted(set(known) - {
-                (k if isinstance(k, str) else (k.name if hasattr(k, "name") else str(k)))
-                for k in params
-            })
-            if missing:
-                raise ParameterError(
-                    f"numeric values are needed for parameter(s) {', '.join(missing)}: "
-                    "pass params={...} with a value for each"
-                )
-        return out
+        """Backend symbol -> value for the given parameter values; see
+        :meth:`dynsim.model.ImplicitModel.resolve_params`."""
+        return self.contract.resolve_params(params, required)
 
     def point(self, x0: Mapping | None = None, u0: Mapping | None = None) -> tuple[list, list]:
         """Full state and input values from partial dicts (missing entries are 0)."""
-        xv = [0] * len(self.states)
-        for key, value in (x0 or {}).items():
-            xv[self._state_index(key)] = value
-        uv = [0] * len(self.inputs)
-        for key, value in (u0 or {}).items():
-            uv[self._input_index(key)] = value
-        return xv, uv
+        return self.contract.point(x0, u0)
 
     # -- operations -----------------------------------------------------------------------
     def _select_states(self, states) -> StateSpace:
@@ -383,7 +325,7 @@ class StateSpace(Printable):
         vals = self.resolve_params(params)
         new = StateSpace.__new__(StateSpace)
         new.__dict__.update(self.__dict__)
-        for key in ("f", "outputs", "implicit", "_compiled", "_key_index_cache"):
+        for key in ("f", "outputs", "implicit", "contract", "_compiled"):
             new.__dict__.pop(key, None)
         new._E = [[e.subs(vals) for e in row] for row in self._E]
         new._phi = [p.subs(vals) for p in self._phi]
@@ -404,36 +346,27 @@ class StateSpace(Printable):
 
     def equilibria(self, inputs: Mapping | None = None, params: Mapping | None = None):
         """All equilibria f(x, u) = 0, symbolically; see :func:`dynsim.analysis.equilibria`."""
-        from .analysis.equilibrium import equilibria
-
-        return equilibria(self, inputs=inputs, params=params)
+        return _analysis.equilibria(self, inputs=inputs, params=params)
 
     def trim(self, fixed: Mapping | None = None, guess: Mapping | None = None,
              params: Mapping | None = None, tol: float = 1e-9, t0=None):
         """One equilibrium, numerically; see :func:`dynsim.analysis.trim`."""
-        from .analysis.equilibrium import trim
-
-        return trim(self, fixed=fixed, guess=guess, params=params, tol=tol, t0=t0)
+        return _analysis.trim(self, fixed=fixed, guess=guess, params=params, tol=tol, t0=t0)
 
     def linearize(self, x0: Mapping | None = None, u0: Mapping | None = None,
                   params: Mapping | None = None, affine: bool = False, t0=None):
         """The linear model about (x0, u0); see :func:`dynsim.analysis.linearize`."""
-        from .analysis.linearize import linearize
-
-        return linearize(self, x0=x0, u0=u0, params=params, affine=affine, t0=t0)
+        return _analysis.linearize(self, x0=x0, u0=u0, params=params, affine=affine, t0=t0)
 
     def simulate(self, t_span, x0=None, inputs=None, params=None, **options):
         """Simulate from x0; see :func:`dynsim.simulate.simulate` for every option."""
-        from .simulate import simulate
-
-        return simulate(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+        return _simulate.simulate(self, t_span, x0=x0, inputs=inputs, params=params, **options)
 
     def simulate_batch(self, t_span, x0=None, inputs=None, params=None, **options):
         """One simulation per row of array-valued x0/params; see
         :func:`dynsim.simulate.simulate_batch`."""
-        from .simulate import simulate_batch
-
-        return simulate_batch(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+        return _simulate.simulate_batch(self, t_span, x0=x0, inputs=inputs, params=params,
+                                        **options)
 
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
@@ -478,7 +411,7 @@ def _first_order(f, states, coords, backend):
             raise ModelError(f"state {s!r} is neither a coordinate (ds.coordinates) nor a symbol")
     phi = []
     for k, fk in enumerate(f):
-        e = table.to_backend(fk, f"f[{k}] (the derivative of {_state_name(states[k])})")
+        e = table.to_backend(fk, f"f[{k}] (the derivative of {state_name(states[k])})")
         for i, q in enumerate(coords):
             if e.has(table.v[i]) or e.has(table.a[i]):
                 raise ModelError(
@@ -489,12 +422,6 @@ def _first_order(f, states, coords, backend):
     return table, xs, rates, phi
 
 
-def _state_name(s) -> str:
-    if isinstance(s, sp.Derivative):
-        return display_name(s.expr) + "_dot"
-    return display_name(s)
-
-
 def _rate_label(q, inertial: bool) -> str:
     return display_name(q) + ("''" if inertial else "'")
 
@@ -502,7 +429,7 @@ def _rate_label(q, inertial: bool) -> str:
 def _output_name(expr) -> str:
     expr = sp.sympify(expr)
     if is_coordinate(expr) or isinstance(expr, sp.Derivative):
-        return _state_name(expr)
+        return state_name(expr)
     return text(expr)
 
 
@@ -536,6 +463,6 @@ def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
             return
     raise ModelError(
         "the equations do not determine the rates of the states "
-        f"({', '.join(_state_name(s) for s in state_atoms)}): the matrix multiplying them is "
+        f"({', '.join(state_name(s) for s in state_atoms)}): the matrix multiplying them is "
         "singular; check that the coordinates are independent"
     )

@@ -16,7 +16,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import EquilibriumError, ModelError
-from ..report.printing import latex, text
+from ..printing import latex, text
 
 
 class Equilibria(list):

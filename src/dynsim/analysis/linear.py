@@ -19,7 +19,8 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import ModelError, ParameterError
-from ..report.printing import Printable, latex, text
+from ..model import key_name
+from ..printing import Printable, latex, text
 from ..symbols import s as laplace_s
 
 
@@ -201,11 +202,7 @@ def _index(names, key, what) -> int:
 
 
 def _name_of(key) -> str:
-    from ..statespace import _state_name
-
-    if isinstance(key, sp.Symbol):
-        return key.name
-    return _state_name(key)
+    return key_name(key)
 
 
 def _normal_form(e: sp.Expr) -> sp.Expr:

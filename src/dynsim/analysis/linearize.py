@@ -21,7 +21,7 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import EquilibriumError
-from ..report.printing import text
+from ..printing import text
 from .equilibrium import OperatingPoint
 from .linear import LinearModel
 

@@ -26,7 +26,7 @@ import sympy as sp
 from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion, check_inertia
 from ..errors import ModelError
-from ..report.printing import Printable, derivation_latex, derivation_text, text
+from ..printing import Printable, derivation_latex, derivation_text, text
 from ..symbols import Multiplier, is_coordinate, t
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..model import state_name
+
 
 def _pyplot():
     try:
@@ -42,6 +44,4 @@ def plot_trajectory(res, phase=None, ax=None):
 
 
 def _label(key) -> str:
-    from ..statespace import _state_name
-
-    return key if isinstance(key, str) else _state_name(key)
+    return key if isinstance(key, str) else state_name(key)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from ..symbols import t
+from .symbols import t
 
 
 class Printable:

@@ -1,0 +1,250 @@
+"""The published model contract that analysis, code generation and simulation consume.
+
+A :class:`ImplicitModel` is the frozen form of a state-space model
+
+    E(x, t) x' = phi(x, u, t),        y = g(x, u, t),
+
+over the backend symbols of one :class:`~dynsim.algebra.SymbolTable`: states x (with the
+user's objects and names beside them), inputs u, the rows of E and phi, named outputs g,
+the parameters that appear, and the switching surfaces of the non-smooth terms (the
+arguments of sign, Abs, Heaviside and the conditions of Piecewise, Min and Max: the places
+where the vector field may jump). ``StateSpace`` builds one and publishes it as
+``.contract``; nothing downstream reads ``StateSpace``'s own fields. The lookups every
+stage needs (a state or input by key, parameter values, the analysis instant) live here
+once, with the messages that name the user's keys.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import sympy as sp
+
+from .algebra import SymbolTable, display_name
+from .errors import ModelError, ParameterError
+from .symbols import Input, Multiplier
+
+__all__ = ["ImplicitModel", "contract_of", "state_name", "key_name"]
+
+
+def state_name(s) -> str:
+    """The name of a state: ``x`` for a coordinate x(t), ``x_dot`` for its velocity, the
+    symbol's name otherwise."""
+    if isinstance(s, sp.Derivative):
+        return display_name(s.expr) + "_dot"
+    return display_name(s)
+
+
+def key_name(key) -> str:
+    """The name a user means by a key: a string as given, a symbol or coordinate by name."""
+    if isinstance(key, str):
+        return key
+    if isinstance(key, sp.Symbol):
+        return key.name
+    return state_name(key)
+
+
+@dataclass(frozen=True, eq=False)
+class ImplicitModel:
+    """E(x, t) x' = phi(x, u, t), y = g(x, u, t) over backend symbols (see module doc).
+
+    ``E`` and ``phi`` are tuples of backend expressions (E row-major), ``outputs`` maps an
+    output name to its backend expression. ``states`` are the user's objects (q(t), q'(t) or
+    symbols) and ``state_names`` their names; ``rates[k]`` is the backend symbol of the
+    derivative of state k (None for a hand-written symbol state).
+    """
+
+    table: SymbolTable
+    states: tuple
+    state_names: tuple[str, ...]
+    x: tuple
+    rates: tuple
+    inputs: tuple[Input, ...]
+    u: tuple
+    E: tuple[tuple, ...]
+    phi: tuple
+    outputs: Mapping[str, object]
+    # derived artefacts (the compiled library, ...) keyed by their maker; not model content
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "outputs", MappingProxyType(dict(self.outputs)))
+        keys = {}
+        for k, (s, name) in enumerate(zip(self.states, self.state_names, strict=True)):
+            keys[s] = k
+            keys[name] = k
+        object.__setattr__(self, "_keys", keys)
+
+    # -- content ------------------------------------------------------------------------
+    @property
+    def time(self):
+        """The backend symbol of t."""
+        return self.table.time
+
+    @property
+    def nx(self) -> int:
+        return len(self.x)
+
+    @property
+    def output_names(self) -> list[str]:
+        return list(self.outputs)
+
+    @property
+    def parameters(self) -> list[sp.Symbol]:
+        """The user's parameter symbols that appear in E, phi or the outputs, by name."""
+        found = self.__dict__.get("_parameters")
+        if found is None:
+            names = set()
+            for e in [*self.phi, *(x for row in self.E for x in row), *self.outputs.values()]:
+                names |= {str(s) for s in e.free_symbols}
+            names -= {str(x) for x in self.x} | {str(u) for u in self.u} | {str(self.time)}
+            found = []
+            for name in names:
+                user = self.table.user_of(name)
+                if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
+                    found.append(user)
+            found = sorted(found, key=lambda s: s.name)
+            object.__setattr__(self, "_parameters", found)
+        return list(found)
+
+    @property
+    def depends_on_time(self) -> bool:
+        """True when t appears explicitly in E or phi (a time-varying model)."""
+        tt = self.time
+        return any(e.has(tt) for e in [*self.phi, *(x for row in self.E for x in row)])
+
+    @property
+    def switching_surfaces(self) -> list:
+        """Backend expressions s(x, u, t) whose sign switches a non-smooth term of phi, E
+        or the outputs: arguments of sign, Abs, Heaviside; lhs - rhs of Piecewise, Min and
+        Max conditions. On s = 0 the model is not differentiable."""
+        found = self.__dict__.get("_surfaces")
+        if found is None:
+            found = []
+            exprs = [*self.phi, *(x for row in self.E for x in row), *self.outputs.values()]
+            for e in exprs:
+                for s in _surfaces(self.table.to_sympy(e)):
+                    if not any(sp.simplify(s - o) == 0 or sp.simplify(s + o) == 0
+                               for o in found):
+                        found.append(s)
+            found = [self.table.to_backend(s, "a switching surface") for s in found]
+            object.__setattr__(self, "_surfaces", found)
+        return list(found)
+
+    # -- lookups ------------------------------------------------------------------------
+    def state_index(self, key, what: str = "state") -> int:
+        """The index of a state given by its object, velocity or name."""
+        if isinstance(key, str):
+            k = self._keys.get(key)
+        else:
+            try:
+                k = self._keys.get(sp.sympify(key))
+            except (sp.SympifyError, TypeError):
+                k = None
+        if k is None:
+            shown = repr(key) if isinstance(key, str) else state_name(sp.sympify(key)) \
+                if isinstance(key, sp.Basic) else repr(key)
+            raise ModelError(
+                f"{what} key {shown} is not a state of this model; its states are "
+                f"{', '.join(self.state_names) or 'none'}"
+            )
+        return k
+
+    def input_index(self, key) -> int:
+        """The index of an input given by its symbol or name."""
+        for k, u in enumerate(self.inputs):
+            if key == u or (isinstance(key, str) and key == u.name):
+                return k
+        names = ", ".join(u.name for u in self.inputs) or "none"
+        raise ModelError(f"{key!r} is not an input of this model; its inputs are {names}")
+
+    def resolve_params(self, params: Mapping | None, required: bool = False) -> dict:
+        """Backend symbol -> value for the given parameter values (symbols or names as keys).
+
+        Unknown names are an error; with ``required`` every parameter must have a value.
+        Values go through the symbol table, so a value that holds the user's symbols (an
+        operating point M*g/K) refers to the same parameters as the model.
+        """
+        params = dict(params or {})
+        known = {p.name: p for p in self.parameters}
+        out = {}
+        for key, value in params.items():
+            name = key_name(key)
+            if name not in known:
+                raise ParameterError(
+                    f"params gives a value for {name!r}, which is not a parameter of this "
+                    f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
+                )
+            out[self.table.backend_of(known[name])] = self.value(value, f"parameter {name}")
+        if required:
+            missing = sorted(set(known) - {key_name(k) for k in params})
+            if missing:
+                raise ParameterError(
+                    f"numeric values are needed for parameter(s) {', '.join(missing)}: "
+                    "pass params={...} with a value for each"
+                )
+        return out
+
+    def value(self, value, what: str):
+        """A user value (number or expression in the user's symbols) in the backend."""
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return self.table.sympify(value)  # a plain number: no symbols to map
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise ModelError(f"{what}: {value!r} is not a number") from None
+        return self.table.to_backend(value, what)
+
+    def point(self, x0: Mapping | None = None, u0: Mapping | None = None) -> tuple[list, list]:
+        """Full state and input values from partial dicts (missing entries are 0)."""
+        xv = [0] * len(self.states)
+        for key, value in (x0 or {}).items():
+            xv[self.state_index(key)] = value
+        uv = [0] * len(self.inputs)
+        for key, value in (u0 or {}).items():
+            uv[self.input_index(key)] = value
+        return xv, uv
+
+    def time_value(self, t0, what: str):
+        """The instant at which a time-varying model is analysed (0 for autonomous ones)."""
+        if t0 is None:
+            if self.depends_on_time:
+                raise ModelError(
+                    f"{what}: the model depends explicitly on time t (a forcing such as "
+                    "sin(w*t)); pass t0=... to analyse it at that instant, or make the "
+                    "time-varying term an input with ds.inputs(...)"
+                )
+            t0 = 0
+        return self.value(t0, "t0")
+
+
+def contract_of(model) -> ImplicitModel:
+    """The :class:`ImplicitModel` of a model (a ``StateSpace`` publishes it as .contract)."""
+    if isinstance(model, ImplicitModel):
+        return model
+    contract = getattr(model, "contract", None)
+    if isinstance(contract, ImplicitModel):
+        return contract
+    raise ModelError(
+        f"{type(model).__name__} is not a state-space model: form one with "
+        "eom.state_space() or ds.StateSpace(f, states)"
+    )
+
+
+def _surfaces(expr) -> list:
+    """Switching surfaces of one SymPy expression (see ImplicitModel.switching_surfaces)."""
+    out = []
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, sp.sign | sp.Abs | sp.Heaviside):
+            out.append(node.args[0])
+        elif isinstance(node, sp.Max | sp.Min):
+            a = node.args
+            out.extend(a[i] - a[j] for i in range(len(a)) for j in range(i + 1, len(a)))
+        elif isinstance(node, sp.Piecewise):
+            for _, cond in node.args:
+                for rel in cond.atoms(sp.core.relational.Relational):
+                    out.append(rel.lhs - rel.rhs)
+    return out
