@@ -20,14 +20,16 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from types import MappingProxyType
 
+import numpy as np
 import sympy as sp
 
 from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion, check_inertia
 from ..errors import ModelError
 from ..report.printing import Printable, derivation_latex, derivation_text, text
-from ..symbols import Multiplier, is_coordinate, t
+from ..symbols import Input, Multiplier, is_coordinate, t
 
 
 @dataclass(frozen=True)
@@ -80,28 +82,53 @@ class Lagrangian:
         coordinates: Sequence | None = None,
         constraints: Sequence | None = None,
     ):
-        self.T, self.V, self.D = (sp.sympify(e) for e in (T, V, D))
+        T, V, D = (_energy(e, what) for e, what in
+                   ((T, "the kinetic energy T"), (V, "the potential energy V"),
+                    (D, "the dissipation function D")))
         forces = dict(forces or {})
-        constraints = [_as_expression(c) for c in (constraints or [])]
+        constraints = tuple(_as_expression(c) for c in (constraints or []))
         if coordinates is None:
-            coordinates = _read_coordinates(self.T, self.V, self.D)
+            coordinates = _read_coordinates(T, V, D)
             if not coordinates:
                 raise ModelError(
                     "no coordinates could be read off T, V or D: write the energies in "
                     "coordinates made by ds.coordinates(...), or pass coordinates=[...]"
                 )
-        self.coordinates = _check_coordinates(coordinates)
+        coordinates = tuple(_check_coordinates(coordinates))
         for key in forces:
-            if key not in self.coordinates:
+            if key not in coordinates:
                 raise ModelError(
                     f"forces has a key {key!r}, which is not one of the coordinates "
-                    f"({', '.join(map(display_name, self.coordinates))}); a generalized force "
+                    f"({', '.join(map(display_name, coordinates))}); a generalized force "
                     "is keyed by the coordinate it acts along: project a physical force F "
                     "onto q_i by virtual work, Q_i = F . dr/dq_i"
                 )
-        self.forces = {q: sp.sympify(forces.get(q, 0)) for q in self.coordinates}
-        self.constraints = constraints
+        forces = {q: _energy(forces.get(q, 0), f"the generalized force on {display_name(q)}")
+                  for q in coordinates}
+        # The description is fixed here: the derivation is cached, so a later change
+        # would leave stale equations (see __setattr__).
+        object.__setattr__(self, "_description", (T, V, D, MappingProxyType(forces),
+                                                  coordinates, constraints))
         self._check_each_coordinate_appears()
+
+    T = property(lambda self: self._description[0], doc="Kinetic energy T(q, q', t).")
+    V = property(lambda self: self._description[1], doc="Potential energy V(q, t).")
+    D = property(lambda self: self._description[2], doc="Rayleigh dissipation D(q', q, t).")
+    forces = property(lambda self: self._description[3],
+                      doc="Generalized forces Q_i by coordinate (a read-only mapping).")
+    coordinates = property(lambda self: list(self._description[4]),
+                           doc="The generalized coordinates (a copy).")
+    constraints = property(lambda self: list(self._description[5]),
+                           doc="Holonomic constraints phi(q, t) = 0 (a copy).")
+
+    def __setattr__(self, name, value):
+        if name in _DESCRIPTION:
+            raise AttributeError(
+                f"Lagrangian.{name} cannot be changed: the equations are derived from the "
+                "description once and cached; build a new ds.Lagrangian(T, V, D, ...) "
+                "with the changed energies"
+            )
+        object.__setattr__(self, name, value)
 
     def _check_each_coordinate_appears(self) -> None:
         energies = self.T + self.V + self.D
@@ -218,32 +245,181 @@ class Lagrangian:
 
 
 def conserved_quantities(lagrangian: Lagrangian) -> dict[str, sp.Expr]:
-    """First integrals by Noether's theorem, for an unconstrained system.
+    """First integrals by Noether's theorem: conserved momenta and the energy function.
 
-    A cyclic coordinate q_i (L, D and every Q free of q_i, and Q_i = 0) conserves its
-    momentum p_i = dL/dq_i'; a Lagrangian without explicit time and with no dissipation
-    or applied forces conserves the energy function h = sum q' dL/dq' - L (T + V when
-    T is quadratic in the velocities). Goldstein, Classical Mechanics, sec. 2.6-2.7.
+    Along the motion d/dt p_i = g_i with p_i = dL/dq_i' and
+    g_i = dL/dq_i - dD/dq_i' + Q_i + sum_k lambda_k dphi_k/dq_i. A constant combination
+    P = sum_i c_i p_i is therefore conserved when sum_i c_i g_i = 0 identically: L, D and
+    the forces are invariant under the translation q -> q + eps c (c . dL/dq = 0,
+    c . dD/dq' = 0, c . Q = 0) and the constraints allow it (Phi c = 0). A cyclic
+    coordinate (c a unit vector) is the simplest case; two free masses joined by a damper
+    conserve only m1 x' + m2 y'. The vectors c are the null space of the coefficients of
+    c . g, found exactly (coefficients per monomial in the states, inputs and t).
+
+    The energy function h = sum q' dL/dq' - L (T + V when T is quadratic in the
+    velocities) obeys dh/dt = -dL/dt|explicit - q' . dD/dq' + q' . Q + lambda . Phi q',
+    so it is conserved when D = 0, there are no forces, nothing depends on t explicitly,
+    and the constraints do not move (Phi q' = d(phi)/dt = 0 along them).
+
+    Every quantity found is then checked along the equations, without solving for q'':
+    its derivative w . q'' + (terms without q'') must satisfy dP/dq' = w^T M and
+    w^T F + ... = 0, exactly (or, for expressions too large to simplify, at random points;
+    a point that does not evaluate is not evidence). Goldstein, Classical Mechanics,
+    sec. 2.6-2.7, 13.7.
     """
+    coords = lagrangian.coordinates
+    n = len(coords)
+    qd = [q.diff(t) for q in coords]
     L = lagrangian.T - lagrangian.V
+    D = lagrangian.D
+    Q = [lagrangian.forces[q] for q in coords]
+    phis = lagrangian.constraints
+    p = [sp.diff(L, v) for v in qd]
+    g = [sp.diff(L, coords[i]) - sp.diff(D, qd[i]) + Q[i] for i in range(n)]
+    found: dict[str, tuple] = {}
+    for c in _translation_symmetries(g, phis, coords):
+        P = sp.expand(sum((c[i] * p[i] for i in range(n)), sp.S.Zero))
+        if P != 0:
+            found[_momentum_name(c, coords)] = (P, c)
+    frozen = _freeze(coords)
+    explicit_time = any(e.xreplace(frozen).has(t) for e in (L, *phis))
+    if all(f == 0 for f in Q) and D == 0 and not explicit_time:
+        h = sum((qd[i] * p[i] for i in range(n)), sp.S.Zero)
+        found["h"] = (sp.expand(h - L), qd)
+    eom = lagrangian.equations()
+    return {name: P for name, (P, w) in found.items() if _constant_along(P, w, eom)}
+
+
+def _freeze(coords) -> dict:
+    """q'(t) and q(t) -> plain symbols (derivatives first: they contain q(t))."""
     out = {}
-    forces = lagrangian.forces
-    free_of_forces = all(f == 0 for f in forces.values())
-    for q in lagrangian.coordinates:
-        if lagrangian.constraints:
-            break
-        others = L + lagrangian.D + sum(forces.values(), sp.S.Zero)
-        if not others.subs(q.diff(t), sp.Dummy()).has(q) and forces[q] == 0:
-            out[f"p_{display_name(q)}"] = sp.diff(L, q.diff(t))
-    frozen = {}
-    for q in lagrangian.coordinates:  # derivatives first: they contain q(t)
-        frozen[q.diff(t)] = sp.Dummy()
-        frozen[q] = sp.Dummy()
-    explicit_time = L.xreplace(frozen).has(t)
-    if free_of_forces and lagrangian.D == 0 and not explicit_time and not lagrangian.constraints:
-        h = sum((q.diff(t) * sp.diff(L, q.diff(t)) for q in lagrangian.coordinates), sp.S.Zero)
-        out["h"] = sp.expand(h - L)
+    for q in coords:
+        out[q.diff(t)] = sp.Dummy(display_name(q) + "_dot")
+    for q in coords:
+        out[q] = sp.Dummy(display_name(q))
     return out
+
+
+def _translation_symmetries(g, phis, coords) -> list[list[sp.Expr]]:
+    """Constant vectors c (a basis) with c . g = 0 identically and Phi c = 0."""
+    n = len(coords)
+    frozen = _freeze(coords)
+    rows = [list(g)]
+    for phi in phis:
+        rows.append([sp.diff(phi, q) for q in coords])
+    exprs = [[sp.expand(e.xreplace(frozen)) for e in row] for row in rows]
+    # generators: everything that varies along a motion (states, inputs, t, and functions
+    # of them); parameters stay in the coefficients, so c may depend on them
+    params = {s for row in exprs for e in row for s in e.free_symbols
+              if not isinstance(s, sp.Dummy) and s != t and not isinstance(s, Input)}
+    coeff_rows = []
+    for row in exprs:
+        terms: dict = {}
+        for i, e in enumerate(row):
+            for term in sp.Add.make_args(e):
+                coeff, rest = _split(term, params)
+                terms.setdefault(rest, [sp.S.Zero] * n)[i] += coeff
+        coeff_rows.extend(terms.values())
+    if not coeff_rows:
+        return [[sp.S.One if i == j else sp.S.Zero for i in range(n)] for j in range(n)]
+    A = sp.Matrix(coeff_rows)
+    basis = A.nullspace(simplify=True)
+    return [[sp.simplify(e) for e in v] for v in basis]
+
+
+def _split(term, params) -> tuple:
+    """A product term as (factor in the parameters only, the rest)."""
+    coeff, rest = sp.S.One, sp.S.One
+    for f in sp.Mul.make_args(term):
+        if f.is_number or (f.free_symbols and f.free_symbols <= params):
+            coeff *= f
+        else:
+            rest *= f
+    return coeff, rest
+
+
+def _momentum_name(c, coords) -> str:
+    nonzero = [(ci, q) for ci, q in zip(c, coords, strict=True) if ci != 0]
+    if len(nonzero) == 1:
+        return f"p_{display_name(nonzero[0][1])}"
+    parts = []
+    for ci, q in nonzero:
+        name = f"p_{display_name(q)}"
+        parts.append(name if ci == 1 else f"{text(ci)}*{name}")
+    return " + ".join(parts)
+
+
+def _constant_along(P, w, eom) -> bool:
+    """dP/dt = 0 along M q'' = F (+ Phi^T lambda), checked without solving for q''.
+
+    dP/dt = (dP/dq') q'' + (dP/dq) q' + dP/dt|explicit. With dP/dq' = w^T M (w = c for a
+    momentum combination, w = q' for the energy function), M q'' = F + Phi^T lambda gives
+    dP/dt = w^T F + (dP/dq) q' + dP/dt|explicit + lambda . Phi w, and Phi w vanishes
+    along the constraints (checked when the quantity was found).
+    """
+    coords = eom.coordinates
+    n = len(coords)
+    qd = [q.diff(t) for q in coords]
+    M, F = eom.mass_matrix, eom.forcing
+    dPdv = [sp.diff(P, v) for v in qd]
+    mismatch = [sp.expand(dPdv[j] - sum((w[i] * M[i, j] for i in range(n)), sp.S.Zero))
+                for j in range(n)]
+    rate = sum((w[i] * F[i] for i in range(n)), sp.S.Zero)
+    rate += sum((sp.diff(P, coords[i]) * qd[i] for i in range(n)), sp.S.Zero)
+    rate += sp.diff(P.xreplace(_freeze(coords)), t)
+    for e in [*mismatch, rate]:
+        if e == 0:
+            continue
+        if sp.count_ops(e) > 400:  # too large to simplify in reasonable time
+            if not _zero_at_random_points(e, eom):
+                return False
+        elif sp.simplify(sp.expand(e)) != 0:
+            return False
+    return True
+
+
+def _zero_at_random_points(e, eom, points: int = 6) -> bool:
+    """e = 0 at random states, inputs and parameters (an analytic expression that vanishes
+    at random points is zero with probability one). A point where e does not evaluate is
+    no evidence: at least three must evaluate, else the check fails closed."""
+    from ..equations import _shared_point
+
+    table = eom.table
+    good = 0
+    for seed in range(points):
+        values = {table.user_of(k): v for k, v in _shared_point([table], seed)[0].items()}
+        derivs = {k: v for k, v in values.items() if isinstance(k, sp.Derivative)}
+        try:
+            r = complex(e.xreplace(derivs).xreplace(values).evalf())
+        except (TypeError, ValueError):
+            continue
+        if not np.isfinite(r):
+            continue
+        if abs(r) > 1e-9:
+            return False
+        good += 1
+    return good >= 3
+
+
+_DESCRIPTION = ("T", "V", "D", "forces", "coordinates", "constraints", "_description")
+
+
+def _energy(value, what: str) -> sp.Expr:
+    """A user expression for an energy or force: a SymPy expression, finite."""
+    if value is None:
+        raise ModelError(f"{what} is None: give an expression (0 if there is none)")
+    try:
+        e = sp.sympify(value)
+    except (sp.SympifyError, TypeError) as exc:
+        raise ModelError(f"{what} = {value!r} is not an expression") from exc
+    if not isinstance(e, sp.Expr):
+        raise ModelError(f"{what} = {value!r} is not an expression")
+    if e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+        raise ModelError(
+            f"{what} = {e} holds NaN or an infinity (a coefficient such as sp.nan or sp.oo); "
+            "give finite coefficients or symbols"
+        )
+    return e
 
 
 def _as_expression(c) -> sp.Expr:

@@ -36,6 +36,7 @@ class _Assembler:
         self.outputs: dict[str, sp.Expr] = {}
         self.supplied = sp.S.Zero
         self.dissipated = sp.S.Zero
+        self.laws: list[tuple[Part, sp.Expr, sp.Symbol, sp.Expr]] = []
 
     def x(self, node: str) -> sp.Expr:
         return sp.S.Zero if node == GROUND else self._pos[node]
@@ -63,6 +64,11 @@ class _Assembler:
     def rename(self, part: Part, old: str, new: str):
         self.outputs[f"{part.name}.{new}"] = self.outputs.pop(f"{part.name}.{old}")
 
+    def nonlinear_spring(self, part: Part, force, s, deflection):
+        """A spring whose force law F(s) enters as virtual work; its stored energy
+        int_0^d F(s) ds is formed only when asked for (see Network.energy)."""
+        self.laws.append((part, force, s, deflection))
+
     def supply(self, power):
         self.supplied += power
 
@@ -84,20 +90,35 @@ class Network:
 
     def __init__(self, name: str = "network"):
         self.name = name
-        self.parts: list[Part] = []
+        self._parts: tuple[Part, ...] = ()
         self._relative: dict[str, str] = {}
+
+    @property
+    def parts(self) -> tuple[Part, ...]:
+        """The parts, in the order added: a tuple, so that the description changes only
+        through :meth:`add`, which forgets the equations derived from the old one."""
+        return self._parts
+
+    @parts.setter
+    def parts(self, value) -> None:
+        raise AttributeError(
+            f"{self.name}: Network.parts cannot be assigned; add parts with net.add(...) "
+            "(which re-derives the equations), or build a new ds.Network()"
+        )
 
     # -- description ----------------------------------------------------------------------
     def add(self, *parts: Part) -> Network:
         """Add parts (returns the network, so calls chain)."""
+        new = list(self._parts)
         for p in parts:
             if not isinstance(p, Part):
                 raise ModelError(f"{self.name}: {p!r} is not a part (ds.Mass, ds.Spring, ...)")
-            if any(q.name == p.name for q in self.parts):
+            if any(q.name == p.name for q in new):
                 raise ModelError(
                     f"{self.name}: two parts are named {p.name!r}; give one a name= of its own"
                 )
-            self.parts.append(p)
+            new.append(p)
+        self._parts = tuple(new)
         self._forget()
         return self
 
@@ -110,7 +131,7 @@ class Network:
 
     def _forget(self) -> None:
         """Drop what was assembled, after the description changed."""
-        for cached in ("_assembled", "_lagrangian", "_reactions", "_equations"):
+        for cached in ("_assembled", "_lagrangian", "_reactions", "_equations", "_stored"):
             self.__dict__.pop(cached, None)
 
     # -- assembly -------------------------------------------------------------------------
@@ -140,7 +161,30 @@ class Network:
                         f"measure({node!r}, relative_to={ref!r}): node {n!r} is connected to "
                         "nothing in the network"
                     )
+        self._check_names(domain, seen_by)
         return domain
+
+    def _check_names(self, domain: dict, seen_by: dict) -> None:
+        """Names that would make two variables one: a part named like a node ("<name>.v"
+        is then both the node's velocity and the part's voltage), and node names that map
+        to the same coordinate identifier ('x-1' and 'x_1' are both x_1(t))."""
+        for p in self._parts:
+            if p.name in domain or p.name == GROUND:
+                raise ModelError(
+                    f"{self.name}: part {p.name!r} has the name of a node, so "
+                    f"'{p.name}.v' and the other variables would mean both; give the part "
+                    "another name=, or rename the node"
+                )
+        ident: dict[str, str] = {}
+        for n in domain:
+            key = _identifier(n)
+            if key in ident:
+                raise ModelError(
+                    f"{self.name}: node names {ident[key]!r} (used by {seen_by[ident[key]]}) "
+                    f"and {n!r} (used by {seen_by[n]}) both become the coordinate {key}; "
+                    "rename one of them"
+                )
+            ident[key] = n
 
     @cached_property
     def _assembled(self):
@@ -312,7 +356,7 @@ class Network:
     @property
     def outputs(self) -> dict[str, sp.Expr]:
         """Every named variable: nodes ("x1", "x1.v") and parts ("K1.force", ...)."""
-        return {**self._assembled[2].outputs, **self._reactions[0]}
+        return {**self._assembled[2].outputs, **self._reactions[0], **self._stored[0]}
 
     @cached_property
     def _reactions(self) -> tuple[dict, sp.Expr]:
@@ -364,13 +408,36 @@ class Network:
         return self.equations().state_space(outputs=outputs, states=states)
 
     def energy(self) -> sp.Expr:
-        """Stored energy T + V (kinetic, potential, magnetic and electric)."""
+        """Stored energy E = T + V (kinetic, potential, magnetic and electric), with the
+        energy int_0^d F(s) ds of every nonlinear spring (``Spring(law=F)``, deflection d),
+        so that dE/dt = supplied - dissipated holds for them too."""
         a = self._assembled[2]
-        return a.T_ + a.V_
+        return a.T_ + a.V_ + self._stored[1]
+
+    @cached_property
+    def _stored(self) -> tuple[dict, sp.Expr]:
+        """The energy of each nonlinear spring, W(d) = int_0^d F(s) ds (a restoring law
+        F(s) = K s gives K d^2/2). A law SymPy cannot integrate in closed form stays an
+        unevaluated Integral, which is still exact (and differentiates to F(d) d')."""
+        outs, total = {}, sp.S.Zero
+        for part, force, s, d in self._assembled[2].laws:
+            upper = sp.Dummy("d", real=True)
+            try:
+                W = sp.integrate(force, (s, 0, upper))
+            except Exception:  # noqa: BLE001 - SymPy's integrators raise many kinds
+                W = sp.Integral(force, (s, 0, upper))
+            W = W.subs(upper, d)
+            outs[f"{part.name}.energy"] = W
+            total += W
+        return outs, total
 
     def power(self) -> dict[str, sp.Expr]:
         """Power balance terms: "supplied" by sources and "dissipated" by dampers and
-        resistors, with dE/dt = supplied - dissipated along every motion."""
+        resistors, with dE/dt = supplied - dissipated along every motion.
+
+        A ds.Force is a source whatever its value: a friction force -k sign(v) is booked
+        as supplied power F v = -k |v| (negative), which keeps the balance exact; write
+        friction as a damper to have it under "dissipated"."""
         a = self._assembled[2]
         return {"supplied": a.supplied + self._reactions[1], "dissipated": a.dissipated}
 

@@ -25,8 +25,14 @@ TRANSLATIONAL, ROTATIONAL, ELECTRICAL = "translational", "rotational", "electric
 GROUND = "ground"
 
 
-def _value(part: str, what: str, value, allow_input=False, signed=False) -> sp.Expr:
-    """A parameter value: a number or a symbol, never a node name or a function."""
+def _value(part: str, what: str, value, allow_input=False, signed=False,
+           nonzero=False) -> sp.Expr:
+    """A parameter value: a number or a symbol, never a node name or a function.
+
+    NaN and infinities are refused here, naming the part: inside the energies they would
+    swallow every term (nan*x'^2 is nan) and surface later as a wrong diagnosis. A ratio
+    or arm that divides (``nonzero``) must not be the number 0.
+    """
     if isinstance(value, str):
         raise ModelError(
             f"{part}: {what} is the string {value!r}; parameter values come first and nodes "
@@ -41,9 +47,38 @@ def _value(part: str, what: str, value, allow_input=False, signed=False) -> sp.E
             f"{part}: {what} is the input {e}; a part's {what} is a parameter, inputs drive "
             "sources (ds.Force, ds.Torque, ds.VoltageSource, ds.Displacement)"
         )
+    if isinstance(e, sp.Basic) and e.has(sp.nan, sp.oo, -sp.oo, sp.zoo):
+        raise ModelError(
+            f"{part}: {what} = {e} is not a finite number; give a finite value or a symbol"
+        )
     if not signed and e.is_number and e.is_extended_negative:
-        raise ModelError(f"{part}: {what} = {e} is negative; physical {what}s are positive")
+        raise ModelError(f"{part}: {what} = {e} is negative; physical values are positive")
+    if nonzero and e.is_number and e.is_zero:
+        raise ModelError(
+            f"{part}: {what} = 0, but the {what} relates the motion of the two ends (one "
+            "moves as the other times or divided by it), so it must be nonzero"
+        )
     return e
+
+
+def _check_node(part: str, port: str, node) -> str:
+    """A node name: a string, not a near-miss of 'ground', without '.' (the separator of
+    the variables "<node>.v" and "<part>.<variable>")."""
+    if not isinstance(node, str):
+        raise ModelError(f"{part}: port {port} must be a node name (a string), not {node!r}")
+    if node != GROUND and node.strip().lower() == GROUND:
+        raise ModelError(
+            f"{part}: port {port} is node {node!r}; the reference node is spelled 'ground' "
+            f"(lower case): {node!r} would be a new, floating node"
+        )
+    if not node.strip():
+        raise ModelError(f"{part}: port {port} has an empty node name")
+    if "." in node:
+        raise ModelError(
+            f"{part}: node name {node!r} contains '.', which separates a node or part from "
+            "its variables ('x1.v' is the velocity of node 'x1'); name the node without dots"
+        )
+    return node
 
 
 class Part:
@@ -60,14 +95,15 @@ class Part:
         if name is None:
             name = str(first_param) if isinstance(first_param, sp.Basic) and \
                 first_param.is_Symbol else type(self).__name__
+        if not isinstance(name, str) or not name or "." in name:
+            raise ModelError(
+                f"{type(self).__name__}: name={name!r} must be a non-empty string without "
+                "'.' (the separator of '<part>.<variable>')"
+            )
         self.name = name
         self.ports = {}
         for port, (node, domain) in ports.items():
-            if not isinstance(node, str):
-                raise ModelError(
-                    f"{self.name}: port {port} must be a node name (a string), not {node!r}"
-                )
-            self.ports[port] = (node, domain)
+            self.ports[port] = (_check_node(self.name, port, node), domain)
 
     def nodes(self) -> list[str]:
         return [node for node, _ in self.ports.values()]
@@ -141,6 +177,8 @@ class Spring(_TwoNode):
         else:
             force = sp.sympify(self.law(d))
             a.work(-force, d)
+            s = sp.Dummy("s", real=True)
+            a.nonlinear_spring(self, sp.sympify(self.law(s)), s, d)
         a.output(self, "force", force)
         a.output(self, "stretch", d)
 
@@ -284,7 +322,7 @@ class Gear(Part):
 
     def __init__(self, N, a: str, b: str, name=None):
         super().__init__(name, N, {"a": (a, self.domain), "b": (b, self.domain)})
-        self.N = _value(self.name, "ratio", N)
+        self.N = _value(self.name, "ratio", N, nonzero=True)
         if a == b:
             raise ModelError(f"{self.name}: a gear pair needs two different shafts, not {a!r}")
 
@@ -309,7 +347,7 @@ class RackPinion(Part):
 
     def __init__(self, r, shaft: str, rack: str, name=None):
         super().__init__(name, r, {"shaft": (shaft, ROTATIONAL), "rack": (rack, TRANSLATIONAL)})
-        self.r = _value(self.name, "radius", r)
+        self.r = _value(self.name, "radius", r, nonzero=True)
 
     def links(self):
         return [(self.ports["rack"][0], self.ports["shaft"][0], self.r)]
@@ -328,8 +366,8 @@ class Lever(Part):
 
     def __init__(self, d1, d2, a: str, b: str, exact: bool = False, name=None):
         super().__init__(name, d1, {"a": (a, self.domain), "b": (b, self.domain)})
-        self.d1 = _value(self.name, "arm d1", d1)
-        self.d2 = _value(self.name, "arm d2", d2)
+        self.d1 = _value(self.name, "arm d1", d1, nonzero=True)
+        self.d2 = _value(self.name, "arm d2", d2, nonzero=True)
         self.exact = exact
         if a == b:
             raise ModelError(f"{self.name}: the two ends of a lever must be different nodes")
