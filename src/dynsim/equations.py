@@ -37,20 +37,36 @@ class Constraints:
     backend_multipliers: list
 
 
+RANDOM_TRIES = 16  # random points drawn at most, for checks that skip points that fail
+
+
 def random_point(table: SymbolTable, seed: int = 0) -> dict:
     """Random numeric values for every backend symbol of a table (see :func:`_shared_point`)."""
     return _shared_point([table], seed)[0]
 
 
 def evaluate(exprs, values: Mapping) -> np.ndarray | None:
-    """Numeric values of backend expressions at a point, or None if they do not evaluate."""
+    """Numeric values of backend expressions at a point, or None if they do not evaluate
+    to finite real numbers there. None is no evidence either way: a caller drawing random
+    points skips such a point and draws another (see :data:`RANDOM_TRIES`)."""
     try:
         out = np.array([complex(e.subs(values)) for e in exprs])
-    except (TypeError, ValueError, RuntimeError, ZeroDivisionError):
+    except (TypeError, ValueError, RuntimeError, ZeroDivisionError, OverflowError):
         return None
     if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
         return None
     return out.real
+
+
+def inconclusive(what: str, tried: int) -> ModelError:
+    """The error of a random-point check that found too few points where it could decide."""
+    return ModelError(
+        f"{what} cannot be checked: the expressions do not evaluate to finite real numbers "
+        f"at enough of {tried} random points (states and inputs in +-[0.2, 10], parameters "
+        "in [0.5, 2]), e.g. a sqrt or log whose argument is negative there; an unchecked "
+        "model is not accepted. Check the expressions' domain, or write them so that they "
+        "are real for typical values"
+    )
 
 
 def inertial_coordinates(M) -> list[int]:
@@ -72,10 +88,14 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     if not idx:
         return
     first = None
-    for seed in range(points):
+    valid = 0
+    for seed in range(RANDOM_TRIES):
+        if valid == points:
+            break
         num = evaluate([M[i][j] for i in idx for j in idx], random_point(table, seed))
-        if num is None:
-            return
+        if num is None:  # no evidence: draw another point
+            continue
+        valid += 1
         Mi = num.reshape(len(idx), len(idx))
         w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
         scale = max(np.max(np.abs(w)), 1e-300)
@@ -83,6 +103,9 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
             return
         if first is None:
             first = (Mi, w, vecs, scale)
+    if first is None:
+        raise inconclusive("that the kinetic energy is positive definite (the mass matrix)",
+                           RANDOM_TRIES)
     Mi, w, vecs, scale = first
     null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
     terms = [f"{c:+.3g}*{display_name(coords[idx[k]])}'" for k, c in enumerate(null)
@@ -260,16 +283,30 @@ class EquationsOfMotion(Printable):
         if [str(s) for s in a.states] != [str(s) for s in b.states]:
             if sorted(a.state_names) != sorted(b.state_names):
                 return False
-        for seed in range(points):
+        valid = 0
+        for seed in range(RANDOM_TRIES):
+            if valid == points:
+                break
             pa, pb = _shared_point([a.table, b.table], seed)
             ra, rb = a._numeric_rates(pa), b._numeric_rates(pb)
-            if ra is None or rb is None:
+            if ra is None and rb is None:  # no evidence at this point: draw another
                 continue
+            if ra is None or rb is None:  # defined for one model only: not the same
+                return False
+            valid += 1
             ra = dict(zip(a.state_names, ra, strict=True))
             rb = dict(zip(b.state_names, rb, strict=True))
             for k in ra:
                 if not np.isclose(ra[k], rb[k], rtol=rtol, atol=rtol):
                     return False
+        if valid < points:
+            raise ModelError(
+                f"same_dynamics() is inconclusive: the state derivatives of both models "
+                f"evaluate to finite real numbers at only {valid} of {RANDOM_TRIES} random "
+                f"points, fewer than the {points} needed to call them the same (states in "
+                "+-[0.2, 10], parameters in [0.5, 2]); compare them with parameter values "
+                "substituted, or check the expressions' domain"
+            )
         return True
 
     # -- next stage -----------------------------------------------------------------------
@@ -427,9 +464,13 @@ def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
     """One random point, the same user values, expressed in each table's backend symbols.
 
     Parameters are drawn in [0.5, 2] (they are positive); coordinates, velocities, inputs
-    and time in +-[0.2, 1], away from 0, where singular configurations (sin q = 0) sit.
+    and time in +-[0.2, 1] (seeds 0-3) or +-[0.2, 10] (later seeds), away from 0, where
+    singular configurations (sin q = 0) sit.
     """
     rng = np.random.default_rng(1000 + seed)
+    # the first points stay near the origin; later ones (drawn when earlier ones did not
+    # evaluate) reach further out, past domain limits such as sqrt(x - 5)
+    reach = 1.0 if seed < 4 else 10.0
     user_values: dict = {}
     out = []
     for table in tables:
@@ -441,7 +482,8 @@ def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
                 if user in params:
                     user_values[key] = float(rng.uniform(0.5, 2.0))
                 else:
-                    user_values[key] = float(rng.uniform(0.2, 1.0) * rng.choice([-1.0, 1.0]))
+                    user_values[key] = float(rng.uniform(0.2, reach)
+                                             * rng.choice([-1.0, 1.0]))
             values[table.backend_of(user)] = user_values[key]
         out.append(values)
     return out

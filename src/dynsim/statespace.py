@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 
 from .algebra import SymbolTable, display_name, on_best_backend
-from .equations import evaluate, inertial_coordinates, random_point
+from .equations import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .errors import ModelError, ParameterError
 from .report.printing import Printable, latex, text
 from .symbols import Input, Multiplier, is_coordinate, t
@@ -527,13 +527,21 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
     n = len(E)
-    for seed in range(3):  # singular at every random point, not by an unlucky draw
+    valid = 0
+    for seed in range(RANDOM_TRIES):  # singular at every random point, not by an unlucky draw
+        if valid == 3:
+            break
         num = evaluate([e for row in E for e in row], random_point(table, seed))
-        if num is None:
-            return
+        if num is None:  # no evidence: draw another point
+            continue
+        valid += 1
         s = np.linalg.svd(num.reshape(n, n), compute_uv=False)
         if s[-1] > 1e-10 * max(s[0], 1e-300):
             return
+    if valid == 0:
+        raise inconclusive("that the rates of the states "
+                           f"({', '.join(_state_name(s) for s in state_atoms)}) are determined "
+                           "(the matrix multiplying them)", RANDOM_TRIES)
     raise ModelError(
         "the equations do not determine the rates of the states "
         f"({', '.join(_state_name(s) for s in state_atoms)}): the matrix multiplying them is "

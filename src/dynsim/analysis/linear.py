@@ -43,6 +43,8 @@ class LinearModel(Printable):
     """A linear model in deviation variables about (x0, u0, y0); A, B, C, D are SymPy matrices.
 
     ``f0`` is the constant term of an affine model (linearized away from equilibrium), else None.
+    ``source_parameters`` names every parameter of the model it was linearized from, so
+    that :meth:`subs` accepts one that cancelled out of A, B, C and D.
     """
 
     A: sp.Matrix
@@ -56,6 +58,7 @@ class LinearModel(Printable):
     u0: dict
     y0: dict
     f0: sp.Matrix | None = None
+    source_parameters: tuple = ()
 
     # -- parameters -----------------------------------------------------------------------
     @property
@@ -69,9 +72,25 @@ class LinearModel(Printable):
     def is_numeric(self) -> bool:
         return not self.parameters
 
+    def _all_symbols(self) -> dict[str, sp.Symbol]:
+        """Every symbol of the model: in A-D, the operating point (x0, u0, y0) and f0."""
+        syms = set(self.parameters)
+        for Mx in (self.f0,):
+            if Mx is not None:
+                syms |= Mx.free_symbols
+        for d in (self.x0, self.u0, self.y0):
+            for v in d.values():
+                syms |= getattr(sp.sympify(v), "free_symbols", set())
+        return {x.name: x for x in syms if isinstance(x, sp.Symbol)}
+
     def subs(self, params: Mapping) -> LinearModel:
-        """The same model with parameter values substituted (keys: symbols or names)."""
-        known = {p.name: p for p in self.parameters}
+        """The same model with parameter values substituted (keys: symbols or names).
+
+        Accepted are the parameters of A, B, C, D, those that appear only in the operating
+        point or f0, and those of the source model that cancelled out (they change nothing)."""
+        known = self._all_symbols()
+        for name in self.source_parameters:
+            known.setdefault(name, sp.Symbol(name))
         vals = {}
         for key, v in dict(params).items():
             name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
@@ -85,8 +104,11 @@ class LinearModel(Printable):
         def sub(Mx):
             return None if Mx is None else Mx.subs(vals)
 
+        def point(d):
+            return {k: sp.sympify(v).subs(vals) for k, v in d.items()}
+
         return replace(self, A=sub(self.A), B=sub(self.B), C=sub(self.C), D=sub(self.D),
-                       y0={k: sp.sympify(v).subs(vals) for k, v in self.y0.items()},
+                       x0=point(self.x0), u0=point(self.u0), y0=point(self.y0),
                        f0=sub(self.f0))
 
     def _require_numeric(self, what: str) -> None:
@@ -97,8 +119,24 @@ class LinearModel(Printable):
                 ".subs({...}) first or pass params= to linearize"
             )
 
-    def _numeric(self, Mx: sp.Matrix) -> np.ndarray:
-        return np.array(Mx.evalf(), dtype=float).reshape(Mx.shape)
+    def _numeric(self, Mx: sp.Matrix, name: str = "A") -> np.ndarray:
+        """A matrix as floats; NaN or infinite entries (from a parameter value such as
+        nan or oo) are an error naming the entry, since every analysis would return NaN."""
+        try:
+            out = np.array(Mx.evalf(), dtype=complex).reshape(Mx.shape)
+        except (TypeError, ValueError) as exc:
+            raise ModelError(f"{name} does not evaluate to numbers: {exc}") from exc
+        bad = np.argwhere(~np.isfinite(out))
+        if bad.size:
+            i, j = (int(k) for k in bad[0])
+            raise ModelError(
+                f"{name}[{i}, {j}] = {Mx[i, j]} is not finite ({len(bad)} such entr"
+                f"{'y' if len(bad) == 1 else 'ies'} in {name}): a parameter value is NaN or "
+                "infinite, or the operating point is singular; linearize with finite values"
+            )
+        if np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
+            raise ModelError(f"{name} has complex entries: check the parameter values")
+        return out.real
 
     # -- eigen-analysis ---------------------------------------------------------------
     def eigenvalues(self):
@@ -150,10 +188,28 @@ class LinearModel(Printable):
         output (or a SISO model), else (len(omega), outputs, inputs). Magnitude
         ``abs(G)``, phase ``np.angle(G)``."""
         self._require_numeric("frequency_response()")
-        A, B, C, D = (self._numeric(M) for M in (self.A, self.B, self.C, self.D))
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        A, B, C, D = (self._numeric(M, k) for M, k in
+                      ((self.A, "A"), (self.B, "B"), (self.C, "C"), (self.D, "D")))
+        try:
+            w = np.atleast_1d(np.asarray(omega, dtype=float))
+        except (TypeError, ValueError) as exc:
+            raise ModelError(f"frequency_response: omega = {omega!r} is not an array of "
+                             "numbers (angular frequencies in rad/s)") from exc
+        if not np.all(np.isfinite(w)):
+            raise ModelError(f"frequency_response: omega holds {w[~np.isfinite(w)][0]}; give "
+                             "finite angular frequencies (rad/s)")
         n = A.shape[0]
-        G = np.array([C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D for wk in w])
+        G = []
+        for wk in w:
+            try:
+                G.append(C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D)
+            except np.linalg.LinAlgError:
+                raise ModelError(
+                    f"frequency_response: G(j omega) is infinite at omega = {wk:g} rad/s, "
+                    f"because j*{wk:g} is an eigenvalue of A (an undamped mode resonates "
+                    "there); leave that frequency out or add damping"
+                ) from None
+        G = np.array(G)
         if input is not None:
             G = G[:, :, [_index(self.input_names, input, "input")]]
         if output is not None:
@@ -161,7 +217,11 @@ class LinearModel(Printable):
         return G[:, 0, 0] if G.shape[1:] == (1, 1) else G
 
     def to_control(self):
-        """A python-control StateSpace with the same matrices and signal names."""
+        """A python-control StateSpace with the same matrices and signal names.
+
+        python-control does not allow '.' in a signal name, so a network's "shaft.v" is
+        named "shaft_v" there; ``sys.dynsim_labels`` maps each changed name back
+        ({"shaft_v": "shaft.v"})."""
         self._require_numeric("to_control()")
         try:
             import control
@@ -169,9 +229,26 @@ class LinearModel(Printable):
             raise ImportError(
                 "to_control() needs python-control: pip install 'dynsim[control]'"
             ) from exc
-        return control.ss(self._numeric(self.A), self._numeric(self.B), self._numeric(self.C),
-                          self._numeric(self.D), states=list(self.state_names),
-                          inputs=list(self.input_names), outputs=list(self.output_names))
+        labels: dict[str, str] = {}
+
+        def names(originals):
+            # python-control refuses '.' in signal names (it is its own separator): a
+            # network's "shaft.v" becomes "shaft_v"; the original is kept in dynsim_labels
+            out = []
+            for name in originals:
+                new = str(name).replace(".", "_")
+                while new in labels and labels[new] != name:
+                    new += "_"
+                labels[new] = name
+                out.append(new)
+            return out
+
+        sys = control.ss(self._numeric(self.A, "A"), self._numeric(self.B, "B"),
+                         self._numeric(self.C, "C"), self._numeric(self.D, "D"),
+                         states=names(self.state_names), inputs=names(self.input_names),
+                         outputs=names(self.output_names))
+        sys.dynsim_labels = {k: v for k, v in labels.items() if k != v}
+        return sys
 
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
@@ -232,26 +309,37 @@ def _exact_solve(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
 
 
 def _numeric_stability(A: np.ndarray) -> str:
+    """Stability from floating-point eigenvalues, with tolerances from rounding.
+
+    A backward-stable eigensolver returns the eigenvalues of A + E with
+    ||E|| ~ n eps ||A||, so an eigenvalue is known to about that absolute accuracy (a simple
+    one; a Jordan block of size k spreads by (eps ||A||)^(1/k) and is caught by its rank).
+    A real part is taken as zero only within tol = 100 n eps ||A||: a slow stable mode at
+    -1e-3 beside a fast one at -1e7 is stable (tol ~ 1e-7), not "marginal".
+    """
     n = A.shape[0]
     if n == 0:
         return "stable"
     w = np.linalg.eigvals(A)
-    scale = max(1.0, np.linalg.norm(A, ord=np.inf))
-    tol = 1e-9 * scale
+    eps = np.finfo(float).eps
+    scale = max(np.linalg.norm(A, ord=np.inf), np.finfo(float).tiny)
+    tol = 100 * n * eps * scale
     if np.any(w.real > tol):
         return "unstable"
     if np.all(w.real < -tol):
         return "stable"
-    # Eigenvalues on the imaginary axis: marginal unless one has a Jordan block.
+    # Eigenvalues on the imaginary axis: marginal unless one has a Jordan block
+    # (geometric multiplicity, the null space of A - lambda I, below the algebraic one).
     on_axis = w[np.abs(w.real) <= tol]
+    cluster = np.sqrt(eps) * scale  # a multiple eigenvalue splits by up to ~sqrt(eps)
     seen: list[complex] = []
     for lam in on_axis:
-        if any(abs(lam - s) <= 1e-6 * scale for s in seen):
+        if any(abs(lam - s) <= cluster for s in seen):
             continue
         seen.append(lam)
-        alg = int(np.sum(np.abs(w - lam) <= 1e-6 * scale))
+        alg = int(np.sum(np.abs(w - lam) <= cluster))
         sv = np.linalg.svd(A - lam * np.eye(n), compute_uv=False)
-        rank = int(np.sum(sv > 1e-8 * scale))
+        rank = int(np.sum(sv > 1e3 * n * eps * scale))
         if n - rank < alg:
             return "unstable"
     return "marginal"
@@ -260,9 +348,13 @@ def _numeric_stability(A: np.ndarray) -> str:
 def _symbolic_stability(A: sp.Matrix, params) -> str:
     """Decide from the signs SymPy can prove under the parameters' assumptions.
 
-    First the eigenvalues' real parts; failing that, the characteristic polynomial: a
-    negative coefficient means unstable, and all positive Hurwitz determinants mean stable.
-    Beyond four states the symbolic characteristic polynomial is too costly to be worth it.
+    First the eigenvalues' real parts; failing that, the characteristic polynomial
+    p(s) = s^k q(s) with q(0) != 0: a negative coefficient means unstable (a polynomial
+    whose roots all have Re <= 0 has no negative coefficient); positive coefficients and
+    Hurwitz determinants of q put its roots in the open left half-plane, so the model is
+    stable for k = 0, marginal when the k zero eigenvalues are semisimple (k = 1, or
+    n - rank A = k: a DC motor's free shaft angle) and unstable otherwise (a free mass
+    drifts). Beyond four states the symbolic characteristic polynomial is too costly.
     """
     names = ", ".join(p.name for p in params)
     if A.rows > 4:
@@ -284,8 +376,16 @@ def _symbolic_stability(A: sp.Matrix, params) -> str:
     coeffs = [sp.simplify(c / poly[0]) for c in poly]
     if any(c.is_negative for c in coeffs):
         return "unstable"
+    k = 0
+    while len(coeffs) > 1 and coeffs[-1].is_zero:
+        coeffs.pop()
+        k += 1
     if all(c.is_positive for c in coeffs) and _hurwitz_positive(coeffs):
-        return "stable"
+        if k == 0:
+            return "stable"
+        if k == 1 or A.rows - A.rank(simplify=True) == k:
+            return "marginal"
+        return "unstable"
     if eig and all(sp.re(lam).is_zero for lam in eig if not sp.re(lam).is_negative):
         # On-axis eigenvalues known exactly: check their Jordan structure.
         n = A.rows
