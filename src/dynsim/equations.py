@@ -23,7 +23,7 @@ import sympy as sp
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
 from .report.printing import Printable, equations_latex, equations_text
-from .symbols import t
+from .symbols import is_coordinate, t
 
 
 @dataclass(frozen=True)
@@ -158,6 +158,7 @@ class EquationsOfMotion(Printable):
         self._energies = energies
         self.method = method
         self._user_equations = user_equations
+        self._eliminated: dict = {}  # dependent coordinate -> expression (see state_space)
 
     # -- SymPy forms ----------------------------------------------------------------------
     @cached_property
@@ -218,7 +219,7 @@ class EquationsOfMotion(Printable):
         large systems, where the numeric paths (linearize, simulate) never form it.
         """
         a, _ = self._solve_symbolic()
-        return {q.diff(t, 2): a[i] for i, q in enumerate(self.coordinates)}
+        return Accelerations({q.diff(t, 2): a[i] for i, q in enumerate(self.coordinates)})
 
     def constraint_forces(self) -> dict:
         """Each multiplier lambda_k as an expression in states and inputs.
@@ -332,8 +333,11 @@ class EquationsOfMotion(Printable):
                                                   outputs=outputs, states=states)
         if constraints != "eliminate":
             raise ModelError(f"constraints={constraints!r}: use 'eliminate' or 'multipliers'")
-        return StateSpace._from_equations(self._eliminate_constraints(states), outputs=outputs,
-                                          states=states)
+        reduced = self._eliminate_constraints(states)
+        return StateSpace._from_equations(
+            reduced, outputs=_rewrite_outputs(outputs, reduced._eliminated, reduced.coordinates),
+            states=states
+        )
 
     def _multiplier_accelerations(self, baumgarte) -> list:
         """q'' from [[M, -Phi^T], [Phi, 0]] [q''; lambda] = [F; -gamma - 2 a phi' - b^2 phi]."""
@@ -441,8 +445,20 @@ class EquationsOfMotion(Printable):
         energies = None
         if self._energies is not None:
             energies = tuple(e.subs(mapping) for e in self._energies)
-        return EquationsOfMotion(sub, new_coords, M, F, lhs=lhs, rhs=F, energies=energies,
-                                 method=self.method)
+        reduced = EquationsOfMotion(sub, new_coords, M, F, lhs=lhs, rhs=F, energies=energies,
+                                    method=self.method)
+        # the dependent coordinates in the user's terms, for outputs written in them:
+        # q_d'' and q_d' before q_d (they contain q_d(t))
+        eliminated = {}
+        for j in combo:
+            q = self.coordinates[j]
+            h = sol[q]
+            eliminated[q.diff(t, 2)] = sp.diff(h, t, 2)
+            eliminated[q.diff(t)] = sp.diff(h, t)
+        for j in combo:
+            eliminated[self.coordinates[j]] = sol[self.coordinates[j]]
+        reduced._eliminated = eliminated
+        return reduced
 
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
@@ -450,6 +466,67 @@ class EquationsOfMotion(Printable):
 
     def _repr_latex_(self) -> str:
         return equations_latex(self.equations)
+
+
+class Accelerations(dict):
+    """q'' by coordinate: keyed by q''(t), and answering for the coordinate q(t) too
+    (``acc[x]`` is ``acc[x.diff(t, 2)]``); iteration and ``.subs(acc)`` see only the
+    q'' keys, so substituting it into an expression replaces accelerations only."""
+
+    def __missing__(self, key):
+        key = sp.sympify(key)
+        if is_coordinate(key) and key.diff(t, 2) in self.keys():
+            return self[key.diff(t, 2)]
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+
+def _rewrite_outputs(outputs, eliminated: dict, remaining):
+    """Outputs written in coordinates that the constraint elimination removed, rewritten in
+    the remaining ones (theta2 = theta1/N: an output theta2' becomes theta1'/N)."""
+    if outputs is None or not eliminated:
+        return outputs
+    by_name = {_name_of_state(k): k for k in eliminated if not _is_acceleration(k)}
+    kept = {}
+    for q in remaining:
+        kept[display_name(q)] = q
+        kept[display_name(q) + "_dot"] = q.diff(t)
+
+    def rewrite(e):
+        if isinstance(e, str):
+            return eliminated[by_name[e]] if e in by_name else e
+        e = sp.sympify(e)
+        for k, v in eliminated.items():  # accelerations and velocities first
+            e = e.subs(k, v)
+        return e
+
+    if isinstance(outputs, Mapping):
+        return {k: rewrite(v) for k, v in outputs.items()}
+    if not any(o in by_name if isinstance(o, str) else sp.sympify(o).has(*by_name.values())
+               for o in outputs):
+        return outputs
+    out = {}
+    for o in outputs:  # a name of a state kept stays that state
+        name = o if isinstance(o, str) else _name_of_state(sp.sympify(o))
+        out[name] = kept.get(o, o) if isinstance(o, str) and o not in by_name else rewrite(o)
+    return out
+
+
+def _is_acceleration(e) -> bool:
+    return isinstance(e, sp.Derivative) and sum(c for _, c in e.variable_count) == 2
+
+
+def _name_of_state(e) -> str:
+    if isinstance(e, sp.Derivative):
+        return display_name(e.expr) + "_dot"
+    if is_coordinate(e):
+        return display_name(e)
+    return str(e)
 
 
 def _base_name(state) -> str:
