@@ -22,7 +22,7 @@ import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
-from .report.printing import Printable, equations_latex, equations_text
+from .report.printing import Printable, equations_latex, equations_text, text
 from .symbols import is_coordinate, t
 
 
@@ -326,6 +326,7 @@ class EquationsOfMotion(Printable):
         """
         from .statespace import StateSpace
 
+        self._check_some_state()
         if not self._constraints:
             return StateSpace._from_equations(self, outputs=outputs, states=states)
         if constraints == "multipliers":
@@ -337,6 +338,21 @@ class EquationsOfMotion(Printable):
         return StateSpace._from_equations(
             reduced, outputs=_rewrite_outputs(outputs, reduced._eliminated, reduced.coordinates),
             states=states
+        )
+
+    def _check_some_state(self) -> None:
+        """A model whose every coordinate lacks both inertia and damping has no states:
+        its equations fix the coordinates algebraically (k x = F)."""
+        n = len(self.coordinates)
+        if self._constraints or any(e != 0 for row in self._M for e in row):
+            return
+        if any(f.has(v) for f in self._F for v in self.table.v):
+            return
+        names = ", ".join(display_name(q) for q in self.coordinates)
+        raise ModelError(
+            f"coordinate{'s' if n > 1 else ''} {names} have neither inertia (T) nor damping "
+            "(D), so the equations fix them algebraically and the model has no states; "
+            "add the kinetic energy (a mass) or dissipation (a damper) that sets their motion"
         )
 
     def _multiplier_accelerations(self, baumgarte) -> list:
@@ -379,7 +395,7 @@ class EquationsOfMotion(Printable):
             if keep_names is None
             or not any(display_name(self.coordinates[j]) in keep_names for j in combo)
         ]
-        solution, tried = None, []
+        solution, tried, none = None, [], 0
         for combo in candidates:
             unknowns = [self.coordinates[j] for j in combo]
             tried.append(", ".join(display_name(q) for q in unknowns))
@@ -387,9 +403,17 @@ class EquationsOfMotion(Printable):
                 sols = sp.solve(phis, unknowns, dict=True)
             except (NotImplementedError, ValueError):
                 continue
+            none += not sols
             if len(sols) == 1 and all(q in sols[0] for q in unknowns):
                 solution = (combo, sols[0])
                 break
+        if solution is None and candidates and none == len(candidates):
+            raise ModelError(
+                "the constraints contradict each other: "
+                + ", ".join(f"{text(p)} = 0" for p in phis)
+                + " have no common solution for any choice of dependent coordinates "
+                f"(tried {'; '.join(tried)}); remove the constraint that is wrong"
+            )
         if solution is None:
             raise ModelError(
                 "the constraints could not be solved uniquely for dependent coordinates "

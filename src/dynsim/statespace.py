@@ -37,7 +37,15 @@ class StateSpace(Printable):
 
     def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None):
         f = [sp.sympify(e) for e in (f if isinstance(f, Sequence | sp.MatrixBase) else [f])]
+        for k, e in enumerate(f):
+            if not isinstance(e, sp.Expr):
+                raise ModelError(f"f[{k}] is {e!r}, not an expression: give one expression "
+                                 "per state, f = [f0, f1, ...] (a flat list)")
         states = list(states)
+        names = [str(x) for x in states]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ModelError(f"state {twice[0]} is listed twice in states; list each once")
         if len(f) != len(states):
             raise ModelError(
                 f"f has {len(f)} entries but there are {len(states)} states: give one "

@@ -43,8 +43,12 @@ class Multiplier(sp.Symbol):
 def _split(names: str | list[str] | tuple[str, ...]) -> list[str]:
     if isinstance(names, str):
         parts = names.replace(",", " ").split()
-    else:
+    elif isinstance(names, list | tuple):
         parts = list(names)
+    else:
+        raise ValueError(
+            f"names must be a string such as 'x theta' or a list of strings, not {names!r}"
+        )
     if not parts:
         raise ValueError("no names given: pass names separated by spaces, e.g. 'x theta'")
     for name in parts:

@@ -27,11 +27,19 @@ class Newton:
         for k, e in enumerate(equations):
             if isinstance(e, sp.Equality):
                 eqs.append(e)
-            elif isinstance(e, bool | sp.logic.boolalg.BooleanAtom):
+            elif isinstance(e, bool):
                 raise ModelError(
                     f"equation {k + 1} evaluated to {e}: write it as sympy.Eq(lhs, rhs) "
                     "rather than with ==, which compares the two sides at once"
                 )
+            elif isinstance(e, sp.logic.boolalg.BooleanAtom):
+                # sympy.Eq decided at construction: its two sides were identical, or could
+                # never be equal (a term such as 1/(x - x) = zoo)
+                why = ("its two sides are identical (0 = 0), so it says nothing about the "
+                       "motion" if e else "its two sides can never be equal (a term that is "
+                       "infinite or NaN, such as 1/(x - x), makes it false)")
+                raise ModelError(f"equation {k + 1} became {e} when it was built: {why}; "
+                                 "write the equation of motion of one coordinate")
             else:
                 eqs.append(sp.Eq(sp.sympify(e), 0))
         self.coordinates = _check_coordinates(coordinates)
