@@ -332,6 +332,7 @@ class StateSpace(Printable):
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
+            value = _finite_value(name, value)
             out[self.table.backend_of(known[name])] = self.table.sympify(value)
         if required:
             missing = sorted(set(known) - {
@@ -531,6 +532,17 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
             "give them a small mass or damping, or eliminate them by hand"
         )
     return sols[0]
+
+
+def _finite_value(name: str, value):
+    """A parameter value that is not NaN or infinite (those turn every result into NaN)."""
+    try:
+        e = sp.sympify(value)
+    except (sp.SympifyError, TypeError) as exc:
+        raise ParameterError(f"parameter {name} = {value!r} is not a number") from exc
+    if e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+        raise ParameterError(f"parameter {name} = {value!r} is not finite: give a finite value")
+    return value
 
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
