@@ -18,6 +18,7 @@ from functools import cached_property
 from itertools import combinations
 
 import numpy as np
+import symengine as se
 import sympy as sp
 
 from .algebra import SymbolTable, display_name
@@ -49,6 +50,9 @@ def evaluate(exprs, values: Mapping) -> np.ndarray | None:
     """Numeric values of backend expressions at a point, or None if they do not evaluate
     to finite real numbers there. None is no evidence either way: a caller drawing random
     points skips such a point and draws another (see :data:`RANDOM_TRIES`)."""
+    out = _lambdified(exprs, values)
+    if out is not None:
+        return out
     try:
         out = np.array([complex(e.subs(values)) for e in exprs])
     except (TypeError, ValueError, RuntimeError, ZeroDivisionError, OverflowError):
@@ -56,6 +60,22 @@ def evaluate(exprs, values: Mapping) -> np.ndarray | None:
     if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
         return None
     return out.real
+
+
+def _lambdified(exprs, values: Mapping) -> np.ndarray | None:
+    """SymEngine expressions evaluated in one compiled call, or None when they cannot be
+    (SymPy expressions, functions SymEngine cannot evaluate, a complex or non-finite
+    value: the caller then substitutes, or skips the point)."""
+    exprs = list(exprs)
+    if not exprs or not all(isinstance(e, se.Basic) for e in exprs):
+        return None
+    keys = list(values)
+    try:
+        f = se.Lambdify(keys, exprs, backend="lambda")
+        out = np.asarray(f([float(values[k]) for k in keys]), dtype=float).ravel()
+    except Exception:  # noqa: BLE001 - SymEngine raises several kinds; the slow path decides
+        return None
+    return out if np.all(np.isfinite(out)) else None
 
 
 def inconclusive(what: str, tried: int) -> ModelError:
@@ -87,16 +107,24 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     idx = inertial_coordinates(M)
     if not idx:
         return
+    m = len(idx)
+    # a mass matrix from energies is symmetric: evaluate one triangle only
+    symmetric = all(M[idx[a]][idx[b]] == M[idx[b]][idx[a]] for a in range(m) for b in range(a))
+    pairs = [(a, b) for a in range(m) for b in range(m) if not symmetric or b >= a]
     first = None
     valid = 0
     for seed in range(RANDOM_TRIES):
         if valid == points:
             break
-        num = evaluate([M[i][j] for i in idx for j in idx], random_point(table, seed))
+        num = evaluate([M[idx[a]][idx[b]] for a, b in pairs], random_point(table, seed))
         if num is None:  # no evidence: draw another point
             continue
         valid += 1
-        Mi = num.reshape(len(idx), len(idx))
+        Mi = np.zeros((m, m))
+        for (a, b), value in zip(pairs, num, strict=True):
+            Mi[a, b] = value
+            if symmetric:
+                Mi[b, a] = value
         w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
         scale = max(np.max(np.abs(w)), 1e-300)
         if w[0] > 1e-10 * scale:

@@ -24,6 +24,7 @@ from types import MappingProxyType
 
 import numpy as np
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion, check_inertia
@@ -131,9 +132,12 @@ class Lagrangian:
         object.__setattr__(self, name, value)
 
     def _check_each_coordinate_appears(self) -> None:
-        energies = self.T + self.V + self.D
+        # one traversal per energy (not one per coordinate): the functions of time in them
+        present = set()
+        for e in (self.T, self.V, self.D):
+            present |= e.atoms(AppliedUndef)
         for q in self.coordinates:
-            if not energies.has(q):
+            if q not in present:
                 raise ModelError(
                     f"coordinate {display_name(q)} appears in none of T, V or D, so it has no "
                     "inertia, stiffness or damping and its motion is undetermined; remove it "
@@ -401,6 +405,7 @@ def _zero_at_random_points(e, eom, points: int = 6) -> bool:
     return good >= 3
 
 
+_NONFINITE = {sp.nan, sp.zoo, sp.oo, -sp.oo}
 _DESCRIPTION = ("T", "V", "D", "forces", "coordinates", "constraints", "_description")
 
 
@@ -414,7 +419,7 @@ def _energy(value, what: str) -> sp.Expr:
         raise ModelError(f"{what} = {value!r} is not an expression") from exc
     if not isinstance(e, sp.Expr):
         raise ModelError(f"{what} = {value!r} is not an expression")
-    if e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+    if _NONFINITE & e.atoms(sp.Number):  # one traversal for the four values
         raise ModelError(
             f"{what} = {e} holds NaN or an infinity (a coefficient such as sp.nan or sp.oo); "
             "give finite coefficients or symbols"
