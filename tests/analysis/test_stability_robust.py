@@ -3,6 +3,8 @@ every positive parameter, and analyses that refuse NaN or singular inputs by nam
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -62,7 +64,9 @@ def test_nan_entries_are_refused_by_name():
     k = ds.parameters("k")
     lin = ds.StateSpace([-k * x], [x]).linearize()
     for bad in (sp.nan, sp.oo):
-        bad_lin = lin.subs({k: bad})
+        with pytest.raises(ds.ParameterError, match=r"parameter k = .* is not finite"):
+            lin.subs({k: bad})
+        bad_lin = replace(lin, A=sp.Matrix([[bad]]))  # a model built with such an entry
         for what in ("stability", "modes", "eigenvalues"):
             with pytest.raises(ds.ModelError, match=r"A\[0, 0\] = .* is not finite"):
                 getattr(bad_lin, what)()
@@ -109,3 +113,14 @@ def test_to_control_renames_dotted_network_names_and_keeps_the_originals():
     assert sys.output_labels == ["shaft_v"]
     assert sys.dynsim_labels == {"shaft_v": "shaft.v"}
     assert np.allclose(sys.poles(), [-0.5])
+
+
+def test_a_nan_parameter_value_is_refused_by_name_before_linearizing():
+    th = ds.coordinates("theta")
+    m, c = ds.parameters("m c")
+    ss = ds.Lagrangian(m * th.diff(t) ** 2 / 2, D=c * th.diff(t) ** 2 / 2).equations() \
+        .state_space()
+    with pytest.raises(ds.ParameterError, match=r"parameter c = nan is not finite"):
+        ss.linearize(params={m: 1.0, c: float("nan")})
+    with pytest.raises(ds.ParameterError, match=r"parameter m = inf is not finite"):
+        ss.linearize(params={m: float("inf"), c: 1.0})

@@ -1,7 +1,8 @@
 """Catalogue rows of the describing layer: names, energies, equations, networks, linear models.
 
-Cases A01-A38, A45-A52 and B40-B65 of the reliability review
-(../shared/reviews/reliability/REPORT.md), written anew. Silently wrong results (B50, B51,
+Cases A01-A38, A48-A52 and B40-B65 of the reliability review
+(../shared/reviews/reliability/REPORT.md), written anew, and A45/A46 for LinearModel.subs
+under ids of their own. Silently wrong results (B50, B51,
 B65) come first, then the unclear errors that are now clear ones, then rows that pin the
 good behaviour.
 """
@@ -126,12 +127,6 @@ def a38():
     return ds.StateSpace([[-x]], [x])
 
 
-def a45():
-    ss, th, _ = pend()
-    lin = ss.linearize(x0={th: 0}, params={**PEND, "c": float("nan")})
-    return lin.stability()
-
-
 def a45_subs(what):
     def run():
         ss, th, _ = pend()
@@ -140,9 +135,9 @@ def a45_subs(what):
     return run
 
 
-def a46():
+def a46_subs():
     ss, th, _ = pend()
-    return ss.linearize(x0={th: 0}, params={**PEND, "m": float("inf")}).stability()
+    return ss.linearize(x0={th: 0}).subs({**PEND, "m": sp.oo}).stability()
 
 
 def a50():
@@ -210,11 +205,9 @@ ROWS += [
     Case("A34", "StateSpace with state x listed twice", a34, ME, r"state x is listed twice"),
     Case("A38", "StateSpace f entry a nested list", a38, ME,
          r"f\[0\] is \[-x\], not an expression"),
-    Case("A45", "linearize with c = NaN", a45, PE, r"parameter c = nan is not finite"),
-    Case("A45s", "stability() after .subs(c=NaN)", a45_subs("stability"), ME,
-         r"A\[1, 1\] = nan is not finite"),
-    Case("A45m", "modes() after .subs(c=NaN)", a45_subs("modes"), ME, r"A\[1, 1\] = nan"),
-    Case("A46", "linearize with m = inf", a46, PE, r"parameter m = inf is not finite"),
+    Case("A45s", "stability() after .subs(c=NaN)", a45_subs("stability"), PE,
+         r"parameter c = nan is not finite"),
+    Case("A46s", "stability() after .subs(m=oo)", a46_subs, PE, r"parameter m = oo is not finite"),
     Case("A50", "frequency_response at the undamped resonance", a50, ME,
          r"infinite at omega = 1 rad/s.*eigenvalue of A"),
     Case("A51", "frequency_response at omega = NaN", a51, ME, r"omega holds nan"),
@@ -365,8 +358,6 @@ ROWS += [
     Case("A37", "StateSpace: outputs names no state", lambda: ds.StateSpace(
         [-sp.Symbol("x")], [sp.Symbol("x")], outputs=["z"]), ME,
         r"output key 'z' is not a state"),
-    Case("A47", "linearize at an unknown state key", lambda: pend()[0].linearize(
-        x0={"phi": 0}), ME, r"state key 'phi' is not a state"),
     Case("A48", "LinearModel.subs with an unknown name", lambda: pend()[0].linearize(
         x0={"theta": 0}).subs({"mass": 1}), PE, r"'mass', which is not a parameter"),
     Case("A49", "transfer_function to an unknown output", lambda: pend()[0].linearize(

@@ -99,7 +99,11 @@ class LinearModel(Printable):
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"linear model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
-            vals[known[name]] = sp.sympify(v)
+            value = sp.sympify(v)
+            if isinstance(value, sp.Basic) and value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+                raise ParameterError(f"parameter {name} = {v!r} is not finite: give a finite "
+                                     "value")
+            vals[known[name]] = value
 
         def sub(Mx):
             return None if Mx is None else Mx.subs(vals)
