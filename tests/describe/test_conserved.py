@@ -75,3 +75,16 @@ def test_the_double_pendulum_conserves_its_energy_and_no_momentum():
     found = p.model.conserved_quantities()
     assert set(found) == {"h"}
     assert sp.simplify(found["h"] - (p.T + p.V)) == 0
+
+
+def test_a_symmetry_whose_direction_depends_on_the_parameters_is_found():
+    # V depends on a x - b y only: shifting x by b and y by a leaves L unchanged
+    x, y = ds.coordinates("x y")
+    m1, m2, k, a, b = ds.parameters("m1 m2 k a b")
+    L = ds.Lagrangian(m1 * x.diff(t) ** 2 / 2 + m2 * y.diff(t) ** 2 / 2,
+                      k * (a * x - b * y) ** 2 / 2)
+    momenta = {k_: P for k_, P in L.conserved_quantities().items() if k_ != "h"}
+    assert len(momenta) == 1
+    (P,) = momenta.values()
+    assert sp.simplify(P / (m2 * y.diff(t)) - (b * m1 * x.diff(t) / (a * m2 * y.diff(t)) + 1)) == 0
+    assert rate_along_motion(L, P) == 0

@@ -25,12 +25,13 @@ from types import MappingProxyType
 import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
+from sympy.polys.matrices import DomainMatrix
 
 from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion, check_inertia
 from ..errors import ModelError
 from ..report.printing import Printable, derivation_latex, derivation_text, text
-from ..symbols import Input, Multiplier, is_coordinate, t
+from ..symbols import Multiplier, is_coordinate
 
 
 @dataclass(frozen=True)
@@ -258,88 +259,96 @@ def conserved_quantities(lagrangian: Lagrangian) -> dict[str, sp.Expr]:
     c . dD/dq' = 0, c . Q = 0) and the constraints allow it (Phi c = 0). A cyclic
     coordinate (c a unit vector) is the simplest case; two free masses joined by a damper
     conserve only m1 x' + m2 y'. The vectors c are the null space of the coefficients of
-    c . g, found exactly (coefficients per monomial in the states, inputs and t).
+    c . g, found exactly: the coefficients (in the parameters) of each monomial in the
+    states, inputs and t, so c may depend on parameters.
 
     The energy function h = sum q' dL/dq' - L (T + V when T is quadratic in the
     velocities) obeys dh/dt = -dL/dt|explicit - q' . dD/dq' + q' . Q + lambda . Phi q',
     so it is conserved when D = 0, there are no forces, nothing depends on t explicitly,
     and the constraints do not move (Phi q' = d(phi)/dt = 0 along them).
 
-    Every quantity found is then checked along the equations, without solving for q'':
-    its derivative w . q'' + (terms without q'') must satisfy dP/dq' = w^T M and
-    w^T F + ... = 0, exactly (or, for expressions too large to simplify, at random points;
-    a point that does not evaluate is not evidence). Goldstein, Classical Mechanics,
-    sec. 2.6-2.7, 13.7.
+    Every quantity found is then checked along the equations (see :func:`_constant_along`).
+    Goldstein, Classical Mechanics, sec. 2.6-2.7, 13.7.
     """
+    eom = lagrangian.equations()
+    table = eom.table
     coords = lagrangian.coordinates
     n = len(coords)
-    qd = [q.diff(t) for q in coords]
-    L = lagrangian.T - lagrangian.V
-    D = lagrangian.D
-    Q = [lagrangian.forces[q] for q in coords]
-    phis = lagrangian.constraints
-    p = [sp.diff(L, v) for v in qd]
-    g = [sp.diff(L, coords[i]) - sp.diff(D, qd[i]) + Q[i] for i in range(n)]
+    x, v, time = table.x, table.v, table.time
+    T, V = (table.to_backend(e) for e in (lagrangian.T, lagrangian.V))
+    D = table.to_backend(lagrangian.D)
+    Q = [table.to_backend(lagrangian.forces[q]) for q in coords]
+    phis = [table.to_backend(c) for c in lagrangian.constraints]
+    L = T - V
+    p = [table.diff(L, v[i]) for i in range(n)]
+    g = [table.diff(L, x[i]) - table.diff(D, v[i]) + Q[i] for i in range(n)]
+    rows = [g] + [[table.diff(phi, x[j]) for j in range(n)] for phi in phis]
     found: dict[str, tuple] = {}
-    for c in _translation_symmetries(g, phis, coords):
-        P = sp.expand(sum((c[i] * p[i] for i in range(n)), sp.S.Zero))
+    for c in _translation_symmetries(table, rows, n):
+        cb = [table.to_backend(ci) for ci in c]
+        P = sum((cb[i] * p[i] for i in range(n)), table.sympify(0)).expand()
         if P != 0:
-            found[_momentum_name(c, coords)] = (P, c)
-    frozen = _freeze(coords)
-    explicit_time = any(e.xreplace(frozen).has(t) for e in (L, *phis))
+            found[_momentum_name(c, coords)] = (P, cb)
+    explicit_time = any(e.has(time) for e in (L, *phis))
     if all(f == 0 for f in Q) and D == 0 and not explicit_time:
-        h = sum((qd[i] * p[i] for i in range(n)), sp.S.Zero)
-        found["h"] = (sp.expand(h - L), qd)
-    eom = lagrangian.equations()
-    return {name: P for name, (P, w) in found.items() if _constant_along(P, w, eom)}
+        h = sum((v[i] * p[i] for i in range(n)), table.sympify(0)) - L
+        found["h"] = (h.expand(), list(v))
+    return {name: sp.expand(table.to_sympy(P)) for name, (P, w) in found.items()
+            if _constant_along(P, w, eom)}
 
 
-def _freeze(coords) -> dict:
-    """q'(t) and q(t) -> plain symbols (derivatives first: they contain q(t))."""
-    out = {}
-    for q in coords:
-        out[q.diff(t)] = sp.Dummy(display_name(q) + "_dot")
-    for q in coords:
-        out[q] = sp.Dummy(display_name(q))
-    return out
+def _translation_symmetries(table, rows, n) -> list[list[sp.Expr]]:
+    """A basis of constant vectors c with row . c = 0 identically for every row.
 
-
-def _translation_symmetries(g, phis, coords) -> list[list[sp.Expr]]:
-    """Constant vectors c (a basis) with c . g = 0 identically and Phi c = 0."""
-    n = len(coords)
-    frozen = _freeze(coords)
-    rows = [list(g)]
-    for phi in phis:
-        rows.append([sp.diff(phi, q) for q in coords])
-    exprs = [[sp.expand(e.xreplace(frozen)) for e in row] for row in rows]
-    # generators: everything that varies along a motion (states, inputs, t, and functions
-    # of them); parameters stay in the coefficients, so c may depend on them
-    params = {s for row in exprs for e in row for s in e.free_symbols
-              if not isinstance(s, sp.Dummy) and s != t and not isinstance(s, Input)}
+    Each row's entries are expanded into terms; a term's factors that hold only parameters
+    form its coefficient, the rest (states, inputs, t and functions of them) its monomial.
+    c . row = 0 for all motions when, for every monomial, the coefficients combine to 0.
+    Terms that are equal only through an identity (sin^2 + cos^2 = 1) are kept apart,
+    which can only miss a symmetry, never invent one.
+    """
+    params = {table.backend_of(s) for s in table.parameters}
     coeff_rows = []
-    for row in exprs:
+    for row in rows:
         terms: dict = {}
         for i, e in enumerate(row):
-            for term in sp.Add.make_args(e):
-                coeff, rest = _split(term, params)
-                terms.setdefault(rest, [sp.S.Zero] * n)[i] += coeff
+            e = e.expand()
+            if e == 0:
+                continue
+            for term in (e.args if e.is_Add else (e,)):
+                coeff, rest = table.sympify(1), table.sympify(1)
+                for f in (term.args if term.is_Mul else (term,)):
+                    if f.free_symbols <= params:
+                        coeff *= f
+                    else:
+                        rest *= f
+                terms.setdefault(rest, [sp.S.Zero] * n)[i] += table.to_sympy(coeff)
         coeff_rows.extend(terms.values())
-    if not coeff_rows:
+    unique = list({tuple(r): None for r in coeff_rows if any(e != 0 for e in r)})
+    if not unique:
         return [[sp.S.One if i == j else sp.S.Zero for i in range(n)] for j in range(n)]
-    A = sp.Matrix(coeff_rows)
-    basis = A.nullspace(simplify=True)
-    return [[sp.simplify(e) for e in v] for v in basis]
+    A = sp.Matrix(unique)
+    # cheap first: the rank at random parameter values is the generic rank (with
+    # probability one); full rank, the usual case, means no symmetry at all
+    syms = sorted(A.free_symbols, key=str)
+    rng = np.random.default_rng(7)
+    values = {x: sp.Float(rng.uniform(0.5, 2.0)) for x in syms}
+    try:
+        num = np.array(A.xreplace(values).evalf(), dtype=float)
+        if np.linalg.matrix_rank(num) == n:
+            return []
+    except (TypeError, ValueError):
+        pass  # not numeric: decide exactly below
+    try:
+        dm = DomainMatrix.from_Matrix(A).to_field()
+        basis = [b.to_Matrix() for b in _rows(dm.nullspace(divide_last=True))]
+    except Exception:  # noqa: BLE001 - exotic coefficients: SymPy's general nullspace
+        basis = A.nullspace(simplify=True)
+    return [[sp.simplify(e) for e in b] for b in basis]
 
 
-def _split(term, params) -> tuple:
-    """A product term as (factor in the parameters only, the rest)."""
-    coeff, rest = sp.S.One, sp.S.One
-    for f in sp.Mul.make_args(term):
-        if f.is_number or (f.free_symbols and f.free_symbols <= params):
-            coeff *= f
-        else:
-            rest *= f
-    return coeff, rest
+def _rows(dm):
+    """The rows of a DomainMatrix, one DomainMatrix each."""
+    return [dm[i:i + 1, :] for i in range(dm.shape[0])]
 
 
 def _momentum_name(c, coords) -> str:
@@ -359,47 +368,42 @@ def _constant_along(P, w, eom) -> bool:
     dP/dt = (dP/dq') q'' + (dP/dq) q' + dP/dt|explicit. With dP/dq' = w^T M (w = c for a
     momentum combination, w = q' for the energy function), M q'' = F + Phi^T lambda gives
     dP/dt = w^T F + (dP/dq) q' + dP/dt|explicit + lambda . Phi w, and Phi w vanishes
-    along the constraints (checked when the quantity was found).
+    along the constraints (ensured when the quantity was found). So both
+    dP/dq' - w^T M and w^T F + (dP/dq) q' + dP/dt|explicit must vanish identically:
+    checked by expansion, and where expansion leaves terms that cancel only through an
+    identity (sin^2 + cos^2 = 1), at random points (see :func:`_zero_at_random_points`).
     """
-    coords = eom.coordinates
-    n = len(coords)
-    qd = [q.diff(t) for q in coords]
-    M, F = eom.mass_matrix, eom.forcing
-    dPdv = [sp.diff(P, v) for v in qd]
-    mismatch = [sp.expand(dPdv[j] - sum((w[i] * M[i, j] for i in range(n)), sp.S.Zero))
-                for j in range(n)]
-    rate = sum((w[i] * F[i] for i in range(n)), sp.S.Zero)
-    rate += sum((sp.diff(P, coords[i]) * qd[i] for i in range(n)), sp.S.Zero)
-    rate += sp.diff(P.xreplace(_freeze(coords)), t)
-    for e in [*mismatch, rate]:
-        if e == 0:
-            continue
-        if sp.count_ops(e) > 400:  # too large to simplify in reasonable time
-            if not _zero_at_random_points(e, eom):
-                return False
-        elif sp.simplify(sp.expand(e)) != 0:
+    table = eom.table
+    x, v, time = table.x, table.v, table.time
+    n = len(x)
+    M, F = eom._M, eom._F
+    zero = table.sympify(0)
+    checks = []
+    for j in range(n):
+        parts = [table.diff(P, v[j])] + [-w[i] * M[i][j] for i in range(n)]
+        checks.append(parts)
+    checks.append([w[i] * F[i] for i in range(n)]
+                  + [table.diff(P, x[i]) * v[i] for i in range(n)] + [table.diff(P, time)])
+    for parts in checks:
+        total = sum(parts, zero).expand()
+        if total != 0 and not _zero_at_random_points(total, parts, table):
             return False
     return True
 
 
-def _zero_at_random_points(e, eom, points: int = 6) -> bool:
-    """e = 0 at random states, inputs and parameters (an analytic expression that vanishes
-    at random points is zero with probability one). A point where e does not evaluate is
-    no evidence: at least three must evaluate, else the check fails closed."""
-    from ..equations import _shared_point
+def _zero_at_random_points(e, parts, table, points: int = 6) -> bool:
+    """e = sum(parts) vanishes at random states, inputs and parameters, relative to the
+    size of its parts (an analytic expression that vanishes at random points is zero with
+    probability one). A point where it does not evaluate is no evidence: at least three
+    must evaluate, else the check fails closed."""
+    from ..equations import evaluate, random_point
 
-    table = eom.table
     good = 0
     for seed in range(points):
-        values = {table.user_of(k): v for k, v in _shared_point([table], seed)[0].items()}
-        derivs = {k: v for k, v in values.items() if isinstance(k, sp.Derivative)}
-        try:
-            r = complex(e.xreplace(derivs).xreplace(values).evalf())
-        except (TypeError, ValueError):
+        num = evaluate([e, *parts], random_point(table, seed))
+        if num is None:
             continue
-        if not np.isfinite(r):
-            continue
-        if abs(r) > 1e-9:
+        if abs(num[0]) > 1e-9 * (1 + float(np.max(np.abs(num[1:])))):
             return False
         good += 1
     return good >= 3
