@@ -109,14 +109,14 @@ class Lagrangian:
                   for q in coordinates}
         # The description is fixed here: the derivation is cached, so a later change
         # would leave stale equations (see __setattr__).
-        object.__setattr__(self, "_description", (T, V, D, MappingProxyType(forces),
+        object.__setattr__(self, "_description", (T, V, D, forces,
                                                   coordinates, constraints))
         self._check_each_coordinate_appears()
 
     T = property(lambda self: self._description[0], doc="Kinetic energy T(q, q', t).")
     V = property(lambda self: self._description[1], doc="Potential energy V(q, t).")
     D = property(lambda self: self._description[2], doc="Rayleigh dissipation D(q', q, t).")
-    forces = property(lambda self: self._description[3],
+    forces = property(lambda self: MappingProxyType(self._description[3]),
                       doc="Generalized forces Q_i by coordinate (a read-only mapping).")
     coordinates = property(lambda self: list(self._description[4]),
                            doc="The generalized coordinates (a copy).")
