@@ -18,12 +18,13 @@ from functools import cached_property
 from itertools import combinations
 
 import numpy as np
+import symengine as se
 import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
-from .printing import Printable, equations_latex, equations_text
-from .symbols import t
+from .printing import Printable, equations_latex, equations_text, text
+from .symbols import is_coordinate, t
 
 
 @dataclass(frozen=True)
@@ -37,20 +38,55 @@ class Constraints:
     backend_multipliers: list
 
 
+RANDOM_TRIES = 16  # random points drawn at most, for checks that skip points that fail
+
+
 def random_point(table: SymbolTable, seed: int = 0) -> dict:
     """Random numeric values for every backend symbol of a table (see :func:`_shared_point`)."""
     return _shared_point([table], seed)[0]
 
 
 def evaluate(exprs, values: Mapping) -> np.ndarray | None:
-    """Numeric values of backend expressions at a point, or None if they do not evaluate."""
+    """Numeric values of backend expressions at a point, or None if they do not evaluate
+    to finite real numbers there. None is no evidence either way: a caller drawing random
+    points skips such a point and draws another (see :data:`RANDOM_TRIES`)."""
+    out = _lambdified(exprs, values)
+    if out is not None:
+        return out
     try:
         out = np.array([complex(e.subs(values)) for e in exprs])
-    except (TypeError, ValueError, RuntimeError, ZeroDivisionError):
+    except (TypeError, ValueError, RuntimeError, ZeroDivisionError, OverflowError):
         return None
     if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
         return None
     return out.real
+
+
+def _lambdified(exprs, values: Mapping) -> np.ndarray | None:
+    """SymEngine expressions evaluated in one compiled call, or None when they cannot be
+    (SymPy expressions, functions SymEngine cannot evaluate, a complex or non-finite
+    value: the caller then substitutes, or skips the point)."""
+    exprs = list(exprs)
+    if not exprs or not all(isinstance(e, se.Basic) for e in exprs):
+        return None
+    keys = list(values)
+    try:
+        f = se.Lambdify(keys, exprs, backend="lambda")
+        out = np.asarray(f([float(values[k]) for k in keys]), dtype=float).ravel()
+    except Exception:  # noqa: BLE001 - SymEngine raises several kinds; the slow path decides
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def inconclusive(what: str, tried: int) -> ModelError:
+    """The error of a random-point check that found too few points where it could decide."""
+    return ModelError(
+        f"{what} cannot be checked: the expressions do not evaluate to finite real numbers "
+        f"at enough of {tried} random points (states and inputs in +-[0.2, 10], parameters "
+        "in [0.5, 2]), e.g. a sqrt or log whose argument is negative there; an unchecked "
+        "model is not accepted. Check the expressions' domain, or write them so that they "
+        "are real for typical values"
+    )
 
 
 def inertial_coordinates(M) -> list[int]:
@@ -71,18 +107,33 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     idx = inertial_coordinates(M)
     if not idx:
         return
+    m = len(idx)
+    # a mass matrix from energies is symmetric: evaluate one triangle only
+    symmetric = all(M[idx[a]][idx[b]] == M[idx[b]][idx[a]] for a in range(m) for b in range(a))
+    pairs = [(a, b) for a in range(m) for b in range(m) if not symmetric or b >= a]
     first = None
-    for seed in range(points):
-        num = evaluate([M[i][j] for i in idx for j in idx], random_point(table, seed))
-        if num is None:
-            return
-        Mi = num.reshape(len(idx), len(idx))
+    valid = 0
+    for seed in range(RANDOM_TRIES):
+        if valid == points:
+            break
+        num = evaluate([M[idx[a]][idx[b]] for a, b in pairs], random_point(table, seed))
+        if num is None:  # no evidence: draw another point
+            continue
+        valid += 1
+        Mi = np.zeros((m, m))
+        for (a, b), value in zip(pairs, num, strict=True):
+            Mi[a, b] = value
+            if symmetric:
+                Mi[b, a] = value
         w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
         scale = max(np.max(np.abs(w)), 1e-300)
         if w[0] > 1e-10 * scale:
             return
         if first is None:
             first = (Mi, w, vecs, scale)
+    if first is None:
+        raise inconclusive("that the kinetic energy is positive definite (the mass matrix)",
+                           RANDOM_TRIES)
     Mi, w, vecs, scale = first
     null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
     terms = [f"{c:+.3g}*{display_name(coords[idx[k]])}'" for k, c in enumerate(null)
@@ -135,6 +186,7 @@ class EquationsOfMotion(Printable):
         self._energies = energies
         self.method = method
         self._user_equations = user_equations
+        self._eliminated: dict = {}  # dependent coordinate -> expression (see state_space)
 
     # -- SymPy forms ----------------------------------------------------------------------
     @cached_property
@@ -195,7 +247,7 @@ class EquationsOfMotion(Printable):
         large systems, where the numeric paths (linearize, simulate) never form it.
         """
         a, _ = self._solve_symbolic()
-        return {q.diff(t, 2): a[i] for i, q in enumerate(self.coordinates)}
+        return Accelerations({q.diff(t, 2): a[i] for i, q in enumerate(self.coordinates)})
 
     def constraint_forces(self) -> dict:
         """Each multiplier lambda_k as an expression in states and inputs.
@@ -260,16 +312,30 @@ class EquationsOfMotion(Printable):
         if [str(s) for s in a.states] != [str(s) for s in b.states]:
             if sorted(a.state_names) != sorted(b.state_names):
                 return False
-        for seed in range(points):
+        valid = 0
+        for seed in range(RANDOM_TRIES):
+            if valid == points:
+                break
             pa, pb = _shared_point([a.table, b.table], seed)
             ra, rb = a._numeric_rates(pa), b._numeric_rates(pb)
-            if ra is None or rb is None:
+            if ra is None and rb is None:  # no evidence at this point: draw another
                 continue
+            if ra is None or rb is None:  # defined for one model only: not the same
+                return False
+            valid += 1
             ra = dict(zip(a.state_names, ra, strict=True))
             rb = dict(zip(b.state_names, rb, strict=True))
             for k in ra:
                 if not np.isclose(ra[k], rb[k], rtol=rtol, atol=rtol):
                     return False
+        if valid < points:
+            raise ModelError(
+                f"same_dynamics() is inconclusive: the state derivatives of both models "
+                f"evaluate to finite real numbers at only {valid} of {RANDOM_TRIES} random "
+                f"points, fewer than the {points} needed to call them the same (states in "
+                "+-[0.2, 10], parameters in [0.5, 2]); compare them with parameter values "
+                "substituted, or check the expressions' domain"
+            )
         return True
 
     # -- next stage -----------------------------------------------------------------------
@@ -288,6 +354,7 @@ class EquationsOfMotion(Printable):
         """
         from .statespace import StateSpace
 
+        self._check_some_state()
         if not self._constraints:
             return StateSpace._from_equations(self, outputs=outputs, states=states)
         if constraints == "multipliers":
@@ -295,8 +362,26 @@ class EquationsOfMotion(Printable):
                                                   outputs=outputs, states=states)
         if constraints != "eliminate":
             raise ModelError(f"constraints={constraints!r}: use 'eliminate' or 'multipliers'")
-        return StateSpace._from_equations(self._eliminate_constraints(states), outputs=outputs,
-                                          states=states)
+        reduced = self._eliminate_constraints(states)
+        return StateSpace._from_equations(
+            reduced, outputs=_rewrite_outputs(outputs, reduced._eliminated, reduced.coordinates),
+            states=states
+        )
+
+    def _check_some_state(self) -> None:
+        """A model whose every coordinate lacks both inertia and damping has no states:
+        its equations fix the coordinates algebraically (k x = F)."""
+        n = len(self.coordinates)
+        if self._constraints or any(e != 0 for row in self._M for e in row):
+            return
+        if any(f.has(v) for f in self._F for v in self.table.v):
+            return
+        names = ", ".join(display_name(q) for q in self.coordinates)
+        raise ModelError(
+            f"coordinate{'s' if n > 1 else ''} {names} have neither inertia (T) nor damping "
+            "(D), so the equations fix them algebraically and the model has no states; "
+            "add the kinetic energy (a mass) or dissipation (a damper) that sets their motion"
+        )
 
     def _multiplier_accelerations(self, baumgarte) -> list:
         """q'' from [[M, -Phi^T], [Phi, 0]] [q''; lambda] = [F; -gamma - 2 a phi' - b^2 phi]."""
@@ -338,7 +423,7 @@ class EquationsOfMotion(Printable):
             if keep_names is None
             or not any(display_name(self.coordinates[j]) in keep_names for j in combo)
         ]
-        solution, tried = None, []
+        solution, tried, none = None, [], 0
         for combo in candidates:
             unknowns = [self.coordinates[j] for j in combo]
             tried.append(", ".join(display_name(q) for q in unknowns))
@@ -346,9 +431,17 @@ class EquationsOfMotion(Printable):
                 sols = sp.solve(phis, unknowns, dict=True)
             except (NotImplementedError, ValueError):
                 continue
+            none += not sols
             if len(sols) == 1 and all(q in sols[0] for q in unknowns):
                 solution = (combo, sols[0])
                 break
+        if solution is None and candidates and none == len(candidates):
+            raise ModelError(
+                "the constraints contradict each other: "
+                + ", ".join(f"{text(p)} = 0" for p in phis)
+                + " have no common solution for any choice of dependent coordinates "
+                f"(tried {'; '.join(tried)}); remove the constraint that is wrong"
+            )
         if solution is None:
             raise ModelError(
                 "the constraints could not be solved uniquely for dependent coordinates "
@@ -404,8 +497,20 @@ class EquationsOfMotion(Printable):
         energies = None
         if self._energies is not None:
             energies = tuple(e.subs(mapping) for e in self._energies)
-        return EquationsOfMotion(sub, new_coords, M, F, lhs=lhs, rhs=F, energies=energies,
-                                 method=self.method)
+        reduced = EquationsOfMotion(sub, new_coords, M, F, lhs=lhs, rhs=F, energies=energies,
+                                    method=self.method)
+        # the dependent coordinates in the user's terms, for outputs written in them:
+        # q_d'' and q_d' before q_d (they contain q_d(t))
+        eliminated = {}
+        for j in combo:
+            q = self.coordinates[j]
+            h = sol[q]
+            eliminated[q.diff(t, 2)] = sp.diff(h, t, 2)
+            eliminated[q.diff(t)] = sp.diff(h, t)
+        for j in combo:
+            eliminated[self.coordinates[j]] = sol[self.coordinates[j]]
+        reduced._eliminated = eliminated
+        return reduced
 
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
@@ -413,6 +518,67 @@ class EquationsOfMotion(Printable):
 
     def _repr_latex_(self) -> str:
         return equations_latex(self.equations)
+
+
+class Accelerations(dict):
+    """q'' by coordinate: keyed by q''(t), and answering for the coordinate q(t) too
+    (``acc[x]`` is ``acc[x.diff(t, 2)]``); iteration and ``.subs(acc)`` see only the
+    q'' keys, so substituting it into an expression replaces accelerations only."""
+
+    def __missing__(self, key):
+        key = sp.sympify(key)
+        if is_coordinate(key) and key.diff(t, 2) in self.keys():
+            return self[key.diff(t, 2)]
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+
+def _rewrite_outputs(outputs, eliminated: dict, remaining):
+    """Outputs written in coordinates that the constraint elimination removed, rewritten in
+    the remaining ones (theta2 = theta1/N: an output theta2' becomes theta1'/N)."""
+    if outputs is None or not eliminated:
+        return outputs
+    by_name = {_name_of_state(k): k for k in eliminated if not _is_acceleration(k)}
+    kept = {}
+    for q in remaining:
+        kept[display_name(q)] = q
+        kept[display_name(q) + "_dot"] = q.diff(t)
+
+    def rewrite(e):
+        if isinstance(e, str):
+            return eliminated[by_name[e]] if e in by_name else e
+        e = sp.sympify(e)
+        for k, v in eliminated.items():  # accelerations and velocities first
+            e = e.subs(k, v)
+        return e
+
+    if isinstance(outputs, Mapping):
+        return {k: rewrite(v) for k, v in outputs.items()}
+    if not any(o in by_name if isinstance(o, str) else sp.sympify(o).has(*by_name.values())
+               for o in outputs):
+        return outputs
+    out = {}
+    for o in outputs:  # a name of a state kept stays that state
+        name = o if isinstance(o, str) else _name_of_state(sp.sympify(o))
+        out[name] = kept.get(o, o) if isinstance(o, str) and o not in by_name else rewrite(o)
+    return out
+
+
+def _is_acceleration(e) -> bool:
+    return isinstance(e, sp.Derivative) and sum(c for _, c in e.variable_count) == 2
+
+
+def _name_of_state(e) -> str:
+    if isinstance(e, sp.Derivative):
+        return display_name(e.expr) + "_dot"
+    if is_coordinate(e):
+        return display_name(e)
+    return str(e)
 
 
 def _base_name(state) -> str:
@@ -427,9 +593,13 @@ def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
     """One random point, the same user values, expressed in each table's backend symbols.
 
     Parameters are drawn in [0.5, 2] (they are positive); coordinates, velocities, inputs
-    and time in +-[0.2, 1], away from 0, where singular configurations (sin q = 0) sit.
+    and time in +-[0.2, 1] (seeds 0-3) or +-[0.2, 10] (later seeds), away from 0, where
+    singular configurations (sin q = 0) sit.
     """
     rng = np.random.default_rng(1000 + seed)
+    # the first points stay near the origin; later ones (drawn when earlier ones did not
+    # evaluate) reach further out, past domain limits such as sqrt(x - 5)
+    reach = 1.0 if seed < 4 else 10.0
     user_values: dict = {}
     out = []
     for table in tables:
@@ -441,7 +611,8 @@ def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
                 if user in params:
                     user_values[key] = float(rng.uniform(0.5, 2.0))
                 else:
-                    user_values[key] = float(rng.uniform(0.2, 1.0) * rng.choice([-1.0, 1.0]))
+                    user_values[key] = float(rng.uniform(0.2, reach)
+                                             * rng.choice([-1.0, 1.0]))
             values[table.backend_of(user)] = user_values[key]
         out.append(values)
     return out

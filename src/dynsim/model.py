@@ -178,6 +178,7 @@ class ImplicitModel:
                     f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
             out[self.table.backend_of(known[name])] = self.value(value, f"parameter {name}")
+            _finite(name, value, out[self.table.backend_of(known[name])])
         if required:
             missing = sorted(set(known) - {key_name(k) for k in params})
             if missing:
@@ -219,6 +220,13 @@ class ImplicitModel:
                 )
             t0 = 0
         return self.value(t0, "t0")
+
+
+def _finite(name: str, given, value) -> None:
+    """A parameter value that is NaN or infinite turns every result into NaN: refuse it."""
+    v = sp.sympify(value)
+    if v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+        raise ParameterError(f"parameter {name} = {given!r} is not finite: give a finite value")
 
 
 def contract_of(model) -> ImplicitModel:

@@ -22,7 +22,7 @@ import sympy as sp
 from . import analysis as _analysis
 from . import simulate as _simulate
 from .algebra import SymbolTable, display_name, on_best_backend
-from .equations import evaluate, inertial_coordinates, random_point
+from .equations import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .errors import ModelError
 from .model import ImplicitModel, state_name
 from .printing import Printable, latex, text
@@ -40,7 +40,15 @@ class StateSpace(Printable):
 
     def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None):
         f = [sp.sympify(e) for e in (f if isinstance(f, Sequence | sp.MatrixBase) else [f])]
+        for k, e in enumerate(f):
+            if not isinstance(e, sp.Expr):
+                raise ModelError(f"f[{k}] is {e!r}, not an expression: give one expression "
+                                 "per state, f = [f0, f1, ...] (a flat list)")
         states = list(states)
+        names = [str(x) for x in states]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ModelError(f"state {twice[0]} is listed twice in states; list each once")
         if len(f) != len(states):
             raise ModelError(
                 f"f has {len(f)} entries but there are {len(states)} states: give one "
@@ -178,7 +186,9 @@ class StateSpace(Printable):
             items = []
             for o in outputs:
                 if isinstance(o, str):
-                    items.append((o, self.states[self._state_index(o, "output")]))
+                    # the outputs are being formed: look the state up without them
+                    k = self._contract({}).state_index(o, "output")
+                    items.append((o, self.states[k]))
                 else:
                     items.append((_output_name(o), o))
         g = {}
@@ -206,11 +216,14 @@ class StateSpace(Printable):
     @cached_property
     def contract(self) -> ImplicitModel:
         """The published form E(x) x' = phi, y = g that analysis and simulation consume."""
+        return self._contract(self._g)
+
+    def _contract(self, outputs) -> ImplicitModel:
         return ImplicitModel(
             table=self.table, states=tuple(self.states), state_names=tuple(self.state_names),
             x=tuple(self._x), rates=tuple(self._rates), inputs=tuple(self.inputs),
             u=tuple(self._u), E=tuple(tuple(row) for row in self._E), phi=tuple(self._phi),
-            outputs=self._g,
+            outputs=outputs,
         )
 
     @property
@@ -454,13 +467,21 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
     n = len(E)
-    for seed in range(3):  # singular at every random point, not by an unlucky draw
+    valid = 0
+    for seed in range(RANDOM_TRIES):  # singular at every random point, not by an unlucky draw
+        if valid == 3:
+            break
         num = evaluate([e for row in E for e in row], random_point(table, seed))
-        if num is None:
-            return
+        if num is None:  # no evidence: draw another point
+            continue
+        valid += 1
         s = np.linalg.svd(num.reshape(n, n), compute_uv=False)
         if s[-1] > 1e-10 * max(s[0], 1e-300):
             return
+    if valid == 0:
+        raise inconclusive("that the rates of the states "
+                           f"({', '.join(state_name(s) for s in state_atoms)}) are determined "
+                           "(the matrix multiplying them)", RANDOM_TRIES)
     raise ModelError(
         "the equations do not determine the rates of the states "
         f"({', '.join(state_name(s) for s in state_atoms)}): the matrix multiplying them is "
