@@ -18,12 +18,13 @@ from functools import cached_property
 from itertools import combinations
 
 import numpy as np
-import symengine as se
 import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
 from .printing import Printable, equations_latex, equations_text, text
+from .sampling import RANDOM_TRIES, shared_point
+from .statespace import StateSpace
 from .symbols import is_coordinate, t
 
 
@@ -36,126 +37,6 @@ class Constraints:
     gamma: list
     multipliers: list
     backend_multipliers: list
-
-
-RANDOM_TRIES = 16  # random points drawn at most, for checks that skip points that fail
-
-
-def random_point(table: SymbolTable, seed: int = 0) -> dict:
-    """Random numeric values for every backend symbol of a table (see :func:`_shared_point`)."""
-    return _shared_point([table], seed)[0]
-
-
-def evaluate(exprs, values: Mapping) -> np.ndarray | None:
-    """Numeric values of backend expressions at a point, or None if they do not evaluate
-    to finite real numbers there. None is no evidence either way: a caller drawing random
-    points skips such a point and draws another (see :data:`RANDOM_TRIES`)."""
-    out = _lambdified(exprs, values)
-    if out is not None:
-        return out
-    try:
-        out = np.array([complex(e.subs(values)) for e in exprs])
-    except (TypeError, ValueError, RuntimeError, ZeroDivisionError, OverflowError):
-        return None
-    if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
-        return None
-    return out.real
-
-
-def _lambdified(exprs, values: Mapping) -> np.ndarray | None:
-    """SymEngine expressions evaluated in one compiled call, or None when they cannot be
-    (SymPy expressions, functions SymEngine cannot evaluate, a complex or non-finite
-    value: the caller then substitutes, or skips the point)."""
-    exprs = list(exprs)
-    if not exprs or not all(isinstance(e, se.Basic) for e in exprs):
-        return None
-    keys = list(values)
-    try:
-        f = se.Lambdify(keys, exprs, backend="lambda")
-        out = np.asarray(f([float(values[k]) for k in keys]), dtype=float).ravel()
-    except Exception:  # noqa: BLE001 - SymEngine raises several kinds; the slow path decides
-        return None
-    return out if np.all(np.isfinite(out)) else None
-
-
-def inconclusive(what: str, tried: int) -> ModelError:
-    """The error of a random-point check that found too few points where it could decide."""
-    return ModelError(
-        f"{what} cannot be checked: the expressions do not evaluate to finite real numbers "
-        f"at enough of {tried} random points (states and inputs in +-[0.2, 10], parameters "
-        "in [0.5, 2]), e.g. a sqrt or log whose argument is negative there; an unchecked "
-        "model is not accepted. Check the expressions' domain, or write them so that they "
-        "are real for typical values"
-    )
-
-
-def inertial_coordinates(M) -> list[int]:
-    """Indices of coordinates whose acceleration appears in the equations (nonzero column)."""
-    n = len(M[0]) if M else 0
-    return [j for j in range(n) if any(row[j] != 0 for row in M)]
-
-
-def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
-    """Reject a kinetic energy that is not positive definite in the velocities that carry it.
-
-    Coordinates with no inertia at all (a massless junction) are allowed: they become
-    first-order or algebraic states. The rest must have a mass matrix that is positive
-    definite somewhere: it is evaluated at random numeric points, and rejected only when it
-    fails at every one (definiteness may hinge on the parameters, e.g. coupled inductors
-    need L12^2 < L1 L2, which random values need not respect).
-    """
-    idx = inertial_coordinates(M)
-    if not idx:
-        return
-    m = len(idx)
-    # a mass matrix from energies is symmetric: evaluate one triangle only
-    symmetric = all(M[idx[a]][idx[b]] == M[idx[b]][idx[a]] for a in range(m) for b in range(a))
-    pairs = [(a, b) for a in range(m) for b in range(m) if not symmetric or b >= a]
-    first = None
-    valid = 0
-    for seed in range(RANDOM_TRIES):
-        if valid == points:
-            break
-        num = evaluate([M[idx[a]][idx[b]] for a, b in pairs], random_point(table, seed))
-        if num is None:  # no evidence: draw another point
-            continue
-        valid += 1
-        Mi = np.zeros((m, m))
-        for (a, b), value in zip(pairs, num, strict=True):
-            Mi[a, b] = value
-            if symmetric:
-                Mi[b, a] = value
-        w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
-        scale = max(np.max(np.abs(w)), 1e-300)
-        if w[0] > 1e-10 * scale:
-            return
-        if first is None:
-            first = (Mi, w, vecs, scale)
-    if first is None:
-        raise inconclusive("that the kinetic energy is positive definite (the mass matrix)",
-                           RANDOM_TRIES)
-    Mi, w, vecs, scale = first
-    null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
-    terms = [f"{c:+.3g}*{display_name(coords[idx[k]])}'" for k, c in enumerate(null)
-             if abs(c) > 1e-8]
-    no_own = [display_name(coords[j]) for k, j in enumerate(idx)
-              if abs(Mi[k, k]) <= 1e-12 * scale]
-    if no_own:
-        what = (f"coordinate {', '.join(no_own)} lacks inertia of its own (T has no "
-                "square of its velocity) yet its velocity is coupled to the others")
-    elif len(terms) == 1:
-        name = display_name(coords[idx[int(np.argmax(np.abs(null)))]])
-        what = f"coordinate {name} lacks inertia of its own"
-    elif w[0] < -1e-10 * scale:
-        what = "motion along " + " ".join(terms) + " has negative kinetic energy"
-    else:
-        what = "the velocity combination " + " ".join(terms) + " carries no inertia"
-    kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"
-    raise ModelError(
-        f"the kinetic energy is not positive definite in the velocities: the mass matrix is "
-        f"{kind}; {what}, so the accelerations are not determined. Check T, or remove a "
-        "coordinate that is fixed by the others"
-    )
 
 
 class EquationsOfMotion(Printable):
@@ -316,7 +197,7 @@ class EquationsOfMotion(Printable):
         for seed in range(RANDOM_TRIES):
             if valid == points:
                 break
-            pa, pb = _shared_point([a.table, b.table], seed)
+            pa, pb = shared_point([a.table, b.table], seed)
             ra, rb = a._numeric_rates(pa), b._numeric_rates(pb)
             if ra is None and rb is None:  # no evidence at this point: draw another
                 continue
@@ -352,8 +233,6 @@ class EquationsOfMotion(Printable):
         (Baumgarte's stabilization, ``baumgarte=(alpha, beta)``; (0, 0) keeps phi'' = 0,
         whose drift stays at the integration tolerance over moderate spans).
         """
-        from .statespace import StateSpace
-
         self._check_some_state()
         if not self._constraints:
             return StateSpace._from_equations(self, outputs=outputs, states=states)
@@ -587,32 +466,3 @@ def _base_name(state) -> str:
     if isinstance(state, sp.Derivative):
         return display_name(state.expr)
     return display_name(state)
-
-
-def _shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
-    """One random point, the same user values, expressed in each table's backend symbols.
-
-    Parameters are drawn in [0.5, 2] (they are positive); coordinates, velocities, inputs
-    and time in +-[0.2, 1] (seeds 0-3) or +-[0.2, 10] (later seeds), away from 0, where
-    singular configurations (sin q = 0) sit.
-    """
-    rng = np.random.default_rng(1000 + seed)
-    # the first points stay near the origin; later ones (drawn when earlier ones did not
-    # evaluate) reach further out, past domain limits such as sqrt(x - 5)
-    reach = 1.0 if seed < 4 else 10.0
-    user_values: dict = {}
-    out = []
-    for table in tables:
-        params = set(table.parameters)
-        values = {}
-        for user in table.atoms:
-            key = str(user)
-            if key not in user_values:
-                if user in params:
-                    user_values[key] = float(rng.uniform(0.5, 2.0))
-                else:
-                    user_values[key] = float(rng.uniform(0.2, reach)
-                                             * rng.choice([-1.0, 1.0]))
-            values[table.backend_of(user)] = user_values[key]
-        out.append(values)
-    return out

@@ -22,10 +22,10 @@ import sympy as sp
 from . import analysis as _analysis
 from . import simulate as _simulate
 from .algebra import SymbolTable, display_name, on_best_backend
-from .equations import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .errors import ModelError
 from .model import ImplicitModel, state_name
 from .printing import Printable, latex, text
+from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .symbols import is_coordinate, t
 
 

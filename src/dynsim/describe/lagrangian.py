@@ -28,9 +28,10 @@ from sympy.core.function import AppliedUndef
 from sympy.polys.matrices import DomainMatrix
 
 from ..algebra import SymbolTable, display_name, on_best_backend
-from ..equations import Constraints, EquationsOfMotion, check_inertia
+from ..equations import Constraints, EquationsOfMotion
 from ..errors import ModelError
 from ..printing import Printable, derivation_latex, derivation_text, text
+from ..sampling import check_inertia, evaluate, random_point
 from ..symbols import Multiplier, is_coordinate
 
 
@@ -396,8 +397,6 @@ def _zero_at_random_points(e, parts, table, points: int = 6) -> bool:
     size of its parts (an analytic expression that vanishes at random points is zero with
     probability one). A point where it does not evaluate is no evidence: at least three
     must evaluate, else the check fails closed."""
-    from ..equations import evaluate, random_point
-
     good = 0
     for seed in range(points):
         num = evaluate([e, *parts], random_point(table, seed))

@@ -20,6 +20,7 @@ from functools import cached_property
 
 import sympy as sp
 
+from ...equations import EquationsOfMotion
 from ...errors import ModelError
 from ...symbols import t
 from ..lagrangian import Lagrangian
@@ -446,8 +447,6 @@ class Network:
 
 
 def _drive(eom, driven, coord_of):
-    from ...equations import EquationsOfMotion
-
     table = eom.table
     M = [list(row) for row in eom._M]
     F = list(eom._F)
