@@ -133,7 +133,8 @@ class _Prepared:
     def __init__(self, model, events, signals):
         t0 = time.perf_counter()
         self.code = codegen.generate(model, events, signals)
-        self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source)
+        self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
+                                           self.code.abi)
         self.parameter_names = [p.name for p in self.code.parameters]
         self.compile_time = time.perf_counter() - t0
 

@@ -1,33 +1,76 @@
-"""Compile generated C once per distinct source and load it with ctypes.
+"""Compile generated C once per distinct source and load it with ctypes, failing closed.
 
-The shared library is cached under ``$DYNSIM_CACHE`` (default ``~/.cache/dynsim``), named
-by the SHA-256 of the source, the compiler and its flags: the same model loads in
-milliseconds in a later process, and a changed model can never load stale code (the
-pitfall of caches keyed by a file name rather than by what was compiled).
+The cache (folder ``$DYNSIM_CACHE``, else ``$XDG_CACHE_HOME/dynsim`` or ``~/.cache/dynsim``)
+holds, per model, two files::
+
+    model_<key>_<cc>.so     the shared library
+    model_<key>_<cc>.json   its record: size and SHA-256 of the .so, the key, the shape
+
+``key`` is the SHA-256 of both C sources, every compiler flag, the target (machine, OS,
+pointer size) and the ABI version; ``cc`` hashes the compiler's identity (its ``-v`` report:
+version and target triple). So the cache key includes everything that decides what the
+library computes, and a changed model, flag or compiler can never load stale code.
+
+Why two parts: with a compiler on the machine, dynsim asks for it exactly (one compiler's
+results are reproducible: another compiler gets its own build). Without one, any library
+built from the same source, flags and target is the same program, so any verified
+``model_<key>_*.so`` runs: a cached model needs no compiler, and identifying the compiler
+never requires more than running ``cc -v`` once per process.
+
+Nothing is loaded unverified. Before ``dlopen`` the file's size and hash must equal its
+record (a truncated library makes the dynamic loader die with SIGBUS, a replaced one would
+run another model); after it, the library's own ``dynsim_key()`` and ``dynsim_abi()`` (sizes
+compiled into it) must equal the key and the shape Python expects, ``sizeof(Run)`` included.
+A library that fails is rebuilt. Libraries are built in a private temporary folder inside
+the cache and installed by rename, so a killed compile never leaves a partial library under
+a key. Folders another user can write are refused: their libraries could be anyone's code.
+
+Compiler flags: ``-O2 -ffp-contract=off -fno-fast-math`` and no ``-march=native``. Fused
+multiply-add contraction and CPU-specific vectorization change rounding, which the stiff
+integrators amplify (230,000 Radau steps instead of 5,000 on Robertson's problem at rtol
+1e-10); without them results are bit-identical on every x86-64 (and aarch64) CPU.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import json
 import os
+import platform
+import re
+import shlex
 import shutil
+import signal
+import stat
 import subprocess
+import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 
-from ..errors import ModelError
+from . import codegen
 
-CFLAGS = ['-O3', '-march=native', '-fno-math-errno', '-std=gnu99', '-shared', '-fPIC']
+# -std=gnu99: the integrators use C99; -fno-math-errno only drops errno writes (same values);
+# -Werror=implicit-function-declaration: a function the C library lacks never links lazily
+# into a cached library (a second line of defence behind codegen's whitelist).
+CFLAGS = ["-std=gnu99", "-O2", "-fno-fast-math", "-ffp-contract=off", "-fno-math-errno",
+          "-fPIC", "-Werror=implicit-function-declaration"]
+DEFAULT_TIMEOUT = 300.0  # seconds; $DYNSIM_COMPILE_TIMEOUT overrides
 _loaded: dict[str, ctypes.CDLL] = {}
+_identities: dict[tuple, str] = {}
 _lock = threading.Lock()
 
 
-class CompileError(ModelError):
-    """The C compiler failed or is missing; the message says what to install or report."""
+class CompileError(RuntimeError):
+    """The C compiler or the compile cache failed; the message says what to install or fix.
+
+    Not a ModelError: a missing compiler or a full disk is not a fault of the model.
+    """
 
 
+# ------------------------------------------------------------------------ the folders --
 def cache_dir() -> Path:
     root = os.environ.get("DYNSIM_CACHE")
     if root:
@@ -36,32 +79,173 @@ def cache_dir() -> Path:
     return Path(base) / "dynsim"
 
 
-def _writable(folder: Path) -> Path:
-    """The cache folder, or a private one in the temporary directory when it cannot be
-    written (a read-only home): compiled models are then kept for this machine's session."""
+def fallback_dir() -> Path:
+    """A private folder for when the cache folder cannot be written (a read-only home)."""
+    return Path(tempfile.gettempdir()) / f"dynsim-cache-{os.getuid()}"
+
+
+def _unsafe(folder: Path, private: bool) -> str | None:
+    """Why libraries in ``folder`` cannot be trusted, or None when they can.
+
+    A folder is safe when nobody but this user (and root, who can do anything anyway) can
+    write it. The fallback folder in the shared temporary directory must moreover be ours:
+    another user could have made it first to plant a library.
+    """
+    st = os.lstat(folder) if private else os.stat(folder)
+    uid = os.getuid()
+    if private and stat.S_ISLNK(st.st_mode):
+        return "it is a symbolic link"
+    if not stat.S_ISDIR(st.st_mode):
+        return "it is not a folder"
+    if private and st.st_uid != uid:
+        return f"it belongs to user id {st.st_uid}, not to you (user id {uid})"
+    if st.st_uid not in (uid, 0):
+        return f"it belongs to user id {st.st_uid}, not to you (user id {uid}) or root"
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"other users can write it (mode {stat.S_IMODE(st.st_mode):o})"
+    return None
+
+
+def _check_safe(folder: Path, private: bool) -> None:
+    why = _unsafe(folder, private)
+    if why:
+        fix = (f"remove it (rm -rf {folder}) so that dynsim can make a private one"
+               if private else f"run 'chmod go-w {folder}' if it is yours")
+        raise CompileError(
+            f"the compile cache folder {folder} is not safe to run compiled models from: "
+            f"{why}. Use a private folder: {fix}, or set DYNSIM_CACHE to a folder only you "
+            "can write"
+        )
+
+
+def _make_fallback() -> Path:
+    folder = fallback_dir()
+    try:
+        folder.mkdir(mode=0o700)
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        raise CompileError(f"cannot make the private compile cache folder {folder}: {exc}; "
+                           "set DYNSIM_CACHE to a writable folder") from exc
+    _check_safe(folder, private=True)
+    return folder
+
+
+def _can_write(folder: Path) -> bool:
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".write-test"
-        probe.touch()
-        probe.unlink()
-        return folder
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+        return True
     except OSError:
-        user = getattr(os, "getuid", lambda: "user")()
-        fallback = Path(tempfile.gettempdir()) / f"dynsim-cache-{user}"
-        fallback.mkdir(parents=True, exist_ok=True)
-        return fallback
+        return False
 
 
-def compiler() -> str:
-    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if cand and shutil.which(cand):
-            return shutil.which(cand)
+def _writable(folder: Path) -> Path:
+    """The folder to compile into: ``folder`` if it can be written, else the private
+    fallback folder (compiled models are then kept for this machine's session)."""
+    if _can_write(folder):
+        return folder
+    return _make_fallback()
+
+
+def _read_folders() -> list[tuple[Path, bool]]:
+    """(folder, private) pairs to look for a compiled model in, each checked safe."""
+    out = []
+    primary = cache_dir()
+    if primary.is_dir():
+        _check_safe(primary, private=False)
+        out.append((primary, False))
+    fb = fallback_dir()
+    if fb != primary and os.path.lexists(fb):
+        if _unsafe(fb, private=True) is None:
+            out.append((fb, True))
+    return out
+
+
+# ------------------------------------------------------------------------ the compiler --
+def timeout() -> float:
+    raw = os.environ.get("DYNSIM_COMPILE_TIMEOUT")
+    if not raw:
+        return DEFAULT_TIMEOUT
+    try:
+        value = float(raw)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise CompileError(f"DYNSIM_COMPILE_TIMEOUT={raw!r} must be a positive number of "
+                           "seconds, e.g. 600")
+    return value
+
+
+def compiler() -> list[str]:
+    """The C compiler command: ``$CC`` (split like a shell word list) or cc, gcc, clang."""
+    cc = os.environ.get("CC")
+    if cc is not None and cc.strip():
+        try:
+            words = shlex.split(cc)
+        except ValueError as exc:
+            raise CompileError(f"CC={cc!r} cannot be read as a command ({exc})") from exc
+        path = shutil.which(words[0])
+        if path is None:
+            raise CompileError(
+                f"CC={cc!r} names a C compiler that does not exist ({words[0]} is not an "
+                "executable file nor found on PATH): fix CC, or unset it to use cc, gcc or clang"
+            )
+        return [path, *words[1:]]
+    for cand in ("cc", "gcc", "clang"):
+        path = shutil.which(cand)
+        if path:
+            return [path]
     raise CompileError(
         "simulation compiles the model to C, and no C compiler was found (looked for $CC, "
         "cc, gcc, clang): install one, e.g. 'apt-get install gcc' or Xcode's command line tools"
     )
 
 
+def _shown(cc: list[str]) -> str:
+    return shlex.join(cc)
+
+
+def identity(cc: list[str]) -> str:
+    """What the compiler says it is (``cc -v``: version and target), once per process."""
+    key = tuple(cc)
+    if key not in _identities:
+        try:
+            proc = subprocess.run([*cc, "-v"], stdin=subprocess.DEVNULL, capture_output=True,
+                                  text=True, errors="replace", timeout=timeout())
+        except subprocess.TimeoutExpired as exc:
+            raise CompileError(
+                f"the C compiler {_shown(cc)} did not answer 'cc -v' within {timeout():g} s "
+                "(DYNSIM_COMPILE_TIMEOUT): is it a C compiler, and is it working?") from exc
+        except OSError as exc:
+            raise CompileError(f"the C compiler {_shown(cc)} cannot be run: {exc}") from exc
+        text = proc.stdout + proc.stderr
+        lines = [ln.strip() for ln in text.splitlines()
+                 if re.search(r"version|target", ln, re.IGNORECASE)]
+        _identities[key] = "\n".join(lines or text.splitlines()[:20]) + f"\nrc={proc.returncode}"
+    return _identities[key]
+
+
+def _target() -> str:
+    return f"{sys.platform} {platform.machine()} {ctypes.sizeof(ctypes.c_void_p) * 8}-bit"
+
+
+def _jac_flags(jacobian_source: str) -> list[str]:
+    # -O1 costs seconds on the thousands of statements of a large Jacobian; -O0 compiles
+    # them in a fraction of that, for a function evaluated a few times per stiff run
+    return ["-O1"] if len(jacobian_source) < 30_000 else ["-O0"]
+
+
+def source_key(source: str, jacobian_source: str) -> str:
+    """The part of the cache key fixed by what is compiled and how, not by whom."""
+    parts = [source, jacobian_source, *CFLAGS, "jac", *_jac_flags(jacobian_source), _target(),
+             f"abi {codegen.ABI_VERSION}"]
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:32]
+
+
+# ------------------------------------------------------------------------ the struct --
 class Run(ctypes.Structure):
     """Mirror of ``Run`` in csrc/solvers.c (same field order and types)."""
 
@@ -91,60 +275,301 @@ class Run(ctypes.Structure):
 INPUT_CB = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int, ctypes.c_double)
 
 
-def load(source: str, jacobian_source: str) -> tuple[ctypes.CDLL, bool]:
-    """The compiled library of the two translation units and whether it was cached."""
-    cc = compiler()
-    key = hashlib.sha256("\0".join([source, jacobian_source, cc, *CFLAGS, *_jac_flags(
-        jacobian_source)]).encode()).hexdigest()[:32]
+def _abi_record(abi: dict | None) -> list[int] | None:
+    """What ``dynsim_abi`` must report: version, nx, nu, np, ny, ng, nev, sizeof(Run)."""
+    if abi is None:
+        return None
+    return [codegen.ABI_VERSION, abi["nx"], abi["nu"], abi["np"], abi["ny"], abi["ng"],
+            abi["nev"], ctypes.sizeof(Run)]
+
+
+def _shape_of(source: str) -> dict:
+    """The shape a source defines (its #define lines), when the caller gave none."""
+    found = dict(re.findall(r"^#define (NX|NU|NP|NY|NG|NEV) (\d+)$", source, re.MULTILINE))
+    return {k.lower(): int(v) for k, v in found.items()}
+
+
+# ------------------------------------------------------------------------ loading --
+def load(source: str, jacobian_source: str, abi: dict | None = None) -> tuple[ctypes.CDLL, bool]:
+    """The compiled library of the two translation units and whether it was cached.
+
+    ``abi`` is the shape the caller expects (ModelCode.abi); by default the source's own.
+    """
+    expect = _abi_record(abi if abi is not None else _shape_of(source))
+    key = source_key(source, jacobian_source)
     with _lock:
         if key in _loaded:
             return _loaded[key], True
-        folder = _writable(cache_dir())
-        lib_path = folder / f"model_{key}.so"
-        cached = lib_path.exists()
-        if not cached:
-            _compile(cc, source, jacobian_source, lib_path)
-        lib = ctypes.CDLL(str(lib_path))
-        _declare(lib)
+        try:
+            cc = compiler()
+        except CompileError:
+            if os.environ.get("CC", "").strip():
+                raise  # the compiler the user named is broken: say so, never ignore it
+            cc = None
+        ccid = None if cc is None else hashlib.sha256(identity(cc).encode()).hexdigest()[:12]
+        lib = _load_cached(key, ccid, expect)
+        if lib is not None:
+            _loaded[key] = lib
+            return lib, True
+        if cc is None:
+            compiler()  # raises the "no C compiler" error
+        lib = _build_and_load(cc, ccid, key, source, jacobian_source, expect)
         _loaded[key] = lib
-        return lib, cached
+        return lib, False
 
 
-def _jac_flags(jacobian_source: str) -> list[str]:
-    # -O1 costs seconds on the thousands of statements of a large Jacobian; -O0 compiles
-    # them in a fraction of that, for a function evaluated a few times per stiff run
-    return ["-O1"] if len(jacobian_source) < 30_000 else ["-O0"]
+def _candidates(folder: Path, key: str, ccid: str | None) -> list[Path]:
+    if ccid is not None:
+        path = folder / f"model_{key}_{ccid}.so"
+        return [path] if path.exists() else []
+    # no compiler here: any build of this source, flags and target is the same program
+    return sorted(folder.glob(f"model_{key}_*.so"), key=lambda p: -p.stat().st_mtime)
 
 
-def _compile(cc: str, source: str, jacobian_source: str, lib_path: Path) -> None:
-    flags = [f for f in CFLAGS if f != "-shared"]
-    with tempfile.TemporaryDirectory(dir=lib_path.parent) as tmp:
-        tmp = Path(tmp)
-        (tmp / "model.c").write_text(source)
-        (tmp / "jacobian.c").write_text(jacobian_source)
+def _load_cached(key: str, ccid: str | None, expect) -> ctypes.CDLL | None:
+    for folder, _private in _read_folders():
+        for path in _candidates(folder, key, ccid):
+            if not _verified_file(path, key):
+                continue
+            lib = _open(path, key, expect)
+            if lib is not None:
+                return lib
+    return None
+
+
+def _verified_file(path: Path, key: str) -> bool:
+    """The library's bytes equal its record (checked BEFORE dlopen: see the module doc)."""
+    try:
+        record = json.loads(path.with_suffix(".json").read_text())
+        st = os.stat(path)
+        if st.st_uid not in (os.getuid(), 0) or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+            return False
+        if record.get("key") != key or record.get("size") != st.st_size:
+            return False
+        return hashlib.sha256(path.read_bytes()).hexdigest() == record.get("sha256")
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def _open(path: Path, key: str, expect) -> ctypes.CDLL | None:
+    """dlopen a verified file; None (and unloaded) if it is not the library expected."""
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError:
+        return None
+    try:
+        lib.dynsim_key.restype = ctypes.c_char_p
+        lib.dynsim_key.argtypes = []
+        got_key = lib.dynsim_key().decode()
+        out = (ctypes.c_long * 8)()
+        lib.dynsim_abi.argtypes = [ctypes.c_void_p]
+        lib.dynsim_abi.restype = None
+        lib.dynsim_abi(out)
+        ok = got_key == key and (expect is None or list(out) == expect)
+    except AttributeError:  # not a dynsim library of this version
+        ok = False
+    if not ok:
+        _unload(lib)
+        return None
+    _declare(lib)
+    return lib
+
+
+def _unload(lib: ctypes.CDLL) -> None:
+    # dlopen answers a later request for the same path with this handle: close it, so a
+    # rebuilt library at that path is really loaded
+    try:
+        import _ctypes
+
+        _ctypes.dlclose(lib._handle)
+    except (ImportError, AttributeError, OSError):
+        pass
+
+
+def _build_and_load(cc, ccid, key, source, jacobian_source, expect) -> ctypes.CDLL:
+    primary = cache_dir()
+    folder = _writable(primary)
+    if folder == primary:
+        _check_safe(folder, private=False)
+    try:
+        path = _compile(cc, key, ccid, source, jacobian_source, folder)
+    except _CannotWrite as exc:
+        fb = _make_fallback()
+        if fb == folder:
+            raise CompileError(f"no space left for the compiled model in {folder}: free some "
+                               "disk space or set DYNSIM_CACHE to another folder") from exc
+        path = _compile(cc, key, ccid, source, jacobian_source, fb)
+    lib = _open(path, key, expect)
+    if lib is None:
+        raise CompileError(
+            f"the freshly compiled library {path} does not report the model it was built "
+            "for (a library of that name was already loaded in this process?): restart "
+            "Python; if it persists this is a dynsim bug, please report it"
+        )
+    return lib
+
+
+# ------------------------------------------------------------------------ compiling --
+class _CannotWrite(Exception):
+    """The cache folder is full (ENOSPC) or refuses writes: try the fallback folder."""
+
+
+_STALE_PREFIX = ".build-"
+
+
+def _clean_stale(folder: Path) -> None:
+    """Remove build folders left by killed processes (older than any live build can be)."""
+    limit = time.time() - (2 * timeout() + 600)
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return
+    for entry in entries:
+        try:
+            legacy = entry.name.startswith("tmp") and os.path.exists(
+                os.path.join(entry.path, "model.c"))
+            if ((entry.name.startswith(_STALE_PREFIX) or legacy)
+                    and entry.is_dir(follow_symlinks=False)
+                    and entry.stat(follow_symlinks=False).st_mtime < limit):
+                shutil.rmtree(entry.path, ignore_errors=True)
+        except OSError:
+            continue
+
+
+def _compile(cc, key, ccid, source, jacobian_source, folder: Path) -> Path:
+    """Compile into ``folder``, verify and install atomically; the installed path."""
+    _clean_stale(folder)
+    stem = f"model_{key}_{ccid}"
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=_STALE_PREFIX, dir=folder))
+    except OSError as exc:
+        raise _CannotWrite(str(exc)) from exc
+    try:
+        try:
+            (tmp / "model.c").write_text(source)
+            (tmp / "jacobian.c").write_text(jacobian_source)
+        except OSError as exc:
+            raise _CannotWrite(str(exc)) from exc
+        flags = [*CFLAGS, f'-DDYNSIM_KEY="{key}"']
         jac_flags = [f for f in flags if not f.startswith("-O")] + _jac_flags(jacobian_source)
-        procs = [  # two units, two cores
-            subprocess.Popen([cc, *flags, "-c", "-o", str(tmp / "model.o"), str(tmp / "model.c")],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
-            subprocess.Popen([cc, *jac_flags, "-c", "-o", str(tmp / "jacobian.o"),
-                              str(tmp / "jacobian.c")],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True),
-        ]
-        errors = [p.communicate()[1] for p in procs]
+        deadline = time.monotonic() + timeout()
+        results = _run_all(cc, [  # two units, two cores
+            [*flags, "-c", "-o", str(tmp / "model.o"), str(tmp / "model.c")],
+            [*jac_flags, "-c", "-o", str(tmp / "jacobian.o"), str(tmp / "jacobian.c")],
+        ], tmp, deadline)
+        if all(rc == 0 for rc, _ in results):
+            results.append(_run_all(cc, [["-shared", "-o", str(tmp / "model.so"),
+                                          str(tmp / "model.o"), str(tmp / "jacobian.o"),
+                                          "-lm"]], tmp, deadline, first=2)[0])
         out = tmp / "model.so"
-        if all(p.returncode == 0 for p in procs):
-            link = subprocess.run([cc, "-shared", "-o", str(out), str(tmp / "model.o"),
-                                   str(tmp / "jacobian.o"), "-lm"], capture_output=True, text=True)
-            errors.append(link.stderr)
-        if not out.exists():
-            kept = lib_path.with_suffix(".failed.c")
-            kept.write_text(source + "\n/* ---- jacobian unit ---- */\n" + jacobian_source)
-            raise CompileError(
-                f"the C compiler rejected the generated model code (kept at {kept}); this is "
-                "a dynsim bug, please report it with that file:\n"
-                + "\n".join(e for e in errors if e)[-2000:]
-            )
-        os.replace(out, lib_path)  # atomic: a concurrent process sees all or nothing
+        if any(rc != 0 for rc, _ in results) or not out.is_file() or out.stat().st_size == 0:
+            _fail(cc, results, source, jacobian_source, folder, stem, tmp)
+        data = out.read_bytes()
+        record = {"key": key, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
+                  "compiler": _shown(cc), "identity": identity(cc), "flags": CFLAGS,
+                  "target": _target(), "abi_version": codegen.ABI_VERSION}
+        try:
+            (tmp / "model.json").write_text(json.dumps(record, indent=1))
+            os.chmod(out, 0o755)
+            # atomic: a concurrent process sees the old file or the new, never a part; the
+            # record goes second, and a library without its matching record is not loaded
+            os.replace(out, folder / f"{stem}.so")
+            os.replace(tmp / "model.json", folder / f"{stem}.json")
+        except OSError as exc:
+            raise _CannotWrite(str(exc)) from exc
+        return folder / f"{stem}.so"
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _run_all(cc, commands, tmp: Path, deadline: float, first: int = 0):
+    """Run compiler commands in parallel under the deadline: [(returncode, output)]."""
+    procs = []
+    try:
+        for i, args in enumerate(commands):
+            log = open(tmp / f"cc{first + i}.log", "w+b")  # noqa: SIM115 (closed below)
+            try:
+                p = subprocess.Popen([*cc, *args], stdin=subprocess.DEVNULL, stdout=log,
+                                     stderr=subprocess.STDOUT, start_new_session=True)
+            except OSError as exc:
+                log.close()
+                raise CompileError(f"the C compiler {_shown(cc)} cannot be run: {exc}") from exc
+            procs.append((p, log))
+        results = []
+        for p, log in procs:
+            try:
+                p.wait(timeout=max(deadline - time.monotonic(), 0.01))
+            except subprocess.TimeoutExpired:
+                raise CompileError(
+                    f"the C compiler {_shown(cc)} did not finish within {timeout():g} s: a "
+                    "very large model, or a hung compiler. Raise the limit with "
+                    "DYNSIM_COMPILE_TIMEOUT=<seconds>, or simplify the model "
+                    "(e.g. fewer terms)") from None
+            log.seek(0)
+            results.append((p.returncode, log.read().decode(errors="replace")))
+        return results
+    finally:
+        for p, log in procs:
+            if p.poll() is None:
+                _kill(p)
+            log.close()
+
+
+def _kill(p: subprocess.Popen) -> None:
+    try:
+        os.killpg(p.pid, signal.SIGKILL)  # the driver and its cc1/as/ld children
+    except OSError:
+        p.kill()
+    p.wait()
+
+
+def _fail(cc, results, source, jacobian_source, folder, stem, tmp):
+    """Raise the CompileError that says what went wrong, with the compiler's own words."""
+    output = "\n".join(o for _, o in results if o).strip()
+    tail = output[-2000:] if output else "(the compiler printed nothing)"
+    killed = [rc for rc, _ in results if rc < 0]
+    if killed:
+        try:
+            name = signal.Signals(-killed[0]).name
+        except ValueError:
+            name = f"signal {-killed[0]}"
+        raise CompileError(
+            f"the C compiler {_shown(cc)} was killed by {name} while compiling the model "
+            "(the out-of-memory killer does this: a model too large for this machine's "
+            f"memory?); nothing was cached. Its output:\n{tail}")
+    if re.search(r"No space left on device|Disk quota exceeded", output):
+        raise _CannotWrite(tail)
+    if not _works(cc, tmp):
+        raise CompileError(
+            f"{_shown(cc)} does not work as a C compiler: it fails even on a one-line C "
+            "file (is CC set to a C compiler? is it installed completely?); nothing was "
+            f"cached. Its output on the model:\n{tail}")
+    if all(rc == 0 for rc, _ in results):
+        raise CompileError(
+            f"the C compiler {_shown(cc)} reported success but wrote no library; nothing was "
+            f"cached. Its output:\n{tail}")
+    kept = folder / f"{stem}.failed.c"
+    try:
+        kept.write_text(source + "\n/* ---- jacobian unit ---- */\n" + jacobian_source)
+        where = f" (kept at {kept})"
+    except OSError:
+        where = ""
+    raise CompileError(
+        f"the C compiler {_shown(cc)} rejected the generated model code{where}; this is a "
+        f"dynsim bug, please report it with that file. The compiler said:\n{tail}")
+
+
+def _works(cc, tmp: Path) -> bool:
+    """Whether ``cc`` compiles a trivial C file with our flags (a working C compiler)."""
+    probe = tmp / "probe.c"
+    try:
+        probe.write_text("#include <math.h>\ndouble dynsim_probe(double x) { return sin(x); }\n")
+        proc = subprocess.run([*cc, *CFLAGS, "-c", "-o", str(tmp / "probe.o"), str(probe)],
+                              stdin=subprocess.DEVNULL, capture_output=True, timeout=60,
+                              start_new_session=True)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return proc.returncode == 0 and (tmp / "probe.o").exists()
 
 
 def _declare(lib: ctypes.CDLL) -> None:
@@ -161,3 +586,4 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.dynsim_signals.restype = None
     lib.dynsim_rhs.argtypes = [ctypes.c_double, vp, vp, vp, vp, vp, vp]
     lib.dynsim_rhs.restype = ctypes.c_int
+

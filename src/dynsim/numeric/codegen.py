@@ -13,13 +13,16 @@ Later mode logic (stick/slip, backlash, switching converters) plugs into the sam
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
+from fractions import Fraction
 from importlib import resources
 
 import numpy as np
 import symengine as se
 import sympy as sp
+from symengine.lib import symengine_wrapper as _sew
 
 from ..algebra import compact, diff
 from ..errors import ModelError
@@ -27,6 +30,21 @@ from ..signals import Signal, _Callable
 from ..symbols import Input, Multiplier, t
 
 _NONSMOOTH = re.compile(r"\b(Abs|abs|sign|Heaviside|Piecewise|Max|Min|max|min)\(")
+
+# The functions that reach the C printer, by SymEngine class: each prints as the C99/libm
+# function with the same mathematical definition (sec -> 1/cos, gamma -> tgamma, ceiling ->
+# ceil, Abs -> fabs, Max -> fmax, ...). Matching is by class, never by name, so an undefined
+# sympy.Function('erf') or SymPy's spherical Bessel jn is never bound to a C function that
+# only shares its name. Everything else is refused before any C is written.
+_C_FUNCTIONS = frozenset({
+    "sin", "cos", "tan", "sec", "csc", "cot", "asin", "acos", "atan", "asec", "acsc", "acot",
+    "atan2", "sinh", "cosh", "tanh", "csch", "sech", "coth", "asinh", "acosh", "atanh",
+    "acsch", "asech", "acoth", "log", "gamma", "erf", "erfc", "floor", "ceiling", "Abs",
+    "sign", "Max", "Min", "Piecewise",
+})
+_EXACT_INT = 2**53      # integers up to this are exact doubles
+_C_INT = 2**31          # integer literals up to this are int in C on every platform
+_LITERAL = re.compile(r"^-?[0-9]")  # names of the literal symbols below (no C name starts so)
 
 
 @dataclass
@@ -43,6 +61,12 @@ class ModelCode:
     nev: int
     parameters: list
     surfaces: list = field(default_factory=list)
+
+    @property
+    def abi(self) -> dict:
+        """The shape the compiled library must report (see ``dynsim_abi`` in the source)."""
+        return {"nx": self.nx, "nu": self.nu, "np": self.np, "ny": self.ny, "ng": self.ng,
+                "nev": self.nev}
 
 
 def _c_array(name: str, values) -> str:
@@ -119,10 +143,42 @@ class _Printer:
         self.sub[table.time] = se.Symbol("t")
         self.table = table
         self.surfaces: list = []
+        # C name -> the user's name, to show expressions in the user's terms in errors
+        self.rev = {}
+        for k, v in self.sub.items():
+            user = table.user_of(k)
+            self.rev[v] = se.Symbol(str(user if user is not None else k))
+        self._by_name = {str(k): str(v) for k, v in self.sub.items()}
 
     def c(self, e):
         """Backend expression -> SymEngine over the C names (modes not yet introduced)."""
-        return se.sympify(e).xreplace(self.sub)
+        e = se.sympify(e)
+        out = e.xreplace(self.sub)
+        if out.atoms(_sew.PyFunction):
+            # SymEngine keeps some SymPy functions (Heaviside, DiracDelta, besselj, ...) as
+            # opaque objects that xreplace does not enter: substitute inside them in SymPy.
+            s = sp.sympify(e)
+            repl = {a: sp.Symbol(name) for a in s.free_symbols
+                    if (name := self._c_name_of(a)) is not None}
+            out = se.sympify(s.xreplace(repl))
+        return out
+
+    def _c_name_of(self, a) -> str | None:
+        """The C name of a SymPy symbol: by its backend name, or as a registered user atom."""
+        name = self._by_name.get(a.name)
+        if name is None:
+            try:
+                name = self._by_name.get(str(self.table.backend_of(a)))
+            except (KeyError, AttributeError, TypeError):
+                return None
+        return name
+
+    def show(self, e) -> str:
+        """An expression over the C names, written in the user's names."""
+        try:
+            return str(se.sympify(e).xreplace(self.rev))
+        except Exception:  # showing must never hide the error it is part of
+            return str(e)
 
     def check_symbols(self, exprs, what: str):
         allowed = {str(v) for v in self.sub.values()}
@@ -130,13 +186,101 @@ class _Printer:
         for e in exprs:
             for s in e.free_symbols:
                 name = str(s)
-                if name not in allowed and not name.startswith("f["):
-                    user = self.table.user_of(s)
-                    shown = user if user is not None else name
+                if name in allowed or name.startswith("f[") or _LITERAL.match(name):
+                    continue
+                if name in self._by_name:  # a model symbol left unsubstituted
                     raise ModelError(
-                        f"{what} contains {shown}, which is neither a state, an input nor a "
-                        "parameter of this model"
+                        f"{what} contains {name} inside a function that dynsim cannot "
+                        f"translate to C ({self.show(e)}): rewrite that function, e.g. "
+                        "Heaviside as Piecewise"
                     )
+                user = self.table.user_of(s)
+                shown = user if user is not None else name
+                raise ModelError(
+                    f"{what} contains {shown}, which is neither a state, an input nor a "
+                    "parameter of this model"
+                )
+
+    # -- constants and functions -----------------------------------------------------------
+    def ready(self, e, what: str):
+        """``e`` with every number and function in a form C evaluates exactly as SymPy means.
+
+        Numbers C would misread become symbols named by their correctly rounded double
+        literal (17 significant digits, ``repr``): integers beyond 2**31 (a C integer literal
+        beyond 64 bits is truncated), rationals p/q with p or q beyond 2**53 (p.0/q.0 is
+        then not the correctly rounded quotient, or overflows to inf/inf), every float (the
+        printer writes 15 digits), pi, E and the other named constants. A function is kept
+        only if its class is in _C_FUNCTIONS; one of numbers alone (SymPy's jn(0, 2)) is
+        evaluated by SymPy; any other is a ModelError naming it and ``what``.
+        """
+        e = se.sympify(e)
+        repl = {}
+        for d in e.atoms(se.Derivative, se.Subs):
+            raise ModelError(
+                f"{what} contains the unevaluated {self.show(d)}, which compiled code cannot "
+                f"evaluate: {self.show(e)}"
+            )
+        for f in e.atoms(se.Function):
+            if type(f).__name__ in _C_FUNCTIONS:
+                continue
+            if not f.free_symbols:
+                value = _constant_value(f)
+                if value is not None:
+                    repl[f] = _literal(value, self.show(f), what)
+                    continue
+            raise ModelError(self._unsupported(f, e, what))
+        if repl:
+            e = e.xreplace(repl)
+            repl = {}
+        for n in e.atoms(se.Number):
+            lit = self._number(n, what, e)
+            if lit is not None:
+                repl[n] = lit
+        for c in e.atoms(_sew.Constant):
+            repl[c] = _literal(float(c), str(c), what)
+        return e.xreplace(repl) if repl else e
+
+    def _number(self, n, what, e):
+        """The literal replacing number ``n``, or None where SymEngine prints it exactly."""
+        if isinstance(n, se.Integer):
+            v = int(n)
+            return None if abs(v) <= _C_INT else _literal(_to_float(v, n, what), str(n), what)
+        if isinstance(n, se.Rational):
+            p, q = int(n.p), int(n.q)
+            if abs(p) <= _EXACT_INT and abs(q) <= _EXACT_INT:
+                return None  # p.0/q.0: both exact, and IEEE division rounds correctly
+            return _literal(_to_float(Fraction(p, q), n, what), str(n), what)
+        if isinstance(n, se.RealDouble | _sew.RealMPFR):
+            return _literal(float(n), str(n), what)
+        kind = {"NaN": "nan (an undefined value, e.g. 0/0 or a parameter set to nan)",
+                "Infinity": "oo (infinity)", "NegativeInfinity": "-oo (infinity)",
+                "ComplexInfinity": "zoo (complex infinity, e.g. a division by zero)"}.get(
+                    type(n).__name__, f"the complex number {n}")
+        raise ModelError(
+            f"{what} contains {kind}, which a simulation cannot integrate: {self.show(e)}; "
+            "check the values given to subs() and the parameters"
+        )
+
+    def _unsupported(self, f, e, what) -> str:
+        name = f.get_name() if hasattr(f, "get_name") else type(f).__name__
+        shown, whole = self.show(f), self.show(e)
+        if type(f).__name__ == "FunctionSymbol":
+            known = getattr(sp, name, None)
+            hint = (f"; for the mathematical function write sympy.{name}(...), which is "
+                    "bound to its own definition" if isinstance(known, type)
+                    and issubclass(known, sp.Function) else "")
+            return (
+                f"{what} contains {shown}, an undefined function (made with sympy.Function) "
+                f"that has no formula, so it cannot be compiled: {whole}. Replace it with "
+                f"an expression or a parameter{hint}"
+            )
+        return (
+            f"{what} contains {shown}, and C's maths library has no {name}: the model cannot "
+            f"be compiled ({whole}). The functions that can be simulated are "
+            "sin, cos, tan, sec, csc, cot and their inverses, the hyperbolic functions, exp, "
+            "log, sqrt and powers, atan2, gamma, erf, erfc, floor, ceiling, Abs, sign, Max, Min, "
+            "Heaviside and Piecewise; replace it with one of those or an approximation"
+        )
 
     # -- modes -----------------------------------------------------------------------------
     def with_modes(self, e):
@@ -189,15 +333,60 @@ class _Printer:
         return e.func(*args) if args else e
 
 
-def _block(name_values, indent="    ") -> str:
+def _constant_value(f) -> float | None:
+    """The value of a function of numbers alone (jn(0, 2)), or None if it is not real."""
+    try:
+        value = sp.sympify(f).evalf(30)
+    except Exception:  # SymPy cannot evaluate it: the caller refuses the function
+        return None
+    if not (value.is_Number and value.is_real and value.is_finite):
+        return None
+    return float(value)
+
+
+def _to_float(exact, n, what) -> float:
+    """The correctly rounded double of an exact int or Fraction; beyond double range raises."""
+    try:
+        v = float(exact)
+    except OverflowError:
+        v = math.inf
+    if math.isinf(v) or (v == 0.0 and exact != 0):
+        raise ModelError(
+            f"{what} contains the exact number {n}, which is beyond the range of double "
+            "precision (about 1e-308 to 1e308): rescale the model (choose other units) or "
+            "make it a parameter"
+        )
+    return v
+
+
+def _literal(value: float, shown: str, what: str):
+    """A symbol printed as the C double literal of ``value`` (repr: round-trips exactly)."""
+    if not math.isfinite(value):
+        raise ModelError(
+            f"{what} contains the number {shown}, which is not a finite double: rescale the "
+            "model or make it a parameter"
+        )
+    if value < 0:
+        return -se.Symbol(repr(-value))
+    return se.Symbol(repr(value))
+
+
+def _ccode(e, what: str) -> str:
+    try:
+        return se.ccode(e)
+    except Exception as exc:  # SymEngine raises a bare RuntimeError('Not supported')
+        raise ModelError(f"{what} cannot be written in C ({exc}): {e}") from exc
+
+
+def _block(name_values, indent="    ", what: str = "the model") -> str:
     """C statements assigning each (target, expression) with shared subexpressions."""
     if not name_values:
         return ""
     targets = [n for n, _ in name_values]
     exprs = [v for _, v in name_values]
     reps, reduced = se.cse(exprs)
-    lines = [f"{indent}const double {se.ccode(s)} = {se.ccode(v)};" for s, v in reps]
-    lines += [f"{indent}{tgt} = {se.ccode(v)};" for tgt, v in zip(targets, reduced)]
+    lines = [f"{indent}const double {_ccode(s, what)} = {_ccode(v, what)};" for s, v in reps]
+    lines += [f"{indent}{tgt} = {_ccode(v, what)};" for tgt, v in zip(targets, reduced)]
     return "\n".join(lines)
 
 
@@ -217,8 +406,10 @@ def generate(model, events=(), signals=None) -> ModelCode:
     parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r])
     pr = _Printer(model, parameters)
     nx, nu = len(model._x), len(model._u)
+    names = model.state_names
     E = [[compact(pr.c(e)) for e in row] for row in model._E]
-    phi = [compact(pr.with_modes(pr.c(p))) for p in model._phi]
+    phi = [pr.ready(compact(pr.with_modes(pr.c(p))), f"the equation of {names[i]}'")
+           for i, p in enumerate(model._phi)]
     # unit rows: E row i = e_i and column i zero elsewhere; the rest form the block E_BB
     unit = [
         i for i in range(nx)
@@ -226,6 +417,9 @@ def generate(model, events=(), signals=None) -> ModelCode:
         and all(E[r][i] == 0 for r in range(nx) if r != i)
     ]
     B = [i for i in range(nx) if i not in unit]
+    for i in B:
+        for j in B:
+            E[i][j] = pr.ready(E[i][j], f"the mass matrix entry E[{names[i]}, {names[j]}]")
     pr.check_symbols(phi + [E[i][j] for i in B for j in B], "the model")
     X = [se.Symbol(f"x[{i}]") for i in range(nx)]
     F = [se.Symbol(f"f[{i}]") for i in range(nx)]
@@ -238,13 +432,17 @@ def generate(model, events=(), signals=None) -> ModelCode:
                     dE = diff(E[i][j], X[k])
                     if dE != 0:
                         r -= dE * F[j]
-            R.append((f"J[{i * nx + k}]", compact(r)))
-    outputs = [pr.c(g) for g in model._g.values()]
-    user_events = [pr.c(e) for e in ev_exprs]
+            R.append((f"J[{i * nx + k}]", pr.ready(
+                compact(r), f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau "
+                "uses,")))
+    outputs = [pr.ready(pr.c(g), f"output {name}") for name, g in model._g.items()]
+    user_events = [pr.ready(pr.c(e), f"event {ev.label}") for e, ev in zip(ev_exprs, events)]
     pr.check_symbols(outputs, "an output")
     pr.check_symbols(user_events, "an event")
     ng, nev, ny = len(pr.surfaces), len(user_events), len(outputs)
-    surfaces = [se.sympify(s) for s in pr.surfaces]
+    surfaces = [pr.ready(se.sympify(s), "a switching surface of a non-smooth function")
+                for s in pr.surfaces]
+    pr.check_symbols(surfaces, "a switching surface of a non-smooth function")
     src = [
         "/* generated by dynsim: one model, its events and input signals */",
         _PRELUDE,
@@ -257,30 +455,49 @@ def generate(model, events=(), signals=None) -> ModelCode:
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
         _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
                + [(f"Eb[{a * len(B) + b}]", E[i][j]) for a, i in enumerate(B)
-                  for b, j in enumerate(B)]),
+                  for b, j in enumerate(B)], what="the model's equations"),
         "}",
         _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */",
         "static void model_outputs(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *y) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
-        _block([(f"y[{k}]", g) for k, g in enumerate(outputs)]),
+        _block([(f"y[{k}]", g) for k, g in enumerate(outputs)], what="the outputs"),
         "}",
         "static void model_events(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *g) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)g;",
         _block([(f"g[{k}]", s) for k, s in enumerate(surfaces)]
-               + [(f"g[{ng + k}]", e) for k, e in enumerate(user_events)]),
+               + [(f"g[{ng + k}]", e) for k, e in enumerate(user_events)],
+               what="the events and switching surfaces"),
         "}",
         _reset_code(pr, events, resets),
         _inputs_code(signals or {}, nu),
     ]
-    text = "\n".join(src) + "\n" + _read("csrc/solvers.c")
+    text = "\n".join(src) + "\n" + _read("csrc/solvers.c") + _ABI
     # The Jacobian is only needed by Radau, seldom evaluated, and the largest function by
     # far: in a unit of its own it compiles in parallel, and with less optimization when big.
     jac = "\n".join([_PRELUDE, _JRHS_SIGNATURE + " {",
-                     "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;", _block(R), "}"])
+                     "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
+                     _block(R, what="the Jacobian"), "}"])
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
                      surfaces=[str(s) for s in surfaces])
+
+
+# After solvers.c, so that sizeof(Run) is the one the integrators use. build.load compares
+# these with what Python expects before running anything: a library of another model, or
+# one built against another Run layout, is rebuilt instead of executed. DYNSIM_KEY is the
+# cache key, given to the compiler with -D (the source cannot contain its own hash).
+ABI_VERSION = 1
+_ABI = f"""
+#ifndef DYNSIM_KEY
+#define DYNSIM_KEY ""
+#endif
+const char *dynsim_key(void) {{ return DYNSIM_KEY; }}
+void dynsim_abi(long *out) {{
+    out[0] = {ABI_VERSION}; out[1] = NX; out[2] = NU; out[3] = NP; out[4] = NY; out[5] = NG;
+    out[6] = NEV; out[7] = (long) sizeof(Run);
+}}
+"""
 
 
 def _parameters(model, extra_exprs) -> list:
@@ -307,12 +524,13 @@ def _reset_code(pr: _Printer, events, resets) -> str:
     for k, (ev, pairs) in enumerate(zip(events, resets)):
         if not pairs:
             continue
-        pairs = [(i, pr.c(v)) for i, v in pairs]
+        pairs = [(i, pr.ready(pr.c(v), f"the reset of event {ev.label}")) for i, v in pairs]
         pr.check_symbols([v for _, v in pairs], f"the reset of event {ev.label}")
         lines.append(f"    if (k == {k}) {{")
         lines.append("        double xn[NX];")
         lines.append("        for (int i = 0; i < NX; i++) xn[i] = x[i];")
-        lines.append(_block([(f"xn[{i}]", e) for i, e in pairs], indent="        "))
+        lines.append(_block([(f"xn[{i}]", e) for i, e in pairs], indent="        ",
+                            what=f"the reset of event {ev.label}"))
         lines.append("        for (int i = 0; i < NX; i++) x[i] = xn[i];")
         lines.append("    }")
     lines.append("}")
