@@ -306,7 +306,9 @@ def load(source: str, jacobian_source: str, abi: dict | None = None) -> tuple[ct
             if os.environ.get("CC", "").strip():
                 raise  # the compiler the user named is broken: say so, never ignore it
             cc = None
-        ccid = None if cc is None else hashlib.sha256(identity(cc).encode()).hexdigest()[:12]
+        # the compiler's identity and the words $CC adds to it ('gcc -m32' is another target)
+        ccid = None if cc is None else hashlib.sha256(
+            "\0".join([identity(cc), *cc[1:]]).encode()).hexdigest()[:12]
         lib = _load_cached(key, ccid, expect)
         if lib is not None:
             _loaded[key] = lib
