@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from dataclasses import dataclass, field
 from fractions import Fraction
 from importlib import resources
@@ -352,11 +353,22 @@ def _to_float(exact, n, what) -> float:
         v = math.inf
     if math.isinf(v) or (v == 0.0 and exact != 0):
         raise ModelError(
-            f"{what} contains the exact number {n}, which is beyond the range of double "
-            "precision (about 1e-308 to 1e308): rescale the model (choose other units) or "
-            "make it a parameter"
+            f"{what} contains the exact number {_short(exact)}, which is beyond the range "
+            "of double precision (about 1e-308 to 1e308): rescale the model (choose other "
+            "units) or make it a parameter"
         )
     return v
+
+
+def _short(exact) -> str:
+    """An exact number as written, or its order of magnitude when that is very long."""
+    text = str(exact)
+    if len(text) <= 60:
+        return text
+    q = Fraction(exact)
+    mag = math.log10(abs(q.numerator)) - math.log10(q.denominator)
+    sign = "-" if q < 0 else ""
+    return f"of about {sign}1e{math.floor(mag)} (written with {len(text)} digits)"
 
 
 def _literal(value: float, shown: str, what: str):
@@ -390,11 +402,32 @@ def _block(name_values, indent="    ", what: str = "the model") -> str:
     return "\n".join(lines)
 
 
+_DEPTH = 4000  # Python frames for converting deeply nested expressions (~4 per level)
+
+
 def generate(model, events=(), signals=None) -> ModelCode:
     """C source for ``model`` (a StateSpace) with user ``events`` and input ``signals``.
 
     ``signals`` maps each input index to a Signal; numbers go into the run-time array sp.
     """
+    # SymPy <-> SymEngine conversion recurses once per nesting level: sin(sin(...(x)))
+    # 300 deep needs more than Python's default 1000 frames. A bounded raise, so that the C
+    # stack of a thread cannot overflow; deeper still is a clear error, not a RecursionError.
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, _DEPTH))
+    try:
+        return _generate(model, events, signals)
+    except RecursionError:
+        raise ModelError(
+            "the model's expressions are nested too deeply to be compiled (more than about "
+            f"{_DEPTH // 4} levels of functions inside functions): introduce intermediate "
+            "states or simplify the model"
+        ) from None
+    finally:
+        sys.setrecursionlimit(old)
+
+
+def _generate(model, events, signals) -> ModelCode:
     table = model.table
     ev_exprs = [table.to_backend(ev.expression, f"event {ev.label}") for ev in events]
     resets = [
