@@ -215,6 +215,12 @@ class _Printer:
         evaluated by SymPy; any other is a ModelError naming it and ``what``.
         """
         e = se.sympify(e)
+        # floor and ceiling are constant between their jumps: SymEngine leaves their
+        # derivative (in the Jacobian) unevaluated, and it is 0 wherever it exists
+        steps = {d: se.Integer(0) for d in e.atoms(se.Derivative)
+                 if type(d.args[0]).__name__ in ("floor", "ceiling")}
+        if steps:
+            e = e.xreplace(steps)
         repl = {}
         for d in e.atoms(se.Derivative, se.Subs):
             raise ModelError(
