@@ -92,7 +92,7 @@ def test_functions_are_matched_by_meaning_never_by_name(make, name):
 
 def test_the_c_functions_kept_are_the_ones_with_sympys_meaning():
     k = ds.parameters("k")  # gamma of a parameter: its Jacobian needs no polygamma
-    text = phi_source(lambda x: sp.erf(x) + sp.gamma(k) + sp.sec(x) + sp.atan2(x, k)
+    text = phi_source(lambda x: sp.erf(x) + sp.gamma(k) + sp.sec(x) + sp.atan2(x, x - 1)
                       + sp.ceiling(x) + sp.acot(x))
     for c_name in ("erf(", "tgamma(", "1/cos(", "atan2(", "ceil(", "atan(1/"):
         assert c_name in text, (c_name, text)
