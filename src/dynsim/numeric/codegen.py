@@ -228,7 +228,7 @@ class _Printer:
                 f"evaluate: {self.show(e)}"
             )
         for f in e.atoms(se.Function):
-            if type(f).__name__ in _C_FUNCTIONS:
+            if type(f).__name__ in _C_FUNCTIONS or _is_heaviside(f):
                 continue
             if not f.free_symbols:
                 value = _constant_value(f)
@@ -338,6 +338,15 @@ class _Printer:
         if isinstance(e, sp.Heaviside):
             return (1 + self._mode(args[0])) / 2
         return e.func(*args) if args else e
+
+
+def _is_heaviside(f) -> bool:
+    """SymPy's Heaviside(z, h) with a number h: the prelude defines it in C (outputs and
+    events keep it; in the dynamics it has become a mode already)."""
+    if type(f).__name__ != "PyFunction" or f.get_name() != "Heaviside":
+        return False
+    s = sp.sympify(f)
+    return isinstance(s, sp.Heaviside) and len(s.args) == 2 and s.args[1].is_Number
 
 
 def _constant_value(f) -> float | None:
