@@ -79,9 +79,14 @@ def cache_dir() -> Path:
     return Path(base) / "dynsim"
 
 
+def _uid() -> int | None:
+    return os.getuid() if hasattr(os, "getuid") else None  # None: no POSIX owners
+
+
 def fallback_dir() -> Path:
     """A private folder for when the cache folder cannot be written (a read-only home)."""
-    return Path(tempfile.gettempdir()) / f"dynsim-cache-{os.getuid()}"
+    uid = _uid()
+    return Path(tempfile.gettempdir()) / f"dynsim-cache-{uid if uid is not None else 'user'}"
 
 
 def _unsafe(folder: Path, private: bool) -> str | None:
@@ -92,7 +97,9 @@ def _unsafe(folder: Path, private: bool) -> str | None:
     another user could have made it first to plant a library.
     """
     st = os.lstat(folder) if private else os.stat(folder)
-    uid = os.getuid()
+    uid = _uid()
+    if uid is None:  # Windows: the folder's ACL, not POSIX bits, decides (not checked)
+        return None
     if private and stat.S_ISLNK(st.st_mode):
         return "it is a symbolic link"
     if not stat.S_ISDIR(st.st_mode):
@@ -325,7 +332,13 @@ def _candidates(folder: Path, key: str, ccid: str | None) -> list[Path]:
         path = folder / f"model_{key}_{ccid}.so"
         return [path] if path.exists() else []
     # no compiler here: any build of this source, flags and target is the same program
-    return sorted(folder.glob(f"model_{key}_*.so"), key=lambda p: -p.stat().st_mtime)
+    found = []
+    for path in folder.glob(f"model_{key}_*.so"):
+        try:
+            found.append((-path.stat().st_mtime, path))
+        except OSError:  # removed meanwhile
+            continue
+    return [p for _, p in sorted(found)]
 
 
 def _load_cached(key: str, ccid: str | None, expect) -> ctypes.CDLL | None:
@@ -344,7 +357,8 @@ def _verified_file(path: Path, key: str) -> bool:
     try:
         record = json.loads(path.with_suffix(".json").read_text())
         st = os.stat(path)
-        if st.st_uid not in (os.getuid(), 0) or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        if _uid() is not None and (st.st_uid not in (_uid(), 0)
+                                   or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)):
             return False
         if record.get("key") != key or record.get("size") != st.st_size:
             return False

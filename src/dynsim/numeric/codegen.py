@@ -217,18 +217,23 @@ class _Printer:
         e = se.sympify(e)
         # floor and ceiling are constant between their jumps: SymEngine leaves their
         # derivative (in the Jacobian) unevaluated, and it is 0 wherever it exists
-        steps = {d: se.Integer(0) for d in e.atoms(se.Derivative)
-                 if type(d.args[0]).__name__ in ("floor", "ceiling")}
+        kinds = (se.Derivative, se.Subs, se.Function, se.Number, _sew.Constant)
+        atoms = e.atoms(*kinds)  # one traversal: this runs on every Jacobian entry
+        steps = {d: se.Integer(0) for d in atoms if isinstance(d, se.Derivative)
+                 and type(d.args[0]).__name__ in ("floor", "ceiling")}
         if steps:
             e = e.xreplace(steps)
+            atoms = e.atoms(*kinds)
         repl = {}
-        for d in e.atoms(se.Derivative, se.Subs):
-            raise ModelError(
-                f"{what} contains the unevaluated {self.show(d)}, which compiled code cannot "
-                f"evaluate: {self.show(e)}"
-            )
-        for f in e.atoms(se.Function):
-            if type(f).__name__ in _C_FUNCTIONS or _is_heaviside(f):
+        for a in atoms:
+            if isinstance(a, se.Derivative | se.Subs):
+                raise ModelError(
+                    f"{what} contains the unevaluated {self.show(a)}, which compiled code "
+                    f"cannot evaluate: {self.show(e)}"
+                )
+        for f in atoms:
+            if (not isinstance(f, se.Function) or type(f).__name__ in _C_FUNCTIONS
+                    or _is_heaviside(f)):
                 continue
             if not f.free_symbols:
                 value = _constant_value(f)
@@ -236,15 +241,17 @@ class _Printer:
                     repl[f] = _literal(value, self.show(f), what)
                     continue
             raise ModelError(self._unsupported(f, e, what))
-        if repl:
+        if repl:  # numbers inside the functions just evaluated are gone with them
             e = e.xreplace(repl)
+            atoms = e.atoms(se.Number, _sew.Constant)
             repl = {}
-        for n in e.atoms(se.Number):
-            lit = self._number(n, what, e)
-            if lit is not None:
-                repl[n] = lit
-        for c in e.atoms(_sew.Constant):
-            repl[c] = _literal(float(c), str(c), what)
+        for n in atoms:
+            if isinstance(n, se.Number):
+                lit = self._number(n, what, e)
+                if lit is not None:
+                    repl[n] = lit
+            elif isinstance(n, _sew.Constant):
+                repl[n] = _literal(float(n), str(n), what)
         return e.xreplace(repl) if repl else e
 
     def _number(self, n, what, e):
