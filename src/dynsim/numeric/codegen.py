@@ -149,6 +149,8 @@ class _Printer:
         for k, v in self.sub.items():
             user = table.user_of(k)
             self.rev[v] = se.Symbol(str(user if user is not None else k))
+        for i, name in enumerate(model.state_names):  # x_dot rather than Derivative(x(t), t)
+            self.rev[se.Symbol(f"x[{i}]")] = se.Symbol(name)
         self._by_name = {str(k): str(v) for k, v in self.sub.items()}
 
     def c(self, e):
@@ -535,7 +537,7 @@ def _generate(model, events, signals) -> ModelCode:
                      "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
                      _block(R, what="the Jacobian"), "}"])
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
-                     surfaces=[str(s) for s in surfaces])
+                     surfaces=[pr.show(s) for s in surfaces])
 
 
 # After solvers.c, so that sizeof(Run) is the one the integrators use. build.load compares
