@@ -61,7 +61,8 @@ def lab():
     shutil.rmtree(folder, ignore_errors=True)
 
 
-def run(lab: Path, tag: float, cache, user: int | None = None, **env) -> dict:
+def run(lab: Path, tag: float, cache, user: int | None = None, umask: int = 0o022,
+        **env) -> dict:
     """Simulate model ``tag`` in a new process; its JSON answer (the process must not die)."""
     environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
                        PYTHONPATH=SRC)
@@ -70,7 +71,8 @@ def run(lab: Path, tag: float, cache, user: int | None = None, **env) -> dict:
     cmd = [sys.executable, str(lab / "sim.py"), str(tag)]
     if user is not None:
         cmd = ["setpriv", f"--reuid={user}", f"--regid={user}", "--clear-groups", *cmd]
-    proc = subprocess.run(cmd, env=environment, capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(cmd, env=environment, capture_output=True, text=True, timeout=180,
+                          umask=umask)
     assert proc.returncode == 0, f"the process died (rc {proc.returncode}):\n{proc.stderr[-3000:]}"
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -134,9 +136,13 @@ def test_a_library_reporting_another_shape_is_not_used(tmp_path):
     (path,) = build.cache_dir().glob(f"model_{key}_*.so")
     good = build._abi_record(code.abi)
     assert good[-1] == ctypes.sizeof(build.Run)
-    assert build._open(path, key, good) is not None
-    assert build._open(path, key, build._abi_record({**code.abi, "nx": 4})) is None
-    assert build._open(path, "0" * 32, good) is None  # another key
+    assert build._open(path, key, good)[0] is not None
+    lib, why = build._open(path, key, build._abi_record({**code.abi, "nx": 4}))
+    assert lib is None and why == "states: the library has 2, Python expects 4"
+    lib, why = build._open(path, key, [*good[:-1], good[-1] + 8])  # another Run layout
+    assert lib is None and "sizeof(Run)" in why
+    lib, why = build._open(path, "0" * 32, good)  # another model's library
+    assert lib is None and "built for the model with key" in why
 
 
 def test_a_link_killed_half_way_leaves_no_library(lab):
@@ -224,6 +230,13 @@ def test_a_fallback_folder_owned_by_another_user_is_refused(lab):
     shutil.rmtree(fallback)
     assert run(lab, 9.0, lab / "afile" / "cache")["ok"]
     assert stat.S_IMODE(fallback.stat().st_mode) == 0o700
+
+
+def test_a_new_cache_folder_is_private_whatever_the_umask(lab):
+    cache = lab / "new" / "dynsim"
+    assert run(lab, 15.0, cache, umask=0o002)["ok"]
+    assert stat.S_IMODE(cache.stat().st_mode) == 0o700
+    assert run(lab, 15.0, cache, umask=0o002)["cached"]
 
 
 def test_a_cache_folder_others_can_write_is_refused(lab):

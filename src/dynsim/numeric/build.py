@@ -140,7 +140,13 @@ def _make_fallback() -> Path:
 
 def _can_write(folder: Path) -> bool:
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        # 0700 whatever the umask (002 would make it group-writable, and then refused)
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(mode=0o700)
+            os.chmod(folder, 0o700)
+        except FileExistsError:
+            pass
         fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=folder)
         os.close(fd)
         os.unlink(probe)
@@ -346,7 +352,7 @@ def _load_cached(key: str, ccid: str | None, expect) -> ctypes.CDLL | None:
         for path in _candidates(folder, key, ccid):
             if not _verified_file(path, key):
                 continue
-            lib = _open(path, key, expect)
+            lib, _why = _open(path, key, expect)
             if lib is not None:
                 return lib
     return None
@@ -367,12 +373,16 @@ def _verified_file(path: Path, key: str) -> bool:
         return False
 
 
-def _open(path: Path, key: str, expect) -> ctypes.CDLL | None:
-    """dlopen a verified file; None (and unloaded) if it is not the library expected."""
+_ABI_FIELDS = ["ABI version", "states", "inputs", "parameters", "outputs",
+               "switching surfaces", "events", "sizeof(Run)"]
+
+
+def _open(path: Path, key: str, expect) -> tuple[ctypes.CDLL | None, str]:
+    """dlopen a verified file: (library, "") or (None, why it is not the one expected)."""
     try:
         lib = ctypes.CDLL(str(path))
-    except OSError:
-        return None
+    except OSError as exc:
+        return None, str(exc)
     try:
         lib.dynsim_key.restype = ctypes.c_char_p
         lib.dynsim_key.argtypes = []
@@ -381,14 +391,20 @@ def _open(path: Path, key: str, expect) -> ctypes.CDLL | None:
         lib.dynsim_abi.argtypes = [ctypes.c_void_p]
         lib.dynsim_abi.restype = None
         lib.dynsim_abi(out)
-        ok = got_key == key and (expect is None or list(out) == expect)
+        why = ""
+        if got_key != key:
+            why = f"it was built for the model with key {got_key}, not {key}"
+        elif expect is not None and list(out) != expect:
+            why = "; ".join(f"{name}: the library has {got}, Python expects {want}"
+                            for name, got, want in zip(_ABI_FIELDS, out, expect, strict=True)
+                            if got != want)
     except AttributeError:  # not a dynsim library of this version
-        ok = False
-    if not ok:
+        why = "it has no dynsim_key/dynsim_abi"
+    if why:
         _unload(lib)
-        return None
+        return None, why
     _declare(lib)
-    return lib
+    return lib, ""
 
 
 def _unload(lib: ctypes.CDLL) -> None:
@@ -411,16 +427,21 @@ def _build_and_load(cc, ccid, key, source, jacobian_source, expect) -> ctypes.CD
         path = _compile(cc, key, ccid, source, jacobian_source, folder)
     except _CannotWrite as exc:
         fb = _make_fallback()
+        fix = "free some disk space, or set DYNSIM_CACHE to a writable folder"
         if fb == folder:
-            raise CompileError(f"no space left for the compiled model in {folder}: free some "
-                               "disk space or set DYNSIM_CACHE to another folder") from exc
-        path = _compile(cc, key, ccid, source, jacobian_source, fb)
-    lib = _open(path, key, expect)
+            raise CompileError(f"the compiled model cannot be written into the cache folder "
+                               f"{folder} ({exc}): {fix}") from None
+        try:
+            path = _compile(cc, key, ccid, source, jacobian_source, fb)
+        except _CannotWrite as again:
+            raise CompileError(
+                f"the compiled model cannot be written into the cache folder {folder} "
+                f"({exc}) nor into {fb} ({again}): {fix}") from None
+    lib, why = _open(path, key, expect)
     if lib is None:
         raise CompileError(
-            f"the freshly compiled library {path} does not report the model it was built "
-            "for (a library of that name was already loaded in this process?): restart "
-            "Python; if it persists this is a dynsim bug, please report it"
+            f"the freshly compiled library {path} is not the one expected: {why}. This is a "
+            "dynsim bug (build.Run must mirror Run in csrc/solvers.c), please report it"
         )
     return lib
 
@@ -486,6 +507,7 @@ def _compile(cc, key, ccid, source, jacobian_source, folder: Path) -> Path:
                   "target": _target(), "abi_version": codegen.ABI_VERSION}
         try:
             (tmp / "model.json").write_text(json.dumps(record, indent=1))
+            os.chmod(tmp / "model.json", 0o644)
             os.chmod(out, 0o755)
             # atomic: a concurrent process sees the old file or the new, never a part; the
             # record goes second, and a library without its matching record is not loaded
