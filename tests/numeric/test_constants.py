@@ -44,6 +44,16 @@ def test_integers_beyond_int_range_are_correctly_rounded_doubles(n):
     assert not re.search(rf"(?<![\d.]){n}(?![\d.])", text), text
 
 
+@pytest.mark.parametrize("p, q", [(1, 10**15 + 1), (10**15 + 1, 3), (1, 2**60), (2**70, 3),
+                                  (1, 3), (7, 10**14)])
+def test_a_rational_is_its_correctly_rounded_quotient(p, q):
+    text = phi_source(lambda x: sp.Rational(p, q) * x)
+    values = literals(text)
+    exact = float(Fraction(p, q))
+    # a literal of the quotient, or p.0/q.0 with both exact (IEEE division rounds correctly)
+    assert exact in values or {float(p), float(q)} <= values and q < 2**53, text
+
+
 def test_a_rational_of_huge_integers_is_its_correctly_rounded_quotient():
     p, q = 10**400 + 1, 3 * 10**399
     text = phi_source(lambda x: sp.Rational(p, q) * x)

@@ -43,7 +43,7 @@ _C_FUNCTIONS = frozenset({
     "acsch", "asech", "acoth", "log", "gamma", "erf", "erfc", "floor", "ceiling", "Abs",
     "sign", "Max", "Min", "Piecewise",
 })
-_EXACT_INT = 2**53      # integers up to this are exact doubles
+_PRINTED_EXACTLY = 10**15  # SymEngine's C printer writes 15 significant digits
 _C_INT = 2**31          # integer literals up to this are int in C on every platform
 _LITERAL = re.compile(r"^-?[0-9]")  # names of the literal symbols below (no C name starts so)
 
@@ -210,9 +210,9 @@ class _Printer:
 
         Numbers C would misread become symbols named by their correctly rounded double
         literal (17 significant digits, ``repr``): integers beyond 2**31 (a C integer literal
-        beyond 64 bits is truncated), rationals p/q with p or q beyond 2**53 (p.0/q.0 is
-        then not the correctly rounded quotient, or overflows to inf/inf), every float (the
-        printer writes 15 digits), pi, E and the other named constants. A function is kept
+        beyond 64 bits is truncated), rationals p/q with p or q of 16 digits or more
+        (SymEngine prints them with 15, or as inf/inf), every float (also printed with 15
+        digits), pi, E and the other named constants. A function is kept
         only if its class is in _C_FUNCTIONS; one of numbers alone (SymPy's jn(0, 2)) is
         evaluated by SymPy; any other is a ModelError naming it and ``what``.
         """
@@ -263,8 +263,10 @@ class _Printer:
             return None if abs(v) <= _C_INT else _literal(_to_float(v, n, what), str(n), what)
         if isinstance(n, se.Rational):
             p, q = int(n.p), int(n.q)
-            if abs(p) <= _EXACT_INT and abs(q) <= _EXACT_INT:
-                return None  # p.0/q.0: both exact, and IEEE division rounds correctly
+            if abs(p) < _PRINTED_EXACTLY and q < _PRINTED_EXACTLY:
+                # p.0/q.0 (or sqrt, cbrt for exponents 1/2, 1/3): both exact doubles, and
+                # IEEE division rounds correctly
+                return None
             return _literal(_to_float(Fraction(p, q), n, what), str(n), what)
         if isinstance(n, se.RealDouble | _sew.RealMPFR):
             return _literal(float(n), str(n), what)
