@@ -160,6 +160,35 @@ def test_a_link_killed_half_way_leaves_no_library(lab):
     assert later["ok"] and not later["cached"]
 
 
+def test_two_processes_compiling_one_model_at_once_both_succeed(lab):
+    cache = private(lab / "cache")
+    environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
+                       PYTHONPATH=SRC)
+    procs = [subprocess.Popen([sys.executable, str(lab / "sim.py"), "16.0"], env=environment,
+                              stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [json.loads(p.communicate(timeout=180)[0].strip().splitlines()[-1]) for p in procs]
+    assert all(o["ok"] for o in outs) and outs[0]["x"] == outs[1]["x"]
+    assert len(list(cache.glob("*.so"))) == 1 and not list(cache.glob(".build-*"))
+    assert run(lab, 16.0, cache)["cached"]
+
+
+def test_a_process_killed_while_compiling_leaves_no_library(lab):
+    cache = private(lab / "cache")
+    slow = script(lab, "cc_slow", '[ "$1" = "-v" ] || sleep 3\nexec gcc "$@"\n')
+    environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
+                       PYTHONPATH=SRC, CC=str(slow))
+    p = subprocess.Popen([sys.executable, str(lab / "sim.py"), "17.0"], env=environment,
+                         stdout=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not list(cache.glob(".build-*")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    p.kill()
+    p.wait()
+    assert not list(cache.glob("*.so"))
+    out = run(lab, 17.0, cache)
+    assert out["ok"] and not out["cached"]
+
+
 # ------------------------------------------------------------------ the compiler --
 def test_a_cached_model_runs_without_a_compiler(lab):
     cache = private(lab / "cache")

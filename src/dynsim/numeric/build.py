@@ -25,6 +25,12 @@ A library that fails is rebuilt. Libraries are built in a private temporary fold
 the cache and installed by rename, so a killed compile never leaves a partial library under
 a key. Folders another user can write are refused: their libraries could be anyone's code.
 
+Environment: ``$DYNSIM_CACHE`` (the cache folder), ``$CC`` (the compiler command, split
+like a shell word list: ``CC='ccache gcc'`` works; one that does not exist is an error, never
+silently replaced), ``$DYNSIM_COMPILE_TIMEOUT`` (seconds, default 300: a compiler that takes
+longer is killed, with its children, and reported). Build folders older than twice that
+(plus ten minutes), left by killed processes, are removed by the next build.
+
 Compiler flags: ``-O2 -ffp-contract=off -fno-fast-math`` and no ``-march=native``. Fused
 multiply-add contraction and CPU-specific vectorization change rounding, which the stiff
 integrators amplify (230,000 Radau steps instead of 5,000 on Robertson's problem at rtol
