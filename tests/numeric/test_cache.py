@@ -202,6 +202,7 @@ def test_a_cached_model_runs_without_a_compiler(lab):
     ("exit 1\n", "does not work as a C compiler"),
     ("kill -9 $$\n", "killed by SIGKILL"),
     ("python3", "does not work as a C compiler"),
+    ("g++", "does not work as a C compiler"),  # C++ rejects C; it is not "a dynsim bug"
     ("/nonexistent/cc", "CC='/nonexistent/cc' names a C compiler that does not exist"),
 ])
 def test_a_broken_compiler_is_named_with_what_it_did(lab, cc, says):
@@ -209,6 +210,8 @@ def test_a_broken_compiler_is_named_with_what_it_did(lab, cc, says):
         cc = script(lab, "cc", cc)
     elif cc == "python3":
         cc = sys.executable
+    elif shutil.which(cc) is None and not cc.startswith("/"):
+        pytest.skip(f"{cc} is not installed")
     cache = private(lab / "cache")
     out = run(lab, 5.0, cache, CC=cc)
     assert out["type"] == "CompileError" and says in out["msg"], out

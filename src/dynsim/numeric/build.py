@@ -607,7 +607,10 @@ def _works(cc, tmp: Path) -> bool:
     """Whether ``cc`` compiles a trivial C file with our flags (a working C compiler)."""
     probe = tmp / "probe.c"
     try:
-        probe.write_text("#include <math.h>\ndouble dynsim_probe(double x) { return sin(x); }\n")
+        # (void *) to int * converts implicitly in C only: a C++ compiler fails the probe
+        probe.write_text("#include <math.h>\nstatic int c_only(void) { int *p = (void *)0; "
+                         "return p == 0; }\ndouble dynsim_probe(double x) { "
+                         "return sin(x) + c_only(); }\n")
         proc = subprocess.run([*cc, *CFLAGS, "-c", "-o", str(tmp / "probe.o"), str(probe)],
                               stdin=subprocess.DEVNULL, capture_output=True, timeout=60,
                               start_new_session=True)
