@@ -507,6 +507,8 @@ def _generate(model, events, signals) -> ModelCode:
         _PRELUDE,
         f"#define NX {nx}\n#define NU {nu}\n#define NP {len(parameters)}\n#define NY {ny}",
         f"#define NG {ng}\n#define NEV {nev}\n#define NB {len(B)}",
+        # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
+        "__attribute__((unused))",
         f"static const int BIDX[{max(len(B), 1)}] = {{{', '.join(map(str, B)) or '0'}}};",
         _read("csrc/tableaux.h"),
         "static void model_phi(double t, const double *x, const double *u, const double *p,"
@@ -522,6 +524,7 @@ def _generate(model, events, signals) -> ModelCode:
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
         _block([(f"y[{k}]", g) for k, g in enumerate(outputs)], what="the outputs"),
         "}",
+        "__attribute__((unused))",
         "static void model_events(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *g) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)g;",
