@@ -95,18 +95,17 @@ def script(lab: Path, name: str, text: str) -> Path:
 
 
 # ------------------------------------------------------------------ corrupt libraries --
-@pytest.mark.parametrize("damage", ["empty", "first 4096 bytes", "random bytes"])
-def test_a_damaged_library_is_rebuilt_and_never_loaded(lab, damage):
+def test_a_damaged_library_is_rebuilt_and_never_loaded(lab):
     cache = private(lab / "cache")
     ref = run(lab, 1.0, cache)
     assert ref["ok"] and not ref["cached"]
     so = library(cache)
     data = so.read_bytes()
-    so.write_bytes({"empty": b"", "first 4096 bytes": data[:4096],
-                    "random bytes": os.urandom(len(data))}[damage])
-    again = run(lab, 1.0, cache)  # 4096 bytes killed the process with SIGBUS before
-    assert again == {**ref, "cached": False}
-    assert library(cache).read_bytes() == data  # rebuilt, bit-identical: same source + flags
+    # 4096 bytes (what a killed linker leaves) made the loader die with SIGBUS before
+    for damaged in (b"", data[:4096], data[: len(data) // 2], os.urandom(len(data))):
+        so.write_bytes(damaged)
+        assert run(lab, 1.0, cache) == {**ref, "cached": False}
+        assert so.read_bytes() == data  # rebuilt, bit-identical: same source and flags
 
 
 def test_another_models_library_under_this_key_is_rebuilt(lab):
