@@ -212,15 +212,15 @@ class _Printer:
         literal (17 significant digits, ``repr``): integers beyond 2**31 (a C integer literal
         beyond 64 bits is truncated), rationals p/q with p or q of 16 digits or more
         (SymEngine prints them with 15, or as inf/inf), every float (also printed with 15
-        digits), pi, E and the other named constants. A function is kept
-        only if its class is in _C_FUNCTIONS; one of numbers alone (SymPy's jn(0, 2)) is
-        evaluated by SymPy; any other is a ModelError naming it and ``what``.
+        digits), pi, E and the other named constants. A function is kept only if its class
+        is in _C_FUNCTIONS; one of numbers alone (SymPy's jn(0, 2)) is evaluated by SymPy;
+        any other is a ModelError naming it and ``what``.
         """
         e = se.sympify(e)
-        # floor and ceiling are constant between their jumps: SymEngine leaves their
-        # derivative (in the Jacobian) unevaluated, and it is 0 wherever it exists
         kinds = (se.Derivative, se.Subs, se.Function, se.Number, _sew.Constant)
         atoms = e.atoms(*kinds)  # one traversal: this runs on every Jacobian entry
+        # floor and ceiling are constant between their jumps: SymEngine leaves their
+        # derivative (in the Jacobian) unevaluated, and it is 0 wherever it exists
         steps = {d: se.Integer(0) for d in atoms if isinstance(d, se.Derivative)
                  and type(d.args[0]).__name__ in ("floor", "ceiling")}
         if steps:
