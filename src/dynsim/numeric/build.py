@@ -393,14 +393,17 @@ def _open(path: Path, key: str, expect) -> tuple[ctypes.CDLL | None, str]:
         lib.dynsim_key.restype = ctypes.c_char_p
         lib.dynsim_key.argtypes = []
         got_key = lib.dynsim_key().decode()
-        out = (ctypes.c_long * 8)()
+        # room for more fields than this version writes: a library of a later version
+        # must not write past the end before its version number is compared
+        buf = (ctypes.c_long * 64)()
         lib.dynsim_abi.argtypes = [ctypes.c_void_p]
         lib.dynsim_abi.restype = None
-        lib.dynsim_abi(out)
+        lib.dynsim_abi(buf)
+        out = list(buf)[:len(_ABI_FIELDS)]
         why = ""
         if got_key != key:
             why = f"it was built for the model with key {got_key}, not {key}"
-        elif expect is not None and list(out) != expect:
+        elif expect is not None and out != expect:
             why = "; ".join(f"{name}: the library has {got}, Python expects {want}"
                             for name, got, want in zip(_ABI_FIELDS, out, expect, strict=True)
                             if got != want)

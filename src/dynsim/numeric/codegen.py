@@ -549,6 +549,7 @@ def _generate(model, events, signals) -> ModelCode:
 # these with what Python expects before running anything: a library of another model, or
 # one built against another Run layout, is rebuilt instead of executed. DYNSIM_KEY is the
 # cache key, given to the compiler with -D (the source cannot contain its own hash).
+# dynsim_abi writes at most 64 longs (build.py's buffer), out[0] always the version.
 ABI_VERSION = 1
 _ABI = f"""
 #ifndef DYNSIM_KEY
