@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from importlib import resources
+from pathlib import Path
 
 import sympy as sp
 
@@ -12,6 +13,7 @@ import dynsim as ds
 from dynsim.numeric import codegen
 
 t = ds.t
+SRC = str(Path(ds.__file__).resolve().parents[1])  # the dynsim under test, not an install
 
 
 def test_tableaux_header_equals_scipy_coefficients():
@@ -30,7 +32,8 @@ def test_generated_source_does_not_depend_on_the_hash_seed():
     )
     outs = {
         subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                       env={"PYTHONHASHSEED": seed, "PATH": ""}, check=True).stdout
+                       env={"PYTHONHASHSEED": seed, "PATH": "", "PYTHONPATH": SRC},
+                       check=True).stdout
         for seed in ("1", "2")
     }
     assert len(outs) == 1
