@@ -118,3 +118,14 @@ def test_nan_and_infinity_are_refused_before_compiling():
 def test_a_printer_failure_is_a_model_error():
     with pytest.raises(ModelError, match="cannot be written in C"):
         codegen._ccode(se.zoo, "the test expression")
+
+
+def test_a_piecewise_without_otherwise_is_refused_in_the_users_terms():
+    x = sp.Symbol("x", real=True)
+    ss = ds.StateSpace([-x], [x], outputs={"half": sp.Piecewise((x, x > 0), (-x, x < -1))})
+    with pytest.raises(ModelError, match=r"output half contains a Piecewise without an "
+                                         r"'otherwise'.*\(-x, x < -1\)"):
+        codegen.generate(ss)
+    ss = ds.StateSpace([sp.Piecewise((x, x > 0), (-x, x < -1))], [x])
+    with pytest.raises(ModelError, match=r"equation of x' contains a Piecewise.*\(-x, x < -1\)"):
+        codegen.generate(ss)

@@ -233,6 +233,7 @@ class _Printer:
                     f"{what} contains the unevaluated {self.show(a)}, which compiled code "
                     f"cannot evaluate: {self.show(e)}"
                 )
+        self.check_piecewise(atoms, what)
         for f in atoms:
             if (not isinstance(f, se.Function) or type(f).__name__ in _C_FUNCTIONS
                     or _is_heaviside(f)):
@@ -255,6 +256,16 @@ class _Printer:
             elif isinstance(n, _sew.Constant):
                 repl[n] = _literal(float(n), str(n), what)
         return e.xreplace(repl) if repl else e
+
+    def check_piecewise(self, atoms, what: str) -> None:
+        """Every Piecewise among ``atoms`` has a last branch (value, True)."""
+        for f in atoms:
+            if isinstance(f, se.Piecewise) and f.args[-1] != se.true:
+                raise ModelError(
+                    f"{what} contains a Piecewise without an 'otherwise' branch, so it has "
+                    f"no value outside its conditions: add a last branch (value, True) to "
+                    f"{self.show(f)}"
+                )
 
     def _number(self, n, what, e):
         """The literal replacing number ``n``, or None where SymEngine prints it exactly."""
@@ -413,6 +424,11 @@ def _ccode(e, what: str) -> str:
     try:
         return se.ccode(e)
     except Exception as exc:  # SymEngine raises a bare RuntimeError('Not supported')
+        if "(Expr, True)" in str(exc):
+            raise ModelError(
+                f"{what} contains a Piecewise without an 'otherwise' branch, so it has no "
+                f"value outside its conditions: add a last branch (value, True): {e}"
+            ) from exc
         raise ModelError(f"{what} cannot be written in C ({exc}): {e}") from exc
 
 
@@ -467,8 +483,12 @@ def _generate(model, events, signals) -> ModelCode:
     nx, nu = len(model._x), len(model._u)
     names = model.state_names
     E = [[compact(pr.c(e)) for e in row] for row in model._E]
-    phi = [pr.ready(compact(pr.with_modes(pr.c(p))), f"the equation of {names[i]}'")
-           for i, p in enumerate(model._phi)]
+    phi = []
+    for i, p in enumerate(model._phi):
+        what = f"the equation of {names[i]}'"
+        p = pr.c(p)
+        pr.check_piecewise(p.atoms(se.Piecewise), what)  # shown before modes replace it
+        phi.append(pr.ready(compact(pr.with_modes(p)), what))
     # unit rows: E row i = e_i and column i zero elsewhere; the rest form the block E_BB
     unit = [
         i for i in range(nx)
