@@ -135,6 +135,7 @@ def _make_fallback() -> Path:
     folder = fallback_dir()
     try:
         folder.mkdir(mode=0o700)
+        os.chmod(folder, 0o700)  # whatever the umask
     except FileExistsError:
         pass
     except OSError as exc:
@@ -472,11 +473,16 @@ def _clean_stale(folder: Path) -> None:
         return
     for entry in entries:
         try:
+            if entry.stat(follow_symlinks=False).st_mtime >= limit:
+                continue
+            if entry.name.startswith(".write-test-") and entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+                continue
+            # tmpXXXX: the build folders of dynsim 0.1
             legacy = entry.name.startswith("tmp") and os.path.exists(
                 os.path.join(entry.path, "model.c"))
             if ((entry.name.startswith(_STALE_PREFIX) or legacy)
-                    and entry.is_dir(follow_symlinks=False)
-                    and entry.stat(follow_symlinks=False).st_mtime < limit):
+                    and entry.is_dir(follow_symlinks=False)):
                 shutil.rmtree(entry.path, ignore_errors=True)
         except OSError:
             continue
