@@ -540,7 +540,10 @@ def _run_all(cc, commands, tmp: Path, deadline: float, first: int = 0):
     procs = []
     try:
         for i, args in enumerate(commands):
-            log = open(tmp / f"cc{first + i}.log", "w+b")  # noqa: SIM115 (closed below)
+            try:
+                log = open(tmp / f"cc{first + i}.log", "w+b")  # noqa: SIM115 (closed below)
+            except OSError as exc:
+                raise _CannotWrite(str(exc)) from exc
             try:
                 p = subprocess.Popen([*cc, *args], stdin=subprocess.DEVNULL, stdout=log,
                                      stderr=subprocess.STDOUT, start_new_session=True)
