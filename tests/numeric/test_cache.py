@@ -27,6 +27,10 @@ import dynsim as ds
 from dynsim.errors import ModelError
 from dynsim.numeric import build
 
+# the fault scripts below are POSIX shell wrappers around gcc (truncate, kill, setpriv)
+pytestmark = pytest.mark.skipif(sys.platform != "linux" or shutil.which("gcc") is None,
+                                reason="the fault scripts need Linux and gcc")
+
 SRC = str(Path(ds.__file__).resolve().parents[1])
 ROOT = hasattr(os, "getuid") and os.getuid() == 0
 NOBODY = 65534
