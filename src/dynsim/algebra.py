@@ -15,8 +15,10 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 
+import numpy as np
 import symengine as se
 import sympy as sp
+from symengine.lib.symengine_wrapper import PyFunction
 from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
@@ -58,6 +60,7 @@ class SymbolTable:
         self._memo: dict = {}
         self._counter = 0
         self.piecewise = False  # set once an expression with Piecewise is converted
+        self.nonsmooth = False  # set once sign, Abs, floor or ceiling is converted
         # "auto" is optimistic: SymEngine, until an expression it cannot hold raises
         # NeedsSymPy and the describer rebuilds on SymPy (see :func:`on_best_backend`)
         self.backend = "symengine" if backend == "auto" else backend
@@ -126,15 +129,20 @@ class SymbolTable:
 
     # -- conversion -----------------------------------------------------------------------
     def to_backend(self, expr, what: str = "an expression"):
-        """Convert a user expression to the backend, naming ``what`` in any error."""
-        expr = sp.sympify(expr)
-        if expr.has(sp.Max, sp.Min):
-            # SymEngine leaves d/dx Max(...) unevaluated; as Piecewise it differentiates.
-            expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min), _minmax_piecewise)
+        """Convert a user expression to the backend, naming ``what`` in any error.
+
+        Every value that enters the backend comes through here (see :meth:`sympify`), so a
+        symbol always maps to the one backend twin of the user's own atom. Functions that
+        SymEngine would keep opaque (a Python function it neither substitutes into nor
+        differentiates) are first rewritten in terms it holds natively (see
+        :func:`rewrite_nonsmooth`); any that remain send the model to SymPy
+        (:class:`NeedsSymPy`).
+        """
+        expr = rewrite_nonsmooth(sp.sympify(expr))
         derivs = expr.atoms(sp.Derivative)
         if any(not isinstance(d.expr, AppliedUndef) for d in derivs):
             # An unevaluated derivative of a compound expression: evaluate it first.
-            expr = expr.doit()
+            expr = rewrite_nonsmooth(expr.doit())
             derivs = expr.atoms(sp.Derivative)
         repl: dict[sp.Basic, sp.Symbol] = {}
         for d in derivs:
@@ -169,13 +177,26 @@ class SymbolTable:
         plain = expr.xreplace(repl)
         if plain.has(sp.Piecewise):
             self.piecewise = True
+        if plain.has(*_STEPS_SP):
+            self.nonsmooth = True
         if self.backend == "symengine":
             try:
                 converted = se.sympify(plain)
             except Exception as exc:  # SymEngine raises several kinds for SymPy classes
-                raise NeedsSymPy(what) from exc
+                raise NeedsSymPy(what, str(exc)) from exc
+            opaque = converted.atoms(PyFunction)
+            if opaque:
+                # xreplace, subs and diff do not enter a PyFunction: the model's symbols
+                # inside it would be lost. SymPy holds these functions exactly.
+                shown = ", ".join(sorted(str(self.to_sympy_plain(f)) for f in opaque))
+                raise NeedsSymPy(what, shown)
             return converted.xreplace(self._se_plain)
         return plain
+
+    def to_sympy_plain(self, e):
+        """A SymEngine object as SymPy with the table's private names replaced by the user's."""
+        out = sp.sympify(e)
+        return out.xreplace({p: u for p, u in self._user_of.items() if p in out.free_symbols})
 
     def to_sympy(self, expr) -> sp.Expr:
         """Convert a backend expression back to the user's SymPy objects.
@@ -230,14 +251,81 @@ class SymbolTable:
         ]
 
     def diff(self, expr, sym):
-        """d expr / d sym; see :func:`diff` (the clean-up runs only for Piecewise models)."""
-        return diff(expr, sym) if self.piecewise else expr.diff(sym)
+        """d expr / d sym; see :func:`diff` (the clean-ups run only for non-smooth models)."""
+        if self.nonsmooth or self.piecewise:
+            d = diff(expr, sym)
+        else:
+            d = expr.diff(sym)
+        if self.backend == "symengine" and isinstance(d, se.Basic) and d.atoms(se.Derivative):
+            # a function SymEngine cannot differentiate (zeta, ...): SymPy can
+            raise NeedsSymPy("a derivative", ", ".join(map(str, d.atoms(se.Derivative))))
+        return d
 
-    def sympify(self, value):
-        """A plain number or a backend expression from a user value."""
-        if self.backend == "symengine":
-            return se.sympify(value)
-        return sp.sympify(value)
+    def sympify(self, value, what: str = "a value", error: type[ModelError] = ModelError):
+        """A user value (a number or an expression in the user's symbols) in the backend.
+
+        Expressions go through :meth:`to_backend`, so ``M*g/K`` given as an operating point
+        holds the model's own twins of M, g and K (a bare ``se.sympify`` would make new,
+        unrelated symbols of the same names). A value that is not finite (NaN, +-inf) is an
+        ``error`` naming ``what``: it would silently turn every result into NaN.
+        """
+        if isinstance(value, bool):
+            value = int(value)
+        if isinstance(value, int | float | np.integer | np.floating):
+            if not np.isfinite(value):
+                raise error(f"{what} is {value}: give a finite number")
+            if self.backend == "symengine":
+                return se.Integer(int(value)) if isinstance(value, int | np.integer) else \
+                    se.RealDouble(float(value))
+            return sp.sympify(value)
+        try:
+            expr = sp.sympify(value)
+        except (sp.SympifyError, TypeError, ValueError) as exc:
+            raise error(f"{what} is {value!r}, which is neither a number nor an expression") \
+                from exc
+        if not isinstance(expr, sp.Expr):
+            raise error(f"{what} is {value!r}, which is not a number or an expression")
+        if expr.has(sp.nan, sp.zoo, sp.oo, sp.S.NegativeInfinity):
+            raise error(f"{what} is {expr}: give a finite value")
+        if expr.is_number and expr.is_real is False:
+            raise error(f"{what} is {expr}, not a real number")
+        return self.to_backend(expr, what)
+
+
+#: Functions that are piecewise constant: their derivative is 0 away from their jumps.
+_STEPS_SP = (sp.sign, sp.Abs, sp.floor, sp.ceiling)
+_STEPS_SE = (se.sign, se.Abs, se.floor, se.ceiling)
+
+
+def rewrite_nonsmooth(expr: sp.Basic) -> sp.Basic:
+    """Non-smooth functions in the forms both backends hold natively, with the same maths.
+
+    * Heaviside(z, H0) -> Piecewise((0, z < 0), (1, z > 0), (H0, True)), H0 = 1/2 by
+      default as in SymPy. The simulator holds each condition as a mode, exactly as it
+      holds Heaviside(z) = (1 + sign(z))/2; SymEngine keeps Heaviside opaque.
+    * Max/Min -> two-branch Piecewise (SymEngine leaves d/dx Max(...) unevaluated).
+    * frac(z) -> z - floor(z) and Mod(a, b) -> a - b floor(a/b) (their definitions for real
+      arguments; floor is native to SymEngine and C, Mod and frac are not).
+
+    sign, Abs, floor and ceiling stay as they are: :func:`diff` knows their derivatives.
+    """
+    if expr.has(sp.Heaviside):
+        expr = expr.replace(lambda e: isinstance(e, sp.Heaviside), _heaviside_piecewise)
+    if expr.has(sp.Max, sp.Min):
+        expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min), _minmax_piecewise)
+    if expr.has(sp.frac):
+        expr = expr.replace(lambda e: isinstance(e, sp.frac), lambda e: e.args[0] - sp.floor(
+            e.args[0]))
+    if expr.has(sp.Mod):
+        expr = expr.replace(lambda e: isinstance(e, sp.Mod),
+                            lambda e: e.args[0] - e.args[1] * sp.floor(e.args[0] / e.args[1]))
+    return expr
+
+
+def _heaviside_piecewise(node):
+    z = node.args[0]
+    h0 = node.args[1] if len(node.args) > 1 and node.args[1] is not None else sp.S.Half
+    return sp.Piecewise((0, z < 0), (1, z > 0), (h0, True))
 
 
 def _minmax_piecewise(node):
@@ -260,7 +348,14 @@ def _minmax_piecewise(node):
 
 
 def diff(expr, sym):
-    """d expr / d sym in either backend, with SymEngine's derivative artefacts removed.
+    """d expr / d sym in either backend, for expressions that may hold non-smooth terms.
+
+    Away from their jumps and kinks, d sign(z) = d floor(z) = d ceiling(z) = 0 and
+    d|z| = sign(z) dz; neither backend applies these rules (SymEngine leaves
+    Derivative(sign(z), x) unevaluated, SymPy returns DiracDelta or re/im terms), so the
+    functions are frozen as constants (|z| as z times the constant sign(z)) for the
+    differentiation. The value on a jump or kink itself is a one-sided choice the caller
+    must make (see :func:`dynsim.analysis.linearize`).
 
     SymEngine differentiates Piecewise branch by branch and leaves the result as
     Piecewise((0, c), (0, True)) rather than 0; collapsing Piecewise nodes whose branches
@@ -268,7 +363,12 @@ def diff(expr, sym):
     """
     if not expr.has(sym):
         return expr * 0
-    d = expr.diff(sym)
+    steps = expr.atoms(*(_STEPS_SE if isinstance(expr, se.Basic) else _STEPS_SP))
+    if steps:
+        frozen, back = _freeze(expr, steps)
+        d = frozen.diff(sym).xreplace(back)
+    else:
+        d = expr.diff(sym)
     if isinstance(d, se.Basic):
         repl = {}
         for pw in d.atoms(se.Piecewise):
@@ -278,6 +378,27 @@ def diff(expr, sym):
         if repl:
             d = d.xreplace(repl)
     return d
+
+
+def _freeze(expr, steps):
+    """expr with each sign/floor/ceiling node a constant symbol and |z| as z times one.
+
+    Inner nodes are frozen first (smaller nodes first), so an Abs around a sign keeps the
+    inner constant. Returns (frozen expression, constant -> original function).
+    """
+    sym_engine = isinstance(expr, se.Basic)
+    lib = se if sym_engine else sp
+    repl, back = {}, {}
+    for k, node in enumerate(sorted(steps, key=lambda e: (len(str(e)), str(e)))):
+        c = lib.Symbol(f"_frozen{k}_{next(_SERIAL)}")
+        arg = node.args[0].xreplace(repl) if repl else node.args[0]
+        if isinstance(node, lib.Abs):
+            repl[node] = arg * c
+            back[c] = lib.sign(node.args[0])
+        else:
+            repl[node] = c
+            back[c] = node
+    return expr.xreplace(repl), back
 
 
 def compact(expr):
@@ -292,8 +413,21 @@ def compact(expr):
     return e if len(str(e)) < len(str(expr)) else expr
 
 
-class NeedsSymPy(Exception):
-    """An expression holds a SymPy class SymEngine cannot represent (internal signal)."""
+class NeedsSymPy(ModelError):
+    """An expression holds a SymPy function SymEngine cannot represent.
+
+    An internal signal: :func:`on_best_backend` rebuilds the model on SymPy. Should it
+    escape (an output or a value added to a model already built on SymEngine), it is a
+    :class:`ModelError` that names the expression and the function.
+    """
+
+    def __init__(self, what: str, detail: str = ""):
+        self.what = what
+        super().__init__(
+            f"{what} contains {detail or 'a function'}, which the fast algebra backend "
+            "(SymEngine) cannot hold; put the function in the equations themselves, so that "
+            "the model is built with SymPy, or write it with functions SymEngine knows"
+        )
 
 
 def on_best_backend(build):

@@ -229,7 +229,7 @@ class StateSpace(Printable):
                     "time-varying term an input with ds.inputs(...)"
                 )
             t0 = 0
-        return self.table.sympify(t0)
+        return self.table.sympify(t0, f"{what}: t0")
 
     @cached_property
     def f(self) -> sp.Matrix:
@@ -324,7 +324,8 @@ class StateSpace(Printable):
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
-            out[self.table.backend_of(known[name])] = self.table.sympify(value)
+            out[self.table.backend_of(known[name])] = self.table.sympify(
+                value, f"the value of parameter {name}", ParameterError)
         if required:
             missing = sorted(set(known) - {
                 (k if isinstance(k, str) else (k.name if hasattr(k, "name") else str(k)))
