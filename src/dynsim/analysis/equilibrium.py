@@ -52,50 +52,237 @@ class Equilibria(list):
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
-def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = None) -> Equilibria:
+def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = None,
+               timeout: float | None = 10.0) -> Equilibria:
     """All equilibria of ``model``: real solutions x_e of f(x_e, u) = 0.
 
     Inputs not given stay symbolic, so the equilibria come out as functions of them
-    (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). Only real solutions are kept; periodic
-    copies (theta + 2 k pi) are not listed.
+    (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). Periodic copies (theta + 2 k pi) are
+    not listed.
+
+    Exactly the real solutions are kept. Floats in the equations are first made exact
+    rationals (0.1 -> 1/10), so that roots are neither lost nor invented by rounding, and
+    the solutions are given back as floats. One polynomial equation in one unknown is
+    solved by real-root isolation (sympy.real_roots: exact); otherwise a numeric solution
+    is real when SymPy proves it, or when its imaginary part vanishes to 50 digits. A
+    solution in symbolic parameters or inputs is dropped when it is not real for any of
+    their values (under their assumptions) and kept when it may be; ``reason`` then says
+    so.
+
+    SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
+    seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
+    points to :func:`trim`. On the main thread the limit is a SIGALRM timer; elsewhere
+    (another thread, or a timer already in use) the solve runs in a child process that
+    is ended at the limit.
     """
+    if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
+        raise ModelError(f"equilibria: timeout={timeout!r}; give a positive number of "
+                         "seconds, or None for no limit")
     model._time_value(None, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
+    had_floats = any(e.has(sp.Float) for e in eqs)
+    if had_floats:
+        eqs = [sp.nsimplify(e, rational=True) for e in eqs]
+    unknowns = list(syms.values())
     try:
-        sols = sp.solve(eqs, list(syms.values()), dict=True)
-    except NotImplementedError as exc:
+        sols = _real_roots_1d(eqs, unknowns)
+        if sols is None:
+            sols = _solve_with_budget(eqs, unknowns, timeout)
+    except _Timeout:
+        raise EquilibriumError(
+            f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
+            f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
+            "give numeric params=, or a longer timeout=)"
+        ) from None
+    except (NotImplementedError, sp.PolynomialError) as exc:
         raise EquilibriumError(
             f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
             "use .trim(guess=...) to find an equilibrium numerically"
         ) from exc
     out, free = [], []
     inverse = {v: k for k, v in syms.items()}
+    maybe = False
     for sol in sols:
-        if any(v.is_real is False for v in sol.values()):
+        verdict = _is_real_solution(sol, unknowns)
+        if verdict is False:
             continue
+        maybe = maybe or verdict is None
         eq = {}
         fr = []
         for state, sym in syms.items():
             if sym in sol:
-                eq[state] = sol[sym].xreplace(inverse)
+                value = sol[sym]
+                if had_floats:
+                    value = _as_float(value)
+                eq[state] = value.xreplace(inverse)
             else:
                 eq[state] = state
                 fr.append(state)
         out.append(eq)
         free.append(fr)
-    reason = ""
+    reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
-        reason = f"f(x, u) = 0 has no real solution: {shown}"
-    elif any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
-        reason = "(angles are listed once; each repeats every 2*pi)"
-    return Equilibria(out, reason=reason, free=free)
+        reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
+    else:
+        if maybe:
+            reasons.append("(some equilibria are real only for some values of the symbols "
+                           "they hold)")
+        if any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
+            reasons.append("(angles are listed once; each repeats every 2*pi)")
+    return Equilibria(out, reason=" ".join(reasons), free=free)
+
+
+class _Timeout(Exception):
+    pass
+
+
+def _real_roots_1d(eqs, unknowns):
+    """The real solutions of one rational equation in one unknown, by exact isolation.
+
+    None when the system is not of that kind. The roots are given in the radical form
+    sympy.solve finds where one matches, else as CRootOf (exact either way).
+    """
+    live = [e for e in eqs if e != 0]
+    if len(unknowns) != 1 or len(live) != 1:
+        return None
+    z = unknowns[0]
+    e = live[0]
+    if e.free_symbols - {z}:
+        return None
+    num, den = sp.fraction(sp.cancel(sp.together(e)))
+    try:
+        pn = sp.Poly(num, z)
+        pd = sp.Poly(den, z)
+    except sp.PolynomialError:
+        return None
+    if not (pn.domain.is_QQ or pn.domain.is_ZZ) or pn.degree() < 1:
+        return None
+    roots = []
+    for r in sp.real_roots(pn):
+        if pd.eval(r) == 0:  # cancel() removed common factors: cannot happen, fail closed
+            continue
+        roots.append(r)
+    nice = []
+    if pn.degree() <= 4 and not all(r.is_Rational for r in roots):
+        try:
+            nice = sp.solve(num, z)
+        except NotImplementedError:
+            nice = []
+    out = []
+    for r in roots:
+        value = r
+        rv = complex(sp.N(r, 30))
+        for c in nice:
+            cv = complex(sp.N(c, 30))
+            if abs(cv - rv) <= 1e-20 * max(1.0, abs(rv)):
+                value = c
+                break
+        out.append({z: value})
+    return out
+
+
+def _is_real_solution(sol: dict, unknowns) -> bool | None:
+    """True/False when every/some value is (not) real; None when it depends on symbols."""
+    verdict = True
+    for sym, v in sol.items():
+        if sym not in unknowns:
+            continue
+        if isinstance(v, sp.CRootOf) or v.is_real:
+            continue
+        if v.is_real is False:
+            return False
+        if v.free_symbols - set(unknowns):
+            verdict = None  # real for some values of the parameters or inputs
+            continue
+        if v.free_symbols:
+            verdict = None
+            continue
+        w = sp.N(v, 50)
+        re, im = (abs(sp.re(w)), abs(sp.im(w)))
+        if not im <= sp.Float("1e-40", 50) * max(1, re):
+            return False
+    return verdict
+
+
+def _as_float(v):
+    """A real solution found from rationals, back in floats (imaginary rounding dropped)."""
+    if v.free_symbols:
+        return v.evalf()
+    w = sp.N(v, 30)
+    return sp.Float(sp.re(w), 15)
+
+
+def _solve_with_budget(eqs, unknowns, timeout):
+    """sympy.solve(eqs, unknowns, dict=True), stopped after ``timeout`` seconds."""
+    if timeout is None:
+        return sp.solve(eqs, unknowns, dict=True)
+    import signal
+    import threading
+
+    usable = (hasattr(signal, "setitimer") and threading.current_thread() is
+              threading.main_thread() and signal.getitimer(signal.ITIMER_REAL)[0] == 0)
+    if usable:
+        def _ring(signum, frame):
+            raise _Timeout
+
+        previous = signal.signal(signal.SIGALRM, _ring)
+        try:
+            signal.setitimer(signal.ITIMER_REAL, timeout)
+            return sp.solve(eqs, unknowns, dict=True)
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    return _solve_in_child(eqs, unknowns, timeout)
+
+
+def _solve_in_child(eqs, unknowns, timeout):
+    """The solve in a spawned child process (safe from any thread), ended at the limit.
+
+    The child is its own main thread, so it keeps the budget with SIGALRM; the parent
+    waits a minute more for the child's start-up (importing SymPy) before ending it.
+    """
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child_solve, args=(send, eqs, unknowns, timeout), daemon=True)
+    proc.start()
+    send.close()
+    try:
+        if not recv.poll(timeout + 60):
+            raise _Timeout
+        kind, payload = recv.recv()
+    except EOFError:
+        raise EquilibriumError("equilibria: the process solving f(x, u) = 0 died; use "
+                               ".trim(guess=...) to find an equilibrium numerically") from None
+    finally:
+        if proc.is_alive():
+            proc.terminate()
+        proc.join()
+    if kind == "timeout":
+        raise _Timeout
+    if kind == "error":
+        raise NotImplementedError(payload)
+    return payload
+
+
+def _child_solve(send, eqs, unknowns, timeout):  # pragma: no cover - runs in the child
+    try:
+        send.send(("ok", _solve_with_budget(eqs, unknowns, timeout)))
+    except _Timeout:
+        send.send(("timeout", None))
+    except (NotImplementedError, sp.PolynomialError) as exc:
+        send.send(("error", str(exc)))
 
 
 def _equations_in_user_terms(model, inputs, params):
     vals = model.resolve_params(params)
     table = model.table
-    given = {model._u[model._input_index(k)]: table.sympify(v) for k, v in (inputs or {}).items()}
+    given = {}
+    for k, v in (inputs or {}).items():
+        j = model._input_index(k)
+        given[model._u[j]] = table.sympify(v, f"the value of input {model.inputs[j].name}")
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
@@ -124,6 +311,28 @@ class OperatingPoint:
         return f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
 
 
+def check_tolerance(tol, what: str) -> None:
+    """A tolerance must be a finite positive number (a negative one accepts nothing)."""
+    ok = isinstance(tol, int | float | np.integer | np.floating) and not isinstance(tol, bool)
+    if not ok or not np.isfinite(tol) or tol <= 0:
+        raise ModelError(f"{what}: tol={tol!r}; give a small positive number such as 1e-9")
+
+
+def residual_scale(terms: np.ndarray, jac: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The scale S_i against which |phi_i| at a candidate equilibrium z is judged.
+
+    S_i = sum_j |t_ij| + sum_k |dphi_i/dz_k| max(|z_k|, 1), where phi_i = sum_j t_ij are
+    the terms of row i at z: the size of what cancels in the row, plus how far phi_i moves
+    when each unknown changes by its own magnitude (by one unit when it is below 1). So
+    |phi_i| <= tol S_i means that the residual is rounding at relative size tol, in the
+    model's own units, and no choice of the starting guess can change the verdict:
+    x' = x^2 + 1e-4 has S = 1e-4 near x = 0 and its residual 1e-4 is never accepted.
+    Shared by :func:`trim` and :func:`dynsim.analysis.linearize`.
+    """
+    jac = np.asarray(jac, dtype=float).reshape(len(terms), -1)
+    return np.asarray(terms, dtype=float) + np.abs(jac) @ np.maximum(np.abs(z), 1.0)
+
+
 def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
          params: Mapping | None = None, tol: float = 1e-9, t0=None) -> OperatingPoint:
     """One equilibrium found numerically: minimise |phi(x, u)|^2 over the unknowns.
@@ -132,33 +341,44 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     state name or input); every other state and input is solved for, starting from
     ``guess`` (0 where not given). All parameters need numeric values; a time-varying model
     is trimmed at the instant ``t0``.
+
+    The point found is accepted when every row satisfies |phi_i| <= tol * S_i, with the
+    scale S_i of :func:`residual_scale` taken at the point itself (never at the guess);
+    otherwise trim raises :class:`EquilibriumError` with the smallest residual it reached.
+    Non-smooth terms are differentiated as in :func:`dynsim.algebra.diff` (one-sided on a
+    switching surface).
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
+    check_tolerance(tol, "trim")
     vals = model.resolve_params(params, required=True)
     time_value = model._time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
+    names = model.state_names + [u.name for u in model.inputs]
     fixed = dict(fixed or {})
     guess = dict(guess or {})
     value = np.zeros(nx + nu)
     is_fixed = np.zeros(nx + nu, dtype=bool)
     for key, v in fixed.items():
         k = _unknown_index(model, key)
-        value[k], is_fixed[k] = float(v), True
+        value[k], is_fixed[k] = _finite(v, f"trim: fixed value of {names[k]}"), True
     for key, v in guess.items():
         k = _unknown_index(model, key)
         if is_fixed[k]:
             raise ModelError(f"{key} is both fixed and guessed; give it in one of the two")
-        value[k] = float(v)
+        value[k] = _finite(v, f"trim: guess for {names[k]}")
     free = np.flatnonzero(~is_fixed)
     if free.size == 0:
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
     table = model.table
     args = list(model._x) + list(model._u)
     phi = [p.subs(vals).subs({table.time: time_value}) for p in model._phi]
-    jac = [[table.diff(p, args[k]) for k in free] for p in phi]
+    jac = [[table.diff(p, a) for a in args] for p in phi]
+    terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in phi]
     f_num = _lambdify(table, args, phi)
     j_num = _lambdify(table, args, [e for row in jac for e in row])
+    t_num = _lambdify(table, args, [e for row in terms for e in row])
+    row_of = np.repeat(np.arange(len(phi)), [len(r) for r in terms])
 
     def full(z):
         w = value.copy()
@@ -169,16 +389,28 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         return f_num(full(z))
 
     def jacobian(z):
-        return j_num(full(z)).reshape(len(phi), free.size)
+        return j_num(full(z)).reshape(len(phi), nx + nu)[:, free]
 
     start = value[free]
-    scale = max(1.0, float(np.max(np.abs(res(start)))))
+    r0 = res(start)
+    if not np.all(np.isfinite(r0)):
+        bad = ", ".join(model.state_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
+        at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
+        raise EquilibriumError(
+            f"trim: the equation of {bad} is not finite at the starting point ({at}); "
+            "start from another guess="
+        )
     sol = least_squares(res, start, jac=jacobian, xtol=1e-15, ftol=1e-15, gtol=1e-15,
                         max_nfev=2000)
     w = full(sol.x)
-    r = float(np.max(np.abs(res(sol.x))))
-    names = model.state_names + [u.name for u in model.inputs]
-    if not np.isfinite(r) or r > tol * scale:
+    resid = res(sol.x)
+    r = float(np.max(np.abs(resid)))
+    ok = False
+    if np.all(np.isfinite(resid)):
+        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
+        scale = residual_scale(mags, j_num(w), w)
+        ok = bool(np.all(np.abs(resid) <= tol * scale))
+    if not ok:
         at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
         raise EquilibriumError(
             f"trim found no equilibrium: the smallest residual max|f| = {r:.3g} at {at}, with "
@@ -188,6 +420,16 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
     return OperatingPoint(x0=x0, u0=u0, residual=r)
+
+
+def _finite(v, what: str) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} is {v!r}, not a number") from None
+    if not np.isfinite(f):
+        raise ModelError(f"{what} is {f}: give a finite number")
+    return f
 
 
 def _unknown_index(model, key) -> int:

@@ -10,6 +10,12 @@ At an equilibrium x0' = 0 and the dE/dx term vanishes; away from one the affine 
 dx' = f0 + A dx + B du is returned only when asked for. E0 is solved numerically when the
 parameters are numbers and exactly (over the field of rational functions) when they are
 symbols: the symbolic mass matrix M(q) is never inverted.
+
+Non-smooth terms (sign, Abs, Heaviside, Min/Max, Piecewise, floor, ceiling) are replaced,
+before differentiation, by the smooth expression they equal near the point: sign(z) by the
+constant sign of z there, |z| by +-z, a Piecewise by its active branch. On a switching
+surface z = 0 itself the two sides give different linear models; the caller chooses one
+with ``at_kink`` (the side a small step of the named states or inputs reaches).
 """
 
 from __future__ import annotations
@@ -20,21 +26,37 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from ..errors import EquilibriumError
+from ..errors import EquilibriumError, ModelError
 from ..report.printing import text
-from .equilibrium import OperatingPoint
+from .equilibrium import OperatingPoint, check_tolerance, residual_scale
 from .linear import LinearModel
 
 
 def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | None = None,
-              params: Mapping | None = None, affine: bool = False, t0=None) -> LinearModel:
+              params: Mapping | None = None, affine: bool = False, t0=None,
+              at_kink: Mapping | None = None, tol: float = 1e-9) -> LinearModel:
     """The linear model of ``model`` about (x0, u0).
 
     x0 and u0 are partial dicts (missing entries are 0) keyed by state, coordinate, velocity,
-    state name or input; an :class:`OperatingPoint` from ``trim`` may be passed as x0.
-    Linearizing where f(x0, u0) != 0 is an error that shows f(x0, u0) unless ``affine``.
-    A model with explicit time dependence is linearized at the instant ``t0``.
+    state name or input; values are numbers or expressions in the parameters (``M*g/K``,
+    the dicts of :meth:`equilibria`); an :class:`OperatingPoint` from ``trim`` may be passed
+    as x0. A model with explicit time dependence is linearized at the instant ``t0``.
+
+    (x0, u0) is an equilibrium when every row of phi(x0, u0) vanishes: exactly, when the
+    point or the parameters are symbolic; numerically, when |phi_i| <= tol * S_i with S_i
+    the scale of row i (see :func:`dynsim.analysis.equilibrium.residual_scale`, the rule
+    ``trim`` uses too). Elsewhere linearizing is an error that shows f(x0, u0), unless
+    ``affine``: then the affine model dx' = f0 + A dx + B du is returned.
+
+    Non-smooth terms are linearized on the side of their switching surface where the point
+    lies (d|z| = sign(z) dz, d sign(z) = 0). A point *on* a surface (sign(v) at v = 0, the
+    corner u = 1 of a saturation Min(u, 1)) has no linearization: it is an error that names
+    the term and the surface, unless ``at_kink`` picks a side. ``at_kink`` maps states or
+    inputs to ``"+"`` or ``"-"`` (or +1, -1): the linear model is the one valid just beside
+    the point, where those variables are slightly larger ("+") or smaller ("-"); e.g.
+    ``at_kink={u: "-"}`` linearizes Min(u, 1) at u = 1 on its unsaturated side (B = 1).
     """
+    check_tolerance(tol, "linearize")
     if isinstance(x0, OperatingPoint):
         u0 = x0.u0 if u0 is None else u0
         x0 = x0.x0
@@ -42,26 +64,39 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     xv, uv = model.point(x0, u0)
     vals = model.resolve_params(params)
     pt = dict(vals)
-    pt.update({x: table.sympify(v) for x, v in zip(model._x, xv, strict=True)})
-    pt.update({u: table.sympify(v) for u, v in zip(model._u, uv, strict=True)})
+    for x, v, name in zip(model._x, xv, model.state_names, strict=True):
+        pt[x] = table.sympify(v, f"x0 of state {name}")
+    for u, v, user in zip(model._u, uv, model.inputs, strict=True):
+        pt[u] = table.sympify(v, f"u0 of input {user.name}")
     pt[table.time] = model._time_value(t0, "linearize")
     X, U = model._x, model._u
     n, m = len(X), len(U)
+    directions = _directions(model, at_kink)
+
+    phi_m, E_m, g_m = model._phi, model._E, dict(model._g)
+    if table.nonsmooth or table.piecewise:
+        phi_m, E_m, g_m = _localize_model(model, pt, directions)
 
     def at(e):
         return e.subs(pt)
 
-    E0 = [[at(e) for e in row] for row in model._E]
-    phi0 = [at(p) for p in model._phi]
-    Jx = [[at(table.diff(p, x)) for x in X] for p in model._phi]
-    Ju = [[at(table.diff(p, u)) for u in U] for p in model._phi]
+    E0 = [[at(e) for e in row] for row in E_m]
+    phi0 = [at(p) for p in phi_m]
+    Jx = [[at(table.diff(p, x)) for x in X] for p in phi_m]
+    Ju = [[at(table.diff(p, u)) for u in U] for p in phi_m]
+    _check_derivatives(table, [*Jx, *Ju], "the Jacobian of the dynamics")
     numeric = all(_is_number(e) for row in (*E0, *Jx, *Ju, [*phi0]) for e in row)
 
     if numeric:
         E0n = _array(E0, n, n)
         phi0n = np.array([float(p) for p in phi0])
-        xdot0 = np.linalg.solve(E0n, phi0n)
-        off = np.max(np.abs(xdot0)) > 1e-12 * max(1.0, np.max(np.abs(phi0n)))
+        Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
+        _check_finite(model, E0n, phi0n, Jn)
+        terms = np.array([_term_magnitude(p, at) for p in phi_m])
+        z = np.array([float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
+        scale = residual_scale(terms, Jn, z)
+        off = bool(np.any(np.abs(phi0n) > tol * scale))
+        xdot0 = np.linalg.solve(E0n, phi0n) if off else np.zeros(n)
     else:
         E0s = table.matrix_to_sympy(E0)
         phi0s = sp.Matrix([table.to_sympy(p) for p in phi0])
@@ -83,7 +118,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     dE = None
     if off:
-        dE = [[[at(table.diff(e, x)) for e in row] for row in model._E] for x in X]
+        dE = [[[at(table.diff(e, x)) for e in row] for row in E_m] for x in X]
 
     if numeric:
         rhs_x = _array(Jx, n, n)
@@ -104,12 +139,19 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         A_s, B_s = sol[:, :n], sol[:, n:] if m else sp.zeros(n, 0)
         f0 = xdot0s if off else None
 
-    G = list(model._g.values())
-    C = (table.matrix_to_sympy([[at(table.diff(g, x)) for x in X] for g in G]) if G
-         else sp.zeros(0, n))
-    D = table.matrix_to_sympy([[at(table.diff(g, u)) for u in U] for g in G]) if G and m else \
-        sp.zeros(len(G), m)
-    y0 = {name: table.to_sympy(at(g)) for name, g in model._g.items()}
+    G = list(g_m.values())
+    Cb = [[at(table.diff(g, x)) for x in X] for g in G]
+    Db = [[at(table.diff(g, u)) for u in U] for g in G]
+    _check_derivatives(table, [*Cb, *Db], "the Jacobian of the outputs")
+    C = table.matrix_to_sympy(Cb) if G else sp.zeros(0, n)
+    D = table.matrix_to_sympy(Db) if G and m else sp.zeros(len(G), m)
+    y0 = {name: table.to_sympy(at(g)) for name, g in g_m.items()}
+    for what, M in (("A", A_s), ("B", B_s), ("C", C), ("D", D)):
+        if any(e.has(sp.nan, sp.zoo, sp.oo, -sp.oo) for e in M):
+            raise ModelError(
+                f"linearize: {what} is not finite at (x0, u0) (it holds {M}); the model is "
+                "singular there (a division by zero?): choose another operating point"
+            )
     return LinearModel(
         A=A_s, B=B_s, C=C, D=D,
         state_names=tuple(model.state_names),
@@ -128,6 +170,212 @@ def _is_number(e) -> bool:
 
 def _array(rows, n, m) -> np.ndarray:
     return np.array([[float(e) for e in row] for row in rows], dtype=float).reshape(n, m)
+
+
+def _term_magnitude(p, at) -> float:
+    """sum_j |term_j| of phi_i = sum_j term_j at the point (the scale of its rounding)."""
+    terms = p.args if type(p).__name__ == "Add" else (p,)
+    return float(sum(abs(complex(at(a))) for a in terms))
+
+
+def _check_finite(model, E0n, phi0n, Jn) -> None:
+    bad = [name for k, name in enumerate(model.state_names)
+           if not (np.all(np.isfinite(E0n[k])) and np.isfinite(phi0n[k])
+                   and np.all(np.isfinite(Jn[k])))]
+    if bad:
+        raise ModelError(
+            f"linearize: the equation of {', '.join(bad)} is not finite at (x0, u0) (NaN or "
+            "inf); the model is singular there (a division by zero?): choose another point"
+        )
+
+
+def _check_derivatives(table, rows, what: str) -> None:
+    """Fail closed on derivatives the backend could not take (they would print as symbols)."""
+    import symengine as se
+
+    left = set()
+    for row in rows:
+        for e in row:
+            left |= set(e.atoms(sp.Derivative if isinstance(e, sp.Basic) else se.Derivative))
+    if left:
+        shown = ", ".join(sorted(text(table.to_sympy(d)) for d in left))
+        raise ModelError(
+            f"linearize: {what} holds {shown}, a derivative no rule is known for; write the "
+            "function with elementary functions, or linearize by hand"
+        )
+
+
+# -- non-smooth terms ----------------------------------------------------------------------
+def _directions(model, at_kink) -> dict:
+    """at_kink as user atom -> +1 / -1."""
+    out = {}
+    for key, side in dict(at_kink or {}).items():
+        if side in ("+", 1, 1.0, "above", "right"):
+            sgn = 1
+        elif side in ("-", -1, -1.0, "below", "left"):
+            sgn = -1
+        else:
+            raise ModelError(
+                f"at_kink[{key}] is {side!r}: give '+' (the side where {key} is slightly "
+                "larger) or '-' (slightly smaller)"
+            )
+        try:
+            atom = model.inputs[model._input_index(key)]
+        except ModelError:
+            atom = model.states[model._state_index(key, "at_kink")]
+        out[atom] = sgn
+    return out
+
+
+class _Localizer:
+    """Replaces each non-smooth node by the smooth expression it equals beside the point."""
+
+    def __init__(self, point: dict, directions: dict, variables: dict):
+        self.point = point            # user atom -> user value
+        self.directions = directions  # user atom -> +1/-1
+        self.variables = variables    # states and inputs: user atom -> name
+        self.kinks: list[tuple[sp.Expr, sp.Expr]] = []   # (term, surface) on the point
+
+    def value(self, e):
+        return e.xreplace(self.point)
+
+    def side(self, z, term) -> int:
+        """The sign of z beside the point: +1, -1, or 0 only for z identically 0."""
+        z0 = self.value(z)
+        s = _sign_of(z0)
+        if s is None:
+            s = _sign_of(sp.simplify(z0))
+        if s is None:
+            raise ModelError(
+                f"linearize cannot decide on which side of the switching surface "
+                f"{text(z)} = 0 of {text(term)} the point lies ({text(z)} = {text(z0)} there); "
+                "give numeric values for the parameters with params=..."
+            )
+        if s != 0:
+            return s
+        if not any(_uses(z, v) for v in self.variables):
+            return 0  # z = 0 whatever the state: not a switching surface
+        if not self.directions:
+            self.kinks.append((term, z))
+            return 1  # go on, to name every kink at once
+        slope = sum((sp.diff(z, v) * d for v, d in self.directions.items()), sp.S.Zero)
+        s = _sign_of(sp.simplify(self.value(slope)))
+        if not s:
+            named = ", ".join(self.variables[v] for v in self.directions)
+            raise ModelError(
+                f"linearize: the point lies on the switching surface {text(z)} = 0 of "
+                f"{text(term)}, and at_kink (moving {named}) does not leave it; name a state "
+                f"or input that {text(z)} depends on"
+            )
+        return s
+
+    def truth(self, cond, pw) -> bool:
+        if cond in (sp.true, sp.false):
+            return bool(cond)
+        if isinstance(cond, sp.And):
+            return all(self.truth(c, pw) for c in cond.args)
+        if isinstance(cond, sp.Or):
+            return any(self.truth(c, pw) for c in cond.args)
+        if isinstance(cond, sp.Not):
+            return not self.truth(cond.args[0], pw)
+        if isinstance(cond, sp.Rel):
+            s = self.side(cond.lhs - cond.rhs, pw)
+            return {">": s > 0, ">=": s >= 0, "<": s < 0, "<=": s <= 0,
+                    "==": s == 0, "!=": s != 0}[cond.rel_op]
+        raise ModelError(f"linearize cannot evaluate the condition {cond} of {text(pw)}")
+
+    def __call__(self, e):
+        if e.is_Atom or not e.args:
+            return e
+        if isinstance(e, sp.Piecewise):
+            for val, cond in e.args:
+                if self.truth(cond, e):
+                    return self(val)
+            raise ModelError(f"linearize: no branch of {text(e)} holds at the point")
+        args = [self(a) for a in e.args]
+        if isinstance(e, sp.sign):
+            return sp.Integer(self.side(args[0], e))
+        if isinstance(e, sp.Abs):
+            return self.side(args[0], e) * args[0]
+        if isinstance(e, sp.floor | sp.ceiling):
+            z0 = self.value(args[0])
+            if z0.is_integer is None:
+                z0 = sp.simplify(z0)
+            if z0.is_integer:  # on a jump: the side decides
+                s = self.side(args[0] - z0, e)
+                up = isinstance(e, sp.ceiling)
+                return z0 + (1 if up and s > 0 else 0) - (1 if not up and s < 0 else 0)
+            if not z0.is_number:
+                raise ModelError(
+                    f"linearize cannot evaluate {text(e)} at a symbolic point; give numeric "
+                    "values with params=..."
+                )
+            return e.func(z0)
+        if isinstance(e, sp.Heaviside | sp.Max | sp.Min):  # normally rewritten at conversion
+            from ..algebra import rewrite_nonsmooth
+
+            return self(rewrite_nonsmooth(e.func(*args)))
+        return e.func(*args) if args != list(e.args) else e
+
+
+def _uses(z, v) -> bool:
+    """True when z depends on the state or input v (x(t) is not used by x'(t) alone)."""
+    if not isinstance(v, sp.Derivative):
+        z = z.xreplace({d: sp.Dummy() for d in z.atoms(sp.Derivative)})
+    return z.has(v)
+
+
+def _sign_of(z) -> int | None:
+    if z.is_zero:
+        return 0
+    if z.is_positive:
+        return 1
+    if z.is_negative:
+        return -1
+    if z.is_number:
+        try:
+            v = complex(z)
+        except TypeError:
+            return None
+        if v.imag == 0:
+            return int(np.sign(v.real))
+    return None
+
+
+def _localize_model(model, pt: dict, directions: dict):
+    """phi, E and g with every non-smooth term replaced by its smooth form at the point."""
+    table = model.table
+    point = {table.user_of(k): table.to_sympy(v) for k, v in pt.items()}
+    variables = dict(zip(model.states, model.state_names, strict=True))
+    variables.update({u: u.name for u in model.inputs})
+    loc = _Localizer(point, directions, variables)
+
+    def local(e, what):
+        user = table.to_sympy(e)
+        if not user.has(sp.Piecewise, sp.sign, sp.Abs, sp.floor, sp.ceiling, sp.Heaviside,
+                        sp.Max, sp.Min):
+            return e
+        return table.to_backend(loc(user), what)
+
+    phi = [local(p, f"phi[{k}]") for k, p in enumerate(model._phi)]
+    E = [[local(e, "E") for e in row] for row in model._E]
+    g = {name: local(e, f"output {name}") for name, e in model._g.items()}
+    if loc.kinks:
+        seen, parts = set(), []
+        for term, z in loc.kinks:
+            key = (text(term), text(z))
+            if key not in seen:
+                seen.add(key)
+                parts.append(f"{key[0]} switches on {key[1]} = 0")
+        names = sorted({name for _, z in loc.kinks for v, name in variables.items()
+                        if _uses(z, v)})
+        raise ModelError(
+            "linearize: (x0, u0) lies on a switching surface, where the model has no "
+            f"derivative: {'; '.join(parts)}. The linear model differs on the two sides: "
+            f"pass at_kink={{{names[0] if names else 'u'}: '+'}} (or '-') to take the side "
+            "where that variable is slightly larger (smaller), or linearize beside the surface"
+        )
+    return phi, E, g
 
 
 def _solve(E: sp.Matrix, rhs: sp.Matrix) -> sp.Matrix:
