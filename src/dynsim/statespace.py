@@ -403,11 +403,12 @@ class StateSpace(Printable):
         except np.linalg.LinAlgError:
             return None
 
-    def equilibria(self, inputs: Mapping | None = None, params: Mapping | None = None):
+    def equilibria(self, inputs: Mapping | None = None, params: Mapping | None = None,
+                   timeout: float | None = 10.0):
         """All equilibria f(x, u) = 0, symbolically; see :func:`dynsim.analysis.equilibria`."""
         from .analysis.equilibrium import equilibria
 
-        return equilibria(self, inputs=inputs, params=params)
+        return equilibria(self, inputs=inputs, params=params, timeout=timeout)
 
     def trim(self, fixed: Mapping | None = None, guess: Mapping | None = None,
              params: Mapping | None = None, tol: float = 1e-9, t0=None):
@@ -417,11 +418,13 @@ class StateSpace(Printable):
         return trim(self, fixed=fixed, guess=guess, params=params, tol=tol, t0=t0)
 
     def linearize(self, x0: Mapping | None = None, u0: Mapping | None = None,
-                  params: Mapping | None = None, affine: bool = False, t0=None):
+                  params: Mapping | None = None, affine: bool = False, t0=None,
+                  at_kink: Mapping | None = None, tol: float = 1e-9):
         """The linear model about (x0, u0); see :func:`dynsim.analysis.linearize`."""
         from .analysis.linearize import linearize
 
-        return linearize(self, x0=x0, u0=u0, params=params, affine=affine, t0=t0)
+        return linearize(self, x0=x0, u0=u0, params=params, affine=affine, t0=t0,
+                         at_kink=at_kink, tol=tol)
 
     def simulate(self, t_span, x0=None, inputs=None, params=None, **options):
         """Simulate from x0; see :func:`dynsim.simulate.simulate` for every option."""
