@@ -181,7 +181,13 @@ class SymbolTable:
             self.nonsmooth = True
         if self.backend == "symengine":
             try:
-                converted = se.sympify(plain)
+                with _deep_recursion():
+                    converted = se.sympify(plain)
+            except RecursionError:
+                raise ModelError(
+                    f"{what} is nested too deeply to convert (more than {_DEEP} levels of "
+                    "functions of functions); introduce intermediate states or simplify it"
+                ) from None
             except Exception as exc:  # SymEngine raises several kinds for SymPy classes
                 raise NeedsSymPy(what, str(exc)) from exc
             opaque = converted.atoms(PyFunction)
@@ -206,7 +212,8 @@ class SymbolTable:
         remembered across calls, is 1.5x faster than SymEngine's own conversion.
         """
         if self.backend == "symengine":
-            return self._from_symengine(expr)
+            with _deep_recursion():
+                return self._from_symengine(expr)
         return expr.xreplace(self._user_of)
 
     def _from_symengine(self, e):
@@ -290,6 +297,29 @@ class SymbolTable:
         if expr.is_number and expr.is_real is False:
             raise error(f"{what} is {expr}, not a real number")
         return self.to_backend(expr, what)
+
+
+_DEEP = 4000
+
+
+class _deep_recursion:
+    """Room for the converters' recursion on deeply nested expressions (sin(sin(...)))
+
+    SymEngine's conversion from SymPy recurses about four Python frames per level, so the
+    default limit of 1000 stops at depth ~250; a nesting that deep is legitimate.
+    """
+
+    def __enter__(self):
+        import sys
+
+        self.before = sys.getrecursionlimit()
+        sys.setrecursionlimit(max(self.before, 4 * _DEEP + 1000))
+
+    def __exit__(self, *exc):
+        import sys
+
+        sys.setrecursionlimit(self.before)
+        return False
 
 
 #: Functions that are piecewise constant: their derivative is 0 away from their jumps.

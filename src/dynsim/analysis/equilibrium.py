@@ -140,7 +140,7 @@ class _Timeout(Exception):
 def _real_roots_1d(eqs, unknowns):
     """The real solutions of one rational equation in one unknown, by exact isolation.
 
-    None when the system is not of that kind. The roots are given in the radical form
+    None when the system is not of that kind. The roots are given in the real radical form
     sympy.solve finds where one matches, else as CRootOf (exact either way).
     """
     live = [e for e in eqs if e != 0]
@@ -175,7 +175,8 @@ def _real_roots_1d(eqs, unknowns):
         rv = complex(sp.N(r, 30))
         for c in nice:
             cv = complex(sp.N(c, 30))
-            if abs(cv - rv) <= 1e-20 * max(1.0, abs(rv)):
+            # a form with I (casus irreducibilis) reads worse than CRootOf: keep the latter
+            if not c.has(sp.I) and abs(cv - rv) <= 1e-20 * max(1.0, abs(rv)):
                 value = c
                 break
         out.append({z: value})
