@@ -88,6 +88,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         sols = _real_roots_1d(eqs, unknowns)
         if sols is None:
             sols = _solve_with_budget(eqs, unknowns, timeout)
+            if not sols and not _proven_unsolvable(eqs, unknowns, timeout):
+                # sympy.solve also answers [] when it cannot express the roots (a quintic
+                # with symbolic coefficients): that is no proof that there are none
+                raise NotImplementedError("SymPy's solve returned no solution, which does "
+                                          "not prove that there is none")
     except _Timeout:
         raise EquilibriumError(
             f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
@@ -135,6 +140,31 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
 
 class _Timeout(Exception):
     pass
+
+
+def _proven_unsolvable(eqs, unknowns, timeout) -> bool:
+    """True when f = 0 provably has no real solution (an empty solve alone is no proof).
+
+    Proofs: an equation that is a nonzero constant; a polynomial system whose Groebner
+    basis is {1} (no complex solution); or a solve over the complex numbers whose every
+    solution is provably not real.
+    """
+    if any(not (e.free_symbols & set(unknowns)) and e.is_zero is False for e in eqs):
+        return True
+    nums = [sp.numer(sp.together(e)) for e in eqs]
+    if all(n.is_polynomial(*unknowns) for n in nums):
+        try:
+            if list(sp.groebner(nums, *unknowns)) == [1]:
+                return True
+        except (sp.PolynomialError, NotImplementedError):
+            pass
+    plain = {u: sp.Dummy(u.name) for u in unknowns}
+    try:
+        sols = _solve_with_budget([e.xreplace(plain) for e in eqs], list(plain.values()),
+                                  timeout)
+    except (NotImplementedError, TypeError, ValueError):  # e.g. x < 0 of a complex x
+        return False
+    return bool(sols) and all(any(v.is_real is False for v in sol.values()) for sol in sols)
 
 
 def _real_roots_1d(eqs, unknowns):
