@@ -477,5 +477,5 @@ def _lambdify(table, args, exprs):
 
         fn = se.Lambdify(args, exprs, real=True)
         return lambda w: np.asarray(fn(w), dtype=float).ravel()
-    fn = sp.lambdify([args], exprs, modules="numpy")
+    fn = sp.lambdify([args], exprs, modules=["scipy", "numpy"])
     return lambda w: np.asarray(fn(w), dtype=float).ravel()
