@@ -7,7 +7,7 @@ review's findings (its row numbers) written as cases.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -20,7 +20,7 @@ t = ds.t
 PEND = {"m": 1.0, "l": 0.5, "g": 9.81, "c": 0.2}
 
 
-@lru_cache(maxsize=None)
+@cache
 def pend():
     """A damped pendulum m l^2 theta'' = -m g l sin(theta) - c theta' + tau."""
     th = ds.coordinates("theta")
@@ -175,7 +175,7 @@ def _c20_check(out):
 
 
 # -- seeds rows ----------------------------------------------------------------------------
-@lru_cache(maxsize=None)
+@cache
 def stribeck():
     """m v' = F_a - (k1 - k2 exp(-k3 |v|)) sign(v) - B v (seeds row 21)."""
     m, k1, k2, k3, B = ds.parameters("m k_fr1 k_fr2 k_fr3 B_v")
@@ -207,7 +207,7 @@ def _s21_kink():
     return ss.linearize(x0={v: 0}, u0={Fa: 0}, params=pv)
 
 
-@lru_cache(maxsize=None)
+@cache
 def gap_model():
     """m x'' = -k x - C/(a x + b)^2: a spring against an attracting 1/gap^2 force (row 23)."""
     x = ds.coordinates("x")
@@ -241,7 +241,7 @@ def _s23_budget():
     return ss.equilibria(timeout=1)
 
 
-@lru_cache(maxsize=None)
+@cache
 def hanging_mass():
     M, K, B, g = ds.parameters("M K B g")
     fa = ds.inputs("f_a")
