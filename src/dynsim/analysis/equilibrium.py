@@ -416,14 +416,12 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         w[free] = z
         return w
 
-    def res(z):
-        return f_num(full(z))
-
-    def jacobian(z):
-        return j_num(full(z)).reshape(len(phi), nx + nu)[:, free]
+    def scale_at(w):
+        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
+        return residual_scale(mags, j_num(w), w)
 
     start = value[free]
-    r0 = res(start)
+    r0 = f_num(value)
     if not np.all(np.isfinite(r0)):
         bad = ", ".join(model.state_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
         at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
@@ -431,16 +429,25 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
             "start from another guess="
         )
-    sol = least_squares(res, start, jac=jacobian, xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        max_nfev=2000)
-    w = full(sol.x)
-    resid = res(sol.x)
+    # Each row is divided by its scale (at the start, then once more at the point found):
+    # the zero set is the same, and a model whose forces are 1e-12 is not "converged"
+    # before it has moved.
+    z, ok, resid = start, False, r0
+    for _ in range(2):
+        s0 = scale_at(full(z))
+        weight = 1.0 / np.where(np.isfinite(s0) & (s0 > 0), s0, 1.0)
+        sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
+                            jac=lambda q, wt=weight: (j_num(full(q)).reshape(
+                                len(phi), nx + nu)[:, free] * wt[:, None]),
+                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
+        z = sol.x
+        w = full(z)
+        resid = f_num(w)
+        if np.all(np.isfinite(resid)):
+            ok = bool(np.all(np.abs(resid) <= tol * scale_at(w)))
+        if ok:
+            break
     r = float(np.max(np.abs(resid)))
-    ok = False
-    if np.all(np.isfinite(resid)):
-        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
-        scale = residual_scale(mags, j_num(w), w)
-        ok = bool(np.all(np.abs(resid) <= tol * scale))
     if not ok:
         at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
         raise EquilibriumError(
