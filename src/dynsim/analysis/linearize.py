@@ -89,11 +89,11 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     if numeric:
         E0n = _array(E0, n, n)
-        phi0n = np.array([float(p) for p in phi0])
+        phi0n = np.array([_float(p) for p in phi0])
         Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
         _check_finite(model, E0n, phi0n, Jn)
         terms = np.array([_term_magnitude(p, at) for p in phi_m])
-        z = np.array([float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
+        z = np.array([_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
         scale = residual_scale(terms, Jn, z)
         off = bool(np.any(np.abs(phi0n) > tol * scale))
         xdot0 = np.linalg.solve(E0n, phi0n) if off else np.zeros(n)
@@ -168,8 +168,16 @@ def _is_number(e) -> bool:
     return not e.free_symbols
 
 
+def _float(e) -> float:
+    """A backend number as a float; NaN for the infinities of a division by zero."""
+    try:
+        return float(e)
+    except (RuntimeError, TypeError, ValueError):  # SymEngine's zoo: "Not Implemented"
+        return float("nan")
+
+
 def _array(rows, n, m) -> np.ndarray:
-    return np.array([[float(e) for e in row] for row in rows], dtype=float).reshape(n, m)
+    return np.array([[_float(e) for e in row] for row in rows], dtype=float).reshape(n, m)
 
 
 def _term_magnitude(p, at) -> float:
