@@ -177,7 +177,7 @@ class SymbolTable:
         plain = expr.xreplace(repl)
         if plain.has(sp.Piecewise):
             self.piecewise = True
-        if plain.has(*_STEPS_SP):
+        if plain.has(*_STEPS_SP, sp.DiracDelta):
             self.nonsmooth = True
         if self.backend == "symengine":
             try:

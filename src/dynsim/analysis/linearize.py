@@ -92,10 +92,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         phi0n = np.array([_float(p) for p in phi0])
         Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
         _check_finite(model, E0n, phi0n, Jn)
-        terms = np.array([_term_magnitude(p, at) for p in phi_m])
         z = np.array([_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
-        scale = residual_scale(terms, Jn, z)
+        scale = residual_scale(np.zeros(n), Jn, z)
         off = bool(np.any(np.abs(phi0n) > tol * scale))
+        if off:  # the terms' part of the scale only when the slopes' part is not enough
+            terms = np.array([_term_magnitude(p, at) for p in phi_m])
+            off = bool(np.any(np.abs(phi0n) > tol * residual_scale(terms, Jn, z)))
         xdot0 = np.linalg.solve(E0n, phi0n) if off else np.zeros(n)
     else:
         E0s = table.matrix_to_sympy(E0)
@@ -319,6 +321,9 @@ class _Localizer:
                     "values with params=..."
                 )
             return e.func(z0)
+        if isinstance(e, sp.DiracDelta):  # 0 beside its surface, undefined on it
+            self.side(args[0], e)
+            return sp.S.Zero
         if isinstance(e, sp.Heaviside | sp.Max | sp.Min):  # normally rewritten at conversion
             from ..algebra import rewrite_nonsmooth
 
@@ -361,7 +366,7 @@ def _localize_model(model, pt: dict, directions: dict):
     def local(e, what):
         user = table.to_sympy(e)
         if not user.has(sp.Piecewise, sp.sign, sp.Abs, sp.floor, sp.ceiling, sp.Heaviside,
-                        sp.Max, sp.Min):
+                        sp.Max, sp.Min, sp.DiracDelta):
             return e
         return table.to_backend(loc(user), what)
 
