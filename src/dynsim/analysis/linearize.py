@@ -331,6 +331,26 @@ class _Localizer:
         return e.func(*args) if args != list(e.args) else e
 
 
+def _as_written(term):
+    """A Piecewise that :func:`dynsim.algebra.rewrite_nonsmooth` made, as the user wrote it
+    (Max/Min(a, b), Heaviside(z)), so that an error names the user's own term."""
+    if not isinstance(term, sp.Piecewise):
+        return term
+    (a, rel), rest = term.args[0], term.args[1:]
+    if len(rest) == 1 and rest[0][1] == sp.true and isinstance(rel, sp.Rel):
+        b = rest[0][0]
+        if {rel.lhs, rel.rhs} == {a, b}:
+            a_big = (rel.lhs == a) == (rel.rel_op in (">", ">="))
+            return (sp.Max if a_big else sp.Min)(a, b, evaluate=False)
+    values = [v for v, _ in term.args]
+    if len(rest) == 2 and values[:2] == [0, 1] and rest[1][1] == sp.true \
+            and isinstance(rel, sp.Rel) and rel.rel_op in ("<", ">"):
+        z = rel.lhs - rel.rhs if rel.rel_op == "<" else rel.rhs - rel.lhs
+        h0 = values[2]
+        return sp.Heaviside(z) if h0 == sp.S.Half else sp.Heaviside(z, h0)
+    return term
+
+
 def _uses(z, v) -> bool:
     """True when z depends on the state or input v (x(t) is not used by x'(t) alone)."""
     if not isinstance(v, sp.Derivative):
@@ -376,7 +396,7 @@ def _localize_model(model, pt: dict, directions: dict):
     if loc.kinks:
         seen, parts = set(), []
         for term, z in loc.kinks:
-            key = (text(term), text(z))
+            key = (text(_as_written(term)), text(z))
             if key not in seen:
                 seen.add(key)
                 parts.append(f"{key[0]} switches on {key[1]} = 0")
