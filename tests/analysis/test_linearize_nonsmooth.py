@@ -30,6 +30,29 @@ def test_nonsmooth_terms_linearize_on_the_side_where_the_point_lies(law, slope):
     assert float(lin.A[0, 0]) == -2 + slope and float(lin.B[0, 0]) == 1
 
 
+@pytest.mark.parametrize("name, v0, a", [
+    ("sign", 2.5, -0.2), ("Abs", 1 / 0.7, -0.7), ("Heaviside", 2.5, -0.2),
+    ("Max", 1 / 0.7, -0.7), ("Piecewise", 2.5, -0.2)])
+def test_every_nonsmooth_function_of_the_readme_simulates_trims_and_linearizes(name, v0, a):
+    # m v' = F - B v - F_fr(v) with F = 1, B = 0.2, k = 0.5 (m = 1): the slip speed v0
+    # balances the forces, and A = -B - dF_fr/dv there
+    m, k, B = ds.parameters("m k B")
+    F = ds.inputs("F")
+    q = ds.coordinates("q")
+    v = q.diff(t)
+    law = {"sign": k * sp.sign(v), "Abs": k * sp.Abs(v), "Heaviside": k * sp.Heaviside(v),
+           "Max": k * sp.Max(v, 0), "Piecewise": sp.Piecewise((k, v > 0), (-k, True))}[name]
+    ss = ds.Newton([sp.Eq(m * q.diff(t, 2), F - B * v - law)], [q]).equations() \
+        .state_space(states=[v])
+    pv = {m: 1.0, k: 0.5, B: 0.2}
+    op = ss.trim(fixed={F: 1.0}, guess={v: 1.0}, params=pv)
+    assert op.x0[v] == pytest.approx(v0, rel=1e-12)
+    assert float(ss.linearize(op, params=pv).A[0, 0]) == pytest.approx(a, rel=1e-12)
+    r = ss.simulate(100.0, x0={v: 0.0}, inputs={F: 1.0}, params=pv, t_eval=[100.0],
+                    rtol=1e-10, atol=1e-12)
+    assert r["q_dot"][-1] == pytest.approx(v0, abs=1e-6)   # settled: e^{-100 |a|}
+
+
 def test_abs_on_the_right_side_and_in_an_output():
     u = ds.inputs("u")
     ss = ds.StateSpace([-sp.Abs(x) + u], [x], inputs=[u], outputs={"s": sp.sign(x) * x**2})

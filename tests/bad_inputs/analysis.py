@@ -381,7 +381,7 @@ ROWS = [
     Case("S62", "linearize sign, Abs, Heaviside and Max away from their kinks", _s62,
          check=_s62_check),
     Case("S62b", "linearize a saturation Min(u, 1) at its corner u = 1", _saturation,
-         ds.ModelError, r"switches on u - 1 = 0.*at_kink=\{u: '\+'\}"),
+         ds.ModelError, r"Min\(1, u\) switches on u - 1 = 0.*at_kink=\{u: '\+'\}"),
     Case("S62c", "the same corner, from below (unsaturated side)",
          lambda: (_saturation(at_kink={"u": "-"}), _saturation(at_kink={"u": "+"})),
          check=lambda b: _close(b, (1.0, 0.0))),
