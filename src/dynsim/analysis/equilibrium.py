@@ -168,18 +168,49 @@ def _proven_unsolvable(eqs, unknowns, timeout) -> bool:
 
 
 def _real_roots_1d(eqs, unknowns):
-    """The real solutions of one rational equation in one unknown, by exact isolation.
+    """The real solutions, by exact isolation, of a system that reduces to one rational
+    equation in one unknown, with rational coefficients.
 
-    None when the system is not of that kind. The roots are given in the real radical form
-    sympy.solve finds where one matches, else as CRootOf (exact either way).
+    Equations linear in a single unknown (v = 0, r i - u = 0) are solved and substituted
+    first, so a mechanical model with one coordinate qualifies. None when the system is
+    not of that kind. The roots are given in the real radical form sympy.solve finds where
+    one matches, else as CRootOf (exact either way).
     """
     live = [e for e in eqs if e != 0]
-    if len(unknowns) != 1 or len(live) != 1:
+    rest = list(unknowns)
+    fixed: dict = {}
+    progress = True
+    while progress:
+        progress = False
+        for e in live:
+            mine = e.free_symbols & set(rest)
+            if e.free_symbols - mine:
+                return None  # symbols other than the unknowns: the general solve
+            if len(mine) != 1:
+                continue
+            (u,) = mine
+            try:
+                p = sp.Poly(e, u)
+            except sp.PolynomialError:
+                continue
+            if p.degree() != 1 or not (p.domain.is_QQ or p.domain.is_ZZ):
+                continue
+            a, b = p.all_coeffs()
+            fixed[u] = -b / a
+            live = [sp.cancel(q.xreplace({u: fixed[u]})) for q in live if q is not e]
+            live = [q for q in live if q != 0]
+            rest.remove(u)
+            progress = True
+            break
+    if any(not (q.free_symbols & set(rest)) for q in live):
+        # an equation left without unknowns: a nonzero number proves there is no solution
+        return [] if all(q.is_zero is False for q in live if not q.free_symbols) else None
+    if not live:
+        return [fixed] if not rest else None  # a family: the general path names it
+    if len(rest) != 1 or len(live) != 1:
         return None
-    z = unknowns[0]
+    z = rest[0]
     e = live[0]
-    if e.free_symbols - {z}:
-        return None
     num, den = sp.fraction(sp.cancel(sp.together(e)))
     try:
         pn = sp.Poly(num, z)
@@ -209,7 +240,7 @@ def _real_roots_1d(eqs, unknowns):
             if not c.has(sp.I) and abs(cv - rv) <= 1e-20 * max(1.0, abs(rv)):
                 value = c
                 break
-        out.append({z: value})
+        out.append({**fixed, z: value})
     return out
 
 
@@ -219,7 +250,7 @@ def _is_real_solution(sol: dict, unknowns) -> bool | None:
     for sym, v in sol.items():
         if sym not in unknowns:
             continue
-        if isinstance(v, sp.CRootOf) or v.is_real:
+        if v.is_real:
             continue
         if v.is_real is False:
             return False
@@ -420,6 +451,14 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
         return residual_scale(mags, j_num(w), w)
 
+    def weight_at(w):
+        # the rows' own sizes, without the unit floor of residual_scale (which would let
+        # the solver stop at an error of 1e-16 units in a state of size 1e-4)
+        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
+        size = mags + np.abs(j_num(w).reshape(len(phi), -1)) @ np.abs(w)
+        size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
+        return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
+
     start = value[free]
     r0 = f_num(value)
     if not np.all(np.isfinite(r0)):
@@ -434,8 +473,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     # before it has moved.
     z, ok, resid = start, False, r0
     for _ in range(2):
-        s0 = scale_at(full(z))
-        weight = 1.0 / np.where(np.isfinite(s0) & (s0 > 0), s0, 1.0)
+        weight = weight_at(full(z))
         sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
                             jac=lambda q, wt=weight: (j_num(full(q)).reshape(
                                 len(phi), nx + nu)[:, free] * wt[:, None]),
