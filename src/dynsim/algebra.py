@@ -290,13 +290,23 @@ class SymbolTable:
         except (sp.SympifyError, TypeError, ValueError) as exc:
             raise error(f"{what} is {value!r}, which is neither a number nor an expression") \
                 from exc
+        if isinstance(value, str) and not (isinstance(expr, sp.Expr) and expr.is_number):
+            # a string is read as a number ('9.81', '1/3'); parsed as an expression it
+            # would make symbols out of typing errors ('fast!' is factorial(fast))
+            raise error(f"{what} is {value!r}, which is neither a number nor an expression")
         if not isinstance(expr, sp.Expr):
             raise error(f"{what} is {value!r}, which is not a number or an expression")
         if expr.has(sp.nan, sp.zoo, sp.oo, sp.S.NegativeInfinity):
             raise error(f"{what} is {expr}: give a finite value")
         if expr.is_number and expr.is_real is False:
             raise error(f"{what} is {expr}, not a real number")
-        return self.to_backend(expr, what)
+        try:
+            return self.to_backend(expr, what)
+        except NeedsSymPy:
+            if not expr.is_number:
+                raise
+            # a number such as besselj(0, 1): its value is all the model needs
+            return self.to_backend(sp.Float(expr.evalf(17), 17), what)
 
 
 _DEEP = 4000
