@@ -118,3 +118,17 @@ def test_deep_nesting_stays_on_symengine():
     for _ in range(300):
         value = np.sin(value)
     assert float(ss._phi[0].subs({ss._x[0]: 0.5})) == pytest.approx(-value, rel=1e-14)
+
+
+def test_two_different_symbols_of_one_name_are_refused():
+    # Symbol('M') and Symbol('M', positive=True) print alike but never cancel: the
+    # hanging-mass residual (K*M*g - K*M*g)/(K*M) of the seeds review came from this
+    x = sp.Symbol("x", real=True)
+    M, g = ds.parameters("M g")
+    ss = ds.StateSpace([-x + M * g], [x])
+    with pytest.raises(ds.ModelError, match=r"symbol M that is not the model's M.*"
+                                            r"Symbol\('M'\) beside Symbol\('M', positive=True"):
+        ss.linearize(x0={x: sp.Symbol("M") * g})
+    # a plain Symbol('t') is not time: the model would have a parameter named t
+    with pytest.raises(ds.ModelError, match="symbol t that is not the model's t"):
+        ds.StateSpace([-x + sp.sin(sp.Symbol("t"))], [x])

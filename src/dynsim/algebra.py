@@ -57,6 +57,7 @@ class SymbolTable:
         self._backend_syms: dict[str, object] = {}
         self._se_plain: dict = {}
         self._user_by_backend_name: dict[str, sp.Basic] = {}
+        self._by_name: dict[str, sp.Symbol] = {}  # user symbols by name (see _check_name)
         self._memo: dict = {}
         self._counter = 0
         self.piecewise = False  # set once an expression with Piecewise is converted
@@ -80,6 +81,8 @@ class SymbolTable:
             name = f"_p{self._counter}"
             self._counter += 1
         plain = sp.Symbol(name)
+        if isinstance(atom, sp.Symbol) and not isinstance(atom, sp.Dummy):
+            self._by_name.setdefault(atom.name, atom)
         self._plain_of[atom] = plain
         self._user_of[plain] = atom
         if self.backend == "symengine":
@@ -93,8 +96,35 @@ class SymbolTable:
         self._user_by_backend_name[str(sym)] = atom
         return sym
 
+    def _check_name(self, sym, what: str) -> None:
+        """Refuse a second, different symbol under a name already in use.
+
+        Symbol('M') and Symbol('M', positive=True) are different SymPy objects that print
+        alike: a model holding both would show residuals such as K*M*g - K*M*g that never
+        cancel, and params={"M": ...} would set only one of them.
+        """
+        if isinstance(sym, sp.Dummy) or not isinstance(sym, sp.Symbol):
+            return
+        other = self._by_name.get(sym.name)
+        if other is not None and other != sym:
+            def told(a):
+                # the assumptions as given (positive=True), not all they imply
+                given = dict(getattr(a, "_assumptions_orig", None) or a.assumptions0)
+                given.pop("commutative", None)
+                kind = type(a).__name__
+                return f"{kind}({a.name!r}{''.join(f', {k}={v}' for k, v in given.items())})"
+
+            raise ModelError(
+                f"{what} holds a symbol {sym.name} that is not the model's {sym.name}: "
+                f"{told(sym)} beside {told(other)}. They print alike but are different "
+                "symbols; use the same object everywhere (ds.parameters(...) once, or the "
+                "model's own from .parameters)"
+            )
+
     def register_symbol(self, sym: sp.Symbol, name: str | None = None):
         """Give a user symbol (a multiplier, a new state) a backend twin; return the twin."""
+        if sym not in self._plain_of:
+            self._check_name(sym, f"the symbol {sym}")
         return self._register(sym, name)
 
     def backend_of(self, atom: sp.Basic):
@@ -172,6 +202,7 @@ class SymbolTable:
         # code, which must not depend on Python's hash seed (the compile cache is keyed by it)
         for s in sorted(expr.free_symbols, key=str):
             if s not in self._plain_of:
+                self._check_name(s, what)
                 self._register(s)
             repl.setdefault(s, self._plain_of[s])
         plain = expr.xreplace(repl)
