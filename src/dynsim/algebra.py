@@ -206,9 +206,10 @@ class SymbolTable:
                 self._register(s)
             repl.setdefault(s, self._plain_of[s])
         plain = expr.xreplace(repl)
-        if plain.has(sp.Piecewise):
+        kinds = {type(a) for a in plain.atoms(sp.Piecewise, *_STEPS_SP, sp.DiracDelta)}
+        if sp.Piecewise in kinds:
             self.piecewise = True
-        if plain.has(*_STEPS_SP, sp.DiracDelta):
+        if kinds - {sp.Piecewise}:
             self.nonsmooth = True
         if self.backend == "symengine":
             try:
@@ -222,6 +223,9 @@ class SymbolTable:
             except Exception as exc:  # SymEngine raises several kinds for SymPy classes
                 raise NeedsSymPy(what, str(exc)) from exc
             opaque = converted.atoms(PyFunction)
+            if not opaque:
+                # functions SymEngine holds but cannot differentiate (zeta): SymPy can
+                opaque = {f for f in converted.atoms(se.Function) if not _differentiable(f)}
             if opaque:
                 # xreplace, subs and diff do not enter a PyFunction: the model's symbols
                 # inside it would be lost. SymPy holds these functions exactly.
@@ -291,13 +295,8 @@ class SymbolTable:
     def diff(self, expr, sym):
         """d expr / d sym; see :func:`diff` (the clean-ups run only for non-smooth models)."""
         if self.nonsmooth or self.piecewise:
-            d = diff(expr, sym)
-        else:
-            d = expr.diff(sym)
-        if self.backend == "symengine" and isinstance(d, se.Basic) and d.atoms(se.Derivative):
-            # a function SymEngine cannot differentiate (zeta, ...): SymPy can
-            raise NeedsSymPy("a derivative", ", ".join(map(str, d.atoms(se.Derivative))))
-        return d
+            return diff(expr, sym)
+        return expr.diff(sym)
 
     def sympify(self, value, what: str = "a value", error: type[ModelError] = ModelError):
         """A user value (a number or an expression in the user's symbols) in the backend.
@@ -363,6 +362,26 @@ class _deep_recursion:
         return False
 
 
+_DIFFERENTIABLE: dict = {}
+
+
+def _differentiable(f) -> bool:
+    """True when SymEngine differentiates functions of f's kind (tested once per kind)."""
+    kind = type(f)
+    if kind in _STEPS_SE or isinstance(f, PyFunction):
+        return kind in _STEPS_SE  # frozen by diff; a PyFunction is never differentiable
+    known = _DIFFERENTIABLE.get(kind)
+    if known is None:
+        try:
+            syms = [se.Symbol(f"_probe{k}") for k in range(len(f.args))]
+            g = f.func(*syms)
+            known = not any(g.diff(s).atoms(se.Derivative) for s in syms)
+        except Exception:  # noqa: BLE001 - a constructor that refuses symbols: assume so
+            known = True
+        _DIFFERENTIABLE[kind] = known
+    return known
+
+
 #: Functions that are piecewise constant: their derivative is 0 away from their jumps.
 _STEPS_SP = (sp.sign, sp.Abs, sp.floor, sp.ceiling)
 _STEPS_SE = (se.sign, se.Abs, se.floor, se.ceiling)
@@ -380,14 +399,17 @@ def rewrite_nonsmooth(expr: sp.Basic) -> sp.Basic:
 
     sign, Abs, floor and ceiling stay as they are: :func:`diff` knows their derivatives.
     """
-    if expr.has(sp.Heaviside):
+    found = {type(a) for a in expr.atoms(sp.Heaviside, sp.Max, sp.Min, sp.frac, sp.Mod)}
+    if not found:  # one traversal for the common case
+        return expr
+    if sp.Heaviside in found:
         expr = expr.replace(lambda e: isinstance(e, sp.Heaviside), _heaviside_piecewise)
-    if expr.has(sp.Max, sp.Min):
+    if sp.Max in found or sp.Min in found:
         expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min), _minmax_piecewise)
-    if expr.has(sp.frac):
+    if sp.frac in found:
         expr = expr.replace(lambda e: isinstance(e, sp.frac), lambda e: e.args[0] - sp.floor(
             e.args[0]))
-    if expr.has(sp.Mod):
+    if sp.Mod in found:
         expr = expr.replace(lambda e: isinstance(e, sp.Mod),
                             lambda e: e.args[0] - e.args[1] * sp.floor(e.args[0] / e.args[1]))
     return expr
