@@ -9,6 +9,7 @@ and Simulation, sec. 3.6).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -67,7 +68,13 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     is real when SymPy proves it, or when its imaginary part vanishes to 50 digits. A
     solution in symbolic parameters or inputs is dropped when it is not real for any of
     their values (under their assumptions) and kept when it may be; ``reason`` then says
-    so.
+    so. As with any symbolic solve, solutions are those of generic parameter values: one
+    that exists only on a special set (x = 0 of x' = u - x - sign(x), only at u = 0) is
+    found when the values are given.
+
+    Non-smooth terms of the states (sign, Abs, Piecewise, and so Heaviside, Min, Max) are
+    split into their smooth regions (sign(z) = 1 where z > 0, -1 where z < 0, 0 on z = 0);
+    each region is solved and keeps the solutions that lie in it.
 
     SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
     seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
@@ -84,15 +91,9 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     if had_floats:
         eqs = [sp.nsimplify(e, rational=True) for e in eqs]
     unknowns = list(syms.values())
+    deadline = None if timeout is None else time.monotonic() + timeout
     try:
-        sols = _real_roots_1d(eqs, unknowns)
-        if sols is None:
-            sols = _solve_with_budget(eqs, unknowns, timeout)
-            if not sols and not _proven_unsolvable(eqs, unknowns, timeout):
-                # sympy.solve also answers [] when it cannot express the roots (a quintic
-                # with symbolic coefficients): that is no proof that there are none
-                raise NotImplementedError("SymPy's solve returned no solution, which does "
-                                          "not prove that there is none")
+        found = _solve_cases(eqs, unknowns, deadline)
     except _Timeout:
         raise EquilibriumError(
             f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
@@ -107,11 +108,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     out, free = [], []
     inverse = {v: k for k, v in syms.items()}
     maybe = False
-    for sol in sols:
+    for sol, sure in found:
         verdict = _is_real_solution(sol, unknowns)
         if verdict is False:
             continue
-        maybe = maybe or verdict is None
+        maybe = maybe or verdict is None or not sure
         eq = {}
         fr = []
         for state, sym in syms.items():
@@ -131,8 +132,8 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
     else:
         if maybe:
-            reasons.append("(some equilibria are real only for some values of the symbols "
-                           "they hold)")
+            reasons.append("(some equilibria are real, or lie in the region of their "
+                           "branch, only for some values of the symbols they hold)")
         if any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
             reasons.append("(angles are listed once; each repeats every 2*pi)")
     return Equilibria(out, reason=" ".join(reasons), free=free)
@@ -140,6 +141,106 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
 
 class _Timeout(Exception):
     pass
+
+
+def _remaining(deadline) -> float | None:
+    if deadline is None:
+        return None
+    left = deadline - time.monotonic()
+    if left <= 0:
+        raise _Timeout
+    return left
+
+
+def _solve_exact(eqs, unknowns, deadline) -> list[dict]:
+    """Every solution of smooth equations, or NotImplementedError when SymPy cannot say."""
+    sols = _real_roots_1d(eqs, unknowns)
+    if sols is None:
+        sols = _solve_with_budget(eqs, unknowns, _remaining(deadline))
+        if not sols and not _proven_unsolvable(eqs, unknowns, _remaining(deadline)):
+            # sympy.solve also answers [] when it cannot express the roots (a quintic
+            # with symbolic coefficients): that is no proof that there are none
+            raise NotImplementedError("SymPy's solve returned no solution, which does "
+                                      "not prove that there is none")
+    return sols
+
+
+_MAX_SPLITS = 6
+
+
+def _solve_cases(eqs, unknowns, deadline) -> list[tuple[dict, bool]]:
+    """(solution, certain) pairs of f = 0, splitting non-smooth terms into smooth cases.
+
+    sign(z), |z| and Piecewise of the unknowns are replaced, one at a time, by their value
+    on each region (sign(z) = 1 where z > 0, -1 where z < 0, and 0 with the extra equation
+    z = 0); each smooth case is solved exactly and its solutions are kept only where they
+    lie in the region. ``certain`` is False when the region test depends on symbols.
+    SymPy's own solve of such equations misses solutions (x + sign(x) = 0 at x = 0).
+    """
+    nodes = _split_nodes(eqs, unknowns)
+    if not nodes or len(nodes) > _MAX_SPLITS:
+        return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline)]
+    node = nodes[0]
+    out: list[tuple[dict, bool]] = []
+    for value, conds, extra in _cases(node):
+        case = [e.xreplace({node: value}) for e in eqs] + extra
+        case = [e for e in case if e != 0] or [sp.S.Zero]
+        for sol, sure in _solve_cases(case, unknowns, deadline):
+            verdict = _holds(conds, sol)
+            if verdict is not False:
+                out.append((sol, sure and verdict is True))
+    unique: list[tuple[dict, bool]] = []
+    for sol, sure in out:
+        for k, (other, other_sure) in enumerate(unique):
+            if other == sol:
+                unique[k] = (other, other_sure or sure)
+                break
+        else:
+            unique.append((sol, sure))
+    return unique
+
+
+def _split_nodes(eqs, unknowns) -> list:
+    us = set(unknowns)
+    nodes = []
+    for e in eqs:
+        for node in sp.preorder_traversal(e):
+            if isinstance(node, sp.sign | sp.Abs | sp.Piecewise) and node.free_symbols & us \
+                    and node not in nodes:
+                nodes.append(node)
+    return nodes
+
+
+def _cases(node):
+    """(value, region conditions, extra equations) for each region of a non-smooth node."""
+    if isinstance(node, sp.sign):
+        z = node.args[0]
+        return [(sp.S.One, [z > 0], []), (sp.S.NegativeOne, [z < 0], []), (sp.S.Zero, [], [z])]
+    if isinstance(node, sp.Abs):
+        z = node.args[0]
+        return [(z, [z >= 0], []), (-z, [z < 0], [])]
+    out, before = [], []
+    for value, cond in node.args:
+        out.append((value, [cond, *[sp.Not(c) for c in before]], []))
+        before.append(cond)
+    return out
+
+
+def _holds(conds, sol) -> bool | None:
+    """Whether a solution lies in a region: True, False, or None (depends on symbols)."""
+    verdict = True
+    for c in conds:
+        try:
+            v = c.subs(sol)
+            if v not in (sp.true, sp.false):
+                v = sp.simplify(v)
+        except TypeError:  # a comparison of a non-real value: not in any real region
+            return False
+        if v == sp.false:
+            return False
+        if v != sp.true:
+            verdict = None
+    return verdict
 
 
 def _proven_unsolvable(eqs, unknowns, timeout) -> bool:
