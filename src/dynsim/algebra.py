@@ -6,8 +6,16 @@ a backend symbol with a unique private name. Results convert back to the user's 
 objects only at the user-facing edge (printing, ``.mass_matrix``), through the inverse map,
 so assumptions (positive parameters, real coordinates) survive the round trip.
 
-When an expression holds something SymEngine cannot represent, the whole model falls back
-to SymPy for its algebra: slower, never wrong.
+Every value that enters the backend (an operating point M*g/K, a parameter value, an
+input) goes through the same table (:meth:`SymbolTable.sympify`), so it holds the model's
+own symbols; a second symbol under a name already used (Symbol('M') beside the positive M)
+is refused. Non-smooth functions are written in forms SymEngine holds natively
+(:func:`rewrite_nonsmooth`: Heaviside, Min/Max as Piecewise, Mod/frac with floor) and are
+differentiated by the rules that hold away from their jumps (:func:`diff`).
+
+When an expression holds something SymEngine cannot represent, or would keep as an opaque
+Python function that substitution and differentiation do not enter (besselj, DiracDelta,
+sinc, ...), the whole model falls back to SymPy for its algebra: slower, never wrong.
 """
 
 from __future__ import annotations
@@ -61,7 +69,7 @@ class SymbolTable:
         self._memo: dict = {}
         self._counter = 0
         self.piecewise = False  # set once an expression with Piecewise is converted
-        self.nonsmooth = False  # set once sign, Abs, floor or ceiling is converted
+        self.nonsmooth = False  # set once sign, Abs, floor, ceiling or DiracDelta is
         # "auto" is optimistic: SymEngine, until an expression it cannot hold raises
         # NeedsSymPy and the describer rebuilds on SymPy (see :func:`on_best_backend`)
         self.backend = "symengine" if backend == "auto" else backend
@@ -229,12 +237,12 @@ class SymbolTable:
             if opaque:
                 # xreplace, subs and diff do not enter a PyFunction: the model's symbols
                 # inside it would be lost. SymPy holds these functions exactly.
-                shown = ", ".join(sorted(str(self.to_sympy_plain(f)) for f in opaque))
+                shown = ", ".join(sorted(str(self._to_sympy_plain(f)) for f in opaque))
                 raise NeedsSymPy(what, shown)
             return converted.xreplace(self._se_plain)
         return plain
 
-    def to_sympy_plain(self, e):
+    def _to_sympy_plain(self, e):
         """A SymEngine object as SymPy with the table's private names replaced by the user's."""
         out = sp.sympify(e)
         return out.xreplace({p: u for p, u in self._user_of.items() if p in out.free_symbols})
