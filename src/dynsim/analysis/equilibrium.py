@@ -79,8 +79,8 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
     seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
     points to :func:`trim`. On the main thread the limit is a SIGALRM timer; elsewhere
-    (another thread, or a timer already in use) the solve runs in a child process that
-    is ended at the limit.
+    (another thread, or a timer already in use) the solve runs in a fresh Python process
+    that is ended at the limit (about a second more for its start-up).
     """
     if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
         raise ModelError(f"equilibria: timeout={timeout!r}; give a positive number of "
@@ -400,29 +400,34 @@ def _solve_with_budget(eqs, unknowns, timeout):
 
 
 def _solve_in_child(eqs, unknowns, timeout):
-    """The solve in a spawned child process (safe from any thread), ended at the limit.
+    """The solve in a fresh Python process (safe from any thread), ended at the limit.
 
+    A plain subprocess, not multiprocessing: its "spawn" start re-imports the user's main
+    script in the child (running it again), and "fork" is unsafe from a threaded process.
     The child is its own main thread, so it keeps the budget with SIGALRM; the parent
-    waits a minute more for the child's start-up (importing SymPy) before ending it.
+    allows a minute more for the child's start-up (importing SymPy) before ending it.
     """
-    import multiprocessing as mp
+    import os
+    import pickle
+    import subprocess
+    import sys
 
-    ctx = mp.get_context("spawn")
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child_solve, args=(send, eqs, unknowns, timeout), daemon=True)
-    proc.start()
-    send.close()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+    code = "from dynsim.analysis.equilibrium import _child_main; _child_main()"
     try:
-        if not recv.poll(timeout + 60):
-            raise _Timeout
-        kind, payload = recv.recv()
-    except EOFError:
-        raise EquilibriumError("equilibria: the process solving f(x, u) = 0 died; use "
-                               ".trim(guess=...) to find an equilibrium numerically") from None
-    finally:
-        if proc.is_alive():
-            proc.terminate()
-        proc.join()
+        done = subprocess.run([sys.executable, "-c", code],
+                              input=pickle.dumps((eqs, unknowns, timeout)),
+                              capture_output=True, timeout=timeout + 60, env=env, check=False)
+    except subprocess.TimeoutExpired:
+        raise _Timeout from None
+    try:
+        kind, payload = pickle.loads(done.stdout)
+    except Exception:  # noqa: BLE001 - the child died before it could answer
+        tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no output"]
+        raise EquilibriumError(
+            f"equilibria: the process solving f(x, u) = 0 failed ({tail[0]}); use "
+            ".trim(guess=...) to find an equilibrium numerically") from None
     if kind == "timeout":
         raise _Timeout
     if kind == "error":
@@ -430,13 +435,19 @@ def _solve_in_child(eqs, unknowns, timeout):
     return payload
 
 
-def _child_solve(send, eqs, unknowns, timeout):  # pragma: no cover - runs in the child
+def _child_main():  # pragma: no cover - runs in the child process
+    import pickle
+    import sys
+
+    eqs, unknowns, timeout = pickle.loads(sys.stdin.buffer.read())
     try:
-        send.send(("ok", _solve_with_budget(eqs, unknowns, timeout)))
+        answer = ("ok", _solve_with_budget(eqs, unknowns, timeout))
     except _Timeout:
-        send.send(("timeout", None))
+        answer = ("timeout", None)
     except (NotImplementedError, sp.PolynomialError) as exc:
-        send.send(("error", str(exc)))
+        answer = ("error", str(exc))
+    sys.stdout.buffer.write(pickle.dumps(answer))
+    sys.stdout.buffer.flush()
 
 
 def _equations_in_user_terms(model, inputs, params):
