@@ -10,6 +10,7 @@ and Simulation, sec. 3.6).
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -582,14 +583,19 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         )
     # Each row is divided by its scale (at the start, then once more at the point found):
     # the zero set is the same, and a model whose forces are 1e-12 is not "converged"
-    # before it has moved.
+    # before it has moved. No gradient test (gtol=None): on such scaled rows it stops short
+    # of the root; the steps (xtol) and the residual (ftol) decide. At a flat minimum
+    # (J = 0, no root) SciPy's step divides 0/0 and warns; that point is judged below
+    # like any other.
     z, ok, resid = start, False, r0
     for _ in range(2):
         weight = weight_at(full(z))
-        sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
-                            jac=lambda q, wt=weight: (j_num(full(q)).reshape(
-                                len(phi), nx + nu)[:, free] * wt[:, None]),
-                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
+                                jac=lambda q, wt=weight: (j_num(full(q)).reshape(
+                                    len(phi), nx + nu)[:, free] * wt[:, None]),
+                                xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
         z = sol.x
         w = full(z)
         resid = f_num(w)
