@@ -6,8 +6,16 @@ a backend symbol with a unique private name. Results convert back to the user's 
 objects only at the user-facing edge (printing, ``.mass_matrix``), through the inverse map,
 so assumptions (positive parameters, real coordinates) survive the round trip.
 
-When an expression holds something SymEngine cannot represent, the whole model falls back
-to SymPy for its algebra: slower, never wrong.
+Every value that enters the backend (an operating point M*g/K, a parameter value, an
+input) goes through the same table (:meth:`SymbolTable.sympify`), so it holds the model's
+own symbols; a second symbol under a name already used (Symbol('M') beside the positive M)
+is refused. Non-smooth functions are written in forms SymEngine holds natively
+(:func:`rewrite_nonsmooth`: Heaviside, Min/Max as Piecewise, Mod/frac with floor) and are
+differentiated by the rules that hold away from their jumps (:func:`diff`).
+
+When an expression holds something SymEngine cannot represent, or would keep as an opaque
+Python function that substitution and differentiation do not enter (besselj, DiracDelta,
+sinc, ...), the whole model falls back to SymPy for its algebra: slower, never wrong.
 """
 
 from __future__ import annotations
@@ -15,8 +23,10 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 
+import numpy as np
 import symengine as se
 import sympy as sp
+from symengine.lib.symengine_wrapper import PyFunction
 from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
@@ -55,9 +65,11 @@ class SymbolTable:
         self._backend_syms: dict[str, object] = {}
         self._se_plain: dict = {}
         self._user_by_backend_name: dict[str, sp.Basic] = {}
+        self._by_name: dict[str, sp.Symbol] = {}  # user symbols by name (see _check_name)
         self._memo: dict = {}
         self._counter = 0
         self.piecewise = False  # set once an expression with Piecewise is converted
+        self.nonsmooth = False  # set once sign, Abs, floor, ceiling or DiracDelta is
         # "auto" is optimistic: SymEngine, until an expression it cannot hold raises
         # NeedsSymPy and the describer rebuilds on SymPy (see :func:`on_best_backend`)
         self.backend = "symengine" if backend == "auto" else backend
@@ -77,6 +89,8 @@ class SymbolTable:
             name = f"_p{self._counter}"
             self._counter += 1
         plain = sp.Symbol(name)
+        if isinstance(atom, sp.Symbol) and not isinstance(atom, sp.Dummy):
+            self._by_name.setdefault(atom.name, atom)
         self._plain_of[atom] = plain
         self._user_of[plain] = atom
         if self.backend == "symengine":
@@ -90,8 +104,35 @@ class SymbolTable:
         self._user_by_backend_name[str(sym)] = atom
         return sym
 
+    def _check_name(self, sym, what: str) -> None:
+        """Refuse a second, different symbol under a name already in use.
+
+        Symbol('M') and Symbol('M', positive=True) are different SymPy objects that print
+        alike: a model holding both would show residuals such as K*M*g - K*M*g that never
+        cancel, and params={"M": ...} would set only one of them.
+        """
+        if isinstance(sym, sp.Dummy) or not isinstance(sym, sp.Symbol):
+            return
+        other = self._by_name.get(sym.name)
+        if other is not None and other != sym:
+            def told(a):
+                # the assumptions as given (positive=True), not all they imply
+                given = dict(getattr(a, "_assumptions_orig", None) or a.assumptions0)
+                given.pop("commutative", None)
+                kind = type(a).__name__
+                return f"{kind}({a.name!r}{''.join(f', {k}={v}' for k, v in given.items())})"
+
+            raise ModelError(
+                f"{what} holds a symbol {sym.name} that is not the model's {sym.name}: "
+                f"{told(sym)} beside {told(other)}. They print alike but are different "
+                "symbols; use the same object everywhere (ds.parameters(...) once, or the "
+                "model's own from .parameters)"
+            )
+
     def register_symbol(self, sym: sp.Symbol, name: str | None = None):
         """Give a user symbol (a multiplier, a new state) a backend twin; return the twin."""
+        if sym not in self._plain_of:
+            self._check_name(sym, f"the symbol {sym}")
         return self._register(sym, name)
 
     def backend_of(self, atom: sp.Basic):
@@ -126,15 +167,20 @@ class SymbolTable:
 
     # -- conversion -----------------------------------------------------------------------
     def to_backend(self, expr, what: str = "an expression"):
-        """Convert a user expression to the backend, naming ``what`` in any error."""
-        expr = sp.sympify(expr)
-        if expr.has(sp.Max, sp.Min):
-            # SymEngine leaves d/dx Max(...) unevaluated; as Piecewise it differentiates.
-            expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min), _minmax_piecewise)
+        """Convert a user expression to the backend, naming ``what`` in any error.
+
+        Every value that enters the backend comes through here (see :meth:`sympify`), so a
+        symbol always maps to the one backend twin of the user's own atom. Functions that
+        SymEngine would keep opaque (a Python function it neither substitutes into nor
+        differentiates) are first rewritten in terms it holds natively (see
+        :func:`rewrite_nonsmooth`); any that remain send the model to SymPy
+        (:class:`NeedsSymPy`).
+        """
+        expr = rewrite_nonsmooth(sp.sympify(expr))
         derivs = expr.atoms(sp.Derivative)
         if any(not isinstance(d.expr, AppliedUndef) for d in derivs):
             # An unevaluated derivative of a compound expression: evaluate it first.
-            expr = expr.doit()
+            expr = rewrite_nonsmooth(expr.doit())
             derivs = expr.atoms(sp.Derivative)
         repl: dict[sp.Basic, sp.Symbol] = {}
         for d in derivs:
@@ -164,18 +210,42 @@ class SymbolTable:
         # code, which must not depend on Python's hash seed (the compile cache is keyed by it)
         for s in sorted(expr.free_symbols, key=str):
             if s not in self._plain_of:
+                self._check_name(s, what)
                 self._register(s)
             repl.setdefault(s, self._plain_of[s])
         plain = expr.xreplace(repl)
-        if plain.has(sp.Piecewise):
+        kinds = {type(a) for a in plain.atoms(sp.Piecewise, *_STEPS_SP, sp.DiracDelta)}
+        if sp.Piecewise in kinds:
             self.piecewise = True
+        if kinds - {sp.Piecewise}:
+            self.nonsmooth = True
         if self.backend == "symengine":
             try:
-                converted = se.sympify(plain)
+                with _deep_recursion():
+                    converted = se.sympify(plain)
+            except RecursionError:
+                raise ModelError(
+                    f"{what} is nested too deeply to convert (more than {_DEEP} levels of "
+                    "functions of functions); introduce intermediate states or simplify it"
+                ) from None
             except Exception as exc:  # SymEngine raises several kinds for SymPy classes
-                raise NeedsSymPy(what) from exc
+                raise NeedsSymPy(what, str(exc)) from exc
+            opaque = converted.atoms(PyFunction)
+            if not opaque:
+                # functions SymEngine holds but cannot differentiate (zeta): SymPy can
+                opaque = {f for f in converted.atoms(se.Function) if not _differentiable(f)}
+            if opaque:
+                # xreplace, subs and diff do not enter a PyFunction: the model's symbols
+                # inside it would be lost. SymPy holds these functions exactly.
+                shown = ", ".join(sorted(str(self._to_sympy_plain(f)) for f in opaque))
+                raise NeedsSymPy(what, shown)
             return converted.xreplace(self._se_plain)
         return plain
+
+    def _to_sympy_plain(self, e):
+        """A SymEngine object as SymPy with the table's private names replaced by the user's."""
+        out = sp.sympify(e)
+        return out.xreplace({p: u for p, u in self._user_of.items() if p in out.free_symbols})
 
     def to_sympy(self, expr) -> sp.Expr:
         """Convert a backend expression back to the user's SymPy objects.
@@ -185,7 +255,8 @@ class SymbolTable:
         remembered across calls, is 1.5x faster than SymEngine's own conversion.
         """
         if self.backend == "symengine":
-            return self._from_symengine(expr)
+            with _deep_recursion():
+                return self._from_symengine(expr)
         return expr.xreplace(self._user_of)
 
     def _from_symengine(self, e):
@@ -230,14 +301,132 @@ class SymbolTable:
         ]
 
     def diff(self, expr, sym):
-        """d expr / d sym; see :func:`diff` (the clean-up runs only for Piecewise models)."""
-        return diff(expr, sym) if self.piecewise else expr.diff(sym)
+        """d expr / d sym; see :func:`diff` (the clean-ups run only for non-smooth models)."""
+        if self.nonsmooth or self.piecewise:
+            return diff(expr, sym)
+        return expr.diff(sym)
 
-    def sympify(self, value):
-        """A plain number or a backend expression from a user value."""
-        if self.backend == "symengine":
-            return se.sympify(value)
-        return sp.sympify(value)
+    def sympify(self, value, what: str = "a value", error: type[ModelError] = ModelError):
+        """A user value (a number or an expression in the user's symbols) in the backend.
+
+        Expressions go through :meth:`to_backend`, so ``M*g/K`` given as an operating point
+        holds the model's own twins of M, g and K (a bare ``se.sympify`` would make new,
+        unrelated symbols of the same names). A value that is not finite (NaN, +-inf) is an
+        ``error`` naming ``what``: it would silently turn every result into NaN.
+        """
+        if isinstance(value, bool):
+            value = int(value)
+        if isinstance(value, int | float | np.integer | np.floating):
+            if not np.isfinite(value):
+                raise error(f"{what} is {value}: give a finite number")
+            if self.backend == "symengine":
+                return se.Integer(int(value)) if isinstance(value, int | np.integer) else \
+                    se.RealDouble(float(value))
+            return sp.sympify(value)
+        try:
+            expr = sp.sympify(value)
+        except (sp.SympifyError, TypeError, ValueError) as exc:
+            raise error(f"{what} is {value!r}, which is neither a number nor an expression") \
+                from exc
+        if isinstance(value, str) and not (isinstance(expr, sp.Expr) and expr.is_number):
+            # a string is read as a number ('9.81', '1/3'); parsed as an expression it
+            # would make symbols out of typing errors ('fast!' is factorial(fast))
+            raise error(f"{what} is {value!r}, which is neither a number nor an expression")
+        if not isinstance(expr, sp.Expr):
+            raise error(f"{what} is {value!r}, which is not a number or an expression")
+        if expr.has(sp.nan, sp.zoo, sp.oo, sp.S.NegativeInfinity):
+            raise error(f"{what} is {expr}: give a finite value")
+        if expr.is_number and expr.is_real is False:
+            raise error(f"{what} is {expr}, not a real number")
+        try:
+            return self.to_backend(expr, what)
+        except NeedsSymPy:
+            if not expr.is_number:
+                raise
+            # a number such as besselj(0, 1): its value is all the model needs
+            return self.to_backend(sp.Float(expr.evalf(17), 17), what)
+
+
+_DEEP = 4000
+
+
+class _deep_recursion:
+    """Room for the converters' recursion on deeply nested expressions (sin(sin(...)))
+
+    SymEngine's conversion from SymPy recurses about four Python frames per level, so the
+    default limit of 1000 stops at depth ~250; a nesting that deep is legitimate.
+    """
+
+    def __enter__(self):
+        import sys
+
+        self.before = sys.getrecursionlimit()
+        sys.setrecursionlimit(max(self.before, 4 * _DEEP + 1000))
+
+    def __exit__(self, *exc):
+        import sys
+
+        sys.setrecursionlimit(self.before)
+        return False
+
+
+_DIFFERENTIABLE: dict = {}
+
+
+def _differentiable(f) -> bool:
+    """True when SymEngine differentiates functions of f's kind (tested once per kind)."""
+    kind = type(f)
+    if kind in _STEPS_SE or isinstance(f, PyFunction):
+        return kind in _STEPS_SE  # frozen by diff; a PyFunction is never differentiable
+    known = _DIFFERENTIABLE.get(kind)
+    if known is None:
+        try:
+            syms = [se.Symbol(f"_probe{k}") for k in range(len(f.args))]
+            g = f.func(*syms)
+            known = not any(g.diff(s).atoms(se.Derivative) for s in syms)
+        except Exception:  # noqa: BLE001 - a constructor that refuses symbols: assume so
+            known = True
+        _DIFFERENTIABLE[kind] = known
+    return known
+
+
+#: Functions that are piecewise constant: their derivative is 0 away from their jumps.
+_STEPS_SP = (sp.sign, sp.Abs, sp.floor, sp.ceiling)
+_STEPS_SE = (se.sign, se.Abs, se.floor, se.ceiling)
+
+
+def rewrite_nonsmooth(expr: sp.Basic) -> sp.Basic:
+    """Non-smooth functions in the forms both backends hold natively, with the same maths.
+
+    * Heaviside(z, H0) -> Piecewise((0, z < 0), (1, z > 0), (H0, True)), H0 = 1/2 by
+      default as in SymPy. The simulator holds each condition as a mode, exactly as it
+      holds Heaviside(z) = (1 + sign(z))/2; SymEngine keeps Heaviside opaque.
+    * Max/Min -> two-branch Piecewise (SymEngine leaves d/dx Max(...) unevaluated).
+    * frac(z) -> z - floor(z) and Mod(a, b) -> a - b floor(a/b) (their definitions for real
+      arguments; floor is native to SymEngine and C, Mod and frac are not).
+
+    sign, Abs, floor and ceiling stay as they are: :func:`diff` knows their derivatives.
+    """
+    found = {type(a) for a in expr.atoms(sp.Heaviside, sp.Max, sp.Min, sp.frac, sp.Mod)}
+    if not found:  # one traversal for the common case
+        return expr
+    if sp.Heaviside in found:
+        expr = expr.replace(lambda e: isinstance(e, sp.Heaviside), _heaviside_piecewise)
+    if sp.Max in found or sp.Min in found:
+        expr = expr.replace(lambda e: isinstance(e, sp.Max | sp.Min), _minmax_piecewise)
+    if sp.frac in found:
+        expr = expr.replace(lambda e: isinstance(e, sp.frac), lambda e: e.args[0] - sp.floor(
+            e.args[0]))
+    if sp.Mod in found:
+        expr = expr.replace(lambda e: isinstance(e, sp.Mod),
+                            lambda e: e.args[0] - e.args[1] * sp.floor(e.args[0] / e.args[1]))
+    return expr
+
+
+def _heaviside_piecewise(node):
+    z = node.args[0]
+    h0 = node.args[1] if len(node.args) > 1 and node.args[1] is not None else sp.S.Half
+    return sp.Piecewise((0, z < 0), (1, z > 0), (h0, True))
 
 
 def _minmax_piecewise(node):
@@ -260,7 +449,14 @@ def _minmax_piecewise(node):
 
 
 def diff(expr, sym):
-    """d expr / d sym in either backend, with SymEngine's derivative artefacts removed.
+    """d expr / d sym in either backend, for expressions that may hold non-smooth terms.
+
+    Away from their jumps and kinks, d sign(z) = d floor(z) = d ceiling(z) = 0 and
+    d|z| = sign(z) dz; neither backend applies these rules (SymEngine leaves
+    Derivative(sign(z), x) unevaluated, SymPy returns DiracDelta or re/im terms), so the
+    functions are frozen as constants (|z| as z times the constant sign(z)) for the
+    differentiation. The value on a jump or kink itself is a one-sided choice the caller
+    must make (see :func:`dynsim.analysis.linearize`).
 
     SymEngine differentiates Piecewise branch by branch and leaves the result as
     Piecewise((0, c), (0, True)) rather than 0; collapsing Piecewise nodes whose branches
@@ -268,7 +464,12 @@ def diff(expr, sym):
     """
     if not expr.has(sym):
         return expr * 0
-    d = expr.diff(sym)
+    steps = expr.atoms(*(_STEPS_SE if isinstance(expr, se.Basic) else _STEPS_SP))
+    if steps:
+        frozen, back = _freeze(expr, steps)
+        d = frozen.diff(sym).xreplace(back)
+    else:
+        d = expr.diff(sym)
     if isinstance(d, se.Basic):
         repl = {}
         for pw in d.atoms(se.Piecewise):
@@ -278,6 +479,27 @@ def diff(expr, sym):
         if repl:
             d = d.xreplace(repl)
     return d
+
+
+def _freeze(expr, steps):
+    """expr with each sign/floor/ceiling node a constant symbol and |z| as z times one.
+
+    Inner nodes are frozen first (smaller nodes first), so an Abs around a sign keeps the
+    inner constant. Returns (frozen expression, constant -> original function).
+    """
+    sym_engine = isinstance(expr, se.Basic)
+    lib = se if sym_engine else sp
+    repl, back = {}, {}
+    for k, node in enumerate(sorted(steps, key=lambda e: (len(str(e)), str(e)))):
+        c = lib.Symbol(f"_frozen{k}_{next(_SERIAL)}")
+        arg = node.args[0].xreplace(repl) if repl else node.args[0]
+        if isinstance(node, lib.Abs):
+            repl[node] = arg * c
+            back[c] = lib.sign(node.args[0])
+        else:
+            repl[node] = c
+            back[c] = node
+    return expr.xreplace(repl), back
 
 
 def compact(expr):
@@ -292,8 +514,21 @@ def compact(expr):
     return e if len(str(e)) < len(str(expr)) else expr
 
 
-class NeedsSymPy(Exception):
-    """An expression holds a SymPy class SymEngine cannot represent (internal signal)."""
+class NeedsSymPy(ModelError):
+    """An expression holds a SymPy function SymEngine cannot represent.
+
+    An internal signal: :func:`on_best_backend` rebuilds the model on SymPy. Should it
+    escape (an output or a value added to a model already built on SymEngine), it is a
+    :class:`ModelError` that names the expression and the function.
+    """
+
+    def __init__(self, what: str, detail: str = ""):
+        self.what = what
+        super().__init__(
+            f"{what} contains {detail or 'a function'}, which the fast algebra backend "
+            "(SymEngine) cannot hold; put the function in the equations themselves, so that "
+            "the model is built with SymPy, or write it with functions SymEngine knows"
+        )
 
 
 def on_best_backend(build):

@@ -177,8 +177,9 @@ class ImplicitModel:
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
-            out[self.table.backend_of(known[name])] = self.value(value, f"parameter {name}")
-            _finite(name, value, out[self.table.backend_of(known[name])])
+            _finite(name, value)
+            out[self.table.backend_of(known[name])] = self.value(
+                value, f"the value of parameter {name}", ParameterError)
         if required:
             missing = sorted(set(known) - {key_name(k) for k in params})
             if missing:
@@ -188,16 +189,10 @@ class ImplicitModel:
                 )
         return out
 
-    def value(self, value, what: str):
-        """A user value (number or expression in the user's symbols) in the backend."""
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            return self.table.sympify(value)  # a plain number: no symbols to map
-        if isinstance(value, str):
-            try:
-                value = float(value)
-            except ValueError:
-                raise ModelError(f"{what}: {value!r} is not a number") from None
-        return self.table.to_backend(value, what)
+    def value(self, value, what: str, error: type[ModelError] = ModelError):
+        """A user value (number or expression in the user's symbols) in the backend, through
+        the symbol table (see :meth:`dynsim.algebra.SymbolTable.sympify`)."""
+        return self.table.sympify(value, what, error)
 
     def point(self, x0: Mapping | None = None, u0: Mapping | None = None) -> tuple[list, list]:
         """Full state and input values from partial dicts (missing entries are 0)."""
@@ -219,13 +214,16 @@ class ImplicitModel:
                     "time-varying term an input with ds.inputs(...)"
                 )
             t0 = 0
-        return self.value(t0, "t0")
+        return self.value(t0, f"{what}: t0")
 
 
-def _finite(name: str, given, value) -> None:
+def _finite(name: str, given) -> None:
     """A parameter value that is NaN or infinite turns every result into NaN: refuse it."""
-    v = sp.sympify(value)
-    if v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+    try:
+        v = sp.sympify(given)
+    except (sp.SympifyError, TypeError, ValueError):
+        return  # not a number at all: the symbol table says so in its own words
+    if isinstance(v, sp.Basic) and v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
         raise ParameterError(f"parameter {name} = {given!r} is not finite: give a finite value")
 
 

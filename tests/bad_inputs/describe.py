@@ -423,7 +423,7 @@ def a05_model():
 
 def a06_model():
     x = ds.coordinates("x")
-    P = ds.parameters("int double exp y t x0 p u m f J sp main NAN M_PI")
+    P = ds.parameters(" ".join(A06_NAMES))
     return ds.Lagrangian(x.diff(t) ** 2 / 2, sum(P) * x**2 / 2).equations().state_space()
 
 
@@ -446,7 +446,14 @@ def a09_model():
         .state_space()
 
 
-A06_NAMES = "int double exp y t x0 p u m f J sp main NAN M_PI".split()
+# not "t": a parameter named like time would print exactly as t does (row A06t)
+A06_NAMES = "int double exp y x0 p u m f J sp main NAN M_PI".split()
+
+
+def a06t():
+    x = ds.coordinates("x")
+    k = ds.parameters("t")
+    return ds.Lagrangian(x.diff(t) ** 2 / 2, k * x**2 / 2).equations()
 
 
 def b41():
@@ -506,7 +513,7 @@ def b49_run():
 
 
 _a05 = free_oscillation("θ", a05_model, {"ω": 3.0}, 2.0, np.cos(6.0))
-_a06 = free_oscillation("x", a06_model, {n: 1 / 15 for n in A06_NAMES}, 3.0, np.cos(3.0))
+_a06 = free_oscillation("x", a06_model, {n: 1 / len(A06_NAMES) for n in A06_NAMES}, 3.0, np.cos(3.0))
 _a07 = free_oscillation("exp", a07_model, {"k": 1.0}, 1.0, np.cos(1.0))
 _a08 = free_oscillation("t", a08_model, {"k": 4.0}, 1.0, np.cos(2.0))
 _a09 = free_oscillation("x", a09_model, {"x": 4.0}, 1.0, np.cos(2.0))
@@ -517,8 +524,12 @@ ROWS += [
     Case("A07", "coordinates named int, exp, sin", _a07[0], check=_a07[1]),
     Case("A08", "a coordinate named t", _a08[0], check=_a08[1]),
     Case("A09", "a parameter named like the coordinate x", _a09[0], check=_a09[1]),
-    Case("A10", "a parameter and an input both named u: x'' = -4x + 1", a10,
-         check=lambda v: close(v, (1 - np.cos(2.0)) / 4)),
+    # two different symbols that print alike make the printed equations ambiguous (and
+    # name-keyed values could reach the wrong one): refused, naming both
+    Case("A06t", "a parameter named t beside time t", a06t, ME,
+         r"symbol t that is not the model's t"),
+    Case("A10", "a parameter and an input both named u", a10, ME,
+         r"symbol u that is not the model's u"),
     Case("A36", "an output holding an undeclared symbol xx: it is a parameter", a36, PE,
          r"numeric values are needed for parameter\(s\) xx"),
     Case("B41", "a spring end that floats", b41, check=b41_check),

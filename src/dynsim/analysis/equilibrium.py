@@ -9,6 +9,8 @@ and Simulation, sec. 3.6).
 
 from __future__ import annotations
 
+import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -52,50 +54,410 @@ class Equilibria(list):
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
-def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = None) -> Equilibria:
+def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = None,
+               timeout: float | None = 10.0) -> Equilibria:
     """All equilibria of ``model``: real solutions x_e of f(x_e, u) = 0.
 
     Inputs not given stay symbolic, so the equilibria come out as functions of them
-    (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). Only real solutions are kept; periodic
-    copies (theta + 2 k pi) are not listed.
+    (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). Periodic copies (theta + 2 k pi) are
+    not listed.
+
+    Exactly the real solutions are kept. Floats in the equations are first made exact
+    rationals (0.1 -> 1/10), so that roots are neither lost nor invented by rounding, and
+    the solutions are given back as floats. One polynomial equation in one unknown is
+    solved by real-root isolation (sympy.real_roots: exact); otherwise a numeric solution
+    is real when SymPy proves it, or when its imaginary part vanishes to 50 digits. A
+    solution in symbolic parameters or inputs is dropped when it is not real for any of
+    their values (under their assumptions) and kept when it may be; ``reason`` then says
+    so. As with any symbolic solve, solutions are those of generic parameter values: one
+    that exists only on a special set (x = 0 of x' = u - x - sign(x), only at u = 0) is
+    found when the values are given.
+
+    Non-smooth terms of the states (sign, Abs, Piecewise, and so Heaviside, Min, Max) are
+    split into their smooth regions (sign(z) = 1 where z > 0, -1 where z < 0, 0 on z = 0);
+    each region is solved and keeps the solutions that lie in it.
+
+    SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
+    seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
+    points to :func:`trim`. On the main thread the limit is a SIGALRM timer; elsewhere
+    (another thread, or a timer already in use) the solve runs in a fresh Python process
+    that is ended at the limit (about a second more for its start-up).
     """
+    if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
+        raise ModelError(f"equilibria: timeout={timeout!r}; give a positive number of "
+                         "seconds, or None for no limit")
     model._time_value(None, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
+    had_floats = any(e.has(sp.Float) for e in eqs)
+    if had_floats:
+        eqs = [sp.nsimplify(e, rational=True) for e in eqs]
+    unknowns = list(syms.values())
+    deadline = None if timeout is None else time.monotonic() + timeout
     try:
-        sols = sp.solve(eqs, list(syms.values()), dict=True)
-    except NotImplementedError as exc:
+        found = _solve_cases(eqs, unknowns, deadline)
+    except _Timeout:
+        raise EquilibriumError(
+            f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
+            f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
+            "give numeric params=, or a longer timeout=)"
+        ) from None
+    except (NotImplementedError, sp.PolynomialError) as exc:
         raise EquilibriumError(
             f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
             "use .trim(guess=...) to find an equilibrium numerically"
         ) from exc
     out, free = [], []
     inverse = {v: k for k, v in syms.items()}
-    for sol in sols:
-        if any(v.is_real is False for v in sol.values()):
+    maybe = False
+    for sol, sure in found:
+        verdict = _is_real_solution(sol, unknowns)
+        if verdict is False:
             continue
+        maybe = maybe or verdict is None or not sure
         eq = {}
         fr = []
         for state, sym in syms.items():
             if sym in sol:
-                eq[state] = sol[sym].xreplace(inverse)
+                value = sol[sym]
+                if had_floats:
+                    value = _as_float(value)
+                eq[state] = value.xreplace(inverse)
             else:
                 eq[state] = state
                 fr.append(state)
         out.append(eq)
         free.append(fr)
-    reason = ""
+    reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
-        reason = f"f(x, u) = 0 has no real solution: {shown}"
-    elif any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
-        reason = "(angles are listed once; each repeats every 2*pi)"
-    return Equilibria(out, reason=reason, free=free)
+        reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
+    else:
+        if maybe:
+            reasons.append("(some equilibria are real, or lie in the region of their "
+                           "branch, only for some values of the symbols they hold)")
+        if any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
+            reasons.append("(angles are listed once; each repeats every 2*pi)")
+    return Equilibria(out, reason=" ".join(reasons), free=free)
+
+
+class _Timeout(Exception):
+    pass
+
+
+def _remaining(deadline) -> float | None:
+    if deadline is None:
+        return None
+    left = deadline - time.monotonic()
+    if left <= 0:
+        raise _Timeout
+    return left
+
+
+def _solve_exact(eqs, unknowns, deadline) -> list[dict]:
+    """Every solution of smooth equations, or NotImplementedError when SymPy cannot say."""
+    sols = _real_roots_1d(eqs, unknowns)
+    if sols is None:
+        sols = _solve_with_budget(eqs, unknowns, _remaining(deadline))
+        if not sols and not _proven_unsolvable(eqs, unknowns, _remaining(deadline)):
+            # sympy.solve also answers [] when it cannot express the roots (a quintic
+            # with symbolic coefficients): that is no proof that there are none
+            raise NotImplementedError("SymPy's solve returned no solution, which does "
+                                      "not prove that there is none")
+    return sols
+
+
+_MAX_SPLITS = 6
+
+
+def _solve_cases(eqs, unknowns, deadline) -> list[tuple[dict, bool]]:
+    """(solution, certain) pairs of f = 0, splitting non-smooth terms into smooth cases.
+
+    sign(z), |z| and Piecewise of the unknowns are replaced, one at a time, by their value
+    on each region (sign(z) = 1 where z > 0, -1 where z < 0, and 0 with the extra equation
+    z = 0); each smooth case is solved exactly and its solutions are kept only where they
+    lie in the region. ``certain`` is False when the region test depends on symbols.
+    SymPy's own solve of such equations misses solutions (x + sign(x) = 0 at x = 0).
+    """
+    nodes = _split_nodes(eqs, unknowns)
+    if not nodes or len(nodes) > _MAX_SPLITS:
+        return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline)]
+    node = nodes[0]
+    out: list[tuple[dict, bool]] = []
+    for value, conds, extra in _cases(node):
+        case = [e.xreplace({node: value}) for e in eqs] + extra
+        case = [e for e in case if e != 0] or [sp.S.Zero]
+        for sol, sure in _solve_cases(case, unknowns, deadline):
+            verdict = _holds(conds, sol)
+            if verdict is not False:
+                out.append((sol, sure and verdict is True))
+    unique: list[tuple[dict, bool]] = []
+    for sol, sure in out:
+        for k, (other, other_sure) in enumerate(unique):
+            if other == sol:
+                unique[k] = (other, other_sure or sure)
+                break
+        else:
+            unique.append((sol, sure))
+    return unique
+
+
+def _split_nodes(eqs, unknowns) -> list:
+    us = set(unknowns)
+    nodes = []
+    for e in eqs:
+        for node in sp.preorder_traversal(e):
+            if isinstance(node, sp.sign | sp.Abs | sp.Piecewise) and node.free_symbols & us \
+                    and node not in nodes:
+                nodes.append(node)
+    return nodes
+
+
+def _cases(node):
+    """(value, region conditions, extra equations) for each region of a non-smooth node."""
+    if isinstance(node, sp.sign):
+        z = node.args[0]
+        return [(sp.S.One, [z > 0], []), (sp.S.NegativeOne, [z < 0], []), (sp.S.Zero, [], [z])]
+    if isinstance(node, sp.Abs):
+        z = node.args[0]
+        return [(z, [z >= 0], []), (-z, [z < 0], [])]
+    out, before = [], []
+    for value, cond in node.args:
+        out.append((value, [cond, *[sp.Not(c) for c in before]], []))
+        before.append(cond)
+    return out
+
+
+def _holds(conds, sol) -> bool | None:
+    """Whether a solution lies in a region: True, False, or None (depends on symbols)."""
+    verdict = True
+    for c in conds:
+        try:
+            v = c.subs(sol)
+            if v not in (sp.true, sp.false):
+                v = sp.simplify(v)
+        except TypeError:  # a comparison of a non-real value: not in any real region
+            return False
+        if v == sp.false:
+            return False
+        if v != sp.true:
+            verdict = None
+    return verdict
+
+
+def _proven_unsolvable(eqs, unknowns, timeout) -> bool:
+    """True when f = 0 provably has no real solution (an empty solve alone is no proof).
+
+    Proofs: an equation that is a nonzero constant; a polynomial system whose Groebner
+    basis is {1} (no complex solution); or a solve over the complex numbers whose every
+    solution is provably not real.
+    """
+    if any(not (e.free_symbols & set(unknowns)) and e.is_zero is False for e in eqs):
+        return True
+    nums = [sp.numer(sp.together(e)) for e in eqs]
+    if all(n.is_polynomial(*unknowns) for n in nums):
+        try:
+            if list(sp.groebner(nums, *unknowns)) == [1]:
+                return True
+        except (sp.PolynomialError, NotImplementedError):
+            pass
+    plain = {u: sp.Dummy(u.name) for u in unknowns}
+    try:
+        sols = _solve_with_budget([e.xreplace(plain) for e in eqs], list(plain.values()),
+                                  timeout)
+    except (NotImplementedError, TypeError, ValueError):  # e.g. x < 0 of a complex x
+        return False
+    return bool(sols) and all(any(v.is_real is False for v in sol.values()) for sol in sols)
+
+
+def _real_roots_1d(eqs, unknowns):
+    """The real solutions, by exact isolation, of a system that reduces to one rational
+    equation in one unknown, with rational coefficients.
+
+    Equations linear in a single unknown (v = 0, r i - u = 0) are solved and substituted
+    first, so a mechanical model with one coordinate qualifies. None when the system is
+    not of that kind. The roots are given in the real radical form sympy.solve finds where
+    one matches, else as CRootOf (exact either way).
+    """
+    live = [e for e in eqs if e != 0]
+    rest = list(unknowns)
+    fixed: dict = {}
+    progress = True
+    while progress:
+        progress = False
+        for e in live:
+            mine = e.free_symbols & set(rest)
+            if e.free_symbols - mine:
+                return None  # symbols other than the unknowns: the general solve
+            if len(mine) != 1:
+                continue
+            (u,) = mine
+            try:
+                p = sp.Poly(e, u)
+            except sp.PolynomialError:
+                continue
+            if p.degree() != 1 or not (p.domain.is_QQ or p.domain.is_ZZ):
+                continue
+            a, b = p.all_coeffs()
+            fixed[u] = -b / a
+            live = [sp.cancel(q.xreplace({u: fixed[u]})) for q in live if q is not e]
+            live = [q for q in live if q != 0]
+            rest.remove(u)
+            progress = True
+            break
+    if any(not (q.free_symbols & set(rest)) for q in live):
+        # an equation left without unknowns: a nonzero number proves there is no solution
+        return [] if all(q.is_zero is False for q in live if not q.free_symbols) else None
+    if not live:
+        return [fixed] if not rest else None  # a family: the general path names it
+    if len(rest) != 1 or len(live) != 1:
+        return None
+    z = rest[0]
+    e = live[0]
+    num, den = sp.fraction(sp.cancel(sp.together(e)))
+    try:
+        pn = sp.Poly(num, z)
+        pd = sp.Poly(den, z)
+    except sp.PolynomialError:
+        return None
+    if not (pn.domain.is_QQ or pn.domain.is_ZZ) or pn.degree() < 1:
+        return None
+    roots = []
+    for r in sp.real_roots(pn):
+        if pd.eval(r) == 0:  # cancel() removed common factors: cannot happen, fail closed
+            continue
+        roots.append(r)
+    nice = []
+    if pn.degree() <= 4 and not all(r.is_Rational for r in roots):
+        try:
+            nice = sp.solve(num, z)
+        except NotImplementedError:
+            nice = []
+    out = []
+    for r in roots:
+        value = r
+        rv = complex(sp.N(r, 30))
+        for c in nice:
+            cv = complex(sp.N(c, 30))
+            # a form with I (casus irreducibilis) reads worse than CRootOf: keep the latter
+            if not c.has(sp.I) and abs(cv - rv) <= 1e-20 * max(1.0, abs(rv)):
+                value = c
+                break
+        out.append({**fixed, z: value})
+    return out
+
+
+def _is_real_solution(sol: dict, unknowns) -> bool | None:
+    """True/False when every/some value is (not) real; None when it depends on symbols."""
+    verdict = True
+    for sym, v in sol.items():
+        if sym not in unknowns:
+            continue
+        if v.is_real:
+            continue
+        if v.is_real is False:
+            return False
+        if v.free_symbols - set(unknowns):
+            verdict = None  # real for some values of the parameters or inputs
+            continue
+        if v.free_symbols:
+            verdict = None
+            continue
+        w = sp.N(v, 50)
+        re, im = (abs(sp.re(w)), abs(sp.im(w)))
+        if not im <= sp.Float("1e-40", 50) * max(1, re):
+            return False
+    return verdict
+
+
+def _as_float(v):
+    """A real solution found from rationals, back in floats (imaginary rounding dropped)."""
+    if v.free_symbols:
+        return v.evalf()
+    w = sp.N(v, 30)
+    return sp.Float(sp.re(w), 15)
+
+
+def _solve_with_budget(eqs, unknowns, timeout):
+    """sympy.solve(eqs, unknowns, dict=True), stopped after ``timeout`` seconds."""
+    if timeout is None:
+        return sp.solve(eqs, unknowns, dict=True)
+    import signal
+    import threading
+
+    usable = (hasattr(signal, "setitimer") and threading.current_thread() is
+              threading.main_thread() and signal.getitimer(signal.ITIMER_REAL)[0] == 0)
+    if usable:
+        def _ring(signum, frame):
+            raise _Timeout
+
+        previous = signal.signal(signal.SIGALRM, _ring)
+        try:
+            signal.setitimer(signal.ITIMER_REAL, timeout)
+            return sp.solve(eqs, unknowns, dict=True)
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+    return _solve_in_child(eqs, unknowns, timeout)
+
+
+def _solve_in_child(eqs, unknowns, timeout):
+    """The solve in a fresh Python process (safe from any thread), ended at the limit.
+
+    A plain subprocess, not multiprocessing: its "spawn" start re-imports the user's main
+    script in the child (running it again), and "fork" is unsafe from a threaded process.
+    The child is its own main thread, so it keeps the budget with SIGALRM; the parent
+    allows a minute more for the child's start-up (importing SymPy) before ending it.
+    """
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+    code = "from dynsim.analysis.equilibrium import _child_main; _child_main()"
+    try:
+        done = subprocess.run([sys.executable, "-c", code],
+                              input=pickle.dumps((eqs, unknowns, timeout)),
+                              capture_output=True, timeout=timeout + 60, env=env, check=False)
+    except subprocess.TimeoutExpired:
+        raise _Timeout from None
+    try:
+        kind, payload = pickle.loads(done.stdout)
+    except Exception:  # noqa: BLE001 - the child died before it could answer
+        tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["no output"]
+        raise EquilibriumError(
+            f"equilibria: the process solving f(x, u) = 0 failed ({tail[0]}); use "
+            ".trim(guess=...) to find an equilibrium numerically") from None
+    if kind == "timeout":
+        raise _Timeout
+    if kind == "error":
+        raise NotImplementedError(payload)
+    return payload
+
+
+def _child_main():  # pragma: no cover - runs in the child process
+    import pickle
+    import sys
+
+    eqs, unknowns, timeout = pickle.loads(sys.stdin.buffer.read())
+    try:
+        answer = ("ok", _solve_with_budget(eqs, unknowns, timeout))
+    except _Timeout:
+        answer = ("timeout", None)
+    except (NotImplementedError, sp.PolynomialError) as exc:
+        answer = ("error", str(exc))
+    sys.stdout.buffer.write(pickle.dumps(answer))
+    sys.stdout.buffer.flush()
 
 
 def _equations_in_user_terms(model, inputs, params):
     vals = model.resolve_params(params)
     table = model.table
-    given = {model._u[model._input_index(k)]: table.sympify(v) for k, v in (inputs or {}).items()}
+    given = {}
+    for k, v in (inputs or {}).items():
+        j = model._input_index(k)
+        given[model._u[j]] = table.sympify(v, f"the value of input {model.inputs[j].name}")
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
@@ -124,6 +486,28 @@ class OperatingPoint:
         return f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
 
 
+def check_tolerance(tol, what: str) -> None:
+    """A tolerance must be a finite positive number (a negative one accepts nothing)."""
+    ok = isinstance(tol, int | float | np.integer | np.floating) and not isinstance(tol, bool)
+    if not ok or not np.isfinite(tol) or tol <= 0:
+        raise ModelError(f"{what}: tol={tol!r}; give a small positive number such as 1e-9")
+
+
+def residual_scale(terms: np.ndarray, jac: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The scale S_i against which |phi_i| at a candidate equilibrium z is judged.
+
+    S_i = sum_j |t_ij| + sum_k |dphi_i/dz_k| max(|z_k|, 1), where phi_i = sum_j t_ij are
+    the terms of row i at z: the size of what cancels in the row, plus how far phi_i moves
+    when each unknown changes by its own magnitude (by one unit when it is below 1). So
+    |phi_i| <= tol S_i means that the residual is rounding at relative size tol, in the
+    model's own units, and no choice of the starting guess can change the verdict:
+    x' = x^2 + 1e-4 has S = 1e-4 near x = 0 and its residual 1e-4 is never accepted.
+    Shared by :func:`trim` and :func:`dynsim.analysis.linearize`.
+    """
+    jac = np.asarray(jac, dtype=float).reshape(len(terms), -1)
+    return np.asarray(terms, dtype=float) + np.abs(jac) @ np.maximum(np.abs(z), 1.0)
+
+
 def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
          params: Mapping | None = None, tol: float = 1e-9, t0=None) -> OperatingPoint:
     """One equilibrium found numerically: minimise |phi(x, u)|^2 over the unknowns.
@@ -132,53 +516,95 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     state name or input); every other state and input is solved for, starting from
     ``guess`` (0 where not given). All parameters need numeric values; a time-varying model
     is trimmed at the instant ``t0``.
+
+    The point found is accepted when every row satisfies |phi_i| <= tol * S_i, with the
+    scale S_i of :func:`residual_scale` taken at the point itself (never at the guess);
+    otherwise trim raises :class:`EquilibriumError` with the smallest residual it reached.
+    Non-smooth terms are differentiated as in :func:`dynsim.algebra.diff` (one-sided on a
+    switching surface).
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
+    check_tolerance(tol, "trim")
     vals = model.resolve_params(params, required=True)
     time_value = model._time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
+    names = model.state_names + [u.name for u in model.inputs]
     fixed = dict(fixed or {})
     guess = dict(guess or {})
     value = np.zeros(nx + nu)
     is_fixed = np.zeros(nx + nu, dtype=bool)
     for key, v in fixed.items():
         k = _unknown_index(model, key)
-        value[k], is_fixed[k] = float(v), True
+        value[k], is_fixed[k] = _finite(v, f"trim: fixed value of {names[k]}"), True
     for key, v in guess.items():
         k = _unknown_index(model, key)
         if is_fixed[k]:
             raise ModelError(f"{key} is both fixed and guessed; give it in one of the two")
-        value[k] = float(v)
+        value[k] = _finite(v, f"trim: guess for {names[k]}")
     free = np.flatnonzero(~is_fixed)
     if free.size == 0:
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
     table = model.table
     args = list(model._x) + list(model._u)
     phi = [p.subs(vals).subs({table.time: time_value}) for p in model._phi]
-    jac = [[table.diff(p, args[k]) for k in free] for p in phi]
+    jac = [[table.diff(p, a) for a in args] for p in phi]
+    terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in phi]
     f_num = _lambdify(table, args, phi)
     j_num = _lambdify(table, args, [e for row in jac for e in row])
+    t_num = _lambdify(table, args, [e for row in terms for e in row])
+    row_of = np.repeat(np.arange(len(phi)), [len(r) for r in terms])
 
     def full(z):
         w = value.copy()
         w[free] = z
         return w
 
-    def res(z):
-        return f_num(full(z))
+    def scale_at(w):
+        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
+        return residual_scale(mags, j_num(w), w)
 
-    def jacobian(z):
-        return j_num(full(z)).reshape(len(phi), free.size)
+    def weight_at(w):
+        # the rows' own sizes, without the unit floor of residual_scale (which would let
+        # the solver stop at an error of 1e-16 units in a state of size 1e-4)
+        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
+        size = mags + np.abs(j_num(w).reshape(len(phi), -1)) @ np.abs(w)
+        size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
+        return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
 
     start = value[free]
-    scale = max(1.0, float(np.max(np.abs(res(start)))))
-    sol = least_squares(res, start, jac=jacobian, xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        max_nfev=2000)
-    w = full(sol.x)
-    r = float(np.max(np.abs(res(sol.x))))
-    names = model.state_names + [u.name for u in model.inputs]
-    if not np.isfinite(r) or r > tol * scale:
+    r0 = f_num(value)
+    if not np.all(np.isfinite(r0)):
+        bad = ", ".join(model.state_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
+        at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
+        raise EquilibriumError(
+            f"trim: the equation of {bad} is not finite at the starting point ({at}); "
+            "start from another guess="
+        )
+    # Each row is divided by its scale (at the start, then once more at the point found):
+    # the zero set is the same, and a model whose forces are 1e-12 is not "converged"
+    # before it has moved. No gradient test (gtol=None): on such scaled rows it stops short
+    # of the root; the steps (xtol) and the residual (ftol) decide. At a flat minimum
+    # (J = 0, no root) SciPy's step divides 0/0 and warns; that point is judged below
+    # like any other.
+    z, ok, resid = start, False, r0
+    for _ in range(2):
+        weight = weight_at(full(z))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
+                                jac=lambda q, wt=weight: (j_num(full(q)).reshape(
+                                    len(phi), nx + nu)[:, free] * wt[:, None]),
+                                xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
+        z = sol.x
+        w = full(z)
+        resid = f_num(w)
+        if np.all(np.isfinite(resid)):
+            ok = bool(np.all(np.abs(resid) <= tol * scale_at(w)))
+        if ok:
+            break
+    r = float(np.max(np.abs(resid)))
+    if not ok:
         at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
         raise EquilibriumError(
             f"trim found no equilibrium: the smallest residual max|f| = {r:.3g} at {at}, with "
@@ -188,6 +614,16 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
     return OperatingPoint(x0=x0, u0=u0, residual=r)
+
+
+def _finite(v, what: str) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} is {v!r}, not a number") from None
+    if not np.isfinite(f):
+        raise ModelError(f"{what} is {f}: give a finite number")
+    return f
 
 
 def _unknown_index(model, key) -> int:
@@ -204,5 +640,5 @@ def _lambdify(table, args, exprs):
 
         fn = se.Lambdify(args, exprs, real=True)
         return lambda w: np.asarray(fn(w), dtype=float).ravel()
-    fn = sp.lambdify([args], exprs, modules="numpy")
+    fn = sp.lambdify([args], exprs, modules=["scipy", "numpy"])
     return lambda w: np.asarray(fn(w), dtype=float).ravel()
