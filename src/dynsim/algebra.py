@@ -27,7 +27,9 @@ import numpy as np
 import symengine as se
 import sympy as sp
 from symengine.lib.symengine_wrapper import PyFunction
+from sympy.core.add import _addsort
 from sympy.core.function import AppliedUndef
+from sympy.core.mul import _mulsort
 
 from .errors import ModelError
 from .symbols import Input, Multiplier, t
@@ -267,9 +269,9 @@ class SymbolTable:
         if isinstance(e, _Atom):
             r = e.user
         elif isinstance(e, se.Add):
-            r = sp.Add(*[self._from_symengine(a) for a in e.args])
+            r = _sympy_add([self._from_symengine(a) for a in e.args])
         elif isinstance(e, se.Mul):
-            r = sp.Mul(*[self._from_symengine(a) for a in e.args])
+            r = _sympy_mul([self._from_symengine(a) for a in e.args])
         elif isinstance(e, se.Pow):
             b, x = e.args
             r = sp.Pow(self._from_symengine(b), self._from_symengine(x))
@@ -427,6 +429,45 @@ def _heaviside_piecewise(node):
     z = node.args[0]
     h0 = node.args[1] if len(node.args) > 1 and node.args[1] is not None else sp.S.Half
     return sp.Piecewise((0, z < 0), (1, z > 0), (h0, True))
+
+
+def _sympy_add(args):
+    """sympy.Add of the converted terms of a SymEngine Add, built directly when SymPy's
+    flatten would only sort them.
+
+    SymEngine's Add is canonical (like terms collected, one rational coefficient, no
+    nested sums), so in the common case SymPy's flatten merely re-sorts: sorting with its
+    own key and building the node with ``_from_args`` gives the identical object at half
+    the cost. Anything else (floats, a lone term, a nested Add) takes the full constructor.
+    """
+    nums = [a for a in args if a.is_Number]
+    rest = [a for a in args if not a.is_Number]
+    if (len(rest) > 1 and len(nums) <= 1 and all(a.is_Rational for a in nums)
+            and not any(a.is_Add for a in rest)
+            and not any(a.is_Mul and a.args[0].is_Number and not a.args[0].is_Rational
+                        for a in rest)):
+        _addsort(rest)
+        if nums and nums[0] != 0:
+            rest.insert(0, nums[0])
+        return sp.Add._from_args(rest)
+    return sp.Add(*args)
+
+
+def _sympy_mul(args):
+    """sympy.Mul of the converted factors of a SymEngine Mul (see :func:`_sympy_add`).
+
+    A single factor beside a number goes through the constructor, since SymPy distributes
+    a rational over a sum (2*(x + y) -> 2*x + 2*y); so do numeric powers and nested Muls.
+    """
+    nums = [a for a in args if a.is_Number]
+    rest = [a for a in args if not a.is_Number]
+    if (len(rest) > 1 and len(nums) <= 1 and all(a.is_Rational for a in nums)
+            and not any(a.is_Mul or (a.is_Pow and a.base.is_Number) for a in rest)):
+        _mulsort(rest)
+        if nums and nums[0] != 1:
+            rest.insert(0, nums[0])
+        return sp.Mul._from_args(rest)
+    return sp.Mul(*args)
 
 
 def _minmax_piecewise(node):

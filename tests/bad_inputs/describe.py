@@ -513,7 +513,8 @@ def b49_run():
 
 
 _a05 = free_oscillation("θ", a05_model, {"ω": 3.0}, 2.0, np.cos(6.0))
-_a06 = free_oscillation("x", a06_model, {n: 1 / len(A06_NAMES) for n in A06_NAMES}, 3.0, np.cos(3.0))
+_a06 = free_oscillation("x", a06_model, {n: 1 / len(A06_NAMES) for n in A06_NAMES}, 3.0,
+                        np.cos(3.0))
 _a07 = free_oscillation("exp", a07_model, {"k": 1.0}, 1.0, np.cos(1.0))
 _a08 = free_oscillation("t", a08_model, {"k": 4.0}, 1.0, np.cos(2.0))
 _a09 = free_oscillation("x", a09_model, {"x": 4.0}, 1.0, np.cos(2.0))
