@@ -18,6 +18,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import EquilibriumError, ModelError
+from ..model import contract_of
 from ..printing import latex, text
 
 
@@ -86,7 +87,8 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
         raise ModelError(f"equilibria: timeout={timeout!r}; give a positive number of "
                          "seconds, or None for no limit")
-    model._time_value(None, "equilibria")
+    model = contract_of(model)
+    model.time_value(None, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
     had_floats = any(e.has(sp.Float) for e in eqs)
     if had_floats:
@@ -456,12 +458,12 @@ def _equations_in_user_terms(model, inputs, params):
     table = model.table
     given = {}
     for k, v in (inputs or {}).items():
-        j = model._input_index(k)
-        given[model._u[j]] = table.sympify(v, f"the value of input {model.inputs[j].name}")
+        j = model.input_index(k)
+        given[model.u[j]] = table.sympify(v, f"the value of input {model.inputs[j].name}")
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
-    for p in model._phi:
+    for p in model.phi:
         e = table.to_sympy(p.subs(vals).subs(given))
         eqs.append(sp.expand(e.xreplace(syms)) if e.is_polynomial() else e.xreplace(syms))
     return [e for e in eqs if e != 0] or [sp.S.Zero], syms
@@ -525,11 +527,12 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
+    model = contract_of(model)
     check_tolerance(tol, "trim")
     vals = model.resolve_params(params, required=True)
-    time_value = model._time_value(t0, "trim")
+    time_value = model.time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
-    names = model.state_names + [u.name for u in model.inputs]
+    names = list(model.state_names) + [u.name for u in model.inputs]
     fixed = dict(fixed or {})
     guess = dict(guess or {})
     value = np.zeros(nx + nu)
@@ -546,8 +549,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     if free.size == 0:
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
     table = model.table
-    args = list(model._x) + list(model._u)
-    phi = [p.subs(vals).subs({table.time: time_value}) for p in model._phi]
+    args = list(model.x) + list(model.u)
+    phi = [p.subs(vals).subs({table.time: time_value}) for p in model.phi]
     jac = [[table.diff(p, a) for a in args] for p in phi]
     terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in phi]
     f_num = _lambdify(table, args, phi)
@@ -630,7 +633,7 @@ def _unknown_index(model, key) -> int:
     for k, u in enumerate(model.inputs):
         if _same_input(key, u):
             return len(model.states) + k
-    return model._state_index(key, "trim")
+    return model.state_index(key, "trim")
 
 
 def _lambdify(table, args, exprs):

@@ -27,6 +27,7 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import EquilibriumError, ModelError
+from ..model import contract_of
 from ..printing import text
 from .equilibrium import OperatingPoint, check_tolerance, residual_scale
 from .linear import LinearModel
@@ -56,6 +57,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     the point, where those variables are slightly larger ("+") or smaller ("-"); e.g.
     ``at_kink={u: "-"}`` linearizes Min(u, 1) at u = 1 on its unsaturated side (B = 1).
     """
+    model = contract_of(model)
     check_tolerance(tol, "linearize")
     if isinstance(x0, OperatingPoint):
         u0 = x0.u0 if u0 is None else u0
@@ -64,16 +66,16 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     xv, uv = model.point(x0, u0)
     vals = model.resolve_params(params)
     pt = dict(vals)
-    for x, v, name in zip(model._x, xv, model.state_names, strict=True):
+    for x, v, name in zip(model.x, xv, model.state_names, strict=True):
         pt[x] = table.sympify(v, f"x0 of state {name}")
-    for u, v, user in zip(model._u, uv, model.inputs, strict=True):
+    for u, v, user in zip(model.u, uv, model.inputs, strict=True):
         pt[u] = table.sympify(v, f"u0 of input {user.name}")
-    pt[table.time] = model._time_value(t0, "linearize")
-    X, U = model._x, model._u
+    pt[table.time] = model.time_value(t0, "linearize")
+    X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
 
-    phi_m, E_m, g_m = model._phi, model._E, dict(model._g)
+    phi_m, E_m, g_m = model.phi, model.E, dict(model.outputs)
     if table.nonsmooth or table.piecewise:
         phi_m, E_m, g_m = _localize_model(model, pt, directions)
 
@@ -163,6 +165,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         u0={u.name: sp.sympify(v) for u, v in zip(model.inputs, uv, strict=True)},
         y0=y0,
         f0=f0,
+        source_parameters=tuple(p.name for p in model.parameters),
     )
 
 
@@ -230,9 +233,9 @@ def _directions(model, at_kink) -> dict:
                 "larger) or '-' (slightly smaller)"
             )
         try:
-            atom = model.inputs[model._input_index(key)]
+            atom = model.inputs[model.input_index(key)]
         except ModelError:
-            atom = model.states[model._state_index(key, "at_kink")]
+            atom = model.states[model.state_index(key, "at_kink")]
         out[atom] = sgn
     return out
 
@@ -390,9 +393,9 @@ def _localize_model(model, pt: dict, directions: dict):
             return e
         return table.to_backend(loc(user), what)
 
-    phi = [local(p, f"phi[{k}]") for k, p in enumerate(model._phi)]
-    E = [[local(e, "E") for e in row] for row in model._E]
-    g = {name: local(e, f"output {name}") for name, e in model._g.items()}
+    phi = [local(p, f"phi[{k}]") for k, p in enumerate(model.phi)]
+    E = [[local(e, "E") for e in row] for row in model.E]
+    g = {name: local(e, f"output {name}") for name, e in model.outputs.items()}
     if loc.kinks:
         seen, parts = set(), []
         for term, z in loc.kinks:
