@@ -36,7 +36,7 @@ from .describe.network import (
     VoltageSource,
 )
 from .equations import EquationsOfMotion
-from .errors import EquilibriumError, ModelError, ParameterError
+from .errors import CompileError, EquilibriumError, ModelError, ParameterError
 from .events import Event
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
@@ -47,7 +47,7 @@ __all__ = [
     "Lagrangian", "Newton", "EquationsOfMotion", "StateSpace",
     "equilibria", "trim", "linearize",
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
-    "ModelError", "ParameterError", "EquilibriumError",
+    "ModelError", "ParameterError", "EquilibriumError", "CompileError",
     "signals", "Event", "Trajectory", "SimulationError",
     "Network", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",

@@ -13,3 +13,10 @@ class ParameterError(ModelError):
 
 class EquilibriumError(ModelError):
     """The requested operating point is not an equilibrium, or none could be found."""
+
+
+class CompileError(RuntimeError):
+    """The C compiler or the compile cache failed; the message says what to install or fix.
+
+    Not a ModelError: a missing compiler or a full disk is not a fault of the model.
+    """

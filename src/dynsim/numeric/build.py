@@ -56,6 +56,7 @@ import threading
 import time
 from pathlib import Path
 
+from ..errors import CompileError
 from . import codegen
 
 # -std=gnu99: the integrators use C99; -fno-math-errno only drops errno writes (same values);
@@ -67,13 +68,6 @@ DEFAULT_TIMEOUT = 300.0  # seconds; $DYNSIM_COMPILE_TIMEOUT overrides
 _loaded: dict[str, ctypes.CDLL] = {}
 _identities: dict[tuple, str] = {}
 _lock = threading.Lock()
-
-
-class CompileError(RuntimeError):
-    """The C compiler or the compile cache failed; the message says what to install or fix.
-
-    Not a ModelError: a missing compiler or a full disk is not a fault of the model.
-    """
 
 
 # ------------------------------------------------------------------------ the folders --
