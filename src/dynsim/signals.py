@@ -6,6 +6,15 @@ integrator stops exactly there and restarts: a step at t = 1.0 is never smeared 
 Signals compile to C with their numbers passed at run time, so changing an amplitude does
 not recompile the model. A plain Python callable ``f(t)`` is accepted too: a slower path
 (one call back into Python per evaluation) with no breakpoints known.
+
+Sides of an edge. A signal is right-continuous: at an edge it already has its new value
+(``step(1, at=1)(1.0) == 1``). The compiled code decides every on/off question with ``ts``,
+a time strictly inside the integrator's current segment between breakpoints, and uses
+``t`` only for the smooth parts (a ramp's slope times t - at, a sine): the last stage of a
+step that ends on an edge sees the left limit and the first stage after it the right
+limit by construction. Outside the integrator (``sig(t)``, reported inputs) ts = t, and
+the edges are computed by the same floating-point expressions as ``breakpoints``, so a
+point exactly on an edge is on its new side in Python and C alike.
 """
 
 from __future__ import annotations
@@ -16,6 +25,27 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 __all__ = ["Signal", "constant", "step", "ramp", "sine", "pulse", "table", "as_signal"]
+
+#: More edges than this in one simulated span are refused: each edge ends a step, and the
+#: breakpoint list alone would take minutes and gigabytes.
+MAX_EDGES = 10_000_000
+
+
+class TooManyEdges(ValueError):
+    """A signal has more edges in the simulated span than :data:`MAX_EDGES`."""
+
+
+def _number(value, what: str, signal: str) -> float:
+    """A finite float, or a ValueError naming the signal's argument."""
+    if isinstance(value, str | bytes) or isinstance(value, complex):
+        raise ValueError(f"{signal}: {what} must be a real number, not {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{signal}: {what} must be a real number, not {value!r}") from exc
+    if not math.isfinite(out):
+        raise ValueError(f"{signal}: {what} must be finite, not {out!r}")
+    return out
 
 
 class Signal:
@@ -65,7 +95,7 @@ class constant(Signal):
     """u(t) = value."""
 
     def __init__(self, value: float = 0.0):
-        self.value = float(value)
+        self.value = _number(value, "value", "constant")
 
     def __call__(self, t):
         return np.full_like(np.asarray(t, dtype=float), self.value)
@@ -81,7 +111,8 @@ class step(Signal):
     """u(t) = amplitude for t >= at, else 0."""
 
     def __init__(self, amplitude: float = 1.0, at: float = 0.0):
-        self.amplitude, self.at = float(amplitude), float(at)
+        self.amplitude = _number(amplitude, "amplitude", "step")
+        self.at = _number(at, "at", "step")
 
     def __call__(self, t):
         return np.where(np.asarray(t, dtype=float) >= self.at, self.amplitude, 0.0)
@@ -90,7 +121,7 @@ class step(Signal):
         return [self.at] if t0 < self.at < t1 else []
 
     def _c(self, params):
-        return f"(t >= {_param(params, self.at)} ? {_param(params, self.amplitude)} : 0.0)"
+        return f"(ts >= {_param(params, self.at)} ? {_param(params, self.amplitude)} : 0.0)"
 
     def __repr__(self):
         return f"step({self.amplitude}, at={self.at})"
@@ -100,7 +131,7 @@ class ramp(Signal):
     """u(t) = slope (t - at) for t >= at, else 0."""
 
     def __init__(self, slope: float = 1.0, at: float = 0.0):
-        self.slope, self.at = float(slope), float(at)
+        self.slope, self.at = _number(slope, "slope", "ramp"), _number(at, "at", "ramp")
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
@@ -111,7 +142,7 @@ class ramp(Signal):
 
     def _c(self, params):
         a = _param(params, self.at)
-        return f"(t >= {a} ? {_param(params, self.slope)} * (t - {a}) : 0.0)"
+        return f"(ts >= {a} ? {_param(params, self.slope)} * (t - {a}) : 0.0)"
 
     def __repr__(self):
         return f"ramp({self.slope}, at={self.at})"
@@ -121,8 +152,9 @@ class sine(Signal):
     """u(t) = amplitude sin(2 pi frequency t + phase); frequency in Hz, phase in radians."""
 
     def __init__(self, amplitude: float = 1.0, frequency: float = 1.0, phase: float = 0.0):
-        self.amplitude = float(amplitude)
-        self.frequency, self.phase = float(frequency), float(phase)
+        self.amplitude = _number(amplitude, "amplitude", "sine")
+        self.frequency = _number(frequency, "frequency", "sine")
+        self.phase = _number(phase, "phase", "sine")
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
@@ -137,41 +169,65 @@ class sine(Signal):
 
 
 class pulse(Signal):
-    """A square wave (PWM): amplitude for the first duty*period of each period from ``at``."""
+    """A square wave (PWM): amplitude for the first duty*period of each period from ``at``.
+
+    Period k (k = 0, 1, ...) starts at at + k period and switches off at that start plus
+    duty period; both edges are computed by those very expressions everywhere.
+    """
 
     def __init__(self, amplitude: float = 1.0, period: float = 1.0, duty: float = 0.5,
                  at: float = 0.0):
-        if period <= 0 or not 0 < duty < 1:
+        self.amplitude = _number(amplitude, "amplitude", "pulse")
+        self.period = _number(period, "period", "pulse")
+        self.duty = _number(duty, "duty", "pulse")
+        self.at = _number(at, "at", "pulse")
+        if self.period <= 0 or not 0 < self.duty < 1:
             raise ValueError(f"pulse needs period > 0 and 0 < duty < 1 (got {period}, {duty})")
-        self.amplitude, self.period, self.duty, self.at = (float(v) for v in
-                                                           (amplitude, period, duty, at))
+        self.on_time = self.duty * self.period
+
+    def _start(self, t):
+        """Start of the period that holds t (t >= at): at + k period <= t < at + (k+1) period."""
+        k = np.floor((t - self.at) / self.period)
+        start = self.at + k * self.period
+        early = t < start  # floor rounded up: t is still in the period before
+        late = t >= self.at + (k + 1) * self.period  # rounded down: t is in the next one
+        k = np.where(early, k - 1, np.where(late, k + 1, k))
+        return self.at + k * self.period
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        phase = np.mod(t - self.at, self.period)
-        on = (t >= self.at) & (phase < self.duty * self.period)
+        on = (t >= self.at) & (t < self._start(t) + self.on_time)
         return np.where(on, self.amplitude, 0.0)
 
+    def edge_count(self, t0: float, t1: float) -> float:
+        """About how many edges lie in (t0, t1), without listing them."""
+        lo = max(t0, self.at)
+        return 0.0 if t1 <= lo else 2.0 * (t1 - lo) / self.period + 2.0
+
     def breakpoints(self, t0, t1):
-        out = []
-        k0 = max(0, math.floor((t0 - self.at) / self.period))
-        k = k0
-        while True:
-            start = self.at + k * self.period
-            if start >= t1:
-                break
-            for b in (start, start + self.duty * self.period):
-                if t0 < b < t1:
-                    out.append(b)
-            k += 1
-        return out
+        count = self.edge_count(t0, t1)
+        if count > MAX_EDGES:
+            raise TooManyEdges(
+                f"{self!r} has about {count:.3g} edges in [{t0:g}, {t1:g}], more than "
+                f"{MAX_EDGES:,}: every edge ends an integration step. Use a longer period or a "
+                "shorter span, or drive the model with the average duty*amplitude when its time "
+                "constants are much longer than the period"
+            )
+        k0 = max(0, math.floor((t0 - self.at) / self.period) - 1)
+        k1 = max(k0, math.ceil((t1 - self.at) / self.period) + 1)
+        starts = self.at + np.arange(k0, k1 + 1, dtype=float) * self.period
+        edges = np.stack([starts, starts + self.on_time], axis=1).ravel()
+        return edges[(edges > t0) & (edges < t1)].tolist()
 
     def _c(self, params):
-        at, per, duty, amp = (_param(params, v) for v in
-                              (self.at, self.period, self.duty * self.period, self.amplitude))
-        # floor-based phase, so that t exactly on an edge falls on the new side
-        return (f"((t >= {at} && (t - {at}) - {per} * floor((t - {at}) / {per}) < {duty})"
-                f" ? {amp} : 0.0)")
+        at, per, on, amp = (_param(params, v) for v in
+                            (self.at, self.period, self.on_time, self.amplitude))
+        # the start of ts's period exactly as _start computes it (a GNU statement
+        # expression: the generated code is compiled as gnu99)
+        return (f"({{ double k_ = floor((ts - {at}) / {per}), s_ = {at} + k_ * {per};"
+                f" if (ts < s_) s_ = {at} + (k_ - 1) * {per};"
+                f" else if (ts >= {at} + (k_ + 1) * {per}) s_ = {at} + (k_ + 1) * {per};"
+                f" (ts >= {at} && ts < s_ + {on}) ? {amp} : 0.0; }})")
 
     def __repr__(self):
         return f"pulse({self.amplitude}, period={self.period}, duty={self.duty}, at={self.at})"
@@ -181,10 +237,19 @@ class table(Signal):
     """Piecewise-linear interpolation of measured (times, values); held constant outside."""
 
     def __init__(self, times: Sequence[float], values: Sequence[float]):
-        self.times = np.asarray(times, dtype=float)
-        self.values = np.asarray(values, dtype=float)
+        try:
+            self.times = np.asarray(times, dtype=float)
+            self.values = np.asarray(values, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError("table needs two sequences of real numbers (times, values)") \
+                from exc
         if self.times.ndim != 1 or self.times.shape != self.values.shape or self.times.size < 2:
             raise ValueError("table needs two 1-D sequences of the same length (at least 2)")
+        for what, arr in (("times", self.times), ("values", self.values)):
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                raise ValueError(f"table {what}[{bad[0]}] is {arr[bad[0]]}: every entry must "
+                                 "be a finite number")
         if np.any(np.diff(self.times) <= 0):
             raise ValueError("table times must increase strictly")
 

@@ -3,38 +3,59 @@
 The model's C code (see numeric/codegen.py) is generated once per model, events and input
 signal shapes, compiled once per distinct source (cached on disk), and the whole
 integration loop runs in C: no Python call per step except for inputs given as Python
-functions. Methods: "RK45" (Dormand-Prince 5(4)), "DOP853" (8(5,3)), "Radau" (Radau IIA
-order 5, analytic Jacobian), "auto" (Radau when the Jacobian at x0 is stiff over the span,
-else Dormand-Prince 5(4), which hands over to Radau if it detects stiffness on the way).
+functions. The methods are listed once, in :mod:`dynsim.numeric.integrators` ("auto",
+"RK45", "DOP853", "Radau"); how a run ended, in :mod:`dynsim.numeric.status`.
+
+Options are validated once, into :class:`Options`, by the rules of SciPy's solve_ivp
+(scipy/integrate/_ivp/common.py: validate_tol, validate_first_step, validate_max_step):
+the same object drives a single run and a batch, so that neither drops an option.
+
+Ctrl-C: the C loop runs in a worker thread and polls a stop flag every step; the main
+thread waits for it, and on KeyboardInterrupt sets the flag, waits for the loop to stop
+and raises :class:`SimulationInterrupted` (a KeyboardInterrupt and a SimulationError)
+whose ``result`` holds the trajectory computed until then.
 """
 
 from __future__ import annotations
 
 import ctypes
+import math
+import numbers
 import os
+import threading
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
 
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
-from .numeric import build, codegen
-from .signals import _Callable, as_signal
+from .numeric import build, codegen, integrators
+from .numeric.integrators import Integrator
+from .numeric.status import Status
+from .signals import MAX_EDGES, _Callable, as_signal
 
-METHODS = {"auto": 0, "rk45": 1, "dopri5": 1, "dop853": 2, "radau": 3}
-_STATUS = {-1: "step size underflow", -2: "NaN or Inf from the model", -3: "too many steps",
-           -4: "Zeno behaviour", -5: "singular mass matrix", -6: "input callback failed"}
+#: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
+RTOL_FLOOR = 100 * np.finfo(float).eps
 
 
 class SimulationError(RuntimeError):
     """A simulation stopped early; ``result`` holds the trajectory computed until then."""
 
-    def __init__(self, message: str, result: Trajectory):
+    def __init__(self, message: str, result):
         super().__init__(message)
         self.result = result
+
+
+class SimulationInterrupted(SimulationError, KeyboardInterrupt):
+    """Ctrl-C stopped a run; ``result`` holds what was computed until then. It is a
+    KeyboardInterrupt, so a script still stops, and a SimulationError, so the partial
+    result can be caught and kept."""
 
 
 class Trajectory:
@@ -103,20 +124,28 @@ class Trajectory:
         return plot_trajectory(self, phase=phase, ax=ax)
 
     def __repr__(self) -> str:
-        return (f"<Trajectory {len(self.t)} points, t in [{self.t[0]:g}, {self.t[-1]:g}], "
+        span = f"t in [{self.t[0]:g}, {self.t[-1]:g}]" if len(self.t) else "no times"
+        return (f"<Trajectory {len(self.t)} points, {span}, "
                 f"states {', '.join(self.state_names)}; {self.status}>")
 
 
 class BatchTrajectory:
-    """Results of a batch: ``res[name]`` has shape (batch, len(t))."""
+    """Results of a batch: ``res[name]`` has shape (batch, len(t)).
+
+    ``status[b]`` and ``messages[b]`` say how member b ended ("ok" and ""; else the reason,
+    with the time and state, as simulate() would raise it); ``failed`` lists the indices
+    of the members that did not reach t_end. Their rows hold NaN after the failure.
+    """
 
     def __init__(self, t, states, state_names, states_sym, outputs, output_names, inputs,
-                 input_names, status, stats):
+                 input_names, status, stats, messages=None):
         self.t = t
         self.states = states
         self._inner = Trajectory(t, states, state_names, states_sym, outputs, output_names,
                                  inputs, input_names, [], [], stats)
-        self.status = status
+        self.status = list(status)
+        self.messages = list(messages) if messages is not None else [""] * len(self.status)
+        self.failed = [b for b, m in enumerate(self.messages) if m]
         self.stats = stats
 
     def __getitem__(self, key):
@@ -124,6 +153,164 @@ class BatchTrajectory:
 
     def __len__(self) -> int:
         return self.states.shape[0]
+
+    def __repr__(self) -> str:
+        return (f"<BatchTrajectory {len(self)} members x {len(self.t)} times, "
+                f"{len(self.failed)} failed>")
+
+
+# -------------------------------------------------------------------------------- options --
+@dataclass(frozen=True)
+class Options:
+    """The validated options of a run or a batch (one object for both)."""
+
+    t0: float
+    t1: float
+    rtol: float
+    atol: np.ndarray            # one tolerance per state
+    method: Integrator
+    t_eval: np.ndarray | None   # None: every accepted step
+    max_steps: int
+    first_step: float | None    # None: Hairer's starting-step rule
+    max_step: float | None      # None: unbounded
+
+
+def _real(value, what: str) -> float:
+    """A real number (not NaN), or a ModelError that names ``what``."""
+    if isinstance(value, str | bytes):
+        raise ModelError(f"{what} must be a number, not the string {value!r}")
+    if isinstance(value, complex) or np.iscomplexobj(value):
+        raise ModelError(f"{what} must be a real number, not {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{what} must be a real number, not {value!r}") from exc
+    if math.isnan(out):
+        raise ModelError(f"{what} is NaN: give a number")
+    return out
+
+
+def _span(t_span) -> tuple[float, float]:
+    """(t0, t_end) from t_end or a pair of numbers; both finite, t_end after t0."""
+    if isinstance(t_span, str | bytes) or np.ndim(t_span) > 1:
+        raise ModelError(f"t_span is t_end or (t0, t_end), as numbers; got {t_span!r}")
+    if np.ndim(t_span) == 0:
+        t0, t1 = 0.0, _real(t_span, "the end time t_end")
+    else:
+        if len(t_span) != 2:
+            raise ModelError(f"t_span is t_end or (t0, t_end); got {len(t_span)} values")
+        t0, t1 = _real(t_span[0], "the start time t0"), _real(t_span[1], "the end time t_end")
+    if not math.isfinite(t0):
+        raise ModelError(f"the start time t0 must be finite, not {t0}")
+    if not math.isfinite(t1):
+        raise ModelError(
+            f"the end time t_end must be finite, not {t1}: a run to infinity never ends. "
+            "Give a finite end time (a terminal event can stop the run earlier)"
+        )
+    if not t1 > t0:
+        raise ModelError(f"the end time {t1} must come after the start time {t0}")
+    return t0, t1
+
+
+def _positive(value, what: str, allow_inf: bool = False) -> float | None:
+    """None, or a positive number (SciPy's validate_first_step / validate_max_step)."""
+    if value is None:
+        return None
+    v = _real(value, what)
+    if not v > 0 or (math.isinf(v) and not allow_inf):
+        raise ModelError(f"{what} must be a positive number or None, not {value!r}")
+    return None if math.isinf(v) else v
+
+
+def _state_keys(model, values: Mapping, what: str) -> dict[int, tuple[object, object]]:
+    """State index -> (key, value) for a dict keyed by states; a state given twice (as the
+    coordinate and by its name, say) is an error."""
+    index = model._key_index()
+    out: dict[int, tuple[object, object]] = {}
+    for key, value in values.items():
+        k = index.get(key) if not isinstance(key, str) or key in index else None
+        if k is None:
+            k = model._state_index(key, what)  # raises with the user's names
+        if k in out:
+            raise ModelError(
+                f"{what} gives state {model.state_names[k]} twice (as {out[k][0]!r} and "
+                f"{key!r}): give each state once"
+            )
+        out[k] = (key, value)
+    return out
+
+
+def _atol(model, atol) -> np.ndarray:
+    """One absolute tolerance per state: a number, a dict by state (states not named keep
+    1e-9) or a sequence of one per state; each finite and positive."""
+    nx = len(model.states)
+    names = model.state_names
+    if isinstance(atol, Mapping):
+        out = np.full(nx, 1e-9)
+        for k, (_, v) in _state_keys(model, atol, "atol").items():
+            out[k] = _real(v, f"atol for {names[k]}")
+    elif np.ndim(atol) == 0:
+        out = np.full(nx, _real(atol, "atol"))
+    else:
+        if isinstance(atol, str | bytes) or np.ndim(atol) != 1 or len(atol) != nx:
+            raise ModelError(
+                f"atol is a number, a dict by state or a sequence of {nx} values (one per "
+                f"state {', '.join(names)}); got {atol!r}"
+            )
+        out = np.array([_real(v, f"atol for {n}") for v, n in zip(atol, names)])
+    for k in range(nx):
+        if not (math.isfinite(out[k]) and out[k] > 0):
+            which = f" for {names[k]}" if np.ndim(atol) or isinstance(atol, Mapping) else ""
+            raise ModelError(f"atol{which} must be a finite positive number, not {out[k]}")
+    return np.ascontiguousarray(out if nx else np.ones(1))
+
+
+def _t_eval(t_eval, t0: float, t1: float) -> np.ndarray | None:
+    if t_eval is None:
+        return None
+    if isinstance(t_eval, str | bytes):
+        raise ModelError(f"t_eval must be a sequence of times, not the string {t_eval!r}")
+    arr = np.asarray(t_eval)
+    if arr.dtype.kind not in "iuf":
+        raise ModelError(f"t_eval must hold real numbers (times); got {t_eval!r}")
+    arr = np.ascontiguousarray(arr, dtype=float).reshape(-1) if arr.ndim == 0 else arr
+    if arr.ndim != 1:
+        raise ModelError(f"t_eval must be a 1-D sequence of times, not of shape {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=float)
+    bad = np.flatnonzero(np.isnan(arr))
+    if bad.size:
+        raise ModelError(f"t_eval[{bad[0]}] is NaN: every time must be a number")
+    out = np.flatnonzero((arr < t0) | (arr > t1))
+    if out.size:
+        raise ModelError(f"t_eval[{out[0]}] = {arr[out[0]]:g} lies outside the time span "
+                         f"[{t0:g}, {t1:g}]")
+    down = np.flatnonzero(np.diff(arr) < 0)
+    if down.size:
+        k = down[0]
+        raise ModelError(f"t_eval must be increasing: t_eval[{k + 1}] = {arr[k + 1]:g} comes "
+                         f"after t_eval[{k}] = {arr[k]:g}")
+    return arr
+
+
+def _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
+             max_step) -> Options:
+    """Validate every option once, in the user's terms."""
+    t0, t1 = _span(t_span)
+    r = _real(rtol, "rtol")
+    if not (math.isfinite(r) and r > 0):
+        raise ModelError(f"rtol must be a finite positive number, not {rtol!r}")
+    if r < RTOL_FLOOR:
+        warnings.warn(f"rtol = {r:g} is below 100 machine epsilons; using {RTOL_FLOOR:.3g}",
+                      stacklevel=3)
+        r = RTOL_FLOOR
+    if isinstance(max_steps, bool) or not isinstance(max_steps, numbers.Real) \
+            or not float(max_steps).is_integer() or max_steps < 1:
+        raise ModelError(f"max_steps must be a positive whole number, not {max_steps!r}")
+    return Options(t0=t0, t1=t1, rtol=r, atol=_atol(model, atol),
+                   method=integrators.get(method), t_eval=_t_eval(t_eval, t0, t1),
+                   max_steps=int(max_steps),
+                   first_step=_positive(first_step, "first_step"),
+                   max_step=_positive(max_step, "max_step", allow_inf=True))
 
 
 # -------------------------------------------------------------------------------- set-up --
@@ -147,23 +334,26 @@ def _prepared(model, events, signals) -> _Prepared:
     return memo[key]
 
 
-def _span(t_span) -> tuple[float, float]:
-    if isinstance(t_span, Sequence | np.ndarray):
-        if len(t_span) != 2:
-            raise ModelError("t_span is t_end or (t0, t_end)")
-        t0, t1 = float(t_span[0]), float(t_span[1])
-    else:
-        t0, t1 = 0.0, float(t_span)
-    if not t1 > t0:
-        raise ModelError(f"the end time {t1} must come after the start time {t0}")
-    return t0, t1
+def _events(events) -> list[Event]:
+    if events is None:
+        return []
+    if isinstance(events, Event):
+        return [events]
+    events = list(events)
+    for ev in events:
+        if not isinstance(ev, Event):
+            raise ModelError(f"events must be ds.Event objects; got {ev!r}")
+    return events
 
 
 def _signals(model, inputs) -> dict:
     inputs = dict(inputs or {})
     out = {}
     for key, value in inputs.items():
-        out[model._input_index(key)] = as_signal(value)
+        j = model._input_index(key)
+        if j in out:
+            raise ModelError(f"inputs gives input {model.inputs[j].name} twice: give it once")
+        out[j] = as_signal(value)
     missing = [u.name for j, u in enumerate(model.inputs) if j not in out]
     if missing:
         raise ModelError(
@@ -179,90 +369,163 @@ def _key_name(key) -> str:
     return key.name if hasattr(key, "name") else str(key)
 
 
-def _params_vector(model, params, prepared, batch: int | None = None) -> np.ndarray:
-    """Parameter values in the compiled order; unknown or missing names are errors."""
-    by_name = {}
+def _member(b: int | None) -> str:
+    return "" if b is None else f" (batch member {b})"
+
+
+def _check_assumptions(symbol, name: str, values: np.ndarray) -> None:
+    """Refuse values that contradict the parameter's declared assumptions: SymPy may have
+    used them to simplify the equations (sqrt(k**2) -> k for a positive k), which are then
+    wrong for such a value. Zero is accepted for a positive parameter, as its limit."""
+    rules = [("positive", lambda v: v < 0, "negative"),
+             ("nonnegative", lambda v: v < 0, "negative"),
+             ("negative", lambda v: v > 0, "positive"),
+             ("nonpositive", lambda v: v > 0, "positive"),
+             ("integer", lambda v: v != np.round(v), "not a whole number")]
+    for assumption, bad, what in rules:
+        if getattr(symbol, f"is_{assumption}", None):
+            hits = np.flatnonzero(bad(values))
+            if hits.size:
+                b = int(hits[0]) if values.size > 1 else None
+                raise ParameterError(
+                    f"parameter {name} is declared {assumption}, and the value "
+                    f"{values.flat[hits[0]]:g}{_member(b)} is {what}: SymPy may already have "
+                    f"simplified the equations with that assumption (sqrt({name}**2) -> "
+                    f"{name}), so they would be wrong for it. Declare it with "
+                    f"ds.parameters('{name}', real=True) to allow any value"
+                )
+            return
+
+
+def _params_values(model, params, prepared) -> dict[str, np.ndarray]:
+    """Parameter name -> values (0-d or 1-d float arrays), checked; unknown or missing
+    names, non-numbers, NaN or infinity and assumption violations are errors."""
+    by_name: dict = {}
     for key, value in (params or {}).items():
-        by_name[_key_name(key)] = value
+        name = _key_name(key)
+        if name in by_name:
+            raise ParameterError(f"params gives parameter {name} twice: give it once")
+        by_name[name] = value
     known = prepared.parameter_names
-    if len(by_name) != len(known) or any(n not in by_name for n in known):
-        unknown = sorted(set(by_name) - set(known))
-        if unknown:
-            raise ParameterError(
-                f"params gives a value for {unknown[0]!r}, which is not a parameter of this "
-                f"model; its parameters are {', '.join(known) or 'none'}"
-            )
-        missing = [n for n in known if n not in by_name]
+    unknown = sorted(set(by_name) - set(known))
+    if unknown:
+        raise ParameterError(
+            f"params gives a value for {unknown[0]!r}, which is not a parameter of this "
+            f"model; its parameters are {', '.join(known) or 'none'}"
+        )
+    missing = [n for n in known if n not in by_name]
+    if missing:
         raise ParameterError(
             f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
             "params={...} with a value for each"
         )
-    if batch is None:  # simulate() hands array values to simulate_batch before this
-        return np.array([float(by_name[n]) for n in known] or [0.0])
-    if not known:
-        return np.zeros((batch, 1))
-    cols = [np.broadcast_to(np.asarray(by_name[n], dtype=float), (batch,)) for n in known]
-    return np.ascontiguousarray(np.stack(cols, axis=1))
+    out = {}
+    for sym, name in zip(prepared.code.parameters, known):
+        out[name] = _numbers(by_name[name], f"parameter {name}", ParameterError,
+                             strings=True)
+        _check_assumptions(sym, name, out[name])
+    return out
 
 
-def _x0_vector(model, x0, batch: int | None = None) -> np.ndarray:
-    """Initial states in model order; every state needs a value."""
-    index = model._key_index()
-    given = {}
-    for key, value in dict(x0 or {}).items():
-        k = index.get(key)
-        if k is None:
-            k = model._state_index(key, "x0")  # raises with the user's names
-        given[k] = value
+def _numbers(value, what: str, error=ModelError, strings: bool = False) -> np.ndarray:
+    """A value or 1-D array of values as floats, each finite; errors name ``what``."""
+    if isinstance(value, str | bytes) and not strings:
+        raise error(f"{what} must be a number, not the string {value!r}")
+    try:
+        arr = np.asarray(value)
+        if arr.dtype.kind == "c" or isinstance(value, complex):
+            raise error(f"{what} must be a real number, not {value!r}")
+        arr = arr.astype(float)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{what} must be a real number, not {value!r}") from exc
+    if arr.ndim > 1:
+        raise error(f"{what} must be a number or a 1-D array (a batch), not of shape "
+                    f"{arr.shape}")
+    if arr.ndim == 1 and arr.size == 0:
+        raise error(f"{what} is an empty array: a batch needs at least one member")
+    bad = np.flatnonzero(~np.isfinite(arr.reshape(-1)))
+    if bad.size:
+        b = int(bad[0]) if arr.ndim else None
+        raise error(f"{what} is {arr.reshape(-1)[bad[0]]}{_member(b)}: give a finite number")
+    return arr
+
+
+def _x0_values(model, x0) -> list[np.ndarray]:
+    """Initial states in model order; every state needs exactly one finite number."""
+    given = _state_keys(model, dict(x0 or {}), "x0")
     missing = [model.state_names[k] for k in range(len(model.states)) if k not in given]
     if missing:
         raise ModelError(
             f"x0 gives no initial value for state(s) {', '.join(missing)}: every state needs "
             "one (keys may be the coordinate, its velocity or the state name)"
         )
-    if batch is None:  # simulate() hands array values to simulate_batch before this
-        return np.array([float(given[k]) for k in range(len(model.states))])
-    cols = [np.asarray(given[k], dtype=float) for k in range(len(model.states))]
-    return np.stack([np.broadcast_to(c, (batch,)) for c in cols], axis=1)
+    return [_numbers(given[k][1], f"x0 of {model.state_names[k]}")
+            for k in range(len(model.states))]
 
 
-def _callback(signals) -> tuple[object, object]:
+def _batch_size(model, x0_vals, p_vals) -> int | None:
+    """The batch size when any value is an array (they must agree), else None."""
+    sizes = {}
+    for k, v in enumerate(x0_vals):
+        if v.ndim == 1:
+            sizes[f"x0 of {model.state_names[k]}"] = v.size
+    for name, v in p_vals.items():
+        if v.ndim == 1:
+            sizes[f"parameter {name}"] = v.size
+    if not sizes:
+        return None
+    lengths = {n for n in sizes.values() if n != 1}
+    if len(lengths) > 1:
+        listed = ", ".join(f"{k}: {n}" for k, n in sizes.items())
+        raise ModelError(f"the batch arrays have different lengths ({listed}): give arrays "
+                         "of one length (or scalars, shared by every member)")
+    return lengths.pop() if lengths else 1
+
+
+def _callback(model, signals) -> tuple[object, list | None]:
     calls = {j: s.fn for j, s in signals.items() if isinstance(s, _Callable)}
     if not calls:
         return None, None
     errors: list = []
+    names = [u.name for u in model.inputs]
 
     def cb(k, t):
         try:
-            return float(calls[k](t))
+            v = float(calls[k](t))
         except Exception as exc:  # noqa: BLE001 - reported after the run, never lost
-            errors.append((t, exc))
+            errors.append((t, f"the input function for {names[k]} raised {exc!r}", exc))
             return float("nan")
+        if not math.isfinite(v):
+            errors.append((t, f"the input function for {names[k]} returned {v}", None))
+        return v
 
-    fn = build.INPUT_CB(cb)
-    return fn, errors
+    return build.INPUT_CB(cb), errors
 
 
-def _method_code(model, method: str, prepared, x0, p, sp_arr, cb, t0, t1) -> int:
-    name = method.lower()
-    if name not in METHODS:
-        raise ModelError(f"method {method!r} is not known; use one of auto, RK45, DOP853, Radau")
-    code = METHODS[name]
-    if code != 0:
-        return code
+def _stiff_at_start(prepared, x0, p, sp_arr, cb, t0, t1) -> bool:
+    """Whether the Jacobian at x0 is stiff over the span (auto then starts with Radau)."""
     nx = len(x0)
+    if nx == 0:
+        return False
     f = np.zeros(nx)
     J = np.zeros(nx * nx)
     st = prepared.lib.dynsim_rhs(t0, _ptr(x0), _ptr(p), _ptr(sp_arr), _cb_ptr(cb), _ptr(f),
                                  _ptr(J))
-    if st != 0 or nx == 0:
-        return 0
+    if st != Status.OK:
+        return False
     lam = np.linalg.eigvals(J.reshape(nx, nx))
     fast = float(np.max(-lam.real)) if lam.size else 0.0
     span = t1 - t0
     nonzero = np.abs(lam)[np.abs(lam) > 0]
     slow = max(float(np.min(nonzero)) if nonzero.size else 0.0, 1.0 / span)
-    return 3 if fast * span > 1e4 and fast > 1e3 * slow else 0
+    return fast * span > 1e4 and fast > 1e3 * slow
+
+
+def _method_id(opts: Options, prepared, x0, p, sp_arr, cb) -> int:
+    if opts.method is integrators.AUTO and _stiff_at_start(prepared, x0, p, sp_arr, cb,
+                                                           opts.t0, opts.t1):
+        return integrators.RADAU.id
+    return opts.method.id
 
 
 def _cb_ptr(cb):
@@ -276,86 +539,143 @@ def _ptr(a: np.ndarray) -> int:
 
 def _breaks(signals, t0, t1) -> np.ndarray:
     pts = sorted({b for s in signals.values() for b in s.breakpoints(t0, t1)})
+    if len(pts) > MAX_EDGES:
+        raise ModelError(f"the input signals have {len(pts):,} edges in [{t0:g}, {t1:g}], "
+                         f"more than {MAX_EDGES:,}: every edge ends an integration step")
     return np.asarray(pts if pts else [np.inf], dtype=float)
+
+
+# ------------------------------------------------------------------------- interruption --
+_runner: ThreadPoolExecutor | None = None
+_runner_lock = threading.Lock()
+
+
+def _interruptibly(calls, stop: np.ndarray, pool: ThreadPoolExecutor | None = None) -> bool:
+    """Run the C calls (each polls stop[0] every step) so that Ctrl-C stops them.
+
+    On the main thread they run in worker threads while this thread waits; a
+    KeyboardInterrupt sets the stop flag and waits for the loops to return. Returns
+    whether that happened. Elsewhere (signals reach only the main thread) they run here.
+    """
+    global _runner
+    if threading.current_thread() is not threading.main_thread():
+        for call in calls:
+            call()
+        return False
+    if pool is None:
+        with _runner_lock:
+            if _runner is None:
+                _runner = ThreadPoolExecutor(1, thread_name_prefix="dynsim-run")
+        pool = _runner
+    futures = [pool.submit(call) for call in calls]
+    interrupted = False
+    for fut in futures:
+        while True:
+            try:
+                fut.result(timeout=0.05)
+                break
+            except FutureTimeout:
+                continue
+            except KeyboardInterrupt:
+                stop[0] = 1
+                interrupted = True
+    return interrupted
 
 
 # -------------------------------------------------------------------------------- run ----
 def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = None,
-             params: Mapping | None = None, rtol: float = 1e-6, atol: float = 1e-9,
+             params: Mapping | None = None, rtol: float = 1e-6, atol=1e-9,
              method: str = "auto", t_eval=None, events: Sequence[Event] | None = None,
              max_steps: int = 1_000_000, first_step: float | None = None,
              max_step: float | None = None) -> Trajectory:
-    """Integrate ``model`` from t0 to t_end (``t_span`` = t_end or (t0, t_end)).
+    """Integrate ``model`` from t0 to t_end (``t_span`` = t_end or (t0, t_end), finite).
 
     x0: a value for every state (keys: coordinate, velocity or state name); inputs: a
     signal per input (number, ds.signals signal or function of t); params: a number for
-    every parameter. Without ``t_eval`` every accepted step is returned (with both sides of
-    each event); with it, the dense output at those times. A failure raises
-    SimulationError carrying the trajectory computed before it. Arrays among the x0 or
-    params values run a batch instead (see :func:`simulate_batch`).
+    every parameter (consistent with its declared assumptions). rtol: relative tolerance;
+    atol: absolute tolerance, one number, a dict by state or one per state (states in mixed
+    units). first_step, max_step: positive or None. method: see
+    :mod:`dynsim.numeric.integrators`. Without ``t_eval`` every accepted step is returned
+    (with both sides of each event); with it, the dense output at those times (increasing,
+    inside the span). A failure raises SimulationError carrying the trajectory computed
+    before it; Ctrl-C raises SimulationInterrupted, likewise. Arrays among the x0 or params
+    values run a batch instead (see :func:`simulate_batch`), with the same options.
     """
-    if any(np.ndim(v) > 0 for v in [*dict(x0 or {}).values(), *dict(params or {}).values()]):
-        if events:
-            raise ModelError("events are not supported in a batch: simulate members one by one")
+    events = _events(events)
+    opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
+                    max_step)
+    signals = _signals(model, inputs)
+    x_vals = _x0_values(model, x0)
+    if any(v.ndim for v in x_vals) or any(np.ndim(v) > 0 for v in dict(params or {}).values()):
         return simulate_batch(model, t_span, x0=x0, inputs=inputs, params=params,
                               t_eval=t_eval, rtol=rtol, atol=atol, method=method,
-                              max_steps=max_steps)
+                              max_steps=max_steps, first_step=first_step, max_step=max_step,
+                              events=events)
     t_start = time.perf_counter()
-    t0, t1 = _span(t_span)
-    events = list(events or [])
-    signals = _signals(model, inputs)
     prep = _prepared(model, events, signals)
-    p = _params_vector(model, params, prep)
-    x = _x0_vector(model, x0)
+    p_vals = _params_values(model, params, prep)
+    p = np.array([float(p_vals[n]) for n in prep.parameter_names] or [0.0])
+    x = np.array([float(v) for v in x_vals])
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
-    cb, cb_errors = _callback(signals)
-    m_code = _method_code(model, method, prep, x, p, sp_arr, cb, t0, t1)
-    te = None if t_eval is None else np.ascontiguousarray(np.asarray(t_eval, dtype=float))
-    if te is not None and (np.any(np.diff(te) < 0) or te[0] < t0 or te[-1] > t1):
-        raise ModelError("t_eval must be increasing and inside the time span")
-    run, keep = _run_struct(prep, model, events, signals, p, sp_arr, cb, m_code, rtol, atol,
-                            te, max_steps, first_step, max_step, t0, t1, record=te is None)
+    breaks = _breaks(signals, opts.t0, opts.t1)
+    result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
+    result.stats["wall_time"] = time.perf_counter() - t_start
+    return result
+
+
+def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
+             m_id: int | None = None) -> Trajectory:
+    """One compiled run; raises SimulationError (with the partial result) on failure."""
+    cb, cb_errors = _callback(model, signals)
+    if m_id is None:
+        m_id = _method_id(opts, prep, x, p, sp_arr, cb)
+    te = opts.t_eval
+    run, keep = _run_struct(prep, model, events, opts, p, sp_arr, cb, m_id, te, breaks,
+                            record=te is None)
     t_int = time.perf_counter()
     xw = x.copy()
-    prep.lib.dynsim_simulate(ctypes.byref(run), t0, t1, _ptr(xw))
+    interrupted = _interruptibly(
+        [lambda: prep.lib.dynsim_simulate(ctypes.byref(run), opts.t0, opts.t1, _ptr(xw))],
+        keep["stop"])
     t_done = time.perf_counter()
     try:
-        result = _collect(run, keep, prep, model, events, te, x, t0, cb)
-        message = _failure_message(run, model) if run.status < 0 else ""
+        result = _collect(run, keep, prep, model, events, te, x, opts.t0, cb)
+        status = Status(run.status)
+        message = _failure_message(run, model) if status.failed else ""
     finally:
         prep.lib.dynsim_free(ctypes.byref(run))
     result.stats.update({
         "compile_time": prep.compile_time, "compile_cached": prep.cached,
-        "integration_time": t_done - t_int, "wall_time": time.perf_counter() - t_start,
+        "integration_time": t_done - t_int, "wall_time": t_done - t_int,
     })
+    if interrupted or status is Status.INTERRUPTED:
+        result.message = message
+        raise SimulationInterrupted(message, result)
     if cb_errors:
-        t_err, exc = cb_errors[0]
-        raise SimulationError(f"the input function raised {exc!r} at t = {t_err:g}", result) \
-            from exc
-    if run.status < 0:
+        t_err, text, exc = cb_errors[0]
+        result.status, result.message = "input function failed", f"{text} at t = {t_err:g}"
+        raise SimulationError(result.message, result) from exc
+    if status.failed:
         result.message = message
         raise SimulationError(message, result)
     return result
 
 
-def _run_struct(prep, model, events, signals, p, sp_arr, cb, m_code, rtol, atol, te, max_steps,
-                first_step, max_step, t0, t1, record):
+def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, breaks, record):
     nx = len(model.states)
-    breaks = _breaks(signals, t0, t1)
     ev_dir = np.array([ev.direction for ev in events] or [0], dtype=np.int32)
     ev_term = np.array([int(ev.terminal) for ev in events] or [0], dtype=np.int32)
     x_fail = np.zeros(max(nx, 1))
     n_eval = 0 if te is None else te.size
     x_eval = np.zeros((max(n_eval, 1), max(nx, 1)))
-    te_arr = te if te is not None else np.zeros(1)
-    if rtol <= 0 or atol <= 0:
-        raise ModelError("rtol and atol must be positive")
+    te_arr = te if te is not None and te.size else np.zeros(1)
+    stop = np.zeros(1, dtype=np.intc)
     run = build.Run()
-    run.method = m_code
-    run.rtol, run.atol = float(rtol), float(atol)
-    run.h0 = float(first_step or 0.0)
-    run.hmax = float(max_step or 0.0)
-    run.max_steps = int(max_steps)
+    run.method = m_id
+    run.rtol, run.atol = opts.rtol, opts.atol.ctypes.data
+    run.h0 = opts.first_step or 0.0
+    run.hmax = opts.max_step or 0.0
+    run.max_steps = opts.max_steps
     run.t_eval, run.n_eval, run.x_eval = te_arr.ctypes.data, n_eval, x_eval.ctypes.data
     run.breaks = breaks.ctypes.data
     run.n_breaks = int(np.sum(np.isfinite(breaks)))
@@ -364,8 +684,9 @@ def _run_struct(prep, model, events, signals, p, sp_arr, cb, m_code, rtol, atol,
     run.ev_dir, run.ev_terminal = ev_dir.ctypes.data, ev_term.ctypes.data
     run.record_steps = int(record)
     run.x_fail = x_fail.ctypes.data
+    run.stop = stop.ctypes.data
     keep = dict(breaks=breaks, ev_dir=ev_dir, ev_term=ev_term, x_fail=x_fail, x_eval=x_eval,
-                te=te_arr, p=p, sp=sp_arr, cb=cb)
+                te=te_arr, p=p, sp=sp_arr, cb=cb, atol=opts.atol, stop=stop)
     return run, keep
 
 
@@ -375,8 +696,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         n = run.n_rec
         t = np.ctypeslib.as_array(run.ts, shape=(n,)).copy() if n else np.array([t0])
         xs = (np.ctypeslib.as_array(run.xs, shape=(n * nx,)).reshape(n, nx).copy()
-              if n and nx else np.tile(x0, (1, 1)))
-        if run.status < 0 and n and run.t_fail > t[-1]:
+              if n and nx else np.zeros((len(t), nx)) if not nx else np.tile(x0, (1, 1)))
+        if Status(run.status).failed and n and run.t_fail > t[-1]:
             t = np.append(t, run.t_fail)
             xs = np.vstack([xs, keep["x_fail"][:nx]])
     else:
@@ -403,22 +724,24 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
             switches.append(EventRecord(run.ev_t[k], prep.code.surfaces[idx], before, after))
         else:
             ev_list.append(EventRecord(run.ev_t[k], events[idx - prep.code.ng], before, after))
-    status = {0: "ok", 1: "terminal event"}.get(run.status, _STATUS.get(run.status, "failed"))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,
              "jacobian_evaluations": run.njev, "lu_decompositions": run.nlu,
-             "method": {1: "RK45", 2: "DOP853", 3: "Radau"}[max(run.method_used, 1)]}
+             "method": integrators.by_id(run.method_used).name}
     if np.isfinite(run.t_switch):
         stats["switched_to_radau_at"] = run.t_switch
     return Trajectory(t, xs, names, model.states, ys[:, :ny], model.output_names, us[:, :nu],
-                      [u.name for u in model.inputs], ev_list, switches, stats, status=status)
+                      [u.name for u in model.inputs], ev_list, switches, stats,
+                      status=Status(run.status).summary)
 
 
 def _failure_message(run, model) -> str:
+    """Why the run stopped, where, and what to do; one branch per failing Status."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
                                shape=(max(len(model.states), 1),))[:len(model.states)]
     at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
     t = run.t_fail
-    if run.status == -1:
+    status = Status(run.status)
+    if status is Status.SMALL_STEP:
         if run.saw_nonfinite:
             hint = ("the right-hand side gave NaN or Inf on the way (a square root or "
                     "logarithm of a negative number, a division by zero?)")
@@ -428,68 +751,95 @@ def _failure_message(run, model) -> str:
             hint = ("the model may be stiff (try method='Radau'), have a discontinuity that "
                     "no event marks, or a singular mass matrix there")
         return f"the step size fell below the smallest resolvable at t = {t:.10g} ({at}): {hint}"
-    if run.status == -2:
+    if status is Status.NONFINITE:
         return (f"the model returned NaN or Inf at t = {t:.10g} ({at}): check the initial "
                 "state and parameters (a square root of a negative number, a division by zero?)")
-    if run.status == -3:
-        return f"more than max_steps steps were needed by t = {t:.10g} ({at}): raise max_steps"
-    if run.status == -4:
-        return (f"events accumulate at t = {t:.10g} with shrinking intervals (Zeno behaviour, "
-                f"{run.n_ev} events): stopped there ({at}); a bouncing ball that comes to rest "
-                "needs a terminal event or a threshold on its speed")
-    if run.status == -5:
+    if status is Status.MAX_STEPS:
+        return (f"more than max_steps = {run.max_steps} steps were needed by t = {t:.10g} "
+                f"({at}): raise max_steps (or max_step, if it is small)")
+    if status is Status.ZENO:
+        return (f"events accumulate at t = {t:.10g} at ever smaller intervals (Zeno behaviour "
+                f"or chatter, {run.n_ev} events): stopped there ({at}); a bouncing ball that "
+                "comes to rest needs a terminal event or a threshold on its speed")
+    if status is Status.SINGULAR:
         return (f"the mass matrix became singular at t = {t:.10g} ({at}): a coordinate lost "
                 "its inertia there (a singular configuration)")
-    return f"the simulation failed at t = {t:.10g} ({at})"
+    if status is Status.NOMEM:
+        return (f"memory ran out at t = {t:.10g} ({at}) while recording the trajectory: "
+                "stopped with what was recorded; pass t_eval to keep fewer points")
+    if status is Status.INTERRUPTED:
+        return f"interrupted (Ctrl-C) at t = {t:.10g} ({at}): the result holds the run so far"
+    return f"the simulation failed at t = {t:.10g} ({at}): {status.summary}"
 
 
 def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = None,
                    params: Mapping | None = None, t_eval=None, rtol: float = 1e-6,
-                   atol: float = 1e-9, method: str = "auto", max_steps: int = 1_000_000,
-                   workers: int | None = None) -> BatchTrajectory:
-    """One simulation per row: x0 and params entries may be arrays (broadcast together) or
-    scalars (shared). Each member keeps its own step size; all share t_eval (201 points by
-    default). Members run in parallel threads (the C loop releases the GIL)."""
+                   atol=1e-9, method: str = "auto", max_steps: int = 1_000_000,
+                   first_step: float | None = None, max_step: float | None = None,
+                   workers: int | None = None, events: Sequence[Event] | None = None
+                   ) -> BatchTrajectory:
+    """One simulation per member: x0 and params entries may be 1-D arrays (of one length)
+    or scalars (shared). Each member keeps its own step size; all share t_eval (201 points
+    by default) and every option of :func:`simulate`. Members run in parallel threads (the
+    C loop releases the GIL).
+
+    A member that fails leaves NaN in its rows after the failure, and the batch raises
+    SimulationError naming each failed member (index and reason); its ``result`` is the
+    BatchTrajectory, with ``status``, ``messages`` and ``failed`` per member. Events are
+    not supported in a batch (a member's event list has no place in the shared-times
+    result): simulate those members one by one.
+    """
+    events = _events(events)
+    if events:
+        raise ModelError(
+            f"events are not supported in a batch (event {events[0].label}): a batch returns "
+            "every member at shared times and has no place for each member's event list; "
+            "simulate the members one by one"
+        )
     t_start = time.perf_counter()
-    t0, t1 = _span(t_span)
+    opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
+                    max_step)
+    if opts.t_eval is None:
+        opts = replace(opts, t_eval=np.linspace(opts.t0, opts.t1, 201))
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ModelError(f"workers must be a positive whole number or None, not {workers!r}")
     signals = _signals(model, inputs)
     prep = _prepared(model, [], signals)
-    sizes = [np.size(v) for v in list(dict(x0 or {}).values()) + list(dict(params or {}).values())
-             if np.ndim(v) > 0]
-    batch = int(np.broadcast_shapes(*[(s,) for s in sizes])[0]) if sizes else 1
-    P = _params_vector(model, params, prep, batch)
-    X = _x0_vector(model, x0, batch)
-    te = np.linspace(t0, t1, 201) if t_eval is None else np.asarray(t_eval, dtype=float)
-    te = np.ascontiguousarray(te)
-    sp_arr = codegen.signal_parameters(signals, len(model.inputs))
-    cb, _ = _callback(signals)
+    x_vals = _x0_values(model, x0)
+    p_vals = _params_values(model, params, prep)
+    batch = _batch_size(model, x_vals, p_vals) or 1
     nx = len(model.states)
+    X = np.ascontiguousarray(np.stack([np.broadcast_to(v, (batch,)) for v in x_vals], axis=1)
+                             if nx else np.zeros((batch, 1)))
+    P = np.ascontiguousarray(np.stack([np.broadcast_to(p_vals[n], (batch,))
+                                       for n in prep.parameter_names], axis=1)
+                             if prep.parameter_names else np.zeros((batch, 1)))
+    te = opts.t_eval
+    sp_arr = codegen.signal_parameters(signals, len(model.inputs))
+    breaks = _breaks(signals, opts.t0, opts.t1)
+    cb, cb_errors = _callback(model, signals)
     out = np.zeros((batch, te.size, max(nx, 1)))
-    status = np.zeros(batch, dtype=np.int32)
+    status = np.zeros(batch, dtype=np.intc)
     steps = np.zeros(batch, dtype=np.int64)
-    m_code = _method_code(model, method, prep, np.ascontiguousarray(X[0]),
-                          np.ascontiguousarray(P[0]), sp_arr, cb, t0, t1)
-    run, keep = _run_struct(prep, model, [], signals, np.ascontiguousarray(P[0]), sp_arr, cb,
-                            m_code, rtol, atol, te, max_steps, None, None, t0, t1, record=False)
-    X = np.ascontiguousarray(X, dtype=float)
-    P = np.ascontiguousarray(P, dtype=float)
+    m_id = _method_id(opts, prep, np.ascontiguousarray(X[0]), np.ascontiguousarray(P[0]),
+                      sp_arr, cb)
+    run, keep = _run_struct(prep, model, [], opts, np.ascontiguousarray(P[0]), sp_arr, cb,
+                            m_id, te, breaks, record=False)
 
     def work(rows):
-        if rows.size == 0:
-            return
         lo = int(rows[0])
         prep.lib.dynsim_batch(
-            ctypes.byref(run), rows.size, t0, t1, _ptr(X[lo:]), _ptr(P[lo:]), P.shape[1],
-            _ptr(out[lo:]), status[lo:].ctypes.data,
-            steps[lo:].ctypes.data)
+            ctypes.byref(run), rows.size, opts.t0, opts.t1, _ptr(X[lo:]), _ptr(P[lo:]),
+            P.shape[1], _ptr(out[lo:]), status[lo:].ctypes.data, steps[lo:].ctypes.data)
 
     n_workers = workers or min(os.cpu_count() or 1, batch)
-    chunks = np.array_split(np.arange(batch), n_workers)
+    chunks = [c for c in np.array_split(np.arange(batch), min(n_workers, batch)) if c.size]
     t_int = time.perf_counter()
-    with ThreadPoolExecutor(n_workers) as pool:
-        list(pool.map(work, chunks))
+    with ThreadPoolExecutor(len(chunks)) as pool:
+        interrupted = _interruptibly([lambda c=c: work(c) for c in chunks], keep["stop"],
+                                     pool)
     t_done = time.perf_counter()
-    del keep
     ny, nu = prep.code.ny, prep.code.nu
     ys = np.zeros((batch, te.size, max(ny, 1)))
     us = np.zeros((batch, te.size, max(nu, 1)))
@@ -499,12 +849,44 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         prep.lib.dynsim_signals(te.size, _ptr(te), _ptr(xs_c), _ptr(np.ascontiguousarray(P[b])),
                                 _ptr(sp_arr), _cb_ptr(cb), _ptr(ub), _ptr(yb))
         ys[b], us[b] = yb, ub
+    codes = [Status(int(s)) for s in status]
+    messages = [""] * batch
+    suspects = [b for b, s in enumerate(codes) if s.failed]
+    if cb_errors and not suspects:
+        suspects = list(range(batch))  # an input function failed without stopping a member
+    if not interrupted:
+        for b in suspects:
+            messages[b] = _member_failure(prep, model, signals, opts, P[b], X[b], sp_arr,
+                                          breaks, m_id, codes[b])
     stats = {"compile_time": prep.compile_time, "compile_cached": prep.cached,
              "integration_time": t_done - t_int, "wall_time": time.perf_counter() - t_start,
-             "failed_members": int(np.sum(status < 0)), "steps": steps}
-    return BatchTrajectory(te, out[:, :, :nx], model.state_names, model.states, ys[:, :, :ny],
-                           model.output_names, us[:, :, :nu], [u.name for u in model.inputs],
-                           status, stats)
+             "failed_members": sum(bool(m) for m in messages), "steps": steps}
+    summaries = [("input function failed" if messages[b] and not codes[b].failed
+                  else codes[b].summary) for b in range(batch)]
+    result = BatchTrajectory(te, out[:, :, :nx], model.state_names, model.states,
+                             ys[:, :, :ny], model.output_names, us[:, :, :nu],
+                             [u.name for u in model.inputs], summaries, stats, messages)
+    if interrupted or Status.INTERRUPTED in codes:
+        raise SimulationInterrupted("the batch was interrupted (Ctrl-C): the result holds "
+                                    "the members as far as they got", result)
+    if result.failed:
+        shown = "; ".join(f"member {b}: {messages[b]}" for b in result.failed[:5])
+        more = f"; and {len(result.failed) - 5} more" if len(result.failed) > 5 else ""
+        raise SimulationError(f"{len(result.failed)} of {batch} batch members failed: "
+                              f"{shown}{more}", result)
+    return result
 
 
-__all__ = ["simulate", "simulate_batch", "Trajectory", "BatchTrajectory", "SimulationError"]
+def _member_failure(prep, model, signals, opts, p, x, sp_arr, breaks, m_id, code) -> str:
+    """Why one batch member failed: the member is run again alone (deterministic, with the
+    batch's method), which gives the time, the state and the input function's error."""
+    try:
+        _run_one(prep, model, [], signals, opts, np.ascontiguousarray(p),
+                 np.ascontiguousarray(x), sp_arr, breaks, m_id=m_id)
+    except SimulationError as exc:
+        return str(exc)
+    return "" if not code.failed else code.summary
+
+
+__all__ = ["simulate", "simulate_batch", "Trajectory", "BatchTrajectory", "SimulationError",
+           "SimulationInterrupted", "Options"]

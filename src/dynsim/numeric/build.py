@@ -66,7 +66,7 @@ class Run(ctypes.Structure):
     """Mirror of ``Run`` in csrc/solvers.c (same field order and types)."""
 
     _fields_ = [
-        ("method", ctypes.c_int), ("rtol", ctypes.c_double), ("atol", ctypes.c_double),
+        ("method", ctypes.c_int), ("rtol", ctypes.c_double), ("atol", ctypes.c_void_p),
         ("h0", ctypes.c_double), ("hmax", ctypes.c_double), ("max_steps", ctypes.c_long),
         # inputs are plain addresses (numpy's .ctypes.data): cheap to set per call
         ("t_eval", ctypes.c_void_p), ("n_eval", ctypes.c_long), ("x_eval", ctypes.c_void_p),
@@ -85,6 +85,7 @@ class Run(ctypes.Structure):
         ("status", ctypes.c_int), ("t_fail", ctypes.c_double),
         ("x_fail", ctypes.c_void_p), ("method_used", ctypes.c_int),
         ("t_switch", ctypes.c_double), ("saw_nonfinite", ctypes.c_int),
+        ("stop", ctypes.c_void_p),
     ]
 
 

@@ -321,8 +321,10 @@ def _reset_code(pr: _Printer, events, resets) -> str:
 
 def _inputs_code(signals: dict, nu: int) -> str:
     """C for u(t); the numbers of each signal are laid out in sp in input order."""
-    lines = ["static void model_inputs(double t, const double *sp, double *u, input_cb_t cb) {",
-             "    (void)t; (void)sp; (void)u; (void)cb;"]
+    # ts: a time inside the current input segment, for the signals' on/off decisions
+    lines = ["static void model_inputs(double t, double ts, const double *sp, double *u,"
+             " input_cb_t cb) {",
+             "    (void)t; (void)ts; (void)sp; (void)u; (void)cb;"]
     params: list[float] = []
     for j in range(nu):
         sig = signals.get(j)

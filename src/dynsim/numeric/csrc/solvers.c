@@ -5,16 +5,26 @@
  * model_reset and model_inputs. The model is E(x) x' = phi(x, u, t); the rows outside BIDX
  * are unit rows (x_i' = phi_i) and the block E_BB is solved by LU with partial pivoting.
  *
- * Methods (after Hairer, Norsett & Wanner, Solving ODEs I and II, and SciPy's _ivp):
- *   1  Dormand-Prince 5(4) with 4th-order dense output;
- *   2  Dormand-Prince 8(5,3) with 7th-order dense output;
- *   3  Radau IIA order 5 (3 stages) with simplified Newton and analytic Jacobian;
- *   0  auto: Dormand-Prince 5(4) that hands over to Radau IIA when Hairer's stiffness test
- *      (h |lambda| > 3.25 on 15 accepted steps) fires.
+ * Methods (after Hairer, Norsett & Wanner, Solving ODEs I and II, and SciPy's _ivp), one row
+ * each in METHODS below; dynsim/numeric/integrators.py is the Python side of that table:
+ *   RK45    Dormand-Prince 5(4) with 4th-order dense output;
+ *   DOP853  Dormand-Prince 8(5,3) with 7th-order dense output;
+ *   Radau   Radau IIA order 5 (3 stages) with simplified Newton and analytic Jacobian;
+ *   auto    Dormand-Prince 5(4) that hands over to Radau IIA when Hairer's stiffness test
+ *           (h |lambda| > 3.25 on 15 accepted steps) fires.
  * Events: sign changes of g(t, x, u) located on the dense output by the Illinois method;
  * switching surfaces (indices < NG) flip the mode that holds a non-smooth branch; user
- * events (the rest) may reset the state or stop the run. Input breakpoints end a step
- * exactly and the integrator restarts after them, inputs taken as left limits inside.
+ * events (the rest) may reset the state or stop the run.
+ * Input breakpoints split [t0, t1] into segments. Every step ends on or before the end of
+ * its segment, and the inputs are evaluated with the segment: model_inputs(t, ts, ...)
+ * takes t for the smooth parts and ts, a time strictly inside the current segment, for
+ * every on/off decision. A stage at the segment's end therefore sees the left limit and
+ * the first stage of the next segment the right limit, by construction (no comparison of
+ * t with an edge, whose rounding would pick a side by accident).
+ *
+ * All buffers whose size grows with the model (the NB x NB mass block, the Radau stages)
+ * live in the heap-allocated Work, never on the stack: a large model runs in a thread with
+ * a small stack.
  */
 #include <complex.h>
 #include <float.h>
@@ -25,15 +35,40 @@
 #define NG_ALL (NG + NEV)
 #define NGA (NG_ALL > 0 ? NG_ALL : 1)
 #define NBA (NB > 0 ? NB : 1)
+#define NXA (NX > 0 ? NX : 1)
 
-enum { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2, ST_MAX_STEPS = -3,
-       ST_ZENO = -4, ST_SINGULAR = -5, ST_CALLBACK = -6 };
+/* Status codes: dynsim/numeric/status.py holds the same table with the messages
+ * (tests/numeric/test_solvers.py checks the two agree). */
+enum Status { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2,
+              ST_MAX_STEPS = -3, ST_ZENO = -4, ST_SINGULAR = -5, ST_NOMEM = -6,
+              ST_INTERRUPTED = -7 };
+
+/* The integrators: dynsim/numeric/integrators.py holds the same rows (checked by a test).
+ * order: of the solution; error_order: of the embedded error estimate (the step-size
+ * exponent is -1/(error_order + 1)); stages: evaluations per step; dense_order: of the
+ * continuous output used for t_eval and events; implicit: handles stiffness. */
+enum MethodId { M_AUTO = 0, M_RK45 = 1, M_DOP853 = 2, M_RADAU = 3 };
+typedef struct { const char *name; int order, error_order, stages, dense_order, implicit; } Method;
+static const Method METHODS[] = {
+    [M_AUTO]   = {"auto",   5, 4,  6, 4, 0},
+    [M_RK45]   = {"RK45",   5, 4,  6, 4, 0},
+    [M_DOP853] = {"DOP853", 8, 7, 12, 7, 0},
+    [M_RADAU]  = {"Radau",  5, 3,  3, 3, 1},
+};
+
+/* Tuning constants, named once. */
+#define STIFF_LIMIT 3.25     /* Hairer's test: h |lambda| beyond the RK45 stability region */
+#define STIFF_STEPS 15       /* ... on this many accepted steps hands over to Radau */
+#define NONSTIFF_RESET 6     /* ... this many non-stiff steps in a row reset the count */
+#define ZENO_RUN 30          /* events with shrinking gaps before a run is called Zeno */
+#define ZENO_MAX 1000        /* ... or this many in a row, whatever their gaps */
+#define ZENO_SPAN 1e-6       /* ... when the gaps are below this fraction of the span */
 
 typedef double (*input_cb)(int k, double t);
 
 typedef struct {
     /* in */
-    int method; double rtol, atol, h0, hmax; long max_steps;
+    int method; double rtol; const double *atol; double h0, hmax; long max_steps;
     const double *t_eval; long n_eval; double *x_eval;
     const double *breaks; long n_breaks;
     const double *p; const double *sp; input_cb cb;
@@ -46,24 +81,39 @@ typedef struct {
     long nsteps, nrej, nfev, njev, nlu;
     int status; double t_fail; double *x_fail; int method_used; double t_switch;
     int saw_nonfinite;
+    /* in, polled every step: nonzero stops the run with ST_INTERRUPTED (Ctrl-C) */
+    const volatile int *stop;
 } Run;
+
+/* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
+typedef struct {
+    double u[NU + 1], phi[NXA], Eb[NBA * NBA], b[NBA]; int piv[NBA];
+} Scratch;
 
 typedef struct {
     const double *p; const double *sp; input_cb cb;
     double m[NGA];
-    double seg_end, seg_left; int seg_break;
+    double seg_end;   /* end of the current input segment (a breakpoint or t1) */
+    double ts;        /* a time strictly inside the current segment: its on/off side */
+    Scratch *s;
     Run *run;
 } Ctx;
 
 typedef struct {
-    double t, h_abs; double x[NX], f[NX];
-    double t_old, h; double x_old[NX], f_old[NX];
-    double K[16][NX]; int dense8_ready; double F8[7][NX];
-    double J[NX * NX]; int current_jac, lu_valid, have_sol, have_old;
-    double LUr[NX * NX]; int pivr[NX]; double complex LUc[NX * NX]; int pivc[NX];
-    double Z[3][NX]; double Q[3][NX]; double h_abs_old, err_old;
-    double y6[NX]; int stiff_count, nonstiff_count;
+    Ctx c; Scratch s;
+    double t, h_abs; double x[NXA], f[NXA];
+    double t_old, h; double x_old[NXA];
+    double K[16][NXA]; int dense8_ready; double F8[7][NXA];
+    double J[NXA * NXA]; int current_jac, lu_valid, have_sol, have_old;
+    double LUr[NXA * NXA]; int pivr[NXA]; double complex LUc[NXA * NXA]; int pivc[NXA];
+    double Z[3][NXA]; double Q[3][NXA]; double h_abs_old, err_old;
+    double y6[NXA]; int stiff_count, nonstiff_count;
     double g_old[NGA], g_new[NGA];
+    /* per-step buffers of the steppers (NX each) */
+    double y_new[NXA], f_new[NXA], scale[NXA], yy[NXA], e[NXA], ZE[NXA], ff[NXA];
+    double W[3][NXA], F[3][NXA], fr[NXA]; double complex fc[NXA];
+    double xb[NXA], xa[NXA], probe[NXA];   /* both sides of an event; a probe point */
+    int armed_k; double armed_t;  /* the event just handled; its probe time (see rearm) */
 } Work;
 
 /* ---------------------------------------------------------------- linear algebra -------- */
@@ -110,8 +160,7 @@ static void lu_solve_cplx(const double complex *A, const int *piv, int n, double
 
 /* ---------------------------------------------------------------- model evaluation ------ */
 static void eval_inputs(Ctx *c, double t, double *u) {
-    if (c->seg_break && t >= c->seg_end) t = c->seg_left;  /* left limit at a breakpoint */
-    model_inputs(t, c->sp, u, c->cb);
+    model_inputs(t, c->ts, c->sp, u, c->cb);
 }
 
 /* Solve E_BB y = b in place: closed form for blocks of size 1 and 2 (a mass, a double
@@ -142,19 +191,16 @@ static inline void block_solve(const double *Eb, const int *piv, double *b) {
 }
 
 static int rhs(Ctx *c, double t, const double *x, double *f) {
-    double u[NU + 1], phi[NX], Eb[NBA * NBA];
-    eval_inputs(c, t, u);
-    model_phi(t, x, u, c->p, c->m, phi, Eb);
+    Scratch *s = c->s;
+    eval_inputs(c, t, s->u);
+    model_phi(t, x, s->u, c->p, c->m, s->phi, s->Eb);
     c->run->nfev++;
-    for (int i = 0; i < NX; i++) f[i] = phi[i];
+    for (int i = 0; i < NX; i++) f[i] = s->phi[i];
 #if NB > 0
-    {
-        int piv[NBA]; double b[NBA];
-        if (block_factor(Eb, piv) != 0) return ST_SINGULAR;
-        for (int k = 0; k < NB; k++) b[k] = phi[BIDX[k]];
-        block_solve(Eb, piv, b);
-        for (int k = 0; k < NB; k++) f[BIDX[k]] = b[k];
-    }
+    if (block_factor(s->Eb, s->piv) != 0) return ST_SINGULAR;
+    for (int k = 0; k < NB; k++) s->b[k] = s->phi[BIDX[k]];
+    block_solve(s->Eb, s->piv, s->b);
+    for (int k = 0; k < NB; k++) f[BIDX[k]] = s->b[k];
 #endif
     for (int i = 0; i < NX; i++) if (!isfinite(f[i])) { c->run->saw_nonfinite = 1; return ST_NONFINITE; }
     return ST_OK;
@@ -162,20 +208,18 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
 
 /* J = df/dx = E^{-1} (dphi/dx - sum_k dE/dx_k f e_k^T); model_jrhs gives the bracket. */
 static int jacobian(Ctx *c, double t, const double *x, const double *f, double *J) {
-    double u[NU + 1] = {0};
-    eval_inputs(c, t, u);
-    model_jrhs(t, x, u, c->p, c->m, f, J);
+    Scratch *s = c->s;
+    memset(s->u, 0, sizeof(s->u));
+    eval_inputs(c, t, s->u);
+    model_jrhs(t, x, s->u, c->p, c->m, f, J);
     c->run->njev++;
 #if NB > 0
-    {
-        double phi[NX], Eb[NBA * NBA], b[NBA]; int piv[NBA];
-        model_phi(t, x, u, c->p, c->m, phi, Eb);
-        if (block_factor(Eb, piv) != 0) return ST_SINGULAR;
-        for (int j = 0; j < NX; j++) {
-            for (int k = 0; k < NB; k++) b[k] = J[BIDX[k] * NX + j];
-            block_solve(Eb, piv, b);
-            for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = b[k];
-        }
+    model_phi(t, x, s->u, c->p, c->m, s->phi, s->Eb);
+    if (block_factor(s->Eb, s->piv) != 0) return ST_SINGULAR;
+    for (int j = 0; j < NX; j++) {
+        for (int k = 0; k < NB; k++) s->b[k] = J[BIDX[k] * NX + j];
+        block_solve(s->Eb, s->piv, s->b);
+        for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = s->b[k];
     }
 #endif
     for (int i = 0; i < NX * NX; i++) if (!isfinite(J[i])) return ST_NONFINITE;
@@ -195,77 +239,100 @@ static void eval_events(Ctx *c, double t, const double *x, double *g) {
 static double rms(const double *v, const double *scale) {
     double s = 0.0;
     for (int i = 0; i < NX; i++) { double e = v[i] / scale[i]; s += e * e; }
-    return sqrt(s / (NX > 0 ? NX : 1));
+    return sqrt(s / NXA);
+}
+
+/* The error weights atol_i + rtol max(|x_i|, |y_i|) (y may be NULL). */
+static void weights(const Run *r, const double *x, const double *y, double *scale) {
+    for (int i = 0; i < NX; i++) {
+        double a = fabs(x[i]);
+        if (y) a = fmax(a, fabs(y[i]));
+        scale[i] = r->atol[i] + a * r->rtol;
+    }
 }
 
 /* ---------------------------------------------------------------- recording -------------- */
-static int grow(void **ptr, long *cap, long need, size_t size) {
-    if (need <= *cap) return 0;
-    long nc = *cap ? *cap : 64;
+/* Grow an array to hold `need` items; 0 on success, -1 when memory ran out (the array is
+ * then unchanged). */
+static int grow(void **ptr, long cap, long need, size_t size) {
+    if (need <= cap) return 0;
+    long nc = cap ? cap : 64;
     while (nc < need) nc *= 2;
     void *np_ = realloc(*ptr, (size_t)nc * size);
     if (!np_) return -1;
-    *ptr = np_; *cap = nc; return 0;
+    *ptr = np_; return 0;
 }
-static void record(Run *r, double t, const double *x) {
-    if (!r->record_steps) return;
-    long cap = r->cap_rec;
-    if (grow((void **)&r->ts, &cap, r->n_rec + 1, sizeof(double))) return;
-    long cap2 = r->cap_rec;
-    if (grow((void **)&r->xs, &cap2, (r->n_rec + 1), sizeof(double) * (NX > 0 ? NX : 1))) return;
-    r->cap_rec = cap < cap2 ? cap : cap2;
+static long next_cap(long cap, long need) {
+    if (need <= cap) return cap;
+    long nc = cap ? cap : 64;
+    while (nc < need) nc *= 2;
+    return nc;
+}
+/* Append a point to the recorded steps; ST_NOMEM (and nothing recorded) when memory ran
+ * out, so that the caller stops with what was recorded rather than skip points. */
+static int record(Run *r, double t, const double *x) {
+    if (!r->record_steps) return ST_OK;
+    long nc = next_cap(r->cap_rec, r->n_rec + 1);
+    if (nc != r->cap_rec) {
+        if (grow((void **)&r->ts, r->cap_rec, nc, sizeof(double))) return ST_NOMEM;
+        if (grow((void **)&r->xs, r->cap_rec, nc, sizeof(double) * NXA)) return ST_NOMEM;
+        r->cap_rec = nc;
+    }
     r->ts[r->n_rec] = t;
     memcpy(r->xs + r->n_rec * NX, x, sizeof(double) * NX);
     r->n_rec++;
+    return ST_OK;
 }
-static void record_event(Run *r, double t, int k, const double *xb, const double *xa) {
-    long c1 = r->cap_ev, c2 = r->cap_ev, c3 = r->cap_ev, c4 = r->cap_ev;
-    if (grow((void **)&r->ev_t, &c1, r->n_ev + 1, sizeof(double))) return;
-    if (grow((void **)&r->ev_k, &c2, r->n_ev + 1, sizeof(int))) return;
-    if (grow((void **)&r->ev_xb, &c3, r->n_ev + 1, sizeof(double) * (NX > 0 ? NX : 1))) return;
-    if (grow((void **)&r->ev_xa, &c4, r->n_ev + 1, sizeof(double) * (NX > 0 ? NX : 1))) return;
-    r->cap_ev = c1;
+static int record_event(Run *r, double t, int k, const double *xb, const double *xa) {
+    long nc = next_cap(r->cap_ev, r->n_ev + 1);
+    if (nc != r->cap_ev) {
+        if (grow((void **)&r->ev_t, r->cap_ev, nc, sizeof(double))
+            || grow((void **)&r->ev_k, r->cap_ev, nc, sizeof(int))
+            || grow((void **)&r->ev_xb, r->cap_ev, nc, sizeof(double) * NXA)
+            || grow((void **)&r->ev_xa, r->cap_ev, nc, sizeof(double) * NXA)) return ST_NOMEM;
+        r->cap_ev = nc;
+    }
     r->ev_t[r->n_ev] = t; r->ev_k[r->n_ev] = k;
     memcpy(r->ev_xb + r->n_ev * NX, xb, sizeof(double) * NX);
     memcpy(r->ev_xa + r->n_ev * NX, xa, sizeof(double) * NX);
     r->n_ev++;
+    return ST_OK;
 }
 
 /* ---------------------------------------------------------------- explicit RK ------------ */
 /* always_inline with a literal `which`: the tableau is resolved at compile time. */
 static inline __attribute__((always_inline))
 int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, double *err_norm) {
-    const int S = which == 1 ? 6 : 12;
-    double yy[NX];
+    const int S = METHODS[which].stages;
+    double *yy = w->yy, *scale = w->scale;
     for (int i = 0; i < NX; i++) w->K[0][i] = w->f[i];
     for (int s = 1; s < S; s++) {
         for (int i = 0; i < NX; i++) {
             double acc = 0.0;
-            for (int j = 0; j < s; j++) acc += (which == 1 ? RK5_A[s][j] : RK8_A[s][j]) * w->K[j][i];
+            for (int j = 0; j < s; j++)
+                acc += (which == M_RK45 ? RK5_A[s][j] : RK8_A[s][j]) * w->K[j][i];
             yy[i] = w->x[i] + h * acc;
         }
-        if (which == 1 && s == 5) memcpy(w->y6, yy, sizeof(yy));
-        int st = rhs(c, w->t + (which == 1 ? RK5_C[s] : RK8_C[s]) * h, yy, w->K[s]);
+        if (which == M_RK45 && s == 5) memcpy(w->y6, yy, sizeof(double) * NX);
+        int st = rhs(c, w->t + (which == M_RK45 ? RK5_C[s] : RK8_C[s]) * h, yy, w->K[s]);
         if (st) return st;
     }
     for (int i = 0; i < NX; i++) {
         double acc = 0.0;
-        for (int j = 0; j < S; j++) acc += (which == 1 ? RK5_B[j] : RK8_B[j]) * w->K[j][i];
+        for (int j = 0; j < S; j++) acc += (which == M_RK45 ? RK5_B[j] : RK8_B[j]) * w->K[j][i];
         y_new[i] = w->x[i] + h * acc;
     }
     int st = rhs(c, w->t + h, y_new, f_new);
     if (st) return st;
     for (int i = 0; i < NX; i++) w->K[S][i] = f_new[i];
-    double scale[NX];
-    for (int i = 0; i < NX; i++) scale[i] = c->run->atol + fmax(fabs(w->x[i]), fabs(y_new[i])) * c->run->rtol;
-    if (which == 1) {
-        double e[NX];
+    weights(c->run, w->x, y_new, scale);
+    if (which == M_RK45) {
         for (int i = 0; i < NX; i++) {
             double acc = 0.0;
             for (int j = 0; j <= S; j++) acc += RK5_E[j] * w->K[j][i];
-            e[i] = h * acc;
+            w->e[i] = h * acc;
         }
-        *err_norm = rms(e, scale);
+        *err_norm = rms(w->e, scale);
     } else {
         double e5 = 0.0, e3 = 0.0;
         for (int i = 0; i < NX; i++) {
@@ -275,7 +342,7 @@ int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, 
             e5 += a5 * a5; e3 += a3 * a3;
         }
         if (e5 == 0.0 && e3 == 0.0) *err_norm = 0.0;
-        else *err_norm = fabs(h) * e5 / sqrt((e5 + 0.01 * e3) * (NX > 0 ? NX : 1));
+        else *err_norm = fabs(h) * e5 / sqrt((e5 + 0.01 * e3) * NXA);
     }
     if (!isfinite(*err_norm)) return ST_NONFINITE;
     return ST_OK;
@@ -283,7 +350,7 @@ int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, 
 
 static int dense8_prepare(Ctx *c, Work *w) {
     if (w->dense8_ready) return ST_OK;
-    double h = w->h, yy[NX];
+    double h = w->h, *yy = w->yy;
     for (int s = 13; s < 16; s++) {
         for (int i = 0; i < NX; i++) {
             double acc = 0.0;
@@ -308,9 +375,9 @@ static int dense8_prepare(Ctx *c, Work *w) {
     return ST_OK;
 }
 
-/* State at t_old + theta h on the last accepted step. */
+/* State at t_old + theta h on the last accepted step (DOP853: after dense8_prepare). */
 static void dense(Work *w, int method, double theta, double *out) {
-    if (method == 1) {
+    if (method == M_RK45) {
         double pw[4] = {theta, theta * theta, theta * theta * theta, theta * theta * theta * theta};
         for (int i = 0; i < NX; i++) {
             double acc = 0.0;
@@ -321,7 +388,7 @@ static void dense(Work *w, int method, double theta, double *out) {
             }
             out[i] = w->x_old[i] + w->h * acc;
         }
-    } else if (method == 2) {
+    } else if (method == M_DOP853) {
         for (int i = 0; i < NX; i++) {
             double y = 0.0;
             for (int r = 6; r >= 0; r--) {
@@ -352,7 +419,9 @@ static int radau_lu(Work *w, double h) {
 }
 
 static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double tol, int *n_iter, double *rate_out) {
-    double W[3][NX], F[3][NX], yy[NX], dWn_old = -1.0, rate = -1.0;
+    double (*W)[NXA] = w->W, (*F)[NXA] = w->F, *yy = w->yy, *fr = w->fr;
+    double complex *fc = w->fc;
+    double dWn_old = -1.0, rate = -1.0;
     double complex muc = RAD_MUC_RE + I * RAD_MUC_IM;
     for (int i = 0; i < NX; i++)
         for (int r = 0; r < 3; r++) W[r][i] = RAD_TI[r][0] * w->Z[0][i] + RAD_TI[r][1] * w->Z[1][i] + RAD_TI[r][2] * w->Z[2][i];
@@ -364,7 +433,6 @@ static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double t
             if (rhs(c, w->t + RAD_C[r] * h, yy, F[r])) bad = 1;
         }
         if (bad) break;
-        double fr[NX]; double complex fc[NX];
         for (int i = 0; i < NX; i++) {
             fr[i] = RAD_TI[0][0] * F[0][i] + RAD_TI[0][1] * F[1][i] + RAD_TI[0][2] * F[2][i] - RAD_MUR / h * W[0][i];
             fc[i] = (RAD_TI[1][0] + I * RAD_TI[2][0]) * F[0][i] + (RAD_TI[1][1] + I * RAD_TI[2][1]) * F[1][i]
@@ -377,7 +445,7 @@ static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double t
             double a = fr[i] / scale[i], b = creal(fc[i]) / scale[i], d = cimag(fc[i]) / scale[i];
             s += a * a + b * b + d * d;
         }
-        double dWn = sqrt(s / (3.0 * (NX > 0 ? NX : 1)));
+        double dWn = sqrt(s / (3.0 * NXA));
         if (dWn_old >= 0) rate = dWn / dWn_old;
         if (rate >= 0 && (rate >= 1 || pow(rate, RAD_MAXIT - k) / (1 - rate) * dWn > tol)) break;
         for (int i = 0; i < NX; i++) { W[0][i] += fr[i]; W[1][i] += creal(fc[i]); W[2][i] += cimag(fc[i]); }
@@ -397,10 +465,19 @@ static double predict_factor(Work *w, double h_abs, double err) {
     return err == 0.0 ? 10.0 : f * pow(err, -0.25);
 }
 
+/* Accept a step: (t, x, f) -> (t_new, y_new, f_new), the old point kept for dense output. */
+static void advance(Work *w, double h, double t_new) {
+    w->t_old = w->t; w->h = h;
+    memcpy(w->x_old, w->x, sizeof(double) * NX);
+    w->t = t_new;
+    memcpy(w->x, w->y_new, sizeof(double) * NX); memcpy(w->f, w->f_new, sizeof(double) * NX);
+}
+
 /* One accepted Radau step from (w->t, w->x) of size at most h_abs toward t_stop. */
 static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
     Run *r = c->run;
-    double h_abs = w->h_abs, y_new[NX], f_new[NX], scale[NX], err_norm = 0.0;
+    double h_abs = w->h_abs, *y_new = w->y_new, *f_new = w->f_new, *scale = w->scale;
+    double *ZE = w->ZE, *err = w->e, *yy = w->yy, *ff = w->ff, err_norm = 0.0;
     int rejected = 0, n_iter = 0; double rate = -1.0;
     double tol = fmax(10 * DBL_EPSILON / r->rtol, fmin(0.03, pow(r->rtol, 0.5)));
     for (;;) {
@@ -408,14 +485,13 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
         double h = h_abs, t_new = w->t + h;
         if (t_new > t_stop) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
         if (w->have_sol) {
-            double yy[NX];
             for (int s = 0; s < 3; s++) {
                 double theta = (w->t + h * RAD_C[s] - w->t_old) / w->h;
-                dense(w, 3, theta, yy);
+                dense(w, M_RADAU, theta, yy);
                 for (int i = 0; i < NX; i++) w->Z[s][i] = yy[i] - w->x[i];
             }
         } else memset(w->Z, 0, sizeof(w->Z));
-        for (int i = 0; i < NX; i++) scale[i] = r->atol + fabs(w->x[i]) * r->rtol;
+        weights(r, w->x, NULL, scale);
         int converged = 0;
         for (;;) {
             if (!w->lu_valid) { int st = radau_lu(w, h); r->nlu++; if (st) return st; }
@@ -425,18 +501,16 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
             w->current_jac = 1; w->lu_valid = 0;
         }
         if (!converged) { h_abs *= 0.5; w->lu_valid = 0; r->nrej++; continue; }
-        double ZE[NX], err[NX];
         for (int i = 0; i < NX; i++) {
             y_new[i] = w->x[i] + w->Z[2][i];
             ZE[i] = (RAD_E[0] * w->Z[0][i] + RAD_E[1] * w->Z[1][i] + RAD_E[2] * w->Z[2][i]) / h;
             err[i] = w->f[i] + ZE[i];
         }
         lu_solve_real(w->LUr, w->pivr, NX, err);
-        for (int i = 0; i < NX; i++) scale[i] = r->atol + fmax(fabs(w->x[i]), fabs(y_new[i])) * r->rtol;
+        weights(r, w->x, y_new, scale);
         err_norm = rms(err, scale);
         double safety = 0.9 * (2 * RAD_MAXIT + 1) / (double)(2 * RAD_MAXIT + n_iter);
         if (rejected && err_norm > 1) {
-            double yy[NX], ff[NX];
             for (int i = 0; i < NX; i++) yy[i] = w->x[i] + err[i];
             if (rhs(c, w->t, yy, ff) == ST_OK) {
                 for (int i = 0; i < NX; i++) err[i] = ff[i] + ZE[i];
@@ -457,9 +531,7 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
         double factor = fmin(10.0, safety * predict_factor(w, h_abs, err_norm));
         if (!recompute_jac && factor < 1.2) factor = 1.0; else w->lu_valid = 0;
         w->h_abs_old = h_abs; w->err_old = err_norm; w->have_old = 1;
-        w->t_old = w->t; w->h = h;
-        memcpy(w->x_old, w->x, sizeof(w->x)); memcpy(w->f_old, w->f, sizeof(w->f));
-        w->t = t_new; memcpy(w->x, y_new, sizeof(y_new)); memcpy(w->f, f_new, sizeof(f_new));
+        advance(w, h, t_new);
         for (int i = 0; i < NX; i++)
             for (int q = 0; q < 3; q++)
                 w->Q[q][i] = w->Z[0][i] * RAD_P[0][q] + w->Z[1][i] * RAD_P[1][q] + w->Z[2][i] * RAD_P[2][q];
@@ -473,12 +545,12 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
     }
 }
 
-/* One accepted explicit step. Sets *stiff when Hairer's test says so (method 1). */
+/* One accepted explicit step. Sets *stiff when Hairer's test says so (RK45 under auto). */
 static inline __attribute__((always_inline))
 int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, int *stiff) {
     Run *r = c->run;
-    double h_abs = w->h_abs, y_new[NX], f_new[NX], err = 0.0;
-    double expo = which == 1 ? -0.2 : -0.125;
+    double h_abs = w->h_abs, *y_new = w->y_new, *f_new = w->f_new, err = 0.0;
+    const double expo = -1.0 / (METHODS[which].error_order + 1);
     int rejected = 0;
     for (;;) {
         if (h_abs < min_step) return ST_SMALL_STEP;
@@ -490,20 +562,18 @@ int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, i
         if (err < 1.0) {
             double factor = err == 0.0 ? 10.0 : fmin(10.0, 0.9 * pow(err, expo));
             if (rejected) factor = fmin(1.0, factor);
-            if (which == 1 && stiff) {
+            if (which == M_RK45 && stiff) {
                 double num = 0.0, den = 0.0;
                 for (int i = 0; i < NX; i++) {
                     double a = f_new[i] - w->K[5][i], b = y_new[i] - w->y6[i];
                     num += a * a; den += b * b;
                 }
-                if (den > 0.0 && h * sqrt(num / den) > 3.25) {
+                if (den > 0.0 && h * sqrt(num / den) > STIFF_LIMIT) {
                     w->nonstiff_count = 0;
-                    if (++w->stiff_count >= 15) *stiff = 1;
-                } else if (++w->nonstiff_count >= 6) w->stiff_count = 0;
+                    if (++w->stiff_count >= STIFF_STEPS) *stiff = 1;
+                } else if (++w->nonstiff_count >= NONSTIFF_RESET) w->stiff_count = 0;
             }
-            w->t_old = w->t; w->h = h;
-            memcpy(w->x_old, w->x, sizeof(w->x)); memcpy(w->f_old, w->f, sizeof(w->f));
-            w->t = t_new; memcpy(w->x, y_new, sizeof(y_new)); memcpy(w->f, f_new, sizeof(f_new));
+            advance(w, h, t_new);
             w->dense8_ready = 0;
             w->h_abs = h_abs * factor;
             return ST_OK;
@@ -513,17 +583,18 @@ int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, i
     }
 }
 
+/* Hairer's starting step (SciPy's select_initial_step) for a method whose error estimate
+ * has order `order`. */
 static double initial_step(Ctx *c, Work *w, int order, double span) {
     Run *r = c->run;
     if (r->h0 > 0) return fmin(r->h0, span);
-    double scale[NX], d0 = 0, d1 = 0, d2 = 0, h0, y1[NX], f1[NX];
-    for (int i = 0; i < NX; i++) scale[i] = r->atol + fabs(w->x[i]) * r->rtol;
+    double *scale = w->scale, *y1 = w->yy, *f1 = w->ff, *df = w->e, d0, d1, d2, h0;
+    weights(r, w->x, NULL, scale);
     d0 = rms(w->x, scale); d1 = rms(w->f, scale);
     h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
     h0 = fmin(h0, span);
     for (int i = 0; i < NX; i++) y1[i] = w->x[i] + h0 * w->f[i];
     if (rhs(c, w->t + h0, y1, f1) != ST_OK) return fmin(1e-6, span);
-    double df[NX];
     for (int i = 0; i < NX; i++) df[i] = f1[i] - w->f[i];
     d2 = rms(df, scale) / h0;
     double h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 1.0 / (order + 1));
@@ -537,25 +608,25 @@ static int crossed(double a, double b, int dir) {
     return 0;
 }
 static double g_at(Ctx *c, Work *w, int method, int k, double theta) {
-    double xx[NX], g[NGA];
-    dense(w, method, theta, xx);
-    eval_events(c, w->t_old + theta * w->h, xx, g);
+    double g[NGA];
+    dense(w, method, theta, w->yy);
+    eval_events(c, w->t_old + theta * w->h, w->yy, g);
     return g[k];
 }
-/* Earliest crossing on the last step: theta in (0, 1], or -1 if none.
+/* Earliest crossing on the last step: theta in (0, 1], or -1 if none; *side is the sign
+ * of the function before that crossing.
  * g is sampled at quarter steps on the dense output as well as at both ends, so that a
  * surface crossed twice within one step (a ball thrown up that lands again) is not
  * missed, and a function that starts at zero (its event just handled) counts only once it
  * has left zero. */
-static double locate(Ctx *c, Work *w, int method, int *which) {
-    double best = 2.0; *which = -1;
+static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
+    double best = 2.0; *which = -1; *side = 0.0;
     static const double TH[5] = {0.0, 0.25, 0.5, 0.75, 1.0};
     double G[5][NGA];
     memcpy(G[0], w->g_old, sizeof(G[0])); memcpy(G[4], w->g_new, sizeof(G[4]));
     for (int j = 1; j < 4; j++) {
-        double xx[NX];
-        dense(w, method, TH[j], xx);
-        eval_events(c, w->t_old + TH[j] * w->h, xx, G[j]);
+        dense(w, method, TH[j], w->yy);
+        eval_events(c, w->t_old + TH[j] * w->h, w->yy, G[j]);
     }
     for (int k = 0; k < NG_ALL; k++) {
         int dir = k < NG ? 0 : c->run->ev_dir[k - NG];
@@ -563,8 +634,15 @@ static double locate(Ctx *c, Work *w, int method, int *which) {
         for (int j = 0; j < 4; j++) if (crossed(G[j][k], G[j + 1][k], dir)) { seg = j; break; }
         if (seg < 0) continue;
         double a = TH[seg], b = TH[seg + 1], ga = G[seg][k], gb = G[seg + 1][k];
+        double before = ga > 0 ? 1.0 : -1.0;
+        if (k == w->armed_k && seg == 0) {
+            /* g_old of the event just handled stands for its value at the probe time
+             * (rearm): search after it, where that value is g's own */
+            double th = (w->armed_t - w->t_old) / w->h;
+            if (th > 0 && th < b) a = th;
+        }
         if (a >= best) continue;
-        int side = 0;
+        int illinois = 0;
         double ttol = 4 * DBL_EPSILON * fmax(fabs(w->t), 1.0) / fmax(w->h, DBL_MIN);
         for (int it = 0; it < 200 && (b - a) > ttol; it++) {
             double m = (a * gb - b * ga) / (gb - ga);
@@ -572,15 +650,15 @@ static double locate(Ctx *c, Work *w, int method, int *which) {
             double gm = g_at(c, w, method, k, m);
             if ((gm < 0) == (ga < 0) && gm != 0.0) {
                 a = m; ga = gm;
-                if (side == -1) gb *= 0.5;
-                side = -1;
+                if (illinois == -1) gb *= 0.5;
+                illinois = -1;
             } else {
                 b = m; gb = gm;
-                if (side == 1) ga *= 0.5;
-                side = 1;
+                if (illinois == 1) ga *= 0.5;
+                illinois = 1;
             }
         }
-        if (b < best) { best = b; *which = k; }
+        if (b < best) { best = b; *which = k; *side = before; }
     }
     return *which >= 0 ? best : -1.0;
 }
@@ -593,7 +671,9 @@ static double flipped(double mode, double g_after) {
     return mode > 0 ? -1.0 : 1.0;
 }
 
-static void set_modes(Ctx *c, double t, const double *x, const double *f) {
+/* Modes from the signs of the surfaces at (t, x); f is the rate there (for the side the
+ * motion leaves to when a surface is exactly zero); probe is NX of scratch. */
+static void set_modes(Ctx *c, double t, const double *x, const double *f, double *probe) {
 #if NG > 0
     double g[NGA];
     eval_events(c, t, x, g);
@@ -602,15 +682,35 @@ static void set_modes(Ctx *c, double t, const double *x, const double *f) {
         else if (g[k] < 0) c->m[k] = -1.0;
         else {
             /* On the surface: take the side the motion leaves to. */
-            double xx[NX], gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
-            for (int i = 0; i < NX; i++) xx[i] = x[i] + d * f[i];
-            eval_events(c, t + d, xx, gg);
+            double gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
+            for (int i = 0; i < NX; i++) probe[i] = x[i] + d * f[i];
+            eval_events(c, t + d, probe, gg);
             c->m[k] = gg[k] > 0 ? 1.0 : (gg[k] < 0 ? -1.0 : 0.0);
         }
     }
 #else
-    (void)c; (void)t; (void)x; (void)f;
+    (void)c; (void)t; (void)x; (void)f; (void)probe;
 #endif
+}
+
+/* After event k fired at (w->t, w->x) and the run restarted there (g_old = g at that
+ * point, nearly zero): the side of zero that function starts the next step from, so that
+ * its next crossing is seen and this one is not seen twice. That is the side the motion
+ * leaves to, judged from the change of g along a short first-order probe; when the probe
+ * shows no change beyond rounding (a ball stopped dead on the floor: h = 0, h' = 0), the
+ * side it came from, so that leaving the surface again -- falling through the floor --
+ * fires the event again instead of being lost. */
+static void rearm(Ctx *c, Work *w, int k, double came_from) {
+    double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
+    for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
+    eval_events(c, w->t + d, w->probe, gg);
+    double g0 = w->g_old[k], gp = gg[k], change = gp - g0;
+    double noise = 16 * DBL_EPSILON * fmax(fabs(g0), fabs(gp));
+    double side = fabs(change) > noise ? (change > 0 ? 1.0 : -1.0) : came_from;
+    /* g_old[k] now stands for g at the probe time t + d: the probe's value when it is on
+     * that side, else the smallest value on it (the root lies at the probe time then) */
+    w->g_old[k] = (gp > 0) == (side > 0) && gp != 0 ? gp : side * fmax(fabs(gp), DBL_MIN);
+    w->armed_k = k; w->armed_t = w->t + d;
 }
 
 /* ---------------------------------------------------------------- driver ---------------- */
@@ -622,62 +722,82 @@ static int restart(Ctx *c, Work *w) {
     return ST_OK;
 }
 
+/* The input segment that starts at t: it ends at the first breakpoint after t (or t1). */
+static void enter_segment(Ctx *c, const Run *r, long *ib, double t, double t1) {
+    while (*ib < r->n_breaks && r->breaks[*ib] <= t) (*ib)++;
+    c->seg_end = (*ib < r->n_breaks && r->breaks[*ib] < t1) ? r->breaks[*ib] : t1;
+    c->ts = t + 0.5 * (c->seg_end - t);
+}
+
+/* Modes from the surfaces' signs at the current point (at the start, and after an input
+ * jump, which can carry a surface across zero with it). */
+static void read_modes(Ctx *c, Work *w) {
+#if NG > 0
+    Scratch *s = c->s;
+    eval_inputs(c, w->t, s->u);
+    model_phi(w->t, w->x, s->u, c->p, c->m, s->phi, s->Eb);
+    set_modes(c, w->t, w->x, s->phi, w->probe);
+#else
+    (void)c; (void)w;
+#endif
+}
+
 static void fail(Run *r, Work *w, int status) {
     r->status = status; r->t_fail = w->t;
     if (r->x_fail) memcpy(r->x_fail, w->x, sizeof(double) * NX);
 }
 
 int dynsim_simulate(Run *r, double t0, double t1, double *x) {
+    r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0;
+    int method = r->method == M_AUTO ? M_RK45 : r->method;
+    int automatic = r->method == M_AUTO;
+    r->method_used = method;
     Work *w = (Work *)calloc(1, sizeof(Work));
-    if (!w) { r->status = ST_SINGULAR; return r->status; }
-    Ctx c; memset(&c, 0, sizeof(c));
-    c.p = r->p; c.sp = r->sp; c.cb = r->cb; c.run = r;
-    int method = r->method == 0 ? 1 : r->method;
-    int automatic = r->method == 0;
-    r->method_used = method; r->t_switch = NAN; r->status = ST_OK;
-    w->t = t0; memcpy(w->x, x, sizeof(double) * NX);
-    long ib = 0, ie = 0;
-    while (ib < r->n_breaks && r->breaks[ib] <= t0) ib++;
-    c.seg_end = (ib < r->n_breaks && r->breaks[ib] < t1) ? r->breaks[ib] : t1;
-    c.seg_break = ib < r->n_breaks && r->breaks[ib] < t1;
-    c.seg_left = nextafter(c.seg_end, -INFINITY);
-    {
-        double u[NU + 1], phi[NX], Eb[NBA * NBA];
-        eval_inputs(&c, t0, u);
-        model_phi(t0, x, u, c.p, c.m, phi, Eb);
-        set_modes(&c, t0, x, phi);
+    if (!w) {
+        r->status = ST_NOMEM;
+        if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
+        return r->status;
     }
-    int st = restart(&c, w);
+    Ctx *c = &w->c;
+    c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
+    w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
+    long ib = 0, ie = 0;
+    enter_segment(c, r, &ib, t0, t1);
+    read_modes(c, w);
+    int st = restart(c, w);
+    if (!st) st = record(r, w->t, w->x);
+    if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
     if (st) { fail(r, w, st); free(w); return r->status; }
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX); ie++;
     }
-    record(r, w->t, w->x);
-    if (method == 3) { st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); free(w); return r->status; } w->current_jac = 1; }
-    w->h_abs = initial_step(&c, w, method == 2 ? 7 : (method == 3 ? 3 : 4), c.seg_end - t0);
+    r->n_eval_done = ie;
+    w->h_abs = initial_step(c, w, METHODS[method].error_order, c->seg_end - t0);
     if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
     long zeno_run = 0; double last_ev = -INFINITY, last_gap = INFINITY;
     while (w->t < t1) {
+        if (r->stop && *r->stop) { fail(r, w, ST_INTERRUPTED); break; }
         if (r->nsteps >= r->max_steps) { fail(r, w, ST_MAX_STEPS); break; }
         double min_step = 10 * fabs(nextafter(w->t, INFINITY) - w->t);
         if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
         int stiff = 0;
-        if (method == 3) st = radau_step(&c, w, c.seg_end, min_step);
-        else if (method == 1) st = rk_accept_step(&c, w, 1, c.seg_end, min_step, automatic ? &stiff : NULL);
-        else st = rk_accept_step(&c, w, 2, c.seg_end, min_step, NULL);
+        if (method == M_RADAU) st = radau_step(c, w, c->seg_end, min_step);
+        else if (method == M_RK45) st = rk_accept_step(c, w, M_RK45, c->seg_end, min_step, automatic ? &stiff : NULL);
+        else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
-        int ev_k = -1; double theta = -1.0;
+        int ev_k = -1; double theta = -1.0, came_from = 0.0;
         if (NG_ALL > 0) {
-            eval_events(&c, w->t, w->x, w->g_new);
-            if (method == 2) { int s2 = dense8_prepare(&c, w); if (s2) { fail(r, w, s2); break; } }
-            theta = locate(&c, w, method, &ev_k);
+            eval_events(c, w->t, w->x, w->g_new);
+            if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
+            theta = locate(c, w, method, &ev_k, &came_from);
         }
+        w->armed_k = -1;
         double t_end_step = ev_k >= 0 ? w->t_old + theta * w->h : w->t;
         if (ev_k >= 0 && theta >= 1.0) t_end_step = w->t;
         /* dense output at requested times up to the end of this (possibly truncated) step */
         if (ie < r->n_eval && r->t_eval[ie] <= t_end_step) {
-            if (method == 2) { int s2 = dense8_prepare(&c, w); if (s2) { fail(r, w, s2); break; } }
+            if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
             while (ie < r->n_eval && r->t_eval[ie] <= t_end_step) {
                 double th = (r->t_eval[ie] - w->t_old) / w->h;
                 if (r->t_eval[ie] == w->t) memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
@@ -686,71 +806,55 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             }
         }
         r->n_eval_done = ie;
-        if (ev_k >= 0) {
-            double xb[NX], xa[NX];
-            if (theta >= 1.0) memcpy(xb, w->x, sizeof(xb)); else dense(w, method, theta, xb);
-            memcpy(xa, xb, sizeof(xa));
-            double te = t_end_step;
-            if (ev_k < NG) c.m[ev_k] = flipped(c.m[ev_k], w->g_new[ev_k]);
+        int fired = ev_k >= 0;
+        if (fired) {
+            double *xb = w->xb, *xa = w->xa, te = t_end_step;
+            if (theta >= 1.0) memcpy(xb, w->x, sizeof(double) * NX); else dense(w, method, theta, xb);
+            memcpy(xa, xb, sizeof(double) * NX);
+            if (ev_k < NG) c->m[ev_k] = flipped(c->m[ev_k], w->g_new[ev_k]);
             else {
                 double u[NU + 1];
-                eval_inputs(&c, te, u);
-                model_reset(ev_k - NG, te, xa, u, c.p, c.m);
+                eval_inputs(c, te, u);
+                model_reset(ev_k - NG, te, xa, u, c->p, c->m);
             }
-            record(r, te, xb);
-            record_event(r, te, ev_k, xb, xa);
-            w->t = te; memcpy(w->x, xa, sizeof(xa));
-            if (memcmp(xa, xb, sizeof(xa)) != 0) record(r, te, xa);
-            /* Zeno: events piling up with shrinking gaps */
+            st = record(r, te, xb);
+            if (!st) st = record_event(r, te, ev_k, xb, xa);
+            w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
+            if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(r, te, xa);
+            if (st) { fail(r, w, st); break; }
+            /* Zeno: events piling up with shrinking gaps, or at gaps too small to be
+             * anything but chatter (a ball resting on the floor fires at every step) */
             double gap = te - last_ev;
-            if (gap < last_gap * 0.999 || gap <= 100 * min_step) zeno_run++; else zeno_run = 0;
+            if (gap < last_gap * 0.999 || gap <= 100 * min_step || gap < ZENO_SPAN * (t1 - t0))
+                zeno_run++;
+            else zeno_run = 0;
             last_gap = gap; last_ev = te;
-            if ((zeno_run >= 30 && gap < 1e-6 * (t1 - t0)) || zeno_run >= 1000) {
+            if ((zeno_run >= ZENO_RUN && gap < ZENO_SPAN * (t1 - t0)) || zeno_run >= ZENO_MAX) {
                 fail(r, w, ST_ZENO); break;
             }
             if (ev_k >= NG && r->ev_terminal[ev_k - NG]) { r->status = ST_TERMINAL; r->t_fail = te; break; }
-            if (NG > 0) {
-                double keep = ev_k < NG ? c.m[ev_k] : 0.0;
-                set_modes(&c, te, w->x, w->f);
-                if (ev_k < NG) c.m[ev_k] = keep;  /* the surface just crossed is at zero */
-            }
-            st = restart(&c, w);
+        } else {
+            st = record(r, w->t, w->x);
             if (st) { fail(r, w, st); break; }
-            /* The function that fired is (nearly) zero here: start it from the side the
-             * motion leaves to, so that its next crossing is seen and this one is not
-             * seen twice. */
-            {
-                double d = 1e-6 * fmax(w->h, 1e-12), xx[NX], gg[NGA];
-                for (int i = 0; i < NX; i++) xx[i] = w->x[i] + d * w->f[i];
-                eval_events(&c, w->t + d, xx, gg);
-                w->g_old[ev_k] = gg[ev_k];
-            }
-            continue;
+            memcpy(w->g_old, w->g_new, sizeof(w->g_old));
         }
-        record(r, w->t, w->x);
-        memcpy(w->g_old, w->g_new, sizeof(w->g_old));
-        if (w->t >= c.seg_end && w->t < t1) {
-            /* an input breakpoint: restart with the inputs' right limits */
-            while (ib < r->n_breaks && r->breaks[ib] <= w->t) ib++;
-            c.seg_end = (ib < r->n_breaks && r->breaks[ib] < t1) ? r->breaks[ib] : t1;
-            c.seg_break = ib < r->n_breaks && r->breaks[ib] < t1;
-            c.seg_left = nextafter(c.seg_end, -INFINITY);
-            /* an input that jumps can carry a switching surface across zero with it: the
-             * modes are read again from the surfaces' signs after the jump */
-            if (NG > 0) {
-                double u[NU + 1], phi[NX], Eb[NBA * NBA];
-                eval_inputs(&c, w->t, u);
-                model_phi(w->t, w->x, u, c.p, c.m, phi, Eb);
-                set_modes(&c, w->t, w->x, phi);
-            }
-            st = restart(&c, w);
+        /* an input breakpoint ends the segment: the next one starts with the inputs' right
+         * limits (ts moves into it) */
+        int new_segment = w->t >= c->seg_end && w->t < t1;
+        if (new_segment) enter_segment(c, r, &ib, w->t, t1);
+        if (fired || new_segment) {
+            double keep = fired && ev_k < NG ? c->m[ev_k] : 0.0;
+            read_modes(c, w);
+            if (fired && ev_k < NG) c->m[ev_k] = keep;  /* the surface just crossed is at zero */
+            st = restart(c, w);
+            if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            if (method == 3) { st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; } w->current_jac = 1; }
+            if (fired) rearm(c, w, ev_k, came_from);
         }
-        if (stiff && method == 1) {
-            method = 3; r->method_used = 3; r->t_switch = w->t;
+        if (stiff && method == M_RK45) {
+            method = M_RADAU; r->method_used = M_RADAU; r->t_switch = w->t;
             w->have_sol = 0; w->lu_valid = 0; w->have_old = 0;
-            st = jacobian(&c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; }
+            st = jacobian(c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; }
             w->current_jac = 1;
         }
     }
@@ -764,22 +868,26 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
  * XE[b] (n_eval x NX) at the template's t_eval; no steps are recorded. */
 void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *X0,
                   const double *P, long np_stride, double *XE, int *status, long *steps) {
+    double *x = (double *)malloc(sizeof(double) * 2 * NXA);
     for (long b = 0; b < nb; b++) {
         Run r = *tmpl;
-        double x[NX > 0 ? NX : 1], xf[NX > 0 ? NX : 1];
-        memcpy(x, X0 + b * NX, sizeof(double) * NX);
-        r.p = P + b * np_stride;
         r.x_eval = XE + b * r.n_eval * NX;
-        r.x_fail = xf; r.record_steps = 0;
-        r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = NULL; r.ev_k = NULL;
-        r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = 0;
-        r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
-        dynsim_simulate(&r, t0, t1, x);
+        if (!x) { status[b] = ST_NOMEM; steps[b] = 0; r.n_eval_done = 0; }
+        else {
+            memcpy(x, X0 + b * NX, sizeof(double) * NX);
+            r.p = P + b * np_stride;
+            r.x_fail = x + NXA; r.record_steps = 0;
+            r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = NULL; r.ev_k = NULL;
+            r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = 0;
+            r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
+            dynsim_simulate(&r, t0, t1, x);
+            status[b] = r.status; steps[b] = r.nsteps;
+            free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
+        }
         for (long k = r.n_eval_done; k < r.n_eval; k++)
             for (int i = 0; i < NX; i++) r.x_eval[k * NX + i] = NAN;
-        status[b] = r.status; steps[b] = r.nsteps;
-        free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
     }
+    free(x);
 }
 
 void dynsim_free(Run *r) {
@@ -788,40 +896,43 @@ void dynsim_free(Run *r) {
     r->n_rec = r->cap_rec = r->n_ev = r->cap_ev = 0;
 }
 
-/* Post-processing: inputs and outputs at recorded points (modes from the surfaces' signs). */
+/* Post-processing: inputs and outputs at recorded points (modes from the surfaces' signs).
+ * A point exactly on an input breakpoint reports the input's right limit there. */
 void dynsim_signals(long n, const double *ts, const double *xs, const double *p, const double *sp,
                     input_cb cb, double *us, double *ys) {
-    Ctx c; memset(&c, 0, sizeof(c)); c.p = p; c.sp = sp; c.cb = cb;
+    double m[NGA] = {0};
     for (long k = 0; k < n; k++) {
         double u[NU + 1], y[NY + 1];
 #if NG > 0
         double g[NGA];
-        model_inputs(ts[k], sp, u, cb);
-        model_events(ts[k], xs + k * NX, u, p, c.m, g);
-        for (int j = 0; j < NG; j++) c.m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
+        model_inputs(ts[k], ts[k], sp, u, cb);
+        model_events(ts[k], xs + k * NX, u, p, m, g);
+        for (int j = 0; j < NG; j++) m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
 #endif
-        model_inputs(ts[k], sp, u, cb);
-        model_outputs(ts[k], xs + k * NX, u, p, c.m, y);
+        model_inputs(ts[k], ts[k], sp, u, cb);
+        model_outputs(ts[k], xs + k * NX, u, p, m, y);
         for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
         for (int j = 0; j < NY; j++) ys[k * NY + j] = y[j];
     }
 }
 
-/* The right-hand side and Jacobian at one point (for tests, stiffness checks and tools). */
+/* The right-hand side and Jacobian at one point (for tests, stiffness checks and tools);
+ * inputs on the right of a breakpoint at t. */
 int dynsim_rhs(double t, const double *x, const double *p, const double *sp, input_cb cb,
                double *f, double *J) {
     Run r; memset(&r, 0, sizeof(r));
-    Ctx c; memset(&c, 0, sizeof(c)); c.p = p; c.sp = sp; c.cb = cb; c.run = &r;
-    {
-        double u[NU + 1], phi[NX], Eb[NBA * NBA];
-        model_inputs(t, sp, u, cb);
-        model_phi(t, x, u, p, c.m, phi, Eb);
-        set_modes(&c, t, x, phi);
-    }
-    int st = rhs(&c, t, x, f);
-    if (st) return st;
-    if (J) st = jacobian(&c, t, x, f, J);
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w) return ST_NOMEM;
+    Ctx *c = &w->c;
+    c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s; c->ts = t; c->seg_end = t;
+    w->t = t; memcpy(w->x, x, sizeof(double) * NX);
+    read_modes(c, w);
+    int st = rhs(c, t, x, f);
+    if (!st && J) st = jacobian(c, t, x, f, J);
+    free(w);
     return st;
 }
 
+/* The layout checks of the loader: the number of states and the size of Run. */
 int dynsim_nx(void) { return NX; }
+long dynsim_run_size(void) { return (long)sizeof(Run); }

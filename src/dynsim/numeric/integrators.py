@@ -1,0 +1,68 @@
+"""The integrators, in one table: the Python side of ``METHODS`` in csrc/solvers.c.
+
+Every name, id, order and description that simulate() validates, reports or prints comes
+from here; tests/numeric/test_solvers.py checks that the C table has the same rows. The
+ids are the C enum ``MethodId``. Orders follow Hairer, Norsett & Wanner: ``order`` is that
+of the solution, ``error_order`` that of the embedded error estimate (the step-size
+controller's exponent is -1/(error_order + 1), and Hairer's starting-step rule uses it),
+``dense_order`` that of the continuous output used for t_eval and event location.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import ModelError
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """One integration method of the compiled runner."""
+
+    name: str            # as the user writes it (case-insensitive) and stats report it
+    id: int              # the C enum MethodId
+    order: int
+    error_order: int
+    stages: int          # right-hand-side evaluations per step (Radau: Newton stages)
+    dense_order: int
+    implicit: bool       # handles stiff problems (Newton iteration on the Jacobian)
+    description: str
+    aliases: tuple[str, ...] = ()
+
+
+AUTO = Integrator("auto", 0, 5, 4, 6, 4, False,
+                  "Dormand-Prince 5(4), handing over to Radau IIA when Hairer's stiffness "
+                  "test fires (Radau from the start when the Jacobian at x0 is stiff)")
+RK45 = Integrator("RK45", 1, 5, 4, 6, 4, False,
+                  "Dormand-Prince 5(4), explicit, 4th-order dense output", aliases=("dopri5",))
+DOP853 = Integrator("DOP853", 2, 8, 7, 12, 7, False,
+                    "Dormand-Prince 8(5,3), explicit, 7th-order dense output")
+RADAU = Integrator("Radau", 3, 5, 3, 3, 3, True,
+                   "Radau IIA order 5, implicit (simplified Newton, analytic Jacobian), "
+                   "for stiff problems")
+
+INTEGRATORS: tuple[Integrator, ...] = (AUTO, RK45, DOP853, RADAU)
+_BY_NAME = {n.lower(): m for m in INTEGRATORS for n in (m.name, *m.aliases)}
+_BY_ID = {m.id: m for m in INTEGRATORS}
+
+
+def names() -> list[str]:
+    """The method names a user may pass, in table order."""
+    return [m.name for m in INTEGRATORS]
+
+
+def get(method) -> Integrator:
+    """The integrator called ``method`` (case-insensitive); a clear error otherwise."""
+    if isinstance(method, Integrator):
+        return method
+    if isinstance(method, str) and method.lower() in _BY_NAME:
+        return _BY_NAME[method.lower()]
+    raise ModelError(
+        f"method {method!r} is not known; use one of {', '.join(names())}:\n"
+        + "\n".join(f"  {m.name}: {m.description}" for m in INTEGRATORS)
+    )
+
+
+def by_id(code: int) -> Integrator:
+    """The integrator with C id ``code``."""
+    return _BY_ID[int(code)]

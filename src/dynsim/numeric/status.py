@@ -1,0 +1,46 @@
+"""How a compiled run ended: the Python side of ``enum Status`` in csrc/solvers.c.
+
+One table of codes and their short names; simulate() builds its messages (with the time,
+state and a hint) from these members, never from bare integers. tests/numeric check that
+the C enum has the same names and values.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class Status(IntEnum):
+    """Exit status of ``dynsim_simulate`` (negative: the run failed)."""
+
+    OK = 0
+    TERMINAL = 1
+    SMALL_STEP = -1
+    NONFINITE = -2
+    MAX_STEPS = -3
+    ZENO = -4
+    SINGULAR = -5
+    NOMEM = -6
+    INTERRUPTED = -7
+
+    @property
+    def summary(self) -> str:
+        """The short name a result's ``status`` carries."""
+        return SUMMARY[self]
+
+    @property
+    def failed(self) -> bool:
+        return self < 0
+
+
+SUMMARY = {
+    Status.OK: "ok",
+    Status.TERMINAL: "terminal event",
+    Status.SMALL_STEP: "step size underflow",
+    Status.NONFINITE: "NaN or Inf from the model",
+    Status.MAX_STEPS: "too many steps",
+    Status.ZENO: "Zeno behaviour",
+    Status.SINGULAR: "singular mass matrix",
+    Status.NOMEM: "out of memory",
+    Status.INTERRUPTED: "interrupted",
+}
