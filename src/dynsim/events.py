@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
 
 from .report.printing import text
@@ -29,9 +30,25 @@ class Event:
     _key: tuple = field(default=(), compare=False, repr=False)
 
     def __post_init__(self):
+        if isinstance(self.expression, str):
+            # sympify would make its names new symbols, not the model's states
+            raise ValueError(
+                f"Event expression {self.expression!r} is a string: write it with the model's "
+                "own symbols, e.g. ds.Event(x - 0.5) with x the coordinate"
+            )
         object.__setattr__(self, "expression", sp.sympify(self.expression))
-        if self.direction not in (-1, 0, 1):
+        if isinstance(self.direction, bool) or self.direction not in (-1, 0, 1):
             raise ValueError(f"Event direction must be -1, 0 or +1, not {self.direction!r}")
+        if not isinstance(self.terminal, bool | np.bool_) and self.terminal not in (0, 1):
+            raise ValueError(f"Event terminal must be True or False, not {self.terminal!r}")
+        object.__setattr__(self, "terminal", bool(self.terminal))
+        for key, value in (self.reset or {}).items():
+            v = sp.sympify(value)
+            if v.is_number and not (v.is_finite and v.is_real):
+                raise ValueError(
+                    f"the reset of event {self.label} sets {key} to {value}: a new state "
+                    "value must be finite and real"
+                )
 
     @property
     def label(self) -> str:

@@ -306,11 +306,17 @@ def _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
     if isinstance(max_steps, bool) or not isinstance(max_steps, numbers.Real) \
             or not float(max_steps).is_integer() or max_steps < 1:
         raise ModelError(f"max_steps must be a positive whole number, not {max_steps!r}")
+    hmax = _positive(max_step, "max_step", allow_inf=True)
+    if hmax is not None and (t1 - t0) / hmax > max_steps:
+        raise ModelError(
+            f"max_step = {hmax:g} needs at least {(t1 - t0) / hmax:.3g} steps over the span "
+            f"[{t0:g}, {t1:g}], more than max_steps = {int(max_steps)}: raise max_step (or "
+            "max_steps)"
+        )
     return Options(t0=t0, t1=t1, rtol=r, atol=_atol(model, atol),
                    method=integrators.get(method), t_eval=_t_eval(t_eval, t0, t1),
                    max_steps=int(max_steps),
-                   first_step=_positive(first_step, "first_step"),
-                   max_step=_positive(max_step, "max_step", allow_inf=True))
+                   first_step=_positive(first_step, "first_step"), max_step=hmax)
 
 
 # -------------------------------------------------------------------------------- set-up --
@@ -334,15 +340,25 @@ def _prepared(model, events, signals) -> _Prepared:
     return memo[key]
 
 
-def _events(events) -> list[Event]:
+def _events(model, events) -> list[Event]:
+    """The events as a list (one Event alone is accepted), their reset keys checked."""
     if events is None:
         return []
     if isinstance(events, Event):
-        return [events]
+        events = [events]
     events = list(events)
     for ev in events:
         if not isinstance(ev, Event):
             raise ModelError(f"events must be ds.Event objects; got {ev!r}")
+        for key in (ev.reset or {}):
+            if isinstance(key, sp.Symbol) and key.name in model.state_names \
+                    and key not in model.states:
+                k = model.state_names.index(key.name)
+                raise ModelError(
+                    f"the reset of event {ev.label} is keyed by a new symbol {key.name}, not by "
+                    f"the state {key.name} (which is {model.states[k]}): key it by the state "
+                    f"itself or by its name as a string, '{key.name}'"
+                )
     return events
 
 
@@ -601,7 +617,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     before it; Ctrl-C raises SimulationInterrupted, likewise. Arrays among the x0 or params
     values run a batch instead (see :func:`simulate_batch`), with the same options.
     """
-    events = _events(events)
+    events = _events(model, events)
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
     signals = _signals(model, inputs)
@@ -789,7 +805,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     not supported in a batch (a member's event list has no place in the shared-times
     result): simulate those members one by one.
     """
-    events = _events(events)
+    events = _events(model, events)
     if events:
         raise ModelError(
             f"events are not supported in a batch (event {events[0].label}): a batch returns "
