@@ -630,12 +630,17 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
     }
     for (int k = 0; k < NG_ALL; k++) {
         int dir = k < NG ? 0 : c->run->ev_dir[k - NG];
-        int seg = -1;
-        for (int j = 0; j < 4; j++) if (crossed(G[j][k], G[j + 1][k], dir)) { seg = j; break; }
+        int seg = -1, armed = k == w->armed_k;
+        for (int j = 0; j < 4; j++)
+            /* the first sample of the event just handled is rearm's stand-in: only a move
+             * strictly past zero from it is a new crossing (not staying at zero) */
+            if (crossed(G[j][k], G[j + 1][k], dir) && !(armed && j == 0 && G[1][k] == 0.0)) {
+                seg = j; break;
+            }
         if (seg < 0) continue;
         double a = TH[seg], b = TH[seg + 1], ga = G[seg][k], gb = G[seg + 1][k];
         double before = ga > 0 ? 1.0 : -1.0;
-        if (k == w->armed_k && seg == 0) {
+        if (armed && seg == 0) {
             /* g_old of the event just handled stands for its value at the probe time
              * (rearm): search after it, where that value is g's own */
             double th = (w->armed_t - w->t_old) / w->h;
@@ -696,17 +701,20 @@ static void set_modes(Ctx *c, double t, const double *x, const double *f, double
 /* After event k fired at (w->t, w->x) and the run restarted there (g_old = g at that
  * point, nearly zero): the side of zero that function starts the next step from, so that
  * its next crossing is seen and this one is not seen twice. That is the side the motion
- * leaves to, judged from the change of g along a short first-order probe; when the probe
- * shows no change beyond rounding (a ball stopped dead on the floor: h = 0, h' = 0), the
- * side it came from, so that leaving the surface again -- falling through the floor --
- * fires the event again instead of being lost. */
-static void rearm(Ctx *c, Work *w, int k, double came_from) {
+ * leaves to, judged from the change of g along a short first-order probe. When the probe
+ * shows no change beyond rounding, the motion stays on the surface to first order: if
+ * the event's reset moved the state (a ball stopped dead on the floor: h = 0, h' = 0),
+ * the side it came from, so that leaving the surface again -- falling through the floor
+ * -- is a new crossing and not lost; if nothing was reset, the crossing is complete and
+ * the function counts as past zero. */
+static void rearm(Ctx *c, Work *w, int k, double came_from, int reset_moved) {
     double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
     for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
     eval_events(c, w->t + d, w->probe, gg);
     double g0 = w->g_old[k], gp = gg[k], change = gp - g0;
     double noise = 16 * DBL_EPSILON * fmax(fabs(g0), fabs(gp));
-    double side = fabs(change) > noise ? (change > 0 ? 1.0 : -1.0) : came_from;
+    double side = fabs(change) > noise ? (change > 0 ? 1.0 : -1.0)
+                                       : (reset_moved ? came_from : -came_from);
     /* g_old[k] now stands for g at the probe time t + d: the probe's value when it is on
      * that side, else the smallest value on it (the root lies at the probe time then) */
     w->g_old[k] = (gp > 0) == (side > 0) && gp != 0 ? gp : side * fmax(fabs(gp), DBL_MIN);
@@ -849,7 +857,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            if (fired) rearm(c, w, ev_k, came_from);
+            if (fired) rearm(c, w, ev_k, came_from, memcmp(w->xa, w->xb, sizeof(double) * NX) != 0);
         }
         if (stiff && method == M_RK45) {
             method = M_RADAU; r->method_used = M_RADAU; r->t_switch = w->t;
