@@ -10,10 +10,10 @@ Options are validated once, into :class:`Options`, by the rules of SciPy's solve
 (scipy/integrate/_ivp/common.py: validate_tol, validate_first_step, validate_max_step):
 the same object drives a single run and a batch, so that neither drops an option.
 
-Ctrl-C: the C loop runs in a worker thread and polls a stop flag every step; the main
-thread waits for it, and on KeyboardInterrupt sets the flag, waits for the loop to stop
-and raises :class:`SimulationInterrupted` (a KeyboardInterrupt and a SimulationError)
-whose ``result`` holds the trajectory computed until then.
+Ctrl-C: the C loop polls a stop flag every step, which SIGINT sets (see _SigintWatch;
+a batch's main thread waits for its workers and sets it on KeyboardInterrupt); the run
+then returns what it computed, and simulate raises :class:`SimulationInterrupted` (a
+KeyboardInterrupt and a SimulationError) whose ``result`` holds that trajectory.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import ctypes
 import math
 import numbers
 import os
+import signal
 import threading
 import time
 import warnings
@@ -562,29 +563,77 @@ def _breaks(signals, t0, t1) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------- interruption --
-_runner: ThreadPoolExecutor | None = None
-_runner_lock = threading.Lock()
+class _SigintWatch:
+    """Ctrl-C during a C run on the main thread, without moving the run to another thread.
+
+    While C runs, the main thread cannot run Python's SIGINT handler; but that handler's
+    C part writes the signal's number to the wakeup fd (signal.set_wakeup_fd) at once. A
+    watcher thread blocked on that pipe sets the run's stop flag, which the C loop polls
+    every step; once the call returns, Python raises the KeyboardInterrupt as usual. The
+    byte is passed on to any wakeup fd that was set before (an asyncio loop's).
+    """
+
+    def __init__(self):
+        self.read_fd, self.write_fd = os.pipe()
+        os.set_blocking(self.write_fd, False)
+        self.stop: np.ndarray | None = None
+        self.forward = -1
+        threading.Thread(target=self._watch, name="dynsim-sigint", daemon=True).start()
+
+    def _watch(self):
+        while True:
+            data = os.read(self.read_fd, 64)
+            if not data:
+                return
+            stop = self.stop
+            if stop is not None and signal.SIGINT in data:
+                stop[0] = 1
+            if self.forward not in (-1, self.write_fd):
+                try:
+                    os.write(self.forward, data)
+                except OSError:
+                    pass
+
+    def run(self, call, stop: np.ndarray) -> None:
+        self.stop = stop
+        self.forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
+        try:
+            call()
+        finally:
+            signal.set_wakeup_fd(self.forward)
+            self.stop = None
+
+
+_watch: _SigintWatch | None = None
+_watch_lock = threading.Lock()
 
 
 def _interruptibly(calls, stop: np.ndarray, pool: ThreadPoolExecutor | None = None) -> bool:
-    """Run the C calls (each polls stop[0] every step) so that Ctrl-C stops them.
-
-    On the main thread they run in worker threads while this thread waits; a
-    KeyboardInterrupt sets the stop flag and waits for the loops to return. Returns
-    whether that happened. Elsewhere (signals reach only the main thread) they run here.
+    """Run the C calls (each polls stop[0] every step) so that Ctrl-C stops them; returns
+    whether it did. Signals reach only the main thread: there a single call runs under
+    :class:`_SigintWatch`, and the calls of a batch in its pool while this thread waits
+    (a KeyboardInterrupt sets the flag and waits for the loops to return). Elsewhere a
+    single call simply runs in this thread.
     """
-    global _runner
-    if threading.current_thread() is not threading.main_thread():
-        for call in calls:
-            call()
-        return False
+    global _watch
+    main = threading.current_thread() is threading.main_thread()
     if pool is None:
-        with _runner_lock:
-            if _runner is None:
-                _runner = ThreadPoolExecutor(1, thread_name_prefix="dynsim-run")
-        pool = _runner
+        if not main or signal.getsignal(signal.SIGINT) in (signal.SIG_IGN, signal.SIG_DFL,
+                                                             None):
+            for call in calls:
+                call()
+            return bool(stop[0])
+        with _watch_lock:
+            if _watch is None:
+                _watch = _SigintWatch()
+        try:
+            for call in calls:
+                _watch.run(call, stop)
+            # the KeyboardInterrupt of a Ctrl-C is raised as soon as the call returns
+        except KeyboardInterrupt:
+            stop[0] = 1
+        return bool(stop[0])
     futures = [pool.submit(call) for call in calls]
-    interrupted = False
     for fut in futures:
         while True:
             try:
@@ -594,8 +643,7 @@ def _interruptibly(calls, stop: np.ndarray, pool: ThreadPoolExecutor | None = No
                 continue
             except KeyboardInterrupt:
                 stop[0] = 1
-                interrupted = True
-    return interrupted
+    return bool(stop[0])
 
 
 # -------------------------------------------------------------------------------- run ----

@@ -197,3 +197,29 @@ def test_ctrl_c_stops_a_long_run_and_keeps_what_was_computed():
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err[-2000:]
     assert out.strip() == "interrupted interrupted True"
+
+
+def test_ctrl_c_stops_a_long_batch():
+    proc = _run_script("""
+        import sys
+        import numpy as np
+        import sympy as sp
+        import dynsim as ds
+        x = sp.Symbol("x", real=True)
+        ss = ds.StateSpace([-x], [x])
+        ss.simulate_batch(1.0, x0={x: np.array([1.0, 2.0])})  # compile first
+        print("ready", flush=True)
+        try:
+            ss.simulate_batch(1e6, x0={x: np.array([1.0, 2.0])}, max_step=1e-4,
+                              max_steps=10**11, t_eval=[0.0, 1e6])
+        except KeyboardInterrupt as exc:
+            print("interrupted", exc.result.status, flush=True)
+            sys.exit(0)
+        print("not interrupted")
+    """)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err[-2000:]
+    assert out.strip() == "interrupted ['interrupted', 'interrupted']"
