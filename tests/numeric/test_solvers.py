@@ -106,6 +106,22 @@ def test_radau_takes_scipys_steps_on_robertson():
     np.testing.assert_allclose(res.states.sum(axis=1), 1.0, atol=1e-9)  # mass is conserved
 
 
+def test_radau_takes_scipys_steps_on_van_der_pol_mu_1000():
+    # Hairer's VDPOL: the relaxation oscillator with eps = 1/mu^2 = 1e-6, over [0, 2].
+    from scipy.integrate import solve_ivp
+
+    y1, y2 = sp.symbols("y1 y2", real=True)
+    ss = ds.StateSpace([y2, ((1 - y1**2) * y2 - y1) * 10**6], [y1, y2])
+    res = ss.simulate(2.0, x0={y1: 2.0, y2: -0.66}, method="Radau", rtol=1e-8, atol=1e-10,
+                      t_eval=[0.5, 2.0])
+    ref = solve_ivp(lambda _, y: [y[1], ((1 - y[0] ** 2) * y[1] - y[0]) * 1e6], (0, 2.0),
+                    [2.0, -0.66], method="Radau", rtol=1e-8, atol=1e-10, dense_output=True,
+                    jac=lambda _, y: [[0.0, 1.0], [(-2 * y[0] * y[1] - 1) * 1e6,
+                                                   (1 - y[0] ** 2) * 1e6]])
+    assert res.stats["steps"] <= 1.5 * (len(ref.t) - 1), (res.stats["steps"], len(ref.t) - 1)
+    np.testing.assert_allclose(res.states, ref.sol(res.t).T, rtol=1e-6, atol=1e-8)
+
+
 N_LIN = 3
 _a = sp.symbols(f"a0:{N_LIN * N_LIN}", real=True)
 
