@@ -705,7 +705,10 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
     try:
         result = _collect(run, keep, prep, model, events, te, x, opts.t0, cb)
         status = Status(run.status)
-        message = _failure_message(run, model) if status.failed else ""
+        rate = (_rate_at_failure(prep, keep, cb, run, len(model.states))
+                if status is Status.SMALL_STEP else float("nan"))
+        message = (_failure_message(run, model, rate, opts.t1 - opts.t0) if status.failed
+                   else "")
     finally:
         prep.lib.dynsim_free(ctypes.byref(run))
     result.stats.update({
@@ -798,19 +801,35 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
                       status=Status(run.status).summary)
 
 
-def _failure_message(run, model) -> str:
-    """Why the run stopped, where, and what to do; one branch per failing Status."""
+def _rate_at_failure(prep, keep, cb, run, nx) -> float:
+    """max |x'| where the run stopped (inf or NaN when it cannot be evaluated)."""
+    x = np.ascontiguousarray(keep["x_fail"][:max(nx, 1)])
+    f = np.zeros(max(nx, 1))
+    st = prep.lib.dynsim_rhs(run.t_fail, _ptr(x), _ptr(keep["p"]), _ptr(keep["sp"]),
+                             _cb_ptr(cb), _ptr(f), None)
+    return float(np.max(np.abs(f[:nx]))) if st == Status.OK and nx else float("nan")
+
+
+def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0) -> str:
+    """Why the run stopped, where, and what to do; one branch per failing Status. ``rate``
+    is max |x'| at the failure point (a blow-up shows there before the state is large)."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
                                shape=(max(len(model.states), 1),))[:len(model.states)]
     at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
     t = run.t_fail
     status = Status(run.status)
+    size = 1.0 + (float(np.max(np.abs(xf))) if xf.size else 0.0)
+    if status is Status.NONFINITE and run.saw_nonfinite & 2 and not run.saw_nonfinite & 1:
+        return (f"the Jacobian of the model is NaN or Inf at t = {t:.10g} ({at}), although the "
+                "right-hand side is finite there (a cube or square root at zero?): Radau "
+                "needs it; try method='RK45'")
     if status is Status.SMALL_STEP:
-        if run.saw_nonfinite:
+        if run.saw_nonfinite & 1:
             hint = ("the right-hand side gave NaN or Inf on the way (a square root or "
                     "logarithm of a negative number, a division by zero?)")
-        elif xf.size and np.max(np.abs(xf)) > 1e10:
-            hint = "the state grows without bound there (a finite-time blow-up?)"
+        elif size > 1e10 or rate * min(span, 1.0) > 1e10 * size:
+            hint = (f"the state or its rate grows without bound there (max |x'| = {rate:.3g}): "
+                    "a finite-time blow-up, or parameters of wildly different scales?")
         else:
             hint = ("the model may be stiff (try method='Radau'), have a discontinuity that "
                     "no event marks, or a singular mass matrix there")

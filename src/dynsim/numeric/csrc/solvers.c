@@ -80,7 +80,7 @@ typedef struct {
     double *ev_t; int *ev_k; double *ev_xb; double *ev_xa; long n_ev, cap_ev;
     long nsteps, nrej, nfev, njev, nlu;
     int status; double t_fail; double *x_fail; int method_used; double t_switch;
-    int saw_nonfinite;
+    int saw_nonfinite;  /* bit 1: the right-hand side gave NaN/Inf, bit 2: the Jacobian */
     /* in, polled every step: nonzero stops the run with ST_INTERRUPTED (Ctrl-C) */
     const volatile int *stop;
 } Run;
@@ -202,7 +202,7 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
     block_solve(s->Eb, s->piv, s->b);
     for (int k = 0; k < NB; k++) f[BIDX[k]] = s->b[k];
 #endif
-    for (int i = 0; i < NX; i++) if (!isfinite(f[i])) { c->run->saw_nonfinite = 1; return ST_NONFINITE; }
+    for (int i = 0; i < NX; i++) if (!isfinite(f[i])) { c->run->saw_nonfinite |= 1; return ST_NONFINITE; }
     return ST_OK;
 }
 
@@ -222,7 +222,8 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
         for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = s->b[k];
     }
 #endif
-    for (int i = 0; i < NX * NX; i++) if (!isfinite(J[i])) return ST_NONFINITE;
+    for (int i = 0; i < NX * NX; i++)
+        if (!isfinite(J[i])) { c->run->saw_nonfinite |= 2; return ST_NONFINITE; }
     return ST_OK;
 }
 
