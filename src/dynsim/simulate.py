@@ -22,6 +22,7 @@ import ctypes
 import math
 import numbers
 import os
+import re
 import signal
 import threading
 import time
@@ -329,6 +330,8 @@ class _Prepared:
         self.code = codegen.generate(model, events, signals)
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source)
         self.parameter_names = [p.name for p in self.code.parameters]
+        # the size of the mass-matrix block E_BB (0: x' = phi explicitly)
+        self.mass_block = int(re.search(r"#define NB (\d+)", self.code.source).group(1))
         self.compile_time = time.perf_counter() - t0
 
 
@@ -707,8 +710,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         status = Status(run.status)
         rate = (_rate_at_failure(prep, keep, cb, run, len(model.states))
                 if status is Status.SMALL_STEP else float("nan"))
-        message = (_failure_message(run, model, rate, opts.t1 - opts.t0) if status.failed
-                   else "")
+        message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block)
+                   if status.failed else "")
     finally:
         prep.lib.dynsim_free(ctypes.byref(run))
     result.stats.update({
@@ -810,7 +813,8 @@ def _rate_at_failure(prep, keep, cb, run, nx) -> float:
     return float(np.max(np.abs(f[:nx]))) if st == Status.OK and nx else float("nan")
 
 
-def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0) -> str:
+def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
+                     mass_block: int = 0) -> str:
     """Why the run stopped, where, and what to do; one branch per failing Status. ``rate``
     is max |x'| at the failure point (a blow-up shows there before the state is large)."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
@@ -829,7 +833,9 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0) 
                     "logarithm of a negative number, a division by zero?)")
         elif size > 1e10 or rate * min(span, 1.0) > 1e10 * size:
             hint = (f"the state or its rate grows without bound there (max |x'| = {rate:.3g}): "
-                    "a finite-time blow-up, or parameters of wildly different scales?")
+                    "a finite-time blow-up, " + ("a (nearly) singular mass matrix, "
+                                                 if mass_block else "")
+                    + "or parameters of wildly different scales?")
         else:
             hint = ("the model may be stiff (try method='Radau'), have a discontinuity that "
                     "no event marks, or a singular mass matrix there")
