@@ -324,9 +324,10 @@ def as_signal(value) -> Signal:
     if callable(value):
         return _Callable(value)
     try:
-        return constant(float(value))
+        number = float(value)
     except (TypeError, ValueError) as exc:
         raise TypeError(
             f"{value!r} is not an input signal: use a number, a ds.signals signal "
             "(step, ramp, sine, pulse, table) or a function of t"
         ) from exc
+    return constant(number)

@@ -371,9 +371,13 @@ def _signals(model, inputs) -> dict:
     out = {}
     for key, value in inputs.items():
         j = model._input_index(key)
+        name = model.inputs[j].name
         if j in out:
-            raise ModelError(f"inputs gives input {model.inputs[j].name} twice: give it once")
-        out[j] = as_signal(value)
+            raise ModelError(f"inputs gives input {name} twice: give it once")
+        try:
+            out[j] = as_signal(value)
+        except (TypeError, ValueError) as exc:  # name the input: "constant: ... not nan"
+            raise type(exc)(f"the signal for input {name}: {exc}") from exc
     missing = [u.name for j, u in enumerate(model.inputs) if j not in out]
     if missing:
         raise ModelError(

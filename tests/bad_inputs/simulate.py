@@ -245,6 +245,8 @@ ROWS = [
     Case("A95", "input function returning NaN after t = 0.5",
          lambda: pends(inputs=tau_in(lambda tt: float("nan") if tt > 0.5 else 0.0)),
          ds.SimulationError, r"input function for tau returned nan at t = 0.5"),
+    Case("A96", "an input given as NaN", lambda: pends(inputs=tau_in(float("nan"))), ValueError,
+         r"signal for input tau: constant: value must be finite, not nan"),
     Case("B02", "pulse(period=NaN)", lambda: ds.signals.pulse(1.0, period=np.nan), ValueError,
          r"pulse: period must be finite"),
     Case("B05", "step(amplitude=inf)", lambda: ds.signals.step(np.inf, at=1.0), ValueError,
