@@ -679,8 +679,8 @@ static double flipped(double mode, double g_after) {
 
 /* Modes from the signs of the surfaces at (t, x); f is the rate there (for the side the
  * motion leaves to when a surface is exactly zero); probe is NX of scratch. */
-static void set_modes(Ctx *c, double t, const double *x, const double *f, double *probe) {
 #if NG > 0
+static void set_modes(Ctx *c, double t, const double *x, const double *f, double *probe) {
     double g[NGA];
     eval_events(c, t, x, g);
     for (int k = 0; k < NG; k++) {
@@ -694,10 +694,8 @@ static void set_modes(Ctx *c, double t, const double *x, const double *f, double
             c->m[k] = gg[k] > 0 ? 1.0 : (gg[k] < 0 ? -1.0 : 0.0);
         }
     }
-#else
-    (void)c; (void)t; (void)x; (void)f; (void)probe;
-#endif
 }
+#endif
 
 /* After event k fired at (w->t, w->x) and the run restarted there (g_old = g at that
  * point, nearly zero): the side of zero that function starts the next step from, so that
