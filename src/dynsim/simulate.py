@@ -561,12 +561,19 @@ def _ptr(a: np.ndarray) -> int:
     return a.ctypes.data
 
 
-def _breaks(signals, t0, t1) -> np.ndarray:
-    pts = sorted({b for s in signals.values() for b in s.breakpoints(t0, t1)})
-    if len(pts) > MAX_EDGES:
-        raise ModelError(f"the input signals have {len(pts):,} edges in [{t0:g}, {t1:g}], "
+def _breaks(signals, t0, t1, max_steps: int) -> np.ndarray:
+    """The signals' breakpoints in (t0, t1), sorted and unique ([inf] when there are none).
+    Each ends a step, so more of them than max_steps is refused before the run."""
+    pts = np.unique(np.concatenate([np.asarray(s.breakpoints(t0, t1), dtype=float)
+                                    for s in signals.values()] or [np.zeros(0)]))
+    if pts.size > MAX_EDGES:
+        raise ModelError(f"the input signals have {pts.size:,} edges in [{t0:g}, {t1:g}], "
                          f"more than {MAX_EDGES:,}: every edge ends an integration step")
-    return np.asarray(pts if pts else [np.inf], dtype=float)
+    if pts.size >= max_steps:
+        raise ModelError(f"the input signals have {pts.size:,} edges in [{t0:g}, {t1:g}], and "
+                         f"every edge ends a step: raise max_steps (now {max_steps:,}) above "
+                         "that")
+    return np.ascontiguousarray(pts if pts.size else [np.inf], dtype=float)
 
 
 # ------------------------------------------------------------------------- interruption --
@@ -688,7 +695,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     p = np.array([float(p_vals[n]) for n in prep.parameter_names] or [0.0])
     x = np.array([float(v) for v in x_vals])
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
-    breaks = _breaks(signals, opts.t0, opts.t1)
+    breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
     result.stats["wall_time"] = time.perf_counter() - t_start
     return result
@@ -910,7 +917,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                              if prep.parameter_names else np.zeros((batch, 1)))
     te = opts.t_eval
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
-    breaks = _breaks(signals, opts.t0, opts.t1)
+    breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     cb, cb_errors = _callback(model, signals)
     out = np.zeros((batch, te.size, max(nx, 1)))
     status = np.zeros(batch, dtype=np.intc)
