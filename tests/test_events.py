@@ -104,3 +104,50 @@ def test_a_batch_with_events_is_refused_naming_the_event(ball):
                                             r"floor\)"):
         ss.simulate(1.0, x0={h: np.array([1.0, 2.0]), "h_dot": 0.0}, params={g: 9.81, e: 0.5},
                     events=[ds.Event(h, direction=-1, name="floor")])
+
+
+@pytest.fixture(scope="module")
+def coulomb_block():
+    # m x'' = F - k sign(x'): a block pushed by F against Coulomb friction k
+    x = ds.coordinates("x")
+    m, k = ds.parameters("m k_Fc")
+    F = ds.inputs("F")
+    v = x.diff(t)
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), F - k * sp.sign(v))], [x]).equations()\
+        .state_space()
+    return ss, x, F, m, k
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_block_that_comes_to_rest_under_friction_is_not_driven_away(coulomb_block, method):
+    # From v = 1 with k = 0.5 the block stops at t = 2 and must stay (static friction holds
+    # it); the held mode made it accelerate back up to v = 1 by t = 4 with status ok. The
+    # sticking phase is a sliding mode on v = 0, which the run now stops at, by name.
+    ss, x, F, m, k = coulomb_block
+    with pytest.raises(ds.SimulationError, match=r"sticks to the switching surface x_dot = 0 "
+                                                 r"at t = 2") as info:
+        ss.simulate(6.0, x0={x: 0.0, "x_dot": 1.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
+                    method=method)
+    part = info.value.result
+    assert part["x"][-1] == pytest.approx(1.0, abs=1e-9)  # 1 m travelled: v0^2 / (2 k/m)
+    assert abs(part["x_dot"]).max() <= 1.0 + 1e-12
+    # a push below the friction limit at rest: sticking from the start, refused likewise
+    with pytest.raises(ds.SimulationError, match=r"sticks .* at t = 0 "):
+        ss.simulate(6.0, x0={x: 0.0, "x_dot": 0.0}, inputs={F: 0.3}, params={m: 1, k: 0.5},
+                    method=method)
+    # at rest with no force at all: sign(0) = 0, no friction, and it stays put
+    rest = ss.simulate(6.0, x0={x: 0.0, "x_dot": 0.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
+                       method=method)
+    assert np.all(rest["x_dot"] == 0.0)
+    # a push above the limit from rest: a = (F - k)/m
+    push = ss.simulate(2.0, x0={x: 0.0, "x_dot": 0.0}, inputs={F: 0.7}, params={m: 1, k: 0.5},
+                       method=method, t_eval=[2.0])
+    assert push["x_dot"][-1] == pytest.approx(0.4, abs=1e-9)
+
+
+def test_a_terminal_event_on_a_switching_surface_stops_the_run_there(coulomb_block):
+    ss, x, F, m, k = coulomb_block
+    stop = ds.Event(x.diff(t), direction=-1, terminal=True, name="stopped")
+    res = ss.simulate(6.0, x0={x: 0.0, "x_dot": 1.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
+                      events=[stop])
+    assert res.status == "terminal event" and res.t[-1] == pytest.approx(2.0, abs=1e-9)

@@ -721,8 +721,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         status = Status(run.status)
         rate = (_rate_at_failure(prep, keep, cb, run, len(model.states))
                 if status is Status.SMALL_STEP else float("nan"))
-        message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block)
-                   if status.failed else "")
+        message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block,
+                                    _surface_names(prep, model)) if status.failed else "")
     finally:
         prep.lib.dynsim_free(ctypes.byref(run))
     result.stats.update({
@@ -794,6 +794,7 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
                                 _ptr(keep["p"]), _ptr(keep["sp"]), _cb_ptr(cb), _ptr(us),
                                 _ptr(ys))
     names = model.state_names
+    surfaces = _surface_names(prep, model) if run.n_ev else []
     ev_list, switches = [], []
     for k in range(run.n_ev):
         idx = run.ev_k[k]
@@ -802,7 +803,7 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         before = dict(zip(names, map(float, xb)))
         after = dict(zip(names, map(float, xa)))
         if idx < prep.code.ng:
-            switches.append(EventRecord(run.ev_t[k], prep.code.surfaces[idx], before, after))
+            switches.append(EventRecord(run.ev_t[k], surfaces[idx], before, after))
         else:
             ev_list.append(EventRecord(run.ev_t[k], events[idx - prep.code.ng], before, after))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,
@@ -824,8 +825,17 @@ def _rate_at_failure(prep, keep, cb, run, nx) -> float:
     return float(np.max(np.abs(f[:nx]))) if st == Status.OK and nx else float("nan")
 
 
+def _surface_names(prep, model) -> list[str]:
+    """The switching surfaces in the user's names (the generated code calls them x[i],
+    u[j] and p[k])."""
+    names = {"x": model.state_names, "u": [u.name for u in model.inputs],
+             "p": prep.parameter_names}
+    return [re.sub(r"\b([xup])\[(\d+)\]", lambda m: names[m.group(1)][int(m.group(2))], s)
+            for s in prep.code.surfaces]
+
+
 def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
-                     mass_block: int = 0) -> str:
+                     mass_block: int = 0, surfaces=()) -> str:
     """Why the run stopped, where, and what to do; one branch per failing Status. ``rate``
     is max |x'| at the failure point (a blow-up shows there before the state is large)."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
@@ -867,6 +877,13 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
     if status is Status.NOMEM:
         return (f"memory ran out at t = {t:.10g} ({at}) while recording the trajectory: "
                 "stopped with what was recorded; pass t_eval to keep fewer points")
+    if status is Status.SLIDING:
+        surface = surfaces[run.ev_k[run.n_ev - 1]] if surfaces and run.n_ev else "a surface"
+        return (f"the motion sticks to the switching surface {surface} = 0 at t = {t:.10g} "
+                f"({at}): on both sides the model pushes the state onto it (sticking friction, "
+                "a sliding mode), and neither branch of the non-smooth law holds there, so "
+                "the run stops; dynsim cannot follow a sliding motion yet (a terminal Event on "
+                "that surface can end the run there on purpose)")
     if status is Status.INTERRUPTED:
         return f"interrupted (Ctrl-C) at t = {t:.10g} ({at}): the result holds the run so far"
     return f"the simulation failed at t = {t:.10g} ({at}): {status.summary}"

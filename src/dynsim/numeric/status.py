@@ -22,6 +22,7 @@ class Status(IntEnum):
     SINGULAR = -5
     NOMEM = -6
     INTERRUPTED = -7
+    SLIDING = -8
 
     @property
     def summary(self) -> str:
@@ -43,4 +44,5 @@ SUMMARY = {
     Status.SINGULAR: "singular mass matrix",
     Status.NOMEM: "out of memory",
     Status.INTERRUPTED: "interrupted",
+    Status.SLIDING: "sliding on a switching surface",
 }

@@ -41,7 +41,7 @@
  * (tests/numeric/test_solvers.py checks the two agree). */
 enum Status { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2,
               ST_MAX_STEPS = -3, ST_ZENO = -4, ST_SINGULAR = -5, ST_NOMEM = -6,
-              ST_INTERRUPTED = -7 };
+              ST_INTERRUPTED = -7, ST_SLIDING = -8 };
 
 /* The integrators: dynsim/numeric/integrators.py holds the same rows (checked by a test).
  * order: of the solution; error_order: of the embedded error estimate (the step-size
@@ -664,7 +664,9 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
                 illinois = 1;
             }
         }
-        if (b < best) { best = b; *which = k; *side = before; }
+        /* on a tie a user event wins over a switching surface (k >= NG come later): a
+         * terminal event placed on a surface must stop the run there */
+        if (b < best || (b == best && k >= NG)) { best = b; *which = k; *side = before; }
     }
     return *which >= 0 ? best : -1.0;
 }
@@ -677,23 +679,44 @@ static double flipped(double mode, double g_after) {
     return mode > 0 ? -1.0 : 1.0;
 }
 
-/* Modes from the signs of the surfaces at (t, x); f is the rate there (for the side the
- * motion leaves to when a surface is exactly zero); probe is NX of scratch. */
+/* Modes from the signs of the surfaces at (t, x). A surface that is exactly zero there
+ * (a block starting at rest under Coulomb friction) takes the mode whose law moves the
+ * state off the surface to that mode's own side, judged by a short first-order probe with
+ * each mode in turn; when both do (a repelling surface), the side the motion leaves to
+ * with the mode at 0. When neither does, both laws push the state onto the surface (it
+ * sticks, a sliding mode): returns nonzero. probe and fbuf are NX of scratch. */
 #if NG > 0
-static void set_modes(Ctx *c, double t, const double *x, const double *f, double *probe) {
-    double g[NGA];
+static int set_modes(Ctx *c, double t, const double *x, double *probe, double *fbuf) {
+    double g[NGA], gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
+    int sliding = 0;
     eval_events(c, t, x, g);
     for (int k = 0; k < NG; k++) {
-        if (g[k] > 0) c->m[k] = 1.0;
-        else if (g[k] < 0) c->m[k] = -1.0;
-        else {
-            /* On the surface: take the side the motion leaves to. */
-            double gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
-            for (int i = 0; i < NX; i++) probe[i] = x[i] + d * f[i];
+        if (g[k] > 0) { c->m[k] = 1.0; continue; }
+        if (g[k] < 0) { c->m[k] = -1.0; continue; }
+        int leaves[2] = {0, 0};
+        for (int side = 0; side < 2; side++) {
+            double mode = side ? -1.0 : 1.0;
+            c->m[k] = mode;
+            if (rhs(c, t, x, fbuf)) continue;
+            for (int i = 0; i < NX; i++) probe[i] = x[i] + d * fbuf[i];
             eval_events(c, t + d, probe, gg);
-            c->m[k] = gg[k] > 0 ? 1.0 : (gg[k] < 0 ? -1.0 : 0.0);
+            leaves[side] = gg[k] * mode > 0;
+        }
+        if (leaves[0] != leaves[1]) { c->m[k] = leaves[0] ? 1.0 : -1.0; continue; }
+        c->m[k] = 0.0;
+        if (rhs(c, t, x, fbuf) == ST_OK) {
+            for (int i = 0; i < NX; i++) probe[i] = x[i] + d * fbuf[i];
+            eval_events(c, t + d, probe, gg);
+        } else gg[k] = 1.0;
+        if (leaves[0]) c->m[k] = gg[k] < 0 ? -1.0 : 1.0;
+        /* neither mode leaves: the mode-0 law (sign(0) = 0) is the motion if it stays on
+         * the surface itself (a block at rest with no force on it); else it sticks */
+        else if (!(fabs(gg[k]) <= 1e-14 * d)) {
+            sliding = 1;
+            (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
         }
     }
+    return sliding;
 }
 #endif
 
@@ -706,7 +729,7 @@ static void set_modes(Ctx *c, double t, const double *x, const double *f, double
  * the side it came from, so that leaving the surface again -- falling through the floor
  * -- is a new crossing and not lost; if nothing was reset, the crossing is complete and
  * the function counts as past zero. */
-static void rearm(Ctx *c, Work *w, int k, double came_from, int reset_moved) {
+static int rearm(Ctx *c, Work *w, int k, double came_from, int reset_moved) {
     double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
     for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
     eval_events(c, w->t + d, w->probe, gg);
@@ -718,6 +741,8 @@ static void rearm(Ctx *c, Work *w, int k, double came_from, int reset_moved) {
      * that side, else the smallest value on it (the root lies at the probe time then) */
     w->g_old[k] = (gp > 0) == (side > 0) && gp != 0 ? gp : side * fmax(fabs(gp), DBL_MIN);
     w->armed_k = k; w->armed_t = w->t + d;
+    /* nonzero: the motion went back to the side it came from, clearly (not to rounding) */
+    return fabs(change) > noise && side == came_from;
 }
 
 /* ---------------------------------------------------------------- driver ---------------- */
@@ -737,15 +762,14 @@ static void enter_segment(Ctx *c, const Run *r, long *ib, double t, double t1) {
 }
 
 /* Modes from the surfaces' signs at the current point (at the start, and after an input
- * jump, which can carry a surface across zero with it). */
-static void read_modes(Ctx *c, Work *w) {
+ * jump, which can carry a surface across zero with it); nonzero when the state sticks to
+ * a surface (see set_modes). */
+static int read_modes(Ctx *c, Work *w) {
 #if NG > 0
-    Scratch *s = c->s;
-    eval_inputs(c, w->t, s->u);
-    model_phi(w->t, w->x, s->u, c->p, c->m, s->phi, s->Eb);
-    set_modes(c, w->t, w->x, s->phi, w->probe);
+    return set_modes(c, w->t, w->x, w->probe, w->ff);
 #else
     (void)c; (void)w;
+    return 0;
 #endif
 }
 
@@ -770,15 +794,15 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
     long ib = 0, ie = 0;
     enter_segment(c, r, &ib, t0, t1);
-    read_modes(c, w);
-    int st = restart(c, w);
-    if (!st) st = record(r, w->t, w->x);
-    if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
-    if (st) { fail(r, w, st); free(w); return r->status; }
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX); ie++;
     }
     r->n_eval_done = ie;
+    int st = record(r, w->t, w->x);
+    if (!st) st = read_modes(c, w) ? ST_SLIDING : ST_OK;
+    if (!st) st = restart(c, w);
+    if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
+    if (st) { fail(r, w, st); free(w); return r->status; }
     w->h_abs = initial_step(c, w, METHODS[method].error_order, c->seg_end - t0);
     if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
     long zeno_run = 0; double last_ev = -INFINITY, last_gap = INFINITY;
@@ -851,12 +875,20 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (new_segment) enter_segment(c, r, &ib, w->t, t1);
         if (fired || new_segment) {
             double keep = fired && ev_k < NG ? c->m[ev_k] : 0.0;
-            read_modes(c, w);
+            st = read_modes(c, w) ? ST_SLIDING : ST_OK;
             if (fired && ev_k < NG) c->m[ev_k] = keep;  /* the surface just crossed is at zero */
-            st = restart(c, w);
+            if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            if (fired) rearm(c, w, ev_k, came_from, memcmp(w->xa, w->xb, sizeof(double) * NX) != 0);
+            if (fired && rearm(c, w, ev_k, came_from,
+                               memcmp(w->xa, w->xb, sizeof(double) * NX) != 0) && ev_k < NG) {
+                /* A switching surface crossed under the old mode, and under the new one
+                 * the motion turns straight back: both sides push the state onto the
+                 * surface (sticking friction, a sliding mode). Holding either mode would
+                 * integrate the wrong side's law (a block at rest accelerating away), so
+                 * the run stops there. */
+                fail(r, w, ST_SLIDING); break;
+            }
         }
         if (stiff && method == M_RK45) {
             method = M_RADAU; r->method_used = M_RADAU; r->t_switch = w->t;
@@ -933,9 +965,10 @@ int dynsim_rhs(double t, const double *x, const double *p, const double *sp, inp
     Ctx *c = &w->c;
     c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s; c->ts = t; c->seg_end = t;
     w->t = t; memcpy(w->x, x, sizeof(double) * NX);
-    read_modes(c, w);
-    int st = rhs(c, t, x, f);
+    int st = read_modes(c, w) ? ST_SLIDING : ST_OK;
+    if (!st) st = rhs(c, t, x, f);
     if (!st && J) st = jacobian(c, t, x, f, J);
+    dynsim_free(&r);
     free(w);
     return st;
 }
