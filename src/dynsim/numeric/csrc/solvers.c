@@ -495,7 +495,9 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
         weights(r, w->x, NULL, scale);
         int converged = 0;
         for (;;) {
-            if (!w->lu_valid) { int st = radau_lu(w, h); r->nlu++; if (st) return st; }
+            /* a singular Newton matrix (mu/h I - J) is not a singular mass matrix: the step
+             * is retried smaller, like one whose Newton iteration diverged */
+            if (!w->lu_valid) { r->nlu++; if (radau_lu(w, h)) { converged = 0; break; } }
             converged = radau_newton(c, w, h, scale, tol, &n_iter, &rate);
             if (converged || w->current_jac) break;
             int st = jacobian(c, w->t, w->x, w->f, w->J); if (st) return st;
