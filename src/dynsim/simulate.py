@@ -609,8 +609,12 @@ class _SigintWatch:
                     pass
 
     def run(self, call, stop: np.ndarray) -> None:
+        try:
+            self.forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
+        except (ValueError, OSError):  # not the main interpreter, or no pipes as wakeup fd
+            call()  # (Ctrl-C then waits for the run to end)
+            return
         self.stop = stop
-        self.forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
         try:
             call()
         finally:
