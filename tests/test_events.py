@@ -1,6 +1,6 @@
 """Events and switching surfaces under every method: impact times of a bouncing ball, a
 terminal event, Coulomb friction's turning points, a ball stopped dead on the floor (it
-must stay there), an event exactly on an input edge, and batches refuse events by name."""
+must stay there), an event exactly on an input edge, and events in batches."""
 
 from __future__ import annotations
 
@@ -98,12 +98,26 @@ def test_event_exactly_on_an_input_edge_fires_once(method):
     assert res["x"][-1] == pytest.approx(1.0, abs=1e-12)
 
 
-def test_a_batch_with_events_is_refused_naming_the_event(ball):
+def test_events_act_in_every_member_of_a_batch(ball):
+    # Balls dropped from 1 m and 2 m bounce (e = 0.8) at their own times; each member of the
+    # batch equals its own run. A terminal floor stops each member at its first impact,
+    # sqrt(2 h0 / g), leaving NaN at the later times.
     ss, h, g, e = ball
-    with pytest.raises(ds.ModelError, match=r"events are not supported in a batch \(event "
-                                            r"floor\)"):
-        ss.simulate(1.0, x0={h: np.array([1.0, 2.0]), "h_dot": 0.0}, params={g: 9.81, e: 0.5},
-                    events=[ds.Event(h, direction=-1, name="floor")])
+    bounce = ds.Event(h, direction=-1, reset={h.diff(t): -e * h.diff(t)})
+    te = np.linspace(0, 2, 41)
+    kw = dict(params={g: 9.81, e: 0.8}, rtol=1e-10, atol=1e-12, t_eval=te)
+    batch = ss.simulate(2.0, x0={h: np.array([1.0, 2.0]), "h_dot": 0.0}, events=[bounce], **kw)
+    for k, h0 in enumerate((1.0, 2.0)):
+        one = ss.simulate(2.0, x0={h: h0, "h_dot": 0.0}, events=[bounce], **kw)
+        np.testing.assert_allclose(batch["h"][k], one["h"], atol=1e-12)
+    floor = ds.Event(h, direction=-1, terminal=True)
+    stopped = ss.simulate(2.0, x0={h: np.array([1.0, 2.0]), "h_dot": 0.0}, events=[floor],
+                          **{**kw, "params": {g: 9.81}})
+    assert stopped.status == ["terminal event", "terminal event"] and stopped.failed == []
+    for k, h0 in enumerate((1.0, 2.0)):
+        landed = te > np.sqrt(2 * h0 / 9.81)
+        assert np.isnan(stopped["h"][k][landed]).all()
+        assert not np.isnan(stopped["h"][k][~landed]).any()
 
 
 @pytest.fixture(scope="module")

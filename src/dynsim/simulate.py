@@ -906,17 +906,12 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
 
     A member that fails leaves NaN in its rows after the failure, and the batch raises
     SimulationError naming each failed member (index and reason); its ``result`` is the
-    BatchTrajectory, with ``status``, ``messages`` and ``failed`` per member. Events are
-    not supported in a batch (a member's event list has no place in the shared-times
-    result): simulate those members one by one.
+    BatchTrajectory, with ``status``, ``messages`` and ``failed`` per member. Events act in
+    every member (resets, terminal stops); a member stopped by a terminal event has status
+    "terminal event" and NaN at the times after its stop. The members' event lists are
+    not kept (simulate a member alone for its list).
     """
     events = _events(model, events)
-    if events:
-        raise ModelError(
-            f"events are not supported in a batch (event {events[0].label}): a batch returns "
-            "every member at shared times and has no place for each member's event list; "
-            "simulate the members one by one"
-        )
     t_start = time.perf_counter()
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
@@ -926,7 +921,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                                 or workers < 1):
         raise ModelError(f"workers must be a positive whole number or None, not {workers!r}")
     signals = _signals(model, inputs)
-    prep = _prepared(model, [], signals)
+    prep = _prepared(model, events, signals)
     x_vals = _x0_values(model, x0)
     p_vals = _params_values(model, params, prep)
     batch = _batch_size(model, x_vals, p_vals) or 1
@@ -945,7 +940,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     steps = np.zeros(batch, dtype=np.int64)
     m_id = _method_id(opts, prep, np.ascontiguousarray(X[0]), np.ascontiguousarray(P[0]),
                       sp_arr, cb)
-    run, keep = _run_struct(prep, model, [], opts, np.ascontiguousarray(P[0]), sp_arr, cb,
+    run, keep = _run_struct(prep, model, events, opts, np.ascontiguousarray(P[0]), sp_arr, cb,
                             m_id, te, breaks, record=False)
 
     def work(rows):
@@ -977,8 +972,8 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         suspects = list(range(batch))  # an input function failed without stopping a member
     if not interrupted:
         for b in suspects:
-            messages[b] = _member_failure(prep, model, signals, opts, P[b], X[b], sp_arr,
-                                          breaks, m_id, codes[b])
+            messages[b] = _member_failure(prep, model, events, signals, opts, P[b], X[b],
+                                          sp_arr, breaks, m_id, codes[b])
     stats = {"compile_time": prep.compile_time, "compile_cached": prep.cached,
              "integration_time": t_done - t_int, "wall_time": time.perf_counter() - t_start,
              "failed_members": sum(bool(m) for m in messages), "steps": steps}
@@ -998,11 +993,12 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     return result
 
 
-def _member_failure(prep, model, signals, opts, p, x, sp_arr, breaks, m_id, code) -> str:
+def _member_failure(prep, model, events, signals, opts, p, x, sp_arr, breaks, m_id,
+                    code) -> str:
     """Why one batch member failed: the member is run again alone (deterministic, with the
     batch's method), which gives the time, the state and the input function's error."""
     try:
-        _run_one(prep, model, [], signals, opts, np.ascontiguousarray(p),
+        _run_one(prep, model, events, signals, opts, np.ascontiguousarray(p),
                  np.ascontiguousarray(x), sp_arr, breaks, m_id=m_id)
     except SimulationError as exc:
         return str(exc)

@@ -288,9 +288,13 @@ ROWS = [
          r"parameter k is nan \(batch member 1\)"),
     Case("D07", "batch: 2-D params value", lambda: oscs(params={"m": 1, "k": np.ones((2, 2)),
          "c": 0}), ds.ParameterError, r"parameter k must be a number or a 1-D array.*\(2, 2\)"),
-    Case("B31", "events with a batch", lambda: oscs(2, x0={osc()[1]: np.array([1.0, 2.0]),
-         "x_dot": 0}, events=[ds.Event(osc()[1])]), ds.ModelError,
-         r"events are not supported in a batch \(event x = 0\)"),
+    Case("B31", "events with array-valued x0 (a batch): they act in every member",
+         lambda: oscs(2, x0={osc()[1]: np.array([1.0, 2.0]), "x_dot": 0},
+                      events=[ds.Event(osc()[1], direction=-1, terminal=True)],
+                      t_eval=[0.0, 0.5, 1.0]),
+         check=lambda b: (b.status == ["terminal event"] * 2 and np.isnan(b["x"][:, 2]).all()
+                          and np.allclose(b["x"][:, 1], [np.cos(1.0), 2 * np.cos(1.0)]))
+         or pytest.fail(f"{b.status} {b['x']}")),
     # ---- class 1 and legitimate inputs: pin the good behaviour -----------------------------
     Case("A53", "params value given as a numeric string", lambda: pends(inputs=tau_in(0),
          params={**PEND_P, "g": "9.81"}), check=lambda r: r.status == "ok" or pytest.fail()),
