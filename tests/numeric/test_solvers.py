@@ -46,6 +46,18 @@ def test_c_method_table_is_the_python_registry():
             int(order), int(err), int(stages), int(dense), bool(int(implicit)))
 
 
+def test_the_ctypes_run_mirror_has_the_c_size():
+    import ctypes
+
+    from dynsim.numeric import build, codegen
+
+    x = sp.Symbol("x", real=True)
+    code = codegen.generate(ds.StateSpace([-x], [x]))
+    lib, _ = build.load(code.source, code.jacobian_source)
+    lib.dynsim_run_size.restype = ctypes.c_long
+    assert lib.dynsim_run_size() == ctypes.sizeof(build.Run)
+
+
 def test_unknown_method_error_lists_the_registry():
     with pytest.raises(ds.ModelError, match="use one of auto, RK45, DOP853, Radau") as info:
         integrators.get("euler")
