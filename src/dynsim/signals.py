@@ -223,10 +223,14 @@ class pulse(Signal):
         at, per, on, amp = (_param(params, v) for v in
                             (self.at, self.period, self.on_time, self.amplitude))
         # the start of ts's period exactly as _start computes it (a GNU statement
-        # expression: the generated code is compiled as gnu99)
-        return (f"({{ double k_ = floor((ts - {at}) / {per}), s_ = {at} + k_ * {per};"
-                f" if (ts < s_) s_ = {at} + (k_ - 1) * {per};"
-                f" else if (ts >= {at} + (k_ + 1) * {per}) s_ = {at} + (k_ + 1) * {per};"
+        # expression: the generated code is compiled as gnu99). The products are rounded
+        # on their own (volatile), as NumPy rounds them: a compiler contracting a + k*p
+        # into one fused multiply-add would move an edge by an ulp off Python's.
+        return (f"({{ double k_ = floor((ts - {at}) / {per});"
+                f" volatile double p0_ = k_ * {per}, pm_ = (k_ - 1) * {per},"
+                f" pp_ = (k_ + 1) * {per};"
+                f" double s_ = {at} + p0_;"
+                f" if (ts < s_) s_ = {at} + pm_; else if (ts >= {at} + pp_) s_ = {at} + pp_;"
                 f" (ts >= {at} && ts < s_ + {on}) ? {amp} : 0.0; }})")
 
     def __repr__(self):

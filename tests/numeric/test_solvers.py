@@ -89,6 +89,17 @@ def test_pure_integrator_of_a_30_Hz_pulse_is_exact_with_one_step_per_segment(int
     assert res.stats["steps"] <= len(edges) + 1 + 10  # one per segment, a few to start
 
 
+@pytest.mark.parametrize("method", METHODS)
+def test_an_input_segment_shorter_than_the_smallest_step_is_taken(integrator, method):
+    # A step at t = 5e-324 (the smallest double) makes a first segment of one ulp: it ends
+    # a step, it is not a step-size failure; x' = 1 afterwards gives x(1) = 1.
+    ss, x, u = integrator
+    res = ss.simulate(1.0, x0={x: 0.0}, inputs={u: ds.signals.step(1.0, at=5e-324)},
+                      method=method, t_eval=[1.0])
+    assert res["x"][-1] == pytest.approx(1.0, abs=1e-12)
+    assert res.stats["steps"] < 20
+
+
 def test_radau_takes_scipys_steps_on_robertson():
     # Robertson's chemical kinetics (Hairer & Wanner II, IV.1), stiff over 11 decades of t.
     # SciPy's Radau is the reference implementation of the same method and controller.

@@ -481,10 +481,13 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
     double *ZE = w->ZE, *err = w->e, *yy = w->yy, *ff = w->ff, err_norm = 0.0;
     int rejected = 0, n_iter = 0; double rate = -1.0;
     double tol = fmax(10 * DBL_EPSILON / r->rtol, fmin(0.03, pow(r->rtol, 0.5)));
+    const double h_ctrl = w->h_abs;  /* the controller's size, before any cut */
     for (;;) {
-        if (h_abs < min_step) return ST_SMALL_STEP;
         double h = h_abs, t_new = w->t + h;
-        if (t_new > t_stop) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
+        int cut = t_new >= t_stop;  /* the step ends the segment: its size is not the
+                                       controller's, and a piece below min_step is fine */
+        if (cut) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
+        else if (h_abs < min_step) return ST_SMALL_STEP;
         if (w->have_sol) {
             for (int s = 0; s < 3; s++) {
                 double theta = (w->t + h * RAD_C[s] - w->t_old) / w->h;
@@ -544,6 +547,8 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
             w->current_jac = 1; w->lu_valid = 0;
         } else w->current_jac = 0;
         w->h_abs = h_abs * factor;
+        /* a cut step says little of the next size: keep the controller's */
+        if (cut && !rejected) w->h_abs = fmax(w->h_abs, h_ctrl);
         return ST_OK;
     }
 }
@@ -554,11 +559,14 @@ int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, i
     Run *r = c->run;
     double h_abs = w->h_abs, *y_new = w->y_new, *f_new = w->f_new, err = 0.0;
     const double expo = -1.0 / (METHODS[which].error_order + 1);
+    const double h_ctrl = w->h_abs;  /* the controller's size, before any cut */
     int rejected = 0;
     for (;;) {
-        if (h_abs < min_step) return ST_SMALL_STEP;
         double h = h_abs, t_new = w->t + h;
-        if (t_new > t_stop) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
+        int cut = t_new >= t_stop;  /* the step ends the segment: its size is not the
+                                       controller's, and a piece below min_step is fine */
+        if (cut) { t_new = t_stop; h = t_new - w->t; h_abs = h; }
+        else if (h_abs < min_step) return ST_SMALL_STEP;
         int st = rk_step(c, w, which, h, y_new, f_new, &err);
         if (st == ST_NONFINITE) { h_abs *= 0.2; rejected = 1; r->nrej++; continue; }
         if (st) return st;
@@ -579,6 +587,7 @@ int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, i
             advance(w, h, t_new);
             w->dense8_ready = 0;
             w->h_abs = h_abs * factor;
+            if (cut && !rejected) w->h_abs = fmax(w->h_abs, h_ctrl);  /* see radau_step */
             return ST_OK;
         }
         h_abs *= fmax(0.2, 0.9 * pow(err, expo));
@@ -602,6 +611,26 @@ static double initial_step(Ctx *c, Work *w, int order, double span) {
     d2 = rms(df, scale) / h0;
     double h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 1.0 / (order + 1));
     return fmin(fmin(100 * h0, h1), span);
+}
+
+/* A piece of segment shorter than the smallest resolvable step (an input edge an ulp
+ * after another): one Euler step, exact to rounding over so short a time, with dense
+ * output set to the straight line for whichever method runs. Implicit stages would divide
+ * by h, which may be denormal there. */
+static int tiny_step(Ctx *c, Work *w, double t_new) {
+    double h = t_new - w->t;
+    for (int i = 0; i < NX; i++) w->y_new[i] = w->x[i] + h * w->f[i];
+    int st = rhs(c, t_new, w->y_new, w->f_new);
+    if (st) return st;
+    for (int j = 0; j < 7; j++) memcpy(w->K[j], w->f, sizeof(double) * NX);
+    advance(w, h, t_new);
+    for (int i = 0; i < NX; i++) {
+        double dy = w->x[i] - w->x_old[i];
+        for (int r = 0; r < 7; r++) w->F8[r][i] = r == 0 ? dy : 0.0;
+        w->Q[0][i] = dy; w->Q[1][i] = 0.0; w->Q[2][i] = 0.0;
+    }
+    w->dense8_ready = 1; w->have_sol = 0; w->lu_valid = 0;
+    return ST_OK;
 }
 
 /* ---------------------------------------------------------------- events ---------------- */
@@ -805,7 +834,9 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     if (!st) st = restart(c, w);
     if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
     if (st) { fail(r, w, st); free(w); return r->status; }
-    w->h_abs = initial_step(c, w, METHODS[method].error_order, c->seg_end - t0);
+    /* Hairer's rule over the whole span: the first step is cut at the segment's end, and
+     * the controller keeps the uncut size for the next */
+    w->h_abs = initial_step(c, w, METHODS[method].error_order, t1 - t0);
     if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
     long zeno_run = 0; double last_ev = -INFINITY, last_gap = INFINITY;
     while (w->t < t1) {
@@ -814,7 +845,8 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         double min_step = 10 * fabs(nextafter(w->t, INFINITY) - w->t);
         if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
         int stiff = 0;
-        if (method == M_RADAU) st = radau_step(c, w, c->seg_end, min_step);
+        if (c->seg_end - w->t < min_step) st = tiny_step(c, w, c->seg_end);
+        else if (method == M_RADAU) st = radau_step(c, w, c->seg_end, min_step);
         else if (method == M_RK45) st = rk_accept_step(c, w, M_RK45, c->seg_end, min_step, automatic ? &stiff : NULL);
         else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
