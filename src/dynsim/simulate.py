@@ -330,6 +330,7 @@ class _Prepared:
         self.code = codegen.generate(model, events, signals)
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source)
         self.parameter_names = [p.name for p in self.code.parameters]
+        self.rules = [_assumption_rules(p) for p in self.code.parameters]
         # the size of the mass-matrix block E_BB (0: x' = phi explicitly)
         self.mass_block = int(re.search(r"#define NB (\d+)", self.code.source).group(1))
         self.compile_time = time.perf_counter() - t0
@@ -397,32 +398,39 @@ def _member(b: int | None) -> str:
     return "" if b is None else f" (batch member {b})"
 
 
-def _check_assumptions(symbol, name: str, values: np.ndarray) -> None:
+_RULES = [("positive", lambda v: v < 0, "negative"),
+          ("nonnegative", lambda v: v < 0, "negative"),
+          ("negative", lambda v: v > 0, "positive"),
+          ("nonpositive", lambda v: v > 0, "positive"),
+          ("integer", lambda v: v != np.round(v), "not a whole number")]
+
+
+def _assumption_rules(symbol) -> list:
+    """The value rules a parameter's declared assumptions imply (see _check_assumptions)."""
+    return [r for r in _RULES if getattr(symbol, f"is_{r[0]}", None)]
+
+
+def _check_assumptions(rules, name: str, values) -> None:
     """Refuse values that contradict the parameter's declared assumptions: SymPy may have
     used them to simplify the equations (sqrt(k**2) -> k for a positive k), which are then
     wrong for such a value. Zero is accepted for a positive parameter, as its limit."""
-    rules = [("positive", lambda v: v < 0, "negative"),
-             ("nonnegative", lambda v: v < 0, "negative"),
-             ("negative", lambda v: v > 0, "positive"),
-             ("nonpositive", lambda v: v > 0, "positive"),
-             ("integer", lambda v: v != np.round(v), "not a whole number")]
     for assumption, bad, what in rules:
-        if getattr(symbol, f"is_{assumption}", None):
-            hits = np.flatnonzero(bad(values))
-            if hits.size:
-                b = int(hits[0]) if values.size > 1 else None
-                raise ParameterError(
-                    f"parameter {name} is declared {assumption}, and the value "
-                    f"{values.flat[hits[0]]:g}{_member(b)} is {what}: SymPy may already have "
-                    f"simplified the equations with that assumption (sqrt({name}**2) -> "
-                    f"{name}), so they would be wrong for it. Declare it with "
-                    f"ds.parameters('{name}', real=True) to allow any value"
-                )
-            return
+        if not np.ndim(values) and not bad(values):
+            continue  # the common case, a number that fits: kept cheap
+        hits = np.flatnonzero(bad(np.atleast_1d(values)))
+        if hits.size:
+            b = int(hits[0]) if np.ndim(values) else None
+            raise ParameterError(
+                f"parameter {name} is declared {assumption}, and the value "
+                f"{np.atleast_1d(values)[hits[0]]:g}{_member(b)} is {what}: SymPy may already "
+                f"have simplified the equations with that assumption (sqrt({name}**2) -> "
+                f"{name}), so they would be wrong for it. Declare it with "
+                f"ds.parameters('{name}', real=True) to allow any value"
+            )
 
 
-def _params_values(model, params, prepared) -> dict[str, np.ndarray]:
-    """Parameter name -> values (0-d or 1-d float arrays), checked; unknown or missing
+def _params_values(model, params, prepared) -> dict:
+    """Parameter name -> value (a float, or a 1-D array for a batch), checked; unknown or missing
     names, non-numbers, NaN or infinity and assumption violations are errors."""
     by_name: dict = {}
     for key, value in (params or {}).items():
@@ -444,15 +452,21 @@ def _params_values(model, params, prepared) -> dict[str, np.ndarray]:
             "params={...} with a value for each"
         )
     out = {}
-    for sym, name in zip(prepared.code.parameters, known):
+    for rules, name in zip(prepared.rules, known):
         out[name] = _numbers(by_name[name], f"parameter {name}", ParameterError,
                              strings=True)
-        _check_assumptions(sym, name, out[name])
+        if rules:
+            _check_assumptions(rules, name, out[name])
     return out
 
 
-def _numbers(value, what: str, error=ModelError, strings: bool = False) -> np.ndarray:
-    """A value or 1-D array of values as floats, each finite; errors name ``what``."""
+def _numbers(value, what: str, error=ModelError, strings: bool = False):
+    """A finite float, or a 1-D array of finite floats (a batch); errors name ``what``."""
+    if type(value) in (float, int) or isinstance(value, np.floating | np.integer):
+        v = float(value)  # the common case, kept cheap: simulate() is called in loops
+        if not math.isfinite(v):
+            raise error(f"{what} is {v}: give a finite number")
+        return v
     if isinstance(value, str | bytes) and not strings:
         raise error(f"{what} must be a number, not the string {value!r}")
     try:
@@ -471,10 +485,10 @@ def _numbers(value, what: str, error=ModelError, strings: bool = False) -> np.nd
     if bad.size:
         b = int(bad[0]) if arr.ndim else None
         raise error(f"{what} is {arr.reshape(-1)[bad[0]]}{_member(b)}: give a finite number")
-    return arr
+    return float(arr) if arr.ndim == 0 else arr
 
 
-def _x0_values(model, x0) -> list[np.ndarray]:
+def _x0_values(model, x0) -> list:
     """Initial states in model order; every state needs exactly one finite number."""
     given = _state_keys(model, dict(x0 or {}), "x0")
     missing = [model.state_names[k] for k in range(len(model.states)) if k not in given]
@@ -491,10 +505,10 @@ def _batch_size(model, x0_vals, p_vals) -> int | None:
     """The batch size when any value is an array (they must agree), else None."""
     sizes = {}
     for k, v in enumerate(x0_vals):
-        if v.ndim == 1:
+        if np.ndim(v) == 1:
             sizes[f"x0 of {model.state_names[k]}"] = v.size
     for name, v in p_vals.items():
-        if v.ndim == 1:
+        if np.ndim(v) == 1:
             sizes[f"parameter {name}"] = v.size
     if not sizes:
         return None
@@ -564,6 +578,8 @@ def _ptr(a: np.ndarray) -> int:
 def _breaks(signals, t0, t1, max_steps: int) -> np.ndarray:
     """The signals' breakpoints in (t0, t1), sorted and unique ([inf] when there are none).
     Each ends a step, so more of them than max_steps is refused before the run."""
+    if not signals:
+        return np.array([np.inf])
     pts = np.unique(np.concatenate([np.asarray(s.breakpoints(t0, t1), dtype=float)
                                     for s in signals.values()] or [np.zeros(0)]))
     if pts.size > MAX_EDGES:
@@ -688,7 +704,8 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
                     max_step)
     signals = _signals(model, inputs)
     x_vals = _x0_values(model, x0)
-    if any(v.ndim for v in x_vals) or any(np.ndim(v) > 0 for v in dict(params or {}).values()):
+    if any(np.ndim(v) for v in x_vals) or any(np.ndim(v) > 0
+                                               for v in dict(params or {}).values()):
         return simulate_batch(model, t_span, x0=x0, inputs=inputs, params=params,
                               t_eval=t_eval, rtol=rtol, atol=atol, method=method,
                               max_steps=max_steps, first_step=first_step, max_step=max_step,

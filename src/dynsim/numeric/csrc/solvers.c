@@ -190,17 +190,30 @@ static inline void block_solve(const double *Eb, const int *piv, double *b) {
 #endif
 }
 
+/* The buffers of rhs(): on the stack while they are small (a few hundred bytes, which the
+ * compiler keeps in registers: the inner loop of every method), in the heap-allocated
+ * Scratch beyond, so that a large model runs on a small thread stack. */
+#if NX <= 32 && NB <= 8
+#define RHS_BUFFERS double phi[NXA], Eb[NBA * NBA], b[NBA]; int piv[NBA]; (void)s
+#else
+#define RHS_BUFFERS double *phi = s->phi, *Eb = s->Eb, *b = s->b; int *piv = s->piv
+#endif
+
 static int rhs(Ctx *c, double t, const double *x, double *f) {
     Scratch *s = c->s;
-    eval_inputs(c, t, s->u);
-    model_phi(t, x, s->u, c->p, c->m, s->phi, s->Eb);
+    double u[NU + 1];
+    RHS_BUFFERS;
+    eval_inputs(c, t, u);
+    model_phi(t, x, u, c->p, c->m, phi, Eb);
     c->run->nfev++;
-    for (int i = 0; i < NX; i++) f[i] = s->phi[i];
+    for (int i = 0; i < NX; i++) f[i] = phi[i];
 #if NB > 0
-    if (block_factor(s->Eb, s->piv) != 0) return ST_SINGULAR;
-    for (int k = 0; k < NB; k++) s->b[k] = s->phi[BIDX[k]];
-    block_solve(s->Eb, s->piv, s->b);
-    for (int k = 0; k < NB; k++) f[BIDX[k]] = s->b[k];
+    if (block_factor(Eb, piv) != 0) return ST_SINGULAR;
+    for (int k = 0; k < NB; k++) b[k] = phi[BIDX[k]];
+    block_solve(Eb, piv, b);
+    for (int k = 0; k < NB; k++) f[BIDX[k]] = b[k];
+#else
+    (void)b; (void)piv;
 #endif
     for (int i = 0; i < NX; i++) if (!isfinite(f[i])) { c->run->saw_nonfinite |= 1; return ST_NONFINITE; }
     return ST_OK;
