@@ -751,8 +751,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         "integration_time": t_done - t_int, "wall_time": t_done - t_int,
     })
     if interrupted or status is Status.INTERRUPTED:
-        result.message = message
-        raise SimulationInterrupted(message, result)
+        result.message = message or "interrupted (Ctrl-C) as the run ended: it is complete"
+        raise SimulationInterrupted(result.message, result)
     if cb_errors:
         t_err, text, exc = cb_errors[0]
         result.status, result.message = "input function failed", f"{text} at t = {t_err:g}"
