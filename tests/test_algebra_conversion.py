@@ -26,7 +26,9 @@ def _expressions():
         return st.one_of(
             st.tuples(inner, inner).map(lambda p: p[0] + p[1]),
             st.tuples(inner, inner).map(lambda p: p[0] * p[1]),
-            st.tuples(inner, st.sampled_from([2, -1, sp.Rational(1, 2)])).map(
+            # integer powers only: SymEngine writes sqrt(1/x) as 1/sqrt(x), which differs
+            # from SymPy's branch for x < 0 (both are NaN in a real model there)
+            st.tuples(inner, st.sampled_from([2, -1, 3])).map(
                 lambda p: p[0] ** p[1]),
             inner.map(sp.sin), inner.map(sp.cos),
             st.tuples(st.sampled_from([2, -1, sp.Rational(3, 2)]), inner).map(

@@ -357,7 +357,7 @@ ROWS = [
          ds.ParameterError, r"parameter l = inf is not finite"),
     Case("A47", "linearize with a state key the model does not have",
          lambda: pend()[0].linearize(x0={"phi": 0}), ds.ModelError, r"'phi'.*theta"),
-    Case("A53", "linearize with a parameter value given as the string '9.81'",
+    Case("A53a", "linearize with a parameter value given as the string '9.81'",
          lambda: _pend_linearize(g="9.81").A,
          check=lambda A: _close(list(A), (0, 1, -9.81 / 0.5, -0.2 / 0.25))),
     Case("A53b", "linearize with a parameter value that is no number",
