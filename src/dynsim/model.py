@@ -84,6 +84,11 @@ class ImplicitModel:
         return self.table.time
 
     @property
+    def state_keys(self) -> Mapping:
+        """Every key a state may be given by (its object, velocity or name) -> its index."""
+        return MappingProxyType(self._keys)
+
+    @property
     def nx(self) -> int:
         return len(self.x)
 

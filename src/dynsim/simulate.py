@@ -37,9 +37,11 @@ import sympy as sp
 
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
+from .model import contract_of
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
 from .numeric.status import Status
+from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
@@ -121,8 +123,6 @@ class Trajectory:
 
     def plot(self, phase=None, ax=None):
         """States and outputs against time, or a phase portrait ``phase=(a, b)``."""
-        from .report.plots import plot_trajectory
-
         return plot_trajectory(self, phase=phase, ax=ax)
 
     def __repr__(self) -> str:
@@ -227,12 +227,12 @@ def _positive(value, what: str, allow_inf: bool = False) -> float | None:
 def _state_keys(model, values: Mapping, what: str) -> dict[int, tuple[object, object]]:
     """State index -> (key, value) for a dict keyed by states; a state given twice (as the
     coordinate and by its name, say) is an error."""
-    index = model._key_index()
+    index = model.state_keys
     out: dict[int, tuple[object, object]] = {}
     for key, value in values.items():
         k = index.get(key) if not isinstance(key, str) or key in index else None
         if k is None:
-            k = model._state_index(key, what)  # raises with the user's names
+            k = model.state_index(key, what)  # raises with the user's names
         if k in out:
             raise ModelError(
                 f"{what} gives state {model.state_names[k]} twice (as {out[k][0]!r} and "
@@ -340,7 +340,7 @@ class _Prepared:
 def _prepared(model, events, signals) -> _Prepared:
     key = (tuple(ev.key() for ev in events),
            codegen.signal_structure(signals, len(model.inputs)))
-    memo = model.__dict__.setdefault("_compiled", {})
+    memo = model.cache.setdefault("compiled", {})
     if key not in memo:
         memo[key] = _Prepared(model, events, signals)
     return memo[key]
@@ -372,7 +372,7 @@ def _signals(model, inputs) -> dict:
     inputs = dict(inputs or {})
     out = {}
     for key, value in inputs.items():
-        j = model._input_index(key)
+        j = model.input_index(key)
         name = model.inputs[j].name
         if j in out:
             raise ModelError(f"inputs gives input {name} twice: give it once")
@@ -700,6 +700,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     before it; Ctrl-C raises SimulationInterrupted, likewise. Arrays among the x0 or params
     values run a batch instead (see :func:`simulate_batch`), with the same options.
     """
+    model = contract_of(model)
     events = _events(model, events)
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
@@ -929,6 +930,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     "terminal event" and NaN at the times after its stop. The members' event lists are
     not kept (simulate a member alone for its list).
     """
+    model = contract_of(model)
     events = _events(model, events)
     t_start = time.perf_counter()
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,

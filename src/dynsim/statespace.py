@@ -284,15 +284,6 @@ class StateSpace(Printable):
     def _state_index(self, key, what: str = "state") -> int:
         return self.contract.state_index(key, what)
 
-    def _input_index(self, key) -> int:
-        return self.contract.input_index(key)
-
-    def _key_index(self) -> dict:
-        return self.contract._keys
-
-    def _time_value(self, t0, what: str):
-        return self.contract.time_value(t0, what)
-
     def resolve_params(self, params: Mapping | None, required: bool = False) -> dict:
         """Backend symbol -> value for the given parameter values; see
         :meth:`dynsim.model.ImplicitModel.resolve_params`."""

@@ -26,6 +26,7 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+from ..algebra import rewrite_nonsmooth
 from ..errors import EquilibriumError, ModelError
 from ..model import contract_of
 from ..printing import text
@@ -328,8 +329,6 @@ class _Localizer:
             self.side(args[0], e)
             return sp.S.Zero
         if isinstance(e, sp.Heaviside | sp.Max | sp.Min):  # normally rewritten at conversion
-            from ..algebra import rewrite_nonsmooth
-
             return self(rewrite_nonsmooth(e.func(*args)))
         return e.func(*args) if args != list(e.args) else e
 

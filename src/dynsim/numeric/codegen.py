@@ -25,8 +25,9 @@ import symengine as se
 import sympy as sp
 from symengine.lib import symengine_wrapper as _sew
 
-from ..algebra import compact, diff
+from ..algebra import _minmax_piecewise, compact, diff
 from ..errors import ModelError
+from ..model import contract_of
 from ..signals import Signal, _Callable
 from ..symbols import Input, Multiplier, t
 
@@ -135,9 +136,9 @@ class _Printer:
     def __init__(self, model, parameters):
         table = model.table
         self.sub = {}
-        for i, x in enumerate(model._x):
+        for i, x in enumerate(model.x):
             self.sub[x] = se.Symbol(f"x[{i}]")
-        for j, u in enumerate(model._u):
+        for j, u in enumerate(model.u):
             self.sub[u] = se.Symbol(f"u[{j}]")
         for k, p in enumerate(parameters):
             self.sub[table.backend_of(p)] = se.Symbol(f"p[{k}]")
@@ -349,8 +350,6 @@ class _Printer:
         if isinstance(e, sp.Piecewise):
             return sp.Piecewise(*[(self._rewrite(v), self._relational(c)) for v, c in e.args])
         if isinstance(e, sp.Max | sp.Min):
-            from ..algebra import _minmax_piecewise
-
             return self._rewrite(_minmax_piecewise(e))
         args = [self._rewrite(a) for a in e.args]
         if isinstance(e, sp.sign):
@@ -455,6 +454,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
     # SymPy <-> SymEngine conversion recurses once per nesting level: sin(sin(...(x)))
     # 300 deep needs more than Python's default 1000 frames. A bounded raise, so that the C
     # stack of a thread cannot overflow; deeper still is a clear error, not a RecursionError.
+    model = contract_of(model)
     old = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old, _DEPTH))
     try:
@@ -473,18 +473,18 @@ def _generate(model, events, signals) -> ModelCode:
     table = model.table
     ev_exprs = [table.to_backend(ev.expression, f"event {ev.label}") for ev in events]
     resets = [
-        [(model._state_index(k, f"the reset of event {ev.label}"),
+        [(model.state_index(k, f"the reset of event {ev.label}"),
           table.to_backend(v, f"the reset of event {ev.label}"))
          for k, v in (ev.reset or {}).items()]
         for ev in events
     ]
     parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r])
     pr = _Printer(model, parameters)
-    nx, nu = len(model._x), len(model._u)
+    nx, nu = len(model.x), len(model.u)
     names = model.state_names
-    E = [[compact(pr.c(e)) for e in row] for row in model._E]
+    E = [[compact(pr.c(e)) for e in row] for row in model.E]
     phi = []
-    for i, p in enumerate(model._phi):
+    for i, p in enumerate(model.phi):
         what = f"the equation of {names[i]}'"
         p = pr.c(p)
         pr.check_piecewise(p.atoms(se.Piecewise), what)  # shown before modes replace it
@@ -514,7 +514,7 @@ def _generate(model, events, signals) -> ModelCode:
             R.append((f"J[{i * nx + k}]", pr.ready(
                 compact(r), f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau "
                 "uses,")))
-    outputs = [pr.ready(pr.c(g), f"output {name}") for name, g in model._g.items()]
+    outputs = [pr.ready(pr.c(g), f"output {name}") for name, g in model.outputs.items()]
     user_events = [pr.ready(pr.c(e), f"event {ev.label}") for e, ev in zip(ev_exprs, events)]
     pr.check_symbols(outputs, "an output")
     pr.check_symbols(user_events, "an event")
@@ -586,7 +586,7 @@ void dynsim_abi(long *out) {{
 def _parameters(model, extra_exprs) -> list:
     """The model's parameters and those that only events or resets use, sorted by name."""
     found = {p.name: p for p in model.parameters}
-    states = {str(x) for x in model._x} | {str(u) for u in model._u}
+    states = {str(x) for x in model.x} | {str(u) for u in model.u}
     for e in extra_exprs:
         for s in e.free_symbols:
             user = model.table.user_of(s)
