@@ -47,7 +47,7 @@ def test_network_parts_is_a_tuple_and_add_re_derives():
     net = ds.Network().add(ds.Mass(M, "x"), ds.Spring(K, "x"))
     undamped = net.equations().forcing
     assert isinstance(net.parts, tuple)
-    with pytest.raises(AttributeError):
+    with pytest.raises(TypeError, match=r"add parts with net.add"):
         net.parts.append(ds.Damper(B, "x"))
     with pytest.raises(AttributeError, match="net.add"):
         net.parts = ()

@@ -86,12 +86,23 @@ class _Assembler:
         raise ModelError(f"{by}: there is no part named {name!r} in the network")
 
 
+class Parts(tuple):
+    """The parts of a network: a tuple, whose list-like mutators say how to add a part."""
+
+    def _refuse(self, *args, **kwargs):
+        raise TypeError("a network's parts are fixed once added, so that its derived "
+                        "equations cannot go stale: add parts with net.add(part, ...), or "
+                        "build a new ds.Network")
+
+    append = extend = insert = remove = pop = clear = _refuse
+
+
 class Network:
     """A netlist of parts between named nodes; ``"ground"`` is every domain's reference."""
 
     def __init__(self, name: str = "network"):
         self.name = name
-        self._parts: tuple[Part, ...] = ()
+        self._parts: tuple[Part, ...] = Parts()
         self._relative: dict[str, str] = {}
 
     @property
@@ -119,7 +130,7 @@ class Network:
                     f"{self.name}: two parts are named {p.name!r}; give one a name= of its own"
                 )
             new.append(p)
-        self._parts = tuple(new)
+        self._parts = Parts(new)
         self._forget()
         return self
 
