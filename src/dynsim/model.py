@@ -163,7 +163,13 @@ class ImplicitModel:
             if key == u or (isinstance(key, str) and key == u.name):
                 return k
         names = ", ".join(u.name for u in self.inputs) or "none"
-        raise ModelError(f"{key!r} is not an input of this model; its inputs are {names}")
+        hint = ""
+        if key_name(key) in {p.name for p in self.parameters}:
+            hint = (f"; {key_name(key)} is a parameter of this model (a plain symbol is "
+                    f"taken as a constant): make it an input with ds.inputs('{key_name(key)}')"
+                    " and use that symbol in the model")
+        raise ModelError(
+            f"{key!r} is not an input of this model; its inputs are {names}{hint}")
 
     def resolve_params(self, params: Mapping | None, required: bool = False) -> dict:
         """Backend symbol -> value for the given parameter values (symbols or names as keys).

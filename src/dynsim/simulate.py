@@ -224,6 +224,27 @@ def _positive(value, what: str, allow_inf: bool = False) -> float | None:
     return None if math.isinf(v) else v
 
 
+def _dicts(model, x0, inputs, params) -> None:
+    """x0, inputs and params are dicts keyed by the user's names (a list in state order,
+    as solve_ivp takes, would silently depend on an order the user never stated)."""
+    for what, value, keys in (("x0", x0, model.state_names),
+                              ("inputs", inputs, [u.name for u in model.inputs]),
+                              ("params", params, [p.name for p in model.parameters])):
+        if value is None or isinstance(value, Mapping):
+            continue
+        try:
+            items = None if isinstance(value, str) else [
+                v.item() if isinstance(v, np.generic) else v for v in value]
+        except TypeError:
+            items = None
+        example = ", ".join(
+            f"{k!r}: {items[i]!r}" if items is not None and i < len(items)
+            and len(items) == len(keys) else f"{k!r}: ..." for i, k in enumerate(keys))
+        raise ModelError(
+            f"{what} must be a dict keyed by name, not a {type(value).__name__}: "
+            f"write {what}={{{example}}}")
+
+
 def _state_keys(model, values: Mapping, what: str) -> dict[int, tuple[object, object]]:
     """State index -> (key, value) for a dict keyed by states; a state given twice (as the
     coordinate and by its name, say) is an error."""
@@ -701,6 +722,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     values run a batch instead (see :func:`simulate_batch`), with the same options.
     """
     model = contract_of(model)
+    _dicts(model, x0, inputs, params)
     events = _events(model, events)
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
@@ -931,6 +953,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     not kept (simulate a member alone for its list).
     """
     model = contract_of(model)
+    _dicts(model, x0, inputs, params)
     events = _events(model, events)
     t_start = time.perf_counter()
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,

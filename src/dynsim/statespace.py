@@ -13,6 +13,7 @@ algebraic (a massless lever between springs: 0 = k1 d1 theta - ...).
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from functools import cached_property
 
@@ -367,11 +368,13 @@ class StateSpace(Printable):
 
     def simulate(self, t_span, x0=None, inputs=None, params=None, **options):
         """Simulate from x0; see :func:`dynsim.simulate.simulate` for every option."""
+        _known_options(options, _simulate.simulate)
         return _simulate.simulate(self, t_span, x0=x0, inputs=inputs, params=params, **options)
 
     def simulate_batch(self, t_span, x0=None, inputs=None, params=None, **options):
         """One simulation per row of array-valued x0/params; see
         :func:`dynsim.simulate.simulate_batch`."""
+        _known_options(options, _simulate.simulate_batch)
         return _simulate.simulate_batch(self, t_span, x0=x0, inputs=inputs, params=params,
                                         **options)
 
@@ -400,6 +403,24 @@ class StateSpace(Printable):
             E, phi = self.implicit
             return "$" + latex(E) + r"\frac{d}{dt}" + sp.latex(xs) + " = " + latex(phi) + "$"
         return r"$\frac{d}{dt}" + sp.latex(xs) + " = " + latex(self.f) + "$"
+
+
+_SOLVE_IVP = {"dense_output": "t_eval=[...] (the dense output at those times)",
+              "args": "params={...} (values by parameter name)",
+              "vectorized": "simulate_batch (arrays of x0 or params values)",
+              "jac": "nothing: the analytic Jacobian is generated"}
+
+
+def _known_options(options: Mapping, fn) -> None:
+    """Refuse an option ``fn`` does not take, naming the ones it does (and, for
+    solve_ivp's names, what dynsim does instead)."""
+    known = [n for n in inspect.signature(fn).parameters
+             if n not in ("model", "t_span", "x0", "inputs", "params")]
+    for name in options:
+        if name not in known:
+            hint = f"; instead of {name}= use {_SOLVE_IVP[name]}" if name in _SOLVE_IVP else ""
+            raise ModelError(f"{fn.__name__}() has no option {name!r}{hint}; its options "
+                             f"are {', '.join(known)}")
 
 
 def _first_order(f, states, coords, backend):

@@ -50,7 +50,11 @@ class Equilibria(list):
 
     def _repr_latex_(self) -> str:
         if not self:
-            return r"$\text{no equilibria: }" + sp.latex(sp.Symbol(self.reason)) + "$"
+            # the reason is a sentence: as text, not as a symbol (whose spaces LaTeX drops)
+            special = {c: "\\" + c for c in "&%$#_{}"} | {"\\": r"\textbackslash{}",
+                                                          "^": r"\^{}", "~": r"\~{}"}
+            words = "".join(special.get(c, c) for c in self.reason)
+            return r"$\text{no equilibria: " + words + "}$"
         rows = [", ".join(f"{latex(s)} = {latex(v)}" for s, v in eq.items()) for eq in self]
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
