@@ -14,6 +14,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from dynsim.examples import pendulum
 from tests.bad_inputs import Case
 
 t = ds.t
@@ -22,14 +23,9 @@ PEND = {"m": 1.0, "l": 0.5, "g": 9.81, "c": 0.2}
 
 @cache
 def pend():
-    """A damped pendulum m l^2 theta'' = -m g l sin(theta) - c theta' + tau."""
-    th = ds.coordinates("theta")
-    m, l, g, c = ds.parameters("m l g c")
-    tau = ds.inputs("tau")
-    w = th.diff(t)
-    L = ds.Lagrangian(T=m * l**2 * w**2 / 2, V=-m * g * l * sp.cos(th), D=c * w**2 / 2,
-                      forces={th: tau})
-    return L.equations().state_space(), th, (m, l, g, c), tau
+    """The damped pendulum of dynsim.examples: (state space, theta, (m, l, g, c), tau)."""
+    ex = pendulum()
+    return ex.model.equations().state_space(), ex.theta, (ex.m, ex.l, ex.g, ex.c), ex.tau
 
 
 def _pend_linearize(**params):
@@ -283,8 +279,6 @@ def _s60_check(out):
 
 
 def _s61():
-    from dynsim.examples import pendulum
-
     ex = pendulum()
     ss = ex.model.equations().state_space()
     lin = ss.linearize(x0={ex.theta: sp.pi / 6}, u0={ex.tau: ex.m * ex.g * ex.l / 2})

@@ -13,6 +13,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from dynsim.examples import pendulum
 from dynsim.signals import TooManyEdges
 from tests.bad_inputs import Case
 
@@ -34,13 +35,9 @@ def osc():
 
 @functools.cache
 def pend():
-    th = ds.coordinates("theta")
-    m, l, g, c = ds.parameters("m l g c")
-    tau = ds.inputs("tau")
-    w = th.diff(t)
-    L = ds.Lagrangian(T=m * l**2 * w**2 / 2, V=-m * g * l * sp.cos(th), D=c * w**2 / 2,
-                      forces={th: tau})
-    return L.equations().state_space(), th, tau
+    """The damped pendulum of dynsim.examples: (state space, theta, tau)."""
+    ex = pendulum()
+    return ex.model.equations().state_space(), ex.theta, ex.tau
 
 
 @functools.cache
