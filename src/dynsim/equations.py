@@ -238,7 +238,8 @@ class EquationsOfMotion(Printable):
             return StateSpace._from_equations(self, outputs=outputs, states=states)
         if constraints == "multipliers":
             return StateSpace._from_accelerations(self, self._multiplier_accelerations(baumgarte),
-                                                  outputs=outputs, states=states)
+                                                  outputs=outputs, states=states,
+                                                  invariants=self._constraint_invariants())
         if constraints != "eliminate":
             raise ModelError(f"constraints={constraints!r}: use 'eliminate' or 'multipliers'")
         reduced = self._eliminate_constraints(states)
@@ -261,6 +262,19 @@ class EquationsOfMotion(Printable):
             "(D), so the equations fix them algebraically and the model has no states; "
             "add the kinetic energy (a mass) or dissipation (a damper) that sets their motion"
         )
+
+    def _constraint_invariants(self) -> list:
+        """phi_k(q, t) and phi_k' = sum_j Phi_kj q_j' + dphi_k/dt (backend expressions).
+
+        With multipliers every coordinate is a state and only phi'' (Baumgarte: phi'' +
+        2 alpha phi' + beta^2 phi) is imposed, so the states must start on phi = 0, phi' = 0
+        and analyses must hold them there: these are the model's invariants."""
+        table, c = self.table, self._constraints
+        pos = list(c.phi)
+        vel = [sum((row[j] * table.v[j] for j in range(len(self.coordinates))),
+                   table.sympify(0)) + table.diff(p, table.time)
+               for p, row in zip(c.phi, c.Phi, strict=True)]
+        return pos + vel
 
     def _multiplier_accelerations(self, baumgarte) -> list:
         """q'' from [[M, -Phi^T], [Phi, 0]] [q''; lambda] = [F; -gamma - 2 a phi' - b^2 phi]."""

@@ -54,6 +54,12 @@ class ImplicitModel:
     output name to its backend expression. ``states`` are the user's objects (q(t), q'(t) or
     symbols) and ``state_names`` their names; ``rates[k]`` is the backend symbol of the
     derivative of state k (None for a hand-written symbol state).
+
+    ``invariants`` are backend expressions h_k(x, t) that every admissible state makes zero:
+    the holonomic constraints phi(q, t) = 0 and their velocity form Phi q' + phi_t = 0 of a
+    model formed with ``constraints="multipliers"`` (empty for every other model). The flow
+    keeps them zero, but E x' = phi alone does not impose them: analyses and simulation
+    check them (see :mod:`dynsim.invariants`).
     """
 
     table: SymbolTable
@@ -66,6 +72,7 @@ class ImplicitModel:
     E: tuple[tuple, ...]
     phi: tuple
     outputs: Mapping[str, object]
+    invariants: tuple = ()
     # derived artefacts (the compiled library, ...) keyed by their maker; not model content
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -98,11 +105,13 @@ class ImplicitModel:
 
     @property
     def parameters(self) -> list[sp.Symbol]:
-        """The user's parameter symbols that appear in E, phi or the outputs, by name."""
+        """The user's parameter symbols that appear in E, phi, the outputs or the
+        invariants (a rod length l that only the constraint holds), by name."""
         found = self.__dict__.get("_parameters")
         if found is None:
             names = set()
-            for e in [*self.phi, *(x for row in self.E for x in row), *self.outputs.values()]:
+            for e in [*self.phi, *(x for row in self.E for x in row), *self.outputs.values(),
+                      *self.invariants]:
                 names |= {str(s) for s in e.free_symbols}
             names -= {str(x) for x in self.x} | {str(u) for u in self.u} | {str(self.time)}
             found = []

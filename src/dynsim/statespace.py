@@ -146,8 +146,13 @@ class StateSpace(Printable):
         return ss
 
     @classmethod
-    def _from_accelerations(cls, eom, accelerations, outputs=None, states=None) -> StateSpace:
-        """x = (q, q'), x' = (q', a(q, q', u, t)) from explicit accelerations."""
+    def _from_accelerations(cls, eom, accelerations, outputs=None, states=None,
+                            invariants=()) -> StateSpace:
+        """x = (q, q'), x' = (q', a(q, q', u, t)) from explicit accelerations.
+
+        ``invariants`` (backend expressions in q, q', t) are the constraints the states must
+        satisfy, phi = 0 and Phi q' + phi_t = 0 when the accelerations come from Lagrange
+        multipliers: the flow keeps them but does not impose them (see ImplicitModel)."""
         table = eom.table
         n = len(eom.coordinates)
         one, zero = table.sympify(1), table.sympify(0)
@@ -157,12 +162,13 @@ class StateSpace(Printable):
         ss = cls.__new__(cls)
         ss._setup(table, list(eom.coordinates) + [q.diff(t) for q in eom.coordinates],
                   table.x + table.v, table.v + table.a, E, list(table.v) + acc, table.inputs,
-                  outputs, {}, coordinates=eom.coordinates)
+                  outputs, {}, coordinates=eom.coordinates, invariants=invariants)
         return ss._select_states(states) if states is not None else ss
 
     def _setup(self, table, state_atoms, xs, rates, E, phi, inputs, outputs, algebraic,
-               coordinates=None):
+               coordinates=None, invariants=()):
         self.table = table
+        self._invariants = list(invariants)
         self.states = list(state_atoms)
         self._x = list(xs)
         self._rates = list(rates)
@@ -224,7 +230,7 @@ class StateSpace(Printable):
             table=self.table, states=tuple(self.states), state_names=tuple(self.state_names),
             x=tuple(self._x), rates=tuple(self._rates), inputs=tuple(self.inputs),
             u=tuple(self._u), E=tuple(tuple(row) for row in self._E), phi=tuple(self._phi),
-            outputs=outputs,
+            outputs=outputs, invariants=tuple(self._invariants),
         )
 
     @property
@@ -317,12 +323,20 @@ class StateSpace(Printable):
                 raise ModelError(f"state {self.state_names[k]} cannot be dropped")
         if len(rows) != len(keep):
             raise ModelError("the selected states do not form a closed set of equations")
+        for k in dropped:
+            # the constraints must stay checkable: they are what keeps the states on them
+            if any(h.has(self._x[k]) for h in self._invariants):
+                raise ModelError(
+                    f"state {self.state_names[k]} cannot be dropped: the constraints "
+                    "(constraints='multipliers') involve it, and they are checked on every "
+                    "state given; keep it, or use constraints='eliminate'")
         E = [[self._E[i][k] for k in keep] for i in rows]
         phi = [self._phi[i] for i in rows]
         new = StateSpace.__new__(StateSpace)
         new._setup(self.table, [self.states[k] for k in keep], [self._x[k] for k in keep],
                    [self._rates[k] for k in keep], E, phi, self.inputs, self._output_spec,
-                   self._algebraic, coordinates=self._coordinates)
+                   self._algebraic, coordinates=self._coordinates,
+                   invariants=self._invariants)
         return new
 
     def subs(self, params: Mapping) -> StateSpace:
@@ -335,6 +349,7 @@ class StateSpace(Printable):
         new._E = [[e.subs(vals) for e in row] for row in self._E]
         new._phi = [p.subs(vals) for p in self._phi]
         new._g = {k: e.subs(vals) for k, e in self._g.items()}
+        new._invariants = [h.subs(vals) for h in self._invariants]
         return new
 
     def _numeric_rates(self, values: Mapping) -> np.ndarray | None:

@@ -467,7 +467,7 @@ def _equations_in_user_terms(model, inputs, params):
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
-    for p in model.phi:
+    for p in (*model.phi, *model.invariants):  # a multiplier model's constraints hold too
         e = table.to_sympy(p.subs(vals).subs(given))
         eqs.append(sp.expand(e.xreplace(syms)) if e.is_polynomial() else e.xreplace(syms))
     return [e for e in eqs if e != 0] or [sp.S.Zero], syms
@@ -554,7 +554,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
     table = model.table
     args = list(model.x) + list(model.u)
-    phi = [p.subs(vals).subs({table.time: time_value}) for p in model.phi]
+    phi = [p.subs(vals).subs({table.time: time_value})  # with a multiplier model's
+           for p in (*model.phi, *model.invariants)]     # constraints as further rows
     jac = [[table.diff(p, a) for a in args] for p in phi]
     terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in phi]
     f_num = _lambdify(table, args, phi)

@@ -28,6 +28,8 @@ from sympy.polys.matrices import DomainMatrix
 
 from ..algebra import rewrite_nonsmooth
 from ..errors import EquilibriumError, ModelError
+from ..invariants import TOL as _INVARIANT_TOL
+from ..invariants import check_point, on_manifold
 from ..model import contract_of
 from ..printing import text
 from .equilibrium import OperatingPoint, check_tolerance, residual_scale
@@ -72,6 +74,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     for u, v, user in zip(model.u, uv, model.inputs, strict=True):
         pt[u] = table.sympify(v, f"u0 of input {user.name}")
     pt[table.time] = model.time_value(t0, "linearize")
+    if model.invariants:  # constraints of a multiplier model: the point must satisfy them
+        check_point(model, pt, "linearize", _INVARIANT_TOL)
     X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
@@ -157,12 +161,15 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
                 f"linearize: {what} is not finite at (x0, u0) (it holds {M}); the model is "
                 "singular there (a division by zero?): choose another operating point"
             )
+    keep = list(range(n))
+    if model.invariants:  # the linearization on the constraint manifold, in its coordinates
+        A_s, B_s, C, D, keep = on_manifold(model, pt, numeric, A_s, B_s, C, D, off)
     return LinearModel(
         A=A_s, B=B_s, C=C, D=D,
-        state_names=tuple(model.state_names),
+        state_names=tuple(model.state_names[k] for k in keep),
         input_names=tuple(u.name for u in model.inputs),
         output_names=tuple(model.output_names),
-        x0={name: sp.sympify(v) for name, v in zip(model.state_names, xv, strict=True)},
+        x0={model.state_names[k]: sp.sympify(xv[k]) for k in keep},
         u0={u.name: sp.sympify(v) for u, v in zip(model.inputs, uv, strict=True)},
         y0=y0,
         f0=f0,

@@ -1,0 +1,246 @@
+"""The invariants of a model: holonomic constraints that the states must satisfy.
+
+A model formed with ``constraints="multipliers"`` keeps every coordinate q as a state and
+imposes only phi'' = 0 (or Baumgarte's phi'' + 2 alpha phi' + beta^2 phi = 0). Its states
+are admissible only on the manifold
+
+    h(x, t) = [phi(q, t); Phi(q, t) q' + phi_t(q, t)] = 0,
+
+which the flow keeps (dh/dt = K h with K = [[0, I], [-beta^2, -2 alpha]]) but E x' = phi
+alone does not impose: a state off it is a different (wrong) system (another rod length).
+These helpers are what analysis and simulation use to hold a model to h = 0:
+
+- a residual test with the rule of :func:`dynsim.analysis.equilibrium.residual_scale`'s
+  first part: |h_k| <= tol * sum_j |t_kj| with h_k = sum_j t_kj (rounding, in the row's
+  own units);
+- the linearization on the manifold. At an equilibrium on h = 0, differentiating
+  H f = K h (H = dh/dx) gives H A = K H, so A maps the tangent space ker H into itself:
+  with T spanning ker H, A T = T A_red. The tangent space is parametrised by independent
+  coordinates q_i (and q_i'), chosen where the constraint Jacobian of the dependent ones,
+  Phi_d, is nonsingular (the implicit function theorem); T = [I; -H_d^{-1} H_i] in those
+  terms, and A_red = (A T) restricted to the rows of the independent states. B lies in
+  ker H (the inputs do not enter phi), so B_red is B's independent rows. The eigenvalues
+  of A_red are those of the motion on the constraint; the rest of A's are K's (a Jordan
+  block at 0 for Baumgarte (0, 0)), which belong to the constraint's drift, not to the
+  system.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+import sympy as sp
+
+from .errors import ModelError
+from .printing import text
+
+__all__ = ["labels", "check_point", "numeric_residuals", "violation_message",
+           "tangent_reduction"]
+
+TOL = 1e-8  # the default relative tolerance of a state on the constraints
+
+
+def labels(model) -> list[str]:
+    """Each invariant in the user's terms, "X**2 + Y**2 - l**2 = 0"."""
+    return [f"{text(model.table.to_sympy(h))} = 0" for h in model.invariants]
+
+
+def _kind(model, k: int) -> str:
+    half = len(model.invariants) // 2
+    return "the constraint" if k < half else "the velocity form of the constraint"
+
+
+def check_point(model, pt: dict, what: str, tol: float = TOL) -> None:
+    """Refuse a point (backend symbol -> value, states, parameters and t) off an invariant:
+    numerically when it evaluates to numbers, exactly otherwise (undecidable: refused)."""
+    names = labels(model)
+    for k, h in enumerate(model.invariants):
+        v = h.subs(pt)
+        if v == 0:
+            continue
+        if not v.free_symbols:
+            r = _float(v)
+            terms = h.args if type(h).__name__ == "Add" else (h,)
+            scale = sum(abs(_float(a.subs(pt))) for a in terms)
+            if np.isfinite(r) and abs(r) <= tol * scale:
+                continue
+            shown = f"{r:.6g}"
+        else:
+            vs = sp.simplify(model.table.to_sympy(v))
+            if vs == 0:
+                continue
+            shown = text(vs)
+            if vs.is_zero is None:
+                raise ModelError(
+                    f"{what}: cannot decide whether the point satisfies {_kind(model, k)} "
+                    f"{names[k]} (it leaves {shown} there); give numeric params=..."
+                )
+        raise ModelError(
+            f"{what}: the point is off {_kind(model, k)} {names[k]}: it is {shown} there, "
+            "not 0. The states of a model formed with constraints='multipliers' must lie on "
+            "their constraints (positions and velocities): choose a point on them"
+        )
+
+
+def numeric_residuals(model, parameter_names, x, p, t0):
+    """(residuals, scales) of every invariant for states x (nx, or batch x nx) and the
+    parameter values p (in the order of ``parameter_names``): arrays of shape (k,) or
+    (batch, k)."""
+    table = model.table
+    cache = model.cache.setdefault("invariants", {})
+    key = tuple(parameter_names)
+    if key not in cache:
+        users = [*model.states, *(_param(model, n) for n in parameter_names),
+                 table.to_sympy(table.time)]
+        dummies = [sp.Dummy() for _ in users]
+        rule = dict(zip(users, dummies, strict=True))
+
+        def sym(e):
+            return table.to_sympy(e).xreplace(rule)
+
+        resid, scale = [], []
+        for h in model.invariants:
+            terms = h.args if type(h).__name__ == "Add" else (h,)
+            resid.append(sym(h))
+            scale.append(sum((sp.Abs(sym(a)) for a in terms), sp.S.Zero))
+        cache[key] = (sp.lambdify(dummies, resid, modules="numpy"),
+                      sp.lambdify(dummies, scale, modules="numpy"))
+    fr, fs = cache[key]
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    p = np.atleast_2d(np.asarray(p, dtype=float))
+    batch = max(x.shape[0], p.shape[0])
+    x = np.broadcast_to(x, (batch, x.shape[1]))
+    p = np.broadcast_to(p, (batch, p.shape[1]))
+    cols = [x[:, i] for i in range(x.shape[1])] + [p[:, j] for j in range(p.shape[1])] \
+        + [np.full(batch, float(t0))]
+    r = np.stack([np.broadcast_to(v, (batch,)) for v in fr(*cols)], axis=1)
+    s = np.stack([np.broadcast_to(v, (batch,)) for v in fs(*cols)], axis=1)
+    return r, s
+
+
+def violation_message(model, parameter_names, x, p, t0, tol: float) -> str:
+    """"" when every member's state lies on the invariants, else a sentence naming the
+    first invariant violated, its residual and (for a batch) the member."""
+    if not model.invariants:
+        return ""
+    r, s = numeric_residuals(model, parameter_names, x, p, t0)
+    bad = ~(np.abs(r) <= tol * s)
+    if not bad.any():
+        return ""
+    b, k = (int(i) for i in np.argwhere(bad)[0])
+    member = f" (batch member {b})" if r.shape[0] > 1 else ""
+    return (f"{_kind(model, k)} {labels(model)[k]} is {r[b, k]:.6g}{member}, not 0")
+
+
+def _param(model, name):
+    for p in model.parameters:
+        if p.name == name:
+            return p
+    raise ModelError(f"internal: parameter {name} is not in the model")  # pragma: no cover
+
+
+def _float(e) -> float:
+    try:
+        return float(e)
+    except (RuntimeError, TypeError, ValueError):
+        return float("nan")
+
+
+# -- linearization on the manifold ---------------------------------------------------------
+def tangent_reduction(model, pt: dict, numeric: bool):
+    """(independent state indices, T) for the tangent space of h = 0 at the point.
+
+    T has one column per independent state and the model's states as rows (SymPy matrix,
+    exact when not numeric); the dependent coordinates are the first choice, in the order
+    of elimination (last coordinates first), whose constraint Jacobian is nonsingular at
+    the point. Raises when the constraints are singular there (no independent choice)."""
+    table = model.table
+    H = [[table.diff(h, x).subs(pt) for x in model.x] for h in model.invariants]
+    H = table.matrix_to_sympy(H)
+    nx, m2 = len(model.x), len(model.invariants)
+    m = m2 // 2
+    # the coordinates are the states with a rate that is another state (q' = v)
+    pos = [k for k, r in enumerate(model.rates) if r is not None and r in model.x]
+    vel = [model.x.index(model.rates[k]) for k in pos]
+    n = len(pos)
+    if 2 * n != nx or 2 * m != m2:
+        raise ModelError("linearize: the constraints of this model cannot be reduced (its "
+                         "states are not coordinates and their velocities); linearize the "
+                         "model formed with constraints='eliminate' instead")
+    Phi = H.extract(list(range(m)), pos)
+    chosen = None
+    for combo in combinations(reversed(range(n)), m):
+        Pd = Phi.extract(list(range(m)), list(combo))
+        if numeric:
+            M = np.array(Pd.tolist(), dtype=float)
+            s = np.linalg.svd(np.array(Phi.tolist(), dtype=float), compute_uv=False)
+            if np.linalg.svd(M, compute_uv=False)[-1] > 1e-6 * max(s[0], 1e-300):
+                chosen = combo
+                break
+        else:
+            d = sp.simplify(Pd.det())
+            if d.is_zero is False or (d.is_number and d != 0):
+                chosen = combo
+                break
+    if chosen is None:
+        raise ModelError(
+            "linearize: the constraints " + "; ".join(labels(model)[:m]) + " are singular at "
+            "this point (their Jacobian has rank below the number of constraints), so no "
+            "coordinates are independent there; linearize at another point, or use "
+            "independent coordinates"
+        )
+    dep = [pos[j] for j in chosen] + [vel[j] for j in chosen]
+    ind = [k for k in range(nx) if k not in dep]
+    Hd, Hi = H.extract(list(range(m2)), dep), H.extract(list(range(m2)), ind)
+    if numeric:
+        S = sp.Matrix(np.linalg.solve(np.array(Hd.tolist(), dtype=float),
+                                      -np.array(Hi.tolist(), dtype=float)))
+    else:
+        S = (-Hd.LUsolve(Hi)).applyfunc(sp.cancel)
+    T = sp.zeros(nx, len(ind))
+    for c, k in enumerate(ind):
+        T[k, c] = 1
+    for r, k in enumerate(dep):
+        T[k, :] = S[r, :]
+    return ind, T
+
+
+def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool):
+    """(A_red, B_red, C_red, D, kept state indices): the linear model on h = 0 (see the
+    module docstring). ``off`` (an affine model away from an equilibrium) is refused: there
+    the tangent space moves along the motion and A does not map it into itself."""
+    if off:
+        raise ModelError(
+            "linearize: an affine model away from an equilibrium is not available for a "
+            "model formed with constraints='multipliers' (its states are tied by the "
+            "constraints " + "; ".join(labels(model)[:len(model.invariants) // 2]) + "); "
+            "use constraints='eliminate' or independent coordinates (an angle), or "
+            "linearize at an equilibrium"
+        )
+    ind, T = tangent_reduction(model, pt, numeric)
+    AT = A * T
+    A_red = AT.extract(ind, list(range(T.cols)))
+    B_red = B.extract(ind, list(range(B.cols)))
+    # A T = T A_red and B = T B_red hold on the manifold (H A = K H, H B = 0): a check
+    # that the point's tangent space is invariant, so that dropping the dependent rows
+    # loses nothing
+    residues = [AT - T * A_red, B - T * B_red]
+    if numeric:
+        size = 1.0 + max((abs(float(e)) for Mx in (A, B) for e in Mx), default=0.0)
+        ok = all(abs(float(e)) <= 1e-8 * size for R in residues for e in R)
+    else:
+        ok = all(sp.simplify(e) == 0 for R in residues for e in R)
+    if not ok:
+        raise ModelError(
+            "linearize: the linear model does not keep the constraints "
+            + "; ".join(labels(model)) + " at this point (an input acting on them, or a "
+            "point where they are not invariant); use constraints='eliminate' or "
+            "independent coordinates"
+        )
+    if not numeric:
+        A_red = A_red.applyfunc(sp.cancel)
+    C_red = C * T
+    if not numeric:
+        C_red = C_red.applyfunc(sp.cancel)
+    return A_red, B_red, C_red, D, ind
