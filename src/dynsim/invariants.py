@@ -83,15 +83,15 @@ def check_point(model, pt: dict, what: str, tol: float = TOL) -> None:
         )
 
 
-def numeric_residuals(model, parameter_names, x, p, t0):
+def numeric_residuals(model, parameters, x, p, t0):
     """(residuals, scales) of every invariant for states x (nx, or batch x nx) and the
-    parameter values p (in the order of ``parameter_names``): arrays of shape (k,) or
-    (batch, k)."""
+    values p of the user's parameter symbols ``parameters`` (in that order): arrays of
+    shape (batch, k)."""
     table = model.table
     cache = model.cache.setdefault("invariants", {})
-    key = tuple(parameter_names)
+    key = tuple(parameters)
     if key not in cache:
-        users = [*model.states, *(_param(model, n) for n in parameter_names),
+        users = [*model.states, *parameters,
                  table.to_sympy(table.time)]
         dummies = [sp.Dummy() for _ in users]
         rule = dict(zip(users, dummies, strict=True))
@@ -108,7 +108,7 @@ def numeric_residuals(model, parameter_names, x, p, t0):
                       sp.lambdify(dummies, scale, modules="numpy"))
     fr, fs = cache[key]
     x = np.atleast_2d(np.asarray(x, dtype=float))
-    p = np.atleast_2d(np.asarray(p, dtype=float))
+    p = np.atleast_2d(np.asarray(p, dtype=float))[:, :len(parameters)]
     batch = max(x.shape[0], p.shape[0])
     x = np.broadcast_to(x, (batch, x.shape[1]))
     p = np.broadcast_to(p, (batch, p.shape[1]))
@@ -119,25 +119,18 @@ def numeric_residuals(model, parameter_names, x, p, t0):
     return r, s
 
 
-def violation_message(model, parameter_names, x, p, t0, tol: float) -> str:
+def violation_message(model, parameters, x, p, t0, tol: float) -> str:
     """"" when every member's state lies on the invariants, else a sentence naming the
     first invariant violated, its residual and (for a batch) the member."""
     if not model.invariants:
         return ""
-    r, s = numeric_residuals(model, parameter_names, x, p, t0)
+    r, s = numeric_residuals(model, parameters, x, p, t0)
     bad = ~(np.abs(r) <= tol * s)
     if not bad.any():
         return ""
     b, k = (int(i) for i in np.argwhere(bad)[0])
     member = f" (batch member {b})" if r.shape[0] > 1 else ""
     return (f"{_kind(model, k)} {labels(model)[k]} is {r[b, k]:.6g}{member}, not 0")
-
-
-def _param(model, name):
-    for p in model.parameters:
-        if p.name == name:
-            return p
-    raise ModelError(f"internal: parameter {name} is not in the model")  # pragma: no cover
 
 
 def _float(e) -> float:
@@ -244,3 +237,34 @@ def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool):
     if not numeric:
         C_red = C_red.applyfunc(sp.cancel)
     return A_red, B_red, C_red, D, ind
+
+
+# -- simulation ----------------------------------------------------------------------------
+def check_initial(model, parameters, x, p, t0: float, rtol: float) -> None:
+    """Refuse initial states off the invariants (beyond max(rtol, TOL) of each row's
+    scale): the run would follow the constraint of another system, h = h(x0) (a different
+    rod length with Baumgarte (0, 0)), and report no error."""
+    bad = violation_message(model, parameters, x, p, t0, max(rtol, TOL))
+    if bad:
+        raise ModelError(
+            f"x0 is off the constraints of this model: {bad} at the start. A model formed "
+            "with constraints='multipliers' holds its constraints only from a state on them: "
+            "start on the constraint (positions with phi = 0, velocities along it, "
+            "Phi q' + phi_t = 0), or use independent coordinates / constraints='eliminate'"
+        )
+
+
+def drift_note(model, parameters, x, p, t: float) -> str:
+    """For a failed run: a sentence naming the invariant that the state had left where it
+    stopped (more than 1e-6 of its scale), else ""."""
+    if not model.invariants or not np.all(np.isfinite(x)):
+        return ""
+    try:
+        bad = violation_message(model, parameters, x, p, t, 1e-6)
+    except (ArithmeticError, ValueError, TypeError):  # no evidence: say nothing more
+        return ""
+    if not bad:
+        return ""
+    return (f" The state had left the constraints there: {bad}; the run drifted off them "
+            "(from a state or velocity off the constraint, an unstable Baumgarte "
+            "stabilization, or a singular configuration of the constraints).")

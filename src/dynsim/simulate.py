@@ -37,6 +37,7 @@ import sympy as sp
 
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
+from .invariants import check_initial, drift_note
 from .model import contract_of
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
@@ -739,6 +740,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     p_vals = _params_values(model, params, prep)
     p = np.array([float(p_vals[n]) for n in prep.parameter_names] or [0.0])
     x = np.array([float(v) for v in x_vals])
+    check_initial(model, prep.code.parameters, x, p, opts.t0, opts.rtol)
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
@@ -768,6 +770,9 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
                 if status is Status.SMALL_STEP else float("nan"))
         message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block,
                                     _surface_names(prep, model)) if status.failed else "")
+        if status.failed:  # a multiplier model: name the constraint the state had left
+            message += drift_note(model, prep.code.parameters, keep["x_fail"][:len(x)], p,
+                                  run.t_fail)
     finally:
         prep.lib.dynsim_free(ctypes.byref(run))
     result.stats.update({
@@ -974,6 +979,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     P = np.ascontiguousarray(np.stack([np.broadcast_to(p_vals[n], (batch,))
                                        for n in prep.parameter_names], axis=1)
                              if prep.parameter_names else np.zeros((batch, 1)))
+    check_initial(model, prep.code.parameters, X, P, opts.t0, opts.rtol)
     te = opts.t_eval
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
