@@ -231,7 +231,11 @@ class EquationsOfMotion(Printable):
         ``constraints="multipliers"``: every coordinate stays a state and the accelerations
         come from the augmented system with phi'' = -2 alpha phi' - beta^2 phi
         (Baumgarte's stabilization, ``baumgarte=(alpha, beta)``; (0, 0) keeps phi'' = 0,
-        whose drift stays at the integration tolerance over moderate spans).
+        whose drift stays at the integration tolerance over moderate spans). Such a model
+        carries phi = 0 and Phi q' + phi_t = 0 as invariants of its contract: equilibria
+        and trim solve them with the dynamics, linearize refuses a point off them and
+        returns the linear model on the constraint manifold in independent coordinates
+        (see :mod:`dynsim.invariants`), and simulate refuses an initial state off them.
         """
         self._check_some_state()
         if not self._constraints:

@@ -410,6 +410,8 @@ class StateSpace(Printable):
         if self._output_spec is not None:
             for name, e in self.outputs.items():
                 lines.append(f"  y[{name}] = {text(e)}")
+        for h in self._invariants:  # what the states must satisfy (multiplier models)
+            lines.append(f"  constraint: {text(self.table.to_sympy(h))} = 0")
         return "\n".join(lines)
 
     def _repr_latex_(self) -> str:

@@ -18,6 +18,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import EquilibriumError, ModelError
+from ..invariants import labels as constraint_labels
 from ..model import contract_of
 from ..printing import latex, text
 
@@ -583,7 +584,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     start = value[free]
     r0 = f_num(value)
     if not np.all(np.isfinite(r0)):
-        bad = ", ".join(model.state_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
+        rows = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
+        bad = ", ".join(rows[i] for i in np.flatnonzero(~np.isfinite(r0)))
         at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
         raise EquilibriumError(
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
