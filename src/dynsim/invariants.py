@@ -162,7 +162,7 @@ def tangent_reduction(model, pt: dict, numeric: bool):
                          "states are not coordinates and their velocities); linearize the "
                          "model formed with constraints='eliminate' instead")
     Phi = H.extract(list(range(m)), pos)
-    chosen = None
+    chosen, undecided = None, []
     for combo in combinations(reversed(range(n)), m):
         Pd = Phi.extract(list(range(m)), list(combo))
         if numeric:
@@ -176,6 +176,14 @@ def tangent_reduction(model, pt: dict, numeric: bool):
             if d.is_zero is False or (d.is_number and d != 0):
                 chosen = combo
                 break
+            if d.is_zero is None:
+                undecided.append(text(d))
+    if chosen is None and undecided:
+        raise ModelError(
+            "linearize: cannot decide which coordinates are independent at this point (the "
+            f"constraint Jacobian's determinant {undecided[0]} may vanish for some values "
+            "of the parameters); give numeric params=..."
+        )
     if chosen is None:
         raise ModelError(
             "linearize: the constraints " + "; ".join(labels(model)[:m]) + " are singular at "

@@ -163,3 +163,37 @@ def test_a_run_that_drifts_off_the_constraint_names_it():
                                                  r"X\*\*2 \+ Y\*\*2 - l\*\*2 = 0 is"):
         ssm.simulate(10.0, x0={X: np.sin(0.5), Y: -np.cos(0.5), "X_dot": 0, "Y_dot": 0},
                      params={g: 9.81, l: 1.0})
+
+
+def test_a_moving_constraint_is_held_in_its_velocity_form_too():
+    # X - Y = sin t: its velocity form X' - Y' = cos t (phi_t enters); a start at rest
+    # violates it at t = 0 by -1, while X' = 1, Y' = 0 satisfies it and then the motion
+    # matches the model with Y eliminated (Y = X - sin t)
+    X, Y = ds.coordinates("X Y")
+    m, k = ds.parameters("m k")
+    eom = ds.Lagrangian(T=m * (X.diff(t) ** 2 + Y.diff(t) ** 2) / 2, V=k * (X**2 + Y**2) / 2,
+                        constraints=[X - Y - sp.sin(t)]).equations()
+    ssm = eom.state_space(constraints="multipliers")
+    vals = {m: 1.0, k: 2.0}
+    with pytest.raises(ds.ModelError, match=r"X' - Y' - cos\(t\) = 0 is -1"):
+        ssm.simulate(1.0, x0={X: 0, Y: 0, "X_dot": 0, "Y_dot": 0}, params=vals)
+    opts = dict(params=vals, rtol=1e-11, atol=1e-12, t_eval=[3.0])
+    r = ssm.simulate(3.0, x0={X: 0, Y: 0, "X_dot": 1, "Y_dot": 0}, **opts)
+    ref = eom.state_space().simulate(3.0, x0={X: 0, "X_dot": 1}, **opts)
+    assert r["X"][-1] == pytest.approx(ref["X"][-1], abs=1e-8)
+    assert r["Y"][-1] == pytest.approx(ref["X"][-1] - np.sin(3.0), abs=1e-8)
+
+
+def test_independent_coordinates_undecidable_for_a_real_rod_length_are_refused():
+    # with l only real (it may be 0), dphi/dY = 2Y = -2l at (0, -l) may vanish and
+    # dphi/dX = 0 does: no choice of independent coordinate is provable, so no answer
+    X, Y = ds.coordinates("X Y")
+    m, g = ds.parameters("m g")
+    lr = ds.parameters("l", real=True)
+    ssm = ds.Lagrangian(T=m * (X.diff(t) ** 2 + Y.diff(t) ** 2) / 2, V=m * g * Y,
+                        constraints=[X**2 + Y**2 - lr**2]).equations()\
+        .state_space(constraints="multipliers")
+    with pytest.raises(ds.ModelError, match=r"cannot decide which coordinates.*-2\*l"):
+        ssm.linearize(x0={X: 0, Y: -lr})
+    A = ssm.linearize(x0={X: 0, Y: -1}, params={lr: 1.0, g: 9.81}).A
+    np.testing.assert_allclose(np.array(A, dtype=float), [[0, 1], [-9.81, 0]], atol=1e-12)
