@@ -23,6 +23,10 @@ from ..model import key_name
 from ..printing import Printable, latex, text
 from ..symbols import s as laplace_s
 
+# the exact stability decision (characteristic polynomial over Q or a number field) is
+# taken up to this many states; it costs well under a second there
+EXACT_STABILITY_STATES = 12
+
 
 @dataclass(frozen=True)
 class Mode:
@@ -157,8 +161,18 @@ class LinearModel(Printable):
         return out
 
     def stability(self) -> str:
-        """'stable', 'marginal' or 'unstable' (see the module docstring)."""
+        """'stable', 'marginal' or 'unstable' (see the module docstring).
+
+        With exact entries (integers, rationals, algebraic numbers such as sqrt(2)) and up
+        to :data:`EXACT_STABILITY_STATES` states the answer is exact (see
+        :func:`_exact_stability`): no rounding decides a sign, and a value that would
+        underflow a double (1e-400) keeps its sign. With floating-point entries, or larger
+        models, the floating-point rule of :func:`_numeric_stability` decides.
+        """
         if self.is_numeric:
+            exact = _exact_field(self.A) if self.A.rows <= EXACT_STABILITY_STATES else None
+            if exact is not None:
+                return _exact_stability(*exact)
             return _numeric_stability(self._numeric(self.A))
         return _symbolic_stability(self.A, self.parameters)
 
@@ -413,3 +427,109 @@ def _hurwitz_positive(coeffs) -> bool:
         if sp.simplify(H[:k, :k].det()).is_positive is not True:
             return False
     return True
+
+
+# -- exact stability ------------------------------------------------------------------------
+def _exact_field(A: sp.Matrix):
+    """(DomainMatrix of A, its field) when every entry of A is an exact real algebraic
+    number (an integer, a rational, sqrt(2), ...), else None (floats, pi, complex)."""
+    entries = list(A)
+    if any(e.has(sp.Float) or e.is_extended_real is not True for e in entries):
+        return None
+    from sympy.polys.constructor import construct_domain
+    try:
+        K, elems = construct_domain(entries, extension=True)
+    except Exception:  # noqa: BLE001 - not an algebraic number field: the numeric rule decides
+        return None
+    if not (K.is_ZZ or K.is_QQ or K.is_AlgebraicField):
+        return None
+    K = K.get_field()
+    n = A.rows
+    rows = [[K.convert(elems[i * n + j]) for j in range(n)] for i in range(n)]
+    return DomainMatrix(rows, (n, n), K), K
+
+
+def _exact_sign(K, a) -> int:
+    """The sign of an element of Q or of a real number field: zero is decided exactly in the
+    field; the sign of a nonzero algebraic number by evaluation at rising precision."""
+    if K.is_zero(a):
+        return 0
+    if K.is_QQ:
+        return 1 if a > 0 else -1
+    expr = K.to_sympy(a)
+    for digits in (30, 200, 1000):
+        v = sp.N(expr, digits)
+        if v != 0 and abs(v) > sp.Float(10) ** (20 - digits):
+            return 1 if v > 0 else -1
+    raise ModelError(f"stability: the sign of the algebraic number {expr} (nonzero) cannot be "
+                     "found at 1000 digits; substitute simpler parameter values")
+
+
+def _exact_stability(dm: DomainMatrix, K) -> str:
+    """Stability decided exactly from the characteristic polynomial p of A over the field K.
+
+    p = s^k q(s) with q(0) != 0; each squarefree factor g of q (multiplicity m) is split as
+    g = e r with e = gcd(g(s), g(-s)): e holds exactly the roots whose mirror -lambda is a
+    root too (every root on the imaginary axis, and pairs +-lambda of which one is in the
+    right half-plane); r has no root on the axis, so it is Hurwitz (Routh-Hurwitz
+    determinants, signs decided exactly) or has a root with Re > 0. e(s) = E(s^2) is even;
+    its roots are all on the axis iff every root of E is real and negative (counted exactly
+    by Sturm sequences), else a mirror pair puts one in the right half-plane. An axis root
+    (or 0) is harmless only when semisimple: dim ker e(A) = deg(e) m, and dim ker A = k (a
+    Jordan block means t^j e^{j w t} growth: a free mass drifts).
+    """
+    n = dm.shape[0]
+    if n == 0:
+        return "stable"
+    s = laplace_s
+    p = sp.Poly([K.to_sympy(c) for c in dm.charpoly()], s, domain=K)
+    k = 0
+    while k < n and p.coeff_monomial(s**k) == 0:
+        k += 1
+    q = sp.Poly(sp.quo(p.as_expr(), s**k, s), s, domain=K)
+    on_axis = k > 0
+    for g, m in q.sqf_list()[1]:
+        g_minus = sp.Poly(g.as_expr().subs(s, -s), s, domain=K)
+        e = sp.gcd(g, g_minus)
+        r = sp.quo(g, e)
+        if not _hurwitz(r, K):
+            return "unstable"  # r has no root on the axis: one is in the right half-plane
+        if e.degree() <= 0:
+            continue
+        E = sp.Poly(e.all_coeffs()[::2], s, domain=K)  # e(s) = E(s^2): even, as e(0) != 0
+        if E.count_roots(None, 0) != E.degree():
+            return "unstable"  # a root of e off the axis, so a mirror pair with Re > 0
+        on_axis = True
+        if m > 1 and n - _poly_at(e, dm, K).rank() != e.degree() * m:
+            return "unstable"  # a Jordan block at an eigenvalue on the imaginary axis
+    if k > 1 and n - dm.rank() != k:
+        return "unstable"  # a Jordan block at 0: a free mass drifts
+    return "marginal" if on_axis else "stable"
+
+
+def _hurwitz(r: sp.Poly, K) -> bool:
+    """All roots of r in the open left half-plane (Routh-Hurwitz: the leading principal
+    minors of the Hurwitz matrix of the monic r are positive)."""
+    d = r.degree()
+    if d <= 0:
+        return True
+    a = [K.convert(c) for c in r.monic().all_coeffs()]  # a[0] = 1 >= ... a[d]
+    if any(_exact_sign(K, c) <= 0 for c in a):
+        return False
+    H = [[a[2 * j - i + 1] if 0 <= 2 * j - i + 1 <= d else K.zero for j in range(d)]
+         for i in range(d)]
+    for size in range(1, d + 1):
+        minor = DomainMatrix([row[:size] for row in H[:size]], (size, size), K).det()
+        if _exact_sign(K, minor) <= 0:
+            return False
+    return True
+
+
+def _poly_at(e: sp.Poly, dm: DomainMatrix, K) -> DomainMatrix:
+    """e(A) by Horner's rule, exactly over K."""
+    n = dm.shape[0]
+    eye = DomainMatrix.eye(n, K)
+    out = DomainMatrix.zeros((n, n), K)
+    for c in e.all_coeffs():
+        out = out * dm + eye * K.convert(c)
+    return out

@@ -88,7 +88,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     Jx = [[at(table.diff(p, x)) for x in X] for p in phi_m]
     Ju = [[at(table.diff(p, u)) for u in U] for p in phi_m]
     _check_derivatives(table, [*Jx, *Ju], "the Jacobian of the dynamics")
-    numeric = all(_is_number(e) for row in (*E0, *Jx, *Ju, [*phi0]) for e in row)
+    entries = [e for row in (*E0, *Jx, *Ju, [*phi0]) for e in row]
+    numeric = all(_is_number(e) for e in entries)
+    if numeric and all(_is_exact(table.to_sympy(e)) for e in entries):
+        # exact numbers (1/10**6, sqrt(2)) stay exact, so that stability() decides signs
+        # exactly: as floats a slow mode beside a fast one is lost in the rounding
+        numeric = False
 
     if numeric:
         E0n = _array(E0, n, n)
@@ -172,6 +177,11 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
 def _is_number(e) -> bool:
     return not e.free_symbols
+
+
+def _is_exact(e) -> bool:
+    """An exact algebraic number (an integer, a rational, sqrt(2)): no float, no pi."""
+    return not e.has(sp.Float) and e.is_algebraic is True
 
 
 def _float(e) -> float:
