@@ -326,38 +326,77 @@ def _exact_solve(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
 def _numeric_stability(A: np.ndarray) -> str:
     """Stability from floating-point eigenvalues, with tolerances from rounding.
 
-    A backward-stable eigensolver returns the eigenvalues of A + E with
-    ||E|| ~ n eps ||A||, so an eigenvalue is known to about that absolute accuracy (a simple
-    one; a Jordan block of size k spreads by (eps ||A||)^(1/k) and is caught by its rank).
-    A real part is taken as zero only within tol = 100 n eps ||A||: a slow stable mode at
-    -1e-3 beside a fast one at -1e7 is stable (tol ~ 1e-7), not "marginal".
+    A is first split into its block-triangular form (the strongly connected components of
+    its sparsity graph): the eigenvalues are those of the diagonal blocks, each computed on
+    its own, so a slow mode is judged against its own block's size, not against a fast
+    mode elsewhere (diag(1e-9, -1e7) is unstable). A backward-stable eigensolver returns
+    the eigenvalues of B + E with ||E|| ~ n eps ||B||, so a real part is taken as zero
+    only within tol = 100 n eps ||B|| of its block B: a slow stable mode at -1e-3 coupled
+    to one at -1e7 in one block is stable (tol ~ 1e-7), not "marginal". An eigenvalue on
+    the imaginary axis is harmless unless it has a Jordan block: the geometric multiplicity
+    is the nullity of A - lambda I, its rank taken after row and column equilibration (a
+    coupling 1e-6 beside an entry -1e7 still counts, since it is 1e-6 of its own row).
+
+    What this can miss (exact entries avoid it: see :func:`_exact_stability`): a real part
+    smaller than the rounding of its block (|Re| below ~1e-14 ||B||) is taken as zero,
+    and a Jordan block whose coupling is below ~1e-12 of its row is taken as semisimple.
     """
     n = A.shape[0]
     if n == 0:
         return "stable"
-    w = np.linalg.eigvals(A)
     eps = np.finfo(float).eps
-    scale = max(np.linalg.norm(A, ord=np.inf), np.finfo(float).tiny)
-    tol = 100 * n * eps * scale
+    w, tols, clusters = [], [], []
+    for block in _diagonal_blocks(A):
+        B = A[np.ix_(block, block)]
+        scale = max(np.linalg.norm(B, ord=np.inf), np.finfo(float).tiny)
+        wb = np.linalg.eigvals(B)
+        w.extend(wb)
+        tols.extend([100 * len(block) * eps * scale] * len(block))
+        # a multiple eigenvalue splits by up to ~sqrt(eps) of its block
+        clusters.extend([np.sqrt(eps) * scale] * len(block))
+    w, tol, cluster = np.array(w), np.array(tols), np.array(clusters)
     if np.any(w.real > tol):
         return "unstable"
     if np.all(w.real < -tol):
         return "stable"
     # Eigenvalues on the imaginary axis: marginal unless one has a Jordan block
     # (geometric multiplicity, the null space of A - lambda I, below the algebraic one).
-    on_axis = w[np.abs(w.real) <= tol]
-    cluster = np.sqrt(eps) * scale  # a multiple eigenvalue splits by up to ~sqrt(eps)
+    axis = np.flatnonzero(np.abs(w.real) <= tol)
     seen: list[complex] = []
-    for lam in on_axis:
-        if any(abs(lam - s) <= cluster for s in seen):
+    for k in axis:
+        lam = w[k]
+        if any(abs(lam - s) <= cluster[k] for s in seen):
             continue
         seen.append(lam)
-        alg = int(np.sum(np.abs(w - lam) <= cluster))
-        sv = np.linalg.svd(A - lam * np.eye(n), compute_uv=False)
-        rank = int(np.sum(sv > 1e3 * n * eps * scale))
+        alg = int(np.sum(np.abs(w - lam) <= np.maximum(cluster, cluster[k])))
+        sv = np.linalg.svd(_equilibrated(A - lam * np.eye(n)), compute_uv=False)
+        rank = int(np.sum(sv > 1e3 * n * eps * max(sv[0] if sv.size else 0, 1.0)))
         if n - rank < alg:
             return "unstable"
     return "marginal"
+
+
+def _diagonal_blocks(A: np.ndarray) -> list[list[int]]:
+    """The index sets of the diagonal blocks of A's block-triangular form (the strongly
+    connected components of the graph i -> j for A[i, j] != 0)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    count, labels = connected_components(csr_matrix(A != 0), directed=True,
+                                         connection="strong")
+    return [list(np.flatnonzero(labels == c)) for c in range(count)]
+
+
+def _equilibrated(M: np.ndarray) -> np.ndarray:
+    """M scaled by powers of two so that each nonzero row, then each nonzero column, has
+    largest entry about 1: the rank is unchanged, and an entry is judged against its own
+    row and column rather than against the largest entry of the matrix."""
+    M = np.array(M, dtype=complex)
+    for axis in (1, 0):
+        big = np.max(np.abs(M), axis=axis)
+        f = np.where(big > 0, np.exp2(-np.round(np.log2(np.where(big > 0, big, 1.0)))), 1.0)
+        M = M * (f[:, None] if axis == 1 else f[None, :])
+    return M
 
 
 def _symbolic_stability(A: sp.Matrix, params) -> str:
