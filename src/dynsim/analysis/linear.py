@@ -205,7 +205,11 @@ class LinearModel(Printable):
         """G(j omega) at the angular frequencies ``omega`` (rad/s), by a numeric solve of
         (j omega I - A) X = B per frequency: complex, shape (len(omega),) for one input and
         output (or a SISO model), else (len(omega), outputs, inputs). Magnitude
-        ``abs(G)``, phase ``np.angle(G)``."""
+        ``abs(G)``, phase ``np.angle(G)``. Where j omega is an eigenvalue of A the solve is
+        singular; G(j omega) is then the value of the cancelled rational G(s) (a mode that
+        the input does not drive or the output does not see cancels: a DC motor's free
+        shaft angle leaves its speed's DC gain finite), and an error only when the pole
+        remains in the entry."""
         self._require_numeric("frequency_response()")
         A, B, C, D = (self._numeric(M, k) for M, k in
                       ((self.A, "A"), (self.B, "B"), (self.C, "C"), (self.D, "D")))
@@ -218,22 +222,38 @@ class LinearModel(Printable):
             raise ModelError(f"frequency_response: omega holds {w[~np.isfinite(w)][0]}; give "
                              "finite angular frequencies (rad/s)")
         n = A.shape[0]
+        cols = list(range(B.shape[1])) if input is None else \
+            [_index(self.input_names, input, "input")]
+        rows = list(range(C.shape[0])) if output is None else \
+            [_index(self.output_names, output, "output")]
+        B, C, D = B[:, cols], C[rows, :], D[np.ix_(rows, cols)]
         G = []
+        exact = None
         for wk in w:
             try:
                 G.append(C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D)
             except np.linalg.LinAlgError:
-                raise ModelError(
-                    f"frequency_response: G(j omega) is infinite at omega = {wk:g} rad/s, "
-                    f"because j*{wk:g} is an eigenvalue of A (an undamped mode resonates "
-                    "there); leave that frequency out or add damping"
-                ) from None
-        G = np.array(G)
-        if input is not None:
-            G = G[:, :, [_index(self.input_names, input, "input")]]
-        if output is not None:
-            G = G[:, [_index(self.output_names, output, "output")], :]
+                # j*wk is an eigenvalue of A; G(j wk) is still finite when that mode is
+                # not both controllable from these inputs and observable at these outputs
+                # (a DC motor's free shaft angle at omega = 0): the cancelled G(s) decides
+                if exact is None:
+                    exact = self._exact_transfer(rows, cols)
+                G.append(_rational_at(exact, wk, self, rows, cols))
+        G = np.array(G).reshape(len(w), len(rows), len(cols))
         return G[:, 0, 0] if G.shape[1:] == (1, 1) else G
+
+    def _exact_transfer(self, rows, cols) -> list[list[tuple]]:
+        """G(s) for the chosen outputs and inputs, each entry a cancelled ratio (num, den),
+        from A, B, C, D with each float read as the exact binary number it is."""
+        def exact(Mx):
+            return Mx.xreplace({f: sp.Rational(f) for f in Mx.atoms(sp.Float)})
+        A, B = exact(self.A), exact(self.B)[:, cols]
+        C, D = exact(self.C)[rows, :], exact(self.D).extract(rows, cols)
+        n = A.rows
+        X = _exact_solve(laplace_s * sp.eye(n) - A, B) if n else sp.zeros(0, len(cols))
+        G = C * X + D
+        return [[sp.fraction(sp.cancel(sp.together(G[i, j]))) for j in range(G.cols)]
+                for i in range(G.rows)]
 
     def to_control(self):
         """A python-control StateSpace with the same matrices and signal names.
@@ -298,6 +318,26 @@ def _index(names, key, what) -> int:
 
 def _name_of(key) -> str:
     return key_name(key)
+
+
+def _rational_at(G: list[list[tuple]], wk: float, lin: LinearModel, rows, cols) -> np.ndarray:
+    """The cancelled G(s) = num/den at s = j wk, exactly; an error when a pole at j wk
+    remains in an entry (that mode reaches the output from the input)."""
+    s_k = sp.I * sp.Rational(float(wk))
+    out = np.zeros((len(rows), len(cols)), dtype=complex)
+    for i, row in enumerate(G):
+        for j, (num, den) in enumerate(row):
+            d = sp.expand(den.subs(laplace_s, s_k))
+            if d == 0:
+                raise ModelError(
+                    f"frequency_response: G(j omega) from input {lin.input_names[cols[j]]} to "
+                    f"output {lin.output_names[rows[i]]} is infinite at omega = {wk:g} rad/s: "
+                    f"j*{wk:g} is a pole of it (an eigenvalue of A whose mode this input "
+                    "drives and this output sees; an undamped mode resonates there); leave "
+                    "that frequency out or add damping"
+                )
+            out[i, j] = complex(sp.expand(num.subs(laplace_s, s_k)) / d)
+    return out
 
 
 def _normal_form(e: sp.Expr) -> sp.Expr:
