@@ -20,13 +20,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+import numpy as np
 import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError, ParameterError
 from .symbols import Input, Multiplier
 
-__all__ = ["ImplicitModel", "contract_of", "state_name", "key_name"]
+__all__ = ["ImplicitModel", "contract_of", "state_name", "key_name", "assumption_rules",
+           "check_assumptions", "check_parameter_value", "refuse_bool"]
 
 
 def state_name(s) -> str:
@@ -175,6 +177,8 @@ class ImplicitModel:
         """Backend symbol -> value for the given parameter values (symbols or names as keys).
 
         Unknown names are an error; with ``required`` every parameter must have a value.
+        Each value must fit the parameter's declared assumptions (see
+        :func:`check_parameter_value`: positive, integer, real), as in ``simulate``.
         Values go through the symbol table, so a value that holds the user's symbols (an
         operating point M*g/K) refers to the same parameters as the model.
         """
@@ -189,6 +193,7 @@ class ImplicitModel:
                     f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
             _finite(name, value)
+            check_parameter_value(known[name], name, value)
             out[self.table.backend_of(known[name])] = self.value(
                 value, f"the value of parameter {name}", ParameterError)
         if required:
@@ -236,6 +241,89 @@ def _finite(name: str, given) -> None:
         return  # not a number at all: the symbol table says so in its own words
     if isinstance(v, sp.Basic) and v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
         raise ParameterError(f"parameter {name} = {given!r} is not finite: give a finite value")
+
+
+# -- parameter values against the parameters' declared assumptions --------------------------
+# (assumption, the values that contradict it, how to say so); zero is accepted for a
+# positive parameter, as its limit
+_RULES = [("positive", lambda v: v < 0, "negative"),
+          ("nonnegative", lambda v: v < 0, "negative"),
+          ("negative", lambda v: v > 0, "positive"),
+          ("nonpositive", lambda v: v > 0, "positive"),
+          ("integer", lambda v: v != np.round(v), "not a whole number")]
+
+
+def assumption_rules(symbol) -> list:
+    """The value rules a parameter's declared assumptions imply (see check_assumptions)."""
+    return [r for r in _RULES if getattr(symbol, f"is_{r[0]}", None)]
+
+
+def _assumption_error(name: str, assumption: str, shown: str, what: str) -> ParameterError:
+    return ParameterError(
+        f"parameter {name} is declared {assumption}, and the value {shown} is {what}: SymPy "
+        f"may already have simplified the equations with that assumption (sqrt({name}**2) "
+        f"-> {name}), so they would be wrong for it. Declare it with "
+        f"ds.parameters('{name}', real=True) to allow any value"
+    )
+
+
+def check_assumptions(rules, name: str, values) -> None:
+    """Refuse float values (a number, or a 1-D array: a batch) that contradict the
+    parameter's declared assumptions: SymPy may have used them to simplify the equations
+    (sqrt(k**2) -> k for a positive k), which are then wrong for such a value."""
+    for assumption, bad, what in rules:
+        if not np.ndim(values) and not bad(values):
+            continue  # the common case, a number that fits: kept cheap
+        hits = np.flatnonzero(bad(np.atleast_1d(values)))
+        if hits.size:
+            member = f" (batch member {int(hits[0])})" if np.ndim(values) else ""
+            raise _assumption_error(name, assumption,
+                                    f"{np.atleast_1d(values)[hits[0]]:g}{member}", what)
+
+
+def refuse_bool(name: str, value) -> None:
+    """A bool (or an array of them) is no parameter value: True would silently be 1."""
+    if isinstance(value, bool | np.bool_) or (
+            isinstance(value, np.ndarray | list | tuple) and np.asarray(value).dtype.kind == "b"):
+        raise ParameterError(f"parameter {name} = {value!r} is a bool, not a number: give a "
+                             "number (1.0, 0.0)")
+
+
+def check_parameter_value(symbol, name: str, value) -> None:
+    """Refuse a value for parameter ``symbol`` that contradicts its declared assumptions.
+
+    The rule of :func:`check_assumptions`, applied to any value an analysis accepts: a bool
+    is refused; a number (an exact one such as -1/10**400 included, or a numeric string
+    '9.81') is checked exactly; a complex value is refused for a real parameter; a symbolic
+    value (2*K, an operating point M*g/K) is refused when its own assumptions prove the
+    contradiction (-K for a positive M), and accepted when they prove nothing either way.
+    """
+    refuse_bool(name, value)
+    rules = assumption_rules(symbol)
+    real = getattr(symbol, "is_extended_real", None) or bool(rules)
+    if not rules and not real:
+        return
+    try:
+        v = sp.sympify(value)
+    except (sp.SympifyError, TypeError, ValueError):
+        return  # not a number at all: the symbol table says so in its own words
+    if not isinstance(v, sp.Expr):
+        return
+    shown = str(value) if v.free_symbols else f"{value!r}".strip("'")
+    if real and v.is_extended_real is False:
+        raise ParameterError(
+            f"parameter {name} is declared real, and the value {shown} is not real: the "
+            "equations hold for real values only; give a real number"
+        )
+    for assumption, _, what in rules:
+        if assumption in ("positive", "nonnegative"):
+            bad = v.is_extended_negative
+        elif assumption in ("negative", "nonpositive"):
+            bad = v.is_extended_positive
+        else:  # integer: 2.0 is a whole number, as in simulate
+            bad = v.is_integer is False and not (v.is_Float and v == sp.floor(v))
+        if bad:
+            raise _assumption_error(name, assumption, shown, what)
 
 
 def contract_of(model) -> ImplicitModel:

@@ -37,7 +37,7 @@ import sympy as sp
 
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
-from .model import contract_of
+from .model import assumption_rules, check_assumptions, contract_of, refuse_bool
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
 from .numeric.status import Status
@@ -352,7 +352,7 @@ class _Prepared:
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
                                            self.code.abi)
         self.parameter_names = [p.name for p in self.code.parameters]
-        self.rules = [_assumption_rules(p) for p in self.code.parameters]
+        self.rules = [assumption_rules(p) for p in self.code.parameters]
         # the size of the mass-matrix block E_BB (0: x' = phi explicitly)
         self.mass_block = int(re.search(r"#define NB (\d+)", self.code.source).group(1))
         self.compile_time = time.perf_counter() - t0
@@ -420,37 +420,6 @@ def _member(b: int | None) -> str:
     return "" if b is None else f" (batch member {b})"
 
 
-_RULES = [("positive", lambda v: v < 0, "negative"),
-          ("nonnegative", lambda v: v < 0, "negative"),
-          ("negative", lambda v: v > 0, "positive"),
-          ("nonpositive", lambda v: v > 0, "positive"),
-          ("integer", lambda v: v != np.round(v), "not a whole number")]
-
-
-def _assumption_rules(symbol) -> list:
-    """The value rules a parameter's declared assumptions imply (see _check_assumptions)."""
-    return [r for r in _RULES if getattr(symbol, f"is_{r[0]}", None)]
-
-
-def _check_assumptions(rules, name: str, values) -> None:
-    """Refuse values that contradict the parameter's declared assumptions: SymPy may have
-    used them to simplify the equations (sqrt(k**2) -> k for a positive k), which are then
-    wrong for such a value. Zero is accepted for a positive parameter, as its limit."""
-    for assumption, bad, what in rules:
-        if not np.ndim(values) and not bad(values):
-            continue  # the common case, a number that fits: kept cheap
-        hits = np.flatnonzero(bad(np.atleast_1d(values)))
-        if hits.size:
-            b = int(hits[0]) if np.ndim(values) else None
-            raise ParameterError(
-                f"parameter {name} is declared {assumption}, and the value "
-                f"{np.atleast_1d(values)[hits[0]]:g}{_member(b)} is {what}: SymPy may already "
-                f"have simplified the equations with that assumption (sqrt({name}**2) -> "
-                f"{name}), so they would be wrong for it. Declare it with "
-                f"ds.parameters('{name}', real=True) to allow any value"
-            )
-
-
 def _params_values(model, params, prepared) -> dict:
     """Parameter name -> value (a float, or a 1-D array for a batch), checked; unknown or missing
     names, non-numbers, NaN or infinity and assumption violations are errors."""
@@ -475,10 +444,11 @@ def _params_values(model, params, prepared) -> dict:
         )
     out = {}
     for rules, name in zip(prepared.rules, known):
+        refuse_bool(name, by_name[name])
         out[name] = _numbers(by_name[name], f"parameter {name}", ParameterError,
                              strings=True)
         if rules:
-            _check_assumptions(rules, name, out[name])
+            check_assumptions(rules, name, out[name])
     return out
 
 

@@ -19,7 +19,7 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import ModelError, ParameterError
-from ..model import key_name
+from ..model import check_parameter_value, key_name
 from ..printing import Printable, latex, text
 from ..symbols import s as laplace_s
 
@@ -48,8 +48,9 @@ class LinearModel(Printable):
     """A linear model in deviation variables about (x0, u0, y0); A, B, C, D are SymPy matrices.
 
     ``f0`` is the constant term of an affine model (linearized away from equilibrium), else None.
-    ``source_parameters`` names every parameter of the model it was linearized from, so
-    that :meth:`subs` accepts one that cancelled out of A, B, C and D.
+    ``source_parameters`` holds every parameter (symbol) of the model it was linearized
+    from, so that :meth:`subs` accepts one that cancelled out of A, B, C and D and checks
+    its value against its assumptions.
     """
 
     A: sp.Matrix
@@ -92,10 +93,16 @@ class LinearModel(Printable):
         """The same model with parameter values substituted (keys: symbols or names).
 
         Accepted are the parameters of A, B, C, D, those that appear only in the operating
-        point or f0, and those of the source model that cancelled out (they change nothing)."""
+        point or f0, and those of the source model that cancelled out (they change nothing).
+        A value must fit the parameter's declared assumptions, as in ``simulate`` (see
+        :func:`dynsim.model.check_parameter_value`): M = -1 for a positive M is refused,
+        since SymPy may already have simplified sqrt(M**2) to M."""
         known = self._all_symbols()
-        for name in self.source_parameters:
-            known.setdefault(name, sp.Symbol(name))
+        for p in self.source_parameters:  # symbols (with their assumptions), or names
+            if isinstance(p, sp.Symbol):
+                known.setdefault(p.name, p)
+            else:
+                known.setdefault(str(p), sp.Symbol(str(p)))
         vals = {}
         for key, v in dict(params).items():
             name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
@@ -104,6 +111,7 @@ class LinearModel(Printable):
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"linear model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
+            check_parameter_value(known[name], name, v)
             value = sp.sympify(v)
             if isinstance(value, sp.Basic) and value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
                 raise ParameterError(f"parameter {name} = {v!r} is not finite: give a finite "

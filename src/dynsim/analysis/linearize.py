@@ -171,7 +171,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         u0={u.name: sp.sympify(v) for u, v in zip(model.inputs, uv, strict=True)},
         y0=y0,
         f0=f0,
-        source_parameters=tuple(p.name for p in model.parameters),
+        source_parameters=tuple(model.parameters),
     )
 
 
