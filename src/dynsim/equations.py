@@ -23,7 +23,7 @@ import sympy as sp
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
 from .printing import Printable, equations_latex, equations_text, text
-from .sampling import RANDOM_TRIES, shared_point
+from .sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
 from .statespace import StateSpace
 from .symbols import is_coordinate, t
 
@@ -184,6 +184,14 @@ class EquationsOfMotion(Printable):
         coordinate), so the state derivatives are compared: both are evaluated at random
         numeric points of every parameter, state and input and solved numerically. Analytic
         expressions that agree at random points are identical with probability one.
+
+        A model with non-smooth terms (sign, Abs, Heaviside, Min, Max, Piecewise, floor) is
+        not analytic: it may differ only beyond a switching surface that no random point
+        reaches (a bump stop k Max(x - 1, 0)^2). Then agreement at random points proves
+        nothing, and the answer is decided otherwise: True when the symbolic difference of
+        the state derivatives simplifies to zero; False at a point where they differ, the
+        random ones or points on both sides of each switching surface (see
+        :func:`dynsim.sampling.surface_points`); else the check raises "inconclusive".
         """
         names = sorted(map(display_name, self.coordinates))
         if names != sorted(map(display_name, other.coordinates)):
@@ -193,22 +201,31 @@ class EquationsOfMotion(Printable):
         if [str(s) for s in a.states] != [str(s) for s in b.states]:
             if sorted(a.state_names) != sorted(b.state_names):
                 return False
-        valid = 0
-        for seed in range(RANDOM_TRIES):
-            if valid == points:
-                break
-            pa, pb = shared_point([a.table, b.table], seed)
+
+        def differ(pa, pb):
+            """True or False at a point, None when it is no evidence."""
             ra, rb = a._numeric_rates(pa), b._numeric_rates(pb)
             if ra is None and rb is None:  # no evidence at this point: draw another
-                continue
+                return None
             if ra is None or rb is None:  # defined for one model only: not the same
-                return False
-            valid += 1
+                return True
             ra = dict(zip(a.state_names, ra, strict=True))
             rb = dict(zip(b.state_names, rb, strict=True))
-            for k in ra:
-                if not np.isclose(ra[k], rb[k], rtol=rtol, atol=rtol):
-                    return False
+            return any(not np.isclose(ra[k], rb[k], rtol=rtol, atol=rtol) for k in ra)
+
+        surfaces = [m.table.to_sympy(s) for m in (a, b) for s in m.contract.switching_surfaces]
+        valid = 0
+        for seed in range(RANDOM_TRIES):
+            if valid == points and not surfaces:
+                break
+            verdict = differ(*shared_point([a.table, b.table], seed))
+            if verdict is None:
+                continue
+            if verdict:
+                return False
+            valid += 1
+        if surfaces:
+            return _same_nonsmooth(a, b, surfaces, differ)
         if valid < points:
             raise ModelError(
                 f"same_dynamics() is inconclusive: the state derivatives of both models "
@@ -466,3 +483,28 @@ def _base_name(state) -> str:
     if isinstance(state, sp.Derivative):
         return display_name(state.expr)
     return display_name(state)
+
+
+def _same_nonsmooth(a: StateSpace, b: StateSpace, surfaces, differ) -> bool:
+    """same_dynamics for models with switching surfaces (random points agreed): a proof
+    (the symbolic difference of the state derivatives is zero), or a counterexample on
+    either side of a surface, or "inconclusive"."""
+    fa = dict(zip(a.state_names, a.f, strict=True))
+    fb = dict(zip(b.state_names, b.f, strict=True))
+    try:
+        if all(sp.simplify(fa[k] - fb[k]) == 0 for k in fa):
+            return True
+    except Exception:  # noqa: BLE001 - simplify gives up on some Piecewise: no proof, go on
+        pass
+    tried = 0
+    for pa, pb in surface_points([a.table, b.table], surfaces):
+        tried += 1
+        if differ(pa, pb):
+            return False
+    shown = ", ".join(sorted({str(s) for s in surfaces}))
+    raise inconclusive(
+        "same_dynamics()", RANDOM_TRIES + tried,
+        f"the models have non-smooth terms (switching surfaces {shown} = 0), so agreement at "
+        "random points does not prove them the same; their state derivatives agree at every "
+        "point tried, on both sides of each surface, but their difference does not simplify "
+        "to zero. Compare the expressions by hand, or write them alike")

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 
 import numpy as np
 import symengine as se
+import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
@@ -58,8 +59,11 @@ def _lambdified(exprs, values: Mapping) -> np.ndarray | None:
     return out if np.all(np.isfinite(out)) else None
 
 
-def inconclusive(what: str, tried: int) -> ModelError:
-    """The error of a random-point check that found too few points where it could decide."""
+def inconclusive(what: str, tried: int, detail: str | None = None) -> ModelError:
+    """The error of a random-point check that found too few points where it could decide;
+    ``detail`` replaces the default reason (expressions that do not evaluate)."""
+    if detail is not None:
+        return ModelError(f"{what} is inconclusive after {tried} points: {detail}")
     return ModelError(
         f"{what} cannot be checked: the expressions do not evaluate to finite real numbers "
         f"at enough of {tried} random points (states and inputs in +-[0.2, 10], parameters "
@@ -166,3 +170,51 @@ def shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
             values[table.backend_of(user)] = user_values[key]
         out.append(values)
     return out
+
+
+def surface_points(tables: list[SymbolTable], surfaces, seeds=range(4),
+                   offsets=(1e-3, 0.1, 1.0)):
+    """Points on both sides of each switching surface, one dict per table (as
+    :func:`shared_point`).
+
+    ``surfaces`` are SymPy expressions s in the user's atoms. From a random point, one
+    state, velocity, input or t of s at a time is moved to each real root z* of s = 0
+    (the others kept) and then to z* +- d (1 + |z*|) for each offset d: a bump stop
+    Max(x - 1, 0) is probed at x = 1 +- 0.001, 1 +- 0.1, 1 +- 1, however far 1 lies from
+    the random points. Surfaces whose root cannot be found are skipped (no point is made).
+    """
+    atoms = {}
+    params = set()
+    for table in tables:
+        for a in table.atoms:
+            atoms.setdefault(str(a), a)
+        params |= {str(p) for p in table.parameters}
+    w = sp.Dummy("w", real=True)
+    for seed in seeds:
+        base = shared_point(tables, seed)
+        user = {}
+        for table, values in zip(tables, base, strict=True):
+            for a in table.atoms:
+                user[str(a)] = values[table.backend_of(a)]
+        for s in surfaces:
+            present = [n for n, a in atoms.items() if s.has(a)]
+            for name in (n for n in present if n not in params):
+                rule = {atoms[n]: user[n] for n in present if n != name}
+                rule[atoms[name]] = w
+                try:
+                    roots = sp.solve(s.xreplace(rule), w)
+                except Exception:  # noqa: BLE001 - no closed-form root: no point from it
+                    continue
+                for r in roots:
+                    try:
+                        z = complex(r)
+                    except (TypeError, ValueError):
+                        continue
+                    if abs(z.imag) > 1e-12 * (1 + abs(z.real)):
+                        continue
+                    for d in offsets:
+                        for side in (-1.0, 1.0):
+                            moved = dict(user)
+                            moved[name] = z.real + side * d * (1 + abs(z.real))
+                            yield [{table.backend_of(a): moved[str(a)] for a in table.atoms}
+                                   for table in tables]
