@@ -3,6 +3,9 @@
 Stability from the eigenvalues of A: stable when every real part is negative; unstable when
 one is positive, or when an eigenvalue on the imaginary axis has a Jordan block (geometric
 multiplicity below algebraic: a free mass drifts, x = x0 + v0 t); marginal otherwise.
+Exact entries (rationals, algebraic numbers) are decided exactly from the characteristic
+polynomial; floating-point entries by eigenvalues with rounding tolerances (see
+``_numeric_stability`` for what that can miss); symbolic ones by the signs SymPy proves.
 Modes: for eigenvalue lambda, natural frequency w_n = |lambda|, damping ratio
 zeta = -Re(lambda)/|lambda|, time constant tau = -1/Re(lambda) (negative for a growing
 mode, infinite on the axis). Transfer functions G(s) = C (sI - A)^{-1} B + D, solved exactly.
