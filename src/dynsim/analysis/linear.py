@@ -3,6 +3,9 @@
 Stability from the eigenvalues of A: stable when every real part is negative; unstable when
 one is positive, or when an eigenvalue on the imaginary axis has a Jordan block (geometric
 multiplicity below algebraic: a free mass drifts, x = x0 + v0 t); marginal otherwise.
+Exact entries (rationals, algebraic numbers) are decided exactly from the characteristic
+polynomial; floating-point entries by eigenvalues with rounding tolerances (see
+``_numeric_stability`` for what that can miss); symbolic ones by the signs SymPy proves.
 Modes: for eigenvalue lambda, natural frequency w_n = |lambda|, damping ratio
 zeta = -Re(lambda)/|lambda|, time constant tau = -1/Re(lambda) (negative for a growing
 mode, infinite on the axis). Transfer functions G(s) = C (sI - A)^{-1} B + D, solved exactly.
@@ -19,9 +22,13 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import ModelError, ParameterError
-from ..model import key_name
+from ..model import check_parameter_value, key_name
 from ..printing import Printable, latex, text
 from ..symbols import s as laplace_s
+
+# the exact stability decision (characteristic polynomial over Q or a number field) is
+# taken up to this many states; it costs well under a second there
+EXACT_STABILITY_STATES = 12
 
 
 @dataclass(frozen=True)
@@ -44,8 +51,9 @@ class LinearModel(Printable):
     """A linear model in deviation variables about (x0, u0, y0); A, B, C, D are SymPy matrices.
 
     ``f0`` is the constant term of an affine model (linearized away from equilibrium), else None.
-    ``source_parameters`` names every parameter of the model it was linearized from, so
-    that :meth:`subs` accepts one that cancelled out of A, B, C and D.
+    ``source_parameters`` holds every parameter (symbol) of the model it was linearized
+    from, so that :meth:`subs` accepts one that cancelled out of A, B, C and D and checks
+    its value against its assumptions.
     """
 
     A: sp.Matrix
@@ -88,10 +96,16 @@ class LinearModel(Printable):
         """The same model with parameter values substituted (keys: symbols or names).
 
         Accepted are the parameters of A, B, C, D, those that appear only in the operating
-        point or f0, and those of the source model that cancelled out (they change nothing)."""
+        point or f0, and those of the source model that cancelled out (they change nothing).
+        A value must fit the parameter's declared assumptions, as in ``simulate`` (see
+        :func:`dynsim.model.check_parameter_value`): M = -1 for a positive M is refused,
+        since SymPy may already have simplified sqrt(M**2) to M."""
         known = self._all_symbols()
-        for name in self.source_parameters:
-            known.setdefault(name, sp.Symbol(name))
+        for p in self.source_parameters:  # symbols (with their assumptions), or names
+            if isinstance(p, sp.Symbol):
+                known.setdefault(p.name, p)
+            else:
+                known.setdefault(str(p), sp.Symbol(str(p)))
         vals = {}
         for key, v in dict(params).items():
             name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
@@ -100,6 +114,7 @@ class LinearModel(Printable):
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"linear model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
+            check_parameter_value(known[name], name, v)
             value = sp.sympify(v)
             if isinstance(value, sp.Basic) and value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
                 raise ParameterError(f"parameter {name} = {v!r} is not finite: give a finite "
@@ -157,8 +172,18 @@ class LinearModel(Printable):
         return out
 
     def stability(self) -> str:
-        """'stable', 'marginal' or 'unstable' (see the module docstring)."""
+        """'stable', 'marginal' or 'unstable' (see the module docstring).
+
+        With exact entries (integers, rationals, algebraic numbers such as sqrt(2)) and up
+        to :data:`EXACT_STABILITY_STATES` states the answer is exact (see
+        :func:`_exact_stability`): no rounding decides a sign, and a value that would
+        underflow a double (1e-400) keeps its sign. With floating-point entries, or larger
+        models, the floating-point rule of :func:`_numeric_stability` decides.
+        """
         if self.is_numeric:
+            exact = _exact_field(self.A) if self.A.rows <= EXACT_STABILITY_STATES else None
+            if exact is not None:
+                return _exact_stability(*exact)
             return _numeric_stability(self._numeric(self.A))
         return _symbolic_stability(self.A, self.parameters)
 
@@ -191,7 +216,11 @@ class LinearModel(Printable):
         """G(j omega) at the angular frequencies ``omega`` (rad/s), by a numeric solve of
         (j omega I - A) X = B per frequency: complex, shape (len(omega),) for one input and
         output (or a SISO model), else (len(omega), outputs, inputs). Magnitude
-        ``abs(G)``, phase ``np.angle(G)``."""
+        ``abs(G)``, phase ``np.angle(G)``. Where j omega is an eigenvalue of A the solve is
+        singular; G(j omega) is then the value of the cancelled rational G(s) (a mode that
+        the input does not drive or the output does not see cancels: a DC motor's free
+        shaft angle leaves its speed's DC gain finite), and an error only when the pole
+        remains in the entry."""
         self._require_numeric("frequency_response()")
         A, B, C, D = (self._numeric(M, k) for M, k in
                       ((self.A, "A"), (self.B, "B"), (self.C, "C"), (self.D, "D")))
@@ -204,22 +233,38 @@ class LinearModel(Printable):
             raise ModelError(f"frequency_response: omega holds {w[~np.isfinite(w)][0]}; give "
                              "finite angular frequencies (rad/s)")
         n = A.shape[0]
+        cols = list(range(B.shape[1])) if input is None else \
+            [_index(self.input_names, input, "input")]
+        rows = list(range(C.shape[0])) if output is None else \
+            [_index(self.output_names, output, "output")]
+        B, C, D = B[:, cols], C[rows, :], D[np.ix_(rows, cols)]
         G = []
+        exact = None
         for wk in w:
             try:
                 G.append(C @ np.linalg.solve(1j * wk * np.eye(n) - A, B) + D)
             except np.linalg.LinAlgError:
-                raise ModelError(
-                    f"frequency_response: G(j omega) is infinite at omega = {wk:g} rad/s, "
-                    f"because j*{wk:g} is an eigenvalue of A (an undamped mode resonates "
-                    "there); leave that frequency out or add damping"
-                ) from None
-        G = np.array(G)
-        if input is not None:
-            G = G[:, :, [_index(self.input_names, input, "input")]]
-        if output is not None:
-            G = G[:, [_index(self.output_names, output, "output")], :]
+                # j*wk is an eigenvalue of A; G(j wk) is still finite when that mode is
+                # not both controllable from these inputs and observable at these outputs
+                # (a DC motor's free shaft angle at omega = 0): the cancelled G(s) decides
+                if exact is None:
+                    exact = self._exact_transfer(rows, cols)
+                G.append(_rational_at(exact, wk, self, rows, cols))
+        G = np.array(G).reshape(len(w), len(rows), len(cols))
         return G[:, 0, 0] if G.shape[1:] == (1, 1) else G
+
+    def _exact_transfer(self, rows, cols) -> list[list[tuple]]:
+        """G(s) for the chosen outputs and inputs, each entry a cancelled ratio (num, den),
+        from A, B, C, D with each float read as the exact binary number it is."""
+        def exact(Mx):
+            return Mx.xreplace({f: sp.Rational(f) for f in Mx.atoms(sp.Float)})
+        A, B = exact(self.A), exact(self.B)[:, cols]
+        C, D = exact(self.C)[rows, :], exact(self.D).extract(rows, cols)
+        n = A.rows
+        X = _exact_solve(laplace_s * sp.eye(n) - A, B) if n else sp.zeros(0, len(cols))
+        G = C * X + D
+        return [[sp.fraction(sp.cancel(sp.together(G[i, j]))) for j in range(G.cols)]
+                for i in range(G.rows)]
 
     def to_control(self):
         """A python-control StateSpace with the same matrices and signal names.
@@ -286,6 +331,26 @@ def _name_of(key) -> str:
     return key_name(key)
 
 
+def _rational_at(G: list[list[tuple]], wk: float, lin: LinearModel, rows, cols) -> np.ndarray:
+    """The cancelled G(s) = num/den at s = j wk, exactly; an error when a pole at j wk
+    remains in an entry (that mode reaches the output from the input)."""
+    s_k = sp.I * sp.Rational(float(wk))
+    out = np.zeros((len(rows), len(cols)), dtype=complex)
+    for i, row in enumerate(G):
+        for j, (num, den) in enumerate(row):
+            d = sp.expand(den.subs(laplace_s, s_k))
+            if d == 0:
+                raise ModelError(
+                    f"frequency_response: G(j omega) from input {lin.input_names[cols[j]]} to "
+                    f"output {lin.output_names[rows[i]]} is infinite at omega = {wk:g} rad/s: "
+                    f"j*{wk:g} is a pole of it (an eigenvalue of A whose mode this input "
+                    "drives and this output sees; an undamped mode resonates there); leave "
+                    "that frequency out or add damping"
+                )
+            out[i, j] = complex(sp.expand(num.subs(laplace_s, s_k)) / d)
+    return out
+
+
 def _normal_form(e: sp.Expr) -> sp.Expr:
     """A ratio of polynomials in s: factored when exact, monic denominator when numeric."""
     e = sp.cancel(sp.together(e))
@@ -312,38 +377,77 @@ def _exact_solve(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
 def _numeric_stability(A: np.ndarray) -> str:
     """Stability from floating-point eigenvalues, with tolerances from rounding.
 
-    A backward-stable eigensolver returns the eigenvalues of A + E with
-    ||E|| ~ n eps ||A||, so an eigenvalue is known to about that absolute accuracy (a simple
-    one; a Jordan block of size k spreads by (eps ||A||)^(1/k) and is caught by its rank).
-    A real part is taken as zero only within tol = 100 n eps ||A||: a slow stable mode at
-    -1e-3 beside a fast one at -1e7 is stable (tol ~ 1e-7), not "marginal".
+    A is first split into its block-triangular form (the strongly connected components of
+    its sparsity graph): the eigenvalues are those of the diagonal blocks, each computed on
+    its own, so a slow mode is judged against its own block's size, not against a fast
+    mode elsewhere (diag(1e-9, -1e7) is unstable). A backward-stable eigensolver returns
+    the eigenvalues of B + E with ||E|| ~ n eps ||B||, so a real part is taken as zero
+    only within tol = 100 n eps ||B|| of its block B: a slow stable mode at -1e-3 coupled
+    to one at -1e7 in one block is stable (tol ~ 1e-7), not "marginal". An eigenvalue on
+    the imaginary axis is harmless unless it has a Jordan block: the geometric multiplicity
+    is the nullity of A - lambda I, its rank taken after row and column equilibration (a
+    coupling 1e-6 beside an entry -1e7 still counts, since it is 1e-6 of its own row).
+
+    What this can miss (exact entries avoid it: see :func:`_exact_stability`): a real part
+    smaller than the rounding of its block (|Re| below ~1e-14 ||B||) is taken as zero,
+    and a Jordan block whose coupling is below ~1e-12 of its row is taken as semisimple.
     """
     n = A.shape[0]
     if n == 0:
         return "stable"
-    w = np.linalg.eigvals(A)
     eps = np.finfo(float).eps
-    scale = max(np.linalg.norm(A, ord=np.inf), np.finfo(float).tiny)
-    tol = 100 * n * eps * scale
+    w, tols, clusters = [], [], []
+    for block in _diagonal_blocks(A):
+        B = A[np.ix_(block, block)]
+        scale = max(np.linalg.norm(B, ord=np.inf), np.finfo(float).tiny)
+        wb = np.linalg.eigvals(B)
+        w.extend(wb)
+        tols.extend([100 * len(block) * eps * scale] * len(block))
+        # a multiple eigenvalue splits by up to ~sqrt(eps) of its block
+        clusters.extend([np.sqrt(eps) * scale] * len(block))
+    w, tol, cluster = np.array(w), np.array(tols), np.array(clusters)
     if np.any(w.real > tol):
         return "unstable"
     if np.all(w.real < -tol):
         return "stable"
     # Eigenvalues on the imaginary axis: marginal unless one has a Jordan block
     # (geometric multiplicity, the null space of A - lambda I, below the algebraic one).
-    on_axis = w[np.abs(w.real) <= tol]
-    cluster = np.sqrt(eps) * scale  # a multiple eigenvalue splits by up to ~sqrt(eps)
+    axis = np.flatnonzero(np.abs(w.real) <= tol)
     seen: list[complex] = []
-    for lam in on_axis:
-        if any(abs(lam - s) <= cluster for s in seen):
+    for k in axis:
+        lam = w[k]
+        if any(abs(lam - s) <= cluster[k] for s in seen):
             continue
         seen.append(lam)
-        alg = int(np.sum(np.abs(w - lam) <= cluster))
-        sv = np.linalg.svd(A - lam * np.eye(n), compute_uv=False)
-        rank = int(np.sum(sv > 1e3 * n * eps * scale))
+        alg = int(np.sum(np.abs(w - lam) <= np.maximum(cluster, cluster[k])))
+        sv = np.linalg.svd(_equilibrated(A - lam * np.eye(n)), compute_uv=False)
+        rank = int(np.sum(sv > 1e3 * n * eps * max(sv[0] if sv.size else 0, 1.0)))
         if n - rank < alg:
             return "unstable"
     return "marginal"
+
+
+def _diagonal_blocks(A: np.ndarray) -> list[list[int]]:
+    """The index sets of the diagonal blocks of A's block-triangular form (the strongly
+    connected components of the graph i -> j for A[i, j] != 0)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    count, labels = connected_components(csr_matrix(A != 0), directed=True,
+                                         connection="strong")
+    return [list(np.flatnonzero(labels == c)) for c in range(count)]
+
+
+def _equilibrated(M: np.ndarray) -> np.ndarray:
+    """M scaled by powers of two so that each nonzero row, then each nonzero column, has
+    largest entry about 1: the rank is unchanged, and an entry is judged against its own
+    row and column rather than against the largest entry of the matrix."""
+    M = np.array(M, dtype=complex)
+    for axis in (1, 0):
+        big = np.max(np.abs(M), axis=axis)
+        f = np.where(big > 0, np.exp2(-np.round(np.log2(np.where(big > 0, big, 1.0)))), 1.0)
+        M = M * (f[:, None] if axis == 1 else f[None, :])
+    return M
 
 
 def _symbolic_stability(A: sp.Matrix, params) -> str:
@@ -413,3 +517,109 @@ def _hurwitz_positive(coeffs) -> bool:
         if sp.simplify(H[:k, :k].det()).is_positive is not True:
             return False
     return True
+
+
+# -- exact stability ------------------------------------------------------------------------
+def _exact_field(A: sp.Matrix):
+    """(DomainMatrix of A, its field) when every entry of A is an exact real algebraic
+    number (an integer, a rational, sqrt(2), ...), else None (floats, pi, complex)."""
+    entries = list(A)
+    if any(e.has(sp.Float) or e.is_extended_real is not True for e in entries):
+        return None
+    from sympy.polys.constructor import construct_domain
+    try:
+        K, elems = construct_domain(entries, extension=True)
+    except Exception:  # noqa: BLE001 - not an algebraic number field: the numeric rule decides
+        return None
+    if not (K.is_ZZ or K.is_QQ or K.is_AlgebraicField):
+        return None
+    K = K.get_field()
+    n = A.rows
+    rows = [[K.convert(elems[i * n + j]) for j in range(n)] for i in range(n)]
+    return DomainMatrix(rows, (n, n), K), K
+
+
+def _exact_sign(K, a) -> int:
+    """The sign of an element of Q or of a real number field: zero is decided exactly in the
+    field; the sign of a nonzero algebraic number by evaluation at rising precision."""
+    if K.is_zero(a):
+        return 0
+    if K.is_QQ:
+        return 1 if a > 0 else -1
+    expr = K.to_sympy(a)
+    for digits in (30, 200, 1000):
+        v = sp.N(expr, digits)
+        if v != 0 and abs(v) > sp.Float(10) ** (20 - digits):
+            return 1 if v > 0 else -1
+    raise ModelError(f"stability: the sign of the algebraic number {expr} (nonzero) cannot be "
+                     "found at 1000 digits; substitute simpler parameter values")
+
+
+def _exact_stability(dm: DomainMatrix, K) -> str:
+    """Stability decided exactly from the characteristic polynomial p of A over the field K.
+
+    p = s^k q(s) with q(0) != 0; each squarefree factor g of q (multiplicity m) is split as
+    g = e r with e = gcd(g(s), g(-s)): e holds exactly the roots whose mirror -lambda is a
+    root too (every root on the imaginary axis, and pairs +-lambda of which one is in the
+    right half-plane); r has no root on the axis, so it is Hurwitz (Routh-Hurwitz
+    determinants, signs decided exactly) or has a root with Re > 0. e(s) = E(s^2) is even;
+    its roots are all on the axis iff every root of E is real and negative (counted exactly
+    by Sturm sequences), else a mirror pair puts one in the right half-plane. An axis root
+    (or 0) is harmless only when semisimple: dim ker e(A) = deg(e) m, and dim ker A = k (a
+    Jordan block means t^j e^{j w t} growth: a free mass drifts).
+    """
+    n = dm.shape[0]
+    if n == 0:
+        return "stable"
+    s = laplace_s
+    p = sp.Poly([K.to_sympy(c) for c in dm.charpoly()], s, domain=K)
+    k = 0
+    while k < n and p.coeff_monomial(s**k) == 0:
+        k += 1
+    q = sp.Poly(sp.quo(p.as_expr(), s**k, s), s, domain=K)
+    on_axis = k > 0
+    for g, m in q.sqf_list()[1]:
+        g_minus = sp.Poly(g.as_expr().subs(s, -s), s, domain=K)
+        e = sp.gcd(g, g_minus)
+        r = sp.quo(g, e)
+        if not _hurwitz(r, K):
+            return "unstable"  # r has no root on the axis: one is in the right half-plane
+        if e.degree() <= 0:
+            continue
+        E = sp.Poly(e.all_coeffs()[::2], s, domain=K)  # e(s) = E(s^2): even, as e(0) != 0
+        if E.count_roots(None, 0) != E.degree():
+            return "unstable"  # a root of e off the axis, so a mirror pair with Re > 0
+        on_axis = True
+        if m > 1 and n - _poly_at(e, dm, K).rank() != e.degree() * m:
+            return "unstable"  # a Jordan block at an eigenvalue on the imaginary axis
+    if k > 1 and n - dm.rank() != k:
+        return "unstable"  # a Jordan block at 0: a free mass drifts
+    return "marginal" if on_axis else "stable"
+
+
+def _hurwitz(r: sp.Poly, K) -> bool:
+    """All roots of r in the open left half-plane (Routh-Hurwitz: the leading principal
+    minors of the Hurwitz matrix of the monic r are positive)."""
+    d = r.degree()
+    if d <= 0:
+        return True
+    a = [K.convert(c) for c in r.monic().all_coeffs()]  # a[0] = 1 >= ... a[d]
+    if any(_exact_sign(K, c) <= 0 for c in a):
+        return False
+    H = [[a[2 * j - i + 1] if 0 <= 2 * j - i + 1 <= d else K.zero for j in range(d)]
+         for i in range(d)]
+    for size in range(1, d + 1):
+        minor = DomainMatrix([row[:size] for row in H[:size]], (size, size), K).det()
+        if _exact_sign(K, minor) <= 0:
+            return False
+    return True
+
+
+def _poly_at(e: sp.Poly, dm: DomainMatrix, K) -> DomainMatrix:
+    """e(A) by Horner's rule, exactly over K."""
+    n = dm.shape[0]
+    eye = DomainMatrix.eye(n, K)
+    out = DomainMatrix.zeros((n, n), K)
+    for c in e.all_coeffs():
+        out = out * dm + eye * K.convert(c)
+    return out
