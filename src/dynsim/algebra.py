@@ -404,14 +404,20 @@ def rewrite_nonsmooth(expr: sp.Basic) -> sp.Basic:
       default as in SymPy. The simulator holds each condition as a mode, exactly as it
       holds Heaviside(z) = (1 + sign(z))/2; SymEngine keeps Heaviside opaque.
     * Max/Min -> two-branch Piecewise (SymEngine leaves d/dx Max(...) unevaluated).
+    * ITE(a, b, c) -> (a & b) | (~a & c) (SymEngine has no if-then-else condition).
     * frac(z) -> z - floor(z) and Mod(a, b) -> a - b floor(a/b) (their definitions for real
       arguments; floor is native to SymEngine and C, Mod and frac are not).
 
     sign, Abs, floor and ceiling stay as they are: :func:`diff` knows their derivatives.
     """
-    found = {type(a) for a in expr.atoms(sp.Heaviside, sp.Max, sp.Min, sp.frac, sp.Mod)}
+    found = {type(a) for a in expr.atoms(sp.Heaviside, sp.Max, sp.Min, sp.frac, sp.Mod,
+                                         sp.ITE)}
     if not found:  # one traversal for the common case
         return expr
+    if sp.ITE in found:  # SymEngine has no ITE: ITE(a, b, c) = (a & b) | (~a & c)
+        expr = expr.replace(lambda e: isinstance(e, sp.ITE),
+                            lambda e: sp.Or(sp.And(e.args[0], e.args[1]),
+                                            sp.And(sp.Not(e.args[0]), e.args[2])))
     if sp.Heaviside in found:
         expr = expr.replace(lambda e: isinstance(e, sp.Heaviside), _heaviside_piecewise)
     if sp.Max in found or sp.Min in found:

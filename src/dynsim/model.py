@@ -149,6 +149,14 @@ class ImplicitModel:
             except (sp.SympifyError, TypeError):
                 k = None
         if k is None:
+            if isinstance(key, sp.Derivative) and sum(c for _, c in key.variable_count) >= 2:
+                # q'' would print as "q_dot" through state_name: name it for what it is
+                raise ModelError(
+                    f"{what} key {display_name(key.expr)}'' is the acceleration of "
+                    f"{display_name(key.expr)}, which "
+                    f"is not a state (the states are {', '.join(self.state_names) or 'none'}):"
+                    " give coordinates and velocities only"
+                )
             shown = repr(key) if isinstance(key, str) else state_name(sp.sympify(key)) \
                 if isinstance(key, sp.Basic) else repr(key)
             raise ModelError(

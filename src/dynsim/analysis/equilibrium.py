@@ -463,7 +463,8 @@ def _equations_in_user_terms(model, inputs, params):
     given = {}
     for k, v in (inputs or {}).items():
         j = model.input_index(k)
-        given[model.u[j]] = table.sympify(v, f"the value of input {model.inputs[j].name}")
+        given[model.u[j]] = constant_value(
+            table, v, f"equilibria: the value of input {model.inputs[j].name}")
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
@@ -471,6 +472,22 @@ def _equations_in_user_terms(model, inputs, params):
         e = table.to_sympy(p.subs(vals).subs(given))
         eqs.append(sp.expand(e.xreplace(syms)) if e.is_polynomial() else e.xreplace(syms))
     return [e for e in eqs if e != 0] or [sp.S.Zero], syms
+
+
+def constant_value(table, value, what: str):
+    """A value held constant at an operating point, in the backend; refused if it holds t.
+
+    An equilibrium is a point where f(x_e, u_e) = 0 with u_e constant: an input that varies
+    in time (sin(t)) has no equilibrium, and a "solution" x = sin(t)/K would be wrong.
+    """
+    out = table.sympify(value, what)
+    if out.has(table.time):
+        raise ModelError(
+            f"{what} is {value}, which depends on time t; an equilibrium (operating point) "
+            "holds its values constant: give a number or a constant expression (in the "
+            "parameters), or simulate the time-varying input instead"
+        )
+    return out
 
 
 def _same_input(key, u) -> bool:
@@ -543,12 +560,13 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     is_fixed = np.zeros(nx + nu, dtype=bool)
     for key, v in fixed.items():
         k = _unknown_index(model, key)
-        value[k], is_fixed[k] = _finite(v, f"trim: fixed value of {names[k]}"), True
+        value[k] = _number(model, vals, v, f"trim: fixed value of {names[k]}")
+        is_fixed[k] = True
     for key, v in guess.items():
         k = _unknown_index(model, key)
         if is_fixed[k]:
             raise ModelError(f"{key} is both fixed and guessed; give it in one of the two")
-        value[k] = _finite(v, f"trim: guess for {names[k]}")
+        value[k] = _number(model, vals, v, f"trim: guess for {names[k]}")
     free = np.flatnonzero(~is_fixed)
     if free.size == 0:
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
@@ -621,6 +639,22 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
     return OperatingPoint(x0=x0, u0=u0, residual=r)
+
+
+def _number(model, vals, v, what: str) -> float:
+    """A fixed value or guess as a float: a number, or a constant expression in the
+    parameters (F = M*g), evaluated at their values ``vals`` (as linearize accepts it)."""
+    try:
+        return _finite(v, what)
+    except ModelError:
+        if isinstance(v, str) or not isinstance(v, sp.Basic):
+            raise
+    e = constant_value(model.table, v, what).subs(vals)
+    if e.free_symbols:
+        left = ", ".join(sorted(text(model.table.to_sympy(s)) for s in e.free_symbols))
+        raise ModelError(f"{what} is {v}, which holds {left}: give a number, or an "
+                         "expression in the parameters that params= gives values for")
+    return _finite(e, what)
 
 
 def _finite(v, what: str) -> float:

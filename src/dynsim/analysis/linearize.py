@@ -30,7 +30,7 @@ from ..algebra import rewrite_nonsmooth
 from ..errors import EquilibriumError, ModelError
 from ..model import contract_of
 from ..printing import text
-from .equilibrium import OperatingPoint, check_tolerance, residual_scale
+from .equilibrium import OperatingPoint, check_tolerance, constant_value, residual_scale
 from .linear import LinearModel
 
 
@@ -68,9 +68,9 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     vals = model.resolve_params(params)
     pt = dict(vals)
     for x, v, name in zip(model.x, xv, model.state_names, strict=True):
-        pt[x] = table.sympify(v, f"x0 of state {name}")
+        pt[x] = constant_value(table, v, f"linearize: x0 of state {name}")
     for u, v, user in zip(model.u, uv, model.inputs, strict=True):
-        pt[u] = table.sympify(v, f"u0 of input {user.name}")
+        pt[u] = constant_value(table, v, f"linearize: u0 of input {user.name}")
     pt[table.time] = model.time_value(t0, "linearize")
     X, U = model.x, model.u
     n, m = len(X), len(U)
