@@ -115,11 +115,17 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     out, free = [], []
     inverse = {v: k for k, v in syms.items()}
     maybe = False
-    for sol, sure in found:
-        verdict = _is_real_solution(sol, unknowns)
+    counted = _counted_verdicts(eqs, unknowns, [sol for sol, _ in found])
+    flagged = []
+    for (sol, sure), known in zip(found, counted, strict=True):
+        verdict = _is_real_solution(sol, unknowns) if known is None else known
         if verdict is False:
             continue
         maybe = maybe or verdict is None or not sure
+        if verdict is None and all(
+                sampled_never_real(v)[0] for k, v in sol.items() if k in unknowns
+                and not v.is_real) and any(not v.is_real for v in sol.values()):
+            flagged.append(len(out) + 1)
         eq = {}
         fr = []
         for state, sym in syms.items():
@@ -141,6 +147,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         if maybe:
             reasons.append("(some equilibria are real, or lie in the region of their "
                            "branch, only for some values of the symbols they hold)")
+        if flagged:
+            reasons.append(
+                f"(equilibria {', '.join(map(str, flagged))} are complex at every one of "
+                f"{_SAMPLES} random values of the symbols they hold, within their "
+                "assumptions: probably never real, which no sample can prove)")
         if any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
             reasons.append("(angles are listed once; each repeats every 2*pi)")
     return Equilibria(out, reason=" ".join(reasons), free=free)
@@ -350,6 +361,109 @@ def _real_roots_1d(eqs, unknowns):
                 break
         out.append({**fixed, z: value})
     return out
+
+
+_SAMPLES = 8
+
+
+def sampled_never_real(v, n: int = _SAMPLES) -> tuple[bool, int]:
+    """(complex at every sample, samples evaluated) for an expression in symbols.
+
+    Each symbol is drawn within its assumptions (positive: 10**U(-1, 1); negative: minus
+    that; otherwise real in (-10, 10)); a sample that does not evaluate is skipped. This is
+    evidence, not proof (a root may be real on a set the samples miss): it only flags.
+    """
+    rng = np.random.default_rng(7)
+    syms = sorted(v.free_symbols, key=str)
+    bad = seen = 0
+    for _ in range(n):
+        vals = {}
+        for s_ in syms:
+            mag = 10 ** rng.uniform(-1, 1)
+            if s_.is_positive or s_.is_nonnegative:
+                vals[s_] = sp.Float(mag)
+            elif s_.is_negative or s_.is_nonpositive:
+                vals[s_] = sp.Float(-mag)
+            else:
+                vals[s_] = sp.Float(rng.uniform(-10, 10))
+        try:
+            w = complex(sp.N(v.xreplace(vals), 30))
+        except (TypeError, ValueError, ZeroDivisionError):
+            continue
+        if not np.isfinite(w.real) or not np.isfinite(w.imag):
+            continue
+        seen += 1
+        bad += abs(w.imag) > 1e-12 * max(1.0, abs(w.real))
+    return (seen >= n // 2 and bad == seen), seen
+
+
+def _counted_verdicts(eqs, unknowns, sols) -> list:
+    """Realness proven by counting real roots, or None per solution where it cannot be.
+
+    For a smooth system that reduces (by equations linear in one unknown with constant
+    coefficients: v = 0) to one polynomial equation p(z) = 0 of degree 2 or 3 in one
+    unknown with coefficients in the parameters, the sign of the discriminant D, when
+    SymPy proves it under the parameters' assumptions, gives the number of real roots:
+    degree 2: D > 0 two, D < 0 none; degree 3: D > 0 three, D < 0 one (and D != 0 means
+    they are distinct). With k real roots among the degree-many distinct candidates,
+    when exactly k candidates are proven real (is_real), the others are proven not real;
+    k = 0 drops all, k = degree keeps all. (K x + a x^3 = c with K, a > 0 has
+    D = -a (4 K^3 + 27 a c^2) < 0: one real root, not three.)
+    """
+    none = [None] * len(sols)
+    if _split_nodes(eqs, unknowns):
+        return none
+    live = [e for e in eqs if e != 0]
+    rest, fixed = list(unknowns), {}
+    changed = True
+    while changed:
+        changed = False
+        for e in live:
+            mine = e.free_symbols & set(rest)
+            if len(mine) != 1:
+                continue
+            (u,) = mine
+            try:
+                p = sp.Poly(e, u)
+            except sp.PolynomialError:
+                continue
+            if p.degree() != 1 or not p.LC().is_number or p.LC() == 0:
+                continue
+            fixed[u] = -p.all_coeffs()[1] / p.LC()
+            live = [q.xreplace({u: fixed[u]}) for q in live if q is not e]
+            live = [q for q in live if q != 0]
+            rest.remove(u)
+            changed = True
+            break
+    if len(rest) != 1 or len(live) != 1:
+        return none
+    z = rest[0]
+    try:
+        p = sp.Poly(sp.numer(sp.together(live[0])), z)
+    except sp.PolynomialError:
+        return none
+    deg = p.degree()
+    if deg not in (2, 3) or any(c.has(*unknowns) for c in p.all_coeffs()) \
+            or p.LC().is_zero is not False:
+        return none
+    disc = sp.factor(sp.discriminant(p))
+    if disc.is_positive:
+        real = deg
+    elif disc.is_negative:
+        real = deg - 2
+    else:
+        return none
+    if len(sols) != deg or any(z not in sol for sol in sols):
+        return none
+    values = [sol[z] for sol in sols]
+    if real == 0:
+        return [False] * deg
+    if real == deg:
+        return [True] * deg
+    proven = [v.is_real is True for v in values]
+    if sum(proven) != real:
+        return none
+    return [bool(k) for k in proven]
 
 
 def _is_real_solution(sol: dict, unknowns) -> bool | None:

@@ -30,7 +30,13 @@ from ..algebra import rewrite_nonsmooth
 from ..errors import EquilibriumError, ModelError
 from ..model import contract_of
 from ..printing import text
-from .equilibrium import OperatingPoint, check_tolerance, constant_value, residual_scale
+from .equilibrium import (
+    OperatingPoint,
+    check_tolerance,
+    constant_value,
+    residual_scale,
+    sampled_never_real,
+)
 from .linear import LinearModel
 
 
@@ -64,6 +70,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         u0 = x0.u0 if u0 is None else u0
         x0 = x0.x0
     table = model.table
+    n_x = len(model.x)
     xv, uv = model.point(x0, u0)
     vals = model.resolve_params(params)
     pt = dict(vals)
@@ -72,6 +79,10 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     for u, v, user in zip(model.u, uv, model.inputs, strict=True):
         pt[u] = constant_value(table, v, f"linearize: u0 of input {user.name}")
     pt[table.time] = model.time_value(t0, "linearize")
+    for k, sym in enumerate([*model.x, *model.u]):
+        what = (f"x0 of state {model.state_names[k]}" if k < n_x
+                else f"u0 of input {model.inputs[k - n_x].name}")
+        _check_real(table.to_sympy(pt[sym].subs(vals)), what)
     X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
@@ -105,7 +116,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     else:
         E0s = table.matrix_to_sympy(E0)
         phi0s = sp.Matrix([table.to_sympy(p) for p in phi0])
-        nonzero = [sp.simplify(p) for p in phi0s]
+        nonzero = [sp.S.Zero if _is_zero(p) else sp.simplify(p) for p in phi0s]
         off = any(p != 0 for p in nonzero)
         xdot0s = _solve(E0s, sp.Matrix(nonzero)) if off else sp.zeros(n, 1)
 
@@ -168,6 +179,76 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         f0=f0,
         source_parameters=tuple(p.name for p in model.parameters),
     )
+
+
+def _check_real(v, what: str) -> None:
+    """Refuse an operating point that is not real (a complex root of a cubic, say).
+
+    Refused when SymPy proves v not real, when v is a number whose imaginary part is not 0
+    at 50 digits, or when v (in the parameters) is complex at every sampled value of them
+    (see :func:`dynsim.analysis.equilibrium.sampled_never_real`): evidence enough to stop,
+    since the linear model of a complex point would hold I. Undecided otherwise: accepted.
+    """
+    if v.is_real:
+        return
+    why = None
+    if v.is_real is False:
+        why = "it is not real"
+    elif v.is_number:
+        w = sp.N(v, 50)
+        if abs(sp.im(w)) > sp.Float("1e-40", 50) * max(1, abs(sp.re(w))):
+            why = f"it is {complex(w):.6g}, not a real number"
+    elif v.has(sp.I):
+        never, seen = sampled_never_real(v)
+        if never:
+            why = (f"it is complex at each of {seen} random values of "
+                   f"{', '.join(sorted(map(str, v.free_symbols)))} within their assumptions")
+    if why:
+        raise ModelError(
+            f"linearize: {what} is {text(v)}: {why}. An operating point must be real; take a "
+            "real equilibrium (or give numeric params= to decide which roots are real)"
+        )
+
+
+def _is_zero(p) -> bool:
+    """True when the exact residual p (in the parameters) is identically zero.
+
+    simplify misses identities between radicals (1 + sqrt(2) + sqrt(3) - sqrt(5 + 2 sqrt(6))
+    is 0). The numerator of p is taken as a polynomial in its symbols; p = 0 exactly when
+    every coefficient c (a number) is 0. An algebraic c is proven 0 by its minimal
+    polynomial (which is X exactly for 0). A transcendental c (pi, exp(1) inside) has no
+    such proof: it is taken as 0 when, at 50 digits, |c| <= 1e-45 sum_j |c_j| over its
+    terms c_j (the numeric rule for floats, at 50 digits instead of 16). Anything else
+    (a coefficient that holds no number, a non-polynomial dependence) is not zero.
+    """
+    if p == 0 or sp.simplify(p) == 0:
+        return True
+    num = sp.numer(sp.together(p))
+    syms = sorted(num.free_symbols, key=str)
+    try:
+        coeffs = sp.Poly(num, *syms).coeffs() if syms else [num]
+    except sp.PolynomialError:
+        return False
+    X = sp.Dummy("X")
+    for c in coeffs:
+        if not c.is_number:
+            return False
+        if c.is_zero:
+            continue
+        if c.is_zero is False:
+            return False
+        if c.is_algebraic:
+            try:
+                if sp.minimal_polynomial(c, X) != X:
+                    return False
+                continue
+            except (NotImplementedError, sp.PolynomialError):
+                pass
+        value = abs(sp.N(c, 50))
+        size = sum(abs(sp.N(a, 50)) for a in sp.Add.make_args(sp.expand(c)))
+        if not (value.is_number and value <= sp.Float("1e-45", 50) * size):
+            return False
+    return True
 
 
 def _is_number(e) -> bool:
