@@ -687,32 +687,13 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     table = model.table
     args = list(model.x) + list(model.u)
     phi = [p.subs(vals).subs({table.time: time_value}) for p in model.phi]
-    jac = [[table.diff(p, a) for a in args] for p in phi]
-    terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in phi]
-    f_num = _lambdify(table, args, phi)
-    j_num = _lambdify(table, args, [e for row in jac for e in row])
-    t_num = _lambdify(table, args, [e for row in terms for e in row])
-    row_of = np.repeat(np.arange(len(phi)), [len(r) for r in terms])
 
     def full(z):
         w = value.copy()
         w[free] = z
         return w
 
-    def scale_at(w):
-        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
-        return residual_scale(mags, j_num(w), w)
-
-    def weight_at(w):
-        # the rows' own sizes, without the unit floor of residual_scale (which would let
-        # the solver stop at an error of 1e-16 units in a state of size 1e-4)
-        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
-        size = mags + np.abs(j_num(w).reshape(len(phi), -1)) @ np.abs(w)
-        size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
-        return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
-
-    start = value[free]
-    r0 = f_num(value)
+    r0 = _lambdify(table, args, phi)(value)
     if not np.all(np.isfinite(r0)):
         bad = ", ".join(model.state_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
         at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
@@ -720,28 +701,87 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
             "start from another guess="
         )
-    # Each row is divided by its scale (at the start, then once more at the point found):
-    # the zero set is the same, and a model whose forces are 1e-12 is not "converged"
-    # before it has moved. No gradient test (gtol=None): on such scaled rows it stops short
-    # of the root; the steps (xtol) and the residual (ftol) decide. At a flat minimum
-    # (J = 0, no root) SciPy's step divides 0/0 and warns; that point is judged below
-    # like any other.
-    z, ok, resid = start, False, r0
-    for _ in range(2):
-        weight = weight_at(full(z))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
-                                jac=lambda q, wt=weight: (j_num(full(q)).reshape(
-                                    len(phi), nx + nu)[:, free] * wt[:, None]),
-                                xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
-        z = sol.x
-        w = full(z)
-        resid = f_num(w)
-        if np.all(np.isfinite(resid)):
-            ok = bool(np.all(np.abs(resid) <= tol * scale_at(w)))
-        if ok:
-            break
+
+    def solve(rows, start):
+        """(accepted, point, residual of rows) of least squares on rows from start."""
+        jac = [[table.diff(p, a) for a in args] for p in rows]
+        terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in rows]
+        f_num = _lambdify(table, args, rows)
+        j_num = _lambdify(table, args, [e for row in jac for e in row])
+        t_num = _lambdify(table, args, [e for row in terms for e in row])
+        row_of = np.repeat(np.arange(len(rows)), [len(r) for r in terms])
+
+        def scale_at(w):
+            mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(rows))
+            return residual_scale(mags, j_num(w), w)
+
+        def weight_at(w):
+            # the rows' own sizes, without the unit floor of residual_scale (which would let
+            # the solver stop at an error of 1e-16 units in a state of size 1e-4)
+            mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(rows))
+            size = mags + np.abs(j_num(w).reshape(len(rows), -1)) @ np.abs(w)
+            size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
+            return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
+
+        # Each row is divided by its scale (at the start, then once more at the point
+        # found): the zero set is the same, and a model whose forces are 1e-12 is not
+        # "converged" before it has moved. No gradient test (gtol=None): on such scaled rows
+        # it stops short of the root; the steps (xtol) and the residual (ftol) decide. At a
+        # flat minimum (J = 0, no root) SciPy's step divides 0/0 and warns; that point is
+        # judged below like any other.
+        z, ok, w, resid = start[free], False, start, f_num(start)
+        for _ in range(2):
+            weight = weight_at(full(z))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
+                                    jac=lambda q, wt=weight: (j_num(full(q)).reshape(
+                                        len(rows), nx + nu)[:, free] * wt[:, None]),
+                                    xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
+            z = sol.x
+            w = full(z)
+            resid = f_num(w)
+            if np.all(np.isfinite(resid)):
+                ok = bool(np.all(np.abs(resid) <= tol * scale_at(w)))
+            if ok:
+                break
+        return ok, w, resid
+
+    ok, w, resid = solve(phi, value)
+    # A switching surface (v = 0 of sign(v)) within rounding of the point decides the
+    # verdict: v = -6e-33 takes sign(v) = -1, a value the model has only off the surface,
+    # so a "root" there is an artefact. The point is judged on the surface itself, with the
+    # functions' values there (sign(0) = 0, the Piecewise branch whose condition holds with
+    # equality): the surfaces are added as equations and the on-surface rows solved. From
+    # a guess on a surface (v = 0 exactly) the smooth solve cannot move along it (the sign
+    # jumps), so the on-surface solve is tried there too.
+    surfaces = _surfaces_of(model, vals, table.time, time_value, args)
+    near = _near(table, args, surfaces, w, tol)
+    if not ok or near:
+        for start in ([w] if ok else [value, w]):
+            on = near if ok else sorted(set(_near(table, args, surfaces, start, tol))
+                                        | set(near))
+            if not on:
+                continue
+            rows = _on_surfaces(table, phi, [surfaces[i] for i in on])
+            # from the point snapped onto a one-unknown surface: the row weights are the
+            # rows' own sizes, and v = 6e-33 would weigh the row v by 1e32
+            ok2, w2, resid2 = solve(rows + [surfaces[i] for i in on],
+                                    _snap(start, [surfaces[i] for i in on], args))
+            if ok2:
+                ok, w, resid = True, _snap(w2, [surfaces[i] for i in on], args), \
+                    resid2[:len(phi)]
+                break
+        else:
+            if ok:
+                shown = "; ".join(_describe_surface(table, phi, surfaces[i]) for i in near)
+                at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
+                raise EquilibriumError(
+                    f"trim: the point found ({at}) lies within rounding of a switching "
+                    f"surface ({shown}), where only the sign of a rounding error made the "
+                    "residual vanish; on the surface itself it is no equilibrium. Try "
+                    "another guess= away from the surface"
+                )
     r = float(np.max(np.abs(resid)))
     if not ok:
         at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
@@ -753,6 +793,98 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
     return OperatingPoint(x0=x0, u0=u0, residual=r)
+
+
+#: a point whose surface value is below this times the surface's scale is on the surface
+NEAR_SURFACE = float(np.sqrt(np.finfo(float).eps))
+
+
+def surface_scale(terms, grad, z) -> float:
+    """The scale of a switching surface s at z: sum |terms of s| + sum |ds/dz_k| max(|z_k|, 1)
+    (as :func:`residual_scale` for a residual row)."""
+    return float(np.sum(np.abs(terms)) + np.abs(np.asarray(grad, dtype=float))
+                 @ np.maximum(np.abs(np.asarray(z, dtype=float)), 1.0))
+
+
+def _surfaces_of(model, vals, time, time_value, args) -> list:
+    """The model's switching surfaces at the parameter values and instant, those that
+    depend on the unknowns (a surface in t or the parameters only is not crossed by trim)."""
+    out = []
+    for sf in model.switching_surfaces:
+        e = sf.subs(vals).subs({time: time_value})
+        if any(e.has(a) for a in args):
+            out.append(e)
+    return out
+
+
+def _near(table, args, surfaces, w, tol) -> list[int]:
+    """Indices of the surfaces s with |s(w)| <= max(tol, sqrt(eps)) * scale(s, w)."""
+    out = []
+    subs = dict(zip(args, (float(v) for v in w), strict=True))
+    for k, sf in enumerate(surfaces):
+        try:
+            val = float(sf.subs(subs))
+            terms = [float(a.subs(subs)) for a in (sf.args if type(sf).__name__ == "Add"
+                                                    else [sf])]
+            grad = [float(table.diff(sf, a).subs(subs)) for a in args]
+        except (TypeError, ValueError, RuntimeError):
+            continue  # not evaluable there: not a point on it
+        if abs(val) <= max(tol, NEAR_SURFACE) * surface_scale(terms, grad, w):
+            out.append(k)
+    return out
+
+
+def _matches(z, surfaces) -> bool:
+    return any(sp.expand(z - s) == 0 or sp.expand(z + s) == 0 for s in surfaces)
+
+
+def on_surfaces_sympy(expr, surfaces):
+    """A SymPy expression with its non-smooth terms at their values on the surfaces s = 0:
+    sign(s) = 0, |s| = 0, a condition s > 0 or s < 0 false and s >= 0, s <= 0 true (so a
+    Piecewise takes the branch that holds with equality: Heaviside's H0)."""
+    from sympy.core.relational import Relational
+
+    def rel(e):
+        if e.rel_op in ("<=", ">=", "=="):
+            return sp.true
+        return sp.false
+
+    out = expr.replace(lambda e: isinstance(e, sp.sign | sp.Abs) and _matches(e.args[0],
+                                                                             surfaces),
+                       lambda e: sp.S.Zero)
+    return out.replace(lambda e: isinstance(e, Relational) and _matches(e.lhs - e.rhs,
+                                                                       surfaces), rel)
+
+
+def _on_surfaces(table, phi, surfaces) -> list:
+    user = [table.to_sympy(s) for s in surfaces]
+    return [table.to_backend(on_surfaces_sympy(table.to_sympy(p), user), "trim")
+            for p in phi]
+
+
+def _snap(w, surfaces, args):
+    """The point with a surface that is one unknown (v = 0) set exactly on it."""
+    w = w.copy()
+    for sf in surfaces:
+        for k, a in enumerate(args):
+            if sf == a or sf == -a:
+                w[k] = 0.0
+    return w
+
+
+def _describe_surface(table, phi, sf) -> str:
+    """'sign(v) switches on v = 0': the surface and the terms of the equations it switches."""
+    z = table.to_sympy(sf)
+    terms = []
+    for p in phi:
+        for node in sp.preorder_traversal(table.to_sympy(p)):
+            if isinstance(node, sp.sign | sp.Abs) and _matches(node.args[0], [z]) or \
+                    isinstance(node, sp.Piecewise) and any(
+                        _matches(r.lhs - r.rhs, [z]) for _, c in node.args
+                        for r in c.atoms(sp.core.relational.Relational)):
+                if text(node) not in terms:
+                    terms.append(text(node))
+    return f"{', '.join(terms) or 'a term'} switches on {text(z)} = 0"
 
 
 def _number(model, vals, v, what: str) -> float:

@@ -31,11 +31,13 @@ from ..errors import EquilibriumError, ModelError
 from ..model import contract_of
 from ..printing import text
 from .equilibrium import (
+    NEAR_SURFACE,
     OperatingPoint,
     check_tolerance,
     constant_value,
     residual_scale,
     sampled_never_real,
+    surface_scale,
 )
 from .linear import LinearModel
 
@@ -89,7 +91,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     phi_m, E_m, g_m = model.phi, model.E, dict(model.outputs)
     if table.nonsmooth or table.piecewise:
-        phi_m, E_m, g_m = _localize_model(model, pt, directions)
+        phi_m, E_m, g_m = _localize_model(model, pt, directions, tol)
 
     def at(e):
         return e.subs(pt)
@@ -325,7 +327,8 @@ def _directions(model, at_kink) -> dict:
 class _Localizer:
     """Replaces each non-smooth node by the smooth expression it equals beside the point."""
 
-    def __init__(self, point: dict, directions: dict, variables: dict):
+    def __init__(self, point: dict, directions: dict, variables: dict, tol: float = 1e-9):
+        self.tol = tol
         self.point = point            # user atom -> user value
         self.directions = directions  # user atom -> +1/-1
         self.variables = variables    # states and inputs: user atom -> name
@@ -340,6 +343,8 @@ class _Localizer:
         s = _sign_of(z0)
         if s is None:
             s = _sign_of(sp.simplify(z0))
+        if s and z0.is_number and self._within_rounding(z, z0):
+            s = 0  # v = -6e-33 is v = 0 with a rounding error, not the side v < 0
         if s is None:
             raise ModelError(
                 f"linearize cannot decide on which side of the switching surface "
@@ -363,6 +368,17 @@ class _Localizer:
                 f"or input that {text(z)} depends on"
             )
         return s
+
+    def _within_rounding(self, z, z0) -> bool:
+        """|z| <= max(tol, sqrt(eps)) * its scale at a numeric point (the rule of trim: see
+        :func:`dynsim.analysis.equilibrium.surface_scale`): on the surface, not beside it."""
+        try:
+            terms = [complex(self.value(a)).real for a in sp.Add.make_args(z)]
+            grad = [complex(self.value(sp.diff(z, v))).real for v in self.variables]
+            at = [complex(self.value(v)).real for v in self.variables]
+        except (TypeError, ValueError):
+            return False  # a symbolic point: its sign was decided exactly
+        return abs(complex(z0)) <= max(self.tol, NEAR_SURFACE) * surface_scale(terms, grad, at)
 
     def truth(self, cond, pw) -> bool:
         if cond in (sp.true, sp.false):
@@ -458,13 +474,13 @@ def _sign_of(z) -> int | None:
     return None
 
 
-def _localize_model(model, pt: dict, directions: dict):
+def _localize_model(model, pt: dict, directions: dict, tol: float):
     """phi, E and g with every non-smooth term replaced by its smooth form at the point."""
     table = model.table
     point = {table.user_of(k): table.to_sympy(v) for k, v in pt.items()}
     variables = dict(zip(model.states, model.state_names, strict=True))
     variables.update({u: u.name for u in model.inputs})
-    loc = _Localizer(point, directions, variables)
+    loc = _Localizer(point, directions, variables, tol)
 
     def local(e, what):
         user = table.to_sympy(e)
