@@ -231,7 +231,11 @@ class SymbolTable:
                     "functions of functions); introduce intermediate states or simplify it"
                 ) from None
             except Exception as exc:  # SymEngine raises several kinds for SymPy classes
-                raise NeedsSymPy(what, str(exc)) from exc
+                bad = _unconvertible(plain)
+                if bad is None:
+                    raise NeedsSymPy(what, str(exc)) from exc
+                raise NeedsSymPy(what, str(bad.xreplace(self._user_of)),
+                                 _why_not(bad)) from exc
             opaque = converted.atoms(PyFunction)
             if not opaque:
                 # functions SymEngine holds but cannot differentiate (zeta): SymPy can
@@ -240,7 +244,8 @@ class SymbolTable:
                 # xreplace, subs and diff do not enter a PyFunction: the model's symbols
                 # inside it would be lost. SymPy holds these functions exactly.
                 shown = ", ".join(sorted(str(self._to_sympy_plain(f)) for f in opaque))
-                raise NeedsSymPy(what, shown)
+                raise NeedsSymPy(what, shown, "SymEngine would keep it as an opaque function "
+                                 "that substitution and differentiation do not enter")
             return converted.xreplace(self._se_plain)
         return plain
 
@@ -561,20 +566,51 @@ def compact(expr):
     return e if len(str(e)) < len(str(expr)) else expr
 
 
+def _unconvertible(plain):
+    """The smallest subexpression SymEngine cannot convert (children before parents), or
+    None; only on the error path, so the repeated conversions cost nothing in general."""
+    for node in sp.postorder_traversal(plain):
+        if node.is_Atom or not isinstance(node, sp.Expr | sp.logic.boolalg.Boolean):
+            continue  # a Tuple of integration limits is part of its Integral
+        try:
+            se.sympify(node)
+        except Exception:  # noqa: BLE001 - SymEngine raises several kinds
+            return node
+    return None
+
+
+def _why_not(node) -> str:
+    if isinstance(node, sp.Integral):
+        return "an integral that SymPy could not do in closed form"
+    if isinstance(node, sp.Sum | sp.Product):
+        return "an unevaluated sum or product"
+    return f"SymEngine has no {type(node).__name__}"
+
+
 class NeedsSymPy(ModelError):
     """An expression holds a SymPy function SymEngine cannot represent.
 
     An internal signal: :func:`on_best_backend` rebuilds the model on SymPy. Should it
     escape (an output or a value added to a model already built on SymEngine), it is a
-    :class:`ModelError` that names the expression and the function.
+    :class:`ModelError` that names the place (``what``: "output S.energy"), the term, why
+    it cannot be held, and what to do.
     """
 
-    def __init__(self, what: str, detail: str = ""):
+    def __init__(self, what: str, detail: str = "", why: str = ""):
         self.what = what
+        self.detail = detail
+        because = f" ({why})" if why else ""
+        if why.startswith("an integral"):
+            todo = ("give that quantity in closed form (a law whose integral SymPy can "
+                    "do), or leave it out and compute it afterwards from the simulated "
+                    "states (scipy.integrate.quad)")
+        else:
+            todo = ("write it with elementary functions (sinc(x) = sin(x)/x, say), or leave "
+                    "it out and compute it afterwards from the simulated states "
+                    "(sympy.lambdify)")
         super().__init__(
             f"{what} contains {detail or 'a function'}, which the fast algebra backend "
-            "(SymEngine) cannot hold; put the function in the equations themselves, so that "
-            "the model is built with SymPy, or write it with functions SymEngine knows"
+            f"(SymEngine) of this model cannot hold{because}; {todo}"
         )
 
 
