@@ -604,6 +604,22 @@ def constant_value(table, value, what: str):
     return out
 
 
+def fractional_power_hint(table, exprs) -> str:
+    """A note for a value that is not finite where a fractional power may be the cause.
+
+    z**(1/3) (and cbrt(z)) means SymPy's principal root, complex for z < 0, and every
+    stage follows that meaning (no real value there); the real cube root is
+    sympy.real_root(z, 3), i.e. sign(z) |z|**(1/3), which every stage evaluates as real.
+    """
+    for e in exprs:
+        user = table.to_sympy(e)
+        if any(not p.exp.is_integer for p in user.atoms(sp.Pow)):
+            return ("; a fractional power of a negative number is not real (z**(1/3) and "
+                    "cbrt(z) are the principal, complex roots for z < 0; write "
+                    "sympy.real_root(z, 3) for the real cube root)")
+    return ""
+
+
 def _same_input(key, u) -> bool:
     return key == u or (isinstance(key, str) and key == u.name)
 
@@ -699,7 +715,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
         raise EquilibriumError(
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
-            "start from another guess="
+            f"start from another guess={fractional_power_hint(table, phi)}"
         )
 
     def solve(rows, start):
@@ -767,9 +783,9 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
             # from the point snapped onto a one-unknown surface: the row weights are the
             # rows' own sizes, and v = 6e-33 would weigh the row v by 1e32
             ok2, w2, resid2 = solve(rows + [surfaces[i] for i in on],
-                                    _snap(start, [surfaces[i] for i in on], args))
+                                    _snap(start, [surfaces[i] for i in on], args, free))
             if ok2:
-                ok, w, resid = True, _snap(w2, [surfaces[i] for i in on], args), \
+                ok, w, resid = True, _snap(w2, [surfaces[i] for i in on], args, free), \
                     resid2[:len(phi)]
                 break
         else:
@@ -862,12 +878,12 @@ def _on_surfaces(table, phi, surfaces) -> list:
             for p in phi]
 
 
-def _snap(w, surfaces, args):
-    """The point with a surface that is one unknown (v = 0) set exactly on it."""
+def _snap(w, surfaces, args, free):
+    """The point with a surface that is one free unknown (v = 0) set exactly on it."""
     w = w.copy()
     for sf in surfaces:
         for k, a in enumerate(args):
-            if sf == a or sf == -a:
+            if k in free and (sf == a or sf == -a):
                 w[k] = 0.0
     return w
 

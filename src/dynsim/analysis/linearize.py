@@ -35,6 +35,7 @@ from .equilibrium import (
     OperatingPoint,
     check_tolerance,
     constant_value,
+    fractional_power_hint,
     residual_scale,
     sampled_never_real,
     surface_scale,
@@ -107,7 +108,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         E0n = _array(E0, n, n)
         phi0n = np.array([_float(p) for p in phi0])
         Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
-        _check_finite(model, E0n, phi0n, Jn)
+        _check_finite(model, E0n, phi0n, Jn, phi_m)
         z = np.array([_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
         scale = residual_scale(np.zeros(n), Jn, z)
         off = bool(np.any(np.abs(phi0n) > tol * scale))
@@ -275,7 +276,7 @@ def _term_magnitude(p, at) -> float:
     return float(sum(abs(complex(at(a))) for a in terms))
 
 
-def _check_finite(model, E0n, phi0n, Jn) -> None:
+def _check_finite(model, E0n, phi0n, Jn, phi) -> None:
     bad = [name for k, name in enumerate(model.state_names)
            if not (np.all(np.isfinite(E0n[k])) and np.isfinite(phi0n[k])
                    and np.all(np.isfinite(Jn[k])))]
@@ -283,6 +284,7 @@ def _check_finite(model, E0n, phi0n, Jn) -> None:
         raise ModelError(
             f"linearize: the equation of {', '.join(bad)} is not finite at (x0, u0) (NaN or "
             "inf); the model is singular there (a division by zero?): choose another point"
+            + fractional_power_hint(model.table, phi)
         )
 
 
