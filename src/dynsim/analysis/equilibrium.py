@@ -74,7 +74,13 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     is real when SymPy proves it, or when its imaginary part vanishes to 50 digits. A
     solution in symbolic parameters or inputs is dropped when it is not real for any of
     their values (under their assumptions) and kept when it may be; ``reason`` then says
-    so. As with any symbolic solve, solutions are those of generic parameter values: one
+    so. For one polynomial of degree 2 or 3 in one unknown (after equations such as v = 0),
+    the real roots are counted by the sign of the discriminant when SymPy proves it under
+    the assumptions (K x + a x^3 = c with K, a > 0: D < 0, one real root), which proves the
+    other candidates complex. A kept solution that is complex at every one of a few random
+    values of its symbols is flagged in ``reason`` (evidence, not proof: it is kept).
+    Input values must be constant (numbers or expressions in the parameters, not in t).
+    As with any symbolic solve, solutions are those of generic parameter values: one
     that exists only on a special set (x = 0 of x' = u - x - sign(x), only at u = 0) is
     found when the values are given.
 
@@ -674,7 +680,14 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     scale S_i of :func:`residual_scale` taken at the point itself (never at the guess);
     otherwise trim raises :class:`EquilibriumError` with the smallest residual it reached.
     Non-smooth terms are differentiated as in :func:`dynsim.algebra.diff` (one-sided on a
-    switching surface).
+    switching surface). A point within rounding of a switching surface s (|s| <=
+    max(tol, sqrt(eps)) times its scale, :func:`surface_scale`) is judged on the surface
+    itself: the surface becomes an equation and the rows take the functions' values on it
+    (sign(0) = 0, |0| = 0, the Piecewise branch whose condition holds with equality, so
+    Heaviside's H0), since v = -6e-33 balancing with sign(v) = -1 is an artefact of
+    rounding. The same on-surface solve is tried from a guess that lies on a surface (the
+    smooth solve cannot move along a kink). Fixed values and guesses may be expressions in
+    the parameters (F = M*g), evaluated at ``params``.
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 

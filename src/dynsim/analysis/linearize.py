@@ -57,7 +57,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     point or the parameters are symbolic; numerically, when |phi_i| <= tol * S_i with S_i
     the scale of row i (see :func:`dynsim.analysis.equilibrium.residual_scale`, the rule
     ``trim`` uses too). Elsewhere linearizing is an error that shows f(x0, u0), unless
-    ``affine``: then the affine model dx' = f0 + A dx + B du is returned.
+    ``affine``: then the affine model dx' = f0 + A dx + B du is returned. An exact residual
+    that simplify leaves is proven zero coefficient by coefficient (see :func:`_is_zero`:
+    the minimal polynomial for algebraic numbers, 50 digits for transcendental ones). The
+    point must be constant (no t) and real: a value SymPy proves non-real, a number with an
+    imaginary part, or an expression complex at every sampled value of its parameters is
+    refused.
 
     Non-smooth terms are linearized on the side of their switching surface where the point
     lies (d|z| = sign(z) dz, d sign(z) = 0). A point *on* a surface (sign(v) at v = 0, the
@@ -66,6 +71,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     inputs to ``"+"`` or ``"-"`` (or +1, -1): the linear model is the one valid just beside
     the point, where those variables are slightly larger ("+") or smaller ("-"); e.g.
     ``at_kink={u: "-"}`` linearizes Min(u, 1) at u = 1 on its unsaturated side (B = 1).
+    A numeric point within rounding of a surface (|s| <= max(tol, sqrt(eps)) times its
+    scale, the rule of ``trim``: v = -6e-33) is on it, not beside it.
     """
     model = contract_of(model)
     check_tolerance(tol, "linearize")
