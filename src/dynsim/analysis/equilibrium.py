@@ -759,6 +759,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         # flat minimum (J = 0, no root) SciPy's step divides 0/0 and warns; that point is
         # judged below like any other.
         z, ok, w, resid = start[free], False, start, f_num(start)
+        if np.all(np.isfinite(resid)) and np.all(np.abs(resid) <= tol * scale_at(start)):
+            return True, start, resid  # already a root (the snapped point on a surface)
         for _ in range(2):
             weight = weight_at(full(z))
             with warnings.catch_warnings():
@@ -784,7 +786,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     # equality): the surfaces are added as equations and the on-surface rows solved. From
     # a guess on a surface (v = 0 exactly) the smooth solve cannot move along it (the sign
     # jumps), so the on-surface solve is tried there too.
-    surfaces = _surfaces_of(model, vals, table.time, time_value, args)
+    surfaces = (_surfaces_of(model, vals, table.time, time_value, args)
+                if table.nonsmooth or table.piecewise else [])
     near = _near(table, args, surfaces, w, tol)
     if not ok or near:
         for start in ([w] if ok else [value, w]):
