@@ -170,3 +170,18 @@ def test_a_cube_root_of_a_negative_number_is_named_as_the_principal_root():
     ss2 = ds.StateSpace([u - sp.real_root(x, 3)], [x], inputs=[u])
     assert ss2.trim(fixed={u: -2.0}, guess={x: -7.0}).x0[x] == pytest.approx(-8.0, rel=1e-12)
     assert float(ss2.linearize(x0={x: -8}, u0={u: -2}).A[0, 0]) == pytest.approx(-1 / 12)
+
+
+def test_roots_complex_at_every_sample_are_flagged_but_kept():
+    # x^4 + a x^2 + b with a, b > 0: x^2 solves z^2 + a z + b = 0, whose roots are negative
+    # or complex, so x is never real; no discriminant count covers degree 4, so the roots
+    # are kept, and the reason says that every sample found them complex
+    a, b = ds.parameters("a b")
+    y = sp.Symbol("y", real=True)
+    eq = ds.StateSpace([-(y**4 + a * y**2 + b)], [y]).equilibria()
+    assert len(eq) == 4
+    assert "complex at every one of 8 random values" in eq.reason
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        av, bv = rng.uniform(0.1, 10, 2)
+        assert np.all(np.abs(np.roots([1, 0, av, 0, bv]).imag) > 1e-9)
