@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import symengine as se
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
@@ -43,6 +43,8 @@ def _expressions():
 def test_round_trip_is_sympys_own_construction(e1, e2):
     table = SymbolTable([x, y])
     expr = sp.expand(e1 * e2) + e1 - e2
+    # (2 - 2)**-1 and the like make zoo and nan, which are no expressions to convert
+    assume(not expr.has(sp.nan, sp.zoo, sp.oo, -sp.oo))
     backend = table.to_backend(expr)
     fast = table.to_sympy(backend)
     # the reference: SymEngine's own conversion, then the user's atoms substituted

@@ -75,7 +75,13 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     is real when SymPy proves it, or when its imaginary part vanishes to 50 digits. A
     solution in symbolic parameters or inputs is dropped when it is not real for any of
     their values (under their assumptions) and kept when it may be; ``reason`` then says
-    so. As with any symbolic solve, solutions are those of generic parameter values: one
+    so. For one polynomial of degree 2 or 3 in one unknown (after equations such as v = 0),
+    the real roots are counted by the sign of the discriminant when SymPy proves it under
+    the assumptions (K x + a x^3 = c with K, a > 0: D < 0, one real root), which proves the
+    other candidates complex. A kept solution that is complex at every one of a few random
+    values of its symbols is flagged in ``reason`` (evidence, not proof: it is kept).
+    Input values must be constant (numbers or expressions in the parameters, not in t).
+    As with any symbolic solve, solutions are those of generic parameter values: one
     that exists only on a special set (x = 0 of x' = u - x - sign(x), only at u = 0) is
     found when the values are given.
 
@@ -116,11 +122,17 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     out, free = [], []
     inverse = {v: k for k, v in syms.items()}
     maybe = False
-    for sol, sure in found:
-        verdict = _is_real_solution(sol, unknowns)
+    counted = _counted_verdicts(eqs, unknowns, [sol for sol, _ in found])
+    flagged = []
+    for (sol, sure), known in zip(found, counted, strict=True):
+        verdict = _is_real_solution(sol, unknowns) if known is None else known
         if verdict is False:
             continue
         maybe = maybe or verdict is None or not sure
+        if verdict is None and all(
+                sampled_never_real(v)[0] for k, v in sol.items() if k in unknowns
+                and not v.is_real) and any(not v.is_real for v in sol.values()):
+            flagged.append(len(out) + 1)
         eq = {}
         fr = []
         for state, sym in syms.items():
@@ -142,6 +154,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         if maybe:
             reasons.append("(some equilibria are real, or lie in the region of their "
                            "branch, only for some values of the symbols they hold)")
+        if flagged:
+            reasons.append(
+                f"(equilibria {', '.join(map(str, flagged))} are complex at every one of "
+                f"{_SAMPLES} random values of the symbols they hold, within their "
+                "assumptions: probably never real, which no sample can prove)")
         if any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
             reasons.append("(angles are listed once; each repeats every 2*pi)")
     return Equilibria(out, reason=" ".join(reasons), free=free)
@@ -353,6 +370,109 @@ def _real_roots_1d(eqs, unknowns):
     return out
 
 
+_SAMPLES = 8
+
+
+def sampled_never_real(v, n: int = _SAMPLES) -> tuple[bool, int]:
+    """(complex at every sample, samples evaluated) for an expression in symbols.
+
+    Each symbol is drawn within its assumptions (positive: 10**U(-1, 1); negative: minus
+    that; otherwise real in (-10, 10)); a sample that does not evaluate is skipped. This is
+    evidence, not proof (a root may be real on a set the samples miss): it only flags.
+    """
+    rng = np.random.default_rng(7)
+    syms = sorted(v.free_symbols, key=str)
+    bad = seen = 0
+    for _ in range(n):
+        vals = {}
+        for s_ in syms:
+            mag = 10 ** rng.uniform(-1, 1)
+            if s_.is_positive or s_.is_nonnegative:
+                vals[s_] = sp.Float(mag)
+            elif s_.is_negative or s_.is_nonpositive:
+                vals[s_] = sp.Float(-mag)
+            else:
+                vals[s_] = sp.Float(rng.uniform(-10, 10))
+        try:
+            w = complex(sp.N(v.xreplace(vals), 30))
+        except (TypeError, ValueError, ZeroDivisionError):
+            continue
+        if not np.isfinite(w.real) or not np.isfinite(w.imag):
+            continue
+        seen += 1
+        bad += abs(w.imag) > 1e-12 * max(1.0, abs(w.real))
+    return (seen >= n // 2 and bad == seen), seen
+
+
+def _counted_verdicts(eqs, unknowns, sols) -> list:
+    """Realness proven by counting real roots, or None per solution where it cannot be.
+
+    For a smooth system that reduces (by equations linear in one unknown with constant
+    coefficients: v = 0) to one polynomial equation p(z) = 0 of degree 2 or 3 in one
+    unknown with coefficients in the parameters, the sign of the discriminant D, when
+    SymPy proves it under the parameters' assumptions, gives the number of real roots:
+    degree 2: D > 0 two, D < 0 none; degree 3: D > 0 three, D < 0 one (and D != 0 means
+    they are distinct). With k real roots among the degree-many distinct candidates,
+    when exactly k candidates are proven real (is_real), the others are proven not real;
+    k = 0 drops all, k = degree keeps all. (K x + a x^3 = c with K, a > 0 has
+    D = -a (4 K^3 + 27 a c^2) < 0: one real root, not three.)
+    """
+    none = [None] * len(sols)
+    if _split_nodes(eqs, unknowns):
+        return none
+    live = [e for e in eqs if e != 0]
+    rest, fixed = list(unknowns), {}
+    changed = True
+    while changed:
+        changed = False
+        for e in live:
+            mine = e.free_symbols & set(rest)
+            if len(mine) != 1:
+                continue
+            (u,) = mine
+            try:
+                p = sp.Poly(e, u)
+            except sp.PolynomialError:
+                continue
+            if p.degree() != 1 or not p.LC().is_number or p.LC() == 0:
+                continue
+            fixed[u] = -p.all_coeffs()[1] / p.LC()
+            live = [q.xreplace({u: fixed[u]}) for q in live if q is not e]
+            live = [q for q in live if q != 0]
+            rest.remove(u)
+            changed = True
+            break
+    if len(rest) != 1 or len(live) != 1:
+        return none
+    z = rest[0]
+    try:
+        p = sp.Poly(sp.numer(sp.together(live[0])), z)
+    except sp.PolynomialError:
+        return none
+    deg = p.degree()
+    if deg not in (2, 3) or any(c.has(*unknowns) for c in p.all_coeffs()) \
+            or p.LC().is_zero is not False:
+        return none
+    disc = sp.factor(sp.discriminant(p))
+    if disc.is_positive:
+        real = deg
+    elif disc.is_negative:
+        real = deg - 2
+    else:
+        return none
+    if len(sols) != deg or any(z not in sol for sol in sols):
+        return none
+    values = [sol[z] for sol in sols]
+    if real == 0:
+        return [False] * deg
+    if real == deg:
+        return [True] * deg
+    proven = [v.is_real is True for v in values]
+    if sum(proven) != real:
+        return none
+    return [bool(k) for k in proven]
+
+
 def _is_real_solution(sol: dict, unknowns) -> bool | None:
     """True/False when every/some value is (not) real; None when it depends on symbols."""
     verdict = True
@@ -464,7 +584,8 @@ def _equations_in_user_terms(model, inputs, params):
     given = {}
     for k, v in (inputs or {}).items():
         j = model.input_index(k)
-        given[model.u[j]] = table.sympify(v, f"the value of input {model.inputs[j].name}")
+        given[model.u[j]] = constant_value(
+            table, v, f"equilibria: the value of input {model.inputs[j].name}")
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
@@ -472,6 +593,38 @@ def _equations_in_user_terms(model, inputs, params):
         e = table.to_sympy(p.subs(vals).subs(given))
         eqs.append(sp.expand(e.xreplace(syms)) if e.is_polynomial() else e.xreplace(syms))
     return [e for e in eqs if e != 0] or [sp.S.Zero], syms
+
+
+def constant_value(table, value, what: str):
+    """A value held constant at an operating point, in the backend; refused if it holds t.
+
+    An equilibrium is a point where f(x_e, u_e) = 0 with u_e constant: an input that varies
+    in time (sin(t)) has no equilibrium, and a "solution" x = sin(t)/K would be wrong.
+    """
+    out = table.sympify(value, what)
+    if out.has(table.time):
+        raise ModelError(
+            f"{what} is {value}, which depends on time t; an equilibrium (operating point) "
+            "holds its values constant: give a number or a constant expression (in the "
+            "parameters), or simulate the time-varying input instead"
+        )
+    return out
+
+
+def fractional_power_hint(table, exprs) -> str:
+    """A note for a value that is not finite where a fractional power may be the cause.
+
+    z**(1/3) (and cbrt(z)) means SymPy's principal root, complex for z < 0, and every
+    stage follows that meaning (no real value there); the real cube root is
+    sympy.real_root(z, 3), i.e. sign(z) |z|**(1/3), which every stage evaluates as real.
+    """
+    for e in exprs:
+        user = table.to_sympy(e)
+        if any(not p.exp.is_integer for p in user.atoms(sp.Pow)):
+            return ("; a fractional power of a negative number is not real (z**(1/3) and "
+                    "cbrt(z) are the principal, complex roots for z < 0; write "
+                    "sympy.real_root(z, 3) for the real cube root)")
+    return ""
 
 
 def _same_input(key, u) -> bool:
@@ -528,7 +681,14 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     scale S_i of :func:`residual_scale` taken at the point itself (never at the guess);
     otherwise trim raises :class:`EquilibriumError` with the smallest residual it reached.
     Non-smooth terms are differentiated as in :func:`dynsim.algebra.diff` (one-sided on a
-    switching surface).
+    switching surface). A point within rounding of a switching surface s (|s| <=
+    max(tol, sqrt(eps)) times its scale, :func:`surface_scale`) is judged on the surface
+    itself: the surface becomes an equation and the rows take the functions' values on it
+    (sign(0) = 0, |0| = 0, the Piecewise branch whose condition holds with equality, so
+    Heaviside's H0), since v = -6e-33 balancing with sign(v) = -1 is an artefact of
+    rounding. The same on-surface solve is tried from a guess that lies on a surface (the
+    smooth solve cannot move along a kink). Fixed values and guesses may be expressions in
+    the parameters (F = M*g), evaluated at ``params``.
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
@@ -544,12 +704,13 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     is_fixed = np.zeros(nx + nu, dtype=bool)
     for key, v in fixed.items():
         k = _unknown_index(model, key)
-        value[k], is_fixed[k] = _finite(v, f"trim: fixed value of {names[k]}"), True
+        value[k] = _number(model, vals, v, f"trim: fixed value of {names[k]}")
+        is_fixed[k] = True
     for key, v in guess.items():
         k = _unknown_index(model, key)
         if is_fixed[k]:
             raise ModelError(f"{key} is both fixed and guessed; give it in one of the two")
-        value[k] = _finite(v, f"trim: guess for {names[k]}")
+        value[k] = _number(model, vals, v, f"trim: guess for {names[k]}")
     free = np.flatnonzero(~is_fixed)
     if free.size == 0:
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
@@ -557,62 +718,105 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     args = list(model.x) + list(model.u)
     phi = [p.subs(vals).subs({table.time: time_value})  # with a multiplier model's
            for p in (*model.phi, *model.invariants)]     # constraints as further rows
-    jac = [[table.diff(p, a) for a in args] for p in phi]
-    terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in phi]
-    f_num = _lambdify(table, args, phi)
-    j_num = _lambdify(table, args, [e for row in jac for e in row])
-    t_num = _lambdify(table, args, [e for row in terms for e in row])
-    row_of = np.repeat(np.arange(len(phi)), [len(r) for r in terms])
 
     def full(z):
         w = value.copy()
         w[free] = z
         return w
 
-    def scale_at(w):
-        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
-        return residual_scale(mags, j_num(w), w)
-
-    def weight_at(w):
-        # the rows' own sizes, without the unit floor of residual_scale (which would let
-        # the solver stop at an error of 1e-16 units in a state of size 1e-4)
-        mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(phi))
-        size = mags + np.abs(j_num(w).reshape(len(phi), -1)) @ np.abs(w)
-        size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
-        return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
-
-    start = value[free]
-    r0 = f_num(value)
+    r0 = _lambdify(table, args, phi)(value)
     if not np.all(np.isfinite(r0)):
         rows = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
         bad = ", ".join(rows[i] for i in np.flatnonzero(~np.isfinite(r0)))
         at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
         raise EquilibriumError(
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
-            "start from another guess="
+            f"start from another guess={fractional_power_hint(table, phi)}"
         )
-    # Each row is divided by its scale (at the start, then once more at the point found):
-    # the zero set is the same, and a model whose forces are 1e-12 is not "converged"
-    # before it has moved. No gradient test (gtol=None): on such scaled rows it stops short
-    # of the root; the steps (xtol) and the residual (ftol) decide. At a flat minimum
-    # (J = 0, no root) SciPy's step divides 0/0 and warns; that point is judged below
-    # like any other.
-    z, ok, resid = start, False, r0
-    for _ in range(2):
-        weight = weight_at(full(z))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
-                                jac=lambda q, wt=weight: (j_num(full(q)).reshape(
-                                    len(phi), nx + nu)[:, free] * wt[:, None]),
-                                xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
-        z = sol.x
-        w = full(z)
-        resid = f_num(w)
-        if np.all(np.isfinite(resid)):
-            ok = bool(np.all(np.abs(resid) <= tol * scale_at(w)))
-        if ok:
-            break
+
+    def solve(rows, start):
+        """(accepted, point, residual of rows) of least squares on rows from start."""
+        jac = [[table.diff(p, a) for a in args] for p in rows]
+        terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in rows]
+        f_num = _lambdify(table, args, rows)
+        j_num = _lambdify(table, args, [e for row in jac for e in row])
+        t_num = _lambdify(table, args, [e for row in terms for e in row])
+        row_of = np.repeat(np.arange(len(rows)), [len(r) for r in terms])
+
+        def scale_at(w):
+            mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(rows))
+            return residual_scale(mags, j_num(w), w)
+
+        def weight_at(w):
+            # the rows' own sizes, without the unit floor of residual_scale (which would let
+            # the solver stop at an error of 1e-16 units in a state of size 1e-4)
+            mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(rows))
+            size = mags + np.abs(j_num(w).reshape(len(rows), -1)) @ np.abs(w)
+            size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
+            return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
+
+        # Each row is divided by its scale (at the start, then once more at the point
+        # found): the zero set is the same, and a model whose forces are 1e-12 is not
+        # "converged" before it has moved. No gradient test (gtol=None): on such scaled rows
+        # it stops short of the root; the steps (xtol) and the residual (ftol) decide. At a
+        # flat minimum (J = 0, no root) SciPy's step divides 0/0 and warns; that point is
+        # judged below like any other.
+        z, ok, w, resid = start[free], False, start, f_num(start)
+        if np.all(np.isfinite(resid)) and np.all(np.abs(resid) <= tol * scale_at(start)):
+            return True, start, resid  # already a root (the snapped point on a surface)
+        for _ in range(2):
+            weight = weight_at(full(z))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
+                                    jac=lambda q, wt=weight: (j_num(full(q)).reshape(
+                                        len(rows), nx + nu)[:, free] * wt[:, None]),
+                                    xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
+            z = sol.x
+            w = full(z)
+            resid = f_num(w)
+            if np.all(np.isfinite(resid)):
+                ok = bool(np.all(np.abs(resid) <= tol * scale_at(w)))
+            if ok:
+                break
+        return ok, w, resid
+
+    ok, w, resid = solve(phi, value)
+    # A switching surface (v = 0 of sign(v)) within rounding of the point decides the
+    # verdict: v = -6e-33 takes sign(v) = -1, a value the model has only off the surface,
+    # so a "root" there is an artefact. The point is judged on the surface itself, with the
+    # functions' values there (sign(0) = 0, the Piecewise branch whose condition holds with
+    # equality): the surfaces are added as equations and the on-surface rows solved. From
+    # a guess on a surface (v = 0 exactly) the smooth solve cannot move along it (the sign
+    # jumps), so the on-surface solve is tried there too.
+    surfaces = (_surfaces_of(model, vals, table.time, time_value, args)
+                if table.nonsmooth or table.piecewise else [])
+    near = _near(table, args, surfaces, w, tol)
+    if not ok or near:
+        for start in ([w] if ok else [value, w]):
+            on = near if ok else sorted(set(_near(table, args, surfaces, start, tol))
+                                        | set(near))
+            if not on:
+                continue
+            rows = _on_surfaces(table, phi, [surfaces[i] for i in on])
+            # from the point snapped onto a one-unknown surface: the row weights are the
+            # rows' own sizes, and v = 6e-33 would weigh the row v by 1e32
+            ok2, w2, resid2 = solve(rows + [surfaces[i] for i in on],
+                                    _snap(start, [surfaces[i] for i in on], args, free))
+            if ok2:
+                ok, w, resid = True, _snap(w2, [surfaces[i] for i in on], args, free), \
+                    resid2[:len(phi)]
+                break
+        else:
+            if ok:
+                shown = "; ".join(_describe_surface(table, phi, surfaces[i]) for i in near)
+                at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
+                raise EquilibriumError(
+                    f"trim: the point found ({at}) lies within rounding of a switching "
+                    f"surface ({shown}), where only the sign of a rounding error made the "
+                    "residual vanish; on the surface itself it is no equilibrium. Try "
+                    "another guess= away from the surface"
+                )
     r = float(np.max(np.abs(resid)))
     if not ok:
         at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
@@ -624,6 +828,114 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
     return OperatingPoint(x0=x0, u0=u0, residual=r)
+
+
+#: a point whose surface value is below this times the surface's scale is on the surface
+NEAR_SURFACE = float(np.sqrt(np.finfo(float).eps))
+
+
+def surface_scale(terms, grad, z) -> float:
+    """The scale of a switching surface s at z: sum |terms of s| + sum |ds/dz_k| max(|z_k|, 1)
+    (as :func:`residual_scale` for a residual row)."""
+    return float(np.sum(np.abs(terms)) + np.abs(np.asarray(grad, dtype=float))
+                 @ np.maximum(np.abs(np.asarray(z, dtype=float)), 1.0))
+
+
+def _surfaces_of(model, vals, time, time_value, args) -> list:
+    """The model's switching surfaces at the parameter values and instant, those that
+    depend on the unknowns (a surface in t or the parameters only is not crossed by trim)."""
+    out = []
+    for sf in model.switching_surfaces:
+        e = sf.subs(vals).subs({time: time_value})
+        if any(e.has(a) for a in args):
+            out.append(e)
+    return out
+
+
+def _near(table, args, surfaces, w, tol) -> list[int]:
+    """Indices of the surfaces s with |s(w)| <= max(tol, sqrt(eps)) * scale(s, w)."""
+    out = []
+    subs = dict(zip(args, (float(v) for v in w), strict=True))
+    for k, sf in enumerate(surfaces):
+        try:
+            val = float(sf.subs(subs))
+            terms = [float(a.subs(subs)) for a in (sf.args if type(sf).__name__ == "Add"
+                                                    else [sf])]
+            grad = [float(table.diff(sf, a).subs(subs)) for a in args]
+        except (TypeError, ValueError, RuntimeError):
+            continue  # not evaluable there: not a point on it
+        if abs(val) <= max(tol, NEAR_SURFACE) * surface_scale(terms, grad, w):
+            out.append(k)
+    return out
+
+
+def _matches(z, surfaces) -> bool:
+    return any(sp.expand(z - s) == 0 or sp.expand(z + s) == 0 for s in surfaces)
+
+
+def on_surfaces_sympy(expr, surfaces):
+    """A SymPy expression with its non-smooth terms at their values on the surfaces s = 0:
+    sign(s) = 0, |s| = 0, a condition s > 0 or s < 0 false and s >= 0, s <= 0 true (so a
+    Piecewise takes the branch that holds with equality: Heaviside's H0)."""
+    from sympy.core.relational import Relational
+
+    def rel(e):
+        if e.rel_op in ("<=", ">=", "=="):
+            return sp.true
+        return sp.false
+
+    out = expr.replace(lambda e: isinstance(e, sp.sign | sp.Abs) and _matches(e.args[0],
+                                                                             surfaces),
+                       lambda e: sp.S.Zero)
+    return out.replace(lambda e: isinstance(e, Relational) and _matches(e.lhs - e.rhs,
+                                                                       surfaces), rel)
+
+
+def _on_surfaces(table, phi, surfaces) -> list:
+    user = [table.to_sympy(s) for s in surfaces]
+    return [table.to_backend(on_surfaces_sympy(table.to_sympy(p), user), "trim")
+            for p in phi]
+
+
+def _snap(w, surfaces, args, free):
+    """The point with a surface that is one free unknown (v = 0) set exactly on it."""
+    w = w.copy()
+    for sf in surfaces:
+        for k, a in enumerate(args):
+            if k in free and (sf == a or sf == -a):
+                w[k] = 0.0
+    return w
+
+
+def _describe_surface(table, phi, sf) -> str:
+    """'sign(v) switches on v = 0': the surface and the terms of the equations it switches."""
+    z = table.to_sympy(sf)
+    terms = []
+    for p in phi:
+        for node in sp.preorder_traversal(table.to_sympy(p)):
+            if isinstance(node, sp.sign | sp.Abs) and _matches(node.args[0], [z]) or \
+                    isinstance(node, sp.Piecewise) and any(
+                        _matches(r.lhs - r.rhs, [z]) for _, c in node.args
+                        for r in c.atoms(sp.core.relational.Relational)):
+                if text(node) not in terms:
+                    terms.append(text(node))
+    return f"{', '.join(terms) or 'a term'} switches on {text(z)} = 0"
+
+
+def _number(model, vals, v, what: str) -> float:
+    """A fixed value or guess as a float: a number, or a constant expression in the
+    parameters (F = M*g), evaluated at their values ``vals`` (as linearize accepts it)."""
+    try:
+        return _finite(v, what)
+    except ModelError:
+        if isinstance(v, str) or not isinstance(v, sp.Basic):
+            raise
+    e = constant_value(model.table, v, what).subs(vals)
+    if e.free_symbols:
+        left = ", ".join(sorted(text(model.table.to_sympy(s)) for s in e.free_symbols))
+        raise ModelError(f"{what} is {v}, which holds {left}: give a number, or an "
+                         "expression in the parameters that params= gives values for")
+    return _finite(e, what)
 
 
 def _finite(v, what: str) -> float:

@@ -32,7 +32,16 @@ from ..invariants import TOL as _INVARIANT_TOL
 from ..invariants import check_point, on_manifold
 from ..model import contract_of
 from ..printing import text
-from .equilibrium import OperatingPoint, check_tolerance, residual_scale
+from .equilibrium import (
+    NEAR_SURFACE,
+    OperatingPoint,
+    check_tolerance,
+    constant_value,
+    fractional_power_hint,
+    residual_scale,
+    sampled_never_real,
+    surface_scale,
+)
 from .linear import LinearModel
 
 
@@ -50,7 +59,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     point or the parameters are symbolic; numerically, when |phi_i| <= tol * S_i with S_i
     the scale of row i (see :func:`dynsim.analysis.equilibrium.residual_scale`, the rule
     ``trim`` uses too). Elsewhere linearizing is an error that shows f(x0, u0), unless
-    ``affine``: then the affine model dx' = f0 + A dx + B du is returned.
+    ``affine``: then the affine model dx' = f0 + A dx + B du is returned. An exact residual
+    that simplify leaves is proven zero coefficient by coefficient (see :func:`_is_zero`:
+    the minimal polynomial for algebraic numbers, 50 digits for transcendental ones). The
+    point must be constant (no t) and real: a value SymPy proves non-real, a number with an
+    imaginary part, or an expression complex at every sampled value of its parameters is
+    refused.
 
     Non-smooth terms are linearized on the side of their switching surface where the point
     lies (d|z| = sign(z) dz, d sign(z) = 0). A point *on* a surface (sign(v) at v = 0, the
@@ -59,6 +73,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     inputs to ``"+"`` or ``"-"`` (or +1, -1): the linear model is the one valid just beside
     the point, where those variables are slightly larger ("+") or smaller ("-"); e.g.
     ``at_kink={u: "-"}`` linearizes Min(u, 1) at u = 1 on its unsaturated side (B = 1).
+    A numeric point within rounding of a surface (|s| <= max(tol, sqrt(eps)) times its
+    scale, the rule of ``trim``: v = -6e-33) is on it, not beside it.
     """
     model = contract_of(model)
     check_tolerance(tol, "linearize")
@@ -66,23 +82,28 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         u0 = x0.u0 if u0 is None else u0
         x0 = x0.x0
     table = model.table
+    n_x = len(model.x)
     xv, uv = model.point(x0, u0)
     vals = model.resolve_params(params)
     pt = dict(vals)
     for x, v, name in zip(model.x, xv, model.state_names, strict=True):
-        pt[x] = table.sympify(v, f"x0 of state {name}")
+        pt[x] = constant_value(table, v, f"linearize: x0 of state {name}")
     for u, v, user in zip(model.u, uv, model.inputs, strict=True):
-        pt[u] = table.sympify(v, f"u0 of input {user.name}")
+        pt[u] = constant_value(table, v, f"linearize: u0 of input {user.name}")
     pt[table.time] = model.time_value(t0, "linearize")
     if model.invariants:  # constraints of a multiplier model: the point must satisfy them
         check_point(model, pt, "linearize", _INVARIANT_TOL)
+    for k, sym in enumerate([*model.x, *model.u]):
+        what = (f"x0 of state {model.state_names[k]}" if k < n_x
+                else f"u0 of input {model.inputs[k - n_x].name}")
+        _check_real(table.to_sympy(pt[sym].subs(vals)), what)
     X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
 
     phi_m, E_m, g_m = model.phi, model.E, dict(model.outputs)
     if table.nonsmooth or table.piecewise:
-        phi_m, E_m, g_m = _localize_model(model, pt, directions)
+        phi_m, E_m, g_m = _localize_model(model, pt, directions, tol)
 
     def at(e):
         return e.subs(pt)
@@ -103,7 +124,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         E0n = _array(E0, n, n)
         phi0n = np.array([_float(p) for p in phi0])
         Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
-        _check_finite(model, E0n, phi0n, Jn)
+        _check_finite(model, E0n, phi0n, Jn, phi_m)
         z = np.array([_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
         scale = residual_scale(np.zeros(n), Jn, z)
         off = bool(np.any(np.abs(phi0n) > tol * scale))
@@ -114,7 +135,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     else:
         E0s = table.matrix_to_sympy(E0)
         phi0s = sp.Matrix([table.to_sympy(p) for p in phi0])
-        nonzero = [sp.simplify(p) for p in phi0s]
+        nonzero = [sp.S.Zero if _is_zero(p) else sp.simplify(p) for p in phi0s]
         off = any(p != 0 for p in nonzero)
         xdot0s = _solve(E0s, sp.Matrix(nonzero)) if off else sp.zeros(n, 1)
 
@@ -124,10 +145,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
             f"d/dt {name} = {text(v) if not numeric else f'{v:.6g}'}"
             for name, v in zip(model.state_names, f0, strict=True)
         )
+        complex_rate = any(sp.sympify(v).is_real is False for v in f0)
         raise EquilibriumError(
             f"(x0, u0) is not an equilibrium: f(x0, u0) = ({shown}), not zero. Linearize at an "
             "equilibrium (see .equilibria() or .trim()), or pass affine=True for the affine "
             "model dx' = f0 + A dx + B du"
+            + (fractional_power_hint(table, model.phi) if complex_rate else "")
         )
 
     dE = None
@@ -182,6 +205,76 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     )
 
 
+def _check_real(v, what: str) -> None:
+    """Refuse an operating point that is not real (a complex root of a cubic, say).
+
+    Refused when SymPy proves v not real, when v is a number whose imaginary part is not 0
+    at 50 digits, or when v (in the parameters) is complex at every sampled value of them
+    (see :func:`dynsim.analysis.equilibrium.sampled_never_real`): evidence enough to stop,
+    since the linear model of a complex point would hold I. Undecided otherwise: accepted.
+    """
+    if v.is_real:
+        return
+    why = None
+    if v.is_real is False:
+        why = "it is not real"
+    elif v.is_number:
+        w = sp.N(v, 50)
+        if abs(sp.im(w)) > sp.Float("1e-40", 50) * max(1, abs(sp.re(w))):
+            why = f"it is {complex(w):.6g}, not a real number"
+    elif v.has(sp.I):
+        never, seen = sampled_never_real(v)
+        if never:
+            why = (f"it is complex at each of {seen} random values of "
+                   f"{', '.join(sorted(map(str, v.free_symbols)))} within their assumptions")
+    if why:
+        raise ModelError(
+            f"linearize: {what} is {text(v)}: {why}. An operating point must be real; take a "
+            "real equilibrium (or give numeric params= to decide which roots are real)"
+        )
+
+
+def _is_zero(p) -> bool:
+    """True when the exact residual p (in the parameters) is identically zero.
+
+    simplify misses identities between radicals (1 + sqrt(2) + sqrt(3) - sqrt(5 + 2 sqrt(6))
+    is 0). The numerator of p is taken as a polynomial in its symbols; p = 0 exactly when
+    every coefficient c (a number) is 0. An algebraic c is proven 0 by its minimal
+    polynomial (which is X exactly for 0). A transcendental c (pi, exp(1) inside) has no
+    such proof: it is taken as 0 when, at 50 digits, |c| <= 1e-45 sum_j |c_j| over its
+    terms c_j (the numeric rule for floats, at 50 digits instead of 16). Anything else
+    (a coefficient that holds no number, a non-polynomial dependence) is not zero.
+    """
+    if p == 0 or sp.simplify(p) == 0:
+        return True
+    num = sp.numer(sp.together(p))
+    syms = sorted(num.free_symbols, key=str)
+    try:
+        coeffs = sp.Poly(num, *syms).coeffs() if syms else [num]
+    except sp.PolynomialError:
+        return False
+    X = sp.Dummy("X")
+    for c in coeffs:
+        if not c.is_number:
+            return False
+        if c.is_zero:
+            continue
+        if c.is_zero is False:
+            return False
+        if c.is_algebraic:
+            try:
+                if sp.minimal_polynomial(c, X) != X:
+                    return False
+                continue
+            except (NotImplementedError, sp.PolynomialError):
+                pass
+        value = abs(sp.N(c, 50))
+        size = sum(abs(sp.N(a, 50)) for a in sp.Add.make_args(sp.expand(c)))
+        if not (value.is_number and value <= sp.Float("1e-45", 50) * size):
+            return False
+    return True
+
+
 def _is_number(e) -> bool:
     return not e.free_symbols
 
@@ -209,7 +302,7 @@ def _term_magnitude(p, at) -> float:
     return float(sum(abs(complex(at(a))) for a in terms))
 
 
-def _check_finite(model, E0n, phi0n, Jn) -> None:
+def _check_finite(model, E0n, phi0n, Jn, phi) -> None:
     bad = [name for k, name in enumerate(model.state_names)
            if not (np.all(np.isfinite(E0n[k])) and np.isfinite(phi0n[k])
                    and np.all(np.isfinite(Jn[k])))]
@@ -217,6 +310,7 @@ def _check_finite(model, E0n, phi0n, Jn) -> None:
         raise ModelError(
             f"linearize: the equation of {', '.join(bad)} is not finite at (x0, u0) (NaN or "
             "inf); the model is singular there (a division by zero?): choose another point"
+            + fractional_power_hint(model.table, phi)
         )
 
 
@@ -261,7 +355,8 @@ def _directions(model, at_kink) -> dict:
 class _Localizer:
     """Replaces each non-smooth node by the smooth expression it equals beside the point."""
 
-    def __init__(self, point: dict, directions: dict, variables: dict):
+    def __init__(self, point: dict, directions: dict, variables: dict, tol: float = 1e-9):
+        self.tol = tol
         self.point = point            # user atom -> user value
         self.directions = directions  # user atom -> +1/-1
         self.variables = variables    # states and inputs: user atom -> name
@@ -276,6 +371,8 @@ class _Localizer:
         s = _sign_of(z0)
         if s is None:
             s = _sign_of(sp.simplify(z0))
+        if s and z0.is_number and self._within_rounding(z, z0):
+            s = 0  # v = -6e-33 is v = 0 with a rounding error, not the side v < 0
         if s is None:
             raise ModelError(
                 f"linearize cannot decide on which side of the switching surface "
@@ -299,6 +396,17 @@ class _Localizer:
                 f"or input that {text(z)} depends on"
             )
         return s
+
+    def _within_rounding(self, z, z0) -> bool:
+        """|z| <= max(tol, sqrt(eps)) * its scale at a numeric point (the rule of trim: see
+        :func:`dynsim.analysis.equilibrium.surface_scale`): on the surface, not beside it."""
+        try:
+            terms = [complex(self.value(a)).real for a in sp.Add.make_args(z)]
+            grad = [complex(self.value(sp.diff(z, v))).real for v in self.variables]
+            at = [complex(self.value(v)).real for v in self.variables]
+        except (TypeError, ValueError):
+            return False  # a symbolic point: its sign was decided exactly
+        return abs(complex(z0)) <= max(self.tol, NEAR_SURFACE) * surface_scale(terms, grad, at)
 
     def truth(self, cond, pw) -> bool:
         if cond in (sp.true, sp.false):
@@ -394,13 +502,13 @@ def _sign_of(z) -> int | None:
     return None
 
 
-def _localize_model(model, pt: dict, directions: dict):
+def _localize_model(model, pt: dict, directions: dict, tol: float):
     """phi, E and g with every non-smooth term replaced by its smooth form at the point."""
     table = model.table
     point = {table.user_of(k): table.to_sympy(v) for k, v in pt.items()}
     variables = dict(zip(model.states, model.state_names, strict=True))
     variables.update({u: u.name for u in model.inputs})
-    loc = _Localizer(point, directions, variables)
+    loc = _Localizer(point, directions, variables, tol)
 
     def local(e, what):
         user = table.to_sympy(e)
