@@ -4,11 +4,16 @@ The model E(x) x' = phi(x, u, t) is printed with common subexpressions shared (S
 cse) and joined to the integrators of ``csrc/solvers.c`` in one translation unit, so the
 compiler inlines the model into the whole integration loop.
 
-Non-smooth functions of the dynamics become *modes*: sign(z) -> m_k, |z| -> m_k z,
-Heaviside(z) -> (1 + m_k)/2, Max/Min and Piecewise conditions a > b -> (m_k > 0), with
-z (or a - b) a switching surface g_k = 0. Between surfaces the mode is held, so the
-integrator never evaluates across a kink; at a crossing the event machinery flips m_k.
-Later mode logic (stick/slip, backlash, switching converters) plugs into the same surfaces.
+Non-smooth functions of the dynamics (the right-hand side phi and the mass matrix E alike)
+become *modes*: sign(z) -> m_k, |z| -> m_k z, Heaviside(z, h0) -> (1 + m_k)/2 +
+(h0 - 1/2)(1 - m_k^2), Max/Min and Piecewise conditions a > b -> (m_k > 0), a >= b ->
+(m_k >= 0) (and < , <= alike), with z (or a - b) a switching surface g_k = 0. Off the
+surfaces m_k = sign(g_k) = +-1 and every rewrite equals the original function; on a surface
+m_k = 0 gives each function its own value there (sign(0) = 0, Heaviside(0, h0) = h0, and a
+condition holds there exactly when it is inclusive), which is what the solver's start on a
+surface is decided by (csrc/solvers.c, set_modes). Between surfaces the mode is held, so
+the integrator never evaluates across a kink; at a crossing the event machinery flips m_k.
+Outputs are not integrated: they are evaluated as written at each reported point.
 """
 
 from __future__ import annotations
@@ -336,10 +341,12 @@ class _Printer:
             return rel.func(*[self._relational(a) for a in rel.args])
         if rel in (sp.true, sp.false):
             return rel
-        if isinstance(rel, sp.StrictGreaterThan | sp.GreaterThan):
-            return sp.StrictGreaterThan(self._mode(self._rewrite(rel.lhs - rel.rhs)), 0)
-        if isinstance(rel, sp.StrictLessThan | sp.LessThan):
-            return sp.StrictLessThan(self._mode(self._rewrite(rel.lhs - rel.rhs)), 0)
+        # sign is monotone, so a - b > 0 <=> m > 0 and a - b >= 0 <=> m >= 0: the relation is
+        # kept as written, inclusivity included, and differs from its strict twin exactly
+        # on the surface (m = 0), where the model's own value decides the start (set_modes)
+        if isinstance(rel, sp.StrictGreaterThan | sp.GreaterThan | sp.StrictLessThan
+                      | sp.LessThan):
+            return rel.func(self._mode(self._rewrite(rel.lhs - rel.rhs)), 0)
         raise ModelError(
             f"the condition {rel} cannot switch a simulated model: write it with <, <=, > or >="
         )
@@ -357,7 +364,11 @@ class _Printer:
         if isinstance(e, sp.Abs):
             return self._mode(args[0]) * args[0]
         if isinstance(e, sp.Heaviside):
-            return (1 + self._mode(args[0])) / 2
+            m = self._mode(args[0])
+            h0 = e.args[1] if len(e.args) > 1 else sp.S.Half
+            # (1 + m)/2 is 0 or 1 off the surface; the second term is Heaviside(0) - 1/2 at m = 0
+            return (1 + m) / 2 + (h0 - sp.S.Half) * (1 - m**2) if h0 != sp.S.Half \
+                else (1 + m) / 2
         return e.func(*args) if args else e
 
 
@@ -482,7 +493,16 @@ def _generate(model, events, signals) -> ModelCode:
     pr = _Printer(model, parameters)
     nx, nu = len(model.x), len(model.u)
     names = model.state_names
-    E = [[compact(pr.c(e)) for e in row] for row in model.E]
+    # the mass matrix holds its non-smooth functions as modes too, on the same surfaces as
+    # phi: (2 + sign q) q'' = -q must switch at q = 0 exactly, not be integrated across it
+    E = []
+    for i, row in enumerate(model.E):
+        E.append([])
+        for j, e in enumerate(row):
+            e = pr.c(e)
+            pr.check_piecewise(e.atoms(se.Piecewise),
+                               f"the mass matrix entry E[{names[i]}, {names[j]}]")
+            E[i].append(compact(pr.with_modes(e)))
     phi = []
     for i, p in enumerate(model.phi):
         what = f"the equation of {names[i]}'"

@@ -764,21 +764,35 @@ static int set_modes(Ctx *c, double t, const double *x, double *probe, double *f
 }
 #endif
 
-/* After event k fired at (w->t, w->x) and the run restarted there (g_old = g at that
- * point, nearly zero): the side of zero that function starts the next step from, so that
- * its next crossing is seen and this one is not seen twice. That is the side the motion
- * leaves to, judged from the change of g along a short first-order probe. When the probe
- * shows no change beyond rounding, the motion stays on the surface to first order: if
- * the event's reset moved the state (a ball stopped dead on the floor: h = 0, h' = 0),
- * the side it came from, so that leaving the surface again -- falling through the floor
- * -- is a new crossing and not lost; if nothing was reset, the crossing is complete and
- * the function counts as past zero. */
-static int rearm(Ctx *c, Work *w, int k, double came_from, int reset_moved) {
+/* After event k fired at (w->t, w->x) and the run restarted there (g_old = g after the
+ * event, at the new state): the side of zero that function starts the next step from, so
+ * that its next crossing is seen and this one is not seen twice.
+ * A reset that moved g itself off the surface (integrate-and-fire: v = 1 reset to v = 0,
+ * g = v - 1 = -1) leaves g's own value as its side: g_old stays what restart computed, and
+ * the next crossing is the flow's own business. "Off the surface" means beyond the time
+ * resolution of the run: the flow would take longer than T_RES ulps-worth of t to carry g
+ * back to zero. Otherwise (g unchanged by the event: a switching surface, a reset of other
+ * states, a ball's velocity; or reset onto the surface, or within rounding of it) the state
+ * sits on the surface, and its side is the one the motion leaves to, judged from the change
+ * of g along a short first-order probe. When the probe shows no change beyond rounding, the
+ * motion stays on the surface to first order: if the event's reset moved the state (a ball
+ * stopped dead on the floor: h = 0, h' = 0), the side it came from, so that leaving the
+ * surface again -- falling through the floor -- is a new crossing and not lost; if nothing
+ * was reset, the crossing is complete and the function counts as past zero.
+ * g_before: g at the event point before its reset; reset_moved: the reset changed x. */
+#define T_RES (64 * DBL_EPSILON)
+static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int reset_moved) {
     double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
     for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
     eval_events(c, w->t + d, w->probe, gg);
     double g0 = w->g_old[k], gp = gg[k], change = gp - g0;
     double noise = 16 * DBL_EPSILON * fmax(fabs(g0), fabs(gp));
+    double t_res = T_RES * fmax(fabs(w->t), 1.0);
+    /* |g0| / (|change| / d): the time the flow needs to bring g back to zero */
+    if (g0 != g_before && g0 != 0.0 && !(fabs(g0) * d <= fabs(change) * t_res)) {
+        w->armed_k = -1;
+        return 0;
+    }
     double side = fabs(change) > noise ? (change > 0 ? 1.0 : -1.0)
                                        : (reset_moved ? came_from : -came_from);
     /* g_old[k] now stands for g at the probe time t + d: the probe's value when it is on
@@ -864,7 +878,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
-        int ev_k = -1; double theta = -1.0, came_from = 0.0;
+        int ev_k = -1; double theta = -1.0, came_from = 0.0, g_before = 0.0;
         if (NG_ALL > 0) {
             eval_events(c, w->t, w->x, w->g_new);
             if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
@@ -889,6 +903,11 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             double *xb = w->xb, *xa = w->xa, te = t_end_step;
             if (theta >= 1.0) memcpy(xb, w->x, sizeof(double) * NX); else dense(w, method, theta, xb);
             memcpy(xa, xb, sizeof(double) * NX);
+            {
+                double gb[NGA];
+                eval_events(c, te, xb, gb);
+                g_before = gb[ev_k];
+            }
             if (ev_k < NG) c->m[ev_k] = flipped(c->m[ev_k], w->g_new[ev_k]);
             else {
                 double u[NU + 1];
@@ -927,7 +946,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            if (fired && rearm(c, w, ev_k, came_from,
+            if (fired && rearm(c, w, ev_k, came_from, g_before,
                                memcmp(w->xa, w->xb, sizeof(double) * NX) != 0) && ev_k < NG) {
                 /* A switching surface crossed under the old mode, and under the new one
                  * the motion turns straight back: both sides push the state onto the
