@@ -676,15 +676,32 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
     for (int k = 0; k < NG_ALL; k++) {
         int dir = k < NG ? 0 : c->run->ev_dir[k - NG];
         int seg = -1, armed = k == w->armed_k;
+        /* a surface held at its mode 0 (the state rests on it, see set_modes) switches as
+         * soon as the state leaves it: the mode-0 law holds on the surface only */
+        int held = k < NG && c->m[k] == 0.0;
         for (int j = 0; j < 4; j++)
             /* the first sample of the event just handled is rearm's stand-in: only a move
              * strictly past zero from it is a new crossing (not staying at zero) */
-            if (crossed(G[j][k], G[j + 1][k], dir) && !(armed && j == 0 && G[1][k] == 0.0)) {
+            if ((crossed(G[j][k], G[j + 1][k], dir) && !(armed && j == 0 && G[1][k] == 0.0))
+                || (held && G[j][k] == 0.0 && G[j + 1][k] != 0.0)) {
                 seg = j; break;
             }
         if (seg < 0) continue;
         double a = TH[seg], b = TH[seg + 1], ga = G[seg][k], gb = G[seg + 1][k];
         double before = ga > 0 ? 1.0 : -1.0;
+        double ttol = 4 * DBL_EPSILON * fmax(fabs(w->t), 1.0) / fmax(w->h, DBL_MIN);
+        if (held && ga == 0.0) {
+            /* the last instant on the surface, by bisection; the state then goes to the
+             * side of gb, so it counts as coming from the other one (rearm's sliding test:
+             * the new mode's law pushing it straight back means it sticks) */
+            if (a >= best) continue;
+            for (int it = 0; it < 200 && (b - a) > ttol; it++) {
+                double m = 0.5 * (a + b), gm = g_at(c, w, method, k, m);
+                if (gm == 0.0) a = m; else { b = m; gb = gm; }
+            }
+            if (b < best) { best = b; *which = k; *side = gb > 0 ? -1.0 : 1.0; }
+            continue;
+        }
         if (armed && seg == 0) {
             /* g_old of the event just handled stands for its value at the probe time
              * (rearm): search after it, where that value is g's own */
@@ -693,7 +710,6 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
         }
         if (a >= best) continue;
         int illinois = 0;
-        double ttol = 4 * DBL_EPSILON * fmax(fabs(w->t), 1.0) / fmax(w->h, DBL_MIN);
         for (int it = 0; it < 200 && (b - a) > ttol; it++) {
             double m = (a * gb - b * ga) / (gb - ga);
             if (!(m > a && m < b)) m = 0.5 * (a + b);
@@ -723,12 +739,19 @@ static double flipped(double mode, double g_after) {
     return mode > 0 ? -1.0 : 1.0;
 }
 
-/* Modes from the signs of the surfaces at (t, x). A surface that is exactly zero there
- * (a block starting at rest under Coulomb friction) takes the mode whose law moves the
- * state off the surface to that mode's own side, judged by a short first-order probe with
- * each mode in turn; when both do (a repelling surface), the side the motion leaves to
- * with the mode at 0. When neither does, both laws push the state onto the surface (it
- * sticks, a sliding mode): returns nonzero. probe and fbuf are NX of scratch. */
+/* Modes from the signs of the surfaces at (t, x). On a surface that is exactly zero there
+ * (a block starting at rest under Coulomb friction, x' = Piecewise((1, x >= 0), (-1, True))
+ * from x = 0) the start is decided as Filippov and Modelica do, by the flows of the laws
+ * on either side, judged by a short first-order probe with each mode in turn:
+ *  - exactly one side's law moves the state off the surface into its own side: that mode;
+ *  - both do (a repelling surface): the model's own value on the surface decides, the
+ *    mode-0 law (m = 0: sign(0) = 0, Heaviside(0, h0) = h0, x >= 0 true and x > 0 false,
+ *    see codegen): the side its flow leaves to, or m = 0 held if that flow stays on the
+ *    surface (x' = sign(x) from 0 stays at 0: its rate there is 0);
+ *  - neither does: both laws push the state onto the surface. If the mode-0 law keeps it
+ *    on the surface (a block at rest with no force on it) m = 0 is held; else it sticks
+ *    (a sliding mode, which dynsim cannot follow): returns nonzero.
+ * probe and fbuf are NX of scratch. */
 #if NG > 0
 static int set_modes(Ctx *c, double t, const double *x, double *probe, double *fbuf) {
     double g[NGA], gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
@@ -752,10 +775,11 @@ static int set_modes(Ctx *c, double t, const double *x, double *probe, double *f
             for (int i = 0; i < NX; i++) probe[i] = x[i] + d * fbuf[i];
             eval_events(c, t + d, probe, gg);
         } else gg[k] = 1.0;
-        if (leaves[0]) c->m[k] = gg[k] < 0 ? -1.0 : 1.0;
+        int stays = fabs(gg[k]) <= 1e-14 * d;  /* the mode-0 law keeps x on the surface */
+        if (leaves[0]) { if (!stays) c->m[k] = gg[k] < 0 ? -1.0 : 1.0; }
         /* neither mode leaves: the mode-0 law (sign(0) = 0) is the motion if it stays on
          * the surface itself (a block at rest with no force on it); else it sticks */
-        else if (!(fabs(gg[k]) <= 1e-14 * d)) {
+        else if (!stays) {
             sliding = 1;
             (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
         }
@@ -908,7 +932,8 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 eval_events(c, te, xb, gb);
                 g_before = gb[ev_k];
             }
-            if (ev_k < NG) c->m[ev_k] = flipped(c->m[ev_k], w->g_new[ev_k]);
+            if (ev_k < NG)  /* a departure from mode 0 goes to the side away from came_from */
+                c->m[ev_k] = c->m[ev_k] == 0.0 ? -came_from : flipped(c->m[ev_k], w->g_new[ev_k]);
             else {
                 double u[NU + 1];
                 eval_inputs(c, te, u);
