@@ -860,6 +860,44 @@ static void fail(Run *r, Work *w, int status) {
     if (r->x_fail) memcpy(r->x_fail, w->x, sizeof(double) * NX);
 }
 
+/* User events that fall on the end of the run, t1, to the time resolution: g short of zero
+ * by less than the flow covers in T_RES ulps-worth of t, heading for its crossing (in the
+ * event's direction). Whether rounding leaves g(t1) a hair before or after zero depends on
+ * the method; an exact crossing at t1 is listed (and its reset applied) by the loop, so
+ * these are too, whatever the method. The one just handled at t1 is not listed twice. */
+static void end_events(Ctx *c, Work *w) {
+#if NEV > 0
+    Run *r = c->run;
+    double g[NGA], gp[NGA], d = 1e-6 * fmax(w->h, 1e-12);
+    double t_res = T_RES * fmax(fabs(w->t), 1.0);
+    eval_events(c, w->t, w->x, g);
+    for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
+    eval_events(c, w->t + d, w->probe, gp);
+    memcpy(w->xa, w->x, sizeof(double) * NX);
+    int terminal = 0, any = 0;
+    for (int k = NG; k < NG_ALL; k++) {
+        int dir = r->ev_dir[k - NG];
+        double gk = g[k], change = gp[k] - gk;
+        if (k == w->armed_k || gk == 0.0 || (gk > 0) == (change > 0) || change == 0.0) continue;
+        if (!(fabs(gk) * d <= fabs(change) * t_res)) continue;
+        if (dir != 0 && (dir > 0) != (gk < 0)) continue;
+        double u[NU + 1];
+        memcpy(w->xb, w->xa, sizeof(double) * NX);
+        eval_inputs(c, w->t, u);
+        model_reset(k - NG, w->t, w->xa, u, c->p, c->m);
+        if (record_event(r, w->t, k, w->xb, w->xa)) { fail(r, w, ST_NOMEM); return; }
+        terminal |= r->ev_terminal[k - NG]; any = 1;
+    }
+    if (any && memcmp(w->xa, w->x, sizeof(double) * NX) != 0) {
+        memcpy(w->x, w->xa, sizeof(double) * NX);
+        if (record(r, w->t, w->x)) { fail(r, w, ST_NOMEM); return; }
+    }
+    if (terminal) { r->status = ST_TERMINAL; r->t_fail = w->t; }
+#else
+    (void)c; (void)w;
+#endif
+}
+
 int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0;
     int method = r->method == M_AUTO ? M_RK45 : r->method;
@@ -908,6 +946,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
             theta = locate(c, w, method, &ev_k, &came_from);
         }
+        int was_armed = w->armed_k;
         w->armed_k = -1;
         double t_end_step = ev_k >= 0 ? w->t_old + theta * w->h : w->t;
         if (ev_k >= 0 && theta >= 1.0) t_end_step = w->t;
@@ -927,20 +966,31 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             double *xb = w->xb, *xa = w->xa, te = t_end_step;
             if (theta >= 1.0) memcpy(xb, w->x, sizeof(double) * NX); else dense(w, method, theta, xb);
             memcpy(xa, xb, sizeof(double) * NX);
-            {
-                double gb[NGA];
-                eval_events(c, te, xb, gb);
-                g_before = gb[ev_k];
-            }
-            if (ev_k < NG)  /* a departure from mode 0 goes to the side away from came_from */
-                c->m[ev_k] = c->m[ev_k] == 0.0 ? -came_from : flipped(c->m[ev_k], w->g_new[ev_k]);
-            else {
-                double u[NU + 1];
-                eval_inputs(c, te, u);
-                model_reset(ev_k - NG, te, xa, u, c->p, c->m);
-            }
+            double gb[NGA];
+            eval_events(c, te, xb, gb);
+            g_before = gb[ev_k];
+            int terminal = 0;
             st = record(r, te, xb);
-            if (!st) st = record_event(r, te, ev_k, xb, xa);
+            if (ev_k < NG) {  /* a departure from mode 0 goes to the side away from came_from */
+                c->m[ev_k] = c->m[ev_k] == 0.0 ? -came_from : flipped(c->m[ev_k], w->g_new[ev_k]);
+                if (!st) st = record_event(r, te, ev_k, xb, xa);
+            }
+            /* The user events that fire at te: ev_k and every other one that has crossed by
+             * te as well (they coincide to the time resolution: a time event on a level
+             * crossing), each recorded, their resets applied in the order of the events
+             * (each sees the state the previous ones left). The one re-armed at the start
+             * of this step is not among the others: its g_old stands for a later time. */
+            for (int j = NG; j < NG_ALL && !st; j++) {
+                if (j != ev_k && (j == was_armed
+                                  || !crossed(w->g_old[j], gb[j], c->run->ev_dir[j - NG])))
+                    continue;
+                double u[NU + 1];
+                memcpy(w->probe, xa, sizeof(double) * NX);
+                eval_inputs(c, te, u);
+                model_reset(j - NG, te, xa, u, c->p, c->m);
+                st = record_event(r, te, j, w->probe, xa);
+                terminal |= r->ev_terminal[j - NG];
+            }
             w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
             if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(r, te, xa);
             if (st) { fail(r, w, st); break; }
@@ -954,7 +1004,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if ((zeno_run >= ZENO_RUN && gap < ZENO_SPAN * (t1 - t0)) || zeno_run >= ZENO_MAX) {
                 fail(r, w, ST_ZENO); break;
             }
-            if (ev_k >= NG && r->ev_terminal[ev_k - NG]) { r->status = ST_TERMINAL; r->t_fail = te; break; }
+            if (terminal) { r->status = ST_TERMINAL; r->t_fail = te; break; }
         } else {
             st = record(r, w->t, w->x);
             if (st) { fail(r, w, st); break; }
@@ -988,6 +1038,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             w->current_jac = 1;
         }
     }
+    if (r->status == ST_OK && w->t >= t1) end_events(c, w);
     memcpy(x, w->x, sizeof(double) * NX);
     if (r->status == ST_OK || r->status == ST_TERMINAL) r->t_fail = w->t;
     free(w);
