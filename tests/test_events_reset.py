@@ -4,7 +4,8 @@ After a reset the next crossing of an event function must be judged from the fun
 real value at the new state: integrate-and-fire neurons and wrap-around angles (reset far
 below the threshold) fire again and again, a teleporting ball lands again, a particle
 reset exactly onto a wall leaves it, and a ball stopped dead on the floor never falls
-through it. Every expected time is a closed form.
+through it. An event exactly at t_end is listed under every method, and events that
+coincide are all recorded. Every expected time is a closed form.
 """
 
 from __future__ import annotations
@@ -122,3 +123,41 @@ def test_particle_reset_exactly_onto_a_wall_leaves_it(method):
     assert [ev.event is walls[k % 2] for k, ev in enumerate(res.events)] == [True] * 5
     assert np.abs(res["x"]).max() <= 1.0 + 1e-9
     assert res["x"][-1] == pytest.approx(0.5, abs=1e-9)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("kind", ["level", "time"])
+def test_event_exactly_at_the_end_is_listed_under_every_method(method, kind):
+    # th' = 1 from 0 over [0, 1]: th - 1 and t - 1 vanish exactly at t_end = 1. Whether
+    # rounding leaves th(1) a hair below or above 1 depends on the method; the event is
+    # listed at 1 either way, and its reset (th -> 0) applies to the final state.
+    th = sp.Symbol("th", real=True)
+    ss = ds.StateSpace([sp.Integer(1)], [th])
+    g = th - 1 if kind == "level" else t - 1
+    res = ss.simulate(1.0, x0={th: 0.0}, method=method, events=[ds.Event(g, reset={th: 0.0})])
+    assert len(res.events) == 1
+    assert res.events[0].t == pytest.approx(1.0, abs=1e-12)
+    assert res.events[0].before["th"] == pytest.approx(1.0, abs=1e-12)
+    assert res["th"][-1] == pytest.approx(0.0, abs=1e-12)
+    stop = ss.simulate(1.0, x0={th: 0.0}, method=method, events=[ds.Event(g, terminal=True)])
+    assert stop.status == "terminal event" and len(stop.events) == 1
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_coinciding_events_are_all_recorded_with_their_resets_in_order(method):
+    # th' = 1: t - 1/2 is one instant, named twice with two resets (th + 1, then th + 10
+    # on the result): both are recorded at 1/2 and th(1) = 1/2 + 11 + 1/2 = 12. Two level
+    # events on one surface (th - 1 and 2 th - 2) both fire at t = 1 and again at 1.75
+    # after the reset to 1/4.
+    th = sp.Symbol("th", real=True)
+    ss = ds.StateSpace([sp.Integer(1)], [th])
+    a = ds.Event(t - sp.Rational(1, 2), name="a", reset={th: th + 1})
+    b = ds.Event(t - sp.Rational(1, 2), name="b", reset={th: th + 10})
+    res = ss.simulate(1.0, x0={th: 0.0}, events=[a, b], method=method, t_eval=[1.0], **TIGHT)
+    assert [(ev.name, ev.t) for ev in res.events] == [("a", 0.5), ("b", 0.5)]
+    np.testing.assert_allclose([ev.after["th"] for ev in res.events], [1.5, 11.5], atol=1e-12)
+    assert res["th"][-1] == pytest.approx(12.0, abs=1e-12)
+    same = [ds.Event(th - 1, name="c"), ds.Event(2 * th - 2, name="d", reset={th: 0.25})]
+    res = ss.simulate(2.0, x0={th: 0.0}, events=same, method=method, **TIGHT)
+    assert [ev.name for ev in res.events] == ["c", "d", "c", "d"]
+    np.testing.assert_allclose([ev.t for ev in res.events], [1, 1, 1.75, 1.75], atol=1e-12)

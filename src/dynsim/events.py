@@ -20,6 +20,16 @@ class Event:
     (as in SciPy). terminal: stop the simulation at the first occurrence. reset: a dict
     state -> new value, the values written in the pre-event state
     (a bouncing ball: ``reset={h.diff(t): -e*h.diff(t)}``).
+
+    After a reset the next crossing is judged from g's own value at the new state: a reset
+    off the surface (integrate-and-fire, ``Event(v - 1, reset={v: 0})``) fires again when
+    the flow brings g back to zero; a reset that leaves g on the surface (or within the
+    run's time resolution of it) counts as having crossed in the direction the state then
+    moves, and when it does not move (a ball stopped dead on the floor) the next departure
+    from the surface is a new crossing. Events that cross at the same instant (to the time
+    resolution) are all recorded, their resets applied in the order of ``events``, each to
+    the state the previous left. An event at t_end itself is listed, and its reset applied
+    to the final state, whichever method runs.
     """
 
     expression: sp.Expr

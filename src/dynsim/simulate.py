@@ -720,6 +720,16 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     inside the span). A failure raises SimulationError carrying the trajectory computed
     before it; Ctrl-C raises SimulationInterrupted, likewise. Arrays among the x0 or params
     values run a batch instead (see :func:`simulate_batch`), with the same options.
+
+    Non-smooth functions (sign, Abs, Heaviside, Max/Min, Piecewise conditions, in the
+    equations and the mass matrix alike) switch only at their surfaces g = 0, located as
+    events (``res.switches``). A run that starts, or comes to rest, on a surface takes the
+    law Filippov's and Modelica's rule gives: the one side whose law carries the state off
+    the surface into that side; if both do, the model's own value on the surface (sign(0) =
+    0, Heaviside(0, h0) = h0, ``x >= 0`` holds at 0 and ``x > 0`` does not) and the side its
+    flow leaves to, or the surface itself if that value keeps the state on it (held until
+    the state leaves, which is then a switch). If both laws push the state onto the
+    surface (sticking, a sliding mode) the run stops with a SimulationError naming it.
     """
     model = contract_of(model)
     _dicts(model, x0, inputs, params)
