@@ -1017,7 +1017,10 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (fired || new_segment) {
             double keep = fired && ev_k < NG ? c->m[ev_k] : 0.0;
             st = read_modes(c, w) ? ST_SLIDING : ST_OK;
-            if (fired && ev_k < NG) c->m[ev_k] = keep;  /* the surface just crossed is at zero */
+            /* the surface just crossed is at zero: its flipped mode holds, unless a user
+             * event at the same instant reset the state (then the signs at the new state) */
+            if (fired && ev_k < NG && memcmp(w->xa, w->xb, sizeof(double) * NX) == 0)
+                c->m[ev_k] = keep;
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
