@@ -676,15 +676,32 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
     for (int k = 0; k < NG_ALL; k++) {
         int dir = k < NG ? 0 : c->run->ev_dir[k - NG];
         int seg = -1, armed = k == w->armed_k;
+        /* a surface held at its mode 0 (the state rests on it, see set_modes) switches as
+         * soon as the state leaves it: the mode-0 law holds on the surface only */
+        int held = k < NG && c->m[k] == 0.0;
         for (int j = 0; j < 4; j++)
             /* the first sample of the event just handled is rearm's stand-in: only a move
              * strictly past zero from it is a new crossing (not staying at zero) */
-            if (crossed(G[j][k], G[j + 1][k], dir) && !(armed && j == 0 && G[1][k] == 0.0)) {
+            if ((crossed(G[j][k], G[j + 1][k], dir) && !(armed && j == 0 && G[1][k] == 0.0))
+                || (held && G[j][k] == 0.0 && G[j + 1][k] != 0.0)) {
                 seg = j; break;
             }
         if (seg < 0) continue;
         double a = TH[seg], b = TH[seg + 1], ga = G[seg][k], gb = G[seg + 1][k];
         double before = ga > 0 ? 1.0 : -1.0;
+        double ttol = 4 * DBL_EPSILON * fmax(fabs(w->t), 1.0) / fmax(w->h, DBL_MIN);
+        if (held && ga == 0.0) {
+            /* the last instant on the surface, by bisection; the state then goes to the
+             * side of gb, so it counts as coming from the other one (rearm's sliding test:
+             * the new mode's law pushing it straight back means it sticks) */
+            if (a >= best) continue;
+            for (int it = 0; it < 200 && (b - a) > ttol; it++) {
+                double m = 0.5 * (a + b), gm = g_at(c, w, method, k, m);
+                if (gm == 0.0) a = m; else { b = m; gb = gm; }
+            }
+            if (b < best) { best = b; *which = k; *side = gb > 0 ? -1.0 : 1.0; }
+            continue;
+        }
         if (armed && seg == 0) {
             /* g_old of the event just handled stands for its value at the probe time
              * (rearm): search after it, where that value is g's own */
@@ -693,7 +710,6 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
         }
         if (a >= best) continue;
         int illinois = 0;
-        double ttol = 4 * DBL_EPSILON * fmax(fabs(w->t), 1.0) / fmax(w->h, DBL_MIN);
         for (int it = 0; it < 200 && (b - a) > ttol; it++) {
             double m = (a * gb - b * ga) / (gb - ga);
             if (!(m > a && m < b)) m = 0.5 * (a + b);
@@ -723,12 +739,19 @@ static double flipped(double mode, double g_after) {
     return mode > 0 ? -1.0 : 1.0;
 }
 
-/* Modes from the signs of the surfaces at (t, x). A surface that is exactly zero there
- * (a block starting at rest under Coulomb friction) takes the mode whose law moves the
- * state off the surface to that mode's own side, judged by a short first-order probe with
- * each mode in turn; when both do (a repelling surface), the side the motion leaves to
- * with the mode at 0. When neither does, both laws push the state onto the surface (it
- * sticks, a sliding mode): returns nonzero. probe and fbuf are NX of scratch. */
+/* Modes from the signs of the surfaces at (t, x). On a surface that is exactly zero there
+ * (a block starting at rest under Coulomb friction, x' = Piecewise((1, x >= 0), (-1, True))
+ * from x = 0) the start is decided as Filippov and Modelica do, by the flows of the laws
+ * on either side, judged by a short first-order probe with each mode in turn:
+ *  - exactly one side's law moves the state off the surface into its own side: that mode;
+ *  - both do (a repelling surface): the model's own value on the surface decides, the
+ *    mode-0 law (m = 0: sign(0) = 0, Heaviside(0, h0) = h0, x >= 0 true and x > 0 false,
+ *    see codegen): the side its flow leaves to, or m = 0 held if that flow stays on the
+ *    surface (x' = sign(x) from 0 stays at 0: its rate there is 0);
+ *  - neither does: both laws push the state onto the surface. If the mode-0 law keeps it
+ *    on the surface (a block at rest with no force on it) m = 0 is held; else it sticks
+ *    (a sliding mode, which dynsim cannot follow): returns nonzero.
+ * probe and fbuf are NX of scratch. */
 #if NG > 0
 static int set_modes(Ctx *c, double t, const double *x, double *probe, double *fbuf) {
     double g[NGA], gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
@@ -752,10 +775,11 @@ static int set_modes(Ctx *c, double t, const double *x, double *probe, double *f
             for (int i = 0; i < NX; i++) probe[i] = x[i] + d * fbuf[i];
             eval_events(c, t + d, probe, gg);
         } else gg[k] = 1.0;
-        if (leaves[0]) c->m[k] = gg[k] < 0 ? -1.0 : 1.0;
+        int stays = fabs(gg[k]) <= 1e-14 * d;  /* the mode-0 law keeps x on the surface */
+        if (leaves[0]) { if (!stays) c->m[k] = gg[k] < 0 ? -1.0 : 1.0; }
         /* neither mode leaves: the mode-0 law (sign(0) = 0) is the motion if it stays on
          * the surface itself (a block at rest with no force on it); else it sticks */
-        else if (!(fabs(gg[k]) <= 1e-14 * d)) {
+        else if (!stays) {
             sliding = 1;
             (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
         }
@@ -764,21 +788,35 @@ static int set_modes(Ctx *c, double t, const double *x, double *probe, double *f
 }
 #endif
 
-/* After event k fired at (w->t, w->x) and the run restarted there (g_old = g at that
- * point, nearly zero): the side of zero that function starts the next step from, so that
- * its next crossing is seen and this one is not seen twice. That is the side the motion
- * leaves to, judged from the change of g along a short first-order probe. When the probe
- * shows no change beyond rounding, the motion stays on the surface to first order: if
- * the event's reset moved the state (a ball stopped dead on the floor: h = 0, h' = 0),
- * the side it came from, so that leaving the surface again -- falling through the floor
- * -- is a new crossing and not lost; if nothing was reset, the crossing is complete and
- * the function counts as past zero. */
-static int rearm(Ctx *c, Work *w, int k, double came_from, int reset_moved) {
+/* After event k fired at (w->t, w->x) and the run restarted there (g_old = g after the
+ * event, at the new state): the side of zero that function starts the next step from, so
+ * that its next crossing is seen and this one is not seen twice.
+ * A reset that moved g itself off the surface (integrate-and-fire: v = 1 reset to v = 0,
+ * g = v - 1 = -1) leaves g's own value as its side: g_old stays what restart computed, and
+ * the next crossing is the flow's own business. "Off the surface" means beyond the time
+ * resolution of the run: the flow would take longer than T_RES ulps-worth of t to carry g
+ * back to zero. Otherwise (g unchanged by the event: a switching surface, a reset of other
+ * states, a ball's velocity; or reset onto the surface, or within rounding of it) the state
+ * sits on the surface, and its side is the one the motion leaves to, judged from the change
+ * of g along a short first-order probe. When the probe shows no change beyond rounding, the
+ * motion stays on the surface to first order: if the event's reset moved the state (a ball
+ * stopped dead on the floor: h = 0, h' = 0), the side it came from, so that leaving the
+ * surface again -- falling through the floor -- is a new crossing and not lost; if nothing
+ * was reset, the crossing is complete and the function counts as past zero.
+ * g_before: g at the event point before its reset; reset_moved: the reset changed x. */
+#define T_RES (64 * DBL_EPSILON)
+static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int reset_moved) {
     double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
     for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
     eval_events(c, w->t + d, w->probe, gg);
     double g0 = w->g_old[k], gp = gg[k], change = gp - g0;
     double noise = 16 * DBL_EPSILON * fmax(fabs(g0), fabs(gp));
+    double t_res = T_RES * fmax(fabs(w->t), 1.0);
+    /* |g0| / (|change| / d): the time the flow needs to bring g back to zero */
+    if (g0 != g_before && g0 != 0.0 && !(fabs(g0) * d <= fabs(change) * t_res)) {
+        w->armed_k = -1;
+        return 0;
+    }
     double side = fabs(change) > noise ? (change > 0 ? 1.0 : -1.0)
                                        : (reset_moved ? came_from : -came_from);
     /* g_old[k] now stands for g at the probe time t + d: the probe's value when it is on
@@ -820,6 +858,44 @@ static int read_modes(Ctx *c, Work *w) {
 static void fail(Run *r, Work *w, int status) {
     r->status = status; r->t_fail = w->t;
     if (r->x_fail) memcpy(r->x_fail, w->x, sizeof(double) * NX);
+}
+
+/* User events that fall on the end of the run, t1, to the time resolution: g short of zero
+ * by less than the flow covers in T_RES ulps-worth of t, heading for its crossing (in the
+ * event's direction). Whether rounding leaves g(t1) a hair before or after zero depends on
+ * the method; an exact crossing at t1 is listed (and its reset applied) by the loop, so
+ * these are too, whatever the method. The one just handled at t1 is not listed twice. */
+static void end_events(Ctx *c, Work *w) {
+#if NEV > 0
+    Run *r = c->run;
+    double g[NGA], gp[NGA], d = 1e-6 * fmax(w->h, 1e-12);
+    double t_res = T_RES * fmax(fabs(w->t), 1.0);
+    eval_events(c, w->t, w->x, g);
+    for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
+    eval_events(c, w->t + d, w->probe, gp);
+    memcpy(w->xa, w->x, sizeof(double) * NX);
+    int terminal = 0, any = 0;
+    for (int k = NG; k < NG_ALL; k++) {
+        int dir = r->ev_dir[k - NG];
+        double gk = g[k], change = gp[k] - gk;
+        if (k == w->armed_k || gk == 0.0 || (gk > 0) == (change > 0) || change == 0.0) continue;
+        if (!(fabs(gk) * d <= fabs(change) * t_res)) continue;
+        if (dir != 0 && (dir > 0) != (gk < 0)) continue;
+        double u[NU + 1];
+        memcpy(w->xb, w->xa, sizeof(double) * NX);
+        eval_inputs(c, w->t, u);
+        model_reset(k - NG, w->t, w->xa, u, c->p, c->m);
+        if (record_event(r, w->t, k, w->xb, w->xa)) { fail(r, w, ST_NOMEM); return; }
+        terminal |= r->ev_terminal[k - NG]; any = 1;
+    }
+    if (any && memcmp(w->xa, w->x, sizeof(double) * NX) != 0) {
+        memcpy(w->x, w->xa, sizeof(double) * NX);
+        if (record(r, w->t, w->x)) { fail(r, w, ST_NOMEM); return; }
+    }
+    if (terminal) { r->status = ST_TERMINAL; r->t_fail = w->t; }
+#else
+    (void)c; (void)w;
+#endif
 }
 
 int dynsim_simulate(Run *r, double t0, double t1, double *x) {
@@ -864,12 +940,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
-        int ev_k = -1; double theta = -1.0, came_from = 0.0;
+        int ev_k = -1; double theta = -1.0, came_from = 0.0, g_before = 0.0;
         if (NG_ALL > 0) {
             eval_events(c, w->t, w->x, w->g_new);
             if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
             theta = locate(c, w, method, &ev_k, &came_from);
         }
+        int was_armed = w->armed_k;
         w->armed_k = -1;
         double t_end_step = ev_k >= 0 ? w->t_old + theta * w->h : w->t;
         if (ev_k >= 0 && theta >= 1.0) t_end_step = w->t;
@@ -889,14 +966,31 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             double *xb = w->xb, *xa = w->xa, te = t_end_step;
             if (theta >= 1.0) memcpy(xb, w->x, sizeof(double) * NX); else dense(w, method, theta, xb);
             memcpy(xa, xb, sizeof(double) * NX);
-            if (ev_k < NG) c->m[ev_k] = flipped(c->m[ev_k], w->g_new[ev_k]);
-            else {
-                double u[NU + 1];
-                eval_inputs(c, te, u);
-                model_reset(ev_k - NG, te, xa, u, c->p, c->m);
-            }
+            double gb[NGA];
+            eval_events(c, te, xb, gb);
+            g_before = gb[ev_k];
+            int terminal = 0;
             st = record(r, te, xb);
-            if (!st) st = record_event(r, te, ev_k, xb, xa);
+            if (ev_k < NG) {  /* a departure from mode 0 goes to the side away from came_from */
+                c->m[ev_k] = c->m[ev_k] == 0.0 ? -came_from : flipped(c->m[ev_k], w->g_new[ev_k]);
+                if (!st) st = record_event(r, te, ev_k, xb, xa);
+            }
+            /* The user events that fire at te: ev_k and every other one that has crossed by
+             * te as well (they coincide to the time resolution: a time event on a level
+             * crossing), each recorded, their resets applied in the order of the events
+             * (each sees the state the previous ones left). The one re-armed at the start
+             * of this step is not among the others: its g_old stands for a later time. */
+            for (int j = NG; j < NG_ALL && !st; j++) {
+                if (j != ev_k && (j == was_armed
+                                  || !crossed(w->g_old[j], gb[j], c->run->ev_dir[j - NG])))
+                    continue;
+                double u[NU + 1];
+                memcpy(w->probe, xa, sizeof(double) * NX);
+                eval_inputs(c, te, u);
+                model_reset(j - NG, te, xa, u, c->p, c->m);
+                st = record_event(r, te, j, w->probe, xa);
+                terminal |= r->ev_terminal[j - NG];
+            }
             w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
             if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(r, te, xa);
             if (st) { fail(r, w, st); break; }
@@ -910,7 +1004,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if ((zeno_run >= ZENO_RUN && gap < ZENO_SPAN * (t1 - t0)) || zeno_run >= ZENO_MAX) {
                 fail(r, w, ST_ZENO); break;
             }
-            if (ev_k >= NG && r->ev_terminal[ev_k - NG]) { r->status = ST_TERMINAL; r->t_fail = te; break; }
+            if (terminal) { r->status = ST_TERMINAL; r->t_fail = te; break; }
         } else {
             st = record(r, w->t, w->x);
             if (st) { fail(r, w, st); break; }
@@ -923,11 +1017,14 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (fired || new_segment) {
             double keep = fired && ev_k < NG ? c->m[ev_k] : 0.0;
             st = read_modes(c, w) ? ST_SLIDING : ST_OK;
-            if (fired && ev_k < NG) c->m[ev_k] = keep;  /* the surface just crossed is at zero */
+            /* the surface just crossed is at zero: its flipped mode holds, unless a user
+             * event at the same instant reset the state (then the signs at the new state) */
+            if (fired && ev_k < NG && memcmp(w->xa, w->xb, sizeof(double) * NX) == 0)
+                c->m[ev_k] = keep;
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            if (fired && rearm(c, w, ev_k, came_from,
+            if (fired && rearm(c, w, ev_k, came_from, g_before,
                                memcmp(w->xa, w->xb, sizeof(double) * NX) != 0) && ev_k < NG) {
                 /* A switching surface crossed under the old mode, and under the new one
                  * the motion turns straight back: both sides push the state onto the
@@ -944,6 +1041,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             w->current_jac = 1;
         }
     }
+    if (r->status == ST_OK && w->t >= t1) end_events(c, w);
     memcpy(x, w->x, sizeof(double) * NX);
     if (r->status == ST_OK || r->status == ST_TERMINAL) r->t_fail = w->t;
     free(w);
