@@ -893,7 +893,9 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
         return f"the step size fell below the smallest resolvable at t = {t:.10g} ({at}): {hint}"
     if status is Status.NONFINITE:
         return (f"the model returned NaN or Inf at t = {t:.10g} ({at}): check the initial "
-                "state and parameters (a square root of a negative number, a division by zero?)")
+                "state and parameters (a division by zero? a square root or fractional power "
+                "of a negative number? z**(1/3) is the principal root, complex for z < 0: "
+                "write sympy.real_root(z, 3) for the real one)")
     if status is Status.MAX_STEPS:
         return (f"more than max_steps = {run.max_steps} steps were needed by t = {t:.10g} "
                 f"({at}): raise max_steps (or max_step, if it is small)")

@@ -250,7 +250,14 @@ class _Printer:
                     repl[f] = _literal(value, self.show(f), what)
                     continue
             raise ModelError(self._unsupported(f, e, what))
-        if repl:  # numbers inside the functions just evaluated are gone with them
+        # z**(1/3) is SymPy's principal cube root, complex (so NaN here) for z < 0, as trim
+        # and linearize read it; SymEngine would print C's real cbrt(z) and simulate a
+        # different model there. pow() keeps the meaning (sympy.real_root is the real one).
+        thirds = {p: se.Pow(p.args[0], _THIRD) for p in e.atoms(se.Pow)
+                  if p.args[1] == se.Rational(1, 3)}
+        if thirds:
+            e = e.xreplace(thirds)
+        if repl or thirds:  # numbers inside the functions just evaluated are gone with them
             e = e.xreplace(repl)
             atoms = e.atoms(se.Number, _sew.Constant)
             repl = {}
@@ -416,6 +423,9 @@ def _short(exact) -> str:
     mag = math.log10(abs(q.numerator)) - math.log10(q.denominator)
     sign = "-" if q < 0 else ""
     return f"of about {sign}1e{math.floor(mag)} (written with {len(text)} digits)"
+
+
+_THIRD = se.Symbol(repr(1.0 / 3.0))  # a literal: pow(z, 0.3333333333333333), not cbrt(z)
 
 
 def _literal(value: float, shown: str, what: str):
