@@ -157,6 +157,11 @@ class BatchTrajectory:
     def __len__(self) -> int:
         return self.states.shape[0]
 
+    def __iter__(self):
+        # __getitem__ takes names, so Python's fallback iteration would ask for res[0]
+        raise TypeError("a BatchTrajectory is read by name: res['x'] is an array (members, "
+                        "times); res.t the times, res.states (members, times, states)")
+
     def __repr__(self) -> str:
         return (f"<BatchTrajectory {len(self)} members x {len(self.t)} times, "
                 f"{len(self.failed)} failed>")
@@ -182,6 +187,8 @@ def _real(value, what: str) -> float:
     """A real number (not NaN), or a ModelError that names ``what``."""
     if isinstance(value, str | bytes):
         raise ModelError(f"{what} must be a number, not the string {value!r}")
+    if isinstance(value, bool | np.bool_):  # True is 1 to Python, never a time or tolerance
+        raise ModelError(f"{what} must be a number, not {value!r}")
     if isinstance(value, complex) or np.iscomplexobj(value):
         raise ModelError(f"{what} must be a real number, not {value!r}")
     try:
@@ -191,6 +198,20 @@ def _real(value, what: str) -> float:
     if math.isnan(out):
         raise ModelError(f"{what} is NaN: give a number")
     return out
+
+
+def _warn_nonfinite_outputs(t, xs, ys, names) -> None:
+    """Outputs are never integrated, so an overflow there (exp(800)) cannot stop the run;
+    it must not pass unseen either: warn, naming the output and the first time."""
+    if ys.size == 0 or np.all(np.isfinite(ys)):
+        return
+    finite_states = np.all(np.isfinite(xs), axis=1) if xs.size else np.ones(len(t), bool)
+    for k, name in enumerate(names):
+        bad = np.flatnonzero(~np.isfinite(ys[:, k]) & finite_states)
+        if bad.size:
+            warnings.warn(f"output {name} is {ys[bad[0], k]} at t = {t[bad[0]]:.10g} (and at "
+                          f"{bad.size - 1} later point(s)) while the states are finite: it "
+                          "overflows or is undefined there", RuntimeWarning, stacklevel=5)
 
 
 def _span(t_span) -> tuple[float, float]:
@@ -841,6 +862,7 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
              "method": integrators.by_id(run.method_used).name}
     if np.isfinite(run.t_switch):
         stats["switched_to_radau_at"] = run.t_switch
+    _warn_nonfinite_outputs(t, xs, ys[:, :ny], model.output_names)
     return Trajectory(t, xs, names, model.states, ys[:, :ny], model.output_names, us[:, :nu],
                       [u.name for u in model.inputs], ev_list, switches, stats,
                       status=Status(run.status).summary)

@@ -65,3 +65,17 @@ ROWS = [
          r"tau is a parameter of this model .*ds.inputs\('tau'\)"),
     Case("U20", "LaTeX of 'no equilibria'", _no_equilibria_latex, check=_latex_check),
 ]
+
+
+def _batch():
+    x = sp.Symbol("x", real=True)
+    return ds.StateSpace([-x], [x]).simulate(1.0, x0={x: np.array([1.0, 2.0])})
+
+
+ROWS += [
+    Case("V01", "t_end=True", lambda: ds.StateSpace([-sp.Symbol("x", real=True)],
+                                                    [sp.Symbol("x", real=True)]).simulate(
+        True, x0={"x": 1.0}), ME, r"end time t_end must be a number, not True"),
+    Case("V02", "iterating over a batch result", lambda: list(_batch()), TypeError,
+         r"a BatchTrajectory is read by name"),
+]
