@@ -259,6 +259,12 @@ def _dicts(model, x0, inputs, params) -> None:
                 v.item() if isinstance(v, np.generic) else v for v in value]
         except TypeError:
             items = None
+        if items and all(isinstance(v, Mapping) for v in items):
+            # one dict per batch member: a batch takes one dict of arrays instead
+            raise ModelError(
+                f"{what} is a list of {len(items)} dicts; a batch takes one dict whose "
+                f"values are arrays (one entry per member): write {what}={{"
+                + ", ".join(f"{k!r}: [...]" for k in keys) + "}")
         example = ", ".join(
             f"{k!r}: {items[i]!r}" if items is not None and i < len(items)
             and len(items) == len(keys) else f"{k!r}: ..." for i, k in enumerate(keys))

@@ -79,3 +79,10 @@ ROWS += [
     Case("V02", "iterating over a batch result", lambda: list(_batch()), TypeError,
          r"a BatchTrajectory is read by name"),
 ]
+
+ROWS += [
+    Case("V03", "a batch given as a list of x0 dicts",
+         lambda: _pendulum()[0].simulate_batch(1.0, x0=[X0, X0], inputs={"tau": 0.0},
+                                               params=P), ME,
+         r"x0 is a list of 2 dicts; a batch takes one dict whose values are arrays"),
+]

@@ -365,6 +365,15 @@ class _Printer:
             return sp.Piecewise(*[(self._rewrite(v), self._relational(c)) for v, c in e.args])
         if isinstance(e, sp.Max | sp.Min):
             return self._rewrite(_minmax_piecewise(e))
+        if (isinstance(e, sp.Pow) and isinstance(e.base, sp.Abs)
+                and not e.exp.is_integer):
+            # |z|**p with p fractional (sqrt|v| of a turbulent orifice or a Stribeck law,
+            # real_root): the held form (m z)**p is NaN once z has crossed zero and the step
+            # that finds the crossing probes past it; |z| stays defined there. The surface
+            # z = 0 is still located (it is the kink).
+            z = self._rewrite(e.base.args[0])
+            self._mode(z)
+            return sp.Pow(sp.Abs(z), self._rewrite(e.exp))
         args = [self._rewrite(a) for a in e.args]
         if isinstance(e, sp.sign):
             return self._mode(args[0])
