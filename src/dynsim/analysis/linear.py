@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
+from sympy import QQ
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import ModelError, ParameterError
@@ -202,8 +203,21 @@ class LinearModel(Printable):
     # -- transfer functions ---------------------------------------------------------------
     def transfer_function(self, input=None, output=None):
         """G(s) = C (sI - A)^{-1} B + D in ``ds.s``; one entry when input and output are
-        given (by name or symbol), or when the model is SISO; else the matrix."""
+        given (by name or symbol), or when the model is SISO; else the matrix.
+
+        Symbolic or exact models: solved exactly and factored. Models with floating-point
+        entries: G(s) = (C adj(sI - A) B + D p(s)) / p(s), p(s) = det(sI - A), computed
+        with every float read as the exact binary rational it is (so the polynomial
+        arithmetic is exact), the exact common factors of numerator and denominator
+        cancelled (gcd over Q), then the coefficients rounded back to floats, with a monic
+        denominator. The denominator therefore has degree <= n (n states) and its roots are
+        eigenvalues of A. A near-cancellation that is not exact (a pole and a zero 1e-12
+        apart because of float rounding in the model's entries) is not cancelled: it is a
+        pole-zero pair of the model as given; judge it by its distance, not its presence.
+        """
         n = self.A.rows
+        if self.is_numeric and any(M.has(sp.Float) for M in (self.A, self.B, self.C, self.D)):
+            return self._float_transfer(input, output)
         sI_A = laplace_s * sp.eye(n) - self.A
         X = _exact_solve(sI_A, self.B) if n else sp.zeros(0, self.B.cols)
         G = self.C * X + self.D
@@ -252,6 +266,19 @@ class LinearModel(Printable):
                 G.append(_rational_at(exact, wk, self, rows, cols))
         G = np.array(G).reshape(len(w), len(rows), len(cols))
         return G[:, 0, 0] if G.shape[1:] == (1, 1) else G
+
+    def _float_transfer(self, input, output):
+        """transfer_function for a model with float entries (see its docstring)."""
+        A, B, C, D = (self._numeric(M, k) for M, k in
+                      ((self.A, "A"), (self.B, "B"), (self.C, "C"), (self.D, "D")))
+        cols = range(B.shape[1]) if input is None else [_index(self.input_names, input, "input")]
+        rows = range(C.shape[0]) if output is None else \
+            [_index(self.output_names, output, "output")]
+        nums, den = _adjugate_transfer(A, B[:, list(cols)], C[list(rows), :],
+                                       D[np.ix_(list(rows), list(cols))])
+        G = sp.Matrix(len(rows), len(cols),
+                      lambda i, j: _float_ratio(*_cancelled(nums[i][j], den)))
+        return G[0, 0] if G.shape == (1, 1) else G
 
     def _exact_transfer(self, rows, cols) -> list[list[tuple]]:
         """G(s) for the chosen outputs and inputs, each entry a cancelled ratio (num, den),
@@ -363,6 +390,68 @@ def _normal_form(e: sp.Expr) -> sp.Expr:
     num_e = (sp.Poly(num, laplace_s).as_expr() / lc).expand().xreplace(one)
     den_e = (den_p.as_expr() / lc).expand().xreplace(one)
     return num_e / den_e
+
+
+def _exact_rational(x: float):
+    """The float x as the exact rational it is (its binary value, not a nearby decimal)."""
+    return QQ(*(int(k) for k in float(x).as_integer_ratio()))
+
+
+def _adjugate_transfer(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray):
+    """Numerator polynomials N_ij(s) = (C adj(sI - A) B + D p(s))_ij and p(s) = det(sI - A),
+    exactly over Q from the exact binary values of the floats A, B, C, D; coefficient lists,
+    highest power first (p monic of degree n).
+
+    The adjugate by the Faddeev-LeVerrier recursion: with p(s) = s^n + c_{n-1} s^{n-1} + ...
+    + c_0, adj(sI - A) = sum_k M_k s^k, M_{n-1} = I, M_{k-1} = A M_k + c_k I (compare the
+    powers of s in (sI - A) adj(sI - A) = p(s) I); here applied to B, so N_k = M_k B."""
+    n = A.shape[0]
+
+    def dm(M):
+        return DomainMatrix([[_exact_rational(v) for v in row] for row in M], M.shape, QQ)
+
+    Aq, Bq, Cq, Dq = dm(A), dm(B), dm(C), dm(D)
+    p = Aq.charpoly() if n else [QQ(1)]          # [1, c_{n-1}, ..., c_0]
+    coeffs = [None] * n                          # coeffs[k] = C M_k B
+    Nk = Bq
+    for k in range(n - 1, -1, -1):
+        coeffs[k] = (Cq * Nk).to_list()
+        if k:
+            Nk = Aq * Nk + Bq * p[n - k]          # M_{k-1} B = A M_k B + c_k B
+    nums = []
+    for i in range(C.shape[0]):
+        row = []
+        for j in range(B.shape[1]):
+            # highest power first: s^n from D p(s) only, then s^k, k = n-1..0
+            num = [Dq[i, j].element * p[0]]
+            num += [coeffs[k][i][j] + Dq[i, j].element * p[n - k] for k in range(n - 1, -1, -1)]
+            row.append(num)
+        nums.append(row)
+    return nums, p
+
+
+def _cancelled(num: list, den: list) -> tuple[sp.Poly, sp.Poly]:
+    """num/den with their exact common factor (gcd over Q) cancelled; den monic."""
+    N = sp.Poly(num, laplace_s, domain=QQ)
+    P = sp.Poly(den, laplace_s, domain=QQ)
+    if N.is_zero:
+        return N, sp.Poly(1, laplace_s, domain=QQ)
+    g = sp.gcd(N, P)
+    N, P = sp.quo(N, g), sp.quo(P, g)
+    lc = P.LC()
+    return N.quo_ground(lc), P.quo_ground(lc)
+
+
+def _float_ratio(N: sp.Poly, P: sp.Poly) -> sp.Expr:
+    """N(s)/P(s) with the exact rational coefficients rounded to floats; a coefficient of 1
+    (the monic denominator's leading one) printed as 1, zero coefficients dropped."""
+    def expr(poly):
+        out = sp.S.Zero
+        for (k,), c in poly.terms():
+            c = sp.S.One if c == 1 else sp.Float(float(c))
+            out += c * laplace_s**k
+        return out
+    return expr(N) / expr(P)
 
 
 def _exact_solve(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
