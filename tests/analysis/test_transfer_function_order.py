@@ -174,3 +174,68 @@ def test_float_mimo_matrix_and_uncontrollable_mode_cancel_exactly():
                         C.applyfunc(sp.nsimplify), D, ("p", "q"), ("u",), ("y", "z"), {}, {},
                         {}).transfer_function(output="y")
     assert sp.simplify(exact - 1 / (s + sp.Rational(1, 2))) == 0
+
+
+def near_cancelling_model():
+    """A = diag(-1, -2), B = (1, 1), C = (1e-9, 1): G = 1e-9/(s+1) + 1/(s+2), whose zero
+    -(1 + 2e-9)/(1 + 1e-9) = -1 - 1e-9 (to first order) lies 1e-9 from the pole -1."""
+    return LinearModel(sp.Matrix([[-1.0, 0.0], [0.0, -2.0]]), sp.Matrix([1.0, 1.0]),
+                       sp.Matrix([[1e-9, 1.0]]), sp.zeros(1, 1), ("p", "q"), ("u",), ("y",),
+                       {}, {}, {})
+
+
+def test_near_cancellation_is_kept_exactly_and_cancelled_only_with_tol():
+    """The pole -1 and the zero near -1 - 1e-9 are distinct, so the exact reduction keeps
+    both (degree 2). With tol=1e-6 they cancel, leaving (1 + 1e-9)/(s + 2) to first order
+    (the residue of 1/(s+2) plus the small gain of the nearly cancelled pair), as
+    python-control's minreal with the same tolerance does; tol=1e-12 keeps them."""
+    lin = near_cancelling_model()
+    _, zeros, _, den = poles_zeros(lin.transfer_function())
+    assert len(den) == 3
+    assert abs(zeros[0] + 1 + 1e-9) < 1e-15
+    _, _, num, den = poles_zeros(lin.transfer_function(tol=1e-6))
+    assert np.allclose(den, [1.0, 2.0], rtol=1e-12)
+    assert np.allclose(num, [1.0 + 1e-9], rtol=1e-12)
+    assert len(poles_zeros(lin.transfer_function(tol=1e-12))[3]) == 3
+    control = pytest.importorskip("control")
+    ref = control.minreal(control.ss2tf(lin.to_control()), tol=1e-6, verbose=False)
+    rden = np.ravel(ref.den[0][0])
+    assert np.allclose(rden / rden[0], den, rtol=1e-9)
+
+
+@pytest.mark.parametrize("tol", [0, -1e-8, float("nan"), True, "1e-8"])
+def test_tol_must_be_a_positive_number(tol):
+    """tol is a relative distance: zero, negative, NaN, a bool or a string are refused by name."""
+    with pytest.raises(ds.ModelError, match="tol"):
+        near_cancelling_model().transfer_function(tol=tol)
+
+
+def test_tol_on_a_symbolic_model_asks_for_numbers():
+    """Cancelling by distance needs numeric roots: a symbolic model names its parameters."""
+    x = ds.coordinates("x")
+    k = ds.parameters("k")
+    u = ds.inputs("u")
+    lin = ds.Newton([sp.Eq(x.diff(t, 2), u - k * x)], [x]).equations().state_space(
+        outputs=[x]).linearize(x0={x: 0})
+    with pytest.raises(ds.ParameterError, match="k"):
+        lin.transfer_function(tol=1e-8)
+
+
+def test_tol_cancels_a_nearly_unobservable_oscillator_as_a_conjugate_pair():
+    """Two damped oscillators driven in parallel, the first seen with weight 1e-9:
+    G = 1e-9/(s^2 + 0.2 s + 4) + 1/(s^2 + 0.4 s + 9). Its zeros lie ~1e-9 from the first
+    oscillator's poles -0.1 +- j sqrt(3.99); tol=1e-6 cancels the conjugate pair together,
+    leaving a real second-order G whose poles are the second oscillator's, gain ~1; the
+    two-mass model (no near pair) is unchanged by tol to 1e-10."""
+    A = sp.Matrix([[0, 1, 0, 0], [-4.0, -0.2, 0, 0], [0, 0, 0, 1], [0, 0, -9.0, -0.4]])
+    lin = LinearModel(A, sp.Matrix([0, 1.0, 0, 1.0]), sp.Matrix([[1e-9, 0, 1.0, 0]]),
+                      sp.zeros(1, 1), ("a", "b", "c", "d"), ("u",), ("y",), {}, {}, {})
+    assert len(poles_zeros(lin.transfer_function())[3]) == 5
+    poles, zeros, num, den = poles_zeros(lin.transfer_function(tol=1e-6))
+    assert len(den) == 3 and len(num) == 1
+    match(poles, np.roots([1, 0.4, 9.0]), 1e-8)
+    assert np.isclose(num[0], 1.0, rtol=1e-8)
+    two, u, x1, _ = two_mass()
+    G0, G1 = two.transfer_function(input=u, output=x1), two.transfer_function(u, x1, tol=1e-8)
+    for w in (0.0, 0.9, 2.3):
+        assert abs(at(G1, w) - at(G0, w)) <= 1e-10 * abs(at(G0, w))

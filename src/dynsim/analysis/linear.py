@@ -8,7 +8,8 @@ polynomial; floating-point entries by eigenvalues with rounding tolerances (see
 ``_numeric_stability`` for what that can miss); symbolic ones by the signs SymPy proves.
 Modes: for eigenvalue lambda, natural frequency w_n = |lambda|, damping ratio
 zeta = -Re(lambda)/|lambda|, time constant tau = -1/Re(lambda) (negative for a growing
-mode, infinite on the axis). Transfer functions G(s) = C (sI - A)^{-1} B + D, solved exactly.
+mode, infinite on the axis). Transfer functions G(s) = C (sI - A)^{-1} B + D, solved exactly
+(floats read as the exact binary rationals they are; see ``transfer_function``).
 Reference: Ogata, Modern Control Engineering, ch. 9; Franklin, Powell & Emami-Naeini, ch. 7.
 """
 
@@ -201,7 +202,7 @@ class LinearModel(Printable):
         return out
 
     # -- transfer functions ---------------------------------------------------------------
-    def transfer_function(self, input=None, output=None):
+    def transfer_function(self, input=None, output=None, tol=None):
         """G(s) = C (sI - A)^{-1} B + D in ``ds.s``; one entry when input and output are
         given (by name or symbol), or when the model is SISO; else the matrix.
 
@@ -214,8 +215,25 @@ class LinearModel(Printable):
         eigenvalues of A. A near-cancellation that is not exact (a pole and a zero 1e-12
         apart because of float rounding in the model's entries) is not cancelled: it is a
         pole-zero pair of the model as given; judge it by its distance, not its presence.
+
+        ``tol`` (numeric models only; default None: exact cancellation only) also cancels,
+        after the exact reduction, each pole p and zero z with |p - z| <= tol * max(1, |p|)
+        (nearest pairs first), and rebuilds the polynomials from the remaining roots with
+        the numerator's leading coefficient kept: a tolerance-based minimal form, like
+        python-control's ``minreal``, whose coefficients are then accurate only to about
+        the rounding of the roots.
         """
         n = self.A.rows
+        if tol is not None:
+            ok = isinstance(tol, int | float | np.integer | np.floating) and \
+                not isinstance(tol, bool)
+            if not ok or not (np.isfinite(tol) and tol > 0):
+                raise ModelError(f"transfer_function: tol = {tol!r} is not a positive finite "
+                                 "number (the relative distance below which a pole and a "
+                                 "zero cancel); give e.g. tol=1e-8, or None for exact "
+                                 "cancellation only")
+            self._require_numeric("transfer_function(tol=...)")
+            return self._float_transfer(input, output, float(tol))
         if self.is_numeric and any(M.has(sp.Float) for M in (self.A, self.B, self.C, self.D)):
             return self._float_transfer(input, output)
         sI_A = laplace_s * sp.eye(n) - self.A
@@ -267,7 +285,7 @@ class LinearModel(Printable):
         G = np.array(G).reshape(len(w), len(rows), len(cols))
         return G[:, 0, 0] if G.shape[1:] == (1, 1) else G
 
-    def _float_transfer(self, input, output):
+    def _float_transfer(self, input, output, tol=None):
         """transfer_function for a model with float entries (see its docstring)."""
         A, B, C, D = (self._numeric(M, k) for M, k in
                       ((self.A, "A"), (self.B, "B"), (self.C, "C"), (self.D, "D")))
@@ -277,7 +295,7 @@ class LinearModel(Printable):
         nums, den = _adjugate_transfer(A, B[:, list(cols)], C[list(rows), :],
                                        D[np.ix_(list(rows), list(cols))])
         G = sp.Matrix(len(rows), len(cols),
-                      lambda i, j: _float_ratio(*_cancelled(nums[i][j], den)))
+                      lambda i, j: _float_ratio(*_cancelled(nums[i][j], den), tol))
         return G[0, 0] if G.shape == (1, 1) else G
 
     def _exact_transfer(self, rows, cols) -> list[list[tuple]]:
@@ -442,16 +460,47 @@ def _cancelled(num: list, den: list) -> tuple[sp.Poly, sp.Poly]:
     return N.quo_ground(lc), P.quo_ground(lc)
 
 
-def _float_ratio(N: sp.Poly, P: sp.Poly) -> sp.Expr:
+def _float_ratio(N: sp.Poly, P: sp.Poly, tol: float | None = None) -> sp.Expr:
     """N(s)/P(s) with the exact rational coefficients rounded to floats; a coefficient of 1
-    (the monic denominator's leading one) printed as 1, zero coefficients dropped."""
-    def expr(poly):
+    (the monic denominator's leading one) printed as 1, zero coefficients dropped. With
+    ``tol``, pole-zero pairs closer than tol (relative) cancel first (see transfer_function).
+    """
+    def expr(coeffs):  # highest power first
         out = sp.S.Zero
-        for (k,), c in poly.terms():
-            c = sp.S.One if c == 1 else sp.Float(float(c))
-            out += c * laplace_s**k
+        for k, c in enumerate(reversed(coeffs)):
+            if c != 0:
+                out += (sp.S.One if c == 1 else sp.Float(float(c))) * laplace_s**k
         return out
-    return expr(N) / expr(P)
+    num, den = N.all_coeffs(), P.all_coeffs()
+    if tol is not None and not N.is_zero:
+        num, den = _near_cancelled([float(c) for c in num], [float(c) for c in den], tol)
+    return expr(num) / expr(den)
+
+
+def _near_cancelled(num: list, den: list, tol: float) -> tuple[list, list]:
+    """Cancel each pole p with the nearest remaining zero z when |p - z| <= tol max(1, |p|),
+    closest pairs first (a conjugate pair's partner is equally close, so both go);
+    den monic, num's leading coefficient kept."""
+    zeros = list(np.roots(num)) if len(num) > 1 else []
+    poles = list(np.roots(den)) if len(den) > 1 else []
+    pairs = sorted((abs(p - z) / max(1.0, abs(p)), i, j)
+                   for i, p in enumerate(poles) for j, z in enumerate(zeros))
+    gone_p, gone_z = set(), set()
+    for d, i, j in pairs:
+        if d > tol:
+            break
+        if i not in gone_p and j not in gone_z:
+            gone_p.add(i)
+            gone_z.add(j)
+    if not gone_p:
+        return num, den
+
+    def rebuilt(roots, gone, lead):
+        kept = [r for k, r in enumerate(roots) if k not in gone]
+        c = lead * np.poly(kept) if kept else np.array([lead])
+        # the kept roots are closed under conjugation, so the imaginary parts are rounding
+        return [float(v) for v in np.real(c)]
+    return rebuilt(zeros, gone_z, num[0]), rebuilt(poles, gone_p, 1.0)
 
 
 def _exact_solve(A: sp.Matrix, B: sp.Matrix) -> sp.Matrix:
