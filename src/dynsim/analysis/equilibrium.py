@@ -107,7 +107,8 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     unknowns = list(syms.values())
     deadline = None if timeout is None else time.monotonic() + timeout
     try:
-        found = _solve_cases(eqs, unknowns, deadline)
+        notes: set = set()
+        found = _solve_cases(eqs, unknowns, deadline, notes)
     except _Timeout:
         raise EquilibriumError(
             f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
@@ -159,8 +160,14 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                 f"(equilibria {', '.join(map(str, flagged))} are complex at every one of "
                 f"{_SAMPLES} random values of the symbols they hold, within their "
                 "assumptions: probably never real, which no sample can prove)")
-        if any(e.has(sp.sin, sp.cos, sp.tan) for e in eqs):
-            reasons.append("(angles are listed once; each repeats every 2*pi)")
+        if _has_trig_of(eqs, unknowns) and "trig-incomplete" not in notes:
+            reasons.append("(angles are listed once, in (-pi, pi]; each repeats every 2*pi)")
+    if "trig-incomplete" in notes:
+        reasons.append(
+            "(the equations hold trigonometric functions of the states in a form that is "
+            "not a polynomial in sin and cos of integer multiples of them; SymPy's solve of "
+            "such equations can miss roots, so this list may be incomplete: check with "
+            ".trim(guess=...) from other starting points)")
     return Equilibria(out, reason=" ".join(reasons), free=free)
 
 
@@ -177,10 +184,22 @@ def _remaining(deadline) -> float | None:
     return left
 
 
-def _solve_exact(eqs, unknowns, deadline) -> list[dict]:
-    """Every solution of smooth equations, or NotImplementedError when SymPy cannot say."""
+def _solve_exact(eqs, unknowns, deadline, notes=None) -> list[dict]:
+    """Every solution of smooth equations, or NotImplementedError when SymPy cannot say.
+
+    ``notes`` (a set) receives "trig-incomplete" when the equations hold trigonometric
+    functions of an unknown and were not solved as a polynomial system in their sines and
+    cosines (:func:`_solve_trig`): SymPy's own solve then may miss roots (it loses
+    theta = pi of sin(theta) + sin(theta) cos(theta) = 0), so the list is not claimed
+    complete.
+    """
     sols = _real_roots_1d(eqs, unknowns)
     if sols is None:
+        sols = _solve_trig(eqs, unknowns, deadline)
+        if sols is not None:
+            return sols
+        if notes is not None and _has_trig_of(eqs, unknowns):
+            notes.add("trig-incomplete")
         sols = _solve_with_budget(eqs, unknowns, _remaining(deadline))
         if not sols and not _proven_unsolvable(eqs, unknowns, _remaining(deadline)):
             # sympy.solve also answers [] when it cannot express the roots (a quintic
@@ -190,10 +209,132 @@ def _solve_exact(eqs, unknowns, deadline) -> list[dict]:
     return sols
 
 
+_TRIG = (sp.sin, sp.cos, sp.tan, sp.cot, sp.sec, sp.csc)
+
+
+def _has_trig_of(eqs, unknowns) -> bool:
+    """Whether a trigonometric function of an unknown occurs in the equations."""
+    us = set(unknowns)
+    return any(node.args[0].free_symbols & us for e in eqs for node in sp.preorder_traversal(e)
+               if isinstance(node, _TRIG))
+
+
+def _trig_polynomial_form(eqs, unknowns):
+    """The equations as a polynomial system in s_q = sin q, c_q = cos q, or None.
+
+    An unknown q qualifies when it occurs only inside sin, cos, tan, cot, sec, csc of sums of
+    integer multiples of the unknowns plus terms free of them (sin(2 q), cos(q - r + a)):
+    tan = sin/cos and the like are rewritten, expand_trig turns multiple angles into
+    polynomials in sin q and cos q, and these become new unknowns s_q, c_q with
+    s_q^2 + c_q^2 = 1. Returns (numerators, denominators, new unknowns, {q: (s_q, c_q)}),
+    or None when some q also occurs outside such functions (q sin q, sin(q^2), sin(q/2))
+    or the result is not rational in the new unknowns.
+    """
+    us = set(unknowns)
+    angles = {u for e in eqs for node in sp.preorder_traversal(e) if isinstance(node, _TRIG)
+              for u in node.args[0].free_symbols & us}
+    if not angles:
+        return None
+    recip = {sp.tan: lambda a: sp.sin(a) / sp.cos(a), sp.cot: lambda a: sp.cos(a) / sp.sin(a),
+             sp.sec: lambda a: 1 / sp.cos(a), sp.csc: lambda a: 1 / sp.sin(a)}
+    pairs = {q: (sp.Dummy(f"s_{q.name}", real=True), sp.Dummy(f"c_{q.name}", real=True))
+             for q in sorted(angles, key=str)}
+    new_unknowns = [u for u in unknowns if u not in angles]
+    for sq, cq in pairs.values():
+        new_unknowns += [sq, cq]
+    nums, dens = [], []
+    for e in eqs:
+        for f, r in recip.items():
+            e = e.replace(lambda n, f=f: isinstance(n, f) and bool(n.args[0].free_symbols & us),
+                          lambda n, r=r: r(n.args[0]))
+        for node in sp.preorder_traversal(e):
+            if isinstance(node, sp.sin | sp.cos) and node.args[0].free_symbols & us:
+                arg = sp.expand(node.args[0])
+                coeffs = [arg.coeff(q) for q in angles]
+                if any(not c.is_integer for c in coeffs) or \
+                        (arg - sum(c * q for c, q in zip(coeffs, angles, strict=True))
+                         ).free_symbols & us:
+                    return None  # sin(q/2), sin(q^2), sin(q*r): not a multiple angle
+        e = sp.expand_trig(e)
+        e = e.xreplace({sp.sin(q): sq for q, (sq, _) in pairs.items()})
+        e = e.xreplace({sp.cos(q): cq for q, (_, cq) in pairs.items()})
+        if e.free_symbols & angles:
+            return None  # q also outside sin and cos (q sin q): no polynomial system
+        num, den = sp.fraction(sp.together(e))
+        if not (sp.Poly(num, *new_unknowns) if num.is_polynomial(*new_unknowns) else None) \
+                or not den.is_polynomial(*new_unknowns):
+            return None
+        nums.append(sp.expand(num))
+        dens.append(den)
+    nums += [sq**2 + cq**2 - 1 for sq, cq in pairs.values()]
+    return nums, dens, new_unknowns, pairs
+
+
+def _angle(sv, cv):
+    """The angle q in (-pi, pi] with sin q = sv, cos q = cv (sv^2 + cv^2 = 1), in its
+    simplest exact form: atan2 where it evaluates (atan2(0, -1) = pi), else +-acos(cv)
+    when sv is +-sqrt(1 - cv^2), else atan2(sv, cv)."""
+    a = sp.atan2(sv, cv)
+    if not a.has(sp.atan2):
+        return a
+    root = sp.sqrt(1 - cv**2)
+    for sign in (1, -1):
+        if sp.simplify(sv - sign * root) == 0:
+            return sign * sp.acos(cv)
+    return a
+
+
+def _solve_trig(eqs, unknowns, deadline):
+    """Every solution of a system polynomial in the sines and cosines of its angles, or None.
+
+    With s_q = sin q, c_q = cos q (:func:`_trig_polynomial_form`), f = 0 becomes a
+    polynomial system with s_q^2 + c_q^2 = 1, whose solutions SymPy's solve finds by
+    Groebner bases: all of them, where each angle is then the one q = atan2(s_q, c_q) in
+    (-pi, pi]. (Solving in q directly, SymPy substitutes tan(q/2) and loses q = pi, where
+    it is infinite.) Solutions with s_q or c_q provably not real, or with a denominator of
+    the equations that vanishes, are dropped. None when the system is not of that form or
+    the solve leaves a family in s_q, c_q (the general path handles those).
+    """
+    form = _trig_polynomial_form(eqs, unknowns)
+    if form is None:
+        return None
+    nums, dens, new_unknowns, pairs = form
+    if any(n == 0 for n in nums):
+        nums = [n for n in nums if n != 0]
+    try:
+        sols = _solve_with_budget(nums, new_unknowns, _remaining(deadline))
+    except (NotImplementedError, sp.PolynomialError):
+        return None
+    if not sols:
+        # an empty answer is a proof only as a Groebner basis {1}: no complex solution
+        try:
+            if list(sp.groebner(nums, *new_unknowns)) == [1]:
+                return []
+        except (sp.PolynomialError, NotImplementedError):
+            pass
+        return None
+    trig_syms = {x for pair in pairs.values() for x in pair}
+    out = []
+    for sol in sols:
+        if any(x not in sol for x in new_unknowns) or any(
+                v.free_symbols & set(new_unknowns) for v in sol.values()):
+            return None  # a family: the general path names it
+        if _is_real_solution({x: sol[x] for x in trig_syms}, list(trig_syms)) is False:
+            continue
+        if any(sp.simplify(d.xreplace(sol)) == 0 for d in dens):
+            continue  # a root of a numerator where the equation is not defined
+        mapped = {u: sol[u] for u in unknowns if u in sol}
+        for q, (sq, cq) in pairs.items():
+            mapped[q] = _angle(sol[sq], sol[cq])
+        if mapped not in out:
+            out.append(mapped)
+    return out
+
+
 _MAX_SPLITS = 6
 
 
-def _solve_cases(eqs, unknowns, deadline) -> list[tuple[dict, bool]]:
+def _solve_cases(eqs, unknowns, deadline, notes=None) -> list[tuple[dict, bool]]:
     """(solution, certain) pairs of f = 0, splitting non-smooth terms into smooth cases.
 
     sign(z), |z| and Piecewise of the unknowns are replaced, one at a time, by their value
@@ -204,13 +345,15 @@ def _solve_cases(eqs, unknowns, deadline) -> list[tuple[dict, bool]]:
     """
     nodes = _split_nodes(eqs, unknowns)
     if not nodes or len(nodes) > _MAX_SPLITS:
-        return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline)]
+        if nodes and notes is not None and _has_trig_of(eqs, unknowns):
+            notes.add("trig-incomplete")  # too many cases: solved whole by SymPy
+        return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline, notes)]
     node = nodes[0]
     out: list[tuple[dict, bool]] = []
     for value, conds, extra in _cases(node):
         case = [e.xreplace({node: value}) for e in eqs] + extra
         case = [e for e in case if e != 0] or [sp.S.Zero]
-        for sol, sure in _solve_cases(case, unknowns, deadline):
+        for sol, sure in _solve_cases(case, unknowns, deadline, notes):
             verdict = _holds(conds, sol)
             if verdict is not False:
                 out.append((sol, sure and verdict is True))
