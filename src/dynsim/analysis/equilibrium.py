@@ -284,6 +284,43 @@ def _angle(sv, cv):
     return a
 
 
+def _solve_one_angle(form, unknowns):
+    """Every solution, exactly, of a system in one angle q with rational coefficients, or None.
+
+    With tau = tan(q/2) (sin q = 2 tau / (1 + tau^2), cos q = (1 - tau^2) / (1 + tau^2)),
+    f = 0 becomes rational in tau, and its real roots are isolated exactly
+    (:func:`_real_roots_1d`); each gives q = 2 atan(tau) in (-pi, pi). The one angle the
+    substitution cannot reach, q = pi (tau infinite), is tested on its own with
+    sin q = 0, cos q = -1. None when the system is not of that kind (symbols other than
+    the unknowns, another angle): the Groebner path of :func:`_solve_trig` solves it.
+    """
+    nums, dens, _, pairs = form
+    if len(pairs) != 1:
+        return None
+    ((q, (sq, cq)),) = pairs.items()
+    rows = [n / d for n, d in zip(nums, dens, strict=False)]  # the last num is s^2 + c^2 - 1
+    tau = sp.Dummy("tau", real=True)
+    half = {sq: 2 * tau / (1 + tau**2), cq: (1 - tau**2) / (1 + tau**2)}
+    others = [u for u in unknowns if u != q]
+    inner = _real_roots_1d([sp.cancel(r.xreplace(half)) for r in rows], [*others, tau])
+    if inner is None or any(tau not in sol for sol in inner):
+        return None
+    out = [{**{u: sol[u] for u in others if u in sol}, q: 2 * sp.atan(sol[tau])}
+           for sol in inner]
+    if any(d.xreplace({sq: 0, cq: -1}) == 0 for d in dens):
+        return out  # an equation has no value at q = pi (tan q has; 1/sin q has not)
+    at_pi = [sp.cancel(r.xreplace({sq: 0, cq: -1})) for r in rows]
+    at_pi = [r for r in at_pi if r != 0]
+    if not at_pi:
+        found = [{}] if not others else None  # the other unknowns left free: a family
+    else:
+        found = _real_roots_1d(at_pi, others) if others else (
+            [] if all(r.is_zero is False for r in at_pi) else None)
+    if found is None:
+        return None
+    return out + [{**sol, q: sp.pi} for sol in found]
+
+
 def _solve_trig(eqs, unknowns, deadline):
     """Every solution of a system polynomial in the sines and cosines of its angles, or None.
 
@@ -298,6 +335,9 @@ def _solve_trig(eqs, unknowns, deadline):
     form = _trig_polynomial_form(eqs, unknowns)
     if form is None:
         return None
+    exact = _solve_one_angle(form, unknowns)
+    if exact is not None:
+        return exact
     nums, dens, new_unknowns, pairs = form
     if any(n == 0 for n in nums):
         nums = [n for n in nums if n != 0]
@@ -490,6 +530,8 @@ def _real_roots_1d(eqs, unknowns):
         return None
     roots = []
     for r in sp.real_roots(pn):
+        if r in roots:
+            continue  # a multiple root (1 - cos q = 0: tau^2 = 0) is one equilibrium
         if pd.eval(r) == 0:  # cancel() removed common factors: cannot happen, fail closed
             continue
         roots.append(r)
