@@ -166,3 +166,26 @@ def test_random_trigonometric_polynomials_lose_no_root():
         assert all(abs(_wrap(u - v)) > 1e-9 for i, u in enumerate(got) for v in got[:i])
         for r in _reference_roots(a, b, c):
             assert any(abs(_wrap(r - v)) < 1e-7 for v in got), (a, b, c, r, got)
+
+
+def test_a_pendulum_held_by_a_torque_has_the_two_angles_of_its_sine():
+    # theta'' = -g sin(theta) + u: sin(theta) = u/g, so theta = asin(u/g) (cos >= 0) and
+    # pi - asin(u/g) (cos < 0), both in (-pi, pi] when |u| < g
+    th = ds.coordinates("theta")
+    g = ds.parameters("g", positive=True)
+    u = ds.inputs("u")
+    ss = ds.Newton([sp.Eq(th.diff(t, 2), -g * sp.sin(th) + u)], [th]).equations().state_space()
+    eq = ss.equilibria()
+    assert any(sp.simplify(e[th] - sp.asin(u / g)) == 0 for e in eq)
+    at = {g: 9.81, u: 0.3}
+    got = sorted(float(sp.N(e[th].subs(at))) for e in eq)
+    a = float(np.arcsin(0.3 / 9.81))
+    assert got == pytest.approx(sorted([a, np.pi - a]), abs=1e-12)
+
+
+def test_a_multiple_root_is_one_equilibrium():
+    # x'' = -x^2 has the double root x = 0: one equilibrium, not two copies of it
+    x = ds.coordinates("x")
+    ss = ds.Newton([sp.Eq(x.diff(t, 2), -x**2)], [x]).equations().state_space()
+    eq = ss.equilibria()
+    assert [e[x] for e in eq] == [0]

@@ -65,8 +65,18 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     """All equilibria of ``model``: real solutions x_e of f(x_e, u) = 0.
 
     Inputs not given stay symbolic, so the equilibria come out as functions of them
-    (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). Periodic copies (theta + 2 k pi) are
-    not listed.
+    (x' = x^2 + u gives x_e = -sqrt(-u), +sqrt(-u)). A multiple root is listed once.
+
+    Angles: when every state that occurs in sin, cos, tan, cot, sec or csc occurs only there,
+    with integer multiples (sin(2 q), cos(q - r)), the system is a polynomial one in
+    s_q = sin q, c_q = cos q with s_q^2 + c_q^2 = 1, and is solved as such: each angle once,
+    q = atan2(s_q, c_q) in (-pi, pi] (its copies q + 2 k pi are not listed). One angle with
+    rational coefficients is solved by exact root isolation in tau = tan(q/2), with q = pi
+    (tau infinite) tested on its own; otherwise by a Groebner-basis solve. (SymPy's solve
+    in q itself loses q = pi: sin(q) (1 + cos(q)) = 0 would give q = 0 only.) Where trig
+    functions of a state occur in another form (q sin q, sin(q^2), sin(q/2)), SymPy's solve
+    is used as it is, which can miss roots, and ``reason`` says that the list may be
+    incomplete.
 
     Exactly the real solutions are kept. Floats in the equations are first made exact
     rationals (0.1 -> 1/10), so that roots are neither lost nor invented by rounding, and
@@ -261,8 +271,7 @@ def _trig_polynomial_form(eqs, unknowns):
         if e.free_symbols & angles:
             return None  # q also outside sin and cos (q sin q): no polynomial system
         num, den = sp.fraction(sp.together(e))
-        if not (sp.Poly(num, *new_unknowns) if num.is_polynomial(*new_unknowns) else None) \
-                or not den.is_polynomial(*new_unknowns):
+        if not (num.is_polynomial(*new_unknowns) and den.is_polynomial(*new_unknowns)):
             return None
         nums.append(sp.expand(num))
         dens.append(den)
@@ -273,7 +282,8 @@ def _trig_polynomial_form(eqs, unknowns):
 def _angle(sv, cv):
     """The angle q in (-pi, pi] with sin q = sv, cos q = cv (sv^2 + cv^2 = 1), in its
     simplest exact form: atan2 where it evaluates (atan2(0, -1) = pi), else +-acos(cv)
-    when sv is +-sqrt(1 - cv^2), else atan2(sv, cv)."""
+    when sv is +-sqrt(1 - cv^2), asin(sv) when cv is +sqrt(1 - sv^2) (cos q >= 0), else
+    atan2(sv, cv)."""
     a = sp.atan2(sv, cv)
     if not a.has(sp.atan2):
         return a
@@ -281,6 +291,8 @@ def _angle(sv, cv):
     for sign in (1, -1):
         if sp.simplify(sv - sign * root) == 0:
             return sign * sp.acos(cv)
+    if sp.simplify(cv - sp.sqrt(1 - sv**2)) == 0:
+        return sp.asin(sv)
     return a
 
 
