@@ -209,7 +209,7 @@ class ImplicitModel:
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
-            _finite(name, value)
+            check_finite(name, value)
             check_parameter_value(known[name], name, value)
             out[self.table.backend_of(known[name])] = self.value(
                 value, f"the value of parameter {name}", ParameterError)
@@ -250,7 +250,7 @@ class ImplicitModel:
         return self.value(t0, f"{what}: t0")
 
 
-def _finite(name: str, given) -> None:
+def check_finite(name: str, given) -> None:
     """A parameter value that is NaN or infinite turns every result into NaN: refuse it."""
     try:
         v = sp.sympify(given)

@@ -38,7 +38,7 @@ import sympy as sp
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
 from .invariants import check_initial, drift_note
-from .model import assumption_rules, check_assumptions, contract_of, refuse_bool
+from .model import assumption_rules, check_assumptions, contract_of, key_name, refuse_bool
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
 from .numeric.status import Status
@@ -438,12 +438,6 @@ def _signals(model, inputs) -> dict:
     return out
 
 
-def _key_name(key) -> str:
-    if isinstance(key, str):
-        return key
-    return key.name if hasattr(key, "name") else str(key)
-
-
 def _member(b: int | None) -> str:
     return "" if b is None else f" (batch member {b})"
 
@@ -453,7 +447,7 @@ def _params_values(model, params, prepared) -> dict:
     names, non-numbers, NaN or infinity and assumption violations are errors."""
     by_name: dict = {}
     for key, value in (params or {}).items():
-        name = _key_name(key)
+        name = key_name(key)
         if name in by_name:
             raise ParameterError(f"params gives parameter {name} twice: give it once")
         by_name[name] = value

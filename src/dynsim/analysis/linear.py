@@ -24,7 +24,7 @@ from sympy import QQ
 from sympy.polys.matrices import DomainMatrix
 
 from ..errors import ModelError, ParameterError
-from ..model import check_parameter_value, key_name
+from ..model import check_finite, check_parameter_value, key_name
 from ..printing import Printable, latex, text
 from ..symbols import s as laplace_s
 
@@ -110,18 +110,15 @@ class LinearModel(Printable):
                 known.setdefault(str(p), sp.Symbol(str(p)))
         vals = {}
         for key, v in dict(params).items():
-            name = key if isinstance(key, str) else (key.name if hasattr(key, "name") else str(key))
+            name = key_name(key)
             if name not in known:
                 raise ParameterError(
                     f"params gives a value for {name!r}, which is not a parameter of this "
                     f"linear model; its parameters are {', '.join(sorted(known)) or 'none'}"
                 )
             check_parameter_value(known[name], name, v)
-            value = sp.sympify(v)
-            if isinstance(value, sp.Basic) and value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-                raise ParameterError(f"parameter {name} = {v!r} is not finite: give a finite "
-                                     "value")
-            vals[known[name]] = value
+            check_finite(name, v)
+            vals[known[name]] = sp.sympify(v)
 
         def sub(Mx):
             return None if Mx is None else Mx.subs(vals)
@@ -366,14 +363,11 @@ class LinearModel(Printable):
 
 
 def _index(names, key, what) -> int:
-    name = key if isinstance(key, str) else _name_of(key)
+    name = key_name(key)
     if name in names:
         return names.index(name)
     raise ModelError(f"{name!r} is not an {what} of this model; its {what}s are {', '.join(names)}")
 
-
-def _name_of(key) -> str:
-    return key_name(key)
 
 
 def _rational_at(G: list[list[tuple]], wk: float, lin: LinearModel, rows, cols) -> np.ndarray:
