@@ -22,6 +22,7 @@ import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
+from .model import state_name
 from .printing import Printable, equations_latex, equations_text, text
 from .sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
 from .statespace import StateSpace
@@ -457,7 +458,7 @@ def _rewrite_outputs(outputs, eliminated: dict, remaining):
     the remaining ones (theta2 = theta1/N: an output theta2' becomes theta1'/N)."""
     if outputs is None or not eliminated:
         return outputs
-    by_name = {_name_of_state(k): k for k in eliminated if not _is_acceleration(k)}
+    by_name = {state_name(k): k for k in eliminated if not _is_acceleration(k)}
     kept = {}
     for q in remaining:
         kept[display_name(q)] = q
@@ -478,21 +479,13 @@ def _rewrite_outputs(outputs, eliminated: dict, remaining):
         return outputs
     out = {}
     for o in outputs:  # a name of a state kept stays that state
-        name = o if isinstance(o, str) else _name_of_state(sp.sympify(o))
+        name = o if isinstance(o, str) else state_name(sp.sympify(o))
         out[name] = kept.get(o, o) if isinstance(o, str) and o not in by_name else rewrite(o)
     return out
 
 
 def _is_acceleration(e) -> bool:
     return isinstance(e, sp.Derivative) and sum(c for _, c in e.variable_count) == 2
-
-
-def _name_of_state(e) -> str:
-    if isinstance(e, sp.Derivative):
-        return display_name(e.expr) + "_dot"
-    if is_coordinate(e):
-        return display_name(e)
-    return str(e)
 
 
 def _base_name(state) -> str:

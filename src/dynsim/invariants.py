@@ -60,9 +60,9 @@ def check_point(model, pt: dict, what: str, tol: float = TOL) -> None:
         if v == 0:
             continue
         if not v.free_symbols:
-            r = _float(v)
+            r = as_float(v)
             terms = h.args if type(h).__name__ == "Add" else (h,)
-            scale = sum(abs(_float(a.subs(pt))) for a in terms)
+            scale = sum(abs(as_float(a.subs(pt))) for a in terms)
             if np.isfinite(r) and abs(r) <= tol * scale:
                 continue
             shown = f"{r:.6g}"
@@ -133,10 +133,11 @@ def violation_message(model, parameters, x, p, t0, tol: float) -> str:
     return (f"{_kind(model, k)} {labels(model)[k]} is {r[b, k]:.6g}{member}, not 0")
 
 
-def _float(e) -> float:
+def as_float(e) -> float:
+    """A backend number as a float; NaN for the infinities of a division by zero."""
     try:
         return float(e)
-    except (RuntimeError, TypeError, ValueError):
+    except (RuntimeError, TypeError, ValueError):  # SymEngine's zoo: "Not Implemented"
         return float("nan")
 
 
@@ -163,11 +164,12 @@ def tangent_reduction(model, pt: dict, numeric: bool):
                          "model formed with constraints='eliminate' instead")
     Phi = H.extract(list(range(m)), pos)
     chosen, undecided = None, []
+    if numeric:  # the scale every candidate block is judged against
+        s = np.linalg.svd(np.array(Phi.tolist(), dtype=float), compute_uv=False)
     for combo in combinations(reversed(range(n)), m):
         Pd = Phi.extract(list(range(m)), list(combo))
         if numeric:
             M = np.array(Pd.tolist(), dtype=float)
-            s = np.linalg.svd(np.array(Phi.tolist(), dtype=float), compute_uv=False)
             if np.linalg.svd(M, compute_uv=False)[-1] > 1e-6 * max(s[0], 1e-300):
                 chosen = combo
                 break

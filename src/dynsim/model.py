@@ -98,10 +98,6 @@ class ImplicitModel:
         return MappingProxyType(self._keys)
 
     @property
-    def nx(self) -> int:
-        return len(self.x)
-
-    @property
     def output_names(self) -> list[str]:
         return list(self.outputs)
 

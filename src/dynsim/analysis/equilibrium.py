@@ -680,11 +680,8 @@ def _is_real_solution(sol: dict, unknowns) -> bool | None:
             continue
         if v.is_real is False:
             return False
-        if v.free_symbols - set(unknowns):
-            verdict = None  # real for some values of the parameters or inputs
-            continue
         if v.free_symbols:
-            verdict = None
+            verdict = None  # real for some values of the parameters, inputs or unknowns
             continue
         w = sp.N(v, 50)
         re, im = (abs(sp.re(w)), abs(sp.im(w)))
@@ -948,8 +945,9 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
             # the rows' own sizes, without the unit floor of residual_scale (which would let
             # the solver stop at an error of 1e-16 units in a state of size 1e-4)
             mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=len(rows))
-            size = mags + np.abs(j_num(w).reshape(len(rows), -1)) @ np.abs(w)
-            size = np.where(np.isfinite(size) & (size > 0), size, scale_at(w))
+            J = j_num(w)
+            size = mags + np.abs(J.reshape(len(rows), -1)) @ np.abs(w)
+            size = np.where(np.isfinite(size) & (size > 0), size, residual_scale(mags, J, w))
             return 1.0 / np.where(np.isfinite(size) & (size > 0), size, 1.0)
 
         # Each row is divided by its scale (at the start, then once more at the point

@@ -29,7 +29,7 @@ from sympy.polys.matrices import DomainMatrix
 from ..algebra import rewrite_nonsmooth
 from ..errors import EquilibriumError, ModelError
 from ..invariants import TOL as _INVARIANT_TOL
-from ..invariants import check_point, on_manifold
+from ..invariants import as_float, check_point, on_manifold
 from ..model import contract_of
 from ..printing import text
 from .equilibrium import (
@@ -122,10 +122,10 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     if numeric:
         E0n = _array(E0, n, n)
-        phi0n = np.array([_float(p) for p in phi0])
+        phi0n = np.array([as_float(p) for p in phi0])
         Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
         _check_finite(model, E0n, phi0n, Jn, phi_m)
-        z = np.array([_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
+        z = np.array([as_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
         scale = residual_scale(np.zeros(n), Jn, z)
         off = bool(np.any(np.abs(phi0n) > tol * scale))
         if off:  # the terms' part of the scale only when the slopes' part is not enough
@@ -284,16 +284,8 @@ def _is_exact(e) -> bool:
     return not e.has(sp.Float) and e.is_algebraic is True
 
 
-def _float(e) -> float:
-    """A backend number as a float; NaN for the infinities of a division by zero."""
-    try:
-        return float(e)
-    except (RuntimeError, TypeError, ValueError):  # SymEngine's zoo: "Not Implemented"
-        return float("nan")
-
-
 def _array(rows, n, m) -> np.ndarray:
-    return np.array([[_float(e) for e in row] for row in rows], dtype=float).reshape(n, m)
+    return np.array([[as_float(e) for e in row] for row in rows], dtype=float).reshape(n, m)
 
 
 def _term_magnitude(p, at) -> float:

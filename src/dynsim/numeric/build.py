@@ -315,12 +315,13 @@ def load(source: str, jacobian_source: str, abi: dict | None = None) -> tuple[ct
     with _lock:
         if key in _loaded:
             return _loaded[key], True
+        no_compiler = None
         try:
             cc = compiler()
-        except CompileError:
+        except CompileError as exc:
             if os.environ.get("CC", "").strip():
                 raise  # the compiler the user named is broken: say so, never ignore it
-            cc = None
+            cc, no_compiler = None, exc
         # the compiler's identity and the words $CC adds to it ('gcc -m32' is another target)
         ccid = None if cc is None else hashlib.sha256(
             "\0".join([identity(cc), *cc[1:]]).encode()).hexdigest()[:12]
@@ -328,8 +329,8 @@ def load(source: str, jacobian_source: str, abi: dict | None = None) -> tuple[ct
         if lib is not None:
             _loaded[key] = lib
             return lib, True
-        if cc is None:
-            compiler()  # raises the "no C compiler" error
+        if no_compiler is not None:
+            raise no_compiler  # nothing cached, and nothing to build with
         lib = _build_and_load(cc, ccid, key, source, jacobian_source, expect)
         _loaded[key] = lib
         return lib, False

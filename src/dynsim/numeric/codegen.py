@@ -223,7 +223,7 @@ class _Printer:
         any other is a ModelError naming it and ``what``.
         """
         e = se.sympify(e)
-        kinds = (se.Derivative, se.Subs, se.Function, se.Number, _sew.Constant)
+        kinds = (se.Derivative, se.Subs, se.Function, se.Number, _sew.Constant, se.Pow)
         atoms = e.atoms(*kinds)  # one traversal: this runs on every Jacobian entry
         # floor and ceiling are constant between their jumps: SymEngine leaves their
         # derivative (in the Jacobian) unevaluated, and it is 0 wherever it exists
@@ -253,12 +253,11 @@ class _Printer:
         # z**(1/3) is SymPy's principal cube root, complex (so NaN here) for z < 0, as trim
         # and linearize read it; SymEngine would print C's real cbrt(z) and simulate a
         # different model there. pow() keeps the meaning (sympy.real_root is the real one).
-        thirds = {p: se.Pow(p.args[0], _THIRD) for p in e.atoms(se.Pow)
-                  if p.args[1] == se.Rational(1, 3)}
-        if thirds:
-            e = e.xreplace(thirds)
+        # (the functions just evaluated go first: a third inside one goes with it)
+        thirds = {p: se.Pow(p.args[0], _THIRD) for p in atoms
+                  if isinstance(p, se.Pow) and p.args[1] == se.Rational(1, 3)}
         if repl or thirds:  # numbers inside the functions just evaluated are gone with them
-            e = e.xreplace(repl)
+            e = e.xreplace(repl).xreplace(thirds)
             atoms = e.atoms(se.Number, _sew.Constant)
             repl = {}
         for n in atoms:
