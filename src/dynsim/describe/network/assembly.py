@@ -399,15 +399,16 @@ class Network:
         return outs, power
 
     def _named(self, name: str) -> sp.Expr:
-        outs = self._assembled[2].outputs
-        if name not in outs:
-            outs = self.outputs
-        if name not in outs:
-            raise ModelError(
-                f"{self.name}: {name!r} is not a node or part variable; available: "
-                f"{', '.join(sorted(outs))}"
-            )
-        return outs[name]
+        # nearest first: a nonlinear spring's stored energy costs a symbolic integral, so
+        # it is formed only for a name found nowhere else (the key sets are disjoint)
+        for outs in (lambda: self._assembled[2].outputs, lambda: self._reactions[0],
+                     lambda: self._stored[0]):
+            if name in outs():
+                return outs()[name]
+        raise ModelError(
+            f"{self.name}: {name!r} is not a node or part variable; available: "
+            f"{', '.join(sorted(self.outputs))}"
+        )
 
     def state_space(self, outputs: Sequence | Mapping | None = None, states=None):
         """The state-space model; outputs by name ("K1.force", "x2", "x2.v") or expression."""
