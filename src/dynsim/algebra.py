@@ -554,6 +554,12 @@ def _freeze(expr, steps):
     return expr.xreplace(repl), back
 
 
+def terms_of(expr) -> tuple:
+    """The terms of a sum (its args), or the expression alone: in either backend (the class
+    is told by name, since SymEngine's and SymPy's Add are different types)."""
+    return tuple(expr.args) if type(expr).__name__ == "Add" else (expr,)
+
+
 def compact(expr):
     """expr expanded when that makes it shorter (the Euler-Lagrange terms cancel in part).
 

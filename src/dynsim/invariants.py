@@ -32,6 +32,7 @@ from itertools import combinations
 import numpy as np
 import sympy as sp
 
+from .algebra import terms_of
 from .errors import ModelError
 from .printing import text
 
@@ -61,7 +62,7 @@ def check_point(model, pt: dict, what: str, tol: float = TOL) -> None:
             continue
         if not v.free_symbols:
             r = as_float(v)
-            terms = h.args if type(h).__name__ == "Add" else (h,)
+            terms = terms_of(h)
             scale = sum(abs(as_float(a.subs(pt))) for a in terms)
             if np.isfinite(r) and abs(r) <= tol * scale:
                 continue
@@ -101,7 +102,7 @@ def numeric_residuals(model, parameters, x, p, t0):
 
         resid, scale = [], []
         for h in model.invariants:
-            terms = h.args if type(h).__name__ == "Add" else (h,)
+            terms = terms_of(h)
             resid.append(sym(h))
             scale.append(sum((sp.Abs(sym(a)) for a in terms), sp.S.Zero))
         cache[key] = (sp.lambdify(dummies, resid, modules="numpy"),

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from ..algebra import terms_of
 from ..errors import EquilibriumError, ModelError
 from ..invariants import labels as constraint_labels
 from ..model import contract_of
@@ -931,7 +932,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     def solve(rows, start):
         """(accepted, point, residual of rows) of least squares on rows from start."""
         jac = [[table.diff(p, a) for a in args] for p in rows]
-        terms = [list(p.args) if type(p).__name__ == "Add" else [p] for p in rows]
+        terms = [list(terms_of(p)) for p in rows]
         f_num = _lambdify(table, args, rows)
         j_num = _lambdify(table, args, [e for row in jac for e in row])
         t_num = _lambdify(table, args, [e for row in terms for e in row])
@@ -1054,8 +1055,7 @@ def _near(table, args, surfaces, w, tol) -> list[int]:
     for k, sf in enumerate(surfaces):
         try:
             val = float(sf.subs(subs))
-            terms = [float(a.subs(subs)) for a in (sf.args if type(sf).__name__ == "Add"
-                                                    else [sf])]
+            terms = [float(a.subs(subs)) for a in terms_of(sf)]
             grad = [float(table.diff(sf, a).subs(subs)) for a in args]
         except (TypeError, ValueError, RuntimeError):
             continue  # not evaluable there: not a point on it

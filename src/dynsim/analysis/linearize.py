@@ -26,7 +26,7 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from ..algebra import rewrite_nonsmooth
+from ..algebra import rewrite_nonsmooth, terms_of
 from ..errors import EquilibriumError, ModelError
 from ..invariants import TOL as _INVARIANT_TOL
 from ..invariants import as_float, check_point, on_manifold
@@ -290,7 +290,7 @@ def _array(rows, n, m) -> np.ndarray:
 
 def _term_magnitude(p, at) -> float:
     """sum_j |term_j| of phi_i = sum_j term_j at the point (the scale of its rounding)."""
-    terms = p.args if type(p).__name__ == "Add" else (p,)
+    terms = terms_of(p)
     return float(sum(abs(complex(at(a))) for a in terms))
 
 
