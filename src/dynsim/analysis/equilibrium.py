@@ -684,11 +684,16 @@ def _is_real_solution(sol: dict, unknowns) -> bool | None:
         if v.free_symbols:
             verdict = None  # real for some values of the parameters, inputs or unknowns
             continue
-        w = sp.N(v, 50)
-        re, im = (abs(sp.re(w)), abs(sp.im(w)))
-        if not im <= sp.Float("1e-40", 50) * max(1, re):
+        if not real_to_50_digits(v):
             return False
     return verdict
+
+
+def real_to_50_digits(v) -> bool:
+    """A number SymPy cannot classify (a root written with I) is real when its imaginary
+    part vanishes to 50 digits, relative to max(1, |real part|)."""
+    w = sp.N(v, 50)
+    return bool(abs(sp.im(w)) <= sp.Float("1e-40", 50) * max(1, abs(sp.re(w))))
 
 
 def _as_float(v):

@@ -38,6 +38,7 @@ from .equilibrium import (
     check_tolerance,
     constant_value,
     fractional_power_hint,
+    real_to_50_digits,
     residual_scale,
     sampled_never_real,
     surface_scale,
@@ -219,9 +220,8 @@ def _check_real(v, what: str) -> None:
     if v.is_real is False:
         why = "it is not real"
     elif v.is_number:
-        w = sp.N(v, 50)
-        if abs(sp.im(w)) > sp.Float("1e-40", 50) * max(1, abs(sp.re(w))):
-            why = f"it is {complex(w):.6g}, not a real number"
+        if not real_to_50_digits(v):
+            why = f"it is {complex(sp.N(v, 50)):.6g}, not a real number"
     elif v.has(sp.I):
         never, seen = sampled_never_real(v)
         if never:
