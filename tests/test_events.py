@@ -134,22 +134,24 @@ def coulomb_block():
 
 @pytest.mark.parametrize("method", METHODS)
 def test_a_block_that_comes_to_rest_under_friction_is_not_driven_away(coulomb_block, method):
-    # From v = 1 with k = 0.5 the block stops at t = 2 and must stay (static friction holds
-    # it); the held mode made it accelerate back up to v = 1 by t = 4 with status ok. The
-    # sticking phase is a sliding mode on v = 0, which the run now stops at, by name.
+    # From v = 1 with k = 0.5 the block stops at t = 2 after 1 m (v0^2 / (2 k/m)) and must
+    # stay: friction then balances the (zero) push, a Filippov sliding mode on v = 0. The
+    # held mode made it accelerate back up to v = 1 by t = 4 with status ok.
     ss, x, F, m, k = coulomb_block
-    with pytest.raises(ds.SimulationError, match=r"sticks to the switching surface x_dot = 0 "
-                                                 r"at t = 2") as info:
-        ss.simulate(6.0, x0={x: 0.0, "x_dot": 1.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
-                    method=method)
-    part = info.value.result
-    assert part["x"][-1] == pytest.approx(1.0, abs=1e-9)  # 1 m travelled: v0^2 / (2 k/m)
-    assert abs(part["x_dot"]).max() <= 1.0 + 1e-12
-    # a push below the friction limit at rest: sticking from the start, refused likewise
-    with pytest.raises(ds.SimulationError, match=r"sticks .* at t = 0 "):
-        ss.simulate(6.0, x0={x: 0.0, "x_dot": 0.0}, inputs={F: 0.3}, params={m: 1, k: 0.5},
-                    method=method)
-    # at rest with no force at all: sign(0) = 0, no friction, and it stays put
+    res = ss.simulate(6.0, x0={x: 0.0, "x_dot": 1.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
+                      method=method, rtol=1e-10, atol=1e-12)
+    assert res.status == "ok"
+    slide = [e for e in res.events if e.name == "slide on x_dot = 0"]
+    assert len(slide) == 1 and slide[0].t == pytest.approx(2.0, abs=1e-9)
+    after = res.t >= slide[0].t
+    assert np.all(np.abs(res["x"][after] - 1.0) <= 1e-9)
+    assert np.all(np.abs(res["x_dot"][after]) <= 1e-12)
+    assert abs(res["x_dot"]).max() <= 1.0 + 1e-12
+    # a push below the friction limit at rest: held from the start, exactly
+    held = ss.simulate(6.0, x0={x: 0.0, "x_dot": 0.0}, inputs={F: 0.3}, params={m: 1, k: 0.5},
+                       method=method)
+    assert held.status == "ok" and np.all(held["x"] == 0.0) and np.all(held["x_dot"] == 0.0)
+    # at rest with no force at all: it stays put
     rest = ss.simulate(6.0, x0={x: 0.0, "x_dot": 0.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
                        method=method)
     assert np.all(rest["x_dot"] == 0.0)

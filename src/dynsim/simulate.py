@@ -800,6 +800,8 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     x_fail = np.zeros(max(nx, 1))
     n_eval = 0 if te is None else te.size
     x_eval = np.zeros((max(n_eval, 1), max(nx, 1)))
+    ng = prep.code.ng
+    m_eval = np.zeros((max(n_eval, 1), max(ng, 1)))
     te_arr = te if te is not None and te.size else np.zeros(1)
     stop = np.zeros(1, dtype=np.intc)
     run = build.Run()
@@ -817,31 +819,42 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     run.record_steps = int(record)
     run.x_fail = x_fail.ctypes.data
     run.stop = stop.ctypes.data
+    run.m_eval = m_eval.ctypes.data if ng and n_eval else None
     keep = dict(breaks=breaks, ev_dir=ev_dir, ev_term=ev_term, x_fail=x_fail, x_eval=x_eval,
+                m_eval=m_eval,
                 te=te_arr, p=p, sp=sp_arr, cb=cb, atol=opts.atol, stop=stop)
     return run, keep
 
 
 def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
-    nx = len(model.states)
+    nx, ng = len(model.states), prep.code.ng
+    ms = None  # the modes held at each point (NG each), which the outputs depend on
     if te is None:
         n = run.n_rec
         t = np.ctypeslib.as_array(run.ts, shape=(n,)).copy() if n else np.array([t0])
         xs = (np.ctypeslib.as_array(run.xs, shape=(n * nx,)).reshape(n, nx).copy()
               if n and nx else np.zeros((len(t), nx)) if not nx else np.tile(x0, (1, 1)))
+        if ng and n:
+            ms = np.ctypeslib.as_array(run.ms, shape=(n * ng,)).reshape(n, ng).copy()
         if Status(run.status).failed and n and run.t_fail > t[-1]:
             t = np.append(t, run.t_fail)
             xs = np.vstack([xs, keep["x_fail"][:nx]])
+            if ms is not None:
+                ms = np.vstack([ms, ms[-1:]])
     else:
         n = run.n_eval_done
         t = te[:n].copy()
         xs = keep["x_eval"][:n, :nx].copy()
+        if ng:
+            ms = keep["m_eval"][:n, :ng].copy()
     ny, nu = prep.code.ny, prep.code.nu
     us = np.zeros((len(t), max(nu, 1)))
     ys = np.zeros((len(t), max(ny, 1)))
     if len(t):
         xs_c = np.ascontiguousarray(xs if nx else np.zeros((len(t), 1)))
+        ms_c = None if ms is None or len(ms) != len(t) else np.ascontiguousarray(ms)
         prep.lib.dynsim_signals(len(t), _ptr(np.ascontiguousarray(t)), _ptr(xs_c),
+                                None if ms_c is None else _ptr(ms_c),
                                 _ptr(keep["p"]), _ptr(keep["sp"]), _cb_ptr(cb), _ptr(us),
                                 _ptr(ys))
     names = model.state_names
@@ -853,10 +866,18 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         xa = np.ctypeslib.as_array(run.ev_xa, shape=(run.n_ev * nx,))[k * nx:(k + 1) * nx]
         before = dict(zip(names, map(float, xb)))
         after = dict(zip(names, map(float, xa)))
-        if idx < prep.code.ng:
+        ng, nev = prep.code.ng, len(events)
+        if idx < ng:
             switches.append(EventRecord(run.ev_t[k], surfaces[idx], before, after))
-        else:
-            ev_list.append(EventRecord(run.ev_t[k], events[idx - prep.code.ng], before, after))
+        elif idx < ng + nev:
+            ev_list.append(EventRecord(run.ev_t[k], events[idx - ng], before, after))
+        elif idx < 2 * ng + nev:  # the state starts sliding on (sticking to) a surface
+            ev_list.append(EventRecord(run.ev_t[k], f"slide on {surfaces[idx - ng - nev]} = 0",
+                                       before, after))
+        else:  # ... and leaves it (a friction contact breaking away)
+            ev_list.append(EventRecord(run.ev_t[k],
+                                       f"leave {surfaces[idx - 2 * ng - nev]} = 0", before,
+                                       after))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,
              "jacobian_evaluations": run.njev, "lu_decompositions": run.nlu,
              "method": integrators.by_id(run.method_used).name}
@@ -996,10 +1017,15 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     run, keep = _run_struct(prep, model, events, opts, np.ascontiguousarray(P[0]), sp_arr, cb,
                             m_id, te, breaks, record=False)
 
+    ng = prep.code.ng
+    modes = np.zeros((batch, te.size, max(ng, 1)))
+
     def work(rows):
         lo = int(rows[0])
+        mine = build.Run.from_buffer_copy(run)  # each chunk writes its own members' modes
+        mine.m_eval = modes[lo:].ctypes.data if ng else None
         prep.lib.dynsim_batch(
-            ctypes.byref(run), rows.size, opts.t0, opts.t1, _ptr(X[lo:]), _ptr(P[lo:]),
+            ctypes.byref(mine), rows.size, opts.t0, opts.t1, _ptr(X[lo:]), _ptr(P[lo:]),
             P.shape[1], _ptr(out[lo:]), status[lo:].ctypes.data, steps[lo:].ctypes.data)
 
     n_workers = workers or min(os.cpu_count() or 1, batch)
@@ -1015,7 +1041,10 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     for b in range(batch):
         xs_c = np.ascontiguousarray(out[b])
         yb, ub = np.zeros((te.size, max(ny, 1))), np.zeros((te.size, max(nu, 1)))
-        prep.lib.dynsim_signals(te.size, _ptr(te), _ptr(xs_c), _ptr(np.ascontiguousarray(P[b])),
+        ms_c = np.ascontiguousarray(modes[b, :, :ng]) if ng else None
+        prep.lib.dynsim_signals(te.size, _ptr(te), _ptr(xs_c),
+                                None if ms_c is None else _ptr(ms_c),
+                                _ptr(np.ascontiguousarray(P[b])),
                                 _ptr(sp_arr), _cb_ptr(cb), _ptr(ub), _ptr(yb))
         ys[b], us[b] = yb, ub
     codes = [Status(int(s)) for s in status]

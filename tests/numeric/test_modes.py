@@ -89,19 +89,25 @@ def test_state_leaving_a_surface_it_rested_on_switches_its_mode(method):
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_block_at_rest_under_a_growing_push_is_refused_as_sticking(method):
-    # m x'' = F - k sign(x') with F = t < k from rest: static friction holds the block
-    # (a sliding mode dynsim cannot follow), so the run must stop with that message; it
-    # was integrated frictionless (x'(1) = 0.5 instead of the true 0.125, sliding only
-    # after F = k at t = 0.5).
+def test_block_at_rest_under_a_growing_push_sticks_until_the_push_reaches_the_friction(method):
+    # m x'' = F - k sign(x') with F = t from rest: Coulomb friction holds the block (a
+    # Filippov sliding mode on x' = 0, the friction force equal to the push) until F = k at
+    # t = 0.5, then a = (t - 0.5)/m: x'(1) = 0.5^2/2 = 0.125, x(1) = 0.5^3/6. Held modes
+    # integrated it frictionless (x'(1) = 0.5); then the run stopped as sticking.
     x = ds.coordinates("x")
     m, k = ds.parameters("m k_Fc")
     force = ds.inputs("F")
     ss = ds.Newton([sp.Eq(m * x.diff(t, 2), force - k * sp.sign(x.diff(t)))], [x])\
         .equations().state_space()
-    with pytest.raises(ds.SimulationError, match="sticks to the switching surface x_dot"):
-        ss.simulate(1.0, x0={x: 0.0, "x_dot": 0.0}, inputs={force: ds.signals.ramp(1.0)},
-                    params={m: 1, k: 0.5}, method=method)
+    res = ss.simulate(1.0, x0={x: 0.0, "x_dot": 0.0}, inputs={force: ds.signals.ramp(1.0)},
+                      params={m: 1, k: 0.5}, method=method, rtol=1e-10, atol=1e-12)
+    assert res.status == "ok"
+    assert res["x_dot"][-1] == pytest.approx(0.125, abs=1e-8)
+    assert res["x"][-1] == pytest.approx(0.5**3 / 6, abs=1e-8)
+    stuck = res.t < 0.5 - 1e-9
+    assert np.all(np.abs(res["x"][stuck]) <= 1e-15)  # held, not creeping
+    leave = [e for e in res.events if e.name.startswith("leave")]
+    assert len(leave) == 1 and leave[0].t == pytest.approx(0.5, abs=1e-9)
 
 
 def test_outputs_are_the_functions_as_written_at_each_point():

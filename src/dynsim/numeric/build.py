@@ -284,6 +284,7 @@ class Run(ctypes.Structure):
         ("x_fail", ctypes.c_void_p), ("method_used", ctypes.c_int),
         ("t_switch", ctypes.c_double), ("saw_nonfinite", ctypes.c_int),
         ("stop", ctypes.c_void_p),
+        ("ms", ctypes.POINTER(ctypes.c_double)), ("m_eval", ctypes.c_void_p),
     ]
 
 
@@ -637,7 +638,7 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.dynsim_batch.restype = None
     lib.dynsim_free.argtypes = [ctypes.POINTER(Run)]
     lib.dynsim_free.restype = None
-    lib.dynsim_signals.argtypes = [ctypes.c_long, vp, vp, vp, vp, vp, vp, vp]
+    lib.dynsim_signals.argtypes = [ctypes.c_long, vp, vp, vp, vp, vp, vp, vp, vp]
     lib.dynsim_signals.restype = None
     lib.dynsim_rhs.argtypes = [ctypes.c_double, vp, vp, vp, vp, vp, vp]
     lib.dynsim_rhs.restype = ctypes.c_int

@@ -192,6 +192,7 @@ class _Printer:
     def check_symbols(self, exprs, what: str):
         allowed = {str(v) for v in self.sub.values()}
         allowed |= {f"m[{k}]" for k in range(len(self.surfaces))}
+        allowed |= {f"m[NG+{k}]" for k in range(len(self.surfaces))}
         for e in exprs:
             for s in e.free_symbols:
                 name = str(s)
@@ -324,23 +325,45 @@ class _Printer:
         )
 
     # -- modes -----------------------------------------------------------------------------
-    def with_modes(self, e):
-        """Replace non-smooth functions by held modes, registering switching surfaces."""
+    def with_modes(self, e, register: bool = True):
+        """Replace non-smooth functions by held modes, registering switching surfaces.
+
+        With ``register=False`` (outputs) only the surfaces the dynamics registered become
+        modes, so that an output reads the mode the run holds (a stuck contact's force is
+        the force that holds it, not sign(0) = 0); a kink of the output alone stays the
+        function itself and adds no event to the run.
+        """
         if not _NONSMOOTH.search(str(e)):
             return e
         expr = sp.sympify(e)
-        out = self._rewrite(expr)
+        self._register = register
+        try:
+            out = self._rewrite(expr)
+        finally:
+            self._register = True
         return se.sympify(out)
 
-    def _mode(self, surface) -> sp.Symbol:
+    def _surface(self, surface) -> tuple[int, int] | None:
+        """The index of switching surface ``surface`` (registered if new, unless outputs
+        are being printed: then None) and the sign (+1 or -1) relating it to the
+        registered one."""
         surface = sp.sympify(surface)
         for k, s in enumerate(self.surfaces):
             if sp.simplify(s - surface) == 0:
-                return sp.Symbol(f"m[{k}]")
+                return k, 1
             if sp.simplify(s + surface) == 0:
-                return -sp.Symbol(f"m[{k}]")
+                return k, -1
+        if not getattr(self, "_register", True):
+            return None
         self.surfaces.append(surface)
-        return sp.Symbol(f"m[{len(self.surfaces) - 1}]")
+        return len(self.surfaces) - 1, 1
+
+    def _mode(self, surface) -> sp.Expr | None:
+        found = self._surface(surface)
+        if found is None:
+            return None
+        k, sign = found
+        return sign * sp.Symbol(f"m[{k}]")
 
     def _relational(self, rel):
         if isinstance(rel, sp.And | sp.Or | sp.Not):
@@ -352,9 +375,22 @@ class _Printer:
         # on the surface (m = 0), where the model's own value decides the start (set_modes)
         if isinstance(rel, sp.StrictGreaterThan | sp.GreaterThan | sp.StrictLessThan
                       | sp.LessThan):
-            return rel.func(self._mode(self._rewrite(rel.lhs - rel.rhs)), 0)
+            z = self._rewrite(rel.lhs - rel.rhs)
+            m = self._mode(z)
+            return rel.func(z, 0) if m is None else rel.func(m, 0)
+        if isinstance(rel, sp.Eq | sp.Ne):
+            # z = 0 holds exactly while the state is held on the surface z = 0 (Filippov
+            # sliding, a stuck friction contact, or resting on it at mode 0): the flag
+            # m[NG + k] that the simulator keeps (csrc/solvers.c), never a float comparison
+            z = self._rewrite(rel.lhs - rel.rhs)
+            found = self._surface(z)
+            if found is None:  # an output's own condition, on no surface of the dynamics
+                return rel.func(z, 0)
+            on = sp.Symbol(f"m[NG+{found[0]}]")
+            return sp.Ne(on, 0) if isinstance(rel, sp.Eq) else sp.Eq(on, 0)
         raise ModelError(
-            f"the condition {rel} cannot switch a simulated model: write it with <, <=, > or >="
+            f"the condition {rel} cannot switch a simulated model: write it with <, <=, >, >= "
+            "or Eq(z, 0)"
         )
 
     def _rewrite(self, e):
@@ -374,12 +410,15 @@ class _Printer:
             self._mode(z)
             return sp.Pow(sp.Abs(z), self._rewrite(e.exp))
         args = [self._rewrite(a) for a in e.args]
-        if isinstance(e, sp.sign):
-            return self._mode(args[0])
-        if isinstance(e, sp.Abs):
-            return self._mode(args[0]) * args[0]
-        if isinstance(e, sp.Heaviside):
+        if isinstance(e, sp.sign | sp.Abs | sp.Heaviside):
             m = self._mode(args[0])
+            if m is None:  # an output's own kink: the function itself
+                return e.func(*args)
+        if isinstance(e, sp.sign):
+            return m
+        if isinstance(e, sp.Abs):
+            return m * args[0]
+        if isinstance(e, sp.Heaviside):
             h0 = e.args[1] if len(e.args) > 1 else sp.S.Half
             # (1 + m)/2 is 0 or 1 off the surface; the second term is Heaviside(0) - 1/2 at m = 0
             return (1 + m) / 2 + (h0 - sp.S.Half) * (1 - m**2) if h0 != sp.S.Half \
@@ -552,7 +591,9 @@ def _generate(model, events, signals) -> ModelCode:
             R.append((f"J[{i * nx + k}]", pr.ready(
                 compact(r), f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau "
                 "uses,")))
-    outputs = [pr.ready(pr.c(g), f"output {name}") for name, g in model.outputs.items()]
+    # outputs read the modes of the dynamics' surfaces (after the Jacobian: no new surface)
+    outputs = [pr.ready(compact(pr.with_modes(pr.c(g), register=False)), f"output {name}")
+               for name, g in model.outputs.items()]
     user_events = [pr.ready(pr.c(e), f"event {ev.label}") for e, ev in zip(ev_exprs, events)]
     pr.check_symbols(outputs, "an output")
     pr.check_symbols(user_events, "an event")
@@ -560,6 +601,22 @@ def _generate(model, events, signals) -> ModelCode:
     surfaces = [pr.ready(se.sympify(s), "a switching surface of a non-smooth function")
                 for s in pr.surfaces]
     pr.check_symbols(surfaces, "a switching surface of a non-smooth function")
+    # dg/dt along the flow, d g_k/dx f + dg_k/dt + dg_k/du u': the simulator decides from
+    # these rates which side's law carries the state off a surface, and holds the state on
+    # it (Filippov sliding) when both push it back (csrc/solvers.c, slide_solve)
+    T, U = se.Symbol("t"), [se.Symbol(f"u[{j}]") for j in range(nu)]
+    DU = [se.Symbol(f"du[{j}]") for j in range(nu)]
+    rates, surf_u = [], False
+    for k, g in enumerate(surfaces):
+        r = diff(g, T)
+        for i in range(nx):
+            r += diff(g, X[i]) * F[i]
+        for j in range(nu):
+            dg = diff(g, U[j])
+            if dg != 0:
+                surf_u = True
+                r += dg * DU[j]
+        rates.append((f"r[{k}]", pr.ready(compact(r), "the rate of a switching surface")))
     src = [
         "/* generated by dynsim: one model, its events and input signals */",
         _PRELUDE,
@@ -590,6 +647,13 @@ def _generate(model, events, signals) -> ModelCode:
                + [(f"g[{ng + k}]", e) for k, e in enumerate(user_events)],
                what="the events and switching surfaces"),
         "}",
+        f"#define SURF_U {int(surf_u)}  /* the surfaces depend on the inputs */",
+        "__attribute__((unused))",
+        "static void model_srate(double t, const double *x, const double *u, const double *du,"
+        " const double *p, const double *m, const double *f, double *r) {",
+        "    (void)t; (void)x; (void)u; (void)du; (void)p; (void)m; (void)f; (void)r;",
+        _block(rates, what="the rates of the switching surfaces"),
+        "}",
         _reset_code(pr, events, resets),
         _inputs_code(signals or {}, nu),
     ]
@@ -608,7 +672,7 @@ def _generate(model, events, signals) -> ModelCode:
 # one built against another Run layout, is rebuilt instead of executed. DYNSIM_KEY is the
 # cache key, given to the compiler with -D (the source cannot contain its own hash).
 # dynsim_abi writes at most 64 longs (build.py's buffer), out[0] always the version.
-ABI_VERSION = 1
+ABI_VERSION = 2
 _ABI = f"""
 #ifndef DYNSIM_KEY
 #define DYNSIM_KEY ""

@@ -83,16 +83,28 @@ typedef struct {
     int saw_nonfinite;  /* bit 1: the right-hand side gave NaN/Inf, bit 2: the Jacobian */
     /* in, polled every step: nonzero stops the run with ST_INTERRUPTED (Ctrl-C) */
     const volatile int *stop;
+    /* the modes at each recorded point, NG per point (see mode_word), for the outputs */
+    double *ms;          /* out: grown with ts and xs */
+    double *m_eval;      /* in: NULL or n_eval x NG, filled at the t_eval points */
 } Run;
 
 /* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
 typedef struct {
     double u[NU + 1], phi[NXA], Eb[NBA * NBA], b[NBA]; int piv[NBA];
+    /* Filippov sliding (slide_solve): the fields of the corners, the surfaces' rates, the
+     * rate matrix, the weights and its pivots */
+    double sf[NGA + 1][NXA], sr[NGA], sh0[NGA], sH[NGA * NGA], sw[NGA]; int spiv[NGA];
 } Scratch;
 
 typedef struct {
     const double *p; const double *sp; input_cb cb;
-    double m[NGA];
+    /* m[k]: the held mode of switching surface k, +1 or -1 (the side), or 0 (resting on
+     * it under the model's own value there); m[NG + k]: 1 while the state is held on
+     * surface k (sliding or at mode 0), which is what Eq(g_k, 0) reads in the model */
+    double m[2 * NGA];
+    /* the surfaces the state slides on (Filippov), in order; sl[k]: k is one of them;
+     * wgt[k]: the weight of the +1 side's law in the motion on it (see slide_solve) */
+    int nsl, S[NGA], sl[NGA]; double wgt[NGA];
     double seg_end;   /* end of the current input segment (a breakpoint or t1) */
     double ts;        /* a time strictly inside the current segment: its on/off side */
     Scratch *s;
@@ -199,7 +211,7 @@ static inline void block_solve(const double *Eb, const int *piv, double *b) {
 #define RHS_BUFFERS double *phi = s->phi, *Eb = s->Eb, *b = s->b; int *piv = s->piv
 #endif
 
-static int rhs(Ctx *c, double t, const double *x, double *f) {
+static int rhs_modes(Ctx *c, double t, const double *x, double *f) {
     Scratch *s = c->s;
     double u[NU + 1];
     RHS_BUFFERS;
@@ -219,9 +231,106 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
     return ST_OK;
 }
 
+/* r_k = dg_k/dt along x' = f (k < NG): dg_k/dx f + dg_k/dt + dg_k/du u'. The inputs' rates
+ * are central differences within the current segment (signals are smooth between their
+ * breakpoints), taken only when a surface depends on an input. */
+__attribute__((unused)) static void surface_rates(Ctx *c, double t, const double *x, const double *f, double *r) {
+#if NG > 0
+    double u[NU + 1], du[NU + 1];
+    eval_inputs(c, t, u);
+#if SURF_U
+    double up[NU + 1], um[NU + 1], d = 1e-6 * fmax(1.0, fabs(t));
+    model_inputs(t + d, c->ts, c->sp, up, c->cb);
+    model_inputs(t - d, c->ts, c->sp, um, c->cb);
+    for (int j = 0; j < NU; j++) du[j] = (up[j] - um[j]) / (2 * d);
+#else
+    for (int j = 0; j < NU + 1; j++) du[j] = 0.0;
+#endif
+    model_srate(t, x, u, du, c->p, c->m, f, r);
+#else
+    (void)c; (void)t; (void)x; (void)f; (void)r;
+#endif
+}
+
+/* Filippov sliding on the surfaces S = c->S[0..nsl-1] (Filippov 1988, Differential
+ * Equations with Discontinuous Righthand Sides; Utkin's equivalent control): the state is
+ * held on every g_k = 0 of S, each flag m[NG + k] = 1, and moves with
+ *     f = f_0 + sum_b w_b (f_b - f_0),
+ * f_0 the field with every mode of S at -1 and f_b the one with mode S[b] at +1 instead;
+ * the weights w solve  sum_b (r_a(f_b) - r_a(f_0)) w_b = -r_a(f_0)  for every a in S, so
+ * that each g_a keeps rate 0. For one surface this is Filippov's convex combination
+ * (1 - w) f^- + w f^+ of the laws on its two sides, whatever their form; for several it is
+ * exact when the laws are affine in each mode (friction contacts, relays). The state stays
+ * on a surface while its weight is within [0, 1] (the exit event, eval_events); w_b is the
+ * stuck friction force as a fraction of the stick band. Writes c->wgt and, if f is given,
+ * the field. A rate matrix that is singular (a surface whose rate no mode changes) cannot
+ * be decided: ST_SLIDING. */
+static int slide_solve(Ctx *c, double t, const double *x, double *f) {
+#if NG > 0
+    Scratch *s = c->s;
+    int n = c->nsl, st;
+    for (int a = 0; a < n; a++) c->m[c->S[a]] = -1.0;
+    if ((st = rhs_modes(c, t, x, s->sf[0]))) return st;
+    surface_rates(c, t, x, s->sf[0], s->sr);
+    for (int a = 0; a < n; a++) s->sh0[a] = s->sr[c->S[a]];
+    for (int b = 0; b < n; b++) {
+        c->m[c->S[b]] = 1.0;
+        st = rhs_modes(c, t, x, s->sf[b + 1]);
+        c->m[c->S[b]] = -1.0;
+        if (st) return st;
+        surface_rates(c, t, x, s->sf[b + 1], s->sr);
+        for (int a = 0; a < n; a++) s->sH[a * n + b] = s->sr[c->S[a]] - s->sh0[a];
+    }
+    for (int a = 0; a < n; a++) s->sw[a] = -s->sh0[a];
+    if (n == 1) {
+        if (!(s->sH[0] != 0.0) || !isfinite(s->sH[0])) return ST_SLIDING;
+        s->sw[0] /= s->sH[0];
+    } else {
+        if (lu_real(s->sH, s->spiv, n)) return ST_SLIDING;
+        lu_solve_real(s->sH, s->spiv, n, s->sw);
+    }
+    for (int a = 0; a < n; a++) {
+        if (!isfinite(s->sw[a])) return ST_SLIDING;
+        c->wgt[c->S[a]] = s->sw[a];
+    }
+    if (f) {
+        for (int i = 0; i < NX; i++) {
+            double v = s->sf[0][i];
+            for (int b = 0; b < n; b++) v += s->sw[b] * (s->sf[b + 1][i] - s->sf[0][i]);
+            f[i] = v;
+        }
+    }
+    return ST_OK;
+#else
+    (void)c; (void)t; (void)x; (void)f;
+    return ST_OK;
+#endif
+}
+
+/* The field under the held modes, or the sliding motion while the state is on surfaces. */
+static int rhs(Ctx *c, double t, const double *x, double *f) {
+    if (c->nsl) return slide_solve(c, t, x, f);
+    return rhs_modes(c, t, x, f);
+}
+
 /* J = df/dx = E^{-1} (dphi/dx - sum_k dE/dx_k f e_k^T); model_jrhs gives the bracket. */
 static int jacobian(Ctx *c, double t, const double *x, const double *f, double *J) {
     Scratch *s = c->s;
+    if (c->nsl) {
+        /* the sliding motion's weights depend on x: forward differences of the field */
+        double xp[NXA], fp[NXA];
+        memcpy(xp, x, sizeof(double) * NX);
+        for (int j = 0; j < NX; j++) {
+            double d = 1.4901161193847656e-08 * fmax(1.0, fabs(x[j]));
+            xp[j] = x[j] + d;
+            int st = rhs(c, t, xp, fp);
+            xp[j] = x[j];
+            if (st) return st;
+            for (int i = 0; i < NX; i++) J[i * NX + j] = (fp[i] - f[i]) / d;
+        }
+        c->run->njev++;
+        return ST_OK;
+    }
     memset(s->u, 0, sizeof(s->u));
     eval_inputs(c, t, s->u);
     model_jrhs(t, x, s->u, c->p, c->m, f, J);
@@ -240,13 +349,29 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
     return ST_OK;
 }
 
-static void eval_events(Ctx *c, double t, const double *x, double *g) {
+/* The switching surfaces g_k and the user events at (t, x), as the model defines them. */
+static void eval_surfaces(Ctx *c, double t, const double *x, double *g) {
 #if NG_ALL > 0
     double u[NU + 1];
     eval_inputs(c, t, u);
     model_events(t, x, u, c->p, c->m, g);
 #else
     (void)c; (void)t; (void)x; (void)g;
+#endif
+}
+/* The event functions located on each step: for a surface the state slides on, its exit
+ * function min(w, 1 - w) of the weight (slide_solve), which turns negative where the
+ * holding law would need more than one side can give (friction breaking away). */
+static void eval_events(Ctx *c, double t, const double *x, double *g) {
+    eval_surfaces(c, t, x, g);
+#if NG > 0
+    if (c->nsl) {
+        int ok = slide_solve(c, t, x, NULL) == ST_OK;
+        for (int a = 0; a < c->nsl; a++) {
+            int k = c->S[a];
+            g[k] = ok ? fmin(c->wgt[k], 1.0 - c->wgt[k]) : 0.5;
+        }
+    }
 #endif
 }
 
@@ -284,16 +409,25 @@ static long next_cap(long cap, long need) {
 }
 /* Append a point to the recorded steps; ST_NOMEM (and nothing recorded) when memory ran
  * out, so that the caller stops with what was recorded rather than skip points. */
-static int record(Run *r, double t, const double *x) {
+/* The modes as the outputs need them (dynsim_signals): m[k] (+-1, 0), or SLIDE_WORD while
+ * the state slides on surface k (its weights depend on the point and are solved there). */
+#define SLIDE_WORD 2.0
+__attribute__((unused)) static void mode_word(const Ctx *c, double *out) {
+    for (int k = 0; k < NG; k++) out[k] = c->sl[k] ? SLIDE_WORD : c->m[k];
+}
+static int record(const Ctx *c, double t, const double *x) {
+    Run *r = c->run;
     if (!r->record_steps) return ST_OK;
     long nc = next_cap(r->cap_rec, r->n_rec + 1);
     if (nc != r->cap_rec) {
         if (grow((void **)&r->ts, r->cap_rec, nc, sizeof(double))) return ST_NOMEM;
         if (grow((void **)&r->xs, r->cap_rec, nc, sizeof(double) * NXA)) return ST_NOMEM;
+        if (grow((void **)&r->ms, r->cap_rec, nc, sizeof(double) * NGA)) return ST_NOMEM;
         r->cap_rec = nc;
     }
     r->ts[r->n_rec] = t;
     memcpy(r->xs + r->n_rec * NX, x, sizeof(double) * NX);
+    mode_word(c, r->ms + r->n_rec * NG);
     r->n_rec++;
     return ST_OK;
 }
@@ -739,52 +873,93 @@ static double flipped(double mode, double g_after) {
     return mode > 0 ? -1.0 : 1.0;
 }
 
-/* Modes from the signs of the surfaces at (t, x). On a surface that is exactly zero there
- * (a block starting at rest under Coulomb friction, x' = Piecewise((1, x >= 0), (-1, True))
- * from x = 0) the start is decided as Filippov and Modelica do, by the flows of the laws
- * on either side, judged by a short first-order probe with each mode in turn:
- *  - exactly one side's law moves the state off the surface into its own side: that mode;
- *  - both do (a repelling surface): the model's own value on the surface decides, the
- *    mode-0 law (m = 0: sign(0) = 0, Heaviside(0, h0) = h0, x >= 0 true and x > 0 false,
- *    see codegen): the side its flow leaves to, or m = 0 held if that flow stays on the
- *    surface (x' = sign(x) from 0 stays at 0: its rate there is 0);
- *  - neither does: both laws push the state onto the surface. If the mode-0 law keeps it
- *    on the surface (a block at rest with no force on it) m = 0 is held; else it sticks
- *    (a sliding mode, which dynsim cannot follow): returns nonzero.
- * probe and fbuf are NX of scratch. */
+/* Adds surface k to the sliding set (or takes it out): its flag, its place in S. */
+__attribute__((unused)) static void slide_on(Ctx *c, int k) {
+    if (c->sl[k]) return;
+    c->sl[k] = 1; c->S[c->nsl++] = k; c->m[k] = -1.0; c->m[NG + k] = 1.0;
+}
+__attribute__((unused)) static void slide_off(Ctx *c, int k, double mode) {
+    if (c->sl[k]) {
+        int j = 0;
+        for (int a = 0; a < c->nsl; a++) if (c->S[a] != k) c->S[j++] = c->S[a];
+        c->nsl = j; c->sl[k] = 0;
+    }
+    c->m[k] = mode; c->m[NG + k] = mode == 0.0 ? 1.0 : 0.0;
+}
+
+/* The mode of a surface k that the state is on at (t, x), decided as Filippov and
+ * Modelica do, from the rates r^- and r^+ of g_k under the laws of its two sides (each
+ * evaluated on the surface, Eq(g_k, 0) true; the other sliding surfaces held):
+ *  - r^+ > 0 and r^- < 0 (a repelling surface): the model's own value on the surface
+ *    decides, the mode-0 law (m = 0: sign(0) = 0, Heaviside(0, h0) = h0, x >= 0 true and
+ *    x > 0 false, see codegen): the side its rate leaves to, or m = 0 held if that rate is 0;
+ *  - exactly one side's law carries the state off into its own side: that mode;
+ *  - both push it back (r^- > 0 > r^+): it slides on the surface (slide_solve), a friction
+ *    contact sticks;
+ *  - both rates 0: the laws agree on the surface to first order; m = 0 is held (it
+ *    switches as soon as the state leaves the surface, see locate); one rate 0 and the
+ *    other pushing back: the tangent side's mode.
+ * Returns nonzero when the motion cannot be decided (a sliding motion whose weights have
+ * no solution). fbuf: NX of scratch. */
+__attribute__((unused)) static int decide_surface(Ctx *c, double t, const double *x, int k, double *fbuf) {
 #if NG > 0
-static int set_modes(Ctx *c, double t, const double *x, double *probe, double *fbuf) {
-    double g[NGA], gg[NGA], d = 1e-7 * fmax(1.0, fabs(t));
-    int sliding = 0;
-    eval_events(c, t, x, g);
-    for (int k = 0; k < NG; k++) {
-        if (g[k] > 0) { c->m[k] = 1.0; continue; }
-        if (g[k] < 0) { c->m[k] = -1.0; continue; }
-        int leaves[2] = {0, 0};
-        for (int side = 0; side < 2; side++) {
-            double mode = side ? -1.0 : 1.0;
-            c->m[k] = mode;
-            if (rhs(c, t, x, fbuf)) continue;
-            for (int i = 0; i < NX; i++) probe[i] = x[i] + d * fbuf[i];
-            eval_events(c, t + d, probe, gg);
-            leaves[side] = gg[k] * mode > 0;
-        }
-        if (leaves[0] != leaves[1]) { c->m[k] = leaves[0] ? 1.0 : -1.0; continue; }
+    double r[NGA], rate[2];
+    slide_off(c, k, 1.0);
+    c->m[NG + k] = 1.0;
+    for (int side = 0; side < 2; side++) {
+        c->m[k] = side ? 1.0 : -1.0;
+        int st = rhs(c, t, x, fbuf);
+        if (st) { rate[side] = NAN; continue; }
+        surface_rates(c, t, x, fbuf, r);
+        rate[side] = r[k];
+    }
+    double rm = rate[0], rp = rate[1];
+    if (!isfinite(rm) || !isfinite(rp)) {
+        /* a law that cannot be evaluated on the surface: the model's own value decides */
         c->m[k] = 0.0;
-        if (rhs(c, t, x, fbuf) == ST_OK) {
-            for (int i = 0; i < NX; i++) probe[i] = x[i] + d * fbuf[i];
-            eval_events(c, t + d, probe, gg);
-        } else gg[k] = 1.0;
-        int stays = fabs(gg[k]) <= 1e-14 * d;  /* the mode-0 law keeps x on the surface */
-        if (leaves[0]) { if (!stays) c->m[k] = gg[k] < 0 ? -1.0 : 1.0; }
-        /* neither mode leaves: the mode-0 law (sign(0) = 0) is the motion if it stays on
-         * the surface itself (a block at rest with no force on it); else it sticks */
-        else if (!stays) {
-            sliding = 1;
+        if (rhs(c, t, x, fbuf)) return 1;
+        surface_rates(c, t, x, fbuf, r);
+        slide_off(c, k, r[k] > 0 ? 1.0 : (r[k] < 0 ? -1.0 : 0.0));
+        return 0;
+    }
+    if (rp > 0 && rm < 0) {
+        c->m[k] = 0.0;
+        if (rhs(c, t, x, fbuf) == ST_OK) surface_rates(c, t, x, fbuf, r); else r[k] = 1.0;
+        slide_off(c, k, r[k] > 0 ? 1.0 : (r[k] < 0 ? -1.0 : 0.0));
+    } else if (rp > 0) slide_off(c, k, 1.0);
+    else if (rm < 0) slide_off(c, k, -1.0);
+    else if (rm > 0 && rp < 0) {
+        slide_on(c, k);
+        if (slide_solve(c, t, x, NULL)) { slide_off(c, k, 0.0); return 1; }
+    } else if (rm == 0.0 && rp == 0.0) slide_off(c, k, 0.0);
+    else slide_off(c, k, rm == 0.0 ? -1.0 : 1.0);
+    return 0;
+#else
+    (void)c; (void)t; (void)x; (void)k; (void)fbuf;
+    return 0;
+#endif
+}
+
+/* Modes from the signs of the surfaces at (t, x); a surface that is exactly zero there,
+ * or that the state was sliding on (held on it, whatever rounding left in g), is decided
+ * by decide_surface. Returns nonzero when a motion cannot be decided (the report names
+ * the surface). fbuf is NX of scratch. */
+#if NG > 0
+static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
+    double g[NGA];
+    int was[NGA], undecided = 0;
+    for (int k = 0; k < NG; k++) was[k] = c->sl[k];
+    eval_surfaces(c, t, x, g);
+    for (int k = 0; k < NG; k++)
+        if (!was[k] && g[k] != 0.0) slide_off(c, k, g[k] > 0 ? 1.0 : -1.0);
+    for (int k = 0; k < NG; k++) {
+        if (!was[k] && g[k] != 0.0) continue;
+        if (decide_surface(c, t, x, k, fbuf)) {
+            undecided = 1;
             (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
         }
     }
-    return sliding;
+    return undecided;
 }
 #endif
 
@@ -848,7 +1023,7 @@ static void enter_segment(Ctx *c, const Run *r, long *ib, double t, double t1) {
  * a surface (see set_modes). */
 static int read_modes(Ctx *c, Work *w) {
 #if NG > 0
-    return set_modes(c, w->t, w->x, w->probe, w->ff);
+    return set_modes(c, w->t, w->x, w->ff);
 #else
     (void)c; (void)w;
     return 0;
@@ -890,7 +1065,7 @@ static void end_events(Ctx *c, Work *w) {
     }
     if (any && memcmp(w->xa, w->x, sizeof(double) * NX) != 0) {
         memcpy(w->x, w->xa, sizeof(double) * NX);
-        if (record(r, w->t, w->x)) { fail(r, w, ST_NOMEM); return; }
+        if (record(c, w->t, w->x)) { fail(r, w, ST_NOMEM); return; }
     }
     if (terminal) { r->status = ST_TERMINAL; r->t_fail = w->t; }
 #else
@@ -914,12 +1089,14 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
     long ib = 0, ie = 0;
     enter_segment(c, r, &ib, t0, t1);
+    int st = read_modes(c, w) ? ST_SLIDING : ST_OK;
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
-        memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX); ie++;
+        memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
+        if (r->m_eval) mode_word(c, r->m_eval + ie * NG);
+        ie++;
     }
     r->n_eval_done = ie;
-    int st = record(r, w->t, w->x);
-    if (!st) st = read_modes(c, w) ? ST_SLIDING : ST_OK;
+    if (!st) st = record(c, w->t, w->x);
     if (!st) st = restart(c, w);
     if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
     if (st) { fail(r, w, st); free(w); return r->status; }
@@ -940,7 +1117,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
-        int ev_k = -1; double theta = -1.0, came_from = 0.0, g_before = 0.0;
+        int ev_k = -1; double theta = -1.0, came_from = 0.0, g_before = 0.0, leave_side = 0.0;
         if (NG_ALL > 0) {
             eval_events(c, w->t, w->x, w->g_new);
             if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
@@ -957,6 +1134,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 double th = (r->t_eval[ie] - w->t_old) / w->h;
                 if (r->t_eval[ie] == w->t) memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
                 else dense(w, method, th, r->x_eval + ie * NX);
+                if (r->m_eval) mode_word(c, r->m_eval + ie * NG);
                 ie++;
             }
         }
@@ -970,10 +1148,29 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             eval_events(c, te, xb, gb);
             g_before = gb[ev_k];
             int terminal = 0;
-            st = record(r, te, xb);
-            if (ev_k < NG) {  /* a departure from mode 0 goes to the side away from came_from */
-                c->m[ev_k] = c->m[ev_k] == 0.0 ? -came_from : flipped(c->m[ev_k], w->g_new[ev_k]);
-                if (!st) st = record_event(r, te, ev_k, xb, xa);
+            st = record(c, te, xb);
+            if (ev_k < NG && c->sl[ev_k]) {
+                /* the end of a sliding motion (a friction contact breaking away): the side
+                 * whose law the weight reached, which now carries the state off */
+                if (slide_solve(c, te, xb, NULL) == ST_OK) leave_side = c->wgt[ev_k] > 0.5 ? 1.0 : -1.0;
+                else leave_side = 1.0;
+                slide_off(c, ev_k, leave_side);
+                double gr[NGA];
+                eval_surfaces(c, te, xb, gr);
+                g_before = gr[ev_k];  /* the surface itself again, for rearm */
+                if (!st) st = record_event(r, te, ev_k + NG_ALL + NG, xb, xa);
+            } else if (ev_k < NG) {
+                /* a crossing: the side the surface went to (a departure from mode 0: away
+                 * from came_from), unless both sides' laws push the state back onto the
+                 * surface, where it slides (decide_surface) */
+                double crossed_to = c->m[ev_k] == 0.0 ? -came_from
+                                                      : flipped(c->m[ev_k], w->g_new[ev_k]);
+                if (decide_surface(c, te, xb, ev_k, w->ff) == 0 && c->sl[ev_k]) {
+                    if (!st) st = record_event(r, te, ev_k + NG_ALL, xb, xa);
+                } else {
+                    slide_off(c, ev_k, crossed_to);
+                    if (!st) st = record_event(r, te, ev_k, xb, xa);
+                }
             }
             /* The user events that fire at te: ev_k and every other one that has crossed by
              * te as well (they coincide to the time resolution: a time event on a level
@@ -992,7 +1189,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 terminal |= r->ev_terminal[j - NG];
             }
             w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
-            if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(r, te, xa);
+            if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(c, te, xa);
             if (st) { fail(r, w, st); break; }
             /* Zeno: events piling up with shrinking gaps, or at gaps too small to be
              * anything but chatter (a ball resting on the floor fires at every step) */
@@ -1006,7 +1203,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             }
             if (terminal) { r->status = ST_TERMINAL; r->t_fail = te; break; }
         } else {
-            st = record(r, w->t, w->x);
+            st = record(c, w->t, w->x);
             if (st) { fail(r, w, st); break; }
             memcpy(w->g_old, w->g_new, sizeof(w->g_old));
         }
@@ -1015,23 +1212,27 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         int new_segment = w->t >= c->seg_end && w->t < t1;
         if (new_segment) enter_segment(c, r, &ib, w->t, t1);
         if (fired || new_segment) {
-            double keep = fired && ev_k < NG ? c->m[ev_k] : 0.0;
-            st = read_modes(c, w) ? ST_SLIDING : ST_OK;
-            /* the surface just crossed is at zero: its flipped mode holds, unless a user
-             * event at the same instant reset the state (then the signs at the new state) */
-            if (fired && ev_k < NG && memcmp(w->xa, w->xb, sizeof(double) * NX) == 0)
-                c->m[ev_k] = keep;
+            int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
+            /* the modes are re-read where the state or the inputs jumped (a reset, an input
+             * breakpoint); a surface just crossed keeps the mode decided at the crossing */
+            if (moved || new_segment) st = read_modes(c, w) ? ST_SLIDING : ST_OK;
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            if (fired && rearm(c, w, ev_k, came_from, g_before,
-                               memcmp(w->xa, w->xb, sizeof(double) * NX) != 0) && ev_k < NG) {
+            int sliding_now = ev_k >= 0 && ev_k < NG && c->sl[ev_k];
+            if (fired && !sliding_now
+                && rearm(c, w, ev_k, leave_side != 0.0 ? -leave_side : came_from, g_before, moved)
+                && ev_k < NG && leave_side == 0.0) {
                 /* A switching surface crossed under the old mode, and under the new one
-                 * the motion turns straight back: both sides push the state onto the
-                 * surface (sticking friction, a sliding mode). Holding either mode would
-                 * integrate the wrong side's law (a block at rest accelerating away), so
-                 * the run stops there. */
-                fail(r, w, ST_SLIDING); break;
+                 * the motion turns straight back although the rates at the crossing said
+                 * otherwise (a grazing contact): decided again here, on the surface */
+                if (decide_surface(c, w->t, w->x, ev_k, w->ff) || !c->sl[ev_k]) {
+                    fail(r, w, ST_SLIDING); break;
+                }
+                st = restart(c, w);
+                if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
+                if (st) { fail(r, w, st); break; }
+                w->armed_k = -1;
             }
         }
         if (stiff && method == M_RK45) {
@@ -1061,12 +1262,14 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
             memcpy(x, X0 + b * NX, sizeof(double) * NX);
             r.p = P + b * np_stride;
             r.x_fail = x + NXA; r.record_steps = 0;
-            r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = NULL; r.ev_k = NULL;
+            r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = r.ms = NULL; r.ev_k = NULL;
             r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = 0;
             r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
+            if (tmpl->m_eval) r.m_eval = tmpl->m_eval + b * r.n_eval * NG;
             dynsim_simulate(&r, t0, t1, x);
             status[b] = r.status; steps[b] = r.nsteps;
             free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
+            free(r.ms);
         }
         for (long k = r.n_eval_done; k < r.n_eval; k++)
             for (int i = 0; i < NX; i++) r.x_eval[k * NX + i] = NAN;
@@ -1076,28 +1279,74 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
 
 void dynsim_free(Run *r) {
     free(r->ts); free(r->xs); free(r->ev_t); free(r->ev_k); free(r->ev_xb); free(r->ev_xa);
-    r->ts = r->xs = r->ev_t = r->ev_xb = r->ev_xa = NULL; r->ev_k = NULL;
+    free(r->ms);
+    r->ts = r->xs = r->ev_t = r->ev_xb = r->ev_xa = r->ms = NULL; r->ev_k = NULL;
     r->n_rec = r->cap_rec = r->n_ev = r->cap_ev = 0;
 }
 
-/* Post-processing: inputs and outputs at recorded points (modes from the surfaces' signs).
+/* Post-processing: inputs and outputs at recorded points. ms (NG per point, see
+ * mode_word) gives the modes the run held there; NULL: the surfaces' signs. On a surface
+ * the state slides on, the outputs are the same combination of the corners' outputs as the
+ * motion (slide_solve), so a stuck friction contact reports the force that holds it.
  * A point exactly on an input breakpoint reports the input's right limit there. */
-void dynsim_signals(long n, const double *ts, const double *xs, const double *p, const double *sp,
-                    input_cb cb, double *us, double *ys) {
-    double m[NGA] = {0};
+void dynsim_signals(long n, const double *ts, const double *xs, const double *ms,
+                    const double *p, const double *sp, input_cb cb, double *us, double *ys) {
+    Run r; memset(&r, 0, sizeof(r));
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w) {
+        for (long k = 0; k < n * NY; k++) ys[k] = NAN;
+        for (long k = 0; k < n * NU; k++) us[k] = NAN;
+        return;
+    }
+    Ctx *c = &w->c;
+    c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s;
+    (void)ms;
     for (long k = 0; k < n; k++) {
-        double u[NU + 1], y[NY + 1];
+        double u[NU + 1], y[NY + 1], y0[NY + 1];
+        const double *x = xs + k * NX;
+        c->ts = c->seg_end = ts[k];
+        c->nsl = 0;
 #if NG > 0
         double g[NGA];
-        model_inputs(ts[k], ts[k], sp, u, cb);
-        model_events(ts[k], xs + k * NX, u, p, m, g);
-        for (int j = 0; j < NG; j++) m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
+        if (ms) {
+            for (int j = 0; j < NG; j++) {
+                c->sl[j] = 0;
+                double mw = ms[k * NG + j];
+                if (mw == SLIDE_WORD) { c->sl[j] = 0; slide_on(c, j); }
+                else { c->m[j] = mw; c->m[NG + j] = mw == 0.0 ? 1.0 : 0.0; }
+            }
+        } else {
+            model_inputs(ts[k], ts[k], sp, u, cb);
+            model_events(ts[k], x, u, p, c->m, g);
+            for (int j = 0; j < NG; j++) {
+                c->m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
+                c->m[NG + j] = c->m[j] == 0.0 ? 1.0 : 0.0;
+            }
+        }
 #endif
         model_inputs(ts[k], ts[k], sp, u, cb);
-        model_outputs(ts[k], xs + k * NX, u, p, m, y);
+        if (c->nsl && slide_solve(c, ts[k], x, NULL) == ST_OK) {
+            double wts[NGA];
+            for (int a = 0; a < c->nsl; a++) wts[a] = c->wgt[c->S[a]];
+            for (int a = 0; a < c->nsl; a++) c->m[c->S[a]] = -1.0;
+            model_outputs(ts[k], x, u, p, c->m, y0);
+            for (int i = 0; i < NY; i++) y[i] = y0[i];
+            for (int b = 0; b < c->nsl; b++) {
+                double yb[NY + 1];
+                c->m[c->S[b]] = 1.0;
+                model_outputs(ts[k], x, u, p, c->m, yb);
+                c->m[c->S[b]] = -1.0;
+                for (int i = 0; i < NY; i++) y[i] += wts[b] * (yb[i] - y0[i]);
+            }
+        } else if (c->nsl) {
+            for (int i = 0; i < NY; i++) y[i] = NAN;
+        } else {
+            model_outputs(ts[k], x, u, p, c->m, y);
+        }
         for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
         for (int j = 0; j < NY; j++) ys[k * NY + j] = y[j];
     }
+    free(w);
 }
 
 /* The right-hand side and Jacobian at one point (for tests, stiffness checks and tools);
