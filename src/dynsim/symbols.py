@@ -9,9 +9,12 @@ voltage) from a constant parameter without being told twice.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import sympy as sp
 
-__all__ = ["t", "s", "Input", "Multiplier", "coordinates", "parameters", "inputs", "is_coordinate"]
+__all__ = ["t", "s", "Input", "Multiplier", "Held", "coordinates", "parameters", "inputs",
+           "is_coordinate"]
 
 #: Time, the independent variable of every model.
 t = sp.Symbol("t", real=True)
@@ -38,6 +41,59 @@ class Multiplier(sp.Symbol):
     def __new__(cls, name: str, **assumptions):
         assumptions.setdefault("real", True)
         return super().__new__(cls, name, **assumptions)
+
+
+class Held(sp.Symbol):
+    """A quantity the simulator holds as a mode, not a parameter: the output of a relay
+    with hysteresis (its memory), the force of a unilateral contact (an end stop, a taut
+    cable). ``definition`` describes it (a :class:`HeldDefinition`); analysis treats the
+    symbol like a parameter (results are conditional on its value), simulation owns it.
+    """
+
+    def __new__(cls, name: str, definition=None, **assumptions):
+        assumptions.setdefault("real", True)
+        obj = super().__new__(cls, name, **assumptions)
+        if definition is not None:
+            _HELD[name] = definition
+        return obj
+
+    @property
+    def held(self):
+        """The definition given at construction (kept by name: SymPy caches symbols)."""
+        return _HELD.get(self.name)
+
+
+_HELD: dict[str, object] = {}
+
+
+@dataclass(frozen=True)
+class RelayDefinition:
+    """A relay with hysteresis: output ``high`` once ``input`` rises to ``on``, ``low``
+    once it falls to ``off`` (off < on), held in between; ``initial`` is +1 (high) or -1
+    (low), the output at the start when the input is inside (off, on)."""
+
+    input: sp.Expr
+    on: sp.Expr
+    off: sp.Expr
+    high: sp.Expr
+    low: sp.Expr
+    initial: int
+    kind: str = "relay"
+
+
+@dataclass(frozen=True)
+class ContactDefinition:
+    """A unilateral contact of part ``part``: the gap ``gap`` (in the coordinates) may not
+    become negative; ``rate`` is its time derivative (linear in the velocities). While the
+    gap is open the contact force is 0; at a closing impact the velocities jump by Newton's
+    law (the gap's rate reverses, times ``restitution``); resting on it (a taut cable, a
+    mass on a stop) the force is whatever holds the gap closed while it pushes (>= 0)."""
+
+    gap: sp.Expr
+    rate: sp.Expr
+    restitution: sp.Expr
+    part: str
+    kind: str = "contact"
 
 
 def _split(names: str | list[str] | tuple[str, ...]) -> list[str]:

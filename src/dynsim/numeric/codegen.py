@@ -34,7 +34,7 @@ from ..algebra import _minmax_piecewise, compact, diff
 from ..errors import ModelError
 from ..model import contract_of
 from ..signals import Signal, _Callable
-from ..symbols import Input, Multiplier, t
+from ..symbols import Held, Input, Multiplier, t
 
 _NONSMOOTH = re.compile(r"\b(Abs|abs|sign|Heaviside|Piecewise|Max|Min|max|min)\(")
 
@@ -150,6 +150,9 @@ class _Printer:
         self.sub[table.time] = se.Symbol("t")
         self.table = table
         self.surfaces: list = []
+        # per surface: its kind (SK_* in csrc/solvers.c) and the mode it starts in
+        self.kinds: dict[int, int] = {}
+        self.initial: dict[int, int] = {}
         # C name -> the user's name, to show expressions in the user's terms in errors
         self.rev = {}
         for k, v in self.sub.items():
@@ -193,6 +196,7 @@ class _Printer:
         allowed = {str(v) for v in self.sub.values()}
         allowed |= {f"m[{k}]" for k in range(len(self.surfaces))}
         allowed |= {f"m[NG+{k}]" for k in range(len(self.surfaces))}
+        allowed |= {f"HI({k})" for k in range(len(self.surfaces))}
         for e in exprs:
             for s in e.free_symbols:
                 name = str(s)
@@ -325,6 +329,37 @@ class _Printer:
         )
 
     # -- modes -----------------------------------------------------------------------------
+    def held(self, model, held) -> None:
+        """Give each quantity the simulator holds (:class:`dynsim.symbols.Held`) its C form.
+
+        A relay with hysteresis (Simulink's Relay block) is a mode m_k whose surface moves
+        with it: g_k = z - (on + off)/2 + m_k (on - off)/2 is z - on while the output is
+        low (m_k = -1) and z - off while it is high, so a crossing flips the mode and the
+        new surface has the sign of the new side (on > off). Its output is
+        low (1 - HI) + high HI, HI = 1 for m_k > 0: exactly low or high.
+        """
+        table = model.table
+        for h in held:
+            d = h.held
+            if d is None or d.kind != "relay":
+                raise ModelError(
+                    f"{h} is held by the simulator but has no definition this version "
+                    "can compile; build it with ds.relay(...)"
+                )
+            what = f"relay {h}"
+
+            def c(v, what=what):
+                return sp.sympify(self.with_modes(self.c(table.to_backend(v, what))))
+
+            z, on, off, high, low = (c(v) for v in (d.input, d.on, d.off, d.high, d.low))
+            k = len(self.surfaces)
+            m = sp.Symbol(f"m[{k}]")
+            self.surfaces.append(z - (on + off) / 2 + m * (on - off) / 2)
+            self.kinds[k] = 1
+            self.initial[k] = int(d.initial)
+            hi = sp.Symbol(f"HI({k})")
+            self.sub[table.backend_of(h)] = se.sympify(low * (1 - hi) + high * hi)
+
     def with_modes(self, e, register: bool = True):
         """Replace non-smooth functions by held modes, registering switching surfaces.
 
@@ -548,6 +583,7 @@ def _generate(model, events, signals) -> ModelCode:
     ]
     parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r])
     pr = _Printer(model, parameters)
+    pr.held(model, [p for p in model.parameters if isinstance(p, Held)])
     nx, nu = len(model.x), len(model.u)
     names = model.state_names
     # the mass matrix holds its non-smooth functions as modes too, on the same surfaces as
@@ -622,6 +658,7 @@ def _generate(model, events, signals) -> ModelCode:
         _PRELUDE,
         f"#define NX {nx}\n#define NU {nu}\n#define NP {len(parameters)}\n#define NY {ny}",
         f"#define NG {ng}\n#define NEV {nev}\n#define NB {len(B)}",
+        "#define HI(k) (m[k] > 0 ? 1.0 : 0.0)  /* a relay's output is high */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
         f"static const int BIDX[{max(len(B), 1)}] = {{{', '.join(map(str, B)) or '0'}}};",
@@ -648,6 +685,12 @@ def _generate(model, events, signals) -> ModelCode:
                what="the events and switching surfaces"),
         "}",
         f"#define SURF_U {int(surf_u)}  /* the surfaces depend on the inputs */",
+        "__attribute__((unused))",
+        f"static const int SKIND[{max(ng, 1)}] = "
+        f"{{{', '.join(str(pr.kinds.get(k, 0)) for k in range(max(ng, 1)))}}};",
+        "__attribute__((unused))",
+        f"static const double MINIT[{max(ng, 1)}] = "
+        f"{{{', '.join(str(float(pr.initial.get(k, 0))) for k in range(max(ng, 1)))}}};",
         "__attribute__((unused))",
         "static void model_srate(double t, const double *x, const double *u, const double *du,"
         " const double *p, const double *m, const double *f, double *r) {",
@@ -687,13 +730,13 @@ void dynsim_abi(long *out) {{
 
 def _parameters(model, extra_exprs) -> list:
     """The model's parameters and those that only events or resets use, sorted by name."""
-    found = {p.name: p for p in model.parameters}
+    found = {p.name: p for p in model.parameters if not isinstance(p, Held)}
     states = {str(x) for x in model.x} | {str(u) for u in model.u}
     for e in extra_exprs:
         for s in e.free_symbols:
             user = model.table.user_of(s)
             if (isinstance(user, sp.Symbol) and str(s) not in states and user != t
-                    and not isinstance(user, Input | Multiplier)):
+                    and not isinstance(user, Input | Multiplier | Held)):
                 found.setdefault(user.name, user)
     return [found[k] for k in sorted(found)]
 

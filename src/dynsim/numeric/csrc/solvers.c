@@ -33,6 +33,10 @@
 #include <string.h>
 
 #define NG_ALL (NG + NEV)
+/* The kinds of switching surface (SKIND, from codegen): a plain one (Filippov: crossed,
+ * or slid on when both sides push back), a relay's hysteresis (its surface moves with its
+ * mode: always crossed, never slid on). */
+enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1 };
 #define NGA (NG_ALL > 0 ? NG_ALL : 1)
 #define NBA (NB > 0 ? NB : 1)
 #define NXA (NX > 0 ? NX : 1)
@@ -950,8 +954,17 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     int was[NGA], undecided = 0;
     for (int k = 0; k < NG; k++) was[k] = c->sl[k];
     eval_surfaces(c, t, x, g);
-    for (int k = 0; k < NG; k++)
+    for (int k = 0; k < NG; k++) {
+        if (SKIND[k] == SK_HYST) {
+            /* the memory holds unless the input is beyond the threshold of the other side
+             * (low while z < on, high while z >= off) */
+            if ((c->m[k] < 0 && g[k] >= 0) || (c->m[k] > 0 && g[k] < 0)) c->m[k] = -c->m[k];
+            c->m[NG + k] = 0.0;
+            was[k] = 0; g[k] = 1.0;
+            continue;
+        }
         if (!was[k] && g[k] != 0.0) slide_off(c, k, g[k] > 0 ? 1.0 : -1.0);
+    }
     for (int k = 0; k < NG; k++) {
         if (!was[k] && g[k] != 0.0) continue;
         if (decide_surface(c, t, x, k, fbuf)) {
@@ -1087,6 +1100,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     Ctx *c = &w->c;
     c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
+    for (int k = 0; k < NG; k++) c->m[k] = MINIT[k];  /* the relays' documented start */
     long ib = 0, ie = 0;
     enter_segment(c, r, &ib, t0, t1);
     int st = read_modes(c, w) ? ST_SLIDING : ST_OK;
@@ -1165,7 +1179,8 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                  * surface, where it slides (decide_surface) */
                 double crossed_to = c->m[ev_k] == 0.0 ? -came_from
                                                       : flipped(c->m[ev_k], w->g_new[ev_k]);
-                if (decide_surface(c, te, xb, ev_k, w->ff) == 0 && c->sl[ev_k]) {
+                if (SKIND[ev_k] != SK_HYST && decide_surface(c, te, xb, ev_k, w->ff) == 0
+                    && c->sl[ev_k]) {
                     if (!st) st = record_event(r, te, ev_k + NG_ALL, xb, xa);
                 } else {
                     slide_off(c, ev_k, crossed_to);
@@ -1222,7 +1237,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             int sliding_now = ev_k >= 0 && ev_k < NG && c->sl[ev_k];
             if (fired && !sliding_now
                 && rearm(c, w, ev_k, leave_side != 0.0 ? -leave_side : came_from, g_before, moved)
-                && ev_k < NG && leave_side == 0.0) {
+                && ev_k < NG && leave_side == 0.0 && SKIND[ev_k] != SK_HYST) {
                 /* A switching surface crossed under the old mode, and under the new one
                  * the motion turns straight back although the rates at the crossing said
                  * otherwise (a grazing contact): decided again here, on the surface */
@@ -1359,6 +1374,7 @@ int dynsim_rhs(double t, const double *x, const double *p, const double *sp, inp
     Ctx *c = &w->c;
     c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s; c->ts = t; c->seg_end = t;
     w->t = t; memcpy(w->x, x, sizeof(double) * NX);
+    for (int k = 0; k < NG; k++) c->m[k] = MINIT[k];
     int st = read_modes(c, w) ? ST_SLIDING : ST_OK;
     if (!st) st = rhs(c, t, x, f);
     if (!st && J) st = jacobian(c, t, x, f, J);
