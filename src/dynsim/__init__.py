@@ -2,12 +2,15 @@
 
 Describe a system by its energies (:class:`Lagrangian`) or by Newton's equations
 (:class:`Newton`), derive :class:`EquationsOfMotion`, form a :class:`StateSpace`, find its
-equilibria, trim and linearize it into a :class:`LinearModel`.
+equilibria, trim and linearize it into a :class:`LinearModel`. Dry friction with stick/slip
+is the force term :func:`friction` (and the network parts :class:`Friction`,
+:class:`RotationalFriction`).
 """
 
 from . import signals
 from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
 from .describe import Lagrangian, Newton
+from .describe.friction import friction
 from .describe.network import (
     Angle,
     Capacitor,
@@ -16,6 +19,7 @@ from .describe.network import (
     DCMachine,
     Displacement,
     Force,
+    Friction,
     Gear,
     Inductor,
     Inertia,
@@ -27,6 +31,7 @@ from .describe.network import (
     RackPinion,
     Resistor,
     RotationalDamper,
+    RotationalFriction,
     Solenoid,
     Speed,
     Spring,
@@ -52,7 +57,8 @@ __all__ = [
     "Network", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
-    "Solenoid", "Velocity", "Speed", "CurrentSource",
+    "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
+    "friction",
 ]
 
 __version__ = "0.1.0"

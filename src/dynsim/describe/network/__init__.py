@@ -16,6 +16,7 @@ from .parts import (
     Damper,
     Displacement,
     Force,
+    Friction,
     Gear,
     Inertia,
     Lever,
@@ -24,6 +25,7 @@ from .parts import (
     Pulley,
     RackPinion,
     RotationalDamper,
+    RotationalFriction,
     Speed,
     Spring,
     Torque,
@@ -35,5 +37,5 @@ __all__ = [
     "Network", "Part", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
-    "Solenoid", "Velocity", "Speed", "CurrentSource",
+    "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
 ]

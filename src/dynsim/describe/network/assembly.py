@@ -38,6 +38,7 @@ class _Assembler:
         self.supplied = sp.S.Zero
         self.dissipated = sp.S.Zero
         self.laws: list[tuple[Part, sp.Expr, sp.Symbol, sp.Expr]] = []
+        self.kinematic: dict[str, tuple] = {}  # node -> (source, input, force on it)
 
     def x(self, node: str) -> sp.Expr:
         return sp.S.Zero if node == GROUND else self._pos[node]
@@ -223,6 +224,7 @@ class Network:
         for n in order:
             a.outputs.setdefault(n, pos[n])
             a.outputs.setdefault(f"{n}.v", vel[n])
+        coords = self._kinematic(a, coords, coord_of)
         for q, n in zip(coords, [n for n in order if n in coord_of], strict=True):
             if not (a.T_ + a.V_ + a.D_).has(q):
                 attached = [p.name for p in self.parts if n in p.nodes()]
@@ -232,6 +234,31 @@ class Network:
                     "spring or damper there, or tie it to ground"
                 )
         return coords, coord_of, a
+
+    def _kinematic(self, a: _Assembler, coords: list, coord_of: dict) -> list:
+        """Drop the nodes that only follow a velocity source (a belt under a friction
+        contact): driven (q' = u) and holding no energy, nor appearing in any generalized
+        force, so nothing in the dynamics needs their position. They are not states: their
+        velocity is the input (the friction parts already write it so), their reaction is
+        -Q_j, and coord_of forgets them. Returns the remaining coordinates."""
+        stored = a.T_ + a.V_ + a.D_
+        for p in self.parts:
+            node, signal = getattr(p, "driven", (None, None))
+            q = coord_of.get(node)
+            if q is None or stored.has(q) or any(Q.has(q) for Q in a.Q.values()):
+                continue
+            follow = {q.diff(t): signal}
+            a.kinematic[node] = (p, signal, a.Q.pop(q).subs(follow))
+            del coord_of[node]
+            a.outputs.pop(node, None)
+            a.outputs = {k: e.subs(follow) for k, e in a.outputs.items()}
+        coords = [q for q in coords if q in a.Q]
+        if not coords:
+            raise ModelError(
+                f"{self.name}: the network has no states: every node is ground, prescribed, "
+                "driven by a source or tied to one of those"
+            )
+        return coords
 
     def _tie_groups(self, order, prescribed, placeholder) -> dict[str, tuple]:
         """node -> (root, position as a function of the root's, in ``placeholder``).
@@ -343,7 +370,9 @@ class Network:
     @cached_property
     def _equations(self):
         eom = self.lagrangian().equations()
-        driven = [p.driven for p in self.parts if hasattr(p, "driven")]
+        follow = self._assembled[2].kinematic
+        driven = [p.driven for p in self.parts
+                  if hasattr(p, "driven") and p.driven[0] not in follow]
         return _drive(eom, driven, self._assembled[1]) if driven else eom
 
     def coordinate(self, node: str) -> sp.Expr:
@@ -351,6 +380,12 @@ class Network:
         coords, coord_of, a = self._assembled
         if node in coord_of:
             return coord_of[node]
+        if node in a.kinematic:
+            raise ModelError(
+                f"node {node!r} has no coordinate: it only follows its velocity source "
+                f"{a.kinematic[node][0].name} (velocity {a.kinematic[node][1]}) and carries no "
+                "energy, so its position is not a state; use net.velocity(node)"
+            )
         if node in a.outputs and "." not in node:
             raise ModelError(
                 f"node {node!r} has no coordinate of its own: it moves as {a.outputs[node]} "
@@ -382,14 +417,17 @@ class Network:
         if not driven:
             return {}, sp.S.Zero
         eom = self.lagrangian().equations()
-        coord_of = self._assembled[1]
+        coord_of, follow = self._assembled[1], self._assembled[2].kinematic
         outs, power = {}, sp.S.Zero
         for p in driven:
             node, signal = p.driven
-            j = eom.coordinates.index(coord_of[node])
-            if any(eom.mass_matrix[j, k] != 0 for k in range(len(eom.coordinates))):
-                continue
-            effort = -eom.forcing[j]
+            if node in follow:  # no energy there: the source balances the forces, -Q_j
+                effort = -follow[node][2]
+            else:
+                j = eom.coordinates.index(coord_of[node])
+                if any(eom.mass_matrix[j, k] != 0 for k in range(len(eom.coordinates))):
+                    continue
+                effort = -eom.forcing[j]
             label = {"current": "v", "velocity": "force"}.get(p.what, "effort")
             if p.domain == "rotational":
                 label = "torque"

@@ -20,6 +20,7 @@ import sympy as sp
 
 from ...errors import ModelError
 from ...symbols import Input
+from ..friction import _friction, _parameters, _stuck
 
 TRANSLATIONAL, ROTATIONAL, ELECTRICAL = "translational", "rotational", "electrical"
 GROUND = "ground"
@@ -197,6 +198,55 @@ class Damper(_TwoNode):
         a.dissipation(self.value * r**2)
 
 
+class Friction(_TwoNode):
+    """Dry friction between nodes a and b: a force opposing v = v_a - v_b,
+
+        F = (Fc + (Fs - Fc) exp(-(|v|/vs)^delta)) sign(v) + b v
+
+    on a (and -F on b), i.e. virtual work -F d(x_a - x_b), with the Coulomb level Fc, the
+    static (break-away) level ``Fs`` >= Fc, the ``viscous`` coefficient b and the
+    ``stribeck_velocity`` vs; without vs, Fs acts at v = 0 only, and without Fs it is
+    plain Coulomb friction (exactly :func:`dynsim.friction` of v). At v = 0 the contact
+    sticks: the force is whatever holds v = 0 while it stays in [-Fs, Fs] (Filippov).
+
+    Outputs "<name>.force" (F), "<name>.stuck" (1 while v is held at 0, else 0) and
+    "<name>.power" (F v >= 0, booked as dissipated). Node b may be a belt driven by
+    ``ds.Velocity(v_b, "belt")``: v = v_a - v_b then holds the input v_b itself.
+    References: Olsson et al., "Friction models and friction compensation" (1998);
+    Modelica.Mechanics.Translational.Components.MassWithStopAndFriction.
+    """
+
+    names = ("Fc", "Fs")
+
+    def __init__(self, Fc, a: str, b: str = GROUND, Fs=None, viscous=0,
+                 stribeck_velocity=None, delta=2, name=None):
+        super().__init__(Fc, a, b, name, what=f"Coulomb level {self.names[0]}")
+        self.Fc, self.Fs, self.viscous, self.stribeck_velocity, self.delta = _parameters(
+            self.name, Fc, Fs, viscous, stribeck_velocity, delta, self.names)
+
+    def rate(self, a):
+        """v_a - v_b, with the velocity of a node driven by a velocity source written as
+        its input: the source makes them equal on every motion, and the friction law must
+        see the slip in the states and inputs (its switching surface v = 0 lies there)."""
+        held = {p.driven[0]: p.driven[1] for p in a.net.parts if hasattr(p, "driven")}
+
+        def v(node):
+            return held[node] if node in held else a.v(node)
+
+        return v(self.ports["a"][0]) - v(self.ports["b"][0])
+
+    def contribute(self, a):
+        r = self.rate(a)
+        force = _friction(f"{self.name} (relative velocity of {self.ports['a'][0]!r} and "
+                          f"{self.ports['b'][0]!r})", r, self.Fc, self.Fs, self.viscous,
+                          self.stribeck_velocity, self.delta, self.names)
+        a.work(-force, self.stretch(a))
+        a.output(self, "force", force)
+        a.output(self, "stuck", _stuck(r))
+        a.output(self, "power", force * r)
+        a.dissipation(force * r)
+
+
 class Force(Part):
     """A force F pushing node a (and, if b is given, pulling b back: action and reaction):
     virtual work F d(x_a - x_b), power F (v_a - v_b). Torques and voltage sources are the
@@ -291,6 +341,26 @@ class RotationalDamper(Damper):
     def contribute(self, a):
         super().contribute(a)
         a.rename(self, "force", "torque")
+
+
+class RotationalFriction(Friction):
+    """Dry friction torque opposing the relative speed w = w_a - w_b of two rotational
+    nodes: T = (Tc + (Ts - Tc) exp(-(|w|/ws)^delta)) sign(w) + b w, sticking at w = 0
+    while |T| <= Ts (see :class:`Friction`). Outputs "<name>.torque" (also as
+    "<name>.force"), "<name>.stuck" and "<name>.power"."""
+
+    domain = ROTATIONAL
+    names = ("Tc", "Ts")
+
+    def __init__(self, Tc, a: str, b: str = GROUND, Ts=None, viscous=0,
+                 stribeck_velocity=None, delta=2, name=None):
+        super().__init__(Tc, a, b, Fs=Ts, viscous=viscous, stribeck_velocity=stribeck_velocity,
+                         delta=delta, name=name)
+        self.Tc, self.Ts = self.Fc, self.Fs
+
+    def contribute(self, a):
+        super().contribute(a)
+        a.output(self, "torque", a.outputs[f"{self.name}.force"])
 
 
 class Torque(Force):
