@@ -538,3 +538,18 @@ ROWS += [
          check=lambda v: close(v, 4 * np.cos(2.0))),
     Case("B59", "Mass(0) between a spring and a damper", b59, check=b59_check),
 ]
+
+
+# -- issue 8: friction (the errors the issue lists) ------------------------------------------
+def h8_friction_nonlinear_slip():
+    x = ds.coordinates("x")
+    return ds.friction(x.diff(t) ** 2, 1.0)
+
+
+ROWS += [
+    Case("H8fr1", "a friction velocity that is not linear in the velocities",
+         h8_friction_nonlinear_slip, ME, r"x'\*\*2 is not linear in the velocities"),
+    Case("H8fr2", "a friction part whose static level is below its Coulomb level",
+         lambda: ds.Friction(2.0, "x", Fs=1.0, name="pad"), ME,
+         r"pad: .*Fs = 1\.0 is below the Coulomb level Fc = 2\.0"),
+]

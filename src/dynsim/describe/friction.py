@@ -107,6 +107,11 @@ def _relative_velocity(who: str, v_rel) -> sp.Expr:
     return v
 
 
+def _show(e) -> str:
+    """A value as the user wrote it: 0.5, not 0.500000000000000."""
+    return repr(float(e)) if isinstance(e, sp.Float) else text(e)
+
+
 def _level(who: str, what: str, value, positive=False) -> sp.Expr:
     """A friction parameter: a finite real number >= 0 (> 0 if ``positive``) or an
     expression free of velocities (a parameter symbol, an input, a normal force ...)."""
@@ -120,22 +125,22 @@ def _level(who: str, what: str, value, positive=False) -> sp.Expr:
     except (sp.SympifyError, TypeError) as exc:
         raise ModelError(f"{who}: {what} = {value!r} is not a number or a symbol") from exc
     if not isinstance(e, sp.Expr):
-        raise ModelError(f"{who}: {what} = {text(e)} is not a number or an expression")
+        raise ModelError(f"{who}: {what} = {_show(e)} is not a number or an expression")
     if e.has(sp.nan, sp.oo, -sp.oo, sp.zoo):
-        raise ModelError(f"{who}: {what} = {text(e)} is not a finite number")
+        raise ModelError(f"{who}: {what} = {_show(e)} is not a finite number")
     if e.has(sp.I) or e.is_extended_real is False:
-        raise ModelError(f"{who}: {what} = {text(e)} is not real")
+        raise ModelError(f"{who}: {what} = {_show(e)} is not real")
     if e.has(sp.Derivative):
         raise ModelError(
-            f"{who}: {what} = {text(e)} depends on a velocity or acceleration; the friction levels "
-            "are constants (or depend on positions and inputs): put the dependence on the "
+            f"{who}: {what} = {_show(e)} depends on a velocity or acceleration; the friction "
+            "levels are constants (or depend on positions and inputs): put the dependence on the "
             "sliding speed in viscous= or the Stribeck curve (Fs, stribeck_velocity=)"
         )
     if positive and e.is_extended_nonpositive:
-        raise ModelError(f"{who}: {what} = {text(e)} must be positive (> 0)")
+        raise ModelError(f"{who}: {what} = {_show(e)} must be positive (> 0)")
     if not positive and e.is_extended_negative:
         raise ModelError(
-            f"{who}: {what} = {text(e)} is negative; friction levels and coefficients are >= 0 "
+            f"{who}: {what} = {_show(e)} is negative; friction levels and coefficients are >= 0 "
             "(the sign of the force comes from the velocity)"
         )
     return e
@@ -154,8 +159,8 @@ def _parameters(who, Fc, Fs, viscous, vs, delta, names=("Fc", "Fs")):
     Fs = Fc if Fs is None else _level(who, f"the static level {s}", Fs)
     if (Fs - Fc).is_extended_negative:
         raise ModelError(
-            f"{who}: the static (break-away) level {s} = {text(Fs)} is below the Coulomb level "
-            f"{c} = {text(Fc)}; stiction holds at least the sliding force, so {s} >= {c} (omit "
+            f"{who}: the static (break-away) level {s} = {_show(Fs)} is below the Coulomb level "
+            f"{c} = {_show(Fc)}; stiction holds at least the sliding force, so {s} >= {c} (omit "
             f"{s} for plain Coulomb friction)"
         )
     b = _level(who, "viscous", viscous)
