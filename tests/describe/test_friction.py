@@ -128,7 +128,9 @@ def test_mass_on_a_moving_belt():
     net = ds.Network().add(ds.Mass(m, "x"), ds.Spring(k, "x"),
                            ds.Friction(Fc, "x", "belt", Fs=Fs, viscous=b, name="pad"),
                            ds.Velocity(vb, "belt", name="drive"))
-    for eom in (newton, net.equations()):
+    lagrange = ds.Lagrangian(m * x.diff(t) ** 2 / 2, k * x**2 / 2,
+                             forces={x: -ds.friction(slip, Fc, Fs, b)}).equations()
+    for eom in (newton, lagrange, net.equations()):
         assert same(eom.mass_matrix, sp.Matrix([[m]]))
         assert same(eom.forcing, sp.Matrix([hand]))
     ss = net.state_space(outputs=["pad.force", "pad.stuck", "drive.force", "belt.v"])
@@ -144,6 +146,18 @@ def test_mass_on_a_moving_belt():
     assert same(p["supplied"] - p["dissipated"], rate)
     with pytest.raises(ME, match=r"'belt' has no coordinate: it only follows .*drive"):
         net.coordinate("belt")
+
+
+def test_friction_between_two_bodies_acts_and_reacts():
+    """Two blocks rubbing on each other: fr(x1' - x2') slows x1 and drags x2 equally."""
+    x1, x2 = ds.coordinates("x1 x2")
+    m1, m2, k, Fc = ds.parameters("m1 m2 k F_c")
+    net = ds.Network().add(ds.Mass(m1, "x1"), ds.Mass(m2, "x2"), ds.Spring(k, "x1"),
+                           ds.Friction(Fc, "x1", "x2", name="pad"))
+    fr = Fc * sp.sign(x1.diff(t) - x2.diff(t))
+    eom = net.equations()
+    assert same(eom.mass_matrix, sp.diag(m1, m2))
+    assert same(eom.forcing, sp.Matrix([-k * x1 - fr, fr]))
 
 
 def test_rotational_friction_through_a_gear():
