@@ -146,6 +146,12 @@ def test_mass_on_a_moving_belt():
     assert same(p["supplied"] - p["dissipated"], rate)
     with pytest.raises(ME, match=r"'belt' has no coordinate: it only follows .*drive"):
         net.coordinate("belt")
+    # but a source on a node that nothing else touches (a misspelt belt) is still refused
+    typo = ds.Network().add(ds.Mass(m, "x"), ds.Spring(k, "x"),
+                            ds.Friction(Fc, "x", "belt", name="pad"),
+                            ds.Velocity(vb, "blet", name="drive"))
+    with pytest.raises(ME, match=r"node 'belt' is connected to nothing .*attached: pad"):
+        typo.equations()
 
 
 def test_friction_between_two_bodies_acts_and_reacts():

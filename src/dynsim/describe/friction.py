@@ -89,8 +89,7 @@ def _relative_velocity(who: str, v_rel) -> sp.Expr:
     affine = v.subs(dict(zip(velocities, w, strict=True)))
     for i, wi in enumerate(w):
         for j in range(i, len(w)):
-            h = sp.diff(affine, wi, w[j])
-            if h != 0 and sp.simplify(h) != 0:
+            if not _vanishes(sp.diff(affine, wi, w[j])):
                 which = (text(velocities[i]) if i == j
                          else f"{text(velocities[i])} and {text(velocities[j])}")
                 raise ModelError(
@@ -99,12 +98,18 @@ def _relative_velocity(who: str, v_rel) -> sp.Expr:
                     "a sum of velocities times coefficients free of velocities, e.g. "
                     "r*theta' - x' or x' - v_belt"
                 )
-    if all(sp.simplify(sp.diff(affine, wi)) == 0 for wi in w):
+    if all(_vanishes(sp.diff(affine, wi)) for wi in w):
         raise ModelError(
             f"{who}: the relative velocity {text(v)} does not depend on any velocity (its "
             "velocity terms cancel); friction needs the velocity of the contact"
         )
     return v
+
+
+def _vanishes(e: sp.Expr) -> bool:
+    """e is identically zero: structurally, or after simplification (which is skipped when
+    SymPy already knows e is nonzero, the common case of a constant coefficient)."""
+    return e == 0 or (e.is_zero is not False and sp.simplify(e) == 0)
 
 
 def _show(e) -> str:

@@ -247,6 +247,8 @@ class Network:
             q = coord_of.get(node)
             if q is None or stored.has(q) or any(Q.has(q) for Q in a.Q.values()):
                 continue
+            if not any(node in o.nodes() for o in self.parts if o is not p):
+                continue  # a source driving nothing (a misspelt node?): refused below
             follow = {q.diff(t): signal}
             a.kinematic[node] = (p, signal, a.Q.pop(q).subs(follow))
             del coord_of[node]
@@ -363,7 +365,8 @@ class Network:
 
         A node driven by a velocity or current source keeps its coordinate, but its
         Lagrange equation (which would hold the source's unknown reaction) is replaced by
-        the kinematic one, q' = input.
+        the kinematic one, q' = input; a driven node that holds no energy (a belt under a
+        friction contact) is no state at all, its velocity is the input.
         """
         return self._equations
 
