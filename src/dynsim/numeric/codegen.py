@@ -388,10 +388,44 @@ class _Printer:
                 return k, 1
             if sp.simplify(s + surface) == 0:
                 return k, -1
+        # the same surface scaled by a constant (SymPy writes sign(w/N) as sign(w) but keeps
+        # Eq(w/N, 0)): one mode, so that the flag Eq reads is the one the motion sets
+        for k, s in enumerate(self.surfaces):
+            sign = self._constant_sign(surface, s)
+            if sign:
+                return k, sign
         if not getattr(self, "_register", True):
             return None
         self.surfaces.append(surface)
         return len(self.surfaces) - 1, 1
+
+    def _constant_sign(self, a, b) -> int:
+        """+1 or -1 when a = c b with c a constant of known sign (numbers and the model's
+        parameters, whose declared assumptions decide), else 0."""
+        if a == 0 or b == 0 or not (a.free_symbols & b.free_symbols):
+            return 0
+        ratio = sp.simplify(a / b)
+        names = {str(v) for v in self.sub.values() if str(v).startswith("p[")}
+        if ratio.is_number:
+            c = ratio
+        elif {str(v) for v in ratio.free_symbols} <= names:
+            users = {sp.Symbol(str(v)): self._user_parameter(str(v)) for v in ratio.free_symbols}
+            if any(u is None for u in users.values()):
+                return 0
+            c = ratio.xreplace(users)
+        else:
+            return 0
+        if c.is_positive:
+            return 1
+        if c.is_negative:
+            return -1
+        return 0
+
+    def _user_parameter(self, c_name: str):
+        for k, v in self.sub.items():
+            if str(v) == c_name:
+                return self.table.user_of(k)
+        return None
 
     def _mode(self, surface) -> sp.Expr | None:
         found = self._surface(surface)
