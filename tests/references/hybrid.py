@@ -93,7 +93,7 @@ def _ev(fn, direction: float):
 
 
 def run_modes(law, mode, y0, t_span, rtol: float = RTOL, atol: float = ATOL,
-              max_switches: int = 100_000) -> HybridRun:
+              max_switches: int = 100_000, max_step: float = math.inf) -> HybridRun:
     """Integrate a hybrid system mode by mode.
 
     ``law(mode)`` returns (rhs, events, jump): rhs(t, y) of the mode, a list of event
@@ -101,7 +101,9 @@ def run_modes(law, mode, y0, t_span, rtol: float = RTOL, atol: float = ATOL,
     what happens when event k fires. The run restarts from the jump's state in the new mode,
     until t_span[1], or ends at the jump if its mode is None. Raises if a segment fails or
     more than ``max_switches`` switches occur (a Zeno run must be cut off by the caller's own
-    jump logic, never silently).
+    jump logic, never silently). ``solve_ivp`` sees an event only as a sign change between
+    step ends, so a mode whose own solution is trivial (steps grow without bound) but whose
+    events depend on t explicitly needs ``max_step`` below the events' time scale.
     """
     t, t_end = map(float, t_span)
     y = np.asarray(y0, dtype=float)
@@ -109,7 +111,7 @@ def run_modes(law, mode, y0, t_span, rtol: float = RTOL, atol: float = ATOL,
     while True:
         rhs, events, jump = law(mode)
         sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                        events=events or None, dense_output=True)
+                        events=events or None, dense_output=True, max_step=max_step)
         if sol.status < 0:
             raise RuntimeError(f"reference integration failed in mode {mode!r} at t = {t}: "
                                f"{sol.message}")
@@ -354,7 +356,9 @@ def belt_reference(m, k, Fc, Fs, vb, x0, v0, t_end, b: float = 0.0, rtol=RTOL, a
     there it sticks if |k x| <= Fs, else slips on the other side, s = -sign(x).
     Log labels: "stick" (stick begins), "break" (break-away), "reverse" (slip through).
     Fs = Fc (with b = 0) is refused: the stick phase vanishes and the slip arc touches
-    v_rel = 0 tangentially, which events cannot decide (use BeltLimitCycle).
+    v_rel = 0 tangentially, which events cannot decide (use BeltLimitCycle). Without
+    viscous damping a slip start whose arc about Fc/k never reaches v = vb (amplitude times
+    sqrt(k/m) below vb) slips forever: the other periodic orbits of the undamped system.
     """
     _check_friction(Fc, Fs)
     if Fs == Fc and b == 0:
@@ -757,7 +761,9 @@ def play_reference(A, omega, w, y0, t_end, phase=0.0, rtol=RTOL, atol=ATOL):
 
     Modes: "held" (y' = 0) until x - y reaches +w/2 rising (-> "up") or -w/2 falling
     (-> "down"); "up"/"down" (y' = x'(t), the output dragged along) until x' changes sign
-    (-> "held").
+    (-> "held"). Steps are capped at 1/200 of the input's period, as the held mode's
+    events depend on t alone: a gap closed and reopened within one step (a graze deeper than
+    A (1 - cos(pi/100)) ~ 5e-4 A) would go unseen.
     """
     def x(t):
         return A * math.sin(omega * t + phase)
@@ -777,7 +783,8 @@ def play_reference(A, omega, w, y0, t_end, phase=0.0, rtol=RTOL, atol=ATOL):
     d = x(0.0) - y0
     mode = ("up" if d >= w / 2 and xd(0.0) > 0 else
             "down" if d <= -w / 2 and xd(0.0) < 0 else "held")
-    return run_modes(law, mode, [y0], (0.0, t_end), rtol, atol)
+    return run_modes(law, mode, [y0], (0.0, t_end), rtol, atol,
+                     max_step=2 * math.pi / omega / 200)
 
 
 # --------------------------------------------------------------------------------------------
