@@ -32,6 +32,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_linearize.py
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_stiff.py
+	$(PY) benchmarks/bench_hybrid.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
