@@ -96,9 +96,10 @@ def run_modes(law, mode, y0, t_span, rtol: float = RTOL, atol: float = ATOL,
               max_switches: int = 100_000, max_step: float = math.inf) -> HybridRun:
     """Integrate a hybrid system mode by mode.
 
-    ``law(mode)`` returns (rhs, events, jump): rhs(t, y) of the mode, a list of event
-    functions (each terminal, with a direction), and jump(k, t, y) -> (mode, y, label) saying
-    what happens when event k fires. The run restarts from the jump's state in the new mode,
+    ``law(mode)`` returns (rhs, events, jump[, options]): rhs(t, y) of the mode, a list of
+    event functions (each terminal, with a direction), jump(k, t, y) -> (mode, y, label)
+    saying what happens when event k fires, and optionally a dict of solve_ivp step options
+    for the segment (first_step, max_step). The run restarts from the jump's state in the new mode,
     until t_span[1], or ends at the jump if its mode is None. Raises if a segment fails or
     more than ``max_switches`` switches occur (a Zeno run must be cut off by the caller's own
     jump logic, never silently). ``solve_ivp`` sees an event only as a sign change between
@@ -109,9 +110,10 @@ def run_modes(law, mode, y0, t_span, rtol: float = RTOL, atol: float = ATOL,
     y = np.asarray(y0, dtype=float)
     run = HybridRun()
     while True:
-        rhs, events, jump = law(mode)
+        rhs, events, jump, *extra = law(mode)
+        step = {"max_step": max_step, **(extra[0] if extra else {})}
         sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                        events=events or None, dense_output=True, max_step=max_step)
+                        events=events or None, dense_output=True, **step)
         if sol.status < 0:
             raise RuntimeError(f"reference integration failed in mode {mode!r} at t = {t}: "
                                f"{sol.message}")
@@ -810,3 +812,80 @@ def backlash_impact(J1: float, J2: float, w1: float, w2: float, e: float,
     u = w1 - ratio * w2
     P = (1 + e) * mu * u
     return w1 - P / J1, w2 + ratio * P / J2, 0.5 * (1 - e**2) * mu * u**2
+
+
+def gear_backlash_reference(J1, J2, N, gap, e, T0, Omega, k2, theta0, t_end,
+                            u_lock: float = 1e-7, rtol=RTOL, atol=ATOL):
+    """Event-driven SciPy run of two inertias coupled through a backlash gap, driven by
+    T(t) = T0 sin(Omega t) on J1, the load J2 held by a spring k2 to ground.
+
+    State (th1, th2, w1, w2, W), W = int T w1 dt the drive's work. The gap variable is
+    delta = th1 - N th2 in [-gap/2, gap/2]. Modes:
+    - "free": J1 w1' = T, J2 w2' = -k2 th2, until delta reaches +-gap/2 (from inside);
+    - ("contact", s), teeth in contact on side s (delta = s gap/2 held): the contact force
+      P (J1 w1' = T - P, J2 w2' = -k2 th2 + N P) keeps delta'' = 0,
+      P = (J2 T + N J1 k2 th2) / (J2 + N^2 J1), and the contact lasts while s P > 0.
+    At delta = s gap/2 an impact applies backlash_impact (Newton's law, restitution e). A
+    Zeno sequence of bounces (e < 1 with the teeth pressed together) is cut when the impact
+    speed |u| falls below ``u_lock``: a plastic impact (losing mu u^2 / 2 < mu u_lock^2 / 2,
+    what the remaining bounces would add up to) then enters the contact mode. Energy ledger:
+    E = (J1 w1^2 + J2 w2^2 + k2 th2^2)/2 obeys E(t) - E(0) = W(t) - (sum of impact losses),
+    the losses in ``run.losses`` (t, dE). Log labels "impact", "lock", "release".
+    """
+    if not abs(theta0[0] - N * theta0[1]) < gap / 2:
+        raise ValueError("the initial gap variable th1 - N th2 must lie inside (-gap/2, "
+                         "gap/2)")
+    losses = []
+
+    def torque(t):
+        return T0 * math.sin(Omega * t)
+
+    def push(t, y):
+        return (J2 * torque(t) + N * J1 * k2 * y[1]) / (J2 + N**2 * J1)
+
+    def impact(side, t, y):
+        u = y[2] - N * y[3]
+        if not side * u > 0:
+            raise RuntimeError(f"t = {t}: the teeth reached side {side:+d} of the gap with "
+                               f"u = {u}, not approaching: an event of a flight's start")
+        pressed = side * push(t, y) > 0
+        ee = 0.0 if abs(u) < u_lock and pressed else e
+        w1, w2, lost = backlash_impact(J1, J2, y[2], y[3], ee, N)
+        losses.append((t, lost))
+        y = np.array([y[0], y[1], w1, w2, y[4]])
+        if ee == 0.0 and pressed:
+            y[0] = N * y[1] + side * gap / 2  # on the surface exactly (an event's round-off)
+            return ("contact", side), y, "lock"
+        return "free", y, "impact"
+
+    def law(mode):
+        if mode == "free":
+            hi = _ev(lambda t, y: y[0] - N * y[1] - gap / 2, 1.0)
+            lo = _ev(lambda t, y: y[0] - N * y[1] + gap / 2, -1.0)
+            # a flight after a bounce of speed u lasts about 2 u / (relative acceleration):
+            # start with steps well inside it, so that its end is not stepped over
+            return ((lambda t, y: [y[2], y[3], torque(t) / J1, -k2 * y[1] / J2,
+                                   torque(t) * y[2]]),
+                    [hi, lo], lambda i, t, y: impact((1, -1)[i], t, y),
+                    {"first_step": max(u_lock, 1e-12) * 1e-2})
+        side = mode[1]
+        release = _ev(lambda t, y: push(t, y), -float(side))
+
+        def rhs(t, y):
+            P = push(t, y)
+            return [y[2], y[3], (torque(t) - P) / J1, (-k2 * y[1] + N * P) / J2,
+                    torque(t) * y[2]]
+
+        return rhs, [release], lambda i, t, y: ("free", y, "release")
+
+    th1, th2 = theta0[0], theta0[1]
+    w1, w2 = (theta0[2], theta0[3]) if len(theta0) > 2 else (0.0, 0.0)
+    run = run_modes(law, "free", [th1, th2, w1, w2, 0.0], (0.0, t_end), rtol, atol)
+    run.losses = losses
+    return run
+
+
+def gear_energy(J1, J2, k2, y) -> np.ndarray:
+    """Stored energy (J1 w1^2 + J2 w2^2 + k2 th2^2)/2 of gear_backlash_reference's states."""
+    y = np.asarray(y, dtype=float)
+    return (J1 * y[2] ** 2 + J2 * y[3] ** 2 + k2 * y[1] ** 2) / 2

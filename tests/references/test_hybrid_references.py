@@ -336,3 +336,70 @@ def test_backlash_impact_is_the_limit_of_a_spring_damper_contact():
                     events=sep)
     a1, a2, _ = H.backlash_impact(J1, J2, w1, w2, e, N)
     np.testing.assert_allclose(sol.y[2:, -1], [a1, a2], rtol=1e-8)
+
+
+GEAR = dict(J1=1.0, J2=2.0, N=1.5, gap=0.2, k2=4.0, T0=1.0, Omega=1.3)
+
+
+def _gear_run(e, t_end=30.0):
+    g = GEAR
+    return H.gear_backlash_reference(g["J1"], g["J2"], g["N"], g["gap"], e, g["T0"],
+                                     g["Omega"], g["k2"], [0.0, 0.0], t_end)
+
+
+def _free_flight(y, ta, t):
+    # closed form between contacts: J1 w1' = T0 sin(Omega t), J2 w2' = -k2 th2
+    g = GEAR
+    tau, Om = t - ta, g["Omega"]
+    c = g["T0"] / (g["J1"] * Om)
+    th1 = y[0] + y[2] * tau + c * (tau * math.cos(Om * ta)
+                                   - (math.sin(Om * t) - math.sin(Om * ta)) / Om)
+    w1 = y[2] + c * (math.cos(Om * ta) - math.cos(Om * t))
+    wn = math.sqrt(g["k2"] / g["J2"])
+    th2 = y[1] * math.cos(wn * tau) + y[3] / wn * math.sin(wn * tau)
+    w2 = -y[1] * wn * math.sin(wn * tau) + y[3] * math.cos(wn * tau)
+    return np.array([th1, th2, w1, w2])
+
+
+@pytest.mark.parametrize("e", [1.0, 0.7, 0.0])
+def test_gear_backlash_energy_ledger(e):
+    # stored energy changes by the drive's work minus the impact losses; with e = 1 there
+    # are none (every impact conserves kinetic energy), with e < 1 each impact loses
+    # (1 - e^2) mu u^2 / 2, measured here from the states just before and after it
+    g = GEAR
+    run = _gear_run(e)
+    mu = 1 / (1 / g["J1"] + g["N"] ** 2 / g["J2"])
+    impacts = [entry for entry in run.log if entry[1] in ("impact", "lock")]
+    assert len(impacts) >= 5
+    for _, label, before, after in impacts:
+        drop = H.gear_energy(g["J1"], g["J2"], g["k2"], before) \
+            - H.gear_energy(g["J1"], g["J2"], g["k2"], after)
+        u = before[2] - g["N"] * before[3]
+        e_k = 0.0 if label == "lock" else e
+        assert drop == pytest.approx((1 - e_k**2) * mu * u**2 / 2, abs=1e-13)
+    if e == 1.0:
+        assert all(lost == 0.0 for _, lost in run.losses)
+    t = np.linspace(0, 30.0, 3001)
+    y = run(t)
+    stored = H.gear_energy(g["J1"], g["J2"], g["k2"], y)
+    lost = np.array([math.fsum(d for tt, d in run.losses if tt <= ti) for ti in t])
+    np.testing.assert_allclose(stored - stored[0] + lost, y[4], atol=TOL)
+    assert np.all(np.abs(y[0] - g["N"] * y[1]) <= g["gap"] / 2 + 1e-12)
+
+
+@pytest.mark.parametrize("e", [1.0, 0.7])
+def test_gear_backlash_flights_match_the_closed_form(e):
+    # between contacts the two inertias move freely (J1 under the drive, J2 on its spring):
+    # the closed-form flight from each post-impact state reaches the next pre-impact state,
+    # at a gap variable of exactly +-gap/2
+    g = GEAR
+    run = _gear_run(e)
+    checked = 0
+    for (ta, lab_a, _, after), (tb, _, before, _) in zip(run.log[:-1], run.log[1:]):
+        if lab_a != "impact":
+            continue
+        y = _free_flight(after, ta, tb)
+        np.testing.assert_allclose(y, before[:4], atol=TOL)
+        assert abs(abs(y[0] - g["N"] * y[1]) - g["gap"] / 2) < 1e-9
+        checked += 1
+    assert checked >= 10
