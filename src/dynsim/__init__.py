@@ -4,15 +4,20 @@ Describe a system by its energies (:class:`Lagrangian`) or by Newton's equations
 (:class:`Newton`), derive :class:`EquationsOfMotion`, form a :class:`StateSpace`, find its
 equilibria, trim and linearize it into a :class:`LinearModel`. Dry friction with stick/slip
 is the force term :func:`friction` (and the network parts :class:`Friction`,
-:class:`RotationalFriction`).
+:class:`RotationalFriction`); end stops, cables and gear backlash are unilateral contacts
+(:class:`Stop`, :class:`Cable`, ``Gear(..., backlash=)``, ``Pulley(..., slack=True)``);
+Simulink-style blocks (:func:`saturation`, :func:`dead_zone`, :func:`quantizer`,
+:func:`relay`) work inside any expression.
 """
 
 from . import signals
 from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
 from .describe import Lagrangian, Newton
+from .describe.blocks import dead_zone, quantizer, relay, saturation
 from .describe.friction import friction
 from .describe.network import (
     Angle,
+    Cable,
     Capacitor,
     CurrentSource,
     Damper,
@@ -35,6 +40,7 @@ from .describe.network import (
     Solenoid,
     Speed,
     Spring,
+    Stop,
     Torque,
     TorsionalSpring,
     Velocity,
@@ -58,7 +64,7 @@ __all__ = [
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
-    "friction",
+    "friction", "Stop", "Cable", "saturation", "dead_zone", "quantizer", "relay",
 ]
 
 __version__ = "0.1.0"

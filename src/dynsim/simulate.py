@@ -826,6 +826,9 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     return run, keep
 
 
+_CONTACT, _GAP = 2, 3  # the kinds of surface of a unilateral contact (codegen.ModelCode.kinds)
+
+
 def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
     nx, ng = len(model.states), prep.code.ng
     ms = None  # the modes held at each point (NG each), which the outputs depend on
@@ -867,17 +870,23 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         before = dict(zip(names, map(float, xb)))
         after = dict(zip(names, map(float, xa)))
         ng, nev = prep.code.ng, len(events)
-        if idx < ng:
+        kinds, labels = prep.code.kinds, prep.code.labels
+        if idx < ng and kinds[idx] == _GAP:  # a closing impact on a contact
+            ev_list.append(EventRecord(run.ev_t[k], f"impact {labels[idx]}", before, after))
+        elif idx < ng:
             switches.append(EventRecord(run.ev_t[k], surfaces[idx], before, after))
         elif idx < ng + nev:
             ev_list.append(EventRecord(run.ev_t[k], events[idx - ng], before, after))
         elif idx < 2 * ng + nev:  # the state starts sliding on (sticking to) a surface
-            ev_list.append(EventRecord(run.ev_t[k], f"slide on {surfaces[idx - ng - nev]} = 0",
-                                       before, after))
-        else:  # ... and leaves it (a friction contact breaking away)
-            ev_list.append(EventRecord(run.ev_t[k],
-                                       f"leave {surfaces[idx - 2 * ng - nev]} = 0", before,
-                                       after))
+            j = idx - ng - nev
+            name = (f"rest on {labels[j]}" if kinds[j] == _CONTACT
+                    else f"slide on {surfaces[j]} = 0")
+            ev_list.append(EventRecord(run.ev_t[k], name, before, after))
+        else:  # ... and leaves it (a friction contact breaking away, a contact lifting off)
+            j = idx - 2 * ng - nev
+            name = (f"lift off {labels[j]}" if kinds[j] == _CONTACT
+                    else f"leave {surfaces[j]} = 0")
+            ev_list.append(EventRecord(run.ev_t[k], name, before, after))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,
              "jacobian_evaluations": run.njev, "lu_decompositions": run.nlu,
              "method": integrators.by_id(run.method_used).name}

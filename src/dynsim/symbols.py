@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-__all__ = ["t", "s", "Input", "Multiplier", "Held", "coordinates", "parameters", "inputs",
+__all__ = ["t", "s", "Input", "Multiplier", "Held", "held", "coordinates", "parameters", "inputs",
            "is_coordinate"]
 
 #: Time, the independent variable of every model.
@@ -64,6 +64,16 @@ class Held(sp.Symbol):
 
 
 _HELD: dict[str, object] = {}
+
+
+def held(base: str, definition) -> Held:
+    """A :class:`Held` symbol for ``definition`` named ``base`` (or ``base_2``, ``base_3``,
+    ... when that name already holds another definition: the registry is by name)."""
+    name, n = base, 1
+    while name in _HELD and _HELD[name] != definition:
+        n += 1
+        name = f"{base}_{n}"
+    return Held(name, definition)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import itertools
 import sympy as sp
 
 from ..errors import ModelError
-from ..symbols import Held, RelayDefinition
+from ..symbols import Held, RelayDefinition, held
 
 __all__ = ["saturation", "dead_zone", "quantizer", "relay"]
 
@@ -121,4 +121,4 @@ def relay(x, on, off, high=1, low=-1, initial: str = "low", name: str | None = N
         name = f"relay{next(_RELAYS)}"
     elif not isinstance(name, str) or not name.isidentifier():
         raise ModelError(f"relay: name = {name!r} must be an identifier such as 'r1'")
-    return Held(name, RelayDefinition(z, on_, off_, hi, lo, 1 if initial == "high" else -1))
+    return held(name, RelayDefinition(z, on_, off_, hi, lo, 1 if initial == "high" else -1))

@@ -68,6 +68,9 @@ class ModelCode:
     nev: int
     parameters: list
     surfaces: list = field(default_factory=list)
+    # per surface: its kind (0 plain, 1 relay, 2 contact rate, 3 contact gap) and the part
+    kinds: list = field(default_factory=list)
+    labels: list = field(default_factory=list)
 
     @property
     def abi(self) -> dict:
@@ -153,6 +156,10 @@ class _Printer:
         # per surface: its kind (SK_* in csrc/solvers.c) and the mode it starts in
         self.kinds: dict[int, int] = {}
         self.initial: dict[int, int] = {}
+        # contacts: the gap surface's rate surface, its restitution, the part's name
+        self.links: dict[int, int] = {}
+        self.restitution: dict[int, object] = {}
+        self.labels: dict[int, str] = {}
         # C name -> the user's name, to show expressions in the user's terms in errors
         self.rev = {}
         for k, v in self.sub.items():
@@ -341,16 +348,19 @@ class _Printer:
         table = model.table
         for h in held:
             d = h.held
-            if d is None or d.kind != "relay":
+            if d is None or d.kind not in ("relay", "contact"):
                 raise ModelError(
                     f"{h} is held by the simulator but has no definition this version "
-                    "can compile; build it with ds.relay(...)"
+                    "can compile; build it with ds.relay(...), ds.Stop or ds.Cable"
                 )
-            what = f"relay {h}"
+            what = f"relay {h}" if d.kind == "relay" else f"the contact {h} of {d.part}"
 
             def c(v, what=what):
                 return sp.sympify(self.with_modes(self.c(table.to_backend(v, what))))
 
+            if d.kind == "contact":
+                self._contact(table.backend_of(h), d, c)
+                continue
             z, on, off, high, low = (c(v) for v in (d.input, d.on, d.off, d.high, d.low))
             k = len(self.surfaces)
             m = sp.Symbol(f"m[{k}]")
@@ -384,6 +394,8 @@ class _Printer:
         registered one."""
         surface = sp.sympify(surface)
         for k, s in enumerate(self.surfaces):
+            if k in self.kinds:  # a relay's or a contact's surface is its own
+                continue
             if sp.simplify(s - surface) == 0:
                 return k, 1
             if sp.simplify(s + surface) == 0:
@@ -391,13 +403,31 @@ class _Printer:
         # the same surface scaled by a constant (SymPy writes sign(w/N) as sign(w) but keeps
         # Eq(w/N, 0)): one mode, so that the flag Eq reads is the one the motion sets
         for k, s in enumerate(self.surfaces):
-            sign = self._constant_sign(surface, s)
+            sign = 0 if k in self.kinds else self._constant_sign(surface, s)
             if sign:
                 return k, sign
         if not getattr(self, "_register", True):
             return None
         self.surfaces.append(surface)
         return len(self.surfaces) - 1, 1
+
+    def _contact(self, backend, d, c) -> None:
+        """A unilateral contact: two surfaces, its gap's rate v_k (kind SK_CONTACT: the
+        state is held on v_k = 0 while it rests on the contact, the force being the
+        weight of that sliding motion, see csrc/solvers.c) and the gap itself (SK_GAP:
+        closing impacts, Newton's restitution law). The force is HI(v_k): 0 and 1 at the
+        two corners, so the weight is the force itself."""
+        rate, gap, e = c(d.rate), c(d.gap), c(d.restitution)
+        kv = len(self.surfaces)
+        self.surfaces.append(rate)
+        self.kinds[kv], self.initial[kv] = 2, -1
+        kg = len(self.surfaces)
+        self.surfaces.append(gap)
+        self.kinds[kg], self.initial[kg] = 3, 1
+        self.links[kg] = kv
+        self.restitution[kg] = e
+        self.labels[kv] = self.labels[kg] = d.part
+        self.sub[backend] = se.Symbol(f"HI({kv})")
 
     def _constant_sign(self, a, b) -> int:
         """+1 or -1 when a = c b with c a constant of known sign (numbers and the model's
@@ -723,6 +753,10 @@ def _generate(model, events, signals) -> ModelCode:
         f"static const int SKIND[{max(ng, 1)}] = "
         f"{{{', '.join(str(pr.kinds.get(k, 0)) for k in range(max(ng, 1)))}}};",
         "__attribute__((unused))",
+        f"static const int SLINK[{max(ng, 1)}] = "
+        f"{{{', '.join(str(pr.links.get(k, -1)) for k in range(max(ng, 1)))}}};",
+        _restitution_code(pr, ng),
+        "__attribute__((unused))",
         f"static const double MINIT[{max(ng, 1)}] = "
         f"{{{', '.join(str(float(pr.initial.get(k, 0))) for k in range(max(ng, 1)))}}};",
         "__attribute__((unused))",
@@ -741,7 +775,9 @@ def _generate(model, events, signals) -> ModelCode:
                      "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
                      _block(R, what="the Jacobian"), "}"])
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
-                     surfaces=[pr.show(s) for s in surfaces])
+                     surfaces=[pr.show(s) for s in surfaces],
+                     kinds=[pr.kinds.get(k, 0) for k in range(ng)],
+                     labels=[pr.labels.get(k, "") for k in range(ng)])
 
 
 # After solvers.c, so that sizeof(Run) is the one the integrators use. build.load compares
@@ -777,6 +813,17 @@ def _parameters(model, extra_exprs) -> list:
 
 def _read(name: str) -> str:
     return resources.files("dynsim.numeric").joinpath(name).read_text()
+
+
+def _restitution_code(pr: _Printer, ng: int) -> str:
+    """C for the restitution coefficient of each contact's gap surface."""
+    lines = ["__attribute__((unused))",
+             "static double model_restitution(int k, const double *p) {", "    (void)p;"]
+    for k, e in sorted(pr.restitution.items()):
+        e = pr.ready(se.sympify(e), f"the restitution of {pr.labels.get(k, 'a contact')}")
+        lines.append(f"    if (k == {k}) return {_ccode(e, 'a restitution')};")
+    lines.append("    return 0.0;\n}")
+    return "\n".join(lines)
 
 
 def _reset_code(pr: _Printer, events, resets) -> str:

@@ -23,6 +23,8 @@ class Status(IntEnum):
     NOMEM = -6
     INTERRUPTED = -7
     SLIDING = -8
+    OUTSIDE = -9
+    RESTITUTION = -10
 
     @property
     def summary(self) -> str:
@@ -44,5 +46,7 @@ SUMMARY = {
     Status.SINGULAR: "singular mass matrix",
     Status.NOMEM: "out of memory",
     Status.INTERRUPTED: "interrupted",
-    Status.SLIDING: "sliding on a switching surface",
+    Status.SLIDING: "undecidable motion on a switching surface",
+    Status.OUTSIDE: "state outside a stop",
+    Status.RESTITUTION: "restitution outside [0, 1]",
 }

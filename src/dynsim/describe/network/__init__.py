@@ -1,6 +1,7 @@
 """Systems assembled from parts: mechanical, rotational, electrical, electromechanical."""
 
 from .assembly import Network
+from .contacts import Cable, Stop
 from .electrical import (
     Capacitor,
     CurrentSource,
@@ -38,4 +39,5 @@ __all__ = [
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
+    "Stop", "Cable",
 ]

@@ -21,6 +21,7 @@ import sympy as sp
 from ...errors import ModelError
 from ...symbols import Input
 from ..friction import _friction, _parameters, _stuck
+from .unilateral import add_contact, restitution_value
 
 TRANSLATIONAL, ROTATIONAL, ELECTRICAL = "translational", "rotational", "electrical"
 GROUND = "ground"
@@ -390,11 +391,22 @@ class Gear(Part):
 
     domain = ROTATIONAL
 
-    def __init__(self, N, a: str, b: str, name=None):
+    def __init__(self, N, a: str, b: str, name=None, backlash=None, restitution=0,
+                 stiffness=None):
         super().__init__(name, N, {"a": (a, self.domain), "b": (b, self.domain)})
         self.N = _value(self.name, "ratio", N, nonzero=True)
         if a == b:
             raise ModelError(f"{self.name}: a gear pair needs two different shafts, not {a!r}")
+        # With backlash the teeth are free within the play |theta_a/N - theta_b| <= gap/2
+        # and touch through stops (impacts with ``restitution``, or a contact spring of
+        # ``stiffness`` beyond the play): both shafts keep their own coordinates.
+        self.backlash = None if backlash is None else _value(self.name, "backlash", backlash)
+        self.restitution = restitution
+        self.stiffness = None if stiffness is None else _value(self.name, "stiffness",
+                                                               stiffness)
+        if self.backlash is None and stiffness is not None:
+            raise ModelError(f"{self.name}: stiffness= is the teeth's contact stiffness "
+                             "beyond a backlash; give backlash=... too")
 
     @classmethod
     def from_teeth(cls, teeth_a, teeth_b, a: str, b: str, name=None):
@@ -405,10 +417,28 @@ class Gear(Part):
         return cls(sp.sympify(radius_b) / sp.sympify(radius_a), a, b, name=name or "gear")
 
     def links(self):
+        if self.backlash is not None:
+            return []
         return [(self.ports["a"][0], self.ports["b"][0], self.N)]
 
     def contribute(self, a):
-        pass
+        if self.backlash is None:
+            return
+        # the play, measured at shaft b: delta = theta_a/N - theta_b in [-gap/2, gap/2]
+        delta = a.x(self.ports["a"][0]) / self.N - a.x(self.ports["b"][0])
+        half = self.backlash / 2
+        a.output(self, "play", delta)
+        if self.stiffness is not None:
+            # a dead-zone spring: no torque within the play, stiffness beyond it
+            torque = self.stiffness * sp.Piecewise((delta - half, delta > half),
+                                                   (delta + half, delta < -half), (0, True))
+            a.work(-torque, delta)
+            a.output(self, "torque", torque)
+            return
+        e = restitution_value(self.name, self.restitution)
+        lam_lo = add_contact(a, self, "lower", delta + half, e)
+        lam_hi = add_contact(a, self, "upper", half - delta, e)
+        a.output(self, "torque", lam_hi - lam_lo)
 
 
 class RackPinion(Part):
@@ -461,11 +491,22 @@ class Pulley(Part):
 
     domain = TRANSLATIONAL
 
-    def __init__(self, a: str, b: str, name=None):
+    def __init__(self, a: str, b: str, name=None, slack: bool = False, restitution=0):
         super().__init__(name or "pulley", None, {"a": (a, self.domain), "b": (b, self.domain)})
+        # slack=True: the cable pulls but never pushes, x_a + x_b <= 0 (taut at 0, where
+        # its tension T >= 0 holds x_a = -x_b); the ends then keep their own coordinates
+        self.slack = bool(slack)
+        self.restitution = restitution
 
     def links(self):
+        if self.slack:
+            return []
         return [(self.ports["a"][0], self.ports["b"][0], sp.Integer(-1))]
 
     def contribute(self, a):
-        pass
+        if not self.slack:
+            return
+        gap = -(a.x(self.ports["a"][0]) + a.x(self.ports["b"][0]))
+        tension = add_contact(a, self, "taut", gap,
+                              restitution_value(self.name, self.restitution))
+        a.output(self, "tension", tension)

@@ -35,8 +35,11 @@
 #define NG_ALL (NG + NEV)
 /* The kinds of switching surface (SKIND, from codegen): a plain one (Filippov: crossed,
  * or slid on when both sides push back), a relay's hysteresis (its surface moves with its
- * mode: always crossed, never slid on). */
-enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1 };
+ * mode: always crossed, never slid on), and the two of a unilateral contact (a stop, a
+ * cable): its gap (SK_GAP: closing crossings are impacts) and the gap's rate (SK_CONTACT:
+ * never crossed; the state slides on it while it rests on the contact, the weight being
+ * the contact force, which must stay >= 0). SLINK[gap] is the rate's surface. */
+enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3 };
 #define NGA (NG_ALL > 0 ? NG_ALL : 1)
 #define NBA (NB > 0 ? NB : 1)
 #define NXA (NX > 0 ? NX : 1)
@@ -45,7 +48,7 @@ enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1 };
  * (tests/numeric/test_solvers.py checks the two agree). */
 enum Status { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2,
               ST_MAX_STEPS = -3, ST_ZENO = -4, ST_SINGULAR = -5, ST_NOMEM = -6,
-              ST_INTERRUPTED = -7, ST_SLIDING = -8 };
+              ST_INTERRUPTED = -7, ST_SLIDING = -8, ST_OUTSIDE = -9, ST_RESTITUTION = -10 };
 
 /* The integrators: dynsim/numeric/integrators.py holds the same rows (checked by a test).
  * order: of the solution; error_order: of the embedded error estimate (the step-size
@@ -109,6 +112,8 @@ typedef struct {
     /* the surfaces the state slides on (Filippov), in order; sl[k]: k is one of them;
      * wgt[k]: the weight of the +1 side's law in the motion on it (see slide_solve) */
     int nsl, S[NGA], sl[NGA]; double wgt[NGA];
+    double t0;        /* the start of the run: an initial state must be strictly valid */
+    double rest_at;   /* where the last impact's bounces accumulate (see impact) */
     double seg_end;   /* end of the current input segment (a breakpoint or t1) */
     double ts;        /* a time strictly inside the current segment: its on/off side */
     Scratch *s;
@@ -373,8 +378,16 @@ static void eval_events(Ctx *c, double t, const double *x, double *g) {
         int ok = slide_solve(c, t, x, NULL) == ST_OK;
         for (int a = 0; a < c->nsl; a++) {
             int k = c->S[a];
-            g[k] = ok ? fmin(c->wgt[k], 1.0 - c->wgt[k]) : 0.5;
+            /* a contact holds while its force pushes (>= 0); any other sliding motion
+             * while its weight is within [0, 1] */
+            if (SKIND[k] == SK_CONTACT) g[k] = ok ? c->wgt[k] : 1.0;
+            else g[k] = ok ? fmin(c->wgt[k], 1.0 - c->wgt[k]) : 0.5;
         }
+    }
+    for (int k = 0; k < NG; k++) {
+        /* a contact's rate is never crossed; its gap is not watched while it rests on it */
+        if (SKIND[k] == SK_CONTACT && !c->sl[k]) g[k] = 1.0;
+        if (SKIND[k] == SK_GAP && c->sl[SLINK[k]]) g[k] = 1.0;
     }
 #endif
 }
@@ -812,7 +825,7 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
         eval_events(c, w->t_old + TH[j] * w->h, w->yy, G[j]);
     }
     for (int k = 0; k < NG_ALL; k++) {
-        int dir = k < NG ? 0 : c->run->ev_dir[k - NG];
+        int dir = k < NG ? (SKIND[k] == SK_GAP ? -1 : 0) : c->run->ev_dir[k - NG];
         int seg = -1, armed = k == w->armed_k;
         /* a surface held at its mode 0 (the state rests on it, see set_modes) switches as
          * soon as the state leaves it: the mode-0 law holds on the surface only */
@@ -944,6 +957,81 @@ __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double
 #endif
 }
 
+/* A closing impact on contact gap kg at (t, xb): Newton's restitution law with the
+ * impulse along the contact's own force direction (Brogliato, Nonsmooth Mechanics, ch. 4):
+ * with d = f(force 1) - f(force 0), the velocity change a unit impulse makes (M^-1 J^T in
+ * the velocity rows, 0 in the positions), and G = v(xb + d) - v(xb) = J M^-1 J^T (the gap
+ * rate v is linear in the velocities), xa = xb + P d with P = -(1 + e) v / G, so that the
+ * gap's rate becomes -e v. When the next flight would be over before the run can resolve
+ * it (the bounces of an e < 1 contact accumulate: the remaining flights last
+ * 2 e |v| / (|a| (1 - e)) for a closing acceleration a), or e = 0, the impact is plastic
+ * (the rate becomes 0) and the state rests on the contact while its force pushes: the
+ * Zeno accumulation of bounces ends in resting contact (listed at the accumulation time
+ * t + 2 e |v| / (|a| (1 - e)), c->rest_at; the run rests from t: the skipped bounces are
+ * within its error tolerance). Returns 1 when it rests, 0 when
+ * it bounces, or a negative status. xa must hold xb on entry. */
+#define REST_TIME 1e-9  /* relative: flights shorter than this fraction of t are resting */
+/* The gap's resolution at x: how much the run's error tolerance (atol_i + rtol |x_i| in
+ * each state) moves surface k. The global error of a run is a small multiple of it: a
+ * bounce 10 times lower cannot be integrated, and a gap short of zero by 100 times it,
+ * after an impact or a reset, is closed (on the surface) rather than inside the stop. */
+__attribute__((unused))
+static double gap_tolerance(Ctx *c, double t, const double *x, int k, double *probe) {
+    double g0[NGA], g1[NGA], tol = 0.0;
+    eval_surfaces(c, t, x, g0);
+    memcpy(probe, x, sizeof(double) * NX);
+    for (int i = 0; i < NX; i++) {
+        double d = c->run->atol[i] + c->run->rtol * fabs(x[i]);
+        probe[i] = x[i] + d;
+        eval_surfaces(c, t, probe, g1);
+        probe[i] = x[i];
+        tol += fabs(g1[k] - g0[k]);
+    }
+    return tol;
+}
+__attribute__((unused))
+static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double *fbuf,
+                  double *dbuf) {
+#if NG > 0
+    int kv = SLINK[kg];
+    double g[NGA], gp[NGA], r[NGA];
+    double e = model_restitution(kg, c->p);
+    if (!(e >= 0.0 && e <= 1.0)) return ST_RESTITUTION;
+    eval_surfaces(c, t, xb, g);
+    double v = g[kv];
+    slide_off(c, kv, 1.0);
+    int st = rhs(c, t, xb, dbuf);
+    slide_off(c, kv, -1.0);
+    if (!st) st = rhs(c, t, xb, fbuf);
+    if (st) return st;
+    surface_rates(c, t, xb, fbuf, r);
+    double a = r[kv];  /* the gap's acceleration in free flight */
+    for (int i = 0; i < NX; i++) dbuf[i] -= fbuf[i];
+    for (int i = 0; i < NX; i++) fbuf[i] = xb[i] + dbuf[i];
+    eval_surfaces(c, t, fbuf, gp);
+    double G = gp[kv] - v;
+    if (!(G > 0) || !isfinite(G)) return ST_SLIDING;
+    if (!(v < 0)) return 0;  /* touching, not closing */
+    double remaining = a < 0 ? 2 * e * fabs(v) / (fabs(a) * (1 - e)) : INFINITY;
+    /* the next bounce's height e^2 v^2 / (2 |a|) below the gap's resolution cannot be
+     * integrated (the run would only see its error): it is resting too */
+    double height = a < 0 ? e * e * v * v / (2 * fabs(a)) : INFINITY;
+    int rest = e == 0.0 || (e < 1.0 && (remaining <= REST_TIME * fmax(1.0, fabs(t))
+                                        || height <= 10 * gap_tolerance(c, t, xb, kg, fbuf)));
+    double P = -(1 + (rest ? 0.0 : e)) * v / G;
+    /* the accumulation time: the bounces skipped last as long as their geometric series */
+    c->rest_at = t + (e > 0.0 && isfinite(remaining) ? remaining : 0.0);
+    for (int i = 0; i < NX; i++) xa[i] = xb[i] + P * dbuf[i];
+    if (!rest) return 0;
+    slide_on(c, kv);
+    if (slide_solve(c, t, xa, NULL) || !(c->wgt[kv] >= 0.0)) { slide_off(c, kv, -1.0); return 0; }
+    return 1;
+#else
+    (void)c; (void)t; (void)xb; (void)xa; (void)kg; (void)fbuf; (void)dbuf;
+    return 0;
+#endif
+}
+
 /* Modes from the signs of the surfaces at (t, x); a surface that is exactly zero there,
  * or that the state was sliding on (held on it, whatever rounding left in g), is decided
  * by decide_surface. Returns nonzero when a motion cannot be decided (the report names
@@ -955,6 +1043,31 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     for (int k = 0; k < NG; k++) was[k] = c->sl[k];
     eval_surfaces(c, t, x, g);
     for (int k = 0; k < NG; k++) {
+        if (SKIND[k] == SK_CONTACT) { was[k] = 0; g[k] = 1.0; continue; }  /* with its gap */
+        if (SKIND[k] == SK_GAP) {
+            int kv = SLINK[k], resting = c->sl[kv];
+            slide_off(c, k, 1.0);
+            was[k] = 0;
+            /* after an impact or a reset the gap is zero to rounding (the crossing is
+             * located to the time resolution): only beyond that is the state inside */
+            if (t > c->t0 && g[k] < 0 && g[k] >= -100 * gap_tolerance(c, t, x, k, fbuf))
+                g[k] = 0.0;
+            if (!resting && g[k] < 0) {
+                (void)record_event(c->run, t, k, x, x);
+                return 2;  /* the state is beyond the stop */
+            }
+            if (resting || (g[k] == 0.0 && g[kv] == 0.0)) {
+                /* resting on it: held while the contact force that holds it pushes */
+                slide_off(c, kv, -1.0);
+                slide_on(c, kv);
+                if (slide_solve(c, t, x, NULL) || !(c->wgt[kv] >= 0.0)) slide_off(c, kv, -1.0);
+            } else if (g[k] == 0.0 && g[kv] < 0) {
+                (void)record_event(c->run, t, k, x, x);
+                return 2;  /* moving into the stop from its surface */
+            } else slide_off(c, kv, -1.0);
+            g[k] = 1.0;
+            continue;
+        }
         if (SKIND[k] == SK_HYST) {
             /* the memory holds unless the input is beyond the threshold of the other side
              * (low while z < on, high while z >= off) */
@@ -1043,6 +1156,10 @@ static int read_modes(Ctx *c, Work *w) {
 #endif
 }
 
+static int modes_status(int rc) {
+    return rc == 2 ? ST_OUTSIDE : (rc ? ST_SLIDING : ST_OK);
+}
+
 static void fail(Run *r, Work *w, int status) {
     r->status = status; r->t_fail = w->t;
     if (r->x_fail) memcpy(r->x_fail, w->x, sizeof(double) * NX);
@@ -1101,9 +1218,10 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
     for (int k = 0; k < NG; k++) c->m[k] = MINIT[k];  /* the relays' documented start */
+    c->t0 = t0;
     long ib = 0, ie = 0;
     enter_segment(c, r, &ib, t0, t1);
-    int st = read_modes(c, w) ? ST_SLIDING : ST_OK;
+    int st = modes_status(read_modes(c, w));
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
         if (r->m_eval) mode_word(c, r->m_eval + ie * NG);
@@ -1166,13 +1284,22 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if (ev_k < NG && c->sl[ev_k]) {
                 /* the end of a sliding motion (a friction contact breaking away): the side
                  * whose law the weight reached, which now carries the state off */
-                if (slide_solve(c, te, xb, NULL) == ST_OK) leave_side = c->wgt[ev_k] > 0.5 ? 1.0 : -1.0;
+                if (SKIND[ev_k] == SK_CONTACT) leave_side = -1.0;  /* lift-off: free */
+                else if (slide_solve(c, te, xb, NULL) == ST_OK)
+                    leave_side = c->wgt[ev_k] > 0.5 ? 1.0 : -1.0;
                 else leave_side = 1.0;
                 slide_off(c, ev_k, leave_side);
                 double gr[NGA];
                 eval_surfaces(c, te, xb, gr);
                 g_before = gr[ev_k];  /* the surface itself again, for rearm */
                 if (!st) st = record_event(r, te, ev_k + NG_ALL + NG, xb, xa);
+            } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
+                int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
+                if (rest < 0) { fail(r, w, rest); break; }
+                if (!st) st = record_event(r, te, ev_k, xb, xa);
+                /* listed at the accumulation time of the bounces below the tolerance, which
+                 * the run spends at rest (their heights are within its error) */
+                if (!st && rest) st = record_event(r, c->rest_at, SLINK[ev_k] + NG_ALL, xa, xa);
             } else if (ev_k < NG) {
                 /* a crossing: the side the surface went to (a departure from mode 0: away
                  * from came_from), unless both sides' laws push the state back onto the
@@ -1208,13 +1335,16 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if (st) { fail(r, w, st); break; }
             /* Zeno: events piling up with shrinking gaps, or at gaps too small to be
              * anything but chatter (a ball resting on the floor fires at every step) */
-            double gap = te - last_ev;
-            if (gap < last_gap * 0.999 || gap <= 100 * min_step || gap < ZENO_SPAN * (t1 - t0))
-                zeno_run++;
-            else zeno_run = 0;
-            last_gap = gap; last_ev = te;
-            if ((zeno_run >= ZENO_RUN && gap < ZENO_SPAN * (t1 - t0)) || zeno_run >= ZENO_MAX) {
-                fail(r, w, ST_ZENO); break;
+            /* the bounces of a contact accumulate by design (impact() ends them at rest) */
+            if (!(ev_k < NG && SKIND[ev_k] == SK_GAP)) {
+                double gap = te - last_ev;
+                if (gap < last_gap * 0.999 || gap <= 100 * min_step || gap < ZENO_SPAN * (t1 - t0))
+                    zeno_run++;
+                else zeno_run = 0;
+                last_gap = gap; last_ev = te;
+                if ((zeno_run >= ZENO_RUN && gap < ZENO_SPAN * (t1 - t0)) || zeno_run >= ZENO_MAX) {
+                    fail(r, w, ST_ZENO); break;
+                }
             }
             if (terminal) { r->status = ST_TERMINAL; r->t_fail = te; break; }
         } else {
@@ -1230,14 +1360,15 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
             /* the modes are re-read where the state or the inputs jumped (a reset, an input
              * breakpoint); a surface just crossed keeps the mode decided at the crossing */
-            if (moved || new_segment) st = read_modes(c, w) ? ST_SLIDING : ST_OK;
+            if (moved || new_segment) st = modes_status(read_modes(c, w));
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
-            int sliding_now = ev_k >= 0 && ev_k < NG && c->sl[ev_k];
+            int sliding_now = ev_k >= 0 && ev_k < NG
+                              && (c->sl[ev_k] || SKIND[ev_k] == SK_CONTACT);
             if (fired && !sliding_now
                 && rearm(c, w, ev_k, leave_side != 0.0 ? -leave_side : came_from, g_before, moved)
-                && ev_k < NG && leave_side == 0.0 && SKIND[ev_k] != SK_HYST) {
+                && ev_k < NG && leave_side == 0.0 && SKIND[ev_k] == SK_PLAIN) {
                 /* A switching surface crossed under the old mode, and under the new one
                  * the motion turns straight back although the rates at the crossing said
                  * otherwise (a grazing contact): decided again here, on the surface */
@@ -1375,7 +1506,7 @@ int dynsim_rhs(double t, const double *x, const double *p, const double *sp, inp
     c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s; c->ts = t; c->seg_end = t;
     w->t = t; memcpy(w->x, x, sizeof(double) * NX);
     for (int k = 0; k < NG; k++) c->m[k] = MINIT[k];
-    int st = read_modes(c, w) ? ST_SLIDING : ST_OK;
+    int st = modes_status(read_modes(c, w));
     if (!st) st = rhs(c, t, x, f);
     if (!st && J) st = jacobian(c, t, x, f, J);
     dynsim_free(&r);
