@@ -1039,9 +1039,11 @@ static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double
 #if NG > 0
 static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     double g[NGA];
-    int was[NGA], undecided = 0;
-    for (int k = 0; k < NG; k++) was[k] = c->sl[k];
+    int was[NGA], before[NGA], undecided = 0;
+    for (int k = 0; k < NG; k++) was[k] = before[k] = c->sl[k];
     eval_surfaces(c, t, x, g);
+    double rate[NGA];  /* the contacts' gap rates, as evaluated (g is overwritten below) */
+    memcpy(rate, g, sizeof(rate));
     for (int k = 0; k < NG; k++) {
         if (SKIND[k] == SK_CONTACT) { was[k] = 0; g[k] = 1.0; continue; }  /* with its gap */
         if (SKIND[k] == SK_GAP) {
@@ -1050,18 +1052,19 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             was[k] = 0;
             /* after an impact or a reset the gap is zero to rounding (the crossing is
              * located to the time resolution): only beyond that is the state inside */
+            double gv = rate[kv];
             if (t > c->t0 && g[k] < 0 && g[k] >= -100 * gap_tolerance(c, t, x, k, fbuf))
                 g[k] = 0.0;
             if (!resting && g[k] < 0) {
                 (void)record_event(c->run, t, k, x, x);
                 return 2;  /* the state is beyond the stop */
             }
-            if (resting || (g[k] == 0.0 && g[kv] == 0.0)) {
+            if (resting || (g[k] == 0.0 && gv == 0.0)) {
                 /* resting on it: held while the contact force that holds it pushes */
                 slide_off(c, kv, -1.0);
                 slide_on(c, kv);
                 if (slide_solve(c, t, x, NULL) || !(c->wgt[kv] >= 0.0)) slide_off(c, kv, -1.0);
-            } else if (g[k] == 0.0 && g[kv] < 0) {
+            } else if (g[k] == 0.0 && gv < 0) {
                 (void)record_event(c->run, t, k, x, x);
                 return 2;  /* moving into the stop from its surface */
             } else slide_off(c, kv, -1.0);
@@ -1085,6 +1088,11 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
         }
     }
+    /* sliding motions begun or ended here (at an input jump, after a reset) are listed */
+    if (t > c->t0)
+        for (int k = 0; k < NG; k++)
+            if (before[k] != c->sl[k])
+                (void)record_event(c->run, t, k + NG_ALL + (before[k] ? NG : 0), x, x);
     return undecided;
 }
 #endif
@@ -1360,7 +1368,15 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
             /* the modes are re-read where the state or the inputs jumped (a reset, an input
              * breakpoint); a surface just crossed keeps the mode decided at the crossing */
-            if (moved || new_segment) st = modes_status(read_modes(c, w));
+            if (moved || new_segment) {
+                st = modes_status(read_modes(c, w));
+                /* the point just recorded at this instant reports the right limits of the
+                 * inputs (dynsim_signals): with the modes they select */
+                if (r->record_steps && r->n_rec > 0 && r->ts[r->n_rec - 1] == w->t)
+                    mode_word(c, r->ms + (r->n_rec - 1) * NG);
+                if (r->m_eval && ie > 0 && r->t_eval[ie - 1] == w->t)
+                    mode_word(c, r->m_eval + (ie - 1) * NG);
+            }
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
             if (st) { fail(r, w, st); break; }
