@@ -25,7 +25,7 @@ import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError, ParameterError
-from .symbols import Input, Multiplier
+from .symbols import Held, Input, Multiplier, t
 
 __all__ = ["ImplicitModel", "contract_of", "state_name", "key_name", "assumption_rules",
            "check_assumptions", "check_parameter_value", "refuse_bool"]
@@ -117,6 +117,14 @@ class ImplicitModel:
                 user = self.table.user_of(name)
                 if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
                     found.append(user)
+            # the parameters of what the simulator holds (a stop's restitution, a relay's
+            # thresholds) are the model's too
+            for h in [p for p in found if isinstance(p, Held) and p.held is not None]:
+                for v in vars(h.held).values():
+                    if isinstance(v, sp.Basic):
+                        found += [s for s in v.free_symbols if isinstance(s, sp.Symbol)
+                                  and s != t and not isinstance(s, Input | Multiplier | Held)
+                                  and s not in found]
             found = sorted(found, key=lambda s: s.name)
             object.__setattr__(self, "_parameters", found)
         return list(found)

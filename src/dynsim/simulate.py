@@ -42,6 +42,7 @@ from .model import assumption_rules, check_assumptions, contract_of, key_name, r
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
 from .numeric.status import Status
+from .symbols import Held
 from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
 
@@ -438,6 +439,23 @@ def _signals(model, inputs) -> dict:
     return out
 
 
+def _check_restitutions(model, names: list[str], P: np.ndarray) -> None:
+    """Every contact's restitution, with the parameter values of every member, in [0, 1]."""
+    for h in [p for p in model.parameters if isinstance(p, Held)]:
+        d = h.held
+        if d is None or d.kind != "contact" or d.restitution.is_number:
+            continue
+        args = [sp.Symbol(n) for n in names]
+        plain = d.restitution.xreplace({s: sp.Symbol(s.name) for s in d.restitution.free_symbols})
+        values = np.broadcast_to(sp.lambdify(args, plain, "numpy")(*P.T), (P.shape[0],))
+        for b, v in enumerate(values):
+            if not (0.0 <= float(v) <= 1.0):
+                raise ParameterError(
+                    f"the restitution of {d.part} is {d.restitution} = {float(v):.6g}"
+                    f"{_member(b) if P.shape[0] > 1 else ''}, outside [0, 1] (0: plastic, 1: "
+                    "elastic): give a value within it")
+
+
 def _member(b: int | None) -> str:
     return "" if b is None else f" (batch member {b})"
 
@@ -742,6 +760,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     p = np.array([float(p_vals[n]) for n in prep.parameter_names] or [0.0])
     x = np.array([float(v) for v in x_vals])
     check_initial(model, prep.code.parameters, x, p, opts.t0, opts.rtol)
+    _check_restitutions(model, prep.parameter_names, np.atleast_2d(p))
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
@@ -770,7 +789,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         rate = (_rate_at_failure(prep, keep, cb, run, len(model.states))
                 if status is Status.SMALL_STEP else float("nan"))
         message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block,
-                                    _surface_names(prep, model)) if status.failed else "")
+                                    _surface_names(prep, model), prep.code.labels)
+                   if status.failed else "")
         if status.failed:  # a multiplier model: name the constraint the state had left
             message += drift_note(model, prep.code.parameters, keep["x_fail"][:len(x)], p,
                                   run.t_fail)
@@ -917,7 +937,7 @@ def _surface_names(prep, model) -> list[str]:
 
 
 def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
-                     mass_block: int = 0, surfaces=()) -> str:
+                     mass_block: int = 0, surfaces=(), labels=()) -> str:
     """Why the run stopped, where, and what to do; one branch per failing Status. ``rate``
     is max |x'| at the failure point (a blow-up shows there before the state is large)."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
@@ -954,20 +974,32 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
     if status is Status.ZENO:
         return (f"events accumulate at t = {t:.10g} at ever smaller intervals (Zeno behaviour "
                 f"or chatter, {run.n_ev} events): stopped there ({at}); a bouncing ball that "
-                "comes to rest needs a terminal event or a threshold on its speed")
+                "comes to rest is a contact: ds.Stop(node, lower=..., restitution=e) ends "
+                "its bounces in resting contact")
     if status is Status.SINGULAR:
         return (f"the mass matrix became singular at t = {t:.10g} ({at}): a coordinate lost "
                 "its inertia there (a singular configuration)")
     if status is Status.NOMEM:
         return (f"memory ran out at t = {t:.10g} ({at}) while recording the trajectory: "
                 "stopped with what was recorded; pass t_eval to keep fewer points")
+    last = run.ev_k[run.n_ev - 1] if run.n_ev else -1
     if status is Status.SLIDING:
-        surface = surfaces[run.ev_k[run.n_ev - 1]] if surfaces and run.n_ev else "a surface"
-        return (f"the motion sticks to the switching surface {surface} = 0 at t = {t:.10g} "
-                f"({at}): on both sides the model pushes the state onto it (sticking friction, "
-                "a sliding mode), and neither branch of the non-smooth law holds there, so "
-                "the run stops; dynsim cannot follow a sliding motion yet (a terminal Event on "
-                "that surface can end the run there on purpose)")
+        surface = surfaces[last] if 0 <= last < len(surfaces) else "a switching surface"
+        return (f"the motion on the switching surface {surface} = 0 at t = {t:.10g} ({at}) "
+                "cannot be decided: the laws on its two sides push the state onto it, but no "
+                "combination of them keeps it there (the surface's rate does not depend on "
+                "the mode, or several surfaces meet and their sliding motions have no "
+                "solution); the result holds the run up to there")
+    if status is Status.OUTSIDE:
+        part = labels[last] if 0 <= last < len(labels) and labels[last] else "a contact"
+        gap = surfaces[last] if 0 <= last < len(surfaces) else "its gap"
+        return (f"the state at t = {t:.10g} ({at}) is beyond the stop of {part}: its gap "
+                f"{gap} is negative, or zero and closing; start with the gap open (> 0) or "
+                "closed at rest (= 0), and keep resets outside the stops")
+    if status is Status.RESTITUTION:
+        part = labels[last] if 0 <= last < len(labels) and labels[last] else "a contact"
+        return (f"an impact at t = {t:.10g} ({at}) on {part} has a restitution outside "
+                "[0, 1] (check its parameter value: 0 is plastic, 1 elastic)")
     if status is Status.INTERRUPTED:
         return f"interrupted (Ctrl-C) at t = {t:.10g} ({at}): the result holds the run so far"
     return f"the simulation failed at t = {t:.10g} ({at}): {status.summary}"
@@ -1014,6 +1046,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                                        for n in prep.parameter_names], axis=1)
                              if prep.parameter_names else np.zeros((batch, 1)))
     check_initial(model, prep.code.parameters, X, P, opts.t0, opts.rtol)
+    _check_restitutions(model, prep.parameter_names, P)
     te = opts.t_eval
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)

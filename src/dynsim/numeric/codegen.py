@@ -645,9 +645,14 @@ def _generate(model, events, signals) -> ModelCode:
          for k, v in (ev.reset or {}).items()]
         for ev in events
     ]
-    parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r])
+    held = [p for p in model.parameters if isinstance(p, Held)]
+    # a relay's thresholds, a stop's restitution: through the table like the equations
+    held_exprs = [table.to_backend(v, f"the definition of {h}") for h in held
+                  if h.held is not None for v in vars(h.held).values()
+                  if isinstance(v, sp.Basic)]
+    parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r] + held_exprs)
     pr = _Printer(model, parameters)
-    pr.held(model, [p for p in model.parameters if isinstance(p, Held)])
+    pr.held(model, held)
     nx, nu = len(model.x), len(model.u)
     names = model.state_names
     # the mass matrix holds its non-smooth functions as modes too, on the same surfaces as
@@ -818,7 +823,7 @@ def _read(name: str) -> str:
 def _restitution_code(pr: _Printer, ng: int) -> str:
     """C for the restitution coefficient of each contact's gap surface."""
     lines = ["__attribute__((unused))",
-             "static double model_restitution(int k, const double *p) {", "    (void)p;"]
+             "static double model_restitution(int k, const double *p) {", "    (void)k; (void)p;"]
     for k, e in sorted(pr.restitution.items()):
         e = pr.ready(se.sympify(e), f"the restitution of {pr.labels.get(k, 'a contact')}")
         lines.append(f"    if (k == {k}) return {_ccode(e, 'a restitution')};")

@@ -1303,7 +1303,11 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 if (!st) st = record_event(r, te, ev_k + NG_ALL + NG, xb, xa);
             } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
                 int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
-                if (rest < 0) { fail(r, w, rest); break; }
+                if (rest < 0) {
+                    (void)record_event(r, te, ev_k, xb, xb);
+                    w->t = te; memcpy(w->x, xb, sizeof(double) * NX);  /* at the impact */
+                    fail(r, w, rest); break;
+                }
                 if (!st) st = record_event(r, te, ev_k, xb, xa);
                 /* listed at the accumulation time of the bounces below the tolerance, which
                  * the run spends at rest (their heights are within its error) */
