@@ -1,0 +1,718 @@
+"""Describing functions of relay and memoryless nonlinearities, and the limit cycles they
+predict for a loop with a linear part (harmonic balance).
+
+**Describing function.** A nonlinearity n driven by the sinusoid x(theta) = A sin(theta),
+theta = omega t, settles to a periodic output y(theta) (for the relays: the steady state of
+their memory). Its first Fourier harmonic is y1 = b1 sin(theta) + a1 cos(theta) with
+
+    b1 = (1/pi) int_0^{2 pi} y sin(theta) d theta,   a1 = (1/pi) int_0^{2 pi} y cos(theta) d theta,
+
+and the describing function is the complex gain of that harmonic, N(A) = (b1 + j a1) / A
+(phasor of y1 over phasor of x; a relay with hysteresis switches late, so a1 < 0 and N lags).
+N does not depend on omega for these static and relay elements. References: A. Gelb and
+W. E. Vander Velde, *Multiple-Input Describing Functions and Nonlinear System Design*
+(McGraw-Hill, 1968), ch. 2 and the table of sinusoidal-input describing functions in its
+appendix; J.-J. E. Slotine and W. Li, *Applied Nonlinear Control* (Prentice Hall, 1991),
+ch. 5; D. P. Atherton, *Nonlinear Control Engineering* (Van Nostrand Reinhold, 1975), ch. 5-6.
+Each class below derives its formula from the switching or break angles of the sine.
+
+**Harmonic balance.** For the loop y = G(s) u, u = -n(y) (negative feedback of the
+nonlinearity around a SISO linear part G), a limit cycle y ~ A sin(omega t) is predicted where
+
+    G(j omega) N(A) = -1,   i.e.   G(j omega) = C(A) := -1/N(A),
+
+the Nyquist locus of G meets the critical locus C. Its stability is Loeb's criterion
+(Gelb & Vander Velde, ch. 2; Atherton, ch. 6): perturbing the amplitude, the characteristic
+root s = j omega of 1 + G(s) N(A) moves by ds = -(dH/dA / dH/ds) dA with H = 1 + G N; the
+cycle is stable when a larger amplitude decays (Re ds < 0 for dA > 0), which with
+G = -1/N and dG(j omega)/d omega = j G'(j omega) reads
+
+    Im( C'(A) / (dG(j omega)/d omega) ) > 0.
+
+A describing-function prediction is approximate (it neglects the higher harmonics that the
+linear part does not filter out): expect errors of a few percent in amplitude and frequency
+for a well-filtering (third-order) plant, more for a first- or second-order one.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import brentq
+
+from ..errors import ModelError
+from ..symbols import s as laplace_s
+from .linear import LinearModel
+
+__all__ = ["describing_function", "limit_cycles", "Nonlinearity", "Relay", "DeadZoneRelay",
+           "Saturation", "DeadZone", "CoulombFriction", "Quantizer", "LimitCycle",
+           "LimitCycles"]
+
+# A Loeb criterion value |Im(C' conj G_w)| below this fraction of |C'| |G_w| is a tangency
+# within rounding of the derivatives (central differences, relative error ~1e-10): undecided.
+_LOEB_TOL = 1e-6
+# A limit cycle is accepted only when its balance residual |1 + G N| is below this.
+_BALANCE_TOL = 1e-8
+
+
+def _number(kind: str, name: str, value, *, positive=False, nonnegative=False) -> float:
+    """A finite real parameter of a nonlinearity, or an error naming it."""
+    ok = isinstance(value, int | float | np.integer | np.floating | sp.Number) \
+        and not isinstance(value, bool)
+    v = float(value) if ok else float("nan")
+    if not (ok and math.isfinite(v)):
+        raise ModelError(f"{kind}: {name} = {value!r} is not a finite real number; give a "
+                         "numeric value")
+    if positive and not v > 0:
+        raise ModelError(f"{kind}: {name} = {value!r} must be positive")
+    if nonnegative and not v >= 0:
+        raise ModelError(f"{kind}: {name} = {value!r} must be zero or positive")
+    return v
+
+
+class Nonlinearity:
+    """A nonlinearity n(x) with a sinusoidal-input describing function N(A).
+
+    Subclasses give ``_N(A)`` (one amplitude) and the data that :func:`limit_cycles` uses:
+    ``real`` (N(A) is real for every A), ``symmetric`` (half-wave symmetric: the output for a
+    zero-mean sine has no DC component, so a single-sinusoid balance is consistent),
+    ``locus_imag`` (when the critical locus C(A) = -1/N(A) lies on the horizontal line
+    Im C = locus_imag: the value, else None) and ``_amplitudes_at(x)`` (the amplitudes A
+    with Re C(A) = x on that line).
+    """
+
+    kind = "nonlinearity"
+    real = True
+    symmetric = True
+    locus_imag: float | None = 0.0
+    floor = 0.0  # N(A) is smooth in A for A > floor (a break or switching threshold)
+
+    def N(self, A):
+        """N(A) at amplitude(s) A > 0: a complex number, or an array for an array A."""
+        a = _amplitudes_arg(A, self.kind)
+        out = np.array([self._N(float(v)) for v in a.ravel()], dtype=complex).reshape(a.shape)
+        return complex(out) if np.ndim(A) == 0 else out
+
+    __call__ = N
+
+    def _N(self, A: float) -> complex:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _amplitudes_at(self, x: float) -> list[float]:
+        """Real N: the amplitudes with N(A) = -1/x (x = Re G(j omega) < 0 at a crossover)."""
+        if not x < 0:
+            return []
+        return self._amplitudes(-1.0 / x)
+
+    def _amplitudes(self, target: float) -> list[float]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _dC(self, A: float) -> complex:
+        """dC/dA of C(A) = -1/N(A), by central differences (one-sided at the floor, where
+        N has a kink or a square-root edge); relative error about 1e-10 where N is smooth."""
+        def C(a):
+            return -1.0 / self._N(a)
+        h = 1e-6 * A
+        if A - h <= self.floor:
+            return (C(A + h) - C(A)) / h
+        return (C(A + h) - C(A - h)) / (2 * h)
+
+
+def _amplitudes_arg(A, kind: str) -> np.ndarray:
+    try:
+        a = np.asarray(A, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"{kind}: amplitude A = {A!r} is not a number or an array of "
+                         "numbers") from exc
+    if a.size == 0 or not np.all(np.isfinite(a)) or not np.all(a > 0):
+        raise ModelError(f"{kind}: amplitude A = {A!r} must be positive and finite (the "
+                         "amplitude of the sine x = A sin(omega t) at the nonlinearity's "
+                         "input)")
+    return a
+
+
+class Relay(Nonlinearity):
+    """Two-level relay, with hysteresis when ``off < on`` (the semantics of ``ds.relay``).
+
+    The output becomes ``high`` once x reaches ``on`` (rising) and ``low`` once x falls to
+    ``off``; between the thresholds it holds. ``Relay(D)`` is the ideal relay D sign(x);
+    ``Relay(D, hysteresis=h)`` switches to +D at x = h and to -D at x = -h. For
+    x = A sin(theta) with A >= max(|on|, |off|) the switches are at theta1 = asin(on/A)
+    (rising) and theta2 = pi - asin(off/A) (falling), so
+
+        b1 = (high - low)/pi (cos theta1 - cos theta2),  a1 = (high - low)/pi (sin theta2 -
+        sin theta1),
+        N(A) = (high - low)/(pi A) [sqrt(1 - (on/A)^2) + sqrt(1 - (off/A)^2) - j (on - off)/A];
+
+    symmetric: N = 4D/(pi A) (sqrt(1 - (h/A)^2) - j h/A), ideal: 4D/(pi A) (Slotine & Li,
+    sec. 5.2). Below the thresholds the relay never switches and N = 0. An asymmetric relay
+    (high != -low or off != -on) also has a DC output; N is still its first harmonic, but
+    :func:`limit_cycles` refuses it (a biased loop needs a dual-input describing function).
+    The symmetric relay's critical locus is the half line
+    C(A) = -(pi/(4D)) (sqrt(A^2 - h^2) + j h), A >= h.
+    """
+
+    kind = "relay"
+
+    def __init__(self, D=None, hysteresis=None, *, high=None, low=None, on=None, off=None):
+        general = any(v is not None for v in (high, low, on, off))
+        if general and (D is not None or hysteresis is not None):
+            raise ModelError("relay: give either D (and hysteresis) or high/low/on/off, not "
+                             "both")
+        if general:
+            self.high = _number("relay", "high", 1.0 if high is None else high)
+            self.low = _number("relay", "low", -1.0 if low is None else low)
+            self.on = _number("relay", "on", 0.0 if on is None else on)
+            self.off = _number("relay", "off", 0.0 if off is None else off)
+        else:
+            d = _number("relay", "D", 1.0 if D is None else D, positive=True)
+            h = _number("relay", "hysteresis", 0.0 if hysteresis is None else hysteresis,
+                        nonnegative=True)
+            self.high, self.low, self.on, self.off = d, -d, h, -h
+        if not self.high > self.low:
+            raise ModelError(f"relay: high = {self.high} must exceed low = {self.low}")
+        if self.off > self.on:
+            raise ModelError(f"relay: off = {self.off} exceeds on = {self.on}; the relay "
+                             "switches high at on and low at off, so off <= on (off < on is "
+                             "hysteresis)")
+        self.symmetric = self.high == -self.low and self.off == -self.on
+        self.real = self.on == self.off
+        self.floor = max(abs(self.on), abs(self.off))
+        self.locus_imag = -math.pi * self.on / (2 * (self.high - self.low)) \
+            if self.symmetric else None
+
+    def __repr__(self):
+        return (f"Relay(high={self.high}, low={self.low}, on={self.on}, off={self.off})")
+
+    def _N(self, A):
+        if A < self.floor or A == 0:
+            return 0j
+        span = self.high - self.low
+        return span / (math.pi * A) * (math.sqrt(1 - (self.on / A) ** 2)
+                                        + math.sqrt(1 - (self.off / A) ** 2)
+                                        - 1j * (self.on - self.off) / A)
+
+    def _amplitudes_at(self, x):
+        # C(A) = -(pi/(4D)) (sqrt(A^2 - h^2) + j h): Re C = x  <=>  A = sqrt(h^2 + (4 D x/pi)^2)
+        D, h = self.high, self.on
+        if x > 0 or (x == 0 and h == 0):
+            return []
+        return [math.hypot(h, 4 * D * x / math.pi)]
+
+
+class DeadZoneRelay(Nonlinearity):
+    """Three-level relay: output D sign(x) once |x| reaches ``on``, 0 once |x| falls to
+    ``off`` (0 <= off <= on; ``off`` defaults to ``on``, a relay with dead zone; off < on adds
+    hysteresis). On each half wave the output is D from theta1 = asin(on/A) to
+    theta2 = pi - asin(off/A), so for A >= on (half-wave symmetry, b1 = (2/pi) int_0^pi ...)
+
+        N(A) = 2D/(pi A) [sqrt(1 - (on/A)^2) + sqrt(1 - (off/A)^2)] - j 2 D (on - off)/(pi A^2),
+
+    and N = 0 for A < on (Gelb & Vander Velde, appendix table; Atherton, ch. 5). Without
+    hysteresis N = 4D/(pi A) sqrt(1 - (on/A)^2) peaks at 2D/(pi on) at A = sqrt(2) on, so a
+    crossover of G below that gain gives two amplitudes (the smaller unstable).
+    """
+
+    kind = "relay_dead_zone"
+
+    def __init__(self, D=1.0, on=None, off=None):
+        self.D = _number(self.kind, "D", D, positive=True)
+        if on is None:
+            raise ModelError("relay_dead_zone: give on, the |x| at which the output switches "
+                             "on (the dead zone's half width)")
+        self.on = _number(self.kind, "on", on, nonnegative=True)
+        self.off = self.on if off is None else _number(self.kind, "off", off,
+                                                       nonnegative=True)
+        if self.off > self.on:
+            raise ModelError(f"relay_dead_zone: off = {self.off} exceeds on = {self.on}; the "
+                             "output switches on at |x| = on and off at |x| = off <= on")
+        self.real = self.off == self.on
+        self.floor = self.on
+        self.locus_imag = 0.0 if self.real else None
+
+    def __repr__(self):
+        return f"DeadZoneRelay(D={self.D}, on={self.on}, off={self.off})"
+
+    def _N(self, A):
+        if A < self.on:
+            return 0j
+        a, b = self.on / A, self.off / A
+        return 2 * self.D / (math.pi * A) * (math.sqrt(1 - a * a) + math.sqrt(1 - b * b)) \
+            - 2j * self.D * (self.on - self.off) / (math.pi * A * A)
+
+    def _amplitudes(self, target):
+        # u = (on/A)^2: N = (4D/(pi on)) sqrt(u (1 - u)) = target  <=>  u (1 - u) = c^2
+        if self.on == 0:
+            return [4 * self.D / (math.pi * target)]
+        c = math.pi * self.on * target / (4 * self.D)
+        disc = 1 - 4 * c * c
+        if disc < 0:
+            return []
+        us = sorted({(1 + math.sqrt(disc)) / 2, (1 - math.sqrt(disc)) / 2}, reverse=True)
+        return [self.on / math.sqrt(u) for u in us if u > 0]
+
+    def _amplitude_for_phase(self, theta: float) -> float | None:
+        """Hysteresis: the A >= on with arg N(A) = theta, or None. arg N = -atan(Delta/S),
+        S(A) = sqrt(A^2 - on^2) + sqrt(A^2 - off^2) increasing, Delta = on - off, and
+        S(A) = S inverts to A^2 = on^2 + ((S^2 + off^2 - on^2)/(2 S))^2."""
+        delta = self.on - self.off
+        s0 = math.sqrt(self.on ** 2 - self.off ** 2)
+        if not theta < 0:
+            return None
+        S = delta / math.tan(-theta) if theta > -math.pi / 2 else 0.0
+        if S < s0 * (1 - 1e-12):
+            return None
+        S = max(S, s0)
+        if S == 0:
+            return self.on
+        return math.sqrt(self.on ** 2 + ((S * S + self.off ** 2 - self.on ** 2) / (2 * S)) ** 2)
+
+
+class Saturation(Nonlinearity):
+    """Saturation y = clip(slope x, -limit, limit): linear up to the break delta = limit/slope.
+    For A > delta the output is clipped beyond theta_b = asin(delta/A), and
+
+        N(A) = (2 slope/pi) [asin(delta/A) + (delta/A) sqrt(1 - (delta/A)^2)],
+
+    N = slope for A <= delta (Slotine & Li, sec. 5.2; Gelb & Vander Velde, appendix). N falls
+    from slope to 0, so a crossover gain 1/|G| < slope gives one (stable) amplitude.
+    """
+
+    kind = "saturation"
+
+    def __init__(self, limit=None, slope=1.0):
+        if limit is None:
+            raise ModelError("saturation: give limit, the output's bound |y| <= limit")
+        self.limit = _number(self.kind, "limit", limit, positive=True)
+        self.slope = _number(self.kind, "slope", slope, positive=True)
+        self.floor = self.limit / self.slope
+
+    def __repr__(self):
+        return f"Saturation(limit={self.limit}, slope={self.slope})"
+
+    def _N(self, A):
+        return complex(_saturation_gain(self.slope, self.floor, A))
+
+    def _amplitudes(self, target):
+        k, d = self.slope, self.floor
+        if target > k * (1 - 1e-12):
+            if target < k * (1 + 1e-12):
+                raise ModelError(
+                    "saturation: the crossover gain 1/|G| equals the slope, so every amplitude "
+                    f"up to the break {d} balances (the linear loop is on its stability "
+                    "boundary): a continuum, not an isolated limit cycle")
+            return []
+        # N(A) <= 4 k d/(pi A) (asin u + u sqrt(1-u^2) <= 2u) brackets the root above
+        hi = max(2 * d, 4 * k * d / (math.pi * target))
+        return [brentq(lambda a: _saturation_gain(k, d, a) - target, d, hi, xtol=1e-15 * hi,
+                       rtol=4 * np.finfo(float).eps)]
+
+
+def _saturation_gain(k: float, d: float, A: float) -> float:
+    if A <= d:
+        return k
+    u = d / A
+    return 2 * k / math.pi * (math.asin(u) + u * math.sqrt(1 - u * u))
+
+
+class DeadZone(Nonlinearity):
+    """Dead zone y = slope (x - delta sign x) for |x| > delta, 0 inside (Simulink's Dead
+    Zone with symmetric bounds). It is slope x minus a saturation with the same break, so
+
+        N(A) = slope [1 - (2/pi)(asin(delta/A) + (delta/A) sqrt(1 - (delta/A)^2))]
+
+    for A > delta, 0 for A <= delta (Slotine & Li, sec. 5.2). N rises from 0 to slope.
+    """
+
+    kind = "dead_zone"
+
+    def __init__(self, delta=None, slope=1.0):
+        if delta is None:
+            raise ModelError("dead_zone: give delta, the half width of the dead zone "
+                             "(y = 0 for |x| <= delta)")
+        self.delta = _number(self.kind, "delta", delta, positive=True)
+        self.slope = _number(self.kind, "slope", slope, positive=True)
+        self.floor = self.delta
+
+    def __repr__(self):
+        return f"DeadZone(delta={self.delta}, slope={self.slope})"
+
+    def _N(self, A):
+        return complex(self.slope - _saturation_gain(self.slope, self.delta, A))
+
+    def _amplitudes(self, target):
+        k, d = self.slope, self.delta
+        if target >= k:
+            return []
+        # N(A) >= k - 4 k d/(pi A) brackets the root below hi
+        hi = max(2 * d, 4 * k * d / (math.pi * (k - target)))
+        return [brentq(lambda a: k - _saturation_gain(k, d, a) - target, d, hi,
+                       xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)]
+
+
+class CoulombFriction(Nonlinearity):
+    """Coulomb (plus viscous) friction as a relay in velocity: F = Fc sign(v) + viscous v.
+    The amplitude A is the amplitude of the *velocity* at the friction contact, and
+
+        N(A) = 4 Fc/(pi A) + viscous
+
+    (the ideal relay plus a linear gain). The velocity is assumed to pass through zero
+    without sticking (a dwell at v = 0 is a higher-order effect the describing function
+    ignores). For :func:`limit_cycles`, G is the transfer function from the friction force,
+    entering the loop with a minus sign (u = -F), to the contact velocity.
+    """
+
+    kind = "coulomb_friction"
+
+    def __init__(self, Fc=None, viscous=0.0):
+        if Fc is None:
+            raise ModelError("coulomb_friction: give Fc, the Coulomb friction force")
+        self.Fc = _number(self.kind, "Fc", Fc, positive=True)
+        self.viscous = _number(self.kind, "viscous", viscous, nonnegative=True)
+
+    def __repr__(self):
+        return f"CoulombFriction(Fc={self.Fc}, viscous={self.viscous})"
+
+    def _N(self, A):
+        return complex(4 * self.Fc / (math.pi * A) + self.viscous)
+
+    def _amplitudes(self, target):
+        return [4 * self.Fc / (math.pi * (target - self.viscous))] \
+            if target > self.viscous else []
+
+
+class Quantizer(Nonlinearity):
+    """Mid-tread quantizer y = step round(x/step) (Simulink's Quantizer). It is a sum of
+    relays with dead zone, one per level: D = step, thresholds (i - 1/2) step, so
+
+        N(A) = (4 step/(pi A)) sum_{i=1}^{m} sqrt(1 - ((i - 1/2) step/A)^2),
+        m = number of thresholds (i - 1/2) step <= A,
+
+    (Gelb & Vander Velde, appendix). N = 0 below step/2 and tends to 1, oscillating, as A
+    grows. :func:`limit_cycles` does not accept it (its amplitude equation has a number of
+    roots that grows without bound as 1/|G| approaches 1).
+    """
+
+    kind = "quantizer"
+    symmetric = True
+    locus_imag = None
+
+    def __init__(self, step=None):
+        if step is None:
+            raise ModelError("quantizer: give step, the quantization interval")
+        self.step = _number(self.kind, "step", step, positive=True)
+        self.floor = self.step / 2
+
+    def __repr__(self):
+        return f"Quantizer(step={self.step})"
+
+    def _N(self, A):
+        q = self.step
+        m = int(math.floor(A / q + 0.5))
+        c = (np.arange(1, m + 1) - 0.5) * q / A
+        return complex(4 * q / (math.pi * A) * np.sum(np.sqrt(np.clip(1 - c * c, 0, None))))
+
+
+_KINDS = {"relay": Relay, "relay_dead_zone": DeadZoneRelay, "saturation": Saturation,
+          "dead_zone": DeadZone, "coulomb_friction": CoulombFriction, "quantizer": Quantizer}
+
+
+def _nonlinearity(kind, params: dict) -> Nonlinearity:
+    if isinstance(kind, Nonlinearity):
+        if params:
+            raise ModelError(f"{kind!r} is already a nonlinearity with its parameters; "
+                             f"drop the extra keywords {sorted(params)}")
+        return kind
+    if not isinstance(kind, str) or kind not in _KINDS:
+        raise ModelError(f"unknown nonlinearity {kind!r}: the describing functions known are "
+                         f"{', '.join(sorted(_KINDS))} (or a dynsim.analysis.describing "
+                         "Nonlinearity object)")
+    cls = _KINDS[kind]
+    accepted = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    unknown = sorted(set(params) - set(accepted))
+    if unknown:
+        raise ModelError(f"{kind}: unknown parameter(s) {', '.join(unknown)}; it takes "
+                         f"{', '.join(accepted)}")
+    return cls(**params)
+
+
+def describing_function(kind, A, **params):
+    """The sinusoidal-input describing function N(A) of a nonlinearity (see the module
+    docstring for the definition, N = (b1 + j a1)/A for the input A sin(omega t)).
+
+    ``kind`` is a name with its parameters as keywords, or a :class:`Nonlinearity`:
+
+    - ``"relay"``: ``D`` (output +-D) and ``hysteresis`` h (switch at +-h), or the
+      ``ds.relay`` form ``high``, ``low``, ``on``, ``off``;
+    - ``"relay_dead_zone"``: ``D``, ``on`` (dead-zone half width), ``off`` (<= on, hysteresis);
+    - ``"saturation"``: ``limit`` (|y| <= limit), ``slope`` (default 1);
+    - ``"dead_zone"``: ``delta`` (y = 0 for |x| <= delta), ``slope`` (default 1);
+    - ``"coulomb_friction"``: ``Fc``, ``viscous`` (A is then a velocity amplitude);
+    - ``"quantizer"``: ``step``.
+
+    Returns a complex number for a scalar A, a complex array for an array of amplitudes.
+    Example: ``describing_function("relay", 2.0, D=1)`` is 4/(2 pi).
+    """
+    return _nonlinearity(kind, params).N(A)
+
+
+@dataclass(frozen=True)
+class LimitCycle:
+    """One predicted limit cycle: y(t) ~ amplitude sin(omega t) at the nonlinearity's input.
+
+    ``stable`` is Loeb's criterion (None when the loci are tangent, so it cannot decide);
+    ``N`` is N(amplitude) and ``G`` is G(j omega) = -1/N there.
+    """
+
+    amplitude: float
+    omega: float
+    period: float
+    stable: bool | None
+    N: complex
+    G: complex
+    note: str = ""
+
+    def __str__(self):
+        st = {True: "stable", False: "unstable", None: "stability undecided"}[self.stable]
+        return (f"limit cycle: amplitude {self.amplitude:.6g}, omega {self.omega:.6g} rad/s, "
+                f"period {self.period:.6g}, {st}" + (f" ({self.note})" if self.note else ""))
+
+
+@dataclass(frozen=True)
+class LimitCycles:
+    """The limit cycles predicted by harmonic balance (a sequence of :class:`LimitCycle`,
+    in increasing frequency, then amplitude); ``reason`` says why it is empty."""
+
+    cycles: tuple = ()
+    reason: str = ""
+    nonlinearity: Nonlinearity | None = field(default=None, compare=False)
+
+    def __len__(self):
+        return len(self.cycles)
+
+    def __iter__(self):
+        return iter(self.cycles)
+
+    def __getitem__(self, k):
+        return self.cycles[k]
+
+    def __str__(self):
+        if not self.cycles:
+            return f"no limit cycle predicted: {self.reason}"
+        return "\n".join(str(c) for c in self.cycles)
+
+
+def _siso(linear, input, output) -> tuple[list, list]:
+    """The numerator and denominator coefficients (exact rationals, highest power first) of
+    a SISO G(s), from a LinearModel or a rational expression in ds.s."""
+    if isinstance(linear, LinearModel):
+        if not linear.is_numeric:
+            names = ", ".join(p.name for p in linear.parameters)
+            raise ModelError(f"limit_cycles needs numeric values for parameter(s) {names} of "
+                             "the linear model: call .subs({...}) first")
+        G = linear.transfer_function(input=input, output=output)
+        if isinstance(G, sp.MatrixBase):
+            raise ModelError(
+                f"limit_cycles: the linear model is not SISO ({len(linear.input_names)} "
+                f"input(s) {list(linear.input_names)}, {len(linear.output_names)} output(s) "
+                f"{list(linear.output_names)}): pass input= and output= to choose the loop's "
+                "input u and the output y that drives the nonlinearity")
+        where = "the linear model's transfer function"
+    else:
+        if input is not None or output is not None:
+            raise ModelError("limit_cycles: input= and output= choose an entry of a "
+                             "LinearModel; a transfer function G(s) is SISO already")
+        G = linear
+        if isinstance(G, sp.MatrixBase):
+            if G.shape != (1, 1):
+                raise ModelError(f"limit_cycles: G is a {G.shape[0]}x{G.shape[1]} transfer "
+                                 "matrix; the loop needs a SISO G(s) (one entry)")
+            G = G[0, 0]
+        try:
+            G = sp.sympify(G)
+        except (sp.SympifyError, TypeError) as exc:
+            raise ModelError(f"limit_cycles: G = {linear!r} is not a transfer function (a "
+                             "rational expression in ds.s)") from exc
+        where = f"G(s) = {G}"
+    if not isinstance(G, sp.Expr):
+        raise ModelError(f"limit_cycles: {where} is not an expression in ds.s")
+    others = G.free_symbols - {laplace_s}
+    if others:
+        names = ", ".join(sorted(str(x) for x in others))
+        hint = " (write G in dynsim's ds.s, not a new Symbol('s'))" if "s" in \
+            {str(x) for x in others} else ": substitute numeric values"
+        raise ModelError(f"limit_cycles: {where} has symbols other than ds.s: {names}{hint}")
+    num, den = sp.fraction(sp.cancel(sp.together(G)))
+    try:
+        pn, pd = sp.Poly(num, laplace_s), sp.Poly(den, laplace_s)
+    except sp.PolynomialError as exc:
+        raise ModelError(f"limit_cycles: {where} is not a rational function of s (a time "
+                         "delay or another transcendental term cannot be balanced here)") \
+            from exc
+
+    def exact(c):
+        v = complex(sp.N(c, 30))
+        if abs(v.imag) > 1e-14 * max(1.0, abs(v.real)):
+            raise ModelError(f"limit_cycles: {where} has a complex coefficient {c}")
+        return c if c.is_Rational else sp.Rational(v.real)
+    nc, dc = [exact(c) for c in pn.all_coeffs()], [exact(c) for c in pd.all_coeffs()]
+    if all(c == 0 for c in nc):
+        raise ModelError(f"limit_cycles: {where} is zero: there is no loop")
+    if pn.degree() > pd.degree():
+        raise ModelError(f"limit_cycles: {where} is improper (numerator degree "
+                         f"{pn.degree()} > denominator degree {pd.degree()}); harmonic "
+                         "balance needs a proper, low-pass linear part")
+    return nc, dc
+
+
+def _eval(coeffs: list, z):
+    return np.polyval(np.array([float(c) for c in coeffs]), z)
+
+
+def limit_cycles(linear, kind, *, input=None, output=None, **params) -> LimitCycles:
+    """Limit cycles of the loop y = G(s) u, u = -n(y) predicted by harmonic balance
+    G(j omega) N(A) = -1, with their stability by Loeb's criterion (module docstring).
+
+    ``linear`` is a SISO transfer function, a rational expression in ``ds.s`` with numeric
+    coefficients, or a numeric :class:`~dynsim.LinearModel` (``input=``/``output=`` choose
+    the loop's entry when it has several). ``kind`` and ``params`` name the nonlinearity as
+    in :func:`describing_function`; it must be half-wave symmetric.
+
+    How the balance is solved: when the critical locus C(A) = -1/N(A) lies on a horizontal
+    line Im C = c (every real N, and the symmetric relay with hysteresis, c = -pi h/(4D)),
+    the frequencies are the positive real roots of the polynomial
+    Im[n(j w) d(-j w)] - c |d(j w)|^2 (G = n/d), isolated exactly over the rationals (no
+    crossing is missed), and the amplitudes then solve Re C(A) = Re G(j w) in closed form or
+    by bracketed root finding. Otherwise (the relay with dead zone and hysteresis) the phase
+    condition arg N(A) = arg(-1/G(j w)) gives A(w) in closed form and the magnitude condition
+    |G(j w) N(A(w))| = 1 is bracketed on a grid of 200 points per decade over 16 decades
+    about the poles and zeros of G (two cycles closer than that in frequency could merge).
+    Every cycle returned satisfies |1 + G N| < 1e-8.
+
+    Returns :class:`LimitCycles`: empty with a ``reason`` when the loci do not meet (no limit
+    cycle is predicted). A band of frequencies that all balance (G(j w) real for every w) is
+    an error: the loop then has a family of periodic orbits, not isolated limit cycles.
+    """
+    nl = _nonlinearity(kind, params)
+    if isinstance(nl, Quantizer):
+        raise ModelError("limit_cycles: the quantizer's amplitude equation N(A) = 1/|G| has "
+                         "ever more roots as 1/|G| approaches 1; it is not supported here "
+                         "(describing_function gives its N(A))")
+    if not nl.symmetric:
+        raise ModelError(f"limit_cycles: {nl!r} is not half-wave symmetric (high != -low or "
+                         "off != -on), so its output has a DC component for a zero-mean sine; "
+                         "the loop's balance then needs a dual-input (bias + sinusoid) "
+                         "describing function, which is not provided")
+    num, den = _siso(linear, input, output)
+    if nl.locus_imag is not None:
+        found, reason = _line_balance(nl, num, den)
+    else:
+        found, reason = _scan_balance(nl, num, den)
+    out = []
+    for w, A in found:
+        Gw = complex(_eval(num, 1j * w) / _eval(den, 1j * w))
+        Nw = nl._N(A)
+        if not abs(1 + Gw * Nw) < _BALANCE_TOL * max(1.0, abs(Gw * Nw)):
+            raise ModelError(f"limit_cycles: the balance at omega = {w}, A = {A} did not "
+                             f"converge (|1 + G N| = {abs(1 + Gw * Nw):.3g}); this is a bug "
+                             "or an ill-conditioned G: report it")
+        stable, note = _loeb(nl, num, den, w, A)
+        out.append(LimitCycle(A, w, 2 * math.pi / w, stable, Nw, Gw, note))
+    out.sort(key=lambda c: (c.omega, c.amplitude))
+    if not out and not reason:
+        reason = "the Nyquist locus of G does not meet the critical locus -1/N(A)"
+    return LimitCycles(tuple(out), "" if out else reason, nl)
+
+
+def _line_balance(nl: Nonlinearity, num, den):
+    """Frequencies where Im G(j w) = c (exact real-root isolation), then amplitudes."""
+    w = sp.Symbol("w", real=True)
+    c = sp.Rational(nl.locus_imag)
+    n_j = sum(a * (sp.I * w) ** k for k, a in enumerate(reversed(num)))
+    d_j = sum(a * (sp.I * w) ** k for k, a in enumerate(reversed(den)))
+    cross = sp.expand(n_j * sp.conjugate(d_j))
+    P = sp.Poly(sp.im(cross) - c * sp.expand(d_j * sp.conjugate(d_j)), w)
+    if P.is_zero:
+        raise ModelError("limit_cycles: Im G(j omega) equals the critical locus' imaginary "
+                         f"part {float(c)} at every frequency (e.g. a double integrator), so "
+                         "every frequency balances with its own amplitude: a family of "
+                         "periodic orbits, not isolated limit cycles")
+    found = []
+    roots = []
+    for factor, mult in P.sqf_list()[1]:
+        for r in factor.real_roots():
+            rv = float(sp.N(r, 30))
+            if rv > 0:
+                roots.append((rv, mult))
+    if not roots:
+        return [], ("the Nyquist locus of G never reaches the line Im = "
+                    f"{float(c):.6g} of the critical locus -1/N(A) for omega > 0"
+                    + (" (it never crosses the negative real axis)" if c == 0 else ""))
+    for rv, _mult in sorted(roots):
+        dv = _eval(den, 1j * rv)
+        size = sum(abs(float(a)) * rv ** k for k, a in enumerate(reversed(den)))
+        if abs(dv) <= 1e-12 * size:
+            continue  # a pole of G on the imaginary axis: no finite balance there
+        x = float(np.real(_eval(num, 1j * rv) / dv))
+        for A in nl._amplitudes_at(x):
+            found.append((rv, A))
+    reason = "" if found else ("where the Nyquist locus of G reaches the line of the critical "
+                               "locus -1/N(A), no amplitude gives N(A) = -1/G(j omega) (the "
+                               "required gain is outside the range of N)")
+    return found, reason
+
+
+def _scan_balance(nl: DeadZoneRelay, num, den):
+    """Phase condition solved for A(w) in closed form, magnitude condition bracketed."""
+    mags = [abs(r) for r in np.concatenate([np.roots(np.array(num, dtype=float)),
+                                            np.roots(np.array(den, dtype=float))])
+            if abs(r) > 0]
+    lo = min(mags) if mags else 1.0
+    hi = max(mags) if mags else 1.0
+    grid = np.geomspace(lo * 1e-8, hi * 1e8, int(200 * (16 + np.log10(hi / lo))) + 1)
+
+    def A_of(w):
+        G = complex(_eval(num, 1j * w) / _eval(den, 1j * w))
+        return G, nl._amplitude_for_phase(float(np.angle(-1 / G)))
+
+    def r(w):
+        G, A = A_of(w)
+        return math.log(abs(G) * abs(nl._N(A)))
+    vals = []
+    for w in grid:
+        G, A = A_of(w)
+        vals.append(math.log(abs(G) * abs(nl._N(A))) if A is not None else None)
+    found = []
+    for k in range(len(grid) - 1):
+        a, b = vals[k], vals[k + 1]
+        if a is None or b is None:
+            continue
+        if a == 0:
+            found.append((grid[k], A_of(grid[k])[1]))
+        elif a * b < 0:
+            w = brentq(r, grid[k], grid[k + 1], xtol=1e-15 * grid[k],
+                       rtol=4 * np.finfo(float).eps)
+            found.append((w, A_of(w)[1]))
+    reason = "" if found else ("the Nyquist locus of G does not meet the critical locus "
+                               f"-1/N(A) of {nl!r} for omega in [{grid[0]:.3g}, "
+                               f"{grid[-1]:.3g}] rad/s")
+    return found, reason
+
+
+def _loeb(nl: Nonlinearity, num, den, w: float, A: float) -> tuple[bool | None, str]:
+    """Loeb's criterion: stable iff Im(C'(A) conj(dG(j w)/dw)) > 0 (module docstring)."""
+    z = 1j * w
+    n, d = _eval(num, z), _eval(den, z)
+    dn = np.polyval(np.polyder(np.array(num, dtype=float)), z) if len(num) > 1 else 0.0
+    dd = np.polyval(np.polyder(np.array(den, dtype=float)), z) if len(den) > 1 else 0.0
+    Gw = 1j * (dn * d - n * dd) / d ** 2
+    dC = nl._dC(A)
+    q = (dC * np.conj(Gw)).imag
+    if not abs(q) > _LOEB_TOL * abs(dC) * abs(Gw):
+        return None, ("the Nyquist locus and the critical locus are tangent here: Loeb's "
+                      "criterion cannot decide")
+    return bool(q > 0), ""
