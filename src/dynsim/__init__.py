@@ -6,7 +6,17 @@ equilibria, trim and linearize it into a :class:`LinearModel`.
 """
 
 from . import signals
-from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
+from .analysis import (
+    Equilibria,
+    LinearModel,
+    Mode,
+    OperatingPoint,
+    describing_function,
+    equilibria,
+    limit_cycles,
+    linearize,
+    trim,
+)
 from .describe import Lagrangian, Newton
 from .describe.network import (
     Angle,
@@ -45,7 +55,7 @@ from .symbols import coordinates, inputs, parameters, s, t
 __all__ = [
     "t", "s", "coordinates", "parameters", "inputs",
     "Lagrangian", "Newton", "EquationsOfMotion", "StateSpace",
-    "equilibria", "trim", "linearize",
+    "equilibria", "trim", "linearize", "describing_function", "limit_cycles",
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
     "ModelError", "ParameterError", "EquilibriumError", "CompileError",
     "signals", "Event", "Trajectory", "SimulationError",

@@ -590,7 +590,8 @@ def limit_cycles(linear, kind, *, input=None, output=None, **params) -> LimitCyc
     by bracketed root finding. Otherwise (the relay with dead zone and hysteresis) the phase
     condition arg N(A) = arg(-1/G(j w)) gives A(w) in closed form and the magnitude condition
     |G(j w) N(A(w))| = 1 is bracketed on a grid of 200 points per decade over 16 decades
-    about the poles and zeros of G (two cycles closer than that in frequency could merge).
+    beyond the poles and zeros of G (two cycles within one grid step, 1.2% in frequency,
+    would be missed: a known limit of this case).
     Every cycle returned satisfies |1 + G N| < 1e-8.
 
     Returns :class:`LimitCycles`: empty with a ``reason`` when the loci do not meet (no limit
@@ -667,36 +668,65 @@ def _line_balance(nl: Nonlinearity, num, den):
 
 
 def _scan_balance(nl: DeadZoneRelay, num, den):
-    """Phase condition solved for A(w) in closed form, magnitude condition bracketed."""
+    """Balance for a critical locus that is not a line (the relay with dead zone and
+    hysteresis). The phase condition arg N(A) = theta(w) := arg(-1/G(j w)) has the solution
+    A(w) in closed form while theta(w) lies in N's phase range [theta_min, 0) (theta_min at
+    A = on; theta -> 0 as A -> infinity). The magnitude condition
+    F(w) = |G(j w) N(A(w))| - 1 = 0 is bracketed on a log grid; each end of an interval where
+    A(w) exists is located by brentq on theta(w) - bound and F takes its limit there
+    (|G N(on)| - 1 at theta_min, -1 as A -> infinity), so a root next to an end is kept."""
     mags = [abs(r) for r in np.concatenate([np.roots(np.array(num, dtype=float)),
                                             np.roots(np.array(den, dtype=float))])
             if abs(r) > 0]
     lo = min(mags) if mags else 1.0
     hi = max(mags) if mags else 1.0
     grid = np.geomspace(lo * 1e-8, hi * 1e8, int(200 * (16 + np.log10(hi / lo))) + 1)
+    theta_min = float(np.angle(nl._N(nl.on)))
+
+    def G_of(w):
+        return complex(_eval(num, 1j * w) / _eval(den, 1j * w))
+
+    def theta(w):
+        return float(np.angle(-1 / G_of(w)))
 
     def A_of(w):
-        G = complex(_eval(num, 1j * w) / _eval(den, 1j * w))
-        return G, nl._amplitude_for_phase(float(np.angle(-1 / G)))
+        # clamped to the range: F is only evaluated inside it or at its located ends
+        th = theta(w)
+        return math.inf if th >= 0 else nl._amplitude_for_phase(max(th, theta_min))
 
-    def r(w):
-        G, A = A_of(w)
-        return math.log(abs(G) * abs(nl._N(A)))
-    vals = []
-    for w in grid:
-        G, A = A_of(w)
-        vals.append(math.log(abs(G) * abs(nl._N(A))) if A is not None else None)
+    def F(w):
+        A = A_of(w)
+        return -1.0 if A == math.inf else abs(G_of(w)) * abs(nl._N(A)) - 1
+
+    ths = [theta(w) for w in grid]
+    inside = [theta_min <= x < 0 for x in ths]
+    segments, current = [], []
+    for k, w in enumerate(grid):
+        if inside[k]:
+            current.append(w)
+        if k + 1 < len(grid) and inside[k] != inside[k + 1]:
+            a, b = ths[k], ths[k + 1]
+            bound = 0.0 if min(a, b) < 0 <= max(a, b) else \
+                theta_min if min(a, b) < theta_min <= max(a, b) else None
+            if bound is not None:  # (else theta wrapped at +-pi, far from N's range)
+                current.append(brentq(lambda z, bound=bound: theta(z) - bound, w,
+                                      grid[k + 1], xtol=1e-15 * w,
+                                      rtol=4 * np.finfo(float).eps))
+            if inside[k]:
+                segments.append(current)
+                current = []
+    if current:
+        segments.append(current)
     found = []
-    for k in range(len(grid) - 1):
-        a, b = vals[k], vals[k + 1]
-        if a is None or b is None:
-            continue
-        if a == 0:
-            found.append((grid[k], A_of(grid[k])[1]))
-        elif a * b < 0:
-            w = brentq(r, grid[k], grid[k + 1], xtol=1e-15 * grid[k],
-                       rtol=4 * np.finfo(float).eps)
-            found.append((w, A_of(w)[1]))
+    for seg in segments:
+        vals = [F(w) for w in seg]
+        for k in range(len(seg)):
+            if vals[k] == 0:
+                found.append(seg[k])
+            elif k + 1 < len(seg) and vals[k] * vals[k + 1] < 0:
+                found.append(brentq(F, seg[k], seg[k + 1], xtol=1e-15 * seg[k],
+                                    rtol=4 * np.finfo(float).eps))
+    found = [(w, A_of(w)) for w in found if A_of(w) != math.inf]
     reason = "" if found else ("the Nyquist locus of G does not meet the critical locus "
                                f"-1/N(A) of {nl!r} for omega in [{grid[0]:.3g}, "
                                f"{grid[-1]:.3g}] rad/s")
