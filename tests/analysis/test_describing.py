@@ -105,9 +105,9 @@ def harmonic_memoryless(f, A, breaks=()):
     edges = [0.0, *pts, 2 * PI]
     b1 = a1 = 0.0
     for t0, t1 in zip(edges[:-1], edges[1:], strict=True):
-        b1 += quad(lambda z: f(A * math.sin(z)) * math.sin(z), t0, t1, epsabs=1e-13,
+        b1 += quad(lambda z: f(A * math.sin(z)) * math.sin(z), t0, t1, epsabs=1e-13 * A,
                    epsrel=1e-12, limit=200)[0] / PI
-        a1 += quad(lambda z: f(A * math.sin(z)) * math.cos(z), t0, t1, epsabs=1e-13,
+        a1 += quad(lambda z: f(A * math.sin(z)) * math.cos(z), t0, t1, epsabs=1e-13 * A,
                    epsrel=1e-12, limit=200)[0] / PI
     return complex(b1, a1) / A
 
@@ -370,6 +370,7 @@ def test_no_crossing_is_an_empty_result_with_a_reason(G, kind, params, words):
     (lambda: ds.limit_cycles(sp.Matrix([[1 / s, 1 / s]]), "relay"), "1x2 transfer matrix"),
     (lambda: ds.limit_cycles(1 / s ** 2, "relay"), "family of periodic orbits"),
     (lambda: ds.limit_cycles(third_order(1), "quantizer", step=0.1), "not supported"),
+    (lambda: ds.limit_cycles(third_order(6), "saturation", limit=1), "a continuum"),
 ])
 def test_clear_errors(call, words):
     with pytest.raises(ds.ModelError) as err:
@@ -555,3 +556,22 @@ def test_dead_zone_relay_cycles_against_simulation(off):
     T, peak, A1 = measured_cycle(Cm, sw, ex, pc, "p")
     assert abs(big.period / T - 1) < 0.02
     assert abs(big.amplitude / A1 - 1) < 0.04
+
+
+def test_relay_feedback_in_dynsims_simulator():
+    """The same relay loop written with sign() and run by dynsim's own simulator (sign as a
+    held mode switching at x1 = 0): its settled period, twice the spacing of the last
+    switches, is the exact relay period (Tsypkin) to 1e-8, so the DF prediction's 2.4%
+    gap is the describing function's, not the simulator's."""
+    x1, x2, x3 = sp.symbols("x1 x2 x3")
+    K, D = 3.0, 1.0
+    ss = ds.StateSpace([x2, x3, -3 * x3 - 2 * x2 - K * D * sp.sign(x1)], [x1, x2, x3])
+    res = ss.simulate((0, 120), x0={"x1": 0.1, "x2": 0, "x3": 0}, rtol=1e-10, atol=1e-12)
+    assert res.status == "ok"
+    ts = np.array([e.t for e in res.switches])
+    halves = np.diff(ts[-6:])
+    assert np.ptp(halves) < 1e-8
+    exact = exact_relay_period(np.array(THIRD[0], float), [0, 0, K], THIRD[1], D)
+    assert abs(2 * halves.mean() / exact - 1) < 1e-8
+    pred = ds.limit_cycles(third_order(K), "relay", D=D)[0]
+    assert abs(pred.period / exact - 1) < 0.03

@@ -144,8 +144,8 @@ class Relay(Nonlinearity):
     x = A sin(theta) with A >= max(|on|, |off|) the switches are at theta1 = asin(on/A)
     (rising) and theta2 = pi - asin(off/A) (falling), so
 
-        b1 = (high - low)/pi (cos theta1 - cos theta2),  a1 = (high - low)/pi (sin theta2 -
-        sin theta1),
+        b1 = (high - low)/pi (cos theta1 - cos theta2),
+        a1 = (high - low)/pi (sin theta2 - sin theta1),
         N(A) = (high - low)/(pi A) [sqrt(1 - (on/A)^2) + sqrt(1 - (off/A)^2) - j (on - off)/A];
 
     symmetric: N = 4D/(pi A) (sqrt(1 - (h/A)^2) - j h/A), ideal: 4D/(pi A) (Slotine & Li,
