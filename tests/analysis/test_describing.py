@@ -575,3 +575,30 @@ def test_relay_feedback_in_dynsims_simulator():
     assert abs(2 * halves.mean() / exact - 1) < 1e-8
     pred = ds.limit_cycles(third_order(K), "relay", D=D)[0]
     assert abs(pred.period / exact - 1) < 0.03
+
+
+def dead_zone_rules(delta, k):
+    out = {"in": lambda x: 0.0, "hi": lambda x: k * (x - delta), "lo": lambda x: k * (x + delta)}
+    rules = [("in", delta, +1, "hi"), ("hi", delta, -1, "in"), ("in", -delta, -1, "lo"),
+             ("lo", -delta, +1, "in")]
+    return out, rules, "in"
+
+
+def test_dead_zone_cycle_is_unstable_in_simulation():
+    """Dead zone (delta = 0.1, slope 4) on 2.5/(s(s+1)(s+2)): the full-gain loop is unstable
+    (4 * 2.5/6 > 1) and small signals see no gain, so the one predicted cycle (A = 0.3128)
+    is unstable (Loeb). Simulated: started at half that amplitude the motion dies into the
+    dead zone; started at twice it, it grows without bound."""
+    delta, k = 0.1, 4.0
+    (cyc,) = ds.limit_cycles(2.5 / (s * (s + 1) * (s + 2)), "dead_zone", delta=delta, slope=k)
+    assert cyc.stable is False
+    Am, Cm = THIRD
+    machine = dead_zone_rules(delta, k)
+    sw, ex, pc = simulate_loop(Am, [0, 0, 2.5], Cm, machine, [0.5 * cyc.amplitude, 0, 0], 80.0,
+                               "hi")
+    _, t_last, sol = pc[-1]
+    assert t_last == 80.0 and abs(Cm @ sol(t_last)) <= delta * (1 + 1e-9)
+    assert np.linalg.norm(sol(t_last)[1:]) < 1e-6  # at rest
+    sw, ex, pc = simulate_loop(Am, [0, 0, 2.5], Cm, machine, [2 * cyc.amplitude, 0, 0], 80.0,
+                               "hi")
+    assert max(abs(v) for _, v in ex) > 100 * cyc.amplitude
