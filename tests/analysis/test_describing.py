@@ -319,6 +319,27 @@ def test_dead_zone_relay_with_hysteresis_satisfies_the_balance(off, count):
         assert abs(1 + G * N_ref) < 1e-10
 
 
+@pytest.mark.parametrize("K", [12.0, 7.0, 6.5, 5.9])
+def test_quantizer_cycles_are_all_found(K):
+    """The quantizer's N(A) oscillates about 1, so N(A) = 6/K (at w = sqrt 2) has several
+    roots, alternately unstable and stable (N rising through 6/K is unstable). Counted
+    independently by the sign changes of N(A) - 6/K on a dense grid up to the bound
+    |N - 1| <= 2 q/(pi A); each amplitude matches the quadrature harmonic."""
+    q, t = 0.1, 6 / K
+    res = ds.limit_cycles(third_order(K), "quantizer", step=q)
+    A = np.geomspace(q / 2, 1.2 * 2 * q / (PI * abs(t - 1)), 20001)
+    N = ds.describing_function("quantizer", A, step=q).real
+    assert np.count_nonzero(np.diff(np.sign(N - t))) == len(res) > 0
+    for x in res:
+        assert abs(x.omega - math.sqrt(2)) < 1e-13
+        dN = ds.describing_function("quantizer", x.amplitude * (1 + 1e-7), step=q).real - t
+        assert x.stable is (dN < 0)
+        ref = harmonic_memoryless(
+            lambda z: math.copysign(q * math.floor(abs(z) / q + 0.5), z), x.amplitude,
+            [(i - 0.5) * q * sg for i in range(1, 40) for sg in (1, -1)])
+        assert close(ref, t, 1e-10)
+
+
 def test_coulomb_friction_cycle():
     """G = K/(s+1)^3: (1 + j sqrt 3)^3 = -8, so G(j sqrt 3) = -K/8 and
     4 Fc/(pi A) + b = 8/K gives A = 4 Fc/(pi (8/K - b))."""
@@ -369,7 +390,7 @@ def test_no_crossing_is_an_empty_result_with_a_reason(G, kind, params, words):
     (lambda: ds.limit_cycles(sp.exp(-s) / (s + 1), "relay"), "not a rational function"),
     (lambda: ds.limit_cycles(sp.Matrix([[1 / s, 1 / s]]), "relay"), "1x2 transfer matrix"),
     (lambda: ds.limit_cycles(1 / s ** 2, "relay"), "family of periodic orbits"),
-    (lambda: ds.limit_cycles(third_order(1), "quantizer", step=0.1), "not supported"),
+    (lambda: ds.limit_cycles(third_order(6), "quantizer", step=0.1), "infinitely many"),
     (lambda: ds.limit_cycles(third_order(6), "saturation", limit=1), "a continuum"),
 ])
 def test_clear_errors(call, words):
@@ -602,3 +623,25 @@ def test_dead_zone_cycle_is_unstable_in_simulation():
     sw, ex, pc = simulate_loop(Am, [0, 0, 2.5], Cm, machine, [2 * cyc.amplitude, 0, 0], 80.0,
                                "hi")
     assert max(abs(v) for _, v in ex) > 100 * cyc.amplitude
+
+
+def quantizer_rules(q, levels=30):
+    out = {m: (lambda x, m=m: m * q) for m in range(-levels, levels + 1)}
+    rules = [(m, (m + 0.5) * q, +1, m + 1) for m in range(-levels, levels)] + \
+            [(m, (m - 0.5) * q, -1, m - 1) for m in range(-levels + 1, levels + 1)]
+    return out, rules, 0
+
+
+@pytest.mark.parametrize("K", [7.0, 6.5])
+def test_quantizer_cycle_against_simulation(K):
+    """Quantized feedback (step 0.1) around K/(s(s+1)(s+2)), started at y = 0.1, settles on
+    the smallest stable predicted cycle: within 0.7% in period and 2% in first-harmonic
+    amplitude."""
+    q = 0.1
+    res = ds.limit_cycles(third_order(K), "quantizer", step=q)
+    first = next(c for c in res if c.stable)
+    Am, Cm = THIRD
+    sw, ex, pc = simulate_loop(Am, [0, 0, K], Cm, quantizer_rules(q), [0.1, 0, 0], 300.0, 1)
+    T, peak, A1 = measured_cycle(Cm, sw, ex, pc, 1)
+    assert abs(first.period / T - 1) < 0.01
+    assert abs(first.amplitude / A1 - 1) < 0.02

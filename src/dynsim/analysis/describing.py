@@ -387,19 +387,21 @@ class CoulombFriction(Nonlinearity):
 
 class Quantizer(Nonlinearity):
     """Mid-tread quantizer y = step round(x/step) (Simulink's Quantizer). It is a sum of
-    relays with dead zone, one per level: D = step, thresholds (i - 1/2) step, so
+    relays with dead zone, one per level: D = step, thresholds c_i = (i - 1/2) step, so
 
-        N(A) = (4 step/(pi A)) sum_{i=1}^{m} sqrt(1 - ((i - 1/2) step/A)^2),
-        m = number of thresholds (i - 1/2) step <= A,
+        N(A) = (4 step/(pi A)) sum_{i=1}^{m} sqrt(1 - (c_i/A)^2),   m = #{i: c_i <= A},
 
     (Gelb & Vander Velde, appendix). N = 0 below step/2 and tends to 1, oscillating, as A
-    grows. :func:`limit_cycles` does not accept it (its amplitude equation has a number of
-    roots that grows without bound as 1/|G| approaches 1).
+    grows: the quantization error e = y - x has |e| <= step/2, so its harmonic bounds
+    |N(A) - 1| <= 2 step/(pi A). For :func:`limit_cycles` the amplitude equation N(A) = t
+    is solved on each interval c_m <= A < c_{m+1}: with u = A^2 it reads
+    g(u) = sum_i sqrt(u - c_i^2) - (pi t/(4 step)) u = 0, g is concave there (at most two
+    roots, either side of its maximum, found by bracketing), and the bound leaves no root
+    beyond A = 2 step/(pi |t - 1|).
     """
 
     kind = "quantizer"
-    symmetric = True
-    locus_imag = None
+    max_intervals = 100_000  # beyond this many candidate intervals the answer is refused
 
     def __init__(self, step=None):
         if step is None:
@@ -410,11 +412,62 @@ class Quantizer(Nonlinearity):
     def __repr__(self):
         return f"Quantizer(step={self.step})"
 
+    def _levels(self, A):
+        m = int(math.floor(A / self.step + 0.5))
+        return (np.arange(1, m + 1) - 0.5) * self.step
+
     def _N(self, A):
+        c = self._levels(A) / A
+        return complex(4 * self.step / (math.pi * A)
+                       * np.sum(np.sqrt(np.clip(1 - c * c, 0, None))))
+
+    def _dC(self, A):
+        # analytic: N' = (4 q/pi) sum [1/(A r_i) - 2 r_i/A^3], r_i = sqrt(A^2 - c_i^2); the
+        # kinks at the thresholds rule out differences that straddle one
+        r = np.sqrt(np.clip(A * A - self._levels(A) ** 2, 0, None))
+        with np.errstate(divide="ignore"):
+            dN = 4 * self.step / math.pi * np.sum(1 / (A * r) - 2 * r / A ** 3)
+        return complex(dN / self._N(A) ** 2)
+
+    def _amplitudes(self, target):
         q = self.step
-        m = int(math.floor(A / q + 0.5))
-        c = (np.arange(1, m + 1) - 0.5) * q / A
-        return complex(4 * q / (math.pi * A) * np.sum(np.sqrt(np.clip(1 - c * c, 0, None))))
+        if abs(target - 1) <= 1e-12:
+            raise ModelError("quantizer: the crossover gain 1/|G| is 1 (within rounding), "
+                             "where N(A) = 1 has infinitely many roots (N oscillates about 1 "
+                             "for ever): no finite list of limit cycles")
+        A_max = 2 * q / (math.pi * abs(target - 1))
+        m_max = int(math.floor(A_max / q + 0.5))
+        if m_max > self.max_intervals:
+            raise ModelError(f"quantizer: the crossover gain 1/|G| = {target!r} is so close "
+                             f"to 1 that each of about {m_max} quantization levels could hold "
+                             "a limit cycle; refused as too many to list")
+        k = math.pi * target / (4 * q)
+        c2 = ((np.arange(1, m_max + 2) - 0.5) * q) ** 2
+        out = []
+        for m in range(1, m_max + 1):
+            cs = c2[:m]
+
+            def g(u, cs=cs):
+                return float(np.sum(np.sqrt(np.clip(u - cs, 0, None)))) - k * u
+
+            def dg(u, cs=cs):
+                return float(np.sum(0.5 / np.sqrt(u - cs))) - k
+            lo, hi = c2[m - 1], min(c2[m], A_max ** 2 * (1 + 1e-12))
+            if hi <= lo:
+                break
+            # g' falls from +inf at lo: the maximum is where g' = 0, or at hi
+            top = hi if dg(hi) >= 0 else brentq(dg, lo * (1 + 1e-15) + 1e-300, hi,
+                                                xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+            gl, gt, gh = g(lo), g(top), g(hi)
+            if gt <= 0:
+                if gt == 0:
+                    out.append(top)
+                continue
+            if gl < 0:
+                out.append(brentq(g, lo, top, xtol=1e-15 * top, rtol=4 * np.finfo(float).eps))
+            if gh < 0 and top < hi:
+                out.append(brentq(g, top, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps))
+        return sorted(math.sqrt(u) for u in out)
 
 
 _KINDS = {"relay": Relay, "relay_dead_zone": DeadZoneRelay, "saturation": Saturation,
@@ -599,10 +652,6 @@ def limit_cycles(linear, kind, *, input=None, output=None, **params) -> LimitCyc
     an error: the loop then has a family of periodic orbits, not isolated limit cycles.
     """
     nl = _nonlinearity(kind, params)
-    if isinstance(nl, Quantizer):
-        raise ModelError("limit_cycles: the quantizer's amplitude equation N(A) = 1/|G| has "
-                         "ever more roots as 1/|G| approaches 1; it is not supported here "
-                         "(describing_function gives its N(A))")
     if not nl.symmetric:
         raise ModelError(f"limit_cycles: {nl!r} is not half-wave symmetric (high != -low or "
                          "off != -on), so its output has a DC component for a zero-mean sine; "
