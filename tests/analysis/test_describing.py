@@ -378,7 +378,7 @@ def test_no_crossing_is_an_empty_result_with_a_reason(G, kind, params, words):
 
 
 @pytest.mark.parametrize("call, words", [
-    (lambda: ds.limit_cycles(third_order(1), "backlash", width=1), "unknown nonlinearity"),
+    (lambda: ds.limit_cycles(third_order(1), "stribeck", Fs=1), "unknown nonlinearity"),
     (lambda: ds.describing_function("relay", 1.0, width=1), "unknown parameter(s) width"),
     (lambda: ds.describing_function("relay", -1.0), "must be positive"),
     (lambda: ds.describing_function("relay", 1.0, on=0.1, off=0.2), "off = 0.2 exceeds on"),
@@ -645,3 +645,140 @@ def test_quantizer_cycle_against_simulation(K):
     T, peak, A1 = measured_cycle(Cm, sw, ex, pc, 1)
     assert abs(first.period / T - 1) < 0.01
     assert abs(first.amplitude / A1 - 1) < 0.02
+
+
+# -- backlash -----------------------------------------------------------------------------
+
+def play_harmonic(A, b, slope=1.0):
+    """First harmonic of the play operator's steady output to A sin(theta). On a monotone
+    input segment the play operator is p(theta) = clip(p_start, x - b, x + b) with p_start
+    its value at the segment's start (its defining property); march two periods of halves
+    from p = 0 and integrate slope * p of the second period by quad, split where the clip
+    changes branch (brentq on x(theta) -+ b - p_start)."""
+    p = 0.0
+    b1 = a1 = 0.0
+    for period in range(2):
+        for lo, hi in ((-PI / 2, PI / 2), (PI / 2, 3 * PI / 2)):
+            p0 = p
+
+            def y(z, p0=p0):
+                return slope * min(max(p0, A * math.sin(z) - b), A * math.sin(z) + b)
+            cuts = [lo, hi]
+            for off in (b, -b):
+                def g(z, off=off, p0=p0):
+                    return A * math.sin(z) - off - p0
+                if g(lo) * g(hi) < 0:
+                    cuts.append(brentq(g, lo, hi, xtol=1e-15))
+            cuts.sort()
+            if period == 1:
+                for t0, t1 in zip(cuts[:-1], cuts[1:], strict=True):
+                    b1 += quad(lambda z: y(z) * math.sin(z), t0, t1, epsabs=1e-13 * A,
+                               epsrel=1e-12)[0] / PI
+                    a1 += quad(lambda z: y(z) * math.cos(z), t0, t1, epsabs=1e-13 * A,
+                               epsrel=1e-12)[0] / PI
+            p = y(hi) / slope
+    return complex(b1, a1) / A
+
+
+@pytest.mark.parametrize("A", [0.12, 0.5, 1.0, 3.7, 40.0])
+@pytest.mark.parametrize("width, slope", [(0.2, 1.0), (0.2, 2.5)])
+def test_backlash_N_is_the_first_harmonic(A, width, slope):
+    """Backlash (play operator, total play width): N(A) equals the first harmonic of the
+    play operator's steady output; N = 0 when A <= width/2 (the output never moves)."""
+    N = ds.describing_function("backlash", A, width=width, slope=slope)
+    assert close(N, play_harmonic(A, width / 2, slope))
+    assert ds.describing_function("backlash", 0.09, width=width) == 0
+
+
+def test_backlash_phase_increases_with_amplitude():
+    """The scan inverts arg N(A): it must rise monotonically from -pi/2 to 0."""
+    A = np.geomspace(0.1 * (1 + 1e-9), 1e4, 20001)
+    ph = np.angle(ds.describing_function("backlash", A, width=0.2))
+    assert np.all(np.diff(ph) > 0) and ph[0] < -PI / 2 + 1e-3 and ph[-1] > -1e-4
+
+
+@pytest.mark.parametrize("K, count", [(2.0, 0), (5.0, 2), (20.0, 2)])
+def test_backlash_cycles_all_found(K, count):
+    """Backlash (width 0.2) in the loop of K/(s(s+1)): the intersections with the locus
+    are counted independently by scanning A (for each A the w with
+    arg G = -pi/2 - atan w = arg C(A), then the sign of |G| - |C|); each cycle returned
+    satisfies the balance with N from the quadrature harmonic; the small-amplitude one
+    (A near the half play) is unstable, the larger stable."""
+    b = 0.1
+    res = ds.limit_cycles(K / (s * (s + 1)), "backlash", width=2 * b)
+
+    def gap(A):
+        C = -1 / ds.describing_function("backlash", A, width=2 * b)
+        ph = math.atan2(C.imag, C.real)
+        w = math.tan(-PI / 2 - ph)
+        return K / (w * math.sqrt(1 + w * w)) - abs(C)
+    f = np.array([gap(A) for A in np.geomspace(b * (1 + 1e-6), 1e3 * b, 20001)])
+    assert np.count_nonzero(np.diff(np.sign(f))) == count == len(res)
+    assert [c.stable for c in sorted(res, key=lambda c: c.amplitude)] == [False, True][:count]
+    for c in res:
+        G = K / (1j * c.omega * (1j * c.omega + 1))
+        assert abs(1 + G * play_harmonic(c.amplitude, b)) < 1e-9
+    if not count:
+        assert "does not meet" in res.reason
+
+
+def simulate_backlash_loop(K, b, y0, t_end):
+    """Event-driven reference of y'' + y' = K u, u = -p, p the play operator of y with half
+    play b: in mode "up" p = y - b until y' falls through 0, in "down" p = y + b until y'
+    rises through 0, in "hold" p is constant until y reaches p + b (-> up) or p - b
+    (-> down). solve_ivp DOP853 at rtol 1e-10 per segment. Same output as simulate_loop."""
+    Am = np.array([[0.0, 1.0], [0.0, -1.0]])
+    Bm = np.array([0.0, K])
+    t0, z, mode, p = 0.0, np.array([y0, 0.0]), "hold", y0 - b  # at rest, gap just closed
+    switches, extrema, pieces = [], [], []
+    while t0 < t_end:
+        law = {"up": lambda y: y - b, "down": lambda y: y + b, "hold": lambda y, p=p: p}[mode]
+
+        def f(t, z, law=law):
+            return Am @ z - Bm * law(z[0])
+        if mode == "hold":
+            evs = [((lambda t, z, p=p: z[0] - p - b), +1, "up"),
+                   ((lambda t, z, p=p: z[0] - p + b), -1, "down")]
+        else:
+            evs = [((lambda t, z: z[1]), -1 if mode == "up" else +1, "hold")]
+        events = []
+        for g, d, _ in evs:
+            g.terminal, g.direction = True, d
+            events.append(g)
+
+        def peak(t, z):
+            return z[1]
+        peak.terminal, peak.direction = False, 0
+        events.append(peak)
+        sol = solve_ivp(f, (t0, t_end), z, method="DOP853", rtol=1e-10, atol=1e-13,
+                        events=events, dense_output=True)
+        pieces.append((t0, sol.t[-1], sol.sol))
+        extrema += [(te, ye[0]) for te, ye in zip(sol.t_events[-1], sol.y_events[-1],
+                                                   strict=True)]
+        if sol.status == 0:
+            break
+        k = next(i for i in range(len(evs)) if sol.t_events[i].size)
+        t0, z = float(sol.t_events[k][0]), sol.y_events[k][0]
+        new = evs[k][2]
+        if new == "hold":
+            p = law(z[0])
+        switches.append((t0, mode, new))
+        extrema.append((t0, z[0]))  # up/down -> hold is where y' = 0: a peak
+        mode = new
+    return switches, extrema, pieces
+
+
+@pytest.mark.parametrize("K", [5.0, 20.0])
+def test_backlash_servo_against_simulation(K):
+    """A position servo K/(s(s+1)) with backlash of play 0.2 in the feedback: the stable
+    predicted cycle against the event-driven simulation started outside the unstable one.
+    Seen: K = 5 (A = 0.2021, period 3.948) within 1.1% in period and 2.9% in first-harmonic
+    amplitude; K = 20 within 0.3% and 1.3%."""
+    b = 0.1
+    stable = [c for c in ds.limit_cycles(K / (s * (s + 1)), "backlash", width=2 * b)
+              if c.stable]
+    assert len(stable) == 1
+    sw, ex, pc = simulate_backlash_loop(K, b, 0.5, 150.0)
+    T, peak, A1 = measured_cycle([1, 0], sw, ex, pc, "up")
+    assert abs(stable[0].period / T - 1) < 0.02
+    assert abs(stable[0].amplitude / A1 - 1) < 0.04

@@ -1,5 +1,5 @@
-"""Describing functions of relay and memoryless nonlinearities, and the limit cycles they
-predict for a loop with a linear part (harmonic balance).
+"""Describing functions of relay, memoryless and backlash nonlinearities, and the limit
+cycles they predict for a loop with a linear part (harmonic balance).
 
 **Describing function.** A nonlinearity n driven by the sinusoid x(theta) = A sin(theta),
 theta = omega t, settles to a periodic output y(theta) (for the relays: the steady state of
@@ -49,7 +49,7 @@ from ..symbols import s as laplace_s
 from .linear import LinearModel
 
 __all__ = ["describing_function", "limit_cycles", "Nonlinearity", "Relay", "DeadZoneRelay",
-           "Saturation", "DeadZone", "CoulombFriction", "Quantizer", "LimitCycle",
+           "Saturation", "DeadZone", "CoulombFriction", "Quantizer", "Backlash", "LimitCycle",
            "LimitCycles"]
 
 # A Loeb criterion value |Im(C' conj G_w)| below this fraction of |C'| |G_w| is a tangency
@@ -82,7 +82,9 @@ class Nonlinearity:
     zero-mean sine has no DC component, so a single-sinusoid balance is consistent),
     ``locus_imag`` (when the critical locus C(A) = -1/N(A) lies on the horizontal line
     Im C = locus_imag: the value, else None) and ``_amplitudes_at(x)`` (the amplitudes A
-    with Re C(A) = x on that line).
+    with Re C(A) = x on that line). A nonlinearity whose locus is not a line (locus_imag
+    None) gives instead ``phase_min``, ``N_inf`` and ``_amplitude_for_phase(theta)``: its
+    arg N(A) must increase with A from phase_min at A = floor to 0 as A -> infinity.
     """
 
     kind = "nonlinearity"
@@ -90,6 +92,10 @@ class Nonlinearity:
     symmetric = True
     locus_imag: float | None = 0.0
     floor = 0.0  # N(A) is smooth in A for A > floor (a break or switching threshold)
+    # for a locus that is not a line: arg N(A) increases with A from phase_min (at A = floor)
+    # to 0 (A -> infinity, where N -> N_inf); _amplitude_for_phase inverts it
+    phase_min = 0.0
+    N_inf = 0.0
 
     def N(self, A):
         """N(A) at amplitude(s) A > 0: a complex number, or an array for an array A."""
@@ -233,6 +239,7 @@ class DeadZoneRelay(Nonlinearity):
         self.real = self.off == self.on
         self.floor = self.on
         self.locus_imag = 0.0 if self.real else None
+        self.phase_min = float(np.angle(self._N(self.on))) if self.on > 0 else 0.0
 
     def __repr__(self):
         return f"DeadZoneRelay(D={self.D}, on={self.on}, off={self.off})"
@@ -470,8 +477,72 @@ class Quantizer(Nonlinearity):
         return sorted(math.sqrt(u) for u in out)
 
 
+class Backlash(Nonlinearity):
+    """Backlash (the play operator of ``ds.backlash(x, width)``), with an optional slope:
+    the output slope (x - b) or slope (x + b), b = width/2, follows x once x has taken up
+    the gap in either direction, and holds otherwise. For x = A sin(theta), A > b, the
+    output holds at slope (A - b) from the top theta = pi/2 until x has fallen by 2b, at
+    theta1 = pi - beta, beta = asin(1 - 2b/A), and follows x + b to the bottom; by
+    half-wave symmetry (b1 = (2/pi) int_{pi/2}^{3 pi/2} y sin, likewise a1)
+
+        N(A) = slope {1/2 + (1/pi) [beta + (1 - 2b/A) cos beta]}
+               - j slope (4b/(pi A)) (1 - b/A),   cos beta = 2 sqrt((b/A)(1 - b/A)),
+
+    and N = 0 for A <= b, where the output never moves (Slotine & Li, sec. 5.2; Gelb &
+    Vander Velde, appendix). arg N rises from -pi/2 (A -> b) to 0 (A -> infinity, N -> slope),
+    so the critical locus runs from -j infinity to -1/slope in the third quadrant.
+    """
+
+    kind = "backlash"
+    real = False
+    locus_imag = None
+    phase_min = -math.pi / 2
+
+    def __init__(self, width=None, slope=1.0):
+        if width is None:
+            raise ModelError("backlash: give width, the total play (the output follows the "
+                             "input at a distance width/2)")
+        self.width = _number(self.kind, "width", width, positive=True)
+        self.slope = _number(self.kind, "slope", slope, positive=True)
+        self.floor = self.width / 2
+        self.N_inf = self.slope
+
+    def __repr__(self):
+        return f"Backlash(width={self.width}, slope={self.slope})"
+
+    def _N(self, A):
+        b = self.floor
+        if A <= b:
+            return 0j
+        r = b / A
+        beta = math.asin(1 - 2 * r)
+        re = 0.5 + (beta + (1 - 2 * r) * 2 * math.sqrt(r * (1 - r))) / math.pi
+        return self.slope * complex(re, -4 * r * (1 - r) / math.pi)
+
+    def _amplitude_for_phase(self, theta: float) -> float | None:
+        """The A > b with arg N(A) = theta in (-pi/2, 0), by bracketing (arg N increases
+        with A; tests check it on a dense grid); A -> b at theta = -pi/2."""
+        if not theta < 0:
+            return None
+        if theta <= -math.pi / 2:
+            return self.floor if theta > -math.pi / 2 - 1e-12 else None
+        b = self.floor
+
+        def f(A):
+            return float(np.angle(self._N(A))) - theta
+        lo = b * (1 + 1e-12)
+        if f(lo) >= 0:
+            return lo
+        # arg N ~ -(4b/(pi A)) for large A: 8b/(pi |theta|) is past the root; expand to be sure
+        hi = max(2 * b, 8 * b / (math.pi * -theta))
+        while f(hi) < 0:
+            hi *= 2
+        return brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+
+
 _KINDS = {"relay": Relay, "relay_dead_zone": DeadZoneRelay, "saturation": Saturation,
-          "dead_zone": DeadZone, "coulomb_friction": CoulombFriction, "quantizer": Quantizer}
+          "dead_zone": DeadZone, "coulomb_friction": CoulombFriction, "quantizer": Quantizer,
+          "backlash": Backlash}
 
 
 def _nonlinearity(kind, params: dict) -> Nonlinearity:
@@ -505,7 +576,8 @@ def describing_function(kind, A, **params):
     - ``"saturation"``: ``limit`` (|y| <= limit), ``slope`` (default 1);
     - ``"dead_zone"``: ``delta`` (y = 0 for |x| <= delta), ``slope`` (default 1);
     - ``"coulomb_friction"``: ``Fc``, ``viscous`` (A is then a velocity amplitude);
-    - ``"quantizer"``: ``step``.
+    - ``"quantizer"``: ``step``;
+    - ``"backlash"``: ``width`` (total play; the output follows x at width/2), ``slope``.
 
     Returns a complex number for a scalar A, a complex array for an array of amplitudes.
     Example: ``describing_function("relay", 2.0, D=1)`` is 4/(2 pi).
@@ -640,8 +712,9 @@ def limit_cycles(linear, kind, *, input=None, output=None, **params) -> LimitCyc
     the frequencies are the positive real roots of the polynomial
     Im[n(j w) d(-j w)] - c |d(j w)|^2 (G = n/d), isolated exactly over the rationals (no
     crossing is missed), and the amplitudes then solve Re C(A) = Re G(j w) in closed form or
-    by bracketed root finding. Otherwise (the relay with dead zone and hysteresis) the phase
-    condition arg N(A) = arg(-1/G(j w)) gives A(w) in closed form and the magnitude condition
+    by bracketed root finding (the quantizer: per level, see :class:`Quantizer`). Otherwise
+    (the relay with dead zone and hysteresis, backlash) the phase condition
+    arg N(A) = arg(-1/G(j w)) gives A(w) (arg N increases with A) and the magnitude condition
     |G(j w) N(A(w))| = 1 is bracketed on a grid of 200 points per decade over 16 decades
     beyond the poles and zeros of G (two cycles within one grid step, 1.2% in frequency,
     would be missed: a known limit of this case).
@@ -716,21 +789,22 @@ def _line_balance(nl: Nonlinearity, num, den):
     return found, reason
 
 
-def _scan_balance(nl: DeadZoneRelay, num, den):
+def _scan_balance(nl: Nonlinearity, num, den):
     """Balance for a critical locus that is not a line (the relay with dead zone and
-    hysteresis). The phase condition arg N(A) = theta(w) := arg(-1/G(j w)) has the solution
-    A(w) in closed form while theta(w) lies in N's phase range [theta_min, 0) (theta_min at
-    A = on; theta -> 0 as A -> infinity). The magnitude condition
-    F(w) = |G(j w) N(A(w))| - 1 = 0 is bracketed on a log grid; each end of an interval where
-    A(w) exists is located by brentq on theta(w) - bound and F takes its limit there
-    (|G N(on)| - 1 at theta_min, -1 as A -> infinity), so a root next to an end is kept."""
+    hysteresis, backlash). The phase condition arg N(A) = theta(w) := arg(-1/G(j w)) has
+    one solution A(w) (closed form or bracketed) while theta(w) lies in N's phase range
+    [phase_min, 0) (phase_min at A = floor; theta -> 0 as A -> infinity). The magnitude
+    condition F(w) = |G(j w) N(A(w))| - 1 = 0 is bracketed on a log grid; each end of an
+    interval where A(w) exists is located by brentq on theta(w) - bound and F takes its
+    limit there (|G N(floor)| - 1 at phase_min, |G| |N_inf| - 1 as A -> infinity), so a
+    root next to an end is kept."""
     mags = [abs(r) for r in np.concatenate([np.roots(np.array(num, dtype=float)),
                                             np.roots(np.array(den, dtype=float))])
             if abs(r) > 0]
     lo = min(mags) if mags else 1.0
     hi = max(mags) if mags else 1.0
     grid = np.geomspace(lo * 1e-8, hi * 1e8, int(200 * (16 + np.log10(hi / lo))) + 1)
-    theta_min = float(np.angle(nl._N(nl.on)))
+    theta_min = nl.phase_min
 
     def G_of(w):
         return complex(_eval(num, 1j * w) / _eval(den, 1j * w))
@@ -745,7 +819,7 @@ def _scan_balance(nl: DeadZoneRelay, num, den):
 
     def F(w):
         A = A_of(w)
-        return -1.0 if A == math.inf else abs(G_of(w)) * abs(nl._N(A)) - 1
+        return abs(G_of(w)) * abs(nl.N_inf if A == math.inf else nl._N(A)) - 1
 
     ths = [theta(w) for w in grid]
     inside = [theta_min <= x < 0 for x in ths]
