@@ -350,11 +350,22 @@ def test_coulomb_friction_cycle():
     assert abs(res[0].amplitude - 4 * Fc / (PI * (8 / K - b))) < 1e-13
 
 
-def test_linear_model_gives_the_same_prediction():
-    """A LinearModel of x''' + 3x'' + 2x' = K u, y = x is G = K/(s(s+1)(s+2))."""
+def test_float_coefficients():
+    """Floats are read exactly: 0.5 K/(0.5 s^3 + 1.5 s^2 + s) is K/(s(s+1)(s+2)), and a
+    common factor (s + 0.25) given in floats cancels exactly."""
+    K = 3.0
+    G = sp.Float(0.5) * K * (s + sp.Float(0.25)) / (
+        (sp.Float(0.5) * s ** 3 + sp.Float(1.5) * s ** 2 + s) * (s + sp.Float(0.25)))
+    (c,) = ds.limit_cycles(G, "relay", D=1.0)
+    assert abs(c.omega - math.sqrt(2)) < 1e-13 and abs(c.amplitude - 4 * K / (6 * PI)) < 1e-13
+
+
+@pytest.mark.parametrize("K", [3, 3.0])
+def test_linear_model_gives_the_same_prediction(K):
+    """A LinearModel of x''' + 3x'' + 2x' = K u, y = x is G = K/(s(s+1)(s+2)) (exact
+    entries, or floats, whose transfer function has float coefficients)."""
     x1, x2, x3 = sp.symbols("x1 x2 x3")
     u = ds.inputs("u")
-    K = 3
     lin = ds.StateSpace([x2, x3, -3 * x3 - 2 * x2 + K * u], [x1, x2, x3], inputs=[u],
                         outputs={"y": x1}).linearize()
     a = ds.limit_cycles(lin, "relay", D=1.0)[0]
@@ -390,6 +401,7 @@ def test_no_crossing_is_an_empty_result_with_a_reason(G, kind, params, words):
     (lambda: ds.limit_cycles(sp.exp(-s) / (s + 1), "relay"), "not a rational function"),
     (lambda: ds.limit_cycles(sp.Matrix([[1 / s, 1 / s]]), "relay"), "1x2 transfer matrix"),
     (lambda: ds.limit_cycles(1 / s ** 2, "relay"), "family of periodic orbits"),
+    (lambda: ds.limit_cycles(sp.Integer(3), "relay"), "static gain"),
     (lambda: ds.limit_cycles(third_order(6), "quantizer", step=0.1), "infinitely many"),
     (lambda: ds.limit_cycles(third_order(6), "saturation", limit=1), "a continuum"),
 ])

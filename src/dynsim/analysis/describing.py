@@ -671,6 +671,9 @@ def _siso(linear, input, output) -> tuple[list, list]:
         hint = " (write G in dynsim's ds.s, not a new Symbol('s'))" if "s" in \
             {str(x) for x in others} else ": substitute numeric values"
         raise ModelError(f"limit_cycles: {where} has symbols other than ds.s: {names}{hint}")
+    # floats read as the exact binary rationals they are, so that cancelling common
+    # factors is exact arithmetic over Q (not a floating-point gcd)
+    G = G.xreplace({f: sp.Rational(f) for f in G.atoms(sp.Float)})
     num, den = sp.fraction(sp.cancel(sp.together(G)))
     try:
         pn, pd = sp.Poly(num, laplace_s), sp.Poly(den, laplace_s)
@@ -687,6 +690,9 @@ def _siso(linear, input, output) -> tuple[list, list]:
     nc, dc = [exact(c) for c in pn.all_coeffs()], [exact(c) for c in pd.all_coeffs()]
     if all(c == 0 for c in nc):
         raise ModelError(f"limit_cycles: {where} is zero: there is no loop")
+    if pd.degree() == 0:
+        raise ModelError(f"limit_cycles: {where} is a static gain: the loop has no dynamics, "
+                         "so no oscillation frequency is defined")
     if pn.degree() > pd.degree():
         raise ModelError(f"limit_cycles: {where} is improper (numerator degree "
                          f"{pn.degree()} > denominator degree {pd.degree()}); harmonic "
