@@ -523,8 +523,8 @@ def test_relay_feedback_third_order_against_simulation():
                                [0.1, 0, 0], 120.0, "hi")
     T, peak, A1 = measured_cycle(Cm, sw, ex, pc, "hi")
     assert abs(T / exact_relay_period(np.array(Am, float), [0, 0, K], Cm, D) - 1) < 1e-9
-    assert abs(pred.period / T - 1) < 0.03
-    assert abs(pred.amplitude / A1 - 1) < 0.06
+    assert abs(pred.period / T - 1) < 0.01
+    assert abs(pred.amplitude / A1 - 1) < 0.03
     assert abs(pred.amplitude / peak - 1) < 0.05
 
 
@@ -794,3 +794,19 @@ def test_backlash_servo_against_simulation(K):
     T, peak, A1 = measured_cycle([1, 0], sw, ex, pc, "up")
     assert abs(stable[0].period / T - 1) < 0.02
     assert abs(stable[0].amplitude / A1 - 1) < 0.04
+
+
+def test_coulomb_friction_cycle_against_simulation():
+    """Coulomb plus viscous friction F = Fc sign(v) + b v closing the loop around
+    v = K/(s+1)^3 (-F): a relay in the velocity plus a gain; the event-driven simulation's
+    settled cycle is within 1% in period and 3% in first-harmonic amplitude of the
+    prediction w = sqrt 3, A = 4 Fc/(pi (8/K - b)) (seen: 0.5% and 1.9%)."""
+    K, Fc, b = 16.0, 0.3, 0.2
+    (pred,) = ds.limit_cycles(K / (s + 1) ** 3, "coulomb_friction", Fc=Fc, viscous=b)
+    machine = ({"hi": lambda v: Fc + b * v, "lo": lambda v: -Fc + b * v},
+               [("lo", 0.0, +1, "hi"), ("hi", 0.0, -1, "lo")], "hi")
+    Am, Cm = [[0, 1, 0], [0, 0, 1], [-1, -3, -3]], [1, 0, 0]
+    sw, ex, pc = simulate_loop(Am, [0, 0, K], Cm, machine, [0.1, 0, 0], 80.0, "hi")
+    T, peak, A1 = measured_cycle(Cm, sw, ex, pc, "hi")
+    assert abs(pred.period / T - 1) < 0.01
+    assert abs(pred.amplitude / A1 - 1) < 0.03
