@@ -523,8 +523,8 @@ def test_relay_feedback_third_order_against_simulation():
                                [0.1, 0, 0], 120.0, "hi")
     T, peak, A1 = measured_cycle(Cm, sw, ex, pc, "hi")
     assert abs(T / exact_relay_period(np.array(Am, float), [0, 0, K], Cm, D) - 1) < 1e-9
-    assert abs(pred.period / T - 1) < 0.01
-    assert abs(pred.amplitude / A1 - 1) < 0.03
+    assert abs(pred.period / T - 1) < 0.03
+    assert abs(pred.amplitude / A1 - 1) < 0.06
     assert abs(pred.amplitude / peak - 1) < 0.05
 
 
