@@ -30,8 +30,11 @@ G = -1/N and dG(j omega)/d omega = j G'(j omega) reads
     Im( C'(A) / (dG(j omega)/d omega) ) > 0.
 
 A describing-function prediction is approximate (it neglects the higher harmonics that the
-linear part does not filter out): expect errors of a few percent in amplitude and frequency
-for a well-filtering (third-order) plant, more for a first- or second-order one.
+linear part does not filter out). Seen against event-driven simulations (the tests): relay
+feedback on K/(s(s+1)(s+2)) is 2.4% short in period and 4.7% low in first-harmonic
+amplitude; saturation, relays with dead zone, backlash and quantizers on similar plants are
+within 2% in period and 4% in amplitude; a relay with hysteresis on an integrator (a
+triangle wave, poorly filtered) gets the amplitude exactly and the period pi^2/8 too long.
 """
 
 from __future__ import annotations
