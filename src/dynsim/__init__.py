@@ -11,7 +11,17 @@ Simulink-style blocks (:func:`saturation`, :func:`dead_zone`, :func:`quantizer`,
 """
 
 from . import signals
-from .analysis import Equilibria, LinearModel, Mode, OperatingPoint, equilibria, linearize, trim
+from .analysis import (
+    Equilibria,
+    LinearModel,
+    Mode,
+    OperatingPoint,
+    describing_function,
+    equilibria,
+    limit_cycles,
+    linearize,
+    trim,
+)
 from .describe import Lagrangian, Newton
 from .describe.blocks import dead_zone, quantizer, relay, saturation
 from .describe.friction import friction
@@ -56,7 +66,7 @@ from .symbols import coordinates, inputs, parameters, s, t
 __all__ = [
     "t", "s", "coordinates", "parameters", "inputs",
     "Lagrangian", "Newton", "EquationsOfMotion", "StateSpace",
-    "equilibria", "trim", "linearize",
+    "equilibria", "trim", "linearize", "describing_function", "limit_cycles",
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
     "ModelError", "ParameterError", "EquilibriumError", "CompileError",
     "signals", "Event", "Trajectory", "SimulationError",
