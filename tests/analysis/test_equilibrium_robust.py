@@ -139,15 +139,16 @@ def test_equilibria_and_trim_agree_on_the_real_roots_of_random_polynomials(roots
 
 
 def test_nonsmooth_equilibria_are_found_region_by_region():
-    # x' = u - x - sign(x) with sign(0) = 0: x = u - 1 for u > 1, x = u + 1 for u < -1 and
-    # x = 0 only for u = 0; for 0 < |u| <= 1 the rate jumps over zero at x = 0. SymPy's
-    # own solve finds nothing at all for u = 0
+    # x' = u - x - sign(x): x = u - 1 for u > 1, x = u + 1 for u < -1, and for |u| <= 1 the
+    # rate jumps over zero at x = 0 (u - 1 <= 0 above, u + 1 >= 0 below): x = 0 is held
+    # there, Filippov's equilibrium with sign(x) = u in [-1, 1]. SymPy's own solve finds
+    # nothing at all for u = 0
     u = ds.inputs("u")
     ss = ds.StateSpace([u - z - sp.sign(z)], [z], inputs=[u])
     assert [e[z] for e in ss.equilibria(inputs={u: 0})] == [0]
     assert [e[z] for e in ss.equilibria(inputs={u: 3})] == [2]
     assert [e[z] for e in ss.equilibria(inputs={u: -3})] == [-2]
-    assert ss.equilibria(inputs={u: sp.Rational(1, 2)}) == []   # the rate jumps over 0
+    assert [e[z] for e in ss.equilibria(inputs={u: sp.Rational(1, 2)})] == [0]
     # a one-sided spring: x' = u - x - (x - 1) H(x - 1)
     spring = ds.StateSpace([u - z - (z - 1) * sp.Heaviside(z - 1)], [z], inputs=[u])
     assert [e[z] for e in spring.equilibria(inputs={u: 3})] == [2]

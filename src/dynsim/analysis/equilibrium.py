@@ -24,28 +24,62 @@ from ..model import contract_of
 from ..printing import latex, text
 
 
+@dataclass(frozen=True)
+class Stuck:
+    """A switching surface z = 0 on which an equilibrium is held (Filippov): sign(z) there is
+    not 0 but the value ``value`` in [-1, 1] that balances the equations.
+
+    ``surface`` is z and ``term`` the sign(z) of the model, in the user's terms; ``value``
+    is sign(z) at the equilibrium: a number or an expression (in the parameters, or in the
+    state whose band it spans), or ``Interval(-1, 1)`` when any value balances. ``friction``
+    is True when z holds only velocities (a friction contact at rest: "stuck").
+    """
+
+    surface: sp.Expr
+    term: sp.Expr
+    value: sp.Basic
+    friction: bool
+
+    def __str__(self) -> str:
+        value = ("in [-1, 1]" if isinstance(self.value, sp.Interval)
+                 else f"= {text(self.value)}, in [-1, 1]")
+        if self.friction:
+            return f"friction stuck: {text(self.surface)} = 0, {text(self.term)} {value}"
+        return (f"on the switching surface {text(self.surface)} = 0: {text(self.term)} "
+                f"{value}")
+
+
 class Equilibria(list):
     """A list of equilibria, each a dict state -> value.
 
     ``reason`` explains an empty list; ``free`` lists, per equilibrium, the states left free
-    (a parametrised family: such a state maps to itself).
+    (a parametrised family: such a state maps to itself). A state whose value is a
+    ``sympy.Interval`` spans a band: every value in it is an equilibrium (friction stuck,
+    see :func:`equilibria`); ``stuck`` lists, per equilibrium, the :class:`Stuck` surfaces
+    that hold it (empty for an equilibrium off every switching surface).
     """
 
-    def __init__(self, items=(), reason: str = "", free=None):
+    def __init__(self, items=(), reason: str = "", free=None, stuck=None):
         super().__init__(items)
         self.reason = reason
         self.free = list(free) if free is not None else [[] for _ in items]
+        self.stuck = list(stuck) if stuck is not None else [[] for _ in items]
 
     def __str__(self) -> str:
         if not self:
             return "no equilibria: " + self.reason
         lines = []
         for k, eq in enumerate(self):
-            body = ", ".join(f"{text(s)} = {text(v)}" for s, v in eq.items())
+            body = ", ".join(
+                f"{text(s)} in [{text(v.start)}, {text(v.end)}]" if isinstance(v, sp.Interval)
+                else f"{text(s)} = {text(v)}" for s, v in eq.items())
             fam = ""
             if self.free[k]:
                 fam = f"   (a family: {', '.join(map(text, self.free[k]))} free)"
-            lines.append(f"{k + 1}. {body}{fam}")
+            held = ""
+            if self.stuck[k]:
+                held = "   (" + "; ".join(map(str, self.stuck[k])) + ")"
+            lines.append(f"{k + 1}. {body}{fam}{held}")
         if self.reason:
             lines.append(self.reason)
         return "\n".join(lines)
@@ -57,7 +91,9 @@ class Equilibria(list):
                                                           "^": r"\^{}", "~": r"\~{}"}
             words = "".join(special.get(c, c) for c in self.reason)
             return r"$\text{no equilibria: " + words + "}$"
-        rows = [", ".join(f"{latex(s)} = {latex(v)}" for s, v in eq.items()) for eq in self]
+        rows = [", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
+                          else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
+                for eq in self]
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
@@ -97,8 +133,31 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     found when the values are given.
 
     Non-smooth terms of the states (sign, Abs, Piecewise, and so Heaviside, Min, Max) are
-    split into their smooth regions (sign(z) = 1 where z > 0, -1 where z < 0, 0 on z = 0);
-    each region is solved and keeps the solutions that lie in it.
+    split into their smooth regions (sign(z) = 1 where z > 0, -1 where z < 0); each region
+    is solved and keeps the solutions that lie in it.
+
+    On a surface z = 0 of sign(z) the equilibria are Filippov's: x is an equilibrium when
+    0 lies in the convex hull of the vector fields beside it, i.e. phi(x, mu) = 0 for some
+    mu in [-1, 1], with sign(z) replaced by mu, z = 0 added as an equation, and the other
+    terms taking their values on the surface (|z| = 0; a Piecewise branch Eq(z, 0) holds)
+    (A. F. Filippov, Differential Equations with Discontinuous Righthand Sides, 1988,
+    sec. 2.4; the simulator holds such a surface the same way). So friction at rest sticks:
+    m x'' = F - k x - friction(x') with friction sign(x') (Fc + (Fs - Fc) exp(-(|x'|/vs)^2))
+    + b x' (or sign(x') Piecewise((Fs, Eq(x', 0)), (Fc, True)) + b x') takes any value in
+    [-Fs, Fs] at x' = 0, and every x with x' = 0 and -Fs <= F - k x <= Fs is an
+    equilibrium: the band x in [(F - Fs)/k, (F + Fs)/k], reported as the value
+    ``sympy.Interval((F - Fs)/k, (F + Fs)/k)`` of x and printed as
+    "x in [(F - Fs)/k, (F + Fs)/k], x' = 0   (friction stuck: x' = 0, ...)" (SymPy's
+    sign(0) = 0 would give the one point x = F/k). ``Equilibria.stuck`` names the surfaces
+    that hold each equilibrium and the value of sign(z) there (:class:`Stuck`). A relay
+    x' = -x + 2 sign(1 - x) holds x = 1 (sign = 1/2) in the same way. The set is reported
+    when it is a box: each free mu moves one state only (that state spans an interval, the
+    others that follow it are given in terms of it), and each mu that the equations fix is
+    a function of one free state (an interval for that state), or of the parameters (then
+    |mu| <= 1 decides whether the equilibrium exists, and ``reason`` says when that depends
+    on the symbols). Anything else (two stuck contacts coupled by a spring give a
+    parallelogram; sign(z) entering phi non-linearly, or the mass matrix) raises
+    :class:`EquilibriumError` rather than report a wrong set.
 
     SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
     seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
@@ -117,9 +176,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         eqs = [sp.nsimplify(e, rational=True) for e in eqs]
     unknowns = list(syms.values())
     deadline = None if timeout is None else time.monotonic() + timeout
+    inverse = {v: k for k, v in syms.items()}
+    held = _Multipliers(inverse, _mass_matrix_signs(model, syms))
     try:
         notes: set = set()
-        found = _solve_cases(eqs, unknowns, deadline, notes)
+        found = _solve_cases(eqs, unknowns, deadline, notes, held)
     except _Timeout:
         raise EquilibriumError(
             f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
@@ -131,8 +192,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
             "use .trim(guess=...) to find an equilibrium numerically"
         ) from exc
-    out, free = [], []
-    inverse = {v: k for k, v in syms.items()}
+    out, free, stuck = [], [], []
     maybe = False
     counted = _counted_verdicts(eqs, unknowns, [sol for sol, _ in found])
     flagged = []
@@ -140,6 +200,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         verdict = _is_real_solution(sol, unknowns) if known is None else known
         if verdict is False:
             continue
+        banded = _bands(sol, unknowns, held)
+        if banded is None:
+            continue  # a stuck surface that needs |sign| > 1: no equilibrium there
+        sol, on, inside = banded
+        sure = sure and inside is True
         maybe = maybe or verdict is None or not sure
         if verdict is None and all(
                 sampled_never_real(v)[0] for k, v in sol.items() if k in unknowns
@@ -151,13 +216,15 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             if sym in sol:
                 value = sol[sym]
                 if had_floats:
-                    value = _as_float(value)
+                    value = (sp.Interval(_as_float(value.start), _as_float(value.end))
+                             if isinstance(value, sp.Interval) else _as_float(value))
                 eq[state] = value.xreplace(inverse)
             else:
                 eq[state] = state
                 fr.append(state)
         out.append(eq)
         free.append(fr)
+        stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
     reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
@@ -179,7 +246,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             "not a polynomial in sin and cos of integer multiples of them; SymPy's solve of "
             "such equations can miss roots, so this list may be incomplete: check with "
             ".trim(guess=...) from other starting points)")
-    return Equilibria(out, reason=" ".join(reasons), free=free)
+    return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck)
 
 
 class _Timeout(Exception):
@@ -387,26 +454,42 @@ def _solve_trig(eqs, unknowns, deadline):
 _MAX_SPLITS = 6
 
 
-def _solve_cases(eqs, unknowns, deadline, notes=None) -> list[tuple[dict, bool]]:
+def _solve_cases(eqs, unknowns, deadline, notes=None,
+                 held=None) -> list[tuple[dict, bool]]:
     """(solution, certain) pairs of f = 0, splitting non-smooth terms into smooth cases.
 
     sign(z), |z| and Piecewise of the unknowns are replaced, one at a time, by their value
-    on each region (sign(z) = 1 where z > 0, -1 where z < 0, and 0 with the extra equation
-    z = 0); each smooth case is solved exactly and its solutions are kept only where they
-    lie in the region. ``certain`` is False when the region test depends on symbols.
-    SymPy's own solve of such equations misses solutions (x + sign(x) = 0 at x = 0).
+    on each region (sign(z) = 1 where z > 0, -1 where z < 0); each smooth case is solved
+    exactly and its solutions are kept only where they lie in the region. ``certain`` is
+    False when the region test depends on symbols. SymPy's own solve of such equations
+    misses solutions (x + sign(x) = 0 at x = 0). On z = 0 itself, with ``held`` (the
+    :class:`_Multipliers` of the solve), sign(z) is the unknown mu of the surface
+    (Filippov, see :func:`equilibria`): the solution carries mu as a key (mu -> mu when it
+    is left free), and :func:`_bands` turns it into the set. Without ``held``, sign(0) = 0.
     """
     nodes = _split_nodes(eqs, unknowns)
     if not nodes or len(nodes) > _MAX_SPLITS:
+        if held is not None and any(isinstance(n, sp.sign) for n in nodes):
+            shown = ", ".join(text(n.xreplace(held.inverse)) for n in nodes)
+            raise EquilibriumError(
+                f"equilibria: the equations hold {len(nodes)} non-smooth terms ({shown}), "
+                f"more than the {_MAX_SPLITS} that are split into cases; solved whole, the "
+                "equilibria held on a surface of sign (stuck friction) would be missed. "
+                "Use .trim(guess=...) to find an equilibrium numerically, or give values "
+                "(params=, inputs=) that remove some of the terms")
         if nodes and notes is not None and _has_trig_of(eqs, unknowns):
             notes.add("trig-incomplete")  # too many cases: solved whole by SymPy
         return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline, notes)]
     node = nodes[0]
     out: list[tuple[dict, bool]] = []
+    if isinstance(node, sp.sign) and held is not None:
+        out.extend(_stuck_case(eqs, node, unknowns, deadline, notes, held))
     for value, conds, extra in _cases(node):
+        if held is not None and isinstance(node, sp.sign) and extra:
+            continue  # z = 0: solved with sign(z) = mu above
         case = [e.xreplace({node: value}) for e in eqs] + extra
         case = [e for e in case if e != 0] or [sp.S.Zero]
-        for sol, sure in _solve_cases(case, unknowns, deadline, notes):
+        for sol, sure in _solve_cases(case, unknowns, deadline, notes, held):
             verdict = _holds(conds, sol)
             if verdict is not False:
                 out.append((sol, sure and verdict is True))
@@ -419,6 +502,219 @@ def _solve_cases(eqs, unknowns, deadline, notes=None) -> list[tuple[dict, bool]]
         else:
             unique.append((sol, sure))
     return unique
+
+
+class _Multipliers:
+    """The unknowns mu = sign(z) on the surfaces z = 0 met while splitting, one per surface
+    (sign(-z) is -mu: the same mode), and what a message or a :class:`Stuck` needs."""
+
+    def __init__(self, inverse: dict, mass_signs: list):
+        self.inverse = inverse        # solve symbol -> the user's state
+        self.mass_signs = mass_signs  # arguments of sign in the mass matrix E
+        self.surface: dict = {}       # mu -> z (in solve symbols)
+        self.term: dict = {}          # mu -> sign(z) as the model holds it
+
+    def of(self, z, node) -> sp.Symbol:
+        for mu, w in self.surface.items():
+            if sp.expand(z - w) == 0:
+                return mu
+        mu = sp.Dummy(f"mu{len(self.surface)}", real=True)
+        self.surface[mu] = z
+        self.term[mu] = node
+        return mu
+
+    def name(self, mu) -> str:
+        return text(self.term[mu].xreplace(self.inverse))
+
+    def record(self, mu, value, floats: bool) -> Stuck:
+        z = self.surface[mu]
+        if value == mu:
+            value = sp.Interval(-1, 1)
+        elif floats:
+            value = _as_float(value)
+        user = z.xreplace(self.inverse)
+        # friction at rest: the surface is a relative velocity (it holds velocities only)
+        held_states = [self.inverse[u] for u in z.free_symbols if u in self.inverse]
+        friction = bool(held_states) and all(isinstance(a, sp.Derivative)
+                                             for a in held_states)
+        return Stuck(surface=user, term=self.term[mu].xreplace(self.inverse),
+                     value=value.xreplace(self.inverse), friction=friction)
+
+
+def _mass_matrix_signs(model, syms) -> list:
+    """The arguments of sign that the mass matrix E holds, in the solve's symbols."""
+    out = []
+    for row in model.E:
+        for e in row:
+            user = model.table.to_sympy(e)
+            out += [n.args[0].xreplace(syms) for n in user.atoms(sp.sign)]
+    return out
+
+
+def _on_surface(e, z, mu):
+    """e on the surface z = 0 with sign(z) = mu (sign(-z) = -mu), |z| = 0 and the
+    relations of z at their values there (:func:`on_surfaces_sympy`)."""
+    def held(n):
+        w = sp.expand(n.args[0])
+        return sp.expand(w - z) == 0 or sp.expand(w + z) == 0
+
+    e = e.replace(lambda n: isinstance(n, sp.sign) and held(n),
+                  lambda n: mu if sp.expand(n.args[0] - z) == 0 else -mu)
+    return on_surfaces_sympy(e, [z])
+
+
+def _stuck_case(eqs, node, unknowns, deadline, notes, held):
+    """The solutions on the surface z = 0 of sign(z), with sign(z) = mu an unknown."""
+    z = node.args[0]
+    mu = held.of(sp.expand(z), node)
+    if any(sp.expand(w - z) == 0 or sp.expand(w + z) == 0 for w in held.mass_signs):
+        raise EquilibriumError(
+            f"equilibria: the mass matrix holds {held.name(mu)}; on its surface "
+            f"{text(z.xreplace(held.inverse))} = 0 the set of vector fields (Filippov) is "
+            "not phi with sign = mu in [-1, 1], so the equilibria held there cannot be "
+            "found this way; use .trim(guess=...) or simulate")
+    case = [_on_surface(e, z, mu) for e in eqs] + [z]
+    mus = [m for m in held.surface if any(e.has(m) for e in case)]
+    for e in case:
+        for a in mus:
+            for b in mus:
+                if sp.simplify(sp.diff(e, a, b)) != 0:
+                    names = " and ".join(sorted({held.name(a), held.name(b)}))
+                    raise EquilibriumError(
+                        f"equilibria: on the switching surface of {names} the equations "
+                        f"are not affine in the sign ({text(e.xreplace(held.inverse))} = 0); "
+                        "the set of vector fields there (Filippov's convex hull) is not the "
+                        "one this solve reports. Use .trim(guess=...) or simulate")
+    # z = 0 solved for an unknown it holds linearly (x' = vb of the belt's x' - vb) and
+    # substituted: the terms of z that SymPy has already rewritten (|z|^2 as z^2) vanish too,
+    # and x' = 0 beside it becomes vb = 0, a proof of no solution
+    rest, back = [*unknowns], {}
+    for u in unknowns:
+        try:
+            p = sp.Poly(z, u)
+        except sp.PolynomialError:
+            continue
+        if p.degree() == 1 and not p.LC().free_symbols & set(unknowns) \
+                and p.LC().is_zero is False:
+            back = {u: sp.expand(-p.all_coeffs()[1] / p.LC())}
+            case = [sp.expand(e.xreplace(back)) if e.is_polynomial() else e.xreplace(back)
+                    for e in case]
+            rest.remove(u)
+            break
+    case = [e for e in case if e != 0] or [sp.S.Zero]
+    if any(not e.free_symbols & {*rest, mu} and e.is_zero is not True for e in case):
+        # vb = 0 of the belt: no solution (for generic values of the symbols, the rule of
+        # the smooth solve; SymPy's solve would pass over an equation free of the unknowns)
+        return []
+    out = []
+    for sol, sure in _solve_cases(case, [*rest, mu], deadline, notes, held):
+        sol = dict(sol)
+        for u, value in back.items():
+            sol[u] = value.xreplace(sol)
+        sol.setdefault(mu, mu)  # left free: any value in [-1, 1] (checked by _bands)
+        out.append((sol, sure))
+    return out
+
+
+def _bands(sol, unknowns, held):
+    """(solution with bands, multipliers held, inside) of a solution with multipliers mu,
+    or None when no mu in [-1, 1] solves it.
+
+    A free mu (sol[mu] = mu) that the states depend on moves them along a segment: it must
+    move one state only, affinely, with a coefficient of known sign; that state spans the
+    interval of its values at mu = -1 and 1, and any other state that follows it is given
+    in terms of it. A mu fixed by the equations is either a function of the parameters
+    (``inside`` is then whether |mu| <= 1: True, or None when it depends on the symbols;
+    a proof of |mu| > 1 drops the solution) or an affine function of one free state, which
+    then spans the interval where |mu| <= 1. Anything else is no box: EquilibriumError.
+    """
+    on = [m for m in sol if m in held.surface]
+    if not on:
+        return sol, [], True
+    sol = dict(sol)
+    states = [u for u in unknowns if u in sol]
+    free_mu = [m for m in on if sol[m] == m]
+    inside = True
+    bands: dict = {}
+
+    def no_box(why):
+        names = ", ".join(held.name(m) for m in on)
+        shown = ", ".join(f"{text(held.inverse.get(u, u))} = "
+                          f"{text(sol[u].xreplace(held.inverse))}" for u in states)
+        mus = ", ".join(f"{held.name(m)} = {text(m)}" for m in free_mu)
+        raise EquilibriumError(
+            f"equilibria: with {names} held on their surfaces the equilibria form a set that "
+            f"is not an interval in each state ({why}): {shown}"
+            + (f" for {mus} anywhere in [-1, 1]" if mus else "")
+            + ". It cannot be reported as a band; use .trim(guess=...) for one of its points")
+
+    def slope(expr, var):
+        """d expr / d var, for expr affine in var with a slope of known sign."""
+        c = sp.simplify(sp.diff(expr, var))
+        if c.has(var) or c.is_zero:
+            no_box(f"{text(expr.xreplace(held.inverse))} is not affine in "
+                   f"{text(held.inverse.get(var, var))}")
+        if not (c.is_positive or c.is_negative):
+            raise EquilibriumError(
+                f"equilibria: the ends of the band that {text(expr.xreplace(held.inverse))} "
+                f"spans cannot be ordered (the sign of {text(c.xreplace(held.inverse))} is "
+                "not known); give numeric params=, or parameters declared positive")
+        return c
+
+    def ordered(lo, hi, c):
+        lo, hi = sp.simplify(lo), sp.simplify(hi)
+        return (hi, lo) if c.is_negative else (lo, hi)
+
+    for u in states:
+        if len(sol[u].free_symbols & set(free_mu)) > 1:
+            no_box(f"{text(held.inverse[u])} moves with several signs")
+    for m in free_mu:
+        deps = [u for u in states if sol[u].has(m)]
+        if not deps:
+            continue
+        s0 = deps[0]
+        c = slope(sol[s0], m)
+        lo, hi = ordered(sol[s0].subs(m, -1), sol[s0].subs(m, 1), c)
+        if (lo.free_symbols | hi.free_symbols) & set(unknowns):
+            no_box(f"the ends of the band of {text(held.inverse[s0])} move with other states")
+        back = (s0 - sol[s0].subs(m, 0)) / c  # mu in terms of the banded state
+        for u in deps[1:]:
+            sol[u] = sp.simplify(sol[u].xreplace({m: back}))
+        sol[m] = sp.simplify(back)
+        bands[s0] = sp.Interval(lo, hi)
+    for m in on:
+        if m in free_mu:
+            continue
+        g = sol[m]
+        if g.free_symbols & set(free_mu):
+            no_box(f"{held.name(m)} depends on another held sign")
+        depends = g.free_symbols & set(unknowns)
+        if not depends:
+            verdict = _holds([g >= -1, g <= 1], {})
+            if verdict is False:
+                return None
+            if verdict is None:
+                inside = None
+            continue
+        if len(depends) > 1:
+            no_box(f"{held.name(m)} = {text(g.xreplace(held.inverse))} holds several states")
+        (s,) = depends
+        c = slope(g, s)  # g = g0 + c s, and |g| <= 1 where s is between (-+1 - g0)/c
+        g0 = g.subs(s, 0)
+        end_lo, end_hi = ordered((-1 - g0) / c, (1 - g0) / c, c)
+        band = sp.Interval(end_lo, end_hi)
+        if s in bands:
+            band = bands[s].intersect(band)
+            if band is sp.S.EmptySet:
+                return None
+            if not isinstance(band, sp.Interval):
+                no_box(f"the bands of {text(held.inverse[s])} cannot be intersected")
+        bands[s] = band
+    for s, band in bands.items():
+        if band is sp.S.EmptySet:
+            return None
+        sol[s] = next(iter(band)) if isinstance(band, sp.FiniteSet) else band
+    return sol, on, inside
 
 
 def _split_nodes(eqs, unknowns) -> list:
