@@ -83,13 +83,18 @@ def _coulomb():
 @pytest.mark.parametrize("guess", [(0.9, 0.0), (0.999, 0.0), (1.0, 0.0), (0.9, -0.3),
                                    (0.9, 0.01)])
 def test_trim_decides_coulomb_friction_on_the_surface_v_0(guess):
-    # on v = 0, sign(0) = 0: F - F0 q = 0 gives the one rest point q = F/F0 = 1; the
-    # point q = 1.5, v = -6e-33 balances only with sign(v) = -1, off the surface
+    # on v = 0 the friction sticks (Filippov): k sign(v) is any force in [-k, k], so every
+    # q with |F - F0 q| <= k, i.e. the band [(F - k)/F0, (F + k)/F0] = [0.5, 1.5], is at
+    # rest, with sign(v) = (F - F0 q)/k; a guess on v = 0 inside the band is kept as it is
     ss, q, v, F, P = _coulomb()
     op = ss.trim(fixed={F: 1.0}, guess={q: guess[0], v: guess[1]}, params=P)
-    assert op.x0[q] == pytest.approx(1.0, abs=1e-12)
+    assert 0.5 - 1e-9 <= op.x0[q] <= 1.5 + 1e-9
     assert op.x0[v] == 0.0
     assert op.residual <= 1e-12
+    (mu,) = op.stuck.values()
+    assert mu == pytest.approx((1.0 - op.x0[q]) / 0.5, abs=1e-9)
+    if guess[1] == 0.0:
+        assert op.x0[q] == guess[0]
 
 
 def test_linearize_takes_a_point_within_rounding_of_a_surface_as_on_it():

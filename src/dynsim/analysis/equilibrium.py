@@ -1129,17 +1129,30 @@ def _same_input(key, u) -> bool:
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """A trimmed equilibrium: state and input values, and the residual max|f| left."""
+    """A trimmed equilibrium: state and input values, and the residual max|f| left.
+
+    ``stuck`` maps each sign(z) held on its surface z = 0 at the point (friction at rest)
+    to its value there, in [-1, 1] (the friction force as a fraction of its limit): such a
+    point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
+    = 1 is its edge, where the contact is about to break away.
+    """
 
     x0: dict
     u0: dict
     residual: float
     names: dict = field(default_factory=dict)
+    stuck: dict = field(default_factory=dict)
 
     def __str__(self) -> str:
         xs = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.x0.items())
         us = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.u0.items())
-        return f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
+        out = f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
+        for term, mu in self.stuck.items():
+            edge = (" (at the edge of the band: about to break away)"
+                    if abs(mu) >= 1 - 1e-9 else "")
+            out += (f"\nstuck on {text(term.args[0])} = 0: {text(term)} = {mu:.6g}, in "
+                    f"[-1, 1]{edge}; the equilibria form a band (see .equilibria())")
+        return out
 
 
 def check_tolerance(tol, what: str) -> None:
@@ -1278,7 +1291,90 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
                 break
         return ok, w, resid
 
-    ok, w, resid = solve(phi, value)
+    def solve_held(rows, gains, start):
+        """(accepted, point, residual of rows, mu) of least squares on
+        rows(w) + gains(w) @ mu = 0 over the free unknowns w and mu in [-1, 1]: one mu per
+        sign(z) held on its surface z = 0 (Filippov; see :func:`_held_rows`)."""
+        nr, nm, na, nf = len(rows), len(gains[0]), nx + nu, free.size
+        f_num = _lambdify(table, args, rows)
+        j_num = _lambdify(table, args, [table.diff(p, a) for p in rows for a in args])
+        g_num = _lambdify(table, args, [g for row in gains for g in row])
+        dg_num = _lambdify(table, args, [table.diff(g, a) for row in gains for g in row
+                                         for a in args])
+        terms = [list(terms_of(p)) for p in rows]
+        t_num = _lambdify(table, args, [e for row in terms for e in row])
+        row_of = np.repeat(np.arange(nr), [len(r) for r in terms])
+
+        def parts(q):
+            w = full(q[:nf])
+            mu = q[nf:]
+            return w, mu, g_num(w).reshape(nr, nm)
+
+        def resid_of(q):
+            w, mu, G = parts(q)
+            return f_num(w) + G @ mu
+
+        def jac_full(q):
+            w, mu, G = parts(q)
+            J = j_num(w).reshape(nr, na) + np.einsum("rma,m->ra",
+                                                      dg_num(w).reshape(nr, nm, na), mu)
+            return J, G
+
+        def scale_at(q):
+            # the terms of each row, the held forces |c_j mu_j| among them, and the slopes
+            w, mu, G = parts(q)
+            mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=nr) \
+                + np.abs(G) @ np.abs(mu)
+            J, G = jac_full(q)
+            return residual_scale(mags, np.hstack([J, G]), np.concatenate([w, mu]))
+
+        def accepted(q):
+            r = resid_of(q)
+            return bool(np.all(np.isfinite(r)) and np.all(np.abs(r) <= tol * scale_at(q)))
+
+        w0, _, G0 = parts(np.concatenate([start[free], np.zeros(nm)]))
+        f0 = f_num(w0)
+        if not (np.all(np.isfinite(f0)) and np.all(np.isfinite(G0))):
+            return False, start, f0, np.zeros(nm)
+        # the signs that balance the start best (a start inside the band is a root as it is)
+        mu0 = np.clip(np.linalg.lstsq(G0, -f0, rcond=None)[0], -1.0, 1.0)
+        q = np.concatenate([start[free], mu0])
+        if accepted(q):
+            return True, start, resid_of(q), mu0
+        lower = np.concatenate([np.full(nf, -np.inf), -np.ones(nm)])
+        upper = np.concatenate([np.full(nf, np.inf), np.ones(nm)])
+        ok = False
+        for _ in range(2):
+            scale = scale_at(q)
+            weight = 1.0 / np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
+
+            def jac(p, wt=weight):
+                J, G = jac_full(p)
+                return np.hstack([J[:, free], G]) * wt[:, None]
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                sol = least_squares(lambda p, wt=weight: resid_of(p) * wt, q, jac=jac,
+                                    bounds=(lower, upper), xtol=1e-15, ftol=1e-15,
+                                    gtol=None, max_nfev=2000)
+            q = sol.x
+            ok = accepted(q)
+            if ok:
+                break
+        return ok, full(q[:nf]), resid_of(q), q[nf:]
+
+    ok, w, resid, held = False, value, None, {}
+    surfaces = (_surfaces_of(model, vals, table.time, time_value, args)
+                if table.nonsmooth or table.piecewise else [])
+    # A guess on a surface of sign(v) (friction at rest, v = 0) is judged there first, with
+    # sign(v) any value in [-1, 1] (Filippov: the stick band): a guess inside the band is
+    # an equilibrium as it is, and the smooth solve (sign(0) = 0) would move it
+    on = _near(table, args, surfaces, value, tol)
+    if on:
+        ok, w, resid, held = _solve_on(table, phi, surfaces, on, value, args, free, solve,
+                                       solve_held)
+    if not ok:
+        ok, w, resid = solve(phi, value)
     # A switching surface (v = 0 of sign(v)) within rounding of the point decides the
     # verdict: v = -6e-33 takes sign(v) = -1, a value the model has only off the surface,
     # so a "root" there is an artefact. The point is judged on the surface itself, with the
@@ -1286,23 +1382,17 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     # equality): the surfaces are added as equations and the on-surface rows solved. From
     # a guess on a surface (v = 0 exactly) the smooth solve cannot move along it (the sign
     # jumps), so the on-surface solve is tried there too.
-    surfaces = (_surfaces_of(model, vals, table.time, time_value, args)
-                if table.nonsmooth or table.piecewise else [])
-    near = _near(table, args, surfaces, w, tol)
+    near = [] if held else _near(table, args, surfaces, w, tol)
     if not ok or near:
         for start in ([w] if ok else [value, w]):
             on = near if ok else sorted(set(_near(table, args, surfaces, start, tol))
                                         | set(near))
             if not on:
                 continue
-            rows = _on_surfaces(table, phi, [surfaces[i] for i in on])
-            # from the point snapped onto a one-unknown surface: the row weights are the
-            # rows' own sizes, and v = 6e-33 would weigh the row v by 1e32
-            ok2, w2, resid2 = solve(rows + [surfaces[i] for i in on],
-                                    _snap(start, [surfaces[i] for i in on], args, free))
+            ok2, w2, resid2, held2 = _solve_on(table, phi, surfaces, on, start, args, free,
+                                               solve, solve_held)
             if ok2:
-                ok, w, resid = True, _snap(w2, [surfaces[i] for i in on], args, free), \
-                    resid2[:len(phi)]
+                ok, w, resid, held = True, w2, resid2, held2
                 break
         else:
             if ok:
@@ -1324,7 +1414,64 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         )
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
-    return OperatingPoint(x0=x0, u0=u0, residual=r)
+    return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held)
+
+
+def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held):
+    """(accepted, point, residual of phi, {sign term: mu}) of the solve on the surfaces
+    ``on``: the surfaces become equations, the rows take their values there, and each
+    sign(z) of a surface is an unknown mu in [-1, 1] (:func:`_held_rows`); from ``start``
+    snapped onto the surfaces that are one free unknown (v = 0), so that v = 6e-33 does not
+    weigh the row v by 1e32."""
+    chosen = [surfaces[i] for i in on]
+    rows, gains, terms = _held_rows(table, phi, chosen)
+    begin = _snap(start, chosen, args, free)
+    if not terms:
+        ok, w, resid = solve(rows + chosen, begin)
+        return ok, _snap(w, chosen, args, free), resid[:len(phi)], {}
+    zero = [table.to_backend(sp.S.Zero, "trim")] * len(terms)
+    ok, w, resid, mu = solve_held(rows + chosen, gains + [zero] * len(chosen), begin)
+    return (ok, _snap(w, chosen, args, free), resid[:len(phi)],
+            {term: float(m) for term, m in zip(terms, mu, strict=True)})
+
+
+def _held_rows(table, phi, surfaces):
+    """The rows of phi on the surfaces z_j = 0 as rows0 + sum_j mu_j c_j, with mu_j the
+    value of sign(z_j) there, free in [-1, 1] (Filippov's convex hull of the two sides);
+    |z_j| = 0 and the Piecewise branches of z_j take their values on the surface.
+
+    Returns (rows0, gains c as rows of backend expressions, the sign terms of the mu_j in
+    the user's terms). A surface with no sign term gets no mu (the function's own value
+    there). Rows not affine in the mu_j (sign(v)^3, sign(v1) sign(v2)) have no such form:
+    EquilibriumError, rather than a wrong verdict.
+    """
+    user = [table.to_sympy(p) for p in phi]
+    mus, terms = [], []
+    for sf in surfaces:
+        z = sp.expand(table.to_sympy(sf))
+        found = [n for p in user for n in p.atoms(sp.sign)
+                 if sp.expand(n.args[0] - z) == 0 or sp.expand(n.args[0] + z) == 0]
+        if found:
+            mu = sp.Dummy(f"mu{len(mus)}", real=True)  # the value of found[0] on z = 0
+            mus.append(mu)
+            terms.append(found[0])
+            user = [_on_surface(p, sp.expand(found[0].args[0]), mu) for p in user]
+        else:
+            user = [on_surfaces_sympy(p, [z]) for p in user]
+    for p in user:
+        for a in mus:
+            for b in mus:
+                if sp.simplify(sp.diff(p, a, b)) != 0:
+                    names = " and ".join(sorted({text(terms[mus.index(a)]),
+                                                 text(terms[mus.index(b)])}))
+                    raise EquilibriumError(
+                        f"trim: on the switching surface of {names} the equations are not "
+                        "affine in the sign, so the set of vector fields there (Filippov's "
+                        "convex hull) is not the one trim can search; try a guess= away "
+                        "from the surface, or simulate")
+    rows = [table.to_backend(p.xreplace(dict.fromkeys(mus, 0)), "trim") for p in user]
+    gains = [[table.to_backend(sp.diff(p, mu), "trim") for mu in mus] for p in user]
+    return rows, gains, terms
 
 
 #: a point whose surface value is below this times the surface's scale is on the surface
@@ -1385,12 +1532,6 @@ def on_surfaces_sympy(expr, surfaces):
                        lambda e: sp.S.Zero)
     return out.replace(lambda e: isinstance(e, Relational) and _matches(e.lhs - e.rhs,
                                                                        surfaces), rel)
-
-
-def _on_surfaces(table, phi, surfaces) -> list:
-    user = [table.to_sympy(s) for s in surfaces]
-    return [table.to_backend(on_surfaces_sympy(table.to_sympy(p), user), "trim")
-            for p in phi]
 
 
 def _snap(w, surfaces, args, free):

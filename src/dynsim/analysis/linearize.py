@@ -521,11 +521,22 @@ def _localize_model(model, pt: dict, directions: dict, tol: float):
                 parts.append(f"{key[0]} switches on {key[1]} = 0")
         names = sorted({name for _, z in loc.kinks for v, name in variables.items()
                         if _uses(z, v)})
+        # a surface of velocities only (a relative velocity v = 0): friction at rest, which
+        # sticks (Filippov) with a force between the two sides' values, so neither side's
+        # linear model describes the point itself
+        at_rest = sorted({text(z) for _, z in loc.kinks
+                          if (used := [v for v in variables if _uses(z, v)])
+                          and all(isinstance(v, sp.Derivative) for v in used)})
+        stuck = (f" On {', '.join(f'{z} = 0' for z in at_rest)} a friction contact is at "
+                 "rest: it sticks there (any force up to its limit; see .equilibria() for "
+                 "the band of rest points), and neither side's model describes the stuck "
+                 "contact." if at_rest else "")
         raise ModelError(
             "linearize: (x0, u0) lies on a switching surface, where the model has no "
             f"derivative: {'; '.join(parts)}. The linear model differs on the two sides: "
             f"pass at_kink={{{names[0] if names else 'u'}: '+'}} (or '-') to take the side "
-            "where that variable is slightly larger (smaller), or linearize beside the surface"
+            "where that variable is slightly larger (smaller), or linearize beside the "
+            "surface." + stuck
         )
     return phi, E, g
 
