@@ -1198,6 +1198,16 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     rounding. The same on-surface solve is tried from a guess that lies on a surface (the
     smooth solve cannot move along a kink). Fixed values and guesses may be expressions in
     the parameters (F = M*g), evaluated at ``params``.
+
+    On a surface z = 0 of sign(z) the point is judged as a Filippov equilibrium (see
+    :func:`equilibria`): sign(z) there is an unknown mu in [-1, 1], solved with the point
+    (bounded least squares), so friction at rest sticks. A guess on such a surface is tried
+    there first: m x'' = F - k x - Fs sign(x') at rest holds every x with |F - k x| <= Fs,
+    and a guess inside that band is returned as it is (the smooth solve, with sign(0) = 0,
+    would move it to x = F/k); from outside it the point found lies in the band, at its
+    edge. The point's ``stuck`` maps each sign(z) held so to its value mu (the friction as
+    a fraction of its limit; |mu| = 1 at break-away). Rows not affine in the held signs
+    (sign(v)^2) have no such form: EquilibriumError.
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
