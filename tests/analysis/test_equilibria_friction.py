@@ -99,6 +99,24 @@ def test_plain_coulomb_friction_has_the_band_of_its_one_level():
     assert same_interval(eq[0][x], (F - p["Fc"]) / p["k"], (F + p["Fc"]) / p["k"])
 
 
+def test_a_stiffening_spring_has_the_band_where_its_force_is_below_fs():
+    # k x^3 + Fs sign(x') = 0 at rest: |k x^3| <= Fs, x in [-(Fs/k)^(1/3), (Fs/k)^(1/3)];
+    # with k x + a x^3 at k = 2, a = 3, Fs = 5: |2 x + 3 x^3| <= 5 exactly for |x| <= 1
+    x = ds.coordinates("x")
+    v = x.diff(t)
+    m, k, a, Fs = ds.parameters("m k a Fs")
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -k * x**3 - Fs * sp.sign(v))], [x]) \
+        .equations().state_space()
+    c = (Fs / k) ** sp.Rational(1, 3)
+    assert same_interval(ss.equilibria()[0][x], -c, c)
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -k * x - a * x**3 - Fs * sp.sign(v))], [x]) \
+        .equations().state_space()
+    assert same_interval(ss.equilibria(params={m: 1, k: 2, a: 3, Fs: 5})[0][x], -1, 1)
+    # with symbolic k, a the ends are roots of a cubic SymPy does not order: refused
+    with pytest.raises(ds.EquilibriumError, match="not one interval"):
+        ss.equilibria()
+
+
 @pytest.mark.parametrize("law", sorted(LAWS))
 def test_a_mass_on_a_moving_belt_slips_and_has_one_equilibrium(law):
     # v_rel = x' - vb with vb > 0: at rest v_rel = -vb != 0, the contact slips with
@@ -170,7 +188,8 @@ def test_two_contacts_coupled_by_a_spring_are_no_box_and_fail_closed():
 
 def test_a_frictionless_mass_follows_the_stuck_one():
     # m2 x2'' = K (x1 - x2): at rest x2 = x1; m1 x1'' = -k1 x1 - K (x1 - x2) - f(x1') gives
-    # k1 x1 = -Fs mu, so x1 in [-Fs/k1, Fs/k1] and x2 = x1 along the segment
+    # k1 x1 = -Fs mu, so x1 in [-Fs/k1, Fs/k1] and x2 = x1 along the segment (reported
+    # with either one spanning the interval and the other equal to it)
     x1, x2 = ds.coordinates("x1 x2")
     v1 = x1.diff(t)
     m1, m2, k1, K, Fc, Fs, b = ds.parameters("m1 m2 k1 K Fc Fs b")
@@ -180,8 +199,9 @@ def test_a_frictionless_mass_follows_the_stuck_one():
                    [x1, x2]).equations().state_space()
     eq = ss.equilibria()
     assert len(eq) == 1
-    assert same_interval(eq[0][x1], -Fs / k1, Fs / k1)
-    assert same(eq[0][x2], x1)
+    banded, other = (x1, x2) if isinstance(eq[0][x1], sp.Interval) else (x2, x1)
+    assert same_interval(eq[0][banded], -Fs / k1, Fs / k1)
+    assert same(eq[0][other], banded)
 
 
 def test_a_relay_holds_its_switching_point():

@@ -514,17 +514,25 @@ class _Multipliers:
         self.surface: dict = {}       # mu -> z (in solve symbols)
         self.term: dict = {}          # mu -> sign(z) as the model holds it
 
-    def of(self, z, node) -> sp.Symbol:
+    def of(self, z, node):
+        """(mu, s) with sign(z) = s mu on z = 0: one mu per surface, whichever side names it."""
         for mu, w in self.surface.items():
             if sp.expand(z - w) == 0:
-                return mu
+                return mu, 1
+            if sp.expand(z + w) == 0:
+                return mu, -1
         mu = sp.Dummy(f"mu{len(self.surface)}", real=True)
         self.surface[mu] = z
         self.term[mu] = node
-        return mu
+        return mu, 1
 
     def name(self, mu) -> str:
         return text(self.term[mu].xreplace(self.inverse))
+
+    def show(self, e) -> str:
+        """An expression of the solve in the user's terms, each mu shown as its sign(z)."""
+        return text(e.xreplace({mu: self.term[mu] for mu in self.surface})
+                    .xreplace(self.inverse))
 
     def record(self, mu, value, floats: bool) -> Stuck:
         z = self.surface[mu]
@@ -566,14 +574,14 @@ def _on_surface(e, z, mu):
 def _stuck_case(eqs, node, unknowns, deadline, notes, held):
     """The solutions on the surface z = 0 of sign(z), with sign(z) = mu an unknown."""
     z = node.args[0]
-    mu = held.of(sp.expand(z), node)
+    mu, side = held.of(sp.expand(z), node)
     if any(sp.expand(w - z) == 0 or sp.expand(w + z) == 0 for w in held.mass_signs):
         raise EquilibriumError(
             f"equilibria: the mass matrix holds {held.name(mu)}; on its surface "
             f"{text(z.xreplace(held.inverse))} = 0 the set of vector fields (Filippov) is "
             "not phi with sign = mu in [-1, 1], so the equilibria held there cannot be "
             "found this way; use .trim(guess=...) or simulate")
-    case = [_on_surface(e, z, mu) for e in eqs] + [z]
+    case = [_on_surface(e, z, side * mu) for e in eqs] + [z]
     mus = [m for m in held.surface if any(e.has(m) for e in case)]
     for e in case:
         for a in mus:
@@ -582,7 +590,7 @@ def _stuck_case(eqs, node, unknowns, deadline, notes, held):
                     names = " and ".join(sorted({held.name(a), held.name(b)}))
                     raise EquilibriumError(
                         f"equilibria: on the switching surface of {names} the equations "
-                        f"are not affine in the sign ({text(e.xreplace(held.inverse))} = 0); "
+                        f"are not affine in the sign ({held.show(e)} = 0); "
                         "the set of vector fields there (Filippov's convex hull) is not the "
                         "one this solve reports. Use .trim(guess=...) or simulate")
     # z = 0 solved for an unknown it holds linearly (x' = vb of the belt's x' - vb) and
@@ -607,7 +615,9 @@ def _stuck_case(eqs, node, unknowns, deadline, notes, held):
         # the smooth solve; SymPy's solve would pass over an equation free of the unknowns)
         return []
     out = []
-    for sol, sure in _solve_cases(case, [*rest, mu], deadline, notes, held):
+    # mu first: SymPy solves for it where it can (mu = (F - k x)/Fs, x left free), the form
+    # that :func:`_bands` turns into the band of x, also for a nonlinear spring
+    for sol, sure in _solve_cases(case, [mu, *rest], deadline, notes, held):
         sol = dict(sol)
         for u, value in back.items():
             sol[u] = value.xreplace(sol)
@@ -640,8 +650,8 @@ def _bands(sol, unknowns, held):
     def no_box(why):
         names = ", ".join(held.name(m) for m in on)
         shown = ", ".join(f"{text(held.inverse.get(u, u))} = "
-                          f"{text(sol[u].xreplace(held.inverse))}" for u in states)
-        mus = ", ".join(f"{held.name(m)} = {text(m)}" for m in free_mu)
+                          f"{held.show(sol[u])}" for u in states)
+        mus = ", ".join(held.name(m) for m in free_mu)
         raise EquilibriumError(
             f"equilibria: with {names} held on their surfaces the equilibria form a set that "
             f"is not an interval in each state ({why}): {shown}"
@@ -652,11 +662,11 @@ def _bands(sol, unknowns, held):
         """d expr / d var, for expr affine in var with a slope of known sign."""
         c = sp.simplify(sp.diff(expr, var))
         if c.has(var) or c.is_zero:
-            no_box(f"{text(expr.xreplace(held.inverse))} is not affine in "
+            no_box(f"{held.show(expr)} is not affine in "
                    f"{text(held.inverse.get(var, var))}")
         if not (c.is_positive or c.is_negative):
             raise EquilibriumError(
-                f"equilibria: the ends of the band that {text(expr.xreplace(held.inverse))} "
+                f"equilibria: the ends of the band that {held.show(expr)} "
                 f"spans cannot be ordered (the sign of {text(c.xreplace(held.inverse))} is "
                 "not known); give numeric params=, or parameters declared positive")
         return c
@@ -697,12 +707,19 @@ def _bands(sol, unknowns, held):
                 inside = None
             continue
         if len(depends) > 1:
-            no_box(f"{held.name(m)} = {text(g.xreplace(held.inverse))} holds several states")
+            no_box(f"{held.name(m)} = {held.show(g)} holds several states")
         (s,) = depends
-        c = slope(g, s)  # g = g0 + c s, and |g| <= 1 where s is between (-+1 - g0)/c
-        g0 = g.subs(s, 0)
-        end_lo, end_hi = ordered((-1 - g0) / c, (1 - g0) / c, c)
-        band = sp.Interval(end_lo, end_hi)
+        c = sp.simplify(sp.diff(g, s))
+        if not c.has(s) and not c.is_zero:
+            c = slope(g, s)  # g = g0 + c s, and |g| <= 1 where s is between (-+1 - g0)/c
+            g0 = g.subs(s, 0)
+            end_lo, end_hi = ordered((-1 - g0) / c, (1 - g0) / c, c)
+            band = sp.Interval(end_lo, end_hi)
+        else:  # a nonlinear spring (k x^3 = Fs mu): where -1 <= g <= 1, when one interval
+            band = _where_in_unit(g, s)
+            if band is None:
+                no_box(f"the set where -1 <= {held.show(g)} <= 1 is not one interval that "
+                       "SymPy can find")
         if s in bands:
             band = bands[s].intersect(band)
             if band is sp.S.EmptySet:
@@ -715,6 +732,28 @@ def _bands(sol, unknowns, held):
             return None
         sol[s] = next(iter(band)) if isinstance(band, sp.FiniteSet) else band
     return sol, on, inside
+
+
+def _where_in_unit(g, s):
+    """The set of real s with -1 <= g(s) <= 1 as one Interval (or FiniteSet, or EmptySet),
+    or None when SymPy does not give it in that form."""
+    try:
+        upper = sp.solveset(g - 1 <= 0, s, sp.S.Reals)
+        lower = sp.solveset(g + 1 >= 0, s, sp.S.Reals)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
+    band = upper.intersect(lower)
+    if isinstance(band, sp.Interval | sp.FiniteSet) or band is sp.S.EmptySet:
+        return band
+    if isinstance(upper, sp.Interval) and isinstance(lower, sp.Interval):
+        lo, hi = sp.Max(upper.start, lower.start), sp.Min(upper.end, lower.end)
+        if not (lo.has(sp.Max) or hi.has(sp.Min)):
+            gap = sp.simplify(hi - lo)
+            if gap.is_negative:
+                return sp.S.EmptySet
+            if gap.is_nonnegative:
+                return sp.Interval(lo, hi)
+    return None
 
 
 def _split_nodes(eqs, unknowns) -> list:
