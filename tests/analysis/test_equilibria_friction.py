@@ -215,6 +215,18 @@ def test_a_relay_holds_its_switching_point():
     assert held.value == sp.Rational(1, 2) and not held.friction
 
 
+def test_a_relay_written_with_heaviside_holds_its_switching_point():
+    # x' = 2 - x - 4 H(x - 1): 1 > 0 below 1, -3 < 0 above; on x = 1, 1 - 4 H = 0 with H
+    # in [0, 1] (Filippov; not H(0) = 1/2) gives H = 1/4. Off the surface 2 - x = 0 and
+    # -2 - x = 0 have their roots in the wrong regions
+    z = sp.Symbol("z", real=True)
+    eq = ds.StateSpace([2 - z - 4 * sp.Heaviside(z - 1)], [z]).equilibria()
+    assert [e[z] for e in eq] == [1]
+    (held,) = eq.stuck[0]
+    assert held.term == sp.Heaviside(z - 1) and held.value == sp.Rational(1, 4)
+    assert "Heaviside(z - 1) = 1/4, in [0, 1]" in str(eq)
+
+
 def test_a_sliding_equilibrium_exists_only_where_the_sign_fits_in_its_range():
     # x' = u - x - sign(x) on x = 0 needs sign(x) = u: an equilibrium for |u| <= 1 only;
     # for symbolic u it is kept, and reason says it depends on the symbols
@@ -307,6 +319,21 @@ def test_trim_solves_the_force_that_holds_a_stuck_position():
     assert 1.8 - 1.5 - 1e-9 <= f <= 1.8 + 1.5 + 1e-9
     ((_, mu),) = op.stuck.items()
     assert f - 1.8 == pytest.approx(1.5 * mu, abs=1e-9)
+
+
+def test_trim_holds_two_contacts_coupled_by_a_spring():
+    # the set is a parallelogram (equilibria refuses it), but each of its points is at rest:
+    # from a guess inside it, trim keeps the guess, and the two signs balance the two rows
+    # m1: F - k1 x1 + K (x2 - x1) = Fs1 mu1,  m2: -k2 x2 - K (x2 - x1) = Fs2 mu2
+    K = sp.Symbol("K", positive=True)
+    ss, (x1, x2, v1, v2), (k1, k2, Fs1, Fs2), F = two_masses(
+        lambda x1, x2, v1, v2: K * (x2 - x1))
+    P = {s: 1.0 for s in ss.contract.parameters} | {Fs1: 1.5, Fs2: 1.2}
+    op = ss.trim(fixed={F: 0.5}, guess={x1: 0.3, x2: -0.2}, params=P)
+    assert (op.x0[x1], op.x0[x2], op.x0[v1], op.x0[v2]) == (0.3, -0.2, 0.0, 0.0)
+    mu1, mu2 = op.stuck[sp.sign(v1)], op.stuck[sp.sign(v2)]
+    assert 1.5 * mu1 == pytest.approx(0.5 - 0.3 + (-0.2 - 0.3), abs=1e-12)
+    assert 1.2 * mu2 == pytest.approx(0.2 - (-0.2 - 0.3), abs=1e-12)
 
 
 # -- linearize -----------------------------------------------------------------------------

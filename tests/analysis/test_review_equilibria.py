@@ -117,13 +117,19 @@ def test_trim_from_a_kink_of_heaviside_uses_its_value_there():
     assert ss.trim(guess={x: 0.5}).x0[x] == 0.5
 
 
-def test_trim_refuses_a_jump_through_zero():
-    # x' = (1 - x) - 2 H(x - 1): 1 - x > 0 left of 1, -1 - x + 1 < 0 right of it, and
-    # -1 on the surface (H(0) = 1/2): no point has x' = 0 (the left limit 0 is not a value)
+def test_trim_holds_a_jump_through_zero_on_its_surface():
+    # x' = (1 - x) - 2 H(x - 1): 1 - x > 0 left of 1, -1 - x + 1 < 0 right of it. On the
+    # surface the rate is the convex hull [-1, 0] of the two sides (Filippov), which holds
+    # 0: x = 1 is at rest with H = 0 (the left side's value), not the H(0) = 1/2 point
     x = sp.Symbol("x", real=True)
     ss = ds.StateSpace([1 - x - 2 * sp.Heaviside(x - 1)], [x])
-    with pytest.raises(ds.EquilibriumError, match="no equilibrium"):
-        ss.trim(guess={x: 0.5})
+    op = ss.trim(guess={x: 0.5})
+    assert op.x0[x] == pytest.approx(1.0, abs=1e-12)
+    assert op.stuck[sp.Heaviside(x - 1)] == pytest.approx(0.0, abs=1e-12)
+    # so is x = -x + 2 - 4 H(x - 1), a relay: 1 - 4 H = 0 at x = 1 gives H = 1/4
+    op = ds.StateSpace([2 - x - 4 * sp.Heaviside(x - 1)], [x]).trim(guess={x: 3.0})
+    assert op.x0[x] == pytest.approx(1.0, abs=1e-12)
+    assert op.stuck[sp.Heaviside(x - 1)] == pytest.approx(0.25, abs=1e-12)
 
 
 def test_an_exact_identity_between_radicals_is_an_equilibrium():

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from ..algebra import terms_of
 from ..errors import EquilibriumError, ModelError
@@ -27,12 +28,14 @@ from ..printing import latex, text
 @dataclass(frozen=True)
 class Stuck:
     """A switching surface z = 0 on which an equilibrium is held (Filippov): sign(z) there is
-    not 0 but the value ``value`` in [-1, 1] that balances the equations.
+    not 0 but the value ``value`` in [-1, 1] that balances the equations (Heaviside(z):
+    not H0 but a value in [0, 1]).
 
-    ``surface`` is z and ``term`` the sign(z) of the model, in the user's terms; ``value``
-    is sign(z) at the equilibrium: a number or an expression (in the parameters, or in the
-    state whose band it spans), or ``Interval(-1, 1)`` when any value balances. ``friction``
-    is True when z holds only velocities (a friction contact at rest: "stuck").
+    ``surface`` is z and ``term`` the sign(z) or Heaviside(z) of the model, in the user's
+    terms; ``value`` is the term's value at the equilibrium: a number or an expression (in
+    the parameters, or in the state whose band it spans), or ``Interval(-1, 1)``
+    (``Interval(0, 1)``) when any value balances. ``friction`` is True when z holds only
+    velocities (a friction contact at rest: "stuck").
     """
 
     surface: sp.Expr
@@ -41,8 +44,9 @@ class Stuck:
     friction: bool
 
     def __str__(self) -> str:
-        value = ("in [-1, 1]" if isinstance(self.value, sp.Interval)
-                 else f"= {text(self.value)}, in [-1, 1]")
+        span = "[0, 1]" if isinstance(self.term, sp.Heaviside) else "[-1, 1]"
+        value = (f"in {span}" if isinstance(self.value, sp.Interval)
+                 else f"= {text(self.value)}, in {span}")
         if self.friction:
             return f"friction stuck: {text(self.surface)} = 0, {text(self.term)} {value}"
         return (f"on the switching surface {text(self.surface)} = 0: {text(self.term)} "
@@ -469,7 +473,7 @@ def _solve_cases(eqs, unknowns, deadline, notes=None,
     """
     nodes = _split_nodes(eqs, unknowns)
     if not nodes or len(nodes) > _MAX_SPLITS:
-        if held is not None and any(isinstance(n, sp.sign) for n in nodes):
+        if held is not None and any(_mode_surface(n) is not None for n in nodes):
             shown = ", ".join(text(n.xreplace(held.inverse)) for n in nodes)
             raise EquilibriumError(
                 f"equilibria: the equations hold {len(nodes)} non-smooth terms ({shown}), "
@@ -482,11 +486,12 @@ def _solve_cases(eqs, unknowns, deadline, notes=None,
         return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline, notes)]
     node = nodes[0]
     out: list[tuple[dict, bool]] = []
-    if isinstance(node, sp.sign) and held is not None:
-        out.extend(_stuck_case(eqs, node, unknowns, deadline, notes, held))
-    for value, conds, extra in _cases(node):
-        if held is not None and isinstance(node, sp.sign) and extra:
-            continue  # z = 0: solved with sign(z) = mu above
+    surface = None if held is None else _mode_surface(node)
+    if surface is not None:
+        out.extend(_stuck_case(eqs, node, surface, unknowns, deadline, notes, held))
+    for k, (value, conds, extra) in enumerate(_cases(node)):
+        if surface is not None and (extra or k == 2):
+            continue  # z = 0 (sign's third case, Heaviside's H0): solved with mu above
         case = [e.xreplace({node: value}) for e in eqs] + extra
         case = [e for e in case if e != 0] or [sp.S.Zero]
         for sol, sure in _solve_cases(case, unknowns, deadline, notes, held):
@@ -502,6 +507,11 @@ def _solve_cases(eqs, unknowns, deadline, notes=None,
         else:
             unique.append((sol, sure))
     return unique
+
+
+def _as_sign(term):
+    """A mode's term as sign(z): sign(z) itself, or 2 Heaviside(z) - 1."""
+    return 2 * term - 1 if isinstance(term, sp.Heaviside) else term
 
 
 class _Multipliers:
@@ -523,7 +533,7 @@ class _Multipliers:
                 return mu, -1
         mu = sp.Dummy(f"mu{len(self.surface)}", real=True)
         self.surface[mu] = z
-        self.term[mu] = node
+        self.term[mu] = sp.Heaviside(z) if _is_heaviside(node) else node
         return mu, 1
 
     def name(self, mu) -> str:
@@ -531,49 +541,84 @@ class _Multipliers:
 
     def show(self, e) -> str:
         """An expression of the solve in the user's terms, each mu shown as its sign(z)."""
-        return text(e.xreplace({mu: self.term[mu] for mu in self.surface})
+        return text(e.xreplace({mu: _as_sign(self.term[mu]) for mu in self.surface})
                     .xreplace(self.inverse))
 
     def record(self, mu, value, floats: bool) -> Stuck:
         z = self.surface[mu]
+        heaviside = isinstance(self.term[mu], sp.Heaviside)
         if value == mu:
-            value = sp.Interval(-1, 1)
-        elif floats:
-            value = _as_float(value)
+            value = sp.Interval(0, 1) if heaviside else sp.Interval(-1, 1)
+        else:
+            if heaviside:
+                value = sp.simplify((1 + value) / 2)  # H = (1 + sign)/2
+            if floats:
+                value = _as_float(value)
         user = z.xreplace(self.inverse)
-        # friction at rest: the surface is a relative velocity (it holds velocities only)
-        held_states = [self.inverse[u] for u in z.free_symbols if u in self.inverse]
-        friction = bool(held_states) and all(isinstance(a, sp.Derivative)
-                                             for a in held_states)
+        friction = velocities_only(user)  # a relative velocity: friction at rest
         return Stuck(surface=user, term=self.term[mu].xreplace(self.inverse),
                      value=value.xreplace(self.inverse), friction=friction)
 
 
 def _mass_matrix_signs(model, syms) -> list:
-    """The arguments of sign that the mass matrix E holds, in the solve's symbols."""
+    """The surfaces of the sign and Heaviside modes that the mass matrix E holds, in the
+    solve's symbols."""
     out = []
     for row in model.E:
         for e in row:
             user = model.table.to_sympy(e)
-            out += [n.args[0].xreplace(syms) for n in user.atoms(sp.sign)]
+            out += [z.xreplace(syms) for n in user.atoms(sp.sign, sp.Piecewise)
+                    if (z := _mode_surface(n)) is not None]
     return out
 
 
 def _on_surface(e, z, mu):
-    """e on the surface z = 0 with sign(z) = mu (sign(-z) = -mu), |z| = 0 and the
-    relations of z at their values there (:func:`on_surfaces_sympy`)."""
-    def held(n):
-        w = sp.expand(n.args[0])
-        return sp.expand(w - z) == 0 or sp.expand(w + z) == 0
+    """e on the surface z = 0 with sign(z) = mu (sign(-z) = -mu), Heaviside(+-z) =
+    (1 +- mu)/2 (Filippov: the convex hull of the values on the two sides), |z| = 0 and
+    the other relations of z at their values there (:func:`on_surfaces_sympy`)."""
+    def side(w):
+        w = sp.expand(w)
+        return 1 if sp.expand(w - z) == 0 else -1 if sp.expand(w + z) == 0 else 0
 
-    e = e.replace(lambda n: isinstance(n, sp.sign) and held(n),
-                  lambda n: mu if sp.expand(n.args[0] - z) == 0 else -mu)
+    e = e.replace(lambda n: isinstance(n, sp.sign) and side(n.args[0]) != 0,
+                  lambda n: side(n.args[0]) * mu)
+    e = e.replace(lambda n: isinstance(n, sp.Piecewise) and _is_heaviside(n)
+                  and side(_mode_surface(n)) != 0,
+                  lambda n: (1 + side(_mode_surface(n)) * mu) / 2)
     return on_surfaces_sympy(e, [z])
 
 
-def _stuck_case(eqs, node, unknowns, deadline, notes, held):
-    """The solutions on the surface z = 0 of sign(z), with sign(z) = mu an unknown."""
-    z = node.args[0]
+def _mode_surface(node):
+    """z of a mode sign(z) or Heaviside(z) (as the Piecewise((0, z < 0), (1, z > 0),
+    (H0, True)) that the model holds), else None."""
+    if isinstance(node, sp.sign):
+        return node.args[0]
+    if not isinstance(node, sp.Piecewise) or len(node.args) != 3:
+        return None
+    (a, r1), (b, r2), (_, last) = node.args
+    if (a, b) != (0, 1) or last != sp.true:
+        return None
+
+    def below(r):  # d with r <=> d < 0
+        if isinstance(r, sp.StrictLessThan):
+            return r.lhs - r.rhs
+        if isinstance(r, sp.StrictGreaterThan):
+            return r.rhs - r.lhs
+        return None
+
+    z, w = below(r1), below(r2)
+    if z is None or w is None or sp.expand(z + w) != 0:
+        return None
+    return z
+
+
+def _is_heaviside(node) -> bool:
+    return not isinstance(node, sp.sign) and _mode_surface(node) is not None
+
+
+def _stuck_case(eqs, node, z, unknowns, deadline, notes, held):
+    """The solutions on the surface z = 0 of the mode sign(z) or Heaviside(z) (``node``),
+    with sign(z) = mu an unknown in [-1, 1] (so Heaviside(z) = (1 + mu)/2 in [0, 1])."""
     mu, side = held.of(sp.expand(z), node)
     if any(sp.expand(w - z) == 0 or sp.expand(w + z) == 0 for w in held.mass_signs):
         raise EquilibriumError(
@@ -1173,7 +1218,8 @@ class OperatingPoint:
     ``stuck`` maps each sign(z) held on its surface z = 0 at the point (friction at rest)
     to its value there, in [-1, 1] (the friction force as a fraction of its limit): such a
     point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
-    = 1 is its edge, where the contact is about to break away.
+    = 1 is its edge, where the contact is about to break away. A Heaviside(z) held so
+    maps to its value in [0, 1].
     """
 
     x0: dict
@@ -1187,11 +1233,24 @@ class OperatingPoint:
         us = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.u0.items())
         out = f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
         for term, mu in self.stuck.items():
+            low = 0.0 if isinstance(term, sp.Heaviside) else -1.0
+            held = f"{text(term)} = {mu:.6g}, in [{low:g}, 1]"
+            if not velocities_only(term.args[0]):
+                out += f"\nheld on the switching surface {text(term.args[0])} = 0: {held}"
+                continue
             edge = (" (at the edge of the band: about to break away)"
-                    if abs(mu) >= 1 - 1e-9 else "")
-            out += (f"\nstuck on {text(term.args[0])} = 0: {text(term)} = {mu:.6g}, in "
-                    f"[-1, 1]{edge}; the equilibria form a band (see .equilibria())")
+                    if min(mu - low, 1 - mu) <= 1e-9 else "")
+            out += (f"\nfriction stuck on {text(term.args[0])} = 0: {held}{edge}; nearby "
+                    "positions are at rest too (a stick band)")
         return out
+
+
+def velocities_only(z) -> bool:
+    """Whether z (in the user's terms) holds velocities x'(t) and no other state: a
+    relative velocity, whose surface z = 0 is a friction contact at rest."""
+    ders = z.atoms(sp.Derivative)
+    rest = z.xreplace({d: sp.Dummy() for d in ders})
+    return bool(ders) and not rest.atoms(AppliedUndef)
 
 
 def check_tolerance(tol, what: str) -> None:
@@ -1480,8 +1539,10 @@ def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held):
         return ok, _snap(w, chosen, args, free), resid[:len(phi)], {}
     zero = [table.to_backend(sp.S.Zero, "trim")] * len(terms)
     ok, w, resid, mu = solve_held(rows + chosen, gains + [zero] * len(chosen), begin)
+    # the value of each term: sign(w) = mu, Heaviside(w) = (1 + mu)/2
     return (ok, _snap(w, chosen, args, free), resid[:len(phi)],
-            {term: float(m) for term, m in zip(terms, mu, strict=True)})
+            {term: float((1 + m) / 2 if isinstance(term, sp.Heaviside) else m)
+             for term, m in zip(terms, mu, strict=True)})
 
 
 def _held_rows(table, phi, surfaces):
@@ -1498,13 +1559,16 @@ def _held_rows(table, phi, surfaces):
     mus, terms = [], []
     for sf in surfaces:
         z = sp.expand(table.to_sympy(sf))
-        found = [n for p in user for n in p.atoms(sp.sign)
-                 if sp.expand(n.args[0] - z) == 0 or sp.expand(n.args[0] + z) == 0]
+        found = [(n, w) for p in user for n in p.atoms(sp.sign, sp.Piecewise)
+                 if (w := _mode_surface(n)) is not None
+                 and (sp.expand(w - z) == 0 or sp.expand(w + z) == 0)]
+        found.sort(key=lambda f: not isinstance(f[0], sp.sign))  # a sign names it first
         if found:
-            mu = sp.Dummy(f"mu{len(mus)}", real=True)  # the value of found[0] on z = 0
+            node, w = found[0]
+            mu = sp.Dummy(f"mu{len(mus)}", real=True)  # sign(w) on z = 0
             mus.append(mu)
-            terms.append(found[0])
-            user = [_on_surface(p, sp.expand(found[0].args[0]), mu) for p in user]
+            terms.append(node if isinstance(node, sp.sign) else sp.Heaviside(w))
+            user = [_on_surface(p, sp.expand(w), mu) for p in user]
         else:
             user = [on_surfaces_sympy(p, [z]) for p in user]
     for p in user:
