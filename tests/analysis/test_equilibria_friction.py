@@ -344,6 +344,14 @@ def test_linearize_on_the_stuck_surface_names_the_sign_term():
         ss.linearize(x0={x: 0, v: 0}, u0={F: 0})
 
 
+def test_linearize_refuses_a_band_as_a_point():
+    # equilibria gives x an Interval: a set of rest points, not one operating point
+    ss, x, v, F, p = one_mass(LAWS["static"])
+    eq = ss.equilibria(inputs={F: 0})
+    with pytest.raises(ds.ModelError, match=r"x0 of x is the set .*band of rest points"):
+        ss.linearize(x0=eq[0], u0={F: 0})
+
+
 def test_linearize_beside_the_surface_uses_the_slipping_branch():
     # at x' = 1: d/dv [Fc + (Fs - Fc) exp(-(v/vs)^2) + b v] = b - 2 (Fs - Fc) exp(-1/vs^2)/vs^2
     # there, so A = [[0, 1], [-k/m, -(that)/m]] (the affine model: x' = 1 is no rest point)

@@ -154,7 +154,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     "x in [(F - Fs)/k, (F + Fs)/k], x' = 0   (friction stuck: x' = 0, ...)" (SymPy's
     sign(0) = 0 would give the one point x = F/k). ``Equilibria.stuck`` names the surfaces
     that hold each equilibrium and the value of sign(z) there (:class:`Stuck`). A relay
-    x' = -x + 2 sign(1 - x) holds x = 1 (sign = 1/2) in the same way. The set is reported
+    x' = -x + 2 sign(1 - x) holds x = 1 (sign = 1/2) in the same way, and Heaviside(z)
+    on z = 0 is any value in [0, 1] (not H0). Other Piecewise switches take the branch
+    that holds on the surface (no convex hull: Piecewise((Fs, Eq(v, 0)), (Fc, True)) is
+    Fs there, as agreed), so write a switch whose rest point lies on its surface with sign
+    or Heaviside. The set is reported
     when it is a box: each free mu moves one state only (that state spans an interval, the
     others that follow it are given in terms of it), and each mu that the equations fix is
     a function of one free state (an interval for that state), or of the parameters (then

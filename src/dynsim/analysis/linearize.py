@@ -82,6 +82,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     if isinstance(x0, OperatingPoint):
         u0 = x0.u0 if u0 is None else u0
         x0 = x0.x0
+    for key, v in dict(x0 or {}).items():
+        if isinstance(v, sp.Set):  # a band of equilibria (stuck friction) from equilibria()
+            raise ModelError(
+                f"linearize: x0 of {text(key)} is the set {text(v)}, a band of rest points "
+                "held by a stuck contact (see .equilibria()): give one point of it; on the "
+                "stuck surface the model has no linearization (at_kink= takes a side)")
     table = model.table
     n_x = len(model.x)
     xv, uv = model.point(x0, u0)
