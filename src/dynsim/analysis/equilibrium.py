@@ -568,6 +568,8 @@ def _mass_matrix_signs(model, syms) -> list:
     """The surfaces of the sign and Heaviside modes that the mass matrix E holds, in the
     solve's symbols."""
     out = []
+    if not (model.table.nonsmooth or model.table.piecewise):
+        return out
     for row in model.E:
         for e in row:
             user = model.table.to_sympy(e)
