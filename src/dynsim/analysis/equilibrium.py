@@ -1486,17 +1486,20 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     on = _near(table, args, surfaces, value, tol)
     if on:
         ok, w, resid, held = _solve_on(table, phi, surfaces, on, value, args, free, solve,
-                                       solve_held)
+                                       solve_held, modes_only=True)
+    judged = ok  # accepted on the guess's surfaces
     if not ok:
+        held = {}
         ok, w, resid = solve(phi, value)
     # A switching surface (v = 0 of sign(v)) within rounding of the point decides the
     # verdict: v = -6e-33 takes sign(v) = -1, a value the model has only off the surface,
     # so a "root" there is an artefact. The point is judged on the surface itself, with the
-    # functions' values there (sign(0) = 0, the Piecewise branch whose condition holds with
-    # equality): the surfaces are added as equations and the on-surface rows solved. From
-    # a guess on a surface (v = 0 exactly) the smooth solve cannot move along it (the sign
-    # jumps), so the on-surface solve is tried there too.
-    near = [] if held else _near(table, args, surfaces, w, tol)
+    # functions' values there (sign and Heaviside any value of their range, |0| = 0, the
+    # Piecewise branch whose condition holds with equality): the surfaces are added as
+    # equations and the on-surface rows solved. From a guess on a surface (v = 0 exactly)
+    # the smooth solve cannot move along it (the sign jumps), so the on-surface solve is
+    # tried there too.
+    near = [] if judged else _near(table, args, surfaces, w, tol)
     if not ok or near:
         for start in ([w] if ok else [value, w]):
             on = near if ok else sorted(set(_near(table, args, surfaces, start, tol))
@@ -1531,15 +1534,19 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held)
 
 
-def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held):
+def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held,
+              modes_only=False):
     """(accepted, point, residual of phi, {sign term: mu}) of the solve on the surfaces
     ``on``: the surfaces become equations, the rows take their values there, and each
     sign(z) of a surface is an unknown mu in [-1, 1] (:func:`_held_rows`); from ``start``
     snapped onto the surfaces that are one free unknown (v = 0), so that v = 6e-33 does not
-    weigh the row v by 1e32."""
+    weigh the row v by 1e32. With ``modes_only``, only when a sign or Heaviside is held
+    (otherwise: not accepted, nothing tried)."""
     chosen = [surfaces[i] for i in on]
     rows, gains, terms = _held_rows(table, phi, chosen)
     begin = _snap(start, chosen, args, free)
+    if not terms and modes_only:
+        return False, start, None, {}
     if not terms:
         ok, w, resid = solve(rows + chosen, begin)
         return ok, _snap(w, chosen, args, free), resid[:len(phi)], {}
