@@ -1297,15 +1297,16 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     switching surface). A point within rounding of a switching surface s (|s| <=
     max(tol, sqrt(eps)) times its scale, :func:`surface_scale`) is judged on the surface
     itself: the surface becomes an equation and the rows take the functions' values on it
-    (sign(0) = 0, |0| = 0, the Piecewise branch whose condition holds with equality, so
-    Heaviside's H0), since v = -6e-33 balancing with sign(v) = -1 is an artefact of
-    rounding. The same on-surface solve is tried from a guess that lies on a surface (the
-    smooth solve cannot move along a kink). Fixed values and guesses may be expressions in
-    the parameters (F = M*g), evaluated at ``params``.
+    (sign and Heaviside held, below; |0| = 0; the Piecewise branch whose condition holds
+    with equality), since v = -6e-33 balancing with sign(v) = -1 off the surface is an
+    artefact of rounding. The same on-surface solve is tried from a guess that lies on a
+    surface (the smooth solve cannot move along a kink). Fixed values and guesses may be
+    expressions in the parameters (F = M*g), evaluated at ``params``.
 
     On a surface z = 0 of sign(z) the point is judged as a Filippov equilibrium (see
-    :func:`equilibria`): sign(z) there is an unknown mu in [-1, 1], solved with the point
-    (bounded least squares), so friction at rest sticks. A guess on such a surface is tried
+    :func:`equilibria`): sign(z) there is an unknown mu in [-1, 1] (Heaviside(z) =
+    (1 + mu)/2 in [0, 1]), solved with the point (bounded least squares), so friction at
+    rest sticks. A guess on such a surface is tried
     there first: m x'' = F - k x - Fs sign(x') at rest holds every x with |F - k x| <= Fs,
     and a guess inside that band is returned as it is (the smooth solve, with sign(0) = 0,
     would move it to x = F/k); from outside it the point found lies in the band, at its
