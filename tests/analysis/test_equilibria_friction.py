@@ -99,6 +99,23 @@ def test_plain_coulomb_friction_has_the_band_of_its_one_level():
     assert same_interval(eq[0][x], (F - p["Fc"]) / p["k"], (F + p["Fc"]) / p["k"])
 
 
+def test_the_course_notes_law_has_the_band_of_k1_minus_k2():
+    # (k1 - k2 exp(-k3 |v|)) sign(v) + b v holds k1 - k2 at rest: |k x| <= |k1 - k2|. The
+    # sign of k1 - k2 is not known, so the ends are given as Min/Max; at numbers they are
+    # -+|k1 - k2|/k
+    x = ds.coordinates("x")
+    v = x.diff(t)
+    m, k, k1, k2, k3, b = ds.parameters("m k k1 k2 k3 b")
+    fr = (k1 - k2 * sp.exp(-k3 * sp.Abs(v))) * sp.sign(v) + b * v
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -k * x - fr)], [x]).equations().state_space()
+    band = ss.equilibria()[0][x]
+    assert isinstance(band, sp.Interval)
+    for n1, n2 in ((1, sp.Rational(3, 10)), (sp.Rational(3, 10), 1)):
+        at = {k: 2, k1: n1, k2: n2}
+        assert band.start.subs(at) == -abs(n1 - n2) / 2
+        assert band.end.subs(at) == abs(n1 - n2) / 2
+
+
 def test_a_stiffening_spring_has_the_band_where_its_force_is_below_fs():
     # k x^3 + Fs sign(x') = 0 at rest: |k x^3| <= Fs, x in [-(Fs/k)^(1/3), (Fs/k)^(1/3)];
     # with k x + a x^3 at k = 2, a = 3, Fs = 5: |2 x + 3 x^3| <= 5 exactly for |x| <= 1

@@ -682,12 +682,14 @@ def _bands(sol, unknowns, held):
     or None when no mu in [-1, 1] solves it.
 
     A free mu (sol[mu] = mu) that the states depend on moves them along a segment: it must
-    move one state only, affinely, with a coefficient of known sign; that state spans the
-    interval of its values at mu = -1 and 1, and any other state that follows it is given
-    in terms of it. A mu fixed by the equations is either a function of the parameters
-    (``inside`` is then whether |mu| <= 1: True, or None when it depends on the symbols;
-    a proof of |mu| > 1 drops the solution) or an affine function of one free state, which
-    then spans the interval where |mu| <= 1. Anything else is no box: EquilibriumError.
+    move one state only, affinely; that state spans the interval between its values at
+    mu = -1 and 1 (as Min/Max where the slope's sign is not known), and any other state
+    that follows it is given in terms of it. A mu fixed by the equations is either a
+    function of the parameters (``inside`` is then whether |mu| <= 1: True, or None when
+    it depends on the symbols; a proof of |mu| > 1 drops the solution) or a function of
+    one free state, which then spans the interval where |mu| <= 1 (in closed form when
+    affine, else by SymPy's solveset when that gives one interval). Anything else is no
+    box: EquilibriumError.
     """
     on = [m for m in sol if m in held.surface]
     if not on:
@@ -710,21 +712,22 @@ def _bands(sol, unknowns, held):
             + ". It cannot be reported as a band; use .trim(guess=...) for one of its points")
 
     def slope(expr, var):
-        """d expr / d var, for expr affine in var with a slope of known sign."""
+        """d expr / d var, for expr affine in var."""
         c = sp.simplify(sp.diff(expr, var))
         if c.has(var) or c.is_zero:
             no_box(f"{held.show(expr)} is not affine in "
                    f"{text(held.inverse.get(var, var))}")
-        if not (c.is_positive or c.is_negative):
-            raise EquilibriumError(
-                f"equilibria: the ends of the band that {held.show(expr)} "
-                f"spans cannot be ordered (the sign of {text(c.xreplace(held.inverse))} is "
-                "not known); give numeric params=, or parameters declared positive")
         return c
 
     def ordered(lo, hi, c):
+        """The ends in order: by the sign of the slope c where it is known, else as
+        Min/Max (k1 - k2 of the notes' (k1 - k2 exp(-k3 |v|)) sign(v) has no known sign)."""
         lo, hi = sp.simplify(lo), sp.simplify(hi)
-        return (hi, lo) if c.is_negative else (lo, hi)
+        if c.is_positive:
+            return lo, hi
+        if c.is_negative:
+            return hi, lo
+        return sp.Min(lo, hi), sp.Max(lo, hi)
 
     for u in states:
         if len(sol[u].free_symbols & set(free_mu)) > 1:
