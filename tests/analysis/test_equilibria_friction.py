@@ -203,6 +203,30 @@ def test_two_contacts_coupled_by_a_spring_are_no_box_and_fail_closed():
         ss.equilibria()
 
 
+def test_a_contact_between_two_masses_sticks_along_a_segment():
+    # friction on v_rel = x1' - x2' between two grounded springs: at rest k1 x1 = -Fs mu,
+    # k2 x2 = Fs mu, so x2 in [-Fs/k2, Fs/k2] and x1 = -k2 x2 / k1 (one state spans the
+    # interval, the other follows it)
+    x1, x2 = ds.coordinates("x1 x2")
+    v1, v2 = x1.diff(t), x2.diff(t)
+    m1, m2, k1, k2, Fc, Fs, b = ds.parameters("m1 m2 k1 k2 Fc Fs b")
+    f = static_coulomb(v1 - v2, Fc, Fs, b)
+    ss = ds.Newton([sp.Eq(m1 * x1.diff(t, 2), -k1 * x1 - f),
+                    sp.Eq(m2 * x2.diff(t, 2), -k2 * x2 + f)], [x1, x2]).equations().state_space()
+    eq = ss.equilibria()
+    assert len(eq) == 1
+    banded, other = (x1, x2) if isinstance(eq[0][x1], sp.Interval) else (x2, x1)
+    kb, ko = (k1, k2) if banded == x1 else (k2, k1)
+    assert same_interval(eq[0][banded], -Fs / kb, Fs / kb)
+    assert same(eq[0][other], -kb * banded / ko)
+    assert eq.stuck[0][0].friction and same(eq.stuck[0][0].surface, v1 - v2)
+    # trim from off the segment ends on it: k1 x1 + k2 x2 = 0 with |k2 x2| <= Fs
+    P = {m1: 1, m2: 1, k1: 2, k2: 3, Fc: 1, Fs: 1.5, b: 0.1}
+    op = ss.trim(guess={x1: 0.2, x2: -0.1}, params=P)
+    assert 2 * op.x0[x1] + 3 * op.x0[x2] == pytest.approx(0.0, abs=1e-12)
+    assert abs(3 * op.x0[x2]) <= 1.5
+
+
 def test_a_frictionless_mass_follows_the_stuck_one():
     # m2 x2'' = K (x1 - x2): at rest x2 = x1; m1 x1'' = -k1 x1 - K (x1 - x2) - f(x1') gives
     # k1 x1 = -Fs mu, so x1 in [-Fs/k1, Fs/k1] and x2 = x1 along the segment (reported
