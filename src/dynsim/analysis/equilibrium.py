@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from ..algebra import terms_of
 from ..errors import EquilibriumError, ModelError
@@ -24,28 +25,65 @@ from ..model import contract_of
 from ..printing import latex, text
 
 
+@dataclass(frozen=True)
+class Stuck:
+    """A switching surface z = 0 on which an equilibrium is held (Filippov): sign(z) there is
+    not 0 but the value ``value`` in [-1, 1] that balances the equations (Heaviside(z):
+    not H0 but a value in [0, 1]).
+
+    ``surface`` is z and ``term`` the sign(z) or Heaviside(z) of the model, in the user's
+    terms; ``value`` is the term's value at the equilibrium: a number or an expression (in
+    the parameters, or in the state whose band it spans), or ``Interval(-1, 1)``
+    (``Interval(0, 1)``) when any value balances. ``friction`` is True when z holds only
+    velocities (a friction contact at rest: "stuck").
+    """
+
+    surface: sp.Expr
+    term: sp.Expr
+    value: sp.Basic
+    friction: bool
+
+    def __str__(self) -> str:
+        span = "[0, 1]" if isinstance(self.term, sp.Heaviside) else "[-1, 1]"
+        value = (f"in {span}" if isinstance(self.value, sp.Interval)
+                 else f"= {text(self.value)}, in {span}")
+        if self.friction:
+            return f"friction stuck: {text(self.surface)} = 0, {text(self.term)} {value}"
+        return (f"on the switching surface {text(self.surface)} = 0: {text(self.term)} "
+                f"{value}")
+
+
 class Equilibria(list):
     """A list of equilibria, each a dict state -> value.
 
     ``reason`` explains an empty list; ``free`` lists, per equilibrium, the states left free
-    (a parametrised family: such a state maps to itself).
+    (a parametrised family: such a state maps to itself). A state whose value is a
+    ``sympy.Interval`` spans a band: every value in it is an equilibrium (friction stuck,
+    see :func:`equilibria`); ``stuck`` lists, per equilibrium, the :class:`Stuck` surfaces
+    that hold it (empty for an equilibrium off every switching surface).
     """
 
-    def __init__(self, items=(), reason: str = "", free=None):
+    def __init__(self, items=(), reason: str = "", free=None, stuck=None):
         super().__init__(items)
         self.reason = reason
         self.free = list(free) if free is not None else [[] for _ in items]
+        self.stuck = list(stuck) if stuck is not None else [[] for _ in items]
 
     def __str__(self) -> str:
         if not self:
             return "no equilibria: " + self.reason
         lines = []
         for k, eq in enumerate(self):
-            body = ", ".join(f"{text(s)} = {text(v)}" for s, v in eq.items())
+            body = ", ".join(
+                f"{text(s)} in [{text(v.start)}, {text(v.end)}]" if isinstance(v, sp.Interval)
+                else f"{text(s)} = {text(v)}" for s, v in eq.items())
             fam = ""
             if self.free[k]:
                 fam = f"   (a family: {', '.join(map(text, self.free[k]))} free)"
-            lines.append(f"{k + 1}. {body}{fam}")
+            held = ""
+            if self.stuck[k]:
+                held = "   (" + "; ".join(map(str, self.stuck[k])) + ")"
+            lines.append(f"{k + 1}. {body}{fam}{held}")
         if self.reason:
             lines.append(self.reason)
         return "\n".join(lines)
@@ -57,7 +95,9 @@ class Equilibria(list):
                                                           "^": r"\^{}", "~": r"\~{}"}
             words = "".join(special.get(c, c) for c in self.reason)
             return r"$\text{no equilibria: " + words + "}$"
-        rows = [", ".join(f"{latex(s)} = {latex(v)}" for s, v in eq.items()) for eq in self]
+        rows = [", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
+                          else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
+                for eq in self]
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
@@ -97,8 +137,35 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     found when the values are given.
 
     Non-smooth terms of the states (sign, Abs, Piecewise, and so Heaviside, Min, Max) are
-    split into their smooth regions (sign(z) = 1 where z > 0, -1 where z < 0, 0 on z = 0);
-    each region is solved and keeps the solutions that lie in it.
+    split into their smooth regions (sign(z) = 1 where z > 0, -1 where z < 0); each region
+    is solved and keeps the solutions that lie in it.
+
+    On a surface z = 0 of sign(z) the equilibria are Filippov's: x is an equilibrium when
+    0 lies in the convex hull of the vector fields beside it, i.e. phi(x, mu) = 0 for some
+    mu in [-1, 1], with sign(z) replaced by mu, z = 0 added as an equation, and the other
+    terms taking their values on the surface (|z| = 0; a Piecewise branch Eq(z, 0) holds)
+    (A. F. Filippov, Differential Equations with Discontinuous Righthand Sides, 1988,
+    sec. 2.4; the simulator holds such a surface the same way). So friction at rest sticks:
+    m x'' = F - k x - friction(x') with friction sign(x') (Fc + (Fs - Fc) exp(-(|x'|/vs)^2))
+    + b x' (or sign(x') Piecewise((Fs, Eq(x', 0)), (Fc, True)) + b x') takes any value in
+    [-Fs, Fs] at x' = 0, and every x with x' = 0 and -Fs <= F - k x <= Fs is an
+    equilibrium: the band x in [(F - Fs)/k, (F + Fs)/k], reported as the value
+    ``sympy.Interval((F - Fs)/k, (F + Fs)/k)`` of x and printed as
+    "x in [(F - Fs)/k, (F + Fs)/k], x' = 0   (friction stuck: x' = 0, ...)" (SymPy's
+    sign(0) = 0 would give the one point x = F/k). ``Equilibria.stuck`` names the surfaces
+    that hold each equilibrium and the value of sign(z) there (:class:`Stuck`). A relay
+    x' = -x + 2 sign(1 - x) holds x = 1 (sign = 1/2) in the same way, and Heaviside(z)
+    on z = 0 is any value in [0, 1] (not H0). Other Piecewise switches take the branch
+    that holds on the surface (no convex hull: Piecewise((Fs, Eq(v, 0)), (Fc, True)) is
+    Fs there, as agreed), so write a switch whose rest point lies on its surface with sign
+    or Heaviside. The set is reported
+    when it is a box: each free mu moves one state only (that state spans an interval, the
+    others that follow it are given in terms of it), and each mu that the equations fix is
+    a function of one free state (an interval for that state), or of the parameters (then
+    |mu| <= 1 decides whether the equilibrium exists, and ``reason`` says when that depends
+    on the symbols). Anything else (two stuck contacts coupled by a spring give a
+    parallelogram; sign(z) entering phi non-linearly, or the mass matrix) raises
+    :class:`EquilibriumError` rather than report a wrong set.
 
     SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
     seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
@@ -117,9 +184,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         eqs = [sp.nsimplify(e, rational=True) for e in eqs]
     unknowns = list(syms.values())
     deadline = None if timeout is None else time.monotonic() + timeout
+    inverse = {v: k for k, v in syms.items()}
+    held = _Multipliers(inverse, _mass_matrix_signs(model, syms))
     try:
         notes: set = set()
-        found = _solve_cases(eqs, unknowns, deadline, notes)
+        found = _solve_cases(eqs, unknowns, deadline, notes, held)
     except _Timeout:
         raise EquilibriumError(
             f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
@@ -131,8 +200,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
             "use .trim(guess=...) to find an equilibrium numerically"
         ) from exc
-    out, free = [], []
-    inverse = {v: k for k, v in syms.items()}
+    out, free, stuck = [], [], []
     maybe = False
     counted = _counted_verdicts(eqs, unknowns, [sol for sol, _ in found])
     flagged = []
@@ -140,6 +208,11 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         verdict = _is_real_solution(sol, unknowns) if known is None else known
         if verdict is False:
             continue
+        banded = _bands(sol, unknowns, held)
+        if banded is None:
+            continue  # a stuck surface that needs |sign| > 1: no equilibrium there
+        sol, on, inside = banded
+        sure = sure and inside is True
         maybe = maybe or verdict is None or not sure
         if verdict is None and all(
                 sampled_never_real(v)[0] for k, v in sol.items() if k in unknowns
@@ -151,13 +224,15 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             if sym in sol:
                 value = sol[sym]
                 if had_floats:
-                    value = _as_float(value)
+                    value = (sp.Interval(_as_float(value.start), _as_float(value.end))
+                             if isinstance(value, sp.Interval) else _as_float(value))
                 eq[state] = value.xreplace(inverse)
             else:
                 eq[state] = state
                 fr.append(state)
         out.append(eq)
         free.append(fr)
+        stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
     reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
@@ -179,7 +254,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             "not a polynomial in sin and cos of integer multiples of them; SymPy's solve of "
             "such equations can miss roots, so this list may be incomplete: check with "
             ".trim(guess=...) from other starting points)")
-    return Equilibria(out, reason=" ".join(reasons), free=free)
+    return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck)
 
 
 class _Timeout(Exception):
@@ -387,26 +462,43 @@ def _solve_trig(eqs, unknowns, deadline):
 _MAX_SPLITS = 6
 
 
-def _solve_cases(eqs, unknowns, deadline, notes=None) -> list[tuple[dict, bool]]:
+def _solve_cases(eqs, unknowns, deadline, notes=None,
+                 held=None) -> list[tuple[dict, bool]]:
     """(solution, certain) pairs of f = 0, splitting non-smooth terms into smooth cases.
 
     sign(z), |z| and Piecewise of the unknowns are replaced, one at a time, by their value
-    on each region (sign(z) = 1 where z > 0, -1 where z < 0, and 0 with the extra equation
-    z = 0); each smooth case is solved exactly and its solutions are kept only where they
-    lie in the region. ``certain`` is False when the region test depends on symbols.
-    SymPy's own solve of such equations misses solutions (x + sign(x) = 0 at x = 0).
+    on each region (sign(z) = 1 where z > 0, -1 where z < 0); each smooth case is solved
+    exactly and its solutions are kept only where they lie in the region. ``certain`` is
+    False when the region test depends on symbols. SymPy's own solve of such equations
+    misses solutions (x + sign(x) = 0 at x = 0). On z = 0 itself, with ``held`` (the
+    :class:`_Multipliers` of the solve), sign(z) is the unknown mu of the surface
+    (Filippov, see :func:`equilibria`): the solution carries mu as a key (mu -> mu when it
+    is left free), and :func:`_bands` turns it into the set. Without ``held``, sign(0) = 0.
     """
     nodes = _split_nodes(eqs, unknowns)
     if not nodes or len(nodes) > _MAX_SPLITS:
+        if held is not None and any(_mode_surface(n) is not None for n in nodes):
+            shown = ", ".join(text(n.xreplace(held.inverse)) for n in nodes)
+            raise EquilibriumError(
+                f"equilibria: the equations hold {len(nodes)} non-smooth terms ({shown}), "
+                f"more than the {_MAX_SPLITS} that are split into cases; solved whole, the "
+                "equilibria held on a surface of sign (stuck friction) would be missed. "
+                "Use .trim(guess=...) to find an equilibrium numerically, or give values "
+                "(params=, inputs=) that remove some of the terms")
         if nodes and notes is not None and _has_trig_of(eqs, unknowns):
             notes.add("trig-incomplete")  # too many cases: solved whole by SymPy
         return [(sol, True) for sol in _solve_exact(eqs, unknowns, deadline, notes)]
     node = nodes[0]
     out: list[tuple[dict, bool]] = []
-    for value, conds, extra in _cases(node):
+    surface = None if held is None else _mode_surface(node)
+    if surface is not None:
+        out.extend(_stuck_case(eqs, node, surface, unknowns, deadline, notes, held))
+    for k, (value, conds, extra) in enumerate(_cases(node)):
+        if surface is not None and (extra or k == 2):
+            continue  # z = 0 (sign's third case, Heaviside's H0): solved with mu above
         case = [e.xreplace({node: value}) for e in eqs] + extra
         case = [e for e in case if e != 0] or [sp.S.Zero]
-        for sol, sure in _solve_cases(case, unknowns, deadline, notes):
+        for sol, sure in _solve_cases(case, unknowns, deadline, notes, held):
             verdict = _holds(conds, sol)
             if verdict is not False:
                 out.append((sol, sure and verdict is True))
@@ -419,6 +511,303 @@ def _solve_cases(eqs, unknowns, deadline, notes=None) -> list[tuple[dict, bool]]
         else:
             unique.append((sol, sure))
     return unique
+
+
+def _as_sign(term):
+    """A mode's term as sign(z): sign(z) itself, or 2 Heaviside(z) - 1."""
+    return 2 * term - 1 if isinstance(term, sp.Heaviside) else term
+
+
+class _Multipliers:
+    """The unknowns mu = sign(z) on the surfaces z = 0 met while splitting, one per surface
+    (sign(-z) is -mu: the same mode), and what a message or a :class:`Stuck` needs."""
+
+    def __init__(self, inverse: dict, mass_signs: list):
+        self.inverse = inverse        # solve symbol -> the user's state
+        self.mass_signs = mass_signs  # arguments of sign in the mass matrix E
+        self.surface: dict = {}       # mu -> z (in solve symbols)
+        self.term: dict = {}          # mu -> sign(z) as the model holds it
+
+    def of(self, z, node):
+        """(mu, s) with sign(z) = s mu on z = 0: one mu per surface, whichever side names it."""
+        for mu, w in self.surface.items():
+            if sp.expand(z - w) == 0:
+                return mu, 1
+            if sp.expand(z + w) == 0:
+                return mu, -1
+        mu = sp.Dummy(f"mu{len(self.surface)}", real=True)
+        self.surface[mu] = z
+        self.term[mu] = sp.Heaviside(z) if _is_heaviside(node) else node
+        return mu, 1
+
+    def name(self, mu) -> str:
+        return text(self.term[mu].xreplace(self.inverse))
+
+    def show(self, e) -> str:
+        """An expression of the solve in the user's terms, each mu shown as its sign(z)."""
+        return text(e.xreplace({mu: _as_sign(self.term[mu]) for mu in self.surface})
+                    .xreplace(self.inverse))
+
+    def record(self, mu, value, floats: bool) -> Stuck:
+        z = self.surface[mu]
+        heaviside = isinstance(self.term[mu], sp.Heaviside)
+        if value == mu:
+            value = sp.Interval(0, 1) if heaviside else sp.Interval(-1, 1)
+        else:
+            if heaviside:
+                value = sp.simplify((1 + value) / 2)  # H = (1 + sign)/2
+            if floats:
+                value = _as_float(value)
+        user = z.xreplace(self.inverse)
+        friction = velocities_only(user)  # a relative velocity: friction at rest
+        return Stuck(surface=user, term=self.term[mu].xreplace(self.inverse),
+                     value=value.xreplace(self.inverse), friction=friction)
+
+
+def _mass_matrix_signs(model, syms) -> list:
+    """The surfaces of the sign and Heaviside modes that the mass matrix E holds, in the
+    solve's symbols."""
+    out = []
+    if not (model.table.nonsmooth or model.table.piecewise):
+        return out
+    for row in model.E:
+        for e in row:
+            user = model.table.to_sympy(e)
+            out += [z.xreplace(syms) for n in user.atoms(sp.sign, sp.Piecewise)
+                    if (z := _mode_surface(n)) is not None]
+    return out
+
+
+def _on_surface(e, z, mu):
+    """e on the surface z = 0 with sign(z) = mu (sign(-z) = -mu), Heaviside(+-z) =
+    (1 +- mu)/2 (Filippov: the convex hull of the values on the two sides), |z| = 0 and
+    the other relations of z at their values there (:func:`on_surfaces_sympy`)."""
+    def side(w):
+        w = sp.expand(w)
+        return 1 if sp.expand(w - z) == 0 else -1 if sp.expand(w + z) == 0 else 0
+
+    e = e.replace(lambda n: isinstance(n, sp.sign) and side(n.args[0]) != 0,
+                  lambda n: side(n.args[0]) * mu)
+    e = e.replace(lambda n: isinstance(n, sp.Piecewise) and _is_heaviside(n)
+                  and side(_mode_surface(n)) != 0,
+                  lambda n: (1 + side(_mode_surface(n)) * mu) / 2)
+    return on_surfaces_sympy(e, [z])
+
+
+def _mode_surface(node):
+    """z of a mode sign(z) or Heaviside(z) (as the Piecewise((0, z < 0), (1, z > 0),
+    (H0, True)) that the model holds), else None."""
+    if isinstance(node, sp.sign):
+        return node.args[0]
+    if not isinstance(node, sp.Piecewise) or len(node.args) != 3:
+        return None
+    (a, r1), (b, r2), (_, last) = node.args
+    if (a, b) != (0, 1) or last != sp.true:
+        return None
+
+    def below(r):  # d with r <=> d < 0
+        if isinstance(r, sp.StrictLessThan):
+            return r.lhs - r.rhs
+        if isinstance(r, sp.StrictGreaterThan):
+            return r.rhs - r.lhs
+        return None
+
+    z, w = below(r1), below(r2)
+    if z is None or w is None or sp.expand(z + w) != 0:
+        return None
+    return z
+
+
+def _is_heaviside(node) -> bool:
+    return not isinstance(node, sp.sign) and _mode_surface(node) is not None
+
+
+def _stuck_case(eqs, node, z, unknowns, deadline, notes, held):
+    """The solutions on the surface z = 0 of the mode sign(z) or Heaviside(z) (``node``),
+    with sign(z) = mu an unknown in [-1, 1] (so Heaviside(z) = (1 + mu)/2 in [0, 1])."""
+    mu, side = held.of(sp.expand(z), node)
+    if any(sp.expand(w - z) == 0 or sp.expand(w + z) == 0 for w in held.mass_signs):
+        raise EquilibriumError(
+            f"equilibria: the mass matrix holds {held.name(mu)}; on its surface "
+            f"{text(z.xreplace(held.inverse))} = 0 the set of vector fields (Filippov) is "
+            "not phi with sign = mu in [-1, 1], so the equilibria held there cannot be "
+            "found this way; use .trim(guess=...) or simulate")
+    case = [_on_surface(e, z, side * mu) for e in eqs] + [z]
+    mus = [m for m in held.surface if any(e.has(m) for e in case)]
+    for e in case:
+        for a in mus:
+            for b in mus:
+                if sp.simplify(sp.diff(e, a, b)) != 0:
+                    names = " and ".join(sorted({held.name(a), held.name(b)}))
+                    raise EquilibriumError(
+                        f"equilibria: on the switching surface of {names} the equations "
+                        f"are not affine in the sign ({held.show(e)} = 0); "
+                        "the set of vector fields there (Filippov's convex hull) is not the "
+                        "one this solve reports. Use .trim(guess=...) or simulate")
+    # z = 0 solved for an unknown it holds linearly (x' = vb of the belt's x' - vb) and
+    # substituted: the terms of z that SymPy has already rewritten (|z|^2 as z^2) vanish too,
+    # and x' = 0 beside it becomes vb = 0, a proof of no solution
+    rest, back = [*unknowns], {}
+    for u in unknowns:
+        try:
+            p = sp.Poly(z, u)
+        except sp.PolynomialError:
+            continue
+        if p.degree() == 1 and not p.LC().free_symbols & set(unknowns) \
+                and p.LC().is_zero is False:
+            back = {u: sp.expand(-p.all_coeffs()[1] / p.LC())}
+            case = [sp.expand(e.xreplace(back)) if e.is_polynomial() else e.xreplace(back)
+                    for e in case]
+            rest.remove(u)
+            break
+    case = [e for e in case if e != 0] or [sp.S.Zero]
+    if any(not e.free_symbols & {*rest, mu} and e.is_zero is not True for e in case):
+        # vb = 0 of the belt: no solution (for generic values of the symbols, the rule of
+        # the smooth solve; SymPy's solve would pass over an equation free of the unknowns)
+        return []
+    out = []
+    # mu first: SymPy solves for it where it can (mu = (F - k x)/Fs, x left free), the form
+    # that :func:`_bands` turns into the band of x, also for a nonlinear spring
+    for sol, sure in _solve_cases(case, [mu, *rest], deadline, notes, held):
+        sol = dict(sol)
+        for u, value in back.items():
+            sol[u] = value.xreplace(sol)
+        sol.setdefault(mu, mu)  # left free: any value in [-1, 1] (checked by _bands)
+        out.append((sol, sure))
+    return out
+
+
+def _bands(sol, unknowns, held):
+    """(solution with bands, multipliers held, inside) of a solution with multipliers mu,
+    or None when no mu in [-1, 1] solves it.
+
+    A free mu (sol[mu] = mu) that the states depend on moves them along a segment: it must
+    move one state only, affinely; that state spans the interval between its values at
+    mu = -1 and 1 (as Min/Max where the slope's sign is not known), and any other state
+    that follows it is given in terms of it. A mu fixed by the equations is either a
+    function of the parameters (``inside`` is then whether |mu| <= 1: True, or None when
+    it depends on the symbols; a proof of |mu| > 1 drops the solution) or a function of
+    one free state, which then spans the interval where |mu| <= 1 (in closed form when
+    affine, else by SymPy's solveset when that gives one interval). Anything else is no
+    box: EquilibriumError.
+    """
+    on = [m for m in sol if m in held.surface]
+    if not on:
+        return sol, [], True
+    sol = dict(sol)
+    states = [u for u in unknowns if u in sol]
+    free_mu = [m for m in on if sol[m] == m]
+    inside = True
+    bands: dict = {}
+
+    def no_box(why):
+        names = ", ".join(held.name(m) for m in on)
+        shown = ", ".join(f"{text(held.inverse.get(u, u))} = "
+                          f"{held.show(sol[u])}" for u in states)
+        mus = ", ".join(held.name(m) for m in free_mu)
+        raise EquilibriumError(
+            f"equilibria: with {names} held on their surfaces the equilibria form a set that "
+            f"is not an interval in each state ({why}): {shown}"
+            + (f" for {mus} anywhere in [-1, 1]" if mus else "")
+            + ". It cannot be reported as a band; use .trim(guess=...) for one of its points")
+
+    def slope(expr, var):
+        """d expr / d var, for expr affine in var."""
+        c = sp.simplify(sp.diff(expr, var))
+        if c.has(var) or c.is_zero:
+            no_box(f"{held.show(expr)} is not affine in "
+                   f"{text(held.inverse.get(var, var))}")
+        return c
+
+    def ordered(lo, hi, c):
+        """The ends in order: by the sign of the slope c where it is known, else as
+        Min/Max (k1 - k2 of the notes' (k1 - k2 exp(-k3 |v|)) sign(v) has no known sign)."""
+        lo, hi = sp.simplify(lo), sp.simplify(hi)
+        if c.is_positive:
+            return lo, hi
+        if c.is_negative:
+            return hi, lo
+        return sp.Min(lo, hi), sp.Max(lo, hi)
+
+    for u in states:
+        if len(sol[u].free_symbols & set(free_mu)) > 1:
+            no_box(f"{text(held.inverse[u])} moves with several signs")
+    for m in free_mu:
+        deps = [u for u in states if sol[u].has(m)]
+        if not deps:
+            continue
+        s0 = deps[0]
+        c = slope(sol[s0], m)
+        lo, hi = ordered(sol[s0].subs(m, -1), sol[s0].subs(m, 1), c)
+        if (lo.free_symbols | hi.free_symbols) & set(unknowns):
+            no_box(f"the ends of the band of {text(held.inverse[s0])} move with other states")
+        back = (s0 - sol[s0].subs(m, 0)) / c  # mu in terms of the banded state
+        for u in deps[1:]:
+            sol[u] = sp.simplify(sol[u].xreplace({m: back}))
+        sol[m] = sp.simplify(back)
+        bands[s0] = sp.Interval(lo, hi)
+    for m in on:
+        if m in free_mu:
+            continue
+        g = sol[m]
+        if g.free_symbols & set(free_mu):
+            no_box(f"{held.name(m)} depends on another held sign")
+        depends = g.free_symbols & set(unknowns)
+        if not depends:
+            verdict = _holds([g >= -1, g <= 1], {})
+            if verdict is False:
+                return None
+            if verdict is None:
+                inside = None
+            continue
+        if len(depends) > 1:
+            no_box(f"{held.name(m)} = {held.show(g)} holds several states")
+        (s,) = depends
+        c = sp.simplify(sp.diff(g, s))
+        if not c.has(s) and not c.is_zero:
+            c = slope(g, s)  # g = g0 + c s, and |g| <= 1 where s is between (-+1 - g0)/c
+            g0 = g.subs(s, 0)
+            end_lo, end_hi = ordered((-1 - g0) / c, (1 - g0) / c, c)
+            band = sp.Interval(end_lo, end_hi)
+        else:  # a nonlinear spring (k x^3 = Fs mu): where -1 <= g <= 1, when one interval
+            band = _where_in_unit(g, s)
+            if band is None:
+                no_box(f"the set where -1 <= {held.show(g)} <= 1 is not one interval that "
+                       "SymPy can find")
+        if s in bands:
+            band = bands[s].intersect(band)
+            if band is sp.S.EmptySet:
+                return None
+            if not isinstance(band, sp.Interval):
+                no_box(f"the bands of {text(held.inverse[s])} cannot be intersected")
+        bands[s] = band
+    for s, band in bands.items():
+        if band is sp.S.EmptySet:
+            return None
+        sol[s] = next(iter(band)) if isinstance(band, sp.FiniteSet) else band
+    return sol, on, inside
+
+
+def _where_in_unit(g, s):
+    """The set of real s with -1 <= g(s) <= 1 as one Interval (or FiniteSet, or EmptySet),
+    or None when SymPy does not give it in that form."""
+    try:
+        upper = sp.solveset(g - 1 <= 0, s, sp.S.Reals)
+        lower = sp.solveset(g + 1 >= 0, s, sp.S.Reals)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
+    band = upper.intersect(lower)
+    if isinstance(band, sp.Interval | sp.FiniteSet) or band is sp.S.EmptySet:
+        return band
+    if isinstance(upper, sp.Interval) and isinstance(lower, sp.Interval):
+        lo, hi = sp.Max(upper.start, lower.start), sp.Min(upper.end, lower.end)
+        if not (lo.has(sp.Max) or hi.has(sp.Min)):
+            gap = sp.simplify(hi - lo)
+            if gap.is_negative:
+                return sp.S.EmptySet
+            if gap.is_nonnegative:
+                return sp.Interval(lo, hi)
+    return None
 
 
 def _split_nodes(eqs, unknowns) -> list:
@@ -833,17 +1222,44 @@ def _same_input(key, u) -> bool:
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """A trimmed equilibrium: state and input values, and the residual max|f| left."""
+    """A trimmed equilibrium: state and input values, and the residual max|f| left.
+
+    ``stuck`` maps each sign(z) held on its surface z = 0 at the point (friction at rest)
+    to its value there, in [-1, 1] (the friction force as a fraction of its limit): such a
+    point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
+    = 1 is its edge, where the contact is about to break away. A Heaviside(z) held so
+    maps to its value in [0, 1].
+    """
 
     x0: dict
     u0: dict
     residual: float
     names: dict = field(default_factory=dict)
+    stuck: dict = field(default_factory=dict)
 
     def __str__(self) -> str:
         xs = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.x0.items())
         us = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.u0.items())
-        return f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
+        out = f"x0: {xs}\nu0: {us or '(none)'}\nresidual max|f| = {self.residual:.2e}"
+        for term, mu in self.stuck.items():
+            low = 0.0 if isinstance(term, sp.Heaviside) else -1.0
+            held = f"{text(term)} = {mu:.6g}, in [{low:g}, 1]"
+            if not velocities_only(term.args[0]):
+                out += f"\nheld on the switching surface {text(term.args[0])} = 0: {held}"
+                continue
+            edge = (" (at the edge of the band: about to break away)"
+                    if min(mu - low, 1 - mu) <= 1e-9 else "")
+            out += (f"\nfriction stuck on {text(term.args[0])} = 0: {held}{edge}; nearby "
+                    "positions are at rest too (a stick band)")
+        return out
+
+
+def velocities_only(z) -> bool:
+    """Whether z (in the user's terms) holds velocities x'(t) and no other state: a
+    relative velocity, whose surface z = 0 is a friction contact at rest."""
+    ders = z.atoms(sp.Derivative)
+    rest = z.xreplace({d: sp.Dummy() for d in ders})
+    return bool(ders) and not rest.atoms(AppliedUndef)
 
 
 def check_tolerance(tol, what: str) -> None:
@@ -884,11 +1300,22 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     switching surface). A point within rounding of a switching surface s (|s| <=
     max(tol, sqrt(eps)) times its scale, :func:`surface_scale`) is judged on the surface
     itself: the surface becomes an equation and the rows take the functions' values on it
-    (sign(0) = 0, |0| = 0, the Piecewise branch whose condition holds with equality, so
-    Heaviside's H0), since v = -6e-33 balancing with sign(v) = -1 is an artefact of
-    rounding. The same on-surface solve is tried from a guess that lies on a surface (the
-    smooth solve cannot move along a kink). Fixed values and guesses may be expressions in
-    the parameters (F = M*g), evaluated at ``params``.
+    (sign and Heaviside held, below; |0| = 0; the Piecewise branch whose condition holds
+    with equality), since v = -6e-33 balancing with sign(v) = -1 off the surface is an
+    artefact of rounding. The same on-surface solve is tried from a guess that lies on a
+    surface (the smooth solve cannot move along a kink). Fixed values and guesses may be
+    expressions in the parameters (F = M*g), evaluated at ``params``.
+
+    On a surface z = 0 of sign(z) the point is judged as a Filippov equilibrium (see
+    :func:`equilibria`): sign(z) there is an unknown mu in [-1, 1] (Heaviside(z) =
+    (1 + mu)/2 in [0, 1]), solved with the point (bounded least squares), so friction at
+    rest sticks. A guess on such a surface is tried
+    there first: m x'' = F - k x - Fs sign(x') at rest holds every x with |F - k x| <= Fs,
+    and a guess inside that band is returned as it is (the smooth solve, with sign(0) = 0,
+    would move it to x = F/k); from outside it the point found lies in the band, at its
+    edge. The point's ``stuck`` maps each sign(z) held so to its value mu (the friction as
+    a fraction of its limit; |mu| = 1 at break-away). Rows not affine in the held signs
+    (sign(v)^2) have no such form: EquilibriumError.
     """
     from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
@@ -982,31 +1409,111 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
                 break
         return ok, w, resid
 
-    ok, w, resid = solve(phi, value)
+    def solve_held(rows, gains, start):
+        """(accepted, point, residual of rows, mu) of least squares on
+        rows(w) + gains(w) @ mu = 0 over the free unknowns w and mu in [-1, 1]: one mu per
+        sign(z) held on its surface z = 0 (Filippov; see :func:`_held_rows`)."""
+        nr, nm, na, nf = len(rows), len(gains[0]), nx + nu, free.size
+        f_num = _lambdify(table, args, rows)
+        j_num = _lambdify(table, args, [table.diff(p, a) for p in rows for a in args])
+        g_num = _lambdify(table, args, [g for row in gains for g in row])
+        dg_num = _lambdify(table, args, [table.diff(g, a) for row in gains for g in row
+                                         for a in args])
+        terms = [list(terms_of(p)) for p in rows]
+        t_num = _lambdify(table, args, [e for row in terms for e in row])
+        row_of = np.repeat(np.arange(nr), [len(r) for r in terms])
+
+        def parts(q):
+            w = full(q[:nf])
+            mu = q[nf:]
+            return w, mu, g_num(w).reshape(nr, nm)
+
+        def resid_of(q):
+            w, mu, G = parts(q)
+            return f_num(w) + G @ mu
+
+        def jac_full(q):
+            w, mu, G = parts(q)
+            J = j_num(w).reshape(nr, na) + np.einsum("rma,m->ra",
+                                                      dg_num(w).reshape(nr, nm, na), mu)
+            return J, G
+
+        def scale_at(q):
+            # the terms of each row, the held forces |c_j mu_j| among them, and the slopes
+            w, mu, G = parts(q)
+            mags = np.bincount(row_of, weights=np.abs(t_num(w)), minlength=nr) \
+                + np.abs(G) @ np.abs(mu)
+            J, G = jac_full(q)
+            return residual_scale(mags, np.hstack([J, G]), np.concatenate([w, mu]))
+
+        def accepted(q):
+            r = resid_of(q)
+            return bool(np.all(np.isfinite(r)) and np.all(np.abs(r) <= tol * scale_at(q)))
+
+        w0, _, G0 = parts(np.concatenate([start[free], np.zeros(nm)]))
+        f0 = f_num(w0)
+        if not (np.all(np.isfinite(f0)) and np.all(np.isfinite(G0))):
+            return False, start, f0, np.zeros(nm)
+        # the signs that balance the start best (a start inside the band is a root as it is)
+        mu0 = np.clip(np.linalg.lstsq(G0, -f0, rcond=None)[0], -1.0, 1.0)
+        q = np.concatenate([start[free], mu0])
+        if accepted(q):
+            return True, start, resid_of(q), mu0
+        lower = np.concatenate([np.full(nf, -np.inf), -np.ones(nm)])
+        upper = np.concatenate([np.full(nf, np.inf), np.ones(nm)])
+        ok = False
+        for _ in range(2):
+            scale = scale_at(q)
+            weight = 1.0 / np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
+
+            def jac(p, wt=weight):
+                J, G = jac_full(p)
+                return np.hstack([J[:, free], G]) * wt[:, None]
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                sol = least_squares(lambda p, wt=weight: resid_of(p) * wt, q, jac=jac,
+                                    bounds=(lower, upper), xtol=1e-15, ftol=1e-15,
+                                    gtol=None, max_nfev=2000)
+            q = sol.x
+            ok = accepted(q)
+            if ok:
+                break
+        return ok, full(q[:nf]), resid_of(q), q[nf:]
+
+    ok, w, resid, held = False, value, None, {}
+    surfaces = (_surfaces_of(model, vals, table.time, time_value, args)
+                if table.nonsmooth or table.piecewise else [])
+    # A guess on a surface of sign(v) (friction at rest, v = 0) is judged there first, with
+    # sign(v) any value in [-1, 1] (Filippov: the stick band): a guess inside the band is
+    # an equilibrium as it is, and the smooth solve (sign(0) = 0) would move it
+    on = _near(table, args, surfaces, value, tol)
+    if on:
+        ok, w, resid, held = _solve_on(table, phi, surfaces, on, value, args, free, solve,
+                                       solve_held, modes_only=True)
+    judged = ok  # accepted on the guess's surfaces
+    if not ok:
+        held = {}
+        ok, w, resid = solve(phi, value)
     # A switching surface (v = 0 of sign(v)) within rounding of the point decides the
     # verdict: v = -6e-33 takes sign(v) = -1, a value the model has only off the surface,
     # so a "root" there is an artefact. The point is judged on the surface itself, with the
-    # functions' values there (sign(0) = 0, the Piecewise branch whose condition holds with
-    # equality): the surfaces are added as equations and the on-surface rows solved. From
-    # a guess on a surface (v = 0 exactly) the smooth solve cannot move along it (the sign
-    # jumps), so the on-surface solve is tried there too.
-    surfaces = (_surfaces_of(model, vals, table.time, time_value, args)
-                if table.nonsmooth or table.piecewise else [])
-    near = _near(table, args, surfaces, w, tol)
+    # functions' values there (sign and Heaviside any value of their range, |0| = 0, the
+    # Piecewise branch whose condition holds with equality): the surfaces are added as
+    # equations and the on-surface rows solved. From a guess on a surface (v = 0 exactly)
+    # the smooth solve cannot move along it (the sign jumps), so the on-surface solve is
+    # tried there too.
+    near = [] if judged else _near(table, args, surfaces, w, tol)
     if not ok or near:
         for start in ([w] if ok else [value, w]):
             on = near if ok else sorted(set(_near(table, args, surfaces, start, tol))
                                         | set(near))
             if not on:
                 continue
-            rows = _on_surfaces(table, phi, [surfaces[i] for i in on])
-            # from the point snapped onto a one-unknown surface: the row weights are the
-            # rows' own sizes, and v = 6e-33 would weigh the row v by 1e32
-            ok2, w2, resid2 = solve(rows + [surfaces[i] for i in on],
-                                    _snap(start, [surfaces[i] for i in on], args, free))
+            ok2, w2, resid2, held2 = _solve_on(table, phi, surfaces, on, start, args, free,
+                                               solve, solve_held)
             if ok2:
-                ok, w, resid = True, _snap(w2, [surfaces[i] for i in on], args, free), \
-                    resid2[:len(phi)]
+                ok, w, resid, held = True, w2, resid2, held2
                 break
         else:
             if ok:
@@ -1028,7 +1535,73 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         )
     x0 = {model.states[k]: float(w[k]) for k in range(nx)}
     u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
-    return OperatingPoint(x0=x0, u0=u0, residual=r)
+    return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held)
+
+
+def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held,
+              modes_only=False):
+    """(accepted, point, residual of phi, {sign term: mu}) of the solve on the surfaces
+    ``on``: the surfaces become equations, the rows take their values there, and each
+    sign(z) of a surface is an unknown mu in [-1, 1] (:func:`_held_rows`); from ``start``
+    snapped onto the surfaces that are one free unknown (v = 0), so that v = 6e-33 does not
+    weigh the row v by 1e32. With ``modes_only``, only when a sign or Heaviside is held
+    (otherwise: not accepted, nothing tried)."""
+    chosen = [surfaces[i] for i in on]
+    rows, gains, terms = _held_rows(table, phi, chosen)
+    begin = _snap(start, chosen, args, free)
+    if not terms and modes_only:
+        return False, start, None, {}
+    if not terms:
+        ok, w, resid = solve(rows + chosen, begin)
+        return ok, _snap(w, chosen, args, free), resid[:len(phi)], {}
+    zero = [table.to_backend(sp.S.Zero, "trim")] * len(terms)
+    ok, w, resid, mu = solve_held(rows + chosen, gains + [zero] * len(chosen), begin)
+    # the value of each term: sign(w) = mu, Heaviside(w) = (1 + mu)/2
+    return (ok, _snap(w, chosen, args, free), resid[:len(phi)],
+            {term: float((1 + m) / 2 if isinstance(term, sp.Heaviside) else m)
+             for term, m in zip(terms, mu, strict=True)})
+
+
+def _held_rows(table, phi, surfaces):
+    """The rows of phi on the surfaces z_j = 0 as rows0 + sum_j mu_j c_j, with mu_j the
+    value of sign(z_j) there, free in [-1, 1] (Filippov's convex hull of the two sides);
+    |z_j| = 0 and the Piecewise branches of z_j take their values on the surface.
+
+    Returns (rows0, gains c as rows of backend expressions, the sign terms of the mu_j in
+    the user's terms). A surface with no sign term gets no mu (the function's own value
+    there). Rows not affine in the mu_j (sign(v)^3, sign(v1) sign(v2)) have no such form:
+    EquilibriumError, rather than a wrong verdict.
+    """
+    user = [table.to_sympy(p) for p in phi]
+    mus, terms = [], []
+    for sf in surfaces:
+        z = sp.expand(table.to_sympy(sf))
+        found = [(n, w) for p in user for n in p.atoms(sp.sign, sp.Piecewise)
+                 if (w := _mode_surface(n)) is not None
+                 and (sp.expand(w - z) == 0 or sp.expand(w + z) == 0)]
+        found.sort(key=lambda f: not isinstance(f[0], sp.sign))  # a sign names it first
+        if found:
+            node, w = found[0]
+            mu = sp.Dummy(f"mu{len(mus)}", real=True)  # sign(w) on z = 0
+            mus.append(mu)
+            terms.append(node if isinstance(node, sp.sign) else sp.Heaviside(w))
+            user = [_on_surface(p, sp.expand(w), mu) for p in user]
+        else:
+            user = [on_surfaces_sympy(p, [z]) for p in user]
+    for p in user:
+        for a in mus:
+            for b in mus:
+                if sp.simplify(sp.diff(p, a, b)) != 0:
+                    names = " and ".join(sorted({text(terms[mus.index(a)]),
+                                                 text(terms[mus.index(b)])}))
+                    raise EquilibriumError(
+                        f"trim: on the switching surface of {names} the equations are not "
+                        "affine in the sign, so the set of vector fields there (Filippov's "
+                        "convex hull) is not the one trim can search; try a guess= away "
+                        "from the surface, or simulate")
+    rows = [table.to_backend(p.xreplace(dict.fromkeys(mus, 0)), "trim") for p in user]
+    gains = [[table.to_backend(sp.diff(p, mu), "trim") for mu in mus] for p in user]
+    return rows, gains, terms
 
 
 #: a point whose surface value is below this times the surface's scale is on the surface
@@ -1089,12 +1662,6 @@ def on_surfaces_sympy(expr, surfaces):
                        lambda e: sp.S.Zero)
     return out.replace(lambda e: isinstance(e, Relational) and _matches(e.lhs - e.rhs,
                                                                        surfaces), rel)
-
-
-def _on_surfaces(table, phi, surfaces) -> list:
-    user = [table.to_sympy(s) for s in surfaces]
-    return [table.to_backend(on_surfaces_sympy(table.to_sympy(p), user), "trim")
-            for p in phi]
 
 
 def _snap(w, surfaces, args, free):

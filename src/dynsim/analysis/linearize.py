@@ -82,6 +82,12 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     if isinstance(x0, OperatingPoint):
         u0 = x0.u0 if u0 is None else u0
         x0 = x0.x0
+    for key, v in dict(x0 or {}).items():
+        if isinstance(v, sp.Set):  # a band of equilibria (stuck friction) from equilibria()
+            raise ModelError(
+                f"linearize: x0 of {text(key)} is the set {text(v)}, a band of rest points "
+                "held by a stuck contact (see .equilibria()): give one point of it; on the "
+                "stuck surface the model has no linearization (at_kink= takes a side)")
     table = model.table
     n_x = len(model.x)
     xv, uv = model.point(x0, u0)
@@ -521,11 +527,22 @@ def _localize_model(model, pt: dict, directions: dict, tol: float):
                 parts.append(f"{key[0]} switches on {key[1]} = 0")
         names = sorted({name for _, z in loc.kinks for v, name in variables.items()
                         if _uses(z, v)})
+        # a surface of velocities only (a relative velocity v = 0): friction at rest, which
+        # sticks (Filippov) with a force between the two sides' values, so neither side's
+        # linear model describes the point itself
+        at_rest = sorted({text(z) for _, z in loc.kinks
+                          if (used := [v for v in variables if _uses(z, v)])
+                          and all(isinstance(v, sp.Derivative) for v in used)})
+        stuck = (f" On {', '.join(f'{z} = 0' for z in at_rest)} a friction contact is at "
+                 "rest: it sticks there (any force up to its limit; see .equilibria() for "
+                 "the band of rest points), and neither side's model describes the stuck "
+                 "contact." if at_rest else "")
         raise ModelError(
             "linearize: (x0, u0) lies on a switching surface, where the model has no "
             f"derivative: {'; '.join(parts)}. The linear model differs on the two sides: "
             f"pass at_kink={{{names[0] if names else 'u'}: '+'}} (or '-') to take the side "
-            "where that variable is slightly larger (smaller), or linearize beside the surface"
+            "where that variable is slightly larger (smaller), or linearize beside the "
+            "surface." + stuck
         )
     return phi, E, g
 
