@@ -23,7 +23,7 @@ from .analysis import (
     trim,
 )
 from .describe import Lagrangian, Newton
-from .describe.blocks import dead_zone, quantizer, relay, saturation
+from .describe.blocks import backlash, dead_zone, quantizer, relay, saturation
 from .describe.friction import friction
 from .describe.network import (
     Angle,
@@ -75,6 +75,7 @@ __all__ = [
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
     "friction", "Stop", "Cable", "saturation", "dead_zone", "quantizer", "relay",
+    "backlash",
 ]
 
 __version__ = "0.1.0"

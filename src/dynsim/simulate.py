@@ -42,9 +42,9 @@ from .model import assumption_rules, check_assumptions, contract_of, key_name, r
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
 from .numeric.status import Status
-from .symbols import Held
 from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
+from .symbols import Held
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
 RTOL_FLOOR = 100 * np.finfo(float).eps
@@ -821,7 +821,7 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     n_eval = 0 if te is None else te.size
     x_eval = np.zeros((max(n_eval, 1), max(nx, 1)))
     ng = prep.code.ng
-    m_eval = np.zeros((max(n_eval, 1), max(ng, 1)))
+    m_eval = np.zeros((max(n_eval, 1), max(_NW * ng, 1)))
     te_arr = te if te is not None and te.size else np.zeros(1)
     stop = np.zeros(1, dtype=np.intc)
     run = build.Run()
@@ -846,7 +846,8 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     return run, keep
 
 
-_CONTACT, _GAP = 2, 3  # the kinds of surface of a unilateral contact (codegen.ModelCode.kinds)
+_CONTACT, _GAP, _PLAY = 2, 3, 4  # kinds of surface (codegen.ModelCode.kinds)
+_NW = 2  # numbers per surface in the modes recorded at each point (NW in csrc/solvers.c)
 
 
 def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
@@ -858,7 +859,7 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         xs = (np.ctypeslib.as_array(run.xs, shape=(n * nx,)).reshape(n, nx).copy()
               if n and nx else np.zeros((len(t), nx)) if not nx else np.tile(x0, (1, 1)))
         if ng and n:
-            ms = np.ctypeslib.as_array(run.ms, shape=(n * ng,)).reshape(n, ng).copy()
+            ms = np.ctypeslib.as_array(run.ms, shape=(n * _NW * ng,)).reshape(n, _NW * ng).copy()
         if Status(run.status).failed and n and run.t_fail > t[-1]:
             t = np.append(t, run.t_fail)
             xs = np.vstack([xs, keep["x_fail"][:nx]])
@@ -869,7 +870,7 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         t = te[:n].copy()
         xs = keep["x_eval"][:n, :nx].copy()
         if ng:
-            ms = keep["m_eval"][:n, :ng].copy()
+            ms = keep["m_eval"][:n, :_NW * ng].copy()
     ny, nu = prep.code.ny, prep.code.nu
     us = np.zeros((len(t), max(nu, 1)))
     ys = np.zeros((len(t), max(ny, 1)))
@@ -893,6 +894,9 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         kinds, labels = prep.code.kinds, prep.code.labels
         if idx < ng and kinds[idx] == _GAP:  # a closing impact on a contact
             ev_list.append(EventRecord(run.ev_t[k], f"impact {labels[idx]}", before, after))
+        elif idx < ng and kinds[idx] == _PLAY:  # a play operator engages or releases
+            switches.append(EventRecord(run.ev_t[k], f"backlash of {labels[idx]}", before,
+                                        after))
         elif idx < ng:
             switches.append(EventRecord(run.ev_t[k], surfaces[idx], before, after))
         elif idx < ng + nev:
@@ -1060,7 +1064,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                             m_id, te, breaks, record=False)
 
     ng = prep.code.ng
-    modes = np.zeros((batch, te.size, max(ng, 1)))
+    modes = np.zeros((batch, te.size, max(_NW * ng, 1)))
 
     def work(rows):
         lo = int(rows[0])
@@ -1083,7 +1087,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     for b in range(batch):
         xs_c = np.ascontiguousarray(out[b])
         yb, ub = np.zeros((te.size, max(ny, 1))), np.zeros((te.size, max(nu, 1)))
-        ms_c = np.ascontiguousarray(modes[b, :, :ng]) if ng else None
+        ms_c = np.ascontiguousarray(modes[b, :, :_NW * ng]) if ng else None
         prep.lib.dynsim_signals(te.size, _ptr(te), _ptr(xs_c),
                                 None if ms_c is None else _ptr(ms_c),
                                 _ptr(np.ascontiguousarray(P[b])),

@@ -92,6 +92,18 @@ class RelayDefinition:
 
 
 @dataclass(frozen=True)
+class PlayDefinition:
+    """The play (backlash) operator of width ``width`` on ``input``: the output y keeps
+    |input - y| <= width/2, follows the input at that distance while it pushes on one side
+    of the gap, and holds otherwise; ``initial`` is y at the start (clamped into the band)."""
+
+    input: sp.Expr
+    width: sp.Expr
+    initial: sp.Expr
+    kind: str = "play"
+
+
+@dataclass(frozen=True)
 class ContactDefinition:
     """A unilateral contact of part ``part``: the gap ``gap`` (in the coordinates) may not
     become negative; ``rate`` is its time derivative (linear in the velocities). While the

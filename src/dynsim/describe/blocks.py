@@ -7,7 +7,9 @@ coordinates, their rates, inputs and t), to be used in equations, forces and out
 * ``dead_zone(x, lower, upper)`` = x - upper above upper, x - lower below lower, else 0;
 * ``quantizer(x, step)`` = step * round(x / step) (halves rounded up: floor(x/step + 1/2));
 * ``relay(x, on, off, high, low)``: a relay with hysteresis, whose output has memory (see
-  :func:`relay`).
+  :func:`relay`);
+* ``backlash(x, width)``: the play operator (Simulink's Backlash), with memory (see
+  :func:`backlash`).
 
 The memoryless ones are Min/Max/Piecewise/floor, which the simulator holds as modes with
 switching surfaces (sliding on a surface both sides push back onto, Filippov); the relay's
@@ -21,11 +23,12 @@ import itertools
 import sympy as sp
 
 from ..errors import ModelError
-from ..symbols import Held, RelayDefinition, held
+from ..symbols import Held, PlayDefinition, RelayDefinition, held
 
-__all__ = ["saturation", "dead_zone", "quantizer", "relay"]
+__all__ = ["saturation", "dead_zone", "quantizer", "relay", "backlash"]
 
 _RELAYS = itertools.count(1)
+_PLAYS = itertools.count(1)
 
 
 def _number_or_symbol(block: str, what: str, value) -> sp.Expr:
@@ -122,3 +125,29 @@ def relay(x, on, off, high=1, low=-1, initial: str = "low", name: str | None = N
     elif not isinstance(name, str) or not name.isidentifier():
         raise ModelError(f"relay: name = {name!r} must be an identifier such as 'r1'")
     return held(name, RelayDefinition(z, on_, off_, hi, lo, 1 if initial == "high" else -1))
+
+
+def backlash(x, width, initial=0, name: str | None = None) -> Held:
+    """The play operator of width w (Simulink's Backlash block; Krasnosel'skii and
+    Pokrovskii, Systems with Hysteresis, 1989): the output y keeps |x - y| <= w/2; while x
+    pushes on an edge of the gap (x - y = w/2 and x rising, or x - y = -w/2 and x falling)
+    y follows it at that distance, otherwise y holds. ``initial`` is y at the start (moved
+    into [x - w/2, x + w/2] if outside). w = 0 gives y = x.
+
+    The memory is a mode the simulator owns (held, engaged above, engaged below) and the
+    held value; the engagement ends where x turns (x' = 0, from the generated rate of x).
+    Returns a symbol (``name``, by default backlash1, ...) standing for y.
+    """
+    block = "backlash" if name is None else f"backlash {name}"
+    z = _signal(block, x)
+    w = _number_or_symbol(block, "width", width)
+    y0 = _number_or_symbol(block, "initial", initial)
+    if w.is_number and w.is_negative:
+        raise ModelError(f"{block}: width = {w} is negative; the play is a width >= 0")
+    if w == 0:
+        return z
+    if name is None:
+        name = f"backlash{next(_PLAYS)}"
+    elif not isinstance(name, str) or not name.isidentifier():
+        raise ModelError(f"backlash: name = {name!r} must be an identifier such as 'b1'")
+    return held(name, PlayDefinition(z, w, y0))

@@ -117,6 +117,10 @@ def tableaux() -> str:
 
 _PRELUDE = r"""
 #include <math.h>
+/* the side a held mode is on (a relay high, a contact pushing, a play operator engaged) */
+#define HI(k) (m[k] > 0 ? 1.0 : 0.0)
+#define LO(k) (m[k] < 0 ? 1.0 : 0.0)
+#define MID(k) (m[k] == 0 ? 1.0 : 0.0)
 typedef double (*input_cb_t)(int k, double t);
 __attribute__((unused)) static double Heaviside(double x, double h) {
     return x > 0 ? 1.0 : (x < 0 ? 0.0 : h);
@@ -158,7 +162,8 @@ class _Printer:
         self.initial: dict[int, int] = {}
         # contacts: the gap surface's rate surface, its restitution, the part's name
         self.links: dict[int, int] = {}
-        self.restitution: dict[int, object] = {}
+        self.restitution: dict[int, object] = {}  # or a play operator's width
+        self.memory0: dict[int, object] = {}      # a play operator's initial output
         self.labels: dict[int, str] = {}
         # C name -> the user's name, to show expressions in the user's terms in errors
         self.rev = {}
@@ -203,7 +208,8 @@ class _Printer:
         allowed = {str(v) for v in self.sub.values()}
         allowed |= {f"m[{k}]" for k in range(len(self.surfaces))}
         allowed |= {f"m[NG+{k}]" for k in range(len(self.surfaces))}
-        allowed |= {f"HI({k})" for k in range(len(self.surfaces))}
+        allowed |= {f"{f}({k})" for k in range(len(self.surfaces))
+                    for f in ("HI", "LO", "MID", "MEM")}
         for e in exprs:
             for s in e.free_symbols:
                 name = str(s)
@@ -348,18 +354,22 @@ class _Printer:
         table = model.table
         for h in held:
             d = h.held
-            if d is None or d.kind not in ("relay", "contact"):
+            if d is None or d.kind not in ("relay", "contact", "play"):
                 raise ModelError(
                     f"{h} is held by the simulator but has no definition this version "
                     "can compile; build it with ds.relay(...), ds.Stop or ds.Cable"
                 )
-            what = f"relay {h}" if d.kind == "relay" else f"the contact {h} of {d.part}"
+            what = {"relay": f"relay {h}", "play": f"backlash {h}"}.get(d.kind) \
+                or f"the contact {h} of {d.part}"
 
             def c(v, what=what):
                 return sp.sympify(self.with_modes(self.c(table.to_backend(v, what))))
 
             if d.kind == "contact":
                 self._contact(table.backend_of(h), d, c)
+                continue
+            if d.kind == "play":
+                self._play(table.backend_of(h), d, c)
                 continue
             z, on, off, high, low = (c(v) for v in (d.input, d.on, d.off, d.high, d.low))
             k = len(self.surfaces)
@@ -428,6 +438,27 @@ class _Printer:
         self.restitution[kg] = e
         self.labels[kv] = self.labels[kg] = d.part
         self.sub[backend] = se.Symbol(f"HI({kv})")
+
+    def _play(self, backend, d, c) -> None:
+        """The play operator: an auxiliary surface holding its input x (SK_AUX, never an
+        event: its generated rate is x'), and the operator's own (SK_PLAY), whose event
+        function the simulator forms from its mode: (w/2)^2 - (x - y_held)^2 while held
+        (zero at both edges of the gap), m x' while engaged (zero where x turns). The output
+        is x - w/2 engaged above (m = +1), x + w/2 below (m = -1), the held value at m = 0."""
+        x, w, y0 = c(d.input), c(d.width), c(d.initial)
+        kx = len(self.surfaces)
+        self.surfaces.append(x)
+        self.kinds[kx], self.initial[kx] = 5, 0
+        kp = len(self.surfaces)
+        self.surfaces.append(sp.Integer(1))
+        self.kinds[kp], self.initial[kp] = 4, 0
+        self.links[kp] = kx
+        self.restitution[kp] = w
+        self.memory0[kp] = y0
+        self.labels[kx] = self.labels[kp] = str(d.input)
+        hi, lo, mid = (sp.Symbol(f"{f}({kp})") for f in ("HI", "LO", "MID"))
+        mem = sp.Symbol(f"MEM({kp})")
+        self.sub[backend] = se.sympify(hi * (x - w / 2) + lo * (x + w / 2) + mid * mem)
 
     def _constant_sign(self, a, b) -> int:
         """+1 or -1 when a = c b with c a constant of known sign (numbers and the model's
@@ -727,7 +758,7 @@ def _generate(model, events, signals) -> ModelCode:
         _PRELUDE,
         f"#define NX {nx}\n#define NU {nu}\n#define NP {len(parameters)}\n#define NY {ny}",
         f"#define NG {ng}\n#define NEV {nev}\n#define NB {len(B)}",
-        "#define HI(k) (m[k] > 0 ? 1.0 : 0.0)  /* a relay's output is high */",
+        "#define MEM(k) (m[2 * NG + (k)])  /* a play operator's held output */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
         f"static const int BIDX[{max(len(B), 1)}] = {{{', '.join(map(str, B)) or '0'}}};",
@@ -821,13 +852,18 @@ def _read(name: str) -> str:
 
 
 def _restitution_code(pr: _Printer, ng: int) -> str:
-    """C for the restitution coefficient of each contact's gap surface."""
-    lines = ["__attribute__((unused))",
-             "static double model_restitution(int k, const double *p) {", "    (void)k; (void)p;"]
-    for k, e in sorted(pr.restitution.items()):
-        e = pr.ready(se.sympify(e), f"the restitution of {pr.labels.get(k, 'a contact')}")
-        lines.append(f"    if (k == {k}) return {_ccode(e, 'a restitution')};")
-    lines.append("    return 0.0;\n}")
+    """C for each contact gap's restitution (a play operator's width), and each play
+    operator's initial output."""
+    lines = []
+    for name, values in (("model_restitution", pr.restitution), ("model_memory0", pr.memory0)):
+        lines += ["__attribute__((unused))",
+                  f"static double {name}(int k, const double *p) {{", "    (void)k; (void)p;"]
+        for k, e in sorted(values.items()):
+            what = f"a constant of {pr.labels.get(k, 'a contact')}"
+            e = pr.ready(se.sympify(e), what)
+            pr.check_symbols([e], what)
+            lines.append(f"    if (k == {k}) return {_ccode(e, what)};")
+        lines.append("    return 0.0;\n}")
     return "\n".join(lines)
 
 

@@ -39,7 +39,11 @@
  * cable): its gap (SK_GAP: closing crossings are impacts) and the gap's rate (SK_CONTACT:
  * never crossed; the state slides on it while it rests on the contact, the weight being
  * the contact force, which must stay >= 0). SLINK[gap] is the rate's surface. */
-enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3 };
+enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3, SK_PLAY = 4,
+                   SK_AUX = 5 };
+/* A play operator (backlash of a signal) is SK_PLAY, with SLINK[k] the SK_AUX surface that
+ * holds its input x (never an event itself); its mode is 0 (held: the output is the value
+ * MEM(k) = m[2 NG + k]) or +-1 (engaged above or below: x -+ w/2, w = model_restitution). */
 #define NGA (NG_ALL > 0 ? NG_ALL : 1)
 #define NBA (NB > 0 ? NB : 1)
 #define NXA (NX > 0 ? NX : 1)
@@ -101,6 +105,7 @@ typedef struct {
     /* Filippov sliding (slide_solve): the fields of the corners, the surfaces' rates, the
      * rate matrix, the weights and its pivots */
     double sf[NGA + 1][NXA], sr[NGA], sh0[NGA], sH[NGA * NGA], sw[NGA]; int spiv[NGA];
+    double pf[NXA], pr[NGA];  /* a play operator's input rate (play_rate) */
 } Scratch;
 
 typedef struct {
@@ -108,7 +113,7 @@ typedef struct {
     /* m[k]: the held mode of switching surface k, +1 or -1 (the side), or 0 (resting on
      * it under the model's own value there); m[NG + k]: 1 while the state is held on
      * surface k (sliding or at mode 0), which is what Eq(g_k, 0) reads in the model */
-    double m[2 * NGA];
+    double m[3 * NGA];
     /* the surfaces the state slides on (Filippov), in order; sl[k]: k is one of them;
      * wgt[k]: the weight of the +1 side's law in the motion on it (see slide_solve) */
     int nsl, S[NGA], sl[NGA]; double wgt[NGA];
@@ -368,6 +373,19 @@ static void eval_surfaces(Ctx *c, double t, const double *x, double *g) {
     (void)c; (void)t; (void)x; (void)g;
 #endif
 }
+/* x' of a play operator's input (surface SLINK[k]) at (t, x), along the motion. */
+__attribute__((unused))
+static double play_rate(Ctx *c, double t, const double *x, int k) {
+#if NG > 0
+    if (rhs(c, t, x, c->s->pf)) return NAN;
+    surface_rates(c, t, x, c->s->pf, c->s->pr);
+    return c->s->pr[SLINK[k]];
+#else
+    (void)c; (void)t; (void)x; (void)k;
+    return 0.0;
+#endif
+}
+
 /* The event functions located on each step: for a surface the state slides on, its exit
  * function min(w, 1 - w) of the weight (slide_solve), which turns negative where the
  * holding law would need more than one side can give (friction breaking away). */
@@ -388,7 +406,14 @@ static void eval_events(Ctx *c, double t, const double *x, double *g) {
         /* a contact's rate is never crossed; its gap is not watched while it rests on it */
         if (SKIND[k] == SK_CONTACT && !c->sl[k]) g[k] = 1.0;
         if (SKIND[k] == SK_GAP && c->sl[SLINK[k]]) g[k] = 1.0;
+        if (SKIND[k] == SK_PLAY) {
+            /* held: the input inside the gap; engaged: the input still pushing */
+            double xin = g[SLINK[k]], half = 0.5 * model_restitution(k, c->p);
+            double d = xin - c->m[2 * NG + k];
+            g[k] = c->m[k] == 0.0 ? half * half - d * d : c->m[k] * play_rate(c, t, x, k);
+        }
     }
+    for (int k = 0; k < NG; k++) if (SKIND[k] == SK_AUX) g[k] = 1.0;
 #endif
 }
 
@@ -429,8 +454,12 @@ static long next_cap(long cap, long need) {
 /* The modes as the outputs need them (dynsim_signals): m[k] (+-1, 0), or SLIDE_WORD while
  * the state slides on surface k (its weights depend on the point and are solved there). */
 #define SLIDE_WORD 2.0
+#define NW 2  /* numbers per surface in a mode word: the mode, a play operator's memory */
 __attribute__((unused)) static void mode_word(const Ctx *c, double *out) {
-    for (int k = 0; k < NG; k++) out[k] = c->sl[k] ? SLIDE_WORD : c->m[k];
+    for (int k = 0; k < NG; k++) {
+        out[NW * k] = c->sl[k] ? SLIDE_WORD : c->m[k];
+        out[NW * k + 1] = c->m[2 * NG + k];
+    }
 }
 static int record(const Ctx *c, double t, const double *x) {
     Run *r = c->run;
@@ -439,12 +468,12 @@ static int record(const Ctx *c, double t, const double *x) {
     if (nc != r->cap_rec) {
         if (grow((void **)&r->ts, r->cap_rec, nc, sizeof(double))) return ST_NOMEM;
         if (grow((void **)&r->xs, r->cap_rec, nc, sizeof(double) * NXA)) return ST_NOMEM;
-        if (grow((void **)&r->ms, r->cap_rec, nc, sizeof(double) * NGA)) return ST_NOMEM;
+        if (grow((void **)&r->ms, r->cap_rec, nc, sizeof(double) * NW * NGA)) return ST_NOMEM;
         r->cap_rec = nc;
     }
     r->ts[r->n_rec] = t;
     memcpy(r->xs + r->n_rec * NX, x, sizeof(double) * NX);
-    mode_word(c, r->ms + r->n_rec * NG);
+    mode_word(c, r->ms + r->n_rec * NW * NG);
     r->n_rec++;
     return ST_OK;
 }
@@ -825,11 +854,12 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
         eval_events(c, w->t_old + TH[j] * w->h, w->yy, G[j]);
     }
     for (int k = 0; k < NG_ALL; k++) {
-        int dir = k < NG ? (SKIND[k] == SK_GAP ? -1 : 0) : c->run->ev_dir[k - NG];
+        int dir = k < NG ? (SKIND[k] == SK_GAP || SKIND[k] == SK_PLAY ? -1 : 0)
+                         : c->run->ev_dir[k - NG];
         int seg = -1, armed = k == w->armed_k;
         /* a surface held at its mode 0 (the state rests on it, see set_modes) switches as
          * soon as the state leaves it: the mode-0 law holds on the surface only */
-        int held = k < NG && c->m[k] == 0.0;
+        int held = k < NG && SKIND[k] == SK_PLAIN && c->m[k] == 0.0;
         for (int j = 0; j < 4; j++)
             /* the first sample of the event just handled is rearm's stand-in: only a move
              * strictly past zero from it is a new crossing (not staying at zero) */
@@ -1046,6 +1076,25 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     memcpy(rate, g, sizeof(rate));
     for (int k = 0; k < NG; k++) {
         if (SKIND[k] == SK_CONTACT) { was[k] = 0; g[k] = 1.0; continue; }  /* with its gap */
+        if (SKIND[k] == SK_AUX) { was[k] = 0; g[k] = 1.0; continue; }
+        if (SKIND[k] == SK_PLAY) {
+            double xin = rate[SLINK[k]], half = 0.5 * model_restitution(k, c->p);
+            double *mem = &c->m[2 * NG + k];
+            if (c->m[k] != 0.0) {
+                /* engaged: it stays so while the input pushes on that edge */
+                *mem = xin - c->m[k] * half;
+                if (!(c->m[k] * play_rate(c, t, x, k) > 0)) c->m[k] = 0.0;
+            } else {
+                /* held: an input beyond the gap (a jump, the start) drags the output */
+                if (xin - *mem > half) *mem = xin - half;
+                else if (xin - *mem < -half) *mem = xin + half;
+                double d = xin - *mem, tol = 4 * DBL_EPSILON * (fabs(xin) + half);
+                if (fabs(d) >= half - tol && d * play_rate(c, t, x, k) > 0)
+                    c->m[k] = d > 0 ? 1.0 : -1.0;
+            }
+            c->m[NG + k] = 0.0; was[k] = 0; g[k] = 1.0;
+            continue;
+        }
         if (SKIND[k] == SK_GAP) {
             int kv = SLINK[k], resting = c->sl[kv];
             slide_off(c, k, 1.0);
@@ -1225,14 +1274,17 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     Ctx *c = &w->c;
     c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
-    for (int k = 0; k < NG; k++) c->m[k] = MINIT[k];  /* the relays' documented start */
+    for (int k = 0; k < NG; k++) {
+        c->m[k] = MINIT[k];  /* the relays' documented start */
+        c->m[2 * NG + k] = SKIND[k] == SK_PLAY ? model_memory0(k, c->p) : 0.0;
+    }
     c->t0 = t0;
     long ib = 0, ie = 0;
     enter_segment(c, r, &ib, t0, t1);
     int st = modes_status(read_modes(c, w));
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
-        if (r->m_eval) mode_word(c, r->m_eval + ie * NG);
+        if (r->m_eval) mode_word(c, r->m_eval + ie * NW * NG);
         ie++;
     }
     r->n_eval_done = ie;
@@ -1274,7 +1326,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 double th = (r->t_eval[ie] - w->t_old) / w->h;
                 if (r->t_eval[ie] == w->t) memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
                 else dense(w, method, th, r->x_eval + ie * NX);
-                if (r->m_eval) mode_word(c, r->m_eval + ie * NG);
+                if (r->m_eval) mode_word(c, r->m_eval + ie * NW * NG);
                 ie++;
             }
         }
@@ -1301,6 +1353,15 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 eval_surfaces(c, te, xb, gr);
                 g_before = gr[ev_k];  /* the surface itself again, for rearm */
                 if (!st) st = record_event(r, te, ev_k + NG_ALL + NG, xb, xa);
+            } else if (ev_k < NG && SKIND[ev_k] == SK_PLAY) {
+                /* the input takes up the gap (held -> engaged on that side), or turns while
+                 * engaged (-> held at the output it had) */
+                double gr[NGA];
+                eval_surfaces(c, te, xb, gr);
+                double xin = gr[SLINK[ev_k]], half = 0.5 * model_restitution(ev_k, c->p);
+                if (c->m[ev_k] == 0.0) c->m[ev_k] = xin - c->m[2 * NG + ev_k] > 0 ? 1.0 : -1.0;
+                else { c->m[2 * NG + ev_k] = xin - c->m[ev_k] * half; c->m[ev_k] = 0.0; }
+                if (!st) st = record_event(r, te, ev_k, xb, xa);
             } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
                 int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
                 if (rest < 0) {
@@ -1377,9 +1438,9 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 /* the point just recorded at this instant reports the right limits of the
                  * inputs (dynsim_signals): with the modes they select */
                 if (r->record_steps && r->n_rec > 0 && r->ts[r->n_rec - 1] == w->t)
-                    mode_word(c, r->ms + (r->n_rec - 1) * NG);
+                    mode_word(c, r->ms + (r->n_rec - 1) * NW * NG);
                 if (r->m_eval && ie > 0 && r->t_eval[ie - 1] == w->t)
-                    mode_word(c, r->m_eval + (ie - 1) * NG);
+                    mode_word(c, r->m_eval + (ie - 1) * NW * NG);
             }
             if (!st) st = restart(c, w);
             if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
@@ -1431,7 +1492,7 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
             r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = r.ms = NULL; r.ev_k = NULL;
             r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = 0;
             r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
-            if (tmpl->m_eval) r.m_eval = tmpl->m_eval + b * r.n_eval * NG;
+            if (tmpl->m_eval) r.m_eval = tmpl->m_eval + b * r.n_eval * NW * NG;
             dynsim_simulate(&r, t0, t1, x);
             status[b] = r.status; steps[b] = r.nsteps;
             free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
@@ -1477,9 +1538,13 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
         if (ms) {
             for (int j = 0; j < NG; j++) {
                 c->sl[j] = 0;
-                double mw = ms[k * NG + j];
+                double mw = ms[(k * NG + j) * NW];
                 if (mw == SLIDE_WORD) { c->sl[j] = 0; slide_on(c, j); }
-                else { c->m[j] = mw; c->m[NG + j] = mw == 0.0 ? 1.0 : 0.0; }
+                else {
+                    c->m[j] = mw;
+                    c->m[NG + j] = mw == 0.0 && SKIND[j] == SK_PLAIN ? 1.0 : 0.0;
+                }
+                c->m[2 * NG + j] = ms[(k * NG + j) * NW + 1];
             }
         } else {
             model_inputs(ts[k], ts[k], sp, u, cb);
@@ -1525,7 +1590,10 @@ int dynsim_rhs(double t, const double *x, const double *p, const double *sp, inp
     Ctx *c = &w->c;
     c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s; c->ts = t; c->seg_end = t;
     w->t = t; memcpy(w->x, x, sizeof(double) * NX);
-    for (int k = 0; k < NG; k++) c->m[k] = MINIT[k];
+    for (int k = 0; k < NG; k++) {
+        c->m[k] = MINIT[k];
+        c->m[2 * NG + k] = SKIND[k] == SK_PLAY ? model_memory0(k, p) : 0.0;
+    }
     int st = modes_status(read_modes(c, w));
     if (!st) st = rhs(c, t, x, f);
     if (!st && J) st = jacobian(c, t, x, f, J);
