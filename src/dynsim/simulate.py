@@ -846,7 +846,7 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     return run, keep
 
 
-_CONTACT, _GAP, _PLAY = 2, 3, 4  # kinds of surface (codegen.ModelCode.kinds)
+_CONTACT, _GAP, _PLAY, _FLOOR = 2, 3, 4, 6  # kinds of surface (codegen.ModelCode.kinds)
 _NW = 2  # numbers per surface in the modes recorded at each point (NW in csrc/solvers.c)
 
 
@@ -897,6 +897,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         elif idx < ng and kinds[idx] == _PLAY:  # a play operator engages or releases
             switches.append(EventRecord(run.ev_t[k], f"backlash of {labels[idx]}", before,
                                         after))
+        elif idx < ng and kinds[idx] == _FLOOR:  # a held integer steps
+            switches.append(EventRecord(run.ev_t[k], labels[idx], before, after))
         elif idx < ng:
             switches.append(EventRecord(run.ev_t[k], surfaces[idx], before, after))
         elif idx < ng + nev:

@@ -83,8 +83,8 @@ def quantizer(x, step) -> sp.Expr:
     """step * floor(x/step + 1/2): x rounded to the nearest multiple of step (Simulink's
     Quantizer; a half step rounds up). ``step`` > 0.
 
-    The floor is integrated over with error control (not a held mode): its jumps cost
-    steps and the result carries the integration tolerance at each jump.
+    The simulator holds floor as an integer mode, switched where x/step + 1/2 reaches the
+    next integer (located like an event), so each jump is exact.
     """
     x = _signal("quantizer", x)
     q = _number_or_symbol("quantizer", "step", step)

@@ -36,7 +36,7 @@ from ..model import contract_of
 from ..signals import Signal, _Callable
 from ..symbols import Held, Input, Multiplier, t
 
-_NONSMOOTH = re.compile(r"\b(Abs|abs|sign|Heaviside|Piecewise|Max|Min|max|min)\(")
+_NONSMOOTH = re.compile(r"\b(Abs|abs|sign|Heaviside|Piecewise|Max|Min|max|min|floor|ceiling)\(")
 
 # The functions that reach the C printer, by SymEngine class: each prints as the C99/libm
 # function with the same mathematical definition (sec -> 1/cos, gamma -> tgamma, ceiling ->
@@ -164,6 +164,7 @@ class _Printer:
         self.links: dict[int, int] = {}
         self.restitution: dict[int, object] = {}  # or a play operator's width
         self.memory0: dict[int, object] = {}      # a play operator's initial output
+        self._floors: dict = {}                   # z -> the held floor(z)
         self.labels: dict[int, str] = {}
         # C name -> the user's name, to show expressions in the user's terms in errors
         self.rev = {}
@@ -439,6 +440,22 @@ class _Printer:
         self.labels[kv] = self.labels[kg] = d.part
         self.sub[backend] = se.Symbol(f"HI({kv})")
 
+    def _floor(self, z) -> sp.Symbol:
+        """floor(z) as a held integer (SK_FLOOR, with the SK_AUX surface holding z): its
+        event function (z - n)(n + 1 - z) is positive inside [n, n + 1)."""
+        found = self._floors.get(z)
+        if found is None:
+            kx = len(self.surfaces)
+            self.surfaces.append(z)
+            self.kinds[kx], self.initial[kx] = 5, 0
+            kf = len(self.surfaces)
+            self.surfaces.append(sp.Integer(1))
+            self.kinds[kf], self.initial[kf] = 6, 0
+            self.links[kf] = kx
+            self.labels[kx] = self.labels[kf] = f"floor({z})"
+            found = self._floors[z] = sp.Symbol(f"MEM({kf})")
+        return found
+
     def _play(self, backend, d, c) -> None:
         """The play operator: an auxiliary surface holding its input x (SK_AUX, never an
         event: its generated rate is x'), and the operator's own (SK_PLAY), whose event
@@ -540,6 +557,12 @@ class _Printer:
             self._mode(z)
             return sp.Pow(sp.Abs(z), self._rewrite(e.exp))
         args = [self._rewrite(a) for a in e.args]
+        if isinstance(e, sp.floor | sp.ceiling) and getattr(self, "_register", True):
+            # a held integer: floor(z) = n while n <= z < n + 1 (ceiling(z) = -floor(-z)),
+            # switched where z reaches an edge, so its jumps are located, not stepped over
+            z = args[0] if isinstance(e, sp.floor) else -args[0]
+            n = self._floor(z)
+            return n if isinstance(e, sp.floor) else -n
         if isinstance(e, sp.sign | sp.Abs | sp.Heaviside):
             m = self._mode(args[0])
             if m is None:  # an output's own kink: the function itself

@@ -40,7 +40,10 @@
  * never crossed; the state slides on it while it rests on the contact, the weight being
  * the contact force, which must stay >= 0). SLINK[gap] is the rate's surface. */
 enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3, SK_PLAY = 4,
-                   SK_AUX = 5 };
+                   SK_AUX = 5, SK_FLOOR = 6 };
+/* floor(z) (and ceiling, Mod, frac, a quantizer through it) is SK_FLOOR: the held integer
+ * n = MEM(k) while n <= z < n + 1, z on the SK_AUX surface SLINK[k]; its event function
+ * (z - n)(n + 1 - z) turns negative where z leaves [n, n + 1]. */
 /* A play operator (backlash of a signal) is SK_PLAY, with SLINK[k] the SK_AUX surface that
  * holds its input x (never an event itself); its mode is 0 (held: the output is the value
  * MEM(k) = m[2 NG + k]) or +-1 (engaged above or below: x -+ w/2, w = model_restitution). */
@@ -413,6 +416,11 @@ static void eval_events(Ctx *c, double t, const double *x, double *g) {
             g[k] = c->m[k] == 0.0 ? half * half - d * d : c->m[k] * play_rate(c, t, x, k);
         }
     }
+    for (int k = 0; k < NG; k++)
+        if (SKIND[k] == SK_FLOOR) {
+            double z = g[SLINK[k]], n = c->m[2 * NG + k];
+            g[k] = (z - n) * (n + 1 - z);
+        }
     for (int k = 0; k < NG; k++) if (SKIND[k] == SK_AUX) g[k] = 1.0;
 #endif
 }
@@ -854,7 +862,8 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
         eval_events(c, w->t_old + TH[j] * w->h, w->yy, G[j]);
     }
     for (int k = 0; k < NG_ALL; k++) {
-        int dir = k < NG ? (SKIND[k] == SK_GAP || SKIND[k] == SK_PLAY ? -1 : 0)
+        int dir = k < NG ? (SKIND[k] == SK_GAP || SKIND[k] == SK_PLAY || SKIND[k] == SK_FLOOR
+                            ? -1 : 0)
                          : c->run->ev_dir[k - NG];
         int seg = -1, armed = k == w->armed_k;
         /* a surface held at its mode 0 (the state rests on it, see set_modes) switches as
@@ -1077,6 +1086,13 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     for (int k = 0; k < NG; k++) {
         if (SKIND[k] == SK_CONTACT) { was[k] = 0; g[k] = 1.0; continue; }  /* with its gap */
         if (SKIND[k] == SK_AUX) { was[k] = 0; g[k] = 1.0; continue; }
+        if (SKIND[k] == SK_FLOOR) {
+            /* n = floor(z); on an integer, the side z moves to (its right limit) */
+            double z = rate[SLINK[k]], n = floor(z);
+            if (z == n && play_rate(c, t, x, k) < 0) n -= 1.0;
+            c->m[2 * NG + k] = n; c->m[NG + k] = 0.0; was[k] = 0; g[k] = 1.0;
+            continue;
+        }
         if (SKIND[k] == SK_PLAY) {
             double xin = rate[SLINK[k]], half = 0.5 * model_restitution(k, c->p);
             double *mem = &c->m[2 * NG + k];
@@ -1361,6 +1377,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 double xin = gr[SLINK[ev_k]], half = 0.5 * model_restitution(ev_k, c->p);
                 if (c->m[ev_k] == 0.0) c->m[ev_k] = xin - c->m[2 * NG + ev_k] > 0 ? 1.0 : -1.0;
                 else { c->m[2 * NG + ev_k] = xin - c->m[ev_k] * half; c->m[ev_k] = 0.0; }
+                if (!st) st = record_event(r, te, ev_k, xb, xa);
+            } else if (ev_k < NG && SKIND[ev_k] == SK_FLOOR) {
+                /* z reached n (going down: n - 1) or n + 1 (going up) */
+                double gr[NGA];
+                eval_surfaces(c, te, xb, gr);
+                double z = gr[SLINK[ev_k]], n = c->m[2 * NG + ev_k];
+                c->m[2 * NG + ev_k] = fabs(z - n) < fabs(z - n - 1) ? n - 1 : n + 1;
                 if (!st) st = record_event(r, te, ev_k, xb, xa);
             } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
                 int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
