@@ -44,7 +44,7 @@ from .numeric.integrators import Integrator
 from .numeric.status import Status
 from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
-from .symbols import Held
+from .symbols import Held, violated
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
 RTOL_FLOOR = 100 * np.finfo(float).eps
@@ -439,6 +439,18 @@ def _signals(model, inputs) -> dict:
     return out
 
 
+def _check_conditions(model, names: list[str], P: np.ndarray) -> None:
+    """The conditions the model's laws put on their parameters (Fs >= Fc, lower <= upper,
+    off <= on: :func:`dynsim.symbols.require`), for every member's values."""
+    by_name = {p.name: p for p in model.parameters}
+    syms = [by_name.get(n) for n in names]
+    for b in range(P.shape[0]):
+        values = {s: sp.Float(float(v)) for s, v in zip(syms, P[b]) if s is not None}
+        why = violated(values)
+        if why:
+            raise ParameterError(why + (_member(b) if P.shape[0] > 1 else ""))
+
+
 def _check_restitutions(model, names: list[str], P: np.ndarray) -> None:
     """Every contact's restitution, with the parameter values of every member, in [0, 1]."""
     for h in [p for p in model.parameters if isinstance(p, Held)]:
@@ -761,6 +773,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     x = np.array([float(v) for v in x_vals])
     check_initial(model, prep.code.parameters, x, p, opts.t0, opts.rtol)
     _check_restitutions(model, prep.parameter_names, np.atleast_2d(p))
+    _check_conditions(model, prep.parameter_names, np.atleast_2d(p))
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
@@ -884,35 +897,40 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
     names = model.state_names
     surfaces = _surface_names(prep, model) if run.n_ev else []
     ev_list, switches = [], []
+    if run.n_ev and nx:
+        XB = np.ctypeslib.as_array(run.ev_xb, shape=(run.n_ev, nx)).tolist()
+        XA = np.ctypeslib.as_array(run.ev_xa, shape=(run.n_ev, nx)).tolist()
+    else:
+        XB = XA = [[]] * run.n_ev
+    TE = np.ctypeslib.as_array(run.ev_t, shape=(run.n_ev,)).tolist() if run.n_ev else []
+    IDX = np.ctypeslib.as_array(run.ev_k, shape=(run.n_ev,)).tolist() if run.n_ev else []
     for k in range(run.n_ev):
-        idx = run.ev_k[k]
-        xb = np.ctypeslib.as_array(run.ev_xb, shape=(run.n_ev * nx,))[k * nx:(k + 1) * nx]
-        xa = np.ctypeslib.as_array(run.ev_xa, shape=(run.n_ev * nx,))[k * nx:(k + 1) * nx]
-        before = dict(zip(names, map(float, xb)))
-        after = dict(zip(names, map(float, xa)))
+        idx = IDX[k]
+        before = dict(zip(names, XB[k]))
+        after = dict(zip(names, XA[k]))
         ng, nev = prep.code.ng, len(events)
         kinds, labels = prep.code.kinds, prep.code.labels
         if idx < ng and kinds[idx] == _GAP:  # a closing impact on a contact
-            ev_list.append(EventRecord(run.ev_t[k], f"impact {labels[idx]}", before, after))
+            ev_list.append(EventRecord(TE[k], f"impact {labels[idx]}", before, after))
         elif idx < ng and kinds[idx] == _PLAY:  # a play operator engages or releases
-            switches.append(EventRecord(run.ev_t[k], f"backlash of {labels[idx]}", before,
+            switches.append(EventRecord(TE[k], f"backlash of {labels[idx]}", before,
                                         after))
         elif idx < ng and kinds[idx] == _FLOOR:  # a held integer steps
-            switches.append(EventRecord(run.ev_t[k], labels[idx], before, after))
+            switches.append(EventRecord(TE[k], labels[idx], before, after))
         elif idx < ng:
-            switches.append(EventRecord(run.ev_t[k], surfaces[idx], before, after))
+            switches.append(EventRecord(TE[k], surfaces[idx], before, after))
         elif idx < ng + nev:
-            ev_list.append(EventRecord(run.ev_t[k], events[idx - ng], before, after))
+            ev_list.append(EventRecord(TE[k], events[idx - ng], before, after))
         elif idx < 2 * ng + nev:  # the state starts sliding on (sticking to) a surface
             j = idx - ng - nev
             name = (f"rest on {labels[j]}" if kinds[j] == _CONTACT
                     else f"slide on {surfaces[j]} = 0")
-            ev_list.append(EventRecord(run.ev_t[k], name, before, after))
+            ev_list.append(EventRecord(TE[k], name, before, after))
         else:  # ... and leaves it (a friction contact breaking away, a contact lifting off)
             j = idx - 2 * ng - nev
             name = (f"lift off {labels[j]}" if kinds[j] == _CONTACT
                     else f"leave {surfaces[j]} = 0")
-            ev_list.append(EventRecord(run.ev_t[k], name, before, after))
+            ev_list.append(EventRecord(TE[k], name, before, after))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,
              "jacobian_evaluations": run.njev, "lu_decompositions": run.nlu,
              "method": integrators.by_id(run.method_used).name}
@@ -1053,6 +1071,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                              if prep.parameter_names else np.zeros((batch, 1)))
     check_initial(model, prep.code.parameters, X, P, opts.t0, opts.rtol)
     _check_restitutions(model, prep.parameter_names, P)
+    _check_conditions(model, prep.parameter_names, P)
     te = opts.t_eval
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)

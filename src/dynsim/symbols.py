@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-__all__ = ["t", "s", "Input", "Multiplier", "Held", "held", "coordinates", "parameters", "inputs",
-           "is_coordinate"]
+__all__ = ["t", "s", "Input", "Multiplier", "Held", "held", "require", "violated",
+           "coordinates", "parameters", "inputs", "is_coordinate"]
 
 #: Time, the independent variable of every model.
 t = sp.Symbol("t", real=True)
@@ -64,6 +64,34 @@ class Held(sp.Symbol):
 
 
 _HELD: dict[str, object] = {}
+
+
+_CONDITIONS: dict[sp.Expr, str] = {}
+
+
+def require(expr, message: str) -> None:
+    """Record that ``expr`` >= 0 must hold for the parameter values a model is run with
+    (Fs >= Fc of a friction law, lower <= upper of a stop, off <= on of a relay, given as
+    symbols); ``message`` says what is wrong in the user's terms. Checked by
+    :func:`violated` wherever the values are known."""
+    e = sp.sympify(expr)
+    if e.is_number:
+        return
+    _CONDITIONS.setdefault(e, message)
+
+
+def violated(values: dict) -> str | None:
+    """The message of the first recorded condition that the parameter ``values`` (symbol
+    -> number, covering the condition's symbols) break, or None."""
+    for e, message in _CONDITIONS.items():
+        if not e.free_symbols <= set(values):
+            continue
+        v = e.xreplace(values)
+        if v.is_number and bool(v < 0):
+            shown = ", ".join(f"{s} = {float(values[s]):g}"
+                              for s in sorted(e.free_symbols, key=str))
+            return f"{message} (with {shown})"
+    return None
 
 
 def held(base: str, definition) -> Held:

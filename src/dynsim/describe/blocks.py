@@ -23,7 +23,7 @@ import itertools
 import sympy as sp
 
 from ..errors import ModelError
-from ..symbols import Held, PlayDefinition, RelayDefinition, held
+from ..symbols import Held, PlayDefinition, RelayDefinition, held, require
 
 __all__ = ["saturation", "dead_zone", "quantizer", "relay", "backlash"]
 
@@ -58,6 +58,8 @@ def _ordered(block: str, lo_name: str, lo, hi_name: str, hi) -> None:
     if diff.is_negative:
         raise ModelError(f"{block}: {lo_name} = {lo} exceeds {hi_name} = {hi}; "
                          f"give {lo_name} <= {hi_name}")
+    require(diff, f"{block}: {lo_name} = {lo} exceeds {hi_name} = {hi}; "
+                  f"give {lo_name} <= {hi_name}")
 
 
 def saturation(x, lower, upper) -> sp.Expr:
@@ -116,6 +118,7 @@ def relay(x, on, off, high=1, low=-1, initial: str = "low", name: str | None = N
     if sp.simplify(on_ - off_).is_negative:
         raise ModelError(f"{block}: off = {off_} exceeds on = {on_}: the relay switches on "
                          "at the upper threshold and off at the lower one, so give off <= on")
+    require(on_ - off_, f"{block}: off = {off_} exceeds on = {on_}; give off <= on")
     if initial not in ("low", "high"):
         raise ModelError(f"{block}: initial = {initial!r} must be 'low' or 'high'")
     if sp.simplify(on_ - off_) == 0:

@@ -29,7 +29,7 @@ import sympy as sp
 
 from ..errors import ModelError
 from ..printing import text
-from ..symbols import is_coordinate, t
+from ..symbols import is_coordinate, require, t
 
 __all__ = ["friction", "stuck"]
 
@@ -168,6 +168,8 @@ def _parameters(who, Fc, Fs, viscous, vs, delta, names=("Fc", "Fs")):
             f"{c} = {_show(Fc)}; stiction holds at least the sliding force, so {s} >= {c} (omit "
             f"{s} for plain Coulomb friction)"
         )
+    require(Fs - Fc, f"{who}: the static level {s} is below the Coulomb level {c}; "
+            f"give {s} >= {c}")
     b = _level(who, "viscous", viscous)
     delta = _level(who, "delta", delta, positive=True)
     if vs is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ...errors import ModelError
+from ...symbols import require
 from .parts import GROUND, ROTATIONAL, TRANSLATIONAL, Part, _value
 from .unilateral import add_contact, restitution_value
 
@@ -54,6 +55,9 @@ class Stop(Part):
                 and sp.simplify(self.upper - self.lower).is_negative:
             raise ModelError(f"{self.name}: lower = {self.lower} exceeds upper = "
                              f"{self.upper}; give lower <= upper")
+        if self.lower is not None and self.upper is not None:
+            require(self.upper - self.lower, f"{self.name}: lower = {self.lower} exceeds "
+                    f"upper = {self.upper}; give lower <= upper")
         self.restitution = restitution_value(self.name, restitution)
 
     def contribute(self, a):
