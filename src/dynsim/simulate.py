@@ -44,7 +44,7 @@ from .numeric.integrators import Integrator
 from .numeric.status import Status
 from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
-from .symbols import Held, violated
+from .symbols import Held, relevant_conditions, violated
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
 RTOL_FLOOR = 100 * np.finfo(float).eps
@@ -444,6 +444,8 @@ def _check_conditions(model, names: list[str], P: np.ndarray) -> None:
     off <= on: :func:`dynsim.symbols.require`), for every member's values."""
     by_name = {p.name: p for p in model.parameters}
     syms = [by_name.get(n) for n in names]
+    if not relevant_conditions(set(syms)):
+        return
     for b in range(P.shape[0]):
         values = {s: sp.Float(float(v)) for s, v in zip(syms, P[b]) if s is not None}
         why = violated(values)
@@ -453,6 +455,8 @@ def _check_conditions(model, names: list[str], P: np.ndarray) -> None:
 
 def _check_restitutions(model, names: list[str], P: np.ndarray) -> None:
     """Every contact's restitution, with the parameter values of every member, in [0, 1]."""
+    if not any(isinstance(p, Held) for p in model.parameters):
+        return
     for h in [p for p in model.parameters if isinstance(p, Held)]:
         d = h.held
         if d is None or d.kind != "contact" or d.restitution.is_number:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 __all__ = ["t", "s", "Input", "Multiplier", "Held", "held", "require", "violated",
+           "relevant_conditions",
            "coordinates", "parameters", "inputs", "is_coordinate"]
 
 #: Time, the independent variable of every model.
@@ -78,6 +79,11 @@ def require(expr, message: str) -> None:
     if e.is_number:
         return
     _CONDITIONS.setdefault(e, message)
+
+
+def relevant_conditions(symbols: set) -> bool:
+    """True when some recorded condition involves only ``symbols``."""
+    return any(e.free_symbols <= symbols for e in _CONDITIONS)
 
 
 def violated(values: dict) -> str | None:

@@ -45,11 +45,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
-from scipy.optimize import brentq
 
 from ..errors import ModelError
 from ..symbols import s as laplace_s
 from .linear import LinearModel
+
+
+def brentq(f, a, b, **options):
+    """scipy.optimize.brentq, imported on first use (scipy.optimize costs 0.4 s at import
+    and most users of dynsim never call a describing function)."""
+    from scipy.optimize import brentq as scipy_brentq  # noqa: PLC0415 - start-up time
+
+    return scipy_brentq(f, a, b, **options)
 
 __all__ = ["describing_function", "limit_cycles", "Nonlinearity", "Relay", "DeadZoneRelay",
            "Saturation", "DeadZone", "CoulombFriction", "Quantizer", "Backlash", "LimitCycle",
