@@ -13,6 +13,7 @@ algebraic (a massless lever between springs: 0 = k1 d1 theta - ...).
 
 from __future__ import annotations
 
+import functools
 import inspect
 from collections.abc import Mapping, Sequence
 from functools import cached_property
@@ -428,11 +429,18 @@ _SOLVE_IVP = {"dense_output": "t_eval=[...] (the dense output at those times)",
               "jac": "nothing: the analytic Jacobian is generated"}
 
 
+@functools.cache
+def _options_of(fn) -> tuple[str, ...]:
+    return tuple(n for n in inspect.signature(fn).parameters
+                 if n not in ("model", "t_span", "x0", "inputs", "params"))
+
+
 def _known_options(options: Mapping, fn) -> None:
     """Refuse an option ``fn`` does not take, naming the ones it does (and, for
     solve_ivp's names, what dynsim does instead)."""
-    known = [n for n in inspect.signature(fn).parameters
-             if n not in ("model", "t_span", "x0", "inputs", "params")]
+    known = _options_of(fn)
+    if all(name in known for name in options):
+        return
     for name in options:
         if name not in known:
             hint = f"; instead of {name}= use {_SOLVE_IVP[name]}" if name in _SOLVE_IVP else ""
