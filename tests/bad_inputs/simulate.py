@@ -23,6 +23,28 @@ PEND_P = {"m": 1.0, "l": 0.5, "g": 9.81, "c": 0.2}
 
 
 @functools.cache
+def _ball_model():
+    e = ds.parameters("e")
+    net = ds.Network("ball")
+    net.add(ds.Mass(1.0, "h", gravity=-9.81), ds.Stop("h", lower=0, restitution=e,
+                                                      name="floor"))
+    return net.state_space(), e
+
+
+def _ball(x0_h=1.0, e=0.5, t_end=2.0):
+    ss, sym = _ball_model()
+    return ss.simulate(t_end, x0={"h": x0_h, "h_dot": 0.0}, params={sym: e})
+
+
+def _h8s5():
+    x = ds.coordinates("x")
+    m, k, Fc, Fs = ds.parameters("m k Fc Fs")
+    law = ds.friction(x.diff(t), Fc, Fs=Fs)
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -k * x - law)], [x]).equations().state_space()
+    return ss.simulate(1, x0={x: 1, "x_dot": 0}, params={m: 1, k: 1, Fc: 0.5, Fs: 0.2})
+
+
+@functools.cache
 def osc():
     """m x'' + c x' + k x = F."""
     x = ds.coordinates("x")
@@ -384,4 +406,20 @@ ROWS = [
     Case("G04", "mass matrix that becomes singular during the run", _g04, ds.SimulationError,
          r"step size fell below.*singular mass matrix"),
     Case("G05", "unicode event name, reset keyed by the state's name", _g05, check=_g05_check),
+    Case("H8s1", "a relay whose off threshold exceeds its on threshold",
+         lambda: ds.relay(sp.Symbol("e"), on=0.0, off=1.0, name="r"), ds.ModelError,
+         r"relay r: off = 1\.0 exceeds on = 0"),
+    Case("H8s2", "a stop whose lower bound exceeds its upper one",
+         lambda: ds.Stop("x", lower=1, upper=0, name="end"), ds.ModelError,
+         r"end: lower = 1 exceeds upper = 0"),
+    Case("H8s3", "an initial state beyond a stop", lambda: _ball(x0_h=-0.1),
+         ds.SimulationError, r"beyond the stop of floor \(lower\): its gap h is negative"),
+    Case("H8s4", "a restitution parameter above 1", lambda: _ball(e=1.5), ds.ParameterError,
+         r"restitution of floor \(lower\) is e = 1\.5, outside \[0, 1\]"),
+    Case("H8s5", "symbolic friction levels with Fs < Fc given at simulation", _h8s5,
+         ds.ParameterError, r"static level Fs is below the Coulomb level Fc.*Fc = 0\.5, Fs = 0\.2"),
+    Case("H8s6", "a bouncing ball on ds.Stop comes to rest at the accumulation time",
+         lambda: _ball(e=0.8, t_end=6.0),
+         check=close(lambda r: [e.t for e in r.events if e.name.startswith("rest")][0],
+                     np.sqrt(2 / 9.81) * 1.8 / 0.2, atol=1e-9)),
 ]

@@ -44,6 +44,11 @@ def _number_or_symbol(block: str, what: str, value) -> sp.Expr:
     return e
 
 
+def _shown(e) -> str:
+    """A value as the user wrote it: 1.0, not 1.00000000000000."""
+    return f"{float(e):g}" if isinstance(e, sp.Float) else str(e)
+
+
 def _signal(block: str, x) -> sp.Expr:
     e = _number_or_symbol(block, "the input", x)
     if e.has(sp.Derivative) and any(
@@ -56,9 +61,9 @@ def _signal(block: str, x) -> sp.Expr:
 def _ordered(block: str, lo_name: str, lo, hi_name: str, hi) -> None:
     diff = sp.simplify(hi - lo)
     if diff.is_negative:
-        raise ModelError(f"{block}: {lo_name} = {lo} exceeds {hi_name} = {hi}; "
-                         f"give {lo_name} <= {hi_name}")
-    require(diff, f"{block}: {lo_name} = {lo} exceeds {hi_name} = {hi}; "
+        raise ModelError(f"{block}: {lo_name} = {_shown(lo)} exceeds {hi_name} = "
+                         f"{_shown(hi)}; give {lo_name} <= {hi_name}")
+    require(diff, f"{block}: {lo_name} = {_shown(lo)} exceeds {hi_name} = {_shown(hi)}; "
                   f"give {lo_name} <= {hi_name}")
 
 
@@ -116,9 +121,11 @@ def relay(x, on, off, high=1, low=-1, initial: str = "low", name: str | None = N
     hi = _number_or_symbol(block, "high", high)
     lo = _number_or_symbol(block, "low", low)
     if sp.simplify(on_ - off_).is_negative:
-        raise ModelError(f"{block}: off = {off_} exceeds on = {on_}: the relay switches on "
+        raise ModelError(f"{block}: off = {_shown(off_)} exceeds on = {_shown(on_)}: the "
+                         "relay switches on "
                          "at the upper threshold and off at the lower one, so give off <= on")
-    require(on_ - off_, f"{block}: off = {off_} exceeds on = {on_}; give off <= on")
+    require(on_ - off_, f"{block}: off = {_shown(off_)} exceeds on = {_shown(on_)}; "
+                        "give off <= on")
     if initial not in ("low", "high"):
         raise ModelError(f"{block}: initial = {initial!r} must be 'low' or 'high'")
     if sp.simplify(on_ - off_) == 0:
@@ -146,7 +153,7 @@ def backlash(x, width, initial=0, name: str | None = None) -> Held:
     w = _number_or_symbol(block, "width", width)
     y0 = _number_or_symbol(block, "initial", initial)
     if w.is_number and w.is_negative:
-        raise ModelError(f"{block}: width = {w} is negative; the play is a width >= 0")
+        raise ModelError(f"{block}: width = {_shown(w)} is negative; the play is a width >= 0")
     if w == 0:
         return z
     if name is None:
