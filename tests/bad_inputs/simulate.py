@@ -408,7 +408,7 @@ ROWS = [
     Case("G05", "unicode event name, reset keyed by the state's name", _g05, check=_g05_check),
     Case("H8s1", "a relay whose off threshold exceeds its on threshold",
          lambda: ds.relay(sp.Symbol("e"), on=0.0, off=1.0, name="r"), ds.ModelError,
-         r"relay r: off = 1\.0 exceeds on = 0"),
+         r"relay r: off = 1 exceeds on = 0"),
     Case("H8s2", "a stop whose lower bound exceeds its upper one",
          lambda: ds.Stop("x", lower=1, upper=0, name="end"), ds.ModelError,
          r"end: lower = 1 exceeds upper = 0"),
