@@ -103,9 +103,17 @@ def test_functions_are_matched_by_meaning_never_by_name(make, name):
 def test_the_c_functions_kept_are_the_ones_with_sympys_meaning():
     k = ds.parameters("k")  # gamma of a parameter: its Jacobian needs no polygamma
     text = phi_source(lambda x: sp.erf(x) + sp.gamma(k) + sp.sec(x) + sp.atan2(x, x - 1)
-                      + sp.ceiling(x) + sp.acot(x))
-    for c_name in ("erf(", "tgamma(", "1/cos(", "atan2(", "ceil(", "atan(1/"):
+                      + sp.acot(x))
+    for c_name in ("erf(", "tgamma(", "1/cos(", "atan2(", "atan(1/"):
         assert c_name in text, (c_name, text)
+
+
+def test_floor_and_ceiling_in_the_dynamics_are_held_integers_not_libm_calls():
+    # ceiling(x) = -floor(-x): an integer the simulator holds between its jumps (MEM), so
+    # that each jump is located like an event instead of being stepped over
+    text = phi_source(lambda x: sp.ceiling(x) + sp.floor(2 * x))
+    assert "ceil(" not in text and "floor(" not in text, text
+    assert text.count("MEM(") == 2, text
 
 
 def test_nan_and_infinity_are_refused_before_compiling():

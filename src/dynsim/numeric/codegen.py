@@ -815,6 +815,7 @@ def _generate(model, events, signals) -> ModelCode:
         f"static const int SLINK[{max(ng, 1)}] = "
         f"{{{', '.join(str(pr.links.get(k, -1)) for k in range(max(ng, 1)))}}};",
         _restitution_code(pr, ng),
+        _axis_code(pr, surfaces, X),
         "__attribute__((unused))",
         f"static const double MINIT[{max(ng, 1)}] = "
         f"{{{', '.join(str(float(pr.initial.get(k, 0))) for k in range(max(ng, 1)))}}};",
@@ -872,6 +873,36 @@ def _parameters(model, extra_exprs) -> list:
 
 def _read(name: str) -> str:
     return resources.files("dynsim.numeric").joinpath(name).read_text()
+
+
+def _axis_code(pr: _Printer, surfaces, X) -> str:
+    """C for the plain surfaces and contact gaps that are one state times a constant plus a
+    constant (v - v_belt, h - lower): the state's index and the constant, with which the
+    simulator puts the state exactly on such a surface (a stuck contact, an impact) and
+    holds it there (csrc/solvers.c, slide_solve)."""
+    lines = ["__attribute__((unused))",
+             "static int model_saxis(int k, const double *p, double *coef) {",
+             "    (void)k; (void)p; (void)coef;"]
+    names = {str(x): i for i, x in enumerate(X)}
+
+    def constant(v) -> bool:  # a parameter or a literal number
+        return str(v).startswith("p[") or bool(_LITERAL.match(str(v)))
+
+    for k, g in enumerate(surfaces):
+        if pr.kinds.get(k, 0) not in (0, 3):  # plain surfaces and contact gaps
+            continue
+        states = [names[str(v)] for v in g.free_symbols if str(v) in names]
+        if len(states) != 1 or any(str(v) not in names and not constant(v)
+                                   for v in g.free_symbols):
+            continue
+        i = states[0]
+        d = diff(g, X[i])
+        if d == 0 or not all(constant(v) for v in d.free_symbols):
+            continue
+        lines.append(f"    if (k == {k}) {{ *coef = {_ccode(d, 'a switching surface')}; "
+                     f"return {i}; }}")
+    lines.append("    return -1;\n}")
+    return "\n".join(lines)
 
 
 def _restitution_code(pr: _Printer, ng: int) -> str:

@@ -300,8 +300,13 @@ static int slide_solve(Ctx *c, double t, const double *x, double *f) {
     }
     for (int a = 0; a < n; a++) s->sw[a] = -s->sh0[a];
     if (n == 1) {
-        if (!(s->sH[0] != 0.0) || !isfinite(s->sH[0])) return ST_SLIDING;
-        s->sw[0] /= s->sH[0];
+        if (!isfinite(s->sH[0])) return ST_SLIDING;
+        if (s->sH[0] == 0.0)
+            /* the two sides' laws agree (a friction level that is zero now): the motion is
+             * theirs; it stays on the surface if its rate is zero, else it leaves to the side
+             * it moves to (a weight beyond [0, 1] is the exit event's signal) */
+            s->sw[0] = s->sh0[0] == 0.0 ? 0.5 : (s->sh0[0] > 0 ? 2.0 : -1.0);
+        else s->sw[0] /= s->sH[0];
     } else {
         if (lu_real(s->sH, s->spiv, n)) return ST_SLIDING;
         lu_solve_real(s->sH, s->spiv, n, s->sw);
@@ -315,6 +320,19 @@ static int slide_solve(Ctx *c, double t, const double *x, double *f) {
             double v = s->sf[0][i];
             for (int b = 0; b < n; b++) v += s->sw[b] * (s->sf[b + 1][i] - s->sf[0][i]);
             f[i] = v;
+        }
+        /* a surface that is one state (a velocity, v - v_belt) is held exactly: the rate of
+         * that state is set to what keeps g' = 0, so a stuck contact's velocity does not
+         * drift by rounding (and its position stays bit for bit) */
+        double coef;
+        int any = 0;
+        for (int a = 0; a < n; a++) any |= model_saxis(c->S[a], c->p, &coef) >= 0;
+        if (any) {
+            surface_rates(c, t, x, f, s->sr);
+            for (int a = 0; a < n; a++) {
+                int i = model_saxis(c->S[a], c->p, &coef);
+                if (i >= 0 && coef != 0.0) f[i] -= s->sr[c->S[a]] / coef;
+            }
         }
     }
     return ST_OK;
@@ -988,7 +1006,12 @@ __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double
         slide_on(c, k);
         if (slide_solve(c, t, x, NULL)) { slide_off(c, k, 0.0); return 1; }
     } else if (rm == 0.0 && rp == 0.0) slide_off(c, k, 0.0);
-    else slide_off(c, k, rm == 0.0 ? -1.0 : 1.0);
+    else {
+        /* one side tangent, the other pushing back: the edge of the sliding set (a push of
+         * exactly the static level holds the contact: |F| <= Fs) */
+        slide_on(c, k);
+        if (slide_solve(c, t, x, NULL)) { slide_off(c, k, rm == 0.0 ? -1.0 : 1.0); }
+    }
     return 0;
 #else
     (void)c; (void)t; (void)x; (void)k; (void)fbuf;
@@ -1061,6 +1084,14 @@ static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double
     /* the accumulation time: the bounces skipped last as long as their geometric series */
     c->rest_at = t + (e > 0.0 && isfinite(remaining) ? remaining : 0.0);
     for (int i = 0; i < NX; i++) xa[i] = xb[i] + P * dbuf[i];
+    /* exactly on the contact where the gap is one state (h - lower): the located crossing
+     * leaves it a rounding error inside, from which the next flight would start */
+    double coef;
+    int ax = model_saxis(kg, c->p, &coef);
+    if (ax >= 0 && coef != 0.0) {
+        eval_surfaces(c, t, xa, gp);
+        xa[ax] -= gp[kg] / coef;
+    }
     if (!rest) return 0;
     slide_on(c, kv);
     if (slide_solve(c, t, xa, NULL) || !(c->wgt[kv] >= 0.0)) { slide_off(c, kv, -1.0); return 0; }
@@ -1083,6 +1114,16 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     eval_surfaces(c, t, x, g);
     double rate[NGA];  /* the contacts' gap rates, as evaluated (g is overwritten below) */
     memcpy(rate, g, sizeof(rate));
+    /* a surface the state slid on stays a candidate only while it is zero to the run's
+     * resolution: a reset or an input jump that moved it off (a kick to a stuck block, a
+     * belt speed step) ends the sliding motion, and its sign decides */
+    for (int k = 0; k < NG; k++) {
+        if (!was[k] || SKIND[k] == SK_CONTACT) continue;
+        if (fabs(g[k]) > 100 * gap_tolerance(c, t, x, k, fbuf)) {
+            slide_off(c, k, g[k] > 0 ? 1.0 : -1.0);
+            was[k] = 0;
+        }
+    }
     for (int k = 0; k < NG; k++) {
         if (SKIND[k] == SK_CONTACT) { was[k] = 0; g[k] = 1.0; continue; }  /* with its gap */
         if (SKIND[k] == SK_AUX) { was[k] = 0; g[k] = 1.0; continue; }
@@ -1115,6 +1156,12 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             int kv = SLINK[k], resting = c->sl[kv];
             slide_off(c, k, 1.0);
             was[k] = 0;
+            /* resting ends where a reset moved the state off the contact (thrown up) */
+            if (resting && (fabs(rate[kv]) > 100 * gap_tolerance(c, t, x, kv, fbuf)
+                            || g[k] > 100 * gap_tolerance(c, t, x, k, fbuf))) {
+                slide_off(c, kv, -1.0);
+                resting = 0;
+            }
             /* after an impact or a reset the gap is zero to rounding (the crossing is
              * located to the time resolution): only beyond that is the state inside */
             double gv = rate[kv];
@@ -1140,6 +1187,14 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             /* the memory holds unless the input is beyond the threshold of the other side
              * (low while z < on, high while z >= off) */
             if ((c->m[k] < 0 && g[k] >= 0) || (c->m[k] > 0 && g[k] < 0)) c->m[k] = -c->m[k];
+            else if (c->m[k] > 0 && g[k] == 0.0) {
+                /* high, exactly at off: low as soon as the input falls below it */
+                double sr[NGA];
+                if (rhs(c, t, x, fbuf) == ST_OK) {
+                    surface_rates(c, t, x, fbuf, sr);
+                    if (sr[k] < 0) c->m[k] = -1.0;
+                }
+            }
             c->m[NG + k] = 0.0;
             was[k] = 0; g[k] = 1.0;
             continue;
@@ -1207,6 +1262,10 @@ static int restart(Ctx *c, Work *w) {
     if (st) return st;
     w->have_sol = 0; w->lu_valid = 0; w->current_jac = 0; w->have_old = 0; w->dense8_ready = 0;
     eval_events(c, w->t, w->x, w->g_old);
+    /* a sliding motion that starts on the edge of its set (a push of exactly Fs: weight 1)
+     * leaves it as soon as the weight goes beyond: its exit function counts as positive */
+    for (int k = 0; k < NG; k++)
+        if (c->sl[k] && w->g_old[k] == 0.0) w->g_old[k] = DBL_MIN;
     return ST_OK;
 }
 
@@ -1404,6 +1463,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                                                       : flipped(c->m[ev_k], w->g_new[ev_k]);
                 if (SKIND[ev_k] != SK_HYST && decide_surface(c, te, xb, ev_k, w->ff) == 0
                     && c->sl[ev_k]) {
+                    /* onto the surface exactly where it is one state (v = v_belt) */
+                    double coef, gr[NGA];
+                    int i = model_saxis(ev_k, c->p, &coef);
+                    if (i >= 0 && coef != 0.0) {
+                        eval_surfaces(c, te, xa, gr);
+                        xa[i] -= gr[ev_k] / coef;
+                    }
                     if (!st) st = record_event(r, te, ev_k + NG_ALL, xb, xa);
                 } else {
                     slide_off(c, ev_k, crossed_to);
@@ -1470,7 +1536,14 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             if (st) { fail(r, w, st); break; }
             int sliding_now = ev_k >= 0 && ev_k < NG
                               && (c->sl[ev_k] || SKIND[ev_k] == SK_CONTACT);
-            if (fired && !sliding_now
+            double coef_ax;
+            int gap_ev = fired && ev_k < NG && SKIND[ev_k] == SK_GAP
+                         && model_saxis(ev_k, c->p, &coef_ax) >= 0;
+            if (gap_ev && !c->sl[SLINK[ev_k]]) {
+                /* after a bounce the gap opens: its next closing is a new impact, however
+                 * short the flight (no probe window that a tiny flight could hide in) */
+                w->g_old[ev_k] = DBL_MIN; w->armed_k = -1;
+            } else if (fired && !gap_ev && !sliding_now
                 && rearm(c, w, ev_k, leave_side != 0.0 ? -leave_side : came_from, g_before, moved)
                 && ev_k < NG && leave_side == 0.0 && SKIND[ev_k] == SK_PLAIN) {
                 /* A switching surface crossed under the old mode, and under the new one
