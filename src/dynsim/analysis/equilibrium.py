@@ -9,6 +9,7 @@ and Simulation, sec. 3.6).
 
 from __future__ import annotations
 
+import itertools
 import time
 import warnings
 from collections.abc import Mapping
@@ -21,8 +22,9 @@ from sympy.core.function import AppliedUndef
 from ..algebra import terms_of
 from ..errors import EquilibriumError, ModelError
 from ..invariants import labels as constraint_labels
-from ..model import contract_of
+from ..model import contract_of, key_name
 from ..printing import latex, text
+from ..symbols import Held
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,39 @@ class Stuck:
                 f"{value}")
 
 
+@dataclass(frozen=True)
+class Contact:
+    """The state of a unilateral contact (a stop, a cable, a gear's backlash) at an
+    equilibrium: Signorini's conditions gap >= 0, force >= 0, gap * force = 0.
+
+    ``part`` names it ("floor (lower)"), ``symbol`` is its force lambda in the model (a
+    :class:`dynsim.symbols.Held`: virtual work lambda d(gap)); ``closed`` is True when the
+    gap is closed (gap = 0) and the contact pushes with ``force`` (>= 0), False when it is
+    open (force 0) with ``gap`` (>= 0). ``condition`` is None when the inequality is
+    proven (under the parameters' assumptions, or by their values); otherwise the
+    inequality ``force >= 0`` or ``gap >= 0`` (a Relational in the symbols) that the
+    equilibrium needs: it exists only where that holds.
+    """
+
+    part: str
+    symbol: sp.Symbol
+    closed: bool
+    force: sp.Expr
+    gap: sp.Expr
+    condition: sp.Basic | None = None
+
+    def __str__(self) -> str:
+        if self.closed:
+            out = f"{self.part} closed, force {text(self.force)}"
+        elif self.gap == 0:
+            out = f"{self.part} touching, gap 0 and force 0"
+        else:
+            out = f"{self.part} open, gap {text(self.gap)}"
+        if self.condition is not None:
+            out += f", if {text(self.condition.lhs)} >= 0"
+        return out
+
+
 class Equilibria(list):
     """A list of equilibria, each a dict state -> value.
 
@@ -60,14 +95,22 @@ class Equilibria(list):
     (a parametrised family: such a state maps to itself). A state whose value is a
     ``sympy.Interval`` spans a band: every value in it is an equilibrium (friction stuck,
     see :func:`equilibria`); ``stuck`` lists, per equilibrium, the :class:`Stuck` surfaces
-    that hold it (empty for an equilibrium off every switching surface).
+    that hold it (empty for an equilibrium off every switching surface). ``contacts``
+    lists, per equilibrium, a :class:`Contact` for each unilateral contact of the model
+    (open or closed, its force, and the condition it needs when that is not proven);
+    ``conditions`` lists, per equilibrium, equations in the symbols alone (Eq(F - m*g, 0))
+    that it needs and that could not be decided.
     """
 
-    def __init__(self, items=(), reason: str = "", free=None, stuck=None):
+    def __init__(self, items=(), reason: str = "", free=None, stuck=None, contacts=None,
+                 conditions=None):
         super().__init__(items)
         self.reason = reason
         self.free = list(free) if free is not None else [[] for _ in items]
         self.stuck = list(stuck) if stuck is not None else [[] for _ in items]
+        self.contacts = list(contacts) if contacts is not None else [[] for _ in items]
+        self.conditions = (list(conditions) if conditions is not None
+                           else [[] for _ in items])
 
     def __str__(self) -> str:
         if not self:
@@ -81,8 +124,10 @@ class Equilibria(list):
             if self.free[k]:
                 fam = f"   (a family: {', '.join(map(text, self.free[k]))} free)"
             held = ""
-            if self.stuck[k]:
-                held = "   (" + "; ".join(map(str, self.stuck[k])) + ")"
+            notes = [*map(str, self.stuck[k]), *map(str, self.contacts[k]),
+                     *(f"if {text(c.lhs)} = {text(c.rhs)}" for c in self.conditions[k])]
+            if notes:
+                held = "   (" + "; ".join(notes) + ")"
             lines.append(f"{k + 1}. {body}{fam}{held}")
         if self.reason:
             lines.append(self.reason)
@@ -178,69 +223,114 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                          "seconds, or None for no limit")
     model = contract_of(model)
     model.time_value(None, "equilibria")
+    contacts = contacts_of(model)
+    if len(contacts) > _MAX_CONTACTS:
+        raise EquilibriumError(
+            f"equilibria: the model has {len(contacts)} unilateral contacts "
+            f"({', '.join(d.part for _, d in contacts)}); each is open or closed at an "
+            f"equilibrium, and the {2 ** len(contacts)} combinations are more than the "
+            f"{2 ** _MAX_CONTACTS} this solve tries. Use .trim(guess=...) to find one "
+            "equilibrium numerically")
+    refuse_given_forces(model, contacts, params, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
-    had_floats = any(e.has(sp.Float) for e in eqs)
+    gaps = _gaps_in_user_terms(model, contacts, params, syms)
+    had_floats = any(e.has(sp.Float) for e in [*eqs, *gaps])
     if had_floats:
         eqs = [sp.nsimplify(e, rational=True) for e in eqs]
+        gaps = [sp.nsimplify(e, rational=True) for e in gaps]
     unknowns = list(syms.values())
+    # each contact force lambda as an unknown of its own (a Dummy: no clash with a state)
+    forces = [sp.Dummy(h.name, real=True) for h, _ in contacts]
+    eqs = [e.xreplace({h: f for (h, _), f in zip(contacts, forces, strict=True)})
+           for e in eqs]
     deadline = None if timeout is None else time.monotonic() + timeout
     inverse = {v: k for k, v in syms.items()}
+    inverse.update({f: h for (h, _), f in zip(contacts, forces, strict=True)})
     held = _Multipliers(inverse, _mass_matrix_signs(model, syms))
-    try:
-        notes: set = set()
-        found = _solve_cases(eqs, unknowns, deadline, notes, held)
-    except _Timeout:
-        raise EquilibriumError(
-            f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
-            f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
-            "give numeric params=, or a longer timeout=)"
-        ) from None
-    except (NotImplementedError, sp.PolynomialError) as exc:
-        raise EquilibriumError(
-            f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
-            "use .trim(guess=...) to find an equilibrium numerically"
-        ) from exc
-    out, free, stuck = [], [], []
+    out, free, stuck, touching, conditions = [], [], [], [], []
     maybe = False
-    counted = _counted_verdicts(eqs, unknowns, [sol for sol, _ in found])
     flagged = []
-    for (sol, sure), known in zip(found, counted, strict=True):
-        verdict = _is_real_solution(sol, unknowns) if known is None else known
-        if verdict is False:
-            continue
-        banded = _bands(sol, unknowns, held)
-        if banded is None:
-            continue  # a stuck surface that needs |sign| > 1: no equilibrium there
-        sol, on, inside = banded
-        sure = sure and inside is True
-        maybe = maybe or verdict is None or not sure
-        if verdict is None and all(
-                sampled_never_real(v)[0] for k, v in sol.items() if k in unknowns
-                and not v.is_real) and any(not v.is_real for v in sol.values()):
-            flagged.append(len(out) + 1)
-        eq = {}
-        fr = []
-        for state, sym in syms.items():
-            if sym in sol:
-                value = sol[sym]
-                if had_floats:
-                    value = (sp.Interval(_as_float(value.start), _as_float(value.end))
-                             if isinstance(value, sp.Interval) else _as_float(value))
-                eq[state] = value.xreplace(inverse)
-            else:
-                eq[state] = state
-                fr.append(state)
-        out.append(eq)
-        free.append(fr)
-        stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
+    notes: set = set()
+    # Signorini's conditions, contact by contact: open (lambda = 0, gap >= 0) or closed
+    # (gap = 0, lambda >= 0); every combination is solved as a smooth(er) system
+    for closed in itertools.product((False, True), repeat=len(contacts)):
+        case = [e.xreplace({f: 0 for f, c in zip(forces, closed, strict=True) if not c})
+                for e in eqs]
+        case += [g for g, c in zip(gaps, closed, strict=True) if c]
+        case_unknowns = unknowns + [f for f, c in zip(forces, closed, strict=True) if c]
+        case, given = _parameter_conditions(case, case_unknowns)
+        if case is None:
+            continue  # an equation without unknowns that is proven nonzero (-m g = 0)
+        try:
+            found = _solve_cases(case, case_unknowns, deadline, notes, held)
+        except _Timeout:
+            raise EquilibriumError(
+                f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
+                f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
+                "give numeric params=, or a longer timeout=)"
+            ) from None
+        except (NotImplementedError, sp.PolynomialError) as exc:
+            raise EquilibriumError(
+                f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
+                "use .trim(guess=...) to find an equilibrium numerically"
+            ) from exc
+        counted = _counted_verdicts(case, case_unknowns, [sol for sol, _ in found])
+        for (sol, sure), known in zip(found, counted, strict=True):
+            verdict = _is_real_solution(sol, case_unknowns) if known is None else known
+            if verdict is False:
+                continue
+            banded = _bands(sol, case_unknowns, held)
+            if banded is None:
+                continue  # a stuck surface that needs |sign| > 1: no equilibrium there
+            sol, on, inside = banded
+            records = _contact_records(contacts, forces, gaps, closed, sol, held,
+                                       inverse, had_floats)
+            if records is None:
+                continue  # a contact condition proven false: penetration or a pull
+            sure = sure and inside is True
+            maybe = maybe or verdict is None or not sure
+            eq = {}
+            fr = []
+            for state, sym in syms.items():
+                if sym in sol:
+                    value = sol[sym]
+                    if had_floats:
+                        value = (sp.Interval(_as_float(value.start), _as_float(value.end))
+                                 if isinstance(value, sp.Interval) else _as_float(value))
+                    eq[state] = value.xreplace(inverse)
+                else:
+                    eq[state] = state
+                    fr.append(state)
+            if eq in out:
+                continue  # touching: open with gap 0 and closed with force 0 coincide
+            if verdict is None and all(
+                    sampled_never_real(v)[0] for k, v in sol.items() if k in case_unknowns
+                    and not v.is_real) and any(not v.is_real for v in sol.values()):
+                flagged.append(len(out) + 1)
+            out.append(eq)
+            free.append(fr)
+            stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
+            touching.append(records)
+            conditions.append([c.xreplace(inverse) for c in given])
     reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
-        reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
+        if contacts:
+            reasons.append(
+                "f(x, u) = 0 has no real solution with every contact open (force 0, gap "
+                ">= 0) or closed (gap 0, force >= 0), in each of the "
+                f"{2 ** len(contacts)} combinations of "
+                f"{', '.join(d.part for _, d in contacts)}: {shown}")
+        else:
+            reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
     else:
         if maybe:
             reasons.append("(some equilibria are real, or lie in the region of their "
                            "branch, only for some values of the symbols they hold)")
+        if any(r.condition is not None for rs in touching for r in rs) or any(conditions):
+            reasons.append("(an equilibrium whose contact or equation condition is shown "
+                           "with 'if' exists only for the values of the symbols that meet "
+                           "it; give numeric params= to decide)")
         if flagged:
             reasons.append(
                 f"(equilibria {', '.join(map(str, flagged))} are complex at every one of "
@@ -254,7 +344,130 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             "not a polynomial in sin and cos of integer multiples of them; SymPy's solve of "
             "such equations can miss roots, so this list may be incomplete: check with "
             ".trim(guess=...) from other starting points)")
-    return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck)
+    modes = held_modes(model)
+    if modes:
+        reasons.append(
+            f"(conditional on {', '.join(text(h) for h in modes)}: the output of a relay or "
+            "play operator, a memory the simulator holds; equilibria treat it as a "
+            "parameter: give its value, high or low, in params=)")
+    return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck,
+                      contacts=touching, conditions=conditions)
+
+
+# -- unilateral contacts (stops, cables, backlash): Signorini's complementarity -------------
+#: at most this many contacts are split into their open and closed cases (2^n solves)
+_MAX_CONTACTS = 6
+
+
+def contacts_of(model) -> list:
+    """(force symbol lambda, ContactDefinition) of each unilateral contact of the model
+    contract: the :class:`dynsim.symbols.Held` parameters whose definition is a contact."""
+    return [(h, h.held) for h in model.parameters
+            if isinstance(h, Held) and getattr(h.held, "kind", None) == "contact"]
+
+
+def held_modes(model) -> list:
+    """The held symbols that are not contact forces (a relay's or play operator's output):
+    analyses treat them as parameters, so their results are conditional on them."""
+    return [h for h in model.parameters
+            if isinstance(h, Held) and getattr(h.held, "kind", None) != "contact"]
+
+
+def refuse_given_forces(model, contacts, params, what: str) -> None:
+    """A contact force is what Signorini's conditions decide: a value for it in params= is
+    refused (it would make the answer conditional on a force that may be impossible)."""
+    names = {h.name: d for h, d in contacts}
+    given = [key_name(k) for k in (params or {}) if key_name(k) in names]
+    if given:
+        shown = ", ".join(f"{n} (the force of {names[n].part})" for n in given)
+        raise ModelError(
+            f"{what}: params gives {shown}; a contact force is not a parameter here: each "
+            "contact is either open (force 0, gap >= 0) or closed (gap 0, force >= 0), and "
+            f"{what} finds which. Remove it from params=")
+
+
+def _gaps_in_user_terms(model, contacts, params, syms) -> list:
+    """Each contact's gap (>= 0 when admissible) in the solve's symbols, with the values of
+    params= substituted (the gap may hold a parameter that phi does not: a stop's lower)."""
+    table = model.table
+    vals = {table.user_of(k): table.to_sympy(v)
+            for k, v in model.resolve_params(params).items()}
+    return [sp.expand(sp.sympify(d.gap).xreplace(vals).xreplace(syms)) for _, d in contacts]
+
+
+def _parameter_conditions(case, unknowns):
+    """(equations that hold unknowns, conditions Eq(e, 0) in the symbols alone) of a case,
+    or (None, None) when an equation free of the unknowns is proven nonzero.
+
+    SymPy's solve passes over an equation without its unknowns (solve([v, -g*m], [h, v])
+    answers {v: 0}), which would report the free fall of a ball as a family of rest
+    points; so such an equation is judged here: 0 is dropped, a proven nonzero (-g m with
+    positive g, m) means no solution, and anything else is a condition of the solutions.
+    """
+    us = set(unknowns)
+    keep, given = [], []
+    for e in case:
+        if e.free_symbols & us:
+            keep.append(e)
+            continue
+        zero = sp.simplify(e).is_zero
+        if zero is True:
+            continue
+        if zero is False:
+            return None, None
+        given.append(sp.Eq(e, 0))
+    return keep or [sp.S.Zero], given
+
+
+def _nonnegative(e) -> bool | None:
+    """Whether e >= 0: proven (under the symbols' assumptions, or for a number), disproven,
+    or None when it depends on the symbols."""
+    if e.is_nonnegative:
+        return True
+    if e.is_negative:
+        return False
+    e = sp.simplify(e)
+    if e.is_nonnegative:
+        return True
+    if e.is_negative:
+        return False
+    if e.is_number:
+        if not real_to_50_digits(e):
+            return False
+        return bool(sp.re(sp.N(e, 50)) >= 0)
+    return None
+
+
+def _contact_records(contacts, forces, gaps, closed, sol, held, inverse, floats):
+    """The :class:`Contact` of each contact at the solution ``sol`` of one case, or None
+    when a condition is proven false there (an open gap < 0: penetration; a closed
+    contact's force < 0: it would pull, which a stop or a cable cannot).
+
+    A condition that depends on a state spanning a band (stuck friction) would cut the
+    band, which is not reported: EquilibriumError rather than a band partly inadmissible.
+    """
+    banded = {k for k, v in sol.items() if isinstance(v, sp.Interval)}
+    point = {k: v for k, v in sol.items() if k not in banded}
+    out = []
+    for (h, d), f, gap, c in zip(contacts, forces, gaps, closed, strict=True):
+        value = sol.get(f, f) if c else gap.xreplace(point)
+        if value.free_symbols & (banded | set(held.surface)):
+            raise EquilibriumError(
+                f"equilibria: the condition of {d.part} ({'force' if c else 'gap'} "
+                f"{text(value.xreplace(inverse))} >= 0) depends on a state held in a band "
+                "by stuck friction; the part of the band that meets it is not reported. "
+                "Use .trim(guess=...) for one point")
+        verdict = _nonnegative(value)
+        if verdict is False:
+            return None
+        if floats:
+            value = _as_float(value)
+        user = value.xreplace(inverse)
+        cond = None if verdict else sp.GreaterThan(user, 0, evaluate=False)
+        out.append(Contact(part=d.part, symbol=h, closed=c,
+                           force=user if c else sp.S.Zero, gap=sp.S.Zero if c else user,
+                           condition=cond))
+    return out
 
 
 class _Timeout(Exception):
