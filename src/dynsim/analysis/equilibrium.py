@@ -20,7 +20,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from ..algebra import terms_of
-from ..errors import EquilibriumError, ModelError
+from ..errors import EquilibriumError, ModelError, ParameterError
 from ..invariants import labels as constraint_labels
 from ..model import contract_of, key_name
 from ..printing import latex, text
@@ -1449,6 +1449,7 @@ class OperatingPoint:
     residual: float
     names: dict = field(default_factory=dict)
     stuck: dict = field(default_factory=dict)
+    contacts: dict = field(default_factory=dict)
 
     def __str__(self) -> str:
         xs = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.x0.items())
@@ -1464,6 +1465,9 @@ class OperatingPoint:
                     if min(mu - low, 1 - mu) <= 1e-9 else "")
             out += (f"\nfriction stuck on {text(term.args[0])} = 0: {held}{edge}; nearby "
                     "positions are at rest too (a stick band)")
+        for part, force in self.contacts.items():
+            out += (f"\n{part} closed, force {force:.6g}" if force > 0
+                    else f"\n{part} open (force 0)")
         return out
 
 
@@ -1530,11 +1534,12 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     a fraction of its limit; |mu| = 1 at break-away). Rows not affine in the held signs
     (sign(v)^2) have no such form: EquilibriumError.
     """
-    from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
-
     model = contract_of(model)
     check_tolerance(tol, "trim")
-    vals = model.resolve_params(params, required=True)
+    contacts = contacts_of(model)
+    refuse_given_forces(model, contacts, params, "trim")
+    vals = model.resolve_params(params)
+    _require_values(model, params, contacts)
     time_value = model.time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
     names = list(model.state_names) + [u.name for u in model.inputs]
@@ -1558,6 +1563,29 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     args = list(model.x) + list(model.u)
     phi = [p.subs(vals).subs({table.time: time_value})  # with a multiplier model's
            for p in (*model.phi, *model.invariants)]     # constraints as further rows
+    row_names = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
+    if contacts:
+        w, r, held, forces = _trim_contacts(model, contacts, args, value, is_fixed, names,
+                                            row_names, phi, vals, time_value, tol)
+    else:
+        w, r, held = _trim_point(model, args, value, is_fixed, names, row_names, phi, vals,
+                                 time_value, tol)
+        forces = {}
+    x0 = {model.states[k]: float(w[k]) for k in range(nx)}
+    u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
+    return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held, contacts=forces)
+
+
+def _trim_point(model, args, value, is_fixed, names, row_names, phi, vals, time_value,
+                tol):
+    """(point, residual max|phi|, held signs) of :func:`trim` on the rows ``phi`` over the
+    unknowns ``args`` (the states and inputs, then any closed contact's force), from
+    ``value`` with ``is_fixed`` held; EquilibriumError when no point is accepted."""
+    from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
+
+    table = model.table
+    free = np.flatnonzero(~is_fixed)
+    shown = len(model.states) + len(model.inputs)  # the unknowns a message names
 
     def full(z):
         w = value.copy()
@@ -1566,9 +1594,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
 
     r0 = _lambdify(table, args, phi)(value)
     if not np.all(np.isfinite(r0)):
-        rows = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
-        bad = ", ".join(rows[i] for i in np.flatnonzero(~np.isfinite(r0)))
-        at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
+        bad = ", ".join(row_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
+        at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(shown))
         raise EquilibriumError(
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
             f"start from another guess={fractional_power_hint(table, phi)}"
@@ -1611,7 +1638,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
                 warnings.simplefilter("ignore", RuntimeWarning)
                 sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
                                     jac=lambda q, wt=weight: (j_num(full(q)).reshape(
-                                        len(rows), nx + nu)[:, free] * wt[:, None]),
+                                        len(rows), len(args))[:, free] * wt[:, None]),
                                     xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
             z = sol.x
             w = full(z)
@@ -1626,7 +1653,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         """(accepted, point, residual of rows, mu) of least squares on
         rows(w) + gains(w) @ mu = 0 over the free unknowns w and mu in [-1, 1]: one mu per
         sign(z) held on its surface z = 0 (Filippov; see :func:`_held_rows`)."""
-        nr, nm, na, nf = len(rows), len(gains[0]), nx + nu, free.size
+        nr, nm, na, nf = len(rows), len(gains[0]), len(args), free.size
         f_num = _lambdify(table, args, rows)
         j_num = _lambdify(table, args, [table.diff(p, a) for p in rows for a in args])
         g_num = _lambdify(table, args, [g for row in gains for g in row])
@@ -1731,7 +1758,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         else:
             if ok:
                 shown = "; ".join(_describe_surface(table, phi, surfaces[i]) for i in near)
-                at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
+                at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(shown))
                 raise EquilibriumError(
                     f"trim: the point found ({at}) lies within rounding of a switching "
                     f"surface ({shown}), where only the sign of a rounding error made the "
@@ -1740,15 +1767,95 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
                 )
     r = float(np.max(np.abs(resid)))
     if not ok:
-        at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
+        at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(shown))
         raise EquilibriumError(
             f"trim found no equilibrium: the smallest residual max|f| = {r:.3g} at {at}, with "
             f"{', '.join(names[k] for k in np.flatnonzero(is_fixed)) or 'nothing'} fixed. "
             "Try another guess=, or free an input that can balance the fixed states"
         )
-    x0 = {model.states[k]: float(w[k]) for k in range(nx)}
-    u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
-    return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held)
+    return w, r, held
+
+
+def _require_values(model, params, contacts) -> None:
+    """trim needs a number for every parameter except the contact forces (it finds them)."""
+    given = {key_name(k) for k in (params or {})}
+    forces = {h.name for h, _ in contacts}
+    missing = sorted({p.name for p in model.parameters} - given - forces)
+    if missing:
+        raise ParameterError(
+            f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
+            "params={...} with a value for each")
+
+
+def _trim_contacts(model, contacts, args, value, is_fixed, names, row_names, phi, vals,
+                   time_value, tol):
+    """:func:`trim` of a model with unilateral contacts: (point, residual, held signs,
+    {contact: force}).
+
+    Each contact is open (force 0, gap g >= 0) or closed (g = 0 as a further row, its
+    force lambda a further unknown, lambda >= 0): Signorini's conditions. The cases are
+    tried all open first, then by the number of closed contacts (those a rejected point
+    penetrated first); the first point that meets every condition, within rounding (a gap
+    by the rule of a switching surface, :func:`surface_scale`; a force against the size of
+    the rows' terms), is returned. A point that breaks one is never returned: when no case
+    gives one, EquilibriumError names what each case ran into.
+    """
+    table = model.table
+    n = len(contacts)
+    if n > _MAX_CONTACTS:
+        raise EquilibriumError(
+            f"trim: the model has {n} unilateral contacts; the {2 ** n} combinations of "
+            f"open and closed ones are more than the {2 ** _MAX_CONTACTS} trim tries")
+    lams = [table.backend_of(h) for h, _ in contacts]
+    gaps = [table.to_backend(sp.sympify(d.gap), f"the gap of {d.part}").subs(vals)
+            .subs({table.time: time_value}) for _, d in contacts]
+    gap_at = _lambdify(table, args, gaps)
+    rounding = max(tol, NEAR_SURFACE)
+    penetrated: set = set()
+    tried: list = []
+    cases = [()]
+    while cases:
+        closed = cases.pop(0)
+        rows = [p.subs({lams[j]: 0 for j in range(n) if j not in closed}) for p in phi]
+        rows += [gaps[j] for j in closed]
+        unknowns = args + [lams[j] for j in closed]
+        start = np.concatenate([value, np.zeros(len(closed))])
+        fixed = np.concatenate([is_fixed, np.zeros(len(closed), dtype=bool)])
+        label = ("every contact open" if not closed else
+                 ", ".join(contacts[j][1].part for j in closed) + " closed")
+        try:
+            w, r, held = _trim_point(
+                model, unknowns, start, fixed, names + [contacts[j][0].name for j in closed],
+                row_names + [f"the gap of {contacts[j][1].part}" for j in closed], rows,
+                vals, time_value, tol)
+        except EquilibriumError as exc:
+            tried.append(f"{label}: {exc}")
+        else:
+            point = w[:len(args)]
+            g = gap_at(point)
+            bad = [j for j in range(n) if j not in closed and g[j] < 0
+                   and not _near(table, args, [gaps[j]], point, tol)]
+            terms = [float(abs(a.subs(dict(zip(unknowns, map(float, w), strict=True)))))
+                     for p in rows for a in terms_of(p)]
+            size = max([1.0, *terms])
+            force = dict(zip(closed, w[len(args):], strict=True))
+            pulls = [j for j in closed if force[j] < -rounding * size]
+            if not bad and not pulls:
+                forces = {contacts[j][1].part: max(float(force[j]), 0.0) if j in closed
+                          else 0.0 for j in range(n)}
+                return point, r, held, forces
+            why = [f"{contacts[j][1].part} penetrated (gap {g[j]:.6g} < 0)" for j in bad]
+            why += [f"{contacts[j][1].part} would pull (force {force[j]:.6g} < 0)"
+                    for j in pulls]
+            tried.append(f"{label}: the point found has {'; '.join(why)}")
+            penetrated |= set(bad)
+        if not closed:  # the order of the closed cases, once the free point is known
+            subsets = [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
+            cases = sorted(subsets, key=lambda c: (len(c), -len(penetrated & set(c))))
+    raise EquilibriumError(
+        "trim found no equilibrium that meets every contact's conditions (open: force 0, "
+        "gap >= 0; closed: gap 0, force >= 0): " + " | ".join(tried)
+        + ". Try another guess=, or see .equilibria()")
 
 
 def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held,

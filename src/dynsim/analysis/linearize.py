@@ -37,6 +37,7 @@ from .equilibrium import (
     OperatingPoint,
     check_tolerance,
     constant_value,
+    contacts_of,
     fractional_power_hint,
     real_to_50_digits,
     residual_scale,
@@ -76,6 +77,19 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     ``at_kink={u: "-"}`` linearizes Min(u, 1) at u = 1 on its unsaturated side (B = 1).
     A numeric point within rounding of a surface (|s| <= max(tol, sqrt(eps)) times its
     scale, the rule of ``trim``: v = -6e-33) is on it, not beside it.
+
+    Unilateral contacts (``ds.Stop``, ``ds.Cable``, a gear's backlash, a slack pulley),
+    each with its gap g(q) >= 0 and its force lambda >= 0 doing virtual work lambda dg
+    (Signorini: lambda g = 0). Where every gap is open (g > 0 at the point) the force is 0
+    and lambda = 0 is substituted: the linear model is the free motion's (valid while the
+    gaps stay open). Where a gap is closed (g = 0, within rounding as for a surface), the
+    motion is constrained (resting contact: a mass on a stop, a taut cable) and its force
+    is whatever holds g = 0: that is an error naming the contact, unless ``params`` gives
+    the contact's force explicitly (``params={"floor_lower": m*g}``, >= 0); then the result
+    is the free-flight linearization with that constant force, which describes the motion
+    only while the contact stays about to open (it ignores the constraint g = 0). A point
+    with g < 0 (penetration) is an error naming the contact, and so is a symbolic gap whose
+    sign the parameters' assumptions do not decide.
     """
     model = contract_of(model)
     check_tolerance(tol, "linearize")
@@ -104,6 +118,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         what = (f"x0 of state {model.state_names[k]}" if k < n_x
                 else f"u0 of input {model.inputs[k - n_x].name}")
         _check_real(table.to_sympy(pt[sym].subs(vals)), what)
+    _contacts_at(model, pt, vals, tol)
     X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
@@ -210,6 +225,75 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         f0=f0,
         source_parameters=tuple(model.parameters),
     )
+
+
+def _contacts_at(model, pt: dict, vals: dict, tol: float) -> None:
+    """Decide each unilateral contact at the point (see :func:`linearize`): an open gap
+    (g > 0) gets lambda = 0 in ``pt``; a closed one (g = 0) needs its force in params=;
+    g < 0, or a sign that cannot be decided, is an error naming the contact."""
+    table = model.table
+    contacts = contacts_of(model)
+    if not contacts:
+        return
+    user_pt = {table.user_of(k): table.to_sympy(v) for k, v in pt.items()
+               if table.user_of(k) is not None}
+    states = [table.user_of(x) for x in model.x]
+    for h, d in contacts:
+        lam = table.backend_of(h)
+        gap = sp.sympify(d.gap)
+        g0 = gap.xreplace(user_pt)
+        state, given = _gap_state(gap, g0, user_pt, states, tol), lam in vals
+        if given:
+            f = table.to_sympy(vals[lam])
+            if f.is_negative or (f.is_number and not f.free_symbols and bool(f < 0)):
+                raise ModelError(
+                    f"linearize: params gives the force of {d.part} as {text(f)}, which "
+                    "pulls; a contact only pushes (force >= 0)")
+        if state == "penetrating":
+            raise ModelError(
+                f"linearize: at (x0, u0) the gap of {d.part} is {text(sp.simplify(g0))}, "
+                f"below 0 ({text(gap)} >= 0 is violated: the contact is penetrated); choose "
+                "a point where it is open (gap > 0) or closed (gap = 0)")
+        if state is None:
+            raise ModelError(
+                f"linearize: whether {d.part} is open at (x0, u0) depends on the symbols: its "
+                f"gap {text(gap)} is {text(sp.simplify(g0))} there, which their assumptions "
+                "do not decide to be positive, zero or negative; give numeric params=")
+        if given:
+            continue  # the user's constant force, open or closed: free flight with it
+        if state == "open":
+            pt[lam] = table.to_backend(sp.S.Zero, "a contact force")
+            continue
+        raise ModelError(
+            f"linearize: {d.part} is closed at (x0, u0) (its gap {text(gap)} is 0): the "
+            "motion is constrained there (resting contact, with the force "
+            f"{h.name} >= 0 that holds the gap closed), and the free motion's linear model "
+            "does not describe it. Linearize where the gap is open, or pass "
+            f"params={{'{h.name}': value}} (the force, e.g. from .equilibria()) for the "
+            "free-flight linearization with that constant force")
+
+
+def _gap_state(gap, g0, user_pt, states, tol) -> str | None:
+    """'open', 'closed' or 'penetrating' for the gap value g0 at the point, None when
+    undecided; a numeric g0 within rounding of 0 (the rule of a switching surface) is
+    closed."""
+    g0 = sp.simplify(g0)
+    if g0.is_zero:
+        return "closed"
+    if g0.free_symbols or not g0.is_number:
+        if g0.is_positive:
+            return "open"
+        if g0.is_negative:
+            return "penetrating"
+        return None
+    v = as_float(g0)
+    terms = [as_float(a.xreplace(user_pt)) for a in sp.Add.make_args(sp.expand(gap))]
+    grad = [as_float(sp.diff(gap, q).xreplace(user_pt)) for q in states
+            if q is not None]
+    at = [as_float(q.xreplace(user_pt)) for q in states if q is not None]
+    if abs(v) <= max(tol, NEAR_SURFACE) * surface_scale(terms, grad, at):
+        return "closed"
+    return "open" if v > 0 else "penetrating"
 
 
 def _check_real(v, what: str) -> None:
