@@ -451,12 +451,12 @@ def _contact_records(contacts, forces, gaps, closed, sol, held, inverse, floats)
     out = []
     for (h, d), f, gap, c in zip(contacts, forces, gaps, closed, strict=True):
         value = sol.get(f, f) if c else gap.xreplace(point)
-        if value.free_symbols & (banded | set(held.surface)):
+        if isinstance(value, sp.Interval) or value.free_symbols & (banded | set(held.surface)):
             raise EquilibriumError(
                 f"equilibria: the condition of {d.part} ({'force' if c else 'gap'} "
-                f"{text(value.xreplace(inverse))} >= 0) depends on a state held in a band "
-                "by stuck friction; the part of the band that meets it is not reported. "
-                "Use .trim(guess=...) for one point")
+                f"{text(value.xreplace(inverse))} >= 0) depends on a state (or is a force) "
+                "held in a band by stuck friction; the part of the band that meets it is "
+                "not reported. Use .trim(guess=...) for one point")
         verdict = _nonnegative(value)
         if verdict is False:
             return None
