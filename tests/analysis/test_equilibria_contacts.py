@@ -3,7 +3,7 @@ backlash).
 
 A contact keeps a gap g(q) >= 0 with a force lambda doing virtual work lambda dg; at rest
 Signorini's conditions hold: either open (lambda = 0, g >= 0) or closed (g = 0, lambda >=
-0) (Brogliato, Nonsmooth Mechanics, 2016, ch. 4). Every expected value below is derived by
+0) (B. Brogliato, Nonsmooth Mechanics, 2016). Every expected value below is derived by
 hand from the Newton equation of the example, written in the comment of each test, and
 compared exactly (SymPy differences that simplify to 0) or to a hand-computed float.
 """
@@ -166,6 +166,25 @@ def test_gear_backlash_closes_the_side_the_torque_drives():
     assert not lower.closed and lower.gap == sp.Rational(1, 10)
     assert upper.closed and upper.force == 2
 
+
+def test_a_slack_pulley_between_two_sprung_masses_goes_taut():
+    # Pulley(a, b, slack=True): gap -(x_a + x_b) >= 0, force -T on each end. Each end:
+    # x'' = 10 - 5 x - T. Slack (T = 0): x_a = x_b = 2, gap -4 < 0, penetrated: dropped.
+    # Taut: x_a + x_b = 0 and 10 - 5 x_a = 10 - 5 x_b = T give x_a = x_b = 0, T = 10
+    net = ds.Network("atwood")
+    net.add(ds.Mass(1, "a", gravity=10, name="ma"), ds.Mass(1, "b", gravity=10, name="mb"),
+            ds.Pulley("a", "b", slack=True), ds.Spring(5, "a", name="ka"),
+            ds.Spring(5, "b", name="kb"))
+    ss = net.state_space()
+    eq = ss.equilibria()
+    a, b = ds.coordinates("a b")
+    assert len(eq) == 1 and eq[0][a] == 0 and eq[0][b] == 0
+    (c,) = eq.contacts[0]
+    assert c.closed and c.force == 10
+    assert r"\text{(pulley (taut) closed, force 10)}" in eq._repr_latex_()
+    op = ss.trim(guess={"a": 1.0, "b": 1.0})
+    assert op.contacts["pulley (taut)"] == pytest.approx(10.0, rel=1e-12)
+    assert op.x0[a] == pytest.approx(0.0, abs=1e-12) and op.x0[b] == pytest.approx(0.0, abs=1e-12)
 
 def test_a_ceiling_under_gravity_gives_no_equilibrium():
     # h <= 1 only: open needs -m g = 0; closed needs lambda = -m g >= 0: neither holds

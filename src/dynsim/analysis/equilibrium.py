@@ -24,7 +24,7 @@ from ..errors import EquilibriumError, ModelError, ParameterError
 from ..invariants import labels as constraint_labels
 from ..model import contract_of, key_name
 from ..printing import latex, text
-from ..symbols import Held
+from ..symbols import Held, t
 
 
 @dataclass(frozen=True)
@@ -140,9 +140,19 @@ class Equilibria(list):
                                                           "^": r"\^{}", "~": r"\~{}"}
             words = "".join(special.get(c, c) for c in self.reason)
             return r"$\text{no equilibria: " + words + "}$"
-        rows = [", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
-                          else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
-                for eq in self]
+        special = {c: "\\" + c for c in "&%$#_{}"} | {"\\": r"\textbackslash{}",
+                                                      "^": r"\^{}", "~": r"\~{}"}
+        rows = []
+        for k, eq in enumerate(self):
+            row = ", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
+                            else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
+            # the contacts' states (and any condition) as words, as in the printout
+            notes = [*map(str, self.contacts[k]),
+                     *(f"if {text(c.lhs)} = {text(c.rhs)}" for c in self.conditions[k])]
+            if notes:
+                words = "".join(special.get(c, c) for c in "; ".join(notes))
+                row += r"\quad\text{(" + words + ")}"
+            rows.append(row)
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
@@ -212,6 +222,30 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     parallelogram; sign(z) entering phi non-linearly, or the mass matrix) raises
     :class:`EquilibriumError` rather than report a wrong set.
 
+    Unilateral contacts (``ds.Stop``, ``ds.Cable``, a gear's ``backlash=``, a slack
+    ``ds.Pulley``) keep a gap g(q) >= 0, and their force lambda (a held symbol, virtual work
+    lambda dg) is decided at rest by Signorini's complementarity conditions
+    g >= 0, lambda >= 0, lambda g = 0 (B. Brogliato, Nonsmooth Mechanics, 3rd ed., 2016;
+    Moreau's contact law): each contact is either open (lambda = 0 substituted, needing
+    g >= 0 at the solution) or closed (g = 0 added as an equation and lambda solved for,
+    needing lambda >= 0). All 2^n combinations of n contacts are solved (at most
+    2^6; more is an :class:`EquilibriumError`) and a solution is kept when its conditions
+    hold. An inequality is decided exactly, under the parameters' assumptions and values
+    (params=); a proven violation (penetration, or a force that would pull) drops the
+    solution; one that depends on the symbols keeps it, with the inequality in its
+    :class:`Contact` (``condition``) and in the printout ("if g*m + k*lo >= 0"). Each
+    equilibrium lists its contacts in ``Equilibria.contacts``: a mass hanging on a spring
+    above a stop at lo prints "x = lo, x' = 0   (stop (lower) closed, force g*m + k*lo,
+    if g*m + k*lo >= 0)". A point where a contact is both open and closed (gap 0, force
+    0: touching) is listed once. An equation left free of the unknowns (-m g = 0 of a
+    ball with its floor open) is judged rather than passed over: proven nonzero, the case
+    has no solution; undecided (F - m g = 0 for a symbolic F), it is a condition in
+    ``Equilibria.conditions``. A contact force given in params= is refused (it is what
+    the conditions decide). A condition on a state that stuck friction spreads into a band
+    is not cut into the band: EquilibriumError. The output of a relay (or play operator)
+    is a held memory too, but it is not decided here: equilibria are conditional on it,
+    as on a parameter, and ``reason`` says so.
+
     SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
     seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
     points to :func:`trim`. On the main thread the limit is a SIGALRM timer; elsewhere
@@ -233,7 +267,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             "equilibrium numerically")
     refuse_given_forces(model, contacts, params, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
-    gaps = _gaps_in_user_terms(model, contacts, params, syms)
+    gaps = _gaps_in_user_terms(model, contacts, inputs, params, syms)
     had_floats = any(e.has(sp.Float) for e in [*eqs, *gaps])
     if had_floats:
         eqs = [sp.nsimplify(e, rational=True) for e in eqs]
@@ -386,13 +420,28 @@ def refuse_given_forces(model, contacts, params, what: str) -> None:
             f"{what} finds which. Remove it from params=")
 
 
-def _gaps_in_user_terms(model, contacts, params, syms) -> list:
+def _gaps_in_user_terms(model, contacts, inputs, params, syms) -> list:
     """Each contact's gap (>= 0 when admissible) in the solve's symbols, with the values of
-    params= substituted (the gap may hold a parameter that phi does not: a stop's lower)."""
+    params= and inputs= substituted (the gap may hold a parameter that phi does not: a
+    stop's lower)."""
     table = model.table
     vals = {table.user_of(k): table.to_sympy(v)
             for k, v in model.resolve_params(params).items()}
-    return [sp.expand(sp.sympify(d.gap).xreplace(vals).xreplace(syms)) for _, d in contacts]
+    for key, v in (inputs or {}).items():
+        j = model.input_index(key)
+        vals[model.inputs[j]] = table.to_sympy(constant_value(
+            table, v, f"equilibria: the value of input {model.inputs[j].name}"))
+    out = []
+    for _, d in contacts:
+        gap = sp.sympify(d.gap)
+        g = sp.expand(gap.xreplace(vals).xreplace(syms))
+        if g.has(t):  # t itself, or a coordinate that is not a state
+            raise EquilibriumError(
+                f"equilibria: the gap of {d.part} ({text(gap)}) depends on time t beyond "
+                "the states; a rest point needs a fixed contact (or find a point at an "
+                "instant with trim(t0=))")
+        out.append(g)
+    return out
 
 
 def _parameter_conditions(case, unknowns):
@@ -1441,7 +1490,8 @@ class OperatingPoint:
     to its value there, in [-1, 1] (the friction force as a fraction of its limit): such a
     point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
     = 1 is its edge, where the contact is about to break away. A Heaviside(z) held so
-    maps to its value in [0, 1].
+    maps to its value in [0, 1]. ``contacts`` maps each unilateral contact (by part,
+    "floor (lower)") to its force at the point: > 0 closed (resting on it), 0 open.
     """
 
     x0: dict
@@ -1533,6 +1583,14 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     edge. The point's ``stuck`` maps each sign(z) held so to its value mu (the friction as
     a fraction of its limit; |mu| = 1 at break-away). Rows not affine in the held signs
     (sign(v)^2) have no such form: EquilibriumError.
+
+    Unilateral contacts (gap g >= 0, force lambda: see :func:`equilibria`) need no value
+    in params= (a value is refused): each is open (lambda = 0) or closed (g = 0 a further
+    row, lambda a further unknown). All open is tried first, then the cases with closed
+    contacts, by their number (see :func:`_trim_contacts`); the first point with every
+    open gap >= 0 and every closed force >= 0 (within rounding) is returned, its forces in
+    ``OperatingPoint.contacts``. A point that penetrates a contact or pulls on it is never
+    returned: when no case gives an admissible one, EquilibriumError says what each met.
     """
     model = contract_of(model)
     check_tolerance(tol, "trim")
@@ -1782,9 +1840,12 @@ def _require_values(model, params, contacts) -> None:
     forces = {h.name for h, _ in contacts}
     missing = sorted({p.name for p in model.parameters} - given - forces)
     if missing:
+        modes = sorted({h.name for h in held_modes(model)} & set(missing))
+        note = (f" ({', '.join(modes)}: the held output of a relay or play operator, its "
+                "memory; trim holds it at the value you give, high or low)" if modes else "")
         raise ParameterError(
             f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
-            "params={...} with a value for each")
+            f"params={{...}} with a value for each{note}")
 
 
 def _trim_contacts(model, contacts, args, value, is_fixed, names, row_names, phi, vals,
