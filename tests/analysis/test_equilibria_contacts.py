@@ -330,3 +330,19 @@ def test_linearize_a_ball_in_free_flight_is_not_an_equilibrium_but_has_an_affine
     lin = ss.linearize({"h": 1}, affine=True)
     assert lin.A == sp.Matrix([[0, 1], [0, 0]])
     assert same(lin.f0[1], -g) and lin.f0[0] == 0
+
+
+def test_a_mass_clamped_between_two_stops_has_statically_indeterminate_forces():
+    # lower = upper = 0: both closed, x = 0 and lambda_l - lambda_u = m g = 10 leave one
+    # force free: (10 + lambda_u, lambda_u) for any lambda_u >= 0. The general form is
+    # reported (not only lambda_u = 0, one member of it)
+    net = ds.Network("clamp")
+    net.add(ds.Mass(1, "x", gravity=-10), ds.Stop("x", lower=0, upper=0, name="clamp"))
+    ss = net.state_space()
+    eq = ss.equilibria()
+    x = ds.coordinates("x")
+    assert len(eq) == 1 and eq[0][x] == 0
+    low, up = eq.contacts[0]
+    assert low.closed and up.closed
+    assert same(low.force - up.force, 10) and up.force == up.symbol
+    assert "statically indeterminate" in eq.reason

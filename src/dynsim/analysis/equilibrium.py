@@ -282,7 +282,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     inverse.update({f: h for (h, _), f in zip(contacts, forces, strict=True)})
     held = _Multipliers(inverse, _mass_matrix_signs(model, syms))
     out, free, stuck, touching, conditions = [], [], [], [], []
-    maybe = False
+    maybe = indeterminate = False
     flagged = []
     notes: set = set()
     # Signorini's conditions, contact by contact: open (lambda = 0, gap >= 0) or closed
@@ -335,8 +335,15 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                 else:
                     eq[state] = state
                     fr.append(state)
+            loose = any(r.force.has(*(h for h, _ in contacts)) for r in records)
+            indeterminate = indeterminate or loose
             if eq in out:
-                continue  # touching: open with gap 0 and closed with force 0 coincide
+                # touching: open with gap 0 and closed with force 0 coincide; or closed
+                # contacts whose forces the point leaves free (statically indeterminate),
+                # whose general form replaces the one with a force set to 0
+                if loose:
+                    touching[out.index(eq)] = records
+                continue
             if verdict is None and all(
                     sampled_never_real(v)[0] for k, v in sol.items() if k in case_unknowns
                     and not v.is_real) and any(not v.is_real for v in sol.values()):
@@ -361,10 +368,15 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         if maybe:
             reasons.append("(some equilibria are real, or lie in the region of their "
                            "branch, only for some values of the symbols they hold)")
-        if any(r.condition is not None for rs in touching for r in rs) or any(conditions):
+        if any(r.condition is not None and not r.condition.has(*(h for h, _ in contacts))
+               for rs in touching for r in rs) or any(conditions):
             reasons.append("(an equilibrium whose contact or equation condition is shown "
                            "with 'if' exists only for the values of the symbols that meet "
                            "it; give numeric params= to decide)")
+        if indeterminate:
+            reasons.append("(a contact force given in terms of another contact's force is "
+                           "statically indeterminate: any value that meets the conditions "
+                           "holds the point)")
         if flagged:
             reasons.append(
                 f"(equilibria {', '.join(map(str, flagged))} are complex at every one of "
