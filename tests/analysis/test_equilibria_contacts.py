@@ -183,7 +183,7 @@ def test_a_slack_pulley_between_two_sprung_masses_goes_taut():
     assert c.closed and c.force == 10
     assert r"\text{(pulley (taut) closed, force 10)}" in eq._repr_latex_()
     op = ss.trim(guess={"a": 1.0, "b": 1.0})
-    assert op.contacts["pulley (taut)"] == pytest.approx(10.0, rel=1e-12)
+    assert by_part(op)["pulley (taut)"] == pytest.approx(10.0, rel=1e-12)
     assert op.x0[a] == pytest.approx(0.0, abs=1e-12) and op.x0[b] == pytest.approx(0.0, abs=1e-12)
 
 def test_a_ceiling_under_gravity_gives_no_equilibrium():
@@ -247,12 +247,17 @@ def test_an_equation_free_of_the_states_is_a_condition_not_passed_over():
 
 
 # -- trim -----------------------------------------------------------------------------------
+def by_part(op) -> dict:
+    """The contact forces of an OperatingPoint by the contact's part name."""
+    return {h.held.part: f for h, f in op.contacts.items()}
+
+
 def test_trim_finds_the_resting_ball_and_its_force():
     # no free equilibrium (-m g != 0): the closed case h = 0.5, lambda = m g = 19.62
     op = ball(2.0, 9.81, 0.5).trim(guess={"h": 3.0})
     h = ds.coordinates("h")
     assert op.x0[h] == pytest.approx(0.5, abs=1e-12)
-    assert op.contacts == {"floor (lower)": pytest.approx(19.62, rel=1e-12)}
+    assert by_part(op) == {"floor (lower)": pytest.approx(19.62, rel=1e-12)}
     assert "floor (lower) closed, force 19.62" in str(op)
 
 
@@ -262,7 +267,7 @@ def test_trim_closes_a_stop_only_when_the_free_point_would_penetrate_it(lo, x_e,
     op = hanging(1.0, 10.0, 5.0, lower=lo).trim()
     x = ds.coordinates("x")
     assert op.x0[x] == pytest.approx(x_e, abs=1e-12)
-    assert op.contacts["stop (lower)"] == pytest.approx(force, abs=1e-12)
+    assert by_part(op)["stop (lower)"] == pytest.approx(force, abs=1e-12)
 
 
 def test_trim_refuses_rather_than_return_a_point_that_pulls_or_penetrates():
@@ -275,7 +280,7 @@ def test_trim_does_not_need_the_contact_forces_in_params():
     m, g, k = ds.parameters("m g k")
     ss = hanging(m, g, k, lower=-1)
     op = ss.trim(params={"m": 1, "g": 10, "k": 5})
-    assert op.contacts["stop (lower)"] == pytest.approx(5.0, rel=1e-12)
+    assert by_part(op)["stop (lower)"] == pytest.approx(5.0, rel=1e-12)
     name = force_name(ss, "stop (lower)")
     with pytest.raises(ModelError, match=name):
         ss.trim(params={"m": 1, "g": 10, "k": 5, name: 5})
@@ -346,3 +351,17 @@ def test_a_mass_clamped_between_two_stops_has_statically_indeterminate_forces():
     assert low.closed and up.closed
     assert same(low.force - up.force, 10) and up.force == up.symbol
     assert "statically indeterminate" in eq.reason
+
+
+def test_without_contacts_an_equation_free_of_the_states_is_a_condition_too():
+    # m x'' = F: at rest only when F = 0 (then every x); SymPy's solve alone answered
+    # "x free" for every F
+    m = ds.parameters("m")
+    F = ds.inputs("F")
+    x = ds.coordinates("x")
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), F)], [x]).equations().state_space()
+    eq = ss.equilibria()
+    assert len(eq) == 1 and eq.free == [[x]] and eq.conditions == [[sp.Eq(F, 0)]]
+    assert "(if F = 0)" in str(eq)
+    assert len(ss.equilibria(inputs={F: 1})) == 0
+    assert ss.equilibria(inputs={F: 0}).conditions == [[]]

@@ -372,7 +372,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                for rs in touching for r in rs) or any(conditions):
             reasons.append("(an equilibrium whose contact or equation condition is shown "
                            "with 'if' exists only for the values of the symbols that meet "
-                           "it; give numeric params= to decide)")
+                           "it; give numeric params= (and inputs=) to decide)")
         if indeterminate:
             reasons.append("(a contact force given in terms of another contact's force is "
                            "statically indeterminate: any value that meets the conditions "
@@ -1502,8 +1502,11 @@ class OperatingPoint:
     to its value there, in [-1, 1] (the friction force as a fraction of its limit): such a
     point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
     = 1 is its edge, where the contact is about to break away. A Heaviside(z) held so
-    maps to its value in [0, 1]. ``contacts`` maps each unilateral contact (by part,
-    "floor (lower)") to its force at the point: > 0 closed (resting on it), 0 open.
+    maps to its value in [0, 1]. ``contacts`` maps the force symbol lambda of each
+    unilateral contact (a :class:`dynsim.symbols.Held`; ``.held.part`` names the part,
+    "floor (lower)") to its value at the point: > 0 closed (resting on it), 0 open. It
+    can be given back as params= to :func:`dynsim.analysis.linearize` (the free-flight
+    model with those forces).
     """
 
     x0: dict
@@ -1527,7 +1530,8 @@ class OperatingPoint:
                     if min(mu - low, 1 - mu) <= 1e-9 else "")
             out += (f"\nfriction stuck on {text(term.args[0])} = 0: {held}{edge}; nearby "
                     "positions are at rest too (a stick band)")
-        for part, force in self.contacts.items():
+        for symbol, force in self.contacts.items():
+            part = getattr(symbol.held, "part", symbol.name)
             out += (f"\n{part} closed, force {force:.6g}" if force > 0
                     else f"\n{part} open (force 0)")
         return out
@@ -1914,7 +1918,7 @@ def _trim_contacts(model, contacts, args, value, is_fixed, names, row_names, phi
             force = dict(zip(closed, w[len(args):], strict=True))
             pulls = [j for j in closed if force[j] < -rounding * size]
             if not bad and not pulls:
-                forces = {contacts[j][1].part: max(float(force[j]), 0.0) if j in closed
+                forces = {contacts[j][0]: max(float(force[j]), 0.0) if j in closed
                           else 0.0 for j in range(n)}
                 return point, r, held, forces
             why = [f"{contacts[j][1].part} penetrated (gap {g[j]:.6g} < 0)" for j in bad]
