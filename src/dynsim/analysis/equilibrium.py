@@ -1921,10 +1921,10 @@ def _trim_contacts(model, contacts, args, value, is_fixed, names, row_names, phi
                 forces = {contacts[j][0]: max(float(force[j]), 0.0) if j in closed
                           else 0.0 for j in range(n)}
                 return point, r, held, forces
-            why = [f"{contacts[j][1].part} penetrated (gap {g[j]:.6g} < 0)" for j in bad]
+            why = [f"{contacts[j][1].part} is penetrated (gap {g[j]:.6g} < 0)" for j in bad]
             why += [f"{contacts[j][1].part} would pull (force {force[j]:.6g} < 0)"
                     for j in pulls]
-            tried.append(f"{label}: the point found has {'; '.join(why)}")
+            tried.append(f"{label}: at the point found, {'; '.join(why)}")
             penetrated |= set(bad)
         if not closed:  # the order of the closed cases, once the free point is known
             subsets = [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
