@@ -9,6 +9,7 @@ and Simulation, sec. 3.6).
 
 from __future__ import annotations
 
+import itertools
 import time
 import warnings
 from collections.abc import Mapping
@@ -19,10 +20,11 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from ..algebra import terms_of
-from ..errors import EquilibriumError, ModelError
+from ..errors import EquilibriumError, ModelError, ParameterError
 from ..invariants import labels as constraint_labels
-from ..model import contract_of
+from ..model import contract_of, key_name
 from ..printing import latex, text
+from ..symbols import Held, t
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,39 @@ class Stuck:
                 f"{value}")
 
 
+@dataclass(frozen=True)
+class Contact:
+    """The state of a unilateral contact (a stop, a cable, a gear's backlash) at an
+    equilibrium: Signorini's conditions gap >= 0, force >= 0, gap * force = 0.
+
+    ``part`` names it ("floor (lower)"), ``symbol`` is its force lambda in the model (a
+    :class:`dynsim.symbols.Held`: virtual work lambda d(gap)); ``closed`` is True when the
+    gap is closed (gap = 0) and the contact pushes with ``force`` (>= 0), False when it is
+    open (force 0) with ``gap`` (>= 0). ``condition`` is None when the inequality is
+    proven (under the parameters' assumptions, or by their values); otherwise the
+    inequality ``force >= 0`` or ``gap >= 0`` (a Relational in the symbols) that the
+    equilibrium needs: it exists only where that holds.
+    """
+
+    part: str
+    symbol: sp.Symbol
+    closed: bool
+    force: sp.Expr
+    gap: sp.Expr
+    condition: sp.Basic | None = None
+
+    def __str__(self) -> str:
+        if self.closed:
+            out = f"{self.part} closed, force {text(self.force)}"
+        elif self.gap == 0:
+            out = f"{self.part} touching, gap 0 and force 0"
+        else:
+            out = f"{self.part} open, gap {text(self.gap)}"
+        if self.condition is not None:
+            out += f", if {text(self.condition.lhs)} >= 0"
+        return out
+
+
 class Equilibria(list):
     """A list of equilibria, each a dict state -> value.
 
@@ -60,14 +95,22 @@ class Equilibria(list):
     (a parametrised family: such a state maps to itself). A state whose value is a
     ``sympy.Interval`` spans a band: every value in it is an equilibrium (friction stuck,
     see :func:`equilibria`); ``stuck`` lists, per equilibrium, the :class:`Stuck` surfaces
-    that hold it (empty for an equilibrium off every switching surface).
+    that hold it (empty for an equilibrium off every switching surface). ``contacts``
+    lists, per equilibrium, a :class:`Contact` for each unilateral contact of the model
+    (open or closed, its force, and the condition it needs when that is not proven);
+    ``conditions`` lists, per equilibrium, equations in the symbols alone (Eq(F - m*g, 0))
+    that it needs and that could not be decided.
     """
 
-    def __init__(self, items=(), reason: str = "", free=None, stuck=None):
+    def __init__(self, items=(), reason: str = "", free=None, stuck=None, contacts=None,
+                 conditions=None):
         super().__init__(items)
         self.reason = reason
         self.free = list(free) if free is not None else [[] for _ in items]
         self.stuck = list(stuck) if stuck is not None else [[] for _ in items]
+        self.contacts = list(contacts) if contacts is not None else [[] for _ in items]
+        self.conditions = (list(conditions) if conditions is not None
+                           else [[] for _ in items])
 
     def __str__(self) -> str:
         if not self:
@@ -81,8 +124,10 @@ class Equilibria(list):
             if self.free[k]:
                 fam = f"   (a family: {', '.join(map(text, self.free[k]))} free)"
             held = ""
-            if self.stuck[k]:
-                held = "   (" + "; ".join(map(str, self.stuck[k])) + ")"
+            notes = [*map(str, self.stuck[k]), *map(str, self.contacts[k]),
+                     *(f"if {text(c.lhs)} = {text(c.rhs)}" for c in self.conditions[k])]
+            if notes:
+                held = "   (" + "; ".join(notes) + ")"
             lines.append(f"{k + 1}. {body}{fam}{held}")
         if self.reason:
             lines.append(self.reason)
@@ -95,9 +140,19 @@ class Equilibria(list):
                                                           "^": r"\^{}", "~": r"\~{}"}
             words = "".join(special.get(c, c) for c in self.reason)
             return r"$\text{no equilibria: " + words + "}$"
-        rows = [", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
-                          else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
-                for eq in self]
+        special = {c: "\\" + c for c in "&%$#_{}"} | {"\\": r"\textbackslash{}",
+                                                      "^": r"\^{}", "~": r"\~{}"}
+        rows = []
+        for k, eq in enumerate(self):
+            row = ", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
+                            else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
+            # the contacts' states (and any condition) as words, as in the printout
+            notes = [*map(str, self.contacts[k]),
+                     *(f"if {text(c.lhs)} = {text(c.rhs)}" for c in self.conditions[k])]
+            if notes:
+                words = "".join(special.get(c, c) for c in "; ".join(notes))
+                row += r"\quad\text{(" + words + ")}"
+            rows.append(row)
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 
@@ -167,6 +222,30 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     parallelogram; sign(z) entering phi non-linearly, or the mass matrix) raises
     :class:`EquilibriumError` rather than report a wrong set.
 
+    Unilateral contacts (``ds.Stop``, ``ds.Cable``, a gear's ``backlash=``, a slack
+    ``ds.Pulley``) keep a gap g(q) >= 0, and their force lambda (a held symbol, virtual work
+    lambda dg) is decided at rest by Signorini's complementarity conditions
+    g >= 0, lambda >= 0, lambda g = 0 (B. Brogliato, Nonsmooth Mechanics, 3rd ed., 2016;
+    Moreau's contact law): each contact is either open (lambda = 0 substituted, needing
+    g >= 0 at the solution) or closed (g = 0 added as an equation and lambda solved for,
+    needing lambda >= 0). All 2^n combinations of n contacts are solved (at most
+    2^6; more is an :class:`EquilibriumError`) and a solution is kept when its conditions
+    hold. An inequality is decided exactly, under the parameters' assumptions and values
+    (params=); a proven violation (penetration, or a force that would pull) drops the
+    solution; one that depends on the symbols keeps it, with the inequality in its
+    :class:`Contact` (``condition``) and in the printout ("if g*m + k*lo >= 0"). Each
+    equilibrium lists its contacts in ``Equilibria.contacts``: a mass hanging on a spring
+    above a stop at lo prints "x = lo, x' = 0   (stop (lower) closed, force g*m + k*lo,
+    if g*m + k*lo >= 0)". A point where a contact is both open and closed (gap 0, force
+    0: touching) is listed once. An equation left free of the unknowns (-m g = 0 of a
+    ball with its floor open) is judged rather than passed over: proven nonzero, the case
+    has no solution; undecided (F - m g = 0 for a symbolic F), it is a condition in
+    ``Equilibria.conditions``. A contact force given in params= is refused (it is what
+    the conditions decide). A condition on a state that stuck friction spreads into a band
+    is not cut into the band: EquilibriumError. The output of a relay (or play operator)
+    is a held memory too, but it is not decided here: equilibria are conditional on it,
+    as on a parameter, and ``reason`` says so.
+
     SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
     seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
     points to :func:`trim`. On the main thread the limit is a SIGALRM timer; elsewhere
@@ -178,69 +257,126 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                          "seconds, or None for no limit")
     model = contract_of(model)
     model.time_value(None, "equilibria")
+    contacts = contacts_of(model)
+    if len(contacts) > _MAX_CONTACTS:
+        raise EquilibriumError(
+            f"equilibria: the model has {len(contacts)} unilateral contacts "
+            f"({', '.join(d.part for _, d in contacts)}); each is open or closed at an "
+            f"equilibrium, and the {2 ** len(contacts)} combinations are more than the "
+            f"{2 ** _MAX_CONTACTS} this solve tries. Use .trim(guess=...) to find one "
+            "equilibrium numerically")
+    refuse_given_forces(model, contacts, params, "equilibria")
     eqs, syms = _equations_in_user_terms(model, inputs, params)
-    had_floats = any(e.has(sp.Float) for e in eqs)
+    gaps = _gaps_in_user_terms(model, contacts, inputs, params, syms)
+    had_floats = any(e.has(sp.Float) for e in [*eqs, *gaps])
     if had_floats:
         eqs = [sp.nsimplify(e, rational=True) for e in eqs]
+        gaps = [sp.nsimplify(e, rational=True) for e in gaps]
     unknowns = list(syms.values())
+    # each contact force lambda as an unknown of its own (a Dummy: no clash with a state)
+    forces = [sp.Dummy(h.name, real=True) for h, _ in contacts]
+    eqs = [e.xreplace({h: f for (h, _), f in zip(contacts, forces, strict=True)})
+           for e in eqs]
     deadline = None if timeout is None else time.monotonic() + timeout
     inverse = {v: k for k, v in syms.items()}
+    inverse.update({f: h for (h, _), f in zip(contacts, forces, strict=True)})
     held = _Multipliers(inverse, _mass_matrix_signs(model, syms))
-    try:
-        notes: set = set()
-        found = _solve_cases(eqs, unknowns, deadline, notes, held)
-    except _Timeout:
-        raise EquilibriumError(
-            f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
-            f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
-            "give numeric params=, or a longer timeout=)"
-        ) from None
-    except (NotImplementedError, sp.PolynomialError) as exc:
-        raise EquilibriumError(
-            f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
-            "use .trim(guess=...) to find an equilibrium numerically"
-        ) from exc
-    out, free, stuck = [], [], []
-    maybe = False
-    counted = _counted_verdicts(eqs, unknowns, [sol for sol, _ in found])
+    out, free, stuck, touching, conditions = [], [], [], [], []
+    maybe = indeterminate = False
     flagged = []
-    for (sol, sure), known in zip(found, counted, strict=True):
-        verdict = _is_real_solution(sol, unknowns) if known is None else known
-        if verdict is False:
-            continue
-        banded = _bands(sol, unknowns, held)
-        if banded is None:
-            continue  # a stuck surface that needs |sign| > 1: no equilibrium there
-        sol, on, inside = banded
-        sure = sure and inside is True
-        maybe = maybe or verdict is None or not sure
-        if verdict is None and all(
-                sampled_never_real(v)[0] for k, v in sol.items() if k in unknowns
-                and not v.is_real) and any(not v.is_real for v in sol.values()):
-            flagged.append(len(out) + 1)
-        eq = {}
-        fr = []
-        for state, sym in syms.items():
-            if sym in sol:
-                value = sol[sym]
-                if had_floats:
-                    value = (sp.Interval(_as_float(value.start), _as_float(value.end))
-                             if isinstance(value, sp.Interval) else _as_float(value))
-                eq[state] = value.xreplace(inverse)
-            else:
-                eq[state] = state
-                fr.append(state)
-        out.append(eq)
-        free.append(fr)
-        stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
+    notes: set = set()
+    # Signorini's conditions, contact by contact: open (lambda = 0, gap >= 0) or closed
+    # (gap = 0, lambda >= 0); every combination is solved as a smooth(er) system
+    for closed in itertools.product((False, True), repeat=len(contacts)):
+        case = [e.xreplace({f: 0 for f, c in zip(forces, closed, strict=True) if not c})
+                for e in eqs]
+        case += [g for g, c in zip(gaps, closed, strict=True) if c]
+        case_unknowns = unknowns + [f for f, c in zip(forces, closed, strict=True) if c]
+        case, given = _parameter_conditions(case, case_unknowns)
+        if case is None:
+            continue  # an equation without unknowns that is proven nonzero (-m g = 0)
+        try:
+            found = _solve_cases(case, case_unknowns, deadline, notes, held)
+        except _Timeout:
+            raise EquilibriumError(
+                f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
+                f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
+                "give numeric params=, or a longer timeout=)"
+            ) from None
+        except (NotImplementedError, sp.PolynomialError) as exc:
+            raise EquilibriumError(
+                f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
+                "use .trim(guess=...) to find an equilibrium numerically"
+            ) from exc
+        counted = _counted_verdicts(case, case_unknowns, [sol for sol, _ in found])
+        for (sol, sure), known in zip(found, counted, strict=True):
+            verdict = _is_real_solution(sol, case_unknowns) if known is None else known
+            if verdict is False:
+                continue
+            banded = _bands(sol, case_unknowns, held)
+            if banded is None:
+                continue  # a stuck surface that needs |sign| > 1: no equilibrium there
+            sol, on, inside = banded
+            records = _contact_records(contacts, forces, gaps, closed, sol, held,
+                                       inverse, had_floats)
+            if records is None:
+                continue  # a contact condition proven false: penetration or a pull
+            sure = sure and inside is True
+            maybe = maybe or verdict is None or not sure
+            eq = {}
+            fr = []
+            for state, sym in syms.items():
+                if sym in sol:
+                    value = sol[sym]
+                    if had_floats:
+                        value = (sp.Interval(_as_float(value.start), _as_float(value.end))
+                                 if isinstance(value, sp.Interval) else _as_float(value))
+                    eq[state] = value.xreplace(inverse)
+                else:
+                    eq[state] = state
+                    fr.append(state)
+            loose = any(r.force.has(*(h for h, _ in contacts)) for r in records)
+            indeterminate = indeterminate or loose
+            if eq in out:
+                # touching: open with gap 0 and closed with force 0 coincide; or closed
+                # contacts whose forces the point leaves free (statically indeterminate),
+                # whose general form replaces the one with a force set to 0
+                if loose:
+                    touching[out.index(eq)] = records
+                continue
+            if verdict is None and all(
+                    sampled_never_real(v)[0] for k, v in sol.items() if k in case_unknowns
+                    and not v.is_real) and any(not v.is_real for v in sol.values()):
+                flagged.append(len(out) + 1)
+            out.append(eq)
+            free.append(fr)
+            stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
+            touching.append(records)
+            conditions.append([c.xreplace(inverse) for c in given])
     reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
-        reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
+        if contacts:
+            reasons.append(
+                "f(x, u) = 0 has no real solution with every contact open (force 0, gap "
+                ">= 0) or closed (gap 0, force >= 0), in each of the "
+                f"{2 ** len(contacts)} combinations of "
+                f"{', '.join(d.part for _, d in contacts)}: {shown}")
+        else:
+            reasons.append(f"f(x, u) = 0 has no real solution: {shown}")
     else:
         if maybe:
             reasons.append("(some equilibria are real, or lie in the region of their "
                            "branch, only for some values of the symbols they hold)")
+        if any(r.condition is not None and not r.condition.has(*(h for h, _ in contacts))
+               for rs in touching for r in rs) or any(conditions):
+            reasons.append("(an equilibrium whose contact or equation condition is shown "
+                           "with 'if' exists only for the values of the symbols that meet "
+                           "it; give numeric params= (and inputs=) to decide)")
+        if indeterminate:
+            reasons.append("(a contact force given in terms of another contact's force is "
+                           "statically indeterminate: any value that meets the conditions "
+                           "holds the point)")
         if flagged:
             reasons.append(
                 f"(equilibria {', '.join(map(str, flagged))} are complex at every one of "
@@ -254,7 +390,145 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             "not a polynomial in sin and cos of integer multiples of them; SymPy's solve of "
             "such equations can miss roots, so this list may be incomplete: check with "
             ".trim(guess=...) from other starting points)")
-    return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck)
+    modes = held_modes(model)
+    if modes:
+        reasons.append(
+            f"(conditional on {', '.join(text(h) for h in modes)}: the output of a relay or "
+            "play operator, a memory the simulator holds; equilibria treat it as a "
+            "parameter: give its value, high or low, in params=)")
+    return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck,
+                      contacts=touching, conditions=conditions)
+
+
+# -- unilateral contacts (stops, cables, backlash): Signorini's complementarity -------------
+#: at most this many contacts are split into their open and closed cases (2^n solves)
+_MAX_CONTACTS = 6
+
+
+def contacts_of(model) -> list:
+    """(force symbol lambda, ContactDefinition) of each unilateral contact of the model
+    contract: the :class:`dynsim.symbols.Held` parameters whose definition is a contact."""
+    return [(h, h.held) for h in model.parameters
+            if isinstance(h, Held) and getattr(h.held, "kind", None) == "contact"]
+
+
+def held_modes(model) -> list:
+    """The held symbols that are not contact forces (a relay's or play operator's output):
+    analyses treat them as parameters, so their results are conditional on them."""
+    return [h for h in model.parameters
+            if isinstance(h, Held) and getattr(h.held, "kind", None) != "contact"]
+
+
+def refuse_given_forces(model, contacts, params, what: str) -> None:
+    """A contact force is what Signorini's conditions decide: a value for it in params= is
+    refused (it would make the answer conditional on a force that may be impossible)."""
+    names = {h.name: d for h, d in contacts}
+    given = [key_name(k) for k in (params or {}) if key_name(k) in names]
+    if given:
+        shown = ", ".join(f"{n} (the force of {names[n].part})" for n in given)
+        raise ModelError(
+            f"{what}: params gives {shown}; a contact force is not a parameter here: each "
+            "contact is either open (force 0, gap >= 0) or closed (gap 0, force >= 0), and "
+            f"{what} finds which. Remove it from params=")
+
+
+def _gaps_in_user_terms(model, contacts, inputs, params, syms) -> list:
+    """Each contact's gap (>= 0 when admissible) in the solve's symbols, with the values of
+    params= and inputs= substituted (the gap may hold a parameter that phi does not: a
+    stop's lower)."""
+    table = model.table
+    vals = {table.user_of(k): table.to_sympy(v)
+            for k, v in model.resolve_params(params).items()}
+    for key, v in (inputs or {}).items():
+        j = model.input_index(key)
+        vals[model.inputs[j]] = table.to_sympy(constant_value(
+            table, v, f"equilibria: the value of input {model.inputs[j].name}"))
+    out = []
+    for _, d in contacts:
+        gap = sp.sympify(d.gap)
+        g = sp.expand(gap.xreplace(vals).xreplace(syms))
+        if g.has(t):  # t itself, or a coordinate that is not a state
+            raise EquilibriumError(
+                f"equilibria: the gap of {d.part} ({text(gap)}) depends on time t beyond "
+                "the states; a rest point needs a fixed contact (or find a point at an "
+                "instant with trim(t0=))")
+        out.append(g)
+    return out
+
+
+def _parameter_conditions(case, unknowns):
+    """(equations that hold unknowns, conditions Eq(e, 0) in the symbols alone) of a case,
+    or (None, None) when an equation free of the unknowns is proven nonzero.
+
+    SymPy's solve passes over an equation without its unknowns (solve([v, -g*m], [h, v])
+    answers {v: 0}), which would report the free fall of a ball as a family of rest
+    points; so such an equation is judged here: 0 is dropped, a proven nonzero (-g m with
+    positive g, m) means no solution, and anything else is a condition of the solutions.
+    """
+    us = set(unknowns)
+    keep, given = [], []
+    for e in case:
+        if e.free_symbols & us:
+            keep.append(e)
+            continue
+        zero = sp.simplify(e).is_zero
+        if zero is True:
+            continue
+        if zero is False:
+            return None, None
+        given.append(sp.Eq(e, 0))
+    return keep or [sp.S.Zero], given
+
+
+def _nonnegative(e) -> bool | None:
+    """Whether e >= 0: proven (under the symbols' assumptions, or for a number), disproven,
+    or None when it depends on the symbols."""
+    if e.is_nonnegative:
+        return True
+    if e.is_negative:
+        return False
+    e = sp.simplify(e)
+    if e.is_nonnegative:
+        return True
+    if e.is_negative:
+        return False
+    if e.is_number:
+        if not real_to_50_digits(e):
+            return False
+        return bool(sp.re(sp.N(e, 50)) >= 0)
+    return None
+
+
+def _contact_records(contacts, forces, gaps, closed, sol, held, inverse, floats):
+    """The :class:`Contact` of each contact at the solution ``sol`` of one case, or None
+    when a condition is proven false there (an open gap < 0: penetration; a closed
+    contact's force < 0: it would pull, which a stop or a cable cannot).
+
+    A condition that depends on a state spanning a band (stuck friction) would cut the
+    band, which is not reported: EquilibriumError rather than a band partly inadmissible.
+    """
+    banded = {k for k, v in sol.items() if isinstance(v, sp.Interval)}
+    point = {k: v for k, v in sol.items() if k not in banded}
+    out = []
+    for (h, d), f, gap, c in zip(contacts, forces, gaps, closed, strict=True):
+        value = sol.get(f, f) if c else gap.xreplace(point)
+        if isinstance(value, sp.Interval) or value.free_symbols & (banded | set(held.surface)):
+            raise EquilibriumError(
+                f"equilibria: the condition of {d.part} ({'force' if c else 'gap'} "
+                f"{text(value.xreplace(inverse))} >= 0) depends on a state (or is a force) "
+                "held in a band by stuck friction; the part of the band that meets it is "
+                "not reported. Use .trim(guess=...) for one point")
+        verdict = _nonnegative(value)
+        if verdict is False:
+            return None
+        if floats:
+            value = _as_float(value)
+        user = value.xreplace(inverse)
+        cond = None if verdict else sp.GreaterThan(user, 0, evaluate=False)
+        out.append(Contact(part=d.part, symbol=h, closed=c,
+                           force=user if c else sp.S.Zero, gap=sp.S.Zero if c else user,
+                           condition=cond))
+    return out
 
 
 class _Timeout(Exception):
@@ -1228,7 +1502,11 @@ class OperatingPoint:
     to its value there, in [-1, 1] (the friction force as a fraction of its limit): such a
     point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
     = 1 is its edge, where the contact is about to break away. A Heaviside(z) held so
-    maps to its value in [0, 1].
+    maps to its value in [0, 1]. ``contacts`` maps the force symbol lambda of each
+    unilateral contact (a :class:`dynsim.symbols.Held`; ``.held.part`` names the part,
+    "floor (lower)") to its value at the point: > 0 closed (resting on it), 0 open. It
+    can be given back as params= to :func:`dynsim.analysis.linearize` (the free-flight
+    model with those forces).
     """
 
     x0: dict
@@ -1236,6 +1514,7 @@ class OperatingPoint:
     residual: float
     names: dict = field(default_factory=dict)
     stuck: dict = field(default_factory=dict)
+    contacts: dict = field(default_factory=dict)
 
     def __str__(self) -> str:
         xs = ", ".join(f"{text(k)} = {v:.6g}" for k, v in self.x0.items())
@@ -1251,6 +1530,10 @@ class OperatingPoint:
                     if min(mu - low, 1 - mu) <= 1e-9 else "")
             out += (f"\nfriction stuck on {text(term.args[0])} = 0: {held}{edge}; nearby "
                     "positions are at rest too (a stick band)")
+        for symbol, force in self.contacts.items():
+            part = getattr(symbol.held, "part", symbol.name)
+            out += (f"\n{part} closed, force {force:.6g}" if force > 0
+                    else f"\n{part} open (force 0)")
         return out
 
 
@@ -1316,12 +1599,21 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     edge. The point's ``stuck`` maps each sign(z) held so to its value mu (the friction as
     a fraction of its limit; |mu| = 1 at break-away). Rows not affine in the held signs
     (sign(v)^2) have no such form: EquilibriumError.
-    """
-    from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
 
+    Unilateral contacts (gap g >= 0, force lambda: see :func:`equilibria`) need no value
+    in params= (a value is refused): each is open (lambda = 0) or closed (g = 0 a further
+    row, lambda a further unknown). All open is tried first, then the cases with closed
+    contacts, by their number (see :func:`_trim_contacts`); the first point with every
+    open gap >= 0 and every closed force >= 0 (within rounding) is returned, its forces in
+    ``OperatingPoint.contacts``. A point that penetrates a contact or pulls on it is never
+    returned: when no case gives an admissible one, EquilibriumError says what each met.
+    """
     model = contract_of(model)
     check_tolerance(tol, "trim")
-    vals = model.resolve_params(params, required=True)
+    contacts = contacts_of(model)
+    refuse_given_forces(model, contacts, params, "trim")
+    vals = model.resolve_params(params)
+    _require_values(model, params, contacts)
     time_value = model.time_value(t0, "trim")
     nx, nu = len(model.states), len(model.inputs)
     names = list(model.state_names) + [u.name for u in model.inputs]
@@ -1345,6 +1637,29 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     args = list(model.x) + list(model.u)
     phi = [p.subs(vals).subs({table.time: time_value})  # with a multiplier model's
            for p in (*model.phi, *model.invariants)]     # constraints as further rows
+    row_names = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
+    if contacts:
+        w, r, held, forces = _trim_contacts(model, contacts, args, value, is_fixed, names,
+                                            row_names, phi, vals, time_value, tol)
+    else:
+        w, r, held = _trim_point(model, args, value, is_fixed, names, row_names, phi, vals,
+                                 time_value, tol)
+        forces = {}
+    x0 = {model.states[k]: float(w[k]) for k in range(nx)}
+    u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
+    return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held, contacts=forces)
+
+
+def _trim_point(model, args, value, is_fixed, names, row_names, phi, vals, time_value,
+                tol):
+    """(point, residual max|phi|, held signs) of :func:`trim` on the rows ``phi`` over the
+    unknowns ``args`` (the states and inputs, then any closed contact's force), from
+    ``value`` with ``is_fixed`` held; EquilibriumError when no point is accepted."""
+    from scipy.optimize import least_squares  # imported here: it costs 0.3 s at start-up
+
+    table = model.table
+    free = np.flatnonzero(~is_fixed)
+    shown = len(model.states) + len(model.inputs)  # the unknowns a message names
 
     def full(z):
         w = value.copy()
@@ -1353,9 +1668,8 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
 
     r0 = _lambdify(table, args, phi)(value)
     if not np.all(np.isfinite(r0)):
-        rows = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
-        bad = ", ".join(rows[i] for i in np.flatnonzero(~np.isfinite(r0)))
-        at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(nx + nu))
+        bad = ", ".join(row_names[i] for i in np.flatnonzero(~np.isfinite(r0)))
+        at = ", ".join(f"{names[k]} = {value[k]:.6g}" for k in range(shown))
         raise EquilibriumError(
             f"trim: the equation of {bad} is not finite at the starting point ({at}); "
             f"start from another guess={fractional_power_hint(table, phi)}"
@@ -1398,7 +1712,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
                 warnings.simplefilter("ignore", RuntimeWarning)
                 sol = least_squares(lambda q, wt=weight: f_num(full(q)) * wt, z,
                                     jac=lambda q, wt=weight: (j_num(full(q)).reshape(
-                                        len(rows), nx + nu)[:, free] * wt[:, None]),
+                                        len(rows), len(args))[:, free] * wt[:, None]),
                                     xtol=1e-15, ftol=1e-15, gtol=None, max_nfev=2000)
             z = sol.x
             w = full(z)
@@ -1413,7 +1727,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         """(accepted, point, residual of rows, mu) of least squares on
         rows(w) + gains(w) @ mu = 0 over the free unknowns w and mu in [-1, 1]: one mu per
         sign(z) held on its surface z = 0 (Filippov; see :func:`_held_rows`)."""
-        nr, nm, na, nf = len(rows), len(gains[0]), nx + nu, free.size
+        nr, nm, na, nf = len(rows), len(gains[0]), len(args), free.size
         f_num = _lambdify(table, args, rows)
         j_num = _lambdify(table, args, [table.diff(p, a) for p in rows for a in args])
         g_num = _lambdify(table, args, [g for row in gains for g in row])
@@ -1518,7 +1832,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         else:
             if ok:
                 shown = "; ".join(_describe_surface(table, phi, surfaces[i]) for i in near)
-                at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
+                at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(shown))
                 raise EquilibriumError(
                     f"trim: the point found ({at}) lies within rounding of a switching "
                     f"surface ({shown}), where only the sign of a rounding error made the "
@@ -1527,15 +1841,98 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
                 )
     r = float(np.max(np.abs(resid)))
     if not ok:
-        at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(nx + nu))
+        at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(shown))
         raise EquilibriumError(
             f"trim found no equilibrium: the smallest residual max|f| = {r:.3g} at {at}, with "
             f"{', '.join(names[k] for k in np.flatnonzero(is_fixed)) or 'nothing'} fixed. "
             "Try another guess=, or free an input that can balance the fixed states"
         )
-    x0 = {model.states[k]: float(w[k]) for k in range(nx)}
-    u0 = {model.inputs[k]: float(w[nx + k]) for k in range(nu)}
-    return OperatingPoint(x0=x0, u0=u0, residual=r, stuck=held)
+    return w, r, held
+
+
+def _require_values(model, params, contacts) -> None:
+    """trim needs a number for every parameter except the contact forces (it finds them)."""
+    given = {key_name(k) for k in (params or {})}
+    forces = {h.name for h, _ in contacts}
+    missing = sorted({p.name for p in model.parameters} - given - forces)
+    if missing:
+        modes = sorted({h.name for h in held_modes(model)} & set(missing))
+        note = (f" ({', '.join(modes)}: the held output of a relay or play operator, its "
+                "memory; trim holds it at the value you give, high or low)" if modes else "")
+        raise ParameterError(
+            f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
+            f"params={{...}} with a value for each{note}")
+
+
+def _trim_contacts(model, contacts, args, value, is_fixed, names, row_names, phi, vals,
+                   time_value, tol):
+    """:func:`trim` of a model with unilateral contacts: (point, residual, held signs,
+    {contact: force}).
+
+    Each contact is open (force 0, gap g >= 0) or closed (g = 0 as a further row, its
+    force lambda a further unknown, lambda >= 0): Signorini's conditions. The cases are
+    tried all open first, then by the number of closed contacts (those a rejected point
+    penetrated first); the first point that meets every condition, within rounding (a gap
+    by the rule of a switching surface, :func:`surface_scale`; a force against the size of
+    the rows' terms), is returned. A point that breaks one is never returned: when no case
+    gives one, EquilibriumError names what each case ran into.
+    """
+    table = model.table
+    n = len(contacts)
+    if n > _MAX_CONTACTS:
+        raise EquilibriumError(
+            f"trim: the model has {n} unilateral contacts; the {2 ** n} combinations of "
+            f"open and closed ones are more than the {2 ** _MAX_CONTACTS} trim tries")
+    lams = [table.backend_of(h) for h, _ in contacts]
+    gaps = [table.to_backend(sp.sympify(d.gap), f"the gap of {d.part}").subs(vals)
+            .subs({table.time: time_value}) for _, d in contacts]
+    gap_at = _lambdify(table, args, gaps)
+    rounding = max(tol, NEAR_SURFACE)
+    penetrated: set = set()
+    tried: list = []
+    cases = [()]
+    while cases:
+        closed = cases.pop(0)
+        rows = [p.subs({lams[j]: 0 for j in range(n) if j not in closed}) for p in phi]
+        rows += [gaps[j] for j in closed]
+        unknowns = args + [lams[j] for j in closed]
+        start = np.concatenate([value, np.zeros(len(closed))])
+        fixed = np.concatenate([is_fixed, np.zeros(len(closed), dtype=bool)])
+        label = ("every contact open" if not closed else
+                 ", ".join(contacts[j][1].part for j in closed) + " closed")
+        try:
+            w, r, held = _trim_point(
+                model, unknowns, start, fixed, names + [contacts[j][0].name for j in closed],
+                row_names + [f"the gap of {contacts[j][1].part}" for j in closed], rows,
+                vals, time_value, tol)
+        except EquilibriumError as exc:
+            tried.append(f"{label}: {exc}")
+        else:
+            point = w[:len(args)]
+            g = gap_at(point)
+            bad = [j for j in range(n) if j not in closed and g[j] < 0
+                   and not _near(table, args, [gaps[j]], point, tol)]
+            terms = [float(abs(a.subs(dict(zip(unknowns, map(float, w), strict=True)))))
+                     for p in rows for a in terms_of(p)]
+            size = max([1.0, *terms])
+            force = dict(zip(closed, w[len(args):], strict=True))
+            pulls = [j for j in closed if force[j] < -rounding * size]
+            if not bad and not pulls:
+                forces = {contacts[j][0]: max(float(force[j]), 0.0) if j in closed
+                          else 0.0 for j in range(n)}
+                return point, r, held, forces
+            why = [f"{contacts[j][1].part} is penetrated (gap {g[j]:.6g} < 0)" for j in bad]
+            why += [f"{contacts[j][1].part} would pull (force {force[j]:.6g} < 0)"
+                    for j in pulls]
+            tried.append(f"{label}: at the point found, {'; '.join(why)}")
+            penetrated |= set(bad)
+        if not closed:  # the order of the closed cases, once the free point is known
+            subsets = [c for k in range(1, n + 1) for c in itertools.combinations(range(n), k)]
+            cases = sorted(subsets, key=lambda c: (len(c), -len(penetrated & set(c))))
+    raise EquilibriumError(
+        "trim found no equilibrium that meets every contact's conditions (open: force 0, "
+        "gap >= 0; closed: gap 0, force >= 0): " + " | ".join(tried)
+        + ". Try another guess=, or see .equilibria()")
 
 
 def _solve_on(table, phi, surfaces, on, start, args, free, solve, solve_held,
