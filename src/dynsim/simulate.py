@@ -863,7 +863,7 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     return run, keep
 
 
-_CONTACT, _GAP, _PLAY, _FLOOR = 2, 3, 4, 6  # kinds of surface (codegen.ModelCode.kinds)
+_RELAY, _CONTACT, _GAP, _PLAY, _FLOOR = 1, 2, 3, 4, 6  # kinds of surface (ModelCode.kinds)
 _NW = 2  # numbers per surface in the modes recorded at each point (NW in csrc/solvers.c)
 
 
@@ -919,6 +919,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         elif idx < ng and kinds[idx] == _PLAY:  # a play operator engages or releases
             switches.append(EventRecord(TE[k], f"backlash of {labels[idx]}", before,
                                         after))
+        elif idx < ng and kinds[idx] == _RELAY:  # a relay switches
+            switches.append(EventRecord(TE[k], f"relay {labels[idx]}", before, after))
         elif idx < ng and kinds[idx] == _FLOOR:  # a held integer steps
             switches.append(EventRecord(TE[k], labels[idx], before, after))
         elif idx < ng:

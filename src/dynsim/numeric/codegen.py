@@ -378,6 +378,7 @@ class _Printer:
             self.surfaces.append(z - (on + off) / 2 + m * (on - off) / 2)
             self.kinds[k] = 1
             self.initial[k] = int(d.initial)
+            self.labels[k] = str(h)
             hi = sp.Symbol(f"HI({k})")
             self.sub[table.backend_of(h)] = se.sympify(low * (1 - hi) + high * hi)
 
@@ -831,7 +832,9 @@ def _generate(model, events, signals) -> ModelCode:
     text = "\n".join(src) + "\n" + _read("csrc/solvers.c") + _ABI
     # The Jacobian is only needed by Radau, seldom evaluated, and the largest function by
     # far: in a unit of its own it compiles in parallel, and with less optimization when big.
-    jac = "\n".join([_PRELUDE, _JRHS_SIGNATURE + " {",
+    jac = "\n".join([_PRELUDE, f"#define NG {ng}",
+                     "#define MEM(k) (m[2 * NG + (k)])  /* a held value (play, floor) */",
+                     _JRHS_SIGNATURE + " {",
                      "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
                      _block(R, what="the Jacobian"), "}"])
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
