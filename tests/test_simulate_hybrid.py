@@ -413,6 +413,73 @@ def test_stribeck_push_of_exactly_the_static_level_reports_stuck():
     assert res.events == [] and np.all(res["stuck"] == 1.0)
 
 
+@pytest.mark.xfail(strict=True, reason="an Event reset that gives a stuck block a velocity "
+                   "keeps the sliding (stuck) motion: the block then moves at the reset "
+                   "velocity with no friction deceleration (x(8) = 7 instead of 2.5), status ok")
+def test_event_reset_kicking_a_stuck_block_makes_it_slide_and_stop_again():
+    # stuck under F = 0.3 < Fs = 0.8; at t = 1 a reset sets v = 1: it slides, kinetic
+    # friction Fc = 0.5 against the push decelerates it at 0.2, so it stops at t = 6 after
+    # 2.5 and sticks again (|F| <= Fs)
+    ss, F = pushed_block(False)
+    kick = ds.Event(t - 1, direction=1, reset={v: 1.0})
+    res = ss.simulate(8.0, x0={x: 0.0, v: 0.0}, inputs={F: 0.3}, events=[kick],
+                      params={m: 1.0, Fc: 0.5, Fs: 0.8}, **TIGHT)
+    assert res["x"][-1] == pytest.approx(2.5, abs=1e-9)
+    assert _times(res, "slide on") == pytest.approx([6.0], abs=1e-9)
+
+
+def test_event_reset_stopping_a_sliding_block_makes_it_stick():
+    # sliding at 2 under F = 0.3; a reset v = 0 at t = 1 leaves it at rest with |F| < Fs:
+    # it sticks at x(1) = 2 - 0.1 (deceleration 0.2 before the reset)
+    ss, F = pushed_block(False)
+    stop = ds.Event(t - 1, direction=1, reset={v: 0.0})
+    res = ss.simulate(3.0, x0={x: 0.0, v: 2.0}, inputs={F: 0.3}, events=[stop],
+                      params={m: 1.0, Fc: 0.5, Fs: 0.8}, **TIGHT)
+    assert res["x"][-1] == pytest.approx(1.9, abs=1e-12) and res["stuck"][-1] == 1.0
+    assert [e.name for e in res.events][-1] == "slide on x_dot = 0"
+
+
+def test_event_reset_moving_a_stuck_mass_out_of_the_band_releases_it():
+    # stuck at 0.1 (inside |x| <= Fs/k = 0.12); reset to x = 2 at t = 1: the spring now
+    # exceeds Fs and it swings as the Coulomb oscillator released from rest at 2
+    ss = coulomb_spring_mass()
+    jump = ds.Event(t - 1, direction=1, reset={x: 2.0})
+    grid = np.linspace(1.0, 10.0, 91)
+    res = ss.simulate(10.0, x0={x: 0.1, v: 0.0}, events=[jump], t_eval=grid,
+                      params={m: 1.0, k: 1.0, Fc: 0.05, Fs: 0.12}, **TIGHT)
+    cf = H.CoulombOscillator(1.0, 1.0, 0.05, 0.12, 2.0)
+    np.testing.assert_allclose(res["x"][1:], cf.x(grid[1:] - 1.0), atol=1e-8)
+
+
+def test_friction_level_following_a_falling_normal_force_breaks_away_when_it_drops_below():
+    # Fc = Fs = mu N(t), N = 2 - t/2 (an input): the push 0.3 is held until mu N = 0.3 at
+    # t = 2.8, then m x'' = 0.3 - mu N(t) = (t - 2.8)/4, x = (t - 2.8)^3/24 (Radau; see the
+    # xfail below for RK45)
+    mu = ds.parameters("mu")
+    Nn = ds.inputs("N")
+    fr = ds.friction(v, Fc=mu * Nn)
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), 0.3 - fr)], [x]).equations().state_space()
+    sig = ds.signals.constant(2.0) + ds.signals.ramp(-0.5)
+    res = ss.simulate(3.9, x0={x: 0.0, v: 0.0}, inputs={Nn: sig}, params={m: 1.0, mu: 0.5},
+                      method="Radau", **TIGHT)
+    assert [(e.name, e.t) for e in res.events] == [("leave x_dot = 0", pytest.approx(2.8))]
+    assert res["x"][-1] == pytest.approx(1.1**3 / 24, abs=1e-10)
+
+
+@pytest.mark.xfail(strict=True, reason="a trial stage where the stick band has zero width "
+                   "(the friction level mu N(t) is 0 at t_end = 4) makes the sliding solve "
+                   "singular and aborts the run at t = 1.11 with 'the motion sticks to the "
+                   "switching surface a surface = 0 ... dynsim cannot follow a sliding motion "
+                   "yet' (no surface named, outdated advice) instead of rejecting the step")
+def test_friction_level_vanishing_at_the_end_of_the_run():
+    mu = ds.parameters("mu")
+    fr = ds.friction(v, Fc=mu * (2 - t / 2))
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), 0.3 - fr)], [x]).equations().state_space()
+    res = ss.simulate(4.0, x0={x: 0.0, v: 0.0}, params={m: 1.0, mu: 0.5}, method="RK45",
+                      **TIGHT)
+    assert res["x"][-1] == pytest.approx(1.2**3 / 24, abs=1e-10)
+
+
 # ---------------------------------------------------------------------------------------------
 # d. relays: hysteresis on an integrator, relay feedback on a lag
 # ---------------------------------------------------------------------------------------------
@@ -690,6 +757,24 @@ def test_gear_backlash_impacts_lose_one_minus_e_squared_of_the_relative_energy(m
     dense = _gear_run(e, method, grid)
     np.testing.assert_allclose(dense["a"], ref(grid)[0], atol=1e-8)
     np.testing.assert_allclose(dense["b_dot"], ref(grid)[3], atol=1e-8)
+
+
+@pytest.mark.parametrize("method", ["RK45", "Radau"])
+def test_gear_backlash_bounces_accumulate_into_contact_and_release(method):
+    # e = 0.3: after some impacts the teeth bounces accumulate and they stay in contact
+    # (the contact torque pushing), releasing when it would pull; the motion, the rest
+    # ("lock") count and the release times are the SciPy reference's (run to 6.2 s)
+    res = _gear_run(0.3, method, t_end=6.2)
+    ref = _gear_reference(0.3, t_end=6.2)
+    names = [e.name.split()[0] for e in res.events]
+    assert names.count("rest") == [lg[1] for lg in ref.log].count("lock") == 3
+    np.testing.assert_allclose(_times(res, "lift off"), ref.times("release"), atol=1e-8)
+    grid = np.linspace(0, 6.2, 311)
+    dense = _gear_run(0.3, method, grid, t_end=6.2)
+    np.testing.assert_allclose(dense["a"], ref(grid)[0], atol=1e-8)
+    np.testing.assert_allclose(dense["b_dot"], ref(grid)[3], atol=1e-8)
+    # in contact the play sits at an edge of the gap and the tooth torque is nonzero
+    assert np.all(np.abs(dense["g.play"]) <= GEAR["gap"] / 2 + 1e-12)
 
 
 def test_gear_with_a_contact_spring_leaves_the_load_still_until_the_play_is_taken_up():
