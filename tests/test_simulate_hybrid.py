@@ -541,6 +541,31 @@ def test_relay_with_symbolic_thresholds_used_elsewhere_too():
     assert cf.period == pytest.approx(4 * 0.4 / 2.0)
 
 
+def test_relays_in_a_batch_and_two_relays_in_one_model():
+    # a batch over x0 of x' = -2 relay(x): each member its own triangle wave; and two relays
+    # with their own memories, x' = -r1(x), y' = -3 r2(y), each its own closed form
+    ss = relay_integrator(0.5, -0.3, 1, -1, "low")
+    x0s = np.array([0.0, 0.4, -0.2])
+    grid = np.linspace(0, 5, 501)
+    res = ss.simulate_batch(5.0, x0={xs: x0s}, t_eval=grid, **TIGHT)
+    for i, x0 in enumerate(x0s):
+        cf = H.RelayIntegrator(2.0, 0.5, -0.3, 1.0, -1.0, x0, -1.0)
+        np.testing.assert_allclose(res["x"][i], cf.x(grid), atol=1e-10)
+        far = np.min(np.abs(grid[:, None] - cf.switch_times(5.0)[None, :]), axis=1) > 1e-6
+        falling = np.gradient(cf.x(grid)) < 0
+        np.testing.assert_array_equal(res["u"][i][far], np.where(falling, 1.0, -1.0)[far])
+    y = sp.Symbol("y", real=True)
+    u1 = ds.relay(xs, on=0.5, off=-0.5, name="r1")
+    u2 = ds.relay(y, on=0.2, off=-0.2, name="r2", initial="high")
+    two = ds.StateSpace([-u1, -3 * u2], [xs, y], outputs={"u1": u1, "u2": u2})
+    grid = np.linspace(0, 6, 601)
+    res = two.simulate(6.0, x0={xs: 0.0, y: 0.0}, t_eval=grid, **TIGHT)
+    np.testing.assert_allclose(res["x"], H.RelayIntegrator(1.0, 0.5, -0.5, x0=0.0, u0=-1.0)
+                               .x(grid), atol=1e-10)
+    np.testing.assert_allclose(res["y"], H.RelayIntegrator(3.0, 0.2, -0.2, x0=0.0, u0=1.0)
+                               .x(grid), atol=1e-10)
+
+
 @pytest.mark.xfail(strict=True, reason="a relay threshold given as a parameter that appears "
                    "nowhere else is refused: 'a switching surface ... contains h, which is "
                    "neither a state, an input nor a parameter of this model'")
@@ -843,12 +868,17 @@ def test_cable_jerked_taut_bounces_by_its_restitution_and_comes_to_rest():
 
 
 @pytest.mark.xfail(strict=True, reason="a parameter that appears only in a contact's gap (a "
-                   "cable's length L; likewise a relay's thresholds) is refused: 'a switching "
-                   "surface of a non-smooth function contains L, which is neither a state, an "
-                   "input nor a parameter of this model'")
-def test_cable_length_as_a_parameter_without_an_output_that_holds_it():
+                   "cable's length, a stop's bound; likewise a relay's thresholds) is refused: "
+                   "'a switching surface of a non-smooth function contains L, which is neither "
+                   "a state, an input nor a parameter of this model'")
+@pytest.mark.parametrize("part", ["cable length", "stop bound"])
+def test_contact_geometry_as_a_parameter_without_an_output_that_holds_it(part):
+    # a mass falling (x downward, from rest at 0) onto the end of a rope of length L = 1, or
+    # onto a stop at x = L: either way the contact closes at t = sqrt(2 L / g)
     M, g, L = ds.parameters("M g L")
-    net = ds.Network("rope").add(ds.Mass(M, "x", gravity=g), ds.Cable(L, "x", name="rope"))
+    contact = (ds.Cable(L, "x", name="rope") if part == "cable length"
+               else ds.Stop("x", upper=L, name="st"))
+    net = ds.Network("drop").add(ds.Mass(M, "x", gravity=g), contact)
     res = net.state_space().simulate(1.0, x0={"x": 0.0, "x_dot": 0.0},
                                      params={M: 1.0, g: 9.81, L: 1.0}, **TIGHT)
     assert res.events[0].t == pytest.approx(math.sqrt(2 / 9.81), abs=1e-10)
@@ -1214,6 +1244,37 @@ def test_two_friction_parts_on_one_mass_add_their_static_levels():
                                atol=1e-15)
     assert np.all(np.abs(res["f1.force"][pre]) <= 0.4 + 1e-15)
     assert np.all(np.abs(res["f2.force"][pre]) <= 0.5 + 1e-15)
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
+def test_friction_between_two_bodies_holds_them_together_until_the_shared_force_exceeds_Fs(
+        method):
+    # m1 pushed by c t carries m2 on it through friction: stuck, both accelerate at
+    # c t/(m1 + m2) and friction must give m2 its share, m2 c t/(m1 + m2), which reaches Fs
+    # at t_b = Fs (m1 + m2)/(m2 c); then m1 x1'' = c t - Fc, m2 x2'' = Fc (the holding force
+    # depends on the accelerations: the stick couples the two mass-matrix rows)
+    m1, m2 = ds.parameters("m_1 m_2")
+    F = ds.inputs("F")
+    net = ds.Network("stack").add(ds.Mass(m1, "x1"), ds.Mass(m2, "x2"), ds.Force(F, "x1"),
+                                  ds.Friction(Fc, "x1", "x2", Fs=Fs, name="fr"))
+    ss = net.state_space(outputs=["fr.force", "fr.stuck"])
+    M1, M2, FC, FS, C = 2.0, 1.0, 0.2, 0.5, 0.3
+    tb = FS * (M1 + M2) / (M2 * C)
+    res = ss.simulate(8.0, x0={n: 0.0 for n in ss.state_names}, inputs={F: ds.signals.ramp(C)},
+                      params={m1: M1, m2: M2, Fc: FC, Fs: FS}, method=method, **TIGHT)
+    assert [e.name for e in res.events] == ["leave x1_dot - x2_dot = 0"]
+    assert res.events[0].t == pytest.approx(tb, rel=1e-14)
+    tt = res.t
+    d = np.maximum(tt - tb, 0.0)
+    xs0, vs0 = C * tb**3 / (6 * (M1 + M2)), C * tb**2 / (2 * (M1 + M2))
+    x1 = np.where(tt < tb, C * tt**3 / (6 * (M1 + M2)),
+                  xs0 + vs0 * d + (C * (tb * d**2 / 2 + d**3 / 6) - FC * d**2 / 2) / M1)
+    x2 = np.where(tt < tb, C * tt**3 / (6 * (M1 + M2)), xs0 + vs0 * d + FC * d**2 / (2 * M2))
+    np.testing.assert_allclose(res["x1"], x1, atol=1e-12)
+    np.testing.assert_allclose(res["x2"], x2, atol=1e-12)
+    pre = tt < tb
+    np.testing.assert_allclose(res["fr.force"][pre], M2 * C * tt[pre] / (M1 + M2), atol=1e-15)
+    assert np.all(res["fr.stuck"][pre] == 1.0)
 
 
 def test_simulate_batch_with_friction_gives_each_member_its_own_stick_point():
