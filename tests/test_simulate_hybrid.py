@@ -126,14 +126,16 @@ def test_coulomb_spring_mass_loses_2Fc_over_k_per_half_cycle_and_sticks_for_good
     assert np.all(np.abs(res["x_dot"][after]) <= 1e-15)
 
 
-def test_coulomb_spring_mass_matches_the_hand_switched_scipy_run():
-    # the event-driven SciPy reference (DOP853, rtol 1e-10, modes switched by hand) from a
-    # different start: x0 = -0.7, Fc = 0.03 = Fs (plain Coulomb friction)
-    M_, K_, FC, FS, X0 = 2.0, 3.0, 0.03, 0.03, -0.7
-    cf = H.CoulombOscillator(M_, K_, FC, FS, X0)
-    ref = H.coulomb_oscillator_reference(M_, K_, FC, FS, X0, 0.0, cf.t_stick + 5)
-    grid = np.linspace(0, cf.t_stick + 5, 1001)
-    res = coulomb_spring_mass().simulate(cf.t_stick + 5, x0={x: X0, v: 0.0}, t_eval=grid,
+@pytest.mark.parametrize("X0, V0, FC, FS", [(-0.7, 0.0, 0.06, 0.06), (-0.3, 0.8, 0.08, 0.2)])
+def test_coulomb_spring_mass_matches_the_hand_switched_scipy_run(X0, V0, FC, FS):
+    # the event-driven SciPy reference (DOP853, rtol 1e-10, modes switched by hand): plain
+    # Coulomb friction (Fs = Fc) from rest at -0.7, and static + Coulomb thrown at v0 = 0.8;
+    # both stick within the run
+    M_, K_ = 2.0, 3.0
+    ref = H.coulomb_oscillator_reference(M_, K_, FC, FS, X0, V0, 60.0)
+    assert ref.log[-1][1] == "stick"
+    grid = np.linspace(0, 60, 1201)
+    res = coulomb_spring_mass().simulate(60.0, x0={x: X0, v: V0}, t_eval=grid,
                                          params={m: M_, k: K_, Fc: FC, Fs: FS}, **TIGHT)
     np.testing.assert_allclose(res["x"], ref(grid)[0], atol=1e-8)
     np.testing.assert_allclose(res["x_dot"], ref(grid)[1], atol=1e-8)
@@ -1031,6 +1033,64 @@ def test_stop_on_a_node_reached_through_a_lever():
     assert res["st.force"][-1] == pytest.approx(-0.5, rel=1e-12)
 
 
+@pytest.mark.xfail(strict=True, reason="the generated Jacobian (jacobian.c) uses NG and HI(k), "
+                   "which only model.c defines, so a model whose Jacobian holds a stick flag or "
+                   "a contact force (friction level depending on x; a stop or friction through "
+                   "an exact Lever) does not compile: 'NG undeclared' / 'implicit declaration "
+                   "of function HI'")
+@pytest.mark.parametrize("case", ["level depends on x", "stop through exact lever",
+                                  "friction through exact lever"])
+def test_contacts_whose_force_direction_or_level_depends_on_the_position(case):
+    mq, mu_ = ds.parameters("m_q mu_q")
+    F = ds.inputs("F")
+    if case == "level depends on x":
+        # a normal force growing with x: Fc = mu (1 + x^2), Fs = 2 Fc; from x0 = 2 it swings
+        # and sticks at the first turning point with |k x| <= Fs(x) (hand-switched SciPy)
+        fr = ds.friction(v, Fc=mu_ * (1 + x**2), Fs=2 * mu_ * (1 + x**2))
+        ss = ds.Newton([sp.Eq(mq * x.diff(t, 2), -x - fr)], [x]).equations().state_space()
+        MU = 0.05
+
+        def law(mode):
+            if mode[0] == "stick":
+                return (lambda tt, y: [0.0, 0.0]), [], None
+            s = mode[1]
+
+            def jump(i, tt, y):
+                if abs(y[0]) <= 2 * MU * (1 + y[0] ** 2):
+                    return ("stick",), np.array([y[0], 0.0]), "stick"
+                return ("slip", -np.sign(y[0])), np.array([y[0], 0.0]), "reverse"
+
+            return ((lambda tt, y: [y[1], -y[0] - MU * (1 + y[0] ** 2) * s]),
+                    [H._ev(lambda tt, y: y[1], -s)], jump)
+
+        ref = H.run_modes(law, ("slip", -1.0), [2.0, 0.0], (0.0, 60.0))
+        grid = np.linspace(0, 60, 301)
+        res = ss.simulate(60.0, x0={x: 2.0, v: 0.0}, params={mq: 1.0, mu_: MU}, t_eval=grid,
+                          **TIGHT)
+        np.testing.assert_allclose(res["x"], ref(grid)[0], atol=1e-8)
+        return
+    # mass at a (x_a = sin theta), lever arms 1 : 2 exact (x_b = 2 sin theta): x_a'' = F/m
+    # whatever the angle, so the stop b <= 1 is a floor at x_a = 1/2 for a "ball" in
+    # gravity F/m = 1 (rests at 3 s for e = 0.5, the stop taking F d1/d2 = 1/2), and
+    # friction at b breaks away when the ramp c t reaches (d2/d1) Fs
+    if case == "stop through exact lever":
+        part, sig = ds.Stop("b", upper=1, restitution=0.5, name="st"), 1.0
+    else:
+        part, sig = ds.Friction(0.3, "b", Fs=0.8, name="fr"), ds.signals.ramp(0.5)
+    net = ds.Network("lx").add(ds.Mass(mq, "a"), ds.Force(F, "a"),
+                               ds.Lever(1, 2, "a", "b", exact=True, name="lv"), part)
+    ss = net.state_space(outputs=["a"])
+    res = ss.simulate(5.0, x0={n: 0.0 for n in ss.state_names}, inputs={F: sig},
+                      params={mq: 1.0}, **TIGHT)
+    if case == "stop through exact lever":
+        assert res.events[-1].name == "rest on st (upper)"
+        assert res.events[-1].t == pytest.approx(H.BouncingBall(0.5, 0.5, 1.0).t_rest, abs=1e-8)
+    else:
+        assert res.events[0].t == pytest.approx(3.2, rel=1e-12)
+        np.testing.assert_allclose(res["a"], H.RampBreakaway(1.0, 0.5, 0.6, 1.6).x(res.t),
+                                   atol=1e-10)
+
+
 def test_mass_resting_on_a_stop_with_friction_holds_then_breaks_away():
     # pushed into the upper stop (F = 1 > Fs) it hits plastically at t = sqrt(2/0.8) and
     # rests; the push turning to -0.3 (|F| < Fs) lifts it off the stop but friction holds
@@ -1311,12 +1371,16 @@ def test_simulate_batch_of_belts_matches_single_runs():
 # i. the review's earlier wrong cases (../shared/reviews/seeds/REPORT.md)
 # ---------------------------------------------------------------------------------------------
 
+@pytest.mark.parametrize("law", ["sign", "Piecewise", "Heaviside", "Abs"])
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
-def test_row18_coulomb_block_stops_at_t2_and_stays(method):
+def test_row18_coulomb_block_stops_at_t2_and_stays(method, law):
     # m x'' = -Fc sign(x'), v0 = 1, m = 1, Fc = 0.5: it stops at t = m v0/Fc = 2 after
-    # m v0^2/(2 Fc) = 1 m and stays (the review: it accelerated again to v(6) = 2)
+    # m v0^2/(2 Fc) = 1 m and stays (the review: it accelerated again to v(6) = 2), with
+    # the sign written as sign, a Piecewise (probe_coulomb2), 2 Heaviside - 1 or v/|v|
     Fk = ds.parameters("k_Fc")
-    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -Fk * sp.sign(v))], [x]).equations().state_space()
+    sgn = {"sign": sp.sign(v), "Piecewise": sp.Piecewise((1, v > 0), (-1, v < 0), (0, True)),
+           "Heaviside": 2 * sp.Heaviside(v) - 1, "Abs": v / sp.Abs(v)}[law]
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -Fk * sgn)], [x]).equations().state_space()
     grid = np.linspace(0, 6, 61)
     res = ss.simulate(6.0, x0={x: 0.0, v: 1.0}, params={m: 1.0, Fk: 0.5}, t_eval=grid,
                       method=method, **TIGHT)
