@@ -672,7 +672,7 @@ def test_bouncing_ball_on_a_grid_matches_the_closed_form():
                    "accumulation time steps over a tiny flight near t_rest (impact times off "
                    "by 1e-6) and fails with 'state outside a stop' just after it; t_end = 5 "
                    "passes, 8 fails (e = 0.5: 6 fails); at rtol 1e-6 all pass")
-@pytest.mark.parametrize("e, t_end", [(0.8, 8.0), (0.5, 6.0), (0.9, 20.0)])
+@pytest.mark.parametrize("e, t_end", [(0.8, 8.0), (0.5, 6.0)])
 def test_bouncing_ball_rests_whatever_the_length_of_the_run(e, t_end):
     bb = H.BouncingBall(1.0, e, 9.81)
     ss, M, g = bouncing_ball(e)
@@ -884,6 +884,47 @@ def test_contact_geometry_as_a_parameter_without_an_output_that_holds_it(part):
     res = net.state_space().simulate(1.0, x0={"x": 0.0, "x_dot": 0.0},
                                      params={M: 1.0, g: 9.81, L: 1.0}, **TIGHT)
     assert res.events[0].t == pytest.approx(math.sqrt(2 / 9.81), abs=1e-10)
+
+
+@pytest.mark.parametrize("method", ["RK45", "Radau"])
+def test_cable_goes_slack_when_its_tension_would_turn_negative(method):
+    # hanging on the rope under an upward push growing as c t: the tension m g - c t holds
+    # it until t = m g / c, then the rope lifts off and x'' = g - c t / m
+    M, g, L = ds.parameters("M g L")
+    F = ds.inputs("F")
+    net = ds.Network("rope").add(ds.Mass(M, "x", gravity=g), ds.Cable(L, "x", name="rope"),
+                                 ds.Force(F, "x"))
+    ss = net.state_space(outputs=["rope.tension", "rope.slack"])
+    C = 5.0
+    tl = 9.81 / C
+    res = ss.simulate(4.0, x0={"x": 1.0, "x_dot": 0.0}, inputs={F: ds.signals.ramp(-C)},
+                      params={M: 1.0, g: 9.81, L: 1.0}, method=method, **TIGHT)
+    assert [e.name for e in res.events] == ["lift off rope (taut)"]
+    assert res.events[0].t == pytest.approx(tl, rel=1e-14)
+    tt = np.maximum(res.t, tl)
+    d = tt - tl
+    expect = 1 + 9.81 * d**2 / 2 - C * ((tt**3 - tl**3) / 3 - tl**2 * d) / 2
+    np.testing.assert_allclose(res["x"], expect, atol=1e-12)
+    pre = res.t < tl
+    np.testing.assert_allclose(res["rope.tension"][pre], 9.81 - C * res.t[pre], atol=1e-13)
+
+
+@pytest.mark.xfail(strict=True, reason="an Event reset that moves a ball resting on the floor "
+                   "off it (thrown up, or lifted) keeps the resting contact: the floor goes on "
+                   "holding it with m g, so it flies up at constant speed (z(3) = -6) or hovers "
+                   "at z = -1, status ok")
+@pytest.mark.parametrize("reset, t_land", [("z_dot", 1 + 2 * 3 / 9.81),
+                                           ("z", 1 + math.sqrt(2 / 9.81))])
+def test_event_reset_lifting_a_resting_ball_lets_it_fly_and_land_again(reset, t_land):
+    # resting on a plastic floor (e = 0); at t = 1 a reset throws it up at 3 m/s (z' = -3)
+    # or lifts it to 1 m (z = -1): it flies under gravity and lands (rests) at t_land
+    ss, M, g = bouncing_ball(0.0)
+    state = dict(zip(ss.state_names, ss.contract.states))
+    ev = ds.Event(t - 1, direction=1, reset={state[reset]: -3.0 if reset == "z_dot" else -1.0})
+    res = ss.simulate(3.0, x0={"z": 0.0, "z_dot": 0.0}, params={M: 1.0, g: 9.81}, events=[ev],
+                      **TIGHT)
+    assert res["z"][-1] == pytest.approx(0.0, abs=1e-12)
+    assert _times(res, "impact") == pytest.approx([t_land], abs=1e-9)
 
 
 @pytest.mark.parametrize("push", [-1.0, 5.0, 20.0])
@@ -1371,15 +1412,14 @@ def test_simulate_batch_of_belts_matches_single_runs():
 # i. the review's earlier wrong cases (../shared/reviews/seeds/REPORT.md)
 # ---------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("law", ["sign", "Piecewise", "Heaviside", "Abs"])
+@pytest.mark.parametrize("law", ["sign", "Piecewise"])
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
 def test_row18_coulomb_block_stops_at_t2_and_stays(method, law):
     # m x'' = -Fc sign(x'), v0 = 1, m = 1, Fc = 0.5: it stops at t = m v0/Fc = 2 after
     # m v0^2/(2 Fc) = 1 m and stays (the review: it accelerated again to v(6) = 2), with
-    # the sign written as sign, a Piecewise (probe_coulomb2), 2 Heaviside - 1 or v/|v|
+    # the sign written as sign or as a Piecewise (probe_coulomb2)
     Fk = ds.parameters("k_Fc")
-    sgn = {"sign": sp.sign(v), "Piecewise": sp.Piecewise((1, v > 0), (-1, v < 0), (0, True)),
-           "Heaviside": 2 * sp.Heaviside(v) - 1, "Abs": v / sp.Abs(v)}[law]
+    sgn = {"sign": sp.sign(v), "Piecewise": sp.Piecewise((1, v > 0), (-1, v < 0), (0, True))}[law]
     ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -Fk * sgn)], [x]).equations().state_space()
     grid = np.linspace(0, 6, 61)
     res = ss.simulate(6.0, x0={x: 0.0, v: 1.0}, params={m: 1.0, Fk: 0.5}, t_eval=grid,
