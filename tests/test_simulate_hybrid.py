@@ -228,6 +228,55 @@ def test_belt_trajectory_matches_the_event_driven_scipy_reference(visc, method):
     np.testing.assert_allclose(res["fr"][stick], -K_ * res["x"][stick], atol=1e-12)
 
 
+@pytest.mark.parametrize("x0", [1.5, -1.5])
+def test_belt_start_riding_outside_the_stick_band_slips_at_once(x0):
+    # v = vb at t = 0 but |k x0| > Fs: static friction cannot hold the spring, so it slips
+    # from the start (the reference's first mode), then joins the stick-slip cycle
+    ss, vb = belt_oscillator()
+    grid = np.linspace(0, 20, 401)
+    res = ss.simulate(20.0, x0={x: x0, v: 0.2}, inputs={vb: 0.2}, t_eval=grid,
+                      params={m: 1.0, k: 1.0, Fc: 0.5, Fs: 1.0, b: 0.0}, **TIGHT)
+    ref = H.belt_reference(1.0, 1.0, 0.5, 1.0, 0.2, x0, 0.2, 20.0)
+    np.testing.assert_allclose(res["x"], ref(grid)[0], atol=2e-9)
+    assert res["stuck"][1] == 0.0
+
+
+def test_belt_with_a_stribeck_curve_matches_the_hand_switched_scipy_run():
+    # F = sign(v_rel) (Fc + (Fs - Fc) exp(-(v_rel/vs)^2)) (delta = 2): the friction falls
+    # with the sliding speed, yet stick still lasts while |k x| <= Fs; reference: SciPy with
+    # the sign held per slip mode
+    M_, K_, FC, FS, VB, VS = 1.0, 1.0, 0.5, 1.0, 0.2, 0.1
+    vb = ds.inputs("v_b")
+    fr = ds.friction(v - vb, Fc=Fc, Fs=Fs, stribeck_velocity=vs)
+    ss = ds.Newton([sp.Eq(m * x.diff(t, 2), -k * x - fr)], [x]).equations().state_space()
+
+    def law(mode):
+        if mode[0] == "stick":
+            up = H._ev(lambda tt, y: K_ * y[0] - FS, 1.0)
+            down = H._ev(lambda tt, y: K_ * y[0] + FS, -1.0)
+            return ((lambda tt, y: [VB, 0.0]), [up, down],
+                    lambda i, tt, y: (("slip", -np.sign(y[0])), np.array([y[0], VB]), "break"))
+        s = mode[1]
+
+        def jump(i, tt, y):
+            if abs(K_ * y[0]) <= FS:
+                return ("stick",), np.array([y[0], VB]), "stick"
+            return ("slip", -np.sign(y[0])), np.array([y[0], VB]), "reverse"
+
+        def rhs(tt, y):
+            w = y[1] - VB
+            return [y[1], (-K_ * y[0] - s * (FC + (FS - FC) * np.exp(-(w / VS) ** 2))) / M_]
+
+        return rhs, [H._ev(lambda tt, y: y[1] - VB, -s)], jump
+
+    ref = H.run_modes(law, ("stick",), [0.0, VB], (0.0, 30.0))
+    assert len(ref.times("stick")) >= 3
+    grid = np.linspace(0, 30, 601)
+    res = ss.simulate(30.0, x0={x: 0.0, v: VB}, inputs={vb: VB}, t_eval=grid,
+                      params={m: M_, k: K_, Fc: FC, Fs: FS, vs: VS}, **TIGHT)
+    np.testing.assert_allclose(res["x"], ref(grid)[0], atol=2e-9)
+
+
 def test_belt_speed_changing_smoothly_is_followed_while_stuck():
     # v_b(t) = 0.3 + 0.2 sin(pi t / 2): while stuck the mass moves with the belt (x' = v_b)
     # and friction holds F = -k x - m v_b' (it must also accelerate the mass); it breaks
