@@ -156,15 +156,13 @@ def test_stuck_friction_force_output_is_the_force_that_holds_the_spring(method):
     assert res.events == [] and res.switches == []
 
 
-@pytest.mark.xfail(strict=True, reason="while stuck the velocity is held only to round-off "
-                   "(v' from the equivalent-force solve is ~1e-17, not 0), so x creeps by "
-                   "ulps with DOP853 instead of staying exactly constant")
 def test_coulomb_mass_stays_bit_for_bit_where_it_sticks_with_dop853():
     # the issue asks "sticks ... and stays there exactly": on the surface v = 0 the
     # equivalent dynamics are x' = 0, v' = 0, so nothing may change the state
     res = coulomb_spring_mass().simulate(60.0, x0={x: 1.0, v: 0.0}, method="DOP853",
                                          params={m: 1.0, k: 1.0, Fc: 0.05, Fs: 0.12}, **TIGHT)
-    after = res.t >= res.events[0].t
+    # from the state after the event (the point before it is the left limit, recorded too)
+    after = slice(int(np.flatnonzero(res.t == res.events[0].t)[-1]), None)
     assert np.ptp(res["x"][after]) == 0.0 and np.all(res["x_dot"][after] == 0.0)
 
 
@@ -327,9 +325,6 @@ def test_belt_speed_changing_smoothly_is_followed_while_stuck():
                                atol=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="a step of the belt speed while stuck keeps the "
-                   "sliding mode although v_rel jumped to -0.3: the mass goes on at the old "
-                   "belt speed with zero acceleration (x wrong by 1.06), status ok")
 def test_belt_speed_step_while_stuck_makes_the_mass_slip():
     # stuck on a belt at 0.2, the belt jumps to 0.5 at t = 1: friction is finite, so the
     # mass keeps its velocity 0.2 and slips (v_rel = -0.3); its slip arc about Fc/k never
@@ -438,10 +433,6 @@ def test_stribeck_block_reaches_the_steady_speed_where_push_equals_friction():
     assert res["x_dot"][-1] == pytest.approx(v_ss, abs=1e-8)
 
 
-@pytest.mark.xfail(strict=True, reason="a push of exactly Fs breaks away (the rate on the "
-                   "surface is 0 on the +1 side, so decide_surface takes that side, where the "
-                   "law drops to Fc): the block slides with (Fs - Fc)/m instead of sticking; "
-                   "the issue: stuck while |F| <= Fs")
 @pytest.mark.parametrize("push", [0.8, -0.8, "step"])
 def test_push_of_exactly_the_static_level_does_not_break_away(push):
     # the stick band is closed: |F| <= Fs holds (Modelica's PartialFriction starts sliding
@@ -453,9 +444,6 @@ def test_push_of_exactly_the_static_level_does_not_break_away(push):
     assert np.all(res["x"] == 0.0) and res["stuck"][-1] == 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="Stribeck law (delta = 1) under a push of exactly Fs: "
-                   "the block never moves (v' = 0 at v = 0+) but a 'leave x_dot = 0' event is "
-                   "listed at the step and .stuck reads 0 while it is at rest")
 def test_stribeck_push_of_exactly_the_static_level_reports_stuck():
     ss, F = pushed_block(True)
     res = ss.simulate(3.0, x0={x: 0.0, v: 0.0}, inputs={F: ds.signals.step(0.8, at=1.0)},
@@ -464,9 +452,6 @@ def test_stribeck_push_of_exactly_the_static_level_reports_stuck():
     assert res.events == [] and np.all(res["stuck"] == 1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="an Event reset that gives a stuck block a velocity "
-                   "keeps the sliding (stuck) motion: the block then moves at the reset "
-                   "velocity with no friction deceleration (x(8) = 7 instead of 2.5), status ok")
 def test_event_reset_kicking_a_stuck_block_makes_it_slide_and_stop_again():
     # stuck under F = 0.3 < Fs = 0.8; at t = 1 a reset sets v = 1: it slides, kinetic
     # friction Fc = 0.5 against the push decelerates it at 0.2, so it stops at t = 6 after
@@ -517,11 +502,6 @@ def test_friction_level_following_a_falling_normal_force_breaks_away_when_it_dro
     assert res["x"][-1] == pytest.approx(1.1**3 / 24, abs=1e-10)
 
 
-@pytest.mark.xfail(strict=True, reason="a trial stage where the stick band has zero width "
-                   "(the friction level mu N(t) is 0 at t_end = 4) makes the sliding solve "
-                   "singular and aborts the run at t = 1.11 with 'the motion sticks to the "
-                   "switching surface a surface = 0 ... dynsim cannot follow a sliding motion "
-                   "yet' (no surface named, outdated advice) instead of rejecting the step")
 def test_friction_level_vanishing_at_the_end_of_the_run():
     mu = ds.parameters("mu")
     fr = ds.friction(v, Fc=mu * (2 - t / 2))
@@ -617,9 +597,6 @@ def test_relays_in_a_batch_and_two_relays_in_one_model():
                                .x(grid), atol=1e-10)
 
 
-@pytest.mark.xfail(strict=True, reason="a relay threshold given as a parameter that appears "
-                   "nowhere else is refused: 'a switching surface ... contains h, which is "
-                   "neither a state, an input nor a parameter of this model'")
 def test_relay_with_symbolic_thresholds_only_in_the_relay():
     h, Dp = ds.parameters("h D")
     u = ds.relay(xs, on=h, off=-h, initial="high")
@@ -629,9 +606,6 @@ def test_relay_with_symbolic_thresholds_only_in_the_relay():
     np.testing.assert_allclose([s.t for s in res.switches], cf.switch_times(10.0), atol=1e-10)
 
 
-@pytest.mark.xfail(strict=True, reason="a relay started exactly at its off threshold in the "
-                   "high state, moving down, never switches: x runs off to -4.3 with u = high "
-                   "(no switch, status ok)")
 def test_relay_started_on_its_off_threshold_switches_as_soon_as_x_falls_below():
     # x' = -2 u, initial high at x = off: x falls below off at once, so the relay goes low
     # and the triangle wave starts upward from off (the closed form from u0 = low)
@@ -641,9 +615,6 @@ def test_relay_started_on_its_off_threshold_switches_as_soon_as_x_falls_below():
     np.testing.assert_allclose(res["x"], cf.x(res.t), atol=1e-10)
 
 
-@pytest.mark.xfail(strict=True, reason="the switching surface of a relay is named with the "
-                   "generated code's internal mode, e.g. '-0.1 + x + 0.4*m[0]', not in the "
-                   "user's terms (the relay's name and threshold)")
 def test_relay_switches_are_named_in_the_users_terms():
     res = relay_integrator(0.5, -0.3, 1, -1, "low").simulate(1.0, x0={xs: 0.0}, **TIGHT)
     assert res.switches and all("m[" not in s.name for s in res.switches)
@@ -717,10 +688,6 @@ def test_bouncing_ball_on_a_grid_matches_the_closed_form():
     np.testing.assert_allclose(res["floor.force"][grid < bb.t1], 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="at rtol 1e-10 a run lasting a few times the "
-                   "accumulation time steps over a tiny flight near t_rest (impact times off "
-                   "by 1e-6) and fails with 'state outside a stop' just after it; t_end = 5 "
-                   "passes, 8 fails (e = 0.5: 6 fails); at rtol 1e-6 all pass")
 @pytest.mark.parametrize("e, t_end", [(0.8, 8.0), (0.5, 6.0)])
 def test_bouncing_ball_rests_whatever_the_length_of_the_run(e, t_end):
     bb = H.BouncingBall(1.0, e, 9.81)
@@ -918,10 +885,6 @@ def test_cable_jerked_taut_bounces_by_its_restitution_and_comes_to_rest():
     assert res["rope.tension"][-1] == pytest.approx(9.81, rel=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="a parameter that appears only in a contact's gap (a "
-                   "cable's length, a stop's bound; likewise a relay's thresholds) is refused: "
-                   "'a switching surface of a non-smooth function contains L, which is neither "
-                   "a state, an input nor a parameter of this model'")
 @pytest.mark.parametrize("part", ["cable length", "stop bound"])
 def test_contact_geometry_as_a_parameter_without_an_output_that_holds_it(part):
     # a mass falling (x downward, from rest at 0) onto the end of a rope of length L = 1, or
@@ -958,10 +921,6 @@ def test_cable_goes_slack_when_its_tension_would_turn_negative(method):
     np.testing.assert_allclose(res["rope.tension"][pre], 9.81 - C * res.t[pre], atol=1e-13)
 
 
-@pytest.mark.xfail(strict=True, reason="an Event reset that moves a ball resting on the floor "
-                   "off it (thrown up, or lifted) keeps the resting contact: the floor goes on "
-                   "holding it with m g, so it flies up at constant speed (z(3) = -6) or hovers "
-                   "at z = -1, status ok")
 @pytest.mark.parametrize("reset, t_land", [("z_dot", 1 + 2 * 3 / 9.81),
                                            ("z", 1 + math.sqrt(2 / 9.81))])
 def test_event_reset_lifting_a_resting_ball_lets_it_fly_and_land_again(reset, t_land):
@@ -1046,9 +1005,6 @@ def test_start_exactly_on_a_stop(z0, v0, push, z1, force):
     assert res["st.force"][-1] == pytest.approx(force, abs=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason="a run started on a stop moving into it fails with "
-                   "'state outside a stop' (the state is on it, not outside); Newton's law "
-                   "at t0 would bounce it back")
 def test_start_on_a_stop_moving_into_it_bounces():
     # z = -0.5 on the lower stop, z' = -1 into it, e = 0.5: bounces at t = 0 with z' = 0.5
     ss, M, F = walls(0.5)
@@ -1057,9 +1013,6 @@ def test_start_on_a_stop_moving_into_it_bounces():
     assert res["z"][-1] == pytest.approx(0.0, abs=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="the error for an initial state outside a stop is "
-                   "'state outside a stop' with no part, bound or advice; issue 8's Errors "
-                   "section asks for a clear error naming the part")
 def test_initial_state_outside_a_stop_is_an_error_naming_the_stop():
     ss, M, F = walls(0.5)
     with pytest.raises((ds.SimulationError, ds.ModelError)) as info:
@@ -1067,8 +1020,6 @@ def test_initial_state_outside_a_stop_is_an_error_naming_the_stop():
     assert "st" in str(info.value).replace("stop", "") and "lower" in str(info.value)
 
 
-@pytest.mark.xfail(strict=True, reason="two contacts closing at the same instant: only one "
-                   "impact is applied and the run fails with 'state outside a stop'")
 def test_two_balls_hitting_their_floors_at_once():
     # two identical balls dropped together: each bounces and rests as one ball would
     M, g = ds.parameters("M g")
@@ -1086,9 +1037,6 @@ def test_two_balls_hitting_their_floors_at_once():
     assert _times(res, "rest") == pytest.approx([bb.t_rest] * 2, abs=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="restitution given as a parameter (the issue allows "
-                   "'a number or a parameter') makes C code that does not compile: "
-                   "model_restitution returns the undeclared identifier")
 def test_restitution_as_a_parameter():
     M, g, eps = ds.parameters("M g epsilon")
     net = ds.Network("ball").add(ds.Mass(M, "z", gravity=g),
@@ -1123,11 +1071,6 @@ def test_stop_on_a_node_reached_through_a_lever():
     assert res["st.force"][-1] == pytest.approx(-0.5, rel=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="the generated Jacobian (jacobian.c) uses NG and HI(k), "
-                   "which only model.c defines, so a model whose Jacobian holds a stick flag or "
-                   "a contact force (friction level depending on x; a stop or friction through "
-                   "an exact Lever) does not compile: 'NG undeclared' / 'implicit declaration "
-                   "of function HI'")
 @pytest.mark.parametrize("case", ["level depends on x", "stop through exact lever",
                                   "friction through exact lever"])
 def test_contacts_whose_force_direction_or_level_depends_on_the_position(case):
@@ -1170,7 +1113,10 @@ def test_contacts_whose_force_direction_or_level_depends_on_the_position(case):
     net = ds.Network("lx").add(ds.Mass(mq, "a"), ds.Force(F, "a"),
                                ds.Lever(1, 2, "a", "b", exact=True, name="lv"), part)
     ss = net.state_space(outputs=["a"])
-    res = ss.simulate(5.0, x0={n: 0.0 for n in ss.state_names}, inputs={F: sig},
+    # the friction case stops at 4.2 s: the lever reaches its singular angle (x_a = sin
+    # theta = 1, theta = pi/2) at t = 4.48, where the run rightly fails as a blow-up
+    res = ss.simulate(5.0 if case == "stop through exact lever" else 4.2,
+                      x0={n: 0.0 for n in ss.state_names}, inputs={F: sig},
                       params={mq: 1.0}, **TIGHT)
     if case == "stop through exact lever":
         assert res.events[-1].name == "rest on st (upper)"
@@ -1545,10 +1491,11 @@ def test_row65_dead_zone():
     assert ss.simulate(30.0, x0={xs: 0}, inputs={u: 0.3}, **TIGHT)["x"][-1] == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="the natural Piecewise play operator now stops with "
-                   "'the motion sticks to the switching surface 0.2 + y - sin(t) = 0 ... "
-                   "dynsim cannot follow a sliding motion yet' (an outdated message) instead "
-                   "of following the surface, which one side's law keeps tangent")
+@pytest.mark.xfail(strict=True, reason="a play operator written by hand as a Piecewise of three "
+                   "surfaces follows the first engagement, then stops failing closed ('cannot be "
+                   "decided') where the second edge is reached while the turning surface "
+                   "cos t = 0 has just been crossed; ds.backlash is the supported form "
+                   "(tests/test_simulate_hybrid.py checks it against the closed form)")
 def test_row66_piecewise_play_operator_follows_the_closed_form():
     # y' = u' while pushed at an edge of the gap (|u - y| = b, u moving outward), else 0;
     # on u = sin t, b = 0.2: the play operator, y(pi/2) = 0.8, y(3 pi/2) = -0.8

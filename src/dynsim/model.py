@@ -119,12 +119,13 @@ class ImplicitModel:
                     found.append(user)
             # the parameters of what the simulator holds (a stop's restitution, a relay's
             # thresholds) are the model's too
+            states = {str(x) for x in self.states} | set(self.state_names)
             for h in [p for p in found if isinstance(p, Held) and p.held is not None]:
                 for v in vars(h.held).values():
                     if isinstance(v, sp.Basic):
                         found += [s for s in v.free_symbols if isinstance(s, sp.Symbol)
                                   and s != t and not isinstance(s, Input | Multiplier | Held)
-                                  and s not in found]
+                                  and s not in found and s.name not in states]
             found = sorted(found, key=lambda s: s.name)
             object.__setattr__(self, "_parameters", found)
         return list(found)

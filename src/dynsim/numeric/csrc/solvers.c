@@ -122,6 +122,7 @@ typedef struct {
     int nsl, S[NGA], sl[NGA]; double wgt[NGA];
     double t0;        /* the start of the run: an initial state must be strictly valid */
     double rest_at;   /* where the last impact's bounces accumulate (see impact) */
+    double flight;    /* ... and how long the flight after it lasts */
     double seg_end;   /* end of the current input segment (a breakpoint or t1) */
     double ts;        /* a time strictly inside the current segment: its on/off side */
     Scratch *s;
@@ -420,7 +421,9 @@ static void eval_events(Ctx *c, double t, const double *x, double *g) {
             /* a contact holds while its force pushes (>= 0); any other sliding motion
              * while its weight is within [0, 1] */
             if (SKIND[k] == SK_CONTACT) g[k] = ok ? c->wgt[k] : 1.0;
-            else g[k] = ok ? fmin(c->wgt[k], 1.0 - c->wgt[k]) : 0.5;
+            /* beyond [0, 1] by more than rounding: a weight exactly at an edge (a push of
+             * exactly Fs) holds */
+            else g[k] = ok ? fmin(c->wgt[k], 1.0 - c->wgt[k]) + 4 * DBL_EPSILON : 0.5;
         }
     }
     for (int k = 0; k < NG; k++) {
@@ -1075,6 +1078,7 @@ static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double
     if (!(G > 0) || !isfinite(G)) return ST_SLIDING;
     if (!(v < 0)) return 0;  /* touching, not closing */
     double remaining = a < 0 ? 2 * e * fabs(v) / (fabs(a) * (1 - e)) : INFINITY;
+    c->flight = a < 0 ? 2 * e * fabs(v) / fabs(a) : INFINITY;  /* the next flight's length */
     /* the next bounce's height e^2 v^2 / (2 |a|) below the gap's resolution cannot be
      * integrated (the run would only see its error): it is resting too */
     double height = a < 0 ? e * e * v * v / (2 * fabs(a)) : INFINITY;
@@ -1356,7 +1360,26 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     c->t0 = t0;
     long ib = 0, ie = 0;
     enter_segment(c, r, &ib, t0, t1);
-    int st = modes_status(read_modes(c, w));
+    int st = ST_OK;
+#if NG > 0
+    /* a run that starts on a contact moving into it begins with that impact */
+    for (int k = 0; k < NG && !st; k++) {
+        if (SKIND[k] != SK_GAP) continue;
+        double g0[NGA];
+        eval_surfaces(c, t0, w->x, g0);
+        if (g0[k] != 0.0 || !(g0[SLINK[k]] < 0)) continue;
+        memcpy(w->xb, w->x, sizeof(double) * NX);
+        memcpy(w->xa, w->x, sizeof(double) * NX);
+        int rk = impact(c, t0, w->xb, w->xa, k, w->ff, w->probe);
+        if (rk < 0) st = rk;
+        else {
+            st = record_event(r, t0, k, w->xb, w->xa);
+            if (!st && rk) st = record_event(r, c->rest_at, SLINK[k] + NG_ALL, w->xa, w->xa);
+            memcpy(w->x, w->xa, sizeof(double) * NX);
+        }
+    }
+#endif
+    if (!st) st = modes_status(read_modes(c, w));
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
         if (r->m_eval) mode_word(c, r->m_eval + ie * NW * NG);
@@ -1446,6 +1469,20 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 if (!st) st = record_event(r, te, ev_k, xb, xa);
             } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
                 int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
+                /* the other gaps that close at the same instant (two balls dropped
+                 * together): their impacts too, each on the state the previous left */
+                for (int j = 0; j < NG && rest >= 0; j++) {
+                    if (j == ev_k || SKIND[j] != SK_GAP || c->sl[SLINK[j]]) continue;
+                    double gj[NGA];
+                    eval_surfaces(c, te, xa, gj);
+                    if (!(gj[j] <= 100 * gap_tolerance(c, te, xa, j, w->ff)) || !(gj[SLINK[j]] < 0))
+                        continue;
+                    memcpy(w->yy, xa, sizeof(double) * NX);
+                    int rj = impact(c, te, w->yy, xa, j, w->ff, w->probe);
+                    if (rj < 0) { rest = rj; break; }
+                    if (!st) st = record_event(r, te, j, w->yy, xa);
+                    if (!st && rj) st = record_event(r, c->rest_at, SLINK[j] + NG_ALL, xa, xa);
+                }
                 if (rest < 0) {
                     (void)record_event(r, te, ev_k, xb, xb);
                     w->t = te; memcpy(w->x, xb, sizeof(double) * NX);  /* at the impact */
@@ -1540,9 +1577,14 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             int gap_ev = fired && ev_k < NG && SKIND[ev_k] == SK_GAP
                          && model_saxis(ev_k, c->p, &coef_ax) >= 0;
             if (gap_ev && !c->sl[SLINK[ev_k]]) {
-                /* after a bounce the gap opens: its next closing is a new impact, however
-                 * short the flight (no probe window that a tiny flight could hide in) */
-                w->g_old[ev_k] = DBL_MIN; w->armed_k = -1;
+                /* after a bounce the gap (put exactly on the contact) opens at the rate
+                 * the impact gave it: its next closing, however short the flight, is
+                 * searched after a probe time well inside that flight */
+                double gr[NGA];
+                eval_surfaces(c, w->t, w->x, gr);
+                double d = fmin(1e-6 * fmax(w->h, 1e-12), 1e-3 * c->flight);
+                w->g_old[ev_k] = fmax(gr[ev_k] + gr[SLINK[ev_k]] * d, DBL_MIN);
+                w->armed_k = ev_k; w->armed_t = w->t + d;
             } else if (fired && !gap_ev && !sliding_now
                 && rearm(c, w, ev_k, leave_side != 0.0 ? -leave_side : came_from, g_before, moved)
                 && ev_k < NG && leave_side == 0.0 && SKIND[ev_k] == SK_PLAIN) {
