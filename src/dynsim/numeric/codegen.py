@@ -446,16 +446,22 @@ class _Printer:
         event function (z - n)(n + 1 - z) is positive inside [n, n + 1)."""
         found = self._floors.get(z)
         if found is None:
-            kx = len(self.surfaces)
-            self.surfaces.append(z)
-            self.kinds[kx], self.initial[kx] = 5, 0
-            kf = len(self.surfaces)
-            self.surfaces.append(sp.Integer(1))
-            self.kinds[kf], self.initial[kf] = 6, 0
-            self.links[kf] = kx
-            self.labels[kx] = self.labels[kf] = f"floor({z})"
+            kf = self._linked(z, 6, f"floor({z})")
             found = self._floors[z] = sp.Symbol(f"MEM({kf})")
         return found
+
+    def _linked(self, x, kind: int, label: str) -> int:
+        """A surface of ``kind`` whose event function the simulator forms from the value of
+        x, held on an auxiliary surface (SK_AUX, never an event) linked to it; its index."""
+        kx = len(self.surfaces)
+        self.surfaces.append(x)
+        self.kinds[kx], self.initial[kx] = 5, 0
+        k = len(self.surfaces)
+        self.surfaces.append(sp.Integer(1))
+        self.kinds[k], self.initial[k] = kind, 0
+        self.links[k] = kx
+        self.labels[kx] = self.labels[k] = label
+        return k
 
     def _play(self, backend, d, c) -> None:
         """The play operator: an auxiliary surface holding its input x (SK_AUX, never an
@@ -464,16 +470,9 @@ class _Printer:
         (zero at both edges of the gap), m x' while engaged (zero where x turns). The output
         is x - w/2 engaged above (m = +1), x + w/2 below (m = -1), the held value at m = 0."""
         x, w, y0 = c(d.input), c(d.width), c(d.initial)
-        kx = len(self.surfaces)
-        self.surfaces.append(x)
-        self.kinds[kx], self.initial[kx] = 5, 0
-        kp = len(self.surfaces)
-        self.surfaces.append(sp.Integer(1))
-        self.kinds[kp], self.initial[kp] = 4, 0
-        self.links[kp] = kx
+        kp = self._linked(x, 4, str(d.input))
         self.restitution[kp] = w
         self.memory0[kp] = y0
-        self.labels[kx] = self.labels[kp] = str(d.input)
         hi, lo, mid = (sp.Symbol(f"{f}({kp})") for f in ("HI", "LO", "MID"))
         mem = sp.Symbol(f"MEM({kp})")
         self.sub[backend] = se.sympify(hi * (x - w / 2) + lo * (x + w / 2) + mid * mem)
