@@ -270,6 +270,8 @@ __attribute__((unused)) static void surface_rates(Ctx *c, double t, const double
 #endif
 }
 
+static void follow_nested(Ctx *c, double t, const double *x);
+
 /* Filippov sliding on the surfaces S = c->S[0..nsl-1] (Filippov 1988, Differential
  * Equations with Discontinuous Righthand Sides; Utkin's equivalent control): the state is
  * held on every g_k = 0 of S, each flag m[NG + k] = 1, and moves with
@@ -287,18 +289,23 @@ static int slide_solve(Ctx *c, double t, const double *x, double *f) {
 #if NG > 0
     Scratch *s = c->s;
     int n = c->nsl, st;
+    double held[NGA];  /* the nested surfaces' modes, which each corner sets anew */
+    memcpy(held, c->m, sizeof(double) * NG);
     for (int a = 0; a < n; a++) c->m[c->S[a]] = -1.0;
+    follow_nested(c, t, x);
     if ((st = rhs_modes(c, t, x, s->sf[0]))) return st;
     surface_rates(c, t, x, s->sf[0], s->sr);
     for (int a = 0; a < n; a++) s->sh0[a] = s->sr[c->S[a]];
     for (int b = 0; b < n; b++) {
         c->m[c->S[b]] = 1.0;
+        follow_nested(c, t, x);
         st = rhs_modes(c, t, x, s->sf[b + 1]);
         c->m[c->S[b]] = -1.0;
         if (st) return st;
         surface_rates(c, t, x, s->sf[b + 1], s->sr);
         for (int a = 0; a < n; a++) s->sH[a * n + b] = s->sr[c->S[a]] - s->sh0[a];
     }
+    for (int k = 0; k < NG; k++) if (SNEST[k] && !c->sl[k]) c->m[k] = held[k];
     for (int a = 0; a < n; a++) s->sw[a] = -s->sh0[a];
     if (n == 1) {
         if (!isfinite(s->sH[0])) return ST_SLIDING;
@@ -942,14 +949,6 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
     return *which >= 0 ? best : -1.0;
 }
 
-/* The mode after a crossing: the side the surface went to, or the other one when it
- * stopped exactly on zero. */
-static double flipped(double mode, double g_after) {
-    if (g_after > 0) return 1.0;
-    if (g_after < 0) return -1.0;
-    return mode > 0 ? -1.0 : 1.0;
-}
-
 /* Adds surface k to the sliding set (or takes it out): its flag, its place in S. */
 __attribute__((unused)) static void slide_on(Ctx *c, int k) {
     if (c->sl[k]) return;
@@ -983,13 +982,17 @@ __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double
     double r[NGA], rate[2];
     slide_off(c, k, 1.0);
     c->m[NG + k] = 1.0;
+    double held[NGA];
+    memcpy(held, c->m, sizeof(double) * NG);
     for (int side = 0; side < 2; side++) {
         c->m[k] = side ? 1.0 : -1.0;
+        follow_nested(c, t, x);
         int st = rhs(c, t, x, fbuf);
         if (st) { rate[side] = NAN; continue; }
         surface_rates(c, t, x, fbuf, r);
         rate[side] = r[k];
     }
+    for (int j = 0; j < NG; j++) if (SNEST[j] && j != k && !c->sl[j]) c->m[j] = held[j];
     double rm = rate[0], rp = rate[1];
     if (!isfinite(rm) || !isfinite(rp)) {
         /* a law that cannot be evaluated on the surface: the model's own value decides */
@@ -1019,6 +1022,37 @@ __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double
 #else
     (void)c; (void)t; (void)x; (void)k; (void)fbuf;
     return 0;
+#endif
+}
+
+/* After a mode changed: the plain surfaces that hold that mode inside them (sign of a
+ * saturation, Max of a sign) jumped with it; where one's sign now disagrees with its mode,
+ * its mode follows (repeated for nested terms). */
+__attribute__((unused))
+static void resync_modes(Ctx *c, double t, const double *x) {
+    follow_nested(c, t, x);
+}
+/* The nested surfaces' modes from their signs under the modes they hold (repeated for
+ * deeper nesting); one at zero keeps its mode. */
+static void follow_nested(Ctx *c, double t, const double *x) {
+#if NG > 0
+    double g[NGA];
+    for (int pass = 0; pass < NG; pass++) {
+        int changed = 0;
+        eval_surfaces(c, t, x, g);
+        for (int k = 0; k < NG; k++) {
+            if (!SNEST[k] || c->sl[k]) continue;
+            /* exactly zero under the modes inside it (a Max at its floor, a dead zone):
+             * the model's own value there, sign(0) = 0, held until the state leaves */
+            double mode = g[k] > 0 ? 1.0 : (g[k] < 0 ? -1.0 : 0.0);
+            if (mode != c->m[k]) {
+                c->m[k] = mode; c->m[NG + k] = mode == 0.0 ? 1.0 : 0.0; changed = 1;
+            }
+        }
+        if (!changed) break;
+    }
+#else
+    (void)c; (void)t; (void)x;
 #endif
 }
 
@@ -1064,10 +1098,17 @@ static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double
     if (!(e >= 0.0 && e <= 1.0)) return ST_RESTITUTION;
     eval_surfaces(c, t, xb, g);
     double v = g[kv];
+    /* the impulse meets inertia alone: bounded forces (a stuck friction contact's) transmit
+     * none, so the direction is taken with every sliding motion released */
+    int nsl = c->nsl;
+    c->nsl = 0;
     slide_off(c, kv, 1.0);
+    c->nsl = 0;
     int st = rhs(c, t, xb, dbuf);
     slide_off(c, kv, -1.0);
+    c->nsl = 0;
     if (!st) st = rhs(c, t, xb, fbuf);
+    c->nsl = nsl;
     if (st) return st;
     surface_rates(c, t, xb, fbuf, r);
     double a = r[kv];  /* the gap's acceleration in free flight */
@@ -1115,6 +1156,12 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     double g[NGA];
     int was[NGA], before[NGA], undecided = 0;
     for (int k = 0; k < NG; k++) was[k] = before[k] = c->sl[k];
+    /* the plain surfaces' modes from their signs first, then the nested ones under them */
+    eval_surfaces(c, t, x, g);
+    for (int k = 0; k < NG; k++)
+        if (SKIND[k] == SK_PLAIN && !was[k] && !SNEST[k] && g[k] != 0.0)
+            slide_off(c, k, g[k] > 0 ? 1.0 : -1.0);
+    follow_nested(c, t, x);
     eval_surfaces(c, t, x, g);
     double rate[NGA];  /* the contacts' gap rates, as evaluated (g is overwritten below) */
     memcpy(rate, g, sizeof(rate));
@@ -1204,6 +1251,22 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             continue;
         }
         if (!was[k] && g[k] != 0.0) slide_off(c, k, g[k] > 0 ? 1.0 : -1.0);
+    }
+    /* a surface with modes inside it (the sign of a saturation) is evaluated again with
+     * the modes just set, until they agree */
+    for (int pass = 0; pass < NG; pass++) {
+        double g2[NGA];
+        int changed = 0;
+        eval_surfaces(c, t, x, g2);
+        for (int k = 0; k < NG; k++) {
+            if (SKIND[k] != SK_PLAIN || was[k] || g[k] == 0.0) continue;
+            if (g2[k] != g[k]) {
+                g[k] = g2[k];
+                if (g2[k] != 0.0) slide_off(c, k, g2[k] > 0 ? 1.0 : -1.0);
+                changed = 1;
+            }
+        }
+        if (!changed) break;
     }
     for (int k = 0; k < NG; k++) {
         if (!was[k] && g[k] != 0.0) continue;
@@ -1465,8 +1528,17 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 double gr[NGA];
                 eval_surfaces(c, te, xb, gr);
                 double z = gr[SLINK[ev_k]], n = c->m[2 * NG + ev_k];
-                c->m[2 * NG + ev_k] = fabs(z - n) < fabs(z - n - 1) ? n - 1 : n + 1;
+                int down = fabs(z - n) < fabs(z - n - 1);
+                c->m[2 * NG + ev_k] = down ? n - 1 : n + 1;
                 if (!st) st = record_event(r, te, ev_k, xb, xa);
+                /* the new integer's law must carry z on across the edge; if it pushes it
+                 * straight back, both sides push z onto the integer (a sliding motion on a
+                 * quantizer's edge), which a held integer cannot follow: stop, named */
+                double zr = play_rate(c, te, xb, ev_k);
+                if (!st && (down ? zr > 0 : zr < 0)) {
+                    w->t = te; memcpy(w->x, xb, sizeof(double) * NX);
+                    fail(r, w, ST_SLIDING); break;
+                }
             } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
                 int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
                 /* the other gaps that close at the same instant (two balls dropped
@@ -1496,10 +1568,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 /* a crossing: the side the surface went to (a departure from mode 0: away
                  * from came_from), unless both sides' laws push the state back onto the
                  * surface, where it slides (decide_surface) */
-                double crossed_to = c->m[ev_k] == 0.0 ? -came_from
-                                                      : flipped(c->m[ev_k], w->g_new[ev_k]);
-                if (SKIND[ev_k] != SK_HYST && decide_surface(c, te, xb, ev_k, w->ff) == 0
-                    && c->sl[ev_k]) {
+                /* the side of the crossing from the located root (g_new is the end of a
+                 * step that may cross several times) */
+                double crossed_to = -came_from;
+                int decided = SKIND[ev_k] == SK_PLAIN
+                              && decide_surface(c, te, xb, ev_k, w->ff) == 0;
+                if (SKIND[ev_k] == SK_HYST) crossed_to = -c->m[ev_k];
+                if (decided && c->sl[ev_k]) {
                     /* onto the surface exactly where it is one state (v = v_belt) */
                     double coef, gr[NGA];
                     int i = model_saxis(ev_k, c->p, &coef);
@@ -1509,8 +1584,11 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                     }
                     if (!st) st = record_event(r, te, ev_k + NG_ALL, xb, xa);
                 } else {
-                    slide_off(c, ev_k, crossed_to);
+                    /* the rates at the crossing decide where they are clear, else the side
+                     * it crossed to */
+                    if (!decided || c->m[ev_k] == 0.0) slide_off(c, ev_k, crossed_to);
                     if (!st) st = record_event(r, te, ev_k, xb, xa);
+                    resync_modes(c, te, xb);
                 }
             }
             /* The user events that fire at te: ev_k and every other one that has crossed by
