@@ -1014,10 +1014,11 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
                 "stopped with what was recorded; pass t_eval to keep fewer points")
     last = run.ev_k[run.n_ev - 1] if run.n_ev else -1
     if status is Status.SLIDING:
-        surface = surfaces[last] if 0 <= last < len(surfaces) else "a switching surface"
+        where = (f"the switching surface {surfaces[last]} = 0" if 0 <= last < len(surfaces)
+                 else "a switching surface")
         if 0 <= last < len(labels) and labels[last]:  # a held integer, a play operator
-            surface = f"the edge of {labels[last]}"
-        return (f"the motion on the switching surface {surface} = 0 at t = {t:.10g} ({at}) "
+            where = f"an edge of {labels[last]}"
+        return (f"the motion on {where} at t = {t:.10g} ({at}) "
                 "cannot be decided: the laws on its two sides push the state onto it, but no "
                 "combination of them keeps it there (the surface's rate does not depend on "
                 "the mode, or several surfaces meet and their sliding motions have no "
