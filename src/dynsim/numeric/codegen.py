@@ -817,6 +817,7 @@ def _generate(model, events, signals) -> ModelCode:
         # a surface with modes inside it (the sign of a saturation): its own mode follows
         f"static const int SNEST[{max(ng, 1)}] = "
         f"{{{', '.join(str(int(k in nested)) for k in range(max(ng, 1)))}}};",
+        f"#define ANY_NESTED {int(bool(nested))}",
         "__attribute__((unused))",
         f"static const int SLINK[{max(ng, 1)}] = "
         f"{{{', '.join(str(pr.links.get(k, -1)) for k in range(max(ng, 1)))}}};",

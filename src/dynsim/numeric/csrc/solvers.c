@@ -1035,7 +1035,7 @@ static void resync_modes(Ctx *c, double t, const double *x) {
 /* The nested surfaces' modes from their signs under the modes they hold (repeated for
  * deeper nesting); one at zero keeps its mode. */
 static void follow_nested(Ctx *c, double t, const double *x) {
-#if NG > 0
+#if NG > 0 && ANY_NESTED
     double g[NGA];
     for (int pass = 0; pass < NG; pass++) {
         int changed = 0;
