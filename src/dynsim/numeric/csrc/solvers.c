@@ -1749,6 +1749,11 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
         const double *x = xs + k * NX;
         c->ts = c->seg_end = ts[k];
         c->nsl = 0;
+        if (NY == 0) {  /* the inputs alone: no mode to restore */
+            model_inputs(ts[k], ts[k], sp, u, cb);
+            for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
+            continue;
+        }
 #if NG > 0
         double g[NGA];
         if (ms) {
