@@ -23,6 +23,7 @@ import sympy as sp
 
 from . import analysis as _analysis
 from . import simulate as _simulate
+from . import steady as _steady
 from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
 from .model import ImplicitModel, state_name
@@ -394,6 +395,13 @@ class StateSpace(Printable):
         return _simulate.simulate_batch(self, t_span, x0=x0, inputs=inputs, params=params,
                                         **options)
 
+    def periodic_steady_state(self, period, guess=None, inputs=None, params=None, **options):
+        """The periodic solution under inputs of period ``period``, by shooting; see
+        :func:`dynsim.steady.periodic_steady_state`."""
+        _known_options(options, _steady.periodic_steady_state)
+        return _steady.periodic_steady_state(self, period, guess=guess, inputs=inputs,
+                                             params=params, **options)
+
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
         lines = [
@@ -432,7 +440,7 @@ _SOLVE_IVP = {"dense_output": "t_eval=[...] (the dense output at those times)",
 @functools.cache
 def _options_of(fn) -> tuple[str, ...]:
     return tuple(n for n in inspect.signature(fn).parameters
-                 if n not in ("model", "t_span", "x0", "inputs", "params"))
+                 if n not in ("model", "t_span", "x0", "inputs", "params", "period", "guess"))
 
 
 def _known_options(options: Mapping, fn) -> None:

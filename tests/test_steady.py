@@ -1,0 +1,92 @@
+"""Periodic steady states by shooting: against closed-form periodic solutions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import dynsim as ds
+
+t = ds.t
+
+
+def test_forced_first_order_lag_has_its_closed_form_periodic_solution():
+    # x' = -a x + cos(w t): the periodic solution x(t) = (a cos wt + w sin wt)/(a^2 + w^2),
+    # x(0) = a/(a^2 + w^2); the Floquet multiplier of a lag over a period is exp(-a T)
+    a, w = 2.0, 3.0
+    x = ds.coordinates("x")
+    ss = ds.StateSpace([-a * x + sp.cos(w * t)], [x])
+    T = 2 * math.pi / w
+    pss = ss.periodic_steady_state(T, guess={"x": 5.0})
+    assert pss.state["x"] == pytest.approx(a / (a * a + w * w), abs=1e-9)
+    assert pss.multipliers[0] == pytest.approx(math.exp(-a * T), rel=1e-5)
+    assert pss.stable is True and pss.iterations <= 3
+    tt = pss.trajectory.t
+    np.testing.assert_allclose(pss.trajectory["x"],
+                               (a * np.cos(w * tt) + w * np.sin(w * tt)) / (a * a + w * w),
+                               atol=1e-8)
+
+
+def test_rc_circuit_under_a_square_wave_settles_to_its_exponential_arcs():
+    # v' = (u - v)/tau with u a pulse V for D T of each period T: on [0, D T] v rises from
+    # v_lo toward V, then falls; the periodic v_lo = V (1 - e^{-DT/tau}) e^{-(1-D)T/tau} /
+    # (1 - e^{-T/tau}); multiplier e^{-T/tau}
+    V, T, D, tau = 5.0, 1.0, 0.3, 0.4
+    v = ds.coordinates("v")
+    u = ds.inputs("u")
+    ss = ds.StateSpace([(u - v) / tau], [v], inputs=[u])
+    pss = ss.periodic_steady_state(T, inputs={u: ds.signals.pulse(V, period=T, duty=D)})
+    v_lo = (V * (1 - math.exp(-D * T / tau)) * math.exp(-(1 - D) * T / tau)
+            / (1 - math.exp(-T / tau)))
+    assert pss.state["v"] == pytest.approx(v_lo, abs=1e-9)
+    assert pss.multipliers[0] == pytest.approx(math.exp(-T / tau), rel=1e-5)
+
+
+def test_an_unstable_periodic_solution_is_found_and_called_unstable():
+    # x' = x + cos t: periodic x = (sin t - cos t)/2 through x(0) = -1/2, multiplier e^{2 pi}
+    x = ds.coordinates("x")
+    ss = ds.StateSpace([x + sp.cos(t)], [x])
+    pss = ss.periodic_steady_state(2 * math.pi)
+    assert pss.state["x"] == pytest.approx(-0.5, abs=1e-8)
+    assert pss.stable is False
+    assert pss.multipliers[0] == pytest.approx(math.exp(2 * math.pi), rel=1e-4)
+
+
+def test_a_drifting_state_has_no_isolated_periodic_solution():
+    x = ds.coordinates("x")
+    ss = ds.StateSpace([1 + sp.cos(t)], [x])
+    with pytest.raises(ds.ModelError, match="multiplier at 1"):
+        ss.periodic_steady_state(2 * math.pi)
+
+
+@pytest.mark.parametrize("period", [0, -1.0, float("nan"), "T"])
+def test_the_period_must_be_a_positive_number(period):
+    x = ds.coordinates("x")
+    ss = ds.StateSpace([-x + sp.cos(t)], [x])
+    with pytest.raises(ds.ModelError, match="period must be a positive"):
+        ss.periodic_steady_state(period)
+
+
+def test_a_diode_rectifier_settles_to_the_state_a_long_scipy_run_reaches():
+    # half-wave rectifier, diode with series resistance into an RC load: a switched model
+    # (the diode conducts while u > v); its multiplier is small (0.02), so 30 periods of an
+    # independent SciPy run (fine steps, the switch resolved by them) reach the fixed point
+    from scipy.integrate import solve_ivp
+
+    Rs, R, C = 0.1, 1.0, 1.0
+    v = ds.coordinates("v")
+    u = sp.sin(2 * sp.pi * t)
+    ss = ds.StateSpace([sp.Piecewise(((u - v) / Rs, u - v > 0), (0, True)) / C
+                        - v / (R * C)], [v])
+    pss = ss.periodic_steady_state(1.0, guess={"v": 0.5})
+
+    def f(s, y):
+        w = math.sin(2 * math.pi * s)
+        return [(max(w - y[0], 0.0) / Rs) / C - y[0] / (R * C)]
+
+    ref = solve_ivp(f, (0, 30), [0.5], rtol=1e-11, atol=1e-13, max_step=2e-4)
+    assert pss.state["v"] == pytest.approx(ref.y[0, -1], abs=1e-7)
+    assert pss.stable is True and 0 < pss.multipliers[0] < 0.1
