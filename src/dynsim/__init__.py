@@ -61,6 +61,7 @@ from .errors import CompileError, EquilibriumError, ModelError, ParameterError
 from .events import Event
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
+from .switched import Switched, average
 from .symbols import coordinates, inputs, parameters, s, t
 
 __all__ = [
@@ -75,7 +76,7 @@ __all__ = [
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
     "friction", "Stop", "Cable", "saturation", "dead_zone", "quantizer", "relay",
-    "backlash",
+    "backlash", "Switched", "average",
 ]
 
 __version__ = "0.1.0"
