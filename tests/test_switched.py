@@ -87,3 +87,28 @@ def test_switched_modes_must_share_their_states():
     x, y = ds.coordinates("x y")
     with pytest.raises(ds.ModelError, match="has states x but mode 'b' has y"):
         ds.Switched({"a": ds.StateSpace([-x], [x]), "b": ds.StateSpace([-y], [y])}, by=s_)
+
+
+def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain():
+    # the diode written into the open mode: it conducts while i > 0 and blocks at i = 0
+    # (i held there while Vin < v: the edge of a Filippov sliding motion); with
+    # K = 2L/(R T) = 0.08 < D (1 - D)^2 the inductor current returns to 0 each period and
+    # the gain is M = (1 + sqrt(1 + 4 D^2 / K))/2 (Erickson and Maksimovic, ch. 5)
+    import math
+
+    on = ds.StateSpace([Vin / L, -vC / (R * C)], [iL, vC])
+    off = ds.StateSpace([sp.Piecewise(((Vin - vC) / L, iL > 0),
+                                      (sp.Max((Vin - vC) / L, 0), True)),
+                         (iL - vC / R) / C], [iL, vC])
+    m = ds.Switched({"closed": on, "open": off}, by=s_)
+    T, Dv = 5e-5, 0.3
+    vals = {L: 20e-6, C: 1e-3, R: 10.0, Vin: 12.0}
+    K = 2 * 20e-6 / (10.0 * T)
+    M = (1 + math.sqrt(1 + 4 * Dv**2 / K)) / 2
+    grid = np.linspace(0, T, 801)
+    pss = m.periodic_steady_state(T, guess={"i_L": 0.0, "v_C": 12.0 * M}, params=vals,
+                                  inputs={s_: ds.signals.pulse(1.0, period=T, duty=Dv)},
+                                  t_eval=grid)
+    gain = np.trapezoid(pss.trajectory["v_C"], grid) / T / 12.0
+    assert gain == pytest.approx(M, rel=0.01)  # the target: 1 %
+    assert pss.trajectory["i_L"].min() == 0.0   # the diode blocks: never negative
