@@ -11,9 +11,14 @@ become *modes*: sign(z) -> m_k, |z| -> m_k z, Heaviside(z, h0) -> (1 + m_k)/2 +
 surfaces m_k = sign(g_k) = +-1 and every rewrite equals the original function; on a surface
 m_k = 0 gives each function its own value there (sign(0) = 0, Heaviside(0, h0) = h0, and a
 condition holds there exactly when it is inclusive), which is what the solver's start on a
-surface is decided by (csrc/solvers.c, set_modes). Between surfaces the mode is held, so
-the integrator never evaluates across a kink; at a crossing the event machinery flips m_k.
-Outputs are not integrated: they are evaluated as written at each reported point.
+repelling surface is decided by (csrc/solvers.c, decide_surface). Between surfaces the
+mode is held, so the integrator never evaluates across a kink; at a crossing the simulator
+decides the new mode from the rates ``model_srate`` generated here (dg_k/dt along the
+motion), or slides on the surface (Filippov). ``Eq(z, 0)`` reads the flag m[NG + k] "held
+on surface k". Floor and ceiling are held integers, and the quantities the simulator holds
+(:class:`dynsim.symbols.Held`: a relay's output, a contact's force, a play operator's
+output) are surfaces of their own kinds (``_Printer.held``). Outputs read the dynamics'
+modes, so a stuck contact reports the force that holds it.
 """
 
 from __future__ import annotations

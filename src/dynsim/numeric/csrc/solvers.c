@@ -13,8 +13,12 @@
  *   auto    Dormand-Prince 5(4) that hands over to Radau IIA when Hairer's stiffness test
  *           (h |lambda| > 3.25 on 15 accepted steps) fires.
  * Events: sign changes of g(t, x, u) located on the dense output by the Illinois method;
- * switching surfaces (indices < NG) flip the mode that holds a non-smooth branch; user
- * events (the rest) may reset the state or stop the run.
+ * switching surfaces (indices < NG) switch the mode that holds a non-smooth branch, decided
+ * from the exact rates of both sides' laws (decide_surface): crossed, or slid on where both
+ * push the state back (Filippov, slide_solve; the exit is located as an event on the
+ * sliding weight). Relays with hysteresis, unilateral contacts (impacts, resting, lift-off),
+ * the play operator and held integers are kinds of surface of their own (enum SurfaceKind).
+ * User events (the rest) may reset the state or stop the run.
  * Input breakpoints split [t0, t1] into segments. Every step ends on or before the end of
  * its segment, and the inputs are evaluated with the segment: model_inputs(t, ts, ...)
  * takes t for the smooth parts and ts, a time strictly inside the current segment, for
