@@ -1152,6 +1152,40 @@ def _proven_unsolvable(eqs, unknowns, timeout) -> bool:
     return bool(sols) and all(any(v.is_real is False for v in sol.values()) for sol in sols)
 
 
+def _substitute_linear(eqs, unknowns, accept, only_unknowns=False, tidy=lambda q: q):
+    """Solve and substitute, one at a time, the equations linear in a single unknown whose
+    polynomial in it ``accept`` takes (v = 0, r i - u = 0). Returns (the nonzero equations
+    left, the unknowns left, the values found), or None when ``only_unknowns`` and an
+    equation holds a symbol that is not an unknown. ``tidy`` simplifies each substituted
+    equation."""
+    live = [e for e in eqs if e != 0]
+    rest, fixed = list(unknowns), {}
+    changed = True
+    while changed:
+        changed = False
+        for e in live:
+            mine = e.free_symbols & set(rest)
+            if only_unknowns and e.free_symbols - mine:
+                return None
+            if len(mine) != 1:
+                continue
+            (u,) = mine
+            try:
+                p = sp.Poly(e, u)
+            except sp.PolynomialError:
+                continue
+            if p.degree() != 1 or not accept(p):
+                continue
+            a, b = p.all_coeffs()
+            fixed[u] = -b / a
+            live = [tidy(q.xreplace({u: fixed[u]})) for q in live if q is not e]
+            live = [q for q in live if q != 0]
+            rest.remove(u)
+            changed = True
+            break
+    return live, rest, fixed
+
+
 def _real_roots_1d(eqs, unknowns):
     """The real solutions, by exact isolation, of a system that reduces to one rational
     equation in one unknown, with rational coefficients.
@@ -1161,32 +1195,12 @@ def _real_roots_1d(eqs, unknowns):
     not of that kind. The roots are given in the real radical form sympy.solve finds where
     one matches, else as CRootOf (exact either way).
     """
-    live = [e for e in eqs if e != 0]
-    rest = list(unknowns)
-    fixed: dict = {}
-    progress = True
-    while progress:
-        progress = False
-        for e in live:
-            mine = e.free_symbols & set(rest)
-            if e.free_symbols - mine:
-                return None  # symbols other than the unknowns: the general solve
-            if len(mine) != 1:
-                continue
-            (u,) = mine
-            try:
-                p = sp.Poly(e, u)
-            except sp.PolynomialError:
-                continue
-            if p.degree() != 1 or not (p.domain.is_QQ or p.domain.is_ZZ):
-                continue
-            a, b = p.all_coeffs()
-            fixed[u] = -b / a
-            live = [sp.cancel(q.xreplace({u: fixed[u]})) for q in live if q is not e]
-            live = [q for q in live if q != 0]
-            rest.remove(u)
-            progress = True
-            break
+    reduced = _substitute_linear(eqs, unknowns,
+                                 lambda p: p.domain.is_QQ or p.domain.is_ZZ,
+                                 only_unknowns=True, tidy=sp.cancel)
+    if reduced is None:
+        return None  # symbols other than the unknowns: the general solve
+    live, rest, fixed = reduced
     if any(not (q.free_symbols & set(rest)) for q in live):
         # an equation left without unknowns: a nonzero number proves there is no solution
         return [] if all(q.is_zero is False for q in live if not q.free_symbols) else None
@@ -1281,28 +1295,8 @@ def _counted_verdicts(eqs, unknowns, sols) -> list:
     none = [None] * len(sols)
     if _split_nodes(eqs, unknowns):
         return none
-    live = [e for e in eqs if e != 0]
-    rest, fixed = list(unknowns), {}
-    changed = True
-    while changed:
-        changed = False
-        for e in live:
-            mine = e.free_symbols & set(rest)
-            if len(mine) != 1:
-                continue
-            (u,) = mine
-            try:
-                p = sp.Poly(e, u)
-            except sp.PolynomialError:
-                continue
-            if p.degree() != 1 or not p.LC().is_number or p.LC() == 0:
-                continue
-            fixed[u] = -p.all_coeffs()[1] / p.LC()
-            live = [q.xreplace({u: fixed[u]}) for q in live if q is not e]
-            live = [q for q in live if q != 0]
-            rest.remove(u)
-            changed = True
-            break
+    live, rest, _ = _substitute_linear(eqs, unknowns,
+                                       lambda p: p.LC().is_number and p.LC() != 0)
     if len(rest) != 1 or len(live) != 1:
         return none
     z = rest[0]
