@@ -863,8 +863,8 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     return run, keep
 
 
-_RELAY, _CONTACT, _GAP, _PLAY, _FLOOR = 1, 2, 3, 4, 6  # kinds of surface (ModelCode.kinds)
-_NW = 2  # numbers per surface in the modes recorded at each point (NW in csrc/solvers.c)
+_NW = codegen.MODE_WORD  # numbers per surface in the modes recorded at each point
+_KIND = codegen.SurfaceKind
 
 
 def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
@@ -914,14 +914,14 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         after = dict(zip(names, XA[k]))
         ng, nev = prep.code.ng, len(events)
         kinds, labels = prep.code.kinds, prep.code.labels
-        if idx < ng and kinds[idx] == _GAP:  # a closing impact on a contact
+        if idx < ng and kinds[idx] == _KIND.GAP:  # a closing impact on a contact
             ev_list.append(EventRecord(TE[k], f"impact {labels[idx]}", before, after))
-        elif idx < ng and kinds[idx] == _PLAY:  # a play operator engages or releases
+        elif idx < ng and kinds[idx] == _KIND.PLAY:  # a play operator engages or releases
             switches.append(EventRecord(TE[k], f"backlash of {labels[idx]}", before,
                                         after))
-        elif idx < ng and kinds[idx] == _RELAY:  # a relay switches
+        elif idx < ng and kinds[idx] == _KIND.HYST:  # a relay switches
             switches.append(EventRecord(TE[k], f"relay {labels[idx]}", before, after))
-        elif idx < ng and kinds[idx] == _FLOOR:  # a held integer steps
+        elif idx < ng and kinds[idx] == _KIND.FLOOR:  # a held integer steps
             switches.append(EventRecord(TE[k], labels[idx], before, after))
         elif idx < ng:
             switches.append(EventRecord(TE[k], surfaces[idx], before, after))
@@ -929,12 +929,12 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
             ev_list.append(EventRecord(TE[k], events[idx - ng], before, after))
         elif idx < 2 * ng + nev:  # the state starts sliding on (sticking to) a surface
             j = idx - ng - nev
-            name = (f"rest on {labels[j]}" if kinds[j] == _CONTACT
+            name = (f"rest on {labels[j]}" if kinds[j] == _KIND.CONTACT
                     else f"slide on {surfaces[j]} = 0")
             ev_list.append(EventRecord(TE[k], name, before, after))
         else:  # ... and leaves it (a friction contact breaking away, a contact lifting off)
             j = idx - 2 * ng - nev
-            name = (f"lift off {labels[j]}" if kinds[j] == _CONTACT
+            name = (f"lift off {labels[j]}" if kinds[j] == _KIND.CONTACT
                     else f"leave {surfaces[j]} = 0")
             ev_list.append(EventRecord(TE[k], name, before, after))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,

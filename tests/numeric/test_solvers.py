@@ -21,6 +21,7 @@ from scipy.linalg import expm
 
 import dynsim as ds
 from dynsim.numeric import integrators
+from dynsim.numeric.codegen import SurfaceKind
 from dynsim.numeric.status import Status
 
 SOLVERS_C = resources.files("dynsim.numeric").joinpath("csrc/solvers.c").read_text()
@@ -31,6 +32,13 @@ def test_c_status_enum_is_the_python_table():
     body = re.search(r"enum Status \{(.*?)\};", SOLVERS_C, re.S).group(1)
     c_codes = {name: int(v) for name, v in re.findall(r"ST_(\w+)\s*=\s*(-?\d+)", body)}
     assert c_codes == {s.name: int(s) for s in Status}
+
+
+def test_c_surface_kinds_are_the_python_table():
+    # codegen prints each surface's kind as a number the integrators read by this enum
+    body = re.search(r"enum SurfaceKind \{(.*?)\};", SOLVERS_C, re.S).group(1)
+    c_kinds = {name: int(v) for name, v in re.findall(r"SK_(\w+)\s*=\s*(\d+)", body)}
+    assert c_kinds == {k.name: int(k) for k in SurfaceKind}
 
 
 def test_c_method_table_is_the_python_registry():

@@ -37,7 +37,8 @@
 #include <string.h>
 
 #define NG_ALL (NG + NEV)
-/* The kinds of switching surface (SKIND, from codegen): a plain one (Filippov: crossed,
+/* The kinds of switching surface (SKIND, from codegen; codegen.SurfaceKind mirrors this
+ * enum, checked by a test): a plain one (Filippov: crossed,
  * or slid on when both sides push back), a relay's hysteresis (its surface moves with its
  * mode: always crossed, never slid on), and the two of a unilateral contact (a stop, a
  * cable): its gap (SK_GAP: closing crossings are impacts) and the gap's rate (SK_CONTACT:
@@ -493,8 +494,7 @@ static long next_cap(long cap, long need) {
  * out, so that the caller stops with what was recorded rather than skip points. */
 /* The modes as the outputs need them (dynsim_signals): m[k] (+-1, 0), or SLIDE_WORD while
  * the state slides on surface k (its weights depend on the point and are solved there). */
-#define SLIDE_WORD 2.0
-#define NW 2  /* numbers per surface in a mode word: the mode, a play operator's memory */
+#define SLIDE_WORD 2.0  /* NW (codegen.MODE_WORD): the mode, then a held value */
 __attribute__((unused)) static void mode_word(const Ctx *c, double *out) {
     for (int k = 0; k < NG; k++) {
         out[NW * k] = c->sl[k] ? SLIDE_WORD : c->m[k];
@@ -1029,15 +1029,10 @@ __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double
 #endif
 }
 
-/* After a mode changed: the plain surfaces that hold that mode inside them (sign of a
- * saturation, Max of a sign) jumped with it; where one's sign now disagrees with its mode,
- * its mode follows (repeated for nested terms). */
-__attribute__((unused))
-static void resync_modes(Ctx *c, double t, const double *x) {
-    follow_nested(c, t, x);
-}
-/* The nested surfaces' modes from their signs under the modes they hold (repeated for
- * deeper nesting); one at zero keeps its mode. */
+/* After a mode changed: the plain surfaces that hold modes inside them (the sign of a
+ * saturation, a Max of a sign) jumped with it, so each nested surface's mode follows its
+ * sign under the modes it holds (repeated for deeper nesting); one exactly at zero takes
+ * the model's own value there, sign(0), held until the state leaves. */
 static void follow_nested(Ctx *c, double t, const double *x) {
 #if NG > 0 && ANY_NESTED
     double g[NGA];
@@ -1592,7 +1587,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                      * it crossed to */
                     if (!decided || c->m[ev_k] == 0.0) slide_off(c, ev_k, crossed_to);
                     if (!st) st = record_event(r, te, ev_k, xb, xa);
-                    resync_modes(c, te, xb);
+                    follow_nested(c, te, xb);
                 }
             }
             /* The user events that fire at te: ev_k and every other one that has crossed by
