@@ -181,6 +181,7 @@ class _Printer:
         self.table = table
         self.surfaces: list = []
         # per surface: its kind (SK_* in csrc/solvers.c) and the mode it starts in
+        self._register = True  # new surfaces are registered (not while printing outputs)
         self.kinds: dict[int, int] = {}
         self.initial: dict[int, int] = {}
         # contacts: the gap surface's rate surface, its restitution, the part's name
@@ -441,7 +442,7 @@ class _Printer:
             sign = 0 if k in self.kinds else self._constant_sign(surface, s)
             if sign:
                 return k, sign
-        if not getattr(self, "_register", True):
+        if not self._register:
             return None
         self.surfaces.append(surface)
         return len(self.surfaces) - 1, 1
@@ -580,7 +581,7 @@ class _Printer:
             self._mode(z)
             return sp.Pow(sp.Abs(z), self._rewrite(e.exp))
         args = [self._rewrite(a) for a in e.args]
-        if isinstance(e, sp.floor | sp.ceiling) and getattr(self, "_register", True):
+        if isinstance(e, sp.floor | sp.ceiling) and self._register:
             # a held integer: floor(z) = n while n <= z < n + 1 (ceiling(z) = -floor(-z)),
             # switched where z reaches an edge, so its jumps are located, not stepped over
             z = args[0] if isinstance(e, sp.floor) else -args[0]
