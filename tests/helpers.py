@@ -50,3 +50,20 @@ def kane_n_link_pendulum(n: int):
                           kd_eqs=[qi.diff() - ui for qi, ui in zip(q, u)])
     kane.kanes_equations(bodies, loads)
     return q, u, m, l, g, kane.mass_matrix, kane.forcing, kane
+
+
+def assert_power_balance(net, x0, inputs, params, t_end=2.0, tol=1e-5):
+    """Along a simulated motion, stored energy changes by the work supplied minus the
+    energy dissipated: E(t) - E(0) = int (P_supplied - P_dissipated) dt (trapezoidal
+    rule on a fine grid, so the check resolves to about 1e-6 of the energy)."""
+    import numpy as np
+    from scipy.integrate import cumulative_trapezoid
+
+    p = net.power()
+    ss = net.state_space(outputs={"E": net.energy(), "Ps": p["supplied"], "Pd": p["dissipated"]})
+    te = np.linspace(0, t_end, 40001)
+    res = ss.simulate(t_end, x0=x0, inputs=inputs, params=params, t_eval=te, rtol=1e-10,
+                      atol=1e-12)
+    work = cumulative_trapezoid(res["Ps"] - res["Pd"], te, initial=0.0)
+    scale = np.max(np.abs(res["E"])) + 1e-12
+    assert np.max(np.abs(res["E"] - res["E"][0] - work)) / scale < tol

@@ -53,6 +53,7 @@ from .describe.network import (
     Stop,
     Torque,
     TorsionalSpring,
+    Transformer,
     Velocity,
     VoltageSource,
 )
@@ -76,7 +77,7 @@ __all__ = [
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
     "friction", "Stop", "Cable", "saturation", "dead_zone", "quantizer", "relay",
-    "backlash", "Switched", "average",
+    "backlash", "Switched", "average", "Transformer",
 ]
 
 __version__ = "0.1.0"

@@ -57,7 +57,9 @@ class StateSpace(Printable):
                 f"f has {len(f)} entries but there are {len(states)} states: give one "
                 "derivative per state, in the order of the states"
             )
-        coords = [s for s in states if is_coordinate(s)]
+        coords = list(dict.fromkeys(
+            [s for s in states if is_coordinate(s)]
+            + [s.expr for s in states if _is_velocity(s)]))
         table, xs, rates, phi = on_best_backend(lambda b: _first_order(f, states, coords, b))
         one, zero = table.sympify(1), table.sympify(0)
         E = [[one if i == j else zero for j in range(len(states))] for i in range(len(states))]
@@ -341,6 +343,22 @@ class StateSpace(Printable):
                    invariants=self._invariants)
         return new
 
+    def in_states(self, states: Sequence, drop_dependent: bool = False) -> StateSpace:
+        """The model in new states z = h(x): any independent expressions of the states
+        (coordinates and velocities), given as expressions or ``(name, expression)``
+        pairs, e.g. a capacitor voltage or an inductor current, or the notes' change of
+        variables z = T(x).
+
+        The rates are z' = (dh/dx) x'(x) with x' solved from E x' = phi. Choosing m states
+        x_p with dh/dx_p nonsingular (column-pivoted QR at a random point), x_p = X(z, w)
+        is solved (linearly where h is linear in x_p) and substituted; the rest w must
+        then drop out exactly (their derivatives simplify to zero), else the states given
+        do not determine their own rates and the error names what they need. Outputs are
+        rewritten the same way. ``drop_dependent`` skips an expression that depends on
+        the ones before it (a capacitor in a loop of capacitors) instead of refusing it.
+        """
+        return _change_states(self, _state_spec(states), drop_dependent)
+
     def subs(self, params: Mapping) -> StateSpace:
         """The same model with parameter values substituted (a new object)."""
         vals = self.resolve_params(params)
@@ -457,7 +475,8 @@ def _known_options(options: Mapping, fn) -> None:
 
 
 def _first_order(f, states, coords, backend):
-    """The table, state symbols, their rates and phi = f for hand-written x' = f."""
+    """The table, state symbols, their rates and phi = f for hand-written x' = f. A state
+    may be a coordinate q, its velocity q' (then q' may appear in f) or a symbol."""
     table = SymbolTable(coords, backend=backend)
     xs, rates = [], []
     for s in states:
@@ -465,6 +484,10 @@ def _first_order(f, states, coords, backend):
             i = coords.index(s)
             xs.append(table.x[i])
             rates.append(table.v[i])
+        elif _is_velocity(s) and s.expr in coords:
+            i = coords.index(s.expr)
+            xs.append(table.v[i])
+            rates.append(table.a[i])
         elif isinstance(s, sp.Symbol):
             xs.append(table.register_symbol(s))
             rates.append(None)
@@ -474,13 +497,21 @@ def _first_order(f, states, coords, backend):
     for k, fk in enumerate(f):
         e = table.to_backend(fk, f"f[{k}] (the derivative of {state_name(states[k])})")
         for i, q in enumerate(coords):
-            if e.has(table.v[i]) or e.has(table.a[i]):
+            if e.has(table.x[i]) and table.x[i] not in xs:
+                raise ModelError(f"f[{k}] contains {display_name(q)}, which is not a state; "
+                                 "list it among the states")
+            if (e.has(table.v[i]) and table.v[i] not in xs) or e.has(table.a[i]):
                 raise ModelError(
                     f"f[{k}] contains a derivative of {display_name(q)}: write each state "
                     "derivative in terms of the states and inputs only"
                 )
         phi.append(e)
     return table, xs, rates, phi
+
+
+def _is_velocity(s) -> bool:
+    return (isinstance(s, sp.Derivative) and is_coordinate(s.expr)
+            and sum(c for _, c in s.variable_count) == 1)
 
 
 def _rate_label(q, inertial: bool) -> str:
@@ -535,3 +566,151 @@ def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
         f"({', '.join(state_name(s) for s in state_atoms)}): the matrix multiplying them is "
         "singular; check that the coordinates are independent"
     )
+
+
+def _state_spec(states) -> list[tuple[str, sp.Expr]]:
+    out = []
+    for item in states:
+        if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str):
+            out.append((item[0], sp.sympify(item[1])))
+        elif isinstance(item, str):
+            raise ModelError(f"states= entry {item!r} is a name this model does not know; "
+                             "give an expression of the states, or (name, expression)")
+        else:
+            e = sp.sympify(item)
+            out.append((state_name(e) if is_coordinate(e) or _is_velocity(e)
+                        else _output_name(e), e))
+    return out
+
+
+def _sample(exprs, symbols, seed: int) -> np.ndarray | None:
+    """Floats of SymPy expressions at a random point of their symbols (None where they
+    do not evaluate there)."""
+    rng = np.random.default_rng(1000 + seed)
+    point = {x: sp.Float(rng.uniform(0.5, 2.0) * rng.choice([-1, 1]) if x.name.startswith(
+        "_x") else rng.uniform(0.5, 2.0)) for x in symbols}
+    try:
+        vals = np.array([complex(sp.sympify(e).xreplace(point).evalf()) for e in exprs])
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+    if not np.all(np.isfinite(vals)) or np.any(np.abs(vals.imag) > 1e-9 * (1 + abs(vals.real))):
+        return None
+    return vals.real
+
+
+def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpace:
+    """See :meth:`StateSpace.in_states`."""
+    if ss._invariants:
+        raise ModelError("states= with expressions is not available for a model that keeps "
+                         "constraints (constraints='multipliers'); use constraints='eliminate'")
+    atoms = list(ss.states)
+    X = [sp.Dummy(f"_x{k}", real=True) for k in range(len(atoms))]
+    to_X = dict(zip(atoms, X, strict=True))
+    E, phi = ss.implicit
+    E, phi = E.xreplace(to_X), phi.xreplace(to_X)
+    rates = phi if E == sp.eye(len(X)) else E.LUsolve(phi)
+    names, H = [], []
+    for name, expr in spec:
+        e = ss.table.to_sympy(ss._outputs_backend({name: expr})[name]).xreplace(to_X)
+        left = [a for a in e.atoms(sp.Derivative, sp.core.function.AppliedUndef)]
+        if left:
+            raise ModelError(f"state {name} = {expr} is not a function of the model's states "
+                             f"({', '.join(ss.state_names)}): it holds {left[0]}")
+        if not e.free_symbols & set(X):
+            raise ModelError(
+                f"{name} = {text(e)} whatever the states: it is fixed by the inputs and "
+                "parameters, so it is no state (a capacitor across a voltage source, or an "
+                "inductor in series with a current source?); leave it out of states=")
+        if any(u in e.free_symbols for u in ss.inputs):
+            raise ModelError(f"state {name} = {text(e)} depends on an input, so its rate "
+                             "would need the input's derivative; give states of the model only")
+        names.append(name)
+        H.append(e)
+    symbols = set().union(*(h.free_symbols for h in H), *(r.free_symbols for r in rates))
+    J = sp.Matrix([[sp.diff(h, x) for x in X] for h in H])
+    Jn = None
+    for seed in range(RANDOM_TRIES):
+        Jn = _sample(list(J), symbols, seed)
+        if Jn is not None:
+            Jn = Jn.reshape(len(H), len(X))
+            break
+    if Jn is None:
+        raise inconclusive("that the states given are independent", RANDOM_TRIES)
+    keep: list[int] = []
+    for k in range(len(H)):
+        rows = Jn[[*keep, k]]
+        sv = np.linalg.svd(rows, compute_uv=False)
+        if sv[-1] > 1e-9 * max(sv[0], 1e-300):
+            keep.append(k)
+        elif not drop_dependent:
+            before = ", ".join(names[j] for j in keep) or "the parameters"
+            raise ModelError(f"state {names[k]} depends on {before}: the states must be "
+                             "independent; leave it out")
+    names, H = [names[k] for k in keep], [H[k] for k in keep]
+    J = J.extract(keep, list(range(len(X))))
+    p_idx: list[int] = []  # columns taken while they raise the rank (greedy pivoting)
+    for j in range(len(X)):
+        cols = Jn[keep][:, [*p_idx, j]]
+        if np.linalg.matrix_rank(cols, tol=1e-9 * max(np.abs(Jn).max(), 1e-300)) > len(p_idx):
+            p_idx.append(j)
+        if len(p_idx) == len(keep):
+            break
+    w_idx = [j for j in range(len(X)) if j not in p_idx]
+    Z = []  # the new states as the model will hold them, and as Dummies meanwhile
+    for name, (_, expr) in zip(names, [spec[k] for k in keep], strict=True):
+        e = sp.sympify(expr)
+        Z.append(e if e in atoms and state_name(e) == name else sp.Symbol(name, real=True))
+    Zd = [sp.Dummy(f"_z{k}", real=True) for k in range(len(Z))]
+    Xp = [X[j] for j in p_idx]
+    linear = all(sp.diff(h, a, b) == 0 for h in H for a in Xp for b in Xp)
+    if linear:
+        A = J.extract(list(range(len(H))), p_idx)
+        b = sp.Matrix([z - h.xreplace({x: 0 for x in Xp}) for z, h in zip(Zd, H, strict=True)])
+        sol = dict(zip(Xp, [sp.cancel(e) for e in A.LUsolve(b)], strict=True))
+    else:
+        sols = sp.solve([z - h for z, h in zip(Zd, H, strict=True)], Xp, dict=True)
+        if len(sols) != 1:
+            raise ModelError(f"the states {', '.join(names)} cannot be solved uniquely for the "
+                             f"model's states ({len(sols)} solutions); give states that are")
+        sol = sols[0]
+    free = [X[j] for j in w_idx]
+    seen_symbols = symbols | set(Zd)
+
+    def rewrite(e, what):
+        e = sp.cancel(sp.together(e.xreplace(sol)))
+        for w in free:
+            if not e.has(w):
+                continue
+            d = sp.diff(e, w)
+            if sp.simplify(d) == 0:
+                continue
+            vals = None
+            for seed in range(RANDOM_TRIES):
+                vals = _sample([d], seen_symbols | set(free), seed)
+                if vals is not None:
+                    break
+            named = state_name(atoms[X.index(w)])
+            if vals is None or abs(vals[0]) > 1e-9:
+                raise ModelError(
+                    f"{what} depends on {named}, which is not among the states "
+                    f"({', '.join(names)}): they do not determine their own motion; add "
+                    f"{named} (or what it stands for) to states=")
+            raise inconclusive(f"that {what} does not depend on {named}", RANDOM_TRIES)
+        zero = e.xreplace({w: 0 for w in free})
+        if zero.has(sp.zoo, sp.nan, sp.oo):
+            zero = e.xreplace({w: 1 for w in free})
+        return sp.cancel(zero) if not zero.has(sp.Piecewise) else zero
+
+    back = dict(zip(Zd, Z, strict=True))
+    f = []
+    for name, h in zip(names, H, strict=True):
+        rate = sum((sp.diff(h, x) * r for x, r in zip(X, rates, strict=True)), sp.S.Zero)
+        rate += sp.diff(h, t)  # X are independent of t: this is the explicit dependence
+        f.append(rewrite(rate, f"the rate of {name}").xreplace(back))
+    outputs = None
+    if ss._output_spec is not None:
+        outputs = {}
+        for name, e in ss._g.items():
+            outputs[name] = rewrite(ss.table.to_sympy(e).xreplace(to_X),
+                                    f"output {name}").xreplace(back)
+    return StateSpace(f, Z, ss.inputs, outputs=outputs)

@@ -95,21 +95,21 @@ def dc_motor():
     net = ds.Network().add(ds.VoltageSource(u, "a"),
                            ds.DCMachine(R=R_, L=L, Km=Km, Kb=Kb, p="a", shaft="w"),
                            ds.Inertia(J, "w"), ds.RotationalDamper(f, "w"))
-    lin = net.state_space(outputs=["w.v", "a.v"]).linearize(x0={})
+    lin = net.state_space(outputs=["w.v", "R.i"]).linearize(x0={})
     values = {R_: 1.0, L: 0.01, Km: 0.05, Kb: 0.05, J: 0.01, f: 0.02}
     return lin.subs(values), u
 
 
 def test_dc_gain_is_finite_when_the_free_angle_does_not_reach_the_output():
-    # speed / voltage at DC: Km / (R f + Kb Km) (the motor's steady state); A has two zero
-    # eigenvalues (the charge and the shaft angle) that the speed output does not see
+    # speed / voltage at DC: Km / (R f + Kb Km) (the motor's steady state); A has a zero
+    # eigenvalue (the shaft angle) that the speed output does not see
     nl, u = dc_motor()
-    assert np.sum(np.abs(nl.eigenvalues()) < 1e-12) == 2
+    assert np.sum(np.abs(nl.eigenvalues()) < 1e-12) == 1
     gain = 0.05 / (1.0 * 0.02 + 0.05 * 0.05)
     G0 = nl.frequency_response([0.0], input=u, output="w.v")
     assert G0 == pytest.approx([gain], rel=1e-12)
     # and the current's DC gain is f / (R f + Kb Km)
-    I0 = nl.frequency_response([0.0], input=u, output="a.v")
+    I0 = nl.frequency_response([0.0], input=u, output="R.i")
     assert I0 == pytest.approx([0.02 / (1.0 * 0.02 + 0.05 * 0.05)], rel=1e-12)
     # continuous with the regular solve just beside omega = 0
     assert nl.frequency_response([1e-9], input=u, output="w.v") == pytest.approx(G0, rel=1e-8)

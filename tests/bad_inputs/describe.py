@@ -219,7 +219,7 @@ ROWS += [
          r"node names 'x-1' \(used by M1\) and 'x_1' \(used by M2\) both become.*x_1"),
     Case("B48", "'GROUND' as a reference node", b48, ME, r"'GROUND'.*spelled 'ground'"),
     Case("B58", "an ideal voltage source across a capacitor only", b58, ME,
-         r"coordinate i1 have neither inertia"),
+         r"u, C form a loop of capacitors and voltage sources"),
     Case("B60", "a lever with arm d1 = 0", b60, ME, r"lev: arm d1 = 0.*nonzero"),
     Case("B61", "a gear of ratio 0", b61, ME, r"G: ratio = 0.*nonzero"),
 ]

@@ -10,6 +10,7 @@ from .electrical import (
     MutualInductance,
     Resistor,
     Solenoid,
+    Transformer,
     VoltageSource,
 )
 from .parts import (
@@ -39,5 +40,5 @@ __all__ = [
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
-    "Stop", "Cable",
+    "Stop", "Cable", "Transformer",
 ]

@@ -22,9 +22,11 @@ import sympy as sp
 
 from ...equations import EquationsOfMotion
 from ...errors import ModelError
+from ...model import state_name
 from ...symbols import t
 from ..lagrangian import Lagrangian
-from .parts import GROUND, Displacement, Part
+from .circuit import Circuit
+from .parts import ELECTRICAL, GROUND, Displacement, Part
 
 
 class _Assembler:
@@ -39,6 +41,12 @@ class _Assembler:
         self.dissipated = sp.S.Zero
         self.laws: list[tuple[Part, sp.Expr, sp.Symbol, sp.Expr]] = []
         self.kinematic: dict[str, tuple] = {}  # node -> (source, input, force on it)
+        self.circuit = None
+        self.inductors: list = []
+        self.couplings: list = []
+        self.candidates: list[str] = []
+        self.sources: list = []
+        self.currents: list = []
 
     def x(self, node: str) -> sp.Expr:
         return sp.S.Zero if node == GROUND else self._pos[node]
@@ -56,9 +64,11 @@ class _Assembler:
         self.D_ += e
 
     def work(self, force, displacement):
-        """Virtual work force * d(displacement): Q_j += force d(displacement)/dq_j."""
-        for q in self.coords:
-            self.Q[q] += force * sp.diff(displacement, q)
+        """Virtual work force * d(displacement): Q_j += force d(displacement)/dq_j (also
+        on the virtual coordinates of tied windings, whose reactions are currents)."""
+        virtual = list(self.circuit.virtual.values()) if self.circuit is not None else []
+        for q in [*self.coords, *virtual]:
+            self.Q[q] = self.Q.get(q, sp.S.Zero) + force * sp.diff(displacement, q)
 
     def output(self, part: Part, variable: str, expr):
         self.outputs[f"{part.name}.{variable}"] = sp.sympify(expr)
@@ -76,6 +86,101 @@ class _Assembler:
 
     def dissipation(self, power):
         self.dissipated += power
+
+    # -- circuits (circuit.py, electrical.py) ---------------------------------------------
+    def inductor(self, part: Part, flux) -> None:
+        """An inductor's flux; its energy and current are formed in finish(), with its
+        couplings."""
+        self.inductors.append((part, flux))
+
+    def coupling(self, part: Part, l1: Part, l2: Part, L12) -> None:
+        self.couplings.append((part, l1, l2, sp.sympify(L12)))
+
+    def state_candidate(self, part: Part, variable: str, expr=None) -> None:
+        """A physical state of the circuit (a capacitor voltage, an inductor current)."""
+        self.candidates.append(f"{part.name}.{variable}")
+
+    def drive(self, part: Part, u) -> None:
+        """A voltage source: the flux of its tree branch integrates u."""
+        self.sources.append((part, self.circuit.coordinate[part.branches()[0]], u))
+
+    def branch_current(self, part: Part, variable: str, branch, factor=1) -> None:
+        """The current through a branch whose flux is tied (a transformer primary): the
+        reaction of its virtual coordinate, formed in finish()."""
+        self.currents.append((part, variable, branch, factor))
+
+    def _reaction(self, q) -> sp.Expr:
+        """-E_q = -(d/dt dT/dq' - dL/dq + dD/dq' - Q_q): the current a branch whose flux
+        is q carries from its first node to its second (circuit.py)."""
+        qd = q.diff(t)
+        L = self.T_ - self.V_
+        E = sp.diff(sp.diff(self.T_, qd), t) - sp.diff(L, q) + sp.diff(self.D_, qd)
+        return -(E - self.Q.get(q, sp.S.Zero))
+
+    def finish(self) -> None:
+        """Energies of the (coupled) inductors, currents of sources and tied windings."""
+        index = {p.name: k for k, (p, _) in enumerate(self.inductors)}
+        group = list(range(len(self.inductors)))
+
+        def find(k):
+            while group[k] != k:
+                k = group[k]
+            return k
+
+        for _, l1, l2, _ in self.couplings:
+            group[find(index[l1.name])] = find(index[l2.name])
+        members: dict[int, list[int]] = {}
+        for k in range(len(self.inductors)):
+            members.setdefault(find(k), []).append(k)
+        mutual = {frozenset((l1.name, l2.name)): (m, L12) for m, l1, l2, L12 in self.couplings}
+        for ks in members.values():
+            parts = [self.inductors[k][0] for k in ks]
+            phi = sp.Matrix([self.inductors[k][1] for k in ks])
+            n = len(ks)
+            Lm = sp.zeros(n, n)
+            for r in range(n):
+                Lm[r, r] = parts[r].value
+                for c in range(n):
+                    if r != c and frozenset((parts[r].name, parts[c].name)) in mutual:
+                        Lm[r, c] = mutual[frozenset((parts[r].name, parts[c].name))][1]
+            det = sp.factor(Lm.det()) if n > 1 else Lm[0, 0]
+            if n > 1 and det.is_zero:
+                names = ", ".join(p.name for p in parts)
+                raise ModelError(
+                    f"the inductances of {names} are perfectly coupled (their inductance "
+                    "matrix is singular, k = 1): the currents are then not determined by the "
+                    "fluxes; use ds.Transformer for an ideal transformer, or k < 1"
+                )
+            Gam = Lm.adjugate() / det if n > 1 else sp.Matrix([[1 / det]])
+            cur = Gam * phi
+            energy = (phi.T * Gam * phi)[0, 0] / 2
+            self.V(energy)
+            for r, p in enumerate(parts):
+                self.output(p, "i", cur[r])
+            if n == 1:
+                self.output(parts[0], "energy", energy)
+            else:
+                for m, l1, _, _ in self.couplings:
+                    if l1 in parts:
+                        self.output(m, "energy", energy)
+        for part, q, u in self.sources:
+            i = self._reaction(q).subs(q.diff(t), u)
+            self.output(part, "i", i)
+            self.output(part, "power", -u * i)
+            self.supply(-u * i)
+        virtual = self.circuit.virtual if self.circuit is not None else {}
+        for part, variable, branch, factor in self.currents:
+            self.output(part, variable, factor * self._reaction(virtual[branch]))
+        if virtual:
+            zero = {e: 0 for e in virtual.values()}
+            for e in virtual.values():
+                self.Q.pop(e, None)
+            self.T_, self.V_, self.D_ = (sp.sympify(x).subs(zero).doit()
+                                         for x in (self.T_, self.V_, self.D_))
+            self.Q = {q: f.subs(zero).doit() for q, f in self.Q.items()}
+            self.outputs = {k: e.subs(zero).doit() for k, e in self.outputs.items()}
+            self.supplied = self.supplied.subs(zero).doit()
+            self.dissipated = self.dissipated.subs(zero).doit()
 
     def part(self, name: str, cls: type, by: str) -> Part:
         for p in self.net.parts:
@@ -169,6 +274,11 @@ class Network:
                         seen_by[n] = p.name
         for node, ref in self._relative.items():
             for n in (node, ref):
+                if domain.get(n) == ELECTRICAL:
+                    raise ModelError(
+                        f"measure({node!r}, relative_to={ref!r}): node {n!r} is electrical; "
+                        "node potentials are always against ground, and a voltage between "
+                        f"two nodes is the output '{node}.v' minus '{ref}.v'")
                 if n != GROUND and n not in domain:
                     raise ModelError(
                         f"measure({node!r}, relative_to={ref!r}): node {n!r} is connected to "
@@ -203,37 +313,65 @@ class Network:
     def _assembled(self):
         if not self.parts:
             raise ModelError(f"{self.name}: the network has no parts")
-        order = list(self._domains())
+        domain = self._domains()
+        order = list(domain)
+        mechanical = [n for n in order if domain[n] != ELECTRICAL]
         prescribed = {p.ports["node"][0]: p for p in self.parts if isinstance(p, Displacement)}
         placeholder = sp.Dummy("r")
-        base = self._tie_groups(order, prescribed, placeholder)
+        base = self._tie_groups(mechanical, prescribed, placeholder)
         coords, coord_of = [], {}
-        for n in order:  # one coordinate per free group root
+        for n in mechanical:  # one coordinate per free group root
             if base[n][0] == n and n not in prescribed:
                 coord_of[n] = sp.Function(_identifier(n), real=True)(t)
                 coords.append(coord_of[n])
+        circuit = self._circuit([n for n in order if domain[n] == ELECTRICAL])
+        if circuit is not None:
+            coords += list(circuit.coordinate.values())
         if not coords:
             raise ModelError(
                 f"{self.name}: the network has no states: every node is ground, prescribed or "
                 "tied to one of those"
             )
-        pos, vel = self._motion(order, base, coord_of, prescribed, placeholder)
+        pos, vel = self._motion(mechanical, base, coord_of, prescribed, placeholder)
+        if circuit is not None:
+            for n in circuit.nodes:  # junctions: the flux linkage is the "position"
+                pos[n] = circuit.flux(n)
+                vel[n] = pos[n].diff(t)
         a = _Assembler(self, pos, vel, coords)
+        a.circuit = circuit
         for p in self.parts:
             p.contribute(a)
+        a.finish()
         for n in order:
             a.outputs.setdefault(n, pos[n])
             a.outputs.setdefault(f"{n}.v", vel[n])
         coords = self._kinematic(a, coords, coord_of)
-        for q, n in zip(coords, [n for n in order if n in coord_of], strict=True):
-            if not (a.T_ + a.V_ + a.D_).has(q):
+        stored = a.T_ + a.V_ + a.D_
+        for q, n in zip(coords, [n for n in mechanical if n in coord_of], strict=False):
+            if not stored.has(q):
                 attached = [p.name for p in self.parts if n in p.nodes()]
                 raise ModelError(
                     f"node {n!r} is connected to nothing that gives it inertia, stiffness or "
                     f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
                     "spring or damper there, or tie it to ground"
                 )
+        driven = {q for _, q, _ in a.sources}
+        for br, q in (circuit.coordinate.items() if circuit is not None else ()):
+            if q not in driven and not stored.has(q):
+                raise ModelError(
+                    f"{br.label}: no current can flow through it (the flux of its branch "
+                    f"{br.a}-{br.b} appears in no energy or dissipation: the parts around it "
+                    "leave it open); connect the circuit around it"
+                )
         return coords, coord_of, a
+
+    def _circuit(self, nodes: list[str]) -> Circuit | None:
+        """The normal tree of the electrical parts (circuit.py), or None without any."""
+        branches = [br for p in self.parts for br in getattr(p, "branches", list)()]
+        if not branches:
+            return None
+        inner = [n for br in branches for n in (br.a, br.b) if n != GROUND]
+        return Circuit(branches, [*nodes, *inner], _identifier)
 
     def _kinematic(self, a: _Assembler, coords: list, coord_of: dict) -> list:
         """Drop the nodes that only follow a velocity source (a belt under a friction
@@ -373,10 +511,18 @@ class Network:
     @cached_property
     def _equations(self):
         eom = self.lagrangian().equations()
-        follow = self._assembled[2].kinematic
-        driven = [p.driven for p in self.parts
-                  if hasattr(p, "driven") and p.driven[0] not in follow]
-        return _drive(eom, driven, self._assembled[1]) if driven else eom
+        _, coord_of, a = self._assembled
+        driven = []
+        for p in self.parts:
+            if hasattr(p, "driven") and p.driven[0] not in a.kinematic:
+                node, signal = p.driven
+                if node not in coord_of:
+                    raise ModelError(
+                        f"node {node!r} is driven by a source but is not free (it is ground, "
+                        "prescribed, or tied to another node by a transformer)")
+                driven.append((coord_of[node], signal, f"node {node!r}"))
+        driven += [(q, u, f"voltage source {p.name}") for p, q, u in a.sources]
+        return _drive(eom, driven) if driven else eom
 
     def coordinate(self, node: str) -> sp.Expr:
         """The generalized coordinate behind a node."""
@@ -389,6 +535,18 @@ class Network:
                 f"{a.kinematic[node][0].name} (velocity {a.kinematic[node][1]}) and carries no "
                 "energy, so its position is not a state; use net.velocity(node)"
             )
+        circuit = a.circuit
+        if circuit is not None:
+            for br, q in circuit.coordinate.items():
+                if node == br.part.name and (not br.key or len(br.part.branches()) == 1):
+                    return q
+            if node in circuit.nodes:
+                tree = ", ".join(f"{br.label}: {q}" for br, q in circuit.coordinate.items())
+                raise ModelError(
+                    f"node {node!r} is a junction: its flux linkage net.position({node!r}) = "
+                    f"{a.outputs[node]} is a sum of branch fluxes, the circuit's coordinates "
+                    f"({tree}); net.coordinate(part) gives a tree branch's, and a circuit's "
+                    "states are named after its parts ('C1.v', 'L1.i') or nodes ('a.v')")
         if node in a.outputs and "." not in node:
             raise ModelError(
                 f"node {node!r} has no coordinate of its own: it moves as {a.outputs[node]} "
@@ -452,14 +610,49 @@ class Network:
         )
 
     def state_space(self, outputs: Sequence | Mapping | None = None, states=None):
-        """The state-space model; outputs by name ("K1.force", "x2", "x2.v") or expression."""
+        """The state-space model; outputs by name ("K1.force", "x2", "x2.v") or expression.
+
+        ``states`` are the model's own states (a subset, reordered), or any independent
+        variables by name ("C1.v", "L1.i", "a.v") or expression, the model rewritten in
+        them (:meth:`StateSpace.in_states`). A circuit's default states are physical: the
+        mechanical coordinates and velocities, then every capacitor voltage and inductor
+        (armature, winding) current that is independent of those before it, so that a
+        capacitor in a loop of capacitors or an inductor in a cut-set of inductors is
+        left out and the branch fluxes (integrators of the voltages) are never states.
+        """
         if outputs is not None and not isinstance(outputs, Mapping):
             outputs = {(o if isinstance(o, str) else str(o)):
                        (self._named(o) if isinstance(o, str) else o) for o in outputs}
         elif isinstance(outputs, Mapping):
             outputs = {k: (self._named(v) if isinstance(v, str) else v)
                        for k, v in outputs.items()}
-        return self.equations().state_space(outputs=outputs, states=states)
+        _, coord_of, a = self._assembled
+        full = self.equations().state_space(outputs=outputs)
+        drop = False
+        if states is None:
+            if not a.candidates:
+                return full
+            mech = set(coord_of.values())
+            states = [x for x in full.states
+                      if x in mech or (isinstance(x, sp.Derivative) and x.expr in mech)]
+            states += a.candidates
+            drop = True
+        states = list(states)
+        own = set(full.state_names) | set(full.states)
+        if all(k in own for k in states):
+            return self.equations().state_space(outputs=outputs, states=states)
+        spec = []
+        for k in states:
+            if isinstance(k, tuple):
+                spec.append((k[0], self._named(k[1]) if isinstance(k[1], str) else k[1]))
+            elif k in own:
+                atom = full.states[full.contract.state_index(k)]
+                spec.append((state_name(atom), atom))
+            elif isinstance(k, str):
+                spec.append((k, self._named(k)))
+            else:
+                spec.append(k)
+        return full.in_states(spec, drop_dependent=drop)
 
     def energy(self) -> sp.Expr:
         """Stored energy E = T + V (kinetic, potential, magnetic and electric), with the
@@ -499,21 +692,20 @@ class Network:
         return f"<Network {self.name}: {len(self.parts)} parts>"
 
 
-def _drive(eom, driven, coord_of):
+def _drive(eom, driven):
+    """Replace the Lagrange equation of each driven coordinate (whose reaction is the
+    source's unknown effort) by the kinematic one, q' = input."""
     table = eom.table
     M = [list(row) for row in eom._M]
     F = list(eom._F)
     lhs, rhs = list(eom._lhs), list(eom._rhs)
     user = list(eom.equations)
-    for node, signal in driven:
-        if node not in coord_of:
-            raise ModelError(f"node {node!r} is driven by a source but is not free (it is "
-                             "ground, prescribed, or tied to another node by a transformer)")
-        j = eom.coordinates.index(coord_of[node])
+    for q, signal, label in driven:
+        j = eom.coordinates.index(q)
         for i in range(len(M)):
             if i != j and M[i][j] != 0:
                 raise ModelError(
-                    f"node {node!r} is driven by a source, but the inertia of "
+                    f"{label} is driven by a source, but the inertia of "
                     f"{eom.coordinates[i]} couples to its acceleration (a coordinate measured "
                     "relative to it?), which the source does not fix; measure from ground"
                 )
@@ -522,7 +714,7 @@ def _drive(eom, driven, coord_of):
         M[j] = [zero] * len(M)
         F[j] = u - table.v[j]
         lhs[j], rhs[j] = table.v[j], u
-        user[j] = sp.Eq(coord_of[node].diff(t), signal)
+        user[j] = sp.Eq(q.diff(t), signal)
     return EquationsOfMotion(table, eom.coordinates, M, F, lhs=lhs, rhs=rhs,
                              energies=eom._energies, method="Network", user_equations=user)
 

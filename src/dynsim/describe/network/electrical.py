@@ -1,13 +1,22 @@
-"""Electrical and electromechanical parts, by Lagrange's method for circuits.
+"""Electrical and electromechanical parts between junctions (node fluxes, circuit.py).
 
-Nodes of the electrical domain are loop (mesh) charges q; an element between loops a and
-b carries q = q_a - q_b and i = q_a' - q_b' (to "ground": the element is on loop a only).
-Inductors are kinetic energy L i^2/2 (mutual terms L12 i1 i2), capacitors potential
-q^2/(2C), resistors dissipation R i^2/2, sources generalized forces (their work u dq).
-A DC machine adds armature R and L and the couplings torque = K_m i, emf = K_b w as
-generalized forces; a magnetic actuator stores the co-energy L(x) i^2/2, so its force
-i^2/2 dL/dx comes out of Lagrange's equations (Woodson & Melcher, Electromechanical
-Dynamics I, ch. 3).
+Every part sits between two nodes, and its current flows from its first node to its second
+(SPICE's convention: a source "delivering" power carries a negative current). A branch's
+flux is phi = lambda_a - lambda_b and its voltage phi' = v_a - v_b. In these coordinates
+
+* a capacitor stores the co-energy C phi'^2/2 (kinetic in the analogy), q = C v;
+* an inductor stores phi^2/(2 L) (potential), i = phi/L; coupled inductors store
+  phi^T L^-1 phi / 2 with the inductance matrix L of the group (its size is the group's);
+* a resistor dissipates D = phi'^2/(2 R), i = v/R;
+* a current source does the work -i d(phi); a voltage source is a branch whose flux
+  integrates its input (phi' = u), and its current is the reaction that needs;
+* a DC machine is the series R, L and back emf K_b w, written with an internal node: the
+  flux of its L branch is L i + K_b theta, so the torque K_b i comes out of Lagrange's
+  equations (and K_m - K_b, if not zero, is supplied); a solenoid stores phi^2/(2 L(x)),
+  whose force -dV/dx is i^2/2 dL/dx, the co-energy force (Woodson and Melcher,
+  Electromechanical Dynamics I, ch. 3);
+* an ideal transformer ties its primary flux to n times its secondary's: v1 = n v2 and,
+  from the secondary's equation, i2 = -n i1.
 """
 
 from __future__ import annotations
@@ -17,100 +26,132 @@ from collections.abc import Callable
 import sympy as sp
 
 from ...errors import ModelError
-from .parts import (
-    ELECTRICAL,
-    GROUND,
-    ROTATIONAL,
-    TRANSLATIONAL,
-    DrivenSource,
-    Force,
-    Part,
-    _TwoNode,
-    _value,
-)
+from ...symbols import Input, t
+from .circuit import Branch
+from .parts import ELECTRICAL, GROUND, ROTATIONAL, TRANSLATIONAL, Part, _TwoNode, _value
 
 
 class _Electrical(_TwoNode):
     domain = ELECTRICAL
+    kind = "resistor"
 
-    def charge(self, a):
+    def branches(self) -> list[Branch]:
+        return [Branch(self, "", self.ports["a"][0], self.ports["b"][0], self.kind)]
+
+    def flux(self, a):
         return self.stretch(a)
 
-    def current(self, a):
+    def voltage(self, a):
         return self.rate(a)
 
 
 class Resistor(_Electrical):
-    """v = R i; dissipation D = R i^2/2 (power R i^2)."""
+    """i = v/R; dissipation D = v^2/(2 R), power v^2/R."""
 
     def __init__(self, R, a: str, b: str = GROUND, name=None):
         super().__init__(R, a, b, name, what="resistance")
+        if self.value.is_number and self.value.is_zero:
+            raise ModelError(f"{self.name}: a resistance of 0 is a wire; connect the parts to "
+                             "the same node instead")
 
     def contribute(self, a):
-        i = self.current(a)
-        a.D(self.value * i**2 / 2)
-        a.output(self, "i", i)
-        a.output(self, "v", self.value * i)
-        a.output(self, "power", self.value * i**2)
-        a.dissipation(self.value * i**2)
+        v = self.voltage(a)
+        a.D(v**2 / (2 * self.value))
+        a.output(self, "i", v / self.value)
+        a.output(self, "v", v)
+        a.output(self, "power", v**2 / self.value)
+        a.dissipation(v**2 / self.value)
 
 
 class Inductor(_Electrical):
-    """v = L di/dt; magnetic energy L i^2/2 (kinetic in the analogy); flux = L i."""
+    """v = L di/dt: magnetic energy phi^2/(2 L) with phi its flux, i = phi/L."""
+
+    kind = "inductor"
 
     def __init__(self, L, a: str, b: str = GROUND, name=None):
         super().__init__(L, a, b, name, what="inductance")
+        if self.value.is_number and self.value.is_zero:
+            raise ModelError(f"{self.name}: an inductance of 0 is a wire; connect the parts "
+                             "to the same node instead")
 
     def contribute(self, a):
-        i = self.current(a)
-        a.T(self.value * i**2 / 2)
-        a.output(self, "i", i)
-        a.output(self, "flux", self.value * i)
-        a.output(self, "energy", self.value * i**2 / 2)
+        a.inductor(self, self.flux(a))  # its energy and current depend on couplings
+        a.output(self, "flux", self.flux(a))
+        a.output(self, "v", self.voltage(a))
+        a.state_candidate(self, "i")
 
 
 class Capacitor(_Electrical):
-    """v = q/C; electric energy q^2/(2C) (potential in the analogy)."""
+    """i = C dv/dt: electric co-energy C v^2/2, charge q = C v."""
+
+    kind = "capacitor"
 
     def __init__(self, C, a: str, b: str = GROUND, name=None):
         super().__init__(C, a, b, name, what="capacitance")
+        if self.value.is_number and self.value.is_zero:
+            raise ModelError(f"{self.name}: a capacitance of 0 is an open circuit; remove "
+                             "the part")
 
     def contribute(self, a):
-        q = self.charge(a)
-        a.V(q**2 / (2 * self.value))
-        a.output(self, "q", q)
-        a.output(self, "v", q / self.value)
-        a.output(self, "energy", q**2 / (2 * self.value))
+        v = self.voltage(a)
+        a.T(self.value * v**2 / 2)
+        a.output(self, "v", v)
+        a.output(self, "q", self.value * v)
+        a.output(self, "i", self.value * v.diff(t))
+        a.output(self, "energy", self.value * v**2 / 2)
+        a.state_candidate(self, "v")
 
 
-class VoltageSource(Force):
-    """An emf u driving loop a (against loop b): work u d(q_a - q_b); power u i."""
+class _Source(_Electrical):
+    """A source between two nodes; its value may be an input, a parameter or a number of
+    either sign."""
 
-    domain = ELECTRICAL
+    what = "value"
+
+    def __init__(self, value, a: str, b: str = GROUND, name=None):
+        Part.__init__(self, name, value, {"a": (a, ELECTRICAL), "b": (b, ELECTRICAL)})
+        self.value = _value(self.name, self.what, value, allow_input=True, signed=True)
+        if a == b:
+            raise ModelError(f"{self.name}: both ends are node {a!r}; a {self.what} source "
+                             "joins two different nodes")
+
+
+class VoltageSource(_Source):
+    """v_a - v_b = u: a tree branch whose flux integrates the input, phi' = u. Outputs:
+    "<name>.i", the current through it from a to b (negative while it delivers power),
+    and "<name>.power", the power it supplies, -u i."""
+
+    kind = "source"
     what = "voltage"
 
-    def __init__(self, u, a: str, b: str = GROUND, name=None):
-        super().__init__(u, a, b, name=name)
-        self.u = self.F
+    def contribute(self, a):
+        a.drive(self, self.value)
+        a.output(self, "v", self.voltage(a))
+
+
+class CurrentSource(_Source):
+    """A current i through the part from a to b (it draws i out of node a and drives it
+    into b: ``CurrentSource(I, 'ground', 'a')`` feeds node a); work -i d(phi). Outputs
+    "<name>.v" (v_a - v_b) and "<name>.power", the power it supplies, -v i."""
+
+    kind = "current"
+    what = "current"
 
     def contribute(self, a):
-        super().contribute(a)
-        a.output(self, "i", self.rate(a))
-
-
-class CurrentSource(DrivenSource):
-    """A current source fixing the current of loop ``node`` to input i (the loop charge
-    integrates it); the voltage across it is whatever it takes."""
-
-    domain = ELECTRICAL
-    what = "current"
+        v, i = self.voltage(a), self.value
+        a.work(-i, self.flux(a))
+        a.output(self, "v", v)
+        a.output(self, "i", i)
+        a.output(self, "power", -v * i)
+        a.supply(-v * i)
 
 
 class MutualInductance(Part):
-    """Magnetic coupling of two inductors (parts of the network, by name): energy
-    L12 i1 i2 with L12 given, or L12 = k sqrt(L1 L2) from a coupling coefficient k.
-    With ``node=`` L12 is a function of that node's position (a rotor angle: windings whose
-    mutual inductance turns with the rotor), and the torque i1 i2 dL12/dtheta follows."""
+    """Magnetic coupling of two inductors (parts of the network, by name), L12 given or
+    L12 = k sqrt(L1 L2) from a coupling coefficient 0 <= k < 1. With ``node=``, L12 is a
+    function of that node's position (a rotor angle: windings whose mutual inductance
+    turns with the rotor), and the torque i1 i2 dL12/dtheta follows. The group's energy is
+    phi^T L^-1 phi / 2 (module docstring); k = 1 is refused (use ds.Transformer)."""
 
     domain = ELECTRICAL
 
@@ -124,8 +165,12 @@ class MutualInductance(Part):
             raise ModelError(f"{self.name}: L12 is a function, so give node= (its argument)")
         self.pair = (inductor1, inductor2)
         self.L12 = L12 if L12 is None or callable(L12) else _value(self.name, "mutual "
-                                                                     "inductance", L12)
+                                                                     "inductance", L12,
+                                                                     signed=True)
         self.k = None if k is None else _value(self.name, "coupling coefficient", k)
+        if self.k is not None and self.k.is_number and self.k >= 1:
+            raise ModelError(f"{self.name}: k = {self.k}, but a coupling coefficient is below "
+                             "1 (k = 1 is an ideal transformer: use ds.Transformer)")
 
     def contribute(self, a):
         l1, l2 = (a.part(n, Inductor, self.name) for n in self.pair)
@@ -135,20 +180,45 @@ class MutualInductance(Part):
             L12 = self.L12
         else:
             L12 = self.k * sp.sqrt(l1.value * l2.value)
-        a.T(L12 * l1.current(a) * l2.current(a))
+        a.coupling(self, l1, l2, L12)
         a.output(self, "L12", L12)
 
 
+class Transformer(Part):
+    """An ideal transformer of turns ratio n = N1/N2: v1 = n v2 and i2 = -n i1 (currents
+    into the dotted ends p1, p2), storing and dissipating nothing. Outputs "<name>.v1",
+    ".v2", ".i1", ".i2"."""
+
+    def __init__(self, n, p1: str, n1: str, p2: str, n2: str = GROUND, name=None):
+        super().__init__(name, n, {"p1": (p1, ELECTRICAL), "n1": (n1, ELECTRICAL),
+                                   "p2": (p2, ELECTRICAL), "n2": (n2, ELECTRICAL)})
+        self.ratio = _value(self.name, "turns ratio", n, nonzero=True, signed=True)
+        if p1 == n1 or p2 == n2:
+            raise ModelError(f"{self.name}: a winding's two ends are the same node")
+        self.primary = Branch(self, "primary", p1, n1, "primary")
+        self.secondary = Branch(self, "secondary", p2, n2, "secondary")
+
+    def branches(self) -> list[Branch]:
+        return [self.primary, self.secondary]
+
+    def contribute(self, a):
+        p1, n1, p2, n2 = (self.ports[k][0] for k in ("p1", "n1", "p2", "n2"))
+        a.output(self, "v1", a.v(p1) - a.v(n1))
+        a.output(self, "v2", a.v(p2) - a.v(n2))
+        a.branch_current(self, "i1", self.primary)
+        a.branch_current(self, "i2", self.primary, factor=-self.ratio)
+
+
 class DCMachine(Part):
-    """A DC machine with constant field between loops p and n and a shaft node:
-    L di/dt + R i + K_b w = v_pn and torque K_m i on the shaft; a motor or a generator.
+    """A DC machine with constant field between nodes p and n and a shaft node:
+    v_pn = R i + L di/dt + K_b w and torque K_m i on the shaft; a motor or a generator.
     Optional rotor inertia J and viscous friction B act on the shaft."""
 
     def __init__(self, R, L, Km, Kb, p: str, n: str = GROUND, shaft: str = "shaft", J=None,
                  B=None, name=None):
         # named, as every part, after its first parameter (R) unless name= is given
         super().__init__(name, R, {"p": (p, ELECTRICAL), "n": (n, ELECTRICAL),
-                                                 "shaft": (shaft, ROTATIONAL)})
+                                   "shaft": (shaft, ROTATIONAL)})
         self.R = _value(self.name, "armature resistance", R)
         self.L = _value(self.name, "armature inductance", L)
         self.Km = _value(self.name, "torque constant", Km)
@@ -157,17 +227,36 @@ class DCMachine(Part):
         self.B = None if B is None else _value(self.name, "rotor friction", B)
         if p == n:
             raise ModelError(f"{self.name}: the armature ends p and n are both {p!r}")
+        if self.R.is_zero and self.L.is_zero:
+            raise ModelError(f"{self.name}: R = L = 0 leaves the armature current undetermined")
+        self.inner = f"{self.name}:armature"  # between R and L; no user node has ':'
+
+    def branches(self) -> list[Branch]:
+        p, n = self.ports["p"][0], self.ports["n"][0]
+        if self.L.is_zero:
+            return [Branch(self, "armature", p, n, "resistor")]
+        if self.R.is_zero:
+            return [Branch(self, "armature", p, n, "inductor")]
+        return [Branch(self, "R", p, self.inner, "resistor"),
+                Branch(self, "L", self.inner, n, "inductor")]
 
     def contribute(self, a):
         p, n, shaft = (self.ports[k][0] for k in ("p", "n", "shaft"))
-        q = a.x(p) - a.x(n)
-        i = a.v(p) - a.v(n)
-        w = a.v(shaft)
-        a.T(self.L * i**2 / 2)
-        a.D(self.R * i**2 / 2)
+        th, w = a.x(shaft), a.v(shaft)
+        if self.L.is_zero:
+            i = (a.v(p) - a.v(n) - self.Kb * w) / self.R
+            a.D(self.R * i**2 / 2)
+        else:
+            m = p if self.R.is_zero else self.inner
+            i = (a.x(m) - a.x(n) - self.Kb * th) / self.L
+            a.V(self.L * i**2 / 2)
+            if not self.R.is_zero:
+                a.D((a.v(p) - a.v(m)) ** 2 / (2 * self.R))
+            a.state_candidate(self, "i", i)
         a.dissipation(self.R * i**2)
-        a.work(-self.Kb * w, q)          # the back emf opposes the current
-        a.work(self.Km * i, a.x(shaft))  # the torque drives the shaft
+        # the back emf's torque K_b i comes from the energy; K_m - K_b is work done on it
+        a.work((self.Km - self.Kb) * i, th)
+        a.supply((self.Km - self.Kb) * i * w)
         if self.J is not None:
             a.T(self.J * w**2 / 2)
         if self.B is not None:
@@ -178,14 +267,11 @@ class DCMachine(Part):
         a.output(self, "emf", self.Kb * w)
         a.output(self, "electrical_power", self.Kb * w * i)
         a.output(self, "mechanical_power", self.Km * i * w)
-        # an ideal machine (K_m = K_b) converts power without loss; otherwise the difference
-        # is power supplied to (or drawn from) the network
-        a.supply((self.Km - self.Kb) * i * w)
 
 
 class Solenoid(Part):
-    """A magnetic actuator: a winding between loops a and b whose inductance L(x) depends
-    on the position of a translational node; co-energy L(x) i^2/2 gives the force
+    """A magnetic actuator: a winding between nodes a and b whose inductance L(x) depends
+    on the position of a translational node; its energy phi^2/(2 L(x)) gives the force
     i^2/2 dL/dx. ``inductance`` is a function of the position expression, or an
     expression in a symbol passed as ``variable``."""
 
@@ -200,15 +286,26 @@ class Solenoid(Part):
         else:
             raise ModelError(f"{self.name}: give L(x) as a function, or variable= with an "
                              "expression")
+        if a == b:
+            raise ModelError(f"{self.name}: both ends of the winding are node {a!r}")
+
+    def branches(self) -> list[Branch]:
+        return [Branch(self, "", self.ports["a"][0], self.ports["b"][0], "inductor")]
 
     def contribute(self, a):
         x = a.x(self.ports["node"][0])
-        i = a.v(self.ports["a"][0]) - a.v(self.ports["b"][0])
+        phi = a.x(self.ports["a"][0]) - a.x(self.ports["b"][0])
         X = sp.Dummy("x")
         LX = sp.sympify(self.L(X))
+        if isinstance(LX, Input) or LX.has(*[s for s in LX.free_symbols
+                                             if isinstance(s, Input)]):
+            raise ModelError(f"{self.name}: the inductance depends on an input")
         L = LX.subs(X, x)
-        a.T(L * i**2 / 2)
+        i = phi / L
+        a.V(phi**2 / (2 * L))
         a.output(self, "i", i)
         a.output(self, "inductance", L)
         a.output(self, "force", i**2 / 2 * sp.diff(LX, X).subs(X, x))
-        a.output(self, "flux", L * i)
+        a.output(self, "flux", phi)
+        a.output(self, "energy", phi**2 / (2 * L))
+        a.state_candidate(self, "i", i)

@@ -6,10 +6,9 @@ velocities v(node) already written in the independent coordinates, and adds
 
     kinetic energy T, potential energy V, Rayleigh dissipation D, virtual work F . dx,
 
-plus named outputs "<part>.<variable>". Electrical nodes are loop (mesh) charges, Lagrange's
-method for circuits (DOMAIN section 4): an element between loops a and b carries the charge
-q_a - q_b and the current q_a' - q_b' (ground: 0); inductors store L i^2/2 as kinetic
-energy, capacitors q^2/(2C) as potential, resistors dissipate R i^2/2, sources do work.
+plus named outputs "<part>.<variable>". Electrical nodes are junctions whose "position"
+is the flux linkage (the integral of the node potential); see circuit.py and
+electrical.py.
 """
 
 from __future__ import annotations
