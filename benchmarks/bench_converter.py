@@ -2,7 +2,8 @@
 
 The circuit: Vin = 12 V, L = 1 mH, C = 100 uF, R = 10 Ohm, a switch of Ron = 1 mOhm and
 Roff = 1 MOhm driven at D = 0.5, a near-ideal diode (ngspice: Is = 1e-9 A, N = 0.05,
-Rs = 1 mOhm, about 30 mV at 5 A; dynsim: ideal, blocking at i = 0), 20 ms from rest. Both
+Rs = 1 mOhm, about 34 mV at 4.8 A; dynsim: the netlist of dynsim.examples.boost with a
+piecewise-linear diode matching that drop), 20 ms from rest. Both
 sides report the average output and its ripple over the last period; dynsim is timed end
 to end (model compiled once, as ngspice's parse is in its time) and as the compiled loop.
 ngspice is a Debian package (apt-get install ngspice); without it the row says so.
@@ -17,9 +18,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 import dynsim as ds
+from dynsim import examples
 
 VIN, LH, CF, RL, RON, ROFF, F, D = 12.0, 1e-3, 100e-6, 10.0, 1e-3, 1e6, 20e3, 0.5
 T = 1 / F
@@ -68,21 +69,18 @@ def ngspice():
 
 
 def dynsim_model():
-    i, v = ds.coordinates("i_L v_C")
-    s = ds.inputs("s")
-    # closed: the switch (Ron) carries the current, the diode blocks; open: the diode
-    # conducts while i > 0 and blocks at i = 0 (the switch's Roff leak, 12 uA, is left out)
-    on = ds.StateSpace([(VIN - RON * i) / LH, -v / (RL * CF)], [i, v])
-    off = ds.StateSpace([sp.Piecewise(((VIN - v) / LH, i > 0),
-                                      (sp.Max((VIN - v) / LH, 0), True)),
-                         (i - v / RL) / CF], [i, v])
-    return ds.Switched({"closed": on, "open": off}, by=s), s
+    """The same netlist in dynsim: the switch with ngspice's Ron and Roff, the diode
+    piecewise linear (Vf = 28.8 mV and Ron = 1 mOhm: ngspice's diode, N Vt ln(I/Is) + Rs I,
+    at the operating current of 4.8 A)."""
+    ex = examples.boost(Ron=RON, Roff=ROFF, Vf=0.0288)
+    values = {p: {"L": LH, "C": CF, "R": RL, "V_in": VIN}[p.name] for p in ex.values}
+    return ex.net.state_space(outputs=["out.v"]), ex.s, values
 
 
 def main() -> None:
     print("boost converter against ngspice: 400 periods at 20 kHz, D = 0.5, 20 ms")
-    model, s = dynsim_model()
-    opts = dict(x0={"i_L": 0.0, "v_C": 0.0}, rtol=1e-8, atol=1e-10,
+    model, s, values = dynsim_model()
+    opts = dict(x0={"L.i": 0.0, "C.v": 0.0}, rtol=1e-8, atol=1e-10, params=values,
                 inputs={s: ds.signals.pulse(1.0, period=T, duty=D)})
     model.simulate(T_END, **opts)  # compile (or load) once
     best, loop, res = np.inf, np.inf, None
@@ -91,7 +89,7 @@ def main() -> None:
         res = model.simulate(T_END, **opts)
         best = min(best, time.perf_counter() - t0)
         loop = min(loop, res.stats["integration_time"])
-    avg, rip = last_period(res.t, res["v_C"])
+    avg, rip = last_period(res.t, res["out.v"])
     print(f"{'path':34} | {'time':>9} | {'avg v_out':>10} | {'ripple':>8} | ngspice / this")
     print("-" * 82)
     ng = ngspice()

@@ -32,6 +32,7 @@ from .describe.network import (
     CurrentSource,
     Damper,
     DCMachine,
+    Diode,
     Displacement,
     Force,
     Friction,
@@ -51,6 +52,7 @@ from .describe.network import (
     Speed,
     Spring,
     Stop,
+    Switch,
     Torque,
     TorsionalSpring,
     Transformer,
@@ -78,6 +80,7 @@ __all__ = [
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
     "friction", "Stop", "Cable", "saturation", "dead_zone", "quantizer", "relay",
     "backlash", "Switched", "average", "Transformer",
+    "Switch", "Diode",
 ]
 
 __version__ = "0.1.0"

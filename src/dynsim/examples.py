@@ -7,6 +7,15 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .describe import Lagrangian
+from .describe.network import (
+    Capacitor,
+    Diode,
+    Inductor,
+    Network,
+    Resistor,
+    Switch,
+    VoltageSource,
+)
 from .statespace import StateSpace
 from .symbols import coordinates, inputs, parameters, t
 
@@ -80,3 +89,61 @@ def dc_motor_current_speed(stiff: bool = True) -> SimpleNamespace:
               {L: 1e-3, R: 1.0, J: 0.01, f: 0.1, Km: 0.05, Kb: 0.05})
     return SimpleNamespace(model=model, i=i, w=w, u=u, L=L, R=R, J=J, f=f, K_m=Km, K_b=Kb,
                            values=values)
+
+
+# -- power converters as netlists (issue 9); switches and diodes are resistive (Ron, Roff)
+def _converter(name: str, parts, values: dict, control) -> SimpleNamespace:
+    net = Network(name).add(*parts)
+    return SimpleNamespace(net=net, values=values, s=control)
+
+
+def boost(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespace:
+    """The notes' boost converter (example 2.3.13): Vin -- L -- node sw; the switch from sw
+    to ground, the diode from sw to the output, C and the load R at the output. In
+    continuous conduction the output averages Vin/(1 - D) for duty D."""
+    L, C, R, Vin = parameters("L C R V_in")
+    s = inputs("s")
+    parts = [VoltageSource(Vin, "in", name="Vin"), Inductor(L, "in", "sw"),
+             Switch(s, "sw", "ground", Ron=Ron, Roff=Roff, name="S"),
+             Diode("sw", "out", Vf=Vf, Ron=Ron, Roff=Roff, name="D"),
+             Capacitor(C, "out"), Resistor(R, "out")]
+    return _converter("boost", parts, {L: 1e-3, C: 1e-4, R: 10.0, Vin: 12.0}, s)
+
+
+def buck(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespace:
+    """Buck converter: the switch from Vin to node sw, the freewheeling diode from ground
+    to sw, L from sw to the output, C and R there; the output averages D Vin."""
+    L, C, R, Vin = parameters("L C R V_in")
+    s = inputs("s")
+    parts = [VoltageSource(Vin, "in", name="Vin"),
+             Switch(s, "in", "sw", Ron=Ron, Roff=Roff, name="S"),
+             Diode("ground", "sw", Vf=Vf, Ron=Ron, Roff=Roff, name="D"),
+             Inductor(L, "sw", "out"), Capacitor(C, "out"), Resistor(R, "out")]
+    return _converter("buck", parts, {L: 1e-3, C: 1e-4, R: 10.0, Vin: 12.0}, s)
+
+
+def buck_boost(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespace:
+    """Inverting buck-boost: the switch from Vin to node sw, L from sw to ground, the diode
+    from the output to sw, C and R at the output; the output averages -D/(1 - D) Vin."""
+    L, C, R, Vin = parameters("L C R V_in")
+    s = inputs("s")
+    parts = [VoltageSource(Vin, "in", name="Vin"),
+             Switch(s, "in", "sw", Ron=Ron, Roff=Roff, name="S"), Inductor(L, "sw"),
+             Diode("out", "sw", Vf=Vf, Ron=Ron, Roff=Roff, name="D"),
+             Capacitor(C, "out"), Resistor(R, "out")]
+    return _converter("buck-boost", parts, {L: 1e-3, C: 1e-4, R: 10.0, Vin: 12.0}, s)
+
+
+def half_wave_rectifier(capacitor: bool = True, Ron: float = 1e-3, Roff: float = 1e6,
+                        Vf: float = 0.0) -> SimpleNamespace:
+    """A half-wave rectifier: a source v_in (an input), the diode from it to the output,
+    the load R (and a smoothing capacitor C) at the output."""
+    C, R = parameters("C R")
+    v = inputs("v_in")
+    parts = [VoltageSource(v, "in", name="Vs"),
+             Diode("in", "out", Vf=Vf, Ron=Ron, Roff=Roff, name="D"), Resistor(R, "out")]
+    values = {R: 100.0}
+    if capacitor:
+        parts.append(Capacitor(C, "out"))
+        values[C] = 1e-3
+    return _converter("half-wave rectifier", parts, values, v)

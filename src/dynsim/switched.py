@@ -21,6 +21,7 @@ right-half-plane zero R (1 - D)^2 / L).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 
 import sympy as sp
@@ -29,7 +30,7 @@ from .errors import ModelError
 from .statespace import StateSpace
 from .symbols import Input
 
-__all__ = ["Switched", "average"]
+__all__ = ["Switched", "average", "resolve_modes"]
 
 
 def _laws(name: str, model) -> tuple[list, list, list]:
@@ -95,3 +96,60 @@ def average(model: StateSpace, switch, duty, outputs=None) -> StateSpace:
     if isinstance(d, Input) and d not in inputs:
         inputs.append(d)
     return StateSpace([e.subs(s, d) for e in f], list(model.states), inputs, outputs=outputs)
+
+
+def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list | None,
+                  ) -> StateSpace:
+    """Replace the mode symbols of resistive switches and piecewise-linear diodes by the
+    modes they are in (the network's Switch and Diode parts).
+
+    ``switches``: (mode symbol, control); an input control s gives the switching-function
+    form sum over switch modes sigma of prod_j (s_j or 1 - s_j) f_sigma, exact for s in
+    {0, 1} and affine in each s_j; an expression control c gives f_closed while c > 0.
+    ``diodes``: (mode symbol, name of its voltage among the model's outputs, Vf). For one
+    diode the circuit seen by it is a Thevenin source, so it conducts exactly when its
+    voltage with the diode blocking exceeds Vf; for several, the modes are those whose
+    voltages are consistent (conducting above Vf, blocking at or below), which is unique
+    for a passive circuit with Ron, Roff > 0 (a monotone piecewise-linear resistor).
+    ``outputs``: the output names to keep (None: the states).
+    """
+    f, g = list(model.f), dict(model.outputs)
+    nd = len(diodes)
+
+    def at(exprs, sub):
+        return [sp.cancel(sp.sympify(e).subs(sub)) for e in exprs]
+
+    def diode_law(exprs, fixed):
+        """exprs with the switch modes ``fixed``, the diodes resolved (a Piecewise)."""
+        if nd == 0:
+            return at(exprs, fixed)
+        combos = list(itertools.product((1, 0), repeat=nd))
+        pieces = []
+        for combo in combos:
+            sub = {**fixed, **{d: c for (d, _, _), c in zip(diodes, combo, strict=True)}}
+            if nd == 1 and combo == (1,):
+                blocked = {**fixed, diodes[0][0]: 0}
+                cond = at([g[diodes[0][1]]], blocked)[0] > diodes[0][2]
+            else:
+                volts = at([g[name] for _, name, _ in diodes], sub)
+                cond = sp.And(*[(v > vf) if c else (v <= vf)
+                                for v, (_, _, vf), c in zip(volts, diodes, combo, strict=True)])
+            pieces.append((at(exprs, sub), cond))
+        pieces[-1] = (pieces[-1][0], sp.true)
+        return [sp.Piecewise(*[(p[k], c) for p, c in pieces]) for k in range(len(exprs))]
+
+    names = list(g) if outputs is None else [o for o in outputs]
+    exprs = f + [g[n] for n in names if outputs is not None]
+    total = [sp.S.Zero] * len(exprs)
+    for combo in itertools.product((1, 0), repeat=len(switches)):
+        weight = sp.S.One
+        for (_, control), c in zip(switches, combo, strict=True):
+            if isinstance(control, Input):
+                weight *= control if c else 1 - control
+            else:
+                weight *= sp.Piecewise((c, control > 0), (1 - c, True))
+        law = diode_law(exprs, {m: c for (m, _), c in zip(switches, combo, strict=True)})
+        total = [a + weight * b for a, b in zip(total, law, strict=True)]
+    new_f = total[:len(f)]
+    outs = None if outputs is None else dict(zip(names, total[len(f):], strict=True))
+    return StateSpace(new_f, list(model.states), list(model.inputs), outputs=outs)

@@ -6,10 +6,12 @@ from .electrical import (
     Capacitor,
     CurrentSource,
     DCMachine,
+    Diode,
     Inductor,
     MutualInductance,
     Resistor,
     Solenoid,
+    Switch,
     Transformer,
     VoltageSource,
 )
@@ -40,5 +42,5 @@ __all__ = [
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",
     "Solenoid", "Velocity", "Speed", "CurrentSource", "Friction", "RotationalFriction",
-    "Stop", "Cable", "Transformer",
+    "Stop", "Cable", "Transformer", "Switch", "Diode",
 ]

@@ -23,9 +23,11 @@ import sympy as sp
 from ...equations import EquationsOfMotion
 from ...errors import ModelError
 from ...model import state_name
+from ...switched import resolve_modes
 from ...symbols import t
 from ..lagrangian import Lagrangian
 from .circuit import Circuit
+from .electrical import Diode
 from .parts import ELECTRICAL, GROUND, Displacement, Part
 
 
@@ -47,6 +49,7 @@ class _Assembler:
         self.candidates: list[str] = []
         self.sources: list = []
         self.currents: list = []
+        self.switches: list = []
 
     def x(self, node: str) -> sp.Expr:
         return sp.S.Zero if node == GROUND else self._pos[node]
@@ -99,6 +102,10 @@ class _Assembler:
     def state_candidate(self, part: Part, variable: str, expr=None) -> None:
         """A physical state of the circuit (a capacitor voltage, an inductor current)."""
         self.candidates.append(f"{part.name}.{variable}")
+
+    def switching(self, part: Part) -> None:
+        """A switch or diode: its mode symbol is resolved in the state space."""
+        self.switches.append(part)
 
     def drive(self, part: Part, u) -> None:
         """A voltage source: the flux of its tree branch integrates u."""
@@ -627,6 +634,27 @@ class Network:
             outputs = {k: (self._named(v) if isinstance(v, str) else v)
                        for k, v in outputs.items()}
         _, coord_of, a = self._assembled
+        if a.switches:
+            return self._switched_state_space(a, outputs, states)
+        return self._state_space(outputs, states)
+
+    def _switched_state_space(self, a: _Assembler, outputs, states):
+        """The model with each switch's and diode's mode resolved (switched.resolve_modes):
+        derived once with the modes as symbols, then specialized per mode."""
+        keep = None if outputs is None else list(outputs)
+        ext = dict(outputs or {})
+        diodes = []
+        for p in a.switches:
+            if isinstance(p, Diode):
+                key = f"{p.name}.v"
+                ext.setdefault(key, a.outputs[key])
+                diodes.append((p.mode, key, p.Vf))
+        model = self._state_space(ext, states)
+        switches = [(p.mode, p.control) for p in a.switches if not isinstance(p, Diode)]
+        return resolve_modes(model, switches, diodes, keep)
+
+    def _state_space(self, outputs, states):
+        _, coord_of, a = self._assembled
         full = self.equations().state_space(outputs=outputs)
         drop = False
         if states is None:
@@ -640,7 +668,10 @@ class Network:
         states = list(states)
         own = set(full.state_names) | set(full.states)
         if all(k in own for k in states):
-            return self.equations().state_space(outputs=outputs, states=states)
+            try:  # a subset of the states, when the rest are needed by nothing kept
+                return self.equations().state_space(outputs=outputs, states=states)
+            except ModelError:
+                pass  # states coupled only through their rates: rewritten below
         spec = []
         for k in states:
             if isinstance(k, tuple):

@@ -309,3 +309,86 @@ class Solenoid(Part):
         a.output(self, "flux", phi)
         a.output(self, "energy", phi**2 / (2 * L))
         a.state_candidate(self, "i", i)
+
+
+def _resistance(part: str, what: str, value) -> sp.Expr:
+    """Ron or Roff of a switching element: finite and positive (an ideal element, 0 or
+    inf, changes the circuit's topology, which these parts do not do)."""
+    e = sp.sympify(value)
+    if e in (sp.oo, sp.S.Zero) or (e.is_number and not e.is_finite):
+        raise ModelError(
+            f"{part}: {what} = {e} makes the element ideal, which changes the circuit's "
+            "topology per mode; netlist switches and diodes are resistive here: give a "
+            f"finite positive {what} (ngspice's switch: Ron = 1 Ohm, Roff = 1e12 Ohm), or "
+            "state the modes with ds.Switched"
+        )
+    return _value(part, what, e)
+
+
+class Switch(_Electrical):
+    """A controlled switch between a and b: conductance 1/Ron while ``control > 0``
+    (closed), 1/Roff otherwise. ``control`` is an input (a 0/1 switching function such as
+    ds.signals.pulse, given at simulation) or an expression of inputs and t. The model's
+    laws are s f_closed + (1 - s) f_open for an input s, exact for s in {0, 1} and affine
+    in s, so ds.average applies. Outputs "<name>.i", ".v", ".power" (dissipated)."""
+
+    def __init__(self, control, a: str, b: str = GROUND, Ron=0, Roff=sp.oo, name=None):
+        Part.__init__(self, name or "S", None, {"a": (a, ELECTRICAL), "b": (b, ELECTRICAL)})
+        try:
+            c = sp.sympify(control)
+        except (sp.SympifyError, TypeError) as exc:
+            raise ModelError(f"{self.name}: control = {control!r} is not an input or an "
+                             "expression; give an input (ds.inputs('s')) whose signal is "
+                             "given at simulation, or an expression of inputs and t") from exc
+        if not isinstance(c, sp.Expr) or c.is_number:
+            raise ModelError(f"{self.name}: control = {control!r} is not a signal: give an "
+                             "input (ds.inputs('s'), its signal at simulation: "
+                             "inputs={s: ds.signals.pulse(...)}) or an expression of "
+                             "inputs and t that is > 0 while the switch is closed")
+        self.control = c
+        self.Ron = _resistance(self.name, "Ron", Ron)
+        self.Roff = _resistance(self.name, "Roff", Roff)
+        self.mode = sp.Dummy(f"{self.name}_closed")
+        if a == b:
+            raise ModelError(f"{self.name}: both ends are node {a!r}")
+
+    def contribute(self, a):
+        v = self.voltage(a)
+        G = self.mode / self.Ron + (1 - self.mode) / self.Roff
+        a.D(G * v**2 / 2)
+        a.dissipation(G * v**2)
+        a.output(self, "i", G * v)
+        a.output(self, "v", v)
+        a.output(self, "power", G * v**2)
+        a.switching(self)
+
+
+class Diode(_Electrical):
+    """A piecewise-linear diode from anode to cathode: i = v/Roff + max(v - Vf, 0)/Ron
+    (conducting above the forward voltage Vf with resistance Ron, blocking below with
+    leakage 1/Roff; continuous at v = Vf). The conducting diodes are those for which the
+    circuit's solution is consistent (each conducting diode at v > Vf, each blocking one
+    at v <= Vf), unique for Ron, Roff > 0, and decided from the states and inputs.
+    Outputs "<name>.i", ".v", ".power" (dissipated)."""
+
+    def __init__(self, anode: str, cathode: str = GROUND, Vf=0, Ron=0, Roff=sp.oo,
+                 name=None):
+        Part.__init__(self, name or "D", None, {"a": (anode, ELECTRICAL),
+                                                "b": (cathode, ELECTRICAL)})
+        self.Vf = _value(self.name, "forward voltage Vf", Vf)
+        self.Ron = _resistance(self.name, "Ron", Ron)
+        self.Roff = _resistance(self.name, "Roff", Roff)
+        self.mode = sp.Dummy(f"{self.name}_conducting")
+        if anode == cathode:
+            raise ModelError(f"{self.name}: anode and cathode are both node {anode!r}")
+
+    def contribute(self, a):
+        v = self.voltage(a)
+        i = v / self.Roff + self.mode * (v - self.Vf) / self.Ron
+        a.D((1 / self.Roff + self.mode / self.Ron) * v**2 / 2)
+        a.work(self.mode * self.Vf / self.Ron, self.flux(a))
+        a.dissipation(i * v)
+        a.output(self, "i", i)
+        a.output(self, "v", v)
+        a.output(self, "power", i * v)
+        a.switching(self)

@@ -1,0 +1,142 @@
+"""Power converters and a rectifier as netlists with switches and diodes (issue 9).
+
+The converters are dynsim.examples' netlists (resistive switches and piecewise-linear
+diodes, Ron = 1 mOhm, Roff = 1 MOhm), checked against the textbook results for the ideal
+circuits (Erickson and Maksimovic, Fundamentals of Power Electronics, ch. 2 and 5) within
+the ripple or within 1 %, the part's losses being far smaller; the resistive rectifier is
+checked exactly against its piecewise-linear closed form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.optimize import brentq
+
+import dynsim as ds
+from dynsim import examples
+from tests.helpers import assert_power_balance
+
+T = 5e-5  # 20 kHz
+
+
+def steady_average(ex, duty, guess, values=None, output="C.v"):
+    values = {**ex.values, **(values or {})}
+    ss = ex.net.state_space()
+    grid = np.linspace(0, T, 801)
+    pss = ss.periodic_steady_state(T, guess=guess, params=values,
+                                   inputs={ex.s: ds.signals.pulse(1.0, period=T, duty=duty)},
+                                   t_eval=grid)
+    v = pss.trajectory[output]
+    return np.trapezoid(v, grid) / T, float(np.ptp(v)), pss
+
+
+def test_the_boost_netlist_has_the_physical_states_and_the_two_switching_laws():
+    ex = examples.boost()
+    ss = ex.net.state_space()
+    assert ss.state_names == ["L.i", "C.v"]
+    iL, vC = ss.states
+    # switch closed, diode blocking (vC > 0): L i' ~ Vin, C v' ~ -v/R (up to Ron, 1/Roff);
+    # switch open, diode conducting: L i' ~ Vin - v, C v' ~ i - v/R
+    for s, di, dv in ((1, 12.0 / 1e-3, -2.0 / 1e-4), (0, -8.0 / 1e-3, -1.0 / 1e-4)):
+        rates = [sp.sympify(e).subs({ex.s: s, iL: 1.0, vC: 20.0}).subs(ex.values)
+                 for e in ss.f]
+        assert float(rates[0]) == pytest.approx(di, rel=1e-3)
+        assert float(rates[1]) == pytest.approx(dv, rel=1e-3)
+
+
+def test_the_boost_in_continuous_conduction_averages_vin_over_one_minus_d():
+    ex = examples.boost()
+    mean, ripple, pss = steady_average(ex, 0.5, {"L.i": 4.8, "C.v": 24.0})
+    bound = 24.0 * 0.5 * T / (10.0 * 1e-4)  # the capacitor's ripple V D T / (R C)
+    assert abs(mean - 24.0) <= bound
+    assert ripple == pytest.approx(bound, rel=0.05)
+    assert pss.stable is True
+
+
+def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain():
+    # K = 2L/(R T) = 0.08 < D (1 - D)^2: the inductor current returns to 0 each period and
+    # the diode blocks; M = (1 + sqrt(1 + 4 D^2 / K)) / 2
+    ex = examples.boost()
+    L = next(p for p in ex.values if p.name == "L")
+    C = next(p for p in ex.values if p.name == "C")
+    Dv, K = 0.3, 2 * 20e-6 / (10.0 * T)
+    M = (1 + math.sqrt(1 + 4 * Dv**2 / K)) / 2
+    mean, _, pss = steady_average(ex, Dv, {"L.i": 0.0, "C.v": 12.0 * M},
+                                  values={L: 20e-6, C: 1e-3})
+    assert mean / 12.0 == pytest.approx(M, rel=0.01)
+    assert pss.trajectory["L.i"].min() > -1e-4  # the diode blocks: no reverse current
+
+
+def test_the_buck_averages_d_vin_and_the_buck_boost_minus_d_over_one_minus_d():
+    mean, ripple, _ = steady_average(examples.buck(), 0.4, {"L.i": 0.48, "C.v": 4.8})
+    assert abs(mean - 0.4 * 12.0) <= max(ripple, 0.01 * 4.8)
+    mean, ripple, _ = steady_average(examples.buck_boost(), 0.6,
+                                     {"L.i": 4.5, "C.v": -18.0})
+    assert abs(mean - (-0.6 / 0.4 * 12.0)) <= max(ripple, 0.01 * 18.0)
+
+
+def test_a_resistive_rectifier_follows_the_piecewise_linear_closed_form_exactly():
+    ex = examples.half_wave_rectifier(capacitor=False, Ron=0.5, Roff=1e6)
+    R = next(iter(ex.values))
+    # no reactive part: the source's branch flux is kept as the (only) state
+    ss = ex.net.state_space(states=[ex.net.coordinate("Vs")], outputs=["out.v", "D.i"])
+    te = np.linspace(0, 0.04, 2001)
+    res = ss.simulate(0.04, x0={ss.state_names[0]: 0.0}, params=ex.values,
+                      inputs={ex.s: ds.signals.sine(10.0, frequency=50.0)}, t_eval=te,
+                      rtol=1e-12, atol=1e-12)
+    v = 10.0 * np.sin(2 * np.pi * 50.0 * te)
+    Rv = ex.values[R]
+    # i = v_D/Roff + max(v_D, 0)/Ron with v_D = v - R i: out = R v / (R + Ron || Roff)
+    on = Rv * v / (Rv + 1 / (1 / 0.5 + 1 / 1e6))
+    off = Rv * v / (Rv + 1e6)
+    np.testing.assert_allclose(res["out.v"], np.where(v > 0, on, off), rtol=1e-12, atol=1e-12)
+
+
+def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_and_ripple():
+    # ideal diode and source: the diode stops conducting where its current C v' + v/R
+    # falls to 0, at omega t_off = pi - atan(omega R C); the capacitor then discharges
+    # through R until the source reaches it again at t_on (solved below)
+    ex = examples.half_wave_rectifier()
+    Rv, Cv, Vp, f = 100.0, 1e-3, 10.0, 50.0
+    w, tau = 2 * np.pi * f, Rv * Cv
+    th_off = np.pi - np.arctan(w * tau)
+    v_off = Vp * np.sin(th_off)
+
+    def gap(th):
+        return Vp * np.sin(th) - v_off * np.exp(-(th - th_off) / (w * tau))
+
+    th_on = brentq(gap, 2 * np.pi, 2 * np.pi + np.pi / 2)
+    ripple = v_off - Vp * np.sin(th_on)
+    conduction = th_off - (th_on - 2 * np.pi)
+    ss = ex.net.state_space(outputs=["out.v", "D.i"])
+    period = 1 / f
+    grid = np.linspace(0, period, 20001)
+    pss = ss.periodic_steady_state(period, guess={"C.v": 9.0}, params=ex.values,
+                                   inputs={ex.s: ds.signals.sine(Vp, frequency=f)},
+                                   t_eval=grid)
+    tr = pss.trajectory
+    assert np.ptp(tr["out.v"]) == pytest.approx(ripple, rel=0.01)
+    conducting = np.mean(tr["D.i"] > 1e-6) * 2 * np.pi
+    assert conducting == pytest.approx(conduction, rel=0.02)
+
+
+def test_power_balance_holds_along_a_switched_run():
+    ex = examples.boost()
+    assert_power_balance(ex.net, {"L.i": 0.0, "C.v": 0.0},
+                         {ex.s: ds.signals.pulse(1.0, period=T, duty=0.5)}, ex.values,
+                         t_end=40 * T, tol=1e-5)
+
+
+def test_switch_and_diode_refuse_ideal_values_and_bad_controls():
+    with pytest.raises(ds.ModelError, match="Ron = 0 makes the element ideal"):
+        ds.Switch(ds.inputs("s"), "a", "b")
+    with pytest.raises(ds.ModelError, match="Roff = oo makes the element ideal"):
+        ds.Diode("a", "b", Ron=1e-3)
+    with pytest.raises(ds.ModelError, match="control = 1 is not a signal"):
+        ds.Switch(1, "a", "b", Ron=1e-3, Roff=1e6)
+    with pytest.raises(ds.ModelError, match="is not an input or an expression"):
+        ds.Switch(ds.signals.pulse(1.0, period=1.0), "a", "b", Ron=1e-3, Roff=1e6)
