@@ -356,11 +356,7 @@ class Switch(_Electrical):
         v = self.voltage(a)
         G = self.mode / self.Ron + (1 - self.mode) / self.Roff
         a.D(G * v**2 / 2)
-        a.dissipation(G * v**2)
-        a.output(self, "i", G * v)
-        a.output(self, "v", v)
-        a.output(self, "power", G * v**2)
-        a.switching(self)
+        _switching_outputs(a, self, G * v, v)
 
 
 class Diode(_Electrical):
@@ -387,8 +383,13 @@ class Diode(_Electrical):
         i = v / self.Roff + self.mode * (v - self.Vf) / self.Ron
         a.D((1 / self.Roff + self.mode / self.Ron) * v**2 / 2)
         a.work(self.mode * self.Vf / self.Ron, self.flux(a))
-        a.dissipation(i * v)
-        a.output(self, "i", i)
-        a.output(self, "v", v)
-        a.output(self, "power", i * v)
-        a.switching(self)
+        _switching_outputs(a, self, i, v)
+
+
+def _switching_outputs(a, part: Part, i, v) -> None:
+    """A switching element's current, voltage and dissipated power, and its mode."""
+    a.dissipation(i * v)
+    a.output(part, "i", i)
+    a.output(part, "v", v)
+    a.output(part, "power", i * v)
+    a.switching(part)
