@@ -325,7 +325,19 @@ def _resistance(part: str, what: str, value) -> sp.Expr:
     return _value(part, what, e)
 
 
-class Switch(_Electrical):
+class _Switching(_Electrical):
+    """A resistive switching element between a and b with a mode symbol (1: on)."""
+
+    def __init__(self, a: str, b: str, Ron, Roff, name: str, mode: str):
+        Part.__init__(self, name, None, {"a": (a, ELECTRICAL), "b": (b, ELECTRICAL)})
+        self.Ron = _resistance(self.name, "Ron", Ron)
+        self.Roff = _resistance(self.name, "Roff", Roff)
+        self.mode = sp.Dummy(f"{self.name}_{mode}")
+        if a == b:
+            raise ModelError(f"{self.name}: both ends are node {a!r}")
+
+
+class Switch(_Switching):
     """A controlled switch between a and b: conductance 1/Ron while ``control > 0``
     (closed), 1/Roff otherwise. ``control`` is an input (a 0/1 switching function such as
     ds.signals.pulse, given at simulation) or an expression of inputs and t. The model's
@@ -333,7 +345,7 @@ class Switch(_Electrical):
     in s, so ds.average applies. Outputs "<name>.i", ".v", ".power" (dissipated)."""
 
     def __init__(self, control, a: str, b: str = GROUND, Ron=0, Roff=sp.oo, name=None):
-        Part.__init__(self, name or "S", None, {"a": (a, ELECTRICAL), "b": (b, ELECTRICAL)})
+        super().__init__(a, b, Ron, Roff, name or "S", "closed")
         try:
             c = sp.sympify(control)
         except (sp.SympifyError, TypeError) as exc:
@@ -346,11 +358,6 @@ class Switch(_Electrical):
                              "inputs={s: ds.signals.pulse(...)}) or an expression of "
                              "inputs and t that is > 0 while the switch is closed")
         self.control = c
-        self.Ron = _resistance(self.name, "Ron", Ron)
-        self.Roff = _resistance(self.name, "Roff", Roff)
-        self.mode = sp.Dummy(f"{self.name}_closed")
-        if a == b:
-            raise ModelError(f"{self.name}: both ends are node {a!r}")
 
     def contribute(self, a):
         v = self.voltage(a)
@@ -359,7 +366,7 @@ class Switch(_Electrical):
         _switching_outputs(a, self, G * v, v)
 
 
-class Diode(_Electrical):
+class Diode(_Switching):
     """A piecewise-linear diode from anode to cathode: i = v/Roff + max(v - Vf, 0)/Ron
     (conducting above the forward voltage Vf with resistance Ron, blocking below with
     leakage 1/Roff; continuous at v = Vf). The conducting diodes are those for which the
@@ -369,14 +376,8 @@ class Diode(_Electrical):
 
     def __init__(self, anode: str, cathode: str = GROUND, Vf=0, Ron=0, Roff=sp.oo,
                  name=None):
-        Part.__init__(self, name or "D", None, {"a": (anode, ELECTRICAL),
-                                                "b": (cathode, ELECTRICAL)})
+        super().__init__(anode, cathode, Ron, Roff, name or "D", "conducting")
         self.Vf = _value(self.name, "forward voltage Vf", Vf)
-        self.Ron = _resistance(self.name, "Ron", Ron)
-        self.Roff = _resistance(self.name, "Roff", Roff)
-        self.mode = sp.Dummy(f"{self.name}_conducting")
-        if anode == cathode:
-            raise ModelError(f"{self.name}: anode and cathode are both node {anode!r}")
 
     def contribute(self, a):
         v = self.voltage(a)
