@@ -140,3 +140,17 @@ def test_switch_and_diode_refuse_ideal_values_and_bad_controls():
         ds.Switch(1, "a", "b", Ron=1e-3, Roff=1e6)
     with pytest.raises(ds.ModelError, match="is not an input or an expression"):
         ds.Switch(ds.signals.pulse(1.0, period=1.0), "a", "b", Ron=1e-3, Roff=1e6)
+
+
+def test_the_averaged_boost_netlist_has_the_right_half_plane_zero():
+    # state-space averaging of the netlist (affine in the switching function s): DC gain
+    # Vin/(1 - D)^2 = 48 V and the zero at R (1 - D)^2 / L = 2500 rad/s, up to Ron, Roff
+    ex = examples.boost()
+    d = ds.inputs("d")
+    avg = ds.average(ex.net.state_space(), ex.s, d)
+    op = avg.trim(fixed={d: 0.5}, guess={"L.i": 4.8, "C.v": 24.0}, params=ex.values)
+    G = avg.linearize(x0=op.x0, u0={d: 0.5}, params=ex.values).transfer_function(
+        input=d, output="C.v")
+    assert float(G.subs(ds.s, 0)) == pytest.approx(48.0, rel=2e-3)
+    (zero,) = sp.Poly(sp.fraction(sp.together(G))[0], ds.s).nroots()
+    assert float(zero) == pytest.approx(2500.0, rel=2e-3)
