@@ -186,6 +186,10 @@ class StateSpace(Printable):
         ]
         self._output_spec = outputs
         self._g = self._outputs_backend(outputs)
+        for u in table.inputs:  # an input that reaches only the outputs (a feedthrough)
+            if u not in self.inputs:
+                self.inputs.append(u)
+                self._u.append(table.backend_of(u))
 
     # -- outputs --------------------------------------------------------------------------
     def _outputs_backend(self, outputs) -> dict:
@@ -206,7 +210,7 @@ class StateSpace(Printable):
         for name, expr in items:
             e = self.table.to_backend(expr, f"output {name}")
             if self._algebraic:
-                e = e.subs(self._algebraic)
+                e = e.subs(self._algebraic_velocities(e)).subs(self._algebraic)
             rate_subs = {}
             for k, r in enumerate(self._rates):
                 if r is not None and r not in self._x and e.has(r):
@@ -215,6 +219,21 @@ class StateSpace(Printable):
                 e = e.subs(rate_subs)
             g[str(name)] = e
         return g
+
+    def _algebraic_velocities(self, e) -> dict:
+        """The velocity of each coordinate fixed algebraically that ``e`` holds, by the
+        chain rule along the states' rates: q_j = h(x, t) gives q_j' = dh/dx x' + dh/dt
+        (a node between two series inductors: its potential is such a velocity)."""
+        table, out = self.table, {}
+        for xj, sol in self._algebraic.items():
+            vj = table.v[table.x.index(xj)]
+            if not e.has(vj):
+                continue
+            rates = [table.to_backend(r) for r in self.f]
+            vel = sum((table.diff(sol, x) * r for x, r in zip(self._x, rates, strict=True)),
+                      table.sympify(0))
+            out[vj] = vel + table.diff(sol, table.to_backend(t))
+        return out
 
     # -- views ----------------------------------------------------------------------------
     @property
@@ -639,8 +658,7 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
     keep: list[int] = []
     for k in range(len(H)):
         rows = Jn[[*keep, k]]
-        sv = np.linalg.svd(rows, compute_uv=False)
-        if sv[-1] > 1e-9 * max(sv[0], 1e-300):
+        if np.linalg.matrix_rank(rows, tol=1e-9 * max(np.abs(Jn).max(), 1e-300)) == len(rows):
             keep.append(k)
         elif not drop_dependent:
             before = ", ".join(names[j] for j in keep) or "the parameters"

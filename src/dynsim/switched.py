@@ -136,7 +136,16 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
                                 for v, (_, _, vf), c in zip(volts, diodes, combo, strict=True)])
             pieces.append((at(exprs, sub), cond))
         pieces[-1] = (pieces[-1][0], sp.true)
-        return [sp.Piecewise(*[(p[k], c) for p, c in pieces]) for k in range(len(exprs))]
+        # a law equal in every combination is no Piecewise: SymPy would merge the equal
+        # pieces by distributing their conditions into normal form (2^(diodes) squared)
+        out = []
+        for k in range(len(exprs)):
+            values = [p[k] for p, _ in pieces]
+            if all(sp.simplify(v - values[0]) == 0 for v in values[1:]):
+                out.append(values[0])
+            else:
+                out.append(sp.Piecewise(*[(p[k], c) for p, c in pieces], evaluate=False))
+        return out
 
     names = list(g) if outputs is None else [o for o in outputs]
     exprs = f + [g[n] for n in names if outputs is not None]

@@ -308,3 +308,35 @@ def test_netlist_topology_errors_name_the_parts():
     net = ds.Network().add(ds.VoltageSource(u1, "a"), ds.Resistor(R, "a"))
     with pytest.raises(ds.ModelError, match="'R.q' is not a node or part variable"):
         net.state_space(outputs=["R.q"])
+
+
+def test_review_findings_dependent_candidates_resistive_machines_and_feedthrough():
+    # two inductors in series: one current, although there are two candidates
+    u = ds.inputs("u")
+    L1, L2, R = ds.parameters("L1 L2 R")
+    net = ds.Network().add(ds.CurrentSource(u, "ground", "n1", name="I1"),
+                           ds.Resistor(R, "n1"), ds.Inductor(L1, "n2", "n1"),
+                           ds.Inductor(L2, "n2"))
+    ss = net.state_space(outputs=["n2.v"])
+    assert ss.state_names == ["L1.i"]
+    (i,) = ss.states
+    # KCL at n1: u = v1/R + i(L1 -> n1 ... ) with i through L1 from n2 to n1 = -i_L2
+    v1 = R * (u + i)
+    assert same(ss.f[0], -v1 / (L1 + L2))                # (L1 + L2) di/dt = v_n2 - v_n1 ...
+    assert same(ss.outputs["n2.v"], -L2 * ss.f[0])      # v_n2 = L2 d(i_L2)/dt, i_L2 = -i
+    # a DC machine without inductance: no flux integrators among the states
+    Rm, Km, J, f = ds.parameters("R_m K_m J f")
+    motor = ds.Network().add(ds.VoltageSource(u, "a"),
+                             ds.DCMachine(R=Rm, L=0, Km=Km, Kb=Km, p="a", shaft="w"),
+                             ds.Inertia(J, "w"), ds.RotationalDamper(f, "w"))
+    ss = motor.state_space()
+    assert ss.state_names == ["w", "w_dot"]
+    w = ss.states[1]
+    assert same(ss.f[1], (Km * (u - Km * w) / Rm - f * w) / J)
+    # an input that reaches an output but no state is still an input (a feedthrough)
+    fed = ds.Network().add(ds.CurrentSource(u, "ground", "a"), ds.Resistor(R, "a"),
+                           ds.VoltageSource(1, "b"), ds.Resistor(R, "b", "c", name="Rb"),
+                           ds.Capacitor(L1, "c"))
+    ss = fed.state_space(outputs=["a.v"])
+    assert u in ss.inputs
+    assert same(ss.linearize(x0={"L1.v": 1}).D[0, 0], R)  # charged to the 1 V source

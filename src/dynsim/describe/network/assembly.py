@@ -348,10 +348,10 @@ class Network:
         a.circuit = circuit
         for p in self.parts:
             p.contribute(a)
-        a.finish()
-        for n in order:
+        for n in order:  # before finish(), which removes the tied windings' virtual fluxes
             a.outputs.setdefault(n, pos[n])
             a.outputs.setdefault(f"{n}.v", vel[n])
+        a.finish()
         coords = self._kinematic(a, coords, coord_of)
         stored = a.T_ + a.V_ + a.D_
         for q, n in zip(coords, [n for n in mechanical if n in coord_of], strict=False):
@@ -658,7 +658,7 @@ class Network:
         full = self.equations().state_space(outputs=outputs)
         drop = False
         if states is None:
-            if not a.candidates:
+            if a.circuit is None:
                 return full
             mech = set(coord_of.values())
             states = [x for x in full.states
