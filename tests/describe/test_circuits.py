@@ -340,3 +340,28 @@ def test_review_findings_dependent_candidates_resistive_machines_and_feedthrough
     ss = fed.state_space(outputs=["a.v"])
     assert u in ss.inputs
     assert same(ss.linearize(x0={"L1.v": 1}).D[0, 0], R)  # charged to the 1 V source
+
+
+def test_a_source_across_the_primary_ties_the_secondary_instead():
+    R2, L, n = ds.parameters("R2 L n")
+    u = ds.inputs("u")
+    net = ds.Network().add(ds.VoltageSource(u, "p", name="V1"),
+                           ds.Transformer(n, "p", "ground", "s", "ground", name="T"),
+                           ds.Resistor(R2, "s", "x"), ds.Inductor(L, "x"))
+    ss = net.state_space(outputs=["T.i1", "T.i2", "s.v", "V1.i"])
+    (i,) = ss.states
+    assert same(ss.outputs["s.v"], u / n)                   # v2 = v1 / n
+    assert same(ss.f[0], (u / n - R2 * i) / L)
+    assert same(ss.outputs["T.i2"], -i)                     # the load draws i out of s
+    assert same(ss.outputs["T.i1"], i / n)                  # i2 = -n i1
+    assert same(ss.outputs["V1.i"], -i / n)
+    with pytest.raises(ds.ModelError, match="loop of voltage sources"):
+        ds.Network().add(ds.VoltageSource(u, "p"), ds.VoltageSource(u, "s", name="V2"),
+                         ds.Transformer(n, "p", "ground", "s", "ground", name="T"),
+                         ds.Resistor(R2, "s")).equations()
+    C = ds.parameters("C")
+    with pytest.raises(ds.ModelError, match="C and V1 form a loop of capacitors and voltage "
+                                            "sources through a transformer"):
+        ds.Network().add(ds.VoltageSource(u, "p", name="V1"),
+                         ds.Transformer(n, "p", "ground", "s", "ground", name="T"),
+                         ds.Capacitor(C, "s"), ds.Resistor(R2, "s")).equations()

@@ -362,6 +362,15 @@ class Network:
                     f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
                     "spring or damper there, or tie it to ground"
                 )
+        for src, q, _ in a.sources:
+            if a.T_.has(q.diff(t)):  # through a transformer, which the tree's loop check
+                caps = [p.name for p in self.parts  # does not see
+                        if f"{p.name}.q" in a.outputs and a.outputs[f"{p.name}.q"].has(q)]
+                raise ModelError(
+                    f"{', '.join(caps) or 'a capacitor'} and {src.name} form a loop of "
+                    "capacitors and voltage sources through a transformer: the capacitor "
+                    "voltage is fixed by the source and its current needs the source's "
+                    "derivative; put a resistor in the loop")
         driven = {q for _, q, _ in a.sources}
         for br, q in (circuit.coordinate.items() if circuit is not None else ()):
             if q not in driven and not stored.has(q):

@@ -14,9 +14,9 @@ and Lagrange's equation of lambda_n is Kirchhoff's current law at node n: the cu
 leaving n through capacitors, inductors and resistors equal those the sources inject.
 
 The coordinates are not the node fluxes themselves but the fluxes phi_B = lambda_a -
-lambda_b of the branches of a *normal tree* (voltage sources and transformer primaries
-first, then capacitors, resistors, transformer secondaries, inductors; current sources
-last), every node flux being the signed sum of the tree branches on its path to ground.
+lambda_b of the branches of a *normal tree* (voltage sources and tied transformer windings
+first, then capacitors, resistors, the transformers' other windings, inductors; current
+sources last), every node flux being the signed sum of the tree branches on its path to ground.
 This is a unimodular change of coordinates, so the equations are the node equations
 recombined over the tree's cut-sets (each branch's equation is KCL for the cut-set it
 defines), with two gains: a voltage source is a branch whose flux integrates the input
@@ -47,7 +47,7 @@ from ...symbols import t
 from .parts import GROUND
 
 # the order in which branches enter the normal tree (lower first)
-TREE_ORDER = {"source": 0, "primary": 0, "capacitor": 1, "resistor": 2, "secondary": 2,
+TREE_ORDER = {"source": 0, "tied": 0, "capacitor": 1, "resistor": 2, "winding": 2,
               "inductor": 3, "current": 4}
 
 
@@ -75,16 +75,31 @@ class Circuit:
     """
 
     def __init__(self, branches: list[Branch], nodes: list[str], ident):
-        self.branches = branches
+        self.branches = list(branches)
         self.nodes = list(dict.fromkeys(nodes))
         self._check_connected()
         self.tree, self.cotree = self._normal_tree()
+        # a transformer ties one winding's flux to the other's (the primary's, unless that
+        # closes a loop of voltage sources, as a source across the primary does: then the
+        # secondary is the tied one, v2 = v1 / n)
+        swap = {b.part for b in self.cotree if b.kind == "tied"}
+        if swap:
+            flip = {"tied": "winding", "winding": "tied"}
+            self.branches = [Branch(b.part, b.key, b.a, b.b, flip[b.kind])
+                             if b.part in swap else b for b in self.branches]
+            self.tree, self.cotree = self._normal_tree()
+        self.tie: dict[Branch, tuple[Branch, sp.Expr]] = {}
+        for b in self.branches:
+            if b.kind == "tied":
+                free = next(o for o in self.branches if o.part is b.part and o.kind == "winding")
+                n = b.part.ratio
+                self.tie[b] = (free, n if b.key == "primary" else 1 / n)
         self._root()
         self._check_topology()
         self.coordinate: dict[Branch, sp.Expr] = {}
         self.virtual: dict[Branch, sp.Expr] = {}
         for br in self.tree:
-            if br.kind == "primary":  # flux n x secondary flux, plus a virtual coordinate
+            if br.kind == "tied":  # a multiple of the other winding's, plus a virtual flux
                 self.virtual[br] = sp.Function(f"epsilon_{ident(br.part.name)}")(t)
             else:
                 suffix = f"_{br.key}" if br.key else ""
@@ -189,7 +204,7 @@ class Circuit:
         for br in self.cotree:
             kinds = {b.kind for b in self.loop(br)}
             names = listed(self.loop(br))
-            if br.kind in ("source", "primary"):
+            if br.kind in ("source", "tied"):
                 raise ModelError(
                     f"{names} form a loop of voltage sources: their voltages fix each other "
                     "(Kirchhoff's voltage law), so they cannot all be given; remove one, or "
@@ -238,11 +253,12 @@ class Circuit:
         return self._flux[node]
 
     def _tree_flux(self, br: Branch) -> sp.Expr:
-        if br.kind == "primary":
-            return br.part.ratio * self.branch_flux(br.part.secondary) + self.virtual[br]
+        if br.kind == "tied":
+            free, factor = self.tie[br]
+            return factor * self.branch_flux(free) + self.virtual[br]
         return self.coordinate[br]
 
     def branch_flux(self, br: Branch) -> sp.Expr:
-        if br.kind == "primary" and br in self.tree:
+        if br.kind == "tied" and br in self.tree:
             return self._tree_flux(br)
         return self.flux(br.a) - self.flux(br.b)

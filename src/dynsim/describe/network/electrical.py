@@ -15,8 +15,9 @@ flux is phi = lambda_a - lambda_b and its voltage phi' = v_a - v_b. In these coo
   equations (and K_m - K_b, if not zero, is supplied); a solenoid stores phi^2/(2 L(x)),
   whose force -dV/dx is i^2/2 dL/dx, the co-energy force (Woodson and Melcher,
   Electromechanical Dynamics I, ch. 3);
-* an ideal transformer ties its primary flux to n times its secondary's: v1 = n v2 and,
-  from the secondary's equation, i2 = -n i1.
+* an ideal transformer ties its primary flux to n times its secondary's (or, with a source
+  across the primary, the secondary's to 1/n times the primary's): v1 = n v2 and, from
+  the free winding's equation, i2 = -n i1.
 """
 
 from __future__ import annotations
@@ -195,18 +196,22 @@ class Transformer(Part):
         self.ratio = _value(self.name, "turns ratio", n, nonzero=True, signed=True)
         if p1 == n1 or p2 == n2:
             raise ModelError(f"{self.name}: a winding's two ends are the same node")
-        self.primary = Branch(self, "primary", p1, n1, "primary")
-        self.secondary = Branch(self, "secondary", p2, n2, "secondary")
-
     def branches(self) -> list[Branch]:
-        return [self.primary, self.secondary]
+        p1, n1, p2, n2 = (self.ports[k][0] for k in ("p1", "n1", "p2", "n2"))
+        return [Branch(self, "primary", p1, n1, "tied"),
+                Branch(self, "secondary", p2, n2, "winding")]
 
     def contribute(self, a):
         p1, n1, p2, n2 = (self.ports[k][0] for k in ("p1", "n1", "p2", "n2"))
         a.output(self, "v1", a.v(p1) - a.v(n1))
         a.output(self, "v2", a.v(p2) - a.v(n2))
-        a.branch_current(self, "i1", self.primary)
-        a.branch_current(self, "i2", self.primary, factor=-self.ratio)
+        # the tied winding's current is its virtual flux's reaction; power balance
+        # v1 i1 + v2 i2 = 0 gives the other's
+        tied = next(b for b in a.circuit.tie if b.part is self)
+        _, factor = a.circuit.tie[tied]
+        mine, other = ("i1", "i2") if tied.key == "primary" else ("i2", "i1")
+        a.branch_current(self, mine, tied)
+        a.branch_current(self, other, tied, factor=-factor)
 
 
 class DCMachine(Part):
