@@ -376,7 +376,13 @@ class StateSpace(Printable):
         rewritten the same way. ``drop_dependent`` skips an expression that depends on
         the ones before it (a capacitor in a loop of capacitors) instead of refusing it.
         """
-        return _change_states(self, _state_spec(states), drop_dependent)
+        spec = _state_spec(states)
+        if all(e in self.states and state_name(e) == name for name, e in spec):
+            try:  # a subset of the states, when the rest are needed by nothing kept
+                return self._select_states([e for _, e in spec])
+            except ModelError:
+                pass  # states coupled only through their rates: rewritten below
+        return _change_states(self, spec, drop_dependent)
 
     def subs(self, params: Mapping) -> StateSpace:
         """The same model with parameter values substituted (a new object)."""
@@ -603,18 +609,13 @@ def _state_spec(states) -> list[tuple[str, sp.Expr]]:
 
 
 def _sample(exprs, symbols, seed: int) -> np.ndarray | None:
-    """Floats of SymPy expressions at a random point of their symbols (None where they
-    do not evaluate there)."""
+    """Floats of SymPy expressions at a random point of their symbols (states, the
+    ``_x`` Dummies, of either sign), or None where they do not evaluate there
+    (sampling.evaluate decides)."""
     rng = np.random.default_rng(1000 + seed)
     point = {x: sp.Float(rng.uniform(0.5, 2.0) * rng.choice([-1, 1]) if x.name.startswith(
         "_x") else rng.uniform(0.5, 2.0)) for x in symbols}
-    try:
-        vals = np.array([complex(sp.sympify(e).xreplace(point).evalf()) for e in exprs])
-    except (TypeError, ValueError, ZeroDivisionError):
-        return None
-    if not np.all(np.isfinite(vals)) or np.any(np.abs(vals.imag) > 1e-9 * (1 + abs(vals.real))):
-        return None
-    return vals.real
+    return evaluate([sp.sympify(e) for e in exprs], point)
 
 
 def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpace:

@@ -147,8 +147,8 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
                 out.append(sp.Piecewise(*[(p[k], c) for p, c in pieces], evaluate=False))
         return out
 
-    names = list(g) if outputs is None else [o for o in outputs]
-    exprs = f + [g[n] for n in names if outputs is not None]
+    names = [] if outputs is None else list(outputs)
+    exprs = f + [g[n] for n in names]
     total = [sp.S.Zero] * len(exprs)
     for combo in itertools.product((1, 0), repeat=len(switches)):
         weight = sp.S.One

@@ -199,23 +199,23 @@ class CoulombOscillator:
     def x_stick(self) -> float:
         return float(self.turning[-1])
 
+    def _half_cycle(self, t):
+        """Per time: the turning point a it started from, the centre c = sign(a) Fc/k it
+        oscillates about, the phase omega (t - t_turn), and whether it still moves."""
+        t = np.asarray(t, dtype=float)
+        n = np.minimum(np.floor(t * self.omega / math.pi).astype(int), self.half_cycles)
+        a = self.turning[n]
+        c = np.sign(a) * self.Fc / self.k
+        return a, c, self.omega * (t - self.t_turning[n]), n < self.half_cycles
+
     def x(self, t) -> np.ndarray:
         """The closed-form position on any time grid t >= 0."""
-        t = np.asarray(t, dtype=float)
-        n = np.minimum(np.floor(t * self.omega / math.pi).astype(int), self.half_cycles)
-        a = self.turning[n]
-        c = np.sign(a) * self.Fc / self.k
-        moving = n < self.half_cycles
-        return np.where(moving, c + (a - c) * np.cos(self.omega * (t - self.t_turning[n])), a)
+        a, c, phase, moving = self._half_cycle(t)
+        return np.where(moving, c + (a - c) * np.cos(phase), a)
 
     def v(self, t) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        n = np.minimum(np.floor(t * self.omega / math.pi).astype(int), self.half_cycles)
-        a = self.turning[n]
-        c = np.sign(a) * self.Fc / self.k
-        moving = n < self.half_cycles
-        return np.where(moving, -(a - c) * self.omega
-                        * np.sin(self.omega * (t - self.t_turning[n])), 0.0)
+        a, c, phase, moving = self._half_cycle(t)
+        return np.where(moving, -(a - c) * self.omega * np.sin(phase), 0.0)
 
 
 def coulomb_oscillator_reference(m, k, Fc, Fs, x0, v0, t_end, rtol=RTOL, atol=ATOL):

@@ -99,7 +99,7 @@ class _Assembler:
     def coupling(self, part: Part, l1: Part, l2: Part, L12) -> None:
         self.couplings.append((part, l1, l2, sp.sympify(L12)))
 
-    def state_candidate(self, part: Part, variable: str, expr=None) -> None:
+    def state_candidate(self, part: Part, variable: str) -> None:
         """A physical state of the circuit (a capacitor voltage, an inductor current)."""
         self.candidates.append(f"{part.name}.{variable}")
 
@@ -674,13 +674,7 @@ class Network:
                       if x in mech or (isinstance(x, sp.Derivative) and x.expr in mech)]
             states += a.candidates
             drop = True
-        states = list(states)
         own = set(full.state_names) | set(full.states)
-        if all(k in own for k in states):
-            try:  # a subset of the states, when the rest are needed by nothing kept
-                return self.equations().state_space(outputs=outputs, states=states)
-            except ModelError:
-                pass  # states coupled only through their rates: rewritten below
         spec = []
         for k in states:
             if isinstance(k, tuple):

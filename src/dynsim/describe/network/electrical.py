@@ -257,7 +257,7 @@ class DCMachine(Part):
             a.V(self.L * i**2 / 2)
             if not self.R.is_zero:
                 a.D((a.v(p) - a.v(m)) ** 2 / (2 * self.R))
-            a.state_candidate(self, "i", i)
+            a.state_candidate(self, "i")
         a.dissipation(self.R * i**2)
         # the back emf's torque K_b i comes from the energy; K_m - K_b is work done on it
         a.work((self.Km - self.Kb) * i, th)
@@ -302,8 +302,7 @@ class Solenoid(Part):
         phi = a.x(self.ports["a"][0]) - a.x(self.ports["b"][0])
         X = sp.Dummy("x")
         LX = sp.sympify(self.L(X))
-        if isinstance(LX, Input) or LX.has(*[s for s in LX.free_symbols
-                                             if isinstance(s, Input)]):
+        if any(isinstance(s, Input) for s in LX.free_symbols):
             raise ModelError(f"{self.name}: the inductance depends on an input")
         L = LX.subs(X, x)
         i = phi / L
@@ -313,7 +312,7 @@ class Solenoid(Part):
         a.output(self, "force", i**2 / 2 * sp.diff(LX, X).subs(X, x))
         a.output(self, "flux", phi)
         a.output(self, "energy", phi**2 / (2 * L))
-        a.state_candidate(self, "i", i)
+        a.state_candidate(self, "i")
 
 
 def _resistance(part: str, what: str, value) -> sp.Expr:
