@@ -1,10 +1,11 @@
 """Power converters and a rectifier as netlists with switches and diodes (issue 9).
 
-The converters are dynsim.examples' netlists (resistive switches and piecewise-linear
-diodes, Ron = 1 mOhm, Roff = 1 MOhm), checked against the textbook results for the ideal
+The converters are dynsim.examples' netlists, with ideal switches and diodes (the
+default: Ron = 0, Roff = inf, a netlist per mode) and with resistive ones (Ron = 1 mOhm,
+Roff = 1 MOhm, ngspice's kind), checked against the textbook results for the ideal
 circuits (Erickson and Maksimovic, Fundamentals of Power Electronics, ch. 2 and 5) within
-the ripple or within 1 %, the part's losses being far smaller; the resistive rectifier is
-checked exactly against its piecewise-linear closed form.
+the ripple or within 1 %; the resistive rectifier is checked exactly against its
+piecewise-linear closed form (the ideal one in tests/describe/test_ideal_switching.py).
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from dynsim import examples
 from tests.helpers import assert_power_balance
 
 T = 5e-5  # 20 kHz
+RESISTIVE = {"Ron": 1e-3, "Roff": 1e6}
+KINDS = pytest.mark.parametrize("kind", [{}, RESISTIVE], ids=["ideal", "resistive"])
 
 
 def steady_average(ex, duty, guess, values=None, output="C.v"):
@@ -34,8 +37,9 @@ def steady_average(ex, duty, guess, values=None, output="C.v"):
     return np.trapezoid(v, grid) / T, float(np.ptp(v)), pss
 
 
-def test_the_boost_netlist_has_the_physical_states_and_the_two_switching_laws():
-    ex = examples.boost()
+@KINDS
+def test_the_boost_netlist_has_the_physical_states_and_the_two_switching_laws(kind):
+    ex = examples.boost(**kind)
     ss = ex.net.state_space()
     assert ss.state_names == ["L.i", "C.v"]
     iL, vC = ss.states
@@ -48,8 +52,9 @@ def test_the_boost_netlist_has_the_physical_states_and_the_two_switching_laws():
         assert float(rates[1]) == pytest.approx(dv, rel=1e-3)
 
 
-def test_the_boost_in_continuous_conduction_averages_vin_over_one_minus_d():
-    ex = examples.boost()
+@KINDS
+def test_the_boost_in_continuous_conduction_averages_vin_over_one_minus_d(kind):
+    ex = examples.boost(**kind)
     mean, ripple, pss = steady_average(ex, 0.5, {"L.i": 4.8, "C.v": 24.0})
     bound = 24.0 * 0.5 * T / (10.0 * 1e-4)  # the capacitor's ripple V D T / (R C)
     assert abs(mean - 24.0) <= bound
@@ -57,10 +62,11 @@ def test_the_boost_in_continuous_conduction_averages_vin_over_one_minus_d():
     assert pss.stable is True
 
 
-def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain():
+@KINDS
+def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain(kind):
     # K = 2L/(R T) = 0.08 < D (1 - D)^2: the inductor current returns to 0 each period and
     # the diode blocks; M = (1 + sqrt(1 + 4 D^2 / K)) / 2
-    ex = examples.boost()
+    ex = examples.boost(**kind)
     L = next(p for p in ex.values if p.name == "L")
     C = next(p for p in ex.values if p.name == "C")
     Dv, K = 0.3, 2 * 20e-6 / (10.0 * T)
@@ -71,10 +77,11 @@ def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain():
     assert pss.trajectory["L.i"].min() > -1e-4  # the diode blocks: no reverse current
 
 
-def test_the_buck_averages_d_vin_and_the_buck_boost_minus_d_over_one_minus_d():
-    mean, ripple, _ = steady_average(examples.buck(), 0.4, {"L.i": 0.48, "C.v": 4.8})
+@KINDS
+def test_the_buck_averages_d_vin_and_the_buck_boost_minus_d_over_one_minus_d(kind):
+    mean, ripple, _ = steady_average(examples.buck(**kind), 0.4, {"L.i": 0.48, "C.v": 4.8})
     assert abs(mean - 0.4 * 12.0) <= max(ripple, 0.01 * 4.8)
-    mean, ripple, _ = steady_average(examples.buck_boost(), 0.6,
+    mean, ripple, _ = steady_average(examples.buck_boost(**kind), 0.6,
                                      {"L.i": 4.5, "C.v": -18.0})
     assert abs(mean - (-0.6 / 0.4 * 12.0)) <= max(ripple, 0.01 * 18.0)
 
@@ -97,10 +104,11 @@ def test_a_resistive_rectifier_follows_the_piecewise_linear_closed_form_exactly(
 
 
 def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_and_ripple():
-    # ideal diode and source: the diode stops conducting where its current C v' + v/R
-    # falls to 0, at omega t_off = pi - atan(omega R C); the capacitor then discharges
-    # through R until the source reaches it again at t_on (solved below)
-    ex = examples.half_wave_rectifier()
+    # ideal source: the diode stops conducting where its current C v' + v/R falls to 0,
+    # at omega t_off = pi - atan(omega R C); the capacitor then discharges through R until
+    # the source reaches it again at t_on (solved below). An ideal diode would put C
+    # straight across the source (refused below): Ron = 1 mOhm stands in for it.
+    ex = examples.half_wave_rectifier(**RESISTIVE)
     Rv, Cv, Vp, f = 100.0, 1e-3, 10.0, 50.0
     w, tau = 2 * np.pi * f, Rv * Cv
     th_off = np.pi - np.arctan(w * tau)
@@ -124,18 +132,24 @@ def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_a
     assert conducting == pytest.approx(conduction, rel=0.02)
 
 
+def test_an_ideal_diode_straight_from_a_source_into_a_capacitor_is_refused_by_name():
+    with pytest.raises(ds.ModelError, match="D can never be conducting: with D conducting: "
+                                            "Vs, D, C form a loop of capacitors and voltage"):
+        examples.half_wave_rectifier().net.state_space()
+
+
 def test_power_balance_holds_along_a_switched_run():
-    ex = examples.boost()
+    ex = examples.boost(**RESISTIVE)
     assert_power_balance(ex.net, {"L.i": 0.0, "C.v": 0.0},
                          {ex.s: ds.signals.pulse(1.0, period=T, duty=0.5)}, ex.values,
                          t_end=40 * T, tol=1e-5)
 
 
-def test_switch_and_diode_refuse_ideal_values_and_bad_controls():
-    with pytest.raises(ds.ModelError, match="Ron = 0 makes the element ideal"):
-        ds.Switch(ds.inputs("s"), "a", "b")
-    with pytest.raises(ds.ModelError, match="Roff = oo makes the element ideal"):
-        ds.Diode("a", "b", Ron=1e-3)
+def test_switch_and_diode_refuse_bad_resistances_and_bad_controls():
+    with pytest.raises(ds.ModelError, match="S: Ron = oo; give a finite resistance"):
+        ds.Switch(ds.inputs("s"), "a", "b", Ron=sp.oo)
+    with pytest.raises(ds.ModelError, match="D: Ron"):
+        ds.Diode("a", "b", Ron=-1.0)
     with pytest.raises(ds.ModelError, match="control = 1 is not a signal"):
         ds.Switch(1, "a", "b", Ron=1e-3, Roff=1e6)
     with pytest.raises(ds.ModelError, match="is not an input or an expression"):
@@ -145,7 +159,8 @@ def test_switch_and_diode_refuse_ideal_values_and_bad_controls():
 def test_the_averaged_boost_netlist_has_the_right_half_plane_zero():
     # state-space averaging of the netlist (affine in the switching function s): DC gain
     # Vin/(1 - D)^2 = 48 V and the zero at R (1 - D)^2 / L = 2500 rad/s, up to Ron, Roff
-    ex = examples.boost()
+    # (exactly, for the ideal elements: tests/describe/test_ideal_switching.py)
+    ex = examples.boost(**RESISTIVE)
     d = ds.inputs("d")
     avg = ds.average(ex.net.state_space(), ex.s, d)
     op = avg.trim(fixed={d: 0.5}, guess={"L.i": 4.8, "C.v": 24.0}, params=ex.values)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import sympy as sp
@@ -91,13 +92,14 @@ def dc_motor_current_speed(stiff: bool = True) -> SimpleNamespace:
                            values=values)
 
 
-# -- power converters as netlists (issue 9); switches and diodes are resistive (Ron, Roff)
+# -- power converters as netlists (issue 9): ideal switches and diodes by default (Ron = 0,
+# Roff = inf); finite values make them resistive
 def _converter(name: str, parts, values: dict, control) -> SimpleNamespace:
     net = Network(name).add(*parts)
     return SimpleNamespace(net=net, values=values, s=control)
 
 
-def boost(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespace:
+def boost(Ron: float = 0.0, Roff: float = math.inf, Vf: float = 0.0) -> SimpleNamespace:
     """The notes' boost converter (example 2.3.13): Vin -- L -- node sw; the switch from sw
     to ground, the diode from sw to the output, C and the load R at the output. In
     continuous conduction the output averages Vin/(1 - D) for duty D."""
@@ -110,7 +112,7 @@ def boost(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamesp
     return _converter("boost", parts, {L: 1e-3, C: 1e-4, R: 10.0, Vin: 12.0}, s)
 
 
-def buck(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespace:
+def buck(Ron: float = 0.0, Roff: float = math.inf, Vf: float = 0.0) -> SimpleNamespace:
     """Buck converter: the switch from Vin to node sw, the freewheeling diode from ground
     to sw, L from sw to the output, C and R there; the output averages D Vin."""
     L, C, R, Vin = parameters("L C R V_in")
@@ -122,7 +124,7 @@ def buck(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespa
     return _converter("buck", parts, {L: 1e-3, C: 1e-4, R: 10.0, Vin: 12.0}, s)
 
 
-def buck_boost(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleNamespace:
+def buck_boost(Ron: float = 0.0, Roff: float = math.inf, Vf: float = 0.0) -> SimpleNamespace:
     """Inverting buck-boost: the switch from Vin to node sw, L from sw to ground, the diode
     from the output to sw, C and R at the output; the output averages -D/(1 - D) Vin."""
     L, C, R, Vin = parameters("L C R V_in")
@@ -134,7 +136,7 @@ def buck_boost(Ron: float = 1e-3, Roff: float = 1e6, Vf: float = 0.0) -> SimpleN
     return _converter("buck-boost", parts, {L: 1e-3, C: 1e-4, R: 10.0, Vin: 12.0}, s)
 
 
-def half_wave_rectifier(capacitor: bool = True, Ron: float = 1e-3, Roff: float = 1e6,
+def half_wave_rectifier(capacitor: bool = True, Ron: float = 0.0, Roff: float = math.inf,
                         Vf: float = 0.0) -> SimpleNamespace:
     """A half-wave rectifier: a source v_in (an input), the diode from it to the output,
     the load R (and a smoothing capacitor C) at the output."""

@@ -808,6 +808,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block,
                                     _surface_names(prep, model), prep.code.labels)
                    if status.failed else "")
+        if status.failed and _no_law_at_failure(prep, keep, cb, run, model):
+            message = _no_mode_message(run, model)
         if status.failed:  # a multiplier model: name the constraint the state had left
             message += drift_note(model, prep.code.parameters, keep["x_fail"][:len(x)], p,
                                   run.t_fail)
@@ -955,6 +957,26 @@ def _rate_at_failure(prep, keep, cb, run, nx) -> float:
     st = prep.lib.dynsim_rhs(run.t_fail, _ptr(x), _ptr(keep["p"]), _ptr(keep["sp"]),
                              _cb_ptr(cb), _ptr(f), None)
     return float(np.max(np.abs(f[:nx]))) if st == Status.OK and nx else float("nan")
+
+
+def _no_law_at_failure(prep, keep, cb, run, model) -> bool:
+    """True when the model has no law where the run stopped: a Piecewise that is nan
+    outside its conditions on purpose (a switched circuit's modes, switched.join_modes)."""
+    if not any(sp.sympify(e).has(sp.nan) for e in model.phi):
+        return False
+    return not math.isfinite(_rate_at_failure(prep, keep, cb, run, len(model.states)))
+
+
+def _no_mode_message(run, model) -> str:
+    xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
+                               shape=(max(len(model.states), 1),))[:len(model.states)]
+    at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
+    return (f"at t = {run.t_fail:.10g} ({at}) no mode of the circuit's ideal switches and "
+            "diodes is consistent: no combination satisfies every element's law there (a "
+            "diode would have to conduct into a capacitor it shorts, or the state breaks a "
+            "constraint of the mode it is in, such as an inductor current an open switch "
+            "fixes at 0); check the initial state, or give the element Ron > 0; the result "
+            "holds the run up to there")
 
 
 def _surface_names(prep, model) -> list[str]:

@@ -355,9 +355,13 @@ class StateSpace(Printable):
                     "state given; keep it, or use constraints='eliminate'")
         E = [[self._E[i][k] for k in keep] for i in rows]
         phi = [self._phi[i] for i in rows]
+        # the outputs as resolved here (a dropped first-order coordinate's rate, such as
+        # a voltage source's flux rate, is already its law in them)
+        spec = (None if self._output_spec is None else
+                {n: self.table.to_sympy(e) for n, e in self._g.items()})
         new = StateSpace.__new__(StateSpace)
         new._setup(self.table, [self.states[k] for k in keep], [self._x[k] for k in keep],
-                   [self._rates[k] for k in keep], E, phi, self.inputs, self._output_spec,
+                   [self._rates[k] for k in keep], E, phi, self.inputs, spec,
                    self._algebraic, coordinates=self._coordinates,
                    invariants=self._invariants)
         return new
@@ -637,6 +641,8 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
             raise ModelError(f"state {name} = {expr} is not a function of the model's states "
                              f"({', '.join(ss.state_names)}): it holds {left[0]}")
         if not e.free_symbols & set(X):
+            if drop_dependent:  # fixed in this circuit (an inductor an open switch cuts)
+                continue
             raise ModelError(
                 f"{name} = {text(e)} whatever the states: it is fixed by the inputs and "
                 "parameters, so it is no state (a capacitor across a voltage source, or an "
@@ -646,6 +652,8 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
                              "would need the input's derivative; give states of the model only")
         names.append(name)
         H.append(e)
+    if not H:  # every candidate fixed (a circuit an open switch leaves without states)
+        return ss._select_states([])
     symbols = set().union(*(h.free_symbols for h in H), *(r.free_symbols for r in rates))
     J = sp.Matrix([[sp.diff(h, x) for x in X] for h in H])
     Jn = None

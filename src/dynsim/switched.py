@@ -23,14 +23,15 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import sympy as sp
 
 from .errors import ModelError
 from .statespace import StateSpace
-from .symbols import Input
+from .symbols import Input, t
 
-__all__ = ["Switched", "average", "resolve_modes"]
+__all__ = ["Switched", "average", "resolve_modes", "join_modes", "Element"]
 
 
 def _laws(name: str, model) -> tuple[list, list, list]:
@@ -162,3 +163,154 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
     new_f = total[:len(f)]
     outs = None if outputs is None else dict(zip(names, total[len(f):], strict=True))
     return StateSpace(new_f, list(model.states), list(model.inputs), outputs=outs)
+
+
+@dataclass(frozen=True)
+class Element:
+    """An ideal switching element as join_modes sees it: a switch (``control`` an input
+    or an expression, > 0 while closed) or a diode (``control`` None, forward voltage
+    ``forward``); ``modes`` names its on and off modes."""
+
+    name: str
+    modes: tuple[str, str]
+    control: object
+    forward: sp.Expr
+
+    @property
+    def diode(self) -> bool:
+        return self.control is None
+
+
+def dependent_rate(g, model: StateSpace) -> sp.Expr:
+    """dg/dt along the law of ``model``, g a function of its states and t (a state that
+    a mode fixes, x_D = g(x_I)); refused when g holds an input, whose derivative the
+    simulator does not have."""
+    held = sorted(str(u) for u in sp.sympify(g).free_symbols if isinstance(u, Input))
+    if held:
+        raise ModelError(f"a state is fixed to follow the input(s) {', '.join(held)} "
+                         f"({g}), so its rate would need their derivatives; put a "
+                         "resistor in series with the source")
+    X = [sp.Dummy(f"x{k}") for k in range(len(model.states))]
+    gx = sp.sympify(g).xreplace(dict(zip(model.states, X, strict=True)))
+    rate = sp.diff(gx, t) + sum((sp.diff(gx, x) * f for x, f in
+                                 zip(X, model.f, strict=True)), sp.S.Zero)
+    return sp.sympify(rate).xreplace(dict(zip(X, model.states, strict=True)))
+
+
+def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
+               outputs: list[str]) -> StateSpace:
+    """One model from the state spaces of every mode of ideal switching elements
+    (describe/network/modes.py states the rules).
+
+    ``modes``: combination (a tuple of bools, on = True, in the order of ``elements``) ->
+    that mode's StateSpace, whose outputs hold every state candidate, each element's
+    "<name>.i" and "<name>.v" and the ``outputs``; ``failed``: combination -> why it has
+    no model (an impossible topology). The states are the union of the modes'; the laws
+    sum the switch modes weighted by their controls, each a Piecewise over the consistent
+    diode combinations, NaN where there is none."""
+    if not modes:
+        raise ModelError(f"{network}: {next(iter(failed.values()))}")
+    order, syms = [], {}
+    for m in sorted(modes.values(), key=lambda m: -len(m.states)):
+        for n, x in zip(m.state_names, m.states, strict=True):
+            if n not in syms:
+                syms[n] = x
+                order.append(n)
+    law, out, free = {}, {}, {}
+    for combo, m in modes.items():
+        sub = {x: syms[n] for n, x in zip(m.state_names, m.states, strict=True)
+               if x != syms[n]}
+        own = dict(zip(m.state_names, m.f, strict=True))
+        try:
+            law[combo] = {n: sp.sympify(own[n] if n in own
+                                        else dependent_rate(m.outputs[n], m)).xreplace(sub)
+                          for n in order}
+        except (ModelError, KeyError) as exc:
+            failed[combo] = f"with {_combo_label(elements, combo)}: {exc}"
+            continue
+        out[combo] = {k: sp.sympify(e).xreplace(sub) for k, e in m.outputs.items()}
+        free[combo] = set(m.state_names)
+    sw = [k for k, e in enumerate(elements) if not e.diode]
+    di = [k for k, e in enumerate(elements) if e.diode]
+    for j in di:  # a diode no netlist lets conduct (or block) would need an impulse
+        for on in (True, False):
+            if not any(c[j] == on for c in law):
+                why = next(failed[c] for c in failed if c[j] == on)
+                raise ModelError(f"{network}: {elements[j].name} can never be "
+                                 f"{elements[j].modes[0 if on else 1]}: {why}")
+    names = list(outputs)
+    total = [sp.S.Zero] * (len(order) + len(names))
+    for sigma in itertools.product((True, False), repeat=len(sw)):
+        group = [c for c in itertools.product((True, False), repeat=len(elements))
+                 if all(c[k] == s for k, s in zip(sw, sigma, strict=True))]
+        ok = [c for c in group if c in law]
+        label = _combo_label([elements[k] for k in sw], sigma)
+        if not ok:
+            raise ModelError(f"{network}: {failed[group[0]]}")
+        fixed = set(order) - set().union(*(free[c] for c in ok))
+        elsewhere = set().union(*(free[c] for c in law if c not in group))
+        jump = [n for n in order if n in fixed and n in elsewhere]
+        if jump:
+            n = jump[0]
+            raise ModelError(
+                f"{network}: with {label}, {n} is fixed ({n} = {out[ok[0]][n]}) while the "
+                "other switch modes leave it free, so switching into that mode would make "
+                "it jump: an impulse the ideal elements cannot carry (an inductor current "
+                "with no freewheeling path, a charged capacitor shorted); add the missing "
+                "path (a freewheeling diode) or give the switch Ron > 0 or a finite Roff")
+        rows = [[law[c][n] for n in order] + [out[c][n] for n in names] for c in ok]
+        if di:
+            conds = [_consistent(elements, di, c, law, out) for c in ok]
+            joined = _piecewise(rows, conds)
+        else:
+            joined = rows[0]
+        weight = sp.S.One
+        for k, s in zip(sw, sigma, strict=True):
+            control = elements[k].control
+            if isinstance(control, Input):
+                weight *= control if s else 1 - control
+            else:
+                weight *= sp.Piecewise((int(s), control > 0), (int(not s), True))
+        total = [a + weight * b for a, b in zip(total, joined, strict=True)]
+    states = [syms[n] for n in order]
+    outs = dict(zip(names, total[len(order):], strict=True)) if names else None
+    return StateSpace(total[:len(order)], states, outputs=outs)
+
+
+def _combo_label(elements, combo) -> str:
+    return ", ".join(f"{e.name} {e.modes[0] if on else e.modes[1]}"
+                     for e, on in zip(elements, combo, strict=True)) or "every element"
+
+
+def _consistent(elements, di, combo, law, out):
+    """The condition under which the diodes are as ``combo`` has them: each diode j on
+    exactly when it would conduct, the other elements as in ``combo``."""
+    terms = []
+    for j in di:
+        e = elements[j]
+        c1 = tuple(True if k == j else v for k, v in enumerate(combo))
+        c0 = tuple(False if k == j else v for k, v in enumerate(combo))
+        i1 = out[c1].get(f"{e.name}.i") if c1 in law else None
+        v0 = out[c0].get(f"{e.name}.v") if c0 in law else None
+        if i1 is not None and v0 is not None and sp.simplify(v0 - e.forward) != 0:
+            ratio = sp.simplify(i1 / (v0 - e.forward))
+            if ratio.is_positive:  # a Thevenin source: the same surface, said once
+                i1 = None
+        parts = ([] if i1 is None else [i1 > 0]) + ([] if v0 is None else [v0 > e.forward])
+        conducts = sp.Or(*parts) if parts else sp.false
+        terms.append(conducts if combo[j] else sp.Not(conducts))
+    return sp.And(*terms)
+
+
+def _piecewise(rows, conds):
+    """Per component, Piecewise((row_c, cond_c), ..., (nan, True)); a component equal in
+    every row is no Piecewise (one component keeps the guard, so that a state outside
+    every condition still has no law)."""
+    n = len(rows[0])
+    same = [all(sp.simplify(r[k] - rows[0][k]) == 0 for r in rows[1:]) for k in range(n)]
+    if all(same):
+        same[0] = False
+    return [rows[0][k] if same[k] else
+            sp.Piecewise(*[(r[k], c) for r, c in zip(rows, conds, strict=True)],
+                         (sp.nan, True), evaluate=False)
+            for k in range(n)]

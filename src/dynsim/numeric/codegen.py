@@ -238,7 +238,8 @@ class _Printer:
         for e in exprs:
             for s in e.free_symbols:
                 name = str(s)
-                if name in allowed or name.startswith("f[") or _LITERAL.match(name):
+                if (name in allowed or name.startswith("f[") or _LITERAL.match(name)
+                        or s == _NO_LAW):
                     continue
                 if name in self._by_name:  # a model symbol left unsubstituted
                     raise ModelError(
@@ -283,6 +284,15 @@ class _Printer:
                     f"cannot evaluate: {self.show(e)}"
                 )
         self.check_piecewise(atoms, what)
+        # a Piecewise whose last value is nan has no law outside its conditions on purpose
+        # (a switched circuit with no consistent mode there, switched.join_modes): C's NAN,
+        # so that the run stops where the state gets there
+        guards = {f: se.Piecewise(*[(f.args[k], f.args[k + 1])
+                                    for k in range(0, len(f.args) - 2, 2)], (_NO_LAW, se.true))
+                  for f in atoms if isinstance(f, se.Piecewise) and f.args[-2] == se.nan}
+        if guards:
+            e = e.xreplace(guards)
+            atoms = e.atoms(*kinds)
         for f in atoms:
             if (not isinstance(f, se.Function) or type(f).__name__ in _C_FUNCTIONS
                     or _is_heaviside(f)):
@@ -650,6 +660,10 @@ def _short(exact) -> str:
 
 
 _THIRD = se.Symbol(repr(1.0 / 3.0))  # a literal: pow(z, 0.3333333333333333), not cbrt(z)
+
+
+#: C's NAN (math.h): the value of a law where a model deliberately has none
+_NO_LAW = se.Symbol("NAN")
 
 
 def _literal(value: float, shown: str, what: str):

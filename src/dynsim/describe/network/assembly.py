@@ -26,6 +26,7 @@ from ...model import state_name
 from ...switched import resolve_modes
 from ...symbols import t
 from ..lagrangian import Lagrangian
+from . import modes
 from .circuit import Circuit
 from .electrical import Diode
 from .parts import ELECTRICAL, GROUND, Displacement, Part
@@ -173,8 +174,12 @@ class _Assembler:
         for part, q, u in self.sources:
             i = self._reaction(q).subs(q.diff(t), u)
             self.output(part, "i", i)
-            self.output(part, "power", -u * i)
-            self.supply(-u * i)
+            if getattr(part, "dissipative", False):  # an ideal diode's forward drop
+                self.output(part, "power", u * i)
+                self.dissipation(u * i)
+            else:
+                self.output(part, "power", -u * i)
+                self.supply(-u * i)
         virtual = self.circuit.virtual if self.circuit is not None else {}
         for part, variable, branch, factor in self.currents:
             self.output(part, variable, factor * self._reaction(virtual[branch]))
@@ -213,10 +218,13 @@ class Parts(tuple):
 class Network:
     """A netlist of parts between named nodes; ``"ground"`` is every domain's reference."""
 
-    def __init__(self, name: str = "network"):
+    def __init__(self, name: str = "network", *, open_ends: frozenset = frozenset()):
+        """``open_ends``: nodes that may hang on one part (an open ideal switch's, in the
+        netlist of one mode: Network.in_mode)."""
         self.name = name
         self._parts: tuple[Part, ...] = Parts()
         self._relative: dict[str, str] = {}
+        self._open_ends = frozenset(open_ends)
 
     @property
     def parts(self) -> tuple[Part, ...]:
@@ -253,6 +261,11 @@ class Network:
         self._relative[node] = relative_to
         self._forget()
         return self
+
+    @property
+    def measured(self) -> dict[str, str]:
+        """The nodes measured relative to another (node -> reference), see :meth:`measure`."""
+        return dict(self._relative)
 
     def _forget(self) -> None:
         """Drop what was assembled, after the description changed."""
@@ -320,6 +333,16 @@ class Network:
     def _assembled(self):
         if not self.parts:
             raise ModelError(f"{self.name}: the network has no parts")
+        ideal = modes.ideal_elements(self)
+        if ideal:
+            names = ", ".join(p.name for p in ideal)
+            what = ("is an ideal switching element" if len(ideal) == 1
+                    else "are ideal switching elements")
+            raise ModelError(
+                f"{self.name}: {names} {what} (Ron = 0 or Roff = inf), so the circuit's "
+                "equations differ per mode: "
+                "net.state_space() gives the switched model, net.in_mode(...) the netlist "
+                f"of one mode (e.g. net.in_mode({modes.example_assignment(ideal)}))")
         domain = self._domains()
         order = list(domain)
         mechanical = [n for n in order if domain[n] != ELECTRICAL]
@@ -353,6 +376,7 @@ class Network:
             a.outputs.setdefault(f"{n}.v", vel[n])
         a.finish()
         coords = self._kinematic(a, coords, coord_of)
+        coords = self._idle_sources(a, coords)
         stored = a.T_ + a.V_ + a.D_
         for q, n in zip(coords, [n for n in mechanical if n in coord_of], strict=False):
             if not stored.has(q):
@@ -373,7 +397,7 @@ class Network:
                     "derivative; put a resistor in the loop")
         driven = {q for _, q, _ in a.sources}
         for br, q in (circuit.coordinate.items() if circuit is not None else ()):
-            if q not in driven and not stored.has(q):
+            if q not in driven and q in coords and not stored.has(q):
                 raise ModelError(
                     f"{br.label}: no current can flow through it (the flux of its branch "
                     f"{br.a}-{br.b} appears in no energy or dissipation: the parts around it "
@@ -387,7 +411,7 @@ class Network:
         if not branches:
             return None
         inner = [n for br in branches for n in (br.a, br.b) if n != GROUND]
-        return Circuit(branches, [*nodes, *inner], _identifier)
+        return Circuit(branches, [*nodes, *inner], _identifier, self._open_ends)
 
     def _kinematic(self, a: _Assembler, coords: list, coord_of: dict) -> list:
         """Drop the nodes that only follow a velocity source (a belt under a friction
@@ -415,6 +439,25 @@ class Network:
                 "driven by a source or tied to one of those"
             )
         return coords
+
+    def _idle_sources(self, a: _Assembler, coords: list) -> list:
+        """Drop the coordinates of voltage sources whose flux appears in no energy and no
+        generalized force: nothing draws current from them (in one mode of a switched
+        circuit, a source facing an open switch). Their current is 0 (already formed),
+        their voltage is the input; outputs holding their flux itself (a node's flux
+        linkage, the integral of the input) are left out."""
+        stored = a.T_ + a.V_ + a.D_
+        idle = [(p, q, u) for p, q, u in a.sources
+                if not stored.has(q) and not any(Q.has(q) for Q in a.Q.values())]
+        if not idle:
+            return coords
+        for p, q, u in idle:
+            a.sources.remove((p, q, u))
+            a.Q.pop(q, None)
+            a.outputs = {k: e.subs(q.diff(t), u) for k, e in a.outputs.items()}
+            a.outputs = {k: e for k, e in a.outputs.items() if not e.has(q)}
+        gone = {q for _, q, _ in idle}
+        return [q for q in coords if q not in gone]
 
     def _tie_groups(self, order, prescribed, placeholder) -> dict[str, tuple]:
         """node -> (root, position as a function of the root's, in ``placeholder``).
@@ -636,6 +679,8 @@ class Network:
         capacitor in a loop of capacitors or an inductor in a cut-set of inductors is
         left out and the branch fluxes (integrators of the voltages) are never states.
         """
+        if modes.ideal_elements(self):
+            return modes.switched_model(self, outputs, states)
         if outputs is not None and not isinstance(outputs, Mapping):
             outputs = {(o if isinstance(o, str) else str(o)):
                        (self._named(o) if isinstance(o, str) else o) for o in outputs}
@@ -646,6 +691,20 @@ class Network:
         if a.switches:
             return self._switched_state_space(a, outputs, states)
         return self._state_space(outputs, states)
+
+    def in_mode(self, modes_: Mapping | None = None, **by_name) -> Network:
+        """The netlist of one mode of the ideal switching elements, by part name:
+        ``net.in_mode(S1="closed", D1="blocking")`` (True/False also mean on/off). A closed
+        switch or conducting diode becomes a source of its forward voltage (0 or Vf, in
+        series with Ron if Ron > 0), an open one a resistor Roff, or nothing (Roff = inf);
+        the parts keep their names, so "S1.i" is the switch's current in that mode."""
+        return modes.mode_network(self, {**dict(modes_ or {}), **by_name})
+
+    def physical_states(self) -> list[str]:
+        """The circuit's state candidates by name, in the parts' order: every capacitor
+        voltage and inductor (armature, winding) current, dependent ones included (the
+        default states keep the independent ones, see :meth:`state_space`)."""
+        return list(self._assembled[2].candidates)
 
     def _switched_state_space(self, a: _Assembler, outputs, states):
         """The model with each switch's and diode's mode resolved (switched.resolve_modes):

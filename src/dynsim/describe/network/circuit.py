@@ -74,9 +74,11 @@ class Circuit:
     in those coordinates, ``branch_flux(branch)`` lambda_a - lambda_b of any branch.
     """
 
-    def __init__(self, branches: list[Branch], nodes: list[str], ident):
+    def __init__(self, branches: list[Branch], nodes: list[str], ident,
+                 open_ends: frozenset = frozenset()):
         self.branches = list(branches)
         self.nodes = list(dict.fromkeys(nodes))
+        self.open_ends = open_ends  # nodes an open ideal switch leaves on one part
         self._check_connected()
         self.tree, self.cotree = self._normal_tree()
         # a transformer ties one winding's flux to the other's (the primary's, unless that
@@ -122,7 +124,7 @@ class Circuit:
         for n, names in parts_at.items():
             internal = all(n not in p.nodes() for p in (b.part for b in self.branches
                                                          if n in (b.a, b.b)))
-            if len(names) == 1 and not internal:
+            if len(names) == 1 and not internal and n not in self.open_ends:
                 raise ModelError(
                     f"node {n!r} is connected to one part only ({next(iter(names))}): no "
                     "current can flow through a dangling end; connect it to another part "

@@ -316,37 +316,80 @@ class Solenoid(Part):
 
 
 def _resistance(part: str, what: str, value) -> sp.Expr:
-    """Ron or Roff of a switching element: finite and positive (an ideal element, 0 or
-    inf, changes the circuit's topology, which these parts do not do)."""
+    """Ron (>= 0) or Roff (> 0, or inf) of a switching element. Ron = 0 or Roff = inf make
+    the element ideal: its modes are then netlists of their own (modes.py)."""
     e = sp.sympify(value)
-    if e in (sp.oo, sp.S.Zero) or (e.is_number and not e.is_finite):
-        raise ModelError(
-            f"{part}: {what} = {e} makes the element ideal, which changes the circuit's "
-            "topology per mode; netlist switches and diodes are resistive here: give a "
-            f"finite positive {what} (ngspice's switch: Ron = 1 Ohm, Roff = 1e12 Ohm), or "
-            "state the modes with ds.Switched"
-        )
+    if what == "Roff" and e == sp.oo:
+        return e
+    if what == "Ron" and e.is_number and e.is_zero:
+        return sp.S.Zero
+    if e.is_number and not e.is_finite:
+        raise ModelError(f"{part}: {what} = {e}; give a finite resistance"
+                         + (" (Roff = inf is an ideal open element)" if what == "Roff" else ""))
     return _value(part, what, e)
 
 
 class _Switching(_Electrical):
-    """A resistive switching element between a and b with a mode symbol (1: on)."""
+    """A switching element between a and b with two modes (on: closed, conducting).
+
+    Resistive (0 < Ron, Roff < inf): one netlist with a mode symbol (1: on), resolved in
+    the state space (switched.resolve_modes). Ideal (Ron = 0 or Roff = inf): each mode is
+    a netlist of its own, given by :meth:`in_mode` (modes.py)."""
+
+    modes = ("on", "off")
 
     def __init__(self, a: str, b: str, Ron, Roff, name: str, mode: str):
         Part.__init__(self, name, None, {"a": (a, ELECTRICAL), "b": (b, ELECTRICAL)})
         self.Ron = _resistance(self.name, "Ron", Ron)
         self.Roff = _resistance(self.name, "Roff", Roff)
+        if (self.Ron - self.Roff).is_number and self.Roff != sp.oo and self.Ron >= self.Roff:
+            raise ModelError(f"{self.name}: Ron = {self.Ron} is not below Roff = {self.Roff}; "
+                             "the element conducts better when on")
         self.mode = sp.Dummy(f"{self.name}_{mode}")
         if a == b:
             raise ModelError(f"{self.name}: both ends are node {a!r}")
 
+    @property
+    def ideal(self) -> bool:
+        """True when a mode changes the circuit's topology (Ron = 0 or Roff = inf)."""
+        return self.Ron == 0 or self.Roff == sp.oo
+
+    @property
+    def forward(self) -> sp.Expr:
+        """The voltage across the element while on (a diode's Vf; 0 for a switch)."""
+        return sp.S.Zero
+
+    def in_mode(self, on: bool) -> list[Part]:
+        """The part this element is in one mode, under its name: on, a source of its
+        forward voltage (Ron = 0) or the resistor i = (v - Vf)/Ron; off, the resistor
+        Roff, or an open end (Roff = inf) whose current is 0."""
+        a, b = self.ports["a"][0], self.ports["b"][0]
+        if on and self.Ron == 0:
+            return [_Drop(self.forward, a, b, name=self.name)]
+        if on or self.Roff != sp.oo:
+            return [_Conducting(self, on)]
+        return [_Open(self)]
+
+    def mode_current_voltage(self, on: bool, outputs: dict) -> tuple:
+        """(i, v) of the element in one mode, from the outputs of that mode's netlist (v
+        None across an open element whose node that netlist does not hold)."""
+        return outputs[f"{self.name}.i"], outputs.get(f"{self.name}.v")
+
+    def contribute(self, a):
+        if self.ideal:  # the network derives it per mode (Network.in_mode)
+            raise ModelError(f"{self.name} is an ideal switching element: its modes are "
+                             "netlists of their own (net.in_mode(...))")
+        self._contribute(a)
+
 
 class Switch(_Switching):
-    """A controlled switch between a and b: conductance 1/Ron while ``control > 0``
-    (closed), 1/Roff otherwise. ``control`` is an input (a 0/1 switching function such as
-    ds.signals.pulse, given at simulation) or an expression of inputs and t. The model's
-    laws are s f_closed + (1 - s) f_open for an input s, exact for s in {0, 1} and affine
-    in s, so ds.average applies. Outputs "<name>.i", ".v", ".power" (dissipated)."""
+    """A controlled switch between a and b, closed while ``control > 0``, open otherwise.
+    Ideal by default (Ron = 0, Roff = inf: closed, v = 0; open, i = 0); with finite
+    0 < Ron < Roff a conductance 1/Ron closed and 1/Roff open. ``control`` is an input (a
+    0/1 switching function such as ds.signals.pulse, given at simulation) or an expression
+    of inputs and t. The model's laws are s f_closed + (1 - s) f_open for an input s, exact
+    for s in {0, 1} and affine in s, so ds.average applies. Outputs "<name>.i", ".v",
+    ".power" (dissipated)."""
 
     def __init__(self, control, a: str, b: str = GROUND, Ron=0, Roff=sp.oo, name=None):
         super().__init__(a, b, Ron, Roff, name or "S", "closed")
@@ -363,7 +406,9 @@ class Switch(_Switching):
                              "inputs and t that is > 0 while the switch is closed")
         self.control = c
 
-    def contribute(self, a):
+    modes = ("closed", "open")
+
+    def _contribute(self, a):
         v = self.voltage(a)
         G = self.mode / self.Ron + (1 - self.mode) / self.Roff
         a.D(G * v**2 / 2)
@@ -371,24 +416,77 @@ class Switch(_Switching):
 
 
 class Diode(_Switching):
-    """A piecewise-linear diode from anode to cathode: i = v/Roff + max(v - Vf, 0)/Ron
-    (conducting above the forward voltage Vf with resistance Ron, blocking below with
-    leakage 1/Roff; continuous at v = Vf). The conducting diodes are those for which the
-    circuit's solution is consistent (each conducting diode at v > Vf, each blocking one
-    at v <= Vf), unique for Ron, Roff > 0, and decided from the states and inputs.
-    Outputs "<name>.i", ".v", ".power" (dissipated)."""
+    """A diode from anode to cathode. Ideal by default (Ron = 0, Roff = inf): conducting,
+    v = Vf and i >= 0; blocking, i = 0 and v <= Vf (complementarity; the modes are
+    netlists of their own, see modes.py). With finite 0 < Ron < Roff it is the
+    piecewise-linear resistor i = v/Roff + max(v - Vf, 0)/Ron (continuous at v = Vf),
+    whose conducting diodes are those for which the circuit's solution is consistent
+    (each conducting diode at v > Vf, each blocking one at v <= Vf), unique for a passive
+    circuit. Outputs "<name>.i", ".v", ".power" (dissipated)."""
 
     def __init__(self, anode: str, cathode: str = GROUND, Vf=0, Ron=0, Roff=sp.oo,
                  name=None):
         super().__init__(anode, cathode, Ron, Roff, name or "D", "conducting")
         self.Vf = _value(self.name, "forward voltage Vf", Vf)
 
-    def contribute(self, a):
+    modes = ("conducting", "blocking")
+
+    @property
+    def forward(self) -> sp.Expr:
+        return self.Vf
+
+    def _contribute(self, a):
         v = self.voltage(a)
         i = v / self.Roff + self.mode * (v - self.Vf) / self.Ron
         a.D((1 / self.Roff + self.mode / self.Ron) * v**2 / 2)
         a.work(self.mode * self.Vf / self.Ron, self.flux(a))
         _switching_outputs(a, self, i, v)
+
+
+class _Drop(VoltageSource):
+    """An ideal element while on: the fixed voltage Vf (0 for a switch) from a to b; the
+    power Vf i it takes is dissipated, not supplied."""
+
+    dissipative = True
+
+
+class _Conducting(_Electrical):
+    """A resistive element in one mode: i = (v - Vf)/Ron on, v/Roff off."""
+
+    def __init__(self, element: _Switching, on: bool):
+        a, b = element.ports["a"][0], element.ports["b"][0]
+        Part.__init__(self, element.name, None, {"a": (a, ELECTRICAL), "b": (b, ELECTRICAL)})
+        self.R = element.Ron if on else element.Roff
+        self.offset = element.forward if on else sp.S.Zero
+
+    def contribute(self, a):
+        v = self.voltage(a)
+        a.D((v - self.offset) ** 2 / (2 * self.R))
+        i = (v - self.offset) / self.R
+        a.output(self, "i", i)
+        a.output(self, "v", v)
+        a.output(self, "power", i * v)
+        a.dissipation(i * v)
+
+
+class _Open(Part):
+    """An ideal element while off: no branch (so no port either: its nodes may leave the
+    netlist), current 0, and the voltage between its nodes where the netlist has both."""
+
+    domain = ELECTRICAL
+
+    def __init__(self, element: _Switching):
+        Part.__init__(self, element.name, None, {})
+        self.ends = (element.ports["a"][0], element.ports["b"][0])
+
+    def contribute(self, a):
+        a.output(self, "i", 0)
+        try:
+            v = a.v(self.ends[0]) - a.v(self.ends[1])
+        except KeyError:  # a node only open elements reach: it has no potential
+            return
+        a.output(self, "v", v)
+        a.output(self, "power", 0)
 
 
 def _switching_outputs(a, part: Part, i, v) -> None:

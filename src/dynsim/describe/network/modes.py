@@ -1,0 +1,174 @@
+"""Ideal switches and diodes: one netlist per mode, joined into one switched model.
+
+An ideal element (Ron = 0 or Roff = inf) changes the circuit's topology with its mode. On
+(a closed switch, a conducting diode) it is a branch of fixed voltage, 0 or Vf, in series
+with Ron if Ron > 0; off it is no branch at all (or the resistor Roff). Each combination
+of modes is therefore a netlist of its own (:func:`mode_network`, ``Network.in_mode``),
+derived like any circuit with its physical states. A mode's states are a subset of the
+circuit's: where the open elements leave an inductor in a cut-set of inductors, Kirchhoff's
+current law fixes its current (0 in discontinuous conduction); where the closed ones put
+capacitors in a loop, one voltage follows the others. :func:`switched_model` joins the
+modes over the union of their states x:
+
+* a state that mode m fixes, x_D = g_m(x_I), follows its constraint there: x_D' = dg_m/dt
+  along the mode's law (a blocking diode holds the inductor current at 0);
+* the switches are in the modes their controls give (s f_closed + (1 - s) f_open for an
+  input s, so ds.average applies); the diodes in the consistent combination: diode j
+  conducts exactly when, the other diodes as they are, its current with it conducting is
+  positive or its voltage with it blocking exceeds Vf. This is the complementarity of the
+  ideal diode (i >= 0, v <= Vf, (Vf - v) i = 0; van Bokhoven, Piecewise-linear modelling
+  and analysis, 1981) decided from the state, as Filippov's rule does on a surface: at
+  i = 0 with the voltage below Vf the diode blocks and the inductor current stays at 0.
+  A state with no consistent combination (a diode that would have to short a capacitor)
+  has no law, NaN: the run stops there instead of going on in a wrong mode.
+
+Refused when the model is formed, naming the parts: a switch mode in which every diode
+combination is impossible (a closed switch shorting a voltage source or putting a
+capacitor across one: a loop of voltage sources, or of capacitors and sources), and a
+switch mode that fixes a state the other modes leave free. Entering that mode would make
+the state jump (opening a switch with no freewheeling path for an inductor current,
+closing one across a charged capacitor): an impulse, which the ideal elements cannot
+carry; add the missing path or give the switch Ron > 0 or a finite Roff.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping
+
+import sympy as sp
+
+from ...errors import ModelError
+from ...switched import Element, join_modes
+from .electrical import _Switching
+from .parts import GROUND
+
+#: above this many ideal elements the 2^k mode netlists are too many to derive
+MAX_IDEAL = 8
+
+
+def ideal_elements(net) -> list:
+    """The network's ideal switches and diodes (Ron = 0 or Roff = inf), in its order."""
+    return [p for p in net.parts if isinstance(p, _Switching) and p.ideal]
+
+
+def example_assignment(parts) -> str:
+    return ", ".join(f'{p.name}="{p.modes[0]}"' for p in parts)
+
+
+def _label(on: dict) -> str:
+    return ", ".join(f"{p.name} {p.modes[0] if v else p.modes[1]}" for p, v in on.items())
+
+
+def _on(part, value) -> bool:
+    if value is True or value == part.modes[0]:
+        return True
+    if value is False or value == part.modes[1]:
+        return False
+    raise ModelError(f"{part.name}: mode {value!r}; a {type(part).__name__} is "
+                     f"{part.modes[0]!r} or {part.modes[1]!r} (or True/False)")
+
+
+def mode_network(net, assignment: Mapping):
+    """The netlist of ``net`` with each ideal element in the mode ``assignment`` gives it
+    (part name -> mode name or True/False)."""
+    ideal = ideal_elements(net)
+    by_name = {p.name: p for p in ideal}
+    for name in assignment:
+        if name not in by_name:
+            raise ModelError(f"{net.name}: {name!r} is not an ideal switching element of the "
+                             f"network; those are {', '.join(by_name) or 'none'}")
+    missing = [p.name for p in ideal if p.name not in assignment]
+    if missing:
+        raise ModelError(f"{net.name}.in_mode: give the mode of {', '.join(missing)} too "
+                         f"(e.g. net.in_mode({example_assignment(ideal)}))")
+    return _build(net, {p: _on(p, assignment[p.name]) for p in ideal})
+
+
+def _build(net, on: dict):
+    parts, ends = [], set()
+    for p in net.parts:
+        if p not in on:
+            parts.append(p)
+            continue
+        parts += p.in_mode(on[p])
+        if not on[p] and p.Roff == sp.oo:  # open: its nodes may hang on one part now
+            ends |= {n for n in p.nodes() if n != GROUND}
+    mode = type(net)(f"{net.name} [{_label(on)}]", open_ends=frozenset(ends))
+    mode.add(*parts)
+    for node, ref in net.measured.items():
+        mode.measure(node, ref)
+    return mode
+
+
+def switched_model(net, outputs, states):
+    """The switched model of a network with ideal elements (see the module)."""
+    ideal = ideal_elements(net)
+    if len(ideal) > MAX_IDEAL:
+        raise ModelError(
+            f"{net.name}: {len(ideal)} ideal switching elements make 2^{len(ideal)} mode "
+            f"netlists; at most {MAX_IDEAL} are derived: give some of them a finite Ron and "
+            "Roff (resistive elements are resolved in one netlist)")
+    names = _output_names(outputs)
+    modes, failed = {}, {}
+    for combo in itertools.product((True, False), repeat=len(ideal)):
+        on = dict(zip(ideal, combo, strict=True))
+        try:
+            modes[combo] = _mode_model(_build(net, on), ideal, on, names)
+        except ModelError as exc:
+            failed[combo] = f"with {_label(on)}: {exc}"
+    elements = [Element(p.name, p.modes, getattr(p, "control", None), p.forward)
+                for p in ideal]
+    model = join_modes(net.name, elements, modes, failed, names)
+    return model if states is None else model.in_states(states)
+
+
+def _output_names(outputs) -> list[str]:
+    if outputs is None:
+        return []
+    keys = list(outputs) if not isinstance(outputs, Mapping) else list(outputs.items())
+    out = []
+    for k in keys:
+        if isinstance(k, tuple):
+            name, value = k
+            if not isinstance(value, str) or value != name:
+                if not isinstance(value, str):
+                    raise ModelError(
+                        f"output {name!r}: a circuit with ideal switching elements takes its "
+                        "outputs by name ('C1.v', 'S1.i', 'out.v'), since each mode has "
+                        "coordinates of its own")
+                name = value
+            out.append(name)
+        elif isinstance(k, str):
+            out.append(k)
+        else:
+            raise ModelError(
+                f"output {k}: a circuit with ideal switching elements takes its outputs by "
+                "name ('C1.v', 'S1.i', 'out.v'), since each mode has coordinates of its own")
+    return out
+
+
+def _mode_model(mode, ideal, on: dict, names: list[str]):
+    """One mode's state space, with outputs: every state candidate (so that a state this
+    mode fixes is known as a function of its states), each ideal element's current,
+    voltage and power, and the user's outputs."""
+    outs = mode.outputs
+    req = {n: outs[n] for n in mode.physical_states()}
+    for p in ideal:
+        i, v = p.mode_current_voltage(on[p], outs)
+        req[f"{p.name}.i"] = i
+        if v is not None:
+            req[f"{p.name}.v"] = v
+            req[f"{p.name}.power"] = i * v
+    for n in names:
+        if n in req:
+            continue
+        if n not in outs:
+            raise ModelError(f"the output {n!r} is not defined in this mode (a node that "
+                             "only open elements connect has no potential)")
+        req[n] = outs[n]
+    model = mode.state_space(outputs=req)
+    for n in names:
+        if n not in model.outputs:
+            raise ModelError(f"the output {n!r} is not defined in this mode")
+    return model
