@@ -77,9 +77,15 @@ def dynsim_model():
     return ex.net.state_space(outputs=["out.v"]), ex.s, values
 
 
-def main() -> None:
-    print("boost converter against ngspice: 400 periods at 20 kHz, D = 0.5, 20 ms")
-    model, s, values = dynsim_model()
+def ideal_model():
+    """The same with ideal open elements (Roff = inf: a netlist per mode, modes.py), the
+    conducting ones as above."""
+    ex = examples.boost(Ron=RON, Vf=0.0288)
+    values = {p: {"L": LH, "C": CF, "R": RL, "V_in": VIN}[p.name] for p in ex.values}
+    return ex.net.state_space(outputs=["out.v"]), ex.s, values
+
+
+def timed(model, s, values):
     opts = dict(x0={"L.i": 0.0, "C.v": 0.0}, rtol=1e-8, atol=1e-10, params=values,
                 inputs={s: ds.signals.pulse(1.0, period=T, duty=D)})
     model.simulate(T_END, **opts)  # compile (or load) once
@@ -89,7 +95,15 @@ def main() -> None:
         res = model.simulate(T_END, **opts)
         best = min(best, time.perf_counter() - t0)
         loop = min(loop, res.stats["integration_time"])
+    return best, loop, res
+
+
+def main() -> None:
+    print("boost converter against ngspice: 400 periods at 20 kHz, D = 0.5, 20 ms")
+    best, loop, res = timed(*dynsim_model())
+    best_i, _, res_i = timed(*ideal_model())
     avg, rip = last_period(res.t, res["out.v"])
+    avg_i, rip_i = last_period(res_i.t, res_i["out.v"])
     print(f"{'path':34} | {'time':>9} | {'avg v_out':>10} | {'ripple':>8} | ngspice / this")
     print("-" * 82)
     ng = ngspice()
@@ -106,6 +120,10 @@ def main() -> None:
           f"{rip:8.5f} | {wall / best:.1f}x  (target >= 10x)")
     print(f"{'dynsim, compiled loop alone':34} | {loop * 1e3:7.1f} ms | {'':10} | {'':8} | "
           f"{wall / loop:.1f}x")
+    print(f"{'dynsim, ideal open elements':34} | {best_i * 1e3:7.1f} ms | {avg_i:10.5f} | "
+          f"{rip_i:8.5f} | {wall / best_i:.1f}x")
+    print(f"ideal open elements: average differs by {abs(avg_i - avg_n) / avg_n:.2%}, ripple "
+          f"by {abs(rip_i - rip_n) / rip_n:.2%}")
     print(f"average output differs by {abs(avg - avg_n) / avg_n:.2%}, ripple by "
           f"{abs(rip - rip_n) / rip_n:.2%} (target 0.5 %); anchor: ngspice 0.31-0.45 s for "
           f"20 ms at 20 kHz; dynsim {res.stats['steps']} steps, {len(res.switches)} switches")

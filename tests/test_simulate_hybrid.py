@@ -1491,14 +1491,11 @@ def test_row65_dead_zone():
     assert ss.simulate(30.0, x0={xs: 0}, inputs={u: 0.3}, **TIGHT)["x"][-1] == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="a play operator written by hand as a Piecewise of three "
-                   "surfaces follows the first engagement, then stops failing closed ('cannot be "
-                   "decided') where the second edge is reached while the turning surface "
-                   "cos t = 0 has just been crossed; ds.backlash is the supported form "
-                   "(tests/test_simulate_hybrid.py checks it against the closed form)")
 def test_row66_piecewise_play_operator_follows_the_closed_form():
     # y' = u' while pushed at an edge of the gap (|u - y| = b, u moving outward), else 0;
-    # on u = sin t, b = 0.2: the play operator, y(pi/2) = 0.8, y(3 pi/2) = -0.8
+    # on u = sin t, b = 0.2: the play operator, y(pi/2) = 0.8, y(3 pi/2) = -0.8 (it rests
+    # on an edge while pushed; the turning surface cos t = 0 releases it: the held surface
+    # is decided again at that crossing)
     y = sp.Symbol("y", real=True)
     bb = 0.2
     up, uu = sp.cos(t), sp.sin(t)
@@ -1537,3 +1534,15 @@ def test_row68_relay_with_hysteresis_drives_a_lag_with_period_2_ln3():
     np.testing.assert_allclose(sw[2:] - sw[:-2], 2 * math.log(3), atol=1e-9)
     assert sw[0] == pytest.approx(math.log(2), abs=1e-9)  # 1 - e^-t = 0.5
     assert res["x"].max() <= 0.5 + 1e-12 and res["x"].min() >= -0.5 - 1e-12
+
+
+def test_a_state_held_on_one_surface_leaves_it_when_another_surface_changes_its_law():
+    # x' = -1 until x = 0, where it rests (x' = 0 at and below 0); at t = 1 the surface
+    # y = 1 (y = t) switches x' to 1 on both sides: x(2) = 1 exactly, not 0
+    x, y = sp.symbols("x y", real=True)
+    f = sp.Piecewise((1, y > 1), (sp.Piecewise((-1, x > 0), (0, True)), True))
+    ss = ds.StateSpace([f, sp.Integer(1)], [x, y], [])
+    res = ss.simulate(2.0, x0={x: 0.5, y: 0.0}, rtol=1e-10, atol=1e-12)
+    assert res.status == "ok"
+    assert res["x"][-1] == pytest.approx(1.0, abs=1e-9)
+    assert np.max(np.abs(res["x"][(res.t > 0.5) & (res.t < 1.0)])) <= 1e-12

@@ -220,3 +220,45 @@ def test_the_averaged_ideal_boost_has_the_exact_gain_and_right_half_plane_zero()
     assert float(G.subs(ds.s, 0)) == pytest.approx(48.0, rel=1e-9)  # Vin / (1 - D)^2
     (zero,) = sp.Poly(sp.fraction(sp.together(G))[0], ds.s).nroots()
     assert float(zero) == pytest.approx(2500.0, rel=1e-9)  # R (1 - D)^2 / L
+
+
+def test_a_shockley_diode_with_its_junction_capacitance_gives_the_hand_written_kcl():
+    # KCL at the anode a and the output: (v_in - v_a)/Rs = i_D + Cj (v_a - v_out)' and
+    # i_D + Cj (v_a - v_out)' = C v_out' + v_out/R, i_D = Is (exp(v_D/(n Vt)) - 1)
+    v = ds.inputs("v_in")
+    R, C, Rs, Cj, Is = ds.parameters("R C R_s C_j I_s")
+    parts = [ds.VoltageSource(v, "in", name="Vs"), ds.Resistor(Rs, "in", "a", name="Rs"),
+             ds.Diode("a", "out", Is=Is, n=2, name="D"), ds.Resistor(R, "out", name="R1"),
+             ds.Capacitor(C, "out", name="C1")]
+    ss = ds.Network("rect").add(*parts, ds.Capacitor(Cj, "a", "out", name="Cj")).state_space(
+        outputs=["D.i"])
+    assert ss.state_names == ["C1.v", "Cj.v"]
+    vo, vd = ss.states
+    Vt = sp.Rational(2585, 100000)
+    iD = Is * (sp.exp(vd / (2 * Vt)) - 1)
+    feed = (v - vd - vo) / Rs
+    assert sp.simplify(ss.f[0] - (feed - vo / R) / C) == 0
+    assert sp.simplify(ss.f[1] - (feed - iD) / Cj) == 0
+    assert sp.simplify(ss.outputs["D.i"] - iD) == 0
+    # without a capacitance across it, its voltage solves a transcendental equation
+    with pytest.raises(ds.ModelError, match="Shockley diode.*D.*add a capacitor across"):
+        ds.Network("rect").add(*parts).state_space()
+
+
+def test_a_switch_controlled_by_a_state_regulates_the_buck_output():
+    # a bang-bang voltage loop: the switch is closed while C1.v < 5 V (an expression of
+    # the circuit's states by name); the output climbs to 5 V and stays there
+    L, C, R, V = ds.parameters("L C R V")
+    vc = sp.Symbol("C1.v", real=True)
+    net = ds.Network("regulated buck").add(
+        ds.VoltageSource(V, "in", name="Vin"), ds.Switch(5 - vc, "in", "sw", name="S"),
+        ds.Diode("ground", "sw", name="D"), ds.Inductor(L, "sw", "out", name="L1"),
+        ds.Capacitor(C, "out", name="C1"), ds.Resistor(R, "out", name="R1"))
+    ss = net.state_space()
+    res = ss.simulate(0.01, x0={"L1.i": 0.0, "C1.v": 0.0},
+                      params={L: 1e-3, C: 1e-4, R: 10.0, V: 12.0}, rtol=1e-8)
+    assert res.status == "ok"
+    late = res.t > 0.005
+    # (the chatter of a loop without hysteresis)
+    assert np.max(np.abs(res["C1.v"][late] - 5.0)) < 0.05
+    assert res["L1.i"].min() >= -1e-9

@@ -723,7 +723,18 @@ class Network:
 
     def _state_space(self, outputs, states):
         _, coord_of, a = self._assembled
-        full = self.equations().state_space(outputs=outputs)
+        try:
+            full = self.equations().state_space(outputs=outputs)
+        except ModelError as exc:
+            smooth = [p.name for p in self.parts if getattr(p, "Is", None) is not None]
+            if smooth and "not linear in the velocity" in str(exc):
+                raise ModelError(
+                    f"{self.name}: the voltage of the Shockley diode(s) {', '.join(smooth)} "
+                    "is the root of a transcendental equation where no capacitance sets "
+                    "its rate (nothing stores energy across it); add a capacitor across "
+                    "the diode (its junction capacitance, SPICE's CJO), or use the ideal "
+                    "or piecewise-linear diode (no Is)") from exc
+            raise
         drop = False
         if states is None:
             if a.circuit is None:

@@ -387,8 +387,10 @@ class Switch(_Switching):
     Ideal by default (Ron = 0, Roff = inf: closed, v = 0; open, i = 0); with finite
     0 < Ron < Roff a conductance 1/Ron closed and 1/Roff open. ``control`` is an input (a
     0/1 switching function such as ds.signals.pulse, given at simulation) or an expression
-    of inputs and t. The model's laws are s f_closed + (1 - s) f_open for an input s, exact
-    for s in {0, 1} and affine in s, so ds.average applies. Outputs "<name>.i", ".v",
+    of inputs, t and the circuit's states by name (a controller: ``5 - Symbol("C1.v",
+    real=True)`` closes it while C1 is below 5 V). The model's laws are s f_closed +
+    (1 - s) f_open for an input s, exact for s in {0, 1} and affine in s, so ds.average
+    applies. Outputs "<name>.i", ".v",
     ".power" (dissipated)."""
 
     def __init__(self, control, a: str, b: str = GROUND, Ron=0, Roff=sp.oo, name=None):
@@ -415,6 +417,10 @@ class Switch(_Switching):
         _switching_outputs(a, self, G * v, v)
 
 
+#: kT/q at 300 K, Shockley's thermal voltage (V)
+THERMAL_VOLTAGE = sp.Rational(2585, 100000)
+
+
 class Diode(_Switching):
     """A diode from anode to cathode. Ideal by default (Ron = 0, Roff = inf): conducting,
     v = Vf and i >= 0; blocking, i = 0 and v <= Vf (complementarity; the modes are
@@ -422,20 +428,43 @@ class Diode(_Switching):
     piecewise-linear resistor i = v/Roff + max(v - Vf, 0)/Ron (continuous at v = Vf),
     whose conducting diodes are those for which the circuit's solution is consistent
     (each conducting diode at v > Vf, each blocking one at v <= Vf), unique for a passive
-    circuit. Outputs "<name>.i", ".v", ".power" (dissipated)."""
+    circuit. With ``Is=`` (saturation current) it is Shockley's smooth diode instead,
+    i = Is (exp(v / (n Vt)) - 1) (emission coefficient ``n``, thermal voltage ``Vt``, 25.85
+    mV at 300 K), a nonlinear resistor with dissipation function Is (n Vt (e^(v/(n Vt)) -
+    1) - v); its voltage is then a state only through a capacitance across it (a junction
+    capacitance, SPICE's CJO, or the circuit's). Outputs "<name>.i", ".v", ".power"
+    (dissipated)."""
 
     def __init__(self, anode: str, cathode: str = GROUND, Vf=0, Ron=0, Roff=sp.oo,
-                 name=None):
+                 name=None, Is=None, n=1, Vt=None):
         super().__init__(anode, cathode, Ron, Roff, name or "D", "conducting")
         self.Vf = _value(self.name, "forward voltage Vf", Vf)
+        self.Is = None if Is is None else _value(self.name, "saturation current Is", Is)
+        if self.Is is not None:
+            self.n = _value(self.name, "emission coefficient n", n)
+            self.Vt = _value(self.name, "thermal voltage Vt", THERMAL_VOLTAGE if Vt is None
+                             else Vt)
 
     modes = ("conducting", "blocking")
+
+    @property
+    def ideal(self) -> bool:
+        return self.Is is None and super().ideal
 
     @property
     def forward(self) -> sp.Expr:
         return self.Vf
 
     def _contribute(self, a):
+        if self.Is is not None:  # Shockley: smooth, no modes
+            v, nvt = self.voltage(a), self.n * self.Vt
+            i = self.Is * (sp.exp(v / nvt) - 1)
+            a.D(self.Is * (nvt * (sp.exp(v / nvt) - 1) - v))
+            a.dissipation(i * v)
+            a.output(self, "i", i)
+            a.output(self, "v", v)
+            a.output(self, "power", i * v)
+            return
         v = self.voltage(a)
         i = v / self.Roff + self.mode * (v - self.Vf) / self.Ron
         a.D((1 / self.Roff + self.mode / self.Ron) * v**2 / 2)

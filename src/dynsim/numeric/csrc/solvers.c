@@ -1588,6 +1588,19 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                     if (!decided || c->m[ev_k] == 0.0) slide_off(c, ev_k, crossed_to);
                     if (!st) st = record_event(r, te, ev_k, xb, xa);
                     follow_nested(c, te, xb);
+                    /* the crossing changed the laws: a surface the state slides on or
+                     * rests on (mode 0) is decided again under them, so that a state held
+                     * on one surface leaves it when another surface's switch pushes it off
+                     * (a blocking diode's inductor current when a switch closes) */
+                    for (int j = 0; j < NG && !st; j++) {
+                        if (j == ev_k || SKIND[j] != SK_PLAIN
+                            || !(c->sl[j] || (c->m[j] == 0.0 && c->m[NG + j] == 1.0)))
+                            continue;
+                        if (decide_surface(c, te, xb, j, w->ff)) {
+                            (void)record_event(r, te, j, xb, xb);
+                            st = ST_SLIDING;
+                        }
+                    }
                 }
             }
             /* The user events that fire at te: ev_k and every other one that has crossed by
