@@ -89,10 +89,15 @@ class StateSpace(Printable):
         algebraic = [j for j in others if j not in first_order]
         w = [v[j] for j in first_order] + [a[j] for j in inertial]
         w_coord = first_order + inertial
-        Ew = [[table.diff(g, wk) for wk in w] for g in G]
+        # one traversal per equation and per nonzero entry (each holds few rates: sparse)
+        w_set, zero_e = set(w), table.sympify(0)
+        Ew = []
+        for g in G:
+            held = g.free_symbols & w_set
+            Ew.append([table.diff(g, wk) if wk in held else zero_e for wk in w])
         for i, row in enumerate(Ew):
             for k, e in enumerate(row):
-                if any(e.has(wj) for wj in w):
+                if e != 0 and e.free_symbols & w_set:
                     kind = "acceleration" if k >= len(first_order) else "velocity"
                     raise ModelError(
                         f"the equation of {display_name(coords[i])} is not linear in the "

@@ -196,8 +196,13 @@ class Lagrangian:
                     "which is not known: measure that coordinate from an inertial frame, or "
                     "make the prescribed motion a coordinate"
                 )
-            Mi = [table.diff(p, v[j]) for j in range(n)]
-            convective = sum((table.diff(p, x[j]) * v[j] for j in range(n)), table.sympify(0))
+            # the momentum holds few coordinates (energies are sums of local terms):
+            # differentiate only by those it holds, O(terms) rather than O(n) per row
+            held = p.free_symbols
+            zero = table.sympify(0)
+            Mi = [table.diff(p, v[j]) if v[j] in held else zero for j in range(n)]
+            convective = sum((table.diff(p, x[j]) * v[j] for j in range(n) if x[j] in held),
+                             zero)
             convective += table.diff(p, time)
             dLdq = table.diff(L, x[i])
             dDdv = table.diff(D, v[i])

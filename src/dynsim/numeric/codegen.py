@@ -202,6 +202,8 @@ class _Printer:
     def c(self, e):
         """Backend expression -> SymEngine over the C names (modes not yet introduced)."""
         e = se.sympify(e)
+        if isinstance(e, se.Number):  # most mass-matrix and Jacobian entries: no symbols
+            return e
         out = e.xreplace(self.sub)
         if out.atoms(_sew.PyFunction):
             # SymEngine keeps some SymPy functions (Heaviside, DiracDelta, besselj, ...) as
@@ -776,15 +778,25 @@ def _generate(model, events, signals) -> ModelCode:
     pr.check_symbols(phi + [E[i][j] for i in B for j in B], "the model")
     X = [se.Symbol(f"x[{i}]") for i in range(nx)]
     F = [se.Symbol(f"f[{i}]") for i in range(nx)]
+    # d/dx_k of phi_i - E_iB f_B, only where x_k appears (the sparsity of the model: a
+    # chain's rows hold a few states each, so this is O(nonzeros), not O(nx^2 NB))
+    index = {X[k]: k for k in range(nx)}
+
+    def states_in(e) -> set[int]:
+        return set() if isinstance(e, se.Number) else {
+            index[v] for v in e.free_symbols if v in index}
+
+    in_E = {i: [(j, states_in(E[i][j])) for j in B] for i in B}
     R = []
     for i in range(nx):
-        for k in range(nx):
+        ks = states_in(phi[i]) | {k for _, ks in in_E.get(i, []) for k in ks}
+        for k in sorted(ks):
             r = diff(phi[i], X[k])
-            if i in B:
-                for j in B:
-                    dE = diff(E[i][j], X[k])
-                    if dE != 0:
-                        r -= dE * F[j]
+            for j, kj in in_E.get(i, []):
+                if k in kj:
+                    r -= diff(E[i][j], X[k]) * F[j]
+            if r == 0:
+                continue
             R.append((f"J[{i * nx + k}]", pr.ready(
                 compact(r), f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau "
                 "uses,")))
@@ -829,9 +841,10 @@ def _generate(model, events, signals) -> ModelCode:
         "static void model_phi(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *phi, double *Eb) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
+        f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;" if B else "",
         _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
                + [(f"Eb[{a * len(B) + b}]", E[i][j]) for a, i in enumerate(B)
-                  for b, j in enumerate(B)], what="the model's equations"),
+                  for b, j in enumerate(B) if E[i][j] != 0], what="the model's equations"),
         "}",
         _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */",
         "static void model_outputs(double t, const double *x, const double *u, const double *p,"
@@ -881,6 +894,7 @@ def _generate(model, events, signals) -> ModelCode:
                      "#define MEM(k) (m[2 * NG + (k)])  /* a held value (play, floor) */",
                      _JRHS_SIGNATURE + " {",
                      "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
+                     f"    for (int z = 0; z < {nx * nx}; z++) J[z] = 0.0;",
                      _block(R, what="the Jacobian"), "}"])
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
                      surfaces=[pr.show(s) for s in surfaces],

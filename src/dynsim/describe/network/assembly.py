@@ -37,11 +37,12 @@ class _Assembler:
 
     def __init__(self, net: Network, pos: dict, vel: dict, coords: list):
         self.net, self._pos, self._vel, self.coords = net, pos, vel, coords
-        self.T_ = self.V_ = self.D_ = sp.S.Zero
+        # energies as lists of terms, summed once when read: += on a SymPy sum re-sorts
+        # every term, quadratic in the number of parts
+        self._terms = {"T": [], "V": [], "D": [], "supplied": [], "dissipated": []}
+        self._sums: dict[str, sp.Expr] = {}
         self.Q = {q: sp.S.Zero for q in coords}
         self.outputs: dict[str, sp.Expr] = {}
-        self.supplied = sp.S.Zero
-        self.dissipated = sp.S.Zero
         self.laws: list[tuple[Part, sp.Expr, sp.Symbol, sp.Expr]] = []
         self.kinematic: dict[str, tuple] = {}  # node -> (source, input, force on it)
         self.circuit = None
@@ -58,14 +59,35 @@ class _Assembler:
     def v(self, node: str) -> sp.Expr:
         return sp.S.Zero if node == GROUND else self._vel[node]
 
+    def _sum(self, key: str) -> sp.Expr:
+        if key not in self._sums:
+            self._sums[key] = sp.Add(*self._terms[key])
+        return self._sums[key]
+
+    def _set(self, key: str, value) -> None:
+        self._terms[key] = [sp.sympify(value)]
+        self._sums.pop(key, None)
+
+    def _add(self, key: str, e) -> None:
+        self._terms[key].append(sp.sympify(e))
+        self._sums.pop(key, None)
+
+    T_ = property(lambda self: self._sum("T"), lambda self, v: self._set("T", v))
+    V_ = property(lambda self: self._sum("V"), lambda self, v: self._set("V", v))
+    D_ = property(lambda self: self._sum("D"), lambda self, v: self._set("D", v))
+    supplied = property(lambda self: self._sum("supplied"),
+                        lambda self, v: self._set("supplied", v))
+    dissipated = property(lambda self: self._sum("dissipated"),
+                          lambda self, v: self._set("dissipated", v))
+
     def T(self, e):
-        self.T_ += e
+        self._add("T", e)
 
     def V(self, e):
-        self.V_ += e
+        self._add("V", e)
 
     def D(self, e):
-        self.D_ += e
+        self._add("D", e)
 
     def work(self, force, displacement):
         """Virtual work force * d(displacement): Q_j += force d(displacement)/dq_j (also
@@ -86,10 +108,10 @@ class _Assembler:
         self.laws.append((part, force, s, deflection))
 
     def supply(self, power):
-        self.supplied += power
+        self._add("supplied", power)
 
     def dissipation(self, power):
-        self.dissipated += power
+        self._add("dissipated", power)
 
     # -- circuits (circuit.py, electrical.py) ---------------------------------------------
     def inductor(self, part: Part, flux) -> None:
@@ -378,8 +400,9 @@ class Network:
         coords = self._kinematic(a, coords, coord_of)
         coords = self._idle_sources(a, coords)
         stored = a.T_ + a.V_ + a.D_
+        present = stored.atoms(sp.core.function.AppliedUndef)
         for q, n in zip(coords, [n for n in mechanical if n in coord_of], strict=False):
-            if not stored.has(q):
+            if q not in present:
                 attached = [p.name for p in self.parts if n in p.nodes()]
                 raise ModelError(
                     f"node {n!r} is connected to nothing that gives it inertia, stiffness or "
@@ -397,7 +420,7 @@ class Network:
                     "derivative; put a resistor in the loop")
         driven = {q for _, q, _ in a.sources}
         for br, q in (circuit.coordinate.items() if circuit is not None else ()):
-            if q not in driven and q in coords and not stored.has(q):
+            if q not in driven and q in coords and q not in present:
                 raise ModelError(
                     f"{br.label}: no current can flow through it (the flux of its branch "
                     f"{br.a}-{br.b} appears in no energy or dissipation: the parts around it "

@@ -1,0 +1,104 @@
+"""Scale: a chain of N masses, springs and dampers as a ds.Network, stage by stage (issue 10).
+
+Each stage's wall time from the network to the first simulated result (equations,
+state_space, C generation and compilation, a 10 s simulation with RK45), for growing N,
+with the growth exponent between successive sizes (target: at most 1.3 between N = 100
+and 1000; N = 100 in at most 2 s and N = 1000 in at most 15 s end to end), and SciPy's
+solve_ivp on the same linear system (dense and sparse Jacobian) as the anchor.
+
+Usage: python benchmarks/bench_scale.py [N ...]   (default 10 25 50 100)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+import scipy.sparse as sps
+from scipy.integrate import solve_ivp
+
+import dynsim as ds
+
+
+def chain(n: int):
+    m, k, c = ds.parameters("m k c")
+    net = ds.Network(f"chain{n}")
+    prev = "ground"
+    for i in range(1, n + 1):
+        node = f"x{i}"
+        net.add(ds.Mass(m, node, name=f"M{i}"), ds.Spring(k, node, prev, name=f"K{i}"),
+                ds.Damper(c, node, prev, name=f"C{i}"))
+        prev = node
+    net.add(ds.Force(ds.inputs("F"), prev, name="push"))
+    return net, {m: 1.0, k: 100.0, c: 0.1}
+
+
+def scipy_reference(n: int, values) -> tuple[float, float]:
+    """SciPy on x'' = M^-1 (-K x - C x' + F e_n), F = 1, from rest: dense and sparse."""
+    kv, cv = 100.0, 0.1
+    main = np.full(n, 2.0)
+    main[-1] = 1.0
+    T = sps.diags([main, -np.ones(n - 1), -np.ones(n - 1)], [0, -1, 1], format="csr")
+    A = sps.bmat([[None, sps.identity(n)], [-kv * T, -cv * T]], format="csr")
+    b = np.zeros(2 * n)
+    b[-1] = 1.0
+    times = []
+    for jac in (A.toarray(), A):
+        t0 = time.perf_counter()
+        solve_ivp(lambda t, x: A @ x + b, (0, 10), np.zeros(2 * n), method="RK45",
+                  rtol=1e-6, atol=1e-9)
+        times.append(time.perf_counter() - t0)
+        del jac
+    return times[0], times[1]
+
+
+def stages(n: int) -> dict[str, float]:
+    out = {}
+    t0 = time.perf_counter()
+    net, values = chain(n)
+    eom = net.equations()
+    out["equations"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    ss = net.state_space()
+    out["state_space"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    F = ss.inputs[0]
+    res = ss.simulate(10.0, x0={x: 0.0 for x in ss.state_names}, params=values,
+                      inputs={F: 1.0}, method="RK45")
+    total_sim = time.perf_counter() - t2
+    out["compile"] = res.stats.get("compile_time", float("nan"))
+    out["simulate"] = res.stats["integration_time"]
+    out["codegen"] = total_sim - out["compile"] - out["simulate"]
+    out["total"] = time.perf_counter() - t0
+    del eom
+    return out
+
+
+def main() -> None:
+    sizes = [int(a) for a in sys.argv[1:]] or [10, 25, 50, 100]
+    os.environ.setdefault("DYNSIM_CACHE", tempfile.mkdtemp(prefix="dynsim-scale-"))
+    print("chain of N masses as a ds.Network: wall time per stage (s), a fresh cache")
+    cols = ["equations", "state_space", "codegen", "compile", "simulate", "total"]
+    print(f"{'N':>5} {'states':>6} | " + " | ".join(f"{c:>11}" for c in cols)
+          + " | SciPy dense / sparse")
+    rows = []
+    for n in sizes:
+        st = stages(n)
+        dense, sparse = scipy_reference(n, None)
+        rows.append((n, st))
+        print(f"{n:5d} {2 * n:6d} | " + " | ".join(f"{st[c]:11.3f}" for c in cols)
+              + f" | {dense * 1e3:.1f} ms / {sparse * 1e3:.1f} ms", flush=True)
+    if len(rows) > 1:
+        print("growth exponents d log(time) / d log(N) between successive sizes:")
+        for (n0, a), (n1, b) in zip(rows, rows[1:]):
+            ex = [math.log(max(b[c], 1e-6) / max(a[c], 1e-6)) / math.log(n1 / n0) for c in cols]
+            print(f"{n0:>5}->{n1:<5} | " + " | ".join(f"{e:11.2f}" for e in ex))
+    print("targets: N = 100 in <= 2 s and N = 1000 in <= 15 s total; exponents <= 1.3")
+
+
+if __name__ == "__main__":
+    main()
