@@ -62,6 +62,7 @@ class SymbolTable:
 
     def __init__(self, coordinates: Sequence[sp.Expr], backend: str = "auto"):
         self.coordinates = list(coordinates)
+        self._is_coordinate = frozenset(self.coordinates)  # membership in O(1), not O(n)
         self._plain_of: dict[sp.Basic, sp.Symbol] = {}
         self._user_of: dict[sp.Symbol, sp.Basic] = {}
         self._backend_syms: dict[str, object] = {}
@@ -188,7 +189,7 @@ class SymbolTable:
         for d in derivs:
             base = d.expr
             order = sum(c for v, c in d.variable_count)
-            if base not in self.coordinates or any(v != t for v, _ in d.variable_count):
+            if base not in self._is_coordinate or any(v != t for v, _ in d.variable_count):
                 raise ModelError(
                     f"{what} contains {d}, a derivative of something that is not a coordinate; "
                     f"the coordinates are {_names(self.coordinates)}"
@@ -200,7 +201,7 @@ class SymbolTable:
                 )
             repl[d] = self._plain_of[d]
         for f in expr.atoms(AppliedUndef):
-            if f in self.coordinates:
+            if f in self._is_coordinate:
                 repl[f] = self._plain_of[f]
             elif f.has(t):
                 raise ModelError(

@@ -108,8 +108,8 @@ class ImplicitModel:
         found = self.__dict__.get("_parameters")
         if found is None:
             names = set()
-            for e in [*self.phi, *(x for row in self.E for x in row), *self.outputs.values(),
-                      *self.invariants]:
+            for e in [*self.phi, *(x for row in self.E for x in row if not x.is_Number),
+                      *self.outputs.values(), *self.invariants]:
                 names |= {str(s) for s in e.free_symbols}
             names -= {str(x) for x in self.x} | {str(u) for u in self.u} | {str(self.time)}
             found = []

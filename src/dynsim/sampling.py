@@ -109,7 +109,16 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
             Mi[a, b] = value
             if symmetric:
                 Mi[b, a] = value
-        w, vecs = np.linalg.eigh((Mi + Mi.T) / 2)
+        S = (Mi + Mi.T) / 2
+        # sufficient and O(n^3 / 3), not eigh's full spectrum: the row sums bound |w|, so a
+        # Cholesky factor of S - 1e-10 bound I proves w_min > 1e-10 max |w|
+        bound = max(float(np.max(np.sum(np.abs(S), axis=1))), 1e-300)
+        try:
+            np.linalg.cholesky(S - 1e-10 * bound * np.eye(m))
+            return
+        except np.linalg.LinAlgError:
+            pass
+        w, vecs = np.linalg.eigh(S)
         scale = max(np.max(np.abs(w)), 1e-300)
         if w[0] > 1e-10 * scale:
             return

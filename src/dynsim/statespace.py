@@ -82,7 +82,8 @@ class StateSpace(Printable):
         x, v, a = table.x, table.v, table.a
         inertial = inertial_coordinates(M)
         G = [
-            sum((M[i][j] * a[j] for j in range(n)), table.sympify(0)) - F[i] for i in range(n)
+            sum((M[i][j] * a[j] for j in range(n) if M[i][j] != 0), table.sympify(0)) - F[i]
+            for i in range(n)
         ]
         others = [j for j in range(n) if j not in inertial]
         first_order = [j for j in others if any(g.has(v[j]) for g in G)]
@@ -588,7 +589,11 @@ def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
         if num is None:  # no evidence: draw another point
             continue
         valid += 1
-        s = np.linalg.svd(num.reshape(n, n), compute_uv=False)
+        A = num.reshape(n, n)
+        if not np.any(A - np.diag(np.diagonal(A))):  # diagonal (a chain's masses): exactly
+            s = np.sort(np.abs(np.diagonal(A)))[::-1]
+        else:
+            s = np.linalg.svd(A, compute_uv=False)
         if s[-1] > 1e-10 * max(s[0], 1e-300):
             return
     if valid == 0:

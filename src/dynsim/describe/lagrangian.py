@@ -186,8 +186,9 @@ class Lagrangian:
         L = T - V
         M, F, lhs, steps = [], [], [], []
         inputs = [table.backend_of(u) for u in table.inputs]
+        dL, dD = _TermIndex(table, L), _TermIndex(table, D)
         for i in range(n):
-            p = table.diff(L, v[i])
+            p = dL.diff(v[i])
             moving = [u for u in inputs if p.has(u)]
             if moving:
                 raise ModelError(
@@ -204,8 +205,8 @@ class Lagrangian:
             convective = sum((table.diff(p, x[j]) * v[j] for j in range(n) if x[j] in held),
                              zero)
             convective += table.diff(p, time)
-            dLdq = table.diff(L, x[i])
-            dDdv = table.diff(D, v[i])
+            dLdq = dL.diff(x[i])
+            dDdv = dD.diff(v[i])
             M.append(Mi)
             F.append(Q[i] + dLdq - dDdv - convective)
             dpdt = sum((Mi[j] * a[j] for j in range(n)), table.sympify(0)) + convective
@@ -253,6 +254,27 @@ class Lagrangian:
                 )
             )
         return Derivation(self.T - self.V, out)
+
+
+class _TermIndex:
+    """The terms of a sum by the symbols they hold: d(sum)/ds is the sum of the terms'
+    derivatives that hold s, so n derivatives of an energy of O(n) local terms cost O(n),
+    not O(n^2) (each would traverse the whole energy)."""
+
+    def __init__(self, table, expr):
+        self.table = table
+        terms = list(expr.args) if getattr(expr, "is_Add", False) else [expr]
+        self.terms: dict = {}
+        for term in terms:
+            for s in term.free_symbols:
+                self.terms.setdefault(s, []).append(term)
+
+    def diff(self, s):
+        held = self.terms.get(s)
+        if not held:
+            return self.table.sympify(0)
+        parts = [self.table.diff(term, s) for term in held]
+        return sum(parts[1:], parts[0])  # a few terms per symbol
 
 
 def conserved_quantities(lagrangian: Lagrangian) -> dict[str, sp.Expr]:

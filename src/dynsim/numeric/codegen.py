@@ -198,14 +198,25 @@ class _Printer:
         for i, name in enumerate(model.state_names):  # x_dot rather than Derivative(x(t), t)
             self.rev[se.Symbol(f"x[{i}]")] = se.Symbol(name)
         self._by_name = {str(k): str(v) for k, v in self.sub.items()}
+        self._atoms = None
 
     def c(self, e):
         """Backend expression -> SymEngine over the C names (modes not yet introduced)."""
         e = se.sympify(e)
         if isinstance(e, se.Number):  # most mass-matrix and Jacobian entries: no symbols
             return e
-        out = e.xreplace(self.sub)
-        if out.atoms(_sew.PyFunction):
+        # the substitution of the symbols it holds only: xreplace with the whole table
+        # (every state and parameter) costs O(model) per expression
+        opaque = e.atoms(_sew.PyFunction)  # (free_symbols does not enter these)
+        if opaque:
+            out = e.xreplace(self.sub)
+        else:
+            if self._atoms is None:  # registered atoms that are not symbols: few
+                self._atoms = {k: v for k, v in self.sub.items()
+                               if not isinstance(k, se.Symbol)}
+            out = e.xreplace({**self._atoms, **{s: self.sub[s] for s in e.free_symbols
+                                                 if s in self.sub}})
+        if opaque or out.atoms(_sew.PyFunction):
             # SymEngine keeps some SymPy functions (Heaviside, DiracDelta, besselj, ...) as
             # opaque objects that xreplace does not enter: substitute inside them in SymPy.
             s = sp.sympify(e)
@@ -751,10 +762,18 @@ def _generate(model, events, signals) -> ModelCode:
     names = model.state_names
     # the mass matrix holds its non-smooth functions as modes too, on the same surfaces as
     # phi: (2 + sign q) q'' = -q must switch at q = 0 exactly, not be integrated across it
-    E = []
+    E, held = [], []  # held[i]: the columns of row i's nonzero entries (its structure)
     for i, row in enumerate(model.E):
         E.append([])
+        held.append([])
         for j, e in enumerate(row):
+            e = se.sympify(e)
+            if isinstance(e, se.Number):  # most entries (0, 1, a mass): nothing to print
+                E[i].append(e)
+                if not e.is_zero:
+                    held[i].append(j)
+                continue
+            held[i].append(j)
             e = pr.c(e)
             pr.check_piecewise(e.atoms(se.Piecewise),
                                f"the mass matrix entry E[{names[i]}, {names[j]}]")
@@ -766,16 +785,19 @@ def _generate(model, events, signals) -> ModelCode:
         pr.check_piecewise(p.atoms(se.Piecewise), what)  # shown before modes replace it
         phi.append(pr.ready(compact(pr.with_modes(p)), what))
     # unit rows: E row i = e_i and column i zero elsewhere; the rest form the block E_BB
-    unit = [
-        i for i in range(nx)
-        if all((E[i][j] == (1 if i == j else 0)) for j in range(nx))
-        and all(E[r][i] == 0 for r in range(nx) if r != i)
-    ]
-    B = [i for i in range(nx) if i not in unit]
+    in_column = [0] * nx
+    for cols in held:
+        for j in cols:
+            in_column[j] += 1
+    unit = [i for i in range(nx) if held[i] == [i] and E[i][i] == 1 and in_column[i] == 1]
+    is_unit = set(unit)
+    B = [i for i in range(nx) if i not in is_unit]
     for i in B:
-        for j in B:
+        for j in held[i]:  # (a unit row's column is zero in the block's rows)
             E[i][j] = pr.ready(E[i][j], f"the mass matrix entry E[{names[i]}, {names[j]}]")
-    pr.check_symbols(phi + [E[i][j] for i in B for j in B], "the model")
+    pr.check_symbols(phi + [E[i][j] for i in B for j in held[i]], "the model")
+    diagonal = bool(B) and all(held[i] in ([i], []) for i in B)
+    position = {j: b for b, j in enumerate(B)}
     X = [se.Symbol(f"x[{i}]") for i in range(nx)]
     F = [se.Symbol(f"f[{i}]") for i in range(nx)]
     # d/dx_k of phi_i - E_iB f_B, only where x_k appears (the sparsity of the model: a
@@ -786,7 +808,7 @@ def _generate(model, events, signals) -> ModelCode:
         return set() if isinstance(e, se.Number) else {
             index[v] for v in e.free_symbols if v in index}
 
-    in_E = {i: [(j, states_in(E[i][j])) for j in B] for i in B}
+    in_E = {i: [(j, states_in(E[i][j])) for j in held[i]] for i in B}
     R = []
     for i in range(nx):
         ks = states_in(phi[i]) | {k for _, ks in in_E.get(i, []) for k in ks}
@@ -833,6 +855,9 @@ def _generate(model, events, signals) -> ModelCode:
         _PRELUDE,
         f"#define NX {nx}\n#define NU {nu}\n#define NP {len(parameters)}\n#define NY {ny}",
         f"#define NG {ng}\n#define NEV {nev}\n#define NB {len(B)}",
+        # a diagonal mass block (masses on their own coordinates: a chain) is held as its
+        # diagonal and solved by division, O(NB) rather than a dense LU's O(NB^3)
+        f"#define EB_DIAGONAL {int(diagonal)}",
         "#define MEM(k) (m[2 * NG + (k)])  /* a play operator's held output */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
@@ -841,10 +866,12 @@ def _generate(model, events, signals) -> ModelCode:
         "static void model_phi(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *phi, double *Eb) {",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
-        f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;" if B else "",
+        f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;"
+        if B and not diagonal else "",
         _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
-               + [(f"Eb[{a * len(B) + b}]", E[i][j]) for a, i in enumerate(B)
-                  for b, j in enumerate(B) if E[i][j] != 0], what="the model's equations"),
+               + ([(f"Eb[{a}]", E[i][i]) for a, i in enumerate(B)] if diagonal else
+                  [(f"Eb[{a * len(B) + position[j]}]", E[i][j]) for a, i in enumerate(B)
+                   for j in held[i]]), what="the model's equations"),
         "}",
         _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */",
         "static void model_outputs(double t, const double *x, const double *u, const double *p,"

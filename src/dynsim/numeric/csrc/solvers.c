@@ -201,7 +201,11 @@ static void eval_inputs(Ctx *c, double t, double *u) {
 /* Solve E_BB y = b in place: closed form for blocks of size 1 and 2 (a mass, a double
  * pendulum), LU with partial pivoting beyond. Returns nonzero when singular. */
 static inline int block_factor(double *Eb, int *piv) {
-#if NB == 1
+#if EB_DIAGONAL
+    (void)piv;
+    for (int k = 0; k < NB; k++) if (Eb[k] == 0.0 || !isfinite(Eb[k])) return 1;
+    return 0;
+#elif NB == 1
     (void)piv; return Eb[0] == 0.0 || !isfinite(Eb[0]);
 #elif NB == 2
     (void)piv; double det = Eb[0] * Eb[3] - Eb[1] * Eb[2];
@@ -215,7 +219,10 @@ static inline int block_factor(double *Eb, int *piv) {
 #endif
 }
 static inline void block_solve(const double *Eb, const int *piv, double *b) {
-#if NB == 1
+#if EB_DIAGONAL
+    (void)piv;
+    for (int k = 0; k < NB; k++) b[k] /= Eb[k];
+#elif NB == 1
     (void)piv; b[0] /= Eb[0];
 #elif NB == 2
     (void)piv; double b0 = b[0];
