@@ -379,7 +379,7 @@ class _Prepared:
         t0 = time.perf_counter()
         self.code = codegen.generate(model, events, signals)
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
-                                           self.code.abi)
+                                           self.code.abi, self.code.equations_source)
         self.parameter_names = [p.name for p in self.code.parameters]
         self.rules = [assumption_rules(p) for p in self.code.parameters]
         # the size of the mass-matrix block E_BB (0: x' = phi explicitly)

@@ -252,10 +252,18 @@ def _jac_flags(jacobian_source: str) -> list[str]:
     return ["-O1"] if len(jacobian_source) < 30_000 else ["-O0"]
 
 
-def source_key(source: str, jacobian_source: str) -> str:
+def _equations_flags(equations_source: str) -> list[str]:
+    # the equations run at every step (unlike the Jacobian): -O1 keeps most of -O2's speed
+    # at about half its compile time on a function of tens of thousands of statements
+    return ["-O1"]
+
+
+def source_key(source: str, jacobian_source: str, equations_source: str = "") -> str:
     """The part of the cache key fixed by what is compiled and how, not by whom."""
     parts = [source, jacobian_source, *CFLAGS, "jac", *_jac_flags(jacobian_source), _target(),
              f"abi {codegen.ABI_VERSION}"]
+    if equations_source:  # (a model without that unit keeps the key it always had)
+        parts += ["equations", equations_source, *_equations_flags(equations_source)]
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:32]
 
 
@@ -306,13 +314,15 @@ def _shape_of(source: str) -> dict:
 
 
 # ------------------------------------------------------------------------ loading --
-def load(source: str, jacobian_source: str, abi: dict | None = None) -> tuple[ctypes.CDLL, bool]:
-    """The compiled library of the two translation units and whether it was cached.
+def load(source: str, jacobian_source: str, abi: dict | None = None,
+         equations_source: str = "") -> tuple[ctypes.CDLL, bool]:
+    """The compiled library of the translation units (the model and solvers, the Jacobian,
+    and a large model's equations) and whether it was cached.
 
     ``abi`` is the shape the caller expects (ModelCode.abi); by default the source's own.
     """
     expect = _abi_record(abi if abi is not None else _shape_of(source))
-    key = source_key(source, jacobian_source)
+    key = source_key(source, jacobian_source, equations_source)
     with _lock:
         if key in _loaded:
             return _loaded[key], True
@@ -332,7 +342,8 @@ def load(source: str, jacobian_source: str, abi: dict | None = None) -> tuple[ct
             return lib, True
         if no_compiler is not None:
             raise no_compiler  # nothing cached, and nothing to build with
-        lib = _build_and_load(cc, ccid, key, source, jacobian_source, expect)
+        lib = _build_and_load(cc, ccid, key, (source, jacobian_source, equations_source),
+                              expect)
         _loaded[key] = lib
         return lib, False
 
@@ -425,13 +436,13 @@ def _unload(lib: ctypes.CDLL) -> None:
         pass
 
 
-def _build_and_load(cc, ccid, key, source, jacobian_source, expect) -> ctypes.CDLL:
+def _build_and_load(cc, ccid, key, sources, expect) -> ctypes.CDLL:
     primary = cache_dir()
     folder = _writable(primary)
     if folder == primary:
         _check_safe(folder, private=False)
     try:
-        path = _compile(cc, key, ccid, source, jacobian_source, folder)
+        path = _compile(cc, key, ccid, sources, folder)
     except _CannotWrite as exc:
         fb = _make_fallback()
         fix = "free some disk space, or set DYNSIM_CACHE to a writable folder"
@@ -439,7 +450,7 @@ def _build_and_load(cc, ccid, key, source, jacobian_source, expect) -> ctypes.CD
             raise CompileError(f"the compiled model cannot be written into the cache folder "
                                f"{folder} ({exc}): {fix}") from None
         try:
-            path = _compile(cc, key, ccid, source, jacobian_source, fb)
+            path = _compile(cc, key, ccid, sources, fb)
         except _CannotWrite as again:
             raise CompileError(
                 f"the compiled model cannot be written into the cache folder {folder} "
@@ -485,8 +496,9 @@ def _clean_stale(folder: Path) -> None:
             continue
 
 
-def _compile(cc, key, ccid, source, jacobian_source, folder: Path) -> Path:
+def _compile(cc, key, ccid, sources, folder: Path) -> Path:
     """Compile into ``folder``, verify and install atomically; the installed path."""
+    source, jacobian_source, equations_source = sources
     _clean_stale(folder)
     stem = f"model_{key}_{ccid}"
     try:
@@ -497,22 +509,33 @@ def _compile(cc, key, ccid, source, jacobian_source, folder: Path) -> Path:
         try:
             (tmp / "model.c").write_text(source)
             (tmp / "jacobian.c").write_text(jacobian_source)
+            if equations_source:
+                (tmp / "equations.c").write_text(equations_source)
         except OSError as exc:
             raise _CannotWrite(str(exc)) from exc
         flags = [*CFLAGS, f'-DDYNSIM_KEY="{key}"']
         jac_flags = [f for f in flags if not f.startswith("-O")] + _jac_flags(jacobian_source)
         deadline = time.monotonic() + timeout()
-        results = _run_all(cc, [  # two units, two cores
+        units = [  # in parallel
             [*flags, "-c", "-o", str(tmp / "model.o"), str(tmp / "model.c")],
             [*jac_flags, "-c", "-o", str(tmp / "jacobian.o"), str(tmp / "jacobian.c")],
-        ], tmp, deadline)
+        ]
+        objects = [str(tmp / "model.o"), str(tmp / "jacobian.o")]
+        if equations_source:
+            eq_flags = ([f for f in flags if not f.startswith("-O")]
+                        + _equations_flags(equations_source))
+            units.insert(1, [*eq_flags, "-c", "-o", str(tmp / "equations.o"),
+                             str(tmp / "equations.c")])
+            objects.append(str(tmp / "equations.o"))
+        results = _run_all(cc, units, tmp, deadline)
         if all(rc == 0 for rc, _ in results):
-            results.append(_run_all(cc, [["-shared", "-o", str(tmp / "model.so"),
-                                          str(tmp / "model.o"), str(tmp / "jacobian.o"),
-                                          "-lm"]], tmp, deadline, first=2)[0])
+            results.append(_run_all(cc, [["-shared", "-o", str(tmp / "model.so"), *objects,
+                                          "-lm"]], tmp, deadline, first=len(units))[0])
         out = tmp / "model.so"
         if any(rc != 0 for rc, _ in results) or not out.is_file() or out.stat().st_size == 0:
-            _fail(cc, results, source, jacobian_source, folder, stem, tmp)
+            _fail(cc, results, source, jacobian_source + (
+                "\n/* ---- equations unit ---- */\n" + equations_source
+                if equations_source else ""), folder, stem, tmp)
         data = out.read_bytes()
         record = {"key": key, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
                   "compiler": _shown(cc), "identity": identity(cc), "flags": CFLAGS,

@@ -65,7 +65,7 @@ class ModelCode:
     """The C source of a model and what the runner needs to feed it."""
 
     source: str
-    jacobian_source: str
+    jacobian_source: str  # the Jacobian's own unit; with equations_source, the others
     nx: int
     nu: int
     np: int
@@ -77,6 +77,9 @@ class ModelCode:
     # per surface: its kind (0 plain, 1 relay, 2 contact rate, 3 contact gap) and the part
     kinds: list = field(default_factory=list)
     labels: list = field(default_factory=list)
+    # a large model's equations and outputs in a unit of their own (build.py compiles the
+    # units in parallel); "" keeps them in the main unit, where the solvers inline them
+    equations_source: str = ""
 
     @property
     def abi(self) -> dict:
@@ -675,6 +678,11 @@ def _short(exact) -> str:
 _THIRD = se.Symbol(repr(1.0 / 3.0))  # a literal: pow(z, 0.3333333333333333), not cbrt(z)
 
 
+#: equations longer than this (characters of C) are compiled in a unit of their own, in
+#: parallel with the solvers and at -O1: gcc's time grows faster than linearly in a
+#: function's size, and a small model keeps them inlined into the integrators
+SPLIT_EQUATIONS = 60_000
+
 #: C's NAN (math.h): the value of a law where a model deliberately has none
 _NO_LAW = se.Symbol("NAN")
 
@@ -863,22 +871,8 @@ def _generate(model, events, signals) -> ModelCode:
         "__attribute__((unused))",
         f"static const int BIDX[{max(len(B), 1)}] = {{{', '.join(map(str, B)) or '0'}}};",
         _read("csrc/tableaux.h"),
-        "static void model_phi(double t, const double *x, const double *u, const double *p,"
-        " const double *m, double *phi, double *Eb) {",
-        "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
-        f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;"
-        if B and not diagonal else "",
-        _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
-               + ([(f"Eb[{a}]", E[i][i]) for a, i in enumerate(B)] if diagonal else
-                  [(f"Eb[{a * len(B) + position[j]}]", E[i][j]) for a, i in enumerate(B)
-                   for j in held[i]]), what="the model's equations"),
-        "}",
+        "@EQUATIONS@",
         _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */",
-        "static void model_outputs(double t, const double *x, const double *u, const double *p,"
-        " const double *m, double *y) {",
-        "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
-        _block([(f"y[{k}]", g) for k, g in enumerate(outputs)], what="the outputs"),
-        "}",
         "__attribute__((unused))",
         "static void model_events(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *g) {",
@@ -914,6 +908,36 @@ def _generate(model, events, signals) -> ModelCode:
         _reset_code(pr, events, resets),
         _inputs_code(signals or {}, nu),
     ]
+    equations = "\n".join([
+        "{linkage}void model_phi(double t, const double *x, const double *u, const double *p,"
+        " const double *m, double *phi, double *Eb){end}",
+        "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
+        f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;"
+        if B and not diagonal else "",
+        _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
+               + ([(f"Eb[{a}]", E[i][i]) for a, i in enumerate(B)] if diagonal else
+                  [(f"Eb[{a * len(B) + position[j]}]", E[i][j]) for a, i in enumerate(B)
+                   for j in held[i]]), what="the model's equations"),
+        "}",
+        "{linkage}void model_outputs(double t, const double *x, const double *u, "
+        "const double *p, const double *m, double *y){end}",
+        "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
+        _block([(f"y[{k}]", g) for k, g in enumerate(outputs)], what="the outputs"),
+        "}"])
+    own_unit = len(equations) > SPLIT_EQUATIONS
+    hidden = '__attribute__((visibility("hidden"))) '
+    if own_unit:  # prototypes here, the definitions in their unit
+        protos = [line.format(linkage=hidden, end=";") for line in equations.split("\n")
+                  if line.startswith("{linkage}")]
+        src[src.index("@EQUATIONS@")] = "\n".join(protos)
+        equations_source = "\n".join([
+            _PRELUDE, f"#define NG {ng}",
+            "#define MEM(k) (m[2 * NG + (k)])  /* a held value (play, floor) */",
+            equations.replace("{linkage}", hidden).replace("{end}", " {")])
+    else:
+        src[src.index("@EQUATIONS@")] = (equations.replace("{linkage}", "static ")
+                                         .replace("{end}", " {"))
+        equations_source = ""
     text = "\n".join(src) + "\n" + _read("csrc/solvers.c") + _ABI
     # The Jacobian is only needed by Radau, seldom evaluated, and the largest function by
     # far: in a unit of its own it compiles in parallel, and with less optimization when big.
@@ -926,7 +950,8 @@ def _generate(model, events, signals) -> ModelCode:
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
                      surfaces=[pr.show(s) for s in surfaces],
                      kinds=[SurfaceKind(pr.kinds.get(k, 0)) for k in range(ng)],
-                     labels=[pr.labels.get(k, "") for k in range(ng)])
+                     labels=[pr.labels.get(k, "") for k in range(ng)],
+                     equations_source=equations_source)
 
 
 # After solvers.c, so that sizeof(Run) is the one the integrators use. build.load compares
