@@ -1,7 +1,8 @@
 """Scale: a chain of N masses, springs and dampers as a ds.Network, stage by stage (issue 10).
 
 Each stage's wall time from the network to the first simulated result (equations,
-state_space, C generation and compilation, a 10 s simulation with RK45), for growing N,
+state_space, C generation and compilation, a 10 s simulation with RK45; "total" is their
+sum) and the linearization at rest (not in the total), for growing N,
 with the growth exponent between successive sizes (target: at most 1.3 between N = 100
 and 1000; N = 100 in at most 2 s and N = 1000 in at most 15 s end to end), and SciPy's
 solve_ivp on the same linear system (dense and sparse Jacobian) as the anchor.
@@ -65,6 +66,9 @@ def stages(n: int) -> dict[str, float]:
     t1 = time.perf_counter()
     ss = net.state_space()
     out["state_space"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    ss.linearize(x0={x: 0.0 for x in ss.state_names}, u0={ss.inputs[0]: 0.0}, params=values)
+    out["linearize"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     F = ss.inputs[0]
     res = ss.simulate(10.0, x0={x: 0.0 for x in ss.state_names}, params=values,
@@ -73,7 +77,7 @@ def stages(n: int) -> dict[str, float]:
     out["compile"] = res.stats.get("compile_time", float("nan"))
     out["simulate"] = res.stats["integration_time"]
     out["codegen"] = total_sim - out["compile"] - out["simulate"]
-    out["total"] = time.perf_counter() - t0
+    out["total"] = time.perf_counter() - t0 - out["linearize"]  # to the first result
     del eom
     return out
 
@@ -82,7 +86,8 @@ def main() -> None:
     sizes = [int(a) for a in sys.argv[1:]] or [10, 25, 50, 100]
     os.environ.setdefault("DYNSIM_CACHE", tempfile.mkdtemp(prefix="dynsim-scale-"))
     print("chain of N masses as a ds.Network: wall time per stage (s), a fresh cache")
-    cols = ["equations", "state_space", "codegen", "compile", "simulate", "total"]
+    cols = ["equations", "state_space", "linearize", "codegen", "compile", "simulate",
+            "total"]
     print(f"{'N':>5} {'states':>6} | " + " | ".join(f"{c:>11}" for c in cols)
           + " | SciPy dense / sparse")
     rows = []

@@ -169,6 +169,18 @@ class SymbolTable:
         return sorted(self.symbols_of_kind(Input), key=lambda s: s.name)
 
     # -- conversion -----------------------------------------------------------------------
+    def sum_to_backend(self, expr, what: str = "an expression"):
+        """:meth:`to_backend` term by term for a large sum (an energy of many parts): the
+        conversion of each term is local, and the backend adds them in one step, where
+        substituting into the whole SymPy sum would rebuild (and re-sort) it."""
+        e = sp.sympify(expr)
+        if not isinstance(e, sp.Add) or len(e.args) < 64:
+            return self.to_backend(e, what)
+        terms = [self.to_backend(term, what) for term in e.args]
+        if self.backend == "symengine":
+            return se.Add(*terms)
+        return sp.Add(*terms)
+
     def to_backend(self, expr, what: str = "an expression"):
         """Convert a user expression to the backend, naming ``what`` in any error.
 
@@ -247,7 +259,11 @@ class SymbolTable:
                 shown = ", ".join(sorted(str(self._to_sympy_plain(f)) for f in opaque))
                 raise NeedsSymPy(what, shown, "SymEngine would keep it as an opaque function "
                                  "that substitution and differentiation do not enter")
-            return converted.xreplace(self._se_plain)
+            # the symbols it holds only: a dict of every registered symbol would cost
+            # O(model) per conversion (SymEngine copies it)
+            table = self._se_plain
+            return converted.xreplace({s: table[s] for s in converted.free_symbols
+                                       if s in table})
         return plain
 
     def _to_sympy_plain(self, e):

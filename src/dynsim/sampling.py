@@ -73,10 +73,18 @@ def inconclusive(what: str, tried: int, detail: str | None = None) -> ModelError
     )
 
 
+def nonzero(e) -> bool:
+    """True unless ``e`` is the number 0 (fast on the zeros that fill a sparse matrix)."""
+    return not (e.is_Number and e.is_zero)
+
+
 def inertial_coordinates(M) -> list[int]:
     """Indices of coordinates whose acceleration appears in the equations (nonzero column)."""
     n = len(M[0]) if M else 0
-    return [j for j in range(n) if any(row[j] != 0 for row in M)]
+    seen = set()
+    for row in M:
+        seen.update(j for j, e in enumerate(row) if nonzero(e))
+    return [j for j in range(n) if j in seen]
 
 
 def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
@@ -94,7 +102,9 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     m = len(idx)
     # a mass matrix from energies is symmetric: evaluate one triangle only
     symmetric = all(M[idx[a]][idx[b]] == M[idx[b]][idx[a]] for a in range(m) for b in range(a))
-    pairs = [(a, b) for a in range(m) for b in range(m) if not symmetric or b >= a]
+    # the entries that are not structurally zero (a chain's mass matrix is diagonal)
+    pairs = [(a, b) for a in range(m) for b in range(m)
+             if (not symmetric or b >= a) and nonzero(M[idx[a]][idx[b]])]
     first = None
     valid = 0
     for seed in range(RANDOM_TRIES):

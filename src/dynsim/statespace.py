@@ -28,7 +28,14 @@ from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
 from .model import ImplicitModel, state_name
 from .printing import Printable, latex, text
-from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
+from .sampling import (
+    RANDOM_TRIES,
+    evaluate,
+    inconclusive,
+    inertial_coordinates,
+    nonzero,
+    random_point,
+)
 from .symbols import is_coordinate, t
 
 
@@ -82,7 +89,7 @@ class StateSpace(Printable):
         x, v, a = table.x, table.v, table.a
         inertial = inertial_coordinates(M)
         G = [
-            sum((M[i][j] * a[j] for j in range(n) if M[i][j] != 0), table.sympify(0)) - F[i]
+            sum((M[i][j] * a[j] for j in range(n) if nonzero(M[i][j])), table.sympify(0)) - F[i]
             for i in range(n)
         ]
         others = [j for j in range(n) if j not in inertial]
@@ -98,7 +105,7 @@ class StateSpace(Printable):
             Ew.append([table.diff(g, wk) if wk in held else zero_e for wk in w])
         for i, row in enumerate(Ew):
             for k, e in enumerate(row):
-                if e != 0 and e.free_symbols & w_set:
+                if nonzero(e) and e.free_symbols & w_set:
                     kind = "acceleration" if k >= len(first_order) else "velocity"
                     raise ModelError(
                         f"the equation of {display_name(coords[i])} is not linear in the "
@@ -106,8 +113,9 @@ class StateSpace(Printable):
                         "friction on a massless part); give the part a mass or a viscous "
                         "path so the rates are determined"
                     )
-        rows_w = [i for i in range(n) if any(e != 0 for e in Ew[i])]
-        rows_alg = [i for i in range(n) if i not in rows_w]
+        rows_w = [i for i in range(n) if any(nonzero(e) for e in Ew[i])]
+        in_w = set(rows_w)
+        rows_alg = [i for i in range(n) if i not in in_w]
         if len(rows_w) != len(w) or len(rows_alg) != len(algebraic):
             rates_named = ", ".join(_rate_label(coords[j], j in inertial) for j in w_coord)
             fixed_named = ", ".join(display_name(coords[j]) for j in algebraic)
@@ -125,7 +133,9 @@ class StateSpace(Printable):
             G = [g.subs(solved) for g in G]
             Ew = [[e.subs(solved) for e in row] for row in Ew]
         # State order: positions (coordinate order), then velocities of inertial coordinates.
-        pos = [j for j in range(n) if j not in algebraic]
+        fixed = set(algebraic)
+        pos = [j for j in range(n) if j not in fixed]
+        pos_of = {j: k for k, j in enumerate(pos)}
         state_atoms = [coords[j] for j in pos] + [coords[j].diff(t) for j in inertial]
         xs = [x[j] for j in pos] + [v[j] for j in inertial]
         rates = [v[j] for j in pos] + [a[j] for j in inertial]
@@ -135,14 +145,15 @@ class StateSpace(Printable):
         E, phi = [], []
         for j in inertial:  # q_j' = v_j
             row = [zero] * nx
-            row[pos.index(j)] = one
+            row[pos_of[j]] = one
             E.append(row)
             phi.append(v[j])
         wzero = {wk: 0 for wk in w}
         for i in rows_w:
             row = [zero] * nx
             for k, wk in enumerate(w):
-                row[col_of[str(wk)]] = Ew[i][k]
+                if nonzero(Ew[i][k]):
+                    row[col_of[str(wk)]] = Ew[i][k]
             E.append(row)
             phi.append(-G[i].subs(wzero))
         if nx == 0:
@@ -582,14 +593,19 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
     n = len(E)
     valid = 0
+    # the entries that are not the number 0, evaluated (a chain's E is mostly zeros)
+    held = [(i, j, e) for i, row in enumerate(E) for j, e in enumerate(row) if nonzero(e)]
+    rows = np.array([i for i, _, _ in held], dtype=int)
+    cols = np.array([j for _, j, _ in held], dtype=int)
     for seed in range(RANDOM_TRIES):  # singular at every random point, not by an unlucky draw
         if valid == 3:
             break
-        num = evaluate([e for row in E for e in row], random_point(table, seed))
+        num = evaluate([e for _, _, e in held], random_point(table, seed))
         if num is None:  # no evidence: draw another point
             continue
         valid += 1
-        A = num.reshape(n, n)
+        A = np.zeros((n, n))
+        A[rows, cols] = num
         if not np.any(A - np.diag(np.diagonal(A))):  # diagonal (a chain's masses): exactly
             s = np.sort(np.abs(np.diagonal(A)))[::-1]
         else:

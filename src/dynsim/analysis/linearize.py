@@ -128,12 +128,32 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         phi_m, E_m, g_m = _localize_model(model, pt, directions, tol)
 
     def at(e):
-        return e.subs(pt)
+        if e.is_Number:  # most entries of a large model's matrices
+            return e
+        # the values of the symbols it holds only (subs with the whole point costs
+        # O(model) per entry)
+        return e.subs({s: pt[s] for s in e.free_symbols if s in pt})
+
+    zero = table.sympify(0)
+
+    def jacobian(exprs, wrt):
+        """d exprs / d wrt at the point, differentiating only where a variable appears."""
+        index = {w: k for k, w in enumerate(wrt)}
+        rows = []
+        for e in exprs:
+            row = [zero] * len(wrt)
+            if not e.is_Number:
+                for s in e.free_symbols:
+                    k = index.get(s)
+                    if k is not None:
+                        row[k] = at(table.diff(e, s))
+            rows.append(row)
+        return rows
 
     E0 = [[at(e) for e in row] for row in E_m]
     phi0 = [at(p) for p in phi_m]
-    Jx = [[at(table.diff(p, x)) for x in X] for p in phi_m]
-    Ju = [[at(table.diff(p, u)) for u in U] for p in phi_m]
+    Jx = jacobian(phi_m, X)
+    Ju = jacobian(phi_m, U)
     _check_derivatives(table, [*Jx, *Ju], "the Jacobian of the dynamics")
     entries = [e for row in (*E0, *Jx, *Ju, [*phi0]) for e in row]
     numeric = all(_is_number(e) for e in entries)
@@ -177,7 +197,14 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
 
     dE = None
     if off:
-        dE = [[[at(table.diff(e, x)) for e in row] for row in E_m] for x in X]
+        dE = [[[zero] * len(row) for row in E_m] for _ in X]
+        index = {x: k for k, x in enumerate(X)}
+        for i, row in enumerate(E_m):
+            for j, e in enumerate(row):
+                if not e.is_Number:
+                    for s in e.free_symbols:
+                        if s in index:
+                            dE[index[s]][i][j] = at(table.diff(e, s))
 
     if numeric:
         rhs_x = _array(Jx, n, n)
@@ -186,7 +213,11 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
                 rhs_x[:, k] -= _array(dE[k], n, n) @ xdot0
         A = np.linalg.solve(E0n, rhs_x)
         B = np.linalg.solve(E0n, _array(Ju, n, m)) if m else np.zeros((n, 0))
-        A_s, B_s = sp.Matrix(A), sp.Matrix(n, m, list(B.ravel()))
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise ModelError(
+                "linearize: A or B is not finite at (x0, u0); the model is singular there (a "
+                "division by zero?): choose another operating point")
+        A_s, B_s = _float_matrix(A), _float_matrix(B.reshape(n, m))
         f0 = sp.Matrix(xdot0) if off else None
     else:
         rhs_x = table.matrix_to_sympy(Jx)
@@ -199,14 +230,14 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         f0 = xdot0s if off else None
 
     G = list(g_m.values())
-    Cb = [[at(table.diff(g, x)) for x in X] for g in G]
-    Db = [[at(table.diff(g, u)) for u in U] for g in G]
+    Cb = jacobian(G, X)
+    Db = jacobian(G, U)
     _check_derivatives(table, [*Cb, *Db], "the Jacobian of the outputs")
     C = table.matrix_to_sympy(Cb) if G else sp.zeros(0, n)
     D = table.matrix_to_sympy(Db) if G and m else sp.zeros(len(G), m)
     y0 = {name: table.to_sympy(at(g)) for name, g in g_m.items()}
     for what, M in (("A", A_s), ("B", B_s), ("C", C), ("D", D)):
-        if any(e.has(sp.nan, sp.zoo, sp.oo, -sp.oo) for e in M):
+        if M.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
             raise ModelError(
                 f"linearize: {what} is not finite at (x0, u0) (it holds {M}); the model is "
                 "singular there (a division by zero?): choose another operating point"
@@ -225,6 +256,13 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         f0=f0,
         source_parameters=tuple(model.parameters),
     )
+
+
+def _float_matrix(a: np.ndarray) -> sp.Matrix:
+    """A SymPy matrix of an array of floats, its zeros as the exact 0 (a large sparse
+    model's A is mostly zeros: SymPy's own conversion makes a Float of every entry)."""
+    rows, cols = a.shape
+    return sp.Matrix(rows, cols, [sp.Float(v) if v else sp.S.Zero for v in a.ravel().tolist()])
 
 
 def _contacts_at(model, pt: dict, vals: dict, tol: float) -> None:

@@ -17,6 +17,7 @@ Reference: Goldstein, Classical Mechanics, ch. 1-2; Greenwood, Advanced Dynamics
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -98,8 +99,9 @@ class Lagrangian:
                     "coordinates made by ds.coordinates(...), or pass coordinates=[...]"
                 )
         coordinates = tuple(_check_coordinates(coordinates))
+        is_coordinate = set(coordinates)
         for key in forces:
-            if key not in coordinates:
+            if key not in is_coordinate:
                 raise ModelError(
                     f"forces has a key {key!r}, which is not one of the coordinates "
                     f"({', '.join(map(display_name, coordinates))}); a generalized force "
@@ -153,9 +155,9 @@ class Lagrangian:
     def _derive(self, backend: str):
         coords = self.coordinates
         table = SymbolTable(coords, backend=backend)
-        T = table.to_backend(self.T, "the kinetic energy T")
-        V = table.to_backend(self.V, "the potential energy V")
-        D = table.to_backend(self.D, "the dissipation function D")
+        T = table.sum_to_backend(self.T, "the kinetic energy T")
+        V = table.sum_to_backend(self.V, "the potential energy V")
+        D = table.sum_to_backend(self.D, "the dissipation function D")
         for name, e in (("T", T), ("V", V), ("D", D)):
             for i, a in enumerate(table.a):
                 if e.has(a):
@@ -187,6 +189,9 @@ class Lagrangian:
         M, F, lhs, steps = [], [], [], []
         inputs = [table.backend_of(u) for u in table.inputs]
         dL, dD = _TermIndex(table, L), _TermIndex(table, D)
+        index_v = {s: j for j, s in enumerate(v)}
+        index_x = {s: j for j, s in enumerate(x)}
+        zero = table.sympify(0)
         for i in range(n):
             p = dL.diff(v[i])
             moving = [u for u in inputs if p.has(u)]
@@ -200,16 +205,18 @@ class Lagrangian:
             # the momentum holds few coordinates (energies are sums of local terms):
             # differentiate only by those it holds, O(terms) rather than O(n) per row
             held = p.free_symbols
-            zero = table.sympify(0)
-            Mi = [table.diff(p, v[j]) if v[j] in held else zero for j in range(n)]
-            convective = sum((table.diff(p, x[j]) * v[j] for j in range(n) if x[j] in held),
-                             zero)
+            vj = sorted(index_v[s] for s in held if s in index_v)
+            xj = sorted(index_x[s] for s in held if s in index_x)
+            Mi = [zero] * n
+            for j in vj:
+                Mi[j] = table.diff(p, v[j])
+            convective = sum((table.diff(p, x[j]) * v[j] for j in xj), zero)
             convective += table.diff(p, time)
             dLdq = dL.diff(x[i])
             dDdv = dD.diff(v[i])
             M.append(Mi)
             F.append(Q[i] + dLdq - dDdv - convective)
-            dpdt = sum((Mi[j] * a[j] for j in range(n)), table.sympify(0)) + convective
+            dpdt = sum((Mi[j] * a[j] for j in vj), zero) + convective
             lhs.append(dpdt - dLdq + dDdv)
             steps.append((p, dpdt, dLdq, dDdv))
         check_inertia(table, M, coords)
@@ -478,8 +485,8 @@ def _check_coordinates(coordinates) -> list:
                 f"{q!r} is not a coordinate: make coordinates with ds.coordinates('x theta'), "
                 "which gives functions of time x(t), theta(t)"
             )
-    names = [display_name(q) for q in coords]
-    dup = {n for n in names if names.count(n) > 1}
+    names = Counter(display_name(q) for q in coords)
+    dup = {n for n, k in names.items() if k > 1}
     if dup:
         raise ModelError(f"coordinate {sorted(dup)[0]} is listed twice")
     return coords

@@ -172,9 +172,10 @@ class Spring(_TwoNode):
     def contribute(self, a):
         d = self.stretch(a)
         if self.law is None:
-            a.V(self.value * d**2 / 2)
+            energy = self.value * d**2 / 2  # (formed once: SymPy's powers are not cheap)
+            a.V(energy)
             force = self.value * d
-            a.output(self, "energy", self.value * d**2 / 2)
+            a.output(self, "energy", energy)
         else:
             force = sp.sympify(self.law(d))
             a.work(-force, d)
@@ -192,10 +193,11 @@ class Damper(_TwoNode):
 
     def contribute(self, a):
         r = self.rate(a)
-        a.D(self.value * r**2 / 2)
+        power = self.value * r**2
+        a.D(power / 2)
         a.output(self, "force", self.value * r)
-        a.output(self, "power", self.value * r**2)
-        a.dissipation(self.value * r**2)
+        a.output(self, "power", power)
+        a.dissipation(power)
 
 
 class Friction(_TwoNode):
