@@ -8,6 +8,7 @@ and 1000; N = 100 in at most 2 s and N = 1000 in at most 15 s end to end), and S
 solve_ivp on the same linear system (dense and sparse Jacobian) as the anchor.
 
 Usage: python benchmarks/bench_scale.py [N ...]   (default 10 25 50 100)
+       python benchmarks/bench_scale.py --ladder [n ...]   (an RC ladder, n sections)
 """
 
 from __future__ import annotations
@@ -82,7 +83,29 @@ def stages(n: int) -> dict[str, float]:
     return out
 
 
+def ladder_stages(n: int) -> tuple[float, float]:
+    """An n-section RC ladder as a junction netlist: equations and state_space (physical
+    states, the capacitor voltages) wall times."""
+    R, C = ds.parameters("R C")
+    net = ds.Network("ladder").add(ds.VoltageSource(ds.inputs("u"), "n0", name="V"))
+    for i in range(1, n + 1):
+        net.add(ds.Resistor(R, f"n{i - 1}", f"n{i}", name=f"R{i}"),
+                ds.Capacitor(C, f"n{i}", name=f"C{i}"))
+    t0 = time.perf_counter()
+    net.equations()
+    t1 = time.perf_counter()
+    ss = net.state_space()
+    assert ss.state_names == [f"C{i}.v" for i in range(1, n + 1)]
+    return t1 - t0, time.perf_counter() - t1
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--ladder"]:
+        print("RC ladder of n sections as a junction netlist: wall time (s)")
+        for n in [int(a) for a in sys.argv[2:]] or [25, 50, 100]:
+            eq, st = ladder_stages(n)
+            print(f"{n:5d} sections | equations {eq:8.3f} | state_space {st:8.3f}", flush=True)
+        return
     sizes = [int(a) for a in sys.argv[1:]] or [10, 25, 50, 100]
     os.environ.setdefault("DYNSIM_CACHE", tempfile.mkdtemp(prefix="dynsim-scale-"))
     print("chain of N masses as a ds.Network: wall time per stage (s), a fresh cache")

@@ -307,7 +307,9 @@ class SymbolTable:
         return r
 
     def matrix_to_sympy(self, rows) -> sp.Matrix:
-        return sp.Matrix([[self.to_sympy(e) for e in row] for row in rows])
+        # the zeros that fill a large sparse matrix, without a conversion each
+        return sp.Matrix([[sp.S.Zero if e.is_Number and e.is_zero else self.to_sympy(e)
+                           for e in row] for row in rows])
 
     def solve(self, exprs, unknowns) -> list[dict]:
         """sympy.solve of backend expressions = 0 for backend symbols; solutions in backend.

@@ -346,12 +346,30 @@ class StateSpace(Printable):
         keep = [self._state_index(s, "states=") for s in states]
         if len(set(keep)) != len(keep):
             raise ModelError("states= lists a state twice")
-        dropped = [k for k in range(len(self.states)) if k not in keep]
+        kept = set(keep)
+        dropped = [k for k in range(len(self.states)) if k not in kept]
         # Rows of E x' = phi that define kept rates must not involve dropped states.
-        rows = [i for i in range(len(self._E)) if any(self._E[i][k] != 0 for k in keep)]
+        rows = [i for i in range(len(self._E)) if any(nonzero(self._E[i][k]) for k in keep)]
+        E_rows = {i: list(self._E[i]) for i in rows}
+        phi_rows = {i: self._phi[i] for i in rows}
+        state_syms = set(self._x)
+        for k in dropped:
+            # a dropped state whose rate a unit row gives from the inputs alone (a voltage
+            # source's flux, phi' = u): that rate, known, moves to the right-hand side
+            if not any(nonzero(E_rows[i][k]) for i in rows):
+                continue
+            given = [r for r in range(len(self._E)) if r not in E_rows
+                     and self._E[r][k] == 1
+                     and all(j == k or not nonzero(e) for j, e in enumerate(self._E[r]))]
+            if len(given) != 1 or self._phi[given[0]].free_symbols & state_syms:
+                continue
+            for i in rows:
+                if nonzero(E_rows[i][k]):
+                    phi_rows[i] = phi_rows[i] - E_rows[i][k] * self._phi[given[0]]
+                    E_rows[i][k] = self.table.sympify(0)
         for k in dropped:
             xk = self._x[k]
-            used = [i for i in rows if self._phi[i].has(xk) or any(e.has(xk) for e in self._E[i])]
+            used = [i for i in rows if phi_rows[i].has(xk) or any(e.has(xk) for e in E_rows[i])]
             used_out = [n for n, e in self._g.items() if e.has(xk)]
             if used or (self._output_spec is not None and used_out):
                 raise ModelError(
@@ -359,7 +377,7 @@ class StateSpace(Printable):
                     "states kept depend on it; only states that nothing else depends on "
                     "(such as the angle of a shaft whose speed is the state) can be left out"
                 )
-            if any(self._E[i][k] != 0 for i in rows):
+            if any(nonzero(E_rows[i][k]) for i in rows):
                 raise ModelError(f"state {self.state_names[k]} cannot be dropped")
         if len(rows) != len(keep):
             raise ModelError("the selected states do not form a closed set of equations")
@@ -370,8 +388,8 @@ class StateSpace(Printable):
                     f"state {self.state_names[k]} cannot be dropped: the constraints "
                     "(constraints='multipliers') involve it, and they are checked on every "
                     "state given; keep it, or use constraints='eliminate'")
-        E = [[self._E[i][k] for k in keep] for i in rows]
-        phi = [self._phi[i] for i in rows]
+        E = [[E_rows[i][k] for k in keep] for i in rows]
+        phi = [phi_rows[i] for i in rows]
         # the outputs as resolved here (a dropped first-order coordinate's rate, such as
         # a voltage source's flux rate, is already its law in them)
         spec = (None if self._output_spec is None else
@@ -398,11 +416,16 @@ class StateSpace(Printable):
         the ones before it (a capacitor in a loop of capacitors) instead of refusing it.
         """
         spec = _state_spec(states)
-        if all(e in self.states and state_name(e) == name for name, e in spec):
+        own = set(self.states)
+        if all(e in own for _, e in spec):
             try:  # a subset of the states, when the rest are needed by nothing kept
-                return self._select_states([e for _, e in spec])
+                small = self._select_states([e for _, e in spec])
             except ModelError:
-                pass  # states coupled only through their rates: rewritten below
+                small = None  # states coupled only through their rates: rewritten below
+            if small is not None:
+                if all(state_name(e) == name for name, e in spec):
+                    return small
+                return _change_states(small, spec, drop_dependent)  # renamed, on the subset
         return _change_states(self, spec, drop_dependent)
 
     def subs(self, params: Mapping) -> StateSpace:
@@ -658,7 +681,10 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
     to_X = dict(zip(atoms, X, strict=True))
     E, phi = ss.implicit
     E, phi = E.xreplace(to_X), phi.xreplace(to_X)
-    rates = phi if E == sp.eye(len(X)) else E.LUsolve(phi)
+    if all(E[i, j] == 0 for i, j in E.todok() if i != j):  # diagonal (unit rows, masses)
+        rates = sp.Matrix([phi[i] / E[i, i] for i in range(len(X))])
+    else:
+        rates = E.LUsolve(phi)
     names, H = [], []
     for name, expr in spec:
         e = ss.table.to_sympy(ss._outputs_backend({name: expr})[name]).xreplace(to_X)
@@ -681,12 +707,20 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
     if not H:  # every candidate fixed (a circuit an open switch leaves without states)
         return ss._select_states([])
     symbols = set().union(*(h.free_symbols for h in H), *(r.free_symbols for r in rates))
-    J = sp.Matrix([[sp.diff(h, x) for x in X] for h in H])
+    index = {x: k for k, x in enumerate(X)}
+    J = sp.zeros(len(H), len(X))
+    for r, h in enumerate(H):  # only where a state appears
+        for x in h.free_symbols:
+            if x in index:
+                J[r, index[x]] = sp.diff(h, x)
     Jn = None
+    held = [(r, c, e) for (r, c), e in J.todok().items()]  # the nonzero entries
     for seed in range(RANDOM_TRIES):
-        Jn = _sample(list(J), symbols, seed)
-        if Jn is not None:
-            Jn = Jn.reshape(len(H), len(X))
+        values = _sample([e for _, _, e in held], symbols, seed)
+        if values is not None:
+            Jn = np.zeros((len(H), len(X)))
+            for (r, c, _), value in zip(held, values, strict=True):
+                Jn[r, c] = value
             break
     if Jn is None:
         raise inconclusive("that the states given are independent", RANDOM_TRIES)
@@ -715,11 +749,17 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
         Z.append(e if e in atoms and state_name(e) == name else sp.Symbol(name, real=True))
     Zd = [sp.Dummy(f"_z{k}", real=True) for k in range(len(Z))]
     Xp = [X[j] for j in p_idx]
-    linear = all(sp.diff(h, a, b) == 0 for h in H for a in Xp for b in Xp)
+    pivots = set(Xp)
+    linear = all(sp.diff(h, a, b) == 0 for h in H
+                 for a in h.free_symbols & pivots for b in h.free_symbols & pivots)
     if linear:
         A = J.extract(list(range(len(H))), p_idx)
         b = sp.Matrix([z - h.xreplace({x: 0 for x in Xp}) for z, h in zip(Zd, H, strict=True)])
-        sol = dict(zip(Xp, [sp.cancel(e) for e in A.LUsolve(b)], strict=True))
+        if all(A[i, j] == 0 for i, j in A.todok() if i != j):  # diagonal: each alone
+            solved = [b[i] / A[i, i] for i in range(len(Xp))]
+        else:
+            solved = list(A.LUsolve(b))
+        sol = dict(zip(Xp, [sp.cancel(e) for e in solved], strict=True))
     else:
         sols = sp.solve([z - h for z, h in zip(Zd, H, strict=True)], Xp, dict=True)
         if len(sols) != 1:

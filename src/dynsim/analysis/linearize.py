@@ -155,7 +155,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     Jx = jacobian(phi_m, X)
     Ju = jacobian(phi_m, U)
     _check_derivatives(table, [*Jx, *Ju], "the Jacobian of the dynamics")
-    entries = [e for row in (*E0, *Jx, *Ju, [*phi0]) for e in row]
+    entries = [e for row in (*E0, *Jx, *Ju, [*phi0]) for e in row
+               if not (e.is_Number and e.is_zero)]  # zeros are exact numbers: no question
     numeric = all(_is_number(e) for e in entries)
     if numeric and all(_is_exact(table.to_sympy(e)) for e in entries):
         # exact numbers (1/10**6, sqrt(2)) stay exact, so that stability() decides signs
@@ -413,7 +414,12 @@ def _is_exact(e) -> bool:
 
 
 def _array(rows, n, m) -> np.ndarray:
-    return np.array([[as_float(e) for e in row] for row in rows], dtype=float).reshape(n, m)
+    out = np.zeros((n, m))
+    for i, row in enumerate(rows):
+        for j, e in enumerate(row):
+            if not (e.is_Number and e.is_zero):  # (a large model's entries are mostly 0)
+                out[i, j] = as_float(e)
+    return out
 
 
 def _term_magnitude(p, at) -> float:
@@ -441,6 +447,8 @@ def _check_derivatives(table, rows, what: str) -> None:
     left = set()
     for row in rows:
         for e in row:
+            if e.is_Number:
+                continue
             left |= set(e.atoms(sp.Derivative if isinstance(e, sp.Basic) else se.Derivative))
     if left:
         shown = ", ".join(sorted(text(table.to_sympy(d)) for d in left))
