@@ -353,24 +353,34 @@ class StateSpace(Printable):
         E_rows = {i: list(self._E[i]) for i in rows}
         phi_rows = {i: self._phi[i] for i in rows}
         state_syms = set(self._x)
+        unit_row: dict[int, list[int]] = {}  # column -> the other rows that are e_column
+        for r in range(len(self._E)):
+            if r in E_rows:
+                continue
+            held = [j for j, e in enumerate(self._E[r]) if nonzero(e)]
+            if len(held) == 1 and self._E[r][held[0]] == 1:
+                unit_row.setdefault(held[0], []).append(r)
         for k in dropped:
             # a dropped state whose rate a unit row gives from the inputs alone (a voltage
             # source's flux, phi' = u): that rate, known, moves to the right-hand side
             if not any(nonzero(E_rows[i][k]) for i in rows):
                 continue
-            given = [r for r in range(len(self._E)) if r not in E_rows
-                     and self._E[r][k] == 1
-                     and all(j == k or not nonzero(e) for j, e in enumerate(self._E[r]))]
+            given = unit_row.get(k, [])
             if len(given) != 1 or self._phi[given[0]].free_symbols & state_syms:
                 continue
             for i in rows:
                 if nonzero(E_rows[i][k]):
                     phi_rows[i] = phi_rows[i] - E_rows[i][k] * self._phi[given[0]]
                     E_rows[i][k] = self.table.sympify(0)
+        # the symbols the kept rows and the outputs hold, gathered once (not per state)
+        in_rows = set().union(*(phi_rows[i].free_symbols for i in rows),
+                              *(e.free_symbols for i in rows for e in E_rows[i]
+                                if nonzero(e)))
+        in_outputs = set().union(*(e.free_symbols for e in self._g.values()))
         for k in dropped:
             xk = self._x[k]
-            used = [i for i in rows if phi_rows[i].has(xk) or any(e.has(xk) for e in E_rows[i])]
-            used_out = [n for n, e in self._g.items() if e.has(xk)]
+            used = xk in in_rows
+            used_out = xk in in_outputs
             if used or (self._output_spec is not None and used_out):
                 raise ModelError(
                     f"state {self.state_names[k]} cannot be dropped: the equations of the "
@@ -671,6 +681,26 @@ def _sample(exprs, symbols, seed: int) -> np.ndarray | None:
     return evaluate([sp.sympify(e) for e in exprs], point)
 
 
+def _greedy_independent(rows: np.ndarray, tol: float, stop: int | None = None) -> list[int]:
+    """The indices of the rows that raise the rank, scanned in order: each row's distance
+    to the span of those taken before (Gram-Schmidt, orthogonalized twice) exceeds
+    ``tol``. O(rank x size) instead of a rank decomposition per row; ``stop``: at most
+    that many."""
+    basis = np.zeros((0, rows.shape[1]))
+    taken: list[int] = []
+    for k, row in enumerate(rows):
+        r = np.array(row, dtype=float)
+        for _ in range(2):
+            r -= basis.T @ (basis @ r)
+        size = float(np.linalg.norm(r))
+        if size > tol:
+            basis = np.vstack([basis, r / size])
+            taken.append(k)
+            if stop is not None and len(taken) == stop:
+                break
+    return taken
+
+
 def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpace:
     """See :meth:`StateSpace.in_states`."""
     if ss._invariants:
@@ -724,24 +754,17 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
             break
     if Jn is None:
         raise inconclusive("that the states given are independent", RANDOM_TRIES)
-    keep: list[int] = []
-    for k in range(len(H)):
-        rows = Jn[[*keep, k]]
-        if np.linalg.matrix_rank(rows, tol=1e-9 * max(np.abs(Jn).max(), 1e-300)) == len(rows):
-            keep.append(k)
-        elif not drop_dependent:
-            before = ", ".join(names[j] for j in keep) or "the parameters"
-            raise ModelError(f"state {names[k]} depends on {before}: the states must be "
-                             "independent; leave it out")
+    tol = 1e-9 * max(np.abs(Jn).max(), 1e-300)
+    keep = _greedy_independent(Jn, tol)  # rows: the candidates, in their order
+    if not drop_dependent and len(keep) < len(H):
+        k = next(k for k in range(len(H)) if k not in keep)
+        before = ", ".join(names[j] for j in keep if j < k) or "the parameters"
+        raise ModelError(f"state {names[k]} depends on {before}: the states must be "
+                         "independent; leave it out")
     names, H = [names[k] for k in keep], [H[k] for k in keep]
     J = J.extract(keep, list(range(len(X))))
-    p_idx: list[int] = []  # columns taken while they raise the rank (greedy pivoting)
-    for j in range(len(X)):
-        cols = Jn[keep][:, [*p_idx, j]]
-        if np.linalg.matrix_rank(cols, tol=1e-9 * max(np.abs(Jn).max(), 1e-300)) > len(p_idx):
-            p_idx.append(j)
-        if len(p_idx) == len(keep):
-            break
+    # columns taken while they raise the rank (greedy pivoting)
+    p_idx = _greedy_independent(Jn[keep].T, tol, stop=len(keep))
     w_idx = [j for j in range(len(X)) if j not in p_idx]
     Z = []  # the new states as the model will hold them, and as Dummies meanwhile
     for name, (_, expr) in zip(names, [spec[k] for k in keep], strict=True):
