@@ -9,6 +9,7 @@ solve_ivp on the same linear system (dense and sparse Jacobian) as the anchor.
 
 Usage: python benchmarks/bench_scale.py [N ...]   (default 10 25 50 100)
        python benchmarks/bench_scale.py --ladder [n ...]   (an RC ladder, n sections)
+       python benchmarks/bench_scale.py --stiff [N ...]    (the stiff chain, Radau)
 """
 
 from __future__ import annotations
@@ -99,7 +100,44 @@ def ladder_stages(n: int) -> tuple[float, float]:
     return t1 - t0, time.perf_counter() - t1
 
 
+def stiff_chain(n: int) -> None:
+    """The stiff chain (k = 1e4, m = 1e-3, c = 1) for 1 s with Radau: dynsim's compiled
+    loop against SciPy's Radau with the exact sparse Jacobian, and the agreement."""
+    m, k, c = ds.parameters("m k c")
+    net = ds.Network("stiff")
+    prev = "ground"
+    for i in range(1, n + 1):
+        net.add(ds.Mass(m, f"x{i}", name=f"M{i}"), ds.Spring(k, f"x{i}", prev, name=f"K{i}"),
+                ds.Damper(c, f"x{i}", prev, name=f"C{i}"))
+        prev = f"x{i}"
+    net.add(ds.Force(ds.inputs("F"), prev, name="push"))
+    ss = net.state_space()
+    values = {m: 1e-3, k: 1e4, c: 1.0}
+    opts = dict(x0={x: 0.0 for x in ss.state_names}, params=values,
+                inputs={ss.inputs[0]: 1.0}, method="Radau", rtol=1e-6, atol=1e-9)
+    ss.simulate(1.0, **opts)  # compiled once
+    res = ss.simulate(1.0, **opts)
+    main_d = np.r_[np.full(n - 1, 2.0), 1.0]
+    T = sps.diags([main_d, -np.ones(n - 1), -np.ones(n - 1)], [0, -1, 1], format="csr")
+    A = sps.bmat([[None, sps.identity(n)], [-1e7 * T, -1e3 * T]], format="csr")
+    b = np.zeros(2 * n)
+    b[-1] = 1e3
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, x: A @ x + b, (0, 1), np.zeros(2 * n), method="Radau", jac=A,
+                    rtol=1e-6, atol=1e-9)
+    wall = time.perf_counter() - t0
+    ours = res.stats["integration_time"]
+    print(f"stiff chain N = {n}, Radau, 1 s: dynsim loop {ours * 1e3:.1f} ms "
+          f"({res.stats['steps']} steps), SciPy sparse {wall * 1e3:.1f} ms ({sol.t.size - 1} "
+          f"steps): {wall / ours:.2f}x (target 10x); x{n}(1) differs by "
+          f"{abs(res[f'x{n}'][-1] - sol.y[n - 1, -1]) / abs(sol.y[n - 1, -1]):.1e}")
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--stiff"]:
+        for n in [int(a) for a in sys.argv[2:]] or [100]:
+            stiff_chain(n)
+        return
     if sys.argv[1:2] == ["--ladder"]:
         print("RC ladder of n sections as a junction netlist: wall time (s)")
         for n in [int(a) for a in sys.argv[2:]] or [25, 50, 100]:
