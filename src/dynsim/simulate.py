@@ -973,10 +973,12 @@ def _no_mode_message(run, model) -> str:
     at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
     return (f"at t = {run.t_fail:.10g} ({at}) no mode of the circuit's ideal switches and "
             "diodes is consistent: no combination satisfies every element's law there (a "
-            "diode would have to conduct into a capacitor it shorts, or the state breaks a "
+            "diode would have to conduct into a capacitor it shorts, the state breaks a "
             "constraint of the mode it is in, such as an inductor current an open switch "
-            "fixes at 0); check the initial state, or give the element Ron > 0; the result "
-            "holds the run up to there")
+            "fixes at 0, or the mode it needs has no netlist: every diode of a bridge "
+            "blocking leaves its load floating, whose potentials the ideal elements leave "
+            "undetermined); check the initial state, or give the elements a finite Roff "
+            "(or Ron > 0); the result holds the run up to there")
 
 
 def _surface_names(prep, model) -> list[str]:
