@@ -99,6 +99,19 @@ def average(model: StateSpace, switch, duty, outputs=None) -> StateSpace:
     return StateSpace([e.subs(s, d) for e in f], list(model.states), inputs, outputs=outputs)
 
 
+def _weight(controls: list, closed) -> sp.Expr:
+    """The weight of one combination of switch modes (``closed``: one flag per switch):
+    the product of s or 1 - s for an input control s (the switching-function form, affine
+    in each s), of 1 or 0 as an expression control is > 0 or not."""
+    weight = sp.S.One
+    for control, on in zip(controls, closed, strict=True):
+        if isinstance(control, Input):
+            weight *= control if on else 1 - control
+        else:
+            weight *= sp.Piecewise((int(bool(on)), control > 0), (int(not on), True))
+    return weight
+
+
 def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list | None,
                   ) -> StateSpace:
     """Replace the mode symbols of resistive switches and piecewise-linear diodes by the
@@ -152,12 +165,7 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
     exprs = f + [g[n] for n in names]
     total = [sp.S.Zero] * len(exprs)
     for combo in itertools.product((1, 0), repeat=len(switches)):
-        weight = sp.S.One
-        for (_, control), c in zip(switches, combo, strict=True):
-            if isinstance(control, Input):
-                weight *= control if c else 1 - control
-            else:
-                weight *= sp.Piecewise((c, control > 0), (1 - c, True))
+        weight = _weight([control for _, control in switches], combo)
         law = diode_law(exprs, {m: c for (m, _), c in zip(switches, combo, strict=True)})
         total = [a + weight * b for a, b in zip(total, law, strict=True)]
     new_f = total[:len(f)]
@@ -264,13 +272,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
             joined = _piecewise(rows, conds)
         else:
             joined = rows[0]
-        weight = sp.S.One
-        for k, s in zip(sw, sigma, strict=True):
-            control = elements[k].control
-            if isinstance(control, Input):
-                weight *= control if s else 1 - control
-            else:
-                weight *= sp.Piecewise((int(s), control > 0), (int(not s), True))
+        weight = _weight([elements[k].control for k in sw], sigma)
         total = [a + weight * b for a, b in zip(total, joined, strict=True)]
     states = [syms[n] for n in order]
     outs = dict(zip(names, total[len(order):], strict=True)) if names else None
