@@ -25,44 +25,36 @@ import scipy.sparse as sps
 from scipy.integrate import solve_ivp
 
 import dynsim as ds
+from dynsim import examples
 
 
-def chain(n: int):
-    m, k, c = ds.parameters("m k c")
-    net = ds.Network(f"chain{n}")
-    prev = "ground"
-    for i in range(1, n + 1):
-        node = f"x{i}"
-        net.add(ds.Mass(m, node, name=f"M{i}"), ds.Spring(k, node, prev, name=f"K{i}"),
-                ds.Damper(c, node, prev, name=f"C{i}"))
-        prev = node
-    net.add(ds.Force(ds.inputs("F"), prev, name="push"))
-    return net, {m: 1.0, k: 100.0, c: 0.1}
-
-
-def scipy_reference(n: int, values) -> tuple[float, float]:
-    """SciPy on x'' = M^-1 (-K x - C x' + F e_n), F = 1, from rest: dense and sparse."""
-    kv, cv = 100.0, 0.1
-    main = np.full(n, 2.0)
-    main[-1] = 1.0
+def chain_matrix(n: int, m: float, k: float, c: float):
+    """x' = A x + b of examples.mass_chain(n) with F = 1 (positions, then velocities)."""
+    main = np.r_[np.full(n - 1, 2.0), 1.0]
     T = sps.diags([main, -np.ones(n - 1), -np.ones(n - 1)], [0, -1, 1], format="csr")
-    A = sps.bmat([[None, sps.identity(n)], [-kv * T, -cv * T]], format="csr")
+    A = sps.bmat([[None, sps.identity(n)], [-(k / m) * T, -(c / m) * T]], format="csr")
     b = np.zeros(2 * n)
-    b[-1] = 1.0
+    b[-1] = 1.0 / m
+    return A, b
+
+
+def scipy_reference(n: int) -> tuple[float, float]:
+    """SciPy's RK45 on the same chain from rest, F = 1: with a dense and a sparse A."""
+    A, b = chain_matrix(n, 1.0, 100.0, 0.5)
     times = []
-    for jac in (A.toarray(), A):
+    for mat in (A.toarray(), A):
         t0 = time.perf_counter()
-        solve_ivp(lambda t, x: A @ x + b, (0, 10), np.zeros(2 * n), method="RK45",
-                  rtol=1e-6, atol=1e-9)
+        solve_ivp(lambda t, x, mat=mat: mat @ x + b, (0, 10), np.zeros(2 * n),
+                  method="RK45", rtol=1e-6, atol=1e-9)
         times.append(time.perf_counter() - t0)
-        del jac
     return times[0], times[1]
 
 
 def stages(n: int) -> dict[str, float]:
     out = {}
     t0 = time.perf_counter()
-    net, values = chain(n)
+    ex = examples.mass_chain(n)
+    net, values = ex.net, ex.values
     eom = net.equations()
     out["equations"] = time.perf_counter() - t0
     t1 = time.perf_counter()
@@ -103,25 +95,14 @@ def ladder_stages(n: int) -> tuple[float, float]:
 def stiff_chain(n: int) -> None:
     """The stiff chain (k = 1e4, m = 1e-3, c = 1) for 1 s with Radau: dynsim's compiled
     loop against SciPy's Radau with the exact sparse Jacobian, and the agreement."""
-    m, k, c = ds.parameters("m k c")
-    net = ds.Network("stiff")
-    prev = "ground"
-    for i in range(1, n + 1):
-        net.add(ds.Mass(m, f"x{i}", name=f"M{i}"), ds.Spring(k, f"x{i}", prev, name=f"K{i}"),
-                ds.Damper(c, f"x{i}", prev, name=f"C{i}"))
-        prev = f"x{i}"
-    net.add(ds.Force(ds.inputs("F"), prev, name="push"))
-    ss = net.state_space()
-    values = {m: 1e-3, k: 1e4, c: 1.0}
+    ex = examples.mass_chain(n)
+    ss = ex.net.state_space()
+    values = {ex.m: 1e-3, ex.k: 1e4, ex.c: 1.0}
     opts = dict(x0={x: 0.0 for x in ss.state_names}, params=values,
-                inputs={ss.inputs[0]: 1.0}, method="Radau", rtol=1e-6, atol=1e-9)
+                inputs={ex.F: 1.0}, method="Radau", rtol=1e-6, atol=1e-9)
     ss.simulate(1.0, **opts)  # compiled once
     res = ss.simulate(1.0, **opts)
-    main_d = np.r_[np.full(n - 1, 2.0), 1.0]
-    T = sps.diags([main_d, -np.ones(n - 1), -np.ones(n - 1)], [0, -1, 1], format="csr")
-    A = sps.bmat([[None, sps.identity(n)], [-1e7 * T, -1e3 * T]], format="csr")
-    b = np.zeros(2 * n)
-    b[-1] = 1e3
+    A, b = chain_matrix(n, 1e-3, 1e4, 1.0)
     t0 = time.perf_counter()
     sol = solve_ivp(lambda t, x: A @ x + b, (0, 1), np.zeros(2 * n), method="Radau", jac=A,
                     rtol=1e-6, atol=1e-9)
@@ -154,7 +135,7 @@ def main() -> None:
     rows = []
     for n in sizes:
         st = stages(n)
-        dense, sparse = scipy_reference(n, None)
+        dense, sparse = scipy_reference(n)
         rows.append((n, st))
         print(f"{n:5d} {2 * n:6d} | " + " | ".join(f"{st[c]:11.3f}" for c in cols)
               + f" | {dense * 1e3:.1f} ms / {sparse * 1e3:.1f} ms", flush=True)

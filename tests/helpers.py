@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 
 from dynsim import examples
@@ -67,3 +68,12 @@ def assert_power_balance(net, x0, inputs, params, t_end=2.0, tol=1e-5):
     work = cumulative_trapezoid(res["Ps"] - res["Pd"], te, initial=0.0)
     scale = np.max(np.abs(res["E"])) + 1e-12
     assert np.max(np.abs(res["E"] - res["E"][0] - work)) / scale < tol
+
+
+def chain_eigenvalues(n: int, m: float = 1.0, k: float = 100.0, c: float = 0.5):
+    """The closed-form eigenvalues of ``examples.mass_chain(n)``: K = k T, C = c T with T's
+    eigenvalues lam_j = 2 - 2 cos((2j - 1) pi / (2n + 1)); each mode m s^2 + c lam s + k lam
+    = 0. Sorted by sort_complex."""
+    lam = 2 - 2 * np.cos((2 * np.arange(1, n + 1) - 1) * np.pi / (2 * n + 1))
+    roots = [np.roots([m, c * x, k * x]) for x in lam]
+    return np.sort_complex(np.concatenate(roots))

@@ -10,10 +10,14 @@ import sympy as sp
 from .describe import Lagrangian
 from .describe.network import (
     Capacitor,
+    Damper,
     Diode,
+    Force,
     Inductor,
+    Mass,
     Network,
     Resistor,
+    Spring,
     Switch,
     VoltageSource,
 )
@@ -76,6 +80,31 @@ def n_link_pendulum(n: int) -> SimpleNamespace:
         V += -m[i] * g * y
     model = Lagrangian(T, V, coordinates=q)
     return SimpleNamespace(model=model, q=list(q), m=list(m), l=list(l), g=g, T=T, V=V)
+
+
+def mass_chain(n: int, relative: bool = False) -> SimpleNamespace:
+    """A chain of n masses m, each tied to the one before (the first to the ground) by a
+    spring k and a damper c, pushed at the free end by the input F: a Network.
+
+    In positions x_1..x_n, M x'' + C x' + K x = F e_n with M = m I, K = k T, C = c T and T
+    the fixed-free chain's tridiagonal matrix (2 on the diagonal, 1 in the last place, -1
+    beside it), whose eigenvalues are 2 - 2 cos((2j - 1) pi / (2n + 1)), j = 1..n. With
+    ``relative``, node x2 is measured relative to x1, which couples their velocities in T.
+    The scale benchmarks and tests use it (issue 10).
+    """
+    m, k, c = parameters("m k c")
+    F = inputs("F")
+    net = Network(f"chain{n}")
+    prev = "ground"
+    for i in range(1, n + 1):
+        node = f"x{i}"
+        net.add(Mass(m, node, name=f"M{i}"), Spring(k, node, prev, name=f"K{i}"),
+                Damper(c, node, prev, name=f"C{i}"))
+        prev = node
+    if relative:
+        net.measure("x2", relative_to="x1")
+    net.add(Force(F, prev, name="push"))
+    return SimpleNamespace(net=net, m=m, k=k, c=c, F=F, values={m: 1.0, k: 100.0, c: 0.5})
 
 
 def dc_motor_current_speed(stiff: bool = True) -> SimpleNamespace:

@@ -11,6 +11,8 @@ source shorted).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -115,6 +117,27 @@ def test_an_ideal_rectifier_with_a_resistive_load_is_max_of_the_input_exactly():
     for x in (-1.0, 0.5, 0.7, 2.0):
         assert float(ss.outputs["out.v"].subs(ex.s, x)) == pytest.approx(max(x - 0.7, 0.0),
                                                                        abs=1e-15)
+
+
+def test_outputs_named_by_a_mapping_keep_the_users_names_as_on_the_resistive_path():
+    """{"vout": "out.v"} publishes "vout" (the law of out.v), for ideal and resistive
+    diodes alike; a quantity a mode does not define is named with its source."""
+    for Ron in (0, 1e-3):
+        ex = examples.half_wave_rectifier(capacitor=False, Ron=Ron,
+                                          Roff=1e9 if Ron else math.inf)
+        ss = ex.net.state_space(outputs={"vout": "out.v", "iD": "D.i"})
+        assert list(ss.outputs) == ["vout", "iD"]
+        ref = ex.net.state_space(outputs=["out.v", "D.i"])
+        for x in (-2.0, 1.5):
+            for mine, theirs in (("vout", "out.v"), ("iD", "D.i")):
+                at = {ex.s: x, **ex.values}
+                a = float(ss.outputs[mine].subs(at))
+                assert a == float(ref.outputs[theirs].subs(at))
+        vout = float(ss.outputs["vout"].subs({ex.s: 1.5, **ex.values}))
+        assert vout == pytest.approx(1.5 * 100 / (100 + Ron), rel=1e-12)
+    ex = examples.half_wave_rectifier(capacitor=False)
+    with pytest.raises(ds.ModelError, match="'vx' \\(nowhere.v\\) is not defined"):
+        ex.net.state_space(outputs={"vx": "nowhere.v"})
 
 
 def test_an_ideal_full_bridge_with_a_resistive_load_gives_the_absolute_value():

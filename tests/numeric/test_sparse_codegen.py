@@ -8,30 +8,16 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import dynsim as ds
+from dynsim import examples
 from dynsim.model import contract_of
 from dynsim.numeric import codegen
 
+from ..helpers import chain_eigenvalues
+
 
 def chain(n, coupled=False):
-    m, k, c = ds.parameters("m k c")
-    net = ds.Network(f"chain{n}")
-    prev = "ground"
-    for i in range(1, n + 1):
-        net.add(ds.Mass(m, f"x{i}", name=f"M{i}"), ds.Spring(k, f"x{i}", prev, name=f"K{i}"),
-                ds.Damper(c, f"x{i}", prev, name=f"C{i}"))
-        prev = f"x{i}"
-    if coupled:  # measured relative to x1, x2's kinetic energy couples the two velocities
-        net.measure("x2", relative_to="x1")
-    net.add(ds.Force(ds.inputs("F"), prev, name="push"))
-    return net.state_space(), {m: 1.0, k: 100.0, c: 0.5}
-
-
-def closed_form_eigenvalues(n, m=1.0, k=100.0, c=0.5):
-    # a fixed-free chain: K = k T, C = c T with T's eigenvalues 2 - 2 cos((2j - 1) pi/(2n+1))
-    lam = 2 - 2 * np.cos((2 * np.arange(1, n + 1) - 1) * np.pi / (2 * n + 1))
-    roots = [np.roots([m, c * x, k * x]) for x in lam]
-    return np.sort_complex(np.concatenate(roots))
+    ex = examples.mass_chain(n, relative=coupled)
+    return ex.net.state_space(), ex.values
 
 
 def test_the_sparse_jacobian_is_the_models_jacobian_and_radau_follows_it():
@@ -42,7 +28,7 @@ def test_the_sparse_jacobian_is_the_models_jacobian_and_radau_follows_it():
     lin = ss.linearize(x0={x: 0.0 for x in ss.state_names}, u0={ss.inputs[0]: 0.0},
                        params=values)
     eig = np.sort_complex(np.linalg.eigvals(np.array(lin.A, dtype=float)))
-    np.testing.assert_allclose(eig, closed_form_eigenvalues(6), rtol=1e-10)
+    np.testing.assert_allclose(eig, chain_eigenvalues(6), rtol=1e-10)
     x0 = {x: 0.0 for x in ss.state_names}
     a = ss.simulate(2.0, x0=x0, params=values, inputs={ss.inputs[0]: 1.0}, method="Radau",
                     rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 2, 21))

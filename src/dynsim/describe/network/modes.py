@@ -119,36 +119,29 @@ def switched_model(net, outputs, states):
             failed[combo] = f"with {_label(on)}: {exc}"
     elements = [Element(p.name, p.modes, getattr(p, "control", None), p.forward)
                 for p in ideal]
-    model = join_modes(net.name, elements, modes, failed, names)
+    model = join_modes(net.name, elements, modes, failed, [n for n, _ in names])
     return model if states is None else model.in_states(states)
 
 
-def _output_names(outputs) -> list[str]:
+def _output_names(outputs) -> list[tuple[str, str]]:
+    """The user's outputs as (published name, the circuit's quantity) pairs: a list of
+    quantities names each after itself, a mapping {"vout": "out.v"} keeps its keys."""
     if outputs is None:
         return []
     keys = list(outputs) if not isinstance(outputs, Mapping) else list(outputs.items())
     out = []
     for k in keys:
-        if isinstance(k, tuple):
-            name, value = k
-            if not isinstance(value, str) or value != name:
-                if not isinstance(value, str):
-                    raise ModelError(
-                        f"output {name!r}: a circuit with ideal switching elements takes its "
-                        "outputs by name ('C1.v', 'S1.i', 'out.v'), since each mode has "
-                        "coordinates of its own")
-                name = value
-            out.append(name)
-        elif isinstance(k, str):
-            out.append(k)
-        else:
+        name, source = k if isinstance(k, tuple) else (k, k)
+        if not isinstance(source, str) or not isinstance(name, str):
             raise ModelError(
-                f"output {k}: a circuit with ideal switching elements takes its outputs by "
-                "name ('C1.v', 'S1.i', 'out.v'), since each mode has coordinates of its own")
+                f"output {name!r}: a circuit with ideal switching elements takes its outputs "
+                "by name ('C1.v', 'S1.i', 'out.v'), since each mode has coordinates of its "
+                "own")
+        out.append((name, source))
     return out
 
 
-def _mode_model(mode, ideal, on: dict, names: list[str]):
+def _mode_model(mode, ideal, on: dict, names: list[tuple[str, str]]):
     """One mode's state space, with outputs: every state candidate (so that a state this
     mode fixes is known as a function of its states), each ideal element's current,
     voltage and power, and the user's outputs."""
@@ -160,15 +153,18 @@ def _mode_model(mode, ideal, on: dict, names: list[str]):
         if v is not None:
             req[f"{p.name}.v"] = v
             req[f"{p.name}.power"] = i * v
-    for n in names:
-        if n in req:
+    for n, source in names:
+        if n in req and n == source:
             continue
-        if n not in outs:
-            raise ModelError(f"the output {n!r} is not defined in this mode (a node that "
-                             "only open elements connect has no potential)")
-        req[n] = outs[n]
+        if source in req:
+            req[n] = req[source]
+            continue
+        if source not in outs:
+            raise ModelError(f"the output {n!r} ({source}) is not defined in this mode (a "
+                             "node that only open elements connect has no potential)")
+        req[n] = outs[source]
     model = mode.state_space(outputs=req)
-    for n in names:
+    for n, source in names:
         if n not in model.outputs:
-            raise ModelError(f"the output {n!r} is not defined in this mode")
+            raise ModelError(f"the output {n!r} ({source}) is not defined in this mode")
     return model
