@@ -32,6 +32,7 @@ from sympy.core.function import AppliedUndef
 from sympy.core.mul import _mulsort
 
 from .errors import ModelError
+from .sparse import SparseRows
 from .symbols import Input, Multiplier, t
 
 _SERIAL = itertools.count()
@@ -307,6 +308,11 @@ class SymbolTable:
         return r
 
     def matrix_to_sympy(self, rows) -> sp.Matrix:
+        if isinstance(rows, SparseRows):  # only the entries it holds
+            out = sp.zeros(len(rows), rows.ncols)
+            for i, j, e in rows.entries():
+                out[i, j] = self.to_sympy(e)
+            return out
         # the zeros that fill a large sparse matrix, without a conversion each
         return sp.Matrix([[sp.S.Zero if e.is_Number and e.is_zero else self.to_sympy(e)
                            for e in row] for row in rows])

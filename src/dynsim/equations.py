@@ -25,6 +25,7 @@ from .errors import ModelError
 from .model import state_name
 from .printing import Printable, equations_latex, equations_text, text
 from .sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
+from .sparse import SparseRows
 from .statespace import StateSpace
 from .symbols import is_coordinate, t
 
@@ -62,7 +63,8 @@ class EquationsOfMotion(Printable):
     ):
         self.table = table
         self.coordinates = list(coordinates)
-        self._M, self._F = M, F
+        # M by its nonzero entries (a network's is mostly zeros; a dense list is converted)
+        self._M, self._F = SparseRows.from_dense(M, table.sympify(0)), F
         self._lhs, self._rhs = lhs, rhs
         self._constraints = constraints
         self._energies = energies
@@ -74,12 +76,12 @@ class EquationsOfMotion(Printable):
     @cached_property
     def mass_matrix(self) -> sp.Matrix:
         M, n = self._M, len(self._M)
-        if all(M[i][j] == M[j][i] for i in range(n) for j in range(i)):
+        if all(M[j][i] == e for i, j, e in M.entries()):
             # Symmetric (always, from energies): convert one triangle.
             out = sp.zeros(n, n)
-            for i in range(n):
-                for j in range(i, n):
-                    out[i, j] = out[j, i] = self.table.to_sympy(M[i][j])
+            for i, j, e in M.entries():
+                if j >= i:
+                    out[i, j] = out[j, i] = self.table.to_sympy(e)
             return out
         return self.table.matrix_to_sympy(M)
 
@@ -274,7 +276,7 @@ class EquationsOfMotion(Printable):
         """A model whose every coordinate lacks both inertia and damping has no states:
         its equations fix the coordinates algebraically (k x = F)."""
         n = len(self.coordinates)
-        if self._constraints or any(e != 0 for row in self._M for e in row):
+        if self._constraints or any(True for _ in self._M.values()):
             return
         if any(f.has(v) for f in self._F for v in self.table.v):
             return
@@ -395,7 +397,7 @@ class EquationsOfMotion(Printable):
             mapping[table.v[j]] = hd
             mapping[table.a[j]] = hdd
         resid = [
-            sum((self._M[i][j] * table.a[j] for j in range(n)), table.sympify(0)) - self._F[i]
+            sum((e * table.a[j] for j, e in self._M[i].items()), table.sympify(0)) - self._F[i]
             for i in range(n)
         ]
         resid = [r.subs(mapping) for r in resid]

@@ -25,6 +25,7 @@ import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError, ParameterError
+from .sparse import SparseRows
 from .symbols import Held, Input, Multiplier, t
 
 __all__ = ["ImplicitModel", "contract_of", "state_name", "key_name", "assumption_rules",
@@ -52,7 +53,8 @@ def key_name(key) -> str:
 class ImplicitModel:
     """E(x, t) x' = phi(x, u, t), y = g(x, u, t) over backend symbols (see module doc).
 
-    ``E`` and ``phi`` are tuples of backend expressions (E row-major), ``outputs`` maps an
+    ``E`` is a `SparseRows` (row i: its nonzero entries by column; ``E[i][j]`` reads a
+    zero elsewhere), ``phi`` a tuple of backend expressions, ``outputs`` maps an
     output name to its backend expression. ``states`` are the user's objects (q(t), q'(t) or
     symbols) and ``state_names`` their names; ``rates[k]`` is the backend symbol of the
     derivative of state k (None for a hand-written symbol state).
@@ -71,7 +73,7 @@ class ImplicitModel:
     rates: tuple
     inputs: tuple[Input, ...]
     u: tuple
-    E: tuple[tuple, ...]
+    E: SparseRows
     phi: tuple
     outputs: Mapping[str, object]
     invariants: tuple = ()
@@ -108,7 +110,7 @@ class ImplicitModel:
         found = self.__dict__.get("_parameters")
         if found is None:
             names = set()
-            for e in [*self.phi, *(x for row in self.E for x in row if not x.is_Number),
+            for e in [*self.phi, *(x for x in self.E.values() if not x.is_Number),
                       *self.outputs.values(), *self.invariants]:
                 names |= {str(s) for s in e.free_symbols}
             names -= {str(x) for x in self.x} | {str(u) for u in self.u} | {str(self.time)}
@@ -134,7 +136,7 @@ class ImplicitModel:
     def depends_on_time(self) -> bool:
         """True when t appears explicitly in E or phi (a time-varying model)."""
         tt = self.time
-        return any(e.has(tt) for e in [*self.phi, *(x for row in self.E for x in row)])
+        return any(e.has(tt) for e in [*self.phi, *self.E.values()])
 
     @property
     def switching_surfaces(self) -> list:
@@ -144,7 +146,7 @@ class ImplicitModel:
         found = self.__dict__.get("_surfaces")
         if found is None:
             found = []
-            exprs = [*self.phi, *(x for row in self.E for x in row), *self.outputs.values()]
+            exprs = [*self.phi, *self.E.values(), *self.outputs.values()]
             for e in exprs:
                 for s in _surfaces(self.table.to_sympy(e)):
                     if not any(sp.simplify(s - o) == 0 or sp.simplify(s + o) == 0

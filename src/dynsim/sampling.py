@@ -18,6 +18,7 @@ import sympy as sp
 
 from .algebra import SymbolTable, display_name
 from .errors import ModelError
+from .sparse import SparseRows
 
 RANDOM_TRIES = 16  # random points drawn at most, for checks that skip points that fail
 
@@ -80,6 +81,8 @@ def nonzero(e) -> bool:
 
 def inertial_coordinates(M) -> list[int]:
     """Indices of coordinates whose acceleration appears in the equations (nonzero column)."""
+    if isinstance(M, SparseRows):
+        return sorted({j for _, j, _ in M.entries()})
     n = len(M[0]) if M else 0
     seen = set()
     for row in M:
@@ -100,11 +103,13 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     if not idx:
         return
     m = len(idx)
-    # a mass matrix from energies is symmetric: evaluate one triangle only
-    symmetric = all(M[idx[a]][idx[b]] == M[idx[b]][idx[a]] for a in range(m) for b in range(a))
-    # the entries that are not structurally zero (a chain's mass matrix is diagonal)
-    pairs = [(a, b) for a in range(m) for b in range(m)
-             if (not symmetric or b >= a) and nonzero(M[idx[a]][idx[b]])]
+    M = SparseRows.from_dense(M, table.sympify(0))
+    at = {j: k for k, j in enumerate(idx)}
+    # the entries that are not structurally zero (a chain's mass matrix is diagonal); a mass
+    # matrix from energies is symmetric: evaluate one triangle only
+    held = [(at[i], at[j], e) for i, j, e in M.entries() if i in at and j in at]
+    symmetric = all(M[idx[b]][idx[a]] == e for a, b, e in held)
+    pairs = [(a, b) for a, b, _ in held if not symmetric or b >= a]
     first = None
     valid = 0
     for seed in range(RANDOM_TRIES):

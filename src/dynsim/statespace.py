@@ -36,6 +36,7 @@ from .sampling import (
     nonzero,
     random_point,
 )
+from .sparse import SparseRows
 from .symbols import is_coordinate, t
 
 
@@ -68,8 +69,7 @@ class StateSpace(Printable):
             [s for s in states if is_coordinate(s)]
             + [s.expr for s in states if _is_velocity(s)]))
         table, xs, rates, phi = on_best_backend(lambda b: _first_order(f, states, coords, b))
-        one, zero = table.sympify(1), table.sympify(0)
-        E = [[one if i == j else zero for j in range(len(states))] for i in range(len(states))]
+        E = SparseRows.identity(len(states), table.sympify(1), table.sympify(0))
         ins = list(inputs)
         for u in ins:
             if not isinstance(u, sp.Symbol):
@@ -88,24 +88,29 @@ class StateSpace(Printable):
         n = len(coords)
         x, v, a = table.x, table.v, table.a
         inertial = inertial_coordinates(M)
-        G = [
-            sum((M[i][j] * a[j] for j in range(n) if nonzero(M[i][j])), table.sympify(0)) - F[i]
-            for i in range(n)
-        ]
-        others = [j for j in range(n) if j not in inertial]
-        first_order = [j for j in others if any(g.has(v[j]) for g in G)]
+        G = [sum((e * a[j] for j, e in M[i].items()), table.sympify(0)) - F[i]
+             for i in range(n)]
+        has_inertia = set(inertial)
+        others = [j for j in range(n) if j not in has_inertia]
+        in_G = set().union(*(g.free_symbols for g in G))
+        first_order = [j for j in others if v[j] in in_G]
         algebraic = [j for j in others if j not in first_order]
         w = [v[j] for j in first_order] + [a[j] for j in inertial]
         w_coord = first_order + inertial
         # one traversal per equation and per nonzero entry (each holds few rates: sparse)
-        w_set, zero_e = set(w), table.sympify(0)
-        Ew = []
+        w_set = set(w)
+        Ew = []  # row i: rate index k -> d G_i / d w_k, where not zero
+        w_index = {wk: k for k, wk in enumerate(w)}
         for g in G:
-            held = g.free_symbols & w_set
-            Ew.append([table.diff(g, wk) if wk in held else zero_e for wk in w])
+            row = {}
+            for wk in g.free_symbols & w_set:
+                d = table.diff(g, wk)
+                if nonzero(d):
+                    row[w_index[wk]] = d
+            Ew.append(row)
         for i, row in enumerate(Ew):
-            for k, e in enumerate(row):
-                if nonzero(e) and e.free_symbols & w_set:
+            for k, e in sorted(row.items()):
+                if e.free_symbols & w_set:
                     kind = "acceleration" if k >= len(first_order) else "velocity"
                     raise ModelError(
                         f"the equation of {display_name(coords[i])} is not linear in the "
@@ -113,7 +118,7 @@ class StateSpace(Printable):
                         "friction on a massless part); give the part a mass or a viscous "
                         "path so the rates are determined"
                     )
-        rows_w = [i for i in range(n) if any(nonzero(e) for e in Ew[i])]
+        rows_w = [i for i in range(n) if Ew[i]]
         in_w = set(rows_w)
         rows_alg = [i for i in range(n) if i not in in_w]
         if len(rows_w) != len(w) or len(rows_alg) != len(algebraic):
@@ -131,7 +136,8 @@ class StateSpace(Printable):
         solved = _solve_algebraic(table, coords, G, rows_alg, algebraic)
         if solved:
             G = [g.subs(solved) for g in G]
-            Ew = [[e.subs(solved) for e in row] for row in Ew]
+            Ew = [{k: d for k, e in row.items() if nonzero(d := e.subs(solved))}
+                  for row in Ew]
         # State order: positions (coordinate order), then velocities of inertial coordinates.
         fixed = set(algebraic)
         pos = [j for j in range(n) if j not in fixed]
@@ -142,22 +148,18 @@ class StateSpace(Printable):
         col_of = {str(r): k for k, r in enumerate(rates)}
         nx = len(xs)
         zero, one = table.sympify(0), table.sympify(1)
-        E, phi = [], []
+        rows, phi = [], []
         for j in inertial:  # q_j' = v_j
-            row = [zero] * nx
-            row[pos_of[j]] = one
-            E.append(row)
+            rows.append({pos_of[j]: one})
             phi.append(v[j])
-        wzero = {wk: 0 for wk in w}
         for i in rows_w:
-            row = [zero] * nx
-            for k, wk in enumerate(w):
-                if nonzero(Ew[i][k]):
-                    row[col_of[str(wk)]] = Ew[i][k]
-            E.append(row)
-            phi.append(-G[i].subs(wzero))
+            rows.append({col_of[str(w[k])]: e for k, e in Ew[i].items()})
+            # the rates G_i holds set to zero (a substitution of all of them per row would
+            # convert the whole map each time: O(n^2))
+            phi.append(-G[i].subs({wk: 0 for wk in G[i].free_symbols & w_set}))
         if nx == 0:
             raise ModelError("the model has no states: every coordinate is fixed by the others")
+        E = SparseRows(rows, nx, zero)
         _check_nonsingular(table, E, state_atoms)
         ss = cls.__new__(cls)
         ss._setup(table, state_atoms, xs, rates, E, phi, table.inputs, outputs, solved,
@@ -179,7 +181,7 @@ class StateSpace(Printable):
         one, zero = table.sympify(1), table.sympify(0)
         acc = [table.to_backend(a, f"the acceleration of {display_name(q)}")
                for a, q in zip(accelerations, eom.coordinates, strict=True)]
-        E = [[one if i == j else zero for j in range(2 * n)] for i in range(2 * n)]
+        E = SparseRows.identity(2 * n, one, zero)
         ss = cls.__new__(cls)
         ss._setup(table, list(eom.coordinates) + [q.diff(t) for q in eom.coordinates],
                   table.x + table.v, table.v + table.a, E, list(table.v) + acc, table.inputs,
@@ -193,7 +195,8 @@ class StateSpace(Printable):
         self.states = list(state_atoms)
         self._x = list(xs)
         self._rates = list(rates)
-        self._E = E
+        # E by its nonzero entries (a dense list of rows is converted)
+        self._E = SparseRows.from_dense(E, table.sympify(0))
         self._phi = phi
         self.inputs = list(inputs)
         self._u = [table.backend_of(u) for u in self.inputs]
@@ -269,7 +272,7 @@ class StateSpace(Printable):
         return ImplicitModel(
             table=self.table, states=tuple(self.states), state_names=tuple(self.state_names),
             x=tuple(self._x), rates=tuple(self._rates), inputs=tuple(self.inputs),
-            u=tuple(self._u), E=tuple(tuple(row) for row in self._E), phi=tuple(self._phi),
+            u=tuple(self._u), E=self._E, phi=tuple(self._phi),
             outputs=outputs, invariants=tuple(self._invariants),
         )
 
@@ -302,10 +305,11 @@ class StateSpace(Printable):
 
     def _block_rows(self) -> list[int]:
         """Rows of E that are not unit rows with an otherwise empty column."""
-        n = len(self._E)
-        return [i for i in range(n)
-                if not (all(self._E[i][j] == (1 if i == j else 0) for j in range(n))
-                        and all(self._E[r][i] == 0 for r in range(n) if r != i))]
+        in_column = [0] * len(self._E)
+        for _, j, _ in self._E.entries():
+            in_column[j] += 1
+        return [i for i, row in enumerate(self._E)
+                if not (row.items() == [(i, 1)] and in_column[i] == 1)]
 
     @cached_property
     def outputs(self) -> dict:
@@ -349,33 +353,31 @@ class StateSpace(Printable):
         kept = set(keep)
         dropped = [k for k in range(len(self.states)) if k not in kept]
         # Rows of E x' = phi that define kept rates must not involve dropped states.
-        rows = [i for i in range(len(self._E)) if any(nonzero(self._E[i][k]) for k in keep)]
-        E_rows = {i: list(self._E[i]) for i in rows}
+        rows = [i for i, row in enumerate(self._E) if any(j in kept for j in row.columns())]
+        E_rows = {i: dict(self._E[i].items()) for i in rows}  # column -> nonzero entry
         phi_rows = {i: self._phi[i] for i in rows}
         state_syms = set(self._x)
         unit_row: dict[int, list[int]] = {}  # column -> the other rows that are e_column
-        for r in range(len(self._E)):
+        for r, row in enumerate(self._E):
             if r in E_rows:
                 continue
-            held = [j for j, e in enumerate(self._E[r]) if nonzero(e)]
-            if len(held) == 1 and self._E[r][held[0]] == 1:
-                unit_row.setdefault(held[0], []).append(r)
+            held = row.items()
+            if len(held) == 1 and held[0][1] == 1:
+                unit_row.setdefault(held[0][0], []).append(r)
         for k in dropped:
             # a dropped state whose rate a unit row gives from the inputs alone (a voltage
             # source's flux, phi' = u): that rate, known, moves to the right-hand side
-            if not any(nonzero(E_rows[i][k]) for i in rows):
+            if not any(k in E_rows[i] for i in rows):
                 continue
             given = unit_row.get(k, [])
             if len(given) != 1 or self._phi[given[0]].free_symbols & state_syms:
                 continue
             for i in rows:
-                if nonzero(E_rows[i][k]):
-                    phi_rows[i] = phi_rows[i] - E_rows[i][k] * self._phi[given[0]]
-                    E_rows[i][k] = self.table.sympify(0)
+                if k in E_rows[i]:
+                    phi_rows[i] = phi_rows[i] - E_rows[i].pop(k) * self._phi[given[0]]
         # the symbols the kept rows and the outputs hold, gathered once (not per state)
         in_rows = set().union(*(phi_rows[i].free_symbols for i in rows),
-                              *(e.free_symbols for i in rows for e in E_rows[i]
-                                if nonzero(e)))
+                              *(e.free_symbols for i in rows for e in E_rows[i].values()))
         in_outputs = set().union(*(e.free_symbols for e in self._g.values()))
         for k in dropped:
             xk = self._x[k]
@@ -387,7 +389,7 @@ class StateSpace(Printable):
                     "states kept depend on it; only states that nothing else depends on "
                     "(such as the angle of a shaft whose speed is the state) can be left out"
                 )
-            if any(nonzero(E_rows[i][k]) for i in rows):
+            if any(k in E_rows[i] for i in rows):
                 raise ModelError(f"state {self.state_names[k]} cannot be dropped")
         if len(rows) != len(keep):
             raise ModelError("the selected states do not form a closed set of equations")
@@ -398,7 +400,9 @@ class StateSpace(Printable):
                     f"state {self.state_names[k]} cannot be dropped: the constraints "
                     "(constraints='multipliers') involve it, and they are checked on every "
                     "state given; keep it, or use constraints='eliminate'")
-        E = [[E_rows[i][k] for k in keep] for i in rows]
+        at = {k: c for c, k in enumerate(keep)}
+        E = SparseRows(({at[k]: e for k, e in E_rows[i].items()} for i in rows), len(keep),
+                       self._E.zero)
         phi = [phi_rows[i] for i in rows]
         # the outputs as resolved here (a dropped first-order coordinate's rate, such as
         # a voltage source's flux rate, is already its law in them)
@@ -445,7 +449,7 @@ class StateSpace(Printable):
         new.__dict__.update(self.__dict__)
         for key in ("f", "outputs", "implicit", "contract", "_compiled"):
             new.__dict__.pop(key, None)
-        new._E = [[e.subs(vals) for e in row] for row in self._E]
+        new._E = self._E.map(lambda e: e.subs(vals))
         new._phi = [p.subs(vals) for p in self._phi]
         new._g = {k: e.subs(vals) for k, e in self._g.items()}
         new._invariants = [h.subs(vals) for h in self._invariants]
@@ -454,12 +458,15 @@ class StateSpace(Printable):
     def _numeric_rates(self, values: Mapping) -> np.ndarray | None:
         """x' at a numeric point (backend symbol -> float), by a numeric solve with E."""
         n = len(self._x)
-        E = evaluate([e for row in self._E for e in row], values)
+        held = list(self._E.entries())
+        num = evaluate([e for _, _, e in held], values)
         phi = evaluate(self._phi, values)
-        if E is None or phi is None:
+        if num is None or phi is None:
             return None
+        E = np.zeros((n, n))
+        E[[i for i, _, _ in held], [j for _, j, _ in held]] = num
         try:
-            return np.linalg.solve(E.reshape(n, n), phi)
+            return np.linalg.solve(E, phi)
         except np.linalg.LinAlgError:
             return None
 
@@ -627,7 +634,7 @@ def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
     n = len(E)
     valid = 0
     # the entries that are not the number 0, evaluated (a chain's E is mostly zeros)
-    held = [(i, j, e) for i, row in enumerate(E) for j, e in enumerate(row) if nonzero(e)]
+    held = list(E.entries())
     rows = np.array([i for i, _, _ in held], dtype=int)
     cols = np.array([j for _, j, _ in held], dtype=int)
     for seed in range(RANDOM_TRIES):  # singular at every random point, not by an unlucky draw

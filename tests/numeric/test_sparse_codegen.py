@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import dynsim as ds
 from dynsim import examples
 from dynsim.model import contract_of
 from dynsim.numeric import codegen
@@ -73,3 +74,69 @@ def test_large_equations_in_their_own_unit_give_the_same_motion(monkeypatch):
     # apart (libm calls, inlining), which the step-size control can amplify; the motions
     # agree to the tolerance (each build is itself deterministic)
     np.testing.assert_allclose(res.states, inline.states, rtol=1e-6, atol=1e-9)
+
+
+def random_network(seed: int, n: int = 30, coupled: bool = False):
+    """n masses on random springs and dampers: each node tied to one of the three before it
+    (or the ground), plus springs closing loops between nodes a few apart (a lumped model's
+    locality: a band, but not a chain's), forces at two."""
+    rng = np.random.default_rng(seed)
+    net = ds.Network(f"random{seed}{'c' if coupled else ''}")
+    values = {}
+    for i in range(1, n + 1):
+        m, k, c = ds.parameters(f"m{i} k{i} c{i}")
+        other = "ground" if i == 1 else rng.choice(
+            ["ground", *[f"x{j}" for j in range(max(1, i - 3), i)]])
+        net.add(ds.Mass(m, f"x{i}", name=f"M{i}"), ds.Spring(k, f"x{i}", other, name=f"K{i}"),
+                ds.Damper(c, f"x{i}", other, name=f"C{i}"))
+        values.update({m: rng.uniform(0.5, 2.0), k: rng.uniform(50, 500), c: rng.uniform(0.1, 2)})
+    for q in range(4):
+        a = int(rng.integers(1, n - 4))
+        b = a + int(rng.integers(2, 5))
+        k = ds.parameters(f"kl{q}")
+        net.add(ds.Spring(k, f"x{a}", f"x{b}", name=f"L{q}"))
+        values[k] = rng.uniform(10, 100)
+    if coupled:
+        net.measure("x3", relative_to="x2")
+    F = ds.inputs("F1 F2")
+    net.add(ds.Force(F[0], f"x{n}", name="push"), ds.Force(F[1], "x1", name="pull"))
+    return net, values, F
+
+
+@pytest.mark.parametrize("seed,coupled", [(1, False), (2, False), (3, True)],
+                         ids=["tree1", "tree2", "coupled-mass-block"])
+def test_band_and_dense_newton_matrices_give_the_same_radau_motion(monkeypatch, seed, coupled):
+    """Radau's Newton matrices factored as band matrices (reverse Cuthill-McKee order,
+    partial pivoting) give the motion the dense LU gives, on random networks: a property
+    of the linear algebra, independent of the model."""
+    net, values, F = random_network(seed, coupled=coupled)
+    ss = net.state_space()
+    code = codegen.generate(contract_of(ss), [], {})
+    assert "#define JBAND 1" in code.source
+    band = codegen.newton_band(len(ss.states), [(0, 0)], [], [], True)
+    assert band is not None and band.kl == band.ku == 0  # a diagonal pattern: no band
+    x0 = {x: 0.01 * (i % 3) for i, x in enumerate(ss.state_names)}
+    opts = dict(x0=x0, params=values, inputs={F[0]: 1.0, F[1]: lambda t: np.sin(3 * t)},
+                method="Radau", rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 2, 21))
+    banded = ss.simulate(2.0, **opts)
+    monkeypatch.setattr(codegen, "BAND_MIN_STATES", 10**9)
+    dense_ss = random_network(seed, coupled=coupled)[0].state_space()
+    assert "#define JBAND 0" in codegen.generate(contract_of(dense_ss), [], {}).source
+    dense = dense_ss.simulate(2.0, **opts)
+    assert banded.status == dense.status == "ok"
+    # the same Newton matrices: the same steps and Newton iterations (a wrong factor would
+    # still converge, slower); the factors differ in the last digits only
+    for key in ("steps", "rhs_evaluations", "lu_decompositions"):
+        assert banded.stats[key] == pytest.approx(dense.stats[key], rel=0.01), key
+    np.testing.assert_allclose(banded.states, dense.states, rtol=1e-8, atol=1e-10)
+    rk = ss.simulate(2.0, **{**opts, "method": "DOP853"})
+    np.testing.assert_allclose(banded.states, rk.states, rtol=1e-7, atol=1e-9)
+
+
+def test_the_chain_is_factored_in_a_narrow_band():
+    ss = examples.mass_chain(40).net.state_space()
+    code = codegen.generate(contract_of(ss), [], {})
+    # x_i' = v_i and v_i' holds x_{i-1..i+1}, v_{i-1..i+1}: a band of 3 each side in the
+    # reverse Cuthill-McKee order (the natural order x.., v.. has bandwidth n)
+    assert "#define JBAND 1" in code.source
+    assert "#define JKL 3" in code.source and "#define JKU 3" in code.source

@@ -844,8 +844,8 @@ def _mass_matrix_signs(model, syms) -> list:
     out = []
     if not (model.table.nonsmooth or model.table.piecewise):
         return out
-    for row in model.E:
-        for e in row:
+    for e in model.E.values():
+        if not e.is_Number:
             user = model.table.to_sympy(e)
             out += [z.xreplace(syms) for n in user.atoms(sp.sign, sp.Piecewise)
                     if (z := _mode_surface(n)) is not None]

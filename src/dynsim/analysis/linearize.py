@@ -32,6 +32,7 @@ from ..invariants import TOL as _INVARIANT_TOL
 from ..invariants import as_float, check_point, on_manifold
 from ..model import contract_of
 from ..printing import text
+from ..sparse import SparseRows
 from .equilibrium import (
     NEAR_SURFACE,
     OperatingPoint,
@@ -141,22 +142,24 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         index = {w: k for k, w in enumerate(wrt)}
         rows = []
         for e in exprs:
-            row = [zero] * len(wrt)
+            row = {}
             if not e.is_Number:
                 for s in e.free_symbols:
                     k = index.get(s)
                     if k is not None:
                         row[k] = at(table.diff(e, s))
             rows.append(row)
-        return rows
+        return SparseRows(rows, len(wrt), zero)
 
-    E0 = [[at(e) for e in row] for row in E_m]
+    E0 = SparseRows.from_dense(E_m, zero).map(at)
     phi0 = [at(p) for p in phi_m]
     Jx = jacobian(phi_m, X)
     Ju = jacobian(phi_m, U)
-    _check_derivatives(table, [*Jx, *Ju], "the Jacobian of the dynamics")
-    entries = [e for row in (*E0, *Jx, *Ju, [*phi0]) for e in row
-               if not (e.is_Number and e.is_zero)]  # zeros are exact numbers: no question
+    _check_derivatives(table, [list(Jx.values()), list(Ju.values())],
+                       "the Jacobian of the dynamics")
+    # (the zeros, which sparse rows do not hold, are exact numbers: no question)
+    entries = [*E0.values(), *Jx.values(), *Ju.values(),
+               *(p for p in phi0 if not (p.is_Number and p.is_zero))]
     numeric = all(_is_number(e) for e in entries)
     if numeric and all(_is_exact(table.to_sympy(e)) for e in entries):
         # exact numbers (1/10**6, sqrt(2)) stay exact, so that stability() decides signs
@@ -196,22 +199,22 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
             + (fractional_power_hint(table, model.phi) if complex_rate else "")
         )
 
-    dE = None
+    dE = None  # state k -> the (i, j, dE_ij/dx_k) that are not zero
     if off:
-        dE = [[[zero] * len(row) for row in E_m] for _ in X]
+        dE = {}
         index = {x: k for k, x in enumerate(X)}
-        for i, row in enumerate(E_m):
-            for j, e in enumerate(row):
-                if not e.is_Number:
-                    for s in e.free_symbols:
-                        if s in index:
-                            dE[index[s]][i][j] = at(table.diff(e, s))
+        for i, j, e in SparseRows.from_dense(E_m, zero).entries():
+            if not e.is_Number:
+                for s in e.free_symbols:
+                    if s in index:
+                        dE.setdefault(index[s], []).append((i, j, at(table.diff(e, s))))
 
     if numeric:
         rhs_x = _array(Jx, n, n)
         if dE is not None:
-            for k in range(n):
-                rhs_x[:, k] -= _array(dE[k], n, n) @ xdot0
+            for k, held in dE.items():
+                for i, j, d in held:
+                    rhs_x[i, k] -= as_float(d) * xdot0[j]
         A = np.linalg.solve(E0n, rhs_x)
         B = np.linalg.solve(E0n, _array(Ju, n, m)) if m else np.zeros((n, 0))
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
@@ -223,8 +226,9 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     else:
         rhs_x = table.matrix_to_sympy(Jx)
         if dE is not None:
-            for k in range(n):
-                rhs_x[:, k] -= table.matrix_to_sympy(dE[k]) * xdot0s
+            for k, held in dE.items():
+                for i, j, d in held:
+                    rhs_x[i, k] -= table.to_sympy(d) * xdot0s[j]
         rhs = sp.Matrix.hstack(rhs_x, table.matrix_to_sympy(Ju)) if m else rhs_x
         sol = _solve(E0s, rhs)
         A_s, B_s = sol[:, :n], sol[:, n:] if m else sp.zeros(n, 0)
@@ -233,7 +237,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     G = list(g_m.values())
     Cb = jacobian(G, X)
     Db = jacobian(G, U)
-    _check_derivatives(table, [*Cb, *Db], "the Jacobian of the outputs")
+    _check_derivatives(table, [list(Cb.values()), list(Db.values())],
+                       "the Jacobian of the outputs")
     C = table.matrix_to_sympy(Cb) if G else sp.zeros(0, n)
     D = table.matrix_to_sympy(Db) if G and m else sp.zeros(len(G), m)
     y0 = {name: table.to_sympy(at(g)) for name, g in g_m.items()}
@@ -415,6 +420,10 @@ def _is_exact(e) -> bool:
 
 def _array(rows, n, m) -> np.ndarray:
     out = np.zeros((n, m))
+    if isinstance(rows, SparseRows):
+        for i, j, e in rows.entries():
+            out[i, j] = as_float(e)
+        return out
     for i, row in enumerate(rows):
         for j, e in enumerate(row):
             if not (e.is_Number and e.is_zero):  # (a large model's entries are mostly 0)

@@ -33,6 +33,7 @@ from ..equations import Constraints, EquationsOfMotion
 from ..errors import ModelError
 from ..printing import Printable, derivation_latex, derivation_text, text
 from ..sampling import check_inertia, evaluate, random_point
+from ..sparse import SparseRows
 from ..symbols import Multiplier, is_coordinate
 
 
@@ -158,24 +159,27 @@ class Lagrangian:
         T = table.sum_to_backend(self.T, "the kinetic energy T")
         V = table.sum_to_backend(self.V, "the potential energy V")
         D = table.sum_to_backend(self.D, "the dissipation function D")
+        # by the symbols each holds: O(terms), not a traversal per coordinate
         for name, e in (("T", T), ("V", V), ("D", D)):
+            held = e.free_symbols
             for i, a in enumerate(table.a):
-                if e.has(a):
+                if a in held:
                     raise ModelError(
                         f"{name} depends on the acceleration of {display_name(coords[i])}; "
                         "energies may hold only coordinates and velocities"
                     )
+        in_V = V.free_symbols
         for i, v in enumerate(table.v):
-            if V.has(v):
+            if v in in_V:
                 raise ModelError(
                     f"the potential energy V depends on the velocity of "
                     f"{display_name(coords[i])}; velocity-dependent terms belong in T "
                     "(or in the generalized forces)"
                 )
-        Q = []
+        Q, accelerations = [], set(table.a)
         for q in coords:
             Qi = table.to_backend(self.forces[q], f"the generalized force on {display_name(q)}")
-            if any(Qi.has(a) for a in table.a):
+            if Qi.free_symbols & accelerations:
                 raise ModelError(
                     f"the generalized force on {display_name(q)} depends on an acceleration; "
                     "move inertial terms into the kinetic energy T"
@@ -207,18 +211,17 @@ class Lagrangian:
             held = p.free_symbols
             vj = sorted(index_v[s] for s in held if s in index_v)
             xj = sorted(index_x[s] for s in held if s in index_x)
-            Mi = [zero] * n
-            for j in vj:
-                Mi[j] = table.diff(p, v[j])
+            Mi = {j: table.diff(p, v[j]) for j in vj}
             convective = sum((table.diff(p, x[j]) * v[j] for j in xj), zero)
             convective += table.diff(p, time)
             dLdq = dL.diff(x[i])
             dDdv = dD.diff(v[i])
-            M.append(Mi)
+            M.append(Mi)  # row i of the mass matrix by its entries
             F.append(Q[i] + dLdq - dDdv - convective)
             dpdt = sum((Mi[j] * a[j] for j in vj), zero) + convective
             lhs.append(dpdt - dLdq + dDdv)
             steps.append((p, dpdt, dLdq, dDdv))
+        M = SparseRows(M, n, zero)
         check_inertia(table, M, coords)
         eom = EquationsOfMotion(
             table=table,

@@ -32,8 +32,10 @@ from fractions import Fraction
 from importlib import resources
 
 import numpy as np
+import scipy.sparse as sps
 import symengine as se
 import sympy as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 from symengine.lib import symengine_wrapper as _sew
 
 from ..algebra import _minmax_piecewise, compact, diff
@@ -770,22 +772,21 @@ def _generate(model, events, signals) -> ModelCode:
     names = model.state_names
     # the mass matrix holds its non-smooth functions as modes too, on the same surfaces as
     # phi: (2 + sign q) q'' = -q must switch at q = 0 exactly, not be integrated across it
-    E, held = [], []  # held[i]: the columns of row i's nonzero entries (its structure)
+    # E[i]: column -> entry, its nonzero entries only; held[i]: their columns (its structure)
+    E, held = [], []
     for i, row in enumerate(model.E):
-        E.append([])
+        E.append({})
         held.append([])
-        for j, e in enumerate(row):
+        for j, e in row.items():
             e = se.sympify(e)
-            if isinstance(e, se.Number):  # most entries (0, 1, a mass): nothing to print
-                E[i].append(e)
-                if not e.is_zero:
-                    held[i].append(j)
-                continue
             held[i].append(j)
+            if isinstance(e, se.Number):  # most entries (1, a mass): nothing to print
+                E[i][j] = e
+                continue
             e = pr.c(e)
             pr.check_piecewise(e.atoms(se.Piecewise),
                                f"the mass matrix entry E[{names[i]}, {names[j]}]")
-            E[i].append(compact(pr.with_modes(e)))
+            E[i][j] = compact(pr.with_modes(e))
     phi = []
     for i, p in enumerate(model.phi):
         what = f"the equation of {names[i]}'"
@@ -817,7 +818,7 @@ def _generate(model, events, signals) -> ModelCode:
             index[v] for v in e.free_symbols if v in index}
 
     in_E = {i: [(j, states_in(E[i][j])) for j in held[i]] for i in B}
-    R = []
+    R, pattern = [], []
     for i in range(nx):
         ks = states_in(phi[i]) | {k for _, ks in in_E.get(i, []) for k in ks}
         for k in sorted(ks):
@@ -827,6 +828,7 @@ def _generate(model, events, signals) -> ModelCode:
                     r -= diff(E[i][j], X[k]) * F[j]
             if r == 0:
                 continue
+            pattern.append((i, k))
             R.append((f"J[{i * nx + k}]", pr.ready(
                 compact(r), f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau "
                 "uses,")))
@@ -866,6 +868,7 @@ def _generate(model, events, signals) -> ModelCode:
         # a diagonal mass block (masses on their own coordinates: a chain) is held as its
         # diagonal and solved by division, O(NB) rather than a dense LU's O(NB^3)
         f"#define EB_DIAGONAL {int(diagonal)}",
+        _band_code(newton_band(nx, pattern, B, held, diagonal)),
         "#define MEM(k) (m[2 * NG + (k)])  /* a play operator's held output */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
@@ -915,7 +918,8 @@ def _generate(model, events, signals) -> ModelCode:
         f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;"
         if B and not diagonal else "",
         _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
-               + ([(f"Eb[{a}]", E[i][i]) for a, i in enumerate(B)] if diagonal else
+               + ([(f"Eb[{a}]", E[i].get(i, se.Integer(0))) for a, i in enumerate(B)]
+                  if diagonal else
                   [(f"Eb[{a * len(B) + position[j]}]", E[i][j]) for a, i in enumerate(B)
                    for j in held[i]]), what="the model's equations"),
         "}",
@@ -952,6 +956,79 @@ def _generate(model, events, signals) -> ModelCode:
                      kinds=[SurfaceKind(pr.kinds.get(k, 0)) for k in range(ng)],
                      labels=[pr.labels.get(k, "") for k in range(ng)],
                      equations_source=equations_source)
+
+
+#: Radau's Newton matrices mu/h I - J are factored as band matrices (after a reverse
+#: Cuthill-McKee ordering) from this many states on, when the band is narrow enough; below
+#: it, and for wide bands, dense LU (small models keep their digits).
+BAND_MIN_STATES = 32
+
+
+@dataclass(frozen=True)
+class Band:
+    """The Newton matrix's band: ``order[new] = old`` state index, ``kl``/``ku`` its lower
+    and upper bandwidths in that order; ``None`` from `newton_band` means dense."""
+
+    order: tuple[int, ...]
+    kl: int
+    ku: int
+
+
+def newton_band(nx: int, pattern, block: list[int], held, diagonal: bool) -> Band | None:
+    """The band of J = E^-1 (dphi/dx - dE/dx f) in a bandwidth-reducing order.
+
+    ``pattern``: the (row, state) entries of dphi/dx - dE/dx f the code writes. A diagonal
+    mass block keeps that pattern; any other block E_BB couples the rows of each connected
+    group of its entries (E_BB^-1 of an irreducible block is full), so every row of a group
+    takes the union of the group's patterns. The order is SciPy's reverse Cuthill-McKee of
+    the symmetrized pattern (George and Liu, Computer Solution of Large Sparse Positive
+    Definite Systems, 1981, ch. 4); partial pivoting then needs kl extra upper diagonals
+    (LAPACK's dgbtrf storage). The band is used when it is narrow: 2 (2 kl + ku + 1) <= nx,
+    where its factorization costs about nx kl (2 kl + ku) flops, at most 3/8 of a dense LU's.
+    """
+    if nx < BAND_MIN_STATES:
+        return None
+    rows: list[set[int]] = [set() for _ in range(nx)]
+    for i, k in pattern:
+        rows[i].add(k)
+    if block and not diagonal:
+        parent = {i: i for i in block}
+
+        def find(i):
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        for i in block:
+            for j in held[i]:
+                if j in parent:
+                    parent[find(i)] = find(j)
+        groups: dict[int, set[int]] = {}
+        for i in block:
+            groups.setdefault(find(i), set()).update(rows[i])
+        for i in block:
+            rows[i] = set(groups[find(i)])
+    r = [i for i in range(nx) for _ in rows[i]] + list(range(nx))
+    c = [k for i in range(nx) for k in rows[i]] + list(range(nx))
+    P = sps.csr_matrix((np.ones(len(r)), (r, c)), shape=(nx, nx))
+    order = reverse_cuthill_mckee((P + P.T).tocsr(), symmetric_mode=True)
+    new = np.empty(nx, dtype=int)
+    new[order] = np.arange(nx)
+    d = new[np.asarray(r)] - new[np.asarray(c)]  # row - column in the new order
+    kl, ku = int(max(d.max(), 0)), int(max(-d.min(), 0))
+    if 2 * (2 * kl + ku + 1) > nx:  # wide: dense LU costs about as little (nx^3 / 3 flops)
+        return None
+    return Band(tuple(int(o) for o in order), kl, ku)
+
+
+def _band_code(band: Band | None) -> str:
+    if band is None:
+        return "#define JBAND 0\n#define JKL 0\n#define JKU 0\n" \
+               "__attribute__((unused)) static const int JPERM[1] = {0};"
+    return (f"#define JBAND 1  /* Radau's Newton matrices as band matrices */\n"
+            f"#define JKL {band.kl}\n#define JKU {band.ku}\n"
+            f"static const int JPERM[{len(band.order)}] = {{{', '.join(map(str, band.order))}}};")
 
 
 # After solvers.c, so that sizeof(Run) is the one the integrators use. build.load compares

@@ -23,6 +23,7 @@ import sympy as sp
 from ...equations import EquationsOfMotion
 from ...errors import ModelError
 from ...model import state_name
+from ...sparse import SparseRows
 from ...switched import resolve_modes
 from ...symbols import t
 from ..lagrangian import Lagrangian
@@ -823,27 +824,27 @@ def _drive(eom, driven):
     """Replace the Lagrange equation of each driven coordinate (whose reaction is the
     source's unknown effort) by the kinematic one, q' = input."""
     table = eom.table
-    M = [list(row) for row in eom._M]
+    M = [dict(row.items()) for row in eom._M]  # column -> nonzero entry
     F = list(eom._F)
     lhs, rhs = list(eom._lhs), list(eom._rhs)
     user = list(eom.equations)
     for q, signal, label in driven:
         j = eom.coordinates.index(q)
         for i in range(len(M)):
-            if i != j and M[i][j] != 0:
+            if i != j and j in M[i]:
                 raise ModelError(
                     f"{label} is driven by a source, but the inertia of "
                     f"{eom.coordinates[i]} couples to its acceleration (a coordinate measured "
                     "relative to it?), which the source does not fix; measure from ground"
                 )
         u = table.to_backend(signal)
-        zero = table.sympify(0)
-        M[j] = [zero] * len(M)
+        M[j] = {}
         F[j] = u - table.v[j]
         lhs[j], rhs[j] = table.v[j], u
         user[j] = sp.Eq(q.diff(t), signal)
-    return EquationsOfMotion(table, eom.coordinates, M, F, lhs=lhs, rhs=rhs,
-                             energies=eom._energies, method="Network", user_equations=user)
+    return EquationsOfMotion(table, eom.coordinates, SparseRows(M, len(M), table.sympify(0)),
+                             F, lhs=lhs, rhs=rhs, energies=eom._energies, method="Network",
+                             user_equations=user)
 
 
 def _identifier(node: str) -> str:

@@ -134,13 +134,26 @@ typedef struct {
     Run *run;
 } Ctx;
 
+/* Radau's Newton matrices: dense, or (JBAND, from codegen.newton_band) band matrices in
+ * LAPACK's dgbtrf storage, A(i, j) at [j * LDAB + KV + i - j] for the states in the order
+ * JPERM (new -> old), with KL more upper diagonals for the row interchanges. */
+#if JBAND
+#define KV (JKL + JKU)
+#define LDAB (2 * JKL + JKU + 1)
+#define LU_SIZE (NXA * LDAB)
+#else
+#define LU_SIZE (NXA * NXA)
+#endif
+
 typedef struct {
     Ctx c; Scratch s;
     double t, h_abs; double x[NXA], f[NXA];
     double t_old, h; double x_old[NXA];
     double K[16][NXA]; int dense8_ready; double F8[7][NXA];
     double J[NXA * NXA]; int current_jac, lu_valid, have_sol, have_old;
-    double LUr[NXA * NXA]; int pivr[NXA]; double complex LUc[NXA * NXA]; int pivc[NXA];
+    double LUr[LU_SIZE]; int pivr[NXA]; double complex LUc[LU_SIZE]; int pivc[NXA];
+    double pr[NXA]; double complex pc[NXA]; int kvr, kvc;  /* JBAND: a permuted right-hand
+                                                              side, U's bandwidths */
     double Z[3][NXA]; double Q[3][NXA]; double h_abs_old, err_old;
     double y6[NXA]; int stiff_count, nonstiff_count;
     double g_old[NGA], g_new[NGA];
@@ -192,6 +205,57 @@ static void lu_solve_cplx(const double complex *A, const int *piv, int n, double
     for (int i = 1; i < n; i++) { double complex s = b[i]; for (int j = 0; j < i; j++) s -= A[i * n + j] * b[j]; b[i] = s; }
     for (int i = n - 1; i >= 0; i--) { double complex s = b[i]; for (int j = i + 1; j < n; j++) s -= A[i * n + j] * b[j]; b[i] = s / A[i * n + i]; }
 }
+
+#if JBAND
+/* LU with partial pivoting of a band matrix (LAPACK's dgbtf2, 0-based; Golub and Van Loan,
+ * Matrix Computations, 4.3.5): the row interchanges are applied to the columns to the
+ * right only, so the solve interleaves them with the columns of L (dgbtrs). O(n kl (kl +
+ * ku)) instead of O(n^3). One body for the real and the complex matrix. */
+#define BAND_LU(NAME, SOLVE, T, ABS)                                                      \
+static int NAME(T *AB, int *piv, int *kv) {                                                \
+    int ju = 0; *kv = 0;                                                                   \
+    for (int j = 0; j < NX; j++) {                                                         \
+        int km = JKL < NX - 1 - j ? JKL : NX - 1 - j;                                      \
+        T *col = AB + (long)j * LDAB + KV;                                                 \
+        int jp = 0; double big = ABS(col[0]);                                              \
+        for (int i = 1; i <= km; i++) if (ABS(col[i]) > big) { big = ABS(col[i]); jp = i; } \
+        if (big == 0.0 || !isfinite(big)) return -1;                                       \
+        piv[j] = j + jp;                                                                   \
+        int top = j + JKU + jp < NX - 1 ? j + JKU + jp : NX - 1;                           \
+        if (top > ju) ju = top;                                                            \
+        if (jp != 0)                                                                       \
+            for (int c = j; c <= ju; c++) {                                                \
+                T *a = AB + (long)c * LDAB + KV - c;                                       \
+                T tmp = a[j]; a[j] = a[j + jp]; a[j + jp] = tmp;                            \
+            }                                                                              \
+        T inv = 1.0 / col[0];                                                              \
+        col[0] = inv;  /* the solve multiplies by the pivot's reciprocal */                \
+        for (int i = 1; i <= km; i++) col[i] *= inv;                                       \
+        for (int c = j + 1; c <= ju; c++) {                                                \
+            T *a = AB + (long)c * LDAB + KV - c, u = a[j];                                 \
+            if (u != 0.0) for (int i = 1; i <= km; i++) a[j + i] -= col[i] * u;           \
+        }                                                                                  \
+        if (ju - j > *kv) *kv = ju - j;                                                    \
+    }                                                                                      \
+    return 0;                                                                              \
+}                                                                                          \
+/* kv: the upper bandwidth U reached (JKU without row interchanges, at most KV) */         \
+static void SOLVE(const T *AB, const int *piv, int kv, T *b) {                             \
+    for (int j = 0; j < NX - 1; j++) {                                                     \
+        int km = JKL < NX - 1 - j ? JKL : NX - 1 - j, p = piv[j];                          \
+        if (p != j) { T tmp = b[j]; b[j] = b[p]; b[p] = tmp; }                             \
+        const T *col = AB + (long)j * LDAB + KV;                                           \
+        for (int i = 1; i <= km; i++) b[j + i] -= col[i] * b[j];                           \
+    }                                                                                      \
+    for (int j = NX - 1; j >= 0; j--) {                                                    \
+        const T *a = AB + (long)j * LDAB + KV - j;                                         \
+        b[j] *= a[j];                                                                      \
+        for (int i = j - kv > 0 ? j - kv : 0; i < j; i++) b[i] -= a[i] * b[j];             \
+    }                                                                                      \
+}
+BAND_LU(band_lu_real, band_solve_real, double, fabs)
+BAND_LU(band_lu_cplx, band_solve_cplx, double complex, cabs)
+#endif
 
 /* ---------------------------------------------------------------- model evaluation ------ */
 static void eval_inputs(Ctx *c, double t, double *u) {
@@ -647,23 +711,66 @@ static void dense(Work *w, int method, double theta, double *out) {
 
 /* ---------------------------------------------------------------- Radau IIA -------------- */
 static int radau_lu(Work *w, double h) {
-    double complex muc = RAD_MUC_RE + I * RAD_MUC_IM;
+    const double complex muc_h = (RAD_MUC_RE + I * RAD_MUC_IM) / h;
+    const double mur_h = RAD_MUR / h;
+#if JBAND
+    /* the band of mu/h I - J in the order JPERM; the entries outside it are zero in the
+     * model's Jacobian (a sliding motion's difference quotients may hold more: then this is
+     * a modified Newton matrix, whose iteration still converges to the stage equations or
+     * fails, and the step is retried smaller) */
+    memset(w->LUr, 0, sizeof(w->LUr)); memset(w->LUc, 0, sizeof(w->LUc));
+    for (int j = 0; j < NX; j++) {
+        int lo = j - JKU > 0 ? j - JKU : 0, hi = j + JKL < NX - 1 ? j + JKL : NX - 1;
+        for (int i = lo; i <= hi; i++) {
+            double e = (i == j) ? 1.0 : 0.0, a = w->J[(long)JPERM[i] * NX + JPERM[j]];
+            w->LUr[(long)j * LDAB + KV + i - j] = mur_h * e - a;
+            w->LUc[(long)j * LDAB + KV + i - j] = muc_h * e - a;
+        }
+    }
+    if (band_lu_real(w->LUr, w->pivr, &w->kvr) || band_lu_cplx(w->LUc, w->pivc, &w->kvc))
+        return ST_SINGULAR;
+#else
     for (int i = 0; i < NX; i++)
         for (int j = 0; j < NX; j++) {
             double e = (i == j) ? 1.0 : 0.0;
-            w->LUr[i * NX + j] = RAD_MUR / h * e - w->J[i * NX + j];
-            w->LUc[i * NX + j] = muc / h * e - w->J[i * NX + j];
+            w->LUr[i * NX + j] = mur_h * e - w->J[i * NX + j];
+            w->LUc[i * NX + j] = muc_h * e - w->J[i * NX + j];
         }
     if (lu_real(w->LUr, w->pivr, NX) || lu_cplx(w->LUc, w->pivc, NX)) return ST_SINGULAR;
+#endif
     w->lu_valid = 1;
     return ST_OK;
+}
+
+/* b <- (mu_r/h I - J)^-1 b and b <- (mu_c/h I - J)^-1 b with the factors of radau_lu. */
+static void radau_solve_real(Work *w, double *b) {
+#if JBAND
+    for (int i = 0; i < NX; i++) w->pr[i] = b[JPERM[i]];
+    band_solve_real(w->LUr, w->pivr, w->kvr, w->pr);
+    for (int i = 0; i < NX; i++) b[JPERM[i]] = w->pr[i];
+#else
+    lu_solve_real(w->LUr, w->pivr, NX, b);
+#endif
+}
+static void radau_solve_cplx(Work *w, double complex *b) {
+#if JBAND
+    for (int i = 0; i < NX; i++) w->pc[i] = b[JPERM[i]];
+    band_solve_cplx(w->LUc, w->pivc, w->kvc, w->pc);
+    for (int i = 0; i < NX; i++) b[JPERM[i]] = w->pc[i];
+#else
+    lu_solve_cplx(w->LUc, w->pivc, NX, b);
+#endif
 }
 
 static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double tol, int *n_iter, double *rate_out) {
     double (*W)[NXA] = w->W, (*F)[NXA] = w->F, *yy = w->yy, *fr = w->fr;
     double complex *fc = w->fc;
     double dWn_old = -1.0, rate = -1.0;
-    double complex muc = RAD_MUC_RE + I * RAD_MUC_IM;
+    /* mu/h once: a complex divided by h in the loop is a call of __divdc3 per state */
+    const double complex muc_h = (RAD_MUC_RE + I * RAD_MUC_IM) / h;
+    const double mur_h = RAD_MUR / h;
+    const double complex t0c = RAD_TI[1][0] + I * RAD_TI[2][0], t1c = RAD_TI[1][1] + I * RAD_TI[2][1],
+                         t2c = RAD_TI[1][2] + I * RAD_TI[2][2];
     for (int i = 0; i < NX; i++)
         for (int r = 0; r < 3; r++) W[r][i] = RAD_TI[r][0] * w->Z[0][i] + RAD_TI[r][1] * w->Z[1][i] + RAD_TI[r][2] * w->Z[2][i];
     int converged = 0, k;
@@ -675,12 +782,11 @@ static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double t
         }
         if (bad) break;
         for (int i = 0; i < NX; i++) {
-            fr[i] = RAD_TI[0][0] * F[0][i] + RAD_TI[0][1] * F[1][i] + RAD_TI[0][2] * F[2][i] - RAD_MUR / h * W[0][i];
-            fc[i] = (RAD_TI[1][0] + I * RAD_TI[2][0]) * F[0][i] + (RAD_TI[1][1] + I * RAD_TI[2][1]) * F[1][i]
-                  + (RAD_TI[1][2] + I * RAD_TI[2][2]) * F[2][i] - muc / h * (W[1][i] + I * W[2][i]);
+            fr[i] = RAD_TI[0][0] * F[0][i] + RAD_TI[0][1] * F[1][i] + RAD_TI[0][2] * F[2][i] - mur_h * W[0][i];
+            fc[i] = t0c * F[0][i] + t1c * F[1][i] + t2c * F[2][i] - muc_h * (W[1][i] + I * W[2][i]);
         }
-        lu_solve_real(w->LUr, w->pivr, NX, fr);
-        lu_solve_cplx(w->LUc, w->pivc, NX, fc);
+        radau_solve_real(w, fr);
+        radau_solve_cplx(w, fc);
         double s = 0.0;
         for (int i = 0; i < NX; i++) {
             double a = fr[i] / scale[i], b = creal(fc[i]) / scale[i], d = cimag(fc[i]) / scale[i];
@@ -752,7 +858,7 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
             ZE[i] = (RAD_E[0] * w->Z[0][i] + RAD_E[1] * w->Z[1][i] + RAD_E[2] * w->Z[2][i]) / h;
             err[i] = w->f[i] + ZE[i];
         }
-        lu_solve_real(w->LUr, w->pivr, NX, err);
+        radau_solve_real(w, err);
         weights(r, w->x, y_new, scale);
         err_norm = rms(err, scale);
         double safety = 0.9 * (2 * RAD_MAXIT + 1) / (double)(2 * RAD_MAXIT + n_iter);
@@ -760,7 +866,7 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
             for (int i = 0; i < NX; i++) yy[i] = w->x[i] + err[i];
             if (rhs(c, w->t, yy, ff) == ST_OK) {
                 for (int i = 0; i < NX; i++) err[i] = ff[i] + ZE[i];
-                lu_solve_real(w->LUr, w->pivr, NX, err);
+                radau_solve_real(w, err);
                 err_norm = rms(err, scale);
             }
         }
