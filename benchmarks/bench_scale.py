@@ -141,7 +141,11 @@ def main() -> None:
               + f" | {dense * 1e3:.1f} ms / {sparse * 1e3:.1f} ms", flush=True)
     if len(rows) > 1:
         print("growth exponents d log(time) / d log(N) between successive sizes:")
-        for (n0, a), (n1, b) in zip(rows, rows[1:]):
+        pairs = list(zip(rows, rows[1:]))
+        by_n = dict(rows)
+        if 100 in by_n and 1000 in by_n:  # the span, as one exponent per stage
+            pairs.append(((100, by_n[100]), (1000, by_n[1000])))
+        for (n0, a), (n1, b) in pairs:
             ex = [math.log(max(b[c], 1e-6) / max(a[c], 1e-6)) / math.log(n1 / n0) for c in cols]
             print(f"{n0:>5}->{n1:<5} | " + " | ".join(f"{e:11.2f}" for e in ex))
     print("targets: N = 100 in <= 2 s and N = 1000 in <= 15 s total; exponents <= 1.3")
