@@ -33,9 +33,10 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_stiff.py
 	$(PY) benchmarks/bench_hybrid.py
-	$(PY) benchmarks/bench_scale.py 10 100 200 400
+	$(PY) benchmarks/bench_scale.py 10 100 200 400 1000
 	$(PY) benchmarks/bench_scale.py --ladder 50 100 200
-	$(PY) benchmarks/bench_scale.py --stiff 100
+	$(PY) benchmarks/bench_scale.py --stiff 100 1000
+	$(PY) benchmarks/bench_pendulum.py 10 20 30 40
 	command -v ngspice >/dev/null 2>&1 || apt-get install -y -q ngspice >/dev/null 2>&1 \
 		|| echo "ngspice could not be installed: bench_converter prints dynsim alone"
 	$(PY) benchmarks/bench_converter.py

@@ -375,9 +375,10 @@ def _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
 class _Prepared:
     """Everything fixed by (model, events, signal shapes): compiled code and the layout."""
 
-    def __init__(self, model, events, signals):
+    def __init__(self, model, events, signals, jacobian: bool = True):
         t0 = time.perf_counter()
-        self.code = codegen.generate(model, events, signals)
+        self.jacobian = jacobian
+        self.code = codegen.generate(model, events, signals, jacobian=jacobian)
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
                                            self.code.abi, self.code.equations_source)
         self.parameter_names = [p.name for p in self.code.parameters]
@@ -387,12 +388,18 @@ class _Prepared:
         self.compile_time = time.perf_counter() - t0
 
 
-def _prepared(model, events, signals) -> _Prepared:
+def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
+    """The compiled model; with ``jacobian=False`` (an explicit method) a library without
+    the analytic Jacobian unless one with it is already at hand."""
     key = (tuple(ev.key() for ev in events),
            codegen.signal_structure(signals, len(model.inputs)))
     memo = model.cache.setdefault("compiled", {})
+    if (*key, True) in memo or jacobian:
+        key = (*key, True)
+    else:
+        key = (*key, False)
     if key not in memo:
-        memo[key] = _Prepared(model, events, signals)
+        memo[key] = _Prepared(model, events, signals, jacobian=key[-1])
     return memo[key]
 
 
@@ -771,7 +778,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
                               max_steps=max_steps, first_step=first_step, max_step=max_step,
                               events=events)
     t_start = time.perf_counter()
-    prep = _prepared(model, events, signals)
+    prep = _prepared(model, events, signals, jacobian=opts.method.uses_jacobian)
     p_vals = _params_values(model, params, prep)
     p = np.array([float(p_vals[n]) for n in prep.parameter_names] or [0.0])
     x = np.array([float(v) for v in x_vals])
@@ -1092,7 +1099,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                                 or workers < 1):
         raise ModelError(f"workers must be a positive whole number or None, not {workers!r}")
     signals = _signals(model, inputs)
-    prep = _prepared(model, events, signals)
+    prep = _prepared(model, events, signals, jacobian=opts.method.uses_jacobian)
     x_vals = _x0_values(model, x0)
     p_vals = _params_values(model, params, prep)
     batch = _batch_size(model, x_vals, p_vals) or 1

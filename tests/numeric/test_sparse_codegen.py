@@ -140,3 +140,60 @@ def test_the_chain_is_factored_in_a_narrow_band():
     # reverse Cuthill-McKee order (the natural order x.., v.. has bandwidth n)
     assert "#define JBAND 1" in code.source
     assert "#define JKL 3" in code.source and "#define JKU 3" in code.source
+
+
+def test_grouping_by_the_varying_factors_is_an_exact_rewrite():
+    """grouped(e) = e identically: sum_k c_k f = f sum_k c_k, with f the factors that vary
+    during a run (states x[i], inputs, modes) and c_k the parameters p[k] and numbers."""
+    import symengine as se
+
+    x0, x1, p0, p1, p2 = se.symbols("x[0] x[1] p[0] p[1] p[2]")
+    e = (p0 * p1 * se.cos(x0) * x1 + p0 * p2 * se.cos(x0) * x1 + 3 * p0 * se.cos(x0) * x1
+         - p1 * se.sin(x1) + 2 * p1 * se.sin(x1) * p2 + p0 + p1 * p2)
+    g = codegen.grouped(e)
+    assert se.expand(g - e) == 0
+    # one term per varying part: cos(x0) x1 (p0 (3 + p1 + p2)), sin(x1) p1 (2 p2 - 1)
+    assert sum(1 for a in g.args if x0 in a.free_symbols) == 1
+    assert sum(1 for a in g.args if x1 in a.free_symbols) == 2
+    # the n-link pendulum's equations: every entry, exactly
+    from tests.helpers import n_link_pendulum
+
+    qs, ms, ls, gr, T, V = n_link_pendulum(4)
+    ss = ds.Lagrangian(T, V, coordinates=qs).equations().state_space()
+    model = contract_of(ss)
+    pr = codegen._Printer(model, codegen._parameters(model, []))
+    for e in [*model.phi, *model.E.values()]:
+        c = pr.c(e)
+        assert se.expand(codegen.grouped(c) - c) == 0
+
+
+def test_split_blocks_and_a_library_without_the_jacobian_give_the_same_motion(monkeypatch):
+    """Large blocks become functions of about SPLIT_NODES nodes, each with its own common
+    subexpressions; an explicit method's library leaves the analytic Jacobian out (forward
+    differences should anything ask); a Radau run builds the one with it. The motions agree
+    with the one-block, full library (the 6-link pendulum, a dense mass matrix)."""
+    from tests.helpers import n_link_pendulum
+
+    def model():
+        qs, ms, ls, g, T, V = n_link_pendulum(6)
+        ss = ds.Lagrangian(T, V, coordinates=qs).equations().state_space()
+        vals = {**{m: 1.0 for m in ms}, **{l: 0.5 + 0.1 * i for i, l in enumerate(ls)},
+                g: 9.81}
+        return ss, vals
+
+    ss, vals = model()
+    x0 = {n: (0.2 * (i % 3) if i < 6 else 0.0) for i, n in enumerate(ss.state_names)}
+    opts = dict(x0=x0, params=vals, rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 1, 11))
+    whole = ss.simulate(1.0, method="Radau", **opts)
+    assert "model_phi_part" not in codegen.generate(contract_of(ss), [], {}).equations_source
+    monkeypatch.setattr(codegen, "SPLIT_NODES", 200)
+    split, _ = model()
+    code = codegen.generate(contract_of(split), [], {}, jacobian=False)
+    assert "#define HAVE_JACOBIAN 0" in code.source and code.jacobian_source == ""
+    assert "model_phi_part1" in code.source + code.equations_source
+    rk = split.simulate(1.0, method="DOP853", **opts)
+    assert rk.stats["jacobian_evaluations"] == 0
+    radau = split.simulate(1.0, method="Radau", **opts)  # now with its Jacobian
+    assert radau.stats["compile_cached"] is False and radau.stats["jacobian_evaluations"] > 0
+    np.testing.assert_allclose(radau.states, whole.states, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(rk.states, whole.states, rtol=1e-7, atol=1e-9)

@@ -508,7 +508,8 @@ def _compile(cc, key, ccid, sources, folder: Path) -> Path:
     try:
         try:
             (tmp / "model.c").write_text(source)
-            (tmp / "jacobian.c").write_text(jacobian_source)
+            if jacobian_source:
+                (tmp / "jacobian.c").write_text(jacobian_source)
             if equations_source:
                 (tmp / "equations.c").write_text(equations_source)
         except OSError as exc:
@@ -516,11 +517,12 @@ def _compile(cc, key, ccid, sources, folder: Path) -> Path:
         flags = [*CFLAGS, f'-DDYNSIM_KEY="{key}"']
         jac_flags = [f for f in flags if not f.startswith("-O")] + _jac_flags(jacobian_source)
         deadline = time.monotonic() + timeout()
-        units = [  # in parallel
-            [*flags, "-c", "-o", str(tmp / "model.o"), str(tmp / "model.c")],
-            [*jac_flags, "-c", "-o", str(tmp / "jacobian.o"), str(tmp / "jacobian.c")],
-        ]
-        objects = [str(tmp / "model.o"), str(tmp / "jacobian.o")]
+        units = [[*flags, "-c", "-o", str(tmp / "model.o"), str(tmp / "model.c")]]
+        objects = [str(tmp / "model.o")]
+        if jacobian_source:  # (none for a library of the explicit methods only)
+            units.append([*jac_flags, "-c", "-o", str(tmp / "jacobian.o"),
+                          str(tmp / "jacobian.c")])
+            objects.append(str(tmp / "jacobian.o"))
         if equations_source:
             eq_flags = ([f for f in flags if not f.startswith("-O")]
                         + _equations_flags(equations_source))

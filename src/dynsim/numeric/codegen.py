@@ -725,13 +725,109 @@ def _block(name_values, indent="    ", what: str = "the model") -> str:
     return "\n".join(lines)
 
 
+def _constant(e) -> bool:
+    """Whether e holds only parameters (C names p[k]) and numbers: fixed during a run."""
+    return all(str(s).startswith("p[") for s in e.free_symbols)
+
+
+def grouped(e):
+    """A sum with its terms grouped by the factors that vary during a run.
+
+    sum_k (c_k * f) = f * sum_k c_k, with f the product of a term's factors that hold a
+    state, an input, t or a mode and c_k the rest (numbers and parameters), and the common
+    factors of the c_k taken out of their sum: the mass matrix of the n-link pendulum,
+    M_ij = sum_{k >= max(i, j)} m_k l_i l_j cos(q_i - q_j) expanded, becomes cos(q_i) cos(q_j)
+    l_i l_j (m_j + ... + m_{n-1}) + ..., whose parameter sums recur across entries (and
+    so become one common subexpression each). An exact rewrite (distributivity); only the
+    rounding of the sum changes. Sums of fewer than 3 terms are left as they are.
+    """
+    if type(e).__name__ != "Add" or len(e.args) < 3:
+        return e
+    groups: dict = {}
+    order = []
+    for term in e.args:
+        factors = term.args if type(term).__name__ == "Mul" else (term,)
+        vary = tuple(sorted((f for f in factors if not _constant(f)), key=str))
+        const = [f for f in factors if _constant(f)]
+        if vary not in groups:
+            groups[vary] = []
+            order.append(vary)
+        groups[vary].append(const)
+    if len(order) == len(e.args):
+        return e  # no two terms share their varying part
+    out = []
+    for vary in order:
+        consts = groups[vary]
+        common = set(consts[0])
+        for c in consts[1:]:
+            common &= set(c)
+        common.discard(se.Integer(-1))
+        rest = se.Add(*[se.Mul(*[f for f in c if f not in common]) for c in consts])
+        out.append(se.Mul(*common, rest, *vary))
+    return se.Add(*out)
+
+
+#: A block of statements larger than this many expression nodes is split into functions
+#: of about this size, each with the common subexpressions of its own statements (SymEngine's
+#: cse and gcc's register allocation both grow faster than linearly with a block's size:
+#: one 500 kB function of the 30-link pendulum took gcc -O1 59 s, 23 s of it in register
+#: assignment). Smaller blocks are one function with one cse, as before.
+SPLIT_NODES = 1000
+
+
+def _nodes(e, seen: set) -> int:
+    """The expression nodes of e not counted before (a DAG's size)."""
+    if e in seen:
+        return 0
+    seen.add(e)
+    return 1 + sum(_nodes(a, seen) for a in e.args)
+
+
+def _chunks(name_values, limit: int) -> list[list]:
+    """Consecutive (target, expression) groups of about ``limit`` nodes each."""
+    out, cur, size, seen = [], [], 0, set()
+    for tv in name_values:
+        k = _nodes(tv[1], seen)
+        if cur and size + k > limit:
+            out.append(cur)
+            cur, size, seen = [], 0, set()
+            k = _nodes(tv[1], seen)
+        cur.append(tv)
+        size += k
+    if cur:
+        out.append(cur)
+    return out
+
+
+def _split_block(fname: str, decl: str, args: str, name_values,
+                 what: str) -> tuple[str, str]:
+    """(helper functions, body) computing the statements of ``name_values`` inside the
+    function ``fname``(``decl``): one block when small, else parts of about SPLIT_NODES
+    nodes, each a static function with its own common subexpressions (the parts write
+    disjoint targets, in order)."""
+    parts = _chunks(name_values, SPLIT_NODES) if name_values else []
+    if len(parts) <= 1:
+        return "", _block(name_values, what=what)
+    helpers, calls = [], []
+    void = " ".join(f"(void){a.strip()};" for a in args.split(","))
+    for k, part in enumerate(parts):
+        helpers += [f"static void {fname}_part{k}({decl}) {{", f"    {void}",
+                    _block(part, what=what), "}"]
+        calls.append(f"    {fname}_part{k}({args});")
+    return "\n".join(helpers), "\n".join(calls)
+
+
 _DEPTH = 4000  # Python frames for converting deeply nested expressions (~4 per level)
 
 
-def generate(model, events=(), signals=None) -> ModelCode:
+def generate(model, events=(), signals=None, jacobian: bool = True) -> ModelCode:
     """C source for ``model`` (a StateSpace) with user ``events`` and input ``signals``.
 
     ``signals`` maps each input index to a Signal; numbers go into the run-time array sp.
+    ``jacobian=False`` leaves the analytic Jacobian out (the explicit methods never use
+    it, and it is the largest part of a big model's code): ``jacobian_source`` is then
+    empty and the library's Jacobian, should anything ask for it, is forward differences
+    of the right-hand side.
     """
     # SymPy <-> SymEngine conversion recurses once per nesting level: sin(sin(...(x)))
     # 300 deep needs more than Python's default 1000 frames. A bounded raise, so that the C
@@ -740,7 +836,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
     old = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old, _DEPTH))
     try:
-        return _generate(model, events, signals)
+        return _generate(model, events, signals, jacobian)
     except RecursionError:
         raise ModelError(
             "the model's expressions are nested too deeply to be compiled (more than about "
@@ -751,7 +847,7 @@ def generate(model, events=(), signals=None) -> ModelCode:
         sys.setrecursionlimit(old)
 
 
-def _generate(model, events, signals) -> ModelCode:
+def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
     table = model.table
     ev_exprs = [table.to_backend(ev.expression, f"event {ev.label}") for ev in events]
     resets = [
@@ -786,13 +882,13 @@ def _generate(model, events, signals) -> ModelCode:
             e = pr.c(e)
             pr.check_piecewise(e.atoms(se.Piecewise),
                                f"the mass matrix entry E[{names[i]}, {names[j]}]")
-            E[i][j] = compact(pr.with_modes(e))
+            E[i][j] = grouped(compact(pr.with_modes(e)))
     phi = []
     for i, p in enumerate(model.phi):
         what = f"the equation of {names[i]}'"
         p = pr.c(p)
         pr.check_piecewise(p.atoms(se.Piecewise), what)  # shown before modes replace it
-        phi.append(pr.ready(compact(pr.with_modes(p)), what))
+        phi.append(pr.ready(grouped(compact(pr.with_modes(p))), what))
     # unit rows: E row i = e_i and column i zero elsewhere; the rest form the block E_BB
     in_column = [0] * nx
     for cols in held:
@@ -819,7 +915,7 @@ def _generate(model, events, signals) -> ModelCode:
 
     in_E = {i: [(j, states_in(E[i][j])) for j in held[i]] for i in B}
     R, pattern = [], []
-    for i in range(nx):
+    for i in range(nx) if jacobian else ():
         ks = states_in(phi[i]) | {k for _, ks in in_E.get(i, []) for k in ks}
         for k in sorted(ks):
             r = diff(phi[i], X[k])
@@ -830,10 +926,11 @@ def _generate(model, events, signals) -> ModelCode:
                 continue
             pattern.append((i, k))
             R.append((f"J[{i * nx + k}]", pr.ready(
-                compact(r), f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau "
-                "uses,")))
+                grouped(compact(r)), f"the Jacobian entry d({names[i]}')/d({names[k]}), which "
+                "Radau uses,")))
     # outputs read the modes of the dynamics' surfaces (after the Jacobian: no new surface)
-    outputs = [pr.ready(compact(pr.with_modes(pr.c(g), register=False)), f"output {name}")
+    outputs = [pr.ready(grouped(compact(pr.with_modes(pr.c(g), register=False))),
+                        f"output {name}")
                for name, g in model.outputs.items()]
     user_events = [pr.ready(pr.c(e), f"event {ev.label}") for e, ev in zip(ev_exprs, events)]
     pr.check_symbols(outputs, "an output")
@@ -868,14 +965,15 @@ def _generate(model, events, signals) -> ModelCode:
         # a diagonal mass block (masses on their own coordinates: a chain) is held as its
         # diagonal and solved by division, O(NB) rather than a dense LU's O(NB^3)
         f"#define EB_DIAGONAL {int(diagonal)}",
-        _band_code(newton_band(nx, pattern, B, held, diagonal)),
+        f"#define HAVE_JACOBIAN {int(jacobian)}  /* 0: forward differences (explicit methods)*/",
+        _band_code(newton_band(nx, pattern, B, held, diagonal) if jacobian else None),
         "#define MEM(k) (m[2 * NG + (k)])  /* a play operator's held output */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
         f"static const int BIDX[{max(len(B), 1)}] = {{{', '.join(map(str, B)) or '0'}}};",
         _read("csrc/tableaux.h"),
         "@EQUATIONS@",
-        _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */",
+        _JRHS_SIGNATURE + ";  /* in the Jacobian's own translation unit */" if jacobian else "",
         "__attribute__((unused))",
         "static void model_events(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *g) {",
@@ -911,22 +1009,32 @@ def _generate(model, events, signals) -> ModelCode:
         _reset_code(pr, events, resets),
         _inputs_code(signals or {}, nu),
     ]
+    phi_helpers, phi_body = _split_block(
+        "model_phi", "double t, const double *x, const double *u, const double *p, "
+        "const double *m, double *phi, double *Eb", "t, x, u, p, m, phi, Eb",
+        [(f"phi[{i}]", phi[i]) for i in range(nx)]
+        + ([(f"Eb[{a}]", E[i].get(i, se.Integer(0))) for a, i in enumerate(B)]
+           if diagonal else
+           [(f"Eb[{a * len(B) + position[j]}]", E[i][j]) for a, i in enumerate(B)
+            for j in held[i]]), "the model's equations")
+    out_helpers, out_body = _split_block(
+        "model_outputs", "double t, const double *x, const double *u, const double *p, "
+        "const double *m, double *y", "t, x, u, p, m, y",
+        [(f"y[{k}]", g) for k, g in enumerate(outputs)], "the outputs")
     equations = "\n".join([
+        phi_helpers,
         "{linkage}void model_phi(double t, const double *x, const double *u, const double *p,"
         " const double *m, double *phi, double *Eb){end}",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)Eb;",
         f"    for (int z = 0; z < {len(B) * len(B)}; z++) Eb[z] = 0.0;"
         if B and not diagonal else "",
-        _block([(f"phi[{i}]", phi[i]) for i in range(nx)]
-               + ([(f"Eb[{a}]", E[i].get(i, se.Integer(0))) for a, i in enumerate(B)]
-                  if diagonal else
-                  [(f"Eb[{a * len(B) + position[j]}]", E[i][j]) for a, i in enumerate(B)
-                   for j in held[i]]), what="the model's equations"),
+        phi_body,
         "}",
+        out_helpers,
         "{linkage}void model_outputs(double t, const double *x, const double *u, "
         "const double *p, const double *m, double *y){end}",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
-        _block([(f"y[{k}]", g) for k, g in enumerate(outputs)], what="the outputs"),
+        out_body,
         "}"])
     own_unit = len(equations) > SPLIT_EQUATIONS
     hidden = '__attribute__((visibility("hidden"))) '
@@ -945,12 +1053,16 @@ def _generate(model, events, signals) -> ModelCode:
     text = "\n".join(src) + "\n" + _read("csrc/solvers.c") + _ABI
     # The Jacobian is only needed by Radau, seldom evaluated, and the largest function by
     # far: in a unit of its own it compiles in parallel, and with less optimization when big.
+    jac_helpers, jac_body = _split_block(
+        "model_jrhs", "double t, const double *x, const double *u, const double *p, "
+        "const double *m, const double *f, double *J", "t, x, u, p, m, f, J", R,
+        "the Jacobian")
     jac = "\n".join([_PRELUDE, f"#define NG {ng}",
                      "#define MEM(k) (m[2 * NG + (k)])  /* a held value (play, floor) */",
-                     _JRHS_SIGNATURE + " {",
+                     jac_helpers, _JRHS_SIGNATURE + " {",
                      "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)f;",
                      f"    for (int z = 0; z < {nx * nx}; z++) J[z] = 0.0;",
-                     _block(R, what="the Jacobian"), "}"])
+                     jac_body, "}"]) if jacobian else ""
     return ModelCode(text, jac, nx, nu, len(parameters), ny, ng, nev, parameters,
                      surfaces=[pr.show(s) for s in surfaces],
                      kinds=[SurfaceKind(pr.kinds.get(k, 0)) for k in range(ng)],

@@ -28,18 +28,22 @@ class Integrator:
     implicit: bool       # handles stiff problems (Newton iteration on the Jacobian)
     description: str
     aliases: tuple[str, ...] = ()
+    # the analytic Jacobian is generated and compiled for it (Radau, and auto, which may
+    # hand over to Radau); the explicit methods' libraries leave it out
+    uses_jacobian: bool = False
 
 
 AUTO = Integrator("auto", 0, 5, 4, 6, 4, False,
                   "Dormand-Prince 5(4), handing over to Radau IIA when Hairer's stiffness "
-                  "test fires (Radau from the start when the Jacobian at x0 is stiff)")
+                  "test fires (Radau from the start when the Jacobian at x0 is stiff)",
+                  uses_jacobian=True)
 RK45 = Integrator("RK45", 1, 5, 4, 6, 4, False,
                   "Dormand-Prince 5(4), explicit, 4th-order dense output", aliases=("dopri5",))
 DOP853 = Integrator("DOP853", 2, 8, 7, 12, 7, False,
                     "Dormand-Prince 8(5,3), explicit, 7th-order dense output")
 RADAU = Integrator("Radau", 3, 5, 3, 3, 3, True,
                    "Radau IIA order 5, implicit (simplified Newton, analytic Jacobian), "
-                   "for stiff problems")
+                   "for stiff problems", uses_jacobian=True)
 
 INTEGRATORS: tuple[Integrator, ...] = (AUTO, RK45, DOP853, RADAU)
 _BY_NAME = {n.lower(): m for m in INTEGRATORS for n in (m.name, *m.aliases)}

@@ -435,8 +435,9 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
 /* J = df/dx = E^{-1} (dphi/dx - sum_k dE/dx_k f e_k^T); model_jrhs gives the bracket. */
 static int jacobian(Ctx *c, double t, const double *x, const double *f, double *J) {
     Scratch *s = c->s;
-    if (c->nsl) {
-        /* the sliding motion's weights depend on x: forward differences of the field */
+    if (c->nsl || !HAVE_JACOBIAN) {
+        /* the sliding motion's weights depend on x, and a library built for the explicit
+         * methods has no analytic Jacobian: forward differences of the field */
         double xp[NXA], fp[NXA];
         memcpy(xp, x, sizeof(double) * NX);
         for (int j = 0; j < NX; j++) {
@@ -450,6 +451,7 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
         c->run->njev++;
         return ST_OK;
     }
+#if HAVE_JACOBIAN
     memset(s->u, 0, sizeof(s->u));
     eval_inputs(c, t, s->u);
     model_jrhs(t, x, s->u, c->p, c->m, f, J);
@@ -465,6 +467,9 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
 #endif
     for (int i = 0; i < NX * NX; i++)
         if (!isfinite(J[i])) { c->run->saw_nonfinite |= 2; return ST_NONFINITE; }
+#else
+    (void)s;
+#endif
     return ST_OK;
 }
 
