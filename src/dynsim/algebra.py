@@ -594,7 +594,17 @@ def compact(expr):
     if not isinstance(expr, se.Basic):
         return expr
     e = se.expand(expr)
+    if e == expr:
+        return expr
+    ops = se.count_ops(expr)
+    if ops > _COMPACT_BY_OPS:  # printing a large expression twice costs 10x count_ops
+        return e if se.count_ops(e) < ops else expr
     return e if len(str(e)) < len(str(expr)) else expr
+
+
+#: Above this many operations `compact` compares operation counts, below it the printed
+#: lengths (as it always did: the small models' generated code, and so their digits, stay).
+_COMPACT_BY_OPS = 2000
 
 
 def _unconvertible(plain):

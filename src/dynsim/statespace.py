@@ -101,10 +101,15 @@ class StateSpace(Printable):
         w_set = set(w)
         Ew = []  # row i: rate index k -> d G_i / d w_k, where not zero
         w_index = {wk: k for k, wk in enumerate(w)}
-        for g in G:
+        acc, coord_of = set(a), {a[j]: j for j in inertial}
+        for i, g in enumerate(G):
             row = {}
+            # where F_i holds no acceleration, dG_i/da_j is M_ij itself (G = M a - F): no
+            # differentiation of the whole equation per acceleration (the n-link pendulum's
+            # equations hold O(n^2) terms each)
+            known = not (F[i].free_symbols & acc)
             for wk in g.free_symbols & w_set:
-                d = table.diff(g, wk)
+                d = M[i][coord_of[wk]] if known and wk in coord_of else table.diff(g, wk)
                 if nonzero(d):
                     row[w_index[wk]] = d
             Ew.append(row)

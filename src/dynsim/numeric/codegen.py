@@ -725,12 +725,15 @@ def _block(name_values, indent="    ", what: str = "the model") -> str:
     return "\n".join(lines)
 
 
-def _constant(e) -> bool:
+def _constant(e, known: dict) -> bool:
     """Whether e holds only parameters (C names p[k]) and numbers: fixed during a run."""
-    return all(str(s).startswith("p[") for s in e.free_symbols)
+    c = known.get(e)
+    if c is None:
+        c = known[e] = all(str(s).startswith("p[") for s in e.free_symbols)
+    return c
 
 
-def grouped(e):
+def grouped(e, known: dict | None = None):
     """A sum with its terms grouped by the factors that vary during a run.
 
     sum_k (c_k * f) = f * sum_k c_k, with f the product of a term's factors that hold a
@@ -743,12 +746,15 @@ def grouped(e):
     """
     if type(e).__name__ != "Add" or len(e.args) < 3:
         return e
+    known = {} if known is None else known  # factor -> constant? (factors recur)
     groups: dict = {}
     order = []
     for term in e.args:
         factors = term.args if type(term).__name__ == "Mul" else (term,)
-        vary = tuple(sorted((f for f in factors if not _constant(f)), key=str))
-        const = [f for f in factors if _constant(f)]
+        flags = [_constant(f, known) for f in factors]
+        vary = tuple(sorted((f for f, c in zip(factors, flags, strict=True) if not c),
+                            key=str))
+        const = [f for f, c in zip(factors, flags, strict=True) if c]
         if vary not in groups:
             groups[vary] = []
             order.append(vary)
@@ -868,6 +874,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
     names = model.state_names
     # the mass matrix holds its non-smooth functions as modes too, on the same surfaces as
     # phi: (2 + sign q) q'' = -q must switch at q = 0 exactly, not be integrated across it
+    known: dict = {}  # factor -> whether it is constant during a run (see grouped)
     # E[i]: column -> entry, its nonzero entries only; held[i]: their columns (its structure)
     E, held = [], []
     for i, row in enumerate(model.E):
@@ -882,13 +889,13 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
             e = pr.c(e)
             pr.check_piecewise(e.atoms(se.Piecewise),
                                f"the mass matrix entry E[{names[i]}, {names[j]}]")
-            E[i][j] = grouped(compact(pr.with_modes(e)))
+            E[i][j] = grouped(compact(pr.with_modes(e)), known)
     phi = []
     for i, p in enumerate(model.phi):
         what = f"the equation of {names[i]}'"
         p = pr.c(p)
         pr.check_piecewise(p.atoms(se.Piecewise), what)  # shown before modes replace it
-        phi.append(pr.ready(grouped(compact(pr.with_modes(p))), what))
+        phi.append(pr.ready(grouped(compact(pr.with_modes(p)), known), what))
     # unit rows: E row i = e_i and column i zero elsewhere; the rest form the block E_BB
     in_column = [0] * nx
     for cols in held:
@@ -926,10 +933,10 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
                 continue
             pattern.append((i, k))
             R.append((f"J[{i * nx + k}]", pr.ready(
-                grouped(compact(r)), f"the Jacobian entry d({names[i]}')/d({names[k]}), which "
-                "Radau uses,")))
+                grouped(compact(r), known),
+                f"the Jacobian entry d({names[i]}')/d({names[k]}), which Radau uses,")))
     # outputs read the modes of the dynamics' surfaces (after the Jacobian: no new surface)
-    outputs = [pr.ready(grouped(compact(pr.with_modes(pr.c(g), register=False))),
+    outputs = [pr.ready(grouped(compact(pr.with_modes(pr.c(g), register=False)), known),
                         f"output {name}")
                for name, g in model.outputs.items()]
     user_events = [pr.ready(pr.c(e), f"event {ev.label}") for e, ev in zip(ev_exprs, events)]
