@@ -389,11 +389,14 @@ class _Prepared:
 
 
 def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
-    """The compiled model; with ``jacobian=False`` (an explicit method) a library without
-    the analytic Jacobian unless one with it is already at hand."""
+    """The compiled model; with ``jacobian=False`` (an explicit method) a model of
+    ``codegen.LAZY_JACOBIAN_STATES`` states or more gets a library without the analytic
+    Jacobian, unless one with it is already at hand (a smaller model's Jacobian costs
+    little, and one library then serves every method)."""
     key = (tuple(ev.key() for ev in events),
            codegen.signal_structure(signals, len(model.inputs)))
     memo = model.cache.setdefault("compiled", {})
+    jacobian = jacobian or len(model.states) < codegen.LAZY_JACOBIAN_STATES
     if (*key, True) in memo or jacobian:
         key = (*key, True)
     else:

@@ -136,10 +136,14 @@ def test_band_and_dense_newton_matrices_give_the_same_radau_motion(monkeypatch, 
 def test_the_chain_is_factored_in_a_narrow_band():
     ss = examples.mass_chain(40).net.state_space()
     code = codegen.generate(contract_of(ss), [], {})
-    # x_i' = v_i and v_i' holds x_{i-1..i+1}, v_{i-1..i+1}: a band of 3 each side in the
-    # reverse Cuthill-McKee order (the natural order x.., v.. has bandwidth n)
-    assert "#define JBAND 1" in code.source
-    assert "#define JKL 3" in code.source and "#define JKU 3" in code.source
+    # x_i' = v_i folds out of the Newton system (z_x = (r_x + z_v) / gamma), and v_i' holds
+    # x_{i-1..i+1}, v_{i-1..i+1}: the 40 velocities' matrix is tridiagonal (unfolded, the
+    # 80 states have a band of 3 each side in reverse Cuthill-McKee order, n in x.., v..)
+    assert "#define JBAND 1" in code.source and "#define JRED 40 " in code.source
+    assert "#define JKL 1" in code.source and "#define JKU 1" in code.source
+    band = codegen.newton_band(80, [(i, j) for i in range(80) for j in range(80)
+                                    if abs(i - j) <= 3], [], [], True)
+    assert band is not None and band.kl == band.ku == 3 and not band.positions
 
 
 def test_grouping_by_the_varying_factors_is_an_exact_rewrite():
@@ -187,6 +191,7 @@ def test_split_blocks_and_a_library_without_the_jacobian_give_the_same_motion(mo
     whole = ss.simulate(1.0, method="Radau", **opts)
     assert "model_phi_part" not in codegen.generate(contract_of(ss), [], {}).equations_source
     monkeypatch.setattr(codegen, "SPLIT_NODES", 200)
+    monkeypatch.setattr(codegen, "LAZY_JACOBIAN_STATES", 0)  # (small models get it at once)
     split, _ = model()
     code = codegen.generate(contract_of(split), [], {}, jacobian=False)
     assert "#define HAVE_JACOBIAN 0" in code.source and code.jacobian_source == ""

@@ -973,7 +973,8 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         # diagonal and solved by division, O(NB) rather than a dense LU's O(NB^3)
         f"#define EB_DIAGONAL {int(diagonal)}",
         f"#define HAVE_JACOBIAN {int(jacobian)}  /* 0: forward differences (explicit methods)*/",
-        _band_code(newton_band(nx, pattern, B, held, diagonal) if jacobian else None),
+        _band_code(newton_band(nx, pattern, B, held, diagonal, _velocity_rows(phi, unit))
+                   if jacobian else None, nx),
         "#define MEM(k) (m[2 * NG + (k)])  /* a play operator's held output */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
@@ -1077,6 +1078,10 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
                      equations_source=equations_source)
 
 
+#: From this many states on, an explicit method's library is built without the analytic
+#: Jacobian (simulate._prepared); below, one library with it serves every method.
+LAZY_JACOBIAN_STATES = 32
+
 #: Radau's Newton matrices mu/h I - J are factored as band matrices (after a reverse
 #: Cuthill-McKee ordering) from this many states on, when the band is narrow enough; below
 #: it, and for wide bands, dense LU (small models keep their digits).
@@ -1085,16 +1090,47 @@ BAND_MIN_STATES = 32
 
 @dataclass(frozen=True)
 class Band:
-    """The Newton matrix's band: ``order[new] = old`` state index, ``kl``/``ku`` its lower
-    and upper bandwidths in that order; ``None`` from `newton_band` means dense."""
+    """The Newton matrix's band: ``order[new] = old`` state index (over the states the
+    factored matrix keeps), ``kl``/``ku`` its lower and upper bandwidths in that order;
+    ``positions``/``velocities``: the rows x_p' = x_v folded out (see `newton_band`), and
+    ``coupling`` the (q, p) entries of J from a kept row q to a position p. ``None`` from
+    `newton_band` means dense LU of the whole matrix."""
 
     order: tuple[int, ...]
     kl: int
     ku: int
+    positions: tuple[int, ...] = ()
+    velocities: tuple[int, ...] = ()
+    coupling: tuple[tuple[int, int], ...] = ()
 
 
-def newton_band(nx: int, pattern, block: list[int], held, diagonal: bool) -> Band | None:
+def _velocity_rows(phi, unit: list[int]) -> dict[int, int]:
+    """Unit rows x_p' = x_v (a position whose rate is a velocity state), p -> v, with no v
+    itself such a position and no two positions sharing a velocity."""
+    found = {}
+    for i in unit:
+        m = re.fullmatch(r"x\[(\d+)\]", str(phi[i]))
+        if m and int(m.group(1)) != i:
+            found[i] = int(m.group(1))
+    seen, out = set(), {}
+    for p, v in found.items():
+        if v not in found and v not in seen:
+            seen.add(v)
+            out[p] = v
+    return out
+
+
+def newton_band(nx: int, pattern, block: list[int], held, diagonal: bool,
+                velocity_of: dict[int, int] | None = None) -> Band | None:
     """The band of J = E^-1 (dphi/dx - dE/dx f) in a bandwidth-reducing order.
+
+    Rows x_p' = x_v (``velocity_of``: a mechanical model's positions) are folded out of the
+    Newton system (gamma I - J) z = r, as RADAU5 does for second-order systems (Hairer and
+    Wanner, Solving ODEs II, IV.8, its M1 option): gamma z_p - z_v = r_p gives z_p =
+    (r_p + z_v) / gamma, and the other rows Q solve
+    K z_Q = r_Q + J_QP r_P / gamma,  K = gamma I - J_QQ - J_QP Pi / gamma,
+    with Pi taking z_v for z_p: half the size, and for a chain of masses a tridiagonal K.
+    The fold is used when it leaves a narrow band.
 
     ``pattern``: the (row, state) entries of dphi/dx - dE/dx f the code writes. A diagonal
     mass block keeps that pattern; any other block E_BB couples the rows of each connected
@@ -1107,6 +1143,7 @@ def newton_band(nx: int, pattern, block: list[int], held, diagonal: bool) -> Ban
     """
     if nx < BAND_MIN_STATES:
         return None
+    velocity_of = velocity_of or {}
     rows: list[set[int]] = [set() for _ in range(nx)]
     for i, k in pattern:
         rows[i].add(k)
@@ -1128,26 +1165,58 @@ def newton_band(nx: int, pattern, block: list[int], held, diagonal: bool) -> Ban
             groups.setdefault(find(i), set()).update(rows[i])
         for i in block:
             rows[i] = set(groups[find(i)])
-    r = [i for i in range(nx) for _ in rows[i]] + list(range(nx))
-    c = [k for i in range(nx) for k in rows[i]] + list(range(nx))
-    P = sps.csr_matrix((np.ones(len(r)), (r, c)), shape=(nx, nx))
+    if velocity_of and all(rows[p] <= {v} for p, v in velocity_of.items()):
+        kept = [i for i in range(nx) if i not in velocity_of]
+        band = _band_of(kept, {q: {velocity_of.get(k, k) for k in rows[q]} for q in kept})
+        if band is not None:
+            coupling = tuple((q, k) for q in kept for k in sorted(rows[q])
+                             if k in velocity_of)
+            return Band(band.order, band.kl, band.ku, tuple(velocity_of),
+                        tuple(velocity_of.values()), coupling)
+    return _band_of(list(range(nx)), {i: rows[i] for i in range(nx)})
+
+
+def _band_of(states: list[int], rows: dict[int, set[int]]) -> Band | None:
+    """The reverse Cuthill-McKee order of ``states`` under the pattern ``rows`` (state ->
+    the states its row holds, all among ``states``) and its bandwidths, or None when wide."""
+    n = len(states)
+    at = {s: k for k, s in enumerate(states)}
+    r = [at[i] for i in states for _ in rows[i]] + list(range(n))
+    c = [at[k] for i in states for k in rows[i]] + list(range(n))
+    P = sps.csr_matrix((np.ones(len(r)), (r, c)), shape=(n, n))
     order = reverse_cuthill_mckee((P + P.T).tocsr(), symmetric_mode=True)
-    new = np.empty(nx, dtype=int)
-    new[order] = np.arange(nx)
+    new = np.empty(n, dtype=int)
+    new[order] = np.arange(n)
     d = new[np.asarray(r)] - new[np.asarray(c)]  # row - column in the new order
     kl, ku = int(max(d.max(), 0)), int(max(-d.min(), 0))
-    if 2 * (2 * kl + ku + 1) > nx:  # wide: dense LU costs about as little (nx^3 / 3 flops)
+    if 2 * (2 * kl + ku + 1) > n:  # wide: dense LU costs about as little (n^3 / 3 flops)
         return None
-    return Band(tuple(int(o) for o in order), kl, ku)
+    return Band(tuple(states[int(o)] for o in order), kl, ku)
 
 
-def _band_code(band: Band | None) -> str:
+def _band_code(band: Band | None, nx: int) -> str:
+    def arr(name, values):
+        values = list(values) or [0]
+        return (f"__attribute__((unused)) static const int {name}[{len(values)}] = "
+                f"{{{', '.join(map(str, values))}}};")
+
     if band is None:
-        return "#define JBAND 0\n#define JKL 0\n#define JKU 0\n" \
-               "__attribute__((unused)) static const int JPERM[1] = {0};"
-    return (f"#define JBAND 1  /* Radau's Newton matrices as band matrices */\n"
-            f"#define JKL {band.kl}\n#define JKU {band.ku}\n"
-            f"static const int JPERM[{len(band.order)}] = {{{', '.join(map(str, band.order))}}};")
+        return "#define JBAND 0\n#define JKL 0\n#define JKU 0\n#define JRED 0\n" + arr(
+            "JPERM", [])
+    vel_of = dict(zip(band.velocities, band.positions, strict=True))
+    new = {s: k for k, s in enumerate(band.order)}
+    return "\n".join([
+        "#define JBAND 1  /* Radau's Newton matrices as band matrices */",
+        f"#define JKL {band.kl}\n#define JKU {band.ku}",
+        f"#define JRED {len(band.positions)}  /* rows x_p' = x_v folded out */",
+        f"#define NJQP {len(band.coupling)}",
+        arr("JPERM", band.order),
+        arr("RPOS", band.positions), arr("RVEL", band.velocities),
+        # per kept state (band order): the position whose velocity it is, or -1
+        arr("RPOS_OF", [vel_of.get(s, -1) for s in band.order]),
+        arr("JQP_R", [new[q] for q, _ in band.coupling]),
+        arr("JQP_S", [q for q, _ in band.coupling]), arr("JQP_C", [p for _, p in band.coupling]),
+    ])
 
 
 # After solvers.c, so that sizeof(Run) is the one the integrators use. build.load compares

@@ -140,6 +140,7 @@ typedef struct {
 #if JBAND
 #define KV (JKL + JKU)
 #define LDAB (2 * JKL + JKU + 1)
+#define NBAND (NX - JRED)  /* the rows x_p' = x_v are folded out (codegen.newton_band) */
 #define LU_SIZE (NXA * LDAB)
 #else
 #define LU_SIZE (NXA * NXA)
@@ -154,6 +155,7 @@ typedef struct {
     double LUr[LU_SIZE]; int pivr[NXA]; double complex LUc[LU_SIZE]; int pivc[NXA];
     double pr[NXA]; double complex pc[NXA]; int kvr, kvc;  /* JBAND: a permuted right-hand
                                                               side, U's bandwidths */
+    double igr; double complex igc;  /* JBAND: h/mu of the factored matrices */
     double Z[3][NXA]; double Q[3][NXA]; double h_abs_old, err_old;
     double y6[NXA]; int stiff_count, nonstiff_count;
     double g_old[NGA], g_new[NGA];
@@ -214,14 +216,14 @@ static void lu_solve_cplx(const double complex *A, const int *piv, int n, double
 #define BAND_LU(NAME, SOLVE, T, ABS)                                                      \
 static int NAME(T *AB, int *piv, int *kv) {                                                \
     int ju = 0; *kv = 0;                                                                   \
-    for (int j = 0; j < NX; j++) {                                                         \
-        int km = JKL < NX - 1 - j ? JKL : NX - 1 - j;                                      \
+    for (int j = 0; j < NBAND; j++) {                                                      \
+        int km = JKL < NBAND - 1 - j ? JKL : NBAND - 1 - j;                                \
         T *col = AB + (long)j * LDAB + KV;                                                 \
         int jp = 0; double big = ABS(col[0]);                                              \
         for (int i = 1; i <= km; i++) if (ABS(col[i]) > big) { big = ABS(col[i]); jp = i; } \
         if (big == 0.0 || !isfinite(big)) return -1;                                       \
         piv[j] = j + jp;                                                                   \
-        int top = j + JKU + jp < NX - 1 ? j + JKU + jp : NX - 1;                           \
+        int top = j + JKU + jp < NBAND - 1 ? j + JKU + jp : NBAND - 1;                     \
         if (top > ju) ju = top;                                                            \
         if (jp != 0)                                                                       \
             for (int c = j; c <= ju; c++) {                                                \
@@ -241,13 +243,13 @@ static int NAME(T *AB, int *piv, int *kv) {                                     
 }                                                                                          \
 /* kv: the upper bandwidth U reached (JKU without row interchanges, at most KV) */         \
 static void SOLVE(const T *AB, const int *piv, int kv, T *b) {                             \
-    for (int j = 0; j < NX - 1; j++) {                                                     \
-        int km = JKL < NX - 1 - j ? JKL : NX - 1 - j, p = piv[j];                          \
+    for (int j = 0; j < NBAND - 1; j++) {                                                  \
+        int km = JKL < NBAND - 1 - j ? JKL : NBAND - 1 - j, p = piv[j];                    \
         if (p != j) { T tmp = b[j]; b[j] = b[p]; b[p] = tmp; }                             \
         const T *col = AB + (long)j * LDAB + KV;                                           \
         for (int i = 1; i <= km; i++) b[j + i] -= col[i] * b[j];                           \
     }                                                                                      \
-    for (int j = NX - 1; j >= 0; j--) {                                                    \
+    for (int j = NBAND - 1; j >= 0; j--) {                                                 \
         const T *a = AB + (long)j * LDAB + KV - j;                                         \
         b[j] *= a[j];                                                                      \
         for (int i = j - kv > 0 ? j - kv : 0; i < j; i++) b[i] -= a[i] * b[j];             \
@@ -724,12 +726,18 @@ static int radau_lu(Work *w, double h) {
      * a modified Newton matrix, whose iteration still converges to the stage equations or
      * fails, and the step is retried smaller) */
     memset(w->LUr, 0, sizeof(w->LUr)); memset(w->LUc, 0, sizeof(w->LUc));
-    for (int j = 0; j < NX; j++) {
-        int lo = j - JKU > 0 ? j - JKU : 0, hi = j + JKL < NX - 1 ? j + JKL : NX - 1;
+    w->igr = 1.0 / mur_h; w->igc = 1.0 / muc_h;
+    for (int j = 0; j < NBAND; j++) {
+        int lo = j - JKU > 0 ? j - JKU : 0, hi = j + JKL < NBAND - 1 ? j + JKL : NBAND - 1;
+        /* K = gamma I - J_QQ - J_QP Pi / gamma: column j also takes the column of the
+         * position p whose velocity is state JPERM[j] (RPOS_OF) */
+        int p = JRED ? RPOS_OF[j] : -1;
         for (int i = lo; i <= hi; i++) {
-            double e = (i == j) ? 1.0 : 0.0, a = w->J[(long)JPERM[i] * NX + JPERM[j]];
-            w->LUr[(long)j * LDAB + KV + i - j] = mur_h * e - a;
-            w->LUc[(long)j * LDAB + KV + i - j] = muc_h * e - a;
+            long row = (long)JPERM[i] * NX;
+            double e = (i == j) ? 1.0 : 0.0, a = w->J[row + JPERM[j]];
+            double ap = p >= 0 ? w->J[row + p] : 0.0;
+            w->LUr[(long)j * LDAB + KV + i - j] = mur_h * e - a - ap * w->igr;
+            w->LUc[(long)j * LDAB + KV + i - j] = muc_h * e - a - ap * w->igc;
         }
     }
     if (band_lu_real(w->LUr, w->pivr, &w->kvr) || band_lu_cplx(w->LUc, w->pivc, &w->kvc))
@@ -750,18 +758,25 @@ static int radau_lu(Work *w, double h) {
 /* b <- (mu_r/h I - J)^-1 b and b <- (mu_c/h I - J)^-1 b with the factors of radau_lu. */
 static void radau_solve_real(Work *w, double *b) {
 #if JBAND
-    for (int i = 0; i < NX; i++) w->pr[i] = b[JPERM[i]];
+    /* K z_Q = r_Q + J_QP r_P / gamma, then z_p = (r_p + z_v) / gamma (see radau_lu) */
+    for (int i = 0; i < NBAND; i++) w->pr[i] = b[JPERM[i]];
+    for (int e = 0; e < NJQP; e++)
+        w->pr[JQP_R[e]] += w->J[(long)JQP_S[e] * NX + JQP_C[e]] * b[JQP_C[e]] * w->igr;
     band_solve_real(w->LUr, w->pivr, w->kvr, w->pr);
-    for (int i = 0; i < NX; i++) b[JPERM[i]] = w->pr[i];
+    for (int i = 0; i < NBAND; i++) b[JPERM[i]] = w->pr[i];
+    for (int k = 0; k < JRED; k++) b[RPOS[k]] = (b[RPOS[k]] + b[RVEL[k]]) * w->igr;
 #else
     lu_solve_real(w->LUr, w->pivr, NX, b);
 #endif
 }
 static void radau_solve_cplx(Work *w, double complex *b) {
 #if JBAND
-    for (int i = 0; i < NX; i++) w->pc[i] = b[JPERM[i]];
+    for (int i = 0; i < NBAND; i++) w->pc[i] = b[JPERM[i]];
+    for (int e = 0; e < NJQP; e++)
+        w->pc[JQP_R[e]] += w->J[(long)JQP_S[e] * NX + JQP_C[e]] * b[JQP_C[e]] * w->igc;
     band_solve_cplx(w->LUc, w->pivc, w->kvc, w->pc);
-    for (int i = 0; i < NX; i++) b[JPERM[i]] = w->pc[i];
+    for (int i = 0; i < NBAND; i++) b[JPERM[i]] = w->pc[i];
+    for (int k = 0; k < JRED; k++) b[RPOS[k]] = (b[RPOS[k]] + b[RVEL[k]]) * w->igc;
 #else
     lu_solve_cplx(w->LUc, w->pivc, NX, b);
 #endif
