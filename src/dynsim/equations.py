@@ -24,6 +24,7 @@ from .algebra import SymbolTable, display_name
 from .errors import ModelError
 from .model import state_name
 from .printing import Printable, equations_latex, equations_text, text
+from .progress import stage
 from .sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
 from .sparse import SparseRows
 from .statespace import StateSpace
@@ -257,6 +258,10 @@ class EquationsOfMotion(Printable):
         returns the linear model on the constraint manifold in independent coordinates
         (see :mod:`dynsim.invariants`), and simulate refuses an initial state off them.
         """
+        with stage(f"state space of {len(self.coordinates)} coordinates"):
+            return self._state_space(outputs, states, constraints, baumgarte)
+
+    def _state_space(self, outputs, states, constraints, baumgarte):
         self._check_some_state()
         if not self._constraints:
             return StateSpace._from_equations(self, outputs=outputs, states=states)

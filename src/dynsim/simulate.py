@@ -42,6 +42,7 @@ from .model import assumption_rules, check_assumptions, contract_of, key_name, r
 from .numeric import build, codegen, integrators
 from .numeric.integrators import Integrator
 from .numeric.status import Status
+from .progress import stage
 from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
 from .symbols import Held, relevant_conditions, violated
@@ -378,7 +379,8 @@ class _Prepared:
     def __init__(self, model, events, signals, jacobian: bool = True):
         t0 = time.perf_counter()
         self.jacobian = jacobian
-        self.code = codegen.generate(model, events, signals, jacobian=jacobian)
+        with stage(f"C generation for {len(model.states)} states"):
+            self.code = codegen.generate(model, events, signals, jacobian=jacobian)
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
                                            self.code.abi, self.code.equations_source)
         self.parameter_names = [p.name for p in self.code.parameters]

@@ -32,6 +32,7 @@ from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion
 from ..errors import ModelError
 from ..printing import Printable, derivation_latex, derivation_text, text
+from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
 from ..sparse import SparseRows
 from ..symbols import Multiplier, is_coordinate
@@ -151,7 +152,8 @@ class Lagrangian:
 
     @cached_property
     def _derived(self):
-        return on_best_backend(self._derive)
+        with stage(f"derivation of the equations of {len(self.coordinates)} coordinates"):
+            return on_best_backend(self._derive)
 
     def _derive(self, backend: str):
         coords = self.coordinates

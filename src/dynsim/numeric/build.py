@@ -57,6 +57,7 @@ import time
 from pathlib import Path
 
 from ..errors import CompileError
+from ..progress import announce_compile
 from . import codegen
 
 # -std=gnu99: the integrators use C99; -fno-math-errno only drops errno writes (same values);
@@ -514,6 +515,9 @@ def _compile(cc, key, ccid, sources, folder: Path) -> Path:
                 (tmp / "equations.c").write_text(equations_source)
         except OSError as exc:
             raise _CannotWrite(str(exc)) from exc
+        announce_compile(f"a model of {_states(source)} states", {
+            "model": len(source), "jacobian": len(jacobian_source),
+            "equations": len(equations_source)})
         flags = [*CFLAGS, f'-DDYNSIM_KEY="{key}"']
         jac_flags = [f for f in flags if not f.startswith("-O")] + _jac_flags(jacobian_source)
         deadline = time.monotonic() + timeout()
@@ -555,6 +559,11 @@ def _compile(cc, key, ccid, sources, folder: Path) -> Path:
         return folder / f"{stem}.so"
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _states(source: str) -> str:
+    m = re.search(r"#define NX (\d+)", source)
+    return m.group(1) if m else "?"
 
 
 def _run_all(cc, commands, tmp: Path, deadline: float, first: int = 0):
