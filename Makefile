@@ -34,7 +34,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_stiff.py
 	$(PY) benchmarks/bench_hybrid.py
 	$(PY) benchmarks/bench_scale.py 10 100 200 400 1000
-	$(PY) benchmarks/bench_scale.py --ladder 50 100 200
+	$(PY) benchmarks/bench_scale.py --ladder 100 200 500
 	$(PY) benchmarks/bench_scale.py --stiff 100 1000
 	$(PY) benchmarks/bench_pendulum.py 10 20 30 40
 	command -v ngspice >/dev/null 2>&1 || apt-get install -y -q ngspice >/dev/null 2>&1 \

@@ -35,8 +35,9 @@ def evaluate(exprs, values: Mapping) -> np.ndarray | None:
     out = _lambdified(exprs, values)
     if out is not None:
         return out
-    try:
-        out = np.array([complex(e.subs(values)) for e in exprs])
+    try:  # each with the values of its own symbols (the whole point per entry is O(n^2))
+        out = np.array([complex(e.subs({s: values[s] for s in e.free_symbols if s in values}))
+                        for e in exprs])
     except (TypeError, ValueError, RuntimeError, ZeroDivisionError, OverflowError):
         return None
     if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):

@@ -236,9 +236,9 @@ class StateSpace(Printable):
             e = self.table.to_backend(expr, f"output {name}")
             if self._algebraic:
                 e = e.subs(self._algebraic_velocities(e)).subs(self._algebraic)
-            rate_subs = {}
-            for k, r in enumerate(self._rates):
-                if r is not None and r not in self._x and e.has(r):
+            rate_subs, held, own = {}, e.free_symbols, set(self._x)
+            for k, r in enumerate(self._rates):  # (by the symbols e holds: O(n), not O(n^2))
+                if r is not None and r in held and r not in own:
                     rate_subs[r] = self.table.to_backend(self.f[k])
             if rate_subs:
                 e = e.subs(rate_subs)
@@ -806,8 +806,9 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
 
     def rewrite(e, what):
         e = sp.cancel(sp.together(e.xreplace(sol)))
+        held = e.free_symbols
         for w in free:
-            if not e.has(w):
+            if w not in held:
                 continue
             d = sp.diff(e, w)
             if sp.simplify(d) == 0:
@@ -832,7 +833,9 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
     back = dict(zip(Zd, Z, strict=True))
     f = []
     for name, h in zip(names, H, strict=True):
-        rate = sum((sp.diff(h, x) * r for x, r in zip(X, rates, strict=True)), sp.S.Zero)
+        # the chain rule over the states h holds only (O(n) per state, not O(n^2))
+        rate = sum((sp.diff(h, x) * rates[index[x]] for x in sorted(
+            h.free_symbols & set(index), key=index.get)), sp.S.Zero)
         rate += sp.diff(h, t)  # X are independent of t: this is the explicit dependence
         f.append(rewrite(rate, f"the rate of {name}").xreplace(back))
     outputs = None

@@ -20,3 +20,25 @@ def test_a_1000_state_chain_has_the_closed_form_eigenvalues():
     np.testing.assert_allclose(np.sort(got.real), np.sort(expected.real), atol=1e-9)
     np.testing.assert_allclose(np.sort(np.abs(got.imag)), np.sort(np.abs(expected.imag)),
                                atol=1e-8)
+
+
+def test_an_rc_ladder_in_capacitor_voltages_has_the_closed_form_eigenvalues():
+    """n sections R-C from a voltage source, in the physical states C_k.v (the change of
+    states from the node fluxes): C v_k' = (v_{k-1} - 2 v_k + v_{k+1}) / R, the last
+    (v_{n-1} - v_n) / R, so A = -T / (R C) with the fixed-free T of the chain."""
+    import dynsim as ds
+
+    n = 120
+    R, C = ds.parameters("R C")
+    net = ds.Network("ladder").add(ds.VoltageSource(ds.inputs("u"), "n0", name="V"))
+    for i in range(1, n + 1):
+        net.add(ds.Resistor(R, f"n{i - 1}", f"n{i}", name=f"R{i}"),
+                ds.Capacitor(C, f"n{i}", name=f"C{i}"))
+    ss = net.state_space()
+    assert ss.state_names == [f"C{i}.v" for i in range(1, n + 1)]
+    lin = ss.linearize(x0={x: 0.0 for x in ss.state_names}, u0={"u": 0.0},
+                       params={R: 2.0, C: 0.5})
+    got = np.sort(np.linalg.eigvals(np.array(lin.A, dtype=float)).real)
+    lam = 2 - 2 * np.cos((2 * np.arange(1, n + 1) - 1) * np.pi / (2 * n + 1))
+    np.testing.assert_allclose(got, np.sort(-lam / (2.0 * 0.5)), atol=1e-10)
+    assert float(lin.B[0, 0]) == 1.0 and np.count_nonzero(np.array(lin.B, dtype=float)) == 1
