@@ -24,7 +24,6 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.integrate import solve_ivp
 
-import dynsim as ds
 from dynsim import examples
 
 
@@ -79,11 +78,7 @@ def stages(n: int) -> dict[str, float]:
 def ladder_stages(n: int) -> tuple[float, float]:
     """An n-section RC ladder as a junction netlist: equations and state_space (physical
     states, the capacitor voltages) wall times."""
-    R, C = ds.parameters("R C")
-    net = ds.Network("ladder").add(ds.VoltageSource(ds.inputs("u"), "n0", name="V"))
-    for i in range(1, n + 1):
-        net.add(ds.Resistor(R, f"n{i - 1}", f"n{i}", name=f"R{i}"),
-                ds.Capacitor(C, f"n{i}", name=f"C{i}"))
+    net = examples.rc_ladder(n).net
     t0 = time.perf_counter()
     net.equations()
     t1 = time.perf_counter()

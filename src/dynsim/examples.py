@@ -107,6 +107,22 @@ def mass_chain(n: int, relative: bool = False) -> SimpleNamespace:
     return SimpleNamespace(net=net, m=m, k=k, c=c, F=F, values={m: 1.0, k: 100.0, c: 0.5})
 
 
+def rc_ladder(n: int) -> SimpleNamespace:
+    """An RC ladder of n sections (a lumped transmission line) as a junction netlist: the
+    source u at node n0, resistor R from node k-1 to k and capacitor C from k to ground.
+
+    In the capacitor voltages, C v_k' = (v_{k-1} - 2 v_k + v_{k+1}) / R with v_0 = u and
+    the last C v_n' = (v_{n-1} - v_n) / R: A = -T / (R C) with the fixed-free chain's T.
+    """
+    R, C = parameters("R C")
+    u = inputs("u")
+    net = Network(f"ladder{n}").add(VoltageSource(u, "n0", name="V"))
+    for i in range(1, n + 1):
+        net.add(Resistor(R, f"n{i - 1}", f"n{i}", name=f"R{i}"),
+                Capacitor(C, f"n{i}", name=f"C{i}"))
+    return SimpleNamespace(net=net, R=R, C=C, u=u)
+
+
 def dc_motor_current_speed(stiff: bool = True) -> SimpleNamespace:
     """The DC motor written by hand in its current i and speed w (DOMAIN example 3):
     i' = (u - R i - K_b w)/L, w' = (K_m i - f w)/J. ``values`` make it stiff

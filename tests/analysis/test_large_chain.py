@@ -26,15 +26,10 @@ def test_an_rc_ladder_in_capacitor_voltages_has_the_closed_form_eigenvalues():
     """n sections R-C from a voltage source, in the physical states C_k.v (the change of
     states from the node fluxes): C v_k' = (v_{k-1} - 2 v_k + v_{k+1}) / R, the last
     (v_{n-1} - v_n) / R, so A = -T / (R C) with the fixed-free T of the chain."""
-    import dynsim as ds
-
     n = 120
-    R, C = ds.parameters("R C")
-    net = ds.Network("ladder").add(ds.VoltageSource(ds.inputs("u"), "n0", name="V"))
-    for i in range(1, n + 1):
-        net.add(ds.Resistor(R, f"n{i - 1}", f"n{i}", name=f"R{i}"),
-                ds.Capacitor(C, f"n{i}", name=f"C{i}"))
-    ss = net.state_space()
+    ex = examples.rc_ladder(n)
+    R, C = ex.R, ex.C
+    ss = ex.net.state_space()
     assert ss.state_names == [f"C{i}.v" for i in range(1, n + 1)]
     lin = ss.linearize(x0={x: 0.0 for x in ss.state_names}, u0={"u": 0.0},
                        params={R: 2.0, C: 0.5})
