@@ -215,8 +215,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
             for k, held in dE.items():
                 for i, j, d in held:
                     rhs_x[i, k] -= as_float(d) * xdot0[j]
-        A = np.linalg.solve(E0n, rhs_x)
-        B = np.linalg.solve(E0n, _array(Ju, n, m)) if m else np.zeros((n, 0))
+        A = _solve_with(E0n, rhs_x)
+        B = _solve_with(E0n, _array(Ju, n, m)) if m else np.zeros((n, 0))
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise ModelError(
                 "linearize: A or B is not finite at (x0, u0); the model is singular there (a "
@@ -264,11 +264,28 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     )
 
 
+def _solve_with(E: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """E^-1 R: by division when E is diagonal with no zero (unit rows and masses, the usual
+    case: O(n^2) instead of an O(n^3) LU at 2000 states), else LU."""
+    d = np.diagonal(E)
+    if np.all(d != 0) and not np.any(E - np.diag(d)):
+        return R / d[:, None]
+    return np.linalg.solve(E, R)
+
+
 def _float_matrix(a: np.ndarray) -> sp.Matrix:
     """A SymPy matrix of an array of floats, its zeros as the exact 0 (a large sparse
     model's A is mostly zeros: SymPy's own conversion makes a Float of every entry)."""
     rows, cols = a.shape
-    return sp.Matrix(rows, cols, [sp.Float(v) if v else sp.S.Zero for v in a.ravel().tolist()])
+    if rows * cols <= 10_000:
+        return sp.Matrix(rows, cols, [sp.Float(v) if v else sp.S.Zero
+                                      for v in a.ravel().tolist()])
+    # large: the nonzero entries set into a zero matrix (its sparse representation), O(nnz)
+    # instead of a SymPy object and a domain check per entry (2 s for 2000 states)
+    out = sp.zeros(rows, cols)
+    for i, j in zip(*np.nonzero(a), strict=True):
+        out[int(i), int(j)] = sp.Float(float(a[i, j]))
+    return out
 
 
 def _contacts_at(model, pt: dict, vals: dict, tol: float) -> None:
