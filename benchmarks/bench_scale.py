@@ -138,7 +138,8 @@ def main() -> None:
         print("growth exponents d log(time) / d log(N) between successive sizes:")
         pairs = list(zip(rows, rows[1:]))
         by_n = dict(rows)
-        if 100 in by_n and 1000 in by_n:  # the span, as one exponent per stage
+        if 100 in by_n and 1000 in by_n and (100, 1000) not in [
+                (a[0], b[0]) for a, b in pairs]:  # the span, one exponent per stage
             pairs.append(((100, by_n[100]), (1000, by_n[1000])))
         for (n0, a), (n1, b) in pairs:
             ex = [math.log(max(b[c], 1e-6) / max(a[c], 1e-6)) / math.log(n1 / n0) for c in cols]
