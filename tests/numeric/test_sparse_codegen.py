@@ -124,11 +124,17 @@ def test_band_and_dense_newton_matrices_give_the_same_radau_motion(monkeypatch, 
     assert "#define JBAND 0" in codegen.generate(contract_of(dense_ss), [], {}).source
     dense = dense_ss.simulate(2.0, **opts)
     assert banded.status == dense.status == "ok"
-    # the same Newton matrices: the same steps and Newton iterations (a wrong factor would
-    # still converge, slower); the factors differ in the last digits only
-    for key in ("steps", "rhs_evaluations", "lu_decompositions"):
-        assert banded.stats[key] == pytest.approx(dense.stats[key], rel=0.01), key
-    np.testing.assert_allclose(banded.states, dense.states, rtol=1e-8, atol=1e-10)
+    # the same Newton matrices up to rounding: about the same steps and Newton iterations
+    # per step (a wrong factor would still converge, but in more iterations and with more
+    # rejected steps). Not exactly the same: the factors differ in their last digits, and
+    # so may the generated sums' term order (the backend symbols' private names depend on
+    # what the process built before), which the step-size control can amplify.
+    b, d = banded.stats, dense.stats
+    assert b["steps"] == pytest.approx(d["steps"], rel=0.05)
+    assert (b["rhs_evaluations"] / b["steps"]
+            == pytest.approx(d["rhs_evaluations"] / d["steps"], rel=0.05))
+    assert b["rejected_steps"] <= 1.5 * d["rejected_steps"] + 5
+    np.testing.assert_allclose(banded.states, dense.states, rtol=1e-7, atol=1e-9)
     rk = ss.simulate(2.0, **{**opts, "method": "DOP853"})
     np.testing.assert_allclose(banded.states, rk.states, rtol=1e-7, atol=1e-9)
 
