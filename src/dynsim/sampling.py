@@ -75,23 +75,12 @@ def inconclusive(what: str, tried: int, detail: str | None = None) -> ModelError
     )
 
 
-def nonzero(e) -> bool:
-    """True unless ``e`` is the number 0 (fast on the zeros that fill a sparse matrix)."""
-    return not (e.is_Number and e.is_zero)
-
-
-def inertial_coordinates(M) -> list[int]:
+def inertial_coordinates(M: SparseRows) -> list[int]:
     """Indices of coordinates whose acceleration appears in the equations (nonzero column)."""
-    if isinstance(M, SparseRows):
-        return sorted({j for _, j, _ in M.entries()})
-    n = len(M[0]) if M else 0
-    seen = set()
-    for row in M:
-        seen.update(j for j, e in enumerate(row) if nonzero(e))
-    return [j for j in range(n) if j in seen]
+    return sorted({j for _, j, _ in M.entries()})
 
 
-def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
+def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4) -> None:
     """Reject a kinetic energy that is not positive definite in the velocities that carry it.
 
     Coordinates with no inertia at all (a massless junction) are allowed: they become
@@ -104,7 +93,6 @@ def check_inertia(table: SymbolTable, M, coords, points: int = 4) -> None:
     if not idx:
         return
     m = len(idx)
-    M = SparseRows.from_dense(M, table.sympify(0))
     at = {j: k for k, j in enumerate(idx)}
     # the entries that are not structurally zero (a chain's mass matrix is diagonal); a mass
     # matrix from energies is symmetric: evaluate one triangle only

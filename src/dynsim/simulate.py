@@ -378,7 +378,6 @@ class _Prepared:
 
     def __init__(self, model, events, signals, jacobian: bool = True):
         t0 = time.perf_counter()
-        self.jacobian = jacobian
         with stage(f"C generation for {len(model.states)} states"):
             self.code = codegen.generate(model, events, signals, jacobian=jacobian)
         self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
@@ -398,13 +397,11 @@ def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
     key = (tuple(ev.key() for ev in events),
            codegen.signal_structure(signals, len(model.inputs)))
     memo = model.cache.setdefault("compiled", {})
-    jacobian = jacobian or len(model.states) < codegen.LAZY_JACOBIAN_STATES
-    if (*key, True) in memo or jacobian:
-        key = (*key, True)
-    else:
-        key = (*key, False)
+    full = (jacobian or len(model.states) < codegen.LAZY_JACOBIAN_STATES
+            or (*key, True) in memo)
+    key = (*key, full)
     if key not in memo:
-        memo[key] = _Prepared(model, events, signals, jacobian=key[-1])
+        memo[key] = _Prepared(model, events, signals, jacobian=full)
     return memo[key]
 
 

@@ -12,9 +12,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Sequence
 
+import numpy as np
 
-def _is_zero(e) -> bool:
-    return bool(e.is_Number and e.is_zero)
+
+def nonzero(e) -> bool:
+    """True unless ``e`` is the number 0 (fast on the zeros that fill a sparse matrix)."""
+    return not (e.is_Number and e.is_zero)
 
 
 class SparseRow(Sequence):
@@ -55,7 +58,7 @@ class SparseRows(Sequence):
     __slots__ = ("_rows", "ncols", "zero")
 
     def __init__(self, rows: Iterable[dict], ncols: int, zero) -> None:
-        self._rows = [SparseRow({j: e for j, e in r.items() if not _is_zero(e)}, ncols, zero)
+        self._rows = [SparseRow({j: e for j, e in r.items() if nonzero(e)}, ncols, zero)
                       for r in rows]
         self.ncols, self.zero = ncols, zero
 
@@ -65,7 +68,7 @@ class SparseRows(Sequence):
         if isinstance(rows, SparseRows):
             return rows
         n = len(rows[0]) if len(rows) else 0
-        return cls(({j: e for j, e in enumerate(r) if not _is_zero(e)} for r in rows), n, zero)
+        return cls(({j: e for j, e in enumerate(r) if nonzero(e)} for r in rows), n, zero)
 
     @classmethod
     def identity(cls, n: int, one, zero) -> SparseRows:
@@ -87,9 +90,19 @@ class SparseRows(Sequence):
                 yield i, j, e
 
     def values(self) -> Iterator:
-        """The nonzero entries."""
-        for r in self._rows:
-            yield from r._cols.values()
+        """The nonzero entries, in the order of `entries`."""
+        for _, _, e in self.entries():
+            yield e
+
+    def scatter(self, numbers) -> np.ndarray:
+        """The dense float array with ``numbers`` (one per entry, in the order of
+        `entries`: the entries evaluated at a point) in the entries' places, 0 elsewhere."""
+        held = [(i, j) for i, j, _ in self.entries()]
+        out = np.zeros((len(self._rows), self.ncols))
+        if held:
+            rows, cols = zip(*held, strict=True)
+            out[list(rows), list(cols)] = numbers
+        return out
 
     def map(self, fn: Callable) -> SparseRows:
         """fn applied to every nonzero entry (an entry it makes zero is dropped)."""

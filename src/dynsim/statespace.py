@@ -28,15 +28,8 @@ from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
 from .model import ImplicitModel, state_name
 from .printing import Printable, latex, text
-from .sampling import (
-    RANDOM_TRIES,
-    evaluate,
-    inconclusive,
-    inertial_coordinates,
-    nonzero,
-    random_point,
-)
-from .sparse import SparseRows
+from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
+from .sparse import SparseRows, nonzero
 from .symbols import is_coordinate, t
 
 
@@ -462,16 +455,12 @@ class StateSpace(Printable):
 
     def _numeric_rates(self, values: Mapping) -> np.ndarray | None:
         """x' at a numeric point (backend symbol -> float), by a numeric solve with E."""
-        n = len(self._x)
-        held = list(self._E.entries())
-        num = evaluate([e for _, _, e in held], values)
+        num = evaluate(list(self._E.values()), values)
         phi = evaluate(self._phi, values)
         if num is None or phi is None:
             return None
-        E = np.zeros((n, n))
-        E[[i for i, _, _ in held], [j for _, j, _ in held]] = num
         try:
-            return np.linalg.solve(E, phi)
+            return np.linalg.solve(self._E.scatter(num), phi)
         except np.linalg.LinAlgError:
             return None
 
@@ -636,21 +625,17 @@ def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
 
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
-    n = len(E)
     valid = 0
     # the entries that are not the number 0, evaluated (a chain's E is mostly zeros)
-    held = list(E.entries())
-    rows = np.array([i for i, _, _ in held], dtype=int)
-    cols = np.array([j for _, j, _ in held], dtype=int)
+    held = list(E.values())
     for seed in range(RANDOM_TRIES):  # singular at every random point, not by an unlucky draw
         if valid == 3:
             break
-        num = evaluate([e for _, _, e in held], random_point(table, seed))
+        num = evaluate(held, random_point(table, seed))
         if num is None:  # no evidence: draw another point
             continue
         valid += 1
-        A = np.zeros((n, n))
-        A[rows, cols] = num
+        A = E.scatter(num)
         if not np.any(A - np.diag(np.diagonal(A))):  # diagonal (a chain's masses): exactly
             s = np.sort(np.abs(np.diagonal(A)))[::-1]
         else:

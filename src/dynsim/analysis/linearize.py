@@ -151,7 +151,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
             rows.append(row)
         return SparseRows(rows, len(wrt), zero)
 
-    E0 = SparseRows.from_dense(E_m, zero).map(at)
+    E_m = SparseRows.from_dense(E_m, zero)  # (a localized model's E is a dense list)
+    E0 = E_m.map(at)
     phi0 = [at(p) for p in phi_m]
     Jx = jacobian(phi_m, X)
     Ju = jacobian(phi_m, U)
@@ -169,7 +170,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     if numeric:
         E0n = _array(E0, n, n)
         phi0n = np.array([as_float(p) for p in phi0])
-        Jn = np.hstack([_array(Jx, n, n), _array(Ju, n, m)])
+        Jxn, Jun = _array(Jx, n, n), _array(Ju, n, m)
+        Jn = np.hstack([Jxn, Jun])
         _check_finite(model, E0n, phi0n, Jn, phi_m)
         z = np.array([as_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
         scale = residual_scale(np.zeros(n), Jn, z)
@@ -203,20 +205,20 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     if off:
         dE = {}
         index = {x: k for k, x in enumerate(X)}
-        for i, j, e in SparseRows.from_dense(E_m, zero).entries():
+        for i, j, e in E_m.entries():
             if not e.is_Number:
                 for s in e.free_symbols:
                     if s in index:
                         dE.setdefault(index[s], []).append((i, j, at(table.diff(e, s))))
 
     if numeric:
-        rhs_x = _array(Jx, n, n)
+        rhs_x = Jxn.copy()
         if dE is not None:
             for k, held in dE.items():
                 for i, j, d in held:
                     rhs_x[i, k] -= as_float(d) * xdot0[j]
         A = _solve_with(E0n, rhs_x)
-        B = _solve_with(E0n, _array(Ju, n, m)) if m else np.zeros((n, 0))
+        B = _solve_with(E0n, Jun) if m else np.zeros((n, 0))
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise ModelError(
                 "linearize: A or B is not finite at (x0, u0); the model is singular there (a "
@@ -435,17 +437,8 @@ def _is_exact(e) -> bool:
     return not e.has(sp.Float) and e.is_algebraic is True
 
 
-def _array(rows, n, m) -> np.ndarray:
-    out = np.zeros((n, m))
-    if isinstance(rows, SparseRows):
-        for i, j, e in rows.entries():
-            out[i, j] = as_float(e)
-        return out
-    for i, row in enumerate(rows):
-        for j, e in enumerate(row):
-            if not (e.is_Number and e.is_zero):  # (a large model's entries are mostly 0)
-                out[i, j] = as_float(e)
-    return out
+def _array(rows: SparseRows, n, m) -> np.ndarray:
+    return rows.scatter([as_float(e) for e in rows.values()]).reshape(n, m)
 
 
 def _term_magnitude(p, at) -> float:

@@ -974,7 +974,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         f"#define EB_DIAGONAL {int(diagonal)}",
         f"#define HAVE_JACOBIAN {int(jacobian)}  /* 0: forward differences (explicit methods)*/",
         _band_code(newton_band(nx, pattern, B, held, diagonal, _velocity_rows(phi, unit))
-                   if jacobian else None, nx),
+                   if jacobian else None),
         "#define MEM(k) (m[2 * NG + (k)])  /* a play operator's held output */",
         # unused when there is no mass-matrix block (NB = 0) or no event: not a warning
         "__attribute__((unused))",
@@ -1194,7 +1194,7 @@ def _band_of(states: list[int], rows: dict[int, set[int]]) -> Band | None:
     return Band(tuple(states[int(o)] for o in order), kl, ku)
 
 
-def _band_code(band: Band | None, nx: int) -> str:
+def _band_code(band: Band | None) -> str:
     def arr(name, values):
         values = list(values) or [0]
         return (f"__attribute__((unused)) static const int {name}[{len(values)}] = "

@@ -755,32 +755,26 @@ static int radau_lu(Work *w, double h) {
     return ST_OK;
 }
 
-/* b <- (mu_r/h I - J)^-1 b and b <- (mu_c/h I - J)^-1 b with the factors of radau_lu. */
-static void radau_solve_real(Work *w, double *b) {
+/* b <- (mu_r/h I - J)^-1 b and b <- (mu_c/h I - J)^-1 b with the factors of radau_lu; one
+ * body for the real and the complex system (its factors, pivots, bandwidth, buffer, h/mu). */
 #if JBAND
-    /* K z_Q = r_Q + J_QP r_P / gamma, then z_p = (r_p + z_v) / gamma (see radau_lu) */
-    for (int i = 0; i < NBAND; i++) w->pr[i] = b[JPERM[i]];
-    for (int e = 0; e < NJQP; e++)
-        w->pr[JQP_R[e]] += w->J[(long)JQP_S[e] * NX + JQP_C[e]] * b[JQP_C[e]] * w->igr;
-    band_solve_real(w->LUr, w->pivr, w->kvr, w->pr);
-    for (int i = 0; i < NBAND; i++) b[JPERM[i]] = w->pr[i];
-    for (int k = 0; k < JRED; k++) b[RPOS[k]] = (b[RPOS[k]] + b[RVEL[k]]) * w->igr;
-#else
-    lu_solve_real(w->LUr, w->pivr, NX, b);
-#endif
+/* K z_Q = r_Q + J_QP r_P / gamma, then z_p = (r_p + z_v) / gamma (see radau_lu) */
+#define RADAU_SOLVE(NAME, T, LU, PIV, KVU, BUF, IG, BAND_SOLVE, DENSE_SOLVE)                \
+static void NAME(Work *w, T *b) {                                                          \
+    for (int i = 0; i < NBAND; i++) w->BUF[i] = b[JPERM[i]];                               \
+    for (int e = 0; e < NJQP; e++)                                                         \
+        w->BUF[JQP_R[e]] += w->J[(long)JQP_S[e] * NX + JQP_C[e]] * b[JQP_C[e]] * w->IG;    \
+    BAND_SOLVE(w->LU, w->PIV, w->KVU, w->BUF);                                             \
+    for (int i = 0; i < NBAND; i++) b[JPERM[i]] = w->BUF[i];                               \
+    for (int k = 0; k < JRED; k++) b[RPOS[k]] = (b[RPOS[k]] + b[RVEL[k]]) * w->IG;         \
 }
-static void radau_solve_cplx(Work *w, double complex *b) {
-#if JBAND
-    for (int i = 0; i < NBAND; i++) w->pc[i] = b[JPERM[i]];
-    for (int e = 0; e < NJQP; e++)
-        w->pc[JQP_R[e]] += w->J[(long)JQP_S[e] * NX + JQP_C[e]] * b[JQP_C[e]] * w->igc;
-    band_solve_cplx(w->LUc, w->pivc, w->kvc, w->pc);
-    for (int i = 0; i < NBAND; i++) b[JPERM[i]] = w->pc[i];
-    for (int k = 0; k < JRED; k++) b[RPOS[k]] = (b[RPOS[k]] + b[RVEL[k]]) * w->igc;
 #else
-    lu_solve_cplx(w->LUc, w->pivc, NX, b);
+#define RADAU_SOLVE(NAME, T, LU, PIV, KVU, BUF, IG, BAND_SOLVE, DENSE_SOLVE)                \
+static void NAME(Work *w, T *b) { DENSE_SOLVE(w->LU, w->PIV, NX, b); }
 #endif
-}
+RADAU_SOLVE(radau_solve_real, double, LUr, pivr, kvr, pr, igr, band_solve_real, lu_solve_real)
+RADAU_SOLVE(radau_solve_cplx, double complex, LUc, pivc, kvc, pc, igc, band_solve_cplx,
+            lu_solve_cplx)
 
 static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double tol, int *n_iter, double *rate_out) {
     double (*W)[NXA] = w->W, (*F)[NXA] = w->F, *yy = w->yy, *fr = w->fr;
