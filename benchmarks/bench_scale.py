@@ -109,7 +109,48 @@ def stiff_chain(n: int) -> None:
           f"{abs(res[f'x{n}'][-1] - sol.y[n - 1, -1]) / abs(sol.y[n - 1, -1]):.1e}")
 
 
+def exact_path(n: int, stiff: bool = False) -> None:
+    """The linear fast path (method="expm", no C generation or compilation) against the
+    compiled RK45/Radau path and SciPy, from a formed state space to the first result, on
+    the chain of n masses for 10 s (the stiff chain: 1 s), 1001 output times."""
+    ex = examples.mass_chain(n)
+    ss = ex.net.state_space()
+    vals = {ex.m: 1e-3, ex.k: 1e4, ex.c: 1.0} if stiff else ex.values
+    m, k, c = (vals[p] for p in (ex.m, ex.k, ex.c))
+    t_end = 1.0 if stiff else 10.0
+    te = np.linspace(0, t_end, 1001)
+    opts = dict(x0={x: 0.0 for x in ss.state_names}, params=vals, inputs={ex.F: 1.0},
+                t_eval=te)
+    t0 = time.perf_counter()
+    exact = ss.simulate(t_end, method="expm", **opts)
+    t_exact = time.perf_counter() - t0
+    method = "Radau" if stiff else "RK45"
+    t0 = time.perf_counter()
+    res = ss.simulate(t_end, method=method, **opts)  # C generation + compile + run
+    t_first = time.perf_counter() - t0
+    res = ss.simulate(t_end, method=method, **opts)
+    t_loop = res.stats["integration_time"]
+    A, b = chain_matrix(n, m, k, c)
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, x: A @ x + b, (0, t_end), np.zeros(2 * n), method=method,
+                    t_eval=te, rtol=1e-6, atol=1e-9, **({"jac": A} if stiff else {}))
+    t_scipy = time.perf_counter() - t0
+    err = np.max(np.abs(res.states - exact.states))
+    err_sp = np.max(np.abs(sol.y.T - exact.states))
+    print(f"{'stiff ' if stiff else ''}chain N = {n} ({2 * n} states), {t_end:g} s: expm "
+          f"{t_exact * 1e3:.0f} ms to the result (no compile) | compiled {method}: first "
+          f"{t_first * 1e3:.0f} ms, loop {t_loop * 1e3:.1f} ms, max error {err:.1e} | SciPy "
+          f"sparse {method} {t_scipy * 1e3:.0f} ms, max error {err_sp:.1e} | expm / SciPy "
+          f"{t_scipy / t_exact:.2f}x, first result vs compiled {t_first / t_exact:.2f}x")
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--expm"]:
+        os.environ.setdefault("DYNSIM_CACHE", tempfile.mkdtemp(prefix="dynsim-scale-"))
+        for n in [int(a) for a in sys.argv[2:]] or [100]:
+            exact_path(n)
+            exact_path(n, stiff=True)
+        return
     if sys.argv[1:2] == ["--stiff"]:
         for n in [int(a) for a in sys.argv[2:]] or [100]:
             stiff_chain(n)

@@ -49,7 +49,12 @@ def _number(value, what: str, signal: str) -> float:
 
 
 class Signal:
-    """An input signal: evaluate with ``sig(t)``, combine with +, -, * and scalars."""
+    """An input signal: evaluate with ``sig(t)``, combine with +, -, * and scalars.
+
+    ``piecewise_constant``: the signal is constant between its breakpoints (a constant,
+    step or pulse and their sums and products), which the exact LTI response needs."""
+
+    piecewise_constant = False
 
     def __call__(self, t):
         raise NotImplementedError
@@ -94,6 +99,8 @@ def _param(params: list[float], value: float) -> str:
 class constant(Signal):
     """u(t) = value."""
 
+    piecewise_constant = True
+
     def __init__(self, value: float = 0.0):
         self.value = _number(value, "value", "constant")
 
@@ -109,6 +116,8 @@ class constant(Signal):
 
 class step(Signal):
     """u(t) = amplitude for t >= at, else 0."""
+
+    piecewise_constant = True
 
     def __init__(self, amplitude: float = 1.0, at: float = 0.0):
         self.amplitude = _number(amplitude, "amplitude", "step")
@@ -184,6 +193,8 @@ class pulse(Signal):
         if self.period <= 0 or not 0 < self.duty < 1:
             raise ValueError(f"pulse needs period > 0 and 0 < duty < 1 (got {period}, {duty})")
         self.on_time = self.duty * self.period
+
+    piecewise_constant = True
 
     def _start(self, t):
         """Start of the period that holds t (t >= at): at + k period <= t < at + (k+1) period."""
@@ -277,6 +288,7 @@ class table(Signal):
 class _Sum(Signal):
     def __init__(self, a: Signal, b: Signal):
         self.a, self.b = a, b
+        self.piecewise_constant = a.piecewise_constant and b.piecewise_constant
 
     def __call__(self, t):
         return self.a(t) + self.b(t)
@@ -294,6 +306,7 @@ class _Sum(Signal):
 class _Product(Signal):
     def __init__(self, a: Signal, b: Signal):
         self.a, self.b = a, b
+        self.piecewise_constant = a.piecewise_constant and b.piecewise_constant
 
     def __call__(self, t):
         return self.a(t) * self.b(t)

@@ -31,6 +31,7 @@ from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, replace
+from types import SimpleNamespace
 
 import numpy as np
 import sympy as sp
@@ -39,7 +40,7 @@ from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
 from .invariants import check_initial, drift_note
 from .model import assumption_rules, check_assumptions, contract_of, key_name, refuse_bool
-from .numeric import build, codegen, integrators
+from .numeric import build, codegen, integrators, lti
 from .numeric.integrators import Integrator
 from .numeric.status import Status
 from .progress import stage
@@ -750,11 +751,14 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     every parameter (consistent with its declared assumptions). rtol: relative tolerance;
     atol: absolute tolerance, one number, a dict by state or one per state (states in mixed
     units). first_step, max_step: positive or None. method: see
-    :mod:`dynsim.numeric.integrators`. Without ``t_eval`` every accepted step is returned
-    (with both sides of each event); with it, the dense output at those times (increasing,
-    inside the span). A failure raises SimulationError carrying the trajectory computed
-    before it; Ctrl-C raises SimulationInterrupted, likewise. Arrays among the x0 or params
-    values run a batch instead (see :func:`simulate_batch`), with the same options.
+    :mod:`dynsim.numeric.integrators`; ``"expm"`` gives the exact response of a linear
+    time-invariant model to constant, step and pulse inputs (no compilation, step size or
+    tolerance; see :mod:`dynsim.numeric.lti` and ``_simulate_exact``). Without ``t_eval``
+    every accepted step is returned (with both sides of each event); with it, the dense
+    output at those times (increasing, inside the span). A failure raises SimulationError
+    carrying the trajectory computed before it; Ctrl-C raises SimulationInterrupted,
+    likewise. Arrays among the x0 or params values run a batch instead (see
+    :func:`simulate_batch`), with the same options.
 
     Non-smooth functions (sign, Abs, Heaviside, Max/Min, Piecewise conditions, in the
     equations and the mass matrix alike) switch only at their surfaces g = 0, located as
@@ -769,6 +773,8 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     model = contract_of(model)
     _dicts(model, x0, inputs, params)
     events = _events(model, events)
+    if isinstance(method, str) and method.lower() in EXACT:
+        return _simulate_exact(model, t_span, x0, inputs, params, t_eval, events, max_steps)
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
     signals = _signals(model, inputs)
@@ -791,6 +797,76 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
     result.stats["wall_time"] = time.perf_counter() - t_start
+    return result
+
+
+# the exact response of a linear time-invariant model (see :mod:`dynsim.numeric.lti`)
+EXACT = (integrators.EXACT[0], "exact")
+# the output times of an exact response without t_eval: this many, evenly spaced
+EXACT_POINTS = 1001
+
+
+def _simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
+                    max_steps) -> Trajectory:
+    """``method="expm"``: the exact response of an LTI model to piecewise-constant inputs,
+    with no code generation, compilation, step size or tolerance (see
+    :mod:`dynsim.numeric.lti`). Without t_eval the states are given at EXACT_POINTS evenly
+    spaced times and at every input edge."""
+    t_start = time.perf_counter()
+    if events:
+        raise ModelError("method='expm' takes no events (it steps from input edge to input "
+                         "edge, exactly): use method='auto' for a run with events")
+    t0, t1 = _span(t_span)
+    te = _t_eval(t_eval, t0, t1)
+    signals = _signals(model, inputs)
+    x_vals = _x0_values(model, x0)
+    if any(np.ndim(v) for v in x_vals) or any(np.ndim(v) > 0
+                                               for v in dict(params or {}).values()):
+        raise ModelError("method='expm' runs one model at a time: give numbers in x0 and "
+                         "params, or use method='auto' for a batch")
+    try:
+        lti.structure(model)
+    except lti.NotLinear as exc:
+        raise ModelError(f"method='expm' needs a linear time-invariant model, and {exc}: use "
+                         "method='auto' (or 'Radau' for a stiff model)") from None
+    for j, sig in signals.items():
+        if not sig.piecewise_constant:
+            raise ModelError(
+                f"method='expm' holds each input constant between its edges, and the signal "
+                f"for input {model.inputs[j].name} ({sig!r}) varies between them: give a "
+                "constant, step or pulse (or their sums), or use method='auto'")
+    names = SimpleNamespace(parameter_names=[p.name for p in model.parameters],
+                            rules=[assumption_rules(p) for p in model.parameters])
+    p_vals = _params_values(model, params, names)
+    _check_conditions(model, names.parameter_names,
+                      np.array([[p_vals[n] for n in names.parameter_names]]))
+    table = model.table
+    form = lti.form(model, {table.backend_of(p): p_vals[p.name] for p in model.parameters})
+    breaks = _breaks(signals, t0, t1, max_steps)
+    edges = np.r_[t0, breaks[np.isfinite(breaks)], t1]
+    nu = len(model.inputs)
+
+    def u_at(t):
+        return np.array([float(signals[j](t)) for j in range(nu)])
+
+    segments = [(a, b, u_at(0.5 * (a + b))) for a, b in zip(edges[:-1], edges[1:],
+                                                             strict=True)]
+    times = te if te is not None else np.unique(np.r_[np.linspace(t0, t1, EXACT_POINTS),
+                                                      edges])
+    xs, actions, failure = lti.response(form, np.array(x_vals, dtype=float), segments, times)
+    t = times[:len(xs)]
+    us = (np.column_stack([signals[j](t) for j in range(nu)]) if nu
+          else np.zeros((len(t), 0)))
+    ys = xs @ form.C.T.toarray() + us @ form.D.T.toarray() + form.h if len(form.h) \
+        else np.zeros((len(t), 0))
+    stats = {"steps": len(segments), "exponential_actions": actions, "rhs_evaluations": 0,
+             "method": "expm", "integration_time": time.perf_counter() - t_start}
+    result = Trajectory(t, xs, model.state_names, model.states, ys, model.output_names, us,
+                        [u.name for u in model.inputs], [], [], stats,
+                        status=Status.NONFINITE.summary if failure else "ok", message=failure)
+    if failure:
+        raise SimulationError(f"simulation failed: {failure}", result)
+    stats["wall_time"] = time.perf_counter() - t_start
     return result
 
 
@@ -1093,6 +1169,9 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     _dicts(model, x0, inputs, params)
     events = _events(model, events)
     t_start = time.perf_counter()
+    if isinstance(method, str) and method.lower() in EXACT:
+        raise ModelError("method='expm' runs one model at a time: give numbers in x0 and "
+                         "params, or use method='auto' for a batch")
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
     if opts.t_eval is None:

@@ -335,7 +335,7 @@ ROWS = [
     Case("A67", "rtol negative", lambda: dec(rtol=-1e-6), ds.ModelError,
          r"rtol must be a finite positive number"),
     Case("A71", "method unknown", lambda: dec(method="euler"), ds.ModelError,
-         r"method 'euler' is not known; use one of auto, RK45, DOP853, Radau"),
+         r"method 'euler' is not known; use one of auto, RK45, DOP853, Radau, expm"),
     Case("A76", "x0 missing a state", lambda: pends(x0={pend()[1]: 1.0}, inputs=tau_in(0)),
          ds.ModelError, r"no initial value for state\(s\) theta_dot"),
     Case("A77", "x0 with an unknown key", lambda: pends(x0={pend()[1]: 1.0, "theta_dot": 0,

@@ -16,9 +16,10 @@ Reference: Ogata, Modern Control Engineering, ch. 9; Franklin, Powell & Emami-Na
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.sparse as sps
 import sympy as sp
 from sympy import QQ
 from sympy.polys.matrices import DomainMatrix
@@ -70,10 +71,15 @@ class LinearModel(Printable):
     y0: dict
     f0: sp.Matrix | None = None
     source_parameters: tuple = ()
+    # (A, B, C, D) as read-only float arrays when linearize computed them in numbers: the
+    # analyses use them rather than converting the SymPy matrices back (8 s at 2000 states)
+    numeric_arrays: tuple | None = field(default=None, repr=False, compare=False)
 
     # -- parameters -----------------------------------------------------------------------
     @property
     def parameters(self) -> list[sp.Symbol]:
+        if self.numeric_arrays is not None:
+            return []
         syms = set()
         for Mx in (self.A, self.B, self.C, self.D):
             syms |= Mx.free_symbols
@@ -128,7 +134,16 @@ class LinearModel(Printable):
 
         return replace(self, A=sub(self.A), B=sub(self.B), C=sub(self.C), D=sub(self.D),
                        x0=point(self.x0), u0=point(self.u0), y0=point(self.y0),
-                       f0=sub(self.f0))
+                       f0=sub(self.f0), numeric_arrays=self.numeric_arrays)
+
+    def arrays(self, sparse: bool = False) -> tuple:
+        """(A, B, C, D) in numbers: NumPy arrays, or scipy.sparse CSR matrices with
+        ``sparse`` (a large model's A is mostly zeros). A symbolic model needs .subs first."""
+        self._require_numeric("arrays()")
+        out = tuple(self._numeric(getattr(self, k), k) for k in "ABCD")
+        if sparse:
+            return tuple(sps.csr_matrix(M) for M in out)
+        return tuple(np.array(M) for M in out)
 
     def _require_numeric(self, what: str) -> None:
         if not self.is_numeric:
@@ -141,6 +156,9 @@ class LinearModel(Printable):
     def _numeric(self, Mx: sp.Matrix, name: str = "A") -> np.ndarray:
         """A matrix as floats; NaN or infinite entries (from a parameter value such as
         nan or oo) are an error naming the entry, since every analysis would return NaN."""
+        if self.numeric_arrays is not None and name in "ABCD" and len(name) == 1 \
+                and Mx is getattr(self, name):
+            return self.numeric_arrays["ABCD".index(name)]
         try:
             out = np.array(Mx.evalf(), dtype=complex).reshape(Mx.shape)
         except (TypeError, ValueError) as exc:

@@ -251,6 +251,11 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
                 "singular there (a division by zero?): choose another operating point"
             )
     keep = list(range(n))
+    arrays = None
+    if numeric and not model.invariants and all(_is_number(e) for e in
+                                                [*Cb.values(), *Db.values()]):
+        arrays = tuple(_read_only(M) for M in (A, B.reshape(n, m), _array(Cb, len(G), n),
+                                                _array(Db, len(G), m)))
     if model.invariants:  # the linearization on the constraint manifold, in its coordinates
         A_s, B_s, C, D, keep = on_manifold(model, pt, numeric, A_s, B_s, C, D, off)
     return LinearModel(
@@ -263,7 +268,14 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         y0=y0,
         f0=f0,
         source_parameters=tuple(model.parameters),
+        numeric_arrays=arrays,
     )
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
 
 
 def _solve_with(E: np.ndarray, R: np.ndarray) -> np.ndarray:

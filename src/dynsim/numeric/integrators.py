@@ -46,6 +46,10 @@ RADAU = Integrator("Radau", 3, 5, 3, 3, 3, True,
                    "for stiff problems", uses_jacobian=True)
 
 INTEGRATORS: tuple[Integrator, ...] = (AUTO, RK45, DOP853, RADAU)
+# not an integrator of the compiled runner: simulate() answers it in Python (see
+# dynsim.numeric.lti), for linear time-invariant models with piecewise-constant inputs
+EXACT = ("expm", "exact response of a linear time-invariant model to piecewise-constant "
+                 "inputs by the matrix exponential: no step size, no tolerance, no compilation")
 _BY_NAME = {n.lower(): m for m in INTEGRATORS for n in (m.name, *m.aliases)}
 _BY_ID = {m.id: m for m in INTEGRATORS}
 
@@ -62,8 +66,9 @@ def get(method) -> Integrator:
     if isinstance(method, str) and method.lower() in _BY_NAME:
         return _BY_NAME[method.lower()]
     raise ModelError(
-        f"method {method!r} is not known; use one of {', '.join(names())}:\n"
+        f"method {method!r} is not known; use one of {', '.join(names())}, {EXACT[0]}:\n"
         + "\n".join(f"  {m.name}: {m.description}" for m in INTEGRATORS)
+        + f"\n  {EXACT[0]}: {EXACT[1]}"
     )
 
 
