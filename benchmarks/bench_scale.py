@@ -144,7 +144,35 @@ def exact_path(n: int, stiff: bool = False) -> None:
           f"{t_scipy / t_exact:.2f}x, first result vs compiled {t_first / t_exact:.2f}x")
 
 
+def star(n: int) -> None:
+    """Radau on the star network (sparse LU of the Newton matrices) against SciPy's Radau
+    with the exact sparse Jacobian (from LinearModel.arrays(sparse=True)), 1 s."""
+    ex = examples.star_network(n)
+    ss, vals, F = ex.net.state_space(), ex.values, ex.F
+    x0 = {x: 0.0 for x in ss.state_names}
+    opts = dict(x0=x0, params=vals, inputs={F: 1.0}, method="Radau", rtol=1e-6, atol=1e-9)
+    ss.simulate(1.0, **opts)  # compiled once
+    res = ss.simulate(1.0, **opts)
+    lin = ss.linearize(x0=x0, u0={F: 0.0}, params=vals)
+    A, B, _, _ = lin.arrays(sparse=True)
+    b = B.toarray().ravel()
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, x: A @ x + b, (0, 1), np.zeros(A.shape[0]), method="Radau",
+                    jac=A, rtol=1e-6, atol=1e-9)
+    wall = time.perf_counter() - t0
+    ours = res.stats["integration_time"]
+    print(f"star N = {n} ({2 * n + 2} states), Radau, 1 s: dynsim loop {ours * 1e3:.1f} ms "
+          f"({res.stats['steps']} steps), SciPy sparse {wall * 1e3:.1f} ms ({sol.t.size - 1} "
+          f"steps): {wall / ours:.2f}x; the hub's final position differs by "
+          f"{abs(res['hub'][-1] - sol.y[0, -1]) / abs(sol.y[0, -1]):.1e}", flush=True)
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--star"]:
+        os.environ.setdefault("DYNSIM_CACHE", tempfile.mkdtemp(prefix="dynsim-scale-"))
+        for n in [int(a) for a in sys.argv[2:]] or [100]:
+            star(n)
+        return
     if sys.argv[1:2] == ["--expm"]:
         os.environ.setdefault("DYNSIM_CACHE", tempfile.mkdtemp(prefix="dynsim-scale-"))
         for n in [int(a) for a in sys.argv[2:]] or [100]:

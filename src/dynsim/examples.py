@@ -107,6 +107,23 @@ def mass_chain(n: int, relative: bool = False) -> SimpleNamespace:
     return SimpleNamespace(net=net, m=m, k=k, c=c, F=F, values={m: 1.0, k: 100.0, c: 0.5})
 
 
+def star_network(n: int, name: str = "star") -> SimpleNamespace:
+    """A hub mass M pushed by F and tied by a spring k and a damper c to each of n masses m,
+    spoke i also grounded by its own spring k (1 + i/n): no narrow band in any order of the
+    states (the hub couples every mass), but an arrow pattern, which a minimum-degree order
+    factors with no fill. ``values`` make it stiff (k = 1e4, m = 1e-3). The sparse-LU
+    benchmark and tests use it (issue 10)."""
+    m, k, c, M = parameters("m k c M")
+    F = inputs("F")
+    net = Network(f"{name}{n}").add(Mass(M, "hub", name="H"), Force(F, "hub", name="push"))
+    for i in range(1, n + 1):
+        net.add(Mass(m, f"x{i}", name=f"M{i}"), Spring(k, f"x{i}", "hub", name=f"K{i}"),
+                Damper(c, f"x{i}", "hub", name=f"C{i}"),
+                Spring(k * (1 + sp.Rational(i, n)), f"x{i}", name=f"G{i}"))
+    return SimpleNamespace(net=net, m=m, k=k, c=c, M=M, F=F,
+                           values={m: 1e-3, k: 1e4, c: 1.0, M: 1e-2})
+
+
 def rc_ladder(n: int) -> SimpleNamespace:
     """An RC ladder of n sections (a lumped transmission line) as a junction netlist: the
     source u at node n0, resistor R from node k-1 to k and capacitor C from k to ground.

@@ -208,3 +208,94 @@ def test_split_blocks_and_a_library_without_the_jacobian_give_the_same_motion(mo
     assert radau.stats["compile_cached"] is False and radau.stats["jacobian_evaluations"] > 0
     np.testing.assert_allclose(radau.states, whole.states, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(rk.states, whole.states, rtol=1e-7, atol=1e-9)
+
+
+def test_the_filled_pattern_holds_every_entry_of_the_factors():
+    """On random sparse patterns, LU without pivoting of the matrix in the minimum-degree
+    order puts every nonzero of L and U inside the pattern _sparse_of computed (and the
+    factors multiply back to the matrix): the symbolic factorization misses no fill."""
+    rng = np.random.default_rng(7)
+    checked = 0
+    for trial in range(20):
+        n = int(rng.integers(8, 60))
+        rows = {i: {i} for i in range(n)}
+        for _ in range(int(rng.integers(n, 3 * n))):
+            i, j = (int(v) for v in rng.integers(0, n, 2))
+            rows[i].add(j)
+        band = codegen._sparse_of(list(range(n)), rows)
+        if band is None:
+            continue  # too much fill for this pattern: a dense LU is chosen instead
+        lu = band.lu
+        new = {s: k for k, s in enumerate(band.order)}
+        A = np.zeros((n, n))
+        for i, cols in rows.items():
+            for j in cols:
+                A[new[i], new[j]] = rng.uniform(-1, 1)
+        A += np.diag(np.abs(A).sum(axis=1) + 1.0)  # diagonally dominant: no pivoting needed
+        LU = A.copy()
+        for k in range(n):
+            LU[k + 1:, k] /= LU[k, k]
+            LU[k + 1:, k + 1:] -= np.outer(LU[k + 1:, k], LU[k, k + 1:])
+        inside = np.zeros((n, n), dtype=bool)
+        for r in range(n):
+            inside[r, list(lu.cols[lu.rowptr[r]:lu.rowptr[r + 1]])] = True
+            assert lu.cols[lu.diag[r]] == r
+        assert not np.any((np.abs(LU) > 1e-300) & ~inside), f"fill outside, trial {trial}"
+        L, U = np.tril(LU, -1) + np.eye(n), np.triu(LU)
+        np.testing.assert_allclose(L @ U, A, atol=1e-12)
+        checked += 1
+    assert checked >= 10
+
+
+def test_a_star_network_is_factored_sparsely_and_moves_as_with_dense_lu(monkeypatch):
+    """The hub-and-spokes network has no narrow band; its Newton matrix (after the fold,
+    an arrow) is factored on its filled pattern, with no fill: the same steps, Newton
+    iterations and motion as with the dense LU."""
+    ex = examples.star_network(40)
+    ss, values, F = ex.net.state_space(), ex.values, ex.F
+    code = codegen.generate(contract_of(ss), [], {})
+    assert "#define JSPARSE 1" in code.source and "#define JRED 41 " in code.source
+    # the arrow of 41 velocities: 41 diagonal entries and 40 in the hub's row and column
+    assert "#define SNNZ 121 " in code.source
+    opts = dict(x0={x: 0.0 for x in ss.state_names}, params=values, inputs={F: 1.0},
+                method="Radau", rtol=1e-8, atol=1e-12, t_eval=np.linspace(0, 0.2, 21))
+    sparse = ss.simulate(0.2, **opts)
+    monkeypatch.setattr(codegen, "BAND_MIN_STATES", 10**9)
+    dense_ex = examples.star_network(40, "dense")
+    dense_ss, F2 = dense_ex.net.state_space(), dense_ex.F
+    assert "#define JBAND 0" in codegen.generate(contract_of(dense_ss), [], {}).source
+    dense = dense_ss.simulate(0.2, **{**opts, "inputs": {F2: 1.0}})
+    assert sparse.status == dense.status == "ok"
+    s, d = sparse.stats, dense.stats
+    assert s["steps"] == pytest.approx(d["steps"], rel=0.05)
+    assert (s["rhs_evaluations"] / s["steps"]
+            == pytest.approx(d["rhs_evaluations"] / d["steps"], rel=0.05))
+    scale = np.max(np.abs(dense.states), axis=0) + 1e-12
+    assert np.max(np.abs(sparse.states - dense.states) / scale) < 1e-6
+    exact = ss.simulate(0.2, **{**opts, "method": "expm"})
+    assert np.max(np.abs(sparse.states - exact.states) / scale) < 1e-6
+
+
+def test_a_first_order_star_circuit_is_factored_sparsely_and_follows_the_exact_response():
+    """An RC star (a hub node with a capacitor, 40 spokes of a resistor to a grounded
+    capacitor and a leak): first-order rows, nothing to fold, an arrow Newton matrix. Radau
+    on the sparse factors follows the exact (matrix-exponential) response to its tolerance."""
+    n = 40
+    R, C, Rl = ds.parameters("R C Rl")
+    u = ds.inputs("u")
+    net = ds.Network("rcstar").add(ds.VoltageSource(u, "src", name="V"),
+                                   ds.Resistor(R, "src", "hub", name="Rin"),
+                                   ds.Capacitor(C, "hub", name="Chub"))
+    for i in range(1, n + 1):
+        net.add(ds.Resistor(R * (1 + sp.Rational(i, n)), "hub", f"n{i}", name=f"R{i}"),
+                ds.Capacitor(C, f"n{i}", name=f"C{i}"), ds.Resistor(Rl, f"n{i}", name=f"L{i}"))
+    ss = net.state_space()
+    code = codegen.generate(contract_of(ss), [], {})
+    assert "#define JSPARSE 1" in code.source and "#define JRED 0 " in code.source
+    values = {R: 10.0, C: 1e-6, Rl: 1e3}
+    opts = dict(x0={x: 0.0 for x in ss.state_names}, params=values,
+                inputs={u: ds.signals.step(1.0, at=1e-4)}, t_eval=np.linspace(0, 2e-3, 41))
+    radau = ss.simulate(2e-3, method="Radau", rtol=1e-9, atol=1e-12, **opts)
+    exact = ss.simulate(2e-3, method="expm", **opts)
+    assert radau.status == "ok"
+    assert np.max(np.abs(radau.states - exact.states)) < 1e-7

@@ -23,6 +23,7 @@ modes, so a stuck contact reports the force that holds it.
 
 from __future__ import annotations
 
+import heapq
 import math
 import re
 import sys
@@ -1087,6 +1088,10 @@ LAZY_JACOBIAN_STATES = 32
 #: it, and for wide bands, dense LU (small models keep their digits).
 BAND_MIN_STATES = 32
 
+#: A Newton matrix with no narrow band is factored as a sparse matrix (minimum-degree
+#: order, diagonal pivots) when that costs at most this fraction of a dense LU's flops.
+SPARSE_LU_FRACTION = 0.125
+
 
 @dataclass(frozen=True)
 class Band:
@@ -1102,6 +1107,20 @@ class Band:
     positions: tuple[int, ...] = ()
     velocities: tuple[int, ...] = ()
     coupling: tuple[tuple[int, int], ...] = ()
+    # no narrow band: the LU factors' filled pattern in ``order`` (see `_sparse_of`)
+    lu: SparseLU | None = None
+
+
+@dataclass(frozen=True)
+class SparseLU:
+    """The filled pattern of a sparse LU, rows in the elimination order: row i holds L's
+    columns (< i), the diagonal at ``diag[i]``, then U's columns (> i), ascending, from
+    ``rowptr[i]`` to ``rowptr[i + 1]``; ``flops`` estimates one factorization's cost."""
+
+    rowptr: tuple[int, ...]
+    cols: tuple[int, ...]
+    diag: tuple[int, ...]
+    flops: int
 
 
 def _velocity_rows(phi, unit: list[int]) -> dict[int, int]:
@@ -1167,13 +1186,77 @@ def newton_band(nx: int, pattern, block: list[int], held, diagonal: bool,
             rows[i] = set(groups[find(i)])
     if velocity_of and all(rows[p] <= {v} for p, v in velocity_of.items()):
         kept = [i for i in range(nx) if i not in velocity_of]
-        band = _band_of(kept, {q: {velocity_of.get(k, k) for k in rows[q]} for q in kept})
+        band = _structure_of(kept, {q: {velocity_of.get(k, k) for k in rows[q]}
+                                    for q in kept})
         if band is not None:
             coupling = tuple((q, k) for q in kept for k in sorted(rows[q])
                              if k in velocity_of)
             return Band(band.order, band.kl, band.ku, tuple(velocity_of),
-                        tuple(velocity_of.values()), coupling)
-    return _band_of(list(range(nx)), {i: rows[i] for i in range(nx)})
+                        tuple(velocity_of.values()), coupling, band.lu)
+    return _structure_of(list(range(nx)), {i: rows[i] for i in range(nx)})
+
+
+def _structure_of(states: list[int], rows: dict[int, set[int]]) -> Band | None:
+    """A narrow band (partial pivoting), else a sparse LU that costs at most
+    SPARSE_LU_FRACTION of a dense one, else None (dense LU)."""
+    return _band_of(states, rows) or _sparse_of(states, rows)
+
+
+def _sparse_of(states: list[int], rows: dict[int, set[int]]) -> Band | None:
+    """The minimum-degree order of the symmetrized pattern and the filled pattern of its
+    LU factors with diagonal pivots (George and Liu, "The evolution of the minimum degree
+    ordering algorithm", SIAM Review 31, 1989): eliminating a state joins its remaining
+    neighbours, so its neighbours at that moment are its row of U (and column of L). None
+    when the factorization would cost more than SPARSE_LU_FRACTION of a dense LU's
+    2 n^3 / 3 flops; the count stops there, so a dense pattern costs little to refuse."""
+    n = len(states)
+    at = {s: k for k, s in enumerate(states)}
+    adj: list[set[int]] = [set() for _ in range(n)]
+    for i in states:
+        a = at[i]
+        for k in rows[i]:
+            b = at[k]
+            if a != b:
+                adj[a].add(b)
+                adj[b].add(a)
+    budget = SPARSE_LU_FRACTION * 2 * n**3 / 3
+    heap = [(len(s), v) for v, s in enumerate(adj)]
+    heapq.heapify(heap)
+    done = [False] * n
+    order: list[int] = []
+    upper: list[set[int]] = [set() for _ in range(n)]
+    flops = 0
+    while heap:
+        d, v = heapq.heappop(heap)
+        if done[v] or d != len(adj[v]):
+            continue  # eliminated, or its degree changed since this entry
+        done[v] = True
+        order.append(v)
+        nb = upper[v] = adj[v]
+        adj[v] = set()
+        flops += 2 * len(nb) * len(nb) + len(nb)
+        if flops > budget:
+            return None
+        for a in nb:
+            s = adj[a]
+            s.discard(v)
+            s |= nb
+            s.discard(a)
+            heapq.heappush(heap, (len(s), a))
+    pos = {v: k for k, v in enumerate(order)}
+    lower: list[list[int]] = [[] for _ in range(n)]
+    for v in order:
+        for u in upper[v]:
+            lower[pos[u]].append(pos[v])
+    rowptr, cols, diag = [0], [], []
+    for r, v in enumerate(order):
+        cols += sorted(lower[r])
+        diag.append(len(cols))
+        cols.append(r)
+        cols += sorted(pos[u] for u in upper[v])
+        rowptr.append(len(cols))
+    return Band(tuple(states[v] for v in order), 0, 0,
+                lu=SparseLU(tuple(rowptr), tuple(cols), tuple(diag), flops))
 
 
 def _band_of(states: list[int], rows: dict[int, set[int]]) -> Band | None:
@@ -1201,12 +1284,18 @@ def _band_code(band: Band | None) -> str:
                 f"{{{', '.join(map(str, values))}}};")
 
     if band is None:
-        return "#define JBAND 0\n#define JKL 0\n#define JKU 0\n#define JRED 0\n" + arr(
-            "JPERM", [])
+        return ("#define JBAND 0\n#define JSPARSE 0\n#define JKL 0\n#define JKU 0\n"
+                "#define JRED 0\n" + arr("JPERM", []))
     vel_of = dict(zip(band.velocities, band.positions, strict=True))
     new = {s: k for k, s in enumerate(band.order)}
+    lu = band.lu
+    sparse = [] if lu is None else [
+        f"#define SNNZ {len(lu.cols)}  /* about {lu.flops} flops a factorization */",
+        arr("SRP", lu.rowptr), arr("SCI", lu.cols), arr("SDIAG", lu.diag)]
     return "\n".join([
-        "#define JBAND 1  /* Radau's Newton matrices as band matrices */",
+        "#define JBAND 1  /* Radau's Newton matrices by their structure */",
+        f"#define JSPARSE {int(lu is not None)}  /* 1: a sparse LU, 0: a band */",
+        *sparse,
         f"#define JKL {band.kl}\n#define JKU {band.ku}",
         f"#define JRED {len(band.positions)}  /* rows x_p' = x_v folded out */",
         f"#define NJQP {len(band.coupling)}",

@@ -141,7 +141,11 @@ typedef struct {
 #define KV (JKL + JKU)
 #define LDAB (2 * JKL + JKU + 1)
 #define NBAND (NX - JRED)  /* the rows x_p' = x_v are folded out (codegen.newton_band) */
+#if JSPARSE  /* no narrow band: the filled pattern's SNNZ entries (SRP, SCI, SDIAG) */
+#define LU_SIZE (SNNZ)
+#else
 #define LU_SIZE (NXA * LDAB)
+#endif
 #else
 #define LU_SIZE (NXA * NXA)
 #endif
@@ -257,6 +261,68 @@ static void SOLVE(const T *AB, const int *piv, int kv, T *b) {                  
 }
 BAND_LU(band_lu_real, band_solve_real, double, fabs)
 BAND_LU(band_lu_cplx, band_solve_cplx, double complex, cabs)
+
+#if JSPARSE
+/* LU of a sparse matrix on its filled pattern, computed once by codegen._sparse_of (a
+ * minimum-degree order of the symmetrized pattern, George and Liu 1989; Davis, Direct
+ * Methods for Sparse Linear Systems, 2006, ch. 6-7): row i of SRP/SCI holds L's columns
+ * below the diagonal SDIAG[i], then U's, each ascending; rows are eliminated in order
+ * (row-wise Doolittle, IKJ, on a scattered work row). The pivots are the diagonal (static
+ * pivoting, as SuperLU_DIST's): one smaller than SPIVTOL times its row's largest entry is
+ * refused, and Radau retries the step smaller, where mu/h I - J is more diagonally
+ * dominant; the Newton iteration converges to the stage equations whatever the factors'
+ * accuracy, or fails. The diagonal stores the pivot's reciprocal. */
+#define SPIVTOL 1e-8
+#define SPARSE_LU(NAME, SOLVE, T, ABS)                                                    \
+static int NAME(T *a, int *piv, int *kv) {                                                 \
+    (void)piv; *kv = 0;                                                                    \
+    T wv[NBAND];                                                                           \
+    memset(wv, 0, sizeof(wv));                                                             \
+    for (int i = 0; i < NBAND; i++) {                                                      \
+        double big = 0.0;                                                                  \
+        for (int q = SRP[i]; q < SRP[i + 1]; q++) {                                        \
+            wv[SCI[q]] = a[q];                                                             \
+            if (ABS(a[q]) > big) big = ABS(a[q]);                                          \
+        }                                                                                  \
+        for (int q = SRP[i]; q < SDIAG[i]; q++) {                                          \
+            int k = SCI[q];                                                                \
+            T l = wv[k] * a[SDIAG[k]];                                                     \
+            wv[k] = l;                                                                     \
+            if (l != 0.0)                                                                  \
+                for (int r = SDIAG[k] + 1; r < SRP[k + 1]; r++) wv[SCI[r]] -= l * a[r];    \
+        }                                                                                  \
+        double d = ABS(wv[i]);                                                             \
+        if (!(d > SPIVTOL * big) || !isfinite(d) || !isfinite(big)) return -1;             \
+        for (int q = SRP[i]; q < SRP[i + 1]; q++) { a[q] = wv[SCI[q]]; wv[SCI[q]] = 0.0; } \
+        a[SDIAG[i]] = 1.0 / a[SDIAG[i]];                                                   \
+    }                                                                                      \
+    return 0;                                                                              \
+}                                                                                          \
+static void SOLVE(const T *a, const int *piv, int kv, T *b) {                              \
+    (void)piv; (void)kv;                                                                   \
+    for (int i = 0; i < NBAND; i++) {                                                      \
+        T acc = b[i];                                                                      \
+        for (int q = SRP[i]; q < SDIAG[i]; q++) acc -= a[q] * b[SCI[q]];                   \
+        b[i] = acc;                                                                        \
+    }                                                                                      \
+    for (int i = NBAND - 1; i >= 0; i--) {                                                 \
+        T acc = b[i];                                                                      \
+        for (int q = SDIAG[i] + 1; q < SRP[i + 1]; q++) acc -= a[q] * b[SCI[q]];           \
+        b[i] = acc * a[SDIAG[i]];                                                          \
+    }                                                                                      \
+}
+SPARSE_LU(sparse_lu_real, sparse_solve_real, double, fabs)
+SPARSE_LU(sparse_lu_cplx, sparse_solve_cplx, double complex, cabs)
+#define STRUCT_LU_REAL sparse_lu_real
+#define STRUCT_LU_CPLX sparse_lu_cplx
+#define STRUCT_SOLVE_REAL sparse_solve_real
+#define STRUCT_SOLVE_CPLX sparse_solve_cplx
+#else
+#define STRUCT_LU_REAL band_lu_real
+#define STRUCT_LU_CPLX band_lu_cplx
+#define STRUCT_SOLVE_REAL band_solve_real
+#define STRUCT_SOLVE_CPLX band_solve_cplx
+#endif
 #endif
 
 /* ---------------------------------------------------------------- model evaluation ------ */
@@ -721,12 +787,24 @@ static int radau_lu(Work *w, double h) {
     const double complex muc_h = (RAD_MUC_RE + I * RAD_MUC_IM) / h;
     const double mur_h = RAD_MUR / h;
 #if JBAND
-    /* the band of mu/h I - J in the order JPERM; the entries outside it are zero in the
-     * model's Jacobian (a sliding motion's difference quotients may hold more: then this is
+    /* the band (JSPARSE: the filled pattern) of mu/h I - J in the order JPERM; the entries
+     * outside it are zero in the model's Jacobian (a sliding motion's difference quotients may hold more: then this is
      * a modified Newton matrix, whose iteration still converges to the stage equations or
      * fails, and the step is retried smaller) */
-    memset(w->LUr, 0, sizeof(w->LUr)); memset(w->LUc, 0, sizeof(w->LUc));
     w->igr = 1.0 / mur_h; w->igc = 1.0 / muc_h;
+#if JSPARSE
+    for (int i = 0; i < NBAND; i++) {
+        long row = (long)JPERM[i] * NX;
+        for (int q = SRP[i]; q < SRP[i + 1]; q++) {
+            int j = SCI[q], p = JRED ? RPOS_OF[j] : -1;
+            double e = (i == j) ? 1.0 : 0.0, a = w->J[row + JPERM[j]];
+            double ap = p >= 0 ? w->J[row + p] : 0.0;
+            w->LUr[q] = mur_h * e - a - ap * w->igr;
+            w->LUc[q] = muc_h * e - a - ap * w->igc;
+        }
+    }
+#else
+    memset(w->LUr, 0, sizeof(w->LUr)); memset(w->LUc, 0, sizeof(w->LUc));
     for (int j = 0; j < NBAND; j++) {
         int lo = j - JKU > 0 ? j - JKU : 0, hi = j + JKL < NBAND - 1 ? j + JKL : NBAND - 1;
         /* K = gamma I - J_QQ - J_QP Pi / gamma: column j also takes the column of the
@@ -740,7 +818,8 @@ static int radau_lu(Work *w, double h) {
             w->LUc[(long)j * LDAB + KV + i - j] = muc_h * e - a - ap * w->igc;
         }
     }
-    if (band_lu_real(w->LUr, w->pivr, &w->kvr) || band_lu_cplx(w->LUc, w->pivc, &w->kvc))
+#endif
+    if (STRUCT_LU_REAL(w->LUr, w->pivr, &w->kvr) || STRUCT_LU_CPLX(w->LUc, w->pivc, &w->kvc))
         return ST_SINGULAR;
 #else
     for (int i = 0; i < NX; i++)
@@ -772,8 +851,8 @@ static void NAME(Work *w, T *b) {                                               
 #define RADAU_SOLVE(NAME, T, LU, PIV, KVU, BUF, IG, BAND_SOLVE, DENSE_SOLVE)                \
 static void NAME(Work *w, T *b) { DENSE_SOLVE(w->LU, w->PIV, NX, b); }
 #endif
-RADAU_SOLVE(radau_solve_real, double, LUr, pivr, kvr, pr, igr, band_solve_real, lu_solve_real)
-RADAU_SOLVE(radau_solve_cplx, double complex, LUc, pivc, kvc, pc, igc, band_solve_cplx,
+RADAU_SOLVE(radau_solve_real, double, LUr, pivr, kvr, pr, igr, STRUCT_SOLVE_REAL, lu_solve_real)
+RADAU_SOLVE(radau_solve_cplx, double complex, LUc, pivc, kvc, pc, igc, STRUCT_SOLVE_CPLX,
             lu_solve_cplx)
 
 static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double tol, int *n_iter, double *rate_out) {
