@@ -7,10 +7,13 @@ is the force term :func:`friction` (and the network parts :class:`Friction`,
 :class:`RotationalFriction`); end stops, cables and gear backlash are unilateral contacts
 (:class:`Stop`, :class:`Cable`, ``Gear(..., backlash=)``, ``Pulley(..., slack=True)``);
 Simulink-style blocks (:func:`saturation`, :func:`dead_zone`, :func:`quantizer`,
-:func:`relay`) work inside any expression.
+:func:`relay`) work inside any expression. Loops close by signal names
+(:func:`interconnect`, :func:`feedback`, :func:`state_feedback`) around controllers that
+are models themselves (:func:`PID`, :func:`TransferFunction`, :func:`LinearSystem`,
+:func:`observer`, and :mod:`dynsim.design`'s LQR and pole placement).
 """
 
-from . import signals
+from . import design, signals
 from .analysis import (
     Equilibria,
     LinearModel,
@@ -22,6 +25,7 @@ from .analysis import (
     linearize,
     trim,
 )
+from .controllers import PID, LinearSystem, StateFeedback, TransferFunction, observer
 from .describe import Lagrangian, Newton
 from .describe.blocks import backlash, dead_zone, quantizer, relay, saturation
 from .describe.friction import friction
@@ -62,6 +66,7 @@ from .describe.network import (
 from .equations import EquationsOfMotion
 from .errors import CompileError, EquilibriumError, ModelError, ParameterError
 from .events import Event
+from .interconnect import Static, feedback, interconnect, state_feedback
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
 from .switched import Switched, average
@@ -81,6 +86,8 @@ __all__ = [
     "friction", "Stop", "Cable", "saturation", "dead_zone", "quantizer", "relay",
     "backlash", "Switched", "average", "Transformer",
     "Switch", "Diode",
+    "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
+    "LinearSystem", "StateFeedback", "observer", "design",
 ]
 
 __version__ = "0.1.0"

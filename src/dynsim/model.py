@@ -257,6 +257,17 @@ class ImplicitModel:
         return self.value(t0, f"{what}: t0")
 
 
+def system_name(name) -> str | None:
+    """A system's name in an interconnection, checked: it prefixes its signals
+    ("plant.theta"), so it is a non-empty string without '.'."""
+    if name is None:
+        return None
+    if not isinstance(name, str) or not name or "." in name or name != name.strip():
+        raise ModelError(f"a system's name must be a non-empty string without '.' (it "
+                         f"prefixes its signals, 'plant.theta'), not {name!r}")
+    return name
+
+
 def check_finite(name: str, given) -> None:
     """A parameter value that is NaN or infinite turns every result into NaN: refuse it."""
     try:

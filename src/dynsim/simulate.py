@@ -36,6 +36,7 @@ from types import SimpleNamespace
 import numpy as np
 import sympy as sp
 
+from .analysis.response import step_info
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
 from .invariants import check_initial, drift_note
@@ -128,6 +129,15 @@ class Trajectory:
     def plot(self, phase=None, ax=None):
         """States and outputs against time, or a phase portrait ``phase=(a, b)``."""
         return plot_trajectory(self, phase=phase, ax=ax)
+
+    def step_info(self, output, final: float | None = None, initial: float | None = None,
+                  t_step: float | None = None, settling: float = 0.02,
+                  rise: tuple[float, float] = (0.1, 0.9)) -> dict:
+        """Rise time, settling time, overshoot, peak and steady state of the state, output
+        or input ``output`` as a step response, by python-control's definitions (see
+        :func:`dynsim.analysis.response.step_info`); simulate with a fine ``t_eval``."""
+        return step_info(self.t, self[output], final=final, initial=initial, t_step=t_step,
+                         settling=settling, rise=rise)
 
     def __repr__(self) -> str:
         span = f"t in [{self.t[0]:g}, {self.t[-1]:g}]" if len(self.t) else "no times"

@@ -13,6 +13,7 @@ algebraic (a massless lever between springs: 0 = k1 d1 theta - ...).
 
 from __future__ import annotations
 
+import copy
 import functools
 import inspect
 from collections.abc import Mapping, Sequence
@@ -26,11 +27,11 @@ from . import simulate as _simulate
 from . import steady as _steady
 from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
-from .model import ImplicitModel, state_name
+from .model import ImplicitModel, state_name, system_name
 from .printing import Printable, latex, text
 from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .sparse import SparseRows, nonzero
-from .symbols import is_coordinate, t
+from .symbols import Input, is_coordinate, t
 
 
 class StateSpace(Printable):
@@ -42,12 +43,40 @@ class StateSpace(Printable):
     :meth:`EquationsOfMotion.state_space`.
     """
 
-    def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None):
+    #: the system's name in an interconnection ("plant" in "plant.theta"); see named()
+    name: str | None = None
+
+    def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None,
+                 name: str | None = None):
+        self._build(None, f, states, inputs, outputs, "f")
+        self.name = system_name(name)
+
+    @classmethod
+    def from_implicit(cls, E, phi: Sequence, states: Sequence, inputs: Sequence = (),
+                      outputs=None, name: str | None = None) -> StateSpace:
+        """A model written in descriptor form, E(x, t) x' = phi(x, u, t), with E square and
+        nonsingular (checked at random points): a mass matrix, a coupled block, or the
+        block-diagonal E of an interconnection. E is a matrix or a list of rows, ``phi``
+        one expression per state; E may hold the states and t, not the inputs."""
+        ss = cls.__new__(cls)
+        ss._build(E, phi, states, inputs, outputs, "phi")
+        ss.name = system_name(name)
+        return ss
+
+    def named(self, name: str) -> StateSpace:
+        """The same model under the name ``name``, by which an interconnection refers to its
+        signals ("plant.theta", "plant.tau")."""
+        out = copy.copy(self)
+        out.name = system_name(name)
+        return out
+
+    def _build(self, E, f, states, inputs, outputs, what: str) -> None:
         f = [sp.sympify(e) for e in (f if isinstance(f, Sequence | sp.MatrixBase) else [f])]
         for k, e in enumerate(f):
             if not isinstance(e, sp.Expr):
-                raise ModelError(f"f[{k}] is {e!r}, not an expression: give one expression "
-                                 "per state, f = [f0, f1, ...] (a flat list)")
+                raise ModelError(f"{what}[{k}] is {e!r}, not an expression: give one "
+                                 f"expression per state, {what} = [{what}0, {what}1, ...] "
+                                 "(a flat list)")
         states = list(states)
         names = [str(x) for x in states]
         twice = sorted({n for n in names if names.count(n) > 1})
@@ -62,7 +91,11 @@ class StateSpace(Printable):
             [s for s in states if is_coordinate(s)]
             + [s.expr for s in states if _is_velocity(s)]))
         table, xs, rates, phi = on_best_backend(lambda b: _first_order(f, states, coords, b))
-        E = SparseRows.identity(len(states), table.sympify(1), table.sympify(0))
+        if E is None:
+            E = SparseRows.identity(len(states), table.sympify(1), table.sympify(0))
+        else:
+            E = _mass_rows(table, E, states, xs)
+            _check_nonsingular(table, E, states)
         ins = list(inputs)
         for u in ins:
             if not isinstance(u, sp.Symbol):
@@ -411,6 +444,7 @@ class StateSpace(Printable):
                    [self._rates[k] for k in keep], E, phi, self.inputs, spec,
                    self._algebraic, coordinates=self._coordinates,
                    invariants=self._invariants)
+        new.name = self.name
         return new
 
     def in_states(self, states: Sequence, drop_dependent: bool = False) -> StateSpace:
@@ -587,6 +621,33 @@ def _first_order(f, states, coords, backend):
                 )
         phi.append(e)
     return table, xs, rates, phi
+
+
+def _mass_rows(table, E, states, xs) -> SparseRows:
+    """E of from_implicit in the backend, by its nonzero entries; each entry may hold the
+    states, the parameters and t, and nothing else (no input, no rate)."""
+    n = len(states)
+    rows = E.tolist() if isinstance(E, sp.MatrixBase) else [list(r) for r in E]
+    if len(rows) != n or any(len(r) != n for r in rows):
+        shape = (len(rows), len(rows[0]) if rows else 0)
+        raise ModelError(f"E must be {n} x {n} (one row and column per state), not "
+                         f"{shape[0]} x {shape[1]}")
+    own = set(xs)
+    rates = set(table.v) | set(table.a)
+    zero = table.sympify(0)
+    out = []
+    for i, row in enumerate(rows):
+        entries = {}
+        for j, e in enumerate(row):
+            b = table.to_backend(sp.sympify(e), f"E[{i}, {j}]")
+            held = b.free_symbols
+            if (held & rates) - own or any(isinstance(table.user_of(h), Input) for h in held):
+                raise ModelError(f"E[{i}, {j}] = {e} holds an input or a rate: E may depend "
+                                 "on the states, the parameters and t only")
+            if nonzero(b):
+                entries[j] = b
+        out.append(entries)
+    return SparseRows(out, n, zero)
 
 
 def _is_velocity(s) -> bool:

@@ -152,7 +152,7 @@ class ContactDefinition:
     kind: str = "contact"
 
 
-def _split(names: str | list[str] | tuple[str, ...]) -> list[str]:
+def _split(names: str | list[str] | tuple[str, ...], dotted: bool = False) -> list[str]:
     if isinstance(names, str):
         parts = names.replace(",", " ").split()
     elif isinstance(names, list | tuple):
@@ -164,9 +164,13 @@ def _split(names: str | list[str] | tuple[str, ...]) -> list[str]:
     if not parts:
         raise ValueError("no names given: pass names separated by spaces, e.g. 'x theta'")
     for name in parts:
-        if not isinstance(name, str) or not name.isidentifier():
+        ok = isinstance(name, str) and all(
+            piece.isidentifier() for piece in (name.split(".") if dotted else [name]))
+        if not ok:
+            also = " (an input may be a block's own, 'act.u')" if dotted else ""
             raise ValueError(
-                f"{name!r} is not a usable name: names must be identifiers such as 'x' or 'theta1'"
+                f"{name!r} is not a usable name: names must be identifiers such as 'x' or "
+                f"'theta1'{also}"
             )
     return parts
 
@@ -196,8 +200,9 @@ def parameters(names: str | list[str], **assumptions):
 
 
 def inputs(names: str | list[str]):
-    """Inputs (exogenous signals): real symbols of class :class:`Input`."""
-    objs = [Input(n) for n in _split(names)]
+    """Inputs (exogenous signals): real symbols of class :class:`Input`. A dotted name
+    ("act.u") is the input u of the block act in an interconnection."""
+    objs = [Input(n) for n in _split(names, dotted=True)]
     return _one_or_many(objs, names)
 
 

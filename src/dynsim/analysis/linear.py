@@ -360,6 +360,80 @@ class LinearModel(Printable):
         sys.dynsim_labels = {k: v for k, v in labels.items() if k != v}
         return sys
 
+    # -- control analysis, delegated to python-control ------------------------------------
+    def _siso(self, input=None, output=None, what: str = "this analysis"):
+        """The python-control system from ``input`` to ``output`` (names or indices; the
+        only one when the model is SISO)."""
+        sys = self.to_control()
+        if input is None and len(self.input_names) != 1:
+            raise ModelError(f"{what} is of one input to one output: name the input "
+                             f"(one of {', '.join(self.input_names) or 'none'})")
+        if output is None and len(self.output_names) != 1:
+            raise ModelError(f"{what} is of one input to one output: name the output "
+                             f"(one of {', '.join(self.output_names) or 'none'})")
+        j = 0 if input is None else _index(self.input_names, input, "input")
+        i = 0 if output is None else _index(self.output_names, output, "output")
+        return sys[i, j]
+
+    def tf(self, input=None, output=None):
+        """G(s) as a ``sympy.physics.control.TransferFunction`` (one input to one output,
+        by name), or a ``TransferFunctionMatrix`` of every pair when the model is MIMO and
+        none is named: composable symbolically (``Series``, ``Parallel``, ``Feedback``)."""
+        from sympy.physics.control import TransferFunction, TransferFunctionMatrix
+
+        if input is not None or output is not None or (
+                len(self.input_names) == 1 and len(self.output_names) == 1):
+            G = self.transfer_function(input=input, output=output)
+            return TransferFunction.from_rational_expression(sp.together(G), laplace_s)
+        G = self.transfer_function()
+        return TransferFunctionMatrix([
+            [TransferFunction.from_rational_expression(sp.together(G[i, j]), laplace_s)
+             for j in range(G.cols)] for i in range(G.rows)])
+
+    def bode(self, input=None, output=None, omega=None, plot: bool = True, **kwargs):
+        """The Bode diagram from ``input`` to ``output`` by python-control's
+        ``bode_plot`` (``plot=False``: its ``frequency_response`` data instead)."""
+        control = _control("bode()")
+        sys = self._siso(input, output, "bode()")
+        if not plot:
+            return control.frequency_response(sys, omega)
+        return control.bode_plot(sys, omega, **kwargs)
+
+    def margins(self, input=None, output=None) -> dict:
+        """Gain and phase margins of the loop transfer function from ``input`` to
+        ``output`` (python-control's ``stability_margins``): gain_margin (a factor),
+        phase_margin (degrees), stability_margin, and their crossover frequencies (rad/s)."""
+        control = _control("margins()")
+        gm, pm, sm, wpc, wgc, wms = control.stability_margins(
+            self._siso(input, output, "margins()"))
+        return {"gain_margin": float(gm), "phase_margin": float(pm),
+                "stability_margin": float(sm), "phase_crossover": float(wpc),
+                "gain_crossover": float(wgc), "stability_margin_frequency": float(wms)}
+
+    def step_response(self, T=None, input=None, output=None):
+        """python-control's ``step_response`` (deviation variables about the operating
+        point), with the model's signal names."""
+        control = _control("step_response()")
+        return control.step_response(self._siso(input, output, "step_response()"), T)
+
+    def root_locus(self, input=None, output=None, gains=None, plot: bool = True, **kwargs):
+        """The root locus of the loop from ``input`` to ``output`` under gain k (python-
+        control's ``root_locus_plot``, or with ``plot=False`` its ``root_locus_map``)."""
+        control = _control("root_locus()")
+        sys = self._siso(input, output, "root_locus()")
+        if not plot:
+            return control.root_locus_map(sys, gains)
+        return control.root_locus_plot(sys, gains, **kwargs)
+
+    def nyquist(self, input=None, output=None, omega=None, plot: bool = True, **kwargs):
+        """The Nyquist diagram (python-control's ``nyquist_plot``; ``plot=False``: its
+        ``nyquist_response``, with the encirclement count)."""
+        control = _control("nyquist()")
+        sys = self._siso(input, output, "nyquist()")
+        if not plot:
+            return control.nyquist_response(sys, omega)
+        return control.nyquist_plot(sys, omega, **kwargs)
+
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:
         parts = [
@@ -378,6 +452,15 @@ class LinearModel(Printable):
     def _repr_latex_(self) -> str:
         return (r"$A = " + latex(self.A) + r",\; B = " + latex(self.B) + r",\; C = "
                 + latex(self.C) + r",\; D = " + latex(self.D) + "$")
+
+
+def _control(what: str):
+    try:
+        import control
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError(f"{what} needs python-control: pip install 'dynsim[control]'") \
+            from exc
+    return control
 
 
 def _index(names, key, what) -> int:
