@@ -78,6 +78,18 @@ def main() -> None:
           f"{t_pc * 1e3:.0f} ms | {t_pc / ours:.0f}x (target 100x) | final angle differs "
           f"by {diff:.1e}")
     del first
+    # the same loop with the PID sampled at 1 kHz (ZOH, the voltage limited after it)
+    servo, vals = servo_pid.plant()
+    pid = servo_pid.ds.PID(kp=KP, ki=KI, kd=KD, Tf=TF)
+    digital = servo_pid.ds.feedback(
+        servo, servo_pid.ds.Discrete(pid, 1e-3, limits=(-VMAX, VMAX)), plant_output="shaft")
+    xd = {n: 0.0 for n in digital.state_names}
+    digital.simulate(t_end, x0=xd, params=vals, inputs={"r": 10.0}, method="RK45")
+    sampled = digital.simulate(t_end, x0=xd, params=vals, inputs={"r": 10.0}, method="RK45")
+    t_d = sampled.stats["wall_time"]
+    print(f"the same loop, PID sampled at 1 kHz: {t_d * 1e3:.2f} ms "
+          f"({sampled.stats['samples']} samples, {sampled.stats['steps']} steps) against "
+          f"{ours * 1e3:.2f} ms continuous: {t_d / ours:.2f}x (target < 3x)")
 
 
 if __name__ == "__main__":

@@ -41,3 +41,9 @@ def test_anti_windup_keeps_a_saturated_servo_step_close_to_the_linear_one():
     assert info["clamping"]["Overshoot"] < info[None]["Overshoot"]
     assert info["clamping"]["SettlingTime"] < info[None]["SettlingTime"]
     assert info["back-calculation"]["Overshoot"] < info[None]["Overshoot"]
+
+
+def test_the_1khz_digital_servo_matches_python_controls_sampled_data_loop():
+    out = load("servo_discrete").run()
+    assert out["samples"] == 2000
+    assert out["max_difference"] < 1e-9

@@ -9,18 +9,15 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from dynsim import examples
 
 control = pytest.importorskip("control")
 
 
 def servo(name="plant"):
-    """J theta'' + b theta' = tau: a motor's position with viscous friction."""
-    th = ds.coordinates("theta")
-    J, b = ds.parameters("J b")
-    tau = ds.inputs("tau")
-    L = ds.Lagrangian(J * th.diff(ds.t) ** 2 / 2, 0, b * th.diff(ds.t) ** 2 / 2,
-                      coordinates=[th], forces={th: tau})
-    return L.equations().state_space().named(name), {J: 0.01, b: 0.1}
+    """J theta'' + b theta' = tau (dynsim.examples.position_servo)."""
+    ex = examples.position_servo(name)
+    return ex.ss, ex.values
 
 
 def pid_tf(kp, ki, kd, Tf):

@@ -10,7 +10,8 @@ Simulink-style blocks (:func:`saturation`, :func:`dead_zone`, :func:`quantizer`,
 :func:`relay`) work inside any expression. Loops close by signal names
 (:func:`interconnect`, :func:`feedback`, :func:`state_feedback`) around controllers that
 are models themselves (:func:`PID`, :func:`TransferFunction`, :func:`LinearSystem`,
-:func:`observer`, and :mod:`dynsim.design`'s LQR and pole placement).
+:func:`observer`, and :mod:`dynsim.design`'s LQR and pole placement), continuous or
+sampled (:func:`Discrete`, :func:`discrete_update`).
 """
 
 from . import design, signals
@@ -67,6 +68,7 @@ from .equations import EquationsOfMotion
 from .errors import CompileError, EquilibriumError, ModelError, ParameterError
 from .events import Event
 from .interconnect import Static, feedback, interconnect, state_feedback
+from .sampled import Discrete, discrete_update
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
 from .switched import Switched, average
@@ -87,7 +89,7 @@ __all__ = [
     "backlash", "Switched", "average", "Transformer",
     "Switch", "Diode",
     "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
-    "LinearSystem", "StateFeedback", "observer", "design",
+    "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
 ]
 
 __version__ = "0.1.0"

@@ -124,6 +124,19 @@ def star_network(n: int, name: str = "star") -> SimpleNamespace:
                            values={m: 1e-3, k: 1e4, c: 1.0, M: 1e-2})
 
 
+def position_servo(name: str = "plant") -> SimpleNamespace:
+    """J theta'' + b theta' = tau: a motor's shaft angle with viscous friction, from its
+    energies, named ``name`` for interconnection; ``values`` J = 0.01, b = 0.1 (issue 11's
+    loops: PID, state feedback, sampled control)."""
+    th = coordinates("theta")
+    J, b = parameters("J b")
+    tau = inputs("tau")
+    L = Lagrangian(J * th.diff(t) ** 2 / 2, 0, b * th.diff(t) ** 2 / 2, coordinates=[th],
+                   forces={th: tau})
+    return SimpleNamespace(ss=L.equations().state_space().named(name), J=J, b=b, tau=tau,
+                           values={J: 0.01, b: 0.1})
+
+
 def rc_ladder(n: int) -> SimpleNamespace:
     """An RC ladder of n sections (a lumped transmission line) as a junction netlist: the
     source u at node n0, resistor R from node k-1 to k and capacitor C from k to ground.

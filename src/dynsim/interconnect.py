@@ -232,7 +232,7 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
     def closed(s: _System, e):
         return sp.sympify(e).xreplace({s.inputs[u]: values[(s.name, u)] for u in s.inputs})
 
-    states, E_rows, phi, offset = [], [], [], 0
+    states, E_rows, phi, offset, updates, periods = [], [], [], 0, {}, {}
     total = sum(len(s.ss.states) for s in sysmap.values())
     if total == 0:
         raise ModelError("the interconnection has no states: every system is static; "
@@ -250,9 +250,18 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
         phi += [closed(s, model.table.to_sympy(p)) for p in model.phi]
         states += list(s.ss.states)
         offset += n
+        if model.samples:  # a sampled controller: its updates read the connected signals
+            periods[s.name] = model.sample_time
+            for k, v in model.samples:
+                updates[model.states[k]] = closed(s, model.table.to_sympy(v))
     outs = _outputs(sysmap, outputs, closed, values)
+    if len(set(periods.values())) > 1:
+        shown = ", ".join(f"{k} every {v:g} s" for k, v in periods.items())
+        raise ModelError(f"mismatched sample times: {shown}; one interconnection runs one "
+                         "clock: sample every controller at the same period")
     return StateSpace.from_implicit(E_rows, phi, states, inputs=new_inputs, outputs=outs,
-                                    name=name)
+                                    name=name, updates=updates or None,
+                                    sample_time=next(iter(periods.values()), None))
 
 
 def _outputs(sysmap, outputs, closed, values) -> dict:

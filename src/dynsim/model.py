@@ -77,6 +77,11 @@ class ImplicitModel:
     phi: tuple
     outputs: Mapping[str, object]
     invariants: tuple = ()
+    # a sampled controller's held states: (state index, backend expression of its value
+    # after the sample, in the values before it), applied at t = k * sample_time (their
+    # rates in phi are 0); empty for a continuous model
+    samples: tuple = ()
+    sample_time: float | None = None
     # derived artefacts (the compiled library, ...) keyed by their maker; not model content
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -111,7 +116,8 @@ class ImplicitModel:
         if found is None:
             names = set()
             for e in [*self.phi, *(x for x in self.E.values() if not x.is_Number),
-                      *self.outputs.values(), *self.invariants]:
+                      *self.outputs.values(), *self.invariants,
+                      *(v for _, v in self.samples)]:
                 names |= {str(s) for s in e.free_symbols}
             names -= {str(x) for x in self.x} | {str(u) for u in self.u} | {str(self.time)}
             found = []
@@ -255,6 +261,16 @@ class ImplicitModel:
                 )
             t0 = 0
         return self.value(t0, f"{what}: t0")
+
+
+def refuse_sampled(model, what: str) -> None:
+    """A model with a sampled controller is a sampled-data system: the continuous analyses
+    (linearize, equilibria, trim, the exact LTI response) do not describe it."""
+    if model.samples:
+        raise ModelError(
+            f"{what}: the model holds a sampled controller (updated every "
+            f"{model.sample_time:g} s), which is not a continuous-time model: analyse the "
+            "plant with the controller before ds.Discrete, or simulate the sampled loop")
 
 
 def system_name(name) -> str | None:

@@ -1035,6 +1035,7 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
                     else f"leave {surfaces[j]} = 0")
             ev_list.append(EventRecord(TE[k], name, before, after))
     stats = {"steps": run.nsteps, "rejected_steps": run.nrej, "rhs_evaluations": run.nfev,
+             "samples": run.n_samples,
              "jacobian_evaluations": run.njev, "lu_decompositions": run.nlu,
              "method": integrators.by_id(run.method_used).name}
     if np.isfinite(run.t_switch):

@@ -27,7 +27,7 @@ from . import simulate as _simulate
 from . import steady as _steady
 from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
-from .model import ImplicitModel, state_name, system_name
+from .model import ImplicitModel, refuse_sampled, state_name, system_name
 from .printing import Printable, latex, text
 from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .sparse import SparseRows, nonzero
@@ -53,13 +53,19 @@ class StateSpace(Printable):
 
     @classmethod
     def from_implicit(cls, E, phi: Sequence, states: Sequence, inputs: Sequence = (),
-                      outputs=None, name: str | None = None) -> StateSpace:
+                      outputs=None, name: str | None = None, updates: Mapping | None = None,
+                      sample_time: float | None = None) -> StateSpace:
         """A model written in descriptor form, E(x, t) x' = phi(x, u, t), with E square and
         nonsingular (checked at random points): a mass matrix, a coupled block, or the
         block-diagonal E of an interconnection. E is a matrix or a list of rows, ``phi``
-        one expression per state; E may hold the states and t, not the inputs."""
+        one expression per state; E may hold the states and t, not the inputs.
+
+        ``updates`` (with ``sample_time`` T) makes states held by a sampled controller: at
+        each t = k T each such state takes its update's value, computed from the states and
+        inputs just before (x[k+1] = f(x[k], u(kT))); between samples its rate in phi must
+        be 0. See :func:`dynsim.sampled.Discrete`."""
         ss = cls.__new__(cls)
-        ss._build(E, phi, states, inputs, outputs, "phi")
+        ss._build(E, phi, states, inputs, outputs, "phi", updates, sample_time)
         ss.name = system_name(name)
         return ss
 
@@ -70,7 +76,8 @@ class StateSpace(Printable):
         out.name = system_name(name)
         return out
 
-    def _build(self, E, f, states, inputs, outputs, what: str) -> None:
+    def _build(self, E, f, states, inputs, outputs, what: str, updates=None,
+               sample_time=None) -> None:
         f = [sp.sympify(e) for e in (f if isinstance(f, Sequence | sp.MatrixBase) else [f])]
         for k, e in enumerate(f):
             if not isinstance(e, sp.Expr):
@@ -96,6 +103,7 @@ class StateSpace(Printable):
         else:
             E = _mass_rows(table, E, states, xs)
             _check_nonsingular(table, E, states)
+        samples = _samples(table, updates, sample_time, states, phi) if updates else ()
         ins = list(inputs)
         for u in ins:
             if not isinstance(u, sp.Symbol):
@@ -104,7 +112,8 @@ class StateSpace(Printable):
         for u in table.inputs:
             if u not in ins:
                 ins.append(u)
-        self._setup(table, states, xs, rates, E, phi, ins, outputs, {})
+        self._setup(table, states, xs, rates, E, phi, ins, outputs, {}, samples=samples,
+                    sample_time=float(sample_time) if samples else None)
 
     @classmethod
     def _from_equations(cls, eom, outputs=None, states=None) -> StateSpace:
@@ -220,9 +229,11 @@ class StateSpace(Printable):
         return ss._select_states(states) if states is not None else ss
 
     def _setup(self, table, state_atoms, xs, rates, E, phi, inputs, outputs, algebraic,
-               coordinates=None, invariants=()):
+               coordinates=None, invariants=(), samples=(), sample_time=None):
         self.table = table
         self._invariants = list(invariants)
+        self._samples = tuple(samples)
+        self._sample_time = sample_time
         self.states = list(state_atoms)
         self._x = list(xs)
         self._rates = list(rates)
@@ -305,6 +316,8 @@ class StateSpace(Printable):
             x=tuple(self._x), rates=tuple(self._rates), inputs=tuple(self.inputs),
             u=tuple(self._u), E=self._E, phi=tuple(self._phi),
             outputs=outputs, invariants=tuple(self._invariants),
+            samples=self.__dict__.get("_samples", ()),
+            sample_time=self.__dict__.get("_sample_time"),
         )
 
     @property
@@ -472,6 +485,7 @@ class StateSpace(Printable):
                 if all(state_name(e) == name for name, e in spec):
                     return small
                 return _change_states(small, spec, drop_dependent)  # renamed, on the subset
+        refuse_sampled(self.contract, "in_states")
         return _change_states(self, spec, drop_dependent)
 
     def subs(self, params: Mapping) -> StateSpace:
@@ -485,6 +499,7 @@ class StateSpace(Printable):
         new._phi = [p.subs(vals) for p in self._phi]
         new._g = {k: e.subs(vals) for k, e in self._g.items()}
         new._invariants = [h.subs(vals) for h in self._invariants]
+        new._samples = tuple((i, v.subs(vals)) for i, v in self.__dict__.get("_samples", ()))
         return new
 
     def _numeric_rates(self, values: Mapping) -> np.ndarray | None:
@@ -621,6 +636,31 @@ def _first_order(f, states, coords, backend):
                 )
         phi.append(e)
     return table, xs, rates, phi
+
+
+def _samples(table, updates: Mapping, dt, states, phi) -> tuple:
+    """(state index, backend update) of from_implicit's ``updates``; the sample time must
+    be a positive number and every held state's rate 0."""
+    try:
+        T = float(dt)
+    except (TypeError, ValueError):
+        T = float("nan")
+    if not (np.isfinite(T) and T > 0):
+        raise ModelError(f"updates need a sample time: a positive number of seconds, not "
+                         f"{dt!r}")
+    names = [state_name(x) for x in states]
+    out = []
+    for key, value in dict(updates).items():
+        k = states.index(key) if key in states else (
+            names.index(key) if isinstance(key, str) and key in names else None)
+        if k is None:
+            raise ModelError(f"updates: {key!r} is not a state of this model; its states are "
+                             f"{', '.join(names)}")
+        if nonzero(phi[k]):
+            raise ModelError(f"updates: state {names[k]} is held between samples, so its "
+                             f"rate must be 0, not {table.to_sympy(phi[k])}")
+        out.append((k, table.to_backend(sp.sympify(value), f"the update of {names[k]}")))
+    return tuple(sorted(out, key=lambda kv: kv[0]))
 
 
 def _mass_rows(table, E, states, xs) -> SparseRows:

@@ -22,7 +22,7 @@ from sympy.core.function import AppliedUndef
 from ..algebra import terms_of
 from ..errors import EquilibriumError, ModelError, ParameterError
 from ..invariants import labels as constraint_labels
-from ..model import contract_of, key_name
+from ..model import contract_of, key_name, refuse_sampled
 from ..printing import latex, text
 from ..symbols import Held, t
 
@@ -256,6 +256,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
         raise ModelError(f"equilibria: timeout={timeout!r}; give a positive number of "
                          "seconds, or None for no limit")
     model = contract_of(model)
+    refuse_sampled(model, "equilibria")
     model.time_value(None, "equilibria")
     contacts = contacts_of(model)
     if len(contacts) > _MAX_CONTACTS:
@@ -1603,6 +1604,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     returned: when no case gives an admissible one, EquilibriumError says what each met.
     """
     model = contract_of(model)
+    refuse_sampled(model, "trim")
     check_tolerance(tol, "trim")
     contacts = contacts_of(model)
     refuse_given_forces(model, contacts, params, "trim")

@@ -30,7 +30,7 @@ from ..algebra import rewrite_nonsmooth, terms_of
 from ..errors import EquilibriumError, ModelError
 from ..invariants import TOL as _INVARIANT_TOL
 from ..invariants import as_float, check_point, on_manifold
-from ..model import contract_of
+from ..model import contract_of, refuse_sampled
 from ..printing import text
 from ..sparse import SparseRows
 from .equilibrium import (
@@ -93,6 +93,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     sign the parameters' assumptions do not decide.
     """
     model = contract_of(model)
+    refuse_sampled(model, "linearize")
     check_tolerance(tol, "linearize")
     if isinstance(x0, OperatingPoint):
         u0 = x0.u0 if u0 is None else u0

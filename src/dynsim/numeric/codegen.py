@@ -868,7 +868,9 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
     held_exprs = [table.to_backend(v, f"the definition of {h}") for h in held
                   if h.held is not None for v in vars(h.held).values()
                   if isinstance(v, sp.Basic)]
-    parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r] + held_exprs)
+    samples = list(model.samples)
+    parameters = _parameters(model, ev_exprs + [v for r in resets for _, v in r] + held_exprs
+                             + [v for _, v in samples])
     pr = _Printer(model, parameters)
     pr.held(model, held)
     nx, nu = len(model.x), len(model.u)
@@ -1016,6 +1018,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         _block(rates, what="the rates of the switching surfaces"),
         "}",
         _reset_code(pr, events, resets),
+        _sample_code(pr, samples, model.sample_time),
         _inputs_code(signals or {}, nu),
     ]
     phi_helpers, phi_body = _split_block(
@@ -1313,7 +1316,7 @@ def _band_code(band: Band | None) -> str:
 # one built against another Run layout, is rebuilt instead of executed. DYNSIM_KEY is the
 # cache key, given to the compiler with -D (the source cannot contain its own hash).
 # dynsim_abi writes at most 64 longs (build.py's buffer), out[0] always the version.
-ABI_VERSION = 2
+ABI_VERSION = 3
 _ABI = f"""
 #ifndef DYNSIM_KEY
 #define DYNSIM_KEY ""
@@ -1405,6 +1408,25 @@ def _reset_code(pr: _Printer, events, resets) -> str:
                             what=f"the reset of event {ev.label}"))
         lines.append("        for (int i = 0; i < NX; i++) x[i] = xn[i];")
         lines.append("    }")
+    lines.append("}")
+    return "\n".join(lines)
+
+
+def _sample_code(pr: _Printer, samples, dt) -> str:
+    """A sampled controller's clock and update (see next_sample in csrc/solvers.c): the
+    period as an exact hexadecimal literal, and xn = x with each held state's new value,
+    all computed from the values before the sample."""
+    head = [f"#define NSAMPLE {len(samples)}",
+            f"#define SAMPLE_DT {float(dt).hex() if samples else '0.0'}"]
+    lines = [*head, "__attribute__((unused))",
+             "static void model_sample(double t, const double *x, const double *u,"
+             " const double *p, const double *m, double *xn) {",
+             "    (void)t; (void)u; (void)p; (void)m;",
+             "    for (int i = 0; i < NX; i++) xn[i] = x[i];"]
+    if samples:
+        pairs = [(i, pr.ready(pr.c(v), "the sampled update")) for i, v in samples]
+        pr.check_symbols([v for _, v in pairs], "the sampled update")
+        lines.append(_block([(f"xn[{i}]", e) for i, e in pairs], what="the sampled update"))
     lines.append("}")
     return "\n".join(lines)
 

@@ -119,6 +119,9 @@ def _structure(model) -> LTIStructure | NotLinear:
     if model.invariants:
         return NotLinear("the model holds constraints (multipliers), whose algebraic rows "
                          "the exponential of an ODE does not cover")
+    if model.samples:
+        return NotLinear("the model holds a sampled controller, whose updates at the "
+                         "sample instants the exponential of an ODE does not cover")
     params = {table.backend_of(p) for p in model.parameters if not isinstance(p, Held)}
     held = {table.backend_of(p): p for p in model.parameters if isinstance(p, Held)}
     xs = {s: k for k, s in enumerate(model.x)}

@@ -105,6 +105,7 @@ typedef struct {
     /* the modes at each recorded point, NG per point (see mode_word), for the outputs */
     double *ms;          /* out: grown with ts and xs */
     double *m_eval;      /* in: NULL or n_eval x NG, filled at the t_eval points */
+    long n_samples;      /* out: the sample instants at which model_sample updated x */
 } Run;
 
 /* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
@@ -128,7 +129,8 @@ typedef struct {
     double t0;        /* the start of the run: an initial state must be strictly valid */
     double rest_at;   /* where the last impact's bounces accumulate (see impact) */
     double flight;    /* ... and how long the flight after it lasts */
-    double seg_end;   /* end of the current input segment (a breakpoint or t1) */
+    double seg_end;   /* end of the current input segment (a breakpoint, a sample or t1) */
+    double sample_t;  /* the next sample instant k SAMPLE_DT after the current time */
     double ts;        /* a time strictly inside the current segment: its on/off side */
     Scratch *s;
     Run *run;
@@ -1541,11 +1543,45 @@ static int restart(Ctx *c, Work *w) {
     return ST_OK;
 }
 
-/* The input segment that starts at t: it ends at the first breakpoint after t (or t1). */
+/* A sampled (discrete) controller's clock (NSAMPLE > 0, from codegen): the instants
+ * k SAMPLE_DT, each the product of k and the period, never a running sum, so that the
+ * millionth sample is as exact as the first (no drift). At each, model_sample updates the
+ * held states from the state and the inputs' right limits there, and integration restarts
+ * (the held values act as inputs that jump). */
+static void next_sample(Ctx *c, double t) {
+#if NSAMPLE > 0
+    double k = floor(t / SAMPLE_DT) + 1.0;
+    while (k * SAMPLE_DT <= t) k += 1.0;
+    while (k > 0.0 && (k - 1.0) * SAMPLE_DT > t) k -= 1.0;
+    c->sample_t = k * SAMPLE_DT;
+#else
+    (void)t; c->sample_t = INFINITY;
+#endif
+}
+
+/* The input segment that starts at t: it ends at the first breakpoint or sample instant
+ * after t (or t1). */
 static void enter_segment(Ctx *c, const Run *r, long *ib, double t, double t1) {
     while (*ib < r->n_breaks && r->breaks[*ib] <= t) (*ib)++;
     c->seg_end = (*ib < r->n_breaks && r->breaks[*ib] < t1) ? r->breaks[*ib] : t1;
+    if (c->sample_t < c->seg_end) c->seg_end = c->sample_t;
     c->ts = t + 0.5 * (c->seg_end - t);
+}
+
+/* x <- the sampled update at the sample instant w->t (see next_sample), recorded. */
+static int apply_sample(Ctx *c, Work *w) {
+#if NSAMPLE > 0
+    double u[NU + 1], xn[NXA];
+    eval_inputs(c, w->t, u);
+    model_sample(w->t, w->x, u, c->p, c->m, xn);
+    for (int i = 0; i < NX; i++) if (!isfinite(xn[i])) return ST_NONFINITE;
+    memcpy(w->x, xn, sizeof(double) * NX);
+    c->run->n_samples++;
+    return record(c, w->t, w->x);
+#else
+    (void)c; (void)w;
+    return ST_OK;
+#endif
 }
 
 /* Modes from the surfaces' signs at the current point (at the start, and after an input
@@ -1608,7 +1644,7 @@ static void end_events(Ctx *c, Work *w) {
 }
 
 int dynsim_simulate(Run *r, double t0, double t1, double *x) {
-    r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0;
+    r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0; r->n_samples = 0;
     int method = r->method == M_AUTO ? M_RK45 : r->method;
     int automatic = r->method == M_AUTO;
     r->method_used = method;
@@ -1627,7 +1663,19 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     }
     c->t0 = t0;
     long ib = 0, ie = 0;
+    next_sample(c, t0);
     enter_segment(c, r, &ib, t0, t1);
+#if NSAMPLE > 0
+    /* the controller acts at the start when t0 is a sample instant (t0 = 0), with the
+     * inputs' right limits there */
+    if (floor(t0 / SAMPLE_DT + 0.5) * SAMPLE_DT == t0) {
+        double u0[NU + 1], xn[NXA];
+        eval_inputs(c, t0, u0);
+        model_sample(t0, w->x, u0, c->p, c->m, xn);
+        memcpy(w->x, xn, sizeof(double) * NX);
+        r->n_samples++;
+    }
+#endif
     int st = ST_OK;
 #if NG > 0
     /* a run that starts on a contact moving into it begins with that impact */
@@ -1665,7 +1713,8 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     long zeno_run = 0; double last_ev = -INFINITY, last_gap = INFINITY;
     while (w->t < t1) {
         if (r->stop && *r->stop) { fail(r, w, ST_INTERRUPTED); break; }
-        if (r->nsteps >= r->max_steps) { fail(r, w, ST_MAX_STEPS); break; }
+        /* the steps the sample instants end do not count against the budget */
+        if (r->nsteps >= r->max_steps + r->n_samples) { fail(r, w, ST_MAX_STEPS); break; }
         double min_step = 10 * fabs(nextafter(w->t, INFINITY) - w->t);
         if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
         int stiff = 0;
@@ -1850,7 +1899,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         /* an input breakpoint ends the segment: the next one starts with the inputs' right
          * limits (ts moves into it) */
         int new_segment = w->t >= c->seg_end && w->t < t1;
+        int sampled = NSAMPLE > 0 && w->t >= c->sample_t && w->t < t1;
+        if (sampled) next_sample(c, w->t);
         if (new_segment) enter_segment(c, r, &ib, w->t, t1);
+        if (sampled) {
+            st = apply_sample(c, w);
+            if (st) { fail(r, w, st); break; }
+        }
         if (fired || new_segment) {
             int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
             /* the modes are re-read where the state or the inputs jumped (a reset, an input
