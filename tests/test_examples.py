@@ -47,3 +47,15 @@ def test_the_1khz_digital_servo_matches_python_controls_sampled_data_loop():
     out = load("servo_discrete").run()
     assert out["samples"] == 2000
     assert out["max_difference"] < 1e-9
+
+
+def test_stiction_makes_the_pid_servo_hunt_and_coulomb_friction_alone_does_not():
+    out = load("servo_hunting").run()
+    # Coulomb friction: no limit cycle predicted, none simulated (the error shrinks)
+    assert len(out["prediction"]) == 0
+    assert out["coulomb"]["amplitude"] < 5e-3 and out["coulomb"]["crossings"] <= 2
+    # stiction: a sustained cycle of fixed period, larger with Fs - Fc
+    for key in ("mild_stiction", "stiction"):
+        h = out[key]
+        assert h["status"] == "ok" and h["crossings"] >= 10 and h["period_spread"] < 0.01
+    assert out["stiction"]["amplitude"] > 3 * out["mild_stiction"]["amplitude"] > 0.1

@@ -219,3 +219,41 @@ def test_an_observer_estimates_the_state_with_the_placed_error_dynamics():
     err = np.abs(res["w"] - res["w_hat"])
     # e(t) = c1 e^{-20 t} + c2 e^{-25 t}: from 2 at t = 0 to below 2e-7 at t = 1
     assert err[0] == pytest.approx(2.0) and err[-1] < 100 * np.exp(-20.0)
+
+
+def test_symbolic_loops_compose_with_sympys_control_blocks_exactly():
+    """G(s) = 1/(J s^2 + b s) from lin.tf(), closed with a symbolic proportional gain by
+    sympy's Feedback(Series(K, G)), is exactly the transfer function of the loop dynsim
+    interconnects and linearizes: K / (J s^2 + b s + K)."""
+    from sympy.physics.control import Feedback, Series, TransferFunction
+
+    plant, _ = servo()
+    kp = ds.parameters("kp")
+    G = plant.linearize().tf(input="tau", output="theta")
+    closed = Feedback(Series(TransferFunction(kp, 1, ds.s), G)).doit()
+    loop = ds.feedback(plant, ds.PID(kp=kp))
+    H = loop.linearize().tf(input="r", output="plant.theta")
+    assert sp.simplify(closed.to_expr() - H.to_expr()) == 0
+    J, b = sorted(plant.parameters, key=lambda p: p.name)
+    assert sp.simplify(H.to_expr() - kp / (J * ds.s**2 + b * ds.s + kp)) == 0
+
+
+def test_bode_root_locus_and_nyquist_are_python_controls_on_the_named_channel():
+    plant, vals = servo()
+    lin = plant.linearize(params=vals)
+    P = lin.to_control()[0, 0]
+    w = np.logspace(-1, 3, 50)
+    ours = lin.bode(input="tau", output="theta", omega=w, plot=False)
+    ref = control.frequency_response(P, w)
+    np.testing.assert_allclose(ours.magnitude, ref.magnitude, rtol=1e-12)
+    np.testing.assert_allclose(ours.phase, ref.phase, rtol=1e-12)
+    rl = lin.root_locus(input="tau", output="theta", gains=[0.0, 1.0, 10.0], plot=False)
+    np.testing.assert_allclose(np.sort_complex(rl.loci[2]),
+                               np.sort_complex(control.feedback(P * 10.0, 1).poles()),
+                               rtol=1e-9)
+    ny = lin.nyquist(input="tau", output="theta", plot=False)  # (its own contour: the
+    ref_ny = control.nyquist_response(P)                        # pole at 0 is indented)
+    assert ny.count == ref_ny.count
+    np.testing.assert_allclose(ny.response, ref_ny.response, rtol=1e-12)
+    with pytest.raises(ds.ModelError, match="name the output"):
+        lin.bode(plot=False)
