@@ -8,6 +8,14 @@ Fs, slides past the setpoint against the lower Fc, sticks again on the other sid
 on with a fixed period and amplitude (Olsson and Astrom, "Friction generated limit
 cycles", IEEE TCST 9, 2001).
 
+What the describing function can and cannot say here: the loop seen by the friction is
+G(s) = speed / (-friction torque) with the PID closed, and where G(j omega) is real it is
+positive, while every odd friction curve F(v) with F(v) v > 0 (Coulomb, Stribeck, viscous)
+has a real positive N(A). So no sinusoidal balance G N = -1 exists for any static friction
+law: the describing function rightly predicts no cycle for Coulomb friction, and the
+stick-slip cycle comes from the sticking itself (the speed held at 0 for a finite time,
+not a sinusoid), which a single-sinusoid describing function does not represent.
+
 Plant: J theta'' + b theta' = tau - F_friction(theta'), J = 0.01, b = 0.01;
 PID kp = 2, ki = 10, kd = 0.1 (Tf = 5 ms); Fc = 0.3; a unit step of the setpoint.
 """
