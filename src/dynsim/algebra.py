@@ -47,8 +47,14 @@ class _Atom(se.Symbol):
     """
 
     def __init__(self, name: str, user):
-        super().__init__(name, store_pickle=False)
+        # the user's atom first: with store_pickle SymEngine pickles the symbol itself
+        # (its __reduce__) at construction, so that expressions holding it pickle (a saved
+        # model); about 20 us per symbol
         self.user = user
+        super().__init__(name, store_pickle=True)
+
+    def __reduce__(self):
+        return (_Atom, (self.name, self.user))
 
     def _sympy_(self):
         return self.user

@@ -85,6 +85,19 @@ class ImplicitModel:
     # derived artefacts (the compiled library, ...) keyed by their maker; not model content
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
+    def __getstate__(self):
+        # the compiled libraries are this process's: a loaded model builds (or finds in
+        # the verified cache) its own
+        state = {k: v for k, v in self.__dict__.items() if k != "cache"}
+        state["outputs"] = dict(self.outputs)
+        return state
+
+    def __setstate__(self, state):
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "outputs", MappingProxyType(dict(state["outputs"])))
+        object.__setattr__(self, "cache", {})
+
     def __post_init__(self):
         object.__setattr__(self, "outputs", MappingProxyType(dict(self.outputs)))
         keys = {}

@@ -44,6 +44,7 @@ from .model import assumption_rules, check_assumptions, contract_of, key_name, r
 from .numeric import build, codegen, integrators, lti
 from .numeric.integrators import Integrator
 from .numeric.status import Status
+from .printing import html_table
 from .progress import stage
 from .report.plots import plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
@@ -143,6 +144,19 @@ class Trajectory:
         span = f"t in [{self.t[0]:g}, {self.t[-1]:g}]" if len(self.t) else "no times"
         return (f"<Trajectory {len(self.t)} points, {span}, "
                 f"states {', '.join(self.state_names)}; {self.status}>")
+
+    def _repr_html_(self) -> str:
+        """A summary table: the span, the status, the work done, the variables."""
+        span = f"[{self.t[0]:g}, {self.t[-1]:g}] s" if len(self.t) else "none"
+        stats = self.stats
+        rows = [("status", self.status + (f": {self.message}" if self.message else "")),
+                ("time span", span), ("points", len(self.t)),
+                ("method", stats.get("method", "")), ("steps", stats.get("steps", "")),
+                ("states", ", ".join(self.state_names)),
+                ("outputs", ", ".join(self.output_names)),
+                ("inputs", ", ".join(self.input_names) or "none"),
+                ("events", len(self.events)), ("switches", len(self.switches))]
+        return html_table(["", "trajectory"], rows)
 
 
 class BatchTrajectory:

@@ -28,10 +28,10 @@ from . import steady as _steady
 from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
 from .model import ImplicitModel, refuse_sampled, state_name, system_name
-from .printing import Printable, latex, text
+from .printing import Printable, latex, latex_name, text
 from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
 from .sparse import SparseRows, nonzero
-from .symbols import Input, is_coordinate, t
+from .symbols import Input, conditions_on, is_coordinate, require, t
 
 
 class StateSpace(Printable):
@@ -68,6 +68,18 @@ class StateSpace(Printable):
         ss._build(E, phi, states, inputs, outputs, "phi", updates, sample_time)
         ss.name = system_name(name)
         return ss
+
+    def __getstate__(self):
+        """What a saved model holds: everything but this process's compiled code, plus the
+        conditions its parameters must meet (Fs >= Fc), which a new process must check."""
+        state = {k: v for k, v in self.__dict__.items() if k not in ("contract", "_compiled")}
+        state["_conditions"] = conditions_on(set(self.parameters))
+        return state
+
+    def __setstate__(self, state):
+        for e, message in state.pop("_conditions", {}).items():
+            require(e, message)
+        self.__dict__.update(state)
 
     def named(self, name: str) -> StateSpace:
         """The same model under the name ``name``, by which an interconnection refers to its
@@ -571,11 +583,18 @@ class StateSpace(Printable):
         return "\n".join(lines)
 
     def _repr_latex_(self) -> str:
-        xs = sp.Matrix([sp.Symbol(n) for n in self.state_names])
+        """d/dt x = f (or E d/dt x = phi for a coupled mass block), the states in dot
+        notation, then the declared outputs."""
+        xs = latex(sp.Matrix(self.states))
         if len(self._block_rows()) > 2:
             E, phi = self.implicit
-            return "$" + latex(E) + r"\frac{d}{dt}" + sp.latex(xs) + " = " + latex(phi) + "$"
-        return r"$\frac{d}{dt}" + sp.latex(xs) + " = " + latex(self.f) + "$"
+            body = latex(E) + r"\frac{d}{dt}" + xs + " = " + latex(phi)
+        else:
+            body = r"\frac{d}{dt}" + xs + " = " + latex(self.f)
+        if self._output_spec is not None:
+            body += r",\quad " + r",\; ".join(
+                f"{latex_name(n)} = {latex(e)}" for n, e in self.outputs.items())
+        return "$" + body + "$"
 
 
 _SOLVE_IVP = {"dense_output": "t_eval=[...] (the dense output at those times)",

@@ -63,6 +63,14 @@ class Held(sp.Symbol):
         """The definition given at construction (kept by name: SymPy caches symbols)."""
         return _HELD.get(self.name)
 
+    def __reduce_ex__(self, protocol):
+        # the definition travels with the symbol (the registry is per process)
+        return (_held_again, (self.name, self.held, dict(self._assumptions_orig)))
+
+
+def _held_again(name: str, definition, assumptions: dict) -> Held:
+    return Held(name, definition, **assumptions)
+
 
 _HELD: dict[str, object] = {}
 
@@ -79,6 +87,12 @@ def require(expr, message: str) -> None:
     if e.is_number:
         return
     _CONDITIONS.setdefault(e, message)
+
+
+def conditions_on(symbols: set) -> dict:
+    """The recorded conditions (expression -> message) in ``symbols`` only: what a saved
+    model carries, so that a new process checks them too (see :func:`require`)."""
+    return {e: m for e, m in _CONDITIONS.items() if e.free_symbols <= symbols}
 
 
 def relevant_conditions(symbols: set) -> bool:

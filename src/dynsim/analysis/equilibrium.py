@@ -23,7 +23,7 @@ from ..algebra import terms_of
 from ..errors import EquilibriumError, ModelError, ParameterError
 from ..invariants import labels as constraint_labels
 from ..model import contract_of, key_name, refuse_sampled
-from ..printing import latex, text
+from ..printing import latex, latex_text, text
 from ..symbols import Held, t
 
 
@@ -136,23 +136,22 @@ class Equilibria(list):
     def _repr_latex_(self) -> str:
         if not self:
             # the reason is a sentence: as text, not as a symbol (whose spaces LaTeX drops)
-            special = {c: "\\" + c for c in "&%$#_{}"} | {"\\": r"\textbackslash{}",
-                                                          "^": r"\^{}", "~": r"\~{}"}
-            words = "".join(special.get(c, c) for c in self.reason)
-            return r"$\text{no equilibria: " + words + "}$"
-        special = {c: "\\" + c for c in "&%$#_{}"} | {"\\": r"\textbackslash{}",
-                                                      "^": r"\^{}", "~": r"\~{}"}
+            return r"$\text{no equilibria: " + latex_text(self.reason) + "}$"
         rows = []
         for k, eq in enumerate(self):
             row = ", ".join(f"{latex(s)} \\in {latex(v)}" if isinstance(v, sp.Interval)
                             else f"{latex(s)} = {latex(v)}" for s, v in eq.items())
-            # the contacts' states (and any condition) as words, as in the printout
-            notes = [*map(str, self.contacts[k]),
+            # the family, the stuck contacts and any condition, as words, as in the printout
+            notes = [*map(str, self.stuck[k]), *map(str, self.contacts[k]),
                      *(f"if {text(c.lhs)} = {text(c.rhs)}" for c in self.conditions[k])]
+            if self.free[k]:
+                row += (r"\quad\text{(a family: }" + ", ".join(map(latex, self.free[k]))
+                        + r"\text{ free)}")
             if notes:
-                words = "".join(special.get(c, c) for c in "; ".join(notes))
-                row += r"\quad\text{(" + words + ")}"
-            rows.append(row)
+                row += r"\quad\text{(" + latex_text("; ".join(notes)) + ")}"
+            rows.append(f"{k + 1}.\\; " + row)
+        if self.reason:
+            rows.append(r"\text{" + latex_text(self.reason) + "}")
         return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
 

@@ -26,7 +26,7 @@ from sympy.polys.matrices import DomainMatrix
 
 from ..errors import ModelError, ParameterError
 from ..model import check_finite, check_parameter_value, key_name
-from ..printing import Printable, latex, text
+from ..printing import Printable, html_table, latex, latex_name, text
 from ..symbols import s as laplace_s
 
 # the exact stability decision (characteristic polynomial over Q or a number field) is
@@ -47,6 +47,22 @@ class Mode:
         lam = self.eigenvalue
         return (f"lambda = {lam.real:+.6g}{lam.imag:+.6g}j   w_n = {self.natural_frequency:.6g} "
                 f"rad/s   zeta = {self.damping_ratio:.6g}   tau = {self.time_constant:.6g} s")
+
+
+class Modes(list):
+    """The modes of a linear model: a list of :class:`Mode`, shown as a table."""
+
+    def __str__(self) -> str:
+        return "\n".join(str(m) for m in self)
+
+    def _rows(self):
+        for m in self:
+            lam = m.eigenvalue
+            yield (f"{lam.real:+.6g}{lam.imag:+.6g}j", f"{m.natural_frequency:.6g}",
+                   f"{m.damping_ratio:.6g}", f"{m.time_constant:.6g}")
+
+    def _repr_html_(self) -> str:
+        return html_table(["eigenvalue", "w_n (rad/s)", "zeta", "tau (s)"], self._rows())
 
 
 @dataclass(frozen=True, repr=False)
@@ -204,10 +220,11 @@ class LinearModel(Printable):
             return _numeric_stability(self._numeric(self.A))
         return _symbolic_stability(self.A, self.parameters)
 
-    def modes(self) -> list[Mode]:
-        """Per eigenvalue: natural frequency |lambda|, damping ratio, time constant."""
+    def modes(self) -> Modes:
+        """Per eigenvalue: natural frequency |lambda|, damping ratio, time constant (a list
+        that prints, and shows in a notebook, as a table)."""
         self._require_numeric("modes()")
-        out = []
+        out = Modes()
         for lam in self.eigenvalues():
             lam = complex(lam)
             wn = abs(lam)
@@ -450,8 +467,14 @@ class LinearModel(Printable):
         return "\n".join(parts)
 
     def _repr_latex_(self) -> str:
-        return (r"$A = " + latex(self.A) + r",\; B = " + latex(self.B) + r",\; C = "
-                + latex(self.C) + r",\; D = " + latex(self.D) + "$")
+        """The matrices with their labels: x = (states), u = (inputs), y = (outputs)."""
+        def vec(names):
+            return r"\left(" + ", ".join(latex_name(n) for n in names) + r"\right)"
+        head = (r"x = " + vec(self.state_names) + r",\; u = " + vec(self.input_names)
+                + r",\; y = " + vec(self.output_names) + r" \\ ")
+        return (r"$\begin{gathered}" + head + r"A = " + latex(self.A) + r",\; B = "
+                + latex(self.B) + r",\; C = " + latex(self.C) + r",\; D = "
+                + latex(self.D) + r"\end{gathered}$")
 
 
 def _control(what: str):

@@ -31,7 +31,7 @@ from sympy.polys.matrices import DomainMatrix
 from ..algebra import SymbolTable, display_name, on_best_backend
 from ..equations import Constraints, EquationsOfMotion
 from ..errors import ModelError
-from ..printing import Printable, derivation_latex, derivation_text, text
+from ..printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
 from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
 from ..sparse import SparseRows
@@ -127,6 +127,35 @@ class Lagrangian:
                            doc="The generalized coordinates (a copy).")
     constraints = property(lambda self: list(self._description[5]),
                            doc="Holonomic constraints phi(q, t) = 0 (a copy).")
+
+    # -- presentation ---------------------------------------------------------------------
+    def _rows(self, fmt) -> list[tuple[str, str]]:
+        rows = [("T", fmt(self.T)), ("V", fmt(self.V))]
+        if self.D != 0:
+            rows.append(("D", fmt(self.D)))
+        rows += [(f"Q_{display_name(q)}", fmt(Q)) for q, Q in self.forces.items() if Q != 0]
+        rows += [("constraint", fmt(c) + " = 0") for c in self.constraints]
+        return rows
+
+    def __str__(self) -> str:
+        return "\n".join(f"{k} = {v}" if k != "constraint" else f"{k}: {v}"
+                          for k, v in self._rows(text))
+
+    def __repr__(self) -> str:
+        return (f"<Lagrangian in {', '.join(map(display_name, self.coordinates))}>\n"
+                f"{self}")
+
+    def _repr_latex_(self) -> str:
+        """The energies, dissipation, generalized forces and constraints, aligned."""
+        rows = []
+        for k, v in self._rows(latex):
+            if k == "constraint":
+                rows.append(r"& " + v)
+            elif k.startswith("Q_"):
+                rows.append(r"Q_{" + latex_name(k[2:]) + "} &= " + v)
+            else:
+                rows.append(f"{k} &= {v}")
+        return r"$\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}$"
 
     def __setattr__(self, name, value):
         if name in _DESCRIPTION:

@@ -23,6 +23,7 @@ import sympy as sp
 from ...equations import EquationsOfMotion
 from ...errors import ModelError
 from ...model import state_name
+from ...printing import html_table
 from ...sparse import SparseRows
 from ...switched import resolve_modes
 from ...symbols import t
@@ -818,6 +819,18 @@ class Network:
 
     def __repr__(self) -> str:
         return f"<Network {self.name}: {len(self.parts)} parts>"
+
+    def _repr_html_(self) -> str:
+        """A table of the parts: name, kind, nodes and parameters."""
+        rows = []
+        for p in self.parts:
+            values = [f"{k} = {v}" for k, v in vars(p).items()
+                      if isinstance(v, sp.Basic) and k not in ("name",)]
+            rows.append((p.name, type(p).__name__, ", ".join(p.nodes()), "; ".join(values)))
+        nodes = sorted({n for p in self.parts for n in p.nodes()})
+        return html_table(["part", "kind", "nodes", "parameters"], rows,
+                          caption=f"network {self.name}: {len(self.parts)} parts, nodes "
+                                  f"{', '.join(nodes)}")
 
 
 def _drive(eom, driven):
