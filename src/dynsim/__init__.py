@@ -14,7 +14,7 @@ are models themselves (:func:`PID`, :func:`TransferFunction`, :func:`LinearSyste
 sampled (:func:`Discrete`, :func:`discrete_update`).
 """
 
-from . import design, signals
+from . import design, examples, signals
 from .analysis import (
     Equilibria,
     LinearModel,
@@ -68,6 +68,7 @@ from .equations import EquationsOfMotion
 from .errors import CompileError, EquilibriumError, ModelError, ParameterError
 from .events import Event
 from .interconnect import Static, feedback, interconnect, state_feedback
+from .modelfile import ModelFile, load, loads
 from .sampled import Discrete, discrete_update
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
@@ -90,6 +91,7 @@ __all__ = [
     "Switch", "Diode",
     "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
     "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
+    "load", "loads", "ModelFile", "examples",
 ]
 
 __version__ = "0.1.0"

@@ -1,0 +1,148 @@
+"""The command line: ``dynsim COMMAND FILE [options]`` (also ``python -m dynsim``).
+
+Commands: ``derive`` (the Lagrange derivation, step by step), ``equations``,
+``state-space``, ``equilibria``, ``linearize`` (at an equilibrium or the file's initial
+state), ``simulate`` (the file's [simulate] settings), ``check`` (reads and derives the
+model, reporting every problem). ``--format`` is text, latex, json or csv (csv for
+simulate); ``--params k=2 m=1`` overrides parameter values; ``-o FILE`` writes the result
+there. Exit codes: 0 done, 1 the model or its analysis failed (the message says why),
+2 the command line itself is wrong.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelError
+from .modelfile import load
+from .printing import text
+from .simulate import SimulationError
+
+COMMANDS = ("derive", "equations", "state-space", "equilibria", "linearize", "simulate",
+            "check")
+FORMATS = ("text", "latex", "json", "csv")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="dynsim", description="Derive, analyse and simulate a model file (TOML).")
+    p.add_argument("command", choices=COMMANDS, help="what to do with the model")
+    p.add_argument("file", help="the model file (.toml)")
+    p.add_argument("--format", choices=FORMATS, default="text", help="output format")
+    p.add_argument("--params", nargs="*", default=[], metavar="NAME=VALUE",
+                   help="parameter values overriding the file's")
+    p.add_argument("-o", "--output", help="write the result to this file")
+    p.add_argument("--t-end", type=float, help="simulate: the end time")
+    return p
+
+
+def _overrides(model, pairs: list[str]) -> dict:
+    by_name = {p.name: p for p in model.parameters}
+    known = {p.name: p for p in model.state_space().parameters}
+    out = {}
+    for pair in pairs:
+        name, eq, value = pair.partition("=")
+        if not eq:
+            raise SystemExit(f"dynsim: --params takes NAME=VALUE, not {pair!r}")
+        sym = by_name.get(name) or known.get(name)
+        if sym is None:
+            raise ModelError(f"--params gives {name!r}, which is not a parameter of the "
+                             f"model; its parameters are {', '.join(sorted(known))}")
+        try:
+            out[sym] = float(value)
+        except ValueError:
+            raise SystemExit(f"dynsim: --params {name}={value}: the value must be a "
+                             "number") from None
+    return out
+
+
+def _result(args, model) -> str:
+    params = {**model.parameters, **_overrides(model, args.params)}
+    fmt, cmd = args.format, args.command
+    if cmd == "derive":
+        d = model.description
+        if not hasattr(d, "derivation"):
+            raise ModelError(f"derive shows a Lagrange derivation; {args.file} is a "
+                             f"{model.kind} model: try 'equations' or 'state-space'")
+        der = d.derivation()
+        return _shown(fmt, der, {"steps": [
+            {"coordinate": str(st.coordinate), "equation": str(st.equation)} for st in der]})
+    if cmd == "equations":
+        eom = model.equations()
+        return _shown(fmt, eom, {"equations": [str(e) for e in eom.equations]})
+    ss = model.state_space()
+    if cmd in ("state-space", "check"):
+        if cmd == "check":
+            _ = ss.contract  # the whole derivation, with its checks
+            return f"{args.file}: {model.kind} model with states {', '.join(ss.state_names)}" \
+                   f" and inputs {', '.join(u.name for u in ss.inputs) or 'none'}: ok"
+        return _shown(fmt, ss, {"states": ss.state_names,
+                                "f": [str(e) for e in ss.f],
+                                "inputs": [u.name for u in ss.inputs]})
+    if cmd == "equilibria":
+        u0 = {u: 0.0 for u in ss.inputs}
+        eq = ss.equilibria(inputs=u0, params=params)
+        return _shown(fmt, eq, {"equilibria": [{text(k): text(v) for k, v in e.items()}
+                                               for e in eq], "reason": eq.reason})
+    if cmd == "linearize":
+        x0 = dict(model.initial)
+        lin = ss.linearize(x0=x0, params=params)
+        return _shown(fmt, lin, {
+            "states": list(lin.state_names), "inputs": list(lin.input_names),
+            "outputs": list(lin.output_names),
+            **{k: np.asarray(getattr(lin, k).evalf(), dtype=float).tolist() for k in "ABCD"},
+            "stability": lin.stability()})
+    if cmd == "simulate":
+        over = {"params": params}
+        if args.t_end is not None:
+            over["t_end"] = args.t_end
+        res = model.simulate(**over)
+        cols = ["t", *res.state_names, *[n for n in res.output_names
+                                         if n not in res.state_names]]
+        data = np.column_stack([res.t, res.states] + [res[n][:, None] for n in cols[
+            1 + len(res.state_names):]])
+        if fmt == "csv":
+            return ",".join(cols) + "\n" + "\n".join(
+                ",".join(repr(float(v)) for v in row) for row in data)
+        if fmt == "json":
+            return json.dumps({"columns": cols, "data": data.tolist(),
+                               "status": res.status, "stats": _plain(res.stats)})
+        return f"{res!r}\nfinal state: " + ", ".join(
+            f"{n} = {res[n][-1]:.6g}" for n in res.state_names)
+    raise SystemExit(f"dynsim: unknown command {cmd!r}")  # pragma: no cover - argparse
+
+
+def _plain(d: dict) -> dict:
+    return {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in d.items()}
+
+
+def _shown(fmt: str, obj, data: dict) -> str:
+    if fmt == "latex":
+        return obj._repr_latex_()
+    if fmt == "json":
+        return json.dumps(data, indent=2)
+    if fmt == "csv":
+        raise ModelError("--format csv is for simulate (a table of times and states)")
+    return str(obj)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        model = load(args.file)
+        out = _result(args, model)
+    except (ModelError, SimulationError) as exc:
+        print(f"dynsim {args.command}: {exc}", file=sys.stderr)
+        return 1
+    if args.output:
+        Path(args.output).write_text(out + "\n")
+        print(f"dynsim {args.command}: wrote {args.output}")
+    else:
+        print(out)
+    return 0
+

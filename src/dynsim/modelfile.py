@@ -1,0 +1,464 @@
+"""Model files: a model stated in TOML (by its energies, Newton's equations, a netlist or a
+state space) with its parameters (values, units, descriptions), inputs, initial state and
+simulation settings; ``load`` reads one, ``ModelFile.save`` writes it back.
+
+Every expression goes through :mod:`dynsim.expressions` (a whitelist over Python's own
+grammar: nothing in a file is evaluated as code), and every error names the file, the line
+and the column. The format::
+
+    name = "pendulum"
+    kind = "lagrangian"          # or "newton", "network", "state_space"
+    coordinates = ["theta"]
+    inputs = ["tau"]
+
+    [parameters]
+    m = { value = 1.0, unit = "kg", description = "bob mass" }
+    g = 9.81
+
+    [lagrangian]
+    T = "m*l**2*theta'**2/2"
+    V = "-m*g*l*cos(theta)"
+    D = "b*theta'**2/2"            # optional; also forces = { theta = "tau" }
+
+    [newton]                       # kind = "newton"
+    equations = ["m*x'' = -k*x + F"]
+
+    [[network.parts]]              # kind = "network": one table per part
+    type = "Spring"
+    args = ["k", "x1", "ground"]   # a declared name or an expression is a value; any
+    name = "K1"                    # other plain word is a node
+
+    [state_space]                  # kind = "state_space"
+    states = ["x", "v"]
+    f = ["v", "(F - k*x)/m"]
+    outputs = { y = "x" }
+
+    [initial]
+    theta = 0.2
+
+    [simulate]
+    t_end = 5.0
+    method = "auto"
+    inputs = { tau = "step(1.0, at=0.5)" }
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from . import signals as _signals
+from .describe import Lagrangian, Newton
+from .describe import network as _network
+from .errors import ModelError
+from .expressions import ExpressionError, Where, parse
+from .statespace import StateSpace
+from .symbols import coordinates as _coordinates
+from .symbols import inputs as _inputs
+from .symbols import t
+
+KINDS = ("lagrangian", "newton", "network", "state_space")
+PARTS = {name: getattr(_network, name) for name in _network.__all__
+         if name not in ("Network", "Part")}
+SIGNALS = {"constant": _signals.constant, "step": _signals.step, "ramp": _signals.ramp,
+           "sine": _signals.sine, "pulse": _signals.pulse}
+_TOP = {"name", "kind", "description", "coordinates", "inputs", "parameters", "lagrangian",
+        "newton", "network", "state_space", "initial", "simulate"}
+_SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
+
+
+class ModelFileError(ModelError):
+    """A model file that cannot be read: the message names the file, line and column."""
+
+
+@dataclass
+class ModelFile:
+    """A model read from a file: its description, parameters and settings."""
+
+    name: str
+    kind: str
+    description: object            # a Lagrangian, Newton, Network or StateSpace
+    parameters: dict               # symbol -> value (number)
+    units: dict                    # name -> unit text ("" when none)
+    notes: dict                    # name -> description text
+    initial: dict                  # state name -> value
+    simulation: dict               # t_end, method, rtol, ... and inputs (signals)
+    document: dict = field(repr=False)  # the file's content, for save()
+    path: str = "<string>"
+
+    def state_space(self) -> StateSpace:
+        """The model's StateSpace (derived once)."""
+        ss = self.__dict__.get("_ss")
+        if ss is None:
+            d = self.description
+            if isinstance(d, StateSpace):
+                ss = d
+            elif isinstance(d, _network.Network):
+                ss = d.state_space()
+            else:
+                ss = d.equations().state_space()
+            self.__dict__["_ss"] = ss
+        return ss
+
+    def equations(self):
+        """The equations of motion (Lagrangian and Newton models, networks)."""
+        d = self.description
+        if isinstance(d, StateSpace):
+            raise ModelError(f"{self.path}: a state-space model has no equations of motion; "
+                             "use .state_space()")
+        return d.equations()
+
+    def simulate(self, **overrides):
+        """Simulate with the file's parameters, initial state and [simulate] settings;
+        keyword arguments override them (t_end=, x0=, params=, inputs=, method=, ...)."""
+        ss = self.state_space()
+        sim = dict(self.simulation)
+        t_end = overrides.pop("t_end", sim.pop("t_end", None))
+        t0 = sim.pop("t0", 0.0)
+        if t_end is None:
+            raise ModelError(f"{self.path}: give t_end (in [simulate] or as t_end=)")
+        x0 = {n: 0.0 for n in ss.state_names}
+        x0.update(self.initial)
+        x0.update(overrides.pop("x0", {}))
+        params = {**self.parameters, **overrides.pop("params", {})}
+        inputs = {**sim.pop("inputs", {}), **overrides.pop("inputs", {})}
+        points = sim.pop("t_eval_points", None)
+        options = {**sim, **overrides}
+        if points and "t_eval" not in options:
+            options["t_eval"] = np.linspace(t0, t_end, int(points))
+        return ss.simulate((t0, t_end), x0=x0, params=params, inputs=inputs, **options)
+
+    def save(self, path) -> None:
+        """Write the model back as TOML (the same document it was read from, or built)."""
+        Path(path).write_text(dumps(self.document))
+
+
+def load(path) -> ModelFile:
+    """Read a model file (see the module docstring)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ModelFileError(f"{path}: cannot read the model file ({exc.strerror})") from None
+    return loads(text, str(path))
+
+
+def loads(text: str, path: str = "<string>") -> ModelFile:
+    """A model file's text (see the module docstring)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(f"{path}: not valid TOML: {exc}") from None
+    return _Reader(doc, text, path).read()
+
+
+class _Reader:
+    def __init__(self, doc: dict, text: str, path: str):
+        self.doc, self.text, self.path = doc, text, path
+        self.lines = text.splitlines()
+
+    # -- positions ------------------------------------------------------------------------
+    def where(self, key: str, value=None) -> Where:
+        """The line and column of the key (and of its value's text when it is a string)."""
+        leaf = key.split(".")[-1].split("[")[0]
+        for n, line in enumerate(self.lines, 1):
+            stripped = line.lstrip()
+            if isinstance(value, str) and value and value in line:
+                return Where(self.path, key, n, line.index(value) + 1)
+            if stripped.startswith(leaf) and "=" in stripped:
+                return Where(self.path, key, n, len(line) - len(stripped) + 1)
+        return Where(self.path, key)
+
+    def fail(self, key: str, message: str, value=None):
+        raise ModelFileError(f"{self.where(key, value).at()}: {message}")
+
+    def expr(self, key: str, value, names) -> sp.Expr:
+        return parse(value, names, self.where(key, value))
+
+    # -- the document ---------------------------------------------------------------------
+    def read(self) -> ModelFile:
+        doc = self.doc
+        unknown = sorted(set(doc) - _TOP)
+        if unknown:
+            self.fail(unknown[0], f"unknown entry {unknown[0]!r}; a model file has "
+                      f"{', '.join(sorted(_TOP))}")
+        kind = doc.get("kind")
+        if kind not in KINDS:
+            self.fail("kind", f"kind must be one of {', '.join(KINDS)}, not {kind!r}")
+        self.names: dict[str, object] = {"t": t}
+        params, units, notes = self.parameters()
+        coords = self.word_list("coordinates")
+        for c in coords:
+            self.declare("coordinates", c, _coordinates(c))
+        for u in self.word_list("inputs"):
+            self.declare("inputs", u, _inputs(u))
+        builder = getattr(self, f"_{kind}")
+        description = builder(doc.get(kind), [self.names[c] for c in coords])
+        initial = self.initial()
+        simulation = self.simulation()
+        return ModelFile(name=str(doc.get("name", Path(self.path).stem)), kind=kind,
+                         description=description, parameters=params, units=units,
+                         notes=notes, initial=initial, simulation=simulation,
+                         document=doc, path=self.path)
+
+    def declare(self, where: str, name: str, obj) -> None:
+        if not name.isidentifier() or name.startswith("_"):
+            self.fail(where, f"{name!r} is not a usable name (a letter, then letters, "
+                      "digits or _)")
+        if name in self.names or name == "s":
+            self.fail(where, f"{name} is declared twice (or is t or s, which are taken)")
+        self.names[name] = obj
+
+    def word_list(self, key: str) -> list[str]:
+        value = self.doc.get(key, [])
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            self.fail(key, f"{key} must be a list of names, e.g. {key} = [\"x\", \"y\"]")
+        return value
+
+    def parameters(self):
+        table = self.doc.get("parameters", {})
+        if not isinstance(table, dict):
+            self.fail("parameters", "[parameters] must be a table: name = value")
+        values, units, notes = {}, {}, {}
+        for name, spec in table.items():
+            key = f"parameters.{name}"
+            if isinstance(spec, dict):
+                extra = sorted(set(spec) - {"value", "unit", "description", "sign"})
+                if extra:
+                    self.fail(key, f"unknown field {extra[0]!r}; a parameter has value, "
+                              "unit, description, sign")
+                value, unit = spec.get("value"), spec.get("unit", "")
+                note, sign = spec.get("description", ""), spec.get("sign", "positive")
+            else:
+                value, unit, note, sign = spec, "", "", "positive"
+            assumptions = {"positive": {"positive": True}, "real": {"real": True},
+                           "negative": {"negative": True}}.get(sign)
+            if assumptions is None:
+                self.fail(key, f"sign is positive, negative or real, not {sign!r}")
+            if value is not None and (isinstance(value, bool) or not isinstance(
+                    value, int | float) or not math.isfinite(value)):
+                self.fail(key, f"the value of {name} must be a finite number, not {value!r}")
+            sym = sp.Symbol(name, **assumptions)
+            self.declare(key, name, sym)
+            if value is not None:
+                values[sym] = float(value)
+            units[name] = str(unit)
+            notes[name] = str(note)
+        return values, units, notes
+
+    def table(self, kind, section):
+        if not isinstance(section, dict):
+            self.fail(kind, f"a {kind} model needs its [{kind}] table")
+        return section
+
+    def _lagrangian(self, section, coords):
+        sec = self.table("lagrangian", section)
+        extra = sorted(set(sec) - {"T", "V", "D", "forces", "constraints"})
+        if extra:
+            self.fail(f"lagrangian.{extra[0]}", f"unknown entry {extra[0]!r} in [lagrangian]")
+        if "T" not in sec:
+            self.fail("lagrangian", "[lagrangian] needs T, the kinetic energy")
+        T, V, D = (self.expr(f"lagrangian.{k}", sec.get(k, 0), self.names) for k in "TVD")
+        forces = {}
+        for q, e in dict(sec.get("forces", {})).items():
+            if q not in self.names:
+                self.fail(f"lagrangian.forces.{q}", f"{q} is not a coordinate")
+            forces[self.names[q]] = self.expr(f"lagrangian.forces.{q}", e, self.names)
+        cons = [self.expr("lagrangian.constraints", c, self.names)
+                for c in sec.get("constraints", [])]
+        return Lagrangian(T, V, D, forces=forces, coordinates=coords or None,
+                          constraints=cons or None)
+
+    def _newton(self, section, coords):
+        sec = self.table("newton", section)
+        eqs = []
+        for k, text in enumerate(sec.get("equations", [])):
+            key = f"newton.equations[{k}]"
+            if not isinstance(text, str) or text.count("=") != 1:
+                self.fail(key, f"equation {k + 1} must read 'lhs = rhs'", text)
+            lhs, rhs = text.split("=")
+            eqs.append(sp.Eq(self.expr(key, lhs, self.names), self.expr(key, rhs, self.names)))
+        if not eqs:
+            self.fail("newton", "[newton] needs equations = [\"lhs = rhs\", ...]")
+        return Newton(eqs, coords)
+
+    def _network(self, section, coords):
+        sec = self.table("network", section)
+        net = _network.Network(str(self.doc.get("name", "network")))
+        for k, part in enumerate(sec.get("parts", [])):
+            key = f"network.parts[{k}]"
+            if not isinstance(part, dict):
+                self.fail(key, "each part is a table: type = ..., args = [...]")
+            kind = part.get("type")
+            if kind not in PARTS:
+                self.fail(key, f"part type {kind!r} is not known; the parts are "
+                          f"{', '.join(sorted(PARTS))}", kind)
+            extra = sorted(set(part) - {"type", "args", "name", "options"})
+            if extra:
+                self.fail(key, f"unknown field {extra[0]!r} of a part (type, args, name, "
+                          "options)")
+            args = [self.part_arg(key, a) for a in part.get("args", [])]
+            options = {o: self.part_arg(key, v) for o, v in dict(part.get("options", {})).items()}
+            try:
+                net.add(PARTS[kind](*args, name=part.get("name"), **options))
+            except TypeError as exc:
+                self.fail(key, f"{kind}: {exc}", kind)
+        return net
+
+    def part_arg(self, key, value):
+        """A part's argument: a number, a node (a plain word that is not declared), or an
+        expression in the declared names."""
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, int | float):
+            return value
+        if isinstance(value, str) and value.isidentifier() and value not in self.names:
+            return value  # a node
+        return self.expr(key, value, self.names)
+
+    def _state_space(self, section, coords):
+        sec = self.table("state_space", section)
+        states = sec.get("states", [])
+        for name in states:
+            self.declare("state_space.states", name, sp.Symbol(name, real=True))
+        f = [self.expr(f"state_space.f[{k}]", e, self.names)
+             for k, e in enumerate(sec.get("f", []))]
+        outs = {n: self.expr(f"state_space.outputs.{n}", e, self.names)
+                for n, e in dict(sec.get("outputs", {})).items()}
+        ins = [self.names[u] for u in self.word_list("inputs")]
+        return StateSpace(f, [self.names[s] for s in states], inputs=ins,
+                          outputs=outs or None)
+
+    def initial(self) -> dict:
+        out = {}
+        for name, v in dict(self.doc.get("initial", {})).items():
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                self.fail(f"initial.{name}", f"the initial value of {name} must be a number")
+            out[name] = float(v)
+        return out
+
+    def simulation(self) -> dict:
+        sec = dict(self.doc.get("simulate", {}))
+        extra = sorted(set(sec) - _SIMULATE)
+        if extra:
+            self.fail(f"simulate.{extra[0]}", f"unknown setting {extra[0]!r}; [simulate] has "
+                      f"{', '.join(sorted(_SIMULATE))}")
+        out = {k: v for k, v in sec.items() if k != "inputs"}
+        sigs = {}
+        for name, spec in dict(sec.get("inputs", {})).items():
+            key = f"simulate.inputs.{name}"
+            sigs[name] = spec if isinstance(spec, int | float) and not isinstance(
+                spec, bool) else signal(spec, self.where(key, spec))
+        out["inputs"] = sigs
+        return out
+
+
+def signal(text, where: Where | None = None):
+    """A signal of ``dynsim.signals`` from its text, e.g. ``step(1.0, at=0.5)``: a call of
+    one of :data:`SIGNALS` with numeric arguments only."""
+    where = where or Where()
+    if not isinstance(text, str) or len(text) > 500:
+        raise ExpressionError(f"{where.at()}: a signal is a number or a call such as "
+                              "\"step(1.0, at=0.5)\"")
+    try:
+        node = ast.parse(text.strip(), mode="eval").body
+    except SyntaxError as exc:
+        raise ExpressionError(f"{where.at((exc.offset or 1) - 1)}: cannot read the signal "
+                              f"{text!r}: {exc.msg}") from None
+    if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+            and node.func.id in SIGNALS):
+        raise ExpressionError(f"{where.at()}: {text!r} is not one of the signals "
+                              f"{', '.join(SIGNALS)} called with numbers")
+
+    def number(a):
+        v = parse_number(a)
+        if v is None:
+            raise ExpressionError(f"{where.at(getattr(a, 'col_offset', 0))}: the signal's "
+                                  f"arguments must be numbers (in {text!r})")
+        return v
+
+    args = [number(a) for a in node.args]
+    kwargs = {k.arg: number(k.value) for k in node.keywords if k.arg}
+    try:
+        return SIGNALS[node.func.id](*args, **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ExpressionError(f"{where.at()}: {exc}") from None
+
+
+def parse_number(node):
+    """The number of a numeric literal node (with a sign), else None."""
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
+        v = parse_number(node.operand)
+        return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+    if isinstance(node, ast.Constant) and isinstance(node.value, int | float) and not \
+            isinstance(node.value, bool):
+        return float(node.value)
+    return None
+
+
+# -- writing ---------------------------------------------------------------------------------
+def dumps(doc: Mapping) -> str:
+    """TOML of a model document (tables, arrays of tables, strings, numbers, lists)."""
+    lines: list[str] = []
+    scalars = {k: v for k, v in doc.items() if not isinstance(v, dict | list) or
+               (isinstance(v, list) and not any(isinstance(x, dict) for x in v))}
+    for k, v in scalars.items():
+        lines.append(f"{_key(k)} = {_value(v)}")
+    for k, v in doc.items():
+        if k in scalars:
+            continue
+        _table(lines, [k], v)
+    return "\n".join(lines) + "\n"
+
+
+def _table(lines, path, value):
+    if isinstance(value, list):  # an array of tables
+        for item in value:
+            lines.append("")
+            lines.append(f"[[{'.'.join(map(_key, path))}]]")
+            for k, v in item.items():
+                lines.append(f"{_key(k)} = {_value(v)}")
+        return
+    simple = {k: v for k, v in value.items() if not (isinstance(v, list) and any(
+        isinstance(x, dict) for x in v)) and not (isinstance(v, dict) and any(
+            isinstance(x, dict | list) for x in v.values()) and k != "inputs")}
+    lines.append("")
+    lines.append(f"[{'.'.join(map(_key, path))}]")
+    for k, v in simple.items():
+        lines.append(f"{_key(k)} = {_value(v)}")
+    for k, v in value.items():
+        if k not in simple:
+            _table(lines, [*path, k], v)
+
+
+def _key(k: str) -> str:
+    return k if k.replace("_", "").replace("-", "").isalnum() else _string(k)
+
+
+def _string(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf") \
+            if not math.isnan(v) else "nan"
+    if isinstance(v, str):
+        return _string(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
+    raise ModelError(f"cannot write {v!r} to a model file")
+
