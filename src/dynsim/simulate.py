@@ -19,6 +19,7 @@ KeyboardInterrupt and a SimulationError) whose ``result`` holds that trajectory.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import numbers
 import os
@@ -46,7 +47,7 @@ from .numeric.integrators import Integrator
 from .numeric.status import Status
 from .printing import html_table
 from .progress import stage
-from .report.plots import plot_trajectory
+from .report.plots import plot_batch, plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
 from .symbols import Held, relevant_conditions, violated
 
@@ -127,9 +128,33 @@ class Trajectory:
             cols.setdefault(n, self._inputs[:, k])
         return pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
 
-    def plot(self, phase=None, ax=None):
-        """States and outputs against time, or a phase portrait ``phase=(a, b)``."""
-        return plot_trajectory(self, phase=phase, ax=ax)
+    def plot(self, *names, phase=None, ax=None, refine: bool = True, marks: bool = True):
+        """The named states, outputs or inputs against time (all states and outputs by
+        default), or a phase portrait ``phase=(a, b)``, drawn from the dense output (see
+        :mod:`dynsim.report.plots`); ``ax`` puts every curve on one axis."""
+        return plot_trajectory(self, *names, phase=phase, ax=ax, refine=refine, marks=marks)
+
+    def refined(self, points: int = 2000) -> Trajectory:
+        """The same run on an even grid of ``points`` times plus its events' and switches'
+        instants: the dense output of the very same steps (the run is rerun with
+        t_eval, which does not change its steps). A run that had t_eval already, or that
+        cannot be rerun (it failed), is returned as it is."""
+        rerun = self.__dict__.get("_rerun")
+        if rerun is None or len(self.t) < 2:
+            return self
+        memo = self.__dict__.setdefault("_refined", {})
+        if points not in memo:
+            t0, t1 = float(self.t[0]), float(self.t[-1])
+            times = np.unique(np.r_[np.linspace(t0, t1, int(points)),
+                                    [e.t for e in self.events], [s.t for s in self.switches],
+                                    self.__dict__.get("_edges", [])])
+            memo[points] = rerun(t_eval=times[(times >= t0) & (times <= t1)])
+        return memo[points]
+
+    def __getstate__(self):
+        # the rerun holds the signals (a Python function of t need not pickle)
+        return {k: v for k, v in self.__dict__.items()
+                if k not in ("_rerun", "_refined", "_edges")}
 
     def step_info(self, output, final: float | None = None, initial: float | None = None,
                   t_step: float | None = None, settling: float = 0.02,
@@ -192,6 +217,10 @@ class BatchTrajectory:
     def __repr__(self) -> str:
         return (f"<BatchTrajectory {len(self)} members x {len(self.t)} times, "
                 f"{len(self.failed)} failed>")
+
+    def plot(self, name, ax=None, quantiles=(0.05, 0.25, 0.5, 0.75, 0.95)):
+        """``name`` over the batch as a fan: the median and quantile bands."""
+        return plot_batch(self, name, ax=ax, quantiles=quantiles)
 
 
 # -------------------------------------------------------------------------------- options --
@@ -821,6 +850,12 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
     result.stats["wall_time"] = time.perf_counter() - t_start
+    if t_eval is None:  # for plots: the dense output of the same steps (Trajectory.refined)
+        result._edges = breaks[np.isfinite(breaks)]  # the inputs' edges, drawn sharp
+        result._rerun = functools.partial(
+            simulate, model, t_span, x0=x0, inputs=inputs, params=params, rtol=rtol,
+            atol=atol, method=method, events=events, max_steps=max_steps,
+            first_step=first_step, max_step=max_step)
     return result
 
 

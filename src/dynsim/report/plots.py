@@ -1,8 +1,21 @@
-"""Plots of simulated trajectories with matplotlib (an optional dependency)."""
+"""Plots of simulated trajectories with matplotlib (an optional dependency).
+
+A run without ``t_eval`` holds only the integrator's steps; straight lines between them
+would misdraw the motion (a bouncing ball flat between impacts, a polygonal phase
+portrait). The plots therefore draw the dense output on a fine grid, Simulink's "refine":
+``Trajectory.refined`` reruns the same model with the same options and ``t_eval`` on that
+grid, which the compiled runner fills from each step's own interpolant without changing
+the steps (the run is deterministic), so the curve is the solution's, not a sketch.
+"""
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..model import state_name
+
+#: points of the dense grid a plot draws (plus the events' instants)
+REFINE_POINTS = 2000
 
 
 def _pyplot():
@@ -13,35 +26,90 @@ def _pyplot():
     return plt
 
 
-def plot_trajectory(res, phase=None, ax=None):
-    """States (and outputs that are not states) against t, one axis each; or a phase
-    portrait of two named quantities. Returns the matplotlib Figure."""
+def _label(key) -> str:
+    return key if isinstance(key, str) else state_name(key)
+
+
+def _dense(res, refine: bool):
+    if refine and getattr(res, "refined", None) is not None:
+        return res.refined(REFINE_POINTS)
+    return res
+
+
+def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
+                    marks: bool = True):
+    """The named states, outputs or inputs against t (by default every state and every
+    output that is not a state), one axis each, or all on ``ax`` with a legend; or the
+    phase portrait ``phase=(a, b)`` with its start (o) and end (x). Events are marked by
+    dotted lines, mode switches by dashed ones. Returns the matplotlib Figure."""
     plt = _pyplot()
+    src = _dense(res, refine)
     if phase is not None:
         a, b = phase
-        if ax is None:
-            fig, ax = plt.subplots(figsize=(5, 5))
-        else:
-            fig = ax.figure
-        ax.plot(res[a], res[b])
+        fig, ax = (plt.subplots(figsize=(5, 5)) if ax is None else (ax.figure, ax))
+        x, y = src[a], src[b]
+        ax.plot(x, y, lw=1.2)
+        ax.plot(x[:1], y[:1], "o", color="C0", label="start")
+        ax.plot(x[-1:], y[-1:], "x", color="C0", label="end")
         ax.set_xlabel(_label(a))
         ax.set_ylabel(_label(b))
         ax.set_title("phase portrait")
+        ax.legend(loc="best", fontsize="small")
         ax.grid(True, alpha=0.3)
         return fig
-    names = list(res.state_names) + [n for n in res.output_names if n not in res.state_names]
-    fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(7, 1.8 * len(names) + 0.6),
-                             squeeze=False)
-    for axis, name in zip(axes[:, 0], names, strict=True):
-        axis.plot(res.t, res[name])
-        axis.set_ylabel(name)
+    if not names:
+        names = tuple(res.state_names) + tuple(n for n in res.output_names
+                                               if n not in res.state_names)
+    names = [_label(n) for n in names]
+    for n in names:
+        src[n]  # an unknown name fails here, in the Trajectory's own words
+    if ax is None:
+        fig, axes = plt.subplots(len(names), 1, sharex=True,
+                                 figsize=(7, 1.8 * len(names) + 0.6), squeeze=False)
+        axes = list(axes[:, 0])
+    else:
+        fig, axes = ax.figure, [ax] * len(names)
+    for k, (axis, name) in enumerate(zip(axes, names, strict=True)):
+        axis.plot(src.t, src[name], label=name, color=f"C{k % 10}" if ax is not None
+                  else "C0", drawstyle="default")
+        if ax is None:
+            axis.set_ylabel(name)
         axis.grid(True, alpha=0.3)
-        for ev in getattr(res, "events", []):
-            axis.axvline(ev.t, color="0.7", lw=0.8, ls=":")
-    axes[-1, 0].set_xlabel("t")
-    fig.tight_layout()
+    if marks:
+        for axis in dict.fromkeys(axes):
+            for ev in getattr(res, "events", []):
+                axis.axvline(ev.t, color="0.5", lw=0.8, ls=":")
+            for sw in getattr(res, "switches", []):
+                axis.axvline(sw.t, color="0.8", lw=0.6, ls="--")
+    if ax is not None and len(names) > 1:
+        ax.legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("t")
+    if ax is None:
+        fig.tight_layout()
     return fig
 
 
-def _label(key) -> str:
-    return key if isinstance(key, str) else state_name(key)
+def plot_batch(res, name, ax=None, quantiles=(0.05, 0.25, 0.5, 0.75, 0.95)):
+    """A batch's ``name`` against t as a fan: the median and the bands between the outer
+    and inner quantiles (5-95 %, 25-75 % by default), over the members that did not
+    fail. Returns the Figure."""
+    plt = _pyplot()
+    fig, ax = (plt.subplots(figsize=(7, 3)) if ax is None else (ax.figure, ax))
+    values = np.asarray(res[name], dtype=float)
+    ok = [b for b in range(values.shape[0]) if b not in set(res.failed)]
+    if not ok:
+        raise ValueError(f"every member of the batch failed: nothing to plot for {name}")
+    q = np.nanquantile(values[ok], quantiles, axis=0)
+    n = len(quantiles)
+    for k in range(n // 2):
+        ax.fill_between(res.t, q[k], q[n - 1 - k], color="C0", alpha=0.15 + 0.15 * k, lw=0,
+                        label=f"{100 * quantiles[k]:g}-{100 * quantiles[n - 1 - k]:g} %")
+    if n % 2:
+        ax.plot(res.t, q[n // 2], color="C0", lw=1.4, label="median")
+    ax.set_xlabel("t")
+    ax.set_ylabel(_label(name))
+    ax.set_title(f"{len(ok)} members" + (f", {len(res.failed)} failed" if res.failed
+                                         else ""))
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
