@@ -59,3 +59,12 @@ def test_python_dash_m_dynsim_runs_the_command_line():
     usage = subprocess.run([sys.executable, "-m", "dynsim", "fly", PENDULUM],
                            capture_output=True, text=True, timeout=300)
     assert usage.returncode == 2 and "invalid choice" in usage.stderr
+
+
+def test_check_runs_the_units_check_and_fails_on_the_printed_double_pendulum(capsys):
+    """examples/double_pendulum_printed.toml is the handbook's example 2.3.10 as printed:
+    torques T1, T2 on the right of equations whose terms are forces and accelerations."""
+    assert main(["check", str(EXAMPLES / "double_pendulum_printed.toml")]) == 1
+    err = capsys.readouterr().err
+    assert "the equation of theta1: the term T1 is" in err
+    assert "the equation of theta2: the term T2 is" in err

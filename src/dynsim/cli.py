@@ -79,8 +79,15 @@ def _result(args, model) -> str:
     if cmd in ("state-space", "check"):
         if cmd == "check":
             _ = ss.contract  # the whole derivation, with its checks
-            return f"{args.file}: {model.kind} model with states {', '.join(ss.state_names)}" \
-                   f" and inputs {', '.join(u.name for u in ss.inputs) or 'none'}: ok"
+            lines = [f"{args.file}: {model.kind} model with states "
+                     f"{', '.join(ss.state_names)} and inputs "
+                     f"{', '.join(u.name for u in ss.inputs) or 'none'}: derived"]
+            if model.kind != "state_space" and any(model.units.values()):
+                report = model.check_units()
+                lines.append(str(report))
+                if not report:
+                    raise ModelError("\n".join(lines))
+            return "\n".join(lines) + "\nok"
         return _shown(fmt, ss, {"states": ss.state_names,
                                 "f": [str(e) for e in ss.f],
                                 "inputs": [u.name for u in ss.inputs]})

@@ -29,6 +29,7 @@ from .sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
 from .sparse import SparseRows
 from .statespace import StateSpace
 from .symbols import is_coordinate, t
+from .units import UnitsCheck, check_units
 
 
 @dataclass(frozen=True)
@@ -433,6 +434,13 @@ class EquationsOfMotion(Printable):
             eliminated[self.coordinates[j]] = sol[self.coordinates[j]]
         reduced._eliminated = eliminated
         return reduced
+
+    def check_units(self, units: Mapping) -> UnitsCheck:
+        """Whether every term of every equation has one dimension, given the unit of each
+        parameter, coordinate and input (``units``: symbol or name -> "kg", "N*m", ...; see
+        :mod:`dynsim.units`). The result is truthy when all agree; its ``problems`` name
+        each offending term and the coordinate whose equation holds it."""
+        return check_units(self.equations, units, coordinates=self.coordinates)
 
     # -- presentation ---------------------------------------------------------------------
     def __str__(self) -> str:

@@ -63,6 +63,7 @@ from .statespace import StateSpace
 from .symbols import coordinates as _coordinates
 from .symbols import inputs as _inputs
 from .symbols import t
+from .units import unit
 
 KINDS = ("lagrangian", "newton", "network", "state_space")
 PARTS = {name: getattr(_network, name) for name in _network.__all__
@@ -70,7 +71,7 @@ PARTS = {name: getattr(_network, name) for name in _network.__all__
 SIGNALS = {"constant": _signals.constant, "step": _signals.step, "ramp": _signals.ramp,
            "sine": _signals.sine, "pulse": _signals.pulse}
 _TOP = {"name", "kind", "description", "coordinates", "inputs", "parameters", "lagrangian",
-        "newton", "network", "state_space", "initial", "simulate"}
+        "newton", "network", "state_space", "initial", "simulate", "units"}
 _SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
 
 
@@ -134,6 +135,12 @@ class ModelFile:
         if points and "t_eval" not in options:
             options["t_eval"] = np.linspace(t0, t_end, int(points))
         return ss.simulate((t0, t_end), x0=x0, params=params, inputs=inputs, **options)
+
+    def check_units(self):
+        """The dimension check of the derived equations (:meth:`EquationsOfMotion.check_units`)
+        with the file's units: its parameters' and its [units] table's (coordinates, inputs)."""
+        known = {k: v for k, v in self.units.items() if v}
+        return self.equations().check_units(known)
 
     def save(self, path) -> None:
         """Write the model back as TOML (the same document it was read from, or built)."""
@@ -201,6 +208,17 @@ class _Reader:
             self.declare("inputs", u, _inputs(u))
         builder = getattr(self, f"_{kind}")
         description = builder(doc.get(kind), [self.names[c] for c in coords])
+        for name, text_unit in dict(doc.get("units", {})).items():
+            if name not in self.names:
+                self.fail(f"units.{name}", f"[units] gives {name!r}, which the file does not "
+                          "declare (a coordinate, input or state)")
+            units[name] = str(text_unit)
+        for name, text_unit in units.items():
+            if text_unit:
+                try:
+                    unit(text_unit, self.where(f"units.{name}", text_unit))
+                except ModelError as exc:
+                    raise ModelFileError(f"the unit of {name}: {exc}") from None
         initial = self.initial()
         simulation = self.simulation()
         return ModelFile(name=str(doc.get("name", Path(self.path).stem)), kind=kind,
