@@ -3,22 +3,31 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean screenshots
 
 $(VENV)/.base:
 	$(PYTHON) -m venv $(VENV)
 	touch $@
 
 $(VENV)/.installed: pyproject.toml $(VENV)/.base
-	$(PY) -m pip install -q -e .
+	$(PY) -m pip install -q -e ".[plot]"
 	touch $@
 
 $(VENV)/.installed-dev: pyproject.toml $(VENV)/.base
-	$(PY) -m pip install -q -e ".[dev,control]"
+	$(PY) -m pip install -q -e ".[dev,control,plot]"
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
 	$(PY) -m dynsim.demo
+	$(PY) -m dynsim report examples/pendulum.toml -o report.html
+
+# the report and a screenshot of it in headless Chromium (apt-get install chromium)
+screenshots: $(VENV)/.installed
+	mkdir -p build
+	$(PY) -m dynsim report examples/pendulum.toml -o build/report.html
+	chromium --headless --no-sandbox --disable-gpu --window-size=1100,4000 \
+	  --screenshot=build/report.png build/report.html
+	@echo "screenshot: build/report.png"
 
 lint: $(VENV)/.installed-dev
 	$(PY) -m ruff check src tests benchmarks

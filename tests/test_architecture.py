@@ -46,7 +46,8 @@ def test_core_does_not_import_presentation():
     offenders = []
     for path, tree in _modules():
         rel = path.relative_to(SRC).as_posix()
-        if rel.startswith("report/") or rel == "simulate.py":
+        # the command line is a front end above everything (it writes the report)
+        if rel.startswith("report/") or rel in ("simulate.py", "cli.py", "__main__.py"):
             continue
         for node in tree.body:
             if isinstance(node, ast.ImportFrom) and "report" in (node.module or ""):

@@ -21,10 +21,11 @@ import numpy as np
 from .errors import ModelError
 from .modelfile import load
 from .printing import text
+from .report import html as report_html
 from .simulate import SimulationError
 
 COMMANDS = ("derive", "equations", "state-space", "equilibria", "linearize", "simulate",
-            "check")
+            "check", "report")
 FORMATS = ("text", "latex", "json", "csv")
 
 
@@ -142,6 +143,11 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         model = load(args.file)
+        if args.command == "report":
+            target = Path(args.output or Path(args.file).with_suffix(".html").name)
+            path = report_html.write(model, target)
+            print(f"dynsim report: wrote {path.resolve()}")
+            return 0
         out = _result(args, model)
     except (ModelError, SimulationError) as exc:
         print(f"dynsim {args.command}: {exc}", file=sys.stderr)
