@@ -67,3 +67,18 @@ def test_a_batch_plots_as_a_fan_of_quantiles():
     median = ax.lines[0].get_ydata()
     np.testing.assert_allclose(median, np.cos(np.linspace(0, 3, 61)), atol=1e-5)
     plt.close(fig)
+
+
+def test_a_model_files_units_label_the_axes():
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    model = ds.load(Path(__file__).resolve().parents[1] / "examples" / "pendulum.toml")
+    res = model.simulate(t_end=1.0)
+    assert res.units["theta"] == "rad" and res.units["theta_dot"] == "(rad)/s"
+    assert res.units["tau"] == "N*m"
+    fig = res.plot("theta", "theta_dot")
+    assert [a.get_ylabel() for a in fig.axes] == ["theta [rad]", "theta_dot [(rad)/s]"]
+    assert fig.axes[-1].get_xlabel() == "t [s]"
+    plt.close(fig)

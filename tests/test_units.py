@@ -70,3 +70,22 @@ def test_units_are_read_by_the_whitelist_and_have_si_dimensions():
         assert "not allowed" in str(exc)
     else:
         raise AssertionError("a hostile unit was accepted")
+
+
+def test_simulation_takes_values_with_units_in_si():
+    """10 degrees and J = 10 g m^2 are the run from pi/18 rad and J = 0.01 kg m^2."""
+    import numpy as np
+    from sympy.physics import units as u
+
+    from dynsim import examples
+    from dynsim.units import si_magnitude
+
+    assert si_magnitude(50 * u.cm) == 0.5
+    assert np.isclose(si_magnitude(3 * u.km / u.hour), 3000 / 3600)
+    ex = examples.position_servo()
+    opts = dict(inputs={ex.tau: 0.05}, t_eval=[0.5, 1.0])
+    a = ex.ss.simulate(1.0, x0={"theta": 10 * u.degree, "theta_dot": 0},
+                       params={ex.J: 10 * u.g * u.m**2, ex.b: 0.1}, **opts)
+    b = ex.ss.simulate(1.0, x0={"theta": float(sp.pi / 18), "theta_dot": 0},
+                       params={ex.J: 0.01, ex.b: 0.1}, **opts)
+    np.testing.assert_array_equal(a.states, b.states)

@@ -83,7 +83,10 @@ def _result(args, model) -> str:
             lines = [f"{args.file}: {model.kind} model with states "
                      f"{', '.join(ss.state_names)} and inputs "
                      f"{', '.join(u.name for u in ss.inputs) or 'none'}: derived"]
-            if model.kind != "state_space" and any(model.units.values()):
+            if model.kind == "network":
+                lines.append("units: not checked for a netlist yet (its coordinates are "
+                             "the parts' nodes and charges, which the file gives no units)")
+            elif model.kind != "state_space" and any(model.units.values()):
                 report = model.check_units()
                 lines.append(str(report))
                 if not report:

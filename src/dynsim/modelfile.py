@@ -134,7 +134,22 @@ class ModelFile:
         options = {**sim, **overrides}
         if points and "t_eval" not in options:
             options["t_eval"] = np.linspace(t0, t_end, int(points))
-        return ss.simulate((t0, t_end), x0=x0, params=params, inputs=inputs, **options)
+        res = ss.simulate((t0, t_end), x0=x0, params=params, inputs=inputs, **options)
+        res.units = self.units_of(ss)
+        return res
+
+    def units_of(self, ss) -> dict:
+        """The unit of each state, input and output of ``ss`` that the file implies: a
+        coordinate's own, its velocity's per second; "" where the file says nothing."""
+        out = {}
+        for name in [*ss.state_names, *(u.name for u in ss.inputs), *ss.output_names]:
+            base, dots = name, 0
+            while base.endswith("_dot"):
+                base, dots = base[:-4], dots + 1
+            text = self.units.get(base, "")
+            out[name] = (f"({text})/s" if dots == 1 else f"({text})/s**2" if dots == 2
+                         else text) if text else ""
+        return out
 
     def check_units(self):
         """The dimension check of the derived equations (:meth:`EquationsOfMotion.check_units`)

@@ -22,7 +22,6 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
-from scipy.signal import cont2discrete
 
 from .errors import ModelError
 from .interconnect import Static
@@ -73,6 +72,10 @@ def Discrete(controller, dt: float, method: str = "zoh", delay: bool = False,
     A, B, C, D, in_syms, out_names = _linear(controller, params, base)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if n:
+        # scipy.signal on first use: it imports scipy.optimize (0.4 s), which most users
+        # of dynsim never need at start-up
+        from scipy.signal import cont2discrete  # noqa: PLC0415 - start-up time
+
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), T,
                                           method="zoh" if method == "zoh" else "bilinear")
     else:

@@ -50,6 +50,7 @@ from .progress import stage
 from .report.plots import plot_batch, plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
 from .symbols import Held, relevant_conditions, violated
+from .units import si_magnitude
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
 RTOL_FLOOR = 100 * np.finfo(float).eps
@@ -92,6 +93,8 @@ class Trajectory:
         self.stats = stats
         self.status = status
         self.message = message
+        # name -> unit text ("rad", "rad/s"), for labels; a model file's run fills it
+        self.units: dict[str, str] = {}
 
     def _column(self, key):
         if isinstance(key, str):
@@ -149,6 +152,7 @@ class Trajectory:
                                     [e.t for e in self.events], [s.t for s in self.switches],
                                     self.__dict__.get("_edges", [])])
             memo[points] = rerun(t_eval=times[(times >= t0) & (times <= t1)])
+            memo[points].units = dict(self.units)
         return memo[points]
 
     def __getstate__(self):
@@ -572,7 +576,11 @@ def _params_values(model, params, prepared) -> dict:
 
 
 def _numbers(value, what: str, error=ModelError, strings: bool = False):
-    """A finite float, or a 1-D array of finite floats (a batch); errors name ``what``."""
+    """A finite float, or a 1-D array of finite floats (a batch); errors name ``what``.
+    A value with units (``50 * units.cm``) is taken in SI base units (see
+    :func:`dynsim.units.si_magnitude`)."""
+    if isinstance(value, sp.Expr):
+        value = si_magnitude(value)
     if type(value) in (float, int) or isinstance(value, np.floating | np.integer):
         v = float(value)  # the common case, kept cheap: simulate() is called in loops
         if not math.isfinite(v):

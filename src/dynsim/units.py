@@ -58,6 +58,22 @@ def dimension(unit_expr) -> dict:
         raise ModelError(f"the unit {expr} has no dimension: {exc}") from None
 
 
+_SI_BASE = [u.m, u.kg, u.s, u.A, u.K, u.mol, u.cd, u.rad]  # (angles in radians)
+
+
+def si_magnitude(value):
+    """The number a value with units stands for in SI base units (50 cm -> 0.5, 3 km/h ->
+    0.8333...), the units the equations are taken in; a plain value is returned as it is.
+    A value whose units do not reduce to base units (an unknown quantity) is an error."""
+    if not (isinstance(value, sp.Expr) and value.atoms(u.Quantity)):
+        return value
+    converted = u.convert_to(value, _SI_BASE)
+    magnitude = converted.subs({b: 1 for b in _SI_BASE})
+    if magnitude.atoms(u.Quantity) or not magnitude.is_number:
+        raise ModelError(f"the value {value} does not reduce to SI base units")
+    return float(magnitude)
+
+
 @dataclass
 class UnitsCheck:
     """What :func:`check_units` found: ``problems`` (empty when every term agrees) and the
@@ -100,7 +116,8 @@ class _Dims:
             return _mul(base, {_time(): -n}) if n else base
         if isinstance(e, AppliedUndef) or isinstance(e, sp.Symbol):
             if e not in self.of:
-                raise ModelError(f"{text(e)} has no unit: give it one")
+                raise ModelError(f"{text(e)} has no unit: give it one (a parameter's unit, "
+                                 f"or {text(e)} = \"...\" in a model file's [units] table)")
             return self.of[e]
         if isinstance(e, sp.Mul):
             out: dict = {}

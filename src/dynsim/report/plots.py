@@ -30,6 +30,12 @@ def _label(key) -> str:
     return key if isinstance(key, str) else state_name(key)
 
 
+def _with_unit(res, name: str) -> str:
+    """The axis label of ``name``: with its unit in brackets when the run knows it."""
+    unit = getattr(res, "units", {}).get(name, "")
+    return f"{name} [{unit}]" if unit else name
+
+
 def _dense(res, refine: bool):
     if refine and getattr(res, "refined", None) is not None:
         return res.refined(REFINE_POINTS)
@@ -51,8 +57,8 @@ def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
         ax.plot(x, y, lw=1.2)
         ax.plot(x[:1], y[:1], "o", color="C0", label="start")
         ax.plot(x[-1:], y[-1:], "x", color="C0", label="end")
-        ax.set_xlabel(_label(a))
-        ax.set_ylabel(_label(b))
+        ax.set_xlabel(_with_unit(res, _label(a)))
+        ax.set_ylabel(_with_unit(res, _label(b)))
         ax.set_title("phase portrait")
         ax.legend(loc="best", fontsize="small")
         ax.grid(True, alpha=0.3)
@@ -70,10 +76,10 @@ def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
     else:
         fig, axes = ax.figure, [ax] * len(names)
     for k, (axis, name) in enumerate(zip(axes, names, strict=True)):
-        axis.plot(src.t, src[name], label=name, color=f"C{k % 10}" if ax is not None
-                  else "C0", drawstyle="default")
+        axis.plot(src.t, src[name], label=_with_unit(res, name),
+                  color=f"C{k % 10}" if ax is not None else "C0")
         if ax is None:
-            axis.set_ylabel(name)
+            axis.set_ylabel(_with_unit(res, name))
         axis.grid(True, alpha=0.3)
     if marks:
         for axis in dict.fromkeys(axes):
@@ -83,7 +89,7 @@ def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
                 axis.axvline(sw.t, color="0.8", lw=0.6, ls="--")
     if ax is not None and len(names) > 1:
         ax.legend(loc="best", fontsize="small")
-    axes[-1].set_xlabel("t")
+    axes[-1].set_xlabel("t [s]")
     if ax is None:
         fig.tight_layout()
     return fig
