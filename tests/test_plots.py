@@ -82,3 +82,26 @@ def test_a_model_files_units_label_the_axes():
     assert [a.get_ylabel() for a in fig.axes] == ["theta [rad]", "theta_dot [(rad)/s]"]
     assert fig.axes[-1].get_xlabel() == "t [s]"
     plt.close(fig)
+
+
+def test_the_phase_portrait_draws_the_field_and_finds_the_equilibria():
+    """A damped pendulum theta'' = -sin(theta) - 0.3 theta' from 2.5 rad: the field is the
+    model's own rates, and the rest points at theta = 0 and (in view) pi are marked."""
+    import matplotlib.pyplot as plt
+
+    from dynsim.report.plots import phase_field
+
+    th, w = sp.symbols("th w")
+    ss = ds.StateSpace([w, -sp.sin(th) - 0.3 * w], [th, w])
+    res = ss.simulate(20.0, x0={"th": 2.5, "w": 1.0})
+    X, Y, U, V, eqs = phase_field(res, "th", "w", (-1.0, 4.0), (-2.0, 2.0))
+    np.testing.assert_allclose(U, Y, atol=1e-12)
+    np.testing.assert_allclose(V, -np.sin(X) - 0.3 * Y, atol=1e-12)
+    found = sorted(round(float(p[0]), 9) for p in eqs)
+    assert found == [0.0, round(np.pi, 9)]
+    fig = res.plot(phase=("th", "w"), field=True)
+    ax = fig.axes[0]
+    assert len(ax.collections) == 1  # the quiver
+    marked = [ln for ln in ax.lines if ln.get_marker() == "s"]
+    assert len(marked) >= 1
+    plt.close(fig)

@@ -131,11 +131,14 @@ class Trajectory:
             cols.setdefault(n, self._inputs[:, k])
         return pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
 
-    def plot(self, *names, phase=None, ax=None, refine: bool = True, marks: bool = True):
+    def plot(self, *names, phase=None, ax=None, refine: bool = True, marks: bool = True,
+             field: bool = False):
         """The named states, outputs or inputs against time (all states and outputs by
-        default), or a phase portrait ``phase=(a, b)``, drawn from the dense output (see
-        :mod:`dynsim.report.plots`); ``ax`` puts every curve on one axis."""
-        return plot_trajectory(self, *names, phase=phase, ax=ax, refine=refine, marks=marks)
+        default), or a phase portrait ``phase=(a, b)`` of two states, drawn from the dense
+        output (see :mod:`dynsim.report.plots`); ``ax`` puts every curve on one axis;
+        ``field`` adds the vector field of the run's model and its equilibria in view."""
+        return plot_trajectory(self, *names, phase=phase, ax=ax, refine=refine, marks=marks,
+                               field=field)
 
     def refined(self, points: int = 2000) -> Trajectory:
         """The same run on an even grid of ``points`` times plus its events' and switches'
@@ -158,7 +161,7 @@ class Trajectory:
     def __getstate__(self):
         # the rerun holds the signals (a Python function of t need not pickle)
         return {k: v for k, v in self.__dict__.items()
-                if k not in ("_rerun", "_refined", "_edges")}
+                if k not in ("_rerun", "_refined", "_edges", "_rate")}
 
     def step_info(self, output, final: float | None = None, initial: float | None = None,
                   t_step: float | None = None, settling: float = 0.02,
@@ -659,6 +662,17 @@ def _callback(model, signals) -> tuple[object, list | None]:
     return build.INPUT_CB(cb), errors
 
 
+def _rate_of(prepared, p, sp_arr, model, signals, t: float, x) -> np.ndarray:
+    """x' of the compiled model at (t, x) with the run's parameters and inputs (NaN where
+    the model cannot be evaluated): the field a phase portrait draws."""
+    cb, _ = _callback(model, signals)
+    x = np.ascontiguousarray(x, dtype=float)
+    f = np.zeros(len(x))
+    st = prepared.lib.dynsim_rhs(float(t), _ptr(x), _ptr(p), _ptr(sp_arr), _cb_ptr(cb),
+                                 _ptr(f), None)
+    return f if st == Status.OK else np.full(len(x), np.nan)
+
+
 def _stiff_at_start(prepared, x0, p, sp_arr, cb, t0, t1) -> bool:
     """Whether the Jacobian at x0 is stiff over the span (auto then starts with Radau)."""
     nx = len(x0)
@@ -858,6 +872,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
     result.stats["wall_time"] = time.perf_counter() - t_start
+    result._rate = functools.partial(_rate_of, prep, p, sp_arr, model, signals)
     if t_eval is None:  # for plots: the dense output of the same steps (Trajectory.refined)
         result._edges = breaks[np.isfinite(breaks)]  # the inputs' edges, drawn sharp
         result._rerun = functools.partial(

@@ -43,7 +43,7 @@ def _dense(res, refine: bool):
 
 
 def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
-                    marks: bool = True):
+                    marks: bool = True, field: bool = False):
     """The named states, outputs or inputs against t (by default every state and every
     output that is not a state), one axis each, or all on ``ax`` with a legend; or the
     phase portrait ``phase=(a, b)`` with its start (o) and end (x). Events are marked by
@@ -60,6 +60,8 @@ def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
         ax.set_xlabel(_with_unit(res, _label(a)))
         ax.set_ylabel(_with_unit(res, _label(b)))
         ax.set_title("phase portrait")
+        if field:
+            _field(res, a, b, ax)
         ax.legend(loc="best", fontsize="small")
         ax.grid(True, alpha=0.3)
         return fig
@@ -93,6 +95,63 @@ def plot_trajectory(res, *names, phase=None, ax=None, refine: bool = True,
     if ax is None:
         fig.tight_layout()
     return fig
+
+
+def phase_field(res, a, b, xlim, ylim, n: int = 21):
+    """(X, Y, U, V, equilibria) of the run's vector field in the plane of states a and b
+    (the other states at their final values, the inputs at the final time): the rates at
+    an n x n grid, and the points where both rates vanish, found by Newton's method from
+    the grid's smallest rates (kept when |f| < 1e-9 and inside the view)."""
+    rate = res.__dict__.get("_rate")
+    if rate is None:
+        raise ValueError("the vector field needs the run's model: a batch or a loaded "
+                         "result has none")
+    names = list(res.state_names)
+    ia, ib = names.index(_label(a)), names.index(_label(b))
+    base = np.array(res.states[-1], dtype=float)
+    t_end = float(res.t[-1])
+
+    def f(p):
+        x = base.copy()
+        x[ia], x[ib] = p
+        r = rate(t_end, x)
+        return np.array([r[ia], r[ib]])
+
+    X, Y = np.meshgrid(np.linspace(*xlim, n), np.linspace(*ylim, n))
+    UV = np.array([[f((x, y)) for x, y in zip(xr, yr, strict=True)]
+                   for xr, yr in zip(X, Y, strict=True)])
+    U, V = UV[..., 0], UV[..., 1]
+    speed = np.hypot(U, V)
+    found = []
+    for k in np.argsort(speed, axis=None)[:8]:
+        p = np.array([X.flat[k], Y.flat[k]])
+        for _ in range(30):  # Newton with a difference Jacobian
+            r = f(p)
+            h = 1e-7 * (1 + np.abs(p))
+            J = np.column_stack([(f(p + np.eye(2)[j] * h[j]) - r) / h[j] for j in range(2)])
+            try:
+                step = np.linalg.solve(J, r)
+            except np.linalg.LinAlgError:
+                break
+            p = p - step
+            if np.linalg.norm(step) < 1e-12 * (1 + np.linalg.norm(p)):
+                break
+        ok = np.all(np.isfinite(p)) and np.linalg.norm(f(p)) < 1e-9
+        inside = xlim[0] <= p[0] <= xlim[1] and ylim[0] <= p[1] <= ylim[1]
+        if ok and inside and not any(np.allclose(p, q, atol=1e-6 * (1 + np.abs(q)).max())
+                                     for q in found):
+            found.append(p)
+    return X, Y, U, V, found
+
+
+def _field(res, a, b, ax) -> None:
+    xlim, ylim = ax.get_xlim(), ax.get_ylim()
+    X, Y, U, V, eqs = phase_field(res, a, b, xlim, ylim)
+    ax.quiver(X, Y, U, V, color="0.6", angles="xy", width=0.002)
+    for k, p in enumerate(eqs):
+        ax.plot(p[0], p[1], "s", color="C3", label="equilibrium" if k == 0 else None)
+    ax.set_xlim(xlim)
+    ax.set_ylim(ylim)
 
 
 def plot_batch(res, name, ax=None, quantiles=(0.05, 0.25, 0.5, 0.75, 0.95)):
