@@ -7,6 +7,7 @@ way they are written on paper.
 from __future__ import annotations
 
 import html
+import unicodedata
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
@@ -25,12 +26,14 @@ class Printable:
         return r"$\text{" + latex_text(str(self)) + "}$"
 
 
-def html_table(headers, rows, caption: str | None = None) -> str:
-    """A small HTML table (escaped cells) for a notebook's ``_repr_html_``."""
-    def cell(tag, v):
-        return f"<{tag}>{html.escape(str(v))}</{tag}>"
+def html_table(headers, rows, caption: str | None = None, markup: bool = False) -> str:
+    """A small HTML table for a notebook's ``_repr_html_`` or the report: the cells are
+    escaped text, or with ``markup`` markup already (MathML); the headers are text."""
+    def cell(tag, v, raw=False):
+        return f"<{tag}>{v if raw else html.escape(str(v))}</{tag}>"
     head = "".join(cell("th", h) for h in headers)
-    body = "".join("<tr>" + "".join(cell("td", v) for v in r) + "</tr>" for r in rows)
+    body = "".join("<tr>" + "".join(cell("td", v, markup) for v in r) + "</tr>"
+                   for r in rows)
     cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
     return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
@@ -42,10 +45,21 @@ def latex_text(words: str) -> str:
     return "".join(special.get(c, c) for c in words)
 
 
-_GREEK = {"alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota",
-          "kappa", "lambda", "mu", "nu", "xi", "omicron", "pi", "rho", "sigma", "tau",
-          "upsilon", "phi", "chi", "psi", "omega", "Gamma", "Delta", "Theta", "Lambda", "Xi",
-          "Pi", "Sigma", "Upsilon", "Phi", "Psi", "Omega"}
+_GREEK = frozenset((
+    "alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa",
+    "lambda", "mu", "nu", "xi", "omicron", "pi", "rho", "sigma", "tau", "upsilon", "phi",
+    "chi", "psi", "omega", "Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma",
+    "Upsilon", "Phi", "Psi", "Omega"))
+
+
+def greek_letter(name: str) -> str | None:
+    """The Greek letter a name spells ("theta" -> "θ", "Omega" -> "Ω"), else None."""
+    if name.lower() == "lamda":
+        name = name[0] + "ambda"
+    if name not in _GREEK:
+        return None
+    case = "CAPITAL" if name[0].isupper() else "SMALL"
+    return unicodedata.lookup(f"GREEK {case} LETTER {name.upper().replace('LAMBDA', 'LAMDA')}")
 
 
 def latex_name(name: str) -> str:

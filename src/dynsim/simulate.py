@@ -662,10 +662,10 @@ def _callback(model, signals) -> tuple[object, list | None]:
     return build.INPUT_CB(cb), errors
 
 
-def _rate_of(prepared, p, sp_arr, model, signals, t: float, x) -> np.ndarray:
-    """x' of the compiled model at (t, x) with the run's parameters and inputs (NaN where
-    the model cannot be evaluated): the field a phase portrait draws."""
-    cb, _ = _callback(model, signals)
+def _rate_of(prepared, p, sp_arr, cb, t: float, x) -> np.ndarray:
+    """x' of the compiled model at (t, x) with the run's parameters and inputs (``cb``
+    the run's input callback; NaN where the model cannot be evaluated): the field a
+    phase portrait draws."""
     x = np.ascontiguousarray(x, dtype=float)
     f = np.zeros(len(x))
     st = prepared.lib.dynsim_rhs(float(t), _ptr(x), _ptr(p), _ptr(sp_arr), _cb_ptr(cb),
@@ -872,7 +872,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
     result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
     result.stats["wall_time"] = time.perf_counter() - t_start
-    result._rate = functools.partial(_rate_of, prep, p, sp_arr, model, signals)
+    result._rate = functools.partial(_rate_of, prep, p, sp_arr, _callback(model, signals)[0])
     if t_eval is None:  # for plots: the dense output of the same steps (Trajectory.refined)
         result._edges = breaks[np.isfinite(breaks)]  # the inputs' edges, drawn sharp
         result._rerun = functools.partial(

@@ -92,13 +92,9 @@ class UnitsCheck:
 
 
 def _show(dims: dict) -> str:
-    if not dims:
-        return "dimensionless"
-    parts = []
-    for d, p in sorted(dims.items(), key=lambda kv: str(kv[0])):
-        name = str(d).replace("Dimension(", "").rstrip(")").split(",")[0]
-        parts.append(name if p == 1 else f"{name}^{p}")
-    return " ".join(parts)
+    """A dimension in words: "length mass time^-2"."""
+    return " ".join(name if p == 1 else f"{name}^{p}" for name, p in _key(dims)) \
+        or "dimensionless"
 
 
 class _Dims:

@@ -22,19 +22,16 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from ..errors import ModelError
+from ..printing import greek_letter, html_table
 from ..symbols import t
 
-_GREEK = {"alpha": "α", "beta": "β", "gamma": "γ", "delta": "δ", "epsilon": "ε",
-          "zeta": "ζ", "eta": "η", "theta": "θ", "kappa": "κ", "lambda": "λ", "mu": "μ",
-          "nu": "ν", "xi": "ξ", "pi": "π", "rho": "ρ", "sigma": "σ", "tau": "τ", "phi": "φ",
-          "chi": "χ", "psi": "ψ", "omega": "ω", "Omega": "Ω", "Phi": "Φ", "Delta": "Δ"}
 SECTIONS = ("model", "energies", "derivation", "equations", "units", "state-space",
             "equilibria", "linear-model", "modes", "transfer-functions", "bode", "response")
 
 
 def _name(name: str, dots: int = 0) -> str:
     base, _, sub = name.partition("_")
-    base = _GREEK.get(base, base)
+    base = greek_letter(base) or base
     out = base + ("\u0307" if dots == 1 else "\u0308" if dots == 2 else "")
     return f"{out}_{sub}" if sub and not name.endswith(("_dot", "_ddot")) else out
 
@@ -98,12 +95,6 @@ def _math(expr) -> str:
             f"{mathml(expr)}</math>")
 
 
-def _table(headers, rows) -> str:
-    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
-    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-
 def _svg(fig) -> str:
     buf = io.StringIO()
     fig.savefig(buf, format="svg", bbox_inches="tight",
@@ -150,7 +141,7 @@ def build(model) -> str:
             eq = ss.equilibria(inputs={u: 0 for u in ss.inputs}, params=model.parameters)
             rows = [[html.escape(str(k + 1)), "".join(
                 _math(_eq(s, v)) for s, v in e.items())] for k, e in enumerate(eq)]
-            body = _table(["", "equilibrium"], rows) if eq else _why(
+            body = html_table(["", "equilibrium"], rows, markup=True) if eq else _why(
                 "no equilibria: " + eq.reason)
             if eq:
                 point = {s: float(v) for s, v in eq[0].items()
@@ -207,7 +198,8 @@ def _model(model) -> str:
     desc = model.document.get("description", "")
     return (f"<p>{html.escape(str(desc))}</p>" if desc else "") + \
         f"<p>kind: {html.escape(model.kind)}; file: {html.escape(model.path)}</p>" + \
-        _table(["parameter", "value", "unit", "description"], rows)
+        html_table(["parameter", "value", "unit", "description"], rows,
+                   markup=True)
 
 
 def _energies(d) -> str:
