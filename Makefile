@@ -21,16 +21,26 @@ demo: $(VENV)/.installed
 	$(PY) -m dynsim.demo
 	$(PY) -m dynsim report examples/pendulum.toml -o report.html
 
-# the report and a screenshot of it in headless Chromium (apt-get install chromium)
+# the report and the example notebook, executed (nbconvert), rendered in headless Chromium;
+# Debian's chromium and libjs-mathjax (MathJax 2.7, for the notebook's LaTeX offline) are
+# installed when missing
+MATHJAX := /usr/share/javascript/mathjax/MathJax.js
+CHROME  := chromium --headless --no-sandbox --disable-gpu --allow-file-access-from-files
 screenshots: $(VENV)/.installed
+	$(PY) -m pip install -q -e ".[plot,screenshots]"
+	command -v chromium >/dev/null 2>&1 || apt-get install -y -q chromium >/dev/null
+	test -f $(MATHJAX) || apt-get install -y -q libjs-mathjax >/dev/null
 	mkdir -p build
 	$(PY) -m dynsim report examples/pendulum.toml -o build/report.html
-	chromium --headless --no-sandbox --disable-gpu --window-size=1100,4000 \
-	  --screenshot=build/report.png build/report.html
-	@echo "screenshot: build/report.png"
+	$(CHROME) --window-size=1100,4000 --screenshot=build/report.png build/report.html
+	$(PY) -m jupyter nbconvert --to html --execute examples/notebook.ipynb --output-dir build \
+	  --HTMLExporter.mathjax_url="file://$(MATHJAX)?config=TeX-AMS_CHTML"
+	$(CHROME) --window-size=1000,5200 --virtual-time-budget=20000 \
+	  --screenshot=build/notebook.png build/notebook.html
+	@echo "screenshots: build/report.png build/notebook.png"
 
 lint: $(VENV)/.installed-dev
-	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m ruff check src tests benchmarks examples
 
 test: $(VENV)/.installed-dev lint
 	$(PY) -m pytest -q

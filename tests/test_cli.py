@@ -43,6 +43,15 @@ def test_simulate_writes_csv_with_a_column_per_state(tmp_path, capsys):
     assert float(lines[-1].split(",")[0]) == pytest.approx(1.0)
 
 
+def test_quiet_simulate_draws_no_progress_bar_and_gives_the_same_numbers(tmp_path, capsys):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert main(["simulate", PENDULUM, "--format", "csv", "--t-end", "1.0", "-o", str(a)]) == 0
+    assert main(["simulate", PENDULUM, "--format", "csv", "--t-end", "1.0", "-q",
+                 "-o", str(b)]) == 0
+    assert a.read_text() == b.read_text()
+    assert "simulate:" not in capsys.readouterr().err
+
+
 def test_errors_exit_with_1_and_a_message(capsys, tmp_path):
     assert main(["simulate", PENDULUM, "--params", "mass=2"]) == 1
     assert "not a parameter of the model" in capsys.readouterr().err

@@ -59,3 +59,35 @@ def test_stiction_makes_the_pid_servo_hunt_and_coulomb_friction_alone_does_not()
         h = out[key]
         assert h["status"] == "ok" and h["crossings"] >= 10 and h["period_spread"] < 0.01
     assert out["stiction"]["amplitude"] > 3 * out["mild_stiction"]["amplitude"] > 0.1
+
+
+def test_the_example_notebook_runs_and_every_shown_object_renders():
+    """examples/notebook.ipynb (executed and screenshotted by make screenshots): each code
+    cell runs, and the value it shows has a LaTeX or HTML rendering that is not empty."""
+    import ast
+    import json
+
+    import matplotlib
+    matplotlib.use("Agg")
+    nb = json.loads((EXAMPLES / "notebook.ipynb").read_text())
+    assert nb["nbformat"] == 4
+    ns: dict = {}
+    shown = 0
+    for cell in nb["cells"]:
+        if cell["cell_type"] != "code":
+            continue
+        assert not cell.get("outputs"), "the notebook is kept without outputs"
+        tree = ast.parse("".join(cell["source"]))
+        last = tree.body[-1]
+        exec(compile(ast.Module(tree.body[:-1], []), "notebook", "exec"), ns)
+        if isinstance(last, ast.Expr):
+            value = eval(compile(ast.Expression(last.value), "notebook", "eval"), ns)
+            mine = type(value).__module__.startswith("dynsim")
+            for method in ("_repr_latex_", "_repr_html_"):
+                if mine and hasattr(value, method):
+                    assert (getattr(value, method)() or "").strip(), (method, type(value))
+                    shown += 1
+                    break
+        else:
+            exec(compile(ast.Module([last], []), "notebook", "exec"), ns)
+    assert shown >= 9

@@ -46,3 +46,84 @@ def test_the_estimate_grows_with_the_generated_code_not_the_runner():
                                        "jacobian": 0})
     assert progress.RUNNER_SECONDS <= small < 1.0
     assert large > 5.0  # 600 kB of equations: seconds, announced
+
+
+# ---------------------------------------------------------------- the progress bar --
+def _pendulum():
+    ex = examples.pendulum()
+    return ex, ex.model.equations().state_space()
+
+
+def test_a_run_with_a_bar_is_the_same_run_and_the_bar_reaches_the_end_time(capsys):
+    """The bar only reads how far the C loop got (t_now): the steps and the motion are the
+    ones of a run without it, and the bar ends at t_end in simulated seconds."""
+    ex, ss = _pendulum()
+    kw = dict(x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0},
+                      params=ex.values, rtol=1e-10)
+    quiet = ss.simulate(40.0, progress=False, **kw)
+    assert capsys.readouterr().err == ""
+    shown = ss.simulate(40.0, progress=True, **kw)
+    err = capsys.readouterr().err
+    assert "simulate" in err and "40/40 s" in err
+    assert shown.stats["steps"] == quiet.stats["steps"]
+    np.testing.assert_array_equal(shown.t, quiet.t)
+    np.testing.assert_array_equal(shown.states, quiet.states)
+
+
+def test_a_failed_run_stops_its_bar_where_it_failed_and_keeps_its_result(capsys):
+    """A run that runs out of steps keeps the trajectory so far; its bar stops short."""
+    import dynsim as ds
+    ex, ss = _pendulum()
+    try:
+        ss.simulate(1000.0, x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0},
+                      params=ex.values,
+                    rtol=1e-10, max_steps=500, progress=True)
+    except ds.SimulationError as exc:
+        reached = exc.result.t[-1]
+    else:
+        raise AssertionError("500 steps cannot reach t = 1000 s")
+    err = capsys.readouterr().err
+    assert 0 < reached < 1000 and "/1000 s" in err and "1000/1000 s" not in err
+
+
+def test_a_batch_bar_counts_the_members():
+    ex, ss = _pendulum()
+    import io
+    import sys
+    old, sys.stderr = sys.stderr, io.StringIO()
+    try:
+        res = ss.simulate_batch(5.0, x0={ex.theta: np.linspace(0.1, 1.0, 50),
+                                                "theta_dot": 0}, inputs={ex.tau: 0},
+                                params=ex.values, progress=True)
+        err = sys.stderr.getvalue()
+    finally:
+        sys.stderr = old
+    assert res.states.shape[0] == 50 and "50/50" in err and "member" in err
+
+
+def test_a_short_run_draws_no_bar_by_default(capsys):
+    ex, ss = _pendulum()
+    ss.simulate(1.0, x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0}, params=ex.values)
+    assert "simulate" not in capsys.readouterr().err
+
+
+def test_without_tqdm_there_is_no_bar_and_the_run_is_unchanged(monkeypatch, capsys):
+    import sys
+    monkeypatch.setitem(sys.modules, "tqdm.auto", None)  # import fails
+    ex, ss = _pendulum()
+    res = ss.simulate(2.0, x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0},
+                      params=ex.values,
+                      progress=True)
+    assert res.status == "ok" and capsys.readouterr().err == ""
+
+
+def test_a_failing_poll_never_stops_the_computation(capsys):
+    """A display error (here the poll raises) must not reach the run it displays."""
+    def poll():
+        raise RuntimeError("display broke")
+
+    with progress.track("work", 10, poll, show=True) as tr:
+        assert tr is not None
+    assert "work" in capsys.readouterr().err
+    with progress.track("nothing", 10, poll, show=False) as tr:
+        assert tr is None

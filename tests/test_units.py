@@ -4,11 +4,16 @@ and coordinate, and their corrected form passes."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import numpy as np
+import pytest
 import sympy as sp
+from sympy.physics import units as u
 
 import dynsim as ds
+from dynsim.errors import ModelError
 from dynsim.units import dimension, unit
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -89,3 +94,63 @@ def test_simulation_takes_values_with_units_in_si():
     b = ex.ss.simulate(1.0, x0={"theta": float(sp.pi / 18), "theta_dot": 0},
                        params={ex.J: 0.01, ex.b: 0.1}, **opts)
     np.testing.assert_array_equal(a.states, b.states)
+
+
+# ------------------------------------------------- units declared on a Python model --
+def _declared_pendulum():
+    import dynsim as ds
+    th = ds.coordinates("theta")
+    m, l, g, c = ds.parameters("m l g c")
+    tau = ds.inputs("tau")
+    w = th.diff(ds.t)
+    L = ds.Lagrangian(T=m * l**2 * w**2 / 2, V=-m * g * l * sp.cos(th), D=c * w**2 / 2,
+                      forces={th: tau})
+    # the rod's tension m l w^2 + m g cos(theta): a force
+    ss = L.equations().state_space(outputs=["theta", m * l * w**2 + m * g * sp.cos(th)])
+    units = {th: "rad", m: "kg", l: "m", g: "m/s**2", c: "N*m*s", tau: "N*m"}
+    return ss.with_units(units), th, (m, l, g, c), tau
+
+
+def test_declared_units_reach_states_velocities_inputs_and_derived_outputs():
+    """A coordinate's velocity is per second; an output's unit is its expression's
+    dimension (the tension m l theta'^2 + m g cos(theta) is a force, N)."""
+    ss, th, _, tau = _declared_pendulum()
+    labels = ss.signal_units()
+    assert labels["theta"] == "rad" and labels["theta_dot"] == "(rad)/s"
+    assert labels["tau"] == "N*m"
+    tension = [n for n in ss.output_names if n != "theta"][0]
+    assert labels[tension] == "N"
+
+
+def test_values_with_units_are_converted_and_a_wrong_dimension_is_refused():
+    """10 degrees and 10 g give the run of pi/18 and 0.01 kg; 10 cm for an angle is an
+    error naming the state and its declared unit."""
+    ss, th, (m, l, g, c), tau = _declared_pendulum()
+    plain = ss.simulate(1.0, x0={th: math.pi / 18, "theta_dot": 0}, inputs={tau: 0},
+                        params={m: 0.01, l: 0.5, g: 9.81, c: 1e-4})
+    given = ss.simulate(1.0, x0={th: 10 * u.deg, "theta_dot": 0}, inputs={tau: 0},
+                        params={m: 10 * u.g, l: 50 * u.cm, g: 9.81, c: 1e-4})
+    np.testing.assert_array_equal(plain.states, given.states)
+    assert given.units["theta_dot"] == "(rad)/s"
+    with pytest.raises(ModelError, match=r"x0 of theta is 10\*centimeter.*declared in rad"):
+        ss.simulate(1.0, x0={th: 10 * u.cm, "theta_dot": 0}, inputs={tau: 0},
+                    params={m: 0.01, l: 0.5, g: 9.81, c: 1e-4})
+    with pytest.raises(ModelError, match=r"params of l is .*second.*declared in m"):
+        ss.simulate(1.0, x0={th: 0.1, "theta_dot": 0}, inputs={tau: 0},
+                    params={m: 0.01, l: 2 * u.s, g: 9.81, c: 1e-4})
+
+
+def test_units_for_unknown_names_or_unreadable_units_are_refused_by_name():
+    ss, *_ = _declared_pendulum()
+    with pytest.raises(ModelError, match="'mass', which is not a parameter"):
+        ss.with_units({"mass": "kg"})
+    with pytest.raises(ModelError, match="the unit of m, 'kgg', cannot be read"):
+        ss.with_units({"m": "kgg"})
+
+
+def test_a_dimension_is_shown_in_a_named_unit_when_one_matches():
+    from dynsim.units import unit_text
+    assert unit_text(dimension(unit("kg*m**2/s**2"))) == "N*m"
+    assert unit_text(dimension(unit("J/s"))) == "W"
+    assert unit_text(dimension(unit("m**3/s"))) == "m**3/s"
+    assert unit_text({}) == ""

@@ -39,6 +39,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="parameter values overriding the file's")
     p.add_argument("-o", "--output", help="write the result to this file")
     p.add_argument("--t-end", type=float, help="simulate: the end time")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="simulate: no progress bar (one is shown on stderr once a run "
+                        "takes 2 s)")
     return p
 
 
@@ -109,7 +112,7 @@ def _result(args, model) -> str:
             **{k: np.asarray(getattr(lin, k).evalf(), dtype=float).tolist() for k in "ABCD"},
             "stability": lin.stability()})
     if cmd == "simulate":
-        over = {"params": params}
+        over = {"params": params, "progress": False if args.quiet else None}
         if args.t_end is not None:
             over["t_end"] = args.t_end
         res = model.simulate(**over)

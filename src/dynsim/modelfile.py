@@ -63,7 +63,7 @@ from .statespace import StateSpace
 from .symbols import coordinates as _coordinates
 from .symbols import inputs as _inputs
 from .symbols import t
-from .units import unit
+from .units import signal_units, unit
 
 KINDS = ("lagrangian", "newton", "network", "state_space")
 PARTS = {name: getattr(_network, name) for name in _network.__all__
@@ -140,16 +140,10 @@ class ModelFile:
 
     def units_of(self, ss) -> dict:
         """The unit of each state, input and output of ``ss`` that the file implies: a
-        coordinate's own, its velocity's per second; "" where the file says nothing."""
-        out = {}
-        for name in [*ss.state_names, *(u.name for u in ss.inputs), *ss.output_names]:
-            base, dots = name, 0
-            while base.endswith("_dot"):
-                base, dots = base[:-4], dots + 1
-            text = self.units.get(base, "")
-            out[name] = (f"({text})/s" if dots == 1 else f"({text})/s**2" if dots == 2
-                         else text) if text else ""
-        return out
+        coordinate's own, its velocity's per second, an output's from its expression; ""
+        where the file says nothing (see :func:`dynsim.units.signal_units`)."""
+        return signal_units(ss.state_names, [u.name for u in ss.inputs], ss.outputs,
+                            {k: v for k, v in self.units.items() if v})
 
     def check_units(self):
         """The dimension check of the derived equations (:meth:`EquationsOfMotion.check_units`)

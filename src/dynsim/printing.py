@@ -34,7 +34,9 @@ def html_table(headers, rows, caption: str | None = None, markup: bool = False) 
     head = "".join(cell("th", h) for h in headers)
     body = "".join("<tr>" + "".join(cell("td", v, markup) for v in r) + "</tr>"
                    for r in rows)
-    cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
+    # a caption is as wide as its table: a long one would wrap in the middle of a list
+    cap = (f'<caption style="white-space: nowrap; text-align: left">'
+           f"{html.escape(caption)}</caption>" if caption else "")
     return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
@@ -100,13 +102,20 @@ def _derivative_order(term) -> int:
     return best
 
 
+def _mul_symbol(names) -> str | None:
+    """Products of single letters are written together (g l m); a word among the names
+    (\\mathrm{shaft}) would run into its neighbours (k shaft read as "kshaft"), so then
+    every product gets a thin space."""
+    return r"\," if any(r"\mathrm{" in v for v in names.values()) else None
+
+
 def _latex_sum(e, names) -> str:
     """A sum in textbook order: the highest derivative first (m q'' + c q' + k q), each
     group in SymPy's own order; each term printed on its own, so the order holds."""
     terms = sorted(e.as_ordered_terms(), key=lambda a: -_derivative_order(a))
     out = ""
     for k, term in enumerate(terms):
-        body = sp.latex(term, symbol_names=names)
+        body = sp.latex(term, symbol_names=names, mul_symbol=_mul_symbol(names))
         if k == 0:
             out = body
         elif body.startswith("-"):
@@ -163,13 +172,13 @@ def latex(expr) -> str:
         pairs = [_dot_symbols(e, True) for e in expr]
         names = {k: v for _, nm in pairs for k, v in nm.items()}
         M = sp.Matrix(expr.rows, expr.cols, [e for e, _ in pairs])
-        return sp.latex(M, symbol_names=names)
+        return sp.latex(M, symbol_names=names, mul_symbol=_mul_symbol(names))
     if isinstance(expr, sp.Equality):
         return f"{latex(expr.lhs)} = {latex(expr.rhs)}"
     e, names = _dot_symbols(expr, True)
     if isinstance(e, sp.Add) and any(_derivative_order(a) for a in e.args):
         return _latex_sum(e, names)
-    return sp.latex(e, symbol_names=names)
+    return sp.latex(e, symbol_names=names, mul_symbol=_mul_symbol(names))
 
 
 def equations_text(eqs) -> str:

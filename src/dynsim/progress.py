@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -61,3 +62,126 @@ def announce_compile(what: str, sizes: dict[str, int]) -> float:
                "machine (a compiled model is cached: the next run loads it at once)",
                what, total, len(sizes), est)
     return est
+
+
+# ------------------------------------------------------------------ the progress bar --
+#: A run shows its bar once it has taken this long (s): short runs never draw one.
+DELAY = 2.0
+#: How often (s) the bars are redrawn from what the runs report.
+POLL = 0.1
+
+
+class Tracker:
+    """The progress of one long computation, read by polling (the C loop writes how far it
+    got, which this thread reads while the loop runs with the GIL released).
+
+    ``poll()`` returns the work done so far, in the units of ``total``; ``show`` is True (a
+    bar at once), None (a bar once the run has taken DELAY seconds) or False (none). The
+    bar is tqdm's (tqdm.auto: a widget in Jupyter, text on a terminal); without tqdm
+    installed there is no bar and nothing else changes.
+    """
+
+    def __init__(self, desc: str, total: float, poll, unit: str = "", show: bool | None = None,
+                 integer: bool = False):
+        self.desc, self.total, self.poll, self.unit = desc, float(total), poll, unit
+        self.integer = integer
+        self.delay = 0.0 if show else DELAY
+        self.start = time.perf_counter()
+        self.started = time.time()  # tqdm's clock: its rate and ETA count from the run's start
+        self.bar = None
+        self.dead = False
+        self.lock = threading.Lock()  # the monitor and the closing run both refresh
+
+    def refresh(self) -> None:
+        with self.lock:
+            if self.dead:
+                return
+            if self.bar is None:
+                if time.perf_counter() - self.start < self.delay:
+                    return  # (a run that ends before DELAY never draws a bar)
+                self.bar = _new_bar(self)
+                if self.bar is None:
+                    self.dead = True
+                    return
+            try:
+                done = min(float(self.poll()), self.total)
+            except Exception:  # a display must never stop the run it shows
+                return
+            self.bar.n = int(done) if self.integer else done
+            self.bar.refresh()
+
+    def close(self) -> None:
+        self.refresh()
+        with self.lock:
+            if self.bar is not None:
+                self.bar.close()
+            self.dead = True
+
+
+def _new_bar(tr: Tracker):
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None
+    # simulated time is a float: show it to 4 digits, with its unit, instead of a count
+    fmt = None if tr.integer else ("{l_bar}{bar}| {n:.4g}/{total:.4g} " + tr.unit +
+                                   " [{elapsed}<{remaining}]")
+    bar = tqdm(total=int(tr.total) if tr.integer else tr.total, desc=tr.desc,
+               unit=tr.unit or "it", bar_format=fmt, leave=True, dynamic_ncols=True)
+    bar.start_t = tr.started
+    return bar
+
+
+class _Monitor:
+    """One daemon thread for all the bars: it wakes every POLL seconds while any tracker is
+    open and sleeps on a condition otherwise, so a run costs a list append, not a thread."""
+
+    def __init__(self):
+        self.cond = threading.Condition()
+        self.open: list[Tracker] = []
+        threading.Thread(target=self._loop, name="dynsim-progress", daemon=True).start()
+
+    def _loop(self):
+        while True:
+            with self.cond:
+                while not self.open:
+                    self.cond.wait()
+                live = list(self.open)
+            for tr in live:
+                tr.refresh()
+            time.sleep(POLL)
+
+    def add(self, tr: Tracker) -> None:
+        with self.cond:
+            self.open.append(tr)
+            self.cond.notify()
+
+    def remove(self, tr: Tracker) -> None:
+        with self.cond:
+            if tr in self.open:
+                self.open.remove(tr)
+
+
+_monitor: _Monitor | None = None
+_monitor_lock = threading.Lock()
+
+
+@contextmanager
+def track(desc: str, total: float, poll, unit: str = "", show: bool | None = None,
+          integer: bool = False) -> Iterator[Tracker | None]:
+    """Show the progress of the block: ``poll()`` is read every POLL seconds (see Tracker).
+    ``show=False`` does nothing at all."""
+    global _monitor
+    if show is False or not total > 0:
+        yield None
+        return
+    tr = Tracker(desc, total, poll, unit, show, integer)
+    with _monitor_lock:
+        if _monitor is None:
+            _monitor = _Monitor()
+    _monitor.add(tr)
+    try:
+        yield tr
+    finally:
+        _monitor.remove(tr)
+        tr.close()

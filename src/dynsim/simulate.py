@@ -46,7 +46,7 @@ from .numeric import build, codegen, integrators, lti
 from .numeric.integrators import Integrator
 from .numeric.status import Status
 from .printing import html_table
-from .progress import stage
+from .progress import stage, track
 from .report.plots import plot_batch, plot_trajectory
 from .signals import MAX_EDGES, _Callable, as_signal
 from .symbols import Held, relevant_conditions, violated
@@ -209,6 +209,7 @@ class BatchTrajectory:
         self.messages = list(messages) if messages is not None else [""] * len(self.status)
         self.failed = [b for b, m in enumerate(self.messages) if m]
         self.stats = stats
+        self.units: dict[str, str] = {}  # name -> unit text, for the plots' labels
 
     def __getitem__(self, key):
         return self._inner[key]
@@ -818,7 +819,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
              params: Mapping | None = None, rtol: float = 1e-6, atol=1e-9,
              method: str = "auto", t_eval=None, events: Sequence[Event] | None = None,
              max_steps: int = 1_000_000, first_step: float | None = None,
-             max_step: float | None = None) -> Trajectory:
+             max_step: float | None = None, progress: bool | None = None) -> Trajectory:
     """Integrate ``model`` from t0 to t_end (``t_span`` = t_end or (t0, t_end), finite).
 
     x0: a value for every state (keys: coordinate, velocity or state name); inputs: a
@@ -833,7 +834,8 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     output at those times (increasing, inside the span). A failure raises SimulationError
     carrying the trajectory computed before it; Ctrl-C raises SimulationInterrupted,
     likewise. Arrays among the x0 or params values run a batch instead (see
-    :func:`simulate_batch`), with the same options.
+    :func:`simulate_batch`), with the same options. progress: None draws a bar of the
+    simulated time (tqdm) once the run has taken 2 s, True at once, False never.
 
     Non-smooth functions (sign, Abs, Heaviside, Max/Min, Piecewise conditions, in the
     equations and the mass matrix alike) switch only at their surfaces g = 0, located as
@@ -859,7 +861,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
         return simulate_batch(model, t_span, x0=x0, inputs=inputs, params=params,
                               t_eval=t_eval, rtol=rtol, atol=atol, method=method,
                               max_steps=max_steps, first_step=first_step, max_step=max_step,
-                              events=events)
+                              events=events, progress=progress)
     t_start = time.perf_counter()
     prep = _prepared(model, events, signals, jacobian=opts.method.uses_jacobian)
     p_vals = _params_values(model, params, prep)
@@ -870,7 +872,8 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     _check_conditions(model, prep.parameter_names, np.atleast_2d(p))
     sp_arr = codegen.signal_parameters(signals, len(model.inputs))
     breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
-    result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks)
+    result = _run_one(prep, model, events, signals, opts, p, x, sp_arr, breaks,
+                      progress=progress)
     result.stats["wall_time"] = time.perf_counter() - t_start
     result._rate = functools.partial(_rate_of, prep, p, sp_arr, _callback(model, signals)[0])
     if t_eval is None:  # for plots: the dense output of the same steps (Trajectory.refined)
@@ -953,8 +956,9 @@ def _simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
 
 
 def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
-             m_id: int | None = None) -> Trajectory:
-    """One compiled run; raises SimulationError (with the partial result) on failure."""
+             m_id: int | None = None, progress: bool | None = False) -> Trajectory:
+    """One compiled run; raises SimulationError (with the partial result) on failure.
+    progress: see :func:`simulate` (the bar reads the loop's ``t_now``)."""
     cb, cb_errors = _callback(model, signals)
     if m_id is None:
         m_id = _method_id(opts, prep, x, p, sp_arr, cb)
@@ -963,9 +967,12 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
                             record=te is None)
     t_int = time.perf_counter()
     xw = x.copy()
-    interrupted = _interruptibly(
-        [lambda: prep.lib.dynsim_simulate(ctypes.byref(run), opts.t0, opts.t1, _ptr(xw))],
-        keep["stop"])
+    run.t_now = opts.t0
+    with track("simulate", opts.t1 - opts.t0, lambda: run.t_now - opts.t0, unit="s",
+               show=progress):
+        interrupted = _interruptibly(
+            [lambda: prep.lib.dynsim_simulate(ctypes.byref(run), opts.t0, opts.t1,
+                                              _ptr(xw))], keep["stop"])
     t_done = time.perf_counter()
     try:
         result = _collect(run, keep, prep, model, events, te, x, opts.t0, cb)
@@ -1234,8 +1241,8 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                    params: Mapping | None = None, t_eval=None, rtol: float = 1e-6,
                    atol=1e-9, method: str = "auto", max_steps: int = 1_000_000,
                    first_step: float | None = None, max_step: float | None = None,
-                   workers: int | None = None, events: Sequence[Event] | None = None
-                   ) -> BatchTrajectory:
+                   workers: int | None = None, events: Sequence[Event] | None = None,
+                   progress: bool | None = None) -> BatchTrajectory:
     """One simulation per member: x0 and params entries may be 1-D arrays (of one length)
     or scalars (shared). Each member keeps its own step size; all share t_eval (201 points
     by default) and every option of :func:`simulate`. Members run in parallel threads (the
@@ -1246,7 +1253,8 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     BatchTrajectory, with ``status``, ``messages`` and ``failed`` per member. Events act in
     every member (resets, terminal stops); a member stopped by a terminal event has status
     "terminal event" and NaN at the times after its stop. The members' event lists are
-    not kept (simulate a member alone for its list).
+    not kept (simulate a member alone for its list). progress: a bar of the members done
+    (tqdm), as in :func:`simulate`.
     """
     model = contract_of(model)
     _dicts(model, x0, inputs, params)
@@ -1282,7 +1290,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     cb, cb_errors = _callback(model, signals)
     out = np.zeros((batch, te.size, max(nx, 1)))
     status = np.zeros(batch, dtype=np.intc)
-    steps = np.zeros(batch, dtype=np.int64)
+    steps = np.full(batch, -1, dtype=np.int64)  # -1 until the member has run (progress)
     m_id = _method_id(opts, prep, np.ascontiguousarray(X[0]), np.ascontiguousarray(P[0]),
                       sp_arr, cb)
     run, keep = _run_struct(prep, model, events, opts, np.ascontiguousarray(P[0]), sp_arr, cb,
@@ -1302,7 +1310,9 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     n_workers = workers or min(os.cpu_count() or 1, batch)
     chunks = [c for c in np.array_split(np.arange(batch), min(n_workers, batch)) if c.size]
     t_int = time.perf_counter()
-    with ThreadPoolExecutor(len(chunks)) as pool:
+    with (ThreadPoolExecutor(len(chunks)) as pool,
+          track("simulate_batch", batch, lambda: np.count_nonzero(steps >= 0), unit="member",
+                show=progress, integer=True)):
         interrupted = _interruptibly([lambda c=c: work(c) for c in chunks], keep["stop"],
                                      pool)
     t_done = time.perf_counter()

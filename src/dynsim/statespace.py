@@ -25,6 +25,7 @@ import sympy as sp
 from . import analysis as _analysis
 from . import simulate as _simulate
 from . import steady as _steady
+from . import units as _units
 from .algebra import SymbolTable, display_name, on_best_backend
 from .errors import ModelError
 from .model import ImplicitModel, refuse_sampled, state_name, system_name
@@ -45,6 +46,8 @@ class StateSpace(Printable):
 
     #: the system's name in an interconnection ("plant" in "plant.theta"); see named()
     name: str | None = None
+    #: declared units, name -> unit text (see with_units); empty: none declared
+    units: Mapping[str, str] = {}
 
     def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None,
                  name: str | None = None):
@@ -87,6 +90,26 @@ class StateSpace(Printable):
         out = copy.copy(self)
         out.name = system_name(name)
         return out
+
+    def with_units(self, units: Mapping) -> StateSpace:
+        """The same model with declared units: ``units`` maps parameters, coordinates (a
+        coordinate's velocity is per second) and inputs, or their names, to unit text
+        ("kg", "N*m") or ``sympy.physics.units`` expressions. A run's ``units`` then label
+        its plots, an output's unit follows from its expression, and a value given with units
+        in x0 or params must have its name's dimension (it is converted to SI base units)."""
+        known = {p.name: p for p in self.parameters}
+        for n in [*self.state_names, *(u.name for u in self.inputs)]:
+            known[n] = n
+            known[_units._base_of(n)[0]] = n
+        out = copy.copy(self)
+        out.units = {**self.units, **_units.declared_units(units, known)}
+        return out
+
+    def signal_units(self) -> dict[str, str]:
+        """The unit of every state, input and output under the declared units (see
+        :meth:`with_units`; "" where none follows)."""
+        return _units.signal_units(self.state_names, [u.name for u in self.inputs],
+                                   self.outputs, self.units)
 
     def _build(self, E, f, states, inputs, outputs, what: str, updates=None,
                sample_time=None) -> None:
@@ -545,14 +568,36 @@ class StateSpace(Printable):
     def simulate(self, t_span, x0=None, inputs=None, params=None, **options):
         """Simulate from x0; see :func:`dynsim.simulate.simulate` for every option."""
         _known_options(options, _simulate.simulate)
-        return _simulate.simulate(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+        return self._with_units(_simulate.simulate, t_span, x0, inputs, params, options)
 
     def simulate_batch(self, t_span, x0=None, inputs=None, params=None, **options):
         """One simulation per row of array-valued x0/params; see
         :func:`dynsim.simulate.simulate_batch`."""
         _known_options(options, _simulate.simulate_batch)
-        return _simulate.simulate_batch(self, t_span, x0=x0, inputs=inputs, params=params,
-                                        **options)
+        return self._with_units(_simulate.simulate_batch, t_span, x0, inputs, params,
+                                options)
+
+    def _with_units(self, run, t_span, x0, inputs, params, options):
+        """Run with the declared units: values with units checked against them first,
+        the result (also a failed run's) labelled with them."""
+        if not self.units:
+            return run(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+        for what, given in (("x0", x0), ("params", params)):
+            for key, value in dict(given or {}).items():
+                name = key if isinstance(key, str) else display_name(key)
+                base = _units._base_of(name)
+                declared = (self.units.get(name) or
+                            _units._per_second(self.units.get(base[0], ""), base[1]))
+                _units.check_value(f"{what} of {name}", value, declared)
+        labels = self.signal_units()
+        try:
+            res = run(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+        except _simulate.SimulationError as exc:
+            if exc.result is not None:
+                exc.result.units = labels
+            raise
+        res.units = labels
+        return res
 
     def periodic_steady_state(self, period, guess=None, inputs=None, params=None, **options):
         """The periodic solution under inputs of period ``period``, by shooting; see

@@ -218,3 +218,113 @@ def check_units(equations, units: Mapping, coordinates=None) -> UnitsCheck:
         else:
             report.dimensions.append({})
     return report
+
+
+# ------------------------------------------------------- units of a model's signals --
+#: Named units shown for a derived signal's dimension, in this order of preference
+#: (a torque and an energy share N*m; anything else is written in base units).
+_NAMED = ["N", "N*m", "W", "V", "A", "ohm", "Pa", "H", "F", "C", "Wb", "m/s", "rad/s"]
+
+
+def unit_text(dims: dict) -> str:
+    """A unit for a dimension: a named one (N, V, ...) when it matches, else base units
+    ("kg*m**2/s**3"); "" for dimensionless."""
+    key = _key(dims)
+    if not key:
+        return ""
+    for name in _NAMED:
+        if _key(dimension(unit(name))) == key:
+            return name
+    base = {"length": "m", "mass": "kg", "time": "s", "current": "A", "temperature": "K",
+            "amount_of_substance": "mol", "luminous_intensity": "cd", "angle": "rad"}
+    num = [f"{base.get(k, k)}" + (f"**{v}" if v != 1 else "") for k, v in key if v > 0]
+    den = [f"{base.get(k, k)}" + (f"**{-v}" if v != -1 else "") for k, v in key if v < 0]
+    return "*".join(num or ["1"]) + ("/" + ("*".join(den) if len(den) == 1
+                                            else "(" + "*".join(den) + ")") if den else "")
+
+
+def _base_of(name: str) -> tuple[str, int]:
+    """A state's coordinate and its number of time derivatives ("x_dot" -> ("x", 1))."""
+    dots = 0
+    while name.endswith("_dot"):
+        name, dots = name[:-4], dots + 1
+    return name, dots
+
+
+def _per_second(text_unit: str, dots: int) -> str:
+    if not text_unit or not dots:
+        return text_unit
+    return f"({text_unit})/s" if dots == 1 else f"({text_unit})/s**{dots}"
+
+
+def declared_units(units: Mapping, known: Mapping[str, object], where: str = "units") -> dict:
+    """Check a model's declared units: ``units`` maps names (or symbols, coordinates) of
+    ``known`` to unit text or ``sympy.physics.units`` expressions; the result maps names to
+    text. An unknown name or an unreadable unit is an error naming it."""
+    out = {}
+    for key, value in dict(units).items():
+        name = key if isinstance(key, str) else (
+            key.func.__name__ if isinstance(key, AppliedUndef) else str(key))
+        if name not in known:
+            raise ModelError(f"{where} gives a unit for {name!r}, which is not a parameter, "
+                             f"coordinate, state or input of the model; those are "
+                             f"{', '.join(sorted(known))}")
+        try:
+            unit(value)
+        except ModelError as exc:
+            why = str(exc).split(" (declare")[0].replace("<string>: ", "")
+            raise ModelError(f"{where}: the unit of {name}, {value!r}, cannot be read: "
+                             f"{why}") from None
+        out[name] = str(value) if not isinstance(value, sp.Expr) else sp.sstr(value)
+    return out
+
+
+def signal_units(states: list[str], inputs: list[str], outputs: Mapping[str, object],
+                 declared: Mapping[str, str]) -> dict[str, str]:
+    """The unit of each state, input and output: a coordinate's declared unit, its
+    velocity's per second; an output's from its expression's dimension, when every symbol
+    in it has a unit; "" where nothing is declared."""
+    out = {}
+    for name in [*states, *inputs]:
+        base, dots = _base_of(name)
+        out[name] = _per_second(declared.get(base, ""), dots)
+    for name, expr in outputs.items():
+        if out.get(name):
+            continue
+        base, dots = _base_of(name)
+        if declared.get(base):
+            out[name] = _per_second(declared[base], dots)
+            continue
+        out[name] = _expression_unit(expr, declared)
+    return out
+
+
+def _expression_unit(expr, declared: Mapping[str, str]) -> str:
+    """The unit of an output expression from the declared units of its symbols, or ""."""
+    of = {}
+    expr = sp.sympify(expr)
+    for x in expr.atoms(sp.Symbol, AppliedUndef):
+        name = x.func.__name__ if isinstance(x, AppliedUndef) else x.name
+        if x == t:
+            of[x] = {_time(): 1}
+            continue
+        base, dots = _base_of(name)
+        if not declared.get(base):
+            return ""
+        of[x] = _mul(dimension(unit(declared[base])), {_time(): -dots} if dots else {})
+    try:
+        return unit_text(_Dims(of, t)(expr))
+    except ModelError:  # (an inconsistent output is check_units's to report)
+        return ""
+
+
+def check_value(what: str, value, declared: str | None) -> None:
+    """A value given with units (``10 * units.cm``) must have the dimension of the unit its
+    name is declared in; a plain number is taken in that unit's SI base units."""
+    if not declared or not (isinstance(value, sp.Expr) and value.atoms(u.Quantity)):
+        return
+    have = value.subs({s: 1 for s in value.free_symbols - value.atoms(u.Quantity)})
+    if _key(dimension(have)) != _key(dimension(unit(declared))):
+        raise ModelError(f"{what} is {value}, which is {_show(dimension(have))}, but it is "
+                         f"declared in {declared} ({_show(dimension(unit(declared)))}): give "
+                         f"it in {declared} or a unit of that dimension")

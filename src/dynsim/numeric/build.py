@@ -294,7 +294,7 @@ class Run(ctypes.Structure):
         ("t_switch", ctypes.c_double), ("saw_nonfinite", ctypes.c_int),
         ("stop", ctypes.c_void_p),
         ("ms", ctypes.POINTER(ctypes.c_double)), ("m_eval", ctypes.c_void_p),
-        ("n_samples", ctypes.c_long),
+        ("n_samples", ctypes.c_long), ("t_now", ctypes.c_double),
     ]
 
 

@@ -106,6 +106,9 @@ typedef struct {
     double *ms;          /* out: grown with ts and xs */
     double *m_eval;      /* in: NULL or n_eval x NG, filled at the t_eval points */
     long n_samples;      /* out: the sample instants at which model_sample updated x */
+    /* out, written at the start and after every accepted step: the time the run has
+     * reached, which a progress display reads while the loop runs (display only) */
+    volatile double t_now;
 } Run;
 
 /* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
@@ -1702,6 +1705,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         ie++;
     }
     r->n_eval_done = ie;
+    r->t_now = w->t;
     if (!st) st = record(c, w->t, w->x);
     if (!st) st = restart(c, w);
     if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
@@ -1724,6 +1728,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
+        r->t_now = w->t;
         int ev_k = -1; double theta = -1.0, came_from = 0.0, g_before = 0.0, leave_side = 0.0;
         if (NG_ALL > 0) {
             eval_events(c, w->t, w->x, w->g_new);
