@@ -14,7 +14,7 @@ are models themselves (:func:`PID`, :func:`TransferFunction`, :func:`LinearSyste
 sampled (:func:`Discrete`, :func:`discrete_update`).
 """
 
-from . import design, examples, signals
+from . import design, examples, metrics, signals
 from .analysis import (
     Equilibria,
     LinearModel,
@@ -72,8 +72,10 @@ from .modelfile import ModelFile, load, loads
 from .sampled import Discrete, discrete_update
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
+from .sweep import SweepWarning, sweep
 from .switched import Switched, average
 from .symbols import coordinates, inputs, parameters, s, t
+from .version import __version__ as __version__
 
 __all__ = [
     "t", "s", "coordinates", "parameters", "inputs",
@@ -92,6 +94,5 @@ __all__ = [
     "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
     "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
     "load", "loads", "ModelFile", "examples",
+    "sweep", "metrics", "SweepWarning",
 ]
-
-__version__ = "0.1.0"

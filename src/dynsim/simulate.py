@@ -222,6 +222,18 @@ class BatchTrajectory:
         raise TypeError("a BatchTrajectory is read by name: res['x'] is an array (members, "
                         "times); res.t the times, res.states (members, times, states)")
 
+    def member(self, b: int) -> Trajectory:
+        """Member b's run as a Trajectory (at the batch's times; no event list)."""
+        if not -len(self) <= b < len(self):
+            raise IndexError(f"member {b} of a batch of {len(self)}")
+        inner = self._inner
+        out = Trajectory(self.t, self.states[b], inner.state_names, inner._state_syms,
+                         inner._outputs[b], inner.output_names, inner._inputs[b],
+                         inner.input_names, [], [], dict(self.stats), status=self.status[b],
+                         message=self.messages[b])
+        out.units = dict(self.units)
+        return out
+
     def __repr__(self) -> str:
         return (f"<BatchTrajectory {len(self)} members x {len(self.t)} times, "
                 f"{len(self.failed)} failed>")

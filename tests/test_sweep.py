@@ -1,0 +1,250 @@
+"""Sweeps and Monte Carlo (dynsim/sweep.py): each member of a grid, zip or random design is
+the run simulate_batch gives for its values; results are labelled by the swept names;
+failures are named; a store resumes an interrupted sweep with nothing recomputed; a Dask
+worker killed mid-sweep loses nothing."""
+
+from __future__ import annotations
+
+import os
+import signal
+import warnings
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy import stats
+
+import dynsim as ds
+from dynsim import examples
+from dynsim.errors import ModelError
+
+xr = pytest.importorskip("xarray")
+M = ds.metrics
+
+
+@pytest.fixture(scope="module")
+def pend():
+    ex = examples.pendulum()
+    return ex, ex.model.equations().state_space()
+
+
+def fixed(ex):
+    """m and g, with c and l to be given after them (the swept names' order is the dict's)"""
+    return {ex.m: 1.0, ex.g: 9.81}
+
+
+def base(ex, **over):
+    kw = dict(x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0}, t_end=3.0,
+              rtol=1e-9)
+    kw.update(over)
+    return kw
+
+
+def test_a_grid_is_labelled_by_the_swept_names_and_each_member_is_its_own_run(pend):
+    """dims (c, l) with the values as coordinates; member (i, j) is simulate_batch's run
+    with c[i], l[j], to the last bit."""
+    ex, ss = pend
+    cs, ls = np.array([0.1, 0.3, 0.7]), np.array([0.4, 0.5, 0.8, 1.2])
+    res = ds.sweep(ss, params={**fixed(ex), ex.c: cs, ex.l: ls},
+                   metrics=[M.final("theta"), M.peak("theta_dot")], **base(ex))
+    assert res.final_theta.dims == ("c", "l") and res.final_theta.shape == (3, 4)
+    np.testing.assert_array_equal(res.c.values, cs)
+    np.testing.assert_array_equal(res.l.values, ls)
+    C, L = np.meshgrid(cs, ls, indexing="ij")
+    direct = ss.simulate_batch(3.0, x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0},
+                               params={**ex.values, ex.c: C.ravel(), ex.l: L.ravel()},
+                               rtol=1e-9, t_eval=[0.0, 3.0])
+    np.testing.assert_array_equal(res.final_theta.values.ravel(), direct["theta"][:, -1])
+    assert res.attrs["members"] == 12 and res.attrs["failed_members"] == 0
+    assert res.attrs["model_hash"] and res.attrs["dynsim_version"] == ds.__version__
+    assert res.attrs["rtol"] == 1e-9
+    assert set(res.to_dataframe().index.names) == {"c", "l"}
+
+
+def test_zip_pairs_the_lists_and_random_draws_reproducibly_from_scipy_stats(pend):
+    ex, ss = pend
+    z = ds.sweep(ss, params={**fixed(ex), ex.c: [0.1, 0.2], ex.l: [0.5, 1.0]}, design="zip",
+                 metrics={"end": M.final("theta")}, **base(ex))
+    assert z.end.dims == ("member",)
+    np.testing.assert_array_equal(z.l.values, [0.5, 1.0])
+    r1 = ds.sweep(ss, params={**fixed(ex), ex.c: stats.uniform(0.1, 0.4),
+                              ex.l: ("norm", 0.5, 0.01)}, design="random", n=30, seed=7,
+                  metrics={"end": M.final("theta")}, **base(ex))
+    rng = np.random.default_rng(7)  # the draws are scipy's, in the order given
+    np.testing.assert_array_equal(r1.c.values, stats.uniform(0.1, 0.4).rvs(30, random_state=rng))
+    np.testing.assert_array_equal(r1.l.values, stats.norm(0.5, 0.01).rvs(30, random_state=rng))
+    r2 = ds.sweep(ss, params={**fixed(ex), ex.c: stats.uniform(0.1, 0.4),
+                              ex.l: ("norm", 0.5, 0.01)}, design="random", n=30, seed=7,
+                  metrics={"end": M.final("theta")}, **base(ex))
+    np.testing.assert_array_equal(r1.end.values, r2.end.values)
+    assert len(r1.to_pandas()) == 30
+
+
+def test_function_metrics_and_saved_trajectories_agree_with_the_built_in_ones(pend):
+    ex, ss = pend
+    res = ds.sweep(ss, params={**ex.values, ex.c: [0.1, 0.5, 1.0]},
+                   metrics={"peak": M.peak("theta"), "mine": lambda tr: np.abs(tr["theta"]).max(),
+                            "rms": M.rms("theta")},
+                   save=["theta"], **base(ex))
+    np.testing.assert_array_equal(res.peak.values, res.mine.values)
+    assert res.theta.dims == ("c", "time") and res.time.size == 201
+    th = res.theta.values
+    np.testing.assert_allclose(res.rms.values,
+                               np.sqrt(np.trapezoid(th**2, res.time.values, axis=1) / 3.0),
+                               rtol=1e-15)
+
+
+def test_the_step_metrics_are_python_controls_step_info():
+    """overshoot, settling time, peak and peak time of second-order step responses equal
+    python-control's step_info on the same samples."""
+    pytest.importorskip("control")
+    from dynsim.analysis.response import step_info
+    t = np.linspace(0, 60, 12001)  # long enough to settle: the final sample is the final value
+    zetas = np.array([0.1, 0.3, 0.7, 1.5])
+    wn = 2.0
+    ys = []
+    for z in zetas:
+        if z < 1:
+            wd = wn * np.sqrt(1 - z**2)
+            ys.append(1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / np.sqrt(1 - z**2)
+                                                 * np.sin(wd * t)))
+        else:
+            r1, r2 = -wn * (z - np.sqrt(z**2 - 1)), -wn * (z + np.sqrt(z**2 - 1))
+            ys.append(1 + (r2 * np.exp(r1 * t) - r1 * np.exp(r2 * t)) / (r1 - r2))
+    Y = np.array(ys)
+    got = {k: getattr(M, k)("y")(t, Y) for k in ("overshoot", "settling_time", "peak",
+                                                 "peak_time")}
+    for i in range(len(zetas)):
+        ref = step_info(t, Y[i])
+        assert got["overshoot"][i] == pytest.approx(ref["Overshoot"], abs=1e-12)
+        assert got["settling_time"][i] == ref["SettlingTime"]
+        assert got["peak"][i] == pytest.approx(ref["Peak"], abs=1e-15)
+        assert got["peak_time"][i] == ref["PeakTime"]
+    assert got["overshoot"][0] == pytest.approx(100 * np.exp(-0.1 * np.pi / np.sqrt(0.99)),
+                                                rel=1e-4)  # the closed form, e^(-z pi/sqrt(1-z^2))
+
+
+def test_failed_members_are_named_with_their_values_never_silently_nan():
+    """x' = a x overflows for a = 300 within 10 s: that member's metric is NaN, its status
+    and message say why, and the warning names its index and value."""
+    x = sp.Symbol("x")
+    a = ds.parameters("a", real=True)
+    model = ds.StateSpace([a * x], [x])
+    with pytest.warns(ds.SweepWarning, match=r"1 of 3 sweep members failed.*member 2 \(a = 300\)"):
+        res = ds.sweep(model, params={a: [-1.0, 0.5, 300.0]}, x0={x: 1.0}, t_end=10.0,
+                       metrics=[M.final("x")])
+    assert np.isfinite(res.final_x.values[:2]).all() and np.isnan(res.final_x.values[2])
+    assert res.status.values[2] != "ok" and res.message.values[2]
+    assert list(res.status.values[:2]) == ["ok", "ok"]
+    assert res.attrs["failed_members"] == 1
+
+
+def test_bad_input_is_named(pend):
+    ex, ss = pend
+    kw = base(ex)
+    with pytest.raises(ModelError, match=r"params gives 'mass', which is not a parameter.*"):
+        ds.sweep(ss, params={**ex.values, "mass": [1, 2]}, metrics=[M.final("theta")], **kw)
+    with pytest.raises(ModelError, match="'zip' takes lists of one length; c has 2, l has 3"):
+        ds.sweep(ss, params={**fixed(ex), ex.c: [1, 2], ex.l: [1, 2, 3]}, design="zip",
+                 metrics=[M.final("theta")], **kw)
+    with pytest.raises(ModelError, match=r"'normal', which is not a scipy.stats distribution"
+                                         r" \(did you mean norm"):
+        ds.sweep(ss, params={**ex.values, ex.c: ("normal", 1, 0.1)}, design="random", n=5,
+                 metrics=[M.final("theta")], **kw)
+    with pytest.raises(ModelError, match="needs n"):
+        ds.sweep(ss, params={**ex.values, ex.c: ("norm", 1, 0.1)}, design="random",
+                 metrics=[M.final("theta")], **kw)
+    with pytest.raises(ModelError, match="metric final_thetaa reads 'thetaa'.*did you mean theta"):
+        ds.sweep(ss, params={**ex.values, ex.c: [1, 2]}, metrics=[M.final("thetaa")], **kw)
+
+    def broken(tr):
+        return 1 / 0
+
+    with pytest.raises(ModelError, match=r"the metric broken failed on member 0 \(c = 1\): "
+                                         "ZeroDivisionError"):
+        ds.sweep(ss, params={**ex.values, ex.c: [1, 2]}, metrics={"broken": broken}, **kw)
+    with pytest.raises(ModelError, match="backend="):
+        ds.sweep(ss, params={**ex.values, ex.c: [1, 2]}, metrics=[M.final("theta")],
+                 backend="gpu", **kw)
+    with pytest.raises(ModelError, match="nothing is swept"):
+        ds.sweep(ss, params=ex.values, metrics=[M.final("theta")], **kw)
+
+
+def test_an_interrupted_sweep_resumes_from_its_store_with_nothing_recomputed(pend, tmp_path):
+    """A KeyboardInterrupt from the progress callback after 3 of 8 chunks leaves those in
+    the store; the rerun computes only the other 5 and equals an uninterrupted sweep."""
+    ex, ss = pend
+    kw = dict(params={**fixed(ex), ex.c: np.linspace(0.1, 1, 8),
+                      ex.l: np.linspace(0.3, 1, 5)},
+              metrics=[M.final("theta"), M.peak("theta")], chunk=5, **base(ex))
+    whole = ds.sweep(ss, **kw)
+    seen = []
+
+    def stop(done, total):
+        seen.append(done)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    store = tmp_path / "sweep.zarr"
+    with pytest.raises(KeyboardInterrupt):
+        ds.sweep(ss, store=store, progress=stop, **kw)
+    assert seen == [5, 10, 15]
+    again = ds.sweep(ss, store=store, **kw)
+    assert again.attrs["chunks_reused"] == 3 and again.attrs["chunks_computed"] == 5
+    for v in ("final_theta", "peak_theta"):
+        np.testing.assert_array_equal(again[v].values, whole[v].values)
+    done = ds.sweep(ss, store=store, **kw)
+    assert done.attrs["chunks_computed"] == 0
+    with pytest.raises(ModelError, match="holds another sweep"):
+        ds.sweep(ss, store=store, **{**kw, "rtol": 1e-6})
+
+
+def test_the_processes_backend_gives_the_serial_result(pend):
+    ex, ss = pend
+    kw = dict(params={**ex.values, ex.c: np.linspace(0.1, 1, 6)},
+              metrics=[M.final("theta")], chunk=2, **base(ex))
+    np.testing.assert_array_equal(ds.sweep(ss, backend="processes", **kw).final_theta.values,
+                                  ds.sweep(ss, **kw).final_theta.values)
+
+
+def test_quiet_turns_the_progress_bar_off(pend, capsys, monkeypatch):
+    from dynsim import progress
+    monkeypatch.setattr(progress, "DELAY", 0.0)
+    ex, ss = pend
+    kw = dict(params={**ex.values, ex.c: [0.1, 0.2]}, metrics=[M.final("theta")], **base(ex))
+    ds.sweep(ss, quiet=True, **kw)
+    assert "sweep" not in capsys.readouterr().err
+    ds.sweep(ss, **kw)
+    assert "sweep" in capsys.readouterr().err
+
+
+def test_a_killed_dask_worker_loses_nothing(pend):
+    """LocalCluster of 2 workers; one is killed (SIGKILL) when the first chunk arrives; the
+    scheduler reruns its chunks elsewhere and the result equals the serial sweep."""
+    distributed = pytest.importorskip("dask.distributed")
+    ex, ss = pend
+    kw = dict(params={**fixed(ex), ex.c: np.linspace(0.1, 1, 12),
+                      ex.l: np.linspace(0.3, 1, 4)},
+              metrics=[M.final("theta")], chunk=3, **base(ex, t_end=400.0))
+    serial = ds.sweep(ss, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                           dashboard_address=None)
+        client = distributed.Client(cluster)
+    try:
+        pids = list(client.run(os.getpid).values())
+        killed = []
+
+        def kill_one(done, total):
+            if not killed:
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        res = ds.sweep(ss, backend=client, progress=kill_one, **kw)
+    finally:
+        client.close()
+        cluster.close()
+    assert killed
+    np.testing.assert_array_equal(res.final_theta.values, serial.final_theta.values)
+    assert res.attrs["failed_members"] == 0
