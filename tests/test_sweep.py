@@ -248,3 +248,15 @@ def test_a_killed_dask_worker_loses_nothing(pend):
     assert killed
     np.testing.assert_array_equal(res.final_theta.values, serial.final_theta.values)
     assert res.attrs["failed_members"] == 0
+
+
+def test_initial_states_are_swept_like_parameters(pend):
+    """A grid over the initial angle: member i is the run from theta0[i]."""
+    ex, ss = pend
+    th0 = np.array([0.2, 1.0, 2.5])
+    res = ds.sweep(ss, params=ex.values, x0={ex.theta: th0, "theta_dot": 0.0},
+                   inputs={ex.tau: 0}, t_end=2.0, metrics=[M.final("theta_dot")], rtol=1e-9)
+    assert res.final_theta_dot.dims == ("theta",)
+    direct = ss.simulate_batch(2.0, x0={ex.theta: th0, "theta_dot": 0.0}, inputs={ex.tau: 0},
+                               params=ex.values, rtol=1e-9, t_eval=[0.0, 2.0])
+    np.testing.assert_array_equal(res.final_theta_dot.values, direct["theta_dot"][:, -1])

@@ -67,9 +67,11 @@ from .describe.network import (
 from .equations import EquationsOfMotion
 from .errors import CompileError, EquilibriumError, ModelError, ParameterError
 from .events import Event
+from .fit import FitResult, fit
 from .interconnect import Static, feedback, interconnect, state_feedback
 from .modelfile import ModelFile, load, loads
 from .sampled import Discrete, discrete_update
+from .sensitivity import sensitivities
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
 from .sweep import SweepWarning, sweep
@@ -94,5 +96,5 @@ __all__ = [
     "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
     "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
     "load", "loads", "ModelFile", "examples",
-    "sweep", "metrics", "SweepWarning",
+    "sweep", "metrics", "SweepWarning", "sensitivities", "fit", "FitResult",
 ]

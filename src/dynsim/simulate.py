@@ -1310,6 +1310,11 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
 
     ng = prep.code.ng
     modes = np.zeros((batch, te.size, max(_NW * ng, 1)))
+    ny, nu = prep.code.ny, prep.code.nu
+    # outputs that are the states (the default) are not computed or stored a second time
+    plain = _outputs_are_states(model) and nu == 0
+    ys = out if plain else np.zeros((batch, te.size, max(ny, 1)))
+    us = np.zeros((batch, te.size, max(nu, 1)))
 
     def work(rows):
         lo = int(rows[0])
@@ -1318,6 +1323,11 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         prep.lib.dynsim_batch(
             ctypes.byref(mine), rows.size, opts.t0, opts.t1, _ptr(X[lo:]), _ptr(P[lo:]),
             P.shape[1], _ptr(out[lo:]), status[lo:].ctypes.data, steps[lo:].ctypes.data)
+        if not plain:  # the chunk's inputs and outputs, in its own thread
+            prep.lib.dynsim_signals_batch(
+                rows.size, te.size, _ptr(te), _ptr(out[lo:]),
+                _ptr(modes[lo:]) if ng else None, _ptr(P[lo:]), P.shape[1], _ptr(sp_arr),
+                _cb_ptr(cb), _ptr(us[lo:]), _ptr(ys[lo:]))
 
     n_workers = workers or min(os.cpu_count() or 1, batch)
     chunks = [c for c in np.array_split(np.arange(batch), min(n_workers, batch)) if c.size]
@@ -1328,18 +1338,6 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         interrupted = _interruptibly([lambda c=c: work(c) for c in chunks], keep["stop"],
                                      pool)
     t_done = time.perf_counter()
-    ny, nu = prep.code.ny, prep.code.nu
-    ys = np.zeros((batch, te.size, max(ny, 1)))
-    us = np.zeros((batch, te.size, max(nu, 1)))
-    for b in range(batch):
-        xs_c = np.ascontiguousarray(out[b])
-        yb, ub = np.zeros((te.size, max(ny, 1))), np.zeros((te.size, max(nu, 1)))
-        ms_c = np.ascontiguousarray(modes[b, :, :_NW * ng]) if ng else None
-        prep.lib.dynsim_signals(te.size, _ptr(te), _ptr(xs_c),
-                                None if ms_c is None else _ptr(ms_c),
-                                _ptr(np.ascontiguousarray(P[b])),
-                                _ptr(sp_arr), _cb_ptr(cb), _ptr(ub), _ptr(yb))
-        ys[b], us[b] = yb, ub
     codes = [Status(int(s)) for s in status]
     messages = [""] * batch
     suspects = [b for b, s in enumerate(codes) if s.failed]
@@ -1366,6 +1364,13 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
         raise SimulationError(f"{len(result.failed)} of {batch} batch members failed: "
                               f"{shown}{more}", result)
     return result
+
+
+def _outputs_are_states(model) -> bool:
+    """Whether the outputs are exactly the states, in order (y = x)."""
+    names = list(model.outputs)
+    return names == list(model.state_names) and all(
+        model.outputs[n] == x for n, x in zip(names, model.x))
 
 
 def _member_failure(prep, model, events, signals, opts, p, x, sp_arr, breaks, m_id,

@@ -2079,6 +2079,17 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
     free(w);
 }
 
+/* The inputs and outputs of nb members (n points each; XS, MS, US and YS by member, P with
+ * stride np_stride), in the calling thread: each chunk of a batch computes its members'
+ * signals right after integrating them, instead of one member at a time afterwards. */
+void dynsim_signals_batch(long nb, long n, const double *ts, const double *XS,
+                          const double *MS, const double *P, long np_stride, const double *sp,
+                          input_cb cb, double *US, double *YS) {
+    for (long b = 0; b < nb; b++)
+        dynsim_signals(n, ts, XS + b * n * NX, MS ? MS + b * n * NW * NG : NULL,
+                       P + b * np_stride, sp, cb, US + b * n * NU, YS + b * n * NY);
+}
+
 /* The right-hand side and Jacobian at one point (for tests, stiffness checks and tools);
  * inputs on the right of a breakpoint at t. */
 int dynsim_rhs(double t, const double *x, const double *p, const double *sp, input_cb cb,

@@ -1,0 +1,196 @@
+"""Parameter estimation: the least-squares fit of a model's parameters to measured data.
+
+Given samples y_i(t_k) of outputs (or states) with standard deviations sigma_i, ``fit``
+minimizes the weighted residual sum
+
+    chi^2(p) = sum_i sum_k ((y_i(t_k; p) - data_i(t_k)) / sigma_i)^2
+
+with scipy.optimize.least_squares (trust-region reflective, bounds allowed), the residuals'
+Jacobian from the model's forward sensitivities (:mod:`dynsim.sensitivity`; exact up to
+the integration tolerance, one augmented run per iteration instead of one run per parameter).
+
+At the optimum the covariance of the estimates is the Gauss-Newton one, C = s^2 (J^T J)^-1
+with J the weighted Jacobian and s^2 = chi^2 / (N - m) (N residuals, m parameters; when the
+sigmas are the true ones s^2 is about 1, and it rescales them when they are not), and the
+confidence interval of p_j at level 1 - alpha is p_j +- t_{1 - alpha/2, N - m} sqrt(C_jj)
+(Seber & Wild, *Nonlinear Regression*, ch. 2). J^T J is decomposed by SVD; a parameter the
+data cannot determine (a singular value below 1e-10 of the largest) is reported by name,
+never given a finite interval.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ModelError
+from .model import key_name
+from .sensitivity import sensitivities, sensitivity_model
+from .simulate import SimulationError
+from .statespace import StateSpace
+
+
+@dataclass
+class FitResult:
+    """What ``fit`` found: the estimates, their standard errors, confidence intervals and
+    covariance (in the order of ``names``), and how the optimizer ended."""
+
+    names: list[str]
+    values: dict[str, float]
+    stderr: dict[str, float]
+    interval: dict[str, tuple[float, float]]
+    covariance: np.ndarray
+    level: float
+    chi2: float
+    dof: int
+    scale: float                 # s^2 = chi2 / dof
+    success: bool
+    message: str
+    nfev: int
+    njev: int
+    unidentifiable: list[str] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        rows = [f"fit: {self.message} ({self.nfev} runs, {self.njev} with sensitivities); "
+                f"chi^2 = {self.chi2:.6g} for {self.dof} degrees of freedom"]
+        pct = f"{100 * self.level:g} %"
+        rows.append(f"{'parameter':>12} {'estimate':>14} {'std error':>12}  {pct} interval")
+        for n in self.names:
+            lo, hi = self.interval[n]
+            rows.append(f"{n:>12} {self.values[n]:>14.8g} {self.stderr[n]:>12.4g}  "
+                        f"[{lo:.8g}, {hi:.8g}]")
+        if self.unidentifiable:
+            rows.append("not determined by the data: " + ", ".join(self.unidentifiable))
+        return "\n".join(rows)
+
+
+def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None = None,
+        inputs: Mapping | None = None, fixed: Mapping | None = None,
+        sigma: Mapping | float | None = None, bounds: Mapping | None = None,
+        level: float = 0.95, t0: float = 0.0, rtol: float = 1e-8, atol: float = 1e-10,
+        method: str = "auto", max_nfev: int | None = None, **options) -> FitResult:
+    """Fit ``params`` (name or symbol -> initial guess; "x0:<state>" fits an initial value)
+    so that the model's outputs match ``data`` (name -> samples at the times ``t``).
+
+    fixed: the other parameters' values; x0: the initial state (the fitted initial values
+    replace theirs); sigma: the samples' standard deviation, one number or one per data
+    name (default 1: then the intervals rest on the residuals' own scatter); bounds: name ->
+    (low, high). The runs start at t0 (at most t[0]) with tolerances rtol and atol; options
+    go to scipy.optimize.least_squares.
+    """
+    from scipy import optimize, stats
+
+    if not isinstance(model, StateSpace):
+        raise ModelError("fit needs a StateSpace (eom.state_space() or ds.StateSpace(...))")
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ModelError("fit: t must be increasing sample times (at least two)")
+    if not params:
+        raise ModelError("fit: give params, the parameters to fit with their initial guesses")
+    names = [key_name(k) for k in params]
+    guesses = np.array([float(v) for v in params.values()])
+    sensitivity_model(model, names)  # (checks the names, and builds the model once)
+    known = [*model.state_names, *model.output_names]
+    series, weights = [], []
+    for key, values in data.items():
+        name = key_name(key)
+        if name not in known:
+            raise ModelError(f"fit: data gives {name!r}, which is not a state or output of "
+                             f"the model; those are {', '.join(known)}")
+        y = np.asarray(values, dtype=float)
+        if y.shape != t.shape:
+            raise ModelError(f"fit: data[{name!r}] has shape {y.shape}, but t has {t.shape}")
+        if not np.all(np.isfinite(y)):
+            raise ModelError(f"fit: data[{name!r}] holds NaN or infinite values")
+        s = sigma.get(key, sigma.get(name, 1.0)) if isinstance(sigma, Mapping) else (
+            1.0 if sigma is None else sigma)
+        if not float(s) > 0:
+            raise ModelError(f"fit: sigma of {name!r} must be positive, not {s!r}")
+        series.append((name, y))
+        weights.append(1.0 / float(s))
+    if not series:
+        raise ModelError("fit: data is empty: give samples of at least one state or output")
+    lo = np.full(len(names), -np.inf)
+    hi = np.full(len(names), np.inf)
+    symbols = {p.name: p for p in model.parameters}
+    for j, n in enumerate(names):  # a parameter declared positive stays positive
+        sym = symbols.get(n)
+        if sym is not None and (sym.is_positive or sym.is_nonnegative):
+            lo[j] = 0.0
+            if not guesses[j] > 0:
+                raise ModelError(f"fit: {n} is declared positive; its initial guess "
+                                 f"{guesses[j]:g} must be too")
+    for key, (a, b) in dict(bounds or {}).items():
+        name = key_name(key)
+        if name not in names:
+            raise ModelError(f"fit: bounds give {name!r}, which is not being fitted")
+        j = names.index(name)
+        lo[j], hi[j] = max(lo[j], a), b
+        if not lo[j] < guesses[j] < hi[j]:
+            raise ModelError(f"fit: the initial guess of {name}, {guesses[j]:g}, is not "
+                             f"inside its bounds ({lo[j]:g}, {hi[j]:g})")
+    base_params = dict(fixed or {})
+    base_x0 = {key_name(k): v for k, v in dict(x0 or {}).items()}  # (by name: a fitted
+    # initial value replaces the given one whatever key named it)
+    if t[0] < t0:
+        raise ModelError(f"fit: the first sample (t = {t[0]:g}) is before t0 = {t0:g}")
+    counts = {"nfev": 0, "njev": 0}
+    memo: dict = {}
+
+    def run(p):
+        key = p.tobytes()
+        if key in memo:
+            return memo[key]
+        values, start = dict(base_params), dict(base_x0)
+        for n, v in zip(names, p):
+            if n.startswith("x0:"):
+                start[n[3:]] = v
+            else:
+                values[n] = v
+        try:
+            res = sensitivities(model, (t0, t[-1]), names, x0=start, inputs=inputs,
+                                params=values, t_eval=t, rtol=rtol, atol=atol, method=method)
+        except SimulationError as exc:
+            raise ModelError(f"fit: the model failed at {_show(names, p)}: {exc}") from exc
+        counts["nfev"] += 1
+        r = np.concatenate([w * (res[n] - y) for (n, y), w in zip(series, weights)])
+        J = np.concatenate([w * res.matrix([n])[:, 0, :] for (n, _), w in
+                            zip(series, weights)])
+        memo.clear()
+        memo[key] = (r, J)
+        return r, J
+
+    def jac(p):
+        counts["njev"] += 1
+        return run(p)[1]
+
+    out = optimize.least_squares(lambda p: run(p)[0], guesses, jac=jac, bounds=(lo, hi),
+                                 x_scale="jac", max_nfev=max_nfev, **options)
+    r, J = run(out.x)
+    n_res, m = r.size, len(names)
+    dof = n_res - m
+    chi2 = float(r @ r)
+    scale = chi2 / dof if dof > 0 else np.nan
+    _, sv, vt = np.linalg.svd(J, full_matrices=False)
+    good = sv > 1e-10 * sv[0] if sv.size else np.zeros(0, bool)
+    inv = (vt[good].T / sv[good] ** 2) @ vt[good]
+    cov = inv * scale
+    lost = [names[j] for j in range(m) if not good.all() and
+            np.abs(vt[~good][:, j]).max() > 1e-3]
+    q = stats.t.ppf(0.5 + level / 2, dof) if dof > 0 else np.inf
+    stderr = {n: (float(np.sqrt(cov[j, j])) if n not in lost else np.inf)
+              for j, n in enumerate(names)}
+    values = {n: float(v) for n, v in zip(names, out.x)}
+    interval = {n: (values[n] - q * stderr[n], values[n] + q * stderr[n]) for n in names}
+    return FitResult(names, values, stderr, interval, cov, level, chi2, dof, scale,
+                     bool(out.success), str(out.message), counts["nfev"], counts["njev"],
+                     lost)
+
+
+def _show(names, p) -> str:
+    return ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, p))
+
+
+__all__ = ["fit", "FitResult"]
