@@ -57,8 +57,8 @@ def part1():
         m = len(wrt)
         print(f"{m:>10} | {fmt(t2):>13} | {t2 / t1:>9.2f}x | {t2 / ((m + 1) * t1):>10.2f}x | "
               f"{S.trajectory.stats['steps']:>5} | {err:>15.1e}")
-    print("target: at most 3x one simulation (met for one parameter; each parameter adds a "
-          "variational system of the model's size)")
+    print("target: at most 3x one simulation; each parameter adds a variational system of "
+          "the model's size, so the ratio grows with the number of parameters")
 
 
 def part2():

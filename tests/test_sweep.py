@@ -260,3 +260,35 @@ def test_initial_states_are_swept_like_parameters(pend):
     direct = ss.simulate_batch(2.0, x0={ex.theta: th0, "theta_dot": 0.0}, inputs={ex.tau: 0},
                                params=ex.values, rtol=1e-9, t_eval=[0.0, 2.0])
     np.testing.assert_array_equal(res.final_theta_dot.values, direct["theta_dot"][:, -1])
+
+
+def test_ctrl_c_inside_a_chunk_stores_only_the_chunks_that_finished(pend, tmp_path,
+                                                                   monkeypatch):
+    """Ctrl-C during chunk 2 (simulate_batch raises SimulationInterrupted with the members
+    as far as they got): the sweep stops, chunk 1 alone is stored as done, and the rerun
+    computes the rest."""
+    import sys
+
+    from dynsim.simulate import SimulationInterrupted
+    sweep_module = sys.modules["dynsim.sweep"]  # (ds.sweep is the function)
+    ex, ss = pend
+    real = sweep_module.simulate_batch
+    calls = []
+
+    def interrupted_second(*args, **kw):
+        calls.append(1)
+        res = real(*args, **kw)
+        if len(calls) == 2:
+            raise SimulationInterrupted("the batch was interrupted (Ctrl-C)", res)
+        return res
+
+    kw = dict(params={**fixed(ex), ex.c: [0.1, 0.2, 0.3, 0.4], ex.l: 0.5},
+              metrics=[M.final("theta")], chunk=2, **base(ex))
+    store = tmp_path / "s.zarr"
+    monkeypatch.setattr(sweep_module, "simulate_batch", interrupted_second)
+    with pytest.raises(KeyboardInterrupt):
+        ds.sweep(ss, store=store, **kw)
+    monkeypatch.setattr(sweep_module, "simulate_batch", real)
+    again = ds.sweep(ss, store=store, **kw)
+    assert again.attrs["chunks_reused"] == 1 and again.attrs["chunks_computed"] == 1
+    assert list(again.status.values) == ["ok"] * 4

@@ -51,7 +51,7 @@ from . import metrics as _metrics
 from .errors import ModelError
 from .model import contract_of, key_name
 from .progress import track
-from .simulate import BatchTrajectory, SimulationError, simulate_batch
+from .simulate import BatchTrajectory, SimulationError, SimulationInterrupted, simulate_batch
 from .version import __version__
 
 DESIGNS = ("grid", "zip", "random")
@@ -272,6 +272,8 @@ def run_chunk(plan: Plan, lo: int, hi: int, workers: int | None = None) -> dict:
         res = simulate_batch(plan.model, plan.t_span, x0=x0, inputs=plan.inputs,
                              params=params, t_eval=plan.t_eval, workers=workers,
                              **plan.options)
+    except SimulationInterrupted:
+        raise  # (Ctrl-C: the chunk is not finished, and must not be stored as if it were)
     except SimulationError as exc:
         res = exc.result
         if not isinstance(res, BatchTrajectory):

@@ -299,3 +299,42 @@ def test_a_first_order_star_circuit_is_factored_sparsely_and_follows_the_exact_r
     exact = ss.simulate(2e-3, method="expm", **opts)
     assert radau.status == "ok"
     assert np.max(np.abs(radau.states - exact.states)) < 1e-7
+
+
+def test_block_lower_triangular_mass_blocks_are_split_at_every_boundary():
+    """A boundary b splits the pattern when no row above b reaches column b or beyond: the
+    sensitivity model's E (E on the diagonal, K below) splits into its 2 x 2 blocks."""
+    from dynsim.numeric.codegen import _triangular_blocks
+    assert _triangular_blocks([[0, 1], [0, 1], [0, 2, 3], [1, 2, 3]]) == [0, 2, 4]
+    assert _triangular_blocks([[0], [0, 1], [1, 2]]) == [0, 1, 2, 3]
+    assert _triangular_blocks([[0, 2], [1], [0, 2]]) == [0, 3]  # (0, 2) couples across
+    assert _triangular_blocks([[1], [0]]) == [0, 2]
+
+
+def test_a_block_triangular_mass_matrix_gives_the_dense_factorization_s_motion():
+    """Two uncoupled double pendulums in one model (block-diagonal mass matrix, factored by
+    blocks) move as each alone does, to the integration tolerance."""
+    import numpy as np
+    import sympy as sp
+
+    import dynsim as ds
+
+    def double(names):
+        q = ds.coordinates(names)
+        x = y = vx = vy = T = V = 0
+        for qi in q:
+            x, y = x + sp.sin(qi), y + sp.cos(qi)
+            vx, vy = vx + sp.cos(qi) * qi.diff(ds.t), vy - sp.sin(qi) * qi.diff(ds.t)
+            T, V = T + (vx**2 + vy**2) / 2, V - 9.81 * y
+        return q, T, V
+
+    qa, Ta, Va = double("a0 a1")
+    qb, Tb, Vb = double("b0 b1")
+    both = ds.Lagrangian(Ta + Tb, Va + Vb, coordinates=[*qa, *qb]).equations().state_space()
+    one = ds.Lagrangian(Ta, Va, coordinates=qa).equations().state_space()
+    t = np.linspace(0, 3, 31)
+    start = {qa[0]: 1.0, qa[1]: 0.5, "a0_dot": 0.0, "a1_dot": 0.0}
+    res = both.simulate(3.0, x0={**start, qb[0]: -0.3, qb[1]: 2.0, "b0_dot": 0.0,
+                                 "b1_dot": 0.0}, rtol=1e-11, atol=1e-12, t_eval=t)
+    alone = one.simulate(3.0, x0=start, rtol=1e-11, atol=1e-12, t_eval=t)
+    np.testing.assert_allclose(res["a1"], alone["a1"], atol=1e-8)

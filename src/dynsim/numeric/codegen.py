@@ -913,6 +913,8 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
     pr.check_symbols(phi + [E[i][j] for i in B for j in held[i]], "the model")
     diagonal = bool(B) and all(held[i] in ([i], []) for i in B)
     position = {j: b for b, j in enumerate(B)}
+    blocks = [] if diagonal or len(B) <= 2 else _triangular_blocks(
+        [[position[j] for j in held[i] if j in position] for i in B])
     X = [se.Symbol(f"x[{i}]") for i in range(nx)]
     F = [se.Symbol(f"f[{i}]") for i in range(nx)]
     # d/dx_k of phi_i - E_iB f_B, only where x_k appears (the sparsity of the model: a
@@ -975,6 +977,12 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         # a diagonal mass block (masses on their own coordinates: a chain) is held as its
         # diagonal and solved by division, O(NB) rather than a dense LU's O(NB^3)
         f"#define EB_DIAGONAL {int(diagonal)}",
+        # a block lower triangular E_BB (a model with its sensitivities, an interconnection)
+        # is factored by its diagonal blocks
+        f"#define EB_NBLK {len(blocks) - 1 if len(blocks) > 2 else 1}",
+        "__attribute__((unused))",
+        f"static const int EBLK[{max(len(blocks), 1)}] = "
+        f"{{{', '.join(map(str, blocks)) or '0'}}};",
         f"#define HAVE_JACOBIAN {int(jacobian)}  /* 0: forward differences (explicit methods)*/",
         _band_code(newton_band(nx, pattern, B, held, diagonal, _velocity_rows(phi, unit))
                    if jacobian else None),
@@ -1124,6 +1132,19 @@ class SparseLU:
     cols: tuple[int, ...]
     diag: tuple[int, ...]
     flops: int
+
+
+def _triangular_blocks(rows: list[list[int]]) -> list[int]:
+    """The finest contiguous block lower triangular partition of a square pattern (row r
+    holds the columns rows[r]): the boundaries 0 = b_0 < b_1 < ... < b_K = n such that no
+    row above a boundary has an entry at or right of it. [0, n] when there is none."""
+    n = len(rows)
+    out, reach = [0], -1
+    for r in range(n):
+        reach = max([reach, r, *rows[r]])
+        if reach == r and r + 1 < n:
+            out.append(r + 1)
+    return out + [n]
 
 
 def _velocity_rows(phi, unit: list[int]) -> dict[int, int]:

@@ -335,12 +335,40 @@ static void eval_inputs(Ctx *c, double t, double *u) {
     model_inputs(t, c->ts, c->sp, u, c->cb);
 }
 
+#if EB_NBLK > 1
+/* E_BB block lower triangular (EBLK: the blocks' first rows, in BIDX order): each diagonal
+ * block is factored alone, its row swaps confined to its own columns, so the entries left
+ * of it keep their rows; the solve is a block forward substitution. A model with its
+ * sensitivities (E on every diagonal block, K_j below the first) or an interconnection of
+ * mechanical systems costs the sum of the blocks' cubes instead of the whole block's. */
+static int lu_diag_block(double *A, int *piv, int o, int n) {
+    for (int k = o; k < o + n; k++) {
+        int p = k; double big = fabs(A[k * NB + k]);
+        for (int i = k + 1; i < o + n; i++) if (fabs(A[i * NB + k]) > big) { big = fabs(A[i * NB + k]); p = i; }
+        if (big == 0.0 || !isfinite(big)) return -1;
+        piv[k] = p;
+        if (p != k) for (int j = o; j < o + n; j++) { double tmp = A[k * NB + j]; A[k * NB + j] = A[p * NB + j]; A[p * NB + j] = tmp; }
+        double inv = 1.0 / A[k * NB + k];
+        for (int i = k + 1; i < o + n; i++) {
+            double l = A[i * NB + k] * inv; A[i * NB + k] = l;
+            if (l != 0.0) for (int j = k + 1; j < o + n; j++) A[i * NB + j] -= l * A[k * NB + j];
+        }
+    }
+    return 0;
+}
+#endif
+
 /* Solve E_BB y = b in place: closed form for blocks of size 1 and 2 (a mass, a double
- * pendulum), LU with partial pivoting beyond. Returns nonzero when singular. */
+ * pendulum), LU with partial pivoting beyond (by diagonal blocks when block lower
+ * triangular). Returns nonzero when singular. */
 static inline int block_factor(double *Eb, int *piv) {
 #if EB_DIAGONAL
     (void)piv;
     for (int k = 0; k < NB; k++) if (Eb[k] == 0.0 || !isfinite(Eb[k])) return 1;
+    return 0;
+#elif EB_NBLK > 1
+    for (int q = 0; q < EB_NBLK; q++)
+        if (lu_diag_block(Eb, piv, EBLK[q], EBLK[q + 1] - EBLK[q])) return 1;
     return 0;
 #elif NB == 1
     (void)piv; return Eb[0] == 0.0 || !isfinite(Eb[0]);
@@ -359,6 +387,18 @@ static inline void block_solve(const double *Eb, const int *piv, double *b) {
 #if EB_DIAGONAL
     (void)piv;
     for (int k = 0; k < NB; k++) b[k] /= Eb[k];
+#elif EB_NBLK > 1
+    for (int q = 0; q < EB_NBLK; q++) {
+        int o = EBLK[q], e = EBLK[q + 1];
+        for (int i = o; i < e; i++) {  /* the solved blocks' part, by the original rows */
+            double s = b[i];
+            for (int j = 0; j < o; j++) s -= Eb[i * NB + j] * b[j];
+            b[i] = s;
+        }
+        for (int k = o; k < e; k++) { int p = piv[k]; if (p != k) { double tmp = b[k]; b[k] = b[p]; b[p] = tmp; } }
+        for (int i = o + 1; i < e; i++) { double s = b[i]; for (int j = o; j < i; j++) s -= Eb[i * NB + j] * b[j]; b[i] = s; }
+        for (int i = e - 1; i >= o; i--) { double s = b[i]; for (int j = i + 1; j < e; j++) s -= Eb[i * NB + j] * b[j]; b[i] = s / Eb[i * NB + i]; }
+    }
 #elif NB == 1
     (void)piv; b[0] /= Eb[0];
 #elif NB == 2
