@@ -30,6 +30,7 @@ from .controllers import PID, LinearSystem, StateFeedback, TransferFunction, obs
 from .describe import Lagrangian, Newton
 from .describe.blocks import backlash, dead_zone, quantizer, relay, saturation
 from .describe.friction import friction
+from .describe.hamiltonian import Hamiltonian
 from .describe.network import (
     Angle,
     Cable,
@@ -96,5 +97,5 @@ __all__ = [
     "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
     "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
     "load", "loads", "ModelFile", "examples",
-    "sweep", "metrics", "SweepWarning", "sensitivities", "fit", "FitResult",
+    "sweep", "metrics", "SweepWarning", "sensitivities", "fit", "FitResult", "Hamiltonian",
 ]

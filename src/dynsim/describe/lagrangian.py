@@ -35,7 +35,8 @@ from ..printing import Printable, derivation_latex, derivation_text, latex, late
 from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
 from ..sparse import SparseRows
-from ..symbols import Multiplier, is_coordinate
+from ..symbols import Multiplier, is_coordinate, t
+from .hamiltonian import Hamiltonian, legendre
 
 
 @dataclass(frozen=True)
@@ -276,6 +277,49 @@ class Lagrangian:
         conserved (Noether); see :func:`conserved_quantities`."""
         return conserved_quantities(self)
 
+    def hamiltonian(self, momenta: Sequence | None = None) -> Hamiltonian:
+        """The Hamiltonian by the Legendre transform: momenta p_i = dL/dq_i' (named
+        p_<q> unless ``momenta`` gives their functions), H(q, p, t) = p . q' - L, and the
+        dissipation and forces as generalized forces in (q, p); see
+        :mod:`dynsim.describe.hamiltonian`."""
+        if self.constraints:
+            raise ModelError("hamiltonian: the Lagrangian has constraints; state it in "
+                             "independent coordinates (eliminate the constraints) first")
+        return legendre(self.T, self.V, self.D, self.forces, self.coordinates, momenta)
+
+    def action(self, path: Mapping, t_span, params: Mapping | None = None):
+        """Hamilton's action S = int_{t0}^{t1} L(q, q', t) dt along ``path``.
+
+        ``path`` maps each coordinate to an expression of t (then S is exact, by SymPy,
+        unless params are given) or is a Trajectory holding the coordinates and their
+        velocities (then S is Simpson's rule over its times, with the parameters'
+        values from ``params``). Hamilton's principle: the motion makes S stationary
+        among paths with the same end points."""
+        t0, t1 = (0, t_span) if not isinstance(t_span, Sequence) else t_span
+        L = self.T - self.V
+        if isinstance(path, Mapping):
+            missing = [display_name(q) for q in self.coordinates if q not in path]
+            if missing:
+                raise ModelError(f"action: the path gives no {', '.join(missing)}")
+            rep = {}
+            for q in self.coordinates:
+                e = sp.sympify(path[q])
+                rep[q.diff(t)] = sp.diff(e, t)
+                rep[q] = e
+            along = L.xreplace(rep).subs(dict(params or {}))
+            if along.atoms(AppliedUndef):
+                raise ModelError("action: the path leaves a coordinate unset")
+            if params is None:
+                return sp.integrate(along, (t, t0, t1))
+            left = along.free_symbols - {t}
+            if left:
+                raise ModelError(f"action: give params for "
+                                 f"{', '.join(sorted(map(str, left)))}")
+            from scipy.integrate import quad  # (scipy.integrate on first use: import time)
+            f = sp.lambdify(t, along, "math")
+            return quad(f, float(t0), float(t1), epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+        return _action_of_trajectory(self, L, path, params)
+
     def derivation(self) -> Derivation:
         """Every intermediate step, per coordinate, to check a hand derivation against."""
         eom, steps = self._derived
@@ -316,6 +360,28 @@ class _TermIndex:
             return self.table.sympify(0)
         parts = [self.table.diff(term, s) for term in held]
         return sum(parts[1:], parts[0])  # a few terms per symbol
+
+
+def _action_of_trajectory(lagrangian: Lagrangian, L, res, params) -> float:
+    """S by Simpson's rule over a run's times (L evaluated at its samples)."""
+    from scipy.integrate import simpson  # (on first use, as in action)
+    qs = lagrangian.coordinates
+    names = [display_name(q) for q in qs]
+    try:
+        columns = [res[n] for n in names] + [res[n + "_dot"] for n in names]
+    except (KeyError, ModelError) as exc:
+        raise ModelError(f"action: the trajectory must hold the coordinates and their "
+                         f"velocities ({', '.join(names)} and their _dot): {exc}") from None
+    Xs = sp.symbols(f"_aq0:{len(qs)}")
+    Vs = sp.symbols(f"_av0:{len(qs)}")
+    rep = {**{q.diff(t): v for q, v in zip(qs, Vs)}, **dict(zip(qs, Xs))}
+    Lx = L.xreplace(rep).subs(dict(params or {}))
+    left = Lx.free_symbols - set(Xs) - set(Vs) - {t}
+    if left:
+        raise ModelError(f"action: give params for {', '.join(sorted(map(str, left)))}")
+    f = sp.lambdify([t, *Xs, *Vs], Lx, "numpy")
+    values = np.broadcast_to(f(res.t, *columns), res.t.shape)
+    return float(simpson(values, x=res.t))
 
 
 def conserved_quantities(lagrangian: Lagrangian) -> dict[str, sp.Expr]:
