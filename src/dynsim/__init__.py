@@ -29,6 +29,7 @@ from .analysis import (
 from .controllers import PID, LinearSystem, StateFeedback, TransferFunction, observer
 from .describe import Lagrangian, Newton
 from .describe.blocks import backlash, dead_zone, quantizer, relay, saturation
+from .describe.bodies import Frame, Particle, Point, RigidBody
 from .describe.friction import friction
 from .describe.hamiltonian import Hamiltonian
 from .describe.network import (
@@ -98,4 +99,5 @@ __all__ = [
     "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
     "load", "loads", "ModelFile", "examples",
     "sweep", "metrics", "SweepWarning", "sensitivities", "fit", "FitResult", "Hamiltonian",
+    "Frame", "Point", "Particle", "RigidBody",
 ]

@@ -36,6 +36,7 @@ from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
 from ..sparse import SparseRows
 from ..symbols import Multiplier, is_coordinate, t
+from .bodies import Particle, RigidBody, energies
 from .hamiltonian import Hamiltonian, legendre
 
 
@@ -118,6 +119,32 @@ class Lagrangian:
         object.__setattr__(self, "_description", (T, V, D, forces,
                                                   coordinates, constraints))
         self._check_each_coordinate_appears()
+
+    @classmethod
+    def from_bodies(cls, bodies: Sequence, gravity=None, loads: Sequence = (),
+                    coordinates: Sequence | None = None, D=0, frame=None,
+                    constraints: Sequence | None = None) -> Lagrangian:
+        """The Lagrangian of particles and rigid bodies in 3D (:mod:`dynsim.describe.
+        bodies`): T their kinetic energies in the inertial frame (the root of their frame
+        tree, or ``frame``), V from ``gravity`` (a vector, e.g. -g * N.z), the generalized
+        forces of ``loads`` ((point, force) or (frame, torque) pairs), and D as given."""
+        bodies = list(bodies)
+        if not bodies:
+            raise ModelError("from_bodies: give at least one ds.Particle or ds.RigidBody")
+        if frame is None:
+            first = bodies[0]
+            frame = (first.frame if isinstance(first, RigidBody) else
+                     first.point.position.root if isinstance(first, Particle)
+                     and first.point.position is not None else None)
+            if frame is None:
+                raise ModelError("from_bodies: give frame=, the inertial frame")
+            frame = frame.root
+        T, V, _ = energies(bodies, frame, gravity)
+        if coordinates is None:
+            coordinates = _read_coordinates(T, V, D)
+        _, _, forces = energies([], frame, None, loads, coordinates)
+        return cls(T, V, D, forces={q: Q for q, Q in forces.items() if Q != 0},
+                   coordinates=coordinates, constraints=constraints)
 
     T = property(lambda self: self._description[0], doc="Kinetic energy T(q, q', t).")
     V = property(lambda self: self._description[1], doc="Potential energy V(q, t).")

@@ -1,0 +1,172 @@
+"""Bodies in 3D (dynsim/describe/bodies.py): frames, points, particles and rigid bodies give
+T, V and generalized forces whose Lagrange equations have the accelerations of
+sympy.physics.mechanics' KanesMethod at random points; torque-free motion conserves energy
+and angular momentum; bad kinematics are named."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import dynsim as ds
+from dynsim.errors import ModelError
+
+me = pytest.importorskip("sympy.physics.mechanics")
+t = ds.t
+
+
+def ours_at(eom, coords, vals, q, qd):
+    sub = {**vals, **{a.diff(t): b for a, b in zip(coords, qd)}, **dict(zip(coords, q))}
+    A = np.array(eom.mass_matrix.subs(sub).evalf(), dtype=float)
+    b = np.array(eom.forcing.subs(sub).evalf(), dtype=float).ravel()
+    return np.linalg.solve(A, b)
+
+
+def kane_at(KM, qs, us, vals, q, qd):
+    sub = {**vals, **dict(zip(qs, q)), **dict(zip(us, qd))}
+    M = np.array(KM.mass_matrix_full.subs(sub).evalf(), dtype=float)
+    F = np.array(KM.forcing_full.subs(sub).evalf(), dtype=float).ravel()
+    return np.linalg.solve(M, F)[len(qs):]
+
+
+def compare(eom, coords, KM, kq, ku, params, seed=0, points=3):
+    rng = np.random.default_rng(seed)
+    n = len(coords)
+    for _ in range(points):
+        vals = dict(zip(params, rng.uniform(0.5, 2.0, len(params))))
+        q, qd = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        a, b = ours_at(eom, coords, vals, q, qd), kane_at(KM, kq, ku, vals, q, qd)
+        assert np.abs(a - b).max() <= 1e-12 * (1 + np.abs(b).max())
+
+
+def kane(frame, qs, bodies, loads):
+    us = me.dynamicsymbols(f"u0:{len(qs)}")
+    KM = me.KanesMethod(frame, qs, us, kd_eqs=[q.diff() - u for q, u in zip(qs, us)])
+    KM.kanes_equations(bodies, loads)
+    return KM, us
+
+
+def test_the_heavy_symmetric_top_has_kanes_accelerations():
+    m, g, l, I1, I3 = ds.parameters("m g l I1 I3")
+    psi, th, ph = ds.coordinates("psi theta phi")
+    N = ds.Frame("N")
+    B = N.rotate("ZXZ", (psi, th, ph), name="B")
+    C = ds.Point("O").locate(l * B.z, name="C")
+    L = ds.Lagrangian.from_bodies([ds.RigidBody(m, C, B, inertia=(I1, I1, I3))],
+                                  gravity=-g * N.z, coordinates=[psi, th, ph])
+    PSI, TH, PH = me.dynamicsymbols("psi theta phi")
+    NN = me.ReferenceFrame("N")
+    BB = NN.orientnew("B", "Body", (PSI, TH, PH), "ZXZ")
+    O = me.Point("O")
+    O.set_vel(NN, 0)
+    CC = O.locatenew("C", l * BB.z)
+    CC.v2pt_theory(O, NN, BB)
+    rb = me.RigidBody("B", CC, BB, m, (me.inertia(BB, I1, I1, I3), CC))
+    KM, us = kane(NN, [PSI, TH, PH], [rb], [(CC, -m * g * NN.z)])
+    compare(L.equations(), [psi, th, ph], KM, [PSI, TH, PH], us, [m, g, l, I1, I3])
+
+
+def test_a_gyroscope_in_a_gimbal_has_kanes_accelerations():
+    """Outer gimbal about N.z (a), inner gimbal about A.x (b), rotor about B.z (c), with a
+    motor torque on the rotor and gravity on an offset rotor."""
+    mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T = ds.parameters(
+        "mA mB mC g h Ia Ib1 Ib3 Ic1 Ic3 T")
+    a, b, c = ds.coordinates("a b c")
+    N = ds.Frame("N")
+    A = N.rotate_axis("z", a, name="A")
+    B = A.rotate_axis("x", b, name="B")
+    C = B.rotate_axis("z", c, name="C")
+    O = ds.Point("O")
+    P = O.locate(h * B.z, name="P")
+    bodies = [ds.RigidBody(mA, O, A, inertia=(Ia, Ia, Ia)),
+              ds.RigidBody(mB, O, B, inertia=(Ib1, Ib1, Ib3)),
+              ds.RigidBody(mC, P, C, inertia=(Ic1, Ic1, Ic3))]
+    qa, qb, qc = me.dynamicsymbols("a b c")
+    NN = me.ReferenceFrame("N")
+    AA = NN.orientnew("A", "Axis", (qa, NN.z))
+    BB = AA.orientnew("B", "Axis", (qb, AA.x))
+    CC = BB.orientnew("C", "Axis", (qc, BB.z))
+    O2 = me.Point("O")
+    O2.set_vel(NN, 0)
+    PP = O2.locatenew("P", h * BB.z)
+    PP.v2pt_theory(O2, NN, BB)
+    kb = [me.RigidBody("A", O2, AA, mA, (me.inertia(AA, Ia, Ia, Ia), O2)),
+          me.RigidBody("B", O2, BB, mB, (me.inertia(BB, Ib1, Ib1, Ib3), O2)),
+          me.RigidBody("C", PP, CC, mC, (me.inertia(CC, Ic1, Ic1, Ic3), PP))]
+    # the motor's torque T on the rotor, its reaction -T on the inner gimbal
+    KM, us = kane(NN, [qa, qb, qc], kb, [(PP, -mC * g * NN.z), (CC, T * BB.z),
+                                           (BB, -T * BB.z)])
+    L = ds.Lagrangian.from_bodies(bodies, gravity=-g * N.z,
+                                  loads=[(C, T * B.z), (B, -T * B.z)], coordinates=[a, b, c])
+    compare(L.equations(), [a, b, c], KM, [qa, qb, qc], us,
+            [mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T])
+
+
+def test_a_spherical_pendulum_particle_has_kanes_accelerations():
+    m, g, l = ds.parameters("m g l")
+    a, b = ds.coordinates("alpha beta")
+    N = ds.Frame("N")
+    B = N.rotate_axis("z", a, name="A").rotate_axis("x", b, name="B")
+    P = ds.Point("O").locate(-l * B.z, name="P")
+    L = ds.Lagrangian.from_bodies([ds.Particle(m, P)], gravity=-g * N.z, coordinates=[a, b])
+    qa, qb = me.dynamicsymbols("alpha beta")
+    NN = me.ReferenceFrame("N")
+    BB = NN.orientnew("A", "Axis", (qa, NN.z))
+    BB = BB.orientnew("B", "Axis", (qb, BB.x))
+    O = me.Point("O")
+    O.set_vel(NN, 0)
+    PP = O.locatenew("P", -l * BB.z)
+    PP.set_vel(NN, PP.pos_from(O).dt(NN))
+    KM, us = kane(NN, [qa, qb], [me.Particle("P", PP, m)], [(PP, -m * g * NN.z)])
+    compare(L.equations(), [a, b], KM, [qa, qb], us, [m, g, l])
+
+
+def test_a_torque_free_asymmetric_body_conserves_energy_and_angular_momentum():
+    """Tait-Bryan ZYX angles, I = (1, 2, 3), 100 s at rtol 1e-12: T and |H| (H = R I w) stay
+    constant to 1e-9 of their size."""
+    ps, th, ph = ds.coordinates("yaw pitch roll")
+    N = ds.Frame("N")
+    B = N.rotate("ZYX", (ps, th, ph), name="B")
+    body = ds.RigidBody(1, ds.Point("O"), B, inertia=(1, 2, 3))
+    L = ds.Lagrangian.from_bodies([body], coordinates=[ps, th, ph])
+    ss = L.equations().state_space()
+    te = np.linspace(0, 20, 201)
+    res = ss.simulate(20.0, x0={ps: 0.1, th: 0.2, ph: 0.3, "yaw_dot": 0.3, "pitch_dot": 0.5,
+                                "roll_dot": 1.0}, t_eval=te, rtol=1e-12, atol=1e-12)
+    w = B.w_own
+    Tsym = body.kinetic_energy(N)
+    Hvec = B.R * body.inertia * w
+    rep_names = ["yaw", "pitch", "roll"]
+    Xs = sp.symbols("x0:6")
+    rep = {**{q.diff(t): Xs[3 + i] for i, q in enumerate([ps, th, ph])},
+           **{q: Xs[i] for i, q in enumerate([ps, th, ph])}}
+    fT = sp.lambdify(Xs, Tsym.xreplace(rep))
+    fH = sp.lambdify(Xs, list(Hvec.xreplace(rep)))
+    cols = [res[n] for n in rep_names] + [res[n + "_dot"] for n in rep_names]
+    T_ = np.array([fT(*row) for row in zip(*cols)])
+    H_ = np.array([np.linalg.norm(fH(*row)) for row in zip(*cols)])
+    assert np.ptp(T_) < 1e-9 * T_[0] and np.ptp(H_) < 1e-9 * H_[0]
+
+
+def test_bad_kinematics_is_named():
+    N = ds.Frame("N")
+    m = ds.parameters("m")
+    q = ds.coordinates("q")
+    B = N.rotate_axis("z", q, name="B")
+    O = ds.Point("O")
+    P = O.locate(B.x, name="P")
+    with pytest.raises(ModelError, match="velocity of P in B cannot be found"):
+        P.velocity(B)
+    with pytest.raises(ModelError, match="not symmetric"):
+        ds.RigidBody(m, P, B, inertia=[[1, 2, 0], [0, 1, 0], [0, 0, 1]])
+    with pytest.raises(ModelError, match="not positive definite"):
+        ds.RigidBody(m, P, B, inertia=(1, -1, 1))
+    with pytest.raises(ModelError, match="triangle inequality"):
+        ds.RigidBody(m, P, B, inertia=(1, 1, 5))
+    with pytest.raises(ModelError, match="turns twice in a row"):
+        N.rotate("ZZX", (q, q, q), name="C")
+    with pytest.raises(ModelError, match="axis must be fixed"):
+        N.rotate_axis(B.x, q, name="C")
+    with pytest.raises(ModelError, match="different trees"):
+        N.x + ds.Frame("M").x
