@@ -38,6 +38,7 @@ from ..sparse import SparseRows
 from ..symbols import Multiplier, is_coordinate, t
 from .bodies import Particle, RigidBody, energies
 from .hamiltonian import Hamiltonian, legendre
+from .nonholonomic import NonholonomicEquations, constraint_rows
 
 
 @dataclass(frozen=True)
@@ -89,12 +90,19 @@ class Lagrangian:
         forces: Mapping | None = None,
         coordinates: Sequence | None = None,
         constraints: Sequence | None = None,
+        nonholonomic: Sequence | None = None,
     ):
         T, V, D = (_energy(e, what) for e, what in
                    ((T, "the kinetic energy T"), (V, "the potential energy V"),
                     (D, "the dissipation function D")))
         forces = dict(forces or {})
         constraints = tuple(_as_expression(c) for c in (constraints or []))
+        for c in constraints:
+            if c.atoms(sp.Derivative):
+                raise ModelError(
+                    f"the constraint {text(c)} = 0 holds velocities: constraints= takes "
+                    "holonomic constraints phi(q, t) = 0; a constraint on the velocities "
+                    "(rolling without slipping, a knife edge) goes to nonholonomic=[...]")
         if coordinates is None:
             coordinates = _read_coordinates(T, V, D)
             if not coordinates:
@@ -118,12 +126,24 @@ class Lagrangian:
         # would leave stale equations (see __setattr__).
         object.__setattr__(self, "_description", (T, V, D, forces,
                                                   coordinates, constraints))
+        nonholonomic = tuple(_as_expression(c) for c in (nonholonomic or []))
+        if nonholonomic:
+            if constraints:
+                raise ModelError("holonomic and nonholonomic constraints together are not "
+                                 "supported yet: eliminate the holonomic ones by choosing "
+                                 "independent coordinates")
+            constraint_rows(nonholonomic, coordinates)  # (checked here, where given)
+            if len(nonholonomic) >= len(coordinates):
+                raise ModelError(f"{len(nonholonomic)} nonholonomic constraints on "
+                                 f"{len(coordinates)} coordinates leave no motion")
+        object.__setattr__(self, "_nonholonomic", nonholonomic)
         self._check_each_coordinate_appears()
 
     @classmethod
     def from_bodies(cls, bodies: Sequence, gravity=None, loads: Sequence = (),
                     coordinates: Sequence | None = None, D=0, frame=None,
-                    constraints: Sequence | None = None) -> Lagrangian:
+                    constraints: Sequence | None = None,
+                    nonholonomic: Sequence | None = None) -> Lagrangian:
         """The Lagrangian of particles and rigid bodies in 3D (:mod:`dynsim.describe.
         bodies`): T their kinetic energies in the inertial frame (the root of their frame
         tree, or ``frame``), V from ``gravity`` (a vector, e.g. -g * N.z), the generalized
@@ -144,7 +164,8 @@ class Lagrangian:
             coordinates = _read_coordinates(T, V, D)
         _, _, forces = energies([], frame, None, loads, coordinates)
         return cls(T, V, D, forces={q: Q for q, Q in forces.items() if Q != 0},
-                   coordinates=coordinates, constraints=constraints)
+                   coordinates=coordinates, constraints=constraints,
+                   nonholonomic=nonholonomic)
 
     T = property(lambda self: self._description[0], doc="Kinetic energy T(q, q', t).")
     V = property(lambda self: self._description[1], doc="Potential energy V(q, t).")
@@ -295,9 +316,23 @@ class Lagrangian:
         )
         return eom, steps
 
-    def equations(self) -> EquationsOfMotion:
-        """The equations of motion M q'' = F (+ Phi^T lambda), derived once and cached."""
-        return self._derived[0]
+    nonholonomic = property(lambda self: list(self._nonholonomic),
+                            doc="Nonholonomic constraints A(q, t) q' + b = 0 (a copy).")
+
+    def equations(self) -> EquationsOfMotion | NonholonomicEquations:
+        """The equations of motion M q'' = F (+ Phi^T lambda), derived once and cached;
+        with nonholonomic constraints, M q'' = F + A^T lambda with A q' + b = 0
+        (:class:`~dynsim.describe.nonholonomic.NonholonomicEquations`)."""
+        eom = self._derived[0]
+        if not self._nonholonomic:
+            return eom
+        held = self.__dict__.get("_nonholonomic_equations")
+        if held is None:
+            A, b = constraint_rows(self._nonholonomic, self.coordinates)
+            held = NonholonomicEquations(eom.mass_matrix, eom.forcing, A, b,
+                                         self.coordinates, eom)
+            object.__setattr__(self, "_nonholonomic_equations", held)
+        return held
 
     def conserved_quantities(self) -> dict[str, sp.Expr]:
         """Momenta of cyclic coordinates and the energy function h, where they are
@@ -309,7 +344,7 @@ class Lagrangian:
         p_<q> unless ``momenta`` gives their functions), H(q, p, t) = p . q' - L, and the
         dissipation and forces as generalized forces in (q, p); see
         :mod:`dynsim.describe.hamiltonian`."""
-        if self.constraints:
+        if self.constraints or self._nonholonomic:
             raise ModelError("hamiltonian: the Lagrangian has constraints; state it in "
                              "independent coordinates (eliminate the constraints) first")
         return legendre(self.T, self.V, self.D, self.forces, self.coordinates, momenta)
@@ -570,7 +605,8 @@ def _zero_at_random_points(e, parts, table, points: int = 6) -> bool:
 
 
 _NONFINITE = {sp.nan, sp.zoo, sp.oo, -sp.oo}
-_DESCRIPTION = ("T", "V", "D", "forces", "coordinates", "constraints", "_description")
+_DESCRIPTION = ("T", "V", "D", "forces", "coordinates", "constraints", "_description",
+                "nonholonomic", "_nonholonomic")
 
 
 def _energy(value, what: str) -> sp.Expr:

@@ -1,0 +1,243 @@
+"""Nonholonomic constraints: constraints linear in the velocities that are not the time
+derivative of any position constraint (rolling without slipping, a knife edge).
+
+With m constraints A(q, t) q' + b(q, t) = 0 on n coordinates, Lagrange's equations take
+multipliers, M(q) q'' = F(q, q', t) + A^T lambda, and the motion keeps A q' + b = 0. The
+state is reduced to n - m independent speeds u (a subset of the velocities whose columns of
+A leave a nonsingular block A_d for the others): the dependent velocities are
+q'_d = -A_d^-1 (A_i u + b), so q' = T(q, t) u + c(q, t) with T = [I; -A_d^-1 A_i] and
+c = [0; -A_d^-1 b]. Projecting the equations on T (T^T A^T = 0 removes the multipliers,
+the d'Alembert-Lagrange principle) gives the reduced equations
+
+    (T^T M T) u' = T^T (F - M (T' u + c')),
+
+with T' and c' their derivatives along the motion, and the multipliers (the constraint
+forces) from A^T lambda = M q'' - F, lambda = (A A^T)^-1 A (M q'' - F) (Neimark & Fufaev,
+*Dynamics of Nonholonomic Systems*, ch. III; Kane & Levinson ch. 4). The states are the
+coordinates and the independent velocities; the state space is a descriptor model, solved
+numerically (A_d is inverted symbolically: it is m x m, the number of constraints).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import sympy as sp
+
+from ..algebra import display_name
+from ..errors import ModelError
+from ..printing import Printable, latex, text
+from ..sampling import RANDOM_TRIES
+from ..statespace import StateSpace
+from ..symbols import t
+
+
+def constraint_rows(constraints: Sequence, coordinates: Sequence):
+    """(A, b) of constraints A q' + b = 0, each checked linear in the velocities."""
+    vel = [q.diff(t) for q in coordinates]
+    rows, rhs = [], []
+    for c in constraints:
+        c = sp.sympify(c.lhs - c.rhs if isinstance(c, sp.Equality) else c)
+        row = [sp.diff(c, v) for v in vel]
+        if any(r.has(v) for r in row for v in vel):
+            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 is not linear in the "
+                             "velocities: a nonholonomic constraint is A(q, t) q' + b(q, t) = 0")
+        if c.has(*[q.diff(t, 2) for q in coordinates]):
+            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds accelerations")
+        b = sp.expand(c - sum(r * v for r, v in zip(row, vel)))
+        if any(b.has(v) for v in vel):
+            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds velocities of "
+                             "something that is not a coordinate")
+        if all(r == 0 for r in row):
+            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds no velocity: "
+                             "a position constraint goes to constraints=")
+        rows.append(row)
+        rhs.append(b)
+    return sp.Matrix(rows), sp.Matrix(rhs)
+
+
+def _numeric_rank(A: sp.Matrix, seed: int) -> np.ndarray | None:
+    rng = np.random.default_rng(seed)
+    sub = {s: rng.uniform(0.3, 1.7) for s in A.free_symbols}
+    funcs = {f: rng.uniform(-1, 1) for f in A.atoms(sp.Function)
+             if isinstance(f, sp.core.function.AppliedUndef)}
+    try:
+        return np.array(A.xreplace(funcs).xreplace(sub).evalf(), dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+class NonholonomicEquations(Printable):
+    """M q'' = F + A^T lambda with A q' + b = 0 (see the module docstring): ``mass_matrix``,
+    ``forcing`` (of the unconstrained system), ``constraint_matrix`` A, ``constraint_rhs``
+    b; ``state_space()`` reduces to independent speeds."""
+
+    def __init__(self, M, F, A, b, coordinates, eom):
+        self.mass_matrix, self.forcing = M, F
+        self.constraint_matrix, self.constraint_rhs = A, b
+        self.coordinates = list(coordinates)
+        self.unconstrained = eom
+
+    def _dependent(self, independent) -> list[int]:
+        n, m = len(self.coordinates), self.constraint_matrix.rows
+        A = self.constraint_matrix
+        if independent is not None:
+            names = [display_name(q) if not isinstance(q, str) else q for q in independent]
+            known = [display_name(q) for q in self.coordinates]
+            bad = [x for x in names if x not in known]
+            if bad:
+                raise ModelError(f"independent names {bad[0]!r}, not a coordinate; the "
+                                 f"coordinates are {', '.join(known)}")
+            if len(names) != n - m:
+                raise ModelError(f"independent: {m} nonholonomic constraints on {n} "
+                                 f"coordinates leave {n - m} independent speeds, not "
+                                 f"{len(names)}")
+            dep = [k for k, q in enumerate(known) if q not in names]
+            block = A[:, dep]
+            for seed in range(RANDOM_TRIES):
+                num = _numeric_rank(block, seed)
+                if num is not None and abs(np.linalg.det(num)) > 1e-9:
+                    return dep
+            raise ModelError("the constraints do not determine the velocities of "
+                             f"{', '.join(known[k] for k in dep)} from the others: choose "
+                             "other independent speeds")
+        # the last coordinates first (contact points, listed after the angles, are the
+        # usual dependent ones), greedily, by the rank at a random point
+        num = None
+        for seed in range(RANDOM_TRIES):
+            num = _numeric_rank(A, seed)
+            if num is not None:
+                break
+        if num is None:
+            raise ModelError("the constraint matrix could not be evaluated at any point")
+        if np.linalg.matrix_rank(num) < m:
+            raise ModelError("the nonholonomic constraints are redundant (their matrix A has "
+                             "rank below their number): remove the dependent ones")
+        dep: list[int] = []
+        for k in reversed(range(n)):
+            if np.linalg.matrix_rank(num[:, [*dep, k]]) == len(dep) + 1:
+                dep.append(k)
+            if len(dep) == m:
+                break
+        return sorted(dep)
+
+    def state_space(self, independent: Sequence | None = None, speeds=None, outputs=None,
+                    multipliers: bool = True) -> StateSpace:
+        """The reduced model, states the coordinates and n - m speeds.
+
+        independent: the coordinates whose velocities are the speeds (default: chosen from
+        the last coordinates back, nonsingular at a random point). speeds: instead, a dict
+        name -> expression linear in the velocities (Kane's generalized speeds, u = W q' +
+        w), for when no subset of the velocities is independent along the whole motion (a
+        sled's forward speed: its x' alone fails where it moves along y); then [A; W] must
+        be nonsingular. ``multipliers`` adds the constraint forces lambda_k as outputs
+        (after ``outputs``, or after the states when none are given)."""
+        qs = self.coordinates
+        n = len(qs)
+        A, M, F = self.constraint_matrix, self.mass_matrix, self.forcing
+        m = A.rows
+        vel = [q.diff(t) for q in qs]
+        if speeds is not None:
+            if independent is not None:
+                raise ModelError("give independent= or speeds=, not both")
+            Tm, c, u = self._by_speeds(dict(speeds))
+        else:
+            Tm, c, u = self._by_subset(self._dependent(independent))
+        qdot = Tm * sp.Matrix(u) + c
+        on = dict(zip(vel, qdot))
+        X = sp.symbols(f"_nq0:{n}")
+        frozen = dict(zip(qs, X))
+        back = dict(zip(X, qs))
+
+        def rate(e):
+            """d/dt of e(q, t) along q' = T u + c (T and c hold no velocities)."""
+            ef = sp.sympify(e).xreplace(frozen)
+            out = sp.diff(ef, t).xreplace(back)
+            for i, x in enumerate(X):
+                d = sp.diff(ef, x)
+                if d != 0:
+                    out += d.xreplace(back) * qdot[i]
+            return out
+
+        k = n - m
+        Tdot_u_cdot = sp.Matrix([sum((rate(Tm[i, j]) * u[j] for j in range(k)), sp.S.Zero)
+                                 + rate(c[i]) for i in range(n)])
+        Fon, Mon = F.xreplace(on), M.xreplace(on)
+        E_u = (Tm.T * Mon * Tm).applyfunc(sp.expand)
+        phi_u = (Tm.T * (Fon - Mon * Tdot_u_cdot)).applyfunc(sp.expand)
+        states = [*qs, *u]
+        E = sp.zeros(n + k, n + k)
+        for i in range(n):
+            E[i, i] = 1
+        E[n:, n:] = E_u
+        phi = [*qdot, *phi_u]
+        ss = StateSpace.from_implicit(E, phi, states, outputs=outputs)
+        if not multipliers:
+            return ss
+        # A^T lambda = M q'' - F with q'' = T u' + T' u + c'
+        if speeds is None:
+            udot = sp.Matrix([v.diff(t) for v in u])  # (the model's own rates, in outputs)
+        else:
+            udot = E_u.LUsolve(phi_u)  # (a symbol state's rate: k x k, k the speeds)
+        qdd = Tm * udot + Tdot_u_cdot
+        lam = (A * A.T).inv() * A * (Mon * qdd - Fon)
+        kept = {name: ss.outputs[name] for name in ss.output_names}
+        return StateSpace.from_implicit(
+            E, phi, states, outputs={**kept, **{f"lambda_{j}": lam[j] for j in range(m)}})
+
+    def _by_subset(self, dep):
+        qs, A, b = self.coordinates, self.constraint_matrix, self.constraint_rhs
+        n, m = len(qs), A.rows
+        ind = [k for k in range(n) if k not in dep]
+        Adinv = A[:, dep].inv()  # (m x m: the number of constraints)
+        Td = -(Adinv * A[:, ind]).applyfunc(sp.simplify)
+        cd = -(Adinv * b).applyfunc(sp.simplify)
+        Tm, c = sp.zeros(n, n - m), sp.zeros(n, 1)
+        for j, k in enumerate(ind):
+            Tm[k, j] = 1
+        for r, k in enumerate(dep):
+            Tm[k, :] = Td[r, :]
+            c[k] = cd[r]
+        return Tm, c, [qs[k].diff(t) for k in ind]
+
+    def _by_speeds(self, speeds: dict):
+        qs, A, b = self.coordinates, self.constraint_matrix, self.constraint_rhs
+        n, m = len(qs), A.rows
+        if len(speeds) != n - m:
+            raise ModelError(f"speeds: {m} nonholonomic constraints on {n} coordinates leave "
+                             f"{n - m} speeds, not {len(speeds)}")
+        W, w = constraint_rows(list(speeds.values()), qs)
+        S = A.col_join(W)
+        for seed in range(RANDOM_TRIES):
+            num = _numeric_rank(S, seed)
+            if num is not None:
+                if abs(np.linalg.det(num)) < 1e-9:
+                    raise ModelError("speeds: the constraints and the speeds do not "
+                                     "determine the velocities ([A; W] is singular): choose "
+                                     "speeds independent of the constraints")
+                break
+        u = [sp.Symbol(str(name), real=True) for name in speeds]
+        Sinv = S.inv()  # (n x n: small systems; the generalized speeds are the user's)
+        sol = Sinv * (-b).col_join(sp.Matrix(u) - w)
+        sol = sol.applyfunc(lambda e: sp.simplify(sp.expand(e)))
+        Tm = sp.Matrix(n, n - m, lambda i, j: sp.diff(sol[i], u[j]))
+        c = sol - Tm * sp.Matrix(u)
+        return Tm.applyfunc(sp.simplify), c.applyfunc(sp.simplify), u
+
+    def __str__(self) -> str:
+        q2 = sp.Matrix([q.diff(t, 2) for q in self.coordinates])
+        return (f"M q'' = F + A^T lambda, A q' + b = 0\n"
+                f"  M q'' = {text(self.mass_matrix * q2)}\n  F = {text(self.forcing)}\n"
+                f"  A = {text(self.constraint_matrix)}, b = {text(self.constraint_rhs)}")
+
+    def _repr_latex_(self) -> str:
+        q2 = sp.Matrix([q.diff(t, 2) for q in self.coordinates])
+        qd = sp.Matrix([q.diff(t) for q in self.coordinates])
+        return (r"$\begin{aligned}" + latex(self.mass_matrix * q2) + " &= " +
+                latex(self.forcing) + r" + A^T \lambda \\ " +
+                latex(self.constraint_matrix * qd + self.constraint_rhs) +
+                r" &= 0\end{aligned}$")
+
+
+__all__ = ["NonholonomicEquations", "constraint_rows"]

@@ -1,0 +1,120 @@
+"""Nonholonomic constraints (dynsim/describe/nonholonomic.py): a knife-edge sled follows its
+closed-form circle with the centripetal contact force as its multiplier; a rolling disc has
+KanesMethod's accelerations (with dependent speeds) at random points; a velocity constraint
+given as holonomic, a nonlinear one and redundant ones are named."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import dynsim as ds
+from dynsim.errors import ModelError
+
+t = ds.t
+
+
+@pytest.fixture(scope="module")
+def sled():
+    x, y, th = ds.coordinates("x y theta")
+    m, J = ds.parameters("m J")
+    T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2
+    knife = -sp.sin(th) * x.diff(t) + sp.cos(th) * y.diff(t)  # no sideways slip
+    return ds.Lagrangian(T, coordinates=[th, x, y], nonholonomic=[knife]), (x, y, th), (m, J)
+
+
+def test_a_knife_edge_sled_follows_its_circle_for_laps(sled):
+    """With forward speed v and yaw rate w as the speeds: theta' = w, x' = v cos(theta),
+    y' = v sin(theta), w' = v' = 0; the path is the circle of radius v/w, and the contact
+    force is m v w (centripetal)."""
+    L, (x, y, th), (m, J) = sled
+    ss = L.equations().state_space(speeds={"w": th.diff(t),
+                                           "v": sp.cos(th) * x.diff(t) + sp.sin(th) * y.diff(t)})
+    E, phi = ss.implicit
+    w, v = sp.symbols("w v", real=True)
+    assert sp.simplify(E - sp.diag(1, 1, 1, J, m)) == sp.zeros(5, 5)
+    assert [sp.simplify(e) for e in phi] == [w, v * sp.cos(th), v * sp.sin(th), 0, 0]
+    assert sp.simplify(ss.outputs["lambda_0"] - m * v * w) == 0
+    te = np.linspace(0, 30, 301)  # two laps of 4 pi s
+    res = ss.simulate(30.0, x0={th: 0, x: 0, y: 0, "w": 0.5, "v": 2.0},
+                      params={m: 1.0, J: 0.3}, t_eval=te, rtol=1e-12, atol=1e-12)
+    R = 2.0 / 0.5
+    np.testing.assert_allclose(res["x"], R * np.sin(0.5 * te), atol=1e-9)
+    np.testing.assert_allclose(res["y"], R * (1 - np.cos(0.5 * te)), atol=1e-9)
+    np.testing.assert_allclose(res["lambda_0"], 1.0, atol=1e-9)
+
+
+def test_the_velocities_as_speeds_give_the_same_motion_where_they_are_independent(sled):
+    """Independent x' (y' = x' tan(theta)) is valid while |theta| < pi/2."""
+    L, (x, y, th), (m, J) = sled
+    ss = L.equations().state_space(independent=[th, x])
+    te = np.linspace(0, 2.5, 26)
+    res = ss.simulate(2.5, x0={th: 0, x: 0, y: 0, "theta_dot": 0.5, "x_dot": 2.0},
+                      params={m: 1.0, J: 0.3}, t_eval=te, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(res["y"], 4.0 * (1 - np.cos(0.5 * te)), atol=1e-9)
+
+
+def test_a_rolling_disc_has_kanes_accelerations():
+    me = pytest.importorskip("sympy.physics.mechanics")
+    m, g, r = ds.parameters("m g r")
+    q1, q2, q3, x, y = ds.coordinates("q1 q2 q3 x y")
+    N = ds.Frame("N")
+    Lf = N.rotate_axis("z", q1, name="Y").rotate_axis("x", q2, name="L")
+    R = Lf.rotate_axis("y", q3, name="R")
+    C = ds.Point("O").locate(x * N.x + y * N.y + r * Lf.z, name="C")
+    disc = ds.RigidBody(m, C, R, inertia=(m * r**2 / 4, m * r**2 / 2, m * r**2 / 4))
+    slip = C.velocity(N) - R.angular_velocity.cross(r * Lf.z)  # the contact point at rest
+    L = ds.Lagrangian.from_bodies([disc], gravity=-g * N.z, coordinates=[q1, q2, q3, x, y],
+                                  nonholonomic=[slip.dot(N.x), slip.dot(N.y)])
+    E, phi = L.equations().state_space(independent=[q1, q2, q3], multipliers=False).implicit
+    Q = me.dynamicsymbols("q1 q2 q3 x y")
+    U = me.dynamicsymbols("u1:6")
+    NN = me.ReferenceFrame("N")
+    YY = NN.orientnew("Y", "Axis", [Q[0], NN.z])
+    LL = YY.orientnew("L", "Axis", [Q[1], YY.x])
+    RR = LL.orientnew("R", "Axis", [Q[2], LL.y])
+    O = me.Point("O")
+    O.set_vel(NN, 0)
+    D = O.locatenew("D", Q[3] * NN.x + Q[4] * NN.y + r * LL.z)
+    D.set_vel(NN, D.pos_from(O).dt(NN))
+    to_u = {Q[i].diff(): U[i] for i in range(5)}
+    vc = [(D.pos_from(O).dt(NN).subs(to_u) - RR.ang_vel_in(NN).subs(to_u).cross(r * LL.z))
+          .dot(e) for e in (NN.x, NN.y)]
+    KM = me.KanesMethod(NN, Q, U[:3], kd_eqs=[Q[i].diff() - U[i] for i in range(5)],
+                        u_dependent=U[3:], velocity_constraints=vc)
+    KM.kanes_equations([me.RigidBody("R", D, RR, m, (me.inertia(RR, m * r**2 / 4,
+                                                                 m * r**2 / 2,
+                                                                 m * r**2 / 4), D))],
+                       [(D, -m * g * NN.z)])
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        vals = {m: rng.uniform(0.5, 2), g: 9.81, r: rng.uniform(0.5, 2)}
+        qv, ui = rng.uniform(-1, 1, 5), rng.uniform(-1, 1, 3)
+        sub = {**vals, **dict(zip([q1, q2, q3, x, y], qv)),
+               **{a.diff(t): b for a, b in zip([q1, q2, q3], ui)}}
+        ours = np.linalg.solve(np.array(E.subs(sub).evalf(), dtype=float),
+                               np.array(phi.subs(sub).evalf(), dtype=float).ravel())
+        point = {**vals, **dict(zip(Q, qv)), **dict(zip(U[:3], ui))}
+        point.update(sp.solve([c.subs(point) for c in vc], U[3:]))
+        kane = np.linalg.solve(np.array(KM.mass_matrix_full.subs(point).evalf(), dtype=float),
+                               np.array(KM.forcing_full.subs(point).evalf(),
+                                        dtype=float).ravel())
+        assert np.abs(ours - kane[:8]).max() <= 1e-12 * (1 + np.abs(kane).max())
+
+
+def test_bad_nonholonomic_constraints_are_named(sled):
+    L, (x, y, th), (m, J) = sled
+    T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2
+    knife = -sp.sin(th) * x.diff(t) + sp.cos(th) * y.diff(t)
+    with pytest.raises(ModelError, match="goes to nonholonomic="):
+        ds.Lagrangian(T, coordinates=[th, x, y], constraints=[knife])
+    with pytest.raises(ModelError, match="not linear in the velocities"):
+        ds.Lagrangian(T, coordinates=[th, x, y], nonholonomic=[x.diff(t)**2 - y.diff(t)])
+    with pytest.raises(ModelError, match="redundant"):
+        ds.Lagrangian(T, coordinates=[th, x, y],
+                      nonholonomic=[knife, 2 * knife]).equations().state_space()
+    with pytest.raises(ModelError, match=r"\[A; W\] is singular"):
+        L.equations().state_space(speeds={"a": th.diff(t), "b": knife})
+    with pytest.raises(ModelError, match="leave 2 independent speeds"):
+        L.equations().state_space(independent=[th])
