@@ -61,6 +61,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_pendulum.py 10 20 30 40
 	$(PY) benchmarks/bench_sweep.py
 	$(PY) benchmarks/bench_fit.py
+	$(PY) benchmarks/bench_symplectic.py
 	command -v ngspice >/dev/null 2>&1 || apt-get install -y -q ngspice >/dev/null 2>&1 \
 		|| echo "ngspice could not be installed: bench_converter prints dynsim alone"
 	$(PY) benchmarks/bench_converter.py

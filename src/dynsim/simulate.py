@@ -831,7 +831,8 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
              params: Mapping | None = None, rtol: float = 1e-6, atol=1e-9,
              method: str = "auto", t_eval=None, events: Sequence[Event] | None = None,
              max_steps: int = 1_000_000, first_step: float | None = None,
-             max_step: float | None = None, progress: bool | None = None) -> Trajectory:
+             max_step: float | None = None, progress: bool | None = None,
+             step: float | None = None) -> Trajectory:
     """Integrate ``model`` from t0 to t_end (``t_span`` = t_end or (t0, t_end), finite).
 
     x0: a value for every state (keys: coordinate, velocity or state name); inputs: a
@@ -864,6 +865,13 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     events = _events(model, events)
     if isinstance(method, str) and method.lower() in EXACT:
         return _simulate_exact(model, t_span, x0, inputs, params, t_eval, events, max_steps)
+    if isinstance(method, str) and method.lower() in integrators.SYMPLECTIC:
+        return _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps,
+                               method.lower(), step, atol, progress)
+    if step is not None:
+        raise ModelError("step= is the fixed step of the symplectic methods (method="
+                         "'symplectic', 'gauss4', 'gauss6', 'verlet'); an adaptive method "
+                         "takes first_step= and max_step=")
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
     signals = _signals(model, inputs)
@@ -965,6 +973,107 @@ def _simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
         raise SimulationError(f"simulation failed: {failure}", result)
     stats["wall_time"] = time.perf_counter() - t_start
     return result
+
+
+def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps, name,
+                    step, atol, progress) -> Trajectory:
+    """A fixed-step symplectic run (csrc/solvers.c, dynsim_fixed): Gauss-Legendre of order
+    4 or 6, or Stormer-Verlet for a separable model. Symplecticity (energy error bounded
+    over long runs, no drift) holds for Hamiltonian systems in canonical coordinates (q, p),
+    as ds.Hamiltonian(...).state_space() gives, or (q, q') with a constant mass matrix.
+    No events, switching surfaces or input edges: the steps are uniform."""
+    scheme, order, _ = integrators.SYMPLECTIC[name]
+    if step is None:
+        raise ModelError(f"method={name!r} takes a fixed step: give step= (e.g. a hundredth "
+                         "of the fastest period)")
+    h = _real(step, "step")
+    if not (math.isfinite(h) and h > 0):
+        raise ModelError(f"step must be a finite positive number, not {step!r}")
+    if events:
+        raise ModelError(f"method={name!r} has no event location: its steps are uniform; use "
+                         "an adaptive method for events")
+    opts = _options(model, t_span, 1e-6, atol, "RK45", t_eval, max_steps, None, None)
+    signals = _signals(model, inputs)
+    prep = _prepared(model, [], signals, jacobian=False)
+    if prep.code.ng:
+        raise ModelError(f"method={name!r} cannot follow switching surfaces (the model has "
+                         f"{prep.code.ng} non-smooth terms): use an adaptive method")
+    breaks = _breaks(signals, opts.t0, opts.t1, opts.max_steps)
+    if np.isfinite(breaks).any():
+        raise ModelError(f"method={name!r} does not stop at input edges: give inputs without "
+                         "steps or pulses, or use an adaptive method")
+    nx = len(model.states)
+    if scheme == 2:
+        _check_separable(model)
+    n_steps = max(1, math.ceil((opts.t1 - opts.t0) / h - 1e-9))
+    if n_steps > opts.max_steps:
+        raise ModelError(f"step = {h:g} over [{opts.t0:g}, {opts.t1:g}] takes {n_steps:,} "
+                         f"steps, more than max_steps = {opts.max_steps:,}")
+    x_vals = _x0_values(model, x0)
+    if any(np.ndim(v) for v in x_vals):
+        raise ModelError(f"method={name!r} runs one member at a time")
+    p_vals = _params_values(model, params, prep)
+    p = np.array([float(p_vals[n]) for n in prep.parameter_names] or [0.0])
+    x = np.array([float(v) for v in x_vals])
+    check_initial(model, prep.code.parameters, x, p, opts.t0, opts.rtol)
+    _check_conditions(model, prep.parameter_names, np.atleast_2d(p))
+    sp_arr = codegen.signal_parameters(signals, len(model.inputs))
+    cb, cb_errors = _callback(model, signals)
+    te = opts.t_eval
+    run, keep = _run_struct(prep, model, [], opts, p, sp_arr, cb, integrators.RK45.id, te,
+                            breaks, record=te is None)
+    xw = x.copy()
+    run.t_now = opts.t0
+    t_int = time.perf_counter()
+    with track("simulate", opts.t1 - opts.t0, lambda: run.t_now - opts.t0, unit="s",
+               show=progress):
+        interrupted = _interruptibly(
+            [lambda: prep.lib.dynsim_fixed(ctypes.byref(run), opts.t0, opts.t1, _ptr(xw),
+                                           n_steps, scheme)], keep["stop"])
+    t_done = time.perf_counter()
+    run.method_used = integrators.RK45.id  # (for _collect; the stats name the method)
+    try:
+        result = _collect(run, keep, prep, model, [], te, x, opts.t0, cb)
+        status = Status(run.status)
+    finally:
+        prep.lib.dynsim_free(ctypes.byref(run))
+    result.stats.update({"method": name if name != "symplectic" else "gauss6",
+                         "fixed_step": (opts.t1 - opts.t0) / n_steps, "order": order,
+                         "fixed_point_sweeps": int(run.njev), "compile_time": prep.compile_time,
+                         "integration_time": t_done - t_int})
+    if interrupted or status is Status.INTERRUPTED:
+        result.message = "interrupted (Ctrl-C): the result holds the run so far"
+        raise SimulationInterrupted(result.message, result)
+    if cb_errors:
+        t_err, text, exc = cb_errors[0]
+        result.status, result.message = "input function failed", f"{text} at t = {t_err:g}"
+        raise SimulationError(result.message, result) from exc
+    if status.failed:
+        at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names,
+                                                          keep["x_fail"][:nx]))
+        hint = (" (the stage equations' fixed-point iteration did not settle: take a "
+                "smaller step)" if status is Status.NOT_CONVERGED else "")
+        result.status = status.summary
+        result.message = (f"the {name} run failed at t = {run.t_fail:.10g} ({at}): "
+                          f"{status.summary}{hint}")
+        raise SimulationError(result.message, result)
+    return result
+
+
+def _check_separable(model) -> None:
+    """Stormer-Verlet's condition: E = I, and with x = (q, p) halves, q' depends on p
+    alone and p' on q alone (and t, parameters, inputs)."""
+    nx = len(model.states)
+    unit = all(model.E[i].items() == [(i, 1)] for i in range(nx))
+    half = nx // 2
+    first, second = set(model.x[:half]), set(model.x[half:])
+    ok = unit and nx % 2 == 0 and all(
+        not (model.phi[i].free_symbols & first) for i in range(half)) and all(
+        not (model.phi[i].free_symbols & second) for i in range(half, nx))
+    if not ok:
+        raise ModelError("method='verlet' needs a separable model: states (q, p) in two "
+                         "halves with q' depending on p alone and p' on q alone (H = T(p) + "
+                         "V(q), or a constant mass matrix); use method='gauss4' or 'gauss6'")
 
 
 def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,

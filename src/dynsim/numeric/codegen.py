@@ -1337,7 +1337,7 @@ def _band_code(band: Band | None) -> str:
 # one built against another Run layout, is rebuilt instead of executed. DYNSIM_KEY is the
 # cache key, given to the compiler with -D (the source cannot contain its own hash).
 # dynsim_abi writes at most 64 longs (build.py's buffer), out[0] always the version.
-ABI_VERSION = 5
+ABI_VERSION = 6
 _ABI = f"""
 #ifndef DYNSIM_KEY
 #define DYNSIM_KEY ""

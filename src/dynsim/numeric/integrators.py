@@ -50,6 +50,15 @@ INTEGRATORS: tuple[Integrator, ...] = (AUTO, RK45, DOP853, RADAU)
 # dynsim.numeric.lti), for linear time-invariant models with piecewise-constant inputs
 EXACT = ("expm", "exact response of a linear time-invariant model to piecewise-constant "
                  "inputs by the matrix exponential: no step size, no tolerance, no compilation")
+# fixed-step symplectic methods (csrc/solvers.c, dynsim_fixed): name -> (scheme, order,
+# description); simulate() runs them with step=, apart from the adaptive loop
+SYMPLECTIC = {
+    "gauss4": (0, 4, "Gauss-Legendre collocation, 2 stages, order 4: symplectic, symmetric"),
+    "gauss6": (1, 6, "Gauss-Legendre collocation, 3 stages, order 6: symplectic, symmetric"),
+    "verlet": (2, 2, "Stormer-Verlet (leapfrog), order 2, for separable models: "
+                     "q' = f(p), p' = g(q)"),
+}
+SYMPLECTIC["symplectic"] = SYMPLECTIC["gauss6"]
 _BY_NAME = {n.lower(): m for m in INTEGRATORS for n in (m.name, *m.aliases)}
 _BY_ID = {m.id: m for m in INTEGRATORS}
 
@@ -66,9 +75,11 @@ def get(method) -> Integrator:
     if isinstance(method, str) and method.lower() in _BY_NAME:
         return _BY_NAME[method.lower()]
     raise ModelError(
-        f"method {method!r} is not known; use one of {', '.join(names())}, {EXACT[0]}:\n"
+        f"method {method!r} is not known; use one of {', '.join(names())}, {EXACT[0]}, "
+        f"{', '.join(SYMPLECTIC)}:\n"
         + "\n".join(f"  {m.name}: {m.description}" for m in INTEGRATORS)
         + f"\n  {EXACT[0]}: {EXACT[1]}"
+        + "".join(f"\n  {k}: {v[2]} (fixed step=)" for k, v in SYMPLECTIC.items())
     )
 
 

@@ -25,6 +25,7 @@ class Status(IntEnum):
     SLIDING = -8
     OUTSIDE = -9
     RESTITUTION = -10
+    NOT_CONVERGED = -11
 
     @property
     def summary(self) -> str:
@@ -49,4 +50,5 @@ SUMMARY = {
     Status.SLIDING: "undecidable motion on a switching surface",
     Status.OUTSIDE: "state outside a stop",
     Status.RESTITUTION: "restitution outside [0, 1]",
+    Status.NOT_CONVERGED: "implicit stages did not converge (fixed step too large)",
 }

@@ -60,7 +60,8 @@ enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3, SK_PLA
  * (tests/numeric/test_solvers.py checks the two agree). */
 enum Status { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2,
               ST_MAX_STEPS = -3, ST_ZENO = -4, ST_SINGULAR = -5, ST_NOMEM = -6,
-              ST_INTERRUPTED = -7, ST_SLIDING = -8, ST_OUTSIDE = -9, ST_RESTITUTION = -10 };
+              ST_INTERRUPTED = -7, ST_SLIDING = -8, ST_OUTSIDE = -9, ST_RESTITUTION = -10,
+              ST_NOT_CONVERGED = -11 };
 
 /* The integrators: dynsim/numeric/integrators.py holds the same rows (checked by a test).
  * order: of the solution; error_order: of the embedded error estimate (the step-size
@@ -2036,6 +2037,139 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
             for (int i = 0; i < NX; i++) r.x_eval[k * NX + i] = NAN;
     }
     free(x);
+}
+
+/* ------------------------------------------------------- fixed-step symplectic methods --
+ * Gauss-Legendre collocation with s = 2 or 3 stages (orders 4 and 6: symplectic and
+ * symmetric, Hairer, Lubich & Wanner, *Geometric Numerical Integration*, II.1 and VI.4)
+ * and Stormer-Verlet (order 2, for a separable model: the first NX/2 states' rates depend
+ * only on the last NX/2 and those only on the first, checked by the caller). The step is
+ * fixed, h = (t1 - t0) / n with t_k = t0 + k h (a product: no drift over 10^6 steps). The
+ * stage equations K_i = f(t + c_i h, x + h sum_j a_ij K_j) are solved by fixed-point
+ * iteration to the rounding level (no change beyond 2 ulps of the state, or the change
+ * stops decreasing); a step whose iteration does not settle in 100 sweeps stops the run
+ * (ST_NOT_CONVERGED: the step is too large for the problem). At each step the state is
+ * recorded (record_steps) or the t_eval points inside it are filled by cubic Hermite
+ * interpolation between the step's ends (output only: the steps stay symplectic). */
+#define GL_MAX 3
+static const double GL_C[2][GL_MAX] = {
+    {0.21132486540518711775, 0.78867513459481288225, 0.0},
+    {0.11270166537925831148, 0.5, 0.88729833462074168852}};
+static const double GL_B[2][GL_MAX] = {{0.5, 0.5, 0.0},
+    {0.27777777777777777778, 0.44444444444444444444, 0.27777777777777777778}};
+static const double GL_A[2][GL_MAX][GL_MAX] = {
+    {{0.25, -0.03867513459481288225, 0.0}, {0.53867513459481288225, 0.25, 0.0}, {0, 0, 0}},
+    {{0.13888888888888888889, -0.03597666752493889627, 0.00978944401530832604},
+     {0.30026319498086459244, 0.22222222222222222222, -0.02248541720308681012},
+     {0.26798833376246944433, 0.48042111196938334790, 0.13888888888888888889}}};
+
+static int gl_step(Ctx *c, int sch, double t, double h, double *x, double K[][NXA],
+                   const double *f0, long *iters) {
+    int s = sch == 0 ? 2 : 3;
+    double y[NXA], Kn[GL_MAX][NXA];
+    for (int i = 0; i < s; i++) memcpy(K[i], f0, sizeof(double) * NX);
+    double last = INFINITY;
+    for (int it = 0; it < 100; it++) {
+        double change = 0.0, size = 0.0;
+        for (int i = 0; i < s; i++) {
+            for (int k = 0; k < NX; k++) {
+                double acc = 0.0;
+                for (int j = 0; j < s; j++) acc += GL_A[sch][i][j] * K[j][k];
+                y[k] = x[k] + h * acc;
+            }
+            int st = rhs_modes(c, t + GL_C[sch][i] * h, y, Kn[i]);
+            if (st) return st;
+        }
+        for (int i = 0; i < s; i++)
+            for (int k = 0; k < NX; k++) {
+                double d = fabs(h * (Kn[i][k] - K[i][k]));
+                if (d > change) change = d;
+                if (fabs(x[k]) > size) size = fabs(x[k]);
+                K[i][k] = Kn[i][k];
+            }
+        (*iters)++;
+        if (change <= 4.0 * DBL_EPSILON * (1.0 + size) || (it > 3 && change >= last)) {
+            if (change > 1e3 * DBL_EPSILON * (1.0 + size)) return ST_NOT_CONVERGED;
+            break;
+        }
+        last = change;
+        if (it == 99) return ST_NOT_CONVERGED;
+    }
+    for (int k = 0; k < NX; k++) {
+        double acc = 0.0;
+        for (int i = 0; i < s; i++) acc += GL_B[sch][i] * K[i][k];
+        x[k] += h * acc;
+    }
+    return ST_OK;
+}
+
+/* one Stormer-Verlet step on (q, p) = (x[0:H], x[H:NX]): p half, q full, p half; f holds
+ * the rates at the step's start and is left at its end (one new evaluation for q, one
+ * for p: the last half step's rates are the next step's first) */
+static int verlet_step(Ctx *c, double t, double h, double *x, double *f) {
+    const int H = NX / 2;
+    double y[NXA], g[NXA];
+    memcpy(y, x, sizeof(double) * NX);
+    for (int k = H; k < NX; k++) y[k] += 0.5 * h * f[k];
+    int st = rhs_modes(c, t + 0.5 * h, y, g);
+    if (st) return st;
+    for (int k = 0; k < H; k++) y[k] += h * g[k];
+    st = rhs_modes(c, t + h, y, f);
+    if (st) return st;
+    for (int k = H; k < NX; k++) y[k] += 0.5 * h * f[k];
+    memcpy(x, y, sizeof(double) * NX);
+    return rhs_modes(c, t + h, x, f);
+}
+
+int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int scheme) {
+    /* scheme 0: Gauss-Legendre 4, 1: Gauss-Legendre 6, 2: Stormer-Verlet */
+    r->status = ST_OK; r->t_fail = t0; r->n_samples = 0; r->method_used = -1 - scheme;
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w) { r->status = ST_NOMEM; return r->status; }
+    Ctx *c = &w->c;
+    c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
+    c->ts = c->seg_end = t0; c->t0 = t0;
+    w->t = t0; memcpy(w->x, x, sizeof(double) * NX);
+    double f[NXA], fo[NXA], xo[NXA], K[GL_MAX][NXA];
+    long ie = 0, iters = 0;
+    double h = (t1 - t0) / (double)nsteps;
+    int st = rhs_modes(c, t0, w->x, f);
+    while (!st && ie < r->n_eval && r->t_eval[ie] <= t0) {
+        memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX); ie++;
+    }
+    if (!st) st = record(c, t0, w->x);
+    r->t_now = t0;
+    for (long n = 0; n < nsteps && !st; n++) {
+        if (r->stop && *r->stop) { st = ST_INTERRUPTED; break; }
+        double t = t0 + (double)n * h, tn = n + 1 == nsteps ? t1 : t0 + (double)(n + 1) * h;
+        memcpy(xo, w->x, sizeof(double) * NX); memcpy(fo, f, sizeof(double) * NX);
+        if (scheme == 2) st = verlet_step(c, t, tn - t, w->x, f);
+        else {
+            st = gl_step(c, scheme, t, tn - t, w->x, K, f, &iters);
+            if (!st) st = rhs_modes(c, tn, w->x, f);
+        }
+        if (st) { memcpy(w->x, xo, sizeof(double) * NX); break; }
+        for (int k = 0; k < NX; k++) if (!isfinite(w->x[k])) { st = ST_NONFINITE; break; }
+        if (st) { memcpy(w->x, xo, sizeof(double) * NX); break; }
+        w->t = tn; r->nsteps++; r->t_now = tn;
+        double dt = tn - t;
+        while (ie < r->n_eval && r->t_eval[ie] <= tn) {
+            double th = (r->t_eval[ie] - t) / dt, *o = r->x_eval + ie * NX;
+            double h00 = (1 + 2 * th) * (1 - th) * (1 - th), h10 = th * (1 - th) * (1 - th);
+            double h01 = th * th * (3 - 2 * th), h11 = th * th * (th - 1);
+            for (int k = 0; k < NX; k++)
+                o[k] = h00 * xo[k] + h10 * dt * fo[k] + h01 * w->x[k] + h11 * dt * f[k];
+            if (r->t_eval[ie] == tn) memcpy(o, w->x, sizeof(double) * NX);
+            ie++;
+        }
+        st = record(c, tn, w->x);
+    }
+    r->n_eval_done = ie;
+    r->nfev += 0; r->njev = iters;  /* (njev: the fixed-point sweeps, for the stats) */
+    if (st) fail(r, w, st);
+    memcpy(x, w->x, sizeof(double) * NX);
+    free(w);
+    return r->status;
 }
 
 void dynsim_free(Run *r) {
