@@ -62,6 +62,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_sweep.py
 	$(PY) benchmarks/bench_fit.py
 	$(PY) benchmarks/bench_symplectic.py
+	$(PY) benchmarks/bench_bodies.py
 	command -v ngspice >/dev/null 2>&1 || apt-get install -y -q ngspice >/dev/null 2>&1 \
 		|| echo "ngspice could not be installed: bench_converter prints dynsim alone"
 	$(PY) benchmarks/bench_converter.py

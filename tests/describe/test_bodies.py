@@ -170,3 +170,14 @@ def test_bad_kinematics_is_named():
         N.rotate_axis(B.x, q, name="C")
     with pytest.raises(ModelError, match="different trees"):
         N.x + ds.Frame("M").x
+
+
+def test_a_quaternion_frame_is_the_axis_rotation_it_encodes():
+    """q = (cos(a/2), 0, 0, sin(a/2)) is the rotation by a about z: the same R, and the
+    angular velocity 2 G q' = (0, 0, a')."""
+    a = ds.coordinates("a")
+    N = ds.Frame("N")
+    Q = N.rotate_quaternion((sp.cos(a / 2), 0, 0, sp.sin(a / 2)), name="Q")
+    A = N.rotate_axis("z", a, name="A")
+    assert sp.simplify(Q.R - A.R) == sp.zeros(3, 3)
+    assert sp.simplify(Q.w_own - sp.Matrix([0, 0, a.diff(t)])) == sp.zeros(3, 1)

@@ -97,12 +97,15 @@ class Lagrangian:
                     (D, "the dissipation function D")))
         forces = dict(forces or {})
         constraints = tuple(_as_expression(c) for c in (constraints or []))
-        for c in constraints:
-            if c.atoms(sp.Derivative):
+        for k, c in enumerate(constraints):
+            moving = sorted({display_name(d.expr) for d in c.atoms(sp.Derivative)})
+            if moving:
                 raise ModelError(
-                    f"the constraint {text(c)} = 0 holds velocities: constraints= takes "
-                    "holonomic constraints phi(q, t) = 0; a constraint on the velocities "
-                    "(rolling without slipping, a knife edge) goes to nonholonomic=[...]")
+                    f"constraint {k + 1} ({text(c)} = 0) depends on the velocity of "
+                    f"{', '.join(moving)}: constraints= takes holonomic constraints "
+                    "phi(q, t) = 0 (integrate it to a relation between positions if it is "
+                    "integrable); a constraint on the velocities (rolling without slipping, "
+                    "a knife edge) goes to nonholonomic=[...]")
         if coordinates is None:
             coordinates = _read_coordinates(T, V, D)
             if not coordinates:
@@ -673,8 +676,9 @@ def _constraints(table: SymbolTable, exprs, coords) -> Constraints | None:
         if moving:
             raise ModelError(
                 f"constraint {k + 1} ({text(c)} = 0) depends on the velocity of "
-                f"{', '.join(moving)}; only holonomic constraints phi(q, t) = 0 are "
-                "supported: integrate it to a relation between positions if it is integrable"
+                f"{', '.join(moving)}; constraints= takes holonomic constraints phi(q, t) "
+                "= 0 (integrate it if it is integrable); a constraint on the velocities goes "
+                "to nonholonomic=[...]"
             )
         row = [table.diff(phi, x[j]) for j in range(n)]
         if all(e == 0 for e in row):

@@ -36,23 +36,27 @@ from ..symbols import t
 def constraint_rows(constraints: Sequence, coordinates: Sequence):
     """(A, b) of constraints A q' + b = 0, each checked linear in the velocities."""
     vel = [q.diff(t) for q in coordinates]
+    acc = {q.diff(t, 2) for q in coordinates}
+    V = sp.symbols(f"_nv0:{len(vel)}")  # (d/dv of a symbol: SymPy's diff by a Derivative
+    to_v, from_v = dict(zip(vel, V)), dict(zip(V, vel))  # is far slower)
     rows, rhs = [], []
     for c in constraints:
         c = sp.sympify(c.lhs - c.rhs if isinstance(c, sp.Equality) else c)
-        row = [sp.diff(c, v) for v in vel]
-        if any(r.has(v) for r in row for v in vel):
-            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 is not linear in the "
-                             "velocities: a nonholonomic constraint is A(q, t) q' + b(q, t) = 0")
-        if c.has(*[q.diff(t, 2) for q in coordinates]):
+        if c.atoms(sp.Derivative) & acc:
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds accelerations")
-        b = sp.expand(c - sum(r * v for r, v in zip(row, vel)))
-        if any(b.has(v) for v in vel):
+        cv = c.xreplace(to_v)
+        if cv.atoms(sp.Derivative):
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds velocities of "
                              "something that is not a coordinate")
+        row = [sp.diff(cv, v) for v in V]
+        if any(r.free_symbols & set(V) for r in row):
+            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 is not linear in the "
+                             "velocities: a nonholonomic constraint is A(q, t) q' + b(q, t) = 0")
         if all(r == 0 for r in row):
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds no velocity: "
                              "a position constraint goes to constraints=")
-        rows.append(row)
+        b = cv.xreplace(dict.fromkeys(V, 0))
+        rows.append([r.xreplace(from_v) for r in row])
         rhs.append(b)
     return sp.Matrix(rows), sp.Matrix(rhs)
 
@@ -164,8 +168,8 @@ class NonholonomicEquations(Printable):
         Tdot_u_cdot = sp.Matrix([sum((rate(Tm[i, j]) * u[j] for j in range(k)), sp.S.Zero)
                                  + rate(c[i]) for i in range(n)])
         Fon, Mon = F.xreplace(on), M.xreplace(on)
-        E_u = (Tm.T * Mon * Tm).applyfunc(sp.expand)
-        phi_u = (Tm.T * (Fon - Mon * Tdot_u_cdot)).applyfunc(sp.expand)
+        E_u = Tm.T * Mon * Tm  # (left unexpanded: the backend takes it as it is)
+        phi_u = Tm.T * (Fon - Mon * Tdot_u_cdot)
         states = [*qs, *u]
         E = sp.zeros(n + k, n + k)
         for i in range(n):
@@ -191,8 +195,10 @@ class NonholonomicEquations(Printable):
         n, m = len(qs), A.rows
         ind = [k for k in range(n) if k not in dep]
         Adinv = A[:, dep].inv()  # (m x m: the number of constraints)
-        Td = -(Adinv * A[:, ind]).applyfunc(sp.simplify)
-        cd = -(Adinv * b).applyfunc(sp.simplify)
+        # cancel, not simplify: a rational function of the angles' sines and cosines
+        # (simplify's trigonometric search costs seconds on a rolling disc)
+        Td = -(Adinv * A[:, ind]).applyfunc(sp.cancel)
+        cd = -(Adinv * b).applyfunc(sp.cancel)
         Tm, c = sp.zeros(n, n - m), sp.zeros(n, 1)
         for j, k in enumerate(ind):
             Tm[k, j] = 1
