@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .describe import Lagrangian
+from .describe.bodies import Frame, Point, RigidBody
 from .describe.network import (
     Capacitor,
     Damper,
@@ -40,6 +41,38 @@ def pendulum() -> SimpleNamespace:
     )
     values = {m: 1.0, l: 0.5, g: 9.81, c: 0.2}
     return SimpleNamespace(model=model, theta=theta, m=m, l=l, g=g, c=c, tau=tau, values=values)
+
+
+def symmetric_top() -> SimpleNamespace:
+    """A heavy symmetric top on a fixed tip: ZXZ Euler angles (psi precession, theta
+    nutation, phi spin), mass m, centre of mass at l along the symmetry axis, central
+    moments (I1, I1, I3), gravity g along -N.z."""
+    m, g, l, I1, I3 = parameters("m g l I1 I3")
+    psi, th, ph = coordinates("psi theta phi")
+    N = Frame("N")
+    B = N.rotate("ZXZ", (psi, th, ph), name="B")
+    C = Point("O").locate(l * B.z, name="C")
+    body = RigidBody(m, C, B, inertia=(I1, I1, I3))
+    model = Lagrangian.from_bodies([body], gravity=-g * N.z, coordinates=[psi, th, ph])
+    return SimpleNamespace(model=model, q=[psi, th, ph], params=[m, g, l, I1, I3], N=N, B=B,
+                           body=body)
+
+
+def rolling_disc() -> SimpleNamespace:
+    """A thin disc (mass m, radius r) rolling without slipping on a plane: yaw q1, lean q2,
+    spin q3 and the contact point (x, y); the rolling condition (the disc's material point
+    at the contact at rest) is two nonholonomic constraints."""
+    m, g, r = parameters("m g r")
+    q1, q2, q3, x, y = coordinates("q1 q2 q3 x y")
+    N = Frame("N")
+    L = N.rotate_axis("z", q1, name="Y").rotate_axis("x", q2, name="L")
+    R = L.rotate_axis("y", q3, name="R")
+    C = Point("O").locate(x * N.x + y * N.y + r * L.z, name="C")
+    disc = RigidBody(m, C, R, inertia=(m * r**2 / 4, m * r**2 / 2, m * r**2 / 4))
+    slip = C.velocity(N) - R.angular_velocity.cross(r * L.z)
+    model = Lagrangian.from_bodies([disc], gravity=-g * N.z, coordinates=[q1, q2, q3, x, y],
+                                   nonholonomic=[slip.dot(N.x), slip.dot(N.y)])
+    return SimpleNamespace(model=model, q=[q1, q2, q3, x, y], params=[m, g, r])
 
 
 def dc_motor() -> SimpleNamespace:

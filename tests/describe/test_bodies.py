@@ -11,6 +11,7 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim.errors import ModelError
+from tests.references.kane import kane, symmetric_top
 
 me = pytest.importorskip("sympy.physics.mechanics")
 t = ds.t
@@ -40,31 +41,11 @@ def compare(eom, coords, KM, kq, ku, params, seed=0, points=3):
         assert np.abs(a - b).max() <= 1e-12 * (1 + np.abs(b).max())
 
 
-def kane(frame, qs, bodies, loads):
-    us = me.dynamicsymbols(f"u0:{len(qs)}")
-    KM = me.KanesMethod(frame, qs, us, kd_eqs=[q.diff() - u for q, u in zip(qs, us)])
-    KM.kanes_equations(bodies, loads)
-    return KM, us
-
-
 def test_the_heavy_symmetric_top_has_kanes_accelerations():
-    m, g, l, I1, I3 = ds.parameters("m g l I1 I3")
-    psi, th, ph = ds.coordinates("psi theta phi")
-    N = ds.Frame("N")
-    B = N.rotate("ZXZ", (psi, th, ph), name="B")
-    C = ds.Point("O").locate(l * B.z, name="C")
-    L = ds.Lagrangian.from_bodies([ds.RigidBody(m, C, B, inertia=(I1, I1, I3))],
-                                  gravity=-g * N.z, coordinates=[psi, th, ph])
-    PSI, TH, PH = me.dynamicsymbols("psi theta phi")
-    NN = me.ReferenceFrame("N")
-    BB = NN.orientnew("B", "Body", (PSI, TH, PH), "ZXZ")
-    O = me.Point("O")
-    O.set_vel(NN, 0)
-    CC = O.locatenew("C", l * BB.z)
-    CC.v2pt_theory(O, NN, BB)
-    rb = me.RigidBody("B", CC, BB, m, (me.inertia(BB, I1, I1, I3), CC))
-    KM, us = kane(NN, [PSI, TH, PH], [rb], [(CC, -m * g * NN.z)])
-    compare(L.equations(), [psi, th, ph], KM, [PSI, TH, PH], us, [m, g, l, I1, I3])
+    from dynsim.examples import symmetric_top as top
+    ex = top()
+    KM, kq, us = symmetric_top(*ex.params)
+    compare(ex.model.equations(), ex.q, KM, kq, us, ex.params)
 
 
 def test_a_gyroscope_in_a_gimbal_has_kanes_accelerations():

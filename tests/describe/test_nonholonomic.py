@@ -11,6 +11,7 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim.errors import ModelError
+from tests.references.kane import rolling_disc
 
 t = ds.t
 
@@ -56,37 +57,13 @@ def test_the_velocities_as_speeds_give_the_same_motion_where_they_are_independen
 
 
 def test_a_rolling_disc_has_kanes_accelerations():
-    me = pytest.importorskip("sympy.physics.mechanics")
-    m, g, r = ds.parameters("m g r")
-    q1, q2, q3, x, y = ds.coordinates("q1 q2 q3 x y")
-    N = ds.Frame("N")
-    Lf = N.rotate_axis("z", q1, name="Y").rotate_axis("x", q2, name="L")
-    R = Lf.rotate_axis("y", q3, name="R")
-    C = ds.Point("O").locate(x * N.x + y * N.y + r * Lf.z, name="C")
-    disc = ds.RigidBody(m, C, R, inertia=(m * r**2 / 4, m * r**2 / 2, m * r**2 / 4))
-    slip = C.velocity(N) - R.angular_velocity.cross(r * Lf.z)  # the contact point at rest
-    L = ds.Lagrangian.from_bodies([disc], gravity=-g * N.z, coordinates=[q1, q2, q3, x, y],
-                                  nonholonomic=[slip.dot(N.x), slip.dot(N.y)])
-    E, phi = L.equations().state_space(independent=[q1, q2, q3], multipliers=False).implicit
-    Q = me.dynamicsymbols("q1 q2 q3 x y")
-    U = me.dynamicsymbols("u1:6")
-    NN = me.ReferenceFrame("N")
-    YY = NN.orientnew("Y", "Axis", [Q[0], NN.z])
-    LL = YY.orientnew("L", "Axis", [Q[1], YY.x])
-    RR = LL.orientnew("R", "Axis", [Q[2], LL.y])
-    O = me.Point("O")
-    O.set_vel(NN, 0)
-    D = O.locatenew("D", Q[3] * NN.x + Q[4] * NN.y + r * LL.z)
-    D.set_vel(NN, D.pos_from(O).dt(NN))
-    to_u = {Q[i].diff(): U[i] for i in range(5)}
-    vc = [(D.pos_from(O).dt(NN).subs(to_u) - RR.ang_vel_in(NN).subs(to_u).cross(r * LL.z))
-          .dot(e) for e in (NN.x, NN.y)]
-    KM = me.KanesMethod(NN, Q, U[:3], kd_eqs=[Q[i].diff() - U[i] for i in range(5)],
-                        u_dependent=U[3:], velocity_constraints=vc)
-    KM.kanes_equations([me.RigidBody("R", D, RR, m, (me.inertia(RR, m * r**2 / 4,
-                                                                 m * r**2 / 2,
-                                                                 m * r**2 / 4), D))],
-                       [(D, -m * g * NN.z)])
+    from dynsim.examples import rolling_disc as disc
+    ex = disc()
+    m, g, r = ex.params
+    q1, q2, q3, x, y = ex.q
+    E, phi = ex.model.equations().state_space(independent=[q1, q2, q3],
+                                              multipliers=False).implicit
+    KM, Q, U, vc = rolling_disc(m, g, r)
     rng = np.random.default_rng(1)
     for _ in range(3):
         vals = {m: rng.uniform(0.5, 2), g: 9.81, r: rng.uniform(0.5, 2)}

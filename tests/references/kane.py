@@ -1,0 +1,55 @@
+"""Reference models in sympy.physics.mechanics' KanesMethod, for the 3D mechanics tests and
+benchmarks (tests/describe/test_bodies.py, test_nonholonomic.py, benchmarks/bench_bodies.py):
+each takes the parameter symbols and returns the KanesMethod after kanes_equations."""
+
+from __future__ import annotations
+
+import sympy.physics.mechanics as me
+
+
+def kane(frame, qs, bodies, loads, us=None, **constraints):
+    """KanesMethod with u_i = q_i' (kinematic equations q' - u = 0)."""
+    us = us or me.dynamicsymbols(f"u0:{len(qs)}")
+    n = len(qs) - len(constraints.get("u_dependent", []))
+    KM = me.KanesMethod(frame, qs, us[:n], kd_eqs=[q.diff() - u for q, u in zip(qs, us)],
+                        **constraints)
+    KM.kanes_equations(bodies, loads)
+    return KM, us
+
+
+def symmetric_top(m, g, l, I1, I3):
+    """A heavy symmetric top on a fixed tip: ZXZ angles (psi, theta, phi), centre of mass
+    at l along the symmetry axis."""
+    q = me.dynamicsymbols("psi theta phi")
+    N = me.ReferenceFrame("N")
+    B = N.orientnew("B", "Body", q, "ZXZ")
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    C = O.locatenew("C", l * B.z)
+    C.v2pt_theory(O, N, B)
+    body = me.RigidBody("B", C, B, m, (me.inertia(B, I1, I1, I3), C))
+    KM, us = kane(N, q, [body], [(C, -m * g * N.z)])
+    return KM, q, us
+
+
+def rolling_disc(m, g, r):
+    """A thin disc rolling without slipping: yaw q1, lean q2, spin q3, contact x, y; the
+    dependent speeds are x' and y'."""
+    Q = me.dynamicsymbols("q1 q2 q3 x y")
+    U = me.dynamicsymbols("u1:6")
+    N = me.ReferenceFrame("N")
+    Y = N.orientnew("Y", "Axis", [Q[0], N.z])
+    L = Y.orientnew("L", "Axis", [Q[1], Y.x])
+    R = L.orientnew("R", "Axis", [Q[2], L.y])
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    D = O.locatenew("D", Q[3] * N.x + Q[4] * N.y + r * L.z)
+    D.set_vel(N, D.pos_from(O).dt(N))
+    to_u = {Q[i].diff(): U[i] for i in range(5)}
+    vc = [(D.pos_from(O).dt(N).subs(to_u) - R.ang_vel_in(N).subs(to_u).cross(r * L.z)).dot(e)
+          for e in (N.x, N.y)]
+    disc = me.RigidBody("R", D, R, m, (me.inertia(R, m * r**2 / 4, m * r**2 / 2,
+                                                  m * r**2 / 4), D))
+    KM, _ = kane(N, Q, [disc], [(D, -m * g * N.z)], us=U, u_dependent=U[3:],
+                 velocity_constraints=vc)
+    return KM, Q, U, vc
