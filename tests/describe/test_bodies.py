@@ -162,3 +162,31 @@ def test_a_quaternion_frame_is_the_axis_rotation_it_encodes():
     A = N.rotate_axis("z", a, name="A")
     assert sp.simplify(Q.R - A.R) == sp.zeros(3, 3)
     assert sp.simplify(Q.w_own - sp.Matrix([0, 0, a.diff(t)])) == sp.zeros(3, 1)
+
+
+def test_sympy_mechanics_bodies_are_accepted_and_give_the_same_top():
+    """A user's own sympy.physics.mechanics top (ReferenceFrame, Point, RigidBody, a load
+    at the centre) gives the equations of dynsim's own kinematics: its dynamicsymbols
+    become dynsim coordinates of the same names."""
+    from dynsim.examples import symmetric_top as top
+    ex = top()
+    m, g, l, I1, I3 = ex.params
+    F = sp.Symbol("F", real=True)
+    q = me.dynamicsymbols("psi theta phi")
+    N = me.ReferenceFrame("N")
+    B = N.orientnew("B", "Body", q, "ZXZ")
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    C = O.locatenew("C", l * B.z)
+    C.v2pt_theory(O, N, B)
+    body = me.RigidBody("B", C, B, m, (me.inertia(B, I1, I1, I3), C))
+    theirs = ds.Lagrangian.from_bodies([body], gravity=-g * N.z, frame=N, origin=O,
+                                       coordinates=q, loads=[(C, F * N.x)])
+    assert [str(c) for c in theirs.coordinates] == ["psi(t)", "theta(t)", "phi(t)"]
+    mine = ds.Lagrangian.from_bodies([ex.body], gravity=-g * ex.N.z, coordinates=ex.q,
+                                     loads=[(ex.body.center, F * ex.N.x)])
+    assert sp.simplify(theirs.T - mine.T) == 0 and sp.simplify(theirs.V - mine.V) == 0
+    for qi in ex.q:
+        assert sp.simplify(theirs.forces[qi] - mine.forces[qi]) == 0
+    with pytest.raises(ModelError, match="not a mix"):
+        ds.Lagrangian.from_bodies([body, ex.body], frame=N, coordinates=q)

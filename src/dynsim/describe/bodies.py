@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from ..errors import ModelError
 from ..symbols import t
@@ -303,11 +304,62 @@ def _inertia(spec, name: str) -> sp.Matrix:
     return matrix
 
 
+def from_mechanics(expr):
+    """An expression of sympy.physics.mechanics (its dynamicsymbols are functions of
+    ``Symbol('t')``) in dynsim's terms: each q(t) becomes the coordinate q of dynsim's real
+    t, its derivatives the coordinate's, and t dynsim's t."""
+    t_me = sp.Symbol("t")
+    expr = sp.sympify(expr)
+    rep = {}
+    for d in expr.atoms(sp.Derivative):
+        f = d.expr
+        if isinstance(f, AppliedUndef) and f.args == (t_me,) and set(d.variables) == {t_me}:
+            rep[d] = sp.Function(f.func.__name__, real=True)(t).diff(t, len(d.variables))
+    expr = expr.xreplace(rep)
+    funcs = {f: sp.Function(f.func.__name__, real=True)(t) for f in expr.atoms(AppliedUndef)
+             if f.args == (t_me,)}
+    return expr.xreplace(funcs).xreplace({t_me: t})
+
+
+def _mechanics_energies(bodies, frame, gravity, loads, coordinates, origin):
+    """(T, V, forces) of sympy.physics.mechanics Particles and RigidBodies in its frame."""
+    import sympy.physics.mechanics as me  # (only for a user who already has its objects)
+    T = sum((from_mechanics(b.kinetic_energy(frame)) for b in bodies), sp.S.Zero)
+    V = sp.S.Zero
+    for b in bodies:
+        if getattr(b, "potential_energy", 0) != 0:
+            V += from_mechanics(b.potential_energy)
+        elif gravity is not None:
+            if origin is None:
+                raise ModelError("from_bodies: with sympy.physics.mechanics bodies and gravity"
+                                 ", give origin= (a me.Point at rest) to measure heights from")
+            point = b.masscenter if isinstance(b, me.RigidBody) else b.point
+            V -= from_mechanics(b.mass * gravity.dot(point.pos_from(origin)))
+    forces = {q: sp.S.Zero for q in coordinates}
+    for where, vec in loads:
+        rate = (where.vel(frame) if isinstance(where, me.Point) else where.ang_vel_in(frame))
+        v = from_mechanics(rate.to_matrix(frame))
+        F = from_mechanics(vec.to_matrix(frame))
+        for q in coordinates:
+            forces[q] += (F.T * v.diff(q.diff(t)))[0, 0]
+    return T, V, forces
+
+
+def _is_mechanics(obj) -> bool:
+    return type(obj).__module__.startswith("sympy.physics")
+
+
 def energies(bodies: Sequence, frame: Frame, gravity: Vector | None = None,
-             loads: Sequence = (), coordinates: Sequence = ()) -> tuple:
+             loads: Sequence = (), coordinates: Sequence = (), origin=None) -> tuple:
     """(T, V, forces) of ``bodies`` (Particles and RigidBodies) in the inertial ``frame``:
     V from gravity, the generalized forces of ``loads`` — (point, force vector) or (frame,
     torque vector) pairs — on each coordinate by its partial velocities."""
+    if any(_is_mechanics(b) for b in bodies) or _is_mechanics(frame):
+        if not all(_is_mechanics(b) for b in bodies) or not _is_mechanics(frame):
+            raise ModelError("from_bodies: give either dynsim bodies and frames or "
+                             "sympy.physics.mechanics ones (with its ReferenceFrame as "
+                             "frame=), not a mix")
+        return _mechanics_energies(bodies, frame, gravity, loads, coordinates, origin)
     T = sp.S.Zero
     V = sp.S.Zero
     for b in bodies:
@@ -335,4 +387,4 @@ def energies(bodies: Sequence, frame: Frame, gravity: Vector | None = None,
     return T, V, forces
 
 
-__all__ = ["Frame", "Point", "Vector", "Particle", "RigidBody", "energies"]
+__all__ = ["Frame", "Point", "Vector", "Particle", "RigidBody", "energies", "from_mechanics"]

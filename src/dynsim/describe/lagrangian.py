@@ -36,7 +36,7 @@ from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
 from ..sparse import SparseRows
 from ..symbols import Multiplier, is_coordinate, t
-from .bodies import Particle, RigidBody, energies
+from .bodies import Particle, RigidBody, _is_mechanics, energies, from_mechanics
 from .hamiltonian import Hamiltonian, legendre
 from .nonholonomic import NonholonomicEquations, constraint_rows
 
@@ -146,11 +146,14 @@ class Lagrangian:
     def from_bodies(cls, bodies: Sequence, gravity=None, loads: Sequence = (),
                     coordinates: Sequence | None = None, D=0, frame=None,
                     constraints: Sequence | None = None,
-                    nonholonomic: Sequence | None = None) -> Lagrangian:
+                    nonholonomic: Sequence | None = None, origin=None) -> Lagrangian:
         """The Lagrangian of particles and rigid bodies in 3D (:mod:`dynsim.describe.
         bodies`): T their kinetic energies in the inertial frame (the root of their frame
         tree, or ``frame``), V from ``gravity`` (a vector, e.g. -g * N.z), the generalized
-        forces of ``loads`` ((point, force) or (frame, torque) pairs), and D as given."""
+        forces of ``loads`` ((point, force) or (frame, torque) pairs), and D as given.
+        sympy.physics.mechanics Particles and RigidBodies are accepted too, with its
+        ReferenceFrame as ``frame`` and a fixed point as ``origin`` for gravity; their
+        dynamicsymbols become dynsim coordinates of the same names."""
         bodies = list(bodies)
         if not bodies:
             raise ModelError("from_bodies: give at least one ds.Particle or ds.RigidBody")
@@ -162,10 +165,13 @@ class Lagrangian:
             if frame is None:
                 raise ModelError("from_bodies: give frame=, the inertial frame")
             frame = frame.root
-        T, V, _ = energies(bodies, frame, gravity)
+        T, V, _ = energies(bodies, frame, gravity, origin=origin)
         if coordinates is None:
             coordinates = _read_coordinates(T, V, D)
-        _, _, forces = energies([], frame, None, loads, coordinates)
+        else:
+            coordinates = [from_mechanics(q) for q in coordinates]
+        _, _, forces = energies(bodies[:0] if not _is_mechanics(frame) else bodies, frame,
+                                None, loads, coordinates, origin=origin)
         return cls(T, V, D, forces={q: Q for q, Q in forces.items() if Q != 0},
                    coordinates=coordinates, constraints=constraints,
                    nonholonomic=nonholonomic)
