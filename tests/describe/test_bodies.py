@@ -104,17 +104,17 @@ def test_a_spherical_pendulum_particle_has_kanes_accelerations():
 
 
 def test_a_torque_free_asymmetric_body_conserves_energy_and_angular_momentum():
-    """Tait-Bryan ZYX angles, I = (1, 2, 3), 100 s at rtol 1e-12: T and |H| (H = R I w) stay
-    constant to 1e-9 of their size."""
+    """Tait-Bryan ZYX angles, I = (1, 2, 3), 100 s by Gauss-Legendre 6 (step 1e-3): T and
+    |H| (H = R I w, in the inertial frame) stay constant to 1e-12 of their size."""
     ps, th, ph = ds.coordinates("yaw pitch roll")
     N = ds.Frame("N")
     B = N.rotate("ZYX", (ps, th, ph), name="B")
     body = ds.RigidBody(1, ds.Point("O"), B, inertia=(1, 2, 3))
     L = ds.Lagrangian.from_bodies([body], coordinates=[ps, th, ph])
     ss = L.equations().state_space()
-    te = np.linspace(0, 20, 201)
-    res = ss.simulate(20.0, x0={ps: 0.1, th: 0.2, ph: 0.3, "yaw_dot": 0.3, "pitch_dot": 0.5,
-                                "roll_dot": 1.0}, t_eval=te, rtol=1e-12, atol=1e-12)
+    te = np.linspace(0, 100, 501)
+    res = ss.simulate(100.0, x0={ps: 0.1, th: 0.2, ph: 0.3, "yaw_dot": 0.3, "pitch_dot": 0.5,
+                                 "roll_dot": 1.0}, t_eval=te, method="gauss6", step=1e-3)
     w = B.w_own
     Tsym = body.kinetic_energy(N)
     Hvec = B.R * body.inertia * w
@@ -127,7 +127,7 @@ def test_a_torque_free_asymmetric_body_conserves_energy_and_angular_momentum():
     cols = [res[n] for n in rep_names] + [res[n + "_dot"] for n in rep_names]
     T_ = np.array([fT(*row) for row in zip(*cols)])
     H_ = np.array([np.linalg.norm(fH(*row)) for row in zip(*cols)])
-    assert np.ptp(T_) < 1e-9 * T_[0] and np.ptp(H_) < 1e-9 * H_[0]
+    assert np.ptp(T_) < 1e-12 * T_[0] and np.ptp(H_) < 1e-12 * H_[0]
 
 
 def test_bad_kinematics_is_named():
