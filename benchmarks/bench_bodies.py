@@ -19,7 +19,7 @@ from _common import fmt, machine
 
 import dynsim as ds
 from dynsim import examples
-from tests.references.kane import rolling_disc, symmetric_top
+from tests.references.kane import cart_chain, rolling_disc, symmetric_top
 
 t = ds.t
 
@@ -53,12 +53,22 @@ def disc_kane():
     return KM.mass_matrix_full, KM.forcing_full
 
 
+def chain_dynsim():
+    return examples.cart_chain_3d().model.equations().state_space()
+
+
+def chain_kane():
+    KM, _, _ = cart_chain(*sp.symbols("M m l g", positive=True))
+    return KM.mass_matrix_full, KM.forcing_full
+
+
 def main():
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f}")
     print(f"\n{'system':<28} | {'dynsim':>9} | {'KanesMethod':>11} | {'ratio':>7}")
     print("-" * 66)
     for name, ours, kane in (("heavy symmetric top", top_dynsim, top_kane),
-                             ("rolling disc (nonholonomic)", disc_dynsim, disc_kane)):
+                             ("rolling disc (nonholonomic)", disc_dynsim, disc_kane),
+                             ("3-link chain on a cart, 3D", chain_dynsim, chain_kane)):
         t_d, _ = best(ours)
         t_k, _ = best(kane)
         print(f"{name:<28} | {fmt(t_d):>9} | {fmt(t_k):>11} | {t_k / t_d:>6.2f}x")

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import sympy as sp
 
 from .describe import Lagrangian
-from .describe.bodies import Frame, Point, RigidBody
+from .describe.bodies import Frame, Particle, Point, RigidBody
 from .describe.network import (
     Capacitor,
     Damper,
@@ -73,6 +73,25 @@ def rolling_disc() -> SimpleNamespace:
     model = Lagrangian.from_bodies([disc], gravity=-g * N.z, coordinates=[q1, q2, q3, x, y],
                                    nonholonomic=[slip.dot(N.x), slip.dot(N.y)])
     return SimpleNamespace(model=model, q=[q1, q2, q3, x, y], params=[m, g, r])
+
+
+def cart_chain_3d() -> SimpleNamespace:
+    """A cart (mass M) on N.x carrying three point masses m on massless links of length l:
+    the first turns about N.y, the second about the first link's x, the third about the
+    second's y (a chain that leaves the plane); gravity g along -N.z."""
+    M, m, l, g = parameters("M m l g")
+    x, a, b, c = coordinates("x a b c")
+    N = Frame("N")
+    A = N.rotate_axis("y", a, name="A")
+    B = A.rotate_axis("x", b, name="B")
+    C = B.rotate_axis("y", c, name="C")
+    P0 = Point("O").locate(x * N.x, name="P0")
+    P1 = P0.locate(-l * A.z, name="P1")
+    P2 = P1.locate(-l * B.z, name="P2")
+    P3 = P2.locate(-l * C.z, name="P3")
+    parts = [Particle(M, P0)] + [Particle(m, P) for P in (P1, P2, P3)]
+    model = Lagrangian.from_bodies(parts, gravity=-g * N.z, coordinates=[x, a, b, c])
+    return SimpleNamespace(model=model, q=[x, a, b, c], params=[M, m, l, g])
 
 
 def dc_motor() -> SimpleNamespace:

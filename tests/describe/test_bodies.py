@@ -190,3 +190,11 @@ def test_sympy_mechanics_bodies_are_accepted_and_give_the_same_top():
         assert sp.simplify(theirs.forces[qi] - mine.forces[qi]) == 0
     with pytest.raises(ModelError, match="not a mix"):
         ds.Lagrangian.from_bodies([body, ex.body], frame=N, coordinates=q)
+
+
+def test_a_three_link_chain_on_a_cart_in_3d_has_kanes_accelerations():
+    from dynsim.examples import cart_chain_3d
+    from tests.references.kane import cart_chain
+    ex = cart_chain_3d()
+    KM, kq, us = cart_chain(*ex.params)
+    compare(ex.model.equations(), ex.q, KM, kq, us, ex.params)

@@ -53,3 +53,26 @@ def rolling_disc(m, g, r):
     KM, _ = kane(N, Q, [disc], [(D, -m * g * N.z)], us=U, u_dependent=U[3:],
                  velocity_constraints=vc)
     return KM, Q, U, vc
+
+
+def cart_chain(M, m, l, g):
+    """A cart on N.x carrying a chain of three point masses on massless links turning about
+    N.y, then the first link's x, then the second's y (a 3D chain): coordinates x, a, b, c."""
+    q = me.dynamicsymbols("x a b c")
+    N = me.ReferenceFrame("N")
+    A = N.orientnew("A", "Axis", [q[1], N.y])
+    B = A.orientnew("B", "Axis", [q[2], A.x])
+    C = B.orientnew("C", "Axis", [q[3], B.y])
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    P0 = O.locatenew("P0", q[0] * N.x)
+    P1 = P0.locatenew("P1", -l * A.z)
+    P2 = P1.locatenew("P2", -l * B.z)
+    P3 = P2.locatenew("P3", -l * C.z)
+    for P in (P0, P1, P2, P3):
+        P.set_vel(N, P.pos_from(O).dt(N))
+    parts = [me.Particle("cart", P0, M)] + [me.Particle(f"m{i}", P, m)
+                                            for i, P in enumerate((P1, P2, P3), 1)]
+    loads = [(P, -mass * g * N.z) for P, mass in ((P1, m), (P2, m), (P3, m))]
+    KM, us = kane(N, q, parts, loads)
+    return KM, q, us
