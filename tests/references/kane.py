@@ -17,6 +17,18 @@ def kane(frame, qs, bodies, loads, us=None, **constraints):
     return KM, us
 
 
+def axis_chain(names: str, angles, axes: str):
+    """The inertial frame N, a chain of frames each turned about an axis of the one before
+    ("zxy": the first about N.z, ...), and a point O at rest in N."""
+    N = me.ReferenceFrame("N")
+    frames = [N]
+    for name, angle, axis in zip(names.split(), angles, axes):
+        frames.append(frames[-1].orientnew(name, "Axis", [angle, getattr(frames[-1], axis)]))
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    return frames, O
+
+
 def symmetric_top(m, g, l, I1, I3):
     """A heavy symmetric top on a fixed tip: ZXZ angles (psi, theta, phi), centre of mass
     at l along the symmetry axis."""
@@ -37,12 +49,7 @@ def rolling_disc(m, g, r):
     dependent speeds are x' and y'."""
     Q = me.dynamicsymbols("q1 q2 q3 x y")
     U = me.dynamicsymbols("u1:6")
-    N = me.ReferenceFrame("N")
-    Y = N.orientnew("Y", "Axis", [Q[0], N.z])
-    L = Y.orientnew("L", "Axis", [Q[1], Y.x])
-    R = L.orientnew("R", "Axis", [Q[2], L.y])
-    O = me.Point("O")
-    O.set_vel(N, 0)
+    (N, _, L, R), O = axis_chain("Y L R", Q[:3], "zxy")
     D = O.locatenew("D", Q[3] * N.x + Q[4] * N.y + r * L.z)
     D.set_vel(N, D.pos_from(O).dt(N))
     to_u = {Q[i].diff(): U[i] for i in range(5)}
@@ -59,12 +66,7 @@ def cart_chain(M, m, l, g):
     """A cart on N.x carrying a chain of three point masses on massless links turning about
     N.y, then the first link's x, then the second's y (a 3D chain): coordinates x, a, b, c."""
     q = me.dynamicsymbols("x a b c")
-    N = me.ReferenceFrame("N")
-    A = N.orientnew("A", "Axis", [q[1], N.y])
-    B = A.orientnew("B", "Axis", [q[2], A.x])
-    C = B.orientnew("C", "Axis", [q[3], B.y])
-    O = me.Point("O")
-    O.set_vel(N, 0)
+    (N, A, B, C), O = axis_chain("A B C", q[1:], "yxy")
     P0 = O.locatenew("P0", q[0] * N.x)
     P1 = P0.locatenew("P1", -l * A.z)
     P2 = P1.locatenew("P2", -l * B.z)
