@@ -94,3 +94,17 @@ def test_bad_sensitivity_requests_are_named(double):
         sensitivity_model(ss, ["x0:q7"])
     with pytest.raises(ModelError, match="asked for twice"):
         sensitivity_model(ss, [ex.g, "g"])
+
+
+def test_non_smooth_models_and_events_are_refused_not_differentiated_wrongly():
+    """At a switch or an event the sensitivities jump; those jumps are not computed, so such
+    models are refused rather than given sensitivities that are wrong after the switch."""
+    x = sp.Symbol("x")
+    a = ds.parameters("a")
+    friction = ds.StateSpace([-a * sp.sign(x)], [x])
+    with pytest.raises(ModelError, match="non-smooth terms"):
+        sensitivity_model(friction, [a])
+    smooth = ds.StateSpace([-a * x], [x])
+    with pytest.raises(ModelError, match="with events are not available"):
+        sensitivities(smooth, 1.0, [a], x0={x: 1.0}, params={a: 1.0},
+                      events=[ds.Event(x - 0.5)])

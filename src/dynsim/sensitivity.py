@@ -95,6 +95,11 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
     if model.contract.samples:
         raise ModelError("sensitivities of a model with sampled (discrete) states are not "
                          "available: the samples' updates are not differentiated")
+    if model.contract.switching_surfaces:
+        raise ModelError("sensitivities of a model with non-smooth terms (sign, Abs, "
+                         "friction, saturation, switches) are not available: at a switch the "
+                         "sensitivities jump, and those jump conditions are not computed; a "
+                         "smooth model only")
     ps, ks, names = _wrt_names(model, wrt)
     memo = model.contract.cache.setdefault("sensitivity_models", {})
     if names in memo:
@@ -225,6 +230,9 @@ def sensitivities(model: StateSpace, t_span, wrt, x0: Mapping | None = None,
     sqrt(n / N), n of N states, and the sensitivities' made inert, which leaves the norm of
     the model's own error unchanged.)"""
     sm = sensitivity_model(model, wrt)
+    if options.get("events"):
+        raise ModelError("sensitivities with events are not available: a reset or a terminal "
+                         "event makes the sensitivities jump, which is not computed")
     if not error_control:
         n, N = len(sm.state_names), len(sm.model.state_names)
         f = (n / N) ** 0.5

@@ -41,7 +41,14 @@ from .analysis.response import step_info
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
 from .invariants import check_initial, drift_note
-from .model import assumption_rules, check_assumptions, contract_of, key_name, refuse_bool
+from .model import (
+    assumption_rules,
+    check_assumptions,
+    contract_of,
+    key_name,
+    refuse_bool,
+    refuse_sampled,
+)
 from .numeric import build, codegen, integrators, lti
 from .numeric.integrators import Integrator
 from .numeric.status import Status
@@ -992,6 +999,7 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
     if events:
         raise ModelError(f"method={name!r} has no event location: its steps are uniform; use "
                          "an adaptive method for events")
+    refuse_sampled(model, f"method={name!r}")
     opts = _options(model, t_span, 1e-6, atol, "RK45", t_eval, max_steps, None, None)
     signals = _signals(model, inputs)
     prep = _prepared(model, [], signals, jacobian=False)

@@ -81,3 +81,13 @@ def test_what_a_symplectic_method_cannot_do_is_refused(kepler, oscillator):
     with pytest.raises(ds.SimulationError, match="did not converge") as info:
         ss.simulate(50.0, x0=x0, method="gauss6", step=3.0)
     assert info.value.result.t[-1] < 50.0
+
+
+def test_a_sampled_controller_is_refused_by_the_fixed_step_methods():
+    """The fixed-step loop does not apply sample updates: refused, not run wrongly."""
+    x = sp.Symbol("x")
+    u = sp.Symbol("u_held")
+    model = ds.StateSpace.from_implicit(sp.eye(2), [-x + u, 0], [x, u],
+                                        updates={u: -0.5 * x}, sample_time=0.1)
+    with pytest.raises(ModelError, match="sampled controller"):
+        model.simulate(1.0, x0={x: 1.0, u: 0.0}, method="gauss4", step=0.01)
