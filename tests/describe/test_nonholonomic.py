@@ -95,3 +95,20 @@ def test_bad_nonholonomic_constraints_are_named(sled):
         L.equations().state_space(speeds={"a": th.diff(t), "b": knife})
     with pytest.raises(ModelError, match="leave 2 independent speeds"):
         L.equations().state_space(independent=[th])
+
+
+def test_noether_is_refused_with_nonholonomic_constraints(sled):
+    """The free sled conserves m x' by Noether; the knife edge's force does not: refused."""
+    L, _, _ = sled
+    with pytest.raises(ModelError, match="nonholonomic constraints' forces"):
+        L.conserved_quantities()
+
+
+def test_the_derivation_shows_the_constraint_forces(sled):
+    """Each coordinate's equation carries sum_k A_ki lambda_k: the sled's x equation is
+    m x'' = -sin(theta) lambda_0."""
+    L, (x, y, th), (m, J) = sled
+    steps = L.derivation()
+    lam = sp.Symbol("lambda_0")
+    eq_x = [s.equation for s in steps if s.coordinate == x][0]
+    assert sp.simplify(eq_x.lhs - eq_x.rhs - (m * x.diff(t, 2) + sp.sin(th) * lam)) == 0

@@ -346,6 +346,11 @@ class Lagrangian:
     def conserved_quantities(self) -> dict[str, sp.Expr]:
         """Momenta of cyclic coordinates and the energy function h, where they are
         conserved (Noether); see :func:`conserved_quantities`."""
+        if self._nonholonomic:
+            raise ModelError("conserved_quantities: the nonholonomic constraints' forces do "
+                             "work against the momenta Noether's theorem finds for the free "
+                             "Lagrangian (a sled's x momentum is not conserved); check a "
+                             "candidate along a simulated run instead")
         return conserved_quantities(self)
 
     def hamiltonian(self, momenta: Sequence | None = None) -> Hamiltonian:
@@ -396,8 +401,14 @@ class Lagrangian:
         eom, steps = self._derived
         table = eom.table
         out = []
+        A = self.equations().constraint_matrix if self._nonholonomic else None
+        lam = sp.symbols(f"lambda_0:{A.rows}") if A is not None else ()
         for i, q in enumerate(self.coordinates):
             p, dpdt, dLdq, dDdv = (table.to_sympy(e) for e in steps[i])
+            equation = eom.equations[i]
+            if A is not None:  # the constraint forces of A q' + b = 0 on this coordinate
+                equation = sp.Eq(equation.lhs, equation.rhs + sum(
+                    (A[k, i] * lam[k] for k in range(A.rows)), sp.S.Zero))
             out.append(
                 DerivationStep(
                     coordinate=q,
@@ -406,7 +417,7 @@ class Lagrangian:
                     dL_dq=dLdq,
                     dD_dqdot=dDdv,
                     Q=self.forces[q],
-                    equation=eom.equations[i],
+                    equation=equation,
                 )
             )
         return Derivation(self.T - self.V, out)
