@@ -198,3 +198,42 @@ def test_a_three_link_chain_on_a_cart_in_3d_has_kanes_accelerations():
     ex = cart_chain_3d()
     KM, kq, us = cart_chain(*ex.params)
     compare(ex.model.equations(), ex.q, KM, kq, us, ex.params)
+
+
+def test_the_intermediate_axis_flip_period_is_the_elliptic_closed_form():
+    """Torque-free body I = (1, 2, 3) spun near its intermediate axis, w0 = (0.3, 1, 0.05)
+    (L^2 < 2 E I2: the flips go round axis 1): w2 follows sn of period 4 K(k) / lam with
+    lam^2 = (I2 - I1)(2E I3 - L^2)/(I1 I2 I3), k^2 = (I3 - I2)(L^2 - 2E I1) /
+    ((I2 - I1)(2E I3 - L^2)) (Landau & Lifshitz, Mechanics, section 37, axes 1 and 3
+    exchanged). ZXZ angles from theta = pi/2, which stays clear of their singularity."""
+    from scipy.special import ellipk
+    In = np.array([1.0, 2.0, 3.0])
+    w0 = np.array([0.3, 1.0, 0.05])
+    L2, E2 = np.sum((In * w0) ** 2), np.sum(In * w0**2)
+    lam = np.sqrt((In[1] - In[0]) * (E2 * In[2] - L2) / In.prod())
+    k2 = (In[2] - In[1]) * (L2 - E2 * In[0]) / ((In[1] - In[0]) * (E2 * In[2] - L2))
+    period = 4 * ellipk(k2) / lam
+    psi, th, ph = ds.coordinates("psi theta phi")
+    N = ds.Frame("N")
+    B = N.rotate("ZXZ", (psi, th, ph), name="B")
+    body = ds.RigidBody(1, ds.Point("O"), B, inertia=tuple(In))
+    ss = ds.Lagrangian.from_bodies([body], coordinates=[psi, th, ph]).equations().state_space()
+    q0 = {psi: 0.0, th: np.pi / 2, ph: 0.0}
+    r = sp.symbols("r0:3")
+    w_at = B.w_own.xreplace({q.diff(t): ri for q, ri in zip([psi, th, ph], r)}).subs(q0)
+    rates = sp.solve([w_at[i] - w0[i] for i in range(3)], r)
+    x0 = {**q0, **{f"{n}_dot": float(rates[ri]) for n, ri in zip(("psi", "theta", "phi"), r)}}
+    te = np.linspace(0, 60, 60001)
+    res = ss.simulate(60.0, x0=x0, t_eval=te, rtol=1e-12, atol=1e-12, method="DOP853")
+    X = sp.symbols("x0:6")
+    rep = {**{q.diff(t): X[3 + i] for i, q in enumerate([psi, th, ph])},
+           **{q: X[i] for i, q in enumerate([psi, th, ph])}}
+    w2 = sp.lambdify(X, B.w_own[1].xreplace(rep), "numpy")(
+        *[res[n] for n in ("psi", "theta", "phi")],
+        *[res[n + "_dot"] for n in ("psi", "theta", "phi")])
+    k = np.flatnonzero(np.sign(w2[1:]) != np.sign(w2[:-1]))
+    crossings = te[k] - w2[k] * (te[k + 1] - te[k]) / (w2[k + 1] - w2[k])
+    assert len(crossings) >= 6
+    measured = 2 * np.mean(np.diff(crossings))
+    assert measured == pytest.approx(period, rel=1e-6)
+    assert np.abs(np.sin(res["theta"])).min() > 0.2
