@@ -135,11 +135,13 @@ class Lagrangian:
                 raise ModelError("holonomic and nonholonomic constraints together are not "
                                  "supported yet: eliminate the holonomic ones by choosing "
                                  "independent coordinates")
-            constraint_rows(nonholonomic, coordinates)  # (checked here, where given)
+            rows = constraint_rows(nonholonomic, coordinates)  # (checked here, where given)
             if len(nonholonomic) >= len(coordinates):
                 raise ModelError(f"{len(nonholonomic)} nonholonomic constraints on "
                                  f"{len(coordinates)} coordinates leave no motion")
         object.__setattr__(self, "_nonholonomic", nonholonomic)
+        if nonholonomic:
+            object.__setattr__(self, "_nonholonomic_rows", rows)
         self._check_each_coordinate_appears()
 
     @classmethod
@@ -337,7 +339,7 @@ class Lagrangian:
             return eom
         held = self.__dict__.get("_nonholonomic_equations")
         if held is None:
-            A, b = constraint_rows(self._nonholonomic, self.coordinates)
+            A, b = self._nonholonomic_rows
             held = NonholonomicEquations(eom.mass_matrix, eom.forcing, A, b,
                                          self.coordinates, eom)
             object.__setattr__(self, "_nonholonomic_equations", held)

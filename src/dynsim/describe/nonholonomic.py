@@ -23,7 +23,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import symengine as se
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from ..algebra import display_name
 from ..errors import ModelError
@@ -48,7 +50,17 @@ def constraint_rows(constraints: Sequence, coordinates: Sequence):
         if cv.atoms(sp.Derivative):
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds velocities of "
                              "something that is not a coordinate")
-        row = [sp.diff(cv, v) for v in V]
+        # SymEngine's diff (a rolling condition is a long expression), over plain symbols
+        # that come back to the user's coordinates and parameters by name
+        Qs = sp.symbols(f"_nc0:{len(coordinates)}")
+        cq = cv.xreplace(dict(zip(coordinates, Qs)))
+        if cq.atoms(AppliedUndef):
+            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds a function of "
+                             "time that is not a coordinate")
+        back = {sp.Symbol(x.name): x for x in cq.free_symbols}
+        back.update({sp.Symbol(x.name): q for x, q in zip(Qs, coordinates)})
+        ce = se.sympify(cq)
+        row = [sp.sympify(se.diff(ce, se.Symbol(v.name))).xreplace(back) for v in V]
         if any(r.free_symbols & set(V) for r in row):
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 is not linear in the "
                              "velocities: a nonholonomic constraint is A(q, t) q' + b(q, t) = 0")
@@ -150,26 +162,9 @@ class NonholonomicEquations(Printable):
             Tm, c, u = self._by_subset(self._dependent(independent))
         qdot = Tm * sp.Matrix(u) + c
         on = dict(zip(vel, qdot))
-        X = sp.symbols(f"_nq0:{n}")
-        frozen = dict(zip(qs, X))
-        back = dict(zip(X, qs))
-
-        def rate(e):
-            """d/dt of e(q, t) along q' = T u + c (T and c hold no velocities)."""
-            ef = sp.sympify(e).xreplace(frozen)
-            out = sp.diff(ef, t).xreplace(back)
-            for i, x in enumerate(X):
-                d = sp.diff(ef, x)
-                if d != 0:
-                    out += d.xreplace(back) * qdot[i]
-            return out
-
+        E_u, phi_u, Tdot_u_cdot = _reduce(Tm, c, u, M.xreplace(on), F.xreplace(on), qs)
         k = n - m
-        Tdot_u_cdot = sp.Matrix([sum((rate(Tm[i, j]) * u[j] for j in range(k)), sp.S.Zero)
-                                 + rate(c[i]) for i in range(n)])
         Fon, Mon = F.xreplace(on), M.xreplace(on)
-        E_u = Tm.T * Mon * Tm  # (left unexpanded: the backend takes it as it is)
-        phi_u = Tm.T * (Fon - Mon * Tdot_u_cdot)
         states = [*qs, *u]
         E = sp.zeros(n + k, n + k)
         for i in range(n):
@@ -244,6 +239,54 @@ class NonholonomicEquations(Printable):
                 latex(self.forcing) + r" + A^T \lambda \\ " +
                 latex(self.constraint_matrix * qd + self.constraint_rhs) +
                 r" &= 0\end{aligned}$")
+
+
+def _reduce(Tm, c, u, M, F, qs):
+    """E_u = T^T M T, phi_u = T^T (F - M (T' u + c')) and T' u + c', with T' and c' along
+    q' = T u + c. The products and derivatives run in SymEngine (the rolling disc's in
+    tens of milliseconds instead of SymPy's seconds), over plain symbols, and come back to
+    the user's objects by name."""
+    n, k = Tm.rows, Tm.cols
+    Xq = sp.symbols(f"_rq0:{n}")
+    Vu = sp.symbols(f"_ru0:{k}")
+    plain = {**dict(zip(u, Vu)), **dict(zip(qs, Xq))}
+    originals = {}
+    for e in (Tm, c, M, F):
+        for sym in e.free_symbols:
+            originals[sym.name] = sym
+
+    def to_se(mat):
+        return se.Matrix(mat.rows, mat.cols, [se.sympify(x.xreplace(plain)) for x in mat])
+
+    T_, c_, M_, F_ = to_se(Tm), to_se(c), to_se(M), to_se(F)
+    X_ = [se.Symbol(x.name) for x in Xq]
+    V_ = se.Matrix(k, 1, [se.Symbol(v.name) for v in Vu])
+    t_ = se.Symbol(t.name)
+    qdot = T_ * V_ + c_
+
+    def rate(e):
+        out = se.diff(e, t_)
+        for i, x in enumerate(X_):
+            d = se.diff(e, x)
+            if d != 0:
+                out += d * qdot[i]
+        return out
+
+    Tdot = se.Matrix(n, 1, [sum((rate(T_[i, j]) * V_[j] for j in range(k)), se.Integer(0))
+                            + rate(c_[i]) for i in range(n)])
+    E_u = T_.T * M_ * T_
+    phi_u = T_.T * (F_ - M_ * Tdot)
+    back = {**{sp.Symbol(v.name): ui for v, ui in zip(Vu, u)},
+            **{sp.Symbol(x.name): q for x, q in zip(Xq, qs)},
+            **{sp.Symbol(name): sym for name, sym in originals.items()},
+            sp.Symbol(t.name): t}
+
+    def to_sp(mat):
+        return sp.Matrix(mat.rows, mat.cols,
+                         [sp.sympify(mat[i, j]).xreplace(back) for i in range(mat.rows)
+                          for j in range(mat.cols)])
+
+    return to_sp(E_u), to_sp(phi_u), to_sp(Tdot)
 
 
 __all__ = ["NonholonomicEquations", "constraint_rows"]
