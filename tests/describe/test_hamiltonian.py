@@ -131,3 +131,23 @@ def test_bad_hamiltonians_are_named():
     rel = ds.Lagrangian(T=-m * c0**2 * sp.sqrt(1 - x.diff(t)**2 / c0**2) + m * c0**2)
     with pytest.raises(ModelError, match="not linear in the velocities"):
         rel.hamiltonian()
+
+
+def test_the_double_pendulum_hamiltonian_moves_as_its_lagrangian():
+    """A coupled mass matrix (M^-1 by its adjugate, no simplification: this took minutes
+    with SymPy's simplify): the canonical model from p0 = M(q0) q0' follows Lagrange's."""
+    from dynsim.examples import n_link_pendulum
+    ex = n_link_pendulum(2)
+    H = ex.model.hamiltonian()
+    vals = {**{m: 1.0 for m in ex.m}, **{l: 1.0 for l in ex.l}, ex.g: 9.81}
+    q0, qd0 = [0.4, -0.2], [0.1, 0.3]
+    L = ex.model.T - ex.model.V
+    at = {**{q.diff(t): v for q, v in zip(ex.q, qd0)}, **dict(zip(ex.q, q0)), **vals}
+    p0 = [float(sp.diff(L, q.diff(t)).subs(at)) for q in ex.q]
+    te = np.linspace(0, 3, 31)
+    lag = ex.model.equations().state_space().simulate(
+        3.0, x0={**dict(zip(ex.q, q0)), "q0_dot": qd0[0], "q1_dot": qd0[1]}, params=vals,
+        t_eval=te, rtol=1e-11, atol=1e-12)
+    ham = H.state_space().simulate(3.0, x0={**dict(zip(ex.q, q0)), **dict(zip(H.momenta, p0))},
+                                   params=vals, t_eval=te, rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(ham["q1"], lag["q1"], atol=1e-8)

@@ -162,20 +162,25 @@ def legendre(T, V, D, forces: Mapping, coordinates: Sequence, momenta=None) -> H
                          "(T is not quadratic in them), so the Legendre transform has no "
                          "closed form here: state the system by its H with ds.Hamiltonian")
     b = sp.Matrix([p.xreplace(dict.fromkeys(Vs, 0)) for p in p_of_v])
-    if M.det() == 0:
+    # T = v^T M v / 2 + b^T v + T0, so p = M v + b and H = p . v - L = w^T M^-1 w / 2 - T0
+    # + V with w = p - b; M^-1 = adj(M) / det(M) keeps H one fraction without any
+    # simplification (SymPy's simplify took minutes on a double pendulum's H)
+    det = sp.trigsimp(sp.factor(M.det(method="berkowitz")))
+    if det == 0:
         raise ModelError("hamiltonian: the matrix d^2 L / dq'^2 is singular: a coordinate "
                          "has no inertia, and the Legendre transform does not exist (the "
                          "Lagrangian is degenerate)")
-    v_of_p = M.LUsolve(sp.Matrix(Ps) - b)  # (small n: the momenta are shown to the user)
-    v_of_p = [sp.simplify(e) for e in v_of_p]
+    adj = M.adjugate(method="berkowitz")
+    w = sp.Matrix(Ps) - b
+    v_of_p = list(adj * w / det)
+    T0 = sp.sympify(T).xreplace(to_sym).xreplace(dict.fromkeys(Vs, 0))
+    H = (w.T * adj * w)[0, 0] / (2 * det) - T0 + sp.sympify(V).xreplace(to_sym)
     at = dict(zip(Vs, v_of_p))
-    H = sum(P * v for P, v in zip(Ps, v_of_p)) - L.xreplace(at)
-    H = sp.simplify(H)
     back = {**dict(zip(Xs, coordinates)), **dict(zip(Ps, momenta))}
     Q = {}
     for q, v in zip(coordinates, Vs):
         Qi = sp.sympify(forces.get(q, 0)) - sp.diff(sp.sympify(D).xreplace(to_sym), v)
-        Q[q] = sp.simplify(Qi.xreplace(to_sym).xreplace(at)).xreplace(back)
+        Q[q] = Qi.xreplace(to_sym).xreplace(at).xreplace(back)
     velocities = {dq: e.xreplace(back) for dq, e in zip(vel, v_of_p)}
     return Hamiltonian(H.xreplace(back), coordinates, momenta, Q, velocities)
 
