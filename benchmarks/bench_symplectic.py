@@ -17,27 +17,24 @@ import os
 import time
 
 import numpy as np
-import sympy as sp
 from _common import fmt, machine
 from scipy.optimize import fsolve
 
-import dynsim as ds
+from dynsim import examples
 
 E_EXACT = -0.5
 P = 2 * np.pi
 
 
+ORBIT = examples.kepler(0.6)
+
+
 def model():
-    x, y = ds.coordinates("x y")
-    px, py = ds.coordinates("p_x p_y")
-    ham = ds.Hamiltonian((px**2 + py**2) / 2 - 1 / sp.sqrt(x**2 + y**2), [x, y], [px, py])
-    e = 0.6
-    x0 = {x: 1 - e, y: 0.0, px: 0.0, py: np.sqrt((1 + e) / (1 - e))}
-    return ham.state_space(), x0
+    return ORBIT.model, ORBIT.x0
 
 
 def energy_err(r):
-    return np.abs((r["p_x"]**2 + r["p_y"]**2) / 2 - 1 / np.hypot(r["x"], r["y"]) - E_EXACT)
+    return np.abs(ORBIT.energy(r) - E_EXACT)
 
 
 def scipy_midpoint(z0, h, n):

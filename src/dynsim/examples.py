@@ -9,6 +9,7 @@ import sympy as sp
 
 from .describe import Lagrangian
 from .describe.bodies import Frame, Particle, Point, RigidBody
+from .describe.hamiltonian import Hamiltonian
 from .describe.network import (
     Capacitor,
     Damper,
@@ -92,6 +93,22 @@ def cart_chain_3d() -> SimpleNamespace:
     parts = [Particle(M, P0)] + [Particle(m, P) for P in (P1, P2, P3)]
     model = Lagrangian.from_bodies(parts, gravity=-g * N.z, coordinates=[x, a, b, c])
     return SimpleNamespace(model=model, q=[x, a, b, c], params=[M, m, l, g])
+
+
+def kepler(e: float = 0.6) -> SimpleNamespace:
+    """A Kepler orbit in canonical form, H = |p|^2/2 - 1/|q| (unit masses and G), from the
+    pericenter of the orbit of eccentricity e and semi-major axis 1: energy E = -1/2 and
+    period 2 pi. ``energy(res)`` is H along a run."""
+    x, y = coordinates("x y")
+    px, py = coordinates("p_x p_y")
+    ham = Hamiltonian((px**2 + py**2) / 2 - 1 / sp.sqrt(x**2 + y**2), [x, y], [px, py])
+    x0 = {x: 1 - e, y: 0.0, px: 0.0, py: math.sqrt((1 + e) / (1 - e))}
+
+    def energy(res):
+        return (res["p_x"]**2 + res["p_y"]**2) / 2 - 1 / (res["x"]**2 + res["y"]**2) ** 0.5
+
+    return SimpleNamespace(model=ham.state_space(), hamiltonian=ham, x0=x0, E=-0.5,
+                           period=2 * math.pi, energy=energy)
 
 
 def dc_motor() -> SimpleNamespace:

@@ -170,7 +170,10 @@ class Sensitivities:
 
     trajectory: object
     smodel: SensitivityModel
-    wrt: tuple[str, ...]
+
+    @property
+    def wrt(self) -> tuple[str, ...]:
+        return self.smodel.wrt
 
     @property
     def t(self) -> np.ndarray:
@@ -249,7 +252,7 @@ def sensitivities(model: StateSpace, t_span, wrt, x0: Mapping | None = None,
             start[sm.state_sensitivity(state, w)] = 1.0 if one else 0.0
     res = sm.model.simulate(t_span, x0={**x0, **start}, inputs=inputs, params=params,
                             rtol=rtol, atol=atol, **options)
-    return Sensitivities(res, sm, sm.wrt)
+    return Sensitivities(res, sm)
 
 
 __all__ = ["sensitivity_model", "sensitivities", "SensitivityModel", "Sensitivities"]

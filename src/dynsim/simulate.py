@@ -1049,22 +1049,34 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
                          "fixed_step": (opts.t1 - opts.t0) / n_steps, "order": order,
                          "fixed_point_sweeps": int(run.njev), "compile_time": prep.compile_time,
                          "integration_time": t_done - t_int})
+    message = ""
+    if status.failed and status is not Status.INTERRUPTED:
+        at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names,
+                                                          keep["x_fail"][:nx]))
+        hint = (" (the stage equations' fixed-point iteration did not settle: take a "
+                "smaller step)" if status is Status.NOT_CONVERGED else "")
+        result.status = status.summary
+        message = (f"the {name} run failed at t = {run.t_fail:.10g} ({at}): "
+                   f"{status.summary}{hint}")
+    return _finished(result, status, interrupted, cb_errors, message,
+                     "interrupted (Ctrl-C): the result holds the run so far")
+
+
+def _finished(result, status, interrupted: bool, cb_errors, message: str,
+              interrupted_message: str):
+    """The end of one compiled run: Ctrl-C raises SimulationInterrupted, a failed input
+    function or a failed run SimulationError (each with the result so far); else the
+    result."""
     if interrupted or status is Status.INTERRUPTED:
-        result.message = "interrupted (Ctrl-C): the result holds the run so far"
+        result.message = message or interrupted_message
         raise SimulationInterrupted(result.message, result)
     if cb_errors:
         t_err, text, exc = cb_errors[0]
         result.status, result.message = "input function failed", f"{text} at t = {t_err:g}"
         raise SimulationError(result.message, result) from exc
     if status.failed:
-        at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names,
-                                                          keep["x_fail"][:nx]))
-        hint = (" (the stage equations' fixed-point iteration did not settle: take a "
-                "smaller step)" if status is Status.NOT_CONVERGED else "")
-        result.status = status.summary
-        result.message = (f"the {name} run failed at t = {run.t_fail:.10g} ({at}): "
-                          f"{status.summary}{hint}")
-        raise SimulationError(result.message, result)
+        result.message = message
+        raise SimulationError(message, result)
     return result
 
 
@@ -1122,17 +1134,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         "compile_time": prep.compile_time, "compile_cached": prep.cached,
         "integration_time": t_done - t_int, "wall_time": t_done - t_int,
     })
-    if interrupted or status is Status.INTERRUPTED:
-        result.message = message or "interrupted (Ctrl-C) as the run ended: it is complete"
-        raise SimulationInterrupted(result.message, result)
-    if cb_errors:
-        t_err, text, exc = cb_errors[0]
-        result.status, result.message = "input function failed", f"{text} at t = {t_err:g}"
-        raise SimulationError(result.message, result) from exc
-    if status.failed:
-        result.message = message
-        raise SimulationError(message, result)
-    return result
+    return _finished(result, status, interrupted, cb_errors, message,
+                     "interrupted (Ctrl-C) as the run ended: it is complete")
 
 
 def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, breaks, record):

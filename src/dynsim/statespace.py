@@ -100,7 +100,7 @@ class StateSpace(Printable):
         known = {p.name: p for p in self.parameters}
         for n in [*self.state_names, *(u.name for u in self.inputs)]:
             known[n] = n
-            known[_units._base_of(n)[0]] = n
+            known[_units.base_of(n)[0]] = n
         out = copy.copy(self)
         out.units = {**self.units, **_units.declared_units(units, known)}
         return out
@@ -582,14 +582,12 @@ class StateSpace(Printable):
         the result (also a failed run's) labelled with them."""
         if not self.units:
             return run(self, t_span, x0=x0, inputs=inputs, params=params, **options)
+        labels = self.signal_units()  # (a state's unit: its coordinate's, per second)
         for what, given in (("x0", x0), ("params", params)):
             for key, value in dict(given or {}).items():
                 name = key if isinstance(key, str) else display_name(key)
-                base = _units._base_of(name)
-                declared = (self.units.get(name) or
-                            _units._per_second(self.units.get(base[0], ""), base[1]))
+                declared = self.units.get(name) or labels.get(name, "")
                 _units.check_value(f"{what} of {name}", value, declared)
-        labels = self.signal_units()
         try:
             res = run(self, t_span, x0=x0, inputs=inputs, params=params, **options)
         except _simulate.SimulationError as exc:

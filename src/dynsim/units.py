@@ -243,7 +243,7 @@ def unit_text(dims: dict) -> str:
                                             else "(" + "*".join(den) + ")") if den else "")
 
 
-def _base_of(name: str) -> tuple[str, int]:
+def base_of(name: str) -> tuple[str, int]:
     """A state's coordinate and its number of time derivatives ("x_dot" -> ("x", 1))."""
     dots = 0
     while name.endswith("_dot"):
@@ -251,7 +251,7 @@ def _base_of(name: str) -> tuple[str, int]:
     return name, dots
 
 
-def _per_second(text_unit: str, dots: int) -> str:
+def per_second(text_unit: str, dots: int) -> str:
     if not text_unit or not dots:
         return text_unit
     return f"({text_unit})/s" if dots == 1 else f"({text_unit})/s**{dots}"
@@ -286,14 +286,14 @@ def signal_units(states: list[str], inputs: list[str], outputs: Mapping[str, obj
     in it has a unit; "" where nothing is declared."""
     out = {}
     for name in [*states, *inputs]:
-        base, dots = _base_of(name)
-        out[name] = _per_second(declared.get(base, ""), dots)
+        base, dots = base_of(name)
+        out[name] = per_second(declared.get(base, ""), dots)
     for name, expr in outputs.items():
         if out.get(name):
             continue
-        base, dots = _base_of(name)
+        base, dots = base_of(name)
         if declared.get(base):
-            out[name] = _per_second(declared[base], dots)
+            out[name] = per_second(declared[base], dots)
             continue
         out[name] = _expression_unit(expr, declared)
     return out
@@ -308,7 +308,7 @@ def _expression_unit(expr, declared: Mapping[str, str]) -> str:
         if x == t:
             of[x] = {_time(): 1}
             continue
-        base, dots = _base_of(name)
+        base, dots = base_of(name)
         if not declared.get(base):
             return ""
         of[x] = _mul(dimension(unit(declared[base])), {_time(): -dots} if dots else {})

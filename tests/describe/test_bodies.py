@@ -11,7 +11,7 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim.errors import ModelError
-from tests.references.kane import kane, symmetric_top
+from tests.references.kane import kane, symmetric_top, symmetric_top_parts
 
 me = pytest.importorskip("sympy.physics.mechanics")
 t = ds.t
@@ -172,14 +172,7 @@ def test_sympy_mechanics_bodies_are_accepted_and_give_the_same_top():
     ex = top()
     m, g, l, I1, I3 = ex.params
     F = sp.Symbol("F", real=True)
-    q = me.dynamicsymbols("psi theta phi")
-    N = me.ReferenceFrame("N")
-    B = N.orientnew("B", "Body", q, "ZXZ")
-    O = me.Point("O")
-    O.set_vel(N, 0)
-    C = O.locatenew("C", l * B.z)
-    C.v2pt_theory(O, N, B)
-    body = me.RigidBody("B", C, B, m, (me.inertia(B, I1, I1, I3), C))
+    q, N, O, C, body = symmetric_top_parts(m, l, I1, I3)
     theirs = ds.Lagrangian.from_bodies([body], gravity=-g * N.z, frame=N, origin=O,
                                        coordinates=q, loads=[(C, F * N.x)])
     assert [str(c) for c in theirs.coordinates] == ["psi(t)", "theta(t)", "phi(t)"]

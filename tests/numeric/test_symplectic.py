@@ -30,18 +30,13 @@ def test_each_method_converges_at_its_order(oscillator, method, order):
     assert 2**order * 0.7 < errs[0] / errs[1] < 2**order * 1.4
 
 
+ORBIT = ds.examples.kepler(0.6)
+energy = ORBIT.energy
+
+
 @pytest.fixture(scope="module")
 def kepler():
-    x, y = ds.coordinates("x y")
-    px, py = ds.coordinates("p_x p_y")
-    ham = ds.Hamiltonian((px**2 + py**2) / 2 - 1 / sp.sqrt(x**2 + y**2), [x, y], [px, py])
-    e = 0.6
-    x0 = {x: 1 - e, y: 0.0, px: 0.0, py: np.sqrt((1 + e) / (1 - e))}
-    return ham.state_space(), x0
-
-
-def energy(r):
-    return (r["p_x"]**2 + r["p_y"]**2) / 2 - 1 / np.hypot(r["x"], r["y"])
+    return ORBIT.model, ORBIT.x0
 
 
 def test_the_kepler_energy_error_stays_bounded_where_dop853_drifts(kepler):

@@ -32,6 +32,13 @@ def axis_chain(names: str, angles, axes: str):
 def symmetric_top(m, g, l, I1, I3):
     """A heavy symmetric top on a fixed tip: ZXZ angles (psi, theta, phi), centre of mass
     at l along the symmetry axis."""
+    q, N, O, C, body = symmetric_top_parts(m, l, I1, I3)
+    KM, us = kane(N, q, [body], [(C, -m * g * N.z)])
+    return KM, q, us
+
+
+def symmetric_top_parts(m, l, I1, I3):
+    """The top's mechanics objects: coordinates, frame N, tip O, centre C, the body."""
     q = me.dynamicsymbols("psi theta phi")
     N = me.ReferenceFrame("N")
     B = N.orientnew("B", "Body", q, "ZXZ")
@@ -40,8 +47,7 @@ def symmetric_top(m, g, l, I1, I3):
     C = O.locatenew("C", l * B.z)
     C.v2pt_theory(O, N, B)
     body = me.RigidBody("B", C, B, m, (me.inertia(B, I1, I1, I3), C))
-    KM, us = kane(N, q, [body], [(C, -m * g * N.z)])
-    return KM, q, us
+    return q, N, O, C, body
 
 
 def rolling_disc(m, g, r):
