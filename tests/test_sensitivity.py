@@ -102,7 +102,7 @@ def test_non_smooth_models_and_events_are_refused_not_differentiated_wrongly():
     x = sp.Symbol("x")
     a = ds.parameters("a")
     friction = ds.StateSpace([-a * sp.sign(x)], [x])
-    with pytest.raises(ModelError, match="non-smooth terms"):
+    with pytest.raises(ModelError, match="non-smooth terms .it switches where x = 0"):
         sensitivity_model(friction, [a])
     smooth = ds.StateSpace([-a * x], [x])
     with pytest.raises(ModelError, match="with events are not available"):

@@ -32,6 +32,7 @@ import sympy as sp
 
 from .errors import ModelError
 from .model import key_name
+from .printing import text
 from .simulate import RTOL_FLOOR
 from .statespace import StateSpace
 
@@ -95,11 +96,13 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
     if model.contract.samples:
         raise ModelError("sensitivities of a model with sampled (discrete) states are not "
                          "available: the samples' updates are not differentiated")
-    if model.contract.switching_surfaces:
-        raise ModelError("sensitivities of a model with non-smooth terms (sign, Abs, "
-                         "friction, saturation, switches) are not available: at a switch the "
-                         "sensitivities jump, and those jump conditions are not computed; a "
-                         "smooth model only")
+    surfaces = model.contract.switching_surfaces
+    if surfaces:
+        first = text(model.contract.table.to_sympy(surfaces[0]))
+        raise ModelError(f"sensitivities of a model with non-smooth terms (it switches where "
+                         f"{first} = 0: a sign, Abs, friction, saturation or switch) are not "
+                         "available: at a switch the sensitivities jump, and those jump "
+                         "conditions are not computed; a smooth model only")
     ps, ks, names = _wrt_names(model, wrt)
     memo = model.contract.cache.setdefault("sensitivity_models", {})
     if names in memo:
