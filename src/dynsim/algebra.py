@@ -21,6 +21,8 @@ sinc, ...), the whole model falls back to SymPy for its algebra: slower, never w
 from __future__ import annotations
 
 import itertools
+import pickle
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -44,20 +46,41 @@ class _Atom(se.Symbol):
     SymEngine keeps the Python object of a Symbol subclass inside its expressions, so the
     conversion of a whole result to SymPy yields q(t), q'(t) and positive parameters
     directly, with no substitution pass over the (large) SymPy tree.
+
+    With ``store_pickle`` SymEngine holds the symbol as its pickle (no reference cycle
+    through the C++ object) and unpickles it each time the symbol comes back to Python
+    (every ``free_symbols``, ``args``): the pickle names :func:`_atom_named`, which returns
+    the live object of that name (its user atom's pickle compared), so that costs a
+    dictionary lookup instead of rebuilding the user's SymPy atom (about 20 us a symbol).
     """
 
     def __init__(self, name: str, user):
         # the user's atom first: with store_pickle SymEngine pickles the symbol itself
         # (its __reduce__) at construction, so that expressions holding it pickle (a saved
-        # model); about 20 us per symbol
+        # model)
         self.user = user
+        self._user_pickle = pickle.dumps(user)
         super().__init__(name, store_pickle=True)
+        _LIVE[name] = self
 
     def __reduce__(self):
-        return (_Atom, (self.name, self.user))
+        return (_atom_named, (self.name, self._user_pickle))
 
     def _sympy_(self):
         return self.user
+
+
+#: the live atoms by name (weakly: an atom lives as long as its table or expressions do)
+_LIVE: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+def _atom_named(name: str, user_pickle: bytes) -> _Atom:
+    """The atom an unpickled symbol stands for: the live one of that name when it is the
+    same user atom (a saved model loaded in another process builds its own)."""
+    atom = _LIVE.get(name)
+    if atom is not None and atom._user_pickle == user_pickle:
+        return atom
+    return _Atom(name, pickle.loads(user_pickle))
 
 
 class SymbolTable:
@@ -291,27 +314,35 @@ class SymbolTable:
         return expr.xreplace(self._user_of)
 
     def _from_symengine(self, e):
-        memo = self._memo
-        r = memo.get(e)
-        if r is not None:
-            return r
-        if isinstance(e, _Atom):
-            r = e.user
-        elif isinstance(e, se.Add):
-            r = _sympy_add([self._from_symengine(a) for a in e.args])
-        elif isinstance(e, se.Mul):
-            r = _sympy_mul([self._from_symengine(a) for a in e.args])
-        elif isinstance(e, se.Pow):
-            b, x = e.args
-            r = sp.Pow(self._from_symengine(b), self._from_symengine(x))
-        elif isinstance(e, se.sin):
-            r = sp.sin(self._from_symengine(e.args[0]))
-        elif isinstance(e, se.cos):
-            r = sp.cos(self._from_symengine(e.args[0]))
-        else:
-            r = sp.sympify(e)
-        memo[e] = r
-        return r
+        return user_expression(e, self._memo)
+
+    def adopt(self, expr, what: str = "an expression"):
+        """A SymEngine expression over :class:`BackendAtom` s of another origin (the
+        kinematics of :mod:`dynsim.describe.bodies`) in this table's backend symbols.
+
+        Each atom stands for a user atom (q(t), q'(t), a parameter, t), which is registered
+        here as :meth:`to_backend` would (so a second symbol under a used name is still
+        refused); the expression is renamed by one SymEngine xreplace, with no SymPy tree
+        built. A SymPy expression goes through :meth:`to_backend`.
+        """
+        if not isinstance(expr, se.Basic):
+            return self.to_backend(expr, what)
+        if self.backend != "symengine":
+            return self.to_backend(user_expression(expr, {}), what)
+        rename = {}
+        for s in expr.free_symbols:
+            user = getattr(s, "user", None)
+            if user is None:  # a plain SymEngine symbol: no user atom to map it to
+                return self.to_backend(user_expression(expr, {}), what)
+            mine = (self._backend_syms[self._plain_of[user].name] if user in self._plain_of
+                    else self.to_backend(user, what))
+            if mine != s:
+                rename[s] = mine
+        if expr.atoms(se.Piecewise):
+            self.piecewise = True
+        if expr.atoms(se.Abs, se.sign, se.floor, se.ceiling):
+            self.nonsmooth = True
+        return expr.xreplace(rename) if rename else expr
 
     def matrix_to_sympy(self, rows) -> sp.Matrix:
         if isinstance(rows, SparseRows):  # only the entries it holds
@@ -510,6 +541,37 @@ def _sympy_mul(args):
             rest.insert(0, nums[0])
         return sp.Mul._from_args(rest)
     return sp.Mul(*args)
+
+
+#: A SymEngine symbol standing for a user atom (``.user``): what other stages build
+#: SymEngine expressions over (the kinematics), for a table to :meth:`SymbolTable.adopt`.
+BackendAtom = _Atom
+
+
+def user_expression(e, memo: dict):
+    """A SymEngine expression as the user's SymPy objects (each :class:`BackendAtom` its
+    ``user``), converting each distinct subtree once (``memo``, shared across calls);
+    1.5x faster than SymEngine's own conversion, see :func:`_sympy_add`."""
+    r = memo.get(e)
+    if r is not None:
+        return r
+    if isinstance(e, _Atom):
+        r = e.user
+    elif isinstance(e, se.Add):
+        r = _sympy_add([user_expression(a, memo) for a in e.args])
+    elif isinstance(e, se.Mul):
+        r = _sympy_mul([user_expression(a, memo) for a in e.args])
+    elif isinstance(e, se.Pow):
+        b, x = e.args
+        r = sp.Pow(user_expression(b, memo), user_expression(x, memo))
+    elif isinstance(e, se.sin):
+        r = sp.sin(user_expression(e.args[0], memo))
+    elif isinstance(e, se.cos):
+        r = sp.cos(user_expression(e.args[0], memo))
+    else:
+        r = sp.sympify(e)
+    memo[e] = r
+    return r
 
 
 def _minmax_piecewise(node):

@@ -32,7 +32,9 @@ def evaluate(exprs, values: Mapping) -> np.ndarray | None:
     """Numeric values of backend expressions at a point, or None if they do not evaluate
     to finite real numbers there. None is no evidence either way: a caller drawing random
     points skips such a point and draws another (see :data:`RANDOM_TRIES`)."""
-    out = _lambdified(exprs, values)
+    out = _substituted(exprs, values)
+    if out is None:
+        out = _lambdified(exprs, values)
     if out is not None:
         return out
     try:  # each with the values of its own symbols (the whole point per entry is O(n^2))
@@ -43,6 +45,27 @@ def evaluate(exprs, values: Mapping) -> np.ndarray | None:
     if not np.all(np.isfinite(out)) or np.any(np.abs(out.imag) > 1e-12 * (1 + np.abs(out.real))):
         return None
     return out.real
+
+
+#: Up to this many (expressions x symbols) a point is evaluated by substituting numbers
+#: (SymEngine folds them as it goes), beyond it by one Lambdify: its set-up costs about a
+#: millisecond, twenty for a rolling disc's 22 entries, where substitution takes one.
+_SUBSTITUTE_UP_TO = 20000
+
+
+def _substituted(exprs, values: Mapping) -> np.ndarray | None:
+    """Small SymEngine expressions at a point by substituting floats, or None (large sets,
+    SymPy expressions, or a value that is not a finite real: the caller decides)."""
+    exprs = list(exprs)
+    if (not exprs or len(exprs) * max(len(values), 1) > _SUBSTITUTE_UP_TO
+            or not all(isinstance(e, se.Basic) for e in exprs)):
+        return None
+    numbers = {k: se.RealDouble(float(v)) for k, v in values.items()}
+    try:
+        out = np.array([float(e.xreplace(numbers)) for e in exprs])
+    except (TypeError, ValueError, RuntimeError, ZeroDivisionError, OverflowError):
+        return None
+    return out if np.all(np.isfinite(out)) else None
 
 
 def _lambdified(exprs, values: Mapping) -> np.ndarray | None:
@@ -172,8 +195,12 @@ def shared_point(tables: list[SymbolTable], seed: int) -> list[dict]:
     for table in tables:
         params = set(table.parameters)
         values = {}
+        # each atom's printed name once per table (printing costs more than the draw)
+        keys = table.__dict__.setdefault("_point_keys", {})
         for user in table.atoms:
-            key = str(user)
+            key = keys.get(user)
+            if key is None:
+                key = keys[user] = str(user)
             if key not in user_values:
                 if user in params:
                     user_values[key] = float(rng.uniform(0.5, 2.0))

@@ -244,6 +244,17 @@ class StateSpace(Printable):
         return ss
 
     @classmethod
+    def _from_descriptor(cls, table, states, xs, rates, E: SparseRows, phi, outputs=None,
+                         coordinates=None) -> StateSpace:
+        """E x' = phi from backend rows a describer formed in its own table (the
+        nonholonomic reduction): E checked nonsingular, nothing converted."""
+        _check_nonsingular(table, E, states)
+        ss = cls.__new__(cls)
+        ss._setup(table, states, xs, rates, E, phi, table.inputs, outputs, {},
+                  coordinates=coordinates)
+        return ss
+
+    @classmethod
     def _from_accelerations(cls, eom, accelerations, outputs=None, states=None,
                             invariants=()) -> StateSpace:
         """x = (q, q'), x' = (q', a(q, q', u, t)) from explicit accelerations.
@@ -305,7 +316,7 @@ class StateSpace(Printable):
                     items.append((_output_name(o), o))
         g = {}
         for name, expr in items:
-            e = self.table.to_backend(expr, f"output {name}")
+            e = self.table.adopt(expr, f"output {name}")  # (a backend expression as it is)
             if self._algebraic:
                 e = e.subs(self._algebraic_velocities(e)).subs(self._algebraic)
             rate_subs, held, own = {}, e.free_symbols, set(self._x)

@@ -24,11 +24,12 @@ from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
+import symengine as se
 import sympy as sp
 from sympy.core.function import AppliedUndef
 from sympy.polys.matrices import DomainMatrix
 
-from ..algebra import SymbolTable, display_name, on_best_backend
+from ..algebra import SymbolTable, display_name, on_best_backend, user_expression
 from ..equations import Constraints, EquationsOfMotion
 from ..errors import ModelError
 from ..printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
@@ -135,7 +136,14 @@ class Lagrangian:
                 raise ModelError("holonomic and nonholonomic constraints together are not "
                                  "supported yet: eliminate the holonomic ones by choosing "
                                  "independent coordinates")
-            rows = constraint_rows(nonholonomic, coordinates)  # (checked here, where given)
+            # checked here, where given; the equations adopt these rows into their table
+            def checked(backend):
+                table = SymbolTable(coordinates, backend=backend)
+                rows = _user_rows(constraint_rows(nonholonomic, table), table)
+                object.__setattr__(self, "_checking_table", table)  # (the derivation's)
+                return rows
+
+            rows = on_best_backend(checked)
             if len(nonholonomic) >= len(coordinates):
                 raise ModelError(f"{len(nonholonomic)} nonholonomic constraints on "
                                  f"{len(coordinates)} coordinates leave no motion")
@@ -178,10 +186,25 @@ class Lagrangian:
                    coordinates=coordinates, constraints=constraints,
                    nonholonomic=nonholonomic)
 
-    T = property(lambda self: self._description[0], doc="Kinetic energy T(q, q', t).")
-    V = property(lambda self: self._description[1], doc="Potential energy V(q, t).")
-    D = property(lambda self: self._description[2], doc="Rayleigh dissipation D(q', q, t).")
-    forces = property(lambda self: MappingProxyType(self._description[3]),
+    def _user(self, k: int):
+        """Entry k of the description as SymPy: energies from bodies arrive as SymEngine
+        expressions (see :meth:`from_bodies`) and are converted once, when read."""
+        held = self.__dict__.setdefault("_as_user", {})
+        if k not in held:
+            e = self._description[k]
+            memo: dict = {}
+            if k == 3:
+                held[k] = MappingProxyType({q: user_expression(f, memo) if
+                                            isinstance(f, se.Basic) else f
+                                            for q, f in e.items()})
+            else:
+                held[k] = user_expression(e, memo) if isinstance(e, se.Basic) else e
+        return held[k]
+
+    T = property(lambda self: self._user(0), doc="Kinetic energy T(q, q', t).")
+    V = property(lambda self: self._user(1), doc="Potential energy V(q, t).")
+    D = property(lambda self: self._user(2), doc="Rayleigh dissipation D(q', q, t).")
+    forces = property(lambda self: self._user(3),
                       doc="Generalized forces Q_i by coordinate (a read-only mapping).")
     coordinates = property(lambda self: list(self._description[4]),
                            doc="The generalized coordinates (a copy).")
@@ -229,8 +252,8 @@ class Lagrangian:
     def _check_each_coordinate_appears(self) -> None:
         # one traversal per energy (not one per coordinate): the functions of time in them
         present = set()
-        for e in (self.T, self.V, self.D):
-            present |= e.atoms(AppliedUndef)
+        for e in self._description[:3]:
+            present |= _functions_of_time(e)
         for q in self.coordinates:
             if q not in present:
                 raise ModelError(
@@ -246,10 +269,13 @@ class Lagrangian:
 
     def _derive(self, backend: str):
         coords = self.coordinates
-        table = SymbolTable(coords, backend=backend)
-        T = table.sum_to_backend(self.T, "the kinetic energy T")
-        V = table.sum_to_backend(self.V, "the potential energy V")
-        D = table.sum_to_backend(self.D, "the dissipation function D")
+        table = self.__dict__.pop("_checking_table", None)
+        if table is None or table.backend != backend:
+            table = SymbolTable(coords, backend=backend)
+        T, V, D, forces = self._description[:4]
+        T = _to_table(table, T, "the kinetic energy T")
+        V = _to_table(table, V, "the potential energy V")
+        D = _to_table(table, D, "the dissipation function D")
         # by the symbols each holds: O(terms), not a traversal per coordinate
         for name, e in (("T", T), ("V", V), ("D", D)):
             held = e.free_symbols
@@ -269,7 +295,7 @@ class Lagrangian:
                 )
         Q, accelerations = [], set(table.a)
         for q in coords:
-            Qi = table.to_backend(self.forces[q], f"the generalized force on {display_name(q)}")
+            Qi = _to_table(table, forces[q], f"the generalized force on {display_name(q)}")
             if Qi.free_symbols & accelerations:
                 raise ModelError(
                     f"the generalized force on {display_name(q)} depends on an acceleration; "
@@ -339,9 +365,7 @@ class Lagrangian:
             return eom
         held = self.__dict__.get("_nonholonomic_equations")
         if held is None:
-            A, b = self._nonholonomic_rows
-            held = NonholonomicEquations(eom.mass_matrix, eom.forcing, A, b,
-                                         self.coordinates, eom)
+            held = NonholonomicEquations(eom, self._nonholonomic_rows)
             object.__setattr__(self, "_nonholonomic_equations", held)
         return held
 
@@ -632,7 +656,10 @@ _DESCRIPTION = ("T", "V", "D", "forces", "coordinates", "constraints", "_descrip
 
 
 def _energy(value, what: str) -> sp.Expr:
-    """A user expression for an energy or force: a SymPy expression, finite."""
+    """A user expression for an energy or force: a SymPy expression, finite (or the
+    SymEngine expression of the kinematics, :mod:`dynsim.describe.bodies`, as it is)."""
+    if isinstance(value, se.Basic):
+        return value
     if value is None:
         raise ModelError(f"{what} is None: give an expression (0 if there is none)")
     try:
@@ -655,10 +682,42 @@ def _as_expression(c) -> sp.Expr:
     return sp.sympify(c)
 
 
+def _user_rows(rows, table: SymbolTable):
+    """Constraint rows kept beyond their table: SymEngine rows as they are (their atoms
+    carry the user's objects), SymPy ones (plain private symbols) as the user's."""
+    if table.backend == "symengine":
+        return rows
+    A, b = rows
+    return [[table.to_sympy(e) for e in row] for row in A], [table.to_sympy(e) for e in b]
+
+
+def _functions_of_time(e) -> set:
+    """The functions of time q(t) a SymPy expression holds, or a SymEngine one of the
+    kinematics (through its atoms' user objects: q(t), or q'(t) for a velocity)."""
+    if not isinstance(e, se.Basic):
+        return e.atoms(AppliedUndef)
+    out = set()
+    for s in e.free_symbols:
+        user = getattr(s, "user", None)
+        if isinstance(user, sp.Derivative):
+            user = user.expr
+        if isinstance(user, AppliedUndef):
+            out.add(user)
+    return out
+
+
+def _to_table(table: SymbolTable, e, what: str):
+    """An energy or force in the table's backend: adopted when it is the kinematics'
+    SymEngine expression, converted (term by term for a long sum) when it is SymPy."""
+    if isinstance(e, se.Basic):
+        return table.adopt(e, what)
+    return table.sum_to_backend(e, what)
+
+
 def _read_coordinates(*exprs) -> list:
     found = set()
     for e in exprs:
-        found |= {f for f in e.atoms(sp.Function) if is_coordinate(f)}
+        found |= {f for f in _functions_of_time(e) if is_coordinate(f)}
     return sorted(found, key=display_name)
 
 

@@ -16,72 +16,100 @@ forces) from A^T lambda = M q'' - F, lambda = (A A^T)^-1 A (M q'' - F) (Neimark 
 *Dynamics of Nonholonomic Systems*, ch. III; Kane & Levinson ch. 4). The states are the
 coordinates and the independent velocities; the state space is a descriptor model, solved
 numerically (A_d is inverted symbolically: it is m x m, the number of constraints).
+
+Everything runs in the equations' backend table (SymEngine): the constraint rows, the
+reduction and the descriptor model handed to :class:`StateSpace`; the SymPy matrices a user
+reads (``mass_matrix``, ``constraint_matrix``) are converted when asked for.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 import symengine as se
 import sympy as sp
-from sympy.core.function import AppliedUndef
 
-from ..algebra import display_name
+from ..algebra import SymbolTable, display_name
 from ..errors import ModelError
+from ..model import state_name
 from ..printing import Printable, latex, text
-from ..sampling import RANDOM_TRIES
+from ..sampling import RANDOM_TRIES, evaluate, random_point
+from ..sparse import SparseRows, nonzero
 from ..statespace import StateSpace
 from ..symbols import t
+from .bodies import given_kinematics
 
 
-def constraint_rows(constraints: Sequence, coordinates: Sequence):
-    """(A, b) of constraints A q' + b = 0, each checked linear in the velocities."""
-    vel = [q.diff(t) for q in coordinates]
-    acc = {q.diff(t, 2) for q in coordinates}
-    V = sp.symbols(f"_nv0:{len(vel)}")  # (d/dv of a symbol: SymPy's diff by a Derivative
-    to_v, from_v = dict(zip(vel, V)), dict(zip(V, vel))  # is far slower)
+def _backend_constraint(table: SymbolTable, c, what: str):
+    """A constraint in the table's backend: the kinematics' own SymEngine expression when
+    it is a dot product handed out by :mod:`dynsim.describe.bodies`, else converted."""
+    c = sp.sympify(c.lhs - c.rhs if isinstance(c, sp.Equality) else c)
+    held = given_kinematics(c)
+    return c, (table.adopt(held, what) if held is not None else table.to_backend(c, what))
+
+
+def constraint_rows(constraints: Sequence, table: SymbolTable):
+    """(A, b) of constraints A q' + b = 0 as backend rows over the table's coordinates,
+    each checked linear in the velocities."""
+    v, a = table.v, set(table.a)
+    velocities = set(v)
     rows, rhs = [], []
-    for c in constraints:
-        c = sp.sympify(c.lhs - c.rhs if isinstance(c, sp.Equality) else c)
-        if c.atoms(sp.Derivative) & acc:
+    for k, c in enumerate(constraints):
+        c, e = _backend_constraint(table, c, f"the nonholonomic constraint {k + 1}")
+        held = e.free_symbols
+        if held & a:
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds accelerations")
-        cv = c.xreplace(to_v)
-        if cv.atoms(sp.Derivative):
-            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds velocities of "
-                             "something that is not a coordinate")
-        # SymEngine's diff (a rolling condition is a long expression), over plain symbols
-        # that come back to the user's coordinates and parameters by name
-        Qs = sp.symbols(f"_nc0:{len(coordinates)}")
-        cq = cv.xreplace(dict(zip(coordinates, Qs)))
-        if cq.atoms(AppliedUndef):
-            raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds a function of "
-                             "time that is not a coordinate")
-        back = {sp.Symbol(x.name): x for x in cq.free_symbols}
-        back.update({sp.Symbol(x.name): q for x, q in zip(Qs, coordinates)})
-        ce = se.sympify(cq)
-        row = [sp.sympify(se.diff(ce, se.Symbol(v.name))).xreplace(back) for v in V]
-        if any(r.free_symbols & set(V) for r in row):
+        row = [table.diff(e, vi) if vi in held else table.sympify(0) for vi in v]
+        if any(r.free_symbols & velocities for r in row):
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 is not linear in the "
                              "velocities: a nonholonomic constraint is A(q, t) q' + b(q, t) = 0")
-        if all(r == 0 for r in row):
+        if not any(nonzero(r) for r in row):
             raise ModelError(f"the nonholonomic constraint {text(c)} = 0 holds no velocity: "
                              "a position constraint goes to constraints=")
-        b = cv.xreplace(dict.fromkeys(V, 0))
-        rows.append([r.xreplace(from_v) for r in row])
-        rhs.append(b)
-    return sp.Matrix(rows), sp.Matrix(rhs)
+        rows.append(row)
+        rhs.append(e.subs({vi: 0 for vi in held & velocities}))
+    return rows, rhs
 
 
-def _numeric_rank(A: sp.Matrix, seed: int) -> np.ndarray | None:
-    rng = np.random.default_rng(seed)
-    sub = {s: rng.uniform(0.3, 1.7) for s in A.free_symbols}
-    funcs = {f: rng.uniform(-1, 1) for f in A.atoms(sp.Function)
-             if isinstance(f, sp.core.function.AppliedUndef)}
-    try:
-        return np.array(A.xreplace(funcs).xreplace(sub).evalf(), dtype=float)
-    except (TypeError, ValueError):
-        return None
+def _numeric(table: SymbolTable, rows, seed: int) -> np.ndarray | None:
+    """A matrix of backend rows at a random point of the table, or None."""
+    if not rows or not rows[0]:
+        return np.zeros((len(rows), 0))
+    flat = [e for row in rows for e in row]
+    num = evaluate(flat, random_point(table, seed))
+    return None if num is None else np.asarray(num, dtype=float).reshape(len(rows), -1)
+
+
+def _inverse(table: SymbolTable, A):
+    """The inverse of a small square backend matrix (m x m, m the number of constraints),
+    by the adjugate: adj(A) / det(A), with the identity (a rolling contact's usual block)
+    returned as it is."""
+    m = len(A)
+    zero, one = table.sympify(0), table.sympify(1)
+    if all((A[i][j] == one) if i == j else not nonzero(A[i][j])
+           for i in range(m) for j in range(m)):
+        return [list(row) for row in A]
+
+    def det(rows):
+        if len(rows) == 1:
+            return rows[0][0]
+        return sum(((-1) ** j * rows[0][j] * det([r[:j] + r[j + 1:] for r in rows[1:]])
+                    for j in range(len(rows)) if nonzero(rows[0][j])), zero)
+
+    d = det(A)
+    if m == 1:
+        return [[one / d]]
+    return [[(-1) ** (i + j) * det([r[:i] + r[i + 1:] for k, r in enumerate(A) if k != j]) / d
+             for j in range(m)] for i in range(m)]
+
+
+def _product(A, B, zero):
+    """A B of backend matrices as lists of rows."""
+    return [[sum((A[i][k] * B[k][j] for k in range(len(B)) if nonzero(A[i][k])
+                  and nonzero(B[k][j])), zero) for j in range(len(B[0]))]
+            for i in range(len(A))]
 
 
 class NonholonomicEquations(Printable):
@@ -89,15 +117,35 @@ class NonholonomicEquations(Printable):
     ``forcing`` (of the unconstrained system), ``constraint_matrix`` A, ``constraint_rhs``
     b; ``state_space()`` reduces to independent speeds."""
 
-    def __init__(self, M, F, A, b, coordinates, eom):
-        self.mass_matrix, self.forcing = M, F
-        self.constraint_matrix, self.constraint_rhs = A, b
-        self.coordinates = list(coordinates)
+    def __init__(self, eom, rows):
+        """``rows``: (A, b) from :func:`constraint_rows` in any table over the same
+        coordinates, adopted into the equations' own."""
         self.unconstrained = eom
+        self.table = table = eom.table
+        self.coordinates = list(eom.coordinates)
+        A, b = rows
+        self._A = [[table.adopt(e, "the constraint matrix") for e in row] for row in A]
+        self._b = [table.adopt(e, "the constraint rhs") for e in b]
+
+    @property
+    def mass_matrix(self) -> sp.Matrix:
+        return self.unconstrained.mass_matrix
+
+    @property
+    def forcing(self) -> sp.Matrix:
+        return self.unconstrained.forcing
+
+    @cached_property
+    def constraint_matrix(self) -> sp.Matrix:
+        return self.table.matrix_to_sympy(self._A)
+
+    @cached_property
+    def constraint_rhs(self) -> sp.Matrix:
+        return sp.Matrix([self.table.to_sympy(e) for e in self._b])
 
     def _dependent(self, independent) -> list[int]:
-        n, m = len(self.coordinates), self.constraint_matrix.rows
-        A = self.constraint_matrix
+        n, m = len(self.coordinates), len(self._A)
+        A = self._A
         if independent is not None:
             names = [display_name(q) if not isinstance(q, str) else q for q in independent]
             known = [display_name(q) for q in self.coordinates]
@@ -110,9 +158,9 @@ class NonholonomicEquations(Printable):
                                  f"coordinates leave {n - m} independent speeds, not "
                                  f"{len(names)}")
             dep = [k for k, q in enumerate(known) if q not in names]
-            block = A[:, dep]
+            block = [[row[k] for k in dep] for row in A]
             for seed in range(RANDOM_TRIES):
-                num = _numeric_rank(block, seed)
+                num = _numeric(self.table, block, seed)
                 if num is not None and abs(np.linalg.det(num)) > 1e-9:
                     return dep
             raise ModelError("the constraints do not determine the velocities of "
@@ -122,7 +170,7 @@ class NonholonomicEquations(Printable):
         # usual dependent ones), greedily, by the rank at a random point
         num = None
         for seed in range(RANDOM_TRIES):
-            num = _numeric_rank(A, seed)
+            num = _numeric(self.table, A, seed)
             if num is not None:
                 break
         if num is None:
@@ -149,69 +197,94 @@ class NonholonomicEquations(Printable):
         sled's forward speed: its x' alone fails where it moves along y); then [A; W] must
         be nonsingular. ``multipliers`` adds the constraint forces lambda_k as outputs
         (after ``outputs``, or after the states when none are given)."""
-        qs = self.coordinates
-        n = len(qs)
-        A, M, F = self.constraint_matrix, self.mass_matrix, self.forcing
-        m = A.rows
-        vel = [q.diff(t) for q in qs]
+        table, qs = self.table, self.coordinates
+        n, m = len(qs), len(self._A)
+        k = n - m
+        zero, one = table.sympify(0), table.sympify(1)
         if speeds is not None:
             if independent is not None:
                 raise ModelError("give independent= or speeds=, not both")
-            Tm, c, u = self._by_speeds(dict(speeds))
+            Tm, c, u, u_user = self._by_speeds(dict(speeds))
+            u_rates = [None] * k
         else:
-            Tm, c, u = self._by_subset(self._dependent(independent))
-        qdot = Tm * sp.Matrix(u) + c
-        on = dict(zip(vel, qdot))
-        E_u, phi_u, Tdot_u_cdot = _reduce(Tm, c, u, M.xreplace(on), F.xreplace(on), qs)
-        k = n - m
-        Fon, Mon = F.xreplace(on), M.xreplace(on)
-        states = [*qs, *u]
-        E = sp.zeros(n + k, n + k)
-        for i in range(n):
-            E[i, i] = 1
-        E[n:, n:] = E_u
+            dep = self._dependent(independent)
+            Tm, c, ind = self._by_subset(dep)
+            u = [table.v[j] for j in ind]
+            u_user = [qs[j].diff(t) for j in ind]
+            u_rates = [table.a[j] for j in ind]
+        qdot = [sum((Tm[i][j] * u[j] for j in range(k) if nonzero(Tm[i][j])), zero) + c[i]
+                for i in range(n)]
+        E_u, phi_u, Tdot = _reduce(table, Tm, c, u, qdot, self.unconstrained)
+        rows = [{i: one} for i in range(n)]
+        rows += [{n + j: e for j, e in enumerate(row) if nonzero(e)} for row in E_u]
+        E = SparseRows(rows, n + k, zero)
+        states = [*qs, *u_user]
+        xs, rates = [*table.x, *u], [*table.v, *u_rates]
         phi = [*qdot, *phi_u]
-        ss = StateSpace.from_implicit(E, phi, states, outputs=outputs)
-        if not multipliers:
-            return ss
-        # A^T lambda = M q'' - F with q'' = T u' + T' u + c'
-        if speeds is None:
-            udot = sp.Matrix([v.diff(t) for v in u])  # (the model's own rates, in outputs)
+        if multipliers:
+            outputs = self._with_multipliers(outputs, E_u, phi_u, Tdot, Tm, qdot,
+                                             states, xs)
+        return StateSpace._from_descriptor(table, states, xs, rates, E, phi, outputs,
+                                           coordinates=qs)
+
+    def _with_multipliers(self, outputs, E_u, phi_u, Tdot, Tm, qdot, states, xs) -> dict:
+        """The outputs asked for (all states when none) and lambda = (A A^T)^-1 A (M q'' -
+        F), with q'' = T u' + T' u + c' and u' solved from the reduced equations (k x k,
+        k the speeds): backend expressions for the state space to adopt."""
+        table = self.table
+        zero = table.sympify(0)
+        n, m, k = len(self.coordinates), len(self._A), len(E_u)
+        if table.backend == "symengine":
+            udot = list(se.DenseMatrix(E_u).LUsolve(se.DenseMatrix(k, 1, phi_u)))
         else:
-            udot = E_u.LUsolve(phi_u)  # (a symbol state's rate: k x k, k the speeds)
-        qdd = Tm * udot + Tdot_u_cdot
-        lam = (A * A.T).inv() * A * (Mon * qdd - Fon)
-        kept = {name: ss.outputs[name] for name in ss.output_names}
-        return StateSpace.from_implicit(
-            E, phi, states, outputs={**kept, **{f"lambda_{j}": lam[j] for j in range(m)}})
+            udot = list(sp.Matrix(E_u).LUsolve(sp.Matrix(phi_u)))
+        qdd = [sum((Tm[i][j] * udot[j] for j in range(k) if nonzero(Tm[i][j])), zero)
+               + Tdot[i] for i in range(n)]
+        on = {table.v[i]: qdot[i] for i in range(n) if qdot[i] != table.v[i]}
+        eom = self.unconstrained
+        resid = [sum((e.subs(on) * qdd[j] for j, e in eom._M[i].items()), zero)
+                 - eom._F[i].subs(on) for i in range(n)]
+        A = [[e.subs(on) for e in row] for row in self._A]
+        AAt = _product(A, [list(col) for col in zip(*A)], zero)
+        lam = _product(_product(_inverse(table, AAt), A, zero), [[r] for r in resid], zero)
+        if outputs is None:
+            kept = {state_name(s): x for s, x in zip(states, xs)}
+        elif isinstance(outputs, dict):
+            kept = dict(outputs)
+        else:
+            raise ModelError("outputs: with multipliers=True give the outputs as a dict "
+                             "name -> expression (the multipliers are added to it)")
+        return {**kept, **{f"lambda_{j}": lam[j][0] for j in range(m)}}
 
     def _by_subset(self, dep):
-        qs, A, b = self.coordinates, self.constraint_matrix, self.constraint_rhs
-        n, m = len(qs), A.rows
+        """T = [I; -A_d^-1 A_i] and c = [0; -A_d^-1 b] over the rows of the coordinates."""
+        table = self.table
+        n, m = len(self.coordinates), len(self._A)
+        zero, one = table.sympify(0), table.sympify(1)
         ind = [k for k in range(n) if k not in dep]
-        Adinv = A[:, dep].inv()  # (m x m: the number of constraints)
-        # cancel, not simplify: a rational function of the angles' sines and cosines
-        # (simplify's trigonometric search costs seconds on a rolling disc)
-        Td = -(Adinv * A[:, ind]).applyfunc(sp.cancel)
-        cd = -(Adinv * b).applyfunc(sp.cancel)
-        Tm, c = sp.zeros(n, n - m), sp.zeros(n, 1)
+        Adinv = _inverse(table, [[row[k] for k in dep] for row in self._A])
+        Td = _product(Adinv, [[row[k] for k in ind] for row in self._A], zero)
+        cd = _product(Adinv, [[e] for e in self._b], zero)
+        Tm = [[zero] * (n - m) for _ in range(n)]
+        c = [zero] * n
         for j, k in enumerate(ind):
-            Tm[k, j] = 1
+            Tm[k][j] = one
         for r, k in enumerate(dep):
-            Tm[k, :] = Td[r, :]
-            c[k] = cd[r]
-        return Tm, c, [qs[k].diff(t) for k in ind]
+            Tm[k] = [-e for e in Td[r]]
+            c[k] = -cd[r][0]
+        return Tm, c, ind
 
     def _by_speeds(self, speeds: dict):
-        qs, A, b = self.coordinates, self.constraint_matrix, self.constraint_rhs
-        n, m = len(qs), A.rows
+        """T and c of q' = T u + c for Kane's speeds u = W q' + w, solved exactly in SymPy
+        (small systems: the speeds are the user's) and simplified for the reader."""
+        table, qs = self.table, self.coordinates
+        n, m = len(qs), len(self._A)
         if len(speeds) != n - m:
             raise ModelError(f"speeds: {m} nonholonomic constraints on {n} coordinates leave "
                              f"{n - m} speeds, not {len(speeds)}")
-        W, w = constraint_rows(list(speeds.values()), qs)
-        S = A.col_join(W)
+        W, w = constraint_rows(list(speeds.values()), table)
         for seed in range(RANDOM_TRIES):
-            num = _numeric_rank(S, seed)
+            num = _numeric(table, self._A + W, seed)
             if num is not None:
                 if abs(np.linalg.det(num)) < 1e-9:
                     raise ModelError("speeds: the constraints and the speeds do not "
@@ -219,12 +292,15 @@ class NonholonomicEquations(Printable):
                                      "speeds independent of the constraints")
                 break
         u = [sp.Symbol(str(name), real=True) for name in speeds]
-        Sinv = S.inv()  # (n x n: small systems; the generalized speeds are the user's)
-        sol = Sinv * (-b).col_join(sp.Matrix(u) - w)
-        sol = sol.applyfunc(lambda e: sp.simplify(sp.expand(e)))
-        Tm = sp.Matrix(n, n - m, lambda i, j: sp.diff(sol[i], u[j]))
-        c = sol - Tm * sp.Matrix(u)
-        return Tm.applyfunc(sp.simplify), c.applyfunc(sp.simplify), u
+        S = table.matrix_to_sympy(self._A + W)
+        rhs = sp.Matrix([-table.to_sympy(e) for e in self._b]).col_join(
+            sp.Matrix(u) - sp.Matrix([table.to_sympy(e) for e in w]))
+        sol = (S.inv() * rhs).applyfunc(lambda e: sp.simplify(sp.expand(e)))
+        Tm = sp.Matrix(n, n - m, lambda i, j: sp.simplify(sp.diff(sol[i], u[j])))
+        c = (sol - Tm * sp.Matrix(u)).applyfunc(sp.simplify)
+        ub = [table.register_symbol(s) for s in u]
+        return ([[table.to_backend(Tm[i, j]) for j in range(n - m)] for i in range(n)],
+                [table.to_backend(e) for e in c], ub, u)
 
     def __str__(self) -> str:
         q2 = sp.Matrix([q.diff(t, 2) for q in self.coordinates])
@@ -241,52 +317,35 @@ class NonholonomicEquations(Printable):
                 r" &= 0\end{aligned}$")
 
 
-def _reduce(Tm, c, u, M, F, qs):
-    """E_u = T^T M T, phi_u = T^T (F - M (T' u + c')) and T' u + c', with T' and c' along
-    q' = T u + c. The products and derivatives run in SymEngine (the rolling disc's in
-    tens of milliseconds instead of SymPy's seconds), over plain symbols, and come back to
-    the user's objects by name."""
-    n, k = Tm.rows, Tm.cols
-    Xq = sp.symbols(f"_rq0:{n}")
-    Vu = sp.symbols(f"_ru0:{k}")
-    plain = {**dict(zip(u, Vu)), **dict(zip(qs, Xq))}
-    originals = {}
-    for e in (Tm, c, M, F):
-        for sym in e.free_symbols:
-            originals[sym.name] = sym
-
-    def to_se(mat):
-        return se.Matrix(mat.rows, mat.cols, [se.sympify(x.xreplace(plain)) for x in mat])
-
-    T_, c_, M_, F_ = to_se(Tm), to_se(c), to_se(M), to_se(F)
-    X_ = [se.Symbol(x.name) for x in Xq]
-    V_ = se.Matrix(k, 1, [se.Symbol(v.name) for v in Vu])
-    t_ = se.Symbol(t.name)
-    qdot = T_ * V_ + c_
+def _reduce(table: SymbolTable, Tm, c, u, qdot, eom):
+    """E_u = T^T M T, phi_u = T^T (F - M (T' u + c')) and T' u + c', with T' and c' the
+    rates along q' = T u + c (d/dt e = de/dt + sum_i de/dq_i q_i'), and M, F at q' = T u + c:
+    backend rows (SymEngine: the rolling disc's in milliseconds)."""
+    n, k = len(Tm), len(u)
+    zero = table.sympify(0)
+    x, time = table.x, table.time
+    on = {table.v[i]: qdot[i] for i in range(n) if qdot[i] != table.v[i]}
 
     def rate(e):
-        out = se.diff(e, t_)
-        for i, x in enumerate(X_):
-            d = se.diff(e, x)
-            if d != 0:
-                out += d * qdot[i]
+        held = e.free_symbols
+        out = table.diff(e, time) if time in held else zero
+        for i, xi in enumerate(x):
+            if xi in held:
+                out += table.diff(e, xi) * qdot[i]
         return out
 
-    Tdot = se.Matrix(n, 1, [sum((rate(T_[i, j]) * V_[j] for j in range(k)), se.Integer(0))
-                            + rate(c_[i]) for i in range(n)])
-    E_u = T_.T * M_ * T_
-    phi_u = T_.T * (F_ - M_ * Tdot)
-    back = {**{sp.Symbol(v.name): ui for v, ui in zip(Vu, u)},
-            **{sp.Symbol(x.name): q for x, q in zip(Xq, qs)},
-            **{sp.Symbol(name): sym for name, sym in originals.items()},
-            sp.Symbol(t.name): t}
-
-    def to_sp(mat):
-        return sp.Matrix(mat.rows, mat.cols,
-                         [sp.sympify(mat[i, j]).xreplace(back) for i in range(mat.rows)
-                          for j in range(mat.cols)])
-
-    return to_sp(E_u), to_sp(phi_u), to_sp(Tdot)
+    Tdot = [sum((rate(Tm[i][j]) * u[j] for j in range(k) if nonzero(Tm[i][j])), zero)
+            + rate(c[i]) for i in range(n)]
+    M = [[eom._M[i][j] for j in range(n)] for i in range(n)]
+    if on:
+        M = [[e.subs(on) if nonzero(e) else e for e in row] for row in M]
+    F = [f.subs(on) if on else f for f in eom._F]
+    MT = _product(M, Tm, zero)
+    E_u = _product([list(col) for col in zip(*Tm)], MT, zero)
+    resid = [[F[i] - sum((M[i][j] * Tdot[j] for j in range(n) if nonzero(M[i][j])), zero)]
+             for i in range(n)]
+    phi_u = [r[0] for r in _product([list(col) for col in zip(*Tm)], resid, zero)]
+    return E_u, phi_u, Tdot
 
 
 __all__ = ["NonholonomicEquations", "constraint_rows"]
