@@ -19,7 +19,7 @@ from _common import fmt, machine
 
 import dynsim as ds
 from dynsim import examples
-from tests.references.kane import cart_chain, rolling_disc, symmetric_top
+from tests.references.kane import cart_chain, gimbal, rolling_disc, symmetric_top
 
 t = ds.t
 
@@ -40,6 +40,15 @@ def top_dynsim():
 
 def top_kane():
     KM, _, _ = symmetric_top(*sp.symbols("m g l I1 I3", positive=True))
+    return KM.mass_matrix_full, KM.forcing_full
+
+
+def gimbal_dynsim():
+    return examples.gimbal().model.equations().state_space()
+
+
+def gimbal_kane():
+    KM, _, _ = gimbal(*sp.symbols("mA mB mC g h Ia Ib1 Ib3 Ic1 Ic3 T", positive=True))
     return KM.mass_matrix_full, KM.forcing_full
 
 
@@ -67,6 +76,7 @@ def main():
     print(f"\n{'system':<28} | {'dynsim':>9} | {'KanesMethod':>11} | {'ratio':>7}")
     print("-" * 66)
     for name, ours, kane in (("heavy symmetric top", top_dynsim, top_kane),
+                             ("gyroscope in a gimbal", gimbal_dynsim, gimbal_kane),
                              ("rolling disc (nonholonomic)", disc_dynsim, disc_kane),
                              ("3-link chain on a cart, 3D", chain_dynsim, chain_kane)):
         t_d, _ = best(ours)

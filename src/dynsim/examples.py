@@ -59,6 +59,29 @@ def symmetric_top() -> SimpleNamespace:
                            body=body)
 
 
+def gimbal() -> SimpleNamespace:
+    """A gyroscope in a gimbal: the outer gimbal (moment Ia) turns about N.z by a, the inner
+    (Ib1, Ib1, Ib3) about the outer's x by b, the rotor (Ic1, Ic1, Ic3, mass mC, centre at
+    h along the inner's z) about the inner's z by c; a motor torque T drives the rotor and
+    reacts on the inner gimbal; gravity g along -N.z."""
+    mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T = parameters(
+        "mA mB mC g h Ia Ib1 Ib3 Ic1 Ic3 T")
+    a, b, c = coordinates("a b c")
+    N = Frame("N")
+    A = N.rotate_axis("z", a, name="A")
+    B = A.rotate_axis("x", b, name="B")
+    C = B.rotate_axis("z", c, name="C")
+    O = Point("O")
+    P = O.locate(h * B.z, name="P")
+    bodies = [RigidBody(mA, O, A, inertia=(Ia, Ia, Ia)),
+              RigidBody(mB, O, B, inertia=(Ib1, Ib1, Ib3)),
+              RigidBody(mC, P, C, inertia=(Ic1, Ic1, Ic3))]
+    model = Lagrangian.from_bodies(bodies, gravity=-g * N.z,
+                                   loads=[(C, T * B.z), (B, -T * B.z)], coordinates=[a, b, c])
+    return SimpleNamespace(model=model, q=[a, b, c],
+                           params=[mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T])
+
+
 def rolling_disc() -> SimpleNamespace:
     """A thin disc (mass m, radius r) rolling without slipping on a plane: yaw q1, lean q2,
     spin q3 and the contact point (x, y); the rolling condition (the disc's material point

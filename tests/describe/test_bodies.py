@@ -50,38 +50,13 @@ def test_the_heavy_symmetric_top_has_kanes_accelerations():
 
 def test_a_gyroscope_in_a_gimbal_has_kanes_accelerations():
     """Outer gimbal about N.z (a), inner gimbal about A.x (b), rotor about B.z (c), with a
-    motor torque on the rotor and gravity on an offset rotor."""
-    mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T = ds.parameters(
-        "mA mB mC g h Ia Ib1 Ib3 Ic1 Ic3 T")
-    a, b, c = ds.coordinates("a b c")
-    N = ds.Frame("N")
-    A = N.rotate_axis("z", a, name="A")
-    B = A.rotate_axis("x", b, name="B")
-    C = B.rotate_axis("z", c, name="C")
-    O = ds.Point("O")
-    P = O.locate(h * B.z, name="P")
-    bodies = [ds.RigidBody(mA, O, A, inertia=(Ia, Ia, Ia)),
-              ds.RigidBody(mB, O, B, inertia=(Ib1, Ib1, Ib3)),
-              ds.RigidBody(mC, P, C, inertia=(Ic1, Ic1, Ic3))]
-    qa, qb, qc = me.dynamicsymbols("a b c")
-    NN = me.ReferenceFrame("N")
-    AA = NN.orientnew("A", "Axis", (qa, NN.z))
-    BB = AA.orientnew("B", "Axis", (qb, AA.x))
-    CC = BB.orientnew("C", "Axis", (qc, BB.z))
-    O2 = me.Point("O")
-    O2.set_vel(NN, 0)
-    PP = O2.locatenew("P", h * BB.z)
-    PP.v2pt_theory(O2, NN, BB)
-    kb = [me.RigidBody("A", O2, AA, mA, (me.inertia(AA, Ia, Ia, Ia), O2)),
-          me.RigidBody("B", O2, BB, mB, (me.inertia(BB, Ib1, Ib1, Ib3), O2)),
-          me.RigidBody("C", PP, CC, mC, (me.inertia(CC, Ic1, Ic1, Ic3), PP))]
-    # the motor's torque T on the rotor, its reaction -T on the inner gimbal
-    KM, us = kane(NN, [qa, qb, qc], kb, [(PP, -mC * g * NN.z), (CC, T * BB.z),
-                                           (BB, -T * BB.z)])
-    L = ds.Lagrangian.from_bodies(bodies, gravity=-g * N.z,
-                                  loads=[(C, T * B.z), (B, -T * B.z)], coordinates=[a, b, c])
-    compare(L.equations(), [a, b, c], KM, [qa, qb, qc], us,
-            [mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T])
+    motor torque on the rotor and its reaction on the inner gimbal, and gravity on an
+    offset rotor (dynsim.examples.gimbal; tests/references/kane.gimbal)."""
+    from dynsim.examples import gimbal
+    from tests.references.kane import gimbal as kane_gimbal
+    ex = gimbal()
+    KM, kq, us = kane_gimbal(*ex.params)
+    compare(ex.model.equations(), ex.q, KM, kq, us, ex.params)
 
 
 def test_a_spherical_pendulum_particle_has_kanes_accelerations():

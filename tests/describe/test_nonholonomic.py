@@ -80,6 +80,45 @@ def test_a_rolling_disc_has_kanes_accelerations():
         assert np.abs(ours - kane[:8]).max() <= 1e-12 * (1 + np.abs(kane).max())
 
 
+def test_a_rolling_coin_precesses_steadily_at_the_closed_form_rate():
+    """Steady precession of a thin disc (lean theta, yaw rate Omega): with w_y = q3' +
+    Omega sin(theta) its spin about the axle, Euler's equation about the centre with the
+    contact force m a_C + m g gives the condition (r/4) Omega^2 sin cos - (3 r/2) Omega w_y
+    cos = g sin (the classical tan(theta) = 3 v^2 / (2 g R) for a small coin, v = r w_y,
+    R = v / Omega). Exactly: the reduced equations give u' = 0 there. Numerically: the lean
+    stays at theta, the yaw turns at Omega, and the centre runs round a circle of radius
+    |r w_y / Omega|."""
+    from dynsim.examples import rolling_disc as disc
+    ex = disc()
+    m, g, r = ex.params
+    q1, q2, q3, x, y = ex.q
+    ss = ex.model.equations().state_space(independent=[q1, q2, q3], multipliers=False)
+    th, Om = sp.symbols("theta Omega", real=True)
+    wy = (r / 4 * Om**2 * sp.sin(th) * sp.cos(th) - g * sp.sin(th)) / (
+        sp.Rational(3, 2) * r * Om * sp.cos(th))
+    steady = {q1.diff(t): Om, q2.diff(t): 0, q3.diff(t): wy - Om * sp.sin(th), q2: th}
+    _, phi = ss.implicit
+    assert [sp.simplify(e.subs(steady)) for e in phi[5:]] == [0, 0, 0]
+    values = {m: 1.0, g: 9.81, r: 0.5}
+    lean, rate = 0.3, 2.0
+    spin = float((wy - Om * sp.sin(th)).subs({**values, th: lean, Om: rate}))
+    te = np.linspace(0, 10, 201)
+    res = ss.simulate(10.0, x0={q1: 0, q2: lean, q3: 0, x: 0, y: 0, "q1_dot": rate,
+                                "q2_dot": 0, "q3_dot": spin},
+                      params=values, t_eval=te, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(res["q2"], lean, atol=1e-10)
+    np.testing.assert_allclose(res["q1"], rate * te, atol=1e-10)
+    # the centre C = contact + r L.z, L.z = (sin q1 sin q2, -cos q1 sin q2, cos q2)
+    cx = res["x"] + 0.5 * np.sin(res["q1"]) * np.sin(res["q2"])
+    cy = res["y"] - 0.5 * np.cos(res["q1"]) * np.sin(res["q2"])
+    D, E, F = np.linalg.lstsq(np.column_stack([cx, cy, np.ones_like(cx)]),
+                              -(cx**2 + cy**2), rcond=None)[0]
+    radius = np.sqrt(D**2 / 4 + E**2 / 4 - F)
+    w_y = spin + rate * np.sin(lean)
+    assert radius == pytest.approx(abs(0.5 * w_y / rate), rel=1e-9)
+    assert np.ptp(np.hypot(cx + D / 2, cy + E / 2)) < 1e-9
+
+
 def test_bad_nonholonomic_constraints_are_named(sled):
     L, (x, y, th), (m, J) = sled
     T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2

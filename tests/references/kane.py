@@ -84,3 +84,18 @@ def cart_chain(M, m, l, g):
     loads = [(P, -mass * g * N.z) for P, mass in ((P1, m), (P2, m), (P3, m))]
     KM, us = kane(N, q, parts, loads)
     return KM, q, us
+
+
+def gimbal(mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T):
+    """dynsim.examples.gimbal in KanesMethod: outer gimbal about N.z (a), inner about A.x
+    (b), rotor about B.z (c) at h along B.z; the motor torque T on the rotor, -T on the
+    inner gimbal."""
+    q = me.dynamicsymbols("a b c")
+    (N, A, B, C), O = axis_chain("A B C", q, "zxz")
+    P = O.locatenew("P", h * B.z)
+    P.v2pt_theory(O, N, B)
+    bodies = [me.RigidBody("A", O, A, mA, (me.inertia(A, Ia, Ia, Ia), O)),
+              me.RigidBody("B", O, B, mB, (me.inertia(B, Ib1, Ib1, Ib3), O)),
+              me.RigidBody("C", P, C, mC, (me.inertia(C, Ic1, Ic1, Ic3), P))]
+    KM, us = kane(N, q, bodies, [(P, -mC * g * N.z), (C, T * B.z), (B, -T * B.z)])
+    return KM, q, us

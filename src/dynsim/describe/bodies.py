@@ -486,7 +486,8 @@ def _inertia(spec, name: str) -> sp.Matrix:
         else:
             raise ModelError(f"the inertia of {name}: give (I1, I2, I3), (Ixx, Iyy, Izz, Ixy, "
                              f"Iyz, Izx) or a 3 x 3 matrix, not {len(values)} values")
-    if any(sp.simplify(matrix[i, j] - matrix[j, i]) != 0 for i in range(3) for j in range(i)):
+    if any((d := matrix[i, j] - matrix[j, i]) != 0 and sp.simplify(d) != 0
+           for i in range(3) for j in range(i)):
         raise ModelError(f"the inertia of {name} is not symmetric: I[i, j] must equal I[j, i]")
     if all(e.is_number for e in matrix):
         eig = [complex(e) for e in matrix.evalf().eigenvals()]

@@ -140,16 +140,19 @@ class Lagrangian:
             def checked(backend):
                 table = SymbolTable(coordinates, backend=backend)
                 rows = _user_rows(constraint_rows(nonholonomic, table), table)
-                object.__setattr__(self, "_checking_table", table)  # (the derivation's)
-                return rows
+                return rows, table
 
-            rows = on_best_backend(checked)
+            # the derivation's table (see _derive), where the rows need no adopting
+            rows, table = on_best_backend(checked)
+            object.__setattr__(self, "_checking_table", table)
+            if table.backend != "symengine":
+                table = None  # (the rows were made the user's: adopted anew)
             if len(nonholonomic) >= len(coordinates):
                 raise ModelError(f"{len(nonholonomic)} nonholonomic constraints on "
                                  f"{len(coordinates)} coordinates leave no motion")
         object.__setattr__(self, "_nonholonomic", nonholonomic)
         if nonholonomic:
-            object.__setattr__(self, "_nonholonomic_rows", rows)
+            object.__setattr__(self, "_nonholonomic_rows", (rows, table))
         self._check_each_coordinate_appears()
 
     @classmethod
@@ -269,7 +272,7 @@ class Lagrangian:
 
     def _derive(self, backend: str):
         coords = self.coordinates
-        table = self.__dict__.pop("_checking_table", None)
+        table = self.__dict__.get("_checking_table")
         if table is None or table.backend != backend:
             table = SymbolTable(coords, backend=backend)
         T, V, D, forces = self._description[:4]
@@ -365,7 +368,7 @@ class Lagrangian:
             return eom
         held = self.__dict__.get("_nonholonomic_equations")
         if held is None:
-            held = NonholonomicEquations(eom, self._nonholonomic_rows)
+            held = NonholonomicEquations(eom, *self._nonholonomic_rows)
             object.__setattr__(self, "_nonholonomic_equations", held)
         return held
 

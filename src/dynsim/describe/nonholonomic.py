@@ -117,15 +117,17 @@ class NonholonomicEquations(Printable):
     ``forcing`` (of the unconstrained system), ``constraint_matrix`` A, ``constraint_rhs``
     b; ``state_space()`` reduces to independent speeds."""
 
-    def __init__(self, eom, rows):
-        """``rows``: (A, b) from :func:`constraint_rows` in any table over the same
-        coordinates, adopted into the equations' own."""
+    def __init__(self, eom, rows, rows_table=None):
+        """``rows``: (A, b) from :func:`constraint_rows` in ``rows_table`` (a table over
+        the same coordinates), adopted into the equations' own unless it is that one."""
         self.unconstrained = eom
         self.table = table = eom.table
         self.coordinates = list(eom.coordinates)
         A, b = rows
-        self._A = [[table.adopt(e, "the constraint matrix") for e in row] for row in A]
-        self._b = [table.adopt(e, "the constraint rhs") for e in b]
+        if rows_table is not table:
+            A = [[table.adopt(e, "the constraint matrix") for e in row] for row in A]
+            b = [table.adopt(e, "the constraint rhs") for e in b]
+        self._A, self._b = A, b
 
     @property
     def mass_matrix(self) -> sp.Matrix:
