@@ -67,7 +67,7 @@ from .describe.network import (
     VoltageSource,
 )
 from .equations import EquationsOfMotion
-from .errors import CompileError, EquilibriumError, ModelError, ParameterError
+from .errors import CompileError, EquilibriumError, ModelError, ModelWarning, ParameterError
 from .events import Event
 from .fit import FitResult, fit
 from .interconnect import Static, feedback, interconnect, state_feedback
@@ -86,7 +86,7 @@ __all__ = [
     "Lagrangian", "Newton", "EquationsOfMotion", "StateSpace",
     "equilibria", "trim", "linearize", "describing_function", "limit_cycles",
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
-    "ModelError", "ParameterError", "EquilibriumError", "CompileError",
+    "ModelError", "ModelWarning", "ParameterError", "EquilibriumError", "CompileError",
     "signals", "Event", "Trajectory", "SimulationError",
     "Network", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",

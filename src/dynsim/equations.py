@@ -95,6 +95,12 @@ class EquationsOfMotion(Printable):
     def multipliers(self) -> list:
         return list(self._constraints.multipliers) if self._constraints else []
 
+    @property
+    def holonomic(self) -> Constraints | None:
+        """The holonomic constraints in backend form (phi, Phi, gamma, multipliers), or
+        None: for a describer that extends them (nonholonomic reduction)."""
+        return self._constraints
+
     @cached_property
     def constraint_jacobian(self) -> sp.Matrix:
         """Phi = dphi/dq, one row per constraint (empty when unconstrained)."""

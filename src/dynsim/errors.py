@@ -15,6 +15,11 @@ class EquilibriumError(ModelError):
     """The requested operating point is not an equilibrium, or none could be found."""
 
 
+class ModelWarning(UserWarning):
+    """The model can be derived, but it looks like a known mistake; the message says which
+    and how to state it instead."""
+
+
 class CompileError(RuntimeError):
     """The C compiler or the compile cache failed; the message says what to install or fix.
 

@@ -258,10 +258,12 @@ def check_initial(model, parameters, x, p, t0: float, rtol: float) -> None:
     bad = violation_message(model, parameters, x, p, t0, max(rtol, TOL))
     if bad:
         raise ModelError(
-            f"x0 is off the constraints of this model: {bad} at the start. A model formed "
-            "with constraints='multipliers' holds its constraints only from a state on them: "
-            "start on the constraint (positions with phi = 0, velocities along it, "
-            "Phi q' + phi_t = 0), or use independent coordinates / constraints='eliminate'"
+            f"x0 is off the constraints of this model: {bad} at the start. A model that "
+            "keeps its constraints as invariants (formed with constraints='multipliers', or "
+            "holonomic constraints reduced beside nonholonomic ones) holds them only from a "
+            "state on them: start on the constraint (positions with phi = 0, velocities "
+            "along it, Phi q' + phi_t = 0), or use independent coordinates / "
+            "constraints='eliminate'"
         )
 
 

@@ -245,13 +245,14 @@ class StateSpace(Printable):
 
     @classmethod
     def _from_descriptor(cls, table, states, xs, rates, E: SparseRows, phi, outputs=None,
-                         coordinates=None) -> StateSpace:
+                         coordinates=None, invariants=()) -> StateSpace:
         """E x' = phi from backend rows a describer formed in its own table (the
-        nonholonomic reduction): E checked nonsingular, nothing converted."""
+        nonholonomic reduction): E checked nonsingular, nothing converted; ``invariants``
+        as in :meth:`_from_accelerations`."""
         _check_nonsingular(table, E, states)
         ss = cls.__new__(cls)
         ss._setup(table, states, xs, rates, E, phi, table.inputs, outputs, {},
-                  coordinates=coordinates)
+                  coordinates=coordinates, invariants=invariants)
         return ss
 
     @classmethod

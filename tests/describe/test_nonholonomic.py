@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.errors import ModelError, ModelWarning
 from tests.references.kane import rolling_disc
 
 t = ds.t
@@ -117,6 +117,48 @@ def test_a_rolling_coin_precesses_steadily_at_the_closed_form_rate():
     w_y = spin + rate * np.sin(lean)
     assert radius == pytest.approx(abs(0.5 * w_y / rate), rel=1e-9)
     assert np.ptp(np.hypot(cx + D / 2, cy + E / 2)) < 1e-9
+
+
+def test_holonomic_and_nonholonomic_constraints_reduce_together():
+    """A sled carrying a slider s held to x (s - x = 0, mass m2 moving along N.x only) moves
+    as the sled of mass m + m2 along x and m along y; the holonomic multiplier is the
+    slider's force m2 x''; a start off s = x is refused."""
+    x, y, th, s = ds.coordinates("x y theta s")
+    m, m2, J = ds.parameters("m m2 J")
+    knife = -sp.sin(th) * x.diff(t) + sp.cos(th) * y.diff(t)
+    speeds = {"w": th.diff(t), "v": sp.cos(th) * x.diff(t) + sp.sin(th) * y.diff(t)}
+    T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2 + m2 * s.diff(t)**2 / 2
+    ss = ds.Lagrangian(T, coordinates=[th, x, y, s], constraints=[s - x],
+                       nonholonomic=[knife]).equations().state_space(speeds=speeds)
+    assert ss.output_names[-2:] == ["lambda1", "lambda_0"]
+    T_ref = (m + m2) * x.diff(t)**2 / 2 + m * y.diff(t)**2 / 2 + J * th.diff(t)**2 / 2
+    ref = ds.Lagrangian(T_ref, coordinates=[th, x, y],
+                        nonholonomic=[knife]).equations().state_space(speeds=speeds)
+    te = np.linspace(0, 5, 5001)
+    vals = {m: 1.0, m2: 0.5, J: 0.3}
+    start = {th: 0.2, x: 0.1, y: 0, "w": 0.5, "v": 2.0}
+    opts = dict(params=vals, t_eval=te, rtol=1e-12, atol=1e-12)
+    a = ss.simulate(5.0, x0={**start, s: 0.1}, **opts)
+    b = ref.simulate(5.0, x0=start, **opts)
+    for name in ("theta", "x", "y", "w", "v"):
+        np.testing.assert_allclose(a[name], b[name], atol=1e-9)
+    np.testing.assert_array_equal(a["s"], a["x"])
+    xdd = np.gradient(a["v"] * np.cos(a["theta"]), te, edge_order=2)
+    np.testing.assert_allclose(a["lambda1"], 0.5 * xdd, atol=1e-6)
+    with pytest.raises(ModelError, match="the constraint s - x = 0 is 0.2"):
+        ss.simulate(1.0, x0={**start, s: 0.3}, params=vals)
+
+
+def test_a_constraint_substituted_into_T_is_warned_about():
+    """The sled with the knife edge substituted into T (y' = x' tan(theta)) and also given
+    as nonholonomic: T holds no y', which the constraint involves; the warning says why
+    that model is wrong and what to write instead."""
+    x, y, th = ds.coordinates("x y theta")
+    m, J, g = ds.parameters("m J g")
+    T = m * x.diff(t)**2 * (1 + sp.tan(th)**2) / 2 + J * th.diff(t)**2 / 2
+    knife = -sp.sin(th) * x.diff(t) + sp.cos(th) * y.diff(t)
+    with pytest.warns(ModelWarning, match="T holds no velocity of y.*substituted"):
+        ds.Lagrangian(T, V=m * g * y, coordinates=[th, x, y], nonholonomic=[knife])
 
 
 def test_bad_nonholonomic_constraints_are_named(sled):

@@ -17,6 +17,7 @@ Reference: Goldstein, Classical Mechanics, ch. 1-2; Greenwood, Advanced Dynamics
 
 from __future__ import annotations
 
+import warnings
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -31,11 +32,11 @@ from sympy.polys.matrices import DomainMatrix
 
 from ..algebra import SymbolTable, display_name, on_best_backend, user_expression
 from ..equations import Constraints, EquationsOfMotion
-from ..errors import ModelError
+from ..errors import ModelError, ModelWarning
 from ..printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
 from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
-from ..sparse import SparseRows
+from ..sparse import SparseRows, nonzero
 from ..symbols import Multiplier, is_coordinate, t
 from .bodies import Particle, RigidBody, _is_mechanics, energies, from_mechanics
 from .hamiltonian import Hamiltonian, legendre
@@ -132,10 +133,6 @@ class Lagrangian:
                                                   coordinates, constraints))
         nonholonomic = tuple(_as_expression(c) for c in (nonholonomic or []))
         if nonholonomic:
-            if constraints:
-                raise ModelError("holonomic and nonholonomic constraints together are not "
-                                 "supported yet: eliminate the holonomic ones by choosing "
-                                 "independent coordinates")
             # checked here, where given; the equations adopt these rows into their table
             def checked(backend):
                 table = SymbolTable(coordinates, backend=backend)
@@ -147,9 +144,11 @@ class Lagrangian:
             object.__setattr__(self, "_checking_table", table)
             if table.backend != "symengine":
                 table = None  # (the rows were made the user's: adopted anew)
-            if len(nonholonomic) >= len(coordinates):
-                raise ModelError(f"{len(nonholonomic)} nonholonomic constraints on "
-                                 f"{len(coordinates)} coordinates leave no motion")
+            if len(nonholonomic) + len(constraints) >= len(coordinates):
+                raise ModelError(f"{len(nonholonomic)} nonholonomic and {len(constraints)} "
+                                 f"holonomic constraints on {len(coordinates)} coordinates "
+                                 "leave no motion")
+            _warn_substituted(T, rows[0], coordinates)
         object.__setattr__(self, "_nonholonomic", nonholonomic)
         if nonholonomic:
             object.__setattr__(self, "_nonholonomic_rows", (rows, table))
@@ -683,6 +682,35 @@ def _as_expression(c) -> sp.Expr:
     if isinstance(c, sp.Equality):
         return c.lhs - c.rhs
     return sp.sympify(c)
+
+
+def _warn_substituted(T, A, coordinates) -> None:
+    """Warn when T holds no velocity of a coordinate whose velocity the nonholonomic
+    constraints A q' + b = 0 involve: the sign of a constraint substituted into T before
+    deriving (a rolling disc's contact velocities replaced by the rolling condition). That
+    model is O(1) wrong: the substitution drops the terms d/dt(dT/dq_d') of the dependent
+    velocities, which the multipliers must balance (Neimark & Fufaev ch. III; sympy's
+    test_lagrange.py rolling disc)."""
+    held = {u.expr for u in _velocities_in(T)}
+    involved = [q for j, q in enumerate(coordinates)
+                if any(nonzero(row[j]) for row in A)]
+    missing = [display_name(q) for q in involved if q not in held]
+    if missing:
+        warnings.warn(
+            f"T holds no velocity of {', '.join(missing)}, which the nonholonomic "
+            "constraints involve: if T was written with a constraint substituted into it "
+            "(a contact velocity replaced by the rolling condition), the equations are "
+            "wrong; write T in every coordinate's velocity and give the constraints as "
+            "nonholonomic=[...], which the derivation applies after Lagrange's equations",
+            ModelWarning, stacklevel=3)
+
+
+def _velocities_in(e) -> set:
+    """The velocities q'(t) a SymPy or kinematic SymEngine expression holds."""
+    if not isinstance(e, se.Basic):
+        return {d for d in e.atoms(sp.Derivative) if isinstance(d.expr, AppliedUndef)}
+    return {u for s in e.free_symbols
+            if isinstance(u := getattr(s, "user", None), sp.Derivative)}
 
 
 def _user_rows(rows, table: SymbolTable):

@@ -127,7 +127,15 @@ class NonholonomicEquations(Printable):
         if rows_table is not table:
             A = [[table.adopt(e, "the constraint matrix") for e in row] for row in A]
             b = [table.adopt(e, "the constraint rhs") for e in b]
-        self._A, self._b = A, b
+        self._A_nh, self._b_nh = A, b
+        # holonomic constraints phi(q, t) = 0 join as their rates Phi q' + phi_t = 0 (the
+        # reduction keeps those; phi = 0 itself is an invariant of the reduced model)
+        hol = eom.holonomic
+        self._invariants = list(hol.phi) if hol else []
+        self._A = ([list(row) for row in hol.Phi] if hol else []) + A
+        self._b = ([table.diff(p, table.time) for p in hol.phi] if hol else []) + b
+        self._multiplier_names = ([str(lam) for lam in hol.multipliers] if hol else []) + [
+            f"lambda_{j}" for j in range(len(A))]
 
     @property
     def mass_matrix(self) -> sp.Matrix:
@@ -139,11 +147,13 @@ class NonholonomicEquations(Printable):
 
     @cached_property
     def constraint_matrix(self) -> sp.Matrix:
-        return self.table.matrix_to_sympy(self._A)
+        """A of the nonholonomic constraints A q' + b = 0 (the holonomic ones are the
+        unconstrained equations' ``constraint_jacobian``)."""
+        return self.table.matrix_to_sympy(self._A_nh)
 
     @cached_property
     def constraint_rhs(self) -> sp.Matrix:
-        return sp.Matrix([self.table.to_sympy(e) for e in self._b])
+        return sp.Matrix([self.table.to_sympy(e) for e in self._b_nh])
 
     def _dependent(self, independent) -> list[int]:
         n, m = len(self.coordinates), len(self._A)
@@ -198,7 +208,12 @@ class NonholonomicEquations(Printable):
         w), for when no subset of the velocities is independent along the whole motion (a
         sled's forward speed: its x' alone fails where it moves along y); then [A; W] must
         be nonsingular. ``multipliers`` adds the constraint forces lambda_k as outputs
-        (after ``outputs``, or after the states when none are given)."""
+        (after ``outputs``, or after the states when none are given): the holonomic
+        constraints' first, under their own names (lambda1, ...), then lambda_0, ...
+
+        Holonomic constraints phi(q, t) = 0 of the Lagrangian join the reduction as their
+        rates Phi q' + dphi/dt = 0; phi = 0 is then an invariant of the model, which a
+        simulation's initial state must satisfy (see :mod:`dynsim.invariants`)."""
         table, qs = self.table, self.coordinates
         n, m = len(qs), len(self._A)
         k = n - m
@@ -226,8 +241,15 @@ class NonholonomicEquations(Printable):
         if multipliers:
             outputs = self._with_multipliers(outputs, E_u, phi_u, Tdot, Tm, qdot,
                                              states, xs)
+        # phi = 0 and its velocity form Phi q' + phi_t (0 by construction along q' = T u + c;
+        # the invariants' convention is positions, then velocities)
+        hol = self.unconstrained.holonomic
+        rates_form = [sum((e * qdot[j] for j, e in enumerate(row) if nonzero(e)), zero) + b
+                      for row, b in zip(self._A[:len(self._invariants)], self._b)]
         return StateSpace._from_descriptor(table, states, xs, rates, E, phi, outputs,
-                                           coordinates=qs)
+                                           coordinates=qs,
+                                           invariants=[*self._invariants, *rates_form]
+                                           if hol else ())
 
     def _with_multipliers(self, outputs, E_u, phi_u, Tdot, Tm, qdot, states, xs) -> dict:
         """The outputs asked for (all states when none) and lambda = (A A^T)^-1 A (M q'' -
@@ -235,7 +257,7 @@ class NonholonomicEquations(Printable):
         k the speeds): backend expressions for the state space to adopt."""
         table = self.table
         zero = table.sympify(0)
-        n, m, k = len(self.coordinates), len(self._A), len(E_u)
+        n, k = len(self.coordinates), len(E_u)
         if table.backend == "symengine":
             udot = list(se.DenseMatrix(E_u).LUsolve(se.DenseMatrix(k, 1, phi_u)))
         else:
@@ -256,7 +278,7 @@ class NonholonomicEquations(Printable):
         else:
             raise ModelError("outputs: with multipliers=True give the outputs as a dict "
                              "name -> expression (the multipliers are added to it)")
-        return {**kept, **{f"lambda_{j}": lam[j][0] for j in range(m)}}
+        return {**kept, **{name: lam[j][0] for j, name in enumerate(self._multiplier_names)}}
 
     def _by_subset(self, dep):
         """T = [I; -A_d^-1 A_i] and c = [0; -A_d^-1 b] over the rows of the coordinates."""
