@@ -338,11 +338,14 @@ class SymbolTable:
                     else self.to_backend(user, what))
             if mine != s:
                 rename[s] = mine
+        if not rename:  # already this table's (made here, its kinds already noted)
+            return expr
+        # (a Python-level traversal: only for what comes from elsewhere, the kinematics)
         if expr.atoms(se.Piecewise):
             self.piecewise = True
         if expr.atoms(se.Abs, se.sign, se.floor, se.ceiling):
             self.nonsmooth = True
-        return expr.xreplace(rename) if rename else expr
+        return expr.xreplace(rename)
 
     def matrix_to_sympy(self, rows) -> sp.Matrix:
         if isinstance(rows, SparseRows):  # only the entries it holds

@@ -25,6 +25,7 @@ from .errors import ModelError
 from .model import state_name
 from .printing import Printable, equations_latex, equations_text, text
 from .progress import stage
+from .reduction import VelocityReduction
 from .sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
 from .sparse import SparseRows
 from .statespace import StateSpace
@@ -249,7 +250,8 @@ class EquationsOfMotion(Printable):
 
     # -- next stage -----------------------------------------------------------------------
     def state_space(self, outputs=None, states=None, constraints: str = "eliminate",
-                    baumgarte: tuple[float, float] = (0.0, 0.0)):
+                    baumgarte: tuple[float, float] = (0.0, 0.0), speeds=None,
+                    independent=None, multipliers: bool = True):
         """The first-order form x' = f(x, u, t), y = g(x, u, t); see :class:`StateSpace`.
 
         Default states are each coordinate and its velocity (positions first); coordinates
@@ -264,7 +266,27 @@ class EquationsOfMotion(Printable):
         and trim solve them with the dynamics, linearize refuses a point off them and
         returns the linear model on the constraint manifold in independent coordinates
         (see :mod:`dynsim.invariants`), and simulate refuses an initial state off them.
+
+        ``speeds={name: expression}`` (Kane's generalized speeds, linear in the velocities)
+        or ``independent=[coordinates]`` instead reduce a constrained model to that many
+        speeds by projection (:mod:`dynsim.reduction`): every coordinate stays a state, the
+        constraints' rates hold by construction, phi = 0 is an invariant, and the
+        multipliers are outputs. A unit quaternion's four coordinates, say, with
+        constraints=[q0**2 + q1**2 + q2**2 + q3**2 - 1], reduce to the body's three
+        angular velocities (``speeds={"w1": B.w_own[0], ...}``); ``multipliers=False``
+        leaves the multipliers out (their expressions hold the solved accelerations).
         """
+        if speeds is not None or independent is not None:
+            if not self._constraints:
+                raise ModelError("speeds= and independent= reduce a constrained model; this "
+                                 "one has no constraints: its velocities are independent")
+            if states is not None:
+                raise ModelError("with speeds= or independent= the states are the "
+                                 "coordinates and the speeds: leave states= out")
+            with stage(f"reduction of {len(self.coordinates)} coordinates to speeds"):
+                return VelocityReduction(self, [], []).state_space(
+                    independent=independent, speeds=speeds, outputs=outputs,
+                    multipliers=multipliers)
         with stage(f"state space of {len(self.coordinates)} coordinates"):
             return self._state_space(outputs, states, constraints, baumgarte)
 

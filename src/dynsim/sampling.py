@@ -103,7 +103,8 @@ def inertial_coordinates(M: SparseRows) -> list[int]:
     return sorted({j for _, j, _ in M.entries()})
 
 
-def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4) -> None:
+def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4,
+                  constraint_rows=None) -> None:
     """Reject a kinetic energy that is not positive definite in the velocities that carry it.
 
     Coordinates with no inertia at all (a massless junction) are allowed: they become
@@ -111,6 +112,11 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4) ->
     definite somewhere: it is evaluated at random numeric points, and rejected only when it
     fails at every one (definiteness may hinge on the parameters, e.g. coupled inductors
     need L12^2 < L1 L2, which random values need not respect).
+
+    With holonomic constraints (``constraint_rows``, their Jacobian Phi) only the motions
+    they allow need inertia: Z^T M Z positive definite for Z spanning the null space of
+    Phi, which makes the system [[M, Phi^T], [Phi, 0]] of the multipliers nonsingular (a
+    unit quaternion's four coordinates: no inertia along q itself, which |q| = 1 forbids).
     """
     idx = inertial_coordinates(M)
     if not idx:
@@ -124,12 +130,15 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4) ->
     pairs = [(a, b) for a, b, _ in held if not symmetric or b >= a]
     first = None
     valid = 0
+    phi_entries = [row[j] for row in (constraint_rows or []) for j in idx]
     for seed in range(RANDOM_TRIES):
         if valid == points:
             break
-        num = evaluate([M[idx[a]][idx[b]] for a, b in pairs], random_point(table, seed))
+        at_point = random_point(table, seed)
+        num = evaluate([M[idx[a]][idx[b]] for a, b in pairs] + phi_entries, at_point)
         if num is None:  # no evidence: draw another point
             continue
+        num, phi_num = num[:len(pairs)], num[len(pairs):]
         valid += 1
         Mi = np.zeros((m, m))
         for (a, b), value in zip(pairs, num, strict=True):
@@ -149,6 +158,12 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4) ->
         scale = max(np.max(np.abs(w)), 1e-300)
         if w[0] > 1e-10 * scale:
             return
+        if phi_entries:  # the allowed motions: the null space of Phi
+            _, sv, vt = np.linalg.svd(np.reshape(phi_num, (-1, m)))
+            rank = int(np.sum(sv > 1e-10 * max(float(sv[0]), 1e-300))) if sv.size else 0
+            Z = vt[rank:].T
+            if Z.shape[1] == 0 or np.linalg.eigvalsh(Z.T @ S @ Z)[0] > 1e-10 * scale:
+                return
         if first is None:
             first = (Mi, w, vecs, scale)
     if first is None:
@@ -171,10 +186,13 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4) ->
     else:
         what = "the velocity combination " + " ".join(terms) + " carries no inertia"
     kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"
+    allowed = " (also along the motions the constraints allow)" if phi_entries else ""
     raise ModelError(
-        f"the kinetic energy is not positive definite in the velocities: the mass matrix is "
-        f"{kind}; {what}, so the accelerations are not determined. Check T, or remove a "
-        "coordinate that is fixed by the others"
+        f"the kinetic energy is not positive definite in the velocities{allowed}: the mass "
+        f"matrix is {kind}; {what}, so the accelerations are not determined. Check T, or "
+        "remove a coordinate that is fixed by the others"
+        + ("" if phi_entries else "; for a unit quaternion's four coordinates give their "
+           "norm as a constraint, constraints=[q0**2 + q1**2 + q2**2 + q3**2 - 1]")
     )
 
 

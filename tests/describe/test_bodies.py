@@ -205,3 +205,44 @@ def test_the_intermediate_axis_flip_period_is_the_elliptic_closed_form():
     measured = 2 * np.mean(np.diff(crossings))
     assert measured == pytest.approx(period, rel=1e-6)
     assert np.abs(np.sin(res["theta"])).min() > 0.2
+
+
+def test_a_unit_quaternion_body_reduces_to_eulers_equations_and_flips_on_time():
+    """Four quaternion coordinates with |q|^2 = 1 as a holonomic constraint, reduced to the
+    body's angular velocity (speeds = w_own): the reduced mass matrix is the inertia
+    (1, 2, 3), the rates are Euler's equations (over |q|^2, which is 1 on the constraint),
+    the norm holds to 1e-9 and the intermediate-axis flip comes at Landau's 4 K(k) / lam;
+    the multipliers, whose expressions grow to millions of operations, are refused by
+    name unless left out."""
+    from scipy.special import ellipk
+    e = ds.coordinates("e0 e1 e2 e3")
+    N = ds.Frame("N")
+    B = N.rotate_quaternion(e, name="B")
+    body = ds.RigidBody(1, ds.Point("O"), B, inertia=(1, 2, 3))
+    eom = ds.Lagrangian.from_bodies([body], coordinates=e,
+                                    constraints=[sum(x**2 for x in e) - 1]).equations()
+    w = B.w_own
+    speeds = {"w1": w[0], "w2": w[1], "w3": w[2]}
+    with pytest.raises(ModelError, match="grows to .* multipliers=False"):
+        eom.state_space(speeds=speeds)
+    ss = eom.state_space(speeds=speeds, multipliers=False)
+    E, phi = ss.implicit
+    assert sp.simplify(E[4:, 4:] - sp.diag(1, 2, 3)) == sp.zeros(3, 3)
+    w1, w2, w3 = sp.symbols("w1 w2 w3", real=True)
+    norm = sum(x**2 for x in e)
+    euler = [-w2 * w3, 2 * w1 * w3, -w1 * w2]  # (I2 - I3) w2 w3, (I3 - I1) w3 w1, ...
+    assert all(sp.simplify(p - r / norm) == 0 for p, r in zip(phi[4:], euler))
+    In, w0 = np.array([1.0, 2.0, 3.0]), np.array([0.3, 1.0, 0.05])
+    L2, E2 = np.sum((In * w0) ** 2), np.sum(In * w0**2)
+    lam = np.sqrt((In[1] - In[0]) * (E2 * In[2] - L2) / In.prod())
+    k2 = (In[2] - In[1]) * (L2 - E2 * In[0]) / ((In[1] - In[0]) * (E2 * In[2] - L2))
+    te = np.linspace(0, 60, 6001)
+    res = ss.simulate(60.0, x0={e[0]: 1, e[1]: 0, e[2]: 0, e[3]: 0, "w1": w0[0],
+                                "w2": w0[1], "w3": w0[2]}, t_eval=te, rtol=1e-12, atol=1e-12)
+    Q = np.array([res[f"e{i}"] for i in range(4)])
+    assert np.abs((Q**2).sum(0) - 1).max() < 1e-9
+    y = res["w2"]
+    k = np.flatnonzero(np.sign(y[1:]) != np.sign(y[:-1]))
+    crossings = te[k] - y[k] * (te[k + 1] - te[k]) / (y[k + 1] - y[k])
+    assert len(crossings) >= 6
+    assert 2 * np.mean(np.diff(crossings)) == pytest.approx(4 * ellipk(k2) / lam, rel=1e-8)

@@ -149,6 +149,35 @@ def test_holonomic_and_nonholonomic_constraints_reduce_together():
         ss.simulate(1.0, x0={**start, s: 0.3}, params=vals)
 
 
+def test_a_holonomic_model_reduces_to_a_speed():
+    """A pendulum in Cartesian coordinates (x, y, x^2 + y^2 = l^2) reduced to the speed
+    w = (x y' - y x') / l^2 moves as m l^2 theta'' = -m g l sin(theta) with x = l sin,
+    y = -l cos; the multiplier is the rod's force; a model without constraints refuses
+    speeds=."""
+    x, y = ds.coordinates("x y")
+    m, g, l = ds.parameters("m g l")
+    L = ds.Lagrangian(m * (x.diff(t)**2 + y.diff(t)**2) / 2, m * g * y, coordinates=[x, y],
+                      constraints=[x**2 + y**2 - l**2])
+    ss = L.equations().state_space(speeds={"w": (x * y.diff(t) - y * x.diff(t)) / l**2})
+    th = ds.coordinates("theta")
+    ref = ds.Lagrangian(m * l**2 * th.diff(t)**2 / 2, -m * g * l * sp.cos(th)).equations() \
+        .state_space()
+    te = np.linspace(0, 5, 501)
+    vals = {m: 1.0, g: 9.81, l: 0.7}
+    a = ss.simulate(5.0, x0={x: 0.7 * np.sin(1.0), y: -0.7 * np.cos(1.0), "w": 0.5},
+                    params=vals, t_eval=te, rtol=1e-12, atol=1e-12)
+    b = ref.simulate(5.0, x0={th: 1.0, "theta_dot": 0.5}, params=vals, t_eval=te,
+                     rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(a["x"], 0.7 * np.sin(b["theta"]), atol=1e-9)
+    np.testing.assert_allclose(a["w"], b["theta_dot"], atol=1e-9)
+    # m x'' = 2 x lambda1: the rod's pull, lambda1 = -m (l w^2 + g cos(theta)) / (2 l)
+    tension = -(0.7 * b["theta_dot"]**2 + 9.81 * np.cos(b["theta"])) / (2 * 0.7)
+    np.testing.assert_allclose(a["lambda1"], tension, atol=1e-8)
+    free = ds.Lagrangian(m * x.diff(t)**2 / 2, coordinates=[x]).equations()
+    with pytest.raises(ModelError, match="has no constraints"):
+        free.state_space(speeds={"w": x.diff(t)})
+
+
 def test_a_constraint_substituted_into_T_is_warned_about():
     """The sled with the knife edge substituted into T (y' = x' tan(theta)) and also given
     as nonholonomic: T holds no y', which the constraint involves; the warning says why

@@ -341,7 +341,8 @@ class Lagrangian:
             lhs.append(dpdt - dLdq + dDdv)
             steps.append((p, dpdt, dLdq, dDdv))
         M = SparseRows(M, n, zero)
-        check_inertia(table, M, coords)
+        check_inertia(table, M, coords,
+                      constraint_rows=constraints.Phi if constraints else None)
         eom = EquationsOfMotion(
             table=table,
             coordinates=coords,
