@@ -128,6 +128,23 @@ def test_bad_kinematics_is_named():
         N.x + ds.Frame("M").x
 
 
+def test_sympy_mechanics_objects_left_undefined_are_named():
+    """A mechanics frame never oriented relative to the inertial one, and a point whose
+    velocity was never set: each named, with what to set (not SymPy's bare ValueError)."""
+    q = me.dynamicsymbols("q")
+    m = sp.Symbol("m", positive=True)
+    N, A = me.ReferenceFrame("N"), me.ReferenceFrame("A")
+    O = me.Point("O")
+    O.set_vel(N, 0)
+    P = O.locatenew("P", A.x)
+    body = me.RigidBody("body", P, A, m, (me.inertia(A, 1, 1, 1), P))
+    with pytest.raises(ModelError, match=r"body cannot be used in N.*orient A relative to N"):
+        ds.Lagrangian.from_bodies([body], frame=N, coordinates=[q])
+    lost = me.Particle("p", me.Point("P2"), m)
+    with pytest.raises(ModelError, match=r"p cannot be used in N.*set the point's velocity"):
+        ds.Lagrangian.from_bodies([lost], frame=N, coordinates=[q])
+
+
 def test_a_quaternion_frame_is_the_axis_rotation_it_encodes():
     """q = (cos(a/2), 0, 0, sin(a/2)) is the rotation by a about z: the same R, and the
     angular velocity 2 G q' = (0, 0, a')."""
@@ -228,10 +245,21 @@ def test_a_unit_quaternion_body_reduces_to_eulers_equations_and_flips_on_time():
     ss = eom.state_space(speeds=speeds, multipliers=False)
     E, phi = ss.implicit
     assert sp.simplify(E[4:, 4:] - sp.diag(1, 2, 3)) == sp.zeros(3, 3)
+    # the rates against Euler's (I2 - I3) w2 w3, (I3 - I1) w3 w1, (I1 - I2) w1 w2 over
+    # |q|^2, at random points on and off |q| = 1 (simplify on these 17,000-operation
+    # expressions costs a quarter of a minute; their exact content is checked by Kane's
+    # accelerations for the other rotations and by the flip period below)
     w1, w2, w3 = sp.symbols("w1 w2 w3", real=True)
     norm = sum(x**2 for x in e)
-    euler = [-w2 * w3, 2 * w1 * w3, -w1 * w2]  # (I2 - I3) w2 w3, (I3 - I1) w3 w1, ...
-    assert all(sp.simplify(p - r / norm) == 0 for p, r in zip(phi[4:], euler))
+    euler = [-w2 * w3, 2 * w1 * w3, -w1 * w2]
+    rng = np.random.default_rng(3)
+    for scale in (1.0, 1.0, 0.7, 1.3):
+        qv = rng.normal(size=4)
+        at = {**dict(zip(e, scale * qv / np.linalg.norm(qv))),
+              **dict(zip((w1, w2, w3), rng.uniform(-2, 2, 3)))}
+        ours = [float(p.xreplace(at)) for p in phi[4:]]
+        theirs = [float((r / norm).xreplace(at)) for r in euler]
+        np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-12)
     In, w0 = np.array([1.0, 2.0, 3.0]), np.array([0.3, 1.0, 0.05])
     L2, E2 = np.sum((In * w0) ** 2), np.sum(In * w0**2)
     lam = np.sqrt((In[1] - In[0]) * (E2 * In[2] - L2) / In.prod())

@@ -526,7 +526,9 @@ def from_mechanics(expr):
 def _mechanics_energies(bodies, frame, gravity, loads, coordinates, origin):
     """(T, V, forces) of sympy.physics.mechanics Particles and RigidBodies in its frame."""
     import sympy.physics.mechanics as me  # (only for a user who already has its objects)
-    T = sum((from_mechanics(b.kinetic_energy(frame)) for b in bodies), sp.S.Zero)
+    T = sp.S.Zero
+    for b in bodies:
+        T += from_mechanics(_asked(lambda b=b: b.kinetic_energy(frame), b, frame))
     V = sp.S.Zero
     for b in bodies:
         if getattr(b, "potential_energy", 0) != 0:
@@ -536,15 +538,42 @@ def _mechanics_energies(bodies, frame, gravity, loads, coordinates, origin):
                 raise ModelError("from_bodies: with sympy.physics.mechanics bodies and gravity"
                                  ", give origin= (a me.Point at rest) to measure heights from")
             point = b.masscenter if isinstance(b, me.RigidBody) else b.point
-            V -= from_mechanics(b.mass * gravity.dot(point.pos_from(origin)))
+            V -= from_mechanics(b.mass * gravity.dot(
+                _asked(lambda p=point: p.pos_from(origin), b, frame)))
     forces = {q: sp.S.Zero for q in coordinates}
     for where, vec in loads:
-        rate = (where.vel(frame) if isinstance(where, me.Point) else where.ang_vel_in(frame))
-        v = from_mechanics(rate.to_matrix(frame))
-        F = from_mechanics(vec.to_matrix(frame))
+        rate = _asked(lambda w=where: w.vel(frame) if isinstance(w, me.Point)
+                      else w.ang_vel_in(frame), where, frame)
+        v = from_mechanics(_asked(lambda r=rate: r.to_matrix(frame), where, frame))
+        F = from_mechanics(_asked(lambda f=vec: f.to_matrix(frame), where, frame))
         for q in coordinates:
             forces[q] += (F.T * v.diff(q.diff(t)))[0, 0]
     return T, V, forces
+
+
+def _asked(compute, what, frame):
+    """``compute()`` of sympy.physics.mechanics objects, its ValueError (a frame never
+    oriented relative to the inertial one, a point whose velocity or position was never
+    set) in the user's terms: which object, and what to set."""
+    try:
+        return compute()
+    except ValueError as exc:
+        said = str(exc).strip()
+        name = getattr(what, "name", repr(what))
+        if "angular velocity" in said or "orientation" in said or "dcm" in said.lower():
+            own = getattr(getattr(what, "frame", what), "name", "B")
+            todo = (f"orient {own} relative to {frame.name} before use (e.g. "
+                    f"{own}.orient_axis({frame.name}, q, {frame.name}.z), or make it by "
+                    f"{frame.name}.orientnew(...))")
+        elif "Velocity of point" in said:
+            todo = (f"set the point's velocity in {frame.name} (P.set_vel({frame.name}, ...)"
+                    f" or P.v2pt_theory(O, {frame.name}, B)), or locate it from a point at "
+                    "rest with locatenew")
+        else:
+            todo = ("locate every point from the origin (locatenew) and orient every frame "
+                    f"from {frame.name}")
+        raise ModelError(f"from_bodies: {name} cannot be used in {frame.name}: {said} "
+                         f"(sympy.physics.mechanics); {todo}") from None
 
 
 def _is_mechanics(obj) -> bool:
