@@ -11,6 +11,8 @@ Run: .venv/bin/python benchmarks/bench_bodies.py
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -71,17 +73,39 @@ def chain_kane():
     return KM.mass_matrix_full, KM.forcing_full
 
 
+COLD = """
+import time, sys
+sys.path[:0] = {paths!r}
+import sympy as sp, dynsim, bench_bodies as b
+t0 = time.perf_counter(); b.{fn}(); print(time.perf_counter() - t0)
+"""
+
+
+def cold(fn: str) -> float:
+    """The first call in a fresh process (imports done, nothing yet built or cached)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    paths = [here, os.path.dirname(here), os.path.join(os.path.dirname(here), "src")]
+    out = subprocess.run([sys.executable, "-c", COLD.format(paths=paths, fn=fn)],
+                         capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def main():
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f}")
-    print(f"\n{'system':<28} | {'dynsim':>9} | {'KanesMethod':>11} | {'ratio':>7}")
-    print("-" * 66)
+    print(f"\n{'':<28} | {'best of 3 (SymPy cache cleared)':^33} | "
+          f"{'first call in a fresh process':^33}")
+    print(f"{'system':<28} | {'dynsim':>9} | {'KanesMethod':>11} | {'ratio':>7} | "
+          f"{'dynsim':>9} | {'Kane':>9} | {'ratio':>7}")
+    print("-" * 104)
     for name, ours, kane in (("heavy symmetric top", top_dynsim, top_kane),
                              ("gyroscope in a gimbal", gimbal_dynsim, gimbal_kane),
                              ("rolling disc (nonholonomic)", disc_dynsim, disc_kane),
                              ("3-link chain on a cart, 3D", chain_dynsim, chain_kane)):
         t_d, _ = best(ours)
         t_k, _ = best(kane)
-        print(f"{name:<28} | {fmt(t_d):>9} | {fmt(t_k):>11} | {t_k / t_d:>6.2f}x")
+        c_d, c_k = cold(ours.__name__), cold(kane.__name__)
+        print(f"{name:<28} | {fmt(t_d):>9} | {fmt(t_k):>11} | {t_k / t_d:>6.2f}x | "
+              f"{fmt(c_d):>9} | {fmt(c_k):>9} | {c_k / c_d:>6.2f}x")
     print("target: dynsim at least 10x faster (the accelerations agree with Kane's to 1e-12 "
           "in tests/describe/test_bodies.py and test_nonholonomic.py)")
 
