@@ -132,3 +132,18 @@ def test_two_different_symbols_of_one_name_are_refused():
     # a plain Symbol('t') is not time: the model would have a parameter named t
     with pytest.raises(ds.ModelError, match="symbol t that is not the model's t"):
         ds.StateSpace([-x + sp.sin(sp.Symbol("t"))], [x])
+
+
+def test_compact_leaves_alone_an_expression_whose_expansion_would_not_fit_in_memory():
+    """A product of twelve sums of five terms expands to 5^12 = 244 million terms: compact
+    keeps it as it is (a quaternion body's symbolically solved multipliers reached 22 GB
+    in se.expand), while a short product still expands when that makes it shorter."""
+    import symengine as se
+
+    from dynsim.algebra import _expanded_terms, compact
+    xs = se.symbols("x0:60")
+    big = se.Mul(*[se.Add(*xs[5 * k:5 * k + 5]) for k in range(12)])
+    assert _expanded_terms(big, {}) > 200_000
+    assert compact(big) is big
+    a, b = se.symbols("a b")
+    assert compact((a + b) * (a - b) - a**2) == -b**2

@@ -664,6 +664,10 @@ def compact(expr):
     """
     if not isinstance(expr, se.Basic):
         return expr
+    if _expanded_terms(expr, {}) > _EXPAND_UP_TO:
+        # a product of sums under nested quotients (multipliers solved symbolically) would
+        # expand past memory: a quaternion body's reached 22 GB; keep it as it is
+        return expr
     e = se.expand(expr)
     if e == expr:
         return expr
@@ -671,6 +675,37 @@ def compact(expr):
     if ops > _COMPACT_BY_OPS:  # printing a large expression twice costs 10x count_ops
         return e if se.count_ops(e) < ops else expr
     return e if len(str(e)) < len(str(expr)) else expr
+
+
+#: `compact` leaves an expression alone when its expansion would have more terms than this.
+_EXPAND_UP_TO = 200_000
+
+
+def _expanded_terms(e, memo: dict) -> int:
+    """An upper estimate of the number of terms of se.expand(e), capped just above
+    :data:`_EXPAND_UP_TO`: sums add, products multiply, a positive integer power of a sum
+    raises, anything else (a function, a negative power) is one term."""
+    r = memo.get(e)
+    if r is not None:
+        return r
+    cap = _EXPAND_UP_TO + 1
+    if isinstance(e, se.Add):
+        r = 0
+        for a in e.args:
+            r = min(r + _expanded_terms(a, memo), cap)
+    elif isinstance(e, se.Mul):
+        r = 1
+        for a in e.args:
+            r = min(r * _expanded_terms(a, memo), cap)
+    elif isinstance(e, se.Pow):
+        base, power = e.args
+        r = 1
+        if isinstance(base, se.Add) and isinstance(power, se.Integer) and int(power) > 0:
+            r = min(_expanded_terms(base, memo) ** min(int(power), 64), cap)
+    else:
+        r = 1
+    memo[e] = r
+    return r
 
 
 #: Above this many operations `compact` compares operation counts, below it the printed
