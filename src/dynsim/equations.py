@@ -251,7 +251,7 @@ class EquationsOfMotion(Printable):
     # -- next stage -----------------------------------------------------------------------
     def state_space(self, outputs=None, states=None, constraints: str = "eliminate",
                     baumgarte: tuple[float, float] = (0.0, 0.0), speeds=None,
-                    independent=None, multipliers: bool = True):
+                    independent=None, multipliers: bool | None = None):
         """The first-order form x' = f(x, u, t), y = g(x, u, t); see :class:`StateSpace`.
 
         Default states are each coordinate and its velocity (positions first); coordinates
@@ -273,8 +273,9 @@ class EquationsOfMotion(Printable):
         constraints' rates hold by construction, phi = 0 is an invariant, and the
         multipliers are outputs. A unit quaternion's four coordinates, say, with
         constraints=[q0**2 + q1**2 + q2**2 + q3**2 - 1], reduce to the body's three
-        angular velocities (``speeds={"w1": B.w_own[0], ...}``); ``multipliers=False``
-        leaves the multipliers out (their expressions hold the solved accelerations).
+        angular velocities (``speeds={"w1": B.w_own[0], ...}``); ``multipliers`` as in
+        :meth:`dynsim.reduction.VelocityReduction.state_space` (by default added when
+        their expressions are small enough to compile).
         """
         if speeds is not None or independent is not None:
             if not self._constraints:

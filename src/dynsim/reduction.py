@@ -26,6 +26,7 @@ quaternion's four coordinates reduced to the body's angular velocity).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,7 +34,7 @@ import symengine as se
 import sympy as sp
 
 from .algebra import SymbolTable, display_name
-from .errors import ModelError
+from .errors import ModelError, ModelWarning
 from .model import state_name
 from .printing import text
 from .sampling import RANDOM_TRIES, evaluate, random_point
@@ -128,7 +129,7 @@ class VelocityReduction:
         return sorted(dep)
 
     def state_space(self, independent: Sequence | None = None, speeds=None, outputs=None,
-                    multipliers: bool = True) -> StateSpace:
+                    multipliers: bool | None = None) -> StateSpace:
         """The reduced model, states the coordinates and n - m speeds.
 
         independent: the coordinates whose velocities are the speeds (default: chosen from
@@ -139,6 +140,10 @@ class VelocityReduction:
         be nonsingular. ``multipliers`` adds the constraint forces lambda_k as outputs
         (after ``outputs``, or after the states when none are given): the holonomic
         constraints' first, under their own names (lambda1, ...), then lambda_0, ...
+        They hold the accelerations solved symbolically, and may grow past what compiles
+        (a rolling disc's: 876,000 operations): True insists (and refuses those by name),
+        None (the default) adds them when they fit and otherwise leaves them out with a
+        :class:`~dynsim.errors.ModelWarning`, False leaves them out.
 
         Holonomic constraints phi(q, t) = 0 of the Lagrangian join the reduction as their
         rates Phi q' + dphi/dt = 0; phi = 0 is then an invariant of the model, which a
@@ -167,9 +172,9 @@ class VelocityReduction:
         states = [*qs, *u_user]
         xs, rates = [*table.x, *u], [*table.v, *u_rates]
         phi = [*qdot, *phi_u]
-        if multipliers:
+        if multipliers or multipliers is None:
             outputs = self._with_multipliers(outputs, E_u, phi_u, Tdot, Tm, qdot,
-                                             states, xs)
+                                             states, xs, insist=bool(multipliers))
         # phi = 0 and its velocity form Phi q' + phi_t (0 by construction along q' = T u + c;
         # the invariants' convention is positions, then velocities)
         hol = self.unconstrained.holonomic
@@ -180,10 +185,13 @@ class VelocityReduction:
                                            invariants=[*self._invariants, *rates_form]
                                            if hol else ())
 
-    def _with_multipliers(self, outputs, E_u, phi_u, Tdot, Tm, qdot, states, xs) -> dict:
+    def _with_multipliers(self, outputs, E_u, phi_u, Tdot, Tm, qdot, states, xs,
+                          insist: bool):
         """The outputs asked for (all states when none) and lambda = (A A^T)^-1 A (M q'' -
         F), with q'' = T u' + T' u + c' and u' solved from the reduced equations (k x k,
-        k the speeds): backend expressions for the state space to adopt."""
+        k the speeds): backend expressions for the state space to adopt. Multipliers too
+        large to compile are refused when ``insist``, else left out with a warning (the
+        outputs as asked are returned)."""
         table = self.table
         zero = table.sympify(0)
         n, k = len(self.coordinates), len(E_u)
@@ -210,11 +218,16 @@ class VelocityReduction:
         for j, name in enumerate(self._multiplier_names):
             size = se.count_ops(lam[j][0]) if table.backend == "symengine" else 0
             if size > _MULTIPLIER_OPS:
-                raise ModelError(
-                    f"the constraint force {name} grows to {size:,} operations (it holds the "
-                    "accelerations solved symbolically), too large to compile: pass "
-                    "multipliers=False, or compute it afterwards from a run as "
-                    "(A A^T)^-1 A (M q'' - F)")
+                said = (f"the constraint force {name} grows to {size:,} operations (it holds "
+                        "the accelerations solved symbolically), too large to compile")
+                if insist:
+                    raise ModelError(f"{said}: pass multipliers=False, or compute it "
+                                     "afterwards from a run as (A A^T)^-1 A (M q'' - F)")
+                warnings.warn(f"{said}; the multipliers are left out of the outputs "
+                              "(multipliers=False says so without this warning; compute "
+                              "them from a run as (A A^T)^-1 A (M q'' - F))",
+                              ModelWarning, stacklevel=4)
+                return None if outputs is None else kept
         return {**kept, **{name: lam[j][0] for j, name in enumerate(self._multiplier_names)}}
 
     def _by_subset(self, dep):

@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.errors import ModelError, ModelWarning
 from tests.references.kane import kane, symmetric_top, symmetric_top_parts
 
 me = pytest.importorskip("sympy.physics.mechanics")
@@ -230,7 +230,7 @@ def test_a_unit_quaternion_body_reduces_to_eulers_equations_and_flips_on_time():
     (1, 2, 3), the rates are Euler's equations (over |q|^2, which is 1 on the constraint),
     the norm holds to 1e-9 and the intermediate-axis flip comes at Landau's 4 K(k) / lam;
     the multipliers, whose expressions grow to millions of operations, are refused by
-    name unless left out."""
+    name when insisted on, and left out with a warning by default."""
     from scipy.special import ellipk
     e = ds.coordinates("e0 e1 e2 e3")
     N = ds.Frame("N")
@@ -241,7 +241,9 @@ def test_a_unit_quaternion_body_reduces_to_eulers_equations_and_flips_on_time():
     w = B.w_own
     speeds = {"w1": w[0], "w2": w[1], "w3": w[2]}
     with pytest.raises(ModelError, match="grows to .* multipliers=False"):
-        eom.state_space(speeds=speeds)
+        eom.state_space(speeds=speeds, multipliers=True)
+    with pytest.warns(ModelWarning, match="multipliers are left out"):
+        assert "lambda1" not in eom.state_space(speeds=speeds).output_names
     ss = eom.state_space(speeds=speeds, multipliers=False)
     E, phi = ss.implicit
     assert sp.simplify(E[4:, 4:] - sp.diag(1, 2, 3)) == sp.zeros(3, 3)

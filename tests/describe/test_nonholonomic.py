@@ -190,6 +190,17 @@ def test_a_constraint_substituted_into_T_is_warned_about():
         ds.Lagrangian(T, V=m * g * y, coordinates=[th, x, y], nonholonomic=[knife])
 
 
+def test_the_rolling_discs_default_model_leaves_out_multipliers_too_large_to_compile():
+    """A new user's first call, state_space() with no options: the disc's contact forces
+    hold its accelerations solved symbolically (876,000 operations), so they are left out
+    with a warning that says so and how to get them, and the model is the reduced one."""
+    from dynsim.examples import rolling_disc as disc
+    ex = disc()
+    with pytest.warns(ModelWarning, match="lambda_0 grows to .* left out"):
+        ss = ex.model.equations().state_space()
+    assert ss.output_names == ss.state_names and len(ss.state_names) == 8
+
+
 def test_bad_nonholonomic_constraints_are_named(sled):
     L, (x, y, th), (m, J) = sled
     T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2
