@@ -84,6 +84,10 @@ class VelocityReduction:
         self._b = ([table.diff(p, table.time) for p in hol.phi] if hol else []) + self._b_nh
         self._multiplier_names = ([str(lam) for lam in hol.multipliers] if hol else []) + [
             *names]
+        # what the errors call the constraints (the user may have given no nonholonomic one)
+        self._kind = ("nonholonomic constraints" if not hol else
+                      "constraints" if not self._A_nh else
+                      "constraints (holonomic and nonholonomic)")
 
     def _dependent(self, independent) -> list[int]:
         n, m = len(self.coordinates), len(self._A)
@@ -96,7 +100,7 @@ class VelocityReduction:
                 raise ModelError(f"independent names {bad[0]!r}, not a coordinate; the "
                                  f"coordinates are {', '.join(known)}")
             if len(names) != n - m:
-                raise ModelError(f"independent: {m} nonholonomic constraints on {n} "
+                raise ModelError(f"independent: {m} {self._kind} on {n} "
                                  f"coordinates leave {n - m} independent speeds, not "
                                  f"{len(names)}")
             dep = [k for k, q in enumerate(known) if q not in names]
@@ -118,8 +122,8 @@ class VelocityReduction:
         if num is None:
             raise ModelError("the constraint matrix could not be evaluated at any point")
         if np.linalg.matrix_rank(num) < m:
-            raise ModelError("the nonholonomic constraints are redundant (their matrix A has "
-                             "rank below their number): remove the dependent ones")
+            raise ModelError(f"the {self._kind} are redundant (their matrix A has rank "
+                             "below their number): remove the dependent ones")
         dep: list[int] = []
         for k in reversed(range(n)):
             if np.linalg.matrix_rank(num[:, [*dep, k]]) == len(dep) + 1:
@@ -209,7 +213,7 @@ class VelocityReduction:
         AAt = _product(A, [list(col) for col in zip(*A)], zero)
         lam = _product(_product(_inverse(table, AAt), A, zero), [[r] for r in resid], zero)
         if outputs is None:
-            kept = {state_name(s): x for s, x in zip(states, xs)}
+            kept = {state_name(s): s for s in states}
         elif isinstance(outputs, dict):
             kept = dict(outputs)
         else:
@@ -228,6 +232,10 @@ class VelocityReduction:
                               "them from a run as (A A^T)^-1 A (M q'' - F))",
                               ModelWarning, stacklevel=4)
                 return None if outputs is None else kept
+        # outputs are read as the user's expressions, or kept as they are when SymEngine's:
+        # a SymPy backend's own expressions (plain private symbols) go back to the user's
+        if table.backend != "symengine":
+            lam = [[table.to_sympy(row[0])] for row in lam]
         return {**kept, **{name: lam[j][0] for j, name in enumerate(self._multiplier_names)}}
 
     def _by_subset(self, dep):
@@ -249,12 +257,12 @@ class VelocityReduction:
         return Tm, c, ind
 
     def _by_speeds(self, speeds: dict):
-        """T and c of q' = T u + c for Kane's speeds u = W q' + w, solved exactly in SymPy
-        (small systems: the speeds are the user's) and simplified for the reader."""
+        """T and c of q' = T u + c for Kane's speeds u = W q' + w: [A; W] inverted exactly
+        by its adjugate, each entry cancelled and, when short, simplified (:func:`_tidy`)."""
         table, qs = self.table, self.coordinates
         n, m = len(qs), len(self._A)
         if len(speeds) != n - m:
-            raise ModelError(f"speeds: {m} nonholonomic constraints on {n} coordinates leave "
+            raise ModelError(f"speeds: {m} {self._kind} on {n} coordinates leave "
                              f"{n - m} speeds, not {len(speeds)}")
         W, w = velocity_rows([(e, table.to_backend(e, f"speed {name}"))
                               for name, e in speeds.items()], table, "speed")

@@ -104,7 +104,7 @@ def inertial_coordinates(M: SparseRows) -> list[int]:
 
 
 def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4,
-                  constraint_rows=None) -> None:
+                  constraint_rows=None, hint: str = "") -> None:
     """Reject a kinetic energy that is not positive definite in the velocities that carry it.
 
     Coordinates with no inertia at all (a massless junction) are allowed: they become
@@ -117,6 +117,7 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4,
     they allow need inertia: Z^T M Z positive definite for Z spanning the null space of
     Phi, which makes the system [[M, Phi^T], [Phi, 0]] of the multipliers nonsingular (a
     unit quaternion's four coordinates: no inertia along q itself, which |q| = 1 forbids).
+    ``hint`` ends the error (what the describer knows of the coordinates).
     """
     idx = inertial_coordinates(M)
     if not idx:
@@ -190,9 +191,7 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4,
     raise ModelError(
         f"the kinetic energy is not positive definite in the velocities{allowed}: the mass "
         f"matrix is {kind}; {what}, so the accelerations are not determined. Check T, or "
-        "remove a coordinate that is fixed by the others"
-        + ("" if phi_entries else "; for a unit quaternion's four coordinates give their "
-           "norm as a constraint, constraints=[q0**2 + q1**2 + q2**2 + q3**2 - 1]")
+        "remove a coordinate that is fixed by the others" + (f"; {hint}" if hint else "")
     )
 
 

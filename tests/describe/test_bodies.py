@@ -236,6 +236,9 @@ def test_a_unit_quaternion_body_reduces_to_eulers_equations_and_flips_on_time():
     N = ds.Frame("N")
     B = N.rotate_quaternion(e, name="B")
     body = ds.RigidBody(1, ds.Point("O"), B, inertia=(1, 2, 3))
+    with pytest.raises(ModelError, match=r"e0, e1, e2, e3 are the unit quaternion of frame "
+                                         r"B: give their norm as a constraint"):
+        ds.Lagrangian.from_bodies([body], coordinates=e).equations()
     eom = ds.Lagrangian.from_bodies([body], coordinates=e,
                                     constraints=[sum(x**2 for x in e) - 1]).equations()
     w = B.w_own

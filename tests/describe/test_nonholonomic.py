@@ -201,6 +201,28 @@ def test_the_rolling_discs_default_model_leaves_out_multipliers_too_large_to_com
     assert ss.output_names == ss.state_names and len(ss.state_names) == 8
 
 
+def test_a_sled_on_the_sympy_backend_moves_as_on_symengine():
+    """A potential SymEngine cannot hold (sinc) sends the derivation to SymPy, while the
+    constraint rows were formed on SymEngine: the rows move through the user's objects and
+    the contact force's output holds no private symbol; the motion and the force equal
+    those of the same sled with sin(theta)/theta written out, derived on SymEngine."""
+    x, y, th = ds.coordinates("x y theta")
+    m, J, k = ds.parameters("m J k")
+    T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2
+    knife = -sp.sin(th) * x.diff(t) + sp.cos(th) * y.diff(t)
+    runs = []
+    for V in (k * sp.sinc(th), k * sp.sin(th) / th):
+        eq = ds.Lagrangian(T, V, coordinates=[th, x, y], nonholonomic=[knife]).equations()
+        runs.append(eq.state_space(independent=[th, x]).simulate(
+            1.0, x0={th: 0.1, x: 0, y: 0, "theta_dot": 0.5, "x_dot": 1.0},
+            params={m: 1, J: 0.3, k: 0.2}, t_eval=np.linspace(0, 1, 21), rtol=1e-12,
+            atol=1e-12))
+        runs[-1].backend = eq.table.backend
+    assert [r.backend for r in runs] == ["sympy", "symengine"]
+    for name in ("theta", "y", "lambda_0"):
+        np.testing.assert_allclose(runs[0][name], runs[1][name], rtol=1e-10, atol=1e-12)
+
+
 def test_bad_nonholonomic_constraints_are_named(sled):
     L, (x, y, th), (m, J) = sled
     T = m * (x.diff(t)**2 + y.diff(t)**2) / 2 + J * th.diff(t)**2 / 2

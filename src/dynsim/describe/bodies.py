@@ -56,6 +56,7 @@ class _Atoms:
         self.of: dict = {}  # user atom -> BackendAtom
         self.rate: dict = {}  # coordinate twin -> velocity twin
         self.velocities: set = set()
+        self.quaternions: list = []  # (frame name, its four coordinates)
         self.time = self._twin(t)
 
     def _twin(self, user) -> BackendAtom:
@@ -96,6 +97,20 @@ def _to_user(e):
     if len(_GIVEN) > _GIVEN_SIZE:
         _GIVEN.popitem(last=False)
     return out
+
+
+def quaternion_hint(coordinates) -> str:
+    """What to do when a unit quaternion's four coordinates carry no inertia along q
+    (their norm is not yet a constraint): named by its frame and coordinates, or ""."""
+    held = set(coordinates)
+    for frame, q in _ATOMS.quaternions:
+        if set(q) <= held:
+            names = [f.func.__name__ for f in q]
+            return (f"{', '.join(names)} are the unit quaternion of frame {frame}: give their "
+                    f"norm as a constraint, constraints=[{' + '.join(n + '**2' for n in names)}"
+                    " - 1], and reduce to the angular velocity with equations()."
+                    f"state_space(speeds={{'w1': {frame}.w_own[0], ...}})")
+    return ""
 
 
 def given_kinematics(expr):
@@ -374,6 +389,12 @@ class Frame:
     def rotate_quaternion(self, q: Sequence, name: str) -> Frame:
         """The frame of the unit quaternion q = (q0, q1, q2, q3) (q0 the scalar part; the
         model should keep q0^2 + q1^2 + q2^2 + q3^2 = 1, e.g. as a constraint)."""
+        q = list(q)
+        if len(q) != 4:
+            raise ModelError(f"rotate_quaternion: frame {name} needs four components "
+                             f"(q0, q1, q2, q3), not {len(q)}")
+        if all(isinstance(e, AppliedUndef) for e in q):
+            _ATOMS.quaternions.append((str(name), tuple(q)))
         q0, q1, q2, q3 = (kinematic(e, f"a quaternion component of frame {name}") for e in q)
         R = se.DenseMatrix([
             [q0**2 + q1**2 - q2**2 - q3**2, 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
@@ -619,4 +640,5 @@ def energies(bodies: Sequence, frame: Frame, gravity: Vector | None = None,
     return T, V, forces
 
 
-__all__ = ["Frame", "Point", "Vector", "Particle", "RigidBody", "energies", "from_mechanics"]
+__all__ = ["Frame", "Point", "Vector", "Particle", "RigidBody", "energies", "from_mechanics",
+           "quaternion_hint"]

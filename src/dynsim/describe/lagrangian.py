@@ -30,7 +30,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 from sympy.polys.matrices import DomainMatrix
 
-from ..algebra import SymbolTable, display_name, on_best_backend, user_expression
+from ..algebra import NeedsSymPy, SymbolTable, display_name, on_best_backend, user_expression
 from ..equations import Constraints, EquationsOfMotion
 from ..errors import ModelError, ModelWarning
 from ..printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
@@ -38,7 +38,14 @@ from ..progress import stage
 from ..sampling import check_inertia, evaluate, random_point
 from ..sparse import SparseRows, nonzero
 from ..symbols import Multiplier, is_coordinate, t
-from .bodies import Particle, RigidBody, _is_mechanics, energies, from_mechanics
+from .bodies import (
+    Particle,
+    RigidBody,
+    _is_mechanics,
+    energies,
+    from_mechanics,
+    quaternion_hint,
+)
 from .hamiltonian import Hamiltonian, legendre
 from .nonholonomic import NonholonomicEquations, constraint_rows
 
@@ -133,17 +140,13 @@ class Lagrangian:
                                                   coordinates, constraints))
         nonholonomic = tuple(_as_expression(c) for c in (nonholonomic or []))
         if nonholonomic:
-            # checked here, where given; the equations adopt these rows into their table
+            # checked here, where given, in the table the derivation then uses (_derive)
             def checked(backend):
                 table = SymbolTable(coordinates, backend=backend)
-                rows = _user_rows(constraint_rows(nonholonomic, table), table)
-                return rows, table
+                return constraint_rows(nonholonomic, table), table
 
-            # the derivation's table (see _derive), where the rows need no adopting
             rows, table = on_best_backend(checked)
             object.__setattr__(self, "_checking_table", table)
-            if table.backend != "symengine":
-                table = None  # (the rows were made the user's: adopted anew)
             if len(nonholonomic) + len(constraints) >= len(coordinates):
                 raise ModelError(f"{len(nonholonomic)} nonholonomic and {len(constraints)} "
                                  f"holonomic constraints on {len(coordinates)} coordinates "
@@ -151,7 +154,7 @@ class Lagrangian:
             _warn_substituted(T, rows[0], coordinates)
         object.__setattr__(self, "_nonholonomic", nonholonomic)
         if nonholonomic:
-            object.__setattr__(self, "_nonholonomic_rows", (rows, table))
+            object.__setattr__(self, "_nonholonomic_rows", rows)
         self._check_each_coordinate_appears()
 
     @classmethod
@@ -272,6 +275,9 @@ class Lagrangian:
     def _derive(self, backend: str):
         coords = self.coordinates
         table = self.__dict__.get("_checking_table")
+        if table is not None and table.backend == "sympy" and backend == "symengine":
+            # the nonholonomic constraints needed SymPy: so does the whole model
+            raise NeedsSymPy("the nonholonomic constraints")
         if table is None or table.backend != backend:
             table = SymbolTable(coords, backend=backend)
         T, V, D, forces = self._description[:4]
@@ -342,7 +348,8 @@ class Lagrangian:
             steps.append((p, dpdt, dLdq, dDdv))
         M = SparseRows(M, n, zero)
         check_inertia(table, M, coords,
-                      constraint_rows=constraints.Phi if constraints else None)
+                      constraint_rows=constraints.Phi if constraints else None,
+                      hint="" if constraints else quaternion_hint(coords))
         eom = EquationsOfMotion(
             table=table,
             coordinates=coords,
@@ -368,7 +375,8 @@ class Lagrangian:
             return eom
         held = self.__dict__.get("_nonholonomic_equations")
         if held is None:
-            held = NonholonomicEquations(eom, *self._nonholonomic_rows)
+            held = NonholonomicEquations(eom, self._nonholonomic_rows,
+                                         self._checking_table)
             object.__setattr__(self, "_nonholonomic_equations", held)
         return held
 
@@ -712,15 +720,6 @@ def _velocities_in(e) -> set:
         return {d for d in e.atoms(sp.Derivative) if isinstance(d.expr, AppliedUndef)}
     return {u for s in e.free_symbols
             if isinstance(u := getattr(s, "user", None), sp.Derivative)}
-
-
-def _user_rows(rows, table: SymbolTable):
-    """Constraint rows kept beyond their table: SymEngine rows as they are (their atoms
-    carry the user's objects), SymPy ones (plain private symbols) as the user's."""
-    if table.backend == "symengine":
-        return rows
-    A, b = rows
-    return [[table.to_sympy(e) for e in row] for row in A], [table.to_sympy(e) for e in b]
 
 
 def _functions_of_time(e) -> set:

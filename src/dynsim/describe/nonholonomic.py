@@ -44,12 +44,16 @@ class NonholonomicEquations(VelocityReduction, Printable):
 
     def __init__(self, eom, rows, rows_table=None):
         """``rows``: (A, b) from :func:`constraint_rows` in ``rows_table`` (a table over
-        the same coordinates), adopted into the equations' own unless it is that one."""
+        the same coordinates), as they are when it is the equations' own table, else
+        through the user's objects (the derivation fell back to another backend)."""
         table = eom.table
         A, b = rows
         if rows_table is not table:
-            A = [[table.adopt(e, "the constraint matrix") for e in row] for row in A]
-            b = [table.adopt(e, "the constraint rhs") for e in b]
+            def move(e, what):
+                return table.to_backend(rows_table.to_sympy(e), what)
+
+            A = [[move(e, "the constraint matrix") for e in row] for row in A]
+            b = [move(e, "the constraint rhs") for e in b]
         super().__init__(eom, A, b, [f"lambda_{j}" for j in range(len(A))])
 
     @property
