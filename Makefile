@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: demo test lint bench clean screenshots
+.PHONY: demo test test-slow lint bench clean screenshots
 
 $(VENV)/.base:
 	$(PYTHON) -m venv $(VENV)
@@ -42,8 +42,14 @@ screenshots: $(VENV)/.installed
 lint: $(VENV)/.installed-dev
 	$(PY) -m ruff check src tests benchmarks examples
 
+# the suite in parallel (pytest-xdist, one worker a core); the reference runs marked slow
+# (long simulations, subprocess builds, whole review reproducers) are `make test-slow`,
+# which CI (.ci/run) runs after it
 test: $(VENV)/.installed-dev lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto -m "not slow"
+
+test-slow: $(VENV)/.installed-dev
+	$(PY) -m pytest -q -n auto -m slow || test $$? -eq 5  # 5: no test is marked slow
 
 bench: $(VENV)/.installed-dev
 	$(PY) -m pip install -q -e ".[dev,control,bench]"

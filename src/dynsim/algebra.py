@@ -28,11 +28,9 @@ from collections.abc import Sequence
 import numpy as np
 import symengine as se
 import sympy as sp
-from symengine.lib.symengine_wrapper import PyFunction
-from sympy.core.add import _addsort
 from sympy.core.function import AppliedUndef
-from sympy.core.mul import _mulsort
 
+from .compat import PyFunction, addsort, mulsort
 from .errors import ModelError
 from .sparse import SparseRows
 from .symbols import Input, Multiplier, t
@@ -518,11 +516,11 @@ def _sympy_add(args):
     """
     nums = [a for a in args if a.is_Number]
     rest = [a for a in args if not a.is_Number]
-    if (len(rest) > 1 and len(nums) <= 1 and all(a.is_Rational for a in nums)
-            and not any(a.is_Add for a in rest)
+    if (addsort is not None and len(rest) > 1 and len(nums) <= 1
+            and all(a.is_Rational for a in nums) and not any(a.is_Add for a in rest)
             and not any(a.is_Mul and a.args[0].is_Number and not a.args[0].is_Rational
                         for a in rest)):
-        _addsort(rest)
+        addsort(rest)
         if nums and nums[0] != 0:
             rest.insert(0, nums[0])
         return sp.Add._from_args(rest)
@@ -537,9 +535,10 @@ def _sympy_mul(args):
     """
     nums = [a for a in args if a.is_Number]
     rest = [a for a in args if not a.is_Number]
-    if (len(rest) > 1 and len(nums) <= 1 and all(a.is_Rational for a in nums)
+    if (mulsort is not None and len(rest) > 1 and len(nums) <= 1
+            and all(a.is_Rational for a in nums)
             and not any(a.is_Mul or (a.is_Pow and a.base.is_Number) for a in rest)):
-        _mulsort(rest)
+        mulsort(rest)
         if nums and nums[0] != 1:
             rest.insert(0, nums[0])
         return sp.Mul._from_args(rest)

@@ -59,6 +59,13 @@ def lab():
     os.chmod(folder, 0o755)
     (folder / "sim.py").write_text(SCRIPT)
     os.chmod(folder / "sim.py", 0o644)
+    # dynsim itself is copied in: another user (nobody) must read it wherever the checkout
+    # lies, and no test may depend on the checkout's own folders' modes
+    shutil.copytree(Path(SRC) / "dynsim", folder / "src" / "dynsim",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for path in (folder / "src").rglob("*"):
+        os.chmod(path, 0o755 if path.is_dir() else 0o644)
+    os.chmod(folder / "src", 0o755)
     (folder / "tmp").mkdir(mode=0o1777)
     os.chmod(folder / "tmp", 0o1777)
     yield folder
@@ -69,7 +76,7 @@ def run(lab: Path, tag: float, cache, user: int | None = None, umask: int = 0o02
         **env) -> dict:
     """Simulate model ``tag`` in a new process; its JSON answer (the process must not die)."""
     environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
-                       PYTHONPATH=SRC)
+                       PYTHONPATH=str(lab / "src"), HOME=str(lab))
     environment.pop("CC", None)
     environment.update({k: str(v) for k, v in env.items()})
     cmd = [sys.executable, str(lab / "sim.py"), str(tag)]
@@ -166,7 +173,7 @@ def test_a_link_killed_half_way_leaves_no_library(lab):
 def test_two_processes_compiling_one_model_at_once_both_succeed(lab):
     cache = private(lab / "cache")
     environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
-                       PYTHONPATH=SRC)
+                       PYTHONPATH=str(lab / "src"), HOME=str(lab))
     procs = [subprocess.Popen([sys.executable, str(lab / "sim.py"), "16.0"], env=environment,
                               stdout=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [json.loads(p.communicate(timeout=180)[0].strip().splitlines()[-1]) for p in procs]
@@ -179,7 +186,7 @@ def test_a_process_killed_while_compiling_leaves_no_library(lab):
     cache = private(lab / "cache")
     slow = script(lab, "cc_slow", '[ "$1" = "-v" ] || sleep 3\nexec gcc "$@"\n')
     environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
-                       PYTHONPATH=SRC, CC=str(slow))
+                       PYTHONPATH=str(lab / "src"), CC=str(slow))
     p = subprocess.Popen([sys.executable, str(lab / "sim.py"), "17.0"], env=environment,
                          stdout=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
@@ -282,8 +289,27 @@ def test_a_cache_folder_others_can_write_is_refused(lab):
     assert not list(cache.glob("*.so"))
 
 
+def _nobody_can_run_python(lab: Path) -> str | None:
+    """Why user nobody cannot run this Python with dynsim's dependencies, or None.
+
+    dynsim itself is copied into the world-readable lab (see :func:`run`), but the
+    interpreter and its site-packages stay where they are: a checkout below a private
+    folder (mktemp -d makes them 0700) hides them from another user.
+    """
+    proc = subprocess.run(["setpriv", f"--reuid={NOBODY}", f"--regid={NOBODY}",
+                           "--clear-groups", sys.executable, "-c",
+                           "import numpy, sympy, symengine"],
+                          capture_output=True, text=True, timeout=120, cwd=lab)
+    if proc.returncode == 0:
+        return None
+    return (f"user nobody cannot run {sys.executable} with numpy, sympy and symengine "
+            f"(the folders above it are private?): {proc.stderr.strip()[-300:]}")
+
+
 @pytest.mark.skipif(not ROOT or not shutil.which("setpriv"), reason="needs root and setpriv")
 def test_a_read_only_cache_holding_the_model_is_used_as_it_is(lab):
+    if (why := _nobody_can_run_python(lab)) is not None:
+        pytest.skip(why)
     cache = lab / "ro"
     cache.mkdir(mode=0o755)
     ref = run(lab, 11.0, cache)  # root fills it

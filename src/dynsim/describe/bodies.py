@@ -37,10 +37,10 @@ from collections.abc import Sequence
 
 import symengine as se
 import sympy as sp
-from symengine.lib.symengine_wrapper import PyFunction
 from sympy.core.function import AppliedUndef
 
 from ..algebra import BackendAtom, user_expression
+from ..compat import PyFunction
 from ..errors import ModelError
 from ..symbols import t
 

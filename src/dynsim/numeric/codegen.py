@@ -37,9 +37,9 @@ import scipy.sparse as sps
 import symengine as se
 import sympy as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
-from symengine.lib import symengine_wrapper as _sew
 
 from ..algebra import _minmax_piecewise, compact, diff
+from ..compat import Constant, PyFunction, RealMPFR, is_undefined_function
 from ..errors import ModelError
 from ..model import contract_of
 from ..signals import Signal, _Callable
@@ -213,7 +213,7 @@ class _Printer:
             return e
         # the substitution of the symbols it holds only: xreplace with the whole table
         # (every state and parameter) costs O(model) per expression
-        opaque = e.atoms(_sew.PyFunction)  # (free_symbols does not enter these)
+        opaque = e.atoms(PyFunction)  # (free_symbols does not enter these)
         if opaque:
             out = e.xreplace(self.sub)
         else:
@@ -222,7 +222,7 @@ class _Printer:
                                if not isinstance(k, se.Symbol)}
             out = e.xreplace({**self._atoms, **{s: self.sub[s] for s in e.free_symbols
                                                  if s in self.sub}})
-        if opaque or out.atoms(_sew.PyFunction):
+        if opaque or out.atoms(PyFunction):
             # SymEngine keeps some SymPy functions (Heaviside, DiracDelta, besselj, ...) as
             # opaque objects that xreplace does not enter: substitute inside them in SymPy.
             s = sp.sympify(e)
@@ -286,7 +286,7 @@ class _Printer:
         any other is a ModelError naming it and ``what``.
         """
         e = se.sympify(e)
-        kinds = (se.Derivative, se.Subs, se.Function, se.Number, _sew.Constant, se.Pow)
+        kinds = (se.Derivative, se.Subs, se.Function, se.Number, Constant, se.Pow)
         atoms = e.atoms(*kinds)  # one traversal: this runs on every Jacobian entry
         # floor and ceiling are constant between their jumps: SymEngine leaves their
         # derivative (in the Jacobian) unevaluated, and it is 0 wherever it exists
@@ -330,14 +330,14 @@ class _Printer:
                   if isinstance(p, se.Pow) and p.args[1] == se.Rational(1, 3)}
         if repl or thirds:  # numbers inside the functions just evaluated are gone with them
             e = e.xreplace(repl).xreplace(thirds)
-            atoms = e.atoms(se.Number, _sew.Constant)
+            atoms = e.atoms(se.Number, Constant)
             repl = {}
         for n in atoms:
             if isinstance(n, se.Number):
                 lit = self._number(n, what, e)
                 if lit is not None:
                     repl[n] = lit
-            elif isinstance(n, _sew.Constant):
+            elif isinstance(n, Constant):
                 repl[n] = _literal(float(n), str(n), what)
         return e.xreplace(repl) if repl else e
 
@@ -363,7 +363,7 @@ class _Printer:
                 # IEEE division rounds correctly
                 return None
             return _literal(_to_float(Fraction(p, q), n, what), str(n), what)
-        if isinstance(n, se.RealDouble | _sew.RealMPFR):
+        if isinstance(n, se.RealDouble | RealMPFR):
             return _literal(float(n), str(n), what)
         kind = {"NaN": "nan (an undefined value, e.g. 0/0 or a parameter set to nan)",
                 "Infinity": "oo (infinity)", "NegativeInfinity": "-oo (infinity)",
@@ -377,7 +377,7 @@ class _Printer:
     def _unsupported(self, f, e, what) -> str:
         name = f.get_name() if hasattr(f, "get_name") else type(f).__name__
         shown, whole = self.show(f), self.show(e)
-        if type(f).__name__ == "FunctionSymbol":
+        if is_undefined_function(f):
             known = getattr(sp, name, None)
             hint = (f"; for the mathematical function write sympy.{name}(...), which is "
                     "bound to its own definition" if isinstance(known, type)
