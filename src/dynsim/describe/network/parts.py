@@ -487,8 +487,12 @@ class Lever(Part):
 
 
 class Pulley(Part):
-    """An ideal pulley fixed to ground with a massless inextensible cable: the two cable
-    ends move opposite, x_a = -x_b (a taut cable; tension-only slack is not modelled)."""
+    """An ideal pulley fixed to ground with a massless inextensible cable.
+
+    Taut (the default) the two cable ends move opposite, x_a = -x_b. With ``slack=True`` the
+    cable pulls but never pushes: the ends keep their own coordinates and the contact
+    x_a + x_b <= 0 holds them with a tension T >= 0 while taut (``restitution`` when it
+    snaps taut; the tension is the output ``<name>.tension``)."""
 
     domain = TRANSLATIONAL
 
