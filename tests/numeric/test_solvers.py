@@ -64,6 +64,20 @@ def test_the_ctypes_run_mirror_has_the_c_size():
     lib, _ = build.load(code.source, code.jacobian_source)
     lib.dynsim_run_size.restype = ctypes.c_long
     assert lib.dynsim_run_size() == ctypes.sizeof(build.Run)
+    assert build._run_layout_problem(lib) == ""
+
+
+def test_a_run_struct_whose_fields_are_swapped_in_c_is_refused_though_its_size_agrees():
+    """Python would write the first step where C reads the maximum step (code review F6):
+    every field's offset is compared, not only the struct's size."""
+    from dynsim.numeric import build, codegen
+
+    x = sp.Symbol("x", real=True)
+    code = codegen.generate(ds.StateSpace([-3 * x], [x]))
+    swapped = code.source.replace("double h0, hmax;", "double hmax, h0;")
+    assert swapped != code.source
+    with pytest.raises(build.CompileError, match=r"field h0 at byte \d+, build.Run at"):
+        build.load(swapped, code.jacobian_source)
 
 
 def test_unknown_method_error_lists_the_registry():

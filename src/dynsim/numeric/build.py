@@ -301,6 +301,35 @@ class Run(ctypes.Structure):
 INPUT_CB = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int, ctypes.c_double)
 
 
+def _run_layout_source() -> str:
+    """C that reports where the compiler put each field of ``Run``, in :class:`Run`'s order.
+
+    Appended to every model's source: a library whose struct differs from the ctypes mirror
+    in the order, type or padding of any field (not only in its size) is refused at load,
+    since Python would write one field where C reads another.
+    """
+    rows = "\n".join(f"    out[{i + 1}] = (long)offsetof(Run, {name});"
+                     for i, (name, _type) in enumerate(Run._fields_))
+    return ("\n#include <stddef.h>\nvoid dynsim_run_layout(long *out) {\n"
+            f"    out[0] = {len(Run._fields_)};\n{rows}\n}}\n")
+
+
+def _run_layout_problem(lib: ctypes.CDLL) -> str:
+    """Why the library's ``Run`` is laid out otherwise than :class:`Run`, or ""."""
+    n = len(Run._fields_)
+    buf = (ctypes.c_long * (n + 1))()
+    lib.dynsim_run_layout.argtypes = [ctypes.c_void_p]
+    lib.dynsim_run_layout.restype = None
+    lib.dynsim_run_layout(buf)
+    if buf[0] != n:
+        return f"its Run struct has {buf[0]} fields, build.Run {n}"
+    for i, (name, _type) in enumerate(Run._fields_):
+        if buf[i + 1] != getattr(Run, name).offset:
+            return (f"its Run struct has field {name} at byte {buf[i + 1]}, build.Run at "
+                    f"{getattr(Run, name).offset}")
+    return ""
+
+
 def _abi_record(abi: dict | None) -> list[int] | None:
     """What ``dynsim_abi`` must report: version, nx, nu, np, ny, ng, nev, sizeof(Run)."""
     if abi is None:
@@ -324,6 +353,7 @@ def load(source: str, jacobian_source: str, abi: dict | None = None,
     ``abi`` is the shape the caller expects (ModelCode.abi); by default the source's own.
     """
     expect = _abi_record(abi if abi is not None else _shape_of(source))
+    source = source + _run_layout_source()
     key = source_key(source, jacobian_source, equations_source)
     with _lock:
         if key in _loaded:
@@ -418,8 +448,10 @@ def _open(path: Path, key: str, expect) -> tuple[ctypes.CDLL | None, str]:
             why = "; ".join(f"{name}: the library has {got}, Python expects {want}"
                             for name, got, want in zip(_ABI_FIELDS, out, expect, strict=True)
                             if got != want)
+        else:
+            why = _run_layout_problem(lib)
     except AttributeError:  # not a dynsim library of this version
-        why = "it has no dynsim_key/dynsim_abi"
+        why = "it has no dynsim_key/dynsim_abi/dynsim_run_layout"
     if why:
         _unload(lib)
         return None, why
