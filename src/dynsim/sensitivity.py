@@ -8,8 +8,15 @@ differentiated with respect to p_j along its own solution; Hairer, Norsett & Wan
     E s_j' + K_j x' = (dphi/dx) s_j + dphi/dp_j,   K_j = sum_k (dE/dx_k) s_jk + dE/dp_j,
 
 with s_j(t0) = 0, and to the initial value x_k(t0), s = dx/dx_k(t0), the same equation
-without dphi/dp_j (and no dE/dp_j), with s(t0) = e_k. The output sensitivities are
-dy/dp_j = (dg/dx) s_j + dg/dp_j.
+without dphi/dp_j (and no dE/dp_j), with s(t0) = e_k. The output sensitivities follow by
+the chain rule through the output map,
+
+    dy/dp_j = (dg/dx) s_j + dg/dp_j + (dg/du) du/dp_j,
+
+in which du/dp_j = 0: the input signals are given as functions of time alone, not of the
+model's parameters or initial state (so y = c x + d u has dy/dd = u and dy/dc = x +
+c s_c). An output that is a state under another name (y = x, v = x') has that state's
+sensitivity. Every output has its own sensitivity column, so a fit can use any output.
 
 The K_j x' term is kept on the left: the augmented model (x, s_1, ..., s_m) is again a
 descriptor model, E_aug z' = phi_aug, with E_aug block lower triangular (E on its diagonal),
@@ -46,14 +53,16 @@ class SensitivityModel:
     wrt: tuple[str, ...]         # parameter names and initial-state names ("x0:theta")
     state_names: tuple[str, ...]  # the original states
     output_names: tuple[str, ...]  # the original outputs
+    # (state or output, wrt) -> the augmented model's state or output that holds its
+    # sensitivity: "x__d__a" as a rule, made unique against every name the model has (a
+    # user's output "y__d__a" is not overwritten by dy/da)
+    columns: Mapping[tuple[str, str], str]
 
     def state_sensitivity(self, state: str, wrt: str) -> str:
-        return f"{state}__d__{wrt.replace(':', '_')}"
+        return self.columns[(state, wrt)]
 
     def output_sensitivity(self, output: str, wrt: str) -> str:
-        if output in self.state_names:
-            return self.state_sensitivity(output, wrt)
-        return f"{output}__d__{wrt.replace(':', '_')}"
+        return self.columns[(output, wrt)]
 
 
 def _wrt_names(ss: StateSpace, wrt) -> tuple[list[sp.Symbol], list[int], tuple[str, ...]]:
@@ -120,10 +129,16 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
     J = phis.jacobian(X)
     dE = [Es.diff(x) for x in X] if any(Es.has(x) for x in X) else None
     outputs = {k: sp.sympify(v).xreplace(to_sym) for k, v in model.outputs.items()}
+    alias = _output_states(model, outputs, X)
     G = sp.Matrix(list(outputs.values())).jacobian(X) if outputs else None
     m = len(names)
-    S = [[sp.Symbol(f"{model.state_names[k]}__d__{w.replace(':', '_')}", real=True)
-          for k in range(n)] for w in names]
+    column = _column_namer(model)
+    columns: dict[tuple[str, str], str] = {}
+    for w in names:
+        for state in model.state_names:
+            columns[(state, w)] = column(state, w)
+    S = [[sp.Symbol(columns[(model.state_names[k], w)], real=True) for k in range(n)]
+         for w in names]
     big_E = sp.zeros(n * (1 + m), n * (1 + m))
     big_E[:n, :n] = Es
     rows = list(phis)
@@ -146,10 +161,13 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
         rhs = J * s + (phis.diff(p) if is_param else sp.zeros(n, 1))
         rows.extend(rhs)
         for i, (oname, g) in enumerate(outputs.items()):
-            if g in to_sym.values():  # an output that is a state: its sensitivity is one
+            if oname in alias:  # a state (y = x): the state's own sensitivity
+                columns[(oname, w)] = columns[(alias[oname], w)]
                 continue
+            # dy/dw = dg/dx s + dg/dp (+ dg/du du/dp, which is 0: see the module docstring)
             dg = (G[i, :] * s)[0, 0] + (sp.diff(g, p) if is_param else 0)
-            out_aug[f"{oname}__d__{w.replace(':', '_')}"] = dg
+            columns[(oname, w)] = column(oname, w)
+            out_aug[columns[(oname, w)]] = dg
         if is_param:
             pi += 1
     aug_states = [*states, *[x for row in S for x in row]]
@@ -159,9 +177,44 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
         inputs=model.inputs, outputs={k: v.xreplace(back_all) for k, v in out_aug.items()}
         if out_aug else None, name=model.name)
     out = SensitivityModel(aug, model, names, tuple(model.state_names),
-                           tuple(model.output_names))
+                           tuple(model.output_names), columns)
     memo[names] = out
     return out
+
+
+def _output_states(model: StateSpace, outputs: Mapping, X) -> dict[str, str]:
+    """output name -> the state it is, for the outputs that are a state (y = x, v = x').
+    An output that bears a state's name must be that state: a run's column of that name
+    is the state, so its sensitivity could not be told apart from the state's."""
+    state_of = {x: name for x, name in zip(X, model.state_names)}
+    alias = {}
+    for oname, g in outputs.items():
+        if g in state_of:
+            alias[oname] = state_of[g]
+        elif oname in model.state_names:
+            raise ModelError(f"sensitivities: the output {oname!r} has the name of a state "
+                             f"but is {text(model.outputs[oname])}, not that state; "
+                             "give the output another name")
+    return alias
+
+
+def _column_namer(model: StateSpace):
+    """A function (state or output, wrt) -> a new name for its sensitivity, "x__d__a" (an
+    initial value "x0:x" as "x0_x"), with "_2", "_3", ... added where that name is taken
+    already: by a state, output, input or parameter of the model or by another
+    sensitivity (a parameter "x0_x" beside the initial value "x0:x")."""
+    taken = {*model.state_names, *model.output_names, *(u.name for u in model.inputs),
+             *(p.name for p in model.parameters)}
+
+    def column(of: str, wrt: str) -> str:
+        base = name = f"{of}__d__{wrt.replace(':', '_')}"
+        k = 2
+        while name in taken:
+            name, k = f"{base}_{k}", k + 1
+        taken.add(name)
+        return name
+
+    return column
 
 
 @dataclass
@@ -191,10 +244,8 @@ class Sensitivities:
             raise ModelError(f"no sensitivity to {w!r} was computed; those computed are "
                              f"{', '.join(self.wrt)}")
         sm = self.smodel
-        if name in sm.state_names and name not in sm.output_names:
-            return self.trajectory[sm.state_sensitivity(name, w)]
-        if name in sm.output_names:
-            return self.trajectory[sm.output_sensitivity(name, w)]
+        if (name, w) in sm.columns:
+            return self.trajectory[sm.columns[(name, w)]]
         raise ModelError(f"{name!r} is not a state or output of the model; they are "
                          f"{', '.join([*sm.state_names, *sm.output_names])}")
 
