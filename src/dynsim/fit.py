@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+import sympy as sp
 
 from .errors import ModelError
 from .model import key_name
@@ -32,10 +33,29 @@ from .simulate import SimulationError
 from .statespace import StateSpace
 
 
+class ByName(dict):
+    """A dict keyed by parameter name that the parameter's symbol looks up too
+    (``r.values[k]`` and ``r.values["k"]``; an initial value by "x0:<state>")."""
+
+    def __getitem__(self, key):
+        return super().__getitem__(_name(key))
+
+    def __contains__(self, key) -> bool:
+        return super().__contains__(_name(key))
+
+    def get(self, key, default=None):
+        return super().get(_name(key), default)
+
+
+def _name(key):
+    return key_name(key) if isinstance(key, str | sp.Basic) else key
+
+
 @dataclass
 class FitResult:
     """What ``fit`` found: the estimates, their standard errors, confidence intervals and
-    covariance (in the order of ``names``), and how the optimizer ended."""
+    covariance (in the order of ``names``), and how the optimizer ended. ``values``,
+    ``stderr`` and ``interval`` are keyed by name, and a parameter's symbol finds its entry."""
 
     names: list[str]
     values: dict[str, float]
@@ -84,30 +104,46 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
 
     if not isinstance(model, StateSpace):
         raise ModelError("fit needs a StateSpace (eom.state_space() or ds.StateSpace(...))")
-    t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ModelError("fit: t must be increasing sample times (at least two)")
+    if not _is_number(level) or not 0 < float(level) < 1:
+        raise ModelError(f"fit: level must be in (0, 1), not {_shown(level)} (the confidence of "
+                         "the intervals: 0.95 for 95 %)")
+    level = float(level)
+    t = _sample_times(t)
     if not params:
         raise ModelError("fit: give params, the parameters to fit with their initial guesses")
     names = [key_name(k) for k in params]
-    guesses = np.array([float(v) for v in params.values()])
+    guesses = np.array([_guess(n, v) for n, v in zip(names, params.values())])
     sensitivity_model(model, names)  # (checks the names, and builds the model once)
+    _check_fixed(model, names, fixed)
     known = [*model.state_names, *model.output_names]
-    series, weights = [], []
-    for key, values in data.items():
-        name = key_name(key)
+    data_names = [key_name(k) for k in data]
+    for name in data_names:
         if name not in known:
             raise ModelError(f"fit: data gives {name!r}, which is not a state or output of "
                              f"the model; those are {', '.join(known)}")
-        y = np.asarray(values, dtype=float)
+        if data_names.count(name) > 1:
+            raise ModelError(f"fit: data gives {name!r} twice (by its name and by its "
+                             "symbol): give it once")
+    if isinstance(sigma, Mapping):
+        for key in sigma:
+            if key_name(key) not in data_names:
+                raise ModelError(f"fit: sigma gives {key_name(key)!r}, which has no data; "
+                                 f"the data are {', '.join(data_names) or 'none'}")
+    series, weights = [], []
+    for key, values in data.items():
+        name = key_name(key)
+        y = _numbers(values, f"data[{name!r}]")
         if y.shape != t.shape:
             raise ModelError(f"fit: data[{name!r}] has shape {y.shape}, but t has {t.shape}")
         if not np.all(np.isfinite(y)):
-            raise ModelError(f"fit: data[{name!r}] holds NaN or infinite values")
+            bad = int(np.flatnonzero(~np.isfinite(y))[0])
+            raise ModelError(f"fit: data[{name!r}] holds NaN or infinite values (the first "
+                             f"at t = {t[bad]:g}): leave such samples out of t and the data")
         s = sigma.get(key, sigma.get(name, 1.0)) if isinstance(sigma, Mapping) else (
             1.0 if sigma is None else sigma)
-        if not float(s) > 0:
-            raise ModelError(f"fit: sigma of {name!r} must be positive, not {s!r}")
+        if not _is_number(s) or not 0 < float(s) < np.inf:
+            raise ModelError(f"fit: sigma of {name!r} must be one positive finite number "
+                             f"(the samples' standard deviation), not {_shown(s)}")
         series.append((name, y))
         weights.append(1.0 / float(s))
     if not series:
@@ -122,11 +158,16 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
             if not guesses[j] > 0:
                 raise ModelError(f"fit: {n} is declared positive; its initial guess "
                                  f"{guesses[j]:g} must be too")
-    for key, (a, b) in dict(bounds or {}).items():
+    for key, pair in dict(bounds or {}).items():
         name = key_name(key)
         if name not in names:
-            raise ModelError(f"fit: bounds give {name!r}, which is not being fitted")
+            raise ModelError(f"fit: bounds give {name!r}, which is not being fitted; those "
+                             f"fitted are {', '.join(names)}")
+        a, b = _pair(name, pair)
         j = names.index(name)
+        if lo[j] == 0.0 and b <= 0:
+            raise ModelError(f"fit: the bounds of {name} have high {b:g}, but {name} is "
+                             "declared positive: give a high bound above 0")
         lo[j], hi[j] = max(lo[j], a), b
         if not lo[j] < guesses[j] < hi[j]:
             raise ModelError(f"fit: the initial guess of {name}, {guesses[j]:g}, is not "
@@ -180,13 +221,90 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
     lost = [names[j] for j in range(m) if not good.all() and
             np.abs(vt[~good][:, j]).max() > 1e-3]
     q = stats.t.ppf(0.5 + level / 2, dof) if dof > 0 else np.inf
-    stderr = {n: (float(np.sqrt(cov[j, j])) if n not in lost else np.inf)
-              for j, n in enumerate(names)}
-    values = {n: float(v) for n, v in zip(names, out.x)}
-    interval = {n: (values[n] - q * stderr[n], values[n] + q * stderr[n]) for n in names}
+    stderr = ByName({n: (float(np.sqrt(cov[j, j])) if n not in lost else np.inf)
+                     for j, n in enumerate(names)})
+    values = ByName({n: float(v) for n, v in zip(names, out.x)})
+    interval = ByName({n: (values[n] - q * stderr[n], values[n] + q * stderr[n])
+                       for n in names})
     return FitResult(names, values, stderr, interval, cov, level, chi2, dof, scale,
                      bool(out.success), str(out.message), counts["nfev"], counts["njev"],
                      lost)
+
+
+def _is_number(v) -> bool:
+    """One real number (a Python, NumPy or SymPy one; not a bool, an array or text)."""
+    if isinstance(v, bool | np.bool_ | str | bytes) or np.ndim(v) != 0:
+        return False
+    try:
+        float(v)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _shown(v) -> str:
+    """A value as a message shows it: an array by its shape, not its contents."""
+    return f"an array of shape {np.shape(v)}" if np.ndim(v) else repr(v)
+
+
+def _numbers(values, what: str) -> np.ndarray:
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"fit: {what} must be numbers ({exc})") from None
+
+
+def _sample_times(t) -> np.ndarray:
+    t = _numbers(t, "t")
+    if t.ndim != 1 or t.size < 2:
+        raise ModelError(f"fit: t must be a list of sample times, at least two; it has shape "
+                         f"{t.shape}")
+    if not np.all(np.isfinite(t)):
+        k = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise ModelError(f"fit: t[{k}] is {t[k]}: every sample time must be a finite number")
+    if np.any(np.diff(t) <= 0):
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+        raise ModelError(f"fit: the sample times must increase, but t[{k}] = {t[k]:g} follows "
+                         f"t[{k - 1}] = {t[k - 1]:g}: sort the samples (with their data) and "
+                         "give each time once")
+    return t
+
+
+def _guess(name: str, value) -> float:
+    if not _is_number(value) or not np.isfinite(float(value)):
+        raise ModelError(f"fit: the initial guess of {name} must be a finite number, "
+                         f"not {_shown(value)}")
+    return float(value)
+
+
+def _pair(name: str, pair) -> tuple[float, float]:
+    """(low, high) of a parameter's bounds: numbers (-inf and inf for none), low < high."""
+    if (not isinstance(pair, tuple | list) or len(pair) != 2
+            or not all(_is_number(v) and not np.isnan(float(v)) for v in pair)):
+        raise ModelError(f"fit: the bounds of {name} must be a pair (low, high) of numbers "
+                         f"(-np.inf or np.inf for no bound), not {_shown(pair)}")
+    a, b = float(pair[0]), float(pair[1])
+    if not a < b:
+        raise ModelError(f"fit: the bounds of {name} have low {a:g} "
+                         f"{'=' if a == b else '>'} high {b:g}: give (low, high) with "
+                         "low < high (fix a parameter by fixed= instead)")
+    return a, b
+
+
+def _check_fixed(model: StateSpace, names: list[str], fixed: Mapping | None) -> None:
+    """Every parameter of the model is either fitted or given in ``fixed``, once."""
+    known = {p.name for p in model.parameters}
+    given = [key_name(k) for k in dict(fixed or {})]
+    for n in given:
+        if n not in known:
+            raise ModelError(f"fit: fixed gives {n!r}, which is not a parameter of the model; "
+                             f"its parameters are {', '.join(sorted(known)) or 'none'}")
+        if n in names:
+            raise ModelError(f"fit: {n} is both fitted (in params) and fixed: give it in one")
+    missing = sorted(known - set(given) - set(names))
+    if missing:
+        raise ModelError(f"fit: no value for {', '.join(missing)}: give each parameter that "
+                         "is not fitted a value in fixed={...}")
 
 
 def _show(names, p) -> str:

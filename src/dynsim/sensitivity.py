@@ -22,7 +22,8 @@ The K_j x' term is kept on the left: the augmented model (x, s_1, ..., s_m) is a
 descriptor model, E_aug z' = phi_aug, with E_aug block lower triangular (E on its diagonal),
 so the compiled integrators solve it as they solve any model (no symbolic inverse), and the
 Jacobians dphi/dx, dphi/dp, dE/dx, dE/dp are exact (symbolic). The sensitivities take part
-in the error control, as CVODES' errconS does by default.
+in the error control only when asked (``error_control=True``); by default they do not, as
+CVODES' errconS by default (see ``sensitivities``).
 
 ``sensitivity_model`` builds that model (once per model and set of names; it is cached on
 the model); ``sensitivities`` simulates it and returns the trajectory with the
