@@ -92,13 +92,17 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
         level: float = 0.95, t0: float = 0.0, rtol: float = 1e-8, atol: float = 1e-10,
         method: str = "auto", max_nfev: int | None = None, **options) -> FitResult:
     """Fit ``params`` (name or symbol -> initial guess; "x0:<state>" fits an initial value)
-    so that the model's outputs match ``data`` (name -> samples at the times ``t``).
+    so that the model's states and outputs match ``data`` (name -> samples at the times
+    ``t``; any state or output, one that holds an input included: its Jacobian is the
+    output's sensitivity, see :mod:`dynsim.sensitivity`).
 
-    fixed: the other parameters' values; x0: the initial state (the fitted initial values
-    replace theirs); sigma: the samples' standard deviation, one number or one per data
-    name (default 1: then the intervals rest on the residuals' own scatter); bounds: name ->
-    (low, high). The runs start at t0 (at most t[0]) with tolerances rtol and atol; options
-    go to scipy.optimize.least_squares.
+    fixed: the other parameters' values (every parameter is fitted or fixed); x0: the
+    initial state (the fitted initial values replace theirs); sigma: the samples' standard
+    deviation, one number or one per data name (default 1: then the intervals rest on the
+    residuals' own scatter); bounds: name -> (low, high), low < high (-inf, inf for none);
+    level: the confidence of the intervals, in (0, 1). The runs start at t0 (at most t[0])
+    with tolerances rtol and atol; options go to scipy.optimize.least_squares. Bad input is
+    refused (ModelError) before any run.
     """
     from scipy import optimize, stats
 
