@@ -124,3 +124,17 @@ def test_an_output_named_like_a_state_but_not_that_state_is_refused():
     model = ds.StateSpace([-a_ * x], [x], outputs={"x": 2 * x})
     with pytest.raises(ModelError, match="the output 'x' has the name of a state but is 2"):
         sensitivity_model(model, [a_])
+
+
+def test_a_sensitivity_is_read_as_S_of_or_S_name_wrt_and_atol_is_read_by_state(lag):
+    """S["y", a] is S.of("y", a) (SE01); an atol naming no state, or with one value too many,
+    is refused in the model's own states, not the augmented model's."""
+    values = {a: 1.3, b: 0.7, c: 2.0, d: 0.5, "x0": 0.4}
+    S = run(lag, values, rtol=1e-8, atol={x: 1e-10})
+    np.testing.assert_array_equal(S["y", a], S.of("y", a))
+    np.testing.assert_array_equal(S["z", "x0:x"], S.of("x", "x0:x"))
+    with pytest.raises(ModelError, match="atol key 'w' is not a state of this model; its "
+                                         "states are x$"):
+        run(lag, values, atol={"w": 1e-9})
+    with pytest.raises(ModelError, match=r"sequence of 1 values \(one per state x\)"):
+        run(lag, values, atol=[1e-9, 1e-9])

@@ -41,7 +41,7 @@ import sympy as sp
 from .errors import ModelError
 from .model import key_name
 from .printing import text
-from .simulate import RTOL_FLOOR
+from .simulate import RTOL_FLOOR, _atol
 from .statespace import StateSpace
 
 
@@ -236,8 +236,12 @@ class Sensitivities:
     def t(self) -> np.ndarray:
         return self.trajectory.t
 
-    def __getitem__(self, name):
-        return self.trajectory[name]
+    def __getitem__(self, key):
+        """A state, output or input of the run by name; ``S[name, wrt]`` the sensitivity
+        ``of(name, wrt)``."""
+        if isinstance(key, tuple) and len(key) == 2:
+            return self.of(*key)
+        return self.trajectory[key]
 
     def of(self, name, wrt) -> np.ndarray:
         name, w = key_name(name), _wrt_key(wrt)
@@ -253,19 +257,6 @@ class Sensitivities:
     def matrix(self, names: Sequence) -> np.ndarray:
         return np.stack([np.stack([self.of(n, w) for w in self.wrt], axis=-1)
                          for n in names], axis=1)
-
-
-def _per_state_atol(model: StateSpace, atol) -> dict[str, float]:
-    """The user's atol (a number, a dict by state or one per state) by state name."""
-    names = model.state_names
-    if isinstance(atol, Mapping):
-        given = {key_name(k): float(v) for k, v in atol.items()}
-        return {n: given.get(n, 1e-9) for n in names}
-    if np.ndim(atol) == 0:
-        return {n: float(atol) for n in names}
-    if len(atol) != len(names):
-        raise ModelError(f"atol has {len(atol)} values for the {len(names)} states")
-    return {n: float(a) for n, a in zip(names, atol)}
 
 
 def _wrt_key(w) -> str:
@@ -291,14 +282,18 @@ def sensitivities(model: StateSpace, t_span, wrt, x0: Mapping | None = None,
     if options.get("events"):
         raise ModelError("sensitivities with events are not available: a reset or a terminal "
                          "event makes the sensitivities jump, which is not computed")
-    if not error_control:
-        n, N = len(sm.state_names), len(sm.model.state_names)
-        f = (n / N) ** 0.5
-        per_state = _per_state_atol(model, atol)
-        if rtol * f >= RTOL_FLOOR:  # (else simulate would raise it: control everything)
-            rtol = rtol * f
-            atol = {**{name: a * f for name, a in per_state.items()},
-                    **{name: 1e300 for name in sm.model.state_names[n:]}}
+    # (the user's atol read, and refused, in the model's own terms, then given to each
+    # sensitivity from its state)
+    per_state = dict(zip(sm.state_names, _atol(model.contract, atol)))
+    n, N = len(sm.state_names), len(sm.model.state_names)
+    f = (n / N) ** 0.5
+    if not error_control and rtol * f >= RTOL_FLOOR:  # (else control everything)
+        rtol = rtol * f
+        atol = {**{name: a * f for name, a in per_state.items()},
+                **{name: 1e300 for name in sm.model.state_names[n:]}}
+    else:
+        atol = {**per_state, **{sm.columns[(state, w)]: per_state[state]
+                                for w in sm.wrt for state in sm.state_names}}
     x0 = dict(x0 or {})
     start = {}
     for w in sm.wrt:
