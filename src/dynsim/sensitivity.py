@@ -259,6 +259,11 @@ class Sensitivities:
                          for n in names], axis=1)
 
 
+def _is_real(v) -> bool:
+    """A real number to scale (anything else simulate refuses in its own words)."""
+    return isinstance(v, int | float | np.number) and not isinstance(v, bool | complex)
+
+
 def _wrt_key(w) -> str:
     if isinstance(w, tuple) and len(w) == 2 and w[0] == "x0":
         return f"x0:{key_name(w[1])}"
@@ -287,7 +292,7 @@ def sensitivities(model: StateSpace, t_span, wrt, x0: Mapping | None = None,
     per_state = dict(zip(sm.state_names, _atol(model.contract, atol)))
     n, N = len(sm.state_names), len(sm.model.state_names)
     f = (n / N) ** 0.5
-    if not error_control and rtol * f >= RTOL_FLOOR:  # (else control everything)
+    if not error_control and _is_real(rtol) and rtol * f >= RTOL_FLOOR:  # (else: all)
         rtol = rtol * f
         atol = {**{name: a * f for name, a in per_state.items()},
                 **{name: 1e300 for name in sm.model.state_names[n:]}}
