@@ -100,3 +100,14 @@ def test_large_mass_matrices_print_in_implicit_form():
     np_f = (E.subs(vals).inv() * phi.subs(vals)).subs({s: 1 for s in ss.parameters})
     got = ss.f.subs(vals).subs({s: 1 for s in ss.parameters})
     assert all(abs(float(a - b)) < 1e-12 for a, b in zip(got, np_f))
+
+
+def test_an_output_named_like_a_state_but_another_quantity_is_refused():
+    """A run's column x is the state x: an output x = 2x would be hidden behind it (found by
+    the sensitivity work: the run showed the state under the output's name)."""
+    x = sp.Symbol("x")
+    with pytest.raises(ds.ModelError, match="output x is named like the state x"):
+        ds.StateSpace([-x], [x], outputs={"x": 2 * x})
+    with pytest.raises(ds.ModelError, match="output x is named twice"):
+        ds.StateSpace([-x], [x], outputs=["x", "x"])
+    assert ds.StateSpace([-x], [x], outputs={"x": x, "y": 2 * x}).output_names == ["x", "y"]

@@ -316,8 +316,16 @@ class StateSpace(Printable):
                 else:
                     items.append((_output_name(o), o))
         g = {}
+        states = dict(zip(self.state_names, self._x, strict=True))
         for name, expr in items:
+            if str(name) in g:
+                raise ModelError(f"output {name} is named twice: give each output its own name")
             e = self.table.adopt(expr, f"output {name}")  # (a backend expression as it is)
+            if str(name) in states and e != states[str(name)]:
+                # a run's column of that name is the state: the output would be hidden
+                raise ModelError(
+                    f"output {name} is named like the state {name} but is another quantity "
+                    f"({expr}): give it a name of its own, e.g. {name}_out")
             if self._algebraic:
                 e = e.subs(self._algebraic_velocities(e)).subs(self._algebraic)
             rate_subs, held, own = {}, e.free_symbols, set(self._x)
