@@ -127,3 +127,67 @@ def test_a_failing_poll_never_stops_the_computation(capsys):
     assert "work" in capsys.readouterr().err
     with progress.track("nothing", 10, poll, show=False) as tr:
         assert tr is None
+
+
+# ------------------------------------------- one progress= for simulate, batch and sweep --
+def _three_runs(ex, ss):
+    """simulate, simulate_batch and sweep of the pendulum, each taking progress=."""
+    import dynsim as ds
+    kw = dict(inputs={ex.tau: 0}, params=ex.values)
+    x0 = {ex.theta: 1.0, "theta_dot": 0.0}
+    return {
+        "simulate": (lambda progress: ss.simulate(5.0, x0=x0, progress=progress, **kw), 5.0),
+        "simulate_batch": (lambda progress: ss.simulate_batch(
+            5.0, x0={ex.theta: np.linspace(0.1, 1.0, 6), "theta_dot": 0.0},
+            progress=progress, **kw), 6),
+        "sweep": (lambda progress: ds.sweep(
+            ss, params={**ex.values, ex.c: [0.1, 0.2, 0.3, 0.4]}, x0=x0,
+            inputs={ex.tau: 0}, t_end=5.0, metrics=[ds.metrics.final("theta")], chunk=2,
+            progress=progress), 4),
+    }
+
+
+def test_progress_means_the_same_in_simulate_simulate_batch_and_sweep(capsys):
+    """False: no bar; True: a bar at once (its total the span or the members); a function:
+    no bar, and it is told (done, total), ending at done = total."""
+    ex, ss = _pendulum()
+    for name, (run, total) in _three_runs(ex, ss).items():
+        run(False)
+        assert capsys.readouterr().err == "", name
+        run(True)
+        err = capsys.readouterr().err
+        assert name in err and (f"{total:g}/{total:g}" in err), (name, err)
+        told: list = []
+        run(lambda done, of, told=told: told.append((done, of)))
+        assert capsys.readouterr().err == "", name
+        assert told and told[-1] == (total, total), (name, told)
+        assert all(of == total for _, of in told)
+        assert [d for d, _ in told] == sorted(d for d, _ in told), name  # never backwards
+
+
+def test_progress_of_another_kind_is_refused_by_name():
+    import pytest
+
+    from dynsim.errors import ModelError
+    ex, ss = _pendulum()
+    for run, _ in _three_runs(ex, ss).values():
+        with pytest.raises(ModelError, match=r"progress='yes'; it is None .* True .* False "
+                                             r".* or a function f\(done, total\)"):
+            run("yes")
+
+
+def test_a_failing_progress_function_is_dropped_and_the_run_goes_on(caplog):
+    """A progress function of simulate that raises is a display that broke: the run ends
+    with its result, and the log says the function is not called again."""
+    ex, ss = _pendulum()
+    calls = []
+
+    def broken(done, total):
+        calls.append(done)
+        raise ValueError("plot window closed")
+
+    with caplog.at_level(logging.WARNING, logger="dynsim"):
+        res = ss.simulate(5.0, x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0},
+                          params=ex.values, progress=broken)
+    assert res.status == "ok" and len(calls) == 1
+    assert "the progress function failed (ValueError: plot window closed)" in caplog.text

@@ -3,16 +3,19 @@
 Commands: ``derive`` (the Lagrange derivation, step by step), ``equations``,
 ``state-space``, ``equilibria``, ``linearize`` (at an equilibrium or the file's initial
 state), ``simulate`` (the file's [simulate] settings), ``check`` (reads and derives the
-model, reporting every problem). ``--format`` is text, latex, json or csv (csv for
-simulate); ``--params k=2 m=1`` overrides parameter values; ``-o FILE`` writes the result
-there. Exit codes: 0 done, 1 the model or its analysis failed (the message says why),
-2 the command line itself is wrong.
+model, reporting every problem). ``--format`` is text, latex, json or csv (FORMATS_OF:
+csv for simulate alone, latex not for it, text alone for check and report); ``--params k=2
+m=1`` overrides parameter values, each name once; ``-o FILE`` writes the result there (never
+onto the model file). Exit codes: 0 done, 1 the model or its analysis failed, or the output
+could not be written (the message says why), 2 the command line itself is wrong.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -27,6 +30,14 @@ from .simulate import SimulationError
 COMMANDS = ("derive", "equations", "state-space", "equilibria", "linearize", "simulate",
             "check", "report")
 FORMATS = ("text", "latex", "json", "csv")
+#: the formats each command gives (a command given another one refuses it by name)
+FORMATS_OF = {"simulate": ("text", "json", "csv"), "check": ("text",), "report": ("text",),
+              **{c: ("text", "latex", "json") for c in ("derive", "equations", "state-space",
+                                                        "equilibria", "linearize")}}
+
+
+class _Usage(Exception):
+    """The command line itself is wrong (exit code 2); the message says how."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -49,10 +60,15 @@ def _overrides(model, pairs: list[str]) -> dict:
     by_name = {p.name: p for p in model.parameters}
     known = {p.name: p for p in model.state_space().parameters}
     out = {}
+    given: dict[str, str] = {}
     for pair in pairs:
         name, eq, value = pair.partition("=")
         if not eq:
-            raise SystemExit(f"dynsim: --params takes NAME=VALUE, not {pair!r}")
+            raise _Usage(f"--params takes NAME=VALUE, not {pair!r}")
+        if name in given:
+            raise _Usage(f"--params gives {name} twice ({name}={given[name]} and "
+                         f"{name}={value}): give each parameter once")
+        given[name] = value
         sym = by_name.get(name) or known.get(name)
         if sym is None:
             raise ModelError(f"--params gives {name!r}, which is not a parameter of the "
@@ -60,8 +76,7 @@ def _overrides(model, pairs: list[str]) -> dict:
         try:
             out[sym] = float(value)
         except ValueError:
-            raise SystemExit(f"dynsim: --params {name}={value}: the value must be a "
-                             "number") from None
+            raise _Usage(f"--params {name}={value}: the value must be a number") from None
     return out
 
 
@@ -140,26 +155,70 @@ def _shown(fmt: str, obj, data: dict) -> str:
         return obj._repr_latex_()
     if fmt == "json":
         return json.dumps(data, indent=2)
-    if fmt == "csv":
-        raise ModelError("--format csv is for simulate (a table of times and states)")
     return str(obj)
+
+
+def _check_command_line(args) -> None:
+    """What can be refused before the model is read: a format the command does not give,
+    and an output file that is the model file itself (it would be overwritten)."""
+    given = FORMATS_OF.get(args.command, FORMATS)
+    if args.format not in given:
+        what = {"csv": "--format csv is for simulate (a table of times and states)"}.get(
+            args.format, f"--format {args.format} is not for {args.command}")
+        raise _Usage(f"{what}: {args.command} gives {' or '.join(given)}")
+    target = args.output
+    if args.command == "report" and target is None:
+        target = Path(args.file).with_suffix(".html").name
+    if target is not None and _same_file(target, args.file):
+        raise _Usage(f"-o {target} is the model file itself, which it would overwrite: "
+                     "give another output file")
+
+
+def _same_file(a, b) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # (one of them does not exist: then they are not one file)
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def _write_error(path, exc: OSError) -> str:
+    """Why ``path`` could not be written, in a line."""
+    folder = os.path.dirname(os.path.abspath(path))
+    why = {errno.ENOENT: f"there is no folder {folder}",
+           errno.ENOTDIR: f"a part of {folder} is a file, not a folder",
+           errno.EISDIR: "it is a folder",
+           errno.ENOSPC: "no space left on the device",
+           errno.EACCES: "permission denied",
+           errno.EROFS: "the file system is read-only"}.get(exc.errno, exc.strerror or str(exc))
+    return f"cannot write {path}: {why}"
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        _check_command_line(args)
         model = load(args.file)
         if args.command == "report":
             target = Path(args.output or Path(args.file).with_suffix(".html").name)
-            path = report_html.write(model, target)
+            try:
+                path = report_html.write(model, target)
+            except OSError as exc:
+                raise ModelError(_write_error(target, exc)) from None
             print(f"dynsim report: wrote {path.resolve()}")
             return 0
         out = _result(args, model)
+        if args.output:
+            try:
+                Path(args.output).write_text(out + "\n")
+            except OSError as exc:
+                raise ModelError(_write_error(args.output, exc)) from None
+    except _Usage as exc:
+        print(f"dynsim {args.command}: {exc}", file=sys.stderr)
+        return 2
     except (ModelError, SimulationError) as exc:
         print(f"dynsim {args.command}: {exc}", file=sys.stderr)
         return 1
     if args.output:
-        Path(args.output).write_text(out + "\n")
         print(f"dynsim {args.command}: wrote {args.output}")
     else:
         print(out)

@@ -25,3 +25,9 @@ class CompileError(RuntimeError):
 
     Not a ModelError: a missing compiler or a full disk is not a fault of the model.
     """
+
+
+class StoreError(RuntimeError):
+    """A sweep's store is damaged or cannot be written; the message names it and says what
+    to do (delete it, or make room and resume). Not a ModelError: a lost file or a full
+    disk is not a fault of the model."""

@@ -14,8 +14,10 @@ import logging
 import os
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+
+from .errors import ModelError
 
 logger = logging.getLogger("dynsim")
 
@@ -75,26 +77,33 @@ class Tracker:
     """The progress of one long computation, read by polling (the C loop writes how far it
     got, which this thread reads while the loop runs with the GIL released).
 
-    ``poll()`` returns the work done so far, in the units of ``total``; ``show`` is True (a
-    bar at once), None (a bar once the run has taken DELAY seconds) or False (none). The
-    bar is tqdm's (tqdm.auto: a widget in Jupyter, text on a terminal); without tqdm
-    installed there is no bar and nothing else changes.
+    ``poll()`` returns the work done so far, in the units of ``total``; ``show`` is the
+    ``progress=`` of simulate, simulate_batch and sweep: True (a bar at once), None (a bar
+    once the run has taken DELAY seconds), False (none), or a function f(done, total) called
+    instead of a bar (here from the polling thread, every POLL seconds while the work
+    advances, and once more at the end). The bar is tqdm's (tqdm.auto: a widget in Jupyter,
+    text on a terminal); without tqdm installed there is no bar and nothing else changes.
     """
 
-    def __init__(self, desc: str, total: float, poll, unit: str = "", show: bool | None = None,
-                 integer: bool = False):
+    def __init__(self, desc: str, total: float, poll, unit: str = "",
+                 show: bool | Callable | None = None, integer: bool = False):
         self.desc, self.total, self.poll, self.unit = desc, float(total), poll, unit
         self.integer = integer
+        self.report = show if callable(show) else None
         self.delay = 0.0 if show else DELAY
         self.start = time.perf_counter()
         self.started = time.time()  # tqdm's clock: its rate and ETA count from the run's start
         self.bar = None
+        self.told = None  # (what the function was last told: it hears each change once)
         self.dead = False
         self.lock = threading.Lock()  # the monitor and the closing run both refresh
 
     def refresh(self) -> None:
         with self.lock:
             if self.dead:
+                return
+            if self.report is not None:
+                self._tell()
                 return
             if self.bar is None:
                 if time.perf_counter() - self.start < self.delay:
@@ -110,12 +119,32 @@ class Tracker:
             self.bar.n = int(done) if self.integer else done
             self.bar.refresh()
 
+    def _tell(self) -> None:
+        try:
+            done = min(float(self.poll()), self.total)
+            done = int(done) if self.integer else done
+            if done != self.told:
+                self.told = done
+                self.report(done, int(self.total) if self.integer else self.total)
+        except Exception as exc:  # (nor a progress function: it is told no more)
+            self.dead = True
+            logger.warning("%s: the progress function failed (%s: %s); it is not called "
+                           "again, and the run goes on", self.desc, type(exc).__name__, exc)
+
     def close(self) -> None:
         self.refresh()
         with self.lock:
             if self.bar is not None:
                 self.bar.close()
             self.dead = True
+
+
+def check_progress(progress, who: str) -> None:
+    """``progress=`` is None, True, False or a function f(done, total)."""
+    if not (progress is None or isinstance(progress, bool) or callable(progress)):
+        raise ModelError(f"{who}: progress={progress!r}; it is None (a bar once the work has "
+                         "taken 2 s), True (a bar at once), False (none) or a function "
+                         "f(done, total) called instead of a bar")
 
 
 def _new_bar(tr: Tracker):
@@ -167,11 +196,12 @@ _monitor_lock = threading.Lock()
 
 
 @contextmanager
-def track(desc: str, total: float, poll, unit: str = "", show: bool | None = None,
+def track(desc: str, total: float, poll, unit: str = "", show: bool | Callable | None = None,
           integer: bool = False) -> Iterator[Tracker | None]:
     """Show the progress of the block: ``poll()`` is read every POLL seconds (see Tracker).
     ``show=False`` does nothing at all."""
     global _monitor
+    check_progress(show, desc)
     if show is False or not total > 0:
         yield None
         return

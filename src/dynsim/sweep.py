@@ -22,8 +22,11 @@ member and returns an ``xarray.Dataset`` of the metrics (:mod:`dynsim.metrics`):
   then its done flag, so a crash between the two recomputes only that chunk). Running the
   same sweep again with the same store reads the finished chunks and computes only the
   rest; a store of another sweep (another model, design, metric or option: its fingerprint)
-  is refused. ``progress=f`` is called as f(members_done, members) after each chunk; a
-  KeyboardInterrupt from it (or Ctrl-C) stops the sweep with the finished chunks stored.
+  is refused. ``progress=`` means what it means in ``simulate``: a bar (None, True) or
+  none (False), or a function f, here called as f(members_done, members) after each chunk;
+  a KeyboardInterrupt from it (or Ctrl-C) stops the sweep with the finished chunks stored.
+  Each chunk is stored with a digest of its values, status and messages (see _Store): a
+  chunk that does not read back to its digest is computed again, never trusted.
 - **Failures.** A member that fails has NaN metrics, ``status`` and ``message`` say why, and
   a ``SweepWarning`` names each failed member with its index, its swept values and the
   message. The result is never NaN without a reason beside it.
@@ -34,23 +37,28 @@ tolerances, method, span, design, seed, and the chunks computed and reused.
 
 from __future__ import annotations
 
+import ast
 import difflib
 import hashlib
 import json
+import linecache
 import multiprocessing
+import multiprocessing.spawn
 import os
 import pickle
+import sys
 import warnings
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import metrics as _metrics
-from .errors import ModelError
+from .errors import ModelError, StoreError
 from .model import contract_of, key_name
-from .progress import track
+from .progress import check_progress, track
 from .simulate import BatchTrajectory, SimulationError, SimulationInterrupted, simulate_batch
 from .version import __version__
 
@@ -312,8 +320,26 @@ def _show_values(values: Mapping) -> str:
 
 
 # ------------------------------------------------------------------- the store --
+#: The store's layout. Version 2 keeps each member's status and message in arrays chunked
+#: with the metrics and a digest per chunk; version 1 (a done flag per chunk, the notes in
+#: one attribute) could not tell a lost chunk from a finished one, and is refused by name.
+STORE_LAYOUT = 2
+
+
 class _Store:
-    """A zarr group holding a sweep's results, chunk by chunk, and its fingerprint."""
+    """A zarr group holding a sweep's results, chunk by chunk, and its fingerprint.
+
+    Per member: ``metric:<name>`` (float64), ``save:<name>`` (float64, member x time),
+    ``status`` and ``message`` (strings), all cut into the sweep's chunks, so that a chunk of
+    the sweep is one file of each array. Per chunk: ``digest``, the SHA-256 of the chunk's
+    values, status and messages, its members and the sweep's fingerprint, written after
+    them. A chunk is reused only if every array of it reads back and hashes to its digest;
+    one whose file was lost (it would read as the fill value, NaN), truncated, overwritten
+    or left half-written by a crash is computed again, with a SweepWarning that says so. A
+    digest of zeros is a chunk not finished. The group's attributes hold the fingerprint
+    and the layout; a group whose metadata cannot be read is reported as damaged
+    (StoreError), never guessed at.
+    """
 
     def __init__(self, path, plan: Plan, fingerprint: str):
         try:
@@ -322,53 +348,159 @@ class _Store:
             raise ImportError("sweep(store=...) needs zarr: pip install 'dynsim[sweep]'") \
                 from exc
         self.path = os.fspath(path)
-        n, k = plan.n, len(plan.chunks)
-        exists = os.path.exists(self.path)
-        self.group = zarr.open_group(self.path, mode="a")
-        if exists and self.group.attrs.get("fingerprint") is not None:
-            if self.group.attrs["fingerprint"] != fingerprint:
-                raise ModelError(
-                    f"sweep: the store {self.path} holds another sweep (another model, "
-                    "design, values, metric or option): remove it or give another store")
-        else:
-            if exists and len(list(self.group.array_keys())):
-                raise ModelError(f"sweep: {self.path} exists and is not a sweep's store: "
-                                 "give a new path")
-            for name in plan.metrics:
-                self.group.create_array(f"metric:{name}", shape=(n,), dtype="f8",
-                                        fill_value=np.nan, chunks=(max(1, plan.chunk),))
-            for s in plan.save:
-                self.group.create_array(f"save:{s}", shape=(n, plan.t_eval.size),
-                                        dtype="f8", fill_value=np.nan,
-                                        chunks=(max(1, plan.chunk), plan.t_eval.size))
-            self.group.create_array("done", shape=(k,), dtype="bool", fill_value=False)
-            self.group.attrs["fingerprint"] = fingerprint
-            self.group.attrs["status"] = {}
-        self.done = np.asarray(self.group["done"][:], dtype=bool)
+        self.fingerprint = fingerprint
+        self.damaged: list[str] = []
+        if os.path.lexists(self.path) and not os.path.isdir(self.path):
+            raise ModelError(f"sweep: the store {self.path} exists and is not a folder (a "
+                             "store is a folder that zarr writes): give a new path")
+        meta = os.path.join(self.path, "zarr.json")
+        listed = set(os.listdir(self.path)) if os.path.isdir(self.path) else set()
+        if listed and not os.path.exists(meta):
+            if listed & {"digest", "done", "status"}:
+                raise self._error("its group metadata (zarr.json) is missing")
+            raise ModelError(f"sweep: {self.path} exists and is not a sweep's store (a "
+                             "folder of other files): give a new path")
+        self.fresh = fresh = not os.path.exists(meta)
+        try:
+            self.group = zarr.open_group(self.path, mode="a")
+            attrs = dict(self.group.attrs)
+        except Exception as exc:  # (JSONDecodeError, zarr's metadata errors, OSError, ...)
+            if fresh:
+                raise StoreError(f"sweep: the store {self.path} cannot be made: "
+                                 f"{type(exc).__name__}: {exc}") from exc
+            raise self._error("its group metadata (zarr.json) cannot be read", exc) from exc
+        if not fresh and attrs.get("fingerprint") is None:
+            raise ModelError(f"sweep: {self.path} exists and is not a sweep's store (it "
+                             "has no sweep fingerprint; if it was one, its metadata is "
+                             "damaged): remove it or give a new path")
+        if not fresh and attrs.get("layout") != STORE_LAYOUT:
+            raise ModelError(f"sweep: the store {self.path} was written by an earlier "
+                             "dynsim, whose layout cannot verify its chunks: remove it (its "
+                             "results are computed again) or give a new path")
+        if not fresh and attrs["fingerprint"] != fingerprint:
+            raise ModelError(
+                f"sweep: the store {self.path} holds another sweep (another model, "
+                "design, values, metric or option): remove it or give another store")
+        if fresh:
+            # (the attributes first: arrays missing below them are recreated, not refused)
+            self.group.attrs.update({"fingerprint": fingerprint, "layout": STORE_LAYOUT})
+        n, k, size = plan.n, len(plan.chunks), max(1, plan.chunk)
+        self.specs = {f"metric:{m}": ((n,), "f8", (size,), np.nan) for m in plan.metrics}
+        self.specs.update({f"save:{s}": ((n, plan.t_eval.size), "f8",
+                                         (size, plan.t_eval.size), np.nan)
+                           for s in plan.save})
+        self.specs.update({"status": ((n,), str, (size,), ""),
+                           "message": ((n,), str, (size,), ""),
+                           "digest": ((k, 32), "u1", (1, 32), 0)})
+        self.arrays = {name: self._array(name, *spec) for name, spec in self.specs.items()}
+        self.digests = self._digests(k)
+
+    def _error(self, what: str, exc: BaseException | None = None) -> StoreError:
+        why = f" ({type(exc).__name__}: {exc})" if exc is not None else ""
+        return StoreError(f"sweep: the store {self.path} is damaged: {what}{why}. Delete it "
+                          "(rm -r) and run the sweep again: every member is computed anew")
+
+    def _array(self, name, shape, dtype, chunks, fill):
+        """The array ``name`` as the plan needs it. In a store that existed, one that is
+        missing, unreadable or of another shape is damage: it is made anew (its chunks then
+        fail their digests and are computed again, or, if only its metadata was lost, the
+        chunk files left pass them)."""
+        from zarr.errors import ContainsArrayError  # (zarr is optional: see __init__)
+        try:
+            arr = self.group[name]
+            if arr.shape == shape and arr.chunks == chunks and (
+                    arr.dtype.kind == "T" if dtype is str else arr.dtype == np.dtype(dtype)):
+                return arr
+            why, replace = (f"has shape {arr.shape}, chunks {arr.chunks}, type {arr.dtype}",
+                            True)
+        except KeyError:
+            why, replace = "is missing", False
+        except Exception as exc:  # (zarr raises JSONDecodeError, ValueError, ... by case)
+            why, replace = f"cannot be read ({type(exc).__name__}: {exc})", True
+        if not self.fresh:
+            self.damaged.append(f"the array {name} {why}: made anew")
+        try:
+            return self.group.create_array(name, shape=shape, dtype=dtype, chunks=chunks,
+                                           fill_value=fill, overwrite=replace)
+        except ContainsArrayError:  # (made by another process running the same sweep)
+            return self.group[name]
+        except Exception as exc:
+            raise self._error(f"its array {name} cannot be made anew", exc) from exc
+
+    def _digests(self, k: int) -> np.ndarray:
+        """Each chunk's stored digest; zeros where none was written or it cannot be read."""
+        arr = self.arrays["digest"]
+        try:
+            return np.asarray(arr[:], dtype=np.uint8)
+        except Exception:  # (one damaged digest chunk: read them one by one)
+            out = np.zeros((k, 32), dtype=np.uint8)
+            for i in range(k):
+                try:
+                    out[i] = arr[i]
+                except Exception as exc:
+                    self.damaged.append(f"the digest of chunk {i} cannot be read "
+                                        f"({type(exc).__name__})")
+            return out
+
+    def _value_keys(self) -> list[str]:
+        return [key for key in self.specs if key.startswith(("metric:", "save:"))]
+
+    def digest(self, k: int, lo: int, hi: int, out: dict) -> np.ndarray:
+        """SHA-256 of chunk k's values (NaN in one bit pattern), status and messages, of its
+        members lo..hi-1 and of the sweep's fingerprint."""
+        h = hashlib.sha256(f"{self.fingerprint}:{k}:{lo}:{hi}".encode())
+        for key in self._value_keys():
+            v = np.asarray(out[key], dtype="<f8")
+            h.update(key.encode())
+            h.update(np.where(np.isnan(v), np.nan, v).astype("<f8").tobytes())
+        h.update(json.dumps([[str(s) for s in out["status"]],
+                             [str(m) for m in out["message"]]]).encode())
+        return np.frombuffer(h.digest(), dtype=np.uint8)
 
     def write(self, k: int, lo: int, hi: int, out: dict) -> None:
-        for key, value in out.items():
-            if key.startswith(("metric:", "save:")):
-                self.group[key][lo:hi] = value
-        notes = dict(self.group.attrs["status"])
-        for b, (st, msg) in enumerate(zip(out["status"], out["message"])):
-            if msg:
-                notes[str(lo + b)] = [str(st), str(msg)]
-        self.group.attrs["status"] = notes
-        self.group["done"][k] = True  # last: a crash before it recomputes this chunk
-        self.done[k] = True
+        try:
+            for key in self._value_keys():
+                self.arrays[key][lo:hi] = out[key]
+            for key in ("status", "message"):
+                self.arrays[key][lo:hi] = np.asarray([str(s) for s in out[key]], dtype=object)
+            digest = self.digest(k, lo, hi, out)
+            self.arrays["digest"][k] = digest  # last: see the class
+        except OSError as exc:
+            raise StoreError(
+                f"sweep: the store {self.path} could not be written (chunk {k}, members "
+                f"{lo} to {hi - 1}): {exc.strerror or exc}. The chunks finished before it "
+                "are stored: make room (or fix the folder) and run the same call again to "
+                "resume") from exc
+        self.digests[k] = digest
 
-    def read(self, lo: int, hi: int, plan: Plan) -> dict:
-        out = {key: np.asarray(self.group[key][lo:hi]) for key in
-               [*(f"metric:{m}" for m in plan.metrics), *(f"save:{s}" for s in plan.save)]}
-        notes = self.group.attrs["status"]
-        status = np.array(["ok"] * (hi - lo), dtype=object)
-        message = np.array([""] * (hi - lo), dtype=object)
-        for b in range(lo, hi):
-            if str(b) in notes:
-                status[b - lo], message[b - lo] = notes[str(b)]
-        out["status"], out["message"] = status, message
+    def read(self, k: int, lo: int, hi: int) -> dict | None:
+        """Chunk k as stored, if it is finished and its digest holds; else None (and the
+        reason is kept for the warning)."""
+        want = self.digests[k]
+        if not want.any():
+            return None
+        where = f"chunk {k} (members {lo} to {hi - 1})"
+        try:
+            out = {key: np.asarray(self.arrays[key][lo:hi], dtype=float)
+                   for key in self._value_keys()}
+            for key in ("status", "message"):
+                out[key] = np.asarray(self.arrays[key][lo:hi]).astype(object)
+        except Exception as exc:  # (a truncated or overwritten file: zstd's RuntimeError)
+            self.damaged.append(f"{where} cannot be read ({type(exc).__name__}: {exc})")
+            return None
+        if not np.array_equal(self.digest(k, lo, hi, out), want):
+            self.damaged.append(f"{where} does not match the digest written with it (a "
+                                "file lost or changed)")
+            return None
         return out
+
+    def warn_damage(self) -> None:
+        if self.damaged:
+            shown = "; ".join(self.damaged[:5])
+            more = f"; and {len(self.damaged) - 5} more" if len(self.damaged) > 5 else ""
+            warnings.warn(f"sweep: the store {self.path} was damaged: {shown}{more}. What did "
+                          "not verify is computed again (nothing damaged is reused)",
+                          SweepWarning, stacklevel=3)
 
 
 # -------------------------------------------------------------------- the sweep --
@@ -376,7 +508,7 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
           inputs: Mapping | None = None, t_end=None, metrics=None, design: str = "grid",
           n: int | None = None, seed=None, t_eval=None, save=None, backend=None,
           chunk: int | None = None, store=None, quiet: bool = False,
-          progress: Callable | None = None, **options):
+          progress: bool | Callable | None = None, **options):
     """Simulate ``model`` once per member of the design and reduce each run to ``metrics``;
     the result is an ``xarray.Dataset`` (see the module docstring).
 
@@ -386,8 +518,11 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     Trajectory), or a list of built-in metrics (named "<kind>_<variable>"). save: names whose
     trajectories at t_eval are kept (a "time" dimension). backend: None, "processes",
     "dask" or a dask.distributed.Client. chunk: members per chunk (default: bounded memory).
-    store: a zarr path for persistence and resume. quiet: no progress bar. progress: a
-    function f(done, total) called after each chunk. Other keywords (rtol, atol, method,
+    store: a zarr path for persistence and resume. progress: as in :func:`simulate`: None
+    a bar of the members done once the sweep has taken 2 s, True at once, False none, or a
+    function f(done, total) called instead of a bar, here after each chunk in this process
+    (a KeyboardInterrupt from it stops the sweep). quiet=True is progress=False. Other
+    keywords (rtol, atol, method,
     max_steps, ...) go to :func:`dynsim.simulate.simulate_batch`.
     """
     try:
@@ -403,6 +538,9 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
         raise ModelError("sweep: give t_end, the end time (or (t0, t_end))")
     if "workers" in options:
         raise ModelError("sweep: the backend sets the workers; give backend= instead")
+    check_progress(progress, "sweep")
+    report = progress if callable(progress) else None
+    bar = False if quiet or report is not None else progress
     fixed, axes = _axes(contract, params or {}, x0 or {}, design)
     table, shape = _table(axes, design, n, seed)
     metrics, save = _metrics_of(metrics, save)
@@ -432,9 +570,11 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     reused = 0
     if st is not None:
         for k, (lo, hi) in enumerate(plan.chunks):
-            if st.done[k]:
-                results[k] = st.read(lo, hi, plan)
+            out = st.read(k, lo, hi)
+            if out is not None:
+                results[k] = out
                 reused += 1
+        st.warn_damage()
     todo = [k for k in range(len(plan.chunks)) if k not in results]
     done_members = [sum(hi - lo for k, (lo, hi) in enumerate(plan.chunks) if k in results)]
 
@@ -444,11 +584,11 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
             st.write(k, lo, hi, out)
         results[k] = out
         done_members[0] += hi - lo
-        if progress is not None:
-            progress(done_members[0], n_members)
+        if report is not None:
+            report(done_members[0], n_members)
 
-    with track("sweep", n_members, lambda: done_members[0], unit="member",
-               show=False if quiet else None, integer=True):
+    with track("sweep", n_members, lambda: done_members[0], unit="member", show=bar,
+               integer=True):
         _execute(plan, todo, finished, backend)
     return _dataset(xr, plan, results, contract, fingerprint, len(todo), reused)
 
@@ -496,13 +636,73 @@ def _execute(plan: Plan, todo: list, finished, backend) -> None:
             finished(k, run_chunk(plan, lo, hi))
         return
     if backend == "processes":
+        _refuse_unguarded_main(backend)
         _processes(plan, todo, finished)
         return
     if backend == "dask" or _is_client(backend):
+        if backend == "dask":
+            _refuse_unguarded_main(backend)
         _dask(plan, todo, finished, backend)
         return
     raise ModelError(f"sweep: backend={backend!r}; it is None (this process), 'processes', "
                      "'dask' or a dask.distributed.Client")
+
+
+def _refuse_unguarded_main(backend: str) -> None:
+    """Refuse, before any process starts, a sweep at the top level of a script that the
+    spawned workers would run again.
+
+    A spawned worker (the process pool, a LocalCluster's) imports the main script as
+    ``__mp_main__`` to find what the pickles name there; a sweep at the script's top level
+    then starts again in every worker, which multiprocessing stops during its start-up, and
+    the pool breaks (BrokenProcessPool, "Nanny failed to start") after pages of tracebacks.
+    The script's own frame says at which line it called the sweep; the call is refused
+    unless that line lies under an ``if`` that tests ``__name__`` (the guard). Nothing is
+    refused where the workers do not run the main module (Jupyter, ``python -c``, ``-m
+    package``, as multiprocessing.spawn decides) or its source cannot be read.
+    """
+    try:
+        prep = multiprocessing.spawn.get_preparation_data("dynsim-sweep")
+    except Exception:  # (its preparation is multiprocessing's business; not ours to stop)
+        return
+    name = prep.get("init_main_from_name")
+    path = prep.get("init_main_from_path")
+    reruns = (bool(name) and name != "__main__" and not name.endswith(".__main__")) or (
+        bool(path) and os.path.splitext(os.path.basename(path))[0] != "ipython")
+    main = sys.modules.get("__main__")
+    if not reruns or main is None:
+        return
+    frame = sys._getframe(1)
+    while frame is not None and not (frame.f_globals is vars(main)
+                                     and frame.f_code.co_name == "<module>"):
+        frame = frame.f_back
+    if frame is None:
+        return
+    source = "".join(linecache.getlines(frame.f_code.co_filename))
+    if not source or under_main_guard(source, frame.f_lineno) is not False:
+        return
+    raise ModelError(
+        f"sweep: backend={backend!r} runs the members in new processes, which import "
+        f"{frame.f_code.co_filename} again; its line {frame.f_lineno} starts the sweep at "
+        "the top level, so each of them would start the sweep again. Put the sweep under "
+        "the guard:\n\n    if __name__ == \"__main__\":\n        result = ds.sweep(...)\n")
+
+
+def under_main_guard(source: str, line: int) -> bool | None:
+    """Whether ``line`` of a module's ``source`` lies in a branch of an ``if`` whose test
+    reads ``__name__`` (``if __name__ == "__main__":``); None if the source does not parse."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return None
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.If) or not any(
+                isinstance(n, ast.Name) and n.id == "__name__" for n in ast.walk(node.test)):
+            continue
+        for branch in (node.body, node.orelse):
+            if branch and branch[0].lineno <= line <= branch[-1].end_lineno:
+                return True
+    return False
 
 
 def _is_client(obj) -> bool:
@@ -533,6 +733,14 @@ def _processes(plan: Plan, todo: list, finished) -> None:
                 for fut in done:
                     k = pending.pop(fut)
                     finished(k, fut.result())
+        except BrokenProcessPool as exc:
+            for fut in pending:
+                fut.cancel()
+            raise BrokenProcessPool(
+                "sweep: a worker process of backend='processes' ended abruptly (killed, out "
+                "of memory, or it failed as it started: a script that calls the sweep outside "
+                "'if __name__ == \"__main__\":' does that); the chunks finished before it "
+                "are stored if a store was given") from exc
         except BaseException:
             for fut in pending:
                 fut.cancel()
