@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from dynsim.cli import main
@@ -77,3 +78,83 @@ def test_check_runs_the_units_check_and_fails_on_the_printed_double_pendulum(cap
     err = capsys.readouterr().err
     assert "the equation of theta1: the term T1 is" in err
     assert "the equation of theta2: the term T2 is" in err
+
+
+# ------------------------------------------ refusals and output files (review F-6, CL) --
+DECAY = ('name = "m"\nkind = "state_space"\ninputs = ["F"]\n[parameters]\nk = 2.0\n'
+         '[state_space]\nstates = ["x"]\nf = ["-k*x + F"]\n[simulate]\nt_end = 1.0\n'
+         'inputs = { F = 0 }\n[initial]\nx = 1.0\n')
+
+
+@pytest.fixture
+def decay_file(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(DECAY)
+    return path
+
+
+def _one_line_error(capsys, *words):
+    """stderr is one line, "dynsim COMMAND: ...", holding the words (no traceback)."""
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("dynsim "), err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, (w, err)
+    return err
+
+
+def test_output_onto_the_model_file_is_refused_and_the_file_kept(decay_file, capsys,
+                                                                 monkeypatch):
+    """CL15: -o m.toml on m.toml (by the same or another path) is refused; the model file
+    still reads as it did."""
+    assert main(["simulate", str(decay_file), "--format", "csv", "-o", str(decay_file)]) == 2
+    _one_line_error(capsys, f"-o {decay_file} is the model file itself")
+    monkeypatch.chdir(decay_file.parent)
+    assert main(["simulate", "m.toml", "--format", "csv", "-o", "./sub/../m.toml"]) == 2
+    _one_line_error(capsys, "is the model file itself")
+    assert decay_file.read_text() == DECAY
+
+
+def test_a_format_the_command_does_not_give_is_refused_by_name(decay_file, capsys):
+    """CL17: --format latex on simulate was ignored (the text summary, exit 0)."""
+    assert main(["simulate", str(decay_file), "--format", "latex"]) == 2
+    _one_line_error(capsys, "--format latex is not for simulate", "text or json or csv")
+    assert main(["state-space", str(decay_file), "--format", "csv"]) == 2
+    _one_line_error(capsys, "--format csv is for simulate")
+    assert main(["check", str(decay_file), "--format", "json"]) == 2
+    _one_line_error(capsys, "--format json is not for check")
+
+
+def test_a_parameter_given_twice_is_refused_not_the_last_taken(decay_file, capsys):
+    """CL19: --params k=1 k=3 used k = 3 silently."""
+    assert main(["simulate", str(decay_file), "--params", "k=1", "k=3"]) == 2
+    _one_line_error(capsys, "--params gives k twice (k=1 and k=3)")
+    assert main(["simulate", str(decay_file), "--params", "k=one"]) == 2
+    _one_line_error(capsys, "k=one: the value must be a number")
+
+
+def test_the_override_is_the_run(decay_file, tmp_path):
+    """--params k=3 once: x(1) = exp(-3) (x' = -k x), to the solver's tolerance."""
+    out = tmp_path / "o.json"
+    assert main(["simulate", str(decay_file), "--params", "k=3", "--format", "json", "-o",
+                 str(out)]) == 0
+    t, x = json.loads(out.read_text())["data"][-1]
+    assert t == 1.0 and x == pytest.approx(np.exp(-3.0), rel=1e-5)
+
+
+@pytest.mark.parametrize("where", ["no such folder", "through a file", "a folder",
+                                   "full device"])
+def test_an_output_file_that_cannot_be_written_is_one_line_naming_it(decay_file, capsys,
+                                                                     where):
+    """CL01, CL18, CL13: -o into a missing folder, below a regular file, onto a folder, onto
+    /dev/full: exit 1 and one line naming the file and why (no traceback)."""
+    folder = decay_file.parent
+    target, why = {
+        "no such folder": (folder / "no" / "such" / "out.csv", "there is no folder"),
+        "through a file": (decay_file / "out.csv", f"{decay_file} is a file, not a folder"),
+        "a folder": (folder, "it is a folder"),
+        "full device": (Path("/dev/full"), "no space left on the device")}[where]
+    if where == "full device" and not target.exists():
+        pytest.skip("no /dev/full here")
+    assert main(["simulate", str(decay_file), "--format", "csv", "-o", str(target)]) == 1
+    _one_line_error(capsys, f"cannot write {target}: {why}")

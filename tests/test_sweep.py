@@ -292,3 +292,65 @@ def test_ctrl_c_inside_a_chunk_stores_only_the_chunks_that_finished(pend, tmp_pa
     again = ds.sweep(ss, store=store, **kw)
     assert again.attrs["chunks_reused"] == 1 and again.attrs["chunks_computed"] == 1
     assert list(again.status.values) == ["ok"] * 4
+
+
+UNGUARDED = '''
+import sympy as sp
+import dynsim as ds
+x = sp.Symbol("x", real=True)
+a = ds.parameters("a")
+ss = ds.StateSpace([-a * x], [x])
+
+
+def study(backend):
+    return ds.sweep(ss, params={a: [1.0, 2.0]}, x0={x: 1.0}, t_end=1.0,
+                    metrics=[ds.metrics.final("x")], backend=backend, progress=False)
+
+
+for backend in ("processes", "dask"):
+    try:
+        study(backend)
+    except ds.ModelError as exc:
+        print("REFUSED", backend, exc)
+'''
+
+
+def test_a_process_sweep_at_a_scripts_top_level_is_refused_before_any_worker_starts(tmp_path):
+    """SW19, SW20: spawned workers import the script again; unguarded, each would start the
+    sweep again (BrokenProcessPool, "Nanny failed to start"). The sweep is refused at once,
+    naming the script's line and showing the __main__ guard, for both backends."""
+    import subprocess
+    import sys
+    script = tmp_path / "study.py"
+    script.write_text(UNGUARDED)
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    refused = [line for line in run.stdout.splitlines() if line.startswith("REFUSED")]
+    assert [r.split()[1] for r in refused] == ["processes", "dask"]
+    line = UNGUARDED.splitlines().index("        study(backend)") + 1
+    assert f"import {script} again; its line {line} starts the sweep" in run.stdout
+    assert 'if __name__ == "__main__":' in run.stdout
+    assert "BrokenProcessPool" not in run.stderr and "Nanny" not in run.stderr
+
+
+def test_the_guard_is_found_where_python_would_skip_the_block():
+    """under_main_guard: a line in either branch of an if testing __name__ is guarded; one
+    at the top level, in a function body or under another if is not."""
+    from dynsim.sweep import under_main_guard
+    src = ("import dynsim\n"                             # 1
+           "def main():\n"                               # 2
+           "    dynsim.sweep()\n"                        # 3
+           "main()\n"                                    # 4
+           "if __name__ == '__main__':\n"                # 5
+           "    x = 1\n"                                 # 6
+           "    main()\n"                                # 7
+           "else:\n"                                     # 8
+           "    pass\n"                                  # 9
+           "if True:\n"                                  # 10
+           "    main()\n"                                # 11
+           "if '__main__' == __name__ and x:\n"          # 12
+           "    main()\n")                               # 13
+    assert [under_main_guard(src, n) for n in (3, 4, 6, 7, 9, 11, 13)] == [
+        False, False, True, True, True, False, True]
+    assert under_main_guard("def (:\n", 1) is None

@@ -184,8 +184,9 @@ def _same_file(a, b) -> bool:
 def _write_error(path, exc: OSError) -> str:
     """Why ``path`` could not be written, in a line."""
     folder = os.path.dirname(os.path.abspath(path))
+    blocking = next((p for p in Path(folder, "_").parents if p.is_file()), Path(folder))
     why = {errno.ENOENT: f"there is no folder {folder}",
-           errno.ENOTDIR: f"a part of {folder} is a file, not a folder",
+           errno.ENOTDIR: f"{blocking} is a file, not a folder",
            errno.EISDIR: "it is a folder",
            errno.ENOSPC: "no space left on the device",
            errno.EACCES: "permission denied",
