@@ -28,7 +28,7 @@ import signal
 import threading
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, replace
@@ -838,7 +838,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
              params: Mapping | None = None, rtol: float = 1e-6, atol=1e-9,
              method: str = "auto", t_eval=None, events: Sequence[Event] | None = None,
              max_steps: int = 1_000_000, first_step: float | None = None,
-             max_step: float | None = None, progress: bool | None = None,
+             max_step: float | None = None, progress: bool | Callable | None = None,
              step: float | None = None) -> Trajectory:
     """Integrate ``model`` from t0 to t_end (``t_span`` = t_end or (t0, t_end), finite).
 
@@ -855,7 +855,9 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     carrying the trajectory computed before it; Ctrl-C raises SimulationInterrupted,
     likewise. Arrays among the x0 or params values run a batch instead (see
     :func:`simulate_batch`), with the same options. progress: None draws a bar of the
-    simulated time (tqdm) once the run has taken 2 s, True at once, False never.
+    simulated time (tqdm) once the run has taken 2 s, True at once, False never; a function
+    f(done, total) is told the simulated time done (from t0) instead, from dynsim's progress
+    thread every 0.1 s and at the end (as in simulate_batch and sweep, whose unit is members).
 
     Non-smooth functions (sign, Abs, Heaviside, Max/Min, Piecewise conditions, in the
     equations and the mass matrix alike) switch only at their surfaces g = 0, located as
@@ -1374,7 +1376,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                    atol=1e-9, method: str = "auto", max_steps: int = 1_000_000,
                    first_step: float | None = None, max_step: float | None = None,
                    workers: int | None = None, events: Sequence[Event] | None = None,
-                   progress: bool | None = None) -> BatchTrajectory:
+                   progress: bool | Callable | None = None) -> BatchTrajectory:
     """One simulation per member: x0 and params entries may be 1-D arrays (of one length)
     or scalars (shared). Each member keeps its own step size; all share t_eval (201 points
     by default) and every option of :func:`simulate`. Members run in parallel threads (the

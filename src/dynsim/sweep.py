@@ -369,6 +369,10 @@ class _Store:
                 raise StoreError(f"sweep: the store {self.path} cannot be made: "
                                  f"{type(exc).__name__}: {exc}") from exc
             raise self._error("its group metadata (zarr.json) cannot be read", exc) from exc
+        if not fresh and attrs.get("fingerprint") is None and not list(self.group.keys()):
+            # (an empty group: another process running this sweep has just made it, or one
+            # was stopped right after making it)
+            self.fresh = fresh = True
         if not fresh and attrs.get("fingerprint") is None:
             raise ModelError(f"sweep: {self.path} exists and is not a sweep's store (it "
                              "has no sweep fingerprint; if it was one, its metadata is "
