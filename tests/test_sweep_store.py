@@ -93,6 +93,10 @@ ARRAYS = ("metric:final_x", "metric:peak_x", "save:x", "status", "message")
 
 
 def _damage(path, fault, rng):
+    if not os.path.exists(path):  # (zarr writes no file for a chunk of fill values, such
+        with open(path, "wb") as f:  # as the messages of a chunk without failures): one
+            f.write(rng.bytes(24))   # appearing there is the damage
+        return
     if fault == "delete":
         os.remove(path)
         return

@@ -429,6 +429,9 @@ class _Store:
         except ContainsArrayError:  # (made by another process running the same sweep)
             return self.group[name]
         except Exception as exc:
+            if self.fresh:
+                raise StoreError(f"sweep: the store {self.path} cannot be made (its array "
+                                 f"{name}): {type(exc).__name__}: {exc}") from exc
             raise self._error(f"its array {name} cannot be made anew", exc) from exc
 
     def _digests(self, k: int) -> np.ndarray:
