@@ -19,14 +19,16 @@ member and returns an ``xarray.Dataset`` of the metrics (:mod:`dynsim.metrics`):
   same cache key (the key is the generated code's hash), so every worker runs the same
   code. Dask recomputes the chunks of a worker that dies on another one.
 - **Store.** ``store="sweep.zarr"`` writes each finished chunk as it completes (its values,
-  then its done flag, so a crash between the two recomputes only that chunk). Running the
-  same sweep again with the same store reads the finished chunks and computes only the
-  rest; a store of another sweep (another model, design, metric or option: its fingerprint)
-  is refused. ``progress=`` means what it means in ``simulate``: a bar (None, True) or
+  status and messages, then their digest, so a crash between the two recomputes only that
+  chunk). Running the same sweep again with the same store reads the finished chunks and
+  computes only the rest; a store of another sweep (another model, design, metric or
+  option: its fingerprint) is refused. A stored chunk that does not read back to its
+  digest (a file lost, cut or changed) is computed again, never trusted (see _Store).
+- **Progress.** ``progress=`` means what it means in ``simulate``: a bar (None, True) or
   none (False), or a function f, here called as f(members_done, members) after each chunk;
   a KeyboardInterrupt from it (or Ctrl-C) stops the sweep with the finished chunks stored.
-  Each chunk is stored with a digest of its values, status and messages (see _Store): a
-  chunk that does not read back to its digest is computed again, never trusted.
+- **Scripts.** The process backends spawn workers that import the main script again: a
+  script runs them under ``if __name__ == "__main__":`` (a sweep outside it is refused).
 - **Failures.** A member that fails has NaN metrics, ``status`` and ``message`` say why, and
   a ``SweepWarning`` names each failed member with its index, its swept values and the
   message. The result is never NaN without a reason beside it.
@@ -387,7 +389,11 @@ class _Store:
                 "design, values, metric or option): remove it or give another store")
         if fresh:
             # (the attributes first: arrays missing below them are recreated, not refused)
-            self.group.attrs.update({"fingerprint": fingerprint, "layout": STORE_LAYOUT})
+            try:
+                self.group.attrs.update({"fingerprint": fingerprint, "layout": STORE_LAYOUT})
+            except OSError as exc:
+                raise StoreError(f"sweep: the store {self.path} cannot be made: "
+                                 f"{exc.strerror or exc}") from exc
         n, k, size = plan.n, len(plan.chunks), max(1, plan.chunk)
         self.specs = {f"metric:{m}": ((n,), "f8", (size,), np.nan) for m in plan.metrics}
         self.specs.update({f"save:{s}": ((n, plan.t_eval.size), "f8",
@@ -529,8 +535,8 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     a bar of the members done once the sweep has taken 2 s, True at once, False none, or a
     function f(done, total) called instead of a bar, here after each chunk in this process
     (a KeyboardInterrupt from it stops the sweep). quiet=True is progress=False. Other
-    keywords (rtol, atol, method,
-    max_steps, ...) go to :func:`dynsim.simulate.simulate_batch`.
+    keywords (rtol, atol, method, max_steps, ...) go to
+    :func:`dynsim.simulate.simulate_batch`.
     """
     try:
         import xarray as xr
