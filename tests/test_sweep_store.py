@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
-from dynsim.errors import ModelError, StoreError
+from dynsim.errors import ModelError, StoreError  # (also ds.StoreError)
 
 pytest.importorskip("xarray")
 pytest.importorskip("zarr")

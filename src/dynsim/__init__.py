@@ -76,7 +76,7 @@ from .sampled import Discrete, discrete_update
 from .sensitivity import sensitivities
 from .simulate import SimulationError, Trajectory
 from .statespace import StateSpace
-from .sweep import SweepWarning, sweep
+from .sweep import StoreError, SweepWarning, sweep
 from .switched import Switched, average
 from .symbols import coordinates, inputs, parameters, s, t
 from .version import __version__ as __version__
@@ -98,6 +98,7 @@ __all__ = [
     "interconnect", "feedback", "state_feedback", "Static", "PID", "TransferFunction",
     "LinearSystem", "StateFeedback", "observer", "design", "Discrete", "discrete_update",
     "load", "loads", "ModelFile", "examples",
-    "sweep", "metrics", "SweepWarning", "sensitivities", "fit", "FitResult", "Hamiltonian",
+    "sweep", "metrics", "SweepWarning", "StoreError", "sensitivities", "fit", "FitResult",
+    "Hamiltonian",
     "Frame", "Point", "Particle", "RigidBody",
 ]

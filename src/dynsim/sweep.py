@@ -845,4 +845,5 @@ def _dataset(xr, plan: Plan, results: dict, contract, fingerprint, computed, reu
     return result
 
 
-__all__ = ["sweep", "SweepWarning", "Plan", "run_chunk", "model_hash"]
+__all__ = ["sweep", "SweepWarning", "StoreError", "Plan", "run_chunk", "model_hash",
+           "under_main_guard"]
