@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
-from dynsim.errors import ModelError, StoreError  # (also ds.StoreError)
+from dynsim.errors import ModelError, StoreError
 
 pytest.importorskip("xarray")
 pytest.importorskip("zarr")
@@ -200,8 +200,9 @@ def test_damaged_group_metadata_is_a_clear_error_naming_the_store(decay, referen
         meta.unlink()
     else:
         meta.write_bytes(b"\x89PNG\r\n")
-    with pytest.raises(StoreError, match=rf"the store {store} is damaged.*Delete it"):
+    with pytest.raises(ds.StoreError, match=rf"the store {store} is damaged.*Delete it"):
         ds.sweep(decay[0], **_kw(decay, store))
+    assert ds.StoreError is StoreError and not issubclass(StoreError, ModelError)
 
 
 @pytest.mark.parametrize("damage", ["deleted", "truncated"])
