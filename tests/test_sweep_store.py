@@ -88,11 +88,14 @@ def _chunk_file(store, array, k):
     return os.path.join(store, array, "c", str(k), *rest)
 
 
-FAULTS = ("delete", "random bytes", "truncate", "empty")
+FAULTS = ("delete", "random bytes", "truncate", "empty", "another chunk's file")
 ARRAYS = ("metric:final_x", "metric:peak_x", "save:x", "status", "message")
 
 
-def _damage(path, fault, rng):
+def _damage(path, fault, rng, other=None):
+    if fault == "another chunk's file" and other and os.path.exists(other):
+        shutil.copyfile(other, path)  # (valid zstd, valid values: the wrong members' ones)
+        return
     if not os.path.exists(path):  # (zarr writes no file for a chunk of fill values, such
         with open(path, "wb") as f:  # as the messages of a chunk without failures): one
             f.write(rng.bytes(24))   # appearing there is the damage
@@ -109,22 +112,30 @@ def _damage(path, fault, rng):
         # "empty": nothing
 
 
-@settings(max_examples=10, deadline=None,
+@settings(max_examples=12, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(k=st.integers(0, len(A) // CHUNK - 1), array=st.sampled_from(ARRAYS),
        fault=st.sampled_from(FAULTS), seed=st.integers(0, 2**16))
 def test_a_damaged_chunk_is_computed_again_never_trusted(decay, reference, tmp_path, k, array,
                                                          fault, seed):
     """Whichever chunk of whichever array (a metric, a saved trajectory, the status or the
-    messages) is deleted, overwritten, truncated or emptied, the same call again equals the
+    messages) is deleted, overwritten, truncated, emptied or replaced by another chunk's
+    file (readable, and wrong), the same call again equals the
     uninterrupted sweep entry by entry (a failed member stays failed, with its message) and
     a warning names the store and the chunk recomputed."""
     ref_store, ref = reference
     store = tmp_path / f"s{k}{array}{fault}{seed}.zarr".replace(":", "_").replace(" ", "_")
     shutil.copytree(ref_store, store)
-    _damage(_chunk_file(store, array, k), fault, np.random.default_rng(seed))
+    path = _chunk_file(store, array, k)
+    before = open(path, "rb").read() if os.path.exists(path) else None
+    _damage(path, fault, np.random.default_rng(seed),
+            _chunk_file(store, array, (k + 1) % (len(A) // CHUNK)))
+    after = open(path, "rb").read() if os.path.exists(path) else None
     res, notes = _run(decay, store)
     _same(res, ref)
+    if after == before:  # (another chunk's file with the same bytes, all "ok": no damage)
+        assert res.attrs["chunks_computed"] == 0 and notes == []
+        return
     assert res.attrs["chunks_reused"] == len(A) // CHUNK - 1
     assert res.attrs["chunks_computed"] == 1
     assert len(notes) == 1 and str(store) in notes[0] and f"chunk {k} " in notes[0]
