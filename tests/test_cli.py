@@ -112,6 +112,8 @@ def test_output_onto_the_model_file_is_refused_and_the_file_kept(decay_file, cap
     monkeypatch.chdir(decay_file.parent)
     assert main(["simulate", "m.toml", "--format", "csv", "-o", "./sub/../m.toml"]) == 2
     _one_line_error(capsys, "is the model file itself")
+    assert main(["report", "m.toml", "-o", "m.toml"]) == 2
+    _one_line_error(capsys, "dynsim report: -o m.toml is the model file itself")
     assert decay_file.read_text() == DECAY
 
 
