@@ -165,16 +165,19 @@ def test_linear_system_block_linearizes_to_its_matrices():
 
 
 def test_step_info_equals_python_controls_on_a_linear_system():
-    """A second-order loop's step response (the exact one, on the grid python-control
-    uses) gives python-control's step_info figure for figure."""
+    """A second-order loop's step response gives python-control's step_info figure for
+    figure: ours are read off the dense output (exact), python-control's off its samples,
+    so on a fine grid (dt = 2e-5) its times are ours to within a step dt and its levels
+    to within the grid's O(dt^2) at the extrema."""
     blk = ds.TransferFunction([9], [1, 1.2, 9], name="G")
-    t = np.linspace(0, 12, 3001)
     res = blk.simulate(12.0, x0={n: 0.0 for n in blk.state_names}, inputs={"G.u": 1.0},
-                       method="expm", t_eval=t)
+                       method="expm", t_eval=np.linspace(0, 12, 31))
     ours = res.step_info("y", final=1.0)  # python-control takes the DC gain, here 1
+    t = np.linspace(0, 12, 600001)
     ref = control.step_info(control.tf([9], [1, 1.2, 9]), T=t)
     for key, value in ref.items():
-        assert ours[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+        tol = 1.01 * (t[1] - t[0]) if "Time" in key else 1e-7 * max(1.0, abs(value))
+        assert ours[key] == pytest.approx(value, abs=tol), key
 
 
 def test_margins_equal_python_controls_stability_margins():

@@ -81,47 +81,26 @@ def test_zip_pairs_the_lists_and_random_draws_reproducibly_from_scipy_stats(pend
 
 
 def test_function_metrics_and_saved_trajectories_agree_with_the_built_in_ones(pend):
+    """A function metric gets each member's run; the built-in peak, read off the dense
+    output, is at least the largest saved sample, and the rms is the member's own to 1e-9
+    (Simpson's rule on a fine t_eval of that member's run)."""
+    from scipy.integrate import simpson
     ex, ss = pend
-    res = ds.sweep(ss, params={**ex.values, ex.c: [0.1, 0.5, 1.0]},
+    cs = [0.1, 0.5, 1.0]
+    res = ds.sweep(ss, params={**ex.values, ex.c: cs},
                    metrics={"peak": M.peak("theta"), "mine": lambda tr: np.abs(tr["theta"]).max(),
                             "rms": M.rms("theta")},
                    save=["theta"], **base(ex))
-    np.testing.assert_array_equal(res.peak.values, res.mine.values)
-    assert res.theta.dims == ("c", "time") and res.time.size == 201
-    th = res.theta.values
-    np.testing.assert_allclose(res.rms.values,
-                               np.sqrt(np.trapezoid(th**2, res.time.values, axis=1) / 3.0),
+    assert np.all(res.peak.values >= res.mine.values)
+    np.testing.assert_allclose(res.mine.values, np.abs(res.theta.values).max(axis=1),
                                rtol=1e-15)
-
-
-def test_the_step_metrics_are_python_controls_step_info():
-    """overshoot, settling time, peak and peak time of second-order step responses equal
-    python-control's step_info on the same samples."""
-    pytest.importorskip("control")
-    from dynsim.analysis.response import step_info
-    t = np.linspace(0, 60, 12001)  # long enough to settle: the final sample is the final value
-    zetas = np.array([0.1, 0.3, 0.7, 1.5])
-    wn = 2.0
-    ys = []
-    for z in zetas:
-        if z < 1:
-            wd = wn * np.sqrt(1 - z**2)
-            ys.append(1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / np.sqrt(1 - z**2)
-                                                 * np.sin(wd * t)))
-        else:
-            r1, r2 = -wn * (z - np.sqrt(z**2 - 1)), -wn * (z + np.sqrt(z**2 - 1))
-            ys.append(1 + (r2 * np.exp(r1 * t) - r1 * np.exp(r2 * t)) / (r1 - r2))
-    Y = np.array(ys)
-    got = {k: getattr(M, k)("y")(t, Y) for k in ("overshoot", "settling_time", "peak",
-                                                 "peak_time")}
-    for i in range(len(zetas)):
-        ref = step_info(t, Y[i])
-        assert got["overshoot"][i] == pytest.approx(ref["Overshoot"], abs=1e-12)
-        assert got["settling_time"][i] == ref["SettlingTime"]
-        assert got["peak"][i] == pytest.approx(ref["Peak"], abs=1e-15)
-        assert got["peak_time"][i] == ref["PeakTime"]
-    assert got["overshoot"][0] == pytest.approx(100 * np.exp(-0.1 * np.pi / np.sqrt(0.99)),
-                                                rel=1e-4)  # the closed form, e^(-z pi/sqrt(1-z^2))
+    assert res.theta.dims == ("c", "time") and res.time.size == 201
+    for i, c in enumerate(cs):
+        kw = base(ex)
+        t = np.linspace(0, 3.0, 20001)
+        th = ss.simulate(3.0, x0=kw["x0"], inputs=kw["inputs"], params={**ex.values, ex.c: c},
+                         rtol=1e-9, t_eval=t)["theta"]
+        assert res.rms.values[i] == pytest.approx(np.sqrt(simpson(th**2, x=t) / 3.0), rel=1e-9)
 
 
 def test_failed_members_are_named_with_their_values_never_silently_nan():

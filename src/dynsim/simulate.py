@@ -38,6 +38,7 @@ import numpy as np
 import sympy as sp
 
 from .analysis.response import step_info
+from .dense import NODES, DenseOutput, DenseOutputError, pieces, sample_times
 from .errors import ModelError, ParameterError
 from .events import Event, EventRecord
 from .invariants import check_initial, drift_note
@@ -153,7 +154,7 @@ class Trajectory:
         t_eval, which does not change its steps). A run that had t_eval already, or that
         cannot be rerun (it failed), is returned as it is."""
         rerun = self.__dict__.get("_rerun")
-        if rerun is None or len(self.t) < 2:
+        if rerun is None or self.__dict__.get("_grid") or len(self.t) < 2:
             return self
         memo = self.__dict__.setdefault("_refined", {})
         if points not in memo:
@@ -168,16 +169,87 @@ class Trajectory:
     def __getstate__(self):
         # the rerun holds the signals (a Python function of t need not pickle)
         return {k: v for k, v in self.__dict__.items()
-                if k not in ("_rerun", "_refined", "_edges", "_rate")}
+                if k not in ("_rerun", "_refined", "_edges", "_rate", "_steps")}
+
+    def dense(self) -> DenseOutput:
+        """The run's continuous extension (see :mod:`dynsim.dense`): every state, output
+        and input as the integrator's own interpolant over each of its steps, from one
+        rerun of the run with those steps' Chebyshev nodes as t_eval (the steps do not
+        depend on t_eval; the rerun must reproduce the recorded step ends to rounding). A
+        run that had t_eval is first rerun without it, for its steps. Raises
+        DenseOutputError where it cannot be had (a failed or unpickled run, a batch member
+        without its rerun, an output that varies too fast within a step)."""
+        cached = self.__dict__.get("_dense")
+        if cached is not None:
+            return cached
+        rerun = self.__dict__.get("_rerun")
+        if rerun is None:
+            raise DenseOutputError(
+                "this result has no dense output (a failed or interrupted run, an unpickled "
+                "result or one made by hand): its figures would be read off the output "
+                "points only; simulate it again for exact figures")
+        steps = self if not self.__dict__.get("_grid") else self.__dict__.get("_steps")
+        if steps is None:
+            steps = self._steps = rerun()
+        a, b, row = pieces(steps.t)
+        if not a.size:
+            raise DenseOutputError("the run has no step of positive length: no dense output")
+        nodes, checks = sample_times(a, b)
+        both = np.empty((a.size, 2 * NODES - 1))
+        both[:, 0::2], both[:, 1::2] = nodes, checks
+        # clipped into each step against rounding, so that the times stay increasing
+        te = np.maximum.accumulate(np.clip(both, a[:, None], b[:, None]).ravel())
+        at = rerun(t_eval=te)
+        names = list(dict.fromkeys(self.state_names + self.output_names + self.input_names))
+        vals = {n: np.asarray(at[n], dtype=float).reshape(a.size, 2 * NODES - 1)
+                for n in names}
+        rtol = float((getattr(rerun, "keywords", None) or {}).get("rtol") or 1e-6)
+        out = DenseOutput.from_samples(
+            steps.t, {n: np.asarray(steps[n], dtype=float) for n in names},
+            {n: v[:, 0::2] for n, v in vals.items()}, {n: v[:, 1::2] for n, v in vals.items()},
+            rtol, exact=tuple(self.state_names))
+        self._dense = out
+        return out
+
+    def at(self, t, name=None):
+        """The run at any time(s) t of its span, from its dense output (:meth:`dense`):
+        ``res.at(300, "h2")`` is a number, ``res.at([1, 2], "h2")`` an array, and
+        ``res.at(300)`` a dict of every state, output and input. At an event's time the
+        value is the one after it."""
+        d = self.dense()
+        if name is not None:
+            key = name if isinstance(name, str) else self._name_of(name)
+            v = d.at(key, t)
+            return float(v) if np.ndim(v) == 0 else v
+        return {n: (float(v) if np.ndim(v) == 0 else v)
+                for n in d.coef for v in [d.at(n, t)]}
+
+    def _name_of(self, key) -> str:
+        """The column name of a state, output or input given as a symbol or name."""
+        key = sp.sympify(key)
+        for k, s in enumerate(self._state_syms):
+            if s == key:
+                return self.state_names[k]
+        if isinstance(key, sp.Symbol):
+            return key.name
+        raise KeyError(f"{key!r} is not a state, output or input of this result")
 
     def step_info(self, output, final: float | None = None, initial: float | None = None,
                   t_step: float | None = None, settling: float = 0.02,
                   rise: tuple[float, float] = (0.1, 0.9)) -> dict:
-        """Rise time, settling time, overshoot, peak and steady state of the state, output
-        or input ``output`` as a step response, by python-control's definitions (see
-        :func:`dynsim.analysis.response.step_info`); simulate with a fine ``t_eval``."""
-        return step_info(self.t, self[output], final=final, initial=initial, t_step=t_step,
-                         settling=settling, rise=rise)
+        """Rise time, settling time, overshoot, undershoot, peak and steady state of the
+        state, output or input ``output`` as a step response, by python-control's
+        definitions, read exactly off the run's dense output (see
+        :func:`dynsim.analysis.response.step_info`): levels in the variable's own units,
+        times from the step."""
+        key = output if isinstance(output, str) else self._name_of(output)
+        self[output]  # (a clear KeyError for an unknown name)
+        memo = self.__dict__.setdefault("_step_infos", {})
+        args = (key, final, initial, t_step, settling, tuple(rise))
+        if args not in memo:
+            memo[args] = step_info(self.dense(), key, final=final, initial=initial,
+                                   t_step=t_step, settling=settling, rise=rise)
+        return dict(memo[args])
 
     def __repr__(self) -> str:
         span = f"t in [{self.t[0]:g}, {self.t[-1]:g}]" if len(self.t) else "no times"
@@ -224,13 +296,19 @@ class BatchTrajectory:
     def __len__(self) -> int:
         return self.states.shape[0]
 
+    def __getstate__(self):
+        # the members' rerun holds the signals (a Python function of t need not pickle)
+        return {k: v for k, v in self.__dict__.items() if k != "_rerun_member"}
+
     def __iter__(self):
         # __getitem__ takes names, so Python's fallback iteration would ask for res[0]
         raise TypeError("a BatchTrajectory is read by name: res['x'] is an array (members, "
                         "times); res.t the times, res.states (members, times, states)")
 
     def member(self, b: int) -> Trajectory:
-        """Member b's run as a Trajectory (at the batch's times; no event list)."""
+        """Member b's run as a Trajectory (at the batch's times; no event list). Its dense
+        output (:meth:`Trajectory.dense`, and the exact figures read off it) comes from
+        the member run again alone, with the batch's options."""
         if not -len(self) <= b < len(self):
             raise IndexError(f"member {b} of a batch of {len(self)}")
         inner = self._inner
@@ -239,6 +317,12 @@ class BatchTrajectory:
                          inner.input_names, [], [], dict(self.stats), status=self.status[b],
                          message=self.messages[b])
         out.units = dict(self.units)
+        rerun = self.__dict__.get("_rerun_member")
+        if rerun is not None and not self.messages[b]:
+            x0, params = (None if d is None else
+                          {k: (np.asarray(v)[b] if np.ndim(v) else v) for k, v in d.items()}
+                          for d in self._member_values)
+            _rerunnable(out, functools.partial(rerun, x0=x0, params=params), self.t)
         return out
 
     def __repr__(self) -> str:
@@ -870,11 +954,18 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     model = contract_of(model)
     _dicts(model, x0, inputs, params)
     events = _events(model, events)
+    # the same run again, with other output times (its dense output: Trajectory.dense)
+    rerun = functools.partial(
+        simulate, model, t_span, x0=x0, inputs=inputs, params=params, rtol=rtol, atol=atol,
+        method=method, events=events, max_steps=max_steps, first_step=first_step,
+        max_step=max_step, progress=False, step=step)
     if isinstance(method, str) and method.lower() in EXACT:
-        return _simulate_exact(model, t_span, x0, inputs, params, t_eval, events, max_steps)
+        return _rerunnable(_simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
+                                           max_steps), rerun, t_eval)
     if isinstance(method, str) and method.lower() in integrators.SYMPLECTIC:
-        return _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps,
-                               method.lower(), step, atol, progress)
+        return _rerunnable(_simulate_fixed(model, t_span, x0, inputs, params, t_eval, events,
+                                           max_steps, method.lower(), step, atol, progress),
+                           rerun, t_eval)
     if step is not None:
         raise ModelError("step= is the fixed step of the symplectic methods (method="
                          "'symplectic', 'gauss4', 'gauss6', 'verlet'); an adaptive method "
@@ -903,12 +994,17 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
                       progress=progress)
     result.stats["wall_time"] = time.perf_counter() - t_start
     result._rate = functools.partial(_rate_of, prep, p, sp_arr, _callback(model, signals)[0])
-    if t_eval is None:  # for plots: the dense output of the same steps (Trajectory.refined)
-        result._edges = breaks[np.isfinite(breaks)]  # the inputs' edges, drawn sharp
-        result._rerun = functools.partial(
-            simulate, model, t_span, x0=x0, inputs=inputs, params=params, rtol=rtol,
-            atol=atol, method=method, events=events, max_steps=max_steps,
-            first_step=first_step, max_step=max_step)
+    if t_eval is None:  # for plots: the inputs' edges, drawn sharp (Trajectory.refined)
+        result._edges = breaks[np.isfinite(breaks)]
+    return _rerunnable(result, rerun, t_eval)
+
+
+def _rerunnable(result: Trajectory, rerun, t_eval) -> Trajectory:
+    """``result`` with the means to run it again at other output times (``_rerun``), which
+    its dense output, refined plots and exact figures take; ``_grid``: it had t_eval."""
+    result._rerun = rerun
+    result._grid = t_eval is not None
+    result._t_end = _span(rerun.args[1])[1]
     return result
 
 
@@ -1475,6 +1571,13 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     result = BatchTrajectory(te, out[:, :, :nx], model.state_names, model.states,
                              ys[:, :, :ny], model.output_names, us[:, :, :nu],
                              [u.name for u in model.inputs], summaries, stats, messages)
+    # a member alone, for its dense output (BatchTrajectory.member)
+    result._rerun_member = functools.partial(
+        simulate, model, t_span, inputs=inputs, rtol=rtol, atol=atol, method=method,
+        events=events, max_steps=max_steps, first_step=first_step, max_step=max_step,
+        progress=False)
+    result._member_values = (None if x0 is None else dict(x0),
+                             None if params is None else dict(params))
     if interrupted or Status.INTERRUPTED in codes:
         raise SimulationInterrupted("the batch was interrupted (Ctrl-C): the result holds "
                                     "the members as far as they got", result)

@@ -40,6 +40,7 @@ import json
 import multiprocessing
 import os
 import pickle
+import re
 import warnings
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -230,14 +231,19 @@ def _metrics_of(metrics, save) -> tuple[dict, list]:
                 raise ModelError(f"sweep: a metric in a list must be a dynsim.metrics metric"
                                  f" (final('x'), peak('x'), ...); name a function metric in"
                                  f" a dict: metrics={{'mine': f}} (got {m!r})")
-            out[f"{m.kind}_{m.name}"] = m
+            if m.result_name in out:
+                raise ModelError(f"sweep: the metrics {out[m.result_name]} and {m} are both "
+                                 f"named {m.result_name!r}: give one of them label=")
+            out[m.result_name] = m
         metrics = out
     if not isinstance(metrics, Mapping):
         raise ModelError(f"sweep: metrics must be a dict name -> metric, or a list of "
                          f"dynsim.metrics metrics, not {type(metrics).__name__}")
     for name, m in metrics.items():
         if not isinstance(name, str) or not name.isidentifier():
-            raise ModelError(f"sweep: the metric name {name!r} must be an identifier")
+            legal = re.sub(r"_+", "_", re.sub(r"\W", "_", str(name))).strip("_") or "value"
+            raise ModelError(f"sweep: the metric name {name!r} must be an identifier (it "
+                             f"names a variable of the dataset), e.g. {legal!r}")
         if not (isinstance(m, _metrics.Metric) or callable(m)):
             raise ModelError(f"sweep: the metric {name} is {m!r}, neither a dynsim.metrics "
                              "metric nor a function of a Trajectory")
@@ -282,9 +288,17 @@ def run_chunk(plan: Plan, lo: int, hi: int, workers: int | None = None) -> dict:
     failed[res.failed] = True
     out = {"status": np.array(res.status, dtype=object),
            "message": np.array(res.messages, dtype=object)}
+    members = {}
     for name, m in plan.metrics.items():
-        if isinstance(m, _metrics.Metric):
-            values = m(res.t, res[m.name])
+        if isinstance(m, _metrics.Metric) and not m.needs_dense and \
+                res.t[-1] == plan.t_span[1]:
+            values = res[m.name][:, -1].copy()  # the solver's own states at t_end
+        elif isinstance(m, _metrics.Metric):  # read off each member's dense output
+            values = np.full(hi - lo, np.nan)
+            for b in np.flatnonzero(~failed):
+                if b not in members:  # (one member, one dense output, for every metric)
+                    members[b] = res.member(b)
+                values[b] = m(members[b])
         else:
             values = np.full(hi - lo, np.nan)
             for b in range(hi - lo):
@@ -408,7 +422,8 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     metrics, save = _metrics_of(metrics, save)
     _check_names(contract, metrics, save)
     t_span = (0.0, float(t_end)) if np.ndim(t_end) == 0 else tuple(map(float, t_end))
-    needs_grid = bool(save) or any(not isinstance(m, _metrics.Metric) or m.needs_grid
+    # the built-in metrics are read off each member's dense output, and need no grid
+    needs_grid = bool(save) or any(not isinstance(m, _metrics.Metric)
                                    for m in metrics.values())
     if t_eval is None:
         t_eval = (np.linspace(t_span[0], t_span[1], GRID_POINTS) if needs_grid
@@ -467,6 +482,7 @@ def _fingerprint(contract, plan: Plan) -> str:
                          "metrics": {k: repr(m) if isinstance(m, _metrics.Metric) else
                                      getattr(m, "__qualname__", repr(m))
                                      for k, m in plan.metrics.items()},
+                         "figures": "dense output",  # (not the grid's, as before)
                          "save": plan.save, "t_span": plan.t_span, "chunk": plan.chunk,
                          "design": plan.design, "shape": plan.shape},
                         sort_keys=True).encode())
