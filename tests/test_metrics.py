@@ -128,8 +128,11 @@ def test_step_info_from_rest_is_python_controls(plant):
     t = np.linspace(0, ref["t_end"], 400001)
     theirs = control.step_info(ref["y"](t), timepts=t)
     ours = res.step_info("y")
+    dt = t[1] - t[0]
     for key, value in theirs.items():
-        tol = 1.01 * (t[1] - t[0]) if "Time" in key else 1e-7 * max(1.0, abs(value))
+        # (SettlingMin is the sample after the 90 % crossing: off by the slope times dt)
+        tol = (1.01 * dt if "Time" in key else 2 * 1.5 * dt if key == "SettlingMin"
+               else 1e-7 * max(1.0, abs(value)))
         assert ours[key] == pytest.approx(value, abs=tol), key
 
 

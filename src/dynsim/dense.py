@@ -96,7 +96,11 @@ class DenseOutput:
         a, b, row = pieces(t_steps)
         coef, ends_of = {}, {}
         for name, v in nodes.items():
-            c = np.einsum("pj,kj->pk", np.asarray(v, dtype=float), _TO_COEF)
+            v = np.asarray(v, dtype=float)
+            c = np.einsum("pj,kj->pk", v, _TO_COEF)
+            flat = np.ptp(v, axis=1) == 0  # a constant piece (a held input) stays exact
+            c[flat] = 0.0
+            c[flat, 0] = v[flat, 0]
             ends = np.stack([rows[name][row], rows[name][row + 1]], axis=1)
             want = np.concatenate([ends, np.asarray(checks[name], dtype=float)], axis=1)
             got = _eval_rows(c, np.r_[-1.0, 1.0, CHECK_S])
