@@ -217,3 +217,24 @@ def test_metric_names_of_dotted_signals_are_identifiers():
         ds.sweep(ss, metrics=[M.final("th.v"), M.final("th_v")], **kw)
     with pytest.raises(ModelError, match="identifier"):
         M.final("th.v", label="th.v")
+
+
+def test_the_dense_output_takes_both_sides_of_an_event_and_stops_with_a_terminal_one(plant):
+    """A reset event (v := 0 at t = 0.5) ends a step: at its time the run is the state
+    after it, just before it the state before; a terminal event at x = 0.9 ends the run,
+    whose final value (read at the event, with t_eval ending earlier) is 0.9."""
+    ss, x, v, wn, zeta, u = plant
+    events = [ds.Event(ds.t - 0.5, direction=1, reset={v: 0.0}),
+              ds.Event(x - 0.9, direction=1, terminal=True)]
+    kw = dict(x0={x: 0.0, v: 0.0}, inputs={u: 1.0}, params={wn: 2.0, zeta: 0.3},
+              events=events, **RUN)
+    res = ss.simulate(10.0, **kw)
+    hit = [e for e in res.events if e.after["v"] == 0.0]
+    assert len(hit) == 1 and hit[0].before["v"] > 0
+    t_e = hit[0].t
+    assert t_e == pytest.approx(0.5, abs=1e-12) and res.at(t_e, "v") == 0.0
+    assert res.at(t_e, "x") == hit[0].after["x"] == hit[0].before["x"]
+    assert res.at(t_e - 1e-9, "v") == pytest.approx(hit[0].before["v"], rel=1e-6)
+    coarse = ss.simulate(10.0, t_eval=[0.0, t_e / 2], **kw)
+    assert M.final("x")(coarse) == pytest.approx(0.9, abs=1e-12)
+    assert M.final("x")(res) == res["x"][-1]

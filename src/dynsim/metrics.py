@@ -78,8 +78,10 @@ class Metric:
                              "dense output, never off sampled arrays")
         if self.kind == "final":  # the solver's own state at t_end, where it is a point
             t_end = run.__dict__.get("_t_end", run.t[-1])
-            return float(run[self.name][-1]) if run.t[-1] == t_end \
-                else float(run.at(t_end, self.name))
+            if run.t[-1] >= t_end:
+                return float(run[self.name][-1])
+            d = run.dense()  # (t_eval ended before t_end, or a terminal event stopped it)
+            return float(d.at(self.name, min(t_end, d.t1)))
         d = run.dense()
         if self.kind == "peak":
             return max(abs(d.extremum(self.name, 1.0)[1]), abs(d.extremum(self.name, -1.0)[1]))

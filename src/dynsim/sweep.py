@@ -397,12 +397,14 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     params, x0: values per name; a list (grid, zip) or a distribution (random) is swept, a
     scalar fixed. inputs: the signals, shared. t_end: the end time, or (t0, t_end).
     metrics: a dict name -> metric (``dynsim.metrics.final('x')``, ..., or a function of a
-    Trajectory), or a list of built-in metrics (named "<kind>_<variable>"). save: names whose
-    trajectories at t_eval are kept (a "time" dimension). backend: None, "processes",
-    "dask" or a dask.distributed.Client. chunk: members per chunk (default: bounded memory).
-    store: a zarr path for persistence and resume. quiet: no progress bar. progress: a
-    function f(done, total) called after each chunk. Other keywords (rtol, atol, method,
-    max_steps, ...) go to :func:`dynsim.simulate.simulate_batch`.
+    Trajectory), or a list of built-in metrics (named "<kind>_<variable>" made an identifier,
+    final('plant.theta') as final_plant_theta, or by their label=); the built-in ones are
+    read off each member's dense output (the member run again alone), never off t_eval.
+    save: names whose trajectories at t_eval are kept (a "time" dimension). backend: None,
+    "processes", "dask" or a dask.distributed.Client. chunk: members per chunk (default:
+    bounded memory). store: a zarr path for persistence and resume. quiet: no progress
+    bar. progress: a function f(done, total) called after each chunk. Other keywords (rtol,
+    atol, method, max_steps, ...) go to :func:`dynsim.simulate.simulate_batch`.
     """
     try:
         import xarray as xr
