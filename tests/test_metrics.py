@@ -55,22 +55,24 @@ def closed_form(w: float, z: float) -> dict:
             "SettlingMin": min(0.9, 1 - mp**2), "Integral": t_end - 2 * z / w}
 
 
-def run(plant, w, z, t_eval=None, x0=0.0):
+def run(plant, w, z, t_eval=None, x0=0.0, method="auto"):
     ss, x, v, wn, zeta, u = plant
     ref = closed_form(w, z)
     grid = None if t_eval is None else np.linspace(0, ref["t_end"], t_eval)
     res = ss.simulate(ref["t_end"], x0={x: x0, v: 0.0}, inputs={u: 1.0},
-                      params={wn: w, zeta: z}, t_eval=grid, **RUN)
+                      params={wn: w, zeta: z}, t_eval=grid, method=method, **RUN)
     return res, ref
 
 
 @settings(max_examples=12, deadline=None)
-@given(w=st.floats(0.5, 4.0), z=st.floats(0.1, 0.8), t_eval=st.sampled_from([None, 11, 2]))
-def test_step_info_and_metrics_equal_the_closed_forms(plant, w, z, t_eval):
+@given(w=st.floats(0.5, 4.0), z=st.floats(0.1, 0.8), t_eval=st.sampled_from([None, 11, 2]),
+       method=st.sampled_from(["auto", "Radau"]))
+def test_step_info_and_metrics_equal_the_closed_forms(plant, w, z, t_eval, method):
     """peak, peak time, overshoot, rise time, settling time, final value and integral of the
     step response: each equal to its closed form to 1e-8 (relative), whatever the output
-    points (the solver's steps, 11 or just 2 times)."""
-    res, ref = run(plant, w, z, t_eval)
+    points (the solver's steps, 11 or just 2 times) and the method (Dormand-Prince's
+    quartic interpolant, Radau's collocation polynomial)."""
+    res, ref = run(plant, w, z, t_eval, method=method)
     info = res.step_info("y")
     for key in ("Peak", "PeakTime", "Overshoot", "RiseTime", "SettlingTime",
                 "SteadyStateValue", "SettlingMin"):

@@ -26,3 +26,19 @@ def test_an_overflowing_output_is_named_while_the_states_stay_right():
 def test_finite_outputs_raise_no_warning(recwarn):
     ds.StateSpace([-x], [x], outputs={"y": 2 * x}).simulate(1.0, x0={x: 1.0})
     assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_at_reads_outputs_between_the_steps_and_refuses_one_too_fast_for_them():
+    """Trajectory.at(t, name) is the run at any time from its dense output: x' = -x gives
+    e^-t and the output x^3 e^-3t between the solver's points to the run's accuracy; an
+    output sin(2000 x), which turns hundreds of times within a step, has no exact dense
+    output: reading it raises DenseOutputError naming it, and the others stand."""
+    from dynsim.dense import DenseOutputError
+    ss = ds.StateSpace([-x], [x], outputs={"x": x, "cube": x**3, "fast": sp.sin(2000 * x)})
+    r = ss.simulate(3.0, x0={x: 1.0}, rtol=1e-10, atol=1e-12)
+    t = np.array([0.123, 1.0, 2.71])
+    np.testing.assert_allclose(r.at(t, "x"), np.exp(-t), rtol=1e-9)
+    np.testing.assert_allclose(r.at(t, "cube"), np.exp(-3 * t), rtol=1e-9)
+    assert r.at(0.0, "x") == 1.0
+    with pytest.raises(DenseOutputError, match="fast: the dense output over the step"):
+        r.at(1.0, "fast")

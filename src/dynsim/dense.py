@@ -2,21 +2,23 @@
 
 Every integrator of the compiled runner continues its solution over each accepted step by a
 polynomial in theta = (t - t_k) / h of degree at most 7 (Dormand-Prince 5(4): 4, DOP853: 7,
-Radau IIA: 3, the symplectic methods' cubic Hermite: 3). Sampled at N = ``NODES`` = 8
+Radau IIA: 3, the symplectic methods' cubic Hermite: 3). Sampled at N = ``NODES`` = 16
 Chebyshev points of the first kind inside the step, s_j = cos(pi (j + 1/2) / N), that
-polynomial is recovered exactly (to rounding) as sum_k c_k T_k(s) with s the step mapped to
-[-1, 1]: the states between the solver's output points are the solver's own interpolant,
-not a spline through its points. Outputs and inputs, smooth functions of t and the states
-within a step (switches, events and input edges end steps), get the same degree-7
-interpolant, whose error is checked (``check``): at the N - 1 points interleaved with the
-nodes and at both ends of every step it must agree with the run to ``CHECK_FRACTION`` of the
-run's rtol times the variable's scale, else the figure is refused (``DenseOutputError``).
+polynomial (degree <= 7 < N) is recovered exactly (to rounding) as sum_k c_k T_k(s), with
+s the step mapped to [-1, 1]: the states between the solver's output points are the
+solver's own interpolant, not a spline through its points. Outputs and inputs, smooth
+functions of t and the states within a step (switches, events and input edges end steps),
+get the same degree-15 interpolant (exact for an output quadratic in the states), whose
+error is checked: at the N - 1 points interleaved with the nodes and at
+both ends of every step it must agree with the run to ``CHECK_FRACTION`` of the run's rtol
+times the variable's scale, else that variable's figures are refused (``DenseOutputError``,
+naming it and the step). The states must agree to rounding: the rerun took the same steps.
 
 On these pieces every figure is read exactly: values at any time (``at``), all crossings of
 a level (``crossings``: the real roots of each piece, from its Chebyshev companion matrix,
 polished by Newton's method), extrema (``extremum``: the pieces' ends and the roots of their
 derivatives) and integrals (``integral``: Gauss-Legendre with N points per piece, exact for
-the square of a degree-7 polynomial).
+polynomials of degree 2 N - 1).
 """
 
 from __future__ import annotations
@@ -80,6 +82,8 @@ class DenseOutput:
         # the run's own values at the ends of each piece (pieces, 2): at a step's end the
         # value is the solver's point itself, not its interpolant rounded
         self.ends = dict(ends or {})
+        # name -> why the variable has no exact dense output (raised when it is read)
+        self.refused: dict[str, str] = {}
         if not self.a.size:
             raise DenseOutputError("the run has no step of positive length: it has no dense "
                                    "output to read figures from")
@@ -94,7 +98,7 @@ class DenseOutput:
         points and the recorded ends of its steps; ``exact`` names the states, which must
         agree to rounding (the rerun took the very same steps)."""
         a, b, row = pieces(t_steps)
-        coef, ends_of = {}, {}
+        coef, ends_of, refused = {}, {}, {}
         for name, v in nodes.items():
             v = np.asarray(v, dtype=float)
             c = np.einsum("pj,kj->pk", v, _TO_COEF)
@@ -112,15 +116,22 @@ class DenseOutput:
             if bad.size:
                 i = bad[0]
                 what = ("the rerun of the run did not take the same steps" if name in exact
-                        else "it varies too fast within a step for a degree-7 interpolant")
-                raise DenseOutputError(
+                        else f"it varies too fast within a step for a degree-{NODES - 1} "
+                             "interpolant")
+                message = (
                     f"{name}: the dense output over the step [{a[i]:.10g}, {b[i]:.10g}] "
                     f"departs from the run by {err[i].max():.3g} (allowed {frac * scale:.3g}): "
                     f"{what}; no figure of it is exact to the run's tolerance (simulate with "
                     "a smaller max_step)")
+                if name in exact:
+                    raise DenseOutputError(message)
+                refused[name] = message  # (the other variables' figures stand)
+                continue
             coef[name] = c
             ends_of[name] = ends
-        return cls(a, b, coef, ends_of)
+        out = cls(a, b, coef, ends_of)
+        out.refused = refused
+        return out
 
     # ------------------------------------------------------------------ evaluation --
     @property
@@ -135,6 +146,8 @@ class DenseOutput:
         return np.clip(np.searchsorted(self.a, t, side="right") - 1, 0, self.a.size - 1)
 
     def _coef(self, name: str) -> np.ndarray:
+        if name in self.refused:
+            raise DenseOutputError(self.refused[name])
         try:
             return self.coef[name]
         except KeyError:
@@ -248,8 +261,8 @@ class DenseOutput:
 
     def integral(self, name: str, power: int = 1, lo: float | None = None,
                  hi: float | None = None) -> float:
-        """int_lo^hi name(t)^power dt by Gauss-Legendre on each piece (exact for a piece
-        of degree 7 and power 1 or 2)."""
+        """int_lo^hi name(t)^power dt by Gauss-Legendre on each piece (exact for
+        piece^power of degree up to 2 NODES - 1)."""
         lo = self.t0 if lo is None else lo
         hi = self.t1 if hi is None else hi
         idx, s_lo, s_hi = self._window(lo, hi)

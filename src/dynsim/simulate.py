@@ -62,6 +62,10 @@ from .units import si_magnitude
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
 RTOL_FLOOR = 100 * np.finfo(float).eps
+#: a run's dense output (Trajectory.dense) holds at most this many values (1.6 GiB)
+MAX_DENSE_VALUES = 200_000_000
+#: methods whose continuous output is of lower order than their steps (no exact figures)
+COARSE_DENSE = ("gauss6", "symplectic")
 
 
 class SimulationError(RuntimeError):
@@ -188,12 +192,24 @@ class Trajectory:
                 "this result has no dense output (a failed or interrupted run, an unpickled "
                 "result or one made by hand): its figures would be read off the output "
                 "points only; simulate it again for exact figures")
+        method = str((getattr(rerun, "keywords", None) or {}).get("method", "")).lower()
+        if method in COARSE_DENSE:
+            raise DenseOutputError(
+                f"method={method!r} continues its order-6 steps by a cubic Hermite "
+                "interpolant (order 4), less exact than the steps: figures read off it would "
+                "not be exact to the run; simulate with method='DOP853' (or 'gauss4') for them")
         steps = self if not self.__dict__.get("_grid") else self.__dict__.get("_steps")
         if steps is None:
             steps = self._steps = rerun()
         a, b, row = pieces(steps.t)
         if not a.size:
             raise DenseOutputError("the run has no step of positive length: no dense output")
+        width = len(set(self.state_names + self.output_names + self.input_names))
+        if a.size * (2 * NODES - 1) * max(width, 1) > MAX_DENSE_VALUES:
+            raise DenseOutputError(
+                f"the run has {a.size:,} steps of {width} variables: its dense output would "
+                f"hold {a.size * (2 * NODES - 1) * width * 8 / 2**30:.1f} GiB; simulate a "
+                "shorter span (or fewer outputs) for figures read off it")
         nodes, checks = sample_times(a, b)
         both = np.empty((a.size, 2 * NODES - 1))
         both[:, 0::2], both[:, 1::2] = nodes, checks
