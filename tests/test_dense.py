@@ -27,7 +27,7 @@ def build(f, t, rtol=1e-8, exact=()):
 def test_a_polynomial_is_rebuilt_and_its_roots_extrema_and_integral_are_exact(roots, cuts):
     """f(t) = prod (t - r_k), cut into pieces anywhere (one cut repeated, as at an event):
     the crossings of 0 are the r_k, the maximum of f is its largest critical or end value,
-    and int f dt (and f^2) is the antiderivative's difference, all to 1e-10."""
+    and int f dt and int f^2 dt are Gauss-Legendre's on the product form, all to 1e-10."""
     poly = np.polynomial.Polynomial.fromroots(roots)
     t = np.sort(np.r_[0.0, cuts, cuts[0], 3.0])
     d = build(poly, t, exact=("f",))
@@ -36,16 +36,20 @@ def test_a_polynomial_is_rebuilt_and_its_roots_extrema_and_integral_are_exact(ro
                                atol=1e-11 * np.abs(poly(grid)).max())
     found = d.crossings("f", 0.0)
     assert found.size >= len(roots)  # (a root on a cut may be found from both pieces)
-    for r in roots:
-        assert np.min(np.abs(found - r)) < 1e-10
+    scale = np.abs(poly(grid)).max()
+    for r in roots:  # (to rounding of f, divided by its slope there: clustered roots)
+        assert np.min(np.abs(found - r)) < 1e-10 + 1e-13 * scale / abs(poly.deriv()(r))
     crit = np.r_[0.0, 3.0, [c.real for c in poly.deriv().roots()
                             if abs(c.imag) < 1e-12 and 0 < c.real < 3]]
     t_max, v_max = d.extremum("f", 1.0)
     assert v_max == pytest.approx(poly(crit).max(), rel=1e-12, abs=1e-12)
-    anti = poly.integ()
-    assert d.integral("f") == pytest.approx(anti(3.0) - anti(0.0), rel=1e-12, abs=1e-12)
-    sq = (poly**2).integ()  # (its own coefficients round: 1e-10)
-    assert d.integral("f", 2) == pytest.approx(sq(3.0) - sq(0.0), rel=1e-10)
+    # the reference: 40-point Gauss-Legendre on [0, 3] of the product form (exact for
+    # degree 79; the expanded coefficients would cancel to 1e-9)
+    g, w = np.polynomial.legendre.leggauss(40)
+    tg = 1.5 * (g + 1)
+    f = np.prod(tg[:, None] - np.array(roots), axis=1)
+    assert d.integral("f") == pytest.approx(1.5 * w @ f, rel=1e-11, abs=1e-12)
+    assert d.integral("f", 2) == pytest.approx(1.5 * w @ f**2, rel=1e-11)
 
 
 def test_a_variable_the_interpolant_misses_is_refused_by_name():

@@ -191,9 +191,11 @@ class DenseOutput:
 
     # ------------------------------------------------------------------- figures --
     def crossings(self, name: str, level: float, lo: float | None = None,
-                  hi: float | None = None) -> np.ndarray:
+                  hi: float | None = None, which: str = "all") -> np.ndarray:
         """Every time in [lo, hi] at which ``name`` equals ``level``, increasing (the real
-        roots of each piece minus the level, polished by Newton's method)."""
+        roots of each piece minus the level, polished by Newton's method); ``which``
+        "first" or "last": only the first or last of them (none: an empty array), found
+        from that end of the run on."""
         lo = self.t0 if lo is None else lo
         hi = self.t1 if hi is None else hi
         idx, s_lo, s_hi = self._window(lo, hi)
@@ -201,25 +203,23 @@ class DenseOutput:
         c[:, 0] -= level
         # a piece whose range cannot hold the level (|p - c0| <= sum |c_k|) has no root
         maybe = np.abs(c[:, 0]) <= np.abs(c[:, 1:]).sum(axis=1) * (1 + 1e-12) + 1e-300
-        out = []
-        for k in np.flatnonzero(maybe):
-            ck = np.trim_zeros(c[k], "b")
-            if ck.size < 2:
-                if ck.size == 0:  # the piece equals the level: its start is the crossing
-                    out.append(self._t(idx[k], s_lo[k]))
-                continue
-            r = C.chebroots(ck)
-            r = r[np.abs(r.imag) <= 1e-6].real
-            r = r[(r >= s_lo[k] - 1e-9) & (r <= s_hi[k] + 1e-9)]
-            if not r.size:
-                continue
-            dc = C.chebder(ck)
-            for _ in range(3):  # Newton on the piece itself (quadratic convergence)
-                d = C.chebval(r, dc)
-                step = np.where(d != 0, C.chebval(r, ck) / np.where(d != 0, d, 1.0), 0.0)
-                r = np.clip(r - step, s_lo[k], s_hi[k])
-            out.extend(self._t(idx[k], r))
-        return np.unique(np.asarray(out, dtype=float))
+        todo = np.flatnonzero(maybe)
+        if which == "last":
+            todo = todo[::-1]
+        found, size = [], 8 if which in ("first", "last") else todo.size
+        for start in range(0, todo.size, max(size, 1)):  # (a few pieces at a time)
+            part = todo[start:start + size]
+            flat = part[~np.any(c[part], axis=1)]  # equal to the level: its start crosses
+            part = part[np.any(c[part], axis=1)]
+            k, r = _real_roots(c[part], s_lo[part], s_hi[part])
+            found.append(np.r_[self._t(idx[flat], s_lo[flat]), self._t(idx[part[k]], r)])
+            if which != "all" and found[-1].size:
+                break
+            size *= 4 if which != "all" else 1
+        out = np.unique(np.concatenate(found)) if found else np.zeros(0)
+        if which == "first":
+            return out[:1]
+        return out[-1:] if which == "last" else out
 
     def extremum(self, name: str, sign: float = 1.0, lo: float | None = None,
                  hi: float | None = None) -> tuple[float, float]:
@@ -237,22 +237,11 @@ class DenseOutput:
         upper = c[:, 0] + np.abs(c[:, 1:]).sum(axis=1) * (1 + 1e-12)
         cand_t = [self._t(idx, s_lo), self._t(idx, s_hi)]
         cand_v = [ends[:, 0], ends[:, 1]]
-        for k in np.flatnonzero(upper >= best):
-            dc = C.chebder(c[k])
-            if not np.any(dc):
-                continue
-            r = C.chebroots(np.trim_zeros(dc, "b")) if np.trim_zeros(dc, "b").size > 1 \
-                else np.array([])
-            r = r[np.abs(r.imag) <= 1e-6].real
-            r = r[(r > s_lo[k]) & (r < s_hi[k])]
-            if r.size:
-                ddc = C.chebder(dc)
-                for _ in range(3):
-                    d = C.chebval(r, ddc)
-                    step = np.where(d != 0, C.chebval(r, dc) / np.where(d != 0, d, 1.0), 0.0)
-                    r = np.clip(r - step, s_lo[k], s_hi[k])
-                cand_t.append(self._t(np.full(r.size, idx[k]), r))
-                cand_v.append(C.chebval(r, c[k]))
+        near = np.flatnonzero(upper >= best)
+        if near.size:
+            k, r = _real_roots(C.chebder(c[near], axis=1), s_lo[near], s_hi[near])
+            cand_t.append(self._t(idx[near[k]], r))
+            cand_v.append(_eval_rows(c[near[k]], r, pointwise=True))
         ts, vs = np.concatenate(cand_t), np.concatenate(cand_v)
         top = vs.max()
         first = np.flatnonzero(vs >= top)
@@ -272,6 +261,43 @@ class DenseOutput:
         v = _eval_rows(c, s) ** power
         dt = 0.25 * (self.b[idx] - self.a[idx]) * (s_hi - s_lo)
         return float(np.sum(dt * (v @ _GL_W)))
+
+
+def _real_roots(c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The real roots in [lo_k, hi_k] of the Chebyshev series c[k] (pieces, n), all pieces
+    at once: (k, s) per root. Each piece's degree is that of its last coefficient above
+    rounding (1e-14 of its largest); the roots are the eigenvalues of its colleague matrix
+    (numpy's chebcompanion, stacked by degree), polished by three Newton steps on the
+    series itself."""
+    if not c.shape[0]:
+        return np.zeros(0, dtype=int), np.zeros(0)
+    big = np.abs(c) > 1e-14 * np.abs(c).max(axis=1, keepdims=True)
+    deg = np.where(big.any(axis=1), c.shape[1] - 1 - np.argmax(big[:, ::-1], axis=1), 0)
+    ks, ss = [], []
+    for d in np.unique(deg[deg >= 1]):
+        rows = np.flatnonzero(deg == d)
+        cc = c[rows, :d + 1]
+        if d == 1:
+            r = (-cc[:, 0] / cc[:, 1])[:, None].astype(complex)
+        else:
+            base = C.chebcompanion(np.r_[np.zeros(d), 1.0])  # (the fixed part)
+            scl = np.r_[1.0, np.full(d - 1, np.sqrt(0.5))]
+            mat = np.broadcast_to(base, (rows.size, d, d)).copy()
+            mat[:, :, -1] -= (cc[:, :-1] / cc[:, -1:]) * (scl / scl[-1]) * 0.5
+            r = np.linalg.eigvals(mat)
+        keep = (np.abs(r.imag) <= 1e-6) & (r.real >= lo[rows, None] - 1e-9) \
+            & (r.real <= hi[rows, None] + 1e-9)
+        k, j = np.nonzero(keep)
+        ks.append(rows[k])
+        ss.append(r[k, j].real)
+    k, s = np.concatenate(ks or [np.zeros(0, dtype=int)]), np.concatenate(ss or [np.zeros(0)])
+    dc = C.chebder(c, axis=1)
+    for _ in range(3):  # Newton on the piece itself (quadratic convergence)
+        d = _eval_rows(dc[k], s, pointwise=True)
+        f = _eval_rows(c[k], s, pointwise=True)
+        step = np.where(d != 0, f / np.where(d != 0, d, 1.0), 0.0)
+        s = np.clip(s - step, lo[k], hi[k])
+    return k, s
 
 
 def _eval_rows(c: np.ndarray, s: np.ndarray, pointwise: bool = False) -> np.ndarray:

@@ -61,7 +61,7 @@ def step_info(dense: DenseOutput, name: str, final: float | None = None,
         level = y0 + r * D
         if s * (dense.at(name, t0) - level) >= 0:
             return t0
-        hits = dense.crossings(name, level, t0, t1)
+        hits = dense.crossings(name, level, t0, t1, which="first")
         return float(hits[0]) if hits.size else np.nan
 
     t_lo, t_hi = first_reaching(r_lo), first_reaching(r_hi)
@@ -69,8 +69,8 @@ def step_info(dense: DenseOutput, name: str, final: float | None = None,
     if abs(dense.at(name, t1) - yf) >= band:
         t_settle = np.nan
     else:
-        last = [dense.crossings(name, yf + band, t0, t1), dense.crossings(name, yf - band, t0, t1)]
-        ts = np.concatenate(last)
+        ts = np.concatenate([dense.crossings(name, yf + band, t0, t1, which="last"),
+                             dense.crossings(name, yf - band, t0, t1, which="last")])
         inside0 = abs(dense.at(name, t0) - yf) < band
         t_settle = float(ts.max()) - t0 if ts.size else (0.0 if inside0 else np.nan)
     t_max, y_max = dense.extremum(name, s, t0, t1)       # max of s y
