@@ -293,20 +293,13 @@ def run_chunk(plan: Plan, lo: int, hi: int, workers: int | None = None) -> dict:
         if isinstance(m, _metrics.Metric) and not m.needs_dense and \
                 res.t[-1] == plan.t_span[1]:
             values = res[m.name][:, -1].copy()  # the solver's own states at t_end
-        elif isinstance(m, _metrics.Metric):  # read off each member's dense output
+        else:  # a built-in one read off each member's dense output, or a function of it
             values = np.full(hi - lo, np.nan)
             for b in np.flatnonzero(~failed):
                 if b not in members:  # (one member, one dense output, for every metric)
                     members[b] = res.member(b)
-                values[b] = m(members[b])
-        else:
-            values = np.full(hi - lo, np.nan)
-            for b in range(hi - lo):
-                if failed[b]:
-                    continue
                 try:
-                    v = m(res.member(b))
-                    values[b] = float(v)
+                    values[b] = float(m(members[b]))
                 except Exception as exc:
                     member = lo + b
                     raise ModelError(
