@@ -48,6 +48,7 @@ import multiprocessing
 import multiprocessing.spawn
 import os
 import pickle
+import re
 import sys
 import warnings
 from collections.abc import Callable, Mapping
@@ -240,14 +241,19 @@ def _metrics_of(metrics, save) -> tuple[dict, list]:
                 raise ModelError(f"sweep: a metric in a list must be a dynsim.metrics metric"
                                  f" (final('x'), peak('x'), ...); name a function metric in"
                                  f" a dict: metrics={{'mine': f}} (got {m!r})")
-            out[f"{m.kind}_{m.name}"] = m
+            if m.result_name in out:
+                raise ModelError(f"sweep: the metrics {out[m.result_name]} and {m} are both "
+                                 f"named {m.result_name!r}: give one of them label=")
+            out[m.result_name] = m
         metrics = out
     if not isinstance(metrics, Mapping):
         raise ModelError(f"sweep: metrics must be a dict name -> metric, or a list of "
                          f"dynsim.metrics metrics, not {type(metrics).__name__}")
     for name, m in metrics.items():
         if not isinstance(name, str) or not name.isidentifier():
-            raise ModelError(f"sweep: the metric name {name!r} must be an identifier")
+            legal = re.sub(r"_+", "_", re.sub(r"\W", "_", str(name))).strip("_") or "value"
+            raise ModelError(f"sweep: the metric name {name!r} must be an identifier (it "
+                             f"names a variable of the dataset), e.g. {legal!r}")
         if not (isinstance(m, _metrics.Metric) or callable(m)):
             raise ModelError(f"sweep: the metric {name} is {m!r}, neither a dynsim.metrics "
                              "metric nor a function of a Trajectory")
@@ -292,17 +298,18 @@ def run_chunk(plan: Plan, lo: int, hi: int, workers: int | None = None) -> dict:
     failed[res.failed] = True
     out = {"status": np.array(res.status, dtype=object),
            "message": np.array(res.messages, dtype=object)}
+    members = {}
     for name, m in plan.metrics.items():
-        if isinstance(m, _metrics.Metric):
-            values = m(res.t, res[m.name])
-        else:
+        if isinstance(m, _metrics.Metric) and not m.needs_dense and \
+                res.t[-1] == plan.t_span[1]:
+            values = res[m.name][:, -1].copy()  # the solver's own states at t_end
+        else:  # a built-in one read off each member's dense output, or a function of it
             values = np.full(hi - lo, np.nan)
-            for b in range(hi - lo):
-                if failed[b]:
-                    continue
+            for b in np.flatnonzero(~failed):
+                if b not in members:  # (one member, one dense output, for every metric)
+                    members[b] = res.member(b)
                 try:
-                    v = m(res.member(b))
-                    values[b] = float(v)
+                    values[b] = float(m(members[b]))
                 except Exception as exc:
                     member = lo + b
                     raise ModelError(
@@ -528,8 +535,10 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     params, x0: values per name; a list (grid, zip) or a distribution (random) is swept, a
     scalar fixed. inputs: the signals, shared. t_end: the end time, or (t0, t_end).
     metrics: a dict name -> metric (``dynsim.metrics.final('x')``, ..., or a function of a
-    Trajectory), or a list of built-in metrics (named "<kind>_<variable>"). save: names whose
-    trajectories at t_eval are kept (a "time" dimension). backend: None, "processes",
+    Trajectory), or a list of built-in metrics (named "<kind>_<variable>" made an identifier,
+    final('plant.theta') as final_plant_theta, or by their label=); every metric is read off
+    each member's dense output (the member run again alone), never off t_eval. save: names
+    whose trajectories at t_eval are kept (a "time" dimension). backend: None, "processes",
     "dask" or a dask.distributed.Client. chunk: members per chunk (default: bounded memory).
     store: a zarr path for persistence and resume. progress: as in :func:`simulate`: None
     a bar of the members done once the sweep has taken 2 s, True at once, False none, or a
@@ -559,7 +568,8 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     metrics, save = _metrics_of(metrics, save)
     _check_names(contract, metrics, save)
     t_span = (0.0, float(t_end)) if np.ndim(t_end) == 0 else tuple(map(float, t_end))
-    needs_grid = bool(save) or any(not isinstance(m, _metrics.Metric) or m.needs_grid
+    # the built-in metrics are read off each member's dense output, and need no grid
+    needs_grid = bool(save) or any(not isinstance(m, _metrics.Metric)
                                    for m in metrics.values())
     if t_eval is None:
         t_eval = (np.linspace(t_span[0], t_span[1], GRID_POINTS) if needs_grid
@@ -620,6 +630,7 @@ def _fingerprint(contract, plan: Plan) -> str:
                          "metrics": {k: repr(m) if isinstance(m, _metrics.Metric) else
                                      getattr(m, "__qualname__", repr(m))
                                      for k, m in plan.metrics.items()},
+                         "figures": "dense output",  # (not the grid's, as before)
                          "save": plan.save, "t_span": plan.t_span, "chunk": plan.chunk,
                          "design": plan.design, "shape": plan.shape},
                         sort_keys=True).encode())
