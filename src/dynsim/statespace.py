@@ -856,12 +856,18 @@ def _sample(exprs, symbols, seed: int) -> np.ndarray | None:
 def _greedy_independent(rows: np.ndarray, tol: float, stop: int | None = None) -> list[int]:
     """The indices of the rows that raise the rank, scanned in order: each row's distance
     to the span of those taken before (Gram-Schmidt, orthogonalized twice) exceeds
-    ``tol``. O(rank x size) instead of a rank decomposition per row; ``stop``: at most
+    ``tol`` times its own length. Scaling a row (a state in other units: an inductor
+    current has entries 1/L, a capacitor voltage 1) changes neither the rank nor the
+    decision. O(rank x size) instead of a rank decomposition per row; ``stop``: at most
     that many."""
     basis = np.zeros((0, rows.shape[1]))
     taken: list[int] = []
     for k, row in enumerate(rows):
         r = np.array(row, dtype=float)
+        length = float(np.linalg.norm(r))
+        if length == 0.0:
+            continue
+        r /= length
         for _ in range(2):
             r -= basis.T @ (basis @ r)
         size = float(np.linalg.norm(r))
@@ -926,7 +932,7 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
             break
     if Jn is None:
         raise inconclusive("that the states given are independent", RANDOM_TRIES)
-    tol = 1e-9 * max(np.abs(Jn).max(), 1e-300)
+    tol = 1e-9
     keep = _greedy_independent(Jn, tol)  # rows: the candidates, in their order
     if not drop_dependent and len(keep) < len(H):
         k = next(k for k in range(len(H)) if k not in keep)

@@ -31,7 +31,7 @@ from ..lagrangian import Lagrangian
 from . import modes
 from .circuit import Circuit
 from .electrical import Diode
-from .parts import ELECTRICAL, GROUND, Displacement, Part
+from .parts import ELECTRICAL, GROUND, Displacement, Part, exact
 
 
 class _Assembler:
@@ -399,6 +399,8 @@ class Network:
             a.outputs.setdefault(n, pos[n])
             a.outputs.setdefault(f"{n}.v", vel[n])
         a.finish()
+        if circuit is not None:
+            _exact_numbers(a)
         coords = self._kinematic(a, coords, coord_of)
         coords = self._idle_sources(a, coords)
         stored = a.T_ + a.V_ + a.D_
@@ -741,7 +743,7 @@ class Network:
             if isinstance(p, Diode):
                 key = f"{p.name}.v"
                 ext.setdefault(key, a.outputs[key])
-                diodes.append((p.mode, key, p.Vf))
+                diodes.append((p.mode, key, exact(p.Vf)))
         model = self._state_space(ext, states)
         switches = [(p.mode, p.control) for p in a.switches if not isinstance(p, Diode)]
         return resolve_modes(model, switches, diodes, keep)
@@ -831,6 +833,17 @@ class Network:
         return html_table(["part", "kind", "nodes", "parameters"], rows,
                           caption=f"network {self.name}: {len(self.parts)} parts, nodes "
                                   f"{', '.join(nodes)}")
+
+
+def _exact_numbers(a: _Assembler) -> None:
+    """Every number in the assembled circuit exact (see :func:`exact`)."""
+    for key, terms in a._terms.items():
+        a._terms[key] = [exact(e) for e in terms]
+    a._sums.clear()
+    a.Q = {q: exact(f) for q, f in a.Q.items()}
+    a.outputs = {k: exact(e) for k, e in a.outputs.items()}
+    a.sources = [(p, q, exact(u)) for p, q, u in a.sources]
+    a.laws = [(p, exact(force), s, exact(d)) for p, force, s, d in a.laws]
 
 
 def _drive(eom, driven):

@@ -26,13 +26,31 @@ TRANSLATIONAL, ROTATIONAL, ELECTRICAL = "translational", "rotational", "electric
 GROUND = "ground"
 
 
+def exact(e):
+    """``e`` with every float replaced by the rational it stands for (the shortest decimal
+    that rounds to it: 1e-5 is 1/100000), so that a derivation from it is exact.
+
+    A circuit's structure (which capacitor voltages and inductor currents are states, which
+    of a mode's quantities depend on which) is decided by exact cancellation; in floats,
+    1e9 (z/1e5 + phi) - 1e9 phi leaves a residue whose size depends on the part values, and
+    a decision on it would depend on their magnitudes instead of the topology."""
+    e = sp.sympify(e)
+    floats = e.atoms(sp.Float)
+    if not floats:
+        return e
+    return e.xreplace({f: (sp.Rational(repr(float(f))) if f._prec <= 53 else sp.Rational(f))
+                       for f in floats})
+
+
 def _value(part: str, what: str, value, allow_input=False, signed=False,
            nonzero=False) -> sp.Expr:
     """A parameter value: a number or a symbol, never a node name or a function.
 
     NaN and infinities are refused here, naming the part: inside the energies they would
     swallow every term (nan*x'^2 is nan) and surface later as a wrong diagnosis. A ratio
-    or arm that divides (``nonzero``) must not be the number 0.
+    or arm that divides (``nonzero``) must not be the number 0. A float is kept as the
+    rational it stands for (:func:`exact`), so that the derivation does not depend on the
+    magnitudes of the numbers.
     """
     if isinstance(value, str):
         raise ModelError(
@@ -59,7 +77,7 @@ def _value(part: str, what: str, value, allow_input=False, signed=False,
             f"{part}: {what} = 0, but the {what} relates the motion of the two ends (one "
             "moves as the other times or divided by it), so it must be nonzero"
         )
-    return e
+    return exact(e)
 
 
 def _check_node(part: str, port: str, node) -> str:
