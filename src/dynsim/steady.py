@@ -10,7 +10,9 @@ the periodic solution attracts nearby motions when all have modulus < 1. Switche
 (a converter's PWM, a rectifier's diode) are handled as the simulator handles them, by
 their modes; M by differences includes the saltation at each switching instant as long as
 the perturbations keep the sequence of modes, which their size (1e-6 of the state's scale)
-does for transversal switchings.
+does for transversal switchings. A probe that leaves the states a switched model allows
+(the start on the edge of a diode's conduction, the probe just across it) is taken on the
+other side instead (a backward difference).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 
 from .errors import ModelError
 from .model import contract_of
-from .simulate import SimulationError, Trajectory, simulate, simulate_batch
+from .simulate import SimulationError, SimulationInterrupted, Trajectory, simulate, simulate_batch
 
 __all__ = ["PeriodicSteadyState", "periodic_steady_state"]
 
@@ -50,6 +52,47 @@ class PeriodicSteadyState:
         verdict = {True: "stable", False: "unstable", None: "undecided (|mu| near 1)"}
         return (f"periodic steady state, period {self.period:g}, at t = {self.t0:g}: {body}\n"
                 f"Floquet multipliers: {mu} ({verdict[self.stable]})")
+
+
+def _batch(model, span, X, names, options):
+    """One period from each row of X, as a batch whose failed members are reported in it
+    (not raised)."""
+    try:
+        return simulate_batch(model, span, x0={nm: X[:, i] for i, nm in enumerate(names)},
+                              t_eval=[span[1]], **options)
+    except SimulationError as exc:
+        if isinstance(exc, SimulationInterrupted) or not hasattr(exc.result, "failed"):
+            raise
+        return exc.result
+
+
+def _probe(model, names, x, h, span, options) -> tuple[np.ndarray, np.ndarray]:
+    """The states after one period from x (row 0) and from each probe x + h_j e_j (row
+    j + 1), one batch, and the steps h used. A probe from which the run cannot start (a
+    state no mode of a switched model allows: x on the edge of a diode's conduction, the
+    probe just across it) is taken on the other side, x - h_j e_j, a backward difference;
+    only x itself, or a state with neither side runnable, fails the shooting."""
+    X = np.vstack([x, x + np.diag(h)])  # member 0: x; member j + 1: x + h_j e_j
+    res = _batch(model, span, X, names, options)
+    failed = list(res.failed)
+    Y = res.states[:, -1, :].copy()
+    if failed and 0 not in failed:
+        h = h.copy()
+        for b in failed:
+            h[b - 1] = -h[b - 1]
+        back = np.vstack([x + h[b - 1] * np.eye(len(x))[b - 1] for b in failed])
+        again = _batch(model, span, back, names, options)
+        for k, b in enumerate(failed):
+            if k in again.failed:
+                raise ModelError(f"the shooting runs from {dict(zip(names, X[b]))} and "
+                                 f"{dict(zip(names, back[k]))} failed: {res.messages[b]}")
+            Y[b] = again.states[k, -1, :]
+        return Y, h
+    if failed:
+        b = failed[0]
+        raise ModelError(f"the shooting run from {dict(zip(names, X[b]))} failed: "
+                         f"{res.messages[b]}")
+    return Y, h
 
 
 def periodic_steady_state(model, period: float, guess: Mapping | None = None,
@@ -88,14 +131,7 @@ def periodic_steady_state(model, period: float, guess: Mapping | None = None,
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007 - the count is reported
         h = 1e-6 * np.maximum(1.0, np.abs(x))
-        X = np.vstack([x, x + np.diag(h)])  # member 0: x; member j + 1: x + h_j e_j
-        res = simulate_batch(model, span, x0={nm: X[:, i] for i, nm in enumerate(names)},
-                             t_eval=[span[1]], **options)
-        if res.failed:
-            b = res.failed[0]
-            raise ModelError(f"the shooting run from {dict(zip(names, X[b]))} failed: "
-                             f"{res.messages[b]}")
-        Y = res.states[:, -1, :]
+        Y, h = _probe(model, names, x, h, span, options)
         F = Y[0] - x
         M = ((Y[1:] - Y[0]) / h[:, None]).T  # M[i, j] = d phi_i / d x_j
         scale = 100 * (atol + rtol * max(1.0, float(np.max(np.abs(Y[0])))))

@@ -213,12 +213,15 @@ class Circuit:
                     "put a resistor in the loop"
                 )
             if br.kind == "capacitor" and "source" in kinds:
-                raise ModelError(
+                exc = ModelError(
                     f"{names} form a loop of capacitors and voltage sources: the capacitor "
                     "voltages are then fixed by the sources and their currents need the "
                     "sources' derivatives; put a resistor in the loop (a source's internal "
                     "resistance), or remove a capacitor"
                 )
+                # the parts of the loop, for a switched circuit to say which mode needs it
+                exc.loop = tuple(b.part for b in sorted(self.loop(br), key=rank.get))
+                raise exc
         for br in self.tree:
             kinds = {b.kind for b in self.cutset(br)}
             names = listed(self.cutset(br))

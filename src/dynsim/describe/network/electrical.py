@@ -441,9 +441,19 @@ class Diode(_Switching):
         self.Vf = _value(self.name, "forward voltage Vf", Vf)
         self.Is = None if Is is None else _value(self.name, "saturation current Is", Is)
         if self.Is is not None:
+            if not (self.Ron == 0 and self.Roff == sp.oo):
+                raise ModelError(
+                    f"{self.name}: Is (Shockley's exponential diode) and Ron/Roff (the "
+                    "piecewise-linear diode) are two models of the diode: give one of them "
+                    "(a series resistance is a ds.Resistor beside the Shockley diode)")
             self.n = _value(self.name, "emission coefficient n", n)
             self.Vt = _value(self.name, "thermal voltage Vt", THERMAL_VOLTAGE if Vt is None
                              else Vt)
+            for what, e in (("emission coefficient n", self.n), ("thermal voltage Vt",
+                                                                  self.Vt)):
+                if e.is_number and not e.is_positive:
+                    raise ModelError(f"{self.name}: the {what} = {e} must be positive (the "
+                                     "current is Is (exp(v/(n Vt)) - 1))")
 
     modes = ("conducting", "blocking")
 

@@ -40,6 +40,7 @@ import sympy as sp
 
 from ...errors import ModelError
 from ...switched import Element, join_modes
+from ...symbols import Input, t
 from .electrical import _Switching
 from .parts import GROUND
 
@@ -116,11 +117,42 @@ def switched_model(net, outputs, states):
         try:
             modes[combo] = _mode_model(_build(net, on), ideal, on, names)
         except ModelError as exc:
+            _refuse_following(net, on, exc)
             failed[combo] = f"with {_label(on)}: {exc}"
     elements = [Element(p.name, p.modes, getattr(p, "control", None), p.forward)
                 for p in ideal]
     model = join_modes(net.name, elements, modes, failed, [n for n, _ in names])
     return model if states is None else model.in_states(states)
+
+
+def _refuse_following(net, on: dict, exc: ModelError) -> None:
+    """Refuse, by name, a mode in which ideal elements put a capacitor across a source
+    that varies (an input, or t): the capacitor's voltage would follow the source and its
+    current need the source's derivative, which the simulator does not have. Such a mode
+    is entered in normal operation (a rectifier's diode conducting while the source rises
+    above the capacitor), so leaving it out would make the model NaN there: a rectifier
+    that cannot run. A loop of capacitors with constant sources only (a closed switch
+    across a capacitor) is left to the joined model, whose other modes may never need it."""
+    loop = getattr(exc, "loop", None)
+    if not loop:
+        return
+    varying = [p for p in loop if type(p).__name__ == "VoltageSource"
+               and (sp.sympify(p.value).has(t) or any(isinstance(s, Input) for s in
+                                                       sp.sympify(p.value).free_symbols))]
+    # (the loop holds the parts of the mode's netlist, which keep the elements' names)
+    closed = [p for p in on if on[p] and p.name in {q.name for q in loop}]
+    if not varying or not closed:
+        return
+    caps = [p.name for p in loop if type(p).__name__ == "Capacitor"]
+    src = varying[0]
+    raise ModelError(
+        f"{net.name}: with {_label(on)}, the ideal {', '.join(p.name for p in closed)} "
+        f"put {', '.join(caps)} across the source {src.name} (the loop "
+        f"{', '.join(p.name for p in loop)}): the capacitor voltage would follow "
+        f"{src.value} and its charging current need d({src.value})/dt, which the ideal "
+        "switched model cannot take; give the source an internal resistance (a "
+        "ds.Resistor in series with it) or the elements a finite Ron and Roff "
+        "(resistive switching)") from exc
 
 
 def _output_names(outputs) -> list[tuple[str, str]]:
