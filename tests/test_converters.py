@@ -133,8 +133,8 @@ def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_a
 
 
 def test_an_ideal_diode_straight_from_a_source_into_a_capacitor_is_refused_by_name():
-    with pytest.raises(ds.ModelError, match="D can never be conducting: with D conducting: "
-                                            "Vs, D, C form a loop of capacitors and voltage"):
+    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D put C across "
+                                            r"the source Vs \(the loop Vs, D, C\).*d\(v_in\)/dt"):
         examples.half_wave_rectifier().net.state_space()
 
 
@@ -169,3 +169,29 @@ def test_the_averaged_boost_netlist_has_the_right_half_plane_zero():
     assert float(G.subs(ds.s, 0)) == pytest.approx(48.0, rel=2e-3)
     (zero,) = sp.Poly(sp.fraction(sp.together(G))[0], ds.s).nroots()
     assert float(zero) == pytest.approx(2500.0, rel=2e-3)
+
+
+@pytest.mark.parametrize("make", [examples.boost, examples.buck, examples.buck_boost],
+                         ids=["boost", "buck", "buck-boost"])
+def test_every_built_in_converter_runs_with_its_defaults(make):
+    """dynsim.examples' converters, ideal and with their own values, from rest: the output
+    climbs the way the averaged model says (towards Vin/(1 - D), D Vin, -D/(1 - D) Vin)
+    and the inductor current never reverses through the diode."""
+    ex = make()
+    ss = ex.net.state_space()
+    res = ss.simulate(60 * T, x0={"L.i": 0.0, "C.v": 0.0}, params=ex.values,
+                      inputs={ex.s: ds.signals.pulse(1.0, period=T, duty=0.5)})
+    assert res.status == "ok"
+    assert res["L.i"].min() >= -1e-9 * max(1.0, np.abs(res["L.i"]).max())
+    sign = -1.0 if make is examples.buck_boost else 1.0
+    assert sign * res["C.v"][-1] > 0.5
+
+
+def test_the_built_in_rectifier_with_a_resistive_load_runs_with_its_defaults():
+    ex = examples.half_wave_rectifier(capacitor=False)
+    ss = ex.net.state_space(outputs=["out.v"])
+    res = ss.simulate(0.04, params=ex.values, inputs={ex.s: ds.signals.sine(10.0, 50.0)},
+                      t_eval=np.linspace(0, 0.04, 401))
+    np.testing.assert_allclose(res["out.v"], np.maximum(10.0 * np.sin(2 * np.pi * 50.0 *
+                                                                      res.t), 0.0),
+                               atol=1e-9)

@@ -90,3 +90,30 @@ def test_a_diode_rectifier_settles_to_the_state_a_long_scipy_run_reaches():
     ref = solve_ivp(f, (0, 30), [0.5], rtol=1e-11, atol=1e-13, max_step=2e-4)
     assert pss.state["v"] == pytest.approx(ref.y[0, -1], abs=1e-7)
     assert pss.stable is True and 0 < pss.multipliers[0] < 0.1
+
+
+def test_the_seed_boost_needs_no_guess_the_probe_across_the_diodes_edge_is_taken_back():
+    """Seeds review finding 3 (row 33): from the default start 0 the probe La.i = 1e-6
+    lies where no mode of the ideal switch and diode is consistent (the diode would short
+    the capacitor at C.v = 0); the shooting takes that probe on the other side and
+    converges to the same periodic state as from a good guess."""
+    L, La, C, rL, ra = ds.parameters("L L_a C r_L r_a")
+    Vd, Ea, sw = ds.inputs("V_d E_a s")
+    net = ds.Network("boost").add(
+        ds.VoltageSource(Vd, "in", name="Vd"), ds.Inductor(L, "in", "x", name="L"),
+        ds.Resistor(rL, "x", "sw", name="rL"), ds.Switch(sw, "sw", "ground", name="S"),
+        ds.Diode("sw", "out", name="Dio"), ds.Capacitor(C, "out", name="C"),
+        ds.Resistor(ra, "out", "p", name="ra"), ds.Inductor(La, "p", "q", name="La"),
+        ds.VoltageSource(Ea, "q", name="Ea"))
+    conv = net.state_space()
+    pv = {L: 1e-3, La: 5e-3, C: 1e-4, rL: 0.05, ra: 0.5}
+    T = 5e-5
+    u = {Vd: 12.0, Ea: 10.0, sw: ds.signals.pulse(1.0, period=T, duty=0.5)}
+    cold = conv.periodic_steady_state(T, inputs=u, params=pv)
+    warm = conv.periodic_steady_state(T, guess={"L.i": 40.0, "C.v": 20.0, "La.i": 20.0},
+                                      inputs=u, params=pv)
+    for name, value in warm.state.items():
+        assert cold.state[name] == pytest.approx(value, rel=1e-6, abs=1e-6)
+    # the review's figures (found with a guess)
+    assert warm.state["C.v"] == pytest.approx(22.49579241, rel=1e-8)
+    assert cold.stable

@@ -365,3 +365,18 @@ def test_a_source_across_the_primary_ties_the_secondary_instead():
         ds.Network().add(ds.VoltageSource(u, "p", name="V1"),
                          ds.Transformer(n, "p", "ground", "s", "ground", name="T"),
                          ds.Capacitor(C, "s"), ds.Resistor(R2, "s")).equations()
+
+
+def test_a_shockley_diode_needs_a_positive_emission_coefficient_and_one_model():
+    """Reliability review EL11, EL12: n = 0 divided by zero inside exp(v/(n Vt)) later;
+    Is with Ron mixed the Shockley and piecewise-linear models without a word."""
+    with pytest.raises(ds.ModelError, match="D: the emission coefficient n = 0 must be "
+                                            "positive"):
+        ds.Diode("b", Is=1e-12, n=0, name="D")
+    with pytest.raises(ds.ModelError, match="D: the thermal voltage Vt = 0 must be positive"):
+        ds.Diode("b", Is=1e-12, Vt=0, name="D")
+    with pytest.raises(ds.ModelError, match=r"D: Is \(Shockley's exponential diode\) and "
+                                            r"Ron/Roff \(the piecewise-linear diode\) are two "
+                                            "models"):
+        ds.Diode("b", Is=1e-12, Ron=0.1, Roff=1e6, name="D")
+    assert ds.Diode("b", Is=1e-12, n=2, name="D").n == 2
