@@ -189,9 +189,10 @@ def test_every_built_in_converter_runs_with_its_defaults(make):
 
 def test_the_built_in_rectifier_with_a_resistive_load_runs_with_its_defaults():
     ex = examples.half_wave_rectifier(capacitor=False)
-    ss = ex.net.state_space(outputs=["out.v"])
+    ss = ex.net.state_space(outputs=["out.v", "D.i"])
     res = ss.simulate(0.04, params=ex.values, inputs={ex.s: ds.signals.sine(10.0, 50.0)},
                       t_eval=np.linspace(0, 0.04, 401))
     np.testing.assert_allclose(res["out.v"], np.maximum(10.0 * np.sin(2 * np.pi * 50.0 *
                                                                       res.t), 0.0),
                                atol=1e-9)
+    np.testing.assert_allclose(res["D.i"], res["out.v"] / 100.0, atol=1e-11)
