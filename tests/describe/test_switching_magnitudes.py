@@ -237,3 +237,15 @@ def test_the_resistive_bridge_converges_to_the_ideal_bridges_exact_ripple():
         errors.append(abs((hi - lo) - (top - bottom)))
     assert errors[2] < errors[1] < errors[0]
     assert errors[2] < 1e-5
+
+
+def test_a_joined_model_that_would_be_nan_everywhere_is_refused(monkeypatch):
+    """The backstop behind the named refusal: with it switched off, the ideal bridge's
+    joined law is NaN at every state (F19's f = [nan]), which join_modes refuses."""
+    from dynsim.describe.network import modes
+
+    monkeypatch.setattr(modes, "_refuse_following", lambda *args: None)
+    net, *_ = bridge()
+    with pytest.raises(ds.ModelError, match=r"bridge: the rate of C.v has no consistent mode "
+                                            r"at any state .*loop of voltage sources.*more"):
+        net.state_space(outputs=["C.v"])
