@@ -133,7 +133,7 @@ def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_a
 
 
 def test_an_ideal_diode_straight_from_a_source_into_a_capacitor_is_refused_by_name():
-    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D put C across "
+    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D puts C across "
                                             r"the source Vs \(the loop Vs, D, C\).*d\(v_in\)/dt"):
         examples.half_wave_rectifier().net.state_space()
 

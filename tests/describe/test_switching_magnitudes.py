@@ -183,7 +183,7 @@ def test_an_ideal_bridge_with_a_capacitor_filter_is_refused_by_name_not_nan():
 
 
 def test_the_half_wave_rectifier_with_its_capacitor_is_refused_by_name():
-    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D put C across "
+    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D puts C across "
                                             r"the source Vs \(the loop Vs, D, C\)"):
         examples.half_wave_rectifier().net.state_space()
 

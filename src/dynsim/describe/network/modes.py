@@ -28,7 +28,10 @@ capacitor across one: a loop of voltage sources, or of capacitors and sources), 
 switch mode that fixes a state the other modes leave free. Entering that mode would make
 the state jump (opening a switch with no freewheeling path for an inductor current,
 closing one across a charged capacitor): an impulse, which the ideal elements cannot
-carry; add the missing path or give the switch Ron > 0 or a finite Roff.
+carry; add the missing path or give the switch Ron > 0 or a finite Roff. Refused too, by
+name: a mode in which ideal elements put a capacitor across a varying source (a
+rectifier's diode conducting into its filter capacitor), whose capacitor voltage would
+follow the source and whose current would need the source's rate.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import sympy as sp
 from ...errors import ModelError
 from ...switched import Element, join_modes
 from ...symbols import Input, t
-from .electrical import _Switching
+from .electrical import Capacitor, VoltageSource, _Drop, _Switching
 from .parts import GROUND
 
 #: above this many ideal elements the 2^k mode netlists are too many to derive
@@ -136,18 +139,19 @@ def _refuse_following(net, on: dict, exc: ModelError) -> None:
     loop = getattr(exc, "loop", None)
     if not loop:
         return
-    varying = [p for p in loop if type(p).__name__ == "VoltageSource"
+    varying = [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)
                and (sp.sympify(p.value).has(t) or any(isinstance(s, Input) for s in
                                                        sp.sympify(p.value).free_symbols))]
     # (the loop holds the parts of the mode's netlist, which keep the elements' names)
     closed = [p for p in on if on[p] and p.name in {q.name for q in loop}]
     if not varying or not closed:
         return
-    caps = [p.name for p in loop if type(p).__name__ == "Capacitor"]
+    caps = [p.name for p in loop if isinstance(p, Capacitor)]
     src = varying[0]
     raise ModelError(
         f"{net.name}: with {_label(on)}, the ideal {', '.join(p.name for p in closed)} "
-        f"put {', '.join(caps)} across the source {src.name} (the loop "
+        f"{'puts' if len(closed) == 1 else 'put'} {', '.join(caps)} across the source "
+        f"{src.name} (the loop "
         f"{', '.join(p.name for p in loop)}): the capacitor voltage would follow "
         f"{src.value} and its charging current need d({src.value})/dt, which the ideal "
         "switched model cannot take; give the source an internal resistance (a "
