@@ -100,3 +100,28 @@ def test_large_mass_matrices_print_in_implicit_form():
     np_f = (E.subs(vals).inv() * phi.subs(vals)).subs({s: 1 for s in ss.parameters})
     got = ss.f.subs(vals).subs({s: 1 for s in ss.parameters})
     assert all(abs(float(a - b)) < 1e-12 for a, b in zip(got, np_f))
+
+
+def test_new_states_are_judged_independent_whatever_their_units():
+    """A state in other units (an inductor current has entries 1/L, a capacitor voltage 1)
+    scales its row of the Jacobian; the rank test weighs each row by its own length, so
+    states 1e-6 x1 and 1e6 (x1 + x2) are independent and 1e6 x1 beside 1e-6 x1 is not."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    x1, x2 = sp.symbols("x1 x2", real=True)
+    ss = ds.StateSpace([x2, -x1 - x2], [x1, x2])
+
+    @settings(max_examples=25, deadline=None)
+    @given(a=st.integers(-9, 9), b=st.integers(-9, 9))
+    def check(a, b):
+        sa, sb = sp.Integer(10) ** a, sp.Integer(10) ** b
+        z = ss.in_states([("z1", sa * x1), ("z2", sb * (x1 + x2))])
+        assert z.state_names == ["z1", "z2"]
+        z1, z2 = z.states
+        # z1' = sa x2 = sa (z2/sb - z1/sa)
+        assert sp.simplify(z.f[0] - (sa * z2 / sb - z1)) == 0
+        with pytest.raises(ds.ModelError, match="state z2 depends on z1"):
+            ss.in_states([("z1", sa * x1), ("z2", sb * x1)])
+
+    check()
