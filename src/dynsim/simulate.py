@@ -693,32 +693,6 @@ def _rate_of(prepared, p, sp_arr, cb, t: float, x) -> np.ndarray:
     return f if st == Status.OK else np.full(len(x), np.nan)
 
 
-def _stiff_at_start(prepared, x0, p, sp_arr, cb, t0, t1) -> bool:
-    """Whether the Jacobian at x0 is stiff over the span (auto then starts with Radau)."""
-    nx = len(x0)
-    if nx == 0:
-        return False
-    f = np.zeros(nx)
-    J = np.zeros(nx * nx)
-    st = prepared.lib.dynsim_rhs(t0, _ptr(x0), _ptr(p), _ptr(sp_arr), _cb_ptr(cb), _ptr(f),
-                                 _ptr(J))
-    if st != Status.OK:
-        return False
-    lam = np.linalg.eigvals(J.reshape(nx, nx))
-    fast = float(np.max(-lam.real)) if lam.size else 0.0
-    span = t1 - t0
-    nonzero = np.abs(lam)[np.abs(lam) > 0]
-    slow = max(float(np.min(nonzero)) if nonzero.size else 0.0, 1.0 / span)
-    return fast * span > 1e4 and fast > 1e3 * slow
-
-
-def _method_id(opts: Options, prepared, x0, p, sp_arr, cb) -> int:
-    if opts.method is integrators.AUTO and _stiff_at_start(prepared, x0, p, sp_arr, cb,
-                                                           opts.t0, opts.t1):
-        return integrators.RADAU.id
-    return opts.method.id
-
-
 def _cb_ptr(cb):
     return ctypes.cast(cb, ctypes.c_void_p) if cb is not None else None
 
@@ -1102,7 +1076,7 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
     progress: see :func:`simulate` (the bar reads the loop's ``t_now``)."""
     cb, cb_errors = _callback(model, signals)
     if m_id is None:
-        m_id = _method_id(opts, prep, x, p, sp_arr, cb)
+        m_id = opts.method.id  # auto decides in the compiled loop (solvers.c auto_decide)
     te = opts.t_eval
     run, keep = _run_struct(prep, model, events, opts, p, sp_arr, cb, m_id, te, breaks,
                             record=te is None)
@@ -1251,6 +1225,9 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
              "method": integrators.by_id(run.method_used).name}
     if np.isfinite(run.t_switch):
         stats["switched_to_radau_at"] = run.t_switch
+    if run.n_sw:  # auto: which method ran from when
+        stats["methods"] = [(float(run.sw_t[k]), integrators.by_id(run.sw_m[k]).name)
+                            for k in range(run.n_sw)]
     _warn_nonfinite_outputs(t, xs, ys[:, :ny], model.output_names)
     return Trajectory(t, xs, names, model.states, ys[:, :ny], model.output_names, us[:, :nu],
                       [u.name for u in model.inputs], ev_list, switches, stats,
@@ -1423,8 +1400,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     out = np.zeros((batch, te.size, max(nx, 1)))
     status = np.zeros(batch, dtype=np.intc)
     steps = np.full(batch, -1, dtype=np.int64)  # -1 until the member has run (progress)
-    m_id = _method_id(opts, prep, np.ascontiguousarray(X[0]), np.ascontiguousarray(P[0]),
-                      sp_arr, cb)
+    m_id = opts.method.id
     run, keep = _run_struct(prep, model, events, opts, np.ascontiguousarray(P[0]), sp_arr, cb,
                             m_id, te, breaks, record=False)
 

@@ -295,6 +295,8 @@ class Run(ctypes.Structure):
         ("stop", ctypes.c_void_p),
         ("ms", ctypes.POINTER(ctypes.c_double)), ("m_eval", ctypes.c_void_p),
         ("n_samples", ctypes.c_long), ("t_now", ctypes.c_double),
+        ("sw_t", ctypes.POINTER(ctypes.c_double)), ("sw_m", ctypes.POINTER(ctypes.c_int)),
+        ("n_sw", ctypes.c_long), ("cap_sw", ctypes.c_long),
     ]
 
 

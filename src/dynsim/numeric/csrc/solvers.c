@@ -10,8 +10,13 @@
  *   RK45    Dormand-Prince 5(4) with 4th-order dense output;
  *   DOP853  Dormand-Prince 8(5,3) with 7th-order dense output;
  *   Radau   Radau IIA order 5 (3 stages) with simplified Newton and analytic Jacobian;
- *   auto    Dormand-Prince 5(4) that hands over to Radau IIA when Hairer's stiffness test
- *           (h |lambda| > 3.25 on 15 accepted steps) fires.
+ *   auto    Dormand-Prince 5(4) and Radau IIA, whichever advances further per unit of work
+ *           (auto_decide): the running method hands over to the other for a trial of
+ *           AUTO_TRIAL steps when Hairer's stiffness test (h |lambda| > 3.25 on 15 accepted
+ *           steps) fires or its work since the last trial has grown past a budget that
+ *           doubles with every trial lost; the trial's progress per work is compared with
+ *           that of the steps before it, and the loser gives way. Both directions, with
+ *           O(NX) bookkeeping per step and no eigenvalues.
  * Events: sign changes of g(t, x, u) located on the dense output by the Illinois method;
  * switching surfaces (indices < NG) switch the mode that holds a non-smooth branch, decided
  * from the exact rates of both sides' laws (decide_surface): crossed, or slid on where both
@@ -80,6 +85,10 @@ static const Method METHODS[] = {
 #define STIFF_LIMIT 3.25     /* Hairer's test: h |lambda| beyond the RK45 stability region */
 #define STIFF_STEPS 15       /* ... on this many accepted steps hands over to Radau */
 #define NONSTIFF_RESET 6     /* ... this many non-stiff steps in a row reset the count */
+#define AUTO_WIN 6           /* auto: a method's progress per work is that of its last 6 steps */
+#define AUTO_TRIAL 12        /* ... a trial of the other method lasts 12 accepted steps */
+#define AUTO_BUDGET 10.0     /* ... and waits for 10x its own (estimated) work before it */
+#define AUTO_MARGIN 1.1      /* ... and takes over when it advanced 10 % further per work */
 #define ZENO_RUN 30          /* events with shrinking gaps before a run is called Zeno */
 #define ZENO_MAX 1000        /* ... or this many in a row, whatever their gaps */
 #define ZENO_SPAN 1e-6       /* ... when the gaps are below this fraction of the span */
@@ -110,6 +119,8 @@ typedef struct {
     /* out, written at the start and after every accepted step: the time the run has
      * reached, which a progress display reads while the loop runs (display only) */
     volatile double t_now;
+    /* out (auto): from sw_t[k] on, method sw_m[k] ran; n_sw entries, the first at t0 */
+    double *sw_t; int *sw_m; long n_sw, cap_sw;
 } Run;
 
 /* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
@@ -174,6 +185,15 @@ typedef struct {
     double W[3][NXA], F[3][NXA], fr[NXA]; double complex fc[NXA];
     double xb[NXA], xa[NXA], probe[NXA];   /* both sides of an event; a probe point */
     int armed_k; double armed_t;  /* the event just handled; its probe time (see rearm) */
+    /* auto (auto_decide): the steps' sizes and work (in right-hand-side evaluations, see
+     * auto_work) of the running method's last AUTO_WIN steps, its steps and work since it
+     * took over; the work a trial of the other method must wait for (index: from the
+     * explicit method, from Radau); the trial running (0: none), the progress per work of
+     * the method it may replace, that method and its next step size */
+    long nit;  /* Radau's Newton iterations (every method; the work model reads them) */
+    double a_h[AUTO_WIN], a_w[AUTO_WIN], a_mark, a_work, a_wait[2], a_rate_before, a_h_prev;
+    double a_wait_stiff;  /* ... and a trial of Radau that Hairer's test asks for */
+    long a_steps; int a_trial, a_prev, have_jac;  /* a_trial 2: asked for by the test */
 } Work;
 
 /* ---------------------------------------------------------------- linear algebra -------- */
@@ -987,6 +1007,7 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
              * is retried smaller, like one whose Newton iteration diverged */
             if (!w->lu_valid) { r->nlu++; if (radau_lu(w, h)) { converged = 0; break; } }
             converged = radau_newton(c, w, h, scale, tol, &n_iter, &rate);
+            w->nit += n_iter;
             if (converged || w->current_jac) break;
             int st = jacobian(c, w->t, w->x, w->f, w->J); if (st) return st;
             w->current_jac = 1; w->lu_valid = 0;
@@ -1687,17 +1708,127 @@ static void end_events(Ctx *c, Work *w) {
 #endif
 }
 
+/* ---------------------------------------------------------------- auto ------------------ */
+/* The work done so far, in right-hand-side evaluations: every evaluation counts 1, a
+ * Jacobian, a factorization of Radau's two Newton matrices (real and complex) and a
+ * Newton iteration's two solves and stage transforms count their floating-point
+ * operations over AUTO_FEV_FLOPS, a rough size of one evaluation (with an explicit
+ * step's stage sums). A model, not a clock: auto's choices are the same on every run. */
+#define AUTO_FEV_FLOPS (10.0 * NX + 50.0)
+#if JBAND && JSPARSE
+#define AUTO_LU_FLOPS (10.0 * SNNZ * ((double)SNNZ / NBAND))
+#define AUTO_SOLVE_FLOPS (10.0 * SNNZ + 60.0 * NX)
+#elif JBAND
+#define AUTO_LU_FLOPS (10.0 * NBAND * JKL * (JKL + JKU + 1.0))
+#define AUTO_SOLVE_FLOPS (10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 60.0 * NX)
+#else
+#define AUTO_LU_FLOPS (10.0 / 3.0 * NX * NX * (double)NX)
+#define AUTO_SOLVE_FLOPS (10.0 * NX * (double)NX + 60.0 * NX)
+#endif
+#define AUTO_JAC_FLOPS (2.0 * NX * (double)NX + 2.0 * AUTO_FEV_FLOPS)
+static double auto_work(const Run *r, const Work *w) {
+    return (double)r->nfev + (r->njev * AUTO_JAC_FLOPS + r->nlu * AUTO_LU_FLOPS
+                              + w->nit * AUTO_SOLVE_FLOPS) / AUTO_FEV_FLOPS;
+}
+
+/* Progress per work of the running method: time advanced over work, last AUTO_WIN steps. */
+static double auto_rate(const Work *w) {
+    double h = 0.0, k = 0.0;
+    for (int i = 0; i < AUTO_WIN; i++) { h += w->a_h[i]; k += w->a_w[i]; }
+    return k > 0.0 ? h / k : 0.0;
+}
+
+static int record_switch(Run *r, double t, int method) {
+    long nc = next_cap(r->cap_sw, r->n_sw + 1);
+    if (nc != r->cap_sw) {
+        if (grow((void **)&r->sw_t, r->cap_sw, nc, sizeof(double))
+            || grow((void **)&r->sw_m, r->cap_sw, nc, sizeof(int))) return ST_NOMEM;
+        r->cap_sw = nc;
+    }
+    r->sw_t[r->n_sw] = t; r->sw_m[r->n_sw] = method; r->n_sw++;
+    return ST_OK;
+}
+
+/* auto: the method `to` takes over at (w->t, w->x, w->f) with next step size h. Radau
+ * keeps the Jacobian of its last stretch when it comes back from a lost trial of the
+ * explicit method (a stale one is refreshed by radau_step when Newton is slow). */
+static int auto_switch(Ctx *c, Work *w, int *method, int to, double h) {
+    Run *r = c->run;
+    *method = to; r->method_used = to;
+    if (to == M_RADAU && !isfinite(r->t_switch)) r->t_switch = w->t;
+    w->a_steps = 0; w->a_work = 0.0;
+    memset(w->a_h, 0, sizeof(w->a_h)); memset(w->a_w, 0, sizeof(w->a_w));
+    w->h_abs = h;
+    int st = record_switch(r, w->t, to);
+    if (to == M_RADAU) {
+        w->have_sol = 0; w->lu_valid = 0; w->have_old = 0;
+        if (!st && !w->have_jac) {
+            st = jacobian(c, w->t, w->x, w->f, w->J);
+            w->current_jac = 1; w->have_jac = 1;
+        } else w->current_jac = 0;
+    } else { w->dense8_ready = 0; w->stiff_count = 0; w->nonstiff_count = 0; }
+    return st;
+}
+
+/* auto, after each accepted step: book the step's size and work; end a trial whose
+ * AUTO_TRIAL steps are done (the trial method stays if it advanced at least as far per
+ * work as the method before it, else that method comes back and the next trial from it
+ * waits twice as long), or start one when Hairer's test fired (`stiff`, explicit method,
+ * as long as no trial from it was lost) or the running method's work since its last trial
+ * passed its budget (a trial the test asked for and lost makes the next one wait for
+ * twice its work, doubling). Returns the method to switch to, or -1. */
+static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
+    double now = auto_work(r, w), dw = now - w->a_mark;
+    w->a_mark = now;
+    int k = (int)(w->a_steps % AUTO_WIN);
+    w->a_h[k] = w->h; w->a_w[k] = dw;
+    w->a_steps++; w->a_work += dw;
+    int from = method == M_RADAU ? 1 : 0, other = from ? M_RK45 : M_RADAU;
+    if (w->a_steps < (w->a_trial ? AUTO_TRIAL : AUTO_WIN)) return -1;
+    if (w->a_trial) {
+        /* the trial must win by AUTO_MARGIN: a hand-over costs a new start (Radau's
+         * Jacobian, factorizations and step-size growth) */
+        int lost = auto_rate(w) < AUTO_MARGIN * w->a_rate_before, back = w->a_prev == M_RADAU;
+        int by_stiff = w->a_trial == 2;
+        w->a_trial = 0;
+        if (!lost) {
+            if (from == 0) w->have_jac = 0;  /* explicit from now on: Radau's J grows old */
+            w->a_work = 0.0;
+            return -1;
+        }
+        if (by_stiff) w->a_wait_stiff = 2.0 * fmax(w->a_wait_stiff, 2.0 * w->a_work);
+        else w->a_wait[back] = 2.0 * fmax(w->a_wait[back], AUTO_BUDGET * w->a_work);
+        *h_next = w->a_h_prev;
+        return w->a_prev;
+    }
+    int by_stiff = stiff && !from && w->a_work >= w->a_wait_stiff;
+    if (by_stiff || w->a_work >= w->a_wait[from]) {
+        w->a_trial = by_stiff ? 2 : 1; w->a_prev = method; w->a_h_prev = w->h_abs;
+        w->a_rate_before = auto_rate(w);
+        *h_next = w->h_abs;
+        return other;
+    }
+    return -1;
+}
+
 int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0; r->n_samples = 0;
     int method = r->method == M_AUTO ? M_RK45 : r->method;
     int automatic = r->method == M_AUTO;
     r->method_used = method;
     Work *w = (Work *)calloc(1, sizeof(Work));
-    if (!w) {
+    if (!w || (automatic && record_switch(r, t0, method))) {
+        free(w);
         r->status = ST_NOMEM;
         if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
         return r->status;
     }
+    /* auto: the first trial of Radau waits for 10x the work of a trial of it (a Jacobian,
+     * one factorization per step, ~3 Newton iterations of 3 evaluations), the first of the
+     * explicit method for 10x two steps' evaluations per trial step */
+    w->a_wait[0] = AUTO_BUDGET * ((AUTO_JAC_FLOPS + AUTO_TRIAL * (AUTO_LU_FLOPS
+                   + 3.0 * AUTO_SOLVE_FLOPS)) / AUTO_FEV_FLOPS + AUTO_TRIAL * 10.0);
+    w->a_wait[1] = AUTO_BUDGET * 2 * AUTO_TRIAL * METHODS[M_RK45].stages;
     Ctx *c = &w->c;
     c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
@@ -1997,11 +2128,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 w->armed_k = -1;
             }
         }
-        if (stiff && method == M_RK45) {
-            method = M_RADAU; r->method_used = M_RADAU; r->t_switch = w->t;
-            w->have_sol = 0; w->lu_valid = 0; w->have_old = 0;
-            st = jacobian(c, w->t, w->x, w->f, w->J); if (st) { fail(r, w, st); break; }
-            w->current_jac = 1;
+        if (automatic && NX > 0) {
+            double h_next = w->h_abs;
+            int to = auto_decide(r, w, method, stiff, &h_next);
+            if (to >= 0) {
+                st = auto_switch(c, w, &method, to, h_next);
+                if (st) { fail(r, w, st); break; }
+            }
         }
     }
     if (r->status == ST_OK && w->t >= t1) end_events(c, w);
@@ -2024,14 +2157,15 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
             memcpy(x, X0 + b * NX, sizeof(double) * NX);
             r.p = P + b * np_stride;
             r.x_fail = x + NXA; r.record_steps = 0;
-            r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = r.ms = NULL; r.ev_k = NULL;
-            r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = 0;
+            r.ts = r.xs = r.ev_t = r.ev_xb = r.ev_xa = r.ms = r.sw_t = NULL; r.ev_k = NULL;
+            r.sw_m = NULL;
+            r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = r.n_sw = r.cap_sw = 0;
             r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
             if (tmpl->m_eval) r.m_eval = tmpl->m_eval + b * r.n_eval * NW * NG;
             dynsim_simulate(&r, t0, t1, x);
             status[b] = r.status; steps[b] = r.nsteps;
             free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
-            free(r.ms);
+            free(r.ms); free(r.sw_t); free(r.sw_m);
         }
         for (long k = r.n_eval_done; k < r.n_eval; k++)
             for (int i = 0; i < NX; i++) r.x_eval[k * NX + i] = NAN;
@@ -2174,9 +2308,10 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
 
 void dynsim_free(Run *r) {
     free(r->ts); free(r->xs); free(r->ev_t); free(r->ev_k); free(r->ev_xb); free(r->ev_xa);
-    free(r->ms);
-    r->ts = r->xs = r->ev_t = r->ev_xb = r->ev_xa = r->ms = NULL; r->ev_k = NULL;
-    r->n_rec = r->cap_rec = r->n_ev = r->cap_ev = 0;
+    free(r->ms); free(r->sw_t); free(r->sw_m);
+    r->ts = r->xs = r->ev_t = r->ev_xb = r->ev_xa = r->ms = r->sw_t = NULL; r->ev_k = NULL;
+    r->sw_m = NULL;
+    r->n_rec = r->cap_rec = r->n_ev = r->cap_ev = r->n_sw = r->cap_sw = 0;
 }
 
 /* Post-processing: inputs and outputs at recorded points. ms (NG per point, see
