@@ -1761,8 +1761,12 @@ static int auto_switch(Ctx *c, Work *w, int *method, int to, double h) {
     w->h_abs = h;
     int st = record_switch(r, w->t, to);
     if (to == M_RADAU) {
-        w->have_sol = 0; w->lu_valid = 0; w->have_old = 0;
+        /* back from a lost trial, Radau resumes with its Jacobian, factorizations and
+         * step-size history (the step size is the one it had proposed); the stages'
+         * starting guess is gone (the explicit steps overwrote the last step's record) */
+        w->have_sol = 0;
         if (!st && !w->have_jac) {
+            w->lu_valid = 0; w->have_old = 0;
             st = jacobian(c, w->t, w->x, w->f, w->J);
             w->current_jac = 1; w->have_jac = 1;
         } else w->current_jac = 0;
@@ -1823,9 +1827,9 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
         return r->status;
     }
-    /* auto: the first trial of Radau waits for 10x the work of a trial of it (a Jacobian,
+    /* auto: the first trial of Radau waits for AUTO_BUDGET x the work of a trial of it (a Jacobian,
      * one factorization per step, ~3 Newton iterations of 3 evaluations), the first of the
-     * explicit method for 10x two steps' evaluations per trial step */
+     * explicit method for AUTO_BUDGET x two steps' evaluations per trial step */
     w->a_wait[0] = AUTO_BUDGET * ((AUTO_JAC_FLOPS + AUTO_TRIAL * (AUTO_LU_FLOPS
                    + 3.0 * AUTO_SOLVE_FLOPS)) / AUTO_FEV_FLOPS + AUTO_TRIAL * 10.0);
     w->a_wait[1] = AUTO_BUDGET * 2 * AUTO_TRIAL * METHODS[M_RK45].stages;
