@@ -51,6 +51,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_linearize.py
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_stiff.py
+	$(PY) benchmarks/bench_auto.py
 	$(PY) benchmarks/bench_hybrid.py
 	$(PY) benchmarks/bench_scale.py 10 100 200 400 1000
 	$(PY) benchmarks/bench_scale.py --ladder 100 200 500

@@ -821,7 +821,9 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     every parameter (consistent with its declared assumptions). rtol: relative tolerance;
     atol: absolute tolerance, one number, a dict by state or one per state (states in mixed
     units). first_step, max_step: positive or None. method: see
-    :mod:`dynsim.numeric.integrators`; ``"expm"`` gives the exact response of a linear
+    :mod:`dynsim.numeric.integrators` (``"auto"``, the default, switches between RK45 and
+    Radau inside the loop; ``res.stats["methods"]`` lists (t, method) from which each
+    ran); ``"expm"`` gives the exact response of a linear
     time-invariant model to constant, step and pulse inputs (no compilation, step size or
     tolerance; see :mod:`dynsim.numeric.lti` and ``_simulate_exact``). Without ``t_eval``
     every accepted step is returned (with both sides of each event); with it, the dense

@@ -34,8 +34,9 @@ class Integrator:
 
 
 AUTO = Integrator("auto", 0, 5, 4, 6, 4, False,
-                  "Dormand-Prince 5(4), handing over to Radau IIA when Hairer's stiffness "
-                  "test fires (Radau from the start when the Jacobian at x0 is stiff)",
+                  "Dormand-Prince 5(4) and Radau IIA, switching both ways in the loop to "
+                  "whichever advances further per unit of work (trials when Hairer's "
+                  "stiffness test fires or on a doubling budget; stats['methods'])",
                   uses_jacobian=True)
 RK45 = Integrator("RK45", 1, 5, 4, 6, 4, False,
                   "Dormand-Prince 5(4), explicit, 4th-order dense output", aliases=("dopri5",))
