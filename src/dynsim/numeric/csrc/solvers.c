@@ -82,8 +82,13 @@ static const Method METHODS[] = {
 };
 
 /* Tuning constants, named once. */
-#define STIFF_LIMIT 3.25     /* Hairer's test: h |lambda| beyond the RK45 stability region */
-#define STIFF_STEPS 15       /* ... on this many accepted steps hands over to Radau */
+/* Hairer's test (DOPRI5: h |lambda| > 3.25, the edge of RK45's stability region, on 15
+ * steps). It only asks auto for a trial of Radau, so it fires earlier, at 2: on a stiff
+ * problem the step-size controller holds h |lambda| oscillating about 3 to 3.5 (BRUSS,
+ * ROBER), and below 3.25 on every few steps, which reset Hairer's count for thousands of
+ * steps; a non-stiff problem's accuracy-bound steps stay far below (Kepler: 0.03-0.06). */
+#define STIFF_LIMIT 2.0
+#define STIFF_STEPS 15       /* ... on this many accepted steps asks for a trial of Radau */
 #define NONSTIFF_RESET 6     /* ... this many non-stiff steps in a row reset the count */
 #define AUTO_WIN 6           /* auto: a method's progress per work is that of its last 6 steps */
 #define AUTO_TRIAL 12        /* ... a trial of the other method lasts 12 accepted steps */
@@ -1717,15 +1722,15 @@ static void end_events(Ctx *c, Work *w) {
 #define AUTO_FEV_FLOPS (10.0 * NX + 50.0)
 #if JBAND && JSPARSE
 #define AUTO_LU_FLOPS (10.0 * SNNZ * ((double)SNNZ / NBAND))
-#define AUTO_SOLVE_FLOPS (10.0 * SNNZ + 60.0 * NX)
+#define AUTO_SOLVE_FLOPS (10.0 * SNNZ + 30.0 * NX + 200.0)
 #elif JBAND
 #define AUTO_LU_FLOPS (10.0 * NBAND * JKL * (JKL + JKU + 1.0))
-#define AUTO_SOLVE_FLOPS (10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 60.0 * NX)
+#define AUTO_SOLVE_FLOPS (10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 30.0 * NX + 200.0)
 #else
 #define AUTO_LU_FLOPS (10.0 / 3.0 * NX * NX * (double)NX)
-#define AUTO_SOLVE_FLOPS (10.0 * NX * (double)NX + 60.0 * NX)
+#define AUTO_SOLVE_FLOPS (10.0 * NX * (double)NX + 30.0 * NX + 200.0)
 #endif
-#define AUTO_JAC_FLOPS (2.0 * NX * (double)NX + 2.0 * AUTO_FEV_FLOPS)
+#define AUTO_JAC_FLOPS (0.5 * NX * (double)NX + 2.0 * AUTO_FEV_FLOPS)  /* NX^2: memset, scan */
 static double auto_work(const Run *r, const Work *w) {
     return (double)r->nfev + (r->njev * AUTO_JAC_FLOPS + r->nlu * AUTO_LU_FLOPS
                               + w->nit * AUTO_SOLVE_FLOPS) / AUTO_FEV_FLOPS;
@@ -1788,7 +1793,11 @@ static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
     w->a_h[k] = w->h; w->a_w[k] = dw;
     w->a_steps++; w->a_work += dw;
     int from = method == M_RADAU ? 1 : 0, other = from ? M_RK45 : M_RADAU;
-    if (w->a_steps < (w->a_trial ? AUTO_TRIAL : AUTO_WIN)) return -1;
+    if (w->a_steps < AUTO_WIN) return -1;
+    /* a trial on a budget that is behind by 3x after AUTO_WIN steps ends there (Radau on a
+     * non-stiff problem, the explicit method on a stiff one) */
+    int hopeless = w->a_trial == 1 && auto_rate(w) < w->a_rate_before / 3.0;
+    if (w->a_trial && w->a_steps < AUTO_TRIAL && !hopeless) return -1;
     if (w->a_trial) {
         /* the trial must win by AUTO_MARGIN: a hand-over costs a new start (Radau's
          * Jacobian, factorizations and step-size growth) */
