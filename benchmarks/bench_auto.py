@@ -2,7 +2,8 @@
 
 For each problem and rtol (1e-6, 1e-10): the time of one simulate() call (compiled model
 cached, the smallest of several rounds in which the methods take turns, so that the
-machine's load hits them alike), its accepted steps and its error at the end, and the
+machine's load hits them alike: 5 rounds or more, up to 40, until each method has run for
+0.5 s), its accepted steps and its error at the end, and the
 ratio auto / min(RK45, Radau) - the figure issue 24 asks to keep below 1.2 - beside
 auto / min(RK45, DOP853, Radau). An explicit run that needs more than 200,000 steps is
 stopped and shown as "-" (a stiff problem: hopeless for it).
@@ -125,7 +126,7 @@ def run(ss, p, method, rtol, max_steps=1_000_000):
 
 def main(rounds: int = 5) -> None:
     print(f"# method='auto' against RK45, DOP853 and Radau ({datetime.date.today()}, "
-          f"{machine()}; best of {rounds} interleaved rounds)")
+          f"{machine()}; best of >= {rounds} interleaved rounds)")
     for make in (rober, hires, orego, vdpol, kepler, bruss):
         p = make()
         ss = ds.StateSpace(p["rhs"], p["states"])
@@ -140,9 +141,14 @@ def main(rounds: int = 5) -> None:
         print("|---|---|---|---|---|---|---|")
         for rtol in (1e-6, 1e-10):
             best = dict.fromkeys(METHODS, np.inf)
+            spent = dict.fromkeys(METHODS, 0.0)
             out = {}
             alive = set(METHODS)
-            for _ in range(rounds):
+            # at least `rounds` rounds, more (up to 8x) while a method has run for less than
+            # 0.5 s in all: the minimum of a millisecond run needs many tries on a busy machine
+            for k in range(8 * rounds):
+                if k >= rounds and all(spent[m] >= 0.5 for m in alive):
+                    break
                 for m in METHODS:
                     if m not in alive:
                         continue
@@ -152,6 +158,7 @@ def main(rounds: int = 5) -> None:
                         alive.discard(m)  # over the cap: a stiff problem, not retried
                         continue
                     best[m] = min(best[m], got[0])
+                    spent[m] += got[0]
                     out[m] = got[1]
             for m in METHODS:
                 if m not in out:

@@ -83,17 +83,22 @@ def test_vdpol_stiff_auto_runs_radau_and_matches_scipy(vdpol):
     np.testing.assert_allclose(a["y1"], ref.y[0], rtol=1e-4, atol=1e-5)
 
 
-def test_non_stiff_oscillator_auto_stays_explicit_and_matches_the_closed_form():
-    """x'' = -x over 10 periods: not stiff, so auto never leaves the explicit method (a trial
-    of Radau may run but must lose) and its answer is RK45's to the tolerance."""
+@pytest.mark.parametrize(("rtol", "explicit"), [(1e-6, "RK45"), (1e-10, "DOP853")])
+def test_non_stiff_oscillator_auto_stays_explicit_and_matches_the_closed_form(rtol, explicit):
+    """x'' = -x over 10 periods: not stiff, so auto keeps the explicit method (RK45, DOP853
+    at rtol <= 1e-9) for nearly all of the span (a trial of Radau may run but must lose) and
+    its answer is that method's: the closed form to about the tolerance."""
     q, p = sp.symbols("q p", real=True)
     ss = ds.StateSpace([p, -q], [q, p])
     te = np.linspace(0, 20 * np.pi, 41)
-    a = ss.simulate(20 * np.pi, x0={q: 1.0, p: 0.0}, rtol=1e-8, atol=1e-10, t_eval=te,
-                    progress=False)
-    assert _time_in(a, "RK45", 20 * np.pi) > 0.95
-    assert a.stats["methods"][-1][1] == "RK45"
-    np.testing.assert_allclose(a["q"], np.cos(te), atol=1e-5)
+    opts = dict(x0={q: 1.0, p: 0.0}, rtol=rtol, atol=rtol, t_eval=te, progress=False)
+    a = ss.simulate(20 * np.pi, **opts)
+    assert a.stats["methods"][0] == (0.0, explicit)
+    assert _time_in(a, explicit, 20 * np.pi) > 0.95
+    assert a.stats["methods"][-1][1] == explicit
+    alone = ss.simulate(20 * np.pi, method=explicit, **opts)
+    np.testing.assert_allclose(a["q"], np.cos(te), atol=1e4 * rtol)
+    np.testing.assert_allclose(a["q"], alone["q"], atol=1e4 * rtol)
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow,

@@ -88,7 +88,9 @@ static const Method METHODS[] = {
  * ROBER), and below 3.25 on every few steps, which reset Hairer's count for thousands of
  * steps; a non-stiff problem's accuracy-bound steps stay far below (Kepler: 0.03-0.06). */
 #define STIFF_LIMIT 2.0
+#define STIFF_LIMIT8 3.75    /* ... DOP853's (Hairer's dop853: 6.1), scaled alike */
 #define STIFF_STEPS 15       /* ... on this many accepted steps asks for a trial of Radau */
+#define AUTO_DOP853_RTOL 1e-9  /* auto's explicit method: DOP853 at rtol <= 1e-9, else RK45 */
 #define NONSTIFF_RESET 6     /* ... this many non-stiff steps in a row reset the count */
 #define AUTO_WIN 6           /* auto: a method's progress per work is that of its last 6 steps */
 #define AUTO_TRIAL 12        /* ... a trial of the other method lasts 12 accepted steps */
@@ -199,6 +201,7 @@ typedef struct {
     double a_h[AUTO_WIN], a_w[AUTO_WIN], a_mark, a_work, a_wait[2], a_rate_before, a_h_prev;
     double a_wait_stiff;  /* ... and a trial of Radau that Hairer's test asks for */
     long a_steps; int a_trial, a_prev, have_jac;  /* a_trial 2: asked for by the test */
+    int a_explicit, track_stiff;  /* auto's explicit method; 1 under auto */
 } Work;
 
 /* ---------------------------------------------------------------- linear algebra -------- */
@@ -763,6 +766,8 @@ int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, 
             yy[i] = w->x[i] + h * acc;
         }
         if (which == M_RK45 && s == 5) memcpy(w->y6, yy, sizeof(double) * NX);
+        /* DOP853's stage 12 (c = 1) for the stiffness test, under auto */
+        if (which == M_DOP853 && s == 11 && w->track_stiff) memcpy(w->y6, yy, sizeof(double) * NX);
         int st = rhs(c, w->t + (which == M_RK45 ? RK5_C[s] : RK8_C[s]) * h, yy, w->K[s]);
         if (st) return st;
     }
@@ -1084,13 +1089,17 @@ int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, i
         if (err < 1.0) {
             double factor = err == 0.0 ? 10.0 : fmin(10.0, 0.9 * pow(err, expo));
             if (rejected) factor = fmin(1.0, factor);
-            if (which == M_RK45 && stiff) {
+            if (stiff) {
+                /* the last stage and the solution are both at t + h: their difference
+                 * quotient estimates |lambda| along the error (Hairer's dopri5, dop853) */
+                const int last = which == M_RK45 ? 5 : 11;
                 double num = 0.0, den = 0.0;
                 for (int i = 0; i < NX; i++) {
-                    double a = f_new[i] - w->K[5][i], b = y_new[i] - w->y6[i];
+                    double a = f_new[i] - w->K[last][i], b = y_new[i] - w->y6[i];
                     num += a * a; den += b * b;
                 }
-                if (den > 0.0 && h * sqrt(num / den) > STIFF_LIMIT) {
+                if (den > 0.0 && h * sqrt(num / den) > (which == M_RK45 ? STIFF_LIMIT
+                                                                        : STIFF_LIMIT8)) {
                     w->nonstiff_count = 0;
                     if (++w->stiff_count >= STIFF_STEPS) *stiff = 1;
                 } else if (++w->nonstiff_count >= NONSTIFF_RESET) w->stiff_count = 0;
@@ -1792,7 +1801,7 @@ static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
     int k = (int)(w->a_steps % AUTO_WIN);
     w->a_h[k] = w->h; w->a_w[k] = dw;
     w->a_steps++; w->a_work += dw;
-    int from = method == M_RADAU ? 1 : 0, other = from ? M_RK45 : M_RADAU;
+    int from = method == M_RADAU ? 1 : 0, other = from ? w->a_explicit : M_RADAU;
     if (w->a_steps < AUTO_WIN) return -1;
     /* a trial on a budget that is behind by 3x after AUTO_WIN steps ends there (Radau on a
      * non-stiff problem, the explicit method on a stiff one) */
@@ -1826,8 +1835,9 @@ static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
 
 int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0; r->n_samples = 0;
-    int method = r->method == M_AUTO ? M_RK45 : r->method;
     int automatic = r->method == M_AUTO;
+    int explicit_m = r->rtol <= AUTO_DOP853_RTOL ? M_DOP853 : M_RK45;
+    int method = automatic ? explicit_m : r->method;
     r->method_used = method;
     Work *w = (Work *)calloc(1, sizeof(Work));
     if (!w || (automatic && record_switch(r, t0, method))) {
@@ -1841,7 +1851,8 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
      * explicit method for AUTO_BUDGET x two steps' evaluations per trial step */
     w->a_wait[0] = AUTO_BUDGET * ((AUTO_JAC_FLOPS + AUTO_TRIAL * (AUTO_LU_FLOPS
                    + 3.0 * AUTO_SOLVE_FLOPS)) / AUTO_FEV_FLOPS + AUTO_TRIAL * 10.0);
-    w->a_wait[1] = AUTO_BUDGET * 2 * AUTO_TRIAL * METHODS[M_RK45].stages;
+    w->a_wait[1] = AUTO_BUDGET * 2 * AUTO_TRIAL * METHODS[explicit_m].stages;
+    w->a_explicit = explicit_m; w->track_stiff = automatic;
     Ctx *c = &w->c;
     c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX); w->armed_k = -1;
@@ -1910,7 +1921,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (c->seg_end - w->t < min_step) st = tiny_step(c, w, c->seg_end);
         else if (method == M_RADAU) st = radau_step(c, w, c->seg_end, min_step);
         else if (method == M_RK45) st = rk_accept_step(c, w, M_RK45, c->seg_end, min_step, automatic ? &stiff : NULL);
-        else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, NULL);
+        else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, automatic ? &stiff : NULL);
         if (st) { fail(r, w, st); break; }
         r->nsteps++;
         r->t_now = w->t;
