@@ -34,7 +34,8 @@ class Integrator:
 
 
 AUTO = Integrator("auto", 0, 5, 4, 6, 4, False,
-                  "Dormand-Prince 5(4) and Radau IIA, switching both ways in the loop to "
+                  "Dormand-Prince 5(4) (DOP853 at rtol <= 1e-9) and Radau IIA, switching "
+                  "both ways in the loop to "
                   "whichever advances further per unit of work (trials when Hairer's "
                   "stiffness test fires or on a doubling budget; stats['methods'])",
                   uses_jacobian=True)

@@ -10,11 +10,11 @@
  *   RK45    Dormand-Prince 5(4) with 4th-order dense output;
  *   DOP853  Dormand-Prince 8(5,3) with 7th-order dense output;
  *   Radau   Radau IIA order 5 (3 stages) with simplified Newton and analytic Jacobian;
- *   auto    Dormand-Prince 5(4) and Radau IIA, whichever advances further per unit of work
- *           (auto_decide): the running method hands over to the other for a trial of
- *           AUTO_TRIAL steps when Hairer's stiffness test (h |lambda| > 3.25 on 15 accepted
- *           steps) fires or its work since the last trial has grown past a budget that
- *           doubles with every trial lost; the trial's progress per work is compared with
+ *   auto    Dormand-Prince 5(4) (DOP853 at rtol <= 1e-9) and Radau IIA, whichever advances
+ *           further per unit of work (auto_decide): the running method hands over to the
+ *           other for a trial of AUTO_TRIAL steps when Hairer's stiffness test (see
+ *           STIFF_LIMIT) fires or its work since the last trial has grown past a budget
+ *           that doubles with every trial lost; the trial's progress per work is compared with
  *           that of the steps before it, and the loser gives way. Both directions, with
  *           O(NX) bookkeeping per step and no eigenvalues.
  * Events: sign changes of g(t, x, u) located on the dense output by the Illinois method;
