@@ -53,7 +53,11 @@ def test_rober_auto_runs_radau_and_agrees_with_radau(rober):
     a = ss.simulate(1e5, method="auto", **opts)
     r = ss.simulate(1e5, method="Radau", **opts)
     assert a.stats["methods"][0] == (0.0, "RK45")
-    assert a.stats["switched_to_radau_at"] < 1.0
+    times = [m[0] for m in a.stats["methods"]]
+    names = [m[1] for m in a.stats["methods"]]
+    assert times == sorted(times) and all(n != m for n, m in zip(names, names[1:]))
+    assert a.stats["switched_to_radau_at"] == next(t for t, n in a.stats["methods"]
+                                                   if n == "Radau") < 1.0
     assert _time_in(a, "Radau", 1e5) > 0.99
     assert a.stats["method"] == "Radau"
     for s in y:

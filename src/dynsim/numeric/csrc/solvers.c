@@ -200,6 +200,7 @@ typedef struct {
     long nit;  /* Radau's Newton iterations (every method; the work model reads them) */
     double a_h[AUTO_WIN], a_w[AUTO_WIN], a_mark, a_work, a_wait[2], a_rate_before, a_h_prev;
     double a_wait_stiff;  /* ... and a trial of Radau that Hairer's test asks for */
+    double a_regret;      /* ... the progress per work of the method that last gave way */
     long a_steps; int a_trial, a_prev, have_jac;  /* a_trial 2: asked for by the test */
     int a_explicit, track_stiff;  /* auto's explicit method; 1 under auto */
 } Work;
@@ -1726,18 +1727,21 @@ static void end_events(Ctx *c, Work *w) {
 /* The work done so far, in right-hand-side evaluations: every evaluation counts 1, a
  * Jacobian, a factorization of Radau's two Newton matrices (real and complex) and a
  * Newton iteration's two solves and stage transforms count their floating-point
- * operations over AUTO_FEV_FLOPS, a rough size of one evaluation (with an explicit
- * step's stage sums). A model, not a clock: auto's choices are the same on every run. */
+ * operations over AUTO_FEV_FLOPS, a rough size of one evaluation; an explicit method's
+ * evaluations count its stage sums too (auto_decide). The constants of a Newton iteration
+ * (80 per state, 1300) are fitted to the measured cost of Radau's steps against RK45's
+ * evaluations on HIRES (8 states) and BRUSS (500, band), 2026-12-25. A model, not a
+ * clock: auto's choices are the same on every run. */
 #define AUTO_FEV_FLOPS (10.0 * NX + 50.0)
 #if JBAND && JSPARSE
 #define AUTO_LU_FLOPS (10.0 * SNNZ * ((double)SNNZ / NBAND))
-#define AUTO_SOLVE_FLOPS (10.0 * SNNZ + 30.0 * NX + 200.0)
+#define AUTO_SOLVE_FLOPS (10.0 * SNNZ + 80.0 * NX + 1300.0)
 #elif JBAND
 #define AUTO_LU_FLOPS (10.0 * NBAND * JKL * (JKL + JKU + 1.0))
-#define AUTO_SOLVE_FLOPS (10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 30.0 * NX + 200.0)
+#define AUTO_SOLVE_FLOPS (10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 80.0 * NX + 1300.0)
 #else
 #define AUTO_LU_FLOPS (10.0 / 3.0 * NX * NX * (double)NX)
-#define AUTO_SOLVE_FLOPS (10.0 * NX * (double)NX + 30.0 * NX + 200.0)
+#define AUTO_SOLVE_FLOPS (10.0 * NX * (double)NX + 80.0 * NX + 1300.0)
 #endif
 #define AUTO_JAC_FLOPS (0.5 * NX * (double)NX + 2.0 * AUTO_FEV_FLOPS)  /* NX^2: memset, scan */
 static double auto_work(const Run *r, const Work *w) {
@@ -1794,10 +1798,12 @@ static int auto_switch(Ctx *c, Work *w, int *method, int to, double h) {
  * waits twice as long), or start one when Hairer's test fired (`stiff`, explicit method,
  * as long as no trial from it was lost) or the running method's work since its last trial
  * passed its budget (a trial the test asked for and lost makes the next one wait for
- * twice its work, doubling). Returns the method to switch to, or -1. */
+ * twice its work, doubling), or its progress per work fell to a third of what the method
+ * that last gave way to it (or beat it) showed then. Returns the method to switch to, or -1. */
 static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
     double now = auto_work(r, w), dw = now - w->a_mark;
     w->a_mark = now;
+    if (method != M_RADAU) dw *= 1.0 + METHODS[method].stages * NX / AUTO_FEV_FLOPS;
     int k = (int)(w->a_steps % AUTO_WIN);
     w->a_h[k] = w->h; w->a_w[k] = dw;
     w->a_steps++; w->a_work += dw;
@@ -1813,6 +1819,9 @@ static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
         int lost = auto_rate(w) < AUTO_MARGIN * w->a_rate_before, back = w->a_prev == M_RADAU;
         int by_stiff = w->a_trial == 2;
         w->a_trial = 0;
+        /* the method that gave way is tried again, once, should the one kept fall to a
+         * third of the progress per work it showed (the problem's time scale changed) */
+        w->a_regret = lost ? auto_rate(w) : w->a_rate_before;
         if (!lost) {
             if (from == 0) w->have_jac = 0;  /* explicit from now on: Radau's J grows old */
             w->a_work = 0.0;
@@ -1824,7 +1833,9 @@ static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
         return w->a_prev;
     }
     int by_stiff = stiff && !from && w->a_work >= w->a_wait_stiff;
-    if (by_stiff || w->a_work >= w->a_wait[from]) {
+    int regret = w->a_regret > 0.0 && auto_rate(w) < w->a_regret / 3.0;
+    if (by_stiff || regret || w->a_work >= w->a_wait[from]) {
+        w->a_regret = 0.0;
         w->a_trial = by_stiff ? 2 : 1; w->a_prev = method; w->a_h_prev = w->h_abs;
         w->a_rate_before = auto_rate(w);
         *h_next = w->h_abs;
