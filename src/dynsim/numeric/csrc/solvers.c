@@ -1793,13 +1793,13 @@ static int auto_switch(Ctx *c, Work *w, int *method, int to, double h) {
 }
 
 /* auto, after each accepted step: book the step's size and work; end a trial whose
- * AUTO_TRIAL steps are done (the trial method stays if it advanced at least as far per
- * work as the method before it, else that method comes back and the next trial from it
- * waits twice as long), or start one when Hairer's test fired (`stiff`, explicit method,
- * as long as no trial from it was lost) or the running method's work since its last trial
- * passed its budget (a trial the test asked for and lost makes the next one wait for
- * twice its work, doubling), or its progress per work fell to a third of what the method
- * that last gave way to it (or beat it) showed then. Returns the method to switch to, or -1. */
+ * AUTO_TRIAL steps are done (the trial method stays if it advanced AUTO_MARGIN further per
+ * work than the method before it, else that method comes back and the next trial from it
+ * waits twice as long), or start one when Hairer's test fired (`stiff`, explicit method;
+ * a trial the test asked for and lost makes the next one wait for twice its work,
+ * doubling), when the running method's work since its last trial passed its budget, or
+ * when its progress per work fell to a third of what the method that last gave way to it
+ * (or beat it) showed then. Returns the method to switch to, or -1. */
 static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
     double now = auto_work(r, w), dw = now - w->a_mark;
     w->a_mark = now;
@@ -1857,9 +1857,9 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
         return r->status;
     }
-    /* auto: the first trial of Radau waits for AUTO_BUDGET x the work of a trial of it (a Jacobian,
-     * one factorization per step, ~3 Newton iterations of 3 evaluations), the first of the
-     * explicit method for AUTO_BUDGET x two steps' evaluations per trial step */
+    /* auto: the first trial of Radau waits for AUTO_BUDGET x the work of a trial of it (a
+     * Jacobian, one factorization per step, ~3 Newton iterations of 3 evaluations), the
+     * first of the explicit method for AUTO_BUDGET x two steps' evaluations per step */
     w->a_wait[0] = AUTO_BUDGET * ((AUTO_JAC_FLOPS + AUTO_TRIAL * (AUTO_LU_FLOPS
                    + 3.0 * AUTO_SOLVE_FLOPS)) / AUTO_FEV_FLOPS + AUTO_TRIAL * 10.0);
     w->a_wait[1] = AUTO_BUDGET * 2 * AUTO_TRIAL * METHODS[explicit_m].stages;
