@@ -13,6 +13,7 @@ import itertools
 import time
 import warnings
 from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -285,74 +286,79 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     maybe = indeterminate = False
     flagged = []
     notes: set = set()
-    # Signorini's conditions, contact by contact: open (lambda = 0, gap >= 0) or closed
-    # (gap = 0, lambda >= 0); every combination is solved as a smooth(er) system
-    for closed in itertools.product((False, True), repeat=len(contacts)):
-        case = [e.xreplace({f: 0 for f, c in zip(forces, closed, strict=True) if not c})
-                for e in eqs]
-        case += [g for g, c in zip(gaps, closed, strict=True) if c]
-        case_unknowns = unknowns + [f for f, c in zip(forces, closed, strict=True) if c]
-        case, given = _parameter_conditions(case, case_unknowns)
-        if case is None:
-            continue  # an equation without unknowns that is proven nonzero (-m g = 0)
-        try:
-            found = _solve_cases(case, case_unknowns, deadline, notes, held)
-        except _Timeout:
-            raise EquilibriumError(
-                f"equilibria: SymPy found no closed-form solution of f(x, u) = 0 within "
-                f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
-                "give numeric params=, or a longer timeout=)"
-            ) from None
-        except (NotImplementedError, sp.PolynomialError) as exc:
-            raise EquilibriumError(
-                f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
-                "use .trim(guess=...) to find an equilibrium numerically"
-            ) from exc
-        counted = _counted_verdicts(case, case_unknowns, [sol for sol, _ in found])
-        for (sol, sure), known in zip(found, counted, strict=True):
-            verdict = _is_real_solution(sol, case_unknowns) if known is None else known
-            if verdict is False:
-                continue
-            banded = _bands(sol, case_unknowns, held)
-            if banded is None:
-                continue  # a stuck surface that needs |sign| > 1: no equilibrium there
-            sol, on, inside = banded
-            records = _contact_records(contacts, forces, gaps, closed, sol, held,
-                                       inverse, had_floats)
-            if records is None:
-                continue  # a contact condition proven false: penetration or a pull
-            sure = sure and inside is True
-            maybe = maybe or verdict is None or not sure
-            eq = {}
-            fr = []
-            for state, sym in syms.items():
-                if sym in sol:
-                    value = sol[sym]
-                    if had_floats:
-                        value = (sp.Interval(_as_float(value.start), _as_float(value.end))
-                                 if isinstance(value, sp.Interval) else _as_float(value))
-                    eq[state] = value.xreplace(inverse)
-                else:
-                    eq[state] = state
-                    fr.append(state)
-            loose = any(r.force.has(*(h for h, _ in contacts)) for r in records)
-            indeterminate = indeterminate or loose
-            if eq in out:
-                # touching: open with gap 0 and closed with force 0 coincide; or closed
-                # contacts whose forces the point leaves free (statically indeterminate),
-                # whose general form replaces the one with a force set to 0
-                if loose:
-                    touching[out.index(eq)] = records
-                continue
-            if verdict is None and all(
-                    sampled_never_real(v)[0] for k, v in sol.items() if k in case_unknowns
-                    and not v.is_real) and any(not v.is_real for v in sol.values()):
-                flagged.append(len(out) + 1)
-            out.append(eq)
-            free.append(fr)
-            stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
-            touching.append(records)
-            conditions.append([c.xreplace(inverse) for c in given])
+    # every stage (the solves, and the region and realness tests after them, whose
+    # simplify and minpoly can run for minutes too) is inside the one time budget
+    symbolic = any(e.free_symbols - set(unknowns) - set(forces) for e in [*eqs, *gaps])
+    try:
+        with _limit(deadline):
+            # Signorini's conditions, contact by contact: open (lambda = 0, gap >= 0) or closed
+            # (gap = 0, lambda >= 0); every combination is solved as a smooth(er) system
+            for closed in itertools.product((False, True), repeat=len(contacts)):
+                case = [e.xreplace({f: 0 for f, c in zip(forces, closed, strict=True) if not c})
+                        for e in eqs]
+                case += [g for g, c in zip(gaps, closed, strict=True) if c]
+                case_unknowns = unknowns + [f for f, c in zip(forces, closed, strict=True) if c]
+                case, given = _parameter_conditions(case, case_unknowns)
+                if case is None:
+                    continue  # an equation without unknowns that is proven nonzero (-m g = 0)
+                found = _solve_cases(case, case_unknowns, deadline, notes, held)
+                counted = _counted_verdicts(case, case_unknowns, [sol for sol, _ in found])
+                for (sol, sure), known in zip(found, counted, strict=True):
+                    verdict = _is_real_solution(sol, case_unknowns) if known is None else known
+                    if verdict is False:
+                        continue
+                    banded = _bands(sol, case_unknowns, held)
+                    if banded is None:
+                        continue  # a stuck surface that needs |sign| > 1: no equilibrium there
+                    sol, on, inside = banded
+                    records = _contact_records(contacts, forces, gaps, closed, sol, held,
+                                               inverse, had_floats)
+                    if records is None:
+                        continue  # a contact condition proven false: penetration or a pull
+                    sure = sure and inside is True
+                    maybe = maybe or verdict is None or not sure
+                    eq = {}
+                    fr = []
+                    for state, sym in syms.items():
+                        if sym in sol:
+                            value = sol[sym]
+                            if had_floats:
+                                value = (sp.Interval(_as_float(value.start), _as_float(value.end))
+                                         if isinstance(value, sp.Interval) else _as_float(value))
+                            eq[state] = value.xreplace(inverse)
+                        else:
+                            eq[state] = state
+                            fr.append(state)
+                    loose = any(r.force.has(*(h for h, _ in contacts)) for r in records)
+                    indeterminate = indeterminate or loose
+                    if eq in out:
+                        # touching: open with gap 0 and closed with force 0 coincide; or closed
+                        # contacts whose forces the point leaves free (statically indeterminate),
+                        # whose general form replaces the one with a force set to 0
+                        if loose:
+                            touching[out.index(eq)] = records
+                        continue
+                    if verdict is None and all(
+                            sampled_never_real(v)[0] for k, v in sol.items() if k in case_unknowns
+                            and not v.is_real) and any(not v.is_real for v in sol.values()):
+                        flagged.append(len(out) + 1)
+                    out.append(eq)
+                    free.append(fr)
+                    stuck.append([held.record(mu, sol[mu], had_floats) for mu in on])
+                    touching.append(records)
+                    conditions.append([c.xreplace(inverse) for c in given])
+    except _Timeout:
+        hint = "give numeric params= (and inputs=), or " if symbolic else ""
+        raise EquilibriumError(
+            f"equilibria: no closed-form solution of f(x, u) = 0 was found within "
+            f"{timeout:g} s; use .trim(guess=...) to find an equilibrium numerically (or "
+            f"{hint}a longer timeout=)"
+        ) from None
+    except (NotImplementedError, sp.PolynomialError) as exc:
+        raise EquilibriumError(
+            f"f(x, u) = 0 has no closed-form solution that SymPy can find ({exc}); "
+            "use .trim(guess=...) to find an equilibrium numerically"
+        ) from exc
     reasons = []
     if not out:
         shown = ", ".join(f"{text(e.xreplace(inverse))} = 0" for e in eqs if e != 0)
@@ -531,8 +537,62 @@ def _contact_records(contacts, forces, gaps, closed, sol, held, inverse, floats)
     return out
 
 
-class _Timeout(Exception):
-    pass
+class _Timeout(BaseException):
+    """The time budget ran out. A BaseException, so that no ``except Exception`` inside
+    SymPy swallows it and carries on past the budget."""
+
+
+#: the deadlines (time.monotonic) of the limits now armed on the main thread, outermost first
+_ARMED: list[float] = []
+#: after a deadline, SIGALRM rings again this often until the limit is left, in case some
+#: code caught the first _Timeout and went on
+_RING_AGAIN = 0.25
+
+
+def _ring(signum, frame):
+    raise _Timeout
+
+
+def _arm(deadline: float) -> None:
+    import signal
+
+    signal.setitimer(signal.ITIMER_REAL, max(deadline - time.monotonic(), 1e-3), _RING_AGAIN)
+
+
+@contextmanager
+def _limit(deadline: float | None):
+    """Raise :class:`_Timeout` in the block at ``deadline``, whatever code it is in.
+
+    On the main thread this is a SIGALRM timer; limits nest (the nearest deadline rings).
+    Yields True when armed, False when no timer can be used here (another thread, or the
+    process's own SIGALRM timer in use): then only :func:`_solve_with_budget` keeps the
+    budget, by solving in a child process, and the other stages check it between steps.
+    """
+    import signal
+    import threading
+
+    if deadline is None:
+        yield bool(_ARMED)
+        return
+    outermost = not _ARMED
+    usable = (hasattr(signal, "setitimer")
+              and threading.current_thread() is threading.main_thread()
+              and (not outermost or signal.getitimer(signal.ITIMER_REAL)[0] == 0))
+    if not usable:
+        yield False
+        return
+    previous = signal.signal(signal.SIGALRM, _ring) if outermost else None
+    _ARMED.append(deadline)
+    try:
+        _arm(min(_ARMED))
+        yield True
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        _ARMED.pop()
+        if outermost:
+            signal.signal(signal.SIGALRM, previous)
+        else:
+            _arm(min(_ARMED))
 
 
 def _remaining(deadline) -> float | None:
@@ -552,21 +612,248 @@ def _solve_exact(eqs, unknowns, deadline, notes=None) -> list[dict]:
     cosines (:func:`_solve_trig`): SymPy's own solve then may miss roots (it loses
     theta = pi of sin(theta) + sin(theta) cos(theta) = 0), so the list is not claimed
     complete.
+
+    A system rational in the unknowns with rational coefficients and nothing else (numeric
+    params=) is solved completely by :func:`_polynomial_real_solutions`; SymPy's solve of
+    such a system can lose real roots (the transducer of seed 001 lost three of four once
+    its current, which enters through 1/L(x), was a state). Every solution from any path
+    is checked against the equations at the end (:func:`_verified`): one where a
+    denominator vanishes (a pole of L(x)) or f is not zero is not an equilibrium.
     """
     sols = _real_roots_1d(eqs, unknowns)
     if sols is None:
         sols = _solve_trig(eqs, unknowns, deadline)
         if sols is not None:
-            return sols
+            return _verified(sols, eqs, unknowns)
         if notes is not None and _has_trig_of(eqs, unknowns):
             notes.add("trig-incomplete")
+        complete = _polynomial_real_solutions(eqs, unknowns)
+        if complete is not None:
+            return _with_exact_forms(complete, eqs, unknowns, deadline)
         sols = _solve_with_budget(eqs, unknowns, _remaining(deadline))
         if not sols and not _proven_unsolvable(eqs, unknowns, _remaining(deadline)):
             # sympy.solve also answers [] when it cannot express the roots (a quintic
             # with symbolic coefficients): that is no proof that there are none
             raise NotImplementedError("SymPy's solve returned no solution, which does "
                                       "not prove that there is none")
-    return sols
+    return _verified(sols, eqs, unknowns)
+
+
+#: working precision (decimal digits) of the numeric back-substitution, and the relative
+#: size below which a residual, an imaginary part or a root's distance counts as zero
+_DIGITS = 80
+_ZERO = sp.Float("1e-30", _DIGITS)
+#: the exact (radical) forms of a polynomial system's roots are sought for this long
+_EXACT_FORMS_BUDGET = 2.0
+
+
+def _rational_parts(eqs, unknowns):
+    """(numerators, denominators) as polynomials in the unknowns with rational
+    coefficients, or None when an equation is not of that kind (a symbol, a function)."""
+    us = set(unknowns)
+    nums, dens = [], []
+    for e in eqs:
+        if e.free_symbols - us or not e.is_rational_function(*unknowns):
+            return None
+        n, d = sp.fraction(sp.cancel(sp.together(e)))
+        try:
+            pn, pd = sp.Poly(n, *unknowns), sp.Poly(d, *unknowns)
+        except sp.PolynomialError:
+            return None
+        if not all(q.domain.is_QQ or q.domain.is_ZZ for q in (pn, pd)):
+            return None
+        nums.append(pn)
+        dens.append(pd)
+    return nums, dens
+
+
+def _polynomial_real_solutions(eqs, unknowns):
+    """Every real solution of a rational system with rational coefficients, or None.
+
+    Denominators cleared, f = 0 is n_k(x) = 0 for all k with d(x) = prod d_k(x) != 0. The
+    points with d = 0 are removed exactly by saturation (Rabinowitsch: w d(x) - 1 = 0 with
+    a new unknown w), so a root of a numerator on a pole (1/L(x) = 0 where L has one) is
+    never a candidate. A Groebner basis of that ideal decides: {1}, no solution; not
+    zero-dimensional, a family (None: the general path names it); else, in lex order
+    (fglm), a triangular basis whose last polynomial is univariate. Its real roots are
+    isolated exactly (sympy.real_roots: all of them), and each is extended variable by
+    variable: every partial solution of a zero-dimensional lex basis extends over C (the
+    basis holds, for each variable, a polynomial whose leading coefficient in it is a
+    constant), so the roots of one polynomial of the next level, at 80 digits, hold every
+    extension, and each is kept when it is real (imaginary part below 1e-30 relative; a
+    real solution of a real system has a real partial solution, so none is lost) and the
+    other polynomials of its level vanish there. Values are 30-digit Floats.
+    """
+    parts = _rational_parts(eqs, unknowns)
+    if parts is None or not unknowns:
+        return None
+    nums, dens = parts
+    gens = list(unknowns)
+    polys = [n.as_expr() for n in nums if not n.is_zero]
+    if not polys:
+        return None
+    poles = [d.as_expr() for d in dens if d.total_degree() > 0]
+    w = sp.Dummy("w")
+    if poles:
+        polys.append(sp.expand(w * sp.Mul(*poles)) - 1)
+        gens = [w, *gens]
+    try:
+        basis = sp.groebner(polys, *gens, order="grevlex")
+        if list(basis.exprs) == [1]:
+            return []
+        if not basis.is_zero_dimensional:
+            return None
+        lex = [g for g in basis.fglm("lex").exprs if not g.has(w)]
+    except (sp.PolynomialError, NotImplementedError, sp.polys.polyerrors.CoercionFailed):
+        return None
+    import mpmath
+
+    with mpmath.workdps(_DIGITS):
+        found = _back_substitute(lex, list(unknowns), mpmath)
+    out = []
+    for sol in found:
+        point = {u: sp.Float(sp.re(v), 30) if not v.is_Integer else v for u, v in sol.items()}
+        if point not in out:
+            out.append(point)
+    return _verified(out, eqs, unknowns)
+
+
+def _back_substitute(lex, gens, mpmath) -> list[dict]:
+    """The real points of a zero-dimensional lex Groebner basis (see
+    :func:`_polynomial_real_solutions`), last variable first, as sympy Floats."""
+    n = len(gens)
+    last = gens[-1]
+    uni = [sp.Poly(g, last) for g in lex if g.free_symbols <= {last} and g.has(last)]
+    if not uni:
+        return []
+    g0 = min(uni, key=lambda q: q.degree())
+    partial = [{last: sp.Float(sp.N(r, _DIGITS), _DIGITS)}
+               for r in sp.real_roots(sp.Poly(sp.sqf_part(g0.as_expr()), last))]
+    for k in range(n - 2, -1, -1):
+        var, later = gens[k], set(gens[k + 1:])
+        level = [sp.Poly(g, var) for g in lex
+                 if g.has(var) and g.free_symbols <= later | {var}]
+        grown = []
+        for part in partial:
+            grown.extend({**part, var: r} for r in _level_roots(level, part, mpmath))
+        partial = grown
+    return partial
+
+
+def _level_roots(level, part, mpmath) -> list:
+    """The real roots in one variable common to the polynomials ``level`` (in that variable,
+    with coefficients in the variables ``part`` fixes), as Floats at the working precision."""
+    def mp(c):
+        return mpmath.mpmathify(sp.N(c.xreplace(part), _DIGITS))
+
+    numeric = []
+    for q in level:
+        cs = [mp(c) for c in q.all_coeffs()]
+        scale = max(abs(c) for c in cs)
+        if scale == 0:
+            continue  # vanishes identically at this partial solution
+        while cs and abs(cs[0]) <= _ZERO * scale:
+            cs = cs[1:]
+        numeric.append(cs)
+    if not numeric:
+        return []
+    pick = min(numeric, key=len)
+    if len(pick) < 2:
+        return []  # a nonzero constant: this partial solution does not extend
+    roots = mpmath.polyroots(pick, maxsteps=400, extraprec=4 * _DIGITS)
+    roots = list(roots) if isinstance(roots, list | tuple) else [roots]
+    clusters: list[list] = []
+    for r in roots:
+        for cl in clusters:
+            if abs(r - cl[0]) <= mpmath.mpf(10) ** -12 * max(1, abs(r)):
+                cl.append(r)
+                break
+        else:
+            clusters.append([r])
+    out = []
+    for cl in clusters:
+        r = sum(cl) / len(cl)  # a multiple root: the mean of its copies is the accurate one
+        if abs(r.imag) > _ZERO * max(1, abs(r)):
+            continue
+        x = r.real
+        ok = True
+        for cs in numeric:
+            value = mpmath.polyval(cs, x)
+            size = sum(abs(c) * max(1, abs(x)) ** j for j, c in enumerate(reversed(cs)))
+            if abs(value) > mpmath.mpf(10) ** -20 * size:
+                ok = False
+                break
+        if ok:
+            out.append(sp.Float(x, _DIGITS))
+    return out
+
+
+def _with_exact_forms(complete, eqs, unknowns, deadline) -> list[dict]:
+    """The complete numeric solutions, each replaced by SymPy's exact form of the same
+    point where its solve finds one within a short budget (it may find fewer points: the
+    numeric ones are complete)."""
+    try:
+        with _limit(time.monotonic() + _EXACT_FORMS_BUDGET):
+            exact = sp.solve(eqs, unknowns, dict=True)
+    except _Timeout:
+        _remaining(deadline)  # the whole budget, not only this one, ran out: stop
+        return complete
+    except (NotImplementedError, sp.PolynomialError, TypeError, ValueError):
+        return complete
+    exact = [e for e in _verified(exact, eqs, unknowns)
+             if all(u in e and not e[u].free_symbols for u in unknowns)]
+    out = []
+    for point in complete:
+        for e in exact:
+            if all(abs(complex(sp.N(e[u], 30)) - complex(point[u]))
+                   <= 1e-20 * max(1.0, abs(complex(point[u]))) for u in unknowns):
+                out.append(e)
+                break
+        else:
+            out.append(point)
+    return out
+
+
+def _verified(sols, eqs, unknowns) -> list[dict]:
+    """The solutions at which every equation holds: f = 0 with every denominator nonzero.
+
+    A solution that fixes every symbol is evaluated at 50 digits: an equation whose value
+    is not finite (a pole) or whose residual exceeds 1e-20 of the size of its terms there
+    is no solution (a root of a numerator where the denominator vanishes as well, as
+    clearing denominators makes). One with symbols left (parameters, a family) is dropped
+    when a denominator vanishes identically there.
+    """
+    out = []
+    for sol in sols:
+        ok = True
+        for e in eqs:
+            num, den = sp.fraction(sp.together(e))
+            n_at, d_at = num.xreplace(sol), den.xreplace(sol)
+            if d_at.free_symbols:
+                ok = sp.cancel(d_at) != 0
+            else:
+                ok = not _vanishes(den, sol)
+            if ok and not n_at.free_symbols:
+                ok = _vanishes(num, sol)
+            if not ok:
+                break
+        if ok:
+            out.append(sol)
+    return out
+
+
+def _vanishes(e, sol) -> bool:
+    """Whether an expression is zero at a point, to 1e-20 of the size of its terms."""
+    e = sp.expand(e)
+    try:
+        # the sum at 50 digits (its terms can cancel to far below a double's rounding)
+        value = complex(sp.N(e.xreplace(sol), 50))
+        size = sum(abs(complex(sp.N(q.xreplace(sol), 20))) for q in sp.Add.make_args(e))
+    except (TypeError, ValueError, ZeroDivisionError):
+        return False
+    if not (np.isfinite(size) and np.isfinite(value.real) and np.isfinite(value.imag)):
+        return False
+    return abs(value) <= 1e-20 * size if size else True
 
 
 _TRIG = (sp.sin, sp.cos, sp.tan, sp.cot, sp.sec, sp.csc)
@@ -1365,22 +1652,9 @@ def _solve_with_budget(eqs, unknowns, timeout):
     """sympy.solve(eqs, unknowns, dict=True), stopped after ``timeout`` seconds."""
     if timeout is None:
         return sp.solve(eqs, unknowns, dict=True)
-    import signal
-    import threading
-
-    usable = (hasattr(signal, "setitimer") and threading.current_thread() is
-              threading.main_thread() and signal.getitimer(signal.ITIMER_REAL)[0] == 0)
-    if usable:
-        def _ring(signum, frame):
-            raise _Timeout
-
-        previous = signal.signal(signal.SIGALRM, _ring)
-        try:
-            signal.setitimer(signal.ITIMER_REAL, timeout)
+    with _limit(time.monotonic() + timeout) as armed:
+        if armed:
             return sp.solve(eqs, unknowns, dict=True)
-        finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, previous)
     return _solve_in_child(eqs, unknowns, timeout)
 
 
