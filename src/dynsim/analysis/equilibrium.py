@@ -845,6 +845,8 @@ def _verified(sols, eqs, unknowns) -> list[dict]:
 def _vanishes(e, sol) -> bool:
     """Whether an expression is zero at a point, to 1e-20 of the size of its terms."""
     e = sp.expand(e)
+    if e.xreplace(sol) == 0:
+        return True  # exactly (K - a y^2 at y = sqrt(K/a))
     try:
         # the sum at 50 digits (its terms can cancel to far below a double's rounding)
         value = complex(sp.N(e.xreplace(sol), 50))
@@ -1404,6 +1406,8 @@ def _holds(conds, sol) -> bool | None:
         try:
             v = c.subs(sol)
             if v not in (sp.true, sp.false):
+                v = _numeric_verdict(v)
+            if v not in (sp.true, sp.false):
                 v = sp.simplify(v)
         except TypeError:  # a comparison of a non-real value: not in any real region
             return False
@@ -1412,6 +1416,24 @@ def _holds(conds, sol) -> bool | None:
         if v != sp.true:
             verdict = None
     return verdict
+
+
+def _numeric_verdict(rel):
+    """A comparison of numbers decided at 50 digits when its sides differ by more than
+    1e-30 of their size (the real roots of a cubic against a kink: SymPy's simplify of
+    such a comparison goes through minpoly and can take minutes); else ``rel`` itself."""
+    if not isinstance(rel, sp.core.relational.Relational) or rel.free_symbols:
+        return rel
+    try:
+        a, b = complex(sp.N(rel.lhs, 50)), complex(sp.N(rel.rhs, 50))
+        d = sp.N(rel.lhs - rel.rhs, 50)
+        dc = complex(d)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return rel
+    size = max(abs(a), abs(b), 1e-300)
+    if not np.isfinite(size) or abs(dc.imag) > 1e-30 * size or abs(dc.real) <= 1e-30 * size:
+        return rel
+    return sp.true if rel.func(dc.real, 0) else sp.false
 
 
 def _proven_unsolvable(eqs, unknowns, timeout) -> bool:

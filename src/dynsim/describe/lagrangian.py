@@ -168,7 +168,8 @@ class Lagrangian:
         forces of ``loads`` ((point, force) or (frame, torque) pairs), and D as given.
         sympy.physics.mechanics Particles and RigidBodies are accepted too, with its
         ReferenceFrame as ``frame`` and a fixed point as ``origin`` for gravity; their
-        dynamicsymbols become dynsim coordinates of the same names."""
+        dynamicsymbols become dynsim coordinates of the same names, in the bodies and in
+        ``constraints=``, ``nonholonomic=`` and ``D`` alike."""
         bodies = list(bodies)
         if not bodies:
             raise ModelError("from_bodies: give at least one ds.Particle or ds.RigidBody")
@@ -187,6 +188,11 @@ class Lagrangian:
             coordinates = [from_mechanics(q) for q in coordinates]
         _, _, forces = energies(bodies[:0] if not _is_mechanics(frame) else bodies, frame,
                                 None, loads, coordinates, origin=origin)
+        if _is_mechanics(frame):
+            # the constraints and D are written in the same dynamicsymbols as the bodies
+            constraints = _from_mechanics_rows(constraints)
+            nonholonomic = _from_mechanics_rows(nonholonomic)
+            D = from_mechanics(D)
         return cls(T, V, D, forces={q: Q for q, Q in forces.items() if Q != 0},
                    coordinates=coordinates, constraints=constraints,
                    nonholonomic=nonholonomic)
@@ -807,3 +813,12 @@ def _constraints(table: SymbolTable, exprs, coords) -> Constraints | None:
 
 
 __all__ = ["Lagrangian", "Derivation", "DerivationStep"]
+
+
+def _from_mechanics_rows(rows):
+    """Constraint rows written in sympy.physics.mechanics' dynamicsymbols, in dynsim's
+    coordinates (each row an expression, or an Eq between two)."""
+    if rows is None:
+        return None
+    return [from_mechanics(r) if isinstance(r, sp.Basic | int | float) else r
+            for r in rows]
