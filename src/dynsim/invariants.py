@@ -55,15 +55,17 @@ def _kind(model, k: int) -> str:
 def check_point(model, pt: dict, what: str, tol: float = TOL) -> None:
     """Refuse a point (backend symbol -> value, states, parameters and t) off an invariant:
     numerically when it evaluates to numbers, exactly otherwise (undecidable: refused)."""
-    names = labels(model)
     for k, h in enumerate(model.invariants):
-        v = h.subs(pt)
+        # the values of the symbols h holds only, and the invariant formatted only for an
+        # error (str of a bicycle's constraint and its velocity form took minutes)
+        own = {s: pt[s] for s in h.free_symbols if s in pt}
+        v = h.subs(own)
         if v == 0:
             continue
         if not v.free_symbols:
             r = as_float(v)
             terms = terms_of(h)
-            scale = sum(abs(as_float(a.subs(pt))) for a in terms)
+            scale = sum(abs(as_float(a.subs(own))) for a in terms)
             if np.isfinite(r) and abs(r) <= tol * scale:
                 continue
             shown = f"{r:.6g}"
@@ -75,13 +77,19 @@ def check_point(model, pt: dict, what: str, tol: float = TOL) -> None:
             if vs.is_zero is None:
                 raise ModelError(
                     f"{what}: cannot decide whether the point satisfies {_kind(model, k)} "
-                    f"{names[k]} (it leaves {shown} there); give numeric params=..."
+                    f"{_label(model, k)} (it leaves {shown} there); give numeric params=..."
                 )
         raise ModelError(
-            f"{what}: the point is off {_kind(model, k)} {names[k]}: it is {shown} there, "
-            "not 0. The states of a model formed with constraints='multipliers' must lie on "
-            "their constraints (positions and velocities): choose a point on them"
+            f"{what}: the point is off {_kind(model, k)} {_label(model, k)}: it is {shown} "
+            "there, not 0. The states of a model that keeps its constraints as invariants "
+            "(formed with constraints='multipliers', or holonomic constraints reduced beside "
+            "nonholonomic ones) must lie on them (positions and velocities): choose a point "
+            "on them"
         )
+
+
+def _label(model, k: int) -> str:
+    return f"{text(model.table.to_sympy(model.invariants[k]))} = 0"
 
 
 def numeric_residuals(model, parameters, x, p, t0):
@@ -159,6 +167,8 @@ def tangent_reduction(model, pt: dict, numeric: bool):
     pos = [k for k, r in enumerate(model.rates) if r is not None and r in model.x]
     vel = [model.x.index(model.rates[k]) for k in pos]
     n = len(pos)
+    if 2 * n != nx and 2 * m == m2 and numeric:
+        return _reduced_speeds_tangent(model, H)
     if 2 * n != nx or 2 * m != m2:
         raise ModelError("linearize: the constraints of this model cannot be reduced (its "
                          "states are not coordinates and their velocities); linearize the "
@@ -210,18 +220,52 @@ def tangent_reduction(model, pt: dict, numeric: bool):
     return ind, T
 
 
-def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool):
-    """(A_red, B_red, C_red, D, kept state indices): the linear model on h = 0 (see the
-    module docstring). ``off`` (an affine model away from an equilibrium) is refused: there
-    the tangent space moves along the motion and A does not map it into itself."""
-    if off:
+def _reduced_speeds_tangent(model, H):
+    """(independent state indices, T) for a model whose states are every coordinate q and
+    independent speeds u (holonomic constraints phi(q) = 0 reduced beside nonholonomic
+    ones, ``state_space(independent=)``): its invariants are phi and their rates, which
+    q' = T(q) u + c(q) makes zero for every (q, u), so the tangent space is ker Phi x R^k.
+    The dependent states are coordinates, the last first, chosen greedily where they raise
+    the rank of the constraint Jacobian (numeric H only)."""
+    Hn = np.array(H.tolist(), dtype=float)
+    nx = Hn.shape[1]
+    scale = max(float(np.abs(Hn).max(initial=0.0)), 1e-300)
+    rank = int(np.linalg.matrix_rank(Hn, tol=1e-9 * scale))
+    positions = set(getattr(model.table, "x", ()))
+    coords = [k for k, x in enumerate(model.x) if x in positions]
+    dep: list[int] = []
+    for k in reversed(coords):
+        if len(dep) == rank:
+            break
+        trial = dep + [k]
+        if np.linalg.matrix_rank(Hn[:, trial], tol=1e-9 * scale) == len(trial):
+            dep = trial
+    if len(dep) != rank:
         raise ModelError(
-            "linearize: an affine model away from an equilibrium is not available for a "
-            "model formed with constraints='multipliers' (its states are tied by the "
-            "constraints " + "; ".join(labels(model)[:len(model.invariants) // 2]) + "); "
-            "use constraints='eliminate' or independent coordinates (an angle), or "
-            "linearize at an equilibrium"
-        )
+            "linearize: the constraints " + "; ".join(labels(model)[:len(model.invariants) // 2])
+            + " are singular at this point (their Jacobian has rank below the number of "
+            "constraints), so no coordinates are independent there; linearize at another "
+            "point")
+    ind = [k for k in range(nx) if k not in dep]
+    Hd, Hi = Hn[:, dep], Hn[:, ind]
+    S = -np.linalg.lstsq(Hd, Hi, rcond=None)[0]
+    T = sp.zeros(nx, len(ind))
+    for c, k in enumerate(ind):
+        T[k, c] = 1
+    for r, k in enumerate(dep):
+        for c in range(len(ind)):
+            T[k, c] = sp.Float(S[r, c])
+    return ind, T
+
+
+def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool, f0=None):
+    """(A_red, B_red, C_red, D, kept state indices, f0_red): the linear model on h = 0 (see
+    the module docstring). Away from an equilibrium (``off``: the affine model about a
+    steady motion, f0 = f(x0, u0) != 0) the same reduction holds when the point is on the
+    manifold, f0 is tangent to it (H f0 = 0) and A maps its tangent space into itself,
+    which the residual check below decides (upright straight running of a bicycle: the
+    coordinates that advance, x, y and the wheel angles, are not in the constraint); where
+    it does not, the tangent space moves along the motion, and the model is refused."""
     ind, T = tangent_reduction(model, pt, numeric)
     AT = A * T
     A_red = AT.extract(ind, list(range(T.cols)))
@@ -230,11 +274,23 @@ def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool):
     # that the point's tangent space is invariant, so that dropping the dependent rows
     # loses nothing
     residues = [AT - T * A_red, B - T * B_red]
+    f0_red = None
+    if f0 is not None:
+        f0_red = f0.extract(ind, [0])
+        residues.append(f0 - T * f0_red)
     if numeric:
         size = 1.0 + max((abs(float(e)) for Mx in (A, B) for e in Mx), default=0.0)
         ok = all(abs(float(e)) <= 1e-8 * size for R in residues for e in R)
     else:
         ok = all(sp.simplify(e) == 0 for R in residues for e in R)
+    if not ok and off:
+        raise ModelError(
+            "linearize: at this steady motion the linear model does not keep the tangent "
+            "space of the constraints " + "; ".join(labels(model)[:len(model.invariants) // 2])
+            + " (it moves along the motion: the advancing coordinates enter the "
+            "constraints), so no affine model in independent coordinates exists here; "
+            "linearize at an equilibrium, or in coordinates that the constraints leave free"
+        )
     if not ok:
         raise ModelError(
             "linearize: the linear model does not keep the constraints "
@@ -247,7 +303,7 @@ def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool):
     C_red = C * T
     if not numeric:
         C_red = C_red.applyfunc(sp.cancel)
-    return A_red, B_red, C_red, D, ind
+    return A_red, B_red, C_red, D, ind, f0_red
 
 
 # -- simulation ----------------------------------------------------------------------------

@@ -154,8 +154,15 @@ class ImplicitModel:
     @property
     def depends_on_time(self) -> bool:
         """True when t appears explicitly in E or phi (a time-varying model)."""
-        tt = self.time
-        return any(e.has(tt) for e in [*self.phi, *self.E.values()])
+        found = self.__dict__.get("_depends_on_time")
+        if found is None:
+            # free_symbols (one pass in the backend's C++) rather than has(): a large 3D
+            # model's has() walked every entry in Python for minutes
+            tt = self.time
+            found = any(not e.is_Number and tt in e.free_symbols
+                        for e in [*self.phi, *self.E.values()])
+            object.__setattr__(self, "_depends_on_time", found)
+        return found
 
     @property
     def switching_surfaces(self) -> list:

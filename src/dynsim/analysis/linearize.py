@@ -258,7 +258,9 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         arrays = tuple(_read_only(M) for M in (A, B.reshape(n, m), _array(Cb, len(G), n),
                                                 _array(Db, len(G), m)))
     if model.invariants:  # the linearization on the constraint manifold, in its coordinates
-        A_s, B_s, C, D, keep = on_manifold(model, pt, numeric, A_s, B_s, C, D, off)
+        A_s, B_s, C, D, keep, f0_red = on_manifold(model, pt, numeric, A_s, B_s, C, D, off,
+                                                   f0)
+        f0 = f0_red if off else f0
     return LinearModel(
         A=A_s, B=B_s, C=C, D=D,
         state_names=tuple(model.state_names[k] for k in keep),
