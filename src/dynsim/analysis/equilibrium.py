@@ -285,7 +285,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     out, free, stuck, touching, conditions = [], [], [], [], []
     maybe = indeterminate = False
     flagged = []
-    notes: set = set()
+    notes: set = {"floats"} if had_floats else set()
     # every stage (the solves, and the region and realness tests after them, whose
     # simplify and minpoly can run for minutes too) is inside the one time budget
     symbolic = any(e.free_symbols - set(unknowns) - set(forces) for e in [*eqs, *gaps])
@@ -629,6 +629,8 @@ def _solve_exact(eqs, unknowns, deadline, notes=None) -> list[dict]:
             notes.add("trig-incomplete")
         complete = _polynomial_real_solutions(eqs, unknowns)
         if complete is not None:
+            if notes is not None and "floats" in notes:
+                return complete  # given as floats, the answer is floats: no exact forms
             return _with_exact_forms(complete, eqs, unknowns, deadline)
         sols = _solve_with_budget(eqs, unknowns, _remaining(deadline))
         if not sols and not _proven_unsolvable(eqs, unknowns, _remaining(deadline)):
