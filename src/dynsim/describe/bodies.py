@@ -448,6 +448,16 @@ class Point:
         return f"Point({self.name})"
 
 
+def _check_mass(mass, what: str) -> None:
+    """Refuse a mass that is negative or not real (a number, or a symbol whose assumptions
+    make it so): the kinetic energy would not be positive, and the mass matrix indefinite
+    or singular, which would be reported later in terms of the coordinates. (A massless
+    body or point, mass 0, is allowed.)"""
+    if mass.is_negative or (mass.is_number and mass.is_real is False):
+        raise ModelError(f"{what} has mass {mass}: a mass must not be negative; give its "
+                         "mass (a positive number or parameter)")
+
+
 class Particle:
     """A point mass m at a point."""
 
@@ -455,8 +465,9 @@ class Particle:
         if not isinstance(point, Point):
             raise ModelError(f"Particle: {point!r} is not a ds.Point")
         self.mass, self.point = sp.sympify(mass), point
-        self._m = kinematic(mass, "a particle's mass")
         self.name = name or point.name
+        _check_mass(self.mass, f"the particle {self.name}")
+        self._m = kinematic(mass, "a particle's mass")
 
     def _kinetic_energy(self, frame: Frame):
         v = self.point.velocity(frame)
@@ -475,8 +486,9 @@ class RigidBody:
         if not isinstance(center, Point) or not isinstance(frame, Frame):
             raise ModelError("RigidBody(mass, center: ds.Point, frame: ds.Frame, inertia)")
         self.mass, self.center, self.frame = sp.sympify(mass), center, frame
-        self._m = kinematic(mass, "a body's mass")
         self.name = name or frame.name
+        _check_mass(self.mass, f"the rigid body {self.name}")
+        self._m = kinematic(mass, "a body's mass")
         self.inertia = _inertia(inertia, self.name)
         self._I = se.DenseMatrix(3, 3, [kinematic(e, f"the inertia of {self.name}")
                                         for e in self.inertia])

@@ -147,6 +147,7 @@ class Lagrangian:
 
             rows, table = on_best_backend(checked)
             object.__setattr__(self, "_checking_table", table)
+            _refuse_dependent_rows(rows[0], table)
             if len(nonholonomic) + len(constraints) >= len(coordinates):
                 raise ModelError(f"{len(nonholonomic)} nonholonomic and {len(constraints)} "
                                  f"holonomic constraints on {len(coordinates)} coordinates "
@@ -822,3 +823,46 @@ def _from_mechanics_rows(rows):
         return None
     return [from_mechanics(r) if isinstance(r, sp.Basic | int | float) else r
             for r in rows]
+
+
+def _refuse_dependent_rows(A, table) -> None:
+    """Refuse nonholonomic constraints A q' + b = 0 whose rows are linearly dependent at
+    two random points (so for all q but a thin set): one is a combination of the others,
+    and the reduction would count a constraint that removes no motion."""
+    if len(A) < 2:
+        return
+    n = len(A[0])
+    found = []
+    for seed in range(6):
+        vals = evaluate([e for row in A for e in row], random_point(table, seed))
+        if vals is None:
+            continue
+        M = np.asarray(vals, dtype=float).reshape(len(A), n)
+        scale = max(float(np.abs(M).max(initial=0.0)), 1e-300)
+        kept, dependent = [], None
+        for k in range(len(A)):
+            trial = M[[*kept, k]]
+            if np.linalg.matrix_rank(trial, tol=1e-9 * scale) == len(kept) + 1:
+                kept.append(k)
+            else:
+                c = np.linalg.lstsq(M[kept].T, M[k], rcond=None)[0] if kept else []
+                dependent = (k, [j for j, cj in zip(kept, c, strict=True)
+                                 if abs(cj) > 1e-9])
+                break
+        if dependent is None:
+            return  # independent at a point: independent
+        found.append(dependent)
+        if len(found) == 2:
+            break
+    if len(found) < 2 or found[0] != found[1]:
+        return
+    k, others = found[0]
+    rest = [j + 1 for j in others]
+    named = " and ".join([", ".join(map(str, rest)), str(k + 1)]) if rest else str(k + 1)
+    combo = (f"constraint {k + 1} is a combination of constraint"
+             f"{'s' if len(rest) > 1 else ''} {', '.join(map(str, rest))}" if rest
+             else f"constraint {k + 1} has no velocity in it")
+    raise ModelError(
+        f"nonholonomic constraints {named} are dependent: {combo} (their rows of velocity "
+        "coefficients are linearly dependent), so together they remove fewer motions than "
+        f"they count; give independent constraints only (drop constraint {k + 1})")

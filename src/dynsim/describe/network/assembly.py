@@ -31,7 +31,7 @@ from ..lagrangian import Lagrangian
 from . import modes
 from .circuit import Circuit
 from .electrical import Diode
-from .parts import ELECTRICAL, GROUND, Displacement, Part
+from .parts import ELECTRICAL, GROUND, Displacement, Friction, Part
 
 
 class _Assembler:
@@ -411,6 +411,7 @@ class Network:
                     f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
                     "spring or damper there, or tie it to ground"
                 )
+        self._refuse_friction_without_mass(a, vel, coord_of)
         for src, q, _ in a.sources:
             if a.T_.has(q.diff(t)):  # through a transformer, which the tree's loop check
                 caps = [p.name for p in self.parts  # does not see
@@ -437,6 +438,24 @@ class Network:
             return None
         inner = [n for br in branches for n in (br.a, br.b) if n != GROUND]
         return Circuit(branches, [*nodes, *inner], _identifier, self._open_ends)
+
+    def _refuse_friction_without_mass(self, a, vel, coord_of) -> None:
+        """Dry friction on a node without inertia is refused by name: the node's force
+        balance 0 = F - k x - Fc sign(x') does not determine its velocity (the friction
+        force would have to be solved for the rate it switches on)."""
+        for p in self.parts:
+            if not isinstance(p, Friction) or p.Fc == 0:
+                continue
+            for n in p.nodes():
+                if n not in coord_of or n not in vel:
+                    continue  # ground, or a node the inputs prescribe
+                rates = vel[n].atoms(sp.Derivative)
+                if rates and not any(a.T_.has(r) for r in rates):
+                    raise ModelError(
+                        f"{p.name}: the friction acts on node {n!r}, which has no mass (no "
+                        "inertia reaches it), so its velocity, on which the friction force "
+                        f"switches, is not determined; add a ds.Mass at {n!r} (or move the "
+                        "friction to a node with inertia)")
 
     def _kinematic(self, a: _Assembler, coords: list, coord_of: dict) -> list:
         """Drop the nodes that only follow a velocity source (a belt under a friction
