@@ -826,17 +826,20 @@ def _verified(sols, eqs, unknowns) -> list[dict]:
     when a denominator vanishes identically there.
     """
     out = []
+    parts = [sp.fraction(sp.together(e)) for e in eqs]
     for sol in sols:
+        # each value once at 60 digits (sin(2 atan(radical)) evaluated per term is slow)
+        at = {k: v if v.free_symbols or isinstance(v, sp.Set) else sp.N(v, 60)
+              for k, v in sol.items()}
         ok = True
-        for e in eqs:
-            num, den = sp.fraction(sp.together(e))
+        for num, den in parts:
             n_at, d_at = num.xreplace(sol), den.xreplace(sol)
             if d_at.free_symbols:
                 ok = sp.cancel(d_at) != 0
             else:
-                ok = not _vanishes(den, sol)
-            if ok and not n_at.free_symbols:
-                ok = _vanishes(num, sol)
+                ok = not _vanishes(den, at)
+            if ok and n_at != 0 and not n_at.free_symbols:
+                ok = _vanishes(num, at)
             if not ok:
                 break
         if ok:
@@ -846,15 +849,19 @@ def _verified(sols, eqs, unknowns) -> list[dict]:
 
 def _vanishes(e, sol) -> bool:
     """Whether an expression is zero at a point, to 1e-20 of the size of its terms."""
-    e = sp.expand(e)
-    if e.xreplace(sol) == 0:
+    at = e.xreplace(sol)
+    if at == 0:
         return True  # exactly (K - a y^2 at y = sqrt(K/a))
     try:
         # the sum at 50 digits (its terms can cancel to far below a double's rounding)
-        value = complex(sp.N(e.xreplace(sol), 50))
-        size = sum(abs(complex(sp.N(q.xreplace(sol), 20))) for q in sp.Add.make_args(e))
+        value = complex(sp.N(at, 50))
     except (TypeError, ValueError, ZeroDivisionError):
         return False
+    try:
+        size = sum(abs(complex(sp.N(q.xreplace(sol), 20)))
+                   for q in sp.Add.make_args(sp.expand(e)))
+    except (TypeError, ValueError, ZeroDivisionError):
+        size = 1.0  # terms in symbols that cancel: judged against 1
     if not (np.isfinite(size) and np.isfinite(value.real) and np.isfinite(value.imag)):
         return False
     return abs(value) <= 1e-20 * size if size else True
