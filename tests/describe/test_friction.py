@@ -261,3 +261,19 @@ def test_bad_parts_are_named():
     with pytest.raises(ME, match=r"pad \(relative velocity of 'a' and 'b'\): .* holds no "
                                  r"velocity"):
         net.equations()
+
+
+def test_friction_on_a_node_without_mass_is_refused_by_part_and_node():
+    """Reliability FR16: a spring, a force and dry friction on node x with no mass leave
+    x' undetermined; the refusal names the friction part and the node."""
+    k = ds.parameters("k")
+    F = ds.inputs("F")
+    net = ds.Network("n").add(ds.Spring(k, "x", "ground"), ds.Force(F, "x"),
+                              ds.Friction(1.0, "x", name="fr"))
+    with pytest.raises(ds.ModelError, match=r"fr: the friction acts on node 'x', which has no "
+                                            r"mass.*add a ds.Mass at 'x'"):
+        net.state_space()
+    m = ds.parameters("m")
+    ok = ds.Network("n").add(ds.Mass(m, "x"), ds.Spring(k, "x", "ground"), ds.Force(F, "x"),
+                             ds.Friction(1.0, "x", name="fr"))
+    assert "x" in ok.state_space().state_names
