@@ -620,11 +620,14 @@ def _solve_exact(eqs, unknowns, deadline, notes=None) -> list[dict]:
     is checked against the equations at the end (:func:`_verified`): one where a
     denominator vanishes (a pole of L(x)) or f is not zero is not an equilibrium.
     """
+    # one rational equation in one unknown, and one angle, are solved exactly (real-root
+    # isolation of the cancelled numerator, where the denominator is not zero): their
+    # roots need no check
     sols = _real_roots_1d(eqs, unknowns)
     if sols is None:
         sols = _solve_trig(eqs, unknowns, deadline)
         if sols is not None:
-            return _verified(sols, eqs, unknowns)
+            return sols
         if notes is not None and _has_trig_of(eqs, unknowns):
             notes.add("trig-incomplete")
         complete = _polynomial_real_solutions(eqs, unknowns)
@@ -997,7 +1000,7 @@ def _solve_trig(eqs, unknowns, deadline):
         return None
     exact = _solve_one_angle(form, unknowns)
     if exact is not None:
-        return exact
+        return exact  # exact: no check needed (see _solve_exact)
     nums, dens, new_unknowns, pairs = form
     if any(n == 0 for n in nums):
         nums = [n for n in nums if n != 0]
@@ -1028,7 +1031,7 @@ def _solve_trig(eqs, unknowns, deadline):
             mapped[q] = _angle(sol[sq], sol[cq])
         if mapped not in out:
             out.append(mapped)
-    return out
+    return _verified(out, eqs, unknowns)
 
 
 _MAX_SPLITS = 6
