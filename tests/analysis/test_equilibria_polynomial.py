@@ -150,3 +150,16 @@ def test_the_time_budget_covers_every_stage_not_only_the_solve(monkeypatch):
         ss.equilibria(inputs={r: 0}, params=vals, timeout=2)
     assert time.monotonic() - t0 < 30
     assert "numeric params" not in str(info.value)
+
+
+def test_a_symbolic_solve_that_misses_roots_is_flagged_at_sampled_parameters():
+    """The check of SymPy's symbolic solutions: x^2 + y^2 = r^2, x = y has two real points
+    for every r > 0; a list holding one of them is caught, the full list is not."""
+    x, y = sp.symbols("x y", real=True)
+    r = ds.parameters("r", positive=True)
+    eqs = [x**2 + y**2 - r**2, x - y]
+    both = [{x: r / sp.sqrt(2), y: r / sp.sqrt(2)}, {x: -r / sp.sqrt(2), y: -r / sp.sqrt(2)}]
+    assert not eqmod._missed_at_samples(eqs, [x, y], both)
+    assert eqmod._missed_at_samples(eqs, [x, y], both[:1])
+    eq = ds.StateSpace(eqs, [x, y]).equilibria()
+    assert len(eq) == 2 and "incomplete" not in eq.reason

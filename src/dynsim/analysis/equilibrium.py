@@ -177,8 +177,18 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     Exactly the real solutions are kept. Floats in the equations are first made exact
     rationals (0.1 -> 1/10), so that roots are neither lost nor invented by rounding, and
     the solutions are given back as floats. One polynomial equation in one unknown is
-    solved by real-root isolation (sympy.real_roots: exact); otherwise a numeric solution
-    is real when SymPy proves it, or when its imaginary part vanishes to 50 digits. A
+    solved by real-root isolation (sympy.real_roots: exact). A system of several, rational
+    in the states with numbers for coefficients (numeric params= and inputs=), is solved
+    completely: denominators cleared with their zeros removed by saturation, a Groebner
+    basis, exact real roots of its univariate polynomial and back-substitution at 80
+    digits (:func:`_polynomial_real_solutions`; the solenoid transducer of seed 001, whose
+    current enters through 1/L(x), has its four). Otherwise a numeric solution
+    is real when SymPy proves it, or when its imaginary part vanishes to 50 digits; where
+    the coefficients are symbols, SymPy's solve is checked at random values of them
+    against the complete count, and ``reason`` says when it gave fewer (the list may then
+    be incomplete). Every solution is checked against f at the end: one at which an
+    equation has a pole (a root of a cleared numerator where 1/L(x) = 0) or a nonzero
+    residual (beyond 1e-20 of the size of its terms, at 50 digits) is not listed. A
     solution in symbolic parameters or inputs is dropped when it is not real for any of
     their values (under their assumptions) and kept when it may be; ``reason`` then says
     so. For one polynomial of degree 2 or 3 in one unknown (after equations such as v = 0),
@@ -246,11 +256,15 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     is a held memory too, but it is not decided here: equilibria are conditional on it,
     as on a parameter, and ``reason`` says so.
 
-    SymPy's solve can run for minutes on systems without a closed form: after ``timeout``
-    seconds (None: no limit) the search stops with an :class:`EquilibriumError` that
-    points to :func:`trim`. On the main thread the limit is a SIGALRM timer; elsewhere
-    (another thread, or a timer already in use) the solve runs in a fresh Python process
-    that is ended at the limit (about a second more for its start-up).
+    SymPy's solve can run for minutes on systems without a closed form, and so can its
+    simplify and minpoly in the region and realness tests after it: after ``timeout``
+    seconds (None: no limit) the search stops, at whatever stage, with an
+    :class:`EquilibriumError` that points to :func:`trim`. On the main thread the limit is
+    a SIGALRM timer over the whole search (comparisons of numbers with a kink are decided
+    at 50 digits first, so they rarely need SymPy's simplify); elsewhere (another thread,
+    or a timer already in use) each solve runs in a fresh Python process that is ended at
+    the limit (about a second more for its start-up), and the other stages check the
+    budget between steps.
     """
     if timeout is not None and not (isinstance(timeout, int | float) and timeout > 0):
         raise ModelError(f"equilibria: timeout={timeout!r}; give a positive number of "
@@ -390,6 +404,12 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                 "assumptions: probably never real, which no sample can prove)")
         if _has_trig_of(eqs, unknowns) and "trig-incomplete" not in notes:
             reasons.append("(angles are listed once, in (-pi, pi]; each repeats every 2*pi)")
+    if "incomplete" in notes:
+        reasons.append(
+            "(at sampled values of the parameters SymPy's solve gave fewer real equilibria "
+            "than the equations have, so this list may be incomplete: give numeric params= "
+            "(and inputs=), with which a rational system is solved completely, or check "
+            "with .trim(guess=...))")
     if "trig-incomplete" in notes:
         reasons.append(
             "(the equations hold trigonometric functions of the states in a form that is "
@@ -641,7 +661,47 @@ def _solve_exact(eqs, unknowns, deadline, notes=None) -> list[dict]:
             # with symbolic coefficients): that is no proof that there are none
             raise NotImplementedError("SymPy's solve returned no solution, which does "
                                       "not prove that there is none")
-    return _verified(sols, eqs, unknowns)
+        sols = _verified(sols, eqs, unknowns)
+        if notes is not None and _missed_at_samples(eqs, unknowns, sols):
+            notes.add("incomplete")
+    return sols
+
+
+def _missed_at_samples(eqs, unknowns, sols, tries: int = 3) -> bool:
+    """Whether SymPy's solutions of a rational system in symbolic parameters miss real
+    roots: at random rational values of the parameters (within their assumptions) the
+    complete count (:func:`_polynomial_real_solutions`) exceeds the number of distinct real
+    points the solutions give there. Evidence of a loss, which the caller reports; False
+    when no sample can be judged."""
+    syms = sorted(set().union(*(e.free_symbols for e in eqs)) - set(unknowns), key=str)
+    if not syms or not all(e.is_rational_function(*unknowns) for e in eqs):
+        return False
+    rng = np.random.default_rng(11)
+    for _ in range(tries):
+        vals = {}
+        for s_ in syms:
+            mag = sp.Rational(int(rng.integers(1, 60)), int(rng.integers(1, 12)))
+            vals[s_] = -mag if (s_.is_negative or s_.is_nonpositive) else (
+                mag if (s_.is_positive or s_.is_nonnegative or rng.random() < 0.5) else -mag)
+        ref = _polynomial_real_solutions([e.xreplace(vals) for e in eqs], unknowns)
+        if ref is None:
+            continue
+        seen = []
+        for sol in sols:
+            if any(u not in sol for u in unknowns):
+                return False  # a family: not comparable with points
+            try:
+                point = [complex(sp.N(sol[u].xreplace(vals), 30)) for u in unknowns]
+            except (TypeError, ValueError, ZeroDivisionError):
+                continue
+            if not all(np.isfinite(z.real) and abs(z.imag) <= 1e-12 * max(1.0, abs(z.real))
+                       for z in point):
+                continue
+            if not any(np.allclose([z.real for z in point], q, rtol=1e-9, atol=1e-12)
+                       for q in seen):
+                seen.append([z.real for z in point])
+        return len(seen) < len(ref)
+    return False
 
 
 #: working precision (decimal digits) of the numeric back-substitution, and the relative
