@@ -284,12 +284,17 @@ def on_manifold(model, pt: dict, numeric: bool, A, B, C, D, off: bool, f0=None):
     else:
         ok = all(sp.simplify(e) == 0 for R in residues for e in R)
     if not ok and off:
+        pairs = [k for k, r in enumerate(model.rates) if r is not None and r in model.x]
+        remedy = ("use constraints='eliminate' or independent coordinates (an angle), or "
+                  "linearize at an equilibrium" if 2 * len(pairs) == len(model.x) else
+                  "linearize at an equilibrium, or in coordinates that the constraints "
+                  "leave free")
         raise ModelError(
-            "linearize: at this steady motion the linear model does not keep the tangent "
-            "space of the constraints " + "; ".join(labels(model)[:len(model.invariants) // 2])
-            + " (it moves along the motion: the advancing coordinates enter the "
-            "constraints), so no affine model in independent coordinates exists here; "
-            "linearize at an equilibrium, or in coordinates that the constraints leave free"
+            "linearize: at this point, away from an equilibrium, the linear model does not "
+            "keep the tangent space of the constraints "
+            + "; ".join(labels(model)[:len(model.invariants) // 2])
+            + " (it moves along the motion: the coordinates that change enter the "
+            f"constraints), so there is no affine model in independent coordinates; {remedy}"
         )
     if not ok:
         raise ModelError(

@@ -318,6 +318,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
                 found = _solve_cases(case, case_unknowns, deadline, notes, held)
                 counted = _counted_verdicts(case, case_unknowns, [sol for sol, _ in found])
                 for (sol, sure), known in zip(found, counted, strict=True):
+                    _remaining(deadline)  # (off the main thread, no timer: checked here)
                     verdict = _is_real_solution(sol, case_unknowns) if known is None else known
                     if verdict is False:
                         continue
@@ -858,7 +859,9 @@ def _with_exact_forms(complete, eqs, unknowns, deadline) -> list[dict]:
     point where its solve finds one within a short budget (it may find fewer points: the
     numeric ones are complete)."""
     try:
-        with _limit(time.monotonic() + _EXACT_FORMS_BUDGET):
+        with _limit(time.monotonic() + _EXACT_FORMS_BUDGET) as armed:
+            if not armed:
+                return complete  # no timer here (another thread): no unbounded solve
             exact = sp.solve(eqs, unknowns, dict=True)
     except _Timeout:
         _remaining(deadline)  # the whole budget, not only this one, ran out: stop
@@ -1134,6 +1137,7 @@ def _solve_cases(eqs, unknowns, deadline, notes=None,
         case = [e.xreplace({node: value}) for e in eqs] + extra
         case = [e for e in case if e != 0] or [sp.S.Zero]
         for sol, sure in _solve_cases(case, unknowns, deadline, notes, held):
+            _remaining(deadline)
             verdict = _holds(conds, sol)
             if verdict is not False:
                 out.append((sol, sure and verdict is True))

@@ -864,5 +864,6 @@ def _refuse_dependent_rows(A, table) -> None:
              else f"constraint {k + 1} has no velocity in it")
     raise ModelError(
         f"nonholonomic constraints {named} are dependent: {combo} (their rows of velocity "
-        "coefficients are linearly dependent), so together they remove fewer motions than "
-        f"they count; give independent constraints only (drop constraint {k + 1})")
+        "coefficients are linearly dependent: redundant), so together they remove fewer "
+        f"motions than they count; give independent constraints only (drop constraint "
+        f"{k + 1})")
