@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import sympy as sp
 
 import dynsim as ds
@@ -100,3 +102,29 @@ def test_large_mass_matrices_print_in_implicit_form():
     np_f = (E.subs(vals).inv() * phi.subs(vals)).subs({s: 1 for s in ss.parameters})
     got = ss.f.subs(vals).subs({s: 1 for s in ss.parameters})
     assert all(abs(float(a - b)) < 1e-12 for a, b in zip(got, np_f))
+
+
+@settings(max_examples=25, deadline=None)
+@given(bad=st.sampled_from([sp.nan, sp.oo, -sp.oo, sp.zoo]),
+       where=st.sampled_from(["rate", "output", "mass"]))
+def test_a_nonfinite_coefficient_in_a_hand_written_model_is_refused(bad, where):
+    """Review F-3, the same class as in H: a NaN or infinity in a rate, an output or E
+    (x' = nan*x folds to x' = nan) is refused naming the entry, never simulated."""
+    x, y = sp.symbols("x y", real=True)
+    names = {"rate": r"f\[0\]", "output": "output z", "mass": r"E\[0, 0\]"}
+    with pytest.raises(ds.ModelError, match=names[where] + ".*(NaN|infinit)"):
+        if where == "rate":
+            ds.StateSpace([bad * x + 1, -y], [x, y])
+        elif where == "output":
+            ds.StateSpace([-x, -y], [x, y], outputs={"z": bad * x})
+        else:
+            ds.StateSpace.from_implicit([[1 + bad * x**2, 0], [0, 1]], [-x, -y], [x, y])
+
+
+def test_a_switched_models_no_law_guard_is_not_a_nonfinite_coefficient():
+    """The NaN value of a switched model's Piecewise guard (no mode holds there) is where
+    the model holds, not a coefficient: Switched models still build."""
+    x = sp.Symbol("x", real=True)
+    sw = sp.Piecewise((-x, x > 0), (-2 * x, x <= 0), (sp.nan, True), evaluate=False)
+    ss = ds.StateSpace([sw], [x])
+    assert ss.state_names == ["x"]

@@ -467,6 +467,45 @@ _STEPS_SP = (sp.sign, sp.Abs, sp.floor, sp.ceiling)
 _STEPS_SE = (se.sign, se.Abs, se.floor, se.ceiling)
 
 
+_NONFINITE = (sp.nan, sp.zoo, sp.oo, sp.S.NegativeInfinity)
+
+
+def nonfinite_term(expr) -> sp.Basic | None:
+    """The first NaN or infinity (sp.nan, sp.oo, -sp.oo, sp.zoo) in a user expression,
+    or None. SymPy folds such a coefficient into the whole term (nan*p**2/2 + q**2/2 is
+    nan, and its derivatives are 0: a model without motion), so it must be caught in what
+    the user wrote, before anything is derived from it. A NaN that is a Piecewise's value
+    (the "no law here" guard of a switched model, :func:`dynsim.switched.Switched`) is a
+    statement about where the model holds, not a coefficient, and is left alone."""
+    if not isinstance(expr, sp.Basic):
+        return None
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if e in _NONFINITE:
+            return e
+        if isinstance(e, sp.Piecewise):
+            for value, cond in e.args:
+                if value is not sp.nan:
+                    stack.append(value)
+                stack.append(cond)
+        elif not e.is_Atom:
+            stack.extend(e.args)
+    return None
+
+
+def refuse_nonfinite(expr, what: str) -> None:
+    """A ModelError naming ``what`` when it holds NaN or an infinity (see
+    :func:`nonfinite_term`)."""
+    bad = nonfinite_term(expr)
+    if bad is None:
+        return
+    shown = (f"is {bad}: SymPy folds a term with a NaN or infinite coefficient into the "
+             "whole expression" if bad == expr else f"= {expr} holds {bad}, NaN or an infinity")
+    raise ModelError(f"{what} {shown} (a coefficient such as sp.nan, sp.oo or 1/0): give "
+                     "finite coefficients or symbols")
+
+
 def rewrite_nonsmooth(expr: sp.Basic) -> sp.Basic:
     """Non-smooth functions in the forms both backends hold natively, with the same maths.
 

@@ -26,7 +26,7 @@ from . import analysis as _analysis
 from . import simulate as _simulate
 from . import steady as _steady
 from . import units as _units
-from .algebra import SymbolTable, display_name, on_best_backend
+from .algebra import SymbolTable, display_name, on_best_backend, refuse_nonfinite
 from .errors import ModelError
 from .model import ImplicitModel, refuse_sampled, state_name, system_name
 from .printing import Printable, latex, latex_name, text
@@ -120,6 +120,9 @@ class StateSpace(Printable):
                                  f"expression per state, {what} = [{what}0, {what}1, ...] "
                                  "(a flat list)")
         states = list(states)
+        for k, e in enumerate(f):
+            shown = state_name(states[k]) if k < len(states) else "?"
+            refuse_nonfinite(e, f"{what}[{k}] (the rate of {shown})")
         names = [str(x) for x in states]
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
@@ -317,6 +320,7 @@ class StateSpace(Printable):
                     items.append((_output_name(o), o))
         g = {}
         for name, expr in items:
+            refuse_nonfinite(expr, f"output {name}")
             e = self.table.adopt(expr, f"output {name}")  # (a backend expression as it is)
             if self._algebraic:
                 e = e.subs(self._algebraic_velocities(e)).subs(self._algebraic)
@@ -753,6 +757,7 @@ def _mass_rows(table, E, states, xs) -> SparseRows:
     for i, row in enumerate(rows):
         entries = {}
         for j, e in enumerate(row):
+            refuse_nonfinite(sp.sympify(e), f"E[{i}, {j}]")
             b = table.to_backend(sp.sympify(e), f"E[{i}, {j}]")
             held = b.free_symbols
             if (held & rates) - own or any(isinstance(table.user_of(h), Input) for h in held):

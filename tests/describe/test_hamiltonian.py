@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import sympy as sp
 
 import dynsim as ds
@@ -151,3 +153,33 @@ def test_the_double_pendulum_hamiltonian_moves_as_its_lagrangian():
     ham = H.state_space().simulate(3.0, x0={**dict(zip(ex.q, q0)), **dict(zip(H.momenta, p0))},
                                    params=vals, t_eval=te, rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(ham["q1"], lag["q1"], atol=1e-8)
+
+
+_NONFINITE = st.sampled_from([sp.nan, sp.oo, -sp.oo, sp.zoo])
+
+
+@settings(max_examples=20, deadline=None)
+@given(bad=_NONFINITE, where=st.sampled_from(["kinetic", "potential"]))
+def test_a_nonfinite_coefficient_in_h_is_refused_by_name(bad, where):
+    """Review F-3 (R_HM03): H = nan p^2/2 + q^2/2 folds to H = nan, whose derivatives are
+    0, a model without motion that simulated with status ok. Any NaN or infinity in H is
+    refused, naming H, as the Lagrangian path refuses it in T and V."""
+    q, p = ds.coordinates("q p")
+    H = bad * p**2 / 2 + q**2 / 2 if where == "kinetic" else p**2 / 2 + bad * q**2 / 2
+    with pytest.raises(ModelError, match=r"Hamiltonian: H .*(NaN|infinit)"):
+        ds.Hamiltonian(H, [q], [p])
+
+
+def test_a_nonfinite_generalized_force_is_refused_by_name():
+    """A force Q = oo p on q would enter p' as it is: refused naming the coordinate."""
+    q, p = ds.coordinates("q p")
+    with pytest.raises(ModelError, match="force on q"):
+        ds.Hamiltonian(p**2 / 2 + q**2 / 2, [q], [p], forces={q: sp.oo * p})
+
+
+def test_the_reviewed_hamiltonian_without_nan_moves_as_cos():
+    """The reference for R_HM03: H = p^2/2 + q^2/2 from q = 1 gives q(1) = cos 1."""
+    q, p = ds.coordinates("q p")
+    r = ds.Hamiltonian(p**2 / 2 + q**2 / 2, [q], [p]).state_space().simulate(
+        1, x0={"q": 1, "p": 0}, rtol=1e-10, atol=1e-12)
+    assert r["q"][-1] == pytest.approx(np.cos(1.0), abs=1e-8)

@@ -24,6 +24,7 @@ from collections.abc import Mapping, Sequence
 
 import sympy as sp
 
+from ..algebra import refuse_nonfinite
 from ..errors import ModelError
 from ..printing import Printable, latex, latex_name, text
 from ..statespace import StateSpace
@@ -43,6 +44,9 @@ class Hamiltonian(Printable):
     def __init__(self, H, coordinates: Sequence, momenta: Sequence,
                  forces: Mapping | None = None, velocities: Mapping | None = None):
         H = sp.sympify(H)
+        # SymPy folds a NaN coefficient into H = nan, whose derivatives are 0: a model
+        # without motion. The infinities likewise: refuse them as the Lagrangian does.
+        refuse_nonfinite(H, "Hamiltonian: H")
         coordinates, momenta = list(coordinates), list(momenta)
         for what, objs in (("coordinate", coordinates), ("momentum", momenta)):
             for obj in objs:
@@ -67,6 +71,7 @@ class Hamiltonian(Printable):
                 raise ModelError(f"Hamiltonian: forces has a key {key!r}, which is not one "
                                  "of the coordinates: a generalized force is keyed by its "
                                  "coordinate")
+            refuse_nonfinite(sp.sympify(Q), f"Hamiltonian: the force on {_name(key)}")
             if sp.sympify(Q).atoms(sp.Derivative):
                 raise ModelError(f"Hamiltonian: the force on {_name(key)} holds a velocity; "
                                  "write it in the coordinates and momenta")

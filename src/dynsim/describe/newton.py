@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from ..algebra import SymbolTable, display_name, on_best_backend
+from ..algebra import SymbolTable, display_name, on_best_backend, refuse_nonfinite
 from ..equations import EquationsOfMotion
 from ..errors import ModelError
 from .lagrangian import _check_coordinates
@@ -42,6 +42,8 @@ class Newton:
                                  "write the equation of motion of one coordinate")
             else:
                 eqs.append(sp.Eq(sp.sympify(e), 0))
+        for k, e in enumerate(eqs):
+            refuse_nonfinite(e.lhs - e.rhs, f"equation {k + 1}")
         self.coordinates = _check_coordinates(coordinates)
         if len(eqs) != len(self.coordinates):
             raise ModelError(
