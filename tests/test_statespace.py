@@ -128,3 +128,11 @@ def test_a_switched_models_no_law_guard_is_not_a_nonfinite_coefficient():
     sw = sp.Piecewise((-x, x > 0), (-2 * x, x <= 0), (sp.nan, True), evaluate=False)
     ss = ds.StateSpace([sw], [x])
     assert ss.state_names == ["x"]
+
+
+def test_an_output_list_naming_one_output_twice_is_refused():
+    """Review F-4's class in StateSpace: outputs=[x, 'x'] named two outputs 'x' and the
+    second replaced the first without a word; refused naming it."""
+    x = sp.Symbol("x", real=True)
+    with pytest.raises(ds.ModelError, match="output x is named twice"):
+        ds.StateSpace([-x], [x], outputs=[x, "x"])

@@ -130,6 +130,26 @@ def _own_input(block: str, signal: str) -> Input:
     return Input(f"{block}.{signal}")
 
 
+def _signal_names(names: Sequence[str], kind: str, owner: str) -> list[str]:
+    """A block's signal names, checked: identifiers (an interconnection refers to them as
+    "block.name"), each once (a dict of outputs keyed by name would keep only the last of
+    two, silently dropping a row of C)."""
+    if isinstance(names, str):
+        raise ModelError(f"{owner}: {kind}s must be a list of names such as ['y0', 'y1'], "
+                         f"not the string {names!r}")
+    names = list(names)
+    for nm in names:
+        if not (isinstance(nm, str) and nm.isidentifier()):
+            raise ModelError(f"{owner}: the {kind} name {nm!r} is not an identifier (such "
+                             "as 'u' or 'y1'): an interconnection refers to it as "
+                             f"'<system>.<{kind}>'")
+    twice = sorted({nm for nm in names if names.count(nm) > 1})
+    if twice:
+        raise ModelError(f"{owner}: {kind} {twice[0]} is named twice; give each {kind} "
+                         "its own name")
+    return names
+
+
 def _coefficients(poly, what: str, owner: str) -> list[sp.Expr]:
     if isinstance(poly, sp.Expr):
         return sp.Poly(poly, laplace_s).all_coeffs()
@@ -192,8 +212,10 @@ def LinearSystem(A, B, C, D=None, name: str = "sys", inputs: Sequence[str] | Non
     D = sp.zeros(p, m) if D is None else sp.Matrix(D)
     if D.shape != (p, m):
         raise ModelError(f"{owner}: D is {D.rows} x {D.cols}, not {p} x {m}")
-    in_names = list(inputs) if inputs is not None else [f"u{k}" for k in range(m)]
-    out_names = list(outputs) if outputs is not None else [f"y{k}" for k in range(p)]
+    in_names = _signal_names(inputs, "input", owner) if inputs is not None \
+        else [f"u{k}" for k in range(m)]
+    out_names = _signal_names(outputs, "output", owner) if outputs is not None \
+        else [f"y{k}" for k in range(p)]
     if len(in_names) != m or len(out_names) != p:
         raise ModelError(f"{owner}: {m} inputs and {p} outputs need as many names")
     us = [_own_input(name, nm) for nm in in_names]
@@ -215,6 +237,8 @@ def StateFeedback(K, states: Sequence[str], inputs: Sequence[str], x0=None, u0=N
     are the operating point the gain was designed about (default 0)."""
     K = sp.Matrix(K)
     owner = f"StateFeedback {name}"
+    states = _signal_names(states, "state", owner)
+    inputs = _signal_names(inputs, "input", owner)
     if K.shape != (len(inputs), len(states)):
         raise ModelError(f"{owner}: K is {K.rows} x {K.cols}, not {len(inputs)} x "
                          f"{len(states)} (one row per input, one column per state)")

@@ -330,6 +330,9 @@ class StateSpace(Printable):
                     rate_subs[r] = self.table.to_backend(self.f[k])
             if rate_subs:
                 e = e.subs(rate_subs)
+            if str(name) in g:  # a second entry would replace the first without a word
+                raise ModelError(f"output {name} is named twice; give each output its own "
+                                 "name")
             g[str(name)] = e
         return g
 
