@@ -810,3 +810,12 @@ def test_coulomb_friction_cycle_against_simulation():
     T, peak, A1 = measured_cycle(Cm, sw, ex, pc, "hi")
     assert abs(pred.period / T - 1) < 0.01
     assert abs(pred.amplitude / A1 - 1) < 0.03
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_a_nonfinite_coefficient_in_g_is_named(bad):
+    """DF14: 1/(s (s + nan) (s + 2)) folds to nan and was reported as 'G(s) = nan is
+    zero: there is no loop'; the NaN (or infinity) is named instead."""
+    s = ds.s
+    with pytest.raises(ds.ModelError, match="G\\(s\\) holds (NaN|an infinity)"):
+        ds.limit_cycles(1 / (s * (s + bad) * (s + 2)), "relay", D=1)

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from ..algebra import nonfinite_term
 from ..errors import ModelError
 from ..symbols import s as laplace_s
 from .linear import LinearModel
@@ -675,6 +676,13 @@ def _siso(linear, input, output) -> tuple[list, list]:
         where = f"G(s) = {G}"
     if not isinstance(G, sp.Expr):
         raise ModelError(f"limit_cycles: {where} is not an expression in ds.s")
+    bad = nonfinite_term(G)
+    if bad is not None:
+        # SymPy folds the whole G to nan; "G is zero" or "no symbol s" would follow
+        kind = "NaN" if bad is sp.nan else "an infinity"
+        shown = "G(s)" if where.startswith("G(s)") else where
+        raise ModelError(f"limit_cycles: {shown} holds {kind} (a coefficient such as "
+                         "float('nan') or sp.oo): give finite coefficients")
     others = G.free_symbols - {laplace_s}
     if others:
         names = ", ".join(sorted(str(x) for x in others))
