@@ -48,6 +48,7 @@ def test_ball_stopped_dead_on_the_floor_never_falls_through(ball, method):
     with pytest.raises(ds.SimulationError, match="Zeno") as info:
         ss.simulate(3.0, x0={h: 1.0, "h_dot": 0.0}, params={g: 9.81}, events=[floor],
                     method=method)
+    assert "ds.Stop" in str(info.value)  # a bounce written as an event: a contact fits
     part = info.value.result
     assert part.t[-1] == pytest.approx(np.sqrt(2 / 9.81), abs=1e-3)
     assert part["h"].min() > -1e-6

@@ -40,3 +40,19 @@ def test_an_infinite_jacobian_is_named_for_radau():
     assert ss.simulate(1, x0={x: 0.0}, method="RK45")["x"][-1] == 0.0
     with pytest.raises(ds.SimulationError, match=r"Jacobian .* NaN or Inf .* try method='RK45'"):
         ss.simulate(1, x0={x: 0.0}, method="Radau")
+
+
+def test_a_twisting_law_zeno_stop_gives_the_hints_of_a_switching_law():
+    """NS17: x'' = -2 sign(x) - sign(x') converges in finite time after infinitely many
+    switchings. The Zeno stop is right; its hint is about the switching surface (the run
+    is valid up to t, a smooth saturation goes on), not ds.Stop, which fits a bouncing
+    ball written as an event, not a model without events or contacts."""
+    xs, v = sp.symbols("xs v", real=True)
+    ss = ds.StateSpace([v, -2 * sp.sign(xs) - sp.sign(v)], [xs, v])
+    with pytest.raises(ds.SimulationError, match="Zeno") as info:
+        ss.simulate(5, x0={xs: 1.0, v: 0.0})
+    message = str(info.value)
+    assert "ds.Stop" not in message
+    assert "switching surface" in message and "tanh" in message
+    part = info.value.result  # the state converges to the origin at the accumulation
+    assert abs(part["xs"][-1]) < 1e-6 and abs(part["v"][-1]) < 1e-6

@@ -1121,7 +1121,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         rate = (_rate_at_failure(prep, keep, cb, run, len(model.states))
                 if status is Status.SMALL_STEP else float("nan"))
         message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block,
-                                    _surface_names(prep, model), prep.code.labels)
+                                    _surface_names(prep, model), prep.code.labels,
+                                    prep.code.kinds, len(events))
                    if status.failed else "")
         if status.failed and _no_law_at_failure(prep, keep, cb, run, model):
             message = _no_mode_message(run, model)
@@ -1297,10 +1298,44 @@ def _surface_names(prep, model) -> list[str]:
             for s in prep.code.surfaces]
 
 
+def _zeno_hint(run, surfaces, labels, kinds, n_events: int) -> str:
+    """What to do about accumulating events, by what the last one was: a user event (a
+    bounce written as an event with a reset), a contact's impacts, a relay's switchings
+    or a non-smooth function's surface (a finite-time convergent switching law)."""
+    ng = len(surfaces)
+    last = run.ev_k[run.n_ev - 1] if run.n_ev else -1
+    if ng <= last < ng + n_events:
+        return ("a bouncing ball that comes to rest is a contact: ds.Stop(node, lower=..., "
+                "restitution=e) ends its bounces in resting contact; otherwise make the "
+                "event terminal, or stop the run before t")
+    # a surface's own crossing, or the state starting or ending to slide on it
+    j = last if 0 <= last < ng else (last - ng - n_events) % ng if ng and last >= 0 else -1
+    kind = kinds[j] if 0 <= j < len(kinds) else None
+    label = labels[j] if 0 <= j < len(labels) and labels[j] else None
+    if kind in (_KIND.CONTACT, _KIND.GAP):
+        return (f"the impacts on {label or 'a contact'} accumulate faster than they can be "
+                "resolved; the result holds the motion up to there (a restitution closer "
+                "to 0 brings the contact to rest sooner)")
+    if kind == _KIND.HYST:
+        return (f"the relay {label or ''} switches ever faster (chatter): widen its "
+                "hysteresis band, or check the sign of its feedback").replace("  ", " ")
+    if kind == _KIND.PLAIN and 0 <= j < ng:
+        return (f"the switching surface {surfaces[j]} = 0 is crossed ever faster: a "
+                "switching law that converges in finite time (x'' = -a sign(x) - b "
+                "sign(x'), a twisting controller, settles at t after infinitely many "
+                "switchings) or chatter; the run up to t is valid, and the state there is "
+                "where the switchings converge. To go on past t, replace the sign by a "
+                "smooth saturation (tanh(s/eps)) or start a new run there")
+    return "the result holds the run up to there; stop the run before t"
+
+
 def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
-                     mass_block: int = 0, surfaces=(), labels=()) -> str:
+                     mass_block: int = 0, surfaces=(), labels=(), kinds=(),
+                     n_events: int = 0) -> str:
     """Why the run stopped, where, and what to do; one branch per failing Status. ``rate``
-    is max |x'| at the failure point (a blow-up shows there before the state is large)."""
+    is max |x'| at the failure point (a blow-up shows there before the state is large);
+    ``kinds`` (of the surfaces) and ``n_events`` (the user's events) say what the events
+    were."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
                                shape=(max(len(model.states), 1),))[:len(model.states)]
     at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
@@ -1334,9 +1369,8 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
                 f"({at}): raise max_steps (or max_step, if it is small)")
     if status is Status.ZENO:
         return (f"events accumulate at t = {t:.10g} at ever smaller intervals (Zeno behaviour "
-                f"or chatter, {run.n_ev} events): stopped there ({at}); a bouncing ball that "
-                "comes to rest is a contact: ds.Stop(node, lower=..., restitution=e) ends "
-                "its bounces in resting contact")
+                f"or chatter, {run.n_ev} events): stopped there ({at}); "
+                + _zeno_hint(run, surfaces, labels, kinds, n_events))
     if status is Status.SINGULAR:
         return (f"the mass matrix became singular at t = {t:.10g} ({at}): a coordinate lost "
                 "its inertia there (a singular configuration)")
