@@ -747,19 +747,27 @@ def _breaks(signals, t0, t1, max_steps: int) -> np.ndarray:
 
 # ------------------------------------------------------------------------- interruption --
 class _SigintWatch:
-    """Ctrl-C during a C run on the main thread, without moving the run to another thread.
+    """Ctrl-C (SIGINT from a terminal, another process or this one) during C runs.
 
-    While C runs, the main thread cannot run Python's SIGINT handler; but that handler's
-    C part writes the signal's number to the wakeup fd (signal.set_wakeup_fd) at once. A
-    watcher thread blocked on that pipe sets the run's stop flag, which the C loop polls
-    every step; once the call returns, Python raises the KeyboardInterrupt as usual. The
-    byte is passed on to any wakeup fd that was set before (an asyncio loop's).
+    While C runs, no thread can run Python's SIGINT handler for it; but that handler's C
+    part writes the signal's number to the wakeup fd (signal.set_wakeup_fd) at once, in
+    whichever thread the signal lands. A watcher thread blocked on that pipe sets the stop
+    flag of every run in progress (each C loop polls its flag every step); a run on the
+    main thread then gets the KeyboardInterrupt as usual once its call returns. The byte
+    is passed on to any wakeup fd that was set before (an asyncio loop's).
+
+    The wakeup fd can only be set from the main thread: a main-thread run sets it for the
+    call's duration, and :meth:`install` sets it for good where nothing else holds it, so
+    that runs in other threads (a thread pool, a GUI's worker) are stopped too. A process
+    that ignores SIGINT (SIG_IGN: started with nohup, or in the background of a shell
+    without job control) never sees the signal, here as in pure Python.
     """
 
     def __init__(self):
         self.read_fd, self.write_fd = os.pipe()
         os.set_blocking(self.write_fd, False)
-        self.stop: np.ndarray | None = None
+        self.stops: dict[int, np.ndarray] = {}
+        self.lock = threading.Lock()
         self.forward = -1
         threading.Thread(target=self._watch, name="dynsim-sigint", daemon=True).start()
 
@@ -768,68 +776,113 @@ class _SigintWatch:
             data = os.read(self.read_fd, 64)
             if not data:
                 return
-            stop = self.stop
-            if stop is not None and signal.SIGINT in data:
-                stop[0] = 1
+            if signal.SIGINT in data:
+                with self.lock:
+                    for stop in self.stops.values():
+                        stop[0] = 1
             if self.forward not in (-1, self.write_fd):
                 try:
                     os.write(self.forward, data)
                 except OSError:
                     pass
 
-    def run(self, call, stop: np.ndarray) -> None:
+    def install(self) -> None:
+        """Hold the wakeup fd from now on if no one else does (main thread only)."""
         try:
-            self.forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
-        except (ValueError, OSError):  # not the main interpreter, or no pipes as wakeup fd
-            call()  # (Ctrl-C then waits for the run to end)
+            old = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
+        except (ValueError, OSError):
             return
-        self.stop = stop
+        if old not in (-1, self.write_fd):  # someone else's: leave it to them
+            signal.set_wakeup_fd(old)
+
+    def run(self, call, stop: np.ndarray) -> None:
+        """``call`` with ``stop`` set by a SIGINT; on the main thread the wakeup fd is ours
+        for the call's duration."""
+        with self.lock:
+            self.stops[id(stop)] = stop
         try:
-            call()
+            if threading.current_thread() is not threading.main_thread():
+                call()
+                return
+            try:
+                forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
+            except (ValueError, OSError):  # no pipes as wakeup fd here
+                call()
+                return
+            if forward != self.write_fd:
+                self.forward = forward
+            try:
+                call()
+            finally:
+                signal.set_wakeup_fd(forward)
         finally:
-            signal.set_wakeup_fd(self.forward)
-            self.stop = None
+            with self.lock:
+                self.stops.pop(id(stop), None)
 
 
 _watch: _SigintWatch | None = None
 _watch_lock = threading.Lock()
 
 
+def _watcher() -> _SigintWatch:
+    global _watch
+    with _watch_lock:
+        if _watch is None:
+            _watch = _SigintWatch()
+            if threading.current_thread() is threading.main_thread():
+                _watch.install()
+    return _watch
+
+
+def _forget_watcher_after_fork() -> None:
+    # the child has no watcher thread: a pipe nobody reads would swallow its Ctrl-C
+    global _watch
+    if _watch is not None:
+        try:
+            old = signal.set_wakeup_fd(-1)
+            if old != _watch.write_fd:  # pragma: no cover - someone else's: put it back
+                signal.set_wakeup_fd(old)
+        except (ValueError, OSError):  # pragma: no cover - forked from another thread
+            pass
+    _watch = None
+
+
+os.register_at_fork(after_in_child=_forget_watcher_after_fork)
+if threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGINT) not in (signal.SIG_IGN, signal.SIG_DFL, None):
+    _watcher()  # runs started later from other threads are stopped by Ctrl-C too
+
+
 def _interruptibly(calls, stop: np.ndarray, pool: ThreadPoolExecutor | None = None) -> bool:
     """Run the C calls (each polls stop[0] every step) so that Ctrl-C stops them; returns
-    whether it did. Signals reach only the main thread: there a single call runs under
-    :class:`_SigintWatch`, and the calls of a batch in its pool while this thread waits
-    (a KeyboardInterrupt sets the flag and waits for the loops to return). Elsewhere a
-    single call simply runs in this thread.
+    whether it did. A single call runs under :class:`_SigintWatch` in this thread; the
+    calls of a batch run in its pool while this thread waits, under the watch too (on the
+    main thread a KeyboardInterrupt also sets the flag and waits for the loops to
+    return).
     """
-    global _watch
-    main = threading.current_thread() is threading.main_thread()
+    watch = _watcher()
     if pool is None:
-        if not main or signal.getsignal(signal.SIGINT) in (signal.SIG_IGN, signal.SIG_DFL,
-                                                             None):
-            for call in calls:
-                call()
-            return bool(stop[0])
-        with _watch_lock:
-            if _watch is None:
-                _watch = _SigintWatch()
         try:
             for call in calls:
-                _watch.run(call, stop)
+                watch.run(call, stop)
             # the KeyboardInterrupt of a Ctrl-C is raised as soon as the call returns
         except KeyboardInterrupt:
             stop[0] = 1
         return bool(stop[0])
-    futures = [pool.submit(call) for call in calls]
-    for fut in futures:
-        while True:
-            try:
-                fut.result(timeout=0.05)
-                break
-            except FutureTimeout:
-                continue
-            except KeyboardInterrupt:
-                stop[0] = 1
+
+    def wait():
+        futures = [pool.submit(call) for call in calls]
+        for fut in futures:
+            while True:
+                try:
+                    fut.result(timeout=0.05)
+                    break
+                except FutureTimeout:
+                    continue
+                except KeyboardInterrupt:
+                    stop[0] = 1
+
+    watch.run(wait, stop)
     return bool(stop[0])
 
 
