@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dynsim as ds
 
@@ -90,3 +92,83 @@ def test_a_diode_rectifier_settles_to_the_state_a_long_scipy_run_reaches():
     ref = solve_ivp(f, (0, 30), [0.5], rtol=1e-11, atol=1e-13, max_step=2e-4)
     assert pss.state["v"] == pytest.approx(ref.y[0, -1], abs=1e-7)
     assert pss.stable is True and 0 < pss.multipliers[0] < 0.1
+
+
+# -- the period must be the inputs' (review F-2) ---------------------------------------
+@pytest.fixture(scope="module")
+def forced_lag():
+    """x' = -x + u: with u = sin(2 pi f t) one periodic solution, of period 1/f."""
+    x = sp.Symbol("x", real=True)
+    u = ds.inputs("u")
+    return ds.StateSpace([-x + u], [x], [u]), x, u
+
+
+def test_a_period_that_is_not_the_inputs_is_refused_naming_the_input(forced_lag):
+    """R_EL18: x' = -x + sin(2 pi t) has one periodic solution, of period 1, x(0) =
+    -2 pi/(1 + 4 pi^2); T = 0.7 and 2.5 were reported as 'periodic steady states'."""
+    ss, x, u = forced_lag
+    sine = ds.signals.sine(1, 1)
+    for T in (0.7, 2.5):
+        with pytest.raises(ds.ModelError, match=r"input u = sine\(.*has period 1; T = "
+                                                 f"{T:g} is not a multiple"):
+            ss.periodic_steady_state(T, guess={x: 0}, inputs={u: sine})
+    pss = ss.periodic_steady_state(1.0, guess={x: 0}, inputs={u: sine})
+    assert pss.state["x"] == pytest.approx(-2 * math.pi / (1 + 4 * math.pi**2), abs=1e-8)
+
+
+@settings(max_examples=12, deadline=None)
+@given(f=st.floats(0.5, 4.0), k=st.integers(1, 3), off=st.floats(0.05, 0.95))
+def test_multiples_of_the_period_are_periodic_and_others_refused(forced_lag, f, k, off):
+    """T = k/f is accepted, and the reported state truly repeats: a run of T from it
+    returns to it (x(T) = x(0) to the shooting's tolerance); T = (k + off)/f, not a
+    multiple, is refused."""
+    ss, x, u = forced_lag
+    sine = ds.signals.sine(1.0, f)
+    with pytest.raises(ds.ModelError, match="is not a multiple"):
+        ss.periodic_steady_state((k + off) / f, inputs={u: sine})
+    T = k / f
+    pss = ss.periodic_steady_state(T, inputs={u: sine})
+    run = pss.trajectory
+    assert run.t[-1] == pytest.approx(T)
+    assert run["x"][-1] == pytest.approx(pss.state["x"], abs=1e-7)
+    w = 2 * math.pi * f  # the closed form: x(0) = -w/(1 + w^2)
+    assert pss.state["x"] == pytest.approx(-w / (1 + w * w), abs=1e-7)
+
+
+def test_a_pulse_with_another_period_and_a_late_step_are_refused(forced_lag):
+    """A pulse of period 0.5 does not repeat with T = 0.75; a step at t = 1 after t0 = 0
+    never repeats (a step at or before t0 is a constant after it, accepted)."""
+    ss, x, u = forced_lag
+    with pytest.raises(ds.ModelError, match=r"pulse.*has period 0.5; T = 0.75"):
+        ss.periodic_steady_state(0.75, inputs={u: ds.signals.pulse(1, period=0.5)})
+    with pytest.raises(ds.ModelError, match=r"step.*switches at t = 1, after t0 = 0"):
+        ss.periodic_steady_state(1.0, inputs={u: ds.signals.step(1, at=1.0)})
+    pss = ss.periodic_steady_state(1.0, inputs={u: ds.signals.step(2, at=0.0)})
+    assert pss.state["x"] == pytest.approx(2.0, abs=1e-8)  # x' = -x + 2 rests at 2
+
+
+def test_a_product_repeating_faster_than_its_parts_is_accepted(forced_lag):
+    """sin^2(2 pi t) repeats with T = 0.5 although each sine's period is 1: the parts'
+    periods are sufficient, not necessary; the signal itself is sampled and passes."""
+    ss, x, u = forced_lag
+    s1 = ds.signals.sine(1, 1)
+    pss = ss.periodic_steady_state(0.5, inputs={u: s1 * s1})
+    assert pss.trajectory["x"][-1] == pytest.approx(pss.state["x"], abs=1e-7)
+
+
+def test_a_python_function_input_is_sampled_warned_or_refused(forced_lag):
+    """A Python function's period cannot be known: one that repeats with T at the samples
+    is accepted with a ModelWarning that says so; one that does not is refused."""
+    ss, x, u = forced_lag
+    with pytest.warns(ds.ModelWarning, match="cannot tell the period of input u"):
+        ss.periodic_steady_state(1.0, inputs={u: lambda s: math.cos(2 * math.pi * s)})
+    with pytest.raises(ds.ModelError, match=r"input u .*u\(t \+ T\) differs"):
+        ss.periodic_steady_state(1.0, inputs={u: lambda s: math.cos(2 * math.pi * s / 3)})
+
+
+def test_an_explicit_time_dependence_of_another_period_is_refused():
+    """x' = -x + cos(3 t) repeats with 2 pi/3: T = 1 is refused, naming the rate."""
+    x = ds.coordinates("x")
+    ss = ds.StateSpace([-x + sp.cos(3 * t)], [x])
+    with pytest.raises(ds.ModelError, match=r"the rate of x.*period 2.0944; T = 1 is not"):
+        ss.periodic_steady_state(1.0)

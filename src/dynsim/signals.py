@@ -67,6 +67,17 @@ class Signal:
         """A C expression in t; numbers are appended to ``params`` and read as sp[k]."""
         raise NotImplementedError
 
+    def period_after(self, t0: float) -> float | None:
+        """How the signal repeats for t >= t0: 0.0 when it is constant there, its period P
+        when u(t + P) = u(t) for all t >= t0, math.inf when it does not repeat (a step
+        after t0, a ramp), None when it cannot be told (a Python function). A sum or
+        product answers for its parts: see :meth:`leaves`."""
+        return None
+
+    def leaves(self) -> list[Signal]:
+        """The elementary signals this one is built of (itself, for those)."""
+        return [self]
+
     def _structure(self) -> str:
         """What the compiled code depends on (the shape, not the numbers)."""
         return type(self).__name__
@@ -110,6 +121,9 @@ class constant(Signal):
     def _c(self, params):
         return _param(params, self.value)
 
+    def period_after(self, t0):
+        return 0.0
+
     def __repr__(self):
         return f"constant({self.value})"
 
@@ -128,6 +142,9 @@ class step(Signal):
 
     def breakpoints(self, t0, t1):
         return [self.at] if t0 < self.at < t1 else []
+
+    def period_after(self, t0):
+        return 0.0 if self.at <= t0 or self.amplitude == 0 else math.inf
 
     def _c(self, params):
         return f"(ts >= {_param(params, self.at)} ? {_param(params, self.amplitude)} : 0.0)"
@@ -149,6 +166,9 @@ class ramp(Signal):
     def breakpoints(self, t0, t1):
         return [self.at] if t0 < self.at < t1 else []
 
+    def period_after(self, t0):
+        return 0.0 if self.slope == 0 else math.inf
+
     def _c(self, params):
         a = _param(params, self.at)
         return f"(ts >= {a} ? {_param(params, self.slope)} * (t - {a}) : 0.0)"
@@ -168,6 +188,11 @@ class sine(Signal):
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
         return self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase)
+
+    def period_after(self, t0):
+        if self.amplitude == 0 or self.frequency == 0:
+            return 0.0
+        return 1.0 / abs(self.frequency)
 
     def _c(self, params):
         a, f, ph = (_param(params, v) for v in (self.amplitude, self.frequency, self.phase))
@@ -230,6 +255,11 @@ class pulse(Signal):
         edges = np.stack([starts, starts + self.on_time], axis=1).ravel()
         return edges[(edges > t0) & (edges < t1)].tolist()
 
+    def period_after(self, t0):
+        if self.amplitude == 0:
+            return 0.0
+        return self.period if self.at <= t0 else math.inf  # (off until it starts)
+
     def _c(self, params):
         at, per, on, amp = (_param(params, v) for v in
                             (self.at, self.period, self.on_time, self.amplitude))
@@ -274,6 +304,10 @@ class table(Signal):
     def breakpoints(self, t0, t1):
         return [float(b) for b in self.times if t0 < b < t1]
 
+    def period_after(self, t0):
+        held = np.all(self.values == self.values[0]) or t0 >= self.times[-1]
+        return 0.0 if held else math.inf
+
     def _c(self, params):
         start = len(params)
         params.extend(self.times.tolist())
@@ -293,6 +327,9 @@ class _Sum(Signal):
     def __call__(self, t):
         return self.a(t) + self.b(t)
 
+    def leaves(self):
+        return self.a.leaves() + self.b.leaves()
+
     def breakpoints(self, t0, t1):
         return self.a.breakpoints(t0, t1) + self.b.breakpoints(t0, t1)
 
@@ -310,6 +347,9 @@ class _Product(Signal):
 
     def __call__(self, t):
         return self.a(t) * self.b(t)
+
+    def leaves(self):
+        return self.a.leaves() + self.b.leaves()
 
     def breakpoints(self, t0, t1):
         return self.a.breakpoints(t0, t1) + self.b.breakpoints(t0, t1)

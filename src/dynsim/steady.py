@@ -15,14 +15,20 @@ does for transversal switchings.
 
 from __future__ import annotations
 
+import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+import sympy as sp
+from sympy.core.function import AppliedUndef
 
-from .errors import ModelError
+from .errors import ModelError, ModelWarning
 from .model import contract_of
-from .simulate import SimulationError, Trajectory, simulate, simulate_batch
+from .signals import Signal, pulse, ramp, step, table
+from .simulate import SimulationError, Trajectory, _signals, simulate, simulate_batch
+from .symbols import t as time_symbol
 
 __all__ = ["PeriodicSteadyState", "periodic_steady_state"]
 
@@ -61,11 +67,16 @@ def periodic_steady_state(model, period: float, guess: Mapping | None = None,
     module): x* with phi_T(x*) = x* from ``guess`` (a dict of state values, missing ones
     0), to ``tol`` (default 100 (atol + rtol max|x|)), with its Floquet multipliers.
 
-    The inputs must repeat with period T (a pulse of that period, a sine of frequency
-    1/T); dynsim cannot check that for functions of t, so say so in your own terms by the
-    period you pass. Raises ModelError when Newton's method does not converge (the last
-    residual is in the message) or the monodromy has a multiplier 1 (a drifting state: no
-    isolated periodic solution).
+    The inputs and the model's explicit time dependence must repeat with period T: T
+    must be a multiple of every periodic input's period (a pulse's period, a sine's
+    1/frequency; constants, and steps whose edge is at or before t0, repeat with any T).
+    Otherwise the fixed point of the T-map exists all the same and is no periodic solution,
+    so a T that is not such a multiple is refused, naming the input (see
+    :func:`check_period`). A Python function of t, or a time dependence whose period
+    SymPy cannot find, is checked at sample points: refused where u(t + T) != u(t), else
+    accepted with a ModelWarning (samples are no proof). Raises ModelError when Newton's
+    method does not converge (the last residual is in the message) or the monodromy has a
+    multiplier 1 (a drifting state: no isolated periodic solution).
     """
     contract = contract_of(model)
     names = list(contract.state_names)
@@ -78,6 +89,7 @@ def periodic_steady_state(model, period: float, guess: Mapping | None = None,
         raise ModelError(f"period must be a positive, finite number, not {period!r}")
     if not (isinstance(max_iter, int) and max_iter >= 1):
         raise ModelError(f"max_iter must be a positive whole number, not {max_iter!r}")
+    check_period(contract, T, float(t0), inputs, params)
     x = np.zeros(n)
     for key, value in (guess or {}).items():
         x[contract.state_index(key, "guess")] = float(value)
@@ -132,3 +144,145 @@ def periodic_steady_state(model, period: float, guess: Mapping | None = None,
         raise ModelError(f"the periodic solution could not be simulated again: {exc}") from exc
     return PeriodicSteadyState(T, float(t0), dict(zip(names, map(float, x))), mu, stable,
                                traj, iterations, residual)
+
+
+# ----------------------------------------------------------------- the period's check --
+#: T / P within this relative distance of a whole number counts as a multiple: a period
+#: typed as 1/f (0.02 for 50 Hz) is a multiple to the rounding of the division
+_MULTIPLE = 1e-9
+_SAMPLES = 256
+
+
+def _multiple(T: float, P: float) -> bool:
+    k = T / P
+    return round(k) >= 1 and abs(k - round(k)) <= _MULTIPLE * max(1.0, k)
+
+
+def _repeats(f, T: float, t0: float) -> bool:
+    """f(t + T) = f(t) at sample instants of [t0, t0 + 3 T] (to 1e-9 of f's size)."""
+    ts = t0 + 3 * T * np.random.default_rng(20240).random(_SAMPLES)
+    a, b = np.asarray(f(ts), dtype=float), np.asarray(f(ts + T), dtype=float)
+    size = 1.0 + float(np.max(np.abs(a), initial=0.0))
+    return bool(np.all(np.abs(a - b) <= 1e-9 * size))
+
+
+def _no_repeat(leaf: Signal, t0: float) -> str:
+    """Why an elementary signal does not repeat after t0, and what to do."""
+    if isinstance(leaf, step):
+        return (f"switches at t = {leaf.at:g}, after t0 = {t0:g}, and never again: start "
+                f"the shooting after its edge (t0={leaf.at:g})")
+    if isinstance(leaf, ramp):
+        return "grows without bound and never repeats"
+    if isinstance(leaf, pulse):
+        return (f"is 0 until it starts at t = {leaf.at:g}, after t0 = {t0:g}: start the "
+                f"shooting there (t0={leaf.at:g}) or give the pulse at <= t0")
+    if isinstance(leaf, table):
+        return (f"varies until t = {leaf.times[-1]:g} and then stays: a measured table does "
+                "not repeat")
+    return "does not repeat"  # pragma: no cover - every aperiodic signal is named above
+
+
+def check_period(model, period: float, t0: float, inputs: Mapping | None,
+                 params: Mapping | None) -> None:
+    """Refuse a period T that the inputs or the model's explicit time dependence do not
+    repeat with (see :func:`periodic_steady_state`); warn where that can only be sampled."""
+    contract = contract_of(model)
+    T = float(period)
+    sampled = []
+    for j, sig in _signals(contract, inputs).items():
+        name = contract.inputs[j].name
+        leaves = sig.leaves()
+        shown = repr(sig) if len(leaves) == 1 else f"a combination holding {leaves[0]!r}"
+        bad = None
+        for leaf in leaves:
+            P = leaf.period_after(t0)
+            if P is None:
+                bad = bad or "unknown"
+            elif P == math.inf:
+                bad = f"input {name} = {leaf!r} {_no_repeat(leaf, t0)}"
+                break
+            elif P > 0 and not _multiple(T, P):
+                bad = (f"input {name} = {leaf!r} has period {P:g}; T = {T:g} is not a "
+                       f"multiple of it (T / {P:g} = {T / P:.6g}): pass period={P:g} or a "
+                       "multiple")
+        if bad is None:
+            continue
+        if len(leaves) > 1 or bad == "unknown":
+            # the parts' periods are sufficient, not necessary (sin^2 repeats with half
+            # the sine's period), and a Python function says nothing: sample
+            if not _repeats(sig, T, t0):
+                what = bad if bad != "unknown" else f"input {name} ({shown})"
+                raise ModelError(
+                    f"periodic_steady_state: {what}; u(t + T) differs from u(t), so the "
+                    f"fixed point of the T-map is no periodic solution (T = {T:g})")
+            if bad == "unknown":
+                sampled.append(f"input {name}")
+            continue
+        raise ModelError(f"periodic_steady_state: {bad}; the fixed point of the T-map "
+                         "would be no periodic solution")
+    sampled += _check_explicit_time(contract, T, t0, params)
+    if sampled:
+        warnings.warn(
+            f"periodic_steady_state: dynsim cannot tell the period of {', '.join(sampled)} "
+            f"(a Python function of t, or a time dependence SymPy finds no period of); "
+            f"it repeated with T = {T:g} at {_SAMPLES} sample instants, which is no proof: "
+            "the result is a periodic steady state only if it truly repeats with T",
+            ModelWarning, stacklevel=3)
+
+
+def _check_explicit_time(contract, T: float, t0: float, params) -> list[str]:
+    """The rates and E entries that hold t explicitly. Each passes when the periods of its
+    parts that depend on t alone (SymPy's periodicity) all divide T; otherwise it is
+    sampled at a random state: refused where it does not repeat with T, named for the
+    warning where it does but a part's period is unknown."""
+    if not contract.depends_on_time:
+        return []
+    tt = contract.time
+    values = contract.resolve_params(params)
+    entries = [(f"the rate of {contract.state_names[k]}", e) for k, e in enumerate(contract.phi)]
+    entries += [(f"E[{i}, {j}]", e) for i, j, e in contract.E.entries()]
+    sampled = []
+    for what, e in entries:
+        if not e.has(tt):
+            continue
+        user = shown = sp.sympify(contract.table.to_sympy(e.subs(values) if values else e))
+        # the states are functions of t (coordinates): held as plain symbols here
+        user = user.xreplace({d: sp.Dummy(f"{d.expr.func.__name__}_dot")
+                              for d in user.atoms(sp.Derivative)})
+        user = user.xreplace({f: sp.Dummy(f.func.__name__) for f in user.atoms(AppliedUndef)})
+        # the parts that depend on t alone (sin(2 pi t) inside a diode's Piecewise): the
+        # entry repeats with every common multiple of their periods
+        periods = [_period(part) for part in _time_parts(user)]
+        wrong = next((P for P in periods if P is not None and not _multiple(T, P)), None)
+        if all(P is not None for P in periods) and wrong is None:
+            continue
+        others = sorted(user.free_symbols - {time_symbol}, key=str)
+        f = sp.lambdify([time_symbol, *others], user, "numpy")
+        point = np.random.default_rng(7).uniform(-1.0, 1.0, len(others))
+        if not _repeats(lambda ts, f=f, point=point: f(ts, *point) + 0 * ts, T, t0):
+            why = (f"with period {wrong:g}; T = {T:g} is not a multiple of it: pass "
+                   f"period={wrong:g} or a multiple" if wrong is not None else
+                   f"and does not repeat with T = {T:g} (its value at t + T differs from "
+                   "that at t)")
+            raise ModelError(f"periodic_steady_state: {what}, {shown}, depends on t {why}")
+        if any(P is None for P in periods):
+            sampled.append(what)
+    return sampled
+
+
+def _time_parts(e) -> list:
+    """The largest subexpressions of ``e`` that depend on t and nothing else."""
+    if not e.has(time_symbol):
+        return []
+    if e.free_symbols == {time_symbol}:
+        return [e]
+    return [part for a in e.args for part in _time_parts(a)]
+
+
+def _period(e) -> float | None:
+    """SymPy's period of a function of t alone, None where it finds none."""
+    try:
+        P = sp.periodicity(e, time_symbol)
+    except Exception:  # noqa: BLE001 - SymPy's solvers raise several kinds here
+        return None
+    return float(P) if P is not None and P.is_number and P.is_positive else None
