@@ -1068,8 +1068,14 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
         _check_separable(model)
     n_steps = max(1, math.ceil((opts.t1 - opts.t0) / h - 1e-9))
     if n_steps > opts.max_steps:
+        # the guard of every run; the count is known here, so it is said before the run,
+        # with the memory the run would take
+        kept = (f"recording {n_steps + 1:,} points x {nx} states, "
+                f"{(n_steps + 1) * max(nx, 1) * 8 / 1e6:,.0f} MB" if opts.t_eval is None
+                else f"keeping only the {len(opts.t_eval):,} t_eval points")
         raise ModelError(f"step = {h:g} over [{opts.t0:g}, {opts.t1:g}] takes {n_steps:,} "
-                         f"steps, more than max_steps = {opts.max_steps:,}")
+                         f"steps, more than max_steps = {opts.max_steps:,}: pass "
+                         f"max_steps={n_steps} to run them ({kept})")
     x_vals = _x0_values(model, x0)
     if any(np.ndim(v) for v in x_vals):
         raise ModelError(f"method={name!r} runs one member at a time")

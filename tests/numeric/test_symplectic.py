@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dynsim as ds
 from dynsim.errors import ModelError
@@ -86,3 +88,68 @@ def test_a_sampled_controller_is_refused_by_the_fixed_step_methods():
                                         updates={u: -0.5 * x}, sample_time=0.1)
     with pytest.raises(ModelError, match="sampled controller"):
         model.simulate(1.0, x0={x: 1.0, u: 0.0}, method="gauss4", step=0.01)
+
+
+# -- output between the steps (references review F3) -----------------------------------
+ECCENTRIC = ds.examples.kepler(0.9)  # the same model as ORBIT: one compiled library
+
+
+def test_kepler_energy_between_the_steps_is_as_good_as_at_the_steps(kepler):
+    """kepler_teval_interp.py (e = 0.9, h = T/1500): the t_eval samples between steps were
+    filled by a cubic through the step's two ends, 1760x gauss6's energy error (2.4e-5 vs
+    1.4e-8). Through four step points (degree 7) the samples between steps keep the
+    method's error: within 3x of the step points' (measured 1.4x over 10 orbits)."""
+    ss, _ = kepler
+    P = 2 * np.pi
+    h = P / 1500
+    for method in ("gauss4", "gauss6"):
+        steps = ss.simulate(2 * P, x0=ECCENTRIC.x0, method=method, step=h)
+        between = ss.simulate(2 * P, x0=ECCENTRIC.x0, method=method, step=h,
+                              t_eval=np.linspace(0, 2 * P, 801))
+        at_steps = np.abs(energy(steps) + 0.5).max()
+        assert np.abs(energy(between) + 0.5).max() < 3 * at_steps
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=40))
+def test_the_energy_at_random_instants_is_within_a_small_factor_of_the_steps(kepler, u):
+    """gauss6, e = 0.6, 400 steps a period: |E + 1/2| at any instants of one orbit
+    (mostly between steps) stays within 2x of its maximum at the steps."""
+    ss, x0 = kepler
+    P = 2 * np.pi
+    te = np.unique(np.asarray(u) * P)
+    ref = np.abs(energy(ss.simulate(P, x0=x0, method="gauss6", step=P / 400)) + 0.5).max()
+    run = ss.simulate(P, x0=x0, method="gauss6", step=P / 400, t_eval=te)
+    assert np.abs(energy(run) + 0.5).max() <= 2 * ref + 1e-15
+
+
+@pytest.fixture(scope="module")
+def quadrature():
+    """x' = t^5: Gauss6 integrates it exactly at the steps (its quadrature is exact to
+    degree 5), so the output between steps shows the interpolation's own error."""
+    x = sp.Symbol("x", real=True)
+    return ds.StateSpace([ds.t**5], [x])
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.floats(0.0, 2.0), min_size=1, max_size=30), st.integers(1, 9))
+def test_output_between_steps_is_exact_for_a_degree_7_solution(quadrature, u, n):
+    """x = t^6/6: the interpolant through four points' states and rates (degree 7)
+    reproduces it to rounding at any instant, with any number of steps n >= 3; with
+    fewer points (n = 1, 2: degree 3, 5) to its lower degree's error."""
+    te = np.unique(np.asarray(u))
+    run = quadrature.simulate(2.0, x0={"x": 0.0}, method="gauss6", step=2.0 / n, t_eval=te)
+    exact = te**6 / 6
+    tol = 1e-12 * 64 / 6 if n >= 3 else 0.5 * (2.0 / n) ** 4 * 20
+    assert np.allclose(run["x"], exact, rtol=0, atol=tol)
+
+
+def test_a_fixed_step_run_beyond_max_steps_is_refused_with_the_count_to_pass(oscillator):
+    """References F5: the step count is known before the run; the refusal gives it (and
+    the memory it would take), and passing it runs."""
+    ss, q, p = oscillator
+    with pytest.raises(ModelError, match=r"takes 50 steps.*pass max_steps=50 .*recording "
+                                         r"51 points x 2 states"):
+        ss.simulate(5.0, x0={q: 1.0, p: 0.0}, method="gauss4", step=0.1, max_steps=10)
+    r = ss.simulate(5.0, x0={q: 1.0, p: 0.0}, method="gauss4", step=0.1, max_steps=50)
+    assert r.stats["steps"] == 50

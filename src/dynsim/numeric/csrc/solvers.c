@@ -2049,8 +2049,59 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
  * iteration to the rounding level (no change beyond 2 ulps of the state, or the change
  * stops decreasing); a step whose iteration does not settle in 100 sweeps stops the run
  * (ST_NOT_CONVERGED: the step is too large for the problem). At each step the state is
- * recorded (record_steps) or the t_eval points inside it are filled by cubic Hermite
- * interpolation between the step's ends (output only: the steps stay symplectic). */
+ * recorded (record_steps) or the t_eval points inside it are filled by Hermite
+ * interpolation (output only: the steps stay symplectic) through the states and rates of
+ * four consecutive step points (degree 7, error O(h^8): below the methods' own O(h^4) and
+ * O(h^6), where the step's two ends alone (a cubic, O(h^4)) gave gauss6 on a Kepler orbit
+ * 1760x its energy error between the steps). A point between t_m and t_m+1 is filled from
+ * t_m-1 ... t_m+2 (one step later), at the ends of the run from the first or last four;
+ * the collocation polynomial of the stages would be of degree s only (error O(h^(s+1))).*/
+#define HERM_K 4
+
+/* The Hermite weights at t of the values (wv) and rates (wd, per unit of h) at the k
+ * nodes s[a] (in units of h): H_a = (1 - 2 l_a'(s_a) (u - s_a)) l_a(u)^2, K_a = (u - s_a)
+ * l_a(u)^2 with l_a the Lagrange basis and u = t / h on the same scale. */
+static void hermite_weights(int k, const double *s, double u, double *wv, double *wd) {
+    for (int a = 0; a < k; a++) {
+        double l = 1.0, dl = 0.0;
+        for (int b = 0; b < k; b++) {
+            if (b == a) continue;
+            l *= (u - s[b]) / (s[a] - s[b]);
+            dl += 1.0 / (s[a] - s[b]);
+        }
+        wv[a] = (1.0 - 2.0 * dl * (u - s[a])) * l * l;
+        wd[a] = (u - s[a]) * l * l;
+    }
+}
+
+/* Fill the t_eval points from *ie on that are <= upto, from the last k (<= HERM_K) step
+ * points held in the ring (slot of point n: n % HERM_K); n_last is the newest point. */
+static void hermite_fill(Run *r, long *ie, double upto, long n_last, const double *Tr,
+                         double (*Xr)[NXA], double (*Fr)[NXA], double h) {
+    int k = n_last + 1 < HERM_K ? (int)(n_last + 1) : HERM_K;
+    long first = n_last + 1 - k;
+    double s[HERM_K], wv[HERM_K], wd[HERM_K];
+    double ref = Tr[first % HERM_K];
+    for (int a = 0; a < k; a++) s[a] = (Tr[(first + a) % HERM_K] - ref) / h;
+    while (*ie < r->n_eval && r->t_eval[*ie] <= upto) {
+        double te = r->t_eval[*ie], *o = r->x_eval + *ie * NX;
+        int exact = -1;
+        for (int a = 0; a < k; a++) if (Tr[(first + a) % HERM_K] == te) exact = a;
+        if (exact >= 0) memcpy(o, Xr[(first + exact) % HERM_K], sizeof(double) * NX);
+        else {
+            hermite_weights(k, s, (te - ref) / h, wv, wd);
+            for (int i = 0; i < NX; i++) {
+                double acc = 0.0;
+                for (int a = 0; a < k; a++) {
+                    long slot = (first + a) % HERM_K;
+                    acc += wv[a] * Xr[slot][i] + wd[a] * h * Fr[slot][i];
+                }
+                o[i] = acc;
+            }
+        }
+        (*ie)++;
+    }
+}
 #define GL_MAX 3
 static const double GL_C[2][GL_MAX] = {
     {0.21132486540518711775, 0.78867513459481288225, 0.0},
@@ -2130,19 +2181,22 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
     c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
     c->ts = c->seg_end = t0; c->t0 = t0;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX);
-    double f[NXA], fo[NXA], xo[NXA], K[GL_MAX][NXA];
-    long ie = 0, iters = 0;
+    double f[NXA], xo[NXA], K[GL_MAX][NXA];
+    /* the last HERM_K step points (t, x, f) for the output between steps */
+    double Tr[HERM_K], Xr[HERM_K][NXA], Fr[HERM_K][NXA];
+    long ie = 0, iters = 0, n_last = 0;
     double h = (t1 - t0) / (double)nsteps;
     int st = rhs_modes(c, t0, w->x, f);
     while (!st && ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX); ie++;
     }
+    Tr[0] = t0; memcpy(Xr[0], w->x, sizeof(double) * NX); memcpy(Fr[0], f, sizeof(double) * NX);
     if (!st) st = record(c, t0, w->x);
     r->t_now = t0;
     for (long n = 0; n < nsteps && !st; n++) {
         if (r->stop && *r->stop) { st = ST_INTERRUPTED; break; }
         double t = t0 + (double)n * h, tn = n + 1 == nsteps ? t1 : t0 + (double)(n + 1) * h;
-        memcpy(xo, w->x, sizeof(double) * NX); memcpy(fo, f, sizeof(double) * NX);
+        memcpy(xo, w->x, sizeof(double) * NX);
         if (scheme == 2) st = verlet_step(c, t, tn - t, w->x, f);
         else {
             st = gl_step(c, scheme, t, tn - t, w->x, K, f, &iters);
@@ -2152,18 +2206,17 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
         for (int k = 0; k < NX; k++) if (!isfinite(w->x[k])) { st = ST_NONFINITE; break; }
         if (st) { memcpy(w->x, xo, sizeof(double) * NX); break; }
         w->t = tn; r->nsteps++; r->t_now = tn;
-        double dt = tn - t;
-        while (ie < r->n_eval && r->t_eval[ie] <= tn) {
-            double th = (r->t_eval[ie] - t) / dt, *o = r->x_eval + ie * NX;
-            double h00 = (1 + 2 * th) * (1 - th) * (1 - th), h10 = th * (1 - th) * (1 - th);
-            double h01 = th * th * (3 - 2 * th), h11 = th * th * (th - 1);
-            for (int k = 0; k < NX; k++)
-                o[k] = h00 * xo[k] + h10 * dt * fo[k] + h01 * w->x[k] + h11 * dt * f[k];
-            if (r->t_eval[ie] == tn) memcpy(o, w->x, sizeof(double) * NX);
-            ie++;
-        }
+        n_last = n + 1;
+        long slot = n_last % HERM_K;
+        Tr[slot] = tn; memcpy(Xr[slot], w->x, sizeof(double) * NX);
+        memcpy(Fr[slot], f, sizeof(double) * NX);
+        /* the points up to t_(n_last - 1): their interval's stencil is complete */
+        if (n_last >= HERM_K - 1)
+            hermite_fill(r, &ie, Tr[(n_last - 1) % HERM_K], n_last, Tr, Xr, Fr, h);
         st = record(c, tn, w->x);
     }
+    /* the rest, up to the last point computed (the run's end, or where it stopped) */
+    hermite_fill(r, &ie, Tr[n_last % HERM_K], n_last, Tr, Xr, Fr, h);
     r->n_eval_done = ie;
     r->nfev += 0; r->njev = iters;  /* (njev: the fixed-point sweeps, for the stats) */
     if (st) fail(r, w, st);
