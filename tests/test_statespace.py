@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dynsim as ds
 from dynsim.examples import pendulum
@@ -136,3 +138,37 @@ def test_new_states_are_judged_independent_whatever_their_units():
             ss.in_states([("z1", sa * x1), ("z2", sb * x1)])
 
     check()
+
+
+@settings(max_examples=25, deadline=None)
+@given(bad=st.sampled_from([sp.nan, sp.oo, -sp.oo, sp.zoo]),
+       where=st.sampled_from(["rate", "output", "mass"]))
+def test_a_nonfinite_coefficient_in_a_hand_written_model_is_refused(bad, where):
+    """Review F-3, the same class as in H: a NaN or infinity in a rate, an output or E
+    (x' = nan*x folds to x' = nan) is refused naming the entry, never simulated."""
+    x, y = sp.symbols("x y", real=True)
+    names = {"rate": r"f\[0\]", "output": "output z", "mass": r"E\[0, 0\]"}
+    with pytest.raises(ds.ModelError, match=names[where] + ".*(NaN|infinit)"):
+        if where == "rate":
+            ds.StateSpace([bad * x + 1, -y], [x, y])
+        elif where == "output":
+            ds.StateSpace([-x, -y], [x, y], outputs={"z": bad * x})
+        else:
+            ds.StateSpace.from_implicit([[1 + bad * x**2, 0], [0, 1]], [-x, -y], [x, y])
+
+
+def test_a_switched_models_no_law_guard_is_not_a_nonfinite_coefficient():
+    """The NaN value of a switched model's Piecewise guard (no mode holds there) is where
+    the model holds, not a coefficient: Switched models still build."""
+    x = sp.Symbol("x", real=True)
+    sw = sp.Piecewise((-x, x > 0), (-2 * x, x <= 0), (sp.nan, True), evaluate=False)
+    ss = ds.StateSpace([sw], [x])
+    assert ss.state_names == ["x"]
+
+
+def test_an_output_list_naming_one_output_twice_is_refused():
+    """Review F-4's class in StateSpace: outputs=[x, 'x'] named two outputs 'x' and the
+    second replaced the first without a word; refused naming it."""
+    x = sp.Symbol("x", real=True)
+    with pytest.raises(ds.ModelError, match="output x is named twice"):
+        ds.StateSpace([-x], [x], outputs=[x, "x"])

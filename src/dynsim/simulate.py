@@ -821,19 +821,27 @@ def _breaks(signals, t0, t1, max_steps: int) -> np.ndarray:
 
 # ------------------------------------------------------------------------- interruption --
 class _SigintWatch:
-    """Ctrl-C during a C run on the main thread, without moving the run to another thread.
+    """Ctrl-C (SIGINT from a terminal, another process or this one) during C runs.
 
-    While C runs, the main thread cannot run Python's SIGINT handler; but that handler's
-    C part writes the signal's number to the wakeup fd (signal.set_wakeup_fd) at once. A
-    watcher thread blocked on that pipe sets the run's stop flag, which the C loop polls
-    every step; once the call returns, Python raises the KeyboardInterrupt as usual. The
-    byte is passed on to any wakeup fd that was set before (an asyncio loop's).
+    While C runs, no thread can run Python's SIGINT handler for it; but that handler's C
+    part writes the signal's number to the wakeup fd (signal.set_wakeup_fd) at once, in
+    whichever thread the signal lands. A watcher thread blocked on that pipe sets the stop
+    flag of every run in progress (each C loop polls its flag every step); a run on the
+    main thread then gets the KeyboardInterrupt as usual once its call returns. The byte
+    is passed on to any wakeup fd that was set before (an asyncio loop's).
+
+    The wakeup fd can only be set from the main thread: a main-thread run sets it for the
+    call's duration, and :meth:`install` sets it for good where nothing else holds it, so
+    that runs in other threads (a thread pool, a GUI's worker) are stopped too. A process
+    that ignores SIGINT (SIG_IGN: started with nohup, or in the background of a shell
+    without job control) never sees the signal, here as in pure Python.
     """
 
     def __init__(self):
         self.read_fd, self.write_fd = os.pipe()
         os.set_blocking(self.write_fd, False)
-        self.stop: np.ndarray | None = None
+        self.stops: dict[int, np.ndarray] = {}
+        self.lock = threading.Lock()
         self.forward = -1
         threading.Thread(target=self._watch, name="dynsim-sigint", daemon=True).start()
 
@@ -842,68 +850,113 @@ class _SigintWatch:
             data = os.read(self.read_fd, 64)
             if not data:
                 return
-            stop = self.stop
-            if stop is not None and signal.SIGINT in data:
-                stop[0] = 1
+            if signal.SIGINT in data:
+                with self.lock:
+                    for stop in self.stops.values():
+                        stop[0] = 1
             if self.forward not in (-1, self.write_fd):
                 try:
                     os.write(self.forward, data)
                 except OSError:
                     pass
 
-    def run(self, call, stop: np.ndarray) -> None:
+    def install(self) -> None:
+        """Hold the wakeup fd from now on if no one else does (main thread only)."""
         try:
-            self.forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
-        except (ValueError, OSError):  # not the main interpreter, or no pipes as wakeup fd
-            call()  # (Ctrl-C then waits for the run to end)
+            old = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
+        except (ValueError, OSError):
             return
-        self.stop = stop
+        if old not in (-1, self.write_fd):  # someone else's: leave it to them
+            signal.set_wakeup_fd(old)
+
+    def run(self, call, stop: np.ndarray) -> None:
+        """``call`` with ``stop`` set by a SIGINT; on the main thread the wakeup fd is ours
+        for the call's duration."""
+        with self.lock:
+            self.stops[id(stop)] = stop
         try:
-            call()
+            if threading.current_thread() is not threading.main_thread():
+                call()
+                return
+            try:
+                forward = signal.set_wakeup_fd(self.write_fd, warn_on_full_buffer=False)
+            except (ValueError, OSError):  # no pipes as wakeup fd here
+                call()
+                return
+            if forward != self.write_fd:
+                self.forward = forward
+            try:
+                call()
+            finally:
+                signal.set_wakeup_fd(forward)
         finally:
-            signal.set_wakeup_fd(self.forward)
-            self.stop = None
+            with self.lock:
+                self.stops.pop(id(stop), None)
 
 
 _watch: _SigintWatch | None = None
 _watch_lock = threading.Lock()
 
 
+def _watcher() -> _SigintWatch:
+    global _watch
+    with _watch_lock:
+        if _watch is None:
+            _watch = _SigintWatch()
+            if threading.current_thread() is threading.main_thread():
+                _watch.install()
+    return _watch
+
+
+def _forget_watcher_after_fork() -> None:
+    # the child has no watcher thread: a pipe nobody reads would swallow its Ctrl-C
+    global _watch
+    if _watch is not None:
+        try:
+            old = signal.set_wakeup_fd(-1)
+            if old != _watch.write_fd:  # pragma: no cover - someone else's: put it back
+                signal.set_wakeup_fd(old)
+        except (ValueError, OSError):  # pragma: no cover - forked from another thread
+            pass
+    _watch = None
+
+
+os.register_at_fork(after_in_child=_forget_watcher_after_fork)
+if threading.current_thread() is threading.main_thread() and \
+        signal.getsignal(signal.SIGINT) not in (signal.SIG_IGN, signal.SIG_DFL, None):
+    _watcher()  # runs started later from other threads are stopped by Ctrl-C too
+
+
 def _interruptibly(calls, stop: np.ndarray, pool: ThreadPoolExecutor | None = None) -> bool:
     """Run the C calls (each polls stop[0] every step) so that Ctrl-C stops them; returns
-    whether it did. Signals reach only the main thread: there a single call runs under
-    :class:`_SigintWatch`, and the calls of a batch in its pool while this thread waits
-    (a KeyboardInterrupt sets the flag and waits for the loops to return). Elsewhere a
-    single call simply runs in this thread.
+    whether it did. A single call runs under :class:`_SigintWatch` in this thread; the
+    calls of a batch run in its pool while this thread waits, under the watch too (on the
+    main thread a KeyboardInterrupt also sets the flag and waits for the loops to
+    return).
     """
-    global _watch
-    main = threading.current_thread() is threading.main_thread()
+    watch = _watcher()
     if pool is None:
-        if not main or signal.getsignal(signal.SIGINT) in (signal.SIG_IGN, signal.SIG_DFL,
-                                                             None):
-            for call in calls:
-                call()
-            return bool(stop[0])
-        with _watch_lock:
-            if _watch is None:
-                _watch = _SigintWatch()
         try:
             for call in calls:
-                _watch.run(call, stop)
+                watch.run(call, stop)
             # the KeyboardInterrupt of a Ctrl-C is raised as soon as the call returns
         except KeyboardInterrupt:
             stop[0] = 1
         return bool(stop[0])
-    futures = [pool.submit(call) for call in calls]
-    for fut in futures:
-        while True:
-            try:
-                fut.result(timeout=0.05)
-                break
-            except FutureTimeout:
-                continue
-            except KeyboardInterrupt:
-                stop[0] = 1
+
+    def wait():
+        futures = [pool.submit(call) for call in calls]
+        for fut in futures:
+            while True:
+                try:
+                    fut.result(timeout=0.05)
+                    break
+                except FutureTimeout:
+                    continue
+                except KeyboardInterrupt:
+                    stop[0] = 1
+
+    watch.run(wait, stop)
     return bool(stop[0])
 
 
@@ -1105,8 +1158,14 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
         _check_separable(model)
     n_steps = max(1, math.ceil((opts.t1 - opts.t0) / h - 1e-9))
     if n_steps > opts.max_steps:
+        # the guard of every run; the count is known here, so it is said before the run,
+        # with the memory the run would take
+        kept = (f"recording {n_steps + 1:,} points x {nx} states, "
+                f"{(n_steps + 1) * max(nx, 1) * 8 / 1e6:,.0f} MB" if opts.t_eval is None
+                else f"keeping only the {len(opts.t_eval):,} t_eval points")
         raise ModelError(f"step = {h:g} over [{opts.t0:g}, {opts.t1:g}] takes {n_steps:,} "
-                         f"steps, more than max_steps = {opts.max_steps:,}")
+                         f"steps, more than max_steps = {opts.max_steps:,}: pass "
+                         f"max_steps={n_steps} to run them ({kept})")
     x_vals = _x0_values(model, x0)
     if any(np.ndim(v) for v in x_vals):
         raise ModelError(f"method={name!r} runs one member at a time")
@@ -1211,7 +1270,8 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         rate = (_rate_at_failure(prep, keep, cb, run, len(model.states))
                 if status is Status.SMALL_STEP else float("nan"))
         message = (_failure_message(run, model, rate, opts.t1 - opts.t0, prep.mass_block,
-                                    _surface_names(prep, model), prep.code.labels)
+                                    _surface_names(prep, model), prep.code.labels,
+                                    prep.code.kinds, len(events))
                    if status.failed else "")
         if status.failed and _no_law_at_failure(prep, keep, cb, run, model):
             message = _no_mode_message(run, model)
@@ -1390,10 +1450,44 @@ def _surface_names(prep, model) -> list[str]:
             for s in prep.code.surfaces]
 
 
+def _zeno_hint(run, surfaces, labels, kinds, n_events: int) -> str:
+    """What to do about accumulating events, by what the last one was: a user event (a
+    bounce written as an event with a reset), a contact's impacts, a relay's switchings
+    or a non-smooth function's surface (a finite-time convergent switching law)."""
+    ng = len(surfaces)
+    last = run.ev_k[run.n_ev - 1] if run.n_ev else -1
+    if ng <= last < ng + n_events:
+        return ("a bouncing ball that comes to rest is a contact: ds.Stop(node, lower=..., "
+                "restitution=e) ends its bounces in resting contact; otherwise make the "
+                "event terminal, or stop the run before t")
+    # a surface's own crossing, or the state starting or ending to slide on it
+    j = last if 0 <= last < ng else (last - ng - n_events) % ng if ng and last >= 0 else -1
+    kind = kinds[j] if 0 <= j < len(kinds) else None
+    label = labels[j] if 0 <= j < len(labels) and labels[j] else None
+    if kind in (_KIND.CONTACT, _KIND.GAP):
+        return (f"the impacts on {label or 'a contact'} accumulate faster than they can be "
+                "resolved; the result holds the motion up to there (a restitution closer "
+                "to 0 brings the contact to rest sooner)")
+    if kind == _KIND.HYST:
+        return (f"the relay {label or ''} switches ever faster (chatter): widen its "
+                "hysteresis band, or check the sign of its feedback").replace("  ", " ")
+    if kind == _KIND.PLAIN and 0 <= j < ng:
+        return (f"the switching surface {surfaces[j]} = 0 is crossed ever faster: a "
+                "switching law that converges in finite time (x'' = -a sign(x) - b "
+                "sign(x'), a twisting controller, settles at t after infinitely many "
+                "switchings) or chatter; the run up to t is valid, and the state there is "
+                "where the switchings converge. To go on past t, replace the sign by a "
+                "smooth saturation (tanh(s/eps)) or start a new run there")
+    return "the result holds the run up to there; stop the run before t"
+
+
 def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
-                     mass_block: int = 0, surfaces=(), labels=()) -> str:
+                     mass_block: int = 0, surfaces=(), labels=(), kinds=(),
+                     n_events: int = 0) -> str:
     """Why the run stopped, where, and what to do; one branch per failing Status. ``rate``
-    is max |x'| at the failure point (a blow-up shows there before the state is large)."""
+    is max |x'| at the failure point (a blow-up shows there before the state is large);
+    ``kinds`` (of the surfaces) and ``n_events`` (the user's events) say what the events
+    were."""
     xf = np.ctypeslib.as_array(ctypes.cast(run.x_fail, ctypes.POINTER(ctypes.c_double)),
                                shape=(max(len(model.states), 1),))[:len(model.states)]
     at = ", ".join(f"{n} = {v:.6g}" for n, v in zip(model.state_names, xf))
@@ -1427,9 +1521,8 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
                 f"({at}): raise max_steps (or max_step, if it is small)")
     if status is Status.ZENO:
         return (f"events accumulate at t = {t:.10g} at ever smaller intervals (Zeno behaviour "
-                f"or chatter, {run.n_ev} events): stopped there ({at}); a bouncing ball that "
-                "comes to rest is a contact: ds.Stop(node, lower=..., restitution=e) ends "
-                "its bounces in resting contact")
+                f"or chatter, {run.n_ev} events): stopped there ({at}); "
+                + _zeno_hint(run, surfaces, labels, kinds, n_events))
     if status is Status.SINGULAR:
         return (f"the mass matrix became singular at t = {t:.10g} ({at}): a coordinate lost "
                 "its inertia there (a singular configuration)")
