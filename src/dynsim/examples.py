@@ -1,4 +1,10 @@
-"""Built-in example models from the course (../shared/DOMAIN.md, worked examples 1-3)."""
+"""Built-in example models from the course (../shared/DOMAIN.md, worked examples 1-3).
+
+Each function works with its defaults and returns a namespace holding the model (``model``,
+``net`` or ``ss``) and ``values``, parameter values it simulates with. Each is simulated
+and checked against a physical fact by tests/test_examples_builtin.py, and each is also a
+model file, examples/<function>.toml (tests/test_examples_files.py).
+"""
 
 from __future__ import annotations
 
@@ -55,8 +61,9 @@ def symmetric_top() -> SimpleNamespace:
     C = Point("O").locate(l * B.z, name="C")
     body = RigidBody(m, C, B, inertia=(I1, I1, I3))
     model = Lagrangian.from_bodies([body], gravity=-g * N.z, coordinates=[psi, th, ph])
+    values = {m: 0.5, g: 9.81, l: 0.05, I1: 2e-4, I3: 4e-4}
     return SimpleNamespace(model=model, q=[psi, th, ph], params=[m, g, l, I1, I3], N=N, B=B,
-                           body=body)
+                           body=body, values=values)
 
 
 def gimbal() -> SimpleNamespace:
@@ -78,8 +85,11 @@ def gimbal() -> SimpleNamespace:
               RigidBody(mC, P, C, inertia=(Ic1, Ic1, Ic3))]
     model = Lagrangian.from_bodies(bodies, gravity=-g * N.z,
                                    loads=[(C, T * B.z), (B, -T * B.z)], coordinates=[a, b, c])
+    # mA and mB sit at the fixed centre O: they do not enter the motion
+    values = {mC: 0.5, g: 9.81, h: 0.02, Ia: 1e-3, Ib1: 5e-4, Ib3: 8e-4,
+              Ic1: 2e-4, Ic3: 4e-4, T: 0.0}
     return SimpleNamespace(model=model, q=[a, b, c],
-                           params=[mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T])
+                           params=[mA, mB, mC, g, h, Ia, Ib1, Ib3, Ic1, Ic3, T], values=values)
 
 
 def rolling_disc() -> SimpleNamespace:
@@ -96,7 +106,8 @@ def rolling_disc() -> SimpleNamespace:
     slip = C.velocity(N) - R.angular_velocity.cross(r * L.z)
     model = Lagrangian.from_bodies([disc], gravity=-g * N.z, coordinates=[q1, q2, q3, x, y],
                                    nonholonomic=[slip.dot(N.x), slip.dot(N.y)])
-    return SimpleNamespace(model=model, q=[q1, q2, q3, x, y], params=[m, g, r])
+    return SimpleNamespace(model=model, q=[q1, q2, q3, x, y], params=[m, g, r],
+                           values={m: 1.0, g: 9.81, r: 0.1})
 
 
 def cart_chain_3d() -> SimpleNamespace:
@@ -115,7 +126,8 @@ def cart_chain_3d() -> SimpleNamespace:
     P3 = P2.locate(-l * C.z, name="P3")
     parts = [Particle(M, P0)] + [Particle(m, P) for P in (P1, P2, P3)]
     model = Lagrangian.from_bodies(parts, gravity=-g * N.z, coordinates=[x, a, b, c])
-    return SimpleNamespace(model=model, q=[x, a, b, c], params=[M, m, l, g])
+    return SimpleNamespace(model=model, q=[x, a, b, c], params=[M, m, l, g],
+                           values={M: 1.0, m: 0.1, l: 0.3, g: 9.81})
 
 
 def kepler(e: float = 0.6) -> SimpleNamespace:
@@ -131,7 +143,7 @@ def kepler(e: float = 0.6) -> SimpleNamespace:
         return (res["p_x"]**2 + res["p_y"]**2) / 2 - 1 / (res["x"]**2 + res["y"]**2) ** 0.5
 
     return SimpleNamespace(model=ham.state_space(), hamiltonian=ham, x0=x0, E=-0.5,
-                           period=2 * math.pi, energy=energy)
+                           period=2 * math.pi, energy=energy, values={})
 
 
 def dc_motor() -> SimpleNamespace:
@@ -149,10 +161,12 @@ def dc_motor() -> SimpleNamespace:
         D=R * i**2 / 2 + f * w**2 / 2,
         forces={q: u - Kb * w, th: Km * i},
     )
-    return SimpleNamespace(model=model, q=q, theta=th, L=L, R=R, J=J, f=f, K_m=Km, K_b=Kb, u=u)
+    values = {L: 1e-3, R: 1.0, J: 0.01, f: 0.1, Km: 0.05, Kb: 0.05}
+    return SimpleNamespace(model=model, q=q, theta=th, L=L, R=R, J=J, f=f, K_m=Km, K_b=Kb, u=u,
+                           values=values)
 
 
-def n_link_pendulum(n: int) -> SimpleNamespace:
+def n_link_pendulum(n: int = 2) -> SimpleNamespace:
     """Planar n-link pendulum: point masses m_i on massless rods l_i, angles q_i from the
     downward vertical, T = sum m_i |v_i|^2 / 2 and V = -sum m_i g y_i (y measured down).
 
@@ -171,10 +185,12 @@ def n_link_pendulum(n: int) -> SimpleNamespace:
         T += m[i] * (vx**2 + vy**2) / 2
         V += -m[i] * g * y
     model = Lagrangian(T, V, coordinates=q)
-    return SimpleNamespace(model=model, q=list(q), m=list(m), l=list(l), g=g, T=T, V=V)
+    values = {**{p: 1.0 for p in (*m, *l)}, g: 9.81}
+    return SimpleNamespace(model=model, q=list(q), m=list(m), l=list(l), g=g, T=T, V=V,
+                           values=values)
 
 
-def mass_chain(n: int, relative: bool = False) -> SimpleNamespace:
+def mass_chain(n: int = 2, relative: bool = False) -> SimpleNamespace:
     """A chain of n masses m, each tied to the one before (the first to the ground) by a
     spring k and a damper c, pushed at the free end by the input F: a Network.
 
@@ -199,7 +215,7 @@ def mass_chain(n: int, relative: bool = False) -> SimpleNamespace:
     return SimpleNamespace(net=net, m=m, k=k, c=c, F=F, values={m: 1.0, k: 100.0, c: 0.5})
 
 
-def star_network(n: int, name: str = "star") -> SimpleNamespace:
+def star_network(n: int = 3, name: str = "star") -> SimpleNamespace:
     """A hub mass M pushed by F and tied by a spring k and a damper c to each of n masses m,
     spoke i also grounded by its own spring k (1 + i/n): no narrow band in any order of the
     states (the hub couples every mass), but an arrow pattern, which a minimum-degree order
@@ -229,7 +245,7 @@ def position_servo(name: str = "plant") -> SimpleNamespace:
                            values={J: 0.01, b: 0.1})
 
 
-def rc_ladder(n: int) -> SimpleNamespace:
+def rc_ladder(n: int = 3) -> SimpleNamespace:
     """An RC ladder of n sections (a lumped transmission line) as a junction netlist: the
     source u at node n0, resistor R from node k-1 to k and capacitor C from k to ground.
 
@@ -242,7 +258,7 @@ def rc_ladder(n: int) -> SimpleNamespace:
     for i in range(1, n + 1):
         net.add(Resistor(R, f"n{i - 1}", f"n{i}", name=f"R{i}"),
                 Capacitor(C, f"n{i}", name=f"C{i}"))
-    return SimpleNamespace(net=net, R=R, C=C, u=u)
+    return SimpleNamespace(net=net, R=R, C=C, u=u, values={R: 1e3, C: 1e-6})
 
 
 def dc_motor_current_speed(stiff: bool = True) -> SimpleNamespace:
