@@ -3,13 +3,19 @@ equations; errors name the file, line and column; the settings drive the simulat
 
 from __future__ import annotations
 
+import keyword
+import math
+import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import dynsim as ds
+from dynsim import modelfile
 from dynsim.modelfile import ModelFileError, loads
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -73,3 +79,114 @@ def test_a_model_file_pickles_and_simulates_the_same():
     model = ds.load(EXAMPLES / "mass_spring.toml")
     again = pickle.loads(pickle.dumps(model))
     np.testing.assert_array_equal(model.simulate().states, again.simulate().states)
+
+
+# -- files that are not model files (reliability review F-7, MF32, PK05) ----------------
+def test_an_endless_device_or_a_directory_is_refused_before_it_is_read(tmp_path):
+    """F-7 (R_MF34_dev_zero.py): ds.load('/dev/zero') read forever; a non-regular file is
+    now refused at once, and a regular file above the size limit without being parsed."""
+    with pytest.raises(ModelFileError, match="/dev/zero: not a model file: it is not a "
+                                             "regular file"):
+        ds.load("/dev/zero")
+    with pytest.raises(ModelFileError, match="not a regular file"):
+        ds.load(tmp_path)
+    big = tmp_path / "big.toml"
+    with big.open("wb") as fh:
+        fh.truncate(modelfile.MAX_BYTES + 1)
+    with pytest.raises(ModelFileError, match=r"big.toml: not a model file: it is larger "
+                                             r"than 8 MiB"):
+        ds.load(big)
+
+
+@pytest.mark.parametrize("data", [b'name = "caf\xe9"\nkind = "state_space"\n',
+                                  pickle.dumps({"kind": "state_space"})],
+                         ids=["latin-1", "pickle"])
+def test_a_file_that_is_not_utf8_is_refused_with_its_name_and_nothing_runs(data, tmp_path):
+    """MF32 / PK05: a latin-1 file or a pickle gave a bare UnicodeDecodeError; now the file's
+    name, the offending byte and 'model files are UTF-8 TOML'."""
+    path = tmp_path / "bad.toml"
+    path.write_bytes(data)
+    with pytest.raises(ModelFileError, match=r"bad.toml: not a model file: byte \d+ \(0x"
+                                             r"[0-9a-f]{2}\) is not UTF-8; model files are "
+                                             "UTF-8 TOML"):
+        ds.load(path)
+
+
+@pytest.mark.parametrize("name", sorted(keyword.kwlist))
+def test_a_python_keyword_is_refused_as_a_name_where_it_is_declared(name):
+    """MF28: a parameter named lambda was accepted, then its use failed as 'invalid syntax';
+    every Python keyword is now refused in [parameters] (and as any other declared name)."""
+    text = (f'kind = "state_space"\n[parameters]\n{name} = 2.0\n[state_space]\n'
+            'states = ["x"]\nf = ["-x"]\n')
+    with pytest.raises(ModelFileError, match=rf"m.toml:3:1: parameters.{name}: {name} is a "
+                                             "Python keyword"):
+        loads(text, "m.toml")
+    with pytest.raises(ModelFileError, match="is a Python keyword"):
+        loads(f'kind = "state_space"\ninputs = ["{name}"]\n[state_space]\nstates = ["x"]\n'
+              'f = ["-x"]\n', "m.toml")
+
+
+# -- usability review S5, S6 -------------------------------------------------------------
+def test_x0_in_simulate_points_to_the_initial_table():
+    """S5: x0 under [simulate] is refused with a pointer to [initial], on its own line."""
+    text = ('kind = "state_space"\n[state_space]\nstates = ["x"]\nf = ["-x"]\n\n[simulate]\n'
+            't_end = 1.0\nx0 = { x = 1.0 }\n')
+    with pytest.raises(ModelFileError, match=r"s.toml:8:1: simulate.x0: the initial state is "
+                                             r"a table of its own, \[initial\]"):
+        loads(text, "s.toml")
+
+
+TANKS = '''kind = "state_space"
+inputs = ["q"]
+
+[parameters]
+a = 2.0
+
+[units]
+q = "m**3/s"
+
+[state_space]
+states = ["h"]
+f = ["q - a*h"]
+
+[initial]
+h = 0.25
+
+[simulate]
+t_end = 3.0
+inputs = { q = "SIGNAL" }
+'''
+
+
+def test_a_file_signal_may_be_a_sum_of_a_constant_and_signals():
+    """S6: a trim value plus a step, as in Python; the run follows the closed form of
+    h' = q - a h from h(0) = q0/a: h(3) = q0/a + (dq/a)(1 - exp(-a (3 - 1)))."""
+    model = loads(TANKS.replace("SIGNAL", "0.5 + step(0.25, at=1.0) - 0.1*ramp(0.0)"))
+    q = model.simulation["inputs"]["q"]
+    assert q(0.5) == pytest.approx(0.5) and q(2.0) == pytest.approx(0.75)
+    res = model.simulate(rtol=1e-12, atol=1e-12)
+    assert res["h"][-1] == pytest.approx(0.25 + 0.125 * (1 - math.exp(-4.0)), rel=1e-9)
+
+
+def test_an_unknown_signal_in_a_sum_is_refused_on_its_own_line_not_the_units_line():
+    """S6: the error pointed to the [units] entry of the same name (line 8 here); it names
+    the line of [simulate]'s inputs and the part that is not a signal."""
+    with pytest.raises(ds.ModelError, match=r"s.toml:19:\d+: simulate.inputs.q: "
+                                             r"'os.system\(1\)' is not one of the signals"):
+        loads(TANKS.replace("SIGNAL", "0.5 + step(1.0) + os.system(1)"), "s.toml")
+    for bad in ("step(1.0) / 0", "step(1.0) ** 2", "step(t)", "q"):
+        with pytest.raises(ds.ModelError, match="s.toml:19"):
+            loads(TANKS.replace("SIGNAL", bad), "s.toml")
+
+
+@settings(max_examples=60, deadline=None)
+@given(c=st.floats(-1e3, 1e3), a=st.floats(-10, 10), at=st.floats(0, 5),
+       f=st.floats(0.1, 10), k=st.floats(-3, 3), tt=st.floats(0, 10))
+def test_a_file_signal_equals_the_same_sum_built_in_python(c, a, at, f, k, tt):
+    """The text of a sum of signals reads as the same Signal as the Python expression."""
+    from dynsim import signals
+
+    text = f"{c!r} + {a!r}*step(1.0, at={at!r}) - sine({k!r}, frequency={f!r})/2"
+    got = modelfile.signal(text)
+    ref = c + a * signals.step(1.0, at=at) - signals.sine(k, frequency=f) * 0.5
+    assert got(tt) == pytest.approx(ref(tt), rel=1e-12, abs=1e-12)

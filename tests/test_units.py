@@ -154,3 +154,15 @@ def test_a_dimension_is_shown_in_a_named_unit_when_one_matches():
     assert unit_text(dimension(unit("J/s"))) == "W"
     assert unit_text(dimension(unit("m**3/s"))) == "m**3/s"
     assert unit_text({}) == ""
+
+
+@pytest.mark.parametrize("text", ["furlong", "furlong/s**2", "kg*furlong"])
+def test_an_unknown_unit_is_named_as_a_unit_with_the_units_there_are(text):
+    """UN03: check_units with 'furlong' said 'furlong is not declared ... (declare it under
+    [parameters])', the expression parser's hint; now it is an unknown unit, with the list."""
+    x = ds.coordinates("x")
+    m, k = ds.parameters("m k")
+    eom = ds.Lagrangian(m * x.diff(ds.t) ** 2 / 2, k * x**2 / 2).equations()
+    with pytest.raises(ModelError, match=r"unknown unit furlong \(in '.*'\); the units are "
+                                         r"A, bar, C, .*kg.*, combined with"):
+        eom.check_units({x: text, m: "kg", k: "N/m"})

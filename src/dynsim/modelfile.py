@@ -45,7 +45,9 @@ and the column. The format::
 from __future__ import annotations
 
 import ast
+import keyword
 import math
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -72,6 +74,7 @@ SIGNALS = {"constant": _signals.constant, "step": _signals.step, "ramp": _signal
            "sine": _signals.sine, "pulse": _signals.pulse}
 _TOP = {"name", "kind", "description", "coordinates", "inputs", "parameters", "lagrangian",
         "newton", "network", "state_space", "initial", "simulate", "units"}
+MAX_BYTES = 8 * 2**20  # far above any model (a 50 MB file reads in 2 s; /dev/zero never ends)
 _SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
 
 
@@ -157,12 +160,30 @@ class ModelFile:
 
 
 def load(path) -> ModelFile:
-    """Read a model file (see the module docstring)."""
+    """Read a model file (see the module docstring): a regular file of at most
+    :data:`MAX_BYTES` bytes of UTF-8 TOML text. A device, FIFO or directory is refused
+    before it is read (``/dev/zero`` would never end), and so is a larger file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise ModelFileError(f"{path}: not a model file: it is not a regular file (a "
+                                 "directory, device or pipe); model files are UTF-8 TOML "
+                                 "text files")
+        with path.open("rb") as fh:
+            data = fh.read(MAX_BYTES + 1)
     except OSError as exc:
         raise ModelFileError(f"{path}: cannot read the model file ({exc.strerror})") from None
+    if len(data) > MAX_BYTES:
+        raise ModelFileError(f"{path}: not a model file: it is larger than "
+                             f"{MAX_BYTES // 2**20} MiB (model files are UTF-8 TOML text)")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(
+            f"{path}: not a model file: byte {exc.start} (0x{data[exc.start]:02x}) is not "
+            "UTF-8; model files are UTF-8 TOML text (save it as UTF-8; a pickle or other "
+            "binary file cannot be loaded)") from None
     return loads(text, str(path))
 
 
@@ -182,15 +203,48 @@ class _Reader:
 
     # -- positions ------------------------------------------------------------------------
     def where(self, key: str, value=None) -> Where:
-        """The line and column of the key (and of its value's text when it is a string)."""
+        """The line and column of the key (and of its value's text when it is a string),
+        looked for from the header of its table on (``simulate.inputs.q`` under
+        ``[simulate]``, ``network.parts[2]`` under the third ``[[network.parts]]``), the
+        value's text before the key's name (a name recurs in other tables: [units])."""
         leaf = key.split(".")[-1].split("[")[0]
-        for n, line in enumerate(self.lines, 1):
-            stripped = line.lstrip()
-            if isinstance(value, str) and value and value in line:
-                return Where(self.path, key, n, line.index(value) + 1)
-            if stripped.startswith(leaf) and "=" in stripped:
-                return Where(self.path, key, n, len(line) - len(stripped) + 1)
+        first = self.section_start(key)
+        for start in dict.fromkeys((first, 0)):
+            rows = list(enumerate(self.lines, 1))[start:]
+            if isinstance(value, str) and value:
+                for n, line in rows:
+                    if value in line:
+                        return Where(self.path, key, n, line.index(value) + 1)
+            for n, line in rows:
+                stripped = line.lstrip()
+                if stripped.startswith(leaf) and "=" in stripped:
+                    return Where(self.path, key, n, len(line) - len(stripped) + 1)
         return Where(self.path, key)
+
+    def section_start(self, key: str) -> int:
+        """The index of the line after the header of the table that holds ``key`` (the
+        longest header that is a prefix of it; 0 when there is none)."""
+        path, index = [], {}
+        for part in key.split("."):
+            name, _, rest = part.partition("[")
+            path.append(name)
+            if rest[:-1].isdigit():
+                index[len(path)] = int(rest[:-1])
+        best, best_len = 0, 0
+        for depth in range(len(path), 0, -1):
+            header = ".".join(path[:depth])
+            seen = 0
+            for n, line in enumerate(self.lines):
+                text = line.strip().replace(" ", "")
+                if text in (f"[{header}]", f"[[{header}]]"):
+                    if text.startswith("[[") and seen < index.get(depth, 0):
+                        seen += 1
+                        continue
+                    best, best_len = n + 1, depth
+                    break
+            if best_len:
+                break
+        return best
 
     def fail(self, key: str, message: str, value=None):
         raise ModelFileError(f"{self.where(key, value).at()}: {message}")
@@ -239,6 +293,10 @@ class _Reader:
         if not name.isidentifier() or name.startswith("_"):
             self.fail(where, f"{name!r} is not a usable name (a letter, then letters, "
                       "digits or _)")
+        if keyword.iskeyword(name):
+            # the expressions are read by Python's grammar, where a keyword is no name
+            self.fail(where, f"{name} is a Python keyword, which an expression cannot "
+                      f"use as a name: call it something else (e.g. {name}_)")
         if name in self.names or name == "s":
             self.fail(where, f"{name} is declared twice (or is t or s, which are taken)")
         self.names[name] = obj
@@ -374,6 +432,10 @@ class _Reader:
     def simulation(self) -> dict:
         sec = dict(self.doc.get("simulate", {}))
         extra = sorted(set(sec) - _SIMULATE)
+        if extra and extra[0] in ("x0", "initial"):
+            self.fail(f"simulate.{extra[0]}", "the initial state is a table of its own, "
+                      "[initial], one line per state: e.g. [initial] then theta = 0.2 "
+                      "(states not given start at 0)")
         if extra:
             self.fail(f"simulate.{extra[0]}", f"unknown setting {extra[0]!r}; [simulate] has "
                       f"{', '.join(sorted(_SIMULATE))}")
@@ -388,8 +450,10 @@ class _Reader:
 
 
 def signal(text, where: Where | None = None):
-    """A signal of ``dynsim.signals`` from its text, e.g. ``step(1.0, at=0.5)``: a call of
-    one of :data:`SIGNALS` with numeric arguments only."""
+    """A signal of ``dynsim.signals`` from its text: calls of :data:`SIGNALS` with numeric
+    arguments (``step(1.0, at=0.5)``), numbers, and their sums, differences, products and
+    quotients by a number (``0.00024 + step(5e-5, at=50)``, ``2*sine(1, frequency=5)``),
+    as in Python. Nothing is evaluated: the tree is walked over this whitelist."""
     where = where or Where()
     if not isinstance(text, str) or len(text) > 500:
         raise ExpressionError(f"{where.at()}: a signal is a number or a call such as "
@@ -399,24 +463,49 @@ def signal(text, where: Where | None = None):
     except SyntaxError as exc:
         raise ExpressionError(f"{where.at((exc.offset or 1) - 1)}: cannot read the signal "
                               f"{text!r}: {exc.msg}") from None
-    if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
-            and node.func.id in SIGNALS):
-        raise ExpressionError(f"{where.at()}: {text!r} is not one of the signals "
-                              f"{', '.join(SIGNALS)} called with numbers")
+
+    def refuse(a, what):
+        raise ExpressionError(f"{where.at(getattr(a, 'col_offset', 0))}: {what} (in "
+                              f"{text!r}); a signal is one of {', '.join(SIGNALS)} called "
+                              "with numbers, numbers, and their sums and products")
 
     def number(a):
         v = parse_number(a)
         if v is None:
-            raise ExpressionError(f"{where.at(getattr(a, 'col_offset', 0))}: the signal's "
-                                  f"arguments must be numbers (in {text!r})")
+            refuse(a, "the signal's arguments must be numbers")
         return v
 
-    args = [number(a) for a in node.args]
-    kwargs = {k.arg: number(k.value) for k in node.keywords if k.arg}
-    try:
-        return SIGNALS[node.func.id](*args, **kwargs)
-    except (TypeError, ValueError) as exc:
-        raise ExpressionError(f"{where.at()}: {exc}") from None
+    def walk(a, depth=0):
+        if depth > 60:
+            refuse(a, "the signal is nested too deeply")
+        v = parse_number(a)
+        if v is not None:
+            return v
+        if isinstance(a, ast.UnaryOp) and isinstance(a.op, ast.USub | ast.UAdd):
+            inner = walk(a.operand, depth + 1)
+            return -inner if isinstance(a.op, ast.USub) else inner
+        if isinstance(a, ast.BinOp) and isinstance(a.op, ast.Add | ast.Sub | ast.Mult):
+            left, right = walk(a.left, depth + 1), walk(a.right, depth + 1)
+            if isinstance(a.op, ast.Add):
+                return left + right
+            return left - right if isinstance(a.op, ast.Sub) else left * right
+        if isinstance(a, ast.BinOp) and isinstance(a.op, ast.Div):
+            divisor = parse_number(a.right)
+            if not divisor:
+                refuse(a, "a signal may be divided only by a nonzero number")
+            return walk(a.left, depth + 1) * (1.0 / divisor)
+        if not (isinstance(a, ast.Call) and isinstance(a.func, ast.Name)
+                and a.func.id in SIGNALS):
+            refuse(a, f"{ast.get_source_segment(text.strip(), a) or text!r} is not one of "
+                      "the signals")
+        args = [number(x) for x in a.args]
+        kwargs = {k.arg: number(k.value) for k in a.keywords if k.arg}
+        try:
+            return SIGNALS[a.func.id](*args, **kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ExpressionError(f"{where.at()}: {exc}") from None
+
+    return walk(node)
 
 
 def parse_number(node):

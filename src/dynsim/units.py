@@ -16,6 +16,7 @@ dimension of the first. A term that does not is named with its equation's coordi
 
 from __future__ import annotations
 
+import ast
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -25,7 +26,7 @@ from sympy.physics import units as u
 from sympy.physics.units.systems.si import SI, dimsys_SI
 
 from .errors import ModelError
-from .expressions import parse
+from .expressions import ExpressionError, parse
 from .printing import text
 from .symbols import t
 
@@ -45,7 +46,26 @@ def unit(text_or_unit, where=None):
         return text_or_unit
     if text_or_unit in ("", "1", None):
         return sp.S.One
-    return parse(str(text_or_unit), UNITS, where)
+    text_ = str(text_or_unit)
+    try:
+        return parse(text_, UNITS, where)
+    except ExpressionError:
+        unknown = sorted(_plain_names(text_) - set(UNITS))
+        if not unknown:
+            raise
+    spot = f"{where.at()}: " if where is not None else ""
+    raise ModelError(f"{spot}unknown unit {unknown[0]} (in {text_!r}); the units are "
+                     f"{', '.join(sorted(UNITS, key=str.lower))}, combined with * / **")
+
+
+def _plain_names(text_: str) -> set[str]:
+    """The names a unit's text uses as values (not as called functions)."""
+    try:
+        tree = ast.parse(text_.strip(), mode="eval")
+    except (SyntaxError, ValueError):
+        return set()
+    called = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and id(n) not in called}
 
 
 def dimension(unit_expr) -> dict:
