@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
+import pytest
 import sympy as sp
 
 from dynsim import examples
+from dynsim.errors import ModelError
 
 
 def same(a, b) -> bool:
@@ -77,3 +81,18 @@ def chain_eigenvalues(n: int, m: float = 1.0, k: float = 100.0, c: float = 0.5):
     lam = 2 - 2 * np.cos((2 * np.arange(1, n + 1) - 1) * np.pi / (2 * n + 1))
     roots = [np.roots([m, c * x, k * x]) for x in lam]
     return np.sort_complex(np.concatenate(roots))
+
+
+def public_examples() -> list[str]:
+    """The names of dynsim.examples' public functions (those defined there): what the
+    example tests parametrize over, so that a new example cannot be left out."""
+    return sorted(name for name, fn in inspect.getmembers(examples, inspect.isfunction)
+                  if fn.__module__ == examples.__name__ and not name.startswith("_"))
+
+
+# item 4 of issue 24 (ideal switching circuits, fixed on another branch) makes these run;
+# strict, so that the mark must go once it does
+IDEAL_SWITCHING = pytest.mark.xfail(
+    strict=True, raises=ModelError,
+    reason="issue 24 item 4: an ideal diode straight from a source into a capacitor is "
+           "refused (a loop of capacitors and voltage sources when conducting)")

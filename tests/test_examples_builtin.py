@@ -5,7 +5,6 @@ state equal to its closed form, a converter's output averaging its textbook valu
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -13,15 +12,10 @@ import pytest
 
 import dynsim as ds
 from dynsim import examples
+from tests.helpers import IDEAL_SWITCHING, public_examples
 
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
 PWM = 5e-5  # the converters' switching period (20 kHz)
-
-
-def public_examples() -> list[str]:
-    """The names of dynsim.examples' public functions (those defined there)."""
-    return sorted(name for name, fn in inspect.getmembers(examples, inspect.isfunction)
-                  if fn.__module__ == examples.__name__ and not name.startswith("_"))
 
 
 def zeros(ss, **given) -> dict:
@@ -194,11 +188,6 @@ def check_half_wave_rectifier(ex):
 CHECKS = {name[len("check_"):]: fn for name, fn in globals().copy().items()
           if name.startswith("check_")}
 
-# item 4 of issue 24 (ideal switching circuits, fixed on another branch) makes these run
-IDEAL_SWITCHING = pytest.mark.xfail(
-    strict=True, raises=ds.ModelError,
-    reason="issue 24 item 4: an ideal diode straight from a source into a capacitor is "
-           "refused (a loop of capacitors and voltage sources when conducting)")
 MARKS = {"half_wave_rectifier": [IDEAL_SWITCHING]}
 
 

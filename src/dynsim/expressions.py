@@ -58,10 +58,13 @@ class Where:
         return f"{spot}: {self.key}" if self.key else spot
 
 
-def parse(text, names: dict, where: Where | None = None, functions=None) -> sp.Expr:
+def parse(text, names: dict, where: Where | None = None, functions=None,
+          attributes: dict | None = None) -> sp.Expr:
     """The SymPy expression of ``text`` over ``names`` (name -> SymPy object; a name with
     a velocity ``q'`` must map to a coordinate q(t)). Numbers in the file may also be
-    given as TOML numbers (``text`` an int or float)."""
+    given as TOML numbers (``text`` an int or float). ``attributes`` (a type -> the
+    attribute names allowed on a name of that type, e.g. a frame's unit vectors ``B.z``)
+    admits ``name.attribute`` for exactly those; any other attribute is refused."""
     where = where or Where()
     if isinstance(text, bool):
         raise ExpressionError(f"{where.at()}: {text!r} is not an expression")
@@ -89,13 +92,14 @@ def parse(text, names: dict, where: Where | None = None, functions=None) -> sp.E
                               f"{exc.msg}") from None
     except (ValueError, RecursionError, MemoryError):
         raise ExpressionError(f"{where.at()}: cannot read {text!r}") from None
-    walker = _Walker(names, where, text, functions or FUNCTIONS)
+    walker = _Walker(names, where, text, functions or FUNCTIONS, attributes or {})
     return walker.visit(tree.body, 0)
 
 
 class _Walker:
-    def __init__(self, names, where, text, functions):
+    def __init__(self, names, where, text, functions, attributes):
         self.names, self.where, self.text, self.functions = names, where, text, functions
+        self.attributes = attributes
 
     def fail(self, node, message: str):
         col = getattr(node, "col_offset", 0)
@@ -115,16 +119,28 @@ class _Walker:
             return sp.Float(repr(v))
         if isinstance(node, ast.Name):
             return self.name(node)
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
+            obj = self.name(node.value)
+            if node.attr in self.attributes.get(type(obj), ()):
+                return getattr(obj, node.attr)
+            allowed = sorted(self.attributes.get(type(obj), ()))
+            self.fail(node, f"{node.value.id}.{node.attr} is not allowed" + (
+                f"; {node.value.id} has {', '.join(allowed)}" if allowed else ""))
         if isinstance(node, ast.UnaryOp):
             operand = self.visit(node.operand, depth + 1)
             if isinstance(node.op, ast.USub):
-                return -operand
+                try:
+                    return -operand
+                except TypeError:
+                    self.fail(node, f"{type(operand).__name__} cannot be negated")
             if isinstance(node.op, ast.UAdd):
                 return operand
             self.fail(node, "only + and - are allowed before a term")
         if isinstance(node, ast.BinOp):
             a = self.visit(node.left, depth + 1)
             b = self.visit(node.right, depth + 1)
+            if not (isinstance(a, sp.Basic) and isinstance(b, sp.Basic)):
+                return self.combine(node, a, b)
             op = type(node.op)
             if op is ast.Add:
                 return a + b
@@ -155,6 +171,19 @@ class _Walker:
                 self.fail(node, f"{node.func.id}: {exc}")
         self.fail(node, f"{type(node).__name__} is not allowed in an expression (numbers, "
                   "names, + - * / ** and function calls only)")
+
+    def combine(self, node, a, b):
+        """+ - * / of objects that are not SymPy's (a frame's vectors): their own
+        operators, whose refusals are reported at the operator."""
+        ops = {ast.Add: lambda: a + b, ast.Sub: lambda: a - b, ast.Mult: lambda: a * b,
+               ast.Div: lambda: a / b}
+        op = ops.get(type(node.op))
+        if op is None:
+            self.fail(node, "only + - * / are allowed between vectors and numbers")
+        try:
+            return op()
+        except (TypeError, ValueError, ModelError) as exc:
+            self.fail(node, f"cannot combine these terms: {exc}")
 
     def name(self, node):
         ident = node.id

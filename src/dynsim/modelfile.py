@@ -59,21 +59,27 @@ import sympy as sp
 from . import signals as _signals
 from .describe import Lagrangian, Newton
 from .describe import network as _network
+from .describe.bodies import Frame, Particle, Point, RigidBody, Vector
+from .describe.hamiltonian import Hamiltonian
 from .errors import ModelError
-from .expressions import ExpressionError, Where, parse
+from .expressions import FUNCTIONS, ExpressionError, Where, parse
 from .statespace import StateSpace
 from .symbols import coordinates as _coordinates
 from .symbols import inputs as _inputs
 from .symbols import t
 from .units import signal_units, unit
 
-KINDS = ("lagrangian", "newton", "network", "state_space")
+KINDS = ("lagrangian", "newton", "network", "state_space", "hamiltonian", "bodies")
 PARTS = {name: getattr(_network, name) for name in _network.__all__
          if name not in ("Network", "Part")}
 SIGNALS = {"constant": _signals.constant, "step": _signals.step, "ramp": _signals.ramp,
            "sine": _signals.sine, "pulse": _signals.pulse}
 _TOP = {"name", "kind", "description", "coordinates", "inputs", "parameters", "lagrangian",
-        "newton", "network", "state_space", "initial", "simulate", "units"}
+        "newton", "network", "state_space", "hamiltonian", "bodies", "initial", "simulate",
+        "units"}
+_BODIES = {"frame", "origin", "frames", "points", "parts", "gravity", "loads", "D",
+           "constraints", "nonholonomic"}
+_VECTORS = {Frame: {"x", "y", "z"}}  # the only attributes a file may name: unit vectors
 MAX_BYTES = 8 * 2**20  # far above any model (a 50 MB file reads in 2 s; /dev/zero never ends)
 _SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
 
@@ -104,6 +110,8 @@ class ModelFile:
             d = self.description
             if isinstance(d, StateSpace):
                 ss = d
+            elif isinstance(d, Hamiltonian):
+                ss = d.state_space()
             elif isinstance(d, _network.Network):
                 ss = d.state_space()
             else:
@@ -268,7 +276,9 @@ class _Reader:
         for c in coords:
             self.declare("coordinates", c, _coordinates(c))
         for u in self.word_list("inputs"):
-            self.declare("inputs", u, _inputs(u))
+            # s is the Laplace variable, but an input (an Input symbol, as in Python's
+            # ds.inputs("s"), a converter's switching signal) cannot be mistaken for it
+            self.declare("inputs", u, _inputs(u), laplace_ok=True)
         builder = getattr(self, f"_{kind}")
         description = builder(doc.get(kind), [self.names[c] for c in coords])
         for name, text_unit in dict(doc.get("units", {})).items():
@@ -289,7 +299,7 @@ class _Reader:
                          notes=notes, initial=initial, simulation=simulation,
                          document=doc, path=self.path)
 
-    def declare(self, where: str, name: str, obj) -> None:
+    def declare(self, where: str, name: str, obj, laplace_ok: bool = False) -> None:
         if not name.isidentifier() or name.startswith("_"):
             self.fail(where, f"{name!r} is not a usable name (a letter, then letters, "
                       "digits or _)")
@@ -297,7 +307,7 @@ class _Reader:
             # the expressions are read by Python's grammar, where a keyword is no name
             self.fail(where, f"{name} is a Python keyword, which an expression cannot "
                       f"use as a name: call it something else (e.g. {name}_)")
-        if name in self.names or name == "s":
+        if name in self.names or (name == "s" and not laplace_ok):
             self.fail(where, f"{name} is declared twice (or is t or s, which are taken)")
         self.names[name] = obj
 
@@ -408,6 +418,150 @@ class _Reader:
             return value  # a node
         return self.expr(key, value, self.names)
 
+    def _hamiltonian(self, section, coords):
+        sec = self.table("hamiltonian", section)
+        extra = sorted(set(sec) - {"H", "momenta", "forces"})
+        if extra:
+            self.fail(f"hamiltonian.{extra[0]}", f"unknown entry {extra[0]!r} in "
+                      "[hamiltonian] (H, momenta, forces)")
+        if "H" not in sec:
+            self.fail("hamiltonian", "[hamiltonian] needs H, the Hamiltonian H(q, p, t)")
+        momenta = sec.get("momenta", [])
+        if not isinstance(momenta, list) or not all(isinstance(p, str) for p in momenta):
+            self.fail("hamiltonian.momenta", "momenta must be a list of names, one per "
+                      "coordinate")
+        for p in momenta:
+            self.declare("hamiltonian.momenta", p, _coordinates(p))
+        H = self.expr("hamiltonian.H", sec["H"], self.names)
+        forces = {}
+        for q, e in dict(sec.get("forces", {})).items():
+            if q not in self.names:
+                self.fail(f"hamiltonian.forces.{q}", f"{q} is not a coordinate")
+            forces[self.names[q]] = self.expr(f"hamiltonian.forces.{q}", e, self.names)
+        try:
+            return Hamiltonian(H, coords, [self.names[p] for p in momenta], forces=forces)
+        except ModelError as exc:
+            self.fail("hamiltonian", str(exc))
+
+    # -- bodies: frames, points, particles and rigid bodies in 3D ---------------------------
+    def vector_expr(self, key: str, value, want=Vector):
+        """An expression over the declared names, frames (their unit vectors ``B.z``) and
+        points, with dot, cross, velocity(P) and angular_velocity(F); it must give a
+        vector (``want=Vector``) or a scalar (``want=sp.Expr``)."""
+        out = parse(value, self.names, self.where(key, value),
+                    functions={**FUNCTIONS, **_vector_functions(self.root)},
+                    attributes=_VECTORS)
+        if want is Vector and not isinstance(out, Vector):
+            self.fail(key, f"{value!r} is not a vector: write it with the frames' unit "
+                      "vectors, e.g. \"l*B.z\" or \"x*N.x + r*L.z\"", value)
+        if want is not Vector and not isinstance(out, sp.Expr):
+            self.fail(key, f"{value!r} must be a number, not a {type(out).__name__} "
+                      "(dot(a, b) makes one of two vectors)", value)
+        return out
+
+    def entity(self, key: str, name, kind, what: str):
+        obj = self.names.get(name) if isinstance(name, str) else None
+        if not isinstance(obj, kind):
+            self.fail(key, f"{name!r} is not a {what} of the file (the {what}s are "
+                      f"{', '.join(n for n, o in self.names.items() if isinstance(o, kind))})",
+                      name if isinstance(name, str) else None)
+        return obj
+
+    def items(self, sec, entry: str, fields: set):
+        rows = sec.get(entry, [])
+        if not isinstance(rows, list):
+            self.fail(f"bodies.{entry}", f"[[bodies.{entry}]] is an array of tables")
+        for k, row in enumerate(rows):
+            key = f"bodies.{entry}[{k}]"
+            if not isinstance(row, dict):
+                self.fail(key, f"each of bodies.{entry} is a table")
+            extra = sorted(set(row) - fields)
+            if extra:
+                self.fail(key, f"unknown field {extra[0]!r} of bodies.{entry} (it has "
+                          f"{', '.join(sorted(fields))})")
+            yield key, row
+
+    def _bodies(self, section, coords):
+        sec = self.table("bodies", section)
+        extra = sorted(set(sec) - _BODIES)
+        if extra:
+            self.fail(f"bodies.{extra[0]}", f"unknown entry {extra[0]!r} in [bodies] (it has "
+                      f"{', '.join(sorted(_BODIES))})")
+        self.root = Frame(str(sec.get("frame", "N")))
+        self.declare("bodies.frame", self.root.name, self.root)
+        origin = Point(str(sec.get("origin", "O")))
+        self.declare("bodies.origin", origin.name, origin)
+        try:
+            return self.bodies_model(sec, coords, origin)
+        except ExpressionError:
+            raise
+        except ModelError as exc:
+            raise ModelFileError(f"{self.path}: [bodies]: {exc}") from None
+
+    def bodies_model(self, sec, coords, origin):
+        for key, row in self.items(sec, "frames", {"name", "from", "axis", "angle",
+                                                   "sequence", "angles", "quaternion"}):
+            name = row.get("name")
+            parent = self.entity(key, row.get("from", self.root.name), Frame, "frame")
+            if "sequence" in row:
+                angles = [self.expr(key, a, self.names) for a in row.get("angles", [])]
+                frame = parent.rotate(str(row["sequence"]), angles, name=str(name))
+            elif "quaternion" in row:
+                q = [self.expr(key, a, self.names) for a in row["quaternion"]]
+                frame = parent.rotate_quaternion(q, name=str(name))
+            elif "axis" in row and "angle" in row:
+                axis = row["axis"]
+                if not (isinstance(axis, str) and axis.lower() in ("x", "y", "z")):
+                    axis = self.vector_expr(key, axis)
+                frame = parent.rotate_axis(axis, self.expr(key, row["angle"], self.names),
+                                           name=str(name))
+            else:
+                self.fail(key, "a frame is turned from another by axis and angle, by a "
+                          "sequence (\"ZXZ\") and angles, or by a quaternion")
+            self.declare(key, str(name), frame)
+        for key, row in self.items(sec, "points", {"name", "from", "at"}):
+            base = self.entity(key, row.get("from", origin.name), Point, "point")
+            point = base.locate(self.vector_expr(key, row.get("at")), name=str(row.get("name")))
+            self.declare(key, point.name, point)
+        parts = []
+        for key, row in self.items(sec, "parts", {"type", "name", "mass", "point", "frame",
+                                                  "inertia"}):
+            mass = self.expr(key, row.get("mass"), self.names)
+            point = self.entity(key, row.get("point"), Point, "point")
+            if row.get("type") == "Particle":
+                parts.append(Particle(mass, point, name=row.get("name")))
+            elif row.get("type") == "RigidBody":
+                frame = self.entity(key, row.get("frame"), Frame, "frame")
+                spec = row.get("inertia", [])
+                inertia = ([[self.expr(key, e, self.names) for e in r] for r in spec]
+                           if spec and isinstance(spec[0], list) else
+                           [self.expr(key, e, self.names) for e in spec])
+                parts.append(RigidBody(mass, point, frame, inertia=tuple(inertia),
+                                       name=row.get("name")))
+            else:
+                self.fail(key, f"a part of [bodies] is a Particle or a RigidBody, not "
+                          f"{row.get('type')!r}", row.get("type"))
+        if not parts:
+            self.fail("bodies", "[bodies] needs parts: [[bodies.parts]] with type = "
+                      "\"Particle\" or \"RigidBody\"")
+        loads = []
+        for key, row in self.items(sec, "loads", {"on", "vector"}):
+            on = self.names.get(row.get("on")) if isinstance(row.get("on"), str) else None
+            if not isinstance(on, Frame | Point):
+                self.fail(key, f"a load acts on a point (a force) or a frame (a torque), not "
+                          f"{row.get('on')!r}")
+            loads.append((on, self.vector_expr(key, row.get("vector"))))
+        gravity = sec.get("gravity")
+        return Lagrangian.from_bodies(
+            parts, gravity=None if gravity is None else self.vector_expr("bodies.gravity",
+                                                                         gravity),
+            loads=loads, coordinates=coords or None,
+            D=self.expr("bodies.D", sec.get("D", 0), self.names),
+            constraints=[self.vector_expr("bodies.constraints", c, sp.Expr)
+                         for c in sec.get("constraints", [])] or None,
+            nonholonomic=[self.vector_expr("bodies.nonholonomic", c, sp.Expr)
+                          for c in sec.get("nonholonomic", [])] or None)
+
     def _state_space(self, section, coords):
         sec = self.table("state_space", section)
         states = sec.get("states", [])
@@ -447,6 +601,29 @@ class _Reader:
                 spec, bool) else signal(spec, self.where(key, spec))
         out["inputs"] = sigs
         return out
+
+
+def _vector_functions(root: Frame) -> dict:
+    """The vector functions of a [bodies] expression; each refuses what is not its kind
+    with a TypeError, which the expression parser reports at the call."""
+    def vectors(name, *args):
+        if not all(isinstance(a, Vector) for a in args):
+            raise TypeError(f"{name} takes vectors (made of the frames' unit vectors)")
+        return args
+
+    def velocity(P):
+        if not isinstance(P, Point):
+            raise TypeError("velocity takes a point of the file")
+        return P.velocity(root)
+
+    def angular_velocity(F):
+        if not isinstance(F, Frame):
+            raise TypeError("angular_velocity takes a frame of the file")
+        return F.angular_velocity
+
+    return {"dot": lambda a, b: vectors("dot", a, b)[0].dot(b),
+            "cross": lambda a, b: vectors("cross", a, b)[0].cross(b),
+            "velocity": velocity, "angular_velocity": angular_velocity}
 
 
 def signal(text, where: Where | None = None):
