@@ -6,6 +6,7 @@ from __future__ import annotations
 import keyword
 import math
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -193,3 +194,127 @@ def test_a_file_signal_equals_the_same_sum_built_in_python(c, a, at, f, k, tt):
     got = modelfile.signal(text)
     ref = c + a * signals.step(1.0, at=at) - signals.sine(k, frequency=f) * 0.5
     assert got(tt) == pytest.approx(ref(tt), rel=1e-12, abs=1e-12)
+
+
+# -- kind = "bodies" and "hamiltonian" ---------------------------------------------------
+BODY = '''kind = "bodies"
+coordinates = ["q"]
+
+[parameters]
+m = 1.0
+l = 0.5
+g = 9.81
+
+[bodies]
+gravity = "-g*N.z"
+NONHOLONOMIC
+
+[[bodies.frames]]
+name = "B"
+axis = "y"
+angle = "q"
+
+[[bodies.points]]
+name = "P"
+at = "AT"
+
+[[bodies.parts]]
+type = "Particle"
+mass = "m"
+point = "P"
+'''
+
+
+def body(at: str = "-l*B.z", nonholonomic: str = "") -> str:
+    return BODY.replace("AT", at).replace("NONHOLONOMIC", nonholonomic)
+
+
+def test_a_bodies_file_is_the_python_pendulum_built_from_frames():
+    """A particle at -l B.z of a frame turned about N.y by q: the simple pendulum,
+    m l^2 q'' + m g l sin q = 0, the same equations as ds.Frame/Point/Particle give."""
+    model = loads(body())
+    q = ds.coordinates("q")
+    m, l, g = ds.parameters("m l g")
+    N = ds.Frame("N")
+    B = N.rotate_axis("y", q, name="B")
+    P = ds.Point("O").locate(-l * B.z, name="P")
+    ref = ds.Lagrangian.from_bodies([ds.Particle(m, P)], gravity=-g * N.z, coordinates=[q])
+    assert same_model(model.state_space(), ref.equations().state_space())
+    assert sp.simplify(model.equations().energy() - ref.equations().energy()) == 0
+
+
+@pytest.mark.parametrize("at, match", [
+    ("l*B.__class__", r"B.__class__ is not allowed; B has x, y, z"),
+    ("l*m.real", r"m.real is not allowed"),
+    ("l*B.z.x", r"Attribute is not allowed"),
+    ("l", r"'l' is not a vector"),
+    ("B.z*B.z", r"cannot combine these terms"),
+    ("B.z**2", r"only \+ - \* / are allowed between vectors"),
+    ("-N", r"Frame cannot be negated"),
+    ("sin(B.z)", r"sin:"),
+    ("velocity(m)", r"velocity takes a point"),
+    ("dot(B.z, 1)", r"dot takes vectors"),
+    ("__import__(1)", r"__import__ is not a function a model may call"),
+])
+def test_a_bodies_vector_admits_unit_vectors_and_refuses_anything_else_by_line(at, match):
+    """The parser stays a whitelist: only x, y, z of a frame; every refusal names the
+    file, line and the expression."""
+    with pytest.raises(ds.ModelError, match=r"b.toml:20:\d+: bodies.points\[0\]: .*" + match):
+        loads(body(at), "b.toml")
+
+
+@settings(max_examples=80, deadline=None)
+@given(attr=st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,12}", fullmatch=True))
+def test_no_attribute_but_a_unit_vector_is_ever_read(attr):
+    """Any other attribute name (dunders included) of a frame is refused, never looked up."""
+    text = body(f"l*B.{attr}")
+    if attr in ("x", "y", "z"):
+        assert isinstance(loads(text).description, ds.Lagrangian)
+    else:
+        with pytest.raises(ds.ModelError, match="is not allowed"):
+            loads(text)
+
+
+def test_a_nonholonomic_constraint_must_be_a_number_and_names_its_entry():
+    with pytest.raises(ds.ModelError, match=r"bodies.nonholonomic: 'N.x' must be a number, "
+                                            r"not a Vector"):
+        loads(body(nonholonomic='nonholonomic = ["N.x"]'))
+    with pytest.raises(ds.ModelError, match="'Q' is not a frame of the file"):
+        loads(body().replace('axis = "y"', 'from = "Q"\naxis = "y"'))
+    with pytest.raises(ds.ModelError, match="unknown field 'mas' of bodies.parts"):
+        loads(body().replace('mass = "m"', 'mas = "m"'))
+
+
+def test_a_hamiltonian_file_is_the_harmonic_oscillator():
+    """H = p^2/(2 m) + k x^2/2 gives x' = p/m, p' = -k x."""
+    model = loads('kind = "hamiltonian"\ncoordinates = ["x"]\n[parameters]\nm = 2.0\n'
+                  'k = 8.0\n[hamiltonian]\nmomenta = ["p"]\nH = "p**2/(2*m) + k*x**2/2"\n')
+    ss = model.state_space()
+    assert ss.state_names == ["x", "p"]
+    m, k = ds.parameters("m k")
+    x, p = ss.states
+    assert sp.simplify(sp.Matrix(ss.f) - sp.Matrix([p / m, -k * x])) == sp.zeros(2, 1)
+
+
+def test_the_readme_model_files_load():
+    """README's TOML blocks are files a user copies: each loads (the bodies one with the
+    parameters it leaves out)."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", readme, flags=re.S)
+    assert len(blocks) >= 2
+    params = "[parameters]\nm = 1.0\ng = 9.81\nl = 0.1\nI1 = 1.0\nI3 = 1.5\n"
+    for block in blocks:
+        model = loads(block.replace("# [parameters] m, g, l, I1, I3 ...\n", params))
+        assert model.kind in modelfile.KINDS
+    assert loads(blocks[0]).initial == {"theta": 0.5}
+
+
+def test_an_input_may_be_named_s_but_a_parameter_may_not():
+    """s is the Laplace variable: a parameter s is refused, but an input s (an Input symbol,
+    the converters' switching signal, as ds.inputs("s") in Python) is not mistaken for it."""
+    ok = loads('kind = "state_space"\ninputs = ["s"]\n[state_space]\nstates = ["x"]\n'
+               'f = ["-x + s"]\n')
+    assert [u.name for u in ok.state_space().inputs] == ["s"]
+    with pytest.raises(ModelFileError, match="t or s, which are taken"):
+        loads('kind = "state_space"\n[parameters]\ns = 1.0\n[state_space]\nstates = ["x"]\n'
+              'f = ["-s*x"]\n')

@@ -1,13 +1,15 @@
-"""Model files: a model stated in TOML (by its energies, Newton's equations, a netlist or a
-state space) with its parameters (values, units, descriptions), inputs, initial state and
-simulation settings; ``load`` reads one, ``ModelFile.save`` writes it back.
+"""Model files: a model stated in TOML (by its energies, Newton's equations, a netlist, a
+state space, a Hamiltonian or bodies in 3D) with its parameters (values, units,
+descriptions), inputs, initial state and simulation settings; ``load`` reads one,
+``ModelFile.save`` writes it back.
 
 Every expression goes through :mod:`dynsim.expressions` (a whitelist over Python's own
 grammar: nothing in a file is evaluated as code), and every error names the file, the line
 and the column. The format::
 
     name = "pendulum"
-    kind = "lagrangian"          # or "newton", "network", "state_space"
+    kind = "lagrangian"          # or "newton", "network", "state_space", "hamiltonian",
+                                 # "bodies"
     coordinates = ["theta"]
     inputs = ["tau"]
 
@@ -33,13 +35,44 @@ and the column. The format::
     f = ["v", "(F - k*x)/m"]
     outputs = { y = "x" }
 
+    [hamiltonian]                  # kind = "hamiltonian": H over coordinates, momenta
+    momenta = ["p"]
+    H = "p**2/(2*m) + k*x**2/2"    # also forces = { x = "..." }
+
+    [bodies]                       # kind = "bodies" (dynsim.describe.bodies); N is the
+    gravity = "-g*N.z"             # inertial frame, O its fixed origin (frame =, origin =)
+    nonholonomic = ["dot(velocity(C) - cross(angular_velocity(R), r*L.z), N.x)"]
+    # also D (dissipation), constraints (holonomic, phi(q, t) = 0)
+    [[bodies.frames]]              # turned from another: axis ("x", "y", "z" or a vector)
+    name = "B"                     # and angle; sequence ("ZXZ") and angles; or
+    from = "N"                     # quaternion = [q0, q1, q2, q3]
+    sequence = "ZXZ"
+    angles = ["psi", "theta", "phi"]
+    [[bodies.points]]              # at a vector from another point (default O)
+    name = "C"
+    at = "l*B.z"
+    [[bodies.parts]]               # "Particle" (mass, point) or "RigidBody"
+    type = "RigidBody"
+    mass = "m"
+    point = "C"
+    frame = "B"
+    inertia = ["I1", "I1", "I3"]   # principal, 6 entries or a 3 x 3 list
+    [[bodies.loads]]               # a force at a point, or a torque on a frame
+    on = "C"
+    vector = "F*N.x"
+
     [initial]
     theta = 0.2
 
     [simulate]
     t_end = 5.0
     method = "auto"
-    inputs = { tau = "step(1.0, at=0.5)" }
+    inputs = { tau = "0.5 + step(1.0, at=0.5)" }   # signals, numbers, their sums
+
+Vectors in [bodies] are written with the frames' unit vectors (``B.x``, ``B.y``,
+``B.z``: the one attribute access a file may make) and dot, cross, velocity(P),
+angular_velocity(F). A file is a regular file of UTF-8 text of at most
+:data:`MAX_BYTES` bytes.
 """
 
 from __future__ import annotations
