@@ -69,3 +69,52 @@ def test_the_model_file_is_the_same_model_as_the_example(name):
     assert res.status == again.status == "ok"
     scale = np.maximum(1.0, np.abs(again.states))
     assert np.max(np.abs(res.states - again.states) / scale) <= 1e-10
+
+
+def test_the_pid_servo_file_is_the_python_loop_of_examples_servo_pid():
+    """examples/servo_pid.toml's [controller] closes the same loop as examples/servo_pid.py
+    (PID with filter, +-6 V, clamping): same states, same run to 1e-10."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("servo_pid", EXAMPLES / "servo_pid.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    loops, values = mod.loops()
+    ref = loops["clamping"]
+    model = ds.load(EXAMPLES / "servo_pid.toml")
+    mine = model.state_space()
+    assert mine.state_names == ref.state_names
+    assert {p.name: v for p, v in model.parameters.items()} == \
+        {p.name: v for p, v in values.items()}
+    res = model.simulate(rtol=1e-11, atol=1e-12, t_eval=np.linspace(0, 3.0, 301))
+    again = ref.simulate(3.0, x0={n: 0.0 for n in ref.state_names}, params=values,
+                         inputs={"r": 10.0}, t_eval=res.t, rtol=1e-11, atol=1e-12)
+    assert np.max(np.abs(res.states - again.states) / np.maximum(1, np.abs(again.states))) \
+        <= 1e-10
+    assert np.max(np.abs(res["pid.u"])) == pytest.approx(6.0)  # the actuator saturates
+
+
+def test_a_state_feedback_controller_table_closes_the_loop_with_its_closed_form_poles():
+    """J theta'' + b theta' = tau under tau = -k1 theta - k2 theta': the poles of
+    J s^2 + (b + k2) s + k1, and the run is ds.state_feedback's of the same gain."""
+    text = (EXAMPLES / "position_servo.toml").read_text().replace(
+        "[parameters]\n", "[parameters]\nk1 = 4.0\nk2 = 0.3\n").replace(
+        "[simulate]", '[controller]\ntype = "StateFeedback"\nK = [["k1", "k2"]]\n\n'
+                      "[initial]\ntheta = 1.0\n\n[simulate]").replace(
+        "inputs = { tau = 0.2 }\n", "")
+    model = ds.loads(text, "loop.toml")
+    loop = model.state_space()
+    J, b, k1, k2 = 0.01, 0.1, 4.0, 0.3
+    assert loop.inputs == []  # tau is the controller's
+    lin = loop.linearize(params=model.parameters)
+    poles = np.sort_complex(np.linalg.eigvals(np.asarray(lin.A.evalf(), dtype=float)))
+    np.testing.assert_allclose(poles, np.sort_complex(np.roots([J, b + k2, k1])), rtol=1e-12)
+    ex = examples.position_servo()
+    k1s, k2s = ds.parameters("k1 k2")
+    ref = ds.state_feedback(ex.ss, ds.StateFeedback([[k1s, k2s]], ["theta", "theta_dot"],
+                                                    ["tau"]))
+    res = model.simulate(t_end=1.0, rtol=1e-11, atol=1e-12)
+    again = ref.simulate(1.0, x0={"theta": 1.0, "theta_dot": 0.0},
+                         params={**ex.values, k1s: k1, k2s: k2},
+                         t_eval=res.t, rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(res.states, again.states, rtol=1e-10, atol=1e-12)

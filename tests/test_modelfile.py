@@ -318,3 +318,17 @@ def test_an_input_may_be_named_s_but_a_parameter_may_not():
     with pytest.raises(ModelFileError, match="t or s, which are taken"):
         loads('kind = "state_space"\n[parameters]\ns = 1.0\n[state_space]\nstates = ["x"]\n'
               'f = ["-s*x"]\n')
+
+
+@pytest.mark.parametrize("table, match", [
+    ('type = "LQG"', r"\[controller\] has type = \"PID\" or \"StateFeedback\""),
+    ('type = "PID"\nkp = 1.0\nkq = 2.0', r"controller.kq: unknown entry 'kq' of a PID"),
+    ('type = "PID"\nkd = 1.0', r"a derivative gain needs a filter time constant Tf"),
+    ('type = "PID"\nkp = "zeta"', r"zeta is not declared"),
+    ('type = "StateFeedback"\nK = [1.0, 2.0]', r"K is a list of rows, one per input"),
+])
+def test_a_controller_table_is_checked_where_it_is_read(table, match):
+    text = ('kind = "state_space"\ninputs = ["u"]\n[state_space]\nstates = ["x"]\n'
+            f'f = ["-x + u"]\n[controller]\n{table}\n')
+    with pytest.raises(ds.ModelError, match=match):
+        loads(text, "c.toml")

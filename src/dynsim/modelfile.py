@@ -61,6 +61,13 @@ and the column. The format::
     on = "C"
     vector = "F*N.x"
 
+    [controller]                   # optional: the loop closed around the model
+    type = "PID"                   # kp, ki, kd, Tf, limits = [lo, hi], anti_windup, Tt;
+    kp = 2.0                       # plant_output (fed back), plant_input, reference
+    plant_output = "theta"         # (the loop's input, default r), sign
+    # or type = "StateFeedback", K = [["k1", "k2"]] (a row per input); states, inputs,
+    # x0, u0 (the design point); the loop's states keep the plant's names
+
     [initial]
     theta = 0.2
 
@@ -89,6 +96,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from . import controllers as _controllers
 from . import signals as _signals
 from .describe import Lagrangian, Newton
 from .describe import network as _network
@@ -96,6 +104,7 @@ from .describe.bodies import Frame, Particle, Point, RigidBody, Vector
 from .describe.hamiltonian import Hamiltonian
 from .errors import ModelError
 from .expressions import FUNCTIONS, ExpressionError, Where, parse
+from .interconnect import feedback, state_feedback
 from .statespace import StateSpace
 from .symbols import coordinates as _coordinates
 from .symbols import inputs as _inputs
@@ -108,10 +117,14 @@ PARTS = {name: getattr(_network, name) for name in _network.__all__
 SIGNALS = {"constant": _signals.constant, "step": _signals.step, "ramp": _signals.ramp,
            "sine": _signals.sine, "pulse": _signals.pulse}
 _TOP = {"name", "kind", "description", "coordinates", "inputs", "parameters", "lagrangian",
-        "newton", "network", "state_space", "hamiltonian", "bodies", "initial", "simulate",
-        "units"}
+        "newton", "network", "state_space", "hamiltonian", "bodies", "controller", "initial",
+        "simulate", "units"}
 _BODIES = {"frame", "origin", "frames", "points", "parts", "gravity", "loads", "D",
            "constraints", "nonholonomic"}
+_CONTROLLERS = {
+    "PID": {"kp", "ki", "kd", "Tf", "limits", "anti_windup", "Tt", "plant_input",
+            "plant_output", "reference", "sign"},
+    "StateFeedback": {"K", "states", "inputs", "x0", "u0"}}
 _VECTORS = {Frame: {"x", "y", "z"}}  # the only attributes a file may name: unit vectors
 MAX_BYTES = 8 * 2**20  # far above any model (a 50 MB file reads in 2 s; /dev/zero never ends)
 _SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
@@ -135,10 +148,24 @@ class ModelFile:
     simulation: dict               # t_end, method, rtol, ... and inputs (signals)
     document: dict = field(repr=False)  # the file's content, for save()
     path: str = "<string>"
+    controller: dict | None = None     # the [controller] table, read: type, block, options
 
     def state_space(self) -> StateSpace:
-        """The model's StateSpace (derived once)."""
+        """The model's StateSpace (derived once): with a [controller], the closed loop
+        (:func:`dynsim.interconnect.feedback` for a PID, :func:`state_feedback` for a
+        StateFeedback), its signals named "<name>.x" for the plant's, "<block>.u" for the
+        controller's."""
         ss = self.__dict__.get("_ss")
+        if ss is None:
+            ss = self.plant()
+            if self.controller is not None:
+                ss = _close_loop(self.controller, ss.named(self.name))
+            self.__dict__["_ss"] = ss
+        return ss
+
+    def plant(self) -> StateSpace:
+        """The model's own StateSpace, without its [controller] (derived once)."""
+        ss = self.__dict__.get("_plant")
         if ss is None:
             d = self.description
             if isinstance(d, StateSpace):
@@ -149,7 +176,7 @@ class ModelFile:
                 ss = d.state_space()
             else:
                 ss = d.equations().state_space()
-            self.__dict__["_ss"] = ss
+            self.__dict__["_plant"] = ss
         return ss
 
     def equations(self):
@@ -170,7 +197,10 @@ class ModelFile:
         if t_end is None:
             raise ModelError(f"{self.path}: give t_end (in [simulate] or as t_end=)")
         x0 = {n: 0.0 for n in ss.state_names}
-        x0.update(self.initial)
+        for name, value in self.initial.items():
+            # under a [controller], the plant's states are "<name>.x" in the loop
+            loop_name = f"{self.name}.{name}"
+            x0[loop_name if name not in x0 and loop_name in x0 else name] = value
         x0.update(overrides.pop("x0", {}))
         params = {**self.parameters, **overrides.pop("params", {})}
         inputs = {**sim.pop("inputs", {}), **overrides.pop("inputs", {})}
@@ -330,7 +360,7 @@ class _Reader:
         return ModelFile(name=str(doc.get("name", Path(self.path).stem)), kind=kind,
                          description=description, parameters=params, units=units,
                          notes=notes, initial=initial, simulation=simulation,
-                         document=doc, path=self.path)
+                         document=doc, path=self.path, controller=self.controller())
 
     def declare(self, where: str, name: str, obj, laplace_ok: bool = False) -> None:
         if not name.isidentifier() or name.startswith("_"):
@@ -608,6 +638,64 @@ class _Reader:
         return StateSpace(f, [self.names[s] for s in states], inputs=ins,
                           outputs=outs or None)
 
+    # -- a controller closing the loop around the model -----------------------------------
+    def controller(self) -> dict | None:
+        """The [controller] table: type PID (gains, Tf, limits, anti_windup; the loop by
+        plant_input, plant_output, reference, sign) or StateFeedback (K, one row per input;
+        states, inputs, x0, u0). Gains are numbers or expressions in the parameters. The
+        block is built here, so that its errors name the file; the loop is closed when the
+        state space is formed."""
+        sec = self.doc.get("controller")
+        if sec is None:
+            return None
+        if not isinstance(sec, dict) or sec.get("type") not in _CONTROLLERS:
+            self.fail("controller", "[controller] has type = \"PID\" or \"StateFeedback\"")
+        kind, name = sec["type"], str(sec.get("name", "pid" if sec["type"] == "PID" else "K"))
+        extra = sorted(set(sec) - _CONTROLLERS[kind] - {"type", "name"})
+        if extra:
+            self.fail(f"controller.{extra[0]}", f"unknown entry {extra[0]!r} of a {kind} "
+                      f"(it has {', '.join(sorted(_CONTROLLERS[kind]))})")
+
+        def gain(key):
+            return self.expr(f"controller.{key}", sec[key], self.names)
+
+        def words(key):
+            value = sec.get(key)
+            if value is not None and not (isinstance(value, list) and all(
+                    isinstance(v, str) for v in value)):
+                self.fail(f"controller.{key}", f"{key} is a list of names")
+            return value
+
+        try:
+            if kind == "PID":
+                opts = {k: gain(k) for k in ("kp", "ki", "kd", "Tf", "Tt") if k in sec}
+                if "limits" in sec:
+                    lim = sec["limits"]
+                    if not (isinstance(lim, list) and len(lim) == 2):
+                        self.fail("controller.limits", "limits = [low, high]")
+                    opts["limits"] = tuple(self.expr("controller.limits", v, self.names)
+                                           for v in lim)
+                block = _controllers.PID(**opts, anti_windup=sec.get("anti_windup"),
+                                         name=name)
+                loop = {k: sec[k] for k in ("plant_input", "plant_output", "reference",
+                                            "sign") if k in sec}
+                return {"type": kind, "name": name, "block": block, "loop": loop}
+            else:
+                rows = sec.get("K")
+                if not (isinstance(rows, list) and rows and all(isinstance(r, list)
+                                                                for r in rows)):
+                    self.fail("controller.K", "K is a list of rows, one per input: "
+                              "K = [[k1, k2]]")
+                K = [[self.expr("controller.K", e, self.names) for e in r] for r in rows]
+                point = {k: {n: self.expr(f"controller.{k}.{n}", v, self.names)
+                             for n, v in dict(sec.get(k, {})).items()} for k in ("x0", "u0")}
+                return {"type": kind, "name": name, "K": K, "states": words("states"),
+                        "inputs": words("inputs"), **point}
+        except ExpressionError:
+            raise
+        except ModelError as exc:
+            self.fail("controller", str(exc))
+
     def initial(self) -> dict:
         out = {}
         for name, v in dict(self.doc.get("initial", {})).items():
@@ -634,6 +722,20 @@ class _Reader:
                 spec, bool) else signal(spec, self.where(key, spec))
         out["inputs"] = sigs
         return out
+
+
+def _close_loop(spec: dict, plant: StateSpace) -> StateSpace:
+    """The loop of a [controller] around ``plant`` (see :meth:`_Reader.controller`)."""
+    try:
+        if spec["type"] == "PID":
+            return feedback(plant, spec["block"], **spec["loop"])
+        gain = _controllers.StateFeedback(
+            spec["K"], spec["states"] or plant.state_names,
+            spec["inputs"] or [u.name for u in plant.inputs], x0=spec["x0"], u0=spec["u0"],
+            name=spec["name"])
+        return state_feedback(plant, gain)
+    except ModelError as exc:
+        raise ModelFileError(f"[controller]: {exc}") from None
 
 
 def _vector_functions(root: Frame) -> dict:
