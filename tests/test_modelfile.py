@@ -245,7 +245,7 @@ def test_a_bodies_file_is_the_python_pendulum_built_from_frames():
 
 @pytest.mark.parametrize("at, match", [
     ("l*B.__class__", r"B.__class__ is not allowed; B has x, y, z"),
-    ("l*m.real", r"m.real is not allowed"),
+    ("l*m.real", r"Attribute is not allowed"),
     ("l*B.z.x", r"Attribute is not allowed"),
     ("l", r"'l' is not a vector"),
     ("B.z*B.z", r"cannot combine these terms"),
@@ -267,11 +267,11 @@ def test_a_bodies_vector_admits_unit_vectors_and_refuses_anything_else_by_line(a
 @given(attr=st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,12}", fullmatch=True))
 def test_no_attribute_but_a_unit_vector_is_ever_read(attr):
     """Any other attribute name (dunders included) of a frame is refused, never looked up."""
-    text = body(f"l*B.{attr}")
+    text = body(f"l*B.{attr} + l*B.x - l*B.z")  # (B.y alone would not move)
     if attr in ("x", "y", "z"):
         assert isinstance(loads(text).description, ds.Lagrangian)
     else:
-        with pytest.raises(ds.ModelError, match="is not allowed"):
+        with pytest.raises(ds.ModelError, match=rf"B.{attr} is not allowed; B has x, y, z"):
             loads(text)
 
 
@@ -332,3 +332,84 @@ def test_a_controller_table_is_checked_where_it_is_read(table, match):
             f'f = ["-x + u"]\n[controller]\n{table}\n')
     with pytest.raises(ds.ModelError, match=match):
         loads(text, "c.toml")
+
+
+# -- friction and stops ---------------------------------------------------------------------
+def test_friction_in_an_equation_is_ds_friction():
+    """m x'' = F - k x - friction(x', Fc, Fs): the file's equation is the Python one, and a
+    bad friction argument is refused with its line."""
+    text = ('kind = "newton"\ncoordinates = ["x"]\ninputs = ["F"]\n[parameters]\nm = 1.0\n'
+            'k = 2.0\nFc = 0.5\nFs = 0.8\n[newton]\nequations = ["m*x\'\' = F - k*x - '
+            'friction(x\', Fc, Fs)"]\n')
+    model = loads(text)
+    x = ds.coordinates("x")
+    m, k, Fc, Fs = ds.parameters("m k Fc Fs")
+    F = ds.inputs("F")
+    ref = ds.Newton([sp.Eq(m * x.diff(ds.t, 2), F - k * x - ds.friction(x.diff(ds.t), Fc,
+                                                                         Fs=Fs))], [x])
+    assert same_model(model.state_space(), ref.equations().state_space())
+    with pytest.raises(ds.ModelError, match=r"f.toml:10:\d+: newton.equations\[0\]: "
+                                            r"friction: .*Fc"):
+        loads(text.replace("friction(x', Fc, Fs)", "friction(x', -1)"), "f.toml")
+
+
+STOPPED = '''kind = "network"
+inputs = ["F"]
+
+[parameters]
+m = 1.0
+k = 4.0
+Fc = 0.3
+
+[[network.parts]]
+type = "Mass"
+args = ["m", "x"]
+
+[[network.parts]]
+type = "Spring"
+args = ["k", "x"]
+
+[[network.parts]]
+type = "Friction"
+args = ["Fc", "x"]
+name = "fr"
+
+[[network.parts]]
+type = "Stop"
+args = ["x"]
+name = "stop"
+options = { lower = -0.2, upper = 0.2, restitution = 0.5 }
+
+[[network.parts]]
+type = "Force"
+args = ["F", "x"]
+
+[initial]
+x_dot = 2.0
+
+[simulate]
+t_end = 1.0
+inputs = { F = 0.0 }
+'''
+
+
+def test_a_netlist_with_friction_and_end_stops_is_the_python_netlist():
+    """Friction and Stop parts in a file: the same model and the same run (impacts at
+    the stops included) as ds.Friction and ds.Stop."""
+    model = loads(STOPPED)
+    m, k, Fc = ds.parameters("m k Fc")
+    F = ds.inputs("F")
+    net = ds.Network("network").add(
+        ds.Mass(m, "x"), ds.Spring(k, "x"), ds.Friction(Fc, "x", name="fr"),
+        ds.Stop("x", lower=-0.2, upper=0.2, restitution=0.5, name="stop"),
+        ds.Force(F, "x"))
+    ref = net.state_space()
+    mine = model.state_space()
+    assert mine.state_names == ref.state_names
+    grid = np.linspace(0.0, 1.0, 101)  # (at an impact a run holds both sides)
+    res = model.simulate(t_eval=grid)
+    again = ref.simulate(1.0, x0={"x": 0.0, "x_dot": 2.0}, params=model.parameters,
+                         inputs={F: 0.0}, t_eval=grid)
+    assert res.status == again.status == "ok"
+    assert np.abs(res["x"]).max() <= 0.2 + 1e-9  # the stops hold
+    np.testing.assert_allclose(res.states, again.states, rtol=1e-10, atol=1e-12)

@@ -119,13 +119,14 @@ class _Walker:
             return sp.Float(repr(v))
         if isinstance(node, ast.Name):
             return self.name(node)
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
-            obj = self.name(node.value)
-            if node.attr in self.attributes.get(type(obj), ()):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and type(self.names.get(node.value.id)) in self.attributes):
+            obj = self.names[node.value.id]
+            allowed = self.attributes[type(obj)]
+            if node.attr in allowed:
                 return getattr(obj, node.attr)
-            allowed = sorted(self.attributes.get(type(obj), ()))
-            self.fail(node, f"{node.value.id}.{node.attr} is not allowed" + (
-                f"; {node.value.id} has {', '.join(allowed)}" if allowed else ""))
+            self.fail(node, f"{node.value.id}.{node.attr} is not allowed; {node.value.id} "
+                      f"has {', '.join(sorted(allowed))}")
         if isinstance(node, ast.UnaryOp):
             operand = self.visit(node.operand, depth + 1)
             if isinstance(node.op, ast.USub):

@@ -100,7 +100,9 @@ from . import controllers as _controllers
 from . import signals as _signals
 from .describe import Lagrangian, Newton
 from .describe import network as _network
+from .describe.blocks import dead_zone, quantizer, saturation
 from .describe.bodies import Frame, Particle, Point, RigidBody, Vector
+from .describe.friction import friction
 from .describe.hamiltonian import Hamiltonian
 from .errors import ModelError
 from .expressions import FUNCTIONS, ExpressionError, Where, parse
@@ -126,6 +128,26 @@ _CONTROLLERS = {
             "plant_output", "reference", "sign"},
     "StateFeedback": {"K", "states", "inputs", "x0", "u0"}}
 _VECTORS = {Frame: {"x", "y", "z"}}  # the only attributes a file may name: unit vectors
+
+
+def _reported(fn):
+    """``fn`` with its ModelError raised as a ValueError, which the expression parser
+    reports with the file, line and expression."""
+    def call(*args):
+        try:
+            return fn(*args)
+        except ModelError as exc:
+            raise ValueError(str(exc)) from None
+    call.__name__ = fn.__name__
+    return call
+
+
+#: The functions of a model file's expressions: the parser's, and the non-smooth forces
+#: and blocks of dynsim.describe (positional arguments: friction(v_rel, Fc, Fs, viscous,
+#: stribeck_velocity), saturation(x, lower, upper), dead_zone(x, lower, upper),
+#: quantizer(x, step)).
+MODEL_FUNCTIONS = {**FUNCTIONS, **{f.__name__: _reported(f) for f in (
+    friction, saturation, dead_zone, quantizer)}}
 MAX_BYTES = 8 * 2**20  # far above any model (a 50 MB file reads in 2 s; /dev/zero never ends)
 _SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
 
@@ -321,7 +343,7 @@ class _Reader:
         raise ModelFileError(f"{self.where(key, value).at()}: {message}")
 
     def expr(self, key: str, value, names) -> sp.Expr:
-        return parse(value, names, self.where(key, value))
+        return parse(value, names, self.where(key, value), functions=MODEL_FUNCTIONS)
 
     # -- the document ---------------------------------------------------------------------
     def read(self) -> ModelFile:
@@ -512,7 +534,7 @@ class _Reader:
         points, with dot, cross, velocity(P) and angular_velocity(F); it must give a
         vector (``want=Vector``) or a scalar (``want=sp.Expr``)."""
         out = parse(value, self.names, self.where(key, value),
-                    functions={**FUNCTIONS, **_vector_functions(self.root)},
+                    functions={**MODEL_FUNCTIONS, **_vector_functions(self.root)},
                     attributes=_VECTORS)
         if want is Vector and not isinstance(out, Vector):
             self.fail(key, f"{value!r} is not a vector: write it with the frames' unit "
