@@ -4,6 +4,7 @@ codes, and ``python -m dynsim``."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -77,3 +78,111 @@ def test_check_runs_the_units_check_and_fails_on_the_printed_double_pendulum(cap
     err = capsys.readouterr().err
     assert "the equation of theta1: the term T1 is" in err
     assert "the equation of theta2: the term T2 is" in err
+
+
+# -- the operating point (usability review S2, S3) -----------------------------------------
+TANKS = '''name = "two_tanks"
+kind = "state_space"
+inputs = ["q"]
+
+[parameters]
+A1 = 0.02
+A2 = 0.02
+a1 = 1e-4
+a2 = 1e-4
+g = 9.81
+
+[state_space]
+states = ["h1", "h2"]
+f = ["(q - a1*sqrt(2*g*h1))/A1", "(a1*sqrt(2*g*h1) - a2*sqrt(2*g*h2))/A2"]
+
+[initial]
+h1 = 0.3
+h2 = 0.3
+
+[simulate]
+t_end = 600.0
+inputs = { q = "QSIM" }
+'''
+Q = 2.92610799e-4
+H = (Q / 1e-4) ** 2 / (2 * 9.81)  # q = a sqrt(2 g h) in both tanks
+
+
+def tanks(tmp_path, qsim: str = f"{Q!r} + step(5e-5, at=50)", extra: str = "") -> str:
+    path = tmp_path / "tanks.toml"
+    path.write_text(TANKS.replace("QSIM", qsim) + extra)
+    return str(path)
+
+
+def tank_pole(h: float) -> float:
+    """d/dh of -a sqrt(2 g h)/A: -a sqrt(2 g) / (2 A sqrt(h))."""
+    return -1e-4 * (2 * 9.81) ** 0.5 / (2 * 0.02 * h**0.5)
+
+
+def test_equilibria_use_the_simulate_inputs_at_t0_and_say_so(tmp_path, capsys):
+    """S2: equilibria used q = 0 silently; now the [simulate] signal's value at t0 (the trim
+    value before the step), printed, and h = (q/a)^2 / (2 g)."""
+    assert main(["equilibria", tanks(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert f"inputs q = {Q:.6g} ([simulate] at t = 0)" in out
+    assert main(["equilibria", tanks(tmp_path), "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["inputs"] == {"q": pytest.approx(Q, rel=1e-12)}
+    assert float(data["equilibria"][0]["h1"]) == pytest.approx(H, rel=1e-12)
+
+
+def test_linearize_at_the_operating_point_table_trims_and_matches_the_closed_form(tmp_path,
+                                                                                 capsys):
+    """S2: with [operating_point] inputs, the states it leaves out are trimmed; A is
+    [[p, 0], [-p, p]] with p the closed-form tank pole at h, printed with the point."""
+    path = tanks(tmp_path, extra=f"\n[operating_point]\ninputs = {{ q = {Q!r} }}\n")
+    assert main(["linearize", path, "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    p = tank_pole(H)
+    assert data["A"] == [[pytest.approx(p, rel=1e-9), 0.0],
+                         [pytest.approx(-p, rel=1e-9), pytest.approx(p, rel=1e-9)]]
+    assert data["x0"]["h1"] == pytest.approx(H, rel=1e-9)
+    assert main(["linearize", path]) == 0
+    assert capsys.readouterr().out.startswith("at the trimmed point h1 = ")
+
+
+def test_an_operating_point_may_hold_a_state_and_solve_for_an_input(tmp_path, capsys):
+    """h2 held at 0.3 and q solved for: q = a sqrt(2 g 0.3), h1 = 0.3."""
+    path = tanks(tmp_path, extra='\n[operating_point]\nstates = { h2 = 0.3 }\nsolve = ["q"]\n')
+    assert main(["linearize", path, "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["u0"]["q"] == pytest.approx(1e-4 * (2 * 9.81 * 0.3) ** 0.5, rel=1e-9)
+    assert data["x0"]["h1"] == pytest.approx(0.3, rel=1e-9)
+    assert data["A"][0][0] == pytest.approx(tank_pole(0.3), rel=1e-9)
+
+
+def test_linearize_off_equilibrium_without_a_table_points_to_operating_point(tmp_path, capsys):
+    assert main(["linearize", tanks(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "not an equilibrium" in err and "[operating_point] table" in err
+
+
+@pytest.mark.parametrize("table, match", [
+    ("inputs = { u = 1.0 }", "u is not an input of the file"),
+    ('solve = ["h1"]', "solve = 'h1', which is not an input"),
+    ("speed = 1", "unknown entry 'speed' of \\[operating_point\\]"),
+    ('inputs = { q = "fast" }', "the value of q must be a number"),
+])
+def test_a_wrong_operating_point_table_is_refused_by_name(tmp_path, capsys, table, match):
+    path = tanks(tmp_path, extra=f"\n[operating_point]\n{table}\n")
+    assert main(["linearize", path]) == 1
+    assert re.search(match, capsys.readouterr().err)
+
+
+def test_the_report_linearizes_the_tanks_at_their_trim_and_says_where(tmp_path):
+    """S3: the report linearized at h = 0 (inputs at 0), where sqrt(h) is not
+    differentiable, and showed no linear model; now at the equilibrium of the [simulate]
+    inputs at t0, named in the section."""
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "tanks.html"
+    assert main(["report", tanks(tmp_path), "-o", str(out)]) == 0
+    html = out.read_text()
+    section = html[html.index('id="linear-model"'):html.index('id="modes"')]
+    assert f"about equilibrium 1, inputs q = {Q:.6g} ([simulate] at t = 0)" in section
+    assert "stability: stable" in section
+    assert f"Equilibria (inputs q = {Q:.6g} ([simulate] at t = 0))" in html

@@ -1,8 +1,10 @@
 """The command line: ``dynsim COMMAND FILE [options]`` (also ``python -m dynsim``).
 
 Commands: ``derive`` (the Lagrange derivation, step by step), ``equations``,
-``state-space``, ``equilibria``, ``linearize`` (at an equilibrium or the file's initial
-state), ``simulate`` (the file's [simulate] settings), ``check`` (reads and derives the
+``state-space``, ``equilibria`` (at the inputs of the file's [operating_point], else its
+[simulate] inputs at t0, else 0; the text says which), ``linearize`` (at the
+[operating_point], trimmed where it leaves states out, else at the file's initial state
+with those inputs), ``simulate`` (the file's [simulate] settings), ``check`` (reads and derives the
 model, reporting every problem). ``--format`` is text, latex, json or csv (csv for
 simulate); ``--params k=2 m=1`` overrides parameter values; ``-o FILE`` writes the result
 there. Exit codes: 0 done, 1 the model or its analysis failed (the message says why),
@@ -99,18 +101,30 @@ def _result(args, model) -> str:
                                 "f": [str(e) for e in ss.f],
                                 "inputs": [u.name for u in ss.inputs]})
     if cmd == "equilibria":
-        u0 = {u: 0.0 for u in ss.inputs}
+        u0, note = model.operating_inputs()
         eq = ss.equilibria(inputs=u0, params=params)
         return _shown(fmt, eq, {"equilibria": [{text(k): text(v) for k, v in e.items()}
-                                               for e in eq], "reason": eq.reason})
+                                               for e in eq], "reason": eq.reason,
+                                "inputs": {u.name: v for u, v in u0.items()}}, note)
     if cmd == "linearize":
-        x0 = dict(model.initial)
-        lin = ss.linearize(x0=x0, params=params)
+        try:
+            x0, u0, note = model.operating_point(params)
+            lin = ss.linearize(x0=x0, u0=u0, params=params)
+        except ModelError as exc:
+            if model.operating is not None:
+                raise
+            raise ModelError(
+                f"{exc}\n(linearized at the file's [initial] state with the inputs of "
+                "[simulate] at t0: give the point in an [operating_point] table, e.g. "
+                "inputs = { u = 1.0 } with the states left out, which are then trimmed)"
+            ) from None
         return _shown(fmt, lin, {
             "states": list(lin.state_names), "inputs": list(lin.input_names),
             "outputs": list(lin.output_names),
             **{k: np.asarray(getattr(lin, k).evalf(), dtype=float).tolist() for k in "ABCD"},
-            "stability": lin.stability()})
+            "stability": lin.stability(),
+            "x0": {text(k): float(v) for k, v in x0.items()},
+            "u0": {text(k): float(v) for k, v in u0.items()}}, note)
     if cmd == "simulate":
         over = {"params": params, "progress": False if args.quiet else None}
         if args.t_end is not None:
@@ -135,14 +149,16 @@ def _plain(d: dict) -> dict:
     return {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in d.items()}
 
 
-def _shown(fmt: str, obj, data: dict) -> str:
+def _shown(fmt: str, obj, data: dict, note: str = "") -> str:
+    """The result in its format; ``note`` (where the operating point came from) heads the
+    text."""
     if fmt == "latex":
         return obj._repr_latex_()
     if fmt == "json":
         return json.dumps(data, indent=2)
     if fmt == "csv":
         raise ModelError("--format csv is for simulate (a table of times and states)")
-    return str(obj)
+    return f"{note}\n{obj}" if note else str(obj)
 
 
 def main(argv: list[str] | None = None) -> int:

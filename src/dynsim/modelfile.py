@@ -71,6 +71,10 @@ and the column. The format::
     [initial]
     theta = 0.2
 
+    [operating_point]              # optional: where equilibria, linearize and the report
+    inputs = { tau = 0.5 }         # work; states = { ... } held, solve = ["tau"] inputs
+                                   # trimmed instead; states left out are trimmed
+
     [simulate]
     t_end = 5.0
     method = "auto"
@@ -107,10 +111,11 @@ from .describe.hamiltonian import Hamiltonian
 from .errors import ModelError
 from .expressions import FUNCTIONS, ExpressionError, Where, parse
 from .interconnect import feedback, state_feedback
+from .printing import text as _text
 from .statespace import StateSpace
+from .symbols import Input, t
 from .symbols import coordinates as _coordinates
 from .symbols import inputs as _inputs
-from .symbols import t
 from .units import signal_units, unit
 
 KINDS = ("lagrangian", "newton", "network", "state_space", "hamiltonian", "bodies")
@@ -120,7 +125,7 @@ SIGNALS = {"constant": _signals.constant, "step": _signals.step, "ramp": _signal
            "sine": _signals.sine, "pulse": _signals.pulse}
 _TOP = {"name", "kind", "description", "coordinates", "inputs", "parameters", "lagrangian",
         "newton", "network", "state_space", "hamiltonian", "bodies", "controller", "initial",
-        "simulate", "units"}
+        "operating_point", "simulate", "units"}
 _BODIES = {"frame", "origin", "frames", "points", "parts", "gravity", "loads", "D",
            "constraints", "nonholonomic"}
 _CONTROLLERS = {
@@ -171,6 +176,7 @@ class ModelFile:
     document: dict = field(repr=False)  # the file's content, for save()
     path: str = "<string>"
     controller: dict | None = None     # the [controller] table, read: type, block, options
+    operating: dict | None = None      # the [operating_point] table: inputs, states, solve
 
     def state_space(self) -> StateSpace:
         """The model's StateSpace (derived once): with a [controller], the closed loop
@@ -233,6 +239,57 @@ class ModelFile:
         res = ss.simulate((t0, t_end), x0=x0, params=params, inputs=inputs, **options)
         res.units = self.units_of(ss)
         return res
+
+    def operating_inputs(self) -> tuple[dict, str]:
+        """The input values of the operating point, by input, and a note of where each came
+        from: [operating_point]'s ``inputs``, else the [simulate] signal's value at its t0
+        (a trim value plus a later step is the trim value), else 0."""
+        ss = self.state_space()
+        given = (self.operating or {}).get("inputs", {})
+        signals = self.simulation.get("inputs", {})
+        t0 = float(self.simulation.get("t0", 0.0))
+        u0, said = {}, []
+        for u in ss.inputs:
+            if u.name in given:
+                value, source = given[u.name], "[operating_point]"
+            elif u.name in signals:
+                sig = signals[u.name]
+                value = float(sig) if isinstance(sig, int | float) else float(
+                    np.asarray(sig(t0)))
+                source = f"[simulate] at t = {t0:g}"
+            else:
+                value, source = 0.0, "not given"
+            u0[u] = value
+            said.append(f"{u.name} = {value:.6g} ({source})")
+        return u0, ("inputs " + ", ".join(said)) if said else "no inputs"
+
+    def operating_point(self, params: Mapping | None = None) -> tuple[dict, dict, str]:
+        """(x0, u0, note): where equilibria, linearize and the report work. With an
+        [operating_point] table, its ``states`` and ``inputs`` are held, the inputs in
+        ``solve`` and the states it does not give are found by :meth:`StateSpace.trim`
+        from [initial] as the guess; without one, the [initial] state and the inputs of
+        :meth:`operating_inputs`. The note says which values were used and where from."""
+        ss = self.state_space()
+        params = {**self.parameters, **(params or {})}
+        u0, said = self.operating_inputs()
+        if self.operating is None:
+            return dict(self.initial), u0, f"at the [initial] state, {said}"
+        states, solve = self.operating.get("states", {}), self.operating.get("solve", [])
+        unknown = sorted(set(solve) - {u.name for u in ss.inputs})
+        if unknown:
+            raise ModelFileError(f"{self.path}: [operating_point] solve = {unknown[0]!r}, "
+                                 "which is not an input of the model")
+        if set(states) >= set(ss.state_names) and not solve:
+            return dict(states), u0, f"at [operating_point]'s state, {said}"
+        fixed = {**{u: v for u, v in u0.items() if u.name not in solve}, **states}
+        guess = {**{k: v for k, v in self.initial.items() if k not in states},
+                 **{u: v for u, v in u0.items() if u.name in solve}}
+        point = ss.trim(fixed=fixed, guess=guess, params=params)
+        held = ", ".join(sorted(str(k) for k in states))
+        found = ", ".join(f"{_text(k)} = {float(v):.6g}" for k, v in
+                          {**point.x0, **point.u0}.items())
+        return point.x0, point.u0, (f"at the trimmed point {found} ({said}; held: "
+                                    f"{held or 'the inputs'}; residual {point.residual:.1e})")
 
     def units_of(self, ss) -> dict:
         """The unit of each state, input and output of ``ss`` that the file implies: a
@@ -382,7 +439,8 @@ class _Reader:
         return ModelFile(name=str(doc.get("name", Path(self.path).stem)), kind=kind,
                          description=description, parameters=params, units=units,
                          notes=notes, initial=initial, simulation=simulation,
-                         document=doc, path=self.path, controller=self.controller())
+                         document=doc, path=self.path, controller=self.controller(),
+                         operating=self.operating())
 
     def declare(self, where: str, name: str, obj, laplace_ok: bool = False) -> None:
         if not name.isidentifier() or name.startswith("_"):
@@ -717,6 +775,39 @@ class _Reader:
             raise
         except ModelError as exc:
             self.fail("controller", str(exc))
+
+    def operating(self) -> dict | None:
+        """The [operating_point] table: ``inputs`` and ``states`` (name = number) held
+        there, ``solve`` (input names) found by trim instead of held."""
+        sec = self.doc.get("operating_point")
+        if sec is None:
+            return None
+        if not isinstance(sec, dict):
+            self.fail("operating_point", "[operating_point] is a table")
+        extra = sorted(set(sec) - {"inputs", "states", "solve"})
+        if extra:
+            self.fail(f"operating_point.{extra[0]}", f"unknown entry {extra[0]!r} of "
+                      "[operating_point] (it has inputs, states, solve)")
+        out = {}
+        inputs = {u.name for u in self.names.values() if isinstance(u, Input)}
+        for part in ("inputs", "states"):
+            values = sec.get(part, {})
+            if not isinstance(values, dict):
+                self.fail(f"operating_point.{part}", f"{part} = {{ name = value, ... }}")
+            for name, v in values.items():
+                key = f"operating_point.{part}.{name}"
+                if part == "inputs" and name not in inputs:
+                    self.fail(key, f"{name} is not an input of the file (its inputs are "
+                              f"{', '.join(sorted(inputs)) or 'none'})")
+                if isinstance(v, bool) or not isinstance(v, int | float) or \
+                        not math.isfinite(v):
+                    self.fail(key, f"the value of {name} must be a number")
+            out[part] = {k: float(v) for k, v in values.items()}
+        solve = sec.get("solve", [])
+        if not (isinstance(solve, list) and all(isinstance(v, str) for v in solve)):
+            self.fail("operating_point.solve", "solve is a list of input names")
+        out["solve"] = list(solve)
+        return out
 
     def initial(self) -> dict:
         out = {}

@@ -3,7 +3,8 @@ equations, inline SVG for the plots), that a student can hand in.
 
 Sections: the model and its parameters (values, units, descriptions), the energies, every
 step of the Lagrange derivation, the equations of motion, the units check, the state
-space, the equilibria, the linear model about the first equilibrium (or the file's initial
+space, the equilibria (at the file's operating-point inputs), the linear model about its
+[operating_point] or the first equilibrium (or the file's initial
 state), its modes, its transfer functions, a Bode diagram of the first input-output pair,
 and the simulated response of the file's [simulate] settings. A section that does not
 apply (a state-space model has no energies) or that cannot be computed says why.
@@ -137,8 +138,12 @@ def build(model) -> str:
     parts.append(_section("state-space", "State space", body))
     point = dict(model.initial)
     if ss is not None:
+        # the file's operating point (ModelFile.operating_inputs / operating_point): its
+        # inputs, else the [simulate] inputs at t0, else 0; the sections say which
+        u0, said = {u: 0.0 for u in ss.inputs}, "inputs at 0"
         try:
-            eq = ss.equilibria(inputs={u: 0 for u in ss.inputs}, params=model.parameters)
+            u0, said = model.operating_inputs()
+            eq = ss.equilibria(inputs=u0, params=model.parameters)
             rows = [[html.escape(str(k + 1)), "".join(
                 _math(_eq(s, v)) for s, v in e.items())] for k, e in enumerate(eq)]
             body = html_table(["", "equilibrium"], rows, markup=True) if eq else _why(
@@ -146,12 +151,19 @@ def build(model) -> str:
             if eq:
                 point = {s: float(v) for s, v in eq[0].items()
                          if getattr(v, "is_number", False)}
+                said_point = f"about equilibrium 1, {said}"
+            else:
+                said_point = f"at the [initial] state, {said}"
         except (ModelError, TypeError) as exc:
             body = _why(exc)
-        parts.append(_section("equilibria", "Equilibria (inputs at 0)", body))
+            said_point = f"at the [initial] state, {said}"
+        parts.append(_section("equilibria", f"Equilibria ({said})", body))
         try:
-            lin = ss.linearize(x0=point, params=model.parameters)
-            body = "".join(f"<p>{k} =</p>" + _math(getattr(lin, k)) for k in "ABCD") + \
+            if model.operating is not None:
+                point, u0, said_point = model.operating_point()
+            lin = ss.linearize(x0=point, u0=u0, params=model.parameters)
+            body = f"<p>{html.escape(said_point)}</p>" + "".join(
+                f"<p>{k} =</p>" + _math(getattr(lin, k)) for k in "ABCD") + \
                 f"<p>stability: {html.escape(lin.stability())}</p>"
         except ModelError as exc:
             body = _why(exc)
