@@ -118,3 +118,21 @@ def test_a_state_feedback_controller_table_closes_the_loop_with_its_closed_form_
                          params={**ex.values, k1s: k1, k2s: k2},
                          t_eval=res.t, rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(res.states, again.states, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("path", [pytest.param(
+    p, marks=[IDEAL_SWITCHING] if p.stem == "half_wave_rectifier" else [])
+    for p in sorted(EXAMPLES.glob("*.toml"))], ids=lambda p: p.stem)
+def test_dynsim_check_passes_every_example_file_but_the_misprinted_one(path, capsys):
+    """Every example file derives and its units agree term by term (where the file gives
+    them), except the handbook's double pendulum as printed, whose torque terms do not."""
+    from dynsim.cli import main
+
+    code = main(["check", str(path)])
+    captured = capsys.readouterr()
+    if code != 0 and path.stem == "half_wave_rectifier":  # refused until item 4 (xfail)
+        raise ds.ModelError(captured.err)
+    if path.stem == "double_pendulum_printed":
+        assert code == 1 and "the term T1" in captured.err
+    else:
+        assert code == 0 and captured.out.rstrip().endswith("ok"), captured.err

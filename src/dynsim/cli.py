@@ -73,8 +73,10 @@ def _result(args, model) -> str:
     if cmd == "derive":
         d = model.description
         if not hasattr(d, "derivation"):
+            instead = ("'state-space'" if model.kind in ("state_space", "hamiltonian")
+                       else "'equations' or 'state-space'")
             raise ModelError(f"derive shows a Lagrange derivation; {args.file} is a "
-                             f"{model.kind} model: try 'equations' or 'state-space'")
+                             f"{model.kind} model: try {instead}")
         der = d.derivation()
         return _shown(fmt, der, {"steps": [
             {"coordinate": str(st.coordinate), "equation": str(st.equation)} for st in der]})
@@ -91,7 +93,11 @@ def _result(args, model) -> str:
             if model.kind == "network":
                 lines.append("units: not checked for a netlist yet (its coordinates are "
                              "the parts' nodes and charges, which the file gives no units)")
-            elif model.kind != "state_space" and any(model.units.values()):
+            elif model.kind not in ("state_space", "hamiltonian") and any(
+                    model.units.values()) and not hasattr(model.equations(), "check_units"):
+                lines.append("units: not checked for a nonholonomic model yet")
+            elif model.kind not in ("state_space", "hamiltonian") and any(
+                    model.units.values()):
                 report = model.check_units()
                 lines.append(str(report))
                 if not report:

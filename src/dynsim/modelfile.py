@@ -213,6 +213,10 @@ class ModelFile:
         if isinstance(d, StateSpace):
             raise ModelError(f"{self.path}: a state-space model has no equations of motion; "
                              "use .state_space()")
+        if isinstance(d, Hamiltonian):
+            raise ModelError(f"{self.path}: a Hamiltonian model's equations are Hamilton's "
+                             "first-order ones: use .state_space() (or .description."
+                             "equations() for the list)")
         return d.equations()
 
     def simulate(self, **overrides):
@@ -302,7 +306,11 @@ class ModelFile:
         """The dimension check of the derived equations (:meth:`EquationsOfMotion.check_units`)
         with the file's units: its parameters' and its [units] table's (coordinates, inputs)."""
         known = {k: v for k, v in self.units.items() if v}
-        return self.equations().check_units(known)
+        eom = self.equations()
+        if not hasattr(eom, "check_units"):
+            raise ModelError(f"{self.path}: the units of a {type(eom).__name__} model are "
+                             "not checked yet")
+        return eom.check_units(known)
 
     def save(self, path) -> None:
         """Write the model back as TOML (the same document it was read from, or built)."""
