@@ -413,3 +413,26 @@ def test_a_netlist_with_friction_and_end_stops_is_the_python_netlist():
     assert res.status == again.status == "ok"
     assert np.abs(res["x"]).max() <= 0.2 + 1e-9  # the stops hold
     np.testing.assert_allclose(res.states, again.states, rtol=1e-10, atol=1e-12)
+
+
+JUNK = ['"B.__dict__"', "[1, 2]", "{ a = 1 }", '"x*N.x"', "-1", '"q"', "true", "[[1], {}]"]
+
+
+@settings(max_examples=120, deadline=None)
+@given(data=st.data())
+def test_a_mangled_example_file_loads_or_is_refused_as_a_model_error(data):
+    """Every example file with one line deleted, or one value replaced by a value of another
+    TOML type, either loads or raises ModelError: never a bare TypeError or KeyError from
+    inside the reader (a list where a table belongs, a number where a list does)."""
+    path = data.draw(st.sampled_from(FILES), label="file")
+    lines = path.read_text().splitlines()
+    k = data.draw(st.integers(0, len(lines) - 1), label="line")
+    if "=" in lines[k] and data.draw(st.booleans(), label="replace"):
+        key = lines[k].partition("=")[0]
+        lines[k] = f"{key}= {data.draw(st.sampled_from(JUNK), label='value')}"
+    else:
+        del lines[k]
+    try:
+        loads("\n".join(lines) + "\n", path.name)
+    except ds.ModelError:
+        pass

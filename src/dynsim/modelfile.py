@@ -407,6 +407,23 @@ class _Reader:
     def fail(self, key: str, message: str, value=None):
         raise ModelFileError(f"{self.where(key, value).at()}: {message}")
 
+    def mapping(self, key: str, value) -> dict:
+        """A table entry (absent: empty), refused by name when it is not a table."""
+        if value is None:
+            return {}
+        if not isinstance(value, dict):
+            self.fail(key, f"{key} must be a table, {{ name = value, ... }}, not "
+                      f"{type(value).__name__}")
+        return value
+
+    def listing(self, key: str, value) -> list:
+        """A list entry (absent: empty), refused by name when it is not a list."""
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            self.fail(key, f"{key} must be a list, [...], not {type(value).__name__}")
+        return value
+
     def expr(self, key: str, value, names) -> sp.Expr:
         return parse(value, names, self.where(key, value), functions=MODEL_FUNCTIONS)
 
@@ -431,7 +448,7 @@ class _Reader:
             self.declare("inputs", u, _inputs(u), laplace_ok=True)
         builder = getattr(self, f"_{kind}")
         description = builder(doc.get(kind), [self.names[c] for c in coords])
-        for name, text_unit in dict(doc.get("units", {})).items():
+        for name, text_unit in self.mapping("units", doc.get("units")).items():
             if name not in self.names:
                 self.fail(f"units.{name}", f"[units] gives {name!r}, which the file does not "
                           "declare (a coordinate, input or state)")
@@ -513,19 +530,19 @@ class _Reader:
             self.fail("lagrangian", "[lagrangian] needs T, the kinetic energy")
         T, V, D = (self.expr(f"lagrangian.{k}", sec.get(k, 0), self.names) for k in "TVD")
         forces = {}
-        for q, e in dict(sec.get("forces", {})).items():
+        for q, e in self.mapping("lagrangian.forces", sec.get("forces")).items():
             if q not in self.names:
                 self.fail(f"lagrangian.forces.{q}", f"{q} is not a coordinate")
             forces[self.names[q]] = self.expr(f"lagrangian.forces.{q}", e, self.names)
         cons = [self.expr("lagrangian.constraints", c, self.names)
-                for c in sec.get("constraints", [])]
+                for c in self.listing("lagrangian.constraints", sec.get("constraints"))]
         return Lagrangian(T, V, D, forces=forces, coordinates=coords or None,
                           constraints=cons or None)
 
     def _newton(self, section, coords):
         sec = self.table("newton", section)
         eqs = []
-        for k, text in enumerate(sec.get("equations", [])):
+        for k, text in enumerate(self.listing("newton.equations", sec.get("equations"))):
             key = f"newton.equations[{k}]"
             if not isinstance(text, str) or text.count("=") != 1:
                 self.fail(key, f"equation {k + 1} must read 'lhs = rhs'", text)
@@ -538,20 +555,22 @@ class _Reader:
     def _network(self, section, coords):
         sec = self.table("network", section)
         net = _network.Network(str(self.doc.get("name", "network")))
-        for k, part in enumerate(sec.get("parts", [])):
+        for k, part in enumerate(self.listing("network.parts", sec.get("parts"))):
             key = f"network.parts[{k}]"
             if not isinstance(part, dict):
                 self.fail(key, "each part is a table: type = ..., args = [...]")
             kind = part.get("type")
-            if kind not in PARTS:
+            if not isinstance(kind, str) or kind not in PARTS:
                 self.fail(key, f"part type {kind!r} is not known; the parts are "
                           f"{', '.join(sorted(PARTS))}", kind)
             extra = sorted(set(part) - {"type", "args", "name", "options"})
             if extra:
                 self.fail(key, f"unknown field {extra[0]!r} of a part (type, args, name, "
                           "options)")
-            args = [self.part_arg(key, a) for a in part.get("args", [])]
-            options = {o: self.part_arg(key, v) for o, v in dict(part.get("options", {})).items()}
+            args = [self.part_arg(key, a) for a in self.listing(f"{key}.args",
+                                                                part.get("args"))]
+            options = {o: self.part_arg(key, v) for o, v in self.mapping(
+                f"{key}.options", part.get("options")).items()}
             try:
                 net.add(PARTS[kind](*args, name=part.get("name"), **options))
             except TypeError as exc:
@@ -585,7 +604,7 @@ class _Reader:
             self.declare("hamiltonian.momenta", p, _coordinates(p))
         H = self.expr("hamiltonian.H", sec["H"], self.names)
         forces = {}
-        for q, e in dict(sec.get("forces", {})).items():
+        for q, e in self.mapping("hamiltonian.forces", sec.get("forces")).items():
             if q not in self.names:
                 self.fail(f"hamiltonian.forces.{q}", f"{q} is not a coordinate")
             forces[self.names[q]] = self.expr(f"hamiltonian.forces.{q}", e, self.names)
@@ -620,16 +639,17 @@ class _Reader:
 
     def items(self, sec, entry: str, fields: set):
         rows = sec.get(entry, [])
-        if not isinstance(rows, list):
+        if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
             self.fail(f"bodies.{entry}", f"[[bodies.{entry}]] is an array of tables")
         for k, row in enumerate(rows):
             key = f"bodies.{entry}[{k}]"
-            if not isinstance(row, dict):
-                self.fail(key, f"each of bodies.{entry} is a table")
             extra = sorted(set(row) - fields)
             if extra:
                 self.fail(key, f"unknown field {extra[0]!r} of bodies.{entry} (it has "
                           f"{', '.join(sorted(fields))})")
+            if "name" in fields and entry != "parts" and not (
+                    isinstance(row.get("name"), str)):
+                self.fail(key, f"each of bodies.{entry} needs a name = \"...\"")
             yield key, row
 
     def _bodies(self, section, coords):
@@ -655,10 +675,12 @@ class _Reader:
             name = row.get("name")
             parent = self.entity(key, row.get("from", self.root.name), Frame, "frame")
             if "sequence" in row:
-                angles = [self.expr(key, a, self.names) for a in row.get("angles", [])]
+                angles = [self.expr(key, a, self.names) for a in self.listing(f"{key}.angles",
+                                                                row.get("angles"))]
                 frame = parent.rotate(str(row["sequence"]), angles, name=str(name))
             elif "quaternion" in row:
-                q = [self.expr(key, a, self.names) for a in row["quaternion"]]
+                q = [self.expr(key, a, self.names)
+                     for a in self.listing(f"{key}.quaternion", row["quaternion"])]
                 frame = parent.rotate_quaternion(q, name=str(name))
             elif "axis" in row and "angle" in row:
                 axis = row["axis"]
@@ -683,8 +705,9 @@ class _Reader:
                 parts.append(Particle(mass, point, name=row.get("name")))
             elif row.get("type") == "RigidBody":
                 frame = self.entity(key, row.get("frame"), Frame, "frame")
-                spec = row.get("inertia", [])
-                inertia = ([[self.expr(key, e, self.names) for e in r] for r in spec]
+                spec = self.listing(f"{key}.inertia", row.get("inertia"))
+                inertia = ([[self.expr(key, e, self.names) for e in self.listing(
+                    f"{key}.inertia", r)] for r in spec]
                            if spec and isinstance(spec[0], list) else
                            [self.expr(key, e, self.names) for e in spec])
                 parts.append(RigidBody(mass, point, frame, inertia=tuple(inertia),
@@ -709,19 +732,24 @@ class _Reader:
             loads=loads, coordinates=coords or None,
             D=self.expr("bodies.D", sec.get("D", 0), self.names),
             constraints=[self.vector_expr("bodies.constraints", c, sp.Expr)
-                         for c in sec.get("constraints", [])] or None,
+                         for c in self.listing("bodies.constraints",
+                                               sec.get("constraints"))] or None,
             nonholonomic=[self.vector_expr("bodies.nonholonomic", c, sp.Expr)
-                          for c in sec.get("nonholonomic", [])] or None)
+                          for c in self.listing("bodies.nonholonomic",
+                                                sec.get("nonholonomic"))] or None)
 
     def _state_space(self, section, coords):
         sec = self.table("state_space", section)
-        states = sec.get("states", [])
+        states = self.listing("state_space.states", sec.get("states"))
+        if not all(isinstance(n, str) for n in states):
+            self.fail("state_space.states", "states is a list of names")
         for name in states:
             self.declare("state_space.states", name, sp.Symbol(name, real=True))
         f = [self.expr(f"state_space.f[{k}]", e, self.names)
-             for k, e in enumerate(sec.get("f", []))]
+             for k, e in enumerate(self.listing("state_space.f", sec.get("f")))]
         outs = {n: self.expr(f"state_space.outputs.{n}", e, self.names)
-                for n, e in dict(sec.get("outputs", {})).items()}
+                for n, e in self.mapping("state_space.outputs",
+                                                            sec.get("outputs")).items()}
         ins = [self.names[u] for u in self.word_list("inputs")]
         return StateSpace(f, [self.names[s] for s in states], inputs=ins,
                           outputs=outs or None)
@@ -736,7 +764,8 @@ class _Reader:
         sec = self.doc.get("controller")
         if sec is None:
             return None
-        if not isinstance(sec, dict) or sec.get("type") not in _CONTROLLERS:
+        if not isinstance(sec, dict) or not isinstance(sec.get("type"), str) or \
+                sec["type"] not in _CONTROLLERS:
             self.fail("controller", "[controller] has type = \"PID\" or \"StateFeedback\"")
         kind, name = sec["type"], str(sec.get("name", "pid" if sec["type"] == "PID" else "K"))
         extra = sorted(set(sec) - _CONTROLLERS[kind] - {"type", "name"})
@@ -776,7 +805,8 @@ class _Reader:
                               "K = [[k1, k2]]")
                 K = [[self.expr("controller.K", e, self.names) for e in r] for r in rows]
                 point = {k: {n: self.expr(f"controller.{k}.{n}", v, self.names)
-                             for n, v in dict(sec.get(k, {})).items()} for k in ("x0", "u0")}
+                             for n, v in self.mapping(f"controller.{k}", sec.get(k)).items()}
+                         for k in ("x0", "u0")}
                 return {"type": kind, "name": name, "K": K, "states": words("states"),
                         "inputs": words("inputs"), **point}
         except ExpressionError:
@@ -819,14 +849,14 @@ class _Reader:
 
     def initial(self) -> dict:
         out = {}
-        for name, v in dict(self.doc.get("initial", {})).items():
+        for name, v in self.mapping("initial", self.doc.get("initial")).items():
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 self.fail(f"initial.{name}", f"the initial value of {name} must be a number")
             out[name] = float(v)
         return out
 
     def simulation(self) -> dict:
-        sec = dict(self.doc.get("simulate", {}))
+        sec = dict(self.mapping("simulate", self.doc.get("simulate")))
         extra = sorted(set(sec) - _SIMULATE)
         if extra and extra[0] in ("x0", "initial"):
             self.fail(f"simulate.{extra[0]}", "the initial state is a table of its own, "
@@ -837,7 +867,7 @@ class _Reader:
                       f"{', '.join(sorted(_SIMULATE))}")
         out = {k: v for k, v in sec.items() if k != "inputs"}
         sigs = {}
-        for name, spec in dict(sec.get("inputs", {})).items():
+        for name, spec in self.mapping("simulate.inputs", sec.get("inputs")).items():
             key = f"simulate.inputs.{name}"
             sigs[name] = spec if isinstance(spec, int | float) and not isinstance(
                 spec, bool) else signal(spec, self.where(key, spec))
