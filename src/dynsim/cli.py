@@ -1,13 +1,16 @@
 """The command line: ``dynsim COMMAND FILE [options]`` (also ``python -m dynsim``).
 
 Commands: ``derive`` (the Lagrange derivation, step by step), ``equations``,
-``state-space``, ``equilibria``, ``linearize`` (at an equilibrium or the file's initial
-state), ``simulate`` (the file's [simulate] settings), ``check`` (reads and derives the
-model, reporting every problem). ``--format`` is text, latex, json or csv (FORMATS_OF:
-csv for simulate alone, latex not for it, text alone for check and report); ``--params k=2
-m=1`` overrides parameter values, each name once; ``-o FILE`` writes the result there (never
-onto the model file). Exit codes: 0 done, 1 the model or its analysis failed, or the output
-could not be written (the message says why), 2 the command line itself is wrong.
+``state-space``, ``equilibria`` (at the inputs of the file's [operating_point], else its
+[simulate] inputs at t0, else 0; the text says which), ``linearize`` (at the
+[operating_point], trimmed where it leaves states out, else at the file's initial state
+with those inputs), ``simulate`` (the file's [simulate] settings), ``check`` (reads and
+derives the model, reporting every problem). ``--format`` is text, latex, json or csv
+(FORMATS_OF: csv for simulate alone, latex not for it, text alone for check and report);
+``--params k=2 m=1`` overrides parameter values, each name once; ``-o FILE`` writes the
+result there (never onto the model file). Exit codes: 0 done, 1 the model or its analysis
+failed, or the output could not be written (the message says why), 2 the command line
+itself is wrong.
 """
 
 from __future__ import annotations
@@ -86,8 +89,10 @@ def _result(args, model) -> str:
     if cmd == "derive":
         d = model.description
         if not hasattr(d, "derivation"):
+            instead = ("'state-space'" if model.kind in ("state_space", "hamiltonian")
+                       else "'equations' or 'state-space'")
             raise ModelError(f"derive shows a Lagrange derivation; {args.file} is a "
-                             f"{model.kind} model: try 'equations' or 'state-space'")
+                             f"{model.kind} model: try {instead}")
         der = d.derivation()
         return _shown(fmt, der, {"steps": [
             {"coordinate": str(st.coordinate), "equation": str(st.equation)} for st in der]})
@@ -104,7 +109,11 @@ def _result(args, model) -> str:
             if model.kind == "network":
                 lines.append("units: not checked for a netlist yet (its coordinates are "
                              "the parts' nodes and charges, which the file gives no units)")
-            elif model.kind != "state_space" and any(model.units.values()):
+            elif model.kind not in ("state_space", "hamiltonian") and any(
+                    model.units.values()) and not hasattr(model.equations(), "check_units"):
+                lines.append("units: not checked for a nonholonomic model yet")
+            elif model.kind not in ("state_space", "hamiltonian") and any(
+                    model.units.values()):
                 report = model.check_units()
                 lines.append(str(report))
                 if not report:
@@ -114,18 +123,30 @@ def _result(args, model) -> str:
                                 "f": [str(e) for e in ss.f],
                                 "inputs": [u.name for u in ss.inputs]})
     if cmd == "equilibria":
-        u0 = {u: 0.0 for u in ss.inputs}
+        u0, note = model.operating_inputs()
         eq = ss.equilibria(inputs=u0, params=params)
         return _shown(fmt, eq, {"equilibria": [{text(k): text(v) for k, v in e.items()}
-                                               for e in eq], "reason": eq.reason})
+                                               for e in eq], "reason": eq.reason,
+                                "inputs": {u.name: v for u, v in u0.items()}}, note)
     if cmd == "linearize":
-        x0 = dict(model.initial)
-        lin = ss.linearize(x0=x0, params=params)
+        try:
+            x0, u0, note = model.operating_point(params)
+            lin = ss.linearize(x0=x0, u0=u0, params=params)
+        except ModelError as exc:
+            if model.operating is not None:
+                raise
+            raise ModelError(
+                f"{exc}\n(linearized at the file's [initial] state with the inputs of "
+                "[simulate] at t0: give the point in an [operating_point] table, e.g. "
+                "inputs = { u = 1.0 } with the states left out, which are then trimmed)"
+            ) from None
         return _shown(fmt, lin, {
             "states": list(lin.state_names), "inputs": list(lin.input_names),
             "outputs": list(lin.output_names),
             **{k: np.asarray(getattr(lin, k).evalf(), dtype=float).tolist() for k in "ABCD"},
-            "stability": lin.stability()})
+            "stability": lin.stability(),
+            "x0": {text(k): float(v) for k, v in x0.items()},
+            "u0": {text(k): float(v) for k, v in u0.items()}}, note)
     if cmd == "simulate":
         over = {"params": params, "progress": False if args.quiet else None}
         if args.t_end is not None:
@@ -150,12 +171,14 @@ def _plain(d: dict) -> dict:
     return {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in d.items()}
 
 
-def _shown(fmt: str, obj, data: dict) -> str:
+def _shown(fmt: str, obj, data: dict, note: str = "") -> str:
+    """The result in its format; ``note`` (where the operating point came from) heads the
+    text."""
     if fmt == "latex":
         return obj._repr_latex_()
     if fmt == "json":
         return json.dumps(data, indent=2)
-    return str(obj)
+    return f"{note}\n{obj}" if note else str(obj)
 
 
 def _check_command_line(args) -> None:
