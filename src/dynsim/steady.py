@@ -29,8 +29,14 @@ from sympy.core.function import AppliedUndef
 from .errors import ModelError, ModelWarning
 from .model import contract_of
 from .signals import Signal, pulse, ramp, step, table
-from .simulate import (SimulationError, SimulationInterrupted, Trajectory, _signals, simulate,
-                       simulate_batch)
+from .simulate import (
+    SimulationError,
+    SimulationInterrupted,
+    Trajectory,
+    _signals,
+    simulate,
+    simulate_batch,
+)
 from .symbols import t as time_symbol
 
 __all__ = ["PeriodicSteadyState", "periodic_steady_state"]
