@@ -95,3 +95,59 @@ def test_a_pulse_with_too_many_edges_is_refused_with_the_count():
 def test_signal_numbers_must_be_finite(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+# -- rates: Signal.rate and the "<u>_dot" inputs filled from it ------------------------------
+def test_signal_rates_are_the_derivatives():
+    """Signal.rate against central differences: sine, ramp, table, scaled, sums and
+    products (the product rule); a step and a pulse only over a span they do not jump in
+    (their rate at an edge is an impulse), a Python function not at all."""
+    sig = ds.signals
+    cases = [sig.sine(2.0, 3.0, 0.4), sig.ramp(1.5, at=0.2), 3 * sig.sine(1.0, 1.0),
+             sig.table([0, 1, 2], [0, 2, 1]), sig.sine(1.0, 2.0) * sig.ramp(2.0),
+             sig.sine(1.0, 1.0) + sig.constant(4.0) - sig.step(1.0, at=-1.0)]
+    ts = np.array([0.13, 0.37, 0.61, 1.3, 1.77, 2.5])
+    h = 1e-6
+    for s in cases:
+        np.testing.assert_allclose(s.rate(0.0, 3.0)(ts), (s(ts + h) - s(ts - h)) / (2 * h),
+                                   atol=1e-6, err_msg=repr(s))
+    assert sig.step(1.0, at=0.5).rate(0.0, 0.4)(0.3) == 0.0
+    with pytest.raises(ValueError, match="jumps at t = 0.5"):
+        sig.step(1.0, at=0.5).rate(0.0, 1.0)
+    with pytest.raises(ValueError, match="jumps"):
+        sig.pulse(1.0, period=0.1).rate(0.0, 1.0)
+    with pytest.raises(ValueError, match="no known rate"):
+        ds.signals.as_signal(lambda t: t).rate()
+
+
+def _base_excited():
+    """A mass on a spring and damper from a prescribed base motion u (ds.Displacement):
+    its velocity is the input u_dot."""
+    m, k, c = ds.parameters("m k c")
+    u = ds.inputs("u")
+    net = ds.Network("base").add(ds.Displacement(u, "b"), ds.Spring(k, "b", "x"),
+                                 ds.Damper(c, "b", "x"), ds.Mass(m, "x"))
+    return net.state_space(), u, {m: 1.0, k: 100.0, c: 2.0}
+
+
+def test_a_rate_input_not_given_is_the_rate_of_its_signal():
+    """u_dot left out is u's rate: the run is the very run with u_dot given as the sine's
+    derivative by hand (the same steps and digits)."""
+    ss, u, p = _base_excited()
+    w = 2 * np.pi * 2.0
+    x0 = {n: 0.0 for n in ss.state_names}
+    auto = ss.simulate(2.0, x0=x0, inputs={u: ds.signals.sine(0.01, 2.0)}, params=p,
+                       rtol=1e-10, atol=1e-12)
+    hand = ss.simulate(2.0, x0=x0, inputs={u: ds.signals.sine(0.01, 2.0),
+                                           "u_dot": ds.signals.sine(0.01 * w, 2.0,
+                                                                    np.pi / 2)},
+                       params=p, rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(auto.states, hand.states)
+
+
+def test_a_rate_input_of_a_jumping_signal_is_refused_naming_both():
+    ss, u, p = _base_excited()
+    with pytest.raises(ds.ModelError, match=r"input u_dot is the rate of u, and "
+                                            r"step\(0.01, at=1.0\) jumps at t = 1"):
+        ss.simulate(2.0, x0={n: 0.0 for n in ss.state_names},
+                    inputs={u: ds.signals.step(0.01, at=1.0)}, params=p)

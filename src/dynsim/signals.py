@@ -78,6 +78,12 @@ class Signal:
         """The elementary signals this one is built of (itself, for those)."""
         return [self]
 
+    def rate(self, t0: float = -math.inf, t1: float = math.inf) -> Signal:
+        """The derivative u'(t) on [t0, t1] as a signal (the velocity of a prescribed
+        displacement). Refused (ValueError) where u jumps inside the span, whose
+        derivative is an impulse there, and for a Python function."""
+        raise ValueError(f"{self!r}: its rate is not known")
+
     def _structure(self) -> str:
         """What the compiled code depends on (the shape, not the numbers)."""
         return type(self).__name__
@@ -124,6 +130,9 @@ class constant(Signal):
     def period_after(self, t0):
         return 0.0
 
+    def rate(self, t0=-math.inf, t1=math.inf):
+        return constant(0.0)
+
     def __repr__(self):
         return f"constant({self.value})"
 
@@ -145,6 +154,11 @@ class step(Signal):
 
     def period_after(self, t0):
         return 0.0 if self.at <= t0 or self.amplitude == 0 else math.inf
+
+    def rate(self, t0=-math.inf, t1=math.inf):
+        if self.amplitude == 0 or not t0 < self.at <= t1:
+            return constant(0.0)
+        raise ValueError(f"{self!r} jumps at t = {self.at:g}, where its rate is an impulse")
 
     def _c(self, params):
         return f"(ts >= {_param(params, self.at)} ? {_param(params, self.amplitude)} : 0.0)"
@@ -168,6 +182,9 @@ class ramp(Signal):
 
     def period_after(self, t0):
         return 0.0 if self.slope == 0 else math.inf
+
+    def rate(self, t0=-math.inf, t1=math.inf):
+        return step(self.slope, at=self.at)  # (the ramp itself is continuous)
 
     def _c(self, params):
         a = _param(params, self.at)
@@ -193,6 +210,10 @@ class sine(Signal):
         if self.amplitude == 0 or self.frequency == 0:
             return 0.0
         return 1.0 / abs(self.frequency)
+
+    def rate(self, t0=-math.inf, t1=math.inf):
+        w = 2 * math.pi * self.frequency
+        return sine(self.amplitude * w, self.frequency, self.phase + math.pi / 2)
 
     def _c(self, params):
         a, f, ph = (_param(params, v) for v in (self.amplitude, self.frequency, self.phase))
@@ -260,6 +281,12 @@ class pulse(Signal):
             return 0.0
         return self.period if self.at <= t0 else math.inf  # (off until it starts)
 
+    def rate(self, t0=-math.inf, t1=math.inf):
+        edges = [] if self.amplitude == 0 else self.breakpoints(t0, t1)
+        if not edges:
+            return constant(0.0)
+        raise ValueError(f"{self!r} jumps at t = {edges[0]:g}, where its rate is an impulse")
+
     def _c(self, params):
         at, per, on, amp = (_param(params, v) for v in
                             (self.at, self.period, self.on_time, self.amplitude))
@@ -308,6 +335,17 @@ class table(Signal):
         held = np.all(self.values == self.values[0]) or t0 >= self.times[-1]
         return 0.0 if held else math.inf
 
+    def rate(self, t0=-math.inf, t1=math.inf):
+        """The slope of each segment, held from its first time to the next (a sum of
+        steps: the interpolation is continuous, its slope jumps at the times), 0 outside."""
+        slopes = np.diff(self.values) / np.diff(self.times)
+        jumps = np.diff(np.concatenate([[0.0], slopes, [0.0]]))
+        out: Signal = constant(0.0)
+        for at, jump in zip(self.times, jumps, strict=True):
+            if jump != 0:
+                out = out + step(float(jump), at=float(at))
+        return out
+
     def _c(self, params):
         start = len(params)
         params.extend(self.times.tolist())
@@ -333,6 +371,9 @@ class _Sum(Signal):
     def breakpoints(self, t0, t1):
         return self.a.breakpoints(t0, t1) + self.b.breakpoints(t0, t1)
 
+    def rate(self, t0=-math.inf, t1=math.inf):
+        return self.a.rate(t0, t1) + self.b.rate(t0, t1)
+
     def _c(self, params):
         return f"({self.a._c(params)} + {self.b._c(params)})"
 
@@ -354,6 +395,9 @@ class _Product(Signal):
     def breakpoints(self, t0, t1):
         return self.a.breakpoints(t0, t1) + self.b.breakpoints(t0, t1)
 
+    def rate(self, t0=-math.inf, t1=math.inf):
+        return self.a.rate(t0, t1) * self.b + self.a * self.b.rate(t0, t1)
+
     def _c(self, params):
         return f"({self.a._c(params)} * {self.b._c(params)})"
 
@@ -369,6 +413,10 @@ class _Callable(Signal):
 
     def __call__(self, t):
         return np.vectorize(lambda s: float(self.fn(float(s))))(np.asarray(t, dtype=float))
+
+    def rate(self, t0=-math.inf, t1=math.inf):
+        raise ValueError(f"the Python function {getattr(self.fn, '__name__', self.fn)!r} has "
+                         "no known rate")
 
     def _c(self, params):  # pragma: no cover - replaced by the callback slot in codegen
         raise NotImplementedError

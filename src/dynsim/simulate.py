@@ -608,7 +608,10 @@ def _events(model, events) -> list[Event]:
     return events
 
 
-def _signals(model, inputs) -> dict:
+def _signals(model, inputs, span: tuple[float, float] = (-math.inf, math.inf)) -> dict:
+    """Input index -> Signal. An input named "<u>_dot" that is not given, beside an input
+    u that is, is u's rate (``Signal.rate`` over the span): the velocity of a prescribed
+    displacement (``ds.Displacement``'s default velocity input)."""
     inputs = dict(inputs or {})
     out = {}
     for key, value in inputs.items():
@@ -620,6 +623,18 @@ def _signals(model, inputs) -> dict:
             out[j] = as_signal(value)
         except (TypeError, ValueError) as exc:  # name the input: "constant: ... not nan"
             raise type(exc)(f"the signal for input {name}: {exc}") from exc
+    index = {u.name: j for j, u in enumerate(model.inputs)}
+    for j, u in enumerate(model.inputs):
+        base = index.get(u.name[:-4]) if u.name.endswith("_dot") else None
+        if j in out or base not in out:
+            continue
+        try:
+            out[j] = out[base].rate(*span)
+        except ValueError as exc:
+            raise ModelError(
+                f"input {u.name} is the rate of {u.name[:-4]}, and {exc}: give "
+                f"{u.name[:-4]} without jumps (a ramp, a sine, a table) or {u.name} a "
+                "signal of its own") from exc
     missing = [u.name for j, u in enumerate(model.inputs) if j not in out]
     if missing:
         raise ModelError(
@@ -1019,7 +1034,7 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
                          "takes first_step= and max_step=")
     opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
                     max_step)
-    signals = _signals(model, inputs)
+    signals = _signals(model, inputs, (opts.t0, opts.t1))
     x_vals = _x0_values(model, x0)
     if any(np.ndim(v) for v in x_vals) or any(np.ndim(v) > 0
                                                for v in dict(params or {}).values()):
@@ -1073,7 +1088,7 @@ def _simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
                          "edge, exactly): use method='auto' for a run with events")
     t0, t1 = _span(t_span)
     te = _t_eval(t_eval, t0, t1)
-    signals = _signals(model, inputs)
+    signals = _signals(model, inputs, (t0, t1))
     x_vals = _x0_values(model, x0)
     if any(np.ndim(v) for v in x_vals) or any(np.ndim(v) > 0
                                                for v in dict(params or {}).values()):
@@ -1144,7 +1159,7 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
                          "an adaptive method for events")
     refuse_sampled(model, f"method={name!r}")
     opts = _options(model, t_span, 1e-6, atol, "RK45", t_eval, max_steps, None, None)
-    signals = _signals(model, inputs)
+    signals = _signals(model, inputs, (opts.t0, opts.t1))
     prep = _prepared(model, [], signals, jacobian=False)
     if prep.code.ng:
         raise ModelError(f"method={name!r} cannot follow switching surfaces (the model has "
@@ -1588,7 +1603,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise ModelError(f"workers must be a positive whole number or None, not {workers!r}")
-    signals = _signals(model, inputs)
+    signals = _signals(model, inputs, (opts.t0, opts.t1))
     prep = _prepared(model, events, signals, jacobian=opts.method.uses_jacobian)
     x_vals = _x0_values(model, x0)
     p_vals = _params_values(model, params, prep)
