@@ -3,6 +3,7 @@ build (the fast path that skips SymPy's flatten must not change a single node)."
 
 from __future__ import annotations
 
+import pytest
 import symengine as se
 import sympy as sp
 from hypothesis import assume, given, settings
@@ -38,6 +39,7 @@ def _expressions():
     return st.recursive(leaf, extend, max_leaves=12)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(_expressions(), _expressions())
 def test_round_trip_is_sympys_own_construction(e1, e2):

@@ -41,6 +41,7 @@ def test_an_opaque_function_in_an_output_is_named_with_why_and_what_to_do():
         ds.StateSpace([sp.Integer(0) * x], [x], outputs={"y": sp.polygamma(0, x)})
 
 
+@pytest.mark.slow
 def test_an_energy_with_no_closed_form_is_named_as_an_integral():
     # k d exp(-d^2) cos(d) has no elementary antiderivative: S.energy stays an Integral
     m, k, b = ds.parameters("m k b")

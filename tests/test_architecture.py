@@ -11,6 +11,8 @@ import ast
 import re
 from pathlib import Path
 
+import pytest
+
 import dynsim
 
 SRC = Path(dynsim.__file__).parent
@@ -21,6 +23,7 @@ def _modules():
         yield path, ast.parse(path.read_text(), filename=str(path))
 
 
+@pytest.mark.slow
 def test_no_deferred_imports_of_dynsim_modules():
     """Every import of a dynsim module sits at module level (no hidden import cycles)."""
     deferred = []
@@ -40,6 +43,7 @@ def test_no_deferred_imports_of_dynsim_modules():
     assert not deferred, f"function-level imports of dynsim modules: {deferred}"
 
 
+@pytest.mark.slow
 def test_core_does_not_import_presentation():
     """Only report/ (plots) is presentation; nothing below it imports it at module level,
     except the result object's .plot() convenience in simulate.py."""

@@ -63,6 +63,7 @@ def test_errors_exit_with_1_and_a_message(capsys, tmp_path):
     assert "bad.toml:4:" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_python_dash_m_dynsim_runs_the_command_line():
     out = subprocess.run([sys.executable, "-m", "dynsim", "check", PENDULUM],
                          capture_output=True, text=True, timeout=300)
@@ -257,6 +258,7 @@ def test_a_wrong_operating_point_table_is_refused_by_name(tmp_path, capsys, tabl
     assert re.search(match, capsys.readouterr().err)
 
 
+@pytest.mark.slow
 def test_the_report_linearizes_the_tanks_at_their_trim_and_says_where(tmp_path):
     """S3: the report linearized at h = 0 (inputs at 0), where sqrt(h) is not
     differentiable, and showed no linear model; now at the equilibrium of the [simulate]

@@ -77,6 +77,7 @@ def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain(kind
     assert pss.trajectory["L.i"].min() > -1e-4  # the diode blocks: no reverse current
 
 
+@pytest.mark.slow
 @KINDS
 def test_the_buck_averages_d_vin_and_the_buck_boost_minus_d_over_one_minus_d(kind):
     mean, ripple, _ = steady_average(examples.buck(**kind), 0.4, {"L.i": 0.48, "C.v": 4.8})
@@ -138,6 +139,7 @@ def test_an_ideal_diode_straight_from_a_source_into_a_capacitor_is_refused_by_na
         examples.half_wave_rectifier().net.state_space()
 
 
+@pytest.mark.slow
 def test_power_balance_holds_along_a_switched_run():
     ex = examples.boost(**RESISTIVE)
     assert_power_balance(ex.net, {"L.i": 0.0, "C.v": 0.0},

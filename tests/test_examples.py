@@ -20,6 +20,7 @@ def load(name: str):
     return mod
 
 
+@pytest.mark.slow
 def test_lqr_holds_the_cart_pendulum_up_from_20_degrees_and_its_region_is_finite():
     out = load("cart_pendulum_lqr").run()
     assert out["open_loop"] == "unstable"
@@ -33,6 +34,7 @@ def test_lqr_holds_the_cart_pendulum_up_from_20_degrees_and_its_region_is_finite
     assert 20.0 <= out["largest_recovered"] < 60.0
 
 
+@pytest.mark.slow
 def test_anti_windup_keeps_a_saturated_servo_step_close_to_the_linear_one():
     info = load("servo_pid").run()
     for key in (None, "clamping", "back-calculation"):
@@ -49,6 +51,7 @@ def test_the_1khz_digital_servo_matches_python_controls_sampled_data_loop():
     assert out["max_difference"] < 1e-9
 
 
+@pytest.mark.slow
 def test_stiction_makes_the_pid_servo_hunt_and_coulomb_friction_alone_does_not():
     out = load("servo_hunting").run()
     # Coulomb friction: no limit cycle predicted, none simulated (the error shrinks)

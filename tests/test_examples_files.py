@@ -47,7 +47,21 @@ def test_every_example_has_a_model_file():
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=MARKS.get(n, [])) for n in
                                   public_examples()])
+@pytest.mark.slow
 def test_the_model_file_is_the_same_model_as_the_example(name):
+    """Same names, parameter values and E, phi (exactly); then the file's run and the
+    example's, under the same call: the same rtol/atol and the same t_eval grid for both.
+
+    The grid must be shared. method="auto" books DOP853's dense-output stages (3 extra
+    right-hand-side evaluations on each step that fills t_eval points) as work, and its
+    switches to and from Radau follow that work. So a run without t_eval (its steps) and
+    one with t_eval=those steps take different steps: dc_motor's second hand-over to Radau
+    comes at t = 1.016 without t_eval and at t = 0.882 with it. The two then differ by
+    8e-10 (star_network by 1.3e-10), which is the integration error at rtol = 1e-11 and
+    not any difference between the models. Under one call, the file and the example
+    compile the same f and their runs agree bit for bit, so the bound stays 1e-10 (ten
+    times rtol) and is not loosened: it is left for the round-off of a file whose
+    equations are equal but written in another order."""
     with warnings.catch_warnings():
         # the rolling disc's multipliers are too large to compile (a ModelWarning says so)
         warnings.simplefilter("ignore", ds.ModelWarning)
@@ -61,10 +75,12 @@ def test_the_model_file_is_the_same_model_as_the_example(name):
     (E1, phi1), (E2, phi2) = mine.implicit, ref.implicit
     assert exactly_equal(E1, E2) and exactly_equal(phi1, phi2)
     # and the run the file describes is the example's run
-    res = model.simulate(rtol=1e-11, atol=1e-12)
+    t0, t_end = float(model.simulation.get("t0", 0.0)), float(model.simulation["t_end"])
+    grid = np.linspace(t0, t_end, 301)
+    res = model.simulate(rtol=1e-11, atol=1e-12, t_eval=grid)
     x0 = {**{n: 0.0 for n in ref.state_names}, **model.initial}
-    again = ref.simulate(res.t[-1], x0=x0, params=ex.values,
-                         inputs=model.simulation["inputs"], t_eval=res.t, rtol=1e-11,
+    again = ref.simulate((t0, t_end), x0=x0, params=ex.values,
+                         inputs=model.simulation["inputs"], t_eval=grid, rtol=1e-11,
                          atol=1e-12)
     assert res.status == again.status == "ok"
     scale = np.maximum(1.0, np.abs(again.states))

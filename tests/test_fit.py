@@ -26,6 +26,7 @@ def noisy(ss, x, params, sigma, seed, t):
     return clean["x"] + sigma * np.random.default_rng(seed).normal(size=t.size)
 
 
+@pytest.mark.slow
 def test_fit_recovers_the_damping_and_stiffness_inside_their_intervals(oscillator):
     ss, x, m, c, k = oscillator
     t = np.linspace(0, 10, 201)
@@ -44,6 +45,7 @@ def test_fit_recovers_the_damping_and_stiffness_inside_their_intervals(oscillato
     assert inside >= 8  # of 10 intervals at 95 %
 
 
+@pytest.mark.slow
 def test_fit_estimates_an_initial_value_and_names_what_the_data_cannot_determine(oscillator):
     """x(0) is estimated with k. With m, c and k all free, x(t) sees only c/m and k/m (x'' +
     (c/m) x' + (k/m) x = 0): scaling all three changes nothing, and fit names them."""

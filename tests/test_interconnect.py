@@ -100,6 +100,7 @@ def test_connection_errors_name_the_signals():
         ds.interconnect({"a": plant, "b": plant}, connections=[("a.tau", 0), ("b.tau", 0)])
 
 
+@pytest.mark.slow
 def test_clamping_anti_windup_reduces_the_overshoot_of_a_saturated_loop():
     """A large step into a PI loop whose actuator saturates: without anti-windup the
     integrator winds up and the position overshoots far more than with clamping or
@@ -118,6 +119,7 @@ def test_clamping_anti_windup_reduces_the_overshoot_of_a_saturated_loop():
     assert peaks["back-calculation"] < 0.5 * peaks[None]
 
 
+@pytest.mark.slow
 def test_setpoint_weighting_changes_the_step_not_the_poles():
     """b and c weigh r in the P and D terms only: the closed-loop poles are those of the
     unweighted loop, the reference-to-output zeros (and the overshoot) differ."""
@@ -164,6 +166,7 @@ def test_linear_system_block_linearizes_to_its_matrices():
     assert lin.C == sp.Matrix([[1, 0]]) and lin.D == sp.Matrix([[0.5]])
 
 
+@pytest.mark.slow
 def test_step_info_equals_python_controls_on_a_linear_system():
     """A second-order loop's step response gives python-control's step_info figure for
     figure: ours are read off the dense output (exact), python-control's off its samples,

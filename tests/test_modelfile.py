@@ -263,6 +263,7 @@ def test_a_bodies_vector_admits_unit_vectors_and_refuses_anything_else_by_line(a
         loads(body(at), "b.toml")
 
 
+@pytest.mark.slow
 @settings(max_examples=80, deadline=None)
 @given(attr=st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,12}", fullmatch=True))
 def test_no_attribute_but_a_unit_vector_is_ever_read(attr):
@@ -393,6 +394,7 @@ inputs = { F = 0.0 }
 '''
 
 
+@pytest.mark.slow
 def test_a_netlist_with_friction_and_end_stops_is_the_python_netlist():
     """Friction and Stop parts in a file: the same model and the same run (impacts at
     the stops included) as ds.Friction and ds.Stop."""

@@ -9,6 +9,7 @@ import sys
 import textwrap
 
 import numpy as np
+import pytest
 import sympy as sp
 
 import dynsim as ds
@@ -40,6 +41,7 @@ def test_models_round_trip_in_the_same_process():
     assert sp.simplify(sp.Matrix(ss2.f) - sp.Matrix(servo.ss.f)) == sp.zeros(2, 1)
 
 
+@pytest.mark.slow
 def test_a_saved_model_loads_in_a_new_process_and_keeps_its_conditions(tmp_path):
     ss, values = friction_stop_model()
     x0 = {n: 0.0 for n in ss.state_names}

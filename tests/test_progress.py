@@ -71,12 +71,16 @@ def test_a_run_with_a_bar_is_the_same_run_and_the_bar_reaches_the_end_time(capsy
 
 
 def test_a_failed_run_stops_its_bar_where_it_failed_and_keeps_its_result(capsys):
-    """A run that runs out of steps keeps the trajectory so far; its bar stops short."""
+    """A run that runs out of steps keeps the trajectory so far; its bar stops short.
+
+    Undamped (c = 0), the pendulum swings for all 1000 s: every method needs thousands of
+    steps at rtol = 1e-10. (Damped, it comes to rest, and the automatic choice of Radau
+    reaches t = 1000 s in a few hundred large steps.)"""
     import dynsim as ds
     ex, ss = _pendulum()
     try:
         ss.simulate(1000.0, x0={ex.theta: 1.0, "theta_dot": 0.0}, inputs={ex.tau: 0},
-                      params=ex.values,
+                    params={**ex.values, ex.c: 0.0},
                     rtol=1e-10, max_steps=500, progress=True)
     except ds.SimulationError as exc:
         reached = exc.result.t[-1]

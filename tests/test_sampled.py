@@ -20,6 +20,7 @@ def servo(name="plant"):
     return ex.ss, ex.values
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["zoh", "tustin"])
 def test_a_1khz_pid_loop_matches_python_controls_sampled_data_loop(method):
     """The continuous plant integrated at rtol 1e-10 with the PID discretized and held:
@@ -53,6 +54,7 @@ def test_a_million_samples_fall_exactly_on_k_T():
     assert res["c"][-1] == 999999 * 1e-5
 
 
+@pytest.mark.slow
 def test_a_computation_delay_shifts_the_held_output_by_one_sample():
     """A proportional controller u = 2 e on e = sin(t) sampled at 0.1 s: held, u(t_k) =
     2 sin(t_k); with delay, 2 sin(t_{k-1}); quantized to 0.25, a multiple of 0.5."""

@@ -47,6 +47,7 @@ def double():
     return ex, ss, vals, x0
 
 
+@pytest.mark.slow
 def test_double_pendulum_sensitivities_are_the_finite_difference_derivatives(double):
     """To every parameter and to q0(0), against central differences (h = 1e-5, rtol 1e-13):
     agreement to 1e-6 relative to the sensitivity's size."""

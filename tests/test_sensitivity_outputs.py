@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import dynsim as ds
 from dynsim.errors import ModelError
-from dynsim.sensitivity import sensitivities, sensitivity_model
+from dynsim.sensitivity import sensitivities
 
 T_STEP = 0.35                      # the input steps from 0 to 1 here (not on a sample)
 TIMES = np.linspace(0, 2, 21)
@@ -121,9 +121,10 @@ def test_an_output_named_like_a_state_but_not_that_state_is_refused():
     """A run's column "x" is the state; an output x = 2 x beside it would have a sensitivity
     no one could tell from the state's."""
     a_ = ds.parameters("a")
-    model = ds.StateSpace([-a_ * x], [x], outputs={"x": 2 * x})
-    with pytest.raises(ModelError, match="the output 'x' has the name of a state but is 2"):
-        sensitivity_model(model, [a_])
+    # refused where the model is formed, before any sensitivity is asked of it
+    with pytest.raises(ModelError, match="output x is named like the state x but is another "
+                                         "quantity"):
+        ds.StateSpace([-a_ * x], [x], outputs={"x": 2 * x})
 
 
 def test_a_sensitivity_is_read_as_S_of_or_S_name_wrt_and_atol_is_read_by_state(lag):

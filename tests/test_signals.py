@@ -46,6 +46,7 @@ signals = st.one_of(
 
 @settings(max_examples=150, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
+@pytest.mark.slow
 @given(signals, st.lists(st.floats(0, T_END), min_size=1, max_size=20))
 def test_c_and_python_evaluation_agree_on_and_between_edges(carrier, sig, times):
     ss, x, u = carrier

@@ -186,6 +186,7 @@ def test_failure_returns_the_trajectory_computed_so_far():
     np.testing.assert_allclose(part["x"][early], 1 / (1 - part.t[early]), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_inputs_from_python_callable_and_table_match_compiled_signals():
     ss, x, tau, K, u = lag()
     vals = {tau: 0.3, K: 1.0}
@@ -284,6 +285,7 @@ def test_saturation_switches_exactly_where_the_limit_is_left():
     assert res.switches and res.switches[0].t == pytest.approx(4.5, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_parameter_substitution_gives_a_model_that_compiles_afresh():
     ss, x, tau, K, u = lag()
     a = ss.simulate(1, x0={x: 0.0}, inputs={u: 1.0}, params={tau: 1.0, K: 1.0})

@@ -19,6 +19,7 @@ A, W, WIDTH = 1.0, 2.0, 0.5
 GRID = np.linspace(0.0, 6.0, 601)
 
 
+@pytest.mark.slow
 def test_play_operator_on_a_sine_of_time_is_its_closed_form():
     # y = P_w[A sin(W t)]: engaged where sin(2t) = 0.25 (t = asin(0.25)/2), released at the
     # extrema; exact, since the input's rate is generated (no integration error in y)
@@ -32,6 +33,7 @@ def test_play_operator_on_a_sine_of_time_is_its_closed_form():
     assert res.switches[1].t == pytest.approx(np.pi / (2 * W), abs=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
 def test_play_operator_on_a_state_follows_the_closed_form(method):
     # the input is a state x = sin(2 t) integrated from x' = 2 cos(2 t): y within the
@@ -45,6 +47,7 @@ def test_play_operator_on_a_state_follows_the_closed_form(method):
     assert len(res.switches) == 8  # engage and release, four times in 6 s
 
 
+@pytest.mark.slow
 def test_play_operator_on_an_input_signal_follows_the_closed_form():
     u = ds.inputs("u")
     z = ds.coordinates("z")
@@ -62,6 +65,7 @@ def test_a_play_operator_width_is_checked_and_zero_width_is_the_identity():
     assert ds.backlash(x, 0) == x
 
 
+@pytest.mark.slow
 def test_quantized_sine_integrates_exactly():
     # x' = q round(sin t / q): piecewise constant, so x(6) is a sum of exact pieces; the
     # held integer switches exactly at sin t = (j + 1/2) q (no error from stepping over)
@@ -83,6 +87,7 @@ def test_quantized_sine_integrates_exactly():
     assert len(res.switches) == len(edges) - 2
 
 
+@pytest.mark.slow
 def test_mod_of_time_integrates_exactly():
     # x' = t mod 1: 5 full teeth of area 1/2 and half a tooth (area 1/8) by t = 5.5
     x = ds.coordinates("x")

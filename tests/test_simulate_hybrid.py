@@ -1545,4 +1545,14 @@ def test_a_state_held_on_one_surface_leaves_it_when_another_surface_changes_its_
     res = ss.simulate(2.0, x0={x: 0.5, y: 0.0}, rtol=1e-10, atol=1e-12)
     assert res.status == "ok"
     assert res["x"][-1] == pytest.approx(1.0, abs=1e-9)
-    assert np.max(np.abs(res["x"][(res.t > 0.5) & (res.t < 1.0)])) <= 1e-12
+    # it rests on x = 0 from t = 0.5 to the switch at t = 1. The run takes that rest in one
+    # step (x' = 0 and y' = 1 exactly), so its step ends there are only the rest's two ends,
+    # each found to within rounding on either side of 0.5 and 1 (a window strictly inside
+    # them held only a rounding-early switch point): read the rest between
+    # them from the dense output, and its ends from the records
+    assert [e.t for e in res.events] == [pytest.approx(0.5, abs=1e-9)]
+    assert [s.t for s in res.switches] == [pytest.approx(1.0, abs=1e-9)]
+    rest = np.linspace(0.5, 1.0, 51)[1:-1]
+    assert np.max(np.abs(res.at(rest)["x"])) <= 1e-12
+    ends = (res.t > 0.5 - 1e-9) & (res.t < 1.0 + 1e-9)
+    assert ends.sum() >= 2 and np.max(np.abs(res["x"][ends])) <= 1e-12

@@ -37,6 +37,7 @@ def _run(rate, x0, t_end, grid):
     # a Max of a sign: the rate is max(-1, -2) = -1 until x = 1
     (lambda x: sp.Max(-1, -2 * sp.sign(x - 1)), 2.0, [0.5, 1, 3], [1.5, 1, 1]),
 ])
+@pytest.mark.slow
 def test_nested_non_smooth_terms_follow_the_modes_inside_them(rate, x0, grid, expected):
     np.testing.assert_allclose(_run(rate, x0, 3.0, grid), expected, atol=1e-9)
 
@@ -66,6 +67,7 @@ def test_surfaces_of_time_alone_switch_at_every_crossing(rate, exact):
     assert res["y"][-1] == pytest.approx(exact, abs=1e-7)
 
 
+@pytest.mark.slow
 def test_a_plastic_gear_impact_moves_a_body_held_by_static_friction():
     # a turns under a unit torque through the play 0.1 (a = t^2/2 reaches 0.1 at sqrt(0.2))
     # and hits b, stuck by friction (Ts = 2 > 0): friction is bounded, so the plastic impact

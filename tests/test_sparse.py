@@ -4,6 +4,7 @@ dense form gives."""
 
 from __future__ import annotations
 
+import pytest
 import symengine as se
 import sympy as sp
 
@@ -29,6 +30,7 @@ def test_sparse_rows_read_as_the_dense_matrix_and_hold_only_its_nonzeros():
     assert SparseRows.identity(2, se.Integer(1), zero).dense() == [[1, 0], [0, 1]]
 
 
+@pytest.mark.slow
 def test_the_chains_mass_matrix_and_e_are_held_by_their_3n_entries():
     ex = examples.mass_chain(30)
     eom = ex.net.equations()

@@ -115,6 +115,7 @@ def test_an_output_named_like_a_state_but_another_quantity_is_refused():
     assert ds.StateSpace([-x], [x], outputs={"x": x, "y": 2 * x}).output_names == ["x", "y"]
 
 
+@pytest.mark.slow
 def test_new_states_are_judged_independent_whatever_their_units():
     """A state in other units (an inductor current has entries 1/L, a capacitor voltage 1)
     scales its row of the Jacobian; the rank test weighs each row by its own length, so

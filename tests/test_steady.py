@@ -72,6 +72,7 @@ def test_the_period_must_be_a_positive_number(period):
         ss.periodic_steady_state(period)
 
 
+@pytest.mark.slow
 def test_a_diode_rectifier_settles_to_the_state_a_long_scipy_run_reaches():
     # half-wave rectifier, diode with series resistance into an RC load: a switched model
     # (the diode conducts while u > v); its multiplier is small (0.02), so 30 periods of an
@@ -94,6 +95,7 @@ def test_a_diode_rectifier_settles_to_the_state_a_long_scipy_run_reaches():
     assert pss.stable is True and 0 < pss.multipliers[0] < 0.1
 
 
+@pytest.mark.slow
 def test_the_seed_boost_needs_no_guess_the_probe_across_the_diodes_edge_is_taken_back():
     """Seeds review finding 3 (row 33): from the default start 0 the probe La.i = 1e-6
     lies where no mode of the ideal switch and diode is consistent (the diode would short

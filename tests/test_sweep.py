@@ -178,6 +178,7 @@ def test_an_interrupted_sweep_resumes_from_its_store_with_nothing_recomputed(pen
         ds.sweep(ss, store=store, **{**kw, "rtol": 1e-6})
 
 
+@pytest.mark.slow
 def test_the_processes_backend_gives_the_serial_result(pend):
     ex, ss = pend
     kw = dict(params={**ex.values, ex.c: np.linspace(0.1, 1, 6)},
@@ -197,6 +198,7 @@ def test_quiet_turns_the_progress_bar_off(pend, capsys, monkeypatch):
     assert "sweep" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_killed_dask_worker_loses_nothing(pend):
     """LocalCluster of 2 workers; one is killed (SIGKILL) when the first chunk arrives; the
     scheduler reruns its chunks elsewhere and the result equals the serial sweep."""
@@ -294,6 +296,7 @@ for backend in ("processes", "dask"):
 '''
 
 
+@pytest.mark.slow
 def test_a_process_sweep_at_a_scripts_top_level_is_refused_before_any_worker_starts(tmp_path):
     """SW19, SW20: spawned workers import the script again; unguarded, each would start the
     sweep again (BrokenProcessPool, "Nanny failed to start"). The sweep is refused at once,

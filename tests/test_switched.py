@@ -89,6 +89,7 @@ def test_switched_modes_must_share_their_states():
         ds.Switched({"a": ds.StateSpace([-x], [x]), "b": ds.StateSpace([-y], [y])}, by=s_)
 
 
+@pytest.mark.slow
 def test_the_boost_in_discontinuous_conduction_matches_the_closed_form_gain():
     # the diode written into the open mode: it conducts while i > 0 and blocks at i = 0
     # (i held there while Vin < v: the edge of a Filippov sliding motion); with

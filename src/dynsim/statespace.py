@@ -895,6 +895,57 @@ def _greedy_independent(rows: np.ndarray, tol: float, stop: int | None = None) -
     return taken
 
 
+def _pivot_columns(rows: np.ndarray, tol: float) -> list[int]:
+    """For independent rows (m of them), m columns making a nonsingular block, preferring
+    earlier columns: those taken while they raise the rank (greedy pivoting), after
+    scaling each row to unit length. The scaling matters: a row in other units (1e9 x1
+    beside x1 + x2) would otherwise shrink the others' share of every column until the
+    columns looked parallel, and fewer than m were taken. Should the greedy scan still
+    stop short (rows independent only just above ``tol``), the rest are completed by
+    column pivoting (the column farthest from the span of those taken, each time)."""
+    m = rows.shape[0]
+    lengths = np.linalg.norm(rows, axis=1)
+    scaled = rows / np.where(lengths > 0.0, lengths, 1.0)[:, None]
+    taken = _greedy_independent(scaled.T, tol, stop=m)
+    if len(taken) < m:
+        basis = np.zeros((0, m))
+        for j in taken:
+            r = scaled[:, j].copy()
+            for _ in range(2):
+                r -= basis.T @ (basis @ r)
+            basis = np.vstack([basis, r / np.linalg.norm(r)])
+        while len(taken) < m:
+            best, best_r, best_size = None, None, 0.0
+            for j in range(scaled.shape[1]):
+                if j in taken:
+                    continue
+                r = scaled[:, j].copy()
+                for _ in range(2):
+                    r -= basis.T @ (basis @ r)
+                size = float(np.linalg.norm(r))
+                if size > best_size:
+                    best, best_r, best_size = j, r, size
+            if best is None:
+                break
+            taken.append(best)
+            basis = np.vstack([basis, best_r / best_size])
+        taken.sort()
+    return taken
+
+
+def _solves(equations, sol) -> bool:
+    """Whether ``sol`` makes every equation vanish exactly (the back-substitution
+    x_p = X(z, w) must reproduce z = h(x), not approximately)."""
+    for eq in equations:
+        r = eq.xreplace(sol)
+        if r.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+            return False
+        r = sp.cancel(sp.together(r))
+        if r != 0 and sp.simplify(r) != 0:
+            return False
+    return True
+
+
 def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpace:
     """See :meth:`StateSpace.in_states`."""
     if ss._invariants:
@@ -908,7 +959,13 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
     if all(E[i, j] == 0 for i, j in E.todok() if i != j):  # diagonal (unit rows, masses)
         rates = sp.Matrix([phi[i] / E[i, i] for i in range(len(X))])
     else:
-        rates = E.LUsolve(phi)
+        try:
+            rates = E.LUsolve(phi)
+        except (ValueError, ZeroDivisionError, ArithmeticError, NotImplementedError) as exc:
+            raise ModelError(
+                f"the rates of the states ({', '.join(ss.state_names)}) cannot be solved "
+                f"symbolically from E x' = phi ({exc}), so the states "
+                f"{', '.join(name for name, _ in spec)} cannot be given") from exc
     names, H = [], []
     for name, expr in spec:
         e = ss.table.to_sympy(ss._outputs_backend({name: expr})[name]).xreplace(to_X)
@@ -957,8 +1014,7 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
                          "independent; leave it out")
     names, H = [names[k] for k in keep], [H[k] for k in keep]
     J = J.extract(keep, list(range(len(X))))
-    # columns taken while they raise the rank (greedy pivoting)
-    p_idx = _greedy_independent(Jn[keep].T, tol, stop=len(keep))
+    p_idx = _pivot_columns(Jn[keep], tol)
     w_idx = [j for j in range(len(X)) if j not in p_idx]
     Z = []  # the new states as the model will hold them, and as Dummies meanwhile
     for name, (_, expr) in zip(names, [spec[k] for k in keep], strict=True):
@@ -969,20 +1025,39 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
     pivots = set(Xp)
     linear = all(sp.diff(h, a, b) == 0 for h in H
                  for a in h.free_symbols & pivots for b in h.free_symbols & pivots)
+    solving = (f"the states {', '.join(names)} cannot be solved for the model's states "
+               f"({', '.join(state_name(atoms[j]) for j in p_idx)})")
+    if len(p_idx) < len(H):  # independent rows always find as many columns; kept as a guard
+        raise ModelError(f"{solving}: no {len(H)} of them make dh/dx nonsingular; give "
+                         "independent states")
+    equations = [z - h for z, h in zip(Zd, H, strict=True)]
+    sol = None
     if linear:
         A = J.extract(list(range(len(H))), p_idx)
         b = sp.Matrix([z - h.xreplace({x: 0 for x in Xp}) for z, h in zip(Zd, H, strict=True)])
-        if all(A[i, j] == 0 for i, j in A.todok() if i != j):  # diagonal: each alone
-            solved = [b[i] / A[i, i] for i in range(len(Xp))]
-        else:
-            solved = list(A.LUsolve(b))
-        sol = dict(zip(Xp, [sp.cancel(e) for e in solved], strict=True))
-    else:
-        sols = sp.solve([z - h for z, h in zip(Zd, H, strict=True)], Xp, dict=True)
+        try:
+            if all(A[i, j] == 0 for i, j in A.todok() if i != j):  # diagonal: each alone
+                solved = [b[i] / A[i, i] for i in range(len(Xp))]
+            else:
+                solved = list(A.LUsolve(b))
+            sol = dict(zip(Xp, [sp.cancel(e) for e in solved], strict=True))
+        except (ValueError, ZeroDivisionError, ArithmeticError, NotImplementedError):
+            sol = None  # a pivot SymPy could not decide: the general solve below
+        if sol is not None and not _solves(equations, sol):
+            sol = None
+    if sol is None:
+        try:
+            sols = sp.solve(equations, Xp, dict=True)
+        except (ValueError, ZeroDivisionError, ArithmeticError, NotImplementedError) as exc:
+            raise ModelError(f"{solving}: SymPy could not solve them ({exc}); give states "
+                             "that are solvable for them") from exc
         if len(sols) != 1:
             raise ModelError(f"the states {', '.join(names)} cannot be solved uniquely for the "
                              f"model's states ({len(sols)} solutions); give states that are")
         sol = sols[0]
+        if set(sol) != set(Xp) or not _solves(equations, sol):
+            raise ModelError(f"{solving}: the solution found does not reproduce them; give "
+                             "states that are solvable for them")
     free = [X[j] for j in w_idx]
     seen_symbols = symbols | set(Zd)
 

@@ -276,8 +276,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
         total = [a + weight * b for a, b in zip(total, joined, strict=True)]
     states = [syms[n] for n in order]
     outs = dict(zip(names, total[len(order):], strict=True)) if names else None
-    model = StateSpace(total[:len(order)], states, outputs=outs)
-    lost = [n for n, e in zip(model.state_names, model.f, strict=True)
+    lost = [n for n, e in zip(order, total[:len(order)], strict=True)
             if sp.sympify(e).has(sp.nan) and not sp.sympify(e).has(sp.Piecewise)]
     if lost:  # never a model that is NaN wherever it is (every mode it needs refused)
         reasons = list(failed.values())
@@ -285,7 +284,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                                         else "") if reasons else "none is consistent"
         raise ModelError(f"{network}: the rate of {lost[0]} has no consistent mode at any "
                          f"state (the modes it would need cannot be formed: {why})")
-    return model
+    return StateSpace(total[:len(order)], states, outputs=outs)
 
 
 def _combo_label(elements, combo) -> str:

@@ -116,6 +116,7 @@ def test_the_course_notes_law_has_the_band_of_k1_minus_k2():
         assert band.end.subs(at) == abs(n1 - n2) / 2
 
 
+@pytest.mark.slow
 def test_a_stiffening_spring_has_the_band_where_its_force_is_below_fs():
     # k x^3 + Fs sign(x') = 0 at rest: |k x^3| <= Fs, x in [-(Fs/k)^(1/3), (Fs/k)^(1/3)];
     # with k x + a x^3 at k = 2, a = 3, Fs = 5: |2 x + 3 x^3| <= 5 exactly for |x| <= 1
@@ -193,6 +194,7 @@ def test_two_contacts_coupled_by_a_damper_rest_in_a_box():
     assert sorted(str(s.surface) for s in eq.stuck[0]) == sorted([str(v1), str(v2)])
 
 
+@pytest.mark.slow
 def test_two_contacts_coupled_by_a_spring_are_no_box_and_fail_closed():
     # with a spring c = K (x2 - x1) the set {k1 x1 - K (x2 - x1) = F - Fs1 mu1,
     # (k2 + K) x2 - K x1 = -Fs2 mu2} is a parallelogram in (x1, x2): not reportable as

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
@@ -26,12 +26,21 @@ def _transducer(u=5.0, r=5.0, a=2.1e-4, b=0.1, C=_C, k1=1000.0, k2=1e4, m=0.01, 
 
 
 def _reference_roots(u, r, a, b, C, k1, k2):
-    """Real roots in x of (k1 x + k2 x^2)(a + b x)^2 + i^2 C b / 2 = 0, i = u/r (numpy)."""
-    i0 = u / r
-    p = np.polymul([k2, k1, 0.0], np.polymul([b, a], [b, a]))
-    p[-1] += 0.5 * C * b * i0**2
-    roots = np.roots(p)
-    return np.sort(roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots)].real)
+    """Real roots in x of (k1 x + k2 x^2)(a + b x)^2 + i^2 C b / 2 = 0, i = u/r, exactly:
+    sympy.real_roots of the polynomial in the exact rationals of the (decimal) values, none
+    on the pole x = -a/b of L(x). Not numpy.roots: with k2 = 1.2e-143 (k1 = 100, a = 2.1e-4,
+    C = 1.4e-5, u = 1) its leading coefficient is 1e-143 of the others, and numpy gave four
+    real roots (-8.5e144, -4.15e-3 and 0 twice) where there are exactly two (-8.5e144,
+    -4.584e-3)."""
+    x = sp.Symbol("x")
+    q = {n: sp.Rational(repr(float(v))) for n, v in dict(u=u, r=r, a=a, b=b, C=C, k1=k1,
+                                                         k2=k2).items()}
+    i0 = q["u"] / q["r"]
+    p = sp.Poly((q["k1"] * x + q["k2"] * x**2) * (q["a"] + q["b"] * x)**2
+                + q["C"] * q["b"] * i0**2 / 2, x)
+    pole = -q["a"] / q["b"]
+    roots = {rt for rt in sp.real_roots(p) if rt != pole}
+    return np.sort(np.array([float(sp.N(rt, 30)) for rt in roots], dtype=float))
 
 
 def _residuals(f, syms, uu, u, point):
@@ -40,7 +49,7 @@ def _residuals(f, syms, uu, u, point):
 
 
 def test_the_transducer_has_its_four_equilibria_and_none_on_the_pole_of_L():
-    """f = 0 has four real roots (numpy); the two points on the pole x = -a/b of L(x), where
+    """f = 0 has four real roots (exactly); the two points on the pole x = -a/b of L(x), where
     1/L = 0 makes the current's row vanish but the force row is not zero, are not listed."""
     ss, (i, x, v), uu, f = _transducer()
     eq = ss.equilibria(inputs={uu: 5.0}, timeout=60)
@@ -79,11 +88,17 @@ def test_the_network_transducer_lists_all_four_including_the_physical_one():
 
 
 @settings(max_examples=6, deadline=None)
+@example(u=1.0, k1=100.0, k2=1.1706410389208482e-143, a=0.00020759164186839977,
+         C=1.4423564193112824e-05)  # a root at -8.5e144 the solver dropped
 @given(u=st.floats(0.5, 20.0), k1=st.floats(100.0, 5000.0), k2=st.floats(0.0, 1e5),
        a=st.floats(5e-5, 1e-3), C=st.floats(1e-6, 2e-4))
+@pytest.mark.slow
 def test_every_transducer_equilibrium_is_a_root_and_none_is_missing(u, k1, k2, a, C):
     """Over the transducer's parameters: the count equals the number of real roots of the
-    reference polynomial, and f = 0 at every point listed."""
+    reference polynomial (exact), and f = 0 at every point listed. A k2 near 0 puts a real
+    root near -k1/k2 (-8.5e144 at k2 = 1.2e-143): far from physical, but a root of f, and
+    the complete solver must list it (it dropped the monic lex polynomial's leading 1 as
+    below 1e-30 of its 8.5e144 coefficient)."""
     ss, (i, x, v), uu, f = _transducer(u=u, a=a, C=C, k1=k1, k2=k2)
     ref = _reference_roots(u, 5.0, a, 0.1, C, k1, k2)
     eq = ss.equilibria(inputs={uu: u}, timeout=60)
@@ -139,6 +154,7 @@ def test_the_quarter_car_with_a_cubic_and_min_spring_has_its_rest_point():
     assert len(eq) == 1 and all(float(v) == 0.0 for v in eq[0].values())
 
 
+@pytest.mark.slow
 def test_the_time_budget_covers_every_stage_not_only_the_solve(monkeypatch):
     """A stage after the solve that does not return (the region test, which sat in minpoly
     for > 600 s) is stopped at timeout=2 too, with the pointer to trim and no advice to give

@@ -68,6 +68,7 @@ def test_a_solve_beyond_the_time_budget_stops_and_points_to_trim():
         _slow_model().equilibria(timeout=-1)
 
 
+@pytest.mark.slow
 def test_the_budget_holds_off_the_main_thread_too():
     # no SIGALRM outside the main thread: the solve runs in a child process instead
     out = {}

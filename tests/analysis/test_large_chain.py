@@ -4,12 +4,14 @@ springs and dampers, linearized, has exactly the eigenvalues of the discrete cha
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from dynsim import examples
 
 from ..helpers import chain_eigenvalues
 
 
+@pytest.mark.slow
 def test_a_1000_state_chain_has_the_closed_form_eigenvalues():
     ex = examples.mass_chain(500)
     ss = ex.net.state_space()
@@ -22,6 +24,7 @@ def test_a_1000_state_chain_has_the_closed_form_eigenvalues():
                                atol=1e-8)
 
 
+@pytest.mark.slow
 def test_an_rc_ladder_in_capacitor_voltages_has_the_closed_form_eigenvalues():
     """n sections R-C from a voltage source, in the physical states C_k.v (the change of
     states from the node fluxes): C v_k' = (v_{k-1} - 2 v_k + v_{k+1}) / R, the last

@@ -144,6 +144,7 @@ def _reference_roots(a, b, c):
     return roots
 
 
+@pytest.mark.slow
 def test_random_trigonometric_polynomials_lose_no_root():
     # f = a sin q + b cos q + c sin 2q with small random integers: every root that a scan
     # of [-pi, pi) finds is an equilibrium, every equilibrium is a root, and no angle is

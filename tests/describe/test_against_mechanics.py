@@ -9,6 +9,7 @@ import dynsim as ds
 from tests.helpers import kane_n_link_pendulum, n_link_pendulum
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [1, 2, 3, 5])
 def test_n_link_pendulum_accelerations_agree_with_kane(n):
     qs, ms, ls, g, T, V = n_link_pendulum(n)

@@ -177,6 +177,7 @@ def test_sympy_mechanics_bodies_are_accepted_and_give_the_same_top():
         ds.Lagrangian.from_bodies([body, ex.body], frame=N, coordinates=q)
 
 
+@pytest.mark.slow
 def test_a_three_link_chain_on_a_cart_in_3d_has_kanes_accelerations():
     from dynsim.examples import cart_chain_3d
     from tests.references.kane import cart_chain
@@ -224,6 +225,7 @@ def test_the_intermediate_axis_flip_period_is_the_elliptic_closed_form():
     assert np.abs(np.sin(res["theta"])).min() > 0.2
 
 
+@pytest.mark.slow
 def test_a_unit_quaternion_body_reduces_to_eulers_equations_and_flips_on_time():
     """Four quaternion coordinates with |q|^2 = 1 as a holonomic constraint, reduced to the
     body's angular velocity (speeds = w_own): the reduced mass matrix is the inertia

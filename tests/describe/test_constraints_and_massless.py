@@ -86,6 +86,7 @@ def test_coordinate_without_inertia_damping_or_stiffness_is_rejected():
         ds.Lagrangian(m * x.diff(t) ** 2 / 2, k * x**2 / 2, coordinates=[x, y])
 
 
+@pytest.mark.slow
 def test_cartesian_pendulum_simulates_with_multipliers_like_the_angle_model():
     import numpy as np
 

@@ -41,6 +41,7 @@ def test_the_pendulum_hamiltonian_and_its_canonical_equations(pendulum):
     assert sp.simplify(H.velocities[th.diff(t)] - p / (m * l**2)) == 0
 
 
+@pytest.mark.slow
 def test_the_canonical_state_space_moves_as_lagranges(pendulum):
     """(theta, p) from p0 = m l^2 theta'0 follows the Lagrangian model's theta(t)."""
     L, th, (m, l, g, c), tau = pendulum
@@ -97,6 +98,7 @@ def test_damping_makes_the_energy_decay_at_the_dissipation_rate(pendulum):
     assert not H.is_conserved(H.H)
 
 
+@pytest.mark.slow
 def test_the_true_path_makes_the_action_stationary():
     """Harmonic oscillator over a quarter period, paths with the same end points x(0) = 1,
     x(pi/(2 w)) = 0: dS/de at e = 0 is 0 for the motion cos(w t) and -w/2 for a straight
@@ -135,6 +137,7 @@ def test_bad_hamiltonians_are_named():
         rel.hamiltonian()
 
 
+@pytest.mark.slow
 def test_the_double_pendulum_hamiltonian_moves_as_its_lagrangian():
     """A coupled mass matrix (M^-1 by its adjugate, no simplification: this took minutes
     with SymPy's simplify): the canonical model from p0 = M(q0) q0' follows Lagrange's."""

@@ -154,6 +154,7 @@ def test_an_ideal_full_bridge_with_a_resistive_load_gives_the_absolute_value():
         assert sp.simplify(ss.outputs["D4.i"].subs(v, x) - max(x, 0) / R) == 0
 
 
+@pytest.mark.slow
 def test_power_balance_holds_along_an_ideal_switched_run():
     # supplied = dE/dt + dissipated: ideal elements dissipate nothing but Vf i
     from scipy.integrate import cumulative_trapezoid
@@ -268,6 +269,7 @@ def test_a_shockley_diode_with_its_junction_capacitance_gives_the_hand_written_k
         ds.Network("rect").add(*parts).state_space()
 
 
+@pytest.mark.slow
 def test_a_switch_controlled_by_a_state_regulates_the_buck_output():
     # a bang-bang voltage loop: the switch is closed while C1.v < 5 V (an expression of
     # the circuit's states by name); the output climbs to 5 V and stays there

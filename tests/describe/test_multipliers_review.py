@@ -155,6 +155,7 @@ def test_simulation_on_the_circle_matches_the_angle_pendulum():
     assert r["Y"][-1] == pytest.approx(-lv * np.cos(th), abs=1e-7)
 
 
+@pytest.mark.slow
 def test_a_run_that_drifts_off_the_constraint_names_it():
     # Baumgarte with a negative alpha makes phi'' = 40 phi': the rounding drift grows as
     # e^(40 t) until the run blows up; its message names the constraint it left
@@ -165,6 +166,7 @@ def test_a_run_that_drifts_off_the_constraint_names_it():
                      params={g: 9.81, l: 1.0})
 
 
+@pytest.mark.slow
 def test_a_moving_constraint_is_held_in_its_velocity_form_too():
     # X - Y = sin t: its velocity form X' - Y' = cos t (phi_t enters); a start at rest
     # violates it at t = 0 by -1, while X' = 1, Y' = 0 satisfies it and then the motion

@@ -56,6 +56,7 @@ def test_the_velocities_as_speeds_give_the_same_motion_where_they_are_independen
     np.testing.assert_allclose(res["y"], 4.0 * (1 - np.cos(0.5 * te)), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_rolling_disc_has_kanes_accelerations():
     from dynsim.examples import rolling_disc as disc
     ex = disc()
@@ -80,6 +81,7 @@ def test_a_rolling_disc_has_kanes_accelerations():
         assert np.abs(ours - kane[:8]).max() <= 1e-12 * (1 + np.abs(kane).max())
 
 
+@pytest.mark.slow
 def test_a_rolling_coin_precesses_steadily_at_the_closed_form_rate():
     """Steady precession of a thin disc (lean theta, yaw rate Omega): with w_y = q3' +
     Omega sin(theta) its spin about the axle, Euler's equation about the centre with the
@@ -119,6 +121,7 @@ def test_a_rolling_coin_precesses_steadily_at_the_closed_form_rate():
     assert np.ptp(np.hypot(cx + D / 2, cy + E / 2)) < 1e-9
 
 
+@pytest.mark.slow
 def test_holonomic_and_nonholonomic_constraints_reduce_together():
     """A sled carrying a slider s held to x (s - x = 0, mass m2 moving along N.x only) moves
     as the sled of mass m + m2 along x and m along y; the holonomic multiplier is the
@@ -149,6 +152,7 @@ def test_holonomic_and_nonholonomic_constraints_reduce_together():
         ss.simulate(1.0, x0={**start, s: 0.3}, params=vals)
 
 
+@pytest.mark.slow
 def test_a_holonomic_model_reduces_to_a_speed():
     """A pendulum in Cartesian coordinates (x, y, x^2 + y^2 = l^2) reduced to the speed
     w = (x y' - y x') / l^2 moves as m l^2 theta'' = -m g l sin(theta) with x = l sin,
@@ -201,6 +205,7 @@ def test_the_rolling_discs_default_model_leaves_out_multipliers_too_large_to_com
     assert ss.output_names == ss.state_names and len(ss.state_names) == 8
 
 
+@pytest.mark.slow
 def test_a_sled_on_the_sympy_backend_moves_as_on_symengine():
     """A potential SymEngine cannot hold (sinc) sends the derivation to SymPy, while the
     constraint rows were formed on SymEngine: the rows move through the user's objects and

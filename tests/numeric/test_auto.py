@@ -139,6 +139,22 @@ def test_auto_is_reproducible(vdpol):
     np.testing.assert_array_equal(runs[0]["y1"], runs[1]["y1"])
 
 
+def test_auto_takes_the_same_steps_with_or_without_t_eval():
+    """Output between steps is no work of the method: DOP853's three extra stages for its
+    dense output were counted, so the dc motor's run with t_eval handed over to Radau at
+    t = 0.926 instead of 1.028 and ended 3e-14 away. The switches and the end state are
+    now identical."""
+    from pathlib import Path
+
+    mf = ds.load(Path(__file__).parents[2] / "examples" / "dc_motor.toml")
+    plain = mf.simulate(rtol=1e-10, atol=1e-12, progress=False)
+    dense = mf.simulate(rtol=1e-10, atol=1e-12, progress=False,
+                        t_eval=np.linspace(0, 3, 301))
+    assert len(plain.stats["methods"]) > 2  # (it hands over both ways)
+    assert plain.stats["methods"] == dense.stats["methods"]
+    np.testing.assert_array_equal(plain.states[-1], dense.states[-1])
+
+
 @pytest.mark.slow
 def test_large_sparse_model_auto_decides_without_eigenvalues(monkeypatch):
     """A 1000-state stiff diffusion chain (band Jacobian): auto computes no eigenvalues (the

@@ -142,7 +142,9 @@ def test_a_library_reporting_another_shape_is_not_used(tmp_path):
     from dynsim.numeric import codegen
 
     code = codegen.generate(ss)
-    key = build.source_key(code.source, code.jacobian_source)
+    # build.load keys the source as compiled: with the Run layout report appended
+    key = build.source_key(code.source + build._run_layout_source(), code.jacobian_source,
+                           code.equations_source)
     (path,) = build.cache_dir().glob(f"model_{key}_*.so")
     good = build._abi_record(code.abi)
     assert good[-1] == ctypes.sizeof(build.Run)
@@ -252,7 +254,7 @@ def test_an_implicit_declaration_is_a_compile_error_not_a_cached_library(tmp_pat
     source, jac = "double dynsim_bad(double x) { return not_a_c_function(x); }\n", "\n"
     with pytest.raises(build.CompileError, match="rejected the generated model code"):
         build.load(source, jac, abi={"nx": 1, "nu": 0, "np": 0, "ny": 0, "ng": 0, "nev": 0})
-    key = build.source_key(source, jac)
+    key = build.source_key(source + build._run_layout_source(), jac)  # as build.load keys it
     assert not list(build.cache_dir().glob(f"model_{key}_*.so"))
 
 

@@ -7,6 +7,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+import pytest
 import sympy as sp
 
 import dynsim as ds
@@ -21,6 +22,7 @@ def test_tableaux_header_equals_scipy_coefficients():
     assert codegen.tableaux() in header
 
 
+@pytest.mark.slow
 def test_generated_source_does_not_depend_on_the_hash_seed():
     script = (
         "import hashlib\n"

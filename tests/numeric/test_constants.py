@@ -117,7 +117,7 @@ def test_floor_and_ceiling_in_the_dynamics_are_held_integers_not_libm_calls():
 
 
 def test_nan_and_infinity_are_refused_before_compiling():
-    for bad, word in ((sp.nan, "nan"), (sp.oo, "infinity"), (sp.zoo, "complex infinity"),
+    for bad, word in ((sp.nan, "nan"), (sp.oo, "infinity"), (sp.zoo, "zoo"),
                       (sp.I, "complex number")):
         with pytest.raises(ModelError, match=word):
             phi_source(lambda x, b=bad: b * x + 1)

@@ -14,6 +14,7 @@ import dynsim as ds
 t = ds.t
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "auto"])
 def test_square_root_damping_crosses_zero_velocity_like_scipy(method):
     x = ds.coordinates("x")

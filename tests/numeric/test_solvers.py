@@ -204,6 +204,7 @@ def _run_script(code: str, timeout: float = 120, **popen):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, **popen)
 
 
+@pytest.mark.slow
 def test_forty_coupled_masses_run_in_a_thread_with_a_32_KiB_stack():
     # The 40 x 40 mass block (12.8 KB) used to sit on the C stack in several nested frames,
     # which overflowed a small thread stack (musl's default is 128 KiB): a segfault. It now
@@ -234,6 +235,7 @@ def test_forty_coupled_masses_run_in_a_thread_with_a_32_KiB_stack():
     assert out.strip() == "ok"
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_long_run_and_keeps_what_was_computed():
     proc = _run_script("""
         import sys
@@ -260,6 +262,7 @@ def test_ctrl_c_stops_a_long_run_and_keeps_what_was_computed():
     assert out.strip() == "interrupted interrupted True"
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_long_batch():
     proc = _run_script("""
         import sys

@@ -38,6 +38,7 @@ def test_the_sparse_jacobian_is_the_models_jacobian_and_radau_follows_it():
     np.testing.assert_allclose(a.states, b.states, atol=1e-8)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("coupled", [False, True], ids=["diagonal", "coupled"])
 def test_a_diagonal_or_coupled_mass_block_gives_the_same_motion(coupled):
     ss, values = chain(4, coupled=coupled)
@@ -57,6 +58,7 @@ def test_a_diagonal_or_coupled_mass_block_gives_the_same_motion(coupled):
     np.testing.assert_allclose(res.states, ref.y.T, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_large_equations_in_their_own_unit_give_the_same_motion(monkeypatch):
     ss, values = chain(5)
     x0 = {x: 0.0 for x in ss.state_names}
@@ -105,6 +107,7 @@ def random_network(seed: int, n: int = 30, coupled: bool = False):
 
 @pytest.mark.parametrize("seed,coupled", [(1, False), (2, False), (3, True)],
                          ids=["tree1", "tree2", "coupled-mass-block"])
+@pytest.mark.slow
 def test_band_and_dense_newton_matrices_give_the_same_radau_motion(monkeypatch, seed, coupled):
     """Radau's Newton matrices factored as band matrices (reverse Cuthill-McKee order,
     partial pivoting) give the motion the dense LU gives, on random networks: a property
@@ -177,6 +180,7 @@ def test_grouping_by_the_varying_factors_is_an_exact_rewrite():
         assert se.expand(codegen.grouped(c) - c) == 0
 
 
+@pytest.mark.slow
 def test_split_blocks_and_a_library_without_the_jacobian_give_the_same_motion(monkeypatch):
     """Large blocks become functions of about SPLIT_NODES nodes, each with its own common
     subexpressions; an explicit method's library leaves the analytic Jacobian out (forward
@@ -247,6 +251,7 @@ def test_the_filled_pattern_holds_every_entry_of_the_factors():
     assert checked >= 10
 
 
+@pytest.mark.slow
 def test_a_star_network_is_factored_sparsely_and_moves_as_with_dense_lu(monkeypatch):
     """The hub-and-spokes network has no narrow band; its Newton matrix (after the fold,
     an arrow) is factored on its filled pattern, with no fill: the same steps, Newton
@@ -276,6 +281,7 @@ def test_a_star_network_is_factored_sparsely_and_moves_as_with_dense_lu(monkeypa
     assert np.max(np.abs(sparse.states - exact.states) / scale) < 1e-6
 
 
+@pytest.mark.slow
 def test_a_first_order_star_circuit_is_factored_sparsely_and_follows_the_exact_response():
     """An RC star (a hub node with a capacitor, 40 spokes of a resistor to a grounded
     capacitor and a leak): first-order rows, nothing to fold, an arrow Newton matrix. Radau
@@ -311,6 +317,7 @@ def test_block_lower_triangular_mass_blocks_are_split_at_every_boundary():
     assert _triangular_blocks([[1], [0]]) == [0, 2]
 
 
+@pytest.mark.slow
 def test_a_block_triangular_mass_matrix_gives_the_dense_factorization_s_motion():
     """Two uncoupled double pendulums in one model (block-diagonal mass matrix, factored by
     blocks) move as each alone does, to the integration tolerance."""

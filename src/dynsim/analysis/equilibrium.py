@@ -786,46 +786,124 @@ def _polynomial_real_solutions(eqs, unknowns):
 
 def _back_substitute(lex, gens, mpmath) -> list[dict]:
     """The real points of a zero-dimensional lex Groebner basis (see
-    :func:`_polynomial_real_solutions`), last variable first, as sympy Floats."""
+    :func:`_polynomial_real_solutions`), last variable first, as sympy Floats.
+
+    Each partial solution keeps, beside its Floats, the exact roots (CRootOf, rational) of
+    the variables isolated exactly: a coefficient in those alone is evaluated against them
+    to the digits its cancellation needs (:func:`_at_exact`), not from 80-digit Floats."""
     n = len(gens)
     last = gens[-1]
     uni = [sp.Poly(g, last) for g in lex if g.free_symbols <= {last} and g.has(last)]
     if not uni:
         return []
     g0 = min(uni, key=lambda q: q.degree())
-    partial = [{last: sp.Float(sp.N(r, _DIGITS), _DIGITS)}
+    partial = [({last: sp.Float(sp.N(r, _DIGITS), _DIGITS)}, {last: r})
                for r in sp.real_roots(sp.Poly(sp.sqf_part(g0.as_expr()), last))]
     for k in range(n - 2, -1, -1):
         var, later = gens[k], set(gens[k + 1:])
         level = [sp.Poly(g, var) for g in lex
                  if g.has(var) and g.free_symbols <= later | {var}]
         grown = []
-        for part in partial:
-            grown.extend({**part, var: r} for r in _level_roots(level, part, mpmath))
+        for part, exact in partial:
+            for r, r_exact in _level_roots(level, part, mpmath, exact):
+                grown.append(({**part, var: r},
+                              exact if r_exact is None else {**exact, var: r_exact}))
         partial = grown
-    return partial
+    return [part for part, _ in partial]
 
 
-def _level_roots(level, part, mpmath) -> list:
+#: the most digits a coefficient is evaluated to at exact roots (:func:`_at_exact`)
+_MAX_DIGITS = 3000
+
+
+def _at_exact(c, exact, mpmath):
+    """A polynomial c with rational coefficients at exact real values (CRootOf, rational) of
+    its variables, to _DIGITS significant digits of its value, or None when c is not of
+    that kind. At x = -8.5e144 the terms of 1.6e-139 x^4 + 1.4e6 x^3 + ... cancel from
+    1e440 to -0.04, far below 80 digits of the terms: the digits grow until the value is
+    resolved, up to _MAX_DIGITS (then it is zero to that precision and is given as 0)."""
+    zs = sorted(c.free_symbols, key=str)
+    if not zs or any(z not in exact for z in zs):
+        return None
+    try:
+        pc = sp.Poly(c, *zs)
+    except sp.PolynomialError:
+        return None
+    if not (pc.domain.is_QQ or pc.domain.is_ZZ):
+        return None
+    terms_of = [(sp.Rational(q), m) for m, q in pc.terms()]
+    digits = _DIGITS + 10
+    while True:
+        with mpmath.workdps(digits):
+            xs = [mpmath.mpmathify(sp.N(exact[z], digits)) for z in zs]
+            terms = []
+            for q, m in terms_of:
+                t = mpmath.mpf(q.p) / q.q
+                for xv, e in zip(xs, m, strict=True):
+                    t *= xv ** e
+                terms.append(t)
+            value = mpmath.fsum(terms)
+            size = mpmath.fsum(abs(t) for t in terms)
+        if size == 0 or abs(value) > size * mpmath.mpf(10) ** (_DIGITS + 5 - digits):
+            return value
+        if digits >= _MAX_DIGITS:
+            return mpmath.mpf(0)
+        lost = int(mpmath.log10(size / abs(value))) if value else digits
+        digits = min(_MAX_DIGITS, max(digits + 20, lost + _DIGITS + 20))
+
+
+def _level_roots(level, part, mpmath, exact=None) -> list:
     """The real roots in one variable common to the polynomials ``level`` (in that variable,
-    with coefficients in the variables ``part`` fixes), as Floats at the working precision."""
-    def mp(c):
-        return mpmath.mpmathify(sp.N(c.xreplace(part), _DIGITS))
+    with coefficients in the variables ``part`` fixes), as (Float at the working precision,
+    exact root or None). ``exact``: exact values of some of those variables; a coefficient
+    in them alone is evaluated to the digits it needs (:func:`_at_exact`)."""
+    exact = exact or {}
+    fixed = set(part)
 
-    numeric = []
+    def mp(c):
+        """(value, accurate): accurate when c is exact or was evaluated at exact roots."""
+        if not (c.free_symbols & fixed):
+            return mpmath.mpmathify(sp.N(c, _DIGITS)), True
+        value = _at_exact(c, exact, mpmath)
+        if value is not None:
+            return value, True
+        return mpmath.mpmathify(sp.N(c.xreplace(part), _DIGITS)), False
+
+    numeric, rational = [], []
     for q in level:
-        cs = [mp(c) for c in q.all_coeffs()]
+        coeffs = q.all_coeffs()
+        vals = [mp(c) for c in coeffs]
+        cs = [v for v, _ in vals]
         scale = max(abs(c) for c in cs)
         if scale == 0:
             continue  # vanishes identically at this partial solution
-        while cs and abs(cs[0]) <= _ZERO * scale:
-            cs = cs[1:]
+        # a leading coefficient that is accurate (exact, or at exact roots) is dropped only
+        # when it is zero, however small against the others (monic x^5 + 8.5e144 x^4 + ...
+        # of the transducer with k2 = 1e-143 has its root at -8.5e144); one from Floats
+        # when it is below 1e-30 of them
+        while cs and (cs[0] == 0 or (not vals[0][1] and abs(cs[0]) <= _ZERO * scale)):
+            cs, coeffs, vals = cs[1:], coeffs[1:], vals[1:]
         numeric.append(cs)
+        if coeffs and not any(c.free_symbols & fixed for c in coeffs):
+            rational.append(sp.Poly(coeffs, q.gen))
     if not numeric:
         return []
     pick = min(numeric, key=len)
     if len(pick) < 2:
         return []  # a nonzero constant: this partial solution does not extend
+    rational = [q for q in rational
+                if q.degree() >= 1 and (q.domain.is_QQ or q.domain.is_ZZ)]
+    if rational:
+        # rational coefficients at this level: every real root by exact isolation (the
+        # numeric roots of a polynomial whose coefficients span 1e144 are not reliable)
+        q = min(rational, key=lambda p: p.degree())
+        isolated = sp.real_roots(sp.Poly(sp.sqf_part(q.as_expr()), q.gen))
+        out = []
+        for r in isolated:
+            x = mpmath.mpmathify(sp.N(r, _DIGITS))
+            if _common_root(numeric, x, mpmath):
+                out.append((sp.Float(x, _DIGITS), r))
+        return out
     roots = mpmath.polyroots(pick, maxsteps=400, extraprec=4 * _DIGITS)
     roots = list(roots) if isinstance(roots, list | tuple) else [roots]
     clusters: list[list] = []
@@ -842,16 +920,19 @@ def _level_roots(level, part, mpmath) -> list:
         if abs(r.imag) > _ZERO * max(1, abs(r)):
             continue
         x = r.real
-        ok = True
-        for cs in numeric:
-            value = mpmath.polyval(cs, x)
-            size = sum(abs(c) * max(1, abs(x)) ** j for j, c in enumerate(reversed(cs)))
-            if abs(value) > mpmath.mpf(10) ** -20 * size:
-                ok = False
-                break
-        if ok:
-            out.append(sp.Float(x, _DIGITS))
+        if _common_root(numeric, x, mpmath):
+            out.append((sp.Float(x, _DIGITS), None))
     return out
+
+
+def _common_root(numeric, x, mpmath) -> bool:
+    """Whether every polynomial (coefficient lists) vanishes at x, to 1e-20 of its terms."""
+    for cs in numeric:
+        value = mpmath.polyval(cs, x)
+        size = sum(abs(c) * max(1, abs(x)) ** j for j, c in enumerate(reversed(cs)))
+        if abs(value) > mpmath.mpf(10) ** -20 * size:
+            return False
+    return True
 
 
 def _with_exact_forms(complete, eqs, unknowns, deadline) -> list[dict]:

@@ -179,6 +179,7 @@ typedef struct {
     double t, h_abs; double x[NXA], f[NXA];
     double t_old, h; double x_old[NXA];
     double K[16][NXA]; int dense8_ready; double F8[7][NXA];
+    long dense_fev;  /* evaluations for output between steps only: no work of auto's */
     double J[NXA * NXA]; int current_jac, lu_valid, have_sol, have_old;
     double LUr[LU_SIZE]; int pivr[NXA]; double complex LUc[LU_SIZE]; int pivc[NXA];
     double pr[NXA]; double complex pc[NXA]; int kvr, kvc;  /* JBAND: a permuted right-hand
@@ -813,6 +814,7 @@ static int dense8_prepare(Ctx *c, Work *w) {
             yy[i] = w->x_old[i] + h * acc;
         }
         int st = rhs(c, w->t_old + RK8_C[s] * h, yy, w->K[s]);
+        w->dense_fev++;
         if (st) return st;
     }
     for (int i = 0; i < NX; i++) {
@@ -1745,7 +1747,8 @@ static void end_events(Ctx *c, Work *w) {
 #endif
 #define AUTO_JAC_FLOPS (0.5 * NX * (double)NX + 2.0 * AUTO_FEV_FLOPS)  /* NX^2: memset, scan */
 static double auto_work(const Run *r, const Work *w) {
-    return (double)r->nfev + (r->njev * AUTO_JAC_FLOPS + r->nlu * AUTO_LU_FLOPS
+    /* the steps, never the output: a run's steps do not depend on its t_eval */
+    return (double)(r->nfev - w->dense_fev) + (r->njev * AUTO_JAC_FLOPS + r->nlu * AUTO_LU_FLOPS
                               + w->nit * AUTO_SOLVE_FLOPS) / AUTO_FEV_FLOPS;
 }
 
