@@ -31,6 +31,10 @@ def test_slow_stages_and_the_compile_are_reported(monkeypatch, caplog, tmp_path)
 def test_a_long_compile_is_announced_as_a_warning(monkeypatch, caplog, tmp_path):
     monkeypatch.setenv("DYNSIM_CACHE", str(tmp_path))
     monkeypatch.setattr(progress, "LONG_COMPILE", 0.0)
+    # (a library this process loaded before is used from memory, with no compile to
+    # announce: another test on this worker may have run the same chain)
+    from dynsim.numeric import build
+    monkeypatch.setattr(build, "_loaded", {})
     ex = examples.mass_chain(2)
     ss = ex.net.state_space()
     with caplog.at_level(logging.WARNING, logger="dynsim"):
