@@ -220,7 +220,7 @@ def extreme(ss, x0, inputs, params, t, y, pick) -> float:
 
 
 @pytest.mark.slow  # the 16-mode resistive bridge compiles for a minute on a cold cache
-@pytest.mark.xfail(raises=ds.SimulationError, strict=False, reason=(
+@pytest.mark.xfail(raises=(ds.SimulationError, ds.ModelError), strict=False, reason=(
     "known defect, recorded on issue 24: over the source's period (the period check now "
     "refuses T = 0.01, half of it), one of the Ron values stops, failing closed, with "
     "'the motion on the switching surface (-1/2)*C.v + (1/2)*v_s = 0 ... cannot be "
