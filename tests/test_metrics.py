@@ -78,7 +78,9 @@ def test_step_info_and_metrics_equal_the_closed_forms(plant, w, z, t_eval, metho
                 "SteadyStateValue", "SettlingMin"):
         assert info[key] == pytest.approx(ref[key], rel=1e-8), key
     assert info["SettlingMax"] == pytest.approx(ref["Peak"], rel=1e-8)
-    assert info["InitialValue"] == 0.0 and info["Undershoot"] == 0.0
+    # (from rest, y = wn^2 t^2 / 2 + ...: the interpolant's rounding near t = 0 may dip
+    # below 0 by parts in 1e-22, a percentage of rounding size)
+    assert info["InitialValue"] == 0.0 and info["Undershoot"] == pytest.approx(0.0, abs=1e-12)
     metric = {"Peak": M.peak("y"), "PeakTime": M.peak_time("y"), "Overshoot": M.overshoot("y"),
               "RiseTime": M.rise_time("y"), "SettlingTime": M.settling_time("y"),
               "SteadyStateValue": M.final("y"), "Integral": M.integral("y")}

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
@@ -112,17 +112,18 @@ def test_kepler_energy_between_the_steps_is_as_good_as_at_the_steps(kepler):
 
 @settings(max_examples=10, deadline=None)
 @given(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=40))
+@example([0.0008, 0.9992])  # (in the first and last steps, near perihelion)
 def test_the_energy_at_random_instants_is_within_a_small_factor_of_the_steps(kepler, u):
     """gauss6, e = 0.6, 400 steps a period: |E + 1/2| at any instants of one orbit
-    (mostly between steps) stays within 4x of its maximum at the steps (the degree-7
-    Hermite's stencil is one-sided in the first and last steps: 2.4x at t = P/2500, found
-    by this test; the cubic it replaced was 1760x)."""
+    (mostly between steps) stays within 2x of its maximum at the steps (1.6x measured over
+    5000 instants; the cubic Hermite first used was 1760x, the degree 7 one-sided in the
+    first step 4.8x at t = P/1250, found by this test: the ends now take degree 9)."""
     ss, x0 = kepler
     P = 2 * np.pi
     te = np.unique(np.asarray(u) * P)
     ref = np.abs(energy(ss.simulate(P, x0=x0, method="gauss6", step=P / 400)) + 0.5).max()
     run = ss.simulate(P, x0=x0, method="gauss6", step=P / 400, t_eval=te)
-    assert np.abs(energy(run) + 0.5).max() <= 4 * ref + 1e-15
+    assert np.abs(energy(run) + 0.5).max() <= 2 * ref + 1e-15
 
 
 @pytest.fixture(scope="module")

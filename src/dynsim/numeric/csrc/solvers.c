@@ -2223,12 +2223,16 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
  * (ST_NOT_CONVERGED: the step is too large for the problem). At each step the state is
  * recorded (record_steps) or the t_eval points inside it are filled by Hermite
  * interpolation (output only: the steps stay symplectic) through the states and rates of
- * four consecutive step points (degree 7, error O(h^8): below the methods' own O(h^4) and
- * O(h^6), where the step's two ends alone (a cubic, O(h^4)) gave gauss6 on a Kepler orbit
- * 1760x its energy error between the steps). A point between t_m and t_m+1 is filled from
- * t_m-1 ... t_m+2 (one step later), at the ends of the run from the first or last four;
- * the collocation polynomial of the stages would be of degree s only (error O(h^(s+1))).*/
-#define HERM_K 4
+ * consecutive step points: for the interval [t_m, t_m+1] the four centred points t_m-1 ...
+ * t_m+2 (degree 7, error O(h^8): below the methods' own O(h^4) and O(h^6), where the
+ * step's two ends alone (a cubic, O(h^4)) gave gauss6 on a Kepler orbit 1760x its energy
+ * error between the steps). The first and last intervals have no centred stencil; there
+ * the five points t_0 ... t_4 (or the last five) give degree 9, whose one-sided error is
+ * below the centred degree 7's (degree 7 one-sided was 4.8x the energy error at the steps
+ * of that orbit at its perihelion start, degree 9 0.03x, the centred degree 7 1.2x). A run
+ * of fewer steps uses all its points. The collocation polynomial of the stages would be
+ * of degree s only (error O(h^(s+1))). */
+#define HERM_K 5
 
 /* The Hermite weights at t of the values (wv) and rates (wd, per unit of h) at the k
  * nodes s[a] (in units of h): H_a = (1 - 2 l_a'(s_a) (u - s_a)) l_a(u)^2, K_a = (u - s_a)
@@ -2246,12 +2250,10 @@ static void hermite_weights(int k, const double *s, double u, double *wv, double
     }
 }
 
-/* Fill the t_eval points from *ie on that are <= upto, from the last k (<= HERM_K) step
- * points held in the ring (slot of point n: n % HERM_K); n_last is the newest point. */
-static void hermite_fill(Run *r, long *ie, double upto, long n_last, const double *Tr,
+/* Fill the t_eval points from *ie on that are <= upto, from the k step points first ...
+ * first + k - 1 held in the ring (slot of point n: n % HERM_K). */
+static void hermite_fill(Run *r, long *ie, double upto, long first, int k, const double *Tr,
                          double (*Xr)[NXA], double (*Fr)[NXA], double h) {
-    int k = n_last + 1 < HERM_K ? (int)(n_last + 1) : HERM_K;
-    long first = n_last + 1 - k;
     double s[HERM_K], wv[HERM_K], wd[HERM_K];
     double ref = Tr[first % HERM_K];
     for (int a = 0; a < k; a++) s[a] = (Tr[(first + a) % HERM_K] - ref) / h;
@@ -2272,6 +2274,27 @@ static void hermite_fill(Run *r, long *ie, double upto, long n_last, const doubl
             }
         }
         (*ie)++;
+    }
+}
+
+/* Fill the intervals from *m on whose stencil is complete with the points 0 ... n_last
+ * known (final: no more will come), up to the interval ending at t_n_last. */
+static void hermite_intervals(Run *r, long *ie, long *m, long n_last, int final,
+                              const double *Tr, double (*Xr)[NXA], double (*Fr)[NXA],
+                              double h) {
+    for (; *m < n_last; (*m)++) {
+        long first; int k;
+        if (*m == 0) {                        /* the first interval: t_0 ... t_4 */
+            if (!final && n_last < HERM_K - 1) return;
+            first = 0; k = n_last + 1 < HERM_K ? (int)(n_last + 1) : HERM_K;
+        } else if (*m + 2 <= n_last) {        /* centred: t_m-1 ... t_m+2 */
+            first = *m - 1; k = 4;
+        } else if (!final) {                  /* (t_m+2 still to come) */
+            return;
+        } else {                              /* the last interval: the last five */
+            k = n_last + 1 < HERM_K ? (int)(n_last + 1) : HERM_K; first = n_last + 1 - k;
+        }
+        hermite_fill(r, ie, Tr[(*m + 1) % HERM_K], first, k, Tr, Xr, Fr, h);
     }
 }
 #define GL_MAX 3
@@ -2356,7 +2379,7 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
     double f[NXA], xo[NXA], K[GL_MAX][NXA];
     /* the last HERM_K step points (t, x, f) for the output between steps */
     double Tr[HERM_K], Xr[HERM_K][NXA], Fr[HERM_K][NXA];
-    long ie = 0, iters = 0, n_last = 0;
+    long ie = 0, iters = 0, n_last = 0, m_fill = 0;
     double h = (t1 - t0) / (double)nsteps;
     int st = rhs_modes(c, t0, w->x, f);
     while (!st && ie < r->n_eval && r->t_eval[ie] <= t0) {
@@ -2382,13 +2405,11 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
         long slot = n_last % HERM_K;
         Tr[slot] = tn; memcpy(Xr[slot], w->x, sizeof(double) * NX);
         memcpy(Fr[slot], f, sizeof(double) * NX);
-        /* the points up to t_(n_last - 1): their interval's stencil is complete */
-        if (n_last >= HERM_K - 1)
-            hermite_fill(r, &ie, Tr[(n_last - 1) % HERM_K], n_last, Tr, Xr, Fr, h);
+        hermite_intervals(r, &ie, &m_fill, n_last, 0, Tr, Xr, Fr, h);
         st = record(c, tn, w->x);
     }
     /* the rest, up to the last point computed (the run's end, or where it stopped) */
-    hermite_fill(r, &ie, Tr[n_last % HERM_K], n_last, Tr, Xr, Fr, h);
+    hermite_intervals(r, &ie, &m_fill, n_last, 1, Tr, Xr, Fr, h);
     r->n_eval_done = ie;
     r->nfev += 0; r->njev = iters;  /* (njev: the fixed-point sweeps, for the stats) */
     if (st) fail(r, w, st);
