@@ -5,11 +5,9 @@ from __future__ import annotations
 import inspect
 
 import numpy as np
-import pytest
 import sympy as sp
 
 from dynsim import examples
-from dynsim.errors import ModelError
 
 
 def same(a, b) -> bool:
@@ -88,11 +86,3 @@ def public_examples() -> list[str]:
     example tests parametrize over, so that a new example cannot be left out."""
     return sorted(name for name, fn in inspect.getmembers(examples, inspect.isfunction)
                   if fn.__module__ == examples.__name__ and not name.startswith("_"))
-
-
-# item 4 of issue 24 (ideal switching circuits, fixed on another branch) makes these run;
-# strict, so that the mark must go once it does
-IDEAL_SWITCHING = pytest.mark.xfail(
-    strict=True, raises=ModelError,
-    reason="issue 24 item 4: an ideal diode straight from a source into a capacitor is "
-           "refused (a loop of capacitors and voltage sources when conducting)")

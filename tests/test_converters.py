@@ -15,10 +15,13 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 import dynsim as ds
 from dynsim import examples
+from dynsim.simulate import SimulationError
 from tests.helpers import assert_power_balance
 
 T = 5e-5  # 20 kHz
@@ -108,7 +111,7 @@ def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_a
     # ideal source: the diode stops conducting where its current C v' + v/R falls to 0,
     # at omega t_off = pi - atan(omega R C); the capacitor then discharges through R until
     # the source reaches it again at t_on (solved below). An ideal diode would put C
-    # straight across the source (refused below): Ron = 1 mOhm stands in for it.
+    # straight across the source (its own test below): Ron = 1 mOhm, the resistive twin.
     ex = examples.half_wave_rectifier(**RESISTIVE)
     Rv, Cv, Vp, f = 100.0, 1e-3, 10.0, 50.0
     w, tau = 2 * np.pi * f, Rv * Cv
@@ -133,10 +136,108 @@ def test_a_rectifier_with_a_smoothing_capacitor_has_the_closed_form_conduction_a
     assert conducting == pytest.approx(conduction, rel=0.02)
 
 
-def test_an_ideal_diode_straight_from_a_source_into_a_capacitor_is_refused_by_name():
-    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D puts C across "
-                                            r"the source Vs \(the loop Vs, D, C\).*d\(v_in\)/dt"):
-        examples.half_wave_rectifier().net.state_space()
+def ideal_rectifier_reference(Vp, f, R, C, Vf, T):
+    """The ideal half-wave rectifier from rest (v = 0, source Vp sin(omega t)): the
+    capacitor follows the source less Vf while the diode's current C v_s' + v/R is >= 0
+    (off where it falls to 0: omega t_off = pi - atan(omega R C) for Vf = 0); then v decays as
+    v_off exp(-(t - t_off)/RC) until v_s - Vf reaches it again (brentq). Returns v(t) and
+    the switching instants."""
+    w, tau = 2 * np.pi * f, R * C
+    switches, pieces, t = [], [], 0.0
+    t_first = np.arcsin(Vf / Vp) / w  # (the source first reaches Vf)
+    if Vf > 0:
+        switches.append(t_first)
+    t = t_first
+    while t < T:
+        k = math.floor(w * t / (2 * np.pi))
+        if w * t - 2 * np.pi * k > np.pi:
+            k += 1
+
+        def current(s):
+            return C * Vp * w * np.cos(w * s) + (Vp * np.sin(w * s) - Vf) / R
+
+        t_off = brentq(current, (2 * np.pi * k + np.pi / 2) / w, (2 * np.pi * k + np.pi) / w,
+                       xtol=1e-15)
+        v_off = Vp * np.sin(w * t_off) - Vf
+        pieces.append((t, t_off, None))
+        switches.append(t_off)
+        kk = math.floor(w * t_off / (2 * np.pi)) + 1
+
+        def gap(s, t_off=t_off, v_off=v_off):
+            return Vp * np.sin(w * s) - Vf - v_off * np.exp(-(s - t_off) / tau)
+
+        t_on = brentq(gap, 2 * np.pi * kk / w, (2 * np.pi * kk + np.pi / 2) / w, xtol=1e-15)
+        pieces.append((t_off, t_on, v_off))
+        switches.append(t_on)
+        t = t_on
+
+    def v(s):
+        if s < t_first:
+            return 0.0
+        for a, b, v0 in pieces:
+            if a <= s <= b:
+                return Vp * np.sin(w * s) - Vf if v0 is None else v0 * np.exp(-(s - a) / tau)
+        raise AssertionError(s)
+
+    return v, [x for x in switches if x <= T]
+
+
+@settings(max_examples=12, deadline=None)
+@given(R=st.floats(1.0, 1e6), RC=st.floats(0.005, 5.0), Vf=st.sampled_from([0.0, 0.7]),
+       Vp=st.floats(2.0, 400.0), method=st.sampled_from(["auto", "Radau", "DOP853"]))
+def test_the_ideal_half_wave_rectifier_follows_its_closed_form_across_part_values(
+        R, RC, Vf, Vp, method):
+    """Issue 24 item 4: the ideal diode straight from the source into the capacitor. The
+    capacitor follows the source less Vf while the diode conducts, and discharges through
+    R while it blocks; the capacitor voltage at 400 instants over three periods, the
+    diode's current and every switching instant equal the closed form, for R across six
+    decades (C = RC / R: 5 uF ... 5 F), any time constant against the 20 ms period, with
+    and without a forward voltage, with each method."""
+    C = RC / R
+    ex = examples.half_wave_rectifier(Vf=Vf)
+    ss = ex.net.state_space(outputs=["C.v", "D.i"])
+    T = 0.06
+    v, switches = ideal_rectifier_reference(Vp, 50.0, R, C, Vf, T)
+    te = np.linspace(0.0, T, 401)
+    params = {"R": R, "C": C}
+    res = ss.simulate(T, x0={"C.v": 0.0}, inputs={ex.s: ds.signals.sine(Vp, frequency=50.0)},
+                      params=params, t_eval=te, rtol=1e-10, atol=1e-12 * Vp, method=method)
+    ref = np.array([v(s) for s in te])
+    np.testing.assert_allclose(res["C.v"], ref, rtol=0, atol=2e-8 * Vp)
+    w = 2 * np.pi * 50.0
+    current = C * Vp * w * np.cos(w * te) + res["C.v"] / R
+    conducting = np.array([any(a < s < b for a, b in zip(switches[::2], switches[1::2]))
+                           for s in te]) if Vf > 0 else None
+    assert (res["D.i"] >= 0).all()
+    if conducting is not None:
+        np.testing.assert_allclose(res["D.i"][conducting], current[conducting],
+                                   rtol=1e-6, atol=1e-9 * Vp / R)
+    found = [e.t for e in res.switches]
+    assert len(found) == len(switches)
+    np.testing.assert_allclose(found, switches, rtol=0, atol=1e-9)
+
+
+def test_an_ideal_rectifier_started_below_the_source_is_stopped_not_charged_in_no_time():
+    """A capacitor at 0 V across a 5 V source through an ideal diode would charge at
+    once (an impulse): the run stops at the start, naming the diode."""
+    ex = examples.half_wave_rectifier()
+    ss = ex.net.state_space()
+    with pytest.raises(SimulationError, match=r"ideal diode D blocking with its voltage "
+                                              r"above Vf.*impulse"):
+        ss.simulate(0.01, x0={"C.v": 0.0}, inputs={ex.s: ds.signals.constant(5.0)},
+                    params=ex.values)
+    # charged above the source it blocks, and discharges through R exactly
+    res = ss.simulate(0.01, x0={"C.v": 8.0}, inputs={ex.s: ds.signals.constant(5.0)},
+                      params=ex.values, rtol=1e-12, atol=1e-12)
+    assert res["C.v"][-1] == pytest.approx(8.0 * math.exp(-0.01 / 0.1), rel=1e-9)
+
+
+def test_an_ideal_rectifier_fed_a_step_is_refused_for_the_rate_it_needs():
+    """The charging current C dv_s/dt of a step is an impulse: refused, naming the input."""
+    ex = examples.half_wave_rectifier()
+    with pytest.raises(ds.ModelError, match=r"v_in_dot is the rate of v_in, and step"):
+        ex.net.state_space().simulate(0.01, x0={"C.v": 0.0}, params=ex.values,
+                                      inputs={ex.s: ds.signals.step(5.0, at=0.005)})
 
 
 @pytest.mark.slow

@@ -12,7 +12,7 @@ import pytest
 
 import dynsim as ds
 from dynsim import examples
-from tests.helpers import IDEAL_SWITCHING, public_examples
+from tests.helpers import public_examples
 
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
 PWM = 5e-5  # the converters' switching period (20 kHz)
@@ -188,7 +188,6 @@ def check_half_wave_rectifier(ex):
 CHECKS = {name[len("check_"):]: fn for name, fn in globals().copy().items()
           if name.startswith("check_")}
 
-MARKS = {"half_wave_rectifier": [IDEAL_SWITCHING]}
 
 
 def test_every_example_has_a_check_and_every_check_an_example():
@@ -196,8 +195,7 @@ def test_every_example_has_a_check_and_every_check_an_example():
     assert sorted(CHECKS) == public_examples()
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=MARKS.get(n, [])) for n in
-                                  public_examples()])
+@pytest.mark.parametrize("name", public_examples())
 def test_the_example_with_its_defaults_simulates_and_shows_its_physical_fact(name):
     ex = getattr(examples, name)()
     assert isinstance(ex.values, dict)

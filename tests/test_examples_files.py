@@ -14,14 +14,13 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim import examples
-from tests.helpers import IDEAL_SWITCHING, public_examples
+from tests.helpers import public_examples
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # the file of each example: examples/<function>.toml, except where that name was taken
 # (examples/pendulum.toml is the course notes' pendulum, damping b = 0.05)
 FILES = {name: f"{name}.toml" for name in public_examples()}
 FILES["pendulum"] = "pendulum_damped.toml"
-MARKS = {"half_wave_rectifier": [IDEAL_SWITCHING]}
 
 
 def example_state_space(ex):
@@ -45,8 +44,7 @@ def test_every_example_has_a_model_file():
     assert not missing
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=MARKS.get(n, [])) for n in
-                                  public_examples()])
+@pytest.mark.parametrize("name", public_examples())
 @pytest.mark.slow
 def test_the_model_file_is_the_same_model_as_the_example(name):
     """Same names, parameter values and E, phi (exactly); then the file's run and the
@@ -136,9 +134,7 @@ def test_a_state_feedback_controller_table_closes_the_loop_with_its_closed_form_
     np.testing.assert_allclose(res.states, again.states, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("path", [pytest.param(
-    p, marks=[IDEAL_SWITCHING] if p.stem == "half_wave_rectifier" else [])
-    for p in sorted(EXAMPLES.glob("*.toml"))], ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
 def test_dynsim_check_passes_every_example_file_but_the_misprinted_one(path, capsys):
     """Every example file derives and its units agree term by term (where the file gives
     them), except the handbook's double pendulum as printed, whose torque terms do not."""

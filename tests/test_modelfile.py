@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 import dynsim as ds
 from dynsim import modelfile
 from dynsim.modelfile import ModelFileError, loads
-from tests.helpers import IDEAL_SWITCHING
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 FILES = sorted(EXAMPLES.glob("*.toml"))
@@ -32,9 +31,7 @@ def same_model(a, b) -> bool:
             and sp.simplify(phi1 - phi2) == sp.zeros(*phi1.shape))
 
 
-@pytest.mark.parametrize("path", [pytest.param(
-    p, marks=[IDEAL_SWITCHING] if p.stem == "half_wave_rectifier" else []) for p in FILES],
-    ids=[p.stem for p in FILES])
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_every_example_file_round_trips_to_the_same_equations(path, tmp_path):
     model = ds.load(path)
     out = tmp_path / path.name

@@ -1193,7 +1193,7 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
     cb, cb_errors = _callback(model, signals)
     te = opts.t_eval
     run, keep = _run_struct(prep, model, [], opts, p, sp_arr, cb, integrators.RK45.id, te,
-                            breaks, record=te is None)
+                            breaks, record=te is None, signals=signals)
     xw = x.copy()
     run.t_now = opts.t0
     t_int = time.perf_counter()
@@ -1269,7 +1269,7 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
         m_id = opts.method.id  # auto decides in the compiled loop (solvers.c auto_decide)
     te = opts.t_eval
     run, keep = _run_struct(prep, model, events, opts, p, sp_arr, cb, m_id, te, breaks,
-                            record=te is None)
+                            record=te is None, signals=signals)
     t_int = time.perf_counter()
     xw = x.copy()
     run.t_now = opts.t0
@@ -1303,7 +1303,28 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
                      "interrupted (Ctrl-C) as the run ended: it is complete")
 
 
-def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, breaks, record):
+#: steps per period of a periodic input that a switching surface or an event watches
+WATCH_STEPS = 16
+
+
+def _watching_step(code, signals: dict, opts: Options) -> float:
+    """The largest step (0: unbounded) for a run whose switching surfaces or events depend
+    on inputs: at most the given max_step and 1/WATCH_STEPS of each watched periodic
+    input's period. Crossings are looked for at five points of each step (csrc/solvers.c,
+    locate): a state that barely moves (a rectifier's capacitor, decaying while its
+    diode blocks) lets the step outgrow the period of the sine that brings the diode on
+    again, and a crossing and its return within one step are not seen."""
+    h = opts.max_step or 0.0
+    for j in getattr(code, "watched_inputs", ()):
+        sig = signals.get(j)
+        period = None if sig is None else sig.period_after(opts.t0)
+        if period and math.isfinite(period):
+            h = min(h, period / WATCH_STEPS) if h else period / WATCH_STEPS
+    return h
+
+
+def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, breaks, record,
+                signals: dict | None = None):
     nx = len(model.states)
     ev_dir = np.array([ev.direction for ev in events] or [0], dtype=np.int32)
     ev_term = np.array([int(ev.terminal) for ev in events] or [0], dtype=np.int32)
@@ -1318,7 +1339,7 @@ def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, bre
     run.method = m_id
     run.rtol, run.atol = opts.rtol, opts.atol.ctypes.data
     run.h0 = opts.first_step or 0.0
-    run.hmax = opts.max_step or 0.0
+    run.hmax = _watching_step(prep.code, signals or {}, opts)
     run.max_steps = opts.max_steps
     run.t_eval, run.n_eval, run.x_eval = te_arr.ctypes.data, n_eval, x_eval.ctypes.data
     run.breaks = breaks.ctypes.data
@@ -1394,6 +1415,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
                                         after))
         elif idx < ng and kinds[idx] == _KIND.HYST:  # a relay switches
             switches.append(EventRecord(TE[k], f"relay {labels[idx]}", before, after))
+        elif idx < ng and kinds[idx] == _KIND.DIODE:  # an ideal diode turns on or off
+            switches.append(EventRecord(TE[k], f"diode {labels[idx]}", before, after))
         elif idx < ng and kinds[idx] == _KIND.FLOOR:  # a held integer steps
             switches.append(EventRecord(TE[k], labels[idx], before, after))
         elif idx < ng:
@@ -1555,6 +1578,11 @@ def _failure_message(run, model, rate: float = float("nan"), span: float = 1.0,
                 "combination of them keeps it there (the surface's rate does not depend on "
                 "the mode, or several surfaces meet and their sliding motions have no "
                 "solution); the result holds the run up to there")
+    if status is Status.OUTSIDE and 0 <= last < len(kinds) and kinds[last] == _KIND.DIODE:
+        return (f"the state at t = {t:.10g} ({at}) has the ideal diode {labels[last]} "
+                "blocking with its voltage above Vf: the capacitor it feeds would "
+                "charge in no time, an impulse of current the ideal diode cannot carry; "
+                "start (or reset) the capacitor at the source's voltage less Vf, or above it")
     if status is Status.OUTSIDE:
         part = labels[last] if 0 <= last < len(labels) and labels[last] else "a contact"
         gap = surfaces[last] if 0 <= last < len(surfaces) else "its gap"
@@ -1626,7 +1654,7 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     steps = np.full(batch, -1, dtype=np.int64)  # -1 until the member has run (progress)
     m_id = opts.method.id
     run, keep = _run_struct(prep, model, events, opts, np.ascontiguousarray(P[0]), sp_arr, cb,
-                            m_id, te, breaks, record=False)
+                            m_id, te, breaks, record=False, signals=signals)
 
     ng = prep.code.ng
     modes = np.zeros((batch, te.size, max(_NW * ng, 1)))

@@ -190,23 +190,20 @@ class Element:
 
 
 def dependent_rate(g, model: StateSpace) -> sp.Expr:
-    """dg/dt along the law of ``model``, g a function of its states and t (a state that
-    a mode fixes, x_D = g(x_I)); refused when g holds an input, whose derivative the
-    simulator does not have."""
-    held = sorted(str(u) for u in sp.sympify(g).free_symbols if isinstance(u, Input))
-    if held:
-        raise ModelError(f"a state is fixed to follow the input(s) {', '.join(held)} "
-                         f"({g}), so its rate would need their derivatives; put a "
-                         "resistor in series with the source")
+    """dg/dt along the law of ``model``, g a function of its states, inputs and t (a state
+    that a mode fixes, x_D = g(x_I, u)): dg/dx f + dg/dt + sum_u dg/du u_dot, with u_dot
+    the input "<u>_dot" (given, or the rate of u's signal, which simulate fills in)."""
     X = [sp.Dummy(f"x{k}") for k in range(len(model.states))]
     gx = sp.sympify(g).xreplace(dict(zip(model.states, X, strict=True)))
     rate = sp.diff(gx, t) + sum((sp.diff(gx, x) * f for x, f in
                                  zip(X, model.f, strict=True)), sp.S.Zero)
+    rate += sum((sp.diff(gx, u) * Input(f"{u.name}_dot")
+                 for u in sorted(gx.free_symbols, key=str) if isinstance(u, Input)), sp.S.Zero)
     return sp.sympify(rate).xreplace(dict(zip(X, model.states, strict=True)))
 
 
 def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
-               outputs: list[str]) -> StateSpace:
+               outputs: list[str], held: bool = False) -> StateSpace:
     """One model from the state spaces of every mode of ideal switching elements
     (describe/network/modes.py states the rules).
 
@@ -215,7 +212,11 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
     "<name>.i" and "<name>.v" and the ``outputs``; ``failed``: combination -> why it has
     no model (an impossible topology). The states are the union of the modes'; the laws
     sum the switch modes weighted by their controls, each a Piecewise over the consistent
-    diode combinations, NaN where there is none."""
+    diode combinations, NaN where there is none.
+
+    ``held``: the diodes' modes are held by the simulator (:func:`_held_diodes`) instead of
+    read off the state, as they must be where a mode fixes a capacitor voltage to a
+    source (a rectifier's diode conducting into its filter capacitor)."""
     if not modes:
         raise ModelError(f"{network}: {next(iter(failed.values()))}")
     order, syms = [], {}
@@ -248,6 +249,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                                  f"{elements[j].modes[0 if on else 1]}: {why}")
     names = list(outputs)
     total = [sp.S.Zero] * (len(order) + len(names))
+    flags = _held_diodes(network, elements, di, sw, law, out) if held and di else None
     for sigma in itertools.product((True, False), repeat=len(sw)):
         group = [c for c in itertools.product((True, False), repeat=len(elements))
                  if all(c[k] == s for k, s in zip(sw, sigma, strict=True))]
@@ -266,8 +268,14 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                 "it jump: an impulse the ideal elements cannot carry (an inductor current "
                 "with no freewheeling path, a charged capacitor shorted); add the missing "
                 "path (a freewheeling diode) or give the switch Ron > 0 or a finite Roff")
-        rows = [[law[c][n] for n in order] + [out[c][n] for n in names] for c in ok]
-        if di:
+        # (an output that is a state is the state: where a mode fixes it, x_D = g, its
+        # law keeps it equal to g)
+        rows = [[law[c][n] for n in order] + [syms[n] if n in syms else out[c][n]
+                                               for n in names] for c in ok]
+        if flags:
+            joined = _held_law(rows, [_flag_weight(flags, c) for c in ok],
+                               [_flag_weight(flags, c) for c in group if c not in law])
+        elif di:
             conds = [_consistent(elements, di, c, law, out) for c in ok]
             joined = _piecewise(rows, conds)
         else:
@@ -284,7 +292,75 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                                         else "") if reasons else "none is consistent"
         raise ModelError(f"{network}: the rate of {lost[0]} has no consistent mode at any "
                          f"state (the modes it would need cannot be formed: {why})")
-    return StateSpace(total[:len(order)], states, outputs=outs)
+    # (an input may enter only the held diodes' definitions: the source of a rectifier
+    # whose law holds its rate alone)
+    inputs = [u for m in modes.values() for u in m.inputs]
+    for d in (flags or {}).values():
+        inputs += [u for e in (d.held.current, d.held.voltage)
+                   for u in sorted(sp.sympify(e).free_symbols, key=str) if isinstance(u, Input)]
+    inputs += [u for e in total for u in sorted(sp.sympify(e).free_symbols, key=str)
+               if isinstance(u, Input)]
+    return StateSpace(total[:len(order)], states, list(dict.fromkeys(inputs)), outputs=outs)
+
+
+def _flag_weight(flags: dict, combo, leave: int | None = None) -> sp.Expr:
+    """prod over the held diodes j (but ``leave``) of D_j or 1 - D_j as ``combo`` has
+    them: 1 in that combination of held modes, 0 in every other."""
+    w = sp.S.One
+    for j, d in flags.items():
+        if j != leave:
+            w *= d if combo[j] else 1 - d
+    return w
+
+
+def _held_diodes(network: str, elements, di, sw, law, out) -> dict:
+    """Diode index -> its held conduction D_j (a :class:`dynsim.symbols.Held`, 1 while it
+    conducts), defined by its current with it conducting and v - Vf with it blocking,
+    each summed over the switch modes (their weights) and the other diodes' held modes
+    (symbols.ConductionDefinition; a combination that cannot be formed counts 0)."""
+    import hashlib
+
+    from .symbols import ConductionDefinition, Held
+
+    marks = {j: sp.Dummy(f"D_{elements[j].name}") for j in di}
+    current, voltage = {}, {}
+    for j in di:
+        e, i_sum, v_sum = elements[j], sp.S.Zero, sp.S.Zero
+        for c in itertools.product((True, False), repeat=len(elements)):
+            if c not in law:
+                continue
+            w = _weight([elements[k].control for k in sw], [c[k] for k in sw]) \
+                * _flag_weight(marks, c, leave=j)
+            if c[j]:
+                i_sum += w * out[c][f"{e.name}.i"]
+            else:
+                v_sum += w * (out[c][f"{e.name}.v"] - e.forward)
+        current[j], voltage[j] = i_sum, v_sum
+    key = hashlib.sha1(repr((network, sorted(map(str, current.items())),
+                             sorted(map(str, voltage.items())))).encode()).hexdigest()[:8]
+    flags = {j: Held(f"on_{elements[j].name}_{key}") for j in di}
+    to_flags = {marks[j]: flags[j] for j in di}
+    for j in di:
+        Held(flags[j].name, ConductionDefinition(current[j].xreplace(to_flags),
+                                                 voltage[j].xreplace(to_flags), -1,
+                                                 elements[j].name))
+    return flags
+
+
+def _held_law(rows, weights, impossible):
+    """sum_c W_c row_c over the formed combinations, W_c their held-mode weights (exactly
+    one is 1); divided by 1 - sum W over the combinations that cannot be formed, exactly
+    1 (x / 1 = x in floating point) unless the held modes are in one of those, where the
+    law is infinite and the run stops (a diode that would short a source)."""
+    n = len(rows[0])
+    # a component equal in every row is that value (one component keeps the guard)
+    same = [all(sp.simplify(r[k] - rows[0][k]) == 0 for r in rows[1:]) for k in range(n)]
+    if all(same):
+        same[0] = False
+    guard = 1 - sum(impossible, sp.S.Zero)
+    return [rows[0][k] if same[k] else
+            sum((w * r[k] for w, r in zip(weights, rows, strict=True)), sp.S.Zero) / guard
+            for k in range(n)]
 
 
 def _combo_label(elements, combo) -> str:

@@ -140,6 +140,26 @@ class RelayDefinition:
 
 
 @dataclass(frozen=True)
+class ConductionDefinition:
+    """The held mode of an ideal diode (1 conducting, 0 blocking), stated as Modelica's
+    ideal diode states it by one curve parameter s (Modelica.Electrical.Analog.Ideal.
+    IdealDiode; Claus, Ideal switching elements, 1995): s = i while conducting, s = v - Vf
+    while blocking, and the mode changes where s crosses 0. ``current`` is the diode's
+    current with it conducting, ``voltage`` its v - Vf with it blocking, each with the other
+    diodes in their held modes; it conducts until ``current`` falls below 0 and blocks until
+    ``voltage`` rises to 0. ``initial`` is the mode at the start (+1 conducting, -1
+    blocking), corrected there from the state. Held rather than read off the state, because
+    while the diode conducts into a capacitor the capacitor voltage follows the source and
+    ``voltage`` is 0 to rounding: only the mode can say on which side the state is."""
+
+    current: sp.Expr
+    voltage: sp.Expr
+    initial: int
+    part: str = ""
+    kind: str = "conduction"
+
+
+@dataclass(frozen=True)
 class PlayDefinition:
     """The play (backlash) operator of width ``width`` on ``input``: the output y keeps
     |input - y| <= width/2, follows the input at that distance while it pushes on one side

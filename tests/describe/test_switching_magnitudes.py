@@ -178,19 +178,15 @@ def bridge(**diode):
 
 
 def test_an_ideal_bridge_with_a_capacitor_filter_is_refused_by_name_not_nan():
-    """Seeds review F19: the model was f = [nan] with no input, silently."""
+    """Seeds review F19: the model was f = [nan] with no input, silently. (One ideal diode
+    into a capacitor runs with its mode held, tests/test_converters.py; a bridge's diodes
+    turn on in pairs, which held single-diode modes cannot do.)"""
     net, *_ = bridge()
     with pytest.raises(ds.ModelError, match=r"bridge: with D1 conducting, D2 blocking, D3 "
                                             r"blocking, D4 conducting, the ideal D1, D4 put C "
                                             r"across the source Vs \(the loop Vs, D1, D4, C\)"
                                             r".*d\(v_s\)/dt.*internal resistance"):
         net.state_space(outputs=["C.v"])
-
-
-def test_the_half_wave_rectifier_with_its_capacitor_is_refused_by_name():
-    with pytest.raises(ds.ModelError, match=r"with D conducting, the ideal D puts C across "
-                                            r"the source Vs \(the loop Vs, D, C\)"):
-        examples.half_wave_rectifier().net.state_space()
 
 
 def ideal_bridge_extremes(Vp, f, R, C) -> tuple[float, float]:
@@ -257,6 +253,7 @@ def test_a_joined_model_that_would_be_nan_everywhere_is_refused(monkeypatch):
     from dynsim.describe.network import modes
 
     monkeypatch.setattr(modes, "_refuse_following", lambda *args: None)
+    monkeypatch.setattr(modes, "_following", lambda *args: None)
     net, *_ = bridge()
     with pytest.raises(ds.ModelError, match=r"bridge: the rate of C.v has no consistent mode "
                                             r"at any state .*loop of voltage sources.*more"):

@@ -83,6 +83,9 @@ class ModelCode:
     # a large model's equations and outputs in a unit of their own (build.py compiles the
     # units in parallel); "" keeps them in the main unit, where the solvers inline them
     equations_source: str = ""
+    # the inputs that switching surfaces or events depend on (simulate bounds the step by
+    # their periods, so that a crossing driven by a fast input is not stepped over)
+    watched_inputs: list = field(default_factory=list)
 
     @property
     def abi(self) -> dict:
@@ -165,6 +168,7 @@ class SurfaceKind(IntEnum):
     PLAY = 4     # the play operator (backlash of a signal)
     AUX = 5      # the input of a play operator or a held integer, never an event
     FLOOR = 6    # floor(z) as a held integer
+    DIODE = 7    # an ideal diode's held conduction: its current on, its voltage off
 
 
 #: numbers per surface in the modes recorded at each point: the mode and a held value
@@ -404,10 +408,31 @@ class _Printer:
         low (m_k = -1) and z - off while it is high, so a crossing flips the mode and the
         new surface has the sign of the new side (on > off). Its output is
         low (1 - HI) + high HI, HI = 1 for m_k > 0: exactly low or high.
+
+        An ideal diode's held conduction (:class:`dynsim.symbols.ConductionDefinition`) is
+        the same kind of mode with g_k = (1 + m_k)/2 i + (1 - m_k)/2 (v - Vf): its current
+        while conducting (m_k = 1), its voltage while blocking, so that a crossing flips
+        it. Several diodes' surfaces hold each other's modes (a bridge), so every
+        conduction mode is numbered before any of their surfaces is formed.
         """
         table = model.table
+        conduction = {}
+        for h in held:
+            if h.held is not None and h.held.kind == "conduction":
+                k = conduction[h] = len(self.surfaces)
+                self.surfaces.append(sp.Integer(0))  # (formed below, every mode numbered)
+                self.kinds[k], self.initial[k] = SurfaceKind.DIODE, int(h.held.initial)
+                self.labels[k] = h.held.part or str(h)
+                self.sub[table.backend_of(h)] = se.Symbol(f"HI({k})")
+        for h, k in conduction.items():
+            i, v = (sp.sympify(self.with_modes(self.c(table.to_backend(e, f"diode {h}"))))
+                    for e in (h.held.current, h.held.voltage))
+            m = sp.Symbol(f"m[{k}]")
+            self.surfaces[k] = (1 + m) / 2 * i + (1 - m) / 2 * v
         for h in held:
             d = h.held
+            if h in conduction:
+                continue
             if d is None or d.kind not in ("relay", "contact", "play"):
                 raise ModelError(
                     f"{h} is held by the simulator but has no definition this version "
@@ -956,7 +981,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
     # it (Filippov sliding) when both push it back (csrc/solvers.c, slide_solve)
     T, U = se.Symbol("t"), [se.Symbol(f"u[{j}]") for j in range(nu)]
     DU = [se.Symbol(f"du[{j}]") for j in range(nu)]
-    rates, surf_u = [], False
+    rates, surf_u, watched = [], False, set()
     for k, g in enumerate(surfaces):
         r = diff(g, T)
         for i in range(nx):
@@ -965,6 +990,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
             dg = diff(g, U[j])
             if dg != 0:
                 surf_u = True
+                watched.add(j)
                 r += dg * DU[j]
         rates.append((f"r[{k}]", pr.ready(compact(r), "the rate of a switching surface")))
     nested = {k for k, g in enumerate(surfaces) if pr.kinds.get(k, SurfaceKind.PLAIN) == 0
@@ -1087,7 +1113,10 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
                      surfaces=[pr.show(s) for s in surfaces],
                      kinds=[SurfaceKind(pr.kinds.get(k, 0)) for k in range(ng)],
                      labels=[pr.labels.get(k, "") for k in range(ng)],
-                     equations_source=equations_source)
+                     equations_source=equations_source,
+                     watched_inputs=sorted(watched | {
+                         j for e in user_events for j in range(nu)
+                         if U[j] in se.sympify(e).free_symbols}))
 
 
 #: From this many states on, an explicit method's library is built without the analytic

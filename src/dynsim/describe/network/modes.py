@@ -28,10 +28,19 @@ capacitor across one: a loop of voltage sources, or of capacitors and sources), 
 switch mode that fixes a state the other modes leave free. Entering that mode would make
 the state jump (opening a switch with no freewheeling path for an inductor current,
 closing one across a charged capacitor): an impulse, which the ideal elements cannot
-carry; add the missing path or give the switch Ron > 0 or a finite Roff. Refused too, by
-name: a mode in which ideal elements put a capacitor across a varying source (a
-rectifier's diode conducting into its filter capacitor), whose capacitor voltage would
-follow the source and whose current would need the source's rate.
+carry; add the missing path or give the switch Ron > 0 or a finite Roff.
+
+A mode in which ideal elements put a capacitor across a varying source (a rectifier's
+diode conducting into its filter capacitor) is formed with the capacitor voltage
+following the source, v_C = g(u, t), and its current C dg/dt taking the source's rate
+u_dot (:func:`_following`; simulate gives u_dot as the rate of u's signal, refused for a
+signal that jumps). While the diode conducts its v - Vf is then 0 to rounding, so the
+diode's mode is held by the simulator, as Modelica's ideal diode is: it turns off where
+its current falls through 0 and on where its blocking voltage rises through Vf
+(symbols.ConductionDefinition, csrc/solvers.c SK_DIODE), and a start with the diode
+blocking above Vf (an instant charge: an impulse) stops with a message. This is done for
+one ideal diode; with several (a bridge, whose diodes turn on in pairs) such a mode is
+refused by name (:func:`_refuse_following`).
 """
 
 from __future__ import annotations
@@ -44,7 +53,7 @@ import sympy as sp
 from ...errors import ModelError
 from ...switched import Element, join_modes
 from ...symbols import Input, t
-from .electrical import Capacitor, VoltageSource, _Drop, _Switching
+from .electrical import Capacitor, CurrentSource, VoltageSource, _Drop, _Switching
 from .parts import GROUND
 
 #: above this many ideal elements the 2^k mode netlists are too many to derive
@@ -89,9 +98,12 @@ def mode_network(net, assignment: Mapping):
     return _build(net, {p: _on(p, assignment[p.name]) for p in ideal})
 
 
-def _build(net, on: dict):
+def _build(net, on: dict, replace: Mapping | None = None):
     parts, ends = [], set()
     for p in net.parts:
+        if replace and p in replace:
+            parts.append(replace[p])
+            continue
         if p not in on:
             parts.append(p)
             continue
@@ -114,34 +126,108 @@ def switched_model(net, outputs, states):
             f"netlists; at most {MAX_IDEAL} are derived: give some of them a finite Ron and "
             "Roff (resistive elements are resolved in one netlist)")
     names = _output_names(outputs)
-    modes, failed = {}, {}
+    modes, failed, held = {}, {}, False
     for combo in itertools.product((True, False), repeat=len(ideal)):
         on = dict(zip(ideal, combo, strict=True))
         try:
             modes[combo] = _mode_model(_build(net, on), ideal, on, names)
         except ModelError as exc:
-            _refuse_following(net, on, exc)
+            if sum(1 for p in ideal if getattr(p, "control", None) is None) > 1:
+                _refuse_following(net, on, exc)
+            following = _following(net, on, exc, ideal, names)
+            if following is not None:
+                modes[combo] = following
+                held = True
+                continue
             failed[combo] = f"with {_label(on)}: {exc}"
     elements = [Element(p.name, p.modes, getattr(p, "control", None), p.forward)
                 for p in ideal]
-    model = join_modes(net.name, elements, modes, failed, [n for n, _ in names])
+    model = join_modes(net.name, elements, modes, failed, [n for n, _ in names], held=held)
     return model if states is None else model.in_states(states)
+
+
+def _varying_sources(loop) -> list:
+    """The voltage sources of a loop whose value varies (holds an input, or t)."""
+    return [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)
+            and (sp.sympify(p.value).has(t) or any(isinstance(s, Input) for s in
+                                                    sp.sympify(p.value).free_symbols))]
+
+
+def _following(net, on: dict, exc: ModelError, ideal, names):
+    """The mode in which closed ideal elements put a capacitor C across sources (a
+    rectifier's diode conducting into its filter capacitor), or None when ``exc`` is no
+    such loop. The capacitor's voltage then follows the sources, v_C = g(u, t) (a signed
+    sum of their voltages and the elements' drops round the loop), and its current is
+    C dg/dt = C (sum_u dg/du u_dot + dg/dt), u_dot the input "<u>_dot" (given, or the
+    rate of u's signal: simulate fills it). The mode's netlist has the capacitor replaced
+    by that current; v_C is a state the mode fixes (switched.join_modes gives it the rate
+    dg/dt) and the diodes' modes are held (symbols.ConductionDefinition), since their
+    voltage v - Vf is then 0 to rounding. Refused by name where the loop holds more than
+    one capacitor (their voltages would share the charge by the capacitances, a
+    constraint on the states themselves) or a source that jumps (a step has no rate: an
+    impulse of current)."""
+    loop = getattr(exc, "loop", None)
+    if not loop:
+        return None
+    names_in_loop = {q.name for q in loop}
+    closed = [p for p in on if on[p] and p.name in names_in_loop]
+    caps = [p for p in net.parts if isinstance(p, Capacitor) and p.name in names_in_loop]
+    # (a loop of constant sources only, a closed switch and diode across a capacitor,
+    # would hold it at a constant voltage: the joined model's other modes may never need
+    # it, and entering it would be a jump, which join_modes refuses by name)
+    varying = _varying_sources(loop)
+    if not closed or not caps or not varying:
+        return None
+    if len(caps) > 1:
+        raise ModelError(
+            f"{net.name}: with {_label(on)}, the ideal {', '.join(p.name for p in closed)} "
+            f"put{'s' if len(closed) == 1 else ''} the capacitors "
+            f"{', '.join(p.name for p in caps)} in one loop with sources (the loop "
+            f"{', '.join(p.name for p in loop)}): their voltages would have to share the "
+            "source's voltage at once, which the ideal switched model does not resolve; "
+            "give a capacitor a series resistance (its ESR) or the elements a finite Ron "
+            "and Roff") from exc
+    cap = caps[0]
+    current = sp.Dummy(f"i_{cap.name}")
+    a, b = cap.nodes()
+    stand_in = CurrentSource(current, a, b, name=cap.name)
+    try:
+        model = _mode_model(_build(net, on, {cap: stand_in}), ideal, on, names,
+                            extra=(f"{cap.name}.v",))
+    except ModelError:
+        raise exc from None
+    g = sp.sympify(model.outputs[f"{cap.name}.v"])
+    if g.free_symbols & set(model.states) or g.has(current):
+        raise ModelError(
+            f"{net.name}: with {_label(on)}, {cap.name}'s voltage would follow {g}, which "
+            "holds the circuit's states: give the capacitor a series resistance (its "
+            "ESR)") from exc
+    rate = sp.diff(g, t) + sum((sp.diff(g, u) * Input(f"{u.name}_dot")
+                                for u in sorted(g.free_symbols, key=str)
+                                if isinstance(u, Input)), sp.S.Zero)
+    fill = {current: cap.value * rate}
+    outs = {k: sp.sympify(e).xreplace(fill) for k, e in model.outputs.items()}
+    outs[f"{cap.name}.q"] = cap.value * g
+    outs[f"{cap.name}.energy"] = cap.value * g**2 / 2
+    return type(model)([sp.sympify(e).xreplace(fill) for e in model.f], list(model.states),
+                       outputs=outs)
 
 
 def _refuse_following(net, on: dict, exc: ModelError) -> None:
     """Refuse, by name, a mode in which ideal elements put a capacitor across a source
-    that varies (an input, or t): the capacitor's voltage would follow the source and its
-    current need the source's derivative, which the simulator does not have. Such a mode
-    is entered in normal operation (a rectifier's diode conducting while the source rises
-    above the capacitor), so leaving it out would make the model NaN there: a rectifier
-    that cannot run. A loop of capacitors with constant sources only (a closed switch
+    that varies (an input, or t) in a circuit of several ideal diodes (a bridge). Such a
+    mode is entered in normal operation (the bridge's diodes conducting in pairs while
+    the source rises above the capacitor), so leaving it out would make the model NaN
+    there; and with the capacitor following the source, only held diode modes can say
+    which side the state is on (see :func:`_following`), which are formed here for one
+    diode: in a bridge two diodes turn on together, a change of the held combination that
+    no single diode's mode can make (with every diode blocking, the node between them
+    has no potential). A loop of capacitors with constant sources only (a closed switch
     across a capacitor) is left to the joined model, whose other modes may never need it."""
     loop = getattr(exc, "loop", None)
     if not loop:
         return
-    varying = [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)
-               and (sp.sympify(p.value).has(t) or any(isinstance(s, Input) for s in
-                                                       sp.sympify(p.value).free_symbols))]
+    varying = _varying_sources(loop)
     # (the loop holds the parts of the mode's netlist, which keep the elements' names)
     closed = [p for p in on if on[p] and p.name in {q.name for q in loop}]
     if not varying or not closed:
@@ -153,10 +239,11 @@ def _refuse_following(net, on: dict, exc: ModelError) -> None:
         f"{'puts' if len(closed) == 1 else 'put'} {', '.join(caps)} across the source "
         f"{src.name} (the loop "
         f"{', '.join(p.name for p in loop)}): the capacitor voltage would follow "
-        f"{src.value} and its charging current need d({src.value})/dt, which the ideal "
-        "switched model cannot take; give the source an internal resistance (a "
-        "ds.Resistor in series with it) or the elements a finite Ron and Roff "
-        "(resistive switching)") from exc
+        f"{src.value} and its charging current need d({src.value})/dt, with the diodes' "
+        "modes held, which the ideal switched model does for one diode only; give the "
+        "source an internal resistance (a ds.Resistor in series with it) or the elements "
+        "a finite Ron and Roff (resistive switching)") from exc
+
 
 
 def _output_names(outputs) -> list[tuple[str, str]]:
@@ -177,12 +264,12 @@ def _output_names(outputs) -> list[tuple[str, str]]:
     return out
 
 
-def _mode_model(mode, ideal, on: dict, names: list[tuple[str, str]]):
+def _mode_model(mode, ideal, on: dict, names: list[tuple[str, str]], extra=()):
     """One mode's state space, with outputs: every state candidate (so that a state this
     mode fixes is known as a function of its states), each ideal element's current,
-    voltage and power, and the user's outputs."""
+    voltage and power, the user's outputs and the quantities ``extra``."""
     outs = mode.outputs
-    req = {n: outs[n] for n in mode.physical_states()}
+    req = {n: outs[n] for n in [*mode.physical_states(), *extra]}
     for p in ideal:
         i, v = p.mode_current_voltage(on[p], outs)
         req[f"{p.name}.i"] = i

@@ -50,7 +50,12 @@
  * never crossed; the state slides on it while it rests on the contact, the weight being
  * the contact force, which must stay >= 0). SLINK[gap] is the rate's surface. */
 enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3, SK_PLAY = 4,
-                   SK_AUX = 5, SK_FLOOR = 6 };
+                   SK_AUX = 5, SK_FLOOR = 6, SK_DIODE = 7 };
+/* An ideal diode's held conduction is SK_DIODE: a held mode like a relay's (its surface is
+ * its current while conducting, its v - Vf while blocking), except that at exactly 0 it
+ * keeps its mode unless the surface's rate carries it out (a diode at v = Vf whose voltage
+ * is not rising stays blocking). */
+#define HELD_MODE(k) (SKIND[k] == SK_HYST || SKIND[k] == SK_DIODE)
 /* floor(z) (and ceiling, Mod, frac, a quantizer through it) is SK_FLOOR: the held integer
  * n = MEM(k) while n <= z < n + 1, z on the SK_AUX surface SLINK[k]; its event function
  * (z - n)(n + 1 - z) turns negative where z leaves [n, n + 1]. */
@@ -1523,6 +1528,28 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             g[k] = 1.0;
             continue;
         }
+        if (SKIND[k] == SK_DIODE) {
+            /* conducting while its current is >= 0, blocking while its voltage is < 0; at 0
+             * the rate decides */
+            if (c->m[k] < 0 && g[k] > 100 * gap_tolerance(c, t, x, k, fbuf)) {
+                /* blocking with v - Vf > 0 beyond the run's resolution (at the start, after
+                 * a reset): the capacitor it feeds would have to charge at once, an impulse
+                 * the ideal diode cannot carry */
+                (void)record_event(c->run, t, k, x, x);
+                return 2;
+            }
+            if ((c->m[k] < 0 && g[k] > 0) || (c->m[k] > 0 && g[k] < 0)) c->m[k] = -c->m[k];
+            else if (g[k] == 0.0) {
+                double sr[NGA];
+                if (rhs(c, t, x, fbuf) == ST_OK) {
+                    surface_rates(c, t, x, fbuf, sr);
+                    if (c->m[k] * sr[k] < 0) c->m[k] = -c->m[k];
+                }
+            }
+            c->m[NG + k] = 0.0;
+            was[k] = 0; g[k] = 1.0;
+            continue;
+        }
         if (SKIND[k] == SK_HYST) {
             /* the memory holds unless the input is beyond the threshold of the other side
              * (low while z < on, high while z >= off) */
@@ -1590,6 +1617,17 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
  * was reset, the crossing is complete and the function counts as past zero.
  * g_before: g at the event point before its reset; reset_moved: the reset changed x. */
 #define T_RES (64 * DBL_EPSILON)
+/* A held mode's surface (SK_HYST, SK_DIODE) counts from the side its mode holds: g >= 0 while high,
+ * g < 0 while low, whatever its value, so that only a crossing out of the mode is seen.
+ * A relay's two thresholds keep its value there anyway; an ideal diode's conduction
+ * (codegen: its current while conducting, its voltage while blocking) meets both at
+ * once where it turns off into a capacitor that followed the source, whose voltage is
+ * then v - Vf = 0 to the integration error of that capacitor's state: of either sign. */
+static void own_side(Ctx *c, Work *w, int k) {
+    if (!HELD_MODE(k)) return;
+    if (c->m[k] > 0 && !(w->g_old[k] > 0)) w->g_old[k] = DBL_MIN;
+    if (c->m[k] < 0 && !(w->g_old[k] < 0)) w->g_old[k] = -DBL_MIN;
+}
 static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int reset_moved) {
     double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
     for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
@@ -1600,6 +1638,7 @@ static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int 
     /* |g0| / (|change| / d): the time the flow needs to bring g back to zero */
     if (g0 != g_before && g0 != 0.0 && !(fabs(g0) * d <= fabs(change) * t_res)) {
         w->armed_k = -1;
+        own_side(c, w, k);
         return 0;
     }
     double side = fabs(change) > noise ? (change > 0 ? 1.0 : -1.0)
@@ -1607,6 +1646,7 @@ static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int 
     /* g_old[k] now stands for g at the probe time t + d: the probe's value when it is on
      * that side, else the smallest value on it (the root lies at the probe time then) */
     w->g_old[k] = (gp > 0) == (side > 0) && gp != 0 ? gp : side * fmax(fabs(gp), DBL_MIN);
+    own_side(c, w, k);
     w->armed_k = k; w->armed_t = w->t + d;
     /* nonzero: the motion went back to the side it came from, clearly (not to rounding) */
     return fabs(change) > noise && side == came_from;
@@ -1622,6 +1662,7 @@ static int restart(Ctx *c, Work *w) {
      * leaves it as soon as the weight goes beyond: its exit function counts as positive */
     for (int k = 0; k < NG; k++)
         if (c->sl[k] && w->g_old[k] == 0.0) w->g_old[k] = DBL_MIN;
+    for (int k = 0; k < NG; k++) own_side(c, w, k);
     return ST_OK;
 }
 
@@ -2042,7 +2083,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 double crossed_to = -came_from;
                 int decided = SKIND[ev_k] == SK_PLAIN
                               && decide_surface(c, te, xb, ev_k, w->ff) == 0;
-                if (SKIND[ev_k] == SK_HYST) crossed_to = -c->m[ev_k];
+                if (HELD_MODE(ev_k)) crossed_to = -c->m[ev_k];
                 if (decided && c->sl[ev_k]) {
                     /* onto the surface exactly where it is one state (v = v_belt) */
                     double coef, gr[NGA];
