@@ -152,3 +152,15 @@ def test_a_rate_input_of_a_jumping_signal_is_refused_naming_both():
                                             r"step\(0.01, at=1.0\) jumps at t = 1"):
         ss.simulate(2.0, x0={n: 0.0 for n in ss.state_names},
                     inputs={u: ds.signals.step(0.01, at=1.0)}, params=p)
+
+
+def test_an_equilibrium_under_a_constant_input_takes_its_rate_as_zero():
+    """equilibria(inputs={u: 0.02}) with u_dot left out: the base held still at 0.02, so
+    the mass rests on the spring there (x = u), as with u_dot = 0 given."""
+    ss, u, p = _base_excited()
+    eq = ss.equilibria(inputs={u: 0.02}, params=p)
+    given = ss.equilibria(inputs={u: 0.02, "u_dot": 0}, params=p)
+    assert len(eq) == len(given) == 1
+    assert {str(k): float(v) for k, v in eq[0].items()} == \
+        {str(k): float(v) for k, v in given[0].items()}
+    assert any(float(v) == pytest.approx(0.02) for v in eq[0].values())

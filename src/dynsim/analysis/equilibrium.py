@@ -281,6 +281,7 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
             f"{2 ** _MAX_CONTACTS} this solve tries. Use .trim(guess=...) to find one "
             "equilibrium numerically")
     refuse_given_forces(model, contacts, params, "equilibria")
+    inputs = _with_constant_rates(model, inputs)
     eqs, syms = _equations_in_user_terms(model, inputs, params)
     gaps = _gaps_in_user_terms(model, contacts, inputs, params, syms)
     had_floats = any(e.has(sp.Float) for e in [*eqs, *gaps])
@@ -421,8 +422,9 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     if modes:
         reasons.append(
             f"(conditional on {', '.join(text(h) for h in modes)}: the output of a relay or "
-            "play operator, a memory the simulator holds; equilibria treat it as a "
-            "parameter: give its value, high or low, in params=)")
+            "play operator or an ideal diode's conduction, a memory the simulator holds; "
+            "equilibria treat it as a parameter: give its value, high or low (1 or 0 for a "
+            "diode), in params=)")
     return Equilibria(out, reason=" ".join(reasons), free=free, stuck=stuck,
                       contacts=touching, conditions=conditions)
 
@@ -1888,6 +1890,18 @@ def _child_main():  # pragma: no cover - runs in the child process
     sys.stdout.buffer.flush()
 
 
+def _with_constant_rates(model, inputs):
+    """inputs= with each input "<u>_dot" that is left out, beside an input u that is given,
+    at 0: the rate of a constant input (a prescribed displacement's velocity, a
+    rectifier's source rate), as simulate fills it from u's signal."""
+    inputs = dict(inputs or {})
+    given = {model.inputs[model.input_index(k)].name for k in inputs}
+    for u in model.inputs:
+        if u.name.endswith("_dot") and u.name[:-4] in given and u.name not in given:
+            inputs[u] = 0
+    return inputs
+
+
 def _equations_in_user_terms(model, inputs, params):
     vals = model.resolve_params(params)
     table = model.table
@@ -2305,8 +2319,9 @@ def _require_values(model, params, contacts) -> None:
     missing = sorted({p.name for p in model.parameters} - given - forces)
     if missing:
         modes = sorted({h.name for h in held_modes(model)} & set(missing))
-        note = (f" ({', '.join(modes)}: the held output of a relay or play operator, its "
-                "memory; trim holds it at the value you give, high or low)" if modes else "")
+        note = (f" ({', '.join(modes)}: the held output of a relay or play operator or an "
+                "ideal diode's conduction, its memory; trim holds it at the value you give, "
+                "high or low)" if modes else "")
         raise ParameterError(
             f"numeric values are needed for parameter(s) {', '.join(missing)}: pass "
             f"params={{...}} with a value for each{note}")
