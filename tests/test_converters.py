@@ -299,3 +299,17 @@ def test_the_built_in_rectifier_with_a_resistive_load_runs_with_its_defaults():
                                                                       res.t), 0.0),
                                atol=1e-9)
     np.testing.assert_allclose(res["D.i"], res["out.v"] / 100.0, atol=1e-11)
+
+
+def test_an_ideal_diode_from_a_battery_into_a_charged_capacitor_turns_on_where_it_decays_to_it():
+    """5 V through an ideal diode into C = 1 mF at 6 V with R = 100: it blocks while C
+    discharges through R, turns on at t = RC ln(6/5), and then holds C at 5 V with the
+    current 5 V / R through the diode."""
+    net = ds.Network("dc").add(ds.VoltageSource(5.0, "a", name="Vs"),
+                               ds.Diode("a", "b", name="D"),
+                               ds.Capacitor(1e-3, "b", name="C1"), ds.Resistor(100.0, "b"))
+    ss = net.state_space(outputs=["D.i"])
+    res = ss.simulate(0.5, x0={"C1.v": 6.0}, rtol=1e-11, atol=1e-12)
+    assert [e.t for e in res.switches] == pytest.approx([0.1 * math.log(6 / 5)], abs=1e-10)
+    assert res["C1.v"][-1] == pytest.approx(5.0, abs=1e-9)
+    assert res["D.i"][-1] == pytest.approx(0.05, rel=1e-9)

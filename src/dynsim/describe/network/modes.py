@@ -132,9 +132,10 @@ def switched_model(net, outputs, states):
         try:
             modes[combo] = _mode_model(_build(net, on), ideal, on, names)
         except ModelError as exc:
-            if sum(1 for p in ideal if getattr(p, "control", None) is None) > 1:
+            several = sum(1 for p in ideal if getattr(p, "control", None) is None) > 1
+            if several:
                 _refuse_following(net, on, exc)
-            following = _following(net, on, exc, ideal, names)
+            following = None if several else _following(net, on, exc, ideal, names)
             if following is not None:
                 modes[combo] = following
                 held = True
@@ -172,11 +173,13 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
     names_in_loop = {q.name for q in loop}
     closed = [p for p in on if on[p] and p.name in names_in_loop]
     caps = [p for p in net.parts if isinstance(p, Capacitor) and p.name in names_in_loop]
-    # (a loop of constant sources only, a closed switch and diode across a capacitor,
-    # would hold it at a constant voltage: the joined model's other modes may never need
-    # it, and entering it would be a jump, which join_modes refuses by name)
-    varying = _varying_sources(loop)
-    if not closed or not caps or not varying:
+    # (a closed switch that puts a capacitor across constant sources, or across the
+    # elements' own drops alone, would short it or charge it at once: the joined model's
+    # other modes may never need that mode, which stays a failed one; a diode conducting
+    # into it from a battery turns on where the capacitor voltage meets the battery's)
+    sources = [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)]
+    switched_on = [p for p in closed if getattr(p, "control", None) is not None]
+    if not closed or not caps or not sources or (switched_on and not _varying_sources(loop)):
         return None
     if len(caps) > 1:
         raise ModelError(
@@ -194,8 +197,8 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
     try:
         model = _mode_model(_build(net, on, {cap: stand_in}), ideal, on, names,
                             extra=(f"{cap.name}.v",))
-    except ModelError:
-        raise exc from None
+    except ModelError:  # (the mode has other defects: a failed mode, as it was)
+        return None
     g = sp.sympify(model.outputs[f"{cap.name}.v"])
     if g.free_symbols & set(model.states) or g.has(current):
         raise ModelError(
