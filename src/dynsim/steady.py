@@ -160,9 +160,12 @@ def periodic_steady_state(model, period: float, guess: Mapping | None = None,
             x = Y[0]  # the state after one period: the fixed point to the tolerance
             break
         J = M - np.eye(n)
-        # a multiplier within the differences' resolution (1e-6) of 1: J is singular
-        if not np.all(np.isfinite(J)) or np.linalg.svd(J, compute_uv=False).min() \
-                <= 1e-6 * max(1.0, float(np.linalg.norm(M, 2))):
+        # a multiplier within the differences' resolution (1e-6) of 1: J is singular. The
+        # multipliers, not J's singular values: those change with the states' units (a
+        # boost at L = 1 H, C = 1 uF has M[v, i] ~ T/C = 20 V/A and M[i, v] ~ T/L, and
+        # J's smallest singular value 1e-5 against its multipliers' 1e-2 from 1)
+        if not np.all(np.isfinite(J)) or (n and np.min(np.abs(np.linalg.eigvals(M) - 1.0))
+                                          <= 1e-6):
             raise ModelError(
                 "no isolated periodic steady state: the monodromy matrix has a Floquet "
                 "multiplier at 1 (a state that drifts or is neutral over a period, e.g. a "

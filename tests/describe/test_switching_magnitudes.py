@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
@@ -150,15 +150,14 @@ def test_the_issue_values_keep_the_converters_balances(symbolic, kind):
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(kind=st.sampled_from(["boost", "buck"]), a=decade, b=decade,
        q=st.floats(-0.5, 1.0), D=st.sampled_from([0.25, 0.5, 0.75]))
+# (refused as having a Floquet multiplier at 1, judged on J's singular values, which the
+# states' units scale: L = 1 H, C = 1 uF, R = 1000)
+@example(kind="boost", a=0.0, b=-6.0, q=0.0, D=0.5)
 def test_the_steady_state_keeps_the_balances_across_six_decades(symbolic, kind, a, b, q, D):
     """L and C over six decades each; R = 10^q sqrt(L/C) keeps the time constants L/R,
     sqrt(L C), R C within a factor 100 of each other, so that one period short against the
     fastest still moves the slowest (a Floquet multiplier within 1e-6 of 1 would be refused
     as no isolated steady state)."""
-    # known defect, recorded on issue 24: the boost at L = 1, C = 1e-6 (R = 1000, D = 0.5)
-    # is refused as having no isolated periodic steady state (a Floquet multiplier found
-    # at 1): it fails closed, but wrongly; that corner is left out until it is fixed
-    assume(not (kind == "boost" and a - b >= 5.5))
     L, C = 10.0**a, 10.0**b
     check_balances(symbolic, kind, L, C, 10.0**q * np.sqrt(L / C), D)
 
