@@ -55,6 +55,7 @@ def test_the_boost_netlist_has_the_physical_states_and_the_two_switching_laws(ki
         assert float(rates[1]) == pytest.approx(dv, rel=1e-3)
 
 
+@pytest.mark.slow
 @KINDS
 def test_the_boost_in_continuous_conduction_averages_vin_over_one_minus_d(kind):
     ex = examples.boost(**kind)

@@ -85,6 +85,7 @@ def test_the_model_file_is_the_same_model_as_the_example(name):
     assert np.max(np.abs(res.states - again.states) / scale) <= 1e-10
 
 
+@pytest.mark.slow
 def test_the_pid_servo_file_is_the_python_loop_of_examples_servo_pid():
     """examples/servo_pid.toml's [controller] closes the same loop as examples/servo_pid.py
     (PID with filter, +-6 V, clamping): same states, same run to 1e-10."""

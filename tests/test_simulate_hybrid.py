@@ -969,6 +969,7 @@ def walls(e: float):
     return net.state_space(outputs=["st.force", "st.gap_lower", "st.gap_upper"]), M, F
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["RK45", "DOP853", "Radau"])
 def test_stop_with_lower_and_upper_bounds_reflects_the_mass(method):
     # a free mass between walls at -0.5 and 1 with speed 1: e = 1 reflections at 1, 2.5,
@@ -1467,6 +1468,7 @@ def test_row20_belt_carries_the_stuck_mass_to_Fst_over_K():
     assert res["x"][-1] == pytest.approx(0.5, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_row64_saturation_settles_at_its_limit():
     # x' = -x + sat(u), u = 3 from t = 1: x = 1 - e^-(t - 1) -> x(20) = 1 - e^-19
     u = ds.inputs("u")

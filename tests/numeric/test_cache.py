@@ -106,6 +106,7 @@ def script(lab: Path, name: str, text: str) -> Path:
 
 
 # ------------------------------------------------------------------ corrupt libraries --
+@pytest.mark.slow
 def test_a_damaged_library_is_rebuilt_and_never_loaded(lab):
     cache = private(lab / "cache")
     ref = run(lab, 1.0, cache)
@@ -119,6 +120,7 @@ def test_a_damaged_library_is_rebuilt_and_never_loaded(lab):
         assert so.read_bytes() == data  # rebuilt, bit-identical: same source and flags
 
 
+@pytest.mark.slow
 def test_another_models_library_under_this_key_is_rebuilt(lab):
     """Even with a record that matches the planted file, the library's own key differs."""
     cache, other = private(lab / "cache"), private(lab / "other")
@@ -157,6 +159,7 @@ def test_a_library_reporting_another_shape_is_not_used(tmp_path):
     assert lib is None and "built for the model with key" in why
 
 
+@pytest.mark.slow
 def test_a_link_killed_half_way_leaves_no_library(lab):
     cache = private(lab / "cache")
     cc = script(lab, "cc_link_killed", (
@@ -172,6 +175,7 @@ def test_a_link_killed_half_way_leaves_no_library(lab):
     assert later["ok"] and not later["cached"]
 
 
+@pytest.mark.slow
 def test_two_processes_compiling_one_model_at_once_both_succeed(lab):
     cache = private(lab / "cache")
     environment = dict(os.environ, DYNSIM_CACHE=str(cache), TMPDIR=str(lab / "tmp"),
@@ -184,6 +188,7 @@ def test_two_processes_compiling_one_model_at_once_both_succeed(lab):
     assert run(lab, 16.0, cache)["cached"]
 
 
+@pytest.mark.slow
 def test_a_process_killed_while_compiling_leaves_no_library(lab):
     cache = private(lab / "cache")
     slow = script(lab, "cc_slow", '[ "$1" = "-v" ] || sleep 3\nexec gcc "$@"\n')
@@ -202,6 +207,7 @@ def test_a_process_killed_while_compiling_leaves_no_library(lab):
 
 
 # ------------------------------------------------------------------ the compiler --
+@pytest.mark.slow
 def test_a_cached_model_runs_without_a_compiler(lab):
     cache = private(lab / "cache")
     ref = run(lab, 3.0, cache)
@@ -231,6 +237,7 @@ def test_a_broken_compiler_is_named_with_what_it_did(lab, cc, says):
     assert not list(cache.glob("*.so"))
 
 
+@pytest.mark.slow
 def test_cc_with_flags_is_split_and_used(lab):
     cache = private(lab / "cache")
     plain = run(lab, 6.0, cache)
@@ -241,6 +248,7 @@ def test_cc_with_flags_is_split_and_used(lab):
     assert len(list(cache.glob("model_*.so"))) == 2
 
 
+@pytest.mark.slow
 def test_a_hung_compiler_is_stopped_by_the_time_out(lab):
     cc = script(lab, "cc_slow", '[ "$1" = "-v" ] && exec gcc -v\nsleep 60\n')
     start = time.monotonic()
@@ -259,6 +267,7 @@ def test_an_implicit_declaration_is_a_compile_error_not_a_cached_library(tmp_pat
 
 
 # ------------------------------------------------------------------ folders --
+@pytest.mark.slow
 @pytest.mark.skipif(not ROOT, reason="needs root to give a folder to another user")
 def test_a_fallback_folder_owned_by_another_user_is_refused(lab):
     (lab / "afile").write_text("")  # DYNSIM_CACHE below a file: the fallback is used
@@ -276,6 +285,7 @@ def test_a_fallback_folder_owned_by_another_user_is_refused(lab):
     assert stat.S_IMODE(fallback.stat().st_mode) == 0o700
 
 
+@pytest.mark.slow
 def test_a_new_cache_folder_is_private_whatever_the_umask(lab):
     cache = lab / "new" / "dynsim"
     assert run(lab, 15.0, cache, umask=0o002)["ok"]
@@ -308,6 +318,7 @@ def _nobody_can_run_python(lab: Path) -> str | None:
             f"(the folders above it are private?): {proc.stderr.strip()[-300:]}")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not ROOT or not shutil.which("setpriv"), reason="needs root and setpriv")
 def test_a_read_only_cache_holding_the_model_is_used_as_it_is(lab):
     if (why := _nobody_can_run_python(lab)) is not None:
@@ -323,6 +334,7 @@ def test_a_read_only_cache_holding_the_model_is_used_as_it_is(lab):
     assert (lab / "tmp" / f"dynsim-cache-{NOBODY}").stat().st_uid == NOBODY
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not ROOT, reason="needs root to mount a small file system")
 def test_a_full_cache_disk_falls_back_to_the_private_folder(lab):
     full = lab / "full"
@@ -339,6 +351,7 @@ def test_a_full_cache_disk_falls_back_to_the_private_folder(lab):
         subprocess.run(["umount", str(full)], check=True)
 
 
+@pytest.mark.slow
 def test_build_folders_left_by_killed_processes_are_cleaned(lab):
     cache = private(lab / "cache")
     old, young = cache / ".build-killed", cache / ".build-running"
