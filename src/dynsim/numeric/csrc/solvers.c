@@ -1624,7 +1624,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
  * once where it turns off into a capacitor that followed the source, whose voltage is
  * then v - Vf = 0 to the integration error of that capacitor's state: of either sign. */
 static void own_side(Ctx *c, Work *w, int k) {
-    if (!HELD_MODE(k)) return;
+    if (k >= NG || !HELD_MODE(k)) return;  /* (k >= NG: a user event) */
     if (c->m[k] > 0 && !(w->g_old[k] > 0)) w->g_old[k] = DBL_MIN;
     if (c->m[k] < 0 && !(w->g_old[k] < 0)) w->g_old[k] = -DBL_MIN;
 }
