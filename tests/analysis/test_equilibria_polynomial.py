@@ -90,6 +90,10 @@ def test_the_network_transducer_lists_all_four_including_the_physical_one():
 @settings(max_examples=6, deadline=None)
 @example(u=1.0, k1=100.0, k2=1.1706410389208482e-143, a=0.00020759164186839977,
          C=1.4423564193112824e-05)  # a root at -8.5e144 the solver dropped
+@example(u=6.549124656932683, k1=532.5, k2=9.981555668466192e-77, a=0.0006961883546824775,
+         C=0.00017427266524161473)  # a root at -5.3e78 whose check overflowed a double
+@example(u=0.5, k1=830.3707121173608, k2=5e-324, a=0.00048800102751787953,
+         C=1.0804060030621286e-05)  # a root at -1.7e326, beyond the range of a double
 @given(u=st.floats(0.5, 20.0), k1=st.floats(100.0, 5000.0), k2=st.floats(0.0, 1e5),
        a=st.floats(5e-5, 1e-3), C=st.floats(1e-6, 2e-4))
 @pytest.mark.slow
@@ -98,16 +102,49 @@ def test_every_transducer_equilibrium_is_a_root_and_none_is_missing(u, k1, k2, a
     reference polynomial (exact), and f = 0 at every point listed. A k2 near 0 puts a real
     root near -k1/k2 (-8.5e144 at k2 = 1.2e-143): far from physical, but a root of f, and
     the complete solver must list it (it dropped the monic lex polynomial's leading 1 as
-    below 1e-30 of its 8.5e144 coefficient)."""
+    below 1e-30 of its 8.5e144 coefficient; at k2 = 1e-76 the root x = -5.3e78 was found
+    but judged not a root: the force row's terms there are 1e364, and its residual,
+    converted to a complex, was inf)."""
     ss, (i, x, v), uu, f = _transducer(u=u, a=a, C=C, k1=k1, k2=k2)
     ref = _reference_roots(u, 5.0, a, 0.1, C, k1, k2)
     eq = ss.equilibria(inputs={uu: u}, timeout=60)
     assert len(eq) == len(ref)
     np.testing.assert_allclose(np.sort([float(e[x]) for e in eq]), ref, rtol=1e-7, atol=1e-14)
     for e in eq:
-        res = _residuals(f, (i, x, v), uu, u, e)
-        scale = 1.0 + abs(k1 * float(e[x])) / 0.01
-        assert np.all(np.abs(res) <= 1e-7 * scale)
+        if np.isfinite(float(e[x])):
+            res = _residuals(f, (i, x, v), uu, u, e)
+            scale = 1.0 + abs(k1 * float(e[x])) / 0.01
+            assert np.all(np.abs(res) <= 1e-7 * scale)
+        else:  # beyond a double (x = -1.1e326 at k2 = 5e-324): the residual in SymPy
+            at = {i: e[i], x: e[x], v: e[v], uu: u}
+            scale = 1 + abs(k1 * e[x]) / sp.Rational(1, 100)
+            assert all(abs(sp.N(fk.xreplace(at), 30)) <= 1e-7 * scale for fk in f)
+
+
+def test_roots_and_residuals_beyond_the_range_of_doubles_are_judged_and_listed():
+    """A residual is judged without doubles (the transducer's 1e364 terms at x = -5.3e78
+    overflowed to inf, and a real root was dropped): x^2 - y^2 = 0 at x = y = 1e400, not
+    x^2 - 2 y^2; and x (x/K + 1) + y - 1 = 0, (x - 1) y = 0 with K = 1e400 has its three
+    real points, -1e400 among them, and 1 - 1e-400 (y = 0) beside 1 (y = -1e-400)."""
+    x, y = sp.symbols("x y", real=True)
+    big = sp.Float("1e400", 30)
+    assert eqmod._vanishes(x**2 - y**2, {x: big, y: big}) is True
+    assert eqmod._vanishes(x**2 - 2 * y**2, {x: big, y: big}) is False
+    assert eqmod._vanishes(x**2 - y, {x: 1 / big, y: 1 / big**2}) is True
+    K = sp.Integer(10)**400
+    eq = ds.StateSpace([x * (x / K + 1) + y - 1, (x - 1) * y], [x, y]).equilibria()
+    pts = sorted((sp.N(e[x], 30), sp.N(e[y], 30)) for e in eq)
+    assert len(pts) == 3
+    assert abs(pts[0][0] / K + 1) < 1e-20 and pts[0][1] == 0
+    assert sorted(float(py * K) for _, py in pts[1:]) == [-1.0, 0.0]
+
+
+def test_tiny_roots_of_one_unknown_keep_their_own_radical_forms():
+    """x^2 = 2e-60: the roots +-1.4e-30 agree to 1e-20 of max(1, |x|), and both took the
+    first radical form (and one was listed)."""
+    x = sp.Symbol("x", real=True)
+    eq = ds.StateSpace([x**2 - sp.Rational(2, 10**60)], [x]).equilibria()
+    assert sorted(e[x] for e in eq) == [-sp.sqrt(2) / 10**30, sp.sqrt(2) / 10**30]
 
 
 def test_an_exact_polynomial_system_keeps_its_exact_roots():

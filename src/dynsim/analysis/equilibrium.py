@@ -188,7 +188,9 @@ def equilibria(model, inputs: Mapping | None = None, params: Mapping | None = No
     against the complete count, and ``reason`` says when it gave fewer (the list may then
     be incomplete). Every solution is checked against f at the end: one at which an
     equation has a pole (a root of a cleared numerator where 1/L(x) = 0) or a nonzero
-    residual (beyond 1e-20 of the size of its terms, at 50 digits) is not listed. A
+    residual (beyond 1e-20 of the size of its terms: exactly where the terms are rational
+    at the point, else each term at 50 digits in mpmath, whatever their magnitude) is not
+    listed; a candidate at which f cannot be evaluated raises :class:`EquilibriumError`. A
     solution in symbolic parameters or inputs is dropped when it is not real for any of
     their values (under their assumptions) and kept when it may be; ``reason`` then says
     so. For one polynomial of degree 2 or 3 in one unknown (after equations such as v = 0),
@@ -709,6 +711,9 @@ def _missed_at_samples(eqs, unknowns, sols, tries: int = 3) -> bool:
 #: size below which a residual, an imaginary part or a root's distance counts as zero
 _DIGITS = 80
 _ZERO = sp.Float("1e-30", _DIGITS)
+#: the rounding of a coefficient evaluated at a partial solution's Floats, in digits
+#: relative to the size of its terms: 20 digits below the working precision
+_ROUNDING_DIGITS = _DIGITS - 20
 #: the exact (radical) forms of a polynomial system's roots are sought for this long
 _EXACT_FORMS_BUDGET = 2.0
 
@@ -817,11 +822,15 @@ _MAX_DIGITS = 3000
 
 
 def _at_exact(c, exact, mpmath):
-    """A polynomial c with rational coefficients at exact real values (CRootOf, rational) of
-    its variables, to _DIGITS significant digits of its value, or None when c is not of
-    that kind. At x = -8.5e144 the terms of 1.6e-139 x^4 + 1.4e6 x^3 + ... cancel from
-    1e440 to -0.04, far below 80 digits of the terms: the digits grow until the value is
-    resolved, up to _MAX_DIGITS (then it is zero to that precision and is given as 0)."""
+    """A polynomial c with rational coefficients at exact real values (CRootOf, radical,
+    rational) of its variables, to _DIGITS significant digits of its value, or None when c
+    is not of that kind. At x = -8.5e144 the terms of 1.6e-139 x^4 + 1.4e6 x^3 + ... cancel
+    from 1e440 to -0.04, far below 80 digits of the terms: the digits grow until the value
+    is resolved. Whether c is zero there is decided exactly first (:func:`_zero_at_exact`),
+    so a nonzero value is never given as 0 however far its terms cancel: when it is still
+    not resolved at _MAX_DIGITS, or the exact test cannot decide (several variables) and
+    the terms cancel to that many digits, the solve stops with an
+    :class:`EquilibriumError` rather than drop a coefficient."""
     zs = sorted(c.free_symbols, key=str)
     if not zs or any(z not in exact for z in zs):
         return None
@@ -831,11 +840,14 @@ def _at_exact(c, exact, mpmath):
         return None
     if not (pc.domain.is_QQ or pc.domain.is_ZZ):
         return None
+    zero = _zero_at_exact(pc, zs, exact)
+    if zero:
+        return mpmath.mpf(0)
     terms_of = [(sp.Rational(q), m) for m, q in pc.terms()]
     digits = _DIGITS + 10
     while True:
         with mpmath.workdps(digits):
-            xs = [mpmath.mpmathify(sp.N(exact[z], digits)) for z in zs]
+            xs = [_exact_mp(exact[z], digits, mpmath) for z in zs]
             terms = []
             for q, m in terms_of:
                 t = mpmath.mpf(q.p) / q.q
@@ -847,9 +859,71 @@ def _at_exact(c, exact, mpmath):
         if size == 0 or abs(value) > size * mpmath.mpf(10) ** (_DIGITS + 5 - digits):
             return value
         if digits >= _MAX_DIGITS:
-            return mpmath.mpf(0)
+            shown = ", ".join(f"{z} = {exact[z]}" for z in zs)
+            raise EquilibriumError(
+                f"equilibria: whether the coefficient {text(c)} of the lex Groebner basis is "
+                f"zero at {shown} cannot be decided: its terms cancel to beyond "
+                f"{_MAX_DIGITS} digits{'' if zero is None else ' (it is not zero)'}. The "
+                "real roots of the next variable depend on it, so none is listed; use "
+                ".trim(guess=...) to find the equilibria numerically")
         lost = int(mpmath.log10(size / abs(value))) if value else digits
         digits = min(_MAX_DIGITS, max(digits + 20, lost + _DIGITS + 20))
+
+
+def _exact_mp(r, digits, mpmath):
+    """An exact real value (rational, CRootOf, radical) as an mpmath number to ``digits``
+    digits. A CRootOf beyond the working precision by Newton's method on its polynomial,
+    from SymPy's value at _DIGITS + 10 digits, taken only when it converges inside SymPy's
+    isolating interval of the root (which holds no other root): SymPy's own refinement to
+    the thousand digits a root near -1e326 needs (k2 = 5e-324) took minutes."""
+    if r.is_Rational:
+        return mpmath.mpf(r.p) / r.q
+    if isinstance(r, sp.CRootOf) and digits > _DIGITS + 10:
+        start = sp.N(r, _DIGITS + 10)  # (refines SymPy's isolating interval as well)
+        iv = r._get_interval()
+        cs = [sp.Rational(c) for c in r.poly.all_coeffs()]
+        with mpmath.workdps(digits + 20):
+            p = [mpmath.mpf(c.p) / c.q for c in cs]
+            dp = [c * (len(p) - 1 - k) for k, c in enumerate(p[:-1])]
+            x = mpmath.mpmathify(start)
+            for _ in range(60):
+                slope = mpmath.polyval(dp, x)
+                if slope == 0:
+                    break
+                step = mpmath.polyval(p, x) / slope
+                x -= step
+                if abs(step) <= mpmath.mpf(10) ** -(digits + 10) * abs(x):
+                    lo, hi = (mpmath.mpf(int(e.numerator)) / int(e.denominator)
+                              for e in (iv.a, iv.b))
+                    if lo <= x <= hi:
+                        return x
+                    break
+    return mpmath.mpmathify(sp.N(r, digits))
+
+
+def _zero_at_exact(pc, zs, exact) -> bool | None:
+    """Whether the polynomial pc (rational coefficients) is zero at the exact real values
+    of its variables zs: exactly, by division by each value's minimal polynomial (the
+    irreducible poly of a CRootOf, z - q of a rational q, SymPy's minimal_polynomial of a
+    radical). With one variable that decides (True/False); with several, a remainder of
+    zero proves it zero, and any other is None (undecided: the remainder may still
+    vanish at that combination of conjugates)."""
+    try:
+        q = pc
+        for z in zs:
+            r = exact[z]
+            if r.is_Rational:
+                m = sp.Poly(z - r, z)
+            elif isinstance(r, sp.CRootOf):
+                m = sp.Poly(r.poly.as_expr(r.poly.gen).xreplace({r.poly.gen: z}), z)
+            else:
+                m = sp.Poly(sp.minimal_polynomial(r, z), z)
+            q = sp.Poly(sp.rem(q.as_expr(), m.as_expr(), z), *zs)
+    except (sp.PolynomialError, NotImplementedError, ValueError, TypeError):
+        return None
+    if q.is_zero:
+        return True
+    return False if len(zs) == 1 else None
 
 
 def _level_roots(level, part, mpmath, exact=None) -> list:
@@ -861,28 +935,33 @@ def _level_roots(level, part, mpmath, exact=None) -> list:
     fixed = set(part)
 
     def mp(c):
-        """(value, accurate): accurate when c is exact or was evaluated at exact roots."""
+        """(value, rounding): rounding 0 when c is exact or was evaluated at exact roots;
+        else c is evaluated at the partial solution's Floats, and its rounding is 1e-60 of
+        the size of its terms there (20 digits below the working precision)."""
         if not (c.free_symbols & fixed):
-            return mpmath.mpmathify(sp.N(c, _DIGITS)), True
+            return mpmath.mpmathify(sp.N(c, _DIGITS)), 0
         value = _at_exact(c, exact, mpmath)
         if value is not None:
-            return value, True
-        return mpmath.mpmathify(sp.N(c.xreplace(part), _DIGITS)), False
+            return value, 0
+        size = sum(abs(mpmath.mpmathify(sp.N(t.xreplace(part), _DIGITS)))
+                   for t in sp.Add.make_args(sp.expand(c)))
+        rounding = mpmath.mpf(10) ** -_ROUNDING_DIGITS * size
+        return mpmath.mpmathify(sp.N(c.xreplace(part), _DIGITS)), rounding
 
     numeric, rational = [], []
     for q in level:
         coeffs = q.all_coeffs()
         vals = [mp(c) for c in coeffs]
         cs = [v for v, _ in vals]
-        scale = max(abs(c) for c in cs)
-        if scale == 0:
-            continue  # vanishes identically at this partial solution
-        # a leading coefficient that is accurate (exact, or at exact roots) is dropped only
-        # when it is zero, however small against the others (monic x^5 + 8.5e144 x^4 + ...
-        # of the transducer with k2 = 1e-143 has its root at -8.5e144); one from Floats
-        # when it is below 1e-30 of them
-        while cs and (cs[0] == 0 or (not vals[0][1] and abs(cs[0]) <= _ZERO * scale)):
+        # a leading coefficient is dropped only when it is zero: exactly, or to the
+        # precision it was evaluated with (below its rounding), however small it is
+        # against the others (monic x^5 + 8.5e144 x^4 + ... of the transducer with
+        # k2 = 1e-143 has its root at -8.5e144; a threshold relative to the other
+        # coefficients dropped such a leading coefficient, and the root with it)
+        while cs and (cs[0] == 0 or abs(cs[0]) <= vals[0][1]):
             cs, coeffs, vals = cs[1:], coeffs[1:], vals[1:]
+        if not cs:
+            continue  # vanishes identically at this partial solution
         numeric.append(cs)
         if coeffs and not any(c.free_symbols & fixed for c in coeffs):
             rational.append(sp.Poly(coeffs, q.gen))
@@ -904,7 +983,25 @@ def _level_roots(level, part, mpmath, exact=None) -> list:
             if _common_root(numeric, x, mpmath):
                 out.append((sp.Float(x, _DIGITS), r))
         return out
-    roots = mpmath.polyroots(pick, maxsteps=400, extraprec=4 * _DIGITS)
+    # the working precision of the root finder grows with the span of the coefficients
+    # (roots at 1 and -1e400 of 1e-400 x^2 + x - 1 need 1330 bits more than 80 digits
+    # to converge), and doubles twice more when they still do not
+    sizes = [abs(c) for c in pick if c != 0]
+    extra = 4 * _DIGITS + 2 * int(mpmath.log(max(sizes) / min(sizes), 2))
+    for _ in range(3):
+        try:
+            roots = mpmath.polyroots(pick, maxsteps=400, extraprec=extra)
+            break
+        except mpmath.libmp.NoConvergence:
+            extra *= 2
+    else:
+        raise EquilibriumError(
+            f"equilibria: the roots of a polynomial of degree {len(pick) - 1} in "
+            f"{level[0].gen} (a level of the lex Groebner basis, at the partial solution "
+            f"{', '.join(f'{k} = {sp.N(v, 15)}' for k, v in part.items())}) did not "
+            f"converge at {extra // 2} bits beyond {_DIGITS} digits, so its real roots "
+            "cannot all be listed; use .trim(guess=...) to find the equilibria "
+            "numerically")
     roots = list(roots) if isinstance(roots, list | tuple) else [roots]
     clusters: list[list] = []
     for r in roots:
@@ -949,28 +1046,30 @@ def _with_exact_forms(complete, eqs, unknowns, deadline) -> list[dict]:
         return complete
     except (NotImplementedError, sp.PolynomialError, TypeError, ValueError):
         return complete
-    exact = [e for e in _verified(exact, eqs, unknowns)
+    exact = [e for e in _verified(exact, eqs, unknowns, strict=False)
              if all(u in e and not e[u].free_symbols for u in unknowns)]
-    out = []
-    for point in complete:
-        for e in exact:
-            if all(abs(complex(sp.N(e[u], 30)) - complex(point[u]))
-                   <= 1e-20 * max(1.0, abs(complex(point[u]))) for u in unknowns):
-                out.append(e)
-                break
-        else:
-            out.append(point)
-    return out
+    # a point takes the exact form that it alone matches and that matches it alone: two
+    # roots that agree to 1e-20 (1 and 1 - 1e-400, with y = -1e-400 and 0) are not both
+    # made the same exact point (and then listed once)
+    matches = [[k for k, e in enumerate(exact)
+                if all(_same_number(e[u], point[u]) for u in unknowns)]
+               for point in complete]
+    uses = [sum(k in m for m in matches) for k in range(len(exact))]
+    return [exact[m[0]] if len(m) == 1 and uses[m[0]] == 1 else point
+            for point, m in zip(complete, matches, strict=True)]
 
 
-def _verified(sols, eqs, unknowns) -> list[dict]:
+def _verified(sols, eqs, unknowns, strict: bool = True) -> list[dict]:
     """The solutions at which every equation holds: f = 0 with every denominator nonzero.
 
-    A solution that fixes every symbol is evaluated at 50 digits: an equation whose value
-    is not finite (a pole) or whose residual exceeds 1e-20 of the size of its terms there
-    is no solution (a root of a numerator where the denominator vanishes as well, as
+    A solution that fixes every symbol is judged by :func:`_vanishes`: an equation whose
+    value is not finite (a pole) or whose residual exceeds 1e-20 of the size of its terms
+    there is no solution (a root of a numerator where the denominator vanishes as well, as
     clearing denominators makes). One with symbols left (parameters, a family) is dropped
-    when a denominator vanishes identically there.
+    when a denominator vanishes identically there. A point at which an equation cannot be
+    evaluated to a number is not dropped unseen: with ``strict`` it raises
+    :class:`EquilibriumError`; without (a candidate that only offers an exact form of a
+    point found otherwise) it is left out.
     """
     out = []
     parts = [sp.fraction(sp.together(e)) for e in eqs]
@@ -984,9 +1083,19 @@ def _verified(sols, eqs, unknowns) -> list[dict]:
             if d_at.free_symbols:
                 ok = sp.cancel(d_at) != 0
             else:
-                ok = not _vanishes(den, at)
+                zero = _vanishes(den, at)
+                ok = None if zero is None else not zero
             if ok and n_at != 0 and not n_at.free_symbols:
                 ok = _vanishes(num, at)
+            if ok is None:
+                if not strict:
+                    break
+                shown = ", ".join(f"{text(k)} = {text(v)}" for k, v in sol.items())
+                raise EquilibriumError(
+                    f"equilibria: whether {text(num)} = 0 (or its denominator {text(den)} "
+                    f"is zero) at the candidate {shown} cannot be decided: it does not "
+                    "evaluate to a number there. It is neither listed nor dropped unseen; "
+                    "use .trim(guess=...) near it to check it numerically")
             if not ok:
                 break
         if ok:
@@ -994,24 +1103,86 @@ def _verified(sols, eqs, unknowns) -> list[dict]:
     return out
 
 
-def _vanishes(e, sol) -> bool:
-    """Whether an expression is zero at a point, to 1e-20 of the size of its terms."""
+#: significant digits of each term of an equation when its residual is judged numerically
+#: (:func:`_vanishes`): the sum is then known to ~1e-49 of the size of the terms, far below
+#: the 1e-20 it is judged against, whatever their magnitude (mpmath has no exponent range)
+_CHECK_DIGITS = 50
+_CHECK_ZERO = sp.Rational(1, 10**20)
+
+
+def _vanishes(e, sol) -> bool | None:
+    """Whether an expression is zero at a point, to 1e-20 of the size of its terms (the
+    sum of their absolute values there); None when it cannot be evaluated to a number.
+
+    Never through doubles, whose range ends at 1.8e308 (the transducer's root at
+    x = -5.3e78, with k2 = 1e-76, has terms of 1e364 in its force row, whose 50-digit sum
+    became inf as a complex, so a real root was judged a nonzero residual and dropped):
+    when every term is a rational number at the point (a Float is an exact binary
+    rational), the residual and the size are exact rationals and the comparison is exact;
+    else each term is evaluated to 50 significant digits and they are summed in mpmath
+    (no exponent limit), which gives the residual to ~1e-49 of the size of the terms,
+    whatever their magnitude. A term that is not finite (a pole) is no zero.
+    """
     at = e.xreplace(sol)
     if at == 0:
         return True  # exactly (K - a y^2 at y = sqrt(K/a))
+    terms = sp.Add.make_args(sp.expand(e))
+    exact = {k: v.xreplace({f: sp.Rational(f) for f in v.atoms(sp.Float)})
+             if isinstance(v, sp.Expr) else v for k, v in sol.items()}
+    rational = [q.xreplace(exact) for q in terms]
+    if all(q.is_Rational for q in rational):
+        value = sp.Add(*rational)
+        size = sp.Add(*(abs(q) for q in rational))
+        return bool(abs(value) <= _CHECK_ZERO * size) if size else True
+    at_terms = [q.xreplace(sol) for q in terms]
+    if any(q.free_symbols for q in at_terms):
+        at_terms = [at]  # terms in symbols that cancel in the whole: judged against 1
+        unit = True
+    else:
+        unit = False
+    import mpmath
+
+    with mpmath.workdps(_CHECK_DIGITS + 10):
+        vals = []
+        for q in at_terms:
+            w = _mp_number(q, mpmath)
+            if w is None:
+                return None
+            if not mpmath.isfinite(w):
+                return False  # a pole
+            vals.append(w)
+        value = mpmath.fsum(vals)
+        size = mpmath.mpf(1) if unit else mpmath.fsum(abs(w) for w in vals)
+        return bool(abs(value) <= mpmath.mpf(10) ** -20 * size) if size else True
+
+
+def _same_number(a, b, floor: int = 1) -> bool:
+    """Whether two numbers agree to 1e-20 of max(floor, |b|), in mpmath (no double: a root
+    beyond 1.8e308 is compared too); False when one does not evaluate."""
+    import mpmath
+
+    with mpmath.workdps(_CHECK_DIGITS + 10):
+        x, y = _mp_number(a, mpmath), _mp_number(b, mpmath)
+        if x is None or y is None or not (mpmath.isfinite(x) and mpmath.isfinite(y)):
+            return False
+        return bool(abs(x - y) <= mpmath.mpf(10) ** -20 * max(floor, abs(y)))
+
+
+def _mp_number(q, mpmath):
+    """A number (without free symbols) to _CHECK_DIGITS significant digits as an mpmath
+    mpc (inf or nan where it is not finite), or None when it does not evaluate to one."""
     try:
-        # the sum at 50 digits (its terms can cancel to far below a double's rounding)
-        value = complex(sp.N(at, 50))
-    except (TypeError, ValueError, ZeroDivisionError):
-        return False
+        w = sp.N(q, _CHECK_DIGITS)
+    except (TypeError, ValueError, ZeroDivisionError, ArithmeticError):
+        return None
+    if w.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+        return mpmath.mpc(mpmath.inf, 0)
     try:
-        size = sum(abs(complex(sp.N(q.xreplace(sol), 20)))
-                   for q in sp.Add.make_args(sp.expand(e)))
-    except (TypeError, ValueError, ZeroDivisionError):
-        size = 1.0  # terms in symbols that cancel: judged against 1
-    if not (np.isfinite(size) and np.isfinite(value.real) and np.isfinite(value.imag)):
-        return False
-    return abs(value) <= 1e-20 * size if size else True
+        re_, im_ = w.as_real_imag()
+        return mpmath.mpc(mpmath.mpmathify(sp.Float(re_, _CHECK_DIGITS)),
+                          mpmath.mpmathify(sp.Float(im_, _CHECK_DIGITS)))
+    except (TypeError, ValueError, AttributeError):
+        return None
 
 
 _TRIG = (sp.sin, sp.cos, sp.tan, sp.cot, sp.sec, sp.csc)
@@ -1578,19 +1749,26 @@ def _holds(conds, sol) -> bool | None:
 def _numeric_verdict(rel):
     """A comparison of numbers decided at 50 digits when its sides differ by more than
     1e-30 of their size (the real roots of a cubic against a kink: SymPy's simplify of
-    such a comparison goes through minpoly and can take minutes); else ``rel`` itself."""
+    such a comparison goes through minpoly and can take minutes); else ``rel`` itself.
+    In mpmath, not doubles: sides beyond 1.8e308 (or below 1e-308) are decided too."""
     if not isinstance(rel, sp.core.relational.Relational) or rel.free_symbols:
         return rel
-    try:
-        a, b = complex(sp.N(rel.lhs, 50)), complex(sp.N(rel.rhs, 50))
-        d = sp.N(rel.lhs - rel.rhs, 50)
-        dc = complex(d)
-    except (TypeError, ValueError, ZeroDivisionError):
-        return rel
-    size = max(abs(a), abs(b), 1e-300)
-    if not np.isfinite(size) or abs(dc.imag) > 1e-30 * size or abs(dc.real) <= 1e-30 * size:
-        return rel
-    return sp.true if rel.func(dc.real, 0) else sp.false
+    import mpmath
+
+    with mpmath.workdps(_CHECK_DIGITS + 10):
+        try:
+            a, b = _mp_number(rel.lhs, mpmath), _mp_number(rel.rhs, mpmath)
+            d = _mp_number(rel.lhs - rel.rhs, mpmath)
+        except (TypeError, ValueError, ZeroDivisionError):
+            return rel
+        if a is None or b is None or d is None \
+                or not all(mpmath.isfinite(w) for w in (a, b, d)):
+            return rel
+        size = max(abs(a), abs(b))
+        tiny = mpmath.mpf(10) ** -30 * size
+        if size == 0 or abs(d.imag) > tiny or abs(d.real) <= tiny:
+            return rel
+        return sp.true if rel.func(sp.Float(d.real, _CHECK_DIGITS), 0) else sp.false
 
 
 def _proven_unsolvable(eqs, unknowns, timeout) -> bool:
@@ -1697,18 +1875,15 @@ def _real_roots_1d(eqs, unknowns):
             nice = sp.solve(num, z)
         except NotImplementedError:
             nice = []
-    out = []
-    for r in roots:
-        value = r
-        rv = complex(sp.N(r, 30))
-        for c in nice:
-            cv = complex(sp.N(c, 30))
-            # a form with I (casus irreducibilis) reads worse than CRootOf: keep the latter
-            if not c.has(sp.I) and abs(cv - rv) <= 1e-20 * max(1.0, abs(rv)):
-                value = c
-                break
-        out.append({**fixed, z: value})
-    return out
+    # a root takes the radical form that agrees with it to 1e-20 of its own size (not of
+    # max(1, |r|): the roots +-1e-30 of x^2 = 1e-60 would both take the first form, and
+    # be listed once); a form with I (casus irreducibilis) reads worse than CRootOf: not
+    # taken
+    nice = [c for c in nice if not c.has(sp.I)]
+    matches = [[k for k, c in enumerate(nice) if _same_number(c, r, floor=0)] for r in roots]
+    uses = [sum(k in m for m in matches) for k in range(len(nice))]
+    return [{**fixed, z: nice[m[0]] if len(m) == 1 and uses[m[0]] == 1 else r}
+            for r, m in zip(roots, matches, strict=True)]
 
 
 _SAMPLES = 8
