@@ -21,6 +21,7 @@ right-half-plane zero R (1 - D)^2 / L).
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -29,7 +30,7 @@ import sympy as sp
 
 from .errors import ModelError
 from .statespace import StateSpace
-from .symbols import Input, t
+from .symbols import ConductionDefinition, Held, Input, t
 
 __all__ = ["Switched", "average", "resolve_modes", "join_modes", "Element"]
 
@@ -318,10 +319,6 @@ def _held_diodes(network: str, elements, di, sw, law, out) -> dict:
     conducts), defined by its current with it conducting and v - Vf with it blocking,
     each summed over the switch modes (their weights) and the other diodes' held modes
     (symbols.ConductionDefinition; a combination that cannot be formed counts 0)."""
-    import hashlib
-
-    from .symbols import ConductionDefinition, Held
-
     marks = {j: sp.Dummy(f"D_{elements[j].name}") for j in di}
     current, voltage = {}, {}
     for j in di:
