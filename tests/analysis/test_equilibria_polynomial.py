@@ -94,6 +94,8 @@ def test_the_network_transducer_lists_all_four_including_the_physical_one():
          C=0.00017427266524161473)  # a root at -5.3e78 whose check overflowed a double
 @example(u=0.5, k1=830.3707121173608, k2=5e-324, a=0.00048800102751787953,
          C=1.0804060030621286e-05)  # a root at -1.7e326, beyond the range of a double
+@example(u=1.0, k1=100.0, k2=1.60492775626904e-234, a=0.000941139199799851,
+         C=0.1 / 2275.59982988279)  # a root near -6e235: the test's own x^2 overflowed
 @given(u=st.floats(0.5, 20.0), k1=st.floats(100.0, 5000.0), k2=st.floats(0.0, 1e5),
        a=st.floats(5e-5, 1e-3), C=st.floats(1e-6, 2e-4))
 @pytest.mark.slow
@@ -111,11 +113,12 @@ def test_every_transducer_equilibrium_is_a_root_and_none_is_missing(u, k1, k2, a
     assert len(eq) == len(ref)
     np.testing.assert_allclose(np.sort([float(e[x]) for e in eq]), ref, rtol=1e-7, atol=1e-14)
     for e in eq:
-        if np.isfinite(float(e[x])):
+        if abs(float(e[x])) < 1e150:  # (its square still a double)
             res = _residuals(f, (i, x, v), uu, u, e)
             scale = 1.0 + abs(k1 * float(e[x])) / 0.01
             assert np.all(np.abs(res) <= 1e-7 * scale)
-        else:  # beyond a double (x = -1.1e326 at k2 = 5e-324): the residual in SymPy
+        else:  # x^2 beyond a double (x = -6e235 at k2 = 1.6e-234, x = -1.1e326 at k2 =
+            # 5e-324): the residual in SymPy
             at = {i: e[i], x: e[x], v: e[v], uu: u}
             scale = 1 + abs(k1 * e[x]) / sp.Rational(1, 100)
             assert all(abs(sp.N(fk.xreplace(at), 30)) <= 1e-7 * scale for fk in f)
