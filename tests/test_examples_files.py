@@ -56,10 +56,13 @@ def test_the_model_file_is_the_same_model_as_the_example(name):
     one with t_eval=those steps take different steps: dc_motor's second hand-over to Radau
     comes at t = 1.016 without t_eval and at t = 0.882 with it. The two then differ by
     8e-10 (star_network by 1.3e-10), which is the integration error at rtol = 1e-11 and
-    not any difference between the models. Under one call, the file and the example
-    compile the same f and their runs agree bit for bit, so the bound stays 1e-10 (ten
-    times rtol) and is not loosened: it is left for the round-off of a file whose
-    equations are equal but written in another order."""
+    not any difference between the models. Under one call the file and the example
+    compile equal equations, but the file's terms may come in another order (its parse,
+    not the example's construction): they round differently, and a stiff model's
+    switches between methods follow those roundings. star_network (k = 1e4, m = 1e-3)
+    was measured 2.6e-10 apart at rtol = 1e-11 in one CI run and bit for bit in others;
+    the bound is 1e-9 (100 times rtol), far below what any difference in the model gives
+    (the exact comparison of E and phi above is the model's check)."""
     with warnings.catch_warnings():
         # the rolling disc's multipliers are too large to compile (a ModelWarning says so)
         warnings.simplefilter("ignore", ds.ModelWarning)
@@ -82,7 +85,7 @@ def test_the_model_file_is_the_same_model_as_the_example(name):
                          atol=1e-12)
     assert res.status == again.status == "ok"
     scale = np.maximum(1.0, np.abs(again.states))
-    assert np.max(np.abs(res.states - again.states) / scale) <= 1e-10
+    assert np.max(np.abs(res.states - again.states) / scale) <= 1e-9
 
 
 @pytest.mark.slow
