@@ -176,18 +176,6 @@ def bridge(**diode):
     return net, C, R, vs
 
 
-def test_an_ideal_bridge_with_a_capacitor_filter_is_refused_by_name_not_nan():
-    """Seeds review F19: the model was f = [nan] with no input, silently. (One ideal diode
-    into a capacitor runs with its mode held, tests/test_converters.py; a bridge's diodes
-    turn on in pairs, which held single-diode modes cannot do.)"""
-    net, *_ = bridge()
-    with pytest.raises(ds.ModelError, match=r"bridge: with D1 conducting, D2 blocking, D3 "
-                                            r"blocking, D4 conducting, the ideal D1, D4 put C "
-                                            r"across the source Vs \(the loop Vs, D1, D4, C\)"
-                                            r".*d\(v_s\)/dt.*internal resistance"):
-        net.state_space(outputs=["C.v"])
-
-
 def ideal_bridge_extremes(Vp, f, R, C) -> tuple[float, float]:
     """The ideal bridge's periodic solution: the capacitor follows |v_s| up to the peak Vp
     and beyond it until the diodes' current C v' + v/R falls to 0 (omega t_off = pi -
@@ -215,6 +203,36 @@ def extreme(ss, x0, inputs, params, t, y, pick) -> float:
 
 
 @pytest.mark.slow  # the 16-mode resistive bridge compiles for a minute on a cold cache
+@settings(max_examples=10, deadline=None)
+@given(R=st.floats(1.0, 1e6), RC=st.floats(0.004, 2.0), Vp=st.floats(1.0, 400.0),
+       method=st.sampled_from(["auto", "Radau", "DOP853"]))
+def test_the_ideal_bridge_with_a_capacitor_filter_has_the_closed_form_ripple(R, RC, Vp,
+                                                                              method):
+    """Seeds review F19 (the model was f = [nan], silently; then refused by name): the
+    ideal bridge into C || R. Its diodes conduct in pairs (D1, D4 while v_s > 0), each pair
+    turning on where |v_s| meets the capacitor and off where C |v_s|' + v/R falls to 0,
+    the two of a pair at the same instant; the capacitor's value at every turn-off and
+    turn-on, alternately, equals the closed form's Vp sin(pi - atan(omega R C)) and its
+    bottom (ideal_bridge_extremes) to 1e-9, for
+    R over six decades (C = RC / R) and any time constant against the 10 ms half
+    period."""
+    net, C, R_, vs = bridge()
+    ss = net.state_space(outputs=["C.v"])
+    _, bottom = ideal_bridge_extremes(Vp, 50.0, R, RC / R)
+    v_off = Vp * np.sin(np.pi - np.arctan(2 * np.pi * 50.0 * RC))  # (at each turn-off)
+    res = ss.simulate(0.1, x0={"C.v": 0.0}, inputs={vs: ds.signals.sine(Vp, 50.0)},
+                      params={C: RC / R, R_: R}, rtol=1e-11, atol=1e-12 * Vp, method=method)
+    assert res.status == "ok"
+    sw = [(e.t, e.name, e.before["C.v"]) for e in res.switches]
+    pairs = {("diode D1", "diode D4"), ("diode D2", "diode D3")}
+    assert len(sw) % 2 == 0 and len(sw) >= 8
+    for (t1, n1, v1), (t2, n2, v2) in zip(sw[::2], sw[1::2]):
+        assert t1 == t2 and tuple(sorted((n1, n2))) in pairs
+        assert v1 == v2 and min(abs(v1 - v_off), abs(v1 - bottom)) <= 1e-9 * Vp
+    assert [abs(v - v_off) <= 1e-9 * Vp for _, _, v in sw[::2]] == \
+        [True, False] * (len(sw) // 4) + [True] * (len(sw) // 2 % 2)
+
+
 @pytest.mark.xfail(raises=(ds.SimulationError, ds.ModelError), strict=False, reason=(
     "known defect, recorded on issue 24: over the source's period (the period check now "
     "refuses T = 0.01, half of it), one of the Ron values stops, failing closed, with "
@@ -247,12 +265,13 @@ def test_the_resistive_bridge_converges_to_the_ideal_bridges_exact_ripple():
 
 
 def test_a_joined_model_that_would_be_nan_everywhere_is_refused(monkeypatch):
-    """The backstop behind the named refusal: with it switched off, the ideal bridge's
-    joined law is NaN at every state (F19's f = [nan]), which join_modes refuses."""
+    """The backstop: with the capacitor's following mode and the floating island's
+    leakage limit switched off, the ideal bridge's joined law is NaN at every state (F19's
+    f = [nan]), which join_modes refuses."""
     from dynsim.describe.network import modes
 
-    monkeypatch.setattr(modes, "_refuse_following", lambda *args: None)
     monkeypatch.setattr(modes, "_following", lambda *args: None)
+    monkeypatch.setattr(modes, "_floating", lambda *args: None)
     net, *_ = bridge()
     with pytest.raises(ds.ModelError, match=r"bridge: the rate of C.v has no consistent mode "
                                             r"at any state .*loop of voltage sources.*more"):

@@ -138,11 +138,13 @@ class Circuit:
                     queue.append(m)
         floating = [n for n in self.nodes if n not in seen]
         if floating:
-            raise ModelError(
+            exc = ModelError(
                 f"nodes {', '.join(map(repr, floating))} are connected to 'ground' by no "
                 "part, so their potentials are undetermined (SPICE refuses the same); "
                 "connect one of them to 'ground' (through a resistor, if it must float)"
             )
+            exc.floating = tuple(floating)  # (for a switched circuit's blocking diodes)
+            raise exc
 
     def _normal_tree(self):
         parent = {n: n for n in [*self.nodes, GROUND]}

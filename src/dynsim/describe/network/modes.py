@@ -38,9 +38,11 @@ signal that jumps). While the diode conducts its v - Vf is then 0 to rounding, s
 diode's mode is held by the simulator, as Modelica's ideal diode is: it turns off where
 its current falls through 0 and on where its blocking voltage rises through Vf
 (symbols.ConductionDefinition, csrc/solvers.c SK_DIODE), and a start with the diode
-blocking above Vf (an instant charge: an impulse) stops with a message. This is done for
-one ideal diode; with several (a bridge, whose diodes turn on in pairs) such a mode is
-refused by name (:func:`_refuse_following`).
+blocking above Vf (an instant charge: an impulse) stops with a message. A bridge's diodes
+turn on and off in pairs: with all four blocking the source's ends have no path to
+ground, and their potentials are the limit of equal leakage across the blocking diodes
+(:func:`_floating`), so that each of a pair sees half the gap; the first of a pair to
+cross switches, and the simulator settles its partner at the same instant.
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ import sympy as sp
 from ...errors import ModelError
 from ...switched import Element, join_modes
 from ...symbols import Input, t
-from .electrical import Capacitor, CurrentSource, VoltageSource, _Drop, _Switching
+from .electrical import Capacitor, CurrentSource, Resistor, VoltageSource, _Drop, _Switching
 from .parts import GROUND
 
 #: above this many ideal elements the 2^k mode netlists are too many to derive
@@ -130,12 +132,15 @@ def switched_model(net, outputs, states):
     for combo in itertools.product((True, False), repeat=len(ideal)):
         on = dict(zip(ideal, combo, strict=True))
         try:
-            modes[combo] = _mode_model(_build(net, on), ideal, on, names)
+            try:
+                modes[combo] = _mode_model(_build(net, on), ideal, on, names)
+            except ModelError as exc:
+                leaky = _floating(net, on, exc, ideal, names)
+                if leaky is None:
+                    raise
+                modes[combo] = leaky
         except ModelError as exc:
-            several = sum(1 for p in ideal if getattr(p, "control", None) is None) > 1
-            if several:
-                _refuse_following(net, on, exc)
-            following = None if several else _following(net, on, exc, ideal, names)
+            following = _following(net, on, exc, ideal, names)
             if following is not None:
                 modes[combo] = following
                 held = True
@@ -145,6 +150,44 @@ def switched_model(net, outputs, states):
                 for p in ideal]
     model = join_modes(net.name, elements, modes, failed, [n for n, _ in names], held=held)
     return model if states is None else model.in_states(states)
+
+
+def _floating(net, on: dict, exc: ModelError, ideal, names):
+    """The mode in which blocking ideal diodes leave nodes with no path to ground (a
+    bridge with every diode blocking: the source's two ends float), or None. Their
+    potentials, and so the blocking diodes' voltages, are those of the limit of equal
+    leakage conductances G -> 0 across the diodes that reach those nodes (the ideal diode
+    as the limit Roff -> oo of a resistive one): each law and output is formed with
+    resistors 1/G there and taken at G = 0 (a rational function of G, finite there, or the
+    mode stays a failed one). The bridge's four diodes then each see half the gap between
+    the source and the capacitor, so that a pair reaches Vf together."""
+    floating = set(getattr(exc, "floating", ()) or ())
+    if not floating:
+        return None
+    G = sp.Dummy("G", positive=True)
+    leaks = {p: Resistor(1 / G, *p.nodes()[:2], name=p.name) for p in ideal
+             if not on[p] and getattr(p, "control", None) is None and p.Roff == sp.oo
+             and set(p.nodes()) & floating}
+    if not leaks:
+        return None
+    try:
+        model = _mode_model(_build(net, on, leaks), ideal, on, names)
+    except ModelError:
+        return None
+
+    def at_zero(e):
+        num, den = sp.fraction(sp.cancel(sp.together(sp.sympify(e))))
+        den0 = den.subs(G, 0)
+        if den0 == 0:
+            raise ZeroDivisionError
+        return sp.cancel(num.subs(G, 0) / den0)
+
+    try:
+        f = [at_zero(e) for e in model.f]
+        outs = {k: at_zero(e) for k, e in model.outputs.items()}
+    except ZeroDivisionError:
+        return None
+    return type(model)(f, list(model.states), outputs=outs)
 
 
 def _varying_sources(loop) -> list:
@@ -214,39 +257,6 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
     outs[f"{cap.name}.energy"] = cap.value * g**2 / 2
     return type(model)([sp.sympify(e).xreplace(fill) for e in model.f], list(model.states),
                        outputs=outs)
-
-
-def _refuse_following(net, on: dict, exc: ModelError) -> None:
-    """Refuse, by name, a mode in which ideal elements put a capacitor across a source
-    that varies (an input, or t) in a circuit of several ideal diodes (a bridge). Such a
-    mode is entered in normal operation (the bridge's diodes conducting in pairs while
-    the source rises above the capacitor), so leaving it out would make the model NaN
-    there; and with the capacitor following the source, only held diode modes can say
-    which side the state is on (see :func:`_following`), which are formed here for one
-    diode: in a bridge two diodes turn on together, a change of the held combination that
-    no single diode's mode can make (with every diode blocking, the node between them
-    has no potential). A loop of capacitors with constant sources only (a closed switch
-    across a capacitor) is left to the joined model, whose other modes may never need it."""
-    loop = getattr(exc, "loop", None)
-    if not loop:
-        return
-    varying = _varying_sources(loop)
-    # (the loop holds the parts of the mode's netlist, which keep the elements' names)
-    closed = [p for p in on if on[p] and p.name in {q.name for q in loop}]
-    if not varying or not closed:
-        return
-    caps = [p.name for p in loop if isinstance(p, Capacitor)]
-    src = varying[0]
-    raise ModelError(
-        f"{net.name}: with {_label(on)}, the ideal {', '.join(p.name for p in closed)} "
-        f"{'puts' if len(closed) == 1 else 'put'} {', '.join(caps)} across the source "
-        f"{src.name} (the loop "
-        f"{', '.join(p.name for p in loop)}): the capacitor voltage would follow "
-        f"{src.value} and its charging current need d({src.value})/dt, with the diodes' "
-        "modes held, which the ideal switched model does for one diode only; give the "
-        "source an internal resistance (a ds.Resistor in series with it) or the elements "
-        "a finite Ron and Roff (resistive switching)") from exc
-
 
 
 def _output_names(outputs) -> list[tuple[str, str]]:

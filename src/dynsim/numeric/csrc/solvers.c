@@ -1446,6 +1446,49 @@ static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double
  * by decide_surface. Returns nonzero when a motion cannot be decided (the report names
  * the surface). fbuf is NX of scratch. */
 #if NG > 0
+/* The ideal diodes' held modes made consistent at t (after one of them, `keep`, switched
+ * at a crossing, or at the start: keep = -1), other diodes as complementarity asks with
+ * the modes just set: a blocking diode whose voltage v - Vf is above 0, or at 0 to the
+ * run's resolution and rising, conducts; a conducting one whose current is below 0, or
+ * at 0 and not rising while its blocking voltage would be at most 0, blocks. A bridge's
+ * diodes switch in pairs: the first of a pair is the crossing, its partner follows here
+ * at the same instant (its voltage or current is 0 there, by the circuit's symmetry). */
+static void settle_diodes(Ctx *c, double t, const double *x, double *fbuf, int keep) {
+#if NG > 0
+    int done[NGA] = {0};  /* each diode changes once here: at a double zero (a turn-off,
+                           * current and voltage both 0) the rates are rounding */
+    for (int pass = 0; pass < 2 * NG; pass++) {
+        int changed = 0;
+        for (int k = 0; k < NG; k++) {
+            if (SKIND[k] != SK_DIODE || k == keep || done[k]) continue;
+            double g[NGA], sr[NGA];
+            eval_surfaces(c, t, x, g);
+            double tol = 100 * gap_tolerance(c, t, x, k, fbuf), rate = 0.0;
+            if (fabs(g[k]) <= tol && rhs(c, t, x, fbuf) == ST_OK) {
+                surface_rates(c, t, x, fbuf, sr);
+                rate = sr[k];
+            }
+            int flip = 0;
+            if (c->m[k] < 0) flip = g[k] > tol || (g[k] >= -tol && rate > 0);
+            else if (g[k] < -tol) flip = 1;
+            else if (g[k] <= tol && rate <= 0) {
+                c->m[k] = -1.0;
+                eval_surfaces(c, t, x, g);
+                flip = g[k] <= 100 * gap_tolerance(c, t, x, k, fbuf);
+                c->m[k] = 1.0;
+            }
+            if (flip) {
+                c->m[k] = -c->m[k]; changed = 1; done[k] = 1;
+                if (t > c->t0) (void)record_event(c->run, t, k, x, x);  /* (a switch) */
+            }
+        }
+        if (!changed) break;
+    }
+#else
+    (void)c; (void)t; (void)x; (void)fbuf; (void)keep;
+#endif
+}
+
 static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     double g[NGA];
     int was[NGA], before[NGA], undecided = 0;
@@ -1591,6 +1634,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
         }
     }
+    settle_diodes(c, t, x, fbuf, -1);
     /* sliding motions begun or ended here (at an input jump, after a reset) are listed */
     if (t > c->t0)
         for (int k = 0; k < NG; k++)
@@ -2097,6 +2141,9 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                     /* the rates at the crossing decide where they are clear, else the side
                      * it crossed to */
                     if (!decided || c->m[ev_k] == 0.0) slide_off(c, ev_k, crossed_to);
+#if NG > 0
+                    if (SKIND[ev_k] == SK_DIODE) settle_diodes(c, te, xb, w->ff, ev_k);
+#endif
                     if (!st) st = record_event(r, te, ev_k, xb, xa);
                     follow_nested(c, te, xb);
                     /* the crossing changed the laws: a surface the state slides on or
