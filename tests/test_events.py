@@ -168,3 +168,22 @@ def test_a_terminal_event_on_a_switching_surface_stops_the_run_there(coulomb_blo
     res = ss.simulate(6.0, x0={x: 0.0, "x_dot": 1.0}, inputs={F: 0.0}, params={m: 1, k: 0.5},
                       events=[stop])
     assert res.status == "terminal event" and res.t[-1] == pytest.approx(2.0, abs=1e-9)
+
+
+def test_an_event_an_input_jump_carries_across_zero_fires_at_the_edge():
+    """g = u - 1/2 with u a step from 0 to 1 at t = 0.5 never passes through 0 inside a
+    step: it jumps across it at the breakpoint. It fires there (it was missed, status ok);
+    with direction +1 and a reset x := 0 on a pulse, once per rising edge."""
+    x = sp.Symbol("x", real=True)
+    u = ds.inputs("u")
+    ss = ds.StateSpace([sp.Integer(1)], [x], [u])
+    stop = ds.Event(u - sp.Rational(1, 2), terminal=True)
+    res = ss.simulate(1.0, x0={x: 0.0}, inputs={u: ds.signals.step(1.0, at=0.5)},
+                      events=[stop])
+    assert res.status == "terminal event" and res.t[-1] == 0.5
+    assert [e.t for e in res.events] == [0.5] and res["x"][-1] == pytest.approx(0.5)
+    rising = ds.Event(u - sp.Rational(1, 2), direction=1, reset={x: 0})
+    res = ss.simulate(1.05, x0={x: 0.0}, events=[rising],
+                      inputs={u: ds.signals.pulse(1.0, period=0.25, duty=0.5, at=0.1)})
+    assert [e.t for e in res.events] == pytest.approx([0.1, 0.35, 0.6, 0.85], abs=1e-12)
+    assert res["x"][-1] == pytest.approx(1.05 - 0.85, abs=1e-12)

@@ -2205,6 +2205,27 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         int sampled = NSAMPLE > 0 && w->t >= c->sample_t && w->t < t1;
         if (sampled) next_sample(c, w->t);
         if (new_segment) enter_segment(c, r, &ib, w->t, t1);
+        if (new_segment && !fired && NG_ALL > NG) {
+            /* a user event whose function an input's jump carries across 0 (u - 1/2 at a
+             * step of u from 0 to 1): it fires at the breakpoint, its left limit the step's
+             * end value, its right limit under the new segment's inputs */
+            double g_right[NGA];
+            int terminal_here = 0;
+            eval_events(c, w->t, w->x, g_right);
+            for (int j = NG; j < NG_ALL && !st; j++) {
+                if (!crossed(w->g_old[j], g_right[j], c->run->ev_dir[j - NG])) continue;
+                double u[NU + 1];
+                memcpy(w->probe, w->x, sizeof(double) * NX);
+                eval_inputs(c, w->t, u);
+                model_reset(j - NG, w->t, w->x, u, c->p, c->m);
+                st = record_event(r, w->t, j, w->probe, w->x);
+                if (!st && memcmp(w->probe, w->x, sizeof(double) * NX) != 0)
+                    st = record(c, w->t, w->x);
+                terminal_here |= r->ev_terminal[j - NG];
+            }
+            if (st) { fail(r, w, st); break; }
+            if (terminal_here) { r->status = ST_TERMINAL; r->t_fail = w->t; break; }
+        }
         if (sampled) {
             st = apply_sample(c, w);
             if (st) { fail(r, w, st); break; }
