@@ -202,7 +202,6 @@ def extreme(ss, x0, inputs, params, t, y, pick) -> float:
     return float(pick(res[ss.state_names[0]]))
 
 
-@pytest.mark.slow  # the 16-mode resistive bridge compiles for a minute on a cold cache
 @settings(max_examples=10, deadline=None)
 @given(R=st.floats(1.0, 1e6), RC=st.floats(0.004, 2.0), Vp=st.floats(1.0, 400.0),
        method=st.sampled_from(["auto", "Radau", "DOP853"]))
@@ -233,6 +232,7 @@ def test_the_ideal_bridge_with_a_capacitor_filter_has_the_closed_form_ripple(R, 
         [True, False] * (len(sw) // 4) + [True] * (len(sw) // 2 % 2)
 
 
+@pytest.mark.slow  # the 16-mode resistive bridge compiles for a minute on a cold cache
 @pytest.mark.xfail(raises=(ds.SimulationError, ds.ModelError), strict=False, reason=(
     "known defect, recorded on issue 24: over the source's period (the period check now "
     "refuses T = 0.01, half of it), one of the Ron values stops, failing closed, with "
