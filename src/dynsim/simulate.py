@@ -1315,7 +1315,7 @@ def _watching_step(code, signals: dict, opts: Options) -> float:
     diode blocks) lets the step outgrow the period of the sine that brings the diode on
     again, and a crossing and its return within one step are not seen."""
     h = opts.max_step or 0.0
-    for j in getattr(code, "watched_inputs", ()):
+    for j in code.watched_inputs:
         sig = signals.get(j)
         period = None if sig is None else sig.period_after(opts.t0)
         if period and math.isfinite(period):

@@ -349,11 +349,7 @@ def _held_law(rows, weights, impossible):
     one is 1); divided by 1 - sum W over the combinations that cannot be formed, exactly
     1 (x / 1 = x in floating point) unless the held modes are in one of those, where the
     law is infinite and the run stops (a diode that would short a source)."""
-    n = len(rows[0])
-    # a component equal in every row is that value (one component keeps the guard)
-    same = [all(sp.simplify(r[k] - rows[0][k]) == 0 for r in rows[1:]) for k in range(n)]
-    if all(same):
-        same[0] = False
+    n, same = len(rows[0]), _same_in_every_row(rows)
     guard = 1 - sum(impossible, sp.S.Zero)
     return [rows[0][k] if same[k] else
             sum((w * r[k] for w, r in zip(weights, rows, strict=True)), sp.S.Zero) / guard
@@ -385,14 +381,22 @@ def _consistent(elements, di, combo, law, out):
     return sp.And(*terms)
 
 
+def _same_in_every_row(rows) -> list[bool]:
+    """Per component, whether it is equal in every row (such a component is that value,
+    not a law per mode), all but the first when every one is: one component keeps the
+    guard against a state in no formed mode."""
+    same = [all(sp.simplify(r[k] - rows[0][k]) == 0 for r in rows[1:])
+            for k in range(len(rows[0]))]
+    if all(same):
+        same[0] = False
+    return same
+
+
 def _piecewise(rows, conds):
     """Per component, Piecewise((row_c, cond_c), ..., (nan, True)); a component equal in
     every row is no Piecewise (one component keeps the guard, so that a state outside
     every condition still has no law)."""
-    n = len(rows[0])
-    same = [all(sp.simplify(r[k] - rows[0][k]) == 0 for r in rows[1:]) for k in range(n)]
-    if all(same):
-        same[0] = False
+    n, same = len(rows[0]), _same_in_every_row(rows)
     return [rows[0][k] if same[k] else
             sp.Piecewise(*[(r[k], c) for r, c in zip(rows, conds, strict=True)],
                          (sp.nan, True), evaluate=False)

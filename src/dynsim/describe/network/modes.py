@@ -53,7 +53,7 @@ from collections.abc import Mapping
 import sympy as sp
 
 from ...errors import ModelError
-from ...switched import Element, join_modes
+from ...switched import Element, dependent_rate, join_modes
 from ...symbols import Input, t
 from .electrical import Capacitor, CurrentSource, Resistor, VoltageSource, _Drop, _Switching
 from .parts import GROUND
@@ -248,10 +248,7 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
             f"{net.name}: with {_label(on)}, {cap.name}'s voltage would follow {g}, which "
             "holds the circuit's states: give the capacitor a series resistance (its "
             "ESR)") from exc
-    rate = sp.diff(g, t) + sum((sp.diff(g, u) * Input(f"{u.name}_dot")
-                                for u in sorted(g.free_symbols, key=str)
-                                if isinstance(u, Input)), sp.S.Zero)
-    fill = {current: cap.value * rate}
+    fill = {current: cap.value * dependent_rate(g, model)}  # (g holds no state)
     outs = {k: sp.sympify(e).xreplace(fill) for k, e in model.outputs.items()}
     outs[f"{cap.name}.q"] = cap.value * g
     outs[f"{cap.name}.energy"] = cap.value * g**2 / 2

@@ -1696,6 +1696,17 @@ static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int 
     return fabs(change) > noise && side == came_from;
 }
 
+/* User event j fires at t on the state x: its reset applied to x (w->probe keeps the state
+ * before it), the event recorded, and *terminal set if it ends the run. */
+static int fire_user_event(Ctx *c, Work *w, int j, double t, double *x, int *terminal) {
+    double u[NU + 1];
+    memcpy(w->probe, x, sizeof(double) * NX);
+    eval_inputs(c, t, u);
+    model_reset(j - NG, t, x, u, c->p, c->m);
+    *terminal |= c->run->ev_terminal[j - NG];
+    return record_event(c->run, t, j, w->probe, x);
+}
+
 /* ---------------------------------------------------------------- driver ---------------- */
 static int restart(Ctx *c, Work *w) {
     int st = rhs(c, w->t, w->x, w->f);
@@ -2170,12 +2181,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
                 if (j != ev_k && (j == was_armed
                                   || !crossed(w->g_old[j], gb[j], c->run->ev_dir[j - NG])))
                     continue;
-                double u[NU + 1];
-                memcpy(w->probe, xa, sizeof(double) * NX);
-                eval_inputs(c, te, u);
-                model_reset(j - NG, te, xa, u, c->p, c->m);
-                st = record_event(r, te, j, w->probe, xa);
-                terminal |= r->ev_terminal[j - NG];
+                st = fire_user_event(c, w, j, te, xa, &terminal);
             }
             w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
             if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(c, te, xa);
@@ -2214,14 +2220,9 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             eval_events(c, w->t, w->x, g_right);
             for (int j = NG; j < NG_ALL && !st; j++) {
                 if (!crossed(w->g_old[j], g_right[j], c->run->ev_dir[j - NG])) continue;
-                double u[NU + 1];
-                memcpy(w->probe, w->x, sizeof(double) * NX);
-                eval_inputs(c, w->t, u);
-                model_reset(j - NG, w->t, w->x, u, c->p, c->m);
-                st = record_event(r, w->t, j, w->probe, w->x);
+                st = fire_user_event(c, w, j, w->t, w->x, &terminal_here);
                 if (!st && memcmp(w->probe, w->x, sizeof(double) * NX) != 0)
                     st = record(c, w->t, w->x);
-                terminal_here |= r->ev_terminal[j - NG];
             }
             if (st) { fail(r, w, st); break; }
             if (terminal_here) { r->status = ST_TERMINAL; r->t_fail = w->t; break; }
