@@ -30,6 +30,11 @@ class Event:
     resolution) are all recorded, their resets applied in the order of ``events``, each to
     the state the previous left. An event at t_end itself is listed, and its reset applied
     to the final state, whichever method runs.
+
+    at_start: the event also fires at the start of a run where ``expression`` is > 0 there
+    (with the inputs' right limits at t0), as if it had just crossed: a switch closed from
+    the start joins its capacitors at t0. It is recorded only where its reset moves the
+    state.
     """
 
     expression: sp.Expr
@@ -37,6 +42,7 @@ class Event:
     terminal: bool = False
     reset: Mapping | None = None
     name: str | None = None
+    at_start: bool = False
     _key: tuple = field(default=(), compare=False, repr=False)
 
     def __post_init__(self):
@@ -52,6 +58,12 @@ class Event:
         if not isinstance(self.terminal, bool | np.bool_) and self.terminal not in (0, 1):
             raise ValueError(f"Event terminal must be True or False, not {self.terminal!r}")
         object.__setattr__(self, "terminal", bool(self.terminal))
+        if not isinstance(self.at_start, bool | np.bool_) and self.at_start not in (0, 1):
+            raise ValueError(f"Event at_start must be True or False, not {self.at_start!r}")
+        object.__setattr__(self, "at_start", bool(self.at_start))
+        if self.at_start and self.terminal:
+            raise ValueError("an Event with at_start=True cannot be terminal: it would end the "
+                             "run where it begins")
         for key, value in (self.reset or {}).items():
             v = sp.sympify(value)
             if v.is_number and not (v.is_finite and v.is_real):
@@ -66,7 +78,8 @@ class Event:
 
     def key(self) -> tuple:
         reset = tuple(sorted((str(k), str(v)) for k, v in (self.reset or {}).items()))
-        return (str(self.expression), self.direction, bool(self.terminal), reset)
+        return (str(self.expression), self.direction, bool(self.terminal), reset,
+                self.at_start)
 
 
 @dataclass(frozen=True)

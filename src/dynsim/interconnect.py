@@ -25,6 +25,7 @@ from numbers import Number
 import sympy as sp
 
 from .errors import ModelError
+from .events import Event
 from .model import contract_of, system_name
 from .statespace import StateSpace
 from .symbols import Input
@@ -233,6 +234,7 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
         return sp.sympify(e).xreplace({s.inputs[u]: values[(s.name, u)] for u in s.inputs})
 
     states, E_rows, phi, offset, updates, periods = [], [], [], 0, {}, {}
+    events = []
     total = sum(len(s.ss.states) for s in sysmap.values())
     if total == 0:
         raise ModelError("the interconnection has no states: every system is static; "
@@ -250,6 +252,10 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
         phi += [closed(s, model.table.to_sympy(p)) for p in model.phi]
         states += list(s.ss.states)
         offset += n
+        for ev in model.events:  # its own events (a switch joining capacitors), closed too
+            events.append(Event(closed(s, ev.expression), ev.direction, ev.terminal,
+                                {k: closed(s, v) for k, v in ev.reset.items()}
+                                if ev.reset else None, f"{s.name}: {ev.label}", ev.at_start))
         if model.samples:  # a sampled controller: its updates read the connected signals
             periods[s.name] = model.sample_time
             for k, v in model.samples:
@@ -261,7 +267,8 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
                          "clock: sample every controller at the same period")
     return StateSpace.from_implicit(E_rows, phi, states, inputs=new_inputs, outputs=outs,
                                     name=name, updates=updates or None,
-                                    sample_time=next(iter(periods.values()), None))
+                                    sample_time=next(iter(periods.values()), None),
+                                    events=events)
 
 
 def _outputs(sysmap, outputs, closed, values) -> dict:

@@ -82,6 +82,9 @@ class ImplicitModel:
     # rates in phi are 0); empty for a continuous model
     samples: tuple = ()
     sample_time: float | None = None
+    # events the model itself carries (dynsim.Event, in the user's symbols), fired in every
+    # run besides the run's own: a switch that joins charged capacitors shares their charge
+    events: tuple = ()
     # derived artefacts (the compiled library, ...) keyed by their maker; not model content
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -139,8 +142,14 @@ class ImplicitModel:
                 if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
                     found.append(user)
             # the parameters of what the simulator holds (a stop's restitution, a relay's
-            # thresholds) are the model's too
+            # thresholds) and of the model's own events are the model's too
             states = {str(x) for x in self.states} | set(self.state_names)
+            for ev in self.events:
+                for e in [ev.expression, *(ev.reset or {}).values()]:
+                    found += [s for s in sp.sympify(e).free_symbols
+                              if isinstance(s, sp.Symbol) and s != t and s not in found
+                              and not isinstance(s, Input | Multiplier | Held)
+                              and s.name not in states]
             for h in [p for p in found if isinstance(p, Held) and p.held is not None]:
                 for v in vars(h.held).values():
                     if isinstance(v, sp.Basic):

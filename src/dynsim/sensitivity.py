@@ -106,6 +106,10 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
     if model.contract.samples:
         raise ModelError("sensitivities of a model with sampled (discrete) states are not "
                          "available: the samples' updates are not differentiated")
+    if model.events:
+        raise ModelError("sensitivities of a model with events of its own ("
+                         f"{', '.join(e.label for e in model.events)}) are not available: the "
+                         "jumps of its state are not differentiated")
     surfaces = model.contract.switching_surfaces
     if surfaces:
         first = text(model.contract.table.to_sympy(surfaces[0]))

@@ -587,12 +587,14 @@ def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
 
 
 def _events(model, events) -> list[Event]:
-    """The events as a list (one Event alone is accepted), their reset keys checked."""
+    """The model's own events (ImplicitModel.events) and the run's (a list, or one Event
+    alone), their reset keys checked."""
+    own = list(getattr(model, "events", ()))
     if events is None:
-        return []
+        events = []
     if isinstance(events, Event):
         events = [events]
-    events = list(events)
+    events = own + [ev for ev in events if ev not in own]  # (a rerun passes them again)
     for ev in events:
         if not isinstance(ev, Event):
             raise ModelError(f"events must be ds.Event objects; got {ev!r}")
@@ -606,6 +608,13 @@ def _events(model, events) -> list[Event]:
                     f"itself or by its name as a string, '{key.name}'"
                 )
     return events
+
+
+def _whose(model) -> str:
+    """', and the model carries events of its own (...)' where it does."""
+    own = list(getattr(model, "events", ()))
+    return (f", and the model carries events of its own ({', '.join(e.label for e in own)})"
+            if own else "")
 
 
 def _signals(model, inputs, span: tuple[float, float] = (-math.inf, math.inf)) -> dict:
@@ -1085,7 +1094,8 @@ def _simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
     t_start = time.perf_counter()
     if events:
         raise ModelError("method='expm' takes no events (it steps from input edge to input "
-                         "edge, exactly): use method='auto' for a run with events")
+                         f"edge, exactly){_whose(model)}: use method='auto' for a run with "
+                         "events")
     t0, t1 = _span(t_span)
     te = _t_eval(t_eval, t0, t1)
     signals = _signals(model, inputs, (t0, t1))
@@ -1155,8 +1165,8 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
     if not (math.isfinite(h) and h > 0):
         raise ModelError(f"step must be a finite positive number, not {step!r}")
     if events:
-        raise ModelError(f"method={name!r} has no event location: its steps are uniform; use "
-                         "an adaptive method for events")
+        raise ModelError(f"method={name!r} has no event location: its steps are uniform"
+                         f"{_whose(model)}; use an adaptive method for events")
     refuse_sampled(model, f"method={name!r}")
     opts = _options(model, t_span, 1e-6, atol, "RK45", t_eval, max_steps, None, None)
     signals = _signals(model, inputs, (opts.t0, opts.t1))

@@ -28,6 +28,7 @@ from . import steady as _steady
 from . import units as _units
 from .algebra import SymbolTable, display_name, on_best_backend, refuse_nonfinite
 from .errors import ModelError
+from .events import Event
 from .model import ImplicitModel, refuse_sampled, state_name, system_name
 from .printing import Printable, latex, latex_name, text
 from .sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
@@ -50,14 +51,15 @@ class StateSpace(Printable):
     units: Mapping[str, str] = {}
 
     def __init__(self, f: Sequence, states: Sequence, inputs: Sequence = (), outputs=None,
-                 name: str | None = None):
+                 name: str | None = None, events: Sequence = ()):
         self._build(None, f, states, inputs, outputs, "f")
+        self._events = _own_events(events, self)
         self.name = system_name(name)
 
     @classmethod
     def from_implicit(cls, E, phi: Sequence, states: Sequence, inputs: Sequence = (),
                       outputs=None, name: str | None = None, updates: Mapping | None = None,
-                      sample_time: float | None = None) -> StateSpace:
+                      sample_time: float | None = None, events: Sequence = ()) -> StateSpace:
         """A model written in descriptor form, E(x, t) x' = phi(x, u, t), with E square and
         nonsingular (checked at random points): a mass matrix, a coupled block, or the
         block-diagonal E of an interconnection. E is a matrix or a list of rows, ``phi``
@@ -69,8 +71,16 @@ class StateSpace(Printable):
         be 0. See :func:`dynsim.sampled.Discrete`."""
         ss = cls.__new__(cls)
         ss._build(E, phi, states, inputs, outputs, "phi", updates, sample_time)
+        ss._events = _own_events(events, ss)
         ss.name = system_name(name)
         return ss
+
+    @property
+    def events(self) -> tuple:
+        """The events the model itself carries (``events=``, dynsim.Event), fired in every
+        simulation besides the run's own: where an ideal switch joins charged capacitors,
+        their charge is shared at its closing (describe/network/modes.py)."""
+        return self.__dict__.get("_events", ())
 
     def __getstate__(self):
         """What a saved model holds: everything but this process's compiled code, plus the
@@ -380,6 +390,7 @@ class StateSpace(Printable):
             outputs=outputs, invariants=tuple(self._invariants),
             samples=self.__dict__.get("_samples", ()),
             sample_time=self.__dict__.get("_sample_time"),
+            events=self.events,
         )
 
     @property
@@ -519,6 +530,7 @@ class StateSpace(Printable):
                    [self._rates[k] for k in keep], E, phi, self.inputs, spec,
                    self._algebraic, coordinates=self._coordinates,
                    invariants=self._invariants)
+        new._events = _kept_events(self.events, [self.states[k] for k in dropped])
         new.name = self.name
         return new
 
@@ -562,6 +574,10 @@ class StateSpace(Printable):
         new._g = {k: e.subs(vals) for k, e in self._g.items()}
         new._invariants = [h.subs(vals) for h in self._invariants]
         new._samples = tuple((i, v.subs(vals)) for i, v in self.__dict__.get("_samples", ()))
+        new._events = tuple(Event(ev.expression.subs(vals), ev.direction, ev.terminal,
+                                  {k: sp.sympify(v).subs(vals) for k, v in ev.reset.items()}
+                                  if ev.reset else ev.reset, ev.name, ev.at_start)
+                            for ev in self.events)
         return new
 
     def _numeric_rates(self, values: Mapping) -> np.ndarray | None:
@@ -650,6 +666,12 @@ class StateSpace(Printable):
                 lines.append(f"  y[{name}] = {text(e)}")
         for h in self._invariants:  # what the states must satisfy (multiplier models)
             lines.append(f"  constraint: {text(self.table.to_sympy(h))} = 0")
+        for ev in self.events:  # the jumps the model carries
+            how = {1: "rises through 0", -1: "falls through 0", 0: "crosses 0"}[ev.direction]
+            sets = "; ".join(f"{state_name(k) if not isinstance(k, str) else k} <- {text(v)}"
+                             for k, v in (ev.reset or {}).items())
+            lines.append(f"  event {ev.label}: where {text(ev.expression)} {how}"
+                         + (f", {sets}" if sets else ""))
         return "\n".join(lines)
 
     def _repr_latex_(self) -> str:
@@ -690,6 +712,35 @@ def _known_options(options: Mapping, fn) -> None:
             hint = f"; instead of {name}= use {_SOLVE_IVP[name]}" if name in _SOLVE_IVP else ""
             raise ModelError(f"{fn.__name__}() has no option {name!r}{hint}; its options "
                              f"are {', '.join(known)}")
+
+
+def _own_events(events, model) -> tuple:
+    """``events=`` of a model, checked: dynsim.Event objects whose resets set its states."""
+    out = tuple([events] if isinstance(events, Event) else (events or ()))
+    for ev in out:
+        if not isinstance(ev, Event):
+            raise ModelError(f"events= takes dynsim.Event objects; got {ev!r}")
+        for key in ev.reset or {}:
+            if key not in model.states and str(key) not in model.state_names:
+                raise ModelError(f"the reset of event {ev.label} sets {key}, which is not a "
+                                 f"state of the model ({', '.join(model.state_names)})")
+    return out
+
+
+def _kept_events(events, dropped) -> tuple:
+    """The model's own events on a subset of its states: a reset of a dropped state is
+    dropped with it; an event that reads a dropped state is refused by name."""
+    out = []
+    for ev in events:
+        reset = {k: v for k, v in (ev.reset or {}).items() if k not in dropped}
+        for x in dropped:
+            if ev.expression.has(x) or any(sp.sympify(v).has(x) for v in reset.values()):
+                raise ModelError(
+                    f"state {state_name(x)} cannot be dropped: the model's own event "
+                    f"{ev.label} reads it; keep it among the states")
+        out.append(Event(ev.expression, ev.direction, ev.terminal, reset or None, ev.name,
+                         ev.at_start))
+    return tuple(out)
 
 
 def _first_order(f, states, coords, backend):
@@ -1101,4 +1152,15 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
         for name, e in ss._g.items():
             outputs[name] = rewrite(ss.table.to_sympy(e).xreplace(to_X),
                                     f"output {name}").xreplace(back)
-    return StateSpace(f, Z, ss.inputs, outputs=outputs)
+    events = []
+    for ev in ss.events:  # z+ = h(x+): each new state at the reset's values of the old
+        what = f"the model's own event {ev.label}"
+        after = {}
+        for key, value in (ev.reset or {}).items():
+            k = atoms.index(key) if key in atoms else ss.state_names.index(str(key))
+            after[X[k]] = sp.sympify(value).xreplace(to_X)
+        reset = {z: rewrite(h.xreplace(after), f"the reset of {what}").xreplace(back)
+                 for z, h in zip(Z, H, strict=True) if h.free_symbols & set(after)}
+        events.append(Event(rewrite(ev.expression.xreplace(to_X), what).xreplace(back),
+                            ev.direction, ev.terminal, reset or None, ev.name, ev.at_start))
+    return StateSpace(f, Z, ss.inputs, outputs=outputs, events=events)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .errors import ModelError
+from .events import Event
 from .statespace import StateSpace
 from .symbols import ConductionDefinition, Held, Input, t
 
@@ -83,6 +84,13 @@ def average(model: StateSpace, switch, duty, outputs=None) -> StateSpace:
     if s not in list(model.inputs):
         raise ModelError(f"average: {switch!r} is not an input of the model; its inputs are "
                          f"{', '.join(map(str, model.inputs)) or 'none'}")
+    if model.events:
+        own = ", ".join(e.label for e in model.events)
+        raise ModelError(
+            f"average: the model carries events of its own ({own}): its state jumps "
+            "where a switch closes (charge shared between "
+            "capacitors), a loss that replacing the switching function by its mean leaves "
+            "out; simulate the switched model, or give the switch Ron > 0")
     d = sp.sympify(duty)
     if d.is_number and not (0 <= d <= 1):
         raise ModelError(f"average: duty = {d} must be within [0, 1]")
@@ -204,7 +212,7 @@ def dependent_rate(g, model: StateSpace) -> sp.Expr:
 
 
 def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
-               outputs: list[str], held: bool = False) -> StateSpace:
+               outputs: list[str], held: bool = False, project=None) -> StateSpace:
     """One model from the state spaces of every mode of ideal switching elements
     (describe/network/modes.py states the rules).
 
@@ -217,7 +225,14 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
 
     ``held``: the diodes' modes are held by the simulator (:func:`_held_diodes`) instead of
     read off the state, as they must be where a mode fixes a capacitor voltage to a
-    source (a rectifier's diode conducting into its filter capacitor)."""
+    source (a rectifier's diode conducting into its filter capacitor).
+
+    ``project``: combination, union state symbols by name -> the state just after its
+    closed switches closed, {name: expression in the states just before} (a switch that
+    joins charged capacitors shares their charge), or None where none applies. A switch
+    mode that fixes states the other modes leave free is entered by that jump: each switch
+    closing carries an event (:func:`_closing_events`); without one it is refused, an
+    impulse."""
     if not modes:
         raise ModelError(f"{network}: {next(iter(failed.values()))}")
     order, syms = [], {}
@@ -250,6 +265,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                                  f"{elements[j].modes[0 if on else 1]}: {why}")
     names = list(outputs)
     total = [sp.S.Zero] * (len(order) + len(names))
+    entered: dict = {}  # switch mode -> the state just after entering it (a jump)
     flags = _held_diodes(network, elements, di, sw, law, out) if held and di else None
     for sigma in itertools.product((True, False), repeat=len(sw)):
         group = [c for c in itertools.product((True, False), repeat=len(elements))
@@ -261,6 +277,11 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
         fixed = set(order) - set().union(*(free[c] for c in ok))
         elsewhere = set().union(*(free[c] for c in law if c not in group))
         jump = [n for n in order if n in fixed and n in elsewhere]
+        if jump:
+            after = _jumped(network, project, ok, label, jump, out, syms)
+            if after is not None:
+                entered[sigma] = after
+                jump = []
         if jump:
             n = jump[0]
             raise ModelError(
@@ -301,7 +322,72 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                    for u in sorted(sp.sympify(e).free_symbols, key=str) if isinstance(u, Input)]
     inputs += [u for e in total for u in sorted(sp.sympify(e).free_symbols, key=str)
                if isinstance(u, Input)]
-    return StateSpace(total[:len(order)], states, list(dict.fromkeys(inputs)), outputs=outs)
+    return StateSpace(total[:len(order)], states, list(dict.fromkeys(inputs)), outputs=outs,
+                      events=_closing_events(elements, sw, entered, syms))
+
+
+def _jumped(network: str, project, ok: list, label: str, jump: list, out: dict,
+            syms: dict) -> dict | None:
+    """The state just after entering a switch mode whose states ``jump`` the other modes
+    leave free, {name: expression in the state just before}, the same for every
+    consistent diode combination ``ok`` of it and on its constraints x_D = g(x_I) (checked
+    exactly), or None where ``project`` gives none (an impulse: refused by the caller)."""
+    if project is None:
+        return None
+    found = None
+    for c in ok:
+        after = project(c, syms)
+        if after is None or not set(jump) <= set(after):
+            return None
+        if found is not None and any(sp.simplify(found.get(n, syms[n]) - after.get(n, syms[n]))
+                                     != 0 for n in set(found) | set(after)):
+            raise ModelError(
+                f"{network}: with {label}, the state just after the switches close depends "
+                "on the diodes' modes at that instant, which the ideal switched model does not "
+                "decide; give a capacitor a series resistance (its ESR) or the switch Ron > 0")
+        found = after
+    at = {syms[n]: e for n, e in found.items()}
+    for c in ok:
+        for n in jump:
+            miss = sp.simplify(found[n] - sp.sympify(out[c][n]).xreplace(at))
+            if miss != 0:
+                raise ModelError(
+                    f"{network}: with {label}, the state just after the switches close misses "
+                    f"the mode's constraint {n} = {out[c][n]} by {miss}: the jump cannot be "
+                    "formed; give the switch Ron > 0")
+    return found
+
+
+def _closing_events(elements, sw: list, entered: dict, syms: dict) -> list:
+    """One event per switch whose closing enters a mode with a jump (``entered``: switch
+    mode -> the state just after): at its control's rising crossing (s - 1/2 for an input
+    s, a 0/1 switching function; the control itself for an expression) the state takes
+    sum over the switch modes sigma with it closed of w_sigma x+_sigma, w_sigma the weight
+    of the other switches' modes (at the crossing, the inputs' right limits) and x+_sigma
+    the state just after entering sigma (the state itself where sigma has no jump). The
+    same event also fires at the start of a run with the switch closed."""
+    events = []
+    for k in sw:
+        mine = [sigma for sigma in entered if sigma[sw.index(k)]]
+        if not mine:
+            continue
+        others = [j for j in sw if j != k]
+        names = list(dict.fromkeys(n for sigma in mine for n in entered[sigma]))
+        reset = {}
+        for n in names:
+            value = sp.S.Zero
+            for sigma in itertools.product((True, False), repeat=len(sw)):
+                if not sigma[sw.index(k)]:
+                    continue
+                w = _weight([elements[j].control for j in others],
+                            [sigma[sw.index(j)] for j in others])
+                value += w * entered.get(sigma, {}).get(n, syms[n])
+            reset[syms[n]] = value
+        control = elements[k].control
+        g = control - sp.Rational(1, 2) if isinstance(control, Input) else control
+        events.append(Event(g, direction=1, reset=reset, name=f"{elements[k].name} closes",
+                            at_start=True))
+    return events
 
 
 def _flag_weight(flags: dict, combo, leave: int | None = None) -> sp.Expr:

@@ -6,7 +6,7 @@ C v' = i - v/R) and with discontinuous conduction (both off: i = 0 held by Kirch
 current law). The joined model must pick the mode complementarity gives (an ideal diode
 conducts with i >= 0 at v = Vf, blocks with i = 0 at v <= Vf), and refuse, naming the
 parts, what ideal elements cannot do (an impulse: an inductor current with no path, a
-source shorted).
+source shorted); a switch that shorts a capacitor discharges it at its closing.
 """
 
 from __future__ import annotations
@@ -199,17 +199,21 @@ def test_opening_a_switch_with_no_freewheeling_path_is_refused_by_name():
     assert net.state_space().state_names == ["L1.i"]
 
 
-def test_a_closed_switch_across_a_source_or_a_capacitor_is_refused_by_name():
+def test_a_closed_switch_across_a_source_is_refused_and_across_a_capacitor_discharges_it():
     s = ds.inputs("s")
     V, R, C = ds.parameters("V R C")
     net = ds.Network("short").add(ds.VoltageSource(V, "a", name="V1"), ds.Resistor(R, "a"),
                                   ds.Switch(s, "a", name="S1"))
     with pytest.raises(ds.ModelError, match="with S1 closed.*V1, S1 form a loop of voltage"):
         net.state_space()
+    # shorted, the capacitor falls to 0 at the closing (an event of the model's own, see
+    # test_switched_capacitors.py) and stays there while closed
     net = ds.Network("dump").add(ds.VoltageSource(V, "a", name="V1"), ds.Resistor(R, "a", "b"),
                                  ds.Capacitor(C, "b", name="C1"), ds.Switch(s, "b", name="S1"))
-    with pytest.raises(ds.ModelError, match="with S1 closed.*C1.*S1.*loop of capacitors"):
-        net.state_space()
+    ss = net.state_space()
+    (ev,) = ss.events
+    assert ev.name == "S1 closes" and list(ev.reset.values()) == [0]
+    assert sp.simplify(ss.f[0].subs(s, 1)) == 0
     # with Ron > 0 the capacitor discharges through it instead
     net = ds.Network("dump").add(ds.VoltageSource(V, "a", name="V1"), ds.Resistor(R, "a", "b"),
                                  ds.Capacitor(C, "b", name="C1"),

@@ -2088,10 +2088,36 @@ def _equations_in_user_terms(model, inputs, params):
     syms = {s: sp.Symbol(name, real=True) for s, name in zip(model.states, model.state_names,
                                                              strict=True)}
     eqs = []
-    for p in (*model.phi, *model.invariants):  # a multiplier model's constraints hold too
+    for p in (*model.phi, *model.invariants, *_jump_rows(model, vals, given)):
+        # (a multiplier model's constraints and a closed switch's hold too)
         e = table.to_sympy(p.subs(vals).subs(given))
         eqs.append(sp.expand(e.xreplace(syms)) if e.is_polynomial() else e.xreplace(syms))
     return [e for e in eqs if e != 0] or [sp.S.Zero], syms
+
+
+def _jump_rows(model, vals, given) -> list:
+    """x - x+(x) for each of the model's own events that holds at the inputs given (its
+    function > 0 there: a switch closed), in the backend: an equilibrium is also a state
+    its closing would leave where it is (the capacitors a closed switch joins share one
+    voltage), which the joined law alone does not impose. Refused where the function
+    holds the states or an input not given (which mode holds cannot be decided)."""
+    table, rows = model.table, []
+    for ev in model.events:
+        if not ev.at_start or not ev.reset:
+            continue
+        g = table.to_sympy(table.to_backend(ev.expression, f"event {ev.label}")
+                           .subs(vals).subs(given))
+        if not g.is_number:
+            raise ModelError(
+                f"the model's own event {ev.label} holds where {text(g)} > 0, which the "
+                "inputs given do not decide; give its input a value (1 for a closed switch, "
+                "0 for an open one: inputs= of equilibria, fixed= of trim)")
+        if not g > 0:
+            continue
+        for key, value in ev.reset.items():
+            k = model.state_index(key, f"the reset of event {ev.label}")
+            rows.append(model.x[k] - table.to_backend(value, f"the reset of {ev.label}"))
+    return rows
 
 
 def constant_value(table, value, what: str):
@@ -2272,9 +2298,12 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
         raise ModelError("trim has nothing to solve for: every state and input is fixed")
     table = model.table
     args = list(model.x) + list(model.u)
+    given = {model.u[j]: sp.Float(value[nx + j]) for j in range(nu) if is_fixed[nx + j]}
+    jumps = _jump_rows(model, vals, given)  # a closed switch's joined capacitors
     phi = [p.subs(vals).subs({table.time: time_value})  # with a multiplier model's
-           for p in (*model.phi, *model.invariants)]     # constraints as further rows
-    row_names = [*model.state_names, *constraint_labels(model)]  # phi's rows, then h's
+           for p in (*model.phi, *model.invariants, *jumps)]  # constraints as further rows
+    row_names = [*model.state_names, *constraint_labels(model),  # phi's rows, then h's
+                 *(f"the joined state {k + 1}" for k in range(len(jumps)))]
     if contacts:
         w, r, held, forces = _trim_contacts(model, contacts, args, value, is_fixed, names,
                                             row_names, phi, vals, time_value, tol)

@@ -121,6 +121,7 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
                 else f"u0 of input {model.inputs[k - n_x].name}")
         _check_real(table.to_sympy(pt[sym].subs(vals)), what)
     _contacts_at(model, pt, vals, tol)
+    _refuse_joined(model, pt)
     X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
@@ -273,6 +274,24 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         source_parameters=tuple(model.parameters),
         numeric_arrays=arrays,
     )
+
+
+def _refuse_joined(model, pt: dict) -> None:
+    """Refuse a point where one of the model's own events holds (its function > 0: a switch
+    closed): the joined law keeps its capacitors' voltages apart by what they were when
+    it closed (d/dt (v2 - v1) = 0), a direction the jump at its closing removes, so the
+    linear model would show a neutral mode the circuit does not have."""
+    table = model.table
+    for ev in model.events:
+        if not ev.at_start or not ev.reset:
+            continue
+        g = table.to_sympy(table.to_backend(ev.expression, f"event {ev.label}").subs(pt))
+        if g.is_number and not g > 0:
+            continue
+        raise ModelError(
+            f"linearize: the model's own event {ev.label} holds at this point (where "
+            f"{text(ev.expression)} > 0), so the states it joins are one: linearize that "
+            "mode's own model (net.in_mode(...).state_space()), whose states are independent")
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -1027,6 +1027,9 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
                + [(f"g[{ng + k}]", e) for k, e in enumerate(user_events)],
                what="the events and switching surfaces"),
         "}",
+        "__attribute__((unused))",  # events that also fire at the start (Event.at_start)
+        f"static const int EV_START[{max(nev, 1)}] = "
+        f"{{{', '.join(str(int(ev.at_start)) for ev in events) or '0'}}};",
         f"#define SURF_U {int(surf_u)}  /* the surfaces depend on the inputs */",
         "__attribute__((unused))",
         f"static const int SKIND[{max(ng, 1)}] = "

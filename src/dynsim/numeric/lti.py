@@ -119,6 +119,10 @@ def _structure(model) -> LTIStructure | NotLinear:
     if model.invariants:
         return NotLinear("the model holds constraints (multipliers), whose algebraic rows "
                          "the exponential of an ODE does not cover")
+    if model.events:
+        return NotLinear("the model carries events of its own ("
+                         f"{', '.join(e.label for e in model.events)}), whose jumps the "
+                         "exponential of an ODE does not cover")
     if model.samples:
         return NotLinear("the model holds a sampled controller, whose updates at the "
                          "sample instants the exponential of an ODE does not cover")

@@ -415,7 +415,9 @@ class Network:
                 )
         self._refuse_friction_without_mass(a, vel, coord_of)
         for src, q, _ in a.sources:
-            if a.T_.has(q.diff(t)):  # through a transformer, which the tree's loop check
+            # (a closed switch's 0 V has no rate: the capacitors it joins are one)
+            if a.T_.has(q.diff(t)) and not getattr(src, "joins", False):  # through a
+                # transformer, which the tree's loop check
                 caps = [p.name for p in self.parts  # does not see
                         if f"{p.name}.q" in a.outputs and a.outputs[f"{p.name}.q"].has(q)]
                 raise ModelError(
@@ -875,6 +877,10 @@ def _drive(eom, driven):
     user = list(eom.equations)
     for q, signal, label in driven:
         j = eom.coordinates.index(q)
+        if sp.sympify(signal).is_number:  # q'' = 0: its inertia couples to nothing (a
+            for i in range(len(M)):       # closed switch joining capacitors)
+                if i != j:
+                    M[i].pop(j, None)
         for i in range(len(M)):
             if i != j and j in M[i]:
                 raise ModelError(

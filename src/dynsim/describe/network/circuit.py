@@ -206,7 +206,6 @@ class Circuit:
             return ", ".join(b.label for b in sorted(branches, key=rank.get))
 
         for br in self.cotree:
-            kinds = {b.kind for b in self.loop(br)}
             names = listed(self.loop(br))
             if br.kind in ("source", "tied"):
                 raise ModelError(
@@ -214,7 +213,11 @@ class Circuit:
                     "(Kirchhoff's voltage law), so they cannot all be given; remove one, or "
                     "put a resistor in the loop"
                 )
-            if br.kind == "capacitor" and "source" in kinds:
+            # (a closed ideal switch, 0 V, joins capacitors like a wire: the loop is one
+            # of capacitors alone)
+            sources = {b for b in self.loop(br)
+                       if b.kind == "source" and not getattr(b.part, "joins", False)}
+            if br.kind == "capacitor" and sources:
                 exc = ModelError(
                     f"{names} form a loop of capacitors and voltage sources: the capacitor "
                     "voltages are then fixed by the sources and their currents need the "

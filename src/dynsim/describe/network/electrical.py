@@ -365,6 +365,8 @@ class _Switching(_Electrical):
         Roff, or an open end (Roff = inf) whose current is 0."""
         a, b = self.ports["a"][0], self.ports["b"][0]
         if on and self.Ron == 0:
+            if getattr(self, "control", None) is not None:  # a closed switch: 0 V
+                return [_Closed(sp.S.Zero, a, b, name=self.name)]
             return [_Drop(self.forward, a, b, name=self.name)]
         if on or self.Roff != sp.oo:
             return [_Conducting(self, on)]
@@ -487,6 +489,14 @@ class _Drop(VoltageSource):
     power Vf i it takes is dissipated, not supplied."""
 
     dissipative = True
+
+
+class _Closed(_Drop):
+    """A closed ideal switch: a branch of 0 V. A loop it closes with capacitors alone
+    joins them (their voltages are one: a loop of capacitors, circuit.py), where a source
+    of its own voltage would refuse the loop."""
+
+    joins = True
 
 
 class _Conducting(_Electrical):

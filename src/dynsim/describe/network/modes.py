@@ -22,13 +22,23 @@ modes over the union of their states x:
   A state with no consistent combination (a diode that would have to short a capacitor)
   has no law, NaN: the run stops there instead of going on in a wrong mode.
 
+A closed switch is a branch of 0 V that joins the capacitors it puts in a loop (their
+voltages are one, a loop of capacitors: circuit.py), and closed switches that put a
+capacitor across sources make it follow them. Entering such a mode makes the state jump:
+the charge moves in no time. The jump is the limit of a closing through Ron -> 0
+(:func:`_joined`): the charges the impulse cannot reach are kept, so C1 at v1 joined to
+C2 at v2 gives both (C1 v1 + C2 v2) / (C1 + C2), a capacitor joined to a battery takes
+its voltage, one shorted falls to 0. The joined model carries it as an event of its own
+per switch (StateSpace.events: at the control's rising crossing, and at the start of a
+run with the switch closed), which every simulation fires; equilibria and trim add the
+joined voltages' equality where the switch is given closed.
+
 Refused when the model is formed, naming the parts: a switch mode in which every diode
-combination is impossible (a closed switch shorting a voltage source or putting a
-capacitor across one: a loop of voltage sources, or of capacitors and sources), and a
-switch mode that fixes a state the other modes leave free. Entering that mode would make
-the state jump (opening a switch with no freewheeling path for an inductor current,
-closing one across a charged capacitor): an impulse, which the ideal elements cannot
-carry; add the missing path or give the switch Ron > 0 or a finite Roff.
+combination is impossible (a closed switch shorting a voltage source: a loop of voltage
+sources), and a switch mode that fixes a state the other modes leave free with no jump
+to enter it by (opening a switch with no freewheeling path for an inductor current, an
+impulse of voltage; a closing whose jump depends on the diodes' modes at that instant):
+add the missing path or give the switch Ron > 0 or a finite Roff.
 
 A mode in which ideal elements put a capacitor across a varying source (a rectifier's
 diode conducting into its filter capacitor) is formed with the capacitor voltage
@@ -148,7 +158,8 @@ def switched_model(net, outputs, states):
             failed[combo] = f"with {_label(on)}: {exc}"
     elements = [Element(p.name, p.modes, getattr(p, "control", None), p.forward)
                 for p in ideal]
-    model = join_modes(net.name, elements, modes, failed, [n for n, _ in names], held=held)
+    model = join_modes(net.name, elements, modes, failed, [n for n, _ in names], held=held,
+                       project=lambda combo, syms: _joined(net, ideal, combo, syms))
     return model if states is None else model.in_states(states)
 
 
@@ -190,11 +201,63 @@ def _floating(net, on: dict, exc: ModelError, ideal, names):
     return type(model)(f, list(model.states), outputs=outs)
 
 
-def _varying_sources(loop) -> list:
-    """The voltage sources of a loop whose value varies (holds an input, or t)."""
-    return [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)
-            and (sp.sympify(p.value).has(t) or any(isinstance(s, Input) for s in
-                                                    sp.sympify(p.value).free_symbols))]
+def _joined(net, ideal, combo, syms: dict) -> dict | None:
+    """The state just after the closed ideal switches of the mode ``combo`` close, as the
+    limit of a closing through a resistance R -> 0 (the ideal switch as the limit Ron -> 0
+    of a resistive one); None when no switch is closed or the limit cannot be formed.
+
+    With every closed switch a resistor R, the mode's law is x' = f0(x) + h(x)/R + O(R)
+    (impulse currents flow only through the switches, capacitors and sources; an inductor
+    current and a flux stay put), and as R -> 0 the state runs in no time along h to its
+    rest h(x+) = 0, the closed mode's constraint. h is affine in x for linear capacitors,
+    h = A x + b: along it w x is constant for every w with w A = 0, so x+ solves
+    A x+ + b = 0 and W x+ = W x. Those conserved sums are the charges of the capacitors
+    the switches join (C1 v1 + C2 v2 where one joins C1 to C2: v+ = (C1 v1 + C2 v2) /
+    (C1 + C2)); a capacitor joined to a source takes its voltage, one shorted falls to 0.
+    ``syms``: state name -> the joined model's symbol; the result {name: x+ in them}."""
+    on = dict(zip(ideal, combo, strict=True))
+    R = sp.Dummy("R", positive=True)
+    closing = {p: Resistor(R, *p.nodes()[:2], name=p.name) for p in ideal
+               if on[p] and getattr(p, "control", None) is not None and p.Ron == 0}
+    if not closing:
+        return None
+    try:
+        model = _mode_model(_build(net, on, closing), ideal, on, [])
+    except ModelError:
+        return None
+    if not set(model.state_names) <= set(syms):
+        return None
+    X = list(model.states)
+    to = {x: syms[n] for x, n in zip(X, model.state_names, strict=True)}
+    h = []
+    for e in model.f:
+        num, den = sp.fraction(sp.cancel(sp.together(R * sp.sympify(e))))
+        den0 = den.subs(R, 0)
+        if den0 == 0:
+            return None
+        h.append(sp.cancel(num.subs(R, 0) / den0))
+    A = sp.Matrix([[sp.diff(e, x) for x in X] for e in h])
+    if any(a.free_symbols & set(X) for a in A):
+        return None  # a nonlinear capacitor: no closed form here
+    b = sp.Matrix(h) - A * sp.Matrix(X)
+    W = [w.T for w in A.T.nullspace()]
+    Y = [sp.Dummy(f"after_{n}") for n in model.state_names]
+    equations = list(A * sp.Matrix(Y) + b) + [(w * (sp.Matrix(Y) - sp.Matrix(X)))[0]
+                                              for w in W]
+    sols = sp.linsolve([e for e in equations if e != 0], Y)
+    if len(sols) != 1:
+        return None
+    (values,) = sols
+    if any(v.free_symbols & set(Y) for v in values):
+        return None
+    return {n: sp.cancel(sp.sympify(v)).xreplace(to)
+            for n, x, v in zip(model.state_names, X, values, strict=True) if v != x}
+
+
+def _varies(value) -> bool:
+    """True for a source value that holds an input or t."""
+    e = sp.sympify(value)
+    return e.has(t) or any(isinstance(s, Input) for s in e.free_symbols)
 
 
 def _following(net, on: dict, exc: ModelError, ideal, names):
@@ -210,19 +273,52 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
     one capacitor (their voltages would share the charge by the capacitances, a
     constraint on the states themselves) or a source that jumps (a step has no rate: an
     impulse of current)."""
-    loop = getattr(exc, "loop", None)
-    if not loop:
-        return None
+    stand_ins: dict = {}  # each capacitor that follows sources -> (its current, part)
+    while True:
+        loop = getattr(exc, "loop", None)
+        cap = _following_capacitor(net, on, exc, loop) if loop else None
+        if cap is None or cap in stand_ins:
+            return None
+        current = sp.Dummy(f"i_{cap.name}")
+        stand_ins[cap] = (current, CurrentSource(current, *cap.nodes()[:2], name=cap.name))
+        try:
+            model = _mode_model(_build(net, on, {c: p for c, (_, p) in stand_ins.items()}),
+                                ideal, on, names, extra=tuple(f"{c.name}.v" for c in stand_ins))
+            break
+        except ModelError as again:  # another capacitor across sources (both of a switched-
+            exc = again              # capacitor stage's switches closed), or a failed mode
+    fill, outs = {}, {}
+    for cap, (current, _) in stand_ins.items():
+        g = sp.sympify(model.outputs[f"{cap.name}.v"])
+        if g.free_symbols & set(model.states) or any(g.has(i) for i, _ in stand_ins.values()):
+            raise ModelError(
+                f"{net.name}: with {_label(on)}, {cap.name}'s voltage would follow {g}, "
+                "which holds the circuit's states: give the capacitor a series resistance "
+                "(its ESR)")
+        fill[current] = cap.value * dependent_rate(g, model)  # (g holds no state)
+        outs[f"{cap.name}.q"] = cap.value * g
+        outs[f"{cap.name}.energy"] = cap.value * g**2 / 2
+    outs = {**{k: sp.sympify(e).xreplace(fill) for k, e in model.outputs.items()}, **outs}
+    return type(model)([sp.sympify(e).xreplace(fill) for e in model.f], list(model.states),
+                       outputs=outs)
+
+
+def _following_capacitor(net, on: dict, exc: ModelError, loop):
+    """The capacitor of a refused loop of capacitors and sources that closed ideal elements
+    put across the sources, or None (see :func:`_following`)."""
     names_in_loop = {q.name for q in loop}
     closed = [p for p in on if on[p] and p.name in names_in_loop]
     caps = [p for p in net.parts if isinstance(p, Capacitor) and p.name in names_in_loop]
-    # (a closed switch that puts a capacitor across constant sources, or across the
-    # elements' own drops alone, would short it or charge it at once: the joined model's
-    # other modes may never need that mode, which stays a failed one; a diode conducting
-    # into it from a battery turns on where the capacitor voltage meets the battery's)
+    # (closed switches that put a capacitor across a battery charge it at once: the
+    # joined model enters that mode by a jump, switched.join_modes; a diode conducting
+    # into it from a battery turns on where the capacitor voltage meets the battery's.
+    # With both in the loop the mode stays a failed one, which the diode's other mode
+    # never needs)
     sources = [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)]
-    switched_on = [p for p in closed if getattr(p, "control", None) is not None]
-    if not closed or not caps or not sources or (switched_on and not _varying_sources(loop)):
+    if not closed or not caps or not sources:
+        return None
+    switches = {getattr(p, "control", None) is not None for p in closed}
+    if switches == {True, False} and not any(_varies(p.value) for p in sources):
         return None
     if len(caps) > 1:
         raise ModelError(
@@ -233,27 +329,7 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
             "source's voltage at once, which the ideal switched model does not resolve; "
             "give a capacitor a series resistance (its ESR) or the elements a finite Ron "
             "and Roff") from exc
-    cap = caps[0]
-    current = sp.Dummy(f"i_{cap.name}")
-    a, b = cap.nodes()
-    stand_in = CurrentSource(current, a, b, name=cap.name)
-    try:
-        model = _mode_model(_build(net, on, {cap: stand_in}), ideal, on, names,
-                            extra=(f"{cap.name}.v",))
-    except ModelError:  # (the mode has other defects: a failed mode, as it was)
-        return None
-    g = sp.sympify(model.outputs[f"{cap.name}.v"])
-    if g.free_symbols & set(model.states) or g.has(current):
-        raise ModelError(
-            f"{net.name}: with {_label(on)}, {cap.name}'s voltage would follow {g}, which "
-            "holds the circuit's states: give the capacitor a series resistance (its "
-            "ESR)") from exc
-    fill = {current: cap.value * dependent_rate(g, model)}  # (g holds no state)
-    outs = {k: sp.sympify(e).xreplace(fill) for k, e in model.outputs.items()}
-    outs[f"{cap.name}.q"] = cap.value * g
-    outs[f"{cap.name}.energy"] = cap.value * g**2 / 2
-    return type(model)([sp.sympify(e).xreplace(fill) for e in model.f], list(model.states),
-                       outputs=outs)
+    return caps[0]
 
 
 def _output_names(outputs) -> list[tuple[str, str]]:

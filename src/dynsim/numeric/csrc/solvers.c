@@ -2004,6 +2004,21 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         }
     }
 #endif
+    /* an event that fires at the start where its function is positive there (a switch
+     * closed from t0 joins its capacitors): recorded where its reset moves the state */
+    if (NEV > 0 && !st) {
+        double g0[NGA];
+        eval_events(c, t0, w->x, g0);
+        for (int j = NG; j < NG_ALL && !st; j++) {
+            if (!EV_START[j - NG] || !(g0[j] > 0)) continue;
+            double u0[NU + 1];
+            memcpy(w->probe, w->x, sizeof(double) * NX);
+            eval_inputs(c, t0, u0);
+            model_reset(j - NG, t0, w->x, u0, c->p, c->m);
+            if (memcmp(w->probe, w->x, sizeof(double) * NX) != 0)
+                st = record_event(r, t0, j, w->probe, w->x);
+        }
+    }
     if (!st) st = modes_status(read_modes(c, w));
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
