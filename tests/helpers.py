@@ -86,3 +86,18 @@ def public_examples() -> list[str]:
     example tests parametrize over, so that a new example cannot be left out."""
     return sorted(name for name, fn in inspect.getmembers(examples, inspect.isfunction)
                   if fn.__module__ == examples.__name__ and not name.startswith("_"))
+
+
+def switched_capacitor_stage(V, C1, C2, R, T, periods) -> list[float]:
+    """dynsim.examples.switched_capacitor() exactly: S1 charges C1 to V over [0, 0.4 T) of
+    each period, S2 joins it to C2 (loaded by R) over [0.5 T, 0.9 T), sharing the charge
+    at its closing; C2's voltage at each period's end, from C2 at 0."""
+    import math
+
+    v2, out = 0.0, []
+    for _ in range(periods):
+        v2 *= math.exp(-0.5 * T / (R * C2))
+        v = (C1 * V + C2 * v2) / (C1 + C2) * math.exp(-0.4 * T / (R * (C1 + C2)))
+        v2 = v * math.exp(-0.1 * T / (R * C2))
+        out.append(v2)
+    return out

@@ -12,7 +12,7 @@ import pytest
 
 import dynsim as ds
 from dynsim import examples
-from tests.helpers import public_examples
+from tests.helpers import public_examples, switched_capacitor_stage
 
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
 PWM = 5e-5  # the converters' switching period (20 kHz)
@@ -183,6 +183,21 @@ def check_half_wave_rectifier(ex):
     ss = ex.net.state_space()
     _, res = final(ex, ss, {}, {ex.s: ds.signals.sine(10.0, frequency=50.0)}, 0.1)
     assert res.refined(4000)["C.v"].max() == pytest.approx(10.0, abs=5e-3)
+
+
+def check_switched_capacitor(ex):
+    """C2 at each clock period's end is the stage's exact recurrence (charge shared at every
+    closing of S2), to the run's tolerance."""
+    ss = ex.net.state_space()
+    s1, s2 = ex.s
+    T, n = 1e-3, 12
+    val = {p.name: v for p, v in ex.values.items()}
+    _, res = final(ex, ss, {}, {s1: ds.signals.pulse(1.0, period=T, duty=0.4),
+                                s2: ds.signals.pulse(1.0, period=T, duty=0.4, at=T / 2)},
+                   n * T, t_eval=[k * T for k in range(1, n + 1)], **TIGHT)
+    exact = switched_capacitor_stage(val["V_in"], val["C1"], val["C2"], val["R"], T, n)
+    assert np.max(np.abs(np.asarray(res["C2.v"]) - exact)) <= 1e-8 * val["V_in"]
+    assert len(res.events) == 2 * n  # each closing listed
 
 
 CHECKS = {name[len("check_"):]: fn for name, fn in globals().copy().items()

@@ -146,8 +146,6 @@ def test_dynsim_check_passes_every_example_file_but_the_misprinted_one(path, cap
 
     code = main(["check", str(path)])
     captured = capsys.readouterr()
-    if code != 0 and path.stem == "half_wave_rectifier":  # refused until item 4 (xfail)
-        raise ds.ModelError(captured.err)
     if path.stem == "double_pendulum_printed":
         assert code == 1 and "the term T1" in captured.err
     else:

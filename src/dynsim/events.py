@@ -76,6 +76,11 @@ class Event:
     def label(self) -> str:
         return self.name or f"{text(self.expression)} = 0"
 
+    @property
+    def sense(self) -> str:
+        """How the expression must cross 0 to fire, in words ("rises through 0")."""
+        return {1: "rises through 0", -1: "falls through 0", 0: "crosses 0"}[self.direction]
+
     def key(self) -> tuple:
         reset = tuple(sorted((str(k), str(v)) for k, v in (self.reset or {}).items()))
         return (str(self.expression), self.direction, bool(self.terminal), reset,

@@ -332,3 +332,17 @@ def half_wave_rectifier(capacitor: bool = True, Ron: float = 0.0, Roff: float = 
         parts.append(Capacitor(C, "out"))
         values[C] = 1e-3
     return _converter("half-wave rectifier", parts, values, v)
+
+
+def switched_capacitor() -> SimpleNamespace:
+    """A switched-capacitor stage: S1 (input s1) charges C1 from V_in, S2 (input s2, on
+    the other phase of the clock) joins it to C2, loaded by R. Each closing moves charge
+    in no time, shared by the capacitances (C1 v1 + C2 v2)/(C1 + C2); at a clock of
+    period T the stage passes about V_in C1 / T to the load, a resistor T / C1."""
+    V, C1, C2, R = parameters("V_in C1 C2 R")
+    s1, s2 = inputs("s1 s2")
+    parts = [VoltageSource(V, "in", name="Vin"), Switch(s1, "in", "a", name="S1"),
+             Capacitor(C1, "a", name="C1"), Switch(s2, "a", "out", name="S2"),
+             Capacitor(C2, "out", name="C2"), Resistor(R, "out", name="R")]
+    return _converter("switched capacitor", parts,
+                      {V: 5.0, C1: 1e-6, C2: 1e-5, R: 100.0}, (s1, s2))

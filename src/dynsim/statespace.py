@@ -667,10 +667,9 @@ class StateSpace(Printable):
         for h in self._invariants:  # what the states must satisfy (multiplier models)
             lines.append(f"  constraint: {text(self.table.to_sympy(h))} = 0")
         for ev in self.events:  # the jumps the model carries
-            how = {1: "rises through 0", -1: "falls through 0", 0: "crosses 0"}[ev.direction]
             sets = "; ".join(f"{state_name(k) if not isinstance(k, str) else k} <- {text(v)}"
                              for k, v in (ev.reset or {}).items())
-            lines.append(f"  event {ev.label}: where {text(ev.expression)} {how}"
+            lines.append(f"  event {ev.label}: where {text(ev.expression)} {ev.sense}"
                          + (f", {sets}" if sets else ""))
         return "\n".join(lines)
 

@@ -22,6 +22,8 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
+from dynsim import examples
+from tests.helpers import switched_capacitor_stage
 
 decade = st.floats(min_value=-6.0, max_value=0.0)
 volts = st.floats(min_value=-10.0, max_value=10.0)
@@ -143,30 +145,13 @@ def test_a_capacitor_switched_onto_a_battery_takes_its_voltage_and_one_shorted_f
     assert sp.simplify(ss.outputs["S1.i"].subs(s, 1) - V / R) == 0
 
 
-def stage_recurrence(V, C1, C2, R, T, periods):
-    """The switched-capacitor stage exactly: S1 charges C1 to V over [0, 0.4 T) of each
-    period, S2 joins it to C2 (loaded by R) over [0.5 T, 0.9 T); C2's voltage at each
-    period's end."""
-    v2, out = 0.0, []
-    for _ in range(periods):
-        v2 *= math.exp(-0.5 * T / (R * C2))
-        v = (C1 * V + C2 * v2) / (C1 + C2) * math.exp(-0.4 * T / (R * (C1 + C2)))
-        v2 = v * math.exp(-0.1 * T / (R * C2))
-        out.append(v2)
-    return out
-
-
 @pytest.fixture(scope="module")
 def stage():
-    s1, s2 = ds.inputs("s1 s2")
-    V, C1, C2, R = ds.parameters("V C1 C2 R")
-    net = ds.Network("scr").add(ds.VoltageSource(V, "in", name="V1"),
-                                ds.Switch(s1, "in", "a", name="S1"),
-                                ds.Capacitor(C1, "a", name="C1"),
-                                ds.Switch(s2, "a", "out", name="S2"),
-                                ds.Capacitor(C2, "out", name="C2"),
-                                ds.Resistor(R, "out", name="RL"))
-    return net.state_space(outputs=["RL.i"]), (s1, s2), (V, C1, C2, R)
+    """dynsim.examples.switched_capacitor(), with the load current as an output."""
+    ex = examples.switched_capacitor()
+    by_name = {p.name: p for p in ex.values}
+    return (ex.net.state_space(outputs=["R.i"]), ex.s,
+            tuple(by_name[n] for n in ("V_in", "C1", "C2", "R")))
 
 
 @slow
@@ -183,10 +168,10 @@ def test_a_switched_capacitor_stage_follows_its_exact_recurrence(stage, c1, c2):
                       t_eval=[k * T for k in range(1, n + 1)], rtol=1e-10, atol=1e-12)
     assert res.status == "ok", res.message
     assert len(res.events) == 2 * n
-    exact = stage_recurrence(5.0, vals[C1], vals[C2], vals[R], T, n)
+    exact = switched_capacitor_stage(5.0, vals[C1], vals[C2], vals[R], T, n)
     assert np.max(np.abs(np.asarray(res["C2.v"]) - exact)) <= 1e-8 * 5.0
     # the load current is the output voltage over R at every point
-    assert np.allclose(res["RL.i"], np.asarray(res["C2.v"]) / vals[R], rtol=1e-12, atol=0)
+    assert np.allclose(res["R.i"], np.asarray(res["C2.v"]) / vals[R], rtol=1e-12, atol=0)
 
 
 def test_the_ideal_switch_is_the_limit_of_a_resistive_one():

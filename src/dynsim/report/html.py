@@ -23,6 +23,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from ..errors import ModelError
+from ..model import state_name
 from ..printing import greek_letter, html_table
 from ..symbols import t
 
@@ -132,7 +133,7 @@ def build(model) -> str:
         rows = [_math(_eq(_rate(n, x), fk)) for n, x, fk in zip(
             ss.state_names, ss.states, ss.f, strict=True)]
         body = "<p>states " + ", ".join(html.escape(n) for n in ss.state_names) + "</p>" \
-            + "".join(rows)
+            + "".join(rows) + _jumps(ss)
     except ModelError as exc:
         body = _why(exc)
     parts.append(_section("state-space", "State space", body))
@@ -183,6 +184,18 @@ def build(model) -> str:
             '<html xmlns="http://www.w3.org/1999/xhtml"><head><meta charset="utf-8"/>'
             f"<title>{html.escape(model.name)}</title><style>{style}</style></head><body>"
             f"<h1>{html.escape(model.name)}</h1>" + "".join(parts) + "</body></html>")
+
+
+def _jumps(ss) -> str:
+    """The events the model carries (a switch joining capacitors): where each fires and
+    the state just after it, x+ in the state just before."""
+    out = []
+    for ev in ss.events:
+        sets = "".join(_math(_eq(sp.Symbol(f"{state_name(k)}+", real=True), v))
+                       for k, v in (ev.reset or {}).items())
+        out.append(f"<p>at {html.escape(ev.label)}, where {_math(ev.expression)} "
+                   f"{ev.sense}:</p>{sets}")
+    return "".join(out)
 
 
 def _rate(name: str, x):
@@ -276,6 +289,9 @@ def _bode(lin) -> str:
 
     w = np.logspace(-2, 3, 400)
     H = lin.frequency_response(w, input=lin.input_names[0], output=lin.output_names[0])
+    if not np.any(np.abs(H) > 0):  # (no -inf dB curve: say so)
+        raise ModelError(f"the transfer from {lin.input_names[0]} to {lin.output_names[0]} "
+                         "is 0 at this operating point: no Bode plot")
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6, 4))
     a1.semilogx(w, 20 * np.log10(np.abs(H)))
     a2.semilogx(w, np.degrees(np.unwrap(np.angle(H))))
