@@ -5,9 +5,14 @@ from __future__ import annotations
 import inspect
 
 import numpy as np
+import pytest
 import sympy as sp
 
 from dynsim import examples
+
+#: the adaptive methods a hybrid or event test runs under: DOP853's runs (auto's explicit
+#: phase is DOP853 too) are in `make test-slow`, which CI runs, to keep `make test` short
+METHODS = ["RK45", pytest.param("DOP853", marks=pytest.mark.slow), "Radau", "auto"]
 
 
 def same(a, b) -> bool:

@@ -9,9 +9,9 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from tests.helpers import METHODS
 
 t = ds.t
-METHODS = ["RK45", "DOP853", "Radau", "auto"]
 
 
 @pytest.fixture(scope="module")

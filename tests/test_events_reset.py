@@ -15,9 +15,9 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from tests.helpers import METHODS
 
 t = ds.t
-METHODS = ["RK45", "DOP853", "Radau", "auto"]
 TIGHT = dict(rtol=1e-10, atol=1e-12)
 
 

@@ -7,8 +7,8 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from tests.helpers import METHODS
 
-METHODS = ["RK45", "DOP853", "Radau", "auto"]
 x = sp.Symbol("x", real=True)
 
 CASES = {

@@ -20,10 +20,10 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from tests.helpers import METHODS
 from tests.references import hybrid as H
 
 t = ds.t
-METHODS = ["RK45", "DOP853", "Radau", "auto"]
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
 
 

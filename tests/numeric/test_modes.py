@@ -11,9 +11,9 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim.numeric import codegen
+from tests.helpers import METHODS
 
 t = ds.t
-METHODS = ["RK45", "DOP853", "Radau", "auto"]
 
 
 @pytest.mark.parametrize("method", METHODS)

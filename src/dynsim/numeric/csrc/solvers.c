@@ -1512,6 +1512,15 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             was[k] = 0;
         }
     }
+    /* the ideal diodes first, by complementarity to the run's resolution (settle_diodes):
+     * a diode blocking with v - Vf > 0 beyond it (at the start, after a reset) would have
+     * its capacitor charge at once, an impulse the ideal diode cannot carry: the run stops */
+    for (int k = 0; k < NG; k++)
+        if (SKIND[k] == SK_DIODE && c->m[k] < 0 && g[k] > 100 * gap_tolerance(c, t, x, k, fbuf)) {
+            (void)record_event(c->run, t, k, x, x);
+            return 2;
+        }
+    settle_diodes(c, t, x, fbuf, -1);
     for (int k = 0; k < NG; k++) {
         if (SKIND[k] == SK_CONTACT) { was[k] = 0; g[k] = 1.0; continue; }  /* with its gap */
         if (SKIND[k] == SK_AUX) { was[k] = 0; g[k] = 1.0; continue; }
@@ -1571,24 +1580,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             g[k] = 1.0;
             continue;
         }
-        if (SKIND[k] == SK_DIODE) {
-            /* conducting while its current is >= 0, blocking while its voltage is < 0; at 0
-             * the rate decides */
-            if (c->m[k] < 0 && g[k] > 100 * gap_tolerance(c, t, x, k, fbuf)) {
-                /* blocking with v - Vf > 0 beyond the run's resolution (at the start, after
-                 * a reset): the capacitor it feeds would have to charge at once, an impulse
-                 * the ideal diode cannot carry */
-                (void)record_event(c->run, t, k, x, x);
-                return 2;
-            }
-            if ((c->m[k] < 0 && g[k] > 0) || (c->m[k] > 0 && g[k] < 0)) c->m[k] = -c->m[k];
-            else if (g[k] == 0.0) {
-                double sr[NGA];
-                if (rhs(c, t, x, fbuf) == ST_OK) {
-                    surface_rates(c, t, x, fbuf, sr);
-                    if (c->m[k] * sr[k] < 0) c->m[k] = -c->m[k];
-                }
-            }
+        if (SKIND[k] == SK_DIODE) {  /* its mode: settle_diodes, above */
             c->m[NG + k] = 0.0;
             was[k] = 0; g[k] = 1.0;
             continue;
