@@ -10,9 +10,12 @@ import sympy as sp
 
 from dynsim import examples
 
-#: the adaptive methods a hybrid or event test runs under: DOP853's runs (auto's explicit
-#: phase is DOP853 too) are in `make test-slow`, which CI runs, to keep `make test` short
-METHODS = ["RK45", pytest.param("DOP853", marks=pytest.mark.slow), "Radau", "auto"]
+#: the adaptive methods a hybrid or event test runs under. `make test` runs the default
+#: (auto: DOP853 and Radau by stiffness) and Radau; the explicit methods alone are in
+#: `make test-slow`, which CI runs: each run compiles its model (about 1.4 s of gcc), the
+#: most of `make test`'s time until the solver runtime is compiled once (issue 26)
+METHODS = [pytest.param("RK45", marks=pytest.mark.slow),
+           pytest.param("DOP853", marks=pytest.mark.slow), "Radau", "auto"]
 
 
 def same(a, b) -> bool:
