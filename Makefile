@@ -42,14 +42,18 @@ screenshots: $(VENV)/.installed
 lint: $(VENV)/.installed-dev
 	$(PY) -m ruff check src tests benchmarks examples
 
-# the suite in parallel (pytest-xdist, one worker a core); the reference runs marked slow
+# the suite in parallel (pytest-xdist); the reference runs marked slow
 # (long simulations, subprocess builds, whole review reproducers) are `make test-slow`,
 # which CI (.ci/run) runs after it
+# one worker a core and one more: a worker waiting on its C compiler's start or on the
+# disk leaves its core to the extra one (on 2 cores: 227 s with 3 workers, 235-279 s with 2)
+WORKERS := $(shell $(PYTHON) -c "import os; print((os.cpu_count() or 1) + 1)")
+
 test: $(VENV)/.installed-dev lint
-	$(PY) -m pytest -q -n auto -m "not slow"
+	$(PY) -m pytest -q -n $(WORKERS) -m "not slow"
 
 test-slow: $(VENV)/.installed-dev
-	$(PY) -m pytest -q -n auto -m slow || test $$? -eq 5  # 5: no test is marked slow
+	$(PY) -m pytest -q -n $(WORKERS) -m slow || test $$? -eq 5  # 5: no test is marked slow
 
 bench: $(VENV)/.installed-dev
 	$(PY) -m pip install -q -e ".[dev,control,bench]"
