@@ -142,7 +142,7 @@ def test_a_state_feedback_controller_table_closes_the_loop_with_its_closed_form_
 def test_dynsim_check_passes_every_example_file_but_the_misprinted_one(path, capsys):
     """Every example file derives and its units agree term by term (where the file gives
     them), except the handbook's double pendulum as printed, whose torque terms do not."""
-    from dynsim.cli import main
+    from dynsim.files.cli import main
 
     code = main(["check", str(path)])
     captured = capsys.readouterr()

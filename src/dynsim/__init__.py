@@ -10,11 +10,11 @@ Simulink-style blocks (:func:`saturation`, :func:`dead_zone`, :func:`quantizer`,
 :func:`relay`) work inside any expression. Loops close by signal names
 (:func:`interconnect`, :func:`feedback`, :func:`state_feedback`) around controllers that
 are models themselves (:func:`PID`, :func:`TransferFunction`, :func:`LinearSystem`,
-:func:`observer`, and :mod:`dynsim.design`'s LQR and pole placement), continuous or
+:func:`observer`, and :mod:`dynsim.control.design`'s LQR and pole placement), continuous or
 sampled (:func:`Discrete`, :func:`discrete_update`).
 """
 
-from . import design, examples, metrics, signals
+from . import examples
 from .analysis import (
     Equilibria,
     LinearModel,
@@ -26,7 +26,15 @@ from .analysis import (
     linearize,
     trim,
 )
-from .controllers import PID, LinearSystem, StateFeedback, TransferFunction, observer
+from .control import design
+from .control.controllers import PID, LinearSystem, StateFeedback, TransferFunction, observer
+from .control.interconnect import Static, feedback, interconnect, state_feedback
+from .control.sampled import Discrete, discrete_update
+from .control.switched import Switched, average
+from .core import signals
+from .core.errors import CompileError, EquilibriumError, ModelError, ModelWarning, ParameterError
+from .core.events import Event
+from .core.symbols import coordinates, inputs, parameters, s, t
 from .describe import Lagrangian, Newton
 from .describe.blocks import backlash, dead_zone, quantizer, relay, saturation
 from .describe.bodies import Frame, Particle, Point, RigidBody
@@ -66,19 +74,14 @@ from .describe.network import (
     Velocity,
     VoltageSource,
 )
-from .equations import EquationsOfMotion
-from .errors import CompileError, EquilibriumError, ModelError, ModelWarning, ParameterError
-from .events import Event
-from .fit import FitResult, fit
-from .interconnect import Static, feedback, interconnect, state_feedback
-from .modelfile import ModelFile, load, loads
-from .sampled import Discrete, discrete_update
-from .sensitivity import sensitivities
-from .simulate import SimulationError, Trajectory
-from .statespace import StateSpace
-from .sweep import StoreError, SweepWarning, sweep
-from .switched import Switched, average
-from .symbols import coordinates, inputs, parameters, s, t
+from .files.modelfile import ModelFile, load, loads
+from .form.equations import EquationsOfMotion
+from .form.statespace import StateSpace
+from .run import metrics
+from .run.simulate import SimulationError, Trajectory
+from .run.sweep import StoreError, SweepWarning, sweep
+from .studies.fit import FitResult, fit
+from .studies.sensitivity import sensitivities
 from .version import __version__ as __version__
 
 __all__ = [

@@ -1,7 +1,7 @@
-"""``python -m dynsim``: the command line (see :mod:`dynsim.cli`)."""
+"""``python -m dynsim``: the command line (see :mod:`dynsim.files.cli`)."""
 
 import sys
 
-from .cli import main
+from .files.cli import main
 
 sys.exit(main())

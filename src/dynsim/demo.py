@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from .core.printing import text
+from .core.signals import step
 from .examples import pendulum
-from .printing import text
-from .signals import step
 
 
 def _section(title: str) -> None:

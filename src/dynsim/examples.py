@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import sympy as sp
 
+from .core.symbols import coordinates, inputs, parameters, t
 from .describe import Lagrangian
 from .describe.bodies import Frame, Particle, Point, RigidBody
 from .describe.hamiltonian import Hamiltonian
@@ -29,8 +30,7 @@ from .describe.network import (
     Switch,
     VoltageSource,
 )
-from .statespace import StateSpace
-from .symbols import coordinates, inputs, parameters, t
+from .form.statespace import StateSpace
 
 
 def pendulum() -> SimpleNamespace:

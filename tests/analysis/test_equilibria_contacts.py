@@ -12,8 +12,8 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
-from dynsim.errors import EquilibriumError, ModelError
-from dynsim.symbols import Held
+from dynsim.core.errors import EquilibriumError, ModelError
+from dynsim.core.symbols import Held
 
 t = ds.t
 

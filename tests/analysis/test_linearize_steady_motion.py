@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
-from dynsim.symbols import t
+from dynsim.core.symbols import t
 
 
 @pytest.fixture(scope="module")

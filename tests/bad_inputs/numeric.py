@@ -14,7 +14,7 @@ import numpy as np
 import sympy as sp
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.core.errors import ModelError
 from tests.bad_inputs import Case
 
 t = ds.t

@@ -13,8 +13,8 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
+from dynsim.core.signals import TooManyEdges
 from dynsim.examples import pendulum
-from dynsim.signals import TooManyEdges
 from tests.bad_inputs import Case
 
 t = ds.t

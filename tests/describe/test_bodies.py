@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 import dynsim as ds
-from dynsim.errors import ModelError, ModelWarning
+from dynsim.core.errors import ModelError, ModelWarning
 from tests.references.kane import kane, symmetric_top, symmetric_top_parts
 
 me = pytest.importorskip("sympy.physics.mechanics")

@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
+from dynsim.core.errors import ModelError
 from dynsim.describe.hamiltonian import poisson_bracket
-from dynsim.errors import ModelError
 
 t = ds.t
 

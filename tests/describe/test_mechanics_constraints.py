@@ -6,7 +6,7 @@ import sympy as sp
 import sympy.physics.mechanics as me
 
 import dynsim as ds
-from dynsim.symbols import t
+from dynsim.core.symbols import t
 
 
 def _incline(constraint):

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.core.errors import ModelError
 
 t = ds.t
 

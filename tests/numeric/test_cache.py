@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.core.errors import ModelError
 from dynsim.numeric import build
 
 # the fault scripts below are POSIX shell wrappers around gcc (truncate, kill, setpriv)

@@ -20,7 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.core.errors import ModelError
 from dynsim.numeric import codegen
 
 

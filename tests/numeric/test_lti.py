@@ -9,8 +9,8 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim import examples
+from dynsim.core.signals import pulse, sine, step
 from dynsim.numeric import lti
-from dynsim.signals import pulse, sine, step
 
 
 def _rest(ss):

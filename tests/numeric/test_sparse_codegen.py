@@ -10,7 +10,7 @@ import sympy as sp
 
 import dynsim as ds
 from dynsim import examples
-from dynsim.model import contract_of
+from dynsim.contract.model import contract_of
 from dynsim.numeric import codegen
 
 from ..helpers import chain_eigenvalues

@@ -11,7 +11,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import dynsim as ds
-from dynsim.errors import ModelError
+from dynsim.core.errors import ModelError
 
 
 @pytest.fixture(scope="module")

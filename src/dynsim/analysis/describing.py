@@ -46,9 +46,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from ..algebra import nonfinite_term
-from ..errors import ModelError
-from ..symbols import s as laplace_s
+from ..core.algebra import nonfinite_term
+from ..core.errors import ModelError
+from ..core.symbols import s as laplace_s
 from .linear import LinearModel
 
 

@@ -20,12 +20,12 @@ import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from ..algebra import terms_of
-from ..errors import EquilibriumError, ModelError, ParameterError
-from ..invariants import labels as constraint_labels
-from ..model import contract_of, key_name, refuse_sampled
-from ..printing import latex, latex_text, text
-from ..symbols import Held, t
+from ..contract.invariants import labels as constraint_labels
+from ..contract.model import contract_of, key_name, refuse_sampled
+from ..core.algebra import terms_of
+from ..core.errors import EquilibriumError, ModelError, ParameterError
+from ..core.printing import latex, latex_text, text
+from ..core.symbols import Held, t
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ class Contact:
     equilibrium: Signorini's conditions gap >= 0, force >= 0, gap * force = 0.
 
     ``part`` names it ("floor (lower)"), ``symbol`` is its force lambda in the model (a
-    :class:`dynsim.symbols.Held`: virtual work lambda d(gap)); ``closed`` is True when the
+    :class:`dynsim.core.symbols.Held`: virtual work lambda d(gap)); ``closed`` is True when the
     gap is closed (gap = 0) and the contact pushes with ``force`` (>= 0), False when it is
     open (force 0) with ``gap`` (>= 0). ``condition`` is None when the inequality is
     proven (under the parameters' assumptions, or by their values); otherwise the
@@ -438,7 +438,7 @@ _MAX_CONTACTS = 6
 
 def contacts_of(model) -> list:
     """(force symbol lambda, ContactDefinition) of each unilateral contact of the model
-    contract: the :class:`dynsim.symbols.Held` parameters whose definition is a contact."""
+    contract: the :class:`dynsim.core.symbols.Held` parameters whose definition is a contact."""
     return [(h, h.held) for h in model.parameters
             if isinstance(h, Held) and getattr(h.held, "kind", None) == "contact"]
 
@@ -2165,7 +2165,7 @@ class OperatingPoint:
     point is one of a band of equilibria (:func:`equilibria` gives the band), and |value|
     = 1 is its edge, where the contact is about to break away. A Heaviside(z) held so
     maps to its value in [0, 1]. ``contacts`` maps the force symbol lambda of each
-    unilateral contact (a :class:`dynsim.symbols.Held`; ``.held.part`` names the part,
+    unilateral contact (a :class:`dynsim.core.symbols.Held`; ``.held.part`` names the part,
     "floor (lower)") to its value at the point: > 0 closed (resting on it), 0 open. It
     can be given back as params= to :func:`dynsim.analysis.linearize` (the free-flight
     model with those forces).
@@ -2241,7 +2241,7 @@ def trim(model, fixed: Mapping | None = None, guess: Mapping | None = None,
     The point found is accepted when every row satisfies |phi_i| <= tol * S_i, with the
     scale S_i of :func:`residual_scale` taken at the point itself (never at the guess);
     otherwise trim raises :class:`EquilibriumError` with the smallest residual it reached.
-    Non-smooth terms are differentiated as in :func:`dynsim.algebra.diff` (one-sided on a
+    Non-smooth terms are differentiated as in :func:`dynsim.core.algebra.diff` (one-sided on a
     switching surface). A point within rounding of a switching surface s (|s| <=
     max(tol, sqrt(eps)) times its scale, :func:`surface_scale`) is judged on the surface
     itself: the surface becomes an equation and the rows take the functions' values on it

@@ -24,10 +24,10 @@ import sympy as sp
 from sympy import QQ
 from sympy.polys.matrices import DomainMatrix
 
-from ..errors import ModelError, ParameterError
-from ..model import check_finite, check_parameter_value, key_name
-from ..printing import Printable, html_table, latex, latex_name, text
-from ..symbols import s as laplace_s
+from ..contract.model import check_finite, check_parameter_value, key_name
+from ..core.errors import ModelError, ParameterError
+from ..core.printing import Printable, html_table, latex, latex_name, text
+from ..core.symbols import s as laplace_s
 
 # the exact stability decision (characteristic polynomial over Q or a number field) is
 # taken up to this many states; it costs well under a second there
@@ -122,7 +122,7 @@ class LinearModel(Printable):
         Accepted are the parameters of A, B, C, D, those that appear only in the operating
         point or f0, and those of the source model that cancelled out (they change nothing).
         A value must fit the parameter's declared assumptions, as in ``simulate`` (see
-        :func:`dynsim.model.check_parameter_value`): M = -1 for a positive M is refused,
+        :func:`dynsim.contract.model.check_parameter_value`): M = -1 for a positive M is refused,
         since SymPy may already have simplified sqrt(M**2) to M."""
         known = self._all_symbols()
         for p in self.source_parameters:  # symbols (with their assumptions), or names

@@ -26,13 +26,13 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from ..algebra import rewrite_nonsmooth, terms_of
-from ..errors import EquilibriumError, ModelError
-from ..invariants import TOL as _INVARIANT_TOL
-from ..invariants import as_float, check_point, on_manifold
-from ..model import contract_of, refuse_sampled
-from ..printing import text
-from ..sparse import SparseRows
+from ..contract.invariants import TOL as _INVARIANT_TOL
+from ..contract.invariants import as_float, check_point, on_manifold
+from ..contract.model import contract_of, refuse_sampled
+from ..core.algebra import rewrite_nonsmooth, terms_of
+from ..core.errors import EquilibriumError, ModelError
+from ..core.printing import text
+from ..core.sparse import SparseRows
 from .equilibrium import (
     NEAR_SURFACE,
     OperatingPoint,
@@ -640,7 +640,7 @@ class _Localizer:
 
 
 def _as_written(term):
-    """A Piecewise that :func:`dynsim.algebra.rewrite_nonsmooth` made, as the user wrote it
+    """A Piecewise that :func:`dynsim.core.algebra.rewrite_nonsmooth` made, as the user wrote it
     (Max/Min(a, b), Heaviside(z)), so that an error names the user's own term."""
     if not isinstance(term, sp.Piecewise):
         return term

@@ -1,5 +1,5 @@
 """Step-response characteristics of a simulated response, by python-control's definitions,
-read exactly off the run's dense output (:class:`dynsim.dense.DenseOutput`).
+read exactly off the run's dense output (:class:`dynsim.numeric.dense.DenseOutput`).
 
 A response y(t) to a step applied at t_step (default: the run's start) from the level
 y0 = y(t_step) (or ``initial``) towards yf = y(t_end) (or ``final``) is characterized as
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dense import DenseOutput
-from ..errors import ModelError
+from ..core.errors import ModelError
+from ..numeric.dense import DenseOutput
 
 
 def step_info(dense: DenseOutput, name: str, final: float | None = None,

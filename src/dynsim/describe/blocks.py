@@ -13,7 +13,7 @@ coordinates, their rates, inputs and t), to be used in equations, forces and out
 
 The memoryless ones are Min/Max/Piecewise/floor, which the simulator holds as modes with
 switching surfaces (sliding on a surface both sides push back onto, Filippov); the relay's
-memory is a mode the simulator owns (:class:`dynsim.symbols.Held`).
+memory is a mode the simulator owns (:class:`dynsim.core.symbols.Held`).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import itertools
 
 import sympy as sp
 
-from ..errors import ModelError
-from ..symbols import Held, PlayDefinition, RelayDefinition, held, require
+from ..core.errors import ModelError
+from ..core.symbols import Held, PlayDefinition, RelayDefinition, held, require
 
 __all__ = ["saturation", "dead_zone", "quantizer", "relay", "backlash"]
 

@@ -22,12 +22,12 @@ V = -sum m g . r. A force F at a point P and a torque M on a body's frame B give
 generalized forces Q_i = F . dv_P/dq_i' + M . dw_B/dq_i' (the partial velocities).
 
 The algebra runs in SymEngine: each user atom (a coordinate q(t), its velocity, a parameter,
-t) that enters a frame, a point or a body becomes one :class:`~dynsim.algebra.BackendAtom`,
+t) that enters a frame, a point or a body becomes one :class:`~dynsim.core.algebra.BackendAtom`,
 rotations, positions and energies are SymEngine matrices over them, and a time derivative
 is the chain rule d/dt e = de/dt + sum_i de/dq_i q_i'. What a user reads (``R``, ``w_own``,
 a vector's components, ``dot``, ``kinetic_energy``) converts to SymPy when asked; the
 energies go to :meth:`Lagrangian.from_bodies` as they are, which adopts them into its own
-table without a SymPy tree (:meth:`dynsim.algebra.SymbolTable.adopt`).
+table without a SymPy tree (:meth:`dynsim.core.algebra.SymbolTable.adopt`).
 """
 
 from __future__ import annotations
@@ -39,10 +39,10 @@ import symengine as se
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from ..algebra import BackendAtom, user_expression
-from ..compat import PyFunction
-from ..errors import ModelError
-from ..symbols import t
+from ..core.algebra import BackendAtom, user_expression
+from ..core.compat import PyFunction
+from ..core.errors import ModelError
+from ..core.symbols import t
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 _ZERO, _ONE = se.Integer(0), se.Integer(1)

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..errors import ModelError
-from ..printing import text
-from ..symbols import is_coordinate, require, t
+from ..core.errors import ModelError
+from ..core.printing import text
+from ..core.symbols import is_coordinate, require, t
 
 __all__ = ["friction", "stuck"]
 
@@ -216,7 +216,7 @@ def friction(v_rel, Fc, Fs=None, viscous=0, stribeck_velocity=None, delta=2) -> 
     that may hold positions, parameters, inputs and t: ``x.diff(t)``, ``x.diff(t) - v_belt``
     for a belt moving at the input speed v_belt, ``r*theta.diff(t) - x.diff(t)`` for a
     rolling contact. Fc, Fs, viscous >= 0 and stribeck_velocity, delta > 0 are numbers or
-    symbols (``ds.parameters``). Raises :class:`~dynsim.errors.ModelError` naming the
+    symbols (``ds.parameters``). Raises :class:`~dynsim.core.errors.ModelError` naming the
     expression or parameter at fault.
 
     References: Olsson, Astrom, Canudas de Wit, Gafvert, Lischinsky, "Friction models and

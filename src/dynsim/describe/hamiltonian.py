@@ -24,11 +24,11 @@ from collections.abc import Mapping, Sequence
 
 import sympy as sp
 
-from ..algebra import refuse_nonfinite
-from ..errors import ModelError
-from ..printing import Printable, latex, latex_name, text
-from ..statespace import StateSpace
-from ..symbols import is_coordinate, t
+from ..core.algebra import refuse_nonfinite
+from ..core.errors import ModelError
+from ..core.printing import Printable, latex, latex_name, text
+from ..core.symbols import is_coordinate, t
+from ..form.statespace import StateSpace
 
 
 def _name(q) -> str:

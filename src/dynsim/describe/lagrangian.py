@@ -30,14 +30,14 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 from sympy.polys.matrices import DomainMatrix
 
-from ..algebra import NeedsSymPy, SymbolTable, display_name, on_best_backend, user_expression
-from ..equations import Constraints, EquationsOfMotion
-from ..errors import ModelError, ModelWarning
-from ..printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
-from ..progress import stage
-from ..sampling import check_inertia, evaluate, random_point
-from ..sparse import SparseRows, nonzero
-from ..symbols import Multiplier, is_coordinate, t
+from ..core.algebra import NeedsSymPy, SymbolTable, display_name, on_best_backend, user_expression
+from ..core.errors import ModelError, ModelWarning
+from ..core.printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
+from ..core.progress import stage
+from ..core.sampling import check_inertia, evaluate, random_point
+from ..core.sparse import SparseRows, nonzero
+from ..core.symbols import Multiplier, is_coordinate, t
+from ..form.equations import Constraints, EquationsOfMotion
 from .bodies import (
     Particle,
     RigidBody,

@@ -13,9 +13,9 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from ..algebra import SymbolTable, display_name, on_best_backend, refuse_nonfinite
-from ..equations import EquationsOfMotion
-from ..errors import ModelError
+from ..core.algebra import SymbolTable, display_name, on_best_backend, refuse_nonfinite
+from ..core.errors import ModelError
+from ..form.equations import EquationsOfMotion
 from .lagrangian import _check_coordinates
 
 

@@ -3,7 +3,7 @@ derivative of any position constraint (rolling without slipping, a knife edge).
 
 ``ds.Lagrangian(..., nonholonomic=[...])`` gives :class:`NonholonomicEquations`:
 M(q) q'' = F(q, q', t) + A^T lambda with A(q, t) q' + b(q, t) = 0, reduced to independent
-speeds by :mod:`dynsim.reduction` (the equations, the projection and the multipliers are
+speeds by :mod:`dynsim.form.reduction` (the equations, the projection and the multipliers are
 stated there). The constraints are read here: a dot product of the kinematics
 (:mod:`dynsim.describe.bodies`) enters as the SymEngine expression it was computed as.
 """
@@ -15,10 +15,10 @@ from functools import cached_property
 
 import sympy as sp
 
-from ..algebra import SymbolTable
-from ..printing import Printable, latex, text
-from ..reduction import VelocityReduction, velocity_rows
-from ..symbols import t
+from ..core.algebra import SymbolTable
+from ..core.printing import Printable, latex, text
+from ..core.symbols import t
+from ..form.reduction import VelocityReduction, velocity_rows
 from .bodies import given_kinematics
 
 

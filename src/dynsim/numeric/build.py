@@ -56,8 +56,8 @@ import threading
 import time
 from pathlib import Path
 
-from ..errors import CompileError
-from ..progress import announce_compile
+from ..core.errors import CompileError
+from ..core.progress import announce_compile
 from . import codegen
 
 # -std=gnu99: the integrators use C99; -fno-math-errno only drops errno writes (same values);

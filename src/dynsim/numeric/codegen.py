@@ -16,7 +16,7 @@ mode is held, so the integrator never evaluates across a kink; at a crossing the
 decides the new mode from the rates ``model_srate`` generated here (dg_k/dt along the
 motion), or slides on the surface (Filippov). ``Eq(z, 0)`` reads the flag m[NG + k] "held
 on surface k". Floor and ceiling are held integers, and the quantities the simulator holds
-(:class:`dynsim.symbols.Held`: a relay's output, a contact's force, a play operator's
+(:class:`dynsim.core.symbols.Held`: a relay's output, a contact's force, a play operator's
 output) are surfaces of their own kinds (``_Printer.held``). Outputs read the dynamics'
 modes, so a stuck contact reports the force that holds it.
 """
@@ -38,12 +38,12 @@ import symengine as se
 import sympy as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from ..algebra import _minmax_piecewise, compact, diff
-from ..compat import Constant, PyFunction, RealMPFR, is_undefined_function
-from ..errors import ModelError
-from ..model import contract_of
-from ..signals import Signal, _Callable
-from ..symbols import Held, Input, Multiplier, t
+from ..contract.model import contract_of
+from ..core.algebra import _minmax_piecewise, compact, diff
+from ..core.compat import Constant, PyFunction, RealMPFR, is_undefined_function
+from ..core.errors import ModelError
+from ..core.signals import Signal, _Callable
+from ..core.symbols import Held, Input, Multiplier, t
 
 _NONSMOOTH = re.compile(r"\b(Abs|abs|sign|Heaviside|Piecewise|Max|Min|max|min|floor|ceiling)\(")
 
@@ -308,7 +308,7 @@ class _Printer:
                 )
         self.check_piecewise(atoms, what)
         # a Piecewise whose last value is nan has no law outside its conditions on purpose
-        # (a switched circuit with no consistent mode there, switched.join_modes): C's NAN,
+        # (a switched circuit with no consistent mode there, joined.join_modes): C's NAN,
         # so that the run stops where the state gets there
         guards = {f: se.Piecewise(*[(f.args[k], f.args[k + 1])
                                     for k in range(0, len(f.args) - 2, 2)], (_NO_LAW, se.true))
@@ -401,7 +401,7 @@ class _Printer:
 
     # -- modes -----------------------------------------------------------------------------
     def held(self, model, held) -> None:
-        """Give each quantity the simulator holds (:class:`dynsim.symbols.Held`) its C form.
+        """Give each quantity the simulator holds (:class:`dynsim.core.symbols.Held`) its C form.
 
         A relay with hysteresis (Simulink's Relay block) is a mode m_k whose surface moves
         with it: g_k = z - (on + off)/2 + m_k (on - off)/2 is z - on while the output is
@@ -409,7 +409,7 @@ class _Printer:
         new surface has the sign of the new side (on > off). Its output is
         low (1 - HI) + high HI, HI = 1 for m_k > 0: exactly low or high.
 
-        An ideal diode's held conduction (:class:`dynsim.symbols.ConductionDefinition`) is
+        An ideal diode's held conduction (:class:`dynsim.core.symbols.ConductionDefinition`) is
         the same kind of mode with g_k = (1 + m_k)/2 i + (1 - m_k)/2 (v - Vf): its current
         while conducting (m_k = 1), its voltage while blocking, so that a crossing flips
         it. Several diodes' surfaces hold each other's modes (a bridge), so every

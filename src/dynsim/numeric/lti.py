@@ -34,10 +34,10 @@ import scipy.sparse as sps
 from scipy.linalg import expm
 from scipy.sparse.linalg import expm_multiply, splu
 
-from ..errors import ModelError
-from ..model import contract_of
-from ..sparse import SparseRows
-from ..symbols import Held
+from ..contract.model import contract_of
+from ..core.errors import ModelError
+from ..core.sparse import SparseRows
+from ..core.symbols import Held
 
 # relative agreement of two spacings of the output times for one grid of the exponential
 _UNIFORM = 1e-9
@@ -211,7 +211,7 @@ def _structure(model) -> LTIStructure | NotLinear:
 
 def form(model, params: dict) -> LTIForm:
     """The numeric LTI form at the parameter values ``params`` (backend symbol -> value, as
-    :meth:`dynsim.model.ImplicitModel.resolve_params` gives them); O(nnz)."""
+    :meth:`dynsim.contract.model.ImplicitModel.resolve_params` gives them); O(nnz)."""
     st = structure(model)
     missing = [str(model.table.to_sympy(p)) for p in st.parameters if p not in params]
     if missing:

@@ -22,10 +22,10 @@ import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from ..errors import ModelError
-from ..model import state_name
-from ..printing import greek_letter, html_table
-from ..symbols import t
+from ..contract.model import state_name
+from ..core.errors import ModelError
+from ..core.printing import greek_letter, html_table
+from ..core.symbols import t
 
 SECTIONS = ("model", "energies", "derivation", "equations", "units", "state-space",
             "equilibria", "linear-model", "modes", "transfer-functions", "bode", "response")
@@ -115,7 +115,7 @@ def _why(exc) -> str:
 
 
 def build(model) -> str:
-    """The report of a :class:`~dynsim.modelfile.ModelFile` as XHTML text."""
+    """The report of a :class:`~dynsim.files.modelfile.ModelFile` as XHTML text."""
     parts = [_section("model", f"Model: {model.name}", _model(model))]
     d = model.description
     ss = eom = lin = None

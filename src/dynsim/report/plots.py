@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import state_name
+from ..contract.model import state_name
 
 #: points of the dense grid a plot draws (plus the events' instants)
 REFINE_POINTS = 2000

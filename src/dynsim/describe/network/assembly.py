@@ -20,17 +20,17 @@ from functools import cached_property
 
 import sympy as sp
 
-from ...equations import EquationsOfMotion
-from ...errors import ModelError
-from ...model import state_name
-from ...printing import html_table
-from ...sparse import SparseRows
-from ...switched import resolve_modes
-from ...symbols import t
+from ...contract.model import state_name
+from ...core.errors import ModelError
+from ...core.printing import html_table
+from ...core.sparse import SparseRows
+from ...core.symbols import t
+from ...form.equations import EquationsOfMotion
 from ..lagrangian import Lagrangian
 from . import modes
 from .circuit import Circuit
 from .electrical import Diode
+from .joined import resolve_modes
 from .parts import ELECTRICAL, GROUND, Displacement, Friction, Part, exact
 
 
@@ -755,7 +755,7 @@ class Network:
         return list(self._assembled[2].candidates)
 
     def _switched_state_space(self, a: _Assembler, outputs, states):
-        """The model with each switch's and diode's mode resolved (switched.resolve_modes):
+        """The model with each switch's and diode's mode resolved (joined.resolve_modes):
         derived once with the modes as symbols, then specialized per mode."""
         keep = None if outputs is None else list(outputs)
         ext = dict(outputs or {})

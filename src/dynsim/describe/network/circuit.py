@@ -42,8 +42,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ...errors import ModelError
-from ...symbols import t
+from ...core.errors import ModelError
+from ...core.symbols import t
 from .parts import GROUND
 
 # the order in which branches enter the normal tree (lower first)

@@ -8,7 +8,7 @@ an e < 1 contact accumulate (a Zeno sequence: a ball dropped on the floor bounce
 lower, at times converging to t1 (1 + e)/(1 - e)) it comes to rest, and resting on it the
 force lambda is whatever holds g = 0 (like a constraint multiplier) while lambda >= 0; it
 lifts off when lambda would pull. The force enters the equations as virtual work
-lambda dg, through a symbol the simulator holds (:class:`dynsim.symbols.Held`), which
+lambda dg, through a symbol the simulator holds (:class:`dynsim.core.symbols.Held`), which
 analysis treats like a parameter (an equilibrium found with it is conditional on it).
 References: Brogliato, Nonsmooth Mechanics (2016), ch. 4; Modelica's
 Translational.Components.MassWithStopAndFriction; Simulink's Hard Stop.
@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ...errors import ModelError
-from ...symbols import require
+from ...core.errors import ModelError
+from ...core.symbols import require
 from .parts import GROUND, ROTATIONAL, TRANSLATIONAL, Part, _value
 from .unilateral import add_contact, restitution_value
 

@@ -26,8 +26,8 @@ from collections.abc import Callable
 
 import sympy as sp
 
-from ...errors import ModelError
-from ...symbols import Input, t
+from ...core.errors import ModelError
+from ...core.symbols import Input, t
 from .circuit import Branch
 from .parts import ELECTRICAL, GROUND, ROTATIONAL, TRANSLATIONAL, Part, _TwoNode, _value
 
@@ -333,7 +333,7 @@ class _Switching(_Electrical):
     """A switching element between a and b with two modes (on: closed, conducting).
 
     Resistive (0 < Ron, Roff < inf): one netlist with a mode symbol (1: on), resolved in
-    the state space (switched.resolve_modes). Ideal (Ron = 0 or Roff = inf): each mode is
+    the state space (joined.resolve_modes). Ideal (Ron = 0 or Roff = inf): each mode is
     a netlist of its own, given by :meth:`in_mode` (modes.py)."""
 
     modes = ("on", "off")

@@ -62,10 +62,10 @@ from collections.abc import Mapping
 
 import sympy as sp
 
-from ...errors import ModelError
-from ...switched import Element, dependent_rate, join_modes
-from ...symbols import Input, t
+from ...core.errors import ModelError
+from ...core.symbols import Input, t
 from .electrical import Capacitor, CurrentSource, Resistor, VoltageSource, _Drop, _Switching
+from .joined import Element, dependent_rate, join_modes
 from .parts import GROUND
 
 #: above this many ideal elements the 2^k mode netlists are too many to derive
@@ -267,7 +267,7 @@ def _following(net, on: dict, exc: ModelError, ideal, names):
     sum of their voltages and the elements' drops round the loop), and its current is
     C dg/dt = C (sum_u dg/du u_dot + dg/dt), u_dot the input "<u>_dot" (given, or the
     rate of u's signal: simulate fills it). The mode's netlist has the capacitor replaced
-    by that current; v_C is a state the mode fixes (switched.join_modes gives it the rate
+    by that current; v_C is a state the mode fixes (joined.join_modes gives it the rate
     dg/dt) and the diodes' modes are held (symbols.ConductionDefinition), since their
     voltage v - Vf is then 0 to rounding. Refused by name where the loop holds more than
     one capacitor (their voltages would share the charge by the capacitances, a
@@ -310,7 +310,7 @@ def _following_capacitor(net, on: dict, exc: ModelError, loop):
     closed = [p for p in on if on[p] and p.name in names_in_loop]
     caps = [p for p in net.parts if isinstance(p, Capacitor) and p.name in names_in_loop]
     # (closed switches that put a capacitor across a battery charge it at once: the
-    # joined model enters that mode by a jump, switched.join_modes; a diode conducting
+    # joined model enters that mode by a jump, joined.join_modes; a diode conducting
     # into it from a battery turns on where the capacitor voltage meets the battery's.
     # With both in the loop the mode stays a failed one, which the diode's other mode
     # never needs)

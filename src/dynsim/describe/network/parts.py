@@ -17,8 +17,8 @@ from collections.abc import Callable
 
 import sympy as sp
 
-from ...errors import ModelError
-from ...symbols import Input
+from ...core.errors import ModelError
+from ...core.symbols import Input
 from ..friction import _friction, _parameters, _stuck
 from .unilateral import add_contact, restitution_value
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ...errors import ModelError
-from ...symbols import ContactDefinition, held
+from ...core.errors import ModelError
+from ...core.symbols import ContactDefinition, held
 
 __all__ = ["add_contact", "restitution_value"]
 

@@ -1,0 +1,1 @@
+"""The published model contract every stage reads (ImplicitModel), its invariants and units."""

@@ -1,0 +1,1 @@
+"""Closing loops: controllers, design, interconnection, sampled controllers, switched models."""

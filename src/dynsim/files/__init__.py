@@ -1,0 +1,1 @@
+"""Models in files and on the command line: the TOML model file and the CLI."""

@@ -1,0 +1,1 @@
+"""The symbolic model: equations of motion, their reduction, the state space."""

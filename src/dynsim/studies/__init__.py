@@ -1,0 +1,1 @@
+"""Studies of a StateSpace: sensitivities and fits."""
