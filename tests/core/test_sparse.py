@@ -10,7 +10,6 @@ import sympy as sp
 
 from dynsim import examples
 from dynsim.core.sparse import SparseRows
-
 from tests.helpers import same
 
 
