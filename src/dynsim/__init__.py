@@ -32,7 +32,18 @@ from .control.interconnect import Static, feedback, interconnect, state_feedback
 from .control.sampled import Discrete, discrete_update
 from .control.switched import Switched, average
 from .core import signals
-from .core.errors import CompileError, EquilibriumError, ModelError, ModelWarning, ParameterError
+from .core.errors import (
+    CompileError,
+    DynsimError,
+    DynsimWarning,
+    EquilibriumError,
+    ModelError,
+    ModelWarning,
+    ParameterError,
+    SimulationError,
+    StoreError,
+    SweepWarning,
+)
 from .core.events import Event
 from .core.symbols import coordinates, inputs, parameters, s, t
 from .describe import Lagrangian, Newton
@@ -78,8 +89,8 @@ from .files.modelfile import ModelFile, load, loads
 from .form.equations import EquationsOfMotion
 from .form.statespace import StateSpace
 from .run import metrics
-from .run.simulate import SimulationError, Trajectory
-from .run.sweep import StoreError, SweepWarning, sweep
+from .run.simulate import Trajectory, simulate, simulate_batch
+from .run.sweep import sweep
 from .studies.fit import FitResult, fit
 from .studies.sensitivity import sensitivities
 from .version import __version__ as __version__
@@ -89,8 +100,9 @@ __all__ = [
     "Lagrangian", "Newton", "EquationsOfMotion", "StateSpace",
     "equilibria", "trim", "linearize", "describing_function", "limit_cycles",
     "Equilibria", "OperatingPoint", "LinearModel", "Mode",
+    "DynsimError", "DynsimWarning",
     "ModelError", "ModelWarning", "ParameterError", "EquilibriumError", "CompileError",
-    "signals", "Event", "Trajectory", "SimulationError",
+    "signals", "Event", "simulate", "simulate_batch", "Trajectory", "SimulationError",
     "Network", "Mass", "Spring", "Damper", "Force", "Displacement", "Lever", "Pulley",
     "Inertia", "TorsionalSpring", "RotationalDamper", "Torque", "Angle", "Gear", "RackPinion",
     "Resistor", "Inductor", "Capacitor", "VoltageSource", "MutualInductance", "DCMachine",

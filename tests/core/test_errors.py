@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import sympy as sp
 
@@ -137,3 +138,42 @@ def test_input_inside_the_momentum_is_rejected():
     u = ds.inputs("u_dot")  # a base velocity inside T would need its derivative
     with pytest.raises(ds.ModelError, match="momentum dL/dx' depends on input u_dot"):
         ds.Lagrangian(m * (x.diff(t) + u) ** 2 / 2).equations()
+
+
+def test_every_error_dynsim_raises_on_purpose_has_one_base_and_one_home():
+    """`except ds.DynsimError` catches every kind (each still the built-in it refines), and
+    every public exception class of the package is defined in core/errors.py."""
+    import ast
+    import inspect
+    from pathlib import Path
+
+    from dynsim.core import errors
+
+    kinds = [c for _, c in inspect.getmembers(errors, inspect.isclass)
+             if c.__module__ == errors.__name__]
+    for c in kinds:
+        assert issubclass(c, ds.DynsimError | ds.DynsimWarning), c
+    assert issubclass(ds.ModelError, ValueError) and issubclass(ds.CompileError, RuntimeError)
+    assert issubclass(ds.SimulationError, RuntimeError)
+    elsewhere = []
+    src = Path(errors.__file__).parents[1]
+    for path in src.rglob("*.py"):
+        if path.name == "errors.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_") and any(
+                    getattr(b, "id", getattr(b, "attr", "")).endswith(("Error", "Warning"))
+                    for b in node.bases):
+                elsewhere.append(f"{path.relative_to(src)}: {node.name}")
+    assert elsewhere == []
+
+
+def test_simulate_is_the_verb():
+    """ds.simulate(model, ...) is the function every model's .simulate calls."""
+    x = ds.coordinates("x")
+    ss = ds.StateSpace([-x], [x])
+    a = ds.simulate(ss, 1.0, x0={x: 1.0}, rtol=1e-10, atol=1e-12)
+    b = ss.simulate(1.0, x0={x: 1.0}, rtol=1e-10, atol=1e-12)
+    assert a.status == b.status == "ok"
+    assert a[x][-1] == b[x][-1]
+    assert abs(a[x][-1] - np.exp(-1.0)) < 1e-9

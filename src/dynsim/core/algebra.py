@@ -31,7 +31,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from .compat import PyFunction, addsort, mulsort
-from .errors import ModelError
+from .errors import ModelError, NeedsSymPy
 from .sparse import SparseRows
 from .symbols import Input, Multiplier, t
 
@@ -770,33 +770,6 @@ def _why_not(node) -> str:
     if isinstance(node, sp.Sum | sp.Product):
         return "an unevaluated sum or product"
     return f"SymEngine has no {type(node).__name__}"
-
-
-class NeedsSymPy(ModelError):
-    """An expression holds a SymPy function SymEngine cannot represent.
-
-    An internal signal: :func:`on_best_backend` rebuilds the model on SymPy. Should it
-    escape (an output or a value added to a model already built on SymEngine), it is a
-    :class:`ModelError` that names the place (``what``: "output S.energy"), the term, why
-    it cannot be held, and what to do.
-    """
-
-    def __init__(self, what: str, detail: str = "", why: str = ""):
-        self.what = what
-        self.detail = detail
-        because = f" ({why})" if why else ""
-        if why.startswith("an integral"):
-            todo = ("give that quantity in closed form (a law whose integral SymPy can "
-                    "do), or leave it out and compute it afterwards from the simulated "
-                    "states (scipy.integrate.quad)")
-        else:
-            todo = ("write it with elementary functions (sinc(x) = sin(x)/x, say), or leave "
-                    "it out and compute it afterwards from the simulated states "
-                    "(sympy.lambdify)")
-        super().__init__(
-            f"{what} contains {detail or 'a function'}, which the fast algebra backend "
-            f"(SymEngine) of this model cannot hold{because}; {todo}"
-        )
 
 
 def on_best_backend(build):

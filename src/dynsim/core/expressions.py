@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .errors import ModelError
+from .errors import ExpressionError, ModelError
 from .symbols import is_coordinate
 
 MAX_LENGTH = 20_000
@@ -37,10 +37,6 @@ FUNCTIONS = {
 CONSTANTS = {"pi": sp.pi, "E": sp.E}
 
 _PRIME = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)('{1,2})")
-
-
-class ExpressionError(ModelError):
-    """An expression of a model file that cannot be read; the message gives where."""
 
 
 @dataclass(frozen=True)

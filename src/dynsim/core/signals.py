@@ -24,15 +24,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .errors import TooManyEdges
+
 __all__ = ["Signal", "constant", "step", "ramp", "sine", "pulse", "table", "as_signal"]
 
 #: More edges than this in one simulated span are refused: each edge ends a step, and the
 #: breakpoint list alone would take minutes and gigabytes.
 MAX_EDGES = 10_000_000
-
-
-class TooManyEdges(ValueError):
-    """A signal has more edges in the simulated span than :data:`MAX_EDGES`."""
 
 
 def _number(value, what: str, signal: str) -> float:

@@ -104,7 +104,7 @@ from ..contract.units import signal_units, unit
 from ..control import controllers as _controllers
 from ..control.interconnect import feedback, state_feedback
 from ..core import signals as _signals
-from ..core.errors import ModelError
+from ..core.errors import ModelError, ModelFileError
 from ..core.expressions import FUNCTIONS, ExpressionError, Where, parse
 from ..core.printing import text as _text
 from ..core.symbols import Input, t
@@ -155,10 +155,6 @@ MODEL_FUNCTIONS = {**FUNCTIONS, **{f.__name__: _reported(f) for f in (
     friction, saturation, dead_zone, quantizer)}}
 MAX_BYTES = 8 * 2**20  # far above any model (a 50 MB file reads in 2 s; /dev/zero never ends)
 _SIMULATE = {"t_end", "t0", "method", "rtol", "atol", "inputs", "t_eval_points"}
-
-
-class ModelFileError(ModelError):
-    """A model file that cannot be read: the message names the file, line and column."""
 
 
 @dataclass

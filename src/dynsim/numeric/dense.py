@@ -28,7 +28,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from ..core.errors import ModelError
+from ..core.errors import DenseOutputError, ModelError
 
 #: Chebyshev nodes per step: twice the highest dense-output degree of the integrators, plus 2
 NODES = 16
@@ -45,10 +45,6 @@ CHECK_S = np.cos(np.pi * np.arange(1, NODES) / NODES)[::-1]
 _TO_COEF = (2.0 / NODES) * np.cos(np.outer(_J, np.pi * (_J + 0.5) / NODES))[:, ::-1]
 _TO_COEF[0] *= 0.5
 _GL_S, _GL_W = np.polynomial.legendre.leggauss(NODES)
-
-
-class DenseOutputError(ModelError):
-    """A figure cannot be read exactly off a run's dense output."""
 
 
 def pieces(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

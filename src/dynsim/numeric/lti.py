@@ -35,7 +35,7 @@ from scipy.linalg import expm
 from scipy.sparse.linalg import expm_multiply, splu
 
 from ..contract.model import contract_of
-from ..core.errors import ModelError
+from ..core.errors import ModelError, NotLinear
 from ..core.sparse import SparseRows
 from ..core.symbols import Held
 
@@ -45,10 +45,6 @@ _UNIFORM = 1e-9
 # formed once per grid (scaling and squaring, scipy.linalg.expm) and applied by a product
 # per time, as python-control's forced_response does; beyond, its action on the vector
 _DENSE_STATES = 200
-
-
-class NotLinear(ModelError):
-    """The model is not linear time-invariant; the message names the row and the term."""
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ from ..contract.model import (
     refuse_sampled,
 )
 from ..contract.units import si_magnitude
-from ..core.errors import ModelError, ParameterError
+from ..core.errors import ModelError, ParameterError, SimulationError, SimulationInterrupted
 from ..core.events import Event, EventRecord
 from ..core.printing import html_table
 from ..core.progress import stage, track
@@ -66,20 +66,6 @@ RTOL_FLOOR = 100 * np.finfo(float).eps
 MAX_DENSE_VALUES = 200_000_000
 #: methods whose continuous output is of lower order than their steps (no exact figures)
 COARSE_DENSE = ("gauss6", "symplectic")
-
-
-class SimulationError(RuntimeError):
-    """A simulation stopped early; ``result`` holds the trajectory computed until then."""
-
-    def __init__(self, message: str, result):
-        super().__init__(message)
-        self.result = result
-
-
-class SimulationInterrupted(SimulationError, KeyboardInterrupt):
-    """Ctrl-C stopped a run; ``result`` holds what was computed until then. It is a
-    KeyboardInterrupt, so a script still stops, and a SimulationError, so the partial
-    result can be caught and kept."""
 
 
 class Trajectory:

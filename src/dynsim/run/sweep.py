@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..contract.model import contract_of, key_name
-from ..core.errors import ModelError, StoreError
+from ..core.errors import ModelError, StoreError, SweepWarning
 from ..core.progress import check_progress, track
 from ..version import __version__
 from . import metrics as _metrics
@@ -72,10 +72,6 @@ CHUNK_BYTES = 64 * 2**20
 MAX_CHUNK = 4096
 #: the output grid of metrics that need one, when t_eval is not given
 GRID_POINTS = 201
-
-
-class SweepWarning(UserWarning):
-    """Members of a sweep failed (each is named, with its values and the reason)."""
 
 
 # ------------------------------------------------------------------------- the plan --
