@@ -33,7 +33,7 @@ def test_sparse_rows_read_as_the_dense_matrix_and_hold_only_its_nonzeros():
 def test_the_chains_mass_matrix_and_e_are_held_by_their_3n_entries():
     ex = examples.mass_chain(30)
     eom = ex.net.equations()
-    assert len(list(eom._M.entries())) == 30  # m on the diagonal, nothing else
+    assert len(list(eom.backend_mass.entries())) == 30  # m on the diagonal, nothing else
     assert eom.mass_matrix == ex.m * sp.eye(30)
     ss = ex.net.state_space()
     E, phi = ss.implicit

@@ -173,3 +173,19 @@ def test_an_output_list_naming_one_output_twice_is_refused():
     x = sp.Symbol("x", real=True)
     with pytest.raises(ds.ModelError, match="output x is named twice"):
         ds.StateSpace([-x], [x], outputs=[x, "x"])
+
+
+def test_the_state_space_is_formed_from_the_published_backend_forms():
+    """StateSpace.from_equations(eom) is eom.state_space(), built on eom.backend_mass and
+    eom.backend_forcing (M and F over the backend symbols), which equal M and F."""
+    from dynsim.examples import pendulum
+
+    eom = pendulum().model.equations()
+    a, b = ds.StateSpace.from_equations(eom), eom.state_space()
+    assert a.state_names == b.state_names
+    assert all(sp.simplify(x - y) == 0 for x, y in zip(a.f, b.f, strict=True))
+    M = sp.Matrix(len(eom.coordinates), len(eom.coordinates),
+                  lambda i, j: eom.table.to_sympy(eom.backend_mass[i][j]))
+    assert sp.simplify(M - eom.mass_matrix) == sp.zeros(*M.shape)
+    F = sp.Matrix([eom.table.to_sympy(f) for f in eom.backend_forcing])
+    assert sp.simplify(F - eom.forcing) == sp.zeros(*F.shape)

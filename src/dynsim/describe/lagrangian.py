@@ -637,7 +637,7 @@ def _constant_along(P, w, eom) -> bool:
     table = eom.table
     x, v, time = table.x, table.v, table.time
     n = len(x)
-    M, F = eom._M, eom._F
+    M, F = eom.backend_mass, eom.backend_forcing
     zero = table.sympify(0)
     checks = []
     for j in range(n):

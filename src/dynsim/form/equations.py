@@ -75,6 +75,20 @@ class EquationsOfMotion(Printable):
         self._user_equations = user_equations
         self._eliminated: dict = {}  # dependent coordinate -> expression (see state_space)
 
+    # -- the backend forms (for the stages that build on them) ----------------------------
+    @property
+    def backend_mass(self) -> SparseRows:
+        """M of M q'' = F by its nonzero entries (row i: column -> entry), over the backend
+        symbols of :attr:`table` (``table.x``, ``table.v``, ``table.a`` for q, q', q''):
+        the form the state space, the reduction to independent speeds and a network's
+        driven coordinates build on, with no conversion to SymPy."""
+        return self._M
+
+    @property
+    def backend_forcing(self) -> list:
+        """F of M q'' = F, one backend expression per coordinate (see :attr:`backend_mass`)."""
+        return list(self._F)
+
     # -- SymPy forms ----------------------------------------------------------------------
     @cached_property
     def mass_matrix(self) -> sp.Matrix:
@@ -294,7 +308,7 @@ class EquationsOfMotion(Printable):
     def _state_space(self, outputs, states, constraints, baumgarte):
         self._check_some_state()
         if not self._constraints:
-            return StateSpace._from_equations(self, outputs=outputs, states=states)
+            return StateSpace.from_equations(self, outputs=outputs, states=states)
         if constraints == "multipliers":
             return StateSpace._from_accelerations(self, self._multiplier_accelerations(baumgarte),
                                                   outputs=outputs, states=states,
@@ -302,7 +316,7 @@ class EquationsOfMotion(Printable):
         if constraints != "eliminate":
             raise ModelError(f"constraints={constraints!r}: use 'eliminate' or 'multipliers'")
         reduced = self._eliminate_constraints(states)
-        return StateSpace._from_equations(
+        return StateSpace.from_equations(
             reduced, outputs=_rewrite_outputs(outputs, reduced._eliminated, reduced.coordinates),
             states=states
         )

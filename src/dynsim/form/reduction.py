@@ -207,8 +207,8 @@ class VelocityReduction:
                + Tdot[i] for i in range(n)]
         on = {table.v[i]: qdot[i] for i in range(n) if qdot[i] != table.v[i]}
         eom = self.unconstrained
-        resid = [sum((e.subs(on) * qdd[j] for j, e in eom._M[i].items()), zero)
-                 - eom._F[i].subs(on) for i in range(n)]
+        resid = [sum((e.subs(on) * qdd[j] for j, e in eom.backend_mass[i].items()), zero)
+                 - eom.backend_forcing[i].subs(on) for i in range(n)]
         A = [[e.subs(on) for e in row] for row in self._A]
         AAt = _product(A, [list(col) for col in zip(*A)], zero)
         lam = _product(_product(_inverse(table, AAt), A, zero), [[r] for r in resid], zero)
@@ -364,10 +364,10 @@ def _reduce(table: SymbolTable, Tm, c, u, qdot, eom):
 
     Tdot = [sum((rate(Tm[i][j]) * u[j] for j in range(k) if nonzero(Tm[i][j])), zero)
             + rate(c[i]) for i in range(n)]
-    M = [[eom._M[i][j] for j in range(n)] for i in range(n)]
+    M = [[eom.backend_mass[i][j] for j in range(n)] for i in range(n)]
     if on:
         M = [[e.subs(on) if nonzero(e) else e for e in row] for row in M]
-    F = [f.subs(on) if on else f for f in eom._F]
+    F = [f.subs(on) if on else f for f in eom.backend_forcing]
     MT = _product(M, Tm, zero)
     E_u = _product([list(col) for col in zip(*Tm)], MT, zero)
     resid = [[F[i] - sum((M[i][j] * Tdot[j] for j in range(n) if nonzero(M[i][j])), zero)]

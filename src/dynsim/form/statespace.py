@@ -164,9 +164,13 @@ class StateSpace(Printable):
                     sample_time=float(sample_time) if samples else None)
 
     @classmethod
-    def _from_equations(cls, eom, outputs=None, states=None) -> StateSpace:
-        """Form E x' = phi from unconstrained equations M q'' = F (see module docstring)."""
-        table, M, F = eom.table, eom._M, eom._F
+    def from_equations(cls, eom, outputs=None, states=None) -> StateSpace:
+        """The state space of unconstrained equations of motion M(q) q'' = F(q, q', u, t)
+        (an :class:`~dynsim.form.equations.EquationsOfMotion`; what
+        ``eom.state_space()`` returns): states x = (q, q'), E = diag(I, M), phi = (q',
+        F), so the mass matrix is never inverted symbolically (see the module
+        docstring). ``outputs`` and ``states`` as in ``eom.state_space``."""
+        table, M, F = eom.table, eom.backend_mass, eom.backend_forcing
         coords = eom.coordinates
         n = len(coords)
         x, v, a = table.x, table.v, table.a

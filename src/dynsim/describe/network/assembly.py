@@ -871,8 +871,8 @@ def _drive(eom, driven):
     """Replace the Lagrange equation of each driven coordinate (whose reaction is the
     source's unknown effort) by the kinematic one, q' = input."""
     table = eom.table
-    M = [dict(row.items()) for row in eom._M]  # column -> nonzero entry
-    F = list(eom._F)
+    M = [dict(row.items()) for row in eom.backend_mass]  # column -> nonzero entry
+    F = list(eom.backend_forcing)
     lhs, rhs = list(eom._lhs), list(eom._rhs)
     user = list(eom.equations)
     for q, signal, label in driven:
