@@ -21,7 +21,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from ..contract.invariants import labels as constraint_labels
-from ..contract.model import contract_of, key_name, refuse_sampled
+from ..contract.model import contract_of, holding_events, key_name, refuse_sampled
 from ..core.algebra import terms_of
 from ..core.errors import EquilibriumError, ModelError, ParameterError
 from ..core.printing import latex, latex_text, text
@@ -2102,18 +2102,7 @@ def _jump_rows(model, vals, given) -> list:
     voltage), which the joined law alone does not impose. Refused where the function
     holds the states or an input not given (which mode holds cannot be decided)."""
     table, rows = model.table, []
-    for ev in model.events:
-        if not ev.at_start or not ev.reset:
-            continue
-        g = table.to_sympy(table.to_backend(ev.expression, f"event {ev.label}")
-                           .subs(vals).subs(given))
-        if not g.is_number:
-            raise ModelError(
-                f"the model's own event {ev.label} holds where {text(g)} > 0, which the "
-                "inputs given do not decide; give its input a value (1 for a closed switch, "
-                "0 for an open one: inputs= of equilibria, fixed= of trim)")
-        if not g > 0:
-            continue
+    for ev in holding_events(model, {**vals, **given}, "equilibria and trim"):
         for key, value in ev.reset.items():
             k = model.state_index(key, f"the reset of event {ev.label}")
             rows.append(model.x[k] - table.to_backend(value, f"the reset of {ev.label}"))

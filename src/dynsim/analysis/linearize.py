@@ -28,7 +28,7 @@ from sympy.polys.matrices import DomainMatrix
 
 from ..contract.invariants import TOL as _INVARIANT_TOL
 from ..contract.invariants import as_float, check_point, on_manifold
-from ..contract.model import contract_of, refuse_sampled
+from ..contract.model import contract_of, holding_events, refuse_sampled
 from ..core.algebra import rewrite_nonsmooth, terms_of
 from ..core.errors import EquilibriumError, ModelError
 from ..core.printing import text
@@ -281,17 +281,13 @@ def _refuse_joined(model, pt: dict) -> None:
     closed): the joined law keeps its capacitors' voltages apart by what they were when
     it closed (d/dt (v2 - v1) = 0), a direction the jump at its closing removes, so the
     linear model would show a neutral mode the circuit does not have."""
-    table = model.table
-    for ev in model.events:
-        if not ev.at_start or not ev.reset:
-            continue
-        g = table.to_sympy(table.to_backend(ev.expression, f"event {ev.label}").subs(pt))
-        if g.is_number and not g > 0:
-            continue
+    held = holding_events(model, pt, "linearize")
+    if held:
         raise ModelError(
-            f"linearize: the model's own event {ev.label} holds at this point (where "
-            f"{text(ev.expression)} > 0), so the states it joins are one: linearize that "
-            "mode's own model (net.in_mode(...).state_space()), whose states are independent")
+            f"linearize: the model's own event {held[0].label} holds at this point (where "
+            f"{text(held[0].expression)} > 0), so the states it joins are one: linearize "
+            "that mode's own model (net.in_mode(...).state_space()), whose states are "
+            "independent")
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:

@@ -292,6 +292,26 @@ class ImplicitModel:
         return self.value(t0, f"{what}: t0")
 
 
+def holding_events(model, point: Mapping, what: str) -> list:
+    """The model's own events that hold at ``point`` (backend symbol -> value): those that
+    also fire at a run's start (``Event.at_start``, a switch that joins capacitors) whose
+    function is > 0 there, so that the state must be the one their reset leaves. Refused,
+    naming the event, where the point does not decide it (a state or an input not given)."""
+    table, out = model.table, []
+    for ev in model.events:
+        if not ev.at_start or not ev.reset:
+            continue
+        g = table.to_sympy(table.to_backend(ev.expression, f"event {ev.label}").subs(point))
+        if not g.is_number:
+            raise ModelError(
+                f"{what}: the model's own event {ev.label} holds where {g} > 0, which the "
+                "values given do not decide; give its input a value (1 for a closed switch, "
+                "0 for an open one)")
+        if g > 0:
+            out.append(ev)
+    return out
+
+
 def refuse_sampled(model, what: str) -> None:
     """A model with a sampled controller is a sampled-data system: the continuous analyses
     (linearize, equilibria, trim, the exact LTI response) do not describe it."""

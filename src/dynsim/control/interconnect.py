@@ -19,6 +19,7 @@ Powell & Emami-Naeini, ch. 4 (well-posed loops).
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Mapping, Sequence
 from numbers import Number
 
@@ -26,7 +27,6 @@ import sympy as sp
 
 from ..contract.model import contract_of, system_name
 from ..core.errors import ModelError
-from ..core.events import Event
 from ..core.symbols import Input
 from ..form.statespace import StateSpace
 
@@ -253,9 +253,9 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
         states += list(s.ss.states)
         offset += n
         for ev in model.events:  # its own events (a switch joining capacitors), closed too
-            events.append(Event(closed(s, ev.expression), ev.direction, ev.terminal,
-                                {k: closed(s, v) for k, v in ev.reset.items()}
-                                if ev.reset else None, f"{s.name}: {ev.label}", ev.at_start))
+            events.append(dataclasses.replace(
+                ev, expression=closed(s, ev.expression), name=f"{s.name}: {ev.label}",
+                reset={k: closed(s, v) for k, v in (ev.reset or {}).items()} or None))
         if model.samples:  # a sampled controller: its updates read the connected signals
             periods[s.name] = model.sample_time
             for k, v in model.samples:

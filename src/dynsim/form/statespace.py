@@ -14,6 +14,7 @@ algebraic (a massless lever between springs: 0 = k1 d1 theta - ...).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import inspect
 from collections.abc import Mapping, Sequence
@@ -578,10 +579,10 @@ class StateSpace(Printable):
         new._g = {k: e.subs(vals) for k, e in self._g.items()}
         new._invariants = [h.subs(vals) for h in self._invariants]
         new._samples = tuple((i, v.subs(vals)) for i, v in self.__dict__.get("_samples", ()))
-        new._events = tuple(Event(ev.expression.subs(vals), ev.direction, ev.terminal,
-                                  {k: sp.sympify(v).subs(vals) for k, v in ev.reset.items()}
-                                  if ev.reset else ev.reset, ev.name, ev.at_start)
-                            for ev in self.events)
+        new._events = tuple(dataclasses.replace(
+            ev, expression=ev.expression.subs(vals),
+            reset={k: sp.sympify(v).subs(vals) for k, v in (ev.reset or {}).items()} or None)
+            for ev in self.events)
         return new
 
     def _numeric_rates(self, values: Mapping) -> np.ndarray | None:
@@ -741,8 +742,7 @@ def _kept_events(events, dropped) -> tuple:
                 raise ModelError(
                     f"state {state_name(x)} cannot be dropped: the model's own event "
                     f"{ev.label} reads it; keep it among the states")
-        out.append(Event(ev.expression, ev.direction, ev.terminal, reset or None, ev.name,
-                         ev.at_start))
+        out.append(dataclasses.replace(ev, reset=reset or None))
     return tuple(out)
 
 
@@ -1164,6 +1164,7 @@ def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpa
             after[X[k]] = sp.sympify(value).xreplace(to_X)
         reset = {z: rewrite(h.xreplace(after), f"the reset of {what}").xreplace(back)
                  for z, h in zip(Z, H, strict=True) if h.free_symbols & set(after)}
-        events.append(Event(rewrite(ev.expression.xreplace(to_X), what).xreplace(back),
-                            ev.direction, ev.terminal, reset or None, ev.name, ev.at_start))
+        events.append(dataclasses.replace(
+            ev, expression=rewrite(ev.expression.xreplace(to_X), what).xreplace(back),
+            reset=reset or None))
     return StateSpace(f, Z, ss.inputs, outputs=outputs, events=events)

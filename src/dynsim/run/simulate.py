@@ -575,7 +575,7 @@ def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
 def _events(model, events) -> list[Event]:
     """The model's own events (ImplicitModel.events) and the run's (a list, or one Event
     alone), their reset keys checked."""
-    own = list(getattr(model, "events", ()))
+    own = list(model.events)
     if events is None:
         events = []
     if isinstance(events, Event):
@@ -598,7 +598,7 @@ def _events(model, events) -> list[Event]:
 
 def _whose(model) -> str:
     """', and the model carries events of its own (...)' where it does."""
-    own = list(getattr(model, "events", ()))
+    own = list(model.events)
     return (f", and the model carries events of its own ({', '.join(e.label for e in own)})"
             if own else "")
 

@@ -186,19 +186,22 @@ def _floating(net, on: dict, exc: ModelError, ideal, names):
     except ModelError:
         return None
 
-    def at_zero(e):
-        num, den = sp.fraction(sp.cancel(sp.together(sp.sympify(e))))
-        den0 = den.subs(G, 0)
-        if den0 == 0:
-            raise ZeroDivisionError
-        return sp.cancel(num.subs(G, 0) / den0)
-
     try:
-        f = [at_zero(e) for e in model.f]
-        outs = {k: at_zero(e) for k, e in model.outputs.items()}
+        f = [_at_zero(e, G) for e in model.f]
+        outs = {k: _at_zero(e, G) for k, e in model.outputs.items()}
     except ZeroDivisionError:
         return None
     return type(model)(f, list(model.states), outputs=outs)
+
+
+def _at_zero(e, var) -> sp.Expr:
+    """A rational function of ``var`` at var = 0; ZeroDivisionError where it has a pole
+    there."""
+    num, den = sp.fraction(sp.cancel(sp.together(sp.sympify(e))))
+    den0 = den.subs(var, 0)
+    if den0 == 0:
+        raise ZeroDivisionError
+    return sp.cancel(num.subs(var, 0) / den0)
 
 
 def _joined(net, ideal, combo, syms: dict) -> dict | None:
@@ -229,13 +232,10 @@ def _joined(net, ideal, combo, syms: dict) -> dict | None:
         return None
     X = list(model.states)
     to = {x: syms[n] for x, n in zip(X, model.state_names, strict=True)}
-    h = []
-    for e in model.f:
-        num, den = sp.fraction(sp.cancel(sp.together(R * sp.sympify(e))))
-        den0 = den.subs(R, 0)
-        if den0 == 0:
-            return None
-        h.append(sp.cancel(num.subs(R, 0) / den0))
+    try:
+        h = [_at_zero(R * sp.sympify(e), R) for e in model.f]
+    except ZeroDivisionError:
+        return None
     A = sp.Matrix([[sp.diff(e, x) for x in X] for e in h])
     if any(a.free_symbols & set(X) for a in A):
         return None  # a nonlinear capacitor: no closed form here
