@@ -291,3 +291,16 @@ def test_a_switch_controlled_by_a_state_regulates_the_buck_output():
     # (the chatter of a loop without hysteresis)
     assert np.max(np.abs(res["C1.v"][late] - 5.0)) < 0.05
     assert res["L1.i"].min() >= -1e-9
+
+
+def test_an_output_named_like_a_state_is_that_state_in_every_mode():
+    """outputs=["C.v"] of the switched boost is the state C.v itself (seeds review items
+    32-34 asked for it and were refused: the modes' weighted copies s C.v + (1 - s) C.v)."""
+    ex = examples.boost()
+    ss = ex.net.state_space(outputs=["C.v", "L.i", "D.i"])
+    assert ss.outputs["C.v"] == ss.states[ss.state_names.index("C.v")]
+    assert ss.outputs["L.i"] == ss.states[ss.state_names.index("L.i")]
+    res = ss.simulate(20 * T, x0={"L.i": 0.0, "C.v": 0.0}, params=ex.values,
+                      inputs={ex.s: ds.signals.pulse(1.0, period=T, duty=0.5)})
+    assert res.status == "ok"
+    assert np.array_equal(res["C.v"], res.states[:, ss.state_names.index("C.v")])

@@ -215,7 +215,10 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
         weight = _weight([elements[k].control for k in sw], sigma)
         total = [a + weight * b for a, b in zip(total, joined, strict=True)]
     states = [syms[n] for n in order]
-    outs = dict(zip(names, total[len(order):], strict=True)) if names else None
+    # an output that is a state is that state in every switch mode: the weights sum to 1,
+    # so the sum of the modes' weighted copies (s x + (1 - s) x) is the state itself
+    outs = ({n: syms[n] if n in syms else e
+             for n, e in zip(names, total[len(order):], strict=True)} if names else None)
     lost = [n for n, e in zip(order, total[:len(order)], strict=True)
             if sp.sympify(e).has(sp.nan) and not sp.sympify(e).has(sp.Piecewise)]
     if lost:  # never a model that is NaN wherever it is (every mode it needs refused)
