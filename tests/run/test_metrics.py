@@ -11,7 +11,7 @@ import pickle
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
@@ -67,13 +67,23 @@ def run(plant, w, z, t_eval=None, x0=0.0, method="auto"):
 @settings(max_examples=12, deadline=None)
 @given(w=st.floats(0.5, 4.0), z=st.floats(0.1, 0.8), t_eval=st.sampled_from([None, 11, 2]),
        method=st.sampled_from(["auto", "Radau"]))
+# (CI's draw: the peak time off by 1.2e-8 when found from the derivative of x's quartic
+# interpolant; the root of the model's own rate x' = v puts it within 6e-10)
+@example(w=3.0, z=0.5703125, t_eval=None, method="auto")
 def test_step_info_and_metrics_equal_the_closed_forms(plant, w, z, t_eval, method):
     """peak, peak time, overshoot, rise time, settling time, final value and integral of the
     step response: each equal to its closed form to 1e-8 (relative), whatever the output
     points (the solver's steps, 11 or just 2 times) and the method (Dormand-Prince's
-    quartic interpolant, Radau's collocation polynomial)."""
+    quartic interpolant, Radau's collocation polynomial). The peak time is as exact as the
+    run's own rate: within twice the time the run's error in v = y' at the true peak
+    takes to close at the curvature y'' = -wn^2 Mp there."""
     res, ref = run(plant, w, z, t_eval, method=method)
     info = res.step_info("y")
+    tp = ref["PeakTime"]
+    v_err = abs(float(res.at(tp, "v")))  # the run's own error in y' at the peak
+    own = 2 * v_err / (w**2 * (ref["Peak"] - 1)) + 4e-15 * tp
+    assert abs(info["PeakTime"] - tp) <= own
+    assert abs(M.peak_time("y")(res) - tp) <= own
     for key in ("Peak", "PeakTime", "Overshoot", "RiseTime", "SettlingTime",
                 "SteadyStateValue", "SettlingMin"):
         assert info[key] == pytest.approx(ref[key], rel=1e-8), key
@@ -242,3 +252,38 @@ def test_the_dense_output_takes_both_sides_of_an_event_and_stops_with_a_terminal
     coarse = ss.simulate(10.0, t_eval=[0.0, t_e / 2], **kw)
     assert M.final("x")(coarse) == pytest.approx(0.9, abs=1e-12)
     assert M.final("x")(res) == res["x"][-1]
+
+
+def test_an_input_driven_outputs_extremum_is_the_root_of_its_rate():
+    """x' = -a x + sin(w t) from rest, e = x - sin(w t) / 4 (an output holding the input):
+    its largest value and when it is reached, from the root of its rate along the flow
+    (dh/dx f + dh/du u', u' by differences within the input's segment), agree with the
+    closed form x(t) = (a sin wt - w cos wt + w e^(-a t)) / (a^2 + w^2) to 1e-10, for the
+    explicit methods' interpolants and Radau's alike."""
+    x = sp.symbols("x")
+    a = ds.parameters("a", positive=True)
+    u = ds.inputs("u")
+    w, A = 3.0, 2.0
+    ss = ds.StateSpace([-a * x + u], [x], inputs=[u], outputs={"e": x - u / 4})
+
+    def xc(t):
+        return (A * np.sin(w * t) - w * np.cos(w * t) + w * np.exp(-A * t)) / (A**2 + w**2)
+
+    def e(t):
+        return xc(t) - np.sin(w * t) / 4
+
+    def de(t):
+        return -A * xc(t) + np.sin(w * t) - w * np.cos(w * t) / 4
+
+    grid = np.linspace(0.01, 6, 6001)
+    roots = np.array([brentq(de, grid[i], grid[i + 1], xtol=1e-15)
+                      for i in range(grid.size - 1) if de(grid[i]) * de(grid[i + 1]) < 0])
+    t_max = roots[np.argmax(e(roots))]
+    for method in ("auto", "Radau"):
+        res = ss.simulate(6.0, x0={x: 0.0}, inputs={u: ds.signals.sine(1.0, w / (2 * np.pi))},
+                          params={a: A}, method=method, **RUN)
+        dense = res.dense()
+        assert "e" in dense.rates  # (the model gave the output's rate)
+        t_found, e_found = dense.extremum("e", 1.0)
+        assert t_found == pytest.approx(t_max, abs=1e-10), method
+        assert e_found == pytest.approx(e(t_max), abs=1e-10), method

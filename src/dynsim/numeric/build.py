@@ -712,6 +712,8 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.dynsim_signals_batch.argtypes = [ctypes.c_long, ctypes.c_long, vp, vp, vp, vp,
                                          ctypes.c_long, vp, vp, vp, vp]
     lib.dynsim_signals_batch.restype = None
+    lib.dynsim_rates.argtypes = [ctypes.c_long, vp, vp, vp, vp, vp, vp, vp, vp]
+    lib.dynsim_rates.restype = None
     lib.dynsim_fixed.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, vp,
                                  ctypes.c_long, ctypes.c_int]
     lib.dynsim_fixed.restype = ctypes.c_int

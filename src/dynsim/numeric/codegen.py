@@ -969,6 +969,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
     outputs = [pr.ready(grouped(compact(pr.with_modes(pr.c(g), register=False)), known),
                         f"output {name}")
                for name, g in model.outputs.items()]
+    output_rates = _output_rates(pr, model, known, X, F, nu)
     user_events = [pr.ready(pr.c(e), f"event {ev.label}") for e, ev in zip(ev_exprs, events)]
     pr.check_symbols(outputs, "an output")
     pr.check_symbols(user_events, "an event")
@@ -1070,6 +1071,11 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         "model_outputs", "double t, const double *x, const double *u, const double *p, "
         "const double *m, double *y", "t, x, u, p, m, y",
         [(f"y[{k}]", g) for k, g in enumerate(outputs)], "the outputs")
+    rate_helpers, rate_body = _split_block(
+        "model_orate", "double t, const double *x, const double *u, const double *du, "
+        "const double *p, const double *m, const double *f, double *yr",
+        "t, x, u, du, p, m, f, yr", [(f"yr[{k}]", r) for k, r in enumerate(output_rates)],
+        "the rates of the outputs")
     equations = "\n".join([
         phi_helpers,
         "{linkage}void model_phi(double t, const double *x, const double *u, const double *p,"
@@ -1084,6 +1090,13 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         "const double *p, const double *m, double *y){end}",
         "    (void)t; (void)x; (void)u; (void)p; (void)m; (void)y;",
         out_body,
+        "}",
+        rate_helpers,
+        "{linkage}void model_orate(double t, const double *x, const double *u, "
+        "const double *du, const double *p, const double *m, const double *f, "
+        "double *yr){end}",
+        "    (void)t; (void)x; (void)u; (void)du; (void)p; (void)m; (void)f; (void)yr;",
+        rate_body,
         "}"])
     own_unit = len(equations) > SPLIT_EQUATIONS
     hidden = '__attribute__((visibility("hidden"))) '
@@ -1120,6 +1133,33 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
                      watched_inputs=sorted(watched | {
                          j for e in user_events for j in range(nu)
                          if U[j] in se.sympify(e).free_symbols}))
+
+
+def _output_rates(pr: _Printer, model, known: dict, X, F, nu: int) -> list:
+    """dy_k/dt along the flow, dh_k/dx f + dh_k/dt + dh_k/du u' for each output y_k = h_k
+    (with the modes the run holds, constant between switches): an extremum of an output is
+    a root of its rate, which the run's states give as exactly as its values (the
+    derivative of the value's interpolant is an order less exact; numeric/dense.py). An
+    output whose rate C cannot evaluate (a kink of the output alone, a function SymPy
+    cannot differentiate) gets NaN, and its extrema fall back to its interpolant's."""
+    T, U = se.Symbol("t"), [se.Symbol(f"u[{j}]") for j in range(nu)]
+    DU = [se.Symbol(f"du[{j}]") for j in range(nu)]
+    out = []
+    for name, g in model.outputs.items():
+        try:
+            h = pr.with_modes(pr.c(g), register=False)
+            r = diff(h, T)
+            for i, x in enumerate(X):
+                r += diff(h, x) * F[i]
+            for j, u in enumerate(U):
+                r += diff(h, u) * DU[j]
+            out.append(pr.ready(grouped(compact(r), known), f"the rate of output {name}"))
+        except (ModelError, RuntimeError, TypeError, ValueError, NotImplementedError):
+            out.append(_NO_RATE)
+    return out
+
+
+_NO_RATE = se.Symbol("NAN")  # (math.h's quiet NaN)
 
 
 #: From this many states on, an explicit method's library is built without the analytic
@@ -1369,7 +1409,7 @@ def _band_code(band: Band | None) -> str:
 # one built against another Run layout, is rebuilt instead of executed. DYNSIM_KEY is the
 # cache key, given to the compiler with -D (the source cannot contain its own hash).
 # dynsim_abi writes at most 64 longs (build.py's buffer), out[0] always the version.
-ABI_VERSION = 6
+ABI_VERSION = 7
 _ABI = f"""
 #ifndef DYNSIM_KEY
 #define DYNSIM_KEY ""

@@ -16,8 +16,10 @@ naming it and the step). The states must agree to rounding: the rerun took the s
 
 On these pieces every figure is read exactly: values at any time (``at``), all crossings of
 a level (``crossings``: the real roots of each piece, from its Chebyshev companion matrix,
-polished by Newton's method), extrema (``extremum``: the pieces' ends and the roots of their
-derivatives) and integrals (``integral``: Gauss-Legendre with N points per piece, exact for
+polished by Newton's method), extrema (``extremum``: the pieces' ends and the roots of the
+variables' rates, the model's own x' = f and y' = dh/dx f + dh/dt + dh/du u' interpolated at
+the same nodes, which are as exact as the states; else of the value's interpolant's
+derivative, an order less exact) and integrals (``integral``: Gauss-Legendre with N points per piece, exact for
 polynomials of degree 2 N - 1).
 """
 
@@ -72,9 +74,13 @@ class DenseOutput:
     """
 
     def __init__(self, a: np.ndarray, b: np.ndarray, coef: Mapping[str, np.ndarray],
-                 ends: Mapping[str, np.ndarray] | None = None):
+                 ends: Mapping[str, np.ndarray] | None = None,
+                 rates: Mapping[str, np.ndarray] | None = None):
         self.a, self.b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         self.coef = dict(coef)
+        # name -> the interpolant of its rate along the flow (the model's own x' or
+        # dh/dx f + ...), NaN on the pieces where it is not had: its extrema are its roots
+        self.rates = dict(rates or {})
         # the run's own values at the ends of each piece (pieces, 2): at a step's end the
         # value is the solver's point itself, not its interpolant rounded
         self.ends = dict(ends or {})
@@ -87,12 +93,17 @@ class DenseOutput:
     @classmethod
     def from_samples(cls, t_steps, rows: Mapping[str, np.ndarray], nodes: Mapping[str, np.ndarray],
                      checks: Mapping[str, np.ndarray], rtol: float,
-                     exact: tuple[str, ...] = ()) -> DenseOutput:
+                     exact: tuple[str, ...] = (),
+                     rates: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+                     ) -> DenseOutput:
         """The interpolants from a run's recorded points (``rows[name]`` at ``t_steps``) and
         its dense output at :func:`sample_times` (``nodes[name]`` (steps, NODES) and
         ``checks[name]`` (steps, NODES - 1)). Every interpolant is checked against the check
         points and the recorded ends of its steps; ``exact`` names the states, which must
-        agree to rounding (the rerun took the very same steps)."""
+        agree to rounding (the rerun took the very same steps). ``rates[name]``: the
+        model's rate of the variable at the same nodes and check points (see
+        :meth:`extremum`); a piece whose rate is not finite, or whose rate interpolant
+        departs from its check points, keeps no rate."""
         a, b, row = pieces(t_steps)
         coef, ends_of, refused = {}, {}, {}
         for name, v in nodes.items():
@@ -125,7 +136,23 @@ class DenseOutput:
                 continue
             coef[name] = c
             ends_of[name] = ends
-        out = cls(a, b, coef, ends_of)
+        rate_of = {}
+        for name, (rn, rc) in (rates or {}).items():
+            if name not in coef:
+                continue
+            rn, rc = np.asarray(rn, dtype=float), np.asarray(rc, dtype=float)
+            with np.errstate(invalid="ignore"):
+                c = np.einsum("pj,kj->pk", np.nan_to_num(rn), _TO_COEF)
+                err = np.abs(_eval_rows(c, CHECK_S) - rc)
+                finite = np.isfinite(rn).all(axis=1) & np.isfinite(rc).all(axis=1)
+                scale = max(float(np.max(np.abs(rn[finite]), initial=0.0)),
+                            float(np.max(np.abs(rc[finite]), initial=0.0)))
+                frac = max(CHECK_FRACTION * rtol, CHECK_FLOOR)
+                good = finite & (err <= frac * scale + 1e-300).all(axis=1)
+            if good.any():
+                c[~good] = np.nan
+                rate_of[name] = c
+        out = cls(a, b, coef, ends_of, rate_of)
         out.refused = refused
         return out
 
@@ -221,7 +248,12 @@ class DenseOutput:
                  hi: float | None = None) -> tuple[float, float]:
         """(t, value) of the largest ``sign * name`` over [lo, hi] (sign -1: the smallest),
         the first time it is reached: among the ends of the pieces and the roots of their
-        derivatives."""
+        rates. A piece's rate is the interpolant of the model's own rate of the variable
+        where the run gave it (``rates``), else the derivative of its value's interpolant:
+        the model's rate is as exact as the run's states (an extremum's time is then exact
+        to the rate's error over the curvature), the interpolant's derivative an order less
+        (Dormand-Prince's quartic: the peak time of a step response 1e-8 off at rtol
+        1e-10, against 1e-9 from the rate)."""
         lo = self.t0 if lo is None else lo
         hi = self.t1 if hi is None else hi
         idx, s_lo, s_hi = self._window(lo, hi)
@@ -235,7 +267,13 @@ class DenseOutput:
         cand_v = [ends[:, 0], ends[:, 1]]
         near = np.flatnonzero(upper >= best)
         if near.size:
-            k, r = _real_roots(C.chebder(c[near], axis=1), s_lo[near], s_hi[near])
+            slope = C.chebder(c[near], axis=1)
+            rate = self.rates.get(name)
+            if rate is not None:  # (the rate's own roots, where the piece has it)
+                own = np.isfinite(rate[idx[near], 0])
+                slope = np.pad(slope, ((0, 0), (0, 1)))
+                slope[own] = rate[idx[near][own]]
+            k, r = _real_roots(slope, s_lo[near], s_hi[near])
             cand_t.append(self._t(idx[near[k]], r))
             cand_v.append(_eval_rows(c[near[k]], r, pointwise=True))
         ts, vs = np.concatenate(cand_t), np.concatenate(cand_v)

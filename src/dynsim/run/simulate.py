@@ -159,7 +159,8 @@ class Trajectory:
     def __getstate__(self):
         # the rerun holds the signals (a Python function of t need not pickle)
         return {k: v for k, v in self.__dict__.items()
-                if k not in ("_rerun", "_refined", "_edges", "_rate", "_steps")}
+                if k not in ("_rerun", "_refined", "_edges", "_rate", "_steps",
+                             "_point_rates")}
 
     def dense(self) -> DenseOutput:
         """The run's continuous extension (see :mod:`dynsim.numeric.dense`): every state, output
@@ -206,10 +207,16 @@ class Trajectory:
         vals = {n: np.asarray(at[n], dtype=float).reshape(a.size, 2 * NODES - 1)
                 for n in names}
         rtol = float((getattr(rerun, "keywords", None) or {}).get("rtol") or 1e-6)
+        # the model's own rates at the same points: the extrema's times (DenseOutput.extremum)
+        point_rates = at.__dict__.get("_point_rates")
+        rates = {} if point_rates is None else {
+            n: (r.reshape(a.size, 2 * NODES - 1)[:, 0::2],
+                r.reshape(a.size, 2 * NODES - 1)[:, 1::2])
+            for n, r in point_rates().items() if r.size == te.size}
         out = DenseOutput.from_samples(
             steps.t, {n: np.asarray(steps[n], dtype=float) for n in names},
             {n: v[:, 0::2] for n, v in vals.items()}, {n: v[:, 1::2] for n, v in vals.items()},
-            rtol, exact=tuple(self.state_names))
+            rtol, exact=tuple(self.state_names), rates=rates)
         self._dense = out
         return out
 
@@ -1439,9 +1446,30 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
         stats["methods"] = [(float(run.sw_t[k]), integrators.by_id(run.sw_m[k]).name)
                             for k in range(run.n_sw)]
     _warn_nonfinite_outputs(t, xs, ys[:, :ny], model.output_names)
-    return Trajectory(t, xs, names, model.states, ys[:, :ny], model.output_names, us[:, :nu],
-                      [u.name for u in model.inputs], ev_list, switches, stats,
-                      status=Status(run.status).summary)
+    out = Trajectory(t, xs, names, model.states, ys[:, :ny], model.output_names, us[:, :nu],
+                     [u.name for u in model.inputs], ev_list, switches, stats,
+                     status=Status(run.status).summary)
+    out._point_rates = functools.partial(_rates_at, prep, t, xs, ms, keep, cb, names,
+                                         model.output_names)
+    return out
+
+
+def _rates_at(prep, t, xs, ms, keep, cb, state_names, output_names) -> dict:
+    """The rates along the flow at the run's points, {name: array}: each state's x' and
+    each output's y' from the compiled model (``dynsim_rates``) with the modes held there,
+    NaN where a point's rate is not the flow's own (a sliding point)."""
+    nx, ny = len(state_names), len(output_names)
+    n = len(t)
+    fs, yrs = np.zeros((max(n, 1), max(nx, 1))), np.zeros((max(n, 1), max(ny, 1)))
+    if n:
+        xs_c = np.ascontiguousarray(xs if nx else np.zeros((n, 1)))
+        ms_c = None if ms is None or len(ms) != n else np.ascontiguousarray(ms)
+        prep.lib.dynsim_rates(n, _ptr(np.ascontiguousarray(t, dtype=float)), _ptr(xs_c),
+                              None if ms_c is None else _ptr(ms_c), _ptr(keep["p"]),
+                              _ptr(keep["sp"]), _cb_ptr(cb), _ptr(fs), _ptr(yrs))
+    rates = {name: fs[:n, k].copy() for k, name in enumerate(state_names)}
+    rates.update({name: yrs[:n, k].copy() for k, name in enumerate(output_names)})
+    return rates
 
 
 def _rate_at_failure(prep, keep, cb, run, nx) -> float:

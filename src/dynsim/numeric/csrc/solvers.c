@@ -2548,6 +2548,39 @@ void dynsim_free(Run *r) {
  * the state slides on, the outputs are the same combination of the corners' outputs as the
  * motion (slide_solve), so a stuck friction contact reports the force that holds it.
  * A point exactly on an input breakpoint reports the input's right limit there. */
+/* The modes held at recorded point k (ms: NW numbers per surface, or NULL: decided from the
+ * surfaces' signs there), set in c for its time ts_k and state x; c->nsl > 0 after it where
+ * the point lies on a sliding surface. */
+static void point_modes(Ctx *c, long k, double tk, const double *x, const double *ms) {
+    c->ts = c->seg_end = tk;
+    c->nsl = 0;
+#if NG > 0
+    double u[NU + 1], g[NGA];
+    if (ms) {
+        for (int j = 0; j < NG; j++) {
+            c->sl[j] = 0;
+            double mw = ms[(k * NG + j) * NW];
+            if (mw == SLIDE_WORD) { c->sl[j] = 0; slide_on(c, j); }
+            else {
+                c->m[j] = mw;
+                c->m[NG + j] = mw == 0.0 && SKIND[j] == SK_PLAIN ? 1.0 : 0.0;
+            }
+            c->m[2 * NG + j] = ms[(k * NG + j) * NW + 1];
+        }
+    } else {
+        model_inputs(tk, tk, c->sp, u, c->cb);
+        model_events(tk, x, u, c->p, c->m, g);
+        for (int j = 0; j < NG; j++) {
+            c->m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
+            c->m[NG + j] = c->m[j] == 0.0 ? 1.0 : 0.0;
+        }
+    }
+#else
+    (void)k; (void)x; (void)ms;
+#endif
+}
+
+/* The inputs and outputs at n recorded points (times ts, states xs, modes ms or NULL). */
 void dynsim_signals(long n, const double *ts, const double *xs, const double *ms,
                     const double *p, const double *sp, input_cb cb, double *us, double *ys) {
     Run r; memset(&r, 0, sizeof(r));
@@ -2559,39 +2592,16 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
     }
     Ctx *c = &w->c;
     c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s;
-    (void)ms;
     for (long k = 0; k < n; k++) {
         double u[NU + 1], y[NY + 1], y0[NY + 1];
         const double *x = xs + k * NX;
-        c->ts = c->seg_end = ts[k];
-        c->nsl = 0;
         if (NY == 0) {  /* the inputs alone: no mode to restore */
+            c->ts = c->seg_end = ts[k];
             model_inputs(ts[k], ts[k], sp, u, cb);
             for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
             continue;
         }
-#if NG > 0
-        double g[NGA];
-        if (ms) {
-            for (int j = 0; j < NG; j++) {
-                c->sl[j] = 0;
-                double mw = ms[(k * NG + j) * NW];
-                if (mw == SLIDE_WORD) { c->sl[j] = 0; slide_on(c, j); }
-                else {
-                    c->m[j] = mw;
-                    c->m[NG + j] = mw == 0.0 && SKIND[j] == SK_PLAIN ? 1.0 : 0.0;
-                }
-                c->m[2 * NG + j] = ms[(k * NG + j) * NW + 1];
-            }
-        } else {
-            model_inputs(ts[k], ts[k], sp, u, cb);
-            model_events(ts[k], x, u, p, c->m, g);
-            for (int j = 0; j < NG; j++) {
-                c->m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
-                c->m[NG + j] = c->m[j] == 0.0 ? 1.0 : 0.0;
-            }
-        }
-#endif
+        point_modes(c, k, ts[k], x, ms);
         model_inputs(ts[k], ts[k], sp, u, cb);
         if (c->nsl && slide_solve(c, ts[k], x, NULL) == ST_OK) {
             double wts[NGA];
@@ -2613,6 +2623,51 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
         }
         for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
         for (int j = 0; j < NY; j++) ys[k * NY + j] = y[j];
+    }
+    free(w);
+}
+
+/* The rates along the flow at n recorded points: the states' x' = f (fs, NX each) and the
+ * outputs' y' = dh/dx f + dh/dt + dh/du u' (yrs, NY each), with the modes held there. The
+ * inputs' rates u' are fourth-order central differences within the point's input segment
+ * (the signals are smooth between their breakpoints). NaN where the rate is not the flow's
+ * own: a point on a sliding surface (its outputs' weights vary) or where f fails. */
+void dynsim_rates(long n, const double *ts, const double *xs, const double *ms,
+                  const double *p, const double *sp, input_cb cb, double *fs, double *yrs) {
+    Run r; memset(&r, 0, sizeof(r));
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w) {
+        for (long k = 0; k < n * NX; k++) fs[k] = NAN;
+        for (long k = 0; k < n * NY; k++) yrs[k] = NAN;
+        return;
+    }
+    Ctx *c = &w->c;
+    c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s;
+    for (long k = 0; k < n; k++) {
+        double u[NU + 1], du[NU + 1], f[NXA], yr[NY + 1];
+        const double *x = xs + k * NX;
+        point_modes(c, k, ts[k], x, ms);
+        int st = rhs(c, ts[k], x, f);
+        for (int i = 0; i < NX; i++) fs[k * NX + i] = st == ST_OK ? f[i] : NAN;
+        if (NY == 0) continue;
+        if (st != ST_OK || c->nsl) {
+            for (int i = 0; i < NY; i++) yrs[k * NY + i] = NAN;
+            continue;
+        }
+        model_inputs(ts[k], ts[k], sp, u, cb);
+        for (int j = 0; j < NU + 1; j++) du[j] = 0.0;
+        if (NU > 0) {
+            double d = 1e-3 * fmax(1.0, fabs(ts[k]));
+            double u1[NU + 1], u2[NU + 1], v1[NU + 1], v2[NU + 1];
+            model_inputs(ts[k] + d, ts[k], sp, u1, cb);
+            model_inputs(ts[k] - d, ts[k], sp, v1, cb);
+            model_inputs(ts[k] + 2 * d, ts[k], sp, u2, cb);
+            model_inputs(ts[k] - 2 * d, ts[k], sp, v2, cb);
+            for (int j = 0; j < NU; j++)
+                du[j] = (8.0 * (u1[j] - v1[j]) - (u2[j] - v2[j])) / (12.0 * d);
+        }
+        model_orate(ts[k], x, u, du, p, c->m, f, yr);
+        for (int i = 0; i < NY; i++) yrs[k * NY + i] = yr[i];
     }
     free(w);
 }
