@@ -20,44 +20,66 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 import dynsim as ds
-from dynsim.numeric import integrators
-from dynsim.numeric.codegen import SurfaceKind
+from dynsim.numeric import abi, build, codegen, integrators
+from dynsim.numeric.abi import SurfaceKind
 from dynsim.numeric.status import Status
 
 SOLVERS_C = resources.files("dynsim.numeric").joinpath("csrc/solvers.c").read_text()
 METHODS = ["RK45", "DOP853", "Radau", "auto"]
 
 
-def test_c_status_enum_is_the_python_table():
-    body = re.search(r"enum Status \{(.*?)\};", SOLVERS_C, re.S).group(1)
-    c_codes = {name: int(v) for name, v in re.findall(r"ST_(\w+)\s*=\s*(-?\d+)", body)}
-    assert c_codes == {s.name: int(s) for s in Status}
+HEADER = abi.c_header()
 
 
-def test_c_surface_kinds_are_the_python_table():
-    # codegen prints each surface's kind as a number the integrators read by this enum
-    body = re.search(r"enum SurfaceKind \{(.*?)\};", SOLVERS_C, re.S).group(1)
-    c_kinds = {name: int(v) for name, v in re.findall(r"SK_(\w+)\s*=\s*(\d+)", body)}
-    assert c_kinds == {k.name: int(k) for k in SurfaceKind}
+def test_solvers_c_defines_none_of_the_shared_tables():
+    """Every table Python and C share is printed from numeric/abi.py: solvers.c has no
+    copy of its own to fall out of step (the review's F6: four tables kept by hand)."""
+    for own in (r"enum Status\s*\{", r"enum SurfaceKind\s*\{", r"enum MethodId\s*\{",
+                r"enum FixedScheme\s*\{", r"METHODS\[\]\s*=", r"\}\s*Run;",
+                r"typedef double \(\*input_cb\)"):
+        assert not re.search(own, SOLVERS_C), own
+        assert re.search(own, HEADER), own
+    x = sp.Symbol("x", real=True)
+    assert HEADER in codegen.generate(ds.StateSpace([-x], [x])).source
 
 
-def test_c_method_table_is_the_python_registry():
-    ids = dict(re.findall(r"M_(\w+)\s*=\s*(\d+)", re.search(r"enum MethodId \{(.*?)\};",
-                                                              SOLVERS_C, re.S).group(1)))
-    rows = re.findall(r'\[M_(\w+)\]\s*=\s*\{"(\w+)",\s*(\d+),\s*(\d+),\s*(\d+),\s*(\d+),\s*(\d)\}',
-                      SOLVERS_C)
+def test_the_header_prints_the_python_tables():
+    """The enums' members and values, the method rows and the Run fields in order are the
+    Python tables' (read back from the printed C)."""
+    def enum(name, prefix):
+        body = re.search(rf"enum {name} \{{(.*?)\}};", HEADER, re.S).group(1)
+        return {k: int(v) for k, v in re.findall(rf"{prefix}(\w+)\s*=\s*(-?\d+)", body)}
+
+    assert enum("Status", "ST_") == {s.name: int(s) for s in Status}
+    assert enum("SurfaceKind", "SK_") == {k.name: int(k) for k in SurfaceKind}
+    assert enum("FixedScheme", "FS_") == {m.name.upper(): m.id for m in integrators.FIXED}
+    ids = enum("MethodId", "M_")
+    rows = re.findall(r'\[M_(\w+)\]\s*=\s*\{"(\w+)",\s*(\d+),\s*(\d+),\s*(\d+),\s*(\d+),'
+                      r'\s*(\d)\}', HEADER)
     assert len(rows) == len(integrators.INTEGRATORS)
     for enum_name, name, order, err, stages, dense, implicit in rows:
         m = integrators.get(name)
-        assert int(ids[enum_name]) == m.id
+        assert ids[enum_name] == m.id and m.kind == "adaptive"
         assert (m.order, m.error_order, m.stages, m.dense_order, m.implicit) == (
             int(order), int(err), int(stages), int(dense), bool(int(implicit)))
+    struct = re.search(r"typedef struct \{\n((?:    .*\n)*)\} Run;", HEADER).group(1)
+    names = re.findall(r"(\w+);", re.sub(r"/\*.*?\*/", "", struct, flags=re.S))
+    assert names == [f[0] for f in abi.RUN_FIELDS] == [f[0] for f in build.Run._fields_]
+
+
+def test_one_row_type_for_every_method():
+    """The adaptive, fixed-step and exact methods are rows of one type, and the views
+    simulate reads (SYMPLECTIC, EXACT) are those rows."""
+    rows = (*integrators.INTEGRATORS, *integrators.FIXED, integrators.EXPM)
+    assert all(isinstance(m, integrators.Integrator) for m in rows)
+    assert {m.kind for m in rows} == {"adaptive", "fixed", "exact"}
+    assert integrators.SYMPLECTIC["symplectic"] == integrators.SYMPLECTIC["gauss6"]
+    assert [v[0] for k, v in integrators.SYMPLECTIC.items() if k != "symplectic"] == [0, 1, 2]
+    assert integrators.EXACT[0] == "expm"
 
 
 def test_the_ctypes_run_mirror_has_the_c_size():
     import ctypes
-
-    from dynsim.numeric import build, codegen
 
     x = sp.Symbol("x", real=True)
     code = codegen.generate(ds.StateSpace([-x], [x]))
@@ -69,12 +91,13 @@ def test_the_ctypes_run_mirror_has_the_c_size():
 
 def test_a_run_struct_whose_fields_are_swapped_in_c_is_refused_though_its_size_agrees():
     """Python would write the first step where C reads the maximum step (code review F6):
-    every field's offset is compared, not only the struct's size."""
-    from dynsim.numeric import build, codegen
-
+    every field's offset is compared, not only the struct's size (a library built from
+    another header than this Python's, e.g. a stale cache entry, fails here)."""
     x = sp.Symbol("x", real=True)
     code = codegen.generate(ds.StateSpace([-3 * x], [x]))
-    swapped = code.source.replace("double h0, hmax;", "double hmax, h0;")
+    h0 = re.search(r"    double h0;.*\n", code.source).group(0)
+    hmax = re.search(r"    double hmax;.*\n", code.source).group(0)
+    swapped = code.source.replace(h0 + hmax, hmax + h0)
     assert swapped != code.source
     with pytest.raises(build.CompileError, match=r"field h0 at byte \d+, build.Run at"):
         build.load(swapped, code.jacobian_source)

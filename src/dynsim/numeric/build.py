@@ -59,6 +59,7 @@ from pathlib import Path
 from ..core.errors import CompileError
 from ..core.progress import announce_compile
 from . import codegen
+from .abi import Run
 
 # -std=gnu99: the integrators use C99; -fno-math-errno only drops errno writes (same values);
 # -Werror=implicit-function-declaration: a function the C library lacks never links lazily
@@ -269,37 +270,6 @@ def source_key(source: str, jacobian_source: str, equations_source: str = "") ->
 
 
 # ------------------------------------------------------------------------ the struct --
-class Run(ctypes.Structure):
-    """Mirror of ``Run`` in csrc/solvers.c (same field order and types)."""
-
-    _fields_ = [
-        ("method", ctypes.c_int), ("rtol", ctypes.c_double), ("atol", ctypes.c_void_p),
-        ("h0", ctypes.c_double), ("hmax", ctypes.c_double), ("max_steps", ctypes.c_long),
-        # inputs are plain addresses (numpy's .ctypes.data): cheap to set per call
-        ("t_eval", ctypes.c_void_p), ("n_eval", ctypes.c_long), ("x_eval", ctypes.c_void_p),
-        ("breaks", ctypes.c_void_p), ("n_breaks", ctypes.c_long),
-        ("p", ctypes.c_void_p), ("sp", ctypes.c_void_p), ("cb", ctypes.c_void_p),
-        ("ev_dir", ctypes.c_void_p), ("ev_terminal", ctypes.c_void_p),
-        ("record_steps", ctypes.c_int),
-        ("n_eval_done", ctypes.c_long),
-        ("ts", ctypes.POINTER(ctypes.c_double)), ("xs", ctypes.POINTER(ctypes.c_double)),
-        ("n_rec", ctypes.c_long), ("cap_rec", ctypes.c_long),
-        ("ev_t", ctypes.POINTER(ctypes.c_double)), ("ev_k", ctypes.POINTER(ctypes.c_int)),
-        ("ev_xb", ctypes.POINTER(ctypes.c_double)), ("ev_xa", ctypes.POINTER(ctypes.c_double)),
-        ("n_ev", ctypes.c_long), ("cap_ev", ctypes.c_long),
-        ("nsteps", ctypes.c_long), ("nrej", ctypes.c_long), ("nfev", ctypes.c_long),
-        ("njev", ctypes.c_long), ("nlu", ctypes.c_long),
-        ("status", ctypes.c_int), ("t_fail", ctypes.c_double),
-        ("x_fail", ctypes.c_void_p), ("method_used", ctypes.c_int),
-        ("t_switch", ctypes.c_double), ("saw_nonfinite", ctypes.c_int),
-        ("stop", ctypes.c_void_p),
-        ("ms", ctypes.POINTER(ctypes.c_double)), ("m_eval", ctypes.c_void_p),
-        ("n_samples", ctypes.c_long), ("t_now", ctypes.c_double),
-        ("sw_t", ctypes.POINTER(ctypes.c_double)), ("sw_m", ctypes.POINTER(ctypes.c_int)),
-        ("n_sw", ctypes.c_long), ("cap_sw", ctypes.c_long),
-    ]
-
-
 INPUT_CB = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int, ctypes.c_double)
 
 
@@ -495,7 +465,7 @@ def _build_and_load(cc, ccid, key, sources, expect) -> ctypes.CDLL:
     if lib is None:
         raise CompileError(
             f"the freshly compiled library {path} is not the one expected: {why}. This is a "
-            "dynsim bug (build.Run must mirror Run in csrc/solvers.c), please report it"
+            "dynsim bug (the Run struct is printed from numeric/abi.RUN_FIELDS), please report it"
         )
     return lib
 

@@ -28,7 +28,6 @@ import math
 import re
 import sys
 from dataclasses import dataclass, field
-from enum import IntEnum
 from fractions import Fraction
 from importlib import resources
 
@@ -44,6 +43,7 @@ from ..core.compat import Constant, PyFunction, RealMPFR, is_undefined_function
 from ..core.errors import ModelError
 from ..core.signals import Signal, _Callable
 from ..core.symbols import Held, Input, Multiplier, t
+from .abi import SurfaceKind, c_header
 
 _NONSMOOTH = re.compile(r"\b(Abs|abs|sign|Heaviside|Piecewise|Max|Min|max|min|floor|ceiling)\(")
 
@@ -155,20 +155,6 @@ _JRHS_SIGNATURE = (
     "__attribute__((visibility(\"hidden\"))) void model_jrhs(double t, const double *x, "
     "const double *u, const double *p, const double *m, const double *f, double *J)"
 )
-
-
-class SurfaceKind(IntEnum):
-    """The kinds of switching surface: the Python side of ``enum SurfaceKind`` in
-    csrc/solvers.c (a test checks the two agree)."""
-
-    PLAIN = 0    # Filippov: crossed, or slid on where both sides push back
-    HYST = 1     # a relay with hysteresis: its surface moves with its mode
-    CONTACT = 2  # a contact's gap rate: slid on while resting, never crossed
-    GAP = 3      # a contact's gap: closing crossings are impacts
-    PLAY = 4     # the play operator (backlash of a signal)
-    AUX = 5      # the input of a play operator or a held integer, never an event
-    FLOOR = 6    # floor(z) as a held integer
-    DIODE = 7    # an ideal diode's held conduction: its current on, its voltage off
 
 
 #: numbers per surface in the modes recorded at each point: the mode and a held value
@@ -1112,7 +1098,7 @@ def _generate(model, events, signals, jacobian: bool = True) -> ModelCode:
         src[src.index("@EQUATIONS@")] = (equations.replace("{linkage}", "static ")
                                          .replace("{end}", " {"))
         equations_source = ""
-    text = "\n".join(src) + "\n" + _read("csrc/solvers.c") + _ABI
+    text = "\n".join(src) + "\n" + c_header() + _read("csrc/solvers.c") + _ABI
     # The Jacobian is only needed by Radau, seldom evaluated, and the largest function by
     # far: in a unit of its own it compiles in parallel, and with less optimization when big.
     jac_helpers, jac_body = _split_block(

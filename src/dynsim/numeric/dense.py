@@ -19,8 +19,8 @@ a level (``crossings``: the real roots of each piece, from its Chebyshev compani
 polished by Newton's method), extrema (``extremum``: the pieces' ends and the roots of the
 variables' rates, the model's own x' = f and y' = dh/dx f + dh/dt + dh/du u' interpolated at
 the same nodes, which are as exact as the states; else of the value's interpolant's
-derivative, an order less exact) and integrals (``integral``: Gauss-Legendre with N points per piece, exact for
-polynomials of degree 2 N - 1).
+derivative, an order less exact) and integrals (``integral``: Gauss-Legendre with N points
+per piece, exact for polynomials of degree 2 N - 1).
 """
 
 from __future__ import annotations

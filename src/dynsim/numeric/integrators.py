@@ -1,8 +1,10 @@
-"""The integrators, in one table: the Python side of ``METHODS`` in csrc/solvers.c.
+"""The integrators, in one table of rows of one type: the adaptive methods of the compiled
+loop, the fixed-step symplectic schemes and the exact response of a linear model.
 
 Every name, id, order and description that simulate() validates, reports or prints comes
-from here; tests/numeric/test_solvers.py checks that the C table has the same rows. The
-ids are the C enum ``MethodId``. Orders follow Hairer, Norsett & Wanner: ``order`` is that
+from here, and the C side is printed from it (:mod:`dynsim.numeric.abi`: ``enum MethodId``
+and ``METHODS`` from the adaptive rows, ``enum FixedScheme`` from the fixed ones).
+Orders follow Hairer, Norsett & Wanner: ``order`` is that
 of the solution, ``error_order`` that of the embedded error estimate (the step-size
 controller's exponent is -1/(error_order + 1), and Hairer's starting-step rule uses it),
 ``dense_order`` that of the continuous output used for t_eval and event location.
@@ -31,6 +33,9 @@ class Integrator:
     # the analytic Jacobian is generated and compiled for it (Radau, and auto, which may
     # hand over to Radau); the explicit methods' libraries leave it out
     uses_jacobian: bool = False
+    # "adaptive": the compiled loop (dynsim_simulate, id = MethodId); "fixed": a fixed-step
+    # scheme (dynsim_fixed, id = FixedScheme, run with step=); "exact": answered in Python
+    kind: str = "adaptive"
 
 
 AUTO = Integrator("auto", 0, 5, 4, 6, 4, False,
@@ -48,19 +53,27 @@ RADAU = Integrator("Radau", 3, 5, 3, 3, 3, True,
                    "for stiff problems", uses_jacobian=True)
 
 INTEGRATORS: tuple[Integrator, ...] = (AUTO, RK45, DOP853, RADAU)
+
+# the fixed-step symplectic schemes (csrc/solvers.c, dynsim_fixed): no error estimate, a
+# cubic Hermite continuous output; simulate() runs them with step=, apart from the loop
+GAUSS4 = Integrator("gauss4", 0, 4, 0, 2, 3, True, "Gauss-Legendre collocation, 2 stages, "
+                    "order 4: symplectic, symmetric", kind="fixed")
+GAUSS6 = Integrator("gauss6", 1, 6, 0, 3, 3, True, "Gauss-Legendre collocation, 3 stages, "
+                    "order 6: symplectic, symmetric", aliases=("symplectic",), kind="fixed")
+VERLET = Integrator("verlet", 2, 2, 0, 1, 3, False, "Stormer-Verlet (leapfrog), order 2, "
+                    "for separable models: q' = f(p), p' = g(q)", kind="fixed")
+FIXED: tuple[Integrator, ...] = (GAUSS4, GAUSS6, VERLET)
+
 # not an integrator of the compiled runner: simulate() answers it in Python (see
 # dynsim.numeric.lti), for linear time-invariant models with piecewise-constant inputs
-EXACT = ("expm", "exact response of a linear time-invariant model to piecewise-constant "
-                 "inputs by the matrix exponential: no step size, no tolerance, no compilation")
-# fixed-step symplectic methods (csrc/solvers.c, dynsim_fixed): name -> (scheme, order,
-# description); simulate() runs them with step=, apart from the adaptive loop
-SYMPLECTIC = {
-    "gauss4": (0, 4, "Gauss-Legendre collocation, 2 stages, order 4: symplectic, symmetric"),
-    "gauss6": (1, 6, "Gauss-Legendre collocation, 3 stages, order 6: symplectic, symmetric"),
-    "verlet": (2, 2, "Stormer-Verlet (leapfrog), order 2, for separable models: "
-                     "q' = f(p), p' = g(q)"),
-}
-SYMPLECTIC["symplectic"] = SYMPLECTIC["gauss6"]
+EXPM = Integrator("expm", -1, 0, 0, 0, 0, False, "exact response of a linear time-invariant "
+                  "model to piecewise-constant inputs by the matrix exponential: no step "
+                  "size, no tolerance, no compilation", kind="exact")
+
+# (name, description) and name -> (scheme, order, description): the views simulate reads
+EXACT = (EXPM.name, EXPM.description)
+SYMPLECTIC = {m.name: (m.id, m.order, m.description) for m in FIXED}
+SYMPLECTIC.update({a: SYMPLECTIC[m.name] for m in FIXED for a in m.aliases})
 _BY_NAME = {n.lower(): m for m in INTEGRATORS for n in (m.name, *m.aliases)}
 _BY_ID = {m.id: m for m in INTEGRATORS}
 

@@ -1,8 +1,8 @@
-"""How a compiled run ended: the Python side of ``enum Status`` in csrc/solvers.c.
+"""How a compiled run ended: one table of codes and their short names, from which C's
+``enum Status`` is printed (:mod:`dynsim.numeric.abi`).
 
-One table of codes and their short names; simulate() builds its messages (with the time,
-state and a hint) from these members, never from bare integers. tests/numeric check that
-the C enum has the same names and values.
+simulate() builds its messages (with the time, state and a hint) from these members, never
+from bare integers.
 """
 
 from __future__ import annotations

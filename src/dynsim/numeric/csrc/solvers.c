@@ -42,15 +42,13 @@
 #include <string.h>
 
 #define NG_ALL (NG + NEV)
-/* The kinds of switching surface (SKIND, from codegen; codegen.SurfaceKind mirrors this
- * enum, checked by a test): a plain one (Filippov: crossed,
+/* The kinds of switching surface (SKIND, from codegen; enum SurfaceKind is printed from
+ * numeric/abi.SurfaceKind): a plain one (Filippov: crossed,
  * or slid on when both sides push back), a relay's hysteresis (its surface moves with its
  * mode: always crossed, never slid on), and the two of a unilateral contact (a stop, a
  * cable): its gap (SK_GAP: closing crossings are impacts) and the gap's rate (SK_CONTACT:
  * never crossed; the state slides on it while it rests on the contact, the weight being
  * the contact force, which must stay >= 0). SLINK[gap] is the rate's surface. */
-enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3, SK_PLAY = 4,
-                   SK_AUX = 5, SK_FLOOR = 6, SK_DIODE = 7 };
 /* An ideal diode's held conduction is SK_DIODE: a held mode like a relay's (its surface is
  * its current while conducting, its v - Vf while blocking), except that at exactly 0 it
  * keeps its mode unless the surface's rate carries it out (a diode at v = Vf whose voltage
@@ -66,25 +64,9 @@ enum SurfaceKind { SK_PLAIN = 0, SK_HYST = 1, SK_CONTACT = 2, SK_GAP = 3, SK_PLA
 #define NBA (NB > 0 ? NB : 1)
 #define NXA (NX > 0 ? NX : 1)
 
-/* Status codes: dynsim/numeric/status.py holds the same table with the messages
- * (tests/numeric/test_solvers.py checks the two agree). */
-enum Status { ST_OK = 0, ST_TERMINAL = 1, ST_SMALL_STEP = -1, ST_NONFINITE = -2,
-              ST_MAX_STEPS = -3, ST_ZENO = -4, ST_SINGULAR = -5, ST_NOMEM = -6,
-              ST_INTERRUPTED = -7, ST_SLIDING = -8, ST_OUTSIDE = -9, ST_RESTITUTION = -10,
-              ST_NOT_CONVERGED = -11 };
-
-/* The integrators: dynsim/numeric/integrators.py holds the same rows (checked by a test).
- * order: of the solution; error_order: of the embedded error estimate (the step-size
- * exponent is -1/(error_order + 1)); stages: evaluations per step; dense_order: of the
- * continuous output used for t_eval and events; implicit: handles stiffness. */
-enum MethodId { M_AUTO = 0, M_RK45 = 1, M_DOP853 = 2, M_RADAU = 3 };
-typedef struct { const char *name; int order, error_order, stages, dense_order, implicit; } Method;
-static const Method METHODS[] = {
-    [M_AUTO]   = {"auto",   5, 4,  6, 4, 0},
-    [M_RK45]   = {"RK45",   5, 4,  6, 4, 0},
-    [M_DOP853] = {"DOP853", 8, 7, 12, 7, 0},
-    [M_RADAU]  = {"Radau",  5, 3,  3, 3, 1},
-};
+/* enum Status, enum MethodId with the adaptive methods' METHODS rows, enum FixedScheme,
+ * input_cb and the Run struct come before this file, printed from numeric/abi.py (the one
+ * source of every table Python and C share). */
 
 /* Tuning constants, named once. */
 /* Hairer's test (DOPRI5: h |lambda| > 3.25, the edge of RK45's stability region, on 15
@@ -105,35 +87,6 @@ static const Method METHODS[] = {
 #define ZENO_MAX 1000        /* ... or this many in a row, whatever their gaps */
 #define ZENO_SPAN 1e-6       /* ... when the gaps are below this fraction of the span */
 
-typedef double (*input_cb)(int k, double t);
-
-typedef struct {
-    /* in */
-    int method; double rtol; const double *atol; double h0, hmax; long max_steps;
-    const double *t_eval; long n_eval; double *x_eval;
-    const double *breaks; long n_breaks;
-    const double *p; const double *sp; input_cb cb;
-    const int *ev_dir; const int *ev_terminal;
-    int record_steps;
-    /* out */
-    long n_eval_done;
-    double *ts; double *xs; long n_rec, cap_rec;
-    double *ev_t; int *ev_k; double *ev_xb; double *ev_xa; long n_ev, cap_ev;
-    long nsteps, nrej, nfev, njev, nlu;
-    int status; double t_fail; double *x_fail; int method_used; double t_switch;
-    int saw_nonfinite;  /* bit 1: the right-hand side gave NaN/Inf, bit 2: the Jacobian */
-    /* in, polled every step: nonzero stops the run with ST_INTERRUPTED (Ctrl-C) */
-    const volatile int *stop;
-    /* the modes at each recorded point, NG per point (see mode_word), for the outputs */
-    double *ms;          /* out: grown with ts and xs */
-    double *m_eval;      /* in: NULL or n_eval x NG, filled at the t_eval points */
-    long n_samples;      /* out: the sample instants at which model_sample updated x */
-    /* out, written at the start and after every accepted step: the time the run has
-     * reached, which a progress display reads while the loop runs (display only) */
-    volatile double t_now;
-    /* out (auto): from sw_t[k] on, method sw_m[k] ran; n_sw entries, the first at t0 */
-    double *sw_t; int *sw_m; long n_sw, cap_sw;
-} Run;
 
 /* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
 typedef struct {
@@ -2428,7 +2381,7 @@ static const double GL_A[2][GL_MAX][GL_MAX] = {
 
 static int gl_step(Ctx *c, int sch, double t, double h, double *x, double K[][NXA],
                    const double *f0, long *iters) {
-    int s = sch == 0 ? 2 : 3;
+    int s = sch == FS_GAUSS4 ? 2 : 3;
     double y[NXA], Kn[GL_MAX][NXA];
     for (int i = 0; i < s; i++) memcpy(K[i], f0, sizeof(double) * NX);
     double last = INFINITY;
@@ -2485,7 +2438,7 @@ static int verlet_step(Ctx *c, double t, double h, double *x, double *f) {
 }
 
 int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int scheme) {
-    /* scheme 0: Gauss-Legendre 4, 1: Gauss-Legendre 6, 2: Stormer-Verlet */
+    /* scheme: a FixedScheme (Gauss-Legendre 4 or 6: gl_step's tableau, Stormer-Verlet) */
     r->status = ST_OK; r->t_fail = t0; r->n_samples = 0; r->method_used = -1 - scheme;
     Work *w = (Work *)calloc(1, sizeof(Work));
     if (!w) { r->status = ST_NOMEM; return r->status; }
@@ -2509,7 +2462,7 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
         if (r->stop && *r->stop) { st = ST_INTERRUPTED; break; }
         double t = t0 + (double)n * h, tn = n + 1 == nsteps ? t1 : t0 + (double)(n + 1) * h;
         memcpy(xo, w->x, sizeof(double) * NX);
-        if (scheme == 2) st = verlet_step(c, t, tn - t, w->x, f);
+        if (scheme == FS_VERLET) st = verlet_step(c, t, tn - t, w->x, f);
         else {
             st = gl_step(c, scheme, t, tn - t, w->x, K, f, &iters);
             if (!st) st = rhs_modes(c, tn, w->x, f);
