@@ -61,8 +61,14 @@ class Signal:
         """Instants in (t0, t1) where the signal or its derivative is discontinuous."""
         return []
 
-    def _c(self, params: list[float]) -> str:
-        """A C expression in t; numbers are appended to ``params`` and read as sp[k]."""
+    #: the Python function of t a callback signal calls (None: the signal compiles to C)
+    callback: Callable[[float], float] | None = None
+
+    def c_expression(self, params: list[float]) -> str:
+        """The signal as a C expression in t (and ts, a time inside the current input
+        segment, for its on/off decisions), for the compiled inputs function: each of its
+        numbers is appended to ``params`` and read as sp[k], so that a run with other
+        numbers but the same :meth:`structure` reuses the compiled model."""
         raise NotImplementedError
 
     def period_after(self, t0: float) -> float | None:
@@ -82,8 +88,9 @@ class Signal:
         derivative is an impulse there, and for a Python function."""
         raise ValueError(f"{self!r}: its rate is not known")
 
-    def _structure(self) -> str:
-        """What the compiled code depends on (the shape, not the numbers)."""
+    def structure(self) -> str:
+        """What the compiled code depends on (the shape, not the numbers): part of the
+        compiled model's cache key."""
         return type(self).__name__
 
     def __add__(self, other):
@@ -122,7 +129,7 @@ class constant(Signal):
     def __call__(self, t):
         return np.full_like(np.asarray(t, dtype=float), self.value)
 
-    def _c(self, params):
+    def c_expression(self, params):
         return _param(params, self.value)
 
     def period_after(self, t0):
@@ -158,7 +165,7 @@ class step(Signal):
             return constant(0.0)
         raise ValueError(f"{self!r} jumps at t = {self.at:g}, where its rate is an impulse")
 
-    def _c(self, params):
+    def c_expression(self, params):
         return f"(ts >= {_param(params, self.at)} ? {_param(params, self.amplitude)} : 0.0)"
 
     def __repr__(self):
@@ -184,7 +191,7 @@ class ramp(Signal):
     def rate(self, t0=-math.inf, t1=math.inf):
         return step(self.slope, at=self.at)  # (the ramp itself is continuous)
 
-    def _c(self, params):
+    def c_expression(self, params):
         a = _param(params, self.at)
         return f"(ts >= {a} ? {_param(params, self.slope)} * (t - {a}) : 0.0)"
 
@@ -213,7 +220,7 @@ class sine(Signal):
         w = 2 * math.pi * self.frequency
         return sine(self.amplitude * w, self.frequency, self.phase + math.pi / 2)
 
-    def _c(self, params):
+    def c_expression(self, params):
         a, f, ph = (_param(params, v) for v in (self.amplitude, self.frequency, self.phase))
         return f"({a} * sin(6.283185307179586 * {f} * t + {ph}))"
 
@@ -285,7 +292,7 @@ class pulse(Signal):
             return constant(0.0)
         raise ValueError(f"{self!r} jumps at t = {edges[0]:g}, where its rate is an impulse")
 
-    def _c(self, params):
+    def c_expression(self, params):
         at, per, on, amp = (_param(params, v) for v in
                             (self.at, self.period, self.on_time, self.amplitude))
         # the start of ts's period exactly as _start computes it (a GNU statement
@@ -344,14 +351,14 @@ class table(Signal):
                 out = out + step(float(jump), at=float(at))
         return out
 
-    def _c(self, params):
+    def c_expression(self, params):
         start = len(params)
         params.extend(self.times.tolist())
         params.extend(self.values.tolist())
         n = self.times.size
         return f"dynsim_table(t, sp + {start}, sp + {start + n}, {n})"
 
-    def _structure(self):
+    def structure(self):
         return f"table{self.times.size}"
 
 
@@ -372,11 +379,11 @@ class _Sum(Signal):
     def rate(self, t0=-math.inf, t1=math.inf):
         return self.a.rate(t0, t1) + self.b.rate(t0, t1)
 
-    def _c(self, params):
-        return f"({self.a._c(params)} + {self.b._c(params)})"
+    def c_expression(self, params):
+        return f"({self.a.c_expression(params)} + {self.b.c_expression(params)})"
 
-    def _structure(self):
-        return f"({self.a._structure()}+{self.b._structure()})"
+    def structure(self):
+        return f"({self.a.structure()}+{self.b.structure()})"
 
 
 class _Product(Signal):
@@ -396,11 +403,11 @@ class _Product(Signal):
     def rate(self, t0=-math.inf, t1=math.inf):
         return self.a.rate(t0, t1) * self.b + self.a * self.b.rate(t0, t1)
 
-    def _c(self, params):
-        return f"({self.a._c(params)} * {self.b._c(params)})"
+    def c_expression(self, params):
+        return f"({self.a.c_expression(params)} * {self.b.c_expression(params)})"
 
-    def _structure(self):
-        return f"({self.a._structure()}*{self.b._structure()})"
+    def structure(self):
+        return f"({self.a.structure()}*{self.b.structure()})"
 
 
 class _Callable(Signal):
@@ -408,6 +415,7 @@ class _Callable(Signal):
 
     def __init__(self, fn: Callable[[float], float]):
         self.fn = fn
+        self.callback = fn
 
     def __call__(self, t):
         return np.vectorize(lambda s: float(self.fn(float(s))))(np.asarray(t, dtype=float))
@@ -416,7 +424,7 @@ class _Callable(Signal):
         raise ValueError(f"the Python function {getattr(self.fn, '__name__', self.fn)!r} has "
                          "no known rate")
 
-    def _c(self, params):  # pragma: no cover - replaced by the callback slot in codegen
+    def c_expression(self, params):  # (a callback slot in the compiled code instead)
         raise NotImplementedError
 
 

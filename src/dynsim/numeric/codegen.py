@@ -41,7 +41,7 @@ from ..contract.model import contract_of
 from ..core.algebra import _minmax_piecewise, compact, diff
 from ..core.compat import Constant, PyFunction, RealMPFR, is_undefined_function
 from ..core.errors import ModelError
-from ..core.signals import Signal, _Callable
+from ..core.signals import Signal
 from ..core.symbols import Held, Input, Multiplier, t
 from .abi import SurfaceKind, c_header
 
@@ -1519,10 +1519,10 @@ def _inputs_code(signals: dict, nu: int) -> str:
     params: list[float] = []
     for j in range(nu):
         sig = signals.get(j)
-        if isinstance(sig, _Callable):
+        if isinstance(sig, Signal) and sig.callback is not None:
             lines.append(f"    u[{j}] = cb({j}, t);")
         elif isinstance(sig, Signal):
-            lines.append(f"    u[{j}] = {sig._c(params)};")
+            lines.append(f"    u[{j}] = {sig.c_expression(params)};")
         else:
             lines.append(f"    u[{j}] = 0.0;")
     lines.append("}")
@@ -1534,10 +1534,10 @@ def signal_parameters(signals: dict, nu: int) -> np.ndarray:
     params: list[float] = []
     for j in range(nu):
         sig = signals.get(j)
-        if isinstance(sig, Signal) and not isinstance(sig, _Callable):
-            sig._c(params)
+        if isinstance(sig, Signal) and sig.callback is None:
+            sig.c_expression(params)
     return np.asarray(params if params else [0.0], dtype=float)
 
 
 def signal_structure(signals: dict, nu: int) -> str:
-    return ";".join(signals[j]._structure() if j in signals else "0" for j in range(nu))
+    return ";".join(signals[j].structure() if j in signals else "0" for j in range(nu))
