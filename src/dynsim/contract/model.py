@@ -130,32 +130,12 @@ class ImplicitModel:
         invariants (a rod length l that only the constraint holds), by name."""
         found = self.__dict__.get("_parameters")
         if found is None:
-            names = set()
-            for e in [*self.phi, *(x for x in self.E.values() if not x.is_Number),
-                      *self.outputs.values(), *self.invariants,
-                      *(v for _, v in self.samples)]:
-                names |= {str(s) for s in e.free_symbols}
-            names -= {str(x) for x in self.x} | {str(u) for u in self.u} | {str(self.time)}
-            found = []
-            for name in names:
-                user = self.table.user_of(name)
-                if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
-                    found.append(user)
+            found = _expression_parameters(self)
             # the parameters of what the simulator holds (a stop's restitution, a relay's
             # thresholds) and of the model's own events are the model's too
             states = {str(x) for x in self.states} | set(self.state_names)
-            for ev in self.events:
-                for e in [ev.expression, *(ev.reset or {}).values()]:
-                    found += [s for s in sp.sympify(e).free_symbols
-                              if isinstance(s, sp.Symbol) and s != t and s not in found
-                              and not isinstance(s, Input | Multiplier | Held)
-                              and s.name not in states]
-            for h in [p for p in found if isinstance(p, Held) and p.held is not None]:
-                for v in vars(h.held).values():
-                    if isinstance(v, sp.Basic):
-                        found += [s for s in v.free_symbols if isinstance(s, sp.Symbol)
-                                  and s != t and not isinstance(s, Input | Multiplier | Held)
-                                  and s not in found and s.name not in states]
+            found += _event_parameters(self.events, found, states)
+            found += _held_parameters(found, states)
             found = sorted(found, key=lambda s: s.name)
             object.__setattr__(self, "_parameters", found)
         return list(found)
@@ -290,6 +270,50 @@ class ImplicitModel:
                 )
             t0 = 0
         return self.value(t0, f"{what}: t0")
+
+
+def _expression_parameters(model: ImplicitModel) -> list:
+    """The user's parameter symbols in E, phi, the outputs, the invariants and the sampled
+    updates: every symbol held that is neither a state, an input nor t."""
+    names = set()
+    for e in [*model.phi, *(x for x in model.E.values() if not x.is_Number),
+              *model.outputs.values(), *model.invariants,
+              *(v for _, v in model.samples)]:
+        names |= {str(s) for s in e.free_symbols}
+    names -= {str(x) for x in model.x} | {str(u) for u in model.u} | {str(model.time)}
+    found = []
+    for name in names:
+        user = model.table.user_of(name)
+        if isinstance(user, sp.Symbol) and not isinstance(user, Input | Multiplier):
+            found.append(user)
+    return found
+
+
+def _event_parameters(events, found: list, states: set) -> list:
+    """The parameters of the model's own events (their surfaces and resets) that ``found``
+    does not hold yet."""
+    added: list = []
+    for ev in events:
+        for e in [ev.expression, *(ev.reset or {}).values()]:
+            added += [s for s in sp.sympify(e).free_symbols
+                      if isinstance(s, sp.Symbol) and s != t and s not in found
+                      and s not in added
+                      and not isinstance(s, Input | Multiplier | Held)
+                      and s.name not in states]
+    return added
+
+
+def _held_parameters(found: list, states: set) -> list:
+    """The parameters of what the simulator holds (a stop's restitution, a relay's
+    thresholds), read from the held quantities among ``found``, that it does not hold yet."""
+    added: list = []
+    for h in [p for p in found if isinstance(p, Held) and p.held is not None]:
+        for v in vars(h.held).values():
+            if isinstance(v, sp.Basic):
+                added += [s for s in v.free_symbols if isinstance(s, sp.Symbol)
+                          and s != t and not isinstance(s, Input | Multiplier | Held)
+                          and s not in found and s not in added and s.name not in states]
+    return added
 
 
 def holding_events(model, point: Mapping, what: str) -> list:

@@ -378,104 +378,24 @@ class EquationsOfMotion(Printable):
         q_d = h, q_d' = dh/dt, q_d'' = d^2h/dt^2 followed by J^T (M q'' - F) = 0.
         """
         table, c = self.table, self._constraints
-        n, m = len(self.coordinates), len(c.phi)
+        n = len(self.coordinates)
         phis = [table.to_sympy(p) for p in c.phi]
-        keep_names = None
-        if states is not None:
-            keep_names = {_base_name(s) for s in states}
-        candidates = [
-            combo
-            for combo in combinations(reversed(range(n)), m)
-            if keep_names is None
-            or not any(display_name(self.coordinates[j]) in keep_names for j in combo)
-        ]
-        solution, tried, none = None, [], 0
-        for combo in candidates:
-            unknowns = [self.coordinates[j] for j in combo]
-            tried.append(", ".join(display_name(q) for q in unknowns))
-            try:
-                sols = sp.solve(phis, unknowns, dict=True)
-            except (NotImplementedError, ValueError):
-                continue
-            none += not sols
-            if len(sols) == 1 and all(q in sols[0] for q in unknowns):
-                solution = (combo, sols[0])
-                break
-        if solution is None and candidates and none == len(candidates):
-            raise ModelError(
-                "the constraints contradict each other: "
-                + ", ".join(f"{text(p)} = 0" for p in phis)
-                + " have no common solution for any choice of dependent coordinates "
-                f"(tried {'; '.join(tried)}); remove the constraint that is wrong"
-            )
-        if solution is None:
-            raise ModelError(
-                "the constraints could not be solved uniquely for dependent coordinates "
-                f"(tried {'; '.join(tried)}): each dependent coordinate needs one explicit "
-                "solution q_d = h(q_i, t). Choose independent coordinates (an angle instead "
-                "of x and y on a circle), or keep every coordinate with "
-                ".state_space(constraints='multipliers')"
-            )
-        combo, sol = solution
+        combo, sol = _dependent_coordinates(self.coordinates, phis, states)
         indep = [j for j in range(n) if j not in combo]
         new_coords = [self.coordinates[j] for j in indep]
         sub = SymbolTable(new_coords, backend=table.backend)
-        # Express every backend symbol of the old table in the new table.
-        mapping = {}
-        for user in table.atoms:
-            if user in self.coordinates or isinstance(user, sp.Derivative) or user == t:
-                continue
-            mapping[table.backend_of(user)] = sub.register_symbol(user)
-        mapping[table.time] = sub.time
-        for k, j in enumerate(indep):
-            mapping[table.x[j]] = sub.x[k]
-            mapping[table.v[j]] = sub.v[k]
-            mapping[table.a[j]] = sub.a[k]
-        for j in combo:
-            q = self.coordinates[j]
-            h = sub.to_backend(sol[q], f"the solution for {display_name(q)}")
-            hd = sum((sub.diff(h, sub.x[k]) * sub.v[k] for k in range(len(indep))),
-                     sub.sympify(0))
-            hd += sub.diff(h, sub.time)
-            hdd = sum(
-                (sub.diff(hd, sub.x[k]) * sub.v[k] + sub.diff(hd, sub.v[k]) * sub.a[k]
-                 for k in range(len(indep))),
-                sub.sympify(0),
-            ) + sub.diff(hd, sub.time)
-            mapping[table.x[j]] = h
-            mapping[table.v[j]] = hd
-            mapping[table.a[j]] = hdd
+        mapping = _substitution(table, sub, self.coordinates, indep, combo, sol)
         resid = [
             sum((e * table.a[j] for j, e in self._M[i].items()), table.sympify(0)) - self._F[i]
             for i in range(n)
         ]
-        resid = [r.subs(mapping) for r in resid]
-        J = [[sub.diff(mapping[table.x[i]], sub.x[k]) for k in range(len(indep))]
-             for i in range(n)]
-        reduced = [
-            sum((J[i][k] * resid[i] for i in range(n)), sub.sympify(0)) for k in range(len(indep))
-        ]
-        M = [[sub.diff(r, a) for a in sub.a] for r in reduced]
-        zero = {a: 0 for a in sub.a}
-        F = [-r.subs(zero) for r in reduced]
-        lhs = [sum((M[k][j] * sub.a[j] for j in range(len(indep))), sub.sympify(0))
-               for k in range(len(indep))]
+        M, F, lhs = _projected(table, sub, resid, mapping, len(indep))
         energies = None
         if self._energies is not None:
             energies = tuple(e.subs(mapping) for e in self._energies)
         reduced = EquationsOfMotion(sub, new_coords, M, F, lhs=lhs, rhs=F, energies=energies,
                                     method=self.method)
-        # the dependent coordinates in the user's terms, for outputs written in them:
-        # q_d'' and q_d' before q_d (they contain q_d(t))
-        eliminated = {}
-        for j in combo:
-            q = self.coordinates[j]
-            h = sol[q]
-            eliminated[q.diff(t, 2)] = sp.diff(h, t, 2)
-            eliminated[q.diff(t)] = sp.diff(h, t)
-        for j in combo:
-            eliminated[self.coordinates[j]] = sol[self.coordinates[j]]
-        reduced._eliminated = eliminated
+        reduced._eliminated = _eliminated(self.coordinates, combo, sol)
         return reduced
 
     def check_units(self, units: Mapping) -> UnitsCheck:
@@ -509,6 +429,115 @@ class Accelerations(dict):
             return self[key]
         except KeyError:
             return default
+
+
+def _dependent_coordinates(coordinates, phis, states) -> tuple:
+    """(indices of the dependent coordinates, their solution q_d = h(q_i, t)) of the
+    constraints phi = 0: the first choice of as many coordinates as constraints, from the
+    last, that SymPy solves uniquely, none of them among ``states`` (those kept)."""
+    n, m = len(coordinates), len(phis)
+    keep_names = None
+    if states is not None:
+        keep_names = {_base_name(s) for s in states}
+    candidates = [
+        combo
+        for combo in combinations(reversed(range(n)), m)
+        if keep_names is None
+        or not any(display_name(coordinates[j]) in keep_names for j in combo)
+    ]
+    solution, tried, none = None, [], 0
+    for combo in candidates:
+        unknowns = [coordinates[j] for j in combo]
+        tried.append(", ".join(display_name(q) for q in unknowns))
+        try:
+            sols = sp.solve(phis, unknowns, dict=True)
+        except (NotImplementedError, ValueError):
+            continue
+        none += not sols
+        if len(sols) == 1 and all(q in sols[0] for q in unknowns):
+            solution = (combo, sols[0])
+            break
+    if solution is None and candidates and none == len(candidates):
+        raise ModelError(
+            "the constraints contradict each other: "
+            + ", ".join(f"{text(p)} = 0" for p in phis)
+            + " have no common solution for any choice of dependent coordinates "
+            f"(tried {'; '.join(tried)}); remove the constraint that is wrong"
+        )
+    if solution is None:
+        raise ModelError(
+            "the constraints could not be solved uniquely for dependent coordinates "
+            f"(tried {'; '.join(tried)}): each dependent coordinate needs one explicit "
+            "solution q_d = h(q_i, t). Choose independent coordinates (an angle instead "
+            "of x and y on a circle), or keep every coordinate with "
+            ".state_space(constraints='multipliers')"
+        )
+    return solution
+
+
+def _substitution(table: SymbolTable, sub: SymbolTable, coordinates, indep, combo,
+                  sol) -> dict:
+    """Every backend symbol of the old table in the new one (``sub``, over the independent
+    coordinates): the parameters, inputs and t as themselves, an independent coordinate's
+    position, velocity and acceleration as its own, a dependent one's as q_d = h,
+    q_d' = dh/dt and q_d'' = d^2h/dt^2 by the chain rule."""
+    mapping = {}
+    for user in table.atoms:
+        if user in coordinates or isinstance(user, sp.Derivative) or user == t:
+            continue
+        mapping[table.backend_of(user)] = sub.register_symbol(user)
+    mapping[table.time] = sub.time
+    for k, j in enumerate(indep):
+        mapping[table.x[j]] = sub.x[k]
+        mapping[table.v[j]] = sub.v[k]
+        mapping[table.a[j]] = sub.a[k]
+    for j in combo:
+        q = coordinates[j]
+        h = sub.to_backend(sol[q], f"the solution for {display_name(q)}")
+        hd = sum((sub.diff(h, sub.x[k]) * sub.v[k] for k in range(len(indep))),
+                 sub.sympify(0))
+        hd += sub.diff(h, sub.time)
+        hdd = sum(
+            (sub.diff(hd, sub.x[k]) * sub.v[k] + sub.diff(hd, sub.v[k]) * sub.a[k]
+             for k in range(len(indep))),
+            sub.sympify(0),
+        ) + sub.diff(hd, sub.time)
+        mapping[table.x[j]] = h
+        mapping[table.v[j]] = hd
+        mapping[table.a[j]] = hdd
+    return mapping
+
+
+def _projected(table: SymbolTable, sub: SymbolTable, resid, mapping, m: int) -> tuple:
+    """(M, F, M q_i'') of J^T (M q'' - F) = 0 over the m independent coordinates, from the
+    residuals M q'' - F of the old table and the substitution q_d = h (J = dq/dq_i)."""
+    n = len(resid)
+    resid = [r.subs(mapping) for r in resid]
+    J = [[sub.diff(mapping[table.x[i]], sub.x[k]) for k in range(m)]
+         for i in range(n)]
+    reduced = [
+        sum((J[i][k] * resid[i] for i in range(n)), sub.sympify(0)) for k in range(m)
+    ]
+    M = [[sub.diff(r, a) for a in sub.a] for r in reduced]
+    zero = {a: 0 for a in sub.a}
+    F = [-r.subs(zero) for r in reduced]
+    lhs = [sum((M[k][j] * sub.a[j] for j in range(m)), sub.sympify(0))
+           for k in range(m)]
+    return M, F, lhs
+
+
+def _eliminated(coordinates, combo, sol) -> dict:
+    """The dependent coordinates in the user's terms, for outputs written in them:
+    q_d'' and q_d' before q_d (they contain q_d(t))."""
+    eliminated = {}
+    for j in combo:
+        q = coordinates[j]
+        h = sol[q]
+        eliminated[q.diff(t, 2)] = sp.diff(h, t, 2)
+        eliminated[q.diff(t)] = sp.diff(h, t)
+    for j in combo:
+        eliminated[coordinates[j]] = sol[coordinates[j]]
+    return eliminated
 
 
 def _rewrite_outputs(outputs, eliminated: dict, remaining):

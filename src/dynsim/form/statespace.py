@@ -30,11 +30,14 @@ from ..core.algebra import SymbolTable, display_name, on_best_backend, refuse_no
 from ..core.errors import ModelError
 from ..core.events import Event
 from ..core.printing import Printable, latex, latex_name, text
-from ..core.sampling import RANDOM_TRIES, evaluate, inconclusive, inertial_coordinates, random_point
+from ..core.sampling import RANDOM_TRIES, evaluate, inconclusive, random_point
 from ..core.sparse import SparseRows, nonzero
 from ..core.symbols import Input, conditions_on, is_coordinate, require, t
 from ..run import simulate as _simulate
 from ..run import steady as _steady
+from .change_of_states import change_states
+from .descriptor import descriptor_of
+from .selection import kept_events, rows_on_subset
 
 
 class StateSpace(Printable):
@@ -171,88 +174,10 @@ class StateSpace(Printable):
         ``eom.state_space()`` returns): states x = (q, q'), E = diag(I, M), phi = (q',
         F), so the mass matrix is never inverted symbolically (see the module
         docstring). ``outputs`` and ``states`` as in ``eom.state_space``."""
-        table, M, F = eom.table, eom.backend_mass, eom.backend_forcing
+        table = eom.table
         coords = eom.coordinates
-        n = len(coords)
-        x, v, a = table.x, table.v, table.a
-        inertial = inertial_coordinates(M)
-        G = [sum((e * a[j] for j, e in M[i].items()), table.sympify(0)) - F[i]
-             for i in range(n)]
-        has_inertia = set(inertial)
-        others = [j for j in range(n) if j not in has_inertia]
-        in_G = set().union(*(g.free_symbols for g in G))
-        first_order = [j for j in others if v[j] in in_G]
-        algebraic = [j for j in others if j not in first_order]
-        w = [v[j] for j in first_order] + [a[j] for j in inertial]
-        w_coord = first_order + inertial
-        # one traversal per equation and per nonzero entry (each holds few rates: sparse)
-        w_set = set(w)
-        Ew = []  # row i: rate index k -> d G_i / d w_k, where not zero
-        w_index = {wk: k for k, wk in enumerate(w)}
-        acc, coord_of = set(a), {a[j]: j for j in inertial}
-        for i, g in enumerate(G):
-            row = {}
-            # where F_i holds no acceleration, dG_i/da_j is M_ij itself (G = M a - F): no
-            # differentiation of the whole equation per acceleration (the n-link pendulum's
-            # equations hold O(n^2) terms each)
-            known = not (F[i].free_symbols & acc)
-            for wk in g.free_symbols & w_set:
-                d = M[i][coord_of[wk]] if known and wk in coord_of else table.diff(g, wk)
-                if nonzero(d):
-                    row[w_index[wk]] = d
-            Ew.append(row)
-        for i, row in enumerate(Ew):
-            for k, e in sorted(row.items()):
-                if e.free_symbols & w_set:
-                    kind = "acceleration" if k >= len(first_order) else "velocity"
-                    raise ModelError(
-                        f"the equation of {display_name(coords[i])} is not linear in the "
-                        f"{kind} of {display_name(coords[w_coord[k]])} (for example Coulomb "
-                        "friction on a massless part); give the part a mass or a viscous "
-                        "path so the rates are determined"
-                    )
-        rows_w = [i for i in range(n) if Ew[i]]
-        in_w = set(rows_w)
-        rows_alg = [i for i in range(n) if i not in in_w]
-        if len(rows_w) != len(w) or len(rows_alg) != len(algebraic):
-            rates_named = ", ".join(_rate_label(coords[j], j in inertial) for j in w_coord)
-            fixed_named = ", ".join(display_name(coords[j]) for j in algebraic)
-            raise ModelError(
-                "the equations do not determine the motion: "
-                f"{len(rows_w)} equation(s) hold rates for {len(w)} unknown rate(s) "
-                f"({rates_named or 'none'}) and {len(rows_alg)} hold none for "
-                f"{len(algebraic)} coordinate(s) without inertia or damping "
-                f"({fixed_named or 'none'})"
-                "; check that every coordinate without mass is tied to the rest by a spring "
-                "or a damper"
-            )
-        solved = _solve_algebraic(table, coords, G, rows_alg, algebraic)
-        if solved:
-            G = [g.subs(solved) for g in G]
-            Ew = [{k: d for k, e in row.items() if nonzero(d := e.subs(solved))}
-                  for row in Ew]
-        # State order: positions (coordinate order), then velocities of inertial coordinates.
-        fixed = set(algebraic)
-        pos = [j for j in range(n) if j not in fixed]
-        pos_of = {j: k for k, j in enumerate(pos)}
-        state_atoms = [coords[j] for j in pos] + [coords[j].diff(t) for j in inertial]
-        xs = [x[j] for j in pos] + [v[j] for j in inertial]
-        rates = [v[j] for j in pos] + [a[j] for j in inertial]
-        col_of = {str(r): k for k, r in enumerate(rates)}
-        nx = len(xs)
-        zero, one = table.sympify(0), table.sympify(1)
-        rows, phi = [], []
-        for j in inertial:  # q_j' = v_j
-            rows.append({pos_of[j]: one})
-            phi.append(v[j])
-        for i in rows_w:
-            rows.append({col_of[str(w[k])]: e for k, e in Ew[i].items()})
-            # the rates G_i holds set to zero (a substitution of all of them per row would
-            # convert the whole map each time: O(n^2))
-            phi.append(-G[i].subs({wk: 0 for wk in G[i].free_symbols & w_set}))
-        if nx == 0:
-            raise ModelError("the model has no states: every coordinate is fixed by the others")
-        E = SparseRows(rows, nx, zero)
+        state_atoms, xs, rates, E, phi, solved = descriptor_of(
+            table, coords, eom.backend_mass, eom.backend_forcing)
         _check_nonsingular(table, E, state_atoms)
         ss = cls.__new__(cls)
         ss._setup(table, state_atoms, xs, rates, E, phi, table.inputs, outputs, solved,
@@ -472,60 +397,11 @@ class StateSpace(Printable):
         keep = [self._state_index(s, "states=") for s in states]
         if len(set(keep)) != len(keep):
             raise ModelError("states= lists a state twice")
+        E, phi = rows_on_subset(self._E, self._phi, self._x, keep, self._g,
+                                self._output_spec is not None, self._invariants,
+                                self.state_names)
         kept = set(keep)
         dropped = [k for k in range(len(self.states)) if k not in kept]
-        # Rows of E x' = phi that define kept rates must not involve dropped states.
-        rows = [i for i, row in enumerate(self._E) if any(j in kept for j in row.columns())]
-        E_rows = {i: dict(self._E[i].items()) for i in rows}  # column -> nonzero entry
-        phi_rows = {i: self._phi[i] for i in rows}
-        state_syms = set(self._x)
-        unit_row: dict[int, list[int]] = {}  # column -> the other rows that are e_column
-        for r, row in enumerate(self._E):
-            if r in E_rows:
-                continue
-            held = row.items()
-            if len(held) == 1 and held[0][1] == 1:
-                unit_row.setdefault(held[0][0], []).append(r)
-        for k in dropped:
-            # a dropped state whose rate a unit row gives from the inputs alone (a voltage
-            # source's flux, phi' = u): that rate, known, moves to the right-hand side
-            if not any(k in E_rows[i] for i in rows):
-                continue
-            given = unit_row.get(k, [])
-            if len(given) != 1 or self._phi[given[0]].free_symbols & state_syms:
-                continue
-            for i in rows:
-                if k in E_rows[i]:
-                    phi_rows[i] = phi_rows[i] - E_rows[i].pop(k) * self._phi[given[0]]
-        # the symbols the kept rows and the outputs hold, gathered once (not per state)
-        in_rows = set().union(*(phi_rows[i].free_symbols for i in rows),
-                              *(e.free_symbols for i in rows for e in E_rows[i].values()))
-        in_outputs = set().union(*(e.free_symbols for e in self._g.values()))
-        for k in dropped:
-            xk = self._x[k]
-            used = xk in in_rows
-            used_out = xk in in_outputs
-            if used or (self._output_spec is not None and used_out):
-                raise ModelError(
-                    f"state {self.state_names[k]} cannot be dropped: the equations of the "
-                    "states kept depend on it; only states that nothing else depends on "
-                    "(such as the angle of a shaft whose speed is the state) can be left out"
-                )
-            if any(k in E_rows[i] for i in rows):
-                raise ModelError(f"state {self.state_names[k]} cannot be dropped")
-        if len(rows) != len(keep):
-            raise ModelError("the selected states do not form a closed set of equations")
-        for k in dropped:
-            # the constraints must stay checkable: they are what keeps the states on them
-            if any(h.has(self._x[k]) for h in self._invariants):
-                raise ModelError(
-                    f"state {self.state_names[k]} cannot be dropped: the constraints "
-                    "(constraints='multipliers') involve it, and they are checked on every "
-                    "state given; keep it, or use constraints='eliminate'")
-        at = {k: c for c, k in enumerate(keep)}
-        E = SparseRows(({at[k]: e for k, e in E_rows[i].items()} for i in rows), len(keep),
-                       self._E.zero)
-        phi = [phi_rows[i] for i in rows]
         # the outputs as resolved here (a dropped first-order coordinate's rate, such as
         # a voltage source's flux rate, is already its law in them)
         spec = (None if self._output_spec is None else
@@ -535,7 +411,7 @@ class StateSpace(Printable):
                    [self._rates[k] for k in keep], E, phi, self.inputs, spec,
                    self._algebraic, coordinates=self._coordinates,
                    invariants=self._invariants)
-        new._events = _kept_events(self.events, [self.states[k] for k in dropped])
+        new._events = kept_events(self.events, [self.states[k] for k in dropped])
         new.name = self.name
         return new
 
@@ -731,21 +607,6 @@ def _own_events(events, model) -> tuple:
     return out
 
 
-def _kept_events(events, dropped) -> tuple:
-    """The model's own events on a subset of its states: a reset of a dropped state is
-    dropped with it; an event that reads a dropped state is refused by name."""
-    out = []
-    for ev in events:
-        reset = {k: v for k, v in (ev.reset or {}).items() if k not in dropped}
-        for x in dropped:
-            if ev.expression.has(x) or any(sp.sympify(v).has(x) for v in reset.values()):
-                raise ModelError(
-                    f"state {state_name(x)} cannot be dropped: the model's own event "
-                    f"{ev.label} reads it; keep it among the states")
-        out.append(dataclasses.replace(ev, reset=reset or None))
-    return tuple(out)
-
-
 def _first_order(f, states, coords, backend):
     """The table, state symbols, their rates and phi = f for hand-written x' = f. A state
     may be a coordinate q, its velocity q' (then q' may appear in f) or a symbol."""
@@ -839,34 +700,11 @@ def _is_velocity(s) -> bool:
             and sum(c for _, c in s.variable_count) == 1)
 
 
-def _rate_label(q, inertial: bool) -> str:
-    return display_name(q) + ("''" if inertial else "'")
-
-
 def _output_name(expr) -> str:
     expr = sp.sympify(expr)
     if is_coordinate(expr) or isinstance(expr, sp.Derivative):
         return state_name(expr)
     return text(expr)
-
-
-def _solve_algebraic(table: SymbolTable, coords, G, rows, algebraic) -> dict:
-    """Solve the equations without rates for the coordinates without inertia or damping."""
-    if not algebraic:
-        return {}
-    names = ", ".join(display_name(coords[j]) for j in algebraic)
-    unknowns = [table.x[j] for j in algebraic]
-    try:
-        sols = table.solve([G[i] for i in rows], unknowns)
-    except NotImplementedError:
-        sols = []
-    if len(sols) != 1 or len(sols[0]) != len(unknowns):
-        raise ModelError(
-            f"coordinate(s) {names} have neither inertia nor damping, so their equations "
-            f"must fix them algebraically, but they have {len(sols)} solution(s) there; "
-            "give them a small mass or damping, or eliminate them by hand"
-        )
-    return sols[0]
 
 
 def _check_nonsingular(table: SymbolTable, E, state_atoms) -> None:
@@ -913,258 +751,20 @@ def _state_spec(states) -> list[tuple[str, sp.Expr]]:
     return out
 
 
-def _sample(exprs, symbols, seed: int) -> np.ndarray | None:
-    """Floats of SymPy expressions at a random point of their symbols (states, the
-    ``_x`` Dummies, of either sign), or None where they do not evaluate there
-    (sampling.evaluate decides)."""
-    rng = np.random.default_rng(1000 + seed)
-    point = {x: sp.Float(rng.uniform(0.5, 2.0) * rng.choice([-1, 1]) if x.name.startswith(
-        "_x") else rng.uniform(0.5, 2.0)) for x in symbols}
-    return evaluate([sp.sympify(e) for e in exprs], point)
-
-
-def _greedy_independent(rows: np.ndarray, tol: float, stop: int | None = None) -> list[int]:
-    """The indices of the rows that raise the rank, scanned in order: each row's distance
-    to the span of those taken before (Gram-Schmidt, orthogonalized twice) exceeds
-    ``tol`` times its own length. Scaling a row (a state in other units: an inductor
-    current has entries 1/L, a capacitor voltage 1) changes neither the rank nor the
-    decision. O(rank x size) instead of a rank decomposition per row; ``stop``: at most
-    that many."""
-    basis = np.zeros((0, rows.shape[1]))
-    taken: list[int] = []
-    for k, row in enumerate(rows):
-        r = np.array(row, dtype=float)
-        length = float(np.linalg.norm(r))
-        if length == 0.0:
-            continue
-        r /= length
-        for _ in range(2):
-            r -= basis.T @ (basis @ r)
-        size = float(np.linalg.norm(r))
-        if size > tol:
-            basis = np.vstack([basis, r / size])
-            taken.append(k)
-            if stop is not None and len(taken) == stop:
-                break
-    return taken
-
-
-def _pivot_columns(rows: np.ndarray, tol: float) -> list[int]:
-    """For independent rows (m of them), m columns making a nonsingular block, preferring
-    earlier columns: those taken while they raise the rank (greedy pivoting), after
-    scaling each row to unit length. The scaling matters: a row in other units (1e9 x1
-    beside x1 + x2) would otherwise shrink the others' share of every column until the
-    columns looked parallel, and fewer than m were taken. Should the greedy scan still
-    stop short (rows independent only just above ``tol``), the rest are completed by
-    column pivoting (the column farthest from the span of those taken, each time)."""
-    m = rows.shape[0]
-    lengths = np.linalg.norm(rows, axis=1)
-    scaled = rows / np.where(lengths > 0.0, lengths, 1.0)[:, None]
-    taken = _greedy_independent(scaled.T, tol, stop=m)
-    if len(taken) < m:
-        basis = np.zeros((0, m))
-        for j in taken:
-            r = scaled[:, j].copy()
-            for _ in range(2):
-                r -= basis.T @ (basis @ r)
-            basis = np.vstack([basis, r / np.linalg.norm(r)])
-        while len(taken) < m:
-            best, best_r, best_size = None, None, 0.0
-            for j in range(scaled.shape[1]):
-                if j in taken:
-                    continue
-                r = scaled[:, j].copy()
-                for _ in range(2):
-                    r -= basis.T @ (basis @ r)
-                size = float(np.linalg.norm(r))
-                if size > best_size:
-                    best, best_r, best_size = j, r, size
-            if best is None:
-                break
-            taken.append(best)
-            basis = np.vstack([basis, best_r / best_size])
-        taken.sort()
-    return taken
-
-
-def _solves(equations, sol) -> bool:
-    """Whether ``sol`` makes every equation vanish exactly (the back-substitution
-    x_p = X(z, w) must reproduce z = h(x), not approximately)."""
-    for eq in equations:
-        r = eq.xreplace(sol)
-        if r.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
-            return False
-        r = sp.cancel(sp.together(r))
-        if r != 0 and sp.simplify(r) != 0:
-            return False
-    return True
-
-
 def _change_states(ss: StateSpace, spec: list, drop_dependent: bool) -> StateSpace:
     """See :meth:`StateSpace.in_states`."""
     if ss._invariants:
         raise ModelError("states= with expressions is not available for a model that keeps "
                          "constraints (constraints='multipliers'); use constraints='eliminate'")
-    atoms = list(ss.states)
-    X = [sp.Dummy(f"_x{k}", real=True) for k in range(len(atoms))]
-    to_X = dict(zip(atoms, X, strict=True))
     E, phi = ss.implicit
-    E, phi = E.xreplace(to_X), phi.xreplace(to_X)
-    if all(E[i, j] == 0 for i, j in E.todok() if i != j):  # diagonal (unit rows, masses)
-        rates = sp.Matrix([phi[i] / E[i, i] for i in range(len(X))])
-    else:
-        try:
-            rates = E.LUsolve(phi)
-        except (ValueError, ZeroDivisionError, ArithmeticError, NotImplementedError) as exc:
-            raise ModelError(
-                f"the rates of the states ({', '.join(ss.state_names)}) cannot be solved "
-                f"symbolically from E x' = phi ({exc}), so the states "
-                f"{', '.join(name for name, _ in spec)} cannot be given") from exc
-    names, H = [], []
-    for name, expr in spec:
-        e = ss.table.to_sympy(ss._outputs_backend({name: expr})[name]).xreplace(to_X)
-        left = [a for a in e.atoms(sp.Derivative, sp.core.function.AppliedUndef)]
-        if left:
-            raise ModelError(f"state {name} = {expr} is not a function of the model's states "
-                             f"({', '.join(ss.state_names)}): it holds {left[0]}")
-        if not e.free_symbols & set(X):
-            if drop_dependent:  # fixed in this circuit (an inductor an open switch cuts)
-                continue
-            raise ModelError(
-                f"{name} = {text(e)} whatever the states: it is fixed by the inputs and "
-                "parameters, so it is no state (a capacitor across a voltage source, or an "
-                "inductor in series with a current source?); leave it out of states=")
-        if any(u in e.free_symbols for u in ss.inputs):
-            raise ModelError(f"state {name} = {text(e)} depends on an input, so its rate "
-                             "would need the input's derivative; give states of the model only")
-        names.append(name)
-        H.append(e)
-    if not H:  # every candidate fixed (a circuit an open switch leaves without states)
+
+    def resolve(name, expr):
+        return ss.table.to_sympy(ss._outputs_backend({name: expr})[name])
+
+    changed = change_states(E, phi, list(ss.states), ss.state_names, ss.inputs, spec,
+                            drop_dependent, resolve,
+                            None if ss._output_spec is None else ss.outputs, ss.events)
+    if changed is None:  # every candidate fixed (a circuit an open switch leaves without states)
         return ss._select_states([])
-    symbols = set().union(*(h.free_symbols for h in H), *(r.free_symbols for r in rates))
-    index = {x: k for k, x in enumerate(X)}
-    J = sp.zeros(len(H), len(X))
-    for r, h in enumerate(H):  # only where a state appears
-        for x in h.free_symbols:
-            if x in index:
-                J[r, index[x]] = sp.diff(h, x)
-    Jn = None
-    held = [(r, c, e) for (r, c), e in J.todok().items()]  # the nonzero entries
-    for seed in range(RANDOM_TRIES):
-        values = _sample([e for _, _, e in held], symbols, seed)
-        if values is not None:
-            Jn = np.zeros((len(H), len(X)))
-            for (r, c, _), value in zip(held, values, strict=True):
-                Jn[r, c] = value
-            break
-    if Jn is None:
-        raise inconclusive("that the states given are independent", RANDOM_TRIES)
-    tol = 1e-9
-    keep = _greedy_independent(Jn, tol)  # rows: the candidates, in their order
-    if not drop_dependent and len(keep) < len(H):
-        k = next(k for k in range(len(H)) if k not in keep)
-        before = ", ".join(names[j] for j in keep if j < k) or "the parameters"
-        raise ModelError(f"state {names[k]} depends on {before}: the states must be "
-                         "independent; leave it out")
-    names, H = [names[k] for k in keep], [H[k] for k in keep]
-    J = J.extract(keep, list(range(len(X))))
-    p_idx = _pivot_columns(Jn[keep], tol)
-    w_idx = [j for j in range(len(X)) if j not in p_idx]
-    Z = []  # the new states as the model will hold them, and as Dummies meanwhile
-    for name, (_, expr) in zip(names, [spec[k] for k in keep], strict=True):
-        e = sp.sympify(expr)
-        Z.append(e if e in atoms and state_name(e) == name else sp.Symbol(name, real=True))
-    Zd = [sp.Dummy(f"_z{k}", real=True) for k in range(len(Z))]
-    Xp = [X[j] for j in p_idx]
-    pivots = set(Xp)
-    linear = all(sp.diff(h, a, b) == 0 for h in H
-                 for a in h.free_symbols & pivots for b in h.free_symbols & pivots)
-    solving = (f"the states {', '.join(names)} cannot be solved for the model's states "
-               f"({', '.join(state_name(atoms[j]) for j in p_idx)})")
-    if len(p_idx) < len(H):  # independent rows always find as many columns; kept as a guard
-        raise ModelError(f"{solving}: no {len(H)} of them make dh/dx nonsingular; give "
-                         "independent states")
-    equations = [z - h for z, h in zip(Zd, H, strict=True)]
-    sol = None
-    if linear:
-        A = J.extract(list(range(len(H))), p_idx)
-        b = sp.Matrix([z - h.xreplace({x: 0 for x in Xp}) for z, h in zip(Zd, H, strict=True)])
-        try:
-            if all(A[i, j] == 0 for i, j in A.todok() if i != j):  # diagonal: each alone
-                solved = [b[i] / A[i, i] for i in range(len(Xp))]
-            else:
-                solved = list(A.LUsolve(b))
-            sol = dict(zip(Xp, [sp.cancel(e) for e in solved], strict=True))
-        except (ValueError, ZeroDivisionError, ArithmeticError, NotImplementedError):
-            sol = None  # a pivot SymPy could not decide: the general solve below
-        if sol is not None and not _solves(equations, sol):
-            sol = None
-    if sol is None:
-        try:
-            sols = sp.solve(equations, Xp, dict=True)
-        except (ValueError, ZeroDivisionError, ArithmeticError, NotImplementedError) as exc:
-            raise ModelError(f"{solving}: SymPy could not solve them ({exc}); give states "
-                             "that are solvable for them") from exc
-        if len(sols) != 1:
-            raise ModelError(f"the states {', '.join(names)} cannot be solved uniquely for the "
-                             f"model's states ({len(sols)} solutions); give states that are")
-        sol = sols[0]
-        if set(sol) != set(Xp) or not _solves(equations, sol):
-            raise ModelError(f"{solving}: the solution found does not reproduce them; give "
-                             "states that are solvable for them")
-    free = [X[j] for j in w_idx]
-    seen_symbols = symbols | set(Zd)
-
-    def rewrite(e, what):
-        e = sp.cancel(sp.together(e.xreplace(sol)))
-        held = e.free_symbols
-        for w in free:
-            if w not in held:
-                continue
-            d = sp.diff(e, w)
-            if sp.simplify(d) == 0:
-                continue
-            vals = None
-            for seed in range(RANDOM_TRIES):
-                vals = _sample([d], seen_symbols | set(free), seed)
-                if vals is not None:
-                    break
-            named = state_name(atoms[X.index(w)])
-            if vals is None or abs(vals[0]) > 1e-9:
-                raise ModelError(
-                    f"{what} depends on {named}, which is not among the states "
-                    f"({', '.join(names)}): they do not determine their own motion; add "
-                    f"{named} (or what it stands for) to states=")
-            raise inconclusive(f"that {what} does not depend on {named}", RANDOM_TRIES)
-        zero = e.xreplace({w: 0 for w in free})
-        if zero.has(sp.zoo, sp.nan, sp.oo):
-            zero = e.xreplace({w: 1 for w in free})
-        return sp.cancel(zero) if not zero.has(sp.Piecewise) else zero
-
-    back = dict(zip(Zd, Z, strict=True))
-    f = []
-    for name, h in zip(names, H, strict=True):
-        # the chain rule over the states h holds only (O(n) per state, not O(n^2))
-        rate = sum((sp.diff(h, x) * rates[index[x]] for x in sorted(
-            h.free_symbols & set(index), key=index.get)), sp.S.Zero)
-        rate += sp.diff(h, t)  # X are independent of t: this is the explicit dependence
-        f.append(rewrite(rate, f"the rate of {name}").xreplace(back))
-    outputs = None
-    if ss._output_spec is not None:
-        outputs = {}
-        for name, e in ss._g.items():
-            outputs[name] = rewrite(ss.table.to_sympy(e).xreplace(to_X),
-                                    f"output {name}").xreplace(back)
-    events = []
-    for ev in ss.events:  # z+ = h(x+): each new state at the reset's values of the old
-        what = f"the model's own event {ev.label}"
-        after = {}
-        for key, value in (ev.reset or {}).items():
-            k = atoms.index(key) if key in atoms else ss.state_names.index(str(key))
-            after[X[k]] = sp.sympify(value).xreplace(to_X)
-        reset = {z: rewrite(h.xreplace(after), f"the reset of {what}").xreplace(back)
-                 for z, h in zip(Z, H, strict=True) if h.free_symbols & set(after)}
-        events.append(dataclasses.replace(
-            ev, expression=rewrite(ev.expression.xreplace(to_X), what).xreplace(back),
-            reset=reset or None))
+    f, Z, outputs, events = changed
     return StateSpace(f, Z, ss.inputs, outputs=outputs, events=events)
