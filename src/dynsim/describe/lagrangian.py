@@ -291,32 +291,8 @@ class Lagrangian:
         T = _to_table(table, T, "the kinetic energy T")
         V = _to_table(table, V, "the potential energy V")
         D = _to_table(table, D, "the dissipation function D")
-        # by the symbols each holds: O(terms), not a traversal per coordinate
-        for name, e in (("T", T), ("V", V), ("D", D)):
-            held = e.free_symbols
-            for i, a in enumerate(table.a):
-                if a in held:
-                    raise ModelError(
-                        f"{name} depends on the acceleration of {display_name(coords[i])}; "
-                        "energies may hold only coordinates and velocities"
-                    )
-        in_V = V.free_symbols
-        for i, v in enumerate(table.v):
-            if v in in_V:
-                raise ModelError(
-                    f"the potential energy V depends on the velocity of "
-                    f"{display_name(coords[i])}; velocity-dependent terms belong in T "
-                    "(or in the generalized forces)"
-                )
-        Q, accelerations = [], set(table.a)
-        for q in coords:
-            Qi = _to_table(table, forces[q], f"the generalized force on {display_name(q)}")
-            if Qi.free_symbols & accelerations:
-                raise ModelError(
-                    f"the generalized force on {display_name(q)} depends on an acceleration; "
-                    "move inertial terms into the kinetic energy T"
-                )
-            Q.append(Qi)
+        _refuse_rates_in_energies(table, coords, T, V, D)
+        Q = _generalized_forces(table, coords, forces)
         constraints = _constraints(table, self.constraints, coords)
 
         x, v, a, time = table.x, table.v, table.a, table.time
@@ -584,6 +560,42 @@ def _functions_of_time(e) -> set:
         if isinstance(user, AppliedUndef):
             out.add(user)
     return out
+
+
+def _refuse_rates_in_energies(table: SymbolTable, coords, T, V, D) -> None:
+    """Refuse an energy that holds an acceleration, or a potential that holds a velocity."""
+    # by the symbols each holds: O(terms), not a traversal per coordinate
+    for name, e in (("T", T), ("V", V), ("D", D)):
+        held = e.free_symbols
+        for i, a in enumerate(table.a):
+            if a in held:
+                raise ModelError(
+                    f"{name} depends on the acceleration of {display_name(coords[i])}; "
+                    "energies may hold only coordinates and velocities"
+                )
+    in_V = V.free_symbols
+    for i, v in enumerate(table.v):
+        if v in in_V:
+            raise ModelError(
+                f"the potential energy V depends on the velocity of "
+                f"{display_name(coords[i])}; velocity-dependent terms belong in T "
+                "(or in the generalized forces)"
+            )
+
+
+def _generalized_forces(table: SymbolTable, coords, forces) -> list:
+    """The generalized force on each coordinate in the table; none may hold an
+    acceleration."""
+    Q, accelerations = [], set(table.a)
+    for q in coords:
+        Qi = _to_table(table, forces[q], f"the generalized force on {display_name(q)}")
+        if Qi.free_symbols & accelerations:
+            raise ModelError(
+                f"the generalized force on {display_name(q)} depends on an acceleration; "
+                "move inertial terms into the kinetic energy T"
+            )
+        Q.append(Qi)
+    return Q
 
 
 def _to_table(table: SymbolTable, e, what: str):
