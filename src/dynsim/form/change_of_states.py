@@ -29,6 +29,7 @@ def change_states(E: sp.Matrix, phi: sp.Matrix, atoms, state_names, inputs, spec
     to_X = dict(zip(atoms, X, strict=True))
     rates = _solved_rates(E.xreplace(to_X), phi.xreplace(to_X), state_names, spec)
     names, H = _candidates(spec, resolve, to_X, X, state_names, inputs, drop_dependent)
+    given = dict(spec)  # (a candidate skipped as fixed shifts the positions: by name)
     if not H:
         return None
     symbols = set().union(*(h.free_symbols for h in H), *(r.free_symbols for r in rates))
@@ -41,7 +42,7 @@ def change_states(E: sp.Matrix, phi: sp.Matrix, atoms, state_names, inputs, spec
     J = J.extract(keep, list(range(len(X))))
     p_idx = _pivot_columns(Jn[keep], tol)
     w_idx = [j for j in range(len(X)) if j not in p_idx]
-    Z = _new_state_symbols(names, [spec[k] for k in keep], atoms)
+    Z = _new_state_symbols(names, [(n, given[n]) for n in names], atoms)
     Zd = [sp.Dummy(f"_z{k}", real=True) for k in range(len(Z))]
     sol = _pivot_solution(H, J, X, p_idx, Zd, names, atoms)
     rewrite = _InNewStates(sol, [X[j] for j in w_idx], symbols | set(Zd), atoms, X, names)
