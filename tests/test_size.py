@@ -33,8 +33,6 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     ("analysis/equilibrium.py", "_trim_point"): (24, 198),
 
     # analysis: linear, describing, linearize
-    ("analysis/linear.py", ""): (0, 881),
-    ("analysis/linear.py", "_symbolic_stability"): (31, 50),
     ("analysis/describing.py", ""): (0, 895),
     ("analysis/linearize.py", "linearize"): (78, 225),
 
