@@ -33,7 +33,6 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     ("analysis/equilibrium.py", "_trim_point"): (24, 198),
 
     # analysis: linear, describing, linearize
-    ("analysis/linearize.py", "linearize"): (78, 225),
 
     # run/, files/
     ("run/simulate.py", ""): (0, 1768),

@@ -29,7 +29,7 @@ from sympy.polys.matrices import DomainMatrix
 from ..contract.invariants import TOL as _INVARIANT_TOL
 from ..contract.invariants import as_float, check_point, on_manifold
 from ..contract.model import contract_of, holding_events, refuse_sampled
-from ..core.algebra import rewrite_nonsmooth, terms_of
+from ..core.algebra import terms_of
 from ..core.errors import EquilibriumError, ModelError
 from ..core.printing import text
 from ..core.sparse import SparseRows
@@ -45,6 +45,7 @@ from .equilibrium import (
     sampled_never_real,
     surface_scale,
 )
+from .kinks import _directions, _localize_model
 from .linear import LinearModel
 
 
@@ -95,33 +96,11 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     model = contract_of(model)
     refuse_sampled(model, "linearize")
     check_tolerance(tol, "linearize")
-    if isinstance(x0, OperatingPoint):
-        u0 = x0.u0 if u0 is None else u0
-        x0 = x0.x0
-    for key, v in dict(x0 or {}).items():
-        if isinstance(v, sp.Set):  # a band of equilibria (stuck friction) from equilibria()
-            raise ModelError(
-                f"linearize: x0 of {text(key)} is the set {text(v)}, a band of rest points "
-                "held by a stuck contact (see .equilibria()): give one point of it; on the "
-                "stuck surface the model has no linearization (at_kink= takes a side)")
-    table = model.table
-    n_x = len(model.x)
-    xv, uv = model.point(x0, u0)
-    vals = model.resolve_params(params)
-    pt = dict(vals)
-    for x, v, name in zip(model.x, xv, model.state_names, strict=True):
-        pt[x] = constant_value(table, v, f"linearize: x0 of state {name}")
-    for u, v, user in zip(model.u, uv, model.inputs, strict=True):
-        pt[u] = constant_value(table, v, f"linearize: u0 of input {user.name}")
-    pt[table.time] = model.time_value(t0, "linearize")
-    if model.invariants:  # constraints of a multiplier model: the point must satisfy them
-        check_point(model, pt, "linearize", _INVARIANT_TOL)
-    for k, sym in enumerate([*model.x, *model.u]):
-        what = (f"x0 of state {model.state_names[k]}" if k < n_x
-                else f"u0 of input {model.inputs[k - n_x].name}")
-        _check_real(table.to_sympy(pt[sym].subs(vals)), what)
+    x0, u0 = _given_point(x0, u0)
+    xv, uv, vals, pt = _point_values(model, x0, u0, params, t0)
     _contacts_at(model, pt, vals, tol)
     _refuse_joined(model, pt)
+    table = model.table
     X, U = model.x, model.u
     n, m = len(X), len(U)
     directions = _directions(model, at_kink)
@@ -129,123 +108,23 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     phi_m, E_m, g_m = model.phi, model.E, dict(model.outputs)
     if table.nonsmooth or table.piecewise:
         phi_m, E_m, g_m = _localize_model(model, pt, directions, tol)
-
-    def at(e):
-        if e.is_Number:  # most entries of a large model's matrices
-            return e
-        # the values of the symbols it holds only (subs with the whole point costs
-        # O(model) per entry)
-        return e.subs({s: pt[s] for s in e.free_symbols if s in pt})
-
-    zero = table.sympify(0)
-
-    def jacobian(exprs, wrt):
-        """d exprs / d wrt at the point, differentiating only where a variable appears."""
-        index = {w: k for k, w in enumerate(wrt)}
-        rows = []
-        for e in exprs:
-            row = {}
-            if not e.is_Number:
-                for s in e.free_symbols:
-                    k = index.get(s)
-                    if k is not None:
-                        row[k] = at(table.diff(e, s))
-            rows.append(row)
-        return SparseRows(rows, len(wrt), zero)
-
-    E_m = SparseRows.from_dense(E_m, zero)  # (a localized model's E is a dense list)
+    at = _AtPoint(table, pt)
+    E_m = SparseRows.from_dense(E_m, at.zero)  # (a localized model's E is a dense list)
     E0 = E_m.map(at)
     phi0 = [at(p) for p in phi_m]
-    Jx = jacobian(phi_m, X)
-    Ju = jacobian(phi_m, U)
+    Jx = at.jacobian(phi_m, X)
+    Ju = at.jacobian(phi_m, U)
     _check_derivatives(table, [list(Jx.values()), list(Ju.values())],
                        "the Jacobian of the dynamics")
-    # (the zeros, which sparse rows do not hold, are exact numbers: no question)
-    entries = [*E0.values(), *Jx.values(), *Ju.values(),
-               *(p for p in phi0 if not (p.is_Number and p.is_zero))]
-    numeric = all(_is_number(e) for e in entries)
-    if numeric and all(_is_exact(table.to_sympy(e)) for e in entries):
-        # exact numbers (1/10**6, sqrt(2)) stay exact, so that stability() decides signs
-        # exactly: as floats a slow mode beside a fast one is lost in the rounding
-        numeric = False
-
+    numeric = _in_numbers(table, E0, Jx, Ju, phi0)
     if numeric:
-        E0n = _array(E0, n, n)
-        phi0n = np.array([as_float(p) for p in phi0])
-        Jxn, Jun = _array(Jx, n, n), _array(Ju, n, m)
-        Jn = np.hstack([Jxn, Jun])
-        _check_finite(model, E0n, phi0n, Jn, phi_m)
-        z = np.array([as_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
-        scale = residual_scale(np.zeros(n), Jn, z)
-        off = bool(np.any(np.abs(phi0n) > tol * scale))
-        if off:  # the terms' part of the scale only when the slopes' part is not enough
-            terms = np.array([_term_magnitude(p, at) for p in phi_m])
-            off = bool(np.any(np.abs(phi0n) > tol * residual_scale(terms, Jn, z)))
-        xdot0 = np.linalg.solve(E0n, phi0n) if off else np.zeros(n)
-    else:
-        E0s = table.matrix_to_sympy(E0)
-        phi0s = sp.Matrix([table.to_sympy(p) for p in phi0])
-        nonzero = [sp.S.Zero if _is_zero(p) else sp.simplify(p) for p in phi0s]
-        off = any(p != 0 for p in nonzero)
-        xdot0s = _solve(E0s, sp.Matrix(nonzero)) if off else sp.zeros(n, 1)
-
-    if off and not affine:
-        f0 = xdot0 if numeric else list(xdot0s)
-        shown = ", ".join(
-            f"d/dt {name} = {text(v) if not numeric else f'{v:.6g}'}"
-            for name, v in zip(model.state_names, f0, strict=True)
-        )
-        complex_rate = any(sp.sympify(v).is_real is False for v in f0)
-        raise EquilibriumError(
-            f"(x0, u0) is not an equilibrium: f(x0, u0) = ({shown}), not zero. Linearize at an "
-            "equilibrium (see .equilibria() or .trim()), or pass affine=True for the affine "
-            "model dx' = f0 + A dx + B du"
-            + (fractional_power_hint(table, model.phi) if complex_rate else "")
-        )
-
-    dE = None  # state k -> the (i, j, dE_ij/dx_k) that are not zero
-    if off:
-        dE = {}
-        index = {x: k for k, x in enumerate(X)}
-        for i, j, e in E_m.entries():
-            if not e.is_Number:
-                for s in e.free_symbols:
-                    if s in index:
-                        dE.setdefault(index[s], []).append((i, j, at(table.diff(e, s))))
-
-    if numeric:
-        rhs_x = Jxn.copy()
-        if dE is not None:
-            for k, held in dE.items():
-                for i, j, d in held:
-                    rhs_x[i, k] -= as_float(d) * xdot0[j]
-        A = _solve_with(E0n, rhs_x)
-        B = _solve_with(E0n, Jun) if m else np.zeros((n, 0))
-        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
-            raise ModelError(
-                "linearize: A or B is not finite at (x0, u0); the model is singular there (a "
-                "division by zero?): choose another operating point")
+        A, B, f0, off = _numeric_dynamics(model, at, E_m, (E0, phi0, Jx, Ju), phi_m, tol,
+                                          affine)
         A_s, B_s = _float_matrix(A), _float_matrix(B.reshape(n, m))
-        f0 = sp.Matrix(xdot0) if off else None
     else:
-        rhs_x = table.matrix_to_sympy(Jx)
-        if dE is not None:
-            for k, held in dE.items():
-                for i, j, d in held:
-                    rhs_x[i, k] -= table.to_sympy(d) * xdot0s[j]
-        rhs = sp.Matrix.hstack(rhs_x, table.matrix_to_sympy(Ju)) if m else rhs_x
-        sol = _solve(E0s, rhs)
-        A_s, B_s = sol[:, :n], sol[:, n:] if m else sp.zeros(n, 0)
-        f0 = xdot0s if off else None
+        A_s, B_s, f0, off = _exact_dynamics(model, at, E_m, (E0, phi0, Jx, Ju), affine)
 
-    G = list(g_m.values())
-    Cb = jacobian(G, X)
-    Db = jacobian(G, U)
-    _check_derivatives(table, [list(Cb.values()), list(Db.values())],
-                       "the Jacobian of the outputs")
-    C = table.matrix_to_sympy(Cb) if G else sp.zeros(0, n)
-    D = table.matrix_to_sympy(Db) if G and m else sp.zeros(len(G), m)
-    y0 = {name: table.to_sympy(at(g)) for name, g in g_m.items()}
+    C, D, y0, Cb, Db = _outputs_at(table, at, g_m, X, U)
     for what, M in (("A", A_s), ("B", B_s), ("C", C), ("D", D)):
         if M.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
             raise ModelError(
@@ -256,8 +135,8 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
     arrays = None
     if numeric and not model.invariants and all(_is_number(e) for e in
                                                 [*Cb.values(), *Db.values()]):
-        arrays = tuple(_read_only(M) for M in (A, B.reshape(n, m), _array(Cb, len(G), n),
-                                                _array(Db, len(G), m)))
+        arrays = tuple(_read_only(M) for M in (A, B.reshape(n, m), _array(Cb, len(g_m), n),
+                                                _array(Db, len(g_m), m)))
     if model.invariants:  # the linearization on the constraint manifold, in its coordinates
         A_s, B_s, C, D, keep, f0_red = on_manifold(model, pt, numeric, A_s, B_s, C, D, off,
                                                    f0)
@@ -274,6 +153,193 @@ def linearize(model, x0: Mapping | OperatingPoint | None = None, u0: Mapping | N
         source_parameters=tuple(model.parameters),
         numeric_arrays=arrays,
     )
+
+
+def _given_point(x0, u0) -> tuple:
+    """(x0, u0) as given, an OperatingPoint unpacked; a band of rest points is refused."""
+    if isinstance(x0, OperatingPoint):
+        u0 = x0.u0 if u0 is None else u0
+        x0 = x0.x0
+    for key, v in dict(x0 or {}).items():
+        if isinstance(v, sp.Set):  # a band of equilibria (stuck friction) from equilibria()
+            raise ModelError(
+                f"linearize: x0 of {text(key)} is the set {text(v)}, a band of rest points "
+                "held by a stuck contact (see .equilibria()): give one point of it; on the "
+                "stuck surface the model has no linearization (at_kink= takes a side)")
+    return x0, u0
+
+
+def _point_values(model, x0, u0, params, t0) -> tuple:
+    """(state values, input values, parameter values, the point): the point maps every
+    parameter, state, input and the time to its backend value; it is checked against the
+    model's invariants and to be real."""
+    table = model.table
+    n_x = len(model.x)
+    xv, uv = model.point(x0, u0)
+    vals = model.resolve_params(params)
+    pt = dict(vals)
+    for x, v, name in zip(model.x, xv, model.state_names, strict=True):
+        pt[x] = constant_value(table, v, f"linearize: x0 of state {name}")
+    for u, v, user in zip(model.u, uv, model.inputs, strict=True):
+        pt[u] = constant_value(table, v, f"linearize: u0 of input {user.name}")
+    pt[table.time] = model.time_value(t0, "linearize")
+    if model.invariants:  # constraints of a multiplier model: the point must satisfy them
+        check_point(model, pt, "linearize", _INVARIANT_TOL)
+    for k, sym in enumerate([*model.x, *model.u]):
+        what = (f"x0 of state {model.state_names[k]}" if k < n_x
+                else f"u0 of input {model.inputs[k - n_x].name}")
+        _check_real(table.to_sympy(pt[sym].subs(vals)), what)
+    return xv, uv, vals, pt
+
+
+class _AtPoint:
+    """Values, and derivatives only where a variable appears, of expressions at the point."""
+
+    def __init__(self, table, pt: dict):
+        self.table = table
+        self.pt = pt
+        self.zero = table.sympify(0)
+
+    def __call__(self, e):
+        if e.is_Number:  # most entries of a large model's matrices
+            return e
+        # the values of the symbols it holds only (subs with the whole point costs
+        # O(model) per entry)
+        return e.subs({s: self.pt[s] for s in e.free_symbols if s in self.pt})
+
+    def jacobian(self, exprs, wrt):
+        """d exprs / d wrt at the point, differentiating only where a variable appears."""
+        index = {w: k for k, w in enumerate(wrt)}
+        rows = []
+        for e in exprs:
+            row = {}
+            if not e.is_Number:
+                for s in e.free_symbols:
+                    k = index.get(s)
+                    if k is not None:
+                        row[k] = self(self.table.diff(e, s))
+            rows.append(row)
+        return SparseRows(rows, len(wrt), self.zero)
+
+    def mass_slopes(self, E_m: SparseRows, X) -> dict:
+        """State k -> the (i, j, dE_ij/dx_k) that are not zero, at the point."""
+        dE = {}
+        index = {x: k for k, x in enumerate(X)}
+        for i, j, e in E_m.entries():
+            if not e.is_Number:
+                for s in e.free_symbols:
+                    if s in index:
+                        dE.setdefault(index[s], []).append((i, j, self(self.table.diff(e, s))))
+        return dE
+
+
+def _in_numbers(table, E0, Jx, Ju, phi0) -> bool:
+    """Whether to linearize in floats: every entry a number, not all of them exact."""
+    # (the zeros, which sparse rows do not hold, are exact numbers: no question)
+    entries = [*E0.values(), *Jx.values(), *Ju.values(),
+               *(p for p in phi0 if not (p.is_Number and p.is_zero))]
+    numeric = all(_is_number(e) for e in entries)
+    if numeric and all(_is_exact(table.to_sympy(e)) for e in entries):
+        # exact numbers (1/10**6, sqrt(2)) stay exact, so that stability() decides signs
+        # exactly: as floats a slow mode beside a fast one is lost in the rounding
+        numeric = False
+    return numeric
+
+
+def _numeric_dynamics(model, at, E_m, values, phi_m, tol, affine) -> tuple:
+    """(A, B as arrays, f0 or None, off equilibrium) in floats, from the point's values
+    (E0, phi0, dphi/dx, dphi/du)."""
+    E0, phi0, Jx, Ju = values
+    n, m = len(model.x), len(model.u)
+    E0n = _array(E0, n, n)
+    phi0n = np.array([as_float(p) for p in phi0])
+    Jxn, Jun = _array(Jx, n, n), _array(Ju, n, m)
+    off, xdot0 = _numeric_rate(model, at, E0n, phi0n, np.hstack([Jxn, Jun]), phi_m, tol)
+    if off and not affine:
+        _refuse_off_equilibrium(model, xdot0, numeric=True)
+    dE = at.mass_slopes(E_m, model.x) if off else None
+    rhs_x = Jxn.copy()
+    if dE is not None:
+        for k, held in dE.items():
+            for i, j, d in held:
+                rhs_x[i, k] -= as_float(d) * xdot0[j]
+    A = _solve_with(E0n, rhs_x)
+    B = _solve_with(E0n, Jun) if m else np.zeros((n, 0))
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise ModelError(
+            "linearize: A or B is not finite at (x0, u0); the model is singular there (a "
+            "division by zero?): choose another operating point")
+    return A, B, (sp.Matrix(xdot0) if off else None), off
+
+
+def _numeric_rate(model, at, E0n, phi0n, Jn, phi_m, tol) -> tuple:
+    """(off equilibrium, x0' = E0^-1 phi0): off when a row's residual exceeds tol times its
+    scale (see :func:`dynsim.analysis.equilibrium.residual_scale`); x0' = 0 on one."""
+    X, U, pt = model.x, model.u, at.pt
+    n = len(X)
+    _check_finite(model, E0n, phi0n, Jn, phi_m)
+    z = np.array([as_float(p) for p in [*(pt[x] for x in X), *(pt[u] for u in U)]])
+    scale = residual_scale(np.zeros(n), Jn, z)
+    off = bool(np.any(np.abs(phi0n) > tol * scale))
+    if off:  # the terms' part of the scale only when the slopes' part is not enough
+        terms = np.array([_term_magnitude(p, at) for p in phi_m])
+        off = bool(np.any(np.abs(phi0n) > tol * residual_scale(terms, Jn, z)))
+    xdot0 = np.linalg.solve(E0n, phi0n) if off else np.zeros(n)
+    return off, xdot0
+
+
+def _exact_dynamics(model, at, E_m, values, affine) -> tuple:
+    """(A, B, f0 or None, off equilibrium) exactly, over the field of rational functions
+    of the parameters, from the point's values (E0, phi0, dphi/dx, dphi/du)."""
+    E0, phi0, Jx, Ju = values
+    table = model.table
+    n, m = len(model.x), len(model.u)
+    E0s = table.matrix_to_sympy(E0)
+    phi0s = sp.Matrix([table.to_sympy(p) for p in phi0])
+    nonzero = [sp.S.Zero if _is_zero(p) else sp.simplify(p) for p in phi0s]
+    off = any(p != 0 for p in nonzero)
+    xdot0s = _solve(E0s, sp.Matrix(nonzero)) if off else sp.zeros(n, 1)
+    if off and not affine:
+        _refuse_off_equilibrium(model, list(xdot0s), numeric=False)
+    dE = at.mass_slopes(E_m, model.x) if off else None
+    rhs_x = table.matrix_to_sympy(Jx)
+    if dE is not None:
+        for k, held in dE.items():
+            for i, j, d in held:
+                rhs_x[i, k] -= table.to_sympy(d) * xdot0s[j]
+    rhs = sp.Matrix.hstack(rhs_x, table.matrix_to_sympy(Ju)) if m else rhs_x
+    sol = _solve(E0s, rhs)
+    A_s, B_s = sol[:, :n], sol[:, n:] if m else sp.zeros(n, 0)
+    return A_s, B_s, (xdot0s if off else None), off
+
+
+def _refuse_off_equilibrium(model, f0, numeric: bool) -> None:
+    """The error for a point that is not an equilibrium, showing f(x0, u0)."""
+    shown = ", ".join(
+        f"d/dt {name} = {text(v) if not numeric else f'{v:.6g}'}"
+        for name, v in zip(model.state_names, f0, strict=True)
+    )
+    complex_rate = any(sp.sympify(v).is_real is False for v in f0)
+    raise EquilibriumError(
+        f"(x0, u0) is not an equilibrium: f(x0, u0) = ({shown}), not zero. Linearize at an "
+        "equilibrium (see .equilibria() or .trim()), or pass affine=True for the affine "
+        "model dx' = f0 + A dx + B du"
+        + (fractional_power_hint(model.table, model.phi) if complex_rate else "")
+    )
+
+
+def _outputs_at(table, at, g_m: dict, X, U) -> tuple:
+    """(C = dg/dx, D = dg/du, y0 = g, and C, D as sparse rows) at the point."""
+    n, m = len(X), len(U)
+    G = list(g_m.values())
+    Cb = at.jacobian(G, X)
+    Db = at.jacobian(G, U)
+    _check_derivatives(table, [list(Cb.values()), list(Db.values())],
+                       "the Jacobian of the outputs")
+    C = table.matrix_to_sympy(Cb) if G else sp.zeros(0, n)
+    D = table.matrix_to_sympy(Db) if G and m else sp.zeros(len(G), m)
+    y0 = {name: table.to_sympy(at(g)) for name, g in g_m.items()}
+    return C, D, y0, Cb, Db
 
 
 def _refuse_joined(model, pt: dict) -> None:
@@ -505,225 +571,6 @@ def _check_derivatives(table, rows, what: str) -> None:
             f"linearize: {what} holds {shown}, a derivative no rule is known for; write the "
             "function with elementary functions, or linearize by hand"
         )
-
-
-# -- non-smooth terms ----------------------------------------------------------------------
-def _directions(model, at_kink) -> dict:
-    """at_kink as user atom -> +1 / -1."""
-    out = {}
-    for key, side in dict(at_kink or {}).items():
-        if side in ("+", 1, 1.0, "above", "right"):
-            sgn = 1
-        elif side in ("-", -1, -1.0, "below", "left"):
-            sgn = -1
-        else:
-            raise ModelError(
-                f"at_kink[{key}] is {side!r}: give '+' (the side where {key} is slightly "
-                "larger) or '-' (slightly smaller)"
-            )
-        try:
-            atom = model.inputs[model.input_index(key)]
-        except ModelError:
-            atom = model.states[model.state_index(key, "at_kink")]
-        out[atom] = sgn
-    return out
-
-
-class _Localizer:
-    """Replaces each non-smooth node by the smooth expression it equals beside the point."""
-
-    def __init__(self, point: dict, directions: dict, variables: dict, tol: float = 1e-9):
-        self.tol = tol
-        self.point = point            # user atom -> user value
-        self.directions = directions  # user atom -> +1/-1
-        self.variables = variables    # states and inputs: user atom -> name
-        self.kinks: list[tuple[sp.Expr, sp.Expr]] = []   # (term, surface) on the point
-
-    def value(self, e):
-        return e.xreplace(self.point)
-
-    def side(self, z, term) -> int:
-        """The sign of z beside the point: +1, -1, or 0 only for z identically 0."""
-        z0 = self.value(z)
-        s = _sign_of(z0)
-        if s is None:
-            s = _sign_of(sp.simplify(z0))
-        if s and z0.is_number and self._within_rounding(z, z0):
-            s = 0  # v = -6e-33 is v = 0 with a rounding error, not the side v < 0
-        if s is None:
-            raise ModelError(
-                f"linearize cannot decide on which side of the switching surface "
-                f"{text(z)} = 0 of {text(term)} the point lies ({text(z)} = {text(z0)} there); "
-                "give numeric values for the parameters with params=..."
-            )
-        if s != 0:
-            return s
-        if not any(_uses(z, v) for v in self.variables):
-            return 0  # z = 0 whatever the state: not a switching surface
-        if not self.directions:
-            self.kinks.append((term, z))
-            return 1  # go on, to name every kink at once
-        slope = sum((sp.diff(z, v) * d for v, d in self.directions.items()), sp.S.Zero)
-        s = _sign_of(sp.simplify(self.value(slope)))
-        if not s:
-            named = ", ".join(self.variables[v] for v in self.directions)
-            raise ModelError(
-                f"linearize: the point lies on the switching surface {text(z)} = 0 of "
-                f"{text(term)}, and at_kink (moving {named}) does not leave it; name a state "
-                f"or input that {text(z)} depends on"
-            )
-        return s
-
-    def _within_rounding(self, z, z0) -> bool:
-        """|z| <= max(tol, sqrt(eps)) * its scale at a numeric point (the rule of trim: see
-        :func:`dynsim.analysis.equilibrium.surface_scale`): on the surface, not beside it."""
-        try:
-            terms = [complex(self.value(a)).real for a in sp.Add.make_args(z)]
-            grad = [complex(self.value(sp.diff(z, v))).real for v in self.variables]
-            at = [complex(self.value(v)).real for v in self.variables]
-        except (TypeError, ValueError):
-            return False  # a symbolic point: its sign was decided exactly
-        return abs(complex(z0)) <= max(self.tol, NEAR_SURFACE) * surface_scale(terms, grad, at)
-
-    def truth(self, cond, pw) -> bool:
-        if cond in (sp.true, sp.false):
-            return bool(cond)
-        if isinstance(cond, sp.And):
-            return all(self.truth(c, pw) for c in cond.args)
-        if isinstance(cond, sp.Or):
-            return any(self.truth(c, pw) for c in cond.args)
-        if isinstance(cond, sp.Not):
-            return not self.truth(cond.args[0], pw)
-        if isinstance(cond, sp.Rel):
-            s = self.side(cond.lhs - cond.rhs, pw)
-            return {">": s > 0, ">=": s >= 0, "<": s < 0, "<=": s <= 0,
-                    "==": s == 0, "!=": s != 0}[cond.rel_op]
-        raise ModelError(f"linearize cannot evaluate the condition {cond} of {text(pw)}")
-
-    def __call__(self, e):
-        if e.is_Atom or not e.args:
-            return e
-        if isinstance(e, sp.Piecewise):
-            for val, cond in e.args:
-                if self.truth(cond, e):
-                    return self(val)
-            raise ModelError(f"linearize: no branch of {text(e)} holds at the point")
-        args = [self(a) for a in e.args]
-        if isinstance(e, sp.sign):
-            return sp.Integer(self.side(args[0], e))
-        if isinstance(e, sp.Abs):
-            return self.side(args[0], e) * args[0]
-        if isinstance(e, sp.floor | sp.ceiling):
-            z0 = self.value(args[0])
-            if z0.is_integer is None:
-                z0 = sp.simplify(z0)
-            if z0.is_integer:  # on a jump: the side decides
-                s = self.side(args[0] - z0, e)
-                up = isinstance(e, sp.ceiling)
-                return z0 + (1 if up and s > 0 else 0) - (1 if not up and s < 0 else 0)
-            if not z0.is_number:
-                raise ModelError(
-                    f"linearize cannot evaluate {text(e)} at a symbolic point; give numeric "
-                    "values with params=..."
-                )
-            return e.func(z0)
-        if isinstance(e, sp.DiracDelta):  # 0 beside its surface, undefined on it
-            self.side(args[0], e)
-            return sp.S.Zero
-        if isinstance(e, sp.Heaviside | sp.Max | sp.Min):  # normally rewritten at conversion
-            return self(rewrite_nonsmooth(e.func(*args)))
-        return e.func(*args) if args != list(e.args) else e
-
-
-def _as_written(term):
-    """A Piecewise that :func:`dynsim.core.algebra.rewrite_nonsmooth` made, as the user wrote it
-    (Max/Min(a, b), Heaviside(z)), so that an error names the user's own term."""
-    if not isinstance(term, sp.Piecewise):
-        return term
-    (a, rel), rest = term.args[0], term.args[1:]
-    if len(rest) == 1 and rest[0][1] == sp.true and isinstance(rel, sp.Rel):
-        b = rest[0][0]
-        if {rel.lhs, rel.rhs} == {a, b}:
-            a_big = (rel.lhs == a) == (rel.rel_op in (">", ">="))
-            return (sp.Max if a_big else sp.Min)(a, b, evaluate=False)
-    values = [v for v, _ in term.args]
-    if len(rest) == 2 and values[:2] == [0, 1] and rest[1][1] == sp.true \
-            and isinstance(rel, sp.Rel) and rel.rel_op in ("<", ">"):
-        z = rel.lhs - rel.rhs if rel.rel_op == "<" else rel.rhs - rel.lhs
-        h0 = values[2]
-        return sp.Heaviside(z) if h0 == sp.S.Half else sp.Heaviside(z, h0)
-    return term
-
-
-def _uses(z, v) -> bool:
-    """True when z depends on the state or input v (x(t) is not used by x'(t) alone)."""
-    if not isinstance(v, sp.Derivative):
-        z = z.xreplace({d: sp.Dummy() for d in z.atoms(sp.Derivative)})
-    return z.has(v)
-
-
-def _sign_of(z) -> int | None:
-    if z.is_zero:
-        return 0
-    if z.is_positive:
-        return 1
-    if z.is_negative:
-        return -1
-    if z.is_number:
-        try:
-            v = complex(z)
-        except TypeError:
-            return None
-        if v.imag == 0:
-            return int(np.sign(v.real))
-    return None
-
-
-def _localize_model(model, pt: dict, directions: dict, tol: float):
-    """phi, E and g with every non-smooth term replaced by its smooth form at the point."""
-    table = model.table
-    point = {table.user_of(k): table.to_sympy(v) for k, v in pt.items()}
-    variables = dict(zip(model.states, model.state_names, strict=True))
-    variables.update({u: u.name for u in model.inputs})
-    loc = _Localizer(point, directions, variables, tol)
-
-    def local(e, what):
-        user = table.to_sympy(e)
-        if not user.has(sp.Piecewise, sp.sign, sp.Abs, sp.floor, sp.ceiling, sp.Heaviside,
-                        sp.Max, sp.Min, sp.DiracDelta):
-            return e
-        return table.to_backend(loc(user), what)
-
-    phi = [local(p, f"phi[{k}]") for k, p in enumerate(model.phi)]
-    E = [[local(e, "E") for e in row] for row in model.E]
-    g = {name: local(e, f"output {name}") for name, e in model.outputs.items()}
-    if loc.kinks:
-        seen, parts = set(), []
-        for term, z in loc.kinks:
-            key = (text(_as_written(term)), text(z))
-            if key not in seen:
-                seen.add(key)
-                parts.append(f"{key[0]} switches on {key[1]} = 0")
-        names = sorted({name for _, z in loc.kinks for v, name in variables.items()
-                        if _uses(z, v)})
-        # a surface of velocities only (a relative velocity v = 0): friction at rest, which
-        # sticks (Filippov) with a force between the two sides' values, so neither side's
-        # linear model describes the point itself
-        at_rest = sorted({text(z) for _, z in loc.kinks
-                          if (used := [v for v in variables if _uses(z, v)])
-                          and all(isinstance(v, sp.Derivative) for v in used)})
-        stuck = (f" On {', '.join(f'{z} = 0' for z in at_rest)} a friction contact is at "
-                 "rest: it sticks there (any force up to its limit; see .equilibria() for "
-                 "the band of rest points), and neither side's model describes the stuck "
-                 "contact." if at_rest else "")
-        raise ModelError(
-            "linearize: (x0, u0) lies on a switching surface, where the model has no "
-            f"derivative: {'; '.join(parts)}. The linear model differs on the two sides: "
-            f"pass at_kink={{{names[0] if names else 'u'}: '+'}} (or '-') to take the side "
-            "where that variable is slightly larger (smaller), or linearize beside the "
-            "surface." + stuck
-        )
-    return phi, E, g
 
 
 def _solve(E: sp.Matrix, rhs: sp.Matrix) -> sp.Matrix:
