@@ -54,16 +54,7 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     ("form/statespace.py", "StateSpace._select_states"): (45, 71),
     ("form/equations.py", "EquationsOfMotion._eliminate_constraints"): (48, 108),
     ("describe/lagrangian.py", ""): (0, 869),
-    ("describe/network/assembly.py", ""): (0, 903),
-    ("describe/network/assembly.py", "Network._assembled"): (41, 80),
-    ("describe/network/assembly.py", "_Assembler.finish"): (31, 68),
-    ("describe/network/joined.py", "join_modes"): (74, 116),
     ("contract/model.py", "ImplicitModel.parameters"): (34, 34),
-    ("core/expressions.py", "_Walker.visit"): (37, 66),
-    ("core/sampling.py", "check_inertia"): (37, 89),
-    ("control/interconnect.py", "interconnect"): (39, 99),
-    ("studies/fit.py", "fit"): (49, 147),
-    ("studies/sensitivity.py", "sensitivity_model"): (35, 87),
 
     # numeric/
     ("numeric/codegen.py", ""): (0, 1557),

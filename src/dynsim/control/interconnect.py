@@ -186,6 +186,28 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
     trims and compiles like any other model.
     """
     sysmap = _systems(systems)
+    driven = _connections(sysmap, connections)
+    external, new_inputs = _external_inputs(sysmap, inputs)
+    _refuse_unconnected(sysmap, driven, external)
+    values = _resolve(sysmap, driven, external)
+
+    def closed(s: _System, e):
+        return sp.sympify(e).xreplace({s.inputs[u]: values[(s.name, u)] for u in s.inputs})
+
+    states, E_rows, phi, events, updates, periods = _stacked(sysmap, closed)
+    outs = _outputs(sysmap, outputs, closed, values)
+    if len(set(periods.values())) > 1:
+        shown = ", ".join(f"{k} every {v:g} s" for k, v in periods.items())
+        raise ModelError(f"mismatched sample times: {shown}; one interconnection runs one "
+                         "clock: sample every controller at the same period")
+    return StateSpace.from_implicit(E_rows, phi, states, inputs=new_inputs, outputs=outs,
+                                    name=name, updates=updates or None,
+                                    sample_time=next(iter(periods.values()), None),
+                                    events=events)
+
+
+def _connections(sysmap, connections) -> dict[tuple[str, str], list]:
+    """(system, input) -> [the connection's label, its sources] for each connection."""
     driven: dict[tuple[str, str], list] = {}
     for entry in connections:
         if isinstance(entry, str) or not isinstance(entry, Sequence) or len(entry) < 2:
@@ -200,6 +222,12 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
                              f"{what}): give one connection per input, with every source "
                              "in it (they are summed)")
         driven[key] = [what, _sources(sysmap, srcs, what)]
+    return driven
+
+
+def _external_inputs(sysmap, inputs) -> tuple[dict, list]:
+    """((system, input) -> the external input symbol driving it, the model's inputs in
+    order) from ``inputs=``."""
     external: dict[tuple[str, str], sp.Symbol] = {}
     new_inputs: list[sp.Symbol] = []
     spec = inputs or []
@@ -221,6 +249,11 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
                         f"inputs={{'{sys_.name}_{sig}': '{ref}', ...}}")
                 new_inputs.append(use)
             external[key] = use
+    return external, new_inputs
+
+
+def _refuse_unconnected(sysmap, driven: dict, external: dict) -> None:
+    """Every input is connected or external."""
     missing = [f"{s.name}.{u}" for s in sysmap.values() for u in s.inputs
                if (s.name, u) not in driven and (s.name, u) not in external]
     if missing:
@@ -228,11 +261,11 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
             f"input(s) {', '.join(missing)} are neither connected nor external: connect each "
             f"(connections=[('{missing[0]}', 'sys.y')]), list it in inputs=, or hold it at a "
             f"constant with ('{missing[0]}', 0.0)")
-    values = _resolve(sysmap, driven, external)
 
-    def closed(s: _System, e):
-        return sp.sympify(e).xreplace({s.inputs[u]: values[(s.name, u)] for u in s.inputs})
 
+def _stacked(sysmap, closed):
+    """The systems' states stacked: (states, rows of blockdiag(E_i), phi, events, sampled
+    updates, sample periods by system), each law with its driven inputs ``closed``."""
     states, E_rows, phi, offset, updates, periods = [], [], [], 0, {}, {}
     events = []
     total = sum(len(s.ss.states) for s in sysmap.values())
@@ -260,15 +293,7 @@ def interconnect(systems, connections: Sequence = (), inputs=None, outputs=None,
             periods[s.name] = model.sample_time
             for k, v in model.samples:
                 updates[model.states[k]] = closed(s, model.table.to_sympy(v))
-    outs = _outputs(sysmap, outputs, closed, values)
-    if len(set(periods.values())) > 1:
-        shown = ", ".join(f"{k} every {v:g} s" for k, v in periods.items())
-        raise ModelError(f"mismatched sample times: {shown}; one interconnection runs one "
-                         "clock: sample every controller at the same period")
-    return StateSpace.from_implicit(E_rows, phi, states, inputs=new_inputs, outputs=outs,
-                                    name=name, updates=updates or None,
-                                    sample_time=next(iter(periods.values()), None),
-                                    events=events)
+    return states, E_rows, phi, events, updates, periods
 
 
 def _outputs(sysmap, outputs, closed, values) -> dict:

@@ -105,69 +105,85 @@ class _Walker:
         if depth > MAX_DEPTH:
             self.fail(node, f"the expression nests deeper than {MAX_DEPTH} levels")
         if isinstance(node, ast.Constant):
-            v = node.value
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                self.fail(node, f"{v!r} is not a number")
-            if isinstance(v, int):
-                if len(str(abs(v))) > MAX_DIGITS:
-                    self.fail(node, f"the number has more than {MAX_DIGITS} digits")
-                return sp.Integer(v)
-            return sp.Float(repr(v))
+            return self.number(node)
         if isinstance(node, ast.Name):
             return self.name(node)
         if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
                 and type(self.names.get(node.value.id)) in self.attributes):
-            obj = self.names[node.value.id]
-            allowed = self.attributes[type(obj)]
-            if node.attr in allowed:
-                return getattr(obj, node.attr)
-            self.fail(node, f"{node.value.id}.{node.attr} is not allowed; {node.value.id} "
-                      f"has {', '.join(sorted(allowed))}")
+            return self.attribute(node)
         if isinstance(node, ast.UnaryOp):
-            operand = self.visit(node.operand, depth + 1)
-            if isinstance(node.op, ast.USub):
-                try:
-                    return -operand
-                except TypeError:
-                    self.fail(node, f"{type(operand).__name__} cannot be negated")
-            if isinstance(node.op, ast.UAdd):
-                return operand
-            self.fail(node, "only + and - are allowed before a term")
+            return self.unary(node, depth)
         if isinstance(node, ast.BinOp):
-            a = self.visit(node.left, depth + 1)
-            b = self.visit(node.right, depth + 1)
-            if not (isinstance(a, sp.Basic) and isinstance(b, sp.Basic)):
-                return self.combine(node, a, b)
-            op = type(node.op)
-            if op is ast.Add:
-                return a + b
-            if op is ast.Sub:
-                return a - b
-            if op is ast.Mult:
-                return a * b
-            if op is ast.Div:
-                return a / b
-            if op is ast.Pow:
-                if b.is_number and (not b.is_finite or abs(b) > MAX_EXPONENT):
-                    self.fail(node, f"the exponent {b} is beyond +-{MAX_EXPONENT}")
-                if a.is_number and b.is_number and abs(a) > 10**MAX_DIGITS:
-                    self.fail(node, "the power of a number this large is refused")
-                return a ** b
-            self.fail(node, "only + - * / ** are allowed between terms")
+            return self.binary(node, depth)
         if isinstance(node, ast.Call):
-            if not isinstance(node.func, ast.Name) or node.func.id not in self.functions:
-                name = getattr(node.func, "id", None)
-                self.fail(node, f"{name or 'this'} is not a function a model may call; "
-                          f"known: {', '.join(sorted(self.functions))}")
-            if node.keywords:
-                self.fail(node, f"{node.func.id} takes no keyword arguments here")
-            args = [self.visit(a, depth + 1) for a in node.args]
-            try:
-                return self.functions[node.func.id](*args)
-            except (TypeError, ValueError) as exc:
-                self.fail(node, f"{node.func.id}: {exc}")
+            return self.call(node, depth)
         self.fail(node, f"{type(node).__name__} is not allowed in an expression (numbers, "
                   "names, + - * / ** and function calls only)")
+
+    def number(self, node):
+        v = node.value
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            self.fail(node, f"{v!r} is not a number")
+        if isinstance(v, int):
+            if len(str(abs(v))) > MAX_DIGITS:
+                self.fail(node, f"the number has more than {MAX_DIGITS} digits")
+            return sp.Integer(v)
+        return sp.Float(repr(v))
+
+    def attribute(self, node):
+        """``name.attribute`` on a name whose type admits attributes (a frame's ``B.z``)."""
+        obj = self.names[node.value.id]
+        allowed = self.attributes[type(obj)]
+        if node.attr in allowed:
+            return getattr(obj, node.attr)
+        self.fail(node, f"{node.value.id}.{node.attr} is not allowed; {node.value.id} "
+                  f"has {', '.join(sorted(allowed))}")
+
+    def unary(self, node, depth: int):
+        operand = self.visit(node.operand, depth + 1)
+        if isinstance(node.op, ast.USub):
+            try:
+                return -operand
+            except TypeError:
+                self.fail(node, f"{type(operand).__name__} cannot be negated")
+        if isinstance(node.op, ast.UAdd):
+            return operand
+        self.fail(node, "only + and - are allowed before a term")
+
+    def binary(self, node, depth: int):
+        a = self.visit(node.left, depth + 1)
+        b = self.visit(node.right, depth + 1)
+        if not (isinstance(a, sp.Basic) and isinstance(b, sp.Basic)):
+            return self.combine(node, a, b)
+        op = type(node.op)
+        if op is ast.Add:
+            return a + b
+        if op is ast.Sub:
+            return a - b
+        if op is ast.Mult:
+            return a * b
+        if op is ast.Div:
+            return a / b
+        if op is ast.Pow:
+            if b.is_number and (not b.is_finite or abs(b) > MAX_EXPONENT):
+                self.fail(node, f"the exponent {b} is beyond +-{MAX_EXPONENT}")
+            if a.is_number and b.is_number and abs(a) > 10**MAX_DIGITS:
+                self.fail(node, "the power of a number this large is refused")
+            return a ** b
+        self.fail(node, "only + - * / ** are allowed between terms")
+
+    def call(self, node, depth: int):
+        if not isinstance(node.func, ast.Name) or node.func.id not in self.functions:
+            name = getattr(node.func, "id", None)
+            self.fail(node, f"{name or 'this'} is not a function a model may call; "
+                      f"known: {', '.join(sorted(self.functions))}")
+        if node.keywords:
+            self.fail(node, f"{node.func.id} takes no keyword arguments here")
+        args = [self.visit(a, depth + 1) for a in node.args]
+        try:
+            return self.functions[node.func.id](*args)
+        except (TypeError, ValueError) as exc:
+            self.fail(node, f"{node.func.id}: {exc}")
 
     def combine(self, node, a, b):
         """+ - * / of objects that are not SymPy's (a frame's vectors): their own

@@ -141,35 +141,61 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4,
             continue
         num, phi_num = num[:len(pairs)], num[len(pairs):]
         valid += 1
-        Mi = np.zeros((m, m))
-        for (a, b), value in zip(pairs, num, strict=True):
-            Mi[a, b] = value
-            if symmetric:
-                Mi[b, a] = value
-        S = (Mi + Mi.T) / 2
-        # sufficient and O(n^3 / 3), not eigh's full spectrum: the row sums bound |w|, so a
-        # Cholesky factor of S - 1e-10 bound I proves w_min > 1e-10 max |w|
-        bound = max(float(np.max(np.sum(np.abs(S), axis=1))), 1e-300)
-        try:
-            np.linalg.cholesky(S - 1e-10 * bound * np.eye(m))
+        Mi = _mass_matrix(m, pairs, num, symmetric)
+        spectrum = _indefinite_spectrum(Mi, phi_num if phi_entries else None)
+        if spectrum is None:
             return
-        except np.linalg.LinAlgError:
-            pass
-        w, vecs = np.linalg.eigh(S)
-        scale = max(np.max(np.abs(w)), 1e-300)
-        if w[0] > 1e-10 * scale:
-            return
-        if phi_entries:  # the allowed motions: the null space of Phi
-            _, sv, vt = np.linalg.svd(np.reshape(phi_num, (-1, m)))
-            rank = int(np.sum(sv > 1e-10 * max(float(sv[0]), 1e-300))) if sv.size else 0
-            Z = vt[rank:].T
-            if Z.shape[1] == 0 or np.linalg.eigvalsh(Z.T @ S @ Z)[0] > 1e-10 * scale:
-                return
         if first is None:
-            first = (Mi, w, vecs, scale)
+            first = (Mi, *spectrum)
     if first is None:
         raise inconclusive("that the kinetic energy is positive definite (the mass matrix)",
                            RANDOM_TRIES)
+    raise _indefinite_error(first, idx, coords, bool(phi_entries), hint)
+
+
+def _mass_matrix(m: int, pairs: list, values, symmetric: bool) -> np.ndarray:
+    """The m x m numeric mass matrix from its entries at ``pairs`` (one triangle when
+    ``symmetric``)."""
+    Mi = np.zeros((m, m))
+    for (a, b), value in zip(pairs, values, strict=True):
+        Mi[a, b] = value
+        if symmetric:
+            Mi[b, a] = value
+    return Mi
+
+
+def _indefinite_spectrum(Mi: np.ndarray, phi_num) -> tuple | None:
+    """None when the mass matrix is positive definite (on the null space of the constraint
+    Jacobian ``phi_num``, if given); else its symmetric part's (eigenvalues, eigenvectors,
+    scale)."""
+    m = Mi.shape[0]
+    S = (Mi + Mi.T) / 2
+    # sufficient and O(n^3 / 3), not eigh's full spectrum: the row sums bound |w|, so a
+    # Cholesky factor of S - 1e-10 bound I proves w_min > 1e-10 max |w|
+    bound = max(float(np.max(np.sum(np.abs(S), axis=1))), 1e-300)
+    try:
+        np.linalg.cholesky(S - 1e-10 * bound * np.eye(m))
+        return None
+    except np.linalg.LinAlgError:
+        pass
+    w, vecs = np.linalg.eigh(S)
+    scale = max(np.max(np.abs(w)), 1e-300)
+    if w[0] > 1e-10 * scale:
+        return None
+    if phi_num is not None:  # the allowed motions: the null space of Phi
+        _, sv, vt = np.linalg.svd(np.reshape(phi_num, (-1, m)))
+        rank = int(np.sum(sv > 1e-10 * max(float(sv[0]), 1e-300))) if sv.size else 0
+        Z = vt[rank:].T
+        if Z.shape[1] == 0 or np.linalg.eigvalsh(Z.T @ S @ Z)[0] > 1e-10 * scale:
+            return None
+    return w, vecs, scale
+
+
+def _indefinite_error(first: tuple, idx: list, coords, constrained: bool,
+                      hint: str) -> ModelError:
+    """What is wrong with the mass matrix (``first``: it and its spectrum at the first
+    point), in the coordinates' names: a coordinate without inertia of its own, or the
+    velocity combination of the null (or negative) eigenvector."""
     Mi, w, vecs, scale = first
     null = vecs[:, 0] / np.max(np.abs(vecs[:, 0]))
     terms = [f"{c:+.3g}*{display_name(coords[idx[k]])}'" for k, c in enumerate(null)
@@ -187,8 +213,8 @@ def check_inertia(table: SymbolTable, M: SparseRows, coords, points: int = 4,
     else:
         what = "the velocity combination " + " ".join(terms) + " carries no inertia"
     kind = "singular" if abs(w[0]) <= 1e-10 * scale else "indefinite (negative inertia)"
-    allowed = " (also along the motions the constraints allow)" if phi_entries else ""
-    raise ModelError(
+    allowed = " (also along the motions the constraints allow)" if constrained else ""
+    return ModelError(
         f"the kinetic energy is not positive definite in the velocities{allowed}: the mass "
         f"matrix is {kind}; {what}, so the accelerations are not determined. Check T, or "
         "remove a coordinate that is fixed by the others" + (f"; {hint}" if hint else "")

@@ -104,7 +104,7 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
     with tolerances rtol and atol; options go to scipy.optimize.least_squares. Bad input is
     refused (ModelError) before any run.
     """
-    from scipy import optimize, stats
+    from scipy import optimize
 
     if not isinstance(model, StateSpace):
         raise ModelError("fit needs a StateSpace (eom.state_space() or ds.StateSpace(...))")
@@ -119,63 +119,9 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
     guesses = np.array([_guess(n, v) for n, v in zip(names, params.values())])
     sensitivity_model(model, names)  # (checks the names, and builds the model once)
     _check_fixed(model, names, fixed)
-    known = [*model.state_names, *model.output_names]
-    data_names = [key_name(k) for k in data]
-    for name in data_names:
-        if name not in known:
-            raise ModelError(f"fit: data gives {name!r}, which is not a state or output of "
-                             f"the model; those are {', '.join(known)}")
-        if data_names.count(name) > 1:
-            raise ModelError(f"fit: data gives {name!r} twice (by its name and by its "
-                             "symbol): give it once")
-    if isinstance(sigma, Mapping):
-        for key in sigma:
-            if key_name(key) not in data_names:
-                raise ModelError(f"fit: sigma gives {key_name(key)!r}, which has no data; "
-                                 f"the data are {', '.join(data_names) or 'none'}")
-    series, weights = [], []
-    for key, values in data.items():
-        name = key_name(key)
-        y = _numbers(values, f"data[{name!r}]")
-        if y.shape != t.shape:
-            raise ModelError(f"fit: data[{name!r}] has shape {y.shape}, but t has {t.shape}")
-        if not np.all(np.isfinite(y)):
-            bad = int(np.flatnonzero(~np.isfinite(y))[0])
-            raise ModelError(f"fit: data[{name!r}] holds NaN or infinite values (the first "
-                             f"at t = {t[bad]:g}): leave such samples out of t and the data")
-        s = sigma.get(key, sigma.get(name, 1.0)) if isinstance(sigma, Mapping) else (
-            1.0 if sigma is None else sigma)
-        if not _is_number(s) or not 0 < float(s) < np.inf:
-            raise ModelError(f"fit: sigma of {name!r} must be one positive finite number "
-                             f"(the samples' standard deviation), not {_shown(s)}")
-        series.append((name, y))
-        weights.append(1.0 / float(s))
-    if not series:
-        raise ModelError("fit: data is empty: give samples of at least one state or output")
-    lo = np.full(len(names), -np.inf)
-    hi = np.full(len(names), np.inf)
-    symbols = {p.name: p for p in model.parameters}
-    for j, n in enumerate(names):  # a parameter declared positive stays positive
-        sym = symbols.get(n)
-        if sym is not None and (sym.is_positive or sym.is_nonnegative):
-            lo[j] = 0.0
-            if not guesses[j] > 0:
-                raise ModelError(f"fit: {n} is declared positive; its initial guess "
-                                 f"{guesses[j]:g} must be too")
-    for key, pair in dict(bounds or {}).items():
-        name = key_name(key)
-        if name not in names:
-            raise ModelError(f"fit: bounds give {name!r}, which is not being fitted; those "
-                             f"fitted are {', '.join(names)}")
-        a, b = _pair(name, pair)
-        j = names.index(name)
-        if lo[j] == 0.0 and b <= 0:
-            raise ModelError(f"fit: the bounds of {name} have high {b:g}, but {name} is "
-                             "declared positive: give a high bound above 0")
-        lo[j], hi[j] = max(lo[j], a), b
-        if not lo[j] < guesses[j] < hi[j]:
-            raise ModelError(f"fit: the initial guess of {name}, {guesses[j]:g}, is not "
-                             f"inside its bounds ({lo[j]:g}, {hi[j]:g})")
+    _check_data_names(model, data, sigma)
+    series, weights = _weighted_series(data, t, sigma)
+    lo, hi = _bounds(model, names, guesses, bounds)
     base_params = dict(fixed or {})
     base_x0 = {key_name(k): v for k, v in dict(x0 or {}).items()}  # (by name: a fitted
     # initial value replaces the given one whatever key named it)
@@ -214,6 +160,87 @@ def fit(model: StateSpace, data: Mapping, t, params: Mapping, x0: Mapping | None
     out = optimize.least_squares(lambda p: run(p)[0], guesses, jac=jac, bounds=(lo, hi),
                                  x_scale="jac", max_nfev=max_nfev, **options)
     r, J = run(out.x)
+    return _estimates(names, out, r, J, level, counts)
+
+
+def _check_data_names(model: StateSpace, data: Mapping, sigma) -> None:
+    """The data name states or outputs, each once; a sigma per name names data."""
+    known = [*model.state_names, *model.output_names]
+    data_names = [key_name(k) for k in data]
+    for name in data_names:
+        if name not in known:
+            raise ModelError(f"fit: data gives {name!r}, which is not a state or output of "
+                             f"the model; those are {', '.join(known)}")
+        if data_names.count(name) > 1:
+            raise ModelError(f"fit: data gives {name!r} twice (by its name and by its "
+                             "symbol): give it once")
+    if isinstance(sigma, Mapping):
+        for key in sigma:
+            if key_name(key) not in data_names:
+                raise ModelError(f"fit: sigma gives {key_name(key)!r}, which has no data; "
+                                 f"the data are {', '.join(data_names) or 'none'}")
+
+
+def _weighted_series(data: Mapping, t: np.ndarray, sigma) -> tuple[list, list]:
+    """([(name, samples)], [1 / sigma]) of the data, each checked against t."""
+    series, weights = [], []
+    for key, values in data.items():
+        name = key_name(key)
+        y = _numbers(values, f"data[{name!r}]")
+        if y.shape != t.shape:
+            raise ModelError(f"fit: data[{name!r}] has shape {y.shape}, but t has {t.shape}")
+        if not np.all(np.isfinite(y)):
+            bad = int(np.flatnonzero(~np.isfinite(y))[0])
+            raise ModelError(f"fit: data[{name!r}] holds NaN or infinite values (the first "
+                             f"at t = {t[bad]:g}): leave such samples out of t and the data")
+        s = sigma.get(key, sigma.get(name, 1.0)) if isinstance(sigma, Mapping) else (
+            1.0 if sigma is None else sigma)
+        if not _is_number(s) or not 0 < float(s) < np.inf:
+            raise ModelError(f"fit: sigma of {name!r} must be one positive finite number "
+                             f"(the samples' standard deviation), not {_shown(s)}")
+        series.append((name, y))
+        weights.append(1.0 / float(s))
+    if not series:
+        raise ModelError("fit: data is empty: give samples of at least one state or output")
+    return series, weights
+
+
+def _bounds(model: StateSpace, names: list[str], guesses: np.ndarray,
+            bounds: Mapping | None) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of every fitted parameter, the guesses inside."""
+    lo = np.full(len(names), -np.inf)
+    hi = np.full(len(names), np.inf)
+    symbols = {p.name: p for p in model.parameters}
+    for j, n in enumerate(names):  # a parameter declared positive stays positive
+        sym = symbols.get(n)
+        if sym is not None and (sym.is_positive or sym.is_nonnegative):
+            lo[j] = 0.0
+            if not guesses[j] > 0:
+                raise ModelError(f"fit: {n} is declared positive; its initial guess "
+                                 f"{guesses[j]:g} must be too")
+    for key, pair in dict(bounds or {}).items():
+        name = key_name(key)
+        if name not in names:
+            raise ModelError(f"fit: bounds give {name!r}, which is not being fitted; those "
+                             f"fitted are {', '.join(names)}")
+        a, b = _pair(name, pair)
+        j = names.index(name)
+        if lo[j] == 0.0 and b <= 0:
+            raise ModelError(f"fit: the bounds of {name} have high {b:g}, but {name} is "
+                             "declared positive: give a high bound above 0")
+        lo[j], hi[j] = max(lo[j], a), b
+        if not lo[j] < guesses[j] < hi[j]:
+            raise ModelError(f"fit: the initial guess of {name}, {guesses[j]:g}, is not "
+                             f"inside its bounds ({lo[j]:g}, {hi[j]:g})")
+    return lo, hi
+
+
+def _estimates(names: list[str], out, r: np.ndarray, J: np.ndarray, level: float,
+               counts: dict) -> FitResult:
+    """The Gauss-Newton covariance s^2 (J^T J)^-1 at the optimum (by SVD, the parameters
+    the data do not determine named), standard errors and Student-t intervals."""
+    from scipy import stats
+
     n_res, m = r.size, len(names)
     dof = n_res - m
     chi2 = float(r @ r)

@@ -100,23 +100,7 @@ def _wrt_names(ss: StateSpace, wrt) -> tuple[list[sp.Symbol], list[int], tuple[s
 
 def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
     """The model augmented with the sensitivities to ``wrt`` (see the module docstring)."""
-    if not isinstance(model, StateSpace):
-        raise ModelError("sensitivities need a StateSpace (eom.state_space() or "
-                         "ds.StateSpace(...))")
-    if model.contract.samples:
-        raise ModelError("sensitivities of a model with sampled (discrete) states are not "
-                         "available: the samples' updates are not differentiated")
-    if model.events:
-        raise ModelError("sensitivities of a model with events of its own ("
-                         f"{', '.join(e.label for e in model.events)}) are not available: the "
-                         "jumps of its state are not differentiated")
-    surfaces = model.contract.switching_surfaces
-    if surfaces:
-        first = text(model.contract.table.to_sympy(surfaces[0]))
-        raise ModelError(f"sensitivities of a model with non-smooth terms (it switches where "
-                         f"{first} = 0: a sign, Abs, friction, saturation or switch) are not "
-                         "available: at a switch the sensitivities jump, and those jump "
-                         "conditions are not computed; a smooth model only")
+    _refuse_unsupported(model)
     ps, ks, names = _wrt_names(model, wrt)
     memo = model.contract.cache.setdefault("sensitivity_models", {})
     if names in memo:
@@ -153,26 +137,14 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
         s = sp.Matrix(S[j])
         is_param = not w.startswith("x0:")
         p = ps[pi] if is_param else None
-        K = sp.zeros(n, n)
-        if dE is not None:
-            for k in range(n):
-                if any(dE[k]):
-                    K += dE[k] * s[k]
-        if is_param and Es.has(p):
-            K += Es.diff(p)
+        K = _mass_rate(Es, dE, s, p if is_param else None)
         lo = n * (1 + j)
         big_E[lo:lo + n, :n] = K
         big_E[lo:lo + n, lo:lo + n] = Es
         rhs = J * s + (phis.diff(p) if is_param else sp.zeros(n, 1))
         rows.extend(rhs)
-        for i, (oname, g) in enumerate(outputs.items()):
-            if oname in alias:  # a state (y = x): the state's own sensitivity
-                columns[(oname, w)] = columns[(alias[oname], w)]
-                continue
-            # dy/dw = dg/dx s + dg/dp (+ dg/du du/dp, which is 0: see the module docstring)
-            dg = (G[i, :] * s)[0, 0] + (sp.diff(g, p) if is_param else 0)
-            columns[(oname, w)] = column(oname, w)
-            out_aug[columns[(oname, w)]] = dg
+        _output_sensitivities(outputs, alias, G, s, p if is_param else None, w, column,
+                              columns, out_aug)
         if is_param:
             pi += 1
     aug_states = [*states, *[x for row in S for x in row]]
@@ -185,6 +157,55 @@ def sensitivity_model(model: StateSpace, wrt) -> SensitivityModel:
                            tuple(model.output_names), columns)
     memo[names] = out
     return out
+
+
+def _refuse_unsupported(model: StateSpace) -> None:
+    """Sensitivities of a smooth model only, without samples or events of its own."""
+    if not isinstance(model, StateSpace):
+        raise ModelError("sensitivities need a StateSpace (eom.state_space() or "
+                         "ds.StateSpace(...))")
+    if model.contract.samples:
+        raise ModelError("sensitivities of a model with sampled (discrete) states are not "
+                         "available: the samples' updates are not differentiated")
+    if model.events:
+        raise ModelError("sensitivities of a model with events of its own ("
+                         f"{', '.join(e.label for e in model.events)}) are not available: the "
+                         "jumps of its state are not differentiated")
+    surfaces = model.contract.switching_surfaces
+    if surfaces:
+        first = text(model.contract.table.to_sympy(surfaces[0]))
+        raise ModelError(f"sensitivities of a model with non-smooth terms (it switches where "
+                         f"{first} = 0: a sign, Abs, friction, saturation or switch) are not "
+                         "available: at a switch the sensitivities jump, and those jump "
+                         "conditions are not computed; a smooth model only")
+
+
+def _mass_rate(Es: sp.Matrix, dE, s: sp.Matrix, p) -> sp.Matrix:
+    """K_j = sum_k dE/dx_k s_jk + dE/dp_j (``p`` None for an initial value): the rate of
+    the mass matrix along a sensitivity, kept on the left."""
+    n = Es.shape[0]
+    K = sp.zeros(n, n)
+    if dE is not None:
+        for k in range(n):
+            if any(dE[k]):
+                K += dE[k] * s[k]
+    if p is not None and Es.has(p):
+        K += Es.diff(p)
+    return K
+
+
+def _output_sensitivities(outputs: Mapping, alias: dict, G, s: sp.Matrix, p, w: str,
+                          column, columns: dict, out_aug: dict) -> None:
+    """Each output's sensitivity to ``w`` (``p`` its parameter, None for an initial value)
+    as an output of the augmented model, named in ``columns``."""
+    for i, (oname, g) in enumerate(outputs.items()):
+        if oname in alias:  # a state (y = x): the state's own sensitivity
+            columns[(oname, w)] = columns[(alias[oname], w)]
+            continue
+        # dy/dw = dg/dx s + dg/dp (+ dg/du du/dp, which is 0: see the module docstring)
+        dg = (G[i, :] * s)[0, 0] + (sp.diff(g, p) if p is not None else 0)
+        columns[(oname, w)] = column(oname, w)
+        out_aug[columns[(oname, w)]] = dg
 
 
 def _output_states(model: StateSpace, outputs: Mapping, X) -> dict[str, str]:

@@ -7,9 +7,10 @@ Assembly, in order:
    node, or ground, or a prescribed input), and a loop of ratios must close consistently;
 3. the remaining free nodes are the generalized coordinates (a node measured relative to
    another adds that node's position); prescribed nodes are inputs, not states;
-4. each part adds T, V, D and virtual work in those coordinates, and Lagrange's method
-   (dynsim.describe.lagrangian) derives the equations: one derivation path for every
-   description. Junctions without inertia become first-order or algebraic states there.
+4. each part adds T, V, D and virtual work in those coordinates (contributions.py), and
+   Lagrange's method (dynsim.describe.lagrangian) derives the equations: one derivation
+   path for every description. Junctions without inertia become first-order or
+   algebraic states there.
 """
 
 from __future__ import annotations
@@ -29,203 +30,10 @@ from ...form.equations import EquationsOfMotion
 from ..lagrangian import Lagrangian
 from . import modes
 from .circuit import Circuit
+from .contributions import _Assembler, _exact_numbers
 from .electrical import Diode
 from .joined import resolve_modes
 from .parts import ELECTRICAL, GROUND, Displacement, Friction, Part, exact
-
-
-class _Assembler:
-    """What a part sees while contributing: node motion in coordinates, and sinks."""
-
-    def __init__(self, net: Network, pos: dict, vel: dict, coords: list):
-        self.net, self._pos, self._vel, self.coords = net, pos, vel, coords
-        # energies as lists of terms, summed once when read: += on a SymPy sum re-sorts
-        # every term, quadratic in the number of parts
-        self._terms = {"T": [], "V": [], "D": [], "supplied": [], "dissipated": []}
-        self._sums: dict[str, sp.Expr] = {}
-        self.Q = {q: sp.S.Zero for q in coords}
-        self.outputs: dict[str, sp.Expr] = {}
-        self.laws: list[tuple[Part, sp.Expr, sp.Symbol, sp.Expr]] = []
-        self.kinematic: dict[str, tuple] = {}  # node -> (source, input, force on it)
-        self.circuit = None
-        self.inductors: list = []
-        self.couplings: list = []
-        self.candidates: list[str] = []
-        self.sources: list = []
-        self.currents: list = []
-        self.switches: list = []
-
-    def x(self, node: str) -> sp.Expr:
-        return sp.S.Zero if node == GROUND else self._pos[node]
-
-    def v(self, node: str) -> sp.Expr:
-        return sp.S.Zero if node == GROUND else self._vel[node]
-
-    def _sum(self, key: str) -> sp.Expr:
-        if key not in self._sums:
-            self._sums[key] = sp.Add(*self._terms[key])
-        return self._sums[key]
-
-    def _set(self, key: str, value) -> None:
-        self._terms[key] = [sp.sympify(value)]
-        self._sums.pop(key, None)
-
-    def _add(self, key: str, e) -> None:
-        self._terms[key].append(sp.sympify(e))
-        self._sums.pop(key, None)
-
-    T_ = property(lambda self: self._sum("T"), lambda self, v: self._set("T", v))
-    V_ = property(lambda self: self._sum("V"), lambda self, v: self._set("V", v))
-    D_ = property(lambda self: self._sum("D"), lambda self, v: self._set("D", v))
-    supplied = property(lambda self: self._sum("supplied"),
-                        lambda self, v: self._set("supplied", v))
-    dissipated = property(lambda self: self._sum("dissipated"),
-                          lambda self, v: self._set("dissipated", v))
-
-    def T(self, e):
-        self._add("T", e)
-
-    def V(self, e):
-        self._add("V", e)
-
-    def D(self, e):
-        self._add("D", e)
-
-    def work(self, force, displacement):
-        """Virtual work force * d(displacement): Q_j += force d(displacement)/dq_j (also
-        on the virtual coordinates of tied windings, whose reactions are currents)."""
-        virtual = list(self.circuit.virtual.values()) if self.circuit is not None else []
-        for q in [*self.coords, *virtual]:
-            self.Q[q] = self.Q.get(q, sp.S.Zero) + force * sp.diff(displacement, q)
-
-    def output(self, part: Part, variable: str, expr):
-        self.outputs[f"{part.name}.{variable}"] = sp.sympify(expr)
-
-    def rename(self, part: Part, old: str, new: str):
-        self.outputs[f"{part.name}.{new}"] = self.outputs.pop(f"{part.name}.{old}")
-
-    def nonlinear_spring(self, part: Part, force, s, deflection):
-        """A spring whose force law F(s) enters as virtual work; its stored energy
-        int_0^d F(s) ds is formed only when asked for (see Network.energy)."""
-        self.laws.append((part, force, s, deflection))
-
-    def supply(self, power):
-        self._add("supplied", power)
-
-    def dissipation(self, power):
-        self._add("dissipated", power)
-
-    # -- circuits (circuit.py, electrical.py) ---------------------------------------------
-    def inductor(self, part: Part, flux) -> None:
-        """An inductor's flux; its energy and current are formed in finish(), with its
-        couplings."""
-        self.inductors.append((part, flux))
-
-    def coupling(self, part: Part, l1: Part, l2: Part, L12) -> None:
-        self.couplings.append((part, l1, l2, sp.sympify(L12)))
-
-    def state_candidate(self, part: Part, variable: str) -> None:
-        """A physical state of the circuit (a capacitor voltage, an inductor current)."""
-        self.candidates.append(f"{part.name}.{variable}")
-
-    def switching(self, part: Part) -> None:
-        """A switch or diode: its mode symbol is resolved in the state space."""
-        self.switches.append(part)
-
-    def drive(self, part: Part, u) -> None:
-        """A voltage source: the flux of its tree branch integrates u."""
-        self.sources.append((part, self.circuit.coordinate[part.branches()[0]], u))
-
-    def branch_current(self, part: Part, variable: str, branch, factor=1) -> None:
-        """The current through a branch whose flux is tied (a transformer primary): the
-        reaction of its virtual coordinate, formed in finish()."""
-        self.currents.append((part, variable, branch, factor))
-
-    def _reaction(self, q) -> sp.Expr:
-        """-E_q = -(d/dt dT/dq' - dL/dq + dD/dq' - Q_q): the current a branch whose flux
-        is q carries from its first node to its second (circuit.py)."""
-        qd = q.diff(t)
-        L = self.T_ - self.V_
-        E = sp.diff(sp.diff(self.T_, qd), t) - sp.diff(L, q) + sp.diff(self.D_, qd)
-        return -(E - self.Q.get(q, sp.S.Zero))
-
-    def finish(self) -> None:
-        """Energies of the (coupled) inductors, currents of sources and tied windings."""
-        index = {p.name: k for k, (p, _) in enumerate(self.inductors)}
-        group = list(range(len(self.inductors)))
-
-        def find(k):
-            while group[k] != k:
-                k = group[k]
-            return k
-
-        for _, l1, l2, _ in self.couplings:
-            group[find(index[l1.name])] = find(index[l2.name])
-        members: dict[int, list[int]] = {}
-        for k in range(len(self.inductors)):
-            members.setdefault(find(k), []).append(k)
-        mutual = {frozenset((l1.name, l2.name)): (m, L12) for m, l1, l2, L12 in self.couplings}
-        for ks in members.values():
-            parts = [self.inductors[k][0] for k in ks]
-            phi = sp.Matrix([self.inductors[k][1] for k in ks])
-            n = len(ks)
-            Lm = sp.zeros(n, n)
-            for r in range(n):
-                Lm[r, r] = parts[r].value
-                for c in range(n):
-                    if r != c and frozenset((parts[r].name, parts[c].name)) in mutual:
-                        Lm[r, c] = mutual[frozenset((parts[r].name, parts[c].name))][1]
-            det = sp.factor(Lm.det()) if n > 1 else Lm[0, 0]
-            if n > 1 and det.is_zero:
-                names = ", ".join(p.name for p in parts)
-                raise ModelError(
-                    f"the inductances of {names} are perfectly coupled (their inductance "
-                    "matrix is singular, k = 1): the currents are then not determined by the "
-                    "fluxes; use ds.Transformer for an ideal transformer, or k < 1"
-                )
-            Gam = Lm.adjugate() / det if n > 1 else sp.Matrix([[1 / det]])
-            cur = Gam * phi
-            energy = (phi.T * Gam * phi)[0, 0] / 2
-            self.V(energy)
-            for r, p in enumerate(parts):
-                self.output(p, "i", cur[r])
-            if n == 1:
-                self.output(parts[0], "energy", energy)
-            else:
-                for m, l1, _, _ in self.couplings:
-                    if l1 in parts:
-                        self.output(m, "energy", energy)
-        for part, q, u in self.sources:
-            i = self._reaction(q).subs(q.diff(t), u)
-            self.output(part, "i", i)
-            if getattr(part, "dissipative", False):  # an ideal diode's forward drop
-                self.output(part, "power", u * i)
-                self.dissipation(u * i)
-            else:
-                self.output(part, "power", -u * i)
-                self.supply(-u * i)
-        virtual = self.circuit.virtual if self.circuit is not None else {}
-        for part, variable, branch, factor in self.currents:
-            self.output(part, variable, factor * self._reaction(virtual[branch]))
-        if virtual:
-            zero = {e: 0 for e in virtual.values()}
-            for e in virtual.values():
-                self.Q.pop(e, None)
-            self.T_, self.V_, self.D_ = (sp.sympify(x).subs(zero).doit()
-                                         for x in (self.T_, self.V_, self.D_))
-            self.Q = {q: f.subs(zero).doit() for q, f in self.Q.items()}
-            self.outputs = {k: e.subs(zero).doit() for k, e in self.outputs.items()}
-            self.supplied = self.supplied.subs(zero).doit()
-            self.dissipated = self.dissipated.subs(zero).doit()
-
-    def part(self, name: str, cls: type, by: str) -> Part:
-        for p in self.net.parts:
-            if p.name == name:
-                if not isinstance(p, cls):
-                    raise ModelError(f"{by}: part {name!r} is a {type(p).__name__}, not a "
-                                     f"{cls.__name__}")
-                return p
-        raise ModelError(f"{by}: there is no part named {name!r} in the network")
 
 
 class Parts(tuple):
@@ -357,27 +165,14 @@ class Network:
     def _assembled(self):
         if not self.parts:
             raise ModelError(f"{self.name}: the network has no parts")
-        ideal = modes.ideal_elements(self)
-        if ideal:
-            names = ", ".join(p.name for p in ideal)
-            what = ("is an ideal switching element" if len(ideal) == 1
-                    else "are ideal switching elements")
-            raise ModelError(
-                f"{self.name}: {names} {what} (Ron = 0 or Roff = inf), so the circuit's "
-                "equations differ per mode: "
-                "net.state_space() gives the switched model, net.in_mode(...) the netlist "
-                f"of one mode (e.g. net.in_mode({modes.example_assignment(ideal)}))")
+        self._refuse_ideal_elements()
         domain = self._domains()
         order = list(domain)
         mechanical = [n for n in order if domain[n] != ELECTRICAL]
         prescribed = {p.ports["node"][0]: p for p in self.parts if isinstance(p, Displacement)}
         placeholder = sp.Dummy("r")
         base = self._tie_groups(mechanical, prescribed, placeholder)
-        coords, coord_of = [], {}
-        for n in mechanical:  # one coordinate per free group root
-            if base[n][0] == n and n not in prescribed:
-                coord_of[n] = sp.Function(_identifier(n), real=True)(t)
-                coords.append(coord_of[n])
+        coords, coord_of = _free_coordinates(mechanical, base, prescribed)
         circuit = self._circuit([n for n in order if domain[n] == ELECTRICAL])
         if circuit is not None:
             coords += list(circuit.coordinate.values())
@@ -391,6 +186,32 @@ class Network:
             for n in circuit.nodes:  # junctions: the flux linkage is the "position"
                 pos[n] = circuit.flux(n)
                 vel[n] = pos[n].diff(t)
+        a = self._contributed(pos, vel, coords, circuit, order)
+        coords = self._kinematic(a, coords, coord_of)
+        coords = self._idle_sources(a, coords)
+        stored = a.T_ + a.V_ + a.D_
+        present = stored.atoms(sp.core.function.AppliedUndef)
+        self._refuse_unattached(coords, mechanical, coord_of, present)
+        self._refuse_friction_without_mass(a, vel, coord_of)
+        self._refuse_capacitor_source_loops(a)
+        self._refuse_open_branches(a, coords, present)
+        return coords, coord_of, a
+
+    def _refuse_ideal_elements(self) -> None:
+        """Ideal switches and diodes make one netlist per mode (modes.py), not one."""
+        ideal = modes.ideal_elements(self)
+        if ideal:
+            names = ", ".join(p.name for p in ideal)
+            what = ("is an ideal switching element" if len(ideal) == 1
+                    else "are ideal switching elements")
+            raise ModelError(
+                f"{self.name}: {names} {what} (Ron = 0 or Roff = inf), so the circuit's "
+                "equations differ per mode: "
+                "net.state_space() gives the switched model, net.in_mode(...) the netlist "
+                f"of one mode (e.g. net.in_mode({modes.example_assignment(ideal)}))")
+
+    def _contributed(self, pos: dict, vel: dict, coords: list, circuit, order: list):
+        """Every part's contribution, with each node's position and velocity as outputs."""
         a = _Assembler(self, pos, vel, coords)
         a.circuit = circuit
         for p in self.parts:
@@ -401,10 +222,11 @@ class Network:
         a.finish()
         if circuit is not None:
             _exact_numbers(a)
-        coords = self._kinematic(a, coords, coord_of)
-        coords = self._idle_sources(a, coords)
-        stored = a.T_ + a.V_ + a.D_
-        present = stored.atoms(sp.core.function.AppliedUndef)
+        return a
+
+    def _refuse_unattached(self, coords: list, mechanical: list, coord_of: dict,
+                           present: set) -> None:
+        """A node's coordinate must appear in some energy or dissipation."""
         for q, n in zip(coords, [n for n in mechanical if n in coord_of], strict=False):
             if q not in present:
                 attached = [p.name for p in self.parts if n in p.nodes()]
@@ -413,7 +235,10 @@ class Network:
                     f"damping (attached: {', '.join(attached) or 'no part'}); add a mass, "
                     "spring or damper there, or tie it to ground"
                 )
-        self._refuse_friction_without_mass(a, vel, coord_of)
+
+    def _refuse_capacitor_source_loops(self, a: _Assembler) -> None:
+        """A voltage source whose flux rate enters the kinetic (electric) energy: a loop of
+        capacitors and sources closed through a transformer."""
         for src, q, _ in a.sources:
             # (a closed switch's 0 V has no rate: the capacitors it joins are one)
             if a.T_.has(q.diff(t)) and not getattr(src, "joins", False):  # through a
@@ -425,6 +250,11 @@ class Network:
                     "capacitors and voltage sources through a transformer: the capacitor "
                     "voltage is fixed by the source and its current needs the source's "
                     "derivative; put a resistor in the loop")
+
+    def _refuse_open_branches(self, a: _Assembler, coords: list, present: set) -> None:
+        """A tree branch whose flux appears nowhere carries no current: the circuit is
+        open around it."""
+        circuit = a.circuit
         driven = {q for _, q, _ in a.sources}
         for br, q in (circuit.coordinate.items() if circuit is not None else ()):
             if q not in driven and q in coords and q not in present:
@@ -433,7 +263,6 @@ class Network:
                     f"{br.a}-{br.b} appears in no energy or dissipation: the parts around it "
                     "leave it open); connect the circuit around it"
                 )
-        return coords, coord_of, a
 
     def _circuit(self, nodes: list[str]) -> Circuit | None:
         """The normal tree of the electrical parts (circuit.py), or None without any."""
@@ -856,17 +685,6 @@ class Network:
                                   f"{', '.join(nodes)}")
 
 
-def _exact_numbers(a: _Assembler) -> None:
-    """Every number in the assembled circuit exact (see :func:`exact`)."""
-    for key, terms in a._terms.items():
-        a._terms[key] = [exact(e) for e in terms]
-    a._sums.clear()
-    a.Q = {q: exact(f) for q, f in a.Q.items()}
-    a.outputs = {k: exact(e) for k, e in a.outputs.items()}
-    a.sources = [(p, q, exact(u)) for p, q, u in a.sources]
-    a.laws = [(p, exact(force), s, exact(d)) for p, force, s, d in a.laws]
-
-
 def _drive(eom, driven):
     """Replace the Lagrange equation of each driven coordinate (whose reaction is the
     source's unknown effort) by the kinematic one, q' = input."""
@@ -896,6 +714,16 @@ def _drive(eom, driven):
     return EquationsOfMotion(table, eom.coordinates, SparseRows(M, len(M), table.sympify(0)),
                              F, lhs=lhs, rhs=rhs, energies=eom._energies, method="Network",
                              user_equations=user)
+
+
+def _free_coordinates(mechanical: list, base: dict, prescribed: dict) -> tuple[list, dict]:
+    """One coordinate per root of a group of tied nodes that is not prescribed."""
+    coords, coord_of = [], {}
+    for n in mechanical:
+        if base[n][0] == n and n not in prescribed:
+            coord_of[n] = sp.Function(_identifier(n), real=True)(t)
+            coords.append(coord_of[n])
+    return coords, coord_of
 
 
 def _identifier(node: str) -> str:

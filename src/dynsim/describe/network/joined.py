@@ -145,12 +145,55 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
     impulse."""
     if not modes:
         raise ModelError(f"{network}: {next(iter(failed.values()))}")
+    order, syms = _union_states(modes)
+    law, out, free = _mode_laws(elements, modes, failed, order, syms)
+    sw = [k for k, e in enumerate(elements) if not e.diode]
+    di = [k for k, e in enumerate(elements) if e.diode]
+    _refuse_stuck_diodes(network, elements, di, law, failed)
+    names = list(outputs)
+    total = [sp.S.Zero] * (len(order) + len(names))
+    entered: dict = {}  # switch mode -> the state just after entering it (a jump)
+    flags = _held_diodes(network, elements, di, sw, law, out) if held and di else None
+    for sigma in itertools.product((True, False), repeat=len(sw)):
+        group = [c for c in itertools.product((True, False), repeat=len(elements))
+                 if all(c[k] == s for k, s in zip(sw, sigma, strict=True))]
+        ok = [c for c in group if c in law]
+        label = _combo_label([elements[k] for k in sw], sigma)
+        if not ok:
+            raise ModelError(f"{network}: {failed[group[0]]}")
+        after = _entry(network, project, ok, group, label, law, out, free, order, syms)
+        if after is not None:
+            entered[sigma] = after
+        joined = _diodes_resolved(elements, di, ok, group, law, out, order, names, syms,
+                                  flags)
+        weight = _weight([elements[k].control for k in sw], sigma)
+        total = [a + weight * b for a, b in zip(total, joined, strict=True)]
+    states = [syms[n] for n in order]
+    # an output that is a state is that state in every switch mode: the weights sum to 1,
+    # so the sum of the modes' weighted copies (s x + (1 - s) x) is the state itself
+    outs = ({n: syms[n] if n in syms else e
+             for n, e in zip(names, total[len(order):], strict=True)} if names else None)
+    _refuse_lost_rates(network, order, total, failed)
+    return StateSpace(total[:len(order)], states, _joined_inputs(modes, flags, total),
+                      outputs=outs, events=_closing_events(elements, sw, entered, syms))
+
+
+def _union_states(modes: dict) -> tuple[list, dict]:
+    """The union of the modes' states, by name in the order of the mode with the most
+    states first: (names, name -> symbol)."""
     order, syms = [], {}
     for m in sorted(modes.values(), key=lambda m: -len(m.states)):
         for n, x in zip(m.state_names, m.states, strict=True):
             if n not in syms:
                 syms[n] = x
                 order.append(n)
+    return order, syms
+
+
+def _mode_laws(elements, modes: dict, failed: dict, order: list, syms: dict):
+    """Per combination, the law of every union state (a state the mode fixes, x_D = g,
+    follows dg/dt), its outputs and the states it leaves free, all in the union's
+    symbols; a combination whose law cannot be formed goes to ``failed``."""
     law, out, free = {}, {}, {}
     for combo, m in modes.items():
         sub = {x: syms[n] for n, x in zip(m.state_names, m.states, strict=True)
@@ -165,68 +208,72 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
             continue
         out[combo] = {k: sp.sympify(e).xreplace(sub) for k, e in m.outputs.items()}
         free[combo] = set(m.state_names)
-    sw = [k for k, e in enumerate(elements) if not e.diode]
-    di = [k for k, e in enumerate(elements) if e.diode]
-    for j in di:  # a diode no netlist lets conduct (or block) would need an impulse
+    return law, out, free
+
+
+def _refuse_stuck_diodes(network: str, elements, di: list, law: dict, failed: dict) -> None:
+    """A diode no netlist lets conduct (or block) would need an impulse."""
+    for j in di:
         for on in (True, False):
             if not any(c[j] == on for c in law):
                 why = next(failed[c] for c in failed if c[j] == on)
                 raise ModelError(f"{network}: {elements[j].name} can never be "
                                  f"{elements[j].modes[0 if on else 1]}: {why}")
-    names = list(outputs)
-    total = [sp.S.Zero] * (len(order) + len(names))
-    entered: dict = {}  # switch mode -> the state just after entering it (a jump)
-    flags = _held_diodes(network, elements, di, sw, law, out) if held and di else None
-    for sigma in itertools.product((True, False), repeat=len(sw)):
-        group = [c for c in itertools.product((True, False), repeat=len(elements))
-                 if all(c[k] == s for k, s in zip(sw, sigma, strict=True))]
-        ok = [c for c in group if c in law]
-        label = _combo_label([elements[k] for k in sw], sigma)
-        if not ok:
-            raise ModelError(f"{network}: {failed[group[0]]}")
-        fixed = set(order) - set().union(*(free[c] for c in ok))
-        elsewhere = set().union(*(free[c] for c in law if c not in group))
-        jump = [n for n in order if n in fixed and n in elsewhere]
-        if jump:
-            after = _jumped(network, project, ok, label, jump, out, syms)
-            if after is not None:
-                entered[sigma] = after
-                jump = []
-        if jump:
-            n = jump[0]
-            raise ModelError(
-                f"{network}: with {label}, {n} is fixed ({n} = {out[ok[0]][n]}) while the "
-                "other switch modes leave it free, so switching into that mode would make "
-                "it jump: an impulse the ideal elements cannot carry (an inductor current "
-                "with no freewheeling path, a charged capacitor shorted); add the missing "
-                "path (a freewheeling diode) or give the switch Ron > 0 or a finite Roff")
-        # (an output that is a state is the state: where a mode fixes it, x_D = g, its
-        # law keeps it equal to g)
-        rows = [[law[c][n] for n in order] + [syms[n] if n in syms else out[c][n]
-                                               for n in names] for c in ok]
-        if flags:
-            joined = _held_law(rows, [_flag_weight(flags, c) for c in ok],
-                               [_flag_weight(flags, c) for c in group if c not in law])
-        elif di:
-            conds = [_consistent(elements, di, c, law, out) for c in ok]
-            joined = _piecewise(rows, conds)
-        else:
-            joined = rows[0]
-        weight = _weight([elements[k].control for k in sw], sigma)
-        total = [a + weight * b for a, b in zip(total, joined, strict=True)]
-    states = [syms[n] for n in order]
-    # an output that is a state is that state in every switch mode: the weights sum to 1,
-    # so the sum of the modes' weighted copies (s x + (1 - s) x) is the state itself
-    outs = ({n: syms[n] if n in syms else e
-             for n, e in zip(names, total[len(order):], strict=True)} if names else None)
+
+
+def _entry(network: str, project, ok: list, group: list, label: str, law: dict, out: dict,
+           free: dict, order: list, syms: dict) -> dict | None:
+    """How a switch mode is entered: the state just after (:func:`_jumped`) where it fixes
+    states the other modes leave free, None where nothing jumps; a jump that cannot be
+    formed is refused, an impulse."""
+    fixed = set(order) - set().union(*(free[c] for c in ok))
+    elsewhere = set().union(*(free[c] for c in law if c not in group))
+    jump = [n for n in order if n in fixed and n in elsewhere]
+    if jump:
+        after = _jumped(network, project, ok, label, jump, out, syms)
+        if after is not None:
+            return after
+        n = jump[0]
+        raise ModelError(
+            f"{network}: with {label}, {n} is fixed ({n} = {out[ok[0]][n]}) while the "
+            "other switch modes leave it free, so switching into that mode would make "
+            "it jump: an impulse the ideal elements cannot carry (an inductor current "
+            "with no freewheeling path, a charged capacitor shorted); add the missing "
+            "path (a freewheeling diode) or give the switch Ron > 0 or a finite Roff")
+    return None
+
+
+def _diodes_resolved(elements, di: list, ok: list, group: list, law: dict, out: dict,
+                     order: list, names: list, syms: dict, flags: dict | None) -> list:
+    """The laws and outputs of one switch mode, over its consistent diode combinations
+    ``ok``: by the held diodes' modes, or a Piecewise on the state's consistency."""
+    # (an output that is a state is the state: where a mode fixes it, x_D = g, its
+    # law keeps it equal to g)
+    rows = [[law[c][n] for n in order] + [syms[n] if n in syms else out[c][n]
+                                           for n in names] for c in ok]
+    if flags:
+        return _held_law(rows, [_flag_weight(flags, c) for c in ok],
+                         [_flag_weight(flags, c) for c in group if c not in law])
+    if di:
+        conds = [_consistent(elements, di, c, law, out) for c in ok]
+        return _piecewise(rows, conds)
+    return rows[0]
+
+
+def _refuse_lost_rates(network: str, order: list, total: list, failed: dict) -> None:
+    """Never a model that is NaN wherever it is (every mode it needs refused)."""
     lost = [n for n, e in zip(order, total[:len(order)], strict=True)
             if sp.sympify(e).has(sp.nan) and not sp.sympify(e).has(sp.Piecewise)]
-    if lost:  # never a model that is NaN wherever it is (every mode it needs refused)
+    if lost:
         reasons = list(failed.values())
         why = "; ".join(reasons[:2]) + (f"; and {len(reasons) - 2} more" if len(reasons) > 2
                                         else "") if reasons else "none is consistent"
         raise ModelError(f"{network}: the rate of {lost[0]} has no consistent mode at any "
                          f"state (the modes it would need cannot be formed: {why})")
+
+
+def _joined_inputs(modes: dict, flags: dict | None, total: list) -> list:
+    """The inputs of the modes, of the held diodes' definitions and of the joined laws."""
     # (an input may enter only the held diodes' definitions: the source of a rectifier
     # whose law holds its rate alone)
     inputs = [u for m in modes.values() for u in m.inputs]
@@ -235,8 +282,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
                    for u in sorted(sp.sympify(e).free_symbols, key=str) if isinstance(u, Input)]
     inputs += [u for e in total for u in sorted(sp.sympify(e).free_symbols, key=str)
                if isinstance(u, Input)]
-    return StateSpace(total[:len(order)], states, list(dict.fromkeys(inputs)), outputs=outs,
-                      events=_closing_events(elements, sw, entered, syms))
+    return list(dict.fromkeys(inputs))
 
 
 def _jumped(network: str, project, ok: list, label: str, jump: list, out: dict,
