@@ -241,7 +241,7 @@ class Network:
         capacitors and sources closed through a transformer."""
         for src, q, _ in a.sources:
             # (a closed switch's 0 V has no rate: the capacitors it joins are one)
-            if a.T_.has(q.diff(t)) and not getattr(src, "joins", False):  # through a
+            if a.T_.has(q.diff(t)) and not src.joins:  # through a
                 # transformer, which the tree's loop check
                 caps = [p.name for p in self.parts  # does not see
                         if f"{p.name}.q" in a.outputs and a.outputs[f"{p.name}.q"].has(q)]
@@ -266,7 +266,7 @@ class Network:
 
     def _circuit(self, nodes: list[str]) -> Circuit | None:
         """The normal tree of the electrical parts (circuit.py), or None without any."""
-        branches = [br for p in self.parts for br in getattr(p, "branches", list)()]
+        branches = [br for p in self.parts for br in p.branches()]
         if not branches:
             return None
         inner = [n for br in branches for n in (br.a, br.b) if n != GROUND]
@@ -298,7 +298,7 @@ class Network:
         -Q_j, and coord_of forgets them. Returns the remaining coordinates."""
         stored = a.T_ + a.V_ + a.D_
         for p in self.parts:
-            node, signal = getattr(p, "driven", (None, None))
+            node, signal = p.driven or (None, None)
             q = coord_of.get(node)
             if q is None or stored.has(q) or any(Q.has(q) for Q in a.Q.values()):
                 continue
@@ -450,7 +450,7 @@ class Network:
         _, coord_of, a = self._assembled
         driven = []
         for p in self.parts:
-            if hasattr(p, "driven") and p.driven[0] not in a.kinematic:
+            if p.driven is not None and p.driven[0] not in a.kinematic:
                 node, signal = p.driven
                 if node not in coord_of:
                     raise ModelError(
@@ -510,7 +510,7 @@ class Network:
         M_j q'' - F_j; on a node without inertia that is -F_j, known from the state.
         (On a node with inertia it would need the input's derivative, and is left out.)
         """
-        driven = [p for p in self.parts if hasattr(p, "driven")]
+        driven = [p for p in self.parts if p.driven is not None]
         if not driven:
             return {}, sp.S.Zero
         eom = self.lagrangian().equations()
@@ -603,7 +603,7 @@ class Network:
         try:
             full = self.equations().state_space(outputs=outputs)
         except ModelError as exc:
-            smooth = [p.name for p in self.parts if getattr(p, "Is", None) is not None]
+            smooth = [p.name for p in self.parts if isinstance(p, Diode) and p.Is is not None]
             if smooth and "not linear in the velocity" in str(exc):
                 raise ModelError(
                     f"{self.name}: the voltage of the Shockley diode(s) {', '.join(smooth)} "

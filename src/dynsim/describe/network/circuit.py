@@ -216,7 +216,7 @@ class Circuit:
             # (a closed ideal switch, 0 V, joins capacitors like a wire: the loop is one
             # of capacitors alone)
             sources = {b for b in self.loop(br)
-                       if b.kind == "source" and not getattr(b.part, "joins", False)}
+                       if b.kind == "source" and not b.part.joins}
             if br.kind == "capacitor" and sources:
                 exc = ModelError(
                     f"{names} form a loop of capacitors and voltage sources: the capacitor "

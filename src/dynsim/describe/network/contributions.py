@@ -194,7 +194,7 @@ class _Assembler:
         for part, q, u in self.sources:
             i = self._reaction(q).subs(q.diff(t), u)
             self.output(part, "i", i)
-            if getattr(part, "dissipative", False):  # an ideal diode's forward drop
+            if part.dissipative:  # an ideal diode's forward drop
                 self.output(part, "power", u * i)
                 self.dissipation(u * i)
             else:

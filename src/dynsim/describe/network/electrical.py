@@ -365,7 +365,7 @@ class _Switching(_Electrical):
         Roff, or an open end (Roff = inf) whose current is 0."""
         a, b = self.ports["a"][0], self.ports["b"][0]
         if on and self.Ron == 0:
-            if getattr(self, "control", None) is not None:  # a closed switch: 0 V
+            if self.control is not None:  # a closed switch: 0 V
                 return [_Closed(sp.S.Zero, a, b, name=self.name)]
             return [_Drop(self.forward, a, b, name=self.name)]
         if on or self.Roff != sp.oo:

@@ -156,7 +156,7 @@ def switched_model(net, outputs, states):
                 held = True
                 continue
             failed[combo] = f"with {_label(on)}: {exc}"
-    elements = [Element(p.name, p.modes, getattr(p, "control", None), p.forward)
+    elements = [Element(p.name, p.modes, p.control, p.forward)
                 for p in ideal]
     model = join_modes(net.name, elements, modes, failed, [n for n, _ in names], held=held,
                        project=lambda combo, syms: _joined(net, ideal, combo, syms))
@@ -177,7 +177,7 @@ def _floating(net, on: dict, exc: ModelError, ideal, names):
         return None
     G = sp.Dummy("G", positive=True)
     leaks = {p: Resistor(1 / G, *p.nodes()[:2], name=p.name) for p in ideal
-             if not on[p] and getattr(p, "control", None) is None and p.Roff == sp.oo
+             if not on[p] and p.control is None and p.Roff == sp.oo
              and set(p.nodes()) & floating}
     if not leaks:
         return None
@@ -221,7 +221,7 @@ def _joined(net, ideal, combo, syms: dict) -> dict | None:
     on = dict(zip(ideal, combo, strict=True))
     R = sp.Dummy("R", positive=True)
     closing = {p: Resistor(R, *p.nodes()[:2], name=p.name) for p in ideal
-               if on[p] and getattr(p, "control", None) is not None and p.Ron == 0}
+               if on[p] and p.control is not None and p.Ron == 0}
     if not closing:
         return None
     try:
@@ -317,7 +317,7 @@ def _following_capacitor(net, on: dict, exc: ModelError, loop):
     sources = [p for p in loop if isinstance(p, VoltageSource) and not isinstance(p, _Drop)]
     if not closed or not caps or not sources:
         return None
-    switches = {getattr(p, "control", None) is not None for p in closed}
+    switches = {p.control is not None for p in closed}
     if switches == {True, False} and not any(_varies(p.value) for p in sources):
         return None
     if len(caps) > 1:

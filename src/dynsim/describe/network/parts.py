@@ -101,9 +101,30 @@ def _check_node(part: str, port: str, node) -> str:
 
 
 class Part:
-    """A network element: parameters, ports (name -> node) and a domain per port."""
+    """A network element: parameters, ports (name -> node) and a domain per port.
+
+    A new part overrides :meth:`contribute` (its T, V, D, virtual work and outputs, through
+    the assembly's sink, describe/network/contributions.py) and, where it is one of these,
+    the hooks below; the defaults are those of a plain mechanical part:
+
+    - :attr:`driven`: (node, input) for a part that prescribes its node's rate (a velocity
+      or current source: q' = input, the reaction whatever it takes), else None;
+    - :meth:`branches`: the circuit branches it adds to the normal tree (circuit.py), for
+      an electrical two-terminal part; none otherwise;
+    - :meth:`links`: ideal-transformer relations that eliminate a node (gears, levers);
+    - :attr:`dissipative`: the power its source voltage takes is dissipated, not supplied
+      (an ideal diode's forward drop), so the report's power balance books it so;
+    - :attr:`joins`: a 0 V branch that joins the capacitors of its loop into one (a closed
+      ideal switch), where a voltage source would refuse a loop of capacitors;
+    - :attr:`control`: the switching function of a controlled switch (None for every other
+      part, a diode among them).
+    """
 
     kind = "part"
+    driven: tuple[str, sp.Symbol] | None = None
+    dissipative = False
+    joins = False
+    control = None
 
     def __init__(self, name: str | None, first_param, ports: dict[str, tuple[str, str]]):
         if isinstance(first_param, str):
@@ -129,6 +150,11 @@ class Part:
 
     def links(self) -> list:
         """Ideal-transformer relations (dependent node, independent node, map)."""
+        return []
+
+    def branches(self) -> list:
+        """The circuit branches (circuit.Branch) this part adds; none for a non-electrical
+        part."""
         return []
 
     def contribute(self, a) -> None:  # pragma: no cover - every part overrides
@@ -248,7 +274,7 @@ class Friction(_TwoNode):
         """v_a - v_b, with the velocity of a node driven by a velocity source written as
         its input: the source makes them equal on every motion, and the friction law must
         see the slip in the states and inputs (its switching surface v = 0 lies there)."""
-        held = {p.driven[0]: p.driven[1] for p in a.net.parts if hasattr(p, "driven")}
+        held = {p.driven[0]: p.driven[1] for p in a.net.parts if p.driven is not None}
 
         def v(node):
             return held[node] if node in held else a.v(node)
