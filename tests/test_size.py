@@ -24,13 +24,6 @@ MAX_COMPLEXITY = 30
 #: defect of issue 25 item 2 still open. The groups are kept apart by blank lines.
 PENDING: dict[tuple[str, str], tuple[int, int]] = {
     # analysis/equilibrium.py
-    ("analysis/equilibrium.py", ""): (0, 2786),
-    ("analysis/equilibrium.py", "equilibria"): (77, 273),
-    ("analysis/equilibrium.py", "_level_roots"): (35, 94),
-    ("analysis/equilibrium.py", "_real_roots_1d"): (33, 54),
-    ("analysis/equilibrium.py", "_trim_contacts"): (33, 69),
-    ("analysis/equilibrium.py", "_bands"): (32, 109),
-    ("analysis/equilibrium.py", "_trim_point"): (24, 198),
 
     # analysis: linear, describing, linearize
     ("analysis/linear.py", ""): (0, 881),

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 import dynsim as ds
 from dynsim.analysis import equilibrium as eqmod
+from dynsim.analysis.equilibrium import cases
 
 _C = 100**2 * 1000 * 4e-7 * np.pi * 1e-8  # N^2 mu_f mu0 A_f A_g of seed 001 Ex. 2.3.7
 
@@ -199,7 +200,7 @@ def test_the_time_budget_covers_every_stage_not_only_the_solve(monkeypatch):
     """A stage after the solve that does not return (the region test, which sat in minpoly
     for > 600 s) is stopped at timeout=2 too, with the pointer to trim and no advice to give
     numeric params (they were given)."""
-    monkeypatch.setattr(eqmod, "_holds", lambda conds, sol: time.sleep(600))
+    monkeypatch.setattr(cases, "_holds", lambda conds, sol: time.sleep(600))
     ss, r, vals = _quarter_car()
     t0 = time.monotonic()
     with pytest.raises(ds.EquilibriumError, match="within 2 s.*trim") as info:
