@@ -39,11 +39,6 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     ("analysis/linearize.py", "linearize"): (78, 225),
 
     # run/, files/
-    ("run/simulate.py", ""): (0, 1768),
-    ("run/simulate.py", "_collect"): (43, 88),
-    ("run/simulate.py", "simulate_batch"): (39, 121),
-    ("run/simulate.py", "_failure_message"): (32, 77),
-    ("run/sweep.py", ""): (0, 856),
     ("files/modelfile.py", ""): (0, 1039),
     ("files/cli.py", "_result"): (41, 82),
 

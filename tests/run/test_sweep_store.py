@@ -1,4 +1,4 @@
-"""The sweep store (dynsim/sweep.py, _Store) never hands back what it cannot verify: a chunk
+"""The sweep store (run/sweep_store.py, _Store) never hands back what it cannot verify: a chunk
 whose file was lost, truncated or overwritten, or whose status or messages were lost, is
 computed again (the result equals an uninterrupted sweep, failures and NaN included); a
 store whose group metadata is damaged, or a path that is not a folder, is refused by name."""

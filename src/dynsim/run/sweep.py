@@ -23,7 +23,7 @@ member and returns an ``xarray.Dataset`` of the metrics (:mod:`dynsim.run.metric
   chunk). Running the same sweep again with the same store reads the finished chunks and
   computes only the rest; a store of another sweep (another model, design, metric or
   option: its fingerprint) is refused. A stored chunk that does not read back to its
-  digest (a file lost, cut or changed) is computed again, never trusted (see _Store).
+  digest (a file lost, cut or changed) is computed again, never trusted (see sweep_store).
 - **Progress.** ``progress=`` means what it means in ``simulate``: a bar (None, True) or
   none (False), or a function f, here called as f(members_done, members) after each chunk;
   a KeyboardInterrupt from it (or Ctrl-C) stops the sweep with the finished chunks stored.
@@ -40,7 +40,6 @@ tolerances, method, span, design, seed, and the chunks computed and reused.
 from __future__ import annotations
 
 import ast
-import difflib
 import hashlib
 import json
 import linecache
@@ -48,13 +47,11 @@ import multiprocessing
 import multiprocessing.spawn
 import os
 import pickle
-import re
 import sys
 import warnings
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -64,6 +61,8 @@ from ..core.progress import check_progress, track
 from ..version import __version__
 from . import metrics as _metrics
 from .simulate import BatchTrajectory, SimulationError, SimulationInterrupted, simulate_batch
+from .sweep_plan import Plan, _axes, _check_names, _metrics_of, _table
+from .sweep_store import _Store
 
 DESIGNS = ("grid", "zip", "random")
 #: A chunk's arrays (states, outputs and inputs at the output times) stay below this.
@@ -72,203 +71,6 @@ CHUNK_BYTES = 64 * 2**20
 MAX_CHUNK = 4096
 #: the output grid of metrics that need one, when t_eval is not given
 GRID_POINTS = 201
-
-
-# ------------------------------------------------------------------------- the plan --
-@dataclass
-class _Axis:
-    name: str                 # the parameter's or state's name
-    target: str               # "params" or "x0"
-    key: object               # the user's key
-    values: np.ndarray | None = None
-    dist: object | None = None
-
-
-@dataclass
-class Plan:
-    """Everything a worker needs to run a chunk: the model, the fixed values, the member
-    table (the swept values, member by member) and the options. Picklable."""
-
-    model: object
-    fixed_params: dict
-    fixed_x0: dict
-    inputs: dict
-    axes: list
-    table: dict                       # axis name -> (n_members,) values
-    t_span: tuple
-    t_eval: np.ndarray
-    options: dict
-    metrics: dict                     # result name -> Metric or callable
-    save: list                        # names whose trajectories are kept at t_eval
-    design: str
-    shape: tuple                      # grid shape, or (n,)
-    seed: object = None
-    n: int = 0
-    chunk: int = 0                    # members per chunk
-    chunks: list = field(default_factory=list)  # (lo, hi) of each chunk
-
-    def member_values(self, b: int) -> dict:
-        return {a.name: float(self.table[a.name][b]) for a in self.axes}
-
-
-def _distribution(name: str, spec):
-    """A frozen scipy.stats distribution from one, or from ("norm", loc, scale, ...) /
-    {"dist": "norm", "loc": ..., "scale": ...}."""
-    from scipy import stats
-    if hasattr(spec, "rvs") and hasattr(spec, "dist"):
-        return spec
-    if isinstance(spec, Mapping) and "dist" in spec:
-        dist, args, kwargs = spec["dist"], (), {k: v for k, v in spec.items() if k != "dist"}
-    elif isinstance(spec, tuple) and spec and isinstance(spec[0], str):
-        dist, args, kwargs = spec[0], spec[1:], {}
-    else:
-        raise ModelError(
-            f"sweep: design='random' draws {name} from a distribution, but {spec!r} is not "
-            "one: give a scipy.stats distribution (stats.norm(1, 0.1)) or its name and "
-            "arguments, (\"norm\", 1, 0.1)")
-    family = getattr(stats, str(dist), None)
-    if not isinstance(family, stats.rv_continuous | stats.rv_discrete):
-        names = [n for n in dir(stats) if isinstance(getattr(stats, n),
-                                                     stats.rv_continuous | stats.rv_discrete)]
-        close = difflib.get_close_matches(str(dist), names, n=3)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
-        raise ModelError(f"sweep: {name} is drawn from {dist!r}, which is not a scipy.stats "
-                         f"distribution{hint}")
-    try:
-        return family(*args, **kwargs)
-    except TypeError as exc:
-        raise ModelError(f"sweep: the distribution {dist}{tuple(args)} of {name}: {exc}") \
-            from None
-
-
-def _is_varied(value) -> bool:
-    if hasattr(value, "rvs") or (isinstance(value, tuple) and value
-                                 and isinstance(value[0], str)):
-        return True
-    if isinstance(value, Mapping):
-        return "dist" in value
-    if isinstance(value, str | bytes):
-        return False
-    return np.ndim(value) > 0
-
-
-def _axes(model, params: Mapping, x0: Mapping, design: str):
-    """Split the given values into fixed ones and axes; unknown names are errors."""
-    known = {"params": {p.name for p in model.parameters}, "x0": set(model.state_names)}
-    kinds = {"params": "a parameter", "x0": "a state"}
-    fixed = {"params": {}, "x0": {}}
-    axes = []
-    for target, given in (("params", params), ("x0", x0)):
-        if given is None:
-            continue
-        if not isinstance(given, Mapping):
-            raise ModelError(f"sweep: {target} must be a dict keyed by name, not a "
-                             f"{type(given).__name__}")
-        for key, value in given.items():
-            name = key_name(key)
-            if name not in known[target]:
-                close = difflib.get_close_matches(name, sorted(known[target]), n=2)
-                hint = f" (did you mean {', '.join(close)}?)" if close else ""
-                raise ModelError(
-                    f"sweep: {target} gives {name!r}, which is not {kinds[target]} of the "
-                    f"model{hint}; its {'parameters' if target == 'params' else 'states'} "
-                    f"are {', '.join(sorted(known[target])) or 'none'}")
-            if not _is_varied(value):
-                fixed[target][key] = value
-                continue
-            if design == "random":
-                axes.append(_Axis(name, target, key, dist=_distribution(name, value)))
-                continue
-            if hasattr(value, "rvs") or isinstance(value, Mapping) or (
-                    isinstance(value, tuple) and value and isinstance(value[0], str)):
-                raise ModelError(f"sweep: {name} is a distribution; design={design!r} "
-                                 "takes lists of values: use design='random' with n=")
-            arr = np.asarray(value, dtype=float)
-            if arr.ndim != 1 or arr.size == 0:
-                raise ModelError(f"sweep: the values of {name} must be a non-empty 1-D list,"
-                                 f" not of shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-                raise ModelError(f"sweep: {name}[{bad}] is {arr[bad]}: give finite values")
-            axes.append(_Axis(name, target, key, values=arr))
-    if not axes:
-        raise ModelError("sweep: nothing is swept: give a list of values (or, with "
-                         "design='random', a distribution) for a parameter or state")
-    if len({a.name for a in axes}) < len(axes):
-        raise ModelError("sweep: a name is swept twice (as a symbol and by its name?)")
-    return fixed, axes
-
-
-def _table(axes, design: str, n, seed) -> tuple[dict, tuple]:
-    """The member table: each axis's value for every member, and the result's shape."""
-    if design == "grid":
-        shape = tuple(a.values.size for a in axes)
-        grids = np.meshgrid(*[a.values for a in axes], indexing="ij")
-        return {a.name: g.reshape(-1) for a, g in zip(axes, grids)}, shape
-    if design == "zip":
-        sizes = {a.name: a.values.size for a in axes}
-        if len(set(sizes.values())) > 1:
-            raise ModelError("sweep: design='zip' takes lists of one length; "
-                             + ", ".join(f"{k} has {v}" for k, v in sizes.items()))
-        return {a.name: a.values for a in axes}, (next(iter(sizes.values())),)
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise ModelError(f"sweep: design='random' needs n, the number of draws (a positive "
-                         f"whole number), not {n!r}")
-    rng = np.random.default_rng(seed)
-    table = {}
-    for a in axes:
-        draws = np.asarray(a.dist.rvs(size=int(n), random_state=rng), dtype=float)
-        if not np.all(np.isfinite(draws)):
-            raise ModelError(f"sweep: the distribution of {a.name} drew a non-finite value")
-        table[a.name] = draws
-    return table, (int(n),)
-
-
-def _metrics_of(metrics, save) -> tuple[dict, list]:
-    if metrics is None:
-        metrics = {}
-    if isinstance(metrics, _metrics.Metric) or callable(metrics) and not isinstance(
-            metrics, Mapping):
-        metrics = [metrics]
-    if isinstance(metrics, list | tuple):
-        out = {}
-        for m in metrics:
-            if not isinstance(m, _metrics.Metric):
-                raise ModelError(f"sweep: a metric in a list must be a dynsim.run.metrics metric"
-                                 f" (final('x'), peak('x'), ...); name a function metric in"
-                                 f" a dict: metrics={{'mine': f}} (got {m!r})")
-            if m.result_name in out:
-                raise ModelError(f"sweep: the metrics {out[m.result_name]} and {m} are both "
-                                 f"named {m.result_name!r}: give one of them label=")
-            out[m.result_name] = m
-        metrics = out
-    if not isinstance(metrics, Mapping):
-        raise ModelError(f"sweep: metrics must be a dict name -> metric, or a list of "
-                         f"dynsim.metrics metrics, not {type(metrics).__name__}")
-    for name, m in metrics.items():
-        if not isinstance(name, str) or not name.isidentifier():
-            legal = re.sub(r"_+", "_", re.sub(r"\W", "_", str(name))).strip("_") or "value"
-            raise ModelError(f"sweep: the metric name {name!r} must be an identifier (it "
-                             f"names a variable of the dataset), e.g. {legal!r}")
-        if not (isinstance(m, _metrics.Metric) or callable(m)):
-            raise ModelError(f"sweep: the metric {name} is {m!r}, neither a dynsim.run.metrics "
-                             "metric nor a function of a Trajectory")
-    save = [key_name(s) for s in (save or [])]
-    if not metrics and not save:
-        raise ModelError("sweep: give metrics= (e.g. [ds.metrics.final('x')]) or save= "
-                         "(names whose trajectories to keep); otherwise nothing is kept")
-    return dict(metrics), save
-
-
-def _check_names(model, metrics: dict, save: list) -> None:
-    known = [*model.state_names, *model.output_names, *(u.name for u in model.inputs)]
-    for label, name in [*((f"metric {k}", m.name) for k, m in metrics.items()
-                          if isinstance(m, _metrics.Metric)), *(("save", s) for s in save)]:
-        if name not in known:
-            close = difflib.get_close_matches(name, known, n=2)
-            hint = f" (did you mean {', '.join(close)}?)" if close else ""
-            raise ModelError(f"sweep: {label} reads {name!r}, which is not a state, output "
-                             f"or input of the model{hint}; those are {', '.join(known)}")
 
 
 # -------------------------------------------------------------------- one chunk --
@@ -324,200 +126,6 @@ def _show_values(values: Mapping) -> str:
     return ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
 
 
-# ------------------------------------------------------------------- the store --
-#: The store's layout. Version 2 keeps each member's status and message in arrays chunked
-#: with the metrics and a digest per chunk; version 1 (a done flag per chunk, the notes in
-#: one attribute) could not tell a lost chunk from a finished one, and is refused by name.
-STORE_LAYOUT = 2
-
-
-class _Store:
-    """A zarr group holding a sweep's results, chunk by chunk, and its fingerprint.
-
-    Per member: ``metric:<name>`` (float64), ``save:<name>`` (float64, member x time),
-    ``status`` and ``message`` (strings), all cut into the sweep's chunks, so that a chunk of
-    the sweep is one file of each array. Per chunk: ``digest``, the SHA-256 of the chunk's
-    values, status and messages, its members and the sweep's fingerprint, written after
-    them. A chunk is reused only if every array of it reads back and hashes to its digest;
-    one whose file was lost (it would read as the fill value, NaN), truncated, overwritten
-    or left half-written by a crash is computed again, with a SweepWarning that says so. A
-    digest of zeros is a chunk not finished. The group's attributes hold the fingerprint
-    and the layout; a group whose metadata cannot be read is reported as damaged
-    (StoreError), never guessed at.
-    """
-
-    def __init__(self, path, plan: Plan, fingerprint: str):
-        try:
-            import zarr
-        except ImportError as exc:  # pragma: no cover - depends on the installation
-            raise ImportError("sweep(store=...) needs zarr: pip install 'dynsim[sweep]'") \
-                from exc
-        self.path = os.fspath(path)
-        self.fingerprint = fingerprint
-        self.damaged: list[str] = []
-        if os.path.lexists(self.path) and not os.path.isdir(self.path):
-            raise ModelError(f"sweep: the store {self.path} exists and is not a folder (a "
-                             "store is a folder that zarr writes): give a new path")
-        meta = os.path.join(self.path, "zarr.json")
-        listed = set(os.listdir(self.path)) if os.path.isdir(self.path) else set()
-        if listed and not os.path.exists(meta):
-            if listed & {"digest", "done", "status"}:
-                raise self._error("its group metadata (zarr.json) is missing")
-            raise ModelError(f"sweep: {self.path} exists and is not a sweep's store (a "
-                             "folder of other files): give a new path")
-        self.fresh = fresh = not os.path.exists(meta)
-        try:
-            self.group = zarr.open_group(self.path, mode="a")
-            attrs = dict(self.group.attrs)
-        except Exception as exc:  # (JSONDecodeError, zarr's metadata errors, OSError, ...)
-            if fresh:
-                raise StoreError(f"sweep: the store {self.path} cannot be made: "
-                                 f"{type(exc).__name__}: {exc}") from exc
-            raise self._error("its group metadata (zarr.json) cannot be read", exc) from exc
-        if not fresh and attrs.get("fingerprint") is None and not list(self.group.keys()):
-            # (an empty group: another process running this sweep has just made it, or one
-            # was stopped right after making it)
-            self.fresh = fresh = True
-        if not fresh and attrs.get("fingerprint") is None:
-            raise ModelError(f"sweep: {self.path} exists and is not a sweep's store (it "
-                             "has no sweep fingerprint; if it was one, its metadata is "
-                             "damaged): remove it or give a new path")
-        if not fresh and attrs.get("layout") != STORE_LAYOUT:
-            raise ModelError(f"sweep: the store {self.path} was written by an earlier "
-                             "dynsim, whose layout cannot verify its chunks: remove it (its "
-                             "results are computed again) or give a new path")
-        if not fresh and attrs["fingerprint"] != fingerprint:
-            raise ModelError(
-                f"sweep: the store {self.path} holds another sweep (another model, "
-                "design, values, metric or option): remove it or give another store")
-        if fresh:
-            # (the attributes first: arrays missing below them are recreated, not refused)
-            try:
-                self.group.attrs.update({"fingerprint": fingerprint, "layout": STORE_LAYOUT})
-            except OSError as exc:
-                raise StoreError(f"sweep: the store {self.path} cannot be made: "
-                                 f"{exc.strerror or exc}") from exc
-        n, k, size = plan.n, len(plan.chunks), max(1, plan.chunk)
-        self.specs = {f"metric:{m}": ((n,), "f8", (size,), np.nan) for m in plan.metrics}
-        self.specs.update({f"save:{s}": ((n, plan.t_eval.size), "f8",
-                                         (size, plan.t_eval.size), np.nan)
-                           for s in plan.save})
-        self.specs.update({"status": ((n,), str, (size,), ""),
-                           "message": ((n,), str, (size,), ""),
-                           "digest": ((k, 32), "u1", (1, 32), 0)})
-        self.arrays = {name: self._array(name, *spec) for name, spec in self.specs.items()}
-        self.digests = self._digests(k)
-
-    def _error(self, what: str, exc: BaseException | None = None) -> StoreError:
-        why = f" ({type(exc).__name__}: {exc})" if exc is not None else ""
-        return StoreError(f"sweep: the store {self.path} is damaged: {what}{why}. Delete it "
-                          "(rm -r) and run the sweep again: every member is computed anew")
-
-    def _array(self, name, shape, dtype, chunks, fill):
-        """The array ``name`` as the plan needs it. In a store that existed, one that is
-        missing, unreadable or of another shape is damage: it is made anew (its chunks then
-        fail their digests and are computed again, or, if only its metadata was lost, the
-        chunk files left pass them)."""
-        from zarr.errors import ContainsArrayError  # (zarr is optional: see __init__)
-        try:
-            arr = self.group[name]
-            if arr.shape == shape and arr.chunks == chunks and (
-                    arr.dtype.kind == "T" if dtype is str else arr.dtype == np.dtype(dtype)):
-                return arr
-            why, replace = (f"has shape {arr.shape}, chunks {arr.chunks}, type {arr.dtype}",
-                            True)
-        except KeyError:
-            why, replace = "is missing", False
-        except Exception as exc:  # (zarr raises JSONDecodeError, ValueError, ... by case)
-            why, replace = f"cannot be read ({type(exc).__name__}: {exc})", True
-        if not self.fresh:
-            self.damaged.append(f"the array {name} {why}: made anew")
-        try:
-            return self.group.create_array(name, shape=shape, dtype=dtype, chunks=chunks,
-                                           fill_value=fill, overwrite=replace)
-        except ContainsArrayError:  # (made by another process running the same sweep)
-            return self.group[name]
-        except Exception as exc:
-            if self.fresh:
-                raise StoreError(f"sweep: the store {self.path} cannot be made (its array "
-                                 f"{name}): {type(exc).__name__}: {exc}") from exc
-            raise self._error(f"its array {name} cannot be made anew", exc) from exc
-
-    def _digests(self, k: int) -> np.ndarray:
-        """Each chunk's stored digest; zeros where none was written or it cannot be read."""
-        arr = self.arrays["digest"]
-        try:
-            return np.asarray(arr[:], dtype=np.uint8)
-        except Exception:  # (one damaged digest chunk: read them one by one)
-            out = np.zeros((k, 32), dtype=np.uint8)
-            for i in range(k):
-                try:
-                    out[i] = arr[i]
-                except Exception as exc:
-                    self.damaged.append(f"the digest of chunk {i} cannot be read "
-                                        f"({type(exc).__name__})")
-            return out
-
-    def _value_keys(self) -> list[str]:
-        return [key for key in self.specs if key.startswith(("metric:", "save:"))]
-
-    def digest(self, k: int, lo: int, hi: int, out: dict) -> np.ndarray:
-        """SHA-256 of chunk k's values (NaN in one bit pattern), status and messages, of its
-        members lo..hi-1 and of the sweep's fingerprint."""
-        h = hashlib.sha256(f"{self.fingerprint}:{k}:{lo}:{hi}".encode())
-        for key in self._value_keys():
-            v = np.asarray(out[key], dtype="<f8")
-            h.update(key.encode())
-            h.update(np.where(np.isnan(v), np.nan, v).astype("<f8").tobytes())
-        h.update(json.dumps([[str(s) for s in out["status"]],
-                             [str(m) for m in out["message"]]]).encode())
-        return np.frombuffer(h.digest(), dtype=np.uint8)
-
-    def write(self, k: int, lo: int, hi: int, out: dict) -> None:
-        try:
-            for key in self._value_keys():
-                self.arrays[key][lo:hi] = out[key]
-            for key in ("status", "message"):
-                self.arrays[key][lo:hi] = np.asarray([str(s) for s in out[key]], dtype=object)
-            digest = self.digest(k, lo, hi, out)
-            self.arrays["digest"][k] = digest  # last: see the class
-        except OSError as exc:
-            raise StoreError(
-                f"sweep: the store {self.path} could not be written (chunk {k}, members "
-                f"{lo} to {hi - 1}): {exc.strerror or exc}. The chunks finished before it "
-                "are stored: make room (or fix the folder) and run the same call again to "
-                "resume") from exc
-        self.digests[k] = digest
-
-    def read(self, k: int, lo: int, hi: int) -> dict | None:
-        """Chunk k as stored, if it is finished and its digest holds; else None (and the
-        reason is kept for the warning)."""
-        want = self.digests[k]
-        if not want.any():
-            return None
-        where = f"chunk {k} (members {lo} to {hi - 1})"
-        try:
-            out = {key: np.asarray(self.arrays[key][lo:hi], dtype=float)
-                   for key in self._value_keys()}
-            for key in ("status", "message"):
-                out[key] = np.asarray(self.arrays[key][lo:hi]).astype(object)
-        except Exception as exc:  # (a truncated or overwritten file: zstd's RuntimeError)
-            self.damaged.append(f"{where} cannot be read ({type(exc).__name__}: {exc})")
-            return None
-        if not np.array_equal(self.digest(k, lo, hi, out), want):
-            self.damaged.append(f"{where} does not match the digest written with it (a "
-                                "file lost or changed)")
-            return None
-        return out
-
-    def warn_damage(self) -> None:
-        if self.damaged:
-            shown = "; ".join(self.damaged[:5])
-            more = f"; and {len(self.damaged) - 5} more" if len(self.damaged) > 5 else ""
-            warnings.warn(f"sweep: the store {self.path} was damaged: {shown}{more}. What did "
-                          "not verify is computed again (nothing damaged is reused)",
-                          SweepWarning, stacklevel=3)
-
 
 # -------------------------------------------------------------------- the sweep --
 def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
@@ -548,14 +156,7 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise ImportError("sweep() needs xarray: pip install 'dynsim[sweep]'") from exc
     contract = contract_of(model)
-    if design not in DESIGNS:
-        raise ModelError(f"sweep: design={design!r}; it is one of {', '.join(DESIGNS)}")
-    if design != "random" and (n is not None or seed is not None):
-        raise ModelError(f"sweep: n and seed belong to design='random', not {design!r}")
-    if t_end is None:
-        raise ModelError("sweep: give t_end, the end time (or (t0, t_end))")
-    if "workers" in options:
-        raise ModelError("sweep: the backend sets the workers; give backend= instead")
+    _check_arguments(design, n, seed, t_end, options)
     check_progress(progress, "sweep")
     report = progress if callable(progress) else None
     bar = False if quiet or report is not None else progress
@@ -564,35 +165,18 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     metrics, save = _metrics_of(metrics, save)
     _check_names(contract, metrics, save)
     t_span = (0.0, float(t_end)) if np.ndim(t_end) == 0 else tuple(map(float, t_end))
-    # the built-in metrics are read off each member's dense output, and need no grid
-    needs_grid = bool(save) or any(not isinstance(m, _metrics.Metric)
-                                   for m in metrics.values())
-    if t_eval is None:
-        t_eval = (np.linspace(t_span[0], t_span[1], GRID_POINTS) if needs_grid
-                  else np.array(t_span))
-    t_eval = np.ascontiguousarray(t_eval, dtype=float)
+    t_eval = _output_times(t_span, t_eval, metrics, save)
     n_members = int(np.prod(shape))
     plan = Plan(model=model, fixed_params=fixed["params"], fixed_x0=fixed["x0"],
                 inputs=dict(inputs or {}), axes=axes, table=table, t_span=t_span,
                 t_eval=t_eval, options=dict(options), metrics=metrics, save=save,
                 design=design, shape=shape, seed=seed, n=n_members)
-    width = len(contract.states) + len(contract.outputs) + len(contract.inputs)
-    per_member = max(1, t_eval.size * width * 8 * 2)  # (the batch's arrays and a copy)
-    plan.chunk = int(chunk) if chunk else max(1, min(MAX_CHUNK, CHUNK_BYTES // per_member))
-    if plan.chunk < 1:
-        raise ModelError(f"sweep: chunk = {chunk!r} must be a positive whole number")
-    plan.chunks = [(lo, min(lo + plan.chunk, n_members))
-                   for lo in range(0, n_members, plan.chunk)]
+    _cut_into_chunks(plan, contract, chunk)
     fingerprint = _fingerprint(contract, plan)
     st = _Store(store, plan, fingerprint) if store is not None else None
-    results: dict[int, dict] = {}
-    reused = 0
+    results: dict[int, dict] = {} if st is None else _stored_chunks(st, plan)
+    reused = len(results)
     if st is not None:
-        for k, (lo, hi) in enumerate(plan.chunks):
-            out = st.read(k, lo, hi)
-            if out is not None:
-                results[k] = out
-                reused += 1
         st.warn_damage()
     todo = [k for k in range(len(plan.chunks)) if k not in results]
     done_members = [sum(hi - lo for k, (lo, hi) in enumerate(plan.chunks) if k in results)]
@@ -610,6 +194,53 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
                integer=True):
         _execute(plan, todo, finished, backend)
     return _dataset(xr, plan, results, contract, fingerprint, len(todo), reused)
+
+
+def _check_arguments(design: str, n, seed, t_end, options: dict) -> None:
+    """The design is known, n and seed go with design='random', t_end is given, and the
+    workers are the backend's."""
+    if design not in DESIGNS:
+        raise ModelError(f"sweep: design={design!r}; it is one of {', '.join(DESIGNS)}")
+    if design != "random" and (n is not None or seed is not None):
+        raise ModelError(f"sweep: n and seed belong to design='random', not {design!r}")
+    if t_end is None:
+        raise ModelError("sweep: give t_end, the end time (or (t0, t_end))")
+    if "workers" in options:
+        raise ModelError("sweep: the backend sets the workers; give backend= instead")
+
+
+def _output_times(t_span: tuple, t_eval, metrics: dict, save: list) -> np.ndarray:
+    """The members' output times: t_eval as given; else GRID_POINTS over the span where a
+    saved trajectory or a function metric needs a grid, else the span's two ends."""
+    # the built-in metrics are read off each member's dense output, and need no grid
+    needs_grid = bool(save) or any(not isinstance(m, _metrics.Metric)
+                                   for m in metrics.values())
+    if t_eval is None:
+        t_eval = (np.linspace(t_span[0], t_span[1], GRID_POINTS) if needs_grid
+                  else np.array(t_span))
+    return np.ascontiguousarray(t_eval, dtype=float)
+
+
+def _cut_into_chunks(plan: Plan, contract, chunk) -> None:
+    """The plan's members per chunk (given, or as many as keep a chunk's arrays below
+    CHUNK_BYTES, at most MAX_CHUNK) and its chunks, (lo, hi) each."""
+    width = len(contract.states) + len(contract.outputs) + len(contract.inputs)
+    per_member = max(1, plan.t_eval.size * width * 8 * 2)  # (the batch's arrays and a copy)
+    plan.chunk = int(chunk) if chunk else max(1, min(MAX_CHUNK, CHUNK_BYTES // per_member))
+    if plan.chunk < 1:
+        raise ModelError(f"sweep: chunk = {chunk!r} must be a positive whole number")
+    plan.chunks = [(lo, min(lo + plan.chunk, plan.n))
+                   for lo in range(0, plan.n, plan.chunk)]
+
+
+def _stored_chunks(st: _Store, plan: Plan) -> dict[int, dict]:
+    """The chunks the store holds finished and verified, by index."""
+    results = {}
+    for k, (lo, hi) in enumerate(plan.chunks):
+        out = st.read(k, lo, hi)
+        if out is not None:
+            results[k] = out
+    return results
 
 
 def _fingerprint(contract, plan: Plan) -> str:
