@@ -39,8 +39,6 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     ("analysis/linearize.py", "linearize"): (78, 225),
 
     # run/, files/
-    ("files/modelfile.py", ""): (0, 1039),
-    ("files/cli.py", "_result"): (41, 82),
 
     # form/, describe/, contract/, core/, control/, studies/
     ("form/statespace.py", ""): (0, 1170),

@@ -84,87 +84,116 @@ def _overrides(model, pairs: list[str]) -> dict:
 
 
 def _result(args, model) -> str:
+    """The command's result on the model, in the format asked for."""
     params = {**model.parameters, **_overrides(model, args.params)}
     fmt, cmd = args.format, args.command
     if cmd == "derive":
-        d = model.description
-        if not hasattr(d, "derivation"):
-            instead = ("'state-space'" if model.kind in ("state_space", "hamiltonian")
-                       else "'equations' or 'state-space'")
-            raise ModelError(f"derive shows a Lagrange derivation; {args.file} is a "
-                             f"{model.kind} model: try {instead}")
-        der = d.derivation()
-        return _shown(fmt, der, {"steps": [
-            {"coordinate": str(st.coordinate), "equation": str(st.equation)} for st in der]})
+        return _derivation(args, model, fmt)
     if cmd == "equations":
         eom = model.equations()
         return _shown(fmt, eom, {"equations": [str(e) for e in eom.equations]})
     ss = model.state_space()
-    if cmd in ("state-space", "check"):
-        if cmd == "check":
-            _ = ss.contract  # the whole derivation, with its checks
-            lines = [f"{args.file}: {model.kind} model with states "
-                     f"{', '.join(ss.state_names)} and inputs "
-                     f"{', '.join(u.name for u in ss.inputs) or 'none'}: derived"]
-            if model.kind == "network":
-                lines.append("units: not checked for a netlist yet (its coordinates are "
-                             "the parts' nodes and charges, which the file gives no units)")
-            elif model.kind not in ("state_space", "hamiltonian") and any(
-                    model.units.values()) and not hasattr(model.equations(), "check_units"):
-                lines.append("units: not checked for a nonholonomic model yet")
-            elif model.kind not in ("state_space", "hamiltonian") and any(
-                    model.units.values()):
-                report = model.check_units()
-                lines.append(str(report))
-                if not report:
-                    raise ModelError("\n".join(lines))
-            return "\n".join(lines) + "\nok"
+    if cmd == "check":
+        return _checked(args, model, ss)
+    if cmd == "state-space":
         return _shown(fmt, ss, {"states": ss.state_names,
                                 "f": [str(e) for e in ss.f],
                                 "inputs": [u.name for u in ss.inputs]})
     if cmd == "equilibria":
-        u0, note = model.operating_inputs()
-        eq = ss.equilibria(inputs=u0, params=params)
-        return _shown(fmt, eq, {"equilibria": [{text(k): text(v) for k, v in e.items()}
-                                               for e in eq], "reason": eq.reason,
-                                "inputs": {u.name: v for u, v in u0.items()}}, note)
+        return _equilibria(model, ss, params, fmt)
     if cmd == "linearize":
-        try:
-            x0, u0, note = model.operating_point(params)
-            lin = ss.linearize(x0=x0, u0=u0, params=params)
-        except ModelError as exc:
-            if model.operating is not None:
-                raise
-            raise ModelError(
-                f"{exc}\n(linearized at the file's [initial] state with the inputs of "
-                "[simulate] at t0: give the point in an [operating_point] table, e.g. "
-                "inputs = { u = 1.0 } with the states left out, which are then trimmed)"
-            ) from None
-        return _shown(fmt, lin, {
-            "states": list(lin.state_names), "inputs": list(lin.input_names),
-            "outputs": list(lin.output_names),
-            **{k: np.asarray(getattr(lin, k).evalf(), dtype=float).tolist() for k in "ABCD"},
-            "stability": lin.stability(),
-            "x0": {text(k): float(v) for k, v in x0.items()},
-            "u0": {text(k): float(v) for k, v in u0.items()}}, note)
+        return _linearized(model, ss, params, fmt)
     if cmd == "simulate":
-        over = {"params": params, "progress": False if args.quiet else None}
-        if args.t_end is not None:
-            over["t_end"] = args.t_end
-        res = model.simulate(**over)
-        cols = ["t", *res.state_names, *[n for n in res.output_names
-                                         if n not in res.state_names]]
-        data = np.column_stack([res.t, res.states] + [res[n][:, None] for n in cols[
-            1 + len(res.state_names):]])
-        if fmt == "csv":
-            return ",".join(cols) + "\n" + "\n".join(
-                ",".join(repr(float(v)) for v in row) for row in data)
-        if fmt == "json":
-            return json.dumps({"columns": cols, "data": data.tolist(),
-                               "status": res.status, "stats": _plain(res.stats)})
-        return f"{res!r}\nfinal state: " + ", ".join(
-            f"{n} = {res[n][-1]:.6g}" for n in res.state_names)
+        return _simulated(args, model, params, fmt)
     raise SystemExit(f"dynsim: unknown command {cmd!r}")  # pragma: no cover - argparse
+
+
+def _derivation(args, model, fmt: str) -> str:
+    """derive: the Lagrange derivation, step by step (a model of energies alone)."""
+    d = model.description
+    if not hasattr(d, "derivation"):
+        instead = ("'state-space'" if model.kind in ("state_space", "hamiltonian")
+                   else "'equations' or 'state-space'")
+        raise ModelError(f"derive shows a Lagrange derivation; {args.file} is a "
+                         f"{model.kind} model: try {instead}")
+    der = d.derivation()
+    return _shown(fmt, der, {"steps": [
+        {"coordinate": str(st.coordinate), "equation": str(st.equation)} for st in der]})
+
+
+def _checked(args, model, ss) -> str:
+    """check: the whole derivation with its checks, and the units where they can be
+    checked (a ModelError naming every problem)."""
+    _ = ss.contract  # the whole derivation, with its checks
+    lines = [f"{args.file}: {model.kind} model with states "
+             f"{', '.join(ss.state_names)} and inputs "
+             f"{', '.join(u.name for u in ss.inputs) or 'none'}: derived"]
+    if model.kind == "network":
+        lines.append("units: not checked for a netlist yet (its coordinates are "
+                     "the parts' nodes and charges, which the file gives no units)")
+    elif model.kind not in ("state_space", "hamiltonian") and any(
+            model.units.values()) and not hasattr(model.equations(), "check_units"):
+        lines.append("units: not checked for a nonholonomic model yet")
+    elif model.kind not in ("state_space", "hamiltonian") and any(
+            model.units.values()):
+        report = model.check_units()
+        lines.append(str(report))
+        if not report:
+            raise ModelError("\n".join(lines))
+    return "\n".join(lines) + "\nok"
+
+
+def _equilibria(model, ss, params, fmt: str) -> str:
+    """equilibria: at the file's operating inputs (the text says which)."""
+    u0, note = model.operating_inputs()
+    eq = ss.equilibria(inputs=u0, params=params)
+    return _shown(fmt, eq, {"equilibria": [{text(k): text(v) for k, v in e.items()}
+                                           for e in eq], "reason": eq.reason,
+                            "inputs": {u.name: v for u, v in u0.items()}}, note)
+
+
+def _linearized(model, ss, params, fmt: str) -> str:
+    """linearize: at the [operating_point] (trimmed), else at the [initial] state with the
+    [simulate] inputs at t0, where a failure says how to give the point."""
+    try:
+        x0, u0, note = model.operating_point(params)
+        lin = ss.linearize(x0=x0, u0=u0, params=params)
+    except ModelError as exc:
+        if model.operating is not None:
+            raise
+        raise ModelError(
+            f"{exc}\n(linearized at the file's [initial] state with the inputs of "
+            "[simulate] at t0: give the point in an [operating_point] table, e.g. "
+            "inputs = { u = 1.0 } with the states left out, which are then trimmed)"
+        ) from None
+    return _shown(fmt, lin, {
+        "states": list(lin.state_names), "inputs": list(lin.input_names),
+        "outputs": list(lin.output_names),
+        **{k: np.asarray(getattr(lin, k).evalf(), dtype=float).tolist() for k in "ABCD"},
+        "stability": lin.stability(),
+        "x0": {text(k): float(v) for k, v in x0.items()},
+        "u0": {text(k): float(v) for k, v in u0.items()}}, note)
+
+
+def _simulated(args, model, params, fmt: str) -> str:
+    """simulate: the file's [simulate] settings (--t-end overrides the end time); the
+    states and outputs by time (csv, json) or the result and its final state (text)."""
+    over = {"params": params, "progress": False if args.quiet else None}
+    if args.t_end is not None:
+        over["t_end"] = args.t_end
+    res = model.simulate(**over)
+    cols = ["t", *res.state_names, *[n for n in res.output_names
+                                     if n not in res.state_names]]
+    data = np.column_stack([res.t, res.states] + [res[n][:, None] for n in cols[
+        1 + len(res.state_names):]])
+    if fmt == "csv":
+        return ",".join(cols) + "\n" + "\n".join(
+            ",".join(repr(float(v)) for v in row) for row in data)
+    if fmt == "json":
+        return json.dumps({"columns": cols, "data": data.tolist(),
+                           "status": res.status, "stats": _plain(res.stats)})
+    return f"{res!r}\nfinal state: " + ", ".join(
+        f"{n} = {res[n][-1]:.6g}" for n in res.state_names)
 
 
 def _plain(d: dict) -> dict:
