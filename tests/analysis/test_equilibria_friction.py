@@ -403,3 +403,15 @@ def test_linearize_beside_the_surface_uses_the_slipping_branch():
     lin = ss.linearize(x0={x: 0, v: 1}, u0={F: k}, affine=True)
     slope = b - 2 * (Fs - Fc) * sp.exp(-1 / vs**2) / vs**2
     assert sp.simplify(lin.A - sp.Matrix([[0, 1], [-k / m, -slope / m]])) == sp.zeros(2, 2)
+
+
+def test_trim_refuses_a_root_that_is_one_only_by_the_sign_of_a_rounding_error():
+    """v' = [1 if v >= 0 else 0] + v/1000 has no equilibrium: left of v = 0 the rate is
+    v/1000, which vanishes only at v = 0, where the law is 1. Least squares from v = -1
+    walks to v = -2e-30 and calls it a root; trim refuses it by name, with the point and the
+    surface (it raised a TypeError from inside the message before)."""
+    v, y = sp.symbols("v y", real=True)
+    ss = ds.StateSpace([sp.Piecewise((0, v < 0), (1, True)) + v / 1000, -y], [v, y])
+    with pytest.raises(ds.EquilibriumError, match=r"the point found \(v = .*, y = 0\) lies "
+                       r"within rounding of a switching surface \(Piecewise"):
+        ss.trim(guess={v: -1.0, y: 0.0})

@@ -227,11 +227,11 @@ def _judged_on_surfaces(table, phi, surfaces, value, args, free, search, names, 
                 break
         else:
             if ok:
-                shown = "; ".join(_describe_surface(table, phi, surfaces[i]) for i in near)
+                where = "; ".join(_describe_surface(table, phi, surfaces[i]) for i in near)
                 at = ", ".join(f"{names[k]} = {w[k]:.6g}" for k in range(shown))
                 raise EquilibriumError(
                     f"trim: the point found ({at}) lies within rounding of a switching "
-                    f"surface ({shown}), where only the sign of a rounding error made the "
+                    f"surface ({where}), where only the sign of a rounding error made the "
                     "residual vanish; on the surface itself it is no equilibrium. Try "
                     "another guess= away from the surface"
                 )
