@@ -232,7 +232,9 @@ def test_the_network_of_an_ideal_circuit_names_its_modes():
         ex.net.in_mode(S="closed", D="blocking", X="open")
     with pytest.raises(ds.ModelError, match="'closed' or 'open'"):
         ex.net.in_mode(S="shut", D="blocking")
-    with pytest.raises(ds.ModelError, match="outputs by name"):
+    # (an expression of the quantities, parameters and inputs is an output of every mode;
+    # a symbol that is none of those means nothing in a netlist per mode)
+    with pytest.raises(ds.ModelError, match="x is not a quantity of the circuit"):
         ex.net.state_space(outputs=[sp.Symbol("x")])
     with pytest.raises(ds.ModelError, match="Ron = 2 is not below Roff = 1"):
         ds.Switch(ex.s, "a", "b", Ron=2, Roff=1)

@@ -16,7 +16,7 @@ import numpy as np
 from ..contract.model import assumption_rules
 from ..core.errors import ModelError
 from ..core.progress import stage
-from ..core.signals import MAX_EDGES, _Callable
+from ..core.signals import MAX_EDGES
 from ..numeric import build, codegen
 from ..numeric.status import Status
 from .options import Options
@@ -55,7 +55,7 @@ def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
 
 
 def _callback(model, signals) -> tuple[object, list | None]:
-    calls = {j: s.fn for j, s in signals.items() if isinstance(s, _Callable)}
+    calls = {j: s.callback for j, s in signals.items() if s.callback is not None}
     if not calls:
         return None, None
     errors: list = []

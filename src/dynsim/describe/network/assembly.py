@@ -33,6 +33,7 @@ from .circuit import Circuit
 from .contributions import _Assembler, _exact_numbers
 from .electrical import Diode
 from .joined import resolve_modes
+from .outputs import output_pairs, resolved
 from .parts import ELECTRICAL, GROUND, Displacement, Friction, Part, exact
 
 
@@ -533,6 +534,13 @@ class Network:
             power += effort * signal
         return outs, power
 
+    def _quantity(self, name: str) -> sp.Expr | None:
+        """The quantity called ``name``, None if the netlist has none."""
+        try:
+            return self._named(name)
+        except (KeyError, ModelError):
+            return None
+
     def _named(self, name: str) -> sp.Expr:
         # nearest first: a nonlinear spring's stored energy costs a symbolic integral, so
         # it is formed only for a name found nowhere else (the key sets are disjoint)
@@ -556,14 +564,12 @@ class Network:
         capacitor in a loop of capacitors or an inductor in a cut-set of inductors is
         left out and the branch fluxes (integrators of the voltages) are never states.
         """
+        pairs = output_pairs(outputs)
         if modes.ideal_elements(self):
             return modes.switched_model(self, outputs, states)
-        if outputs is not None and not isinstance(outputs, Mapping):
-            outputs = {(o if isinstance(o, str) else str(o)):
-                       (self._named(o) if isinstance(o, str) else o) for o in outputs}
-        elif isinstance(outputs, Mapping):
-            outputs = {k: (self._named(v) if isinstance(v, str) else v)
-                       for k, v in outputs.items()}
+        if outputs is not None:
+            outputs = {n: self._named(source) if isinstance(source, str)
+                       else resolved(n, source, self._quantity) for n, source in pairs}
         _, coord_of, a = self._assembled
         if a.switches:
             return self._switched_state_space(a, outputs, states)

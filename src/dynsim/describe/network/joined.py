@@ -31,6 +31,19 @@ def _weight(controls: list, closed) -> sp.Expr:
     return weight
 
 
+def _mixed(weights: list, laws: list) -> list:
+    """sum over the switch modes of weight * law, per row; a row whose law is the same in
+    every mode is that law (the weights sum to 1: s x + (1 - s) x is x, for every s)."""
+    out = []
+    for k in range(len(laws[0]) if laws else 0):
+        values = [law[k] for law in laws]
+        if all(v == values[0] for v in values[1:]):
+            out.append(values[0])
+        else:
+            out.append(sum((w * v for w, v in zip(weights, values, strict=True)), sp.S.Zero))
+    return out
+
+
 def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list | None,
                   ) -> StateSpace:
     """Replace the mode symbols of resistive switches and piecewise-linear diodes by the
@@ -82,11 +95,11 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
 
     names = [] if outputs is None else list(outputs)
     exprs = f + [g[n] for n in names]
-    total = [sp.S.Zero] * len(exprs)
+    weights, laws = [], []
     for combo in itertools.product((1, 0), repeat=len(switches)):
-        weight = _weight([control for _, control in switches], combo)
-        law = diode_law(exprs, {m: c for (m, _), c in zip(switches, combo, strict=True)})
-        total = [a + weight * b for a, b in zip(total, law, strict=True)]
+        weights.append(_weight([control for _, control in switches], combo))
+        laws.append(diode_law(exprs, {m: c for (m, _), c in zip(switches, combo, strict=True)}))
+    total = _mixed(weights, laws)
     new_f = total[:len(f)]
     outs = None if outputs is None else dict(zip(names, total[len(f):], strict=True))
     return StateSpace(new_f, list(model.states), list(model.inputs), outputs=outs)
@@ -151,7 +164,7 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
     di = [k for k, e in enumerate(elements) if e.diode]
     _refuse_stuck_diodes(network, elements, di, law, failed)
     names = list(outputs)
-    total = [sp.S.Zero] * (len(order) + len(names))
+    weights, laws = [], []
     entered: dict = {}  # switch mode -> the state just after entering it (a jump)
     flags = _held_diodes(network, elements, di, sw, law, out) if held and di else None
     for sigma in itertools.product((True, False), repeat=len(sw)):
@@ -166,8 +179,9 @@ def join_modes(network: str, elements: list[Element], modes: dict, failed: dict,
             entered[sigma] = after
         joined = _diodes_resolved(elements, di, ok, group, law, out, order, names, syms,
                                   flags)
-        weight = _weight([elements[k].control for k in sw], sigma)
-        total = [a + weight * b for a, b in zip(total, joined, strict=True)]
+        weights.append(_weight([elements[k].control for k in sw], sigma))
+        laws.append(joined)
+    total = _mixed(weights, laws)
     states = [syms[n] for n in order]
     # an output that is a state is that state in every switch mode: the weights sum to 1,
     # so the sum of the modes' weighted copies (s x + (1 - s) x) is the state itself

@@ -66,6 +66,7 @@ from ...core.errors import ModelError
 from ...core.symbols import Input, t
 from .electrical import Capacitor, CurrentSource, Resistor, VoltageSource, _Drop, _Switching
 from .joined import Element, dependent_rate, join_modes
+from .outputs import netlist_symbols, output_pairs, refuse_strays, resolved
 from .parts import GROUND
 
 #: above this many ideal elements the 2^k mode netlists are too many to derive
@@ -137,7 +138,8 @@ def switched_model(net, outputs, states):
             f"{net.name}: {len(ideal)} ideal switching elements make 2^{len(ideal)} mode "
             f"netlists; at most {MAX_IDEAL} are derived: give some of them a finite Ron and "
             "Roff (resistive elements are resolved in one netlist)")
-    names = _output_names(outputs)
+    names = output_pairs(outputs)
+    refuse_strays(names, netlist_symbols(net.parts))
     modes, failed, held = {}, {}, False
     for combo in itertools.product((True, False), repeat=len(ideal)):
         on = dict(zip(ideal, combo, strict=True))
@@ -332,25 +334,7 @@ def _following_capacitor(net, on: dict, exc: ModelError, loop):
     return caps[0]
 
 
-def _output_names(outputs) -> list[tuple[str, str]]:
-    """The user's outputs as (published name, the circuit's quantity) pairs: a list of
-    quantities names each after itself, a mapping {"vout": "out.v"} keeps its keys."""
-    if outputs is None:
-        return []
-    keys = list(outputs) if not isinstance(outputs, Mapping) else list(outputs.items())
-    out = []
-    for k in keys:
-        name, source = k if isinstance(k, tuple) else (k, k)
-        if not isinstance(source, str) or not isinstance(name, str):
-            raise ModelError(
-                f"output {name!r}: a circuit with ideal switching elements takes its outputs "
-                "by name ('C1.v', 'S1.i', 'out.v'), since each mode has coordinates of its "
-                "own")
-        out.append((name, source))
-    return out
-
-
-def _mode_model(mode, ideal, on: dict, names: list[tuple[str, str]], extra=()):
+def _mode_model(mode, ideal, on: dict, names: list[tuple[str, str | sp.Expr]], extra=()):
     """One mode's state space, with outputs: every state candidate (so that a state this
     mode fixes is known as a function of its states), each ideal element's current,
     voltage and power, the user's outputs and the quantities ``extra``."""
@@ -363,6 +347,9 @@ def _mode_model(mode, ideal, on: dict, names: list[tuple[str, str]], extra=()):
             req[f"{p.name}.v"] = v
             req[f"{p.name}.power"] = i * v
     for n, source in names:
+        if not isinstance(source, str):  # an expression in the quantities: this mode's
+            req[n] = resolved(n, source, lambda q: req.get(q, outs.get(q)))
+            continue
         if n in req and n == source:
             continue
         if source in req:
