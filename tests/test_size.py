@@ -66,8 +66,6 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     ("studies/sensitivity.py", "sensitivity_model"): (35, 87),
 
     # numeric/
-    ("numeric/codegen.py", ""): (0, 1557),
-    ("numeric/codegen.py", "_generate"): (97, 254),
 }
 
 

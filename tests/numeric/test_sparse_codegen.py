@@ -11,7 +11,7 @@ import sympy as sp
 import dynsim as ds
 from dynsim import examples
 from dynsim.contract.model import contract_of
-from dynsim.numeric import codegen
+from dynsim.numeric import codegen, statements, structure
 
 from ..helpers import chain_eigenvalues
 
@@ -122,7 +122,7 @@ def test_band_and_dense_newton_matrices_give_the_same_radau_motion(monkeypatch, 
     opts = dict(x0=x0, params=values, inputs={F[0]: 1.0, F[1]: lambda t: np.sin(3 * t)},
                 method="Radau", rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 2, 21))
     banded = ss.simulate(2.0, **opts)
-    monkeypatch.setattr(codegen, "BAND_MIN_STATES", 10**9)
+    monkeypatch.setattr(structure, "BAND_MIN_STATES", 10**9)
     dense_ss = random_network(seed, coupled=coupled)[0].state_space()
     assert "#define JBAND 0" in codegen.generate(contract_of(dense_ss), [], {}).source
     dense = dense_ss.simulate(2.0, **opts)
@@ -200,7 +200,7 @@ def test_split_blocks_and_a_library_without_the_jacobian_give_the_same_motion(mo
     opts = dict(x0=x0, params=vals, rtol=1e-10, atol=1e-12, t_eval=np.linspace(0, 1, 11))
     whole = ss.simulate(1.0, method="Radau", **opts)
     assert "model_phi_part" not in codegen.generate(contract_of(ss), [], {}).equations_source
-    monkeypatch.setattr(codegen, "SPLIT_NODES", 200)
+    monkeypatch.setattr(statements, "SPLIT_NODES", 200)
     monkeypatch.setattr(codegen, "LAZY_JACOBIAN_STATES", 0)  # (small models get it at once)
     split, _ = model()
     code = codegen.generate(contract_of(split), [], {}, jacobian=False)
@@ -265,7 +265,7 @@ def test_a_star_network_is_factored_sparsely_and_moves_as_with_dense_lu(monkeypa
     opts = dict(x0={x: 0.0 for x in ss.state_names}, params=values, inputs={F: 1.0},
                 method="Radau", rtol=1e-8, atol=1e-12, t_eval=np.linspace(0, 0.2, 21))
     sparse = ss.simulate(0.2, **opts)
-    monkeypatch.setattr(codegen, "BAND_MIN_STATES", 10**9)
+    monkeypatch.setattr(structure, "BAND_MIN_STATES", 10**9)
     dense_ex = examples.star_network(40, "dense")
     dense_ss, F2 = dense_ex.net.state_space(), dense_ex.F
     assert "#define JBAND 0" in codegen.generate(contract_of(dense_ss), [], {}).source
