@@ -116,13 +116,13 @@ typedef struct {
     Run *run;
 } Ctx;
 
-/* Radau's Newton matrices: dense, or (JBAND, from codegen.newton_band) band matrices in
+/* Radau's Newton matrices: dense, or (JBAND, from structure.newton_band) band matrices in
  * LAPACK's dgbtrf storage, A(i, j) at [j * LDAB + KV + i - j] for the states in the order
  * JPERM (new -> old), with KL more upper diagonals for the row interchanges. */
 #if JBAND
 #define KV (JKL + JKU)
 #define LDAB (2 * JKL + JKU + 1)
-#define NBAND (NX - JRED)  /* the rows x_p' = x_v are folded out (codegen.newton_band) */
+#define NBAND (NX - JRED)  /* the rows x_p' = x_v are folded out (structure.newton_band) */
 #if JSPARSE  /* no narrow band: the filled pattern's SNNZ entries (SRP, SCI, SDIAG) */
 #define LU_SIZE (SNNZ)
 #else
@@ -257,7 +257,7 @@ BAND_LU(band_lu_real, band_solve_real, double, fabs)
 BAND_LU(band_lu_cplx, band_solve_cplx, double complex, cabs)
 
 #if JSPARSE
-/* LU of a sparse matrix on its filled pattern, computed once by codegen._sparse_of (a
+/* LU of a sparse matrix on its filled pattern, computed once by structure._sparse_of (a
  * minimum-degree order of the symmetrized pattern, George and Liu 1989; Davis, Direct
  * Methods for Sparse Linear Systems, 2006, ch. 6-7): row i of SRP/SCI holds L's columns
  * below the diagonal SDIAG[i], then U's, each ascending; rows are eliminated in order
@@ -1888,19 +1888,24 @@ static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
     return -1;
 }
 
-int dynsim_simulate(Run *r, double t0, double t1, double *x) {
-    r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0; r->n_samples = 0;
-    int automatic = r->method == M_AUTO;
-    int explicit_m = r->rtol <= AUTO_DOP853_RTOL ? M_DOP853 : M_RK45;
-    int method = automatic ? explicit_m : r->method;
-    r->method_used = method;
-    Work *w = (Work *)calloc(1, sizeof(Work));
-    if (!w || (automatic && record_switch(r, t0, method))) {
-        free(w);
-        r->status = ST_NOMEM;
-        if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
-        return r->status;
-    }
+/* The events of one accepted step: ev_k the first one located in it (-1: none), at theta
+ * of the step, time te (the step's end when none), its surface coming from the side
+ * came_from; the surface's value just before it (g_before) and the side a sliding motion
+ * left by (leave_side); the event re-armed at the start of the step (was_armed); and
+ * whether the explicit method found the step stiff (auto). */
+typedef struct {
+    int ev_k, fired, was_armed, stiff;
+    double theta, came_from, g_before, leave_side, te;
+} Step;
+
+/* Zeno detection: events in a row with shrinking or tiny gaps, the last one's time and
+ * the gap before it */
+typedef struct { long run; double last_ev, last_gap; } Zeno;
+
+/* The Work of a run from x at t0: auto's budgets, the model's context, the relays'
+ * documented start and the play operators' initial outputs. */
+static void init_work(Run *r, Work *w, double t0, const double *x, int automatic,
+                      int explicit_m) {
     /* auto: the first trial of Radau waits for AUTO_BUDGET x the work of a trial of it (a
      * Jacobian, one factorization per step, ~3 Newton iterations of 3 evaluations), the
      * first of the explicit method for AUTO_BUDGET x two steps' evaluations per step */
@@ -1916,23 +1921,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         c->m[2 * NG + k] = SKIND[k] == SK_PLAY ? model_memory0(k, c->p) : 0.0;
     }
     c->t0 = t0;
-    long ib = 0, ie = 0;
-    next_sample(c, t0);
-    enter_segment(c, r, &ib, t0, t1);
-#if NSAMPLE > 0
-    /* the controller acts at the start when t0 is a sample instant (t0 = 0), with the
-     * inputs' right limits there */
-    if (floor(t0 / SAMPLE_DT + 0.5) * SAMPLE_DT == t0) {
-        double u0[NU + 1], xn[NXA];
-        eval_inputs(c, t0, u0);
-        model_sample(t0, w->x, u0, c->p, c->m, xn);
-        memcpy(w->x, xn, sizeof(double) * NX);
-        r->n_samples++;
-    }
-#endif
+}
+
+/* A run that starts on a contact moving into it begins with that impact. */
+static int start_impacts(Ctx *c, Work *w, double t0) {
     int st = ST_OK;
 #if NG > 0
-    /* a run that starts on a contact moving into it begins with that impact */
+    Run *r = c->run;
     for (int k = 0; k < NG && !st; k++) {
         if (SKIND[k] != SK_GAP) continue;
         double g0[NGA];
@@ -1948,7 +1943,29 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
             memcpy(w->x, w->xa, sizeof(double) * NX);
         }
     }
+#else
+    (void)c; (void)w; (void)t0;
 #endif
+    return st;
+}
+
+/* The state at t0, before the first step: the controller's sample when t0 is a sample
+ * instant, the impacts the run starts with, the events that fire at the start, and the
+ * modes read there; the status. */
+static int start_state(Ctx *c, Work *w, double t0) {
+    Run *r = c->run;
+#if NSAMPLE > 0
+    /* the controller acts at the start when t0 is a sample instant (t0 = 0), with the
+     * inputs' right limits there */
+    if (floor(t0 / SAMPLE_DT + 0.5) * SAMPLE_DT == t0) {
+        double u0[NU + 1], xn[NXA];
+        eval_inputs(c, t0, u0);
+        model_sample(t0, w->x, u0, c->p, c->m, xn);
+        memcpy(w->x, xn, sizeof(double) * NX);
+        r->n_samples++;
+    }
+#endif
+    int st = start_impacts(c, w, t0);
     /* an event that fires at the start where its function is positive there (a switch
      * closed from t0 joins its capacitors): recorded where its reset moves the state */
     if (NEV > 0 && !st) {
@@ -1965,6 +1982,367 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
         }
     }
     if (!st) st = modes_status(read_modes(c, w));
+    return st;
+}
+
+/* The integration restarted at the current point (see restart), with a fresh Jacobian for
+ * Radau. */
+static int restart_method(Ctx *c, Work *w, int method) {
+    int st = restart(c, w);
+    if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
+    return st;
+}
+
+/* One accepted step of the method, within the current segment, and the first event it
+ * crosses located (s). Nonzero when the run stops here (failed). */
+static int step_and_locate(Ctx *c, Work *w, int method, int automatic, double min_step, Step *s) {
+    Run *r = c->run;
+    if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
+    int st;
+    if (c->seg_end - w->t < min_step) st = tiny_step(c, w, c->seg_end);
+    else if (method == M_RADAU) st = radau_step(c, w, c->seg_end, min_step);
+    else if (method == M_RK45) st = rk_accept_step(c, w, M_RK45, c->seg_end, min_step, automatic ? &s->stiff : NULL);
+    else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, automatic ? &s->stiff : NULL);
+    if (st) { fail(r, w, st); return 1; }
+    r->nsteps++;
+    r->t_now = w->t;
+    if (NG_ALL > 0) {
+        eval_events(c, w->t, w->x, w->g_new);
+        if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); return 1; } }
+        s->theta = locate(c, w, method, &s->ev_k, &s->came_from);
+    }
+    s->was_armed = w->armed_k;
+    w->armed_k = -1;
+    s->te = s->ev_k >= 0 ? w->t_old + s->theta * w->h : w->t;
+    if (s->ev_k >= 0 && s->theta >= 1.0) s->te = w->t;
+    s->fired = s->ev_k >= 0;
+    return 0;
+}
+
+/* Dense output at the requested times up to t_end (the end of this step, or its event);
+ * *ie the next requested time. Nonzero when the run stops here (failed). */
+static int dense_output(Ctx *c, Work *w, int method, double t_end, long *ie) {
+    Run *r = c->run;
+    if (*ie < r->n_eval && r->t_eval[*ie] <= t_end) {
+        if (method == M_DOP853) { int st = dense8_prepare(c, w); if (st) { fail(r, w, st); return 1; } }
+        while (*ie < r->n_eval && r->t_eval[*ie] <= t_end) {
+            double th = (r->t_eval[*ie] - w->t_old) / w->h;
+            if (r->t_eval[*ie] == w->t) memcpy(r->x_eval + *ie * NX, w->x, sizeof(double) * NX);
+            else dense(w, method, th, r->x_eval + *ie * NX);
+            if (r->m_eval) mode_word(c, r->m_eval + *ie * NW * NG);
+            (*ie)++;
+        }
+    }
+    r->n_eval_done = *ie;
+    return 0;
+}
+
+/* The end of a sliding motion (a friction contact breaking away): the side whose law the
+ * weight reached, which now carries the state off. */
+static int slide_end(Ctx *c, Work *w, Step *s, int st) {
+    int k = s->ev_k;
+    double *xb = w->xb, *xa = w->xa, te = s->te;
+    if (SKIND[k] == SK_CONTACT) s->leave_side = -1.0;  /* lift-off: free */
+    else if (slide_solve(c, te, xb, NULL) == ST_OK)
+        s->leave_side = c->wgt[k] > 0.5 ? 1.0 : -1.0;
+    else s->leave_side = 1.0;
+    slide_off(c, k, s->leave_side);
+    double gr[NGA];
+    eval_surfaces(c, te, xb, gr);
+    s->g_before = gr[k];  /* the surface itself again, for rearm */
+    if (!st) st = record_event(c->run, te, k + NG_ALL + NG, xb, xa);
+    return st;
+}
+
+/* A play operator's event: the input takes up the gap (held -> engaged on that side), or
+ * turns while engaged (-> held at the output it had). */
+static int play_event(Ctx *c, Work *w, const Step *s, int st) {
+    int k = s->ev_k;
+    double gr[NGA];
+    eval_surfaces(c, s->te, w->xb, gr);
+    double xin = gr[SLINK[k]], half = 0.5 * model_restitution(k, c->p);
+    if (c->m[k] == 0.0) c->m[k] = xin - c->m[2 * NG + k] > 0 ? 1.0 : -1.0;
+    else { c->m[2 * NG + k] = xin - c->m[k] * half; c->m[k] = 0.0; }
+    if (!st) st = record_event(c->run, s->te, k, w->xb, w->xa);
+    return st;
+}
+
+/* A held integer's event: z reached n (going down: n - 1) or n + 1 (going up). *halted
+ * when the run stops here (failed). */
+static int floor_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
+    int k = s->ev_k;
+    double *xb = w->xb, te = s->te;
+    double gr[NGA];
+    eval_surfaces(c, te, xb, gr);
+    double z = gr[SLINK[k]], n = c->m[2 * NG + k];
+    int down = fabs(z - n) < fabs(z - n - 1);
+    c->m[2 * NG + k] = down ? n - 1 : n + 1;
+    if (!st) st = record_event(c->run, te, k, xb, w->xa);
+    /* the new integer's law must carry z on across the edge; if it pushes it
+     * straight back, both sides push z onto the integer (a sliding motion on a
+     * quantizer's edge), which a held integer cannot follow: stop, named */
+    double zr = play_rate(c, te, xb, k);
+    if (!st && (down ? zr > 0 : zr < 0)) {
+        w->t = te; memcpy(w->x, xb, sizeof(double) * NX);
+        fail(c->run, w, ST_SLIDING); *halted = 1;
+    }
+    return st;
+}
+
+/* A contact's gap closing: its impact, and those of the other gaps that close at the same
+ * instant. *halted when the run stops here (failed). */
+static int gap_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
+    Run *r = c->run;
+    int k = s->ev_k;
+    double *xb = w->xb, *xa = w->xa, te = s->te;
+    int rest = impact(c, te, xb, xa, k, w->ff, w->probe);
+    /* the other gaps that close at the same instant (two balls dropped
+     * together): their impacts too, each on the state the previous left */
+    for (int j = 0; j < NG && rest >= 0; j++) {
+        if (j == k || SKIND[j] != SK_GAP || c->sl[SLINK[j]]) continue;
+        double gj[NGA];
+        eval_surfaces(c, te, xa, gj);
+        if (!(gj[j] <= 100 * gap_tolerance(c, te, xa, j, w->ff)) || !(gj[SLINK[j]] < 0))
+            continue;
+        memcpy(w->yy, xa, sizeof(double) * NX);
+        int rj = impact(c, te, w->yy, xa, j, w->ff, w->probe);
+        if (rj < 0) { rest = rj; break; }
+        if (!st) st = record_event(r, te, j, w->yy, xa);
+        if (!st && rj) st = record_event(r, c->rest_at, SLINK[j] + NG_ALL, xa, xa);
+    }
+    if (rest < 0) {
+        (void)record_event(r, te, k, xb, xb);
+        w->t = te; memcpy(w->x, xb, sizeof(double) * NX);  /* at the impact */
+        fail(r, w, rest); *halted = 1;
+        return st;
+    }
+    if (!st) st = record_event(r, te, k, xb, xa);
+    /* listed at the accumulation time of the bounces below the tolerance, which
+     * the run spends at rest (their heights are within its error) */
+    if (!st && rest) st = record_event(r, c->rest_at, SLINK[k] + NG_ALL, xa, xa);
+    return st;
+}
+
+/* A crossing: the side the surface went to (a departure from mode 0: away from
+ * came_from), unless both sides' laws push the state back onto the surface, where it
+ * slides (decide_surface). */
+static int crossing(Ctx *c, Work *w, const Step *s, int st) {
+    Run *r = c->run;
+    int k = s->ev_k;
+    double *xb = w->xb, *xa = w->xa, te = s->te;
+    /* the side of the crossing from the located root (g_new is the end of a
+     * step that may cross several times) */
+    double crossed_to = -s->came_from;
+    int decided = SKIND[k] == SK_PLAIN
+                  && decide_surface(c, te, xb, k, w->ff) == 0;
+    if (HELD_MODE(k)) crossed_to = -c->m[k];
+    if (decided && c->sl[k]) {
+        /* onto the surface exactly where it is one state (v = v_belt) */
+        double coef, gr[NGA];
+        int i = model_saxis(k, c->p, &coef);
+        if (i >= 0 && coef != 0.0) {
+            eval_surfaces(c, te, xa, gr);
+            xa[i] -= gr[k] / coef;
+        }
+        if (!st) st = record_event(r, te, k + NG_ALL, xb, xa);
+        return st;
+    }
+    /* the rates at the crossing decide where they are clear, else the side
+     * it crossed to */
+    if (!decided || c->m[k] == 0.0) slide_off(c, k, crossed_to);
+#if NG > 0
+    if (SKIND[k] == SK_DIODE) settle_diodes(c, te, xb, w->ff, k);
+#endif
+    if (!st) st = record_event(r, te, k, xb, xa);
+    follow_nested(c, te, xb);
+    /* the crossing changed the laws: a surface the state slides on or
+     * rests on (mode 0) is decided again under them, so that a state held
+     * on one surface leaves it when another surface's switch pushes it off
+     * (a blocking diode's inductor current when a switch closes) */
+    for (int j = 0; j < NG && !st; j++) {
+        if (j == k || SKIND[j] != SK_PLAIN
+            || !(c->sl[j] || (c->m[j] == 0.0 && c->m[NG + j] == 1.0)))
+            continue;
+        if (decide_surface(c, te, xb, j, w->ff)) {
+            (void)record_event(r, te, j, xb, xb);
+            st = ST_SLIDING;
+        }
+    }
+    return st;
+}
+
+/* A switching surface's event, by the surface's kind. *halted when the run stops here
+ * (failed). */
+static int surface_event(Ctx *c, Work *w, Step *s, int st, int *halted) {
+    int k = s->ev_k;
+    if (c->sl[k]) return slide_end(c, w, s, st);
+    if (SKIND[k] == SK_PLAY) return play_event(c, w, s, st);
+    if (SKIND[k] == SK_FLOOR) return floor_event(c, w, s, st, halted);
+    if (SKIND[k] == SK_GAP) return gap_event(c, w, s, st, halted);
+    return crossing(c, w, s, st);
+}
+
+/* Zeno: events piling up with shrinking gaps, or at gaps too small to be anything but
+ * chatter (a ball resting on the floor fires at every step); nonzero when the run is. */
+static int zeno(Zeno *z, double te, double min_step, double span) {
+    double gap = te - z->last_ev;
+    if (gap < z->last_gap * 0.999 || gap <= 100 * min_step || gap < ZENO_SPAN * span)
+        z->run++;
+    else z->run = 0;
+    z->last_gap = gap; z->last_ev = te;
+    return (z->run >= ZENO_RUN && gap < ZENO_SPAN * span) || z->run >= ZENO_MAX;
+}
+
+/* The instant of the step's event (s->te): the state there (xb before, xa after), the
+ * surface's event, the user events that fire with it, the run moved there. Nonzero when
+ * the run stops here (failed, or a terminal event). */
+static int event_instant(Ctx *c, Work *w, int method, Step *s, Zeno *z, double min_step,
+                         double span) {
+    Run *r = c->run;
+    int ev_k = s->ev_k;
+    double *xb = w->xb, *xa = w->xa, te = s->te;
+    if (s->theta >= 1.0) memcpy(xb, w->x, sizeof(double) * NX); else dense(w, method, s->theta, xb);
+    memcpy(xa, xb, sizeof(double) * NX);
+    double gb[NGA];
+    eval_events(c, te, xb, gb);
+    s->g_before = gb[ev_k];
+    int terminal = 0, halted = 0;
+    int st = record(c, te, xb);
+    if (ev_k < NG) st = surface_event(c, w, s, st, &halted);
+    if (halted) return 1;
+    /* The user events that fire at te: ev_k and every other one that has crossed by
+     * te as well (they coincide to the time resolution: a time event on a level
+     * crossing), each recorded, their resets applied in the order of the events
+     * (each sees the state the previous ones left). The one re-armed at the start
+     * of this step is not among the others: its g_old stands for a later time. */
+    for (int j = NG; j < NG_ALL && !st; j++) {
+        if (j != ev_k && (j == s->was_armed
+                          || !crossed(w->g_old[j], gb[j], c->run->ev_dir[j - NG])))
+            continue;
+        st = fire_user_event(c, w, j, te, xa, &terminal);
+    }
+    w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
+    if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(c, te, xa);
+    if (st) { fail(r, w, st); return 1; }
+    /* the bounces of a contact accumulate by design (impact() ends them at rest) */
+    if (!(ev_k < NG && SKIND[ev_k] == SK_GAP) && zeno(z, te, min_step, span)) {
+        fail(r, w, ST_ZENO); return 1;
+    }
+    if (terminal) { r->status = ST_TERMINAL; r->t_fail = te; return 1; }
+    return 0;
+}
+
+/* A step with no event: recorded, its end's event functions the next step's start.
+ * Nonzero when the run stops here (failed). */
+static int plain_step_end(Ctx *c, Work *w) {
+    int st = record(c, w->t, w->x);
+    if (st) { fail(c->run, w, st); return 1; }
+    memcpy(w->g_old, w->g_new, sizeof(w->g_old));
+    return 0;
+}
+
+/* A user event whose function an input's jump carries across 0 (u - 1/2 at a step of u
+ * from 0 to 1): it fires at the breakpoint, its left limit the step's end value, its right
+ * limit under the new segment's inputs. Nonzero when the run stops here (failed, or a
+ * terminal event). */
+static int breakpoint_events(Ctx *c, Work *w) {
+    Run *r = c->run;
+    double g_right[NGA];
+    int terminal_here = 0, st = ST_OK;
+    eval_events(c, w->t, w->x, g_right);
+    for (int j = NG; j < NG_ALL && !st; j++) {
+        if (!crossed(w->g_old[j], g_right[j], c->run->ev_dir[j - NG])) continue;
+        st = fire_user_event(c, w, j, w->t, w->x, &terminal_here);
+        if (!st && memcmp(w->probe, w->x, sizeof(double) * NX) != 0)
+            st = record(c, w->t, w->x);
+    }
+    if (st) { fail(r, w, st); return 1; }
+    if (terminal_here) { r->status = ST_TERMINAL; r->t_fail = w->t; return 1; }
+    return 0;
+}
+
+/* After an event or an input breakpoint: the modes re-read where the state or the inputs
+ * jumped, the integration restarted, and the event just handled re-armed (see rearm);
+ * ie: the next requested output time. Nonzero when the run stops here (failed). */
+static int after_jump(Ctx *c, Work *w, int method, const Step *s, int new_segment, long ie) {
+    Run *r = c->run;
+    int ev_k = s->ev_k, fired = s->fired, st = ST_OK;
+    int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
+    /* the modes are re-read where the state or the inputs jumped (a reset, an input
+     * breakpoint); a surface just crossed keeps the mode decided at the crossing */
+    if (moved || new_segment) {
+        st = modes_status(read_modes(c, w));
+        /* the point just recorded at this instant reports the right limits of the
+         * inputs (dynsim_signals): with the modes they select */
+        if (r->record_steps && r->n_rec > 0 && r->ts[r->n_rec - 1] == w->t)
+            mode_word(c, r->ms + (r->n_rec - 1) * NW * NG);
+        if (r->m_eval && ie > 0 && r->t_eval[ie - 1] == w->t)
+            mode_word(c, r->m_eval + (ie - 1) * NW * NG);
+    }
+    if (!st) st = restart_method(c, w, method);
+    if (st) { fail(r, w, st); return 1; }
+    int sliding_now = ev_k >= 0 && ev_k < NG
+                      && (c->sl[ev_k] || SKIND[ev_k] == SK_CONTACT);
+    double coef_ax;
+    int gap_ev = fired && ev_k < NG && SKIND[ev_k] == SK_GAP
+                 && model_saxis(ev_k, c->p, &coef_ax) >= 0;
+    if (gap_ev && !c->sl[SLINK[ev_k]]) {
+        /* after a bounce the gap (put exactly on the contact) opens at the rate
+         * the impact gave it: its next closing, however short the flight, is
+         * searched after a probe time well inside that flight */
+        double gr[NGA];
+        eval_surfaces(c, w->t, w->x, gr);
+        double d = fmin(1e-6 * fmax(w->h, 1e-12), 1e-3 * c->flight);
+        w->g_old[ev_k] = fmax(gr[ev_k] + gr[SLINK[ev_k]] * d, DBL_MIN);
+        w->armed_k = ev_k; w->armed_t = w->t + d;
+    } else if (fired && !gap_ev && !sliding_now
+        && rearm(c, w, ev_k, s->leave_side != 0.0 ? -s->leave_side : s->came_from,
+                 s->g_before, moved)
+        && ev_k < NG && s->leave_side == 0.0 && SKIND[ev_k] == SK_PLAIN) {
+        /* A switching surface crossed under the old mode, and under the new one
+         * the motion turns straight back although the rates at the crossing said
+         * otherwise (a grazing contact): decided again here, on the surface */
+        if (decide_surface(c, w->t, w->x, ev_k, w->ff) || !c->sl[ev_k]) {
+            fail(r, w, ST_SLIDING); return 1;
+        }
+        st = restart_method(c, w, method);
+        if (st) { fail(r, w, st); return 1; }
+        w->armed_k = -1;
+    }
+    return 0;
+}
+
+/* auto: the method hands over to the other when auto_decide says so. Nonzero when the run
+ * stops here (failed). */
+static int auto_step(Ctx *c, Work *w, int *method, int stiff) {
+    double h_next = w->h_abs;
+    int to = auto_decide(c->run, w, *method, stiff, &h_next);
+    if (to >= 0) {
+        int st = auto_switch(c, w, method, to, h_next);
+        if (st) { fail(c->run, w, st); return 1; }
+    }
+    return 0;
+}
+
+int dynsim_simulate(Run *r, double t0, double t1, double *x) {
+    r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0; r->n_samples = 0;
+    int automatic = r->method == M_AUTO;
+    int explicit_m = r->rtol <= AUTO_DOP853_RTOL ? M_DOP853 : M_RK45;
+    int method = automatic ? explicit_m : r->method;
+    r->method_used = method;
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w || (automatic && record_switch(r, t0, method))) {
+        free(w);
+        r->status = ST_NOMEM;
+        if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
+        return r->status;
+    }
+    init_work(r, w, t0, x, automatic, explicit_m);
+    Ctx *c = &w->c;
+    long ib = 0, ie = 0;
+    next_sample(c, t0);
+    enter_segment(c, r, &ib, t0, t1);
+    int st = start_state(c, w, t0);
     while (ie < r->n_eval && r->t_eval[ie] <= t0) {
         memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
         if (r->m_eval) mode_word(c, r->m_eval + ie * NW * NG);
@@ -1973,277 +2351,38 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     r->n_eval_done = ie;
     r->t_now = w->t;
     if (!st) st = record(c, w->t, w->x);
-    if (!st) st = restart(c, w);
-    if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
+    if (!st) st = restart_method(c, w, method);
     if (st) { fail(r, w, st); free(w); return r->status; }
     /* Hairer's rule over the whole span: the first step is cut at the segment's end, and
      * the controller keeps the uncut size for the next */
     w->h_abs = initial_step(c, w, METHODS[method].error_order, t1 - t0);
     if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
-    long zeno_run = 0; double last_ev = -INFINITY, last_gap = INFINITY;
+    Zeno z = {0, -INFINITY, INFINITY};
     while (w->t < t1) {
         if (r->stop && *r->stop) { fail(r, w, ST_INTERRUPTED); break; }
         /* the steps the sample instants end do not count against the budget */
         if (r->nsteps >= r->max_steps + r->n_samples) { fail(r, w, ST_MAX_STEPS); break; }
         double min_step = 10 * fabs(nextafter(w->t, INFINITY) - w->t);
-        if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
-        int stiff = 0;
-        if (c->seg_end - w->t < min_step) st = tiny_step(c, w, c->seg_end);
-        else if (method == M_RADAU) st = radau_step(c, w, c->seg_end, min_step);
-        else if (method == M_RK45) st = rk_accept_step(c, w, M_RK45, c->seg_end, min_step, automatic ? &stiff : NULL);
-        else st = rk_accept_step(c, w, M_DOP853, c->seg_end, min_step, automatic ? &stiff : NULL);
-        if (st) { fail(r, w, st); break; }
-        r->nsteps++;
-        r->t_now = w->t;
-        int ev_k = -1; double theta = -1.0, came_from = 0.0, g_before = 0.0, leave_side = 0.0;
-        if (NG_ALL > 0) {
-            eval_events(c, w->t, w->x, w->g_new);
-            if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
-            theta = locate(c, w, method, &ev_k, &came_from);
-        }
-        int was_armed = w->armed_k;
-        w->armed_k = -1;
-        double t_end_step = ev_k >= 0 ? w->t_old + theta * w->h : w->t;
-        if (ev_k >= 0 && theta >= 1.0) t_end_step = w->t;
+        Step s = {.ev_k = -1, .theta = -1.0};
+        if (step_and_locate(c, w, method, automatic, min_step, &s)) break;
         /* dense output at requested times up to the end of this (possibly truncated) step */
-        if (ie < r->n_eval && r->t_eval[ie] <= t_end_step) {
-            if (method == M_DOP853) { st = dense8_prepare(c, w); if (st) { fail(r, w, st); break; } }
-            while (ie < r->n_eval && r->t_eval[ie] <= t_end_step) {
-                double th = (r->t_eval[ie] - w->t_old) / w->h;
-                if (r->t_eval[ie] == w->t) memcpy(r->x_eval + ie * NX, w->x, sizeof(double) * NX);
-                else dense(w, method, th, r->x_eval + ie * NX);
-                if (r->m_eval) mode_word(c, r->m_eval + ie * NW * NG);
-                ie++;
-            }
-        }
-        r->n_eval_done = ie;
-        int fired = ev_k >= 0;
-        if (fired) {
-            double *xb = w->xb, *xa = w->xa, te = t_end_step;
-            if (theta >= 1.0) memcpy(xb, w->x, sizeof(double) * NX); else dense(w, method, theta, xb);
-            memcpy(xa, xb, sizeof(double) * NX);
-            double gb[NGA];
-            eval_events(c, te, xb, gb);
-            g_before = gb[ev_k];
-            int terminal = 0;
-            st = record(c, te, xb);
-            if (ev_k < NG && c->sl[ev_k]) {
-                /* the end of a sliding motion (a friction contact breaking away): the side
-                 * whose law the weight reached, which now carries the state off */
-                if (SKIND[ev_k] == SK_CONTACT) leave_side = -1.0;  /* lift-off: free */
-                else if (slide_solve(c, te, xb, NULL) == ST_OK)
-                    leave_side = c->wgt[ev_k] > 0.5 ? 1.0 : -1.0;
-                else leave_side = 1.0;
-                slide_off(c, ev_k, leave_side);
-                double gr[NGA];
-                eval_surfaces(c, te, xb, gr);
-                g_before = gr[ev_k];  /* the surface itself again, for rearm */
-                if (!st) st = record_event(r, te, ev_k + NG_ALL + NG, xb, xa);
-            } else if (ev_k < NG && SKIND[ev_k] == SK_PLAY) {
-                /* the input takes up the gap (held -> engaged on that side), or turns while
-                 * engaged (-> held at the output it had) */
-                double gr[NGA];
-                eval_surfaces(c, te, xb, gr);
-                double xin = gr[SLINK[ev_k]], half = 0.5 * model_restitution(ev_k, c->p);
-                if (c->m[ev_k] == 0.0) c->m[ev_k] = xin - c->m[2 * NG + ev_k] > 0 ? 1.0 : -1.0;
-                else { c->m[2 * NG + ev_k] = xin - c->m[ev_k] * half; c->m[ev_k] = 0.0; }
-                if (!st) st = record_event(r, te, ev_k, xb, xa);
-            } else if (ev_k < NG && SKIND[ev_k] == SK_FLOOR) {
-                /* z reached n (going down: n - 1) or n + 1 (going up) */
-                double gr[NGA];
-                eval_surfaces(c, te, xb, gr);
-                double z = gr[SLINK[ev_k]], n = c->m[2 * NG + ev_k];
-                int down = fabs(z - n) < fabs(z - n - 1);
-                c->m[2 * NG + ev_k] = down ? n - 1 : n + 1;
-                if (!st) st = record_event(r, te, ev_k, xb, xa);
-                /* the new integer's law must carry z on across the edge; if it pushes it
-                 * straight back, both sides push z onto the integer (a sliding motion on a
-                 * quantizer's edge), which a held integer cannot follow: stop, named */
-                double zr = play_rate(c, te, xb, ev_k);
-                if (!st && (down ? zr > 0 : zr < 0)) {
-                    w->t = te; memcpy(w->x, xb, sizeof(double) * NX);
-                    fail(r, w, ST_SLIDING); break;
-                }
-            } else if (ev_k < NG && SKIND[ev_k] == SK_GAP) {
-                int rest = impact(c, te, xb, xa, ev_k, w->ff, w->probe);
-                /* the other gaps that close at the same instant (two balls dropped
-                 * together): their impacts too, each on the state the previous left */
-                for (int j = 0; j < NG && rest >= 0; j++) {
-                    if (j == ev_k || SKIND[j] != SK_GAP || c->sl[SLINK[j]]) continue;
-                    double gj[NGA];
-                    eval_surfaces(c, te, xa, gj);
-                    if (!(gj[j] <= 100 * gap_tolerance(c, te, xa, j, w->ff)) || !(gj[SLINK[j]] < 0))
-                        continue;
-                    memcpy(w->yy, xa, sizeof(double) * NX);
-                    int rj = impact(c, te, w->yy, xa, j, w->ff, w->probe);
-                    if (rj < 0) { rest = rj; break; }
-                    if (!st) st = record_event(r, te, j, w->yy, xa);
-                    if (!st && rj) st = record_event(r, c->rest_at, SLINK[j] + NG_ALL, xa, xa);
-                }
-                if (rest < 0) {
-                    (void)record_event(r, te, ev_k, xb, xb);
-                    w->t = te; memcpy(w->x, xb, sizeof(double) * NX);  /* at the impact */
-                    fail(r, w, rest); break;
-                }
-                if (!st) st = record_event(r, te, ev_k, xb, xa);
-                /* listed at the accumulation time of the bounces below the tolerance, which
-                 * the run spends at rest (their heights are within its error) */
-                if (!st && rest) st = record_event(r, c->rest_at, SLINK[ev_k] + NG_ALL, xa, xa);
-            } else if (ev_k < NG) {
-                /* a crossing: the side the surface went to (a departure from mode 0: away
-                 * from came_from), unless both sides' laws push the state back onto the
-                 * surface, where it slides (decide_surface) */
-                /* the side of the crossing from the located root (g_new is the end of a
-                 * step that may cross several times) */
-                double crossed_to = -came_from;
-                int decided = SKIND[ev_k] == SK_PLAIN
-                              && decide_surface(c, te, xb, ev_k, w->ff) == 0;
-                if (HELD_MODE(ev_k)) crossed_to = -c->m[ev_k];
-                if (decided && c->sl[ev_k]) {
-                    /* onto the surface exactly where it is one state (v = v_belt) */
-                    double coef, gr[NGA];
-                    int i = model_saxis(ev_k, c->p, &coef);
-                    if (i >= 0 && coef != 0.0) {
-                        eval_surfaces(c, te, xa, gr);
-                        xa[i] -= gr[ev_k] / coef;
-                    }
-                    if (!st) st = record_event(r, te, ev_k + NG_ALL, xb, xa);
-                } else {
-                    /* the rates at the crossing decide where they are clear, else the side
-                     * it crossed to */
-                    if (!decided || c->m[ev_k] == 0.0) slide_off(c, ev_k, crossed_to);
-#if NG > 0
-                    if (SKIND[ev_k] == SK_DIODE) settle_diodes(c, te, xb, w->ff, ev_k);
-#endif
-                    if (!st) st = record_event(r, te, ev_k, xb, xa);
-                    follow_nested(c, te, xb);
-                    /* the crossing changed the laws: a surface the state slides on or
-                     * rests on (mode 0) is decided again under them, so that a state held
-                     * on one surface leaves it when another surface's switch pushes it off
-                     * (a blocking diode's inductor current when a switch closes) */
-                    for (int j = 0; j < NG && !st; j++) {
-                        if (j == ev_k || SKIND[j] != SK_PLAIN
-                            || !(c->sl[j] || (c->m[j] == 0.0 && c->m[NG + j] == 1.0)))
-                            continue;
-                        if (decide_surface(c, te, xb, j, w->ff)) {
-                            (void)record_event(r, te, j, xb, xb);
-                            st = ST_SLIDING;
-                        }
-                    }
-                }
-            }
-            /* The user events that fire at te: ev_k and every other one that has crossed by
-             * te as well (they coincide to the time resolution: a time event on a level
-             * crossing), each recorded, their resets applied in the order of the events
-             * (each sees the state the previous ones left). The one re-armed at the start
-             * of this step is not among the others: its g_old stands for a later time. */
-            for (int j = NG; j < NG_ALL && !st; j++) {
-                if (j != ev_k && (j == was_armed
-                                  || !crossed(w->g_old[j], gb[j], c->run->ev_dir[j - NG])))
-                    continue;
-                st = fire_user_event(c, w, j, te, xa, &terminal);
-            }
-            w->t = te; memcpy(w->x, xa, sizeof(double) * NX);
-            if (!st && memcmp(xa, xb, sizeof(double) * NX) != 0) st = record(c, te, xa);
-            if (st) { fail(r, w, st); break; }
-            /* Zeno: events piling up with shrinking gaps, or at gaps too small to be
-             * anything but chatter (a ball resting on the floor fires at every step) */
-            /* the bounces of a contact accumulate by design (impact() ends them at rest) */
-            if (!(ev_k < NG && SKIND[ev_k] == SK_GAP)) {
-                double gap = te - last_ev;
-                if (gap < last_gap * 0.999 || gap <= 100 * min_step || gap < ZENO_SPAN * (t1 - t0))
-                    zeno_run++;
-                else zeno_run = 0;
-                last_gap = gap; last_ev = te;
-                if ((zeno_run >= ZENO_RUN && gap < ZENO_SPAN * (t1 - t0)) || zeno_run >= ZENO_MAX) {
-                    fail(r, w, ST_ZENO); break;
-                }
-            }
-            if (terminal) { r->status = ST_TERMINAL; r->t_fail = te; break; }
-        } else {
-            st = record(c, w->t, w->x);
-            if (st) { fail(r, w, st); break; }
-            memcpy(w->g_old, w->g_new, sizeof(w->g_old));
-        }
+        if (dense_output(c, w, method, s.te, &ie)) break;
+        if (s.fired ? event_instant(c, w, method, &s, &z, min_step, t1 - t0)
+                    : plain_step_end(c, w))
+            break;
         /* an input breakpoint ends the segment: the next one starts with the inputs' right
          * limits (ts moves into it) */
         int new_segment = w->t >= c->seg_end && w->t < t1;
         int sampled = NSAMPLE > 0 && w->t >= c->sample_t && w->t < t1;
         if (sampled) next_sample(c, w->t);
         if (new_segment) enter_segment(c, r, &ib, w->t, t1);
-        if (new_segment && !fired && NG_ALL > NG) {
-            /* a user event whose function an input's jump carries across 0 (u - 1/2 at a
-             * step of u from 0 to 1): it fires at the breakpoint, its left limit the step's
-             * end value, its right limit under the new segment's inputs */
-            double g_right[NGA];
-            int terminal_here = 0;
-            eval_events(c, w->t, w->x, g_right);
-            for (int j = NG; j < NG_ALL && !st; j++) {
-                if (!crossed(w->g_old[j], g_right[j], c->run->ev_dir[j - NG])) continue;
-                st = fire_user_event(c, w, j, w->t, w->x, &terminal_here);
-                if (!st && memcmp(w->probe, w->x, sizeof(double) * NX) != 0)
-                    st = record(c, w->t, w->x);
-            }
-            if (st) { fail(r, w, st); break; }
-            if (terminal_here) { r->status = ST_TERMINAL; r->t_fail = w->t; break; }
-        }
+        if (new_segment && !s.fired && NG_ALL > NG && breakpoint_events(c, w)) break;
         if (sampled) {
             st = apply_sample(c, w);
             if (st) { fail(r, w, st); break; }
         }
-        if (fired || new_segment) {
-            int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
-            /* the modes are re-read where the state or the inputs jumped (a reset, an input
-             * breakpoint); a surface just crossed keeps the mode decided at the crossing */
-            if (moved || new_segment) {
-                st = modes_status(read_modes(c, w));
-                /* the point just recorded at this instant reports the right limits of the
-                 * inputs (dynsim_signals): with the modes they select */
-                if (r->record_steps && r->n_rec > 0 && r->ts[r->n_rec - 1] == w->t)
-                    mode_word(c, r->ms + (r->n_rec - 1) * NW * NG);
-                if (r->m_eval && ie > 0 && r->t_eval[ie - 1] == w->t)
-                    mode_word(c, r->m_eval + (ie - 1) * NW * NG);
-            }
-            if (!st) st = restart(c, w);
-            if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
-            if (st) { fail(r, w, st); break; }
-            int sliding_now = ev_k >= 0 && ev_k < NG
-                              && (c->sl[ev_k] || SKIND[ev_k] == SK_CONTACT);
-            double coef_ax;
-            int gap_ev = fired && ev_k < NG && SKIND[ev_k] == SK_GAP
-                         && model_saxis(ev_k, c->p, &coef_ax) >= 0;
-            if (gap_ev && !c->sl[SLINK[ev_k]]) {
-                /* after a bounce the gap (put exactly on the contact) opens at the rate
-                 * the impact gave it: its next closing, however short the flight, is
-                 * searched after a probe time well inside that flight */
-                double gr[NGA];
-                eval_surfaces(c, w->t, w->x, gr);
-                double d = fmin(1e-6 * fmax(w->h, 1e-12), 1e-3 * c->flight);
-                w->g_old[ev_k] = fmax(gr[ev_k] + gr[SLINK[ev_k]] * d, DBL_MIN);
-                w->armed_k = ev_k; w->armed_t = w->t + d;
-            } else if (fired && !gap_ev && !sliding_now
-                && rearm(c, w, ev_k, leave_side != 0.0 ? -leave_side : came_from, g_before, moved)
-                && ev_k < NG && leave_side == 0.0 && SKIND[ev_k] == SK_PLAIN) {
-                /* A switching surface crossed under the old mode, and under the new one
-                 * the motion turns straight back although the rates at the crossing said
-                 * otherwise (a grazing contact): decided again here, on the surface */
-                if (decide_surface(c, w->t, w->x, ev_k, w->ff) || !c->sl[ev_k]) {
-                    fail(r, w, ST_SLIDING); break;
-                }
-                st = restart(c, w);
-                if (!st && method == M_RADAU) { st = jacobian(c, w->t, w->x, w->f, w->J); w->current_jac = 1; }
-                if (st) { fail(r, w, st); break; }
-                w->armed_k = -1;
-            }
-        }
-        if (automatic && NX > 0) {
-            double h_next = w->h_abs;
-            int to = auto_decide(r, w, method, stiff, &h_next);
-            if (to >= 0) {
-                st = auto_switch(c, w, &method, to, h_next);
-                if (st) { fail(r, w, st); break; }
-            }
-        }
+        if ((s.fired || new_segment) && after_jump(c, w, method, &s, new_segment, ie)) break;
+        if (automatic && NX > 0 && auto_step(c, w, &method, s.stiff)) break;
     }
     if (r->status == ST_OK && w->t >= t1) end_events(c, w);
     memcpy(x, w->x, sizeof(double) * NX);
