@@ -32,8 +32,6 @@ PENDING: dict[tuple[str, str], tuple[int, int]] = {
     # form/, describe/, contract/, core/, control/, studies/
 
     # numeric/
-    ("numeric/codegen.py", ""): (0, 1557),
-    ("numeric/codegen.py", "_generate"): (97, 254),
 }
 
 
