@@ -2,9 +2,9 @@
 800 lines, no function over 120 lines or of cyclomatic complexity above 30, measured by
 radon (the dev extra) on the package's source.
 
-The ones still over a limit are listed in PENDING with their measure today; the list only
-shrinks. A module or function that goes over a limit, a listed one that grows, and a listed
-one that no longer exceeds (take it off the list) all fail here.
+PENDING lists any still over a limit with its measure (none today); the list only shrinks.
+A module or function that goes over a limit, a listed one that grows, and a listed one
+that no longer exceeds (take it off the list) all fail here.
 """
 
 from __future__ import annotations
@@ -20,19 +20,9 @@ MAX_MODULE_LINES = 800
 MAX_FUNCTION_LINES = 120
 MAX_COMPLEXITY = 30
 
-#: (module, function or "" for the module itself) -> (complexity, lines) today; each is a
-#: defect of issue 25 item 2 still open. The groups are kept apart by blank lines.
-PENDING: dict[tuple[str, str], tuple[int, int]] = {
-    # analysis/equilibrium.py
-
-    # analysis: linear, describing, linearize
-
-    # run/, files/
-
-    # form/, describe/, contract/, core/, control/, studies/
-
-    # numeric/
-}
+#: (module, function or "" for the module itself) -> (complexity, lines) of those still over
+#: a limit: none since issue 25 item 2 (a new one is split, not listed)
+PENDING: dict[tuple[str, str], tuple[int, int]] = {}
 
 
 def measures() -> dict[tuple[str, str], tuple[int, int]]:
