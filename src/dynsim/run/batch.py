@@ -21,7 +21,7 @@ from ..numeric import build, codegen
 from ..numeric.status import Status
 from .compiled import _NW, _breaks, _callback, _cb_ptr, _ptr, _run_struct
 from .interruption import _interruptibly
-from .options import Options, _options
+from .options import Options
 from .values import (
     _batch_size,
     _check_conditions,
@@ -31,12 +31,9 @@ from .values import (
 )
 
 
-def _batch_options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
-                   max_step, workers) -> Options:
-    """The options of a batch: a single run's, with t_eval of 201 points by default (the
-    members share it), and ``workers`` a positive whole number or None."""
-    opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
-                    max_step)
+def _batch_options(opts: Options, workers) -> Options:
+    """The options of a batch: a single run's (validated), with t_eval of 201 points by
+    default (the members share it), and ``workers`` a positive whole number or None."""
     if opts.t_eval is None:
         opts = replace(opts, t_eval=np.linspace(opts.t0, opts.t1, 201))
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)

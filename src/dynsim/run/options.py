@@ -10,7 +10,7 @@ import math
 import numbers
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -20,6 +20,45 @@ from ..numeric.integrators import Integrator
 
 #: rtol below this is raised to it, with a warning (SciPy's floor: 100 machine epsilons).
 RTOL_FLOOR = 100 * np.finfo(float).eps
+
+
+#: the defaults of every run option, stated once (simulate, simulate_batch, sensitivities)
+DEFAULT_RTOL = 1e-6
+DEFAULT_ATOL = 1e-9
+DEFAULT_MAX_STEPS = 1_000_000
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """A run's options as the user gives them (the keywords of ``simulate`` and
+    ``simulate_batch``), gathered once at the API's edge and carried whole: the rerun of a
+    run for its dense output, a run handed over to a batch and a batch member run alone
+    take them as they are, and :meth:`validated` is the :class:`Options` the compiled
+    loop reads (through the Run struct)."""
+
+    rtol: float = DEFAULT_RTOL
+    atol: object = DEFAULT_ATOL
+    method: object = "auto"
+    t_eval: object = None
+    max_steps: int = DEFAULT_MAX_STEPS
+    first_step: float | None = None
+    max_step: float | None = None
+    events: object = None
+    progress: object = None
+    step: float | None = None  # (the symplectic methods' fixed step; simulate only)
+
+    def keywords(self, batch: bool = False, **changes) -> dict:
+        """The settings as keywords of ``simulate`` (``batch``: of ``simulate_batch``,
+        which takes no step), with ``changes`` applied."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        if batch:
+            out.pop("step")
+        return {**out, **changes}
+
+    def validated(self, model, t_span) -> Options:
+        """The options checked in the user's terms (:func:`_options`)."""
+        return _options(model, t_span, self.rtol, self.atol, self.method, self.t_eval,
+                        self.max_steps, self.first_step, self.max_step)
 
 
 @dataclass(frozen=True)

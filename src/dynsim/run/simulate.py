@@ -59,8 +59,16 @@ from .compiled import (
 from .exact import EXACT, _exact_response
 from .failures import _finished, _fixed_failure, _run_failure
 from .interruption import _interruptibly
+from .options import (
+    DEFAULT_ATOL,
+    DEFAULT_MAX_STEPS,
+    DEFAULT_RTOL,
+    Options,
+    RunSettings,
+    _dicts,
+    _span,
+)
 from .options import RTOL_FLOOR as RTOL_FLOOR  # (read from here: studies, tests)
-from .options import Options, _dicts, _options, _span
 from .options import _atol as _atol  # (read from here: studies/sensitivity.py)
 from .records import _event_records, _run_stats, _warn_nonfinite_outputs
 from .symplectic import _fixed_step, _fixed_steps
@@ -358,9 +366,9 @@ class BatchTrajectory:
 
 # -------------------------------------------------------------------------------- run ----
 def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = None,
-             params: Mapping | None = None, rtol: float = 1e-6, atol=1e-9,
+             params: Mapping | None = None, rtol: float = DEFAULT_RTOL, atol=DEFAULT_ATOL,
              method: str = "auto", t_eval=None, events: Sequence[Event] | None = None,
-             max_steps: int = 1_000_000, first_step: float | None = None,
+             max_steps: int = DEFAULT_MAX_STEPS, first_step: float | None = None,
              max_step: float | None = None, progress: bool | Callable | None = None,
              step: float | None = None) -> Trajectory:
     """Integrate ``model`` from t0 to t_end (``t_span`` = t_end or (t0, t_end), finite).
@@ -398,10 +406,11 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     _dicts(model, x0, inputs, params)
     events = _events(model, events)
     # the same run again, with other output times (its dense output: Trajectory.dense)
-    rerun = functools.partial(
-        simulate, model, t_span, x0=x0, inputs=inputs, params=params, rtol=rtol, atol=atol,
-        method=method, events=events, max_steps=max_steps, first_step=first_step,
-        max_step=max_step, progress=False, step=step)
+    settings = RunSettings(rtol=rtol, atol=atol, method=method, t_eval=t_eval,
+                           max_steps=max_steps, first_step=first_step, max_step=max_step,
+                           events=events, progress=progress, step=step)
+    rerun = functools.partial(simulate, model, t_span, x0=x0, inputs=inputs, params=params,
+                              **settings.keywords(t_eval=None, progress=False))
     if isinstance(method, str) and method.lower() in EXACT:
         return _rerunnable(_simulate_exact(model, t_span, x0, inputs, params, t_eval, events,
                                            max_steps), rerun, t_eval)
@@ -413,16 +422,13 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
         raise ModelError("step= is the fixed step of the symplectic methods (method="
                          "'symplectic', 'gauss4', 'gauss6', 'verlet'); an adaptive method "
                          "takes first_step= and max_step=")
-    opts = _options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
-                    max_step)
+    opts = settings.validated(model, t_span)
     signals = _signals(model, inputs, (opts.t0, opts.t1))
     x_vals = _x0_values(model, x0)
     if any(np.ndim(v) for v in x_vals) or any(np.ndim(v) > 0
                                                for v in dict(params or {}).values()):
         return simulate_batch(model, t_span, x0=x0, inputs=inputs, params=params,
-                              t_eval=t_eval, rtol=rtol, atol=atol, method=method,
-                              max_steps=max_steps, first_step=first_step, max_step=max_step,
-                              events=events, progress=progress)
+                              **settings.keywords(batch=True))
     t_start = time.perf_counter()
     prep = _prepared(model, events, signals, jacobian=opts.method.uses_jacobian)
     p_vals = _params_values(model, params, prep)
@@ -478,7 +484,9 @@ def _simulate_fixed(model, t_span, x0, inputs, params, t_eval, events, max_steps
     No events, switching surfaces or input edges: the steps are uniform."""
     scheme, order, _ = integrators.SYMPLECTIC[name]
     h = _fixed_step(model, name, step, events)
-    opts = _options(model, t_span, 1e-6, atol, "RK45", t_eval, max_steps, None, None)
+    # (the loop's struct wants an adaptive method; the fixed steps ignore its tolerance)
+    opts = RunSettings(atol=atol, method="RK45", t_eval=t_eval,
+                       max_steps=max_steps).validated(model, t_span)
     signals = _signals(model, inputs, (opts.t0, opts.t1))
     prep = _prepared(model, [], signals, jacobian=False)
     breaks, n_steps = _fixed_steps(model, name, scheme, h, prep, signals, opts)
@@ -575,8 +583,8 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
 
 
 def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = None,
-                   params: Mapping | None = None, t_eval=None, rtol: float = 1e-6,
-                   atol=1e-9, method: str = "auto", max_steps: int = 1_000_000,
+                   params: Mapping | None = None, t_eval=None, rtol: float = DEFAULT_RTOL,
+                   atol=DEFAULT_ATOL, method: str = "auto", max_steps: int = DEFAULT_MAX_STEPS,
                    first_step: float | None = None, max_step: float | None = None,
                    workers: int | None = None, events: Sequence[Event] | None = None,
                    progress: bool | Callable | None = None) -> BatchTrajectory:
@@ -600,8 +608,10 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
     if isinstance(method, str) and method.lower() in EXACT:
         raise ModelError("method='expm' runs one model at a time: give numbers in x0 and "
                          "params, or use method='auto' for a batch")
-    opts = _batch_options(model, t_span, rtol, atol, method, t_eval, max_steps, first_step,
-                          max_step, workers)
+    settings = RunSettings(rtol=rtol, atol=atol, method=method, t_eval=t_eval,
+                           max_steps=max_steps, first_step=first_step, max_step=max_step,
+                           events=events)
+    opts = _batch_options(settings.validated(model, t_span), workers)
     signals = _signals(model, inputs, (opts.t0, opts.t1))
     prep = _prepared(model, events, signals, jacobian=opts.method.uses_jacobian)
     X, P = _member_arrays(model, prep, x0, params, opts)
@@ -619,10 +629,8 @@ def simulate_batch(model, t_span, x0: Mapping | None = None, inputs: Mapping | N
                              ran.ys[:, :, :ny], model.output_names, ran.us[:, :, :nu],
                              [u.name for u in model.inputs], summaries, stats, messages)
     # a member alone, for its dense output (BatchTrajectory.member)
-    result._rerun_member = functools.partial(
-        simulate, model, t_span, inputs=inputs, rtol=rtol, atol=atol, method=method,
-        events=events, max_steps=max_steps, first_step=first_step, max_step=max_step,
-        progress=False)
+    result._rerun_member = functools.partial(simulate, model, t_span, inputs=inputs,
+                                             **settings.keywords(t_eval=None, progress=False))
     result._member_values = (None if x0 is None else dict(x0),
                              None if params is None else dict(params))
     _raise_for_members(result, codes, ran.interrupted)

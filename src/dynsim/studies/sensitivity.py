@@ -42,6 +42,7 @@ from ..contract.model import key_name
 from ..core.errors import ModelError
 from ..core.printing import text
 from ..form.statespace import StateSpace
+from ..run.options import DEFAULT_ATOL, DEFAULT_RTOL
 from ..run.simulate import RTOL_FLOOR, _atol
 
 
@@ -297,7 +298,8 @@ def _wrt_key(w) -> str:
 
 def sensitivities(model: StateSpace, t_span, wrt, x0: Mapping | None = None,
                   inputs: Mapping | None = None, params: Mapping | None = None,
-                  error_control: bool = False, rtol: float = 1e-6, atol=1e-9,
+                  error_control: bool = False, rtol: float = DEFAULT_RTOL,
+                  atol=DEFAULT_ATOL,
                   **options) -> Sensitivities:
     """Simulate ``model`` with the sensitivities of its states and outputs to ``wrt``
     (parameters, and initial values as "x0:<state>"); options as for simulate.
