@@ -33,7 +33,7 @@ from ..core.algebra import NeedsSymPy, SymbolTable, display_name, on_best_backen
 from ..core.errors import ModelError, ModelWarning
 from ..core.printing import Printable, derivation_latex, derivation_text, latex, latex_name, text
 from ..core.progress import stage
-from ..core.sampling import check_inertia, evaluate, random_point
+from ..core.random_checks import check_inertia, evaluate, random_point
 from ..core.sparse import SparseRows, nonzero
 from ..core.symbols import Multiplier, is_coordinate, t
 from ..form.equations import Constraints, EquationsOfMotion

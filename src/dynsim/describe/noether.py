@@ -12,7 +12,7 @@ from sympy.polys.matrices import DomainMatrix
 
 from ..core.algebra import display_name
 from ..core.printing import text
-from ..core.sampling import evaluate, random_point
+from ..core.random_checks import evaluate, random_point
 
 
 def conserved_quantities(lagrangian) -> dict[str, sp.Expr]:

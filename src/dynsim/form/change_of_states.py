@@ -14,7 +14,7 @@ import sympy as sp
 from ..contract.model import state_name
 from ..core.errors import ModelError
 from ..core.printing import text
-from ..core.sampling import RANDOM_TRIES, evaluate, inconclusive
+from ..core.random_checks import RANDOM_TRIES, evaluate, inconclusive
 from ..core.symbols import t
 
 
@@ -254,7 +254,7 @@ def _new_events(events, atoms, state_names, X, to_X, Z, H, rewrite, back) -> lis
 def _sample(exprs, symbols, seed: int) -> np.ndarray | None:
     """Floats of SymPy expressions at a random point of their symbols (states, the
     ``_x`` Dummies, of either sign), or None where they do not evaluate there
-    (sampling.evaluate decides)."""
+    (random_checks.evaluate decides)."""
     rng = np.random.default_rng(1000 + seed)
     point = {x: sp.Float(rng.uniform(0.5, 2.0) * rng.choice([-1, 1]) if x.name.startswith(
         "_x") else rng.uniform(0.5, 2.0)) for x in symbols}

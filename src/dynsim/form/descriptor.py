@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from ..core.algebra import SymbolTable, display_name
 from ..core.errors import ModelError
-from ..core.sampling import inertial_coordinates
+from ..core.random_checks import inertial_coordinates
 from ..core.sparse import SparseRows, nonzero
 from ..core.symbols import t
 

@@ -26,7 +26,7 @@ from ..core.algebra import SymbolTable, display_name
 from ..core.errors import ModelError
 from ..core.printing import Printable, equations_latex, equations_text, text
 from ..core.progress import stage
-from ..core.sampling import RANDOM_TRIES, inconclusive, shared_point, surface_points
+from ..core.random_checks import RANDOM_TRIES, inconclusive, shared_point, surface_points
 from ..core.sparse import SparseRows
 from ..core.symbols import is_coordinate, t
 from .reduction import VelocityReduction
@@ -217,7 +217,7 @@ class EquationsOfMotion(Printable):
         nothing, and the answer is decided otherwise: True when the symbolic difference of
         the state derivatives simplifies to zero; False at a point where they differ, the
         random ones or points on both sides of each switching surface (see
-        :func:`dynsim.core.sampling.surface_points`); else the check raises "inconclusive".
+        :func:`dynsim.core.random_checks.surface_points`); else the check raises "inconclusive".
         """
         names = sorted(map(display_name, self.coordinates))
         if names != sorted(map(display_name, other.coordinates)):

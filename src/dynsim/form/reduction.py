@@ -37,7 +37,7 @@ from ..contract.model import state_name
 from ..core.algebra import SymbolTable, display_name
 from ..core.errors import ModelError, ModelWarning
 from ..core.printing import text
-from ..core.sampling import RANDOM_TRIES, evaluate, random_point
+from ..core.random_checks import RANDOM_TRIES, evaluate, random_point
 from ..core.sparse import SparseRows, nonzero
 from ..core.symbols import t
 from .statespace import StateSpace

@@ -30,7 +30,7 @@ from ..core.algebra import SymbolTable, display_name, on_best_backend, refuse_no
 from ..core.errors import ModelError
 from ..core.events import Event
 from ..core.printing import Printable, latex, latex_name, text
-from ..core.sampling import RANDOM_TRIES, evaluate, inconclusive, random_point
+from ..core.random_checks import RANDOM_TRIES, evaluate, inconclusive, random_point
 from ..core.sparse import SparseRows, nonzero
 from ..core.symbols import Input, conditions_on, is_coordinate, require, t
 from ..run import simulate as _simulate
