@@ -57,6 +57,7 @@ test-slow: $(VENV)/.installed-dev
 
 bench: $(VENV)/.installed-dev
 	$(PY) -m pip install -q -e ".[dev,control,bench]"
+	$(PY) benchmarks/bench_import.py
 	$(PY) benchmarks/bench_derive.py
 	$(PY) benchmarks/bench_linearize.py
 	$(PY) benchmarks/bench_simulate.py

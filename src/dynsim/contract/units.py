@@ -5,7 +5,7 @@ symbolic: every term of an equation is a product of symbols whose dimensions com
 SymPy's own dimension algebra (the SI dimension system's ``get_dimensional_dependencies``),
 with no new dependency and no numbers involved; pint works on numeric quantities. A unit
 is written as text ("kg", "N*m*s", "m/s**2") and read by the model files' whitelist
-parser over the names of :data:`UNITS`.
+parser over the names of :func:`_si`'s ``units``.
 
 The check (:func:`check_units`): each symbol gets the dimension of its unit (a coordinate
 q(t) that of q, its n-th time derivative that over time^n; numbers and angles in rad are
@@ -17,26 +17,44 @@ dimension of the first. A term that does not is named with its equation's coordi
 from __future__ import annotations
 
 import ast
+import functools
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
-from sympy.physics import units as u
-from sympy.physics.units.systems.si import SI, dimsys_SI
 
 from ..core.errors import ModelError
 from ..core.expressions import ExpressionError, parse
 from ..core.printing import text
 from ..core.symbols import t
 
-UNITS = {name: getattr(u, name) for name in (
-    "m", "kg", "s", "A", "K", "mol", "cd", "rad", "deg", "N", "J", "W", "Pa", "V", "ohm",
-    "H", "F", "C", "T", "Wb", "Hz", "g", "mm", "cm", "km", "ms", "us", "ns", "minute",
-    "hour", "kW", "mW", "kPa", "bar", "liter", "degree", "percent") if hasattr(u, name)}
-UNITS.update({"Nm": u.N * u.m, "sec": u.s, "mA": u.A / 1000, "kV": 1000 * u.V,
-              "mV": u.V / 1000, "kN": 1000 * u.N, "mH": u.H / 1000, "uF": u.F / 10**6,
-              "nF": u.F / 10**9, "rpm": 2 * sp.pi * u.rad / u.minute})
+
+@functools.cache
+def _si() -> SimpleNamespace:
+    """sympy.physics.units and its SI system, imported on first use (a fifth of a second:
+    a model without units never pays it); ``units`` are the unit names a text may use."""
+    from sympy.physics import units as u
+    from sympy.physics.units.systems.si import SI, dimsys_SI
+
+    names = {name: getattr(u, name) for name in (
+        "m", "kg", "s", "A", "K", "mol", "cd", "rad", "deg", "N", "J", "W", "Pa", "V", "ohm",
+        "H", "F", "C", "T", "Wb", "Hz", "g", "mm", "cm", "km", "ms", "us", "ns", "minute",
+        "hour", "kW", "mW", "kPa", "bar", "liter", "degree", "percent") if hasattr(u, name)}
+    names.update({"Nm": u.N * u.m, "sec": u.s, "mA": u.A / 1000, "kV": 1000 * u.V,
+                  "mV": u.V / 1000, "kN": 1000 * u.N, "mH": u.H / 1000, "uF": u.F / 10**6,
+                  "nF": u.F / 10**9, "rpm": 2 * sp.pi * u.rad / u.minute})
+    return SimpleNamespace(u=u, SI=SI, dimsys=dimsys_SI, units=names,
+                           base=[u.m, u.kg, u.s, u.A, u.K, u.mol, u.cd, u.rad])  # (radians)
+
+
+def _has_quantity(value) -> bool:
+    """``value`` holds a sympy.physics.units quantity (none can before that module is
+    imported: then it is not asked for)."""
+    return (isinstance(value, sp.Expr) and "sympy.physics.units" in sys.modules
+            and bool(value.atoms(_si().u.Quantity)))
 
 
 def unit(text_or_unit, where=None):
@@ -48,14 +66,14 @@ def unit(text_or_unit, where=None):
         return sp.S.One
     text_ = str(text_or_unit)
     try:
-        return parse(text_, UNITS, where)
+        return parse(text_, _si().units, where)
     except ExpressionError:
-        unknown = sorted(_plain_names(text_) - set(UNITS))
+        unknown = sorted(_plain_names(text_) - set(_si().units))
         if not unknown:
             raise
     spot = f"{where.at()}: " if where is not None else ""
     raise ModelError(f"{spot}unknown unit {unknown[0]} (in {text_!r}); the units are "
-                     f"{', '.join(sorted(UNITS, key=str.lower))}, combined with * / **")
+                     f"{', '.join(sorted(_si().units, key=str.lower))}, combined with * / **")
 
 
 def _plain_names(text_: str) -> set[str]:
@@ -71,25 +89,24 @@ def _plain_names(text_: str) -> set[str]:
 def dimension(unit_expr) -> dict:
     """The SI dimensional dependencies of a unit ({mass: 1, length: 2, time: -2})."""
     expr = sp.sympify(unit_expr)
-    dims = expr.subs({q: SI.get_quantity_dimension(q) for q in expr.atoms(u.Quantity)})
+    si = _si()
+    dims = expr.subs({q: si.SI.get_quantity_dimension(q) for q in expr.atoms(si.u.Quantity)})
     try:
-        return dict(dimsys_SI.get_dimensional_dependencies(dims))
+        return dict(si.dimsys.get_dimensional_dependencies(dims))
     except (TypeError, ValueError) as exc:
         raise ModelError(f"the unit {expr} has no dimension: {exc}") from None
-
-
-_SI_BASE = [u.m, u.kg, u.s, u.A, u.K, u.mol, u.cd, u.rad]  # (angles in radians)
 
 
 def si_magnitude(value):
     """The number a value with units stands for in SI base units (50 cm -> 0.5, 3 km/h ->
     0.8333...), the units the equations are taken in; a plain value is returned as it is.
     A value whose units do not reduce to base units (an unknown quantity) is an error."""
-    if not (isinstance(value, sp.Expr) and value.atoms(u.Quantity)):
+    if not _has_quantity(value):
         return value
-    converted = u.convert_to(value, _SI_BASE)
-    magnitude = converted.subs({b: 1 for b in _SI_BASE})
-    if magnitude.atoms(u.Quantity) or not magnitude.is_number:
+    si = _si()
+    converted = si.u.convert_to(value, si.base)
+    magnitude = converted.subs({b: 1 for b in si.base})
+    if magnitude.atoms(si.u.Quantity) or not magnitude.is_number:
         raise ModelError(f"the value {value} does not reduce to SI base units")
     return float(magnitude)
 
@@ -184,7 +201,7 @@ def _key(dims: dict) -> tuple:
 
 
 def _time():
-    return u.time
+    return _si().u.time
 
 
 def _mul(a: dict, b: dict) -> dict:
@@ -341,9 +358,9 @@ def _expression_unit(expr, declared: Mapping[str, str]) -> str:
 def check_value(what: str, value, declared: str | None) -> None:
     """A value given with units (``10 * units.cm``) must have the dimension of the unit its
     name is declared in; a plain number is taken in that unit's SI base units."""
-    if not declared or not (isinstance(value, sp.Expr) and value.atoms(u.Quantity)):
+    if not declared or not _has_quantity(value):
         return
-    have = value.subs({s: 1 for s in value.free_symbols - value.atoms(u.Quantity)})
+    have = value.subs({s: 1 for s in value.free_symbols - value.atoms(_si().u.Quantity)})
     if _key(dimension(have)) != _key(dimension(unit(declared))):
         raise ModelError(f"{what} is {value}, which is {_show(dimension(have))}, but it is "
                          f"declared in {declared} ({_show(dimension(unit(declared)))}): give "
