@@ -61,6 +61,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_derive.py
 	$(PY) benchmarks/bench_linearize.py
 	$(PY) benchmarks/bench_simulate.py
+	$(PY) benchmarks/bench_overhead.py
 	$(PY) benchmarks/bench_stiff.py
 	$(PY) benchmarks/bench_auto.py
 	$(PY) benchmarks/bench_hybrid.py

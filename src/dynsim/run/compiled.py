@@ -133,34 +133,46 @@ def _watching_step(code, signals: dict, opts: Options) -> float:
 
 def _run_struct(prep, model, events, opts: Options, p, sp_arr, cb, m_id, te, breaks, record,
                 signals: dict | None = None):
-    nx = len(model.states)
-    ev_dir = np.array([ev.direction for ev in events] or [0], dtype=np.int32)
-    ev_term = np.array([int(ev.terminal) for ev in events] or [0], dtype=np.int32)
-    x_fail = np.zeros(max(nx, 1))
+    """The loop's Run struct and the arrays it points into (``keep``: alive while it runs).
+    The run's own arrays (the failure state, the states and modes at t_eval, the stop
+    flag, the events' directions) are views of one buffer, so that a short run pays one
+    allocation and one address look-up for them."""
+    nx, ng = len(model.states), prep.code.ng
     n_eval = 0 if te is None else te.size
-    x_eval = np.zeros((max(n_eval, 1), max(nx, 1)))
-    ng = prep.code.ng
-    m_eval = np.zeros((max(n_eval, 1), max(_NW * ng, 1)))
+    sizes = [max(nx, 1), max(n_eval, 1) * max(nx, 1), max(n_eval, 1) * max(_NW * ng, 1)]
+    nev = max(len(events), 1)
+    # doubles first, then the int32 flags (stop, directions, terminal): all aligned
+    n_int = 1 + 2 * nev
+    buf = np.zeros(sum(sizes) + (n_int + 1) // 2)
+    base = _ptr(buf)
+    x_fail = buf[:sizes[0]]
+    x_eval = buf[sizes[0]:sizes[0] + sizes[1]].reshape(max(n_eval, 1), max(nx, 1))
+    m_eval = buf[sizes[0] + sizes[1]:sum(sizes)].reshape(max(n_eval, 1), max(_NW * ng, 1))
+    ints = buf[sum(sizes):].view(np.int32)[:n_int]
+    stop, ev_dir, ev_term = ints[:1], ints[1:1 + nev], ints[1 + nev:]
+    for k, ev in enumerate(events):
+        ev_dir[k], ev_term[k] = ev.direction, int(ev.terminal)
+    at = {"x_eval": base + 8 * sizes[0], "m_eval": base + 8 * (sizes[0] + sizes[1]),
+          "ints": base + 8 * sum(sizes)}
     te_arr = te if te is not None and te.size else np.zeros(1)
-    stop = np.zeros(1, dtype=np.intc)
     run = build.Run()
     run.method = m_id
-    run.rtol, run.atol = opts.rtol, opts.atol.ctypes.data
+    run.rtol, run.atol = opts.rtol, _ptr(opts.atol)
     run.h0 = opts.first_step or 0.0
     run.hmax = _watching_step(prep.code, signals or {}, opts)
     run.max_steps = opts.max_steps
-    run.t_eval, run.n_eval, run.x_eval = te_arr.ctypes.data, n_eval, x_eval.ctypes.data
-    run.breaks = breaks.ctypes.data
+    run.t_eval, run.n_eval, run.x_eval = _ptr(te_arr), n_eval, at["x_eval"]
+    run.breaks = _ptr(breaks)
     run.n_breaks = int(np.sum(np.isfinite(breaks)))
-    run.p, run.sp = p.ctypes.data, sp_arr.ctypes.data
+    run.p, run.sp = _ptr(p), _ptr(sp_arr)
     run.cb = _cb_ptr(cb)
-    run.ev_dir, run.ev_terminal = ev_dir.ctypes.data, ev_term.ctypes.data
+    run.ev_dir, run.ev_terminal = at["ints"] + 4, at["ints"] + 4 * (1 + nev)
     run.record_steps = int(record)
-    run.x_fail = x_fail.ctypes.data
-    run.stop = stop.ctypes.data
-    run.m_eval = m_eval.ctypes.data if ng and n_eval else None
+    run.x_fail = base
+    run.stop = at["ints"]
+    run.m_eval = at["m_eval"] if ng and n_eval else None
     keep = dict(breaks=breaks, ev_dir=ev_dir, ev_term=ev_term, x_fail=x_fail, x_eval=x_eval,
-                m_eval=m_eval,
+                m_eval=m_eval, buffer=buf,
                 te=te_arr, p=p, sp=sp_arr, cb=cb, atol=opts.atol, stop=stop)
     return run, keep
 

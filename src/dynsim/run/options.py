@@ -56,9 +56,40 @@ class RunSettings:
         return {**out, **changes}
 
     def validated(self, model, t_span) -> Options:
-        """The options checked in the user's terms (:func:`_options`)."""
-        return _options(model, t_span, self.rtol, self.atol, self.method, self.t_eval,
+        """The options checked in the user's terms (:func:`_options`), once per model and
+        option set: a run repeated with the same plain options (numbers and names, no
+        t_eval array) reuses the Options its first call validated (issue 26 item 3)."""
+        key = _plain_key(t_span, self.rtol, self.atol, self.method, self.t_eval,
+                         self.max_steps, self.first_step, self.max_step)
+        memo = model.cache.setdefault("validated options", {})
+        if key is not None and key in memo:
+            return memo[key]
+        opts = _options(model, t_span, self.rtol, self.atol, self.method, self.t_eval,
                         self.max_steps, self.first_step, self.max_step)
+        # (a raised rtol warns on every call; the memo stays small)
+        if key is not None and opts.rtol == self.rtol and len(memo) < _VALIDATED_SETS:
+            memo[key] = opts
+        return opts
+
+
+#: option sets whose Options a model keeps (in its contract's cache), validated once
+_VALIDATED_SETS = 64
+_PLAIN = (int, float, str, type(None))
+
+
+def _plain_key(*values) -> tuple | None:
+    """The options as a key when every one is a plain number, name or None (a pair for
+    t_span), each with its type (1 and True and 1.0 validate differently); None otherwise
+    (arrays, dicts and sequences are validated on every call)."""
+    key = []
+    for v in values:
+        if type(v) is tuple and len(v) == 2 and all(type(a) in _PLAIN for a in v):
+            key.append((tuple, tuple(type(a) for a in v), v))
+        elif type(v) in _PLAIN:
+            key.append((type(v), v.hex() if type(v) is float else v))
+        else:
+            return None
+    return tuple(key)
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ every member), and a batch's size.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import sympy as sp
@@ -126,7 +127,48 @@ def _member(b: int | None) -> str:
 
 def _params_values(model, params, prepared) -> dict:
     """Parameter name -> value (a float, or a 1-D array for a batch), checked; unknown or missing
-    names, non-numbers, NaN or infinity and assumption violations are errors."""
+    names, non-numbers, NaN or infinity and assumption violations are errors. Plain numbers
+    checked once for a model are not checked again (issue 26 item 3: a run repeated with the
+    same values)."""
+    key = _plain_params(params, prepared)
+    memo = model.cache.setdefault("checked params", {})
+    if key is not None and key in memo:
+        return dict(memo[key])
+    out = _checked_params(model, params, prepared)
+    if key is not None and len(memo) < _CHECKED_SETS:
+        memo[key] = dict(out)
+    return out
+
+
+#: parameter sets a model keeps (in its contract's cache) as checked
+_CHECKED_SETS = 256
+
+
+def _plain_params(params, prepared) -> tuple | None:
+    """The parameters as a key when every value is a plain float or int (each with its
+    type, a float by its exact bits), with the names the compiled model asks for; None
+    otherwise (arrays, expressions with units: checked on every call)."""
+    if params is None:
+        return (tuple(prepared.parameter_names),)
+    if not isinstance(params, Mapping):
+        return None
+    items = []
+    for k, v in params.items():
+        tv = type(v)
+        if tv is float:
+            items.append((k, tv, v.hex()))
+        elif tv is int:
+            items.append((k, tv, v))
+        else:
+            return None
+    try:
+        return (tuple(prepared.parameter_names), frozenset(items))
+    except TypeError:  # (an unhashable key: the check names it)
+        return None
+
+
+def _checked_params(model, params, prepared) -> dict:
+    """:func:`_params_values` itself, on every call."""
     by_name: dict = {}
     for key, value in (params or {}).items():
         name = key_name(key)
