@@ -73,6 +73,8 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_control.py
 	$(PY) benchmarks/bench_pendulum.py 10 20 30 40
 	$(PY) benchmarks/bench_sweep.py
+	$(PY) benchmarks/bench_cluster.py
+	$(PY) benchmarks/bench_cluster.py --store
 	$(PY) benchmarks/bench_fit.py
 	$(PY) benchmarks/bench_symplectic.py
 	$(PY) benchmarks/bench_bodies.py

@@ -116,6 +116,11 @@ def test_failed_members_are_named_with_their_values_never_silently_nan():
     assert res.status.values[2] != "ok" and res.message.values[2]
     assert list(res.status.values[:2]) == ["ok", "ok"]
     assert res.attrs["failed_members"] == 1
+    # the messages are Python strings, one pointer a member: the failed member's long
+    # message does not widen every member's (a fixed-width array would be 4 bytes a
+    # character a member: 1.2 GB for a million members and one 300-character message)
+    assert res.message.dtype == object and res.message.values.nbytes == 8 * 3
+    assert len(res.message.values[2]) > 40 and res.message.values[0] == ""
 
 
 def test_bad_input_is_named(pend):

@@ -458,8 +458,10 @@ def _dataset(xr, plan: Plan, results: dict, contract, fingerprint, computed, reu
 
     data = {name: (dims, shaped(v)) for name, v in metric.items()}
     data.update({s: (dims + ("time",), shaped(v)) for s, v in saved.items()})
-    data["status"] = (dims, shaped(status.astype(str)))
-    data["message"] = (dims, shaped(message.astype(str)))
+    # (Python strings, not fixed-width: one long message among a million members would
+    # make every member's as wide, 1.2 GB for a 300-character one)
+    data["status"] = (dims, shaped(status))
+    data["message"] = (dims, shaped(message))
     if plan.save:
         coords["time"] = plan.t_eval
     failed = [b for b in range(n) if message[b]]
