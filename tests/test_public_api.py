@@ -49,3 +49,10 @@ def test_import_loads_no_stage_until_it_is_used():
     assert set(ds.__all__) <= set(ds._LAZY) | set(vars(ds))
     with pytest.raises(AttributeError, match="no attribute 'simulat'"):
         ds.simulat  # noqa: B018
+
+
+def test_the_layers_packages_are_attributes_too():
+    """``ds.analysis``, ``ds.numeric`` (the layers' packages) resolve on first use, as they
+    did when the package imported them eagerly."""
+    for layer in ds._LAYERS:
+        assert getattr(ds, layer).__name__ == f"dynsim.{layer}"

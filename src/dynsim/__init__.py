@@ -37,6 +37,10 @@ from .core.errors import (
 from .core.symbols import coordinates, inputs, parameters, s, t
 from .version import __version__ as __version__
 
+#: the layers' packages, reachable as attributes too (``ds.analysis.linear``)
+_LAYERS = ("core", "contract", "numeric", "analysis", "report", "run", "form", "describe",
+           "studies", "control", "files")
+
 #: public name -> (module, attribute; None: the module itself), imported on first use
 _LAZY: dict[str, tuple[str, str | None]] = {
     "examples": ("dynsim.examples", None),
@@ -133,7 +137,9 @@ def __getattr__(name: str):
     try:
         module, attr = _LAZY[name]
     except KeyError:
-        raise AttributeError(f"module 'dynsim' has no attribute {name!r}") from None
+        if name not in _LAYERS:
+            raise AttributeError(f"module 'dynsim' has no attribute {name!r}") from None
+        module, attr = f"dynsim.{name}", None  # (a layer's package: ds.control.design)
     value = importlib.import_module(module)
     if attr is not None:
         value = getattr(value, attr)
