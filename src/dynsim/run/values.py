@@ -145,9 +145,9 @@ _CHECKED_SETS = 256
 
 
 def _plain_params(params, prepared) -> tuple | None:
-    """The parameters as a key when every value is a plain float or int (each with its
-    type, a float by its exact bits), with the names the compiled model asks for; None
-    otherwise (arrays, expressions with units: checked on every call)."""
+    """The parameters as a key when every value is a plain float, NumPy float64 or int
+    (each with its type, a float by its exact bits), with the names the compiled model asks
+    for; None otherwise (arrays, expressions with units: checked on every call)."""
     if params is None:
         return (tuple(prepared.parameter_names),)
     if not isinstance(params, Mapping):
@@ -155,8 +155,8 @@ def _plain_params(params, prepared) -> tuple | None:
     items = []
     for k, v in params.items():
         tv = type(v)
-        if tv is float:
-            items.append((k, tv, v.hex()))
+        if tv is float or tv is np.float64:
+            items.append((k, tv, float(v).hex()))
         elif tv is int:
             items.append((k, tv, v))
         else:
