@@ -202,6 +202,7 @@ def extreme(ss, x0, inputs, params, t, y, pick) -> float:
     return float(pick(res[ss.state_names[0]]))
 
 
+@pytest.mark.slow  # (22 s: the longest of make test's; make test-slow and CI run it)
 @settings(max_examples=10, deadline=None)
 @given(R=st.floats(1.0, 1e6), RC=st.floats(0.004, 2.0), Vp=st.floats(1.0, 400.0),
        method=st.sampled_from(["auto", "Radau", "DOP853"]))
