@@ -108,7 +108,7 @@ class DenseOutput:
         coef, ends_of, refused = {}, {}, {}
         for name, v in nodes.items():
             v = np.asarray(v, dtype=float)
-            c = np.einsum("pj,kj->pk", v, _TO_COEF)
+            c = _chebyshev(v)
             flat = np.ptp(v, axis=1) == 0  # a constant piece (a held input) stays exact
             c[flat] = 0.0
             c[flat, 0] = v[flat, 0]
@@ -142,7 +142,7 @@ class DenseOutput:
                 continue
             rn, rc = np.asarray(rn, dtype=float), np.asarray(rc, dtype=float)
             with np.errstate(invalid="ignore"):
-                c = np.einsum("pj,kj->pk", np.nan_to_num(rn), _TO_COEF)
+                c = _chebyshev(np.nan_to_num(rn))
                 err = np.abs(_eval_rows(c, CHECK_S) - rc)
                 finite = np.isfinite(rn).all(axis=1) & np.isfinite(rc).all(axis=1)
                 scale = max(float(np.max(np.abs(rn[finite]), initial=0.0)),
@@ -295,6 +295,11 @@ class DenseOutput:
         v = _eval_rows(c, s) ** power
         dt = 0.25 * (self.b[idx] - self.a[idx]) * (s_hi - s_lo)
         return float(np.sum(dt * (v @ _GL_W)))
+
+
+def _chebyshev(values: np.ndarray) -> np.ndarray:
+    """The Chebyshev coefficients (pieces, NODES) of each piece's values at the nodes."""
+    return np.einsum("pj,kj->pk", values, _TO_COEF)
 
 
 def _real_roots(c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -189,11 +189,8 @@ def _rates_at(prep, t, xs, ms, keep, cb, state_names, output_names) -> dict:
     n = len(t)
     fs, yrs = np.zeros((max(n, 1), max(nx, 1))), np.zeros((max(n, 1), max(ny, 1)))
     if n:
-        xs_c = np.ascontiguousarray(xs if nx else np.zeros((n, 1)))
-        ms_c = None if ms is None or len(ms) != n else np.ascontiguousarray(ms)
-        prep.lib.dynsim_rates(n, _ptr(np.ascontiguousarray(t, dtype=float)), _ptr(xs_c),
-                              None if ms_c is None else _ptr(ms_c), _ptr(keep["p"]),
-                              _ptr(keep["sp"]), _cb_ptr(cb), _ptr(fs), _ptr(yrs))
+        args, _alive = _point_args(t, xs, ms, nx, keep, cb)
+        prep.lib.dynsim_rates(*args, _ptr(fs), _ptr(yrs))
     rates = {name: fs[:n, k].copy() for k, name in enumerate(state_names)}
     rates.update({name: yrs[:n, k].copy() for k, name in enumerate(output_names)})
     return rates
@@ -242,10 +239,21 @@ def _signals_at(prep, keep, cb, t, xs, ms, nx: int):
     us = np.zeros((len(t), max(nu, 1)))
     ys = np.zeros((len(t), max(ny, 1)))
     if len(t):
-        xs_c = np.ascontiguousarray(xs if nx else np.zeros((len(t), 1)))
-        ms_c = None if ms is None or len(ms) != len(t) else np.ascontiguousarray(ms)
-        prep.lib.dynsim_signals(len(t), _ptr(np.ascontiguousarray(t)), _ptr(xs_c),
-                                None if ms_c is None else _ptr(ms_c),
-                                _ptr(keep["p"]), _ptr(keep["sp"]), _cb_ptr(cb), _ptr(us),
-                                _ptr(ys))
+        args, _alive = _point_args(t, xs, ms, nx, keep, cb)
+        prep.lib.dynsim_signals(*args, _ptr(us), _ptr(ys))
     return us, ys
+
+
+def _point_args(t, xs, ms, nx: int, keep, cb) -> tuple[tuple, list]:
+    """(the leading arguments, the arrays they point into) of the C functions that evaluate
+    the model at a run's points (dynsim_signals, dynsim_rates): the count, times, states,
+    the modes held there (NULL without them), the run's parameters, signal numbers and
+    input callback. The caller holds the arrays while the call runs: the contiguous copies
+    exist only there."""
+    n = len(t)
+    t_c = np.ascontiguousarray(t, dtype=float)
+    xs_c = np.ascontiguousarray(xs if nx else np.zeros((n, 1)))
+    ms_c = None if ms is None or len(ms) != n else np.ascontiguousarray(ms)
+    args = (n, _ptr(t_c), _ptr(xs_c), None if ms_c is None else _ptr(ms_c), _ptr(keep["p"]),
+            _ptr(keep["sp"]), _cb_ptr(cb))
+    return args, [t_c, xs_c, ms_c]

@@ -2672,18 +2672,28 @@ static void point_modes(Ctx *c, long k, double tk, const double *x, const double
 #endif
 }
 
+/* A workspace for evaluating the model at given points outside a run (NULL when out of
+ * memory), its evaluations booked to r. */
+static Work *point_work(Run *r, const double *p, const double *sp, input_cb cb) {
+    memset(r, 0, sizeof(*r));
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (!w) return NULL;
+    Ctx *c = &w->c;
+    c->p = p; c->sp = sp; c->cb = cb; c->run = r; c->s = &w->s;
+    return w;
+}
+
 /* The inputs and outputs at n recorded points (times ts, states xs, modes ms or NULL). */
 void dynsim_signals(long n, const double *ts, const double *xs, const double *ms,
                     const double *p, const double *sp, input_cb cb, double *us, double *ys) {
-    Run r; memset(&r, 0, sizeof(r));
-    Work *w = (Work *)calloc(1, sizeof(Work));
+    Run r;
+    Work *w = point_work(&r, p, sp, cb);
     if (!w) {
         for (long k = 0; k < n * NY; k++) ys[k] = NAN;
         for (long k = 0; k < n * NU; k++) us[k] = NAN;
         return;
     }
     Ctx *c = &w->c;
-    c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s;
     for (long k = 0; k < n; k++) {
         double u[NU + 1], y[NY + 1], y0[NY + 1];
         const double *x = xs + k * NX;
@@ -2726,15 +2736,14 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
  * own: a point on a sliding surface (its outputs' weights vary) or where f fails. */
 void dynsim_rates(long n, const double *ts, const double *xs, const double *ms,
                   const double *p, const double *sp, input_cb cb, double *fs, double *yrs) {
-    Run r; memset(&r, 0, sizeof(r));
-    Work *w = (Work *)calloc(1, sizeof(Work));
+    Run r;
+    Work *w = point_work(&r, p, sp, cb);
     if (!w) {
         for (long k = 0; k < n * NX; k++) fs[k] = NAN;
         for (long k = 0; k < n * NY; k++) yrs[k] = NAN;
         return;
     }
     Ctx *c = &w->c;
-    c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s;
     for (long k = 0; k < n; k++) {
         double u[NU + 1], du[NU + 1], f[NXA], yr[NY + 1];
         const double *x = xs + k * NX;
@@ -2779,11 +2788,11 @@ void dynsim_signals_batch(long nb, long n, const double *ts, const double *XS,
  * inputs on the right of a breakpoint at t. */
 int dynsim_rhs(double t, const double *x, const double *p, const double *sp, input_cb cb,
                double *f, double *J) {
-    Run r; memset(&r, 0, sizeof(r));
-    Work *w = (Work *)calloc(1, sizeof(Work));
+    Run r;
+    Work *w = point_work(&r, p, sp, cb);
     if (!w) return ST_NOMEM;
     Ctx *c = &w->c;
-    c->p = p; c->sp = sp; c->cb = cb; c->run = &r; c->s = &w->s; c->ts = t; c->seg_end = t;
+    c->ts = t; c->seg_end = t;
     w->t = t; memcpy(w->x, x, sizeof(double) * NX);
     for (int k = 0; k < NG; k++) {
         c->m[k] = MINIT[k];
