@@ -222,7 +222,7 @@ def limit_cycles(linear, kind, *, input=None, output=None, **params) -> LimitCyc
     out = []
     for w, A in found:
         Gw = complex(_eval(num, 1j * w) / _eval(den, 1j * w))
-        Nw = nl._N(A)
+        Nw = nl.N_at(A)
         if not abs(1 + Gw * Nw) < _BALANCE_TOL * max(1.0, abs(Gw * Nw)):
             raise ModelError(f"limit_cycles: the balance at omega = {w}, A = {A} did not "
                              f"converge (|1 + G N| = {abs(1 + Gw * Nw):.3g}); this is a bug "
@@ -265,7 +265,7 @@ def _line_balance(nl: Nonlinearity, num, den):
         if abs(dv) <= 1e-12 * size:
             continue  # a pole of G on the imaginary axis: no finite balance there
         x = float(np.real(_eval(num, 1j * rv) / dv))
-        for A in nl._amplitudes_at(x):
+        for A in nl.amplitudes_at(x):
             found.append((rv, A))
     reason = "" if found else ("where the Nyquist locus of G reaches the line of the critical "
                                "locus -1/N(A), no amplitude gives N(A) = -1/G(j omega) (the "
@@ -294,11 +294,11 @@ def _scan_balance(nl: Nonlinearity, num, den):
     def A_of(w):
         # clamped to the range: F is only evaluated inside it or at its located ends
         th = theta(w)
-        return math.inf if th >= 0 else nl._amplitude_for_phase(max(th, theta_min))
+        return math.inf if th >= 0 else nl.amplitude_for_phase(max(th, theta_min))
 
     def F(w):
         A = A_of(w)
-        return abs(G_of(w)) * abs(nl.N_inf if A == math.inf else nl._N(A)) - 1
+        return abs(G_of(w)) * abs(nl.N_inf if A == math.inf else nl.N_at(A)) - 1
 
     found = _sign_changes(_phase_segments(grid, theta, theta_min), F)
     found = [(w, A_of(w)) for w in found if A_of(w) != math.inf]
@@ -366,7 +366,7 @@ def _loeb(nl: Nonlinearity, num, den, w: float, A: float) -> tuple[bool | None, 
     dn = np.polyval(np.polyder(np.array(num, dtype=float)), z) if len(num) > 1 else 0.0
     dd = np.polyval(np.polyder(np.array(den, dtype=float)), z) if len(den) > 1 else 0.0
     Gw = 1j * (dn * d - n * dd) / d ** 2
-    dC = nl._dC(A)
+    dC = nl.locus_slope(A)
     q = (dC * np.conj(Gw)).imag
     if not abs(q) > _LOEB_TOL * abs(dC) * abs(Gw):
         return None, ("the Nyquist locus and the critical locus are tangent here: Loeb's "

@@ -44,13 +44,13 @@ def _number(kind: str, name: str, value, *, positive=False, nonnegative=False) -
 class Nonlinearity:
     """A nonlinearity n(x) with a sinusoidal-input describing function N(A).
 
-    Subclasses give ``_N(A)`` (one amplitude) and the data that :func:`limit_cycles` uses:
+    Subclasses give ``N_at(A)`` (one amplitude) and the data that :func:`limit_cycles` uses:
     ``real`` (N(A) is real for every A), ``symmetric`` (half-wave symmetric: the output for a
     zero-mean sine has no DC component, so a single-sinusoid balance is consistent),
     ``locus_imag`` (when the critical locus C(A) = -1/N(A) lies on the horizontal line
-    Im C = locus_imag: the value, else None) and ``_amplitudes_at(x)`` (the amplitudes A
+    Im C = locus_imag: the value, else None) and ``amplitudes_at(x)`` (the amplitudes A
     with Re C(A) = x on that line). A nonlinearity whose locus is not a line (locus_imag
-    None) gives instead ``phase_min``, ``N_inf`` and ``_amplitude_for_phase(theta)``: its
+    None) gives instead ``phase_min``, ``N_inf`` and ``amplitude_for_phase(theta)``: its
     arg N(A) must increase with A from phase_min at A = floor to 0 as A -> infinity.
     """
 
@@ -60,22 +60,22 @@ class Nonlinearity:
     locus_imag: float | None = 0.0
     floor = 0.0  # N(A) is smooth in A for A > floor (a break or switching threshold)
     # for a locus that is not a line: arg N(A) increases with A from phase_min (at A = floor)
-    # to 0 (A -> infinity, where N -> N_inf); _amplitude_for_phase inverts it
+    # to 0 (A -> infinity, where N -> N_inf); amplitude_for_phase inverts it
     phase_min = 0.0
     N_inf = 0.0
 
     def N(self, A):
         """N(A) at amplitude(s) A > 0: a complex number, or an array for an array A."""
         a = _amplitudes_arg(A, self.kind)
-        out = np.array([self._N(float(v)) for v in a.ravel()], dtype=complex).reshape(a.shape)
+        out = np.array([self.N_at(float(v)) for v in a.ravel()], dtype=complex).reshape(a.shape)
         return complex(out) if np.ndim(A) == 0 else out
 
     __call__ = N
 
-    def _N(self, A: float) -> complex:  # pragma: no cover - abstract
+    def N_at(self, A: float) -> complex:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _amplitudes_at(self, x: float) -> list[float]:
+    def amplitudes_at(self, x: float) -> list[float]:
         """Real N: the amplitudes with N(A) = -1/x (x = Re G(j omega) < 0 at a crossover)."""
         if not x < 0:
             return []
@@ -84,11 +84,11 @@ class Nonlinearity:
     def _amplitudes(self, target: float) -> list[float]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _dC(self, A: float) -> complex:
+    def locus_slope(self, A: float) -> complex:
         """dC/dA of C(A) = -1/N(A), by central differences (one-sided at the floor, where
         N has a kink or a square-root edge); relative error about 1e-10 where N is smooth."""
         def C(a):
-            return -1.0 / self._N(a)
+            return -1.0 / self.N_at(a)
         h = 1e-6 * A
         if A - h <= self.floor:
             return (C(A + h) - C(A)) / h
@@ -161,7 +161,7 @@ class Relay(Nonlinearity):
     def __repr__(self):
         return (f"Relay(high={self.high}, low={self.low}, on={self.on}, off={self.off})")
 
-    def _N(self, A):
+    def N_at(self, A):
         if A < self.floor or A == 0:
             return 0j
         span = self.high - self.low
@@ -169,7 +169,7 @@ class Relay(Nonlinearity):
                                         + math.sqrt(1 - (self.off / A) ** 2)
                                         - 1j * (self.on - self.off) / A)
 
-    def _amplitudes_at(self, x):
+    def amplitudes_at(self, x):
         # C(A) = -(pi/(4D)) (sqrt(A^2 - h^2) + j h): Re C = x  <=>  A = sqrt(h^2 + (4 D x/pi)^2)
         D, h = self.high, self.on
         if x > 0 or (x == 0 and h == 0):
@@ -206,12 +206,12 @@ class DeadZoneRelay(Nonlinearity):
         self.real = self.off == self.on
         self.floor = self.on
         self.locus_imag = 0.0 if self.real else None
-        self.phase_min = float(np.angle(self._N(self.on))) if self.on > 0 else 0.0
+        self.phase_min = float(np.angle(self.N_at(self.on))) if self.on > 0 else 0.0
 
     def __repr__(self):
         return f"DeadZoneRelay(D={self.D}, on={self.on}, off={self.off})"
 
-    def _N(self, A):
+    def N_at(self, A):
         if A < self.on:
             return 0j
         a, b = self.on / A, self.off / A
@@ -229,7 +229,7 @@ class DeadZoneRelay(Nonlinearity):
         us = sorted({(1 + math.sqrt(disc)) / 2, (1 - math.sqrt(disc)) / 2}, reverse=True)
         return [self.on / math.sqrt(u) for u in us if u > 0]
 
-    def _amplitude_for_phase(self, theta: float) -> float | None:
+    def amplitude_for_phase(self, theta: float) -> float | None:
         """Hysteresis: the A >= on with arg N(A) = theta, or None. arg N = -atan(Delta/S),
         S(A) = sqrt(A^2 - on^2) + sqrt(A^2 - off^2) increasing, Delta = on - off, and
         S(A) = S inverts to A^2 = on^2 + ((S^2 + off^2 - on^2)/(2 S))^2."""
@@ -268,7 +268,7 @@ class Saturation(Nonlinearity):
     def __repr__(self):
         return f"Saturation(limit={self.limit}, slope={self.slope})"
 
-    def _N(self, A):
+    def N_at(self, A):
         return complex(_saturation_gain(self.slope, self.floor, A))
 
     def _amplitudes(self, target):
@@ -315,7 +315,7 @@ class DeadZone(Nonlinearity):
     def __repr__(self):
         return f"DeadZone(delta={self.delta}, slope={self.slope})"
 
-    def _N(self, A):
+    def N_at(self, A):
         return complex(self.slope - _saturation_gain(self.slope, self.delta, A))
 
     def _amplitudes(self, target):
@@ -351,7 +351,7 @@ class CoulombFriction(Nonlinearity):
     def __repr__(self):
         return f"CoulombFriction(Fc={self.Fc}, viscous={self.viscous})"
 
-    def _N(self, A):
+    def N_at(self, A):
         return complex(4 * self.Fc / (math.pi * A) + self.viscous)
 
     def _amplitudes(self, target):
@@ -390,18 +390,18 @@ class Quantizer(Nonlinearity):
         m = int(math.floor(A / self.step + 0.5))
         return (np.arange(1, m + 1) - 0.5) * self.step
 
-    def _N(self, A):
+    def N_at(self, A):
         c = self._levels(A) / A
         return complex(4 * self.step / (math.pi * A)
                        * np.sum(np.sqrt(np.clip(1 - c * c, 0, None))))
 
-    def _dC(self, A):
+    def locus_slope(self, A):
         # analytic: N' = (4 q/pi) sum [1/(A r_i) - 2 r_i/A^3], r_i = sqrt(A^2 - c_i^2); the
         # kinks at the thresholds rule out differences that straddle one
         r = np.sqrt(np.clip(A * A - self._levels(A) ** 2, 0, None))
         with np.errstate(divide="ignore"):
             dN = 4 * self.step / math.pi * np.sum(1 / (A * r) - 2 * r / A ** 3)
-        return complex(dN / self._N(A) ** 2)
+        return complex(dN / self.N_at(A) ** 2)
 
     def _amplitudes(self, target):
         q = self.step
@@ -477,7 +477,7 @@ class Backlash(Nonlinearity):
     def __repr__(self):
         return f"Backlash(width={self.width}, slope={self.slope})"
 
-    def _N(self, A):
+    def N_at(self, A):
         b = self.floor
         if A <= b:
             return 0j
@@ -486,7 +486,7 @@ class Backlash(Nonlinearity):
         re = 0.5 + (beta + (1 - 2 * r) * 2 * math.sqrt(r * (1 - r))) / math.pi
         return self.slope * complex(re, -4 * r * (1 - r) / math.pi)
 
-    def _amplitude_for_phase(self, theta: float) -> float | None:
+    def amplitude_for_phase(self, theta: float) -> float | None:
         """The A > b with arg N(A) = theta in (-pi/2, 0), by bracketing (arg N increases
         with A; tests check it on a dense grid); A -> b at theta = -pi/2."""
         if not theta < 0:
@@ -496,7 +496,7 @@ class Backlash(Nonlinearity):
         b = self.floor
 
         def f(A):
-            return float(np.angle(self._N(A))) - theta
+            return float(np.angle(self.N_at(A))) - theta
         lo = b * (1 + 1e-12)
         if f(lo) >= 0:
             return lo
