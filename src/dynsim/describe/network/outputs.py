@@ -47,16 +47,11 @@ def netlist_symbols(parts) -> set:
     return found
 
 
-def resolved(name: str, source, lookup) -> sp.Expr:
-    """The output ``source`` in one netlist's terms: a quantity's name is that quantity
-    (``lookup(name)``, None where the netlist has no such quantity: a KeyError); an
-    expression has each symbol named like a quantity ("<part or node>.<variable>")
-    replaced by it, and one the netlist lacks is refused by name."""
-    if isinstance(source, str):
-        found = lookup(source)
-        if found is None:
-            raise KeyError(source)
-        return found
+def resolved(name: str, source: sp.Expr, lookup) -> sp.Expr:
+    """The output expression ``source`` in one netlist's terms: each symbol named like a
+    quantity ("<part or node>.<variable>") replaced by ``lookup(its name)``, the quantity
+    (None where the netlist has none: refused by name). A quantity given by its name is
+    each path's own look-up."""
     named = {}
     for s in sorted(source.free_symbols, key=str):
         if isinstance(s, sp.Symbol) and "." in s.name:
