@@ -142,11 +142,12 @@ def test_a_library_reporting_another_shape_is_not_used(tmp_path):
     ss = ds.Lagrangian(x.diff(ds.t)**2 / 2, 3 * x**2 / 2 + 0.123 * x**4).equations().state_space()
     ss.simulate(0.1, x0={x: 1.0, "x_dot": 0.0})  # compiles into the session cache
     from dynsim.numeric import codegen
+    from dynsim.numeric.library import model_sources
 
     code = codegen.generate(ss)
     # build.load keys the source as compiled: with the Run layout report appended
-    key = build.source_key(code.source + build._run_layout_source(), code.jacobian_source,
-                           code.equations_source)
+    unit, jac, eqs = model_sources(code)  # what the runner compiles
+    key = build.source_key(unit + build._run_layout_source(), jac, eqs)
     (path,) = build.cache_dir().glob(f"model_{key}_*.so")
     good = build._abi_record(code.abi)
     assert good[-1] == ctypes.sizeof(build.Run)
@@ -184,7 +185,9 @@ def test_two_processes_compiling_one_model_at_once_both_succeed(lab):
                               stdout=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [json.loads(p.communicate(timeout=180)[0].strip().splitlines()[-1]) for p in procs]
     assert all(o["ok"] for o in outs) and outs[0]["x"] == outs[1]["x"]
-    assert len(list(cache.glob("*.so"))) == 1 and not list(cache.glob(".build-*"))
+    # one model and one shared runtime, each built once
+    assert len(list(cache.glob("model_*.so"))) == 1 and not list(cache.glob(".build-*"))
+    assert len(list(cache.glob("runtime_*.so"))) == 1
     assert run(lab, 16.0, cache)["cached"]
 
 
@@ -339,7 +342,7 @@ def test_a_read_only_cache_holding_the_model_is_used_as_it_is(lab):
 def test_a_full_cache_disk_falls_back_to_the_private_folder(lab):
     full = lab / "full"
     full.mkdir(mode=0o700)
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=40k,mode=700", "tmpfs", str(full)],
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4k,mode=700", "tmpfs", str(full)],
                       capture_output=True).returncode != 0:
         pytest.skip("cannot mount a tmpfs here")
     try:

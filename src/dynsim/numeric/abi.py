@@ -101,6 +101,102 @@ RUN_FIELDS: tuple[tuple[str, str, object, str], ...] = (
 )
 
 
+#: The model descriptor (``DynModel``): everything the shared runtime reads of a model, its
+#: sizes, its structure tables and its functions, as (name, C type, what it is). Each model's
+#: library exports one (``dynsim_model()``); the runtime's entry points take it first.
+MODEL_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("nx", "int", "states"), ("nu", "int", "inputs"), ("np", "int", "parameters"),
+    ("ny", "int", "outputs"), ("ng", "int", "switching surfaces"),
+    ("nev", "int", "user events"), ("nb", "int", "rows of the mass-matrix block E_BB"),
+    ("eb_diagonal", "int", "E_BB is diagonal"),
+    ("eb_nblk", "int", "E_BB's diagonal blocks (1: one block)"),
+    ("eblk", "const int *", "their first rows"),
+    ("have_jacobian", "int", "0: forward differences"),
+    ("jband", "int", "Radau's Newton matrices by their structure"),
+    ("jsparse", "int", "... as a sparse LU (else a band)"),
+    ("jkl", "int", "lower bandwidth"), ("jku", "int", "upper bandwidth"),
+    ("jred", "int", "rows x_p' = x_v folded out"), ("snnz", "int", "the sparse LU's entries"),
+    ("njqp", "int", "couplings of the folded rows"),
+    ("jperm", "const int *", "band order (new -> old)"),
+    ("srp", "const int *", "sparse rows' starts"), ("sci", "const int *", "their columns"),
+    ("sdiag", "const int *", "their diagonals"), ("rpos", "const int *", "folded positions"),
+    ("rvel", "const int *", "their velocities"),
+    ("rpos_of", "const int *", "per kept state: its position, or -1"),
+    ("jqp_r", "const int *", ""), ("jqp_s", "const int *", ""), ("jqp_c", "const int *", ""),
+    ("bidx", "const int *", "the rows of E_BB"),
+    ("ev_start", "const int *", "events that also fire at the start"),
+    ("surf_u", "int", "the surfaces depend on the inputs"),
+    ("skind", "const int *", "each surface's SurfaceKind"),
+    ("snest", "const int *", "a surface with modes inside it"),
+    ("any_nested", "int", ""), ("slink", "const int *", "each surface's linked surface"),
+    ("minit", "const double *", "initial modes"),
+    ("nsample", "int", "sampled updates"), ("sample_dt", "double", "their period"),
+    ("phi", "model_phi_fn", "E(x) x' = phi(x, u, t): phi and E_BB"),
+    ("outputs", "model_outputs_fn", "y = h(x, u, t)"),
+    ("orate", "model_orate_fn", "y' along the flow"),
+    ("jrhs", "model_jrhs_fn", "dphi/dx - dE/dx f (NULL: none)"),
+    ("events", "model_events_fn", "the surfaces and events g"),
+    ("restitution", "model_const_fn", "a surface's constant (restitution, play width)"),
+    ("memory0", "model_const_fn", "a held value's start"),
+    ("saxis", "model_saxis_fn", "a surface that is one state"),
+    ("srate", "model_srate_fn", "the surfaces' rates"),
+    ("reset", "model_reset_fn", "an event's reset"),
+    ("sample", "model_sample_fn", "the sampled update"),
+    ("inputs", "model_inputs_fn", "the input signals"),
+)
+
+_MODEL_FUNCTION_TYPES = """\
+typedef void (*model_phi_fn)(double t, const double *x, const double *u, const double *p, \
+const double *m, double *phi, double *Eb);
+typedef void (*model_outputs_fn)(double t, const double *x, const double *u, const double *p, \
+const double *m, double *y);
+typedef void (*model_orate_fn)(double t, const double *x, const double *u, const double *du, \
+const double *p, const double *m, const double *f, double *yr);
+typedef void (*model_jrhs_fn)(double t, const double *x, const double *u, const double *p, \
+const double *m, const double *f, double *J);
+typedef void (*model_events_fn)(double t, const double *x, const double *u, const double *p, \
+const double *m, double *g);
+typedef double (*model_const_fn)(int k, const double *p);
+typedef int (*model_saxis_fn)(int k, const double *p, double *coef);
+typedef void (*model_srate_fn)(double t, const double *x, const double *u, const double *du, \
+const double *p, const double *m, const double *f, double *r);
+typedef void (*model_reset_fn)(int k, double t, double *x, const double *u, const double *p, \
+const double *m);
+typedef void (*model_sample_fn)(double t, const double *x, const double *u, const double *p, \
+const double *m, double *xn);
+typedef void (*model_inputs_fn)(double t, double ts, const double *sp, double *u, input_cb cb);
+"""
+
+
+def model_descriptor_source() -> str:
+    """C of a model's descriptor and ``dynsim_model()``, after the model's functions: each
+    size and table is the model unit's own constant of the field's name in capitals, each
+    function its ``model_<field>`` (the Jacobian's NULL in a library without one)."""
+    inits = []
+    for name, c, _why in MODEL_FIELDS:
+        if c.endswith("_fn"):
+            value = f"model_{name}"
+            if name == "jrhs":
+                value = "JRHS_FN"
+        else:
+            value = name.upper()
+        inits.append(f"    .{name} = {value},")
+    return "\n".join([
+        "#include <stddef.h>",
+        "#if HAVE_JACOBIAN\n#define JRHS_FN model_jrhs\n#else\n#define JRHS_FN NULL\n#endif",
+        "static const DynModel dynsim_descriptor = {", *inits, "};",
+        "const DynModel *dynsim_model(void) { return &dynsim_descriptor; }", ""])
+
+
+def model_layout_source() -> str:
+    """C that reports ``sizeof(DynModel)`` and each field's offset, in MODEL_FIELDS' order:
+    the runtime and a model's library must agree on every byte of the descriptor."""
+    rows = "\n".join(f"    out[{i + 2}] = (long)offsetof(DynModel, {name});"
+                     for i, (name, _c, _why) in enumerate(MODEL_FIELDS))
+    return ("\n#include <stddef.h>\nvoid dynsim_model_layout(long *out) {\n"
+            f"    out[0] = {len(MODEL_FIELDS)}; out[1] = (long)sizeof(DynModel);\n{rows}\n}}\n")
+
+
 class Run(ctypes.Structure):
     """The ctypes mirror of ``Run`` (:data:`RUN_FIELDS`, the same rows the C is printed
     from)."""
@@ -122,6 +218,9 @@ def c_header() -> str:
     fields = "\n".join(
         f"    {c} {name};" + (f"  /* {why} */" if why else "")
         for name, c, _t, why in RUN_FIELDS)
+    model_fields = "\n".join(
+        f"    {c} {name};" + (f"  /* {why} */" if why else "")
+        for name, c, why in MODEL_FIELDS)
     return "\n".join([
         "/* generated by dynsim.numeric.abi: the tables Python and C share */",
         "/* The kinds of switching surface (SKIND[k], printed by codegen). */",
@@ -140,5 +239,8 @@ def c_header() -> str:
         "typedef double (*input_cb)(int k, double t);",
         "/* One run's options in, its results out (see RUN_FIELDS). */",
         "typedef struct {", fields, "} Run;",
+        "/* A model as the shared runtime reads it (see MODEL_FIELDS). */",
+        _MODEL_FUNCTION_TYPES.replace("\\\n", ""),
+        "typedef struct {", model_fields, "} DynModel;",
         "",
     ])

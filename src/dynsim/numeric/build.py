@@ -318,11 +318,14 @@ def _shape_of(source: str) -> dict:
 
 # ------------------------------------------------------------------------ loading --
 def load(source: str, jacobian_source: str, abi: dict | None = None,
-         equations_source: str = "") -> tuple[ctypes.CDLL, bool]:
+         equations_source: str = "", what: str | None = None,
+         prefix: str = "model") -> tuple[ctypes.CDLL, bool]:
     """The compiled library of the translation units (the model and solvers, the Jacobian,
     and a large model's equations) and whether it was cached.
 
     ``abi`` is the shape the caller expects (ModelCode.abi); by default the source's own.
+    ``what`` names it in the compile's announcement (default: a model of its states);
+    ``prefix`` starts its files' names in the cache (the shared runtime's: "runtime").
     """
     expect = _abi_record(abi if abi is not None else _shape_of(source))
     source = source + _run_layout_source()
@@ -340,25 +343,25 @@ def load(source: str, jacobian_source: str, abi: dict | None = None,
         # the compiler's identity and the words $CC adds to it ('gcc -m32' is another target)
         ccid = None if cc is None else hashlib.sha256(
             "\0".join([identity(cc), *cc[1:]]).encode()).hexdigest()[:12]
-        lib = _load_cached(key, ccid, expect)
+        lib = _load_cached(key, ccid, expect, prefix)
         if lib is not None:
             _loaded[key] = lib
             return lib, True
         if no_compiler is not None:
             raise no_compiler  # nothing cached, and nothing to build with
         lib = _build_and_load(cc, ccid, key, (source, jacobian_source, equations_source),
-                              expect)
+                              expect, what or f"a model of {_states(source)} states", prefix)
         _loaded[key] = lib
         return lib, False
 
 
-def _candidates(folder: Path, key: str, ccid: str | None) -> list[Path]:
+def _candidates(folder: Path, key: str, ccid: str | None, prefix: str) -> list[Path]:
     if ccid is not None:
-        path = folder / f"model_{key}_{ccid}.so"
+        path = folder / f"{prefix}_{key}_{ccid}.so"
         return [path] if path.exists() else []
     # no compiler here: any build of this source, flags and target is the same program
     found = []
-    for path in folder.glob(f"model_{key}_*.so"):
+    for path in folder.glob(f"{prefix}_{key}_*.so"):
         try:
             found.append((-path.stat().st_mtime, path))
         except OSError:  # removed meanwhile
@@ -366,9 +369,9 @@ def _candidates(folder: Path, key: str, ccid: str | None) -> list[Path]:
     return [p for _, p in sorted(found)]
 
 
-def _load_cached(key: str, ccid: str | None, expect) -> ctypes.CDLL | None:
+def _load_cached(key: str, ccid: str | None, expect, prefix: str) -> ctypes.CDLL | None:
     for folder, _private in _read_folders():
-        for path in _candidates(folder, key, ccid):
+        for path in _candidates(folder, key, ccid, prefix):
             if not _verified_file(path, key):
                 continue
             lib, _why = _open(path, key, expect)
@@ -442,13 +445,13 @@ def _unload(lib: ctypes.CDLL) -> None:
         pass
 
 
-def _build_and_load(cc, ccid, key, sources, expect) -> ctypes.CDLL:
+def _build_and_load(cc, ccid, key, sources, expect, what: str, prefix: str) -> ctypes.CDLL:
     primary = cache_dir()
     folder = _writable(primary)
     if folder == primary:
         _check_safe(folder, private=False)
     try:
-        path = _compile(cc, key, ccid, sources, folder)
+        path = _compile(cc, key, ccid, sources, folder, what, prefix)
     except _CannotWrite as exc:
         fb = _make_fallback()
         fix = "free some disk space, or set DYNSIM_CACHE to a writable folder"
@@ -456,7 +459,7 @@ def _build_and_load(cc, ccid, key, sources, expect) -> ctypes.CDLL:
             raise CompileError(f"the compiled model cannot be written into the cache folder "
                                f"{folder} ({exc}): {fix}") from None
         try:
-            path = _compile(cc, key, ccid, sources, fb)
+            path = _compile(cc, key, ccid, sources, fb, what, prefix)
         except _CannotWrite as again:
             raise CompileError(
                 f"the compiled model cannot be written into the cache folder {folder} "
@@ -502,11 +505,11 @@ def _clean_stale(folder: Path) -> None:
             continue
 
 
-def _compile(cc, key, ccid, sources, folder: Path) -> Path:
+def _compile(cc, key, ccid, sources, folder: Path, what: str, prefix: str) -> Path:
     """Compile into ``folder``, verify and install atomically; the installed path."""
     source, jacobian_source, equations_source = sources
     _clean_stale(folder)
-    stem = f"model_{key}_{ccid}"
+    stem = f"{prefix}_{key}_{ccid}"
     try:
         tmp = Path(tempfile.mkdtemp(prefix=_STALE_PREFIX, dir=folder))
     except OSError as exc:
@@ -520,7 +523,7 @@ def _compile(cc, key, ccid, sources, folder: Path) -> Path:
                 (tmp / "equations.c").write_text(equations_source)
         except OSError as exc:
             raise _CannotWrite(str(exc)) from exc
-        announce_compile(f"a model of {_states(source)} states", {
+        announce_compile(what, {
             "model": len(source), "jacobian": len(jacobian_source),
             "equations": len(equations_source)})
         flags = [*CFLAGS, f'-DDYNSIM_KEY="{key}"']
@@ -538,8 +541,11 @@ def _compile(cc, key, ccid, sources, folder: Path) -> Path:
             units.insert(1, [*eq_flags, "-c", "-o", str(tmp / "equations.o"),
                              str(tmp / "equations.c")])
             objects.append(str(tmp / "equations.o"))
+        if len(units) == 1:  # one unit: compiled and linked by one compiler run
+            units = [[*flags, "-shared", "-o", str(tmp / "model.so"), str(tmp / "model.c"),
+                      "-lm"]]
         results = _run_all(cc, units, tmp, deadline)
-        if all(rc == 0 for rc, _ in results):
+        if len(objects) > 1 and all(rc == 0 for rc, _ in results):
             results.append(_run_all(cc, [["-shared", "-o", str(tmp / "model.so"), *objects,
                                           "-lm"]], tmp, deadline, first=len(units))[0])
         out = tmp / "model.so"
@@ -668,25 +674,35 @@ def _works(cc, tmp: Path) -> bool:
 
 
 def _declare(lib: ctypes.CDLL) -> None:
-    # arrays are passed as plain addresses (numpy's .ctypes.data): cheaper than pointers
+    # arrays are passed as plain addresses (numpy's .ctypes.data): cheaper than pointers;
+    # every entry point takes the model's descriptor (DynModel) first
     vp = ctypes.c_void_p
-    lib.dynsim_simulate.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, vp]
+    if hasattr(lib, "dynsim_model"):
+        lib.dynsim_model.argtypes = []
+        lib.dynsim_model.restype = vp
+    if not hasattr(lib, "dynsim_simulate"):
+        return  # a model's own functions, run by the shared runtime
+    lib.dynsim_simulate.argtypes = [vp, ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double,
+                                    vp]
     lib.dynsim_simulate.restype = ctypes.c_int
-    lib.dynsim_batch.argtypes = [ctypes.POINTER(Run), ctypes.c_long, ctypes.c_double,
+    lib.dynsim_batch.argtypes = [vp, ctypes.POINTER(Run), ctypes.c_long, ctypes.c_double,
                                  ctypes.c_double, vp, vp, ctypes.c_long, vp, vp, vp]
     lib.dynsim_batch.restype = None
     lib.dynsim_free.argtypes = [ctypes.POINTER(Run)]
     lib.dynsim_free.restype = None
-    lib.dynsim_signals.argtypes = [ctypes.c_long, vp, vp, vp, vp, vp, vp, vp, vp]
+    lib.dynsim_signals.argtypes = [vp, ctypes.c_long, vp, vp, vp, vp, vp, vp, vp, vp]
     lib.dynsim_signals.restype = None
-    lib.dynsim_signals_batch.argtypes = [ctypes.c_long, ctypes.c_long, vp, vp, vp, vp,
+    lib.dynsim_signals_batch.argtypes = [vp, ctypes.c_long, ctypes.c_long, vp, vp, vp, vp,
                                          ctypes.c_long, vp, vp, vp, vp]
     lib.dynsim_signals_batch.restype = None
-    lib.dynsim_rates.argtypes = [ctypes.c_long, vp, vp, vp, vp, vp, vp, vp, vp]
+    lib.dynsim_rates.argtypes = [vp, ctypes.c_long, vp, vp, vp, vp, vp, vp, vp, vp]
     lib.dynsim_rates.restype = None
-    lib.dynsim_fixed.argtypes = [ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double, vp,
-                                 ctypes.c_long, ctypes.c_int]
+    lib.dynsim_fixed.argtypes = [vp, ctypes.POINTER(Run), ctypes.c_double, ctypes.c_double,
+                                 vp, ctypes.c_long, ctypes.c_int]
     lib.dynsim_fixed.restype = ctypes.c_int
-    lib.dynsim_rhs.argtypes = [ctypes.c_double, vp, vp, vp, vp, vp, vp]
+    lib.dynsim_rhs.argtypes = [vp, ctypes.c_double, vp, vp, vp, vp, vp, vp]
     lib.dynsim_rhs.restype = ctypes.c_int
-
+    lib.dynsim_nx.argtypes = [vp]
+    lib.dynsim_nx.restype = ctypes.c_int
+    lib.dynsim_run_size.argtypes = []
+    lib.dynsim_run_size.restype = ctypes.c_long

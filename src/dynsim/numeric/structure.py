@@ -229,13 +229,18 @@ def _band_code(band: Band | None) -> str:
         return (f"__attribute__((unused)) static const int {name}[{len(values)}] = "
                 f"{{{', '.join(map(str, values))}}};")
 
+    # every table is defined (empty ones as {0}): the model's descriptor points at them all
+    no_sparse = ["#define SNNZ 0", arr("SRP", []), arr("SCI", []), arr("SDIAG", [])]
     if band is None:
-        return ("#define JBAND 0\n#define JSPARSE 0\n#define JKL 0\n#define JKU 0\n"
-                "#define JRED 0\n" + arr("JPERM", []))
+        return "\n".join([
+            "#define JBAND 0\n#define JSPARSE 0\n#define JKL 0\n#define JKU 0\n"
+            "#define JRED 0\n#define NJQP 0", arr("JPERM", []), *no_sparse,
+            *(arr(name, []) for name in ("RPOS", "RVEL", "RPOS_OF", "JQP_R", "JQP_S",
+                                         "JQP_C"))])
     vel_of = dict(zip(band.velocities, band.positions, strict=True))
     new = {s: k for k, s in enumerate(band.order)}
     lu = band.lu
-    sparse = [] if lu is None else [
+    sparse = no_sparse if lu is None else [
         f"#define SNNZ {len(lu.cols)}  /* about {lu.flops} flops a factorization */",
         arr("SRP", lu.rowptr), arr("SCI", lu.cols), arr("SDIAG", lu.diag)]
     return "\n".join([

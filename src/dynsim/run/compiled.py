@@ -17,7 +17,7 @@ from ..contract.model import assumption_rules
 from ..core.errors import ModelError
 from ..core.progress import stage
 from ..core.signals import MAX_EDGES
-from ..numeric import build, codegen
+from ..numeric import build, codegen, library
 from ..numeric.status import Status
 from .options import Options
 
@@ -29,8 +29,7 @@ class _Prepared:
         t0 = time.perf_counter()
         with stage(f"C generation for {len(model.states)} states"):
             self.code = codegen.generate(model, events, signals, jacobian=jacobian)
-        self.lib, self.cached = build.load(self.code.source, self.code.jacobian_source,
-                                           self.code.abi, self.code.equations_source)
+        self.lib, self.cached = library.load_model(self.code)
         self.parameter_names = [p.name for p in self.code.parameters]
         self.rules = [assumption_rules(p) for p in self.code.parameters]
         # the size of the mass-matrix block E_BB (0: x' = phi explicitly)
@@ -44,7 +43,7 @@ def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:
     Jacobian, unless one with it is already at hand (a smaller model's Jacobian costs
     little, and one library then serves every method)."""
     key = (tuple(ev.key() for ev in events),
-           codegen.signal_structure(signals, len(model.inputs)))
+           codegen.signal_structure(signals, len(model.inputs)), library.build_kind())
     memo = model.cache.setdefault("compiled", {})
     full = (jacobian or len(model.states) < codegen.LAZY_JACOBIAN_STATES
             or (*key, True) in memo)

@@ -41,6 +41,91 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Two builds of this one text. A model's own unit (codegen) defines the sizes (NX, NG, ...)
+ * and tables as constants and its functions as static ones before this text, so the
+ * compiler specializes the whole loop to the model. The shared runtime (DYNSIM_RUNTIME:
+ * built once per installation, build.runtime) reads them from the model's descriptor M
+ * (DynModel, printed from numeric/abi.MODEL_FIELDS), in scope in every function that reads
+ * one (MODEL_OF, or a parameter MP); then only the model's functions are compiled per
+ * model. The arithmetic is the same expression for expression in both, so both give the
+ * same steps and digits. */
+#ifdef DYNSIM_RUNTIME
+#define NX (M->nx)
+#define NU (M->nu)
+#define NP (M->np)
+#define NY (M->ny)
+#define NG (M->ng)
+#define NEV (M->nev)
+#define NB (M->nb)
+#define EB_DIAGONAL (M->eb_diagonal)
+#define EB_NBLK (M->eb_nblk)
+#define EBLK (M->eblk)
+#define HAVE_JACOBIAN (M->have_jacobian)
+#define JBAND (M->jband)
+#define JSPARSE (M->jsparse)
+#define JKL (M->jkl)
+#define JKU (M->jku)
+#define JRED (M->jred)
+#define SNNZ (M->snnz)
+#define NJQP (M->njqp)
+#define JPERM (M->jperm)
+#define SRP (M->srp)
+#define SCI (M->sci)
+#define SDIAG (M->sdiag)
+#define RPOS (M->rpos)
+#define RVEL (M->rvel)
+#define RPOS_OF (M->rpos_of)
+#define JQP_R (M->jqp_r)
+#define JQP_S (M->jqp_s)
+#define JQP_C (M->jqp_c)
+#define BIDX (M->bidx)
+#define EV_START (M->ev_start)
+#define SURF_U (M->surf_u)
+#define SKIND (M->skind)
+#define SNEST (M->snest)
+#define ANY_NESTED (M->any_nested)
+#define SLINK (M->slink)
+#define MINIT (M->minit)
+#define NSAMPLE (M->nsample)
+#define SAMPLE_DT (M->sample_dt)
+#define model_phi (M->phi)
+#define model_outputs (M->outputs)
+#define model_orate (M->orate)
+#define model_jrhs (M->jrhs)
+#define model_events (M->events)
+#define model_restitution (M->restitution)
+#define model_memory0 (M->memory0)
+#define model_saxis (M->saxis)
+#define model_srate (M->srate)
+#define model_reset (M->reset)
+#define model_sample (M->sample)
+#define model_inputs (M->inputs)
+#define MODEL_OF(ctx) const DynModel *const M = (ctx)->M
+#define MP const DynModel *M,
+#define MA M,
+#else
+#define MODEL_OF(ctx) (void)0
+#define MP
+#define MA
+#endif
+/* The arrays sized by the model: members of fixed size in a model's own unit, carved from
+ * one allocation in the runtime (ARRAY: n items; ROWS: r rows of n, r a constant; VROWS: r
+ * rows of n, r the model's) */
+#ifdef DYNSIM_RUNTIME
+#define ARRAY(T, name, n) T *name;
+#define ROWS(T, name, r, n) T *name[r];
+#define VROWS(T, name, r, n) T **name;
+#else
+#define ARRAY(T, name, n) T name[n];
+#define ROWS(T, name, r, n) T name[r][n];
+#define VROWS(T, name, r, n) T name[r][n];
+#endif
+
+#ifdef DYNSIM_RUNTIME
+#define ANALYTIC_JACOBIAN 1  /* compiled: a model without one never reaches it */
+#else
+#define ANALYTIC_JACOBIAN HAVE_JACOBIAN
+#endif
 #define NG_ALL (NG + NEV)
 /* The kinds of switching surface (SKIND, from codegen; enum SurfaceKind is printed from
  * numeric/abi.SurfaceKind): a plain one (Filippov: crossed,
@@ -88,24 +173,28 @@
 #define ZENO_SPAN 1e-6       /* ... when the gaps are below this fraction of the span */
 
 
-/* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. */
-typedef struct {
-    double u[NU + 1], phi[NXA], Eb[NBA * NBA], b[NBA]; int piv[NBA];
-    /* Filippov sliding (slide_solve): the fields of the corners, the surfaces' rates, the
-     * rate matrix, the weights and its pivots */
-    double sf[NGA + 1][NXA], sr[NGA], sh0[NGA], sH[NGA * NGA], sw[NGA]; int spiv[NGA];
-    double pf[NXA], pr[NGA];  /* a play operator's input rate (play_rate) */
-} Scratch;
+/* Scratch space of the model evaluations (rhs, Jacobian), sized by the model. Filippov
+ * sliding (slide_solve): the fields of the corners, the surfaces' rates, the rate matrix,
+ * the weights and its pivots; a play operator's input rate (play_rate). */
+#define SCRATCH_ARRAYS(A, R, V)                                                            \
+    A(double, u, NU + 1) A(double, phi, NXA) A(double, Eb, NBA * NBA) A(double, b, NBA)     \
+    A(int, piv, NBA) V(double, sf, NGA + 1, NXA) A(double, sr, NGA) A(double, sh0, NGA)    \
+    A(double, sH, NGA * NGA) A(double, sw, NGA) A(int, spiv, NGA) A(double, pf, NXA)       \
+    A(double, pr, NGA)
+typedef struct { SCRATCH_ARRAYS(ARRAY, ROWS, VROWS) } Scratch;
 
+/* m[k]: the held mode of switching surface k, +1 or -1 (the side), or 0 (resting on it
+ * under the model's own value there); m[NG + k]: 1 while the state is held on surface k
+ * (sliding or at mode 0), which is what Eq(g_k, 0) reads in the model; S: the surfaces the
+ * state slides on (Filippov), in order; sl[k]: k is one of them; wgt[k]: the weight of the
+ * +1 side's law in the motion on it (see slide_solve) */
+#define CTX_ARRAYS(A, R, V)                                                                \
+    A(double, m, 3 * NGA) A(int, S, NGA) A(int, sl, NGA) A(double, wgt, NGA)
 typedef struct {
+    const DynModel *M;  /* the model (read by the runtime build only) */
     const double *p; const double *sp; input_cb cb;
-    /* m[k]: the held mode of switching surface k, +1 or -1 (the side), or 0 (resting on
-     * it under the model's own value there); m[NG + k]: 1 while the state is held on
-     * surface k (sliding or at mode 0), which is what Eq(g_k, 0) reads in the model */
-    double m[3 * NGA];
-    /* the surfaces the state slides on (Filippov), in order; sl[k]: k is one of them;
-     * wgt[k]: the weight of the +1 side's law in the motion on it (see slide_solve) */
-    int nsl, S[NGA], sl[NGA]; double wgt[NGA];
+    CTX_ARRAYS(ARRAY, ROWS, VROWS)
+    int nsl;
     double t0;        /* the start of the run: an initial state must be strictly valid */
     double rest_at;   /* where the last impact's bounces accumulate (see impact) */
     double flight;    /* ... and how long the flight after it lasts */
@@ -119,37 +208,37 @@ typedef struct {
 /* Radau's Newton matrices: dense, or (JBAND, from structure.newton_band) band matrices in
  * LAPACK's dgbtrf storage, A(i, j) at [j * LDAB + KV + i - j] for the states in the order
  * JPERM (new -> old), with KL more upper diagonals for the row interchanges. */
-#if JBAND
 #define KV (JKL + JKU)
 #define LDAB (2 * JKL + JKU + 1)
 #define NBAND (NX - JRED)  /* the rows x_p' = x_v are folded out (structure.newton_band) */
-#if JSPARSE  /* no narrow band: the filled pattern's SNNZ entries (SRP, SCI, SDIAG) */
-#define LU_SIZE (SNNZ)
-#else
-#define LU_SIZE (NXA * LDAB)
-#endif
-#else
-#define LU_SIZE (NXA * NXA)
-#endif
+/* JSPARSE, no narrow band: the filled pattern's SNNZ entries (SRP, SCI, SDIAG) */
+#define LU_SIZE (JBAND ? (JSPARSE ? SNNZ : NXA * LDAB) : NXA * NXA)
 
+/* The per-run buffers: the steppers' states and stages (RK: K, DOP853's dense output F8,
+ * Radau: Z, its dense output Q, W and F), the Jacobian and Radau's factors (JBAND: a
+ * permuted right-hand side pr, pc), the event functions at both ends of a step, both
+ * sides of an event and a probe point. */
+#define WORK_ARRAYS(A, R, V)                                                               \
+    A(double, x, NXA) A(double, f, NXA) A(double, x_old, NXA) R(double, K, 16, NXA)        \
+    R(double, F8, 7, NXA) A(double, J, NXA * NXA) A(double, LUr, LU_SIZE) A(int, pivr, NXA) \
+    A(double complex, LUc, LU_SIZE) A(int, pivc, NXA) A(double, pr, NXA)                   \
+    A(double complex, pc, NXA) R(double, Z, 3, NXA) R(double, Q, 3, NXA) A(double, y6, NXA) \
+    A(double, g_old, NGA) A(double, g_new, NGA) A(double, y_new, NXA) A(double, f_new, NXA) \
+    A(double, scale, NXA) A(double, yy, NXA) A(double, e, NXA) A(double, ZE, NXA)          \
+    A(double, ff, NXA) R(double, W, 3, NXA) R(double, F, 3, NXA) A(double, fr, NXA)        \
+    A(double complex, fc, NXA) A(double, xb, NXA) A(double, xa, NXA) A(double, probe, NXA)
 typedef struct {
     Ctx c; Scratch s;
-    double t, h_abs; double x[NXA], f[NXA];
-    double t_old, h; double x_old[NXA];
-    double K[16][NXA]; int dense8_ready; double F8[7][NXA];
+    WORK_ARRAYS(ARRAY, ROWS, VROWS)
+    double t, h_abs;
+    double t_old, h;
+    int dense8_ready;
     long dense_fev;  /* evaluations for output between steps only: no work of auto's */
-    double J[NXA * NXA]; int current_jac, lu_valid, have_sol, have_old;
-    double LUr[LU_SIZE]; int pivr[NXA]; double complex LUc[LU_SIZE]; int pivc[NXA];
-    double pr[NXA]; double complex pc[NXA]; int kvr, kvc;  /* JBAND: a permuted right-hand
-                                                              side, U's bandwidths */
+    int current_jac, lu_valid, have_sol, have_old;
+    int kvr, kvc;  /* JBAND: U's bandwidths */
     double igr; double complex igc;  /* JBAND: h/mu of the factored matrices */
-    double Z[3][NXA]; double Q[3][NXA]; double h_abs_old, err_old;
-    double y6[NXA]; int stiff_count, nonstiff_count;
-    double g_old[NGA], g_new[NGA];
-    /* per-step buffers of the steppers (NX each) */
-    double y_new[NXA], f_new[NXA], scale[NXA], yy[NXA], e[NXA], ZE[NXA], ff[NXA];
-    double W[3][NXA], F[3][NXA], fr[NXA]; double complex fc[NXA];
-    double xb[NXA], xa[NXA], probe[NXA];   /* both sides of an event; a probe point */
+    double h_abs_old, err_old;
+    int stiff_count, nonstiff_count;
     int armed_k; double armed_t;  /* the event just handled; its probe time (see rearm) */
     /* auto (auto_decide): the steps' sizes and work (in right-hand-side evaluations, see
      * auto_work) of the running method's last AUTO_WIN steps, its steps and work since it
@@ -163,6 +252,46 @@ typedef struct {
     long a_steps; int a_trial, a_prev, have_jac;  /* a_trial 2: asked for by the test */
     int a_explicit, track_stiff;  /* auto's explicit method; 1 under auto */
 } Work;
+
+/* A zeroed Work for model M (NULL when out of memory), its context wired to its scratch;
+ * work_free releases it. In the runtime build its arrays are carved from one block, each
+ * 16-byte aligned (double complex). */
+#define WORK_ALIGN(bytes) (((bytes) + 15) & ~(size_t)15)
+#ifdef DYNSIM_RUNTIME
+#define SIZE_A(T, name, n) bytes += WORK_ALIGN(sizeof(T) * (size_t)(n));
+#define SIZE_R(T, name, r, n) bytes += (size_t)(r) * WORK_ALIGN(sizeof(T) * (size_t)(n));
+#define SIZE_V(T, name, r, n) bytes += WORK_ALIGN(sizeof(T *) * (size_t)(r)) \
+                                     + (size_t)(r) * WORK_ALIGN(sizeof(T) * (size_t)(n));
+#define CARVE_A(T, name, n) o->name = (T *)(void *)at; at += WORK_ALIGN(sizeof(T) * (size_t)(n));
+#define CARVE_R(T, name, r, n) for (int q_ = 0; q_ < (r); q_++) {                          \
+        o->name[q_] = (T *)(void *)at; at += WORK_ALIGN(sizeof(T) * (size_t)(n)); }
+#define CARVE_V(T, name, r, n) o->name = (T **)(void *)at;                                 \
+    at += WORK_ALIGN(sizeof(T *) * (size_t)(r));                                           \
+    for (int q_ = 0; q_ < (r); q_++) {                                                     \
+        o->name[q_] = (T *)(void *)at; at += WORK_ALIGN(sizeof(T) * (size_t)(n)); }
+static Work *work_new(const DynModel *M) {
+    size_t bytes = 0;
+    CTX_ARRAYS(SIZE_A, SIZE_R, SIZE_V) SCRATCH_ARRAYS(SIZE_A, SIZE_R, SIZE_V)
+    WORK_ARRAYS(SIZE_A, SIZE_R, SIZE_V)
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    char *at = w ? (char *)calloc(1, bytes) : NULL;
+    if (!at) { free(w); return NULL; }
+    { Ctx *o = &w->c; CTX_ARRAYS(CARVE_A, CARVE_R, CARVE_V) }
+    { Scratch *o = &w->s; SCRATCH_ARRAYS(CARVE_A, CARVE_R, CARVE_V) }
+    { Work *o = w; WORK_ARRAYS(CARVE_A, CARVE_R, CARVE_V) }
+    w->c.M = M; w->c.s = &w->s;
+    return w;
+}
+/* (the block starts at the first array carved: the context's m) */
+static void work_free(Work *w) { if (w) free(w->c.m); free(w); }
+#else
+static Work *work_new(const DynModel *M) {
+    Work *w = (Work *)calloc(1, sizeof(Work));
+    if (w) { w->c.M = M; w->c.s = &w->s; }
+    return w;
+}
+static void work_free(Work *w) { free(w); }
+#endif
 
 /* ---------------------------------------------------------------- linear algebra -------- */
 static int lu_real(double *A, int *piv, int n) {
@@ -206,13 +335,12 @@ static void lu_solve_cplx(const double complex *A, const int *piv, int n, double
     for (int i = n - 1; i >= 0; i--) { double complex s = b[i]; for (int j = i + 1; j < n; j++) s -= A[i * n + j] * b[j]; b[i] = s / A[i * n + i]; }
 }
 
-#if JBAND
 /* LU with partial pivoting of a band matrix (LAPACK's dgbtf2, 0-based; Golub and Van Loan,
  * Matrix Computations, 4.3.5): the row interchanges are applied to the columns to the
  * right only, so the solve interleaves them with the columns of L (dgbtrs). O(n kl (kl +
  * ku)) instead of O(n^3). One body for the real and the complex matrix. */
 #define BAND_LU(NAME, SOLVE, T, ABS)                                                      \
-static int NAME(T *AB, int *piv, int *kv) {                                                \
+__attribute__((unused)) static int NAME(MP T *AB, int *piv, int *kv) {                                                \
     int ju = 0; *kv = 0;                                                                   \
     for (int j = 0; j < NBAND; j++) {                                                      \
         int km = JKL < NBAND - 1 - j ? JKL : NBAND - 1 - j;                                \
@@ -240,7 +368,7 @@ static int NAME(T *AB, int *piv, int *kv) {                                     
     return 0;                                                                              \
 }                                                                                          \
 /* kv: the upper bandwidth U reached (JKU without row interchanges, at most KV) */         \
-static void SOLVE(const T *AB, const int *piv, int kv, T *b) {                             \
+__attribute__((unused)) static void SOLVE(MP const T *AB, const int *piv, int kv, T *b) {    \
     for (int j = 0; j < NBAND - 1; j++) {                                                  \
         int km = JKL < NBAND - 1 - j ? JKL : NBAND - 1 - j, p = piv[j];                    \
         if (p != j) { T tmp = b[j]; b[j] = b[p]; b[p] = tmp; }                             \
@@ -256,7 +384,6 @@ static void SOLVE(const T *AB, const int *piv, int kv, T *b) {                  
 BAND_LU(band_lu_real, band_solve_real, double, fabs)
 BAND_LU(band_lu_cplx, band_solve_cplx, double complex, cabs)
 
-#if JSPARSE
 /* LU of a sparse matrix on its filled pattern, computed once by structure._sparse_of (a
  * minimum-degree order of the symmetrized pattern, George and Liu 1989; Davis, Direct
  * Methods for Sparse Linear Systems, 2006, ch. 6-7): row i of SRP/SCI holds L's columns
@@ -268,7 +395,7 @@ BAND_LU(band_lu_cplx, band_solve_cplx, double complex, cabs)
  * accuracy, or fails. The diagonal stores the pivot's reciprocal. */
 #define SPIVTOL 1e-8
 #define SPARSE_LU(NAME, SOLVE, T, ABS)                                                    \
-static int NAME(T *a, int *piv, int *kv) {                                                 \
+__attribute__((unused)) static int NAME(MP T *a, int *piv, int *kv) {                       \
     (void)piv; *kv = 0;                                                                    \
     T wv[NBAND];                                                                           \
     memset(wv, 0, sizeof(wv));                                                             \
@@ -292,7 +419,7 @@ static int NAME(T *a, int *piv, int *kv) {                                      
     }                                                                                      \
     return 0;                                                                              \
 }                                                                                          \
-static void SOLVE(const T *a, const int *piv, int kv, T *b) {                              \
+__attribute__((unused)) static void SOLVE(MP const T *a, const int *piv, int kv, T *b) {    \
     (void)piv; (void)kv;                                                                   \
     for (int i = 0; i < NBAND; i++) {                                                      \
         T acc = b[i];                                                                      \
@@ -307,30 +434,31 @@ static void SOLVE(const T *a, const int *piv, int kv, T *b) {                   
 }
 SPARSE_LU(sparse_lu_real, sparse_solve_real, double, fabs)
 SPARSE_LU(sparse_lu_cplx, sparse_solve_cplx, double complex, cabs)
-#define STRUCT_LU_REAL sparse_lu_real
-#define STRUCT_LU_CPLX sparse_lu_cplx
-#define STRUCT_SOLVE_REAL sparse_solve_real
-#define STRUCT_SOLVE_CPLX sparse_solve_cplx
-#else
-#define STRUCT_LU_REAL band_lu_real
-#define STRUCT_LU_CPLX band_lu_cplx
-#define STRUCT_SOLVE_REAL band_solve_real
-#define STRUCT_SOLVE_CPLX band_solve_cplx
-#endif
-#endif
+/* Radau's structured factors: the sparse LU (JSPARSE) or the band one */
+#define STRUCT_LU(NAME, SOLVE, T, SPARSE, SPARSE_SOLVE, BAND, BAND_SOLVE)                  \
+__attribute__((unused)) static int NAME(MP T *a, int *piv, int *kv) {                       \
+    return JSPARSE ? SPARSE(MA a, piv, kv) : BAND(MA a, piv, kv);                          \
+}                                                                                          \
+__attribute__((unused)) static void SOLVE(MP const T *a, const int *piv, int kv, T *b) {    \
+    if (JSPARSE) SPARSE_SOLVE(MA a, piv, kv, b); else BAND_SOLVE(MA a, piv, kv, b);          \
+}
+STRUCT_LU(struct_lu_real, struct_solve_real, double, sparse_lu_real, sparse_solve_real,
+          band_lu_real, band_solve_real)
+STRUCT_LU(struct_lu_cplx, struct_solve_cplx, double complex, sparse_lu_cplx,
+          sparse_solve_cplx, band_lu_cplx, band_solve_cplx)
 
 /* ---------------------------------------------------------------- model evaluation ------ */
 static void eval_inputs(Ctx *c, double t, double *u) {
+    MODEL_OF(c);
     model_inputs(t, c->ts, c->sp, u, c->cb);
 }
 
-#if EB_NBLK > 1
 /* E_BB block lower triangular (EBLK: the blocks' first rows, in BIDX order): each diagonal
  * block is factored alone, its row swaps confined to its own columns, so the entries left
  * of it keep their rows; the solve is a block forward substitution. A model with its
  * sensitivities (E on every diagonal block, K_j below the first) or an interconnection of
  * mechanical systems costs the sum of the blocks' cubes instead of the whole block's. */
-static int lu_diag_block(double *A, int *piv, int o, int n) {
+__attribute__((unused)) static int lu_diag_block(MP double *A, int *piv, int o, int n) {
     for (int k = o; k < o + n; k++) {
         int p = k; double big = fabs(A[k * NB + k]);
         for (int i = k + 1; i < o + n; i++) if (fabs(A[i * NB + k]) > big) { big = fabs(A[i * NB + k]); p = i; }
@@ -345,69 +473,70 @@ static int lu_diag_block(double *A, int *piv, int o, int n) {
     }
     return 0;
 }
-#endif
 
 /* Solve E_BB y = b in place: closed form for blocks of size 1 and 2 (a mass, a double
  * pendulum), LU with partial pivoting beyond (by diagonal blocks when block lower
  * triangular). Returns nonzero when singular. */
-static inline int block_factor(double *Eb, int *piv) {
-#if EB_DIAGONAL
-    (void)piv;
-    for (int k = 0; k < NB; k++) if (Eb[k] == 0.0 || !isfinite(Eb[k])) return 1;
-    return 0;
-#elif EB_NBLK > 1
-    for (int q = 0; q < EB_NBLK; q++)
-        if (lu_diag_block(Eb, piv, EBLK[q], EBLK[q + 1] - EBLK[q])) return 1;
-    return 0;
-#elif NB == 1
-    (void)piv; return Eb[0] == 0.0 || !isfinite(Eb[0]);
-#elif NB == 2
-    (void)piv; double det = Eb[0] * Eb[3] - Eb[1] * Eb[2];
-    double sc = fabs(Eb[0] * Eb[3]) + fabs(Eb[1] * Eb[2]);
-    if (!(fabs(det) > 1e-14 * sc)) return 1;
-    double inv = 1.0 / det, a = Eb[0];
-    Eb[0] = Eb[3] * inv; Eb[1] = -Eb[1] * inv; Eb[2] = -Eb[2] * inv; Eb[3] = a * inv;
-    return 0;
-#else
-    return lu_real(Eb, piv, NB);
-#endif
-}
-static inline void block_solve(const double *Eb, const int *piv, double *b) {
-#if EB_DIAGONAL
-    (void)piv;
-    for (int k = 0; k < NB; k++) b[k] /= Eb[k];
-#elif EB_NBLK > 1
-    for (int q = 0; q < EB_NBLK; q++) {
-        int o = EBLK[q], e = EBLK[q + 1];
-        for (int i = o; i < e; i++) {  /* the solved blocks' part, by the original rows */
-            double s = b[i];
-            for (int j = 0; j < o; j++) s -= Eb[i * NB + j] * b[j];
-            b[i] = s;
-        }
-        for (int k = o; k < e; k++) { int p = piv[k]; if (p != k) { double tmp = b[k]; b[k] = b[p]; b[p] = tmp; } }
-        for (int i = o + 1; i < e; i++) { double s = b[i]; for (int j = o; j < i; j++) s -= Eb[i * NB + j] * b[j]; b[i] = s; }
-        for (int i = e - 1; i >= o; i--) { double s = b[i]; for (int j = i + 1; j < e; j++) s -= Eb[i * NB + j] * b[j]; b[i] = s / Eb[i * NB + i]; }
+static inline int block_factor(MP double *Eb, int *piv) {
+    if (EB_DIAGONAL) {
+        for (int k = 0; k < NB; k++) if (Eb[k] == 0.0 || !isfinite(Eb[k])) return 1;
+        return 0;
     }
-#elif NB == 1
-    (void)piv; b[0] /= Eb[0];
-#elif NB == 2
-    (void)piv; double b0 = b[0];
-    b[0] = Eb[0] * b0 + Eb[1] * b[1]; b[1] = Eb[2] * b0 + Eb[3] * b[1];
-#else
-    lu_solve_real(Eb, piv, NB, b);
-#endif
+    if (EB_NBLK > 1) {
+        for (int q = 0; q < EB_NBLK; q++)
+            if (lu_diag_block(MA Eb, piv, EBLK[q], EBLK[q + 1] - EBLK[q])) return 1;
+        return 0;
+    }
+    if (NB == 1) return Eb[0] == 0.0 || !isfinite(Eb[0]);
+    if (NB == 2) {
+        double det = Eb[0] * Eb[3] - Eb[1] * Eb[2];
+        double sc = fabs(Eb[0] * Eb[3]) + fabs(Eb[1] * Eb[2]);
+        if (!(fabs(det) > 1e-14 * sc)) return 1;
+        double inv = 1.0 / det, a = Eb[0];
+        Eb[0] = Eb[3] * inv; Eb[1] = -Eb[1] * inv; Eb[2] = -Eb[2] * inv; Eb[3] = a * inv;
+        return 0;
+    }
+    return lu_real(Eb, piv, NB);
+}
+static inline void block_solve(MP const double *Eb, const int *piv, double *b) {
+    if (EB_DIAGONAL) {
+        for (int k = 0; k < NB; k++) b[k] /= Eb[k];
+    } else if (EB_NBLK > 1) {
+        for (int q = 0; q < EB_NBLK; q++) {
+            int o = EBLK[q], e = EBLK[q + 1];
+            for (int i = o; i < e; i++) {  /* the solved blocks' part, by the original rows */
+                double s = b[i];
+                for (int j = 0; j < o; j++) s -= Eb[i * NB + j] * b[j];
+                b[i] = s;
+            }
+            for (int k = o; k < e; k++) { int p = piv[k]; if (p != k) { double tmp = b[k]; b[k] = b[p]; b[p] = tmp; } }
+            for (int i = o + 1; i < e; i++) { double s = b[i]; for (int j = o; j < i; j++) s -= Eb[i * NB + j] * b[j]; b[i] = s; }
+            for (int i = e - 1; i >= o; i--) { double s = b[i]; for (int j = i + 1; j < e; j++) s -= Eb[i * NB + j] * b[j]; b[i] = s / Eb[i * NB + i]; }
+        }
+    } else if (NB == 1) {
+        b[0] /= Eb[0];
+    } else if (NB == 2) {
+        double b0 = b[0];
+        b[0] = Eb[0] * b0 + Eb[1] * b[1]; b[1] = Eb[2] * b0 + Eb[3] * b[1];
+    } else {
+        lu_solve_real(Eb, piv, NB, b);
+    }
 }
 
 /* The buffers of rhs(): on the stack while they are small (a few hundred bytes, which the
  * compiler keeps in registers: the inner loop of every method), in the heap-allocated
  * Scratch beyond, so that a large model runs on a small thread stack. */
-#if NX <= 32 && NB <= 8
+#define RHS_HEAP double *phi = s->phi, *Eb = s->Eb, *b = s->b; int *piv = s->piv
+#ifdef DYNSIM_RUNTIME
+#define RHS_BUFFERS RHS_HEAP
+#elif NX <= 32 && NB <= 8
 #define RHS_BUFFERS double phi[NXA], Eb[NBA * NBA], b[NBA]; int piv[NBA]; (void)s
 #else
-#define RHS_BUFFERS double *phi = s->phi, *Eb = s->Eb, *b = s->b; int *piv = s->piv
+#define RHS_BUFFERS RHS_HEAP
 #endif
 
 static int rhs_modes(Ctx *c, double t, const double *x, double *f) {
+    MODEL_OF(c);
     Scratch *s = c->s;
     double u[NU + 1];
     RHS_BUFFERS;
@@ -415,14 +544,12 @@ static int rhs_modes(Ctx *c, double t, const double *x, double *f) {
     model_phi(t, x, u, c->p, c->m, phi, Eb);
     c->run->nfev++;
     for (int i = 0; i < NX; i++) f[i] = phi[i];
-#if NB > 0
-    if (block_factor(Eb, piv) != 0) return ST_SINGULAR;
-    for (int k = 0; k < NB; k++) b[k] = phi[BIDX[k]];
-    block_solve(Eb, piv, b);
-    for (int k = 0; k < NB; k++) f[BIDX[k]] = b[k];
-#else
-    (void)b; (void)piv;
-#endif
+    if (NB > 0) {
+        if (block_factor(MA Eb, piv) != 0) return ST_SINGULAR;
+        for (int k = 0; k < NB; k++) b[k] = phi[BIDX[k]];
+        block_solve(MA Eb, piv, b);
+        for (int k = 0; k < NB; k++) f[BIDX[k]] = b[k];
+    }
     for (int i = 0; i < NX; i++) if (!isfinite(f[i])) { c->run->saw_nonfinite |= 1; return ST_NONFINITE; }
     return ST_OK;
 }
@@ -431,21 +558,19 @@ static int rhs_modes(Ctx *c, double t, const double *x, double *f) {
  * are central differences within the current segment (signals are smooth between their
  * breakpoints), taken only when a surface depends on an input. */
 __attribute__((unused)) static void surface_rates(Ctx *c, double t, const double *x, const double *f, double *r) {
-#if NG > 0
+    MODEL_OF(c);
+    if (NG == 0) return;
     double u[NU + 1], du[NU + 1];
     eval_inputs(c, t, u);
-#if SURF_U
-    double up[NU + 1], um[NU + 1], d = 1e-6 * fmax(1.0, fabs(t));
-    model_inputs(t + d, c->ts, c->sp, up, c->cb);
-    model_inputs(t - d, c->ts, c->sp, um, c->cb);
-    for (int j = 0; j < NU; j++) du[j] = (up[j] - um[j]) / (2 * d);
-#else
-    for (int j = 0; j < NU + 1; j++) du[j] = 0.0;
-#endif
+    if (SURF_U) {
+        double up[NU + 1], um[NU + 1], d = 1e-6 * fmax(1.0, fabs(t));
+        model_inputs(t + d, c->ts, c->sp, up, c->cb);
+        model_inputs(t - d, c->ts, c->sp, um, c->cb);
+        for (int j = 0; j < NU; j++) du[j] = (up[j] - um[j]) / (2 * d);
+    } else {
+        for (int j = 0; j < NU + 1; j++) du[j] = 0.0;
+    }
     model_srate(t, x, u, du, c->p, c->m, f, r);
-#else
-    (void)c; (void)t; (void)x; (void)f; (void)r;
-#endif
 }
 
 static void follow_nested(Ctx *c, double t, const double *x);
@@ -464,7 +589,8 @@ static void follow_nested(Ctx *c, double t, const double *x);
  * the field. A rate matrix that is singular (a surface whose rate no mode changes) cannot
  * be decided: ST_SLIDING. */
 static int slide_solve(Ctx *c, double t, const double *x, double *f) {
-#if NG > 0
+    MODEL_OF(c);
+    if (NG == 0) return ST_OK;
     Scratch *s = c->s;
     int n = c->nsl, st;
     double held[NGA];  /* the nested surfaces' modes, which each corner sets anew */
@@ -522,10 +648,6 @@ static int slide_solve(Ctx *c, double t, const double *x, double *f) {
         }
     }
     return ST_OK;
-#else
-    (void)c; (void)t; (void)x; (void)f;
-    return ST_OK;
-#endif
 }
 
 /* The field under the held modes, or the sliding motion while the state is on surfaces. */
@@ -536,6 +658,7 @@ static int rhs(Ctx *c, double t, const double *x, double *f) {
 
 /* J = df/dx = E^{-1} (dphi/dx - sum_k dE/dx_k f e_k^T); model_jrhs gives the bracket. */
 static int jacobian(Ctx *c, double t, const double *x, const double *f, double *J) {
+    MODEL_OF(c);
     Scratch *s = c->s;
     if (c->nsl || !HAVE_JACOBIAN) {
         /* the sliding motion's weights depend on x, and a library built for the explicit
@@ -553,20 +676,20 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
         c->run->njev++;
         return ST_OK;
     }
-#if HAVE_JACOBIAN
-    memset(s->u, 0, sizeof(s->u));
+#if ANALYTIC_JACOBIAN  /* (a model unit without one has no jrhs) */
+    memset(s->u, 0, sizeof(double) * (NU + 1));
     eval_inputs(c, t, s->u);
     model_jrhs(t, x, s->u, c->p, c->m, f, J);
     c->run->njev++;
-#if NB > 0
-    model_phi(t, x, s->u, c->p, c->m, s->phi, s->Eb);
-    if (block_factor(s->Eb, s->piv) != 0) return ST_SINGULAR;
-    for (int j = 0; j < NX; j++) {
-        for (int k = 0; k < NB; k++) s->b[k] = J[BIDX[k] * NX + j];
-        block_solve(s->Eb, s->piv, s->b);
-        for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = s->b[k];
+    if (NB > 0) {
+        model_phi(t, x, s->u, c->p, c->m, s->phi, s->Eb);
+        if (block_factor(MA s->Eb, s->piv) != 0) return ST_SINGULAR;
+        for (int j = 0; j < NX; j++) {
+            for (int k = 0; k < NB; k++) s->b[k] = J[BIDX[k] * NX + j];
+            block_solve(MA s->Eb, s->piv, s->b);
+            for (int k = 0; k < NB; k++) J[BIDX[k] * NX + j] = s->b[k];
+        }
     }
-#endif
     for (int i = 0; i < NX * NX; i++)
         if (!isfinite(J[i])) { c->run->saw_nonfinite |= 2; return ST_NONFINITE; }
 #else
@@ -577,33 +700,29 @@ static int jacobian(Ctx *c, double t, const double *x, const double *f, double *
 
 /* The switching surfaces g_k and the user events at (t, x), as the model defines them. */
 static void eval_surfaces(Ctx *c, double t, const double *x, double *g) {
-#if NG_ALL > 0
+    MODEL_OF(c);
+    if (NG_ALL == 0) return;
     double u[NU + 1];
     eval_inputs(c, t, u);
     model_events(t, x, u, c->p, c->m, g);
-#else
-    (void)c; (void)t; (void)x; (void)g;
-#endif
 }
 /* x' of a play operator's input (surface SLINK[k]) at (t, x), along the motion. */
 __attribute__((unused))
 static double play_rate(Ctx *c, double t, const double *x, int k) {
-#if NG > 0
+    MODEL_OF(c);
+    if (NG == 0) return 0.0;
     if (rhs(c, t, x, c->s->pf)) return NAN;
     surface_rates(c, t, x, c->s->pf, c->s->pr);
     return c->s->pr[SLINK[k]];
-#else
-    (void)c; (void)t; (void)x; (void)k;
-    return 0.0;
-#endif
 }
 
 /* The event functions located on each step: for a surface the state slides on, its exit
  * function min(w, 1 - w) of the weight (slide_solve), which turns negative where the
  * holding law would need more than one side can give (friction breaking away). */
 static void eval_events(Ctx *c, double t, const double *x, double *g) {
+    MODEL_OF(c);
     eval_surfaces(c, t, x, g);
-#if NG > 0
+    if (NG == 0) return;
     if (c->nsl) {
         int ok = slide_solve(c, t, x, NULL) == ST_OK;
         for (int a = 0; a < c->nsl; a++) {
@@ -633,17 +752,16 @@ static void eval_events(Ctx *c, double t, const double *x, double *g) {
             g[k] = (z - n) * (n + 1 - z);
         }
     for (int k = 0; k < NG; k++) if (SKIND[k] == SK_AUX) g[k] = 1.0;
-#endif
 }
 
-static double rms(const double *v, const double *scale) {
+static double rms(MP const double *v, const double *scale) {
     double s = 0.0;
     for (int i = 0; i < NX; i++) { double e = v[i] / scale[i]; s += e * e; }
     return sqrt(s / NXA);
 }
 
 /* The error weights atol_i + rtol max(|x_i|, |y_i|) (y may be NULL). */
-static void weights(const Run *r, const double *x, const double *y, double *scale) {
+static void weights(MP const Run *r, const double *x, const double *y, double *scale) {
     for (int i = 0; i < NX; i++) {
         double a = fabs(x[i]);
         if (y) a = fmax(a, fabs(y[i]));
@@ -674,12 +792,14 @@ static long next_cap(long cap, long need) {
  * the state slides on surface k (its weights depend on the point and are solved there). */
 #define SLIDE_WORD 2.0  /* NW (codegen.MODE_WORD): the mode, then a held value */
 __attribute__((unused)) static void mode_word(const Ctx *c, double *out) {
+    MODEL_OF(c);
     for (int k = 0; k < NG; k++) {
         out[NW * k] = c->sl[k] ? SLIDE_WORD : c->m[k];
         out[NW * k + 1] = c->m[2 * NG + k];
     }
 }
 static int record(const Ctx *c, double t, const double *x) {
+    MODEL_OF(c);
     Run *r = c->run;
     if (!r->record_steps) return ST_OK;
     long nc = next_cap(r->cap_rec, r->n_rec + 1);
@@ -695,7 +815,7 @@ static int record(const Ctx *c, double t, const double *x) {
     r->n_rec++;
     return ST_OK;
 }
-static int record_event(Run *r, double t, int k, const double *xb, const double *xa) {
+static int record_event(MP Run *r, double t, int k, const double *xb, const double *xa) {
     long nc = next_cap(r->cap_ev, r->n_ev + 1);
     if (nc != r->cap_ev) {
         if (grow((void **)&r->ev_t, r->cap_ev, nc, sizeof(double))
@@ -715,6 +835,7 @@ static int record_event(Run *r, double t, int k, const double *xb, const double 
 /* always_inline with a literal `which`: the tableau is resolved at compile time. */
 static inline __attribute__((always_inline))
 int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, double *err_norm) {
+    MODEL_OF(c);
     const int S = METHODS[which].stages;
     double *yy = w->yy, *scale = w->scale;
     for (int i = 0; i < NX; i++) w->K[0][i] = w->f[i];
@@ -739,14 +860,14 @@ int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, 
     int st = rhs(c, w->t + h, y_new, f_new);
     if (st) return st;
     for (int i = 0; i < NX; i++) w->K[S][i] = f_new[i];
-    weights(c->run, w->x, y_new, scale);
+    weights(MA c->run, w->x, y_new, scale);
     if (which == M_RK45) {
         for (int i = 0; i < NX; i++) {
             double acc = 0.0;
             for (int j = 0; j <= S; j++) acc += RK5_E[j] * w->K[j][i];
             w->e[i] = h * acc;
         }
-        *err_norm = rms(w->e, scale);
+        *err_norm = rms(MA w->e, scale);
     } else {
         double e5 = 0.0, e3 = 0.0;
         for (int i = 0; i < NX; i++) {
@@ -763,6 +884,7 @@ int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, 
 }
 
 static int dense8_prepare(Ctx *c, Work *w) {
+    MODEL_OF(c);
     if (w->dense8_ready) return ST_OK;
     double h = w->h, *yy = w->yy;
     for (int s = 13; s < 16; s++) {
@@ -792,6 +914,7 @@ static int dense8_prepare(Ctx *c, Work *w) {
 
 /* State at t_old + theta h on the last accepted step (DOP853: after dense8_prepare). */
 static void dense(Work *w, int method, double theta, double *out) {
+    MODEL_OF(&w->c);
     if (method == M_RK45) {
         double pw[4] = {theta, theta * theta, theta * theta * theta, theta * theta * theta * theta};
         for (int i = 0; i < NX; i++) {
@@ -821,79 +944,86 @@ static void dense(Work *w, int method, double theta, double *out) {
 
 /* ---------------------------------------------------------------- Radau IIA -------------- */
 static int radau_lu(Work *w, double h) {
+    MODEL_OF(&w->c);
     const double complex muc_h = (RAD_MUC_RE + I * RAD_MUC_IM) / h;
     const double mur_h = RAD_MUR / h;
-#if JBAND
-    /* the band (JSPARSE: the filled pattern) of mu/h I - J in the order JPERM; the entries
-     * outside it are zero in the model's Jacobian (a sliding motion's difference quotients may hold more: then this is
-     * a modified Newton matrix, whose iteration still converges to the stage equations or
-     * fails, and the step is retried smaller) */
-    w->igr = 1.0 / mur_h; w->igc = 1.0 / muc_h;
-#if JSPARSE
-    for (int i = 0; i < NBAND; i++) {
-        long row = (long)JPERM[i] * NX;
-        for (int q = SRP[i]; q < SRP[i + 1]; q++) {
-            int j = SCI[q], p = JRED ? RPOS_OF[j] : -1;
-            double e = (i == j) ? 1.0 : 0.0, a = w->J[row + JPERM[j]];
-            double ap = p >= 0 ? w->J[row + p] : 0.0;
-            w->LUr[q] = mur_h * e - a - ap * w->igr;
-            w->LUc[q] = muc_h * e - a - ap * w->igc;
+    if (JBAND) {
+        /* the band (JSPARSE: the filled pattern) of mu/h I - J in the order JPERM; the
+         * entries outside it are zero in the model's Jacobian (a sliding motion's
+         * difference quotients may hold more: then this is a modified Newton matrix, whose
+         * iteration still converges to the stage equations or fails, and the step is
+         * retried smaller) */
+        w->igr = 1.0 / mur_h; w->igc = 1.0 / muc_h;
+        if (JSPARSE) {
+            for (int i = 0; i < NBAND; i++) {
+                long row = (long)JPERM[i] * NX;
+                for (int q = SRP[i]; q < SRP[i + 1]; q++) {
+                    int j = SCI[q], p = JRED ? RPOS_OF[j] : -1;
+                    double e = (i == j) ? 1.0 : 0.0, a = w->J[row + JPERM[j]];
+                    double ap = p >= 0 ? w->J[row + p] : 0.0;
+                    w->LUr[q] = mur_h * e - a - ap * w->igr;
+                    w->LUc[q] = muc_h * e - a - ap * w->igc;
+                }
+            }
+        } else {
+            memset(w->LUr, 0, sizeof(double) * LU_SIZE);
+            memset(w->LUc, 0, sizeof(double complex) * LU_SIZE);
+            for (int j = 0; j < NBAND; j++) {
+                int lo = j - JKU > 0 ? j - JKU : 0, hi = j + JKL < NBAND - 1 ? j + JKL : NBAND - 1;
+                /* K = gamma I - J_QQ - J_QP Pi / gamma: column j also takes the column of
+                 * the position p whose velocity is state JPERM[j] (RPOS_OF) */
+                int p = JRED ? RPOS_OF[j] : -1;
+                for (int i = lo; i <= hi; i++) {
+                    long row = (long)JPERM[i] * NX;
+                    double e = (i == j) ? 1.0 : 0.0, a = w->J[row + JPERM[j]];
+                    double ap = p >= 0 ? w->J[row + p] : 0.0;
+                    w->LUr[(long)j * LDAB + KV + i - j] = mur_h * e - a - ap * w->igr;
+                    w->LUc[(long)j * LDAB + KV + i - j] = muc_h * e - a - ap * w->igc;
+                }
+            }
         }
+        if (struct_lu_real(MA w->LUr, w->pivr, &w->kvr)
+            || struct_lu_cplx(MA w->LUc, w->pivc, &w->kvc))
+            return ST_SINGULAR;
+    } else {
+        for (int i = 0; i < NX; i++)
+            for (int j = 0; j < NX; j++) {
+                double e = (i == j) ? 1.0 : 0.0;
+                w->LUr[i * NX + j] = mur_h * e - w->J[i * NX + j];
+                w->LUc[i * NX + j] = muc_h * e - w->J[i * NX + j];
+            }
+        if (lu_real(w->LUr, w->pivr, NX) || lu_cplx(w->LUc, w->pivc, NX)) return ST_SINGULAR;
     }
-#else
-    memset(w->LUr, 0, sizeof(w->LUr)); memset(w->LUc, 0, sizeof(w->LUc));
-    for (int j = 0; j < NBAND; j++) {
-        int lo = j - JKU > 0 ? j - JKU : 0, hi = j + JKL < NBAND - 1 ? j + JKL : NBAND - 1;
-        /* K = gamma I - J_QQ - J_QP Pi / gamma: column j also takes the column of the
-         * position p whose velocity is state JPERM[j] (RPOS_OF) */
-        int p = JRED ? RPOS_OF[j] : -1;
-        for (int i = lo; i <= hi; i++) {
-            long row = (long)JPERM[i] * NX;
-            double e = (i == j) ? 1.0 : 0.0, a = w->J[row + JPERM[j]];
-            double ap = p >= 0 ? w->J[row + p] : 0.0;
-            w->LUr[(long)j * LDAB + KV + i - j] = mur_h * e - a - ap * w->igr;
-            w->LUc[(long)j * LDAB + KV + i - j] = muc_h * e - a - ap * w->igc;
-        }
-    }
-#endif
-    if (STRUCT_LU_REAL(w->LUr, w->pivr, &w->kvr) || STRUCT_LU_CPLX(w->LUc, w->pivc, &w->kvc))
-        return ST_SINGULAR;
-#else
-    for (int i = 0; i < NX; i++)
-        for (int j = 0; j < NX; j++) {
-            double e = (i == j) ? 1.0 : 0.0;
-            w->LUr[i * NX + j] = mur_h * e - w->J[i * NX + j];
-            w->LUc[i * NX + j] = muc_h * e - w->J[i * NX + j];
-        }
-    if (lu_real(w->LUr, w->pivr, NX) || lu_cplx(w->LUc, w->pivc, NX)) return ST_SINGULAR;
-#endif
     w->lu_valid = 1;
     return ST_OK;
 }
 
 /* b <- (mu_r/h I - J)^-1 b and b <- (mu_c/h I - J)^-1 b with the factors of radau_lu; one
- * body for the real and the complex system (its factors, pivots, bandwidth, buffer, h/mu). */
-#if JBAND
-/* K z_Q = r_Q + J_QP r_P / gamma, then z_p = (r_p + z_v) / gamma (see radau_lu) */
+ * body for the real and the complex system (its factors, pivots, bandwidth, buffer, h/mu).
+ * JBAND: K z_Q = r_Q + J_QP r_P / gamma, then z_p = (r_p + z_v) / gamma (see radau_lu) */
 #define RADAU_SOLVE(NAME, T, LU, PIV, KVU, BUF, IG, BAND_SOLVE, DENSE_SOLVE)                \
 static void NAME(Work *w, T *b) {                                                          \
+    MODEL_OF(&w->c);                                                                       \
+    if (!JBAND) { DENSE_SOLVE(w->LU, w->PIV, NX, b); return; }                             \
     for (int i = 0; i < NBAND; i++) w->BUF[i] = b[JPERM[i]];                               \
     for (int e = 0; e < NJQP; e++)                                                         \
         w->BUF[JQP_R[e]] += w->J[(long)JQP_S[e] * NX + JQP_C[e]] * b[JQP_C[e]] * w->IG;    \
-    BAND_SOLVE(w->LU, w->PIV, w->KVU, w->BUF);                                             \
+    BAND_SOLVE(MA w->LU, w->PIV, w->KVU, w->BUF);                                          \
     for (int i = 0; i < NBAND; i++) b[JPERM[i]] = w->BUF[i];                               \
     for (int k = 0; k < JRED; k++) b[RPOS[k]] = (b[RPOS[k]] + b[RVEL[k]]) * w->IG;         \
 }
-#else
-#define RADAU_SOLVE(NAME, T, LU, PIV, KVU, BUF, IG, BAND_SOLVE, DENSE_SOLVE)                \
-static void NAME(Work *w, T *b) { DENSE_SOLVE(w->LU, w->PIV, NX, b); }
-#endif
-RADAU_SOLVE(radau_solve_real, double, LUr, pivr, kvr, pr, igr, STRUCT_SOLVE_REAL, lu_solve_real)
-RADAU_SOLVE(radau_solve_cplx, double complex, LUc, pivc, kvc, pc, igc, STRUCT_SOLVE_CPLX,
+RADAU_SOLVE(radau_solve_real, double, LUr, pivr, kvr, pr, igr, struct_solve_real, lu_solve_real)
+RADAU_SOLVE(radau_solve_cplx, double complex, LUc, pivc, kvc, pc, igc, struct_solve_cplx,
             lu_solve_cplx)
 
 static int radau_newton(Ctx *c, Work *w, double h, const double *scale, double tol, int *n_iter, double *rate_out) {
-    double (*W)[NXA] = w->W, (*F)[NXA] = w->F, *yy = w->yy, *fr = w->fr;
+    MODEL_OF(c);
+#ifdef DYNSIM_RUNTIME
+    double *const *W = w->W, *const *F = w->F;
+#else
+    double (*W)[NXA] = w->W, (*F)[NXA] = w->F;
+#endif
+    double *yy = w->yy, *fr = w->fr;
     double complex *fc = w->fc;
     double dWn_old = -1.0, rate = -1.0;
     /* mu/h once: a complex divided by h in the loop is a call of __divdc3 per state */
@@ -944,6 +1074,7 @@ static double predict_factor(Work *w, double h_abs, double err) {
 
 /* Accept a step: (t, x, f) -> (t_new, y_new, f_new), the old point kept for dense output. */
 static void advance(Work *w, double h, double t_new) {
+    MODEL_OF(&w->c);
     w->t_old = w->t; w->h = h;
     memcpy(w->x_old, w->x, sizeof(double) * NX);
     w->t = t_new;
@@ -952,6 +1083,7 @@ static void advance(Work *w, double h, double t_new) {
 
 /* One accepted Radau step from (w->t, w->x) of size at most h_abs toward t_stop. */
 static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
+    MODEL_OF(c);
     Run *r = c->run;
     double h_abs = w->h_abs, *y_new = w->y_new, *f_new = w->f_new, *scale = w->scale;
     double *ZE = w->ZE, *err = w->e, *yy = w->yy, *ff = w->ff, err_norm = 0.0;
@@ -970,8 +1102,8 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
                 dense(w, M_RADAU, theta, yy);
                 for (int i = 0; i < NX; i++) w->Z[s][i] = yy[i] - w->x[i];
             }
-        } else memset(w->Z, 0, sizeof(w->Z));
-        weights(r, w->x, NULL, scale);
+        } else for (int s = 0; s < 3; s++) memset(w->Z[s], 0, sizeof(double) * NXA);
+        weights(MA r, w->x, NULL, scale);
         int converged = 0;
         for (;;) {
             /* a singular Newton matrix (mu/h I - J) is not a singular mass matrix: the step
@@ -990,15 +1122,15 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
             err[i] = w->f[i] + ZE[i];
         }
         radau_solve_real(w, err);
-        weights(r, w->x, y_new, scale);
-        err_norm = rms(err, scale);
+        weights(MA r, w->x, y_new, scale);
+        err_norm = rms(MA err, scale);
         double safety = 0.9 * (2 * RAD_MAXIT + 1) / (double)(2 * RAD_MAXIT + n_iter);
         if (rejected && err_norm > 1) {
             for (int i = 0; i < NX; i++) yy[i] = w->x[i] + err[i];
             if (rhs(c, w->t, yy, ff) == ST_OK) {
                 for (int i = 0; i < NX; i++) err[i] = ff[i] + ZE[i];
                 radau_solve_real(w, err);
-                err_norm = rms(err, scale);
+                err_norm = rms(MA err, scale);
             }
         }
         if (!isfinite(err_norm) || err_norm > 1) {
@@ -1033,6 +1165,7 @@ static int radau_step(Ctx *c, Work *w, double t_stop, double min_step) {
 /* One accepted explicit step. Sets *stiff when Hairer's test says so (RK45 under auto). */
 static inline __attribute__((always_inline))
 int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, int *stiff) {
+    MODEL_OF(c);
     Run *r = c->run;
     double h_abs = w->h_abs, *y_new = w->y_new, *f_new = w->f_new, err = 0.0;
     const double expo = -1.0 / (METHODS[which].error_order + 1);
@@ -1079,17 +1212,18 @@ int rk_accept_step(Ctx *c, Work *w, int which, double t_stop, double min_step, i
 /* Hairer's starting step (SciPy's select_initial_step) for a method whose error estimate
  * has order `order`. */
 static double initial_step(Ctx *c, Work *w, int order, double span) {
+    MODEL_OF(c);
     Run *r = c->run;
     if (r->h0 > 0) return fmin(r->h0, span);
     double *scale = w->scale, *y1 = w->yy, *f1 = w->ff, *df = w->e, d0, d1, d2, h0;
-    weights(r, w->x, NULL, scale);
-    d0 = rms(w->x, scale); d1 = rms(w->f, scale);
+    weights(MA r, w->x, NULL, scale);
+    d0 = rms(MA w->x, scale); d1 = rms(MA w->f, scale);
     h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
     h0 = fmin(h0, span);
     for (int i = 0; i < NX; i++) y1[i] = w->x[i] + h0 * w->f[i];
     if (rhs(c, w->t + h0, y1, f1) != ST_OK) return fmin(1e-6, span);
     for (int i = 0; i < NX; i++) df[i] = f1[i] - w->f[i];
-    d2 = rms(df, scale) / h0;
+    d2 = rms(MA df, scale) / h0;
     double h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 1.0 / (order + 1));
     return fmin(fmin(100 * h0, h1), span);
 }
@@ -1099,6 +1233,7 @@ static double initial_step(Ctx *c, Work *w, int order, double span) {
  * output set to the straight line for whichever method runs. Implicit stages would divide
  * by h, which may be denormal there. */
 static int tiny_step(Ctx *c, Work *w, double t_new) {
+    MODEL_OF(c);
     double h = t_new - w->t;
     for (int i = 0; i < NX; i++) w->y_new[i] = w->x[i] + h * w->f[i];
     int st = rhs(c, t_new, w->y_new, w->f_new);
@@ -1121,6 +1256,7 @@ static int crossed(double a, double b, int dir) {
     return 0;
 }
 static double g_at(Ctx *c, Work *w, int method, int k, double theta) {
+    MODEL_OF(c);
     double g[NGA];
     dense(w, method, theta, w->yy);
     eval_events(c, w->t_old + theta * w->h, w->yy, g);
@@ -1133,6 +1269,7 @@ static double g_at(Ctx *c, Work *w, int method, int k, double theta) {
  * missed, and a function that starts at zero (its event just handled) counts only once it
  * has left zero. */
 static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
+    MODEL_OF(c);
     double best = 2.0; *which = -1; *side = 0.0;
     static const double TH[5] = {0.0, 0.25, 0.5, 0.75, 1.0};
     double G[5][NGA];
@@ -1203,10 +1340,12 @@ static double locate(Ctx *c, Work *w, int method, int *which, double *side) {
 
 /* Adds surface k to the sliding set (or takes it out): its flag, its place in S. */
 __attribute__((unused)) static void slide_on(Ctx *c, int k) {
+    MODEL_OF(c);
     if (c->sl[k]) return;
     c->sl[k] = 1; c->S[c->nsl++] = k; c->m[k] = -1.0; c->m[NG + k] = 1.0;
 }
 __attribute__((unused)) static void slide_off(Ctx *c, int k, double mode) {
+    MODEL_OF(c);
     if (c->sl[k]) {
         int j = 0;
         for (int a = 0; a < c->nsl; a++) if (c->S[a] != k) c->S[j++] = c->S[a];
@@ -1230,51 +1369,52 @@ __attribute__((unused)) static void slide_off(Ctx *c, int k, double mode) {
  * Returns nonzero when the motion cannot be decided (a sliding motion whose weights have
  * no solution). fbuf: NX of scratch. */
 __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double *x, int k, double *fbuf) {
-#if NG > 0
-    double r[NGA], rate[2];
-    slide_off(c, k, 1.0);
-    c->m[NG + k] = 1.0;
-    double held[NGA];
-    memcpy(held, c->m, sizeof(double) * NG);
-    for (int side = 0; side < 2; side++) {
-        c->m[k] = side ? 1.0 : -1.0;
-        follow_nested(c, t, x);
-        int st = rhs(c, t, x, fbuf);
-        if (st) { rate[side] = NAN; continue; }
-        surface_rates(c, t, x, fbuf, r);
-        rate[side] = r[k];
-    }
-    for (int j = 0; j < NG; j++) if (SNEST[j] && j != k && !c->sl[j]) c->m[j] = held[j];
-    double rm = rate[0], rp = rate[1];
-    if (!isfinite(rm) || !isfinite(rp)) {
-        /* a law that cannot be evaluated on the surface: the model's own value decides */
-        c->m[k] = 0.0;
-        if (rhs(c, t, x, fbuf)) return 1;
-        surface_rates(c, t, x, fbuf, r);
-        slide_off(c, k, r[k] > 0 ? 1.0 : (r[k] < 0 ? -1.0 : 0.0));
+    MODEL_OF(c);
+    if (NG > 0) {
+        double r[NGA], rate[2];
+        slide_off(c, k, 1.0);
+        c->m[NG + k] = 1.0;
+        double held[NGA];
+        memcpy(held, c->m, sizeof(double) * NG);
+        for (int side = 0; side < 2; side++) {
+            c->m[k] = side ? 1.0 : -1.0;
+            follow_nested(c, t, x);
+            int st = rhs(c, t, x, fbuf);
+            if (st) { rate[side] = NAN; continue; }
+            surface_rates(c, t, x, fbuf, r);
+            rate[side] = r[k];
+        }
+        for (int j = 0; j < NG; j++) if (SNEST[j] && j != k && !c->sl[j]) c->m[j] = held[j];
+        double rm = rate[0], rp = rate[1];
+        if (!isfinite(rm) || !isfinite(rp)) {
+            /* a law that cannot be evaluated on the surface: the model's own value decides */
+            c->m[k] = 0.0;
+            if (rhs(c, t, x, fbuf)) return 1;
+            surface_rates(c, t, x, fbuf, r);
+            slide_off(c, k, r[k] > 0 ? 1.0 : (r[k] < 0 ? -1.0 : 0.0));
+            return 0;
+        }
+        if (rp > 0 && rm < 0) {
+            c->m[k] = 0.0;
+            if (rhs(c, t, x, fbuf) == ST_OK) surface_rates(c, t, x, fbuf, r); else r[k] = 1.0;
+            slide_off(c, k, r[k] > 0 ? 1.0 : (r[k] < 0 ? -1.0 : 0.0));
+        } else if (rp > 0) slide_off(c, k, 1.0);
+        else if (rm < 0) slide_off(c, k, -1.0);
+        else if (rm > 0 && rp < 0) {
+            slide_on(c, k);
+            if (slide_solve(c, t, x, NULL)) { slide_off(c, k, 0.0); return 1; }
+        } else if (rm == 0.0 && rp == 0.0) slide_off(c, k, 0.0);
+        else {
+            /* one side tangent, the other pushing back: the edge of the sliding set (a push of
+             * exactly the static level holds the contact: |F| <= Fs) */
+            slide_on(c, k);
+            if (slide_solve(c, t, x, NULL)) { slide_off(c, k, rm == 0.0 ? -1.0 : 1.0); }
+        }
+        return 0;
+    } else {
+        (void)c; (void)t; (void)x; (void)k; (void)fbuf;
         return 0;
     }
-    if (rp > 0 && rm < 0) {
-        c->m[k] = 0.0;
-        if (rhs(c, t, x, fbuf) == ST_OK) surface_rates(c, t, x, fbuf, r); else r[k] = 1.0;
-        slide_off(c, k, r[k] > 0 ? 1.0 : (r[k] < 0 ? -1.0 : 0.0));
-    } else if (rp > 0) slide_off(c, k, 1.0);
-    else if (rm < 0) slide_off(c, k, -1.0);
-    else if (rm > 0 && rp < 0) {
-        slide_on(c, k);
-        if (slide_solve(c, t, x, NULL)) { slide_off(c, k, 0.0); return 1; }
-    } else if (rm == 0.0 && rp == 0.0) slide_off(c, k, 0.0);
-    else {
-        /* one side tangent, the other pushing back: the edge of the sliding set (a push of
-         * exactly the static level holds the contact: |F| <= Fs) */
-        slide_on(c, k);
-        if (slide_solve(c, t, x, NULL)) { slide_off(c, k, rm == 0.0 ? -1.0 : 1.0); }
-    }
-    return 0;
-#else
-    (void)c; (void)t; (void)x; (void)k; (void)fbuf;
-    return 0;
-#endif
 }
 
 /* After a mode changed: the plain surfaces that hold modes inside them (the sign of a
@@ -1282,25 +1422,26 @@ __attribute__((unused)) static int decide_surface(Ctx *c, double t, const double
  * sign under the modes it holds (repeated for deeper nesting); one exactly at zero takes
  * the model's own value there, sign(0), held until the state leaves. */
 static void follow_nested(Ctx *c, double t, const double *x) {
-#if NG > 0 && ANY_NESTED
-    double g[NGA];
-    for (int pass = 0; pass < NG; pass++) {
-        int changed = 0;
-        eval_surfaces(c, t, x, g);
-        for (int k = 0; k < NG; k++) {
-            if (!SNEST[k] || c->sl[k]) continue;
-            /* exactly zero under the modes inside it (a Max at its floor, a dead zone):
-             * the model's own value there, sign(0) = 0, held until the state leaves */
-            double mode = g[k] > 0 ? 1.0 : (g[k] < 0 ? -1.0 : 0.0);
-            if (mode != c->m[k]) {
-                c->m[k] = mode; c->m[NG + k] = mode == 0.0 ? 1.0 : 0.0; changed = 1;
+    MODEL_OF(c);
+    if (NG > 0 && ANY_NESTED) {
+        double g[NGA];
+        for (int pass = 0; pass < NG; pass++) {
+            int changed = 0;
+            eval_surfaces(c, t, x, g);
+            for (int k = 0; k < NG; k++) {
+                if (!SNEST[k] || c->sl[k]) continue;
+                /* exactly zero under the modes inside it (a Max at its floor, a dead zone):
+                 * the model's own value there, sign(0) = 0, held until the state leaves */
+                double mode = g[k] > 0 ? 1.0 : (g[k] < 0 ? -1.0 : 0.0);
+                if (mode != c->m[k]) {
+                    c->m[k] = mode; c->m[NG + k] = mode == 0.0 ? 1.0 : 0.0; changed = 1;
+                }
             }
+            if (!changed) break;
         }
-        if (!changed) break;
+    } else {
+        (void)c; (void)t; (void)x;
     }
-#else
-    (void)c; (void)t; (void)x;
-#endif
 }
 
 /* A closing impact on contact gap kg at (t, xb): Newton's restitution law with the
@@ -1323,6 +1464,7 @@ static void follow_nested(Ctx *c, double t, const double *x) {
  * after an impact or a reset, is closed (on the surface) rather than inside the stop. */
 __attribute__((unused))
 static double gap_tolerance(Ctx *c, double t, const double *x, int k, double *probe) {
+    MODEL_OF(c);
     double g0[NGA], g1[NGA], tol = 0.0;
     eval_surfaces(c, t, x, g0);
     memcpy(probe, x, sizeof(double) * NX);
@@ -1338,67 +1480,67 @@ static double gap_tolerance(Ctx *c, double t, const double *x, int k, double *pr
 __attribute__((unused))
 static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double *fbuf,
                   double *dbuf) {
-#if NG > 0
-    int kv = SLINK[kg];
-    double g[NGA], gp[NGA], r[NGA];
-    double e = model_restitution(kg, c->p);
-    if (!(e >= 0.0 && e <= 1.0)) return ST_RESTITUTION;
-    eval_surfaces(c, t, xb, g);
-    double v = g[kv];
-    /* the impulse meets inertia alone: bounded forces (a stuck friction contact's) transmit
-     * none, so the direction is taken with every sliding motion released */
-    int nsl = c->nsl;
-    c->nsl = 0;
-    slide_off(c, kv, 1.0);
-    c->nsl = 0;
-    int st = rhs(c, t, xb, dbuf);
-    slide_off(c, kv, -1.0);
-    c->nsl = 0;
-    if (!st) st = rhs(c, t, xb, fbuf);
-    c->nsl = nsl;
-    if (st) return st;
-    surface_rates(c, t, xb, fbuf, r);
-    double a = r[kv];  /* the gap's acceleration in free flight */
-    for (int i = 0; i < NX; i++) dbuf[i] -= fbuf[i];
-    for (int i = 0; i < NX; i++) fbuf[i] = xb[i] + dbuf[i];
-    eval_surfaces(c, t, fbuf, gp);
-    double G = gp[kv] - v;
-    if (!(G > 0) || !isfinite(G)) return ST_SLIDING;
-    if (!(v < 0)) return 0;  /* touching, not closing */
-    double remaining = a < 0 ? 2 * e * fabs(v) / (fabs(a) * (1 - e)) : INFINITY;
-    c->flight = a < 0 ? 2 * e * fabs(v) / fabs(a) : INFINITY;  /* the next flight's length */
-    /* the next bounce's height e^2 v^2 / (2 |a|) below the gap's resolution cannot be
-     * integrated (the run would only see its error): it is resting too */
-    double height = a < 0 ? e * e * v * v / (2 * fabs(a)) : INFINITY;
-    int rest = e == 0.0 || (e < 1.0 && (remaining <= REST_TIME * fmax(1.0, fabs(t))
-                                        || height <= 10 * gap_tolerance(c, t, xb, kg, fbuf)));
-    double P = -(1 + (rest ? 0.0 : e)) * v / G;
-    /* the accumulation time: the bounces skipped last as long as their geometric series */
-    c->rest_at = t + (e > 0.0 && isfinite(remaining) ? remaining : 0.0);
-    for (int i = 0; i < NX; i++) xa[i] = xb[i] + P * dbuf[i];
-    /* exactly on the contact where the gap is one state (h - lower): the located crossing
-     * leaves it a rounding error inside, from which the next flight would start */
-    double coef;
-    int ax = model_saxis(kg, c->p, &coef);
-    if (ax >= 0 && coef != 0.0) {
-        eval_surfaces(c, t, xa, gp);
-        xa[ax] -= gp[kg] / coef;
+    MODEL_OF(c);
+    if (NG > 0) {
+        int kv = SLINK[kg];
+        double g[NGA], gp[NGA], r[NGA];
+        double e = model_restitution(kg, c->p);
+        if (!(e >= 0.0 && e <= 1.0)) return ST_RESTITUTION;
+        eval_surfaces(c, t, xb, g);
+        double v = g[kv];
+        /* the impulse meets inertia alone: bounded forces (a stuck friction contact's) transmit
+         * none, so the direction is taken with every sliding motion released */
+        int nsl = c->nsl;
+        c->nsl = 0;
+        slide_off(c, kv, 1.0);
+        c->nsl = 0;
+        int st = rhs(c, t, xb, dbuf);
+        slide_off(c, kv, -1.0);
+        c->nsl = 0;
+        if (!st) st = rhs(c, t, xb, fbuf);
+        c->nsl = nsl;
+        if (st) return st;
+        surface_rates(c, t, xb, fbuf, r);
+        double a = r[kv];  /* the gap's acceleration in free flight */
+        for (int i = 0; i < NX; i++) dbuf[i] -= fbuf[i];
+        for (int i = 0; i < NX; i++) fbuf[i] = xb[i] + dbuf[i];
+        eval_surfaces(c, t, fbuf, gp);
+        double G = gp[kv] - v;
+        if (!(G > 0) || !isfinite(G)) return ST_SLIDING;
+        if (!(v < 0)) return 0;  /* touching, not closing */
+        double remaining = a < 0 ? 2 * e * fabs(v) / (fabs(a) * (1 - e)) : INFINITY;
+        c->flight = a < 0 ? 2 * e * fabs(v) / fabs(a) : INFINITY;  /* the next flight's length */
+        /* the next bounce's height e^2 v^2 / (2 |a|) below the gap's resolution cannot be
+         * integrated (the run would only see its error): it is resting too */
+        double height = a < 0 ? e * e * v * v / (2 * fabs(a)) : INFINITY;
+        int rest = e == 0.0 || (e < 1.0 && (remaining <= REST_TIME * fmax(1.0, fabs(t))
+                                            || height <= 10 * gap_tolerance(c, t, xb, kg, fbuf)));
+        double P = -(1 + (rest ? 0.0 : e)) * v / G;
+        /* the accumulation time: the bounces skipped last as long as their geometric series */
+        c->rest_at = t + (e > 0.0 && isfinite(remaining) ? remaining : 0.0);
+        for (int i = 0; i < NX; i++) xa[i] = xb[i] + P * dbuf[i];
+        /* exactly on the contact where the gap is one state (h - lower): the located crossing
+         * leaves it a rounding error inside, from which the next flight would start */
+        double coef;
+        int ax = model_saxis(kg, c->p, &coef);
+        if (ax >= 0 && coef != 0.0) {
+            eval_surfaces(c, t, xa, gp);
+            xa[ax] -= gp[kg] / coef;
+        }
+        if (!rest) return 0;
+        slide_on(c, kv);
+        if (slide_solve(c, t, xa, NULL) || !(c->wgt[kv] >= 0.0)) { slide_off(c, kv, -1.0); return 0; }
+        return 1;
+    } else {
+        (void)c; (void)t; (void)xb; (void)xa; (void)kg; (void)fbuf; (void)dbuf;
+        return 0;
     }
-    if (!rest) return 0;
-    slide_on(c, kv);
-    if (slide_solve(c, t, xa, NULL) || !(c->wgt[kv] >= 0.0)) { slide_off(c, kv, -1.0); return 0; }
-    return 1;
-#else
-    (void)c; (void)t; (void)xb; (void)xa; (void)kg; (void)fbuf; (void)dbuf;
-    return 0;
-#endif
 }
 
 /* Modes from the signs of the surfaces at (t, x); a surface that is exactly zero there,
  * or that the state was sliding on (held on it, whatever rounding left in g), is decided
  * by decide_surface. Returns nonzero when a motion cannot be decided (the report names
  * the surface). fbuf is NX of scratch. */
-#if NG > 0
 /* The ideal diodes' held modes made consistent at t (after one of them, `keep`, switched
  * at a crossing, or at the start: keep = -1), other diodes as complementarity asks with
  * the modes just set: a blocking diode whose voltage v - Vf is above 0, or at 0 to the
@@ -1407,42 +1549,45 @@ static int impact(Ctx *c, double t, const double *xb, double *xa, int kg, double
  * diodes switch in pairs: the first of a pair is the crossing, its partner follows here
  * at the same instant (its voltage or current is 0 there, by the circuit's symmetry). */
 static void settle_diodes(Ctx *c, double t, const double *x, double *fbuf, int keep) {
-#if NG > 0
-    int done[NGA] = {0};  /* each diode changes once here: at a double zero (a turn-off,
-                           * current and voltage both 0) the rates are rounding */
-    for (int pass = 0; pass < 2 * NG; pass++) {
-        int changed = 0;
-        for (int k = 0; k < NG; k++) {
-            if (SKIND[k] != SK_DIODE || k == keep || done[k]) continue;
-            double g[NGA], sr[NGA];
-            eval_surfaces(c, t, x, g);
-            double tol = 100 * gap_tolerance(c, t, x, k, fbuf), rate = 0.0;
-            if (fabs(g[k]) <= tol && rhs(c, t, x, fbuf) == ST_OK) {
-                surface_rates(c, t, x, fbuf, sr);
-                rate = sr[k];
-            }
-            int flip = 0;
-            if (c->m[k] < 0) flip = g[k] > tol || (g[k] >= -tol && rate > 0);
-            else if (g[k] < -tol) flip = 1;
-            else if (g[k] <= tol && rate <= 0) {
-                c->m[k] = -1.0;
+    MODEL_OF(c);
+    if (NG > 0) {
+        int done[NGA];  /* each diode changes once here: at a double zero (a turn-off,
+                         * current and voltage both 0) the rates are rounding */
+        memset(done, 0, sizeof(done));
+        for (int pass = 0; pass < 2 * NG; pass++) {
+            int changed = 0;
+            for (int k = 0; k < NG; k++) {
+                if (SKIND[k] != SK_DIODE || k == keep || done[k]) continue;
+                double g[NGA], sr[NGA];
                 eval_surfaces(c, t, x, g);
-                flip = g[k] <= 100 * gap_tolerance(c, t, x, k, fbuf);
-                c->m[k] = 1.0;
+                double tol = 100 * gap_tolerance(c, t, x, k, fbuf), rate = 0.0;
+                if (fabs(g[k]) <= tol && rhs(c, t, x, fbuf) == ST_OK) {
+                    surface_rates(c, t, x, fbuf, sr);
+                    rate = sr[k];
+                }
+                int flip = 0;
+                if (c->m[k] < 0) flip = g[k] > tol || (g[k] >= -tol && rate > 0);
+                else if (g[k] < -tol) flip = 1;
+                else if (g[k] <= tol && rate <= 0) {
+                    c->m[k] = -1.0;
+                    eval_surfaces(c, t, x, g);
+                    flip = g[k] <= 100 * gap_tolerance(c, t, x, k, fbuf);
+                    c->m[k] = 1.0;
+                }
+                if (flip) {
+                    c->m[k] = -c->m[k]; changed = 1; done[k] = 1;
+                    if (t > c->t0) (void)record_event(MA c->run, t, k, x, x);  /* (a switch) */
+                }
             }
-            if (flip) {
-                c->m[k] = -c->m[k]; changed = 1; done[k] = 1;
-                if (t > c->t0) (void)record_event(c->run, t, k, x, x);  /* (a switch) */
-            }
+            if (!changed) break;
         }
-        if (!changed) break;
+    } else {
+        (void)c; (void)t; (void)x; (void)fbuf; (void)keep;
     }
-#else
-    (void)c; (void)t; (void)x; (void)fbuf; (void)keep;
-#endif
 }
 
 static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
+    MODEL_OF(c);
     double g[NGA];
     int was[NGA], before[NGA], undecided = 0;
     for (int k = 0; k < NG; k++) was[k] = before[k] = c->sl[k];
@@ -1470,7 +1615,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
      * its capacitor charge at once, an impulse the ideal diode cannot carry: the run stops */
     for (int k = 0; k < NG; k++)
         if (SKIND[k] == SK_DIODE && c->m[k] < 0 && g[k] > 100 * gap_tolerance(c, t, x, k, fbuf)) {
-            (void)record_event(c->run, t, k, x, x);
+            (void)record_event(MA c->run, t, k, x, x);
             return 2;
         }
     settle_diodes(c, t, x, fbuf, -1);
@@ -1518,7 +1663,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
             if (t > c->t0 && g[k] < 0 && g[k] >= -100 * gap_tolerance(c, t, x, k, fbuf))
                 g[k] = 0.0;
             if (!resting && g[k] < 0) {
-                (void)record_event(c->run, t, k, x, x);
+                (void)record_event(MA c->run, t, k, x, x);
                 return 2;  /* the state is beyond the stop */
             }
             if (resting || (g[k] == 0.0 && gv == 0.0)) {
@@ -1527,7 +1672,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
                 slide_on(c, kv);
                 if (slide_solve(c, t, x, NULL) || !(c->wgt[kv] >= 0.0)) slide_off(c, kv, -1.0);
             } else if (g[k] == 0.0 && gv < 0) {
-                (void)record_event(c->run, t, k, x, x);
+                (void)record_event(MA c->run, t, k, x, x);
                 return 2;  /* moving into the stop from its surface */
             } else slide_off(c, kv, -1.0);
             g[k] = 1.0;
@@ -1576,7 +1721,7 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
         if (!was[k] && g[k] != 0.0) continue;
         if (decide_surface(c, t, x, k, fbuf)) {
             undecided = 1;
-            (void)record_event(c->run, t, k, x, x);  /* names the surface in the report */
+            (void)record_event(MA c->run, t, k, x, x);  /* names the surface in the report */
         }
     }
     settle_diodes(c, t, x, fbuf, -1);
@@ -1584,10 +1729,9 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
     if (t > c->t0)
         for (int k = 0; k < NG; k++)
             if (before[k] != c->sl[k])
-                (void)record_event(c->run, t, k + NG_ALL + (before[k] ? NG : 0), x, x);
+                (void)record_event(MA c->run, t, k + NG_ALL + (before[k] ? NG : 0), x, x);
     return undecided;
 }
-#endif
 
 /* After event k fired at (w->t, w->x) and the run restarted there (g_old = g after the
  * event, at the new state): the side of zero that function starts the next step from, so
@@ -1613,11 +1757,13 @@ static int set_modes(Ctx *c, double t, const double *x, double *fbuf) {
  * once where it turns off into a capacitor that followed the source, whose voltage is
  * then v - Vf = 0 to the integration error of that capacitor's state: of either sign. */
 static void own_side(Ctx *c, Work *w, int k) {
+    MODEL_OF(c);
     if (k >= NG || !HELD_MODE(k)) return;  /* (k >= NG: a user event) */
     if (c->m[k] > 0 && !(w->g_old[k] > 0)) w->g_old[k] = DBL_MIN;
     if (c->m[k] < 0 && !(w->g_old[k] < 0)) w->g_old[k] = -DBL_MIN;
 }
 static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int reset_moved) {
+    MODEL_OF(c);
     double d = 1e-6 * fmax(w->h, 1e-12), gg[NGA];
     for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
     eval_events(c, w->t + d, w->probe, gg);
@@ -1644,16 +1790,18 @@ static int rearm(Ctx *c, Work *w, int k, double came_from, double g_before, int 
 /* User event j fires at t on the state x: its reset applied to x (w->probe keeps the state
  * before it), the event recorded, and *terminal set if it ends the run. */
 static int fire_user_event(Ctx *c, Work *w, int j, double t, double *x, int *terminal) {
+    MODEL_OF(c);
     double u[NU + 1];
     memcpy(w->probe, x, sizeof(double) * NX);
     eval_inputs(c, t, u);
     model_reset(j - NG, t, x, u, c->p, c->m);
     *terminal |= c->run->ev_terminal[j - NG];
-    return record_event(c->run, t, j, w->probe, x);
+    return record_event(MA c->run, t, j, w->probe, x);
 }
 
 /* ---------------------------------------------------------------- driver ---------------- */
 static int restart(Ctx *c, Work *w) {
+    MODEL_OF(c);
     int st = rhs(c, w->t, w->x, w->f);
     if (st) return st;
     w->have_sol = 0; w->lu_valid = 0; w->current_jac = 0; w->have_old = 0; w->dense8_ready = 0;
@@ -1672,14 +1820,15 @@ static int restart(Ctx *c, Work *w) {
  * held states from the state and the inputs' right limits there, and integration restarts
  * (the held values act as inputs that jump). */
 static void next_sample(Ctx *c, double t) {
-#if NSAMPLE > 0
-    double k = floor(t / SAMPLE_DT) + 1.0;
-    while (k * SAMPLE_DT <= t) k += 1.0;
-    while (k > 0.0 && (k - 1.0) * SAMPLE_DT > t) k -= 1.0;
-    c->sample_t = k * SAMPLE_DT;
-#else
-    (void)t; c->sample_t = INFINITY;
-#endif
+    MODEL_OF(c);
+    if (NSAMPLE > 0) {
+        double k = floor(t / SAMPLE_DT) + 1.0;
+        while (k * SAMPLE_DT <= t) k += 1.0;
+        while (k > 0.0 && (k - 1.0) * SAMPLE_DT > t) k -= 1.0;
+        c->sample_t = k * SAMPLE_DT;
+    } else {
+        (void)t; c->sample_t = INFINITY;
+    }
 }
 
 /* The input segment that starts at t: it ends at the first breakpoint or sample instant
@@ -1693,30 +1842,32 @@ static void enter_segment(Ctx *c, const Run *r, long *ib, double t, double t1) {
 
 /* x <- the sampled update at the sample instant w->t (see next_sample), recorded. */
 static int apply_sample(Ctx *c, Work *w) {
-#if NSAMPLE > 0
-    double u[NU + 1], xn[NXA];
-    eval_inputs(c, w->t, u);
-    model_sample(w->t, w->x, u, c->p, c->m, xn);
-    for (int i = 0; i < NX; i++) if (!isfinite(xn[i])) return ST_NONFINITE;
-    memcpy(w->x, xn, sizeof(double) * NX);
-    c->run->n_samples++;
-    return record(c, w->t, w->x);
-#else
-    (void)c; (void)w;
-    return ST_OK;
-#endif
+    MODEL_OF(c);
+    if (NSAMPLE > 0) {
+        double u[NU + 1], xn[NXA];
+        eval_inputs(c, w->t, u);
+        model_sample(w->t, w->x, u, c->p, c->m, xn);
+        for (int i = 0; i < NX; i++) if (!isfinite(xn[i])) return ST_NONFINITE;
+        memcpy(w->x, xn, sizeof(double) * NX);
+        c->run->n_samples++;
+        return record(c, w->t, w->x);
+    } else {
+        (void)c; (void)w;
+        return ST_OK;
+    }
 }
 
 /* Modes from the surfaces' signs at the current point (at the start, and after an input
  * jump, which can carry a surface across zero with it); nonzero when the state sticks to
  * a surface (see set_modes). */
 static int read_modes(Ctx *c, Work *w) {
-#if NG > 0
-    return set_modes(c, w->t, w->x, w->ff);
-#else
-    (void)c; (void)w;
-    return 0;
-#endif
+    MODEL_OF(c);
+    if (NG > 0) {
+        return set_modes(c, w->t, w->x, w->ff);
+    } else {
+        (void)c; (void)w;
+        return 0;
+    }
 }
 
 static int modes_status(int rc) {
@@ -1724,6 +1875,7 @@ static int modes_status(int rc) {
 }
 
 static void fail(Run *r, Work *w, int status) {
+    MODEL_OF(&w->c);
     r->status = status; r->t_fail = w->t;
     if (r->x_fail) memcpy(r->x_fail, w->x, sizeof(double) * NX);
 }
@@ -1734,36 +1886,37 @@ static void fail(Run *r, Work *w, int status) {
  * the method; an exact crossing at t1 is listed (and its reset applied) by the loop, so
  * these are too, whatever the method. The one just handled at t1 is not listed twice. */
 static void end_events(Ctx *c, Work *w) {
-#if NEV > 0
-    Run *r = c->run;
-    double g[NGA], gp[NGA], d = 1e-6 * fmax(w->h, 1e-12);
-    double t_res = T_RES * fmax(fabs(w->t), 1.0);
-    eval_events(c, w->t, w->x, g);
-    for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
-    eval_events(c, w->t + d, w->probe, gp);
-    memcpy(w->xa, w->x, sizeof(double) * NX);
-    int terminal = 0, any = 0;
-    for (int k = NG; k < NG_ALL; k++) {
-        int dir = r->ev_dir[k - NG];
-        double gk = g[k], change = gp[k] - gk;
-        if (k == w->armed_k || gk == 0.0 || (gk > 0) == (change > 0) || change == 0.0) continue;
-        if (!(fabs(gk) * d <= fabs(change) * t_res)) continue;
-        if (dir != 0 && (dir > 0) != (gk < 0)) continue;
-        double u[NU + 1];
-        memcpy(w->xb, w->xa, sizeof(double) * NX);
-        eval_inputs(c, w->t, u);
-        model_reset(k - NG, w->t, w->xa, u, c->p, c->m);
-        if (record_event(r, w->t, k, w->xb, w->xa)) { fail(r, w, ST_NOMEM); return; }
-        terminal |= r->ev_terminal[k - NG]; any = 1;
+    MODEL_OF(c);
+    if (NEV > 0) {
+        Run *r = c->run;
+        double g[NGA], gp[NGA], d = 1e-6 * fmax(w->h, 1e-12);
+        double t_res = T_RES * fmax(fabs(w->t), 1.0);
+        eval_events(c, w->t, w->x, g);
+        for (int i = 0; i < NX; i++) w->probe[i] = w->x[i] + d * w->f[i];
+        eval_events(c, w->t + d, w->probe, gp);
+        memcpy(w->xa, w->x, sizeof(double) * NX);
+        int terminal = 0, any = 0;
+        for (int k = NG; k < NG_ALL; k++) {
+            int dir = r->ev_dir[k - NG];
+            double gk = g[k], change = gp[k] - gk;
+            if (k == w->armed_k || gk == 0.0 || (gk > 0) == (change > 0) || change == 0.0) continue;
+            if (!(fabs(gk) * d <= fabs(change) * t_res)) continue;
+            if (dir != 0 && (dir > 0) != (gk < 0)) continue;
+            double u[NU + 1];
+            memcpy(w->xb, w->xa, sizeof(double) * NX);
+            eval_inputs(c, w->t, u);
+            model_reset(k - NG, w->t, w->xa, u, c->p, c->m);
+            if (record_event(MA r, w->t, k, w->xb, w->xa)) { fail(r, w, ST_NOMEM); return; }
+            terminal |= r->ev_terminal[k - NG]; any = 1;
+        }
+        if (any && memcmp(w->xa, w->x, sizeof(double) * NX) != 0) {
+            memcpy(w->x, w->xa, sizeof(double) * NX);
+            if (record(c, w->t, w->x)) { fail(r, w, ST_NOMEM); return; }
+        }
+        if (terminal) { r->status = ST_TERMINAL; r->t_fail = w->t; }
+    } else {
+        (void)c; (void)w;
     }
-    if (any && memcmp(w->xa, w->x, sizeof(double) * NX) != 0) {
-        memcpy(w->x, w->xa, sizeof(double) * NX);
-        if (record(c, w->t, w->x)) { fail(r, w, ST_NOMEM); return; }
-    }
-    if (terminal) { r->status = ST_TERMINAL; r->t_fail = w->t; }
-#else
-    (void)c; (void)w;
-#endif
 }
 
 /* ---------------------------------------------------------------- auto ------------------ */
@@ -1776,18 +1929,16 @@ static void end_events(Ctx *c, Work *w) {
  * evaluations on HIRES (8 states) and BRUSS (500, band), 2026-12-25. A model, not a
  * clock: auto's choices are the same on every run. */
 #define AUTO_FEV_FLOPS (10.0 * NX + 50.0)
-#if JBAND && JSPARSE
-#define AUTO_LU_FLOPS (10.0 * SNNZ * ((double)SNNZ / NBAND))
-#define AUTO_SOLVE_FLOPS (10.0 * SNNZ + 80.0 * NX + 1300.0)
-#elif JBAND
-#define AUTO_LU_FLOPS (10.0 * NBAND * JKL * (JKL + JKU + 1.0))
-#define AUTO_SOLVE_FLOPS (10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 80.0 * NX + 1300.0)
-#else
-#define AUTO_LU_FLOPS (10.0 / 3.0 * NX * NX * (double)NX)
-#define AUTO_SOLVE_FLOPS (10.0 * NX * (double)NX + 80.0 * NX + 1300.0)
-#endif
+/* (JBAND && JSPARSE: the sparse LU's; JBAND: the band's; else dense) */
+#define AUTO_LU_FLOPS (JBAND && JSPARSE ? 10.0 * SNNZ * ((double)SNNZ / NBAND)              \
+                       : JBAND ? 10.0 * NBAND * JKL * (JKL + JKU + 1.0)                    \
+                       : 10.0 / 3.0 * NX * NX * (double)NX)
+#define AUTO_SOLVE_FLOPS (JBAND && JSPARSE ? 10.0 * SNNZ + 80.0 * NX + 1300.0               \
+                          : JBAND ? 10.0 * NBAND * (2.0 * JKL + JKU + 1.0) + 80.0 * NX + 1300.0 \
+                          : 10.0 * NX * (double)NX + 80.0 * NX + 1300.0)
 #define AUTO_JAC_FLOPS (0.5 * NX * (double)NX + 2.0 * AUTO_FEV_FLOPS)  /* NX^2: memset, scan */
 static double auto_work(const Run *r, const Work *w) {
+    MODEL_OF(&w->c);
     /* the steps, never the output: a run's steps do not depend on its t_eval */
     return (double)(r->nfev - w->dense_fev) + (r->njev * AUTO_JAC_FLOPS + r->nlu * AUTO_LU_FLOPS
                               + w->nit * AUTO_SOLVE_FLOPS) / AUTO_FEV_FLOPS;
@@ -1845,6 +1996,7 @@ static int auto_switch(Ctx *c, Work *w, int *method, int to, double h) {
  * when its progress per work fell to a third of what the method that last gave way to it
  * (or beat it) showed then. Returns the method to switch to, or -1. */
 static int auto_decide(Run *r, Work *w, int method, int stiff, double *h_next) {
+    MODEL_OF(&w->c);
     double now = auto_work(r, w), dw = now - w->a_mark;
     w->a_mark = now;
     if (method != M_RADAU) dw *= 1.0 + METHODS[method].stages * NX / AUTO_FEV_FLOPS;
@@ -1906,6 +2058,7 @@ typedef struct { long run; double last_ev, last_gap; } Zeno;
  * documented start and the play operators' initial outputs. */
 static void init_work(Run *r, Work *w, double t0, const double *x, int automatic,
                       int explicit_m) {
+    MODEL_OF(&w->c);
     /* auto: the first trial of Radau waits for AUTO_BUDGET x the work of a trial of it (a
      * Jacobian, one factorization per step, ~3 Newton iterations of 3 evaluations), the
      * first of the explicit method for AUTO_BUDGET x two steps' evaluations per step */
@@ -1925,27 +2078,28 @@ static void init_work(Run *r, Work *w, double t0, const double *x, int automatic
 
 /* A run that starts on a contact moving into it begins with that impact. */
 static int start_impacts(Ctx *c, Work *w, double t0) {
+    MODEL_OF(c);
     int st = ST_OK;
-#if NG > 0
-    Run *r = c->run;
-    for (int k = 0; k < NG && !st; k++) {
-        if (SKIND[k] != SK_GAP) continue;
-        double g0[NGA];
-        eval_surfaces(c, t0, w->x, g0);
-        if (g0[k] != 0.0 || !(g0[SLINK[k]] < 0)) continue;
-        memcpy(w->xb, w->x, sizeof(double) * NX);
-        memcpy(w->xa, w->x, sizeof(double) * NX);
-        int rk = impact(c, t0, w->xb, w->xa, k, w->ff, w->probe);
-        if (rk < 0) st = rk;
-        else {
-            st = record_event(r, t0, k, w->xb, w->xa);
-            if (!st && rk) st = record_event(r, c->rest_at, SLINK[k] + NG_ALL, w->xa, w->xa);
-            memcpy(w->x, w->xa, sizeof(double) * NX);
+    if (NG > 0) {
+        Run *r = c->run;
+        for (int k = 0; k < NG && !st; k++) {
+            if (SKIND[k] != SK_GAP) continue;
+            double g0[NGA];
+            eval_surfaces(c, t0, w->x, g0);
+            if (g0[k] != 0.0 || !(g0[SLINK[k]] < 0)) continue;
+            memcpy(w->xb, w->x, sizeof(double) * NX);
+            memcpy(w->xa, w->x, sizeof(double) * NX);
+            int rk = impact(c, t0, w->xb, w->xa, k, w->ff, w->probe);
+            if (rk < 0) st = rk;
+            else {
+                st = record_event(MA r, t0, k, w->xb, w->xa);
+                if (!st && rk) st = record_event(MA r, c->rest_at, SLINK[k] + NG_ALL, w->xa, w->xa);
+                memcpy(w->x, w->xa, sizeof(double) * NX);
+            }
         }
+    } else {
+        (void)c; (void)w; (void)t0;
     }
-#else
-    (void)c; (void)w; (void)t0;
-#endif
     return st;
 }
 
@@ -1953,18 +2107,19 @@ static int start_impacts(Ctx *c, Work *w, double t0) {
  * instant, the impacts the run starts with, the events that fire at the start, and the
  * modes read there; the status. */
 static int start_state(Ctx *c, Work *w, double t0) {
+    MODEL_OF(c);
     Run *r = c->run;
-#if NSAMPLE > 0
-    /* the controller acts at the start when t0 is a sample instant (t0 = 0), with the
-     * inputs' right limits there */
-    if (floor(t0 / SAMPLE_DT + 0.5) * SAMPLE_DT == t0) {
-        double u0[NU + 1], xn[NXA];
-        eval_inputs(c, t0, u0);
-        model_sample(t0, w->x, u0, c->p, c->m, xn);
-        memcpy(w->x, xn, sizeof(double) * NX);
-        r->n_samples++;
+    if (NSAMPLE > 0) {
+        /* the controller acts at the start when t0 is a sample instant (t0 = 0), with the
+         * inputs' right limits there */
+        if (floor(t0 / SAMPLE_DT + 0.5) * SAMPLE_DT == t0) {
+            double u0[NU + 1], xn[NXA];
+            eval_inputs(c, t0, u0);
+            model_sample(t0, w->x, u0, c->p, c->m, xn);
+            memcpy(w->x, xn, sizeof(double) * NX);
+            r->n_samples++;
+        }
     }
-#endif
     int st = start_impacts(c, w, t0);
     /* an event that fires at the start where its function is positive there (a switch
      * closed from t0 joins its capacitors): recorded where its reset moves the state */
@@ -1978,7 +2133,7 @@ static int start_state(Ctx *c, Work *w, double t0) {
             eval_inputs(c, t0, u0);
             model_reset(j - NG, t0, w->x, u0, c->p, c->m);
             if (memcmp(w->probe, w->x, sizeof(double) * NX) != 0)
-                st = record_event(r, t0, j, w->probe, w->x);
+                st = record_event(MA r, t0, j, w->probe, w->x);
         }
     }
     if (!st) st = modes_status(read_modes(c, w));
@@ -1996,6 +2151,7 @@ static int restart_method(Ctx *c, Work *w, int method) {
 /* One accepted step of the method, within the current segment, and the first event it
  * crosses located (s). Nonzero when the run stops here (failed). */
 static int step_and_locate(Ctx *c, Work *w, int method, int automatic, double min_step, Step *s) {
+    MODEL_OF(c);
     Run *r = c->run;
     if (r->hmax > 0) w->h_abs = fmin(w->h_abs, r->hmax);
     int st;
@@ -2022,6 +2178,7 @@ static int step_and_locate(Ctx *c, Work *w, int method, int automatic, double mi
 /* Dense output at the requested times up to t_end (the end of this step, or its event);
  * *ie the next requested time. Nonzero when the run stops here (failed). */
 static int dense_output(Ctx *c, Work *w, int method, double t_end, long *ie) {
+    MODEL_OF(c);
     Run *r = c->run;
     if (*ie < r->n_eval && r->t_eval[*ie] <= t_end) {
         if (method == M_DOP853) { int st = dense8_prepare(c, w); if (st) { fail(r, w, st); return 1; } }
@@ -2040,6 +2197,7 @@ static int dense_output(Ctx *c, Work *w, int method, double t_end, long *ie) {
 /* The end of a sliding motion (a friction contact breaking away): the side whose law the
  * weight reached, which now carries the state off. */
 static int slide_end(Ctx *c, Work *w, Step *s, int st) {
+    MODEL_OF(c);
     int k = s->ev_k;
     double *xb = w->xb, *xa = w->xa, te = s->te;
     if (SKIND[k] == SK_CONTACT) s->leave_side = -1.0;  /* lift-off: free */
@@ -2050,26 +2208,28 @@ static int slide_end(Ctx *c, Work *w, Step *s, int st) {
     double gr[NGA];
     eval_surfaces(c, te, xb, gr);
     s->g_before = gr[k];  /* the surface itself again, for rearm */
-    if (!st) st = record_event(c->run, te, k + NG_ALL + NG, xb, xa);
+    if (!st) st = record_event(MA c->run, te, k + NG_ALL + NG, xb, xa);
     return st;
 }
 
 /* A play operator's event: the input takes up the gap (held -> engaged on that side), or
  * turns while engaged (-> held at the output it had). */
 static int play_event(Ctx *c, Work *w, const Step *s, int st) {
+    MODEL_OF(c);
     int k = s->ev_k;
     double gr[NGA];
     eval_surfaces(c, s->te, w->xb, gr);
     double xin = gr[SLINK[k]], half = 0.5 * model_restitution(k, c->p);
     if (c->m[k] == 0.0) c->m[k] = xin - c->m[2 * NG + k] > 0 ? 1.0 : -1.0;
     else { c->m[2 * NG + k] = xin - c->m[k] * half; c->m[k] = 0.0; }
-    if (!st) st = record_event(c->run, s->te, k, w->xb, w->xa);
+    if (!st) st = record_event(MA c->run, s->te, k, w->xb, w->xa);
     return st;
 }
 
 /* A held integer's event: z reached n (going down: n - 1) or n + 1 (going up). *halted
  * when the run stops here (failed). */
 static int floor_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
+    MODEL_OF(c);
     int k = s->ev_k;
     double *xb = w->xb, te = s->te;
     double gr[NGA];
@@ -2077,7 +2237,7 @@ static int floor_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
     double z = gr[SLINK[k]], n = c->m[2 * NG + k];
     int down = fabs(z - n) < fabs(z - n - 1);
     c->m[2 * NG + k] = down ? n - 1 : n + 1;
-    if (!st) st = record_event(c->run, te, k, xb, w->xa);
+    if (!st) st = record_event(MA c->run, te, k, xb, w->xa);
     /* the new integer's law must carry z on across the edge; if it pushes it
      * straight back, both sides push z onto the integer (a sliding motion on a
      * quantizer's edge), which a held integer cannot follow: stop, named */
@@ -2092,6 +2252,7 @@ static int floor_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
 /* A contact's gap closing: its impact, and those of the other gaps that close at the same
  * instant. *halted when the run stops here (failed). */
 static int gap_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
+    MODEL_OF(c);
     Run *r = c->run;
     int k = s->ev_k;
     double *xb = w->xb, *xa = w->xa, te = s->te;
@@ -2107,19 +2268,19 @@ static int gap_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
         memcpy(w->yy, xa, sizeof(double) * NX);
         int rj = impact(c, te, w->yy, xa, j, w->ff, w->probe);
         if (rj < 0) { rest = rj; break; }
-        if (!st) st = record_event(r, te, j, w->yy, xa);
-        if (!st && rj) st = record_event(r, c->rest_at, SLINK[j] + NG_ALL, xa, xa);
+        if (!st) st = record_event(MA r, te, j, w->yy, xa);
+        if (!st && rj) st = record_event(MA r, c->rest_at, SLINK[j] + NG_ALL, xa, xa);
     }
     if (rest < 0) {
-        (void)record_event(r, te, k, xb, xb);
+        (void)record_event(MA r, te, k, xb, xb);
         w->t = te; memcpy(w->x, xb, sizeof(double) * NX);  /* at the impact */
         fail(r, w, rest); *halted = 1;
         return st;
     }
-    if (!st) st = record_event(r, te, k, xb, xa);
+    if (!st) st = record_event(MA r, te, k, xb, xa);
     /* listed at the accumulation time of the bounces below the tolerance, which
      * the run spends at rest (their heights are within its error) */
-    if (!st && rest) st = record_event(r, c->rest_at, SLINK[k] + NG_ALL, xa, xa);
+    if (!st && rest) st = record_event(MA r, c->rest_at, SLINK[k] + NG_ALL, xa, xa);
     return st;
 }
 
@@ -2127,6 +2288,7 @@ static int gap_event(Ctx *c, Work *w, const Step *s, int st, int *halted) {
  * came_from), unless both sides' laws push the state back onto the surface, where it
  * slides (decide_surface). */
 static int crossing(Ctx *c, Work *w, const Step *s, int st) {
+    MODEL_OF(c);
     Run *r = c->run;
     int k = s->ev_k;
     double *xb = w->xb, *xa = w->xa, te = s->te;
@@ -2144,16 +2306,16 @@ static int crossing(Ctx *c, Work *w, const Step *s, int st) {
             eval_surfaces(c, te, xa, gr);
             xa[i] -= gr[k] / coef;
         }
-        if (!st) st = record_event(r, te, k + NG_ALL, xb, xa);
+        if (!st) st = record_event(MA r, te, k + NG_ALL, xb, xa);
         return st;
     }
     /* the rates at the crossing decide where they are clear, else the side
      * it crossed to */
     if (!decided || c->m[k] == 0.0) slide_off(c, k, crossed_to);
-#if NG > 0
-    if (SKIND[k] == SK_DIODE) settle_diodes(c, te, xb, w->ff, k);
-#endif
-    if (!st) st = record_event(r, te, k, xb, xa);
+    if (NG > 0) {
+        if (SKIND[k] == SK_DIODE) settle_diodes(c, te, xb, w->ff, k);
+    }
+    if (!st) st = record_event(MA r, te, k, xb, xa);
     follow_nested(c, te, xb);
     /* the crossing changed the laws: a surface the state slides on or
      * rests on (mode 0) is decided again under them, so that a state held
@@ -2164,7 +2326,7 @@ static int crossing(Ctx *c, Work *w, const Step *s, int st) {
             || !(c->sl[j] || (c->m[j] == 0.0 && c->m[NG + j] == 1.0)))
             continue;
         if (decide_surface(c, te, xb, j, w->ff)) {
-            (void)record_event(r, te, j, xb, xb);
+            (void)record_event(MA r, te, j, xb, xb);
             st = ST_SLIDING;
         }
     }
@@ -2174,6 +2336,7 @@ static int crossing(Ctx *c, Work *w, const Step *s, int st) {
 /* A switching surface's event, by the surface's kind. *halted when the run stops here
  * (failed). */
 static int surface_event(Ctx *c, Work *w, Step *s, int st, int *halted) {
+    MODEL_OF(c);
     int k = s->ev_k;
     if (c->sl[k]) return slide_end(c, w, s, st);
     if (SKIND[k] == SK_PLAY) return play_event(c, w, s, st);
@@ -2198,6 +2361,7 @@ static int zeno(Zeno *z, double te, double min_step, double span) {
  * the run stops here (failed, or a terminal event). */
 static int event_instant(Ctx *c, Work *w, int method, Step *s, Zeno *z, double min_step,
                          double span) {
+    MODEL_OF(c);
     Run *r = c->run;
     int ev_k = s->ev_k;
     double *xb = w->xb, *xa = w->xa, te = s->te;
@@ -2235,9 +2399,10 @@ static int event_instant(Ctx *c, Work *w, int method, Step *s, Zeno *z, double m
 /* A step with no event: recorded, its end's event functions the next step's start.
  * Nonzero when the run stops here (failed). */
 static int plain_step_end(Ctx *c, Work *w) {
+    MODEL_OF(c);
     int st = record(c, w->t, w->x);
     if (st) { fail(c->run, w, st); return 1; }
-    memcpy(w->g_old, w->g_new, sizeof(w->g_old));
+    memcpy(w->g_old, w->g_new, sizeof(double) * NGA);
     return 0;
 }
 
@@ -2246,6 +2411,7 @@ static int plain_step_end(Ctx *c, Work *w) {
  * limit under the new segment's inputs. Nonzero when the run stops here (failed, or a
  * terminal event). */
 static int breakpoint_events(Ctx *c, Work *w) {
+    MODEL_OF(c);
     Run *r = c->run;
     double g_right[NGA];
     int terminal_here = 0, st = ST_OK;
@@ -2265,6 +2431,7 @@ static int breakpoint_events(Ctx *c, Work *w) {
  * jumped, the integration restarted, and the event just handled re-armed (see rearm);
  * ie: the next requested output time. Nonzero when the run stops here (failed). */
 static int after_jump(Ctx *c, Work *w, int method, const Step *s, int new_segment, long ie) {
+    MODEL_OF(c);
     Run *r = c->run;
     int ev_k = s->ev_k, fired = s->fired, st = ST_OK;
     int moved = fired && memcmp(w->xa, w->xb, sizeof(double) * NX) != 0;
@@ -2324,15 +2491,16 @@ static int auto_step(Ctx *c, Work *w, int *method, int stiff) {
     return 0;
 }
 
-int dynsim_simulate(Run *r, double t0, double t1, double *x) {
+int dynsim_simulate(const DynModel *M, Run *r, double t0, double t1, double *x) {
+    (void)M;  /* (read through MODEL_OF in the runtime build) */
     r->status = ST_OK; r->t_switch = NAN; r->t_fail = t0; r->n_samples = 0;
     int automatic = r->method == M_AUTO;
     int explicit_m = r->rtol <= AUTO_DOP853_RTOL ? M_DOP853 : M_RK45;
     int method = automatic ? explicit_m : r->method;
     r->method_used = method;
-    Work *w = (Work *)calloc(1, sizeof(Work));
+    Work *w = work_new(M);
     if (!w || (automatic && record_switch(r, t0, method))) {
-        free(w);
+        work_free(w);
         r->status = ST_NOMEM;
         if (r->x_fail) memcpy(r->x_fail, x, sizeof(double) * NX);
         return r->status;
@@ -2352,7 +2520,7 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     r->t_now = w->t;
     if (!st) st = record(c, w->t, w->x);
     if (!st) st = restart_method(c, w, method);
-    if (st) { fail(r, w, st); free(w); return r->status; }
+    if (st) { fail(r, w, st); work_free(w); return r->status; }
     /* Hairer's rule over the whole span: the first step is cut at the segment's end, and
      * the controller keeps the uncut size for the next */
     w->h_abs = initial_step(c, w, METHODS[method].error_order, t1 - t0);
@@ -2387,13 +2555,13 @@ int dynsim_simulate(Run *r, double t0, double t1, double *x) {
     if (r->status == ST_OK && w->t >= t1) end_events(c, w);
     memcpy(x, w->x, sizeof(double) * NX);
     if (r->status == ST_OK || r->status == ST_TERMINAL) r->t_fail = w->t;
-    free(w);
+    work_free(w);
     return r->status;
 }
 
 /* A batch: member b starts from X0[b] with parameters P[b] (NP each) and fills
  * XE[b] (n_eval x NX) at the template's t_eval; no steps are recorded. */
-void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *X0,
+void dynsim_batch(const DynModel *M, const Run *tmpl, long nb, double t0, double t1, const double *X0,
                   const double *P, long np_stride, double *XE, int *status, long *steps) {
     double *x = (double *)malloc(sizeof(double) * 2 * NXA);
     for (long b = 0; b < nb; b++) {
@@ -2409,7 +2577,7 @@ void dynsim_batch(const Run *tmpl, long nb, double t0, double t1, const double *
             r.n_rec = r.cap_rec = r.n_ev = r.cap_ev = r.n_sw = r.cap_sw = 0;
             r.nsteps = r.nrej = r.nfev = r.njev = r.nlu = 0;
             if (tmpl->m_eval) r.m_eval = tmpl->m_eval + b * r.n_eval * NW * NG;
-            dynsim_simulate(&r, t0, t1, x);
+            dynsim_simulate(M, &r, t0, t1, x);
             status[b] = r.status; steps[b] = r.nsteps;
             free(r.ts); free(r.xs); free(r.ev_t); free(r.ev_k); free(r.ev_xb); free(r.ev_xa);
             free(r.ms); free(r.sw_t); free(r.sw_m);
@@ -2461,7 +2629,7 @@ static void hermite_weights(int k, const double *s, double u, double *wv, double
 
 /* Fill the t_eval points from *ie on that are <= upto, from the k step points first ...
  * first + k - 1 held in the ring (slot of point n: n % HERM_K). */
-static void hermite_fill(Run *r, long *ie, double upto, long first, int k, const double *Tr,
+static void hermite_fill(MP Run *r, long *ie, double upto, long first, int k, const double *Tr,
                          double (*Xr)[NXA], double (*Fr)[NXA], double h) {
     double s[HERM_K], wv[HERM_K], wd[HERM_K];
     double ref = Tr[first % HERM_K];
@@ -2488,7 +2656,7 @@ static void hermite_fill(Run *r, long *ie, double upto, long first, int k, const
 
 /* Fill the intervals from *m on whose stencil is complete with the points 0 ... n_last
  * known (final: no more will come), up to the interval ending at t_n_last. */
-static void hermite_intervals(Run *r, long *ie, long *m, long n_last, int final,
+static void hermite_intervals(MP Run *r, long *ie, long *m, long n_last, int final,
                               const double *Tr, double (*Xr)[NXA], double (*Fr)[NXA],
                               double h) {
     for (; *m < n_last; (*m)++) {
@@ -2503,7 +2671,7 @@ static void hermite_intervals(Run *r, long *ie, long *m, long n_last, int final,
         } else {                              /* the last interval: the last five */
             k = n_last + 1 < HERM_K ? (int)(n_last + 1) : HERM_K; first = n_last + 1 - k;
         }
-        hermite_fill(r, ie, Tr[(*m + 1) % HERM_K], first, k, Tr, Xr, Fr, h);
+        hermite_fill(MA r, ie, Tr[(*m + 1) % HERM_K], first, k, Tr, Xr, Fr, h);
     }
 }
 #define GL_MAX 3
@@ -2518,7 +2686,7 @@ static const double GL_A[2][GL_MAX][GL_MAX] = {
      {0.30026319498086459244, 0.22222222222222222222, -0.02248541720308681012},
      {0.26798833376246944433, 0.48042111196938334790, 0.13888888888888888889}}};
 
-static int gl_step(Ctx *c, int sch, double t, double h, double *x, double K[][NXA],
+static int gl_step(MP Ctx *c, int sch, double t, double h, double *x, double K[][NXA],
                    const double *f0, long *iters) {
     int s = sch == FS_GAUSS4 ? 2 : 3;
     double y[NXA], Kn[GL_MAX][NXA];
@@ -2562,6 +2730,7 @@ static int gl_step(Ctx *c, int sch, double t, double h, double *x, double K[][NX
  * the rates at the step's start and is left at its end (one new evaluation for q, one
  * for p: the last half step's rates are the next step's first) */
 static int verlet_step(Ctx *c, double t, double h, double *x, double *f) {
+    MODEL_OF(c);
     const int H = NX / 2;
     double y[NXA], g[NXA];
     memcpy(y, x, sizeof(double) * NX);
@@ -2576,13 +2745,15 @@ static int verlet_step(Ctx *c, double t, double h, double *x, double *f) {
     return rhs_modes(c, t + h, x, f);
 }
 
-int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int scheme) {
+int dynsim_fixed(const DynModel *M, Run *r, double t0, double t1, double *x, long nsteps,
+                 int scheme) {
+    (void)M;
     /* scheme: a FixedScheme (Gauss-Legendre 4 or 6: gl_step's tableau, Stormer-Verlet) */
     r->status = ST_OK; r->t_fail = t0; r->n_samples = 0; r->method_used = -1 - scheme;
-    Work *w = (Work *)calloc(1, sizeof(Work));
+    Work *w = work_new(M);
     if (!w) { r->status = ST_NOMEM; return r->status; }
     Ctx *c = &w->c;
-    c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r; c->s = &w->s;
+    c->p = r->p; c->sp = r->sp; c->cb = r->cb; c->run = r;
     c->ts = c->seg_end = t0; c->t0 = t0;
     w->t = t0; memcpy(w->x, x, sizeof(double) * NX);
     double f[NXA], xo[NXA], K[GL_MAX][NXA];
@@ -2603,7 +2774,7 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
         memcpy(xo, w->x, sizeof(double) * NX);
         if (scheme == FS_VERLET) st = verlet_step(c, t, tn - t, w->x, f);
         else {
-            st = gl_step(c, scheme, t, tn - t, w->x, K, f, &iters);
+            st = gl_step(MA c, scheme, t, tn - t, w->x, K, f, &iters);
             if (!st) st = rhs_modes(c, tn, w->x, f);
         }
         if (st) { memcpy(w->x, xo, sizeof(double) * NX); break; }
@@ -2614,16 +2785,16 @@ int dynsim_fixed(Run *r, double t0, double t1, double *x, long nsteps, int schem
         long slot = n_last % HERM_K;
         Tr[slot] = tn; memcpy(Xr[slot], w->x, sizeof(double) * NX);
         memcpy(Fr[slot], f, sizeof(double) * NX);
-        hermite_intervals(r, &ie, &m_fill, n_last, 0, Tr, Xr, Fr, h);
+        hermite_intervals(MA r, &ie, &m_fill, n_last, 0, Tr, Xr, Fr, h);
         st = record(c, tn, w->x);
     }
     /* the rest, up to the last point computed (the run's end, or where it stopped) */
-    hermite_intervals(r, &ie, &m_fill, n_last, 1, Tr, Xr, Fr, h);
+    hermite_intervals(MA r, &ie, &m_fill, n_last, 1, Tr, Xr, Fr, h);
     r->n_eval_done = ie;
     r->nfev += 0; r->njev = iters;  /* (njev: the fixed-point sweeps, for the stats) */
     if (st) fail(r, w, st);
     memcpy(x, w->x, sizeof(double) * NX);
-    free(w);
+    work_free(w);
     return r->status;
 }
 
@@ -2644,50 +2815,52 @@ void dynsim_free(Run *r) {
  * surfaces' signs there), set in c for its time ts_k and state x; c->nsl > 0 after it where
  * the point lies on a sliding surface. */
 static void point_modes(Ctx *c, long k, double tk, const double *x, const double *ms) {
+    MODEL_OF(c);
     c->ts = c->seg_end = tk;
     c->nsl = 0;
-#if NG > 0
-    double u[NU + 1], g[NGA];
-    if (ms) {
-        for (int j = 0; j < NG; j++) {
-            c->sl[j] = 0;
-            double mw = ms[(k * NG + j) * NW];
-            if (mw == SLIDE_WORD) { c->sl[j] = 0; slide_on(c, j); }
-            else {
-                c->m[j] = mw;
-                c->m[NG + j] = mw == 0.0 && SKIND[j] == SK_PLAIN ? 1.0 : 0.0;
+    if (NG > 0) {
+        double u[NU + 1], g[NGA];
+        if (ms) {
+            for (int j = 0; j < NG; j++) {
+                c->sl[j] = 0;
+                double mw = ms[(k * NG + j) * NW];
+                if (mw == SLIDE_WORD) { c->sl[j] = 0; slide_on(c, j); }
+                else {
+                    c->m[j] = mw;
+                    c->m[NG + j] = mw == 0.0 && SKIND[j] == SK_PLAIN ? 1.0 : 0.0;
+                }
+                c->m[2 * NG + j] = ms[(k * NG + j) * NW + 1];
             }
-            c->m[2 * NG + j] = ms[(k * NG + j) * NW + 1];
+        } else {
+            model_inputs(tk, tk, c->sp, u, c->cb);
+            model_events(tk, x, u, c->p, c->m, g);
+            for (int j = 0; j < NG; j++) {
+                c->m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
+                c->m[NG + j] = c->m[j] == 0.0 ? 1.0 : 0.0;
+            }
         }
     } else {
-        model_inputs(tk, tk, c->sp, u, c->cb);
-        model_events(tk, x, u, c->p, c->m, g);
-        for (int j = 0; j < NG; j++) {
-            c->m[j] = g[j] > 0 ? 1.0 : (g[j] < 0 ? -1.0 : 0.0);
-            c->m[NG + j] = c->m[j] == 0.0 ? 1.0 : 0.0;
-        }
+        (void)k; (void)x; (void)ms;
     }
-#else
-    (void)k; (void)x; (void)ms;
-#endif
 }
 
 /* A workspace for evaluating the model at given points outside a run (NULL when out of
  * memory), its evaluations booked to r. */
-static Work *point_work(Run *r, const double *p, const double *sp, input_cb cb) {
+static Work *point_work(const DynModel *M, Run *r, const double *p, const double *sp,
+                        input_cb cb) {
     memset(r, 0, sizeof(*r));
-    Work *w = (Work *)calloc(1, sizeof(Work));
+    Work *w = work_new(M);
     if (!w) return NULL;
     Ctx *c = &w->c;
-    c->p = p; c->sp = sp; c->cb = cb; c->run = r; c->s = &w->s;
+    c->p = p; c->sp = sp; c->cb = cb; c->run = r;
     return w;
 }
 
 /* The inputs and outputs at n recorded points (times ts, states xs, modes ms or NULL). */
-void dynsim_signals(long n, const double *ts, const double *xs, const double *ms,
+void dynsim_signals(const DynModel *M, long n, const double *ts, const double *xs, const double *ms,
                     const double *p, const double *sp, input_cb cb, double *us, double *ys) {
     Run r;
-    Work *w = point_work(&r, p, sp, cb);
+    Work *w = point_work(M, &r, p, sp, cb);
     if (!w) {
         for (long k = 0; k < n * NY; k++) ys[k] = NAN;
         for (long k = 0; k < n * NU; k++) us[k] = NAN;
@@ -2726,7 +2899,7 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
         for (int j = 0; j < NU; j++) us[k * NU + j] = u[j];
         for (int j = 0; j < NY; j++) ys[k * NY + j] = y[j];
     }
-    free(w);
+    work_free(w);
 }
 
 /* The rates along the flow at n recorded points: the states' x' = f (fs, NX each) and the
@@ -2734,10 +2907,10 @@ void dynsim_signals(long n, const double *ts, const double *xs, const double *ms
  * inputs' rates u' are fourth-order central differences within the point's input segment
  * (the signals are smooth between their breakpoints). NaN where the rate is not the flow's
  * own: a point on a sliding surface (its outputs' weights vary) or where f fails. */
-void dynsim_rates(long n, const double *ts, const double *xs, const double *ms,
+void dynsim_rates(const DynModel *M, long n, const double *ts, const double *xs, const double *ms,
                   const double *p, const double *sp, input_cb cb, double *fs, double *yrs) {
     Run r;
-    Work *w = point_work(&r, p, sp, cb);
+    Work *w = point_work(M, &r, p, sp, cb);
     if (!w) {
         for (long k = 0; k < n * NX; k++) fs[k] = NAN;
         for (long k = 0; k < n * NY; k++) yrs[k] = NAN;
@@ -2770,26 +2943,26 @@ void dynsim_rates(long n, const double *ts, const double *xs, const double *ms,
         model_orate(ts[k], x, u, du, p, c->m, f, yr);
         for (int i = 0; i < NY; i++) yrs[k * NY + i] = yr[i];
     }
-    free(w);
+    work_free(w);
 }
 
 /* The inputs and outputs of nb members (n points each; XS, MS, US and YS by member, P with
  * stride np_stride), in the calling thread: each chunk of a batch computes its members'
  * signals right after integrating them, instead of one member at a time afterwards. */
-void dynsim_signals_batch(long nb, long n, const double *ts, const double *XS,
+void dynsim_signals_batch(const DynModel *M, long nb, long n, const double *ts, const double *XS,
                           const double *MS, const double *P, long np_stride, const double *sp,
                           input_cb cb, double *US, double *YS) {
     for (long b = 0; b < nb; b++)
-        dynsim_signals(n, ts, XS + b * n * NX, MS ? MS + b * n * NW * NG : NULL,
+        dynsim_signals(M, n, ts, XS + b * n * NX, MS ? MS + b * n * NW * NG : NULL,
                        P + b * np_stride, sp, cb, US + b * n * NU, YS + b * n * NY);
 }
 
 /* The right-hand side and Jacobian at one point (for tests, stiffness checks and tools);
  * inputs on the right of a breakpoint at t. */
-int dynsim_rhs(double t, const double *x, const double *p, const double *sp, input_cb cb,
+int dynsim_rhs(const DynModel *M, double t, const double *x, const double *p, const double *sp, input_cb cb,
                double *f, double *J) {
     Run r;
-    Work *w = point_work(&r, p, sp, cb);
+    Work *w = point_work(M, &r, p, sp, cb);
     if (!w) return ST_NOMEM;
     Ctx *c = &w->c;
     c->ts = t; c->seg_end = t;
@@ -2802,10 +2975,10 @@ int dynsim_rhs(double t, const double *x, const double *p, const double *sp, inp
     if (!st) st = rhs(c, t, x, f);
     if (!st && J) st = jacobian(c, t, x, f, J);
     dynsim_free(&r);
-    free(w);
+    work_free(w);
     return st;
 }
 
 /* The layout checks of the loader: the number of states and the size of Run. */
-int dynsim_nx(void) { return NX; }
+int dynsim_nx(const DynModel *M) { (void)M; return NX; }
 long dynsim_run_size(void) { return (long)sizeof(Run); }
