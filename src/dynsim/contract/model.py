@@ -25,6 +25,7 @@ import sympy as sp
 
 from ..core.algebra import SymbolTable, display_name
 from ..core.errors import ModelError, ParameterError
+from ..core.identity import identically_zero
 from ..core.sparse import SparseRows
 from ..core.symbols import Held, Input, Multiplier, t
 
@@ -164,7 +165,7 @@ class ImplicitModel:
             exprs = [*self.phi, *self.E.values(), *self.outputs.values()]
             for e in exprs:
                 for s in _surfaces(self.table.to_sympy(e)):
-                    if not any(sp.simplify(s - o) == 0 or sp.simplify(s + o) == 0
+                    if not any(identically_zero(s - o) or identically_zero(s + o)
                                for o in found):
                         found.append(s)
             found = [self.table.to_backend(s, "a switching surface") for s in found]

@@ -13,6 +13,7 @@ import sympy as sp
 
 from ..contract.model import state_name
 from ..core.errors import ModelError
+from ..core.identity import identically_zero
 from ..core.printing import text
 from ..core.random_checks import RANDOM_TRIES, evaluate, inconclusive
 from ..core.symbols import t
@@ -208,7 +209,7 @@ class _InNewStates:
             if w not in held:
                 continue
             d = sp.diff(e, w)
-            if sp.simplify(d) == 0:
+            if identically_zero(d):
                 continue
             self._refuse(w, d, what)
         zero = e.xreplace({w: 0 for w in free})

@@ -28,6 +28,7 @@ import sympy as sp
 from ..core.algebra import _minmax_piecewise
 from ..core.compat import Constant, PyFunction, RealMPFR, is_undefined_function
 from ..core.errors import ModelError
+from ..core.identity import identically_zero, reduced
 from .abi import SurfaceKind
 from .literals import (
     _C_FUNCTIONS,
@@ -356,9 +357,9 @@ class _Printer:
         for k, s in enumerate(self.surfaces):
             if k in self.kinds:  # a relay's or a contact's surface is its own
                 continue
-            if sp.simplify(s - surface) == 0:
+            if identically_zero(s - surface):
                 return k, 1
-            if sp.simplify(s + surface) == 0:
+            if identically_zero(s + surface):
                 return k, -1
         # the same surface scaled by a constant (SymPy writes sign(w/N) as sign(w) but keeps
         # Eq(w/N, 0)): one mode, so that the flag Eq reads is the one the motion sets
@@ -430,7 +431,7 @@ class _Printer:
         parameters, whose declared assumptions decide), else 0."""
         if a == 0 or b == 0 or not (a.free_symbols & b.free_symbols):
             return 0
-        ratio = sp.simplify(a / b)
+        ratio = reduced(a / b)
         names = {str(v) for v in self.sub.values() if str(v).startswith("p[")}
         if ratio.is_number:
             c = ratio

@@ -14,6 +14,7 @@ import sympy as sp
 
 from ...core.errors import ModelError
 from ...core.events import Event
+from ...core.identity import identically_zero
 from ...core.symbols import ConductionDefinition, Held, Input, t
 from ...form.statespace import StateSpace
 
@@ -87,7 +88,7 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
         out = []
         for k in range(len(exprs)):
             values = [p[k] for p, _ in pieces]
-            if all(sp.simplify(v - values[0]) == 0 for v in values[1:]):
+            if all(identically_zero(v - values[0]) for v in values[1:]):
                 out.append(values[0])
             else:
                 out.append(sp.Piecewise(*[(p[k], c) for p, c in pieces], evaluate=False))
@@ -444,7 +445,7 @@ def _same_in_every_row(rows) -> list[bool]:
     """Per component, whether it is equal in every row (such a component is that value,
     not a law per mode), all but the first when every one is: one component keeps the
     guard against a state in no formed mode."""
-    same = [all(sp.simplify(r[k] - rows[0][k]) == 0 for r in rows[1:])
+    same = [all(identically_zero(r[k] - rows[0][k]) for r in rows[1:])
             for k in range(len(rows[0]))]
     if all(same):
         same[0] = False

@@ -1,0 +1,70 @@
+"""Whether an expression is identically zero, decided cheaply where that is exact.
+
+First a random point: an expression whose value there is a finite number clearly away
+from zero (beyond rounding, relative to its terms) is not identically zero, whatever
+algebra would say (Schwartz-Zippel; the point respects the symbols' declared signs). Only
+an expression that vanishes there (or cannot be evaluated) goes on to algebra: a rational
+function of its symbols is zero exactly when :func:`sympy.cancel` (the quotient of two
+polynomials with their common factors removed) leaves 0, and :func:`sympy.simplify` is
+tried only where other functions or roots appear (sin, Piecewise, sqrt, ...), where cancel
+alone can miss an identity such as sin(x)^2 + cos(x)^2 - 1 or sqrt(x y) - sqrt(x) sqrt(y)
+for positive x, y. The test fails safe: an expression algebra does not bring to 0 counts
+as nonzero.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import sympy as sp
+from sympy.core.function import AppliedUndef
+
+_SEED = 20261225
+
+
+def reduced(expr) -> sp.Expr:
+    """expr as cancel leaves it, simplified further only where functions or roots appear."""
+    expr = sp.sympify(expr)
+    try:
+        out = sp.cancel(expr)
+    except (sp.PolynomialError, ValueError, TypeError):
+        return sp.simplify(expr)
+    return out if _rational(out) else sp.simplify(out)
+
+
+def identically_zero(expr) -> bool:
+    """expr == 0 for every value of its symbols, as far as cancel (and simplify where
+    functions appear) can tell; False when a random point or the algebra shows otherwise."""
+    expr = sp.sympify(expr)
+    if expr == 0:
+        return True
+    if _nonzero_somewhere(expr):
+        return False
+    return reduced(expr) == 0
+
+
+def _rational(expr) -> bool:
+    """A quotient of polynomials in its symbols: no functions, no non-integer powers."""
+    return not expr.atoms(sp.Function) and all(p.exp.is_Integer for p in expr.atoms(sp.Pow))
+
+
+def _nonzero_somewhere(expr) -> bool:
+    """True when expr is a finite number clearly away from 0 at a random point (each
+    symbol, function of time and derivative a number in [0.5, 2], negative where the
+    symbol is declared negative); False when it vanishes there or cannot be evaluated."""
+    rng = random.Random(_SEED)
+    atoms = expr.atoms(sp.Derivative) | expr.atoms(AppliedUndef)
+    point = {a: sp.Float(rng.uniform(0.5, 2.0)) for a in atoms}
+    for s in expr.free_symbols:
+        v = rng.uniform(0.5, 2.0)
+        point.setdefault(s, sp.Float(-v if s.is_negative or s.is_nonpositive else v))
+    try:
+        terms = sp.Add.make_args(expr)
+        values = [complex(sp.sympify(a).xreplace(point).evalf()) for a in terms]
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError, AttributeError):
+        return False
+    if not all(math.isfinite(v.real) and math.isfinite(v.imag) for v in values):
+        return False
+    scale = max(1.0, *(abs(v) for v in values))
+    return abs(sum(values)) > 1e-8 * scale
