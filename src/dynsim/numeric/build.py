@@ -595,9 +595,7 @@ def _run_all(cc, commands, tmp: Path, deadline: float, first: int = 0):
             procs.append((p, log))
         results = []
         for p, log in procs:
-            try:
-                p.wait(timeout=max(deadline - time.monotonic(), 0.01))
-            except subprocess.TimeoutExpired:
+            if not _wait(p, deadline):
                 raise CompileError(
                     f"the C compiler {_shown(cc)} did not finish within {timeout():g} s: a "
                     "very large model, or a hung compiler. Raise the limit with "
@@ -611,6 +609,36 @@ def _run_all(cc, commands, tmp: Path, deadline: float, first: int = 0):
             if p.poll() is None:
                 _kill(p)
             log.close()
+
+
+def _wait(p: subprocess.Popen, deadline: float) -> bool:
+    """Wait for p to exit; False (p killed) if it is still running at the deadline.
+
+    A blocking wait, woken the moment the compiler exits (Popen.wait with a timeout polls,
+    sleeping up to 50 ms past the exit: a third of a small model's compile), with a timer
+    that kills the compiler's process group at the deadline."""
+    expired = threading.Event()
+
+    def expire():
+        if p.returncode is None:  # (not yet reaped: its group is still the compiler's)
+            expired.set()
+            _kill_group(p)
+
+    timer = threading.Timer(max(deadline - time.monotonic(), 0.01), expire)
+    timer.daemon = True
+    timer.start()
+    try:
+        p.wait()
+    finally:
+        timer.cancel()
+    return not expired.is_set()
+
+
+def _kill_group(p: subprocess.Popen) -> None:
+    try:
+        os.killpg(p.pid, signal.SIGKILL)
+    except OSError:
+        pass
 
 
 def _kill(p: subprocess.Popen) -> None:
