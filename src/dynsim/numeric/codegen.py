@@ -563,10 +563,11 @@ def model_unit(source: str) -> str:
     """The model's own functions and descriptor, without the integrators: ``source`` (a
     model's whole unit, from generate) with csrc/solvers.c cut out, for the shared runtime
     (build.runtime) to run."""
-    solvers = _read("csrc/solvers.c")
-    if solvers not in source:
+    solvers, tables = _read("csrc/solvers.c"), _read("csrc/tableaux.h")
+    if solvers not in source or tables not in source:
         raise ValueError("not a model unit printed by codegen.generate")
-    return source.replace(solvers, "", 1)
+    # (the methods' tableaux are the runtime's: runtime_source)
+    return source.replace(solvers, "", 1).replace(tables, "", 1)
 
 
 def runtime_source() -> str:
