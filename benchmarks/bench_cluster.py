@@ -73,9 +73,10 @@ class Cluster:
         self.tmp.cleanup()
 
 
-def streamed(members: int) -> None:
+def streamed(members: int, points: int = 201) -> None:
     """``members`` members to a zarr store through the cluster, metrics and a saved
-    trajectory of 11 points each; the client's peak resident memory."""
+    trajectory of ``points`` points each (201: 1.6 GB of trajectories for a million
+    members, which stay in the store); the client's peak resident memory."""
     import resource
 
     from dask.distributed import Client
@@ -90,20 +91,24 @@ def streamed(members: int) -> None:
             res = ds.sweep(ss, params={z: 0.1, w: list(np.linspace(0.5, 5.0, members))},
                            x0={x: 1.0, v: 0.0}, t_end=10.0, quiet=True,
                            metrics={"final_x": ds.metrics.final("x")}, save=["x"],
-                           t_eval=np.linspace(0.0, 10.0, 11), store=f"{tmp}/sweep.zarr",
+                           t_eval=np.linspace(0.0, 10.0, points), store=f"{tmp}/sweep.zarr",
                            backend=client, chunk=max(members // 200, 1), rtol=1e-8,
                            atol=1e-10)
             took = time.perf_counter() - t0
             ok = int((res["status"].values == "ok").sum())
+            # the saved trajectories read back from the store: the last member's end
+            end = float(res["x"][-1, -1])
+            assert np.isfinite(end), end
         client.close()
     finally:
         cluster.close()
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"# bench_cluster.py --store: {machine()}, {members} members, 2 workers over TCP")
-    print("| members | time | members/s | ok | client peak resident memory | target |")
-    print("|---|---|---|---|---|---|")
-    print(f"| {members:,} | {fmt(took)} | {members / took:,.0f} | {ok:,} | {rss:,.0f} MiB "
-          "| < 1 GiB |")
+    print("| members | saved points each | time | members/s | ok | client peak resident "
+          "memory | target |")
+    print("|---|---|---|---|---|---|---|")
+    print(f"| {members:,} | {points} ({members * points * 8 / 2**30:.1f} GiB) | {fmt(took)} | "
+          f"{members / took:,.0f} | {ok:,} | {rss:,.0f} MiB | < 1 GiB |")
 
 
 def main(members: int = 20000) -> None:
@@ -166,6 +171,6 @@ def main(members: int = 20000) -> None:
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if a != "--store"]
     if "--store" in sys.argv:
-        streamed(int(args[0]) if args else 1_000_000)
+        streamed(int(args[0]) if args else 1_000_000, *(int(a) for a in args[1:2]))
     else:
         main(int(args[0]) if args else 200000)

@@ -289,3 +289,30 @@ def test_a_failed_write_names_the_store_and_the_rerun_resumes(decay, reference, 
     res, notes = _run(decay, store)
     _same(res, ref)
     assert res.attrs["chunks_reused"] == 2 and notes == []
+
+
+def test_saved_trajectories_stay_in_the_store_and_read_back_as_computed(decay, tmp_path):
+    """With a store (and dask), the saved trajectories are not kept in this process: the
+    result reads them from the store when used (a dask array), and they equal those of the
+    same sweep without a store, on a grid of two axes too (member axis reshaped)."""
+    da = pytest.importorskip("dask.array")
+    ss, x, a = decay
+    b = ds.parameters("b", real=True)
+    model = ds.StateSpace([-a * x + b], [x])
+    kw = dict(params={a: [0.5, 1.0, 2.0], b: [0.0, 0.25]}, x0={x: 1.0}, t_end=1.0,
+              rtol=1e-10, atol=1e-12, metrics=[M.final("x")], save=["x"],
+              t_eval=np.linspace(0, 1, 5), chunk=2, progress=False)
+    plain = ds.sweep(model, **kw)
+    stored = ds.sweep(model, **kw, store=tmp_path / "s.zarr")
+    assert isinstance(stored["x"].data, da.Array)
+    assert not isinstance(plain["x"].data, da.Array)
+    assert stored["x"].dims == plain["x"].dims == ("a", "b", "time")
+    np.testing.assert_array_equal(stored["x"].values, plain["x"].values)
+    # x(1) = e^-a + b/a (1 - e^-a): the saved end equals the closed form and the metric
+    av, bv = np.meshgrid([0.5, 1.0, 2.0], [0.0, 0.25], indexing="ij")
+    exact = np.exp(-av) + bv / av * (1 - np.exp(-av))
+    np.testing.assert_allclose(stored["x"].values[..., -1], exact, rtol=1e-8)
+    np.testing.assert_array_equal(stored["final_x"].values, plain["final_x"].values)
+    again = ds.sweep(model, **kw, store=tmp_path / "s.zarr")  # resumed: all reused
+    assert again.attrs["chunks_reused"] == again.attrs["chunks_computed"] + 3
+    np.testing.assert_array_equal(again["x"].values, plain["x"].values)

@@ -24,6 +24,10 @@ member and returns an ``xarray.Dataset`` of the metrics (:mod:`dynsim.run.metric
   computes only the rest; a store of another sweep (another model, design, metric or
   option: its fingerprint) is refused. A stored chunk that does not read back to its
   digest (a file lost, cut or changed) is computed again, never trusted (see sweep_store).
+  With dask installed, the saved trajectories stay in the store once written (or once
+  verified when reused): the result holds them as dask arrays read from it when used, so
+  a sweep's memory in this process is its metrics and messages, whatever ``save=`` holds
+  (a million members of 201 points each is 1.6 GB in the store).
 - **Progress.** ``progress=`` means what it means in ``simulate``: a bar (None, True) or
   none (False), or a function f, here called as f(members_done, members) after each chunk;
   a KeyboardInterrupt from it (or Ctrl-C) stops the sweep with the finished chunks stored.
@@ -174,7 +178,11 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     _cut_into_chunks(plan, contract, chunk)
     fingerprint = _fingerprint(contract, plan)
     st = _Store(store, plan, fingerprint) if store is not None else None
-    results: dict[int, dict] = {} if st is None else _stored_chunks(st, plan)
+    # with a store (and dask), the saved trajectories stay in it: read back when used
+    lazy = {} if st is None else {s: st.saved(s) for s in plan.save}
+    lazy = {s: a for s, a in lazy.items() if a is not None}
+    results: dict[int, dict] = {} if st is None else {
+        k: _without(out, lazy) for k, out in _stored_chunks(st, plan).items()}
     reused = len(results)
     if st is not None:
         st.warn_damage()
@@ -185,7 +193,7 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
         lo, hi = plan.chunks[k]
         if st is not None:
             st.write(k, lo, hi, out)
-        results[k] = out
+        results[k] = _without(out, lazy)
         done_members[0] += hi - lo
         if report is not None:
             report(done_members[0], n_members)
@@ -193,7 +201,13 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     with track("sweep", n_members, lambda: done_members[0], unit="member", show=bar,
                integer=True):
         _execute(plan, todo, finished, backend)
-    return _dataset(xr, plan, results, contract, fingerprint, len(todo), reused)
+    return _dataset(xr, plan, results, contract, fingerprint, len(todo), reused, lazy)
+
+
+def _without(out: dict, lazy: dict) -> dict:
+    """A chunk's results without the saved trajectories the store keeps (``lazy``)."""
+    return {key: v for key, v in out.items()
+            if not (key.startswith("save:") and key[len("save:"):] in lazy)}
 
 
 def _check_arguments(design: str, n, seed, t_end, options: dict) -> None:
@@ -432,19 +446,23 @@ def _dask(plan: Plan, todo: list, finished, backend) -> None:
 
 
 # ------------------------------------------------------------------- the result --
-def _dataset(xr, plan: Plan, results: dict, contract, fingerprint, computed, reused):
+def _dataset(xr, plan: Plan, results: dict, contract, fingerprint, computed, reused,
+             lazy: dict):
+    """The sweep's Dataset; the saved trajectories in ``lazy`` (name -> dask array) are the
+    store's, read when used."""
     n = plan.n
     status = np.empty(n, dtype=object)
     message = np.empty(n, dtype=object)
     metric = {name: np.empty(n) for name in plan.metrics}
-    saved = {s: np.empty((n, plan.t_eval.size)) for s in plan.save}
+    saved = {s: lazy[s] if s in lazy else np.empty((n, plan.t_eval.size)) for s in plan.save}
     for k, (lo, hi) in enumerate(plan.chunks):
         out = results[k]
         status[lo:hi], message[lo:hi] = out["status"], out["message"]
         for name in plan.metrics:
             metric[name][lo:hi] = out[f"metric:{name}"]
         for s in plan.save:
-            saved[s][lo:hi] = out[f"save:{s}"]
+            if s not in lazy:
+                saved[s][lo:hi] = out[f"save:{s}"]
     if plan.design == "grid":
         dims = tuple(a.name for a in plan.axes)
         coords = {a.name: a.values for a in plan.axes}

@@ -201,6 +201,17 @@ class _Store:
             return None
         return out
 
+    def saved(self, name: str):
+        """The stored trajectories of ``name`` (members x time) as a dask array read from
+        the store when used, or None without dask: a sweep's saved points then need not
+        fit in memory. Each chunk was verified against its digest when it was written or
+        reused by this call."""
+        try:
+            import dask.array as da
+        except ImportError:
+            return None
+        return da.from_zarr(self.arrays[f"save:{name}"])
+
     def warn_damage(self) -> None:
         if self.damaged:
             shown = "; ".join(self.damaged[:5])
