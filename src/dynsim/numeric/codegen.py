@@ -619,15 +619,20 @@ def _output_rates(pr: _Printer, model, known: dict, X, F, nu: int) -> list:
     cannot differentiate) gets NaN, and its extrema fall back to its interpolant's."""
     T, U = se.Symbol("t"), [se.Symbol(f"u[{j}]") for j in range(nu)]
     DU = [se.Symbol(f"du[{j}]") for j in range(nu)]
+    state_of = {x: i for i, x in enumerate(X)}
+    input_of = {u: j for j, u in enumerate(U)}
     out = []
     for name, g in model.outputs.items():
         try:
             h = pr.with_modes(pr.c(g), register=False)
             r = diff(h, T)
-            for i, x in enumerate(X):
-                r += diff(h, x) * F[i]
-            for j, u in enumerate(U):
-                r += diff(h, u) * DU[j]
+            # only the states and inputs h holds (a derivative by any other is 0): O(terms)
+            # per output, not O(states); a chain's 2N outputs cost O(N), not O(N^2)
+            held = h.free_symbols
+            for x in sorted((x for x in held if x in state_of), key=state_of.get):
+                r += diff(h, x) * F[state_of[x]]
+            for u in sorted((u for u in held if u in input_of), key=input_of.get):
+                r += diff(h, u) * DU[input_of[u]]
             out.append(pr.ready(grouped(compact(r), known), f"the rate of output {name}"))
         except (ModelError, RuntimeError, TypeError, ValueError, NotImplementedError):
             out.append(_NO_RATE)
