@@ -446,22 +446,49 @@ class Lagrangian:
 class _TermIndex:
     """The terms of a sum by the symbols they hold: d(sum)/ds is the sum of the terms'
     derivatives that hold s, so n derivatives of an energy of O(n) local terms cost O(n),
-    not O(n^2) (each would traverse the whole energy)."""
+    not O(n^2) (each would traverse the whole energy). A term c (t_1 + ... + t_m), a number
+    times a sum (L = T - V holds -V so: SymEngine does not distribute the -1), is indexed
+    by its own terms: its derivative is c times the sum of theirs (equal to SymEngine's
+    derivative of the whole), without traversing all m of them."""
 
     def __init__(self, table, expr):
         self.table = table
-        terms = list(expr.args) if getattr(expr, "is_Add", False) else [expr]
-        self.terms: dict = {}
-        for term in terms:
-            for s in term.free_symbols:
-                self.terms.setdefault(s, []).append(term)
+        self.terms: dict = {}   # symbol -> the plain terms holding it
+        self.scaled: dict = {}  # symbol -> {group: its inner terms holding it}
+        self.coefficient: list = []
+        for term in _terms(expr):
+            inner = _scaled_sum(term)
+            if inner is None:
+                for s in term.free_symbols:
+                    self.terms.setdefault(s, []).append(term)
+                continue
+            group = len(self.coefficient)
+            self.coefficient.append(inner[0])
+            for part in inner[1]:
+                for s in part.free_symbols:
+                    self.scaled.setdefault(s, {}).setdefault(group, []).append(part)
 
     def diff(self, s):
-        held = self.terms.get(s)
-        if not held:
+        parts = [self.table.diff(term, s) for term in self.terms.get(s, ())]
+        for group, held in self.scaled.get(s, {}).items():
+            inner = [self.table.diff(part, s) for part in held]
+            parts.append(self.coefficient[group] * sum(inner[1:], inner[0]))
+        if not parts:
             return self.table.sympify(0)
-        parts = [self.table.diff(term, s) for term in held]
         return sum(parts[1:], parts[0])  # a few terms per symbol
+
+
+def _terms(expr) -> list:
+    return list(expr.args) if getattr(expr, "is_Add", False) else [expr]
+
+
+def _scaled_sum(term):
+    """(c, terms of the sum) for a term c (t_1 + ... + t_m) with c a number, else None."""
+    args = getattr(term, "args", ())
+    if (getattr(term, "is_Mul", False) and len(args) == 2 and args[0].is_Number
+            and getattr(args[1], "is_Add", False)):
+        return args[0], list(args[1].args)
+    return None
 
 
 def _action_of_trajectory(lagrangian: Lagrangian, L, res, params) -> float:

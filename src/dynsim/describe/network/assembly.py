@@ -76,14 +76,16 @@ class Network:
     def add(self, *parts: Part) -> Network:
         """Add parts (returns the network, so calls chain)."""
         new = list(self._parts)
+        names = {q.name for q in new}  # (a set: a chain added part by part is O(N), not N^2)
         for p in parts:
             if not isinstance(p, Part):
                 raise ModelError(f"{self.name}: {p!r} is not a part (ds.Mass, ds.Spring, ...)")
-            if any(q.name == p.name for q in new):
+            if p.name in names:
                 raise ModelError(
                     f"{self.name}: two parts are named {p.name!r}; give one a name= of its own"
                 )
             new.append(p)
+            names.add(p.name)
         self._parts = Parts(new)
         self._forget()
         return self
