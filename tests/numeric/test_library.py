@@ -181,3 +181,40 @@ def test_the_builtin_converters_and_a_mass_matrix_run_the_same_in_both_builds(mo
     a, b = _both(monkeypatch, lambda: ps.simulate(3.0, x0=x0, params=pend.values,
                                                   progress=False))
     _assert_same_bits(a, b)
+
+
+def test_a_model_that_runs_long_is_specialized_in_the_background(monkeypatch):
+    """Under the automatic build a model starts in the shared runtime; once its runs have
+    taken SPECIALIZE_AFTER seconds of loop time, its specialized unit is built in a thread
+    and later runs take it: the same steps and bits, before and after the switch."""
+    from dynsim.run import compiled
+
+    monkeypatch.delenv("DYNSIM_BUILD", raising=False)
+    monkeypatch.setattr(compiled, "SPECIALIZE_AFTER", 0.0)
+    q = ds.coordinates("q")
+    g = ds.parameters("g", positive=True)
+    ss = ds.Lagrangian(q.diff(t) ** 2 / 2, -g * sp.cos(q)).equations().state_space()
+    run = dict(x0={q: 2.0, "q_dot": 0.0}, params={g: 9.81}, rtol=1e-10, atol=1e-12)
+    first = ss.simulate(5.0, **run)
+    (prep,) = contract_of(ss).cache["compiled"].values()
+    assert prep.build == "auto" and prep.lib.build == "shared"
+    prep._specializing.join(timeout=120)
+    assert prep.lib.build == "specialized"
+    second = ss.simulate(5.0, **run)
+    _assert_same_bits(first, second)
+    # the pendulum's energy, q'^2/2 - g cos q, is kept to the run's tolerance
+    e = np.asarray(second["q_dot"]) ** 2 / 2 - 9.81 * np.cos(np.asarray(second["q"]))
+    assert np.ptp(e) < 1e-7
+
+
+def test_a_shared_only_build_is_never_specialized(monkeypatch):
+    from dynsim.run import compiled
+
+    monkeypatch.setenv("DYNSIM_BUILD", "shared")
+    monkeypatch.setattr(compiled, "SPECIALIZE_AFTER", 0.0)
+    x = sp.Symbol("x", real=True)
+    ss = ds.StateSpace([-x], [x])
+    for _ in range(2):
+        ss.simulate(1.0, x0={x: 1.0})
+    (prep,) = contract_of(ss).cache["compiled"].values()
+    assert prep._specializing is None and prep.lib.build == "shared"

@@ -68,6 +68,7 @@ CFLAGS = ["-std=gnu99", "-O2", "-fno-fast-math", "-ffp-contract=off", "-fno-math
           "-fPIC", "-Werror=implicit-function-declaration"]
 DEFAULT_TIMEOUT = 300.0  # seconds; $DYNSIM_COMPILE_TIMEOUT overrides
 _loaded: dict[str, ctypes.CDLL] = {}
+_building: dict[str, threading.Lock] = {}
 _identities: dict[tuple, str] = {}
 _lock = threading.Lock()
 
@@ -331,6 +332,12 @@ def load(source: str, jacobian_source: str, abi: dict | None = None,
     source = source + _run_layout_source()
     key = source_key(source, jacobian_source, equations_source)
     with _lock:
+        if key in _loaded:
+            return _loaded[key], True
+        # one build per key at a time; other keys build meanwhile (a model specialized in
+        # the background must not hold up another model's first compile)
+        key_lock = _building.setdefault(key, threading.Lock())
+    with key_lock:
         if key in _loaded:
             return _loaded[key], True
         no_compiler = None

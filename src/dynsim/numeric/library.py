@@ -14,7 +14,9 @@ Both compute the same expressions in the same order with the same flags (no FP
 contraction, no fast math), so they give the same steps and the same digits; the
 specialized one only saves the runtime's loads of the sizes and its indirect calls of the
 model's functions. ``DYNSIM_BUILD=specialized`` (or ``build=`` of :func:`load_model`)
-chooses it.
+chooses it; ``shared`` the runtime only; unset (``auto``), a model starts in the runtime
+and is specialized in the background once its runs have taken long enough to repay the
+compile (run/compiled.SPECIALIZE_AFTER).
 
 Before a model runs in the runtime, the two must agree on the descriptor's layout byte
 for byte (``dynsim_model_layout``: its size and every field's offset), like the ``Run``
@@ -35,7 +37,7 @@ from .abi import MODEL_FIELDS, model_layout_source
 #: The entry points, each taking the model's descriptor first (csrc/solvers.c).
 ENTRY_POINTS = ("dynsim_simulate", "dynsim_batch", "dynsim_fixed", "dynsim_signals",
                 "dynsim_signals_batch", "dynsim_rates", "dynsim_rhs", "dynsim_nx")
-BUILDS = ("shared", "specialized")
+BUILDS = ("auto", "shared", "specialized")
 #: A Jacobian this small (characters of C) joins the model's own unit in the shared build.
 SMALL_JACOBIAN = 30_000
 #: What the runtime's dynsim_abi reports for the shape of a model: it has none.
@@ -59,11 +61,13 @@ class Library:
 
 
 def build_kind(requested: str | None = None) -> str:
-    """The build asked for (``requested``, else ``$DYNSIM_BUILD``, else shared), checked."""
-    kind = requested or os.environ.get("DYNSIM_BUILD", "").strip() or "shared"
+    """The build asked for (``requested``, else ``$DYNSIM_BUILD``, else auto), checked.
+    auto: the shared runtime first, the specialized unit too for a model that runs long
+    (run/compiled.SPECIALIZE_AFTER); shared or specialized: that build only."""
+    kind = requested or os.environ.get("DYNSIM_BUILD", "").strip() or "auto"
     if kind not in BUILDS:
         raise CompileError(f"unknown build {kind!r} (from DYNSIM_BUILD or build=): choose "
-                           + " or ".join(BUILDS))
+                           + ", ".join(BUILDS[:-1]) + " or " + BUILDS[-1])
     return kind
 
 
@@ -110,6 +114,7 @@ def load_model(code, build_kind_: str | None = None) -> tuple[Library, bool]:
         return Library(lib, lib, kind), cached
     entry = runtime()
     lib, cached = build.load(unit, jacobian, code.abi, equations)
+    kind = "shared"  # (auto starts in the shared runtime)
     if _layout(lib) != _layout(entry):
         raise CompileError(
             "the model's library and the shared runtime disagree on the layout of the model "

@@ -127,6 +127,7 @@ def _run_members(prep, model, events, signals, opts: Options, X, P, workers,
         interrupted = _interruptibly([lambda c=c: work(c) for c in chunks], keep["stop"],
                                      pool)
     t_done = time.perf_counter()
+    prep.ran(t_done - t_int)
     return _MemberRuns(out=out, ys=ys, us=us, status=status, steps=steps,
                        interrupted=interrupted, t_int=t_int, t_done=t_done, sp_arr=sp_arr,
                        breaks=breaks, cb_errors=cb_errors, m_id=m_id)

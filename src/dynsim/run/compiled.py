@@ -7,8 +7,10 @@ the modes held at them, the inputs, outputs and rates there.
 from __future__ import annotations
 
 import ctypes
+import logging
 import math
 import re
+import threading
 import time
 
 import numpy as np
@@ -21,6 +23,16 @@ from ..numeric import build, codegen, library
 from ..numeric.status import Status
 from .options import Options
 
+logger = logging.getLogger("dynsim")
+
+
+#: Under the automatic build, a model whose runs in the shared runtime have taken this much
+#: C loop time (s) in this process is also built as its specialized unit, in a thread of
+#: its own; its runs take that library once it is loaded: the same steps and digits (see
+#: numeric/library.py), the loop 10-25 % faster on a small model. Below it the compile
+#: (about 1 s) would cost more than it saves.
+SPECIALIZE_AFTER = 2.0
+
 
 class _Prepared:
     """Everything fixed by (model, events, signal shapes): compiled code and the layout."""
@@ -29,12 +41,34 @@ class _Prepared:
         t0 = time.perf_counter()
         with stage(f"C generation for {len(model.states)} states"):
             self.code = codegen.generate(model, events, signals, jacobian=jacobian)
-        self.lib, self.cached = library.load_model(self.code)
+        self.build = library.build_kind()
+        self.lib, self.cached = library.load_model(self.code, self.build)
+        self.loop_time, self._specializing = 0.0, None
         self.parameter_names = [p.name for p in self.code.parameters]
         self.rules = [assumption_rules(p) for p in self.code.parameters]
         # the size of the mass-matrix block E_BB (0: x' = phi explicitly)
         self.mass_block = int(re.search(r"#define NB (\d+)", self.code.source).group(1))
         self.compile_time = time.perf_counter() - t0
+
+    def ran(self, seconds: float) -> None:
+        """Book ``seconds`` of C loop time; past SPECIALIZE_AFTER under the automatic build,
+        build the specialized unit in the background (once) and switch to it when loaded.
+        A run in progress keeps its library (both give the same results)."""
+        self.loop_time += seconds
+        if (self.build == "auto" and self._specializing is None
+                and self.loop_time >= SPECIALIZE_AFTER):
+            self._specializing = threading.Thread(target=self._specialize, daemon=True,
+                                                  name="dynsim-specialize")
+            self._specializing.start()
+
+    def _specialize(self) -> None:
+        try:
+            lib, _cached = library.load_model(self.code, "specialized")
+        except Exception as exc:  # noqa: BLE001 (the shared build keeps running: no loss)
+            logger.info("the specialized build of a model failed (%s: %s); its runs stay "
+                        "in the shared runtime", type(exc).__name__, exc)
+            return
+        self.lib = lib
 
 
 def _prepared(model, events, signals, jacobian: bool = True) -> _Prepared:

@@ -548,6 +548,7 @@ def _run_one(prep, model, events, signals, opts: Options, p, x, sp_arr, breaks,
             [lambda: prep.lib.dynsim_simulate(ctypes.byref(run), opts.t0, opts.t1,
                                               _ptr(xw))], keep["stop"])
     t_done = time.perf_counter()
+    prep.ran(t_done - t_int)
     try:
         result = _collect(run, keep, prep, model, events, te, x, opts.t0, cb)
         status = Status(run.status)
