@@ -310,3 +310,19 @@ def test_ctrl_c_stops_a_long_batch():
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err[-2000:]
     assert out.strip() == "interrupted ['interrupted', 'interrupted']"
+
+
+@settings(max_examples=25, deadline=None)
+@given(exponent=st.floats(-320.0, 2.0))
+def test_a_state_far_below_atol_is_integrated_by_every_method(exponent):
+    """x' = -x/10 from x0 = 10^e for e down to the subnormal numbers, at rtol 1e-10 and
+    atol 1e-12: every method finishes with x(20) = x0 e^-2 to within atol (DOP853's error
+    sums underflowed there, e5 + e3/100 = 0, and 0/0 stopped the run; SciPy's DOP853 has
+    the same defect)."""
+    x = sp.Symbol("x", real=True)
+    ss = ds.StateSpace([-x / 10], [x])
+    x0 = 10.0**exponent
+    for method in ("auto", "RK45", "DOP853", "Radau"):
+        res = ss.simulate(20, x0={x: x0}, rtol=1e-10, atol=1e-12, method=method)
+        assert res.status == "ok"
+        assert abs(res.states[-1][0] - x0 * np.exp(-2.0)) <= 1e-12 + 1e-9 * x0

@@ -832,6 +832,28 @@ static int record_event(MP Run *r, double t, int k, const double *xb, const doub
 }
 
 /* ---------------------------------------------------------------- explicit RK ------------ */
+/* DOP853's error |h| e5 / sqrt((e5 + e3 / 100) NX) where its squared sums underflowed (a
+ * state of 1e-158 against atol 1e-12: e3 a subnormal whose hundredth is 0, and 0 / 0):
+ * the same quotient with each component divided by the largest first, which it does not
+ * change (it is of degree 1 in them); a normal run never comes here. */
+static double dop853_tiny_error(MP const Work *w, double h, const double *scale) {
+    double big = 0.0;
+    for (int i = 0; i < NX; i++) {
+        double a5 = 0.0, a3 = 0.0;
+        for (int j = 0; j <= 12; j++) { a5 += RK8_E5[j] * w->K[j][i]; a3 += RK8_E3[j] * w->K[j][i]; }
+        big = fmax(big, fmax(fabs(a5 / scale[i]), fabs(a3 / scale[i])));
+    }
+    if (big == 0.0) return 0.0;
+    double e5 = 0.0, e3 = 0.0;
+    for (int i = 0; i < NX; i++) {
+        double a5 = 0.0, a3 = 0.0;
+        for (int j = 0; j <= 12; j++) { a5 += RK8_E5[j] * w->K[j][i]; a3 += RK8_E3[j] * w->K[j][i]; }
+        a5 = a5 / scale[i] / big; a3 = a3 / scale[i] / big;
+        e5 += a5 * a5; e3 += a3 * a3;
+    }
+    return fabs(h) * big * e5 / sqrt((e5 + 0.01 * e3) * NXA);
+}
+
 /* always_inline with a literal `which`: the tableau is resolved at compile time. */
 static inline __attribute__((always_inline))
 int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, double *err_norm) {
@@ -876,8 +898,10 @@ int rk_step(Ctx *c, Work *w, int which, double h, double *y_new, double *f_new, 
             a5 /= scale[i]; a3 /= scale[i];
             e5 += a5 * a5; e3 += a3 * a3;
         }
+        double den = (e5 + 0.01 * e3) * NXA;
         if (e5 == 0.0 && e3 == 0.0) *err_norm = 0.0;
-        else *err_norm = fabs(h) * e5 / sqrt((e5 + 0.01 * e3) * NXA);
+        else if (den >= DBL_MIN) *err_norm = fabs(h) * e5 / sqrt(den);
+        else *err_norm = dop853_tiny_error(MA w, h, scale);
     }
     if (!isfinite(*err_norm)) return ST_NONFINITE;
     return ST_OK;
