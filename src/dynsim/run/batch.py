@@ -147,7 +147,10 @@ def _raise_for_members(result, codes, interrupted: bool) -> None:
 
 
 def _outputs_are_states(model) -> bool:
-    """Whether the outputs are exactly the states, in order (y = x)."""
-    names = list(model.outputs)
-    return names == list(model.state_names) and all(
-        model.outputs[n] == x for n, x in zip(names, model.x))
+    """Whether the outputs are exactly the states, in order (y = x); once per model."""
+    found = model.cache.get("outputs are states")
+    if found is None:
+        names = list(model.outputs)
+        found = model.cache["outputs are states"] = names == list(model.state_names) and all(
+            model.outputs[n] == x for n, x in zip(names, model.x))
+    return found

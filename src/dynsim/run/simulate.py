@@ -44,7 +44,13 @@ from ..numeric import codegen, integrators
 from ..numeric.dense import NODES, DenseOutput, DenseOutputError, pieces, sample_times
 from ..numeric.status import Status
 from ..report.plots import plot_batch, plot_trajectory
-from .batch import _batch_options, _member_arrays, _raise_for_members, _run_members
+from .batch import (
+    _batch_options,
+    _member_arrays,
+    _outputs_are_states,
+    _raise_for_members,
+    _run_members,
+)
 from .compiled import (
     _breaks,
     _callback,
@@ -425,8 +431,8 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     opts = settings.validated(model, t_span)
     signals = _signals(model, inputs, (opts.t0, opts.t1))
     x_vals = _x0_values(model, x0)
-    if any(np.ndim(v) for v in x_vals) or any(np.ndim(v) > 0
-                                               for v in dict(params or {}).values()):
+    if any(_array_like(v) for v in x_vals) or any(_array_like(v)
+                                                  for v in dict(params or {}).values()):
         return simulate_batch(model, t_span, x0=x0, inputs=inputs, params=params,
                               **settings.keywords(batch=True))
     t_start = time.perf_counter()
@@ -446,6 +452,11 @@ def simulate(model, t_span, x0: Mapping | None = None, inputs: Mapping | None = 
     if t_eval is None:  # for plots: the inputs' edges, drawn sharp (Trajectory.refined)
         result._edges = breaks[np.isfinite(breaks)]
     return _rerunnable(result, rerun, t_eval)
+
+
+def _array_like(v) -> bool:
+    """An array of values (a batch), not one number (plain numbers decided without numpy)."""
+    return not isinstance(v, float | int) and np.ndim(v) > 0
 
 
 def _rerunnable(result: Trajectory, rerun, t_eval) -> Trajectory:
@@ -569,8 +580,11 @@ def _collect(run, keep, prep, model, events, te, x0, t0, cb) -> Trajectory:
     its points are had on demand (``_point_rates``, for the dense output's extrema)."""
     nx, ng = len(model.states), prep.code.ng
     t, xs, ms = _recorded_points(run, keep, te, x0, t0, nx, ng)
-    us, ys = _signals_at(prep, keep, cb, t, xs, ms, nx)
     ny, nu = prep.code.ny, prep.code.nu
+    if nu == 0 and nx and _outputs_are_states(model):  # y = x: no call of the outputs
+        us, ys = np.zeros((len(t), 1)), xs.copy()
+    else:
+        us, ys = _signals_at(prep, keep, cb, t, xs, ms, nx)
     names = model.state_names
     ev_list, switches = _event_records(run, prep, model, events)
     stats = _run_stats(run)
