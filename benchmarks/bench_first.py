@@ -11,9 +11,10 @@ and run; ``import dynsim`` is bench_import.py's). Anchors, measured in the same 
 - the boost converter netlist of bench_converter.py (20 ms, 400 PWM periods) against one
   ``ngspice -b`` run of the same circuit; target <= 1x (ngspice is installed by
   ``make bench``; without it the row says so);
-- the servo + PID + saturation loop of bench_control.py (10 s, RK45) against one
-  python-control run of the same loop (``nlsys`` + ``interconnect`` +
-  ``input_output_response``, built and run in a fresh process); target <= 0.3x.
+- the servo + PID + saturation loop of bench_control.py (10 s, RK45; the plant netlist,
+  the PID with clamping, the feedback, the first simulate) against one python-control run
+  of the same loop (``nlsys`` + ``interconnect`` + ``input_output_response``, built and
+  run in a fresh process, imports outside the time as on our side); target <= 0.3x.
 
 Also the C loop of both builds on the double pendulum of bench_simulate.py (10 s, RK45,
 rtol 1e-8; best of 30): the shared runtime reads the sizes from the model's descriptor
@@ -65,10 +66,12 @@ print(dt)
 _SERVO = """
 import sys, time
 sys.path.insert(0, sys.argv[1])
-t0 = time.perf_counter()
+import dynsim as ds
 from bench_control import servo_pid
-models, vals = servo_pid.loops()
-loop = models["clamping"]
+t0 = time.perf_counter()
+servo, vals = servo_pid.plant()
+pid = ds.PID(kp=2.0, ki=2.0, kd=0.05, Tf=1e-3, limits=(-6.0, 6.0), anti_windup="clamping")
+loop = ds.feedback(servo, pid, plant_output="shaft")
 res = loop.simulate(10.0, x0={n: 0.0 for n in loop.state_names}, params=vals,
                     inputs={"r": 10.0}, method="RK45")
 dt = time.perf_counter() - t0

@@ -50,3 +50,14 @@ def test_reduced_keeps_a_constant_ratio_as_its_constant():
     N = sp.Symbol("N", positive=True)
     assert reduced((N * x + N * y) / (x + y)) == N
     assert reduced((x - y) / (y - x)) == -1
+
+
+def test_a_ratio_that_varies_is_told_at_random_points_and_a_constant_is_not():
+    from dynsim.core.identity import varies
+
+    N = sp.Symbol("N", positive=True)
+    assert varies((x + 1) / (x + 2))
+    assert not varies((N * x + N * y) / (x + y), fixed=[N])  # N held: a constant
+    assert varies((N * x + N * y) / (x + y))  # N free: it varies with N
+    assert not varies(sp.Integer(3))
+    assert varies(sp.sin(x) / sp.cos(x))

@@ -44,27 +44,61 @@ def identically_zero(expr) -> bool:
     return reduced(expr) == 0
 
 
+def varies(expr, fixed=()) -> bool:
+    """True when expr takes clearly different values at two random points that share the
+    values of the symbols ``fixed`` (so it is no function of those alone: not a constant
+    when they are its parameters); False when it cannot tell (then algebra must decide)."""
+    expr = sp.sympify(expr)
+    if not expr.free_symbols and not expr.atoms(sp.Derivative, AppliedUndef):
+        return False
+    first = _point(expr, _SEED)
+    second = {**_point(expr, _SEED + 1), **{s: first[s] for s in fixed if s in first}}
+    a, b = _value(expr, first), _value(expr, second)
+    if a is None or b is None:
+        return False
+    return abs(a - b) > 1e-8 * max(1.0, abs(a), abs(b))
+
+
 def _rational(expr) -> bool:
     """A quotient of polynomials in its symbols: no functions, no non-integer powers."""
     return not expr.atoms(sp.Function) and all(p.exp.is_Integer for p in expr.atoms(sp.Pow))
 
 
-def _nonzero_somewhere(expr) -> bool:
-    """True when expr is a finite number clearly away from 0 at a random point (each
-    symbol, function of time and derivative a number in [0.5, 2], negative where the
-    symbol is declared negative); False when it vanishes there or cannot be evaluated."""
-    rng = random.Random(_SEED)
+def _point(expr, seed: int) -> dict:
+    """A random point for expr: each symbol, function of time and derivative a number in
+    [0.5, 2], negative where the symbol is declared negative."""
+    rng = random.Random(seed)
     atoms = expr.atoms(sp.Derivative) | expr.atoms(AppliedUndef)
     point = {a: sp.Float(rng.uniform(0.5, 2.0)) for a in atoms}
-    for s in expr.free_symbols:
+    for s in sorted(expr.free_symbols, key=str):
         v = rng.uniform(0.5, 2.0)
         point.setdefault(s, sp.Float(-v if s.is_negative or s.is_nonpositive else v))
+    return point
+
+
+def _terms_at(expr, point) -> list[complex] | None:
+    """The values of expr's terms at a point (a seed: a random one), or None if one is not
+    finite there."""
+    point = _point(expr, point) if isinstance(point, int) else point
     try:
-        terms = sp.Add.make_args(expr)
-        values = [complex(sp.sympify(a).xreplace(point).evalf()) for a in terms]
+        values = [complex(sp.sympify(a).xreplace(point).evalf()) for a in sp.Add.make_args(expr)]
     except (TypeError, ValueError, ZeroDivisionError, OverflowError, AttributeError):
-        return False
+        return None
     if not all(math.isfinite(v.real) and math.isfinite(v.imag) for v in values):
+        return None
+    return values
+
+
+def _value(expr, point) -> complex | None:
+    values = _terms_at(expr, point)
+    return None if values is None else sum(values)
+
+
+def _nonzero_somewhere(expr) -> bool:
+    """True when expr is a finite number clearly away from 0 at a random point (beyond
+    rounding relative to its terms); False when it vanishes there or cannot be evaluated."""
+    values = _terms_at(expr, _SEED)
+    if values is None:
         return False
     scale = max(1.0, *(abs(v) for v in values))
     return abs(sum(values)) > 1e-8 * scale

@@ -28,7 +28,7 @@ import sympy as sp
 from ..core.algebra import _minmax_piecewise
 from ..core.compat import Constant, PyFunction, RealMPFR, is_undefined_function
 from ..core.errors import ModelError
-from ..core.identity import identically_zero, reduced
+from ..core.identity import identically_zero, reduced, varies
 from .abi import SurfaceKind
 from .literals import (
     _C_FUNCTIONS,
@@ -431,8 +431,11 @@ class _Printer:
         parameters, whose declared assumptions decide), else 0."""
         if a == 0 or b == 0 or not (a.free_symbols & b.free_symbols):
             return 0
-        ratio = reduced(a / b)
         names = {str(v) for v in self.sub.values() if str(v).startswith("p[")}
+        # a ratio that moves with the states is no constant: told at two points (cheap)
+        if varies(a / b, fixed=[v for v in (a / b).free_symbols if str(v) in names]):
+            return 0
+        ratio = reduced(a / b)
         if ratio.is_number:
             c = ratio
         elif {str(v) for v in ratio.free_symbols} <= names:
