@@ -205,6 +205,8 @@ class _InNewStates:
         free = self.free
         e = sp.cancel(sp.together(e.xreplace(self.sol)))
         held = e.free_symbols
+        if not any(w in held for w in free):
+            return e  # (already cancelled: nothing to set to 0)
         for w in free:
             if w not in held:
                 continue
