@@ -62,6 +62,7 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/bench_linearize.py
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_overhead.py
+	$(PY) benchmarks/bench_network.py 100 1000
 	$(PY) benchmarks/bench_stiff.py
 	$(PY) benchmarks/bench_auto.py
 	$(PY) benchmarks/bench_hybrid.py
@@ -81,6 +82,7 @@ bench: $(VENV)/.installed-dev
 	command -v ngspice >/dev/null 2>&1 || apt-get install -y -q ngspice >/dev/null 2>&1 \
 		|| echo "ngspice could not be installed: bench_converter prints dynsim alone"
 	$(PY) benchmarks/bench_converter.py
+	$(PY) benchmarks/bench_first.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -64,7 +64,9 @@ def resolve_modes(model: StateSpace, switches: list, diodes: list, outputs: list
     nd = len(diodes)
 
     def at(exprs, sub):
-        return [sp.cancel(sp.sympify(e).subs(sub)) for e in exprs]
+        # (the keys are the mode symbols: xreplace substitutes them exactly, without subs'
+        # pattern matching)
+        return [sp.cancel(sp.sympify(e).xreplace(sub)) for e in exprs]
 
     def diode_law(exprs, fixed):
         """exprs with the switch modes ``fixed``, the diodes resolved (a Piecewise)."""
