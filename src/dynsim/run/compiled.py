@@ -32,6 +32,9 @@ logger = logging.getLogger("dynsim")
 #: numeric/library.py), the loop 10-25 % faster on a small model. Below it the compile
 #: (about 1 s) would cost more than it saves.
 SPECIALIZE_AFTER = 2.0
+#: ... and has fewer states than this: a large model's loop is its own functions', which
+#: both builds run alike, and its specialized compile would take seconds more.
+SPECIALIZE_UP_TO = 64
 
 
 class _Prepared:
@@ -56,7 +59,7 @@ class _Prepared:
         A run in progress keeps its library (both give the same results)."""
         self.loop_time += seconds
         if (self.build == "auto" and self._specializing is None
-                and self.loop_time >= SPECIALIZE_AFTER):
+                and self.loop_time >= SPECIALIZE_AFTER and self.code.nx < SPECIALIZE_UP_TO):
             self._specializing = threading.Thread(target=self._specialize, daemon=True,
                                                   name="dynsim-specialize")
             self._specializing.start()
