@@ -29,7 +29,7 @@ logger = logging.getLogger("dynsim")
 #: Under the automatic build, a model whose runs in the shared runtime have taken this much
 #: C loop time (s) in this process is also built as its specialized unit, in a thread of
 #: its own; its runs take that library once it is loaded: the same steps and digits (see
-#: numeric/library.py), the loop 10-25 % faster on a small model. Below it the compile
+#: numeric/library.py), the loop 5-15 % faster on a small model. Below it the compile
 #: (about 1 s) would cost more than it saves.
 SPECIALIZE_AFTER = 2.0
 #: ... and has fewer states than this: a large model's loop is its own functions', which
