@@ -21,6 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import dynsim as ds
@@ -385,3 +386,15 @@ def test_every_flag_is_part_of_the_key(monkeypatch):
 def test_a_compile_error_is_not_a_model_error():
     assert not issubclass(build.CompileError, ModelError)
     assert issubclass(build.CompileError, RuntimeError)
+
+
+def test_a_compile_limit_meant_as_none_is_held_to_what_the_waits_can_take(monkeypatch):
+    """DYNSIM_COMPILE_TIMEOUT=1e12 ("no limit") compiles and runs; beyond about 2e6 s the
+    waits' clocks overflow (OverflowError from poll and the timer), so the limit is held
+    to build.MAX_TIMEOUT."""
+    monkeypatch.setenv("DYNSIM_COMPILE_TIMEOUT", "1e12")
+    assert build.timeout() == build.MAX_TIMEOUT
+    x = ds.coordinates("x")
+    ss = ds.Lagrangian(x.diff(ds.t)**2 / 2, 0.987 * x**2 / 2).equations().state_space()
+    res = ss.simulate(1.0, x0={x: 1.0, "x_dot": 0.0}, rtol=1e-10, atol=1e-12)
+    assert abs(res.states[-1][0] - np.cos(np.sqrt(0.987))) < 1e-8

@@ -316,3 +316,26 @@ def test_saved_trajectories_stay_in_the_store_and_read_back_as_computed(decay, t
     again = ds.sweep(model, **kw, store=tmp_path / "s.zarr")  # resumed: all reused
     assert again.attrs["chunks_reused"] == again.attrs["chunks_computed"] + 3
     np.testing.assert_array_equal(again["x"].values, plain["x"].values)
+
+
+def test_saved_trajectories_read_after_their_store_changed_raise_never_mislead(decay,
+                                                                                tmp_path):
+    """The lazily read trajectories are checked against the digests the sweep computed:
+    after the store is removed, or replaced by another sweep's, reading them raises a
+    StoreError naming the store; the metrics (held in memory) stay the sweep's own."""
+    pytest.importorskip("dask.array")
+    ss, x, a = decay
+    kw = dict(x0={x: 1.0}, t_end=1.0, rtol=1e-10, atol=1e-12, metrics=[M.final("x")],
+              save=["x"], t_eval=[0.0, 0.5, 1.0], chunk=2, progress=False)
+    store = tmp_path / "s.zarr"
+    first = ds.sweep(ss, params={a: [0.5, 1.0, 2.0, 3.0]}, store=store, **kw)
+    np.testing.assert_allclose(first["x"].values[:, -1], np.exp(-np.array([0.5, 1, 2, 3])),
+                               rtol=1e-8)  # read while the store holds it
+    shutil.rmtree(store)
+    with pytest.raises(StoreError, match="changed after the sweep"):
+        np.asarray(first["x"])
+    ds.sweep(ss, params={a: [5.0, 6.0, 7.0, 8.0]}, store=store, **kw)  # another sweep there
+    with pytest.raises(StoreError, match="changed after the sweep"):
+        np.asarray(first["x"])
+    np.testing.assert_allclose(first["final_x"].values, np.exp(-np.array([0.5, 1, 2, 3])),
+                               rtol=1e-8)

@@ -67,6 +67,7 @@ from .abi import Run
 CFLAGS = ["-std=gnu99", "-O2", "-fno-fast-math", "-ffp-contract=off", "-fno-math-errno",
           "-fPIC", "-Werror=implicit-function-declaration"]
 DEFAULT_TIMEOUT = 300.0  # seconds; $DYNSIM_COMPILE_TIMEOUT overrides
+MAX_TIMEOUT = 1e6  # seconds (11 days): any larger limit is this one
 _loaded: dict[str, ctypes.CDLL] = {}
 _building: dict[str, threading.Lock] = {}
 _identities: dict[tuple, str] = {}
@@ -193,7 +194,9 @@ def timeout() -> float:
     if not value > 0 or value == float("inf"):
         raise CompileError(f"DYNSIM_COMPILE_TIMEOUT={raw!r} must be a positive number of "
                            "seconds, e.g. 600")
-    return value
+    # (a limit meant as "none", 1e12, is held to 11 days: the waits overflow beyond 2e6 s,
+    # poll's milliseconds in a C int)
+    return min(value, MAX_TIMEOUT)
 
 
 def compiler() -> list[str]:

@@ -35,6 +35,7 @@ SPECIALIZE_AFTER = 2.0
 #: ... and has fewer states than this: a large model's loop is its own functions', which
 #: both builds run alike, and its specialized compile would take seconds more.
 SPECIALIZE_UP_TO = 64
+_SPECIALIZING = threading.Lock()
 
 
 class _Prepared:
@@ -57,12 +58,14 @@ class _Prepared:
         """Book ``seconds`` of C loop time; past SPECIALIZE_AFTER under the automatic build,
         build the specialized unit in the background (once) and switch to it when loaded.
         A run in progress keeps its library (both give the same results)."""
-        self.loop_time += seconds
-        if (self.build == "auto" and self._specializing is None
-                and self.loop_time >= SPECIALIZE_AFTER and self.code.nx < SPECIALIZE_UP_TO):
+        with _SPECIALIZING:  # (batches book their time from several threads)
+            self.loop_time += seconds
+            if (self.build != "auto" or self._specializing is not None
+                    or self.loop_time < SPECIALIZE_AFTER or self.code.nx >= SPECIALIZE_UP_TO):
+                return
             self._specializing = threading.Thread(target=self._specialize, daemon=True,
                                                   name="dynsim-specialize")
-            self._specializing.start()
+        self._specializing.start()
 
     def _specialize(self) -> None:
         try:

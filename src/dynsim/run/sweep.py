@@ -27,7 +27,9 @@ member and returns an ``xarray.Dataset`` of the metrics (:mod:`dynsim.run.metric
   With dask installed, the saved trajectories stay in the store once written (or once
   verified when reused): the result holds them as dask arrays read from it when used, so
   a sweep's memory in this process is its metrics and messages, whatever ``save=`` holds
-  (a million members of 201 points each is 1.6 GB in the store).
+  (a million members of 201 points each is 1.6 GB in the store). Each chunk is checked
+  against its digest as it is read: a store removed or overwritten while the result is in
+  use raises StoreError, never gives other numbers.
 - **Progress.** ``progress=`` means what it means in ``simulate``: a bar (None, True) or
   none (False), or a function f, here called as f(members_done, members) after each chunk;
   a KeyboardInterrupt from it (or Ctrl-C) stops the sweep with the finished chunks stored.
@@ -179,7 +181,7 @@ def sweep(model, params: Mapping | None = None, x0: Mapping | None = None,
     fingerprint = _fingerprint(contract, plan)
     st = _Store(store, plan, fingerprint) if store is not None else None
     # with a store (and dask), the saved trajectories stay in it: read back when used
-    lazy = {} if st is None else {s: st.saved(s) for s in plan.save}
+    lazy = {} if st is None else {s: st.saved(s, plan) for s in plan.save}
     lazy = {s: a for s, a in lazy.items() if a is not None}
     results: dict[int, dict] = {} if st is None else {
         k: _without(out, lazy) for k, out in _stored_chunks(st, plan).items()}

@@ -201,16 +201,33 @@ class _Store:
             return None
         return out
 
-    def saved(self, name: str):
+    def saved(self, name: str, plan: Plan):
         """The stored trajectories of ``name`` (members x time) as a dask array read from
         the store when used, or None without dask: a sweep's saved points then need not
-        fit in memory. Each chunk was verified against its digest when it was written or
-        reused by this call."""
+        fit in memory. Each chunk is read with its whole record and checked against the
+        digest this sweep computed when it wrote or reused it; a chunk that no longer
+        matches (the store removed, overwritten by another sweep, damaged) raises
+        StoreError when read, never gives other numbers."""
         try:
+            import dask
             import dask.array as da
         except ImportError:
             return None
-        return da.from_zarr(self.arrays[f"save:{name}"])
+        blocks = [da.from_delayed(dask.delayed(self._verified)(k, lo, hi, f"save:{name}"),
+                                  shape=(hi - lo, plan.t_eval.size), dtype=float)
+                  for k, (lo, hi) in enumerate(plan.chunks)]
+        return da.concatenate(blocks, axis=0)
+
+    def _verified(self, k: int, lo: int, hi: int, key: str) -> np.ndarray:
+        out = self.read(k, lo, hi)
+        if out is None:
+            raise StoreError(
+                f"sweep: the store {self.path} changed after the sweep: chunk {k} (members "
+                f"{lo} to {hi - 1}) no longer matches what the sweep wrote "
+                f"({self.damaged[-1] if self.damaged else 'it cannot be read'}). The saved "
+                "trajectories of a sweep with a store are read from it when used: keep the "
+                "store while its result is in use, or run the sweep again")
+        return out[key]
 
     def warn_damage(self) -> None:
         if self.damaged:
