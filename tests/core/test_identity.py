@@ -37,6 +37,19 @@ def test_identities_of_functions_and_roots_under_assumptions():
     assert not identically_zero(sp.sqrt(z**2) - z)  # z of unknown sign
     assert identically_zero(sp.Piecewise((x, y > 0), (x, True)) - x)
     assert not identically_zero(sp.sign(x) - 1)
+    assert not identically_zero(sp.Max(x, 0) - x)
+
+
+def test_min_and_max_go_on_to_simplify_as_functions_do(monkeypatch):
+    """Min and Max are no sp.Function to SymPy: an expression holding them that cancel
+    leaves nonzero is still given to simplify (as before cancel came first)."""
+    from dynsim.core import identity
+
+    seen = []
+    monkeypatch.setattr(identity.sp, "simplify", lambda e: seen.append(e) or e)
+    reduced(sp.Max(x, y) + sp.Min(x, y) - x - y)
+    reduced(x / (x + 1) - 1)
+    assert len(seen) == 1 and seen[0].has(sp.Max)
 
 
 def test_functions_of_time_and_their_derivatives_are_points_too():

@@ -60,8 +60,10 @@ def varies(expr, fixed=()) -> bool:
 
 
 def _rational(expr) -> bool:
-    """A quotient of polynomials in its symbols: no functions, no non-integer powers."""
-    return not expr.atoms(sp.Function) and all(p.exp.is_Integer for p in expr.atoms(sp.Pow))
+    """A quotient of polynomials in its symbols: no functions (nor Min or Max, which SymPy
+    does not count as functions), no non-integer powers."""
+    return (not expr.atoms(sp.Function) and not expr.has(sp.Min, sp.Max)
+            and all(p.exp.is_Integer for p in expr.atoms(sp.Pow)))
 
 
 def _point(expr, seed: int) -> dict:
