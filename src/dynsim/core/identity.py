@@ -78,10 +78,8 @@ def _point(expr, seed: int) -> dict:
     return point
 
 
-def _terms_at(expr, point) -> list[complex] | None:
-    """The values of expr's terms at a point (a seed: a random one), or None if one is not
-    finite there."""
-    point = _point(expr, point) if isinstance(point, int) else point
+def _terms_at(expr, point: dict) -> list[complex] | None:
+    """The values of expr's terms at a point, or None if one is not finite there."""
     try:
         values = [complex(sp.sympify(a).xreplace(point).evalf()) for a in sp.Add.make_args(expr)]
     except (TypeError, ValueError, ZeroDivisionError, OverflowError, AttributeError):
@@ -91,7 +89,7 @@ def _terms_at(expr, point) -> list[complex] | None:
     return values
 
 
-def _value(expr, point) -> complex | None:
+def _value(expr, point: dict) -> complex | None:
     values = _terms_at(expr, point)
     return None if values is None else sum(values)
 
@@ -99,7 +97,7 @@ def _value(expr, point) -> complex | None:
 def _nonzero_somewhere(expr) -> bool:
     """True when expr is a finite number clearly away from 0 at a random point (beyond
     rounding relative to its terms); False when it vanishes there or cannot be evaluated."""
-    values = _terms_at(expr, _SEED)
+    values = _terms_at(expr, _point(expr, _SEED))
     if values is None:
         return False
     scale = max(1.0, *(abs(v) for v in values))

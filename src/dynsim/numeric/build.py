@@ -644,17 +644,17 @@ def _wait(p: subprocess.Popen, deadline: float) -> bool:
     return not expired.is_set()
 
 
-def _kill_group(p: subprocess.Popen) -> None:
+def _kill_group(p: subprocess.Popen) -> bool:
+    """SIGKILL the compiler's process group (the driver and its cc1/as/ld children)."""
     try:
         os.killpg(p.pid, signal.SIGKILL)
     except OSError:
-        pass
+        return False
+    return True
 
 
 def _kill(p: subprocess.Popen) -> None:
-    try:
-        os.killpg(p.pid, signal.SIGKILL)  # the driver and its cc1/as/ld children
-    except OSError:
+    if not _kill_group(p):
         p.kill()
     p.wait()
 

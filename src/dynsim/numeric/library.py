@@ -42,7 +42,7 @@ BUILDS = ("auto", "shared", "specialized")
 SMALL_JACOBIAN = 30_000
 #: What the runtime's dynsim_abi reports for the shape of a model: it has none.
 _NO_SHAPE = {k: -1 for k in ("nx", "nu", "np", "ny", "ng", "nev")}
-_runtime: list[ctypes.CDLL] = []
+_runtime: list[tuple[ctypes.CDLL, list[int]]] = []  # (the library, its descriptor layout)
 _lock = threading.Lock()
 
 
@@ -74,12 +74,16 @@ def build_kind(requested: str | None = None) -> str:
 def runtime() -> ctypes.CDLL:
     """The shared runtime of the integrators: built once per installation (per source,
     compiler and flags, like any model), verified and loaded once per process."""
+    return _loaded_runtime()[0]
+
+
+def _loaded_runtime() -> tuple[ctypes.CDLL, list[int]]:
     with _lock:
         if not _runtime:
             lib, _cached = build.load(codegen.runtime_source() + model_layout_source(), "",
                                       _NO_SHAPE, what="the shared integrators (once)",
                                       prefix="runtime")
-            _runtime.append(lib)
+            _runtime.append((lib, _layout(lib)))
         return _runtime[0]
 
 
@@ -112,13 +116,13 @@ def load_model(code, build_kind_: str | None = None) -> tuple[Library, bool]:
     if kind == "specialized":
         lib, cached = build.load(unit, jacobian, code.abi, equations)
         return Library(lib, lib, kind), cached
-    entry = runtime()
+    entry, expected = _loaded_runtime()
     lib, cached = build.load(unit, jacobian, code.abi, equations)
-    kind = "shared"  # (auto starts in the shared runtime)
-    if _layout(lib) != _layout(entry):
+    found = _layout(lib)
+    if found != expected:
         raise CompileError(
             "the model's library and the shared runtime disagree on the layout of the model "
-            f"descriptor ({_layout(lib)[:2]} against {_layout(entry)[:2]}: fields, size). "
+            f"descriptor ({found[:2]} against {expected[:2]}: fields, size). "
             "This is a dynsim bug (the descriptor is printed from numeric/abi.MODEL_FIELDS), "
             "please report it")
-    return Library(entry, lib, kind), cached
+    return Library(entry, lib, "shared"), cached  # (auto starts in the shared runtime)
